@@ -1,0 +1,27 @@
+//! # flexarm-core
+//!
+//! Model, integrators and controllers of a planar two-link arm whose second link is
+//! a flexible Euler–Bernoulli beam (assumed modes, tip mass), after Choi, Lee and
+//! Thompson (1998).
+//!
+//! The crate is a pipeline of named stages, one module each:
+//! [`beam`] (mode shapes and their integrals) -> [`model`] (kinematics, inertia
+//! matrix, stiffness, Hamiltonian, equations of motion) -> [`integrate`]
+//! (time integrators) -> [`sim`] (the simulator that runs them and samples a log).
+//! [`scenario`] reads and validates the TOML experiment files that build a [`Model`].
+//!
+//! Generalised coordinates are `a = [theta1, theta2, q1..qn]` (rad, rad, m-scaled
+//! modal amplitudes, see [`beam`]); momenta `p = M(a) a_dot`.
+#![warn(missing_docs)]
+
+pub mod beam;
+pub mod error;
+pub mod integrate;
+pub mod linalg;
+pub mod model;
+pub mod scenario;
+// pub mod sim; (enabled once integrate::AnyIntegrator lands)
+
+pub use error::{Error, ScenarioError};
+pub use model::Model;
+pub use scenario::Scenario;

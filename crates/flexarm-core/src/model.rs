@@ -1,0 +1,554 @@
+//! Stages `kinematics`, `inertia` and `hamiltonian`: the immutable arm model.
+//!
+//! Generalised coordinates `a = [theta1, theta2, q1..qn]` (d = 2 + n): theta1 is
+//! link 1's angle from the X axis, theta2 link 2's angle relative to link 1 (its
+//! undeformed axis), q the modal amplitudes of link 2 (m, see [`crate::beam`]).
+//! A point at distance x along link 2 is, in the base frame,
+//!
+//! `r(x) = l1 e(theta1) + x e(theta12) + delta(x) n(theta12)`,
+//! `e(t) = [cos t, sin t]`, `n(t) = [-sin t, cos t]`, `theta12 = theta1 + theta2`,
+//!
+//! which at `x = l2` is the paper's tip position, eq. 12. The kinetic energy is
+//! `T = 1/2 a_dot^T M(a) a_dot` with (all integrals over the dynamic mass
+//! `dm = rho A dx + m_t delta(x - l2)`, [`crate::beam::BeamModes`]):
+//!
+//! ```text
+//! J1 = I1 + m1 r1^2 + (m_h + m2) l1^2            m2 = int dm, sx = int x dm
+//! Jq = J2 + J_h + q^T C q                         J2 = int x^2 dm
+//! h  = l1 (sx cos theta2 - (A.q) sin theta2)
+//! M11 = J1 + Jq + 2 h     M12 = Jq + h     M22 = Jq
+//! M1q = B + l1 cos theta2 A     M2q = B     Mqq = C
+//! ```
+//!
+//! The terms quadratic in q (`q^T C q` in the rotary inertia) are kept; axial
+//! shortening of the beam (geometric stiffening) is neglected, as in the paper.
+//! The potential is the strain energy `1/2 q^T K q` (paper eq. 7), plus gravity along
+//! -Y when the arm moves in a vertical plane (`gravity > 0`; the paper has none).
+//! The free Hamiltonian is `H(a, p) = 1/2 p^T M(a)^-1 p + V(a)` (paper eq. 8).
+
+use crate::beam::{BeamModes, BeamParams};
+use crate::error::{check_len, Error};
+use crate::linalg::{cholesky_in_place, cholesky_solve_in_place, dot, mat_vec};
+
+/// Rigid link 1, SI units.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Link1Params {
+    /// Mass m1, kg.
+    pub mass: f64,
+    /// Length l1 (joint 1 to joint 2), m.
+    pub length: f64,
+    /// Inertia about the link's centre of mass I1, kg m^2.
+    pub inertia: f64,
+    /// Distance r1 from joint 1 to the centre of mass, m.
+    pub com: f64,
+}
+
+/// Everything that defines the arm, SI units.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ArmParams {
+    /// Rigid link 1.
+    pub link1: Link1Params,
+    /// Flexible link 2.
+    pub link2: BeamParams,
+    /// Modal damping ratio zeta of every mode, dimensionless.
+    pub damping_ratio: f64,
+    /// Hub inertia at joint 2, turning with link 2, J_h, kg m^2.
+    pub hub_inertia: f64,
+    /// Point mass at joint 2 (motor), carried by link 1, m_h, kg.
+    pub hub_mass: f64,
+    /// Gravitational acceleration along -Y, m/s^2 (0: horizontal plane, the paper).
+    pub gravity: f64,
+}
+
+impl ArmParams {
+    /// The paper's arm (Choi, Lee and Thompson 1998, Table 1) with `modes` modes and
+    /// the tip mass in the boundary condition.
+    pub fn choi1998(modes: usize) -> Self {
+        Self {
+            link1: Link1Params { mass: 10.0, length: 0.5, inertia: 1.6, com: 0.25 },
+            link2: BeamParams {
+                length: 0.5,
+                density: 2800.0,
+                area: 1.43e-4,
+                area_moment: 4.77e-11,
+                youngs_modulus: 70.0e9,
+                tip_mass: 0.02,
+                modes,
+                boundary: crate::beam::Boundary::ClampedMass,
+            },
+            damping_ratio: 0.0,
+            hub_inertia: 0.0,
+            hub_mass: 0.0,
+            gravity: 0.0,
+        }
+    }
+}
+
+/// The validated, immutable model: geometry, mode-shape integrals and the constant
+/// matrices. Everything that changes per step lives in [`Data`].
+#[derive(Clone, Debug)]
+pub struct Model {
+    /// The parameters it was built from.
+    pub params: ArmParams,
+    /// Modes of link 2 and their integrals.
+    pub beam: BeamModes,
+    n: usize,
+    /// `I1 + m1 r1^2 + (m_h + m2) l1^2`, kg m^2.
+    j1: f64,
+    /// `J2 + J_h`: link 2's inertia about joint 2, undeformed, kg m^2.
+    j2: f64,
+    /// Static moment of link 2 about joint 2, `sx = int x dm`, kg m.
+    sx: f64,
+    /// `m1 r1 + (m_h + m2) l1`: first moment of everything about joint 1, kg m.
+    g1: f64,
+    /// Modal damping matrix, n x n row-major, N s/m.
+    damping: Vec<f64>,
+}
+
+/// Per-evaluation workspace of a [`Model`], sized from it: nothing is allocated
+/// while the equations of motion are evaluated.
+#[derive(Clone, Debug)]
+pub struct Data {
+    /// Inertia matrix, then its Cholesky factor, d x d row-major.
+    chol: Vec<f64>,
+    /// Velocity `a_dot = M^-1 p`, d.
+    v: Vec<f64>,
+    /// `C q`, n.
+    cq: Vec<f64>,
+}
+
+impl Data {
+    /// Workspace for `model`.
+    pub fn new(model: &Model) -> Self {
+        let d = model.dof();
+        Self { chol: vec![0.0; d * d], v: vec![0.0; d], cq: vec![0.0; model.n] }
+    }
+
+    /// The velocity `a_dot = M^-1 p` of the last [`Model::dynamics_into`] or
+    /// [`Model::velocity_into`] call, length d.
+    pub fn velocity(&self) -> &[f64] {
+        &self.v
+    }
+}
+
+/// Shorthand for the configuration-dependent scalars of M.
+struct Config {
+    c2: f64,
+    s2: f64,
+    aq: f64,
+    qcq: f64,
+}
+
+impl Model {
+    /// Validates `params` (positive lengths, masses, stiffness; 1..=MAX_MODES modes)
+    /// and builds the model: solves the beam eigenproblem and computes the integrals.
+    pub fn new(params: ArmParams) -> Result<Self, Error> {
+        validate(&params)?;
+        let beam = BeamModes::new(&params.link2)?;
+        let n = beam.len();
+        let l1 = &params.link1;
+        let b = &params.link2;
+        let rho_a = b.mass_per_length();
+        let l2 = b.length;
+        let m2 = rho_a * l2 + b.tip_mass;
+        let sx = rho_a * l2 * l2 / 2.0 + b.tip_mass * l2;
+        let j2 = rho_a * l2.powi(3) / 3.0 + b.tip_mass * l2 * l2 + params.hub_inertia;
+        let j1 = l1.inertia + l1.mass * l1.com * l1.com + (params.hub_mass + m2) * l1.length.powi(2);
+        let g1 = l1.mass * l1.com + (params.hub_mass + m2) * l1.length;
+        // Modal damping: 2 zeta omega_j times the modal mass rho A l of the
+        // eigenproblem's normalisation, so that each exact mode has ratio zeta.
+        let mut damping = vec![0.0; n * n];
+        for (j, m) in beam.modes.iter().enumerate() {
+            damping[j * n + j] = 2.0 * params.damping_ratio * m.omega * b.beam_mass();
+        }
+        Ok(Self { params, beam, n, j1, j2, sx, g1, damping })
+    }
+
+    /// Number of modes n.
+    pub fn modes(&self) -> usize {
+        self.n
+    }
+
+    /// Number of generalised coordinates d = 2 + n.
+    pub fn dof(&self) -> usize {
+        2 + self.n
+    }
+
+    /// Natural frequencies of link 2's eigenproblem, rad/s (n).
+    pub fn natural_frequencies(&self) -> Vec<f64> {
+        self.beam.natural_frequencies()
+    }
+
+    fn config(&self, a: &[f64]) -> Config {
+        let q = &a[2..];
+        let (s2, c2) = a[1].sin_cos();
+        let aq = dot(&self.beam.a, q);
+        let n = self.n;
+        let mut qcq = 0.0;
+        for j in 0..n {
+            qcq += q[j] * dot(&self.beam.c[j * n..(j + 1) * n], q);
+        }
+        Config { c2, s2, aq, qcq }
+    }
+
+    /// Writes the inertia matrix M(a) ((2+n) x (2+n), row-major, kg m^2 / kg m / kg
+    /// blocks) into `out`. `a` has length d, `out` d*d; unchecked (hot path).
+    pub fn mass_matrix_into(&self, a: &[f64], out: &mut [f64]) {
+        let d = self.dof();
+        let n = self.n;
+        let l1 = self.params.link1.length;
+        let cf = self.config(a);
+        let jq = self.j2 + cf.qcq;
+        let h = l1 * (self.sx * cf.c2 - cf.aq * cf.s2);
+        out[0] = self.j1 + jq + 2.0 * h;
+        out[1] = jq + h;
+        out[d] = jq + h;
+        out[d + 1] = jq;
+        for j in 0..n {
+            let m1q = self.beam.b[j] + l1 * cf.c2 * self.beam.a[j];
+            let m2q = self.beam.b[j];
+            out[2 + j] = m1q;
+            out[(2 + j) * d] = m1q;
+            out[d + 2 + j] = m2q;
+            out[(2 + j) * d + 1] = m2q;
+            for k in 0..n {
+                out[(2 + j) * d + 2 + k] = self.beam.c[j * n + k];
+            }
+        }
+    }
+
+    /// Inertia matrix M(a), (2+n) x (2+n) row-major. Checked convenience.
+    pub fn mass_matrix(&self, a: &[f64]) -> Result<Vec<f64>, Error> {
+        check_len("a", a.len(), self.dof())?;
+        let d = self.dof();
+        let mut m = vec![0.0; d * d];
+        self.mass_matrix_into(a, &mut m);
+        Ok(m)
+    }
+
+    /// Writes `dM/da_k` at `a` ((2+n) x (2+n) row-major) into `out`, in closed form.
+    /// M does not depend on theta1, so `k = 0` gives zeros. Unchecked (hot path).
+    pub fn mass_matrix_partial_into(&self, a: &[f64], k: usize, out: &mut [f64]) {
+        let d = self.dof();
+        let n = self.n;
+        let l1 = self.params.link1.length;
+        out[..d * d].fill(0.0);
+        let cf = self.config(a);
+        if k == 1 {
+            let dh = -l1 * (self.sx * cf.s2 + cf.aq * cf.c2);
+            out[0] = 2.0 * dh;
+            out[1] = dh;
+            out[d] = dh;
+            for j in 0..n {
+                let dm1q = -l1 * cf.s2 * self.beam.a[j];
+                out[2 + j] = dm1q;
+                out[(2 + j) * d] = dm1q;
+            }
+        } else if k >= 2 {
+            let j = k - 2;
+            let q = &a[2..];
+            let djq = 2.0 * dot(&self.beam.c[j * n..(j + 1) * n], q);
+            let dh = -l1 * cf.s2 * self.beam.a[j];
+            out[0] = djq + 2.0 * dh;
+            out[1] = djq + dh;
+            out[d] = djq + dh;
+            out[d + 1] = djq;
+        }
+    }
+
+    /// Strain-energy stiffness as a (2+n) x (2+n) row-major matrix, N m / N/m:
+    /// zero in the joint rows and columns, K of [`crate::beam::BeamModes`] in the
+    /// modal block, so that the strain energy is `1/2 a^T K a`.
+    pub fn stiffness_matrix(&self) -> Vec<f64> {
+        let d = self.dof();
+        let n = self.n;
+        let mut k = vec![0.0; d * d];
+        for j in 0..n {
+            for i in 0..n {
+                k[(2 + j) * d + 2 + i] = self.beam.k[j * n + i];
+            }
+        }
+        k
+    }
+
+    /// Modal damping matrix, n x n row-major, N s/m.
+    pub fn damping_matrix(&self) -> &[f64] {
+        &self.damping
+    }
+
+    /// Potential energy V(a) = 1/2 q^T K q + gravity, J. Unchecked.
+    pub fn potential_energy(&self, a: &[f64]) -> f64 {
+        let n = self.n;
+        let q = &a[2..];
+        let mut v = 0.0;
+        for j in 0..n {
+            v += 0.5 * q[j] * dot(&self.beam.k[j * n..(j + 1) * n], q);
+        }
+        let g = self.params.gravity;
+        if g != 0.0 {
+            let t12 = a[0] + a[1];
+            let aq = dot(&self.beam.a, q);
+            v += g * (self.g1 * a[0].sin() + self.sx * t12.sin() + aq * t12.cos());
+        }
+        v
+    }
+
+    /// Writes `dV/da` (length d; N m for joints, N for modes) into `out`. Unchecked.
+    pub fn potential_gradient_into(&self, a: &[f64], out: &mut [f64]) {
+        let n = self.n;
+        let q = &a[2..];
+        out[0] = 0.0;
+        out[1] = 0.0;
+        mat_vec(&self.beam.k, n, n, q, &mut out[2..2 + n]);
+        let g = self.params.gravity;
+        if g != 0.0 {
+            let c1 = a[0].cos();
+            let (s12, c12) = (a[0] + a[1]).sin_cos();
+            let aq = dot(&self.beam.a, q);
+            let d12 = g * (self.sx * c12 - aq * s12);
+            out[0] = g * self.g1 * c1 + d12;
+            out[1] = d12;
+            for j in 0..n {
+                out[2 + j] += g * self.beam.a[j] * c12;
+            }
+        }
+    }
+
+    /// Factorises M(a) into `data` and solves `a_dot = M^-1 p` into `data.v`.
+    fn factor_and_solve(&self, data: &mut Data, a: &[f64], p: &[f64]) -> Result<(), Error> {
+        let d = self.dof();
+        self.mass_matrix_into(a, &mut data.chol);
+        if !cholesky_in_place(&mut data.chol, d) {
+            return Err(Error::SingularInertia);
+        }
+        data.v.copy_from_slice(p);
+        cholesky_solve_in_place(&data.chol, d, &mut data.v);
+        Ok(())
+    }
+
+    /// Velocity `a_dot = M(a)^-1 p` into `out` (length d).
+    pub fn velocity_into(&self, data: &mut Data, a: &[f64], p: &[f64], out: &mut [f64]) -> Result<(), Error> {
+        self.check_state(a, p)?;
+        self.factor_and_solve(data, a, p)?;
+        out.copy_from_slice(&data.v);
+        Ok(())
+    }
+
+    /// Momentum `p = M(a) a_dot` into `out` (length d).
+    pub fn momentum_into(&self, data: &mut Data, a: &[f64], a_dot: &[f64], out: &mut [f64]) -> Result<(), Error> {
+        self.check_state(a, a_dot)?;
+        let d = self.dof();
+        self.mass_matrix_into(a, &mut data.chol);
+        mat_vec(&data.chol, d, d, a_dot, out);
+        Ok(())
+    }
+
+    /// Free Hamiltonian `H(a, p) = 1/2 p^T M^-1 p + V(a)`, J (paper eq. 8).
+    pub fn hamiltonian(&self, data: &mut Data, a: &[f64], p: &[f64]) -> Result<f64, Error> {
+        self.check_state(a, p)?;
+        self.factor_and_solve(data, a, p)?;
+        Ok(0.5 * dot(p, &data.v) + self.potential_energy(a))
+    }
+
+    /// Kinetic energy from velocities, `1/2 a_dot^T M(a) a_dot`, J.
+    pub fn kinetic_energy(&self, data: &mut Data, a: &[f64], a_dot: &[f64]) -> Result<f64, Error> {
+        self.check_state(a, a_dot)?;
+        let d = self.dof();
+        self.mass_matrix_into(a, &mut data.chol);
+        let mut t = 0.0;
+        for i in 0..d {
+            t += a_dot[i] * dot(&data.chol[i * d..(i + 1) * d], a_dot);
+        }
+        Ok(0.5 * t)
+    }
+
+    /// `w_k = v^T (dM/da_k) v` for all k (length d), in closed form, with `Cq` in
+    /// `cq`. This is the velocity term of `dH/da = -1/2 w + dV/da`.
+    fn quadratic_partials(&self, a: &[f64], v: &[f64], cq: &mut [f64], w: &mut [f64]) {
+        let n = self.n;
+        let l1 = self.params.link1.length;
+        let q = &a[2..];
+        let (s2, c2) = a[1].sin_cos();
+        let aq = dot(&self.beam.a, q);
+        mat_vec(&self.beam.c, n, n, q, cq);
+        let v1 = v[0];
+        let om = v[0] + v[1]; // absolute rate of link 2's frame
+        let avq = dot(&self.beam.a, &v[2..]);
+        let dh = -l1 * (self.sx * s2 + aq * c2);
+        w[0] = 0.0;
+        w[1] = 2.0 * dh * v1 * om - 2.0 * l1 * s2 * v1 * avq;
+        for j in 0..n {
+            w[2 + j] = 2.0 * cq[j] * om * om - 2.0 * l1 * s2 * self.beam.a[j] * v1 * om;
+        }
+    }
+
+    /// Gradients of the free Hamiltonian: `dH/da` and `dH/dp = M^-1 p`, each length d.
+    pub fn hamiltonian_gradient_into(
+        &self,
+        data: &mut Data,
+        a: &[f64],
+        p: &[f64],
+        dh_da: &mut [f64],
+        dh_dp: &mut [f64],
+    ) -> Result<(), Error> {
+        self.check_state(a, p)?;
+        check_len("dh_da", dh_da.len(), self.dof())?;
+        check_len("dh_dp", dh_dp.len(), self.dof())?;
+        self.factor_and_solve(data, a, p)?;
+        self.quadratic_partials(a, &data.v, &mut data.cq, dh_da);
+        let d = self.dof();
+        // dH/da = -1/2 v^T M_,a v + dV/da; reuse dh_dp as scratch for dV/da.
+        self.potential_gradient_into(a, dh_dp);
+        for i in 0..d {
+            dh_da[i] = -0.5 * dh_da[i] + dh_dp[i];
+        }
+        dh_dp.copy_from_slice(&data.v);
+        Ok(())
+    }
+
+    /// Equations of motion in Hamiltonian form, driven by joint torques `tau` (N m):
+    ///
+    /// `a_dot = dH/dp = M^-1 p`,
+    /// `p_dot = -dH/da + [tau1, tau2, -D q_dot]`
+    ///
+    /// plus an optional generalised force `extra` (length d, e.g. a contact force
+    /// `G^T lambda`). Writes `a_dot` and `p_dot` (length d each). Allocates nothing;
+    /// sizes are the caller's responsibility (`debug_assert`ed).
+    pub fn dynamics_into(
+        &self,
+        data: &mut Data,
+        a: &[f64],
+        p: &[f64],
+        tau: [f64; 2],
+        extra: Option<&[f64]>,
+        a_dot: &mut [f64],
+        p_dot: &mut [f64],
+    ) -> Result<(), Error> {
+        let d = self.dof();
+        let n = self.n;
+        debug_assert!(a.len() == d && p.len() == d && a_dot.len() == d && p_dot.len() == d);
+        self.factor_and_solve(data, a, p)?;
+        self.quadratic_partials(a, &data.v, &mut data.cq, p_dot);
+        // a_dot doubles as scratch for dV/da before it receives the velocity.
+        self.potential_gradient_into(a, a_dot);
+        for i in 0..d {
+            p_dot[i] = 0.5 * p_dot[i] - a_dot[i];
+        }
+        p_dot[0] += tau[0];
+        p_dot[1] += tau[1];
+        if self.params.damping_ratio != 0.0 {
+            for j in 0..n {
+                p_dot[2 + j] -= dot(&self.damping[j * n..(j + 1) * n], &data.v[2..]);
+            }
+        }
+        if let Some(f) = extra {
+            for i in 0..d {
+                p_dot[i] += f[i];
+            }
+        }
+        a_dot.copy_from_slice(&data.v);
+        Ok(())
+    }
+
+    /// Position in the base frame of the point at distance `x` (m) along link 2,
+    /// deflection included, m.
+    pub fn point_position(&self, a: &[f64], x: f64) -> [f64; 2] {
+        let (s1, c1) = a[0].sin_cos();
+        let (s12, c12) = (a[0] + a[1]).sin_cos();
+        let l1 = self.params.link1.length;
+        let delta = self.beam.deflection(x, &a[2..]);
+        [l1 * c1 + x * c12 - delta * s12, l1 * s1 + x * s12 + delta * c12]
+    }
+
+    /// Tip position [X, Y] in the base frame, m (paper eq. 12). Unchecked.
+    pub fn tip_position(&self, a: &[f64]) -> [f64; 2] {
+        let (s1, c1) = a[0].sin_cos();
+        let (s12, c12) = (a[0] + a[1]).sin_cos();
+        let l1 = self.params.link1.length;
+        let l2 = self.params.link2.length;
+        let de = self.beam.tip_deflection(&a[2..]);
+        [l1 * c1 + l2 * c12 - de * s12, l1 * s1 + l2 * s12 + de * c12]
+    }
+
+    /// Tip deflection `dE = delta(l2)` in link 2's rotating frame, m. Unchecked.
+    pub fn tip_deflection(&self, a: &[f64]) -> f64 {
+        self.beam.tip_deflection(&a[2..])
+    }
+
+    /// Tip Jacobian `d[X, Y]/da`, 2 x d row-major (m/rad, dimensionless per mode),
+    /// into `out` (length 2d). Unchecked.
+    pub fn tip_jacobian_into(&self, a: &[f64], out: &mut [f64]) {
+        let d = self.dof();
+        let [x, y] = self.tip_position(a);
+        let (s1, c1) = a[0].sin_cos();
+        let (s12, c12) = (a[0] + a[1]).sin_cos();
+        let l1 = self.params.link1.length;
+        // Rotations about joint 1 and joint 2 move the tip perpendicular to the arm.
+        out[0] = -y;
+        out[d] = x;
+        out[1] = -(y - l1 * s1);
+        out[d + 1] = x - l1 * c1;
+        for j in 0..self.n {
+            let t = self.beam.tip[j];
+            out[2 + j] = -t * s12;
+            out[d + 2 + j] = t * c12;
+        }
+    }
+
+    /// Tip velocity `J(a) a_dot`, m/s. Unchecked.
+    pub fn tip_velocity(&self, a: &[f64], a_dot: &[f64]) -> [f64; 2] {
+        let d = self.dof();
+        let mut j = [0.0; 2 * (2 + crate::beam::MAX_MODES)];
+        self.tip_jacobian_into(a, &mut j[..2 * d]);
+        [dot(&j[..d], a_dot), dot(&j[d..2 * d], a_dot)]
+    }
+
+    /// Checks a state pair's lengths and finiteness.
+    pub fn check_state(&self, a: &[f64], b: &[f64]) -> Result<(), Error> {
+        check_len("a", a.len(), self.dof())?;
+        check_len("second state vector", b.len(), self.dof())?;
+        if a.iter().chain(b).any(|x| !x.is_finite()) {
+            return Err(Error::InvalidArgument("state contains NaN or infinity".into()));
+        }
+        Ok(())
+    }
+}
+
+fn validate(p: &ArmParams) -> Result<(), Error> {
+    let positive = [
+        ("arm.link1.mass", p.link1.mass),
+        ("arm.link1.length", p.link1.length),
+        ("arm.link2.length", p.link2.length),
+        ("arm.link2.density", p.link2.density),
+        ("arm.link2.area", p.link2.area),
+        ("arm.link2.area_moment", p.link2.area_moment),
+        ("arm.link2.youngs_modulus", p.link2.youngs_modulus),
+    ];
+    for (name, v) in positive {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(Error::Model(format!("{name} must be finite and > 0, got {v}")));
+        }
+    }
+    let non_negative = [
+        ("arm.link1.inertia", p.link1.inertia),
+        ("arm.link1.com", p.link1.com),
+        ("arm.link2.tip_mass", p.link2.tip_mass),
+        ("arm.link2.damping_ratio", p.damping_ratio),
+        ("arm.link2.hub_inertia", p.hub_inertia),
+        ("arm.link2.hub_mass", p.hub_mass),
+        ("arm.gravity", p.gravity),
+    ];
+    for (name, v) in non_negative {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(Error::Model(format!("{name} must be finite and >= 0, got {v}")));
+        }
+    }
+    if p.link2.modes == 0 || p.link2.modes > crate::beam::MAX_MODES {
+        return Err(Error::Model(format!(
+            "arm.link2.modes must be in 1..={}, got {}",
+            crate::beam::MAX_MODES,
+            p.link2.modes
+        )));
+    }
+    Ok(())
+}

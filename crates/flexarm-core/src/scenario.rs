@@ -1,0 +1,537 @@
+//! Scenario files: one TOML file is one experiment (format in `docs/scenario.md`).
+//!
+//! Parsing is strict: unknown keys, wrong types and out-of-range values are errors
+//! that name the file, the dotted key, its line and column and what would be valid.
+
+use crate::beam::{Boundary, BeamParams, MAX_MODES};
+use crate::error::ScenarioError;
+use crate::model::{ArmParams, Link1Params, Model};
+use serde::Deserialize;
+use std::ops::Range;
+use std::path::Path;
+
+/// Link 1 table `[arm.link1]`.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Link1Section {
+    /// Mass, kg.
+    pub mass: f64,
+    /// Length, m.
+    pub length: f64,
+    /// Inertia about the centre of mass, kg m^2.
+    pub inertia: f64,
+    /// Joint 1 to centre of mass, m (default: length / 2).
+    pub com: Option<f64>,
+}
+
+/// Link 2 table `[arm.link2]`.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Link2Section {
+    /// Length, m.
+    pub length: f64,
+    /// Density, kg/m^3.
+    pub density: f64,
+    /// Cross-section area, m^2.
+    pub area: f64,
+    /// Second moment of area, m^4.
+    pub area_moment: f64,
+    /// Young's modulus, Pa.
+    pub youngs_modulus: f64,
+    /// Tip mass, kg.
+    #[serde(default)]
+    pub tip_mass: f64,
+    /// Number of assumed modes.
+    #[serde(default = "default_modes")]
+    pub modes: i64,
+    /// `"clamped-mass"` or `"clamped-free"`.
+    #[serde(default = "default_boundary")]
+    pub boundary: String,
+    /// Modal damping ratio.
+    #[serde(default)]
+    pub damping_ratio: f64,
+    /// Hub inertia at joint 2, kg m^2.
+    #[serde(default)]
+    pub hub_inertia: f64,
+    /// Point mass at joint 2 (motor), kg.
+    #[serde(default)]
+    pub hub_mass: f64,
+}
+
+fn default_modes() -> i64 {
+    2
+}
+fn default_boundary() -> String {
+    "clamped-mass".into()
+}
+
+/// The `[arm]` table.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ArmSection {
+    /// Rigid link.
+    pub link1: Link1Section,
+    /// Flexible link.
+    pub link2: Link2Section,
+    /// Gravity along -Y, m/s^2 (0: horizontal plane).
+    #[serde(default)]
+    pub gravity: f64,
+}
+
+/// The `[surface]` table.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct SurfaceSection {
+    /// `"circle"` or `"none"`.
+    pub shape: String,
+    /// Circle radius about joint 1, m.
+    pub radius: f64,
+    /// The free side: `"outside"` (tip at |tip| >= R) or `"inside"`.
+    pub side: String,
+}
+
+impl Default for SurfaceSection {
+    fn default() -> Self {
+        Self { shape: "none".into(), radius: 0.5, side: "outside".into() }
+    }
+}
+
+/// The `[contact]` table.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct ContactSection {
+    /// `"rigid"` or `"compliant"`.
+    pub model: String,
+    /// Normal stiffness of the compliant model, N/m.
+    pub stiffness: f64,
+    /// Normal damping of the compliant model, N s/m.
+    pub damping: f64,
+    /// Restitution coefficient of the rigid impact (0: plastic).
+    pub restitution: f64,
+}
+
+impl Default for ContactSection {
+    fn default() -> Self {
+        Self { model: "rigid".into(), stiffness: 1.0e5, damping: 100.0, restitution: 0.0 }
+    }
+}
+
+/// `theta1*(t) = offset + rate t`.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct Ramp {
+    /// Value at t = 0, rad.
+    pub offset: f64,
+    /// Rate, rad/s.
+    pub rate: f64,
+}
+
+impl Default for Ramp {
+    fn default() -> Self {
+        Self { offset: 0.0, rate: 0.5 }
+    }
+}
+
+/// The `[controller]` table.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControllerSection {
+    /// `"none"`, `"hamiltonian"` or `"hamiltonian-literal"`.
+    pub kind: String,
+    /// Sample rate of the zero-order hold, Hz (0: continuous).
+    pub rate_hz: f64,
+    /// Force-loop gains (paper k_i).
+    pub ki: Vec<f64>,
+    /// Position-loop gains (paper k_p).
+    pub kp: Vec<f64>,
+    /// Desired multipliers lambda*.
+    pub lambda_desired: Vec<f64>,
+    /// `"joint"` or `"cartesian"`.
+    pub lambda_form: String,
+    /// Reference of theta1.
+    pub theta1_desired: Ramp,
+}
+
+impl Default for ControllerSection {
+    fn default() -> Self {
+        Self {
+            kind: "none".into(),
+            rate_hz: 1000.0,
+            ki: vec![5.0; 4],
+            kp: vec![5.0; 4],
+            lambda_desired: vec![1.0, 0.0],
+            lambda_form: "joint".into(),
+            theta1_desired: Ramp::default(),
+        }
+    }
+}
+
+/// The `[initial]` table.
+#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct InitialSection {
+    /// Joint angles, rad (2).
+    pub theta: Option<Vec<f64>>,
+    /// Joint rates, rad/s (2).
+    pub theta_dot: Option<Vec<f64>>,
+    /// Modal amplitudes, m (n; omitted = zeros).
+    pub q: Option<Vec<f64>>,
+    /// Modal rates, m/s (n; omitted = zeros).
+    pub q_dot: Option<Vec<f64>>,
+}
+
+/// The `[sim]` table.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimSection {
+    /// Simulated time, s.
+    pub duration: f64,
+    /// Integrator name.
+    pub integrator: String,
+    /// Relative tolerance.
+    pub rtol: f64,
+    /// Absolute tolerance.
+    pub atol: f64,
+    /// Fixed step, or maximum step of adaptive integrators, s.
+    pub dt: f64,
+    /// Log sample rate, Hz.
+    pub log_rate_hz: f64,
+}
+
+impl Default for SimSection {
+    fn default() -> Self {
+        Self {
+            duration: 15.0,
+            integrator: "rk45".into(),
+            rtol: 1e-8,
+            atol: 1e-10,
+            dt: 1e-4,
+            log_rate_hz: 500.0,
+        }
+    }
+}
+
+/// The raw scenario file, as written.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioFile {
+    /// Name of the experiment.
+    #[serde(default = "default_name")]
+    pub name: String,
+    /// The arm.
+    pub arm: ArmSection,
+    /// The surface.
+    #[serde(default)]
+    pub surface: SurfaceSection,
+    /// The contact model.
+    #[serde(default)]
+    pub contact: ContactSection,
+    /// The controller.
+    #[serde(default)]
+    pub controller: ControllerSection,
+    /// The initial state.
+    #[serde(default)]
+    pub initial: InitialSection,
+    /// Simulation settings.
+    #[serde(default)]
+    pub sim: SimSection,
+}
+
+fn default_name() -> String {
+    "unnamed".into()
+}
+
+/// A parsed and validated scenario: the file's contents, its text and where it came
+/// from, and the arm parameters derived from it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scenario {
+    /// The sections as written (defaults filled in).
+    pub file: ScenarioFile,
+    /// The TOML text it was parsed from.
+    pub text: String,
+    /// The path it was read from, if any.
+    pub path: Option<String>,
+    /// The arm parameters.
+    pub arm: ArmParams,
+}
+
+impl Scenario {
+    /// Reads and validates a scenario file.
+    pub fn load(path: impl AsRef<Path>) -> Result<Self, ScenarioError> {
+        let path = path.as_ref();
+        let name = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError {
+            file: Some(name.clone()),
+            key: None,
+            line: None,
+            column: None,
+            message: format!("cannot read the file: {e}"),
+        })?;
+        Self::parse(&text, Some(name))
+    }
+
+    /// Parses and validates scenario text; `file` names it in errors.
+    pub fn parse(text: &str, file: Option<String>) -> Result<Self, ScenarioError> {
+        let raw: ScenarioFile = toml::from_str(text).map_err(|e| {
+            let (line, column) = e.span().map(|s| line_col(text, s.start)).unzip();
+            ScenarioError {
+                file: file.clone(),
+                key: None,
+                line,
+                column,
+                message: e.message().trim().to_string(),
+            }
+        })?;
+        let ctx = Ctx { text, file: &file };
+        let arm = validate(&raw, &ctx)?;
+        Ok(Self { file: raw, text: text.to_string(), path: file, arm })
+    }
+
+    /// Builds the model of the arm.
+    pub fn model(&self) -> Result<Model, ScenarioError> {
+        Model::new(self.arm.clone()).map_err(|e| ScenarioError {
+            file: self.path.clone(),
+            key: None,
+            line: None,
+            column: None,
+            message: e.to_string(),
+        })
+    }
+
+    /// Number of modes n.
+    pub fn modes(&self) -> usize {
+        self.arm.link2.modes
+    }
+
+    /// Initial state `(a, a_dot)`, each of length 2 + n.
+    pub fn initial_state(&self) -> (Vec<f64>, Vec<f64>) {
+        let n = self.modes();
+        let init = &self.file.initial;
+        let mut a = vec![0.0; 2 + n];
+        let mut a_dot = vec![0.0; 2 + n];
+        let fill = |dst: &mut [f64], src: &Option<Vec<f64>>| {
+            if let Some(v) = src {
+                dst.copy_from_slice(v);
+            }
+        };
+        fill(&mut a[..2], &init.theta);
+        fill(&mut a_dot[..2], &init.theta_dot);
+        fill(&mut a[2..], &init.q);
+        fill(&mut a_dot[2..], &init.q_dot);
+        (a, a_dot)
+    }
+
+    /// The error for `key`, located in the text.
+    pub fn error_at(&self, key: &str, message: impl Into<String>) -> ScenarioError {
+        Ctx { text: &self.text, file: &self.path }.err(key, message)
+    }
+}
+
+struct Ctx<'a> {
+    text: &'a str,
+    file: &'a Option<String>,
+}
+
+impl Ctx<'_> {
+    fn err(&self, key: &str, message: impl Into<String>) -> ScenarioError {
+        let (line, column) = locate(self.text, key).map(|s| line_col(self.text, s.start)).unzip();
+        ScenarioError {
+            file: self.file.clone(),
+            key: Some(key.to_string()),
+            line,
+            column,
+            message: message.into(),
+        }
+    }
+
+    fn positive(&self, key: &str, v: f64) -> Result<(), ScenarioError> {
+        if v.is_finite() && v > 0.0 {
+            Ok(())
+        } else {
+            Err(self.err(key, format!("must be a finite number > 0, found {v}")))
+        }
+    }
+
+    fn non_negative(&self, key: &str, v: f64) -> Result<(), ScenarioError> {
+        if v.is_finite() && v >= 0.0 {
+            Ok(())
+        } else {
+            Err(self.err(key, format!("must be a finite number >= 0, found {v}")))
+        }
+    }
+
+    fn finite(&self, key: &str, v: &[f64]) -> Result<(), ScenarioError> {
+        match v.iter().find(|x| !x.is_finite()) {
+            Some(x) => Err(self.err(key, format!("must hold finite numbers, found {x}"))),
+            None => Ok(()),
+        }
+    }
+
+    fn one_of(&self, key: &str, v: &str, valid: &[&str]) -> Result<(), ScenarioError> {
+        if valid.contains(&v) {
+            Ok(())
+        } else {
+            Err(self.err(key, format!("must be one of {}, found \"{v}\"", quoted(valid))))
+        }
+    }
+
+    fn length(&self, key: &str, v: &[f64], want: usize, why: &str) -> Result<(), ScenarioError> {
+        if v.len() == want {
+            self.finite(key, v)
+        } else {
+            Err(self.err(key, format!("must have {want} values ({why}), found {}", v.len())))
+        }
+    }
+}
+
+fn quoted(v: &[&str]) -> String {
+    v.iter().map(|s| format!("\"{s}\"")).collect::<Vec<_>>().join(", ")
+}
+
+/// The integrator names a scenario may use.
+pub const INTEGRATORS: &[&str] = &["rk45", "rk4", "implicit", "symplectic"];
+/// The controller kinds a scenario may use.
+pub const CONTROLLERS: &[&str] = &["none", "hamiltonian", "hamiltonian-literal"];
+
+fn validate(s: &ScenarioFile, c: &Ctx) -> Result<ArmParams, ScenarioError> {
+    let l1 = &s.arm.link1;
+    let l2 = &s.arm.link2;
+    c.positive("arm.link1.mass", l1.mass)?;
+    c.positive("arm.link1.length", l1.length)?;
+    c.non_negative("arm.link1.inertia", l1.inertia)?;
+    let com = l1.com.unwrap_or(0.5 * l1.length);
+    c.non_negative("arm.link1.com", com)?;
+    c.positive("arm.link2.length", l2.length)?;
+    c.positive("arm.link2.density", l2.density)?;
+    c.positive("arm.link2.area", l2.area)?;
+    c.positive("arm.link2.area_moment", l2.area_moment)?;
+    c.positive("arm.link2.youngs_modulus", l2.youngs_modulus)?;
+    c.non_negative("arm.link2.tip_mass", l2.tip_mass)?;
+    c.non_negative("arm.link2.damping_ratio", l2.damping_ratio)?;
+    c.non_negative("arm.link2.hub_inertia", l2.hub_inertia)?;
+    c.non_negative("arm.link2.hub_mass", l2.hub_mass)?;
+    c.non_negative("arm.gravity", s.arm.gravity)?;
+    if l2.modes < 1 || l2.modes > MAX_MODES as i64 {
+        return Err(c.err("arm.link2.modes", format!("must be an integer in 1..={MAX_MODES}, found {}", l2.modes)));
+    }
+    let n = l2.modes as usize;
+    c.one_of("arm.link2.boundary", &l2.boundary, &["clamped-mass", "clamped-free"])?;
+    let boundary = if l2.boundary == "clamped-free" { Boundary::ClampedFree } else { Boundary::ClampedMass };
+
+    let sf = &s.surface;
+    c.one_of("surface.shape", &sf.shape, &["circle", "none"])?;
+    c.one_of("surface.side", &sf.side, &["outside", "inside"])?;
+    c.positive("surface.radius", sf.radius)?;
+    if sf.shape == "circle" {
+        let (lo, hi) = ((l1.length - l2.length).abs(), l1.length + l2.length);
+        if !(sf.radius > lo && sf.radius < hi) {
+            return Err(c.err(
+                "surface.radius",
+                format!(
+                    "the arm cannot reach a circle of radius {} m: the undeformed tip reaches \
+                     radii strictly between |l1 - l2| = {lo} m and l1 + l2 = {hi} m (the ends are singular)",
+                    sf.radius
+                ),
+            ));
+        }
+    }
+
+    let ct = &s.contact;
+    c.one_of("contact.model", &ct.model, &["rigid", "compliant"])?;
+    c.positive("contact.stiffness", ct.stiffness)?;
+    c.non_negative("contact.damping", ct.damping)?;
+    if !(0.0..=1.0).contains(&ct.restitution) {
+        return Err(c.err("contact.restitution", format!("must be in 0..=1, found {}", ct.restitution)));
+    }
+
+    let k = &s.controller;
+    c.one_of("controller.kind", &k.kind, CONTROLLERS)?;
+    c.non_negative("controller.rate_hz", k.rate_hz)?;
+    c.length("controller.ki", &k.ki, 4, "one gain per constraint function")?;
+    c.length("controller.kp", &k.kp, 4, "one gain per constraint function")?;
+    for (key, gains) in [("controller.ki", &k.ki), ("controller.kp", &k.kp)] {
+        if gains.iter().any(|g| *g < 0.0) {
+            return Err(c.err(key, "gains must be >= 0"));
+        }
+    }
+    c.length("controller.lambda_desired", &k.lambda_desired, 2, "lambda1*, lambda2*")?;
+    c.one_of("controller.lambda_form", &k.lambda_form, &["joint", "cartesian"])?;
+    c.finite("controller.theta1_desired.offset", &[k.theta1_desired.offset])?;
+    c.finite("controller.theta1_desired.rate", &[k.theta1_desired.rate])?;
+
+    let init = &s.initial;
+    let joint_why = "theta1, theta2";
+    let mode_why = format!("one per mode: arm.link2.modes = {n}");
+    if let Some(v) = &init.theta {
+        c.length("initial.theta", v, 2, joint_why)?;
+    }
+    if let Some(v) = &init.theta_dot {
+        c.length("initial.theta_dot", v, 2, joint_why)?;
+    }
+    if let Some(v) = &init.q {
+        c.length("initial.q", v, n, &mode_why)?;
+    }
+    if let Some(v) = &init.q_dot {
+        c.length("initial.q_dot", v, n, &mode_why)?;
+    }
+
+    let sim = &s.sim;
+    c.positive("sim.duration", sim.duration)?;
+    c.one_of("sim.integrator", &sim.integrator, INTEGRATORS)?;
+    for (key, v, lo, hi) in [("sim.rtol", sim.rtol, 1e-14, 1e-1), ("sim.atol", sim.atol, 1e-18, 1.0)] {
+        if !(v.is_finite() && v >= lo && v <= hi) {
+            return Err(c.err(key, format!("must be in {lo:e}..={hi:e}, found {v}")));
+        }
+    }
+    if !(sim.dt.is_finite() && sim.dt > 0.0 && sim.dt <= sim.duration) {
+        return Err(c.err("sim.dt", format!("must be > 0 and <= sim.duration = {} s, found {}", sim.duration, sim.dt)));
+    }
+    if !(sim.log_rate_hz.is_finite() && sim.log_rate_hz > 0.0 && sim.log_rate_hz <= 1.0e6) {
+        return Err(c.err("sim.log_rate_hz", format!("must be in (0, 1e6] Hz, found {}", sim.log_rate_hz)));
+    }
+
+    Ok(ArmParams {
+        link1: Link1Params { mass: l1.mass, length: l1.length, inertia: l1.inertia, com },
+        link2: BeamParams {
+            length: l2.length,
+            density: l2.density,
+            area: l2.area,
+            area_moment: l2.area_moment,
+            youngs_modulus: l2.youngs_modulus,
+            tip_mass: l2.tip_mass,
+            modes: n,
+            boundary,
+        },
+        damping_ratio: l2.damping_ratio,
+        hub_inertia: l2.hub_inertia,
+        hub_mass: l2.hub_mass,
+        gravity: s.arm.gravity,
+    })
+}
+
+/// 1-based line and column of byte offset `pos` in `text`.
+fn line_col(text: &str, pos: usize) -> (usize, usize) {
+    let before = &text[..pos.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, col)
+}
+
+/// Byte span of the value at dotted `key` in `text`, if the key is written there;
+/// otherwise the span of its nearest written parent table.
+fn locate(text: &str, key: &str) -> Option<Range<usize>> {
+    let root = toml::de::DeTable::parse(text).ok()?;
+    let mut table = root.get_ref();
+    let mut best: Option<Range<usize>> = None;
+    for part in key.split('.') {
+        let Some((_, value)) = table.iter().find(|(k, _)| k.get_ref().as_ref() == part) else {
+            break;
+        };
+        best = Some(value.span());
+        match value.get_ref() {
+            toml::de::DeValue::Table(t) => table = t,
+            _ => break,
+        }
+    }
+    best
+}

@@ -1,0 +1,368 @@
+//! The arm model checked against physics: closed-form beam eigenvalues, orthogonality,
+//! mode integrals against their closed forms, the inertia matrix against kinetic
+//! energy by quadrature, and every derivative against central differences.
+
+use flexarm::beam::{frequency_roots, BeamModes, Boundary, Quadrature};
+use flexarm::model::{ArmParams, Data, Model};
+
+/// Small deterministic generator (xorshift64*), uniform in [lo, hi).
+struct Rng(u64);
+impl Rng {
+    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        let u = (self.0.wrapping_mul(0x2545F4914F6CDD1D) >> 11) as f64 / (1u64 << 53) as f64;
+        lo + (hi - lo) * u
+    }
+}
+
+fn paper(modes: usize, boundary: Boundary) -> Model {
+    let mut p = ArmParams::choi1998(modes);
+    p.link2.boundary = boundary;
+    Model::new(p).unwrap()
+}
+
+/// The paper's arm with every optional inertia switched on, so that each term counts.
+fn loaded(modes: usize) -> Model {
+    let mut p = ArmParams::choi1998(modes);
+    p.hub_inertia = 3e-3;
+    p.hub_mass = 0.7;
+    Model::new(p).unwrap()
+}
+
+fn random_state(rng: &mut Rng, d: usize, q_scale: f64) -> Vec<f64> {
+    (0..d)
+        .map(|i| if i < 2 { rng.uniform(-3.2, 3.2) } else { rng.uniform(-q_scale, q_scale) })
+        .collect()
+}
+
+#[test]
+fn clamped_free_frequencies_reproduce_the_paper() {
+    let m = paper(2, Boundary::ClampedFree);
+    let w = m.natural_frequencies();
+    for (got, paper) in w.iter().zip([40.63, 254.65]) {
+        assert!((got / paper - 1.0).abs() < 1e-3, "omega {got} vs paper {paper}");
+    }
+}
+
+#[test]
+fn clamped_mass_frequencies_match_the_checked_values() {
+    let m = paper(2, Boundary::ClampedMass);
+    let w = m.natural_frequencies();
+    for (got, want) in w.iter().zip([34.29, 223.60]) {
+        assert!((got / want - 1.0).abs() < 5e-4, "omega {got} vs {want}");
+    }
+    let bl: Vec<f64> = m.beam.modes.iter().map(|md| md.beta_l).collect();
+    assert!((bl[0] - 1.7229).abs() < 1e-4 && (bl[1] - 4.3997).abs() < 1e-4, "{bl:?}");
+}
+
+#[test]
+fn clamped_free_eigenvalues_match_the_tabulated_roots() {
+    // Blevins, Formulas for Natural Frequency and Mode Shape, table 8-1.
+    let table = [1.875104069, 4.694091133, 7.854757438, 10.99554073, 14.13716839, 17.27875953,
+        20.42035225, 23.56194490];
+    let roots = frequency_roots(8, 0.0).unwrap();
+    for (r, t) in roots.iter().zip(table) {
+        assert!((r - t).abs() < 2e-8, "{r} vs {t}");
+    }
+    // Asymptotically (2k - 1) pi / 2.
+    let r20 = frequency_roots(20, 0.0).unwrap()[19];
+    // k = 20: 39 pi / 2.
+    assert!((r20 - 19.5 * std::f64::consts::PI).abs() < 1e-12, "{r20}");
+}
+
+#[test]
+fn heavy_tip_mass_tends_to_the_pinned_limit() {
+    // mu -> infinity: tan L = tanh L for the higher roots (clamped-pinned beam).
+    let roots = frequency_roots(3, 1e9).unwrap();
+    assert!(roots[0] < 1e-2, "first root {}", roots[0]);
+    assert!((roots[1] - 3.926602312).abs() < 1e-6, "{}", roots[1]);
+    assert!((roots[2] - 7.068582745).abs() < 1e-6, "{}", roots[2]);
+}
+
+#[test]
+fn eight_modes_are_finite_and_orthonormal() {
+    for boundary in [Boundary::ClampedMass, Boundary::ClampedFree] {
+        let m = paper(8, boundary);
+        let b = &m.beam;
+        let n = 8;
+        let mb = m.params.link2.beam_mass();
+        // Orthogonality in the eigenproblem's mass: the dynamic C minus the tip
+        // mass for the clamped-free case.
+        let mt = if boundary == Boundary::ClampedFree { m.params.link2.tip_mass } else { 0.0 };
+        for j in 0..n {
+            for k in 0..n {
+                let c = (b.c[j * n + k] - mt * b.tip[j] * b.tip[k]) / mb;
+                let want = if j == k { 1.0 } else { 0.0 };
+                assert!((c - want).abs() < 1e-10, "{boundary:?} C[{j}][{k}] = {c}");
+                // Stiffness: rho A l omega_j^2 on the diagonal.
+                let kk = b.k[j * n + k] / (mb * b.modes[j].omega * b.modes[k].omega);
+                assert!((kk - want).abs() < 1e-10, "{boundary:?} K[{j}][{k}] = {kk}");
+            }
+            let mode = &b.modes[j];
+            for x in [0.0, 0.1, 0.25, 0.4, 0.5] {
+                assert!(mode.eval(x).iter().all(|v| v.is_finite()));
+            }
+            // Clamped root: phi(0) = phi'(0) = 0; free moment at the tip: phi''(l) = 0.
+            let e0 = mode.eval(0.0);
+            let el = mode.eval(0.5);
+            let s = mode.beta * mode.beta;
+            assert!(e0[0].abs() < 1e-12 && e0[1].abs() < 1e-12 * mode.beta);
+            assert!(el[2].abs() < 1e-9 * s, "{boundary:?} mode {j}: phi''(l) = {}", el[2]);
+            assert!(b.tip[j] > 0.0);
+        }
+    }
+}
+
+#[test]
+fn shear_condition_at_the_tip_holds() {
+    // EI phi'''(l) = -omega^2 m_t phi(l) for the clamped-mass eigenproblem
+    // (sign: the tip mass's inertia force opposes the deflection).
+    let m = paper(8, Boundary::ClampedMass);
+    let p = &m.params.link2;
+    let ei = p.youngs_modulus * p.area_moment;
+    for mode in &m.beam.modes {
+        let e = mode.eval(p.length);
+        let lhs = ei * e[3];
+        let rhs = -mode.omega.powi(2) * p.tip_mass * e[0];
+        assert!((lhs - rhs).abs() < 1e-8 * rhs.abs(), "{lhs} vs {rhs}");
+    }
+}
+
+#[test]
+fn mode_integrals_match_their_closed_forms() {
+    // phi'''' = beta^4 phi gives int phi dx = [phi''']_0^l / beta^4 and
+    // int x phi dx = [x phi''' - phi'']_0^l / beta^4.
+    let m = paper(8, Boundary::ClampedMass);
+    let p = &m.params.link2;
+    let (rho_a, l, mt) = (p.mass_per_length(), p.length, p.tip_mass);
+    for (j, mode) in m.beam.modes.iter().enumerate() {
+        let b4 = mode.beta.powi(4);
+        let (e0, el) = (mode.eval(0.0), mode.eval(l));
+        let int_phi = (el[3] - e0[3]) / b4;
+        let int_xphi = (l * el[3] - el[2] + e0[2]) / b4;
+        let a = rho_a * int_phi + mt * el[0];
+        let b = rho_a * int_xphi + mt * l * el[0];
+        assert!((m.beam.a[j] - a).abs() < 1e-12 * a.abs().max(1e-3), "A[{j}] {} vs {a}", m.beam.a[j]);
+        assert!((m.beam.b[j] - b).abs() < 1e-12 * b.abs().max(1e-3), "B[{j}] {} vs {b}", m.beam.b[j]);
+    }
+}
+
+#[test]
+fn high_modes_keep_full_precision() {
+    // The naive cosh - sinh form loses ~L/ln(10) digits; ours must match a
+    // high-precision evaluation of the same function. Check phi(l) of mode 20
+    // against the closed form 2 (sin L ...)/... via the tip identity: for the
+    // clamped-free beam, phi(l) = 2 for the unnormalised shape when int phi^2 = l.
+    let mut p = ArmParams::choi1998(20);
+    p.link2.boundary = Boundary::ClampedFree;
+    let m = Model::new(p).unwrap();
+    for (j, tip) in m.beam.tip.iter().enumerate() {
+        assert!((tip - 2.0).abs() < 1e-11, "mode {j}: phi(l) = {tip}");
+    }
+}
+
+#[test]
+fn mass_matrix_is_symmetric_positive_definite() {
+    let mut rng = Rng(0x9e3779b97f4a7c15);
+    for n in [1, 2, 4, 8] {
+        let m = loaded(n);
+        let d = m.dof();
+        for _ in 0..200 {
+            let a = random_state(&mut rng, d, 0.05);
+            let mm = m.mass_matrix(&a).unwrap();
+            for i in 0..d {
+                for j in 0..d {
+                    assert_eq!(mm[i * d + j], mm[j * d + i]);
+                }
+            }
+            let mut l = mm.clone();
+            assert!(flexarm::linalg::cholesky_in_place(&mut l, d), "not SPD at {a:?}");
+        }
+    }
+}
+
+/// Kinetic energy integrated over the arm point by point, from the velocity of each
+/// material point written as rigid-body kinematics, independent of M(a).
+fn kinetic_energy_by_quadrature(m: &Model, a: &[f64], ad: &[f64]) -> f64 {
+    let p = &m.params;
+    let (l1, l2) = (p.link1.length, p.link2.length);
+    let rho_a = p.link2.mass_per_length();
+    let (th1, th12) = (a[0], a[0] + a[1]);
+    let (w1, w12) = (ad[0], ad[0] + ad[1]);
+    let e = |t: f64| [t.cos(), t.sin()];
+    let nrm = |t: f64| [-t.sin(), t.cos()];
+    let cross = |w: f64, r: [f64; 2]| [-w * r[1], w * r[0]]; // (w k) x r
+    let joint2 = [l1 * e(th1)[0], l1 * e(th1)[1]];
+    let v_joint2 = cross(w1, joint2);
+    let velocity = |x: f64| {
+        let delta: f64 = (0..m.modes()).map(|j| m.beam.modes[j].phi(x) * a[2 + j]).sum();
+        let delta_dot: f64 = (0..m.modes()).map(|j| m.beam.modes[j].phi(x) * ad[2 + j]).sum();
+        let rel = [x * e(th12)[0] + delta * nrm(th12)[0], x * e(th12)[1] + delta * nrm(th12)[1]];
+        let rot = cross(w12, rel);
+        [
+            v_joint2[0] + rot[0] + delta_dot * nrm(th12)[0],
+            v_joint2[1] + rot[1] + delta_dot * nrm(th12)[1],
+        ]
+    };
+    let sq = |v: [f64; 2]| v[0] * v[0] + v[1] * v[1];
+    let quad = Quadrature::new(l2, 40, 20);
+    let beam = 0.5 * rho_a * quad.integrate(|x| sq(velocity(x)));
+    let tip = 0.5 * p.link2.tip_mass * sq(velocity(l2));
+    let link1 = 0.5 * (p.link1.inertia + p.link1.mass * p.link1.com.powi(2)) * w1 * w1;
+    let hub = 0.5 * p.hub_mass * sq(v_joint2) + 0.5 * p.hub_inertia * w12 * w12;
+    beam + tip + link1 + hub
+}
+
+#[test]
+fn kinetic_energy_equals_quadrature_over_the_beam() {
+    let mut rng = Rng(42);
+    for n in [1, 2, 5, 8] {
+        let m = loaded(n);
+        let mut data = Data::new(&m);
+        let d = m.dof();
+        for _ in 0..50 {
+            let a = random_state(&mut rng, d, 0.08);
+            let ad: Vec<f64> = (0..d).map(|i| rng.uniform(-3.0, 3.0) * if i < 2 { 1.0 } else { 0.2 }).collect();
+            let t_m = m.kinetic_energy(&mut data, &a, &ad).unwrap();
+            let t_q = kinetic_energy_by_quadrature(&m, &a, &ad);
+            assert!((t_m - t_q).abs() <= 1e-10 * t_q, "n = {n}: {t_m} vs {t_q}");
+        }
+    }
+}
+
+#[test]
+fn rigid_block_matches_the_two_link_textbook_formula() {
+    // With q = 0 the joint block is the rigid two-link arm (Spong, Robot Modeling and
+    // Control, eq. 7.87) with link 2 = beam + tip mass.
+    let m = loaded(3);
+    let p = &m.params;
+    let (l1, l2) = (p.link1.length, p.link2.length);
+    let (mb, mt) = (p.link2.beam_mass(), p.link2.tip_mass);
+    let m2 = mb + mt;
+    let r2 = (mb * l2 / 2.0 + mt * l2) / m2;
+    let i2c = mb * l2 * l2 / 3.0 + mt * l2 * l2 - m2 * r2 * r2 + p.hub_inertia;
+    let i1 = p.link1.inertia + p.link1.mass * p.link1.com.powi(2) + p.hub_mass * l1 * l1;
+    for th2 in [-2.0, -0.3, 0.0, 1.1, 2.9] {
+        let a = [0.7, th2, 0.0, 0.0, 0.0];
+        let mm = m.mass_matrix(&a).unwrap();
+        let c2 = th2.cos();
+        let m11 = i1 + i2c + m2 * (l1 * l1 + r2 * r2 + 2.0 * l1 * r2 * c2);
+        let m12 = i2c + m2 * (r2 * r2 + l1 * r2 * c2);
+        let m22 = i2c + m2 * r2 * r2;
+        for (got, want) in [(mm[0], m11), (mm[1], m12), (mm[5 + 1], m22)] {
+            assert!((got - want).abs() < 1e-13 * want.abs(), "{got} vs {want}");
+        }
+    }
+}
+
+#[test]
+fn mass_matrix_partials_match_central_differences() {
+    let mut rng = Rng(7);
+    let m = loaded(4);
+    let d = m.dof();
+    let mut dm = vec![0.0; d * d];
+    for _ in 0..20 {
+        let a = random_state(&mut rng, d, 0.05);
+        for k in 0..d {
+            m.mass_matrix_partial_into(&a, k, &mut dm);
+            let h = 1e-6;
+            let (mut ap, mut am) = (a.clone(), a.clone());
+            ap[k] += h;
+            am[k] -= h;
+            let (mp, mm) = (m.mass_matrix(&ap).unwrap(), m.mass_matrix(&am).unwrap());
+            for i in 0..d * d {
+                let fd = (mp[i] - mm[i]) / (2.0 * h);
+                assert!((dm[i] - fd).abs() < 1e-8 * (1.0 + fd.abs()), "dM/da{k}[{i}] = {} vs {fd}", dm[i]);
+            }
+        }
+    }
+}
+
+#[test]
+fn hamiltonian_gradients_match_central_differences() {
+    let mut rng = Rng(99);
+    for gravity in [0.0, 9.81] {
+        let mut params = ArmParams::choi1998(3);
+        params.gravity = gravity;
+        params.hub_mass = 0.4;
+        let m = Model::new(params).unwrap();
+        let mut data = Data::new(&m);
+        let d = m.dof();
+        let (mut ga, mut gp) = (vec![0.0; d], vec![0.0; d]);
+        for _ in 0..20 {
+            let a = random_state(&mut rng, d, 0.05);
+            // Realistic velocities (joint rates of rad/s, modal rates of dm/s).
+            let ad: Vec<f64> = (0..d).map(|i| rng.uniform(-2.0, 2.0) * if i < 2 { 1.0 } else { 0.1 }).collect();
+            let mut p = vec![0.0; d];
+            m.momentum_into(&mut data, &a, &ad, &mut p).unwrap();
+            m.hamiltonian_gradient_into(&mut data, &a, &p, &mut ga, &mut gp).unwrap();
+            for k in 0..d {
+                // Five-point stencil: truncation O(h^4), so h can stay large enough
+                // that round-off in H (|H| ~ 1e3 J here) does not dominate.
+                let h = 1e-4;
+                let mut fd = |x: &[f64], y: &[f64], on_a: bool| {
+                    let mut eval = |s: f64| {
+                        let (mut xs, mut ys) = (x.to_vec(), y.to_vec());
+                        if on_a { xs[k] += s * h } else { ys[k] += s * h }
+                        m.hamiltonian(&mut data, &xs, &ys).unwrap()
+                    };
+                    (-eval(2.0) + 8.0 * eval(1.0) - 8.0 * eval(-1.0) + eval(-2.0)) / (12.0 * h)
+                };
+                let (fa, fp) = (fd(&a, &p, true), fd(&a, &p, false));
+                assert!((ga[k] - fa).abs() < 1e-7 * (1.0 + fa.abs()), "g = {gravity}: dH/da{k}: {} vs {fa}", ga[k]);
+                assert!((gp[k] - fp).abs() < 1e-7 * (1.0 + fp.abs()), "dH/dp{k}: {} vs {fp}", gp[k]);
+            }
+        }
+    }
+}
+
+#[test]
+fn tip_jacobian_matches_central_differences_and_eq12() {
+    let mut rng = Rng(3);
+    let m = loaded(3);
+    let d = m.dof();
+    let mut jac = vec![0.0; 2 * d];
+    for _ in 0..20 {
+        let a = random_state(&mut rng, d, 0.05);
+        // Paper eq. 12 written out.
+        let de = m.tip_deflection(&a);
+        let (c1, s1, c12, s12) = (a[0].cos(), a[0].sin(), (a[0] + a[1]).cos(), (a[0] + a[1]).sin());
+        let x = 0.5 * c1 + 0.5 * c12 - de * s12;
+        let y = 0.5 * s1 + 0.5 * s12 + de * c12;
+        let tip = m.tip_position(&a);
+        assert!((tip[0] - x).abs() < 1e-15 && (tip[1] - y).abs() < 1e-15);
+        assert_eq!(m.point_position(&a, 0.5), tip);
+        // |tip|^2 depends on theta2 and dE only (paper notes).
+        let r2 = 0.25 + 0.25 + de * de + 2.0 * 0.5 * (0.5 * a[1].cos() - de * a[1].sin());
+        assert!((tip[0].powi(2) + tip[1].powi(2) - r2).abs() < 1e-14);
+        m.tip_jacobian_into(&a, &mut jac);
+        for k in 0..d {
+            let h = 1e-6;
+            let (mut ap, mut am) = (a.clone(), a.clone());
+            ap[k] += h;
+            am[k] -= h;
+            let (tp, tm) = (m.tip_position(&ap), m.tip_position(&am));
+            for r in 0..2 {
+                let fd = (tp[r] - tm[r]) / (2.0 * h);
+                assert!((jac[r * d + k] - fd).abs() < 1e-9, "J[{r}][{k}]");
+            }
+        }
+    }
+}
+
+#[test]
+fn bad_sizes_are_errors_not_panics() {
+    let m = paper(2, Boundary::ClampedMass);
+    let mut data = Data::new(&m);
+    assert!(m.mass_matrix(&[0.0; 3]).is_err());
+    assert!(m.hamiltonian(&mut data, &[0.0; 4], &[0.0; 5]).is_err());
+    assert!(m.hamiltonian(&mut data, &[f64::NAN, 0.0, 0.0, 0.0], &[0.0; 4]).is_err());
+    let mut p = ArmParams::choi1998(0);
+    assert!(Model::new(p.clone()).is_err());
+    p.link2.modes = 2;
+    p.link2.youngs_modulus = -1.0;
+    assert!(Model::new(p).is_err());
+    assert!(BeamModes::new(&ArmParams::choi1998(21).link2).is_err());
+}
