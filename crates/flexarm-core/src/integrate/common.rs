@@ -1,0 +1,286 @@
+//! Helpers shared by the integrators: argument checks, error norm, step landing,
+//! step-size control, the automatic initial step and explicit FSAL Runge–Kutta
+//! stages. Nothing here allocates.
+
+use super::{IntegrateError, IntegratorOptions, OdeSystem};
+
+/// Checks the options and the dimension given to an integrator's `new`.
+pub(crate) fn check_new(dim: usize, o: &IntegratorOptions) -> Result<(), IntegrateError> {
+    if dim == 0 {
+        return Err(IntegrateError::InvalidInput("dimension must be at least 1"));
+    }
+    if !(o.rtol.is_finite() && o.rtol > 0.0) {
+        return Err(IntegrateError::InvalidInput("rtol must be finite and > 0"));
+    }
+    if !(o.atol.is_finite() && o.atol >= 0.0) {
+        return Err(IntegrateError::InvalidInput("atol must be finite and >= 0"));
+    }
+    if !(o.dt.is_finite() && o.dt > 0.0) {
+        return Err(IntegrateError::InvalidInput("dt must be finite and > 0"));
+    }
+    if !(o.h_min.is_finite() && o.h_min >= 0.0 && o.h_min <= o.dt) {
+        return Err(IntegrateError::InvalidInput(
+            "h_min must be finite, >= 0 and <= dt",
+        ));
+    }
+    Ok(())
+}
+
+/// Checks the arguments of `step`: lengths, a forward finite interval, a finite state.
+pub(crate) fn check_step<S: OdeSystem + ?Sized>(
+    dim: usize,
+    sys: &S,
+    t: f64,
+    y: &[f64],
+    t_end: f64,
+) -> Result<(), IntegrateError> {
+    if sys.dim() != dim {
+        return Err(IntegrateError::InvalidInput(
+            "system dimension differs from the integrator's",
+        ));
+    }
+    if y.len() != dim {
+        return Err(IntegrateError::InvalidInput(
+            "state length differs from the integrator's dimension",
+        ));
+    }
+    if !(t.is_finite() && t_end.is_finite()) {
+        return Err(IntegrateError::InvalidInput("t and t_end must be finite"));
+    }
+    if t_end <= t {
+        return Err(IntegrateError::InvalidInput("t_end must be greater than t"));
+    }
+    if !all_finite(y) {
+        return Err(IntegrateError::NonFinite { t });
+    }
+    Ok(())
+}
+
+/// True if every entry is finite.
+pub(crate) fn all_finite(v: &[f64]) -> bool {
+    v.iter().all(|x| x.is_finite())
+}
+
+/// RMS of `err_i / (atol + rtol * max(|y0_i|, |y1_i|))` (Hairer–Nørsett–Wanner I,
+/// II.4 (4.11)). Non-finite if any input is.
+pub(crate) fn error_norm(err: &[f64], y0: &[f64], y1: &[f64], o: &IntegratorOptions) -> f64 {
+    let sum: f64 = err
+        .iter()
+        .zip(y0.iter().zip(y1))
+        .map(|(e, (a, b))| {
+            let r = e / (o.atol + o.rtol * a.abs().max(b.abs()));
+            r * r
+        })
+        .sum();
+    (sum / err.len() as f64).sqrt()
+}
+
+/// Landing slack of the fixed-step integrators: the step that would end within
+/// `1e-6 dt` of `t_end` lands on it, so rounding accumulated in `t` over many steps
+/// never leaves a sliver of a step.
+pub(crate) const FIXED_SLACK: f64 = 1e-6;
+
+/// Landing slack of the adaptive integrators (DOPRI5's 1.01 factor): a step
+/// reaching within 1% of `t_end` is stretched to land on it.
+pub(crate) const ADAPTIVE_SLACK: f64 = 0.01;
+
+/// The step actually taken from `t` towards `t_end` when `h` is wanted: the
+/// remaining interval if `h` would reach within `slack * h` of `t_end` (so that no
+/// sliver of a step is left over), else `h`. Returns `(h, lands_on_t_end)`.
+pub(crate) fn clip_step(t: f64, t_end: f64, h: f64, slack: f64) -> (f64, bool) {
+    let rest = t_end - t;
+    if h * (1.0 + slack) >= rest {
+        (rest, true)
+    } else {
+        (h, false)
+    }
+}
+
+/// The time reached by a step of `h` from `t`: exactly `t_end` on the landing step.
+pub(crate) fn advance(t: f64, h: f64, t_end: f64, lands: bool) -> f64 {
+    if lands {
+        t_end
+    } else {
+        t + h
+    }
+}
+
+/// Fails with `StepSizeTooSmall` when `h` is below `h_min` or no longer moves `t`.
+pub(crate) fn check_h(t: f64, h: f64, o: &IntegratorOptions) -> Result<(), IntegrateError> {
+    if h < o.h_min || t + h == t {
+        Err(IntegrateError::StepSizeTooSmall {
+            t,
+            h,
+            h_min: o.h_min,
+        })
+    } else {
+        Ok(())
+    }
+}
+
+/// PI step-size controller of Gustafsson (1991) in the form of Hairer–Nørsett–Wanner I,
+/// II.4 (4.13) and the DOPRI5 code: `h_new = h * safety * err^-alpha * err_old^beta`,
+/// with `alpha = 1/k - 0.75 beta` for an error estimate of order `k - 1`, clamped to
+/// `[fac_min, fac_max]`, and no growth right after a rejection.
+#[derive(Clone, Debug)]
+pub(crate) struct PiController {
+    alpha: f64,
+    beta: f64,
+    fac_min: f64,
+    fac_max: f64,
+    err_old: f64,
+    rejected: bool,
+}
+
+/// Safety factor of the step-size controllers.
+const SAFETY: f64 = 0.9;
+/// Smallest step-size factor of one step.
+const FAC_MIN: f64 = 0.2;
+/// Initial (and reset) value of the previous error, as in DOPRI5.
+const ERR_OLD_INIT: f64 = 1e-4;
+
+impl PiController {
+    /// A controller for an error estimate whose local error is `O(h^k)`, with PI gain
+    /// `beta` and largest growth factor `fac_max`.
+    pub(crate) fn new(k: f64, beta: f64, fac_max: f64) -> Self {
+        Self {
+            alpha: 1.0 / k - 0.75 * beta,
+            beta,
+            fac_min: FAC_MIN,
+            fac_max,
+            err_old: ERR_OLD_INIT,
+            rejected: false,
+        }
+    }
+
+    /// Forgets the error history (after a discontinuity).
+    pub(crate) fn reset(&mut self) {
+        self.err_old = ERR_OLD_INIT;
+        self.rejected = false;
+    }
+
+    /// Step-size factor after an accepted step with error norm `err <= 1`.
+    pub(crate) fn accept(&mut self, err: f64) -> f64 {
+        let err = err.max(1e-10);
+        let mut fac = (SAFETY * err.powf(-self.alpha) * self.err_old.powf(self.beta))
+            .clamp(self.fac_min, self.fac_max);
+        if self.rejected {
+            fac = fac.min(1.0);
+        }
+        self.err_old = err.max(ERR_OLD_INIT);
+        self.rejected = false;
+        fac
+    }
+
+    /// Step-size factor after a rejected step with error norm `err > 1` (or non-finite).
+    pub(crate) fn reject(&mut self, err: f64) -> f64 {
+        self.rejected = true;
+        if err.is_finite() {
+            (SAFETY * err.powf(-self.alpha)).clamp(self.fac_min, 1.0)
+        } else {
+            self.fac_min
+        }
+    }
+}
+
+/// Automatic initial step of Hairer–Nørsett–Wanner I, II.4 (algorithm after (4.14)),
+/// for a method of order `order`, capped at `options.dt`. `f0 = f(t, y0)`; `y1` and
+/// `f1` are scratch of length `dim`. Costs one right-hand-side evaluation.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn initial_step<S: OdeSystem + ?Sized>(
+    sys: &mut S,
+    t: f64,
+    y0: &[f64],
+    f0: &[f64],
+    order: i32,
+    o: &IntegratorOptions,
+    y1: &mut [f64],
+    f1: &mut [f64],
+) -> f64 {
+    let n = y0.len() as f64;
+    let sc = |i: usize| o.atol + o.rtol * y0[i].abs();
+    let rms = |v: &dyn Fn(usize) -> f64| {
+        ((0..y0.len()).map(|i| (v(i) / sc(i)).powi(2)).sum::<f64>() / n).sqrt()
+    };
+    let d0 = rms(&|i| y0[i]);
+    let d1 = rms(&|i| f0[i]);
+    let h0 = if d0 < 1e-5 || d1 < 1e-5 {
+        1e-6
+    } else {
+        0.01 * d0 / d1
+    }
+    .min(o.dt);
+    for ((y1, y0), f0) in y1.iter_mut().zip(y0).zip(f0) {
+        *y1 = y0 + h0 * f0;
+    }
+    sys.rhs(t + h0, y1, f1);
+    let d2 = rms(&|i| f1[i] - f0[i]) / h0;
+    let dm = d1.max(d2);
+    let h1 = if dm <= 1e-15 || !dm.is_finite() {
+        (h0 * 1e-3).max(1e-6)
+    } else {
+        (0.01 / dm).powf(1.0 / (order as f64 + 1.0))
+    };
+    (100.0 * h0).min(h1).min(o.dt).max(o.h_min)
+}
+
+/// Butcher tableau of an explicit Runge–Kutta method whose last row is its weight
+/// vector `b` and whose last node is 1, so the last stage is `f(t + h, y1)`: first
+/// same as last (FSAL). Stage 0 is `f(t, y0)`; row `i` holds `a[i+1][0..=i]`.
+pub(crate) struct FsalTableau {
+    /// Nodes `c_1..c_s` of the stages after the first.
+    pub(crate) c: &'static [f64],
+    /// Rows `a_{i,0..i}` for those stages; the last row is `b`.
+    pub(crate) a: &'static [&'static [f64]],
+}
+
+impl FsalTableau {
+    /// Number of stages including the first.
+    pub(crate) const fn stages(&self) -> usize {
+        self.c.len() + 1
+    }
+
+    /// Runs the stages of one step of size `h` from `(t, y0)`. `k` holds `stages()`
+    /// derivative vectors of length `n = y0.len()` back to back, the first one
+    /// `f(t, y0)` on entry; `ys` is scratch; `y1` receives the new state and the last
+    /// vector of `k` is `f(t + h, y1)`. Returns the number of evaluations made.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn run<S: OdeSystem + ?Sized>(
+        &self,
+        sys: &mut S,
+        t: f64,
+        h: f64,
+        y0: &[f64],
+        k: &mut [f64],
+        ys: &mut [f64],
+        y1: &mut [f64],
+    ) -> u64 {
+        let n = y0.len();
+        let last = self.a.len() - 1;
+        for (s, (row, c)) in self.a.iter().zip(self.c).enumerate() {
+            let (done, rest) = k.split_at_mut((s + 1) * n);
+            let out: &mut [f64] = if s == last { y1 } else { ys };
+            combine(out, Some(y0), h, row, done);
+            sys.rhs(t + c * h, out, &mut rest[..n]);
+        }
+        self.a.len() as u64
+    }
+}
+
+/// `out = y0 + scale * sum_j w[j] * v_j` (`y0 = 0` when `None`) for vectors `v_j`
+/// of length `out.len()` stored back to back in `vs`; zero weights are skipped.
+pub(crate) fn combine(out: &mut [f64], y0: Option<&[f64]>, scale: f64, w: &[f64], vs: &[f64]) {
+    let n = out.len();
+    match y0 {
+        Some(y0) => out.copy_from_slice(y0),
+        None => out.fill(0.0),
+    }
+    for (j, &wj) in w.iter().enumerate() {
+        if wj != 0.0 {
+            let c = scale * wj;
+            for (o, v) in out.iter_mut().zip(&vs[j * n..(j + 1) * n]) {
+                *o += c * v;
+            }
+        }
+    }
+}

@@ -1,0 +1,244 @@
+//! Adaptive explicit Dormand–Prince 5(4) with PI step-size control and 4th-order
+//! dense output, after Hairer's DOPRI5 code (Hairer–Nørsett–Wanner I, II.4–II.6).
+
+use super::common::{
+    advance, all_finite, check_h, check_new, check_step, clip_step, combine, error_norm,
+    initial_step, FsalTableau, PiController, ADAPTIVE_SLACK,
+};
+use super::hermite::check_dense;
+use super::{IntegrateError, Integrator, IntegratorKind, IntegratorOptions, OdeSystem, Stats};
+
+/// Dormand & Prince (1980) tableau, as printed in Hairer–Nørsett–Wanner I, Table II.5.2
+/// and used in DOPRI5; the last row is the 5th-order weight vector (FSAL).
+const DOPRI5: FsalTableau = FsalTableau {
+    c: &[1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0, 1.0, 1.0],
+    a: &[
+        &[1.0 / 5.0],
+        &[3.0 / 40.0, 9.0 / 40.0],
+        &[44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0],
+        &[
+            19372.0 / 6561.0,
+            -25360.0 / 2187.0,
+            64448.0 / 6561.0,
+            -212.0 / 729.0,
+        ],
+        &[
+            9017.0 / 3168.0,
+            -355.0 / 33.0,
+            46732.0 / 5247.0,
+            49.0 / 176.0,
+            -5103.0 / 18656.0,
+        ],
+        &[
+            35.0 / 384.0,
+            0.0,
+            500.0 / 1113.0,
+            125.0 / 192.0,
+            -2187.0 / 6784.0,
+            11.0 / 84.0,
+        ],
+    ],
+};
+
+/// Number of stages (the 7th is `f(t + h, y1)`).
+const STAGES: usize = DOPRI5.stages();
+
+/// Error weights `b - b_hat` of the embedded 4th-order solution (DOPRI5's `E1..E7`).
+const E: [f64; STAGES] = [
+    71.0 / 57600.0,
+    0.0,
+    -71.0 / 16695.0,
+    71.0 / 1920.0,
+    -17253.0 / 339200.0,
+    22.0 / 525.0,
+    -1.0 / 40.0,
+];
+
+/// Dense-output weights of Shampine (1986), DOPRI5's `D1..D7` (Hairer–Nørsett–Wanner I,
+/// II.6 (6.12)); they give the 5th coefficient of the 4th-order continuous extension.
+const D: [f64; STAGES] = [
+    -12715105075.0 / 11282082432.0,
+    0.0,
+    87487479700.0 / 32700410799.0,
+    -10690763975.0 / 1880347072.0,
+    701980252875.0 / 199316789632.0,
+    -1453857185.0 / 822651844.0,
+    69997945.0 / 29380423.0,
+];
+
+/// Order of the propagated solution, for the initial step.
+const ORDER: i32 = 5;
+/// PI gain (Hairer–Nørsett–Wanner I, II.4: beta = 0.04 for DOPRI5).
+const BETA: f64 = 0.04;
+/// Largest step growth of one step.
+const FAC_MAX: f64 = 10.0;
+
+/// Adaptive Dormand–Prince 5(4) integrator (local extrapolation, FSAL: 6 evaluations
+/// per accepted step), with error norm RMS of `err_i / (atol + rtol max(|y0_i|, |y1_i|))`,
+/// step at most `options.dt`, automatic initial step, and the 4th-order continuous
+/// extension of DOPRI5 as dense output.
+#[derive(Clone, Debug)]
+pub struct Rk45 {
+    opts: IntegratorOptions,
+    n: usize,
+    /// Stage derivatives, `STAGES * n`; the first holds `f(t1, y1)` between steps.
+    k: Vec<f64>,
+    /// Stage state scratch, `n`.
+    ys: Vec<f64>,
+    /// Trial state, and the last accepted state between steps, `n`.
+    y1: Vec<f64>,
+    /// Error estimate scratch, `n`.
+    err: Vec<f64>,
+    /// Dense-output coefficients `rcont1..rcont5` of DOPRI5, `5 n`.
+    rcont: Vec<f64>,
+    /// The last accepted step is `[t0, t1]`.
+    t0: f64,
+    t1: f64,
+    /// A step has been accepted.
+    stepped: bool,
+    /// `k[..n]` is `f(t1, y1)` for the right-hand side in force.
+    fsal: bool,
+    /// Next step size to try (0 until the first step), s.
+    h: f64,
+    ctrl: PiController,
+    stats: Stats,
+}
+
+impl Rk45 {
+    /// Stable name of the method.
+    pub const NAME: &'static str = "rk45";
+
+    /// Allocates the workspace for systems of dimension `dim`.
+    pub fn new(dim: usize, options: &IntegratorOptions) -> Result<Self, IntegrateError> {
+        check_new(dim, options)?;
+        Ok(Self {
+            opts: options.clone(),
+            n: dim,
+            k: vec![0.0; STAGES * dim],
+            ys: vec![0.0; dim],
+            y1: vec![0.0; dim],
+            err: vec![0.0; dim],
+            rcont: vec![0.0; 5 * dim],
+            t0: 0.0,
+            t1: 0.0,
+            stepped: false,
+            fsal: false,
+            h: 0.0,
+            ctrl: PiController::new(ORDER as f64, BETA, FAC_MAX),
+            stats: Stats::default(),
+        })
+    }
+
+    /// Stores DOPRI5's dense-output coefficients of the accepted step `h` from `y0`.
+    fn store_dense(&mut self, h: f64, y0: &[f64]) {
+        let n = self.n;
+        let (r, r5) = self.rcont.split_at_mut(4 * n);
+        combine(r5, None, h, &D, &self.k);
+        let k7 = &self.k[(STAGES - 1) * n..];
+        for i in 0..n {
+            let dy = self.y1[i] - y0[i];
+            let bspl = h * self.k[i] - dy;
+            r[i] = y0[i];
+            r[n + i] = dy;
+            r[2 * n + i] = bspl;
+            r[3 * n + i] = dy - h * k7[i] - bspl;
+        }
+    }
+}
+
+impl Integrator for Rk45 {
+    fn kind(&self) -> IntegratorKind {
+        IntegratorKind::Rk45
+    }
+
+    fn dim(&self) -> usize {
+        self.n
+    }
+
+    fn step<S: OdeSystem + ?Sized>(
+        &mut self,
+        sys: &mut S,
+        t: &mut f64,
+        y: &mut [f64],
+        t_end: f64,
+    ) -> Result<(), IntegrateError> {
+        check_step(self.n, sys, *t, y, t_end)?;
+        let n = self.n;
+        if !(self.fsal && *t == self.t1 && y == self.y1.as_slice()) {
+            sys.rhs(*t, y, &mut self.k[..n]);
+            self.stats.rhs_evals += 1;
+            if !all_finite(&self.k[..n]) {
+                return Err(IntegrateError::NonFinite { t: *t });
+            }
+            self.ctrl.reset();
+        }
+        if self.h == 0.0 {
+            let (f0, _) = self.k.split_at_mut(n);
+            self.h = initial_step(
+                sys,
+                *t,
+                y,
+                f0,
+                ORDER,
+                &self.opts,
+                &mut self.ys,
+                &mut self.err,
+            );
+            self.stats.rhs_evals += 1;
+        }
+        // Any failure below leaves y1 and k[..n] stale: the next call re-evaluates f.
+        self.fsal = false;
+        loop {
+            let (h, lands) = clip_step(*t, t_end, self.h.min(self.opts.dt), ADAPTIVE_SLACK);
+            if !lands {
+                check_h(*t, h, &self.opts)?;
+            }
+            self.stats.rhs_evals +=
+                DOPRI5.run(sys, *t, h, y, &mut self.k, &mut self.ys, &mut self.y1);
+            combine(&mut self.err, None, h, &E, &self.k);
+            let err = error_norm(&self.err, y, &self.y1, &self.opts);
+            if err <= 1.0 && all_finite(&self.y1) && all_finite(&self.k[(STAGES - 1) * n..]) {
+                self.store_dense(h, y);
+                let fac = self.ctrl.accept(err);
+                // A step shortened to land on t_end says nothing against the nominal h.
+                self.h = if lands { self.h.max(h * fac) } else { h * fac };
+                self.t0 = *t;
+                self.t1 = advance(*t, h, t_end, lands);
+                *t = self.t1;
+                y.copy_from_slice(&self.y1);
+                self.k.copy_within((STAGES - 1) * n.., 0);
+                self.fsal = true;
+                self.stepped = true;
+                self.stats.steps += 1;
+                return Ok(());
+            }
+            self.stats.rejected += 1;
+            self.h = h * self.ctrl.reject(err);
+        }
+    }
+
+    fn try_interpolate(&self, t: f64, out: &mut [f64]) -> Result<(), IntegrateError> {
+        check_dense(self.stepped, self.t0, self.t1, t, out.len(), self.n)?;
+        let n = self.n;
+        let r = &self.rcont;
+        let th = (t - self.t0) / (self.t1 - self.t0);
+        let th1 = 1.0 - th;
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = r[i]
+                + th * (r[n + i] + th1 * (r[2 * n + i] + th * (r[3 * n + i] + th1 * r[4 * n + i])));
+        }
+        Ok(())
+    }
+
+    fn reset(&mut self) {
+        self.fsal = false;
+    }
+
+    fn stats(&self) -> Stats {
+        self.stats
+    }
+
+    fn t_prev(&self) -> f64 {
+        self.t0
+    }
+}

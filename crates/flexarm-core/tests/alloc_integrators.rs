@@ -1,0 +1,97 @@
+//! The integrators allocate nothing after construction: a counting global allocator
+//! (per thread, so the test harness's other threads do not interfere) sees no
+//! allocation during 10,000 steps, dense-output queries and resets of each.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use flexarm_core::integrate::*;
+
+thread_local! {
+    static ALLOCS: Cell<u64> = const { Cell::new(0) };
+}
+
+fn count() {
+    // try_with: the slot may be gone while the thread is torn down.
+    let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
+}
+
+fn allocs() -> u64 {
+    ALLOCS.with(Cell::get)
+}
+
+struct Counting;
+
+// SAFETY: forwards every call unchanged to the system allocator.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        count();
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        count();
+        unsafe { System.alloc_zeroed(layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        count();
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// Four nonlinear pendulums in a ring coupled by springs, `y = [q; p]`, dimension 8.
+struct PendulumRing;
+
+impl OdeSystem for PendulumRing {
+    fn dim(&self) -> usize {
+        8
+    }
+    fn rhs(&mut self, _t: f64, y: &[f64], f: &mut [f64]) {
+        let (q, p) = y.split_at(4);
+        for i in 0..4 {
+            let (l, r) = (q[(i + 3) % 4], q[(i + 1) % 4]);
+            f[i] = p[i];
+            f[4 + i] = -q[i].sin() + 0.3 * (l - 2.0 * q[i] + r);
+        }
+    }
+}
+
+#[test]
+fn no_allocation_while_stepping() {
+    let o = IntegratorOptions {
+        rtol: 1e-8,
+        atol: 1e-10,
+        dt: 0.01,
+        ..Default::default()
+    };
+    for kind in IntegratorKind::ALL {
+        let mut it = AnyIntegrator::new(kind, 8, &o).unwrap();
+        let mut sys = PendulumRing;
+        let mut t = 0.0;
+        let mut y = vec![0.5, -0.2, 0.1, 0.3, 0.0, 0.4, -0.1, 0.2];
+        let mut out = vec![0.0; 8];
+        let before = allocs();
+        for k in 0..10_000u32 {
+            it.step(&mut sys, &mut t, &mut y, 1e9).unwrap();
+            it.interpolate(0.5 * (it.t_prev() + t), &mut out);
+            if k % 1000 == 999 {
+                it.reset();
+            }
+        }
+        // Short intervals that end inside a step (zero-order-hold style).
+        for k in 1..=100 {
+            let t_end = t + 1e-3 * f64::from(k);
+            it.integrate_to(&mut sys, &mut t, &mut y, t_end).unwrap();
+        }
+        let stats = it.stats();
+        let n = allocs() - before;
+        assert!(out.iter().all(|v| v.is_finite()));
+        assert_eq!(n, 0, "{kind}: {n} allocations in 10,000 steps ({stats:?})");
+        assert!(stats.steps >= 10_000);
+    }
+}
