@@ -366,3 +366,44 @@ fn bad_sizes_are_errors_not_panics() {
     assert!(Model::new(p).is_err());
     assert!(BeamModes::new(&ArmParams::choi1998(21).link2).is_err());
 }
+
+#[test]
+fn coupled_frequencies_converge_from_above() {
+    // Rayleigh-Ritz: the mode sets are nested, so every coupled frequency of the arm
+    // with free joints can only fall as modes are added.
+    let a_of = |n: usize| {
+        let mut a = vec![0.0; 2 + n];
+        a[1] = 0.8;
+        a
+    };
+    let mut previous: Option<Vec<f64>> = None;
+    let mut first = Vec::new();
+    for n in 1..=8 {
+        let m = paper(n, Boundary::ClampedMass);
+        let w = m.linearized_frequencies(&a_of(n), false).unwrap();
+        assert_eq!(w.len(), n);
+        if let Some(prev) = &previous {
+            for k in 0..prev.len() {
+                assert!(w[k] <= prev[k] * (1.0 + 1e-12), "n = {n}, mode {k}: {} > {}", w[k], prev[k]);
+            }
+        }
+        // Locked joints give back the clamped-mass beam's own frequencies.
+        let locked = m.linearized_frequencies(&a_of(n), true).unwrap();
+        for (x, y) in locked.iter().zip(m.natural_frequencies()) {
+            assert!((x / y - 1.0).abs() < 1e-10, "locked {x} vs beam {y}");
+        }
+        first.push(w[0]);
+        previous = Some(w);
+    }
+    let steps: Vec<f64> = first.windows(2).map(|p| p[0] - p[1]).collect();
+    println!("first coupled frequency, 1..8 modes: {first:.6?} rad/s");
+    // The corrections shrink with each mode added.
+    for s in steps.windows(2) {
+        assert!(s[1] < s[0], "corrections do not shrink: {steps:?}");
+    }
+    // With joint 2 free, link 2 is nearly a pinned-free beam (link 1 is 40 times
+    // heavier, so joint 2 hardly moves): its first flexible mode lies above the
+    // clamped-mass beam's 34.29 rad/s and below the pinned-free beam without tip
+    // mass, (3.9266 / 1.8751)^2 x 40.61 = 178.1 rad/s, which the tip mass lowers.
+    assert!(first[7] > 34.29 && first[7] < 178.1, "{}", first[7]);
+}

@@ -20,7 +20,7 @@ pub mod integrate;
 pub mod linalg;
 pub mod model;
 pub mod scenario;
-// pub mod sim; (enabled once integrate::AnyIntegrator lands)
+pub mod sim;
 
 pub use error::{Error, ScenarioError};
 pub use model::Model;

@@ -450,6 +450,45 @@ impl Model {
         Ok(())
     }
 
+    /// Natural frequencies of the arm linearised about the pose `a` at rest, rad/s,
+    /// lowest first: the roots of `det(K - omega^2 M(a)) = 0`.
+    ///
+    /// With `joints_locked` the joint rows are removed (joints held by stiff servos:
+    /// the beam's own modes, equal to [`Model::natural_frequencies`] for clamped-mass
+    /// shapes); otherwise the joints are free pins (zero torque), the two rigid-body
+    /// zero frequencies are dropped, and the n returned values are the coupled
+    /// arm's flexible modes. Not for the hot path (allocates).
+    pub fn linearized_frequencies(&self, a: &[f64], joints_locked: bool) -> Result<Vec<f64>, Error> {
+        check_len("a", a.len(), self.dof())?;
+        let d = self.dof();
+        let n = self.n;
+        let mfull = self.mass_matrix(a)?;
+        let kfull = self.stiffness_matrix();
+        // Free joints: the rigid-body rows carry no stiffness, so condense them out
+        // statically in M (Schur complement): M_qq - M_qj M_jj^-1 M_jq.
+        let (start, size) = if joints_locked { (2, n) } else { (0, d) };
+        let mm = nalgebra::DMatrix::from_fn(size, size, |i, j| mfull[(start + i) * d + start + j]);
+        let km = nalgebra::DMatrix::from_fn(size, size, |i, j| kfull[(start + i) * d + start + j]);
+        let (m_red, k_red) = if joints_locked {
+            (mm, km)
+        } else {
+            let mjj = mm.view((0, 0), (2, 2)).into_owned();
+            let mjq = mm.view((0, 2), (2, n)).into_owned();
+            let inv = mjj.try_inverse().ok_or(Error::SingularInertia)?;
+            let schur = mm.view((2, 2), (n, n)) - mjq.transpose() * inv * &mjq;
+            (schur, km.view((2, 2), (n, n)).into_owned())
+        };
+        let chol = nalgebra::Cholesky::new(m_red).ok_or(Error::SingularInertia)?;
+        // L^-1 K L^-T is symmetric with eigenvalues omega^2.
+        let l = chol.l();
+        let linv = l.clone().try_inverse().ok_or(Error::SingularInertia)?;
+        let sym = &linv * k_red * linv.transpose();
+        let sym = (&sym + sym.transpose()) * 0.5;
+        let mut w: Vec<f64> = sym.symmetric_eigenvalues().iter().map(|x| x.max(0.0).sqrt()).collect();
+        w.sort_by(f64::total_cmp);
+        Ok(w)
+    }
+
     /// Position in the base frame of the point at distance `x` (m) along link 2,
     /// deflection included, m.
     pub fn point_position(&self, a: &[f64], x: f64) -> [f64; 2] {

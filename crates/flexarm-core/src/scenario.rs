@@ -276,7 +276,7 @@ impl Scenario {
             let (line, column) = e.span().map(|s| line_col(text, s.start)).unzip();
             ScenarioError {
                 file: file.clone(),
-                key: None,
+                key: e.span().and_then(|s| key_at(text, s.start)),
                 line,
                 column,
                 message: e.message().trim().to_string(),
@@ -534,4 +534,33 @@ fn locate(text: &str, key: &str) -> Option<Range<usize>> {
         }
     }
     best
+}
+
+/// Dotted path of the key written at byte offset `pos` (its name or its value), so
+/// that a type error or an unknown key is reported as `contact.stiffnes`, not
+/// `stiffnes`. None for text outside any key (syntax errors).
+fn key_at(text: &str, pos: usize) -> Option<String> {
+    fn search(table: &toml::de::DeTable, pos: usize, path: &mut Vec<String>) -> bool {
+        for (k, v) in table.iter() {
+            path.push(k.get_ref().to_string());
+            if k.span().contains(&pos) {
+                return true;
+            }
+            match v.get_ref() {
+                // A table's own span may be only its header: look inside it always.
+                toml::de::DeValue::Table(t) => {
+                    if search(t, pos, path) {
+                        return true;
+                    }
+                }
+                _ if v.span().contains(&pos) => return true,
+                _ => {}
+            }
+            path.pop();
+        }
+        false
+    }
+    let root = toml::de::DeTable::parse(text).ok()?;
+    let mut path = Vec::new();
+    search(root.get_ref(), pos, &mut path).then(|| path.join("."))
 }

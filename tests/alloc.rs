@@ -1,0 +1,105 @@
+//! The plant and the simulator allocate nothing per step: a counting global
+//! allocator (per thread) sees no allocation over 10,000 integrator steps of each
+//! method on the arm, and over every control period of a simulator run (its log is
+//! preallocated).
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use flexarm::integrate::{AnyIntegrator, IntegratorKind, IntegratorOptions, OdeSystem};
+use flexarm::model::{ArmParams, Model};
+use flexarm::sim::{Plant, Simulator};
+
+thread_local! {
+    static ALLOCS: Cell<u64> = const { Cell::new(0) };
+}
+
+fn count() {
+    // try_with: the slot may be gone while the thread is torn down.
+    let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
+}
+
+fn allocs() -> u64 {
+    ALLOCS.with(Cell::get)
+}
+
+struct Counting;
+
+// SAFETY: forwards every call unchanged to the system allocator.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        count();
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        count();
+        unsafe { System.alloc_zeroed(layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        count();
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// The paper's arm with 4 modes, moving and bent.
+fn plant_and_state() -> (Plant, Vec<f64>) {
+    let model = Model::new(ArmParams::choi1998(4)).unwrap();
+    let d = model.dof();
+    let mut plant = Plant::new(model);
+    plant.tau = [0.3, -0.05];
+    let mut y = vec![0.0; 2 * d];
+    y[0] = 1.5;
+    y[1] = 0.4;
+    y[2] = 1e-3;
+    y[d] = 0.8;
+    y[d + 3] = 1e-4;
+    (plant, y)
+}
+
+#[test]
+fn plant_stepping_allocates_nothing() {
+    for kind in IntegratorKind::ALL {
+        let (mut plant, mut y) = plant_and_state();
+        let dim = plant.dim();
+        let opts = IntegratorOptions { rtol: 1e-8, atol: 1e-10, dt: 1e-4, ..Default::default() };
+        let mut integ = AnyIntegrator::new(kind, dim, &opts).unwrap();
+        let mut out = vec![0.0; dim];
+        let mut t = 0.0;
+        let before = allocs();
+        for i in 0..10_000 {
+            let t_end = t + 1e-4;
+            integ.step(&mut plant, &mut t, &mut y, t_end).unwrap();
+            integ.interpolate(t - 0.5e-4, &mut out);
+            if i % 100 == 0 {
+                // A new zero-order-hold torque.
+                plant.tau[0] = -plant.tau[0];
+                integ.reset();
+            }
+        }
+        let n = allocs() - before;
+        assert_eq!(n, 0, "{}: {n} allocations in 10,000 steps", kind.name());
+    }
+}
+
+#[test]
+fn simulator_steps_allocate_nothing() {
+    let model = Model::new(ArmParams::choi1998(2)).unwrap();
+    let a = [1.5, 0.4, 1e-3, 0.0];
+    let ad = [0.5, -0.3, 0.0, 0.0];
+    let opts = IntegratorOptions::default();
+    let mut sim = Simulator::from_parts(model, IntegratorKind::Rk45, &opts, &a, &ad, 2.0, 1e-3, 2e-3).unwrap();
+    let before = allocs();
+    for _ in 0..2000 {
+        sim.step().unwrap();
+    }
+    let n = allocs() - before;
+    assert!(sim.finished());
+    assert_eq!(sim.log().len(), 1001);
+    assert_eq!(n, 0, "{n} allocations in 2000 control periods (log preallocated)");
+}

@@ -1,0 +1,142 @@
+//! Free motion of the flexible arm (no torque, no damping, no surface): energy
+//! conservation by each integrator, agreement between integrators, and convergence
+//! in the number of assumed modes.
+
+use flexarm::integrate::{AnyIntegrator, IntegratorKind, IntegratorOptions, OdeSystem};
+use flexarm::model::{ArmParams, Model};
+use flexarm::sim::{Plant, Simulator};
+
+/// Joint rates and a deflection that excite both joints and both modes.
+fn initial(n: usize) -> (Vec<f64>, Vec<f64>) {
+    let mut a = vec![0.0; 2 + n];
+    let mut ad = vec![0.0; 2 + n];
+    a[0] = 1.5;
+    a[1] = 0.4;
+    ad[0] = 0.5;
+    ad[1] = -0.3;
+    a[2] = 2e-3;
+    if n > 1 {
+        a[3] = -1e-4;
+        ad[3] = 1e-2;
+    }
+    (a, ad)
+}
+
+fn simulate(kind: IntegratorKind, opts: IntegratorOptions, n: usize, duration: f64, log_period: f64) -> Simulator {
+    let model = Model::new(ArmParams::choi1998(n)).unwrap();
+    let (a, ad) = initial(n);
+    let mut sim = Simulator::from_parts(model, kind, &opts, &a, &ad, duration, 0.01, log_period).unwrap();
+    sim.run().unwrap();
+    sim
+}
+
+fn max_relative_drift(energy: &[f64]) -> f64 {
+    let e0 = energy[0];
+    energy.iter().map(|e| ((e - e0) / e0).abs()).fold(0.0, f64::max)
+}
+
+#[test]
+fn rk45_conserves_the_hamiltonian_over_10_s() {
+    let opts = IntegratorOptions { rtol: 1e-10, atol: 1e-12, dt: 0.01, ..Default::default() };
+    let sim = simulate(IntegratorKind::Rk45, opts, 2, 10.0, 0.01);
+    let log = sim.log();
+    assert_eq!(log.len(), 1001);
+    assert!((log.t[1000] - 10.0).abs() < 1e-12);
+    let drift = max_relative_drift(&log.energy);
+    println!("rk45 rtol 1e-10: max |H - H0| / H0 over 10 s = {drift:.3e}");
+    assert!(drift < 1e-8, "drift {drift:e}");
+    // The beam really vibrates: the tip deflection changes sign.
+    let (lo, hi) = log.tip_deflection.iter().fold((0.0f64, 0.0f64), |(l, h), &x| (l.min(x), h.max(x)));
+    assert!(lo < -1e-3 && hi > 1e-3, "tip deflection range {lo} .. {hi}");
+}
+
+#[test]
+fn symplectic_keeps_the_hamiltonian_bounded_over_100_s() {
+    let opts = IntegratorOptions { dt: 1e-3, ..Default::default() };
+    let sim = simulate(IntegratorKind::Symplectic, opts, 2, 100.0, 0.05);
+    let e = &sim.log().energy;
+    let e0 = e[0];
+    let tenth = e.len() / 10;
+    let err = |s: &[f64]| s.iter().map(|x| ((x - e0) / e0).abs()).fold(0.0, f64::max);
+    let (first, last) = (err(&e[..tenth]), err(&e[e.len() - tenth..]));
+    println!("symplectic dt 1e-3: max rel. energy error first 10 s {first:.3e}, last 10 s {last:.3e}");
+    // Bounded: no secular growth from the first tenth to the last.
+    assert!(last < 2.0 * first.max(1e-12), "energy error grew from {first:e} to {last:e}");
+    assert!(last < 1e-5, "energy error {last:e}");
+}
+
+#[test]
+fn integrators_agree_on_the_final_state() {
+    let runs = [
+        (IntegratorKind::Rk45, IntegratorOptions { rtol: 1e-11, atol: 1e-13, dt: 0.01, ..Default::default() }),
+        (IntegratorKind::Rk4, IntegratorOptions { dt: 2e-5, ..Default::default() }),
+        (IntegratorKind::Implicit, IntegratorOptions { rtol: 1e-10, atol: 1e-12, dt: 0.01, ..Default::default() }),
+        (IntegratorKind::Symplectic, IntegratorOptions { dt: 5e-5, ..Default::default() }),
+    ];
+    let finals: Vec<Vec<f64>> = runs
+        .iter()
+        .map(|(k, o)| simulate(*k, o.clone(), 2, 2.0, 0.01).a().to_vec())
+        .collect();
+    let reference = &finals[0];
+    for ((kind, _), a) in runs.iter().zip(&finals) {
+        let dtheta = (0..2).map(|i| (a[i] - reference[i]).abs()).fold(0.0, f64::max);
+        let dq = (2..4).map(|i| (a[i] - reference[i]).abs()).fold(0.0, f64::max);
+        println!("{}: |d theta| = {dtheta:.2e} rad, |d q| = {dq:.2e} m", kind.name());
+        assert!(dtheta < 1e-8, "{}: theta differs by {dtheta:e}", kind.name());
+        // Relative to the 2 mm initial deflection: agreement to 1e-6 of it.
+        assert!(dq < 1e-6 * 2e-3, "{}: q differs by {dq:e}", kind.name());
+    }
+}
+
+/// The plant driven by a half-sine torque pulse on both joints for the first 0.1 s.
+struct Pulsed(Plant);
+
+impl OdeSystem for Pulsed {
+    fn dim(&self) -> usize {
+        self.0.dim()
+    }
+    fn rhs(&mut self, t: f64, y: &[f64], dydt: &mut [f64]) {
+        let s = if t < 0.1 { (std::f64::consts::PI * t / 0.1).sin() } else { 0.0 };
+        self.0.tau = [2.0 * s, -0.3 * s];
+        self.0.rhs(t, y, dydt);
+    }
+}
+
+/// Tip deflection at t = 0.2 .. 1.0 s (every 0.1 s) after the pulse, for n modes.
+fn pulse_response(n: usize) -> Vec<f64> {
+    let model = Model::new(ArmParams::choi1998(n)).unwrap();
+    let d = model.dof();
+    let mut sys = Pulsed(Plant::new(model));
+    let opts = IntegratorOptions { rtol: 1e-10, atol: 1e-13, dt: 1e-3, ..Default::default() };
+    let mut integ = AnyIntegrator::new(IntegratorKind::Implicit, 2 * d, &opts).unwrap();
+    let mut y = vec![0.0; 2 * d];
+    y[0] = 1.5;
+    let mut t = 0.0;
+    let mut out = Vec::new();
+    // Land exactly on the pulse's end, where the torque has a kink.
+    for t_end in [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0] {
+        while t < t_end {
+            integ.step(&mut sys, &mut t, &mut y, t_end).unwrap();
+        }
+        if t_end > 0.15 {
+            out.push(sys.0.model.tip_deflection(&y[..d]));
+        }
+    }
+    out
+}
+
+#[test]
+fn tip_response_converges_in_mode_count() {
+    let responses: Vec<Vec<f64>> = [2, 4, 6, 8].iter().map(|&n| pulse_response(n)).collect();
+    let diff = |i: usize, j: usize| {
+        responses[i].iter().zip(&responses[j]).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max)
+    };
+    let (d24, d46, d68) = (diff(0, 1), diff(1, 2), diff(2, 3));
+    let peak = responses[3].iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    println!("peak tip deflection {peak:.4e} m; max difference 2-4 modes {d24:.3e}, 4-6 {d46:.3e}, 6-8 {d68:.3e} m");
+    assert!(peak > 1e-4, "the pulse should bend the beam");
+    assert!(d24 > d46 && d46 > d68, "differences must shrink: {d24:e} {d46:e} {d68:e}");
+    // The differences are mostly phase: each added mode lowers the coupled arm's
+    // first frequency a little (see `coupled_frequencies_converge_from_above`).
+    assert!(d68 < 0.1 * peak, "8 modes not converged: {d68:e} vs peak {peak:e}");
+}
