@@ -1,0 +1,15 @@
+//! One module per subcommand. Each has an `Args` (clap) and a `run(&Args)`.
+
+pub mod check;
+pub mod modes;
+
+use crate::error::CliError;
+use flexarm_core::{Model, Scenario};
+use std::path::Path;
+
+/// Reads and validates the scenario at `path` and builds its model.
+pub fn load(path: &Path) -> Result<(Scenario, Model), CliError> {
+    let scenario = Scenario::load(path)?;
+    let model = scenario.model()?;
+    Ok((scenario, model))
+}

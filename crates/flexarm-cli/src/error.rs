@@ -1,0 +1,52 @@
+//! The CLI's error: a message for the user and the exit status it maps to.
+
+use flexarm_core::ScenarioError;
+use std::io::{self, Write};
+use std::process::ExitCode;
+
+/// Why a command failed.
+#[derive(Debug)]
+pub enum CliError {
+    /// Bad input: unreadable or invalid scenario, unreachable surface, initial state
+    /// inside the surface. Exit status 2. The message names the file, key, line and
+    /// column where known.
+    Input(String),
+    /// Writing the output failed (exit status 1; a closed pipe exits quietly with 0).
+    Output(io::Error),
+}
+
+impl CliError {
+    /// Exit status of this error (interfaces.md, "Command line").
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            CliError::Input(_) => 2,
+            CliError::Output(_) => 1,
+        }
+    }
+
+    /// Prints `error: <message>` on stderr (nothing for a closed stdout pipe, as
+    /// `flexarm modes x.toml | head -1` is not an error) and returns the exit status.
+    pub fn report(&self) -> ExitCode {
+        let message = match self {
+            CliError::Output(e) if e.kind() == io::ErrorKind::BrokenPipe => return ExitCode::SUCCESS,
+            CliError::Output(e) => format!("cannot write the output: {e}"),
+            CliError::Input(m) => m.clone(),
+        };
+        // stderr may be closed too; there is nowhere left to complain then.
+        let _ = writeln!(io::stderr(), "error: {message}");
+        ExitCode::from(self.exit_code())
+    }
+}
+
+impl From<ScenarioError> for CliError {
+    fn from(e: ScenarioError) -> Self {
+        // Display: `file:line:col: key `x.y`: message`.
+        CliError::Input(e.to_string())
+    }
+}
+
+impl From<io::Error> for CliError {
+    fn from(e: io::Error) -> Self {
+        CliError::Output(e)
+    }
+}

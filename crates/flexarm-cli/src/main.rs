@@ -1,0 +1,66 @@
+//! `flexarm`: the command line of the flexible two-link arm simulator.
+//!
+//! One module per command under [`cmd`]; [`output`] renders tables and JSON;
+//! [`error`] maps every failure to a message and an exit status (interfaces.md,
+//! "Command line"): 0 success, 2 bad input, 1 a failure after the input was accepted.
+//! Errors print as `error: <message>` on stderr, never as a panic or a backtrace,
+//! whatever `RUST_BACKTRACE` says.
+
+mod cmd;
+mod error;
+mod output;
+
+use clap::{Parser, Subcommand};
+use std::io::Write;
+use std::process::ExitCode;
+
+/// Simulator of a flexible two-link robot arm in contact with a surface
+/// (Choi, Lee and Thompson 1998).
+#[derive(Debug, Parser)]
+#[command(name = "flexarm", version, propagate_version = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Validate a scenario file and its physics (reachability, singularities, step size)
+    /// without simulating.
+    Check(cmd::check::Args),
+    /// Natural frequencies and eigenvalues beta*l of the flexible link, per mode.
+    Modes(cmd::modes::Args),
+}
+
+fn main() -> ExitCode {
+    install_panic_hook();
+    // Usage errors: clap prints its own message and exits with status 2; --help and
+    // --version print on stdout and exit 0.
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        Command::Check(args) => cmd::check::run(args),
+        Command::Modes(args) => cmd::modes::run(args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => e.report(),
+    }
+}
+
+/// A panic is a bug, never the answer to user input; should one happen anyway, say
+/// so in one line instead of the default "thread 'main' panicked" and backtrace.
+fn install_panic_hook() {
+    std::panic::set_hook(Box::new(|info| {
+        let payload = info.payload();
+        let message = payload
+            .downcast_ref::<&str>()
+            .copied()
+            .or_else(|| payload.downcast_ref::<String>().map(String::as_str))
+            .unwrap_or("unknown cause");
+        let place = info.location().map(|l| format!(" at {}:{}", l.file(), l.line())).unwrap_or_default();
+        let _ = writeln!(
+            std::io::stderr(),
+            "error: internal error{place}: {message} (a bug in flexarm: please report it with the scenario file)"
+        );
+    }));
+}
