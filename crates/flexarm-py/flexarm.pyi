@@ -1,0 +1,151 @@
+"""Simulator of a planar two-link arm whose second link is a flexible
+Euler-Bernoulli beam (Choi, Lee and Thompson 1998). SI units throughout.
+
+Generalised coordinates are ``a = [theta1, theta2, q1..qn]`` (rad, rad, m),
+``d = 2 + n`` of them; momenta are ``p = M(a) a_dot``.
+"""
+
+import os
+from typing import Final, TypedDict, final
+
+import numpy as np
+import numpy.typing as npt
+
+__all__ = [
+    "Model",
+    "Scenario",
+    "ScenarioError",
+    "SimulationError",
+    "Simulator",
+    "__version__",
+]
+
+__version__: Final[str]
+
+_Array = npt.NDArray[np.float64]
+
+class ScenarioError(ValueError):
+    """A scenario is unreadable, malformed or physically invalid. The message names
+    the file, the dotted key, the line and column where known, and what would be
+    valid."""
+
+class SimulationError(RuntimeError):
+    """The time integration failed (step size too small, non-finite state)."""
+
+@final
+class Scenario:
+    """A parsed and validated experiment (one TOML scenario file). Immutable."""
+
+    @staticmethod
+    def load(path: str | os.PathLike[str]) -> Scenario:
+        """Reads and validates a scenario file; raises ScenarioError."""
+    @staticmethod
+    def from_toml(text: str) -> Scenario:
+        """Parses and validates scenario TOML text; raises ScenarioError."""
+    @property
+    def name(self) -> str:
+        """Name of the experiment (top-level ``name``)."""
+    @property
+    def modes(self) -> int:
+        """Number of assumed modes n of link 2."""
+    @property
+    def text(self) -> str:
+        """The TOML text the scenario was parsed from."""
+    @property
+    def path(self) -> str | None:
+        """The file it was read from, or None (``from_toml``)."""
+
+@final
+class Model:
+    """The arm model of a scenario: geometry, modes, constant matrices. Immutable.
+
+    Vector arguments take lists, tuples or 1-D arrays of any numeric dtype; a
+    wrong length, NaN or a non-numeric entry raises ValueError.
+    """
+
+    def __new__(cls, scenario: Scenario) -> Model: ...
+    @property
+    def dof(self) -> int:
+        """Number of generalised coordinates d = 2 + n."""
+    @property
+    def modes(self) -> int:
+        """Number of assumed modes n."""
+    def natural_frequencies(self) -> _Array:
+        """Natural frequencies of link 2, rad/s, shape (n,), lowest first."""
+    def mode_shape(self, j: int, x: npt.ArrayLike) -> _Array:
+        """phi_j(x) (dimensionless), j from 0, x in [0, l2] m; same shape as x
+        (0-d for a number). IndexError for a bad j, ValueError for a bad x."""
+    def mass_matrix(self, a: npt.ArrayLike) -> _Array:
+        """Inertia matrix M(a), shape (d, d), symmetric positive definite."""
+    def stiffness_matrix(self) -> _Array:
+        """Stiffness K, shape (d, d), nonzero in the modal block only (N/m)."""
+    def hamiltonian(self, a: npt.ArrayLike, p: npt.ArrayLike) -> float:
+        """H(a, p) = 1/2 p^T M(a)^-1 p + V(a), J; a and p of length d."""
+    def tip_position(self, a: npt.ArrayLike) -> _Array:
+        """Tip position [X, Y] in the base frame, m, shape (2,)."""
+
+class _Log(TypedDict):
+    """The sampled signals of a run, N rows (the ``/arm/state`` fields plus tau)."""
+
+    t: _Array
+    """(N,) s"""
+    theta: _Array
+    """(N, 2) rad"""
+    theta_dot: _Array
+    """(N, 2) rad/s"""
+    q: _Array
+    """(N, n) m"""
+    q_dot: _Array
+    """(N, n) m/s"""
+    tip: _Array
+    """(N, 2) m, base frame"""
+    tip_deflection: _Array
+    """(N,) m, link 2's frame"""
+    energy: _Array
+    """(N,) J, free Hamiltonian"""
+    tau: _Array
+    """(N, 2) N m"""
+
+class _Stats(TypedDict):
+    """Work counters of a simulator."""
+
+    t: float
+    samples: int
+    steps: int
+    rejected: int
+    rhs_evals: int
+    jacobians: int
+    factorizations: int
+
+@final
+class Simulator:
+    """Time integration of a scenario from its initial state to ``duration``.
+    ``step()`` and ``run()`` release the GIL; failures raise SimulationError."""
+
+    def __new__(cls, scenario: Scenario) -> Simulator: ...
+    def step(self) -> None:
+        """Advances one control period (torques held); no-op once finished."""
+    def run(self) -> _Log:
+        """Runs to the end; returns the whole log since t = 0."""
+    def log(self) -> _Log:
+        """The log so far, without advancing."""
+    def stats(self) -> _Stats:
+        """Work counters so far."""
+    @property
+    def t(self) -> float:
+        """Current simulated time, s."""
+    @property
+    def duration(self) -> float:
+        """Final time, s."""
+    @property
+    def finished(self) -> bool:
+        """True once t has reached duration."""
+    @property
+    def a(self) -> _Array:
+        """Coordinates [theta1, theta2, q1..qn], shape (d,)."""
+    @property
+    def p(self) -> _Array:
+        """Momenta M(a) a_dot, shape (d,)."""
+    @property
+    def a_dot(self) -> _Array:
+        """Velocities M(a)^-1 p, shape (d,)."""

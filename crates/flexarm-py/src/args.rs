@@ -1,0 +1,94 @@
+//! Conversion of Python arguments to checked Rust values. Every failure is a
+//! `ValueError` (or `IndexError`) that names the argument and what was expected,
+//! so that nothing unchecked reaches the core's unchecked hot-path functions.
+
+use numpy::ndarray::ArrayD;
+use numpy::{AllowTypeChange, PyArrayLike1, PyArrayLikeDyn};
+use pyo3::exceptions::{PyIndexError, PyValueError};
+use pyo3::prelude::*;
+
+/// A vector of `len` finite floats from a list, tuple or 1-D array of any numeric
+/// dtype and any strides; `what` says what the entries are (e.g. "theta1, theta2,
+/// q1..q2").
+pub fn vector(obj: &Bound<'_, PyAny>, name: &str, len: usize, what: &str) -> PyResult<Vec<f64>> {
+    let arr: PyArrayLike1<'_, f64, AllowTypeChange> = obj.extract().map_err(|e: PyErr| {
+        PyValueError::new_err(format!(
+            "{name} must be a 1-D sequence of length {len} ({what}) of numbers, got {} ({})",
+            describe(obj),
+            reason(obj.py(), &e)
+        ))
+    })?;
+    // `iter` walks any strides; `as_slice` would fail on a non-contiguous view.
+    let v: Vec<f64> = arr.as_array().iter().copied().collect();
+    if v.len() != len {
+        return Err(PyValueError::new_err(format!(
+            "{name} must have length {len} ({what}), got length {}",
+            v.len()
+        )));
+    }
+    finite(name, v.iter().copied())?;
+    Ok(v)
+}
+
+/// `list`, `ndarray of shape (2, 2)`: what the caller passed, for messages.
+fn describe(obj: &Bound<'_, PyAny>) -> String {
+    let ty = obj
+        .get_type()
+        .name()
+        .map_or_else(|_| "object".to_string(), |n| n.to_string());
+    match obj.getattr("shape") {
+        Ok(shape) => format!("{ty} of shape {shape}"),
+        Err(_) => ty,
+    }
+}
+
+/// The message of a conversion error on one line.
+fn reason(py: Python<'_>, e: &PyErr) -> String {
+    let msg = e.value(py).to_string();
+    msg.split_whitespace().collect::<Vec<_>>().join(" ")
+}
+
+/// An array of finite floats of any shape (a scalar gives a 0-d array).
+pub fn array(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<ArrayD<f64>> {
+    let arr: PyArrayLikeDyn<'_, f64, AllowTypeChange> = obj.extract().map_err(|e: PyErr| {
+        PyValueError::new_err(format!(
+            "{name} must be a number or an array of numbers, got {} ({})",
+            describe(obj),
+            reason(obj.py(), &e)
+        ))
+    })?;
+    let v = arr.as_array().to_owned();
+    finite(name, v.iter().copied())?;
+    Ok(v)
+}
+
+fn finite(name: &str, values: impl Iterator<Item = f64>) -> PyResult<()> {
+    for (i, x) in values.enumerate() {
+        if !x.is_finite() {
+            return Err(PyValueError::new_err(format!(
+                "{name}[{i}] must be finite, got {x}"
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// A 0-based index below `len`; negative or too large is an `IndexError`.
+pub fn index(j: i64, name: &str, len: usize, what: &str) -> PyResult<usize> {
+    match usize::try_from(j) {
+        Ok(i) if i < len => Ok(i),
+        _ => Err(PyIndexError::new_err(format!(
+            "{name} must be in 0..={} ({what}), got {j}",
+            len.saturating_sub(1)
+        ))),
+    }
+}
+
+/// Names the entries of a state vector of `n` modes, for messages.
+pub fn state_names(n: usize) -> String {
+    if n == 1 {
+        "theta1, theta2, q1".to_string()
+    } else {
+        format!("theta1, theta2, q1..q{n}")
+    }
+}

@@ -1,0 +1,41 @@
+//! Python bindings of flexarm (`import flexarm`): thin `#[pyclass]` wrappers
+//! around the core's `Scenario`, `Model` and `Simulator`.
+//!
+//! Layout: [`error`] maps core errors to Python exceptions, [`args`] checks and
+//! converts arguments, one module per class. Nothing here computes physics.
+
+mod args;
+mod error;
+mod model;
+mod scenario;
+mod simulator;
+
+use pyo3::prelude::*;
+
+/// Simulator of a planar two-link arm whose second link is a flexible
+/// Euler-Bernoulli beam (Choi, Lee and Thompson 1998). SI units throughout.
+///
+/// Classes: Scenario (a validated TOML experiment), Model (inertia, stiffness,
+/// Hamiltonian, modes), Simulator (time integration and the sampled log).
+/// Exceptions: ScenarioError (a ValueError), SimulationError (a RuntimeError).
+#[pymodule]
+fn flexarm(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add_class::<scenario::PyScenario>()?;
+    m.add_class::<model::PyModel>()?;
+    m.add_class::<simulator::PySimulator>()?;
+    m.add("ScenarioError", py.get_type::<error::ScenarioError>())?;
+    m.add("SimulationError", py.get_type::<error::SimulationError>())?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}
+
+/// The wrapped core types must stay shareable between threads: `#[pyclass]`
+/// requires it, and so does releasing the GIL around long computations.
+#[allow(dead_code)]
+fn assert_send_sync() {
+    fn check<T: Send + Sync>() {}
+    check::<flexarm_core::Scenario>();
+    check::<flexarm_core::Model>();
+    check::<flexarm_core::sim::Simulator>();
+}

@@ -1,0 +1,154 @@
+//! `flexarm.Model`: the immutable arm model of a scenario.
+
+use crate::args::{array, index, state_names, vector};
+use crate::error::PyFlexarmError;
+use crate::scenario::PyScenario;
+use flexarm_core::model::Data;
+use flexarm_core::Model;
+use numpy::ndarray::Array2;
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayDyn};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+
+/// The arm model of a scenario: geometry, the assumed modes of link 2 and the
+/// constant matrices. Immutable.
+///
+/// Generalised coordinates are `a = [theta1, theta2, q1..qn]` (rad, rad, m),
+/// `d = 2 + n` of them; momenta are `p = M(a) a_dot`. Vector arguments accept
+/// lists, tuples and 1-D arrays of any numeric dtype; a wrong length, NaN or a
+/// non-numeric entry raises `ValueError`.
+#[pyclass(name = "Model", module = "flexarm", frozen)]
+pub struct PyModel {
+    inner: Model,
+}
+
+impl PyModel {
+    fn state(&self, obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<f64>> {
+        vector(
+            obj,
+            name,
+            self.inner.dof(),
+            &state_names(self.inner.modes()),
+        )
+    }
+}
+
+/// A d x d row-major matrix as a (d, d) array.
+fn square<'py>(py: Python<'py>, d: usize, m: Vec<f64>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let m = Array2::from_shape_vec((d, d), m).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    Ok(m.into_pyarray(py))
+}
+
+#[pymethods]
+impl PyModel {
+    /// Builds the model of `scenario` (solves link 2's eigenproblem).
+    ///
+    /// Raises `flexarm.ScenarioError` if the parameters cannot build a model.
+    #[new]
+    fn new(scenario: &Bound<'_, PyScenario>) -> PyResult<Self> {
+        let inner = scenario.get().inner.model().map_err(PyFlexarmError::from)?;
+        Ok(Self { inner })
+    }
+
+    /// Number of generalised coordinates d = 2 + n, int.
+    #[getter]
+    fn dof(&self) -> usize {
+        self.inner.dof()
+    }
+
+    /// Number of assumed modes n, int.
+    #[getter]
+    fn modes(&self) -> usize {
+        self.inner.modes()
+    }
+
+    /// Natural frequencies of link 2's eigenproblem, rad/s, shape (n,), lowest first.
+    fn natural_frequencies<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.inner.natural_frequencies().into_pyarray(py)
+    }
+
+    /// Mode shape phi_j(x) of link 2 (dimensionless), mode `j` counted from 0.
+    ///
+    /// `x` (m, in [0, l2]) is a number or an array of any shape; the result is an
+    /// array of the same shape (0-d for a number). Raises `IndexError` for `j`
+    /// outside 0..n-1 and `ValueError` for `x` outside [0, l2] or non-finite.
+    fn mode_shape<'py>(
+        &self,
+        py: Python<'py>,
+        j: i64,
+        x: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        let n = self.inner.modes();
+        let j = index(j, "j", n, &format!("{n} modes, counted from 0"))?;
+        let x = array(x, "x")?;
+        let l2 = self.inner.params.link2.length;
+        // Allow the rounding of e.g. linspace(0, l2) at the ends.
+        let slack = 1e-12 * l2;
+        if let Some(bad) = x.iter().find(|&&v| v < -slack || v > l2 + slack) {
+            return Err(PyValueError::new_err(format!(
+                "x must lie in [0, l2] = [0, {l2}] m, got {bad}"
+            )));
+        }
+        let mode = &self.inner.beam.modes[j];
+        Ok(x.mapv(|v| mode.phi(v)).into_pyarray(py))
+    }
+
+    /// Inertia matrix M(a), shape (d, d), symmetric positive definite
+    /// (kg m^2 joint block, kg m joint-mode block, kg modal block).
+    ///
+    /// `a` = [theta1, theta2, q1..qn] (rad, rad, m), length d.
+    fn mass_matrix<'py>(
+        &self,
+        py: Python<'py>,
+        a: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let a = self.state(a, "a")?;
+        let m = self.inner.mass_matrix(&a).map_err(PyFlexarmError::from)?;
+        square(py, self.inner.dof(), m)
+    }
+
+    /// Stiffness matrix K, shape (d, d): zero in the joint rows and columns, the
+    /// modal stiffness (N/m) in the q block, so that the strain energy is 1/2 a^T K a.
+    fn stiffness_matrix<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        square(py, self.inner.dof(), self.inner.stiffness_matrix())
+    }
+
+    /// Free Hamiltonian H(a, p) = 1/2 p^T M(a)^-1 p + V(a), J (paper eq. 8); V is the
+    /// strain energy 1/2 q^T K q, plus gravity when `arm.gravity` > 0.
+    ///
+    /// `a` (rad, rad, m) and `p` (momenta, N m s, N m s, kg m/s), each length d.
+    fn hamiltonian(&self, a: &Bound<'_, PyAny>, p: &Bound<'_, PyAny>) -> PyResult<f64> {
+        let a = self.state(a, "a")?;
+        let p = vector(
+            p,
+            "p",
+            self.inner.dof(),
+            "momenta M(a) a_dot, one per coordinate",
+        )?;
+        let mut data = Data::new(&self.inner);
+        Ok(self
+            .inner
+            .hamiltonian(&mut data, &a, &p)
+            .map_err(PyFlexarmError::from)?)
+    }
+
+    /// Tip position [X, Y] in the base frame, m, shape (2,), deflection included
+    /// (paper eq. 12). `a` = [theta1, theta2, q1..qn], length d.
+    fn tip_position<'py>(
+        &self,
+        py: Python<'py>,
+        a: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let a = self.state(a, "a")?;
+        Ok(PyArray1::from_slice(py, &self.inner.tip_position(&a)))
+    }
+
+    fn __repr__(&self) -> String {
+        let b = self.inner.params.link2.boundary.name();
+        format!(
+            "Model(modes={}, dof={}, boundary={b:?})",
+            self.inner.modes(),
+            self.inner.dof()
+        )
+    }
+}

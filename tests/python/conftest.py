@@ -1,0 +1,63 @@
+"""Shared scenarios of the Python tests: the paper's arm (Choi, Lee and Thompson
+1998, Table 1) written as scenario TOML."""
+
+from collections.abc import Callable
+
+import pytest
+
+import flexarm
+
+# Table 1 of the paper, SI units.
+PAPER = {
+    "l1": 0.5,
+    "m1": 10.0,
+    "i1": 1.6,
+    "r1": 0.25,
+    "l2": 0.5,
+    "rho": 2800.0,
+    "area": 1.43e-4,
+    "area_moment": 4.77e-11,
+    "youngs_modulus": 70.0e9,
+    "tip_mass": 0.02,
+}
+
+
+def paper_toml(boundary: str = "clamped-mass", modes: int = 2, extra: str = "") -> str:
+    """Scenario text of the paper's arm; `extra` is appended (more tables)."""
+    p = PAPER
+    return f"""
+name = "paper-arm"
+
+[arm.link1]
+mass = {p["m1"]}
+length = {p["l1"]}
+inertia = {p["i1"]}
+com = {p["r1"]}
+
+[arm.link2]
+length = {p["l2"]}
+density = {p["rho"]}
+area = {p["area"]}
+area_moment = {p["area_moment"]}
+youngs_modulus = {p["youngs_modulus"]}
+tip_mass = {p["tip_mass"]}
+modes = {modes}
+boundary = "{boundary}"
+{extra}
+"""
+
+
+@pytest.fixture
+def make_scenario() -> Callable[..., flexarm.Scenario]:
+    """`make_scenario(boundary=..., modes=..., extra=...)` -> Scenario."""
+
+    def make(**kwargs: object) -> flexarm.Scenario:
+        return flexarm.Scenario.from_toml(paper_toml(**kwargs))  # type: ignore[arg-type]
+
+    return make
+
+
+@pytest.fixture
+def model() -> flexarm.Model:
+    """The paper's arm, clamped-mass boundary, 2 modes."""
+    return flexarm.Model(flexarm.Scenario.from_toml(paper_toml()))

@@ -1,0 +1,152 @@
+"""flexarm.Simulator: free vibration of the paper's arm (no controller, no surface)."""
+
+import threading
+import time
+
+import numpy as np
+import pytest
+
+import flexarm
+from conftest import paper_toml
+
+THETA_DOT0 = [0.5, -0.3]
+Q0 = [0.002, 0.0]
+
+
+def free_vibration(duration: float = 1.0, log_rate_hz: float = 500.0, rate_hz: float = 1000.0,
+                   integrator: str = "rk45") -> flexarm.Scenario:
+    return flexarm.Scenario.from_toml(paper_toml(extra=f"""
+[surface]
+shape = "none"
+
+[controller]
+kind = "none"
+rate_hz = {rate_hz}
+
+[initial]
+theta = [0.0, 0.0]
+theta_dot = {THETA_DOT0}
+q = {Q0}
+
+[sim]
+duration = {duration}
+integrator = "{integrator}"
+rtol = 1.0e-10
+atol = 1.0e-12
+dt = 1.0e-3
+log_rate_hz = {log_rate_hz}
+"""))
+
+
+@pytest.fixture(scope="module")
+def run_log():  # the log of a full run, shared by the tests that only read it
+    return flexarm.Simulator(free_vibration()).run()
+
+
+def test_free_vibration_conserves_energy(run_log):
+    e = run_log["energy"]
+    assert e[0] > 0.0
+    drift = np.max(np.abs(e - e[0])) / abs(e[0])
+    assert drift < 1e-7, f"relative energy drift {drift:.2e}"
+
+
+def test_log_shapes(run_log):
+    n_rows = round(1.0 * 500.0) + 1
+    n = 2
+    expected = {
+        "t": (n_rows,),
+        "theta": (n_rows, 2),
+        "theta_dot": (n_rows, 2),
+        "q": (n_rows, n),
+        "q_dot": (n_rows, n),
+        "tip": (n_rows, 2),
+        "tip_deflection": (n_rows,),
+        "energy": (n_rows,),
+        "tau": (n_rows, 2),
+    }
+    assert set(run_log) == set(expected)
+    for key, shape in expected.items():
+        assert run_log[key].shape == shape, key
+        assert run_log[key].dtype == np.float64, key
+        assert np.all(np.isfinite(run_log[key])), key
+    np.testing.assert_allclose(run_log["t"], np.arange(n_rows) / 500.0, rtol=0, atol=1e-12)
+
+
+def test_log_consistent_with_model(run_log):
+    model = flexarm.Model(free_vibration())
+    np.testing.assert_allclose(run_log["theta"][0], [0.0, 0.0])
+    np.testing.assert_allclose(run_log["q"][0], Q0)
+    np.testing.assert_allclose(run_log["theta_dot"][0], THETA_DOT0, rtol=1e-12)
+    np.testing.assert_array_equal(run_log["tau"], 0.0)
+    for k in (0, 137, len(run_log["t"]) - 1):
+        a = np.concatenate([run_log["theta"][k], run_log["q"][k]])
+        a_dot = np.concatenate([run_log["theta_dot"][k], run_log["q_dot"][k]])
+        p = model.mass_matrix(a) @ a_dot
+        assert run_log["energy"][k] == pytest.approx(model.hamiltonian(a, p), rel=1e-10)
+        np.testing.assert_allclose(run_log["tip"][k], model.tip_position(a), rtol=1e-13, atol=1e-15)
+        tip_deflection = sum(model.mode_shape(j, 0.5) * a[2 + j] for j in range(2))
+        assert run_log["tip_deflection"][k] == pytest.approx(tip_deflection, rel=1e-12, abs=1e-15)
+
+
+def test_step_advances_one_control_period():
+    sim = flexarm.Simulator(free_vibration(rate_hz=1000.0))
+    assert sim.t == 0.0 and not sim.finished and sim.duration == 1.0
+    np.testing.assert_allclose(sim.a, [0.0, 0.0, *Q0])
+    np.testing.assert_allclose(sim.a_dot, [*THETA_DOT0, 0.0, 0.0], atol=1e-12)  # via p = M a_dot
+    assert sim.a.shape == sim.a_dot.shape == sim.p.shape == (4,)
+    sim.step()
+    assert sim.t == pytest.approx(1e-3, rel=1e-12)
+    sim.step()
+    assert sim.t == pytest.approx(2e-3, rel=1e-12)
+    assert sim.a[0] == pytest.approx(0.5 * 2e-3, rel=0.05)  # theta1 moves at about 0.5 rad/s
+
+
+def test_step_without_rate_uses_dt():
+    sim = flexarm.Simulator(free_vibration(rate_hz=0.0))
+    sim.step()
+    assert sim.t == pytest.approx(1e-3, rel=1e-12)  # sim.dt
+
+
+def test_run_after_steps_returns_whole_log():
+    sim = flexarm.Simulator(free_vibration(duration=0.1, log_rate_hz=100.0))
+    assert len(sim.log()["t"]) == 1  # the sample at t = 0
+    for _ in range(25):
+        sim.step()
+    log = sim.run()
+    assert sim.finished and sim.t == pytest.approx(0.1)
+    assert len(log["t"]) == 11
+    sim.step()  # no-op once finished
+    assert sim.t == pytest.approx(0.1)
+    stats = sim.stats()
+    assert stats["samples"] == 11 and stats["steps"] > 0 and stats["rhs_evals"] > stats["steps"]
+
+
+def test_run_releases_the_gil():
+    sim = flexarm.Simulator(free_vibration(duration=30.0, log_rate_hz=10.0))  # ~0.3 s
+    window: list[float] = []
+
+    def worker() -> None:
+        t0 = time.perf_counter()
+        sim.run()
+        window.extend([t0, time.perf_counter()])
+
+    ticks: list[float] = []
+    thread = threading.Thread(target=worker)
+    thread.start()
+    while thread.is_alive():
+        ticks.append(time.perf_counter())
+        time.sleep(0.001)
+    thread.join()
+    t0, t1 = window
+    # Holding the GIL, run() would let this thread in only at its ends (one
+    # switch interval, 5 ms); released, it ticks all through the middle.
+    lo, hi = t0 + 0.3 * (t1 - t0), t1 - 0.3 * (t1 - t0)
+    if hi - lo < 0.02:
+        pytest.skip(f"run() too fast ({t1 - t0:.3f} s) to observe")
+    assert sum(lo < t < hi for t in ticks) >= 3
+
+
+def test_unknown_integrator_raises_scenario_error():
+    text = free_vibration().text.replace('integrator = "rk45"', 'integrator = "euler"')
+    with pytest.raises(flexarm.ScenarioError, match="sim.integrator"):
+        flexarm.Simulator(flexarm.Scenario.from_toml(text))
