@@ -37,17 +37,25 @@ fn max_relative_drift(energy: &[f64]) -> f64 {
 
 #[test]
 fn rk45_conserves_the_hamiltonian_over_10_s() {
-    let opts = IntegratorOptions { rtol: 1e-10, atol: 1e-12, dt: 0.01, ..Default::default() };
+    // The modal coordinates are ~1e-4 m and their momenta ~1e-3 kg m/s, so the
+    // absolute tolerance, not rtol, sets their accuracy: it is set well below them.
+    let opts = IntegratorOptions { rtol: 1e-10, atol: 1e-14, dt: 0.01, ..Default::default() };
     let sim = simulate(IntegratorKind::Rk45, opts, 2, 10.0, 0.01);
     let log = sim.log();
     assert_eq!(log.len(), 1001);
     assert!((log.t[1000] - 10.0).abs() < 1e-12);
     let drift = max_relative_drift(&log.energy);
-    println!("rk45 rtol 1e-10: max |H - H0| / H0 over 10 s = {drift:.3e}");
+    println!("rk45 rtol 1e-10 atol 1e-14: max |H - H0| / H0 over 10 s = {drift:.3e}");
     assert!(drift < 1e-8, "drift {drift:e}");
     // The beam really vibrates: the tip deflection changes sign.
     let (lo, hi) = log.tip_deflection.iter().fold((0.0f64, 0.0f64), |(l, h), &x| (l.min(x), h.max(x)));
     assert!(lo < -1e-3 && hi > 1e-3, "tip deflection range {lo} .. {hi}");
+
+    // The drift is integration error, not model error: it falls with the tolerances.
+    let loose = IntegratorOptions { rtol: 1e-8, atol: 1e-12, dt: 0.01, ..Default::default() };
+    let drift_loose = max_relative_drift(&simulate(IntegratorKind::Rk45, loose, 2, 10.0, 0.01).log().energy);
+    println!("rk45 rtol 1e-8 atol 1e-12: max |H - H0| / H0 over 10 s = {drift_loose:.3e}");
+    assert!(drift_loose > 10.0 * drift, "{drift_loose:e} vs {drift:e}");
 }
 
 #[test]

@@ -153,6 +153,12 @@ fn frequency_function(l: f64, mu: f64) -> f64 {
 ///
 /// Roots are about pi apart; the scan step pi/64 cannot step over a pair, and each
 /// bracket is bisected to the last bit.
+///
+/// ```
+/// // Clamped-free beam: the textbook 1.8751, 4.6941.
+/// let r = flexarm_core::beam::frequency_roots(2, 0.0).unwrap();
+/// assert!((r[0] - 1.875104).abs() < 1e-6 && (r[1] - 4.694091).abs() < 1e-6);
+/// ```
 pub fn frequency_roots(n: usize, mu: f64) -> Result<Vec<f64>, Error> {
     if !(mu.is_finite() && mu >= 0.0) {
         return Err(Error::Model(format!("tip-mass ratio must be finite and >= 0, got {mu}")));

@@ -142,6 +142,17 @@ struct Config {
 impl Model {
     /// Validates `params` (positive lengths, masses, stiffness; 1..=MAX_MODES modes)
     /// and builds the model: solves the beam eigenproblem and computes the integrals.
+    ///
+    /// ```
+    /// use flexarm_core::model::{ArmParams, Model};
+    /// let model = Model::new(ArmParams::choi1998(2)).unwrap();
+    /// assert_eq!(model.dof(), 4);
+    /// // Clamped-mass eigenproblem of the paper's beam: 34.29 and 223.60 rad/s.
+    /// let w = model.natural_frequencies();
+    /// assert!((w[0] - 34.29).abs() < 0.01 && (w[1] - 223.60).abs() < 0.01);
+    /// let m = model.mass_matrix(&[1.5, 0.0, 0.0, 0.0]).unwrap();
+    /// assert_eq!(m[1], m[4]); // symmetric, row-major 4 x 4
+    /// ```
     pub fn new(params: ArmParams) -> Result<Self, Error> {
         validate(&params)?;
         let beam = BeamModes::new(&params.link2)?;
@@ -412,21 +423,21 @@ impl Model {
     /// `p_dot = -dH/da + [tau1, tau2, -D q_dot]`
     ///
     /// plus an optional generalised force `extra` (length d, e.g. a contact force
-    /// `G^T lambda`). Writes `a_dot` and `p_dot` (length d each). Allocates nothing;
-    /// sizes are the caller's responsibility (`debug_assert`ed).
+    /// `G^T lambda`). `y = [a; p]` and `y_dot = [a_dot; p_dot]` have length 2d.
+    /// Allocates nothing; sizes are the caller's responsibility (`debug_assert`ed).
     pub fn dynamics_into(
         &self,
         data: &mut Data,
-        a: &[f64],
-        p: &[f64],
+        y: &[f64],
         tau: [f64; 2],
         extra: Option<&[f64]>,
-        a_dot: &mut [f64],
-        p_dot: &mut [f64],
+        y_dot: &mut [f64],
     ) -> Result<(), Error> {
         let d = self.dof();
         let n = self.n;
-        debug_assert!(a.len() == d && p.len() == d && a_dot.len() == d && p_dot.len() == d);
+        debug_assert!(y.len() == 2 * d && y_dot.len() == 2 * d);
+        let (a, p) = y.split_at(d);
+        let (a_dot, p_dot) = y_dot.split_at_mut(d);
         self.factor_and_solve(data, a, p)?;
         self.quadratic_partials(a, &data.v, &mut data.cq, p_dot);
         // a_dot doubles as scratch for dV/da before it receives the velocity.

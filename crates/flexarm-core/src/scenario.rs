@@ -548,11 +548,8 @@ fn key_at(text: &str, pos: usize) -> Option<String> {
             }
             match v.get_ref() {
                 // A table's own span may be only its header: look inside it always.
-                toml::de::DeValue::Table(t) => {
-                    if search(t, pos, path) {
-                        return true;
-                    }
-                }
+                toml::de::DeValue::Table(t) if search(t, pos, path) => return true,
+                toml::de::DeValue::Table(_) => {}
                 _ if v.span().contains(&pos) => return true,
                 _ => {}
             }

@@ -37,10 +37,7 @@ impl OdeSystem for Plant {
     }
 
     fn rhs(&mut self, _t: f64, y: &[f64], dydt: &mut [f64]) {
-        let d = self.model.dof();
-        let (a, p) = y.split_at(d);
-        let (a_dot, p_dot) = dydt.split_at_mut(d);
-        if self.model.dynamics_into(&mut self.data, a, p, self.tau, None, a_dot, p_dot).is_err() {
+        if self.model.dynamics_into(&mut self.data, y, self.tau, None, dydt).is_err() {
             // A singular inertia matrix only arises from a non-finite state; the
             // integrator's finiteness check turns this into a typed error.
             dydt.fill(f64::NAN);

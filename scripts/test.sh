@@ -1,0 +1,20 @@
+#!/usr/bin/env bash
+# The whole test suite: Rust tests (unit, integration, doc examples), then the
+# Python module built from source and its pytest suite. Run from anywhere.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+echo "== Python test dependencies"
+python3 -m pip install --quiet --disable-pip-version-check -r tests/python/requirements.txt
+
+echo "== Rust tests (workspace, doc examples included)"
+cargo test --workspace --exclude flexarm-py
+
+echo "== Python module (pip install ./crates/flexarm-py)"
+python3 -m pip install --quiet --disable-pip-version-check --force-reinstall --no-deps ./crates/flexarm-py
+
+echo "== Python tests"
+python3 -m pytest tests/python -q
+
+echo "== Type stub matches the module (mypy.stubtest)"
+python3 -m mypy.stubtest flexarm --allowlist crates/flexarm-py/stubtest-allowlist.txt
