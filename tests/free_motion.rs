@@ -148,3 +148,50 @@ fn tip_response_converges_in_mode_count() {
     // first frequency a little (see `coupled_frequencies_converge_from_above`).
     assert!(d68 < 0.1 * peak, "8 modes not converged: {d68:e} vs peak {peak:e}");
 }
+
+fn simulate_params(params: ArmParams, duration: f64) -> Simulator {
+    let n = params.link2.modes;
+    let model = Model::new(params).unwrap();
+    let (a, ad) = initial(n);
+    let opts = IntegratorOptions { rtol: 1e-10, atol: 1e-14, dt: 0.01, ..Default::default() };
+    let mut sim = Simulator::from_parts(model, IntegratorKind::Rk45, &opts, &a, &ad, duration, 0.01, 0.01).unwrap();
+    sim.run().unwrap();
+    sim
+}
+
+#[test]
+fn gravity_in_a_vertical_plane_conserves_energy_and_swings_the_arm() {
+    let mut params = ArmParams::choi1998(2);
+    params.gravity = 9.81;
+    let sim = simulate_params(params, 5.0);
+    let log = sim.log();
+    // H includes the gravitational potential, so it stays constant while the arm
+    // swings: the total energy is checked, not just the elastic part.
+    let e = &log.energy;
+    let scale = e.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let drift = e.iter().map(|x| (x - e[0]).abs()).fold(0.0, f64::max) / scale;
+    println!("gravity: max |H - H0| / max|H| over 5 s = {drift:.3e}");
+    assert!(drift < 1e-8, "{drift:e}");
+    // Starting near the top (theta1 = 1.5 rad), the arm falls: theta1 changes by
+    // far more than the 2.5 rad of the gravity-free run's initial rate alone.
+    let th1: Vec<f64> = log.theta.chunks(2).map(|c| c[0]).collect();
+    let swing = th1.iter().fold(0.0f64, |m, x| m.max((x - th1[0]).abs()));
+    assert!(swing > 3.0, "theta1 swing {swing}");
+}
+
+#[test]
+fn modal_damping_only_removes_energy() {
+    // dH/dt = -q_dot^T D q_dot <= 0 without torque.
+    let mut params = ArmParams::choi1998(3);
+    params.damping_ratio = 0.02;
+    let sim = simulate_params(params, 3.0);
+    let e = &sim.log().energy;
+    for w in e.windows(2) {
+        assert!(w[1] <= w[0] * (1.0 + 1e-12), "energy rose: {} -> {}", w[0], w[1]);
+    }
+    // The strain energy of the 2 mm bend (about 5e-4 J) is dissipated; the rigid
+    // rotation's kinetic energy is not.
+    let lost = e[0] - e[e.len() - 1];
+    println!("damping 0.02: energy {:.6e} -> {:.6e} J", e[0], e[e.len() - 1]);
+    assert!(lost > 1e-4 && lost < 2e-3, "lost {lost:e} J");
+}
