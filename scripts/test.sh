@@ -13,8 +13,9 @@ cargo test --workspace --exclude flexarm-py
 echo "== Python module (pip install ./crates/flexarm-py)"
 python3 -m pip install --quiet --disable-pip-version-check --force-reinstall --no-deps ./crates/flexarm-py
 
-echo "== Python tests"
-python3 -m pytest tests/python -q
+echo "== Python tests (the CLI's logs are read back with the mcap package)"
+cargo build -p flexarm-cli
+FLEXARM_BIN="$PWD/target/debug/flexarm" python3 -m pytest tests/python -q
 
 echo "== Type stub matches the module (mypy.stubtest)"
 python3 -m mypy.stubtest flexarm --allowlist crates/flexarm-py/stubtest-allowlist.txt

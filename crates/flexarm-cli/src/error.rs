@@ -13,6 +13,9 @@ pub enum CliError {
     Input(String),
     /// Writing the output failed (exit status 1; a closed pipe exits quietly with 0).
     Output(io::Error),
+    /// The simulation failed after the input was accepted (diverged, singular
+    /// constraint): exit status 1. The log up to that point is still written and closed.
+    Simulation(String),
 }
 
 impl CliError {
@@ -20,7 +23,7 @@ impl CliError {
     pub fn exit_code(&self) -> u8 {
         match self {
             CliError::Input(_) => 2,
-            CliError::Output(_) => 1,
+            CliError::Output(_) | CliError::Simulation(_) => 1,
         }
     }
 
@@ -30,7 +33,7 @@ impl CliError {
         let message = match self {
             CliError::Output(e) if e.kind() == io::ErrorKind::BrokenPipe => return ExitCode::SUCCESS,
             CliError::Output(e) => format!("cannot write the output: {e}"),
-            CliError::Input(m) => m.clone(),
+            CliError::Input(m) | CliError::Simulation(m) => m.clone(),
         };
         // stderr may be closed too; there is nowhere left to complain then.
         let _ = writeln!(io::stderr(), "error: {message}");
@@ -48,5 +51,13 @@ impl From<ScenarioError> for CliError {
 impl From<io::Error> for CliError {
     fn from(e: io::Error) -> Self {
         CliError::Output(e)
+    }
+}
+
+impl From<flexarm_core::Error> for CliError {
+    /// A core error met while building a simulation is bad input (exit 2); a failure
+    /// during the run is mapped to [`CliError::Simulation`] by the caller instead.
+    fn from(e: flexarm_core::Error) -> Self {
+        CliError::Input(e.to_string())
     }
 }

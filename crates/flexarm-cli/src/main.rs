@@ -8,6 +8,7 @@
 
 mod cmd;
 mod error;
+mod mcap_log;
 mod output;
 
 use clap::{Parser, Subcommand};
@@ -30,6 +31,10 @@ enum Command {
     Check(cmd::check::Args),
     /// Natural frequencies and eigenvalues beta*l of the flexible link, per mode.
     Modes(cmd::modes::Args),
+    /// Simulate a scenario and write its MCAP log.
+    Run(cmd::run::Args),
+    /// Write the signals of an MCAP log as CSV.
+    Export(cmd::export::Args),
 }
 
 fn main() -> ExitCode {
@@ -40,6 +45,8 @@ fn main() -> ExitCode {
     let result = match &cli.command {
         Command::Check(args) => cmd::check::run(args),
         Command::Modes(args) => cmd::modes::run(args),
+        Command::Run(args) => cmd::run::run(args),
+        Command::Export(args) => cmd::export::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

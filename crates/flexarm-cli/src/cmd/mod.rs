@@ -1,7 +1,9 @@
 //! One module per subcommand. Each has an `Args` (clap) and a `run(&Args)`.
 
 pub mod check;
+pub mod export;
 pub mod modes;
+pub mod run;
 
 use crate::error::CliError;
 use flexarm_core::{Model, Scenario};

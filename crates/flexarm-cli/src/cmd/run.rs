@@ -1,0 +1,401 @@
+//! `flexarm run SCENARIO [-o LOG.mcap] [--json] [--force]`: simulates a scenario and
+//! writes its MCAP log (see [`crate::mcap_log`]).
+//!
+//! The log is written while the simulation runs, row by row as the core's log grows,
+//! to `LOG.mcap.partial`, and renamed to `LOG.mcap` once closed. Should the
+//! simulation fail (diverged, singular constraint), the log up to that point is
+//! closed and renamed all the same, and the command exits with status 1. An existing
+//! log is never overwritten without `--force`. An output that exists and is not a
+//! regular file (`-o /dev/null`, a pipe) is built in memory, since the MCAP writer
+//! seeks, and copied to it at the end, without the rename.
+
+use crate::error::CliError;
+use crate::mcap_log::LogWriter;
+use crate::output::{self, num, Report};
+use flexarm_core::sim::Simulator;
+use flexarm_core::Scenario;
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::{self, BufWriter, Cursor, IsTerminal, Seek, SeekFrom, Write};
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+/// Arguments of `flexarm run`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Scenario file (TOML).
+    pub scenario: PathBuf,
+    /// The MCAP log to write [default: `<scenario name>.mcap` in the current directory].
+    #[arg(short = 'o', long = "output", value_name = "LOG.mcap")]
+    pub output: Option<PathBuf>,
+    /// Print the summary as one JSON object on stdout.
+    #[arg(long)]
+    pub json: bool,
+    /// Overwrite the log if it exists.
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// Wall time between flushes of the log (each flush closes an MCAP chunk, so that a
+/// killed run still leaves the chunks before it to a streaming reader).
+const FLUSH_EVERY: Duration = Duration::from_secs(1);
+/// Wall time between redraws of the progress line.
+const PROGRESS_EVERY: Duration = Duration::from_millis(100);
+
+/// What `run` prints (and serialises for `--json`).
+#[derive(Debug, Serialize)]
+struct RunSummary {
+    /// The scenario file.
+    scenario: String,
+    /// The scenario's `name`.
+    name: String,
+    /// `"ok"`, or `"failed"` when the simulation stopped with an error.
+    status: &'static str,
+    /// The simulation error, when `status = "failed"`.
+    error: Option<String>,
+    /// The MCAP log written.
+    log: String,
+    /// Size of the log, bytes.
+    log_bytes: u64,
+    /// Messages per topic.
+    messages: BTreeMap<String, u64>,
+    /// `sim.integrator`.
+    integrator: String,
+    /// Simulated time reached, s.
+    t_end_s: f64,
+    /// `sim.duration`, s.
+    duration_s: f64,
+    /// Accepted integrator steps.
+    steps: u64,
+    /// Rejected step attempts.
+    rejected_steps: u64,
+    /// Right-hand-side evaluations.
+    rhs_evals: u64,
+    /// Log rows (sample instants).
+    samples: usize,
+    /// Wall time of the whole command, s.
+    wall_time_s: f64,
+    /// Wall time spent in the simulator's steps alone, s.
+    simulation_time_s: f64,
+    /// Wall time spent writing the log (messages, flushes, summary), s.
+    logging_time_s: f64,
+    /// Simulated seconds per wall second of the whole command.
+    real_time_factor: f64,
+    /// Free Hamiltonian at the first and last sample, J.
+    energy_initial_j: f64,
+    energy_final_j: f64,
+    /// (H_final - H_initial) / |H_initial| (or absolute, J, when H_initial = 0).
+    energy_drift: f64,
+    /// max |H - H_initial| / |H_initial| over the samples.
+    energy_drift_max: f64,
+}
+
+/// Runs the command.
+pub fn run(args: &Args) -> Result<(), CliError> {
+    let started = Instant::now();
+    let scenario = Scenario::load(&args.scenario)?;
+    // Built before any file is touched: refused settings leave nothing behind.
+    let mut sim = Simulator::new(&scenario)?;
+    let target = Target::choose(args, &scenario)?;
+
+    let file = File::create(target.write_path()).map_err(|e| {
+        CliError::Input(format!("{}: cannot create the log: {e}", target.write_path().display()))
+    })?;
+    let sink = if target.partial.is_some() { Sink::File(BufWriter::new(file)) } else { Sink::Memory(file, Cursor::default()) };
+    let io_err = |e: mcap::McapError| {
+        CliError::Output(io::Error::other(format!("{}: {e}", target.write_path().display())))
+    };
+    let mut log = match LogWriter::new(sink, &scenario, sim.model()) {
+        Ok(w) => w,
+        Err(e) => return Err(target.abandon(io_err(e))),
+    };
+
+    // The loop: one control period per step, its new log rows written at once.
+    let mut progress = Progress::new(sim.duration());
+    let (mut t_sim, mut t_log) = (Duration::ZERO, Duration::ZERO);
+    let mut last_flush = Instant::now();
+    let mut failure = None;
+    let written: Result<(), mcap::McapError> = (|| {
+        log.write_new_rows(sim.model(), sim.log())?;
+        while !sim.finished() {
+            let t0 = Instant::now();
+            let stepped = sim.step();
+            let t1 = Instant::now();
+            t_sim += t1 - t0;
+            // Rows logged before a failure are written too.
+            log.write_new_rows(sim.model(), sim.log())?;
+            if t1.duration_since(last_flush) >= FLUSH_EVERY {
+                log.flush()?;
+                last_flush = t1;
+            }
+            t_log += t1.elapsed();
+            if let Err(e) = stepped {
+                failure = Some(e.to_string());
+                break;
+            }
+            progress.update(sim.t());
+        }
+        Ok(())
+    })();
+    progress.clear();
+    if let Err(e) = written {
+        return Err(target.abandon(io_err(e)));
+    }
+    let t0 = Instant::now();
+    let counts = match log.finish() {
+        Ok((sink, counts)) => match sink.close() {
+            Ok(()) => counts,
+            Err(e) => return Err(target.abandon(CliError::Output(e))),
+        },
+        Err(e) => return Err(target.abandon(io_err(e))),
+    };
+    t_log += t0.elapsed();
+    target.commit()?;
+
+    let summary = summarise(&scenario, &sim, &target, counts.messages, failure, started.elapsed(), t_sim, t_log);
+    if args.json {
+        output::print_json(&summary)?;
+    } else {
+        output::print(&render(&summary))?;
+    }
+    match summary.error {
+        Some(e) => Err(CliError::Simulation(format!("{}: the simulation failed: {e} (log written to {})", summary.scenario, summary.log))),
+        None => Ok(()),
+    }
+}
+
+/// What the log is written to: a (buffered) regular file, or memory copied to a
+/// non-seekable output at the end.
+enum Sink {
+    File(BufWriter<File>),
+    Memory(File, Cursor<Vec<u8>>),
+}
+
+impl Sink {
+    /// Flushes the file, or copies the memory to the output.
+    fn close(self) -> io::Result<()> {
+        match self {
+            Sink::File(w) => w.into_inner().map_err(|e| e.into_error()).map(drop),
+            Sink::Memory(mut f, c) => f.write_all(c.get_ref()).and_then(|()| f.flush()),
+        }
+    }
+}
+
+impl Write for Sink {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        match self {
+            Sink::File(w) => w.write(buf),
+            Sink::Memory(_, c) => c.write(buf),
+        }
+    }
+    fn flush(&mut self) -> io::Result<()> {
+        match self {
+            Sink::File(w) => w.flush(),
+            Sink::Memory(..) => Ok(()),
+        }
+    }
+}
+
+impl Seek for Sink {
+    fn seek(&mut self, pos: SeekFrom) -> io::Result<u64> {
+        match self {
+            Sink::File(w) => w.seek(pos),
+            Sink::Memory(_, c) => c.seek(pos),
+        }
+    }
+}
+
+/// Where the log goes: the final path, and the `.partial` file written first when
+/// the final path is (to be) a regular file.
+struct Target {
+    path: PathBuf,
+    partial: Option<PathBuf>,
+}
+
+impl Target {
+    /// The output path of `args`, checked against overwriting.
+    fn choose(args: &Args, scenario: &Scenario) -> Result<Self, CliError> {
+        let path = match &args.output {
+            Some(p) => p.clone(),
+            None => {
+                // The name becomes a file name in the current directory.
+                let name: String = scenario
+                    .file
+                    .name
+                    .chars()
+                    .map(|c| if std::path::is_separator(c) || c == '\0' { '_' } else { c })
+                    .collect();
+                PathBuf::from(format!("{name}.mcap"))
+            }
+        };
+        match std::fs::metadata(&path) {
+            // A device or pipe (`-o /dev/null`): written in place, nothing overwritten.
+            Ok(m) if !m.is_file() => Ok(Self { path, partial: None }),
+            Ok(_) if !args.force => Err(CliError::Input(format!(
+                "{}: the log exists already; pass --force to overwrite it, or choose another with -o",
+                path.display()
+            ))),
+            _ => {
+                let mut partial = path.clone().into_os_string();
+                partial.push(".partial");
+                Ok(Self { path, partial: Some(PathBuf::from(partial)) })
+            }
+        }
+    }
+
+    /// The file written while the run goes on.
+    fn write_path(&self) -> &Path {
+        self.partial.as_deref().unwrap_or(&self.path)
+    }
+
+    /// Moves the closed log to its final name.
+    fn commit(&self) -> Result<(), CliError> {
+        if let Some(partial) = &self.partial {
+            std::fs::rename(partial, &self.path).map_err(|e| {
+                CliError::Output(io::Error::other(format!(
+                    "cannot rename {} to {}: {e}",
+                    partial.display(),
+                    self.path.display()
+                )))
+            })?;
+        }
+        Ok(())
+    }
+
+    /// Removes the partial file after a write error (the log is unusable then) and
+    /// passes the error on.
+    fn abandon(&self, e: CliError) -> CliError {
+        if let Some(partial) = &self.partial {
+            let _ = std::fs::remove_file(partial);
+        }
+        e
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn summarise(
+    scenario: &Scenario,
+    sim: &Simulator,
+    target: &Target,
+    messages: BTreeMap<String, u64>,
+    error: Option<String>,
+    wall: Duration,
+    t_sim: Duration,
+    t_log: Duration,
+) -> RunSummary {
+    let stats = sim.stats();
+    let energy = &sim.log().energy;
+    let e0 = energy.first().copied().unwrap_or(f64::NAN);
+    let e1 = energy.last().copied().unwrap_or(f64::NAN);
+    let scale = if e0 != 0.0 { e0.abs() } else { 1.0 };
+    let drift_max = energy.iter().map(|e| (e - e0).abs() / scale).fold(0.0, f64::max);
+    let wall_s = wall.as_secs_f64();
+    RunSummary {
+        scenario: args_name(scenario),
+        name: scenario.file.name.clone(),
+        status: if error.is_some() { "failed" } else { "ok" },
+        error,
+        log: target.path.display().to_string(),
+        log_bytes: std::fs::metadata(&target.path).map(|m| m.len()).unwrap_or(0),
+        messages,
+        integrator: scenario.file.sim.integrator.clone(),
+        t_end_s: stats.t,
+        duration_s: sim.duration(),
+        steps: stats.integrator.steps,
+        rejected_steps: stats.integrator.rejected,
+        rhs_evals: stats.integrator.rhs_evals,
+        samples: stats.samples,
+        wall_time_s: wall_s,
+        simulation_time_s: t_sim.as_secs_f64(),
+        logging_time_s: t_log.as_secs_f64(),
+        real_time_factor: if wall_s > 0.0 { stats.t / wall_s } else { f64::INFINITY },
+        energy_initial_j: e0,
+        energy_final_j: e1,
+        energy_drift: (e1 - e0) / scale,
+        energy_drift_max: drift_max,
+    }
+}
+
+fn args_name(scenario: &Scenario) -> String {
+    scenario.path.clone().unwrap_or_else(|| scenario.file.name.clone())
+}
+
+/// The human-readable summary.
+fn render(s: &RunSummary) -> String {
+    let mut rep = Report::default();
+    rep.line("scenario", format!("{} ({})", s.name, s.scenario));
+    let status = match &s.error {
+        None => format!("ok: simulated {} s", num(s.t_end_s, 6)),
+        Some(e) => format!("FAILED at t = {} s of {} s: {e}", num(s.t_end_s, 6), num(s.duration_s, 6)),
+    };
+    rep.line("result", status);
+    rep.line(
+        "integrator",
+        format!(
+            "{}: {} steps ({} rejected), {} RHS evaluations, {} samples",
+            s.integrator, s.steps, s.rejected_steps, s.rhs_evals, s.samples
+        ),
+    );
+    rep.line(
+        "wall time",
+        format!(
+            "{} s ({} s simulating, {} s writing the log); real-time factor {}",
+            num(s.wall_time_s, 3),
+            num(s.simulation_time_s, 3),
+            num(s.logging_time_s, 3),
+            num(s.real_time_factor, 3)
+        ),
+    );
+    rep.line(
+        "energy",
+        format!(
+            "H = {} J -> {} J, drift {} (largest {})",
+            num(s.energy_initial_j, 10),
+            num(s.energy_final_j, 10),
+            num(s.energy_drift, 3),
+            num(s.energy_drift_max, 3)
+        ),
+    );
+    let topics: Vec<String> = s.messages.iter().map(|(t, n)| format!("{t} {n}")).collect();
+    rep.line("log", format!("{} ({} bytes)\n{}", s.log, s.log_bytes, topics.join(", ")));
+    rep.render()
+}
+
+/// A one-line progress display on stderr, drawn only when stderr is a terminal.
+struct Progress {
+    enabled: bool,
+    duration: f64,
+    last: Option<Instant>,
+}
+
+impl Progress {
+    fn new(duration: f64) -> Self {
+        Self { enabled: io::stderr().is_terminal(), duration, last: None }
+    }
+
+    fn update(&mut self, t: f64) {
+        if !self.enabled || self.last.is_some_and(|l| l.elapsed() < PROGRESS_EVERY) {
+            return;
+        }
+        self.last = Some(Instant::now());
+        let frac = (t / self.duration).clamp(0.0, 1.0);
+        let width = 30;
+        let filled = (frac * width as f64).round() as usize;
+        let _ = write!(
+            io::stderr(),
+            "\r[{}{}] {:>3.0}%  t = {:.3} / {} s",
+            "#".repeat(filled),
+            " ".repeat(width - filled),
+            100.0 * frac,
+            t,
+            self.duration
+        );
+    }
+
+    fn clear(&mut self) {
+        if self.enabled && self.last.is_some() {
+            let _ = write!(io::stderr(), "\r{}\r", " ".repeat(60));
+        }
+    }
+}

@@ -1,0 +1,600 @@
+//! The MCAP log of a run (interfaces.md, "MCAP log"), kept in the CLI so that the
+//! core stays free of I/O.
+//!
+//! Every message is JSON with a JSON Schema (no `$ref`: Foxglove does not follow
+//! references). Log time and publish time are the simulation time in nanoseconds.
+//! Topics:
+//!
+//! - `/arm/state` (`flexarm.State`): one message per row of the core's [`Log`].
+//! - `/arm/control` (`flexarm.Control`): one message per row. Free motion knows only
+//!   `t`, `tau` and `phase = "free"`; `theta_desired`, `lambda` and `lambda_desired`
+//!   are declared in the schema as optional and arrive with the controller (JSON has
+//!   no NaN, so absent is the honest value, not a placeholder number).
+//! - `/arm/contact` (`flexarm.Contact`): a channel only when `surface.shape != "none"`,
+//!   written through [`LogWriter::write_contact`] by the contact stage.
+//! - `/arm/scene` (`foxglove.SceneUpdate`): the bent arm as a line strip (and the
+//!   surface circle as a line loop) every k-th row, k chosen for about
+//!   [`SCENE_RATE_HZ`], to keep the log small.
+//!
+//! The metadata record `scenario` holds the scenario text; the scenario file is also
+//! an attachment. The summary section and its indexes are the mcap writer's default.
+
+use flexarm_core::sim::Log;
+use flexarm_core::{Model, Scenario};
+use mcap::records::{MessageHeader, Metadata};
+use mcap::{Attachment, Compression, WriteOptions, Writer};
+use serde::Serialize;
+use serde_json::{json, Value};
+use std::borrow::Cow;
+use std::collections::BTreeMap;
+use std::io::{Seek, Write};
+
+/// Target rate of `/arm/scene` messages, Hz (Foxglove's 3D panel needs no more).
+pub const SCENE_RATE_HZ: f64 = 50.0;
+/// Points of the line strip along link 2 (joint 2 to the tip, inclusive).
+const LINK2_POINTS: usize = 20;
+/// Vertices of the surface circle's line loop.
+const CIRCLE_POINTS: usize = 72;
+
+/// Topic names.
+pub const STATE_TOPIC: &str = "/arm/state";
+/// See [`STATE_TOPIC`].
+pub const CONTROL_TOPIC: &str = "/arm/control";
+/// See [`STATE_TOPIC`].
+pub const CONTACT_TOPIC: &str = "/arm/contact";
+/// See [`STATE_TOPIC`].
+pub const SCENE_TOPIC: &str = "/arm/scene";
+
+/// Simulation time `t` (s) as MCAP log time, ns (negative or non-finite times clamp
+/// to 0; a run starts at t = 0).
+pub fn log_time_ns(t: f64) -> u64 {
+    let ns = (t * 1e9).round();
+    if ns.is_finite() && ns > 0.0 {
+        ns as u64
+    } else {
+        0
+    }
+}
+
+/// A `/arm/state` message.
+#[derive(Serialize)]
+struct StateMsg<'a> {
+    t: f64,
+    theta: &'a [f64],
+    theta_dot: &'a [f64],
+    q: &'a [f64],
+    q_dot: &'a [f64],
+    tip: &'a [f64],
+    tip_deflection: f64,
+    energy: f64,
+}
+
+/// A `/arm/control` message (free motion: the fields that exist now).
+#[derive(Serialize)]
+struct ControlMsg<'a> {
+    t: f64,
+    tau: &'a [f64],
+    phase: &'a str,
+}
+
+/// A `/arm/contact` message.
+#[derive(Serialize)]
+struct ContactMsg {
+    t: f64,
+    in_contact: bool,
+    normal_force: f64,
+    radius_error: f64,
+}
+
+// foxglove.SceneUpdate and the parts of it used here (foxglove-sdk
+// schemas/jsonschema/SceneUpdate.json); every field is written, empty where unused.
+
+#[derive(Serialize)]
+struct Time {
+    sec: u32,
+    nsec: u32,
+}
+
+#[derive(Serialize, Clone, Copy)]
+struct Point3 {
+    x: f64,
+    y: f64,
+    z: f64,
+}
+
+#[derive(Serialize)]
+struct Quaternion {
+    x: f64,
+    y: f64,
+    z: f64,
+    w: f64,
+}
+
+#[derive(Serialize)]
+struct Pose {
+    position: Point3,
+    orientation: Quaternion,
+}
+
+#[derive(Serialize)]
+struct Color {
+    r: f64,
+    g: f64,
+    b: f64,
+    a: f64,
+}
+
+#[derive(Serialize)]
+struct LinePrimitive<'a> {
+    /// 0 line strip, 1 line loop, 2 line list.
+    #[serde(rename = "type")]
+    kind: u8,
+    pose: Pose,
+    /// Line width, m (not scale invariant).
+    thickness: f64,
+    scale_invariant: bool,
+    points: &'a [Point3],
+    color: Color,
+    colors: [Color; 0],
+    indices: [u32; 0],
+}
+
+#[derive(Serialize)]
+struct SceneEntity<'a> {
+    timestamp: Time,
+    frame_id: &'a str,
+    id: &'a str,
+    lifetime: Time,
+    frame_locked: bool,
+    metadata: [(); 0],
+    arrows: [(); 0],
+    cubes: [(); 0],
+    spheres: [(); 0],
+    cylinders: [(); 0],
+    lines: Vec<LinePrimitive<'a>>,
+    triangles: [(); 0],
+    texts: [(); 0],
+    models: [(); 0],
+}
+
+#[derive(Serialize)]
+struct SceneUpdate<'a> {
+    deletions: [(); 0],
+    entities: Vec<SceneEntity<'a>>,
+}
+
+/// Frame of every scene entity: the base frame, joint 1 at the origin, x-y the plane
+/// of motion.
+const FRAME_ID: &str = "base";
+
+/// Writes a run's MCAP log to `W`, row by row as the simulator produces them.
+pub struct LogWriter<W: Write + Seek> {
+    writer: Writer<W>,
+    state_channel: u16,
+    control_channel: u16,
+    scene_channel: u16,
+    contact_channel: Option<u16>,
+    /// Next sequence number per channel: state, control, scene, contact.
+    sequence: [u32; 4],
+    /// Rows of the core's log already written.
+    rows_written: usize,
+    /// A scene message every this many rows (>= 1).
+    scene_every: usize,
+    /// Surface circle radius, m, when the scenario has one.
+    circle_radius: Option<f64>,
+    /// Reused serialisation buffer.
+    buf: Vec<u8>,
+    /// Reused scene points: base, then link 2 from joint 2 to the tip (m, base frame).
+    arm_points: Vec<Point3>,
+    /// The surface circle's vertices, m, base frame (empty without a surface).
+    circle_points: Vec<Point3>,
+}
+
+/// Counts of what a finished log holds.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct LogCounts {
+    /// Messages per topic.
+    pub messages: BTreeMap<String, u64>,
+}
+
+impl<W: Write + Seek> LogWriter<W> {
+    /// Starts the log on `w`: header, schemas, channels, the `scenario` metadata
+    /// record and the scenario file attachment (named after `scenario.path`).
+    pub fn new(w: W, scenario: &Scenario, model: &Model) -> mcap::McapResult<Self> {
+        let mut writer = WriteOptions::new()
+            // Without the zstd feature the default is no compression at all.
+            .compression(Some(Compression::Lz4))
+            .profile("")
+            .create(w)?;
+        let n = model.modes();
+        let no_meta = BTreeMap::new();
+        let add = |writer: &mut Writer<W>, name: &str, schema: Value, topic: &str| -> mcap::McapResult<u16> {
+            let bytes = serde_json::to_vec(&schema).expect("a JSON value serialises");
+            let id = writer.add_schema(name, "jsonschema", &bytes)?;
+            writer.add_channel(id, topic, "json", &no_meta)
+        };
+        let state_channel = add(&mut writer, "flexarm.State", state_schema(n), STATE_TOPIC)?;
+        let control_channel = add(&mut writer, "flexarm.Control", control_schema(), CONTROL_TOPIC)?;
+        let scene_channel = add(&mut writer, "foxglove.SceneUpdate", scene_update_schema(), SCENE_TOPIC)?;
+        let surface = &scenario.file.surface;
+        let contact_channel = if surface.shape != "none" {
+            Some(add(&mut writer, "flexarm.Contact", contact_schema(), CONTACT_TOPIC)?)
+        } else {
+            None
+        };
+
+        // The scenario: its text as metadata, its file as an attachment.
+        let file_name = scenario
+            .path
+            .as_deref()
+            .and_then(|p| std::path::Path::new(p).file_name())
+            .map(|f| f.to_string_lossy().into_owned())
+            .unwrap_or_else(|| format!("{}.toml", scenario.file.name));
+        let mut meta = BTreeMap::new();
+        meta.insert("name".to_string(), scenario.file.name.clone());
+        meta.insert("file".to_string(), scenario.path.clone().unwrap_or_default());
+        meta.insert("text".to_string(), scenario.text.clone());
+        meta.insert("flexarm_version".to_string(), env!("CARGO_PKG_VERSION").to_string());
+        writer.write_metadata(&Metadata { name: "scenario".into(), metadata: meta })?;
+        writer.attach(&Attachment {
+            log_time: 0,
+            create_time: 0,
+            name: file_name,
+            media_type: "application/toml".into(),
+            data: Cow::Borrowed(scenario.text.as_bytes()),
+        })?;
+
+        let log_rate = scenario.file.sim.log_rate_hz;
+        let scene_every = (log_rate / SCENE_RATE_HZ).round().max(1.0) as usize;
+        let circle_radius = (surface.shape == "circle").then_some(surface.radius);
+        let circle_points = match circle_radius {
+            None => Vec::new(),
+            Some(r) => (0..CIRCLE_POINTS)
+                .map(|k| {
+                    let phi = std::f64::consts::TAU * k as f64 / CIRCLE_POINTS as f64;
+                    Point3 { x: r * phi.cos(), y: r * phi.sin(), z: 0.0 }
+                })
+                .collect(),
+        };
+        Ok(Self {
+            writer,
+            state_channel,
+            control_channel,
+            scene_channel,
+            contact_channel,
+            sequence: [0; 4],
+            rows_written: 0,
+            scene_every,
+            circle_radius,
+            buf: Vec::with_capacity(1024),
+            arm_points: vec![Point3 { x: 0.0, y: 0.0, z: 0.0 }; LINK2_POINTS + 1],
+            circle_points,
+        })
+    }
+
+    /// Writes the rows of `log` not written yet (`/arm/state`, `/arm/control` and,
+    /// every k-th row, `/arm/scene`).
+    pub fn write_new_rows(&mut self, model: &Model, log: &Log) -> mcap::McapResult<()> {
+        let n = log.modes;
+        let mut a = vec![0.0; 2 + n];
+        for i in self.rows_written..log.len() {
+            let t = log.t[i];
+            let time = log_time_ns(t);
+            let state = StateMsg {
+                t,
+                theta: &log.theta[2 * i..2 * i + 2],
+                theta_dot: &log.theta_dot[2 * i..2 * i + 2],
+                q: &log.q[n * i..n * i + n],
+                q_dot: &log.q_dot[n * i..n * i + n],
+                tip: &log.tip[2 * i..2 * i + 2],
+                tip_deflection: log.tip_deflection[i],
+                energy: log.energy[i],
+            };
+            self.write_json(0, time, &state)?;
+            let control = ControlMsg { t, tau: &log.tau[2 * i..2 * i + 2], phase: "free" };
+            self.write_json(1, time, &control)?;
+            if i % self.scene_every == 0 {
+                a[..2].copy_from_slice(state.theta);
+                a[2..].copy_from_slice(state.q);
+                self.write_scene(model, t, &a)?;
+            }
+            self.rows_written = i + 1;
+        }
+        Ok(())
+    }
+
+    /// Writes a `/arm/contact` message at time `t` (s): whether the tip touches the
+    /// surface, the normal force (N, >= 0 pushes the tip out of the surface) and the
+    /// radius error (m, |tip| minus the surface radius). Does nothing when the
+    /// scenario has no surface.
+    #[allow(dead_code)] // called by the contact stage; the simulator has none yet
+    pub fn write_contact(
+        &mut self,
+        t: f64,
+        in_contact: bool,
+        normal_force: f64,
+        radius_error: f64,
+    ) -> mcap::McapResult<()> {
+        if self.contact_channel.is_none() {
+            return Ok(());
+        }
+        self.write_json(3, log_time_ns(t), &ContactMsg { t, in_contact, normal_force, radius_error })
+    }
+
+    /// Closes the current chunk and flushes the file, so that a streaming reader can
+    /// recover everything written so far should the process be killed.
+    pub fn flush(&mut self) -> mcap::McapResult<()> {
+        self.writer.flush()
+    }
+
+    /// Writes the summary section and footer and returns the underlying writer and
+    /// the message counts.
+    pub fn finish(mut self) -> mcap::McapResult<(W, LogCounts)> {
+        let summary = self.writer.finish()?;
+        let mut counts = LogCounts::default();
+        if let Some(stats) = &summary.stats {
+            for (id, channel) in &summary.channels {
+                let count = stats.channel_message_counts.get(id).copied().unwrap_or(0);
+                counts.messages.insert(channel.topic.clone(), count);
+            }
+        }
+        Ok((self.writer.into_inner(), counts))
+    }
+
+    /// The bent arm at `a` as a line strip from the base through joint 2 along link 2
+    /// (and the surface circle as a line loop).
+    fn write_scene(&mut self, model: &Model, t: f64, a: &[f64]) -> mcap::McapResult<()> {
+        let l2 = model.params.link2.length;
+        // arm_points[0] stays at the base (joint 1); point_position(a, 0) is joint 2.
+        for (k, p) in self.arm_points[1..].iter_mut().enumerate() {
+            let x = l2 * k as f64 / (LINK2_POINTS - 1) as f64;
+            let [px, py] = model.point_position(a, x);
+            *p = Point3 { x: px, y: py, z: 0.0 };
+        }
+        let ns = log_time_ns(t);
+        let stamp = || Time { sec: (ns / 1_000_000_000) as u32, nsec: (ns % 1_000_000_000) as u32 };
+        let line = |kind, points, thickness, color| LinePrimitive {
+            kind,
+            pose: Pose {
+                position: Point3 { x: 0.0, y: 0.0, z: 0.0 },
+                orientation: Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 },
+            },
+            thickness,
+            scale_invariant: false,
+            points,
+            color,
+            colors: [],
+            indices: [],
+        };
+        let entity = |id, lines| SceneEntity {
+            timestamp: stamp(),
+            frame_id: FRAME_ID,
+            id,
+            lifetime: Time { sec: 0, nsec: 0 },
+            frame_locked: false,
+            metadata: [],
+            arrows: [],
+            cubes: [],
+            spheres: [],
+            cylinders: [],
+            lines,
+            triangles: [],
+            texts: [],
+            models: [],
+        };
+        let mut entities =
+            vec![entity("arm", vec![line(0, &self.arm_points, 0.01, Color { r: 0.2, g: 0.5, b: 1.0, a: 1.0 })])];
+        if self.circle_radius.is_some() {
+            entities.push(entity(
+                "surface",
+                vec![line(1, &self.circle_points, 0.005, Color { r: 0.6, g: 0.6, b: 0.6, a: 1.0 })],
+            ));
+        }
+        let update = SceneUpdate { deletions: [], entities };
+        self.buf.clear();
+        serde_json::to_writer(&mut self.buf, &update).expect("a scene serialises");
+        let header = MessageHeader { channel_id: self.scene_channel, sequence: self.sequence[2], log_time: ns, publish_time: ns };
+        self.sequence[2] += 1;
+        self.writer.write_to_known_channel(&header, &self.buf)
+    }
+
+    /// Serialises `msg` into the reused buffer and writes it on channel `which`
+    /// (0 state, 1 control, 2 scene, 3 contact).
+    fn write_json<T: Serialize>(&mut self, which: usize, time: u64, msg: &T) -> mcap::McapResult<()> {
+        let channel_id = match which {
+            0 => self.state_channel,
+            1 => self.control_channel,
+            2 => self.scene_channel,
+            _ => match self.contact_channel {
+                Some(id) => id,
+                None => return Ok(()),
+            },
+        };
+        self.buf.clear();
+        // Serialising these plain structs cannot fail (non-finite floats become null).
+        serde_json::to_writer(&mut self.buf, msg).expect("a message serialises");
+        let header = MessageHeader { channel_id, sequence: self.sequence[which], log_time: time, publish_time: time };
+        self.sequence[which] += 1;
+        self.writer.write_to_known_channel(&header, &self.buf)
+    }
+}
+
+/// `{"type": "array", "items": number, exactly len}` with a description.
+fn numbers(len: usize, description: &str) -> Value {
+    json!({"type": "array", "items": {"type": "number"}, "minItems": len, "maxItems": len, "description": description})
+}
+
+fn number(description: &str) -> Value {
+    json!({"type": "number", "description": description})
+}
+
+/// Schema of `flexarm.State` for `n` modes.
+pub fn state_schema(n: usize) -> Value {
+    json!({
+        "$schema": "https://json-schema.org/draft/2020-12/schema",
+        "title": "flexarm.State",
+        "description": "State of the flexible two-link arm at one sample instant",
+        "type": "object",
+        "properties": {
+            "t": number("simulation time, s"),
+            "theta": numbers(2, "joint angles [theta1, theta2], rad"),
+            "theta_dot": numbers(2, "joint rates, rad/s"),
+            "q": numbers(n, "modal amplitudes of link 2, m"),
+            "q_dot": numbers(n, "modal rates of link 2, m/s"),
+            "tip": numbers(2, "tip position [X, Y] in the base frame, deflection included, m"),
+            "tip_deflection": number("tip deflection in link 2's rotating frame, m"),
+            "energy": number("free Hamiltonian H(a, p), J"),
+        },
+        "required": ["t", "theta", "theta_dot", "q", "q_dot", "tip", "tip_deflection", "energy"],
+        "additionalProperties": false
+    })
+}
+
+/// Schema of `flexarm.Control`. Free motion writes `t`, `tau` and `phase = "free"`;
+/// the controller adds the optional fields.
+pub fn control_schema() -> Value {
+    json!({
+        "$schema": "https://json-schema.org/draft/2020-12/schema",
+        "title": "flexarm.Control",
+        "description": "Joint torques applied and the controller's references",
+        "type": "object",
+        "properties": {
+            "t": number("simulation time, s"),
+            "tau": numbers(2, "joint torques held over the control period, N m"),
+            "theta_desired": numbers(2, "desired joint angles, rad (with a controller)"),
+            "lambda": numbers(2, "Lagrange multipliers of the contact constraint (with a controller)"),
+            "lambda_desired": numbers(2, "desired multipliers (with a controller)"),
+            "phase": {"type": "string", "enum": ["free", "approach", "contact"],
+                      "description": "\"free\" without a controller; \"approach\" or \"contact\" with one"},
+        },
+        "required": ["t", "tau", "phase"],
+        "additionalProperties": false
+    })
+}
+
+/// Schema of `flexarm.Contact`.
+pub fn contact_schema() -> Value {
+    json!({
+        "$schema": "https://json-schema.org/draft/2020-12/schema",
+        "title": "flexarm.Contact",
+        "description": "Contact of the tip with the surface",
+        "type": "object",
+        "properties": {
+            "t": number("simulation time, s"),
+            "in_contact": {"type": "boolean", "description": "the tip touches the surface"},
+            "normal_force": number("normal force, N, >= 0 pushes the tip out of the surface"),
+            "radius_error": number("tip radius minus surface radius, m"),
+        },
+        "required": ["t", "in_contact", "normal_force", "radius_error"],
+        "additionalProperties": false
+    })
+}
+
+/// Schema of `foxglove.SceneUpdate`, self-contained (no `$ref`), after foxglove-sdk's
+/// `schemas/jsonschema/SceneUpdate.json`; the primitive kinds not written here are
+/// arrays of objects.
+pub fn scene_update_schema() -> Value {
+    let time = json!({
+        "type": "object",
+        "properties": {"sec": {"type": "integer", "minimum": 0}, "nsec": {"type": "integer", "minimum": 0, "maximum": 999999999}},
+        "required": ["sec", "nsec"]
+    });
+    let vector3 = json!({
+        "type": "object",
+        "properties": {"x": {"type": "number"}, "y": {"type": "number"}, "z": {"type": "number"}},
+        "required": ["x", "y", "z"]
+    });
+    let quaternion = json!({
+        "type": "object",
+        "properties": {"x": {"type": "number"}, "y": {"type": "number"}, "z": {"type": "number"}, "w": {"type": "number"}},
+        "required": ["x", "y", "z", "w"]
+    });
+    let color = json!({
+        "type": "object",
+        "properties": {"r": {"type": "number"}, "g": {"type": "number"}, "b": {"type": "number"}, "a": {"type": "number"}},
+        "required": ["r", "g", "b", "a"]
+    });
+    let pose = json!({
+        "type": "object",
+        "properties": {"position": vector3, "orientation": quaternion},
+        "required": ["position", "orientation"]
+    });
+    let line = json!({
+        "title": "foxglove.LinePrimitive",
+        "type": "object",
+        "properties": {
+            "type": {"type": "integer", "enum": [0, 1, 2], "description": "0 line strip, 1 line loop, 2 line list"},
+            "pose": pose,
+            "thickness": {"type": "number", "minimum": 0},
+            "scale_invariant": {"type": "boolean"},
+            "points": {"type": "array", "items": vector3},
+            "color": color,
+            "colors": {"type": "array", "items": color},
+            "indices": {"type": "array", "items": {"type": "integer", "minimum": 0}}
+        },
+        "required": ["type", "pose", "thickness", "scale_invariant", "points", "color", "colors", "indices"]
+    });
+    let objects = json!({"type": "array", "items": {"type": "object"}});
+    let entity = json!({
+        "title": "foxglove.SceneEntity",
+        "type": "object",
+        "properties": {
+            "timestamp": time,
+            "frame_id": {"type": "string"},
+            "id": {"type": "string"},
+            "lifetime": time,
+            "frame_locked": {"type": "boolean"},
+            "metadata": {"type": "array", "items": {
+                "type": "object",
+                "properties": {"key": {"type": "string"}, "value": {"type": "string"}},
+                "required": ["key", "value"]
+            }},
+            "arrows": objects,
+            "cubes": objects,
+            "spheres": objects,
+            "cylinders": objects,
+            "lines": {"type": "array", "items": line},
+            "triangles": objects,
+            "texts": objects,
+            "models": objects
+        },
+        "required": ["timestamp", "frame_id", "id", "lifetime", "frame_locked", "metadata", "arrows", "cubes",
+                     "spheres", "cylinders", "lines", "triangles", "texts", "models"]
+    });
+    json!({
+        "$schema": "https://json-schema.org/draft/2020-12/schema",
+        "title": "foxglove.SceneUpdate",
+        "description": "An update to the entities displayed in a 3D scene",
+        "type": "object",
+        "properties": {
+            "deletions": {"type": "array", "items": {
+                "type": "object",
+                "properties": {"timestamp": time, "type": {"type": "integer", "enum": [0, 1]}, "id": {"type": "string"}},
+                "required": ["timestamp", "type", "id"]
+            }},
+            "entities": {"type": "array", "items": entity}
+        },
+        "required": ["deletions", "entities"]
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn log_time_is_nanoseconds() {
+        assert_eq!(log_time_ns(0.0), 0);
+        assert_eq!(log_time_ns(0.002), 2_000_000);
+        assert_eq!(log_time_ns(5.0), 5_000_000_000);
+        assert_eq!(log_time_ns(-1.0), 0);
+        assert_eq!(log_time_ns(f64::NAN), 0);
+    }
+
+    #[test]
+    fn schemas_have_no_refs() {
+        for s in [state_schema(2), control_schema(), contact_schema(), scene_update_schema()] {
+            assert!(!s.to_string().contains("$ref"));
+        }
+    }
+}

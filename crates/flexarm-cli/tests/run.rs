@@ -1,0 +1,240 @@
+//! `flexarm run` and `flexarm export` end to end: the free-vibration example's log
+//! read back as CSV (row count, times, initial state, energy conservation), the
+//! `.partial` file renamed, no overwriting without `--force`, refused settings leaving
+//! no file, and a diverging run still leaving a closed, readable log (exit 1).
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+fn example(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples").join(name)
+}
+
+/// Runs `flexarm ARGS` in `dir` with `RUST_BACKTRACE=1`, as this environment sets it.
+fn flexarm_in<S: AsRef<std::ffi::OsStr>>(dir: &Path, args: &[S]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_flexarm"))
+        .args(args)
+        .current_dir(dir)
+        .env("RUST_BACKTRACE", "1")
+        .output()
+        .expect("the flexarm binary runs")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// An empty directory under the temporary directory, unique to this process and
+/// call, removed on drop.
+struct TempDir(PathBuf);
+
+impl TempDir {
+    fn new(tag: &str) -> Self {
+        static COUNT: AtomicUsize = AtomicUsize::new(0);
+        let n = COUNT.fetch_add(1, Ordering::Relaxed);
+        let path = std::env::temp_dir().join(format!("flexarm-run-test-{}-{n}-{tag}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&path);
+        std::fs::create_dir_all(&path).unwrap();
+        Self(path)
+    }
+    fn join(&self, name: &str) -> PathBuf {
+        self.0.join(name)
+    }
+    fn entries(&self) -> Vec<String> {
+        let mut v: Vec<String> =
+            std::fs::read_dir(&self.0).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+        v.sort();
+        v
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// The example's text with the one line starting with `old` replaced by `new`.
+fn example_with(name: &str, edits: &[(&str, &str)]) -> String {
+    let mut text = std::fs::read_to_string(example(name)).unwrap();
+    for (old, new) in edits {
+        let hits = text.lines().filter(|l| l.trim_start().starts_with(old)).count();
+        assert_eq!(hits, 1, "expected one line starting with {old:?}");
+        text = text
+            .lines()
+            .map(|l| if l.trim_start().starts_with(old) { new.to_string() } else { l.to_string() })
+            .collect::<Vec<_>>()
+            .join("\n")
+            + "\n";
+    }
+    text
+}
+
+/// The CSV of `export` as a header and rows of numbers (empty cells fail the test).
+fn parse_csv(text: &str) -> (Vec<String>, Vec<Vec<f64>>) {
+    let mut lines = text.lines();
+    let header: Vec<String> = lines.next().expect("a header").split(',').map(String::from).collect();
+    let rows = lines
+        .map(|l| {
+            let row: Vec<f64> = l.split(',').map(|c| c.parse::<f64>().unwrap_or_else(|_| panic!("cell {c:?}"))).collect();
+            assert_eq!(row.len(), header.len());
+            row
+        })
+        .collect();
+    (header, rows)
+}
+
+fn column(header: &[String], name: &str) -> usize {
+    header.iter().position(|h| h == name).unwrap_or_else(|| panic!("no column {name}"))
+}
+
+#[test]
+fn run_free_vibration_writes_a_log_that_exports_to_the_expected_csv() {
+    let dir = TempDir::new("free");
+    let scenario = example("free-vibration.toml");
+    let out = flexarm_in(&dir.0, &["run", scenario.to_str().unwrap(), "-o", "tmp.mcap", "--json"]);
+    assert_eq!(out.status.code(), Some(0), "stderr: {}", stderr(&out));
+
+    // The summary: one JSON object.
+    let summary: Value = serde_json::from_slice(&out.stdout).expect("the summary is JSON");
+    assert_eq!(summary["status"], "ok");
+    assert_eq!(summary["samples"], 2501);
+    assert_eq!(summary["t_end_s"], 5.0);
+    assert!(summary["steps"].as_u64().unwrap() > 0);
+    assert!(summary["rhs_evals"].as_u64().unwrap() > summary["steps"].as_u64().unwrap());
+    assert!(summary["wall_time_s"].as_f64().unwrap() > 0.0);
+    assert!(summary["real_time_factor"].as_f64().unwrap() > 0.0);
+    assert!(summary["energy_drift"].as_f64().unwrap().abs() < 1e-8);
+    assert_eq!(summary["messages"]["/arm/state"], 2501);
+    assert_eq!(summary["messages"]["/arm/control"], 2501);
+    // 500 Hz log, 50 Hz scene: every 10th row.
+    assert_eq!(summary["messages"]["/arm/scene"], 251);
+    assert!(summary["messages"].get("/arm/contact").is_none(), "no surface, no contact channel");
+
+    // The log is in place, the partial file gone.
+    assert_eq!(dir.entries(), vec!["tmp.mcap"]);
+    assert_eq!(std::fs::metadata(dir.join("tmp.mcap")).unwrap().len(), summary["log_bytes"].as_u64().unwrap());
+
+    // export: stdout and --csv agree.
+    let exported = flexarm_in(&dir.0, &["export", "tmp.mcap"]);
+    assert_eq!(exported.status.code(), Some(0), "stderr: {}", stderr(&exported));
+    let to_file = flexarm_in(&dir.0, &["export", "tmp.mcap", "--csv", "out.csv"]);
+    assert_eq!(to_file.status.code(), Some(0), "stderr: {}", stderr(&to_file));
+    let text = String::from_utf8(exported.stdout).unwrap();
+    assert_eq!(std::fs::read_to_string(dir.join("out.csv")).unwrap(), text);
+
+    let (header, rows) = parse_csv(&text);
+    let names = [
+        "t", "theta_1", "theta_2", "theta_dot_1", "theta_dot_2", "q_1", "q_2", "q_dot_1", "q_dot_2", "tip_x", "tip_y",
+        "tip_deflection", "energy", "tau_1", "tau_2",
+    ];
+    assert_eq!(header, names);
+    // duration * log_rate_hz + 1 rows: both ends sampled.
+    assert_eq!(rows.len(), 5 * 500 + 1);
+    let col = |n: &str| column(&header, n);
+    for (i, r) in rows.iter().enumerate() {
+        assert!((r[col("t")] - i as f64 / 500.0).abs() < 1e-12, "row {i}: t = {}", r[col("t")]);
+        assert_eq!([r[col("tau_1")], r[col("tau_2")]], [0.0, 0.0], "free motion: zero torque");
+    }
+    // First row: the initial state of the example.
+    let r0 = &rows[0];
+    assert_eq!([r0[col("theta_1")], r0[col("theta_2")]], [0.0, 0.0]);
+    assert!((r0[col("theta_dot_1")] - 0.5).abs() < 1e-9 && (r0[col("theta_dot_2")] + 0.3).abs() < 1e-9);
+    assert_eq!([r0[col("q_1")], r0[col("q_2")]], [0.002, 0.0]);
+    // Undeformed reach l1 + l2 = 1 m along x, bent up by the tip deflection.
+    assert!((r0[col("tip_x")] - 1.0).abs() < 1e-12);
+    assert!((r0[col("tip_y")] - r0[col("tip_deflection")]).abs() < 1e-15);
+    // No damping, no torque: the free Hamiltonian is conserved to the tolerances.
+    let e0 = r0[col("energy")];
+    assert!(e0 > 0.0);
+    let drift = rows.iter().map(|r| (r[col("energy")] - e0).abs() / e0).fold(0.0, f64::max);
+    assert!(drift < 1e-8, "relative energy drift {drift}");
+    // And the arm did move: the elbow swung and the beam vibrated.
+    let last = rows.last().unwrap();
+    assert!(last[col("theta_1")].abs() > 0.1);
+    assert!(rows.iter().any(|r| r[col("q_1")] < 0.0));
+}
+
+#[test]
+fn run_refuses_to_overwrite_a_log_without_force() {
+    let dir = TempDir::new("force");
+    std::fs::write(dir.join("free-vibration.mcap"), b"precious").unwrap();
+    let scenario = example("free-vibration.toml");
+
+    // The default output is `<name>.mcap` in the current directory: it exists.
+    let out = flexarm_in(&dir.0, &["run", scenario.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2), "stderr: {}", stderr(&out));
+    let err = stderr(&out);
+    assert!(err.starts_with("error: ") && err.contains("free-vibration.mcap") && err.contains("--force"), "{err}");
+    assert!(!err.contains("panicked") && !err.contains("backtrace"), "{err}");
+    assert_eq!(std::fs::read(dir.join("free-vibration.mcap")).unwrap(), b"precious");
+    assert_eq!(dir.entries(), vec!["free-vibration.mcap"]);
+
+    // With --force it is replaced by a readable log.
+    let out = flexarm_in(&dir.0, &["run", scenario.to_str().unwrap(), "--force"]);
+    assert_eq!(out.status.code(), Some(0), "stderr: {}", stderr(&out));
+    assert_eq!(dir.entries(), vec!["free-vibration.mcap"]);
+    let exported = flexarm_in(&dir.0, &["export", "free-vibration.mcap"]);
+    assert_eq!(exported.status.code(), Some(0), "stderr: {}", stderr(&exported));
+    assert_eq!(String::from_utf8(exported.stdout).unwrap().lines().count(), 1 + 2501);
+}
+
+#[test]
+fn run_refuses_an_unimplemented_controller_and_leaves_no_file() {
+    let dir = TempDir::new("ctrl");
+    let text = example_with("free-vibration.toml", &[("kind = \"none\"", "kind = \"hamiltonian\"")]);
+    std::fs::write(dir.join("ctrl.toml"), text).unwrap();
+    for extra in [&[][..], &["-o", "x.mcap"][..]] {
+        let mut args = vec!["run", "ctrl.toml"];
+        args.extend(extra);
+        let out = flexarm_in(&dir.0, &args);
+        assert_eq!(out.status.code(), Some(2), "stderr: {}", stderr(&out));
+        let err = stderr(&out);
+        assert!(err.starts_with("error: ctrl.toml:") && err.contains("controller.kind"), "{err}");
+        assert_eq!(dir.entries(), vec!["ctrl.toml"], "no log, no partial file");
+    }
+}
+
+#[test]
+fn a_diverging_run_exits_1_with_its_log_closed() {
+    // RK4 at a 1 ms step is unstable for the 8th mode (omega * dt = 6.1 > 2.83).
+    let dir = TempDir::new("diverge");
+    let zeros = "[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]";
+    let text = example_with(
+        "free-vibration.toml",
+        &[
+            ("integrator =", "integrator = \"rk4\""),
+            ("modes = 2", "modes = 8"),
+            ("q = ", "q = [0.002, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]"),
+            ("q_dot = ", &format!("q_dot = {zeros}")),
+        ],
+    );
+    std::fs::write(dir.join("diverge.toml"), text).unwrap();
+    let out = flexarm_in(&dir.0, &["run", "diverge.toml", "-o", "d.mcap", "--json"]);
+    assert_eq!(out.status.code(), Some(1), "stderr: {}", stderr(&out));
+    let err = stderr(&out);
+    assert!(err.starts_with("error: ") && err.contains("non-finite") && !err.contains("panicked"), "{err}");
+    let summary: Value = serde_json::from_slice(&out.stdout).expect("the summary is JSON");
+    assert_eq!(summary["status"], "failed");
+    let samples = summary["samples"].as_u64().unwrap();
+    assert!((1..2501).contains(&samples));
+    assert_eq!(dir.entries(), vec!["d.mcap", "diverge.toml"]);
+    // The log is closed (summary section written): the reader accepts it.
+    let exported = flexarm_in(&dir.0, &["export", "d.mcap"]);
+    assert_eq!(exported.status.code(), Some(0), "stderr: {}", stderr(&exported));
+    assert_eq!(String::from_utf8(exported.stdout).unwrap().lines().count() as u64, 1 + samples);
+}
+
+#[test]
+fn export_of_a_file_that_is_not_mcap_is_bad_input() {
+    let dir = TempDir::new("bad");
+    std::fs::write(dir.join("x.mcap"), b"not an mcap file").unwrap();
+    for args in [&["export", "x.mcap"][..], &["export", "missing.mcap"][..]] {
+        let out = flexarm_in(&dir.0, args);
+        assert_eq!(out.status.code(), Some(2), "stderr: {}", stderr(&out));
+        let err = stderr(&out);
+        assert!(err.starts_with("error: ") && err.contains(".mcap") && !err.contains("panicked"), "{err}");
+    }
+}

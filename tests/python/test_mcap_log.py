@@ -1,0 +1,112 @@
+"""The MCAP log of `flexarm run`, read back with the PyPI `mcap` reader (the validator
+named in the design's toolchain notes): every message valid against its channel's
+JSON Schema, the summary's channels and message counts, the `scenario` metadata and
+the scenario file as an attachment.
+
+The binary is `$FLEXARM_BIN`, else `target/debug/flexarm` (or `target/release`);
+the test is skipped when neither exists.
+"""
+
+import json
+import os
+import subprocess
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+EXAMPLE = ROOT / "examples" / "free-vibration.toml"
+
+reader = pytest.importorskip("mcap.reader")
+jsonschema = pytest.importorskip("jsonschema")
+
+
+def flexarm_bin() -> Path:
+    env = os.environ.get("FLEXARM_BIN")
+    candidates = [Path(env)] if env else [ROOT / "target" / "debug" / "flexarm", ROOT / "target" / "release" / "flexarm"]
+    for c in candidates:
+        if c.is_file():
+            return c
+    if env:
+        pytest.fail(f"FLEXARM_BIN={env} is not a file")
+    pytest.skip("no flexarm binary: build it (cargo build -p flexarm-cli) or set FLEXARM_BIN")
+
+
+@pytest.fixture(scope="module")
+def log(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict]:
+    """The free-vibration example's log and the run's JSON summary."""
+    out = tmp_path_factory.mktemp("mcap") / "free-vibration.mcap"
+    done = subprocess.run(
+        [str(flexarm_bin()), "run", str(EXAMPLE), "-o", str(out), "--json"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert done.returncode == 0, done.stderr
+    assert not Path(str(out) + ".partial").exists()
+    return out, json.loads(done.stdout)
+
+
+def test_every_message_matches_its_channel_schema(log: tuple[Path, dict]) -> None:
+    path, _ = log
+    with path.open("rb") as f:
+        r = reader.make_reader(f)
+        summary = r.get_summary()
+        assert summary is not None
+        validators = {}
+        for channel in summary.channels.values():
+            schema = summary.schemas[channel.schema_id]
+            assert schema.encoding == "jsonschema" and channel.message_encoding == "json"
+            assert b"$ref" not in schema.data, "Foxglove does not follow $ref"
+            doc = json.loads(schema.data)
+            jsonschema.Draft202012Validator.check_schema(doc)
+            validators[channel.id] = jsonschema.Draft202012Validator(doc)
+        counts: dict[str, int] = {}
+        last_time: dict[str, int] = {}
+        for _schema, channel, message in r.iter_messages(log_time_order=False):
+            data = json.loads(message.data)
+            validators[channel.id].validate(data)
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+            # Log time is simulation time in ns, increasing per topic.
+            assert message.log_time >= last_time.get(channel.topic, -1)
+            last_time[channel.topic] = message.log_time
+            if channel.topic in ("/arm/state", "/arm/control"):
+                assert abs(message.log_time - data["t"] * 1e9) <= 1
+            if channel.topic == "/arm/scene":
+                (entity,) = data["entities"]
+                assert entity["frame_id"] == "base" and entity["id"] == "arm"
+                stamp = entity["timestamp"]
+                assert stamp["sec"] * 1_000_000_000 + stamp["nsec"] == message.log_time
+                (line,) = entity["lines"]
+                assert line["type"] == 0 and len(line["points"]) == 21
+                assert line["points"][0] == {"x": 0.0, "y": 0.0, "z": 0.0}
+    assert counts == {"/arm/state": 2501, "/arm/control": 2501, "/arm/scene": 251}
+    assert last_time["/arm/state"] == 5_000_000_000
+
+
+def test_summary_has_channels_counts_metadata_and_attachment(log: tuple[Path, dict]) -> None:
+    path, run_summary = log
+    with path.open("rb") as f:
+        r = reader.make_reader(f)
+        summary = r.get_summary()
+        assert summary is not None and summary.statistics is not None
+        topics = {c.id: c.topic for c in summary.channels.values()}
+        assert sorted(topics.values()) == ["/arm/control", "/arm/scene", "/arm/state"]
+        schema_names = {topics[c.id]: summary.schemas[c.schema_id].name for c in summary.channels.values()}
+        assert schema_names == {
+            "/arm/state": "flexarm.State",
+            "/arm/control": "flexarm.Control",
+            "/arm/scene": "foxglove.SceneUpdate",
+        }
+        counts = {topics[i]: n for i, n in summary.statistics.channel_message_counts.items()}
+        assert counts == run_summary["messages"]
+        assert summary.statistics.message_end_time == 5_000_000_000
+        assert summary.chunk_indexes, "chunk indexes written"
+
+        text = EXAMPLE.read_text()
+        (meta,) = list(r.iter_metadata())
+        assert meta.name == "scenario"
+        assert meta.metadata["text"] == text and meta.metadata["name"] == "free-vibration"
+        (att,) = list(r.iter_attachments())
+        assert att.name == "free-vibration.toml" and att.media_type == "application/toml"
+        assert att.data.decode() == text
