@@ -10,6 +10,9 @@ python3 -m pip install --quiet --disable-pip-version-check -r tests/python/requi
 echo "== Rust tests (workspace, doc examples included)"
 cargo test --workspace --exclude flexarm-py
 
+echo "== Benches compile (cargo bench --no-run)"
+cargo bench --no-run --bench plant
+
 echo "== Python module (pip install ./crates/flexarm-py)"
 python3 -m pip install --quiet --disable-pip-version-check --force-reinstall --no-deps ./crates/flexarm-py
 
