@@ -6,12 +6,10 @@
 //! Topics:
 //!
 //! - `/arm/state` (`flexarm.State`): one message per row of the core's [`Log`].
-//! - `/arm/control` (`flexarm.Control`): one message per row. Free motion knows only
-//!   `t`, `tau` and `phase = "free"`; `theta_desired`, `lambda` and `lambda_desired`
-//!   are declared in the schema as optional and arrive with the controller (JSON has
-//!   no NaN, so absent is the honest value, not a placeholder number).
+//! - `/arm/control` (`flexarm.Control`): one message per row. Without a controller
+//!   `phase` is "free" and the desired values and multipliers are zero.
 //! - `/arm/contact` (`flexarm.Contact`): a channel only when `surface.shape != "none"`,
-//!   written through [`LogWriter::write_contact`] by the contact stage.
+//!   one message per logged row.
 //! - `/arm/scene` (`foxglove.SceneUpdate`): the bent arm as a line strip (and the
 //!   surface circle as a line loop) every k-th row, k chosen for about
 //!   [`SCENE_RATE_HZ`], to keep the log small.
@@ -69,11 +67,14 @@ struct StateMsg<'a> {
     energy: f64,
 }
 
-/// A `/arm/control` message (free motion: the fields that exist now).
+/// A `/arm/control` message.
 #[derive(Serialize)]
 struct ControlMsg<'a> {
     t: f64,
     tau: &'a [f64],
+    theta_desired: &'a [f64],
+    lambda: &'a [f64],
+    lambda_desired: &'a [f64],
     phase: &'a str,
 }
 
@@ -291,8 +292,24 @@ impl<W: Write + Seek> LogWriter<W> {
                 energy: log.energy[i],
             };
             self.write_json(0, time, &state)?;
-            let control = ControlMsg { t, tau: &log.tau[2 * i..2 * i + 2], phase: "free" };
+            let control = ControlMsg {
+                t,
+                tau: &log.tau[2 * i..2 * i + 2],
+                theta_desired: &log.theta_desired[2 * i..2 * i + 2],
+                lambda: &log.lambda[2 * i..2 * i + 2],
+                lambda_desired: &log.lambda_desired[2 * i..2 * i + 2],
+                phase: log.phase[i].name(),
+            };
             self.write_json(1, time, &control)?;
+            if self.contact_channel.is_some() {
+                let contact = ContactMsg {
+                    t,
+                    in_contact: log.in_contact[i],
+                    normal_force: log.normal_force[i],
+                    radius_error: log.radius_error[i],
+                };
+                self.write_json(3, time, &contact)?;
+            }
             if i % self.scene_every == 0 {
                 a[..2].copy_from_slice(state.theta);
                 a[2..].copy_from_slice(state.q);
@@ -301,24 +318,6 @@ impl<W: Write + Seek> LogWriter<W> {
             self.rows_written = i + 1;
         }
         Ok(())
-    }
-
-    /// Writes a `/arm/contact` message at time `t` (s): whether the tip touches the
-    /// surface, the normal force (N, >= 0 pushes the tip out of the surface) and the
-    /// radius error (m, |tip| minus the surface radius). Does nothing when the
-    /// scenario has no surface.
-    #[allow(dead_code)] // called by the contact stage; the simulator has none yet
-    pub fn write_contact(
-        &mut self,
-        t: f64,
-        in_contact: bool,
-        normal_force: f64,
-        radius_error: f64,
-    ) -> mcap::McapResult<()> {
-        if self.contact_channel.is_none() {
-            return Ok(());
-        }
-        self.write_json(3, log_time_ns(t), &ContactMsg { t, in_contact, normal_force, radius_error })
     }
 
     /// Closes the current chunk and flushes the file, so that a streaming reader can
@@ -450,8 +449,8 @@ pub fn state_schema(n: usize) -> Value {
     })
 }
 
-/// Schema of `flexarm.Control`. Free motion writes `t`, `tau` and `phase = "free"`;
-/// the controller adds the optional fields.
+/// Schema of `flexarm.Control`. Without a controller the desired values and the
+/// multipliers are zero and `phase` is "free".
 pub fn control_schema() -> Value {
     json!({
         "$schema": "https://json-schema.org/draft/2020-12/schema",
@@ -467,7 +466,7 @@ pub fn control_schema() -> Value {
             "phase": {"type": "string", "enum": ["free", "approach", "contact"],
                       "description": "\"free\" without a controller; \"approach\" or \"contact\" with one"},
         },
-        "required": ["t", "tau", "phase"],
+        "required": ["t", "tau", "theta_desired", "lambda", "lambda_desired", "phase"],
         "additionalProperties": false
     })
 }

@@ -68,6 +68,46 @@ pub struct Log {
     pub energy: Vec<f64>,
     /// Joint torques applied, N m, 2 per row.
     pub tau: Vec<f64>,
+    /// Desired joint angles [theta1*, theta2*], rad, 2 per row (zero without a
+    /// controller).
+    pub theta_desired: Vec<f64>,
+    /// Contact multipliers [lambda1, lambda2] in the scenario's `lambda_form`
+    /// (joint: N m, of Phi1 and Phi2; cartesian: N/m, of X^2 + Y^2 - R^2), signed so
+    /// that a positive lambda1 presses the tip onto the surface; 2 per row.
+    pub lambda: Vec<f64>,
+    /// Desired multipliers, same form and units as `lambda`, 2 per row.
+    pub lambda_desired: Vec<f64>,
+    /// Controller phase of each row.
+    pub phase: Vec<Phase>,
+    /// Whether the tip touches the surface.
+    pub in_contact: Vec<bool>,
+    /// Normal contact force on the tip, N (>= 0 pushes the tip out of the surface).
+    pub normal_force: Vec<f64>,
+    /// Tip radius minus surface radius, m (zero without a surface).
+    pub radius_error: Vec<f64>,
+}
+
+/// The phase of the controller at a logged instant.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Phase {
+    /// No controller (`controller.kind = "none"`).
+    #[default]
+    Free,
+    /// Steering the tip onto the surface (before first touch).
+    Approach,
+    /// Force and position control on the surface (after first touch).
+    Contact,
+}
+
+impl Phase {
+    /// The name written to logs: "free", "approach" or "contact".
+    pub fn name(self) -> &'static str {
+        match self {
+            Phase::Free => "free",
+            Phase::Approach => "approach",
+            Phase::Contact => "contact",
+        }
+    }
 }
 
 impl Log {
@@ -83,6 +123,13 @@ impl Log {
             tip_deflection: Vec::with_capacity(rows),
             energy: Vec::with_capacity(rows),
             tau: Vec::with_capacity(2 * rows),
+            theta_desired: Vec::with_capacity(2 * rows),
+            lambda: Vec::with_capacity(2 * rows),
+            lambda_desired: Vec::with_capacity(2 * rows),
+            phase: Vec::with_capacity(rows),
+            in_contact: Vec::with_capacity(rows),
+            normal_force: Vec::with_capacity(rows),
+            radius_error: Vec::with_capacity(rows),
         }
     }
 
@@ -345,6 +392,13 @@ impl Simulator {
         log.tip_deflection.push(m.tip_deflection(a));
         log.energy.push(energy);
         log.tau.extend_from_slice(&self.plant.tau);
+        log.theta_desired.extend_from_slice(&[0.0; 2]);
+        log.lambda.extend_from_slice(&[0.0; 2]);
+        log.lambda_desired.extend_from_slice(&[0.0; 2]);
+        log.phase.push(Phase::Free);
+        log.in_contact.push(false);
+        log.normal_force.push(0.0);
+        log.radius_error.push(0.0);
         self.log_index += 1;
         Ok(())
     }

@@ -42,6 +42,15 @@ fn log_dict<'py>(py: Python<'py>, log: &Log) -> PyResult<Bound<'py, PyDict>> {
     d.set_item("tip_deflection", col(&log.tip_deflection))?;
     d.set_item("energy", col(&log.energy))?;
     d.set_item("tau", rows(py, &log.tau, 2)?)?;
+    d.set_item("theta_desired", rows(py, &log.theta_desired, 2)?)?;
+    d.set_item("lambda", rows(py, &log.lambda, 2)?)?;
+    d.set_item("lambda_desired", rows(py, &log.lambda_desired, 2)?)?;
+    let phase: Vec<&str> = log.phase.iter().map(|p| p.name()).collect();
+    d.set_item("phase", phase)?;
+    let in_contact: Vec<bool> = log.in_contact.clone();
+    d.set_item("in_contact", numpy::PyArray1::from_vec(py, in_contact).into_any())?;
+    d.set_item("normal_force", col(&log.normal_force))?;
+    d.set_item("radius_error", col(&log.radius_error))?;
     Ok(d)
 }
 
