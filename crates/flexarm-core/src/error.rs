@@ -53,6 +53,15 @@ pub enum Error {
     /// Time integration failed.
     #[error("integration failed: {0}")]
     Integrate(#[from] IntegrateError),
+    /// The run cannot go on: contact chattering, constraint drift past its bound, a
+    /// singular constraint or bracket matrix, a controller failure.
+    #[error("simulation stopped at t = {t} s: {reason}")]
+    Diverged {
+        /// Simulated time, s.
+        t: f64,
+        /// What went wrong.
+        reason: String,
+    },
     /// The inertia matrix lost positive definiteness (non-finite or absurd state).
     #[error("inertia matrix is not positive definite at the given state")]
     SingularInertia,

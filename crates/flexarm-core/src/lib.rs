@@ -15,9 +15,13 @@
 #![warn(missing_docs)]
 
 pub mod beam;
+pub mod constraint;
+pub mod contact;
+pub mod control;
 pub mod error;
 pub mod integrate;
 pub mod linalg;
+pub mod literal;
 pub mod model;
 pub mod scenario;
 pub mod sim;

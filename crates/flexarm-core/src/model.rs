@@ -267,6 +267,49 @@ impl Model {
         }
     }
 
+    /// Writes `M_dot(a, a_dot) a_dot = sum_k (dM/da_k) a_dot_k a_dot` (length d,
+    /// N m and N) into `out`, in closed form: the velocity-product term of
+    /// `d/dt (M a_dot)`. Unchecked (hot path of the contact stage).
+    pub fn mass_matrix_rate_times_into(&self, a: &[f64], v: &[f64], out: &mut [f64]) {
+        let n = self.n;
+        let l1 = self.params.link1.length;
+        let q = &a[2..];
+        let vq = &v[2..];
+        let (s2, c2) = a[1].sin_cos();
+        let aq = dot(&self.beam.a, q);
+        let avq = dot(&self.beam.a, vq);
+        // d/dt of the configuration scalars: Jq = J2 + q^T C q, h = l1 (sx c2 - A.q s2).
+        let mut qcv = 0.0;
+        for j in 0..n {
+            qcv += q[j] * dot(&self.beam.c[j * n..(j + 1) * n], vq);
+        }
+        let jq_dot = 2.0 * qcv;
+        let h_dot = -l1 * (self.sx * s2 * v[1] + avq * s2 + aq * c2 * v[1]);
+        let m1q_dot = -l1 * s2 * v[1]; // times A_j
+        out[0] = (jq_dot + 2.0 * h_dot) * v[0] + (jq_dot + h_dot) * v[1] + m1q_dot * avq;
+        out[1] = (jq_dot + h_dot) * v[0] + jq_dot * v[1];
+        for j in 0..n {
+            out[2 + j] = m1q_dot * self.beam.a[j] * v[0];
+        }
+    }
+
+    /// Solves `M x = b` in place (`x` holds b on entry, length d) with the Cholesky
+    /// factor left in `data` by the last [`Model::dynamics_into`],
+    /// [`Model::velocity_into`] or [`Model::hamiltonian`] call at the same `a`.
+    pub fn solve_factored(&self, data: &Data, x: &mut [f64]) {
+        cholesky_solve_in_place(&data.chol, self.dof(), x);
+    }
+
+    /// Factorises M(a) into `data` (for [`Model::solve_factored`]).
+    pub fn factor_mass_matrix(&self, data: &mut Data, a: &[f64]) -> Result<(), Error> {
+        let d = self.dof();
+        self.mass_matrix_into(a, &mut data.chol);
+        if !cholesky_in_place(&mut data.chol, d) {
+            return Err(Error::SingularInertia);
+        }
+        Ok(())
+    }
+
     /// Strain-energy stiffness as a (2+n) x (2+n) row-major matrix, N m / N/m:
     /// zero in the joint rows and columns, K of [`crate::beam::BeamModes`] in the
     /// modal block, so that the strain energy is `1/2 a^T K a`.
@@ -543,6 +586,29 @@ impl Model {
             out[2 + j] = -t * s12;
             out[d + 2 + j] = t * c12;
         }
+    }
+
+    /// Velocity-product part of the tip acceleration, `J_dot(a, a_dot) a_dot`, m/s^2
+    /// (the tip acceleration when `a_ddot = 0`), base frame. Unchecked.
+    ///
+    /// With `r = l1 e(theta1) + Rot(theta12) [l2, dE]`: `-l1 w1^2 e(theta1)
+    /// - w12^2 Rot(theta12) [l2, dE] - 2 w12 dE_dot e(theta12)`, where w1 and
+    /// w12 are the absolute rates of link 1 and of link 2's frame.
+    pub fn tip_bias_acceleration(&self, a: &[f64], v: &[f64]) -> [f64; 2] {
+        let (s1, c1) = a[0].sin_cos();
+        let (s12, c12) = (a[0] + a[1]).sin_cos();
+        let l1 = self.params.link1.length;
+        let l2 = self.params.link2.length;
+        let de = self.beam.tip_deflection(&a[2..]);
+        let de_dot = self.beam.tip_deflection(&v[2..]);
+        let w1 = v[0];
+        let w12 = v[0] + v[1];
+        let rx = l2 * c12 - de * s12;
+        let ry = l2 * s12 + de * c12;
+        [
+            -l1 * w1 * w1 * c1 - w12 * w12 * rx - 2.0 * w12 * de_dot * c12,
+            -l1 * w1 * w1 * s1 - w12 * w12 * ry - 2.0 * w12 * de_dot * s12,
+        ]
     }
 
     /// Tip velocity `J(a) a_dot`, m/s. Unchecked.

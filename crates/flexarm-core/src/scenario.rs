@@ -150,6 +150,17 @@ pub struct ControllerSection {
     pub lambda_form: String,
     /// Reference of theta1.
     pub theta1_desired: Ramp,
+    /// Elbow branch of the joint constraint: `"auto"` (the sign of the initial
+    /// theta2, positive when it is 0), `"positive"` or `"negative"`.
+    pub elbow: String,
+    /// Approach phase (realisable controller): how far past the surface the
+    /// approach aims the tip, m, so that it touches in finite time.
+    pub approach_margin: f64,
+    /// Gain of the slow integral of the contact-force error (realisable
+    /// controller), 1/s: the integral state is in N m s.
+    pub force_integral_gain: f64,
+    /// Damping on joint 2 in contact (realisable controller), N m s/rad.
+    pub joint2_damping: f64,
 }
 
 impl Default for ControllerSection {
@@ -162,6 +173,10 @@ impl Default for ControllerSection {
             lambda_desired: vec![1.0, 0.0],
             lambda_form: "joint".into(),
             theta1_desired: Ramp::default(),
+            elbow: "auto".into(),
+            approach_margin: 0.01,
+            force_integral_gain: 1.0,
+            joint2_damping: 0.1,
         }
     }
 }
@@ -458,6 +473,10 @@ fn validate(s: &ScenarioFile, c: &Ctx) -> Result<ArmParams, ScenarioError> {
     c.one_of("controller.lambda_form", &k.lambda_form, &["joint", "cartesian"])?;
     c.finite("controller.theta1_desired.offset", &[k.theta1_desired.offset])?;
     c.finite("controller.theta1_desired.rate", &[k.theta1_desired.rate])?;
+    c.one_of("controller.elbow", &k.elbow, &["auto", "positive", "negative"])?;
+    c.non_negative("controller.approach_margin", k.approach_margin)?;
+    c.non_negative("controller.force_integral_gain", k.force_integral_gain)?;
+    c.non_negative("controller.joint2_damping", k.joint2_damping)?;
 
     let init = &s.initial;
     let joint_why = "theta1, theta2";

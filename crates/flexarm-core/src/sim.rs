@@ -7,12 +7,106 @@
 //! exact multiples of `1 / sim.log_rate_hz` from the integrator's dense output, not
 //! at integrator steps, so logging costs only the samples it writes.
 
+use crate::constraint::{JointConstraint, Side, Surface};
+use crate::contact::{self, ContactForce, ContactLaw, ContactWork};
+use crate::control::{
+    elbow_branch, lambda_in_form, ControlPhase, ControllerConfig, ControllerKind, LambdaForm, Realisable, Sensors,
+};
 use crate::error::Error;
 use crate::integrate::{AnyIntegrator, IntegratorKind, IntegratorOptions, OdeSystem, Stats};
 use crate::model::{Data, Model};
 use crate::scenario::Scenario;
 
-/// The physical arm as an ODE system `y_dot = f(t, y)` with held joint torques.
+/// Where the tip is with respect to the surface.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ContactMode {
+    /// Off the surface (or no surface).
+    Free,
+    /// On the rigid surface: the constraint `g = 0` holds, with multiplier mu >= 0.
+    Rigid,
+    /// Penetrating the compliant surface (delta > 0): the spring-damper acts.
+    Compliant,
+}
+
+/// The surface and its contact law.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SurfaceContact {
+    /// The circle.
+    pub surface: Surface,
+    /// How it reacts.
+    pub law: ContactLaw,
+}
+
+/// The controller running the arm.
+#[derive(Clone, Debug)]
+pub enum Control {
+    /// Zero torque.
+    None,
+    /// The realisable Hamiltonian controller.
+    Hamiltonian(Box<Realisable>),
+    /// The paper's printed law, rebuilt.
+    Literal(Box<crate::literal::Literal>),
+}
+
+impl Control {
+    /// Phase for the log.
+    pub fn phase(&self) -> Phase {
+        match self {
+            Control::None => Phase::Free,
+            Control::Hamiltonian(c) => phase_of(c.phase),
+            Control::Literal(c) => phase_of(c.phase),
+        }
+    }
+
+    /// Advances the controller's state to sample `s` (period `dt`) and returns the
+    /// torques.
+    pub fn sample(&mut self, model: &Model, s: &Sensors, dt: f64) -> Result<[f64; 2], Error> {
+        match self {
+            Control::None => Ok([0.0; 2]),
+            Control::Hamiltonian(c) => c.sample(model, s, dt),
+            Control::Literal(c) => c.sample(model, s, dt),
+        }
+    }
+
+    /// Torques at (t, a, a_dot) with the controller's current state.
+    pub fn torque(&mut self, model: &Model, t: f64, a: &[f64], v: &[f64], normal_force: f64) -> Result<[f64; 2], Error> {
+        match self {
+            Control::None => Ok([0.0; 2]),
+            Control::Hamiltonian(c) => c.torque(model, t, a, v),
+            Control::Literal(c) => c.torque(model, t, a, v, normal_force),
+        }
+    }
+
+    /// The references `[theta1*, theta2*]` (zero without a controller).
+    pub fn theta_desired(&self, model: &Model, t: f64, a: &[f64]) -> [f64; 2] {
+        match self {
+            Control::None => [0.0; 2],
+            Control::Hamiltonian(c) => c.theta_desired(model, t, a),
+            Control::Literal(c) => c.theta_desired(model, t, a),
+        }
+    }
+
+    /// The settings, if any.
+    pub fn config(&self) -> Option<&ControllerConfig> {
+        match self {
+            Control::None => None,
+            Control::Hamiltonian(c) => Some(&c.config),
+            Control::Literal(c) => Some(&c.config),
+        }
+    }
+}
+
+fn phase_of(p: ControlPhase) -> Phase {
+    match p {
+        ControlPhase::Approach => Phase::Approach,
+        ControlPhase::Contact => Phase::Contact,
+    }
+}
+
+/// The physical arm as an ODE system `y_dot = f(t, y)`: the flexible arm, the
+/// surface (rigid or compliant, in its current contact mode) and the joint torques,
+/// held over the control period or, in the continuous-time form, computed by the
+/// controller at every evaluation.
 #[derive(Clone, Debug)]
 pub struct Plant {
     /// The arm.
@@ -21,13 +115,90 @@ pub struct Plant {
     pub data: Data,
     /// Joint torques held over the current control period, N m.
     pub tau: [f64; 2],
+    /// The surface, if any.
+    pub surface: Option<SurfaceContact>,
+    /// Current contact mode.
+    pub mode: ContactMode,
+    /// The contact force of the last evaluation.
+    pub contact: ContactForce,
+    /// The controller, evaluated in the RHS when `continuous`.
+    pub control: Control,
+    /// Controller evaluated continuously (rate_hz = 0) instead of held.
+    pub continuous: bool,
+    work: ContactWork,
+    v: Vec<f64>,
 }
 
 impl Plant {
-    /// A plant for `model` with zero torque.
+    /// A plant for `model` with zero torque, no surface, no controller.
     pub fn new(model: Model) -> Self {
         let data = Data::new(&model);
-        Self { model, data, tau: [0.0; 2] }
+        let work = ContactWork::new(&model);
+        let v = vec![0.0; model.dof()];
+        Self {
+            model,
+            data,
+            tau: [0.0; 2],
+            surface: None,
+            mode: ContactMode::Free,
+            contact: ContactForce::default(),
+            control: Control::None,
+            continuous: false,
+            work,
+            v,
+        }
+    }
+
+    /// Evaluates the equations of motion in the current mode; sets `contact`.
+    pub fn eval(&mut self, t: f64, y: &[f64], dydt: &mut [f64]) -> Result<(), Error> {
+        let d = self.model.dof();
+        if self.continuous {
+            let (a, p) = y.split_at(d);
+            self.model.velocity_into(&mut self.data, a, p, &mut self.v)?;
+            self.tau = self.control.torque(&self.model, t, a, &self.v, self.contact.normal_force)?;
+        }
+        self.model.dynamics_into(&mut self.data, y, self.tau, None, dydt)?;
+        self.contact = ContactForce::default();
+        if let Some(sc) = &self.surface {
+            match (self.mode, sc.law) {
+                (ContactMode::Rigid, _) => {
+                    self.contact = contact::rigid_multiplier(&self.model, &self.data, &sc.surface, &mut self.work, y, dydt);
+                }
+                (ContactMode::Compliant, ContactLaw::Compliant { stiffness, damping }) => {
+                    self.contact = contact::compliant_force(
+                        &self.model,
+                        &self.data,
+                        &sc.surface,
+                        stiffness,
+                        damping,
+                        &mut self.work,
+                        y,
+                        dydt,
+                    );
+                }
+                _ => {}
+            }
+        }
+        Ok(())
+    }
+
+    /// The event function of the current mode at `y` (scratch `dydt`): positive
+    /// while the mode holds, crossing zero where it must change. Free: the gap
+    /// (relative, `g / R^2`, or -penetration for the compliant law); rigid contact:
+    /// the multiplier mu; compliant contact: the penetration.
+    pub fn event_value(&mut self, t: f64, y: &[f64], dydt: &mut [f64]) -> Result<f64, Error> {
+        let Some(sc) = self.surface else { return Ok(1.0) };
+        let d = self.model.dof();
+        let a = &y[..d];
+        Ok(match (self.mode, sc.law) {
+            (ContactMode::Free, ContactLaw::Rigid { .. }) => sc.surface.gap(&self.model, a) / (sc.surface.radius * sc.surface.radius),
+            (ContactMode::Free, ContactLaw::Compliant { .. }) => -contact::penetration(&self.model, &sc.surface, a),
+            (ContactMode::Rigid, _) => {
+                self.eval(t, y, dydt)?;
+                self.contact.mu
+            }
+            (ContactMode::Compliant, _) => contact::penetration(&self.model, &sc.surface, a),
+        })
     }
 }
 
@@ -36,8 +207,8 @@ impl OdeSystem for Plant {
         2 * self.model.dof()
     }
 
-    fn rhs(&mut self, _t: f64, y: &[f64], dydt: &mut [f64]) {
-        if self.model.dynamics_into(&mut self.data, y, self.tau, None, dydt).is_err() {
+    fn rhs(&mut self, t: f64, y: &[f64], dydt: &mut [f64]) {
+        if self.eval(t, y, dydt).is_err() {
             // A singular inertia matrix only arises from a non-finite state; the
             // integrator's finiteness check turns this into a typed error.
             dydt.fill(f64::NAN);
@@ -144,19 +315,21 @@ impl Log {
     }
 }
 
-/// One sampled instant of the state, derived quantities included.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Sample {
-    /// Time, s.
-    pub t: f64,
-    /// Coordinates a, length d.
-    pub a: Vec<f64>,
-    /// Velocities a_dot, length d.
-    pub a_dot: Vec<f64>,
-}
+/// Largest number of contact events (touch, release) in one control period before
+/// the run is declared chattering.
+pub const MAX_EVENTS_PER_PERIOD: usize = 64;
 
-/// The simulator: model, integrator, state, clock and log. The same `step` runs in
-/// the CLI and in Python.
+/// A rigid contact whose tip leaves the surface by more than this (m) after the
+/// projection has failed stops the run.
+pub const CONSTRAINT_DRIFT_LIMIT: f64 = 1e-6;
+
+/// Penetration tolerated before a touch is declared (m): a release leaves the tip
+/// on the surface with zero approach rate, and integration noise must not make it
+/// touch again at once.
+const TOUCH_TOLERANCE: f64 = 1e-10;
+
+/// The simulator: plant, controller, integrator, state, clock and log. The same
+/// `step` runs in the CLI and in Python.
 #[derive(Clone, Debug)]
 pub struct Simulator {
     plant: Plant,
@@ -165,8 +338,12 @@ pub struct Simulator {
     y: Vec<f64>,
     /// Dense-output scratch, length 2d.
     y_sample: Vec<f64>,
+    /// Derivative scratch, length 2d.
+    dy_sample: Vec<f64>,
     /// Velocity scratch, length d.
     v_sample: Vec<f64>,
+    /// Event root-finding scratch, length 2d.
+    y_event: Vec<f64>,
     t: f64,
     duration: f64,
     period: f64,
@@ -178,6 +355,12 @@ pub struct Simulator {
     /// Index of the last log sample (at or just before `duration`).
     log_last: u64,
     log: Log,
+    /// Touches and releases so far.
+    events: u64,
+    /// Time of the first touch, s.
+    first_touch: Option<f64>,
+    /// Largest |radius error| seen at a log sample in rigid contact, m.
+    max_contact_radius_error: f64,
 }
 
 /// Summary of a finished (or failed) run.
@@ -189,25 +372,19 @@ pub struct RunStats {
     pub integrator: Stats,
     /// Log rows written.
     pub samples: usize,
+    /// Contact events (touches and releases).
+    pub contact_events: u64,
+    /// Time of the first touch, s.
+    pub first_touch: Option<f64>,
+    /// Largest |tip radius - R| at a logged instant in rigid contact, m.
+    pub max_contact_radius_error: f64,
 }
 
 impl Simulator {
-    /// Builds the model, the integrator and the initial state of `scenario`.
-    ///
-    /// This version simulates free motion: `controller.kind = "none"` and
-    /// `surface.shape = "none"`; other settings are refused with a scenario error.
+    /// Builds the model, the plant (surface and contact law), the controller, the
+    /// integrator and the initial state of `scenario`.
     pub fn new(scenario: &Scenario) -> Result<Self, Error> {
         let f = &scenario.file;
-        if f.controller.kind != "none" {
-            return Err(scenario
-                .error_at("controller.kind", format!("\"{}\" is not implemented in this version; use \"none\"", f.controller.kind))
-                .into());
-        }
-        if f.surface.shape != "none" {
-            return Err(scenario
-                .error_at("surface.shape", format!("\"{}\" is not implemented in this version; use \"none\"", f.surface.shape))
-                .into());
-        }
         let model = scenario.model()?;
         let kind: IntegratorKind = f.sim.integrator.parse().map_err(|_| {
             Error::Scenario(scenario.error_at("sim.integrator", "unknown integrator"))
@@ -215,10 +392,61 @@ impl Simulator {
         let opts = IntegratorOptions { rtol: f.sim.rtol, atol: f.sim.atol, dt: f.sim.dt, ..Default::default() };
         let (a, a_dot) = scenario.initial_state();
         let period = if f.controller.rate_hz > 0.0 { 1.0 / f.controller.rate_hz } else { f.sim.dt };
-        Self::from_parts(model, kind, &opts, &a, &a_dot, f.sim.duration, period, 1.0 / f.sim.log_rate_hz)
+        let surface = if f.surface.shape == "circle" {
+            let side = if f.surface.side == "inside" { Side::Inside } else { Side::Outside };
+            let law = if f.contact.model == "compliant" {
+                ContactLaw::Compliant { stiffness: f.contact.stiffness, damping: f.contact.damping }
+            } else {
+                ContactLaw::Rigid { restitution: f.contact.restitution }
+            };
+            Some(SurfaceContact { surface: Surface { radius: f.surface.radius, side }, law })
+        } else {
+            None
+        };
+        let k = &f.controller;
+        let kind_c = match k.kind.as_str() {
+            "hamiltonian" => ControllerKind::Hamiltonian,
+            "hamiltonian-literal" => ControllerKind::HamiltonianLiteral,
+            _ => ControllerKind::None,
+        };
+        let control = if kind_c == ControllerKind::None {
+            Control::None
+        } else {
+            let Some(sc) = surface else {
+                return Err(scenario
+                    .error_at("controller.kind", format!("\"{}\" needs a surface: set surface.shape = \"circle\" (or controller.kind = \"none\")", k.kind))
+                    .into());
+            };
+            let config = ControllerConfig {
+                kind: kind_c,
+                ki: [k.ki[0], k.ki[1], k.ki[2], k.ki[3]],
+                kp: [k.kp[0], k.kp[1], k.kp[2], k.kp[3]],
+                lambda_desired: [k.lambda_desired[0], k.lambda_desired[1]],
+                lambda_form: if k.lambda_form == "cartesian" { LambdaForm::Cartesian } else { LambdaForm::Joint },
+                theta1_offset: k.theta1_desired.offset,
+                theta1_rate: k.theta1_desired.rate,
+                approach_margin: k.approach_margin,
+                force_integral_gain: k.force_integral_gain,
+                joint2_damping: k.joint2_damping,
+            };
+            let constraint = JointConstraint::new(sc.surface, elbow_branch(&k.elbow, a[1]));
+            match kind_c {
+                ControllerKind::HamiltonianLiteral => {
+                    Control::Literal(Box::new(crate::literal::Literal::new(&model, config, constraint)))
+                }
+                _ => Control::Hamiltonian(Box::new(Realisable::new(&model, config, constraint))),
+            }
+        };
+        let mut sim = Self::from_parts(model, kind, &opts, &a, &a_dot, f.sim.duration, period, 1.0 / f.sim.log_rate_hz)?;
+        sim.plant.surface = surface;
+        sim.plant.control = control;
+        sim.plant.continuous = f.controller.rate_hz == 0.0;
+        sim.restart()?;
+        Ok(sim)
     }
 
-    /// Builds a simulator from its parts (no scenario file).
+    /// Builds a free-motion simulator from its parts (no scenario file): no surface,
+    /// no controller. See [`Simulator::set_surface`] and [`Simulator::set_control`].
     #[allow(clippy::too_many_arguments)]
     pub fn from_parts(
         model: Model,
@@ -250,7 +478,9 @@ impl Simulator {
             integrator,
             y,
             y_sample: vec![0.0; 2 * d],
+            dy_sample: vec![0.0; 2 * d],
             v_sample: vec![0.0; d],
+            y_event: vec![0.0; 2 * d],
             t: 0.0,
             duration,
             period,
@@ -259,14 +489,65 @@ impl Simulator {
             log_index: 0,
             log_last: (duration / log_period + 1e-9).floor() as u64,
             log: Log::with_capacity(modes, rows),
+            events: 0,
+            first_touch: None,
+            max_contact_radius_error: 0.0,
         };
-        sim.record_current()?;
+        sim.restart()?;
         Ok(sim)
+    }
+
+    /// Puts a surface in the plant (before the first step).
+    pub fn set_surface(&mut self, surface: Option<SurfaceContact>) -> Result<(), Error> {
+        self.plant.surface = surface;
+        self.restart()
+    }
+
+    /// Puts a controller in the loop (before the first step); `continuous` evaluates
+    /// it at every right-hand side instead of holding it over the period.
+    pub fn set_control(&mut self, control: Control, continuous: bool) -> Result<(), Error> {
+        self.plant.control = control;
+        self.plant.continuous = continuous;
+        self.restart()
+    }
+
+    /// Re-derives the contact mode, the first control sample and the first log row
+    /// from the state at t = 0.
+    fn restart(&mut self) -> Result<(), Error> {
+        if self.t != 0.0 || self.period_index != 0 {
+            return Err(Error::InvalidArgument("the simulator has already started".into()));
+        }
+        self.plant.mode = ContactMode::Free;
+        if let Some(sc) = self.plant.surface {
+            let d = self.plant.model.dof();
+            let a = &self.y[..d];
+            if let ContactLaw::Compliant { .. } = sc.law {
+                if contact::penetration(&self.plant.model, &sc.surface, a) > 0.0 {
+                    self.plant.mode = ContactMode::Compliant;
+                }
+            } else if sc.surface.gap(&self.plant.model, a) < -TOUCH_TOLERANCE * 2.0 * sc.surface.radius {
+                return Err(Error::InvalidArgument(format!(
+                    "the initial tip is {:.3e} m on the wrong side of the rigid surface",
+                    sc.surface.radius_error(&self.plant.model, a).abs()
+                )));
+            }
+        }
+        self.log = Log::with_capacity(self.log.modes, self.log.t.capacity());
+        self.log_index = 0;
+        self.plant.tau = [0.0; 2];
+        self.sample_controller()?;
+        self.y_sample.copy_from_slice(&self.y);
+        self.record(0.0)
     }
 
     /// The model being simulated.
     pub fn model(&self) -> &Model {
         &self.plant.model
+    }
+
+    /// The plant (surface, contact mode, controller).
+    pub fn plant(&self) -> &Plant {
+        &self.plant
     }
 
     /// Current simulated time, s.
@@ -294,6 +575,11 @@ impl Simulator {
         &self.y[self.plant.model.dof()..]
     }
 
+    /// Current state `[a; p]`, length 2d.
+    pub fn state(&self) -> &[f64] {
+        &self.y
+    }
+
     /// Current velocities a_dot = M^-1 p, length d.
     pub fn a_dot(&mut self) -> Result<Vec<f64>, Error> {
         let d = self.plant.model.dof();
@@ -314,29 +600,94 @@ impl Simulator {
         std::mem::replace(&mut self.log, Log { modes, ..Default::default() })
     }
 
-    /// Integrator counters so far.
+    /// Counters so far.
     pub fn stats(&self) -> RunStats {
-        RunStats { t: self.t, integrator: self.integrator.stats(), samples: self.log.len() }
+        RunStats {
+            t: self.t,
+            integrator: self.integrator.stats(),
+            samples: self.log.len(),
+            contact_events: self.events,
+            first_touch: self.first_touch,
+            max_contact_radius_error: self.max_contact_radius_error,
+        }
+    }
+
+    /// Samples the sensors at the current state and lets the controller choose the
+    /// torques of the coming period (zero-order hold). A torque change is a
+    /// discontinuity of the right-hand side, so the integrator drops its FSAL.
+    fn sample_controller(&mut self) -> Result<(), Error> {
+        let d = self.plant.model.dof();
+        // The force sensor reads the contact force under the torque held so far.
+        self.y_sample.copy_from_slice(&self.y);
+        self.plant.eval(self.t, &self.y_sample, &mut self.dy_sample)?;
+        let normal_force = self.plant.contact.normal_force;
+        self.v_sample.copy_from_slice(self.plant.data.velocity());
+        let sensors = Sensors {
+            t: self.t,
+            a: &self.y[..d],
+            a_dot: &self.v_sample,
+            normal_force,
+            in_contact: self.plant.mode != ContactMode::Free,
+        };
+        let tau = self
+            .plant
+            .control
+            .sample(&self.plant.model, &sensors, self.period)
+            .map_err(|e| Error::Diverged { t: self.t, reason: format!("controller: {e}") })?;
+        if self.plant.continuous {
+            self.integrator.reset();
+        } else if tau != self.plant.tau {
+            self.plant.tau = tau;
+            self.integrator.reset();
+        }
+        Ok(())
     }
 
     /// Advances by one control period (held torques), logging every sample instant
-    /// passed on the way. Does nothing once the run is finished.
+    /// passed on the way, locating contact events on the dense output. Does nothing
+    /// once the run is finished.
     pub fn step(&mut self) -> Result<(), Error> {
         if self.finished() {
             return Ok(());
         }
         self.period_index += 1;
         let t_next = (self.period_index as f64 * self.period).min(self.duration);
-        // The torques of the period are fixed here (free motion: zero). A change is a
-        // discontinuity of the right-hand side: the integrator must drop its FSAL.
-        let tau = [0.0; 2];
-        if tau != self.plant.tau {
-            self.plant.tau = tau;
-            self.integrator.reset();
+        // Drift control of a rigid contact, and a release forced by the new torques.
+        if self.plant.mode == ContactMode::Rigid {
+            self.project()?;
+            let v = self.event_value_at_current()?;
+            if v < 0.0 {
+                self.transition()?;
+            }
         }
+        let mut events_here = 0;
         while self.t < t_next {
             self.integrator.step(&mut self.plant, &mut self.t, &mut self.y, t_next)?;
-            self.record_samples()?;
+            let value = self.event_value_at_current()?;
+            let threshold = self.event_threshold();
+            if value < threshold {
+                events_here += 1;
+                if events_here > MAX_EVENTS_PER_PERIOD {
+                    return Err(Error::Diverged {
+                        t: self.t,
+                        reason: format!("contact chattering: more than {MAX_EVENTS_PER_PERIOD} touches and releases in one control period"),
+                    });
+                }
+                let t_event = self.locate_event(threshold)?;
+                // Samples up to the event come from this step's dense output.
+                self.record_samples(t_event, true)?;
+                self.integrator.interpolate(t_event, &mut self.y_event);
+                self.y.copy_from_slice(&self.y_event);
+                self.t = t_event;
+                self.transition()?;
+                self.integrator.reset();
+                // A sample exactly at the event instant is already logged.
+                continue;
+            }
+            self.record_samples(self.t, false)?;
+        }
+        if !self.finished() {
+            self.sample_controller()?;
         }
         Ok(())
     }
@@ -349,19 +700,129 @@ impl Simulator {
         Ok(self.stats())
     }
 
-    /// Logs every sample instant in (t_prev, t] from the dense output.
-    fn record_samples(&mut self) -> Result<(), Error> {
+    fn event_value_at_current(&mut self) -> Result<f64, Error> {
+        self.y_sample.copy_from_slice(&self.y);
+        self.plant.event_value(self.t, &self.y_sample, &mut self.dy_sample)
+    }
+
+    /// The event fires below this value: a touch of the rigid surface needs a
+    /// penetration of [`TOUCH_TOLERANCE`]; other events fire at zero.
+    fn event_threshold(&self) -> f64 {
+        match (self.plant.mode, self.plant.surface) {
+            (ContactMode::Free, Some(SurfaceContact { law: ContactLaw::Rigid { .. }, surface })) => {
+                -2.0 * TOUCH_TOLERANCE / surface.radius
+            }
+            _ => 0.0,
+        }
+    }
+
+    /// Finds the event time in the last step `[t_prev, t]` where the event value
+    /// crosses `threshold`, by the Illinois variant of regula falsi on the dense
+    /// output; returns a time at which the value is at or above the threshold's
+    /// crossing to within 1e-13 s.
+    fn locate_event(&mut self, threshold: f64) -> Result<f64, Error> {
+        let mut t0 = self.integrator.t_prev();
+        let mut t1 = self.t;
+        self.integrator.interpolate(t0, &mut self.y_event);
+        let mut f0 = self.plant.event_value(t0, &self.y_event, &mut self.dy_sample)? - threshold;
+        self.y_event.copy_from_slice(&self.y);
+        let mut f1 = self.plant.event_value(t1, &self.y_event, &mut self.dy_sample)? - threshold;
+        if f0 < 0.0 {
+            // Already past at the step start (e.g. right after a transition): the
+            // event is at the start.
+            return Ok(t0);
+        }
+        let mut side = 0i8;
+        for _ in 0..100 {
+            if t1 - t0 <= 1e-13 * t1.abs().max(1.0) {
+                break;
+            }
+            let mut tm = (t0 * f1 - t1 * f0) / (f1 - f0);
+            if !(tm > t0 && tm < t1) {
+                tm = 0.5 * (t0 + t1);
+            }
+            self.integrator.interpolate(tm, &mut self.y_event);
+            let fm = self.plant.event_value(tm, &self.y_event, &mut self.dy_sample)? - threshold;
+            if fm >= 0.0 {
+                t0 = tm;
+                f0 = fm;
+                if side == 1 {
+                    f1 *= 0.5;
+                }
+                side = 1;
+            } else {
+                t1 = tm;
+                f1 = fm;
+                if side == -1 {
+                    f0 *= 0.5;
+                }
+                side = -1;
+            }
+        }
+        // The end at which the mode still holds, so the transition starts from a
+        // consistent state.
+        Ok(t0)
+    }
+
+    /// Applies the event of the current mode at the current state: touch (impact,
+    /// then contact if the multiplier pushes), release, compliant engage or release.
+    fn transition(&mut self) -> Result<(), Error> {
+        let Some(sc) = self.plant.surface else { return Ok(()) };
+        self.events += 1;
+        let t = self.t;
+        match (self.plant.mode, sc.law) {
+            (ContactMode::Free, ContactLaw::Rigid { restitution }) => {
+                self.first_touch.get_or_insert(t);
+                let m = &self.plant.model;
+                contact::impact(m, &mut self.plant.data, &sc.surface, restitution, &mut self.plant.work, &mut self.y)?;
+                if restitution == 0.0 {
+                    self.plant.mode = ContactMode::Rigid;
+                    self.project()?;
+                    // Stay on the surface only if it pushes.
+                    if self.event_value_at_current()? < 0.0 {
+                        self.plant.mode = ContactMode::Free;
+                    }
+                }
+            }
+            (ContactMode::Free, ContactLaw::Compliant { .. }) => {
+                self.first_touch.get_or_insert(t);
+                self.plant.mode = ContactMode::Compliant;
+            }
+            (ContactMode::Rigid, _) | (ContactMode::Compliant, _) => {
+                self.plant.mode = ContactMode::Free;
+            }
+        }
+        Ok(())
+    }
+
+    /// Projects a rigid contact's state onto `g = g_dot = 0`.
+    fn project(&mut self) -> Result<(), Error> {
+        let Some(sc) = self.plant.surface else { return Ok(()) };
+        let g = contact::project(&self.plant.model, &mut self.plant.data, &sc.surface, &mut self.plant.work, &mut self.y)?;
+        let drift = g / (2.0 * sc.surface.radius);
+        if drift > CONSTRAINT_DRIFT_LIMIT {
+            return Err(Error::Diverged {
+                t: self.t,
+                reason: format!("constraint drift: the tip is {drift:.3e} m off the surface after projection"),
+            });
+        }
+        Ok(())
+    }
+
+    /// Logs every sample instant in (t_last, t_hi]: from the dense output when
+    /// `dense` (or when the instant is before the current time), else the state.
+    fn record_samples(&mut self, t_hi: f64, dense: bool) -> Result<(), Error> {
         loop {
             if self.log_index > self.log_last {
                 return Ok(());
             }
             let ts = self.log_index as f64 * self.log_period;
             // The last sample may exceed the duration by a rounding error.
-            let last_at_end = self.finished() && self.log_index == self.log_last;
-            if ts > self.t && !last_at_end {
+            let last_at_end = self.finished() && self.log_index == self.log_last && !dense;
+            if ts > t_hi && !last_at_end {
                 return Ok(());
             }
-            if ts >= self.t || last_at_end {
+            if !dense && (ts >= self.t || last_at_end) {
                 self.y_sample.copy_from_slice(&self.y);
             } else {
                 self.integrator.interpolate(ts, &mut self.y_sample);
@@ -370,18 +831,29 @@ impl Simulator {
         }
     }
 
-    fn record_current(&mut self) -> Result<(), Error> {
-        self.y_sample.copy_from_slice(&self.y);
-        self.record(self.t)
-    }
-
     fn record(&mut self, ts: f64) -> Result<(), Error> {
+        let d = self.plant.model.dof();
+        // Contact force (and, in continuous time, the torques) at the sample.
+        self.plant.eval(ts, &self.y_sample, &mut self.dy_sample)?;
         let m = &self.plant.model;
-        let d = m.dof();
         let (a, p) = self.y_sample.split_at(d);
         let energy = m.hamiltonian(&mut self.plant.data, a, p)?;
         self.v_sample.copy_from_slice(self.plant.data.velocity());
         let tip = m.tip_position(a);
+        let phase = self.plant.control.phase();
+        let theta_desired = self.plant.control.theta_desired(m, ts, a);
+        let (lambda, lambda_desired, radius_error) = match (&self.plant.surface, self.plant.control.config()) {
+            (Some(sc), cfg) => {
+                let form = cfg.map(|c| c.lambda_form).unwrap_or(LambdaForm::Joint);
+                let lam = lambda_in_form(form, &sc.surface, m, a, self.plant.contact.mu);
+                let des = cfg.map(|c| c.lambda_desired).unwrap_or([0.0; 2]);
+                ([lam, 0.0], des, sc.surface.radius_error(m, a))
+            }
+            (None, _) => ([0.0; 2], [0.0; 2], 0.0),
+        };
+        if self.plant.mode == ContactMode::Rigid {
+            self.max_contact_radius_error = self.max_contact_radius_error.max(radius_error.abs());
+        }
         let log = &mut self.log;
         log.t.push(ts);
         log.theta.extend_from_slice(&a[..2]);
@@ -392,13 +864,13 @@ impl Simulator {
         log.tip_deflection.push(m.tip_deflection(a));
         log.energy.push(energy);
         log.tau.extend_from_slice(&self.plant.tau);
-        log.theta_desired.extend_from_slice(&[0.0; 2]);
-        log.lambda.extend_from_slice(&[0.0; 2]);
-        log.lambda_desired.extend_from_slice(&[0.0; 2]);
-        log.phase.push(Phase::Free);
-        log.in_contact.push(false);
-        log.normal_force.push(0.0);
-        log.radius_error.push(0.0);
+        log.theta_desired.extend_from_slice(&theta_desired);
+        log.lambda.extend_from_slice(&lambda);
+        log.lambda_desired.extend_from_slice(&lambda_desired);
+        log.phase.push(phase);
+        log.in_contact.push(self.plant.mode != ContactMode::Free && self.plant.contact.normal_force > 0.0);
+        log.normal_force.push(self.plant.contact.normal_force);
+        log.radius_error.push(radius_error);
         self.log_index += 1;
         Ok(())
     }

@@ -52,7 +52,7 @@ impl From<PyFlexarmError> for PyErr {
         let msg = e.0.to_string();
         match e.0 {
             Error::Scenario(_) => ScenarioError::new_err(msg),
-            Error::Integrate(_) => SimulationError::new_err(msg),
+            Error::Integrate(_) | Error::Diverged { .. } => SimulationError::new_err(msg),
             Error::InvalidArgument(_) | Error::Model(_) | Error::SingularInertia => {
                 PyValueError::new_err(msg)
             }

@@ -1,0 +1,331 @@
+//! Stage `constraint`: the circular surface, as a Cartesian gap and as the paper's
+//! joint constraints, and the Poisson brackets of the constraint Hamiltonian system.
+//!
+//! The surface is a circle of radius R about joint 1 (paper eq. 11). Its side sign
+//! `s` is +1 when the free side is outside (the tip lives at `|tip| >= R`) and -1
+//! when it is inside. Two descriptions of the same surface are used:
+//!
+//! - the **gap** `g(a) = s (X^2 + Y^2 - R^2)` (m^2), >= 0 on the free side; the
+//!   plant's contact force is `G^T mu` with `G = dg/da` and `mu >= 0` (the
+//!   Cartesian multiplier, N/m); the normal force on the tip is `2 R mu` newtons;
+//! - the **joint constraint** of eq. 13-15, `Phi1(a) = k (theta2 - f(dE))`, where
+//!   `f(dE)` is the elbow angle that puts the tip on the circle for the tip
+//!   deflection `dE` (the paper's `acos z`) and `k = s sigma` with `sigma` = +1 on
+//!   the elbow branch theta2 > 0, -1 on theta2 < 0. The sign `k` makes a positive
+//!   multiplier `lambda1` press the tip onto the surface whatever the side and the
+//!   branch; for the paper's case (outside, theta2 > 0) `k = 1` and Phi1 is the
+//!   printed `theta2 - acos z`. `Phi2 = {Phi1, H} = dPhi1/da . M^-1 p` is its
+//!   phase-space velocity form (eq. 16).
+//!
+//! `f` is written without the paper's closed form of z: with `rho = sqrt(l2^2 +
+//! dE^2)` and `beta = atan2(dE, l2)`, the tip radius is `|tip|^2 = l1^2 + rho^2 +
+//! 2 l1 rho cos(theta2 + beta)`, so `f(dE) = sigma acos(zt) - beta` with
+//! `zt = (R^2 - l1^2 - rho^2) / (2 l1 rho)`. It is singular where `|zt| -> 1`
+//! (elbow straight or folded: `d f / d dE` grows without bound).
+//!
+//! Poisson brackets are over the whole phase space (joints and modes):
+//! `{F, G} = sum_i dF/da_i dG/dp_i - dF/dp_i dG/da_i`, so that `F_dot = {F, H}`.
+
+use crate::error::Error;
+use crate::model::{Data, Model};
+
+/// Which side of the circle is free.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Side {
+    /// The tip lives at `|tip| >= R`.
+    Outside,
+    /// The tip lives at `|tip| <= R`.
+    Inside,
+}
+
+impl Side {
+    /// +1 outside, -1 inside.
+    pub fn sign(self) -> f64 {
+        match self {
+            Side::Outside => 1.0,
+            Side::Inside => -1.0,
+        }
+    }
+}
+
+/// The circular surface about joint 1.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Surface {
+    /// Radius R, m.
+    pub radius: f64,
+    /// The free side.
+    pub side: Side,
+}
+
+impl Surface {
+    /// Gap `g = s (|tip|^2 - R^2)`, m^2: >= 0 on the free side.
+    pub fn gap(&self, model: &Model, a: &[f64]) -> f64 {
+        let [x, y] = model.tip_position(a);
+        self.side.sign() * (x * x + y * y - self.radius * self.radius)
+    }
+
+    /// Radius error `|tip| - R`, m.
+    pub fn radius_error(&self, model: &Model, a: &[f64]) -> f64 {
+        let [x, y] = model.tip_position(a);
+        x.hypot(y) - self.radius
+    }
+
+    /// Gap gradient `G = dg/da` (length d) into `out`, using `jt` (length 2d) as
+    /// scratch for the tip Jacobian.
+    pub fn gap_gradient_into(&self, model: &Model, a: &[f64], jt: &mut [f64], out: &mut [f64]) {
+        let d = model.dof();
+        model.tip_jacobian_into(a, jt);
+        let [x, y] = model.tip_position(a);
+        let s2 = 2.0 * self.side.sign();
+        for i in 0..d {
+            out[i] = s2 * (x * jt[i] + y * jt[d + i]);
+        }
+    }
+
+    /// `dg/dtheta2 = -2 s l1 (l2 sin theta2 + dE cos theta2)`, m^2/rad: how the gap
+    /// changes with the elbow. Zero at the singular (straight or folded) elbow.
+    pub fn gap_elbow_derivative(&self, model: &Model, a: &[f64]) -> f64 {
+        let l1 = model.params.link1.length;
+        let l2 = model.params.link2.length;
+        let de = model.tip_deflection(a);
+        let (s2, c2) = a[1].sin_cos();
+        -2.0 * self.side.sign() * l1 * (l2 * s2 + de * c2)
+    }
+
+    /// The joint-form multiplier `lambda1` (N m) equivalent to the Cartesian one
+    /// `mu` (N/m) at `a` on the surface: `lambda1 = |dg/dtheta2| mu`.
+    pub fn joint_multiplier(&self, model: &Model, a: &[f64], mu: f64) -> f64 {
+        self.gap_elbow_derivative(model, a).abs() * mu
+    }
+
+    /// The joint torque on theta2 that balances a Cartesian multiplier `mu` at
+    /// rest on the surface (N m): `-dg/dtheta2 mu`. Positive `mu` presses.
+    pub fn pressing_torque(&self, model: &Model, a: &[f64], mu: f64) -> f64 {
+        -self.gap_elbow_derivative(model, a) * mu
+    }
+}
+
+/// The elbow angle on the surface and its first two derivatives in dE.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ElbowOnSurface {
+    /// `f(dE)`, rad.
+    pub theta2: f64,
+    /// `df/d dE`, rad/m.
+    pub d1: f64,
+    /// `d2f/d dE^2`, rad/m^2.
+    pub d2: f64,
+    /// `zt`, the cosine of `theta2 + beta` (|zt| -> 1 is the singularity).
+    pub z: f64,
+}
+
+/// The paper's joint constraints Phi1, Phi2 of a surface, on one elbow branch.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct JointConstraint {
+    /// The surface.
+    pub surface: Surface,
+    /// Elbow branch sigma: +1 for theta2 > 0, -1 for theta2 < 0.
+    pub branch: f64,
+}
+
+impl JointConstraint {
+    /// The constraint of `surface` on the elbow branch of sign `branch` (+1 or -1).
+    pub fn new(surface: Surface, branch: f64) -> Self {
+        Self { surface, branch: if branch < 0.0 { -1.0 } else { 1.0 } }
+    }
+
+    /// The sign k = s sigma of Phi1.
+    pub fn k(&self) -> f64 {
+        self.surface.side.sign() * self.branch
+    }
+
+    /// `f(dE)` for radius `radius` (usually the surface's), with derivatives; `None`
+    /// where the circle is out of reach for this deflection (|zt| > 1).
+    pub fn elbow_at_radius(&self, model: &Model, radius: f64, de: f64) -> Option<ElbowOnSurface> {
+        let l1 = model.params.link1.length;
+        let l2 = model.params.link2.length;
+        let rho2 = l2 * l2 + de * de;
+        let rho = rho2.sqrt();
+        let nn = radius * radius - l1 * l1 - rho2; // N(dE)
+        let u = 1.0 / (2.0 * l1 * rho);
+        let z = nn * u;
+        if !(z.abs() <= 1.0) {
+            return None;
+        }
+        // Derivatives of zt = N u: N' = -2 dE, N'' = -2; u' and u'' from rho' = dE/rho.
+        let n1 = -2.0 * de;
+        let u1 = -de / (2.0 * l1 * rho * rho2);
+        let u2 = -1.0 / (2.0 * l1 * rho * rho2) + 3.0 * de * de / (2.0 * l1 * rho * rho2 * rho2);
+        let z1 = n1 * u + nn * u1;
+        let z2 = -2.0 * u + 2.0 * n1 * u1 + nn * u2;
+        let w = (1.0 - z * z).sqrt();
+        // acos'' = -z''/w - z z'^2 / w^3; beta = atan(dE/l2).
+        let (acos1, acos2) = if w > 0.0 { (-z1 / w, -z2 / w - z * z1 * z1 / (w * w * w)) } else { (f64::INFINITY, f64::INFINITY) };
+        let beta = de.atan2(l2);
+        let beta1 = l2 / rho2;
+        let beta2 = -2.0 * l2 * de / (rho2 * rho2);
+        Some(ElbowOnSurface {
+            theta2: self.branch * z.acos() - beta,
+            d1: self.branch * acos1 - beta1,
+            d2: self.branch * acos2 - beta2,
+            z,
+        })
+    }
+
+    /// `f(dE)` on the surface.
+    pub fn elbow(&self, model: &Model, de: f64) -> Option<ElbowOnSurface> {
+        self.elbow_at_radius(model, self.surface.radius, de)
+    }
+
+    /// `Phi1(a) = k (theta2 - f(dE))`, rad, and its gradient (length d) into
+    /// `grad`. Errors where the surface is out of reach (|zt| > 1) or singular.
+    pub fn phi1_into(&self, model: &Model, a: &[f64], grad: &mut [f64]) -> Result<(f64, ElbowOnSurface), Error> {
+        let de = model.tip_deflection(a);
+        let e = self.elbow(model, de).ok_or_else(|| {
+            Error::InvalidArgument(format!("the surface (R = {} m) is out of reach at tip deflection {de:.3e} m", self.surface.radius))
+        })?;
+        if !e.d1.is_finite() {
+            return Err(Error::InvalidArgument("singular joint constraint: the elbow is straight or folded on the surface".into()));
+        }
+        let k = self.k();
+        grad[0] = 0.0;
+        grad[1] = k;
+        for (j, t) in model.beam.tip.iter().enumerate() {
+            grad[2 + j] = -k * e.d1 * t;
+        }
+        Ok((k * (a[1] - e.theta2), e))
+    }
+}
+
+/// Scratch space of [`Brackets`]: everything is allocated once, from the model.
+#[derive(Clone, Debug)]
+pub struct BracketWork {
+    dm: Vec<f64>,
+    tmp: Vec<f64>,
+}
+
+impl BracketWork {
+    /// Workspace for `model`.
+    pub fn new(model: &Model) -> Self {
+        let d = model.dof();
+        Self { dm: vec![0.0; d * d], tmp: vec![0.0; d] }
+    }
+}
+
+/// Phase-space gradients of H, Phi1 and Phi2 at one state, and the brackets built
+/// from them. All vectors have length d.
+#[derive(Clone, Debug)]
+pub struct Brackets {
+    /// dH/da.
+    pub h_a: Vec<f64>,
+    /// dH/dp = M^-1 p.
+    pub h_p: Vec<f64>,
+    /// dPhi1/da (dPhi1/dp = 0).
+    pub phi1_a: Vec<f64>,
+    /// dPhi2/da.
+    pub phi2_a: Vec<f64>,
+    /// dPhi2/dp = M^-1 dPhi1/da.
+    pub phi2_p: Vec<f64>,
+    /// Phi1, rad.
+    pub phi1: f64,
+    /// Phi2, rad/s.
+    pub phi2: f64,
+    /// The elbow on the surface at this state's deflection.
+    pub elbow: Option<ElbowOnSurface>,
+}
+
+/// `{F, G}` from the phase-space gradients of F and G.
+pub fn bracket(f_a: &[f64], f_p: &[f64], g_a: &[f64], g_p: &[f64]) -> f64 {
+    let mut s = 0.0;
+    for i in 0..f_a.len() {
+        s += f_a[i] * g_p[i] - f_p[i] * g_a[i];
+    }
+    s
+}
+
+impl Brackets {
+    /// Buffers for `model`.
+    pub fn new(model: &Model) -> Self {
+        let d = model.dof();
+        Self {
+            h_a: vec![0.0; d],
+            h_p: vec![0.0; d],
+            phi1_a: vec![0.0; d],
+            phi2_a: vec![0.0; d],
+            phi2_p: vec![0.0; d],
+            phi1: 0.0,
+            phi2: 0.0,
+            elbow: None,
+        }
+    }
+
+    /// Evaluates every gradient at `(a, p)`. Allocates nothing.
+    ///
+    /// `dPhi2/da_k = (Hess Phi1 v)_k - (M^-1 dPhi1/da)^T (dM/da_k) v` with
+    /// `v = M^-1 p` and `Hess Phi1 = -k f'' phi(l) phi(l)^T` in the modal block.
+    pub fn evaluate(
+        &mut self,
+        model: &Model,
+        data: &mut Data,
+        work: &mut BracketWork,
+        constraint: &JointConstraint,
+        a: &[f64],
+        p: &[f64],
+    ) -> Result<(), Error> {
+        let d = model.dof();
+        model.hamiltonian_gradient_into(data, a, p, &mut self.h_a, &mut self.h_p)?;
+        let (phi1, elbow) = constraint.phi1_into(model, a, &mut self.phi1_a)?;
+        self.phi1 = phi1;
+        self.elbow = Some(elbow);
+        self.phi2 = crate::linalg::dot(&self.phi1_a, &self.h_p);
+        // dPhi2/dp = M^-1 dPhi1/da (the factor of M is still in `data`).
+        self.phi2_p.copy_from_slice(&self.phi1_a);
+        model.solve_factored(data, &mut self.phi2_p);
+        // Hessian part: only the modal block, rank one along phi(l).
+        let k = constraint.k();
+        let de_dot = model.beam.tip_deflection(&self.h_p[2..]);
+        self.phi2_a[0] = 0.0;
+        self.phi2_a[1] = 0.0;
+        for (j, t) in model.beam.tip.iter().enumerate() {
+            self.phi2_a[2 + j] = -k * elbow.d2 * t * de_dot;
+        }
+        // Inertia part: -(phi2_p)^T (dM/da_k) v.
+        for kk in 1..d {
+            model.mass_matrix_partial_into(a, kk, &mut work.dm);
+            crate::linalg::mat_vec(&work.dm, d, d, &self.h_p, &mut work.tmp);
+            self.phi2_a[kk] -= crate::linalg::dot(&self.phi2_p, &work.tmp);
+        }
+        Ok(())
+    }
+
+    /// `{Phi1, Phi2} = dPhi1/da M^-1 dPhi1/da^T`, rad^2/(kg m^2) (> 0 off the
+    /// singular elbow).
+    pub fn phi1_phi2(&self) -> f64 {
+        crate::linalg::dot(&self.phi1_a, &self.phi2_p)
+    }
+
+    /// `{Phi2, H}`: the rate of Phi2 along the free Hamiltonian flow, rad/s^2.
+    pub fn phi2_h(&self) -> f64 {
+        bracket(&self.phi2_a, &self.phi2_p, &self.h_a, &self.h_p)
+    }
+
+    /// The lemma (paper eq. 22) rebuilt from its definition: the multipliers
+    /// `[lambda1, lambda2]` that keep the flow of `H + lambda1 Phi1 + lambda2 Phi2`
+    /// tangent to the surface, solving `sum_k {Phi_j, Phi_k} lambda_k = -dPhi_j/dt`
+    /// with the bracket matrix `[[0, W], [-W, 0]]`, `W = {Phi1, Phi2}`.
+    ///
+    /// `force` is a non-Hamiltonian generalised force acting too (joint torques,
+    /// modal damping; length d), or `None`. Then `lambda1 = (dPhi2/dt)_free / W`
+    /// and `lambda2 = -Phi2 / W` (zero on the surface). The contact force on the
+    /// arm is `-lambda1 dPhi1/da` (N m on theta2).
+    pub fn lemma_multipliers(&self, force: Option<&[f64]>) -> Result<[f64; 2], Error> {
+        let w = self.phi1_phi2();
+        if !(w.is_finite() && w > 0.0) {
+            return Err(Error::InvalidArgument(format!("singular Poisson bracket matrix: {{Phi1, Phi2}} = {w:e}")));
+        }
+        let mut rate = self.phi2_h();
+        if let Some(f) = force {
+            rate += crate::linalg::dot(&self.phi2_p, f);
+        }
+        Ok([rate / w, -self.phi2 / w])
+    }
+}

@@ -1,0 +1,257 @@
+//! Stage `control`: from a sensor sample to two joint torques.
+//!
+//! The controller sees only what sensors give (joint angles and rates, modal
+//! coordinates and rates, the normal contact force) and returns `[tau1, tau2]`
+//! (N m). Two laws come from the paper's design (docs/controller.md):
+//!
+//! - `hamiltonian` ([`Realisable`]), the default: the paper's references, gains,
+//!   multiplier set point and error dynamics, realised with joint torques alone:
+//!   each joint follows `e_ddot + kp e_dot + ki e = 0` (the closed loop the
+//!   Lyapunov design of eq. 43-45 asks for) through a computed torque on the joint
+//!   block of M plus the joint rows of the velocity terms; the approach aims the tip
+//!   `approach_margin` past the surface; at first touch the law is latched to the
+//!   contact law, where joint 2 presses with the feed-forward torque of lambda1*, a
+//!   slow integral of the force error and damping.
+//! - `hamiltonian-literal` ([`crate::literal`]): eq. 22-49 rebuilt from their
+//!   definitions over the whole phase space; kept to show that it does not
+//!   stabilise the physical plant.
+
+use crate::constraint::{JointConstraint, Surface};
+use crate::error::Error;
+use crate::model::{Data, Model};
+
+/// Which law runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ControllerKind {
+    /// Zero torque.
+    None,
+    /// The realisable Hamiltonian controller.
+    Hamiltonian,
+    /// The paper's printed law rebuilt literally.
+    HamiltonianLiteral,
+}
+
+/// What `lambda_desired` (and the logged `lambda`) means.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LambdaForm {
+    /// The multiplier of `Phi1 = theta2 - acos z` (N m), the paper's.
+    Joint,
+    /// The multiplier of `X^2 + Y^2 - R^2` (N/m): normal force `2 R lambda1`.
+    Cartesian,
+}
+
+/// The controller's settings (scenario `[controller]`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ControllerConfig {
+    /// The law.
+    pub kind: ControllerKind,
+    /// Gains k_i (paper): joints 1 and 2, then the two momenta.
+    pub ki: [f64; 4],
+    /// Gains k_p (paper).
+    pub kp: [f64; 4],
+    /// Desired multipliers `[lambda1*, lambda2*]` in `lambda_form`.
+    pub lambda_desired: [f64; 2],
+    /// Meaning of the multipliers.
+    pub lambda_form: LambdaForm,
+    /// `theta1*(t) = offset + rate t`: offset, rad.
+    pub theta1_offset: f64,
+    /// Rate, rad/s.
+    pub theta1_rate: f64,
+    /// Approach aim past the surface, m.
+    pub approach_margin: f64,
+    /// Gain of the force-error integral, 1/s.
+    pub force_integral_gain: f64,
+    /// Damping on joint 2 in contact, N m s/rad.
+    pub joint2_damping: f64,
+}
+
+/// One sensor sample.
+#[derive(Clone, Copy, Debug)]
+pub struct Sensors<'a> {
+    /// Time, s.
+    pub t: f64,
+    /// Coordinates a (length d).
+    pub a: &'a [f64],
+    /// Velocities a_dot (length d).
+    pub a_dot: &'a [f64],
+    /// Normal contact force, N (0 off the surface).
+    pub normal_force: f64,
+    /// The tip touches the surface.
+    pub in_contact: bool,
+}
+
+/// Multipliers in the scenario's form from the Cartesian one `mu` (N/m) at `a`.
+pub fn lambda_in_form(form: LambdaForm, surface: &Surface, model: &Model, a: &[f64], mu: f64) -> f64 {
+    match form {
+        LambdaForm::Joint => surface.joint_multiplier(model, a, mu),
+        LambdaForm::Cartesian => mu,
+    }
+}
+
+/// The Cartesian multiplier (N/m) of `lambda1` given in `form` at `a`.
+pub fn mu_from_form(form: LambdaForm, surface: &Surface, model: &Model, a: &[f64], lambda1: f64) -> f64 {
+    match form {
+        LambdaForm::Joint => {
+            let k = surface.gap_elbow_derivative(model, a).abs();
+            if k > 0.0 {
+                lambda1 / k
+            } else {
+                0.0
+            }
+        }
+        LambdaForm::Cartesian => lambda1,
+    }
+}
+
+/// Scratch of the computed-torque terms.
+#[derive(Clone, Debug)]
+pub struct TorqueWork {
+    data: Data,
+    m: Vec<f64>,
+    p: Vec<f64>,
+    mdotv: Vec<f64>,
+    h_a: Vec<f64>,
+    h_p: Vec<f64>,
+}
+
+impl TorqueWork {
+    /// Workspace for `model`.
+    pub fn new(model: &Model) -> Self {
+        let d = model.dof();
+        Self {
+            data: Data::new(model),
+            m: vec![0.0; d * d],
+            p: vec![0.0; d],
+            mdotv: vec![0.0; d],
+            h_a: vec![0.0; d],
+            h_p: vec![0.0; d],
+        }
+    }
+
+    /// The joint block of M(a), [M11, M12, M22], and the joint rows of the
+    /// velocity terms `n = M_dot v + dH/da` (Coriolis, centrifugal and potential),
+    /// so that the joint rows of the equations of motion read
+    /// `M_jj theta_ddot + M_jq q_ddot + n_j = tau + (contact)`.
+    pub fn joint_terms(&mut self, model: &Model, a: &[f64], v: &[f64]) -> Result<([f64; 3], [f64; 2]), Error> {
+        let d = model.dof();
+        model.mass_matrix_into(a, &mut self.m);
+        crate::linalg::mat_vec(&self.m, d, d, v, &mut self.p);
+        model.hamiltonian_gradient_into(&mut self.data, a, &self.p, &mut self.h_a, &mut self.h_p)?;
+        model.mass_matrix_rate_times_into(a, v, &mut self.mdotv);
+        let mjj = [self.m[0], self.m[1], self.m[d + 1]];
+        Ok((mjj, [self.mdotv[0] + self.h_a[0], self.mdotv[1] + self.h_a[1]]))
+    }
+}
+
+/// The controller phase.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ControlPhase {
+    /// Before the first touch.
+    Approach,
+    /// From the first touch on (latched).
+    Contact,
+}
+
+/// The realisable Hamiltonian controller (`controller.kind = "hamiltonian"`).
+#[derive(Clone, Debug)]
+pub struct Realisable {
+    /// Settings.
+    pub config: ControllerConfig,
+    /// The joint constraint (surface and elbow branch).
+    pub constraint: JointConstraint,
+    /// Phase (latched at first touch).
+    pub phase: ControlPhase,
+    /// Integral of the force error in joint-torque units, N m s.
+    pub force_integral: f64,
+    work: TorqueWork,
+}
+
+impl Realisable {
+    /// A controller in the approach phase.
+    pub fn new(model: &Model, config: ControllerConfig, constraint: JointConstraint) -> Self {
+        Self { config, constraint, phase: ControlPhase::Approach, force_integral: 0.0, work: TorqueWork::new(model) }
+    }
+
+    /// The references `[theta1*, theta2*]` at time t and state a: theta2* is the
+    /// elbow that puts the tip on the surface for the measured deflection (the
+    /// paper's `acos z(dE)`); in the approach, on the circle `approach_margin`
+    /// past the surface. The radius is clamped to the reachable range.
+    pub fn theta_desired(&self, model: &Model, t: f64, a: &[f64]) -> [f64; 2] {
+        let c = &self.config;
+        let th1 = c.theta1_offset + c.theta1_rate * t;
+        let surface = self.constraint.surface;
+        let radius = match self.phase {
+            ControlPhase::Approach => surface.radius - surface.side.sign() * c.approach_margin,
+            ControlPhase::Contact => surface.radius,
+        };
+        let de = model.tip_deflection(a);
+        let th2 = match self.constraint.elbow_at_radius(model, radius, de) {
+            Some(e) => e.theta2,
+            None => {
+                // Out of reach for this deflection: the nearest reachable elbow.
+                let l1 = model.params.link1.length;
+                let l2 = model.params.link2.length;
+                let rho2 = l2 * l2 + de * de;
+                let z = (radius * radius - l1 * l1 - rho2) / (2.0 * l1 * rho2.sqrt());
+                self.constraint.branch * z.clamp(-1.0, 1.0).acos() - de.atan2(l2)
+            }
+        };
+        [th1, th2]
+    }
+
+    /// Advances the controller's own state to the sample `s` (phase latch, force
+    /// integral over the period `dt`) and returns the torques.
+    pub fn sample(&mut self, model: &Model, s: &Sensors, dt: f64) -> Result<[f64; 2], Error> {
+        if self.phase == ControlPhase::Approach && s.in_contact {
+            self.phase = ControlPhase::Contact;
+        }
+        if self.phase == ControlPhase::Contact {
+            // Force error in joint-torque units: the torque that would press with
+            // lambda* minus the one that presses with the measured force.
+            let surface = self.constraint.surface;
+            let mu_meas = s.normal_force / (2.0 * surface.radius);
+            let mu_des = mu_from_form(self.config.lambda_form, &surface, model, s.a, self.config.lambda_desired[0]);
+            let err = surface.pressing_torque(model, s.a, mu_des - mu_meas);
+            self.force_integral += dt * err;
+        }
+        self.torque(model, s.t, s.a, s.a_dot)
+    }
+
+    /// The torques at time t and state (a, a_dot) with the current controller state
+    /// (no state change: the continuous-time form evaluates this in the RHS).
+    pub fn torque(&mut self, model: &Model, t: f64, a: &[f64], v: &[f64]) -> Result<[f64; 2], Error> {
+        let c = &self.config;
+        let [th1d, th2d] = self.theta_desired(model, t, a);
+        let (mjj, n) = self.work.joint_terms(model, a, v)?;
+        // theta1: e_ddot + kp e_dot + ki e = 0 about the ramp.
+        let u1 = -c.kp[0] * (v[0] - c.theta1_rate) - c.ki[0] * (a[0] - th1d);
+        match self.phase {
+            ControlPhase::Approach => {
+                let u2 = -c.kp[1] * v[1] - c.ki[1] * (a[1] - th2d);
+                Ok([mjj[0] * u1 + mjj[1] * u2 + n[0], mjj[1] * u1 + mjj[2] * u2 + n[1]])
+            }
+            ControlPhase::Contact => {
+                let surface = self.constraint.surface;
+                let mu_des = mu_from_form(c.lambda_form, &surface, model, a, c.lambda_desired[0]);
+                let press = surface.pressing_torque(model, a, mu_des);
+                let tau2 = n[1] + press + c.force_integral_gain * self.force_integral - c.joint2_damping * v[1];
+                Ok([mjj[0] * u1 + n[0], tau2])
+            }
+        }
+    }
+}
+
+/// Elbow branch sign from the scenario's `elbow` and the initial theta2.
+pub fn elbow_branch(setting: &str, theta2: f64) -> f64 {
+    match setting {
+        "negative" => -1.0,
+        "positive" => 1.0,
+        _ => {
+            if theta2 < 0.0 {
+                -1.0
+            } else {
+                1.0
+            }
+        }
+    }
+}
