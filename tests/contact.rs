@@ -1,0 +1,220 @@
+//! The contact plant: kinematic terms against finite differences, energy of a
+//! frictionless contact, the touch instant located on the dense output, the
+//! plastic impact, release when the force would pull, and the compliant surface
+//! tending to the rigid one.
+
+use flexarm::constraint::{Side, Surface};
+use flexarm::contact::ContactLaw;
+use flexarm::integrate::{IntegratorKind, IntegratorOptions};
+use flexarm::model::{ArmParams, Model};
+use flexarm::sim::{ContactMode, Simulator, SurfaceContact};
+use flexarm::Scenario;
+
+const PAPER: &str = include_str!("../examples/choi1998.toml");
+
+/// The paper's scenario text with `key = value` lines replaced (key as written
+/// in the file, e.g. "duration") and extra lines appended to a table.
+fn paper_with(replace: &[(&str, &str)], append: &[(&str, &str)]) -> Scenario {
+    let mut lines: Vec<String> = PAPER.lines().map(str::to_owned).collect();
+    for (key, value) in replace {
+        let i = lines
+            .iter()
+            .position(|l| l.split('=').next().map(str::trim) == Some(*key))
+            .unwrap_or_else(|| panic!("no key {key}"));
+        lines[i] = format!("{key} = {value}");
+    }
+    for (table, line) in append {
+        let i = lines.iter().position(|l| l.trim_start().starts_with(table)).unwrap();
+        lines.insert(i + 1, (*line).to_owned());
+    }
+    Scenario::parse(&lines.join("\n"), Some("paper-variant.toml".into())).unwrap()
+}
+
+fn lcg(seed: &mut u64) -> f64 {
+    *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+    ((*seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+}
+
+#[test]
+fn mass_matrix_rate_and_tip_bias_match_finite_differences() {
+    let mut seed = 7;
+    for n in [1, 2, 4] {
+        let model = Model::new(ArmParams::choi1998(n)).unwrap();
+        let d = model.dof();
+        for _ in 0..20 {
+            let a: Vec<f64> = (0..d).map(|i| if i < 2 { 3.0 * lcg(&mut seed) } else { 0.02 * lcg(&mut seed) }).collect();
+            let v: Vec<f64> = (0..d).map(|i| if i < 2 { 2.0 * lcg(&mut seed) } else { 0.5 * lcg(&mut seed) }).collect();
+            let h = 1e-6;
+            let shift = |s: f64| -> Vec<f64> { a.iter().zip(&v).map(|(x, y)| x + s * y).collect() };
+            let (ap, am) = (shift(h), shift(-h));
+            // M_dot v by central differences of M along v.
+            let (mp, mm) = (model.mass_matrix(&ap).unwrap(), model.mass_matrix(&am).unwrap());
+            let mut got = vec![0.0; d];
+            model.mass_matrix_rate_times_into(&a, &v, &mut got);
+            for i in 0..d {
+                let fd: f64 = (0..d).map(|j| (mp[i * d + j] - mm[i * d + j]) / (2.0 * h) * v[j]).sum();
+                assert!((got[i] - fd).abs() < 1e-7 * (1.0 + fd.abs()), "n={n} row {i}: {} vs {fd}", got[i]);
+            }
+            // J_dot v by central differences of J along v.
+            let mut jp = vec![0.0; 2 * d];
+            let mut jm = vec![0.0; 2 * d];
+            model.tip_jacobian_into(&ap, &mut jp);
+            model.tip_jacobian_into(&am, &mut jm);
+            let bias = model.tip_bias_acceleration(&a, &v);
+            for r in 0..2 {
+                let fd: f64 = (0..d).map(|j| (jp[r * d + j] - jm[r * d + j]) / (2.0 * h) * v[j]).sum();
+                assert!((bias[r] - fd).abs() < 1e-7 * (1.0 + fd.abs()), "n={n}: {} vs {fd}", bias[r]);
+            }
+        }
+    }
+}
+
+/// A spinning arm whose tip rides on the inside of the circle: centrifugal force
+/// presses it outward onto the surface, the torques are zero and there is no
+/// damping, so the frictionless contact must conserve the free Hamiltonian.
+#[test]
+fn frictionless_rigid_contact_conserves_energy_and_stays_on_the_surface() {
+    for n in [1, 2, 3] {
+        let model = Model::new(ArmParams::choi1998(n)).unwrap();
+        let d = model.dof();
+        let surface = Surface { radius: 0.8, side: Side::Inside };
+        // theta2 on the circle for zero deflection; spinning about joint 1.
+        let c = flexarm::constraint::JointConstraint::new(surface, 1.0);
+        let mut a = vec![0.0; d];
+        a[1] = c.elbow(&model, 0.0).unwrap().theta2;
+        let mut ad = vec![0.0; d];
+        ad[0] = 3.0;
+        let opts = IntegratorOptions { rtol: 1e-11, atol: 1e-13, dt: 1e-3, ..Default::default() };
+        let mut sim = Simulator::from_parts(model, IntegratorKind::Rk45, &opts, &a, &ad, 2.0, 1e-3, 1e-3).unwrap();
+        sim.set_surface(Some(SurfaceContact { surface, law: ContactLaw::Rigid { restitution: 0.0 } })).unwrap();
+        // Starts exactly on the surface: the first period's event puts it in contact.
+        sim.run().unwrap();
+        let log = sim.log();
+        let h0 = log.energy[0];
+        let rows = log.len();
+        let in_contact = log.in_contact.iter().filter(|c| **c).count();
+        assert!(in_contact >= rows - 2, "n={n}: in contact for {in_contact} of {rows} rows");
+        let drift = log.energy.iter().map(|h| (h - h0).abs() / h0).fold(0.0, f64::max);
+        assert!(drift < 1e-7, "n={n}: energy drift {drift:e}");
+        let r_err = log.radius_error.iter().zip(&log.in_contact).filter(|(_, c)| **c).map(|(r, _)| r.abs()).fold(0.0, f64::max);
+        assert!(r_err < 1e-9, "n={n}: radius error {r_err:e} m");
+        assert!(log.normal_force.iter().all(|f| *f >= 0.0));
+        assert_eq!(sim.plant().mode, ContactMode::Rigid);
+    }
+}
+
+/// The touch instant is the root of the gap on the dense output: it agrees with
+/// the crossing of a run without surface, and the plastic impact leaves no normal
+/// velocity.
+#[test]
+fn touch_is_located_on_the_dense_output_and_the_impact_is_plastic() {
+    let model = Model::new(ArmParams::choi1998(2)).unwrap();
+    let d = model.dof();
+    let mut a = vec![0.0; d];
+    a[0] = 0.3;
+    a[1] = 1.2;
+    let mut ad = vec![0.0; d];
+    ad[1] = 1.5; // folding: the tip radius falls towards R
+    let surface = Surface { radius: 0.6, side: Side::Outside };
+    let opts = IntegratorOptions { rtol: 1e-10, atol: 1e-12, dt: 1e-2, ..Default::default() };
+    // Reference: the same motion without a surface, its gap crossing by bisection
+    // on a fine log.
+    let mut free = Simulator::from_parts(model.clone(), IntegratorKind::Rk45, &opts, &a, &ad, 1.0, 0.05, 1e-5).unwrap();
+    free.run().unwrap();
+    let log = free.log();
+    let gap = |k: usize| surface.gap(&model, &[log.theta[2 * k], log.theta[2 * k + 1], log.q[2 * k], log.q[2 * k + 1]]);
+    let k = (0..log.len()).find(|&k| gap(k) < 0.0).expect("the free arm crosses the circle");
+    let (g0, g1) = (gap(k - 1), gap(k));
+    let t_ref = log.t[k - 1] + (log.t[k] - log.t[k - 1]) * g0 / (g0 - g1);
+
+    let mut sim = Simulator::from_parts(model.clone(), IntegratorKind::Rk45, &opts, &a, &ad, 1.0, 0.05, 1e-3).unwrap();
+    sim.set_surface(Some(SurfaceContact { surface, law: ContactLaw::Rigid { restitution: 0.0 } })).unwrap();
+    sim.run().unwrap();
+    let t_touch = sim.stats().first_touch.expect("touches");
+    // The control period is 50 ms and the steps are up to 10 ms: the event is
+    // located far below both.
+    assert!((t_touch - t_ref).abs() < 1e-8, "touch at {t_touch}, reference {t_ref}");
+    // After the plastic impact: no penetration and no normal velocity.
+    let log = sim.log();
+    let after: Vec<usize> = (0..log.len()).filter(|&i| log.t[i] > t_touch + 1e-3 && log.in_contact[i]).collect();
+    assert!(!after.is_empty());
+    for &i in &after {
+        assert!(log.radius_error[i].abs() < 1e-9, "radius error {:e} at {}", log.radius_error[i], log.t[i]);
+    }
+    // Restitution 0.5: the tip bounces (leaves the surface after the touch).
+    let mut bouncy = Simulator::from_parts(model, IntegratorKind::Rk45, &opts, &a, &ad, 1.0, 0.05, 1e-3).unwrap();
+    bouncy.set_surface(Some(SurfaceContact { surface, law: ContactLaw::Rigid { restitution: 0.5 } })).unwrap();
+    bouncy.run().unwrap();
+    let log = bouncy.log();
+    let t_b = bouncy.stats().first_touch.unwrap();
+    assert!((t_b - t_ref).abs() < 1e-8);
+    let i = log.t.iter().position(|t| *t > t_b + 0.01).unwrap();
+    assert!(log.radius_error[i] > 0.0, "bounced off: radius error {}", log.radius_error[i]);
+}
+
+/// With a pulling set point the contact force would turn negative after the
+/// first touch: the contact is released, the force logged never pulls.
+#[test]
+fn contact_is_released_when_the_force_would_pull() {
+    let sc = paper_with(&[("duration", "5.0"), ("lambda_desired", "[-1.0, 0.0]")], &[]);
+    let mut sim = Simulator::new(&sc).unwrap();
+    sim.run().unwrap();
+    let stats = sim.stats();
+    let t_touch = stats.first_touch.expect("touches the surface");
+    assert!(stats.contact_events >= 2, "touch then release: {} events", stats.contact_events);
+    let log = sim.log();
+    assert!(log.normal_force.iter().all(|f| *f >= 0.0));
+    // After the touch and the latch of the pulling law, the tip leaves the circle.
+    let last = log.len() - 1;
+    assert!(!log.in_contact[last]);
+    assert!(log.radius_error[last] > 1e-3, "tip pulled off: {}", log.radius_error[last]);
+    assert!(t_touch < 4.0);
+}
+
+/// The compliant surface tends to the rigid one as its stiffness grows: the
+/// spinning arm of the energy test, pressed outward by centrifugal force, with a
+/// spring-damper wall instead of the rigid one. The mean normal force and tip
+/// deflection over the last second (of three) converge to the rigid values, and the
+/// penetration is the force over the stiffness.
+#[test]
+fn compliant_surface_tends_to_the_rigid_one() {
+    // Structural damping lets the beam's transient of the first touch die out.
+    let mut params = ArmParams::choi1998(2);
+    params.damping_ratio = 0.05;
+    let model = Model::new(params).unwrap();
+    let d = model.dof();
+    let surface = Surface { radius: 0.8, side: Side::Inside };
+    let c = flexarm::constraint::JointConstraint::new(surface, 1.0);
+    let mut a = vec![0.0; d];
+    a[1] = c.elbow(&model, 0.0).unwrap().theta2;
+    let mut ad = vec![0.0; d];
+    ad[0] = 3.0;
+    let opts = IntegratorOptions { rtol: 1e-9, atol: 1e-12, dt: 1e-4, ..Default::default() };
+    let run = |law: ContactLaw| {
+        let mut sim = Simulator::from_parts(model.clone(), IntegratorKind::Rk45, &opts, &a, &ad, 3.0, 1e-3, 1e-3).unwrap();
+        sim.set_surface(Some(SurfaceContact { surface, law })).unwrap();
+        sim.run().unwrap();
+        let log = sim.log();
+        let late: Vec<usize> = (0..log.len()).filter(|&i| log.t[i] >= 2.0).collect();
+        let mean = |v: &[f64]| late.iter().map(|&i| v[i]).sum::<f64>() / late.len() as f64;
+        (mean(&log.normal_force), mean(&log.tip_deflection), mean(&log.radius_error))
+    };
+    let rigid = run(ContactLaw::Rigid { restitution: 0.0 });
+    assert!(rigid.0 > 0.1, "the rigid wall pushes: {} N", rigid.0);
+    let mut errors = vec![];
+    for k in [1.0e4, 1.0e5, 1.0e6] {
+        // Damping near critical for the tip mass on the wall's spring.
+        let damping = 2.0 * (k * 0.05f64).sqrt();
+        let (f, de, re) = run(ContactLaw::Compliant { stiffness: k, damping });
+        // Penetration F / k (for the inside side the radius error is +penetration).
+        assert!((re - f / k).abs() < 0.05 * f / k, "k={k}: radius error {re:e}, F/k {:e}", f / k);
+        errors.push(((f - rigid.0).abs(), (de - rigid.1).abs()));
+    }
+    // First order in 1/k: each tenfold stiffness cuts both errors about tenfold
+    // (measured: 8.1e-5, 8.1e-6, 8.1e-7 N against 0.864 N).
+    for w in errors.windows(2) {
+        assert!(w[0].0 > 5.0 * w[1].0 && w[0].1 > 5.0 * w[1].1, "errors do not fall as 1/k: {errors:?}");
+    }
+    let (ef, ed) = errors[2];
+    assert!(ef < 1e-5 * rigid.0 && ed < 1e-5 * rigid.1.abs(), "k = 1e6: {ef:e} N, {ed:e} m against {rigid:?}");
+}
