@@ -67,3 +67,27 @@ fn simulator_steps_allocate_nothing() {
     assert_eq!(sim.log().len(), 1001);
     assert_eq!(n, 0, "{n} allocations in 2000 control periods (log preallocated)");
 }
+
+/// The paper's closed loop: controller samples, contact events (touch, impact,
+/// release, re-touch), projections and log rows, for all of the 15 s run and for
+/// each contact law and controller timing.
+#[test]
+fn closed_loop_with_contact_allocates_nothing() {
+    let text = include_str!("../examples/choi1998.toml");
+    for (from, to) in [
+        ("", ""),
+        ("model = \"rigid\"", "model = \"compliant\""),
+        ("rate_hz = 1000.0", "rate_hz = 0.0"),
+    ] {
+        let sc = flexarm::Scenario::parse(&text.replacen(from, to, 1), None).unwrap();
+        let mut sim = Simulator::new(&sc).unwrap();
+        let before = allocs();
+        while !sim.finished() {
+            sim.step().unwrap();
+        }
+        let n = allocs() - before;
+        assert!(sim.stats().first_touch.is_some());
+        assert_eq!(sim.log().len(), 7501);
+        assert_eq!(n, 0, "{to:?}: {n} allocations in the closed-loop run");
+    }
+}

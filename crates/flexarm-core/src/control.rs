@@ -63,6 +63,9 @@ pub struct ControllerConfig {
     pub force_integral_gain: f64,
     /// Damping on joint 2 in contact, N m s/rad.
     pub joint2_damping: f64,
+    /// Cut-off of the first-order low-pass filter on the joint rates used by the
+    /// damping terms, Hz (0: no filter).
+    pub velocity_filter_hz: f64,
 }
 
 /// One sensor sample.
@@ -163,13 +166,24 @@ pub struct Realisable {
     pub phase: ControlPhase,
     /// Integral of the force error in joint-torque units, N m s.
     pub force_integral: f64,
+    /// Filtered joint rates, rad/s (the damping terms use these).
+    pub rate_filtered: [f64; 2],
+    filter_started: bool,
     work: TorqueWork,
 }
 
 impl Realisable {
     /// A controller in the approach phase.
     pub fn new(model: &Model, config: ControllerConfig, constraint: JointConstraint) -> Self {
-        Self { config, constraint, phase: ControlPhase::Approach, force_integral: 0.0, work: TorqueWork::new(model) }
+        Self {
+            config,
+            constraint,
+            phase: ControlPhase::Approach,
+            force_integral: 0.0,
+            rate_filtered: [0.0; 2],
+            filter_started: false,
+            work: TorqueWork::new(model),
+        }
     }
 
     /// The references `[theta1*, theta2*]` at time t and state a: theta2* is the
@@ -202,6 +216,18 @@ impl Realisable {
     /// Advances the controller's own state to the sample `s` (phase latch, force
     /// integral over the period `dt`) and returns the torques.
     pub fn sample(&mut self, model: &Model, s: &Sensors, dt: f64) -> Result<[f64; 2], Error> {
+        // Joint-rate filter, exact discretisation of 1 / (1 + s / w_c) at the sample
+        // period; started at the first sample's rates.
+        let fc = self.config.velocity_filter_hz;
+        if fc > 0.0 && self.filter_started {
+            let alpha = 1.0 - (-2.0 * std::f64::consts::PI * fc * dt).exp();
+            for i in 0..2 {
+                self.rate_filtered[i] += alpha * (s.a_dot[i] - self.rate_filtered[i]);
+            }
+        } else {
+            self.rate_filtered = [s.a_dot[0], s.a_dot[1]];
+            self.filter_started = true;
+        }
         if self.phase == ControlPhase::Approach && s.in_contact {
             self.phase = ControlPhase::Contact;
         }
@@ -223,18 +249,21 @@ impl Realisable {
         let c = &self.config;
         let [th1d, th2d] = self.theta_desired(model, t, a);
         let (mjj, n) = self.work.joint_terms(model, a, v)?;
+        // The damping terms use the filtered joint rates (without a filter, the
+        // measured ones).
+        let w = if c.velocity_filter_hz > 0.0 && self.filter_started { self.rate_filtered } else { [v[0], v[1]] };
         // theta1: e_ddot + kp e_dot + ki e = 0 about the ramp.
-        let u1 = -c.kp[0] * (v[0] - c.theta1_rate) - c.ki[0] * (a[0] - th1d);
+        let u1 = -c.kp[0] * (w[0] - c.theta1_rate) - c.ki[0] * (a[0] - th1d);
         match self.phase {
             ControlPhase::Approach => {
-                let u2 = -c.kp[1] * v[1] - c.ki[1] * (a[1] - th2d);
+                let u2 = -c.kp[1] * w[1] - c.ki[1] * (a[1] - th2d);
                 Ok([mjj[0] * u1 + mjj[1] * u2 + n[0], mjj[1] * u1 + mjj[2] * u2 + n[1]])
             }
             ControlPhase::Contact => {
                 let surface = self.constraint.surface;
                 let mu_des = mu_from_form(c.lambda_form, &surface, model, a, c.lambda_desired[0]);
                 let press = surface.pressing_torque(model, a, mu_des);
-                let tau2 = n[1] + press + c.force_integral_gain * self.force_integral - c.joint2_damping * v[1];
+                let tau2 = n[1] + press + c.force_integral_gain * self.force_integral - c.joint2_damping * w[1];
                 Ok([mjj[0] * u1 + n[0], tau2])
             }
         }

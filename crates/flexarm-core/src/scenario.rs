@@ -161,6 +161,9 @@ pub struct ControllerSection {
     pub force_integral_gain: f64,
     /// Damping on joint 2 in contact (realisable controller), N m s/rad.
     pub joint2_damping: f64,
+    /// Cut-off of the low-pass filter on the joint rates of the damping terms
+    /// (realisable controller), Hz; 0 = no filter.
+    pub velocity_filter_hz: f64,
 }
 
 impl Default for ControllerSection {
@@ -177,6 +180,7 @@ impl Default for ControllerSection {
             approach_margin: 0.01,
             force_integral_gain: 1.0,
             joint2_damping: 0.1,
+            velocity_filter_hz: 50.0,
         }
     }
 }
@@ -477,6 +481,7 @@ fn validate(s: &ScenarioFile, c: &Ctx) -> Result<ArmParams, ScenarioError> {
     c.non_negative("controller.approach_margin", k.approach_margin)?;
     c.non_negative("controller.force_integral_gain", k.force_integral_gain)?;
     c.non_negative("controller.joint2_damping", k.joint2_damping)?;
+    c.non_negative("controller.velocity_filter_hz", k.velocity_filter_hz)?;
 
     let init = &s.initial;
     let joint_why = "theta1, theta2";

@@ -428,6 +428,7 @@ impl Simulator {
                 approach_margin: k.approach_margin,
                 force_integral_gain: k.force_integral_gain,
                 joint2_damping: k.joint2_damping,
+                velocity_filter_hz: k.velocity_filter_hz,
             };
             let constraint = JointConstraint::new(sc.surface, elbow_branch(&k.elbow, a[1]));
             match kind_c {
