@@ -48,7 +48,8 @@ fn paper_case_meets_the_expected_behaviour() {
     assert!(ts < 4.1, "joints within 0.01 rad from {ts} s (about 4 s expected)");
     // Without oscillation: after a dip of 0.34 mrad in the first milliseconds (the
     // beam's reaction to link 1's start), theta2 rises monotonically to the surface.
-    let th2: Vec<f64> = (0..first_contact).map(|i| log.theta[2 * i + 1]).collect();
+    let touch_row = log.t.iter().position(|t| *t >= t_touch).unwrap();
+    let th2: Vec<f64> = (0..touch_row).map(|i| log.theta[2 * i + 1]).collect();
     assert!(th2.iter().all(|x| *x > -1e-3), "theta2 dips below -1 mrad");
     let from = log.t.iter().position(|t| *t >= 0.05).unwrap();
     assert!(th2[from..].windows(2).all(|w| w[1] >= w[0]), "theta2 overshoots or oscillates in the approach");
