@@ -687,6 +687,17 @@ impl Simulator {
             }
             self.record_samples(self.t, false)?;
         }
+        // Divergence: a tip deflection beyond the link's length is far outside the
+        // small-deflection beam model (an unstable loop gets there in milliseconds,
+        // and would otherwise grind on with ever smaller steps).
+        let de = self.plant.model.tip_deflection(&self.y[..self.plant.model.dof()]);
+        let l2 = self.plant.model.params.link2.length;
+        if !(de.abs() <= l2) {
+            return Err(Error::Diverged {
+                t: self.t,
+                reason: format!("diverged: the tip deflection {de:.3e} m exceeds the link length {l2} m"),
+            });
+        }
         if !self.finished() {
             self.sample_controller()?;
         }
