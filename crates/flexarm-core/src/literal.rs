@@ -38,6 +38,9 @@
 //! The law is kept to show that it does not stabilise the physical plant: see
 //! [`analysis`] and tests/literal.rs.
 
+// `!(x < limit)` is meant: NaN must fail the check. Index loops mirror the maths.
+#![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
+
 use crate::constraint::{bracket, BracketWork, Brackets, JointConstraint};
 use crate::control::{mu_from_form, ControlPhase, ControllerConfig, Sensors, TorqueWork};
 use crate::error::Error;
