@@ -159,6 +159,7 @@ fn paper_config(kind: ControllerKind, rate: f64) -> ControllerConfig {
         approach_margin: 0.01,
         force_integral_gain: 1.0,
         joint2_damping: 0.1,
+        velocity_filter_hz: 50.0,
     }
 }
 
