@@ -75,6 +75,12 @@ def main():
         cases += [(f"rate {r} Hz", {"rate_hz": r}) for r in [100.0, 200.0, 500.0, 2000.0, 0.0]]
         cases += [(f"lambda1* = {l}", {"lambda_desired": f"[{l}, 0.0]"}) for l in [0.25, 0.5, 2.0, 4.0]]
         cases += [(f"{n} modes", {"modes": n, "q": "[" + ", ".join(["0.0"] * n) + "]", "q_dot": "[" + ", ".join(["0.0"] * n) + "]"}) for n in [1, 3, 4]]
+        z = lambda n: "[" + ", ".join(["0.0"] * n) + "]"
+        cases += [("3 modes, R = 0.7", {"modes": 3, "q": z(3), "q_dot": z(3), "radius": 0.7})]
+        cases += [("4 modes, 5 kHz", {"modes": 4, "q": z(4), "q_dot": z(4), "rate_hz": 5000.0})]
+        cases += [("4 modes, continuous", {"modes": 4, "q": z(4), "q_dot": z(4), "rate_hz": 0.0})]
+        cases += [("no velocity filter", {"velocity_filter_hz": 0.0}), ("no velocity filter, 3 modes", {"velocity_filter_hz": 0.0, "modes": 3, "q": z(3), "q_dot": z(3)})]
+        cases += [("joint-2 damping 0", {"joint2_damping": 0.0}), ("joint-2 damping 0.5", {"joint2_damping": 0.5})]
         cases += [("cartesian lambda", {"lambda_form": '"cartesian"'}), ("compliant 1e5 N/m", {"model": '"compliant"'})]
         cases += [("theta1 rate 0.05 (printed)", {"theta1_desired": "{ offset = 0.0, rate = 0.05 }"})]
         cases += [("literal law", {"kind": '"hamiltonian-literal"'})]
