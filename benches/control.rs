@@ -1,0 +1,67 @@
+//! Cost of the control loop: one controller evaluation from a sensor sample to two
+//! torques (`control_step`), and the whole 15 s paper case (`paper_scenario`), with
+//! the log at 500 Hz and with (almost) no log.
+//!
+//! `cargo bench --bench control` (add `-- --quick` for a short run, or a group name:
+//! `cargo bench --bench control -- control_step`). Numbers: docs/performance.md.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use flexarm::control::Sensors;
+use flexarm::sim::{Control, Simulator};
+use flexarm::Scenario;
+use std::hint::black_box;
+use std::time::Duration;
+
+const PAPER: &str = include_str!("../examples/choi1998.toml");
+
+/// The paper case run to `t` s, returning the simulator there.
+fn paper_at(t: f64) -> Simulator {
+    let sc = Scenario::parse(PAPER, None).unwrap();
+    let mut sim = Simulator::new(&sc).unwrap();
+    while sim.t() < t {
+        sim.step().unwrap();
+    }
+    sim
+}
+
+fn control_step(c: &mut Criterion) {
+    let mut g = c.benchmark_group("control_step");
+    // A sensor sample in the approach (t = 2 s) and in contact (t = 10 s), n = 2.
+    for (name, t) in [("approach", 2.0), ("contact", 10.0)] {
+        let mut sim = paper_at(t);
+        let a = sim.a().to_vec();
+        let a_dot = sim.a_dot().unwrap();
+        let model = sim.model().clone();
+        let Control::Hamiltonian(ctrl) = &sim.plant().control else { panic!("the paper case runs the hamiltonian controller") };
+        let mut ctrl = ctrl.clone();
+        let in_contact = t > 5.0;
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                let s = Sensors { t, a: black_box(&a), a_dot: black_box(&a_dot), normal_force: 2.3, in_contact };
+                black_box(ctrl.sample(&model, &s, 1e-3).unwrap())
+            })
+        });
+    }
+    g.finish();
+}
+
+fn paper_scenario(c: &mut Criterion) {
+    let mut g = c.benchmark_group("paper_scenario");
+    g.sample_size(10).measurement_time(Duration::from_secs(10));
+    for (name, text) in [
+        ("log_500hz", PAPER.to_owned()),
+        ("no_log", PAPER.replace("log_rate_hz = 500.0", "log_rate_hz = 0.0667")),
+    ] {
+        let sc = Scenario::parse(&text, None).unwrap();
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                let mut sim = Simulator::new(&sc).unwrap();
+                black_box(sim.run().unwrap())
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, control_step, paper_scenario);
+criterion_main!(benches);
