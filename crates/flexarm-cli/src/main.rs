@@ -8,6 +8,7 @@
 
 mod cmd;
 mod error;
+mod log_file;
 mod mcap_log;
 mod output;
 

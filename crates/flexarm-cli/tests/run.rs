@@ -3,92 +3,10 @@
 //! `.partial` file renamed, no overwriting without `--force`, refused settings leaving
 //! no file, and a diverging run still leaving a closed, readable log (exit 1).
 
+mod common;
+
+use common::{column, example, example_with, flexarm_in, number, parse_csv, stderr, TempDir};
 use serde_json::Value;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
-fn example(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples").join(name)
-}
-
-/// Runs `flexarm ARGS` in `dir` with `RUST_BACKTRACE=1`, as this environment sets it.
-fn flexarm_in<S: AsRef<std::ffi::OsStr>>(dir: &Path, args: &[S]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_flexarm"))
-        .args(args)
-        .current_dir(dir)
-        .env("RUST_BACKTRACE", "1")
-        .output()
-        .expect("the flexarm binary runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-/// An empty directory under the temporary directory, unique to this process and
-/// call, removed on drop.
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new(tag: &str) -> Self {
-        static COUNT: AtomicUsize = AtomicUsize::new(0);
-        let n = COUNT.fetch_add(1, Ordering::Relaxed);
-        let path = std::env::temp_dir().join(format!("flexarm-run-test-{}-{n}-{tag}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&path);
-        std::fs::create_dir_all(&path).unwrap();
-        Self(path)
-    }
-    fn join(&self, name: &str) -> PathBuf {
-        self.0.join(name)
-    }
-    fn entries(&self) -> Vec<String> {
-        let mut v: Vec<String> =
-            std::fs::read_dir(&self.0).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
-        v.sort();
-        v
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
-/// The example's text with the one line starting with `old` replaced by `new`.
-fn example_with(name: &str, edits: &[(&str, &str)]) -> String {
-    let mut text = std::fs::read_to_string(example(name)).unwrap();
-    for (old, new) in edits {
-        let hits = text.lines().filter(|l| l.trim_start().starts_with(old)).count();
-        assert_eq!(hits, 1, "expected one line starting with {old:?}");
-        text = text
-            .lines()
-            .map(|l| if l.trim_start().starts_with(old) { new.to_string() } else { l.to_string() })
-            .collect::<Vec<_>>()
-            .join("\n")
-            + "\n";
-    }
-    text
-}
-
-/// The CSV of `export` as a header and rows of numbers (empty cells fail the test).
-fn parse_csv(text: &str) -> (Vec<String>, Vec<Vec<f64>>) {
-    let mut lines = text.lines();
-    let header: Vec<String> = lines.next().expect("a header").split(',').map(String::from).collect();
-    let rows = lines
-        .map(|l| {
-            let row: Vec<f64> = l.split(',').map(|c| c.parse::<f64>().unwrap_or_else(|_| panic!("cell {c:?}"))).collect();
-            assert_eq!(row.len(), header.len());
-            row
-        })
-        .collect();
-    (header, rows)
-}
-
-fn column(header: &[String], name: &str) -> usize {
-    header.iter().position(|h| h == name).unwrap_or_else(|| panic!("no column {name}"))
-}
 
 #[test]
 fn run_free_vibration_writes_a_log_that_exports_to_the_expected_csv() {
@@ -125,18 +43,26 @@ fn run_free_vibration_writes_a_log_that_exports_to_the_expected_csv() {
     let text = String::from_utf8(exported.stdout).unwrap();
     assert_eq!(std::fs::read_to_string(dir.join("out.csv")).unwrap(), text);
 
-    let (header, rows) = parse_csv(&text);
+    let (header, cells) = parse_csv(&text);
     let names = [
         "t", "theta_1", "theta_2", "theta_dot_1", "theta_dot_2", "q_1", "q_2", "q_dot_1", "q_dot_2", "tip_x", "tip_y",
-        "tip_deflection", "energy", "tau_1", "tau_2",
+        "tip_deflection", "energy", "tau_1", "tau_2", "theta_desired_1", "theta_desired_2", "lambda_1", "lambda_2",
+        "lambda_desired_1", "lambda_desired_2", "phase",
     ];
-    assert_eq!(header, names);
+    assert_eq!(header, names, "no surface: no contact columns");
     // duration * log_rate_hz + 1 rows: both ends sampled.
-    assert_eq!(rows.len(), 5 * 500 + 1);
+    assert_eq!(cells.len(), 5 * 500 + 1);
     let col = |n: &str| column(&header, n);
+    let phase = col("phase");
+    assert!(cells.iter().all(|r| r[phase] == "free"), "no controller: phase \"free\"");
+    let rows: Vec<Vec<f64>> =
+        cells.iter().map(|r| r.iter().enumerate().map(|(j, c)| if j == phase { 0.0 } else { number(c) }).collect()).collect();
     for (i, r) in rows.iter().enumerate() {
         assert!((r[col("t")] - i as f64 / 500.0).abs() < 1e-12, "row {i}: t = {}", r[col("t")]);
         assert_eq!([r[col("tau_1")], r[col("tau_2")]], [0.0, 0.0], "free motion: zero torque");
+        for c in ["theta_desired_1", "theta_desired_2", "lambda_1", "lambda_2", "lambda_desired_1", "lambda_desired_2"] {
+            assert_eq!(r[col(c)], 0.0, "no controller: {c} = 0");
+        }
     }
     // First row: the initial state of the example.
     let r0 = &rows[0];
@@ -237,4 +163,77 @@ fn export_of_a_file_that_is_not_mcap_is_bad_input() {
         let err = stderr(&out);
         assert!(err.starts_with("error: ") && err.contains(".mcap") && !err.contains("panicked"), "{err}");
     }
+}
+
+/// Every CSV cell of `export` equals, bit for bit, the value the simulator logged:
+/// the core's `Log` of the same scenario run in this process. The path is
+/// Log -> JSON message in the MCAP (shortest round-trip form) -> parsed to the
+/// nearest f64 -> CSV (shortest round-trip form) -> parsed here.
+#[test]
+fn export_rows_equal_the_simulators_log_bit_for_bit() {
+    use flexarm_core::sim::Simulator;
+    let dir = TempDir::new("bits");
+    // Free vibration with all 8 modes excited (many digits in every column), 0.2 s.
+    let eight = "[0.002, -0.0003, 1.0e-5, 3.0e-6, -2.0e-7, 1.0e-7, 5.0e-8, -1.0e-8]";
+    let text = common::with_duration(
+        &example_with(
+            "free-vibration.toml",
+            &[("modes = 2", "modes = 8"), ("q = ", &format!("q = {eight}")), ("q_dot = ", &format!("q_dot = {eight}"))],
+        ),
+        0.2,
+    );
+    std::fs::write(dir.join("bits.toml"), &text).unwrap();
+    let out = flexarm_in(&dir.0, &["run", "bits.toml", "-o", "bits.mcap", "--json"]);
+    assert_eq!(out.status.code(), Some(0), "stderr: {}", stderr(&out));
+    let exported = flexarm_in(&dir.0, &["export", "bits.mcap"]);
+    assert_eq!(exported.status.code(), Some(0), "stderr: {}", stderr(&exported));
+    let (header, rows) = parse_csv(&String::from_utf8(exported.stdout).unwrap());
+
+    let scenario = flexarm_core::Scenario::parse(&text, Some("bits.toml".into())).unwrap();
+    let mut sim = Simulator::new(&scenario).unwrap();
+    sim.run().unwrap();
+    let log = sim.log();
+    let n = log.modes;
+    assert_eq!(n, 8);
+    assert_eq!(rows.len(), log.len());
+    assert_eq!(rows.len(), 101);
+
+    // Column name -> the log's value at row i.
+    let value = |name: &str, i: usize| -> f64 {
+        let (field, k) = match name.rsplit_once('_') {
+            Some((f, k)) if k.parse::<usize>().is_ok() => (f, k.parse::<usize>().unwrap() - 1),
+            _ => (name, 0),
+        };
+        match field {
+            "t" => log.t[i],
+            "theta" => log.theta[2 * i + k],
+            "theta_dot" => log.theta_dot[2 * i + k],
+            "q" => log.q[n * i + k],
+            "q_dot" => log.q_dot[n * i + k],
+            "tip_x" => log.tip[2 * i],
+            "tip_y" => log.tip[2 * i + 1],
+            "tip_deflection" => log.tip_deflection[i],
+            "energy" => log.energy[i],
+            "tau" => log.tau[2 * i + k],
+            "theta_desired" => log.theta_desired[2 * i + k],
+            "lambda" => log.lambda[2 * i + k],
+            "lambda_desired" => log.lambda_desired[2 * i + k],
+            other => panic!("unexpected column {other}"),
+        }
+    };
+    assert_eq!(header.len(), 1 + 4 + 2 * n + 4 + 8 + 1, "{header:?}");
+    let mut compared = 0;
+    for (i, row) in rows.iter().enumerate() {
+        for (name, cell) in header.iter().zip(row) {
+            if name == "phase" {
+                assert_eq!(cell, log.phase[i].name(), "row {i}");
+                continue;
+            }
+            let got = number(cell);
+            let want = value(name, i);
+            assert_eq!(got.to_bits(), want.to_bits(), "row {i}, {name}: CSV {cell} vs log {want:?}");
+            compared += 1;
+        }
+    }
+    assert_eq!(compared, rows.len() * (header.len() - 1));
 }
