@@ -36,6 +36,9 @@ enum Command {
     Run(cmd::run::Args),
     /// Write the signals of an MCAP log as CSV.
     Export(cmd::export::Args),
+    /// Draw PNG figures of an MCAP log: joint angles, tip path, contact force, tip
+    /// deflection, torques.
+    Plot(cmd::plot::Args),
 }
 
 fn main() -> ExitCode {
@@ -48,6 +51,7 @@ fn main() -> ExitCode {
         Command::Modes(args) => cmd::modes::run(args),
         Command::Run(args) => cmd::run::run(args),
         Command::Export(args) => cmd::export::run(args),
+        Command::Plot(args) => cmd::plot::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

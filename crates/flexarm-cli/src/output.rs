@@ -27,6 +27,11 @@ pub fn warn(message: &str) {
     let _ = writeln!(io::stderr(), "warning: {message}");
 }
 
+/// Prints `note: <message>` on stderr (ignored if stderr is closed).
+pub fn note(message: &str) {
+    let _ = writeln!(io::stderr(), "note: {message}");
+}
+
 /// A text table of numbers: a header row, then rows of already formatted cells,
 /// right-aligned, each column as wide as its widest cell, columns two spaces apart.
 #[derive(Debug)]

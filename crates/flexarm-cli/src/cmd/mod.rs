@@ -3,6 +3,7 @@
 pub mod check;
 pub mod export;
 pub mod modes;
+pub mod plot;
 pub mod run;
 
 use crate::error::CliError;

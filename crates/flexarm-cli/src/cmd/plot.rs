@@ -1,0 +1,556 @@
+//! `flexarm plot LOG.mcap [-o DIR]`: PNG figures of a run's log, after the figures of
+//! Choi, Lee and Thompson (1998):
+//!
+//! | file | shows | paper |
+//! | --- | --- | --- |
+//! | `joint_angles.png` | theta1, theta2 (rad) and their references theta* vs t, two panels | Fig. 3 |
+//! | `tip_path.png` | tip path X-Y (m) and the surface circle, equal axis scales | Fig. 4a |
+//! | `contact_force.png` | normal force (N); lambda1, lambda2 and lambda* vs t | Fig. 4b |
+//! | `tip_deflection.png` | tip deflection (mm) vs t | Fig. 5 |
+//! | `torques.png` | tau1, tau2 (N m) vs t, two panels | Fig. 6 |
+//! | `radius_error.png` | tip radius minus surface radius (mm) vs t | |
+//! | `energy.png` | free Hamiltonian (J) vs t | |
+//!
+//! A dashed vertical line marks the switch from approach to contact (the first row
+//! whose phase is "contact"). `contact_force.png` and `radius_error.png` need the
+//! signals they show: without a controller (every phase "free") and without a
+//! surface (no `/arm/contact` channel) they are not drawn, and a note says so on
+//! stderr. The references theta* and lambda* are drawn only with a controller.
+//!
+//! The figures are drawn into memory by plotters and encoded by png; text uses the
+//! DejaVu Sans font compiled into the binary, so no system font is needed.
+
+use crate::error::CliError;
+use crate::log_file::{self, LogFile};
+use crate::output;
+use flexarm_core::sim::{Log, Phase};
+use flexarm_core::Scenario;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::path::{Path, PathBuf};
+use std::sync::Once;
+
+/// Arguments of `flexarm plot`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// The MCAP log written by `flexarm run`.
+    pub log: PathBuf,
+    /// Directory for the figures, created if missing [default: `<log stem>-plots/`
+    /// next to the log].
+    #[arg(short = 'o', long = "output", value_name = "DIR")]
+    pub output: Option<PathBuf>,
+}
+
+/// Size of a figure of one or two time panels, px.
+const TIME_FIGURE: (u32, u32) = (1000, 750);
+/// Size of the tip-path figure, px.
+const PATH_FIGURE: (u32, u32) = (850, 850);
+const FONT: &str = "sans-serif";
+/// Colours of the first, second, ... signal of a panel, and of its reference.
+const COLOURS: [RGBColor; 3] = [RGBColor(31, 119, 180), RGBColor(44, 160, 44), RGBColor(148, 103, 189)];
+const REFERENCE: RGBColor = RGBColor(214, 39, 40);
+const SWITCH: RGBColor = RGBColor(90, 90, 90);
+
+/// Runs the command.
+pub fn run(args: &Args) -> Result<(), CliError> {
+    let file = log_file::read(&args.log)?;
+    let name = args.log.display().to_string();
+    if file.log.is_empty() {
+        return Err(CliError::Input(format!("{name}: the log holds no samples to plot")));
+    }
+    let surface = surface_of(&file, &name);
+    let dir = match &args.output {
+        Some(d) => d.clone(),
+        None => default_dir(&args.log),
+    };
+    std::fs::create_dir_all(&dir)
+        .map_err(|e| CliError::Input(format!("{}: cannot create the directory for the figures: {e}", dir.display())))?;
+
+    let figures = Figures::new(&file, surface);
+    for note in figures.skipped() {
+        output::note(&note);
+    }
+    let written = write_figures(&figures, &dir)?;
+    let lines: Vec<String> = written.iter().map(|(p, bytes)| format!("{} ({bytes} bytes)\n", p.display())).collect();
+    output::print(&lines.concat())
+}
+
+/// Draws every figure of `figures` into `dir` (which exists); returns the files
+/// written and their sizes, bytes.
+fn write_figures(figures: &Figures, dir: &Path) -> Result<Vec<(PathBuf, usize)>, CliError> {
+    register_font();
+    let mut written = Vec::new();
+    for (file_name, figure) in figures.list() {
+        let path = dir.join(file_name);
+        let fail = |what: &str, e: String| CliError::Output(std::io::Error::other(format!("{}: cannot {what} the figure: {e}", path.display())));
+        let (w, h) = figure.size();
+        let mut rgb = vec![0u8; 3 * w as usize * h as usize];
+        figure.draw(figures, BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area()).map_err(|e| fail("draw", e))?;
+        let png = encode_png(&rgb, (w, h)).map_err(|e| fail("encode", e.to_string()))?;
+        std::fs::write(&path, &png)
+            .map_err(|e| CliError::Input(format!("{}: cannot write the figure: {e}", path.display())))?;
+        written.push((path, png.len()));
+    }
+    Ok(written)
+}
+
+/// `<dir of log>/<log stem>-plots`.
+fn default_dir(log: &Path) -> PathBuf {
+    let stem = log.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "flexarm".into());
+    log.with_file_name(format!("{stem}-plots"))
+}
+
+/// The surface circle of the scenario in the log: `(radius, m)` when
+/// `surface.shape = "circle"`. A scenario that does not parse (a log of another
+/// version) is noted, and the circle not drawn.
+fn surface_of(file: &LogFile, name: &str) -> Option<f64> {
+    let text = file.scenario_text.as_deref()?;
+    match Scenario::parse(text, Some(format!("{name} (metadata `scenario`)"))) {
+        Ok(s) => (s.file.surface.shape == "circle").then_some(s.file.surface.radius),
+        Err(e) => {
+            output::warn(&format!("the surface is not drawn: {e}"));
+            None
+        }
+    }
+}
+
+/// Registers DejaVu Sans as plotters' "sans-serif" (once per process).
+fn register_font() {
+    static ONCE: Once = Once::new();
+    ONCE.call_once(|| {
+        // The bytes are a valid TrueType font shipped by the dejavu crate.
+        if plotters::style::register_font(FONT, FontStyle::Normal, dejavu::sans::regular()).is_err() {
+            output::warn("the bundled font did not load: the figures have no text");
+        }
+    });
+}
+
+/// 8-bit RGB pixels as a PNG file.
+fn encode_png(rgb: &[u8], (w, h): (u32, u32)) -> Result<Vec<u8>, png::EncodingError> {
+    let mut bytes = Vec::new();
+    let mut encoder = png::Encoder::new(&mut bytes, w, h);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    let mut writer = encoder.write_header()?;
+    writer.write_image_data(rgb)?;
+    writer.finish()?;
+    Ok(bytes)
+}
+
+/// One curve of a time panel.
+struct Curve {
+    label: String,
+    y: Vec<f64>,
+    colour: RGBColor,
+    dashed: bool,
+}
+
+impl Curve {
+    fn solid(label: &str, y: Vec<f64>, k: usize) -> Self {
+        Self { label: label.into(), y, colour: COLOURS[k % COLOURS.len()], dashed: false }
+    }
+    fn reference(label: &str, y: Vec<f64>, colour: RGBColor) -> Self {
+        Self { label: label.into(), y, colour, dashed: true }
+    }
+}
+
+/// One panel of a time figure: curves against t, and the y axis label.
+struct Panel {
+    y_desc: String,
+    curves: Vec<Curve>,
+}
+
+/// A figure to draw.
+enum Figure {
+    /// Panels stacked vertically against t, under a title.
+    Time { title: String, panels: Vec<Panel> },
+    /// The tip path on the surface.
+    TipPath,
+}
+
+impl Figure {
+    fn size(&self) -> (u32, u32) {
+        match self {
+            Figure::Time { panels, .. } if panels.len() == 1 => (TIME_FIGURE.0, TIME_FIGURE.1 * 2 / 3),
+            Figure::Time { panels, .. } => (TIME_FIGURE.0, TIME_FIGURE.1 * panels.len().max(2) as u32 / 2),
+            Figure::TipPath => PATH_FIGURE,
+        }
+    }
+
+    fn draw<DB: DrawingBackend>(&self, figs: &Figures, root: DrawingArea<DB, Shift>) -> Result<(), String> {
+        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        match self {
+            Figure::Time { title, panels } => figs.draw_time(&root, title, panels),
+            Figure::TipPath => figs.draw_tip_path(&root),
+        }
+        .map_err(|e| e.to_string())?;
+        root.present().map_err(|e| e.to_string())
+    }
+}
+
+type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
+
+/// The figures of one log and what they share.
+struct Figures<'a> {
+    log: &'a Log,
+    /// The log has an `/arm/contact` channel.
+    contact: bool,
+    /// Some row has a controller phase ("approach" or "contact").
+    controlled: bool,
+    /// Time of the first "contact" row, s.
+    switch: Option<f64>,
+    /// Index of that row.
+    switch_row: Option<usize>,
+    /// Surface circle radius, m.
+    circle: Option<f64>,
+}
+
+impl<'a> Figures<'a> {
+    fn new(file: &'a LogFile, circle: Option<f64>) -> Self {
+        let log = &file.log;
+        let switch_row = log.phase.iter().position(|p| *p == Phase::Contact);
+        Self {
+            log,
+            contact: file.contact_channel,
+            controlled: log.phase.iter().any(|p| *p != Phase::Free),
+            switch: switch_row.map(|i| log.t[i]),
+            switch_row,
+            circle,
+        }
+    }
+
+    /// Column `k` of a field with 2 values per row, scaled.
+    fn col2(v: &[f64], k: usize, scale: f64) -> Vec<f64> {
+        v.chunks_exact(2).map(|r| scale * r[k]).collect()
+    }
+
+    /// The figures this log has the signals for, with their file names.
+    fn list(&self) -> Vec<(&'static str, Figure)> {
+        let log = self.log;
+        let mut figs = Vec::new();
+
+        // Joint angles and references (Fig. 3).
+        let angle_panel = |k: usize| {
+            let mut curves = vec![Curve::solid(&format!("θ{}", k + 1), Self::col2(&log.theta, k, 1.0), 0)];
+            if self.controlled {
+                curves.push(Curve::reference(&format!("θ{}*", k + 1), Self::col2(&log.theta_desired, k, 1.0), REFERENCE));
+            }
+            Panel { y_desc: format!("θ{} (rad)", k + 1), curves }
+        };
+        figs.push(("joint_angles.png", Figure::Time { title: "Joint angles".into(), panels: vec![angle_panel(0), angle_panel(1)] }));
+
+        // Tip path on the surface (Fig. 4a).
+        figs.push(("tip_path.png", Figure::TipPath));
+
+        // Normal force and multipliers (Fig. 4b).
+        let mut panels = Vec::new();
+        if self.contact {
+            panels.push(Panel {
+                y_desc: "normal force (N)".into(),
+                curves: vec![Curve::solid("normal force", log.normal_force.clone(), 0)],
+            });
+        }
+        if self.controlled {
+            for k in 0..2 {
+                panels.push(Panel {
+                    y_desc: format!("λ{}", k + 1),
+                    curves: vec![
+                        Curve::solid(&format!("λ{}", k + 1), Self::col2(&log.lambda, k, 1.0), k + 1),
+                        Curve::reference(&format!("λ{}*", k + 1), Self::col2(&log.lambda_desired, k, 1.0), REFERENCE),
+                    ],
+                });
+            }
+        }
+        if !panels.is_empty() {
+            figs.push(("contact_force.png", Figure::Time { title: "Contact force and multipliers".into(), panels }));
+        }
+
+        // Tip deflection (Fig. 5).
+        let deflection: Vec<f64> = log.tip_deflection.iter().map(|d| 1e3 * d).collect();
+        figs.push((
+            "tip_deflection.png",
+            Figure::Time {
+                title: "Tip deflection".into(),
+                panels: vec![Panel { y_desc: "tip deflection (mm)".into(), curves: vec![Curve::solid("deflection", deflection, 0)] }],
+            },
+        ));
+
+        // Joint torques (Fig. 6).
+        let torque_panel = |k: usize| Panel {
+            y_desc: format!("τ{} (N m)", k + 1),
+            curves: vec![Curve::solid(&format!("τ{}", k + 1), Self::col2(&log.tau, k, 1.0), 0)],
+        };
+        figs.push(("torques.png", Figure::Time { title: "Joint torques".into(), panels: vec![torque_panel(0), torque_panel(1)] }));
+
+        // Radius error, energy.
+        if self.contact {
+            let err: Vec<f64> = log.radius_error.iter().map(|e| 1e3 * e).collect();
+            figs.push((
+                "radius_error.png",
+                Figure::Time {
+                    title: "Radius error (tip radius - surface radius)".into(),
+                    panels: vec![Panel { y_desc: "radius error (mm)".into(), curves: vec![Curve::solid("radius error", err, 0)] }],
+                },
+            ));
+        }
+        figs.push((
+            "energy.png",
+            Figure::Time {
+                title: "Free Hamiltonian".into(),
+                panels: vec![Panel { y_desc: "H (J)".into(), curves: vec![Curve::solid("H", log.energy.clone(), 0)] }],
+            },
+        ));
+        figs
+    }
+
+    /// Notes on the figures not drawn.
+    fn skipped(&self) -> Vec<String> {
+        let mut notes = Vec::new();
+        if !self.contact && !self.controlled {
+            notes.push("contact_force.png not drawn: the log has no surface contact and no controller".to_string());
+        }
+        if !self.contact {
+            notes.push("radius_error.png not drawn: the scenario has no surface".to_string());
+        }
+        notes
+    }
+
+    /// Panels stacked vertically, sharing the time axis; the x label under the last.
+    fn draw_time<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, title: &str, panels: &[Panel]) -> DrawResult<DB> {
+        let t = &self.log.t;
+        let (t0, t1) = padded_range(t.iter().copied(), 0.0);
+        let area = root.titled(title, (FONT, 26))?;
+        let areas = area.split_evenly((panels.len(), 1));
+        for (i, (panel, area)) in panels.iter().zip(&areas).enumerate() {
+            let last = i + 1 == panels.len();
+            let (y0, y1) = padded_range(panel.curves.iter().flat_map(|c| c.y.iter().copied()), 0.05);
+            let mut chart = ChartBuilder::on(area)
+                .margin(12)
+                .margin_right(30)
+                .x_label_area_size(if last { 45 } else { 25 })
+                .y_label_area_size(85)
+                .build_cartesian_2d(t0..t1, y0..y1)?;
+            let mut mesh = chart.configure_mesh();
+            let y_label = label_formatter(y1 - y0);
+            mesh.y_desc(panel.y_desc.as_str())
+                .y_label_formatter(&y_label)
+                .label_style((FONT, 16))
+                .axis_desc_style((FONT, 18))
+                .light_line_style(WHITE);
+            if last {
+                mesh.x_desc("t (s)");
+            }
+            mesh.draw()?;
+            for c in &panel.curves {
+                let points = t.iter().copied().zip(c.y.iter().copied()).filter(|(_, y)| y.is_finite());
+                // One pixel wide: plotters draws wider lines as polygons whose mitred
+                // joins spike out of the chart at the sharp turns of a dense signal.
+                let style = ShapeStyle::from(c.colour).stroke_width(1);
+                let colour = c.colour;
+                let legend = move |(x, y): (i32, i32)| PathElement::new(vec![(x, y), (x + 24, y)], colour.stroke_width(2));
+                if c.dashed {
+                    chart.draw_series(DashedLineSeries::new(points, 8, 5, style))?.label(c.label.as_str()).legend(legend);
+                } else {
+                    chart.draw_series(LineSeries::new(points, style))?.label(c.label.as_str()).legend(legend);
+                }
+            }
+            if let Some(ts) = self.switch {
+                let style = ShapeStyle::from(SWITCH).stroke_width(1);
+                let series = chart.draw_series(DashedLineSeries::new([(ts, y0), (ts, y1)], 6, 4, style))?;
+                if i == 0 {
+                    series.label(format!("contact from t = {} s", output::num(ts, 4))).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], SWITCH));
+                }
+            }
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::UpperRight)
+                .label_font((FONT, 16))
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .draw()?;
+        }
+        Ok(())
+    }
+
+    /// The tip path (approach and contact parts) and the surface circle, X and Y on
+    /// the same scale.
+    fn draw_tip_path<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
+        let log = self.log;
+        let tip: Vec<(f64, f64)> =
+            log.tip.chunks_exact(2).map(|r| (r[0], r[1])).filter(|(x, y)| x.is_finite() && y.is_finite()).collect();
+        let circle: Vec<(f64, f64)> = match self.circle {
+            Some(r) => (0..=360).map(|k| (k as f64).to_radians()).map(|a| (r * a.cos(), r * a.sin())).collect(),
+            None => Vec::new(),
+        };
+        // Bounds of the path and of the circle, the base (joint 1) included.
+        let all = || tip.iter().chain(&circle).copied().chain([(0.0, 0.0)]);
+        let (x0, x1) = padded_range(all().map(|p| p.0), 0.05);
+        let (y0, y1) = padded_range(all().map(|p| p.1), 0.05);
+
+        let area = root.titled("Tip path", (FONT, 26))?;
+        let (margin, x_label, y_label) = (12u32, 45u32, 70u32);
+        // Equal scales: metres per pixel the same along X and Y.
+        let (w, h) = area.dim_in_pixel();
+        let (pw, ph) = (w.saturating_sub(2 * margin + y_label).max(1) as f64, h.saturating_sub(2 * margin + x_label).max(1) as f64);
+        let scale = ((x1 - x0) / pw).max((y1 - y0) / ph);
+        let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
+        let (xr, yr) = ((cx - 0.5 * scale * pw)..(cx + 0.5 * scale * pw), (cy - 0.5 * scale * ph)..(cy + 0.5 * scale * ph));
+        let (x_fmt, y_fmt) = (label_formatter(scale * pw), label_formatter(scale * ph));
+        let mut chart = ChartBuilder::on(&area)
+            .margin(margin)
+            .x_label_area_size(x_label)
+            .y_label_area_size(y_label)
+            .build_cartesian_2d(xr, yr)?;
+        chart
+            .configure_mesh()
+            .x_desc("X (m)")
+            .y_desc("Y (m)")
+            .x_label_formatter(&x_fmt)
+            .y_label_formatter(&y_fmt)
+            .label_style((FONT, 16))
+            .axis_desc_style((FONT, 18))
+            .light_line_style(WHITE)
+            .draw()?;
+        if let Some(r) = self.circle {
+            chart
+                .draw_series(LineSeries::new(circle.iter().copied(), ShapeStyle::from(SWITCH).stroke_width(2)))?
+                .label(format!("surface, R = {r} m"))
+                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], SWITCH.stroke_width(2)));
+        }
+        let split = self.switch_row.unwrap_or(tip.len()).min(tip.len());
+        let parts = [(&tip[..split], COLOURS[0], "tip (approach)"), (&tip[split.saturating_sub(1)..], COLOURS[1], "tip (contact)")];
+        for (k, (points, colour, label)) in parts.into_iter().enumerate() {
+            if points.len() < 2 {
+                continue;
+            }
+            let label = if self.switch_row.is_none() && k == 0 { "tip" } else { label };
+            chart
+                .draw_series(LineSeries::new(points.iter().copied(), colour.stroke_width(2)))?
+                .label(label)
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], colour.stroke_width(2)));
+        }
+        if let (Some(first), Some(last)) = (tip.first(), tip.last()) {
+            chart
+                .draw_series([Circle::new(*first, 5, BLACK.filled())])?
+                .label("start")
+                .legend(|(x, y)| Circle::new((x + 12, y), 5, BLACK.filled()));
+            chart
+                .draw_series([Circle::new(*last, 5, REFERENCE.filled())])?
+                .label("end")
+                .legend(|(x, y)| Circle::new((x + 12, y), 5, REFERENCE.filled()));
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .label_font((FONT, 16))
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()?;
+        Ok(())
+    }
+}
+
+/// Axis labels with 4 significant digits, values within 1e-9 of the axis span of 0
+/// printed as "0" (not "-0.0").
+fn label_formatter(span: f64) -> impl Fn(&f64) -> String {
+    move |v: &f64| {
+        if v.abs() <= 1e-9 * span || *v == 0.0 {
+            "0".to_string()
+        } else {
+            output::num(*v, 4)
+        }
+    }
+}
+
+/// The range of the finite values, widened by `pad` of its span on each side; a
+/// single value v gives v -+ 10 % (or -+ 1 for 0), no finite value gives 0..1.
+fn padded_range(values: impl Iterator<Item = f64>, pad: f64) -> (f64, f64) {
+    let (lo, hi) = values.filter(|v| v.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
+    if lo > hi {
+        return (0.0, 1.0);
+    }
+    let span = hi - lo;
+    if span > 1e-12 * lo.abs().max(hi.abs()) && span > 0.0 {
+        (lo - pad * span, hi + pad * span)
+    } else {
+        let d = if lo == 0.0 { 1.0 } else { 0.1 * lo.abs() };
+        (lo - d, hi + d)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ranges_are_never_empty() {
+        assert_eq!(padded_range([0.0, 0.0].into_iter(), 0.05), (-1.0, 1.0));
+        assert_eq!(padded_range([2.0].into_iter(), 0.05), (1.8, 2.2));
+        assert_eq!(padded_range([f64::NAN].into_iter(), 0.05), (0.0, 1.0));
+        let (lo, hi) = padded_range([0.0, 10.0, f64::INFINITY].into_iter(), 0.1);
+        assert_eq!((lo, hi), (-1.0, 11.0));
+    }
+
+    /// A log of a made-up controlled run with a surface: approach until t = 0.4 s,
+    /// then contact, so that every figure and the phase switch are drawn (the
+    /// simulator does not run controllers yet).
+    fn controlled_log() -> LogFile {
+        let rows = 501;
+        let mut log = Log { modes: 1, ..Log::default() };
+        for i in 0..rows {
+            let t = i as f64 / 500.0;
+            let touching = t >= 0.4;
+            let r = if touching { 0.5 } else { 1.0 - 1.25 * t };
+            let th1 = 1.5 + 0.5 * (t - 0.4).max(0.0);
+            log.t.push(t);
+            log.theta.extend([th1, (1.0 - r).acos().min(2.0)]);
+            log.theta_dot.extend([0.5, 0.0]);
+            log.q.push(1e-3 * (40.0 * t).sin());
+            log.q_dot.push(0.04 * (40.0 * t).cos());
+            log.tip.extend([r * th1.cos(), r * th1.sin()]);
+            log.tip_deflection.push(1.2e-3 * (40.0 * t).sin());
+            log.energy.push(1.0 + 0.1 * t);
+            log.tau.extend([0.3 * (3.0 * t).sin(), -0.1]);
+            log.theta_desired.extend([1.5 + 0.5 * t, 1.0]);
+            log.lambda.extend([if touching { 1.0 - (-(t - 0.4) * 10.0).exp() } else { 0.0 }, 0.0]);
+            log.lambda_desired.extend([1.0, 0.0]);
+            log.phase.push(if touching { Phase::Contact } else { Phase::Approach });
+            log.in_contact.push(touching);
+            log.normal_force.push(if touching { 2.0 } else { 0.0 });
+            log.radius_error.push(r - 0.5);
+        }
+        LogFile { log, has_control: vec![true; rows], has_contact: vec![true; rows], contact_channel: true, scenario_text: None }
+    }
+
+    #[test]
+    fn a_controlled_run_in_contact_gets_every_figure() {
+        let file = controlled_log();
+        let figures = Figures::new(&file, Some(0.5));
+        assert_eq!(figures.switch, Some(0.4));
+        assert!(figures.skipped().is_empty());
+        let dir = std::env::temp_dir().join(format!("flexarm-plot-unit-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let written = write_figures(&figures, &dir).unwrap();
+        let names: Vec<String> =
+            written.iter().map(|(p, _)| p.file_name().unwrap().to_string_lossy().into_owned()).collect();
+        assert_eq!(
+            names,
+            ["joint_angles.png", "tip_path.png", "contact_force.png", "tip_deflection.png", "torques.png", "radius_error.png", "energy.png"]
+        );
+        for (path, bytes) in &written {
+            let png = std::fs::read(path).unwrap();
+            assert_eq!(png.len(), *bytes);
+            assert!(png.starts_with(b"\x89PNG\r\n\x1a\n") && png.len() > 10_000, "{}", path.display());
+        }
+        // FLEXARM_KEEP_PLOTS=1 keeps them to look at.
+        if std::env::var_os("FLEXARM_KEEP_PLOTS").is_none() {
+            let _ = std::fs::remove_dir_all(&dir);
+        }
+    }
+
+    #[test]
+    fn default_directory_is_next_to_the_log() {
+        assert_eq!(default_dir(Path::new("runs/free.mcap")), PathBuf::from("runs/free-plots"));
+        assert_eq!(default_dir(Path::new("free.mcap")), PathBuf::from("free-plots"));
+    }
+}
