@@ -14,6 +14,7 @@ fn run_free_vibration_writes_a_log_that_exports_to_the_expected_csv() {
     let scenario = example("free-vibration.toml");
     let out = flexarm_in(&dir.0, &["run", scenario.to_str().unwrap(), "-o", "tmp.mcap", "--json"]);
     assert_eq!(out.status.code(), Some(0), "stderr: {}", stderr(&out));
+    assert_eq!(stderr(&out), "", "stderr is no terminal: no progress bar");
 
     // The summary: one JSON object.
     let summary: Value = serde_json::from_slice(&out.stdout).expect("the summary is JSON");
@@ -30,6 +31,14 @@ fn run_free_vibration_writes_a_log_that_exports_to_the_expected_csv() {
     // 500 Hz log, 50 Hz scene: every 10th row.
     assert_eq!(summary["messages"]["/arm/scene"], 251);
     assert!(summary["messages"].get("/arm/contact").is_none(), "no surface, no contact channel");
+    // No controller, no surface: no tracking or force figures; deflection and torques
+    // from the log (zero torque, the initial 2 mm bend of mode 1 and more).
+    for key in ["theta_error_max_rad", "contact_time_s", "normal_force_mean_n", "normal_force_final_n", "lambda_error_mean", "lambda_error_final"] {
+        assert!(summary[key].is_null(), "{key}: {}", summary[key]);
+    }
+    assert_eq!(summary["tau_peak_nm"], serde_json::json!([0.0, 0.0]));
+    let peak = summary["tip_deflection_peak_m"].as_f64().unwrap();
+    assert!(peak > 2e-3 && peak < 1e-2 && summary["tip_deflection_final_m"].as_f64().unwrap() <= peak, "{peak}");
 
     // The log is in place, the partial file gone.
     assert_eq!(dir.entries(), vec!["tmp.mcap"]);

@@ -12,7 +12,7 @@
 use crate::error::CliError;
 use crate::mcap_log::LogWriter;
 use crate::output::{self, num, Report};
-use flexarm_core::sim::Simulator;
+use flexarm_core::sim::{Log, Phase, Simulator};
 use flexarm_core::Scenario;
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -89,6 +89,82 @@ struct RunSummary {
     energy_drift: f64,
     /// max |H - H_initial| / |H_initial| over the samples.
     energy_drift_max: f64,
+    /// Tracking, force, deflection and torque figures of the log.
+    #[serde(flatten)]
+    performance: Performance,
+}
+
+/// Figures of merit of a run, from the core's log (JSON `null`, "-" in the text,
+/// where the run has no controller or no surface).
+#[derive(Debug, Default, PartialEq, Serialize)]
+struct Performance {
+    /// max |theta_i - theta_i*| over the last 20 % of the simulated time, rad
+    /// (with a controller).
+    theta_error_max_rad: Option<[f64; 2]>,
+    /// Time of the first row in the contact phase, s (with a controller that
+    /// reached the surface).
+    contact_time_s: Option<f64>,
+    /// Mean normal force over the rows in contact, N (with a surface the tip touched).
+    normal_force_mean_n: Option<f64>,
+    /// Normal force at the last row, N (with a surface).
+    normal_force_final_n: Option<f64>,
+    /// Mean |lambda_i - lambda_i*| over the contact phase (with a controller that
+    /// reached the surface); units of lambda (joint form: N m).
+    lambda_error_mean: Option<[f64; 2]>,
+    /// lambda_i - lambda_i* at the last row (with a controller).
+    lambda_error_final: Option<[f64; 2]>,
+    /// max |tip deflection|, m.
+    tip_deflection_peak_m: f64,
+    /// |tip deflection| at the last row, m.
+    tip_deflection_final_m: f64,
+    /// max |tau_i|, N m.
+    tau_peak_nm: [f64; 2],
+}
+
+impl Performance {
+    /// The figures of `log`; `controller` and `surface` say whether the scenario has
+    /// them. An empty log gives the defaults (zeros and nulls).
+    fn of(log: &Log, controller: bool, surface: bool) -> Self {
+        let rows = log.len();
+        let Some(last) = rows.checked_sub(1) else {
+            return Self::default();
+        };
+        let abs_max = |v: &mut dyn Iterator<Item = f64>| v.map(f64::abs).fold(0.0, f64::max);
+        let pair = |v: &[f64], i: usize| [v[2 * i], v[2 * i + 1]];
+        let contact_rows: Vec<usize> = (0..rows).filter(|&i| log.phase[i] == Phase::Contact).collect();
+        let mut perf = Self {
+            tip_deflection_peak_m: abs_max(&mut log.tip_deflection.iter().copied()),
+            tip_deflection_final_m: log.tip_deflection[last].abs(),
+            tau_peak_nm: [0, 1].map(|k| abs_max(&mut log.tau.iter().skip(k).step_by(2).copied())),
+            ..Self::default()
+        };
+        if controller {
+            // The last 20 % of the simulated time (the last row at least).
+            let (t0, t1) = (log.t[0], log.t[last]);
+            let from = t1 - 0.2 * (t1 - t0);
+            let tail: Vec<usize> = (0..rows).filter(|&i| log.t[i] >= from).collect();
+            perf.theta_error_max_rad = Some([0, 1].map(|k| {
+                abs_max(&mut tail.iter().map(|&i| log.theta[2 * i + k] - log.theta_desired[2 * i + k]))
+            }));
+            perf.contact_time_s = contact_rows.first().map(|&i| log.t[i]);
+            if !contact_rows.is_empty() {
+                let n = contact_rows.len() as f64;
+                perf.lambda_error_mean = Some([0, 1].map(|k| {
+                    contact_rows.iter().map(|&i| (log.lambda[2 * i + k] - log.lambda_desired[2 * i + k]).abs()).sum::<f64>() / n
+                }));
+            }
+            let (l, ld) = (pair(&log.lambda, last), pair(&log.lambda_desired, last));
+            perf.lambda_error_final = Some([l[0] - ld[0], l[1] - ld[1]]);
+        }
+        if surface {
+            let touching: Vec<f64> = (0..rows).filter(|&i| log.in_contact[i]).map(|i| log.normal_force[i]).collect();
+            if !touching.is_empty() {
+                perf.normal_force_mean_n = Some(touching.iter().sum::<f64>() / touching.len() as f64);
+            }
+            perf.normal_force_final_n = Some(log.normal_force[last]);
+        }
+        perf
+    }
 }
 
 /// Runs the command.
@@ -314,6 +390,11 @@ fn summarise(
         energy_final_j: e1,
         energy_drift: (e1 - e0) / scale,
         energy_drift_max: drift_max,
+        performance: Performance::of(
+            sim.log(),
+            scenario.file.controller.kind != "none",
+            scenario.file.surface.shape != "none",
+        ),
     }
 }
 
@@ -357,6 +438,41 @@ fn render(s: &RunSummary) -> String {
             num(s.energy_drift_max, 3)
         ),
     );
+    let p = &s.performance;
+    let dash = || "-".to_string();
+    let pair = |v: [f64; 2], digits| format!("{}, {}", num(v[0], digits), num(v[1], digits));
+    rep.line(
+        "tracking",
+        p.theta_error_max_rad.map_or_else(dash, |e| format!("max |theta - theta*| over the last 20 %: {} rad", pair(e, 3))),
+    );
+    let contact = match (p.contact_time_s, p.normal_force_mean_n, p.normal_force_final_n) {
+        (None, None, None) => dash(),
+        (t, mean, last) => {
+            let opt = |x: Option<f64>, unit: &str| x.map_or_else(dash, |x| format!("{} {unit}", num(x, 4)));
+            format!("from t = {}; normal force mean {}, final {}", opt(t, "s"), opt(mean, "N"), opt(last, "N"))
+        }
+    };
+    rep.line("contact", contact);
+    rep.line(
+        "force error",
+        match (p.lambda_error_mean, p.lambda_error_final) {
+            (None, None) => dash(),
+            (mean, last) => format!(
+                "lambda - lambda*: mean |.| over contact {}, final {}",
+                mean.map_or_else(dash, |m| format!("[{}]", pair(m, 3))),
+                last.map_or_else(dash, |l| format!("[{}]", pair(l, 3)))
+            ),
+        },
+    );
+    rep.line(
+        "deflection",
+        format!(
+            "tip |deflection| peak {} mm, final {} mm",
+            num(1e3 * p.tip_deflection_peak_m, 4),
+            num(1e3 * p.tip_deflection_final_m, 4)
+        ),
+    );
+    rep.line("torques", format!("peak |tau1|, |tau2|: {} N m", pair(p.tau_peak_nm, 4)));
     let topics: Vec<String> = s.messages.iter().map(|(t, n)| format!("{t} {n}")).collect();
     rep.line("log", format!("{} ({} bytes)\n{}", s.log, s.log_bytes, topics.join(", ")));
     rep.render()
@@ -367,11 +483,13 @@ struct Progress {
     enabled: bool,
     duration: f64,
     last: Option<Instant>,
+    /// Characters of the last line drawn (to blank it out).
+    width: usize,
 }
 
 impl Progress {
     fn new(duration: f64) -> Self {
-        Self { enabled: io::stderr().is_terminal(), duration, last: None }
+        Self { enabled: io::stderr().is_terminal(), duration, last: None, width: 0 }
     }
 
     fn update(&mut self, t: f64) {
@@ -382,20 +500,80 @@ impl Progress {
         let frac = (t / self.duration).clamp(0.0, 1.0);
         let width = 30;
         let filled = (frac * width as f64).round() as usize;
-        let _ = write!(
-            io::stderr(),
-            "\r[{}{}] {:>3.0}%  t = {:.3} / {} s",
+        let line = format!(
+            "[{}{}] {:>3.0}%  t = {:.3} / {} s",
             "#".repeat(filled),
             " ".repeat(width - filled),
             100.0 * frac,
             t,
             self.duration
         );
+        self.width = self.width.max(line.chars().count());
+        let _ = write!(io::stderr(), "\r{line}");
     }
 
     fn clear(&mut self) {
         if self.enabled && self.last.is_some() {
-            let _ = write!(io::stderr(), "\r{}\r", " ".repeat(60));
+            let _ = write!(io::stderr(), "\r{}\r", " ".repeat(self.width));
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 3-row log by hand: t = 0, 1, 2 s, contact phase from the second row.
+    fn log() -> Log {
+        Log {
+            modes: 1,
+            t: vec![0.0, 1.0, 2.0],
+            theta: vec![0.0, 0.0, 1.0, 1.0, 2.0, 0.5],
+            theta_dot: vec![0.0; 6],
+            q: vec![0.0; 3],
+            q_dot: vec![0.0; 3],
+            tip: vec![0.0; 6],
+            tip_deflection: vec![0.001, -0.004, 0.002],
+            energy: vec![1.0; 3],
+            tau: vec![1.0, -3.0, -2.0, 0.5, 0.0, 0.0],
+            theta_desired: vec![0.0, 0.0, 1.5, 1.0, 2.25, 0.0],
+            lambda: vec![0.0, 0.0, 0.5, 0.1, 0.75, -0.1],
+            lambda_desired: vec![1.0, 0.0, 1.0, 0.0, 1.0, 0.0],
+            phase: vec![Phase::Approach, Phase::Contact, Phase::Contact],
+            in_contact: vec![false, true, true],
+            normal_force: vec![0.0, 2.0, 4.0],
+            radius_error: vec![0.0; 3],
+        }
+    }
+
+    #[test]
+    fn performance_with_controller_and_surface() {
+        let p = Performance::of(&log(), true, true);
+        // Last 20 % of [0, 2] s: t >= 1.6, the last row only.
+        assert_eq!(p.theta_error_max_rad, Some([0.25, 0.5]));
+        assert_eq!(p.contact_time_s, Some(1.0));
+        assert_eq!(p.normal_force_mean_n, Some(3.0));
+        assert_eq!(p.normal_force_final_n, Some(4.0));
+        assert_eq!(p.lambda_error_mean, Some([0.375, 0.1]));
+        assert_eq!(p.lambda_error_final, Some([-0.25, -0.1]));
+        assert_eq!(p.tip_deflection_peak_m, 0.004);
+        assert_eq!(p.tip_deflection_final_m, 0.002);
+        assert_eq!(p.tau_peak_nm, [2.0, 3.0]);
+    }
+
+    #[test]
+    fn performance_without_controller_or_surface_has_no_tracking_or_force() {
+        let p = Performance::of(&log(), false, false);
+        assert_eq!(
+            (p.theta_error_max_rad, p.contact_time_s, p.normal_force_mean_n, p.lambda_error_final),
+            (None, None, None, None)
+        );
+        assert_eq!(p.tau_peak_nm, [2.0, 3.0]);
+        // A surface the tip never touched: a final force, no mean.
+        let mut l = log();
+        l.in_contact = vec![false; 3];
+        let p = Performance::of(&l, false, true);
+        assert_eq!((p.normal_force_mean_n, p.normal_force_final_n), (None, Some(4.0)));
+        assert_eq!(Performance::of(&Log::default(), true, true), Performance::default());
     }
 }
