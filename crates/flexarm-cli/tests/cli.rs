@@ -181,7 +181,7 @@ fn check_succeeds_on_every_example() {
         .filter(|p| p.extension().is_some_and(|e| e == "toml"))
         .collect();
     names.sort();
-    for wanted in ["choi1998.toml", "choi1998-printed.toml", "free-vibration.toml"] {
+    for wanted in ["choi1998.toml", "choi1998-printed.toml", "free-vibration.toml", "stiff-many-modes.toml"] {
         assert!(names.iter().any(|p| p.ends_with(wanted)), "examples/{wanted} exists");
     }
     for path in &names {
@@ -194,7 +194,8 @@ fn check_succeeds_on_every_example() {
         let o = flexarm(&[Path::new("check"), path, Path::new("--json")]);
         assert_eq!(o.status.code(), Some(0));
         let doc: Value = serde_json::from_str(&stdout(&o)).unwrap();
-        assert_eq!(doc["model"]["dof"], 4);
+        let modes = flexarm_core::Scenario::load(path).unwrap().modes();
+        assert_eq!(doc["model"]["dof"], 2 + modes as u64, "{}", path.display());
         assert_eq!(doc["warnings"].as_array().unwrap().len(), 0);
     }
 }

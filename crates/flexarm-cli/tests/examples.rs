@@ -1,0 +1,94 @@
+//! Every `examples/*.toml` is checked (`flexarm check`) and run (`flexarm run`, its
+//! duration cut to 0.1 s in a temporary copy), and its log exported and plotted; and
+//! the claim of `examples/stiff-many-modes.toml`, that rk45 needs many times the
+//! steps of the implicit integrator, holds.
+//!
+//! TODO(lead): the only failure tolerated is the simulator refusing a scenario with
+//! "is not implemented in this version" (today: a controller other than "none" or a
+//! surface). Once the contact plant and the controller are in, those examples run
+//! here like the others with no change to this file; then drop the tolerance (see
+//! `REFUSAL`) so that a refusal fails the test.
+
+mod common;
+
+use common::{example, example_scenarios, flexarm_in, stderr, TempDir};
+use serde_json::Value;
+
+/// The refusal of a scenario the simulator does not run yet (exit status 2).
+const REFUSAL: &str = "is not implemented in this version";
+
+#[test]
+fn every_example_checks_and_runs() {
+    let examples = example_scenarios();
+    assert!(examples.len() >= 4, "{examples:?}");
+    let dir = TempDir::new("examples");
+    let (mut ran, mut refused) = (Vec::new(), Vec::new());
+    for path in &examples {
+        let name = path.file_stem().unwrap().to_string_lossy().into_owned();
+        let out = flexarm_in(&dir.0, &[std::path::Path::new("check"), path]);
+        assert_eq!(out.status.code(), Some(0), "check {}: {}", path.display(), stderr(&out));
+
+        // A short run of a copy.
+        let text = common::with_duration(&std::fs::read_to_string(path).unwrap(), 0.1);
+        let copy = format!("{name}.toml");
+        std::fs::write(dir.join(&copy), text).unwrap();
+        let log = format!("{name}.mcap");
+        let out = flexarm_in(&dir.0, &["run", &copy, "-o", &log, "--json"]);
+        let err = stderr(&out);
+        if out.status.code() == Some(2) && err.contains(REFUSAL) {
+            assert!(err.starts_with(&format!("error: {copy}:")) && err.lines().count() == 1, "{err}");
+            refused.push(name);
+            continue;
+        }
+        assert_eq!(out.status.code(), Some(0), "run {}: {err}", path.display());
+        let summary: Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(summary["status"], "ok", "{name}");
+        assert!((summary["t_end_s"].as_f64().unwrap() - 0.1).abs() < 1e-12, "{name}");
+
+        // Its log exports and plots.
+        let out = flexarm_in(&dir.0, &["export", &log, "--csv", &format!("{name}.csv")]);
+        assert_eq!(out.status.code(), Some(0), "export {name}: {}", stderr(&out));
+        let csv = std::fs::read_to_string(dir.join(&format!("{name}.csv"))).unwrap();
+        assert_eq!(csv.lines().count() as u64, 1 + summary["samples"].as_u64().unwrap(), "{name}");
+        let out = flexarm_in(&dir.0, &["plot", &log]);
+        assert_eq!(out.status.code(), Some(0), "plot {name}: {}", stderr(&out));
+        assert!(dir.join(&format!("{name}-plots/joint_angles.png")).is_file(), "{name}");
+        ran.push(name);
+    }
+    eprintln!("examples run: {ran:?}; refused by this version of the simulator (TODO lead): {refused:?}");
+    for wanted in ["free-vibration", "stiff-many-modes"] {
+        assert!(ran.iter().any(|n| n == wanted), "{wanted} runs: ran {ran:?}, refused {refused:?}");
+    }
+}
+
+/// `flexarm run --json` of `text` in `dir`: the summary.
+fn run_json(dir: &TempDir, name: &str, text: &str) -> Value {
+    std::fs::write(dir.join(&format!("{name}.toml")), text).unwrap();
+    let out = flexarm_in(&dir.0, &["run", &format!("{name}.toml"), "-o", &format!("{name}.mcap"), "--json"]);
+    assert_eq!(out.status.code(), Some(0), "{name}: {}", stderr(&out));
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+#[test]
+fn the_stiff_example_needs_the_implicit_integrator() {
+    // The example as written (implicit) and with rk45: about a second of wall time.
+    // (Over its first second alone the ratio is under 3: the implicit steps are small
+    // while the first mode still swings by millimetres, and grow as it dies out.)
+    let dir = TempDir::new("stiff");
+    let text = std::fs::read_to_string(example("stiff-many-modes.toml")).unwrap();
+    let rk45 = common::replace_line(&text, "integrator =", "integrator = \"rk45\"");
+    let implicit = run_json(&dir, "implicit", &text);
+    let explicit = run_json(&dir, "rk45", &rk45);
+    assert_eq!(implicit["integrator"], "implicit");
+    assert_eq!(explicit["integrator"], "rk45");
+    let steps = |s: &Value| s["steps"].as_u64().unwrap();
+    assert!(
+        steps(&explicit) >= 5 * steps(&implicit),
+        "rk45 {} steps, implicit {} steps",
+        steps(&explicit),
+        steps(&implicit)
+    );
+    // The same motion: the tip deflection agrees to well within its size.
+    let d = |s: &Value| s["tip_deflection_final_m"].as_f64().unwrap();
+    assert!((d(&implicit) - d(&explicit)).abs() < 1e-2 * d(&explicit).abs().max(1e-6), "{} vs {}", d(&implicit), d(&explicit));
+}
