@@ -92,3 +92,47 @@ fn the_stiff_example_needs_the_implicit_integrator() {
     let d = |s: &Value| s["tip_deflection_final_m"].as_f64().unwrap();
     assert!((d(&implicit) - d(&explicit)).abs() < 1e-2 * d(&explicit).abs().max(1e-6), "{} vs {}", d(&implicit), d(&explicit));
 }
+
+/// `docs/scenario.md` stays true to the parser: its TOML examples, put together, are
+/// one valid scenario, and every field of the scenario tables in
+/// `crates/flexarm-core/src/scenario.rs` is documented there.
+#[test]
+fn the_scenario_format_doc_matches_the_parser() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let doc = std::fs::read_to_string(root.join("docs/scenario.md")).unwrap();
+    let blocks: Vec<&str> = doc.split("```toml\n").skip(1).map(|b| b.split("```").next().unwrap()).collect();
+    assert!(blocks.len() >= 8, "one example per section");
+    let text = blocks.concat();
+    if let Err(e) = flexarm_core::Scenario::parse(&text, Some("docs/scenario.md".into())) {
+        panic!("the examples of docs/scenario.md do not parse: {e}\n{text}");
+    }
+    let dir = TempDir::new("doc");
+    std::fs::write(dir.join("doc.toml"), &text).unwrap();
+    let out = flexarm_in(&dir.0, &["check", "doc.toml"]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+
+    // Fields `pub name: ...` of the structs deserialised from the file.
+    let source = std::fs::read_to_string(root.join("crates/flexarm-core/src/scenario.rs")).unwrap();
+    let mut fields = Vec::new();
+    for chunk in source.split("pub struct ").skip(1) {
+        let (name, body) = chunk.split_once('{').unwrap();
+        let name = name.trim();
+        if !(name.ends_with("Section") || name == "Ramp" || name == "ScenarioFile") {
+            continue;
+        }
+        let body = body.split("\n}").next().unwrap();
+        for line in body.lines() {
+            if let Some(rest) = line.trim().strip_prefix("pub ") {
+                fields.push(rest.split(':').next().unwrap().trim().to_string());
+            }
+        }
+    }
+    assert!(fields.len() > 40, "{fields:?}");
+    for f in &fields {
+        let documented = doc.contains(&format!("| `{f}` |"))
+            || doc.contains(&format!(".{f}` |"))
+            || doc.contains(&format!("`[{f}]`"))
+            || doc.contains(&format!("[arm.{f}]"));
+        assert!(documented, "scenario key `{f}` is not documented in docs/scenario.md");
+    }
+}
