@@ -84,27 +84,37 @@ class Model:
     def tip_position(self, a: npt.ArrayLike) -> _Array:
         """Tip position [X, Y] in the base frame, m, shape (2,)."""
 
-class _Log(TypedDict):
-    """The sampled signals of a run, N rows (the ``/arm/state`` fields plus tau)."""
-
-    t: _Array
-    """(N,) s"""
-    theta: _Array
-    """(N, 2) rad"""
-    theta_dot: _Array
-    """(N, 2) rad/s"""
-    q: _Array
-    """(N, n) m"""
-    q_dot: _Array
-    """(N, n) m/s"""
-    tip: _Array
-    """(N, 2) m, base frame"""
-    tip_deflection: _Array
-    """(N,) m, link 2's frame"""
-    energy: _Array
-    """(N,) J, free Hamiltonian"""
-    tau: _Array
-    """(N, 2) N m"""
+# The sampled signals of a run, N rows: the MCAP fields by name (interfaces.md, "MCAP
+# log"). The functional form, since `lambda` is a Python keyword. Shapes and units:
+#   t (N,) s; theta (N, 2) rad; theta_dot (N, 2) rad/s; q (N, n) m; q_dot (N, n) m/s;
+#   tip (N, 2) m, base frame; tip_deflection (N,) m, link 2's frame;
+#   energy (N,) J, the free Hamiltonian; tau (N, 2) N m, held over each period;
+#   theta_desired (N, 2) rad, lambda and lambda_desired (N, 2) in the scenario's
+#   lambda_form (joint: N m; cartesian: N/m), all zero without a controller;
+#   phase: N of "free" (no controller), "approach" or "contact";
+#   in_contact (N,) bool; normal_force (N,) N, >= 0 pushes the tip out of the surface;
+#   radius_error (N,) m, tip radius minus surface radius (zero without a surface).
+_Log = TypedDict(
+    "_Log",
+    {
+        "t": _Array,
+        "theta": _Array,
+        "theta_dot": _Array,
+        "q": _Array,
+        "q_dot": _Array,
+        "tip": _Array,
+        "tip_deflection": _Array,
+        "energy": _Array,
+        "tau": _Array,
+        "theta_desired": _Array,
+        "lambda": _Array,
+        "lambda_desired": _Array,
+        "phase": list[str],
+        "in_contact": npt.NDArray[np.bool_],
+        "normal_force": _Array,
+        "radius_error": _Array,
+    },
+)
 
 class _Stats(TypedDict):
     """Work counters of a simulator."""

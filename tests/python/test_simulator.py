@@ -63,13 +63,48 @@ def test_log_shapes(run_log):
         "tip_deflection": (n_rows,),
         "energy": (n_rows,),
         "tau": (n_rows, 2),
+        "theta_desired": (n_rows, 2),
+        "lambda": (n_rows, 2),
+        "lambda_desired": (n_rows, 2),
+        "normal_force": (n_rows,),
+        "radius_error": (n_rows,),
     }
-    assert set(run_log) == set(expected)
+    assert set(run_log) == set(expected) | {"phase", "in_contact"}
     for key, shape in expected.items():
+        assert isinstance(run_log[key], np.ndarray), key
         assert run_log[key].shape == shape, key
         assert run_log[key].dtype == np.float64, key
         assert np.all(np.isfinite(run_log[key])), key
+    assert isinstance(run_log["phase"], list) and len(run_log["phase"]) == n_rows
+    assert all(isinstance(p, str) for p in run_log["phase"])
+    assert run_log["in_contact"].shape == (n_rows,) and run_log["in_contact"].dtype == np.bool_
     np.testing.assert_allclose(run_log["t"], np.arange(n_rows) / 500.0, rtol=0, atol=1e-12)
+
+
+def test_free_run_has_no_controller_or_contact_signals(run_log):
+    # No controller: phase "free", references and multipliers zero; no surface: never
+    # in contact, no force, no radius error (interfaces.md, /arm/control, /arm/contact).
+    assert set(run_log["phase"]) == {"free"}
+    for key in ("theta_desired", "lambda", "lambda_desired", "normal_force", "radius_error"):
+        np.testing.assert_array_equal(run_log[key], 0.0, err_msg=key)
+    assert not run_log["in_contact"].any()
+
+
+def test_log_after_steps_holds_the_new_fields_row_for_row():
+    sim = flexarm.Simulator(free_vibration(duration=0.1, log_rate_hz=100.0))
+    for _ in range(30):
+        sim.step()
+    part = sim.log()
+    rows = len(part["t"])
+    assert rows == 4  # t = 0, 0.01, 0.02, 0.03
+    assert len(part["phase"]) == rows and part["in_contact"].shape == (rows,)
+    assert part["lambda"].shape == part["theta_desired"].shape == (rows, 2)
+    whole = sim.run()
+    for key in whole:
+        if key == "phase":
+            assert whole[key][:rows] == part[key]
+        else:
+            np.testing.assert_array_equal(whole[key][:rows], part[key], err_msg=key)
 
 
 def test_log_consistent_with_model(run_log):

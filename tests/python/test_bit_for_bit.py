@@ -1,0 +1,134 @@
+"""The command line and the Python module simulate alike, bit for bit: `flexarm run`
+of a scenario, its MCAP log read back with the PyPI `mcap` reader (`json.loads` of
+each message), and `flexarm export --csv` of it, against `flexarm.Simulator(sc).run()`
+of the same scenario text.
+
+Both paths are lossless: the CLI writes JSON and CSV numbers in the shortest form
+that reads back to the same f64 (serde_json's ryu, Rust's `{:?}`), and Python's
+`float()` / `json.loads` parse correctly rounded. So equality here is equality of
+the f64 bits (compared as uint64 views, which also tells -0.0 from 0.0).
+"""
+
+import csv
+import json
+import subprocess
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+import flexarm
+from test_mcap_log import ROOT, flexarm_bin
+
+reader = pytest.importorskip("mcap.reader")
+
+EIGHT = "[0.002, -0.0003, 1.0e-5, 3.0e-6, -2.0e-7, 1.0e-7, 5.0e-8, -1.0e-8]"
+# (integrator, modes): each integrator's own code path; 8 modes with rk45 for many
+# digits in many columns, 2 with the implicit one (each of its steps is a Newton
+# solve with a finite-difference Jacobian: with 8 undamped modes it is the slow one).
+CASES = [("rk45", 8), ("implicit", 2), ("symplectic", 2)]
+
+
+def scenario_text(integrator: str, modes: int) -> str:
+    """The free-vibration example for 0.2 s at rtol 1e-6, atol 1e-9 (a second or less
+    with a debug build), with `integrator`; with 8 modes, all of them excited."""
+    text = (ROOT / "examples" / "free-vibration.toml").read_text()
+    edits = {
+        "duration = ": "duration = 0.2",
+        "integrator = ": f'integrator = "{integrator}"',
+        "rtol = ": "rtol = 1.0e-6",
+        "atol = ": "atol = 1.0e-9",
+    }
+    if modes == 8:
+        edits.update({"modes = 2": "modes = 8", "q = [": f"q = {EIGHT}", "q_dot = [": f"q_dot = {EIGHT}"})
+    lines = []
+    for line in text.splitlines():
+        for start, new in edits.items():
+            if line.startswith(start):
+                line = new
+        lines.append(line)
+    return "\n".join(lines) + "\n"
+
+
+def bits(a) -> np.ndarray:
+    return np.ascontiguousarray(np.asarray(a, dtype=np.float64)).view(np.uint64)
+
+
+def assert_same_bits(got, want, what: str) -> None:
+    got, want = np.asarray(got, dtype=np.float64), np.asarray(want, dtype=np.float64)
+    assert got.shape == want.shape, f"{what}: shape {got.shape} vs {want.shape}"
+    differ = bits(got) != bits(want)
+    if differ.any():
+        i = np.argwhere(differ)[0]
+        pytest.fail(f"{what}: {differ.sum()} values differ, first at {tuple(i)}: {got[tuple(i)]!r} vs {want[tuple(i)]!r}")
+
+
+def mcap_log(path: Path) -> dict[str, list]:
+    """The /arm/state, /arm/control (and /arm/contact) messages, by field, in order."""
+    fields: dict[str, list] = {}
+    with path.open("rb") as f:
+        for _schema, channel, message in reader.make_reader(f).iter_messages(log_time_order=True):
+            if channel.topic not in ("/arm/state", "/arm/control", "/arm/contact"):
+                continue
+            for key, value in json.loads(message.data).items():
+                if key == "t" and channel.topic != "/arm/state":
+                    continue  # the same instant, checked by the log times
+                fields.setdefault(key, []).append(value)
+    return fields
+
+
+@pytest.mark.parametrize(("integrator", "modes"), CASES)
+def test_cli_log_and_python_run_are_identical(tmp_path: Path, integrator: str, modes: int) -> None:
+    text = scenario_text(integrator, modes)
+    (tmp_path / "s.toml").write_text(text)
+    done = subprocess.run(
+        [str(flexarm_bin()), "run", "s.toml", "-o", "s.mcap", "--json"],
+        cwd=tmp_path, capture_output=True, text=True, check=False,
+    )
+    assert done.returncode == 0, done.stderr
+    summary = json.loads(done.stdout)
+
+    sim = flexarm.Simulator(flexarm.Scenario.from_toml(text))
+    py: dict[str, Any] = dict(sim.run())
+    rows = len(py["t"])
+    assert rows == summary["samples"] == 101
+    # Same work: the same steps, the same right-hand-side evaluations.
+    stats = sim.stats()
+    assert (stats["steps"], stats["rejected"], stats["rhs_evals"]) == (
+        summary["steps"], summary["rejected_steps"], summary["rhs_evals"])
+
+    # The MCAP log, message by message.
+    log = mcap_log(tmp_path / "s.mcap")
+    numeric = [k for k in py if k not in ("phase", "in_contact")]
+    for key in numeric:
+        if key in ("in_contact", "normal_force", "radius_error") and key not in log:
+            continue  # no surface: no /arm/contact channel
+        assert_same_bits(log[key], py[key], f"MCAP {key}")
+    assert log["phase"] == py["phase"]
+    assert "normal_force" not in log, "no surface: no /arm/contact messages"
+
+    # The CSV of export.
+    out = tmp_path / "s.csv"
+    done = subprocess.run([str(flexarm_bin()), "export", "s.mcap", "--csv", str(out)],
+                          cwd=tmp_path, capture_output=True, text=True, check=False)
+    assert done.returncode == 0, done.stderr
+    with out.open() as f:
+        table = list(csv.DictReader(f))
+    assert len(table) == rows
+
+    def column(name: str) -> np.ndarray:
+        return np.array([float(r[name]) for r in table])
+
+    def columns(prefix: str, width: int) -> np.ndarray:
+        return np.stack([column(f"{prefix}_{j}") for j in range(1, width + 1)], axis=1)
+
+    assert_same_bits(column("t"), py["t"], "CSV t")
+    for key in ("theta", "theta_dot", "tau", "theta_desired", "lambda", "lambda_desired"):
+        assert_same_bits(columns(key, 2), py[key], f"CSV {key}")
+    for key in ("q", "q_dot"):
+        assert_same_bits(columns(key, modes), py[key], f"CSV {key}")
+    assert_same_bits(np.stack([column("tip_x"), column("tip_y")], axis=1), py["tip"], "CSV tip")
+    for key in ("tip_deflection", "energy"):
+        assert_same_bits(column(key), py[key], f"CSV {key}")
+    assert [r["phase"] for r in table] == py["phase"]
