@@ -103,6 +103,7 @@ fn cartesian_lambda_presses_with_2_r_lambda_newtons() {
 /// same closed loop to within the sampling's effect: a hold delays the torque by
 /// half a period on average, so the joint angles differ by about |theta_dot| T / 2
 /// in the approach (1.5 rad/s x 0.5 ms), and the steady states coincide.
+/// (The continuous-time law has no joint-rate filter: nothing to alias.)
 #[test]
 fn sampled_and_continuous_controllers_agree() {
     let (zoh, _) = run(&scenario(&[("duration", "8.0")]));
@@ -117,6 +118,8 @@ fn sampled_and_continuous_controllers_agree() {
     let last = zoh.t.iter().position(|t| *t >= 7.0).unwrap();
     let d_end = (2 * last..2 * n).map(|i| (zoh.theta[i] - cont.theta[i]).abs()).fold(0.0, f64::max);
     let d_force = (last..n).map(|i| (zoh.normal_force[i] - cont.normal_force[i]).abs()).fold(0.0, f64::max);
-    assert!(d_end < 1e-5, "steady theta differs by {d_end}");
+    // What is left of the two switch transients (the sampled law filters the joint
+    // rates, the continuous one does not), decaying as exp(-1.38 t): 4e-5 rad at 7 s.
+    assert!(d_end < 1e-4, "steady theta differs by {d_end}");
     assert!(d_force < 2e-3, "steady normal force differs by {d_force}");
 }

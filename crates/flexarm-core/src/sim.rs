@@ -428,7 +428,9 @@ impl Simulator {
                 approach_margin: k.approach_margin,
                 force_integral_gain: k.force_integral_gain,
                 joint2_damping: k.joint2_damping,
-                velocity_filter_hz: k.velocity_filter_hz,
+                // The filter is part of the sampled controller; in continuous time
+                // there is nothing to alias and the law uses the rates themselves.
+                velocity_filter_hz: if k.rate_hz > 0.0 { k.velocity_filter_hz } else { 0.0 },
             };
             let constraint = JointConstraint::new(sc.surface, elbow_branch(&k.elbow, a[1]));
             match kind_c {
