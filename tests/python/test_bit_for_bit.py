@@ -1,7 +1,8 @@
 """The command line and the Python module simulate alike, bit for bit: `flexarm run`
 of a scenario, its MCAP log read back with the PyPI `mcap` reader (`json.loads` of
 each message), and `flexarm export --csv` of it, against `flexarm.Simulator(sc).run()`
-of the same scenario text.
+of the same scenario text: free vibration with each integrator, and the paper case
+(controller, surface, contact) once the simulator runs it.
 
 Both paths are lossless: the CLI writes JSON and CSV numbers in the shortest form
 that reads back to the same f64 (serde_json's ryu, Rust's `{:?}`), and Python's
@@ -78,9 +79,8 @@ def mcap_log(path: Path) -> dict[str, list]:
     return fields
 
 
-@pytest.mark.parametrize(("integrator", "modes"), CASES)
-def test_cli_log_and_python_run_are_identical(tmp_path: Path, integrator: str, modes: int) -> None:
-    text = scenario_text(integrator, modes)
+def compare(tmp_path: Path, text: str, modes: int, rows: int) -> None:
+    """Runs `text` through the CLI and through Python; asserts identical logs."""
     (tmp_path / "s.toml").write_text(text)
     done = subprocess.run(
         [str(flexarm_bin()), "run", "s.toml", "-o", "s.mcap", "--json"],
@@ -91,22 +91,25 @@ def test_cli_log_and_python_run_are_identical(tmp_path: Path, integrator: str, m
 
     sim = flexarm.Simulator(flexarm.Scenario.from_toml(text))
     py: dict[str, Any] = dict(sim.run())
-    rows = len(py["t"])
-    assert rows == summary["samples"] == 101
+    assert len(py["t"]) == summary["samples"] == rows
     # Same work: the same steps, the same right-hand-side evaluations.
     stats = sim.stats()
     assert (stats["steps"], stats["rejected"], stats["rhs_evals"]) == (
         summary["steps"], summary["rejected_steps"], summary["rhs_evals"])
 
-    # The MCAP log, message by message.
+    # The MCAP log, message by message (/arm/contact only with a surface).
     log = mcap_log(tmp_path / "s.mcap")
-    numeric = [k for k in py if k not in ("phase", "in_contact")]
-    for key in numeric:
-        if key in ("in_contact", "normal_force", "radius_error") and key not in log:
-            continue  # no surface: no /arm/contact channel
-        assert_same_bits(log[key], py[key], f"MCAP {key}")
-    assert log["phase"] == py["phase"]
-    assert "normal_force" not in log, "no surface: no /arm/contact messages"
+    surface = "/arm/contact" in summary["messages"]
+    contact_fields = ("in_contact", "normal_force", "radius_error")
+    for key in py:
+        if key == "phase":
+            assert log[key] == py[key]
+        elif key in contact_fields and not surface:
+            assert key not in log, "no surface: no /arm/contact messages"
+        elif key == "in_contact":
+            np.testing.assert_array_equal(np.array(log[key], dtype=bool), py[key])
+        else:
+            assert_same_bits(log[key], py[key], f"MCAP {key}")
 
     # The CSV of export.
     out = tmp_path / "s.csv"
@@ -132,3 +135,31 @@ def test_cli_log_and_python_run_are_identical(tmp_path: Path, integrator: str, m
     for key in ("tip_deflection", "energy"):
         assert_same_bits(column(key), py[key], f"CSV {key}")
     assert [r["phase"] for r in table] == py["phase"]
+    if surface:
+        for key in ("normal_force", "radius_error"):
+            assert_same_bits(column(key), py[key], f"CSV {key}")
+        assert [r["in_contact"] == "true" for r in table] == list(py["in_contact"])
+    else:
+        assert "normal_force" not in table[0]
+
+
+@pytest.mark.parametrize(("integrator", "modes"), CASES)
+def test_cli_log_and_python_run_are_identical(tmp_path: Path, integrator: str, modes: int) -> None:
+    compare(tmp_path, scenario_text(integrator, modes), modes, rows=101)
+
+
+def test_paper_case_in_contact_is_identical(tmp_path: Path) -> None:
+    """The paper case for 5 s (the tip touches the circle at about 3.6 s): controller,
+    surface and contact signals too."""
+    text = (ROOT / "examples" / "choi1998.toml").read_text()
+    assert "duration = 15.0" in text
+    text = text.replace("duration = 15.0", "duration = 5.0")
+    try:
+        flexarm.Simulator(flexarm.Scenario.from_toml(text))
+    except flexarm.ScenarioError as e:
+        # TODO(lead): the simulator of this branch refuses the controller and the
+        # surface; once it runs them this test runs (and the skip can go).
+        if "is not implemented in this version" not in str(e):
+            raise
+        pytest.skip(f"the simulator refuses the paper case: {e}")
+    compare(tmp_path, text, modes=2, rows=2501)
