@@ -154,12 +154,4 @@ def test_paper_case_in_contact_is_identical(tmp_path: Path) -> None:
     text = (ROOT / "examples" / "choi1998.toml").read_text()
     assert "duration = 15.0" in text
     text = text.replace("duration = 15.0", "duration = 5.0")
-    try:
-        flexarm.Simulator(flexarm.Scenario.from_toml(text))
-    except flexarm.ScenarioError as e:
-        # TODO(lead): the simulator of this branch refuses the controller and the
-        # surface; once it runs them this test runs (and the skip can go).
-        if "is not implemented in this version" not in str(e):
-            raise
-        pytest.skip(f"the simulator refuses the paper case: {e}")
     compare(tmp_path, text, modes=2, rows=2501)

@@ -2,27 +2,18 @@
 //! duration cut to 0.1 s in a temporary copy), and its log exported and plotted; and
 //! the claim of `examples/stiff-many-modes.toml`, that rk45 needs many times the
 //! steps of the implicit integrator, holds.
-//!
-//! TODO(lead): the only failure tolerated is the simulator refusing a scenario with
-//! "is not implemented in this version" (today: a controller other than "none" or a
-//! surface). Once the contact plant and the controller are in, those examples run
-//! here like the others with no change to this file; then drop the tolerance (see
-//! `REFUSAL`) so that a refusal fails the test.
 
 mod common;
 
 use common::{example, example_scenarios, flexarm_in, stderr, TempDir};
 use serde_json::Value;
 
-/// The refusal of a scenario the simulator does not run yet (exit status 2).
-const REFUSAL: &str = "is not implemented in this version";
-
 #[test]
 fn every_example_checks_and_runs() {
     let examples = example_scenarios();
     assert!(examples.len() >= 4, "{examples:?}");
     let dir = TempDir::new("examples");
-    let (mut ran, mut refused) = (Vec::new(), Vec::new());
+    let mut ran = Vec::new();
     for path in &examples {
         let name = path.file_stem().unwrap().to_string_lossy().into_owned();
         let out = flexarm_in(&dir.0, &[std::path::Path::new("check"), path]);
@@ -35,11 +26,6 @@ fn every_example_checks_and_runs() {
         let log = format!("{name}.mcap");
         let out = flexarm_in(&dir.0, &["run", &copy, "-o", &log, "--json"]);
         let err = stderr(&out);
-        if out.status.code() == Some(2) && err.contains(REFUSAL) {
-            assert!(err.starts_with(&format!("error: {copy}:")) && err.lines().count() == 1, "{err}");
-            refused.push(name);
-            continue;
-        }
         assert_eq!(out.status.code(), Some(0), "run {}: {err}", path.display());
         let summary: Value = serde_json::from_slice(&out.stdout).unwrap();
         assert_eq!(summary["status"], "ok", "{name}");
@@ -55,9 +41,8 @@ fn every_example_checks_and_runs() {
         assert!(dir.join(&format!("{name}-plots/joint_angles.png")).is_file(), "{name}");
         ran.push(name);
     }
-    eprintln!("examples run: {ran:?}; refused by this version of the simulator (TODO lead): {refused:?}");
-    for wanted in ["free-vibration", "stiff-many-modes"] {
-        assert!(ran.iter().any(|n| n == wanted), "{wanted} runs: ran {ran:?}, refused {refused:?}");
+    for wanted in ["free-vibration", "stiff-many-modes", "choi1998", "choi1998-printed", "compliant-surface"] {
+        assert!(ran.iter().any(|n| n == wanted), "{wanted} runs: ran {ran:?}");
     }
 }
 

@@ -117,7 +117,7 @@ fn run_refuses_to_overwrite_a_log_without_force() {
 }
 
 #[test]
-fn run_refuses_an_unimplemented_controller_and_leaves_no_file() {
+fn run_refuses_a_controller_without_a_surface_and_leaves_no_file() {
     let dir = TempDir::new("ctrl");
     let text = example_with("free-vibration.toml", &[("kind = \"none\"", "kind = \"hamiltonian\"")]);
     std::fs::write(dir.join("ctrl.toml"), text).unwrap();
@@ -150,7 +150,8 @@ fn a_diverging_run_exits_1_with_its_log_closed() {
     let out = flexarm_in(&dir.0, &["run", "diverge.toml", "-o", "d.mcap", "--json"]);
     assert_eq!(out.status.code(), Some(1), "stderr: {}", stderr(&out));
     let err = stderr(&out);
-    assert!(err.starts_with("error: ") && err.contains("non-finite") && !err.contains("panicked"), "{err}");
+    // The divergence bound (tip deflection beyond the link) stops it first.
+    assert!(err.starts_with("error: ") && err.contains("diverged") && err.contains("t = ") && !err.contains("panicked"), "{err}");
     let summary: Value = serde_json::from_slice(&out.stdout).expect("the summary is JSON");
     assert_eq!(summary["status"], "failed");
     let samples = summary["samples"].as_u64().unwrap();
