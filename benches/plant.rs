@@ -1,33 +1,35 @@
-//! Cost of the plant's equations of motion and of one integrator step.
+//! Criterion benches of the plant and the simulator (numbers and machine in
+//! `docs/performance.md`). Groups, each runnable alone by its name as the filter:
 //!
-//! `cargo bench --bench plant` (add `-- --quick` for a run of seconds). The numbers
-//! and the machine are recorded in `docs/performance.md`.
+//! | group | what |
+//! | --- | --- |
+//! | `plant_rhs/{1,2,4,8}` | one evaluation of the equations of motion, n modes |
+//! | `rk45_step/{2,8}` | one accepted Dormand–Prince step |
+//! | `implicit_step/{2,8}` | one accepted SDIRK4 step |
+//! | `simulate_1s/{rk45,implicit}/{1,2,4,8}` | 1 s of the excited free-motion case (`common::free_motion`) from scratch |
+//!
+//! ```sh
+//! cargo bench --bench plant -- plant_rhs --quick     # one group, seconds
+//! cargo bench --bench plant                          # everything, about 3 min on 2 cores
+//! ```
+//!
+//! The controller's benches slot in as two more functions in `criterion_group!`
+//! below: `control_step` (one controller update at the paper's state) and
+//! `paper_scenario` (`Simulator::new(&Scenario::load("examples/choi1998.toml"))`
+//! run to the end, as `simulate_1s` does for free motion).
 
-use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use flexarm::integrate::{AnyIntegrator, IntegratorKind, IntegratorOptions, OdeSystem};
-use flexarm::model::{ArmParams, Model};
-use flexarm::sim::Plant;
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, SamplingMode};
+use flexarm::integrate::{AnyIntegrator, IntegratorKind, OdeSystem};
 use std::hint::black_box;
+use std::time::Duration;
 
-/// The paper's arm with n modes, moving and bent, with torques applied.
-fn plant(n: usize) -> (Plant, Vec<f64>) {
-    let model = Model::new(ArmParams::choi1998(n)).unwrap();
-    let d = model.dof();
-    let mut plant = Plant::new(model);
-    plant.tau = [0.5, -0.05];
-    let mut y = vec![0.0; 2 * d];
-    y[0] = 1.5;
-    y[1] = 0.6;
-    y[2] = 2e-3;
-    y[d] = 0.8;
-    y[d + 1] = 0.01;
-    (plant, y)
-}
+mod common;
 
 fn plant_rhs(c: &mut Criterion) {
     let mut g = c.benchmark_group("plant_rhs");
-    for n in [1, 2, 4, 8] {
-        let (mut p, y) = plant(n);
+    g.warm_up_time(Duration::from_secs(1)).measurement_time(Duration::from_secs(3));
+    for n in common::MODES {
+        let (mut p, y) = common::plant(n);
         let mut dy = vec![0.0; y.len()];
         g.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
             b.iter(|| p.rhs(0.0, black_box(&y), black_box(&mut dy)))
@@ -36,30 +38,57 @@ fn plant_rhs(c: &mut Criterion) {
     g.finish();
 }
 
-fn integrator_step(c: &mut Criterion) {
-    let mut g = c.benchmark_group("step");
+/// One accepted step of `kind` (group `<kind>_step`), restarting from the initial
+/// state every 0.5 s of simulated time so that the state stays representative.
+fn step_group(c: &mut Criterion, kind: IntegratorKind) {
+    let mut g = c.benchmark_group(format!("{}_step", kind.name()));
+    g.warm_up_time(Duration::from_secs(1)).measurement_time(Duration::from_secs(3));
+    for n in [2, 8] {
+        let (mut p, y0) = common::plant(n);
+        let mut integ = AnyIntegrator::new(kind, y0.len(), &common::options()).unwrap();
+        let mut y = y0.clone();
+        let mut t = 0.0;
+        g.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
+            b.iter(|| {
+                if t > 0.5 {
+                    t = 0.0;
+                    y.copy_from_slice(&y0);
+                }
+                integ.step(&mut p, &mut t, &mut y, 1e9).unwrap();
+            })
+        });
+    }
+    g.finish();
+}
+
+fn rk45_step(c: &mut Criterion) {
+    step_group(c, IntegratorKind::Rk45);
+}
+
+fn implicit_step(c: &mut Criterion) {
+    step_group(c, IntegratorKind::Implicit);
+}
+
+/// 1 s of simulated free motion, n modes, explicit and implicit: wall time per
+/// simulated second (its inverse is the real-time factor).
+fn simulate_1s(c: &mut Criterion) {
+    let mut g = c.benchmark_group("simulate_1s");
+    // Runs take 2 ms (rk45, 1 mode) to 3 s (implicit, 8 modes): one run per sample,
+    // 10 samples (criterion's minimum), so the slowest bench takes about 30 s.
+    g.sampling_mode(SamplingMode::Flat)
+        .sample_size(10)
+        .warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(3));
     for kind in [IntegratorKind::Rk45, IntegratorKind::Implicit] {
-        for n in [2, 8] {
-            let (mut p, y0) = plant(n);
-            let opts = IntegratorOptions { rtol: 1e-8, atol: 1e-10, dt: 1e-3, ..Default::default() };
-            let mut integ = AnyIntegrator::new(kind, y0.len(), &opts).unwrap();
-            let mut y = y0.clone();
-            let mut t = 0.0;
+        for n in common::MODES {
+            let (model, a, ad) = common::free_motion(n, 0.0);
             g.bench_function(BenchmarkId::new(kind.name(), n), |b| {
-                b.iter(|| {
-                    // One accepted step; restart from the initial state now and then so
-                    // the state stays representative.
-                    if t > 0.5 {
-                        t = 0.0;
-                        y.copy_from_slice(&y0);
-                    }
-                    integ.step(&mut p, &mut t, &mut y, 1e9).unwrap();
-                })
+                b.iter(|| common::simulate(&model, &a, &ad, kind, 1.0))
             });
         }
     }
     g.finish();
 }
 
-criterion_group!(benches, plant_rhs, integrator_step);
+criterion_group!(benches, plant_rhs, rk45_step, implicit_step, simulate_1s);
 criterion_main!(benches);

@@ -10,8 +10,8 @@ python3 -m pip install --quiet --disable-pip-version-check -r tests/python/requi
 echo "== Rust tests (workspace, doc examples included)"
 cargo test --workspace --exclude flexarm-py
 
-echo "== Benches compile (cargo bench --no-run)"
-cargo bench --no-run --bench plant
+echo "== Benches compile (cargo bench --no-run, every bench target of the root package)"
+cargo bench --no-run -p flexarm --benches
 
 echo "== Python module (pip install ./crates/flexarm-py)"
 python3 -m pip install --quiet --disable-pip-version-check --force-reinstall --no-deps ./crates/flexarm-py
