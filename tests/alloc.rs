@@ -1,7 +1,7 @@
 //! The plant and the simulator allocate nothing per step: a counting global
 //! allocator (per thread) sees no allocation over 10,000 integrator steps of each
-//! method on the arm, and over every control period of a simulator run (its log is
-//! preallocated).
+//! method on the arm, and over every control period of a simulator run with each
+//! method (its log is preallocated).
 
 use flexarm::integrate::{AnyIntegrator, IntegratorKind, IntegratorOptions, OdeSystem};
 use flexarm::model::{ArmParams, Model};
@@ -53,17 +53,21 @@ fn plant_stepping_allocates_nothing() {
 
 #[test]
 fn simulator_steps_allocate_nothing() {
-    let model = Model::new(ArmParams::choi1998(2)).unwrap();
-    let a = [1.5, 0.4, 1e-3, 0.0];
-    let ad = [0.5, -0.3, 0.0, 0.0];
-    let opts = IntegratorOptions::default();
-    let mut sim = Simulator::from_parts(model, IntegratorKind::Rk45, &opts, &a, &ad, 2.0, 1e-3, 2e-3).unwrap();
-    let before = allocs();
-    for _ in 0..2000 {
-        sim.step().unwrap();
+    // Every integrator through the simulator's control-period loop (zero-order hold,
+    // dense-output log samples); the controller's update joins this loop when it lands.
+    for kind in IntegratorKind::ALL {
+        let model = Model::new(ArmParams::choi1998(2)).unwrap();
+        let a = [1.5, 0.4, 1e-3, 0.0];
+        let ad = [0.5, -0.3, 0.0, 0.0];
+        let opts = IntegratorOptions::default();
+        let mut sim = Simulator::from_parts(model, kind, &opts, &a, &ad, 0.5, 1e-3, 2e-3).unwrap();
+        let before = allocs();
+        for _ in 0..500 {
+            sim.step().unwrap();
+        }
+        let n = allocs() - before;
+        assert!(sim.finished(), "{}", kind.name());
+        assert_eq!(sim.log().len(), 251);
+        assert_eq!(n, 0, "{}: {n} allocations in 500 control periods (log preallocated)", kind.name());
     }
-    let n = allocs() - before;
-    assert!(sim.finished());
-    assert_eq!(sim.log().len(), 1001);
-    assert_eq!(n, 0, "{n} allocations in 2000 control periods (log preallocated)");
 }
