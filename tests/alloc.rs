@@ -51,11 +51,12 @@ fn plant_stepping_allocates_nothing() {
     }
 }
 
+/// The simulator's control-period loop (zero-order hold, dense-output log samples)
+/// with the integrators other than rk45, which `simulator_steps_allocate_nothing`
+/// covers.
 #[test]
-fn simulator_steps_allocate_nothing() {
-    // Every integrator through the simulator's control-period loop (zero-order hold,
-    // dense-output log samples); the controller's update joins this loop when it lands.
-    for kind in IntegratorKind::ALL {
+fn simulator_steps_allocate_nothing_other_integrators() {
+    for kind in [IntegratorKind::Rk4, IntegratorKind::Implicit, IntegratorKind::Symplectic] {
         let model = Model::new(ArmParams::choi1998(2)).unwrap();
         let a = [1.5, 0.4, 1e-3, 0.0];
         let ad = [0.5, -0.3, 0.0, 0.0];
@@ -68,6 +69,23 @@ fn simulator_steps_allocate_nothing() {
         let n = allocs() - before;
         assert!(sim.finished(), "{}", kind.name());
         assert_eq!(sim.log().len(), 251);
-        assert_eq!(n, 0, "{}: {n} allocations in 500 control periods (log preallocated)", kind.name());
+        assert_eq!(n, 0, "{}: {n} allocations in 500 control periods", kind.name());
     }
+}
+
+#[test]
+fn simulator_steps_allocate_nothing() {
+    let model = Model::new(ArmParams::choi1998(2)).unwrap();
+    let a = [1.5, 0.4, 1e-3, 0.0];
+    let ad = [0.5, -0.3, 0.0, 0.0];
+    let opts = IntegratorOptions::default();
+    let mut sim = Simulator::from_parts(model, IntegratorKind::Rk45, &opts, &a, &ad, 2.0, 1e-3, 2e-3).unwrap();
+    let before = allocs();
+    for _ in 0..2000 {
+        sim.step().unwrap();
+    }
+    let n = allocs() - before;
+    assert!(sim.finished());
+    assert_eq!(sim.log().len(), 1001);
+    assert_eq!(n, 0, "{n} allocations in 2000 control periods (log preallocated)");
 }
