@@ -1,7 +1,7 @@
 //! The cost table of `docs/performance.md`: for n = 1, 2, 4, 8 modes, explicit
 //! (rk45) and implicit (SDIRK4), the work of 1 s of the `simulate_1s` case
 //! (`common::free_motion`): accepted and rejected steps, RHS evaluations, and the
-//! median wall time of a few runs (criterion's `simulate_1s` group measures the
+//! median wall and thread CPU times of a few runs (criterion's `simulate_1s` group measures the
 //! same runs more carefully). A second table repeats it with modal damping 0.02.
 //!
 //! `cargo bench --bench cost` (about 20 s). Prints Markdown.
@@ -19,30 +19,33 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 fn table(damping_ratio: f64, runs: usize) {
     println!("\n1 s of free motion, damping ratio {damping_ratio}, rtol 1e-8, atol 1e-10, max step 1 ms, median of {runs} runs\n");
-    println!("| n | integrator | steps | rejected | RHS evaluations | jacobians | wall time per 1 s (ms) | real-time factor |");
-    println!("| --- | --- | --- | --- | --- | --- | --- | --- |");
+    println!("| n | integrator | steps | rejected | RHS evaluations | jacobians | wall time (ms) | CPU time (ms) | real-time factor (CPU) |");
+    println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- |");
     for n in common::MODES {
         for kind in [IntegratorKind::Rk45, IntegratorKind::Implicit] {
             let (model, a, ad) = common::free_motion(n, damping_ratio);
-            let mut times = Vec::with_capacity(runs);
+            let mut wall = Vec::with_capacity(runs);
+            let mut cpu = Vec::with_capacity(runs);
             let mut stats = None;
             for _ in 0..runs {
-                let t0 = Instant::now();
+                let (t0, c0) = (Instant::now(), common::thread_cpu_time());
                 let s = common::simulate(&model, &a, &ad, kind, 1.0);
-                times.push(t0.elapsed().as_secs_f64());
+                cpu.push((common::thread_cpu_time() - c0).as_secs_f64());
+                wall.push(t0.elapsed().as_secs_f64());
                 stats = Some(s);
             }
             let s = stats.unwrap().integrator;
-            let m = median(times);
+            let (w, c) = (median(wall), median(cpu));
             println!(
-                "| {n} | {} | {} | {} | {} | {} | {:.2} | {:.0} |",
+                "| {n} | {} | {} | {} | {} | {} | {:.2} | {:.2} | {:.0} |",
                 kind.name(),
                 s.steps,
                 s.rejected,
                 s.rhs_evals,
                 s.jacobians,
-                m * 1e3,
-                1.0 / m
+                w * 1e3,
+                c * 1e3,
+                1.0 / c
             );
         }
     }

@@ -11,6 +11,7 @@
 //! ```sh
 //! cargo bench --bench plant -- plant_rhs --quick     # one group, seconds
 //! cargo bench --bench plant                          # everything, about 3 min on 2 cores
+//! FLEXARM_BENCH_CLOCK=cpu cargo bench --bench plant   # thread CPU time: for a busy machine
 //! ```
 //!
 //! The controller's benches slot in as two more functions in `criterion_group!`
@@ -32,7 +33,7 @@ fn plant_rhs(c: &mut Criterion) {
         let (mut p, y) = common::plant(n);
         let mut dy = vec![0.0; y.len()];
         g.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
-            b.iter(|| p.rhs(0.0, black_box(&y), black_box(&mut dy)))
+            common::iter(b, || p.rhs(0.0, black_box(&y), black_box(&mut dy)))
         });
     }
     g.finish();
@@ -49,7 +50,7 @@ fn step_group(c: &mut Criterion, kind: IntegratorKind) {
         let mut y = y0.clone();
         let mut t = 0.0;
         g.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
-            b.iter(|| {
+            common::iter(b, || {
                 if t > 0.5 {
                     t = 0.0;
                     y.copy_from_slice(&y0);
@@ -83,7 +84,7 @@ fn simulate_1s(c: &mut Criterion) {
         for n in common::MODES {
             let (model, a, ad) = common::free_motion(n, 0.0);
             g.bench_function(BenchmarkId::new(kind.name(), n), |b| {
-                b.iter(|| common::simulate(&model, &a, &ad, kind, 1.0))
+                common::iter(b, || common::simulate(&model, &a, &ad, kind, 1.0))
             });
         }
     }

@@ -4,7 +4,10 @@
 //! `benches/*.rs` and `benches/*/main.rs`).
 #![allow(dead_code)]
 
+use criterion::Bencher;
 use flexarm::integrate::{IntegratorKind, IntegratorOptions};
+use std::hint::black_box;
+use std::time::Duration;
 use flexarm::model::{ArmParams, Model};
 use flexarm::sim::{Plant, RunStats, Simulator};
 
@@ -57,4 +60,36 @@ pub fn free_motion(n: usize, damping_ratio: f64) -> (Model, Vec<f64>, Vec<f64>) 
 pub fn simulate(model: &Model, a: &[f64], ad: &[f64], kind: IntegratorKind, duration: f64) -> RunStats {
     let mut sim = Simulator::from_parts(model.clone(), kind, &options(), a, ad, duration, 1e-3, 2e-3).unwrap();
     sim.run().unwrap()
+}
+
+/// True when `FLEXARM_BENCH_CLOCK=cpu`: the benches then measure the thread's CPU
+/// time instead of wall time, which a machine shared with other jobs inflates much
+/// less (time the thread spends descheduled is not counted).
+pub fn cpu_clock() -> bool {
+    std::env::var_os("FLEXARM_BENCH_CLOCK").is_some_and(|v| v == "cpu")
+}
+
+/// CPU time consumed by the calling thread (`CLOCK_THREAD_CPUTIME_ID`).
+pub fn thread_cpu_time() -> Duration {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: `ts` is a valid, writable timespec; the clock id is a constant.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID) failed");
+    Duration::new(ts.tv_sec as u64, ts.tv_nsec as u32)
+}
+
+/// `b.iter(f)`, or the same loop timed by the thread's CPU clock when
+/// [`cpu_clock`] is set.
+pub fn iter<O>(b: &mut Bencher, mut f: impl FnMut() -> O) {
+    if cpu_clock() {
+        b.iter_custom(|iters| {
+            let t0 = thread_cpu_time();
+            for _ in 0..iters {
+                black_box(f());
+            }
+            thread_cpu_time() - t0
+        })
+    } else {
+        b.iter(f)
+    }
 }
