@@ -15,8 +15,10 @@ For each scenario (default: examples/free-vibration.toml) it
    in the state y = [a; a_dot] with solve_ivp(method="RK45") at the scenario's
    rtol, atol and max_step = sim.dt (flexarm integrates the Hamiltonian form
    y = [a; p] with its own Dormand-Prince 5(4));
-3. times both over --repeat runs (time.perf_counter, median), interleaved so that
-   machine load hits both alike;
+3. times both over --repeat runs, interleaved so that machine load hits both
+   alike: wall time (time.perf_counter) and the thread's CPU time
+   (time.thread_time; flexarm runs on the calling thread with the GIL released),
+   medians; the CPU times are the ones to trust on a machine shared with other jobs;
 4. checks that the two trajectories agree at the log sample times (theta,
    theta_dot, q, q_dot) to AGREE_FACTOR * rtol of each signal's peak (plus
    AGREE_FACTOR * atol), and prints the speed ratio.
@@ -436,20 +438,23 @@ def bench_scenario(path: Path, repeat: int, duration: float | None, quiet: bool 
                                / np.max(np.abs(arm.beam.K))),
     }
 
-    t_flex, t_scipy = [], []
+    t_flex, t_scipy, c_flex, c_scipy = [], [], [], []
     log = stats = Y = None
     nfev = 0
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         log, stats = run_flexarm(flexarm, scenario)
+        c_flex.append(time.thread_time() - c0)
         t_flex.append(time.perf_counter() - t0)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         Y, nfev = simulate_scipy(arm, sd, log["t"])
+        c_scipy.append(time.thread_time() - c0)
         t_scipy.append(time.perf_counter() - t0)
     agree = compare(log, Y, sd)
     e0 = arm.energy(sd.a0, sd.v0)
     e_end = arm.energy(Y[-1, :arm.d], Y[-1, arm.d:])
     mf, ms = statistics.median(t_flex), statistics.median(t_scipy)
+    cf, cs = statistics.median(c_flex), statistics.median(c_scipy)
     result = {
         "scenario": str(path),
         "name": sd.name,
@@ -462,7 +467,11 @@ def bench_scenario(path: Path, repeat: int, duration: float | None, quiet: bool 
         "flexarm_s": mf,
         "scipy_s": ms,
         "speedup": ms / mf,
+        "flexarm_cpu_s": cf,
+        "scipy_cpu_s": cs,
+        "speedup_cpu": cs / cf,
         "flexarm_real_time_factor": sd.duration / mf,
+        "flexarm_real_time_factor_cpu": sd.duration / cf,
         "flexarm_steps": stats["steps"],
         "flexarm_rhs_evals": stats["rhs_evals"],
         "scipy_rhs_evals": int(nfev),
@@ -474,6 +483,8 @@ def bench_scenario(path: Path, repeat: int, duration: float | None, quiet: bool 
         "samples": int(len(log["t"])),
         "all_flexarm_s": t_flex,
         "all_scipy_s": t_scipy,
+        "all_flexarm_cpu_s": c_flex,
+        "all_scipy_cpu_s": c_scipy,
     }
     if not quiet:
         print_result(result)
@@ -486,12 +497,13 @@ def print_result(r: dict) -> None:
     mc = r["model_check"]
     print(f"  models: omega rel diff {mc['omega_rel']:.1e}, M(a0) {mc['mass_matrix_rel']:.1e}, "
           f"K {mc['stiffness_rel']:.1e}")
-    print(f"  flexarm  median {r['flexarm_s'] * 1e3:10.2f} ms  ({r['flexarm_steps']} steps, "
-          f"{r['flexarm_rhs_evals']} RHS; {r['flexarm_real_time_factor']:.0f}x real time)")
-    print(f"  scipy    median {r['scipy_s'] * 1e3:10.2f} ms  ({r['scipy_rhs_evals']} RHS; "
-          f"energy drift {r['scipy_energy_rel_drift']:.1e})")
-    print(f"  ratio: flexarm is {r['speedup']:.0f}x faster than SciPy "
-          f"(median of {r['repeat']})")
+    print(f"  flexarm  median wall {r['flexarm_s'] * 1e3:10.2f} ms, CPU {r['flexarm_cpu_s'] * 1e3:10.2f} ms"
+          f"  ({r['flexarm_steps']} steps, {r['flexarm_rhs_evals']} RHS; "
+          f"{r['flexarm_real_time_factor_cpu']:.0f}x real time by CPU time)")
+    print(f"  scipy    median wall {r['scipy_s'] * 1e3:10.2f} ms, CPU {r['scipy_cpu_s'] * 1e3:10.2f} ms"
+          f"  ({r['scipy_rhs_evals']} RHS; energy drift {r['scipy_energy_rel_drift']:.1e})")
+    print(f"  ratio: flexarm is {r['speedup_cpu']:.0f}x faster than SciPy by CPU time, "
+          f"{r['speedup']:.0f}x by wall time (medians of {r['repeat']})")
     print(f"  agreement at {r['samples']} samples (bound {AGREE_FACTOR:g} (rtol peak + atol)):")
     for name, g in r["agreement"].items():
         print(f"    {name:9s} max diff {g['max_diff']:.2e} {g['unit']:5s} (peak {g['peak']:.2e}, "
