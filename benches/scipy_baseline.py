@@ -20,8 +20,11 @@ For each scenario (default: examples/free-vibration.toml) it
    (time.thread_time; flexarm runs on the calling thread with the GIL released),
    medians; the CPU times are the ones to trust on a machine shared with other jobs;
 4. checks that the two trajectories agree at the log sample times (theta,
-   theta_dot, q, q_dot) to AGREE_FACTOR * rtol of each signal's peak (plus
-   AGREE_FACTOR * atol), and prints the speed ratio.
+   theta_dot, q, q_dot): per signal group, max |flexarm - scipy| <=
+   AGREE_FACTOR * (rtol * peak + atol) * N, N = max(1, f_max * duration) the number
+   of periods of the fastest beam mode (the global error of an oscillation
+   integrated at a tolerance grows with the periods it runs), and prints the
+   speed ratio.
 
 Exit status 0 when every scenario agrees, 1 otherwise, 2 for bad usage.
 
@@ -51,11 +54,14 @@ from scipy.optimize import brentq
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_SCENARIO = ROOT / "examples" / "free-vibration.toml"
 
-# Agreement bound: |flexarm - scipy| <= AGREE_FACTOR * (rtol * peak + atol) per
-# signal group. Both integrators keep the local error near rtol; the global error
-# of a few seconds of oscillation is tens to hundreds of local errors, and the two
-# codes integrate different state variables ([a; p] against [a; a_dot]).
-AGREE_FACTOR = 1000.0
+# Agreement bound: |flexarm - scipy| <= AGREE_FACTOR * (rtol * peak + atol) * N per
+# signal group, N = max(1, f_max * duration) the periods of the fastest mode. Both
+# integrators keep the local error near the tolerance; the global error grows with
+# the oscillations integrated (against a run at rtol 1e-13, 5 s of
+# examples/free-vibration.toml: flexarm's error in theta_dot is 1.1e-6 rad/s,
+# SciPy's 3.8e-7, their difference 7.0e-7, N = 178, bound 5.2e-5). The two codes
+# integrate different variables ([a; p] against [a; a_dot]), so their errors differ.
+AGREE_FACTOR = 100.0
 
 
 # --------------------------------------------------------------------------------
@@ -390,9 +396,14 @@ def run_flexarm(flexarm, scenario):
     return log, sim.stats()
 
 
-def compare(log: dict, Y: np.ndarray, sd: SimData) -> dict:
+def agreement_periods(arm: Arm, sd: SimData) -> float:
+    """N = max(1, f_max * duration): periods of the fastest beam mode in the run."""
+    return max(1.0, float(arm.beam.omega.max()) / (2 * np.pi) * sd.duration)
+
+
+def compare(log: dict, Y: np.ndarray, sd: SimData, periods: float) -> dict:
     """Largest differences per signal group, and whether each is within
-    AGREE_FACTOR * (rtol * peak + atol)."""
+    AGREE_FACTOR * (rtol * peak + atol) * periods."""
     n = sd.arm.modes
     d = 2 + n
     groups = {
@@ -405,7 +416,7 @@ def compare(log: dict, Y: np.ndarray, sd: SimData) -> dict:
     for name, (fx, sp, unit) in groups.items():
         err = float(np.max(np.abs(fx - sp)))
         peak = float(np.max(np.abs(fx)))
-        tol = AGREE_FACTOR * (sd.rtol * peak + sd.atol)
+        tol = AGREE_FACTOR * (sd.rtol * peak + sd.atol) * periods
         res[name] = {"max_diff": err, "peak": peak, "tol": tol, "unit": unit, "ok": err <= tol}
     return res
 
@@ -450,7 +461,8 @@ def bench_scenario(path: Path, repeat: int, duration: float | None, quiet: bool 
         Y, nfev = simulate_scipy(arm, sd, log["t"])
         c_scipy.append(time.thread_time() - c0)
         t_scipy.append(time.perf_counter() - t0)
-    agree = compare(log, Y, sd)
+    periods = agreement_periods(arm, sd)
+    agree = compare(log, Y, sd, periods)
     e0 = arm.energy(sd.a0, sd.v0)
     e_end = arm.energy(Y[-1, :arm.d], Y[-1, arm.d:])
     mf, ms = statistics.median(t_flex), statistics.median(t_scipy)
@@ -478,6 +490,7 @@ def bench_scenario(path: Path, repeat: int, duration: float | None, quiet: bool 
         "scipy_model_build_s": build_s,
         "scipy_energy_rel_drift": abs(e_end - e0) / abs(e0) if e0 else float("nan"),
         "model_check": model_check,
+        "agreement_periods": periods,
         "agreement": agree,
         "agree": all(g["ok"] for g in agree.values()),
         "samples": int(len(log["t"])),
@@ -504,7 +517,8 @@ def print_result(r: dict) -> None:
           f"  ({r['scipy_rhs_evals']} RHS; energy drift {r['scipy_energy_rel_drift']:.1e})")
     print(f"  ratio: flexarm is {r['speedup_cpu']:.0f}x faster than SciPy by CPU time, "
           f"{r['speedup']:.0f}x by wall time (medians of {r['repeat']})")
-    print(f"  agreement at {r['samples']} samples (bound {AGREE_FACTOR:g} (rtol peak + atol)):")
+    print(f"  agreement at {r['samples']} samples (bound {AGREE_FACTOR:g} (rtol peak + atol) N, "
+          f"N = {r['agreement_periods']:.0f} periods of the fastest mode):")
     for name, g in r["agreement"].items():
         print(f"    {name:9s} max diff {g['max_diff']:.2e} {g['unit']:5s} (peak {g['peak']:.2e}, "
               f"bound {g['tol']:.1e}) {'ok' if g['ok'] else 'DISAGREE'}")
