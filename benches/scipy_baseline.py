@@ -26,11 +26,12 @@ For each scenario (default: examples/free-vibration.toml) it
    integrated at a tolerance grows with the periods it runs), and prints the
    speed ratio.
 
-Exit status 0 when every scenario agrees, 1 otherwise, 2 for bad usage.
+Exit status 0 when every scenario agrees; 1 when one disagrees or cannot be run
+(a controller or a surface: not in the baseline yet); 2 for bad usage.
 
-Hooks for the controller and the contact model (not implemented yet): see
-`Controller` and `ContactModel` below and `simulate_scipy(controller=...,
-contact=...)`. A controller sampled at `controller.rate_hz` is integrated period
+Hooks for the controller and the contact model (not implemented yet): fill in
+`make_controller` and `make_contact` below (protocols `Controller` and
+`ContactModel`); `simulate_scipy(..., controller, contact)` already runs them. A controller sampled at `controller.rate_hz` is integrated period
 by period with the torque held (zero-order hold), as flexarm does; without one
 the torque is zero and a single solve_ivp call covers the run.
 """
@@ -45,7 +46,7 @@ import time
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Protocol
+from typing import Protocol
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -265,6 +266,28 @@ class ContactModel(Protocol):
     def __call__(self, t: float, a: np.ndarray, a_dot: np.ndarray) -> np.ndarray: ...
 
 
+def make_controller(sd: SimData, arm: "Arm") -> Controller | None:
+    """HOOK: the controller of the scenario's [controller] table (sd.raw["controller"]).
+
+    "none" gives None (zero torque). For the paper's controller (docs/controller.md)
+    return an object with `rate_hz = sd.rate_hz` and `__call__(t, a, a_dot) -> tau`;
+    momenta, where it needs them, are `arm.mass_matrix(a) @ a_dot`. Its state (an
+    integral of the force error, a phase) can live on the object: it is called once
+    per control period, in time order."""
+    if sd.controller_kind == "none":
+        return None
+    raise NotImplementedError(f"controller.kind = {sd.controller_kind!r} in the baseline")
+
+
+def make_contact(sd: SimData, arm: "Arm") -> ContactModel | None:
+    """HOOK: the contact model of the scenario's [surface] and [contact] tables
+    (sd.raw["surface"], sd.raw["contact"]). "none" gives None. A compliant surface
+    fits the ContactModel force hook; a rigid one needs the constrained equations."""
+    if sd.surface_shape == "none":
+        return None
+    raise NotImplementedError(f"surface.shape = {sd.surface_shape!r} in the baseline")
+
+
 class Arm:
     def __init__(self, arm: ArmData):
         self.p = arm
@@ -425,9 +448,6 @@ def bench_scenario(path: Path, repeat: int, duration: float | None, quiet: bool 
     import flexarm  # the module under test (pip install ./crates/flexarm-py)
 
     sd = read_scenario(path, duration)
-    if sd.controller_kind != "none" or sd.surface_shape != "none":
-        raise SystemExit(f"{path}: the baseline simulates free motion only for now "
-                         f"(controller.kind = \"none\", surface.shape = \"none\")")
     if sd.integrator != "rk45":
         print(f"note: {path} asks for integrator {sd.integrator!r}; flexarm runs it, "
               f"SciPy runs RK45", file=sys.stderr)
@@ -440,6 +460,12 @@ def bench_scenario(path: Path, repeat: int, duration: float | None, quiet: bool 
     t0 = time.perf_counter()
     arm = Arm(sd.arm)
     build_s = time.perf_counter() - t0
+    try:
+        make_controller(sd, arm)
+        make_contact(sd, arm)
+    except NotImplementedError as e:
+        raise SystemExit(f"{path}: {e}; the baseline simulates free motion only for now "
+                         f"(controller.kind = \"none\", surface.shape = \"none\")")
     fm = flexarm.Model(scenario)
     model_check = {
         "omega_rel": float(np.max(np.abs(arm.beam.omega / fm.natural_frequencies() - 1))),
@@ -458,9 +484,11 @@ def bench_scenario(path: Path, repeat: int, duration: float | None, quiet: bool 
         c_flex.append(time.thread_time() - c0)
         t_flex.append(time.perf_counter() - t0)
         t0, c0 = time.perf_counter(), time.thread_time()
-        Y, nfev = simulate_scipy(arm, sd, log["t"])
+        # A controller carries state: make a fresh one for every run.
+        Y, nfev = simulate_scipy(arm, sd, log["t"], make_controller(sd, arm), make_contact(sd, arm))
         c_scipy.append(time.thread_time() - c0)
         t_scipy.append(time.perf_counter() - t0)
+    assert log is not None and stats is not None and Y is not None  # repeat >= 1
     periods = agreement_periods(arm, sd)
     agree = compare(log, Y, sd, periods)
     e0 = arm.energy(sd.a0, sd.v0)
