@@ -10,7 +10,7 @@
 //!
 //! ```sh
 //! cargo bench --bench plant -- plant_rhs --quick     # one group, seconds
-//! cargo bench --bench plant                          # everything, about 3 min on 2 cores
+//! cargo bench --bench plant                          # everything, 2 to 3 min on 2 cores
 //! FLEXARM_BENCH_CLOCK=cpu cargo bench --bench plant   # thread CPU time: for a busy machine
 //! ```
 //!
