@@ -3,7 +3,8 @@
 //! the log at 500 Hz and with (almost) no log.
 //!
 //! `cargo bench --bench control` (add `-- --quick` for a short run, or a group name:
-//! `cargo bench --bench control -- control_step`). Numbers: docs/performance.md.
+//! `cargo bench --bench control -- control_step`; `FLEXARM_BENCH_CLOCK=cpu` for the
+//! thread's CPU time on a busy machine). Numbers: docs/performance.md.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use flexarm::control::Sensors;
@@ -11,6 +12,8 @@ use flexarm::sim::{Control, Simulator};
 use flexarm::Scenario;
 use std::hint::black_box;
 use std::time::Duration;
+
+mod common;
 
 const PAPER: &str = include_str!("../examples/choi1998.toml");
 
@@ -36,7 +39,7 @@ fn control_step(c: &mut Criterion) {
         let mut ctrl = ctrl.clone();
         let in_contact = t > 5.0;
         g.bench_function(name, |b| {
-            b.iter(|| {
+            common::iter(b, || {
                 let s = Sensors { t, a: black_box(&a), a_dot: black_box(&a_dot), normal_force: 2.3, in_contact };
                 black_box(ctrl.sample(&model, &s, 1e-3).unwrap())
             })
@@ -54,7 +57,7 @@ fn paper_scenario(c: &mut Criterion) {
     ] {
         let sc = Scenario::parse(&text, None).unwrap();
         g.bench_function(name, |b| {
-            b.iter(|| {
+            common::iter(b, || {
                 let mut sim = Simulator::new(&sc).unwrap();
                 black_box(sim.run().unwrap())
             })

@@ -2,11 +2,14 @@
 //! (rk45) and implicit (SDIRK4), the work of 1 s of the `simulate_1s` case
 //! (`common::free_motion`): accepted and rejected steps, RHS evaluations, and the
 //! median wall and thread CPU times of a few runs (criterion's `simulate_1s` group measures the
-//! same runs more carefully). A second table repeats it with modal damping 0.02.
+//! same runs more carefully). A second table repeats it with modal damping 0.02; a
+//! third gives the same counts for the paper case (`examples/choi1998.toml`).
 //!
 //! `cargo bench --bench cost` (about 20 s). Prints Markdown.
 
 use flexarm::integrate::IntegratorKind;
+use flexarm::sim::Simulator;
+use flexarm::Scenario;
 use std::time::Instant;
 
 mod common;
@@ -51,6 +54,40 @@ fn table(damping_ratio: f64, runs: usize) {
     }
 }
 
+/// The paper case (`examples/choi1998.toml`, closed loop with contact), 15 s, with
+/// the 500 Hz log and with (almost) none, as `benches/control.rs` runs it.
+fn paper(runs: usize) {
+    let text = include_str!("../examples/choi1998.toml");
+    println!("\nThe paper case, examples/choi1998.toml (15 s), median of {runs} runs\n");
+    println!("| log | steps | rejected | RHS evaluations | contact events | CPU time (ms) | per step (µs) | real-time factor (CPU) |");
+    println!("| --- | --- | --- | --- | --- | --- | --- | --- |");
+    for (name, t) in [("500 Hz", text.to_owned()), ("none", text.replace("log_rate_hz = 500.0", "log_rate_hz = 0.0667"))] {
+        let sc = Scenario::parse(&t, None).unwrap();
+        let mut cpu = Vec::with_capacity(runs);
+        let mut stats = None;
+        for _ in 0..runs {
+            let c0 = common::thread_cpu_time();
+            let mut sim = Simulator::new(&sc).unwrap();
+            let s = sim.run().unwrap();
+            cpu.push((common::thread_cpu_time() - c0).as_secs_f64());
+            stats = Some(s);
+        }
+        let s = stats.unwrap();
+        let c = median(cpu);
+        let i = s.integrator;
+        println!(
+            "| {name} | {} | {} | {} | {} | {:.1} | {:.2} | {:.0} |",
+            i.steps,
+            i.rejected,
+            i.rhs_evals,
+            s.contact_events,
+            c * 1e3,
+            c / i.steps as f64 * 1e6,
+            s.t / c
+        );
+    }
+}
+
 fn main() {
     // `cargo bench` passes `--bench` and any filter; run only when the filter (if
     // any) names this target, so `cargo bench -- plant_rhs` skips it.
@@ -61,4 +98,5 @@ fn main() {
     let runs = 5;
     table(0.0, runs);
     table(0.02, runs);
+    paper(runs);
 }
