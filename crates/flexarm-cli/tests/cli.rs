@@ -315,8 +315,11 @@ fn near_singular_circle_warns() {
 
 #[test]
 fn fixed_step_too_large_for_the_highest_mode_warns() {
+    // A 40 Hz controller: its 25 ms period admits the 20 ms step (sim.dt may not
+    // exceed the control period).
+    let slow = choi_modified("rate_hz =", "rate_hz = 40.0");
     for integrator in ["rk4", "symplectic"] {
-        let text = choi_modified("integrator =", &format!("integrator = \"{integrator}\""));
+        let text = replace_line(&slow, "integrator =", &format!("integrator = \"{integrator}\""));
         // dt * omega_max = 0.02 * 223.6 = 4.5 > 2.5.
         let file = TempScenario::new("big-step", &replace_line(&text, "dt =", "dt = 0.02"));
         let o = flexarm(&[Path::new("check"), file.path()]);
@@ -326,7 +329,7 @@ fn fixed_step_too_large_for_the_highest_mode_warns() {
     }
 
     // The same step with the adaptive integrator is only a largest step: no warning.
-    let file = TempScenario::new("big-step-rk45", &choi_modified("dt =", "dt = 0.02"));
+    let file = TempScenario::new("big-step-rk45", &replace_line(&slow, "dt =", "dt = 0.02"));
     let o = flexarm(&[Path::new("check"), file.path()]);
     assert_eq!(o.status.code(), Some(0));
     assert_eq!(stderr(&o), "");

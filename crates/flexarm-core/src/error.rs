@@ -56,6 +56,80 @@ pub enum Error {
     /// The inertia matrix lost positive definiteness (non-finite or absurd state).
     #[error("inertia matrix is not positive definite at the given state")]
     SingularInertia,
+    /// The surface circle lies outside the reach of the undeformed tip (see
+    /// [`crate::reach`]). A scenario reports it as a [`ScenarioError`] on
+    /// `surface.radius`.
+    #[error(
+        "the arm cannot reach a circle of radius {radius} m: the undeformed tip reaches radii \
+         |l1 - l2| = {min} m ..= l1 + l2 = {max} m"
+    )]
+    UnreachableSurface {
+        /// The circle's radius, m.
+        radius: f64,
+        /// Smallest radius the undeformed tip reaches, |l1 - l2|, m.
+        min: f64,
+        /// Largest radius the undeformed tip reaches, l1 + l2, m.
+        max: f64,
+    },
+    /// The surface circle is reachable only with the elbow (nearly) straight or
+    /// folded, where the constraint is singular (see [`crate::reach`]).
+    #[error(
+        "the circle of radius {radius} m is reached only at the elbow angle theta2* = {elbow_angle:.6} rad, \
+         within {margin} rad of the singular straight (0) or folded (pi) elbow; use a radius in \
+         {min:.6} m ..= {max:.6} m"
+    )]
+    SingularSurface {
+        /// The circle's radius, m.
+        radius: f64,
+        /// |theta2*| on the circle, rad.
+        elbow_angle: f64,
+        /// The smallest accepted distance from 0 and pi, rad.
+        margin: f64,
+        /// Smallest accepted radius (elbow at pi - margin), m.
+        min: f64,
+        /// Largest accepted radius (elbow at margin), m.
+        max: f64,
+    },
+    /// A constraint (the tip on the surface) drifted past its bound during a run:
+    /// the simulation is no longer trustworthy and stops.
+    #[error("constraint drift {drift:e} exceeded the bound {bound:e} at t = {t} s")]
+    ConstraintDrift {
+        /// Simulated time, s.
+        t: f64,
+        /// The drift measured (unit of the constraint: m or rad).
+        drift: f64,
+        /// The bound, same unit.
+        bound: f64,
+    },
+    /// The constraint Jacobian (or the matrix that solves for the multipliers) is
+    /// singular: the arm reached a singular configuration on the surface.
+    #[error("singular constraint matrix at t = {t} s (the elbow straight or folded on the surface?)")]
+    SingularConstraint {
+        /// Simulated time, s.
+        t: f64,
+    },
+}
+
+impl Error {
+    /// True for failures of a run that had been accepted (the simulation diverged or
+    /// met a singularity): the CLI exits with status 1 and Python raises
+    /// `flexarm.SimulationError`. False for bad input.
+    pub fn is_simulation_failure(&self) -> bool {
+        matches!(self, Error::Integrate(_) | Error::ConstraintDrift { .. } | Error::SingularConstraint { .. })
+    }
+
+    /// Simulated time of a simulation failure, s, when the error carries one.
+    pub fn time(&self) -> Option<f64> {
+        use crate::integrate::IntegrateError as E;
+        match self {
+            Error::Integrate(
+                E::StepSizeTooSmall { t, .. } | E::NonFinite { t } | E::NewtonFailed { t, .. } | E::SingularMatrix { t },
+            )
+            | Error::ConstraintDrift { t, .. }
+            | Error::SingularConstraint { t } => Some(*t),
+            _ => None,
+        }
+    }
 }
 
 /// Checks that a slice has the expected length, naming it in the error.

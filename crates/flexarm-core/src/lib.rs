@@ -8,7 +8,8 @@
 //! [`beam`] (mode shapes and their integrals) -> [`model`] (kinematics, inertia
 //! matrix, stiffness, Hamiltonian, equations of motion) -> [`integrate`]
 //! (time integrators) -> [`sim`] (the simulator that runs them and samples a log).
-//! [`scenario`] reads and validates the TOML experiment files that build a [`Model`].
+//! [`reach`] says which surface circles the arm can follow; [`scenario`] reads and
+//! validates the TOML experiment files that build a [`Model`].
 //!
 //! Generalised coordinates are `a = [theta1, theta2, q1..qn]` (rad, rad, m-scaled
 //! modal amplitudes, see [`beam`]); momenta `p = M(a) a_dot`.
@@ -19,6 +20,7 @@ pub mod error;
 pub mod integrate;
 pub mod linalg;
 pub mod model;
+pub mod reach;
 pub mod scenario;
 pub mod sim;
 

@@ -5,7 +5,8 @@
 
 use crate::beam::{Boundary, BeamParams, MAX_MODES};
 use crate::error::ScenarioError;
-use crate::model::{ArmParams, Link1Params, Model};
+use crate::model::{ArmParams, Data, Link1Params, Model};
+use crate::reach;
 use serde::Deserialize;
 use std::ops::Range;
 use std::path::Path;
@@ -274,16 +275,20 @@ impl Scenario {
     pub fn parse(text: &str, file: Option<String>) -> Result<Self, ScenarioError> {
         let raw: ScenarioFile = toml::from_str(text).map_err(|e| {
             let (line, column) = e.span().map(|s| line_col(text, s.start)).unzip();
-            ScenarioError {
-                file: file.clone(),
-                key: e.span().and_then(|s| key_at(text, s.start)),
-                line,
-                column,
-                message: e.message().trim().to_string(),
+            let mut message = e.message().trim().to_string();
+            let mut key = e.span().and_then(|s| key_at(text, s.start));
+            // A missing key is reported at its table: name the key itself.
+            if let Some(missing) = missing_field(&message) {
+                let table = key.as_deref().map(|k| table_prefix(text, k)).unwrap_or_default();
+                key = Some(if table.is_empty() { missing.to_string() } else { format!("{table}.{missing}") });
+                let place = if table.is_empty() { "at the top of the file".to_string() } else { format!("in [{table}]") };
+                message = format!("{message}: a required key, write it {place}");
             }
+            ScenarioError { file: file.clone(), key, line, column, message }
         })?;
         let ctx = Ctx { text, file: &file };
         let arm = validate(&raw, &ctx)?;
+        check_physics(&raw, &arm, &ctx)?;
         Ok(Self { file: raw, text: text.to_string(), path: file, arm })
     }
 
@@ -305,20 +310,7 @@ impl Scenario {
 
     /// Initial state `(a, a_dot)`, each of length 2 + n.
     pub fn initial_state(&self) -> (Vec<f64>, Vec<f64>) {
-        let n = self.modes();
-        let init = &self.file.initial;
-        let mut a = vec![0.0; 2 + n];
-        let mut a_dot = vec![0.0; 2 + n];
-        let fill = |dst: &mut [f64], src: &Option<Vec<f64>>| {
-            if let Some(v) = src {
-                dst.copy_from_slice(v);
-            }
-        };
-        fill(&mut a[..2], &init.theta);
-        fill(&mut a_dot[..2], &init.theta_dot);
-        fill(&mut a[2..], &init.q);
-        fill(&mut a_dot[2..], &init.q_dot);
-        (a, a_dot)
+        initial_state(&self.file.initial, self.modes())
     }
 
     /// The error for `key`, located in the text.
@@ -393,7 +385,21 @@ pub const INTEGRATORS: &[&str] = &["rk45", "rk4", "implicit", "symplectic"];
 /// The controller kinds a scenario may use.
 pub const CONTROLLERS: &[&str] = &["none", "hamiltonian", "hamiltonian-literal"];
 
+/// Smallest `sim.dt`, s: the resolution of MCAP log time (integer nanoseconds).
+pub const MIN_DT: f64 = 1e-9;
+/// Largest `sim.log_rate_hz`, Hz.
+pub const MAX_LOG_RATE_HZ: f64 = 1e6;
+/// Largest number of log samples, `sim.duration * sim.log_rate_hz`: the core keeps
+/// the whole log in memory (about 250 bytes a sample with 2 modes).
+pub const MAX_LOG_SAMPLES: f64 = 1e7;
+/// Distance of the initial tip from the surface within which it counts as on the
+/// surface (in contact) rather than penetrating it, m.
+pub const ON_SURFACE_TOL: f64 = 1e-9;
+
 fn validate(s: &ScenarioFile, c: &Ctx) -> Result<ArmParams, ScenarioError> {
+    if s.name.trim().is_empty() {
+        return Err(c.err("name", "must be a non-empty string (it names the default log, `<name>.mcap`)"));
+    }
     let l1 = &s.arm.link1;
     let l2 = &s.arm.link2;
     c.positive("arm.link1.mass", l1.mass)?;
@@ -423,17 +429,9 @@ fn validate(s: &ScenarioFile, c: &Ctx) -> Result<ArmParams, ScenarioError> {
     c.one_of("surface.side", &sf.side, &["outside", "inside"])?;
     c.positive("surface.radius", sf.radius)?;
     if sf.shape == "circle" {
-        let (lo, hi) = ((l1.length - l2.length).abs(), l1.length + l2.length);
-        if !(sf.radius > lo && sf.radius < hi) {
-            return Err(c.err(
-                "surface.radius",
-                format!(
-                    "the arm cannot reach a circle of radius {} m: the undeformed tip reaches \
-                     radii strictly between |l1 - l2| = {lo} m and l1 + l2 = {hi} m (the ends are singular)",
-                    sf.radius
-                ),
-            ));
-        }
+        // Reachable by the undeformed tip, away from the straight and folded elbow.
+        reach::elbow_angle_on_circle(l1.length, l2.length, sf.radius)
+            .map_err(|e| c.err("surface.radius", e.to_string()))?;
     }
 
     let ct = &s.contact;
@@ -483,11 +481,40 @@ fn validate(s: &ScenarioFile, c: &Ctx) -> Result<ArmParams, ScenarioError> {
             return Err(c.err(key, format!("must be in {lo:e}..={hi:e}, found {v}")));
         }
     }
-    if !(sim.dt.is_finite() && sim.dt > 0.0 && sim.dt <= sim.duration) {
-        return Err(c.err("sim.dt", format!("must be > 0 and <= sim.duration = {} s, found {}", sim.duration, sim.dt)));
+    // The step: at least the log's time resolution (1 ns), at most the control
+    // period (the torques change at period boundaries; a longer fixed step would be
+    // cut there anyway) and the duration.
+    let (dt_max, dt_limit) = if k.rate_hz > 0.0 && 1.0 / k.rate_hz < sim.duration {
+        (1.0 / k.rate_hz, format!("the control period 1 / controller.rate_hz = {} s", 1.0 / k.rate_hz))
+    } else {
+        (sim.duration, format!("sim.duration = {} s", sim.duration))
+    };
+    if !(sim.dt.is_finite() && sim.dt >= MIN_DT && sim.dt <= dt_max) {
+        return Err(c.err("sim.dt", format!("must be in {MIN_DT:e} s ..= {dt_limit}, found {}", sim.dt)));
     }
-    if !(sim.log_rate_hz.is_finite() && sim.log_rate_hz > 0.0 && sim.log_rate_hz <= 1.0e6) {
-        return Err(c.err("sim.log_rate_hz", format!("must be in (0, 1e6] Hz, found {}", sim.log_rate_hz)));
+    if !(sim.log_rate_hz.is_finite() && sim.log_rate_hz > 0.0 && sim.log_rate_hz <= MAX_LOG_RATE_HZ) {
+        return Err(c.err("sim.log_rate_hz", format!("must be in (0, {MAX_LOG_RATE_HZ:e}] Hz, found {}", sim.log_rate_hz)));
+    }
+    if sim.log_rate_hz * sim.duration < 1.0 {
+        return Err(c.err(
+            "sim.log_rate_hz",
+            format!(
+                "must be >= 1 / sim.duration = {} Hz, so that the log has a sample after t = 0, found {}",
+                1.0 / sim.duration,
+                sim.log_rate_hz
+            ),
+        ));
+    }
+    let samples = sim.log_rate_hz * sim.duration;
+    if samples > MAX_LOG_SAMPLES {
+        return Err(c.err(
+            "sim.log_rate_hz",
+            format!(
+                "sim.duration * sim.log_rate_hz = {samples:e} log samples, more than the {MAX_LOG_SAMPLES:e} \
+                 a log may hold (each sample is kept in memory): use a log rate <= {} Hz or a shorter duration",
+                MAX_LOG_SAMPLES / sim.duration
+            ),
+        ));
     }
 
     Ok(ArmParams {
@@ -507,6 +534,108 @@ fn validate(s: &ScenarioFile, c: &Ctx) -> Result<ArmParams, ScenarioError> {
         hub_mass: l2.hub_mass,
         gravity: s.arm.gravity,
     })
+}
+
+/// `(a, a_dot)` of `[initial]` (lengths already validated), omitted values zero.
+fn initial_state(init: &InitialSection, n: usize) -> (Vec<f64>, Vec<f64>) {
+    let mut a = vec![0.0; 2 + n];
+    let mut a_dot = vec![0.0; 2 + n];
+    let fill = |dst: &mut [f64], src: &Option<Vec<f64>>| {
+        if let Some(v) = src {
+            dst.copy_from_slice(v);
+        }
+    };
+    fill(&mut a[..2], &init.theta);
+    fill(&mut a_dot[..2], &init.theta_dot);
+    fill(&mut a[2..], &init.q);
+    fill(&mut a_dot[2..], &init.q_dot);
+    (a, a_dot)
+}
+
+/// The physics a run would trip over at t = 0, once every key is valid on its own:
+/// the model builds with finite constants, the initial inertia matrix is positive
+/// definite and the initial energy finite, and the initial tip is on the free side
+/// of the surface (within [`ON_SURFACE_TOL`]).
+fn check_physics(s: &ScenarioFile, arm: &ArmParams, c: &Ctx) -> Result<(), ScenarioError> {
+    let model = Model::new(arm.clone()).map_err(|e| c.err("arm", e.to_string()))?;
+    if let Some(w) = model.natural_frequencies().iter().find(|w| !(w.is_finite() && **w > 0.0)) {
+        return Err(c.err(
+            "arm.link2",
+            format!(
+                "the beam's eigenproblem gives a natural frequency of {w} rad/s: density, area, area_moment, \
+                 youngs_modulus and tip_mass must give finite, positive frequencies"
+            ),
+        ));
+    }
+    let d = model.dof();
+    let m0 = model.mass_matrix(&vec![0.0; d]).map_err(|e| c.err("arm", e.to_string()))?;
+    if m0.iter().any(|x| !x.is_finite()) {
+        return Err(c.err("arm", "the arm's parameters give a non-finite inertia matrix: masses, inertias or lengths too large"));
+    }
+
+    // Initial state: inertia positive definite and energy finite there.
+    let (a, a_dot) = initial_state(&s.initial, model.modes());
+    let mut data = Data::new(&model);
+    let mut p = vec![0.0; d];
+    let energy = model
+        .momentum_into(&mut data, &a, &a_dot, &mut p)
+        .and_then(|()| model.hamiltonian(&mut data, &a, &p))
+        .map_err(|e| c.err("initial", format!("invalid initial state: {e}")))?;
+    if !energy.is_finite() {
+        return Err(c.err(
+            "initial",
+            format!("the initial state has a non-finite energy ({energy} J): initial.q, q_dot or theta_dot too large"),
+        ));
+    }
+
+    // The tip (deflection included) on the free side of the surface.
+    let sf = &s.surface;
+    if sf.shape == "circle" {
+        let tip = model.tip_position(&a);
+        let r = tip[0].hypot(tip[1]);
+        let outside = sf.side == "outside";
+        let clearance = if outside { r - sf.radius } else { sf.radius - r };
+        if !(clearance >= -ON_SURFACE_TOL) {
+            let (cmp, free) = if outside { ("inside", ">=") } else { ("outside", "<=") };
+            return Err(c.err(
+                "initial.theta",
+                format!(
+                    "the initial tip is at |tip| = {r:.6} m, {cmp} the circle of radius {} m, but surface.side = \
+                     \"{}\" makes |tip| {free} {} m the free side: the initial state penetrates the surface by \
+                     {:.3e} m; choose initial.theta (and initial.q) with the tip on the free side",
+                    sf.radius,
+                    sf.side,
+                    sf.radius,
+                    -clearance
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The key named by serde's "missing field `x`" message.
+fn missing_field(message: &str) -> Option<&str> {
+    let rest = message.strip_prefix("missing field `")?;
+    rest.split('`').next().filter(|k| !k.is_empty())
+}
+
+/// The longest leading part of dotted `key` that names a table in `text` ("" for
+/// the root): where a missing key belongs.
+fn table_prefix(text: &str, key: &str) -> String {
+    let Ok(root) = toml::de::DeTable::parse(text) else { return String::new() };
+    let mut table = root.get_ref();
+    let mut parts = Vec::new();
+    for part in key.split('.') {
+        match table.iter().find(|(k, _)| k.get_ref().as_ref() == part).map(|(_, v)| v.get_ref()) {
+            Some(toml::de::DeValue::Table(t)) => {
+                parts.push(part);
+                table = t;
+            }
+            _ => break,
+        }
+    }
+    parts.join(".")
 }
 
 /// 1-based line and column of byte offset `pos` in `text`.
@@ -547,8 +676,10 @@ fn key_at(text: &str, pos: usize) -> Option<String> {
                 return true;
             }
             match v.get_ref() {
-                // A table's own span may be only its header: look inside it always.
+                // A table's own span may be only its header: look inside it always,
+                // then at the table itself (a missing key is reported there).
                 toml::de::DeValue::Table(t) if search(t, pos, path) => return true,
+                toml::de::DeValue::Table(_) if v.span().contains(&pos) => return true,
                 toml::de::DeValue::Table(_) => {}
                 _ if v.span().contains(&pos) => return true,
                 _ => {}

@@ -3,8 +3,9 @@
 //! | core error | Python exception |
 //! | --- | --- |
 //! | `ScenarioError`, `Error::Scenario` | `flexarm.ScenarioError` (a `ValueError`) |
+//! | `Error::UnreachableSurface`, `Error::SingularSurface` | `flexarm.ScenarioError` |
 //! | `Error::InvalidArgument`, `Error::Model`, `Error::SingularInertia` | `ValueError` |
-//! | `Error::Integrate` | `flexarm.SimulationError` (a `RuntimeError`) |
+//! | `Error::Integrate`, `Error::ConstraintDrift`, `Error::SingularConstraint` | `flexarm.SimulationError` (a `RuntimeError`) |
 //!
 //! The message is always the core error's `Display` text, so Python shows what the
 //! CLI prints.
@@ -51,8 +52,12 @@ impl From<PyFlexarmError> for PyErr {
     fn from(e: PyFlexarmError) -> Self {
         let msg = e.0.to_string();
         match e.0 {
-            Error::Scenario(_) => ScenarioError::new_err(msg),
-            Error::Integrate(_) => SimulationError::new_err(msg),
+            Error::Scenario(_) | Error::UnreachableSurface { .. } | Error::SingularSurface { .. } => {
+                ScenarioError::new_err(msg)
+            }
+            Error::Integrate(_) | Error::ConstraintDrift { .. } | Error::SingularConstraint { .. } => {
+                SimulationError::new_err(msg)
+            }
             Error::InvalidArgument(_) | Error::Model(_) | Error::SingularInertia => {
                 PyValueError::new_err(msg)
             }

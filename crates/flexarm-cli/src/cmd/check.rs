@@ -9,6 +9,7 @@
 use crate::error::CliError;
 use crate::output::{self, num, vector, Report};
 use flexarm_core::model::Data;
+use flexarm_core::reach;
 use flexarm_core::{Model, Scenario};
 use serde::Serialize;
 use std::f64::consts::{PI, TAU};
@@ -25,15 +26,14 @@ pub struct Args {
 }
 
 /// Distance of the elbow angle on the circle from theta2 = 0 or pi below which the
-/// constraint is called near-singular, rad.
+/// constraint is called near-singular and warned about, rad (below
+/// `reach::SINGULAR_ELBOW_MARGIN` = 0.01 rad the core refuses the circle).
 const SINGULAR_MARGIN: f64 = 0.05;
 /// Largest `dt * omega_max` accepted without a warning for the fixed-step
 /// integrators: classical RK4 is stable on the imaginary axis only up to 2.83; the
 /// symplectic 2-stage Gauss–Legendre is stable at any step, but with fewer than
 /// 2 pi / 2.5 = 2.5 steps per period it gets the highest mode's phase badly wrong.
 const MAX_DT_OMEGA: f64 = 2.5;
-/// Distance from the surface within which the initial tip counts as on it, m.
-const ON_SURFACE_TOL: f64 = 1e-9;
 
 /// The report `check` prints (and serialises for `--json`).
 #[derive(Debug, Serialize)]
@@ -160,21 +160,10 @@ fn analyse(scenario: &Scenario, model: &Model) -> Result<CheckReport, CliError> 
     let sf = &scenario.file.surface;
     let surface = if sf.shape == "circle" {
         let (l1, l2, r) = (p.link1.length, b.length, sf.radius);
-        let (lo, hi) = ((l1 - l2).abs(), l1 + l2);
-        if !(r > lo && r < hi) {
-            // The core rejects this already; kept so that `check` never passes it.
-            return Err(scenario
-                .error_at(
-                    "surface.radius",
-                    format!(
-                        "the arm cannot reach a circle of radius {r} m: the undeformed tip reaches radii \
-                         strictly between |l1 - l2| = {lo} m and l1 + l2 = {hi} m"
-                    ),
-                )
-                .into());
-        }
-        let cos_t2 = ((r * r - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)).clamp(-1.0, 1.0);
-        let t2 = cos_t2.acos();
+        let (lo, hi) = reach::reach(l1, l2);
+        // The core refuses unreachable and singular circles when it parses the file.
+        let t2 = reach::elbow_angle_on_circle(l1, l2, r)
+            .map_err(|e| CliError::from(scenario.error_at("surface.radius", e.to_string())))?;
         let (d0, dpi) = (t2, PI - t2);
         if d0.min(dpi) < SINGULAR_MARGIN {
             let (which, d) =
@@ -216,26 +205,8 @@ fn analyse(scenario: &Scenario, model: &Model) -> Result<CheckReport, CliError> 
         None => None,
         Some(s) => {
             let outside = s.side == "outside";
+            // The core refuses an initial tip on the wrong side when it parses the file.
             let c = if outside { tip_radius - s.radius_m } else { s.radius_m - tip_radius };
-            if c < -ON_SURFACE_TOL {
-                let (cmp, free) = if outside { ("inside", ">=") } else { ("outside", "<=") };
-                return Err(scenario
-                    .error_at(
-                        "initial.theta",
-                        format!(
-                            "the initial tip is at |tip| = {} m, {cmp} the circle of radius {} m, but \
-                             surface.side = \"{}\" makes |tip| {free} {} m the free side: the initial state \
-                             penetrates the surface by {} m; choose initial.theta (and initial.q) with the tip \
-                             on the free side",
-                            num(tip_radius, 6),
-                            s.radius_m,
-                            s.side,
-                            s.radius_m,
-                            num(-c, 3)
-                        ),
-                    )
-                    .into());
-            }
             Some(c.max(0.0))
         }
     };
