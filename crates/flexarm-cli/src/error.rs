@@ -16,6 +16,14 @@ pub enum CliError {
     /// The simulation failed after the input was accepted (diverged, singular
     /// constraint): exit status 1. The log up to that point is still written and closed.
     Simulation(String),
+    /// The run was interrupted by SIGINT or SIGTERM; its log up to that point is
+    /// closed and in place. Exit status 128 + the signal (130, 143).
+    Interrupted {
+        /// What happened and when.
+        message: String,
+        /// The exit status.
+        code: u8,
+    },
 }
 
 impl CliError {
@@ -24,6 +32,7 @@ impl CliError {
         match self {
             CliError::Input(_) => 2,
             CliError::Output(_) | CliError::Simulation(_) => 1,
+            CliError::Interrupted { code, .. } => *code,
         }
     }
 
@@ -33,7 +42,7 @@ impl CliError {
         let message = match self {
             CliError::Output(e) if e.kind() == io::ErrorKind::BrokenPipe => return ExitCode::SUCCESS,
             CliError::Output(e) => format!("cannot write the output: {e}"),
-            CliError::Input(m) | CliError::Simulation(m) => m.clone(),
+            CliError::Input(m) | CliError::Simulation(m) | CliError::Interrupted { message: m, .. } => m.clone(),
         };
         // stderr may be closed too; there is nowhere left to complain then.
         let _ = writeln!(io::stderr(), "error: {message}");

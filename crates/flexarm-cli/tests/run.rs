@@ -238,3 +238,106 @@ fn export_of_a_file_that_is_not_mcap_is_bad_input() {
         assert!(err.starts_with("error: ") && err.contains(".mcap") && !err.contains("panicked"), "{err}");
     }
 }
+
+/// The free-vibration example lengthened to 1000 s of simulated time (minutes of
+/// wall time), with a 100 Hz log: a run to interrupt.
+fn long_scenario(dir: &TempDir) -> PathBuf {
+    let text = example_with("free-vibration.toml", &[("duration =", "duration = 1000.0"), ("log_rate_hz =", "log_rate_hz = 100.0")]);
+    let path = dir.join("long.toml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// Starts `flexarm run long.toml -o long.mcap` in `dir` and waits until it is
+/// writing its log (the `.partial` file exists: the signal handlers are installed
+/// by then), plus `extra`.
+fn start_long_run(dir: &TempDir, extra: std::time::Duration) -> std::process::Child {
+    let scenario = long_scenario(dir);
+    let child = Command::new(env!("CARGO_BIN_EXE_flexarm"))
+        .args(["run", scenario.to_str().unwrap(), "-o", "long.mcap"])
+        .current_dir(&dir.0)
+        .env("RUST_BACKTRACE", "1")
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("the flexarm binary runs");
+    let started = std::time::Instant::now();
+    while !dir.join("long.mcap.partial").exists() {
+        assert!(started.elapsed().as_secs() < 60, "the run never started its log");
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    std::thread::sleep(extra);
+    child
+}
+
+fn send(child: &std::process::Child, signal: &str) {
+    let status = Command::new("kill").args([&format!("-{signal}"), &child.id().to_string()]).status().unwrap();
+    assert!(status.success(), "kill -{signal}");
+}
+
+/// The log's summary section, read with the mcap crate's seeking reader (which
+/// refuses a truncated file), and the log time of its last message, s.
+fn read_summary(path: &Path) -> (mcap::Summary, f64) {
+    let bytes = std::fs::read(path).unwrap();
+    let summary = mcap::Summary::read(&bytes).expect("a readable summary").expect("a summary section");
+    let mut last = 0u64;
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        last = last.max(m.expect("every message reads").log_time);
+    }
+    (summary, last as f64 * 1e-9)
+}
+
+#[cfg(unix)]
+#[test]
+fn sigterm_and_sigint_close_the_log_and_exit_128_plus_the_signal() {
+    for (signal, code, name) in [("TERM", 143, "SIGTERM"), ("INT", 130, "SIGINT")] {
+        let dir = TempDir::new("signal");
+        let child = start_long_run(&dir, std::time::Duration::from_millis(500));
+        send(&child, signal);
+        let out = child.wait_with_output().unwrap();
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(code), "{name}: stderr: {err}");
+        assert!(err.starts_with("error: ") && err.contains(&format!("interrupted by {name} at t = ")), "{err}");
+        assert!(!err.contains("panicked"), "{err}");
+        assert!(String::from_utf8_lossy(&out.stdout).contains("INTERRUPTED at t = "));
+
+        // At the final name, the partial file gone, and complete: summary, statistics.
+        assert_eq!(dir.entries(), vec!["long.mcap", "long.toml"], "{name}");
+        let (summary, t_last) = read_summary(&dir.join("long.mcap"));
+        let stats = summary.stats.expect("statistics");
+        assert!(stats.message_count > 0);
+        assert!(t_last > 0.0 && t_last < 1000.0, "{name}: last message at {t_last} s");
+        assert_eq!(stats.message_end_time as f64 * 1e-9, t_last);
+        assert!(summary.channels.len() >= 3);
+        // export reads it too, a row per 100 Hz sample up to the interruption.
+        let exported = flexarm_in(&dir.0, &["export", "long.mcap"]);
+        assert_eq!(exported.status.code(), Some(0), "stderr: {}", stderr(&exported));
+        let rows = String::from_utf8(exported.stdout).unwrap().lines().count() - 1;
+        assert_eq!(rows, (t_last * 100.0).round() as usize + 1, "{name}");
+        // The message names the time reached: that of the last sample or after it.
+        let t_msg: f64 = err.split("at t = ").nth(1).unwrap().split(' ').next().unwrap().parse().unwrap();
+        assert!(t_msg >= t_last && t_msg < t_last + 0.01 + 1e-9, "{t_msg} vs {t_last}");
+    }
+}
+
+#[cfg(unix)]
+#[test]
+fn sigkill_leaves_no_file_at_the_final_name() {
+    let dir = TempDir::new("sigkill");
+    let mut child = start_long_run(&dir, std::time::Duration::from_millis(300));
+    child.kill().unwrap(); // SIGKILL
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), None, "killed by a signal");
+    // Only the partial file: nothing claims to be a complete log.
+    assert_eq!(dir.entries(), vec!["long.mcap.partial", "long.toml"]);
+
+    // A later run replaces the stale partial file and needs no --force (no log
+    // exists at the final name).
+    let short = example_with("free-vibration.toml", &[("duration =", "duration = 0.1")]);
+    std::fs::write(dir.join("long.toml"), short).unwrap();
+    let out = flexarm_in(&dir.0, &["run", "long.toml", "-o", "long.mcap"]);
+    assert_eq!(out.status.code(), Some(0), "stderr: {}", stderr(&out));
+    assert_eq!(dir.entries(), vec!["long.mcap", "long.toml"]);
+    let (_, t_last) = read_summary(&dir.join("long.mcap"));
+    assert!((t_last - 0.1).abs() < 1e-9);
+}

@@ -4,12 +4,16 @@
 //! The log is written while the simulation runs, row by row as the core's log grows,
 //! to `LOG.mcap.partial`, and renamed to `LOG.mcap` once closed. Should the
 //! simulation fail (diverged, singular constraint), the log up to that point is
-//! closed and renamed all the same, and the command exits with status 1. An existing
+//! closed and renamed all the same, and the command exits with status 1; so it is
+//! on SIGINT or SIGTERM (polled between control periods, [`crate::interrupt`]),
+//! with exit status 130 or 143. A run killed outright (SIGKILL) leaves only the
+//! `.partial` file, never a file at the final name. An existing
 //! log is never overwritten without `--force`. An output that exists and is not a
 //! regular file (`-o /dev/null`, a pipe) is built in memory, since the MCAP writer
 //! seeks, and copied to it at the end, without the rename.
 
 use crate::error::CliError;
+use crate::interrupt::{Interrupt, Signal};
 use crate::mcap_log::LogWriter;
 use crate::output::{self, num, Report};
 use flexarm_core::sim::Simulator;
@@ -50,9 +54,11 @@ struct RunSummary {
     scenario: String,
     /// The scenario's `name`.
     name: String,
-    /// `"ok"`, or `"failed"` when the simulation stopped with an error.
+    /// `"ok"`, `"failed"` when the simulation stopped with an error, or
+    /// `"interrupted"` by SIGINT or SIGTERM.
     status: &'static str,
-    /// The simulation error, when `status = "failed"`.
+    /// The simulation error, when `status = "failed"`; the signal, when
+    /// `"interrupted"`.
     error: Option<String>,
     /// The MCAP log written.
     log: String,
@@ -98,6 +104,9 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     // Built before any file is touched: refused settings leave nothing behind.
     let mut sim = Simulator::new(&scenario)?;
     let target = Target::choose(args, &scenario)?;
+    // Installed before the file exists: a signal before then leaves nothing.
+    let interrupt = Interrupt::install()
+        .map_err(|e| CliError::Output(io::Error::other(format!("cannot install the signal handlers: {e}"))))?;
 
     let file = File::create(target.write_path()).map_err(|e| {
         CliError::Input(format!("{}: cannot create the log: {e}", target.write_path().display()))
@@ -116,9 +125,15 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     let (mut t_sim, mut t_log) = (Duration::ZERO, Duration::ZERO);
     let mut last_flush = Instant::now();
     let mut failure = None;
+    let mut interrupted: Option<Signal> = None;
     let written: Result<(), mcap::McapError> = (|| {
         log.write_new_rows(sim.model(), sim.log())?;
         while !sim.finished() {
+            // Between control periods: stop on SIGINT / SIGTERM, the log closed below.
+            if let Some(sig) = interrupt.received() {
+                interrupted = Some(sig);
+                break;
+            }
             let t0 = Instant::now();
             let stepped = sim.step();
             let t1 = Instant::now();
@@ -153,16 +168,45 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     t_log += t0.elapsed();
     target.commit()?;
 
-    let summary = summarise(&scenario, &sim, &target, counts.messages, failure, started.elapsed(), t_sim, t_log);
+    let stop = match (failure, interrupted) {
+        (Some(e), _) => Stop::Failed(e),
+        (None, Some(sig)) => Stop::Interrupted(sig),
+        (None, None) => Stop::Finished,
+    };
+    let summary = summarise(&scenario, &sim, &target, counts.messages, &stop, started.elapsed(), t_sim, t_log);
     if args.json {
         output::print_json(&summary)?;
     } else {
         output::print(&render(&summary))?;
     }
-    match summary.error {
-        Some(e) => Err(CliError::Simulation(format!("{}: the simulation failed: {e} (log written to {})", summary.scenario, summary.log))),
-        None => Ok(()),
+    match stop {
+        Stop::Finished => Ok(()),
+        Stop::Failed(e) => Err(CliError::Simulation(format!(
+            "{}: the simulation failed: {e} (log up to t = {} s written to {})",
+            summary.scenario, summary.t_end_s, summary.log
+        ))),
+        Stop::Interrupted(sig) => Err(CliError::Interrupted {
+            message: format!(
+                "{}: interrupted by {} at t = {} s of {} s (log up to then written to {})",
+                summary.scenario,
+                sig.name(),
+                summary.t_end_s,
+                summary.duration_s,
+                summary.log
+            ),
+            code: sig.exit_code(),
+        }),
     }
+}
+
+/// How the run loop ended.
+enum Stop {
+    /// At `sim.duration`.
+    Finished,
+    /// The simulation failed (the error's text).
+    Failed(String),
+    /// SIGINT or SIGTERM.
+    Interrupted(Signal),
 }
 
 /// What the log is written to: a (buffered) regular file, or memory copied to a
@@ -279,7 +323,7 @@ fn summarise(
     sim: &Simulator,
     target: &Target,
     messages: BTreeMap<String, u64>,
-    error: Option<String>,
+    stop: &Stop,
     wall: Duration,
     t_sim: Duration,
     t_log: Duration,
@@ -294,8 +338,16 @@ fn summarise(
     RunSummary {
         scenario: args_name(scenario),
         name: scenario.file.name.clone(),
-        status: if error.is_some() { "failed" } else { "ok" },
-        error,
+        status: match stop {
+            Stop::Finished => "ok",
+            Stop::Failed(_) => "failed",
+            Stop::Interrupted(_) => "interrupted",
+        },
+        error: match stop {
+            Stop::Finished => None,
+            Stop::Failed(e) => Some(e.clone()),
+            Stop::Interrupted(sig) => Some(format!("interrupted by {}", sig.name())),
+        },
         log: target.path.display().to_string(),
         log_bytes: std::fs::metadata(&target.path).map(|m| m.len()).unwrap_or(0),
         messages,
@@ -327,6 +379,9 @@ fn render(s: &RunSummary) -> String {
     rep.line("scenario", format!("{} ({})", s.name, s.scenario));
     let status = match &s.error {
         None => format!("ok: simulated {} s", num(s.t_end_s, 6)),
+        Some(e) if s.status == "interrupted" => {
+            format!("INTERRUPTED at t = {} s of {} s: {e}", num(s.t_end_s, 6), num(s.duration_s, 6))
+        }
         Some(e) => format!("FAILED at t = {} s of {} s: {e}", num(s.t_end_s, 6), num(s.duration_s, 6)),
     };
     rep.line("result", status);
