@@ -275,7 +275,12 @@ impl Scenario {
     pub fn parse(text: &str, file: Option<String>) -> Result<Self, ScenarioError> {
         let raw: ScenarioFile = toml::from_str(text).map_err(|e| {
             let (line, column) = e.span().map(|s| line_col(text, s.start)).unzip();
-            let mut message = e.message().trim().to_string();
+            // serde's type names in plain words.
+            let mut message = e
+                .message()
+                .trim()
+                .replace("expected f64", "expected a number")
+                .replace("expected i64", "expected an integer");
             let mut key = e.span().and_then(|s| key_at(text, s.start));
             // A missing key is reported at its table: name the key itself.
             if let Some(missing) = missing_field(&message) {
@@ -575,17 +580,43 @@ fn check_physics(s: &ScenarioFile, arm: &ArmParams, c: &Ctx) -> Result<(), Scena
 
     // Initial state: inertia positive definite and energy finite there.
     let (a, a_dot) = initial_state(&s.initial, model.modes());
+    // The assumed modes describe small deflections: a tip deflection beyond the
+    // link's length is no state of this model.
+    let deflection = model.tip_deflection(&a);
+    if !(deflection.abs() <= arm.link2.length) {
+        return Err(c.err(
+            "initial.q",
+            format!(
+                "the initial tip deflection is {deflection:e} m, more than the length of link 2 ({} m): the \
+                 assumed-modes beam holds for small deflections; use modal amplitudes of millimetres",
+                arm.link2.length
+            ),
+        ));
+    }
     let mut data = Data::new(&model);
     let mut p = vec![0.0; d];
     let energy = model
         .momentum_into(&mut data, &a, &a_dot, &mut p)
-        .and_then(|()| model.hamiltonian(&mut data, &a, &p))
-        .map_err(|e| c.err("initial", format!("invalid initial state: {e}")))?;
-    if !energy.is_finite() {
-        return Err(c.err(
-            "initial",
-            format!("the initial state has a non-finite energy ({energy} J): initial.q, q_dot or theta_dot too large"),
-        ));
+        .and_then(|()| model.hamiltonian(&mut data, &a, &p));
+    match energy {
+        Ok(h) if h.is_finite() => {}
+        Ok(h) => {
+            return Err(c.err(
+                "initial",
+                format!(
+                    "the initial state has a non-finite energy ({h} J): initial.theta_dot or initial.q_dot too large"
+                ),
+            ))
+        }
+        Err(e) => {
+            return Err(c.err(
+                "initial",
+                format!(
+                    "the initial state has no finite momentum ({e}): initial.theta_dot, initial.q_dot or initial.q \
+                     too large"
+                ),
+            ))
+        }
     }
 
     // The tip (deflection included) on the free side of the surface.
