@@ -341,3 +341,44 @@ fn sigkill_leaves_no_file_at_the_final_name() {
     let (_, t_last) = read_summary(&dir.join("long.mcap"));
     assert!((t_last - 0.1).abs() < 1e-9);
 }
+
+/// Runs `edits` of the free-vibration example to its failure: exit status 1, the
+/// error naming `why` and the simulated time, the summary's `t_end_s` that time,
+/// and the log closed at its final name, its last message at or before it.
+fn assert_fails(tag: &str, edits: &[(&str, &str)], why: &str) -> f64 {
+    let dir = TempDir::new(tag);
+    std::fs::write(dir.join("s.toml"), example_with("free-vibration.toml", edits)).unwrap();
+    let out = flexarm_in(&dir.0, &["run", "s.toml", "-o", "s.mcap", "--json"]);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(1), "{tag}: stderr: {err}");
+    assert!(err.starts_with("error: s.toml: the simulation failed: ") && err.contains(why), "{tag}: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+    let summary: Value = serde_json::from_slice(&out.stdout).expect("the summary is JSON");
+    assert_eq!(summary["status"], "failed");
+    let t_end = summary["t_end_s"].as_f64().unwrap();
+    assert!(err.contains(&format!("at t = {t_end} s")), "{tag}: the error says when: {err}");
+    assert_eq!(dir.entries(), vec!["s.mcap", "s.toml"]);
+    let (summary_section, t_last) = read_summary(&dir.join("s.mcap"));
+    assert!(summary_section.stats.unwrap().message_count >= 2, "at least the t = 0 sample");
+    assert!(t_last <= t_end + 1e-9, "{tag}: last message {t_last} s after the failure at {t_end} s");
+    t_end
+}
+
+#[test]
+fn a_stiff_beam_collapses_the_adaptive_step_and_exits_1() {
+    // E 1e30 times the paper's: omega_1 ~ 3e16 rad/s needs steps below h_min = 1e-14 s.
+    let t = assert_fails("h-min", &[("youngs_modulus =", "youngs_modulus = 7.0e40")], "fell below the minimum 1e-14 s");
+    assert_eq!(t, 0.0);
+}
+
+#[test]
+fn an_absurd_modal_velocity_defeats_the_implicit_solver_mid_run() {
+    // 30 m/s of the first mode with the 1 ms fixed Gauss-Legendre step: the
+    // Newton iteration fails after some tens of milliseconds.
+    let t = assert_fails(
+        "newton",
+        &[("integrator =", "integrator = \"symplectic\""), ("q_dot = ", "q_dot = [30.0, 0.0]")],
+        "Newton iteration did not converge",
+    );
+    assert!(t > 0.0 && t < 5.0, "{t}");
+}
