@@ -4,7 +4,7 @@
 
 use numpy::ndarray::ArrayD;
 use numpy::{AllowTypeChange, PyArrayLike1, PyArrayLikeDyn};
-use pyo3::exceptions::{PyIndexError, PyValueError};
+use pyo3::exceptions::{PyIndexError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 
 /// A vector of `len` finite floats from a list, tuple or 1-D array of any numeric
@@ -73,14 +73,30 @@ fn finite(name: &str, values: impl Iterator<Item = f64>) -> PyResult<()> {
     Ok(())
 }
 
-/// A 0-based index below `len`; negative or too large is an `IndexError`.
-pub fn index(j: i64, name: &str, len: usize, what: &str) -> PyResult<usize> {
-    match usize::try_from(j) {
-        Ok(i) if i < len => Ok(i),
-        _ => Err(PyIndexError::new_err(format!(
-            "{name} must be in 0..={} ({what}), got {j}",
+/// A 0-based index below `len` from a Python int (or numpy integer); negative or
+/// too large (however large) is an `IndexError`, anything but an integer a
+/// `TypeError`.
+pub fn index(obj: &Bound<'_, PyAny>, name: &str, len: usize, what: &str) -> PyResult<usize> {
+    let out_of_range = |shown: String| {
+        PyIndexError::new_err(format!(
+            "{name} must be in 0..={} ({what}), got {shown}",
             len.saturating_sub(1)
-        ))),
+        ))
+    };
+    // `__index__` accepts ints and numpy integers, refuses floats and strings.
+    let as_int = obj.call_method0("__index__").map_err(|_| {
+        PyTypeError::new_err(format!(
+            "{name} must be an integer ({what}), got {}",
+            describe(obj)
+        ))
+    })?;
+    match as_int.extract::<i64>() {
+        Ok(j) => match usize::try_from(j) {
+            Ok(i) if i < len => Ok(i),
+            _ => Err(out_of_range(j.to_string())),
+        },
+        // Beyond i64: out of range all the same.
+        Err(_) => Err(out_of_range(as_int.to_string())),
     }
 }
 

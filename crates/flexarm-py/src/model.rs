@@ -71,11 +71,12 @@ impl PyModel {
     ///
     /// `x` (m, in [0, l2]) is a number or an array of any shape; the result is an
     /// array of the same shape (0-d for a number). Raises `IndexError` for `j`
-    /// outside 0..n-1 and `ValueError` for `x` outside [0, l2] or non-finite.
+    /// outside 0..n-1, `TypeError` for a `j` that is not an integer, and
+    /// `ValueError` for `x` outside [0, l2] or non-finite.
     fn mode_shape<'py>(
         &self,
         py: Python<'py>,
-        j: i64,
+        j: &Bound<'py, PyAny>,
         x: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
         let n = self.inner.modes();
