@@ -6,7 +6,7 @@ Generalised coordinates are ``a = [theta1, theta2, q1..qn]`` (rad, rad, m),
 """
 
 import os
-from typing import Final, TypedDict, final
+from typing import Final, SupportsIndex, TypedDict, final
 
 import numpy as np
 import numpy.typing as npt
@@ -30,7 +30,8 @@ class ScenarioError(ValueError):
     valid."""
 
 class SimulationError(RuntimeError):
-    """The time integration failed (step size too small, non-finite state)."""
+    """The simulation failed (step size too small, non-finite state, Newton
+    failure, constraint drift); the message says when (simulated time) and why."""
 
 @final
 class Scenario:
@@ -72,9 +73,10 @@ class Model:
         """Number of assumed modes n."""
     def natural_frequencies(self) -> _Array:
         """Natural frequencies of link 2, rad/s, shape (n,), lowest first."""
-    def mode_shape(self, j: int, x: npt.ArrayLike) -> _Array:
+    def mode_shape(self, j: SupportsIndex, x: npt.ArrayLike) -> _Array:
         """phi_j(x) (dimensionless), j from 0, x in [0, l2] m; same shape as x
-        (0-d for a number). IndexError for a bad j, ValueError for a bad x."""
+        (0-d for a number). IndexError for a j out of range, TypeError for a j
+        that is not an integer, ValueError for a bad x."""
     def mass_matrix(self, a: npt.ArrayLike) -> _Array:
         """Inertia matrix M(a), shape (d, d), symmetric positive definite."""
     def stiffness_matrix(self) -> _Array:

@@ -63,12 +63,20 @@ def test_log_shapes(run_log):
         "tip_deflection": (n_rows,),
         "energy": (n_rows,),
         "tau": (n_rows, 2),
+        "theta_desired": (n_rows, 2),
+        "lambda": (n_rows, 2),
+        "lambda_desired": (n_rows, 2),
+        "normal_force": (n_rows,),
+        "radius_error": (n_rows,),
     }
-    assert set(run_log) == set(expected)
+    assert set(run_log) == set(expected) | {"phase", "in_contact"}
     for key, shape in expected.items():
         assert run_log[key].shape == shape, key
         assert run_log[key].dtype == np.float64, key
         assert np.all(np.isfinite(run_log[key])), key
+    # Free motion: no controller, no contact.
+    assert run_log["phase"] == ["free"] * n_rows
+    assert run_log["in_contact"].shape == (n_rows,) and not run_log["in_contact"].any()
     np.testing.assert_allclose(run_log["t"], np.arange(n_rows) / 500.0, rtol=0, atol=1e-12)
 
 

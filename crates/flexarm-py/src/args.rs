@@ -11,6 +11,7 @@ use pyo3::prelude::*;
 /// dtype and any strides; `what` says what the entries are (e.g. "theta1, theta2,
 /// q1..q2").
 pub fn vector(obj: &Bound<'_, PyAny>, name: &str, len: usize, what: &str) -> PyResult<Vec<f64>> {
+    refuse_non_real(obj, name)?;
     let arr: PyArrayLike1<'_, f64, AllowTypeChange> = obj.extract().map_err(|e: PyErr| {
         PyValueError::new_err(format!(
             "{name} must be a 1-D sequence of length {len} ({what}) of numbers, got {} ({})",
@@ -50,6 +51,7 @@ fn reason(py: Python<'_>, e: &PyErr) -> String {
 
 /// An array of finite floats of any shape (a scalar gives a 0-d array).
 pub fn array(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<ArrayD<f64>> {
+    refuse_non_real(obj, name)?;
     let arr: PyArrayLikeDyn<'_, f64, AllowTypeChange> = obj.extract().map_err(|e: PyErr| {
         PyValueError::new_err(format!(
             "{name} must be a number or an array of numbers, got {} ({})",
@@ -60,6 +62,23 @@ pub fn array(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<ArrayD<f64>> {
     let v = arr.as_array().to_owned();
     finite(name, v.iter().copied())?;
     Ok(v)
+}
+
+/// An array (or numpy scalar) of complex, string, bytes, date or void dtype is a
+/// `TypeError`: numpy's cast to float would drop an imaginary part with only a
+/// warning, or parse strings as numbers.
+fn refuse_non_real(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<()> {
+    let kind = obj
+        .getattr("dtype")
+        .and_then(|d| d.getattr("kind"))
+        .and_then(|k| k.extract::<String>());
+    match kind.as_deref() {
+        Ok(k @ ("c" | "U" | "S" | "M" | "m" | "V")) => Err(PyTypeError::new_err(format!(
+            "{name} must hold real numbers, got {} of dtype kind {k:?}",
+            describe(obj)
+        ))),
+        _ => Ok(()),
+    }
 }
 
 fn finite(name: &str, values: impl Iterator<Item = f64>) -> PyResult<()> {
