@@ -651,6 +651,16 @@ fn missing_field(message: &str) -> Option<&str> {
     rest.split('`').next().filter(|k| !k.is_empty())
 }
 
+/// One part of a dotted key as TOML writes it: bare when it may be, else quoted
+/// (an empty key `""`, a key with a dot or a space in it).
+fn key_part(k: &str) -> String {
+    if !k.is_empty() && k.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') {
+        k.to_string()
+    } else {
+        format!("{k:?}")
+    }
+}
+
 /// The longest leading part of dotted `key` that names a table in `text` ("" for
 /// the root): where a missing key belongs.
 fn table_prefix(text: &str, key: &str) -> String {
@@ -702,7 +712,7 @@ fn locate(text: &str, key: &str) -> Option<Range<usize>> {
 fn key_at(text: &str, pos: usize) -> Option<String> {
     fn search(table: &toml::de::DeTable, pos: usize, path: &mut Vec<String>) -> bool {
         for (k, v) in table.iter() {
-            path.push(k.get_ref().to_string());
+            path.push(key_part(k.get_ref()));
             if k.span().contains(&pos) {
                 return true;
             }
@@ -722,4 +732,21 @@ fn key_at(text: &str, pos: usize) -> Option<String> {
     let root = toml::de::DeTable::parse(text).ok()?;
     let mut path = Vec::new();
     search(root.get_ref(), pos, &mut path).then(|| path.join("."))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Found by the fuzzer (docs/reliability.md): an empty key was reported as
+    /// key `` (nothing between the backticks).
+    #[test]
+    fn fuzz_empty_key_is_quoted_in_the_error() {
+        let e = Scenario::parse("''=''", Some("f.toml".into())).unwrap_err();
+        assert_eq!(e.key.as_deref(), Some("\"\""));
+        assert!(e.to_string().starts_with("f.toml:1:1: key `\"\"`: unknown field"), "{e}");
+        // A quoted key with a dot stays one part.
+        let e = Scenario::parse("[arm]\n\"link.1\" = 1\n", None).unwrap_err();
+        assert_eq!(e.key.as_deref(), Some("arm.\"link.1\""), "{e}");
+    }
 }
