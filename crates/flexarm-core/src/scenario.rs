@@ -284,7 +284,12 @@ impl Scenario {
             let mut key = e.span().and_then(|s| key_at(text, s.start));
             // A missing key is reported at its table: name the key itself.
             if let Some(missing) = missing_field(&message) {
-                let table = key.as_deref().map(|k| table_prefix(text, k)).unwrap_or_default();
+                // The root table's span is empty; another table's is its header.
+                let root = e.span().is_none_or(|s| s.is_empty());
+                let table = match key.as_deref() {
+                    Some(k) if !root => table_prefix(text, k),
+                    _ => String::new(),
+                };
                 key = Some(if table.is_empty() { missing.to_string() } else { format!("{table}.{missing}") });
                 let place = if table.is_empty() { "at the top of the file".to_string() } else { format!("in [{table}]") };
                 message = format!("{message}: a required key, write it {place}");
@@ -748,5 +753,17 @@ mod tests {
         // A quoted key with a dot stays one part.
         let e = Scenario::parse("[arm]\n\"link.1\" = 1\n", None).unwrap_err();
         assert_eq!(e.key.as_deref(), Some("arm.\"link.1\""), "{e}");
+    }
+
+    /// Found by the property test: a key missing at the top of a file that starts
+    /// with a table header was reported in that table (`controller.arm`).
+    #[test]
+    fn proptest_missing_top_level_key_is_not_put_in_the_first_table() {
+        let e = Scenario::parse("[controller]\nkind = \"none\"\n\n[sim]\ndt = 0.001\n", None).unwrap_err();
+        assert_eq!(e.key.as_deref(), Some("arm"), "{e}");
+        assert!(e.message.contains("write it at the top of the file"), "{e}");
+        // And one missing in a table is still named in it.
+        let e = Scenario::parse("[arm.link1]\nmass = 1.0\n", None).unwrap_err();
+        assert_eq!(e.key.as_deref(), Some("arm.link1.length"), "{e}");
     }
 }
