@@ -73,6 +73,7 @@ const CASES: &[Case] = &[
     Case { tag: "type-string", base: CHOI, edits: &[("mass = 10.0", "mass = \"heavy\"")], key: Some("arm.link1.mass"), line: "mass = \"heavy\"", needles: &["string", "expected a number"] },
     Case { tag: "type-float-modes", base: CHOI, edits: &[("modes = 2", "modes = 2.5")], key: Some("arm.link2.modes"), line: "modes = 2.5", needles: &["2.5", "expected an integer"] },
     Case { tag: "type-array", base: FREE, edits: &[("theta = [", "theta = 1.5")], key: Some("initial.theta"), line: "theta = 1.5", needles: &["expected a sequence"] },
+    Case { tag: "table-as-array", base: CHOI, edits: &[("theta1_desired =", "theta1_desired = [0.0, 0.5]")], key: Some("controller.theta1_desired"), line: "theta1_desired = [", needles: &["must be a table", "found array"] },
     // Missing required values: named by their full key, at their table.
     Case { tag: "missing-inertia", base: CHOI, edits: &[("inertia = 1.6", "")], key: Some("arm.link1.inertia"), line: "[arm.link1]", needles: &["missing field `inertia`", "required"] },
     Case { tag: "missing-youngs", base: FREE, edits: &[("youngs_modulus =", "")], key: Some("arm.link2.youngs_modulus"), line: "[arm.link2]", needles: &["missing field"] },

@@ -273,6 +273,7 @@ impl Scenario {
 
     /// Parses and validates scenario text; `file` names it in errors.
     pub fn parse(text: &str, file: Option<String>) -> Result<Self, ScenarioError> {
+        check_tables(text, &file)?;
         let raw: ScenarioFile = toml::from_str(text).map_err(|e| {
             let (line, column) = e.span().map(|s| line_col(text, s.start)).unzip();
             // serde's type names in plain words.
@@ -656,6 +657,41 @@ fn missing_field(message: &str) -> Option<&str> {
     rest.split('`').next().filter(|k| !k.is_empty())
 }
 
+/// The keys that must be tables, if written.
+const TABLES: &[&str] =
+    &["arm", "arm.link1", "arm.link2", "surface", "contact", "controller", "controller.theta1_desired", "initial", "sim"];
+
+/// Refuses a section written as anything but a table. serde would accept an array
+/// for a table, its values taken positionally (`sim = [0.001]` as
+/// `sim.duration = 0.001`): found by the property test. Syntax errors are left to
+/// the deserializer, which reports them.
+fn check_tables(text: &str, file: &Option<String>) -> Result<(), ScenarioError> {
+    let Ok(root) = toml::de::DeTable::parse(text) else { return Ok(()) };
+    for key in TABLES {
+        let mut table = root.get_ref();
+        let mut parts = key.split('.').peekable();
+        while let Some(part) = parts.next() {
+            let Some((_, v)) = table.iter().find(|(k, _)| k.get_ref().as_ref() == part) else { break };
+            match v.get_ref() {
+                toml::de::DeValue::Table(t) => table = t,
+                other if parts.peek().is_none() => {
+                    let (line, column) = line_col(text, v.span().start);
+                    return Err(ScenarioError {
+                        file: file.clone(),
+                        key: Some(key.to_string()),
+                        line: Some(line),
+                        column: Some(column),
+                        message: format!("must be a table ([{key}] or {{ ... }}), found {}", other.type_str()),
+                    });
+                }
+                // A parent that is not a table is reported at its own turn.
+                _ => break,
+            }
+        }
+    }
+    Ok(())
+}
+
 /// One part of a dotted key as TOML writes it: bare when it may be, else quoted
 /// (an empty key `""`, a key with a dot or a space in it).
 fn key_part(k: &str) -> String {
@@ -753,6 +789,18 @@ mod tests {
         // A quoted key with a dot stays one part.
         let e = Scenario::parse("[arm]\n\"link.1\" = 1\n", None).unwrap_err();
         assert_eq!(e.key.as_deref(), Some("arm.\"link.1\""), "{e}");
+    }
+
+    /// Found by the property test: `sim = [0.001]` was read as sim.duration = 0.001
+    /// (serde takes a struct's fields from an array by position).
+    #[test]
+    fn proptest_a_section_written_as_an_array_is_refused() {
+        let e = Scenario::parse("name = \"x\"\nsim = [0.001]\n", Some("f.toml".into())).unwrap_err();
+        assert_eq!(e.to_string(), "f.toml:2:7: key `sim`: must be a table ([sim] or { ... }), found array");
+        let e = Scenario::parse("[controller]\ntheta1_desired = [0.0, 0.5]\n", None).unwrap_err();
+        assert_eq!(e.key.as_deref(), Some("controller.theta1_desired"), "{e}");
+        let e = Scenario::parse("arm = 3\n", None).unwrap_err();
+        assert!(e.to_string().contains("key `arm`: must be a table"), "{e}");
     }
 
     /// Found by the property test: a key missing at the top of a file that starts
