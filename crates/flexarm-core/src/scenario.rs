@@ -589,7 +589,7 @@ fn check_physics(s: &ScenarioFile, arm: &ArmParams, c: &Ctx) -> Result<(), Scena
     // The assumed modes describe small deflections: a tip deflection beyond the
     // link's length is no state of this model.
     let deflection = model.tip_deflection(&a);
-    if !(deflection.abs() <= arm.link2.length) {
+    if !deflection.is_finite() || deflection.abs() > arm.link2.length {
         return Err(c.err(
             "initial.q",
             format!(
@@ -632,7 +632,7 @@ fn check_physics(s: &ScenarioFile, arm: &ArmParams, c: &Ctx) -> Result<(), Scena
         let r = tip[0].hypot(tip[1]);
         let outside = sf.side == "outside";
         let clearance = if outside { r - sf.radius } else { sf.radius - r };
-        if !(clearance >= -ON_SURFACE_TOL) {
+        if !clearance.is_finite() || clearance < -ON_SURFACE_TOL {
             let (cmp, free) = if outside { ("inside", ">=") } else { ("outside", "<=") };
             return Err(c.err(
                 "initial.theta",
