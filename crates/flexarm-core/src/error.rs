@@ -53,6 +53,15 @@ pub enum Error {
     /// Time integration failed.
     #[error("integration failed: {0}")]
     Integrate(#[from] IntegrateError),
+    /// The run cannot go on: contact chattering, constraint drift past its bound, a
+    /// singular constraint or bracket matrix, a controller failure.
+    #[error("simulation stopped at t = {t} s: {reason}")]
+    Diverged {
+        /// Simulated time, s.
+        t: f64,
+        /// What went wrong.
+        reason: String,
+    },
     /// The inertia matrix lost positive definiteness (non-finite or absurd state).
     #[error("inertia matrix is not positive definite at the given state")]
     SingularInertia,
@@ -90,24 +99,6 @@ pub enum Error {
         /// Largest accepted radius (elbow at margin), m.
         max: f64,
     },
-    /// A constraint (the tip on the surface) drifted past its bound during a run:
-    /// the simulation is no longer trustworthy and stops.
-    #[error("constraint drift {drift:e} exceeded the bound {bound:e} at t = {t} s")]
-    ConstraintDrift {
-        /// Simulated time, s.
-        t: f64,
-        /// The drift measured (unit of the constraint: m or rad).
-        drift: f64,
-        /// The bound, same unit.
-        bound: f64,
-    },
-    /// The constraint Jacobian (or the matrix that solves for the multipliers) is
-    /// singular: the arm reached a singular configuration on the surface.
-    #[error("singular constraint matrix at t = {t} s (the elbow straight or folded on the surface?)")]
-    SingularConstraint {
-        /// Simulated time, s.
-        t: f64,
-    },
 }
 
 impl Error {
@@ -115,7 +106,7 @@ impl Error {
     /// met a singularity): the CLI exits with status 1 and Python raises
     /// `flexarm.SimulationError`. False for bad input.
     pub fn is_simulation_failure(&self) -> bool {
-        matches!(self, Error::Integrate(_) | Error::ConstraintDrift { .. } | Error::SingularConstraint { .. })
+        matches!(self, Error::Integrate(_) | Error::Diverged { .. })
     }
 
     /// Simulated time of a simulation failure, s, when the error carries one.
@@ -125,8 +116,7 @@ impl Error {
             Error::Integrate(
                 E::StepSizeTooSmall { t, .. } | E::NonFinite { t } | E::NewtonFailed { t, .. } | E::SingularMatrix { t },
             )
-            | Error::ConstraintDrift { t, .. }
-            | Error::SingularConstraint { t } => Some(*t),
+            | Error::Diverged { t, .. } => Some(*t),
             _ => None,
         }
     }

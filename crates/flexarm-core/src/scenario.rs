@@ -151,6 +151,20 @@ pub struct ControllerSection {
     pub lambda_form: String,
     /// Reference of theta1.
     pub theta1_desired: Ramp,
+    /// Elbow branch of the joint constraint: `"auto"` (the sign of the initial
+    /// theta2, positive when it is 0), `"positive"` or `"negative"`.
+    pub elbow: String,
+    /// Approach phase (realisable controller): how far past the surface the
+    /// approach aims the tip, m, so that it touches in finite time.
+    pub approach_margin: f64,
+    /// Gain of the slow integral of the contact-force error (realisable
+    /// controller), 1/s: the integral state is in N m s.
+    pub force_integral_gain: f64,
+    /// Damping on joint 2 in contact (realisable controller), N m s/rad.
+    pub joint2_damping: f64,
+    /// Cut-off of the low-pass filter on the joint rates of the damping terms
+    /// (realisable controller), Hz; 0 = no filter.
+    pub velocity_filter_hz: f64,
 }
 
 impl Default for ControllerSection {
@@ -163,6 +177,11 @@ impl Default for ControllerSection {
             lambda_desired: vec![1.0, 0.0],
             lambda_form: "joint".into(),
             theta1_desired: Ramp::default(),
+            elbow: "auto".into(),
+            approach_margin: 0.01,
+            force_integral_gain: 1.0,
+            joint2_damping: 0.1,
+            velocity_filter_hz: 50.0,
         }
     }
 }
@@ -403,6 +422,8 @@ pub const MAX_LOG_RATE_HZ: f64 = 1e6;
 /// Largest number of log samples, `sim.duration * sim.log_rate_hz`: the core keeps
 /// the whole log in memory (about 250 bytes a sample with 2 modes).
 pub const MAX_LOG_SAMPLES: f64 = 1e7;
+/// Largest |theta1_desired.offset| (rad) and |theta1_desired.rate| (rad/s).
+pub const MAX_REFERENCE: f64 = 1e3;
 /// Distance of the initial tip from the surface within which it counts as on the
 /// surface (in contact) rather than penetrating it, m.
 pub const ON_SURFACE_TOL: f64 = 1e-9;
@@ -465,8 +486,22 @@ fn validate(s: &ScenarioFile, c: &Ctx) -> Result<ArmParams, ScenarioError> {
     }
     c.length("controller.lambda_desired", &k.lambda_desired, 2, "lambda1*, lambda2*")?;
     c.one_of("controller.lambda_form", &k.lambda_form, &["joint", "cartesian"])?;
-    c.finite("controller.theta1_desired.offset", &[k.theta1_desired.offset])?;
-    c.finite("controller.theta1_desired.rate", &[k.theta1_desired.rate])?;
+    // The reference: beyond 1e3 rad (160 turns) or 1e3 rad/s it is a units mistake,
+    // and the controller's torques make the closed loop too stiff to integrate in
+    // any useful time (found by the property test: 2^40 rad took 20 s a period).
+    for (key, v, unit) in [
+        ("controller.theta1_desired.offset", k.theta1_desired.offset, "rad"),
+        ("controller.theta1_desired.rate", k.theta1_desired.rate, "rad/s"),
+    ] {
+        if !(v.is_finite() && v.abs() <= MAX_REFERENCE) {
+            return Err(c.err(key, format!("must be a finite number in -{MAX_REFERENCE:e}..={MAX_REFERENCE:e} {unit}, found {v}")));
+        }
+    }
+    c.one_of("controller.elbow", &k.elbow, &["auto", "positive", "negative"])?;
+    c.non_negative("controller.approach_margin", k.approach_margin)?;
+    c.non_negative("controller.force_integral_gain", k.force_integral_gain)?;
+    c.non_negative("controller.joint2_damping", k.joint2_damping)?;
+    c.non_negative("controller.velocity_filter_hz", k.velocity_filter_hz)?;
 
     let init = &s.initial;
     let joint_why = "theta1, theta2";

@@ -5,7 +5,7 @@
 //! | `ScenarioError`, `Error::Scenario` | `flexarm.ScenarioError` (a `ValueError`) |
 //! | `Error::UnreachableSurface`, `Error::SingularSurface` | `flexarm.ScenarioError` |
 //! | `Error::InvalidArgument`, `Error::Model`, `Error::SingularInertia` | `ValueError` |
-//! | `Error::Integrate`, `Error::ConstraintDrift`, `Error::SingularConstraint` | `flexarm.SimulationError` (a `RuntimeError`) |
+//! | `Error::Integrate`, `Error::Diverged` | `flexarm.SimulationError` (a `RuntimeError`) |
 //!
 //! The message is always the core error's `Display` text, so Python shows what the
 //! CLI prints.
@@ -55,9 +55,7 @@ impl From<PyFlexarmError> for PyErr {
             Error::Scenario(_) | Error::UnreachableSurface { .. } | Error::SingularSurface { .. } => {
                 ScenarioError::new_err(msg)
             }
-            Error::Integrate(_) | Error::ConstraintDrift { .. } | Error::SingularConstraint { .. } => {
-                SimulationError::new_err(msg)
-            }
+            Error::Integrate(_) | Error::Diverged { .. } => SimulationError::new_err(msg),
             Error::InvalidArgument(_) | Error::Model(_) | Error::SingularInertia => {
                 PyValueError::new_err(msg)
             }
