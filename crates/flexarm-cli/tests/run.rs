@@ -270,9 +270,12 @@ fn start_long_run(dir: &TempDir, extra: std::time::Duration) -> std::process::Ch
     child
 }
 
-fn send(child: &std::process::Child, signal: &str) {
-    let status = Command::new("kill").args([&format!("-{signal}"), &child.id().to_string()]).status().unwrap();
-    assert!(status.success(), "kill -{signal}");
+#[cfg(unix)]
+fn send(child: &std::process::Child, signal: libc::c_int) {
+    let pid = libc::pid_t::try_from(child.id()).unwrap();
+    // SAFETY: kill(2) on the pid of a child this test spawned and has not waited for.
+    let rc = unsafe { libc::kill(pid, signal) };
+    assert_eq!(rc, 0, "kill({pid}, {signal})");
 }
 
 /// The log's summary section, read with the mcap crate's seeking reader (which
@@ -290,7 +293,7 @@ fn read_summary(path: &Path) -> (mcap::Summary, f64) {
 #[cfg(unix)]
 #[test]
 fn sigterm_and_sigint_close_the_log_and_exit_128_plus_the_signal() {
-    for (signal, code, name) in [("TERM", 143, "SIGTERM"), ("INT", 130, "SIGINT")] {
+    for (signal, code, name) in [(libc::SIGTERM, 143, "SIGTERM"), (libc::SIGINT, 130, "SIGINT")] {
         let dir = TempDir::new("signal");
         let child = start_long_run(&dir, std::time::Duration::from_millis(500));
         send(&child, signal);
