@@ -428,7 +428,9 @@ impl Simulator {
                 approach_margin: k.approach_margin,
                 force_integral_gain: k.force_integral_gain,
                 joint2_damping: k.joint2_damping,
-                velocity_filter_hz: k.velocity_filter_hz,
+                // The filter is part of the sampled controller; in continuous time
+                // there is nothing to alias and the law uses the rates themselves.
+                velocity_filter_hz: if k.rate_hz > 0.0 { k.velocity_filter_hz } else { 0.0 },
             };
             let constraint = JointConstraint::new(sc.surface, elbow_branch(&k.elbow, a[1]));
             match kind_c {
@@ -686,6 +688,17 @@ impl Simulator {
                 continue;
             }
             self.record_samples(self.t, false)?;
+        }
+        // Divergence: a tip deflection beyond the link's length is far outside the
+        // small-deflection beam model (an unstable loop gets there in milliseconds,
+        // and would otherwise grind on with ever smaller steps).
+        let de = self.plant.model.tip_deflection(&self.y[..self.plant.model.dof()]);
+        let l2 = self.plant.model.params.link2.length;
+        if !(de.abs() <= l2) {
+            return Err(Error::Diverged {
+                t: self.t,
+                reason: format!("diverged: the tip deflection {de:.3e} m exceeds the link length {l2} m"),
+            });
         }
         if !self.finished() {
             self.sample_controller()?;
