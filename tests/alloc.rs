@@ -1,7 +1,7 @@
 //! The plant and the simulator allocate nothing per step: a counting global
 //! allocator (per thread) sees no allocation over 10,000 integrator steps of each
-//! method on the arm, and over every control period of a simulator run (its log is
-//! preallocated).
+//! method on the arm, and over every control period of a simulator run with each
+//! method (its log is preallocated).
 
 use flexarm::integrate::{AnyIntegrator, IntegratorKind, IntegratorOptions, OdeSystem};
 use flexarm::model::{ArmParams, Model};
@@ -48,6 +48,28 @@ fn plant_stepping_allocates_nothing() {
         }
         let n = allocs() - before;
         assert_eq!(n, 0, "{}: {n} allocations in 10,000 steps", kind.name());
+    }
+}
+
+/// The simulator's control-period loop (zero-order hold, dense-output log samples)
+/// with the integrators other than rk45, which `simulator_steps_allocate_nothing`
+/// covers.
+#[test]
+fn simulator_steps_allocate_nothing_other_integrators() {
+    for kind in [IntegratorKind::Rk4, IntegratorKind::Implicit, IntegratorKind::Symplectic] {
+        let model = Model::new(ArmParams::choi1998(2)).unwrap();
+        let a = [1.5, 0.4, 1e-3, 0.0];
+        let ad = [0.5, -0.3, 0.0, 0.0];
+        let opts = IntegratorOptions::default();
+        let mut sim = Simulator::from_parts(model, kind, &opts, &a, &ad, 0.5, 1e-3, 2e-3).unwrap();
+        let before = allocs();
+        for _ in 0..500 {
+            sim.step().unwrap();
+        }
+        let n = allocs() - before;
+        assert!(sim.finished(), "{}", kind.name());
+        assert_eq!(sim.log().len(), 251);
+        assert_eq!(n, 0, "{}: {n} allocations in 500 control periods", kind.name());
     }
 }
 

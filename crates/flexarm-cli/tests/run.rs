@@ -119,7 +119,7 @@ fn run_refuses_to_overwrite_a_log_without_force() {
 }
 
 #[test]
-fn run_refuses_an_unimplemented_controller_and_leaves_no_file() {
+fn run_refuses_a_controller_without_a_surface_and_leaves_no_file() {
     let dir = TempDir::new("ctrl");
     let text = example_with("free-vibration.toml", &[("kind = \"none\"", "kind = \"hamiltonian\"")]);
     std::fs::write(dir.join("ctrl.toml"), text).unwrap();
