@@ -7,6 +7,8 @@ mod common;
 
 use common::{column, example, example_with, flexarm_in, number, parse_csv, stderr, TempDir};
 use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::Command;
 
 #[test]
 fn run_free_vibration_writes_a_log_that_exports_to_the_expected_csv() {
@@ -173,6 +175,154 @@ fn export_of_a_file_that_is_not_mcap_is_bad_input() {
         let err = stderr(&out);
         assert!(err.starts_with("error: ") && err.contains(".mcap") && !err.contains("panicked"), "{err}");
     }
+}
+
+/// The free-vibration example lengthened to 1000 s of simulated time (minutes of
+/// wall time), with a 100 Hz log: a run to interrupt.
+fn long_scenario(dir: &TempDir) -> PathBuf {
+    let text = example_with("free-vibration.toml", &[("duration =", "duration = 1000.0"), ("log_rate_hz =", "log_rate_hz = 100.0")]);
+    let path = dir.join("long.toml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// Starts `flexarm run long.toml -o long.mcap` in `dir` and waits until it is
+/// writing its log (the `.partial` file exists: the signal handlers are installed
+/// by then), plus `extra`.
+fn start_long_run(dir: &TempDir, extra: std::time::Duration) -> std::process::Child {
+    let scenario = long_scenario(dir);
+    let child = Command::new(env!("CARGO_BIN_EXE_flexarm"))
+        .args(["run", scenario.to_str().unwrap(), "-o", "long.mcap"])
+        .current_dir(&dir.0)
+        .env("RUST_BACKTRACE", "1")
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("the flexarm binary runs");
+    let started = std::time::Instant::now();
+    while !dir.join("long.mcap.partial").exists() {
+        assert!(started.elapsed().as_secs() < 60, "the run never started its log");
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    std::thread::sleep(extra);
+    child
+}
+
+#[cfg(unix)]
+fn send(child: &std::process::Child, signal: libc::c_int) {
+    let pid = libc::pid_t::try_from(child.id()).unwrap();
+    // SAFETY: kill(2) on the pid of a child this test spawned and has not waited for.
+    let rc = unsafe { libc::kill(pid, signal) };
+    assert_eq!(rc, 0, "kill({pid}, {signal})");
+}
+
+/// The log's summary section, read with the mcap crate's seeking reader (which
+/// refuses a truncated file), and the log time of its last message, s.
+fn read_summary(path: &Path) -> (mcap::Summary, f64) {
+    let bytes = std::fs::read(path).unwrap();
+    let summary = mcap::Summary::read(&bytes).expect("a readable summary").expect("a summary section");
+    let mut last = 0u64;
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        last = last.max(m.expect("every message reads").log_time);
+    }
+    (summary, last as f64 * 1e-9)
+}
+
+#[cfg(unix)]
+#[test]
+fn sigterm_and_sigint_close_the_log_and_exit_128_plus_the_signal() {
+    for (signal, code, name) in [(libc::SIGTERM, 143, "SIGTERM"), (libc::SIGINT, 130, "SIGINT")] {
+        let dir = TempDir::new("signal");
+        let child = start_long_run(&dir, std::time::Duration::from_millis(500));
+        send(&child, signal);
+        let out = child.wait_with_output().unwrap();
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(code), "{name}: stderr: {err}");
+        assert!(err.starts_with("error: ") && err.contains(&format!("interrupted by {name} at t = ")), "{err}");
+        assert!(!err.contains("panicked"), "{err}");
+        assert!(String::from_utf8_lossy(&out.stdout).contains("INTERRUPTED at t = "));
+
+        // At the final name, the partial file gone, and complete: summary, statistics.
+        assert_eq!(dir.entries(), vec!["long.mcap", "long.toml"], "{name}");
+        let (summary, t_last) = read_summary(&dir.join("long.mcap"));
+        let stats = summary.stats.expect("statistics");
+        assert!(stats.message_count > 0);
+        assert!(t_last > 0.0 && t_last < 1000.0, "{name}: last message at {t_last} s");
+        assert_eq!(stats.message_end_time as f64 * 1e-9, t_last);
+        assert!(summary.channels.len() >= 3);
+        // export reads it too, a row per 100 Hz sample up to the interruption.
+        let exported = flexarm_in(&dir.0, &["export", "long.mcap"]);
+        assert_eq!(exported.status.code(), Some(0), "stderr: {}", stderr(&exported));
+        let rows = String::from_utf8(exported.stdout).unwrap().lines().count() - 1;
+        assert_eq!(rows, (t_last * 100.0).round() as usize + 1, "{name}");
+        // The message names the time reached: that of the last sample or after it.
+        let t_msg: f64 = err.split("at t = ").nth(1).unwrap().split(' ').next().unwrap().parse().unwrap();
+        assert!(t_msg >= t_last && t_msg < t_last + 0.01 + 1e-9, "{t_msg} vs {t_last}");
+    }
+}
+
+#[cfg(unix)]
+#[test]
+fn sigkill_leaves_no_file_at_the_final_name() {
+    let dir = TempDir::new("sigkill");
+    let mut child = start_long_run(&dir, std::time::Duration::from_millis(300));
+    child.kill().unwrap(); // SIGKILL
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), None, "killed by a signal");
+    // Only the partial file: nothing claims to be a complete log.
+    assert_eq!(dir.entries(), vec!["long.mcap.partial", "long.toml"]);
+
+    // A later run replaces the stale partial file and needs no --force (no log
+    // exists at the final name).
+    let short = example_with("free-vibration.toml", &[("duration =", "duration = 0.1")]);
+    std::fs::write(dir.join("long.toml"), short).unwrap();
+    let out = flexarm_in(&dir.0, &["run", "long.toml", "-o", "long.mcap"]);
+    assert_eq!(out.status.code(), Some(0), "stderr: {}", stderr(&out));
+    assert_eq!(dir.entries(), vec!["long.mcap", "long.toml"]);
+    let (_, t_last) = read_summary(&dir.join("long.mcap"));
+    assert!((t_last - 0.1).abs() < 1e-9);
+}
+
+/// Runs `edits` of the free-vibration example to its failure: exit status 1, the
+/// error naming `why` and the simulated time, the summary's `t_end_s` that time,
+/// and the log closed at its final name, its last message at or before it.
+fn assert_fails(tag: &str, edits: &[(&str, &str)], why: &str) -> f64 {
+    let dir = TempDir::new(tag);
+    std::fs::write(dir.join("s.toml"), example_with("free-vibration.toml", edits)).unwrap();
+    let out = flexarm_in(&dir.0, &["run", "s.toml", "-o", "s.mcap", "--json"]);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(1), "{tag}: stderr: {err}");
+    assert!(err.starts_with("error: s.toml: the simulation failed: ") && err.contains(why), "{tag}: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+    let summary: Value = serde_json::from_slice(&out.stdout).expect("the summary is JSON");
+    assert_eq!(summary["status"], "failed");
+    let t_end = summary["t_end_s"].as_f64().unwrap();
+    assert!(err.contains(&format!("at t = {t_end} s")), "{tag}: the error says when: {err}");
+    assert_eq!(dir.entries(), vec!["s.mcap", "s.toml"]);
+    let (summary_section, t_last) = read_summary(&dir.join("s.mcap"));
+    assert!(summary_section.stats.unwrap().message_count >= 2, "at least the t = 0 sample");
+    assert!(t_last <= t_end + 1e-9, "{tag}: last message {t_last} s after the failure at {t_end} s");
+    t_end
+}
+
+#[test]
+fn a_stiff_beam_collapses_the_adaptive_step_and_exits_1() {
+    // E 1e30 times the paper's: omega_1 ~ 3e16 rad/s needs steps below h_min = 1e-14 s.
+    let t = assert_fails("h-min", &[("youngs_modulus =", "youngs_modulus = 7.0e40")], "fell below the minimum 1e-14 s");
+    assert_eq!(t, 0.0);
+}
+
+#[test]
+fn an_absurd_modal_velocity_diverges_mid_run() {
+    // 30 m/s of the first mode with the 1 ms fixed Gauss-Legendre step: the tip
+    // deflection passes the link's length after some milliseconds (before this
+    // bound, the Newton iteration failed at t = 0.089 s).
+    let t = assert_fails(
+        "diverged",
+        &[("integrator =", "integrator = \"symplectic\""), ("q_dot = ", "q_dot = [30.0, 0.0]")],
+        "diverged: the tip deflection",
+    );
+    assert!(t > 0.0 && t < 5.0, "{t}");
 }
 
 /// Every CSV cell of `export` equals, bit for bit, the value the simulator logged:

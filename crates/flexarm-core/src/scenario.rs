@@ -5,7 +5,8 @@
 
 use crate::beam::{Boundary, BeamParams, MAX_MODES};
 use crate::error::ScenarioError;
-use crate::model::{ArmParams, Link1Params, Model};
+use crate::model::{ArmParams, Data, Link1Params, Model};
+use crate::reach;
 use serde::Deserialize;
 use std::ops::Range;
 use std::path::Path;
@@ -291,18 +292,33 @@ impl Scenario {
 
     /// Parses and validates scenario text; `file` names it in errors.
     pub fn parse(text: &str, file: Option<String>) -> Result<Self, ScenarioError> {
+        check_tables(text, &file)?;
         let raw: ScenarioFile = toml::from_str(text).map_err(|e| {
             let (line, column) = e.span().map(|s| line_col(text, s.start)).unzip();
-            ScenarioError {
-                file: file.clone(),
-                key: e.span().and_then(|s| key_at(text, s.start)),
-                line,
-                column,
-                message: e.message().trim().to_string(),
+            // serde's type names in plain words.
+            let mut message = e
+                .message()
+                .trim()
+                .replace("expected f64", "expected a number")
+                .replace("expected i64", "expected an integer");
+            let mut key = e.span().and_then(|s| key_at(text, s.start));
+            // A missing key is reported at its table: name the key itself.
+            if let Some(missing) = missing_field(&message) {
+                // The root table's span is empty; another table's is its header.
+                let root = e.span().is_none_or(|s| s.is_empty());
+                let table = match key.as_deref() {
+                    Some(k) if !root => table_prefix(text, k),
+                    _ => String::new(),
+                };
+                key = Some(if table.is_empty() { missing.to_string() } else { format!("{table}.{missing}") });
+                let place = if table.is_empty() { "at the top of the file".to_string() } else { format!("in [{table}]") };
+                message = format!("{message}: a required key, write it {place}");
             }
+            ScenarioError { file: file.clone(), key, line, column, message }
         })?;
         let ctx = Ctx { text, file: &file };
         let arm = validate(&raw, &ctx)?;
+        check_physics(&raw, &arm, &ctx)?;
         Ok(Self { file: raw, text: text.to_string(), path: file, arm })
     }
 
@@ -324,20 +340,7 @@ impl Scenario {
 
     /// Initial state `(a, a_dot)`, each of length 2 + n.
     pub fn initial_state(&self) -> (Vec<f64>, Vec<f64>) {
-        let n = self.modes();
-        let init = &self.file.initial;
-        let mut a = vec![0.0; 2 + n];
-        let mut a_dot = vec![0.0; 2 + n];
-        let fill = |dst: &mut [f64], src: &Option<Vec<f64>>| {
-            if let Some(v) = src {
-                dst.copy_from_slice(v);
-            }
-        };
-        fill(&mut a[..2], &init.theta);
-        fill(&mut a_dot[..2], &init.theta_dot);
-        fill(&mut a[2..], &init.q);
-        fill(&mut a_dot[2..], &init.q_dot);
-        (a, a_dot)
+        initial_state(&self.file.initial, self.modes())
     }
 
     /// The error for `key`, located in the text.
@@ -412,7 +415,23 @@ pub const INTEGRATORS: &[&str] = &["rk45", "rk4", "implicit", "symplectic"];
 /// The controller kinds a scenario may use.
 pub const CONTROLLERS: &[&str] = &["none", "hamiltonian", "hamiltonian-literal"];
 
+/// Smallest `sim.dt`, s: the resolution of MCAP log time (integer nanoseconds).
+pub const MIN_DT: f64 = 1e-9;
+/// Largest `sim.log_rate_hz`, Hz.
+pub const MAX_LOG_RATE_HZ: f64 = 1e6;
+/// Largest number of log samples, `sim.duration * sim.log_rate_hz`: the core keeps
+/// the whole log in memory (about 250 bytes a sample with 2 modes).
+pub const MAX_LOG_SAMPLES: f64 = 1e7;
+/// Largest |theta1_desired.offset| (rad) and |theta1_desired.rate| (rad/s).
+pub const MAX_REFERENCE: f64 = 1e3;
+/// Distance of the initial tip from the surface within which it counts as on the
+/// surface (in contact) rather than penetrating it, m.
+pub const ON_SURFACE_TOL: f64 = 1e-9;
+
 fn validate(s: &ScenarioFile, c: &Ctx) -> Result<ArmParams, ScenarioError> {
+    if s.name.trim().is_empty() {
+        return Err(c.err("name", "must be a non-empty string (it names the default log, `<name>.mcap`)"));
+    }
     let l1 = &s.arm.link1;
     let l2 = &s.arm.link2;
     c.positive("arm.link1.mass", l1.mass)?;
@@ -442,17 +461,9 @@ fn validate(s: &ScenarioFile, c: &Ctx) -> Result<ArmParams, ScenarioError> {
     c.one_of("surface.side", &sf.side, &["outside", "inside"])?;
     c.positive("surface.radius", sf.radius)?;
     if sf.shape == "circle" {
-        let (lo, hi) = ((l1.length - l2.length).abs(), l1.length + l2.length);
-        if !(sf.radius > lo && sf.radius < hi) {
-            return Err(c.err(
-                "surface.radius",
-                format!(
-                    "the arm cannot reach a circle of radius {} m: the undeformed tip reaches \
-                     radii strictly between |l1 - l2| = {lo} m and l1 + l2 = {hi} m (the ends are singular)",
-                    sf.radius
-                ),
-            ));
-        }
+        // Reachable by the undeformed tip, away from the straight and folded elbow.
+        reach::elbow_angle_on_circle(l1.length, l2.length, sf.radius)
+            .map_err(|e| c.err("surface.radius", e.to_string()))?;
     }
 
     let ct = &s.contact;
@@ -475,8 +486,17 @@ fn validate(s: &ScenarioFile, c: &Ctx) -> Result<ArmParams, ScenarioError> {
     }
     c.length("controller.lambda_desired", &k.lambda_desired, 2, "lambda1*, lambda2*")?;
     c.one_of("controller.lambda_form", &k.lambda_form, &["joint", "cartesian"])?;
-    c.finite("controller.theta1_desired.offset", &[k.theta1_desired.offset])?;
-    c.finite("controller.theta1_desired.rate", &[k.theta1_desired.rate])?;
+    // The reference: beyond 1e3 rad (160 turns) or 1e3 rad/s it is a units mistake,
+    // and the controller's torques make the closed loop too stiff to integrate in
+    // any useful time (found by the property test: 2^40 rad took 20 s a period).
+    for (key, v, unit) in [
+        ("controller.theta1_desired.offset", k.theta1_desired.offset, "rad"),
+        ("controller.theta1_desired.rate", k.theta1_desired.rate, "rad/s"),
+    ] {
+        if !(v.is_finite() && v.abs() <= MAX_REFERENCE) {
+            return Err(c.err(key, format!("must be a finite number in -{MAX_REFERENCE:e}..={MAX_REFERENCE:e} {unit}, found {v}")));
+        }
+    }
     c.one_of("controller.elbow", &k.elbow, &["auto", "positive", "negative"])?;
     c.non_negative("controller.approach_margin", k.approach_margin)?;
     c.non_negative("controller.force_integral_gain", k.force_integral_gain)?;
@@ -507,11 +527,40 @@ fn validate(s: &ScenarioFile, c: &Ctx) -> Result<ArmParams, ScenarioError> {
             return Err(c.err(key, format!("must be in {lo:e}..={hi:e}, found {v}")));
         }
     }
-    if !(sim.dt.is_finite() && sim.dt > 0.0 && sim.dt <= sim.duration) {
-        return Err(c.err("sim.dt", format!("must be > 0 and <= sim.duration = {} s, found {}", sim.duration, sim.dt)));
+    // The step: at least the log's time resolution (1 ns), at most the control
+    // period (the torques change at period boundaries; a longer fixed step would be
+    // cut there anyway) and the duration.
+    let (dt_max, dt_limit) = if k.rate_hz > 0.0 && 1.0 / k.rate_hz < sim.duration {
+        (1.0 / k.rate_hz, format!("the control period 1 / controller.rate_hz = {} s", 1.0 / k.rate_hz))
+    } else {
+        (sim.duration, format!("sim.duration = {} s", sim.duration))
+    };
+    if !(sim.dt.is_finite() && sim.dt >= MIN_DT && sim.dt <= dt_max) {
+        return Err(c.err("sim.dt", format!("must be in {MIN_DT:e} s ..= {dt_limit}, found {}", sim.dt)));
     }
-    if !(sim.log_rate_hz.is_finite() && sim.log_rate_hz > 0.0 && sim.log_rate_hz <= 1.0e6) {
-        return Err(c.err("sim.log_rate_hz", format!("must be in (0, 1e6] Hz, found {}", sim.log_rate_hz)));
+    if !(sim.log_rate_hz.is_finite() && sim.log_rate_hz > 0.0 && sim.log_rate_hz <= MAX_LOG_RATE_HZ) {
+        return Err(c.err("sim.log_rate_hz", format!("must be in (0, {MAX_LOG_RATE_HZ:e}] Hz, found {}", sim.log_rate_hz)));
+    }
+    if sim.log_rate_hz * sim.duration < 1.0 {
+        return Err(c.err(
+            "sim.log_rate_hz",
+            format!(
+                "must be >= 1 / sim.duration = {} Hz, so that the log has a sample after t = 0, found {}",
+                1.0 / sim.duration,
+                sim.log_rate_hz
+            ),
+        ));
+    }
+    let samples = sim.log_rate_hz * sim.duration;
+    if samples > MAX_LOG_SAMPLES {
+        return Err(c.err(
+            "sim.log_rate_hz",
+            format!(
+                "sim.duration * sim.log_rate_hz = {samples:e} log samples, more than the {MAX_LOG_SAMPLES:e} \
+                 a log may hold (each sample is kept in memory): use a log rate <= {} Hz or a shorter duration",
+                MAX_LOG_SAMPLES / sim.duration
+            ),
+        ));
     }
 
     Ok(ArmParams {
@@ -531,6 +580,179 @@ fn validate(s: &ScenarioFile, c: &Ctx) -> Result<ArmParams, ScenarioError> {
         hub_mass: l2.hub_mass,
         gravity: s.arm.gravity,
     })
+}
+
+/// `(a, a_dot)` of `[initial]` (lengths already validated), omitted values zero.
+fn initial_state(init: &InitialSection, n: usize) -> (Vec<f64>, Vec<f64>) {
+    let mut a = vec![0.0; 2 + n];
+    let mut a_dot = vec![0.0; 2 + n];
+    let fill = |dst: &mut [f64], src: &Option<Vec<f64>>| {
+        if let Some(v) = src {
+            dst.copy_from_slice(v);
+        }
+    };
+    fill(&mut a[..2], &init.theta);
+    fill(&mut a_dot[..2], &init.theta_dot);
+    fill(&mut a[2..], &init.q);
+    fill(&mut a_dot[2..], &init.q_dot);
+    (a, a_dot)
+}
+
+/// The physics a run would trip over at t = 0, once every key is valid on its own:
+/// the model builds with finite constants, the initial inertia matrix is positive
+/// definite and the initial energy finite, and the initial tip is on the free side
+/// of the surface (within [`ON_SURFACE_TOL`]).
+fn check_physics(s: &ScenarioFile, arm: &ArmParams, c: &Ctx) -> Result<(), ScenarioError> {
+    let model = Model::new(arm.clone()).map_err(|e| c.err("arm", e.to_string()))?;
+    if let Some(w) = model.natural_frequencies().iter().find(|w| !(w.is_finite() && **w > 0.0)) {
+        return Err(c.err(
+            "arm.link2",
+            format!(
+                "the beam's eigenproblem gives a natural frequency of {w} rad/s: density, area, area_moment, \
+                 youngs_modulus and tip_mass must give finite, positive frequencies"
+            ),
+        ));
+    }
+    let d = model.dof();
+    let m0 = model.mass_matrix(&vec![0.0; d]).map_err(|e| c.err("arm", e.to_string()))?;
+    if m0.iter().any(|x| !x.is_finite()) {
+        return Err(c.err("arm", "the arm's parameters give a non-finite inertia matrix: masses, inertias or lengths too large"));
+    }
+
+    // Initial state: inertia positive definite and energy finite there.
+    let (a, a_dot) = initial_state(&s.initial, model.modes());
+    // The assumed modes describe small deflections: a tip deflection beyond the
+    // link's length is no state of this model.
+    let deflection = model.tip_deflection(&a);
+    if !deflection.is_finite() || deflection.abs() > arm.link2.length {
+        return Err(c.err(
+            "initial.q",
+            format!(
+                "the initial tip deflection is {deflection:e} m, more than the length of link 2 ({} m): the \
+                 assumed-modes beam holds for small deflections; use modal amplitudes of millimetres",
+                arm.link2.length
+            ),
+        ));
+    }
+    let mut data = Data::new(&model);
+    let mut p = vec![0.0; d];
+    let energy = model
+        .momentum_into(&mut data, &a, &a_dot, &mut p)
+        .and_then(|()| model.hamiltonian(&mut data, &a, &p));
+    match energy {
+        Ok(h) if h.is_finite() => {}
+        Ok(h) => {
+            return Err(c.err(
+                "initial",
+                format!(
+                    "the initial state has a non-finite energy ({h} J): initial.theta_dot or initial.q_dot too large"
+                ),
+            ))
+        }
+        Err(e) => {
+            return Err(c.err(
+                "initial",
+                format!(
+                    "the initial state has no finite momentum ({e}): initial.theta_dot, initial.q_dot or initial.q \
+                     too large"
+                ),
+            ))
+        }
+    }
+
+    // The tip (deflection included) on the free side of the surface.
+    let sf = &s.surface;
+    if sf.shape == "circle" {
+        let tip = model.tip_position(&a);
+        let r = tip[0].hypot(tip[1]);
+        let outside = sf.side == "outside";
+        let clearance = if outside { r - sf.radius } else { sf.radius - r };
+        if !clearance.is_finite() || clearance < -ON_SURFACE_TOL {
+            let (cmp, free) = if outside { ("inside", ">=") } else { ("outside", "<=") };
+            return Err(c.err(
+                "initial.theta",
+                format!(
+                    "the initial tip is at |tip| = {r:.6} m, {cmp} the circle of radius {} m, but surface.side = \
+                     \"{}\" makes |tip| {free} {} m the free side: the initial state penetrates the surface by \
+                     {:.3e} m; choose initial.theta (and initial.q) with the tip on the free side",
+                    sf.radius,
+                    sf.side,
+                    sf.radius,
+                    -clearance
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The key named by serde's "missing field `x`" message.
+fn missing_field(message: &str) -> Option<&str> {
+    let rest = message.strip_prefix("missing field `")?;
+    rest.split('`').next().filter(|k| !k.is_empty())
+}
+
+/// The keys that must be tables, if written.
+const TABLES: &[&str] =
+    &["arm", "arm.link1", "arm.link2", "surface", "contact", "controller", "controller.theta1_desired", "initial", "sim"];
+
+/// Refuses a section written as anything but a table. serde would accept an array
+/// for a table, its values taken positionally (`sim = [0.001]` as
+/// `sim.duration = 0.001`): found by the property test. Syntax errors are left to
+/// the deserializer, which reports them.
+fn check_tables(text: &str, file: &Option<String>) -> Result<(), ScenarioError> {
+    let Ok(root) = toml::de::DeTable::parse(text) else { return Ok(()) };
+    for key in TABLES {
+        let mut table = root.get_ref();
+        let mut parts = key.split('.').peekable();
+        while let Some(part) = parts.next() {
+            let Some((_, v)) = table.iter().find(|(k, _)| k.get_ref().as_ref() == part) else { break };
+            match v.get_ref() {
+                toml::de::DeValue::Table(t) => table = t,
+                other if parts.peek().is_none() => {
+                    let (line, column) = line_col(text, v.span().start);
+                    return Err(ScenarioError {
+                        file: file.clone(),
+                        key: Some(key.to_string()),
+                        line: Some(line),
+                        column: Some(column),
+                        message: format!("must be a table ([{key}] or {{ ... }}), found {}", other.type_str()),
+                    });
+                }
+                // A parent that is not a table is reported at its own turn.
+                _ => break,
+            }
+        }
+    }
+    Ok(())
+}
+
+/// One part of a dotted key as TOML writes it: bare when it may be, else quoted
+/// (an empty key `""`, a key with a dot or a space in it).
+fn key_part(k: &str) -> String {
+    if !k.is_empty() && k.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') {
+        k.to_string()
+    } else {
+        format!("{k:?}")
+    }
+}
+
+/// The longest leading part of dotted `key` that names a table in `text` ("" for
+/// the root): where a missing key belongs.
+fn table_prefix(text: &str, key: &str) -> String {
+    let Ok(root) = toml::de::DeTable::parse(text) else { return String::new() };
+    let mut table = root.get_ref();
+    let mut parts = Vec::new();
+    for part in key.split('.') {
+        match table.iter().find(|(k, _)| k.get_ref().as_ref() == part).map(|(_, v)| v.get_ref()) {
+            Some(toml::de::DeValue::Table(t)) => {
+                parts.push(part);
+                table = t;
+            }
+            _ => break,
+        }
+    }
+    parts.join(".")
 }
 
 /// 1-based line and column of byte offset `pos` in `text`.
@@ -566,13 +788,15 @@ fn locate(text: &str, key: &str) -> Option<Range<usize>> {
 fn key_at(text: &str, pos: usize) -> Option<String> {
     fn search(table: &toml::de::DeTable, pos: usize, path: &mut Vec<String>) -> bool {
         for (k, v) in table.iter() {
-            path.push(k.get_ref().to_string());
+            path.push(key_part(k.get_ref()));
             if k.span().contains(&pos) {
                 return true;
             }
             match v.get_ref() {
-                // A table's own span may be only its header: look inside it always.
+                // A table's own span may be only its header: look inside it always,
+                // then at the table itself (a missing key is reported there).
                 toml::de::DeValue::Table(t) if search(t, pos, path) => return true,
+                toml::de::DeValue::Table(_) if v.span().contains(&pos) => return true,
                 toml::de::DeValue::Table(_) => {}
                 _ if v.span().contains(&pos) => return true,
                 _ => {}
@@ -584,4 +808,45 @@ fn key_at(text: &str, pos: usize) -> Option<String> {
     let root = toml::de::DeTable::parse(text).ok()?;
     let mut path = Vec::new();
     search(root.get_ref(), pos, &mut path).then(|| path.join("."))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Found by the fuzzer (docs/reliability.md): an empty key was reported as
+    /// key `` (nothing between the backticks).
+    #[test]
+    fn fuzz_empty_key_is_quoted_in_the_error() {
+        let e = Scenario::parse("''=''", Some("f.toml".into())).unwrap_err();
+        assert_eq!(e.key.as_deref(), Some("\"\""));
+        assert!(e.to_string().starts_with("f.toml:1:1: key `\"\"`: unknown field"), "{e}");
+        // A quoted key with a dot stays one part.
+        let e = Scenario::parse("[arm]\n\"link.1\" = 1\n", None).unwrap_err();
+        assert_eq!(e.key.as_deref(), Some("arm.\"link.1\""), "{e}");
+    }
+
+    /// Found by the property test: `sim = [0.001]` was read as sim.duration = 0.001
+    /// (serde takes a struct's fields from an array by position).
+    #[test]
+    fn proptest_a_section_written_as_an_array_is_refused() {
+        let e = Scenario::parse("name = \"x\"\nsim = [0.001]\n", Some("f.toml".into())).unwrap_err();
+        assert_eq!(e.to_string(), "f.toml:2:7: key `sim`: must be a table ([sim] or { ... }), found array");
+        let e = Scenario::parse("[controller]\ntheta1_desired = [0.0, 0.5]\n", None).unwrap_err();
+        assert_eq!(e.key.as_deref(), Some("controller.theta1_desired"), "{e}");
+        let e = Scenario::parse("arm = 3\n", None).unwrap_err();
+        assert!(e.to_string().contains("key `arm`: must be a table"), "{e}");
+    }
+
+    /// Found by the property test: a key missing at the top of a file that starts
+    /// with a table header was reported in that table (`controller.arm`).
+    #[test]
+    fn proptest_missing_top_level_key_is_not_put_in_the_first_table() {
+        let e = Scenario::parse("[controller]\nkind = \"none\"\n\n[sim]\ndt = 0.001\n", None).unwrap_err();
+        assert_eq!(e.key.as_deref(), Some("arm"), "{e}");
+        assert!(e.message.contains("write it at the top of the file"), "{e}");
+        // And one missing in a table is still named in it.
+        let e = Scenario::parse("[arm.link1]\nmass = 1.0\n", None).unwrap_err();
+        assert_eq!(e.key.as_deref(), Some("arm.link1.length"), "{e}");
+    }
 }
