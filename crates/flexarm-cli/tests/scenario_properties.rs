@@ -257,7 +257,14 @@ fn check_case(base: usize, mutations: &[Mutation]) -> Result<(), TestCaseError> 
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 1000, failure_persistence: None, ..ProptestConfig::default() })]
+    // A fixed seed keeps CI deterministic; PROPTEST_RNG_SEED does not override a
+    // fixed one, so explore other seeds by editing it (docs/reliability.md).
+    #![proptest_config(ProptestConfig {
+        cases: 1000,
+        failure_persistence: None,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x5eed_f1e7),
+        ..ProptestConfig::default()
+    })]
 
     #[test]
     fn mutated_examples_are_refused_by_key_or_run(
