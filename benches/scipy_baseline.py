@@ -26,14 +26,19 @@ For each scenario (default: examples/free-vibration.toml) it
    integrated at a tolerance grows with the periods it runs), and prints the
    speed ratio.
 
-Exit status 0 when every scenario agrees; 1 when one disagrees or cannot be run
-(a controller or a surface: not in the baseline yet); 2 for bad usage.
+With a surface (rigid circle) and the paper's controller (controller.kind =
+"hamiltonian", the realisable law of docs/controller.md section 3) the baseline
+runs the closed loop too (`make_controller`, `make_contact`): one solve_ivp call per
+control period with the torque held, a terminal event for the touch (gap) and the
+release (mu < 0), plastic impact, the multiplier from the acceleration-level
+constraint with Baumgarte stabilisation, projection onto g = g_dot = 0 at every
+period in contact. It then also checks the first touch time, the number of contact
+events, the final normal force and tip deflection (`compare_contact`). The paper
+case, examples/choi1998.toml, takes about 22 s of CPU time in SciPy for its 15 s.
 
-Hooks for the controller and the contact model (not implemented yet): fill in
-`make_controller` and `make_contact` below (protocols `Controller` and
-`ContactModel`); `simulate_scipy(..., controller, contact)` already runs them. A controller sampled at `controller.rate_hz` is integrated period
-by period with the torque held (zero-order hold), as flexarm does; without one
-the torque is zero and a single solve_ivp call covers the run.
+Exit status 0 when every scenario agrees; 1 when one disagrees or cannot be run
+(a compliant surface, the literal controller, a continuous controller: not in the
+baseline); 2 for bad usage.
 """
 
 from __future__ import annotations
@@ -246,46 +251,272 @@ class Beam:
 # The arm: M(a), dM/da, V, and the Lagrangian equations of motion.
 # --------------------------------------------------------------------------------
 class Controller(Protocol):
-    """Hook for the paper's controller (docs/controller.md, to come).
+    """A sampled controller (zero-order hold at `rate_hz`, > 0).
 
-    `rate_hz`: sample rate of the zero-order hold (0: evaluated in every RHS call).
-    `__call__(t, a, a_dot) -> tau` returns the joint torques [tau1, tau2] (N m).
+    `__call__(t, a, a_dot, normal_force, in_contact) -> tau` is the sample at time t:
+    the sensors are the state and the contact force measured there with the torque
+    of the period that ends (0 and False off the surface); it returns the joint
+    torques [tau1, tau2] (N m) held over the next period. Called once per control
+    period, in time order (the state lives on the object).
     """
 
     rate_hz: float
 
-    def __call__(self, t: float, a: np.ndarray, a_dot: np.ndarray) -> np.ndarray: ...
+    def __call__(self, t: float, a: np.ndarray, a_dot: np.ndarray,
+                 normal_force: float = 0.0, in_contact: bool = False) -> np.ndarray: ...
 
 
 class ContactModel(Protocol):
-    """Hook for a contact model: the generalised force it puts on the arm, length d
-    (e.g. J_tip(a)^T f_contact for a compliant surface). A rigid surface (a
-    constraint with a multiplier) needs the constrained equations instead of this
-    force hook: M a_ddot + G^T lambda = ..., G a_ddot = -Gdot a_dot."""
+    """A rigid one-sided surface: a constraint g(a) >= 0 with a multiplier, switched
+    on and off by events (free <-> contact), with an impact at the touch and a
+    projection back onto g = g_dot = 0 at every control period in contact.
+    `active`: in contact; `acceleration(a, v, M, acc_free)` the constrained
+    accelerations and mu; `touch_event`/`release_event` terminal solve_ivp events."""
 
-    def __call__(self, t: float, a: np.ndarray, a_dot: np.ndarray) -> np.ndarray: ...
+    active: bool
+
+    def acceleration(self, a: np.ndarray, v: np.ndarray, M: np.ndarray,
+                     f: np.ndarray) -> tuple[np.ndarray, float]: ...
+
+
+# Rigid contact (docs/controller.md section 1): Baumgarte rate of the
+# acceleration-level constraint, penetration that counts as a touch, and the drift a
+# projection may leave before the run is declared diverged (flexarm's constants).
+BAUMGARTE = 100.0
+TOUCH_PENETRATION = 1e-10
+DRIFT_LIMIT = 1e-6
+
+
+class RigidCircle:
+    """Circle of radius R about joint 1, free side s = +1 (outside) or -1 (inside).
+    Gap g = s (|tip|^2 - R^2) >= 0, G = dg/da = 2 s tip^T J. In contact the arm obeys
+    M a_ddot = f + G^T mu with mu from G a_ddot + Gdot a_dot = -2 alpha g_dot - alpha^2 g."""
+
+    def __init__(self, sd: SimData, arm: "Arm"):
+        surf, ct = sd.raw["surface"], sd.raw.get("contact", {})
+        if surf.get("shape") != "circle":
+            raise NotImplementedError(f"surface.shape = {surf.get('shape')!r} in the baseline")
+        if ct.get("model", "rigid") != "rigid":
+            raise NotImplementedError(f"contact.model = {ct.get('model')!r} in the baseline")
+        self.arm = arm
+        self.R = float(surf["radius"])
+        self.s = -1.0 if surf.get("side", "outside") == "inside" else 1.0
+        self.e = float(ct.get("restitution", 0.0))
+        self.active = False
+        self.events = 0
+        self.first_touch: float | None = None
+        self.touch_speed = 0.0  # |radial tip speed| just before the first touch, m/s
+        self.max_radius_error = 0.0
+        l1 = arm.p.l1
+        self.l1, self.l2, self.phi_l = l1, arm.p.l2, arm.beam.tip
+        # solve_ivp events: y -> scaled gap + touch threshold (touch when it falls
+        # below 0, i.e. 1e-10 m inside), and y -> mu (release when it turns negative).
+        self.touch_event = lambda t, y, *args: self.gap(y[:arm.d]) / self.R**2 + 2 * TOUCH_PENETRATION / self.R
+        self.touch_event.terminal, self.touch_event.direction = True, -1
+        self.release_event = lambda t, y, tau, *args: self.multiplier(y, tau)
+        self.release_event.terminal, self.release_event.direction = True, -1
+
+    # Kinematics of the tip (eq. 12), deflection included.
+    def tip(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Tip [X, Y] and its Jacobian J (2, d)."""
+        l1, l2 = self.l1, self.l2
+        de = self.phi_l @ a[2:]
+        c1, s1 = np.cos(a[0]), np.sin(a[0])
+        c12, s12 = np.cos(a[0] + a[1]), np.sin(a[0] + a[1])
+        x = np.array([l1 * c1 + l2 * c12 - de * s12, l1 * s1 + l2 * s12 + de * c12])
+        J = np.empty((2, self.arm.d))
+        J[:, 0] = -x[1], x[0]
+        J[:, 1] = -l2 * s12 - de * c12, l2 * c12 - de * s12
+        J[0, 2:] = -s12 * self.phi_l
+        J[1, 2:] = c12 * self.phi_l
+        return x, J
+
+    def tip_bias(self, a: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Jdot a_dot: the tip acceleration at zero a_ddot."""
+        l1, l2 = self.l1, self.l2
+        de, de_dot = self.phi_l @ a[2:], self.phi_l @ v[2:]
+        c1, s1 = np.cos(a[0]), np.sin(a[0])
+        c12, s12 = np.cos(a[0] + a[1]), np.sin(a[0] + a[1])
+        w1, w12 = v[0], v[0] + v[1]
+        return np.array([
+            -l1 * c1 * w1**2 - (l2 * c12 - de * s12) * w12**2 - 2 * de_dot * c12 * w12,
+            -l1 * s1 * w1**2 - (l2 * s12 + de * c12) * w12**2 - 2 * de_dot * s12 * w12,
+        ])
+
+    def gap(self, a: np.ndarray) -> float:
+        x, _ = self.tip(a)
+        return self.s * (x @ x - self.R**2)
+
+    def radius_error(self, a: np.ndarray) -> float:
+        x, _ = self.tip(a)
+        return float(np.hypot(*x) - self.R)
+
+    def gradient(self, a: np.ndarray) -> np.ndarray:
+        x, J = self.tip(a)
+        return 2 * self.s * (x @ J)
+
+    def acceleration(self, a, v, M, f):
+        """(a_ddot, mu) of the constrained arm, M a_ddot = f + G^T mu."""
+        x, J = self.tip(a)
+        G = 2 * self.s * (x @ J)
+        sol = np.linalg.solve(M, np.column_stack([f, G]))
+        acc_free, w = sol[:, 0], sol[:, 1]
+        x_dot = J @ v
+        kappa = 2 * self.s * (x_dot @ x_dot + x @ self.tip_bias(a, v))
+        g = self.s * (x @ x - self.R**2)
+        g_dot = G @ v
+        mu = -(G @ acc_free + kappa + 2 * BAUMGARTE * g_dot + BAUMGARTE**2 * g) / (G @ w)
+        return acc_free + mu * w, float(mu)
+
+    def multiplier(self, y: np.ndarray, tau: np.ndarray) -> float:
+        d = self.arm.d
+        a, v = y[:d], y[d:]
+        return self.acceleration(a, v, self.arm.mass_matrix(a), self.arm.free_force(a, v, tau))[1]
+
+    def normal_force(self, y: np.ndarray, tau: np.ndarray) -> float:
+        """2 R mu in contact (N, >= 0 pushes the tip out), 0 off the surface."""
+        return 2 * self.R * self.multiplier(y, tau) if self.active else 0.0
+
+    def impulse(self, a: np.ndarray, v: np.ndarray, e: float) -> np.ndarray:
+        """v+ = v- + M^-1 G^T P with g_dot+ = -e g_dot- (least kinetic energy change)."""
+        G = self.gradient(a)
+        w = np.linalg.solve(self.arm.mass_matrix(a), G)
+        return v - (1 + e) * (G @ v) / (G @ w) * w
+
+    def project(self, y: np.ndarray, t: float) -> np.ndarray:
+        """Onto g = 0 (Newton along M^-1 G^T at fixed a_dot), then g_dot = 0."""
+        d = self.arm.d
+        a, v = y[:d].copy(), y[d:]
+        tol = 1e-14 * self.R**2
+        g = self.gap(a)
+        for _ in range(8):
+            if abs(g) <= tol:
+                break
+            G = self.gradient(a)
+            w = np.linalg.solve(self.arm.mass_matrix(a), G)
+            a += -g / (G @ w) * w
+            g = self.gap(a)
+        if abs(g) / (2 * self.R) > DRIFT_LIMIT:
+            raise RuntimeError(f"t = {t}: constraint drift {abs(g) / (2 * self.R):.3e} m after projection")
+        return np.concatenate([a, self.impulse(a, v, 0.0)])
+
+    def transition(self, t: float, y: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """At an event: touch (impact, then contact unless mu < 0) or release."""
+        self.events += 1
+        if self.active:
+            self.active = False
+            return y
+        if self.first_touch is None:
+            self.first_touch = t
+            x, J = self.tip(y[:self.arm.d])
+            self.touch_speed = abs(x @ J @ y[self.arm.d:]) / np.hypot(*x)
+        d = self.arm.d
+        y = np.concatenate([y[:d], self.impulse(y[:d], y[d:], self.e)])
+        if self.e == 0.0:
+            self.active = True
+            y = self.project(y, t)
+            if self.multiplier(y, tau) < 0:
+                self.active = False
+        return y
+
+
+class HamiltonianController:
+    """The realisable Hamiltonian controller (docs/controller.md section 3):
+    computed torque on the joint block in approach, aiming the elbow at the circle
+    `approach_margin` past the surface; latched at the first sample in contact to
+    tau1 = M11 u1 + n1, tau2 = n2 + press(lambda1*) + kf z - d2 w2, with z the
+    integral of the pressing-torque error; w the joint rates through a first-order
+    low-pass filter (exact discretisation)."""
+
+    def __init__(self, sd: SimData, arm: "Arm"):
+        c = sd.raw.get("controller", {})
+        if sd.rate_hz <= 0:
+            raise NotImplementedError("controller.rate_hz = 0 (continuous) in the baseline")
+        surf = sd.raw["surface"]
+        self.arm, self.rate_hz, self.T = arm, sd.rate_hz, 1.0 / sd.rate_hz
+        self.ki = np.asarray(c.get("ki", [5.0] * 4), dtype=float)
+        self.kp = np.asarray(c.get("kp", [5.0] * 4), dtype=float)
+        self.lambda1 = float(c.get("lambda_desired", [1.0, 0.0])[0])
+        self.cartesian = c.get("lambda_form", "joint") == "cartesian"
+        th1 = c.get("theta1_desired", {})
+        self.th1_offset, self.th1_rate = float(th1.get("offset", 0.0)), float(th1.get("rate", 0.0))
+        self.margin = float(c.get("approach_margin", 0.01))
+        self.kf = float(c.get("force_integral_gain", 1.0))
+        self.d2 = float(c.get("joint2_damping", 0.1))
+        fc = float(c.get("velocity_filter_hz", 50.0))
+        self.alpha = 1.0 - np.exp(-2 * np.pi * fc * self.T) if fc > 0 else 1.0
+        self.R = float(surf["radius"])
+        self.s = -1.0 if surf.get("side", "outside") == "inside" else 1.0
+        elbow = c.get("elbow", "auto")
+        self.branch = {"negative": -1.0, "positive": 1.0}.get(elbow, -1.0 if sd.a0[1] < 0 else 1.0)
+        self.contact = False
+        self.z = 0.0
+        self.w: np.ndarray | None = None
+
+    def elbow(self, a: np.ndarray, radius: float) -> float:
+        """theta2 that puts the tip at `radius` for the deflection dE (constraint.rs)."""
+        l1, l2 = self.arm.p.l1, self.arm.p.l2
+        de = self.arm.beam.tip @ a[2:]
+        rho2 = l2 * l2 + de * de
+        z = (radius * radius - l1 * l1 - rho2) / (2 * l1 * np.sqrt(rho2))
+        return self.branch * np.arccos(np.clip(z, -1.0, 1.0)) - np.arctan2(de, l2)
+
+    def gap_elbow_derivative(self, a: np.ndarray) -> float:
+        l1, l2 = self.arm.p.l1, self.arm.p.l2
+        de = self.arm.beam.tip @ a[2:]
+        return -2 * self.s * l1 * (l2 * np.sin(a[1]) + de * np.cos(a[1]))
+
+    def mu_desired(self, a: np.ndarray) -> float:
+        if self.cartesian:
+            return self.lambda1
+        k = abs(self.gap_elbow_derivative(a))
+        return self.lambda1 / k if k > 0 else 0.0
+
+    def __call__(self, t, a, v, normal_force=0.0, in_contact=False):
+        if self.w is None:
+            self.w = v[:2].copy()
+        else:
+            self.w = self.w + self.alpha * (v[:2] - self.w)
+        self.contact |= in_contact
+        if self.contact:
+            err = self.mu_desired(a) - normal_force / (2 * self.R)
+            self.z += self.T * (-self.gap_elbow_derivative(a) * err)
+        return self.torque(t, a, v)
+
+    def torque(self, t, a, v):
+        arm, w = self.arm, self.w
+        M = arm.mass_matrix(a)
+        dM = arm.mass_matrix_partials(a)
+        # n = Mdot a_dot + dH/da, dH/da_k = -1/2 a_dot^T dM/da_k a_dot + dV/da_k.
+        n = (np.einsum("ijk,k,j->i", dM[:2], v, v) - 0.5 * np.einsum("ijk,i,j->k", dM, v, v)[:2]
+             + arm.potential_gradient(a)[:2])
+        u1 = -self.kp[0] * (w[0] - self.th1_rate) - self.ki[0] * (a[0] - self.th1_offset - self.th1_rate * t)
+        if not self.contact:
+            th2 = self.elbow(a, self.R - self.s * self.margin)
+            u2 = -self.kp[1] * w[1] - self.ki[1] * (a[1] - th2)
+            return M[:2, :2] @ np.array([u1, u2]) + n
+        press = -self.gap_elbow_derivative(a) * self.mu_desired(a)
+        return np.array([M[0, 0] * u1 + n[0], n[1] + press + self.kf * self.z - self.d2 * w[1]])
 
 
 def make_controller(sd: SimData, arm: "Arm") -> Controller | None:
-    """HOOK: the controller of the scenario's [controller] table (sd.raw["controller"]).
-
-    "none" gives None (zero torque). For the paper's controller (docs/controller.md)
-    return an object with `rate_hz = sd.rate_hz` and `__call__(t, a, a_dot) -> tau`;
-    momenta, where it needs them, are `arm.mass_matrix(a) @ a_dot`. Its state (an
-    integral of the force error, a phase) can live on the object: it is called once
-    per control period, in time order."""
+    """The controller of the scenario's [controller] table: None for "none" (zero
+    torque), HamiltonianController for "hamiltonian" (flexarm's default kind)."""
     if sd.controller_kind == "none":
         return None
+    if sd.controller_kind == "hamiltonian":
+        if sd.surface_shape == "none":
+            raise NotImplementedError("controller.kind = \"hamiltonian\" needs a surface")
+        return HamiltonianController(sd, arm)
     raise NotImplementedError(f"controller.kind = {sd.controller_kind!r} in the baseline")
 
 
 def make_contact(sd: SimData, arm: "Arm") -> ContactModel | None:
-    """HOOK: the contact model of the scenario's [surface] and [contact] tables
-    (sd.raw["surface"], sd.raw["contact"]). "none" gives None. A compliant surface
-    fits the ContactModel force hook; a rigid one needs the constrained equations."""
+    """The contact model of the scenario's [surface] and [contact] tables: None for
+    no surface, RigidCircle for a rigid circle."""
     if sd.surface_shape == "none":
         return None
-    raise NotImplementedError(f"surface.shape = {sd.surface_shape!r} in the baseline")
+    return RigidCircle(sd, arm)
 
 
 class Arm:
@@ -355,59 +586,155 @@ class Arm:
                                    + (self.beam.A @ q) * np.cos(t12))
         return 0.5 * v @ self.mass_matrix(a) @ v + 0.5 * q @ self.beam.K @ q + vg
 
+    def free_force(self, a: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """f = tau - Mdot a_dot + 1/2 [a_dot^T dM/da_k a_dot]_k - dV/da - D q_dot:
+        M a_ddot = f off the surface."""
+        dM = self.mass_matrix_partials(a)
+        Mdot_v = np.einsum("ijk,k,j->i", dM, v, v)
+        quad = np.einsum("ijk,i,j->k", dM, v, v)
+        f = 0.5 * quad - Mdot_v - self.potential_gradient(a)
+        f[:2] += tau
+        f[2:] -= self.D @ v[2:]
+        return f
+
     def rhs(self, t: float, y: np.ndarray, tau: np.ndarray,
             controller: Controller | None = None, contact: ContactModel | None = None) -> np.ndarray:
         d = self.d
         a, v = y[:d], y[d:]
         M = self.mass_matrix(a)
-        dM = self.mass_matrix_partials(a)
-        Mdot_v = np.einsum("ijk,k,j->i", dM, v, v)
-        quad = np.einsum("ijk,i,j->k", dM, v, v)
-        f = 0.5 * quad - Mdot_v - self.potential_gradient(a)
         if controller is not None and controller.rate_hz == 0:
             tau = controller(t, a, v)  # continuous controller
-        f[:2] += tau
-        f[2:] -= self.D @ v[2:]
-        if contact is not None:
-            f += contact(t, a, v)
-        return np.concatenate([v, np.linalg.solve(M, f)])
+        f = self.free_force(a, v, tau)
+        if contact is not None and contact.active:
+            acc, _ = contact.acceleration(a, v, M, f)
+        else:
+            acc = np.linalg.solve(M, f)
+        return np.concatenate([v, acc])
+
+
+@dataclass
+class ScipyRun:
+    """What simulate_scipy returns: Y (len(t_eval), 2d) = [a, a_dot] at t_eval, the
+    RHS evaluations, and with a surface the normal force at t_eval (N, with the
+    torque held over each sample's period), the first touch (s) and the events."""
+    Y: np.ndarray
+    nfev: int
+    normal_force: np.ndarray | None = None
+    first_touch: float | None = None
+    touch_speed: float = 0.0
+    events: int = 0
+    max_radius_error: float = 0.0
 
 
 def simulate_scipy(arm: Arm, sd: SimData, t_eval: np.ndarray,
                    controller: Controller | None = None,
-                   contact: ContactModel | None = None):
+                   contact: ContactModel | None = None, carry_step: bool = False) -> ScipyRun:
     """Integrates from the scenario's initial state to sd.duration with
-    solve_ivp(RK45); returns (Y at t_eval (len(t_eval), 2d), RHS evaluations).
+    solve_ivp(RK45).
 
-    Without a controller (or with a continuous one, rate_hz = 0) one solve_ivp call
-    covers the run. A sampled controller is integrated period by period with its
-    torque held, one solve_ivp call per period (the torque jumps between periods,
-    so the integrator must restart there, as flexarm's does)."""
+    Without a controller or a surface one solve_ivp call covers the run. A sampled
+    controller is integrated period by period with its torque held, one solve_ivp
+    call per period (the torque jumps between periods, so the integrator must
+    restart there, as flexarm's does). With a rigid surface every solve_ivp call
+    carries the terminal event of its mode (touch in free motion, mu < 0 in
+    contact); at an event the call stops, the transition is made (impact, release)
+    and a new call goes on to the end of the period. Each period, in contact, starts
+    with the projection onto g = g_dot = 0 and a release check with the new torque.
+    The controller samples at the period's end: state, and the normal force there
+    with the torque of the period that ends.
+
+    Every solve_ivp call picks its first step afresh (`select_initial_step`, two
+    RHS evaluations and a cautious step), so SciPy takes 2.4 to 2.9 steps per 1 ms
+    period in the paper case where flexarm, which keeps its step size across the
+    torque change, takes 1.1 to 1.3. `carry_step=True` (--carry-step) passes the previous call's largest
+    step as `first_step`: what a researcher tuning the script might do next."""
+    d = arm.d
     y0 = np.concatenate([sd.a0, sd.v0])
     opts = dict(method="RK45", rtol=sd.rtol, atol=sd.atol, max_step=sd.dt)
-    if controller is None or controller.rate_hz == 0:
+    if contact is None and (controller is None or controller.rate_hz == 0):
         sol = solve_ivp(arm.rhs, (0.0, sd.duration), y0, t_eval=t_eval,
                         args=(np.zeros(2), controller, contact), **opts)
         if not sol.success:
             raise RuntimeError(sol.message)
-        return sol.y.T, sol.nfev
-    period = 1.0 / controller.rate_hz
-    y, t0, k, nfev, out = y0, 0.0, 0, 0, []
+        return ScipyRun(sol.y.T, sol.nfev)
+    if controller is not None and controller.rate_hz == 0:
+        raise NotImplementedError("a continuous controller with a surface in the baseline")
+    period = 1.0 / controller.rate_hz if controller is not None else sd.dt
+    nt = len(t_eval)
+    Y = np.empty((nt, 2 * d))
+    nf = np.zeros(nt)
+    i = 0  # next log sample
+
+    def record(t_hi: float, dense, y_end: np.ndarray, t_end: float, tau: np.ndarray) -> None:
+        nonlocal i
+        j = i
+        while j < nt and t_eval[j] <= t_hi:
+            j += 1
+        if j == i:
+            return
+        ts = t_eval[i:j]
+        Ys = dense(ts).T if dense is not None else np.tile(y_end, (j - i, 1))
+        if dense is not None:
+            at_end = ts >= t_end  # the step's own end state, as flexarm logs it
+            Ys[at_end] = y_end
+        Y[i:j] = Ys
+        if contact is not None and contact.active:
+            nf[i:j] = [contact.normal_force(yk, tau) for yk in Ys]
+        i = j
+
+    def sample(t: float, y: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        if controller is None:
+            return np.zeros(2)
+        nfc = contact.normal_force(y, tau) if contact is not None else 0.0
+        in_contact = contact is not None and contact.active
+        return np.asarray(controller(t, y[:d], y[d:], nfc, in_contact), dtype=float)
+
+    y, t0, k, nfev, h = y0, 0.0, 0, 0, 0.0
+    tau = sample(0.0, y, np.zeros(2))
+    record(0.0, None, y, 0.0, tau)
     while t0 < sd.duration:
         k += 1
         t1 = min(k * period, sd.duration)
         last = t1 >= sd.duration
-        te = t_eval[(t_eval >= t0) & ((t_eval <= t1) if last else (t_eval < t1))]
-        tau = np.asarray(controller(t0, y[:arm.d], y[arm.d:]), dtype=float)
-        sol = solve_ivp(arm.rhs, (t0, t1), y, dense_output=te.size > 0,
-                        args=(tau, None, contact), **opts)
-        if not sol.success:
-            raise RuntimeError(sol.message)
-        if te.size:
-            out.append(sol.sol(te).T)
-        nfev += sol.nfev
-        y, t0 = sol.y[:, -1], t1
-    return np.vstack(out), nfev
+        if contact is not None and contact.active:
+            y = contact.project(y, t0)
+            if contact.multiplier(y, tau) < 0:
+                y = contact.transition(t0, y, tau)
+        t = t0
+        while t < t1:
+            events = None
+            if contact is not None:
+                events = contact.release_event if contact.active else contact.touch_event
+            first = dict(first_step=min(h, t1 - t)) if carry_step and h > 0 else {}
+            sol = solve_ivp(arm.rhs, (t, t1), y, dense_output=True, events=events,
+                            args=(tau, None, contact), **opts, **first)
+            if not sol.success:
+                raise RuntimeError(sol.message)
+            nfev += sol.nfev
+            if carry_step and sol.t.size > 1 and sol.status == 0:
+                h = float(np.max(np.diff(sol.t)))
+            t, y = float(sol.t[-1]), sol.y[:, -1]
+            if sol.status == 1:  # a terminal event: stopped at it
+                record(t, sol.sol, y, np.inf, tau)
+                y = contact.transition(t, y, tau)
+                if t1 - t <= 1e-13 * max(1.0, t1):
+                    t = t1
+            else:
+                record(np.inf if last else t1, sol.sol, y, t, tau)
+            if contact is not None and contact.active:
+                contact.max_radius_error = max(contact.max_radius_error, abs(contact.radius_error(y[:d])))
+        de = arm.beam.tip @ y[2:d]
+        if not abs(de) <= sd.arm.l2:
+            raise RuntimeError(f"t = {t1}: the tip deflection {de:.3e} m exceeds the link length")
+        t0 = t1
+        if not last:
+            tau = sample(t0, y, tau)
+    if i != nt:
+        raise RuntimeError(f"{nt - i} log samples not reached")
+    if contact is None:
+        return ScipyRun(Y, nfev)
+    return ScipyRun(Y, nfev, nf, contact.first_touch, contact.touch_speed, contact.events,
+                    contact.max_radius_error)
 
 
 # --------------------------------------------------------------------------------
@@ -444,7 +771,53 @@ def compare(log: dict, Y: np.ndarray, sd: SimData, periods: float) -> dict:
     return res
 
 
-def bench_scenario(path: Path, repeat: int, duration: float | None, quiet: bool = False) -> dict:
+def compare_contact(log: dict, stats: dict, run: ScipyRun, arm: Arm, sd: SimData,
+                    periods: float) -> dict:
+    """The contact quantities, same rule and format as compare():
+    - first touch time: a position difference e (m) at the touch moves it by
+      e / |r_dot|; bound (l1 + l2) theta_tol / |r_dot|, theta_tol the theta bound
+      of the run up to the touch (peak and N counted to the touch) and r_dot SciPy's
+      radial tip speed just before it (0.0136 m/s in the paper case: the approach
+      aims 1 cm past the surface, overdamped, so the tip arrives slowly);
+    - the number of touches and releases: equal;
+    - final normal force and final tip deflection: AGREE_FACTOR (rtol peak + atol) N
+      with peak the largest |value| logged (the normal force depends on the state
+      only through the smooth constrained dynamics once both runs are on the surface,
+      so it inherits the state's relative error; atol = 0 for the force)."""
+    res = {}
+    ft, fs = stats.get("first_touch"), run.first_touch
+    if ft is None or fs is None:
+        res["first_touch"] = {"max_diff": 0.0 if ft == fs else float("inf"), "peak": ft or 0.0,
+                              "tol": 0.0, "unit": "s", "ok": ft == fs}
+    else:
+        # The theta bound of the run up to the touch (its peak and periods).
+        pre = np.asarray(log["t"]) <= ft
+        peak = float(np.max(np.abs(np.asarray(log["theta"])[pre])))
+        n_touch = max(1.0, float(arm.beam.omega.max()) / (2 * np.pi) * ft)
+        theta_tol = AGREE_FACTOR * (sd.rtol * peak + sd.atol) * n_touch
+        tol = (sd.arm.l1 + sd.arm.l2) * theta_tol / max(run.touch_speed, 1e-12)
+        err = abs(ft - fs)
+        res["first_touch"] = {"max_diff": float(err), "peak": ft, "tol": float(tol), "unit": "s",
+                              "ok": bool(err <= tol)}
+    ev_f, ev_s = int(stats.get("contact_events", run.events)), run.events
+    res["contact_events"] = {"max_diff": float(abs(ev_f - ev_s)), "peak": float(ev_f), "tol": 0.0,
+                             "unit": "", "ok": ev_f == ev_s}
+    nf = np.asarray(log["normal_force"])
+    err = abs(nf[-1] - run.normal_force[-1])
+    tol = AGREE_FACTOR * sd.rtol * float(np.max(np.abs(nf))) * periods
+    res["final_normal_force"] = {"max_diff": float(err), "peak": float(nf[-1]), "tol": float(tol), "unit": "N",
+                                 "ok": bool(err <= tol)}
+    de_f = np.asarray(log["tip_deflection"])
+    de_s = run.Y[:, 2:arm.d] @ arm.beam.tip
+    err = abs(de_f[-1] - de_s[-1])
+    tol = AGREE_FACTOR * (sd.rtol * float(np.max(np.abs(de_f))) + sd.atol) * periods
+    res["final_tip_deflection"] = {"max_diff": float(err), "peak": float(de_f[-1]), "tol": float(tol),
+                                   "unit": "m", "ok": bool(err <= tol)}
+    return res
+
+
+def bench_scenario(path: Path, repeat: int, duration: float | None, quiet: bool = False,
+                   carry_step: bool = False) -> dict:
     import flexarm  # the module under test (pip install ./crates/flexarm-py)
 
     sd = read_scenario(path, duration)
@@ -485,12 +858,27 @@ def bench_scenario(path: Path, repeat: int, duration: float | None, quiet: bool 
         t_flex.append(time.perf_counter() - t0)
         t0, c0 = time.perf_counter(), time.thread_time()
         # A controller carries state: make a fresh one for every run.
-        Y, nfev = simulate_scipy(arm, sd, log["t"], make_controller(sd, arm), make_contact(sd, arm))
+        run = simulate_scipy(arm, sd, log["t"], make_controller(sd, arm), make_contact(sd, arm),
+                             carry_step=carry_step)
+        Y, nfev = run.Y, run.nfev
         c_scipy.append(time.thread_time() - c0)
         t_scipy.append(time.perf_counter() - t0)
     assert log is not None and stats is not None and Y is not None  # repeat >= 1
     periods = agreement_periods(arm, sd)
     agree = compare(log, Y, sd, periods)
+    contact_info = {}
+    if run.normal_force is not None:
+        agree.update(compare_contact(log, stats, run, arm, sd, periods))
+        nf = np.asarray(log["normal_force"])
+        contact_info = {
+            "flexarm_first_touch_s": stats.get("first_touch"),
+            "scipy_first_touch_s": run.first_touch,
+            "flexarm_final_normal_force_N": float(nf[-1]),
+            "scipy_final_normal_force_N": float(run.normal_force[-1]),
+            "normal_force_max_diff_N": float(np.max(np.abs(nf - run.normal_force))),
+            "flexarm_max_contact_radius_error_m": stats.get("max_contact_radius_error"),
+            "scipy_max_contact_radius_error_m": run.max_radius_error,
+        }
     e0 = arm.energy(sd.a0, sd.v0)
     e_end = arm.energy(Y[-1, :arm.d], Y[-1, arm.d:])
     mf, ms = statistics.median(t_flex), statistics.median(t_scipy)
@@ -504,6 +892,7 @@ def bench_scenario(path: Path, repeat: int, duration: float | None, quiet: bool 
         "atol": sd.atol,
         "max_step_s": sd.dt,
         "repeat": repeat,
+        "carry_step": carry_step,
         "flexarm_s": mf,
         "scipy_s": ms,
         "speedup": ms / mf,
@@ -522,6 +911,7 @@ def bench_scenario(path: Path, repeat: int, duration: float | None, quiet: bool 
         "agreement": agree,
         "agree": all(g["ok"] for g in agree.values()),
         "samples": int(len(log["t"])),
+        "contact": contact_info,
         "all_flexarm_s": t_flex,
         "all_scipy_s": t_scipy,
         "all_flexarm_cpu_s": c_flex,
@@ -542,23 +932,32 @@ def print_result(r: dict) -> None:
           f"  ({r['flexarm_steps']} steps, {r['flexarm_rhs_evals']} RHS; "
           f"{r['flexarm_real_time_factor_cpu']:.0f}x real time by CPU time)")
     print(f"  scipy    median wall {r['scipy_s'] * 1e3:10.2f} ms, CPU {r['scipy_cpu_s'] * 1e3:10.2f} ms"
-          f"  ({r['scipy_rhs_evals']} RHS; energy drift {r['scipy_energy_rel_drift']:.1e})")
+          f"  ({r['scipy_rhs_evals']} RHS{', carried step' if r['carry_step'] else ''}; energy drift {r['scipy_energy_rel_drift']:.1e})")
     print(f"  ratio: flexarm is {r['speedup_cpu']:.0f}x faster than SciPy by CPU time, "
           f"{r['speedup']:.0f}x by wall time (medians of {r['repeat']})")
     print(f"  agreement at {r['samples']} samples (bound {AGREE_FACTOR:g} (rtol peak + atol) N, "
           f"N = {r['agreement_periods']:.0f} periods of the fastest mode):")
     for name, g in r["agreement"].items():
-        print(f"    {name:9s} max diff {g['max_diff']:.2e} {g['unit']:5s} (peak {g['peak']:.2e}, "
+        print(f"    {name:9s} diff {g['max_diff']:.2e} {g['unit']:5s} (peak {g['peak']:.2e}, "
               f"bound {g['tol']:.1e}) {'ok' if g['ok'] else 'DISAGREE'}")
+    c = r.get("contact")
+    if c:
+        print(f"  contact: first touch flexarm {c['flexarm_first_touch_s']!r} s, scipy {c['scipy_first_touch_s']!r} s; "
+              f"final normal force {c['flexarm_final_normal_force_N']:.9f} / {c['scipy_final_normal_force_N']:.9f} N; "
+              f"normal force max diff over the log {c['normal_force_max_diff_N']:.1e} N; "
+              f"max |tip| - R in contact {c['flexarm_max_contact_radius_error_m']:.1e} / "
+              f"{c['scipy_max_contact_radius_error_m']:.1e} m")
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("scenarios", nargs="*", type=Path, default=[DEFAULT_SCENARIO],
-                    help="scenario files (free motion); default examples/free-vibration.toml")
+                    help="scenario files; default examples/free-vibration.toml")
     ap.add_argument("--repeat", type=int, default=3, help="timed runs of each (median); default 3")
     ap.add_argument("--duration", type=float, default=None,
                     help="override sim.duration, s (both codes)")
+    ap.add_argument("--carry-step", action="store_true",
+                    help="SciPy: start each control period's solve_ivp with the previous step size")
     ap.add_argument("--json", action="store_true", help="print one JSON object per scenario")
     args = ap.parse_args(argv)
     if args.repeat < 1:
@@ -567,7 +966,7 @@ def main(argv: list[str] | None = None) -> int:
     for path in args.scenarios:
         if not path.is_file():
             ap.error(f"{path}: no such file")
-        r = bench_scenario(path, args.repeat, args.duration, quiet=args.json)
+        r = bench_scenario(path, args.repeat, args.duration, quiet=args.json, carry_step=args.carry_step)
         if args.json:
             print(json.dumps(r))
         ok &= r["agree"]

@@ -126,6 +126,9 @@ class _Stats(TypedDict):
     rhs_evals: int
     jacobians: int
     factorizations: int
+    contact_events: int
+    first_touch: float | None
+    max_contact_radius_error: float
 
 @final
 class Simulator:

@@ -39,3 +39,25 @@ def test_with_duration_rewrites_only_sim_duration(baseline) -> None:
     assert "[arm]\nduration = 1\n" in out and "duration = 0.2" in out and "5.0" not in out
     assert baseline.with_duration("[sim]\nrtol = 1e-8\n", 0.2).endswith("duration = 0.2\n")
     assert baseline.with_duration("name = 'x'\n", 0.2).endswith("[sim]\nduration = 0.2\n")
+
+
+def test_baseline_runs_the_paper_case_like_flexarm(baseline) -> None:
+    """examples/choi1998.toml, first 4 s: approach, the touch at 3.64 s (plastic
+    impact, a release and a second touch), pressing contact. The SciPy model, its
+    realisable controller and its rigid circle agree with flexarm: trajectory,
+    touch time, events, final normal force and tip deflection."""
+    r = baseline.bench_scenario(ROOT / "examples" / "choi1998.toml", repeat=1, duration=4.0, quiet=True)
+    bad = {k: g for k, g in r["agreement"].items() if not g["ok"]}
+    assert not bad, bad
+    g, c = r["agreement"], r["contact"]
+    assert r["samples"] == 2001
+    assert abs(c["flexarm_first_touch_s"] - 3.641) < 1e-3
+    assert g["contact_events"]["peak"] >= 2  # touch, release, touch again
+    # Tighter than the general bounds (measured 2026-12-12: 1.4e-7 s, 3.0e-8 rad,
+    # 5.5e-8 N, 2.1e-10 m): the touch moves by the free-motion position error
+    # (3e-8 m) over the radial speed at the touch (~0.1 m/s).
+    assert g["first_touch"]["max_diff"] < 1e-5
+    assert g["theta"]["max_diff"] < 1e-6
+    assert g["final_normal_force"]["max_diff"] < 1e-5 * abs(c["flexarm_final_normal_force_N"])
+    assert g["final_tip_deflection"]["max_diff"] < 1e-8
+    assert c["scipy_max_contact_radius_error_m"] < 1e-9

@@ -93,7 +93,9 @@ impl PySimulator {
     }
 
     /// Work counters so far: dict with `t` (s, simulated time reached), `samples`
-    /// (log rows), `steps`, `rejected`, `rhs_evals`, `jacobians`, `factorizations`.
+    /// (log rows), `steps`, `rejected`, `rhs_evals`, `jacobians`, `factorizations`,
+    /// `contact_events` (touches and releases), `first_touch` (s, None before one) and
+    /// `max_contact_radius_error` (m, largest |tip| - R logged in rigid contact).
     fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let s = self.inner.stats();
         let d = PyDict::new(py);
@@ -104,6 +106,9 @@ impl PySimulator {
         d.set_item("rhs_evals", s.integrator.rhs_evals)?;
         d.set_item("jacobians", s.integrator.jacobians)?;
         d.set_item("factorizations", s.integrator.factorizations)?;
+        d.set_item("contact_events", s.contact_events)?;
+        d.set_item("first_touch", s.first_touch)?;
+        d.set_item("max_contact_radius_error", s.max_contact_radius_error)?;
         Ok(d)
     }
 
