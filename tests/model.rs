@@ -407,3 +407,105 @@ fn coupled_frequencies_converge_from_above() {
     // mass, (3.9266 / 1.8751)^2 x 40.61 = 178.1 rad/s, which the tip mass lowers.
     assert!(first[7] > 34.29 && first[7] < 178.1, "{}", first[7]);
 }
+
+/// Dense reference: `M(a)^-1 b` by nalgebra's Cholesky of [`Model::mass_matrix`].
+fn dense_solve(m: &Model, a: &[f64], b: &[f64]) -> Vec<f64> {
+    let d = m.dof();
+    let mm = nalgebra::DMatrix::from_row_slice(d, d, &m.mass_matrix(a).unwrap());
+    let chol = nalgebra::Cholesky::new(mm).expect("M positive definite");
+    chol.solve(&nalgebra::DVector::from_column_slice(b)).as_slice().to_vec()
+}
+
+/// Normwise relative difference `|x - r|_inf / |r|_inf`.
+fn rel_diff(x: &[f64], r: &[f64]) -> f64 {
+    let num = x.iter().zip(r).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    num / r.iter().map(|v| v.abs()).fold(0.0, f64::max)
+}
+
+/// The block elimination of M (constant modal block, 2 x 2 Schur complement)
+/// against a dense Cholesky solve of the assembled M, on random states and
+/// right-hand sides, for 1..=20 modes, both boundaries and the loaded arm.
+#[test]
+fn block_solve_matches_dense_cholesky() {
+    let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
+    let mut worst: f64 = 0.0;
+    let mut worst_res: f64 = 0.0;
+    for n in [1, 2, 4, 8, 20] {
+        for m in [paper(n, Boundary::ClampedMass), paper(n, Boundary::ClampedFree), loaded(n)] {
+            let d = m.dof();
+            let mut data = Data::new(&m);
+            for _ in 0..50 {
+                let a = random_state(&mut rng, d, 0.02);
+                let b: Vec<f64> = (0..d).map(|_| rng.uniform(-1.0, 1.0)).collect();
+                let r = dense_solve(&m, &a, &b);
+                let mut x = vec![0.0; d];
+                m.velocity_into(&mut data, &a, &b, &mut x).unwrap();
+                let mut x2 = b.clone();
+                m.factor_mass_matrix(&mut data, &a).unwrap();
+                m.solve_factored(&data, &mut x2);
+                assert_eq!(x, x2, "velocity_into and solve_factored agree exactly");
+                // Residual of the block solve against the assembled M.
+                let mm = m.mass_matrix(&a).unwrap();
+                let res: Vec<f64> = (0..d).map(|i| (0..d).map(|k| mm[i * d + k] * x[k]).sum::<f64>() - b[i]).collect();
+                let mnorm = (0..d).map(|i| (0..d).map(|k| mm[i * d + k].abs()).sum::<f64>()).fold(0.0, f64::max);
+                let xnorm = x.iter().map(|v| v.abs()).fold(0.0, f64::max);
+                let res_rel = res.iter().map(|v| v.abs()).fold(0.0, f64::max) / (mnorm * xnorm);
+                let e = rel_diff(&x, &r);
+                worst = worst.max(e);
+                assert!(e < 1e-12, "n = {n}: block vs dense solve {e:e} (residual {res_rel:e})");
+                worst_res = worst_res.max(res_rel);
+                assert!(res_rel < 1e-14, "n = {n}: relative residual {res_rel:e}");
+            }
+        }
+    }
+    eprintln!("block solve vs dense Cholesky: max normwise rel diff {worst:e}, max relative residual {worst_res:e}");
+}
+
+/// `dynamics_into` against the equations of motion assembled densely with nalgebra
+/// from `mass_matrix`, `mass_matrix_partial_into` and `potential_gradient_into`:
+/// `a_dot = M^-1 p`, `p_dot = 1/2 v^T M_,a v - V_,a + [tau, -D v_q]`.
+#[test]
+fn dynamics_matches_dense_reference() {
+    let mut rng = Rng(0xD1B5_4A32_D192_ED03);
+    let mut worst: f64 = 0.0;
+    for n in [1, 2, 4, 8, 20] {
+        let mut p = ArmParams::choi1998(n);
+        p.hub_inertia = 3e-3;
+        p.hub_mass = 0.7;
+        p.damping_ratio = 0.02;
+        p.gravity = 9.81;
+        for m in [paper(n, Boundary::ClampedMass), Model::new(p).unwrap()] {
+            let d = m.dof();
+            let mut data = Data::new(&m);
+            let tau = [0.7, -0.2];
+            for _ in 0..50 {
+                let a = random_state(&mut rng, d, 0.02);
+                let mom: Vec<f64> = (0..d).map(|_| rng.uniform(-1.0, 1.0)).collect();
+                let y: Vec<f64> = a.iter().chain(&mom).copied().collect();
+                let mut got = vec![0.0; 2 * d];
+                m.dynamics_into(&mut data, &y, tau, None, &mut got).unwrap();
+                let v = dense_solve(&m, &a, &mom);
+                let mut dv = vec![0.0; d];
+                m.potential_gradient_into(&a, &mut dv);
+                let mut dm = vec![0.0; d * d];
+                let mut p_dot = vec![0.0; d];
+                for k in 0..d {
+                    m.mass_matrix_partial_into(&a, k, &mut dm);
+                    let vmv: f64 = (0..d).map(|i| v[i] * (0..d).map(|j| dm[i * d + j] * v[j]).sum::<f64>()).sum();
+                    p_dot[k] = 0.5 * vmv - dv[k];
+                }
+                p_dot[0] += tau[0];
+                p_dot[1] += tau[1];
+                let damp = m.damping_matrix();
+                for j in 0..n {
+                    p_dot[2 + j] -= (0..n).map(|k| damp[j * n + k] * v[2 + k]).sum::<f64>();
+                }
+                let e_v = rel_diff(&got[..d], &v);
+                let e_p = rel_diff(&got[d..], &p_dot);
+                worst = worst.max(e_v).max(e_p);
+                assert!(e_v < 1e-12 && e_p < 1e-12, "n = {n}: a_dot {e_v:e}, p_dot {e_p:e}");
+            }
+        }
+    }
+    eprintln!("dynamics_into vs dense reference: max normwise rel diff {worst:e}");
+}

@@ -62,3 +62,21 @@ pub fn mat_vec(a: &[f64], rows: usize, cols: usize, x: &[f64], y: &mut [f64]) {
 pub fn dot(x: &[f64], y: &[f64]) -> f64 {
     x.iter().zip(y).map(|(a, b)| a * b).sum()
 }
+
+/// Compensated dot product `sum x_i y_i` of the pairs (Ogita, Rump and Oishi's
+/// Dot2: error-free products with `mul_add` and error-free sums): as accurate as
+/// if computed in twice the working precision, then rounded. For the few
+/// constants whose terms nearly cancel; not for the hot path.
+pub fn dot2(pairs: impl IntoIterator<Item = (f64, f64)>) -> f64 {
+    let (mut s, mut c) = (0.0f64, 0.0f64);
+    for (x, y) in pairs {
+        let p = x * y;
+        let ep = x.mul_add(y, -p);
+        let t = s + p;
+        let z = t - s;
+        let es = (s - (t - z)) + (p - z);
+        s = t;
+        c += es + ep;
+    }
+    s + c
+}

@@ -28,7 +28,7 @@
 
 use crate::beam::{BeamModes, BeamParams};
 use crate::error::{check_len, Error};
-use crate::linalg::{cholesky_in_place, cholesky_solve_in_place, dot, mat_vec};
+use crate::linalg::{cholesky_in_place, cholesky_solve_in_place, dot, dot2, mat_vec};
 
 /// Rigid link 1, SI units.
 #[derive(Clone, Debug, PartialEq)]
@@ -103,17 +103,120 @@ pub struct Model {
     g1: f64,
     /// Modal damping matrix, n x n row-major, N s/m.
     damping: Vec<f64>,
+    /// The constant part of the block elimination of M (see [`Model::solve_factored`]).
+    block: Block,
+}
+
+/// Constants of the block elimination of M by its constant modal block C, built
+/// once in [`Model::new`]. With `lc = l1 cos theta2`, the joint rows couple to the
+/// modes through `M1q = B + lc A`, `M2q = B`; in the coordinates
+/// `(theta1, theta12 = theta1 + theta2)` the Schur complement
+/// `S = M_jj - M_jq C^-1 M_qj` is `[[j1c, e], [e, s22]]` with
+///
+/// `s22 = s0 + q^T C q`, `e = lc x0 - l1 (A.q) sin theta2`,
+/// `j1c = j1r + l1^2 (m2 sin^2 theta2 + r0 cos^2 theta2)`,
+///
+/// and the constants `s0 = J2 + J_h - B^T C^-1 B`, `x0 = sx - A^T C^-1 B`,
+/// `r0 = m2 - A^T C^-1 A` (residuals of projecting x and 1 on the mode shapes:
+/// small when many modes are kept, so they are computed with compensated sums
+/// instead of as differences of nearly equal numbers).
+#[derive(Clone, Debug)]
+struct Block {
+    /// C^-1, n x n row-major, 1/kg.
+    cinv: Vec<f64>,
+    /// C^-1 A, n.
+    cia: Vec<f64>,
+    /// C^-1 B, n, m.
+    cib: Vec<f64>,
+    /// `J2 + J_h - B^T C^-1 B`, kg m^2.
+    s0: f64,
+    /// `sx - A^T C^-1 B`, kg m.
+    x0: f64,
+    /// `m2 - A^T C^-1 A`, kg.
+    r0: f64,
+    /// Link 2's mass m2, kg.
+    m2: f64,
+    /// `J1 - m2 l1^2 = I1 + m1 r1^2 + m_h l1^2`, kg m^2.
+    j1r: f64,
+}
+
+impl Block {
+    fn new(beam: &BeamModes, j2: f64, sx: f64, m2: f64, j1r: f64) -> Result<Self, Error> {
+        let n = beam.len();
+        let c = &beam.c;
+        let mut l = c.clone();
+        if !cholesky_in_place(&mut l, n) {
+            return Err(Error::SingularInertia);
+        }
+        let mut cinv = vec![0.0; n * n];
+        let mut col = vec![0.0; n];
+        for j in 0..n {
+            col.fill(0.0);
+            col[j] = 1.0;
+            cholesky_solve_in_place(&l, n, &mut col);
+            for i in 0..n {
+                cinv[i * n + j] = col[i];
+            }
+        }
+        for i in 0..n {
+            for j in 0..i {
+                let m = 0.5 * (cinv[i * n + j] + cinv[j * n + i]);
+                cinv[i * n + j] = m;
+                cinv[j * n + i] = m;
+            }
+        }
+        let solve = |b: &[f64]| {
+            let mut y = b.to_vec();
+            cholesky_solve_in_place(&l, n, &mut y);
+            y
+        };
+        let (cia, cib) = (solve(&beam.a), solve(&beam.b));
+        // Residuals r = b - C y, compensated (they are small).
+        let residual = |b: &[f64], y: &[f64]| -> Vec<f64> {
+            (0..n)
+                .map(|i| dot2(std::iter::once((1.0, b[i])).chain((0..n).map(|k| (-c[i * n + k], y[k])))))
+                .collect()
+        };
+        let (ra, rb) = (residual(&beam.a, &cia), residual(&beam.b, &cib));
+        // g - u^T C^-1 w, evaluated as g - u^T y_w - y_u^T (w - C y_w): stationary in
+        // the errors of y_u and y_w, and summed without cancellation error.
+        let schur = |g: f64, u: &[f64], yu: &[f64], yw: &[f64], rw: &[f64]| {
+            dot2(std::iter::once((1.0, g)).chain((0..n).map(|k| (-u[k], yw[k]))).chain((0..n).map(|k| (-yu[k], rw[k]))))
+        };
+        let s0 = schur(j2, &beam.b, &cib, &cib, &rb);
+        let x0 = schur(sx, &beam.a, &cia, &cib, &rb);
+        let r0 = schur(m2, &beam.a, &cia, &cia, &ra);
+        Ok(Self { cinv, cia, cib, s0, x0, r0, m2, j1r })
+    }
+}
+
+/// The configuration-dependent part of the block factorisation of M(a).
+#[derive(Clone, Copy, Debug, Default)]
+struct Factor {
+    s2: f64,
+    c2: f64,
+    /// `A.q`, m kg.
+    aq: f64,
+    /// `l1 cos theta2`, m.
+    lc: f64,
+    /// Schur complement in (theta1, theta12): [[j1c, e], [e, s22]] and its determinant.
+    j1c: f64,
+    e: f64,
+    s22: f64,
+    det: f64,
 }
 
 /// Per-evaluation workspace of a [`Model`], sized from it: nothing is allocated
 /// while the equations of motion are evaluated.
 #[derive(Clone, Debug)]
 pub struct Data {
-    /// Inertia matrix, then its Cholesky factor, d x d row-major.
-    chol: Vec<f64>,
+    /// Scratch for the inertia matrix, d x d row-major.
+    m: Vec<f64>,
+    /// Block factorisation of M at the last factorised `a`.
+    factor: Factor,
     /// Velocity `a_dot = M^-1 p`, d.
     v: Vec<f64>,
-    /// `C q`, n.
+    /// `C q` at the last factorised `a`, n.
     cq: Vec<f64>,
 }
 
@@ -121,7 +224,7 @@ impl Data {
     /// Workspace for `model`.
     pub fn new(model: &Model) -> Self {
         let d = model.dof();
-        Self { chol: vec![0.0; d * d], v: vec![0.0; d], cq: vec![0.0; model.n] }
+        Self { m: vec![0.0; d * d], factor: Factor::default(), v: vec![0.0; d], cq: vec![0.0; model.n] }
     }
 
     /// The velocity `a_dot = M^-1 p` of the last [`Model::dynamics_into`] or
@@ -165,6 +268,7 @@ impl Model {
         let sx = rho_a * l2 * l2 / 2.0 + b.tip_mass * l2;
         let j2 = rho_a * l2.powi(3) / 3.0 + b.tip_mass * l2 * l2 + params.hub_inertia;
         let j1 = l1.inertia + l1.mass * l1.com * l1.com + (params.hub_mass + m2) * l1.length.powi(2);
+        let j1r = l1.inertia + l1.mass * l1.com * l1.com + params.hub_mass * l1.length.powi(2);
         let g1 = l1.mass * l1.com + (params.hub_mass + m2) * l1.length;
         // Modal damping: 2 zeta omega_j times the modal mass rho A l of the
         // eigenproblem's normalisation, so that each exact mode has ratio zeta.
@@ -172,7 +276,8 @@ impl Model {
         for (j, m) in beam.modes.iter().enumerate() {
             damping[j * n + j] = 2.0 * params.damping_ratio * m.omega * b.beam_mass();
         }
-        Ok(Self { params, beam, n, j1, j2, sx, g1, damping })
+        let block = Block::new(&beam, j2, sx, m2, j1r)?;
+        Ok(Self { params, beam, n, j1, j2, sx, g1, damping, block })
     }
 
     /// Number of modes n.
@@ -293,20 +398,55 @@ impl Model {
         }
     }
 
-    /// Solves `M x = b` in place (`x` holds b on entry, length d) with the Cholesky
-    /// factor left in `data` by the last [`Model::dynamics_into`],
-    /// [`Model::velocity_into`] or [`Model::hamiltonian`] call at the same `a`.
+    /// Solves `M x = b` in place (`x` holds b on entry, length d) with the
+    /// factorisation left in `data` by the last [`Model::dynamics_into`],
+    /// [`Model::velocity_into`], [`Model::hamiltonian`] or
+    /// [`Model::factor_mass_matrix`] call at the same `a`.
+    ///
+    /// Block elimination by the constant modal block C: `y = C^-1 b_q`,
+    /// `x_j = S^-1 (b_j - M_jq y)`, `x_q = y - C^-1 M_qj x_j`, with the 2 x 2 Schur
+    /// complement `S = M_jj - M_jq C^-1 M_qj` (see `Block`).
     pub fn solve_factored(&self, data: &Data, x: &mut [f64]) {
-        cholesky_solve_in_place(&data.chol, self.dof(), x);
+        let n = self.n;
+        let f = &data.factor;
+        let bk = &self.block;
+        let mut y = [0.0; crate::beam::MAX_MODES];
+        let y = &mut y[..n];
+        let (xj, xq) = x.split_at_mut(2);
+        mat_vec(&bk.cinv, n, n, xq, y);
+        let by = dot(&self.beam.b, y);
+        let ay = dot(&self.beam.a, y);
+        // Right-hand side in (theta1, theta12): [b1 - b2 - lc A.y, b2 - B.y].
+        let u = xj[0] - xj[1] - f.lc * ay;
+        let r2 = xj[1] - by;
+        let v1 = (f.s22 * u - f.e * r2) / f.det;
+        let om = (f.j1c * r2 - f.e * u) / f.det;
+        for i in 0..n {
+            xq[i] = y[i] - (bk.cib[i] * om + f.lc * bk.cia[i] * v1);
+        }
+        xj[0] = v1;
+        xj[1] = om - v1;
     }
 
     /// Factorises M(a) into `data` (for [`Model::solve_factored`]).
     pub fn factor_mass_matrix(&self, data: &mut Data, a: &[f64]) -> Result<(), Error> {
-        let d = self.dof();
-        self.mass_matrix_into(a, &mut data.chol);
-        if !cholesky_in_place(&mut data.chol, d) {
+        let n = self.n;
+        let l1 = self.params.link1.length;
+        let bk = &self.block;
+        let q = &a[2..];
+        let (s2, c2) = a[1].sin_cos();
+        mat_vec(&self.beam.c, n, n, q, &mut data.cq);
+        let qcq = dot(q, &data.cq);
+        let aq = dot(&self.beam.a, q);
+        let lc = l1 * c2;
+        let s22 = bk.s0 + qcq;
+        let e = lc * bk.x0 - l1 * aq * s2;
+        let j1c = bk.j1r + l1 * l1 * (bk.m2 * s2 * s2 + bk.r0 * c2 * c2);
+        let det = j1c * s22 - e * e;
+        if !(det > 0.0 && det.is_finite() && s22 > 0.0 && j1c > 0.0) {
             return Err(Error::SingularInertia);
         }
+        data.factor = Factor { s2, c2, aq, lc, j1c, e, s22, det };
         Ok(())
     }
 
@@ -370,13 +510,11 @@ impl Model {
 
     /// Factorises M(a) into `data` and solves `a_dot = M^-1 p` into `data.v`.
     fn factor_and_solve(&self, data: &mut Data, a: &[f64], p: &[f64]) -> Result<(), Error> {
-        let d = self.dof();
-        self.mass_matrix_into(a, &mut data.chol);
-        if !cholesky_in_place(&mut data.chol, d) {
-            return Err(Error::SingularInertia);
-        }
-        data.v.copy_from_slice(p);
-        cholesky_solve_in_place(&data.chol, d, &mut data.v);
+        self.factor_mass_matrix(data, a)?;
+        let mut v = std::mem::take(&mut data.v);
+        v.copy_from_slice(p);
+        self.solve_factored(data, &mut v);
+        data.v = v;
         Ok(())
     }
 
@@ -392,8 +530,8 @@ impl Model {
     pub fn momentum_into(&self, data: &mut Data, a: &[f64], a_dot: &[f64], out: &mut [f64]) -> Result<(), Error> {
         self.check_state(a, a_dot)?;
         let d = self.dof();
-        self.mass_matrix_into(a, &mut data.chol);
-        mat_vec(&data.chol, d, d, a_dot, out);
+        self.mass_matrix_into(a, &mut data.m);
+        mat_vec(&data.m, d, d, a_dot, out);
         Ok(())
     }
 
@@ -408,23 +546,21 @@ impl Model {
     pub fn kinetic_energy(&self, data: &mut Data, a: &[f64], a_dot: &[f64]) -> Result<f64, Error> {
         self.check_state(a, a_dot)?;
         let d = self.dof();
-        self.mass_matrix_into(a, &mut data.chol);
+        self.mass_matrix_into(a, &mut data.m);
         let mut t = 0.0;
         for i in 0..d {
-            t += a_dot[i] * dot(&data.chol[i * d..(i + 1) * d], a_dot);
+            t += a_dot[i] * dot(&data.m[i * d..(i + 1) * d], a_dot);
         }
         Ok(0.5 * t)
     }
 
-    /// `w_k = v^T (dM/da_k) v` for all k (length d), in closed form, with `Cq` in
-    /// `cq`. This is the velocity term of `dH/da = -1/2 w + dV/da`.
-    fn quadratic_partials(&self, a: &[f64], v: &[f64], cq: &mut [f64], w: &mut [f64]) {
+    /// `w_k = v^T (dM/da_k) v` for all k (length d), in closed form, from the
+    /// trigonometry, `A.q` and `Cq` of the factorisation at the same `a`. This is
+    /// the velocity term of `dH/da = -1/2 w + dV/da`.
+    fn quadratic_partials(&self, f: &Factor, cq: &[f64], v: &[f64], w: &mut [f64]) {
         let n = self.n;
         let l1 = self.params.link1.length;
-        let q = &a[2..];
-        let (s2, c2) = a[1].sin_cos();
-        let aq = dot(&self.beam.a, q);
-        mat_vec(&self.beam.c, n, n, q, cq);
+        let (s2, c2, aq) = (f.s2, f.c2, f.aq);
         let v1 = v[0];
         let om = v[0] + v[1]; // absolute rate of link 2's frame
         let avq = dot(&self.beam.a, &v[2..]);
@@ -449,7 +585,7 @@ impl Model {
         check_len("dh_da", dh_da.len(), self.dof())?;
         check_len("dh_dp", dh_dp.len(), self.dof())?;
         self.factor_and_solve(data, a, p)?;
-        self.quadratic_partials(a, &data.v, &mut data.cq, dh_da);
+        self.quadratic_partials(&data.factor, &data.cq, &data.v, dh_da);
         let d = self.dof();
         // dH/da = -1/2 v^T M_,a v + dV/da; reuse dh_dp as scratch for dV/da.
         self.potential_gradient_into(a, dh_dp);
@@ -482,7 +618,7 @@ impl Model {
         let (a, p) = y.split_at(d);
         let (a_dot, p_dot) = y_dot.split_at_mut(d);
         self.factor_and_solve(data, a, p)?;
-        self.quadratic_partials(a, &data.v, &mut data.cq, p_dot);
+        self.quadratic_partials(&data.factor, &data.cq, &data.v, p_dot);
         // a_dot doubles as scratch for dV/da before it receives the velocity.
         self.potential_gradient_into(a, a_dot);
         for i in 0..d {
