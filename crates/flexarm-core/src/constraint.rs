@@ -71,11 +71,19 @@ impl Surface {
     }
 
     /// Gap gradient `G = dg/da` (length d) into `out`, using `jt` (length 2d) as
-    /// scratch for the tip Jacobian.
-    pub fn gap_gradient_into(&self, model: &Model, a: &[f64], jt: &mut [f64], out: &mut [f64]) {
-        let d = model.dof();
-        model.tip_jacobian_into(a, jt);
-        let [x, y] = model.tip_position(a);
+    /// scratch for the tip Jacobian, which it leaves there. Returns the tip
+    /// position (as [`Model::tip_position`]).
+    pub fn gap_gradient_into(&self, model: &Model, a: &[f64], jt: &mut [f64], out: &mut [f64]) -> [f64; 2] {
+        let tip = model.tip_jacobian_position_into(a, jt);
+        self.gap_gradient_from(tip, jt, out);
+        tip
+    }
+
+    /// Gap gradient `G = 2 s (X J_x + Y J_y)` (length d) into `out` from the tip
+    /// position and the tip Jacobian `jt` (2 x d).
+    pub fn gap_gradient_from(&self, tip: [f64; 2], jt: &[f64], out: &mut [f64]) {
+        let d = out.len();
+        let [x, y] = tip;
         let s2 = 2.0 * self.side.sign();
         for i in 0..d {
             out[i] = s2 * (x * jt[i] + y * jt[d + i]);

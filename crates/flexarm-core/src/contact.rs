@@ -91,7 +91,8 @@ pub fn rigid_multiplier(
     let d = model.dof();
     let a = &y[..d];
     let v = data.velocity();
-    surface.gap_gradient_into(model, a, &mut work.jt, &mut work.g_a);
+    let ([x, yy], [bx, by]) = model.tip_terms_into(a, v, &mut work.jt);
+    surface.gap_gradient_from([x, yy], &work.jt, &mut work.g_a);
     // Free acceleration M^-1 (p_dot - M_dot v).
     model.mass_matrix_rate_times_into(a, v, &mut work.acc);
     for i in 0..d {
@@ -100,10 +101,8 @@ pub fn rigid_multiplier(
     model.solve_factored(data, &mut work.acc);
     work.w.copy_from_slice(&work.g_a);
     model.solve_factored(data, &mut work.w);
-    let [x, yy] = model.tip_position(a);
     let rx_dot = dot(&work.jt[..d], v);
     let ry_dot = dot(&work.jt[d..], v);
-    let [bx, by] = model.tip_bias_acceleration(a, v);
     let s = surface.side.sign();
     let kappa = 2.0 * s * (rx_dot * rx_dot + ry_dot * ry_dot + x * bx + yy * by);
     let g = s * (x * x + yy * yy - surface.radius * surface.radius);
@@ -132,11 +131,10 @@ pub fn compliant_force(
     let d = model.dof();
     let a = &y[..d];
     let v = data.velocity();
-    let [x, yy] = model.tip_position(a);
+    let [x, yy] = model.tip_jacobian_position_into(a, &mut work.jt);
     let r = x.hypot(yy);
     let s = surface.side.sign();
     let (nx, ny) = (s * x / r, s * yy / r); // unit normal into the free side
-    model.tip_jacobian_into(a, &mut work.jt);
     let vx = dot(&work.jt[..d], v);
     let vy = dot(&work.jt[d..], v);
     let delta = s * (surface.radius - r);

@@ -190,6 +190,15 @@ impl Block {
     }
 }
 
+/// sin and cos of theta1 and of theta12 = theta1 + theta2.
+#[derive(Clone, Copy, Debug)]
+struct Trig {
+    s1: f64,
+    c1: f64,
+    s12: f64,
+    c12: f64,
+}
+
 /// The configuration-dependent part of the block factorisation of M(a).
 #[derive(Clone, Copy, Debug, Default)]
 struct Factor {
@@ -689,14 +698,23 @@ impl Model {
         [l1 * c1 + x * c12 - delta * s12, l1 * s1 + x * s12 + delta * c12]
     }
 
-    /// Tip position [X, Y] in the base frame, m (paper eq. 12). Unchecked.
-    pub fn tip_position(&self, a: &[f64]) -> [f64; 2] {
+    /// sin and cos of theta1 and theta12, computed once for the tip functions.
+    fn trig(a: &[f64]) -> Trig {
         let (s1, c1) = a[0].sin_cos();
         let (s12, c12) = (a[0] + a[1]).sin_cos();
+        Trig { s1, c1, s12, c12 }
+    }
+
+    fn tip_position_trig(&self, a: &[f64], t: &Trig) -> [f64; 2] {
         let l1 = self.params.link1.length;
         let l2 = self.params.link2.length;
         let de = self.beam.tip_deflection(&a[2..]);
-        [l1 * c1 + l2 * c12 - de * s12, l1 * s1 + l2 * s12 + de * c12]
+        [l1 * t.c1 + l2 * t.c12 - de * t.s12, l1 * t.s1 + l2 * t.s12 + de * t.c12]
+    }
+
+    /// Tip position [X, Y] in the base frame, m (paper eq. 12). Unchecked.
+    pub fn tip_position(&self, a: &[f64]) -> [f64; 2] {
+        self.tip_position_trig(a, &Self::trig(a))
     }
 
     /// Tip deflection `dE = delta(l2)` in link 2's rotating frame, m. Unchecked.
@@ -707,21 +725,30 @@ impl Model {
     /// Tip Jacobian `d[X, Y]/da`, 2 x d row-major (m/rad, dimensionless per mode),
     /// into `out` (length 2d). Unchecked.
     pub fn tip_jacobian_into(&self, a: &[f64], out: &mut [f64]) {
+        self.tip_jacobian_position_into(a, out);
+    }
+
+    /// [`Model::tip_jacobian_into`] that also returns [`Model::tip_position`]
+    /// (equal to it bit for bit), evaluating the trigonometry once. Unchecked.
+    pub fn tip_jacobian_position_into(&self, a: &[f64], out: &mut [f64]) -> [f64; 2] {
+        self.tip_jacobian_trig(a, &Self::trig(a), out)
+    }
+
+    fn tip_jacobian_trig(&self, a: &[f64], t: &Trig, out: &mut [f64]) -> [f64; 2] {
         let d = self.dof();
-        let [x, y] = self.tip_position(a);
-        let (s1, c1) = a[0].sin_cos();
-        let (s12, c12) = (a[0] + a[1]).sin_cos();
+        let [x, y] = self.tip_position_trig(a, t);
         let l1 = self.params.link1.length;
         // Rotations about joint 1 and joint 2 move the tip perpendicular to the arm.
         out[0] = -y;
         out[d] = x;
-        out[1] = -(y - l1 * s1);
-        out[d + 1] = x - l1 * c1;
+        out[1] = -(y - l1 * t.s1);
+        out[d + 1] = x - l1 * t.c1;
         for j in 0..self.n {
-            let t = self.beam.tip[j];
-            out[2 + j] = -t * s12;
-            out[d + 2 + j] = t * c12;
+            let tj = self.beam.tip[j];
+            out[2 + j] = -tj * t.s12;
+            out[d + 2 + j] = tj * t.c12;
         }
+        [x, y]
     }
 
     /// Velocity-product part of the tip acceleration, `J_dot(a, a_dot) a_dot`, m/s^2
@@ -731,8 +758,21 @@ impl Model {
     /// - w12^2 Rot(theta12) [l2, dE] - 2 w12 dE_dot e(theta12)`, where w1 and
     /// w12 are the absolute rates of link 1 and of link 2's frame.
     pub fn tip_bias_acceleration(&self, a: &[f64], v: &[f64]) -> [f64; 2] {
-        let (s1, c1) = a[0].sin_cos();
-        let (s12, c12) = (a[0] + a[1]).sin_cos();
+        self.tip_bias_trig(a, v, &Self::trig(a))
+    }
+
+    /// The tip's position, Jacobian (into `jac`, 2 x d) and velocity-product
+    /// acceleration at once: [`Model::tip_position`], [`Model::tip_jacobian_into`]
+    /// and [`Model::tip_bias_acceleration`] (bit for bit), with one evaluation of
+    /// the trigonometry. Unchecked (hot path of the contact stage).
+    pub fn tip_terms_into(&self, a: &[f64], v: &[f64], jac: &mut [f64]) -> ([f64; 2], [f64; 2]) {
+        let t = Self::trig(a);
+        let tip = self.tip_jacobian_trig(a, &t, jac);
+        (tip, self.tip_bias_trig(a, v, &t))
+    }
+
+    fn tip_bias_trig(&self, a: &[f64], v: &[f64], t: &Trig) -> [f64; 2] {
+        let (s1, c1, s12, c12) = (t.s1, t.c1, t.s12, t.c12);
         let l1 = self.params.link1.length;
         let l2 = self.params.link2.length;
         let de = self.beam.tip_deflection(&a[2..]);
