@@ -218,3 +218,27 @@ fn compliant_surface_tends_to_the_rigid_one() {
     let (ef, ed) = errors[2];
     assert!(ef < 1e-5 * rigid.0 && ed < 1e-5 * rigid.1.abs(), "k = 1e6: {ef:e} N, {ed:e} m against {rigid:?}");
 }
+
+/// The contact stage's shortcuts equal the plain functions bit for bit.
+#[test]
+fn contact_shortcuts_equal_plain_functions() {
+    use flexarm::model::Data;
+    for n in [1, 2, 8] {
+        let model = Model::new(ArmParams::choi1998(n)).unwrap();
+        let d = model.dof();
+        let mut data = Data::new(&model);
+        let a: Vec<f64> = (0..d).map(|i| if i < 2 { 0.7 - 1.3 * i as f64 } else { 1e-3 / (i as f64) }).collect();
+        let v: Vec<f64> = (0..d).map(|i| 0.3 + 0.1 * i as f64).collect();
+        model.factor_mass_matrix(&mut data, &a).unwrap();
+        let (mut r1, mut r2) = (vec![0.0; d], vec![0.0; d]);
+        model.mass_matrix_rate_times_into(&a, &v, &mut r1);
+        model.mass_matrix_rate_times_factored_into(&data, &a, &v, &mut r2);
+        assert_eq!(r1, r2);
+        let (mut j1, mut j2) = (vec![0.0; 2 * d], vec![0.0; 2 * d]);
+        model.tip_jacobian_into(&a, &mut j1);
+        let (tip, bias) = model.tip_terms_into(&a, &v, &mut j2);
+        assert_eq!(j1, j2);
+        assert_eq!(tip, model.tip_position(&a));
+        assert_eq!(bias, model.tip_bias_acceleration(&a, &v));
+    }
+}

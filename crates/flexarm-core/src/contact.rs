@@ -94,7 +94,7 @@ pub fn rigid_multiplier(
     let ([x, yy], [bx, by]) = model.tip_terms_into(a, v, &mut work.jt);
     surface.gap_gradient_from([x, yy], &work.jt, &mut work.g_a);
     // Free acceleration M^-1 (p_dot - M_dot v).
-    model.mass_matrix_rate_times_into(a, v, &mut work.acc);
+    model.mass_matrix_rate_times_factored_into(data, a, v, &mut work.acc);
     for i in 0..d {
         work.acc[i] = y_dot[d + i] - work.acc[i];
     }

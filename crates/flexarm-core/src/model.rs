@@ -385,12 +385,25 @@ impl Model {
     /// N m and N) into `out`, in closed form: the velocity-product term of
     /// `d/dt (M a_dot)`. Unchecked (hot path of the contact stage).
     pub fn mass_matrix_rate_times_into(&self, a: &[f64], v: &[f64], out: &mut [f64]) {
+        let (s2, c2) = a[1].sin_cos();
+        let aq = dot(&self.beam.a, &a[2..]);
+        self.mass_matrix_rate_times_with(s2, c2, aq, a, v, out);
+    }
+
+    /// [`Model::mass_matrix_rate_times_into`] (bit for bit) with the sine and
+    /// cosine of theta2 and `A.q` of the factorisation in `data`, which must be at
+    /// the same `a` (the last [`Model::dynamics_into`] or
+    /// [`Model::factor_mass_matrix`]). Unchecked (hot path of the contact stage).
+    pub fn mass_matrix_rate_times_factored_into(&self, data: &Data, a: &[f64], v: &[f64], out: &mut [f64]) {
+        let f = &data.factor;
+        self.mass_matrix_rate_times_with(f.s2, f.c2, f.aq, a, v, out);
+    }
+
+    fn mass_matrix_rate_times_with(&self, s2: f64, c2: f64, aq: f64, a: &[f64], v: &[f64], out: &mut [f64]) {
         let n = self.n;
         let l1 = self.params.link1.length;
         let q = &a[2..];
         let vq = &v[2..];
-        let (s2, c2) = a[1].sin_cos();
-        let aq = dot(&self.beam.a, q);
         let avq = dot(&self.beam.a, vq);
         // d/dt of the configuration scalars: Jq = J2 + q^T C q, h = l1 (sx c2 - A.q s2).
         let mut qcv = 0.0;
