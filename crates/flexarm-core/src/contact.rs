@@ -62,7 +62,7 @@ pub struct ContactWork {
     pub g_a: Vec<f64>,
     /// M^-1 G^T, d.
     pub w: Vec<f64>,
-    /// Free acceleration, d.
+    /// Free momentum rate `p_dot - M_dot a_dot`, d.
     pub acc: Vec<f64>,
     /// Velocity scratch, d.
     pub v: Vec<f64>,
@@ -93,12 +93,12 @@ pub fn rigid_multiplier(
     let v = data.velocity();
     let ([x, yy], [bx, by]) = model.tip_terms_into(a, v, &mut work.jt);
     surface.gap_gradient_from([x, yy], &work.jt, &mut work.g_a);
-    // Free acceleration M^-1 (p_dot - M_dot v).
+    // Free acceleration M^-1 (p_dot - M_dot v), needed only as G a_ddot_free =
+    // (M^-1 G^T)^T (p_dot - M_dot v) (M is symmetric): one solve, for w.
     model.mass_matrix_rate_times_factored_into(data, a, v, &mut work.acc);
     for i in 0..d {
         work.acc[i] = y_dot[d + i] - work.acc[i];
     }
-    model.solve_factored(data, &mut work.acc);
     work.w.copy_from_slice(&work.g_a);
     model.solve_factored(data, &mut work.w);
     let rx_dot = dot(&work.jt[..d], v);
@@ -108,7 +108,7 @@ pub fn rigid_multiplier(
     let g = s * (x * x + yy * yy - surface.radius * surface.radius);
     let g_dot = dot(&work.g_a, v);
     let alpha = BAUMGARTE_RATE;
-    let mu = -(dot(&work.g_a, &work.acc) + kappa + 2.0 * alpha * g_dot + alpha * alpha * g) / dot(&work.g_a, &work.w);
+    let mu = -(dot(&work.w, &work.acc) + kappa + 2.0 * alpha * g_dot + alpha * alpha * g) / dot(&work.g_a, &work.w);
     for i in 0..d {
         y_dot[d + i] += mu * work.g_a[i];
     }
