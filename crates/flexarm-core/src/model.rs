@@ -208,11 +208,12 @@ struct Factor {
     aq: f64,
     /// `l1 cos theta2`, m.
     lc: f64,
-    /// Schur complement in (theta1, theta12): [[j1c, e], [e, s22]] and its determinant.
+    /// Schur complement in (theta1, theta12): [[j1c, e], [e, s22]] and the inverse of its determinant.
     j1c: f64,
     e: f64,
     s22: f64,
-    det: f64,
+    /// `1 / (j1c s22 - e^2)`.
+    inv_det: f64,
 }
 
 /// Per-evaluation workspace of a [`Model`], sized from it: nothing is allocated
@@ -441,8 +442,8 @@ impl Model {
         // Right-hand side in (theta1, theta12): [b1 - b2 - lc A.y, b2 - B.y].
         let u = xj[0] - xj[1] - f.lc * ay;
         let r2 = xj[1] - by;
-        let v1 = (f.s22 * u - f.e * r2) / f.det;
-        let om = (f.j1c * r2 - f.e * u) / f.det;
+        let v1 = (f.s22 * u - f.e * r2) * f.inv_det;
+        let om = (f.j1c * r2 - f.e * u) * f.inv_det;
         for i in 0..n {
             xq[i] = y[i] - (bk.cib[i] * om + f.lc * bk.cia[i] * v1);
         }
@@ -468,7 +469,7 @@ impl Model {
         if !(det > 0.0 && det.is_finite() && s22 > 0.0 && j1c > 0.0) {
             return Err(Error::SingularInertia);
         }
-        data.factor = Factor { s2, c2, aq, lc, j1c, e, s22, det };
+        data.factor = Factor { s2, c2, aq, lc, j1c, e, s22, inv_det: 1.0 / det };
         Ok(())
     }
 
