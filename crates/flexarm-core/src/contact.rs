@@ -62,7 +62,7 @@ pub struct ContactWork {
     pub g_a: Vec<f64>,
     /// M^-1 G^T, d.
     pub w: Vec<f64>,
-    /// Free acceleration, d.
+    /// Free momentum rate `p_dot - M_dot a_dot`, d.
     pub acc: Vec<f64>,
     /// Velocity scratch, d.
     pub v: Vec<f64>,
@@ -91,25 +91,24 @@ pub fn rigid_multiplier(
     let d = model.dof();
     let a = &y[..d];
     let v = data.velocity();
-    surface.gap_gradient_into(model, a, &mut work.jt, &mut work.g_a);
-    // Free acceleration M^-1 (p_dot - M_dot v).
-    model.mass_matrix_rate_times_into(a, v, &mut work.acc);
+    let ([x, yy], [bx, by]) = model.tip_terms_into(a, v, &mut work.jt);
+    surface.gap_gradient_from([x, yy], &work.jt, &mut work.g_a);
+    // Free acceleration M^-1 (p_dot - M_dot v), needed only as G a_ddot_free =
+    // (M^-1 G^T)^T (p_dot - M_dot v) (M is symmetric): one solve, for w.
+    model.mass_matrix_rate_times_factored_into(data, a, v, &mut work.acc);
     for i in 0..d {
         work.acc[i] = y_dot[d + i] - work.acc[i];
     }
-    model.solve_factored(data, &mut work.acc);
     work.w.copy_from_slice(&work.g_a);
     model.solve_factored(data, &mut work.w);
-    let [x, yy] = model.tip_position(a);
     let rx_dot = dot(&work.jt[..d], v);
     let ry_dot = dot(&work.jt[d..], v);
-    let [bx, by] = model.tip_bias_acceleration(a, v);
     let s = surface.side.sign();
     let kappa = 2.0 * s * (rx_dot * rx_dot + ry_dot * ry_dot + x * bx + yy * by);
     let g = s * (x * x + yy * yy - surface.radius * surface.radius);
     let g_dot = dot(&work.g_a, v);
     let alpha = BAUMGARTE_RATE;
-    let mu = -(dot(&work.g_a, &work.acc) + kappa + 2.0 * alpha * g_dot + alpha * alpha * g) / dot(&work.g_a, &work.w);
+    let mu = -(dot(&work.w, &work.acc) + kappa + 2.0 * alpha * g_dot + alpha * alpha * g) / dot(&work.g_a, &work.w);
     for i in 0..d {
         y_dot[d + i] += mu * work.g_a[i];
     }
@@ -132,11 +131,10 @@ pub fn compliant_force(
     let d = model.dof();
     let a = &y[..d];
     let v = data.velocity();
-    let [x, yy] = model.tip_position(a);
+    let [x, yy] = model.tip_jacobian_position_into(a, &mut work.jt);
     let r = x.hypot(yy);
     let s = surface.side.sign();
     let (nx, ny) = (s * x / r, s * yy / r); // unit normal into the free side
-    model.tip_jacobian_into(a, &mut work.jt);
     let vx = dot(&work.jt[..d], v);
     let vy = dot(&work.jt[d..], v);
     let delta = s * (surface.radius - r);
