@@ -257,7 +257,8 @@ fn sigterm_and_sigint_close_the_log_and_exit_128_plus_the_signal() {
         assert_eq!(rows, (t_last * 100.0).round() as usize + 1, "{name}");
         // The message names the time reached: that of the last sample or after it.
         let t_msg: f64 = err.split("at t = ").nth(1).unwrap().split(' ').next().unwrap().parse().unwrap();
-        assert!(t_msg >= t_last && t_msg < t_last + 0.01 + 1e-9, "{t_msg} vs {t_last}");
+        // (t_last comes from nanoseconds times 1e-9: allow its rounding.)
+        assert!(t_msg >= t_last - 1e-9 && t_msg < t_last + 0.01 + 1e-9, "{t_msg} vs {t_last}");
     }
 }
 
