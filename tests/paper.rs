@@ -123,3 +123,27 @@ fn sampled_and_continuous_controllers_agree() {
     assert!(d_end < 1e-4, "steady theta differs by {d_end}");
     assert!(d_force < 2e-3, "steady normal force differs by {d_force}");
 }
+
+/// The same law on the other elbow branch and from inside the circle: the sign
+/// conventions (Phi1's k = s sigma, lambda > 0 presses) make each case press with
+/// the set force and track its references, mirror images of each other.
+#[test]
+fn other_sides_and_elbow_branches_press_with_the_set_force() {
+    let cases: [(&[(&str, &str)], f64); 3] = [
+        (&[("theta", "[1.5, -0.1]")], 2.307),
+        (&[("side", "\"inside\""), ("radius", "0.6"), ("theta", "[1.5, 2.8]")], 2.498),
+        (&[("side", "\"inside\""), ("radius", "0.6"), ("theta", "[1.5, -2.8]")], 2.498),
+    ];
+    for (keys, force) in cases {
+        let (log, stats) = run(&scenario(keys));
+        let n = log.len();
+        assert!(stats.first_touch.is_some(), "{keys:?}");
+        assert!(settling_time(&log, 0.01) < 4.1, "{keys:?}: settles at {}", settling_time(&log, 0.01));
+        assert!((log.lambda[2 * (n - 1)] - 1.0).abs() < 1e-4, "{keys:?}: lambda1 {}", log.lambda[2 * (n - 1)]);
+        assert!((log.normal_force[n - 1] - force).abs() < 2e-3, "{keys:?}: force {}", log.normal_force[n - 1]);
+        assert!(stats.max_contact_radius_error < 1e-9);
+        // The elbow keeps its branch.
+        let sign = log.theta[1].signum();
+        assert!((0..n).all(|i| log.theta[2 * i + 1] * sign >= -1e-3), "{keys:?}: theta2 changes branch");
+    }
+}
