@@ -242,3 +242,30 @@ fn contact_shortcuts_equal_plain_functions() {
         assert_eq!(bias, model.tip_bias_acceleration(&a, &v));
     }
 }
+
+/// Bouncing on a wall that the arm is pressed against (centrifugal force, inside
+/// side) with restitution 0.5: the bounces shrink geometrically, infinitely many in
+/// finite time (Zeno); an impact slower than the threshold is plastic, so the tip
+/// comes to rest on the surface instead of the run stopping as chattering.
+#[test]
+fn bounces_on_a_pressed_wall_end_in_contact() {
+    let model = Model::new(ArmParams::choi1998(2)).unwrap();
+    let d = model.dof();
+    let surface = Surface { radius: 0.8, side: Side::Inside };
+    let c = flexarm::constraint::JointConstraint::new(surface, 1.0);
+    let mut a = vec![0.0; d];
+    // Start 1 mm inside the circle, spinning: the tip flies out onto the wall.
+    a[1] = c.elbow_at_radius(&model, 0.799, 0.0).unwrap().theta2;
+    let mut ad = vec![0.0; d];
+    ad[0] = 3.0;
+    let opts = IntegratorOptions { rtol: 1e-10, atol: 1e-12, dt: 1e-3, ..Default::default() };
+    let mut sim = Simulator::from_parts(model, IntegratorKind::Rk45, &opts, &a, &ad, 1.0, 1e-3, 1e-3).unwrap();
+    sim.set_surface(Some(SurfaceContact { surface, law: ContactLaw::Rigid { restitution: 0.5 } })).unwrap();
+    sim.run().unwrap();
+    let stats = sim.stats();
+    assert!(stats.contact_events >= 3, "bounces: {} events", stats.contact_events);
+    assert_eq!(sim.plant().mode, ContactMode::Rigid, "at rest on the wall at the end");
+    let log = sim.log();
+    let n = log.len();
+    assert!(log.in_contact[n - 1] && log.radius_error[n - 1].abs() < 1e-9);
+}

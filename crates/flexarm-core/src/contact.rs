@@ -151,6 +151,16 @@ pub fn penetration(model: &Model, surface: &Surface, a: &[f64]) -> f64 {
     -surface.side.sign() * surface.radius_error(model, a)
 }
 
+/// Rate of the gap `g_dot = G a_dot` at `y`, m^2/s (the normal speed of the tip is
+/// `|g_dot| / (2 R)` on the surface).
+pub fn gap_rate(model: &Model, data: &mut Data, surface: &Surface, work: &mut ContactWork, y: &[f64]) -> Result<f64, Error> {
+    let d = model.dof();
+    let (a, p) = y.split_at(d);
+    model.velocity_into(data, a, p, &mut work.v)?;
+    surface.gap_gradient_into(model, a, &mut work.jt, &mut work.g_a);
+    Ok(dot(&work.g_a, &work.v))
+}
+
 /// Impact at touch: changes the momenta `p` by an impulse along G so that
 /// `g_dot+ = -e g_dot-` (plastic for e = 0). `v` receives the new velocity.
 /// Returns the impulse (N s per unit of G).

@@ -323,6 +323,11 @@ pub const MAX_EVENTS_PER_PERIOD: usize = 64;
 /// projection has failed stops the run.
 pub const CONSTRAINT_DRIFT_LIMIT: f64 = 1e-6;
 
+/// Normal approach speed below which an impact is plastic whatever the restitution,
+/// m/s: bounces on a wall the arm is pressed against shrink geometrically, infinitely
+/// many in finite time (Zeno); below this speed the tip comes to rest instead.
+pub const RESTING_SPEED: f64 = 1e-4;
+
 /// Penetration tolerated before a touch is declared (m): a release leaves the tip
 /// on the surface with zero approach rate, and integration noise must not make it
 /// touch again at once.
@@ -788,8 +793,11 @@ impl Simulator {
             (ContactMode::Free, ContactLaw::Rigid { restitution }) => {
                 self.first_touch.get_or_insert(t);
                 let m = &self.plant.model;
-                contact::impact(m, &mut self.plant.data, &sc.surface, restitution, &mut self.plant.work, &mut self.y)?;
-                if restitution == 0.0 {
+                let g_dot = contact::gap_rate(m, &mut self.plant.data, &sc.surface, &mut self.plant.work, &self.y)?;
+                let speed = g_dot.abs() / (2.0 * sc.surface.radius);
+                let e = if speed < RESTING_SPEED { 0.0 } else { restitution };
+                contact::impact(m, &mut self.plant.data, &sc.surface, e, &mut self.plant.work, &mut self.y)?;
+                if e == 0.0 {
                     self.plant.mode = ContactMode::Rigid;
                     self.project()?;
                     // Stay on the surface only if it pushes.
