@@ -191,26 +191,7 @@ impl Realisable {
     /// paper's `acos z(dE)`); in the approach, on the circle `approach_margin`
     /// past the surface. The radius is clamped to the reachable range.
     pub fn theta_desired(&self, model: &Model, t: f64, a: &[f64]) -> [f64; 2] {
-        let c = &self.config;
-        let th1 = c.theta1_offset + c.theta1_rate * t;
-        let surface = self.constraint.surface;
-        let radius = match self.phase {
-            ControlPhase::Approach => surface.radius - surface.side.sign() * c.approach_margin,
-            ControlPhase::Contact => surface.radius,
-        };
-        let de = model.tip_deflection(a);
-        let th2 = match self.constraint.elbow_at_radius(model, radius, de) {
-            Some(e) => e.theta2,
-            None => {
-                // Out of reach for this deflection: the nearest reachable elbow.
-                let l1 = model.params.link1.length;
-                let l2 = model.params.link2.length;
-                let rho2 = l2 * l2 + de * de;
-                let z = (radius * radius - l1 * l1 - rho2) / (2.0 * l1 * rho2.sqrt());
-                self.constraint.branch * z.clamp(-1.0, 1.0).acos() - de.atan2(l2)
-            }
-        };
-        [th1, th2]
+        references(&self.config, &self.constraint, self.phase, model, t, a)
     }
 
     /// Advances the controller's own state to the sample `s` (phase latch, force
@@ -268,6 +249,38 @@ impl Realisable {
             }
         }
     }
+}
+
+/// The references `[theta1*, theta2*]` shared by both laws: theta1* = offset + rate
+/// t; theta2* the elbow on the surface for the measured deflection (`acos z(dE)`), in
+/// the approach on the circle `approach_margin` past it, clamped to the reachable
+/// range.
+pub fn references(
+    config: &ControllerConfig,
+    constraint: &JointConstraint,
+    phase: ControlPhase,
+    model: &Model,
+    t: f64,
+    a: &[f64],
+) -> [f64; 2] {
+    let surface = constraint.surface;
+    let radius = match phase {
+        ControlPhase::Approach => surface.radius - surface.side.sign() * config.approach_margin,
+        ControlPhase::Contact => surface.radius,
+    };
+    let de = model.tip_deflection(a);
+    let th2 = match constraint.elbow_at_radius(model, radius, de) {
+        Some(e) => e.theta2,
+        None => {
+            // Out of reach for this deflection: the nearest reachable elbow.
+            let l1 = model.params.link1.length;
+            let l2 = model.params.link2.length;
+            let rho2 = l2 * l2 + de * de;
+            let z = (radius * radius - l1 * l1 - rho2) / (2.0 * l1 * rho2.sqrt());
+            constraint.branch * z.clamp(-1.0, 1.0).acos() - de.atan2(l2)
+        }
+    };
+    [config.theta1_offset + config.theta1_rate * t, th2]
 }
 
 /// Elbow branch sign from the scenario's `elbow` and the initial theta2.

@@ -365,24 +365,7 @@ impl Literal {
     /// elbow on the surface for the measured deflection (`acos z(dE)`), in the
     /// approach on the circle `approach_margin` past it (clamped to reach).
     pub fn theta_desired(&self, model: &Model, t: f64, a: &[f64]) -> [f64; 2] {
-        let c = &self.config;
-        let surface = self.constraint.surface;
-        let radius = match self.phase {
-            ControlPhase::Approach => surface.radius - surface.side.sign() * c.approach_margin,
-            ControlPhase::Contact => surface.radius,
-        };
-        let de = model.tip_deflection(a);
-        let th2 = match self.constraint.elbow_at_radius(model, radius, de) {
-            Some(e) => e.theta2,
-            None => {
-                let l1 = model.params.link1.length;
-                let l2 = model.params.link2.length;
-                let rho2 = l2 * l2 + de * de;
-                let z = (radius * radius - l1 * l1 - rho2) / (2.0 * l1 * rho2.sqrt());
-                self.constraint.branch * z.clamp(-1.0, 1.0).acos() - de.atan2(l2)
-            }
-        };
-        [c.theta1_offset + c.theta1_rate * t, th2]
+        crate::control::references(&self.config, &self.constraint, self.phase, model, t, a)
     }
 
     /// Latches the phase at first touch (resetting the integral errors), returns the
