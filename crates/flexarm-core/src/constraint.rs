@@ -57,46 +57,82 @@ pub struct Surface {
     pub side: Side,
 }
 
+/// The gap of a circle about joint 1 and its first derivatives at one
+/// configuration. The tip's distance from joint 1 does not depend on theta1, so
+/// everything follows from the elbow angle and the tip deflection: in link 1's
+/// frame the tip is at `r = [l1 + l2 cos theta2 - dE sin theta2, l2 sin theta2 +
+/// dE cos theta2]` (the base-frame tip of [`Model::tip_position`] rotated by
+/// -theta1), one `sin_cos` instead of two and no tip Jacobian.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GapTerms {
+    /// `g = s (|r|^2 - R^2)`, m^2.
+    pub g: f64,
+    /// `dg/dtheta2 = -2 s l1 r_y`, m^2/rad (`dg/dtheta1 = 0`).
+    pub g_theta2: f64,
+    /// `dg/d dE = 2 s (dE - l1 sin theta2)`, m; `dg/dq_j = dg/d dE phi_j(l2)`.
+    pub g_de: f64,
+    /// The tip in link 1's frame, m.
+    pub r: [f64; 2],
+    /// sin theta2.
+    pub s2: f64,
+    /// cos theta2.
+    pub c2: f64,
+}
+
 impl Surface {
+    /// [`GapTerms`] from the sine and cosine of theta2 and the tip deflection `de`.
+    pub fn gap_terms_trig(&self, model: &Model, s2: f64, c2: f64, de: f64) -> GapTerms {
+        let l1 = model.params.link1.length;
+        let l2 = model.params.link2.length;
+        let s = self.side.sign();
+        let rx = l1 + l2 * c2 - de * s2;
+        let ry = l2 * s2 + de * c2;
+        GapTerms {
+            g: s * (rx * rx + ry * ry - self.radius * self.radius),
+            g_theta2: -2.0 * s * l1 * ry,
+            g_de: 2.0 * s * (de - l1 * s2),
+            r: [rx, ry],
+            s2,
+            c2,
+        }
+    }
+
+    /// [`GapTerms`] at `a`.
+    pub fn gap_terms(&self, model: &Model, a: &[f64]) -> GapTerms {
+        let (s2, c2) = a[1].sin_cos();
+        self.gap_terms_trig(model, s2, c2, model.tip_deflection(a))
+    }
+
     /// Gap `g = s (|tip|^2 - R^2)`, m^2: >= 0 on the free side.
     pub fn gap(&self, model: &Model, a: &[f64]) -> f64 {
-        let [x, y] = model.tip_position(a);
-        self.side.sign() * (x * x + y * y - self.radius * self.radius)
+        self.gap_terms(model, a).g
     }
 
     /// Radius error `|tip| - R`, m.
     pub fn radius_error(&self, model: &Model, a: &[f64]) -> f64 {
-        let [x, y] = model.tip_position(a);
+        let [x, y] = self.gap_terms(model, a).r;
         x.hypot(y) - self.radius
     }
 
-    /// Gap gradient `G = dg/da` (length d) into `out`, using `jt` (length 2d) as
-    /// scratch for the tip Jacobian, which it leaves there. Returns the tip
-    /// position (as [`Model::tip_position`]).
-    pub fn gap_gradient_into(&self, model: &Model, a: &[f64], jt: &mut [f64], out: &mut [f64]) -> [f64; 2] {
-        let tip = model.tip_jacobian_position_into(a, jt);
-        self.gap_gradient_from(tip, jt, out);
-        tip
-    }
-
-    /// Gap gradient `G = 2 s (X J_x + Y J_y)` (length d) into `out` from the tip
-    /// position and the tip Jacobian `jt` (2 x d).
-    pub fn gap_gradient_from(&self, tip: [f64; 2], jt: &[f64], out: &mut [f64]) {
-        let d = out.len();
-        let [x, y] = tip;
-        let s2 = 2.0 * self.side.sign();
-        for i in 0..d {
-            out[i] = s2 * (x * jt[i] + y * jt[d + i]);
-        }
+    /// Gap gradient `G = dg/da` (length d) into `out`; returns the gap terms.
+    pub fn gap_gradient_into(&self, model: &Model, a: &[f64], out: &mut [f64]) -> GapTerms {
+        let t = self.gap_terms(model, a);
+        t.gradient_into(model, out);
+        t
     }
 
     /// `dg/dtheta2 = -2 s l1 (l2 sin theta2 + dE cos theta2)`, m^2/rad: how the gap
     /// changes with the elbow. Zero at the singular (straight or folded) elbow.
     pub fn gap_elbow_derivative(&self, model: &Model, a: &[f64]) -> f64 {
+        let (s2, c2) = a[1].sin_cos();
+        self.gap_elbow_derivative_trig(model, a, s2, c2)
+    }
+
+    /// [`Surface::gap_elbow_derivative`] with `(sin theta2, cos theta2)` given.
+    pub fn gap_elbow_derivative_trig(&self, model: &Model, a: &[f64], s2: f64, c2: f64) -> f64 {
         let l1 = model.params.link1.length;
         let l2 = model.params.link2.length;
         let de = model.tip_deflection(a);
-        let (s2, c2) = a[1].sin_cos();
         -2.0 * self.side.sign() * l1 * (l2 * s2 + de * c2)
     }
 
@@ -110,6 +146,32 @@ impl Surface {
     /// rest on the surface (N m): `-dg/dtheta2 mu`. Positive `mu` presses.
     pub fn pressing_torque(&self, model: &Model, a: &[f64], mu: f64) -> f64 {
         -self.gap_elbow_derivative(model, a) * mu
+    }
+}
+
+impl GapTerms {
+    /// `G = dg/da = [0, g_theta2, g_de phi(l2)]` (length d) into `out`.
+    pub fn gradient_into(&self, model: &Model, out: &mut [f64]) {
+        out[0] = 0.0;
+        out[1] = self.g_theta2;
+        for (o, t) in out[2..].iter_mut().zip(&model.beam.tip) {
+            *o = self.g_de * t;
+        }
+    }
+
+    /// The gap's rate `g_dot = G a_dot` and its velocity-product acceleration
+    /// `kappa = a_dot^T (d^2 g / da^2) a_dot` (so that `g_ddot = G a_ddot + kappa`)
+    /// for the velocity `v` (length d), m^2/s and m^2/s^2. With `w2 = theta2_dot`
+    /// and `e = dE_dot`: `kappa = s (-2 l1 (r_x - l1) w2^2 - 4 l1 cos theta2 w2 e
+    /// + 2 e^2)`.
+    pub fn rates(&self, model: &Model, surface: &Surface, v: &[f64]) -> (f64, f64) {
+        let l1 = model.params.link1.length;
+        let s = surface.side.sign();
+        let w2 = v[1];
+        let e = model.tip_deflection(v);
+        let g_dot = self.g_theta2 * w2 + self.g_de * e;
+        let kappa = s * (-2.0 * l1 * (self.r[0] - l1) * w2 * w2 - 4.0 * l1 * self.c2 * w2 * e + 2.0 * e * e);
+        (g_dot, kappa)
     }
 }
 

@@ -7,12 +7,14 @@
 //!   (N/m) of the generalised force `G^T mu`, `G = dg/da`, is the one that makes
 //!   the gap's acceleration obey `g_ddot + 2 alpha g_dot + alpha^2 g = 0`
 //!   (Baumgarte, index reduction with drift control; the simulator also projects the
-//!   state back onto `g = g_dot = 0` at every control period):
+//!   state back onto `g = g_dot = 0` at a control period's start where the drift
+//!   exceeds [`crate::sim::PROJECTION_TOLERANCE`]):
 //!
 //!   `mu = -(G a_ddot_free + kappa + 2 alpha g_dot + alpha^2 g) / (G M^-1 G^T)`,
 //!
 //!   with `a_ddot_free = M^-1 (p_dot_free - M_dot a_dot)` and the velocity term
-//!   `kappa = G_dot a_dot = 2 s (|tip_dot|^2 + tip . J_dot a_dot)`. Contact holds
+//!   `kappa = G_dot a_dot` ([`crate::constraint::GapTerms::rates`]: the gap
+//!   depends on theta2 and the tip deflection only). Contact holds
 //!   while `mu >= 0`; touch is an impact (plastic by default, restitution e:
 //!   `g_dot+ = -e g_dot-`) that changes the momenta by an impulse along `G`.
 //! - **compliant**: a spring-damper on the penetration `delta = s (R - |tip|)`:
@@ -51,6 +53,11 @@ pub struct ContactForce {
     pub mu: f64,
     /// Normal force on the tip, N (>= 0 pushes the tip out of the surface).
     pub normal_force: f64,
+    /// Rigid contact: the gap g (m^2) at the state, the constraint's drift
+    /// (0 for the other laws).
+    pub gap: f64,
+    /// Rigid contact: the gap's rate g_dot (m^2/s) at the state (0 otherwise).
+    pub gap_rate: f64,
 }
 
 /// Scratch space of the contact stage, sized from the model.
@@ -66,13 +73,15 @@ pub struct ContactWork {
     pub acc: Vec<f64>,
     /// Velocity scratch, d.
     pub v: Vec<f64>,
+    /// `G M^-1 G^T` of the last [`rigid_multiplier`], m^4/(kg m^2).
+    pub gmg: f64,
 }
 
 impl ContactWork {
     /// Workspace for `model`.
     pub fn new(model: &Model) -> Self {
         let d = model.dof();
-        Self { jt: vec![0.0; 2 * d], g_a: vec![0.0; d], w: vec![0.0; d], acc: vec![0.0; d], v: vec![0.0; d] }
+        Self { jt: vec![0.0; 2 * d], g_a: vec![0.0; d], w: vec![0.0; d], acc: vec![0.0; d], v: vec![0.0; d], gmg: 0.0 }
     }
 }
 
@@ -91,8 +100,12 @@ pub fn rigid_multiplier(
     let d = model.dof();
     let a = &y[..d];
     let v = data.velocity();
-    let ([x, yy], [bx, by]) = model.tip_terms_into(a, v, &mut work.jt);
-    surface.gap_gradient_from([x, yy], &work.jt, &mut work.g_a);
+    // The gap depends on theta2 and dE only; sin and cos of theta2 come with the
+    // factorisation of M at this `a`.
+    let (s2, c2) = data.elbow_sin_cos();
+    let gt = surface.gap_terms_trig(model, s2, c2, model.tip_deflection(a));
+    gt.gradient_into(model, &mut work.g_a);
+    let (g_dot, kappa) = gt.rates(model, surface, v);
     // Free acceleration M^-1 (p_dot - M_dot v), needed only as G a_ddot_free =
     // (M^-1 G^T)^T (p_dot - M_dot v) (M is symmetric): one solve, for w.
     model.mass_matrix_rate_times_factored_into(data, a, v, &mut work.acc);
@@ -101,18 +114,13 @@ pub fn rigid_multiplier(
     }
     work.w.copy_from_slice(&work.g_a);
     model.solve_factored(data, &mut work.w);
-    let rx_dot = dot(&work.jt[..d], v);
-    let ry_dot = dot(&work.jt[d..], v);
-    let s = surface.side.sign();
-    let kappa = 2.0 * s * (rx_dot * rx_dot + ry_dot * ry_dot + x * bx + yy * by);
-    let g = s * (x * x + yy * yy - surface.radius * surface.radius);
-    let g_dot = dot(&work.g_a, v);
     let alpha = BAUMGARTE_RATE;
-    let mu = -(dot(&work.w, &work.acc) + kappa + 2.0 * alpha * g_dot + alpha * alpha * g) / dot(&work.g_a, &work.w);
+    work.gmg = dot(&work.g_a, &work.w);
+    let mu = -(dot(&work.w, &work.acc) + kappa + 2.0 * alpha * g_dot + alpha * alpha * gt.g) / work.gmg;
     for i in 0..d {
         y_dot[d + i] += mu * work.g_a[i];
     }
-    ContactForce { mu, normal_force: 2.0 * surface.radius * mu }
+    ContactForce { mu, normal_force: 2.0 * surface.radius * mu, gap: gt.g, gap_rate: g_dot }
 }
 
 /// Compliant contact: adds the spring-damper force to `y_dot` and returns it.
@@ -143,7 +151,7 @@ pub fn compliant_force(
     for i in 0..d {
         y_dot[d + i] += fn_ * (nx * work.jt[i] + ny * work.jt[d + i]);
     }
-    ContactForce { mu: fn_ / (2.0 * surface.radius), normal_force: fn_ }
+    ContactForce { mu: fn_ / (2.0 * surface.radius), normal_force: fn_, gap: 0.0, gap_rate: 0.0 }
 }
 
 /// Penetration `delta = s (R - |tip|)`, m (> 0 inside the surface's material).
@@ -157,7 +165,7 @@ pub fn gap_rate(model: &Model, data: &mut Data, surface: &Surface, work: &mut Co
     let d = model.dof();
     let (a, p) = y.split_at(d);
     model.velocity_into(data, a, p, &mut work.v)?;
-    surface.gap_gradient_into(model, a, &mut work.jt, &mut work.g_a);
+    surface.gap_gradient_into(model, a, &mut work.g_a);
     Ok(dot(&work.g_a, &work.v))
 }
 
@@ -175,7 +183,7 @@ pub fn impact(
     let d = model.dof();
     let (a, p) = y.split_at_mut(d);
     model.velocity_into(data, a, p, &mut work.v)?;
-    surface.gap_gradient_into(model, a, &mut work.jt, &mut work.g_a);
+    surface.gap_gradient_into(model, a, &mut work.g_a);
     work.w.copy_from_slice(&work.g_a);
     model.solve_factored(data, &mut work.w);
     let g_dot = dot(&work.g_a, &work.v);
@@ -202,7 +210,7 @@ pub fn project(model: &Model, data: &mut Data, surface: &Surface, work: &mut Con
             break;
         }
         model.factor_mass_matrix(data, &y[..d])?;
-        surface.gap_gradient_into(model, &y[..d], &mut work.jt, &mut work.g_a);
+        surface.gap_gradient_into(model, &y[..d], &mut work.g_a);
         work.w.copy_from_slice(&work.g_a);
         model.solve_factored(data, &mut work.w);
         let step = -g / dot(&work.g_a, &work.w);

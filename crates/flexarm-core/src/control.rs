@@ -18,7 +18,7 @@
 
 use crate::constraint::{JointConstraint, Surface};
 use crate::error::Error;
-use crate::model::{Data, Model};
+use crate::model::Model;
 
 /// Which law runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -93,9 +93,14 @@ pub fn lambda_in_form(form: LambdaForm, surface: &Surface, model: &Model, a: &[f
 
 /// The Cartesian multiplier (N/m) of `lambda1` given in `form` at `a`.
 pub fn mu_from_form(form: LambdaForm, surface: &Surface, model: &Model, a: &[f64], lambda1: f64) -> f64 {
+    mu_from_form_with(form, surface.gap_elbow_derivative(model, a), lambda1)
+}
+
+/// [`mu_from_form`] from `dg/dtheta2` ([`Surface::gap_elbow_derivative`]) at `a`.
+pub fn mu_from_form_with(form: LambdaForm, g_theta2: f64, lambda1: f64) -> f64 {
     match form {
         LambdaForm::Joint => {
-            let k = surface.gap_elbow_derivative(model, a).abs();
+            let k = g_theta2.abs();
             if k > 0.0 {
                 lambda1 / k
             } else {
@@ -103,46 +108,6 @@ pub fn mu_from_form(form: LambdaForm, surface: &Surface, model: &Model, a: &[f64
             }
         }
         LambdaForm::Cartesian => lambda1,
-    }
-}
-
-/// Scratch of the computed-torque terms.
-#[derive(Clone, Debug)]
-pub struct TorqueWork {
-    data: Data,
-    m: Vec<f64>,
-    p: Vec<f64>,
-    mdotv: Vec<f64>,
-    h_a: Vec<f64>,
-    h_p: Vec<f64>,
-}
-
-impl TorqueWork {
-    /// Workspace for `model`.
-    pub fn new(model: &Model) -> Self {
-        let d = model.dof();
-        Self {
-            data: Data::new(model),
-            m: vec![0.0; d * d],
-            p: vec![0.0; d],
-            mdotv: vec![0.0; d],
-            h_a: vec![0.0; d],
-            h_p: vec![0.0; d],
-        }
-    }
-
-    /// The joint block of M(a), [M11, M12, M22], and the joint rows of the
-    /// velocity terms `n = M_dot v + dH/da` (Coriolis, centrifugal and potential),
-    /// so that the joint rows of the equations of motion read
-    /// `M_jj theta_ddot + M_jq q_ddot + n_j = tau + (contact)`.
-    pub fn joint_terms(&mut self, model: &Model, a: &[f64], v: &[f64]) -> Result<([f64; 3], [f64; 2]), Error> {
-        let d = model.dof();
-        model.mass_matrix_into(a, &mut self.m);
-        crate::linalg::mat_vec(&self.m, d, d, v, &mut self.p);
-        model.hamiltonian_gradient_into(&mut self.data, a, &self.p, &mut self.h_a, &mut self.h_p)?;
-        model.mass_matrix_rate_times_into(a, v, &mut self.mdotv);
-        let mjj = [self.m[0], self.m[1], self.m[d + 1]];
-        Ok((mjj, [self.mdotv[0] + self.h_a[0], self.mdotv[1] + self.h_a[1]]))
     }
 }
 
@@ -169,12 +134,13 @@ pub struct Realisable {
     /// Filtered joint rates, rad/s (the damping terms use these).
     pub rate_filtered: [f64; 2],
     filter_started: bool,
-    work: TorqueWork,
+    /// The filter's gain `1 - exp(-2 pi fc dt)` for the period `dt`: `(dt, gain)`.
+    filter_gain: (f64, f64),
 }
 
 impl Realisable {
     /// A controller in the approach phase.
-    pub fn new(model: &Model, config: ControllerConfig, constraint: JointConstraint) -> Self {
+    pub fn new(_model: &Model, config: ControllerConfig, constraint: JointConstraint) -> Self {
         Self {
             config,
             constraint,
@@ -182,7 +148,7 @@ impl Realisable {
             force_integral: 0.0,
             rate_filtered: [0.0; 2],
             filter_started: false,
-            work: TorqueWork::new(model),
+            filter_gain: (f64::NAN, 0.0),
         }
     }
 
@@ -201,7 +167,10 @@ impl Realisable {
         // period; started at the first sample's rates.
         let fc = self.config.velocity_filter_hz;
         if fc > 0.0 && self.filter_started {
-            let alpha = 1.0 - (-2.0 * std::f64::consts::PI * fc * dt).exp();
+            if self.filter_gain.0 != dt {
+                self.filter_gain = (dt, 1.0 - (-2.0 * std::f64::consts::PI * fc * dt).exp());
+            }
+            let alpha = self.filter_gain.1;
             for i in 0..2 {
                 self.rate_filtered[i] += alpha * (s.a_dot[i] - self.rate_filtered[i]);
             }
@@ -217,9 +186,13 @@ impl Realisable {
             // lambda* minus the one that presses with the measured force.
             let surface = self.constraint.surface;
             let mu_meas = s.normal_force / (2.0 * surface.radius);
-            let mu_des = mu_from_form(self.config.lambda_form, &surface, model, s.a, self.config.lambda_desired[0]);
-            let err = surface.pressing_torque(model, s.a, mu_des - mu_meas);
+            let (s2, c2) = s.a[1].sin_cos();
+            let g_theta2 = surface.gap_elbow_derivative_trig(model, s.a, s2, c2);
+            let mu_des = mu_from_form_with(self.config.lambda_form, g_theta2, self.config.lambda_desired[0]);
+            // surface.pressing_torque(mu_des - mu_meas)
+            let err = -g_theta2 * (mu_des - mu_meas);
             self.force_integral += dt * err;
+            return self.torque_trig(model, s.t, s.a, s.a_dot, s2, c2);
         }
         self.torque(model, s.t, s.a, s.a_dot)
     }
@@ -227,9 +200,15 @@ impl Realisable {
     /// The torques at time t and state (a, a_dot) with the current controller state
     /// (no state change: the continuous-time form evaluates this in the RHS).
     pub fn torque(&mut self, model: &Model, t: f64, a: &[f64], v: &[f64]) -> Result<[f64; 2], Error> {
+        let (s2, c2) = a[1].sin_cos();
+        self.torque_trig(model, t, a, v, s2, c2)
+    }
+
+    fn torque_trig(&mut self, model: &Model, t: f64, a: &[f64], v: &[f64], s2: f64, c2: f64) -> Result<[f64; 2], Error> {
+        model.check_state(a, v)?;
         let c = &self.config;
         let [th1d, th2d] = self.theta_desired(model, t, a);
-        let (mjj, n) = self.work.joint_terms(model, a, v)?;
+        let (mjj, n) = model.joint_terms_trig(a, v, s2, c2);
         // The damping terms use the filtered joint rates (without a filter, the
         // measured ones).
         let w = if c.velocity_filter_hz > 0.0 && self.filter_started { self.rate_filtered } else { [v[0], v[1]] };
@@ -242,8 +221,10 @@ impl Realisable {
             }
             ControlPhase::Contact => {
                 let surface = self.constraint.surface;
-                let mu_des = mu_from_form(c.lambda_form, &surface, model, a, c.lambda_desired[0]);
-                let press = surface.pressing_torque(model, a, mu_des);
+                let g_theta2 = surface.gap_elbow_derivative_trig(model, a, s2, c2);
+                let mu_des = mu_from_form_with(c.lambda_form, g_theta2, c.lambda_desired[0]);
+                // surface.pressing_torque(mu_des)
+                let press = -g_theta2 * mu_des;
                 let tau2 = n[1] + press + c.force_integral_gain * self.force_integral - c.joint2_damping * w[1];
                 Ok([mjj[0] * u1 + n[0], tau2])
             }

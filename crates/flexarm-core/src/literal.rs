@@ -42,7 +42,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
 
 use crate::constraint::{bracket, BracketWork, Brackets, JointConstraint};
-use crate::control::{mu_from_form, ControlPhase, ControllerConfig, Sensors, TorqueWork};
+use crate::control::{mu_from_form, ControlPhase, ControllerConfig, Sensors};
 use crate::error::Error;
 use crate::linalg::{dot, mat_vec};
 use crate::model::{Data, Model};
@@ -325,7 +325,6 @@ pub struct Literal {
     pub integral: [f64; 4],
     funcs: PhaseFunctions,
     data: Data,
-    torque_work: TorqueWork,
     m: Vec<f64>,
     p: Vec<f64>,
     a2: Vec<f64>,
@@ -351,7 +350,6 @@ impl Literal {
             integral: [0.0; 4],
             funcs: PhaseFunctions::new(model),
             data: Data::new(model),
-            torque_work: TorqueWork::new(model),
             m: vec![0.0; d * d],
             p: vec![0.0; d],
             a2: vec![0.0; d],
@@ -395,7 +393,7 @@ impl Literal {
             ControlPhase::Approach => {
                 let c = &self.config;
                 let [th1d, th2d] = self.theta_desired(model, t, a);
-                let (mjj, n) = self.torque_work.joint_terms(model, a, v)?;
+                let (mjj, n) = model.joint_terms(a, v)?;
                 let u1 = -c.kp[0] * (v[0] - c.theta1_rate) - c.ki[0] * (a[0] - th1d);
                 let u2 = -c.kp[1] * v[1] - c.ki[1] * (a[1] - th2d);
                 Ok([mjj[0] * u1 + mjj[1] * u2 + n[0], mjj[1] * u1 + mjj[2] * u2 + n[1]])

@@ -242,6 +242,19 @@ impl Data {
     pub fn velocity(&self) -> &[f64] {
         &self.v
     }
+
+    /// Copies `src` (of the same model) into `self` without allocating: the
+    /// factorisation, the velocity and `C q` (not the scratch matrix).
+    pub fn copy_from(&mut self, src: &Data) {
+        self.factor = src.factor;
+        self.v.copy_from_slice(&src.v);
+        self.cq.copy_from_slice(&src.cq);
+    }
+
+    /// `(sin theta2, cos theta2)` of the last factorised `a`.
+    pub fn elbow_sin_cos(&self) -> (f64, f64) {
+        (self.factor.s2, self.factor.c2)
+    }
 }
 
 /// Shorthand for the configuration-dependent scalars of M.
@@ -343,6 +356,58 @@ impl Model {
         }
     }
 
+    /// The joint block of M(a), `[M11, M12, M22]`, and the joint rows of the
+    /// velocity terms `n = M_dot v + dH/da` at the velocity `v` (`dH/da` taken at
+    /// `p = M v`: Coriolis, centrifugal and potential), so that the joint rows of
+    /// the equations of motion read `M_jj theta_ddot + M_jq q_ddot + n = tau +
+    /// (contact)`. Closed form, one `sin_cos` (two more with gravity), no solve:
+    /// the same quantities as [`Model::mass_matrix_into`],
+    /// [`Model::mass_matrix_rate_times_into`] and
+    /// [`Model::hamiltonian_gradient_into`] give (to rounding). Checked.
+    pub fn joint_terms(&self, a: &[f64], v: &[f64]) -> Result<([f64; 3], [f64; 2]), Error> {
+        self.check_state(a, v)?;
+        let (s2, c2) = a[1].sin_cos();
+        Ok(self.joint_terms_trig(a, v, s2, c2))
+    }
+
+    /// [`Model::joint_terms`] with `(sin theta2, cos theta2)` given. Unchecked.
+    pub fn joint_terms_trig(&self, a: &[f64], v: &[f64], s2: f64, c2: f64) -> ([f64; 3], [f64; 2]) {
+        let n = self.n;
+        let l1 = self.params.link1.length;
+        let (q, vq) = (&a[2..], &v[2..]);
+        let (mut qcq, mut qcv) = (0.0, 0.0);
+        for j in 0..n {
+            let row = &self.beam.c[j * n..(j + 1) * n];
+            qcq += q[j] * dot(row, q);
+            qcv += q[j] * dot(row, vq);
+        }
+        let aq = dot(&self.beam.a, q);
+        let avq = dot(&self.beam.a, vq);
+        let jq = self.j2 + qcq;
+        let h = l1 * (self.sx * c2 - aq * s2);
+        let mjj = [self.j1 + jq + 2.0 * h, jq + h, jq];
+        let (v1, v2) = (v[0], v[1]);
+        // M_dot v, joint rows (as mass_matrix_rate_times_with).
+        let jq_dot = 2.0 * qcv;
+        let h_dot = -l1 * (self.sx * s2 * v2 + avq * s2 + aq * c2 * v2);
+        let m1q_dot = -l1 * s2 * v2;
+        let mdv = [(jq_dot + 2.0 * h_dot) * v1 + (jq_dot + h_dot) * v2 + m1q_dot * avq, (jq_dot + h_dot) * v1 + jq_dot * v2];
+        // -1/2 v^T dM/da_k v, joint rows (as quadratic_partials): zero for theta1.
+        let om = v1 + v2;
+        let dh = -l1 * (self.sx * s2 + aq * c2);
+        let w1 = 2.0 * dh * v1 * om - 2.0 * l1 * s2 * v1 * avq;
+        let mut nj = [mdv[0], mdv[1] - 0.5 * w1];
+        let g = self.params.gravity;
+        if g != 0.0 {
+            let c1 = a[0].cos();
+            let (s12, c12) = (a[0] + a[1]).sin_cos();
+            let d12 = g * (self.sx * c12 - aq * s12);
+            nj[0] += g * self.g1 * c1 + d12;
+            nj[1] += d12;
+        }
+        (mjj, nj)
+    }
+
     /// Inertia matrix M(a), (2+n) x (2+n) row-major. Checked convenience.
     pub fn mass_matrix(&self, a: &[f64]) -> Result<Vec<f64>, Error> {
         check_len("a", a.len(), self.dof())?;
@@ -387,30 +452,33 @@ impl Model {
     /// `d/dt (M a_dot)`. Unchecked (hot path of the contact stage).
     pub fn mass_matrix_rate_times_into(&self, a: &[f64], v: &[f64], out: &mut [f64]) {
         let (s2, c2) = a[1].sin_cos();
-        let aq = dot(&self.beam.a, &a[2..]);
-        self.mass_matrix_rate_times_with(s2, c2, aq, a, v, out);
+        let n = self.n;
+        let (q, vq) = (&a[2..], &v[2..]);
+        let aq = dot(&self.beam.a, q);
+        // (C q).v_q, as the factored form computes it.
+        let mut cq = [0.0; crate::beam::MAX_MODES];
+        mat_vec(&self.beam.c, n, n, q, &mut cq[..n]);
+        let qcv = dot(&cq[..n], vq);
+        self.mass_matrix_rate_times_with(s2, c2, aq, qcv, v, out);
     }
 
     /// [`Model::mass_matrix_rate_times_into`] (bit for bit) with the sine and
-    /// cosine of theta2 and `A.q` of the factorisation in `data`, which must be at
+    /// cosine of theta2, `A.q` and `C q` of the factorisation in `data`, which must be at
     /// the same `a` (the last [`Model::dynamics_into`] or
     /// [`Model::factor_mass_matrix`]). Unchecked (hot path of the contact stage).
-    pub fn mass_matrix_rate_times_factored_into(&self, data: &Data, a: &[f64], v: &[f64], out: &mut [f64]) {
+    pub fn mass_matrix_rate_times_factored_into(&self, data: &Data, _a: &[f64], v: &[f64], out: &mut [f64]) {
         let f = &data.factor;
-        self.mass_matrix_rate_times_with(f.s2, f.c2, f.aq, a, v, out);
+        // q^T C v_q = (C q).v_q, C symmetric.
+        let qcv = dot(&data.cq, &v[2..]);
+        self.mass_matrix_rate_times_with(f.s2, f.c2, f.aq, qcv, v, out);
     }
 
-    fn mass_matrix_rate_times_with(&self, s2: f64, c2: f64, aq: f64, a: &[f64], v: &[f64], out: &mut [f64]) {
+    fn mass_matrix_rate_times_with(&self, s2: f64, c2: f64, aq: f64, qcv: f64, v: &[f64], out: &mut [f64]) {
         let n = self.n;
         let l1 = self.params.link1.length;
-        let q = &a[2..];
         let vq = &v[2..];
         let avq = dot(&self.beam.a, vq);
         // d/dt of the configuration scalars: Jq = J2 + q^T C q, h = l1 (sx c2 - A.q s2).
-        let mut qcv = 0.0;
-        for j in 0..n {
-            qcv += q[j] * dot(&self.beam.c[j * n..(j + 1) * n], vq);
-        }
         let jq_dot = 2.0 * qcv;
         let h_dot = -l1 * (self.sx * s2 * v[1] + avq * s2 + aq * c2 * v[1]);
         let m1q_dot = -l1 * s2 * v[1]; // times A_j

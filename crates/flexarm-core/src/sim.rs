@@ -8,7 +8,7 @@
 //! at integrator steps, so logging costs only the samples it writes.
 
 use crate::constraint::{JointConstraint, Side, Surface};
-use crate::contact::{self, ContactForce, ContactLaw, ContactWork};
+use crate::contact::{self, ContactForce, ContactLaw, ContactWork, BAUMGARTE_RATE};
 use crate::control::{
     elbow_branch, lambda_in_form, ControlPhase, ControllerConfig, ControllerKind, LambdaForm, Realisable, Sensors,
 };
@@ -127,6 +127,63 @@ pub struct Plant {
     pub continuous: bool,
     work: ContactWork,
     v: Vec<f64>,
+    /// The last evaluation, answered again for the same point (see [`Plant::eval`]).
+    last: LastEval,
+}
+
+/// The inputs and outputs of the plant's last evaluation. The simulator asks for
+/// the same point several times: the event function after a step is evaluated at
+/// the state where Dormand-Prince's last stage (FSAL) has just evaluated, the
+/// sensor sample at the period's end at the same state again, and the first stage
+/// after a torque change at the state where the contact check has just evaluated
+/// with the new torques. Each repeat is answered from here, bit for bit the same.
+#[derive(Clone, Debug)]
+struct LastEval {
+    /// Off for a plant used on its own (its public fields may change between calls).
+    enabled: bool,
+    valid: bool,
+    t: f64,
+    tau: [f64; 2],
+    mode: ContactMode,
+    y: Vec<f64>,
+    dydt: Vec<f64>,
+    data: Data,
+    contact: ContactForce,
+    /// Rigid contact: G and the joint rows of M^-1 G^T and G M^-1 G^T at `y`, for
+    /// carrying the evaluation over to new torques ([`Plant::set_torque`]).
+    g: Vec<f64>,
+    w_joint: [f64; 2],
+    gmg: f64,
+}
+
+impl LastEval {
+    fn new(model: &Model) -> Self {
+        let d = model.dof();
+        Self {
+            enabled: false,
+            valid: false,
+            t: 0.0,
+            tau: [0.0; 2],
+            mode: ContactMode::Free,
+            y: vec![0.0; 2 * d],
+            dydt: vec![0.0; 2 * d],
+            data: Data::new(model),
+            contact: ContactForce::default(),
+            g: vec![0.0; d],
+            w_joint: [0.0; 2],
+            gmg: 0.0,
+        }
+    }
+
+    fn matches(&self, t: f64, y: &[f64], tau: [f64; 2], mode: ContactMode) -> bool {
+        let same = |a: f64, b: f64| a.to_bits() == b.to_bits();
+        self.valid
+            && same(self.t, t)
+            && mode == self.mode
+            && same(self.tau[0], tau[0])
+            && same(self.tau[1], tau[1])
+            && self.y.iter().zip(y).all(|(a, b)| same(*a, *b))
+    }
 }
 
 impl Plant {
@@ -135,6 +192,7 @@ impl Plant {
         let data = Data::new(&model);
         let work = ContactWork::new(&model);
         let v = vec![0.0; model.dof()];
+        let last = LastEval::new(&model);
         Self {
             model,
             data,
@@ -146,11 +204,84 @@ impl Plant {
             continuous: false,
             work,
             v,
+            last,
         }
     }
 
-    /// Evaluates the equations of motion in the current mode; sets `contact`.
+    /// Forgets the last evaluation (after the plant's settings change).
+    fn forget(&mut self) {
+        self.last.valid = false;
+    }
+
+    /// Evaluates the equations of motion in the current mode; sets `contact` and
+    /// leaves the factorisation of M(a) and the velocity in `data`.
     pub fn eval(&mut self, t: f64, y: &[f64], dydt: &mut [f64]) -> Result<(), Error> {
+        self.eval_keep(t, y, dydt, true)
+    }
+
+    /// [`Plant::eval`]; `keep` says whether to remember this evaluation for a
+    /// repeated request (the integrator's inner stages are never asked again).
+    fn eval_keep(&mut self, t: f64, y: &[f64], dydt: &mut [f64], keep: bool) -> Result<(), Error> {
+        let memo = self.last.enabled && !self.continuous;
+        if memo && self.last.matches(t, y, self.tau, self.mode) {
+            dydt.copy_from_slice(&self.last.dydt);
+            self.data.copy_from(&self.last.data);
+            self.contact = self.last.contact;
+            return Ok(());
+        }
+        self.last.valid = false;
+        self.eval_uncached(t, y, dydt)?;
+        if memo && keep {
+            let last = &mut self.last;
+            last.t = t;
+            last.tau = self.tau;
+            last.mode = self.mode;
+            last.y.copy_from_slice(y);
+            last.dydt.copy_from_slice(dydt);
+            last.data.copy_from(&self.data);
+            last.contact = self.contact;
+            if self.mode == ContactMode::Rigid {
+                last.g.copy_from_slice(&self.work.g_a);
+                last.w_joint = [self.work.w[0], self.work.w[1]];
+                last.gmg = self.work.gmg;
+            }
+            last.valid = true;
+        }
+        Ok(())
+    }
+
+    /// Holds the torques `tau` from now on. The right-hand side is affine in the
+    /// torques: `p_dot` gains `[dtau, 0]` and, in rigid contact, the multiplier
+    /// changes by `-(M^-1 G^T)_joint . dtau / (G M^-1 G^T)` along `G`. So the last
+    /// evaluation carries over to the new torques (equal to a fresh one to
+    /// rounding) and the first stage after a torque change costs nothing.
+    pub fn set_torque(&mut self, tau: [f64; 2]) {
+        let dtau = [tau[0] - self.tau[0], tau[1] - self.tau[1]];
+        self.tau = tau;
+        let last = &mut self.last;
+        if !last.valid {
+            return;
+        }
+        if self.continuous || !(dtau[0].is_finite() && dtau[1].is_finite()) {
+            last.valid = false;
+            return;
+        }
+        let d = last.g.len();
+        last.dydt[d] += dtau[0];
+        last.dydt[d + 1] += dtau[1];
+        if last.mode == ContactMode::Rigid {
+            let dmu = -(last.w_joint[0] * dtau[0] + last.w_joint[1] * dtau[1]) / last.gmg;
+            for i in 0..d {
+                last.dydt[d + i] += dmu * last.g[i];
+            }
+            let radius = self.surface.map_or(0.0, |sc| sc.surface.radius);
+            last.contact.mu += dmu;
+            last.contact.normal_force = 2.0 * radius * last.contact.mu;
+        }
+        last.tau = tau;
+    }
+
+    fn eval_uncached(&mut self, t: f64, y: &[f64], dydt: &mut [f64]) -> Result<(), Error> {
         let d = self.model.dof();
         if self.continuous {
             let (a, p) = y.split_at(d);
@@ -208,9 +339,15 @@ impl OdeSystem for Plant {
     }
 
     fn rhs(&mut self, t: f64, y: &[f64], dydt: &mut [f64]) {
-        if self.eval(t, y, dydt).is_err() {
+        if self.eval_keep(t, y, dydt, false).is_err() {
             // A singular inertia matrix only arises from a non-finite state; the
             // integrator's finiteness check turns this into a typed error.
+            dydt.fill(f64::NAN);
+        }
+    }
+
+    fn rhs_at_end(&mut self, t: f64, y: &[f64], dydt: &mut [f64]) {
+        if self.eval_keep(t, y, dydt, true).is_err() {
             dydt.fill(f64::NAN);
         }
     }
@@ -322,6 +459,12 @@ pub const MAX_EVENTS_PER_PERIOD: usize = 64;
 /// A rigid contact whose tip leaves the surface by more than this (m) after the
 /// projection has failed stops the run.
 pub const CONSTRAINT_DRIFT_LIMIT: f64 = 1e-6;
+
+/// A rigid contact is projected back onto the surface at a control period's start
+/// when its radius error exceeds this (m), or its normal speed this times the
+/// Baumgarte rate (m/s). Below it the Baumgarte term alone keeps the drift down
+/// (about 1e-12 m in the paper case).
+pub const PROJECTION_TOLERANCE: f64 = 1e-10;
 
 /// Normal approach speed below which an impact is plastic whatever the restitution,
 /// m/s: bounces on a wall the arm is pressed against shrink geometrically, infinitely
@@ -525,6 +668,8 @@ impl Simulator {
         if self.t != 0.0 || self.period_index != 0 {
             return Err(Error::InvalidArgument("the simulator has already started".into()));
         }
+        self.plant.last.enabled = true;
+        self.plant.forget();
         self.plant.mode = ContactMode::Free;
         if let Some(sc) = self.plant.surface {
             let d = self.plant.model.dof();
@@ -645,7 +790,7 @@ impl Simulator {
         if self.plant.continuous {
             self.integrator.reset();
         } else if tau != self.plant.tau {
-            self.plant.tau = tau;
+            self.plant.set_torque(tau);
             self.integrator.reset();
         }
         Ok(())
@@ -661,9 +806,15 @@ impl Simulator {
         self.period_index += 1;
         let t_next = (self.period_index as f64 * self.period).min(self.duration);
         // Drift control of a rigid contact, and a release forced by the new torques.
-        if self.plant.mode == ContactMode::Rigid {
-            self.project()?;
-            let v = self.event_value_at_current()?;
+        if let (ContactMode::Rigid, Some(sc)) = (self.plant.mode, self.plant.surface) {
+            let mut v = self.event_value_at_current()?;
+            let drift = self.plant.contact;
+            let (radial, speed) = (drift.gap.abs(), drift.gap_rate.abs());
+            let scale = 2.0 * sc.surface.radius;
+            if radial > PROJECTION_TOLERANCE * scale || speed > PROJECTION_TOLERANCE * BAUMGARTE_RATE * scale {
+                self.project()?;
+                v = self.event_value_at_current()?;
+            }
             if v < 0.0 {
                 self.transition()?;
             }

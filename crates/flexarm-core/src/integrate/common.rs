@@ -261,7 +261,11 @@ impl FsalTableau {
             let (done, rest) = k.split_at_mut((s + 1) * n);
             let out: &mut [f64] = if s == last { y1 } else { ys };
             combine(out, Some(y0), h, row, done);
-            sys.rhs(t + c * h, out, &mut rest[..n]);
+            if s == last {
+                sys.rhs_at_end(t + c * h, out, &mut rest[..n]);
+            } else {
+                sys.rhs(t + c * h, out, &mut rest[..n]);
+            }
         }
         self.a.len() as u64
     }

@@ -52,6 +52,13 @@ pub trait OdeSystem {
 
     /// Writes `f(t, y)` into `dydt` (both of length `dim()`). Must not allocate.
     fn rhs(&mut self, t: f64, y: &[f64], dydt: &mut [f64]);
+
+    /// [`OdeSystem::rhs`] at a step's candidate end point `y1` (Dormand-Prince's
+    /// FSAL stage): the state the caller is likely to ask about next. A system
+    /// that remembers its last evaluation keeps this one; the default is `rhs`.
+    fn rhs_at_end(&mut self, t: f64, y: &[f64], dydt: &mut [f64]) {
+        self.rhs(t, y, dydt)
+    }
 }
 
 /// Integrator settings, all in SI units (seconds).
