@@ -394,6 +394,7 @@ impl BeamModes {
     }
 
     /// Tip deflection `delta(l) = sum phi_j(l) q_j`, m.
+    #[inline]
     pub fn tip_deflection(&self, q: &[f64]) -> f64 {
         self.tip.iter().zip(q).map(|(p, qj)| p * qj).sum()
     }

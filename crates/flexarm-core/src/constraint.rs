@@ -81,6 +81,7 @@ pub struct GapTerms {
 
 impl Surface {
     /// [`GapTerms`] from the sine and cosine of theta2 and the tip deflection `de`.
+    #[inline]
     pub fn gap_terms_trig(&self, model: &Model, s2: f64, c2: f64, de: f64) -> GapTerms {
         let l1 = model.params.link1.length;
         let l2 = model.params.link2.length;
@@ -151,6 +152,7 @@ impl Surface {
 
 impl GapTerms {
     /// `G = dg/da = [0, g_theta2, g_de phi(l2)]` (length d) into `out`.
+    #[inline]
     pub fn gradient_into(&self, model: &Model, out: &mut [f64]) {
         out[0] = 0.0;
         out[1] = self.g_theta2;
@@ -164,6 +166,7 @@ impl GapTerms {
     /// for the velocity `v` (length d), m^2/s and m^2/s^2. With `w2 = theta2_dot`
     /// and `e = dE_dot`: `kappa = s (-2 l1 (r_x - l1) w2^2 - 4 l1 cos theta2 w2 e
     /// + 2 e^2)`.
+    #[inline]
     pub fn rates(&self, model: &Model, surface: &Surface, v: &[f64]) -> (f64, f64) {
         let l1 = model.params.link1.length;
         let s = surface.side.sign();

@@ -89,6 +89,7 @@ impl ContactWork {
 ///
 /// `y_dot` must hold the free dynamics of `y` just computed by
 /// [`Model::dynamics_into`] (its factor of M is still in `data`).
+#[inline]
 pub fn rigid_multiplier(
     model: &Model,
     data: &Data,
@@ -112,8 +113,7 @@ pub fn rigid_multiplier(
     for i in 0..d {
         work.acc[i] = y_dot[d + i] - work.acc[i];
     }
-    work.w.copy_from_slice(&work.g_a);
-    model.solve_factored(data, &mut work.w);
+    model.solve_elbow_tip_factored(data, gt.g_theta2, gt.g_de, &mut work.w);
     let alpha = BAUMGARTE_RATE;
     work.gmg = dot(&work.g_a, &work.w);
     let mu = -(dot(&work.w, &work.acc) + kappa + 2.0 * alpha * g_dot + alpha * alpha * gt.g) / work.gmg;

@@ -52,6 +52,7 @@ pub fn cholesky_solve_in_place(l: &[f64], d: usize, x: &mut [f64]) {
 }
 
 /// `y = A x` for a row-major `rows x cols` matrix.
+#[inline]
 pub fn mat_vec(a: &[f64], rows: usize, cols: usize, x: &[f64], y: &mut [f64]) {
     for i in 0..rows {
         y[i] = a[i * cols..(i + 1) * cols].iter().zip(x).map(|(aij, xj)| aij * xj).sum();
@@ -59,6 +60,7 @@ pub fn mat_vec(a: &[f64], rows: usize, cols: usize, x: &[f64], y: &mut [f64]) {
 }
 
 /// Dot product of two equal-length slices.
+#[inline]
 pub fn dot(x: &[f64], y: &[f64]) -> f64 {
     x.iter().zip(y).map(|(a, b)| a * b).sum()
 }

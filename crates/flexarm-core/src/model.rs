@@ -128,6 +128,11 @@ struct Block {
     cia: Vec<f64>,
     /// C^-1 B, n, m.
     cib: Vec<f64>,
+    /// C^-1 phi(l2) (the tip's mode values), n, 1/kg.
+    cphi: Vec<f64>,
+    /// `A.C^-1 phi(l2)` and `B.C^-1 phi(l2)`.
+    a_cphi: f64,
+    b_cphi: f64,
     /// `J2 + J_h - B^T C^-1 B`, kg m^2.
     s0: f64,
     /// `sx - A^T C^-1 B`, kg m.
@@ -171,6 +176,8 @@ impl Block {
             y
         };
         let (cia, cib) = (solve(&beam.a), solve(&beam.b));
+        let cphi = solve(&beam.tip);
+        let (a_cphi, b_cphi) = (dot(&beam.a, &cphi), dot(&beam.b, &cphi));
         // Residuals r = b - C y, compensated (they are small).
         let residual = |b: &[f64], y: &[f64]| -> Vec<f64> {
             (0..n)
@@ -186,7 +193,7 @@ impl Block {
         let s0 = schur(j2, &beam.b, &cib, &cib, &rb);
         let x0 = schur(sx, &beam.a, &cia, &cib, &rb);
         let r0 = schur(m2, &beam.a, &cia, &cia, &ra);
-        Ok(Self { cinv, cia, cib, s0, x0, r0, m2, j1r })
+        Ok(Self { cinv, cia, cib, cphi, a_cphi, b_cphi, s0, x0, r0, m2, j1r })
     }
 }
 
@@ -466,6 +473,7 @@ impl Model {
     /// cosine of theta2, `A.q` and `C q` of the factorisation in `data`, which must be at
     /// the same `a` (the last [`Model::dynamics_into`] or
     /// [`Model::factor_mass_matrix`]). Unchecked (hot path of the contact stage).
+    #[inline]
     pub fn mass_matrix_rate_times_factored_into(&self, data: &Data, _a: &[f64], v: &[f64], out: &mut [f64]) {
         let f = &data.factor;
         // q^T C v_q = (C q).v_q, C symmetric.
@@ -473,6 +481,7 @@ impl Model {
         self.mass_matrix_rate_times_with(f.s2, f.c2, f.aq, qcv, v, out);
     }
 
+    #[inline]
     fn mass_matrix_rate_times_with(&self, s2: f64, c2: f64, aq: f64, qcv: f64, v: &[f64], out: &mut [f64]) {
         let n = self.n;
         let l1 = self.params.link1.length;
@@ -497,6 +506,7 @@ impl Model {
     /// Block elimination by the constant modal block C: `y = C^-1 b_q`,
     /// `x_j = S^-1 (b_j - M_jq y)`, `x_q = y - C^-1 M_qj x_j`, with the 2 x 2 Schur
     /// complement `S = M_jj - M_jq C^-1 M_qj` (see `Block`).
+    #[inline]
     pub fn solve_factored(&self, data: &Data, x: &mut [f64]) {
         let n = self.n;
         let f = &data.factor;
@@ -519,7 +529,30 @@ impl Model {
         xj[1] = om - v1;
     }
 
+    /// `x = M^-1 [0, g1, g_de phi(l2)]` (length d) with the factorisation in
+    /// `data`: [`Model::solve_factored`] of a generalised force that acts on the
+    /// elbow and on the tip's deflection only (the gradient of anything that
+    /// depends on theta2 and dE, such as the surface gap), in O(n) with the
+    /// precomputed `C^-1 phi(l2)`. Equal to `solve_factored` to rounding.
+    #[inline]
+    pub fn solve_elbow_tip_factored(&self, data: &Data, g1: f64, g_de: f64, x: &mut [f64]) {
+        let f = &data.factor;
+        let bk = &self.block;
+        // y = C^-1 (g_de phi) = g_de C^-1 phi; right-hand side in (theta1, theta12).
+        let u = -g1 - f.lc * g_de * bk.a_cphi;
+        let r2 = g1 - g_de * bk.b_cphi;
+        let v1 = (f.s22 * u - f.e * r2) * f.inv_det;
+        let om = (f.j1c * r2 - f.e * u) * f.inv_det;
+        let (xj, xq) = x.split_at_mut(2);
+        for ((xi, cp), (cb, ca)) in xq.iter_mut().zip(&bk.cphi).zip(bk.cib.iter().zip(&bk.cia)) {
+            *xi = g_de * cp - (cb * om + f.lc * ca * v1);
+        }
+        xj[0] = v1;
+        xj[1] = om - v1;
+    }
+
     /// Factorises M(a) into `data` (for [`Model::solve_factored`]).
+    #[inline]
     pub fn factor_mass_matrix(&self, data: &mut Data, a: &[f64]) -> Result<(), Error> {
         let n = self.n;
         let l1 = self.params.link1.length;
@@ -579,6 +612,7 @@ impl Model {
     }
 
     /// Writes `dV/da` (length d; N m for joints, N for modes) into `out`. Unchecked.
+    #[inline]
     pub fn potential_gradient_into(&self, a: &[f64], out: &mut [f64]) {
         let n = self.n;
         let q = &a[2..];
@@ -600,6 +634,7 @@ impl Model {
     }
 
     /// Factorises M(a) into `data` and solves `a_dot = M^-1 p` into `data.v`.
+    #[inline]
     fn factor_and_solve(&self, data: &mut Data, a: &[f64], p: &[f64]) -> Result<(), Error> {
         self.factor_mass_matrix(data, a)?;
         let mut v = std::mem::take(&mut data.v);
@@ -648,6 +683,7 @@ impl Model {
     /// `w_k = v^T (dM/da_k) v` for all k (length d), in closed form, from the
     /// trigonometry, `A.q` and `Cq` of the factorisation at the same `a`. This is
     /// the velocity term of `dH/da = -1/2 w + dV/da`.
+    #[inline]
     fn quadratic_partials(&self, f: &Factor, cq: &[f64], v: &[f64], w: &mut [f64]) {
         let n = self.n;
         let l1 = self.params.link1.length;
@@ -695,6 +731,7 @@ impl Model {
     /// plus an optional generalised force `extra` (length d, e.g. a contact force
     /// `G^T lambda`). `y = [a; p]` and `y_dot = [a_dot; p_dot]` have length 2d.
     /// Allocates nothing; sizes are the caller's responsibility (`debug_assert`ed).
+    #[inline]
     pub fn dynamics_into(
         &self,
         data: &mut Data,
@@ -800,6 +837,7 @@ impl Model {
     }
 
     /// Tip deflection `dE = delta(l2)` in link 2's rotating frame, m. Unchecked.
+    #[inline]
     pub fn tip_deflection(&self, a: &[f64]) -> f64 {
         self.beam.tip_deflection(&a[2..])
     }
