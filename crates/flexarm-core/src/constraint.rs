@@ -244,6 +244,23 @@ impl JointConstraint {
         })
     }
 
+    /// The elbow angle alone of [`JointConstraint::elbow_at_radius`] (the same
+    /// value to the bit, without the derivatives), or, where the circle is out of
+    /// reach (|zt| > 1), the nearest reachable elbow (zt clamped to [-1, 1]) as the
+    /// second member `false`.
+    #[inline]
+    pub fn elbow_angle_at_radius(&self, model: &Model, radius: f64, de: f64) -> (f64, bool) {
+        let l1 = model.params.link1.length;
+        let l2 = model.params.link2.length;
+        let rho2 = l2 * l2 + de * de;
+        let rho = rho2.sqrt();
+        let nn = radius * radius - l1 * l1 - rho2;
+        let u = 1.0 / (2.0 * l1 * rho);
+        let z = nn * u;
+        let reachable = z.abs() <= 1.0;
+        (self.branch * z.clamp(-1.0, 1.0).acos() - de.atan2(l2), reachable)
+    }
+
     /// `f(dE)` on the surface.
     pub fn elbow(&self, model: &Model, de: f64) -> Option<ElbowOnSurface> {
         self.elbow_at_radius(model, self.surface.radius, de)

@@ -250,17 +250,9 @@ pub fn references(
         ControlPhase::Contact => surface.radius,
     };
     let de = model.tip_deflection(a);
-    let th2 = match constraint.elbow_at_radius(model, radius, de) {
-        Some(e) => e.theta2,
-        None => {
-            // Out of reach for this deflection: the nearest reachable elbow.
-            let l1 = model.params.link1.length;
-            let l2 = model.params.link2.length;
-            let rho2 = l2 * l2 + de * de;
-            let z = (radius * radius - l1 * l1 - rho2) / (2.0 * l1 * rho2.sqrt());
-            constraint.branch * z.clamp(-1.0, 1.0).acos() - de.atan2(l2)
-        }
-    };
+    // Where the circle is out of reach for this deflection, the nearest reachable
+    // elbow.
+    let (th2, _) = constraint.elbow_angle_at_radius(model, radius, de);
     [config.theta1_offset + config.theta1_rate * t, th2]
 }
 

@@ -129,6 +129,9 @@ pub(crate) struct PiController {
     fac_min: f64,
     fac_max: f64,
     err_old: f64,
+    /// `ERR_OLD_INIT^beta`: a sampled-data run resets the controller at every torque
+    /// change, so most steps start from the reset value (one `powf` fewer).
+    reset_pow: f64,
     rejected: bool,
 }
 
@@ -149,6 +152,7 @@ impl PiController {
             fac_min: FAC_MIN,
             fac_max,
             err_old: ERR_OLD_INIT,
+            reset_pow: ERR_OLD_INIT.powf(beta),
             rejected: false,
         }
     }
@@ -162,7 +166,8 @@ impl PiController {
     /// Step-size factor after an accepted step with error norm `err <= 1`.
     pub(crate) fn accept(&mut self, err: f64) -> f64 {
         let err = err.max(1e-10);
-        let mut fac = (SAFETY * err.powf(-self.alpha) * self.err_old.powf(self.beta))
+        let old_pow = if self.err_old == ERR_OLD_INIT { self.reset_pow } else { self.err_old.powf(self.beta) };
+        let mut fac = (SAFETY * err.powf(-self.alpha) * old_pow)
             .clamp(self.fac_min, self.fac_max);
         if self.rejected {
             fac = fac.min(1.0);

@@ -2,7 +2,7 @@
 //! dense output, after Hairer's DOPRI5 code (Hairer–Nørsett–Wanner I, II.4–II.6).
 
 use super::common::{
-    advance, all_finite, check_h, check_new, check_step, clip_step, combine, error_norm,
+    advance, all_finite, check_h, check_new, check_step, clip_step, error_norm,
     initial_step, FsalTableau, PiController, ADAPTIVE_SLACK,
 };
 use super::hermite::check_dense;
@@ -65,6 +65,19 @@ const D: [f64; STAGES] = [
     -1453857185.0 / 822651844.0,
     69997945.0 / 29380423.0,
 ];
+
+/// `out = 0 + (h w_1) k_1 + (h w_3) k_3 + ... + (h w_7) k_7` for DOPRI5's weight
+/// vectors with `w_2 = 0` (E and D): `common::combine` with `y0 = None`, the same sums in
+/// the same order, in one pass over `out`.
+fn weighted_sum(out: &mut [f64], h: f64, w: &[f64; STAGES], k: &[f64]) {
+    debug_assert!(w[1] == 0.0);
+    let n = out.len();
+    let (k1, k3, k4, k5, k6, k7) = (&k[..n], &k[2 * n..3 * n], &k[3 * n..4 * n], &k[4 * n..5 * n], &k[5 * n..6 * n], &k[6 * n..7 * n]);
+    let (c1, c3, c4, c5, c6, c7) = (h * w[0], h * w[2], h * w[3], h * w[4], h * w[5], h * w[6]);
+    for i in 0..n {
+        out[i] = 0.0 + c1 * k1[i] + c3 * k3[i] + c4 * k4[i] + c5 * k5[i] + c6 * k6[i] + c7 * k7[i];
+    }
+}
 
 /// Order of the propagated solution, for the initial step.
 const ORDER: i32 = 5;
@@ -133,7 +146,7 @@ impl Rk45 {
     fn store_dense(&mut self, h: f64, y0: &[f64]) {
         let n = self.n;
         let (r, r5) = self.rcont.split_at_mut(4 * n);
-        combine(r5, None, h, &D, &self.k);
+        weighted_sum(r5, h, &D, &self.k);
         let k7 = &self.k[(STAGES - 1) * n..];
         for i in 0..n {
             let dy = self.y1[i] - y0[i];
@@ -143,6 +156,60 @@ impl Rk45 {
             r[2 * n + i] = bspl;
             r[3 * n + i] = dy - h * k7[i] - bspl;
         }
+    }
+}
+
+impl Rk45 {
+    /// The six stages after the first of one Dormand-Prince step of size `h` from
+    /// `(t, y0)`, `k[..n] = f(t, y0)` on entry: as [`FsalTableau::run`] with
+    /// [`DOPRI5`] (the same sums in the same order, so the same bits), written out
+    /// stage by stage so that each element of each stage is one pass over the
+    /// earlier derivatives. Leaves `y1` and `k[6n..] = f(t + h, y1)`.
+    fn run_stages<S: OdeSystem + ?Sized>(&mut self, sys: &mut S, t: f64, h: f64, y0: &[f64]) -> u64 {
+        let n = self.n;
+        let a = DOPRI5.a;
+        let c = DOPRI5.c;
+        let (k1, rest) = self.k.split_at_mut(n);
+        let (k2, rest) = rest.split_at_mut(n);
+        let (k3, rest) = rest.split_at_mut(n);
+        let (k4, rest) = rest.split_at_mut(n);
+        let (k5, rest) = rest.split_at_mut(n);
+        let (k6, k7) = rest.split_at_mut(n);
+        let (ys, y1) = (&mut self.ys[..n], &mut self.y1[..n]);
+        let y0 = &y0[..n];
+        let w = |row: &[f64], j: usize| h * row[j];
+        let c2 = w(a[0], 0);
+        for i in 0..n {
+            ys[i] = y0[i] + c2 * k1[i];
+        }
+        sys.rhs(t + c[0] * h, ys, k2);
+        let (c31, c32) = (w(a[1], 0), w(a[1], 1));
+        for i in 0..n {
+            ys[i] = y0[i] + c31 * k1[i] + c32 * k2[i];
+        }
+        sys.rhs(t + c[1] * h, ys, k3);
+        let (c41, c42, c43) = (w(a[2], 0), w(a[2], 1), w(a[2], 2));
+        for i in 0..n {
+            ys[i] = y0[i] + c41 * k1[i] + c42 * k2[i] + c43 * k3[i];
+        }
+        sys.rhs(t + c[2] * h, ys, k4);
+        let (c51, c52, c53, c54) = (w(a[3], 0), w(a[3], 1), w(a[3], 2), w(a[3], 3));
+        for i in 0..n {
+            ys[i] = y0[i] + c51 * k1[i] + c52 * k2[i] + c53 * k3[i] + c54 * k4[i];
+        }
+        sys.rhs(t + c[3] * h, ys, k5);
+        let (c61, c62, c63, c64, c65) = (w(a[4], 0), w(a[4], 1), w(a[4], 2), w(a[4], 3), w(a[4], 4));
+        for i in 0..n {
+            ys[i] = y0[i] + c61 * k1[i] + c62 * k2[i] + c63 * k3[i] + c64 * k4[i] + c65 * k5[i];
+        }
+        sys.rhs(t + c[4] * h, ys, k6);
+        // The 5th-order solution (b_2 = 0), then the FSAL stage at it.
+        let (b1, b3, b4, b5, b6) = (w(a[5], 0), w(a[5], 2), w(a[5], 3), w(a[5], 4), w(a[5], 5));
+        for i in 0..n {
+            y1[i] = y0[i] + b1 * k1[i] + b3 * k3[i] + b4 * k4[i] + b5 * k5[i] + b6 * k6[i];
+        }
+        sys.rhs_at_end(t + c[5] * h, y1, k7);
+        6
     }
 }
 
@@ -193,9 +260,8 @@ impl Integrator for Rk45 {
             if !lands {
                 check_h(*t, h, &self.opts)?;
             }
-            self.stats.rhs_evals +=
-                DOPRI5.run(sys, *t, h, y, &mut self.k, &mut self.ys, &mut self.y1);
-            combine(&mut self.err, None, h, &E, &self.k);
+            self.stats.rhs_evals += self.run_stages(sys, *t, h, y);
+            weighted_sum(&mut self.err, h, &E, &self.k);
             let err = error_norm(&self.err, y, &self.y1, &self.opts);
             if err <= 1.0 && all_finite(&self.y1) && all_finite(&self.k[(STAGES - 1) * n..]) {
                 self.store_dense(h, y);
