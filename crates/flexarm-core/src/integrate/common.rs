@@ -172,9 +172,16 @@ impl PiController {
         if self.rejected {
             fac = fac.min(1.0);
         }
-        self.err_old = err.max(ERR_OLD_INIT);
-        self.rejected = false;
+        self.accept_unused(err);
         fac
+    }
+
+    /// The controller's state after an accepted step with error norm `err <= 1`,
+    /// as [`PiController::accept`], for a caller to whom the factor cannot matter
+    /// (it skips the `powf`).
+    pub(crate) fn accept_unused(&mut self, err: f64) {
+        self.err_old = err.max(1e-10).max(ERR_OLD_INIT);
+        self.rejected = false;
     }
 
     /// Step-size factor after a rejected step with error norm `err > 1` (or non-finite).

@@ -265,9 +265,16 @@ impl Integrator for Rk45 {
             let err = error_norm(&self.err, y, &self.y1, &self.opts);
             if err <= 1.0 && all_finite(&self.y1) && all_finite(&self.k[(STAGES - 1) * n..]) {
                 self.store_dense(h, y);
-                let fac = self.ctrl.accept(err);
-                // A step shortened to land on t_end says nothing against the nominal h.
-                self.h = if lands { self.h.max(h * fac) } else { h * fac };
+                // A step shortened to land on t_end says nothing against the nominal
+                // h. When h already reaches the largest step, a landing step leaves
+                // every later step the same whatever the factor (steps are
+                // min(h, dt), a rejection restarts from the step taken): skip it.
+                if lands && self.h >= self.opts.dt {
+                    self.ctrl.accept_unused(err);
+                } else {
+                    let fac = self.ctrl.accept(err);
+                    self.h = if lands { self.h.max(h * fac) } else { h * fac };
+                }
                 self.t0 = *t;
                 self.t1 = advance(*t, h, t_end, lands);
                 *t = self.t1;
