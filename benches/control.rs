@@ -1,6 +1,7 @@
 //! Cost of the control loop: one controller evaluation from a sensor sample to two
-//! torques (`control_step`), and the whole 15 s paper case (`paper_scenario`), with
-//! the log at 500 Hz and with (almost) no log.
+//! torques (`control_step`), one evaluation of the plant in rigid contact
+//! (`contact_rhs`), and the whole 15 s paper case (`paper_scenario`), with the log
+//! at 500 Hz and with (almost) no log.
 //!
 //! `cargo bench --bench control` (add `-- --quick` for a short run, or a group name:
 //! `cargo bench --bench control -- control_step`; `FLEXARM_BENCH_CLOCK=cpu` for the
@@ -48,6 +49,26 @@ fn control_step(c: &mut Criterion) {
     g.finish();
 }
 
+/// One evaluation of the closed-loop plant's right-hand side in rigid contact (the
+/// paper case at t = 10 s, 2 modes): the free dynamics, the rigid multiplier and
+/// its generalised force. A plant of its own, which keeps no evaluation (the
+/// simulator's answers repeated requests from its last one).
+fn contact_rhs(c: &mut Criterion) {
+    use flexarm::integrate::OdeSystem;
+    use flexarm::sim::Plant;
+    let sim = paper_at(10.0);
+    let y = sim.state().to_vec();
+    let kept = sim.plant();
+    let mut plant = Plant::new(sim.model().clone());
+    plant.surface = kept.surface;
+    plant.mode = kept.mode;
+    plant.tau = kept.tau;
+    let mut dy = vec![0.0; y.len()];
+    let mut g = c.benchmark_group("contact_rhs");
+    g.bench_function("rigid/2", |b| common::iter(b, || plant.rhs(10.0, black_box(&y), black_box(&mut dy))));
+    g.finish();
+}
+
 fn paper_scenario(c: &mut Criterion) {
     let mut g = c.benchmark_group("paper_scenario");
     g.sample_size(10).measurement_time(Duration::from_secs(10));
@@ -66,5 +87,5 @@ fn paper_scenario(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, control_step, paper_scenario);
+criterion_group!(benches, control_step, contact_rhs, paper_scenario);
 criterion_main!(benches);

@@ -269,3 +269,149 @@ fn bounces_on_a_pressed_wall_end_in_contact() {
     let n = log.len();
     assert!(log.in_contact[n - 1] && log.radius_error[n - 1].abs() < 1e-9);
 }
+
+/// The gap of a circle about joint 1 from theta2 and dE alone (`GapTerms`) against
+/// its base-frame form from the tip position, Jacobian and bias acceleration, and
+/// its velocity term kappa against central differences of G along the velocity:
+/// random states, both sides, 1, 2 and 8 modes, both boundaries.
+#[test]
+fn gap_terms_match_the_base_frame_form_and_finite_differences() {
+    use flexarm::beam::Boundary;
+    let mut seed = 11;
+    for n in [1, 2, 8] {
+        for boundary in [Boundary::ClampedMass, Boundary::ClampedFree] {
+            let mut p = ArmParams::choi1998(n);
+            p.link2.boundary = boundary;
+            let model = Model::new(p).unwrap();
+            let d = model.dof();
+            for side in [Side::Outside, Side::Inside] {
+                let s = side.sign();
+                for _ in 0..20 {
+                    let surface = Surface { radius: 0.5 + 0.4 * lcg(&mut seed).abs(), side };
+                    let a: Vec<f64> = (0..d).map(|i| if i < 2 { 3.0 * lcg(&mut seed) } else { 0.02 * lcg(&mut seed) }).collect();
+                    let v: Vec<f64> = (0..d).map(|i| if i < 2 { 2.0 * lcg(&mut seed) } else { 0.5 * lcg(&mut seed) }).collect();
+                    let r2 = surface.radius * surface.radius;
+                    // Base frame: g = s (|tip|^2 - R^2), G = 2 s tip . J, kappa = 2 s (|J v|^2 + tip . J_dot v).
+                    let mut jt = vec![0.0; 2 * d];
+                    let [x, y] = model.tip_jacobian_position_into(&a, &mut jt);
+                    let (vx, vy) = ((0..d).map(|i| jt[i] * v[i]).sum::<f64>(), (0..d).map(|i| jt[d + i] * v[i]).sum::<f64>());
+                    let [bx, by] = model.tip_bias_acceleration(&a, &v);
+                    let g_base = s * (x * x + y * y - r2);
+                    let kappa_base = 2.0 * s * (vx * vx + vy * vy + x * bx + y * by);
+                    let grad_base: Vec<f64> = (0..d).map(|i| 2.0 * s * (x * jt[i] + y * jt[d + i])).collect();
+                    let gt = surface.gap_terms(&model, &a);
+                    let mut grad = vec![0.0; d];
+                    gt.gradient_into(&model, &mut grad);
+                    let (g_dot, kappa) = gt.rates(&model, &surface, &v);
+                    let gscale = x * x + y * y + r2;
+                    assert!((gt.g - g_base).abs() < 1e-15 * gscale, "g {} vs {g_base}", gt.g);
+                    assert_eq!(grad[0], 0.0, "the gap does not depend on theta1");
+                    // Tolerances from the size of the terms each form sums (the base
+                    // frame's cancel: a rotation about joint 1 leaves |tip| unchanged).
+                    for i in 0..d {
+                        let terms = 2.0 * ((x * jt[i]).abs() + (y * jt[d + i]).abs());
+                        assert!((grad[i] - grad_base[i]).abs() < 1e-14 * terms, "n = {n}: G[{i}] {} vs {}", grad[i], grad_base[i]);
+                    }
+                    let g_dot_base: f64 = (0..d).map(|i| grad_base[i] * v[i]).sum();
+                    let vscale = 2.0 * (x.abs() + y.abs()) * (vx.abs() + vy.abs() + (0..d).map(|i| (jt[i] * v[i]).abs() + (jt[d + i] * v[i]).abs()).sum::<f64>());
+                    assert!((g_dot - g_dot_base).abs() < 1e-14 * vscale.max(1e-300), "g_dot {g_dot} vs {g_dot_base}");
+                    let kscale = 1.0 + vx * vx + vy * vy + (x * bx).abs() + (y * by).abs();
+                    assert!((kappa - kappa_base).abs() < 1e-13 * kscale, "n = {n}: kappa {kappa} vs {kappa_base}");
+                    // kappa = d/de [G(a + e v) . v] at e = 0.
+                    let h = 1e-6;
+                    let shift = |e: f64| -> Vec<f64> { a.iter().zip(&v).map(|(x, y)| x + e * y).collect() };
+                    let (mut gp, mut gm) = (vec![0.0; d], vec![0.0; d]);
+                    surface.gap_gradient_into(&model, &shift(h), &mut gp);
+                    surface.gap_gradient_into(&model, &shift(-h), &mut gm);
+                    let fd: f64 = (0..d).map(|i| (gp[i] - gm[i]) / (2.0 * h) * v[i]).sum();
+                    assert!((kappa - fd).abs() < 1e-7 * kscale, "n = {n}: kappa {kappa} vs finite difference {fd}");
+                    assert!((surface.radius_error(&model, &a) - (x.hypot(y) - surface.radius)).abs() < 1e-15);
+                }
+            }
+        }
+    }
+}
+
+/// The controller's reference elbow (`elbow_angle_at_radius`) is the elbow of
+/// `elbow_at_radius` to the bit where the circle is in reach, and the nearest
+/// reachable elbow (straight or folded) where it is not.
+#[test]
+fn elbow_angle_alone_equals_the_full_elbow() {
+    use flexarm::constraint::JointConstraint;
+    let model = Model::new(ArmParams::choi1998(2)).unwrap();
+    let mut seed = 5;
+    for branch in [1.0, -1.0] {
+        for side in [Side::Outside, Side::Inside] {
+            let c = JointConstraint::new(Surface { radius: 0.6, side }, branch);
+            for _ in 0..200 {
+                let radius = 0.5 * (1.0 + lcg(&mut seed));
+                let de = 0.05 * lcg(&mut seed);
+                let (angle, reachable) = c.elbow_angle_at_radius(&model, radius, de);
+                match c.elbow_at_radius(&model, radius, de) {
+                    Some(e) => {
+                        assert!(reachable);
+                        assert_eq!(angle.to_bits(), e.theta2.to_bits(), "R = {radius}, dE = {de}");
+                    }
+                    None => {
+                        assert!(!reachable);
+                        // Out of reach: the elbow straight (outside the annulus) or folded.
+                        let l2 = model.params.link2.length;
+                        let far = radius > 0.5;
+                        let want = branch * if far { 0.0 } else { std::f64::consts::PI } - de.atan2(l2);
+                        assert_eq!(angle, want, "R = {radius}, dE = {de}");
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The simulator's plant answers a repeated request from its last evaluation and
+/// carries that evaluation over a torque change (the right-hand side is affine in
+/// the held torques; in rigid contact the multiplier moves along G). Both must
+/// equal a fresh evaluation by a plant that keeps nothing: along the paper case (in
+/// the approach, at the touch, in contact) and on the compliant surface.
+#[test]
+fn kept_and_carried_evaluations_equal_fresh_ones() {
+    use flexarm::sim::Plant;
+    let compliant = Scenario::parse(include_str!("../examples/compliant-surface.toml"), None).unwrap();
+    let paper = Scenario::parse(PAPER, None).unwrap();
+    let mut seed = 3;
+    let mut modes_seen = Vec::new();
+    for (sc, times) in [(&paper, &[0.5, 2.0, 3.65, 5.0, 10.0, 14.0][..]), (&compliant, &[1.0, 4.0, 8.0][..])] {
+        let mut sim = Simulator::new(sc).unwrap();
+        for &t in times {
+            while sim.t() < t {
+                sim.step().unwrap();
+            }
+            let (t, y) = (sim.t(), sim.state().to_vec());
+            let mut kept = sim.plant().clone();
+            let mut fresh = Plant::new(sim.model().clone());
+            fresh.surface = kept.surface;
+            fresh.mode = kept.mode;
+            fresh.tau = kept.tau;
+            modes_seen.push(kept.mode);
+            let compare = |kept: &mut Plant, fresh: &mut Plant, what: &str| {
+                let (mut dk, mut df) = (vec![0.0; y.len()], vec![0.0; y.len()]);
+                kept.eval(t, &y, &mut dk).unwrap();
+                fresh.eval(t, &y, &mut df).unwrap();
+                let scale = df.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+                let diff = dk.iter().zip(&df).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+                assert!(diff <= 1e-13 * scale, "t = {t} ({:?}, {what}): {diff:e} of {scale:e}", kept.mode);
+                let (mk, mf) = (kept.contact.mu, fresh.contact.mu);
+                assert!((mk - mf).abs() <= 1e-12 * mf.abs().max(1e-3), "t = {t}: mu {mk} vs {mf}");
+                assert_eq!(kept.data.velocity(), fresh.data.velocity(), "t = {t}: the velocity does not depend on the torque");
+            };
+            compare(&mut kept, &mut fresh, "as left by the simulator");
+            for _ in 0..3 {
+                let tau = [kept.tau[0] + 2.0 * lcg(&mut seed), kept.tau[1] + 0.5 * lcg(&mut seed)];
+                kept.set_torque(tau);
+                fresh.tau = tau;
+                compare(&mut kept, &mut fresh, "after a torque change");
+            }
+        }
+    }
+    for mode in [ContactMode::Free, ContactMode::Rigid, ContactMode::Compliant] {
+        assert!(modes_seen.contains(&mode), "{mode:?} not covered: {modes_seen:?}");
+    }
+}

@@ -509,3 +509,87 @@ fn dynamics_matches_dense_reference() {
     }
     eprintln!("dynamics_into vs dense reference: max normwise rel diff {worst:e}");
 }
+
+/// `solve_elbow_tip_factored` (M^-1 of a force on theta2 and along phi(l2), with
+/// the precomputed C^-1 phi(l2)) against a dense Cholesky solve of the same
+/// right-hand side, and against `solve_factored`: 1..=20 modes, both boundaries,
+/// the loaded arm.
+#[test]
+fn elbow_tip_solve_matches_dense_cholesky() {
+    let mut rng = Rng(0x2F6B_D3A1_55C0_9E1B);
+    let mut worst: f64 = 0.0;
+    for n in [1, 2, 4, 8, 20] {
+        for m in [paper(n, Boundary::ClampedMass), paper(n, Boundary::ClampedFree), loaded(n)] {
+            let d = m.dof();
+            let mut data = Data::new(&m);
+            for _ in 0..50 {
+                let a = random_state(&mut rng, d, 0.02);
+                let (g1, g_de) = (rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0));
+                let mut b = vec![0.0; d];
+                b[1] = g1;
+                for (j, t) in m.beam.tip.iter().enumerate() {
+                    b[2 + j] = g_de * t;
+                }
+                m.factor_mass_matrix(&mut data, &a).unwrap();
+                let mut x = vec![0.0; d];
+                m.solve_elbow_tip_factored(&data, g1, g_de, &mut x);
+                let mut x2 = b.clone();
+                m.solve_factored(&data, &mut x2);
+                let r = dense_solve(&m, &a, &b);
+                let (e, e2) = (rel_diff(&x, &r), rel_diff(&x, &x2));
+                worst = worst.max(e);
+                assert!(e < 1e-12 && e2 < 1e-12, "n = {n}: vs dense {e:e}, vs solve_factored {e2:e}");
+            }
+        }
+    }
+    eprintln!("elbow-tip solve vs dense Cholesky: max normwise rel diff {worst:e}");
+}
+
+/// `Model::joint_terms` (the controller's M_jj and joint velocity terms in closed
+/// form) against the same quantities composed from the assembled M, its partial
+/// derivatives and the potential gradient: `n_k = (M_dot v)_k - 1/2 v^T M_,k v +
+/// V_,k`, with gravity, the hub terms and damping switched on.
+#[test]
+fn joint_terms_match_the_dense_reference() {
+    let mut rng = Rng(0x7A3C_11E5_0B9D_4F27);
+    for n in [1, 2, 4, 8, 20] {
+        let mut p = ArmParams::choi1998(n);
+        p.hub_inertia = 3e-3;
+        p.hub_mass = 0.7;
+        p.damping_ratio = 0.02;
+        p.gravity = 9.81;
+        for m in [paper(n, Boundary::ClampedMass), paper(n, Boundary::ClampedFree), Model::new(p).unwrap()] {
+            let d = m.dof();
+            for _ in 0..50 {
+                let a = random_state(&mut rng, d, 0.02);
+                let v: Vec<f64> = (0..d).map(|i| rng.uniform(-2.0, 2.0) * if i < 2 { 1.0 } else { 0.05 }).collect();
+                let (mjj, nj) = m.joint_terms(&a, &v).unwrap();
+                let mm = m.mass_matrix(&a).unwrap();
+                assert_eq!(mjj, [mm[0], mm[1], mm[d + 1]], "n = {n}: joint block of M");
+                let mut dv = vec![0.0; d];
+                m.potential_gradient_into(&a, &mut dv);
+                let mut dm = vec![0.0; d * d];
+                let mut want = [0.0; 2];
+                let mut scale: f64 = 0.0;
+                for k in 0..d {
+                    m.mass_matrix_partial_into(&a, k, &mut dm);
+                    for (row, w) in want.iter_mut().enumerate() {
+                        // (M_dot v)_row = sum_k (dM/da_k v)_row v_k
+                        let mdot: f64 = (0..d).map(|j| dm[row * d + j] * v[j]).sum::<f64>() * v[k];
+                        *w += mdot;
+                        scale = scale.max(mdot.abs());
+                    }
+                    if k < 2 {
+                        let vmv: f64 = (0..d).map(|i| v[i] * (0..d).map(|j| dm[i * d + j] * v[j]).sum::<f64>()).sum();
+                        want[k] += -0.5 * vmv + dv[k];
+                        scale = scale.max(vmv.abs()).max(dv[k].abs());
+                    }
+                }
+                for r in 0..2 {
+                    let e = (nj[r] - want[r]).abs() / scale.max(1e-300);
+                    assert!(e < 1e-13, "n = {n}: velocity term {r}: {} vs {} ({e:e} of the largest term)", nj[r], want[r]);
+                }
+            }
+        }
+    }
+}
