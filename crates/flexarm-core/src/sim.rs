@@ -107,6 +107,12 @@ fn phase_of(p: ControlPhase) -> Phase {
 /// surface (rigid or compliant, in its current contact mode) and the joint torques,
 /// held over the control period or, in the continuous-time form, computed by the
 /// controller at every evaluation.
+///
+/// A plant built by [`Plant::new`] evaluates afresh every time. The simulator's
+/// plant (and a clone of [`Simulator::plant`]) keeps its last evaluation, keyed by
+/// the time, the state, the torques, the contact mode and the surface (bitwise),
+/// and answers the same request from it; change `model` of such a plant and
+/// nothing notices, so build a new one instead.
 #[derive(Clone, Debug)]
 pub struct Plant {
     /// The arm.
@@ -145,6 +151,7 @@ struct LastEval {
     t: f64,
     tau: [f64; 2],
     mode: ContactMode,
+    surface: Option<SurfaceContact>,
     y: Vec<f64>,
     dydt: Vec<f64>,
     data: Data,
@@ -165,6 +172,7 @@ impl LastEval {
             t: 0.0,
             tau: [0.0; 2],
             mode: ContactMode::Free,
+            surface: None,
             y: vec![0.0; 2 * d],
             dydt: vec![0.0; 2 * d],
             data: Data::new(model),
@@ -175,11 +183,12 @@ impl LastEval {
         }
     }
 
-    fn matches(&self, t: f64, y: &[f64], tau: [f64; 2], mode: ContactMode) -> bool {
+    fn matches(&self, t: f64, y: &[f64], tau: [f64; 2], mode: ContactMode, surface: Option<SurfaceContact>) -> bool {
         let same = |a: f64, b: f64| a.to_bits() == b.to_bits();
         self.valid
             && same(self.t, t)
             && mode == self.mode
+            && surface == self.surface
             && same(self.tau[0], tau[0])
             && same(self.tau[1], tau[1])
             && self.y.iter().zip(y).all(|(a, b)| same(*a, *b))
@@ -223,7 +232,7 @@ impl Plant {
     /// repeated request (the integrator's inner stages are never asked again).
     fn eval_keep(&mut self, t: f64, y: &[f64], dydt: &mut [f64], keep: bool) -> Result<(), Error> {
         let memo = self.last.enabled && !self.continuous;
-        if memo && self.last.matches(t, y, self.tau, self.mode) {
+        if memo && self.last.matches(t, y, self.tau, self.mode, self.surface) {
             dydt.copy_from_slice(&self.last.dydt);
             self.data.copy_from(&self.last.data);
             self.contact = self.last.contact;
@@ -236,6 +245,7 @@ impl Plant {
             last.t = t;
             last.tau = self.tau;
             last.mode = self.mode;
+            last.surface = self.surface;
             last.y.copy_from_slice(y);
             last.dydt.copy_from_slice(dydt);
             last.data.copy_from(&self.data);

@@ -315,3 +315,49 @@ impl Integrator for Rk45 {
         self.t0
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::super::common::combine;
+    use super::*;
+
+    /// A nonlinear test system: a pendulum chain with a cubic spring per component.
+    struct Chain;
+    impl OdeSystem for Chain {
+        fn dim(&self) -> usize {
+            7
+        }
+        fn rhs(&mut self, t: f64, y: &[f64], dydt: &mut [f64]) {
+            for i in 0..y.len() {
+                let next = y[(i + 1) % y.len()];
+                dydt[i] = next.sin() - 0.3 * y[i] * y[i] * y[i] + (i as f64) * t.cos();
+            }
+        }
+    }
+
+    /// The stages written out, and the E and D sums, are the generic tableau's and
+    /// `combine`'s to the bit (same sums, same order).
+    #[test]
+    fn written_out_stages_equal_the_tableau_to_the_bit() {
+        let n = 7;
+        let opts = IntegratorOptions::default();
+        let mut rk = Rk45::new(n, &opts).unwrap();
+        let y0: Vec<f64> = (0..n).map(|i| 0.3 * i as f64 - 0.8).collect();
+        for &(t, h) in &[(0.0, 1e-3), (1.7, 0.25), (-3.0, 2.0)] {
+            let mut sys = Chain;
+            sys.rhs(t, &y0, &mut rk.k[..n]);
+            let mut k = rk.k.clone();
+            let (mut ys, mut y1) = (vec![0.0; n], vec![0.0; n]);
+            let evals = DOPRI5.run(&mut sys, t, h, &y0, &mut k, &mut ys, &mut y1);
+            assert_eq!(rk.run_stages(&mut sys, t, h, &y0), evals);
+            assert_eq!(rk.k, k, "stage derivatives");
+            assert_eq!(rk.y1, y1, "5th-order solution");
+            for w in [&E, &D] {
+                let (mut a, mut b) = (vec![0.0; n], vec![0.0; n]);
+                weighted_sum(&mut a, h, w, &rk.k);
+                combine(&mut b, None, h, w, &rk.k);
+                assert_eq!(a, b);
+            }
+        }
+    }
+}
