@@ -409,6 +409,13 @@ fn kept_and_carried_evaluations_equal_fresh_ones() {
                 fresh.tau = tau;
                 compare(&mut kept, &mut fresh, "after a torque change");
             }
+            // Torques assigned directly in between: the carry starts from the
+            // torques of the kept evaluation, not from the field.
+            let tau = [kept.tau[0] - 1.0, kept.tau[1] + 0.25];
+            kept.tau = [7.0, -7.0];
+            kept.set_torque(tau);
+            fresh.tau = tau;
+            compare(&mut kept, &mut fresh, "after a direct assignment and a torque change");
         }
     }
     for mode in [ContactMode::Free, ContactMode::Rigid, ContactMode::Compliant] {

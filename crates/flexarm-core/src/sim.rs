@@ -266,12 +266,13 @@ impl Plant {
     /// evaluation carries over to the new torques (equal to a fresh one to
     /// rounding) and the first stage after a torque change costs nothing.
     pub fn set_torque(&mut self, tau: [f64; 2]) {
-        let dtau = [tau[0] - self.tau[0], tau[1] - self.tau[1]];
         self.tau = tau;
         let last = &mut self.last;
         if !last.valid {
             return;
         }
+        // From the torques the kept evaluation was made (or carried) with.
+        let dtau = [tau[0] - last.tau[0], tau[1] - last.tau[1]];
         if self.continuous || !(dtau[0].is_finite() && dtau[1].is_finite()) {
             last.valid = false;
             return;
