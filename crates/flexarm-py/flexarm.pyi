@@ -141,7 +141,9 @@ class Simulator:
     def step(self) -> None:
         """Advances one control period (torques held); no-op once finished."""
     def run(self) -> _Log:
-        """Runs to the end; returns the whole log since t = 0."""
+        """Runs to the end; returns the whole log since t = 0. Ctrl-C raises
+        KeyboardInterrupt between two control periods; the simulator keeps its
+        state and log, and run() or step() go on from there."""
     def log(self) -> _Log:
         """The log so far, without advancing."""
     def stats(self) -> _Stats:

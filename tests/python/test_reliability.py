@@ -9,10 +9,12 @@
   that the PyPI reader iterates with their summary.
 """
 
+import json
 import math
 import os
 import signal
 import subprocess
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -233,3 +235,45 @@ def test_an_interrupted_run_leaves_a_complete_log(tmp_path: Path, sig: int, code
 def test_scenario_text_from_paper_still_valid():
     # The shared paper scenario of conftest passes the stricter validation.
     assert flexarm.Scenario.from_toml(paper_toml()).modes == 2
+
+
+CTRL_C_CHILD = r"""
+import json, os, signal, sys, threading, time
+import flexarm
+sc = flexarm.Scenario.from_toml(sys.stdin.read())
+sim = flexarm.Simulator(sc)
+threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT)).start()
+t0 = time.monotonic()
+try:
+    sim.run()
+    out = {"interrupted": False}
+except KeyboardInterrupt:
+    out = {"interrupted": True}
+out["after_signal_s"] = time.monotonic() - t0 - 0.3
+out["t"] = sim.t
+log = sim.log()
+out["rows"] = len(log["t"])
+out["last_row_t"] = float(log["t"][-1])
+for _ in range(10):
+    sim.step()
+out["t_after_steps"] = sim.t
+print(json.dumps(out))
+"""
+
+
+@pytest.mark.skipif(os.name != "posix", reason="signals")
+def test_ctrl_c_interrupts_run_and_the_simulator_goes_on():
+    # 1000 s of free vibration: about 10 s of wall time; SIGINT after 0.3 s.
+    text = edited("free-vibration.toml", {"duration =": "duration = 1000.0", "log_rate_hz =": "log_rate_hz = 100.0"})
+    done = subprocess.run(
+        [sys.executable, "-c", CTRL_C_CHILD], input=text, capture_output=True, text=True, timeout=120, check=False
+    )
+    assert done.returncode == 0, done.stderr
+    out = json.loads(done.stdout)
+    assert out["interrupted"], out
+    # Checked every 50 ms of wall time: well within a second on a loaded machine.
+    assert out["after_signal_s"] < 1.0, out
+    assert 0.0 < out["t"] < 1000.0
+    # The log holds the rows up to the interruption, at 100 Hz from t = 0.
+    assert out["last_row_t"] <= out["t"] and out["rows"] == int(round(out["last_row_t"] * 100.0)) + 1
+    assert out["t_after_steps"] == pytest.approx(out["t"] + 10 * 1e-3, abs=1e-9)

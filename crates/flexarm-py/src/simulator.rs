@@ -8,6 +8,7 @@ use numpy::{IntoPyArray, PyArray1};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use std::time::{Duration, Instant};
 
 /// Time integration of a scenario, from its initial state to `sim.duration`.
 ///
@@ -54,6 +55,24 @@ fn log_dict<'py>(py: Python<'py>, log: &Log) -> PyResult<Bound<'py, PyDict>> {
     Ok(d)
 }
 
+/// Wall time between two checks of Python's signals in `Simulator.run()`.
+const SIGNAL_CHECK_EVERY: Duration = Duration::from_millis(50);
+
+/// Steps `sim` for about `budget` of wall time (the clock read every 16 periods)
+/// or to its end.
+fn run_for(sim: &mut Simulator, budget: Duration) -> Result<(), flexarm_core::Error> {
+    let start = Instant::now();
+    while !sim.finished() {
+        for _ in 0..16 {
+            sim.step()?;
+        }
+        if start.elapsed() >= budget {
+            break;
+        }
+    }
+    Ok(())
+}
+
 #[pymethods]
 impl PySimulator {
     /// Builds the model, the integrator and the initial state (`[initial]`) of
@@ -80,10 +99,17 @@ impl PySimulator {
     /// `t` (N,) s; `theta` (N, 2) rad; `theta_dot` (N, 2) rad/s; `q` (N, n) m;
     /// `q_dot` (N, n) m/s; `tip` (N, 2) m, base frame; `tip_deflection` (N,) m, in
     /// link 2's frame; `energy` (N,) J, the free Hamiltonian; `tau` (N, 2) N m.
-    /// Releases the GIL while integrating.
+    /// Releases the GIL while integrating. Ctrl-C (SIGINT) raises
+    /// `KeyboardInterrupt` within about 50 ms: the run stops between two control
+    /// periods, `t` and `log()` hold what was simulated, and `run()` or `step()` go
+    /// on from there.
     fn run<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let sim = &mut self.inner;
-        py.detach(|| sim.run()).map_err(PyFlexarmError::from)?;
+        while !self.inner.finished() {
+            let sim = &mut self.inner;
+            // A slice of the run without the GIL, then the interpreter's signals.
+            py.detach(|| run_for(sim, SIGNAL_CHECK_EVERY)).map_err(PyFlexarmError::from)?;
+            py.check_signals()?;
+        }
         log_dict(py, self.inner.log())
     }
 
