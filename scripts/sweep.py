@@ -72,12 +72,13 @@ def main():
     cases = [("paper case", {})]
     cases += [(f"R = {r}", {"radius": r}) for r in ([0.4, 0.9] if args.quick else [0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95])]
     if not args.quick:
-        cases += [(f"rate {r} Hz", {"rate_hz": r}) for r in [100.0, 200.0, 500.0, 2000.0, 0.0]]
+        # sim.dt (the largest step) may not exceed the control period.
+        cases += [(f"rate {r} Hz", {"rate_hz": r, **({"dt": 1.0 / r} if r > 1000.0 else {})}) for r in [100.0, 200.0, 500.0, 2000.0, 0.0]]
         cases += [(f"lambda1* = {l}", {"lambda_desired": f"[{l}, 0.0]"}) for l in [0.25, 0.5, 2.0, 4.0]]
         cases += [(f"{n} modes", {"modes": n, "q": "[" + ", ".join(["0.0"] * n) + "]", "q_dot": "[" + ", ".join(["0.0"] * n) + "]"}) for n in [1, 3, 4]]
         z = lambda n: "[" + ", ".join(["0.0"] * n) + "]"
         cases += [("3 modes, R = 0.7", {"modes": 3, "q": z(3), "q_dot": z(3), "radius": 0.7})]
-        cases += [("4 modes, 5 kHz", {"modes": 4, "q": z(4), "q_dot": z(4), "rate_hz": 5000.0})]
+        cases += [("4 modes, 5 kHz", {"modes": 4, "q": z(4), "q_dot": z(4), "rate_hz": 5000.0, "dt": 2.0e-4})]
         cases += [("4 modes, continuous", {"modes": 4, "q": z(4), "q_dot": z(4), "rate_hz": 0.0})]
         cases += [("no velocity filter", {"velocity_filter_hz": 0.0}), ("no velocity filter, 3 modes", {"velocity_filter_hz": 0.0, "modes": 3, "q": z(3), "q_dot": z(3)})]
         cases += [("joint-2 damping 0", {"joint2_damping": 0.0}), ("joint-2 damping 0.5", {"joint2_damping": 0.5})]
