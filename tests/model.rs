@@ -31,6 +31,17 @@ fn loaded(modes: usize) -> Model {
     Model::new(p).unwrap()
 }
 
+/// The loaded arm with modal damping and gravity as well: every term of the
+/// equations of motion counts.
+fn loaded_damped_in_gravity(modes: usize) -> Model {
+    let mut p = ArmParams::choi1998(modes);
+    p.hub_inertia = 3e-3;
+    p.hub_mass = 0.7;
+    p.damping_ratio = 0.02;
+    p.gravity = 9.81;
+    Model::new(p).unwrap()
+}
+
 fn random_state(rng: &mut Rng, d: usize, q_scale: f64) -> Vec<f64> {
     (0..d)
         .map(|i| if i < 2 { rng.uniform(-3.2, 3.2) } else { rng.uniform(-q_scale, q_scale) })
@@ -469,12 +480,7 @@ fn dynamics_matches_dense_reference() {
     let mut rng = Rng(0xD1B5_4A32_D192_ED03);
     let mut worst: f64 = 0.0;
     for n in [1, 2, 4, 8, 20] {
-        let mut p = ArmParams::choi1998(n);
-        p.hub_inertia = 3e-3;
-        p.hub_mass = 0.7;
-        p.damping_ratio = 0.02;
-        p.gravity = 9.81;
-        for m in [paper(n, Boundary::ClampedMass), Model::new(p).unwrap()] {
+        for m in [paper(n, Boundary::ClampedMass), loaded_damped_in_gravity(n)] {
             let d = m.dof();
             let mut data = Data::new(&m);
             let tau = [0.7, -0.2];
@@ -553,12 +559,7 @@ fn elbow_tip_solve_matches_dense_cholesky() {
 fn joint_terms_match_the_dense_reference() {
     let mut rng = Rng(0x7A3C_11E5_0B9D_4F27);
     for n in [1, 2, 4, 8, 20] {
-        let mut p = ArmParams::choi1998(n);
-        p.hub_inertia = 3e-3;
-        p.hub_mass = 0.7;
-        p.damping_ratio = 0.02;
-        p.gravity = 9.81;
-        for m in [paper(n, Boundary::ClampedMass), paper(n, Boundary::ClampedFree), Model::new(p).unwrap()] {
+        for m in [paper(n, Boundary::ClampedMass), paper(n, Boundary::ClampedFree), loaded_damped_in_gravity(n)] {
             let d = m.dof();
             for _ in 0..50 {
                 let a = random_state(&mut rng, d, 0.02);

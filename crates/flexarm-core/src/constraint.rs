@@ -131,10 +131,7 @@ impl Surface {
 
     /// [`Surface::gap_elbow_derivative`] with `(sin theta2, cos theta2)` given.
     pub fn gap_elbow_derivative_trig(&self, model: &Model, a: &[f64], s2: f64, c2: f64) -> f64 {
-        let l1 = model.params.link1.length;
-        let l2 = model.params.link2.length;
-        let de = model.tip_deflection(a);
-        -2.0 * self.side.sign() * l1 * (l2 * s2 + de * c2)
+        self.gap_terms_trig(model, s2, c2, model.tip_deflection(a)).g_theta2
     }
 
     /// The joint-form multiplier `lambda1` (N m) equivalent to the Cartesian one
@@ -216,11 +213,7 @@ impl JointConstraint {
     pub fn elbow_at_radius(&self, model: &Model, radius: f64, de: f64) -> Option<ElbowOnSurface> {
         let l1 = model.params.link1.length;
         let l2 = model.params.link2.length;
-        let rho2 = l2 * l2 + de * de;
-        let rho = rho2.sqrt();
-        let nn = radius * radius - l1 * l1 - rho2; // N(dE)
-        let u = 1.0 / (2.0 * l1 * rho);
-        let z = nn * u;
+        let (rho2, rho, nn, u, z) = elbow_cosine(model, radius, de);
         if !(z.abs() <= 1.0) {
             return None;
         }
@@ -250,15 +243,9 @@ impl JointConstraint {
     /// second member `false`.
     #[inline]
     pub fn elbow_angle_at_radius(&self, model: &Model, radius: f64, de: f64) -> (f64, bool) {
-        let l1 = model.params.link1.length;
+        let (.., z) = elbow_cosine(model, radius, de);
         let l2 = model.params.link2.length;
-        let rho2 = l2 * l2 + de * de;
-        let rho = rho2.sqrt();
-        let nn = radius * radius - l1 * l1 - rho2;
-        let u = 1.0 / (2.0 * l1 * rho);
-        let z = nn * u;
-        let reachable = z.abs() <= 1.0;
-        (self.branch * z.clamp(-1.0, 1.0).acos() - de.atan2(l2), reachable)
+        (self.branch * z.clamp(-1.0, 1.0).acos() - de.atan2(l2), z.abs() <= 1.0)
     }
 
     /// `f(dE)` on the surface.
@@ -284,6 +271,20 @@ impl JointConstraint {
         }
         Ok((k * (a[1] - e.theta2), e))
     }
+}
+
+/// `(rho^2, rho, N, u, zt)` of the elbow on the circle of radius `radius` for the
+/// tip deflection `de`: `rho = sqrt(l2^2 + dE^2)`, `N = R^2 - l1^2 - rho^2`,
+/// `u = 1 / (2 l1 rho)`, `zt = N u` (the cosine of theta2 + beta).
+#[inline]
+fn elbow_cosine(model: &Model, radius: f64, de: f64) -> (f64, f64, f64, f64, f64) {
+    let l1 = model.params.link1.length;
+    let l2 = model.params.link2.length;
+    let rho2 = l2 * l2 + de * de;
+    let rho = rho2.sqrt();
+    let nn = radius * radius - l1 * l1 - rho2;
+    let u = 1.0 / (2.0 * l1 * rho);
+    (rho2, rho, nn, u, nn * u)
 }
 
 /// Scratch space of [`Brackets`]: everything is allocated once, from the model.

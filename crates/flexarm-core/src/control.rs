@@ -181,20 +181,19 @@ impl Realisable {
         if self.phase == ControlPhase::Approach && s.in_contact {
             self.phase = ControlPhase::Contact;
         }
+        let (s2, c2) = s.a[1].sin_cos();
         if self.phase == ControlPhase::Contact {
             // Force error in joint-torque units: the torque that would press with
             // lambda* minus the one that presses with the measured force.
             let surface = self.constraint.surface;
             let mu_meas = s.normal_force / (2.0 * surface.radius);
-            let (s2, c2) = s.a[1].sin_cos();
             let g_theta2 = surface.gap_elbow_derivative_trig(model, s.a, s2, c2);
             let mu_des = mu_from_form_with(self.config.lambda_form, g_theta2, self.config.lambda_desired[0]);
             // surface.pressing_torque(mu_des - mu_meas)
             let err = -g_theta2 * (mu_des - mu_meas);
             self.force_integral += dt * err;
-            return self.torque_trig(model, s.t, s.a, s.a_dot, s2, c2);
         }
-        self.torque(model, s.t, s.a, s.a_dot)
+        self.torque_trig(model, s.t, s.a, s.a_dot, s2, c2)
     }
 
     /// The torques at time t and state (a, a_dot) with the current controller state

@@ -367,10 +367,9 @@ impl Model {
     /// velocity terms `n = M_dot v + dH/da` at the velocity `v` (`dH/da` taken at
     /// `p = M v`: Coriolis, centrifugal and potential), so that the joint rows of
     /// the equations of motion read `M_jj theta_ddot + M_jq q_ddot + n = tau +
-    /// (contact)`. Closed form, one `sin_cos` (two more with gravity), no solve:
-    /// the same quantities as [`Model::mass_matrix_into`],
-    /// [`Model::mass_matrix_rate_times_into`] and
-    /// [`Model::hamiltonian_gradient_into`] give (to rounding). Checked.
+    /// (contact)`. From the same closed forms as [`Model::mass_matrix_into`],
+    /// [`Model::mass_matrix_rate_times_into`] and the equations of motion, one
+    /// `sin_cos` (two more with gravity), no solve. Checked.
     pub fn joint_terms(&self, a: &[f64], v: &[f64]) -> Result<([f64; 3], [f64; 2]), Error> {
         self.check_state(a, v)?;
         let (s2, c2) = a[1].sin_cos();
@@ -382,37 +381,18 @@ impl Model {
         let n = self.n;
         let l1 = self.params.link1.length;
         let (q, vq) = (&a[2..], &v[2..]);
-        let (mut qcq, mut qcv) = (0.0, 0.0);
-        for j in 0..n {
-            let row = &self.beam.c[j * n..(j + 1) * n];
-            qcq += q[j] * dot(row, q);
-            qcv += q[j] * dot(row, vq);
-        }
-        let aq = dot(&self.beam.a, q);
-        let avq = dot(&self.beam.a, vq);
-        let jq = self.j2 + qcq;
+        let mut cq = [0.0; crate::beam::MAX_MODES];
+        mat_vec(&self.beam.c, n, n, q, &mut cq[..n]);
+        let (cq, aq) = (&cq[..n], dot(&self.beam.a, q));
+        let jq = self.j2 + dot(q, cq);
         let h = l1 * (self.sx * c2 - aq * s2);
         let mjj = [self.j1 + jq + 2.0 * h, jq + h, jq];
-        let (v1, v2) = (v[0], v[1]);
-        // M_dot v, joint rows (as mass_matrix_rate_times_with).
-        let jq_dot = 2.0 * qcv;
-        let h_dot = -l1 * (self.sx * s2 * v2 + avq * s2 + aq * c2 * v2);
-        let m1q_dot = -l1 * s2 * v2;
-        let mdv = [(jq_dot + 2.0 * h_dot) * v1 + (jq_dot + h_dot) * v2 + m1q_dot * avq, (jq_dot + h_dot) * v1 + jq_dot * v2];
-        // -1/2 v^T dM/da_k v, joint rows (as quadratic_partials): zero for theta1.
-        let om = v1 + v2;
-        let dh = -l1 * (self.sx * s2 + aq * c2);
-        let w1 = 2.0 * dh * v1 * om - 2.0 * l1 * s2 * v1 * avq;
-        let mut nj = [mdv[0], mdv[1] - 0.5 * w1];
-        let g = self.params.gravity;
-        if g != 0.0 {
-            let c1 = a[0].cos();
-            let (s12, c12) = (a[0] + a[1]).sin_cos();
-            let d12 = g * (self.sx * c12 - aq * s12);
-            nj[0] += g * self.g1 * c1 + d12;
-            nj[1] += d12;
-        }
-        (mjj, nj)
+        // n = M_dot v - 1/2 v^T M_,a v + V_,a (v^T M_,theta1 v = 0).
+        let avq = dot(&self.beam.a, vq);
+        let (mdv, _) = self.mass_matrix_rate_joint_rows(s2, c2, aq, dot(cq, vq), avq, v);
+        let w1 = self.quadratic_partial_theta2(s2, c2, aq, avq, v);
+        let (dv, _) = self.gravity_joint_gradient(a, aq);
+        (mjj, [mdv[0] + dv[0], mdv[1] - 0.5 * w1 + dv[1]])
     }
 
     /// Inertia matrix M(a), (2+n) x (2+n) row-major. Checked convenience.
@@ -483,19 +463,28 @@ impl Model {
 
     #[inline]
     fn mass_matrix_rate_times_with(&self, s2: f64, c2: f64, aq: f64, qcv: f64, v: &[f64], out: &mut [f64]) {
-        let n = self.n;
+        let avq = dot(&self.beam.a, &v[2..]);
+        let (joints, m1q_dot) = self.mass_matrix_rate_joint_rows(s2, c2, aq, qcv, avq, v);
+        out[..2].copy_from_slice(&joints);
+        for (o, aj) in out[2..].iter_mut().zip(&self.beam.a) {
+            *o = m1q_dot * aj * v[0];
+        }
+    }
+
+    /// The joint rows of `M_dot v` (and the rate of `M_1q / A_j`, which the modal
+    /// rows take) from the configuration scalars, `qcv = q^T C v_q` and
+    /// `avq = A.v_q`.
+    #[inline]
+    fn mass_matrix_rate_joint_rows(&self, s2: f64, c2: f64, aq: f64, qcv: f64, avq: f64, v: &[f64]) -> ([f64; 2], f64) {
         let l1 = self.params.link1.length;
-        let vq = &v[2..];
-        let avq = dot(&self.beam.a, vq);
         // d/dt of the configuration scalars: Jq = J2 + q^T C q, h = l1 (sx c2 - A.q s2).
         let jq_dot = 2.0 * qcv;
         let h_dot = -l1 * (self.sx * s2 * v[1] + avq * s2 + aq * c2 * v[1]);
         let m1q_dot = -l1 * s2 * v[1]; // times A_j
-        out[0] = (jq_dot + 2.0 * h_dot) * v[0] + (jq_dot + h_dot) * v[1] + m1q_dot * avq;
-        out[1] = (jq_dot + h_dot) * v[0] + jq_dot * v[1];
-        for j in 0..n {
-            out[2 + j] = m1q_dot * self.beam.a[j] * v[0];
-        }
+        (
+            [(jq_dot + 2.0 * h_dot) * v[0] + (jq_dot + h_dot) * v[1] + m1q_dot * avq, (jq_dot + h_dot) * v[0] + jq_dot * v[1]],
+            m1q_dot,
+        )
     }
 
     /// Solves `M x = b` in place (`x` holds b on entry, length d) with the
@@ -619,18 +608,27 @@ impl Model {
         out[0] = 0.0;
         out[1] = 0.0;
         mat_vec(&self.beam.k, n, n, q, &mut out[2..2 + n]);
-        let g = self.params.gravity;
-        if g != 0.0 {
-            let c1 = a[0].cos();
-            let (s12, c12) = (a[0] + a[1]).sin_cos();
-            let aq = dot(&self.beam.a, q);
-            let d12 = g * (self.sx * c12 - aq * s12);
-            out[0] = g * self.g1 * c1 + d12;
-            out[1] = d12;
+        if self.params.gravity != 0.0 {
+            let (joints, c12) = self.gravity_joint_gradient(a, dot(&self.beam.a, q));
+            out[..2].copy_from_slice(&joints);
             for j in 0..n {
-                out[2 + j] += g * self.beam.a[j] * c12;
+                out[2 + j] += self.params.gravity * self.beam.a[j] * c12;
             }
         }
+    }
+
+    /// The joint rows of the gravity part of `dV/da` (zero without gravity) and
+    /// `cos theta12`, from `aq = A.q`.
+    #[inline]
+    fn gravity_joint_gradient(&self, a: &[f64], aq: f64) -> ([f64; 2], f64) {
+        let g = self.params.gravity;
+        if g == 0.0 {
+            return ([0.0; 2], 1.0);
+        }
+        let c1 = a[0].cos();
+        let (s12, c12) = (a[0] + a[1]).sin_cos();
+        let d12 = g * (self.sx * c12 - aq * s12);
+        ([g * self.g1 * c1 + d12, d12], c12)
     }
 
     /// Factorises M(a) into `data` and solves `a_dot = M^-1 p` into `data.v`.
@@ -680,23 +678,29 @@ impl Model {
         Ok(0.5 * t)
     }
 
-    /// `w_k = v^T (dM/da_k) v` for all k (length d), in closed form, from the
-    /// trigonometry, `A.q` and `Cq` of the factorisation at the same `a`. This is
+    /// `w_k = v^T (dM/da_k) v` for all k (length d), in closed form, from sin and
+    /// cos of theta2, `A.q` and `C q` at the same `a`. This is
     /// the velocity term of `dH/da = -1/2 w + dV/da`.
     #[inline]
-    fn quadratic_partials(&self, f: &Factor, cq: &[f64], v: &[f64], w: &mut [f64]) {
+    fn quadratic_partials(&self, s2: f64, c2: f64, aq: f64, cq: &[f64], v: &[f64], w: &mut [f64]) {
         let n = self.n;
         let l1 = self.params.link1.length;
-        let (s2, c2, aq) = (f.s2, f.c2, f.aq);
         let v1 = v[0];
         let om = v[0] + v[1]; // absolute rate of link 2's frame
-        let avq = dot(&self.beam.a, &v[2..]);
-        let dh = -l1 * (self.sx * s2 + aq * c2);
         w[0] = 0.0;
-        w[1] = 2.0 * dh * v1 * om - 2.0 * l1 * s2 * v1 * avq;
+        w[1] = self.quadratic_partial_theta2(s2, c2, aq, dot(&self.beam.a, &v[2..]), v);
         for j in 0..n {
             w[2 + j] = 2.0 * cq[j] * om * om - 2.0 * l1 * s2 * self.beam.a[j] * v1 * om;
         }
+    }
+
+    /// `v^T (dM/dtheta2) v` of [`Model::quadratic_partials`], with `avq = A.v_q`.
+    #[inline]
+    fn quadratic_partial_theta2(&self, s2: f64, c2: f64, aq: f64, avq: f64, v: &[f64]) -> f64 {
+        let l1 = self.params.link1.length;
+        let (v1, om) = (v[0], v[0] + v[1]);
+        let dh = -l1 * (self.sx * s2 + aq * c2);
+        2.0 * dh * v1 * om - 2.0 * l1 * s2 * v1 * avq
     }
 
     /// Gradients of the free Hamiltonian: `dH/da` and `dH/dp = M^-1 p`, each length d.
@@ -712,7 +716,8 @@ impl Model {
         check_len("dh_da", dh_da.len(), self.dof())?;
         check_len("dh_dp", dh_dp.len(), self.dof())?;
         self.factor_and_solve(data, a, p)?;
-        self.quadratic_partials(&data.factor, &data.cq, &data.v, dh_da);
+        let f = &data.factor;
+        self.quadratic_partials(f.s2, f.c2, f.aq, &data.cq, &data.v, dh_da);
         let d = self.dof();
         // dH/da = -1/2 v^T M_,a v + dV/da; reuse dh_dp as scratch for dV/da.
         self.potential_gradient_into(a, dh_dp);
@@ -746,7 +751,8 @@ impl Model {
         let (a, p) = y.split_at(d);
         let (a_dot, p_dot) = y_dot.split_at_mut(d);
         self.factor_and_solve(data, a, p)?;
-        self.quadratic_partials(&data.factor, &data.cq, &data.v, p_dot);
+        let f = &data.factor;
+        self.quadratic_partials(f.s2, f.c2, f.aq, &data.cq, &data.v, p_dot);
         // a_dot doubles as scratch for dV/da before it receives the velocity.
         self.potential_gradient_into(a, a_dot);
         for i in 0..d {
