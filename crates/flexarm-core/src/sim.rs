@@ -142,7 +142,9 @@ pub struct Plant {
 /// the state where Dormand-Prince's last stage (FSAL) has just evaluated, the
 /// sensor sample at the period's end at the same state again, and the first stage
 /// after a torque change at the state where the contact check has just evaluated
-/// with the new torques. Each repeat is answered from here, bit for bit the same.
+/// with the new torques. A repeat is answered from here bit for bit; an
+/// evaluation carried over to new torques ([`Plant::set_torque`]) equals a fresh
+/// one to rounding.
 #[derive(Clone, Debug)]
 struct LastEval {
     /// Off for a plant used on its own (its public fields may change between calls).
@@ -285,7 +287,7 @@ impl Plant {
             for i in 0..d {
                 last.dydt[d + i] += dmu * last.g[i];
             }
-            let radius = self.surface.map_or(0.0, |sc| sc.surface.radius);
+            let radius = last.surface.map_or(0.0, |sc| sc.surface.radius);
             last.contact.mu += dmu;
             last.contact.normal_force = 2.0 * radius * last.contact.mu;
         }
