@@ -30,6 +30,20 @@ fn paper_with(replace: &[(&str, &str)], append: &[(&str, &str)]) -> Scenario {
     Scenario::parse(&lines.join("\n"), Some("paper-variant.toml".into())).unwrap()
 }
 
+/// The inside of the circle R = 0.8 m, and the arm on it (theta2 on the circle for
+/// zero deflection) spinning about joint 1 at 3 rad/s: centrifugal force presses
+/// the tip outward onto the surface.
+fn spinning_inside_the_circle(model: &Model) -> (Surface, Vec<f64>, Vec<f64>) {
+    let d = model.dof();
+    let surface = Surface { radius: 0.8, side: Side::Inside };
+    let c = flexarm::constraint::JointConstraint::new(surface, 1.0);
+    let mut a = vec![0.0; d];
+    a[1] = c.elbow(model, 0.0).unwrap().theta2;
+    let mut ad = vec![0.0; d];
+    ad[0] = 3.0;
+    (surface, a, ad)
+}
+
 fn lcg(seed: &mut u64) -> f64 {
     *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
     ((*seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
@@ -76,14 +90,7 @@ fn mass_matrix_rate_and_tip_bias_match_finite_differences() {
 fn frictionless_rigid_contact_conserves_energy_and_stays_on_the_surface() {
     for n in [1, 2, 3] {
         let model = Model::new(ArmParams::choi1998(n)).unwrap();
-        let d = model.dof();
-        let surface = Surface { radius: 0.8, side: Side::Inside };
-        // theta2 on the circle for zero deflection; spinning about joint 1.
-        let c = flexarm::constraint::JointConstraint::new(surface, 1.0);
-        let mut a = vec![0.0; d];
-        a[1] = c.elbow(&model, 0.0).unwrap().theta2;
-        let mut ad = vec![0.0; d];
-        ad[0] = 3.0;
+        let (surface, a, ad) = spinning_inside_the_circle(&model);
         let opts = IntegratorOptions { rtol: 1e-11, atol: 1e-13, dt: 1e-3, ..Default::default() };
         let mut sim = Simulator::from_parts(model, IntegratorKind::Rk45, &opts, &a, &ad, 2.0, 1e-3, 1e-3).unwrap();
         sim.set_surface(Some(SurfaceContact { surface, law: ContactLaw::Rigid { restitution: 0.0 } })).unwrap();
@@ -182,13 +189,7 @@ fn compliant_surface_tends_to_the_rigid_one() {
     let mut params = ArmParams::choi1998(2);
     params.damping_ratio = 0.05;
     let model = Model::new(params).unwrap();
-    let d = model.dof();
-    let surface = Surface { radius: 0.8, side: Side::Inside };
-    let c = flexarm::constraint::JointConstraint::new(surface, 1.0);
-    let mut a = vec![0.0; d];
-    a[1] = c.elbow(&model, 0.0).unwrap().theta2;
-    let mut ad = vec![0.0; d];
-    ad[0] = 3.0;
+    let (surface, a, ad) = spinning_inside_the_circle(&model);
     let opts = IntegratorOptions { rtol: 1e-9, atol: 1e-12, dt: 1e-4, ..Default::default() };
     let run = |law: ContactLaw| {
         let mut sim = Simulator::from_parts(model.clone(), IntegratorKind::Rk45, &opts, &a, &ad, 3.0, 1e-3, 1e-3).unwrap();
