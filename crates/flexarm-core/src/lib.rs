@@ -27,6 +27,7 @@ pub mod model;
 pub mod reach;
 pub mod scenario;
 pub mod sim;
+pub mod torque_file;
 
 pub use error::{Error, ScenarioError};
 pub use model::Model;
