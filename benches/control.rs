@@ -8,8 +8,8 @@
 //! thread's CPU time on a busy machine). Numbers: docs/performance.md.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use flexarm::control::Sensors;
-use flexarm::sim::{Control, Simulator};
+use flexarm::control::{Realisable, Sensors};
+use flexarm::sim::Simulator;
 use flexarm::Scenario;
 use std::hint::black_box;
 use std::time::Duration;
@@ -36,12 +36,15 @@ fn control_step(c: &mut Criterion) {
         let a = sim.a().to_vec();
         let a_dot = sim.a_dot().unwrap();
         let model = sim.model().clone();
-        let Control::Hamiltonian(ctrl) = &sim.plant().control else { panic!("the paper case runs the hamiltonian controller") };
+        let Some(ctrl) = sim.controller().as_any().downcast_ref::<Realisable>() else {
+            panic!("the paper case runs the hamiltonian controller")
+        };
         let mut ctrl = ctrl.clone();
+        let (tip, tip_deflection) = (model.tip_position(&a), model.tip_deflection(&a));
         let in_contact = t > 5.0;
         g.bench_function(name, |b| {
             common::iter(b, || {
-                let s = Sensors { t, a: black_box(&a), a_dot: black_box(&a_dot), normal_force: 2.3, in_contact };
+                let s = Sensors { t, a: black_box(&a), a_dot: black_box(&a_dot), tip, tip_deflection, normal_force: 2.3, in_contact };
                 black_box(ctrl.sample(&model, &s, 1e-3).unwrap())
             })
         });

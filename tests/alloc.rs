@@ -113,3 +113,46 @@ fn closed_loop_with_contact_allocates_nothing() {
         assert_eq!(n, 0, "{to:?}: {n} allocations in the closed-loop run");
     }
 }
+
+/// The paper case replayed through the external law (`step_with_torque`, the
+/// torques of a recorded run) and run by a user's law (`with_controller`): the same
+/// control periods, contact events and log rows, no allocation.
+#[test]
+fn external_and_user_laws_allocate_nothing() {
+    use flexarm::control::{Controller, Sensors};
+    #[derive(Clone, Debug)]
+    struct Hold([f64; 2]);
+    impl Controller for Hold {
+        fn name(&self) -> &str {
+            "hold"
+        }
+        fn sample(&mut self, _m: &Model, s: &Sensors, _dt: f64) -> Result<[f64; 2], flexarm::Error> {
+            Ok([self.0[0] * s.a[1].cos(), self.0[1]])
+        }
+    }
+    let text = include_str!("../examples/choi1998.toml");
+    let sc = flexarm::Scenario::parse(text, None).unwrap();
+    let mut recorded = Vec::with_capacity(15_001);
+    let mut sim = Simulator::new(&sc).unwrap();
+    while !sim.finished() {
+        sim.step().unwrap();
+        recorded.push(sim.torque());
+    }
+    let ext = flexarm::Scenario::parse(&text.replacen("kind = \"hamiltonian\"", "kind = \"external\"", 1), None).unwrap();
+    let mut sim = Simulator::new(&ext).unwrap();
+    let before = allocs();
+    for tau in &recorded {
+        sim.step_with_torque(*tau).unwrap();
+    }
+    let n = allocs() - before;
+    assert!(sim.finished() && sim.stats().first_touch.is_some());
+    assert_eq!(sim.log().len(), 7501);
+    assert_eq!(n, 0, "{n} allocations in the external replay");
+
+    let mut sim = Simulator::with_controller(&sc, Box::new(Hold([0.4, -0.02]))).unwrap();
+    let before = allocs();
+    sim.run().unwrap();
+    let n = allocs() - before;
+    assert_eq!(sim.log().len(), 7501);
+    assert_eq!(n, 0, "{n} allocations in the run of a user's law");
+}

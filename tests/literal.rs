@@ -7,10 +7,10 @@
 mod counting_alloc;
 
 use flexarm::constraint::{JointConstraint, Side, Surface};
-use flexarm::control::{ControllerConfig, ControllerKind, LambdaForm};
-use flexarm::literal::analysis::{self, ContactLoop, Law};
-use flexarm::literal::{LiteralOptions, MomentumReference, MultiplierSolve};
-use flexarm::literal::{Literal, PhaseFunctions};
+use flexarm::control::{ControllerConfig, LambdaForm};
+use flexarm::analysis::{self, ContactLoop, Law};
+use flexarm::control::literal::{LiteralOptions, MomentumReference, MultiplierSolve};
+use flexarm::control::literal::{Literal, PhaseFunctions};
 use flexarm::model::{ArmParams, Data, Model};
 use flexarm::sim::{ContactMode, Plant, Simulator, SurfaceContact};
 use flexarm::contact::ContactLaw;
@@ -147,9 +147,8 @@ fn cramer4(m: &[[f64; 4]; 4], r: &[f64; 4]) -> [f64; 4] {
     x
 }
 
-fn paper_config(kind: ControllerKind, rate: f64) -> ControllerConfig {
+fn paper_config(rate: f64) -> ControllerConfig {
     ControllerConfig {
-        kind,
         ki: [5.0; 4],
         kp: [5.0; 4],
         lambda_desired: [1.0, 0.0],
@@ -172,11 +171,7 @@ fn model(modes: usize) -> Model {
 }
 
 fn eig(modes: usize, radius: f64, rate: f64, law: Law) -> Vec<(f64, f64)> {
-    let kind = match law {
-        Law::Literal(_) => ControllerKind::HamiltonianLiteral,
-        Law::Realisable => ControllerKind::Hamiltonian,
-    };
-    let cfg = paper_config(kind, rate);
+    let cfg = paper_config(rate);
     let mut lp = ContactLoop::new(model(modes), surface(radius), 1.0, cfg.clone(), law);
     let t = 1.0;
     let z = analysis::operating_point(&lp, cfg.theta1_offset + rate * t, rate);
@@ -222,17 +217,15 @@ fn scenario_text(modes: usize, radius: f64, kind: &str, duration: f64) -> String
 /// The realisable controller's state in contact at time `t_end` of the paper run,
 /// as the reduced state z of [`ContactLoop`] (force integral last).
 fn realisable_steady_state(modes: usize, radius: f64, t_end: f64) -> Option<Vec<f64>> {
-    use flexarm::sim::{Control, Simulator};
+    use flexarm::control::Realisable;
+    use flexarm::sim::Simulator;
     let sc = flexarm::Scenario::parse(&scenario_text(modes, radius, "hamiltonian", t_end), None).unwrap();
     let mut sim = Simulator::new(&sc).unwrap();
     sim.run().ok()?;
     let d = 2 + modes;
     let v = sim.a_dot().unwrap();
     let a = sim.a().to_vec();
-    let fi = match &sim.plant().control {
-        Control::Hamiltonian(c) => c.force_integral,
-        _ => unreachable!(),
-    };
+    let fi = sim.controller().as_any().downcast_ref::<Realisable>().expect("the hamiltonian law").force_integral;
     let mut z = vec![a[0]];
     z.extend_from_slice(&a[2..d]);
     z.push(v[0]);
@@ -254,7 +247,7 @@ fn print_steady_state_tables() {
                 println!("n {modes} R {radius}: realisable run failed");
                 continue;
             };
-            let cfg = paper_config(ControllerKind::Hamiltonian, 0.5);
+            let cfg = paper_config(0.5);
             let mut lp = ContactLoop::new(model(modes), surface(radius), 1.0, cfg.clone(), Law::Realisable);
             let (r, f) = match (lp.eigenvalues(t, &z), lp.field(t, &z)) {
                 (Ok(r), Ok(f)) => (r, f),
@@ -272,7 +265,7 @@ fn print_steady_state_tables() {
                 LiteralOptions { compensate: true, ..Default::default() },
                 LiteralOptions { solve: MultiplierSolve::Block, ..Default::default() },
             ] {
-                let mut lp = ContactLoop::new(model(modes), surface(radius), 1.0, paper_config(ControllerKind::HamiltonianLiteral, 0.5), Law::Literal(o));
+                let mut lp = ContactLoop::new(model(modes), surface(radius), 1.0, paper_config(0.5), Law::Literal(o));
                 let e = lp.eigenvalues(t, &zl).unwrap();
                 println!("   literal {o:?} {:?}", &e[..3]);
             }
@@ -406,7 +399,7 @@ fn theorem1_force_controller_is_lambda_minus_lambda_star_on_the_surface() {
         let mut data = Data::new(&m);
         let mut lit = Literal::with_options(
             &m,
-            paper_config(ControllerKind::HamiltonianLiteral, 0.5),
+            paper_config(0.5),
             c,
             LiteralOptions { solve: MultiplierSolve::Block, ..Default::default() },
         );
@@ -502,7 +495,7 @@ fn lemma_multiplier_equals_the_plant_contact_multiplier() {
 fn literal_law_is_unstable_where_the_realisable_is_stable() {
     let t = 10.0;
     let z = realisable_steady_state(2, 0.5, t).expect("the realisable paper run");
-    let cfg = paper_config(ControllerKind::Hamiltonian, 0.5);
+    let cfg = paper_config(0.5);
     let mut lp = ContactLoop::new(model(2), surface(0.5), 1.0, cfg, Law::Realisable);
     let ev = lp.eigenvalues(t, &z).unwrap();
     assert!(ev[0].0 < -0.5, "realisable: {ev:?}");
@@ -516,7 +509,7 @@ fn literal_law_is_unstable_where_the_realisable_is_stable() {
         LiteralOptions { compensate: true, ..Default::default() },
         LiteralOptions { solve: MultiplierSolve::Block, ..Default::default() },
     ] {
-        let mut lp = ContactLoop::new(model(2), surface(0.5), 1.0, paper_config(ControllerKind::HamiltonianLiteral, 0.5), Law::Literal(o));
+        let mut lp = ContactLoop::new(model(2), surface(0.5), 1.0, paper_config(0.5), Law::Literal(o));
         let ev = lp.eigenvalues(t, &zl).unwrap();
         assert!(ev[0].0 > 30.0, "{o:?}: {:?}", &ev[..3]);
     }
@@ -544,10 +537,10 @@ fn literal_sample_and_torque_allocate_nothing() {
     use flexarm::control::Sensors;
     let m = model(2);
     let c = JointConstraint::new(surface(0.5), 1.0);
-    let mut lit = Literal::new(&m, paper_config(ControllerKind::HamiltonianLiteral, 0.5), c);
+    let mut lit = Literal::new(&m, paper_config(0.5), c);
     let mut rng = Rng(7);
     let (a, v) = state_on_surface(&mut rng, &m, &c);
-    let mut s = Sensors { t: 0.1, a: &a, a_dot: &v, normal_force: 0.0, in_contact: false };
+    let mut s = Sensors { t: 0.1, a: &a, a_dot: &v, tip: m.tip_position(&a), tip_deflection: m.tip_deflection(&a), normal_force: 0.0, in_contact: false };
     lit.sample(&m, &s, 1e-3).unwrap();
     lit.torque(&m, 0.1, &a, &v, 0.0).unwrap();
     s.in_contact = true;
@@ -568,7 +561,7 @@ fn literal_sample_and_torque_allocate_nothing() {
 fn singular_elbow_is_an_error() {
     let m = model(2);
     let c = JointConstraint::new(surface(1.0 - 1e-12), 1.0);
-    let mut lit = Literal::new(&m, paper_config(ControllerKind::HamiltonianLiteral, 0.5), c);
+    let mut lit = Literal::new(&m, paper_config(0.5), c);
     lit.phase = ControlPhase::Contact;
     let a = vec![0.3, 1e-6, 0.0, 0.0];
     let v = vec![0.5, 0.0, 0.0, 0.0];

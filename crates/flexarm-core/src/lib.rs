@@ -15,6 +15,7 @@
 //! modal amplitudes, see [`beam`]); momenta `p = M(a) a_dot`.
 #![warn(missing_docs)]
 
+pub mod analysis;
 pub mod beam;
 pub mod constraint;
 pub mod contact;
@@ -22,7 +23,6 @@ pub mod control;
 pub mod error;
 pub mod integrate;
 pub mod linalg;
-pub mod literal;
 pub mod model;
 pub mod reach;
 pub mod scenario;

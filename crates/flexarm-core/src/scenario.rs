@@ -137,7 +137,7 @@ impl Default for Ramp {
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct ControllerSection {
-    /// `"none"`, `"hamiltonian"` or `"hamiltonian-literal"`.
+    /// `"none"`, `"hamiltonian"`, `"hamiltonian-literal"` or `"external"`.
     pub kind: String,
     /// Sample rate of the zero-order hold, Hz (0: continuous).
     pub rate_hz: f64,
@@ -413,7 +413,7 @@ fn quoted(v: &[&str]) -> String {
 /// The integrator names a scenario may use.
 pub const INTEGRATORS: &[&str] = &["rk45", "rk4", "implicit", "symplectic"];
 /// The controller kinds a scenario may use.
-pub const CONTROLLERS: &[&str] = &["none", "hamiltonian", "hamiltonian-literal"];
+pub const CONTROLLERS: &[&str] = &["none", "hamiltonian", "hamiltonian-literal", "external"];
 
 /// Smallest `sim.dt`, s: the resolution of MCAP log time (integer nanoseconds).
 pub const MIN_DT: f64 = 1e-9;
@@ -477,6 +477,9 @@ fn validate(s: &ScenarioFile, c: &Ctx) -> Result<ArmParams, ScenarioError> {
     let k = &s.controller;
     c.one_of("controller.kind", &k.kind, CONTROLLERS)?;
     c.non_negative("controller.rate_hz", k.rate_hz)?;
+    if k.kind == "external" && k.rate_hz == 0.0 {
+        return Err(c.err("controller.rate_hz", crate::control::registry::EXTERNAL_NEEDS_RATE));
+    }
     c.length("controller.ki", &k.ki, 4, "one gain per constraint function")?;
     c.length("controller.kp", &k.kp, 4, "one gain per constraint function")?;
     for (key, gains) in [("controller.ki", &k.ki), ("controller.kp", &k.kp)] {

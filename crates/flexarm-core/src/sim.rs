@@ -7,11 +7,9 @@
 //! exact multiples of `1 / sim.log_rate_hz` from the integrator's dense output, not
 //! at integrator steps, so logging costs only the samples it writes.
 
-use crate::constraint::{JointConstraint, Side, Surface};
+use crate::constraint::{Side, Surface};
 use crate::contact::{self, ContactForce, ContactLaw, ContactWork, BAUMGARTE_RATE};
-use crate::control::{
-    elbow_branch, lambda_in_form, ControlPhase, ControllerConfig, ControllerKind, LambdaForm, Realisable, Sensors,
-};
+use crate::control::{lambda_in_form, registry, Controller, Sensors, ZeroTorque};
 use crate::error::Error;
 use crate::integrate::{AnyIntegrator, IntegratorKind, IntegratorOptions, OdeSystem, Stats};
 use crate::model::{Data, Model};
@@ -35,72 +33,6 @@ pub struct SurfaceContact {
     pub surface: Surface,
     /// How it reacts.
     pub law: ContactLaw,
-}
-
-/// The controller running the arm.
-#[derive(Clone, Debug)]
-pub enum Control {
-    /// Zero torque.
-    None,
-    /// The realisable Hamiltonian controller.
-    Hamiltonian(Box<Realisable>),
-    /// The paper's printed law, rebuilt.
-    Literal(Box<crate::literal::Literal>),
-}
-
-impl Control {
-    /// Phase for the log.
-    pub fn phase(&self) -> Phase {
-        match self {
-            Control::None => Phase::Free,
-            Control::Hamiltonian(c) => phase_of(c.phase),
-            Control::Literal(c) => phase_of(c.phase),
-        }
-    }
-
-    /// Advances the controller's state to sample `s` (period `dt`) and returns the
-    /// torques.
-    pub fn sample(&mut self, model: &Model, s: &Sensors, dt: f64) -> Result<[f64; 2], Error> {
-        match self {
-            Control::None => Ok([0.0; 2]),
-            Control::Hamiltonian(c) => c.sample(model, s, dt),
-            Control::Literal(c) => c.sample(model, s, dt),
-        }
-    }
-
-    /// Torques at (t, a, a_dot) with the controller's current state.
-    pub fn torque(&mut self, model: &Model, t: f64, a: &[f64], v: &[f64], normal_force: f64) -> Result<[f64; 2], Error> {
-        match self {
-            Control::None => Ok([0.0; 2]),
-            Control::Hamiltonian(c) => c.torque(model, t, a, v),
-            Control::Literal(c) => c.torque(model, t, a, v, normal_force),
-        }
-    }
-
-    /// The references `[theta1*, theta2*]` (zero without a controller).
-    pub fn theta_desired(&self, model: &Model, t: f64, a: &[f64]) -> [f64; 2] {
-        match self {
-            Control::None => [0.0; 2],
-            Control::Hamiltonian(c) => c.theta_desired(model, t, a),
-            Control::Literal(c) => c.theta_desired(model, t, a),
-        }
-    }
-
-    /// The settings, if any.
-    pub fn config(&self) -> Option<&ControllerConfig> {
-        match self {
-            Control::None => None,
-            Control::Hamiltonian(c) => Some(&c.config),
-            Control::Literal(c) => Some(&c.config),
-        }
-    }
-}
-
-fn phase_of(p: ControlPhase) -> Phase {
-    match p {
-        ControlPhase::Approach => Phase::Approach,
-        ControlPhase::Contact => Phase::Contact,
-    }
 }
 
 /// The physical arm as an ODE system `y_dot = f(t, y)`: the flexible arm, the
@@ -127,8 +59,9 @@ pub struct Plant {
     pub mode: ContactMode,
     /// The contact force of the last evaluation.
     pub contact: ContactForce,
-    /// The controller, evaluated in the RHS when `continuous`.
-    pub control: Control,
+    /// The control law (only its interface is known here), evaluated in the RHS
+    /// when `continuous`.
+    pub control: Box<dyn Controller>,
     /// Controller evaluated continuously (rate_hz = 0) instead of held.
     pub continuous: bool,
     work: ContactWork,
@@ -211,7 +144,7 @@ impl Plant {
             surface: None,
             mode: ContactMode::Free,
             contact: ContactForce::default(),
-            control: Control::None,
+            control: Box::new(ZeroTorque),
             continuous: false,
             work,
             v,
@@ -299,7 +232,16 @@ impl Plant {
         if self.continuous {
             let (a, p) = y.split_at(d);
             self.model.velocity_into(&mut self.data, a, p, &mut self.v)?;
-            self.tau = self.control.torque(&self.model, t, a, &self.v, self.contact.normal_force)?;
+            let s = Sensors {
+                t,
+                a,
+                a_dot: &self.v,
+                tip: self.model.tip_position(a),
+                tip_deflection: self.model.tip_deflection(a),
+                normal_force: self.contact.normal_force,
+                in_contact: self.mode != ContactMode::Free,
+            };
+            self.tau = self.control.continuous_torque(&self.model, &s)?;
         }
         self.model.dynamics_into(&mut self.data, y, self.tau, None, dydt)?;
         self.contact = ContactForce::default();
@@ -408,28 +350,7 @@ pub struct Log {
     pub radius_error: Vec<f64>,
 }
 
-/// The phase of the controller at a logged instant.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum Phase {
-    /// No controller (`controller.kind = "none"`).
-    #[default]
-    Free,
-    /// Steering the tip onto the surface (before first touch).
-    Approach,
-    /// Force and position control on the surface (after first touch).
-    Contact,
-}
-
-impl Phase {
-    /// The name written to logs: "free", "approach" or "contact".
-    pub fn name(self) -> &'static str {
-        match self {
-            Phase::Free => "free",
-            Phase::Approach => "approach",
-            Phase::Contact => "contact",
-        }
-    }
-}
+pub use crate::control::Phase;
 
 impl Log {
     fn with_capacity(modes: usize, rows: usize) -> Self {
@@ -489,12 +410,24 @@ pub const RESTING_SPEED: f64 = 1e-4;
 /// touch again at once.
 const TOUCH_TOLERANCE: f64 = 1e-10;
 
-/// The simulator: plant, controller, integrator, state, clock and log. The same
+/// The simulator: plant, control law, integrator, state, clock and log. The same
 /// `step` runs in the CLI and in Python.
+///
+/// Each control period starts with a sensor sample: the law reads it and returns
+/// the torques held over the period (an external law takes them from the caller).
+/// The log's row at the start time is written with the first period's torques, at
+/// the first step.
 #[derive(Clone, Debug)]
 pub struct Simulator {
     plant: Plant,
     integrator: AnyIntegrator,
+    integrator_kind: IntegratorKind,
+    integrator_options: IntegratorOptions,
+    /// The law as built, restored by [`Simulator::reset`].
+    initial_control: Box<dyn Controller>,
+    /// Default start state of [`Simulator::reset`]: `a` and `a_dot`, length d each.
+    initial_a: Vec<f64>,
+    initial_a_dot: Vec<f64>,
     /// State `[a; p]`, length 2d.
     y: Vec<f64>,
     /// Dense-output scratch, length 2d.
@@ -506,10 +439,15 @@ pub struct Simulator {
     /// Event root-finding scratch, length 2d.
     y_event: Vec<f64>,
     t: f64,
+    /// Start time: control periods begin at `t0 + k period`, log samples at
+    /// `t0 + k log_period`.
+    t0: f64,
     duration: f64,
     period: f64,
     /// Index of the next control period boundary.
     period_index: u64,
+    /// The law has been sampled for the period starting at `t`.
+    sampled: bool,
     log_period: f64,
     /// Index of the next log sample.
     log_index: u64,
@@ -541,76 +479,89 @@ pub struct RunStats {
     pub max_contact_radius_error: f64,
 }
 
+/// The sensors at the simulator's current state, owned (see [`Sensors`] for the
+/// fields' meaning).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SensorReading {
+    /// Time, s.
+    pub t: f64,
+    /// Coordinates `[theta1, theta2, q1..qn]`, length d.
+    pub a: Vec<f64>,
+    /// Velocities, length d.
+    pub a_dot: Vec<f64>,
+    /// Tip position in the base frame, m.
+    pub tip: [f64; 2],
+    /// Tip deflection in link 2's frame, m.
+    pub tip_deflection: f64,
+    /// Normal contact force, N, under the torques held so far.
+    pub normal_force: f64,
+    /// The tip touches the surface.
+    pub in_contact: bool,
+}
+
+/// The surface and contact law of `scenario`, if it has a surface.
+fn surface_of(scenario: &Scenario) -> Option<SurfaceContact> {
+    let f = &scenario.file;
+    if f.surface.shape != "circle" {
+        return None;
+    }
+    let side = if f.surface.side == "inside" { Side::Inside } else { Side::Outside };
+    let law = if f.contact.model == "compliant" {
+        ContactLaw::Compliant { stiffness: f.contact.stiffness, damping: f.contact.damping }
+    } else {
+        ContactLaw::Rigid { restitution: f.contact.restitution }
+    };
+    Some(SurfaceContact { surface: Surface { radius: f.surface.radius, side }, law })
+}
+
 impl Simulator {
-    /// Builds the model, the plant (surface and contact law), the controller, the
-    /// integrator and the initial state of `scenario`.
+    /// Builds the model, the plant (surface and contact law), the law named by
+    /// `controller.kind` ([`registry::from_scenario`]), the integrator and the
+    /// initial state of `scenario`.
     pub fn new(scenario: &Scenario) -> Result<Self, Error> {
-        let f = &scenario.file;
         let model = scenario.model()?;
+        let surface = surface_of(scenario);
+        let control = registry::from_scenario(scenario, &model, surface.map(|s| s.surface))?;
+        Self::build(scenario, model, surface, control)
+    }
+
+    /// Like [`Simulator::new`], with the user's law `control` in the loop instead of
+    /// the one `controller.kind` names. A law without a continuous-time form
+    /// ([`Controller::continuous`]) needs `controller.rate_hz > 0`.
+    pub fn with_controller(scenario: &Scenario, control: Box<dyn Controller>) -> Result<Self, Error> {
+        let model = scenario.model()?;
+        let surface = surface_of(scenario);
+        Self::build(scenario, model, surface, control)
+    }
+
+    fn build(scenario: &Scenario, model: Model, surface: Option<SurfaceContact>, control: Box<dyn Controller>) -> Result<Self, Error> {
+        let f = &scenario.file;
         let kind: IntegratorKind = f.sim.integrator.parse().map_err(|_| {
             Error::Scenario(scenario.error_at("sim.integrator", "unknown integrator"))
         })?;
+        let continuous = f.controller.rate_hz == 0.0;
+        if continuous && !control.continuous() {
+            return Err(scenario
+                .error_at(
+                    "controller.rate_hz",
+                    format!("must be > 0 for the {} law: it is sampled only (a rate of 0 asks for a continuous-time law)", control.name()),
+                )
+                .into());
+        }
         let opts = IntegratorOptions { rtol: f.sim.rtol, atol: f.sim.atol, dt: f.sim.dt, ..Default::default() };
         let (a, a_dot) = scenario.initial_state();
         let period = if f.controller.rate_hz > 0.0 { 1.0 / f.controller.rate_hz } else { f.sim.dt };
-        let surface = if f.surface.shape == "circle" {
-            let side = if f.surface.side == "inside" { Side::Inside } else { Side::Outside };
-            let law = if f.contact.model == "compliant" {
-                ContactLaw::Compliant { stiffness: f.contact.stiffness, damping: f.contact.damping }
-            } else {
-                ContactLaw::Rigid { restitution: f.contact.restitution }
-            };
-            Some(SurfaceContact { surface: Surface { radius: f.surface.radius, side }, law })
-        } else {
-            None
-        };
-        let k = &f.controller;
-        let kind_c = match k.kind.as_str() {
-            "hamiltonian" => ControllerKind::Hamiltonian,
-            "hamiltonian-literal" => ControllerKind::HamiltonianLiteral,
-            _ => ControllerKind::None,
-        };
-        let control = if kind_c == ControllerKind::None {
-            Control::None
-        } else {
-            let Some(sc) = surface else {
-                return Err(scenario
-                    .error_at("controller.kind", format!("\"{}\" needs a surface: set surface.shape = \"circle\" (or controller.kind = \"none\")", k.kind))
-                    .into());
-            };
-            let config = ControllerConfig {
-                kind: kind_c,
-                ki: [k.ki[0], k.ki[1], k.ki[2], k.ki[3]],
-                kp: [k.kp[0], k.kp[1], k.kp[2], k.kp[3]],
-                lambda_desired: [k.lambda_desired[0], k.lambda_desired[1]],
-                lambda_form: if k.lambda_form == "cartesian" { LambdaForm::Cartesian } else { LambdaForm::Joint },
-                theta1_offset: k.theta1_desired.offset,
-                theta1_rate: k.theta1_desired.rate,
-                approach_margin: k.approach_margin,
-                force_integral_gain: k.force_integral_gain,
-                joint2_damping: k.joint2_damping,
-                // The filter is part of the sampled controller; in continuous time
-                // there is nothing to alias and the law uses the rates themselves.
-                velocity_filter_hz: if k.rate_hz > 0.0 { k.velocity_filter_hz } else { 0.0 },
-            };
-            let constraint = JointConstraint::new(sc.surface, elbow_branch(&k.elbow, a[1]));
-            match kind_c {
-                ControllerKind::HamiltonianLiteral => {
-                    Control::Literal(Box::new(crate::literal::Literal::new(&model, config, constraint)))
-                }
-                _ => Control::Hamiltonian(Box::new(Realisable::new(&model, config, constraint))),
-            }
-        };
         let mut sim = Self::from_parts(model, kind, &opts, &a, &a_dot, f.sim.duration, period, 1.0 / f.sim.log_rate_hz)?;
         sim.plant.surface = surface;
+        sim.initial_control = control.clone();
         sim.plant.control = control;
-        sim.plant.continuous = f.controller.rate_hz == 0.0;
+        sim.plant.continuous = continuous;
         sim.restart()?;
         Ok(sim)
     }
 
     /// Builds a free-motion simulator from its parts (no scenario file): no surface,
-    /// no controller. See [`Simulator::set_surface`] and [`Simulator::set_control`].
+    /// zero torque. See [`Simulator::set_surface`] and [`Simulator::set_control`].
     #[allow(clippy::too_many_arguments)]
     pub fn from_parts(
         model: Model,
@@ -640,15 +591,22 @@ impl Simulator {
         let mut sim = Self {
             plant,
             integrator,
+            integrator_kind: kind,
+            integrator_options: opts.clone(),
+            initial_control: Box::new(ZeroTorque),
+            initial_a: a.to_vec(),
+            initial_a_dot: a_dot.to_vec(),
             y,
             y_sample: vec![0.0; 2 * d],
             dy_sample: vec![0.0; 2 * d],
             v_sample: vec![0.0; d],
             y_event: vec![0.0; 2 * d],
             t: 0.0,
+            t0: 0.0,
             duration,
             period,
             period_index: 0,
+            sampled: false,
             log_period,
             log_index: 0,
             log_last: (duration / log_period + 1e-9).floor() as u64,
@@ -667,43 +625,94 @@ impl Simulator {
         self.restart()
     }
 
-    /// Puts a controller in the loop (before the first step); `continuous` evaluates
-    /// it at every right-hand side instead of holding it over the period.
-    pub fn set_control(&mut self, control: Control, continuous: bool) -> Result<(), Error> {
+    /// Puts a law in the loop (before the first step); `continuous` evaluates it at
+    /// every right-hand side instead of holding it over the period (the law must
+    /// have a continuous-time form).
+    pub fn set_control(&mut self, control: Box<dyn Controller>, continuous: bool) -> Result<(), Error> {
+        if continuous && !control.continuous() {
+            return Err(Error::InvalidArgument(format!("the {} law has no continuous-time form", control.name())));
+        }
+        self.initial_control = control.clone();
         self.plant.control = control;
         self.plant.continuous = continuous;
         self.restart()
     }
 
-    /// Re-derives the contact mode, the first control sample and the first log row
-    /// from the state at t = 0.
+    /// The contact mode a start at coordinates `a` begins in; an error for a tip on
+    /// the wrong side of a rigid surface.
+    fn start_mode(&self, a: &[f64]) -> Result<ContactMode, Error> {
+        let Some(sc) = self.plant.surface else { return Ok(ContactMode::Free) };
+        let m = &self.plant.model;
+        if let ContactLaw::Compliant { .. } = sc.law {
+            if contact::penetration(m, &sc.surface, a) > 0.0 {
+                return Ok(ContactMode::Compliant);
+            }
+        } else if sc.surface.gap(m, a) < -TOUCH_TOLERANCE * 2.0 * sc.surface.radius {
+            return Err(Error::InvalidArgument(format!(
+                "the initial tip is {:.3e} m on the wrong side of the rigid surface",
+                sc.surface.radius_error(m, a).abs()
+            )));
+        }
+        Ok(ContactMode::Free)
+    }
+
+    /// Re-derives the contact mode from the state at the start and empties the log
+    /// (its first row is written at the first step, with the first torques).
     fn restart(&mut self) -> Result<(), Error> {
-        if self.t != 0.0 || self.period_index != 0 {
+        if self.t != self.t0 || self.period_index != 0 {
             return Err(Error::InvalidArgument("the simulator has already started".into()));
         }
         self.plant.last.enabled = true;
         self.plant.forget();
-        self.plant.mode = ContactMode::Free;
-        if let Some(sc) = self.plant.surface {
-            let d = self.plant.model.dof();
-            let a = &self.y[..d];
-            if let ContactLaw::Compliant { .. } = sc.law {
-                if contact::penetration(&self.plant.model, &sc.surface, a) > 0.0 {
-                    self.plant.mode = ContactMode::Compliant;
-                }
-            } else if sc.surface.gap(&self.plant.model, a) < -TOUCH_TOLERANCE * 2.0 * sc.surface.radius {
-                return Err(Error::InvalidArgument(format!(
-                    "the initial tip is {:.3e} m on the wrong side of the rigid surface",
-                    sc.surface.radius_error(&self.plant.model, a).abs()
-                )));
-            }
-        }
+        let d = self.plant.model.dof();
+        self.plant.mode = self.start_mode(&self.y[..d])?;
         self.log = Log::with_capacity(self.log.modes, self.log.t.capacity());
         self.log_index = 0;
         self.plant.tau = [0.0; 2];
-        self.sample_controller()?;
-        self.y_sample.copy_from_slice(&self.y);
-        self.record(0.0)
+        self.sampled = false;
+        Ok(())
+    }
+
+    /// Restarts from coordinates `a` and velocities `a_dot` (length d each; `None`:
+    /// the scenario's initial state) at time `t` (s, `0 <= t < duration`), keeping
+    /// the model: the log, the counters, the contact events and the law's own
+    /// state (phase, integrators, filters: the law as built) start afresh, so that
+    /// the run goes exactly as a new simulator's started there would. A state of the
+    /// wrong length, non-finite, or with the tip on the wrong side of a rigid
+    /// surface is an error, and leaves the simulator as it was.
+    pub fn reset(&mut self, a: Option<&[f64]>, a_dot: Option<&[f64]>, t: f64) -> Result<(), Error> {
+        let d = self.plant.model.dof();
+        let a = a.unwrap_or(&self.initial_a).to_vec();
+        let a_dot = a_dot.unwrap_or(&self.initial_a_dot).to_vec();
+        self.plant.model.check_state(&a, &a_dot)?;
+        if !(t.is_finite() && t >= 0.0 && t < self.duration) {
+            return Err(Error::InvalidArgument(format!(
+                "t must be a finite time in 0 <= t < duration = {} s, got {t}",
+                self.duration
+            )));
+        }
+        let mode = self.start_mode(&a)?;
+        let mut y = vec![0.0; 2 * d];
+        y[..d].copy_from_slice(&a);
+        let (ya, yp) = y.split_at_mut(d);
+        self.plant.model.momentum_into(&mut self.plant.data, ya, &a_dot, yp)?;
+        let integrator = AnyIntegrator::new(self.integrator_kind, 2 * d, &self.integrator_options)?;
+        // Nothing can fail from here on.
+        self.y = y;
+        self.integrator = integrator;
+        self.t0 = t;
+        self.t = t;
+        self.period_index = 0;
+        self.log_last = ((self.duration - t) / self.log_period + 1e-9).floor() as u64;
+        self.events = 0;
+        self.first_touch = None;
+        self.max_contact_radius_error = 0.0;
+        self.plant.control = self.initial_control.clone();
+        self.plant.contact = ContactForce::default();
+        let restarted = self.restart();
+        debug_assert!(restarted.is_ok());
+        self.plant.mode = mode;
+        Ok(())
     }
 
     /// The model being simulated.
@@ -711,9 +720,19 @@ impl Simulator {
         &self.plant.model
     }
 
-    /// The plant (surface, contact mode, controller).
+    /// The plant (surface, contact mode, law).
     pub fn plant(&self) -> &Plant {
         &self.plant
+    }
+
+    /// The law in the loop (reach its own type with `controller().as_any()`).
+    pub fn controller(&self) -> &dyn Controller {
+        self.plant.control.as_ref()
+    }
+
+    /// The law in the loop, mutable.
+    pub fn controller_mut(&mut self) -> &mut dyn Controller {
+        self.plant.control.as_mut()
     }
 
     /// Current simulated time, s.
@@ -721,9 +740,19 @@ impl Simulator {
         self.t
     }
 
+    /// Start time, s (0, or the time given to [`Simulator::reset`]).
+    pub fn start_time(&self) -> f64 {
+        self.t0
+    }
+
     /// Final time, s.
     pub fn duration(&self) -> f64 {
         self.duration
+    }
+
+    /// Control period, s (`1 / controller.rate_hz`, or `sim.dt` when the rate is 0).
+    pub fn period(&self) -> f64 {
+        self.period
     }
 
     /// True once `t` has reached the duration.
@@ -746,6 +775,12 @@ impl Simulator {
         &self.y
     }
 
+    /// Torques held over the current (or, before its first step, the last) control
+    /// period, N m.
+    pub fn torque(&self) -> [f64; 2] {
+        self.plant.tau
+    }
+
     /// Current velocities a_dot = M^-1 p, length d.
     pub fn a_dot(&mut self) -> Result<Vec<f64>, Error> {
         let d = self.plant.model.dof();
@@ -753,6 +788,24 @@ impl Simulator {
         let (a, p) = self.y.split_at(d);
         self.plant.model.velocity_into(&mut self.plant.data, a, p, &mut v)?;
         Ok(v)
+    }
+
+    /// The sensors at the current state, as the law sees them at the start of the
+    /// coming period (the normal force under the torques held so far).
+    pub fn sensors(&mut self) -> Result<SensorReading, Error> {
+        self.y_sample.copy_from_slice(&self.y);
+        self.plant.eval(self.t, &self.y_sample, &mut self.dy_sample)?;
+        let d = self.plant.model.dof();
+        let a = &self.y[..d];
+        Ok(SensorReading {
+            t: self.t,
+            a: a.to_vec(),
+            a_dot: self.plant.data.velocity().to_vec(),
+            tip: self.plant.model.tip_position(a),
+            tip_deflection: self.plant.model.tip_deflection(a),
+            normal_force: self.plant.contact.normal_force,
+            in_contact: self.plant.mode != ContactMode::Free,
+        })
     }
 
     /// The log so far.
@@ -778,9 +831,10 @@ impl Simulator {
         }
     }
 
-    /// Samples the sensors at the current state and lets the controller choose the
-    /// torques of the coming period (zero-order hold). A torque change is a
-    /// discontinuity of the right-hand side, so the integrator drops its FSAL.
+    /// Samples the sensors at the current state and lets the law choose the torques
+    /// of the coming period (zero-order hold). A torque change is a discontinuity
+    /// of the right-hand side, so the integrator drops its FSAL. On an error
+    /// nothing has changed: the period is sampled again at the next step.
     fn sample_controller(&mut self) -> Result<(), Error> {
         let d = self.plant.model.dof();
         // The force sensor reads the contact force under the torque held so far.
@@ -788,18 +842,28 @@ impl Simulator {
         self.plant.eval(self.t, &self.y_sample, &mut self.dy_sample)?;
         let normal_force = self.plant.contact.normal_force;
         self.v_sample.copy_from_slice(self.plant.data.velocity());
+        let a = &self.y[..d];
+        let m = &self.plant.model;
         let sensors = Sensors {
             t: self.t,
-            a: &self.y[..d],
+            a,
             a_dot: &self.v_sample,
+            tip: m.tip_position(a),
+            tip_deflection: m.tip_deflection(a),
             normal_force,
             in_contact: self.plant.mode != ContactMode::Free,
         };
         let tau = self
             .plant
             .control
-            .sample(&self.plant.model, &sensors, self.period)
+            .sample(m, &sensors, self.period)
             .map_err(|e| Error::Diverged { t: self.t, reason: format!("controller: {e}") })?;
+        if !(tau[0].is_finite() && tau[1].is_finite()) {
+            return Err(Error::Diverged {
+                t: self.t,
+                reason: format!("controller: the {} law returned non-finite torques [{}, {}]", self.plant.control.name(), tau[0], tau[1]),
+            });
+        }
         if self.plant.continuous {
             self.integrator.reset();
         } else if tau != self.plant.tau {
@@ -809,6 +873,27 @@ impl Simulator {
         Ok(())
     }
 
+    /// Gives the law that takes its torques from the caller (`external`) the
+    /// torques `[tau1, tau2]` (N m, finite) for the coming period, then advances by
+    /// it ([`Simulator::step`]). An error, the state untouched, for a law that
+    /// computes its own torques.
+    pub fn step_with_torque(&mut self, tau: [f64; 2]) -> Result<(), Error> {
+        if self.finished() {
+            return Ok(());
+        }
+        if !self.plant.control.takes_commands() {
+            return Err(Error::InvalidArgument(format!(
+                "the {} law computes its own torques: step() takes none (only controller.kind = \"external\" does)",
+                self.plant.control.name()
+            )));
+        }
+        if self.sampled {
+            return Err(Error::InvalidArgument("the current control period's torques are already held".into()));
+        }
+        self.plant.control.command(tau)?;
+        self.step()
+    }
+
     /// Advances by one control period (held torques), logging every sample instant
     /// passed on the way, locating contact events on the dense output. Does nothing
     /// once the run is finished.
@@ -816,8 +901,17 @@ impl Simulator {
         if self.finished() {
             return Ok(());
         }
+        if !self.sampled {
+            self.sample_controller()?;
+            self.sampled = true;
+            if self.log_index == 0 {
+                // The first row, with the first period's torques.
+                self.y_sample.copy_from_slice(&self.y);
+                self.record(self.t0)?;
+            }
+        }
         self.period_index += 1;
-        let t_next = (self.period_index as f64 * self.period).min(self.duration);
+        let t_next = (self.t0 + self.period_index as f64 * self.period).min(self.duration);
         // Drift control of a rigid contact, and a release forced by the new torques.
         if let (ContactMode::Rigid, Some(sc)) = (self.plant.mode, self.plant.surface) {
             let mut v = self.event_value_at_current()?;
@@ -869,9 +963,7 @@ impl Simulator {
                 reason: format!("diverged: the tip deflection {de:.3e} m exceeds the link length {l2} m"),
             });
         }
-        if !self.finished() {
-            self.sample_controller()?;
-        }
+        self.sampled = false;
         Ok(())
     }
 
@@ -1002,7 +1094,7 @@ impl Simulator {
             if self.log_index > self.log_last {
                 return Ok(());
             }
-            let ts = self.log_index as f64 * self.log_period;
+            let ts = self.t0 + self.log_index as f64 * self.log_period;
             // The last sample may exceed the duration by a rounding error.
             let last_at_end = self.finished() && self.log_index == self.log_last && !dense;
             if ts > t_hi && !last_at_end {
@@ -1026,16 +1118,14 @@ impl Simulator {
         let energy = m.hamiltonian(&mut self.plant.data, a, p)?;
         self.v_sample.copy_from_slice(self.plant.data.velocity());
         let tip = m.tip_position(a);
-        let phase = self.plant.control.phase();
-        let theta_desired = self.plant.control.theta_desired(m, ts, a);
-        let (lambda, lambda_desired, radius_error) = match (&self.plant.surface, self.plant.control.config()) {
-            (Some(sc), cfg) => {
-                let form = cfg.map(|c| c.lambda_form).unwrap_or(LambdaForm::Joint);
-                let lam = lambda_in_form(form, &sc.surface, m, a, self.plant.contact.mu);
-                let des = cfg.map(|c| c.lambda_desired).unwrap_or([0.0; 2]);
-                ([lam, 0.0], des, sc.surface.radius_error(m, a))
+        let report = self.plant.control.report(m, ts, a);
+        let (phase, theta_desired) = (report.phase, report.theta_desired);
+        let (lambda, lambda_desired, radius_error) = match &self.plant.surface {
+            Some(sc) => {
+                let lam = lambda_in_form(report.lambda_form, &sc.surface, m, a, self.plant.contact.mu);
+                ([lam, 0.0], report.lambda_desired, sc.surface.radius_error(m, a))
             }
-            (None, _) => ([0.0; 2], [0.0; 2], 0.0),
+            None => ([0.0; 2], [0.0; 2], 0.0),
         };
         if self.plant.mode == ContactMode::Rigid {
             self.max_contact_radius_error = self.max_contact_radius_error.max(radius_error.abs());

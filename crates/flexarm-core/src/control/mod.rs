@@ -1,0 +1,333 @@
+//! Stage `control`: from a sensor sample to two joint torques.
+//!
+//! Every law implements one interface, [`Controller`]. The simulator and the plant
+//! know only that interface: at the start of each control period the simulator
+//! hands the law a [`Sensors`] sample and the model (read-only) and holds the two
+//! torques it returns over the period (zero-order hold). A law reports, for the log,
+//! its references, desired multipliers and phase ([`Report`]); a law without them
+//! keeps the defaults.
+//!
+//! The laws shipped, one file each, built from a scenario by [`registry`]:
+//!
+//! - `none` ([`zero::ZeroTorque`]): zero torque.
+//! - `hamiltonian` ([`realisable::Realisable`]), the default controller: the
+//!   paper's references, gains, multiplier set point and error dynamics, realised
+//!   with joint torques alone (docs/controller.md).
+//! - `hamiltonian-literal` ([`literal::Literal`]): eq. 22-49 rebuilt from their
+//!   definitions over the whole phase space; kept to show that it does not
+//!   stabilise the physical plant.
+//! - `external` ([`external::External`]): torques from the caller, one pair per
+//!   control period (a torque file on the command line, `step(tau)` in Python).
+//!
+//! A law of the user's own plugs in through
+//! [`Simulator::with_controller`](crate::sim::Simulator::with_controller)
+//! (`examples/custom_controller.rs`). Adding a shipped law touches its own file,
+//! the scenario parser (its kind's name and keys) and [`registry`], nothing else.
+
+pub mod external;
+pub mod literal;
+pub mod realisable;
+pub mod registry;
+pub mod zero;
+
+use crate::constraint::{JointConstraint, Surface};
+use crate::error::Error;
+use crate::model::Model;
+use std::any::Any;
+use std::fmt::Debug;
+
+pub use external::External;
+pub use literal::Literal;
+pub use realisable::Realisable;
+pub use zero::ZeroTorque;
+
+/// One sensor sample: what a law sees at the start of a control period. Every
+/// quantity is the plant's true value at the sample instant (no sensor noise).
+#[derive(Clone, Copy, Debug)]
+pub struct Sensors<'a> {
+    /// Time, s.
+    pub t: f64,
+    /// Coordinates `a = [theta1, theta2, q1..qn]` (rad, rad, m), length d = 2 + n.
+    pub a: &'a [f64],
+    /// Velocities `a_dot` (rad/s, rad/s, m/s), length d.
+    pub a_dot: &'a [f64],
+    /// Tip position `[X, Y]` in the base frame (joint 1 at the origin), m.
+    pub tip: [f64; 2],
+    /// Tip deflection `dE = delta(l2)` in link 2's rotating frame, m.
+    pub tip_deflection: f64,
+    /// Normal contact force on the tip, N (>= 0 pushes the tip out of the surface;
+    /// 0 off the surface), under the torques held over the period that just ended.
+    pub normal_force: f64,
+    /// The tip touches the surface.
+    pub in_contact: bool,
+}
+
+impl Sensors<'_> {
+    /// Joint angles `[theta1, theta2]`, rad.
+    #[inline]
+    pub fn theta(&self) -> [f64; 2] {
+        [self.a[0], self.a[1]]
+    }
+
+    /// Joint rates `[theta1_dot, theta2_dot]`, rad/s.
+    #[inline]
+    pub fn theta_dot(&self) -> [f64; 2] {
+        [self.a_dot[0], self.a_dot[1]]
+    }
+
+    /// Modal coordinates of link 2, m, length n.
+    #[inline]
+    pub fn q(&self) -> &[f64] {
+        &self.a[2..]
+    }
+
+    /// Modal rates of link 2, m/s, length n.
+    #[inline]
+    pub fn q_dot(&self) -> &[f64] {
+        &self.a_dot[2..]
+    }
+}
+
+/// The phase of a law at a logged instant.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Phase {
+    /// The law has no phases (zero torque, external torques, a user's law).
+    #[default]
+    Free,
+    /// Steering the tip onto the surface (before first touch).
+    Approach,
+    /// Force and position control on the surface (after first touch).
+    Contact,
+}
+
+impl Phase {
+    /// The name written to logs: "free", "approach" or "contact".
+    pub fn name(self) -> &'static str {
+        match self {
+            Phase::Free => "free",
+            Phase::Approach => "approach",
+            Phase::Contact => "contact",
+        }
+    }
+}
+
+/// What a law tells the log at an instant, beside its torques.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Report {
+    /// Desired joint angles `[theta1*, theta2*]`, rad (zeros: no references).
+    pub theta_desired: [f64; 2],
+    /// Desired multipliers `[lambda1*, lambda2*]` in `lambda_form` (zeros: none).
+    pub lambda_desired: [f64; 2],
+    /// The form in which the log writes the measured and desired multipliers.
+    pub lambda_form: LambdaForm,
+    /// The law's phase.
+    pub phase: Phase,
+}
+
+impl Default for Report {
+    fn default() -> Self {
+        Self { theta_desired: [0.0; 2], lambda_desired: [0.0; 2], lambda_form: LambdaForm::Joint, phase: Phase::Free }
+    }
+}
+
+/// A control law: reads a sensor sample and the model, returns two joint torques
+/// (N m) to hold over the coming control period.
+///
+/// `Send + Sync` so that a simulator can run on another thread (and Python can
+/// release its lock around it); `Clone` (through [`ControllerClone`], implemented
+/// for every `Clone` law) so that a simulator can be copied and reset.
+///
+/// The hot path: `sample` is called once per control period and should not
+/// allocate (the shipped laws do not: tests/alloc.rs).
+pub trait Controller: ControllerClone + Debug + Send + Sync + 'static {
+    /// The law's name, for messages ("hamiltonian", "external", ...).
+    fn name(&self) -> &str;
+
+    /// Advances the law's own state (phase, integrators, filters) to the sample `s`
+    /// of a period `dt` s long and returns the torques `[tau1, tau2]`, N m, held
+    /// over that period.
+    fn sample(&mut self, model: &Model, s: &Sensors, dt: f64) -> Result<[f64; 2], Error>;
+
+    /// Whether the law can be evaluated in continuous time (`controller.rate_hz =
+    /// 0`): then [`Controller::continuous_torque`] is called at every evaluation of
+    /// the plant. False by default: a sampled law only.
+    fn continuous(&self) -> bool {
+        false
+    }
+
+    /// The torques at the state of `s` with the law's current state, changing no
+    /// state (continuous time). Only called when [`Controller::continuous`].
+    fn continuous_torque(&mut self, _model: &Model, _s: &Sensors) -> Result<[f64; 2], Error> {
+        Err(Error::InvalidArgument(format!("the {} law has no continuous-time form", self.name())))
+    }
+
+    /// What the log shows at time `t` and coordinates `a` (length d): references,
+    /// desired multipliers and phase. Defaults for a law without them.
+    fn report(&self, _model: &Model, _t: f64, _a: &[f64]) -> Report {
+        Report::default()
+    }
+
+    /// Whether the law takes its torques from the caller ([`Controller::command`]).
+    fn takes_commands(&self) -> bool {
+        false
+    }
+
+    /// Torques `[tau1, tau2]` (N m) from the caller for the coming period. A law
+    /// that computes its own refuses them.
+    fn command(&mut self, _tau: [f64; 2]) -> Result<(), Error> {
+        Err(Error::InvalidArgument(format!("the {} law computes its own torques: it takes none from the caller", self.name())))
+    }
+
+    /// Whether a torque from [`Controller::command`] waits for the coming period.
+    fn has_command(&self) -> bool {
+        false
+    }
+}
+
+/// Copying and inspecting a boxed law; implemented for every `Clone` law.
+pub trait ControllerClone {
+    /// A boxed copy of the law, its state included.
+    fn clone_box(&self) -> Box<dyn Controller>;
+    /// The law as `Any`, to reach its own type (`downcast_ref::<Realisable>()`).
+    fn as_any(&self) -> &dyn Any;
+    /// The law as mutable `Any`.
+    fn as_any_mut(&mut self) -> &mut dyn Any;
+}
+
+impl<T: Controller + Clone> ControllerClone for T {
+    fn clone_box(&self) -> Box<dyn Controller> {
+        Box::new(self.clone())
+    }
+    fn as_any(&self) -> &dyn Any {
+        self
+    }
+    fn as_any_mut(&mut self) -> &mut dyn Any {
+        self
+    }
+}
+
+impl Clone for Box<dyn Controller> {
+    fn clone(&self) -> Self {
+        self.clone_box()
+    }
+}
+
+/// What `lambda_desired` (and the logged `lambda`) means.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LambdaForm {
+    /// The multiplier of `Phi1 = theta2 - acos z` (N m), the paper's.
+    Joint,
+    /// The multiplier of `X^2 + Y^2 - R^2` (N/m): normal force `2 R lambda1`.
+    Cartesian,
+}
+
+/// The settings of the Hamiltonian laws (scenario `[controller]`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ControllerConfig {
+    /// Gains k_i (paper): joints 1 and 2, then the two momenta.
+    pub ki: [f64; 4],
+    /// Gains k_p (paper).
+    pub kp: [f64; 4],
+    /// Desired multipliers `[lambda1*, lambda2*]` in `lambda_form`.
+    pub lambda_desired: [f64; 2],
+    /// Meaning of the multipliers.
+    pub lambda_form: LambdaForm,
+    /// `theta1*(t) = offset + rate t`: offset, rad.
+    pub theta1_offset: f64,
+    /// Rate, rad/s.
+    pub theta1_rate: f64,
+    /// Approach aim past the surface, m.
+    pub approach_margin: f64,
+    /// Gain of the force-error integral, 1/s.
+    pub force_integral_gain: f64,
+    /// Damping on joint 2 in contact, N m s/rad.
+    pub joint2_damping: f64,
+    /// Cut-off of the first-order low-pass filter on the joint rates used by the
+    /// damping terms, Hz (0: no filter).
+    pub velocity_filter_hz: f64,
+}
+
+/// Multipliers in the scenario's form from the Cartesian one `mu` (N/m) at `a`.
+pub fn lambda_in_form(form: LambdaForm, surface: &Surface, model: &Model, a: &[f64], mu: f64) -> f64 {
+    match form {
+        LambdaForm::Joint => surface.joint_multiplier(model, a, mu),
+        LambdaForm::Cartesian => mu,
+    }
+}
+
+/// The Cartesian multiplier (N/m) of `lambda1` given in `form` at `a`.
+pub fn mu_from_form(form: LambdaForm, surface: &Surface, model: &Model, a: &[f64], lambda1: f64) -> f64 {
+    mu_from_form_with(form, surface.gap_elbow_derivative(model, a), lambda1)
+}
+
+/// [`mu_from_form`] from `dg/dtheta2` ([`Surface::gap_elbow_derivative`]) at `a`.
+pub fn mu_from_form_with(form: LambdaForm, g_theta2: f64, lambda1: f64) -> f64 {
+    match form {
+        LambdaForm::Joint => {
+            let k = g_theta2.abs();
+            if k > 0.0 {
+                lambda1 / k
+            } else {
+                0.0
+            }
+        }
+        LambdaForm::Cartesian => lambda1,
+    }
+}
+
+/// The phase of the Hamiltonian laws.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ControlPhase {
+    /// Before the first touch.
+    Approach,
+    /// From the first touch on (latched).
+    Contact,
+}
+
+impl From<ControlPhase> for Phase {
+    fn from(p: ControlPhase) -> Self {
+        match p {
+            ControlPhase::Approach => Phase::Approach,
+            ControlPhase::Contact => Phase::Contact,
+        }
+    }
+}
+
+/// The references `[theta1*, theta2*]` shared by the Hamiltonian laws: theta1* =
+/// offset + rate t; theta2* the elbow on the surface for the measured deflection
+/// (`acos z(dE)`), in the approach on the circle `approach_margin` past it, clamped
+/// to the reachable range.
+pub fn references(
+    config: &ControllerConfig,
+    constraint: &JointConstraint,
+    phase: ControlPhase,
+    model: &Model,
+    t: f64,
+    a: &[f64],
+) -> [f64; 2] {
+    let surface = constraint.surface;
+    let radius = match phase {
+        ControlPhase::Approach => surface.radius - surface.side.sign() * config.approach_margin,
+        ControlPhase::Contact => surface.radius,
+    };
+    let de = model.tip_deflection(a);
+    // Where the circle is out of reach for this deflection, the nearest reachable
+    // elbow.
+    let (th2, _) = constraint.elbow_angle_at_radius(model, radius, de);
+    [config.theta1_offset + config.theta1_rate * t, th2]
+}
+
+/// Elbow branch sign from the scenario's `elbow` and the initial theta2.
+pub fn elbow_branch(setting: &str, theta2: f64) -> f64 {
+    match setting {
+        "negative" => -1.0,
+        "positive" => 1.0,
+        _ => {
+            if theta2 < 0.0 {
+                -1.0
+            } else {
+                1.0
+            }
+        }
+    }
+}

@@ -1,0 +1,152 @@
+//! The realisable Hamiltonian law (`controller.kind = "hamiltonian"`), the
+//! default controller: the paper's references, gains, multiplier set point and error
+//! dynamics, realised with joint torques alone. Each joint follows
+//! `e_ddot + kp e_dot + ki e = 0` (the closed loop the Lyapunov design of eq. 43-45
+//! asks for) through a computed torque on the joint block of M plus the joint rows
+//! of the velocity terms; the approach aims the tip `approach_margin` past the
+//! surface; at first touch the law is latched to the contact law, where joint 2
+//! presses with the feed-forward torque of lambda1*, a slow integral of the force
+//! error and damping (docs/controller.md).
+
+use super::{mu_from_form_with, references, ControlPhase, Controller, ControllerConfig, Report, Sensors};
+use crate::constraint::JointConstraint;
+use crate::error::Error;
+use crate::model::Model;
+
+/// The realisable Hamiltonian controller (`controller.kind = "hamiltonian"`).
+#[derive(Clone, Debug)]
+pub struct Realisable {
+    /// Settings.
+    pub config: ControllerConfig,
+    /// The joint constraint (surface and elbow branch).
+    pub constraint: JointConstraint,
+    /// Phase (latched at first touch).
+    pub phase: ControlPhase,
+    /// Integral of the force error in joint-torque units, N m s.
+    pub force_integral: f64,
+    /// Filtered joint rates, rad/s (the damping terms use these).
+    pub rate_filtered: [f64; 2],
+    filter_started: bool,
+    /// The filter's gain `1 - exp(-2 pi fc dt)` for the period `dt`: `(dt, gain)`.
+    filter_gain: (f64, f64),
+}
+
+impl Realisable {
+    /// A controller in the approach phase.
+    pub fn new(_model: &Model, config: ControllerConfig, constraint: JointConstraint) -> Self {
+        Self {
+            config,
+            constraint,
+            phase: ControlPhase::Approach,
+            force_integral: 0.0,
+            rate_filtered: [0.0; 2],
+            filter_started: false,
+            filter_gain: (f64::NAN, 0.0),
+        }
+    }
+
+    /// The references `[theta1*, theta2*]` at time t and state a: theta2* is the
+    /// elbow that puts the tip on the surface for the measured deflection (the
+    /// paper's `acos z(dE)`); in the approach, on the circle `approach_margin`
+    /// past the surface. The radius is clamped to the reachable range.
+    pub fn theta_desired(&self, model: &Model, t: f64, a: &[f64]) -> [f64; 2] {
+        references(&self.config, &self.constraint, self.phase, model, t, a)
+    }
+
+    /// Advances the controller's own state to the sample `s` (phase latch, force
+    /// integral over the period `dt`) and returns the torques.
+    pub fn sample(&mut self, model: &Model, s: &Sensors, dt: f64) -> Result<[f64; 2], Error> {
+        // Joint-rate filter, exact discretisation of 1 / (1 + s / w_c) at the sample
+        // period; started at the first sample's rates.
+        let fc = self.config.velocity_filter_hz;
+        if fc > 0.0 && self.filter_started {
+            if self.filter_gain.0 != dt {
+                self.filter_gain = (dt, 1.0 - (-2.0 * std::f64::consts::PI * fc * dt).exp());
+            }
+            let alpha = self.filter_gain.1;
+            for i in 0..2 {
+                self.rate_filtered[i] += alpha * (s.a_dot[i] - self.rate_filtered[i]);
+            }
+        } else {
+            self.rate_filtered = [s.a_dot[0], s.a_dot[1]];
+            self.filter_started = true;
+        }
+        if self.phase == ControlPhase::Approach && s.in_contact {
+            self.phase = ControlPhase::Contact;
+        }
+        let (s2, c2) = s.a[1].sin_cos();
+        if self.phase == ControlPhase::Contact {
+            // Force error in joint-torque units: the torque that would press with
+            // lambda* minus the one that presses with the measured force.
+            let surface = self.constraint.surface;
+            let mu_meas = s.normal_force / (2.0 * surface.radius);
+            let g_theta2 = surface.gap_elbow_derivative_trig(model, s.a, s2, c2);
+            let mu_des = mu_from_form_with(self.config.lambda_form, g_theta2, self.config.lambda_desired[0]);
+            // surface.pressing_torque(mu_des - mu_meas)
+            let err = -g_theta2 * (mu_des - mu_meas);
+            self.force_integral += dt * err;
+        }
+        self.torque_trig(model, s.t, s.a, s.a_dot, s2, c2)
+    }
+
+    /// The torques at time t and state (a, a_dot) with the current controller state
+    /// (no state change: the continuous-time form evaluates this in the RHS).
+    pub fn torque(&mut self, model: &Model, t: f64, a: &[f64], v: &[f64]) -> Result<[f64; 2], Error> {
+        let (s2, c2) = a[1].sin_cos();
+        self.torque_trig(model, t, a, v, s2, c2)
+    }
+
+    fn torque_trig(&mut self, model: &Model, t: f64, a: &[f64], v: &[f64], s2: f64, c2: f64) -> Result<[f64; 2], Error> {
+        model.check_state(a, v)?;
+        let c = &self.config;
+        let [th1d, th2d] = self.theta_desired(model, t, a);
+        let (mjj, n) = model.joint_terms_trig(a, v, s2, c2);
+        // The damping terms use the filtered joint rates (without a filter, the
+        // measured ones).
+        let w = if c.velocity_filter_hz > 0.0 && self.filter_started { self.rate_filtered } else { [v[0], v[1]] };
+        // theta1: e_ddot + kp e_dot + ki e = 0 about the ramp.
+        let u1 = -c.kp[0] * (w[0] - c.theta1_rate) - c.ki[0] * (a[0] - th1d);
+        match self.phase {
+            ControlPhase::Approach => {
+                let u2 = -c.kp[1] * w[1] - c.ki[1] * (a[1] - th2d);
+                Ok([mjj[0] * u1 + mjj[1] * u2 + n[0], mjj[1] * u1 + mjj[2] * u2 + n[1]])
+            }
+            ControlPhase::Contact => {
+                let surface = self.constraint.surface;
+                let g_theta2 = surface.gap_elbow_derivative_trig(model, a, s2, c2);
+                let mu_des = mu_from_form_with(c.lambda_form, g_theta2, c.lambda_desired[0]);
+                // surface.pressing_torque(mu_des)
+                let press = -g_theta2 * mu_des;
+                let tau2 = n[1] + press + c.force_integral_gain * self.force_integral - c.joint2_damping * w[1];
+                Ok([mjj[0] * u1 + n[0], tau2])
+            }
+        }
+    }
+}
+
+impl Controller for Realisable {
+    fn name(&self) -> &str {
+        "hamiltonian"
+    }
+
+    fn sample(&mut self, model: &Model, s: &Sensors, dt: f64) -> Result<[f64; 2], Error> {
+        Realisable::sample(self, model, s, dt)
+    }
+
+    fn continuous(&self) -> bool {
+        true
+    }
+
+    fn continuous_torque(&mut self, model: &Model, s: &Sensors) -> Result<[f64; 2], Error> {
+        self.torque(model, s.t, s.a, s.a_dot)
+    }
+
+    fn report(&self, model: &Model, t: f64, a: &[f64]) -> Report {
+        Report {
+            theta_desired: self.theta_desired(model, t, a),
+            lambda_desired: self.config.lambda_desired,
+            lambda_form: self.config.lambda_form,
+            phase: self.phase.into(),
+        }
+    }
+}
