@@ -16,6 +16,8 @@ use crate::error::CliError;
 use crate::interrupt::{Interrupt, Signal};
 use crate::mcap_log::LogWriter;
 use crate::output::{self, num, Report};
+use flexarm_core::control::external::{External, TorqueSchedule};
+use flexarm_core::control::LambdaForm;
 use flexarm_core::sim::{Log, Phase, Simulator};
 use flexarm_core::Scenario;
 use serde::Serialize;
@@ -36,9 +38,19 @@ pub struct Args {
     /// Print the summary as one JSON object on stdout.
     #[arg(long)]
     pub json: bool,
-    /// Overwrite the log if it exists.
+    /// Overwrite the log (and the `--record-torques` file) if it exists.
     #[arg(long)]
     pub force: bool,
+    /// Torque file of a `controller.kind = "external"` scenario: CSV with the
+    /// columns `t, tau_1, tau_2` (s, N m, N m), each row held from its `t` until
+    /// the next row's (sampled at each control period's start).
+    #[arg(long, value_name = "FILE.csv")]
+    pub torques: Option<PathBuf>,
+    /// Write the torques held in each control period to this CSV file (the
+    /// columns of `--torques`): a run replayed from it with `controller.kind =
+    /// "external"` gives the same trajectory, bit for bit.
+    #[arg(long, value_name = "FILE.csv")]
+    pub record_torques: Option<PathBuf>,
 }
 
 /// Wall time between flushes of the log (each flush closes an MCAP chunk, so that a
@@ -178,8 +190,12 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     let started = Instant::now();
     let scenario = Scenario::load(&args.scenario)?;
     // Built before any file is touched: refused settings leave nothing behind.
-    let mut sim = Simulator::new(&scenario)?;
+    let mut sim = simulator(args, &scenario)?;
     let target = Target::choose(args, &scenario)?;
+    let mut recorder = match &args.record_torques {
+        Some(path) => Some(TorqueRecorder::create(path, args.force)?),
+        None => None,
+    };
     // Installed before the file exists: a signal before then leaves nothing.
     let interrupt = Interrupt::install()
         .map_err(|e| CliError::Output(io::Error::other(format!("cannot install the signal handlers: {e}"))))?;
@@ -211,8 +227,16 @@ pub fn run(args: &Args) -> Result<(), CliError> {
                 break;
             }
             let t0 = Instant::now();
+            let t_period = sim.t();
             let stepped = sim.step();
             let t1 = Instant::now();
+            if let Some(r) = &mut recorder {
+                // The torques held over the period just run (also when it failed
+                // after its sample: they are what the plant got).
+                if stepped.is_ok() || sim.t() > t_period {
+                    r.push(t_period, sim.torque());
+                }
+            }
             t_sim += t1 - t0;
             // Rows logged before a failure are written too.
             log.write_new_rows(sim.model(), sim.log())?;
@@ -243,6 +267,9 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     };
     t_log += t0.elapsed();
     target.commit()?;
+    if let Some(r) = recorder {
+        r.finish()?;
+    }
 
     let stop = match (failure, interrupted) {
         (Some(e), _) => Stop::Failed(e),
@@ -272,6 +299,87 @@ pub fn run(args: &Args) -> Result<(), CliError> {
             ),
             code: sig.exit_code(),
         }),
+    }
+}
+
+/// The simulator of `args`: an external scenario plays its torque file; any other
+/// refuses one.
+fn simulator(args: &Args, scenario: &Scenario) -> Result<Simulator, CliError> {
+    let external = scenario.file.controller.kind == "external";
+    match (&args.torques, external) {
+        (None, false) => Ok(Simulator::new(scenario)?),
+        (None, true) => Err(CliError::Input(format!(
+            "{}: controller.kind = \"external\" takes its torques from the caller: give them with \
+             --torques FILE.csv (columns t, tau_1, tau_2), or choose another controller.kind",
+            args.scenario.display()
+        ))),
+        (Some(path), false) => Err(CliError::Input(format!(
+            "{}: --torques {} is for controller.kind = \"external\"; this scenario's is \"{}\"",
+            args.scenario.display(),
+            path.display(),
+            scenario.file.controller.kind
+        ))),
+        (Some(path), true) => {
+            let schedule = TorqueSchedule::load(path).map_err(|e| CliError::Input(e.to_string()))?;
+            // Checked before anything is written: the file must cover every period.
+            let sim = Simulator::new(scenario)?;
+            schedule
+                .check_covers(sim.start_time(), sim.duration(), sim.period())
+                .map_err(|e| CliError::Input(e.with_file(path.display().to_string()).to_string()))?;
+            let form = if scenario.file.controller.lambda_form == "cartesian" { LambdaForm::Cartesian } else { LambdaForm::Joint };
+            Ok(Simulator::with_controller(scenario, Box::new(External::with_schedule(form, schedule)))?)
+        }
+    }
+}
+
+/// The `--record-torques` file: written to `FILE.partial` as the run goes and
+/// renamed when the run ends (finished, failed or interrupted), like the log.
+struct TorqueRecorder {
+    path: PathBuf,
+    partial: PathBuf,
+    out: BufWriter<File>,
+    error: Option<io::Error>,
+}
+
+impl TorqueRecorder {
+    fn create(path: &Path, force: bool) -> Result<Self, CliError> {
+        if path.exists() && !force {
+            return Err(CliError::Input(format!(
+                "{}: the torque file exists already; pass --force to overwrite it",
+                path.display()
+            )));
+        }
+        let mut partial = path.as_os_str().to_owned();
+        partial.push(".partial");
+        let partial = PathBuf::from(partial);
+        let file = File::create(&partial)
+            .map_err(|e| CliError::Input(format!("{}: cannot create the torque file: {e}", partial.display())))?;
+        let mut out = BufWriter::new(file);
+        let error = writeln!(out, "t,tau_1,tau_2").err();
+        Ok(Self { path: path.to_path_buf(), partial, out, error })
+    }
+
+    /// One period's torques, held from `t` (s); numbers in their shortest
+    /// round-trip form, so that the file replays bit for bit.
+    fn push(&mut self, t: f64, tau: [f64; 2]) {
+        if self.error.is_none() {
+            self.error = writeln!(self.out, "{t},{},{}", tau[0], tau[1]).err();
+        }
+    }
+
+    fn finish(mut self) -> Result<(), CliError> {
+        let flushed = self.out.flush();
+        if let Some(e) = self.error.take().or(flushed.err()) {
+            let _ = std::fs::remove_file(&self.partial);
+            return Err(CliError::Output(io::Error::other(format!("{}: {e}", self.partial.display()))));
+        }
+        std::fs::rename(&self.partial, &self.path).map_err(|e| {
+            CliError::Output(io::Error::other(format!(
+                "cannot rename {} to {}: {e}",
+                self.partial.display(),
+                self.path.display()
+            )))
+        })
     }
 }
 
@@ -444,7 +552,7 @@ fn summarise(
         energy_drift_max: drift_max,
         performance: Performance::of(
             sim.log(),
-            scenario.file.controller.kind != "none",
+            matches!(scenario.file.controller.kind.as_str(), "hamiltonian" | "hamiltonian-literal"),
             scenario.file.surface.shape != "none",
         ),
     }
