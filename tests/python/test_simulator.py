@@ -144,8 +144,11 @@ def test_step_without_rate_uses_dt():
 
 def test_run_after_steps_returns_whole_log():
     sim = flexarm.Simulator(free_vibration(duration=0.1, log_rate_hz=100.0))
-    assert len(sim.log()["t"]) == 1  # the sample at t = 0
-    for _ in range(25):
+    # The row at t = 0 is written by the first step, with the first torques.
+    assert len(sim.log()["t"]) == 0
+    sim.step()
+    assert len(sim.log()["t"]) == 1
+    for _ in range(24):
         sim.step()
     log = sim.run()
     assert sim.finished and sim.t == pytest.approx(0.1)

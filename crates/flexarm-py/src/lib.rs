@@ -6,8 +6,10 @@
 
 mod args;
 mod error;
+mod law;
 mod model;
 mod scenario;
+mod sensors;
 mod simulator;
 
 use pyo3::prelude::*;
@@ -24,6 +26,7 @@ fn flexarm(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<scenario::PyScenario>()?;
     m.add_class::<model::PyModel>()?;
     m.add_class::<simulator::PySimulator>()?;
+    m.add_class::<sensors::PySensors>()?;
     m.add("ScenarioError", py.get_type::<error::ScenarioError>())?;
     m.add("SimulationError", py.get_type::<error::SimulationError>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

@@ -1,13 +1,17 @@
 //! `flexarm.Simulator`: the core simulator, with the GIL released while it runs.
 
+use crate::args::{state_names, vector};
 use crate::error::PyFlexarmError;
+use crate::law::{ErrorSlot, PyLaw};
 use crate::scenario::PyScenario;
+use crate::sensors::PySensors;
 use flexarm_core::sim::{Log, Simulator};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1};
-use pyo3::exceptions::PyValueError;
+use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 /// Time integration of a scenario, from its initial state to `sim.duration`.
@@ -20,6 +24,47 @@ use std::time::{Duration, Instant};
 #[pyclass(name = "Simulator", module = "flexarm")]
 pub struct PySimulator {
     inner: Simulator,
+    scenario: Py<PyScenario>,
+    /// The exception of a Python controller's failed call, if one is in the loop.
+    slot: Option<ErrorSlot>,
+}
+
+impl PySimulator {
+    /// A core error as a Python exception: the Python controller's own exception
+    /// when it is what stopped the core.
+    fn raise(&self, e: flexarm_core::Error) -> PyErr {
+        if let Some(err) = self.slot.as_ref().and_then(|s| s.lock().ok().and_then(|mut g| g.take())) {
+            return err;
+        }
+        PyFlexarmError::from(e).into()
+    }
+
+    /// One period: with the caller's torques `tau` (external law) or the law's own.
+    fn advance(&mut self, py: Python<'_>, tau: Option<[f64; 2]>) -> PyResult<()> {
+        let sim = &mut self.inner;
+        let stepped = match tau {
+            Some(tau) => py.detach(|| sim.step_with_torque(tau)),
+            None => py.detach(|| sim.step()),
+        };
+        stepped.map_err(|e| self.raise(e))
+    }
+}
+
+/// The torques given to `step`: two finite numbers.
+fn torque_argument(obj: &Bound<'_, PyAny>) -> PyResult<[f64; 2]> {
+    if obj.is_instance_of::<pyo3::types::PyString>() || obj.is_instance_of::<pyo3::types::PyBytes>() {
+        return Err(PyTypeError::new_err(format!(
+            "tau must be a sequence of two numbers (tau1, tau2 in N m), got {}",
+            obj.get_type().name().map_or_else(|_| "object".to_string(), |n| n.to_string())
+        )));
+    }
+    if let Ok(tau) = obj.extract::<[f64; 2]>() {
+        if tau[0].is_finite() && tau[1].is_finite() {
+            return Ok(tau);
+        }
+    }
+    let v = vector(obj, "tau", 2, "tau1, tau2 in N m")?;
+    Ok([v[0], v[1]])
 }
 
 /// A flat row-major log field as an (N, width) array.
@@ -80,17 +125,104 @@ impl PySimulator {
     ///
     /// Raises `flexarm.ScenarioError` for settings the simulator cannot run.
     #[new]
-    fn new(scenario: &Bound<'_, PyScenario>) -> PyResult<Self> {
-        let inner = Simulator::new(&scenario.get().inner).map_err(PyFlexarmError::from)?;
-        Ok(Self { inner })
+    #[pyo3(signature = (scenario, controller = None))]
+    fn new(scenario: &Bound<'_, PyScenario>, controller: Option<Bound<'_, PyAny>>) -> PyResult<Self> {
+        let sc = &scenario.get().inner;
+        let (inner, slot) = match controller {
+            None => (Simulator::new(sc).map_err(PyFlexarmError::from)?, None),
+            Some(f) => {
+                if !f.is_callable() {
+                    return Err(PyTypeError::new_err(format!(
+                        "controller must be a callable f(sensors) -> (tau1, tau2), got {}",
+                        f.get_type().name().map_or_else(|_| "object".to_string(), |n| n.to_string())
+                    )));
+                }
+                let slot: ErrorSlot = Arc::new(Mutex::new(None));
+                let law = PyLaw::new(f.unbind(), slot.clone());
+                (Simulator::with_controller(sc, Box::new(law)).map_err(PyFlexarmError::from)?, Some(slot))
+            }
+        };
+        Ok(Self { inner, scenario: scenario.clone().unbind(), slot })
     }
 
-    /// Advances by one control period (torques held), logging every sample instant
-    /// passed. Does nothing once `finished`. Releases the GIL.
-    fn step(&mut self, py: Python<'_>) -> PyResult<()> {
-        let sim = &mut self.inner;
-        py.detach(|| sim.step()).map_err(PyFlexarmError::from)?;
+    /// Advances by one control period with the torques held, logging every sample
+    /// instant passed, and returns the sensors at the period's end (`Sensors`).
+    ///
+    /// With `controller.kind = "external"` (and no Python controller), `tau`
+    /// (two finite numbers, N m) is required and held over the period; with any
+    /// other law it must be None. Does nothing once `finished`. Releases the GIL.
+    /// Raises TypeError (tau missing, given where it is not taken, or not a
+    /// sequence) or ValueError (wrong length, NaN), the state untouched; an
+    /// exception raised by a Python controller propagates, the state kept at the
+    /// period's start.
+    #[pyo3(signature = (tau = None))]
+    fn step(&mut self, py: Python<'_>, tau: Option<Bound<'_, PyAny>>) -> PyResult<PySensors> {
+        let takes = self.inner.controller().takes_commands();
+        let tau = match (tau, takes) {
+            (Some(obj), true) => Some(torque_argument(&obj)?),
+            (None, true) if !self.inner.finished() => {
+                return Err(PyTypeError::new_err(
+                    "controller.kind = \"external\": step(tau) needs the torques of the period, tau = (tau1, tau2) in N m",
+                ))
+            }
+            (Some(_), false) => {
+                return Err(PyTypeError::new_err(format!(
+                    "the {} law computes its own torques: step() takes no tau (only controller.kind = \"external\" does)",
+                    self.inner.controller().name()
+                )))
+            }
+            (None, _) => None,
+        };
+        self.advance(py, tau)?;
+        self.sensors()
+    }
+
+    /// The sensors at the current state, without stepping (`Sensors`): what the law
+    /// sees at the start of the coming period.
+    fn sensors(&mut self) -> PyResult<PySensors> {
+        let reading = self.inner.sensors().map_err(PyFlexarmError::from)?;
+        Ok(PySensors::from_reading(reading))
+    }
+
+    /// Restarts from `a` = [theta1, theta2, q...] and `a_dot` (each None: the
+    /// scenario's initial state) at time `t` (s, 0 <= t < duration), keeping the
+    /// model: the log, the counters and the law's own state (phase, integrators,
+    /// filters) restart too, so the run goes exactly as a new simulator's started
+    /// there would. Raises ValueError for a state of the wrong length, non-finite,
+    /// or with the tip on the wrong side of a rigid surface, and leaves the
+    /// simulator as it was.
+    #[pyo3(signature = (a = None, a_dot = None, t = 0.0))]
+    fn reset(&mut self, a: Option<Bound<'_, PyAny>>, a_dot: Option<Bound<'_, PyAny>>, t: f64) -> PyResult<()> {
+        let d = self.inner.model().dof();
+        let names = state_names(d - 2);
+        let a = a.map(|o| vector(&o, "a", d, &names)).transpose()?;
+        let a_dot = a_dot.map(|o| vector(&o, "a_dot", d, &names)).transpose()?;
+        if let Some(slot) = &self.slot {
+            if let Ok(mut g) = slot.lock() {
+                g.take();
+            }
+        }
+        self.inner.reset(a.as_deref(), a_dot.as_deref(), t).map_err(PyFlexarmError::from)?;
         Ok(())
+    }
+
+    /// The scenario this simulator was built from (`Scenario`).
+    #[getter]
+    fn scenario(&self, py: Python<'_>) -> Py<PyScenario> {
+        self.scenario.clone_ref(py)
+    }
+
+    /// Torques held over the current control period (the last one run), N m,
+    /// shape (2,).
+    #[getter]
+    fn tau<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.inner.torque())
+    }
+
+    /// Control period, s: `1 / controller.rate_hz` (or `sim.dt` when the rate is 0).
+    #[getter]
+    fn period(&self) -> f64 {
+        self.inner.period()
     }
 
     /// Runs to `duration` and returns the whole log since t = 0 (samples logged by
@@ -107,7 +239,14 @@ impl PySimulator {
         while !self.inner.finished() {
             let sim = &mut self.inner;
             // A slice of the run without the GIL, then the interpreter's signals.
-            py.detach(|| run_for(sim, SIGNAL_CHECK_EVERY)).map_err(PyFlexarmError::from)?;
+            if sim.controller().takes_commands() && !sim.controller().has_command() {
+                return Err(PyTypeError::new_err(
+                    "controller.kind = \"external\": run() has no torques to hold; step(tau) once per period, \
+                     or pass controller=f",
+                ));
+            }
+            let ran = py.detach(|| run_for(sim, SIGNAL_CHECK_EVERY));
+            ran.map_err(|e| self.raise(e))?;
             py.check_signals()?;
         }
         log_dict(py, self.inner.log())
