@@ -6,6 +6,7 @@ Generalised coordinates are ``a = [theta1, theta2, q1..qn]`` (rad, rad, m),
 """
 
 import os
+from collections.abc import Callable
 from typing import Final, SupportsIndex, TypedDict, final
 
 import numpy as np
@@ -15,6 +16,7 @@ __all__ = [
     "Model",
     "Scenario",
     "ScenarioError",
+    "Sensors",
     "SimulationError",
     "Simulator",
     "__version__",
@@ -132,14 +134,89 @@ class _Stats(TypedDict):
     first_touch: float | None
     max_contact_radius_error: float
 
+class _SensorsDict(TypedDict):
+    t: float
+    theta: _Array
+    theta_dot: _Array
+    q: _Array
+    q_dot: _Array
+    tip: _Array
+    tip_deflection: float
+    in_contact: bool
+    normal_force: float
+
+@final
+class Sensors:
+    """One sensor sample, as a controller sees it at a control period's start (the
+    plant's true values). Read-only."""
+
+    @property
+    def t(self) -> float:
+        """Time of the sample, s."""
+    @property
+    def theta(self) -> _Array:
+        """Joint angles, rad, shape (2,)."""
+    @property
+    def theta_dot(self) -> _Array:
+        """Joint rates, rad/s, shape (2,)."""
+    @property
+    def q(self) -> _Array:
+        """Modal coordinates of link 2, m, shape (n,)."""
+    @property
+    def q_dot(self) -> _Array:
+        """Modal rates, m/s, shape (n,)."""
+    @property
+    def a(self) -> _Array:
+        """[theta1, theta2, q1..qn], shape (d,)."""
+    @property
+    def a_dot(self) -> _Array:
+        """Velocities, shape (d,)."""
+    @property
+    def tip(self) -> _Array:
+        """Tip position [X, Y] in the base frame, m, shape (2,)."""
+    @property
+    def tip_deflection(self) -> float:
+        """Tip deflection in link 2's frame, m."""
+    @property
+    def in_contact(self) -> bool:
+        """Whether the tip touches the surface."""
+    @property
+    def normal_force(self) -> float:
+        """Normal contact force, N (0 off the surface)."""
+    def to_dict(self) -> _SensorsDict:
+        """The attributes above as a dict."""
+
 @final
 class Simulator:
     """Time integration of a scenario from its initial state to ``duration``.
-    ``step()`` and ``run()`` release the GIL; failures raise SimulationError."""
+    ``step()`` and ``run()`` release the GIL; failures raise SimulationError.
 
-    def __new__(cls, scenario: Scenario) -> Simulator: ...
-    def step(self) -> None:
-        """Advances one control period (torques held); no-op once finished."""
+    ``controller=f`` puts a Python law in the loop instead of ``controller.kind``'s:
+    ``f(sensors)`` returns two torques (N m), called once per control period."""
+
+    def __new__(
+        cls, scenario: Scenario, controller: Callable[[Sensors], npt.ArrayLike] | None = None
+    ) -> Simulator: ...
+    def step(self, tau: npt.ArrayLike | None = None) -> Sensors:
+        """Advances one control period (torques held) and returns the sensors at
+        its end; ``tau`` (N m) is required with ``controller.kind = "external"``,
+        refused otherwise. No-op once finished."""
+    def sensors(self) -> Sensors:
+        """The sensors at the current state, without stepping."""
+    def reset(
+        self, a: npt.ArrayLike | None = None, a_dot: npt.ArrayLike | None = None, t: float = 0.0
+    ) -> None:
+        """Restarts from (a, a_dot) (None: the scenario's initial state) at time t;
+        the log, counters and the law's state restart too."""
+    @property
+    def scenario(self) -> Scenario:
+        """The scenario this simulator was built from."""
+    @property
+    def tau(self) -> _Array:
+        """Torques held over the current (last run) period, N m, shape (2,)."""
+    @property
+    def period(self) -> float:
+        """Control period, s."""
     def run(self) -> _Log:
         """Runs to the end; returns the whole log since t = 0. Ctrl-C raises
         KeyboardInterrupt between two control periods; the simulator keeps its
