@@ -7,12 +7,12 @@ use crate::beam::{Boundary, BeamParams, MAX_MODES};
 use crate::error::ScenarioError;
 use crate::model::{ArmParams, Data, Link1Params, Model};
 use crate::reach;
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use std::ops::Range;
 use std::path::Path;
 
 /// Link 1 table `[arm.link1]`.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, PartialEq, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Link1Section {
     /// Mass, kg.
@@ -22,11 +22,12 @@ pub struct Link1Section {
     /// Inertia about the centre of mass, kg m^2.
     pub inertia: f64,
     /// Joint 1 to centre of mass, m (default: length / 2).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub com: Option<f64>,
 }
 
 /// Link 2 table `[arm.link2]`.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, PartialEq, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Link2Section {
     /// Length, m.
@@ -67,7 +68,7 @@ fn default_boundary() -> String {
 }
 
 /// The `[arm]` table.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, PartialEq, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ArmSection {
     /// Rigid link.
@@ -80,7 +81,7 @@ pub struct ArmSection {
 }
 
 /// The `[surface]` table.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, PartialEq, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SurfaceSection {
     /// `"circle"` or `"none"`.
@@ -98,7 +99,7 @@ impl Default for SurfaceSection {
 }
 
 /// The `[contact]` table.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, PartialEq, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ContactSection {
     /// `"rigid"` or `"compliant"`.
@@ -118,7 +119,7 @@ impl Default for ContactSection {
 }
 
 /// `theta1*(t) = offset + rate t`.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, PartialEq, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Ramp {
     /// Value at t = 0, rad.
@@ -134,7 +135,7 @@ impl Default for Ramp {
 }
 
 /// The `[controller]` table.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, PartialEq, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ControllerSection {
     /// `"none"`, `"hamiltonian"` or `"hamiltonian-literal"`.
@@ -187,21 +188,25 @@ impl Default for ControllerSection {
 }
 
 /// The `[initial]` table.
-#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Default, Deserialize, PartialEq, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct InitialSection {
     /// Joint angles, rad (2).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub theta: Option<Vec<f64>>,
     /// Joint rates, rad/s (2).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub theta_dot: Option<Vec<f64>>,
     /// Modal amplitudes, m (n; omitted = zeros).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub q: Option<Vec<f64>>,
     /// Modal rates, m/s (n; omitted = zeros).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub q_dot: Option<Vec<f64>>,
 }
 
 /// The `[sim]` table.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, PartialEq, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SimSection {
     /// Simulated time, s.
@@ -232,7 +237,7 @@ impl Default for SimSection {
 }
 
 /// The raw scenario file, as written.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, PartialEq, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ScenarioFile {
     /// Name of the experiment.
@@ -263,16 +268,32 @@ fn default_name() -> String {
 
 /// A parsed and validated scenario: the file's contents, its text and where it came
 /// from, and the arm parameters derived from it.
+///
+/// The derived `PartialEq` compares every field (text and provenance included);
+/// [`Scenario::same_experiment`] compares the contents alone.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Scenario {
     /// The sections as written (defaults filled in).
     pub file: ScenarioFile,
-    /// The TOML text it was parsed from.
+    /// The TOML text it was parsed from: the file's text, or after
+    /// [`Scenario::replace`] the text that replace wrote.
     pub text: String,
-    /// The path it was read from, if any.
+    /// The path it was read from, if any; kept by [`Scenario::replace`].
     pub path: Option<String>,
+    /// The dotted keys set by [`Scenario::replace`] since the text was read, in the
+    /// order first set (empty for [`Scenario::load`] and [`Scenario::parse`]). When
+    /// not empty, `text` is generated, so errors name the source as
+    /// [`replaced_source`] does and carry no line or column.
+    pub replaced: Vec<String>,
     /// The arm parameters.
     pub arm: ArmParams,
+}
+
+/// How errors name a scenario edited by [`Scenario::replace`]: its path (or
+/// `<scenario>`) and the replaced keys, e.g.
+/// `examples/choi1998.toml (replaced: surface.radius, controller.kind)`.
+pub fn replaced_source(path: Option<&str>, keys: &[String]) -> String {
+    format!("{} (replaced: {})", path.unwrap_or("<scenario>"), keys.join(", "))
 }
 
 impl Scenario {
@@ -292,6 +313,147 @@ impl Scenario {
 
     /// Parses and validates scenario text; `file` names it in errors.
     pub fn parse(text: &str, file: Option<String>) -> Result<Self, ScenarioError> {
+        Self::from_parts(text, file, Vec::new())
+    }
+
+    /// Rebuilds a scenario from its `text`, `path` and `replaced` keys (the fields
+    /// that [`Scenario::parse`] and [`Scenario::replace`] set), without reading any
+    /// file: what unpickling does. With `replaced` empty this is
+    /// `Scenario::parse(text, path)`; otherwise errors are named as replace names
+    /// them.
+    pub fn from_parts(text: &str, path: Option<String>, replaced: Vec<String>) -> Result<Self, ScenarioError> {
+        if replaced.is_empty() {
+            return Self::parse_text(text, path);
+        }
+        let source = replaced_source(path.as_deref(), &replaced);
+        let mut s = Self::parse_text(text, Some(source.clone())).map_err(|e| unlocated(e, &source))?;
+        s.path = path;
+        s.replaced = replaced;
+        Ok(s)
+    }
+
+    /// A new scenario with the values at dotted keys replaced, validated as a file
+    /// would be; `self` is unchanged.
+    ///
+    /// Each edit `(key, value)` sets the key to the value: `"surface.radius"` to a
+    /// number, `"controller.theta1_desired"` to a whole table (which replaces the
+    /// table: keys not in it take their defaults), creating the tables on the way.
+    /// Edits apply in order. The keys are dotted names as in `docs/scenario.md`
+    /// (no quoted parts). The new scenario's `text` is the current text with the
+    /// edits applied, written anew (comments dropped, keys sorted); `path` stays.
+    /// With no edits, a clone.
+    ///
+    /// Errors (an unknown key, a wrong type, an out-of-range or non-finite value, a
+    /// key inside a value that is not a table) carry the message a file would get,
+    /// with `file` = [`replaced_source`] and no line or column.
+    ///
+    /// ```
+    /// # use flexarm_core::Scenario;
+    /// let sc = Scenario::load("../../examples/choi1998.toml").unwrap();
+    /// let edited = sc.replace(&[("sim.duration".into(), toml::Value::Float(0.5))]).unwrap();
+    /// assert_eq!(edited.file.sim.duration, 0.5);
+    /// assert_eq!(sc.file.sim.duration, 15.0);
+    /// let e = sc.replace(&[("surface.radius".into(), toml::Value::Integer(-1))]).unwrap_err();
+    /// assert_eq!(
+    ///     e.to_string(),
+    ///     "../../examples/choi1998.toml (replaced: surface.radius): key `surface.radius`: \
+    ///      must be a finite number > 0, found -1"
+    /// );
+    /// ```
+    pub fn replace(&self, edits: &[(String, toml::Value)]) -> Result<Scenario, ScenarioError> {
+        if edits.is_empty() {
+            return Ok(self.clone());
+        }
+        let mut replaced = self.replaced.clone();
+        for (key, _) in edits {
+            if !replaced.contains(key) {
+                replaced.push(key.clone());
+            }
+        }
+        let source = replaced_source(self.path.as_deref(), &replaced);
+        // The text parsed before, so a table; the error is for form's sake.
+        let mut root: toml::Table = self.text.parse().map_err(|e: toml::de::Error| ScenarioError {
+            file: Some(source.clone()),
+            key: None,
+            line: None,
+            column: None,
+            message: format!("cannot re-read the scenario text: {}", e.message()),
+        })?;
+        for (key, value) in edits {
+            set_dotted(&mut root, key, value.clone()).map_err(|message| ScenarioError {
+                file: Some(source.clone()),
+                key: Some(key.clone()),
+                line: None,
+                column: None,
+                message,
+            })?;
+        }
+        let text = toml::to_string(&root).map_err(|e| ScenarioError {
+            file: Some(source.clone()),
+            key: None,
+            line: None,
+            column: None,
+            message: format!("cannot write the edited scenario as TOML: {e}"),
+        })?;
+        Self::from_parts(&text, self.path.clone(), replaced)
+    }
+
+    /// The error [`Scenario::replace`] gives for edit `key` when its value is
+    /// refused before any parsing (a value with no TOML form): named after `self`
+    /// and all the edit `keys`, as replace names it.
+    pub fn replace_error(&self, keys: &[String], key: &str, message: impl Into<String>) -> ScenarioError {
+        let mut replaced = self.replaced.clone();
+        for k in keys {
+            if !replaced.contains(k) {
+                replaced.push(k.clone());
+            }
+        }
+        ScenarioError {
+            file: Some(replaced_source(self.path.as_deref(), &replaced)),
+            key: Some(key.to_string()),
+            line: None,
+            column: None,
+            message: message.into(),
+        }
+    }
+
+    /// The sections with every optional key filled in with the value the model
+    /// uses: `arm.link1.com` = length / 2, `initial.theta` and `initial.theta_dot`
+    /// = [0, 0], `initial.q` and `initial.q_dot` = n zeros.
+    pub fn resolved_file(&self) -> ScenarioFile {
+        let mut f = self.file.clone();
+        let n = self.modes();
+        f.arm.link1.com = Some(self.arm.link1.com);
+        let init = &mut f.initial;
+        init.theta.get_or_insert_with(|| vec![0.0; 2]);
+        init.theta_dot.get_or_insert_with(|| vec![0.0; 2]);
+        init.q.get_or_insert_with(|| vec![0.0; n]);
+        init.q_dot.get_or_insert_with(|| vec![0.0; n]);
+        f
+    }
+
+    /// True when both describe the same experiment: equal [`Scenario::resolved_file`]s
+    /// (so `com` left out equals `com = length / 2`). Text, path and `replaced` are
+    /// not compared.
+    pub fn same_experiment(&self, other: &Scenario) -> bool {
+        self.resolved_file() == other.resolved_file()
+    }
+
+    /// [`Scenario::resolved_file`] as TOML text: every section and key, defaults
+    /// filled in. [`Scenario::parse`] reads it back into the same experiment, float
+    /// for float.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(&self.resolved_file()).expect("the sections hold strings, integers, floats and arrays only")
+    }
+
+    /// [`Scenario::resolved_file`] as a TOML table (keys sorted).
+    pub fn to_table(&self) -> toml::Table {
+        toml::Table::try_from(self.resolved_file()).expect("the sections hold strings, integers, floats and arrays only")
+    }
+
+    /// [`Scenario::parse`]'s work, `file` naming the text in errors and stored as
+    /// the path.
+    fn parse_text(text: &str, file: Option<String>) -> Result<Self, ScenarioError> {
         check_tables(text, &file)?;
         let raw: ScenarioFile = toml::from_str(text).map_err(|e| {
             let (line, column) = e.span().map(|s| line_col(text, s.start)).unzip();
@@ -319,7 +481,7 @@ impl Scenario {
         let ctx = Ctx { text, file: &file };
         let arm = validate(&raw, &ctx)?;
         check_physics(&raw, &arm, &ctx)?;
-        Ok(Self { file: raw, text: text.to_string(), path: file, arm })
+        Ok(Self { file: raw, text: text.to_string(), path: file, replaced: Vec::new(), arm })
     }
 
     /// Builds the model of the arm.
@@ -343,10 +505,52 @@ impl Scenario {
         initial_state(&self.file.initial, self.modes())
     }
 
-    /// The error for `key`, located in the text.
+    /// The error for `key`, located in the text; after [`Scenario::replace`] named
+    /// as replace names its errors, with no line or column (the text is generated).
     pub fn error_at(&self, key: &str, message: impl Into<String>) -> ScenarioError {
-        Ctx { text: &self.text, file: &self.path }.err(key, message)
+        let e = Ctx { text: &self.text, file: &self.path }.err(key, message);
+        if self.replaced.is_empty() {
+            e
+        } else {
+            unlocated(e, &replaced_source(self.path.as_deref(), &self.replaced))
+        }
     }
+}
+
+/// `e` named after `source`, without a line or column: for errors in generated text.
+fn unlocated(e: ScenarioError, source: &str) -> ScenarioError {
+    ScenarioError { file: Some(source.to_string()), line: None, column: None, ..e }
+}
+
+/// Sets dotted `key` of `root` to `value`, creating the tables on the way. The
+/// error says why the key cannot be set.
+fn set_dotted(root: &mut toml::Table, key: &str, value: toml::Value) -> Result<(), String> {
+    let parts: Vec<&str> = key.split('.').collect();
+    if parts.iter().any(|p| p.is_empty()) {
+        return Err("is not a dotted key: write names joined by single dots, e.g. `surface.radius`".into());
+    }
+    let (last, parents) = parts.split_last().expect("split gives at least one part");
+    let mut table = root;
+    for (i, part) in parents.iter().enumerate() {
+        match table.entry(part.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new())) {
+            toml::Value::Table(t) => table = t,
+            other => {
+                let parent = parts[..=i].join(".");
+                return Err(format!(
+                    "`{parent}` holds {}, not a table, so no key can be set inside it; replace `{parent}` itself",
+                    article(other.type_str())
+                ));
+            }
+        }
+    }
+    table.insert(last.to_string(), value);
+    Ok(())
+}
+
+/// "a string", "an integer": a TOML type name with its article.
+fn article(type_name: &str) -> String {
+    let an = type_name.starts_with(['a', 'e', 'i', 'o', 'u']);
+    format!("{} {type_name}", if an { "an" } else { "a" })
 }
 
 struct Ctx<'a> {
@@ -848,5 +1052,229 @@ mod tests {
         // And one missing in a table is still named in it.
         let e = Scenario::parse("[arm.link1]\nmass = 1.0\n", None).unwrap_err();
         assert_eq!(e.key.as_deref(), Some("arm.link1.length"), "{e}");
+    }
+
+    fn example(name: &str) -> Scenario {
+        Scenario::load(format!("../../examples/{name}")).unwrap()
+    }
+
+    fn edit(key: &str, value: impl Into<toml::Value>) -> (String, toml::Value) {
+        (key.to_string(), value.into())
+    }
+
+    #[test]
+    fn replace_sets_the_keys_and_leaves_the_original() {
+        let sc = example("choi1998.toml");
+        let before = sc.clone();
+        let new = sc.replace(&[edit("surface.radius", 0.6), edit("controller.kind", "hamiltonian-literal")]).unwrap();
+        assert_eq!(sc, before);
+        assert_eq!(new.file.surface.radius, 0.6);
+        assert_eq!(new.file.controller.kind, "hamiltonian-literal");
+        assert_eq!(new.path, sc.path);
+        assert_eq!(new.replaced, ["surface.radius", "controller.kind"]);
+        // Everything else as before.
+        let mut expected = sc.file.clone();
+        expected.surface.radius = 0.6;
+        expected.controller.kind = "hamiltonian-literal".into();
+        assert_eq!(new.file, expected);
+        // The new text is the new scenario.
+        assert!(Scenario::parse(&new.text, None).unwrap().same_experiment(&new));
+        // Chained edits add to the replaced keys; an edited key is listed once.
+        let again = new.replace(&[edit("sim.duration", 0.5), edit("surface.radius", 0.7)]).unwrap();
+        assert_eq!(again.replaced, ["surface.radius", "controller.kind", "sim.duration"]);
+        assert_eq!((again.file.surface.radius, again.file.sim.duration), (0.7, 0.5));
+        // No edits: the same scenario.
+        assert_eq!(sc.replace(&[]).unwrap(), sc);
+    }
+
+    /// A TOML integer is a float key's value as in a file (`radius = 1`).
+    #[test]
+    fn replace_takes_an_integer_for_a_float_key() {
+        let sc = example("free-vibration.toml");
+        let new = sc.replace(&[edit("surface.radius", 1), edit("sim.duration", 2)]).unwrap();
+        assert_eq!((new.file.surface.radius, new.file.sim.duration), (1.0, 2.0));
+        // Three modes: the initial q of two values no longer fits.
+        let e = sc.replace(&[edit("arm.link2.modes", 3)]).unwrap_err();
+        assert_eq!(e.key.as_deref(), Some("initial.q"));
+        assert_eq!(e.message, "must have 3 values (one per mode: arm.link2.modes = 3), found 2");
+        // Integers in a list of floats too.
+        let zeros = toml::Value::Array(vec![0.into(); 3]);
+        let new = sc
+            .replace(&[edit("arm.link2.modes", 3), edit("initial.q", zeros.clone()), edit("initial.q_dot", zeros)])
+            .unwrap();
+        assert_eq!((new.modes(), new.file.initial.q.as_deref()), (3, Some(&[0.0; 3][..])));
+    }
+
+    #[test]
+    fn replace_refuses_an_unknown_key_as_a_file_would() {
+        let sc = example("choi1998.toml");
+        let e = sc.replace(&[edit("surface.radus", 0.6)]).unwrap_err();
+        assert_eq!(e.key.as_deref(), Some("surface.radus"));
+        assert_eq!(e.file.as_deref(), Some("../../examples/choi1998.toml (replaced: surface.radus)"));
+        assert_eq!((e.line, e.column), (None, None));
+        assert_eq!(e.message, "unknown field `radus`, expected one of `shape`, `radius`, `side`");
+        // The same typo in a file: the same message, located in it.
+        let text = sc.text.replace("radius = 0.5", "radus = 0.5");
+        let in_file = Scenario::parse(&text, Some("f.toml".into())).unwrap_err();
+        assert_eq!((in_file.key, in_file.message), (e.key, e.message));
+        assert!(in_file.line.is_some());
+
+        let e = sc.replace(&[edit("arm.link9.mass", 1.0)]).unwrap_err();
+        assert_eq!(e.key.as_deref(), Some("arm.link9"));
+        assert_eq!(e.message, "unknown field `link9`, expected one of `link1`, `link2`, `gravity`");
+        for key in ["", "surface..radius", ".x", "sim."] {
+            let e = sc.replace(&[edit(key, 1.0)]).unwrap_err();
+            assert_eq!(e.key.as_deref(), Some(key));
+            assert!(e.message.starts_with("is not a dotted key"), "{e}");
+        }
+    }
+
+    #[test]
+    fn replace_refuses_a_bad_value_as_a_file_would() {
+        let sc = example("choi1998.toml");
+        let e = sc.replace(&[edit("surface.radius", -1)]).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "../../examples/choi1998.toml (replaced: surface.radius): key `surface.radius`: must be a finite number > 0, found -1"
+        );
+        let e = sc.replace(&[edit("surface.radius", "big")]).unwrap_err();
+        assert_eq!(e.key.as_deref(), Some("surface.radius"));
+        assert_eq!(e.message, "invalid type: string \"big\", expected a number");
+        let e = sc.replace(&[edit("arm.link2.modes", 2.0)]).unwrap_err();
+        assert_eq!(e.message, "invalid type: floating point `2.0`, expected an integer");
+        let e = sc.replace(&[edit("controller.kind", "pid")]).unwrap_err();
+        assert!(e.message.starts_with("must be one of \"none\", \"hamiltonian\""), "{e}");
+        // An error of another key, caused by the edit: named, not located either.
+        let e = sc.replace(&[edit("controller.rate_hz", 10.0), edit("sim.dt", 0.5)]).unwrap_err();
+        assert_eq!(e.key.as_deref(), Some("sim.dt"));
+        assert_eq!(e.file.as_deref(), Some("../../examples/choi1998.toml (replaced: controller.rate_hz, sim.dt)"));
+        assert_eq!(e.line, None);
+    }
+
+    /// Every float key of the scenario refuses NaN and infinities, naming itself.
+    #[test]
+    fn replace_refuses_non_finite_values_at_every_float_key() {
+        fn floats(table: &toml::Table, prefix: &str, out: &mut Vec<(String, usize)>) {
+            for (k, v) in table {
+                let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+                match v {
+                    toml::Value::Table(t) => floats(t, &key, out),
+                    toml::Value::Float(_) => out.push((key, 0)),
+                    toml::Value::Array(a) => out.push((key, a.len())),
+                    _ => {}
+                }
+            }
+        }
+        let sc = example("choi1998.toml");
+        let mut keys = Vec::new();
+        floats(&sc.to_table(), "", &mut keys);
+        assert!(keys.len() >= 37, "{keys:?}");
+        for (key, len) in keys {
+            for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                // A list is given its length, with the bad value first.
+                let value = if len == 0 {
+                    toml::Value::Float(bad)
+                } else {
+                    let mut v = vec![toml::Value::Float(0.0); len];
+                    v[0] = toml::Value::Float(bad);
+                    toml::Value::Array(v)
+                };
+                let e = sc.replace(&[(key.clone(), value)]).unwrap_err();
+                assert_eq!(e.key.as_deref(), Some(key.as_str()), "{e}");
+                assert!(e.message.contains(&bad.to_string()), "{e}");
+            }
+        }
+    }
+
+    #[test]
+    fn replace_sets_a_whole_table_and_creates_missing_ones() {
+        let sc = example("choi1998.toml");
+        let mut ramp = toml::Table::new();
+        ramp.insert("offset".into(), 0.0.into());
+        ramp.insert("rate".into(), 0.2.into());
+        let new = sc.replace(&[edit("controller.theta1_desired", ramp)]).unwrap();
+        assert_eq!(new.file.controller.theta1_desired, Ramp { offset: 0.0, rate: 0.2 });
+        // A table replaces the table: a key left out takes its default.
+        let mut only_rate = toml::Table::new();
+        only_rate.insert("rate".into(), 0.3.into());
+        let new = new.replace(&[edit("controller.theta1_desired", only_rate.clone())]).unwrap();
+        assert_eq!(new.file.controller.theta1_desired, Ramp { offset: 0.0, rate: 0.3 });
+        // A key of a table the file does not write ([contact] in free-vibration).
+        let free = example("free-vibration.toml");
+        assert!(!free.text.contains("[contact]"));
+        let new = free.replace(&[edit("contact.model", "compliant"), edit("arm.gravity", 9.81)]).unwrap();
+        assert_eq!((new.file.contact.model.as_str(), new.file.arm.gravity), ("compliant", 9.81));
+        // A key below a value that is not a table.
+        let e = sc.replace(&[edit("name.x", 1.0)]).unwrap_err();
+        assert_eq!(e.key.as_deref(), Some("name.x"));
+        assert_eq!(e.message, "`name` holds a string, not a table, so no key can be set inside it; replace `name` itself");
+        let e = sc.replace(&[edit("surface.radius.value", 1.0)]).unwrap_err();
+        assert!(e.message.starts_with("`surface.radius` holds a float"), "{e}");
+        // A section given as something else than a table, as in a file.
+        let e = sc.replace(&[edit("controller.theta1_desired", 0.5)]).unwrap_err();
+        assert_eq!(e.message, "must be a table ([controller.theta1_desired] or { ... }), found float");
+    }
+
+    /// After replace the text is generated: later errors name the source as replace
+    /// does, without a line in text the user never saw.
+    #[test]
+    fn errors_after_replace_are_not_located_in_the_generated_text() {
+        let sc = example("free-vibration.toml");
+        let new = sc.replace(&[edit("sim.duration", 0.5)]).unwrap();
+        let e = new.error_at("controller.kind", "some message");
+        assert_eq!(e.file.as_deref(), Some("../../examples/free-vibration.toml (replaced: sim.duration)"));
+        assert_eq!((e.line, e.column), (None, None));
+        assert!(sc.error_at("controller.kind", "m").line.is_some());
+    }
+
+    #[test]
+    fn from_parts_rebuilds_a_scenario_without_the_file() {
+        let sc = example("choi1998.toml");
+        let new = sc.replace(&[edit("sim.duration", 0.5)]).unwrap();
+        for s in [&sc, &new] {
+            let back = Scenario::from_parts(&s.text, s.path.clone(), s.replaced.clone()).unwrap();
+            assert_eq!(&back, s);
+        }
+        let back = Scenario::from_parts(&sc.text, Some("/nonexistent/x.toml".into()), vec![]).unwrap();
+        assert!(back.same_experiment(&sc));
+        let e = Scenario::from_parts("name = 1", None, vec!["name".into()]).unwrap_err();
+        assert_eq!(e.file.as_deref(), Some("<scenario> (replaced: name)"));
+        assert_eq!(e.line, None);
+    }
+
+    /// `to_toml` writes every key, defaults filled in, and parses back into the same
+    /// experiment, float for float.
+    #[test]
+    fn to_toml_round_trips_every_example() {
+        let mut n = 0;
+        for entry in std::fs::read_dir("../../examples").unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().is_none_or(|e| e != "toml") {
+                continue;
+            }
+            n += 1;
+            let sc = Scenario::load(&path).unwrap();
+            let text = sc.to_toml();
+            let back = Scenario::parse(&text, None).unwrap();
+            assert!(back.same_experiment(&sc), "{}", path.display());
+            assert_eq!(back.arm, sc.arm, "{}", path.display());
+            assert_eq!(back.initial_state(), sc.initial_state());
+            // Written in full: nothing left to default.
+            assert_eq!(back.file, back.resolved_file());
+            assert_eq!(back.to_toml(), text);
+        }
+        assert!(n >= 4);
+        // Omitted optional keys are written with the values the model uses.
+        let text = example("choi1998.toml").text;
+        let start = text.find("[initial]").unwrap();
+        let end = text.find("[sim]").unwrap();
+        let bare = format!("{}{}", &text[..start], &text[end..]).replace("com = 0.25", "");
+        let sc = Scenario::parse(&bare, None).unwrap();
+        assert_eq!((sc.file.arm.link1.com, sc.file.initial.theta.as_ref()), (None, None));
+        let full = sc.resolved_file();
+        assert_eq!(full.arm.link1.com, Some(0.25));
+        assert_eq!(full.initial.theta.as_deref(), Some(&[0.0, 0.0][..]));
+        assert_eq!(full.initial.q.as_deref(), Some(&[0.0, 0.0][..]));
+        assert!(Scenario::parse(&sc.to_toml(), None).unwrap().same_experiment(&sc));
     }
 }
