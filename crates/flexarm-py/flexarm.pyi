@@ -6,7 +6,8 @@ Generalised coordinates are ``a = [theta1, theta2, q1..qn]`` (rad, rad, m),
 """
 
 import os
-from typing import Final, SupportsIndex, TypedDict, final
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any, ClassVar, Final, SupportsIndex, TypeAlias, TypedDict, final
 
 import numpy as np
 import numpy.typing as npt
@@ -33,9 +34,98 @@ class SimulationError(RuntimeError):
     """The simulation failed (step size too small, non-finite state, Newton
     failure, constraint drift); the message says when (simulated time) and why."""
 
+# A value of Scenario.replace: what a TOML value can be written from. numpy scalars
+# and arrays are taken by `tolist()`; a Mapping is a whole table.
+_Value: TypeAlias = (
+    bool | int | float | str | np.generic | npt.NDArray[Any] | Sequence[_Value] | Mapping[str, _Value]
+)
+
+# Scenario.to_dict(): every section and key of docs/scenario.md, defaults filled in.
+class _Link1(TypedDict):
+    mass: float
+    length: float
+    inertia: float
+    com: float
+
+class _Link2(TypedDict):
+    length: float
+    density: float
+    area: float
+    area_moment: float
+    youngs_modulus: float
+    tip_mass: float
+    modes: int
+    boundary: str
+    damping_ratio: float
+    hub_inertia: float
+    hub_mass: float
+
+class _Arm(TypedDict):
+    link1: _Link1
+    link2: _Link2
+    gravity: float
+
+class _Surface(TypedDict):
+    shape: str
+    radius: float
+    side: str
+
+class _Contact(TypedDict):
+    model: str
+    stiffness: float
+    damping: float
+    restitution: float
+
+class _Ramp(TypedDict):
+    offset: float
+    rate: float
+
+class _Controller(TypedDict):
+    kind: str
+    rate_hz: float
+    ki: list[float]
+    kp: list[float]
+    lambda_desired: list[float]
+    lambda_form: str
+    theta1_desired: _Ramp
+    elbow: str
+    approach_margin: float
+    force_integral_gain: float
+    joint2_damping: float
+    velocity_filter_hz: float
+
+class _Initial(TypedDict):
+    theta: list[float]
+    theta_dot: list[float]
+    q: list[float]
+    q_dot: list[float]
+
+class _Sim(TypedDict):
+    duration: float
+    integrator: str
+    rtol: float
+    atol: float
+    dt: float
+    log_rate_hz: float
+
+class _ScenarioDict(TypedDict):
+    name: str
+    arm: _Arm
+    surface: _Surface
+    contact: _Contact
+    controller: _Controller
+    initial: _Initial
+    sim: _Sim
+
 @final
 class Scenario:
-    """A parsed and validated experiment (one TOML scenario file). Immutable."""
+    """A parsed and validated experiment (one TOML scenario file). Immutable.
+
+    ``==`` compares the experiment (every key, defaults filled in), not ``path`` or
+    ``text``; unhashable. Pickles with its text and path, never rereading the file.
+    """
+
+    __hash__: ClassVar[None]  # type: ignore[assignment]
 
     @staticmethod
     def load(path: str | os.PathLike[str]) -> Scenario:
@@ -54,17 +144,33 @@ class Scenario:
         """The TOML text the scenario was parsed from."""
     @property
     def path(self) -> str | None:
-        """The file it was read from, or None (``from_toml``)."""
+        """The file it was read from, or None (``from_toml``); kept by ``replace``."""
+    def replace(self, edits: Mapping[str, _Value]) -> Scenario:
+        """A new scenario with the values at dotted keys (``"surface.radius"``)
+        replaced, validated as a file; a dict replaces a whole table. Raises
+        ScenarioError naming ``<path> (replaced: <keys>)`` and the key."""
+    def to_dict(self) -> _ScenarioDict:
+        """Every section and key as nested dicts, defaults filled in."""
+    def to_toml(self) -> str:
+        """Every section and key as TOML text, defaults filled in; from_toml reads
+        it back into an equal scenario."""
+    def __eq__(self, value: object, /) -> bool: ...
+    def __reduce__(
+        self,
+    ) -> tuple[Callable[[str, str | None, list[str]], Scenario], tuple[str, str | None, list[str]]]: ...
 
 @final
 class Model:
     """The arm model of a scenario: geometry, modes, constant matrices. Immutable.
+    Pickles as its scenario.
 
     Vector arguments take lists, tuples or 1-D arrays of any numeric dtype; a
     wrong length, NaN or a non-numeric entry raises ValueError.
     """
 
     def __new__(cls, scenario: Scenario) -> Model: ...
+    def __reduce__(self) -> tuple[type[Model], tuple[Scenario]]:
+        """Pickles as ``Model(scenario)``: rebuilt bit for bit the same."""
     @property
     def dof(self) -> int:
         """Number of generalised coordinates d = 2 + n."""

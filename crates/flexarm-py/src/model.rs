@@ -17,9 +17,13 @@ use pyo3::prelude::*;
 /// `d = 2 + n` of them; momenta are `p = M(a) a_dot`. Vector arguments accept
 /// lists, tuples and 1-D arrays of any numeric dtype; a wrong length, NaN or a
 /// non-numeric entry raises `ValueError`.
+///
+/// Pickles as its scenario: unpickling builds the model again, bit for bit the same.
 #[pyclass(name = "Model", module = "flexarm", frozen)]
 pub struct PyModel {
     inner: Model,
+    /// The scenario it was built from (for pickling).
+    scenario: Py<PyScenario>,
 }
 
 impl PyModel {
@@ -47,7 +51,12 @@ impl PyModel {
     #[new]
     fn new(scenario: &Bound<'_, PyScenario>) -> PyResult<Self> {
         let inner = scenario.get().inner.model().map_err(PyFlexarmError::from)?;
-        Ok(Self { inner })
+        Ok(Self { inner, scenario: scenario.clone().unbind() })
+    }
+
+    /// Pickling: `Model(scenario)` with the scenario pickled.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> (Bound<'py, PyAny>, (Py<PyScenario>,)) {
+        (py.get_type::<PyModel>().into_any(), (self.scenario.clone_ref(py),))
     }
 
     /// Number of generalised coordinates d = 2 + n, int.
