@@ -289,6 +289,9 @@ pub struct Scenario {
     pub arm: ArmParams,
 }
 
+/// Why serialising the sections cannot fail.
+const PLAIN_VALUES: &str = "the sections hold strings, integers, floats and arrays only";
+
 /// How errors name a scenario edited by [`Scenario::replace`]: its path (or
 /// `<scenario>`) and the replaced keys, e.g.
 /// `examples/choi1998.toml (replaced: surface.radius, controller.kind)`.
@@ -443,12 +446,12 @@ impl Scenario {
     /// filled in. [`Scenario::parse`] reads it back into the same experiment, float
     /// for float.
     pub fn to_toml(&self) -> String {
-        toml::to_string(&self.resolved_file()).expect("the sections hold strings, integers, floats and arrays only")
+        toml::to_string(&self.resolved_file()).expect(PLAIN_VALUES)
     }
 
     /// [`Scenario::resolved_file`] as a TOML table (keys sorted).
     pub fn to_table(&self) -> toml::Table {
-        toml::Table::try_from(self.resolved_file()).expect("the sections hold strings, integers, floats and arrays only")
+        toml::Table::try_from(self.resolved_file()).expect(PLAIN_VALUES)
     }
 
     /// [`Scenario::parse`]'s work, `file` naming the text in errors and stored as
@@ -1135,7 +1138,8 @@ mod tests {
         let e = sc.replace(&[edit("surface.radius", -1)]).unwrap_err();
         assert_eq!(
             e.to_string(),
-            "../../examples/choi1998.toml (replaced: surface.radius): key `surface.radius`: must be a finite number > 0, found -1"
+            "../../examples/choi1998.toml (replaced: surface.radius): key `surface.radius`: \
+             must be a finite number > 0, found -1"
         );
         let e = sc.replace(&[edit("surface.radius", "big")]).unwrap_err();
         assert_eq!(e.key.as_deref(), Some("surface.radius"));
@@ -1207,7 +1211,10 @@ mod tests {
         // A key below a value that is not a table.
         let e = sc.replace(&[edit("name.x", 1.0)]).unwrap_err();
         assert_eq!(e.key.as_deref(), Some("name.x"));
-        assert_eq!(e.message, "`name` holds a string, not a table, so no key can be set inside it; replace `name` itself");
+        assert_eq!(
+            e.message,
+            "`name` holds a string, not a table, so no key can be set inside it; replace `name` itself"
+        );
         let e = sc.replace(&[edit("surface.radius.value", 1.0)]).unwrap_err();
         assert!(e.message.starts_with("`surface.radius` holds a float"), "{e}");
         // A section given as something else than a table, as in a file.

@@ -51,12 +51,18 @@ impl PyModel {
     #[new]
     fn new(scenario: &Bound<'_, PyScenario>) -> PyResult<Self> {
         let inner = scenario.get().inner.model().map_err(PyFlexarmError::from)?;
-        Ok(Self { inner, scenario: scenario.clone().unbind() })
+        Ok(Self {
+            inner,
+            scenario: scenario.clone().unbind(),
+        })
     }
 
     /// Pickling: `Model(scenario)` with the scenario pickled.
     fn __reduce__<'py>(&self, py: Python<'py>) -> (Bound<'py, PyAny>, (Py<PyScenario>,)) {
-        (py.get_type::<PyModel>().into_any(), (self.scenario.clone_ref(py),))
+        (
+            py.get_type::<PyModel>().into_any(),
+            (self.scenario.clone_ref(py),),
+        )
     }
 
     /// Number of generalised coordinates d = 2 + n, int.

@@ -21,6 +21,9 @@ pub struct PyScenario {
     pub inner: Scenario,
 }
 
+/// What `__reduce__` carries: the text, the path and the replaced keys.
+type Parts = (String, Option<String>, Vec<String>);
+
 /// Deepest nesting of lists and dicts `replace` converts (a list holding itself
 /// would never end).
 const MAX_DEPTH: usize = 32;
@@ -30,11 +33,15 @@ const MAX_DEPTH: usize = 32;
 /// The error says what cannot be converted.
 fn toml_value(obj: &Bound<'_, PyAny>, depth: usize) -> Result<toml::Value, String> {
     if depth > MAX_DEPTH {
-        return Err(format!("lists and tables nested more than {MAX_DEPTH} deep"));
+        return Err(format!(
+            "lists and tables nested more than {MAX_DEPTH} deep"
+        ));
     }
     // bool before int: a Python bool is an int.
     if obj.is_instance_of::<PyBool>() {
-        return Ok(toml::Value::Boolean(obj.extract::<bool>().map_err(|e| e.to_string())?));
+        return Ok(toml::Value::Boolean(
+            obj.extract::<bool>().map_err(|e| e.to_string())?,
+        ));
     }
     if obj.is_instance_of::<PyInt>() {
         return obj
@@ -43,16 +50,23 @@ fn toml_value(obj: &Bound<'_, PyAny>, depth: usize) -> Result<toml::Value, Strin
             .map_err(|_| format!("the integer {obj} does not fit in 64 bits"));
     }
     if obj.is_instance_of::<PyFloat>() {
-        return Ok(toml::Value::Float(obj.extract::<f64>().map_err(|e| e.to_string())?));
+        return Ok(toml::Value::Float(
+            obj.extract::<f64>().map_err(|e| e.to_string())?,
+        ));
     }
     if let Ok(s) = obj.cast::<PyString>() {
-        return Ok(toml::Value::String(s.to_str().map_err(|e| e.to_string())?.to_string()));
+        return Ok(toml::Value::String(
+            s.to_str().map_err(|e| e.to_string())?.to_string(),
+        ));
     }
     if let Ok(d) = obj.cast::<PyDict>() {
         let mut table = toml::Table::new();
         for (k, v) in d.iter() {
             let Ok(k) = k.cast::<PyString>() else {
-                return Err(format!("a table's keys must be str, found {}", type_name(&k)));
+                return Err(format!(
+                    "a table's keys must be str, found {}",
+                    type_name(&k)
+                ));
             };
             let k = k.to_str().map_err(|e| e.to_string())?.to_string();
             let v = toml_value(&v, depth + 1).map_err(|e| format!("at `{k}`: {e}"))?;
@@ -85,7 +99,9 @@ fn toml_value(obj: &Bound<'_, PyAny>, depth: usize) -> Result<toml::Value, Strin
 
 /// `float`, `NoneType`: the type of `obj`, for messages.
 fn type_name(obj: &Bound<'_, PyAny>) -> String {
-    obj.get_type().name().map_or_else(|_| "object".to_string(), |n| n.to_string())
+    obj.get_type()
+        .name()
+        .map_or_else(|_| "object".to_string(), |n| n.to_string())
 }
 
 /// The Python value of a TOML value: float, int, str, bool, list, dict.
@@ -97,7 +113,10 @@ fn py_value<'py>(py: Python<'py>, v: &toml::Value) -> PyResult<Bound<'py, PyAny>
         toml::Value::Boolean(b) => b.into_pyobject(py)?.to_owned().into_any(),
         toml::Value::Datetime(d) => d.to_string().into_pyobject(py)?.into_any(),
         toml::Value::Array(a) => {
-            let items = a.iter().map(|x| py_value(py, x)).collect::<PyResult<Vec<_>>>()?;
+            let items = a
+                .iter()
+                .map(|x| py_value(py, x))
+                .collect::<PyResult<Vec<_>>>()?;
             PyList::new(py, items)?.into_any()
         }
         toml::Value::Table(t) => py_table(py, t)?.into_any(),
@@ -217,16 +236,29 @@ impl PyScenario {
     fn __eq__(&self, other: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
         let py = other.py();
         Ok(match other.cast::<PyScenario>() {
-            Ok(o) => self.inner.same_experiment(&o.get().inner).into_pyobject(py)?.to_owned().into_any().unbind(),
+            Ok(o) => self
+                .inner
+                .same_experiment(&o.get().inner)
+                .into_pyobject(py)?
+                .to_owned()
+                .into_any()
+                .unbind(),
             Err(_) => py.NotImplemented(),
         })
     }
 
     /// Pickling: the text, path and replaced keys; unpickling parses the text
     /// again (never the file).
-    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, (String, Option<String>, Vec<String>))> {
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, Parts)> {
         let restore = py.get_type::<PyScenario>().getattr("_from_parts")?;
-        Ok((restore, (self.inner.text.clone(), self.inner.path.clone(), self.inner.replaced.clone())))
+        Ok((
+            restore,
+            (
+                self.inner.text.clone(),
+                self.inner.path.clone(),
+                self.inner.replaced.clone(),
+            ),
+        ))
     }
 
     /// Unpickling: the scenario of `text`, named `path`, edited at `replaced`.
