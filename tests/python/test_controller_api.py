@@ -293,3 +293,18 @@ def test_reset_with_a_python_controller_restarts_the_loop():
     first = sim.run()
     sim.reset()
     assert_same_plant(first, sim.run())
+
+
+def test_a_simulators_scenario_pickles_and_reruns_identically():
+    import pickle
+
+    sc = paper(duration=4.0)
+    sim = flexarm.Simulator(sc)
+    for _ in range(100):
+        sim.step()
+    sc2 = pickle.loads(pickle.dumps(sim.scenario))
+    assert sc2 == sc
+    sim.run()
+    assert_same_plant(sim.log(), flexarm.Simulator(sc2).run())
+    sc3 = pickle.loads(pickle.dumps(sim.scenario))  # finished
+    assert sc3 == sc
