@@ -149,6 +149,18 @@ fn external_and_user_laws_allocate_nothing() {
     assert_eq!(sim.log().len(), 7501);
     assert_eq!(n, 0, "{n} allocations in the external replay");
 
+    // The same torques played back from a schedule (the command line's torque file).
+    use flexarm::control::external::{External, TorqueSchedule};
+    use flexarm::control::LambdaForm;
+    let times: Vec<f64> = (0..recorded.len()).map(|k| k as f64 * 1e-3).collect();
+    let schedule = TorqueSchedule::new(times, recorded.clone()).unwrap();
+    let mut sim = Simulator::with_controller(&ext, Box::new(External::with_schedule(LambdaForm::Joint, schedule))).unwrap();
+    let before = allocs();
+    sim.run().unwrap();
+    let n = allocs() - before;
+    assert_eq!(sim.log().len(), 7501);
+    assert_eq!(n, 0, "{n} allocations in the torque-file playback");
+
     let mut sim = Simulator::with_controller(&sc, Box::new(Hold([0.4, -0.02]))).unwrap();
     let before = allocs();
     sim.run().unwrap();

@@ -160,3 +160,20 @@ fn reset_runs_like_a_new_simulator() {
         assert_eq!((sim.t(), sim.state().to_vec(), sim.log().len()), before);
     }
 }
+
+/// The torques played back from a schedule (what `flexarm run --torques` does),
+/// written out as CSV text and read back, replay the paper case to the bit too.
+#[test]
+fn paper_case_replayed_from_a_torque_file_is_identical() {
+    use flexarm::control::external::{External, TorqueSchedule};
+    use flexarm::control::LambdaForm;
+    let text = PAPER.replacen("duration = 15.0", "duration = 5.0", 1);
+    let (log, tau, _) = record(&Scenario::parse(&text, None).unwrap());
+    let times: Vec<f64> = (0..tau.len()).map(|k| k as f64 * 1e-3).collect();
+    let csv = TorqueSchedule::new(times, tau).unwrap().to_csv();
+    let schedule = TorqueSchedule::parse_csv(&csv, "tau.csv").unwrap();
+    let ext = external(&text);
+    let mut sim = Simulator::with_controller(&ext, Box::new(External::with_schedule(LambdaForm::Joint, schedule))).unwrap();
+    sim.run().unwrap();
+    assert_same_plant(&log, sim.log());
+}

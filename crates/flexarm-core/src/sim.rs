@@ -9,7 +9,7 @@
 
 use crate::constraint::{Side, Surface};
 use crate::contact::{self, ContactForce, ContactLaw, ContactWork, BAUMGARTE_RATE};
-use crate::control::{lambda_in_form, registry, Controller, Sensors, ZeroTorque};
+use crate::control::{lambda_in_form, registry, Controller, Sensors};
 use crate::error::Error;
 use crate::integrate::{AnyIntegrator, IntegratorKind, IntegratorOptions, OdeSystem, Stats};
 use crate::model::{Data, Model};
@@ -144,7 +144,7 @@ impl Plant {
             surface: None,
             mode: ContactMode::Free,
             contact: ContactForce::default(),
-            control: Box::new(ZeroTorque),
+            control: registry::zero_torque(),
             continuous: false,
             work,
             v,
@@ -593,7 +593,7 @@ impl Simulator {
             integrator,
             integrator_kind: kind,
             integrator_options: opts.clone(),
-            initial_control: Box::new(ZeroTorque),
+            initial_control: registry::zero_torque(),
             initial_a: a.to_vec(),
             initial_a_dot: a_dot.to_vec(),
             y,

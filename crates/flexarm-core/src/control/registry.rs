@@ -13,7 +13,7 @@ pub fn from_scenario(scenario: &Scenario, model: &Model, surface: Option<Surface
     let k = &scenario.file.controller;
     let lambda_form = if k.lambda_form == "cartesian" { LambdaForm::Cartesian } else { LambdaForm::Joint };
     match k.kind.as_str() {
-        "none" => Ok(Box::new(ZeroTorque)),
+        "none" => Ok(zero_torque()),
         "external" => {
             if k.rate_hz == 0.0 {
                 return Err(scenario.error_at("controller.rate_hz", EXTERNAL_NEEDS_RATE).into());
@@ -42,6 +42,11 @@ pub fn from_scenario(scenario: &Scenario, model: &Model, surface: Option<Surface
             .error_at("controller.kind", format!("unknown controller kind \"{other}\""))
             .into()),
     }
+}
+
+/// The zero-torque law (`controller.kind = "none"`), the plant's default.
+pub fn zero_torque() -> Box<dyn Controller> {
+    Box::new(ZeroTorque)
 }
 
 /// Why `controller.kind = "external"` refuses `controller.rate_hz = 0`.
