@@ -622,6 +622,10 @@ pub const INTEGRATORS: &[&str] = &["rk45", "rk4", "implicit", "symplectic"];
 /// The controller kinds a scenario may use.
 pub const CONTROLLERS: &[&str] = &["none", "hamiltonian", "hamiltonian-literal", "external"];
 
+/// Why `controller.kind = "external"` refuses `controller.rate_hz = 0`.
+pub const EXTERNAL_NEEDS_RATE: &str = "must be > 0 for controller.kind = \"external\": the caller's torques are \
+     held one control period each (zero-order hold), and a rate of 0 (continuous time) has no periods";
+
 /// Smallest `sim.dt`, s: the resolution of MCAP log time (integer nanoseconds).
 pub const MIN_DT: f64 = 1e-9;
 /// Largest `sim.log_rate_hz`, Hz.
@@ -685,7 +689,7 @@ fn validate(s: &ScenarioFile, c: &Ctx) -> Result<ArmParams, ScenarioError> {
     c.one_of("controller.kind", &k.kind, CONTROLLERS)?;
     c.non_negative("controller.rate_hz", k.rate_hz)?;
     if k.kind == "external" && k.rate_hz == 0.0 {
-        return Err(c.err("controller.rate_hz", crate::control::registry::EXTERNAL_NEEDS_RATE));
+        return Err(c.err("controller.rate_hz", EXTERNAL_NEEDS_RATE));
     }
     c.length("controller.ki", &k.ki, 4, "one gain per constraint function")?;
     c.length("controller.kp", &k.kp, 4, "one gain per constraint function")?;

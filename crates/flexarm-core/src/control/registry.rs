@@ -4,7 +4,7 @@ use super::{elbow_branch, Controller, ControllerConfig, External, LambdaForm, Li
 use crate::constraint::{JointConstraint, Surface};
 use crate::error::Error;
 use crate::model::Model;
-use crate::scenario::Scenario;
+use crate::scenario::{Scenario, EXTERNAL_NEEDS_RATE};
 
 /// The law of `scenario` (`controller.kind`) for `model`, with the surface the
 /// plant has (`None`: free motion). The Hamiltonian laws need a surface; the
@@ -48,10 +48,6 @@ pub fn from_scenario(scenario: &Scenario, model: &Model, surface: Option<Surface
 pub fn zero_torque() -> Box<dyn Controller> {
     Box::new(ZeroTorque)
 }
-
-/// Why `controller.kind = "external"` refuses `controller.rate_hz = 0`.
-pub const EXTERNAL_NEEDS_RATE: &str = "must be > 0 for controller.kind = \"external\": the caller's torques are \
-     held one control period each (zero-order hold), and a rate of 0 (continuous time) has no periods";
 
 /// The settings of the Hamiltonian laws from `[controller]`.
 pub fn hamiltonian_config(scenario: &Scenario) -> ControllerConfig {
