@@ -16,11 +16,6 @@
 # or cell by cell (`# %%`) in an editor that runs such cells. It needs the `flexarm`
 # module (`pip install ./crates/flexarm-py`), numpy and matplotlib.
 #
-# Status: this version's simulator refuses the paper's controller and surface
-# ("is not implemented in this version"); the script is written to the interface
-# (`shared/design/interfaces.md`) and runs once they are in. Until then it runs on
-# a free-motion scenario, e.g. `examples/free-vibration.toml`: the figures that need
-# a controller or a surface then show what there is (zero references, no force).
 # Importing it runs nothing.
 
 # %%

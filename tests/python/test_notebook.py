@@ -1,7 +1,8 @@
 """examples/notebook_paper_case.py: importing it runs nothing, and its helpers work on
 a free-motion log. Its whole run (the paper case, examples/choi1998.toml) is not
-tested here: this version's simulator refuses the paper's controller and surface.
-The figures are drawn when matplotlib is installed (it is not a test dependency)."""
+repeated here: the paper case's figures and numbers are tested in Rust
+(tests/paper.rs). The figures are drawn when matplotlib is installed (it is not a
+test dependency)."""
 
 import importlib.util
 from pathlib import Path
