@@ -1,7 +1,7 @@
 //! Torque schedules of `controller.kind = "external"`: the joint torques a caller
 //! supplies, one pair per control period, held over the period (zero-order hold).
 //! On the command line they come from a CSV file (`flexarm run SCENARIO --torques
-//! FILE.csv`); the format is in `docs/torque-file.md`:
+//! FILE.csv`); the format is in `docs/scenario.md` ("Torque files"):
 //!
 //! ```text
 //! # t (s), tau_1 (N m), tau_2 (N m)
@@ -112,6 +112,10 @@ pub struct TorqueSchedule {
     times: Vec<f64>,
     /// Row torques [tau_1, tau_2], N m, one per time.
     tau: Vec<[f64; 2]>,
+    /// Where the first and the last row's times are in the file the schedule was
+    /// read from: (1-based line, 1-based character column), for the errors of
+    /// [`TorqueSchedule::check_covers`]; `None` for a schedule built by `new`.
+    located: Option<[(usize, usize); 2]>,
 }
 
 impl TorqueSchedule {
@@ -159,7 +163,7 @@ impl TorqueSchedule {
                 ));
             }
         }
-        Ok(Self { times, tau })
+        Ok(Self { times, tau, located: None })
     }
 
     /// Parses the text of a torque file (format in the module doc); `file` names it
@@ -209,11 +213,13 @@ impl TorqueSchedule {
         let mut times = Vec::new();
         let mut tau = Vec::new();
         let mut last_line = 0;
+        let (mut first_at, mut last_at) = (None, (0, 0));
         for (n, l) in lines {
             if is_skipped(l) {
                 continue;
             }
             let mut row = [0.0; 3];
+            let mut t_start = 0;
             let mut count = 0;
             for (start, field) in fields(l) {
                 count += 1;
@@ -229,6 +235,9 @@ impl TorqueSchedule {
                     ));
                 }
                 let which = order[count - 1];
+                if which == 0 {
+                    t_start = start;
+                }
                 row[which] = parse_number(field).map_err(|found| {
                     let message = format!("column `{}`: must be a finite number, found {found}", COLUMNS[which]);
                     err(n, Some(column_at(l, start)), message)
@@ -249,10 +258,9 @@ impl TorqueSchedule {
             let [t, tau_1, tau_2] = row;
             if let Some(&prev) = times.last() {
                 if !(t > prev) {
-                    let start = fields(l).nth(order.iter().position(|&c| c == 0).unwrap_or(0)).map_or(0, |(s, _)| s);
                     return Err(err(
                         n,
-                        Some(column_at(l, start)),
+                        Some(column_at(l, t_start)),
                         format!(
                             "column `t`: times must increase strictly, found t = {t} s after t = {prev} s on line {last_line}"
                         ),
@@ -262,6 +270,8 @@ impl TorqueSchedule {
             times.push(t);
             tau.push([tau_1, tau_2]);
             last_line = n;
+            last_at = (n, column_at(l, t_start));
+            first_at.get_or_insert(last_at);
         }
         if times.is_empty() {
             return Err(err(
@@ -270,14 +280,16 @@ impl TorqueSchedule {
                 "no data rows after the header: add at least one row `t, tau_1, tau_2` (s, N m, N m), e.g. `0,0,0`".into(),
             ));
         }
-        Ok(Self { times, tau })
+        let located = first_at.map(|first| [first, last_at]);
+        Ok(Self { times, tau, located })
     }
 
-    /// Reads and parses a torque file; an unreadable file is an error naming it.
+    /// Reads and parses a torque file; an unreadable file (missing, a directory,
+    /// not UTF-8) is an error naming it.
     pub fn load(path: &Path) -> Result<Self, TorqueFileError> {
         let name = path.display().to_string();
         let text = std::fs::read_to_string(path)
-            .map_err(|e| TorqueFileError::new(&name, None, None, format!("cannot read the file: {e}")))?;
+            .map_err(|e| TorqueFileError::new(&name, None, None, format!("cannot read the file: {e}: {READABLE}")))?;
         Self::parse_csv(&text, &name)
     }
 
@@ -291,7 +303,9 @@ impl TorqueSchedule {
     ///   torques says "hold to the end").
     ///
     /// Both use a tolerance of `TIME_TOLERANCE * max(|t|, period)`. Errors name
-    /// [`NO_FILE`]: set the file with [`TorqueFileError::with_file`].
+    /// [`NO_FILE`] (set the file with [`TorqueFileError::with_file`]) and, for a
+    /// schedule read from a file, the line and column of the first or last row's
+    /// time.
     ///
     /// ```
     /// use flexarm_core::torque_file::TorqueSchedule;
@@ -301,6 +315,11 @@ impl TorqueSchedule {
     /// ```
     pub fn check_covers(&self, t_start: f64, t_end: f64, period: f64) -> Result<(), TorqueFileError> {
         let fail = |message: String| Err(TorqueFileError::new(NO_FILE, None, None, message));
+        // At the first (0) or last (1) row's time, when read from a file.
+        let fail_at = |row: usize, message: String| {
+            let at = self.located.map(|l| l[row]);
+            Err(TorqueFileError::new(NO_FILE, at.map(|a| a.0), at.map(|a| a.1), message))
+        };
         if !(period.is_finite() && period > 0.0) {
             return fail(format!("the control period must be a finite number > 0 s, found {period}"));
         }
@@ -314,10 +333,11 @@ impl TorqueSchedule {
         let tol = |t: f64| TIME_TOLERANCE * t.abs().max(period);
         let (first, last) = (self.times[0], self.times[self.times.len() - 1]);
         if first > t_start + tol(t_start) {
-            return fail(format!(
+            let message = format!(
                 "the file starts at t = {first} s but the run starts at t = {t_start} s: add a row at t = {t_start} s \
                  with the torques of the first control period"
-            ));
+            );
+            return fail_at(0, message);
         }
         // The number of periods as the simulator counts them: period j ends at
         // min(t_start + (j + 1) period, t_end) and the run stops once t >= t_end.
@@ -330,10 +350,11 @@ impl TorqueSchedule {
         }
         let last_start = t_start + (n - 1.0) * period;
         if last < last_start - tol(last_start) {
-            return fail(format!(
+            let message = format!(
                 "the file ends at t = {last} s; the run's last control period starts at t = {last_start} s: add rows \
                  up to it (a row at t = {t_end} s repeating the last torques holds them to the end)"
-            ));
+            );
+            return fail_at(1, message);
         }
         Ok(())
     }
@@ -421,6 +442,9 @@ impl TorqueSchedule {
         out
     }
 }
+
+/// What a torque file must be, for the error of an unreadable one.
+const READABLE: &str = "a torque file is a readable UTF-8 text file, CSV with the columns t, tau_1, tau_2";
 
 /// Blank lines and `#` comments.
 fn is_skipped(line: &str) -> bool {
@@ -516,7 +540,9 @@ fn parse_header(
         order[j] = c;
     }
     if let Some(c) = seen.iter().position(Option::is_none) {
-        return Err(err(n, None, format!("missing column `{}`: {valid}", COLUMNS[c])));
+        // Located where the missing name would be added: after the header's end.
+        let end = Some(header.trim_end().chars().count() + 1);
+        return Err(err(n, end, format!("missing column `{}`: {valid}", COLUMNS[c])));
     }
     Ok(order)
 }
@@ -582,8 +608,11 @@ mod tests {
         assert!(e.message.starts_with("empty column name"), "{e}");
         let e = error("t,tau_1,tau_2,t\n", Some(1), Some(15));
         assert!(e.message.starts_with("column `t` appears twice (fields 1 and 4)"), "{e}");
-        let e = error("t , tau_2\n0,1\n", Some(1), None);
+        // A missing column is located after the header's end, where it would go.
+        let e = error("t , tau_2  \n0,1\n", Some(1), Some(10));
         assert!(e.message.starts_with("missing column `tau_1`"), "{e}");
+        let e = error("\u{feff}tau_1,tau_2\r\n", Some(1), Some(12));
+        assert!(e.message.starts_with("missing column `t`"), "{e}");
         // Names are case-sensitive and carry no units.
         error("T,tau_1,tau_2\n", Some(1), Some(1));
         error("t [s],tau_1,tau_2\n", Some(1), Some(1));
@@ -660,6 +689,7 @@ mod tests {
         let e = TorqueSchedule::load(&path).unwrap_err();
         assert_eq!(e.file, path.display().to_string());
         assert!(e.message.starts_with("cannot read the file: "), "{e}");
+        assert!(e.message.ends_with(": a torque file is a readable UTF-8 text file, CSV with the columns t, tau_1, tau_2"), "{e}");
         std::fs::write(&path, "t,tau_1,tau_2\n0,1,2\n0,1,2\n").unwrap();
         let e = TorqueSchedule::load(&path).unwrap_err();
         std::fs::remove_file(&path).unwrap();
@@ -830,6 +860,16 @@ mod tests {
         );
         s.check_covers(0.001, 1.0, 0.001).unwrap();
         s.check_covers(0.0015, 1.0, 0.001).unwrap();
+        // A schedule read from a file: the errors point at the first or last row's
+        // time (line, character column); one built by `new` has no lines.
+        let s = parse("tau_1,  t ,tau_2\n# c\n0, 0.5,0\n\n0,  1,0\n").unwrap();
+        let e = s.check_covers(0.0, 2.0, 0.001).unwrap_err();
+        assert_eq!((e.line, e.column), (Some(3), Some(4)), "{e}");
+        assert!(e.message.starts_with("the file starts at t = 0.5 s"), "{e}");
+        let e = s.check_covers(0.5, 2.0, 0.001).unwrap_err().with_file("run.csv");
+        assert!(e.to_string().starts_with("run.csv:5:5: the file ends at t = 1 s"), "{e}");
+        let e = on_grid(2, 0.5).check_covers(-1.0, 2.0, 0.5).unwrap_err();
+        assert_eq!((e.line, e.column), (None, None), "{e}");
         // Invalid runs are errors, not panics.
         for (a, b, p) in [(0.0, 1.0, 0.0), (0.0, 1.0, f64::NAN), (1.0, 1.0, 0.1), (0.0, f64::INFINITY, 0.1), (0.0, 1e10, 1e-9)] {
             assert!(s.check_covers(a, b, p).is_err(), "{a} {b} {p}");
