@@ -333,12 +333,15 @@ fn simulator(args: &Args, scenario: &Scenario) -> Result<Simulator, CliError> {
 }
 
 /// The `--record-torques` file: written to `FILE.partial` as the run goes and
-/// renamed when the run ends (finished, failed or interrupted), like the log.
+/// renamed when the run ends (finished, failed or interrupted), like the log. A
+/// recorder dropped without [`TorqueRecorder::finish`] (the log could not be
+/// created or written) removes its partial file: bad input leaves nothing behind.
 struct TorqueRecorder {
     path: PathBuf,
     partial: PathBuf,
     out: BufWriter<File>,
     error: Option<io::Error>,
+    finished: bool,
 }
 
 impl TorqueRecorder {
@@ -356,7 +359,7 @@ impl TorqueRecorder {
             .map_err(|e| CliError::Input(format!("{}: cannot create the torque file: {e}", partial.display())))?;
         let mut out = BufWriter::new(file);
         let error = writeln!(out, "t,tau_1,tau_2").err();
-        Ok(Self { path: path.to_path_buf(), partial, out, error })
+        Ok(Self { path: path.to_path_buf(), partial, out, error, finished: false })
     }
 
     /// One period's torques, held from `t` (s); numbers in their shortest
@@ -368,6 +371,7 @@ impl TorqueRecorder {
     }
 
     fn finish(mut self) -> Result<(), CliError> {
+        self.finished = true;
         let flushed = self.out.flush();
         if let Some(e) = self.error.take().or(flushed.err()) {
             let _ = std::fs::remove_file(&self.partial);
@@ -380,6 +384,14 @@ impl TorqueRecorder {
                 self.path.display()
             )))
         })
+    }
+}
+
+impl Drop for TorqueRecorder {
+    fn drop(&mut self) {
+        if !self.finished {
+            let _ = std::fs::remove_file(&self.partial);
+        }
     }
 }
 
