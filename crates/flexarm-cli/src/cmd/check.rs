@@ -46,6 +46,7 @@ struct CheckReport {
     /// Present when `surface.shape = "circle"`.
     surface: Option<SurfaceReport>,
     initial: InitialReport,
+    controller: ControllerReport,
     step: StepReport,
     /// Each warning as `file:line:col: key `x.y`: message`.
     warnings: Vec<String>,
@@ -108,6 +109,18 @@ struct InitialReport {
     clearance_m: Option<f64>,
     /// Free Hamiltonian at the initial state, J.
     energy_j: f64,
+}
+
+#[derive(Debug, Serialize)]
+struct ControllerReport {
+    /// `controller.kind`.
+    kind: String,
+    /// `controller.rate_hz`, Hz (0: evaluated continuously).
+    rate_hz: f64,
+    /// Where the torques come from: `"zero"` (`kind = "none"`), `"law"` (computed
+    /// by the controller), `"external"` (given by the caller: `flexarm run SCENARIO
+    /// --torques FILE.csv`).
+    torques: &'static str,
 }
 
 #[derive(Debug, Serialize)]
@@ -249,6 +262,19 @@ fn analyse(scenario: &Scenario, model: &Model) -> Result<CheckReport, CliError> 
         );
     }
 
+    // The controller: where the torques come from (the scenario has checked the
+    // kind and the rate).
+    let k = &scenario.file.controller;
+    let controller = ControllerReport {
+        kind: k.kind.clone(),
+        rate_hz: k.rate_hz,
+        torques: match k.kind.as_str() {
+            "none" => "zero",
+            "external" => "external",
+            _ => "law",
+        },
+    };
+
     Ok(CheckReport {
         file: scenario.path.clone().unwrap_or_default(),
         name: scenario.file.name.clone(),
@@ -264,6 +290,7 @@ fn analyse(scenario: &Scenario, model: &Model) -> Result<CheckReport, CliError> 
             clearance_m: clearance,
             energy_j: energy,
         },
+        controller,
         step: StepReport {
             integrator: sim.integrator.clone(),
             fixed_step: fixed,
@@ -351,6 +378,25 @@ fn render(r: &CheckReport) -> String {
     }
     init.push_str(&format!("\nenergy H = {} J", num(i.energy_j, 6)));
     rep.line("initial", init);
+
+    let c = &r.controller;
+    let hold = if c.rate_hz > 0.0 {
+        format!("at {} Hz, each held over its period (zero-order hold)", c.rate_hz)
+    } else {
+        "evaluated continuously (rate_hz = 0)".to_string()
+    };
+    rep.line(
+        "controller",
+        match c.torques {
+            "zero" => "none: zero joint torques".to_string(),
+            "external" => format!(
+                "external: torques from the caller {hold}; give them with `flexarm run {} --torques FILE.csv` \
+                 (columns t, tau_1, tau_2)",
+                r.file
+            ),
+            _ => format!("{}: torques computed by the law {hold}", c.kind),
+        },
+    );
 
     let s = &r.step;
     rep.line(
