@@ -420,6 +420,17 @@ impl TorqueSchedule {
         &self.tau
     }
 
+    /// Writes one row `t,tau_1,tau_2` (and a newline) in the form of
+    /// [`TorqueSchedule::to_csv`].
+    pub fn write_row(out: &mut impl std::fmt::Write, t: f64, tau: [f64; 2]) -> std::fmt::Result {
+        write_number(out, t)?;
+        out.write_char(',')?;
+        write_number(out, tau[0])?;
+        out.write_char(',')?;
+        write_number(out, tau[1])?;
+        out.write_char('\n')
+    }
+
     /// The schedule as a torque file: the header `t,tau_1,tau_2` and one line per
     /// row, each number in Rust's shortest round-trip form (`{}`, or `{:e}` below
     /// 1e-5 or from 1e16 in magnitude, to keep subnormals and large values short),
@@ -433,9 +444,8 @@ impl TorqueSchedule {
                 if i > 0 {
                     out.push(',');
                 }
-                let m = x.abs();
                 // Writing to a String cannot fail.
-                let _ = if m != 0.0 && !(1e-5..1e16).contains(&m) { write!(out, "{x:e}") } else { write!(out, "{x}") };
+                let _ = write_number(&mut out, x);
             }
             out.push('\n');
         }
@@ -545,6 +555,17 @@ fn parse_header(
         return Err(err(n, end, format!("missing column `{}`: {valid}", COLUMNS[c])));
     }
     Ok(order)
+}
+
+/// `x` in Rust's shortest round-trip form: `{}`, or `{:e}` below 1e-5 or from 1e16
+/// in magnitude (short subnormals and large values); parses back to the same bits.
+fn write_number(out: &mut impl std::fmt::Write, x: f64) -> std::fmt::Result {
+    let m = x.abs();
+    if m != 0.0 && !(1e-5..1e16).contains(&m) {
+        write!(out, "{x:e}")
+    } else {
+        write!(out, "{x}")
+    }
 }
 
 #[cfg(test)]

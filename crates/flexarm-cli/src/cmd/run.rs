@@ -342,6 +342,8 @@ struct TorqueRecorder {
     out: BufWriter<File>,
     error: Option<io::Error>,
     finished: bool,
+    /// One row's text (kept, so that writing a row allocates nothing).
+    line: String,
 }
 
 impl TorqueRecorder {
@@ -359,14 +361,18 @@ impl TorqueRecorder {
             .map_err(|e| CliError::Input(format!("{}: cannot create the torque file: {e}", partial.display())))?;
         let mut out = BufWriter::new(file);
         let error = writeln!(out, "t,tau_1,tau_2").err();
-        Ok(Self { path: path.to_path_buf(), partial, out, error, finished: false })
+        Ok(Self { path: path.to_path_buf(), partial, out, error, finished: false, line: String::with_capacity(80) })
     }
 
     /// One period's torques, held from `t` (s); numbers in their shortest
-    /// round-trip form, so that the file replays bit for bit.
+    /// round-trip form (the core's torque-file writer), so that the file replays
+    /// bit for bit.
     fn push(&mut self, t: f64, tau: [f64; 2]) {
         if self.error.is_none() {
-            self.error = writeln!(self.out, "{t},{},{}", tau[0], tau[1]).err();
+            self.line.clear();
+            // Writing to a String cannot fail.
+            let _ = TorqueSchedule::write_row(&mut self.line, t, tau);
+            self.error = self.out.write_all(self.line.as_bytes()).err();
         }
     }
 
