@@ -4,9 +4,10 @@ same periods run inside Rust, measured in one process, interleaved.
     python benches/python_overhead.py [--repeat N]
 
 Cases, each on the same physics and the same periods (15 000 periods of 1 ms):
-- free motion with zero torque: `kind = "none"` run() in Rust, against
-  `kind = "external"` driven by `step((0.0, 0.0))` from a Python loop, and against
-  `Simulator(sc, controller=lambda s: ZERO)` run();
+- the paper arm at rest in free motion with zero torque (one integrator step per
+  period, so that the physics costs little beside the overhead): `kind = "none"`
+  run() in Rust, against `kind = "external"` driven by `step((0.0, 0.0))` from a
+  Python loop, and against `Simulator(sc, controller=lambda s: ZERO)` run();
 - the paper case: its realisable law run() in Rust, against its recorded torques
   replayed by `step(tau)` (the replay's log is identical to the bit).
 The overhead per period is (Python-driven time - Rust time) / periods. Times are
@@ -39,8 +40,7 @@ def best(fn, repeat: int) -> tuple[float, float]:
 def main(argv: list[str]) -> None:
     repeat = int(argv[argv.index("--repeat") + 1]) if "--repeat" in argv else 7
     paper = flexarm.Scenario.load(ROOT / "examples" / "choi1998.toml")
-    free = paper.replace({"surface.shape": "none", "controller.kind": "none", "initial.theta_dot": [0.5, -0.3],
-                          "initial.q": [0.002, 0.0]})
+    free = paper.replace({"surface.shape": "none", "controller.kind": "none"})
     free_ext = free.replace({"controller.kind": "external"})
     paper_ext = paper.replace({"controller.kind": "external"})
 
@@ -73,8 +73,8 @@ def main(argv: list[str]) -> None:
         for tau in torques:
             step(tau)
 
-    cases = [("free, Rust run()", rust_free), ("free, step(tau) loop", steps_free),
-             ("free, controller=f run()", callback_free), ("paper, Rust run()", rust_paper),
+    cases = [("rest, Rust run()", rust_free), ("rest, step(tau) loop", steps_free),
+             ("rest, controller=f run()", callback_free), ("paper, Rust run()", rust_paper),
              ("paper, step(tau) replay", steps_paper)]
     results = {name: [] for name, _ in cases}
     for _ in range(repeat):  # interleaved, so that load changes hit every case alike
@@ -86,7 +86,7 @@ def main(argv: list[str]) -> None:
     for name, _ in cases:
         print(f"  {name:28s} {1e3 * cpu[name]:8.2f} ms  ({1e3 * wall[name]:8.2f} ms)  "
               f"{1e6 * cpu[name] / periods:6.3f} us/period")
-    for py, rs in (("free, step(tau) loop", "free, Rust run()"), ("free, controller=f run()", "free, Rust run()"),
+    for py, rs in (("rest, step(tau) loop", "rest, Rust run()"), ("rest, controller=f run()", "rest, Rust run()"),
                    ("paper, step(tau) replay", "paper, Rust run()")):
         over = (cpu[py] - cpu[rs]) / periods
         print(f"  overhead {py:28s} {1e6 * over:6.3f} us/period ({cpu[py] / cpu[rs]:.2f}x the Rust run)")
