@@ -318,6 +318,9 @@ def documented_keys() -> set[str]:
         if line.startswith("## "):
             m = re.match(r"## `\[([\w.]+)\]`", line)
             section = m.group(1) if m else ("" if line == "## Top level" else None)
+        elif line.startswith("### "):
+            # A subsection (e.g. the torque files' columns) holds no keys of the table.
+            section = None
         elif section is not None and (m := re.match(r"\| `([\w.]+)` \|", line)):
             keys.add(f"{section}.{m.group(1)}" if section else m.group(1))
     return keys
