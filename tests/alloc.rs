@@ -168,3 +168,22 @@ fn external_and_user_laws_allocate_nothing() {
     assert_eq!(sim.log().len(), 7501);
     assert_eq!(n, 0, "{n} allocations in the run of a user's law");
 }
+
+/// The paper case closed by each baseline law (hybrid, impedance, force-pi, pd):
+/// no allocation over the whole run.
+#[test]
+fn baseline_laws_allocate_nothing() {
+    let text = include_str!("../examples/choi1998.toml");
+    for kind in ["hybrid", "impedance", "force-pi", "pd"] {
+        let sc = flexarm::Scenario::parse(&text.replacen("kind = \"hamiltonian\"", &format!("kind = \"{kind}\""), 1), None).unwrap();
+        let mut sim = Simulator::new(&sc).unwrap();
+        let before = allocs();
+        while !sim.finished() {
+            sim.step().unwrap();
+        }
+        let n = allocs() - before;
+        assert!(sim.stats().first_touch.is_some(), "{kind}");
+        assert_eq!(sim.log().len(), 7501);
+        assert_eq!(n, 0, "{kind}: {n} allocations in the closed-loop run");
+    }
+}

@@ -138,7 +138,8 @@ impl Default for Ramp {
 #[derive(Clone, Debug, Deserialize, PartialEq, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ControllerSection {
-    /// `"none"`, `"hamiltonian"`, `"hamiltonian-literal"` or `"external"`.
+    /// `"none"`, `"hamiltonian"`, `"hamiltonian-literal"`, `"external"`, or a
+    /// baseline law: `"hybrid"`, `"impedance"`, `"force-pi"`, `"pd"`.
     pub kind: String,
     /// Sample rate of the zero-order hold, Hz (0: continuous).
     pub rate_hz: f64,
@@ -166,6 +167,119 @@ pub struct ControllerSection {
     /// Cut-off of the low-pass filter on the joint rates of the damping terms
     /// (realisable controller), Hz; 0 = no filter.
     pub velocity_filter_hz: f64,
+    /// Set normal force of the baseline laws (`hybrid`, `impedance`, `force-pi`,
+    /// `pd`), N (>= 0 presses the tip on the surface).
+    pub force_desired: f64,
+    /// Settings of `kind = "hybrid"`.
+    pub hybrid: HybridSection,
+    /// Settings of `kind = "impedance"`.
+    pub impedance: ImpedanceSection,
+    /// Settings of `kind = "force-pi"`.
+    pub force_pi: ForcePiSection,
+    /// Settings of `kind = "pd"`.
+    pub pd: PdSection,
+}
+
+/// The `[controller.hybrid]` table: dynamic hybrid position/force control
+/// (docs/controller.md, "Baseline force controllers").
+#[derive(Clone, Debug, Deserialize, PartialEq, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct HybridSection {
+    /// Tangential position gain (operational-space acceleration per metre), 1/s^2.
+    pub position_gain: f64,
+    /// Tangential velocity gain, 1/s.
+    pub velocity_gain: f64,
+    /// Proportional gain on the normal-force error, N/N.
+    pub force_gain: f64,
+    /// Integral gain on the normal-force error, 1/s.
+    pub force_integral_gain: f64,
+    /// Damping along the normal in contact (active damping of the force
+    /// direction), N s/m.
+    pub normal_damping: f64,
+    /// Gain on the tip-deflection rate fed back through joint 2, N s (0: off).
+    pub modal_damping_gain: f64,
+    /// Rise time of the force reference after the first touch, s (0: a step).
+    pub force_ramp_time: f64,
+}
+
+impl Default for HybridSection {
+    fn default() -> Self {
+        Self {
+            position_gain: 5.0,
+            velocity_gain: 5.0,
+            force_gain: 0.0,
+            force_integral_gain: 2.0,
+            normal_damping: 0.5,
+            modal_damping_gain: 0.0,
+            force_ramp_time: 0.5,
+        }
+    }
+}
+
+/// The `[controller.impedance]` table: Hogan's impedance control, stiffness form.
+#[derive(Clone, Debug, Deserialize, PartialEq, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ImpedanceSection {
+    /// Tangential stiffness of the Cartesian spring, N/m.
+    pub tangential_stiffness: f64,
+    /// Normal stiffness of the Cartesian spring, N/m (> 0).
+    pub normal_stiffness: f64,
+    /// Damping rate: the damper is this times the rigid arm's Cartesian inertia, 1/s.
+    pub damping: f64,
+    /// Place the set point deeper by the beam's static compliance along the
+    /// normal times the set force, so that the spring in series with the beam
+    /// presses with `force_desired`.
+    pub compensate_beam: bool,
+}
+
+impl Default for ImpedanceSection {
+    fn default() -> Self {
+        Self { tangential_stiffness: 45.0, normal_stiffness: 20.0, damping: 5.0, compensate_beam: true }
+    }
+}
+
+/// The `[controller.force_pi]` table: explicit force control (PI plus
+/// feed-forward) with a tangential PD.
+#[derive(Clone, Debug, Deserialize, PartialEq, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ForcePiSection {
+    /// Proportional gain on the normal-force error, N/N.
+    pub force_gain: f64,
+    /// Integral gain on the normal-force error, 1/s.
+    pub force_integral_gain: f64,
+    /// Damping along the normal in contact, N s/m.
+    pub normal_damping: f64,
+    /// Tangential stiffness, as a joint-1 stiffness on the arc error over the
+    /// radius, N m/rad.
+    pub tangential_stiffness: f64,
+    /// Tangential damping, as a joint-1 damping, N m s/rad.
+    pub tangential_damping: f64,
+}
+
+impl Default for ForcePiSection {
+    fn default() -> Self {
+        Self { force_gain: 0.0, force_integral_gain: 2.0, normal_damping: 0.5, tangential_stiffness: 11.5, tangential_damping: 11.5 }
+    }
+}
+
+/// The `[controller.pd]` table: joint PD with gravity compensation.
+#[derive(Clone, Debug, Deserialize, PartialEq, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PdSection {
+    /// Joint stiffnesses `[kp1, kp2]`, N m/rad.
+    pub stiffness: Vec<f64>,
+    /// Joint dampings `[kd1, kd2]`, N m s/rad.
+    pub damping: Vec<f64>,
+    /// Place the elbow reference past the loaded elbow on the surface by
+    /// `force_desired` times the lever over kp2, so that the PD presses with the
+    /// set force at rest (false: aim `approach_margin` past the surface).
+    pub press: bool,
+}
+
+impl Default for PdSection {
+    fn default() -> Self {
+        Self { stiffness: vec![11.5, 1.0], damping: vec![11.5, 0.1], press: true }
+    }
 }
 
 impl Default for ControllerSection {
@@ -183,6 +297,11 @@ impl Default for ControllerSection {
             force_integral_gain: 1.0,
             joint2_damping: 0.1,
             velocity_filter_hz: 50.0,
+            force_desired: 1.0,
+            hybrid: HybridSection::default(),
+            impedance: ImpedanceSection::default(),
+            force_pi: ForcePiSection::default(),
+            pd: PdSection::default(),
         }
     }
 }
@@ -620,7 +739,7 @@ fn quoted(v: &[&str]) -> String {
 /// The integrator names a scenario may use.
 pub const INTEGRATORS: &[&str] = &["rk45", "rk4", "implicit", "symplectic"];
 /// The controller kinds a scenario may use.
-pub const CONTROLLERS: &[&str] = &["none", "hamiltonian", "hamiltonian-literal", "external"];
+pub const CONTROLLERS: &[&str] = &["none", "hamiltonian", "hamiltonian-literal", "external", "hybrid", "impedance", "force-pi", "pd"];
 
 /// Why `controller.kind = "external"` refuses `controller.rate_hz = 0`.
 pub const EXTERNAL_NEEDS_RATE: &str = "must be > 0 for controller.kind = \"external\": the caller's torques are \
@@ -716,6 +835,37 @@ fn validate(s: &ScenarioFile, c: &Ctx) -> Result<ArmParams, ScenarioError> {
     c.non_negative("controller.force_integral_gain", k.force_integral_gain)?;
     c.non_negative("controller.joint2_damping", k.joint2_damping)?;
     c.non_negative("controller.velocity_filter_hz", k.velocity_filter_hz)?;
+    c.non_negative("controller.force_desired", k.force_desired)?;
+    let h = &k.hybrid;
+    for (key, v) in [
+        ("controller.hybrid.position_gain", h.position_gain),
+        ("controller.hybrid.velocity_gain", h.velocity_gain),
+        ("controller.hybrid.force_gain", h.force_gain),
+        ("controller.hybrid.force_integral_gain", h.force_integral_gain),
+        ("controller.hybrid.normal_damping", h.normal_damping),
+        ("controller.hybrid.modal_damping_gain", h.modal_damping_gain),
+        ("controller.hybrid.force_ramp_time", h.force_ramp_time),
+        ("controller.impedance.tangential_stiffness", k.impedance.tangential_stiffness),
+        ("controller.impedance.damping", k.impedance.damping),
+        ("controller.force_pi.force_gain", k.force_pi.force_gain),
+        ("controller.force_pi.force_integral_gain", k.force_pi.force_integral_gain),
+        ("controller.force_pi.normal_damping", k.force_pi.normal_damping),
+        ("controller.force_pi.tangential_stiffness", k.force_pi.tangential_stiffness),
+        ("controller.force_pi.tangential_damping", k.force_pi.tangential_damping),
+    ] {
+        c.non_negative(key, v)?;
+    }
+    // The set point lies force_desired / normal_stiffness behind the surface.
+    c.positive("controller.impedance.normal_stiffness", k.impedance.normal_stiffness)?;
+    for (key, v, what) in [("controller.pd.stiffness", &k.pd.stiffness, "kp1, kp2"), ("controller.pd.damping", &k.pd.damping, "kd1, kd2")] {
+        c.length(key, v, 2, what)?;
+        if v.iter().any(|g| *g < 0.0) {
+            return Err(c.err(key, format!("gains must be >= 0, found {v:?}")));
+        }
+    }
+    if k.kind == "pd" && k.pd.press && k.pd.stiffness[1] == 0.0 {
+        return Err(c.err("controller.pd.stiffness", "kp2 must be > 0 with controller.pd.press = true: the set force is kp2 times the elbow offset"));
+    }
 
     let init = &s.initial;
     let joint_why = "theta1, theta2";
@@ -908,7 +1058,21 @@ fn missing_field(message: &str) -> Option<&str> {
 
 /// The keys that must be tables, if written.
 const TABLES: &[&str] =
-    &["arm", "arm.link1", "arm.link2", "surface", "contact", "controller", "controller.theta1_desired", "initial", "sim"];
+    &[
+    "arm",
+    "arm.link1",
+    "arm.link2",
+    "surface",
+    "contact",
+    "controller",
+    "controller.theta1_desired",
+    "controller.hybrid",
+    "controller.impedance",
+    "controller.force_pi",
+    "controller.pd",
+    "initial",
+    "sim",
+];
 
 /// Refuses a section written as anything but a table. serde would accept an array
 /// for a table, its values taken positionally (`sim = [0.001]` as

@@ -18,6 +18,11 @@
 //!   stabilise the physical plant.
 //! - `external` ([`external::External`]): torques from the caller, one pair per
 //!   control period (a torque file on the command line, `step(tau)` in Python).
+//! - the baseline force controllers, collocated, on one shared task ([`task`]):
+//!   `hybrid` ([`hybrid::Hybrid`], hybrid position/force control in operational
+//!   space), `impedance` ([`impedance::Impedance`], Hogan's stiffness form, no
+//!   force sensor), `force-pi` ([`force_pi::ForcePi`], explicit PI force control)
+//!   and `pd` ([`pd::Pd`], joint PD with gravity compensation).
 //!
 //! A law of the user's own plugs in through
 //! [`Simulator::with_controller`](crate::sim::Simulator::with_controller)
@@ -25,9 +30,14 @@
 //! the scenario parser (its kind's name and keys) and [`registry`], nothing else.
 
 pub mod external;
+pub mod force_pi;
+pub mod hybrid;
+pub mod impedance;
 pub mod literal;
+pub mod pd;
 pub mod realisable;
 pub mod registry;
+pub mod task;
 pub mod zero;
 
 use crate::constraint::{JointConstraint, Surface};
@@ -37,7 +47,11 @@ use std::any::Any;
 use std::fmt::Debug;
 
 pub use external::External;
+pub use force_pi::ForcePi;
+pub use hybrid::Hybrid;
+pub use impedance::Impedance;
 pub use literal::Literal;
+pub use pd::Pd;
 pub use realisable::Realisable;
 pub use zero::ZeroTorque;
 

@@ -1,6 +1,14 @@
 //! The shipped laws by name: builds the law a scenario's `[controller]` names.
 
-use super::{elbow_branch, Controller, ControllerConfig, External, LambdaForm, Literal, Realisable, ZeroTorque};
+use super::force_pi::ForcePiGains;
+use super::hybrid::HybridGains;
+use super::impedance::ImpedanceGains;
+use super::pd::PdGains;
+use super::task::{Task, TaskConfig};
+use super::{
+    elbow_branch, Controller, ControllerConfig, External, ForcePi, Hybrid, Impedance, LambdaForm, Literal, Pd, Realisable,
+    ZeroTorque,
+};
 use crate::constraint::{JointConstraint, Surface};
 use crate::error::Error;
 use crate::model::Model;
@@ -19,6 +27,70 @@ pub fn from_scenario(scenario: &Scenario, model: &Model, surface: Option<Surface
                 return Err(scenario.error_at("controller.rate_hz", EXTERNAL_NEEDS_RATE).into());
             }
             Ok(Box::new(External::new(lambda_form)))
+        }
+        kind @ ("hybrid" | "impedance" | "force-pi" | "pd") => {
+            let Some(surface) = surface else {
+                return Err(scenario
+                    .error_at(
+                        "controller.kind",
+                        format!("\"{kind}\" needs a surface: set surface.shape = \"circle\" (or controller.kind = \"none\")"),
+                    )
+                    .into());
+            };
+            let (a, _) = scenario.initial_state();
+            let constraint = JointConstraint::new(surface, elbow_branch(&k.elbow, a[1]));
+            let task = Task::new(model, task_config(scenario), constraint);
+            Ok(match kind {
+                "hybrid" => {
+                    let h = &k.hybrid;
+                    Box::new(Hybrid::new(
+                        task,
+                        HybridGains {
+                            position_gain: h.position_gain,
+                            velocity_gain: h.velocity_gain,
+                            force_gain: h.force_gain,
+                            force_integral_gain: h.force_integral_gain,
+                            normal_damping: h.normal_damping,
+                            modal_damping_gain: h.modal_damping_gain,
+                            force_ramp_time: h.force_ramp_time,
+                        },
+                    ))
+                }
+                "impedance" => {
+                    let i = &k.impedance;
+                    Box::new(Impedance::new(
+                        task,
+                        ImpedanceGains {
+                            tangential_stiffness: i.tangential_stiffness,
+                            normal_stiffness: i.normal_stiffness,
+                            damping: i.damping,
+                            compensate_beam: i.compensate_beam,
+                        },
+                    ))
+                }
+                "force-pi" => {
+                    let f = &k.force_pi;
+                    Box::new(ForcePi::new(
+                        task,
+                        ForcePiGains {
+                            force_gain: f.force_gain,
+                            force_integral_gain: f.force_integral_gain,
+                            normal_damping: f.normal_damping,
+                            tangential_stiffness: f.tangential_stiffness,
+                            tangential_damping: f.tangential_damping,
+                        },
+                    ))
+                }
+                _ => {
+                    let p = &k.pd;
+                    let gains = PdGains {
+                        stiffness: [p.stiffness[0], p.stiffness[1]],
+                        damping: [p.damping[0], p.damping[1]],
+                        press: p.press,
+                    };
+                    Box::new(Pd::new(model, task, gains))
+                }
+            })
         }
         kind @ ("hamiltonian" | "hamiltonian-literal") => {
             let Some(surface) = surface else {
@@ -65,5 +137,19 @@ pub fn hamiltonian_config(scenario: &Scenario) -> ControllerConfig {
         // The filter is part of the sampled controller; in continuous time there is
         // nothing to alias and the law uses the rates themselves.
         velocity_filter_hz: if k.rate_hz > 0.0 { k.velocity_filter_hz } else { 0.0 },
+    }
+}
+
+/// The shared settings of the baseline laws from `[controller]`.
+pub fn task_config(scenario: &Scenario) -> TaskConfig {
+    let k = &scenario.file.controller;
+    TaskConfig {
+        theta1_offset: k.theta1_desired.offset,
+        theta1_rate: k.theta1_desired.rate,
+        force_desired: k.force_desired,
+        approach_margin: k.approach_margin,
+        approach_ki: [k.ki[0], k.ki[1]],
+        approach_kp: [k.kp[0], k.kp[1]],
+        lambda_form: if k.lambda_form == "cartesian" { LambdaForm::Cartesian } else { LambdaForm::Joint },
     }
 }

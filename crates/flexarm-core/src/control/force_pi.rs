@@ -1,0 +1,96 @@
+//! Explicit force control (`controller.kind = "force-pi"`): PI on the measured
+//! normal force plus the feed-forward of the set force, through `J_R^T`, with
+//! active damping of the normal velocity (Volpe and Khosla 1993, whose
+//! experiments found integral force control with damping the robust choice), and
+//! a tangential PD mapped to the joints through `J_R^-1` as in Raibert and
+//! Craig's joint-space form. No dynamic model beyond gravity compensation. Before
+//! the first touch: the shared approach (`task::Task::approach_torque`),
+//! integrator frozen; the contact law is latched at first touch.
+//! docs/controller.md, "Baseline force controllers".
+
+use super::task::{integrate_force, j_solve, jt_times, rigid_gravity, Latch, Task};
+use super::{ControlPhase, Controller, Report, Sensors};
+use crate::error::Error;
+use crate::model::Model;
+
+/// Gains of the explicit force law (`[controller.force_pi]`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ForcePiGains {
+    /// Proportional gain on the force error, N/N.
+    pub force_gain: f64,
+    /// Integral gain on the force error, 1/s.
+    pub force_integral_gain: f64,
+    /// Normal damping, N s/m.
+    pub normal_damping: f64,
+    /// Tangential stiffness on the joint image `J_R^-1 t e_t` of the arc error,
+    /// N m/rad.
+    pub tangential_stiffness: f64,
+    /// Tangential damping on its rate, N m s/rad.
+    pub tangential_damping: f64,
+}
+
+/// The explicit force (PI) law.
+#[derive(Clone, Debug)]
+pub struct ForcePi {
+    /// The shared task.
+    pub task: Task,
+    /// Gains.
+    pub gains: ForcePiGains,
+    /// Phase (latched at first touch).
+    pub latch: Latch,
+    /// Integral of the force error `int (F* - F) dt`, N s; zero until the touch.
+    pub force_integral: f64,
+}
+
+impl ForcePi {
+    /// The law in the approach phase.
+    pub fn new(task: Task, gains: ForcePiGains) -> Self {
+        Self { task, gains, latch: Latch::default(), force_integral: 0.0 }
+    }
+}
+
+impl Controller for ForcePi {
+    fn name(&self) -> &str {
+        "force-pi"
+    }
+
+    fn sample(&mut self, model: &Model, s: &Sensors, dt: f64) -> Result<[f64; 2], Error> {
+        model.check_state(s.a, s.a_dot)?;
+        let (theta, w) = (s.theta(), s.theta_dot());
+        self.latch.update(s.t, s.in_contact);
+        if self.latch.phase == ControlPhase::Approach {
+            return Ok(self.task.approach_torque(model, s.t, theta, w));
+        }
+        let f_des = self.task.config.force_desired;
+        integrate_force(&mut self.force_integral, true, f_des, s.normal_force, dt);
+        let g = &self.gains;
+        let ts = self.task.state(model, s.t, theta, w);
+        // Tangential PD in joint space: the joint image of the arc error.
+        let Some(dq) = j_solve(&ts.jac, ts.t) else {
+            return Err(Error::InvalidArgument(format!(
+                "the force-pi law needs a regular rigid-arm Jacobian: theta2 = {} rad is a straight or folded elbow",
+                theta[1]
+            )));
+        };
+        let (_, e_n_dot) = self.task.normal_error(&ts, self.task.surface().radius);
+        let fc = f_des + g.force_gain * (f_des - s.normal_force) + g.force_integral_gain * self.force_integral;
+        let f_n = -fc - g.normal_damping * e_n_dot;
+        let f = jt_times(&ts.jac, [ts.n[0] * f_n, ts.n[1] * f_n]);
+        let grav = rigid_gravity(model, theta);
+        let mut tau = [0.0; 2];
+        for i in 0..2 {
+            let pd = -g.tangential_stiffness * dq[i] * ts.e_t - g.tangential_damping * dq[i] * ts.e_t_dot;
+            tau[i] = pd + f[i] + grav[i];
+        }
+        Ok(tau)
+    }
+
+    fn report(&self, model: &Model, t: f64, a: &[f64]) -> Report {
+        Report {
+            theta_desired: self.task.theta_desired(t, self.latch.phase),
+            lambda_desired: self.task.lambda_desired(model, a),
+            lambda_form: self.task.config.lambda_form,
+            phase: self.latch.phase.into(),
+        }
+    }
+}

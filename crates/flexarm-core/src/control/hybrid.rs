@@ -1,0 +1,130 @@
+//! Dynamic hybrid position/force control (`controller.kind = "hybrid"`): Raibert
+//! and Craig (1981) in the operational-space form of Khatib (1987) with the rigid
+//! arm's model. Along the tangent `t` the rigid tip is position-controlled
+//! (computed torque through `M_R J_R^-1`); along the normal `n` it is
+//! force-controlled (feed-forward of the set force, PI on the measured normal
+//! force, active damping of the normal velocity, through `J_R^T`). The selection
+//! follows the contact: force along `n` while the tip touches, position (the
+//! approach circle) after a release. Before the first touch: the shared approach
+//! (`task::Task::approach_torque`), integrator frozen. An optional
+//! `modal_damping_gain` feeds the tip-deflection rate back through joint 2 (the
+//! composite variant of Siciliano and Book 1988). docs/controller.md, "Baseline
+//! force controllers".
+
+use super::task::{j_solve, jt_times, mjj_times, rigid_joint_terms, rigid_tip_bias, Latch, Task};
+use super::{ControlPhase, Controller, Report, Sensors};
+use crate::error::Error;
+use crate::model::Model;
+
+/// Gains of the hybrid law (`[controller.hybrid]`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct HybridGains {
+    /// Tangential position gain, 1/s^2.
+    pub position_gain: f64,
+    /// Tangential velocity gain, 1/s.
+    pub velocity_gain: f64,
+    /// Proportional gain on the force error, N/N.
+    pub force_gain: f64,
+    /// Integral gain on the force error, 1/s.
+    pub force_integral_gain: f64,
+    /// Normal damping in contact, N s/m.
+    pub normal_damping: f64,
+    /// Tip-deflection-rate feedback on joint 2, N s.
+    pub modal_damping_gain: f64,
+    /// Time over which the force reference rises from 0 to the set force after
+    /// the first touch, s (0: a step).
+    pub force_ramp_time: f64,
+}
+
+/// The hybrid position/force law.
+#[derive(Clone, Debug)]
+pub struct Hybrid {
+    /// The shared task.
+    pub task: Task,
+    /// Gains.
+    pub gains: HybridGains,
+    /// Phase (latched at first touch) and the first touch.
+    pub latch: Latch,
+    /// Integral of the force error `int (F* - F) dt`, N s; runs only in contact.
+    pub force_integral: f64,
+    /// Whether the normal is force-controlled at the last sample (the tip touches).
+    pub force_selected: bool,
+}
+
+impl Hybrid {
+    /// The law in the approach phase.
+    pub fn new(task: Task, gains: HybridGains) -> Self {
+        Self { task, gains, latch: Latch::default(), force_integral: 0.0, force_selected: false }
+    }
+}
+
+impl Controller for Hybrid {
+    fn name(&self) -> &str {
+        "hybrid"
+    }
+
+    fn sample(&mut self, model: &Model, s: &Sensors, dt: f64) -> Result<[f64; 2], Error> {
+        model.check_state(s.a, s.a_dot)?;
+        let (theta, w) = (s.theta(), s.theta_dot());
+        self.latch.update(s.t, s.in_contact);
+        if self.latch.phase == ControlPhase::Approach {
+            return Ok(self.task.approach_torque(model, s.t, theta, w));
+        }
+        // Selection: force along n while touching; position after a release.
+        self.force_selected = s.in_contact;
+        // The force reference: a ramp from the first touch to the set force.
+        let f_set = self.task.config.force_desired;
+        let since = s.t - self.latch.first_touch.unwrap_or(s.t);
+        let g = &self.gains;
+        let f_des = if g.force_ramp_time > 0.0 { f_set * (since / g.force_ramp_time).min(1.0) } else { f_set };
+        super::task::integrate_force(&mut self.force_integral, self.force_selected, f_des, s.normal_force, dt);
+        let ts = self.task.state(model, s.t, theta, w);
+        let (mjj, nj) = rigid_joint_terms(model, theta, w);
+        let bias = rigid_tip_bias(model, theta, w);
+        let bias_t = ts.t[0] * bias[0] + ts.t[1] * bias[1];
+        let bias_n = ts.n[0] * bias[0] + ts.n[1] * bias[1];
+        // Tangential acceleration command (operational space), m/s^2.
+        let a_t = -g.position_gain * ts.e_t - g.velocity_gain * ts.e_t_dot - bias_t;
+        let (e_n, e_n_dot) = self.task.normal_error(&ts, self.task.approach_radius());
+        let (a_n, f_n) = if self.force_selected {
+            // The arm pushes on the surface with -F_c n; damping of the normal rate.
+            let fc = f_des + g.force_gain * (f_des - s.normal_force) + g.force_integral_gain * self.force_integral;
+            (0.0, -fc - g.normal_damping * e_n_dot)
+        } else {
+            // Released: the normal back under position control, towards the
+            // approach circle, with the approach's gains.
+            // The radius error's second derivative is n . r_ddot + s (t . r_dot)^2 / |r|:
+            // moving along a circle needs the centripetal part.
+            let c = &self.task.config;
+            let s_side = self.task.surface().side.sign();
+            let vt = ts.t[0] * ts.r_dot[0] + ts.t[1] * ts.r_dot[1];
+            let centripetal = s_side * vt * vt / ts.r[0].hypot(ts.r[1]);
+            (-c.approach_ki[1] * e_n - c.approach_kp[1] * e_n_dot - centripetal - bias_n, 0.0)
+        };
+        let acc = [ts.t[0] * a_t + ts.n[0] * a_n, ts.t[1] * a_t + ts.n[1] * a_n];
+        // M_R J_R^-1 acc = J_R^T Lambda_R acc (Khatib), the force through J_R^T.
+        let Some(qdd) = j_solve(&ts.jac, acc) else {
+            return Err(Error::InvalidArgument(format!(
+                "the hybrid law needs a regular rigid-arm Jacobian: theta2 = {} rad is a straight or folded elbow",
+                theta[1]
+            )));
+        };
+        let m = mjj_times(&mjj, qdd);
+        let f = jt_times(&ts.jac, [ts.n[0] * f_n, ts.n[1] * f_n]);
+        let mut tau = [m[0] + f[0] + nj[0], m[1] + f[1] + nj[1]];
+        if g.modal_damping_gain != 0.0 {
+            let de_dot: f64 = s.q_dot().iter().zip(&model.beam.tip).map(|(a, b)| a * b).sum();
+            tau[1] -= g.modal_damping_gain * de_dot;
+        }
+        Ok(tau)
+    }
+
+    fn report(&self, model: &Model, t: f64, a: &[f64]) -> Report {
+        Report {
+            theta_desired: self.task.theta_desired(t, self.latch.phase),
+            lambda_desired: self.task.lambda_desired(model, a),
+            lambda_form: self.task.config.lambda_form,
+            phase: self.latch.phase.into(),
+        }
+    }
+}

@@ -1,0 +1,102 @@
+//! Impedance control (`controller.kind = "impedance"`): Hogan's (1985) impedance
+//! in its stiffness form, without a force sensor. A Cartesian spring on the rigid
+//! tip, `K = K_t t t^T + K_n n n^T`, pulls it towards a set point on the
+//! tangential reference placed behind the surface by `F* / K_n` (and by the beam's
+//! static compliance along the normal times `F*`, `compensate_beam`, since the
+//! beam is a spring in series); the damper is `d Lambda_R` (the rigid arm's
+//! Cartesian inertia times a rate), whose joint image is `d M_R (theta_dot -
+//! theta_dot*)`; the rigid model's velocity and gravity terms are compensated.
+//! Before the first touch: the shared approach (`task::Task::approach_torque`); the
+//! impedance is latched at first touch. docs/controller.md, "Baseline force
+//! controllers".
+
+use super::task::{jt_times, mjj_times, rigid_joint_terms, Latch, Task};
+use super::{ControlPhase, Controller, Report, Sensors};
+use crate::error::Error;
+use crate::model::Model;
+
+/// Gains of the impedance law (`[controller.impedance]`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ImpedanceGains {
+    /// Tangential stiffness, N/m.
+    pub tangential_stiffness: f64,
+    /// Normal stiffness, N/m (> 0).
+    pub normal_stiffness: f64,
+    /// Damping rate, 1/s (damper `d Lambda_R`).
+    pub damping: f64,
+    /// Deepen the set point by the beam's normal compliance times `F*`.
+    pub compensate_beam: bool,
+}
+
+/// The impedance law.
+#[derive(Clone, Debug)]
+pub struct Impedance {
+    /// The shared task.
+    pub task: Task,
+    /// Gains.
+    pub gains: ImpedanceGains,
+    /// Phase (latched at first touch).
+    pub latch: Latch,
+}
+
+impl Impedance {
+    /// The law in the approach phase.
+    pub fn new(task: Task, gains: ImpedanceGains) -> Self {
+        Self { task, gains, latch: Latch::default() }
+    }
+
+    /// Radius of the set point at joint angles `theta`, m: `R - s (F* / K_n + c_n F*)`.
+    pub fn set_point_radius(&self, model: &Model, theta: [f64; 2]) -> f64 {
+        let surface = self.task.surface();
+        let f = self.task.config.force_desired;
+        let beam = if self.gains.compensate_beam { self.task.normal_compliance(model, theta) * f } else { 0.0 };
+        surface.radius - surface.side.sign() * (f / self.gains.normal_stiffness + beam)
+    }
+}
+
+impl Controller for Impedance {
+    fn name(&self) -> &str {
+        "impedance"
+    }
+
+    fn sample(&mut self, model: &Model, s: &Sensors, _dt: f64) -> Result<[f64; 2], Error> {
+        model.check_state(s.a, s.a_dot)?;
+        let (theta, w) = (s.theta(), s.theta_dot());
+        self.latch.update(s.t, s.in_contact);
+        if self.latch.phase == ControlPhase::Approach {
+            return Ok(self.task.approach_torque(model, s.t, theta, w));
+        }
+        let g = &self.gains;
+        let ts = self.task.state(model, s.t, theta, w);
+        let (e_n, _) = self.task.normal_error(&ts, self.set_point_radius(model, theta));
+        // The spring on the rigid tip, in the surface frame.
+        let f_t = -g.tangential_stiffness * ts.e_t;
+        let f_n = -g.normal_stiffness * e_n;
+        let f = jt_times(&ts.jac, [ts.t[0] * f_t + ts.n[0] * f_n, ts.t[1] * f_t + ts.n[1] * f_n]);
+        // The damper d Lambda_R on the rigid tip's velocity error: J^T d Lambda J
+        // (theta_dot - theta_dot*) = d M_R (theta_dot - theta_dot*), and the set
+        // point moves with theta_dot* = [theta1 rate, 0].
+        let (mjj, nj) = rigid_joint_terms(model, theta, w);
+        let rate = self.task.config.theta1_rate;
+        let d = mjj_times(&mjj, [-g.damping * (w[0] - rate), -g.damping * w[1]]);
+        Ok([f[0] + d[0] + nj[0], f[1] + d[1] + nj[1]])
+    }
+
+    fn report(&self, model: &Model, t: f64, a: &[f64]) -> Report {
+        // In contact: the joint angles that put the rigid tip on the set point.
+        let theta_desired = match self.latch.phase {
+            ControlPhase::Approach => self.task.theta_desired(t, self.latch.phase),
+            ControlPhase::Contact => {
+                let radius = self.set_point_radius(model, [a[0], a[1]]);
+                let (th2, _) = self.task.constraint.elbow_angle_at_radius(model, radius, 0.0);
+                [self.task.theta1_desired(t), th2]
+            }
+        };
+        Report {
+            theta_desired,
+            lambda_desired: self.task.lambda_desired(model, a),
+            lambda_form: self.task.config.lambda_form,
+            phase: self.latch.phase.into(),
+        }
+    }
+}

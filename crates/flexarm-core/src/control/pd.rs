@@ -1,0 +1,87 @@
+//! Joint PD with gravity compensation (`controller.kind = "pd"`), the free-motion
+//! baseline: `tau = Kp (theta* - theta) - Kd (theta_dot - theta_dot*) + g_R(theta)`
+//! towards `theta1*(t)` and a fixed elbow. With `press` (the default) the elbow
+//! reference is a static design: the elbow at which the loaded beam puts the tip
+//! on the surface under `F*`, plus the joint-2 torque that balances `F*` there over
+//! kp2 (and the steady centrifugal torque of the rotation at theta1_dot = rate),
+//! so that in the steady motion the PD presses with the set force; without it, the elbow
+//! that puts the rigid tip `approach_margin` past the surface (it then presses
+//! only through its stiffness). No phases in the law; the log's phase is latched
+//! at first touch. docs/controller.md, "Baseline force controllers".
+
+use super::task::{rigid_gravity, rigid_joint_terms, Latch, Task};
+use super::{Controller, Report, Sensors};
+use crate::error::Error;
+use crate::model::Model;
+
+/// Gains of the joint PD (`[controller.pd]`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PdGains {
+    /// `[kp1, kp2]`, N m/rad.
+    pub stiffness: [f64; 2],
+    /// `[kd1, kd2]`, N m s/rad.
+    pub damping: [f64; 2],
+    /// Design the elbow reference to press with the set force.
+    pub press: bool,
+}
+
+/// The joint PD.
+#[derive(Clone, Debug)]
+pub struct Pd {
+    /// The shared task (reference, surface).
+    pub task: Task,
+    /// Gains.
+    pub gains: PdGains,
+    /// The elbow reference, rad.
+    pub elbow_reference: f64,
+    /// Phase for the log (latched at first touch).
+    pub latch: Latch,
+}
+
+impl Pd {
+    /// The PD and its elbow reference.
+    pub fn new(model: &Model, task: Task, gains: PdGains) -> Self {
+        let elbow_reference = if gains.press && gains.stiffness[1] > 0.0 {
+            let (th2, tau2) = task.loaded_elbow(model, task.config.force_desired);
+            // The joint-2 torque of the steady rotation along the reference (the
+            // centrifugal load of link 2 at theta1_dot = rate), which the PD does
+            // not compensate: 0.0066 N m, 1.5 % of the pressing torque, in the
+            // paper's case.
+            let rate = task.config.theta1_rate;
+            let steady = rigid_joint_terms(model, [0.0, th2], [rate, 0.0]).1[1] - rigid_joint_terms(model, [0.0, th2], [0.0; 2]).1[1];
+            th2 + (tau2 + steady) / gains.stiffness[1]
+        } else {
+            task.elbow_approach
+        };
+        Self { task, gains, elbow_reference, latch: Latch::default() }
+    }
+}
+
+impl Controller for Pd {
+    fn name(&self) -> &str {
+        "pd"
+    }
+
+    fn sample(&mut self, model: &Model, s: &Sensors, _dt: f64) -> Result<[f64; 2], Error> {
+        model.check_state(s.a, s.a_dot)?;
+        self.latch.update(s.t, s.in_contact);
+        let (theta, w) = (s.theta(), s.theta_dot());
+        let g = &self.gains;
+        let grav = rigid_gravity(model, theta);
+        let th1d = self.task.theta1_desired(s.t);
+        let rate = self.task.config.theta1_rate;
+        Ok([
+            g.stiffness[0] * (th1d - theta[0]) - g.damping[0] * (w[0] - rate) + grav[0],
+            g.stiffness[1] * (self.elbow_reference - theta[1]) - g.damping[1] * w[1] + grav[1],
+        ])
+    }
+
+    fn report(&self, model: &Model, t: f64, a: &[f64]) -> Report {
+        Report {
+            theta_desired: [self.task.theta1_desired(t), self.elbow_reference],
+            lambda_desired: self.task.lambda_desired(model, a),
+            lambda_form: self.task.config.lambda_form,
+            phase: self.latch.phase.into(),
+        }
+    }
+}

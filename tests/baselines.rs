@@ -1,0 +1,179 @@
+//! The baseline force controllers (`hybrid`, `impedance`, `force-pi`, `pd`) on the
+//! paper's case (examples/choi1998.toml with `controller.kind` replaced, set force
+//! 1 N): each reaches its set force within 2 % after settling, on the circle,
+//! following the shared tangential reference (docs/controller.md, "Baseline force
+//! controllers").
+
+use flexarm::control::{task, ForcePi, Hybrid, Impedance, Pd};
+use flexarm::sim::{Log, Phase, RunStats, Simulator};
+use flexarm::Scenario;
+
+const PAPER: &str = include_str!("../examples/choi1998.toml");
+
+fn scenario(kind: &str, extra: &[(&str, &str)]) -> Scenario {
+    let mut text = PAPER.replacen("kind = \"hamiltonian\"", &format!("kind = \"{kind}\"\nforce_desired = 1.0"), 1);
+    for (key, value) in extra {
+        let mut lines: Vec<String> = text.lines().map(str::to_owned).collect();
+        let i = lines.iter().position(|l| l.split('=').next().map(str::trim) == Some(*key)).unwrap();
+        lines[i] = format!("{key} = {value}");
+        text = lines.join("\n");
+    }
+    Scenario::parse(&text, Some(format!("choi1998 ({kind})"))).unwrap()
+}
+
+/// What the tests assert, measured on a run.
+#[derive(Debug)]
+struct Measured {
+    first_touch: f64,
+    /// Mean normal force over the last 3 s, N.
+    force_mean: f64,
+    /// Its peak-to-peak ripple, N.
+    force_ripple: f64,
+    /// Largest |tangential error| of the rigid tip after 8 s (arc length from
+    /// phi*(t)), m.
+    tangential_error: f64,
+    /// Largest |radius error| of the tip over the last 3 s, m.
+    radius_error: f64,
+    #[allow(dead_code)] // printed
+    peak_tau: [f64; 2],
+    contact_events: u64,
+    /// Last time the tip was off the surface, s.
+    last_release: f64,
+}
+
+fn measure(sim: &Simulator, log: &Log, stats: &RunStats) -> Measured {
+    let n = log.len();
+    let t_end = log.t[n - 1];
+    let last: Vec<usize> = (0..n).filter(|&i| log.t[i] >= t_end - 3.0).collect();
+    let f: Vec<f64> = last.iter().map(|&i| log.normal_force[i]).collect();
+    let force_mean = f.iter().sum::<f64>() / f.len() as f64;
+    let (lo, hi) = f.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(*x), b.max(*x)));
+    let model = sim.model();
+    // The shared tangential error, from the logged joint angles.
+    let sc_task = tangential_task(sim);
+    let tangential_error = (0..n)
+        .filter(|&i| log.t[i] >= 8.0)
+        .map(|i| sc_task.state(model, log.t[i], [log.theta[2 * i], log.theta[2 * i + 1]], [0.0; 2]).e_t.abs())
+        .fold(0.0, f64::max);
+    let radius_error = last.iter().map(|&i| log.radius_error[i].abs()).fold(0.0, f64::max);
+    let peak = |k: usize| (0..n).map(|i| log.tau[2 * i + k].abs()).fold(0.0, f64::max);
+    let last_release = (0..n).rev().find(|&i| !log.in_contact[i]).map(|i| log.t[i]).unwrap_or(0.0);
+    Measured {
+        first_touch: stats.first_touch.unwrap_or(f64::NAN),
+        force_mean,
+        force_ripple: hi - lo,
+        tangential_error,
+        radius_error,
+        peak_tau: [peak(0), peak(1)],
+        contact_events: stats.contact_events,
+        last_release,
+    }
+}
+
+fn tangential_task(sim: &Simulator) -> task::Task {
+    let c = sim.controller().as_any();
+    if let Some(l) = c.downcast_ref::<Hybrid>() {
+        l.task.clone()
+    } else if let Some(l) = c.downcast_ref::<Impedance>() {
+        l.task.clone()
+    } else if let Some(l) = c.downcast_ref::<ForcePi>() {
+        l.task.clone()
+    } else {
+        c.downcast_ref::<Pd>().unwrap().task.clone()
+    }
+}
+
+/// The integrator state of a law (zero for the laws without one).
+fn integral(sim: &Simulator) -> f64 {
+    let c = sim.controller().as_any();
+    if let Some(l) = c.downcast_ref::<Hybrid>() {
+        l.force_integral
+    } else if let Some(l) = c.downcast_ref::<ForcePi>() {
+        l.force_integral
+    } else {
+        0.0
+    }
+}
+
+/// Runs `kind` on the paper case period by period, checking that the integrator
+/// stays zero and the phase "approach" until the first touch, and the phase
+/// "contact" from then on; returns what `measure` finds.
+fn check_law(kind: &str) -> Measured {
+    let sc = scenario(kind, &[]);
+    let mut sim = Simulator::new(&sc).unwrap();
+    let mut touched = false;
+    while !sim.finished() {
+        let before = sim.stats().first_touch.is_some();
+        if !before {
+            assert_eq!(integral(&sim), 0.0, "{kind}: integrator wound up before the touch, t = {}", sim.t());
+        }
+        sim.step().unwrap();
+        touched |= before;
+    }
+    assert!(touched, "{kind}: no touch");
+    let stats = sim.stats();
+    let log = sim.take_log();
+    let t_touch = stats.first_touch.unwrap();
+    // Phase: approach up to the first touch, contact after (latched at the first
+    // control sample that sees contact: within a few periods of the touch, since
+    // the beam's rebound can lift the tip off before the next sample).
+    let first = log.phase.iter().position(|p| *p == Phase::Contact).expect("contact phase");
+    assert!(log.phase[..first].iter().all(|p| *p == Phase::Approach), "{kind}");
+    assert!(log.phase[first..].iter().all(|p| *p == Phase::Contact), "{kind}");
+    assert!(log.t[first] >= t_touch && log.t[first] <= t_touch + 0.01, "{kind}: contact phase from {} s, touch {t_touch} s", log.t[first]);
+    let m = measure(&sim, &log, &stats);
+    println!("{kind}: {m:?}");
+    // The tip ends on the surface and presses with the set force (2 %), steadily.
+    let n = log.len();
+    assert!(log.in_contact[n - 1] && m.radius_error < 1e-9, "{kind}: tip off the surface, {m:?}");
+    assert!(m.last_release < 5.0, "{kind}: contact lost at {} s", m.last_release);
+    assert!((m.force_mean - 1.0).abs() < 0.02, "{kind}: mean force {} N over the last 3 s", m.force_mean);
+    assert!(m.force_ripple < 0.01, "{kind}: force ripple {} N over the last 3 s", m.force_ripple);
+    // The tangential task: the rigid tip within 1 cm of phi*(t) after 8 s.
+    assert!(m.tangential_error < 0.01, "{kind}: tangential error {} m", m.tangential_error);
+    m
+}
+
+#[test]
+fn hybrid_reaches_the_set_force_on_the_paper_case() {
+    let m = check_law("hybrid");
+    // The force ramp keeps the tip on the surface from the touch on.
+    assert!(m.contact_events <= 2, "{m:?}");
+}
+
+#[test]
+fn impedance_reaches_the_set_force_on_the_paper_case() {
+    check_law("impedance");
+}
+
+#[test]
+fn force_pi_reaches_the_set_force_on_the_paper_case() {
+    check_law("force-pi");
+}
+
+#[test]
+fn pd_reaches_the_set_force_on_the_paper_case() {
+    let m = check_law("pd");
+    // The PD is its own approach: it folds the elbow from the start and touches early.
+    assert!(m.first_touch < 1.0, "{m:?}");
+}
+
+/// Without the beam's series compliance in its set point, the impedance presses
+/// with F* / (1 + K_n c_n): about 16 % short at K_n = 20 N/m.
+#[test]
+fn impedance_without_beam_compensation_falls_short_by_the_series_compliance() {
+    let sc = scenario("impedance", &[]);
+    let mut sc_text = sc.to_toml();
+    sc_text = sc_text.replacen("compensate_beam = true", "compensate_beam = false", 1);
+    let sc = Scenario::parse(&sc_text, None).unwrap();
+    let mut sim = Simulator::new(&sc).unwrap();
+    let stats = sim.run().unwrap();
+    let log = sim.take_log();
+    let m = measure(&sim, &log, &stats);
+    let l = sim.controller().as_any().downcast_ref::<Impedance>().unwrap();
+    let n = log.len();
+    let c_n = l.task.normal_compliance(sim.model(), [log.theta[2 * (n - 1)], log.theta[2 * (n - 1) + 1]]);
+    let expected = 1.0 / (1.0 + l.gains.normal_stiffness * c_n);
+    assert!((m.force_mean - expected).abs() < 0.02 * expected, "force {} N, series-spring estimate {expected} N", m.force_mean);
+    assert!(m.force_mean < 0.9);
+}
