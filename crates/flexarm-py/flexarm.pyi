@@ -94,6 +94,7 @@ class _Controller(TypedDict):
     force_integral_gain: float
     joint2_damping: float
     velocity_filter_hz: float
+    force_desired: float
 
 class _Initial(TypedDict):
     theta: list[float]

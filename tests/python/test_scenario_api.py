@@ -359,6 +359,7 @@ def test_to_dict_fills_in_the_defaults(make_scenario):
         "kind": "none", "rate_hz": 1000.0, "ki": [5.0] * 4, "kp": [5.0] * 4, "lambda_desired": [1.0, 0.0],
         "lambda_form": "joint", "theta1_desired": {"offset": 0.0, "rate": 0.5}, "elbow": "auto",
         "approach_margin": 0.01, "force_integral_gain": 1.0, "joint2_damping": 0.1, "velocity_filter_hz": 50.0,
+        "force_desired": 1.0,
     }
     assert d["initial"] == {"theta": [0.0, 0.0], "theta_dot": [0.0, 0.0], "q": [0.0, 0.0], "q_dot": [0.0, 0.0]}
     assert d["sim"] == {"duration": 15.0, "integrator": "rk45", "rtol": 1e-8, "atol": 1e-10, "dt": 1e-4,

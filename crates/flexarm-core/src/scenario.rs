@@ -166,6 +166,10 @@ pub struct ControllerSection {
     /// Cut-off of the low-pass filter on the joint rates of the damping terms
     /// (realisable controller), Hz; 0 = no filter.
     pub velocity_filter_hz: f64,
+    /// Set normal force of the force-controlled laws, N (>= 0 presses the tip
+    /// onto the surface); also the set force `flexarm compare` measures every law
+    /// against. The Hamiltonian laws' own set point is `lambda_desired`.
+    pub force_desired: f64,
 }
 
 impl Default for ControllerSection {
@@ -183,6 +187,7 @@ impl Default for ControllerSection {
             force_integral_gain: 1.0,
             joint2_damping: 0.1,
             velocity_filter_hz: 50.0,
+            force_desired: 1.0,
         }
     }
 }
@@ -716,6 +721,7 @@ fn validate(s: &ScenarioFile, c: &Ctx) -> Result<ArmParams, ScenarioError> {
     c.non_negative("controller.force_integral_gain", k.force_integral_gain)?;
     c.non_negative("controller.joint2_damping", k.joint2_damping)?;
     c.non_negative("controller.velocity_filter_hz", k.velocity_filter_hz)?;
+    c.non_negative("controller.force_desired", k.force_desired)?;
 
     let init = &s.initial;
     let joint_why = "theta1, theta2";
@@ -1098,6 +1104,18 @@ mod tests {
     }
 
     /// A TOML integer is a float key's value as in a file (`radius = 1`).
+    #[test]
+    fn force_desired_defaults_to_one_newton_and_must_be_finite_and_non_negative() {
+        let sc = example("choi1998.toml");
+        assert_eq!(sc.file.controller.force_desired, 1.0);
+        assert_eq!(sc.replace(&[edit("controller.force_desired", 2.31)]).unwrap().file.controller.force_desired, 2.31);
+        for bad in [-1.0, f64::NAN, f64::INFINITY] {
+            let e = sc.replace(&[edit("controller.force_desired", bad)]).unwrap_err();
+            assert_eq!(e.key.as_deref(), Some("controller.force_desired"), "{e}");
+            assert!(e.message.starts_with("must be a finite number >= 0"), "{e}");
+        }
+    }
+
     #[test]
     fn replace_takes_an_integer_for_a_float_key() {
         let sc = example("free-vibration.toml");
