@@ -122,6 +122,9 @@ struct Performance {
     /// Time of the first row in the contact phase, s (with a controller that
     /// reached the surface).
     contact_time_s: Option<f64>,
+    /// Time of the first touch of the surface, s: the simulator's contact event,
+    /// located on the integrator's dense output (with a surface the tip touched).
+    first_touch_s: Option<f64>,
     /// Mean normal force over the rows in contact, N (with a surface the tip touched).
     normal_force_mean_n: Option<f64>,
     /// Normal force at the last row, N (with a surface).
@@ -568,11 +571,14 @@ fn summarise(
         energy_final_j: e1,
         energy_drift: (e1 - e0) / scale,
         energy_drift_max: drift_max,
-        performance: Performance::of(
-            sim.log(),
-            matches!(scenario.file.controller.kind.as_str(), "hamiltonian" | "hamiltonian-literal"),
-            scenario.file.surface.shape != "none",
-        ),
+        performance: Performance {
+            first_touch_s: stats.first_touch,
+            ..Performance::of(
+                sim.log(),
+                matches!(scenario.file.controller.kind.as_str(), "hamiltonian" | "hamiltonian-literal"),
+                scenario.file.surface.shape != "none",
+            )
+        },
     }
 }
 
