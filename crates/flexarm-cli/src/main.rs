@@ -36,6 +36,10 @@ enum Command {
     Modes(cmd::modes::Args),
     /// Simulate a scenario and write its MCAP log.
     Run(cmd::run::Args),
+    /// Run a scenario once per controller kind, in parallel, and compare them: a
+    /// table, comparison.csv, comparison.json, one MCAP log per controller and
+    /// overlay figures.
+    Compare(cmd::compare::Args),
     /// Write the signals of an MCAP log as CSV.
     Export(cmd::export::Args),
     /// Draw PNG figures of an MCAP log: joint angles, tip path, contact force, tip
@@ -52,6 +56,7 @@ fn main() -> ExitCode {
         Command::Check(args) => cmd::check::run(args),
         Command::Modes(args) => cmd::modes::run(args),
         Command::Run(args) => cmd::run::run(args),
+        Command::Compare(args) => cmd::compare::run(args),
         Command::Export(args) => cmd::export::run(args),
         Command::Plot(args) => cmd::plot::run(args),
     };

@@ -1,6 +1,7 @@
 //! One module per subcommand. Each has an `Args` (clap) and a `run(&Args)`.
 
 pub mod check;
+pub mod compare;
 pub mod export;
 pub mod modes;
 pub mod plot;

@@ -45,7 +45,7 @@ pub struct Args {
 const TIME_FIGURE: (u32, u32) = (1000, 750);
 /// Size of the tip-path figure, px.
 const PATH_FIGURE: (u32, u32) = (850, 850);
-const FONT: &str = "sans-serif";
+pub(crate) const FONT: &str = "sans-serif";
 /// Colours of the first, second, ... signal of a panel, and of its reference.
 const COLOURS: [RGBColor; 3] = [RGBColor(31, 119, 180), RGBColor(44, 160, 44), RGBColor(148, 103, 189)];
 const REFERENCE: RGBColor = RGBColor(214, 39, 40);
@@ -115,7 +115,7 @@ fn surface_of(file: &LogFile, name: &str) -> Option<f64> {
 }
 
 /// Registers DejaVu Sans as plotters' "sans-serif" (once per process).
-fn register_font() {
+pub(crate) fn register_font() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
         // The bytes are a valid TrueType font shipped by the dejavu crate.
@@ -126,7 +126,7 @@ fn register_font() {
 }
 
 /// 8-bit RGB pixels as a PNG file.
-fn encode_png(rgb: &[u8], (w, h): (u32, u32)) -> Result<Vec<u8>, png::EncodingError> {
+pub(crate) fn encode_png(rgb: &[u8], (w, h): (u32, u32)) -> Result<Vec<u8>, png::EncodingError> {
     let mut bytes = Vec::new();
     let mut encoder = png::Encoder::new(&mut bytes, w, h);
     encoder.set_color(png::ColorType::Rgb);
@@ -452,7 +452,7 @@ impl<'a> Figures<'a> {
 
 /// Axis labels with 4 significant digits, values within 1e-9 of the axis span of 0
 /// printed as "0" (not "-0.0").
-fn label_formatter(span: f64) -> impl Fn(&f64) -> String {
+pub(crate) fn label_formatter(span: f64) -> impl Fn(&f64) -> String {
     move |v: &f64| {
         if v.abs() <= 1e-9 * span || *v == 0.0 {
             "0".to_string()
@@ -464,7 +464,7 @@ fn label_formatter(span: f64) -> impl Fn(&f64) -> String {
 
 /// The range of the finite values, widened by `pad` of its span on each side; a
 /// single value v gives v -+ 10 % (or -+ 1 for 0), no finite value gives 0..1.
-fn padded_range(values: impl Iterator<Item = f64>, pad: f64) -> (f64, f64) {
+pub(crate) fn padded_range(values: impl Iterator<Item = f64>, pad: f64) -> (f64, f64) {
     let (lo, hi) = values.filter(|v| v.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
     if lo > hi {
         return (0.0, 1.0);

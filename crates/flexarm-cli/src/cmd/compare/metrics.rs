@@ -1,0 +1,366 @@
+//! The figures of merit of one run in a comparison (docs/comparison.md gives each
+//! definition; the functions here are those definitions, one each, on plain slices
+//! so that they can be checked on synthetic signals).
+//!
+//! Inputs: the core's [`Log`] (one row per sample instant), the contact trace (the
+//! simulator's contact mode at the end of every control period) and the exact
+//! first-touch time from the simulator's contact events.
+
+use flexarm_core::sim::Log;
+use serde::Serialize;
+
+/// Window after the first touch that holds the impact, s: its largest force is the
+/// impact peak, and the overshoot is measured after it.
+pub const IMPACT_WINDOW_S: f64 = 0.2;
+/// Length of the final window of the steady-state figures, s.
+pub const STEADY_WINDOW_S: f64 = 3.0;
+/// Half-width of the settling band, as a fraction of the set force.
+pub const SETTLING_BAND: f64 = 0.05;
+
+/// What the metrics need to know of the task besides the log.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Task {
+    /// The set normal force F*, N.
+    pub force_desired: f64,
+    /// The surface circle: radius R (m) and the polar angle of the undeformed tip
+    /// relative to theta1 when the elbow is on the circle, beta (rad); `None` without
+    /// a surface.
+    pub circle: Option<Circle>,
+    /// theta1*(t) = offset + rate t (rad, rad/s).
+    pub theta1_offset: f64,
+    pub theta1_rate: f64,
+}
+
+/// The surface circle of the task.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Circle {
+    /// Radius R, m.
+    pub radius: f64,
+    /// beta = atan2(l2 sin theta2*, l1 + l2 cos theta2*), rad: the tip's polar angle
+    /// is theta1 + beta with the undeformed arm's elbow at theta2* on the circle.
+    pub beta: f64,
+}
+
+/// The contact mode at the end of each control period: `(t, in contact)`.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ContactTrace {
+    /// Period end times, s, increasing.
+    pub t: Vec<f64>,
+    /// The simulator's contact mode is not free at `t`.
+    pub in_contact: Vec<bool>,
+}
+
+/// One comparison row's figures (`None`: not defined for this run, an empty cell).
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct Metrics {
+    /// Time of the first touch, s.
+    pub first_touch_s: Option<f64>,
+    /// Largest normal force within [`IMPACT_WINDOW_S`] after the first touch, N.
+    pub impact_peak_n: Option<f64>,
+    /// Contact-to-free transitions after the first touch.
+    pub lift_offs: Option<u64>,
+    /// Time off the surface after the first touch, s.
+    pub lift_off_time_s: Option<f64>,
+    /// (max F after the impact window - F*) / F*, %.
+    pub force_overshoot_pct: Option<f64>,
+    /// Time from the first touch to the instant from which |F - F*| <= 5 % F*
+    /// holds to the end, s.
+    pub settling_time_s: Option<f64>,
+    /// Mean of F - F* over the last [`STEADY_WINDOW_S`], N.
+    pub steady_force_error_mean_n: Option<f64>,
+    /// RMS of F - F* over the last [`STEADY_WINDOW_S`], N.
+    pub steady_force_error_rms_n: Option<f64>,
+    /// RMS of the tangential (arc-length) tracking error after the first touch, m.
+    pub tracking_error_rms_m: Option<f64>,
+    /// Largest |tangential tracking error| after the first touch, m.
+    pub tracking_error_max_m: Option<f64>,
+    /// Largest |radius error| over the rows in contact, m.
+    pub constraint_drift_max_m: Option<f64>,
+    /// Largest |tip deflection|, mm.
+    pub tip_deflection_peak_mm: Option<f64>,
+    /// max - min of the tip deflection over the last [`STEADY_WINDOW_S`], mm.
+    pub tip_deflection_ripple_mm: Option<f64>,
+    /// Largest |tau1|, |tau2|, N m.
+    pub tau_peak_nm: Option<[f64; 2]>,
+    /// RMS of tau1, tau2, N m.
+    pub tau_rms_nm: Option<[f64; 2]>,
+}
+
+impl Metrics {
+    /// The figures of a run: `log` and `trace` up to where it stopped, `first_touch`
+    /// from the simulator, `finished` whether it reached its duration (the
+    /// steady-state figures and the settling time need the whole run).
+    pub fn of(log: &Log, trace: &ContactTrace, first_touch: Option<f64>, finished: bool, task: &Task) -> Self {
+        let mut m = Self { first_touch_s: first_touch, ..Self::default() };
+        if log.is_empty() {
+            return m;
+        }
+        let t = &log.t;
+        let f = &log.normal_force;
+        let fd = task.force_desired;
+        let surface = task.circle.is_some();
+        let t_end = t[t.len() - 1];
+
+        if surface {
+            if let Some(tc) = first_touch {
+                m.impact_peak_n = impact_peak(t, f, tc);
+                let (n, off) = lift_offs(&trace.t, &trace.in_contact, tc);
+                m.lift_offs = Some(n);
+                m.lift_off_time_s = Some(off);
+                m.force_overshoot_pct = overshoot_pct(t, f, tc, fd);
+                if finished {
+                    m.settling_time_s = settling_time(t, f, tc, fd);
+                }
+            }
+            if finished {
+                let (mean, rms) = steady_error(t, f, fd, t_end);
+                m.steady_force_error_mean_n = mean;
+                m.steady_force_error_rms_n = rms;
+            }
+            m.constraint_drift_max_m = constraint_drift(&log.in_contact, &log.radius_error);
+        }
+        if let (Some(circle), Some(tc)) = (task.circle, first_touch) {
+            let e = tracking_errors(log, task, circle);
+            let after: Vec<f64> = t.iter().zip(&e).filter(|(ti, _)| **ti >= tc).map(|(_, e)| *e).collect();
+            m.tracking_error_rms_m = rms(&after);
+            m.tracking_error_max_m = abs_max(&after);
+        }
+        let deflection_mm: Vec<f64> = log.tip_deflection.iter().map(|d| 1e3 * d).collect();
+        m.tip_deflection_peak_mm = abs_max(&deflection_mm);
+        if finished {
+            m.tip_deflection_ripple_mm = ripple(t, &deflection_mm, t_end);
+        }
+        let tau = |k: usize| -> Vec<f64> { log.tau.iter().skip(k).step_by(2).copied().collect() };
+        let (tau1, tau2) = (tau(0), tau(1));
+        if let (Some(p1), Some(p2), Some(r1), Some(r2)) = (abs_max(&tau1), abs_max(&tau2), rms(&tau1), rms(&tau2)) {
+            m.tau_peak_nm = Some([p1, p2]);
+            m.tau_rms_nm = Some([r1, r2]);
+        }
+        m
+    }
+}
+
+/// Largest |x|; `None` for no values.
+pub fn abs_max(x: &[f64]) -> Option<f64> {
+    (!x.is_empty()).then(|| x.iter().map(|v| v.abs()).fold(0.0, f64::max))
+}
+
+/// Root mean square; `None` for no values.
+pub fn rms(x: &[f64]) -> Option<f64> {
+    (!x.is_empty()).then(|| (x.iter().map(|v| v * v).sum::<f64>() / x.len() as f64).sqrt())
+}
+
+/// Largest force `f` at the rows with `tc <= t <= tc + IMPACT_WINDOW_S`.
+pub fn impact_peak(t: &[f64], f: &[f64], tc: f64) -> Option<f64> {
+    let w: Vec<f64> = t.iter().zip(f).filter(|(ti, _)| **ti >= tc && **ti <= tc + IMPACT_WINDOW_S).map(|(_, f)| *f).collect();
+    (!w.is_empty()).then(|| w.iter().copied().fold(f64::NEG_INFINITY, f64::max))
+}
+
+/// Lift-offs after the first touch `tc` in a contact trace: the number of entries
+/// after `tc` in contact at the previous entry and free at this one, and the time
+/// off the surface, the sum of the intervals after `tc` ending free.
+pub fn lift_offs(t: &[f64], in_contact: &[bool], tc: f64) -> (u64, f64) {
+    let (mut n, mut off) = (0, 0.0);
+    for k in 1..t.len().min(in_contact.len()) {
+        if t[k] <= tc || in_contact[k] {
+            continue;
+        }
+        if in_contact[k - 1] {
+            n += 1;
+        }
+        off += t[k] - t[k - 1].max(tc);
+    }
+    (n, off)
+}
+
+/// (max force after the impact window - F*) / F*, %: `None` when F* = 0 or no row
+/// follows the window.
+pub fn overshoot_pct(t: &[f64], f: &[f64], tc: f64, fd: f64) -> Option<f64> {
+    let peak = t.iter().zip(f).filter(|(ti, _)| **ti > tc + IMPACT_WINDOW_S).map(|(_, f)| *f).reduce(f64::max)?;
+    (fd > 0.0).then(|| 100.0 * (peak - fd) / fd)
+}
+
+/// Time from `tc` to the first row at or after `tc` from which every row to the
+/// end has |F - F*| <= 5 % F*; `None` when the last row is outside the band.
+pub fn settling_time(t: &[f64], f: &[f64], tc: f64, fd: f64) -> Option<f64> {
+    let band = SETTLING_BAND * fd;
+    let inside = |i: usize| (f[i] - fd).abs() <= band;
+    let mut first = None;
+    for i in (0..t.len()).rev() {
+        if t[i] < tc || !inside(i) {
+            break;
+        }
+        first = Some(i);
+    }
+    first.map(|i| t[i] - tc)
+}
+
+/// Mean and RMS of F - F* over the rows with `t >= t_end - STEADY_WINDOW_S`.
+pub fn steady_error(t: &[f64], f: &[f64], fd: f64, t_end: f64) -> (Option<f64>, Option<f64>) {
+    let e: Vec<f64> = t.iter().zip(f).filter(|(ti, _)| **ti >= t_end - STEADY_WINDOW_S).map(|(_, f)| f - fd).collect();
+    let mean = (!e.is_empty()).then(|| e.iter().sum::<f64>() / e.len() as f64);
+    (mean, rms(&e))
+}
+
+/// max - min of `x` over the rows with `t >= t_end - STEADY_WINDOW_S`.
+pub fn ripple(t: &[f64], x: &[f64], t_end: f64) -> Option<f64> {
+    let w: Vec<f64> = t.iter().zip(x).filter(|(ti, _)| **ti >= t_end - STEADY_WINDOW_S).map(|(_, x)| *x).collect();
+    let (lo, hi) = w.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(*v), hi.max(*v)));
+    (!w.is_empty()).then_some(hi - lo)
+}
+
+/// Largest |radius error| over the rows in contact.
+pub fn constraint_drift(in_contact: &[bool], radius_error: &[f64]) -> Option<f64> {
+    let e: Vec<f64> = in_contact.iter().zip(radius_error).filter(|(c, _)| **c).map(|(_, e)| *e).collect();
+    abs_max(&e)
+}
+
+/// The tangential tracking error of each row, m: R (phi - phi*(t)) wrapped to
+/// (-pi R, pi R], with phi the tip's polar angle and phi*(t) = theta1*(t) + beta.
+pub fn tracking_errors(log: &Log, task: &Task, circle: Circle) -> Vec<f64> {
+    log.t
+        .iter()
+        .zip(log.tip.chunks_exact(2))
+        .map(|(t, tip)| {
+            let phi = tip[1].atan2(tip[0]);
+            let phi_ref = task.theta1_offset + task.theta1_rate * t + circle.beta;
+            circle.radius * wrap_angle(phi - phi_ref)
+        })
+        .collect()
+}
+
+/// `a` wrapped to (-pi, pi].
+pub fn wrap_angle(a: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    let w = a - TAU * ((a + PI) / TAU).floor();
+    if w <= -PI {
+        w + TAU
+    } else {
+        w
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// t = 0, 0.1, ..., 10 s.
+    fn times() -> Vec<f64> {
+        (0..=100).map(|i| i as f64 / 10.0).collect()
+    }
+
+    #[test]
+    fn impact_peak_is_the_largest_force_in_the_window_after_touch() {
+        let t = times();
+        // Touch at 2.0 s, a 9 N spike at 2.1 s, 5 N at 2.3 s (after the window).
+        let f: Vec<f64> = t.iter().map(|&t| if (t - 2.1).abs() < 1e-9 { 9.0 } else if (t - 2.3).abs() < 1e-9 { 5.0 } else if t >= 2.0 { 1.0 } else { 0.0 }).collect();
+        assert_eq!(impact_peak(&t, &f, 2.0), Some(9.0));
+        assert_eq!(impact_peak(&t, &f, 20.0), None);
+        // The overshoot ignores the impact window: 5 N against 2 N is +150 %.
+        assert_eq!(overshoot_pct(&t, &f, 2.0, 2.0), Some(150.0));
+        // Never above the set force: a negative overshoot; F* = 0: none.
+        assert_eq!(overshoot_pct(&t, &vec![1.0; t.len()], 2.0, 4.0), Some(-75.0));
+        assert_eq!(overshoot_pct(&t, &f, 2.0, 0.0), None);
+    }
+
+    #[test]
+    fn settling_time_is_from_the_touch_to_the_last_entry_into_the_band() {
+        let t = times();
+        // F* = 2 N: outside the 5 % band (1.9..=2.1 N) until 4.0 s, except a
+        // passage through it at 3.0 s, inside from 4.0 s on.
+        let f: Vec<f64> = t
+            .iter()
+            .map(|&t| if t < 1.0 { 0.0 } else if (t - 3.0).abs() < 1e-9 { 2.0 } else if t < 4.0 - 1e-9 { 2.5 } else { 2.05 })
+            .collect();
+        let s = settling_time(&t, &f, 1.0, 2.0).unwrap();
+        assert!((s - 3.0).abs() < 1e-12, "{s}");
+        // The last row outside the band: never settled.
+        let mut g = f.clone();
+        *g.last_mut().unwrap() = 2.2;
+        assert_eq!(settling_time(&t, &g, 1.0, 2.0), None);
+        // In the band from before the touch: settled at the touch.
+        assert_eq!(settling_time(&t, &vec![2.0; t.len()], 1.0, 2.0), Some(0.0));
+    }
+
+    #[test]
+    fn lift_offs_count_contact_to_free_after_the_touch_and_their_time() {
+        let t = times();
+        // Contact from 1.0 s, off over (3.0, 3.5], on again, off over (6.0, 6.2]
+        // then on to the end; a release before the touch time is not counted.
+        let c: Vec<bool> = t
+            .iter()
+            .map(|&t| {
+                let off = (t > 3.0 + 1e-9 && t < 3.5 + 1e-9) || (t > 6.0 + 1e-9 && t < 6.2 + 1e-9);
+                (0.45..0.55).contains(&t) || (t >= 1.0 - 1e-9 && !off)
+            })
+            .collect();
+        let (n, off) = lift_offs(&t, &c, 1.0);
+        assert_eq!(n, 2);
+        assert!((off - 0.7).abs() < 1e-12, "{off}");
+        assert_eq!(lift_offs(&t, &vec![true; t.len()], 1.0), (0, 0.0));
+    }
+
+    #[test]
+    fn steady_error_and_ripple_use_the_last_three_seconds() {
+        let t = times();
+        // F = 3 N before 7 s, then 1.5 and 2.5 alternating around F* = 2 N.
+        let f: Vec<f64> = t.iter().enumerate().map(|(i, &t)| if t < 7.0 - 1e-9 { 3.0 } else if i % 2 == 0 { 2.5 } else { 1.5 }).collect();
+        let (mean, rms) = steady_error(&t, &f, 2.0, 10.0);
+        // Rows 70..=100: 16 even (2.5), 15 odd (1.5).
+        assert!((mean.unwrap() - (16.0 * 0.5 - 15.0 * 0.5) / 31.0).abs() < 1e-12);
+        assert!((rms.unwrap() - 0.5).abs() < 1e-12);
+        // Deflection: a sine of 0.4 mm amplitude after 7 s, larger before.
+        let d: Vec<f64> = t.iter().map(|&t| if t < 7.0 - 1e-9 { 5.0 } else { 0.4 * (std::f64::consts::FRAC_PI_2 * 10.0 * t).sin() }).collect();
+        let r = ripple(&t, &d, 10.0).unwrap();
+        assert!((r - 0.8).abs() < 1e-9, "{r}");
+        assert_eq!(abs_max(&d), Some(5.0));
+    }
+
+    #[test]
+    fn drift_tracking_and_torques_on_a_small_log() {
+        let circle = Circle { radius: 0.5, beta: 0.25 };
+        let task = Task { force_desired: 1.0, circle: Some(circle), theta1_offset: 0.1, theta1_rate: 0.5 };
+        let mut log = Log { modes: 1, ..Log::default() };
+        for (i, t) in [0.0, 1.0, 2.0, 3.0].into_iter().enumerate() {
+            // The tip 0.01 rad ahead of its reference, then 0.02 rad behind.
+            let lag = if i < 2 { 0.01 } else { -0.02 };
+            let phi = 0.1 + 0.5 * t + 0.25 + lag;
+            log.t.push(t);
+            log.tip.extend([0.5 * phi.cos(), 0.5 * phi.sin()]);
+            log.tip_deflection.push(1e-3 * i as f64);
+            log.tau.extend([i as f64, -2.0]);
+            log.in_contact.push(i >= 1);
+            log.radius_error.push([5e-3, 1e-9, -3e-9, 2e-9][i]);
+            log.normal_force.push(if i >= 1 { 1.0 } else { 0.0 });
+            log.theta.extend([0.0; 2]);
+        }
+        let e = tracking_errors(&log, &task, circle);
+        assert!((e[0] - 0.005).abs() < 1e-12 && (e[3] + 0.01).abs() < 1e-12, "{e:?}");
+        assert_eq!(constraint_drift(&log.in_contact, &log.radius_error), Some(3e-9));
+        let trace = ContactTrace { t: log.t.clone(), in_contact: log.in_contact.clone() };
+        let m = Metrics::of(&log, &trace, Some(1.0), true, &task);
+        // After the touch: errors 0.005, -0.01, -0.01.
+        assert!((m.tracking_error_max_m.unwrap() - 0.01).abs() < 1e-12);
+        assert!((m.tracking_error_rms_m.unwrap() - (0.000225f64 / 3.0).sqrt()).abs() < 1e-12);
+        assert_eq!(m.tau_peak_nm, Some([3.0, 2.0]));
+        assert!((m.tau_rms_nm.unwrap()[0] - (14.0f64 / 4.0).sqrt()).abs() < 1e-12);
+        assert_eq!(m.tip_deflection_peak_mm, Some(3.0));
+        assert_eq!((m.lift_offs, m.lift_off_time_s), (Some(0), Some(0.0)));
+        // A run that did not finish has no steady-state figures.
+        let m = Metrics::of(&log, &trace, Some(1.0), false, &task);
+        assert_eq!((m.settling_time_s, m.steady_force_error_mean_n, m.tip_deflection_ripple_mm), (None, None, None));
+        // Never touched: no touch figures; the force error still stands.
+        let m = Metrics::of(&log, &trace, None, true, &task);
+        assert_eq!((m.first_touch_s, m.impact_peak_n, m.lift_offs, m.tracking_error_rms_m), (None, None, None, None));
+        assert!(m.steady_force_error_mean_n.is_some());
+    }
+
+    #[test]
+    fn angles_wrap_into_the_half_open_interval() {
+        use std::f64::consts::PI;
+        assert_eq!(wrap_angle(0.5), 0.5);
+        assert!((wrap_angle(2.0 * PI + 0.5) - 0.5).abs() < 1e-12);
+        assert!((wrap_angle(-PI) - PI).abs() < 1e-12);
+        assert!((wrap_angle(3.5 * PI) + 0.5 * PI).abs() < 1e-12);
+    }
+}

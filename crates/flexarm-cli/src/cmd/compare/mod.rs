@@ -1,0 +1,693 @@
+//! `flexarm compare SCENARIO --controllers a,b,c [-o DIR] [--json] [--force] [-j N]`:
+//! runs one scenario once per controller kind, in parallel, and compares them
+//! (docs/comparison.md).
+//!
+//! Each run is the scenario with `controller.kind` replaced
+//! ([`Scenario::replace`]), simulated in-process by its own [`Simulator`] on a pool
+//! of `-j` threads (default: the machine's cores), each thread running whole runs.
+//! It writes `DIR/<controller>.mcap` (via `.partial` and a rename, like `run`), then
+//! `DIR/comparison.csv`, `DIR/comparison.json` and the overlay figures, and prints
+//! the table (or, with `--json`, the content of `comparison.json`).
+//!
+//! A run that fails (diverges, or its scenario refuses the kind) is a row whose
+//! status says why; the comparison still completes and exits with status 0. Bad
+//! input (an unknown, repeated or external controller, an empty list, an unreadable
+//! scenario, an output directory that is a file, existing outputs without
+//! `--force`) exits with status 2 before anything is written.
+
+mod figures;
+pub mod metrics;
+
+use crate::error::CliError;
+use crate::mcap_log::LogWriter;
+use crate::output::{self, sig, Table};
+use flexarm_core::constraint::{Side, Surface};
+use flexarm_core::control::{elbow_branch, mu_from_form, LambdaForm};
+use flexarm_core::reach::elbow_angle_on_circle;
+use flexarm_core::scenario::CONTROLLERS;
+use flexarm_core::sim::{ContactMode, Log, RunStats, Simulator};
+use flexarm_core::Scenario;
+use metrics::{Circle, ContactTrace, Metrics, Task, IMPACT_WINDOW_S, SETTLING_BAND, STEADY_WINDOW_S};
+use serde_json::{json, Map, Value};
+use std::fs::File;
+use std::io::{self, BufWriter};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+/// Arguments of `flexarm compare`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Scenario file (TOML); its `controller.kind` is replaced by each controller.
+    pub scenario: PathBuf,
+    /// The controller kinds to compare, comma-separated, in the order of the rows
+    /// (any `controller.kind` but "external", e.g. hamiltonian,none).
+    #[arg(long, value_name = "A,B,...")]
+    pub controllers: String,
+    /// Directory for the outputs, created if missing [default: `<scenario
+    /// name>-compare/` in the current directory].
+    #[arg(short = 'o', long = "output", value_name = "DIR")]
+    pub output: Option<PathBuf>,
+    /// Print the content of comparison.json on stdout instead of the table.
+    #[arg(long)]
+    pub json: bool,
+    /// Overwrite the comparison's files if they exist.
+    #[arg(long)]
+    pub force: bool,
+    /// Runs at once [default: the machine's available parallelism].
+    #[arg(short = 'j', long = "jobs", value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
+    pub jobs: Option<u32>,
+}
+
+/// The comparison's own files in DIR (beside one `<controller>.mcap` per row).
+const CSV_FILE: &str = "comparison.csv";
+const JSON_FILE: &str = "comparison.json";
+
+/// Runs the command.
+pub fn run(args: &Args) -> Result<(), CliError> {
+    let started = Instant::now();
+    // Input first: nothing is written before it is all accepted.
+    let names = parse_controllers(&args.controllers)?;
+    let scenario = Scenario::load(&args.scenario)?;
+    let source = scenario.path.clone().unwrap_or_else(|| scenario.file.name.clone());
+    let dir = args.output.clone().unwrap_or_else(|| default_dir(&scenario));
+    let outputs = output_files(&dir, &names);
+    check_outputs(&dir, &outputs, args.force)?;
+    let task = task_of(&scenario);
+    let force_desired = set_force(&scenario);
+    if let Some(note) = set_point_note(&scenario, &names, force_desired) {
+        output::note(&note);
+    }
+    std::fs::create_dir_all(&dir)
+        .map_err(|e| CliError::Input(format!("{}: cannot create the output directory: {e}", dir.display())))?;
+
+    // The runs, on a pool of threads each taking the next run.
+    let jobs = args
+        .jobs
+        .map(|j| j as usize)
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+        .min(names.len())
+        .max(1);
+    let runs_started = Instant::now();
+    let outcomes = run_all(&scenario, &names, &dir, jobs);
+    let runs_wall = runs_started.elapsed();
+
+    // The rows, the files, the figures.
+    let rows: Vec<Row> = outcomes.iter().map(|o| Row::of(o, &task)).collect();
+    for row in rows.iter().filter(|r| r.error.is_some()) {
+        output::note(&format!("{}: {}", row.controller, row.status()));
+    }
+    let csv = render_csv(&rows);
+    let doc = comparison_json(&source, &scenario, &task, force_desired, &rows, jobs, runs_wall, started.elapsed());
+    let json_text = serde_json::to_string_pretty(&doc).map_err(|e| CliError::Output(io::Error::other(e)))? + "\n";
+    write_atomically(&dir.join(CSV_FILE), csv.as_bytes())?;
+    write_atomically(&dir.join(JSON_FILE), json_text.as_bytes())?;
+    let curves: Vec<figures::Run> = outcomes
+        .iter()
+        .map(|o| figures::Run { name: &o.name, log: &o.log, ok: o.failure.is_none(),
+            tracking_error: tracking_error_of(&o.log, &task),
+            first_touch: o.stats.and_then(|s| s.first_touch),
+        })
+        .collect();
+    let written = figures::write_all(&curves, &dir, force_desired, task.circle.is_some())?;
+    let write_failures: Vec<&str> = outcomes.iter().filter_map(|o| o.write_error.as_deref()).collect();
+
+    if args.json {
+        output::print(&json_text)?;
+    } else {
+        output::print(&render_text(&source, &dir, force_desired, &rows, &written, jobs, runs_wall))?;
+    }
+    match write_failures.first() {
+        None => Ok(()),
+        Some(e) => Err(CliError::Output(io::Error::other(e.to_string()))),
+    }
+}
+
+/// The controller list: names of `controller.kind` (scenario::CONTROLLERS) but
+/// "external", each once, at least one.
+fn parse_controllers(list: &str) -> Result<Vec<String>, CliError> {
+    let valid: Vec<&str> = CONTROLLERS.iter().copied().filter(|k| *k != "external").collect();
+    let valid_list = valid.iter().map(|k| format!("\"{k}\"")).collect::<Vec<_>>().join(", ");
+    let names: Vec<String> = list.split(',').map(|s| s.trim().to_string()).collect();
+    if names.iter().all(|n| n.is_empty()) {
+        return Err(CliError::Input(format!("--controllers: the list is empty; name one or more of {valid_list}, comma-separated")));
+    }
+    let mut seen: Vec<String> = Vec::new();
+    for name in &names {
+        if name.is_empty() {
+            return Err(CliError::Input(format!("--controllers {list:?}: an empty name between commas; valid names: {valid_list}")));
+        }
+        if name == "external" {
+            return Err(CliError::Input(
+                "--controllers: \"external\" takes its torques from the caller (flexarm run --torques), which a \
+                 comparison cannot give; compare the laws that compute their own torques: "
+                    .to_string()
+                    + &valid_list,
+            ));
+        }
+        if !valid.contains(&name.as_str()) {
+            return Err(CliError::Input(format!("--controllers: unknown controller \"{name}\"; valid names: {valid_list}")));
+        }
+        if seen.contains(name) {
+            return Err(CliError::Input(format!("--controllers: \"{name}\" is named twice; name each controller once")));
+        }
+        seen.push(name.clone());
+    }
+    Ok(seen)
+}
+
+/// `<scenario name>-compare`, the name made a file name.
+fn default_dir(scenario: &Scenario) -> PathBuf {
+    let name: String =
+        scenario.file.name.chars().map(|c| if std::path::is_separator(c) || c == '\0' { '_' } else { c }).collect();
+    PathBuf::from(format!("{name}-compare"))
+}
+
+/// Every file the comparison writes in `dir`.
+fn output_files(dir: &Path, names: &[String]) -> Vec<PathBuf> {
+    let mut files: Vec<PathBuf> = [CSV_FILE, JSON_FILE].iter().map(|f| dir.join(f)).collect();
+    files.extend(names.iter().map(|n| dir.join(log_name(n))));
+    files.extend(figures::FILES.iter().map(|f| dir.join(f)));
+    files
+}
+
+/// The log file of a controller's run.
+fn log_name(controller: &str) -> String {
+    format!("{controller}.mcap")
+}
+
+/// Refuses an output directory that is not a directory, and existing outputs
+/// without `--force`.
+fn check_outputs(dir: &Path, files: &[PathBuf], force: bool) -> Result<(), CliError> {
+    if let Ok(m) = std::fs::metadata(dir) {
+        if !m.is_dir() {
+            return Err(CliError::Input(format!(
+                "{}: the output directory exists and is not a directory; choose another with -o",
+                dir.display()
+            )));
+        }
+    }
+    if force {
+        return Ok(());
+    }
+    let existing: Vec<String> = files.iter().filter(|f| f.exists()).map(|f| f.display().to_string()).collect();
+    match existing.as_slice() {
+        [] => Ok(()),
+        [one] => Err(CliError::Input(format!("{one}: exists already; pass --force to overwrite the comparison, or choose another -o"))),
+        [first, rest @ ..] => Err(CliError::Input(format!(
+            "{first} and {} more of the comparison's files exist already; pass --force to overwrite them, or choose another -o",
+            rest.len()
+        ))),
+    }
+}
+
+/// The set normal force F* of the metrics, N: `controller.force_desired`.
+fn set_force(scenario: &Scenario) -> f64 {
+    scenario.file.controller.force_desired
+}
+
+/// The normal force the Hamiltonian laws' set point `lambda_desired[0]` asks for,
+/// N: the multiplier in its form converted to the Cartesian one, mu (N/m), at the
+/// undeformed arm with the elbow on the circle, and N = 2 R mu. `None` without a
+/// circle.
+fn hamiltonian_force(scenario: &Scenario) -> Option<f64> {
+    let f = &scenario.file;
+    if f.surface.shape != "circle" {
+        return None;
+    }
+    let model = scenario.model().ok()?;
+    let (a0, _) = scenario.initial_state();
+    let (l1, l2) = (f.arm.link1.length, f.arm.link2.length);
+    let elbow = elbow_branch(&f.controller.elbow, a0[1]) * elbow_angle_on_circle(l1, l2, f.surface.radius).ok()?;
+    let mut a = vec![0.0; a0.len()];
+    a[1] = elbow;
+    let side = if f.surface.side == "inside" { Side::Inside } else { Side::Outside };
+    let surface = Surface { radius: f.surface.radius, side };
+    let form = if f.controller.lambda_form == "cartesian" { LambdaForm::Cartesian } else { LambdaForm::Joint };
+    let mu = mu_from_form(form, &surface, &model, &a, f.controller.lambda_desired[0]);
+    Some(2.0 * f.surface.radius * mu)
+}
+
+/// A note when a Hamiltonian law is compared and its set point asks for another
+/// force than `force_desired` (by more than 1 %).
+fn set_point_note(scenario: &Scenario, names: &[String], force_desired: f64) -> Option<String> {
+    if !names.iter().any(|n| n.starts_with("hamiltonian")) {
+        return None;
+    }
+    let fh = hamiltonian_force(scenario)?;
+    ((fh - force_desired).abs() > 0.01 * force_desired.abs().max(1e-12)).then(|| {
+        let k = &scenario.file.controller;
+        format!(
+            "the Hamiltonian laws press with about {} N (controller.lambda_desired[0] = {} in the {} form) but the \
+             metrics measure against controller.force_desired = {} N: set both to the same force (docs/comparison.md)",
+            output::num(fh, 4),
+            k.lambda_desired[0],
+            k.lambda_form,
+            force_desired
+        )
+    })
+}
+
+/// The task the metrics measure against.
+fn task_of(scenario: &Scenario) -> Task {
+    let f = &scenario.file;
+    let circle = (f.surface.shape == "circle").then(|| {
+        let (l1, l2) = (f.arm.link1.length, f.arm.link2.length);
+        let (a0, _) = scenario.initial_state();
+        // The scenario has checked that the circle is reachable and not singular.
+        let elbow = elbow_branch(&f.controller.elbow, a0[1]) * elbow_angle_on_circle(l1, l2, f.surface.radius).unwrap_or(0.0);
+        Circle { radius: f.surface.radius, beta: (l2 * elbow.sin()).atan2(l1 + l2 * elbow.cos()) }
+    });
+    Task {
+        force_desired: set_force(scenario),
+        circle,
+        theta1_offset: f.controller.theta1_desired.offset,
+        theta1_rate: f.controller.theta1_desired.rate,
+    }
+}
+
+/// The tangential tracking error of every row, m (`None` without a surface).
+fn tracking_error_of(log: &Log, task: &Task) -> Option<Vec<f64>> {
+    task.circle.map(|c| metrics::tracking_errors(log, task, c))
+}
+
+/// What one run left: its log, contact trace and counters, how it ended.
+struct Outcome {
+    name: String,
+    /// The failure (a refused setup, a simulation failure, a panic), if any.
+    failure: Option<String>,
+    log: Log,
+    trace: ContactTrace,
+    stats: Option<RunStats>,
+    finished: bool,
+    /// The MCAP log written, if any.
+    log_path: Option<PathBuf>,
+    /// Writing the log failed (the command then exits with status 1).
+    write_error: Option<String>,
+    wall: Duration,
+}
+
+impl Outcome {
+    fn failed(name: &str, failure: String, wall: Duration) -> Self {
+        Self {
+            name: name.to_string(),
+            failure: Some(failure),
+            log: Log::default(),
+            trace: ContactTrace::default(),
+            stats: None,
+            finished: false,
+            log_path: None,
+            write_error: None,
+            wall,
+        }
+    }
+}
+
+/// Runs every controller on `jobs` threads; the outcomes in the order of `names`.
+fn run_all(scenario: &Scenario, names: &[String], dir: &Path, jobs: usize) -> Vec<Outcome> {
+    let next = AtomicUsize::new(0);
+    let slots: Mutex<Vec<Option<Outcome>>> = Mutex::new((0..names.len()).map(|_| None).collect());
+    std::thread::scope(|s| {
+        for _ in 0..jobs {
+            s.spawn(|| loop {
+                let i = next.fetch_add(1, Ordering::Relaxed);
+                let Some(name) = names.get(i) else { break };
+                let t0 = Instant::now();
+                // The last line of defence: a panic (a bug) is this row's failure,
+                // not the end of the other runs.
+                let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run_one(scenario, name, dir)))
+                    .unwrap_or_else(|payload| {
+                        let _ = std::fs::remove_file(partial_path(&dir.join(log_name(name))));
+                        let why = payload
+                            .downcast_ref::<&str>()
+                            .map(|s| s.to_string())
+                            .or_else(|| payload.downcast_ref::<String>().cloned())
+                            .unwrap_or_else(|| "unknown cause".into());
+                        Outcome::failed(name, format!("internal error: {why} (a bug in flexarm)"), t0.elapsed())
+                    });
+                if let Ok(mut slots) = slots.lock() {
+                    slots[i] = Some(outcome);
+                }
+            });
+        }
+    });
+    let slots = slots.into_inner().unwrap_or_else(|p| p.into_inner());
+    slots
+        .into_iter()
+        .zip(names)
+        .map(|(o, name)| o.unwrap_or_else(|| Outcome::failed(name, "internal error: the run did not report".into(), Duration::ZERO)))
+        .collect()
+}
+
+/// `path.partial`.
+fn partial_path(path: &Path) -> PathBuf {
+    let mut p = path.as_os_str().to_owned();
+    p.push(".partial");
+    PathBuf::from(p)
+}
+
+/// One run: the scenario with `controller.kind = name`, simulated to its end or its
+/// failure, its MCAP log written as it goes.
+fn run_one(scenario: &Scenario, name: &str, dir: &Path) -> Outcome {
+    let t0 = Instant::now();
+    let variant = match scenario.replace(&[("controller.kind".to_string(), toml::Value::String(name.to_string()))]) {
+        Ok(v) => v,
+        Err(e) => return Outcome::failed(name, format!("the scenario refuses it: {e}"), t0.elapsed()),
+    };
+    let mut sim = match Simulator::new(&variant) {
+        Ok(s) => s,
+        Err(e) => return Outcome::failed(name, format!("the scenario refuses it: {e}"), t0.elapsed()),
+    };
+    let path = dir.join(log_name(name));
+    let partial = partial_path(&path);
+    let mut outcome = Outcome::failed(name, String::new(), Duration::ZERO);
+    outcome.failure = None;
+
+    let writer = File::create(&partial)
+        .map_err(|e| e.to_string())
+        .and_then(|f| LogWriter::new(BufWriter::new(f), &variant, sim.model()).map_err(|e| e.to_string()));
+    let mut writer = match writer {
+        Ok(w) => Some(w),
+        Err(e) => {
+            outcome.write_error = Some(format!("{}: cannot create the log: {e}", partial.display()));
+            None
+        }
+    };
+
+    // The loop: one control period a step, the new rows written, the contact mode
+    // traced at the end of each period.
+    let in_contact = |sim: &Simulator| sim.plant().mode != ContactMode::Free;
+    outcome.trace.t.push(sim.t());
+    outcome.trace.in_contact.push(in_contact(&sim));
+    while !sim.finished() {
+        let stepped = sim.step();
+        outcome.trace.t.push(sim.t());
+        outcome.trace.in_contact.push(in_contact(&sim));
+        if let Some(w) = &mut writer {
+            if let Err(e) = w.write_new_rows(sim.model(), sim.log()) {
+                outcome.write_error = Some(format!("{}: {e}", partial.display()));
+                writer = None;
+            }
+        }
+        if let Err(e) = stepped {
+            outcome.failure = Some(e.to_string());
+            break;
+        }
+    }
+    outcome.finished = outcome.failure.is_none();
+    outcome.stats = Some(sim.stats());
+
+    // Close the log and move it to its final name; a log that could not be
+    // written is removed.
+    if let Some(w) = writer {
+        let closed = w
+            .finish()
+            .map_err(|e| e.to_string())
+            .and_then(|(buf, _)| buf.into_inner().map_err(|e| e.into_error().to_string()))
+            .and_then(|_| std::fs::rename(&partial, &path).map_err(|e| format!("cannot rename it to {}: {e}", path.display())));
+        match closed {
+            Ok(()) => outcome.log_path = Some(path),
+            Err(e) => outcome.write_error = Some(format!("{}: {e}", partial.display())),
+        }
+    }
+    if outcome.write_error.is_some() {
+        let _ = std::fs::remove_file(&partial);
+    }
+    outcome.log = sim.take_log();
+    outcome.wall = t0.elapsed();
+    outcome
+}
+
+/// One row of the comparison.
+#[derive(Debug)]
+struct Row {
+    controller: String,
+    /// Why the run failed, if it did.
+    error: Option<String>,
+    /// Simulated time reached, s (`None`: the run never started).
+    t_end_s: Option<f64>,
+    metrics: Metrics,
+    /// The simulator's contact events: touches, releases and bounces.
+    contact_events: Option<u64>,
+    /// The MCAP log written.
+    log: Option<String>,
+    wall_time_s: f64,
+}
+
+/// A cell of a row: text, a number or a count (`None`: an empty cell).
+#[derive(Debug, Clone, PartialEq)]
+enum Cell {
+    Text(String),
+    Num(Option<f64>),
+    Count(Option<u64>),
+}
+
+impl Row {
+    fn of(o: &Outcome, task: &Task) -> Self {
+        let first_touch = o.stats.and_then(|s| s.first_touch);
+        Self {
+            controller: o.name.clone(),
+            error: o.failure.clone(),
+            t_end_s: o.stats.map(|s| s.t),
+            metrics: Metrics::of(&o.log, &o.trace, first_touch, o.finished, task),
+            contact_events: o.stats.map(|s| s.contact_events),
+            log: o.log_path.as_ref().map(|p| p.display().to_string()),
+            wall_time_s: o.wall.as_secs_f64(),
+        }
+    }
+
+    /// "ok", or "failed: <why>".
+    fn status(&self) -> String {
+        match &self.error {
+            None => "ok".into(),
+            Some(e) => format!("failed: {e}"),
+        }
+    }
+
+    /// The columns of comparison.csv (and the fields of a JSON row), in order, with
+    /// the labels and units of the text table.
+    fn cells(&self) -> Vec<(&'static str, &'static str, Cell)> {
+        let m = &self.metrics;
+        let pair = |v: Option<[f64; 2]>, k: usize| Cell::Num(v.map(|v| v[k]));
+        vec![
+            ("controller", "controller", Cell::Text(self.controller.clone())),
+            ("first_touch_s", "first touch (s)", Cell::Num(m.first_touch_s)),
+            ("impact_peak_n", "impact peak force (N)", Cell::Num(m.impact_peak_n)),
+            ("lift_offs", "lift-offs", Cell::Count(m.lift_offs)),
+            ("lift_off_time_s", "time off the surface (s)", Cell::Num(m.lift_off_time_s)),
+            ("force_overshoot_pct", "force overshoot (%)", Cell::Num(m.force_overshoot_pct)),
+            ("settling_time_s", "settling time, 5 % (s)", Cell::Num(m.settling_time_s)),
+            ("steady_force_error_mean_n", "force error mean, last 3 s (N)", Cell::Num(m.steady_force_error_mean_n)),
+            ("steady_force_error_rms_n", "force error RMS, last 3 s (N)", Cell::Num(m.steady_force_error_rms_n)),
+            ("tracking_error_rms_m", "tracking error RMS (m)", Cell::Num(m.tracking_error_rms_m)),
+            ("tracking_error_max_m", "tracking error max (m)", Cell::Num(m.tracking_error_max_m)),
+            ("constraint_drift_max_m", "constraint drift max |gap| (m)", Cell::Num(m.constraint_drift_max_m)),
+            ("tip_deflection_peak_mm", "tip deflection peak (mm)", Cell::Num(m.tip_deflection_peak_mm)),
+            ("tip_deflection_ripple_mm", "tip deflection ripple, last 3 s (mm)", Cell::Num(m.tip_deflection_ripple_mm)),
+            ("tau1_peak_nm", "peak |tau1| (N m)", pair(m.tau_peak_nm, 0)),
+            ("tau2_peak_nm", "peak |tau2| (N m)", pair(m.tau_peak_nm, 1)),
+            ("tau1_rms_nm", "RMS tau1 (N m)", pair(m.tau_rms_nm, 0)),
+            ("tau2_rms_nm", "RMS tau2 (N m)", pair(m.tau_rms_nm, 1)),
+            ("t_end_s", "simulated to (s)", Cell::Num(self.t_end_s)),
+            ("status", "status", Cell::Text(self.status())),
+        ]
+    }
+}
+
+/// A CSV field: numbers in their shortest round-trip form (as `flexarm export`),
+/// empty for `None`, text quoted when it holds a comma, a quote or a line break.
+fn csv_cell(c: &Cell) -> String {
+    match c {
+        Cell::Num(Some(x)) => format!("{x:?}"),
+        Cell::Count(Some(n)) => n.to_string(),
+        Cell::Num(None) | Cell::Count(None) => String::new(),
+        Cell::Text(s) if s.contains([',', '"', '\n', '\r']) => format!("\"{}\"", s.replace('"', "\"\"")),
+        Cell::Text(s) => s.clone(),
+    }
+}
+
+fn render_csv(rows: &[Row]) -> String {
+    let header: Vec<&str> = match rows.first() {
+        Some(r) => r.cells().iter().map(|(k, _, _)| *k).collect(),
+        None => Vec::new(),
+    };
+    let mut text = header.join(",") + "\n";
+    for r in rows {
+        let cells: Vec<String> = r.cells().iter().map(|(_, _, c)| csv_cell(c)).collect();
+        text.push_str(&cells.join(","));
+        text.push('\n');
+    }
+    text
+}
+
+fn cell_json(c: &Cell) -> Value {
+    match c {
+        Cell::Text(s) => json!(s),
+        Cell::Num(x) => json!(x),
+        Cell::Count(n) => json!(n),
+    }
+}
+
+/// The content of comparison.json.
+#[allow(clippy::too_many_arguments)]
+fn comparison_json(
+    source: &str,
+    scenario: &Scenario,
+    task: &Task,
+    force_desired: f64,
+    rows: &[Row],
+    jobs: usize,
+    runs_wall: Duration,
+    wall: Duration,
+) -> Value {
+    let k = &scenario.file.controller;
+    let rows: Vec<Value> = rows
+        .iter()
+        .map(|r| {
+            let mut obj = Map::new();
+            for (key, _, cell) in r.cells() {
+                obj.insert(key.into(), cell_json(&cell));
+            }
+            obj.insert("error".into(), json!(r.error));
+            obj.insert("contact_events".into(), json!(r.contact_events));
+            obj.insert("log".into(), json!(r.log));
+            obj.insert("wall_time_s".into(), json!(r.wall_time_s));
+            Value::Object(obj)
+        })
+        .collect();
+    let period = if k.rate_hz > 0.0 { 1.0 / k.rate_hz } else { scenario.file.sim.dt };
+    json!({
+        "scenario": source,
+        "name": scenario.file.name,
+        "set_force": {
+            "force_desired_n": force_desired,
+            "key": "controller.force_desired",
+            "hamiltonian_lambda_desired": k.lambda_desired,
+            "hamiltonian_lambda_form": k.lambda_form,
+            "hamiltonian_force_n": hamiltonian_force(scenario),
+        },
+        "definitions": {
+            "impact_window_s": IMPACT_WINDOW_S,
+            "steady_window_s": STEADY_WINDOW_S,
+            "settling_band": SETTLING_BAND,
+            "contact_trace_period_s": period,
+            "tracking_reference": task.circle.map(|c| json!({
+                "radius_m": c.radius,
+                "beta_rad": c.beta,
+                "theta1_offset_rad": task.theta1_offset,
+                "theta1_rate_rad_s": task.theta1_rate,
+            })),
+            "docs": "docs/comparison.md",
+        },
+        "jobs": jobs,
+        "runs_wall_time_s": runs_wall.as_secs_f64(),
+        "wall_time_s": wall.as_secs_f64(),
+        "rows": rows,
+    })
+}
+
+/// The text report: the metrics side by side, one column per controller, then the
+/// failures and the files.
+fn render_text(
+    source: &str,
+    dir: &Path,
+    force_desired: f64,
+    rows: &[Row],
+    figures: &[PathBuf],
+    jobs: usize,
+    runs_wall: Duration,
+) -> String {
+    let mut text = format!(
+        "{source}: {} controllers, set force {} N, {} runs at once, {} s\n",
+        rows.len(),
+        output::num(force_desired, 6),
+        jobs,
+        output::num(runs_wall.as_secs_f64(), 3)
+    );
+    let mut columns = vec![""];
+    columns.extend(rows.iter().map(|r| r.controller.as_str()));
+    let mut table = Table::new(&columns);
+    let per_row: Vec<Vec<(&str, &str, Cell)>> = rows.iter().map(Row::cells).collect();
+    if let Some(first) = per_row.first() {
+        for (j, (key, label, _)) in first.iter().enumerate() {
+            if *key == "controller" {
+                continue;
+            }
+            let mut line = vec![label.to_string()];
+            for (r, cells) in rows.iter().zip(&per_row) {
+                line.push(match &cells[j].2 {
+                    _ if *key == "status" => if r.error.is_some() { "failed".into() } else { "ok".into() },
+                    Cell::Num(Some(x)) => sig(*x, 4),
+                    Cell::Count(Some(n)) => n.to_string(),
+                    Cell::Text(s) => s.clone(),
+                    _ => "-".into(),
+                });
+            }
+            table.row(line);
+        }
+    }
+    text.push_str(&table.render(2));
+    for r in rows.iter().filter(|r| r.error.is_some()) {
+        text.push_str(&format!("{}: {}\n", r.controller, r.status()));
+    }
+    let mut files = vec![dir.join(CSV_FILE), dir.join(JSON_FILE)];
+    files.extend(rows.iter().filter_map(|r| r.log.as_ref().map(PathBuf::from)));
+    files.extend(figures.iter().cloned());
+    let names: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
+    text.push_str(&format!("wrote {}\n", names.join(", ")));
+    text
+}
+
+/// Writes `bytes` to `path.partial`, then renames it to `path`.
+fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), CliError> {
+    let partial = partial_path(path);
+    let fail = |e: io::Error| CliError::Output(io::Error::other(format!("{}: {e}", path.display())));
+    std::fs::write(&partial, bytes).map_err(fail)?;
+    std::fs::rename(&partial, path).map_err(|e| {
+        let _ = std::fs::remove_file(&partial);
+        fail(e)
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn controller_lists_are_checked() {
+        assert_eq!(parse_controllers("hamiltonian, none").unwrap(), ["hamiltonian", "none"]);
+        let msg = |s: &str| match parse_controllers(s) {
+            Err(CliError::Input(m)) => m,
+            other => panic!("{other:?}"),
+        };
+        assert!(msg("").contains("the list is empty"));
+        assert!(msg(" , ").contains("the list is empty"));
+        assert!(msg("none,,hamiltonian").contains("empty name"));
+        assert!(msg("pid").contains("unknown controller \"pid\"; valid names: \"none\", \"hamiltonian\""));
+        assert!(msg("none,none").contains("named twice"));
+        assert!(msg("external").contains("takes its torques from the caller"));
+    }
+
+    #[test]
+    fn csv_cells_round_trip_and_quote() {
+        assert_eq!(csv_cell(&Cell::Num(Some(0.1))), "0.1");
+        assert_eq!(csv_cell(&Cell::Num(Some(1e-12))), "1e-12");
+        assert_eq!(csv_cell(&Cell::Num(None)), "");
+        assert_eq!(csv_cell(&Cell::Count(Some(3))), "3");
+        assert_eq!(csv_cell(&Cell::Text("a, \"b\"".into())), "\"a, \"\"b\"\"\"");
+        let x = 2.3094010767585034_f64;
+        assert_eq!(csv_cell(&Cell::Num(Some(x))).parse::<f64>().unwrap().to_bits(), x.to_bits());
+    }
+
+    #[test]
+    fn the_paper_set_point_presses_with_2_31_newtons() {
+        let sc = Scenario::load(concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/choi1998.toml")).unwrap();
+        let f = hamiltonian_force(&sc).unwrap();
+        // R lambda1 / (l1 l2 sin theta2*) with theta2* = 2 pi / 3: 0.5 / (0.25 sqrt(3) / 2).
+        assert!((f - 4.0 / 3f64.sqrt()).abs() < 1e-9, "{f}");
+        assert!(set_point_note(&sc, &["hamiltonian".into()], 1.0).unwrap().contains("2.309 N"));
+        assert_eq!(set_point_note(&sc, &["hamiltonian".into()], f), None);
+        assert_eq!(set_point_note(&sc, &["none".into()], 1.0), None);
+    }
+}
