@@ -290,16 +290,21 @@ struct Outcome {
 
 impl Outcome {
     fn failed(name: &str, failure: String, wall: Duration) -> Self {
+        Self { failure: Some(failure), wall, ..Self::empty(name) }
+    }
+
+    /// A run not yet started: no failure, no log.
+    fn empty(name: &str) -> Self {
         Self {
             name: name.to_string(),
-            failure: Some(failure),
+            failure: None,
             log: Log::default(),
             trace: ContactTrace::default(),
             stats: None,
             finished: false,
             log_path: None,
             write_error: None,
-            wall,
+            wall: Duration::ZERO,
         }
     }
 }
@@ -361,8 +366,7 @@ fn run_one(scenario: &Scenario, name: &str, dir: &Path) -> Outcome {
     };
     let path = dir.join(log_name(name));
     let partial = partial_path(&path);
-    let mut outcome = Outcome::failed(name, String::new(), Duration::ZERO);
-    outcome.failure = None;
+    let mut outcome = Outcome::empty(name);
 
     let writer = File::create(&partial)
         .map_err(|e| e.to_string())
