@@ -1263,6 +1263,18 @@ mod tests {
 
     /// A TOML integer is a float key's value as in a file (`radius = 1`).
     #[test]
+    fn force_desired_defaults_to_one_newton_and_must_be_finite_and_non_negative() {
+        let sc = example("choi1998.toml");
+        assert_eq!(sc.file.controller.force_desired, 1.0);
+        assert_eq!(sc.replace(&[edit("controller.force_desired", 2.31)]).unwrap().file.controller.force_desired, 2.31);
+        for bad in [-1.0, f64::NAN, f64::INFINITY] {
+            let e = sc.replace(&[edit("controller.force_desired", bad)]).unwrap_err();
+            assert_eq!(e.key.as_deref(), Some("controller.force_desired"), "{e}");
+            assert!(e.message.starts_with("must be a finite number >= 0"), "{e}");
+        }
+    }
+
+    #[test]
     fn replace_takes_an_integer_for_a_float_key() {
         let sc = example("free-vibration.toml");
         let new = sc.replace(&[edit("surface.radius", 1), edit("sim.duration", 2)]).unwrap();
