@@ -81,6 +81,33 @@ class _Ramp(TypedDict):
     offset: float
     rate: float
 
+class _Hybrid(TypedDict):
+    position_gain: float
+    velocity_gain: float
+    force_gain: float
+    force_integral_gain: float
+    normal_damping: float
+    modal_damping_gain: float
+    force_ramp_time: float
+
+class _Impedance(TypedDict):
+    tangential_stiffness: float
+    normal_stiffness: float
+    damping: float
+    compensate_beam: bool
+
+class _ForcePi(TypedDict):
+    force_gain: float
+    force_integral_gain: float
+    normal_damping: float
+    tangential_stiffness: float
+    tangential_damping: float
+
+class _Pd(TypedDict):
+    stiffness: list[float]
+    damping: list[float]
+    press: bool
+
 class _Controller(TypedDict):
     kind: str
     rate_hz: float
@@ -95,6 +122,10 @@ class _Controller(TypedDict):
     joint2_damping: float
     velocity_filter_hz: float
     force_desired: float
+    hybrid: _Hybrid
+    impedance: _Impedance
+    force_pi: _ForcePi
+    pd: _Pd
 
 class _Initial(TypedDict):
     theta: list[float]

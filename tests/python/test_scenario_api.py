@@ -342,9 +342,10 @@ def test_to_dict_has_every_documented_key(choi):
     assert len(keys) > 40 and "controller.theta1_desired.rate" in keys and "name" in keys
     flat = flatten(choi.to_dict())
     tables = {k for k, v in flat.items() if isinstance(v, dict)}
-    assert tables == {"arm", "arm.link1", "arm.link2", "surface", "contact", "controller",
-                      "controller.theta1_desired", "initial", "sim"}
-    assert set(flat) - tables - {"controller.theta1_desired"} == keys - {"controller.theta1_desired"}
+    subtables = {"controller.theta1_desired", "controller.hybrid", "controller.impedance", "controller.force_pi",
+                 "controller.pd"}
+    assert tables == {"arm", "arm.link1", "arm.link2", "surface", "contact", "controller", "initial", "sim"} | subtables
+    assert set(flat) - tables == keys - subtables
 
 
 def test_to_dict_fills_in_the_defaults(make_scenario):
@@ -363,6 +364,12 @@ def test_to_dict_fills_in_the_defaults(make_scenario):
         "lambda_form": "joint", "theta1_desired": {"offset": 0.0, "rate": 0.5}, "elbow": "auto",
         "approach_margin": 0.01, "force_integral_gain": 1.0, "joint2_damping": 0.1, "velocity_filter_hz": 50.0,
         "force_desired": 1.0,
+        "hybrid": {"position_gain": 5.0, "velocity_gain": 5.0, "force_gain": 0.0, "force_integral_gain": 2.0,
+                   "normal_damping": 0.5, "modal_damping_gain": 0.0, "force_ramp_time": 0.5},
+        "impedance": {"tangential_stiffness": 45.0, "normal_stiffness": 20.0, "damping": 5.0, "compensate_beam": True},
+        "force_pi": {"force_gain": 0.0, "force_integral_gain": 2.0, "normal_damping": 0.5,
+                     "tangential_stiffness": 11.5, "tangential_damping": 11.5},
+        "pd": {"stiffness": [11.5, 1.0], "damping": [11.5, 0.1], "press": True},
     }
     assert d["initial"] == {"theta": [0.0, 0.0], "theta_dot": [0.0, 0.0], "q": [0.0, 0.0], "q_dot": [0.0, 0.0]}
     assert d["sim"] == {"duration": 15.0, "integrator": "rk45", "rtol": 1e-8, "atol": 1e-10, "dt": 1e-4,
