@@ -117,6 +117,7 @@ fn the_scenario_format_doc_matches_the_parser() {
         let documented = doc.contains(&format!("| `{f}` |"))
             || doc.contains(&format!(".{f}` |"))
             || doc.contains(&format!("`[{f}]`"))
+            || doc.contains(&format!("`[controller.{f}]`"))
             || doc.contains(&format!("[arm.{f}]"));
         assert!(documented, "scenario key `{f}` is not documented in docs/scenario.md");
     }
