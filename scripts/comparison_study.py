@@ -1,0 +1,311 @@
+#!/usr/bin/env python3
+"""The comparison study of the force controllers on the paper's circle
+(docs/comparison.md, "The study").
+
+Builds variants of examples/choi1998.toml (by editing its text: one key per line,
+in its table), runs `flexarm compare VARIANT.toml --controllers ... -o DIR --force`
+for each, one case after another, reads DIR/comparison.csv and prints markdown
+tables on stdout (also written to OUTDIR/study.md).
+
+    FLEXARM_BIN=target/release/flexarm python3 scripts/comparison_study.py OUTDIR
+        [--cases circle,force1,modes,tipmass,rate250,sweep] [--figures DIR]
+
+FLEXARM_BIN is the flexarm binary (default `flexarm`, from PATH). --figures copies
+the four overlay figures of the main case (OUTDIR/circle/*.png) to DIR.
+
+Cases:
+  circle   the paper's circle, F* = 2.31 N and lambda1* = 1 N m (joint form), 15 s
+  force1   the same at F* = 1 N, lambda1* = sqrt(3)/4 N m (1 N in the joint form)
+  modes    arm.link2.modes = 1, 4, 8, damping_ratio 0 and 0.01, F* = 2.31 N, 15 s
+  tipmass  arm.link2.tip_mass = 0.04 kg (doubled), F* = 2.31 N, 15 s
+  rate250  controller.rate_hz = 250 (sim.dt 1 ms <= the 4 ms period), 15 s
+  sweep    force-pi's force_integral_gain 0.5 .. 50 1/s, force-pi alone, 10 s
+The surface-position error (controllers believing R = 0.5 m on a 0.505 m circle)
+is not a case: a scenario has one surface.radius, read by the plant and the
+controllers alike.
+"""
+import argparse, csv, json, math, os, re, shutil, subprocess, sys, time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+BASE = os.path.join(ROOT, "examples", "choi1998.toml")
+LAWS = ["hamiltonian", "hybrid", "impedance", "force-pi", "pd"]
+F_STAR = 2.31
+# lambda1 in the joint form that means 1 N at the undeformed arm on the circle
+# (docs/comparison.md, "The set force": 1 N m asks for 4/sqrt(3) N)
+LAMBDA_1N = math.sqrt(3.0) / 4.0
+FORCE_PI_GAINS = [0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0]
+
+
+def toml_value(v):
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(toml_value(x) for x in v) + "]"
+    if isinstance(v, float):
+        return repr(v)
+    return str(v)
+
+
+def edit(text, keys):
+    """Set each dotted key ("table.sub.key": value) in the TOML text: replace its
+    line in its table, or add it at the end of the table, or add the table."""
+    for dotted, value in keys.items():
+        table, key = dotted.rsplit(".", 1)
+        lines = text.split("\n")
+        current, start, end, done = None, None, None, False
+        for i, line in enumerate(lines):
+            m = re.match(r"^\s*\[([^\[\]]+)\]\s*(#.*)?$", line)
+            if m:
+                if current == table:
+                    end = i
+                current = m.group(1).strip()
+                if current == table:
+                    start = i
+                continue
+            if current == table and re.match(rf"^\s*{re.escape(key)}\s*=", line):
+                lines[i] = f"{key} = {toml_value(value)}"
+                done = True
+                break
+        if not done:
+            if start is None:
+                lines += ["", f"[{table}]", f"{key} = {toml_value(value)}"]
+            else:
+                end = len(lines) if end is None else end
+                j = end
+                while j > start + 1 and lines[j - 1].strip() == "":
+                    j -= 1
+                lines.insert(j, f"{key} = {toml_value(value)}")
+        text = "\n".join(lines)
+    return text
+
+
+def common(duration=15.0):
+    return {
+        "controller.force_desired": F_STAR,
+        "controller.lambda_desired": [1.0, 0.0],
+        "sim.duration": duration,
+    }
+
+
+def modes_keys(n, zeta):
+    k = {"arm.link2.modes": n, "arm.link2.damping_ratio": zeta,
+         "initial.q": [0.0] * n, "initial.q_dot": [0.0] * n}
+    return k
+
+
+def run_compare(binary, outdir, name, keys, laws, log):
+    """Write the variant, run `flexarm compare` on it; return (rows, json, wall)."""
+    d = os.path.join(outdir, name)
+    os.makedirs(d, exist_ok=True)
+    with open(BASE) as f:
+        text = f.read()
+    text = edit(text, keys)
+    text = re.sub(r'(?m)^name = .*$', f'name = "choi1998-{name}"', text, count=1)
+    path = os.path.join(d, f"{name}.toml")
+    with open(path, "w") as f:
+        f.write(text)
+    cmd = [binary, "compare", path, "--controllers", ",".join(laws), "-o", d, "--force"]
+    t0 = time.monotonic()
+    p = subprocess.run(cmd, capture_output=True, text=True)
+    wall = time.monotonic() - t0
+    with open(os.path.join(d, "compare.out"), "w") as f:
+        f.write(p.stdout)
+        f.write(p.stderr)
+    if p.returncode != 0:
+        sys.exit(f"{' '.join(cmd)}: exit status {p.returncode}\n{p.stderr}")
+    with open(os.path.join(d, "comparison.csv"), newline="") as f:
+        rows = list(csv.DictReader(f))
+    with open(os.path.join(d, "comparison.json")) as f:
+        js = json.load(f)
+    print(f"{name}: {len(rows)} runs, {wall:.1f} s wall", file=sys.stderr)
+    log.append((name, wall))
+    return rows, js, wall
+
+
+def num(row, key):
+    v = row.get(key, "")
+    return float(v) if v not in ("", None) else None
+
+
+def fmt(v, digits=4):
+    if v is None:
+        return "-"
+    if v == 0:
+        return "0"
+    a = abs(v)
+    if a >= 1e4 or a < 1e-3:
+        return f"{v:.{digits - 1}e}"
+    return f"{v:.{digits}g}"
+
+
+def short_status(row):
+    s = row["status"]
+    if s == "ok":
+        return "ok"
+    m = re.search(r"stopped at t = ([0-9.eE+-]+) s: (.*)", s)
+    if m:
+        why = m.group(2)
+        why = re.sub(r"^diverged: ", "", why)
+        return f"**failed at {float(m.group(1)):.3f} s** ({why})"
+    return f"**{s}**"
+
+
+def table(header, rows):
+    out = ["| " + " | ".join(header) + " |", "|" + " --- |" * len(header)]
+    out += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(out)
+
+
+MAIN_COLS = [
+    ("first_touch_s", "first touch (s)"),
+    ("impact_peak_n", "impact peak (N)"),
+    ("lift_offs", "lift-offs"),
+    ("lift_off_time_s", "time off (s)"),
+    ("force_overshoot_pct", "overshoot (%)"),
+    ("settling_time_s", "settling 5 % (s)"),
+    ("steady_force_error_mean_n", "F err mean, last 3 s (N)"),
+    ("steady_force_error_rms_n", "F err RMS, last 3 s (N)"),
+    ("tracking_error_rms_m", "tracking RMS (m)"),
+    ("tracking_error_max_m", "tracking max (m)"),
+    ("constraint_drift_max_m", "drift max (m)"),
+    ("tip_deflection_peak_mm", "deflection peak (mm)"),
+    ("tip_deflection_ripple_mm", "ripple, last 3 s (mm)"),
+    ("tau1_peak_nm", "peak tau1 (N m)"),
+    ("tau2_peak_nm", "peak tau2 (N m)"),
+    ("tau1_rms_nm", "RMS tau1 (N m)"),
+    ("tau2_rms_nm", "RMS tau2 (N m)"),
+]
+
+ROBUST_COLS = [
+    ("steady_force_error_mean_n", "F err mean, last 3 s (N)"),
+    ("settling_time_s", "settling 5 % (s)"),
+    ("tracking_error_rms_m", "tracking RMS (m)"),
+    ("tip_deflection_ripple_mm", "ripple, last 3 s (mm)"),
+    ("tip_deflection_peak_mm", "deflection peak (mm)"),
+    ("lift_offs", "lift-offs"),
+]
+
+
+def main_table(rows):
+    # transposed, as the text table of `flexarm compare`: one column per law
+    header = ["figure"] + [r["controller"] for r in rows]
+    body = [[label] + [fmt(num(r, k)) for r in rows] for k, label in MAIN_COLS]
+    body.append(["status"] + [short_status(r) for r in rows])
+    return table(header, body)
+
+
+def robust_table(rows, cols=ROBUST_COLS, lead=None):
+    lead = lead or []
+    header = [h for h, _ in lead] + ["law", "status"] + [label for _, label in cols]
+    body = []
+    for r in rows:
+        body.append([v for _, v in lead] + [r["controller"], short_status(r)]
+                    + [fmt(num(r, k)) for k, _ in cols])
+    return table(header, body)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("outdir")
+    ap.add_argument("--cases", default="circle,force1,modes,tipmass,rate250,sweep")
+    ap.add_argument("--figures", help="copy the main case's four overlay PNGs here")
+    a = ap.parse_args()
+    binary = os.environ.get("FLEXARM_BIN", "flexarm")
+    cases = a.cases.split(",")
+    os.makedirs(a.outdir, exist_ok=True)
+    log, md = [], []
+    t_start = time.monotonic()
+
+    def out(s=""):
+        print(s)
+        md.append(s)
+
+    if "circle" in cases:
+        rows, js, _ = run_compare(binary, a.outdir, "circle", common(), LAWS, log)
+        sf = js["set_force"]
+        out(f"## 1. The paper's circle, F* = {F_STAR} N, lambda1* = 1 N m (joint form: "
+            f"{sf['hamiltonian_force_n']:.4g} N), 15 s")
+        out()
+        out(main_table(rows))
+        out()
+        if a.figures:
+            os.makedirs(a.figures, exist_ok=True)
+            for png in ["normal_force.png", "tracking_error.png", "tip_deflection.png", "torques.png"]:
+                shutil.copy(os.path.join(a.outdir, "circle", png), os.path.join(a.figures, png))
+
+    if "force1" in cases:
+        keys = {**common(), "controller.force_desired": 1.0,
+                "controller.lambda_desired": [round(LAMBDA_1N, 6), 0.0]}
+        rows, js, _ = run_compare(binary, a.outdir, "force1", keys, LAWS, log)
+        out(f"## 1b. The same at F* = 1 N, lambda1* = {round(LAMBDA_1N, 6)} N m "
+            f"({js['set_force']['hamiltonian_force_n']:.4g} N), 15 s")
+        out()
+        cols = [("steady_force_error_mean_n", "F err mean, last 3 s (N)"),
+                ("steady_force_error_rms_n", "F err RMS, last 3 s (N)"),
+                ("settling_time_s", "settling 5 % (s)"),
+                ("lift_offs", "lift-offs")]
+        out(robust_table(rows, cols))
+        out()
+
+    if "modes" in cases:
+        out("## 2b. Mode count and modal damping, F* = 2.31 N, 15 s")
+        out()
+        for n in [1, 4, 8]:
+            for zeta in [0.0, 0.01]:
+                keys = {**common(), **modes_keys(n, zeta)}
+                name = f"modes{n}-zeta{zeta:g}"
+                rows, _, wall = run_compare(binary, a.outdir, name, keys, LAWS, log)
+                out(f"### {n} mode{'s' if n > 1 else ''}, damping ratio {zeta:g} "
+                    f"({wall:.1f} s wall)")
+                out()
+                out(robust_table(rows))
+                out()
+
+    if "tipmass" in cases:
+        keys = {**common(), "arm.link2.tip_mass": 0.04}
+        rows, _, _ = run_compare(binary, a.outdir, "tipmass", keys, LAWS, log)
+        out("## 2c. Tip mass doubled (0.04 kg), F* = 2.31 N, 15 s")
+        out()
+        out(robust_table(rows))
+        out()
+
+    if "rate250" in cases:
+        keys = {**common(), "controller.rate_hz": 250.0}
+        rows, _, _ = run_compare(binary, a.outdir, "rate250", keys, LAWS, log)
+        out("## 2d. Controller at 250 Hz (sim.dt 1 ms), F* = 2.31 N, 15 s")
+        out()
+        out(robust_table(rows))
+        out()
+
+    if "sweep" in cases:
+        body = []
+        for g in FORCE_PI_GAINS:
+            keys = {**common(10.0), "controller.force_pi.force_integral_gain": g}
+            rows, js, _ = run_compare(binary, a.outdir, f"force-pi-ki{g:g}", keys, ["force-pi"], log)
+            r = rows[0]
+            ev = js["rows"][0].get("contact_events")
+            body.append([f"{g:g}", f"{g / 34.29:.3g}", short_status(r),
+                         fmt(num(r, "steady_force_error_mean_n")),
+                         fmt(num(r, "steady_force_error_rms_n")),
+                         fmt(num(r, "settling_time_s")),
+                         fmt(num(r, "lift_offs")), str(ev) if ev is not None else "-",
+                         fmt(num(r, "tip_deflection_ripple_mm")),
+                         fmt(num(r, "tau2_peak_nm"))])
+        out("## 3. force-pi's integral gain, F* = 2.31 N, 10 s")
+        out()
+        out(table(["ki (1/s)", "ki / omega1", "status", "F err mean, last 3 s (N)",
+                   "F err RMS, last 3 s (N)", "settling 5 % (s)", "lift-offs",
+                   "contact events", "ripple, last 3 s (mm)", "peak tau2 (N m)"], body))
+        out()
+
+    total = time.monotonic() - t_start
+    out(f"Wall time: {total:.1f} s in all ("
+        + ", ".join(f"{n} {w:.1f} s" for n, w in log) + ").")
+    with open(os.path.join(a.outdir, "study.md"), "w") as f:
+        f.write("\n".join(md) + "\n")
+
+
+if __name__ == "__main__":
+    main()
