@@ -20,6 +20,8 @@ Cases:
   tipmass  arm.link2.tip_mass = 0.04 kg (doubled), F* = 2.31 N, 15 s
   rate250  controller.rate_hz = 250 (sim.dt 1 ms <= the 4 ms period), 15 s
   sweep    force-pi's force_integral_gain 0.5 .. 50 1/s, force-pi alone, 10 s
+  diagnose the failing cases with one term changed (continuous law, no rate
+           filter, a smaller joint-2 rate gain in the approach)
 The surface-position error (controllers believing R = 0.5 m on a 0.505 m circle)
 is not a case: a scenario has one surface.radius, read by the plant and the
 controllers alike.
@@ -33,7 +35,7 @@ F_STAR = 2.31
 # lambda1 in the joint form that means 1 N at the undeformed arm on the circle
 # (docs/comparison.md, "The set force": 1 N m asks for 4/sqrt(3) N)
 LAMBDA_1N = math.sqrt(3.0) / 4.0
-FORCE_PI_GAINS = [0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0]
+FORCE_PI_GAINS = [0.5, 1.0, 2.0, 5.0, 10.0, 15.0, 20.0, 30.0, 50.0]
 
 
 def toml_value(v):
@@ -209,7 +211,7 @@ def robust_table(rows, cols=ROBUST_COLS, lead=None):
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("outdir")
-    ap.add_argument("--cases", default="circle,force1,modes,tipmass,rate250,sweep")
+    ap.add_argument("--cases", default="circle,force1,modes,tipmass,rate250,sweep,diagnose")
     ap.add_argument("--figures", help="copy the main case's four overlay PNGs here")
     a = ap.parse_args()
     binary = os.environ.get("FLEXARM_BIN", "flexarm")
@@ -250,18 +252,18 @@ def main():
         out()
 
     if "modes" in cases:
-        out("## 2b. Mode count and modal damping, F* = 2.31 N, 15 s")
-        out()
+        body = []
         for n in [1, 4, 8]:
             for zeta in [0.0, 0.01]:
                 keys = {**common(), **modes_keys(n, zeta)}
-                name = f"modes{n}-zeta{zeta:g}"
-                rows, _, wall = run_compare(binary, a.outdir, name, keys, LAWS, log)
-                out(f"### {n} mode{'s' if n > 1 else ''}, damping ratio {zeta:g} "
-                    f"({wall:.1f} s wall)")
-                out()
-                out(robust_table(rows))
-                out()
+                rows, _, _ = run_compare(binary, a.outdir, f"modes{n}-zeta{zeta:g}", keys, LAWS, log)
+                body.append(robust_table(rows, lead=[("modes", str(n)), ("zeta", f"{zeta:g}")]))
+        out("## 2b. Mode count and modal damping, F* = 2.31 N, 15 s")
+        out()
+        out(body[0])
+        for b in body[1:]:
+            out("\n".join(b.split("\n")[2:]))
+        out()
 
     if "tipmass" in cases:
         keys = {**common(), "arm.link2.tip_mass": 0.04}
@@ -298,6 +300,40 @@ def main():
         out(table(["ki (1/s)", "ki / omega1", "status", "F err mean, last 3 s (N)",
                    "F err RMS, last 3 s (N)", "settling 5 % (s)", "lift-offs",
                    "contact events", "ripple, last 3 s (mm)", "peak tau2 (N m)"], body))
+        out()
+
+    if "diagnose" in cases:
+        # Which term makes the multi-mode and 250 Hz cases fail (docs/comparison.md)
+        variants = [
+            ("4 modes, zeta 0, rate_hz = 0 (continuous law)", "diag-m4-continuous",
+             {**common(), **modes_keys(4, 0.0), "controller.rate_hz": 0.0}, ["hamiltonian"]),
+            ("4 modes, zeta 0.01, velocity_filter_hz = 0 (no rate filter)", "diag-m4z1-nofilter",
+             {**common(), **modes_keys(4, 0.01), "controller.velocity_filter_hz": 0.0}, ["hamiltonian"]),
+            ("4 modes, zeta 0, kp = [5, 1, 5, 5] (approach joint-2 rate gain / 5)", "diag-m4-kp2",
+             {**common(), **modes_keys(4, 0.0), "controller.kp": [5.0, 1.0, 5.0, 5.0]},
+             ["hamiltonian", "hybrid", "force-pi"]),
+            ("250 Hz, kp = [5, 1.25, 5, 5] (approach joint-2 rate gain / 4)", "diag-r250-kp2",
+             {**common(), "controller.rate_hz": 250.0, "controller.kp": [5.0, 1.25, 5.0, 5.0]},
+             ["hamiltonian", "hybrid", "force-pi"]),
+            ("4 modes, zeta 0, hybrid.velocity_gain = 1", "diag-m4-hybrid-kv1",
+             {**common(), **modes_keys(4, 0.0), "controller.hybrid.velocity_gain": 1.0}, ["hybrid"]),
+            ("4 modes, zeta 0, hybrid.normal_damping = 0.1", "diag-m4-hybrid-nd",
+             {**common(), **modes_keys(4, 0.0), "controller.hybrid.normal_damping": 0.1}, ["hybrid"]),
+            ("4 modes, zeta 0, hybrid.force_ramp_time = 2", "diag-m4-hybrid-ramp2",
+             {**common(), **modes_keys(4, 0.0), "controller.hybrid.force_ramp_time": 2.0}, ["hybrid"]),
+        ]
+        body = []
+        cols = [("first_touch_s", "first touch (s)"),
+                ("steady_force_error_mean_n", "F err mean, last 3 s (N)"),
+                ("lift_offs", "lift-offs"),
+                ("tip_deflection_peak_mm", "deflection peak (mm)")]
+        for label, name, keys, laws in variants:
+            rows, _, _ = run_compare(binary, a.outdir, name, keys, laws, log)
+            t = robust_table(rows, cols, lead=[("variant", label)])
+            body.append(t if not body else "\n".join(t.split("\n")[2:]))
+        out("## Diagnosis: variants of the failing cases, F* = 2.31 N, 15 s")
+        out()
+        out("\n".join(body))
         out()
 
     total = time.monotonic() - t_start
