@@ -514,6 +514,20 @@ fn surface_of(scenario: &Scenario) -> Option<SurfaceContact> {
     Some(SurfaceContact { surface: Surface { radius: f.surface.radius, side }, law })
 }
 
+impl From<&Sensors<'_>> for SensorReading {
+    fn from(s: &Sensors<'_>) -> Self {
+        Self {
+            t: s.t,
+            a: s.a.to_vec(),
+            a_dot: s.a_dot.to_vec(),
+            tip: s.tip,
+            tip_deflection: s.tip_deflection,
+            normal_force: s.normal_force,
+            in_contact: s.in_contact,
+        }
+    }
+}
+
 impl Simulator {
     /// Builds the model, the plant (surface and contact law), the law named by
     /// `controller.kind` ([`registry::from_scenario`]), the integrator and the

@@ -1,5 +1,6 @@
 //! `flexarm.Sensors`: one sensor sample, as a law sees it at a period's start.
 
+use flexarm_core::sim::SensorReading;
 use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -12,41 +13,17 @@ use pyo3::types::PyDict;
 /// `tip` (2,) m in the base frame, `tip_deflection` m in link 2's frame,
 /// `in_contact` (bool), `normal_force` N (>= 0 pushes the tip out of the surface).
 #[pyclass(name = "Sensors", module = "flexarm", frozen)]
-pub struct PySensors {
-    pub t: f64,
-    pub a: Vec<f64>,
-    pub a_dot: Vec<f64>,
-    pub tip: [f64; 2],
-    pub tip_deflection: f64,
-    pub normal_force: f64,
-    pub in_contact: bool,
-}
+pub struct PySensors(SensorReading);
 
 impl PySensors {
     /// From the core's sample.
     pub fn from_core(s: &flexarm_core::control::Sensors<'_>) -> Self {
-        Self {
-            t: s.t,
-            a: s.a.to_vec(),
-            a_dot: s.a_dot.to_vec(),
-            tip: s.tip,
-            tip_deflection: s.tip_deflection,
-            normal_force: s.normal_force,
-            in_contact: s.in_contact,
-        }
+        Self(SensorReading::from(s))
     }
 
     /// From the simulator's owned reading.
-    pub fn from_reading(s: flexarm_core::sim::SensorReading) -> Self {
-        Self {
-            t: s.t,
-            a: s.a,
-            a_dot: s.a_dot,
-            tip: s.tip,
-            tip_deflection: s.tip_deflection,
-            normal_force: s.normal_force,
-            in_contact: s.in_contact,
-        }
+    pub fn from_reading(s: SensorReading) -> Self {
+        Self(s)
     }
 }
 
@@ -55,94 +32,94 @@ impl PySensors {
     /// Time of the sample, s.
     #[getter]
     fn t(&self) -> f64 {
-        self.t
+        self.0.t
     }
 
     /// Joint angles [theta1, theta2], rad, shape (2,).
     #[getter]
     fn theta<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_slice(py, &self.a[..2])
+        PyArray1::from_slice(py, &self.0.a[..2])
     }
 
     /// Joint rates, rad/s, shape (2,).
     #[getter]
     fn theta_dot<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_slice(py, &self.a_dot[..2])
+        PyArray1::from_slice(py, &self.0.a_dot[..2])
     }
 
     /// Modal coordinates of link 2, m, shape (n,).
     #[getter]
     fn q<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_slice(py, &self.a[2..])
+        PyArray1::from_slice(py, &self.0.a[2..])
     }
 
     /// Modal rates of link 2, m/s, shape (n,).
     #[getter]
     fn q_dot<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_slice(py, &self.a_dot[2..])
+        PyArray1::from_slice(py, &self.0.a_dot[2..])
     }
 
     /// All coordinates [theta1, theta2, q1..qn], shape (d,).
     #[getter]
     fn a<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_slice(py, &self.a)
+        PyArray1::from_slice(py, &self.0.a)
     }
 
     /// All velocities, shape (d,).
     #[getter]
     fn a_dot<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_slice(py, &self.a_dot)
+        PyArray1::from_slice(py, &self.0.a_dot)
     }
 
     /// Tip position [X, Y] in the base frame, m, shape (2,).
     #[getter]
     fn tip<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_slice(py, &self.tip)
+        PyArray1::from_slice(py, &self.0.tip)
     }
 
     /// Tip deflection in link 2's rotating frame, m.
     #[getter]
     fn tip_deflection(&self) -> f64 {
-        self.tip_deflection
+        self.0.tip_deflection
     }
 
     /// Whether the tip touches the surface.
     #[getter]
     fn in_contact(&self) -> bool {
-        self.in_contact
+        self.0.in_contact
     }
 
     /// Normal contact force, N (0 off the surface).
     #[getter]
     fn normal_force(&self) -> f64 {
-        self.normal_force
+        self.0.normal_force
     }
 
     /// The sample as a dict of the attributes above (arrays as numpy arrays).
     fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
-        d.set_item("t", self.t)?;
+        d.set_item("t", self.0.t)?;
         d.set_item("theta", self.theta(py))?;
         d.set_item("theta_dot", self.theta_dot(py))?;
         d.set_item("q", self.q(py))?;
         d.set_item("q_dot", self.q_dot(py))?;
         d.set_item("tip", self.tip(py))?;
-        d.set_item("tip_deflection", self.tip_deflection)?;
-        d.set_item("in_contact", self.in_contact)?;
-        d.set_item("normal_force", self.normal_force)?;
+        d.set_item("tip_deflection", self.0.tip_deflection)?;
+        d.set_item("in_contact", self.0.in_contact)?;
+        d.set_item("normal_force", self.0.normal_force)?;
         Ok(d)
     }
 
     fn __repr__(&self) -> String {
         format!(
             "Sensors(t={}, theta={:?}, theta_dot={:?}, tip={:?}, tip_deflection={}, in_contact={}, normal_force={})",
-            self.t,
-            &self.a[..2],
-            &self.a_dot[..2],
-            self.tip,
-            self.tip_deflection,
-            if self.in_contact { "True" } else { "False" },
-            self.normal_force
+            self.0.t,
+            &self.0.a[..2],
+            &self.0.a_dot[..2],
+            self.0.tip,
+            self.0.tip_deflection,
+            if self.0.in_contact { "True" } else { "False" },
+            self.0.normal_force
         )
     }
 }

@@ -16,8 +16,8 @@ use crate::error::CliError;
 use crate::interrupt::{Interrupt, Signal};
 use crate::mcap_log::LogWriter;
 use crate::output::{self, num, Report};
-use flexarm_core::control::external::{External, TorqueSchedule};
-use flexarm_core::control::LambdaForm;
+use flexarm_core::control::external::TorqueSchedule;
+use flexarm_core::control::registry;
 use flexarm_core::sim::{Log, Phase, Simulator};
 use flexarm_core::Scenario;
 use serde::Serialize;
@@ -329,8 +329,7 @@ fn simulator(args: &Args, scenario: &Scenario) -> Result<Simulator, CliError> {
             schedule
                 .check_covers(sim.start_time(), sim.duration(), sim.period())
                 .map_err(|e| CliError::Input(e.with_file(path.display().to_string()).to_string()))?;
-            let form = if scenario.file.controller.lambda_form == "cartesian" { LambdaForm::Cartesian } else { LambdaForm::Joint };
-            Ok(Simulator::with_controller(scenario, Box::new(External::with_schedule(form, schedule)))?)
+            Ok(Simulator::with_controller(scenario, registry::external_playback(scenario, schedule))?)
         }
     }
 }

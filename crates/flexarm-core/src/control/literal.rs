@@ -580,11 +580,6 @@ impl Controller for Literal {
     }
 
     fn report(&self, model: &Model, t: f64, a: &[f64]) -> Report {
-        Report {
-            theta_desired: self.theta_desired(model, t, a),
-            lambda_desired: self.config.lambda_desired,
-            lambda_form: self.config.lambda_form,
-            phase: self.phase.into(),
-        }
+        self.config.report(self.theta_desired(model, t, a), self.phase)
     }
 }

@@ -261,6 +261,14 @@ pub struct ControllerConfig {
     pub velocity_filter_hz: f64,
 }
 
+impl ControllerConfig {
+    /// The log's report of a Hamiltonian law: its references, its set point in its
+    /// form, and its phase.
+    pub fn report(&self, theta_desired: [f64; 2], phase: ControlPhase) -> Report {
+        Report { theta_desired, lambda_desired: self.lambda_desired, lambda_form: self.lambda_form, phase: phase.into() }
+    }
+}
+
 /// Multipliers in the scenario's form from the Cartesian one `mu` (N/m) at `a`.
 pub fn lambda_in_form(form: LambdaForm, surface: &Surface, model: &Model, a: &[f64], mu: f64) -> f64 {
     match form {

@@ -13,13 +13,14 @@ use crate::constraint::{JointConstraint, Surface};
 use crate::error::Error;
 use crate::model::Model;
 use crate::scenario::{Scenario, EXTERNAL_NEEDS_RATE};
+use crate::torque_file::TorqueSchedule;
 
 /// The law of `scenario` (`controller.kind`) for `model`, with the surface the
 /// plant has (`None`: free motion). The Hamiltonian laws need a surface; the
 /// external law starts without torques (see [`External`]).
 pub fn from_scenario(scenario: &Scenario, model: &Model, surface: Option<Surface>) -> Result<Box<dyn Controller>, Error> {
     let k = &scenario.file.controller;
-    let lambda_form = if k.lambda_form == "cartesian" { LambdaForm::Cartesian } else { LambdaForm::Joint };
+    let lambda_form = lambda_form(scenario);
     match k.kind.as_str() {
         "none" => Ok(zero_torque()),
         "external" => {
@@ -121,6 +122,22 @@ pub fn zero_torque() -> Box<dyn Controller> {
     Box::new(ZeroTorque)
 }
 
+/// The form of the multipliers (`controller.lambda_form`) in which the laws and
+/// the log write them.
+pub fn lambda_form(scenario: &Scenario) -> LambdaForm {
+    if scenario.file.controller.lambda_form == "cartesian" {
+        LambdaForm::Cartesian
+    } else {
+        LambdaForm::Joint
+    }
+}
+
+/// The external law of `scenario` playing back `schedule` (the command line's
+/// torque file).
+pub fn external_playback(scenario: &Scenario, schedule: TorqueSchedule) -> Box<dyn Controller> {
+    Box::new(External::with_schedule(lambda_form(scenario), schedule))
+}
+
 /// The settings of the Hamiltonian laws from `[controller]`.
 pub fn hamiltonian_config(scenario: &Scenario) -> ControllerConfig {
     let k = &scenario.file.controller;
@@ -128,7 +145,7 @@ pub fn hamiltonian_config(scenario: &Scenario) -> ControllerConfig {
         ki: [k.ki[0], k.ki[1], k.ki[2], k.ki[3]],
         kp: [k.kp[0], k.kp[1], k.kp[2], k.kp[3]],
         lambda_desired: [k.lambda_desired[0], k.lambda_desired[1]],
-        lambda_form: if k.lambda_form == "cartesian" { LambdaForm::Cartesian } else { LambdaForm::Joint },
+        lambda_form: lambda_form(scenario),
         theta1_offset: k.theta1_desired.offset,
         theta1_rate: k.theta1_desired.rate,
         approach_margin: k.approach_margin,
@@ -150,6 +167,6 @@ pub fn task_config(scenario: &Scenario) -> TaskConfig {
         approach_margin: k.approach_margin,
         approach_ki: [k.ki[0], k.ki[1]],
         approach_kp: [k.kp[0], k.kp[1]],
-        lambda_form: if k.lambda_form == "cartesian" { LambdaForm::Cartesian } else { LambdaForm::Joint },
+        lambda_form: lambda_form(scenario),
     }
 }
