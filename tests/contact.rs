@@ -3,7 +3,7 @@
 //! plastic impact, release when the force would pull, and the compliant surface
 //! tending to the rigid one.
 
-use flexarm::constraint::{Side, Surface};
+use flexarm::constraint::{CentredCircle, Shape, Side, Surface};
 use flexarm::contact::ContactLaw;
 use flexarm::integrate::{IntegratorKind, IntegratorOptions};
 use flexarm::model::{ArmParams, Model};
@@ -35,8 +35,8 @@ fn paper_with(replace: &[(&str, &str)], append: &[(&str, &str)]) -> Scenario {
 /// the tip outward onto the surface.
 fn spinning_inside_the_circle(model: &Model) -> (Surface, Vec<f64>, Vec<f64>) {
     let d = model.dof();
-    let surface = Surface { radius: 0.8, side: Side::Inside };
-    let c = flexarm::constraint::JointConstraint::new(surface, 1.0);
+    let surface = Surface::centred_circle(0.8, Side::Inside);
+    let c = flexarm::constraint::JointConstraint::new(surface.centred().unwrap(), 1.0);
     let mut a = vec![0.0; d];
     a[1] = c.elbow(model, 0.0).unwrap().theta2;
     let mut ad = vec![0.0; d];
@@ -122,7 +122,7 @@ fn touch_is_located_on_the_dense_output_and_the_impact_is_plastic() {
     a[1] = 1.2;
     let mut ad = vec![0.0; d];
     ad[1] = 1.5; // folding: the tip radius falls towards R
-    let surface = Surface { radius: 0.6, side: Side::Outside };
+    let surface = Surface::centred_circle(0.6, Side::Outside);
     let opts = IntegratorOptions { rtol: 1e-10, atol: 1e-12, dt: 1e-2, ..Default::default() };
     // Reference: the same motion without a surface, its gap crossing by bisection
     // on a fine log.
@@ -252,8 +252,8 @@ fn contact_shortcuts_equal_plain_functions() {
 fn bounces_on_a_pressed_wall_end_in_contact() {
     let model = Model::new(ArmParams::choi1998(2)).unwrap();
     let d = model.dof();
-    let surface = Surface { radius: 0.8, side: Side::Inside };
-    let c = flexarm::constraint::JointConstraint::new(surface, 1.0);
+    let surface = Surface::centred_circle(0.8, Side::Inside);
+    let c = flexarm::constraint::JointConstraint::new(surface.centred().unwrap(), 1.0);
     let mut a = vec![0.0; d];
     // Start 1 mm inside the circle, spinning: the tip flies out onto the wall.
     a[1] = c.elbow_at_radius(&model, 0.799, 0.0).unwrap().theta2;
@@ -271,12 +271,13 @@ fn bounces_on_a_pressed_wall_end_in_contact() {
     assert!(log.in_contact[n - 1] && log.radius_error[n - 1].abs() < 1e-9);
 }
 
-/// The gap of a circle about joint 1 from theta2 and dE alone (`GapTerms`) against
-/// its base-frame form from the tip position, Jacobian and bias acceleration, and
-/// its velocity term kappa against central differences of G along the velocity:
+/// The gap on every shape (the circle about joint 1, circles elsewhere, lines):
+/// the fast path of the centred circle against the general path through the tip
+/// Jacobian (to 1e-12), the gap against the signed distance of the tip, and its
+/// rate and velocity term kappa against central differences along the velocity:
 /// random states, both sides, 1, 2 and 8 modes, both boundaries.
 #[test]
-fn gap_terms_match_the_base_frame_form_and_finite_differences() {
+fn gap_terms_match_the_general_path_and_finite_differences() {
     use flexarm::beam::Boundary;
     let mut seed = 11;
     for n in [1, 2, 8] {
@@ -287,46 +288,63 @@ fn gap_terms_match_the_base_frame_form_and_finite_differences() {
             let d = model.dof();
             for side in [Side::Outside, Side::Inside] {
                 let s = side.sign();
-                for _ in 0..20 {
-                    let surface = Surface { radius: 0.5 + 0.4 * lcg(&mut seed).abs(), side };
+                for trial in 0..40 {
+                    let radius = 0.5 + 0.4 * lcg(&mut seed).abs();
+                    // The circle about joint 1 (fast path), a circle elsewhere and a line.
+                    let surface = match trial % 3 {
+                        0 => Surface::centred_circle(radius, side),
+                        1 => Surface { shape: Shape::Circle { center: [0.3 * lcg(&mut seed), 0.3 * lcg(&mut seed)], radius }, side },
+                        _ => {
+                            let ang = 3.0 * lcg(&mut seed);
+                            Surface { shape: Shape::Line { point: [0.5 * lcg(&mut seed), 0.5 * lcg(&mut seed)], normal: [ang.cos(), ang.sin()] }, side }
+                        }
+                    };
                     let a: Vec<f64> = (0..d).map(|i| if i < 2 { 3.0 * lcg(&mut seed) } else { 0.02 * lcg(&mut seed) }).collect();
                     let v: Vec<f64> = (0..d).map(|i| if i < 2 { 2.0 * lcg(&mut seed) } else { 0.5 * lcg(&mut seed) }).collect();
-                    let r2 = surface.radius * surface.radius;
-                    // Base frame: g = s (|tip|^2 - R^2), G = 2 s tip . J, kappa = 2 s (|J v|^2 + tip . J_dot v).
                     let mut jt = vec![0.0; 2 * d];
-                    let [x, y] = model.tip_jacobian_position_into(&a, &mut jt);
-                    let (vx, vy) = ((0..d).map(|i| jt[i] * v[i]).sum::<f64>(), (0..d).map(|i| jt[d + i] * v[i]).sum::<f64>());
-                    let [bx, by] = model.tip_bias_acceleration(&a, &v);
-                    let g_base = s * (x * x + y * y - r2);
-                    let kappa_base = 2.0 * s * (vx * vx + vy * vy + x * bx + y * by);
-                    let grad_base: Vec<f64> = (0..d).map(|i| 2.0 * s * (x * jt[i] + y * jt[d + i])).collect();
-                    let gt = surface.gap_terms(&model, &a);
-                    let mut grad = vec![0.0; d];
-                    gt.gradient_into(&model, &mut grad);
-                    let (g_dot, kappa) = gt.rates(&model, &surface, &v);
-                    let gscale = x * x + y * y + r2;
-                    assert!((gt.g - g_base).abs() < 1e-15 * gscale, "g {} vs {g_base}", gt.g);
-                    assert_eq!(grad[0], 0.0, "the gap does not depend on theta1");
-                    // Tolerances from the size of the terms each form sums (the base
-                    // frame's cancel: a rotation about joint 1 leaves |tip| unchanged).
-                    for i in 0..d {
-                        let terms = 2.0 * ((x * jt[i]).abs() + (y * jt[d + i]).abs());
-                        assert!((grad[i] - grad_base[i]).abs() < 1e-14 * terms, "n = {n}: G[{i}] {} vs {}", grad[i], grad_base[i]);
+                    let (mut grad, mut grad_gen) = (vec![0.0; d], vec![0.0; d]);
+                    let gap = surface.gap_terms_into(&model, &a, &v, &mut jt, &mut grad);
+                    let gen = surface.gap_terms_general_into(&model, &a, &v, &mut jt, &mut grad_gen);
+                    // The fast path of the circle about joint 1 equals the general one.
+                    let scale = 1.0 + v.iter().map(|x| x * x).sum::<f64>();
+                    for (x, y, what) in [
+                        (gap.g, gen.g, "g"),
+                        (gap.g_dot, gen.g_dot, "g_dot"),
+                        (gap.kappa, gen.kappa, "kappa"),
+                        (gap.tangent_speed, gen.tangent_speed, "tangent speed"),
+                    ] {
+                        assert!((x - y).abs() < 1e-12 * scale, "n = {n}, {surface:?}: {what} {x} vs general {y}");
                     }
-                    let g_dot_base: f64 = (0..d).map(|i| grad_base[i] * v[i]).sum();
-                    let vscale = 2.0 * (x.abs() + y.abs()) * (vx.abs() + vy.abs() + (0..d).map(|i| (jt[i] * v[i]).abs() + (jt[d + i] * v[i]).abs()).sum::<f64>());
-                    assert!((g_dot - g_dot_base).abs() < 1e-14 * vscale.max(1e-300), "g_dot {g_dot} vs {g_dot_base}");
-                    let kscale = 1.0 + vx * vx + vy * vy + (x * bx).abs() + (y * by).abs();
-                    assert!((kappa - kappa_base).abs() < 1e-13 * kscale, "n = {n}: kappa {kappa} vs {kappa_base}");
-                    // kappa = d/de [G(a + e v) . v] at e = 0.
+                    for i in 0..d {
+                        assert!((grad[i] - grad_gen[i]).abs() < 1e-12, "n = {n}: G[{i}] {} vs general {}", grad[i], grad_gen[i]);
+                    }
+                    if surface.centred().is_some() {
+                        assert_eq!(grad[0], 0.0, "the gap of the circle about joint 1 does not depend on theta1");
+                    }
+                    // g is the signed distance of the tip: |tip - c| - R or n . (tip - p0).
+                    let tip = model.tip_position(&a);
+                    let phi = match surface.shape {
+                        Shape::Circle { center, radius } => (tip[0] - center[0]).hypot(tip[1] - center[1]) - radius,
+                        Shape::Line { point, normal } => normal[0] * (tip[0] - point[0]) + normal[1] * (tip[1] - point[1]),
+                    };
+                    assert!((gap.g - s * phi).abs() < 1e-15, "g {} vs {}", gap.g, s * phi);
+                    if let Some(re) = surface.radius_error(&model, &a) {
+                        assert!((re - phi).abs() < 1e-15);
+                    }
+                    // Finite differences: G . v = d/de g(a + e v), kappa = d/de [G(a + e v) . v].
                     let h = 1e-6;
                     let shift = |e: f64| -> Vec<f64> { a.iter().zip(&v).map(|(x, y)| x + e * y).collect() };
+                    let fd_g = (surface.gap(&model, &shift(h)) - surface.gap(&model, &shift(-h))) / (2.0 * h);
+                    assert!((gap.g_dot - fd_g).abs() < 1e-7 * scale, "n = {n}: g_dot {} vs finite difference {fd_g}", gap.g_dot);
                     let (mut gp, mut gm) = (vec![0.0; d], vec![0.0; d]);
-                    surface.gap_gradient_into(&model, &shift(h), &mut gp);
-                    surface.gap_gradient_into(&model, &shift(-h), &mut gm);
+                    surface.gap_gradient_into(&model, &shift(h), &mut jt, &mut gp);
+                    surface.gap_gradient_into(&model, &shift(-h), &mut jt, &mut gm);
                     let fd: f64 = (0..d).map(|i| (gp[i] - gm[i]) / (2.0 * h) * v[i]).sum();
-                    assert!((kappa - fd).abs() < 1e-7 * kscale, "n = {n}: kappa {kappa} vs finite difference {fd}");
-                    assert!((surface.radius_error(&model, &a) - (x.hypot(y) - surface.radius)).abs() < 1e-15);
+                    assert!((gap.kappa - fd).abs() < 1e-7 * (scale + gap.kappa.abs()), "n = {n}: kappa {} vs finite difference {fd}", gap.kappa);
+                    // The tangent speed is the tip velocity along the tangent (outward normal + 90 deg).
+                    let vt = model.tip_velocity(&a, &v);
+                    let (_, t) = Surface { side: Side::Outside, ..surface }.frame(tip);
+                    assert!((gap.tangent_speed - (t[0] * vt[0] + t[1] * vt[1])).abs() < 1e-12 * scale);
                 }
             }
         }
@@ -343,7 +361,7 @@ fn elbow_angle_alone_equals_the_full_elbow() {
     let mut seed = 5;
     for branch in [1.0, -1.0] {
         for side in [Side::Outside, Side::Inside] {
-            let c = JointConstraint::new(Surface { radius: 0.6, side }, branch);
+            let c = JointConstraint::new(CentredCircle { radius: 0.6, side }, branch);
             for _ in 0..200 {
                 let radius = 0.5 * (1.0 + lcg(&mut seed));
                 let de = 0.05 * lcg(&mut seed);

@@ -6,7 +6,7 @@
 #[path = "support/counting_alloc.rs"]
 mod counting_alloc;
 
-use flexarm::constraint::{JointConstraint, Side, Surface};
+use flexarm::constraint::{CentredCircle, JointConstraint, Side};
 use flexarm::control::{ControllerConfig, LambdaForm};
 use flexarm::analysis::{self, ContactLoop, Law};
 use flexarm::control::literal::{LiteralOptions, MomentumReference, MultiplierSolve};
@@ -162,8 +162,8 @@ fn paper_config(rate: f64) -> ControllerConfig {
     }
 }
 
-fn surface(radius: f64) -> Surface {
-    Surface { radius, side: Side::Outside }
+fn surface(radius: f64) -> CentredCircle {
+    CentredCircle { radius, side: Side::Outside }
 }
 
 fn model(modes: usize) -> Model {
@@ -447,7 +447,7 @@ fn lemma_multiplier_equals_the_plant_contact_multiplier() {
                 let sf = surface(radius);
                 let c = JointConstraint::new(sf, 1.0);
                 let mut plant = Plant::new(m.clone());
-                plant.surface = Some(SurfaceContact { surface: sf, law: ContactLaw::Rigid { restitution: 0.0 } });
+                plant.surface = Some(SurfaceContact { surface: sf.into(), law: ContactLaw::Rigid { restitution: 0.0 } });
                 plant.mode = ContactMode::Rigid;
                 let mut brk = Brackets::new(&m);
                 let mut work = BracketWork::new(&m);

@@ -6,7 +6,7 @@
 //! no eigenvalue belongs to the constraint directions. The Jacobian is a central
 //! finite difference. Not for the hot path (allocates).
 
-use crate::constraint::{JointConstraint, Surface};
+use crate::constraint::{CentredCircle, JointConstraint};
 use crate::contact::ContactLaw;
 use crate::control::literal::{Literal, LiteralOptions};
 use crate::control::{mu_from_form, ControlPhase, Controller, ControllerConfig, Realisable};
@@ -37,7 +37,7 @@ pub struct ContactLoop {
 
 impl ContactLoop {
     /// The loop of `law` with `config` on `surface` (elbow branch `branch`).
-    pub fn new(model: Model, surface: Surface, branch: f64, config: ControllerConfig, law: Law) -> Self {
+    pub fn new(model: Model, surface: CentredCircle, branch: f64, config: ControllerConfig, law: Law) -> Self {
         let constraint = JointConstraint::new(surface, branch);
         let control = match law {
             Law::Literal(opt) => {
@@ -53,7 +53,7 @@ impl ContactLoop {
         };
         let data = Data::new(&model);
         let mut plant = Plant::new(model);
-        plant.surface = Some(SurfaceContact { surface, law: ContactLaw::Rigid { restitution: 0.0 } });
+        plant.surface = Some(SurfaceContact { surface: surface.into(), law: ContactLaw::Rigid { restitution: 0.0 } });
         plant.mode = ContactMode::Rigid;
         plant.control = control;
         plant.continuous = true;

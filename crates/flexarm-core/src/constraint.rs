@@ -1,13 +1,23 @@
-//! Stage `constraint`: the circular surface, as a Cartesian gap and as the paper's
-//! joint constraints, and the Poisson brackets of the constraint Hamiltonian system.
+//! Stage `constraint`: the surface the tip presses on, as a signed distance (the
+//! gap), and the paper's joint constraints and Poisson brackets of the constraint
+//! Hamiltonian system on the circle about joint 1.
 //!
-//! The surface is a circle of radius R about joint 1 (paper eq. 11). Its side sign
-//! `s` is +1 when the free side is outside (the tip lives at `|tip| >= R`) and -1
-//! when it is inside. Two descriptions of the same surface are used:
+//! A [`Surface`] is a shape (a circle anywhere, or a straight line) and a free side
+//! with sign `s`: +1 when the tip lives on the side the shape's outward normal
+//! points to (outside the circle; the side of the line its `normal` points to), -1
+//! on the other. Its **gap** is the signed distance of the tip from the surface,
+//! `g(a) = s phi(tip(a))` (m), >= 0 on the free side, with `phi = |x - c| - R` for
+//! a circle and `phi = n . (x - p0)` for a line. The contact force on the arm is
+//! `G^T mu` with `G = dg/da`; since |grad phi| = 1, `mu` is the normal force on
+//! the tip in newtons. [`Surface::gap_terms_into`] gives g, G, the gap's rate and
+//! its velocity-product acceleration on every shape, through the tip Jacobian.
 //!
-//! - the **gap** `g(a) = s (X^2 + Y^2 - R^2)` (m^2), >= 0 on the free side; the
-//!   plant's contact force is `G^T mu` with `G = dg/da` and `mu >= 0` (the
-//!   Cartesian multiplier, N/m); the normal force on the tip is `2 R mu` newtons;
+//! The paper's surface, a circle about joint 1 ([`CentredCircle`], paper eq. 11), is
+//! the one case where the gap does not depend on theta1; it keeps a fast path
+//! ([`CentredCircle::gap_terms_trig`], no tip Jacobian) equal to the general one to
+//! rounding, and two descriptions of the constraint:
+//!
+//! - the gap `g = s (|tip| - R)` (m) and its Cartesian multiplier `mu` (N);
 //! - the **joint constraint** of eq. 13-15, `Phi1(a) = k (theta2 - f(dE))`, where
 //!   `f(dE)` is the elbow angle that puts the tip on the circle for the tip
 //!   deflection `dE` (the paper's `acos z`) and `k = s sigma` with `sigma` = +1 on
@@ -29,12 +39,13 @@
 use crate::error::Error;
 use crate::model::{Data, Model};
 
-/// Which side of the circle is free.
+/// Which side of the surface is free.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Side {
-    /// The tip lives at `|tip| >= R`.
+    /// The side the outward normal points to: `|tip - c| >= R` for a circle,
+    /// `n . (tip - p0) >= 0` for a line.
     Outside,
-    /// The tip lives at `|tip| <= R`.
+    /// The other side: `|tip - c| <= R`, `n . (tip - p0) <= 0`.
     Inside,
 }
 
@@ -48,9 +59,269 @@ impl Side {
     }
 }
 
-/// The circular surface about joint 1.
+/// The geometry of a surface, without its free side.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Shape {
+    /// A circle of `radius` (m) about `center` (m, base frame); its outward normal
+    /// points away from the centre.
+    Circle {
+        /// Centre, m.
+        center: [f64; 2],
+        /// Radius, m (> 0).
+        radius: f64,
+    },
+    /// The straight line through `point` (m) with the unit outward normal `normal`.
+    Line {
+        /// A point of the line, m.
+        point: [f64; 2],
+        /// Unit normal, the outward direction.
+        normal: [f64; 2],
+    },
+}
+
+/// A surface: a shape and its free side.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Surface {
+    /// The geometry.
+    pub shape: Shape,
+    /// The free side.
+    pub side: Side,
+}
+
+/// The gap of a surface and its derivatives at one state (all shapes).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Gap {
+    /// The signed distance `g` of the tip from the surface, m (>= 0 on the free side).
+    pub g: f64,
+    /// Its rate `g_dot = G a_dot`, m/s: the tip's normal speed.
+    pub g_dot: f64,
+    /// The velocity-product acceleration `kappa = a_dot^T (d^2 g/da^2) a_dot`, m/s^2,
+    /// so that `g_ddot = G a_ddot + kappa`.
+    pub kappa: f64,
+    /// The tip's speed along the surface's tangent (the outward normal turned by
+    /// +90 degrees, the direction of increasing arc length), m/s.
+    pub tangent_speed: f64,
+}
+
+impl Surface {
+    /// The circle of `radius` about joint 1 (the paper's surface).
+    pub fn centred_circle(radius: f64, side: Side) -> Self {
+        Self { shape: Shape::Circle { center: [0.0, 0.0], radius }, side }
+    }
+
+    /// The circle about joint 1 this surface is, if it is one (centre exactly at
+    /// the origin): the paper's case, with its fast path and joint constraint.
+    pub fn centred(&self) -> Option<CentredCircle> {
+        match self.shape {
+            Shape::Circle { center: [x, y], radius } if x == 0.0 && y == 0.0 => Some(CentredCircle { radius, side: self.side }),
+            _ => None,
+        }
+    }
+
+    /// `phi` of the shape at the point `p` (m: outward signed distance) and its
+    /// unit gradient (the outward normal at the foot of `p`).
+    #[inline]
+    pub fn outward_distance(&self, p: [f64; 2]) -> (f64, [f64; 2]) {
+        match self.shape {
+            Shape::Circle { center, radius } => {
+                let (dx, dy) = (p[0] - center[0], p[1] - center[1]);
+                let r = dx.hypot(dy);
+                // At the centre every direction is a normal; pick +X.
+                let n = if r > 0.0 { [dx / r, dy / r] } else { [1.0, 0.0] };
+                (r - radius, n)
+            }
+            Shape::Line { point, normal } => (normal[0] * (p[0] - point[0]) + normal[1] * (p[1] - point[1]), normal),
+        }
+    }
+
+    /// The signed distance of the point `p` from the surface, m: >= 0 on the free side.
+    #[inline]
+    pub fn distance(&self, p: [f64; 2]) -> f64 {
+        self.side.sign() * self.outward_distance(p).0
+    }
+
+    /// The frame at the foot of `p` on the surface: the unit normal into the free
+    /// side and the unit tangent (outward normal turned by +90 degrees).
+    #[inline]
+    pub fn frame(&self, p: [f64; 2]) -> ([f64; 2], [f64; 2]) {
+        let (_, n) = self.outward_distance(p);
+        let s = self.side.sign();
+        ([s * n[0], s * n[1]], [-n[1], n[0]])
+    }
+
+    /// Arc length of the foot of `p` along the surface, m: for a line `t . (p -
+    /// p0)`, for a circle `R` times the angle of `p - c` from +X, in (-pi R, pi R].
+    #[inline]
+    pub fn arc_length(&self, p: [f64; 2]) -> f64 {
+        match self.shape {
+            Shape::Circle { center, radius } => radius * (p[1] - center[1]).atan2(p[0] - center[0]),
+            Shape::Line { point, normal } => -normal[1] * (p[0] - point[0]) + normal[0] * (p[1] - point[1]),
+        }
+    }
+
+    /// The point of the surface at arc length `s` (m), the inverse of
+    /// [`Surface::arc_length`] on the surface.
+    #[inline]
+    pub fn point_at(&self, s: f64) -> [f64; 2] {
+        match self.shape {
+            Shape::Circle { center, radius } => {
+                let (sn, cs) = (s / radius).sin_cos();
+                [center[0] + radius * cs, center[1] + radius * sn]
+            }
+            Shape::Line { point, normal } => [point[0] - s * normal[1], point[1] + s * normal[0]],
+        }
+    }
+
+    /// The arc-length difference `s1 - s0` (m) the shortest way round: wrapped to
+    /// (-pi R, pi R] on a circle, plain on a line.
+    #[inline]
+    pub fn arc_difference(&self, s1: f64, s0: f64) -> f64 {
+        match self.shape {
+            Shape::Circle { radius, .. } => {
+                let period = 2.0 * std::f64::consts::PI * radius;
+                let x = (s1 - s0).rem_euclid(period);
+                if x > 0.5 * period {
+                    x - period
+                } else {
+                    x
+                }
+            }
+            Shape::Line { .. } => s1 - s0,
+        }
+    }
+
+    /// Curvature of the shape, 1/m (1/R for a circle, 0 for a line).
+    pub fn curvature(&self) -> f64 {
+        match self.shape {
+            Shape::Circle { radius, .. } => 1.0 / radius,
+            Shape::Line { .. } => 0.0,
+        }
+    }
+
+    /// The gap `g(a)` (m): the signed distance of the tip from the surface.
+    pub fn gap(&self, model: &Model, a: &[f64]) -> f64 {
+        match self.centred() {
+            Some(c) => c.gap_terms(model, a).g,
+            None => self.distance(model.tip_position(a)),
+        }
+    }
+
+    /// The gap and its derivatives at `(a, v)` by the general path, for every
+    /// shape: `G = s grad(phi)^T J` into `g_a` (length d), with the tip Jacobian `J`
+    /// into `jac` (2 x d). `kappa = s (v_tip^T Hess(phi) v_tip + grad(phi) . J_dot v)`
+    /// with `Hess(phi) = (I - n n^T) / |x - c|` on a circle and zero on a line.
+    /// Allocates nothing.
+    pub fn gap_terms_general_into(&self, model: &Model, a: &[f64], v: &[f64], jac: &mut [f64], g_a: &mut [f64]) -> Gap {
+        let d = model.dof();
+        let (tip, bias) = model.tip_terms_into(a, v, jac);
+        let (phi, n) = self.outward_distance(tip);
+        let s = self.side.sign();
+        let mut vt = [0.0; 2];
+        for i in 0..d {
+            g_a[i] = s * (n[0] * jac[i] + n[1] * jac[d + i]);
+            vt[0] += jac[i] * v[i];
+            vt[1] += jac[d + i] * v[i];
+        }
+        let vn = n[0] * vt[0] + n[1] * vt[1];
+        let vs = -n[1] * vt[0] + n[0] * vt[1];
+        let hess = match self.shape {
+            Shape::Circle { radius, .. } => vs * vs / (phi + radius),
+            Shape::Line { .. } => 0.0,
+        };
+        Gap {
+            g: s * phi,
+            g_dot: s * vn,
+            kappa: s * (hess + n[0] * bias[0] + n[1] * bias[1]),
+            tangent_speed: vs,
+        }
+    }
+
+    /// [`Surface::gap_terms_general_into`], through the fast path of
+    /// [`CentredCircle`] on a circle about joint 1 (then `jac` is left untouched).
+    #[inline]
+    pub fn gap_terms_into(&self, model: &Model, a: &[f64], v: &[f64], jac: &mut [f64], g_a: &mut [f64]) -> Gap {
+        match self.centred() {
+            Some(c) => {
+                let (s2, c2) = a[1].sin_cos();
+                c.gap_terms_trig(model, s2, c2, model.tip_deflection(a)).gap_into(model, &c, v, g_a)
+            }
+            None => self.gap_terms_general_into(model, a, v, jac, g_a),
+        }
+    }
+
+    /// The gap gradient `G` (length d) into `g_a` and the gap; `jac` is scratch (2 x d).
+    pub fn gap_gradient_into(&self, model: &Model, a: &[f64], jac: &mut [f64], g_a: &mut [f64]) -> f64 {
+        match self.centred() {
+            Some(c) => {
+                let t = c.gap_terms(model, a);
+                t.gradient_into(model, g_a);
+                t.g
+            }
+            None => {
+                let d = model.dof();
+                let tip = model.tip_jacobian_position_into(a, jac);
+                let (phi, n) = self.outward_distance(tip);
+                let s = self.side.sign();
+                for i in 0..d {
+                    g_a[i] = s * (n[0] * jac[i] + n[1] * jac[d + i]);
+                }
+                s * phi
+            }
+        }
+    }
+
+    /// Radius error `|tip - c| - R` (m) on a circle; `None` on a line.
+    pub fn radius_error(&self, model: &Model, a: &[f64]) -> Option<f64> {
+        match self.shape {
+            Shape::Circle { .. } => Some(self.outward_distance(model.tip_position(a)).0),
+            Shape::Line { .. } => None,
+        }
+    }
+
+    /// The free side as an inequality on the tip, e.g. `|tip| >= 0.5 m` or
+    /// `(tip - (0.7, 0)) . (1, 0) <= 0`.
+    pub fn free_side(&self) -> String {
+        let cmp = match self.side {
+            Side::Outside => ">=",
+            Side::Inside => "<=",
+        };
+        match self.shape {
+            Shape::Circle { center: [x, y], radius } if x == 0.0 && y == 0.0 => format!("|tip| {cmp} {radius} m"),
+            Shape::Circle { center, radius } => format!("|tip - ({}, {})| {cmp} {radius} m", center[0], center[1]),
+            Shape::Line { point, normal } => {
+                format!("(tip - ({}, {})) . ({:.6}, {:.6}) {cmp} 0", point[0], point[1], normal[0], normal[1])
+            }
+        }
+    }
+
+    /// What `flexarm check` and the docs say the surface is, in words.
+    pub fn describe(&self) -> String {
+        let side = match self.side {
+            Side::Outside => "outside",
+            Side::Inside => "inside",
+        };
+        match self.shape {
+            Shape::Circle { center, radius } => {
+                format!("circle of radius {radius} m about ({}, {}) m, free side {side}", center[0], center[1])
+            }
+            Shape::Line { point, normal } => format!(
+                "line through ({}, {}) m with outward normal ({:.6}, {:.6}), free side {side}",
+                point[0], point[1], normal[0], normal[1]
+            ),
+        }
+    }
+}
+
+impl From<CentredCircle> for Surface {
+    fn from(c: CentredCircle) -> Self {
+        Surface::centred_circle(c.radius, c.side)
+    }
+}
+
+/// The circle about joint 1 (the paper's surface, eq. 11), whose gap depends on
+/// the elbow angle and the tip deflection only.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CentredCircle {
     /// Radius R, m.
     pub radius: f64,
     /// The free side.
@@ -65,21 +336,23 @@ pub struct Surface {
 /// -theta1), one `sin_cos` instead of two and no tip Jacobian.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GapTerms {
-    /// `g = s (|r|^2 - R^2)`, m^2.
+    /// `g = s (|r| - R)`, m.
     pub g: f64,
-    /// `dg/dtheta2 = -2 s l1 r_y`, m^2/rad (`dg/dtheta1 = 0`).
+    /// `dg/dtheta2 = -s l1 r_y / |r|`, m/rad (`dg/dtheta1 = 0`).
     pub g_theta2: f64,
-    /// `dg/d dE = 2 s (dE - l1 sin theta2)`, m; `dg/dq_j = dg/d dE phi_j(l2)`.
+    /// `dg/d dE = s (dE - l1 sin theta2) / |r|`; `dg/dq_j = dg/d dE phi_j(l2)`.
     pub g_de: f64,
     /// The tip in link 1's frame, m.
     pub r: [f64; 2],
+    /// `|r|`, m.
+    pub rho: f64,
     /// sin theta2.
     pub s2: f64,
     /// cos theta2.
     pub c2: f64,
 }
 
-impl Surface {
+impl CentredCircle {
     /// [`GapTerms`] from the sine and cosine of theta2 and the tip deflection `de`.
     #[inline]
     pub fn gap_terms_trig(&self, model: &Model, s2: f64, c2: f64, de: f64) -> GapTerms {
@@ -88,14 +361,9 @@ impl Surface {
         let s = self.side.sign();
         let rx = l1 + l2 * c2 - de * s2;
         let ry = l2 * s2 + de * c2;
-        GapTerms {
-            g: s * (rx * rx + ry * ry - self.radius * self.radius),
-            g_theta2: -2.0 * s * l1 * ry,
-            g_de: 2.0 * s * (de - l1 * s2),
-            r: [rx, ry],
-            s2,
-            c2,
-        }
+        let rho = rx.hypot(ry);
+        let inv = s / rho;
+        GapTerms { g: s * (rho - self.radius), g_theta2: -l1 * ry * inv, g_de: (de - l1 * s2) * inv, r: [rx, ry], rho, s2, c2 }
     }
 
     /// [`GapTerms`] at `a`.
@@ -104,15 +372,14 @@ impl Surface {
         self.gap_terms_trig(model, s2, c2, model.tip_deflection(a))
     }
 
-    /// Gap `g = s (|tip|^2 - R^2)`, m^2: >= 0 on the free side.
+    /// Gap `g = s (|tip| - R)`, m: >= 0 on the free side.
     pub fn gap(&self, model: &Model, a: &[f64]) -> f64 {
         self.gap_terms(model, a).g
     }
 
     /// Radius error `|tip| - R`, m.
     pub fn radius_error(&self, model: &Model, a: &[f64]) -> f64 {
-        let [x, y] = self.gap_terms(model, a).r;
-        x.hypot(y) - self.radius
+        self.gap_terms(model, a).rho - self.radius
     }
 
     /// Gap gradient `G = dg/da` (length d) into `out`; returns the gap terms.
@@ -122,26 +389,26 @@ impl Surface {
         t
     }
 
-    /// `dg/dtheta2 = -2 s l1 (l2 sin theta2 + dE cos theta2)`, m^2/rad: how the gap
-    /// changes with the elbow. Zero at the singular (straight or folded) elbow.
+    /// `dg/dtheta2 = -s l1 (l2 sin theta2 + dE cos theta2) / |tip|`, m/rad: how the
+    /// gap changes with the elbow. Zero at the singular (straight or folded) elbow.
     pub fn gap_elbow_derivative(&self, model: &Model, a: &[f64]) -> f64 {
         let (s2, c2) = a[1].sin_cos();
         self.gap_elbow_derivative_trig(model, a, s2, c2)
     }
 
-    /// [`Surface::gap_elbow_derivative`] with `(sin theta2, cos theta2)` given.
+    /// [`CentredCircle::gap_elbow_derivative`] with `(sin theta2, cos theta2)` given.
     pub fn gap_elbow_derivative_trig(&self, model: &Model, a: &[f64], s2: f64, c2: f64) -> f64 {
         self.gap_terms_trig(model, s2, c2, model.tip_deflection(a)).g_theta2
     }
 
     /// The joint-form multiplier `lambda1` (N m) equivalent to the Cartesian one
-    /// `mu` (N/m) at `a` on the surface: `lambda1 = |dg/dtheta2| mu`.
+    /// `mu` (the normal force, N) at `a` on the surface: `lambda1 = |dg/dtheta2| mu`.
     pub fn joint_multiplier(&self, model: &Model, a: &[f64], mu: f64) -> f64 {
         self.gap_elbow_derivative(model, a).abs() * mu
     }
 
-    /// The joint torque on theta2 that balances a Cartesian multiplier `mu` at
-    /// rest on the surface (N m): `-dg/dtheta2 mu`. Positive `mu` presses.
+    /// The joint torque on theta2 that balances the normal force `mu` (N) at rest
+    /// on the surface (N m): `-dg/dtheta2 mu`. Positive `mu` presses.
     pub fn pressing_torque(&self, model: &Model, a: &[f64], mu: f64) -> f64 {
         -self.gap_elbow_derivative(model, a) * mu
     }
@@ -160,18 +427,38 @@ impl GapTerms {
 
     /// The gap's rate `g_dot = G a_dot` and its velocity-product acceleration
     /// `kappa = a_dot^T (d^2 g / da^2) a_dot` (so that `g_ddot = G a_ddot + kappa`)
-    /// for the velocity `v` (length d), m^2/s and m^2/s^2. With `w2 = theta2_dot`
-    /// and `e = dE_dot`: `kappa = s (-2 l1 (r_x - l1) w2^2 - 4 l1 cos theta2 w2 e
-    /// + 2 e^2)`.
+    /// for the velocity `v` (length d), m/s and m/s^2. With `u = |r|^2`, `w2 =
+    /// theta2_dot` and `e = dE_dot`: `u_ddot = -2 l1 (r_x - l1) w2^2 - 4 l1 cos
+    /// theta2 w2 e + 2 e^2` at zero accelerations, and `rho_ddot = (u_ddot / 2 -
+    /// rho_dot^2) / rho`.
     #[inline]
-    pub fn rates(&self, model: &Model, surface: &Surface, v: &[f64]) -> (f64, f64) {
+    pub fn rates(&self, model: &Model, surface: &CentredCircle, v: &[f64]) -> (f64, f64) {
         let l1 = model.params.link1.length;
         let s = surface.side.sign();
         let w2 = v[1];
         let e = model.tip_deflection(v);
         let g_dot = self.g_theta2 * w2 + self.g_de * e;
-        let kappa = s * (-2.0 * l1 * (self.r[0] - l1) * w2 * w2 - 4.0 * l1 * self.c2 * w2 * e + 2.0 * e * e);
+        let u_ddot = -2.0 * l1 * (self.r[0] - l1) * w2 * w2 - 4.0 * l1 * self.c2 * w2 * e + 2.0 * e * e;
+        // rho_dot = s g_dot (s = +-1).
+        let kappa = s * (0.5 * u_ddot - g_dot * g_dot) / self.rho;
         (g_dot, kappa)
+    }
+
+    /// The [`Gap`] of these terms at `(a, v)`, with `G` into `g_a`: the fast path of
+    /// [`Surface::gap_terms_into`].
+    #[inline]
+    pub fn gap_into(&self, model: &Model, surface: &CentredCircle, v: &[f64], g_a: &mut [f64]) -> Gap {
+        self.gradient_into(model, g_a);
+        let (g_dot, kappa) = self.rates(model, surface, v);
+        // The tangential speed |r| times the tip's angular rate about joint 1,
+        // w1 + (r x r_dot) / |r|^2, with r_dot = [-r_y w2 - sin theta2 e, (r_x -
+        // l1) w2 + cos theta2 e] in link 1's frame.
+        let l1 = model.params.link1.length;
+        let e = model.tip_deflection(v);
+        let w2 = v[1];
+        let rdot = [-self.r[1] * w2 - self.s2 * e, (self.r[0] - l1) * w2 + self.c2 * e];
+        let vs = self.rho * v[0] + (self.r[0] * rdot[1] - self.r[1] * rdot[0]) / self.rho;
+        Gap { g: self.g, g_dot, kappa, tangent_speed: vs }
     }
 }
 
@@ -191,15 +478,15 @@ pub struct ElbowOnSurface {
 /// The paper's joint constraints Phi1, Phi2 of a surface, on one elbow branch.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct JointConstraint {
-    /// The surface.
-    pub surface: Surface,
+    /// The surface, a circle about joint 1.
+    pub surface: CentredCircle,
     /// Elbow branch sigma: +1 for theta2 > 0, -1 for theta2 < 0.
     pub branch: f64,
 }
 
 impl JointConstraint {
     /// The constraint of `surface` on the elbow branch of sign `branch` (+1 or -1).
-    pub fn new(surface: Surface, branch: f64) -> Self {
+    pub fn new(surface: CentredCircle, branch: f64) -> Self {
         Self { surface, branch: if branch < 0.0 { -1.0 } else { 1.0 } }
     }
 

@@ -99,6 +99,28 @@ pub enum Error {
         /// Largest accepted radius (elbow at margin), m.
         max: f64,
     },
+    /// A surface other than the circle about joint 1 lies outside the band of
+    /// distances from joint 1 the tip reaches with the elbow away from straight
+    /// and folded (see [`crate::reach::surface_reach`]).
+    #[error(
+        "the arm cannot reach the surface ({surface}): its points lie {near:.6} m ..= {far} m from joint 1, \
+         and the undeformed tip reaches {min:.6} m ..= {max:.6} m from it with the elbow at least {margin} rad from \
+         straight and folded"
+    )]
+    SurfaceOutOfReach {
+        /// The surface, in words.
+        surface: String,
+        /// Smallest distance of a surface point from joint 1, m.
+        near: f64,
+        /// Largest distance of a surface point from joint 1, m (inf for a line).
+        far: f64,
+        /// Smallest usable tip radius, m.
+        min: f64,
+        /// Largest usable tip radius, m.
+        max: f64,
+        /// The elbow margin, rad.
+        margin: f64,
+    },
 }
 
 impl Error {

@@ -9,6 +9,7 @@
 //! is therefore accepted only if its elbow angle keeps [`SINGULAR_ELBOW_MARGIN`]
 //! from both ends.
 
+use crate::constraint::{Shape, Surface};
 use crate::error::Error;
 use std::f64::consts::PI;
 
@@ -65,6 +66,39 @@ pub fn elbow_angle_on_circle(l1: f64, l2: f64, radius: f64) -> Result<f64, Error
     Ok(elbow)
 }
 
+/// Distances of a surface's points from joint 1, `(near, far)`, m: a circle of
+/// radius R about c spans `| |c| - R | ..= |c| + R`, a line at distance `delta =
+/// |n . p0|` spans `delta ..` (far = inf).
+pub fn surface_distances(surface: &Surface) -> (f64, f64) {
+    match surface.shape {
+        Shape::Circle { center, radius } => {
+            let c = center[0].hypot(center[1]);
+            ((c - radius).abs(), c + radius)
+        }
+        Shape::Line { point, normal } => ((normal[0] * point[0] + normal[1] * point[1]).abs(), f64::INFINITY),
+    }
+}
+
+/// Whether the undeformed tip can reach `surface` with the elbow away from
+/// straight and folded: the band of usable tip radii (the tip radii at
+/// [`SINGULAR_ELBOW_MARGIN`] from either end of the reach) must meet the surface's
+/// distances from joint 1. Returns the overlap `(lo, hi)`, m. The circle about
+/// joint 1 gives the errors of [`elbow_angle_on_circle`].
+pub fn surface_reach(l1: f64, l2: f64, surface: &Surface) -> Result<(f64, f64), Error> {
+    if let Some(c) = surface.centred() {
+        elbow_angle_on_circle(l1, l2, c.radius)?;
+        return Ok((c.radius, c.radius));
+    }
+    let (near, far) = surface_distances(surface);
+    let min = tip_radius(l1, l2, PI - SINGULAR_ELBOW_MARGIN);
+    let max = tip_radius(l1, l2, SINGULAR_ELBOW_MARGIN);
+    let (lo, hi) = (near.max(min), far.min(max));
+    if !(lo < hi) {
+        return Err(Error::SurfaceOutOfReach { surface: surface.describe(), near, far, min, max, margin: SINGULAR_ELBOW_MARGIN });
+    }
+    Ok((lo, hi))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -85,6 +119,29 @@ mod tests {
         assert!(elbow_angle_on_circle(l1, l2, min - 1e-9).is_err());
         assert!(elbow_angle_on_circle(l1, l2, min + 1e-9).is_ok());
         assert!(elbow_angle_on_circle(l1, l2, max - 1e-9).is_ok());
+    }
+
+    #[test]
+    fn a_surface_is_reachable_where_its_distances_meet_the_usable_band() {
+        use crate::constraint::Side;
+        let (l1, l2) = (0.5, 0.5);
+        let line = |x: f64| Surface { shape: Shape::Line { point: [x, 0.3], normal: [1.0, 0.0] }, side: Side::Inside };
+        // The wall X = 0.7 m: distances 0.7 .. inf meet the band up to ~1 m.
+        let (lo, hi) = surface_reach(l1, l2, &line(0.7)).unwrap();
+        assert_eq!(lo, 0.7);
+        assert!((hi - tip_radius(l1, l2, SINGULAR_ELBOW_MARGIN)).abs() < 1e-15);
+        assert!(matches!(surface_reach(l1, l2, &line(1.2)), Err(Error::SurfaceOutOfReach { .. })));
+        // Beyond the stretched arm by less than the singular sliver: refused too.
+        assert!(surface_reach(l1, l2, &line(1.0 - 1e-6)).is_err());
+        // A circle about (0.4, 0) of radius 0.3 spans 0.1 ..= 0.7 m from joint 1.
+        let off = Surface { shape: Shape::Circle { center: [0.4, 0.0], radius: 0.3 }, side: Side::Outside };
+        assert_eq!(surface_distances(&off), (0.10000000000000003, 0.7));
+        assert!(surface_reach(l1, l2, &off).is_ok());
+        // A small circle far away is out of reach; one around the whole reach too.
+        let far = Surface { shape: Shape::Circle { center: [2.0, 0.0], radius: 0.5 }, side: Side::Outside };
+        assert!(surface_reach(l1, l2, &far).is_err());
+        let around = Surface { shape: Shape::Circle { center: [0.1, 0.0], radius: 1.5 }, side: Side::Inside };
+        assert!(surface_reach(l1, l2, &around).is_err());
     }
 
     #[test]

@@ -4,6 +4,7 @@
 //! that name the file, the dotted key, its line and column and what would be valid.
 
 use crate::beam::{Boundary, BeamParams, MAX_MODES};
+use crate::constraint::{Shape, Side, Surface};
 use crate::error::ScenarioError;
 use crate::model::{ArmParams, Data, Link1Params, Model};
 use crate::reach;
@@ -84,17 +85,43 @@ pub struct ArmSection {
 #[derive(Clone, Debug, Deserialize, PartialEq, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SurfaceSection {
-    /// `"circle"` or `"none"`.
+    /// `"circle"`, `"line"` or `"none"`.
     pub shape: String,
-    /// Circle radius about joint 1, m.
+    /// Circle radius, m.
     pub radius: f64,
-    /// The free side: `"outside"` (tip at |tip| >= R) or `"inside"`.
+    /// Circle centre `[x, y]`, m (default the origin, joint 1).
+    pub center: [f64; 2],
+    /// Line: a point `[x, y]` of the line, m.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub point: Option<[f64; 2]>,
+    /// Line: its outward normal `[nx, ny]` (any length > 0; normalised).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub normal: Option<[f64; 2]>,
+    /// The free side: `"outside"` (the side the outward normal points to: |tip -
+    /// c| >= R on a circle) or `"inside"`.
     pub side: String,
 }
 
 impl Default for SurfaceSection {
     fn default() -> Self {
-        Self { shape: "none".into(), radius: 0.5, side: "outside".into() }
+        Self { shape: "none".into(), radius: 0.5, center: [0.0, 0.0], point: None, normal: None, side: "outside".into() }
+    }
+}
+
+impl SurfaceSection {
+    /// The surface these (validated) keys describe, or `None` for `shape = "none"`.
+    pub fn surface(&self) -> Option<Surface> {
+        let side = if self.side == "inside" { Side::Inside } else { Side::Outside };
+        let shape = match self.shape.as_str() {
+            "circle" => Shape::Circle { center: self.center, radius: self.radius },
+            "line" => {
+                let [nx, ny] = self.normal.unwrap_or([1.0, 0.0]);
+                let n = nx.hypot(ny);
+                Shape::Line { point: self.point.unwrap_or([0.0, 0.0]), normal: [nx / n, ny / n] }
+            }
+            _ => return None,
+        };
+        Some(Surface { shape, side })
     }
 }
 
@@ -110,11 +137,45 @@ pub struct ContactSection {
     pub damping: f64,
     /// Restitution coefficient of the rigid impact (0: plastic).
     pub restitution: f64,
+    /// Coulomb coefficient of static friction mu_s (absent: `friction_kinetic`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub friction_static: Option<f64>,
+    /// Coulomb coefficient of kinetic friction mu_k (absent: `friction_static`;
+    /// both absent: 0, frictionless).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub friction_kinetic: Option<f64>,
+    /// Regularisation speed of the compliant contact's Coulomb law, m/s: the
+    /// friction force is `-mu_k F_n v / sqrt(v^2 + v_reg^2)`.
+    pub friction_speed: f64,
 }
 
 impl Default for ContactSection {
     fn default() -> Self {
-        Self { model: "rigid".into(), stiffness: 1.0e5, damping: 100.0, restitution: 0.0 }
+        Self {
+            model: "rigid".into(),
+            stiffness: 1.0e5,
+            damping: 100.0,
+            restitution: 0.0,
+            friction_static: None,
+            friction_kinetic: None,
+            friction_speed: DEFAULT_FRICTION_SPEED,
+        }
+    }
+}
+
+/// Default regularisation speed of compliant friction, m/s (`contact.friction_speed`).
+pub const DEFAULT_FRICTION_SPEED: f64 = 1e-3;
+
+impl ContactSection {
+    /// The Coulomb coefficients `(mu_s, mu_k)`: an absent one equals the other, both
+    /// absent are zero.
+    pub fn friction(&self) -> (f64, f64) {
+        match (self.friction_static, self.friction_kinetic) {
+            (Some(s), Some(k)) => (s, k),
+            (Some(s), None) => (s, s),
+            (None, Some(k)) => (k, k),
+            (None, None) => (0.0, 0.0),
+        }
     }
 }
 
@@ -754,6 +815,8 @@ pub const MAX_LOG_RATE_HZ: f64 = 1e6;
 pub const MAX_LOG_SAMPLES: f64 = 1e7;
 /// Largest |theta1_desired.offset| (rad) and |theta1_desired.rate| (rad/s).
 pub const MAX_REFERENCE: f64 = 1e3;
+/// Largest Coulomb coefficient `contact.friction_static` / `friction_kinetic` accepts.
+pub const MAX_FRICTION: f64 = 10.0;
 /// Distance of the initial tip from the surface within which it counts as on the
 /// surface (in contact) rather than penetrating it, m.
 pub const ON_SURFACE_TOL: f64 = 1e-9;
@@ -787,13 +850,42 @@ fn validate(s: &ScenarioFile, c: &Ctx) -> Result<ArmParams, ScenarioError> {
     let boundary = if l2.boundary == "clamped-free" { Boundary::ClampedFree } else { Boundary::ClampedMass };
 
     let sf = &s.surface;
-    c.one_of("surface.shape", &sf.shape, &["circle", "none"])?;
+    c.one_of("surface.shape", &sf.shape, &["circle", "line", "none"])?;
     c.one_of("surface.side", &sf.side, &["outside", "inside"])?;
     c.positive("surface.radius", sf.radius)?;
-    if sf.shape == "circle" {
+    c.finite("surface.center", &sf.center)?;
+    if sf.shape == "line" {
+        let point = sf.point.ok_or_else(|| {
+            c.err("surface", "shape = \"line\" needs `point = [x, y]` (m, a point of the line) and `normal = [nx, ny]` (its outward normal)")
+        })?;
+        c.finite("surface.point", &point)?;
+        let normal = sf.normal.ok_or_else(|| c.err("surface", "shape = \"line\" needs `normal = [nx, ny]`, the line's outward normal"))?;
+        c.finite("surface.normal", &normal)?;
+        let n = normal[0].hypot(normal[1]);
+        if !(n.is_finite() && n > 1e-12) {
+            return Err(c.err("surface.normal", format!("must be a non-zero vector (any length; it is normalised), found {normal:?}")));
+        }
+        if point.iter().any(|x| x.abs() > 1e3) {
+            return Err(c.err("surface.point", format!("must lie within 1e3 m of joint 1, found {point:?}")));
+        }
+    } else {
+        for (key, given) in [("surface.point", sf.point.is_some()), ("surface.normal", sf.normal.is_some())] {
+            if given {
+                return Err(c.err(key, format!("is a key of shape = \"line\" (this surface is shape = \"{}\")", sf.shape)));
+            }
+        }
+        if sf.center.iter().any(|x| x.abs() > 1e3) {
+            return Err(c.err("surface.center", format!("must lie within 1e3 m of joint 1, found {:?}", sf.center)));
+        }
+    }
+    if let Some(surface) = sf.surface() {
         // Reachable by the undeformed tip, away from the straight and folded elbow.
-        reach::elbow_angle_on_circle(l1.length, l2.length, sf.radius)
-            .map_err(|e| c.err("surface.radius", e.to_string()))?;
+        let key = match sf.shape.as_str() {
+            "line" => "surface.point",
+            _ if sf.center == [0.0, 0.0] => "surface.radius",
+            _ => "surface",
+        };
+        reach::surface_reach(l1.length, l2.length, &surface).map_err(|e| c.err(key, e.to_string()))?;
     }
 
     let ct = &s.contact;
@@ -803,6 +895,21 @@ fn validate(s: &ScenarioFile, c: &Ctx) -> Result<ArmParams, ScenarioError> {
     if !(0.0..=1.0).contains(&ct.restitution) {
         return Err(c.err("contact.restitution", format!("must be in 0..=1, found {}", ct.restitution)));
     }
+    for (key, v) in [("contact.friction_static", ct.friction_static), ("contact.friction_kinetic", ct.friction_kinetic)] {
+        if let Some(v) = v {
+            if !(v.is_finite() && (0.0..=MAX_FRICTION).contains(&v)) {
+                return Err(c.err(key, format!("must be a Coulomb coefficient in 0..={MAX_FRICTION}, found {v}")));
+            }
+        }
+    }
+    let (mu_s, mu_k) = ct.friction();
+    if mu_k > mu_s {
+        return Err(c.err(
+            "contact.friction_kinetic",
+            format!("must not exceed contact.friction_static ({mu_s}): kinetic friction is at most static friction, found {mu_k}"),
+        ));
+    }
+    c.positive("contact.friction_speed", ct.friction_speed)?;
 
     let k = &s.controller;
     c.one_of("controller.kind", &k.kind, CONTROLLERS)?;
@@ -1025,23 +1132,21 @@ fn check_physics(s: &ScenarioFile, arm: &ArmParams, c: &Ctx) -> Result<(), Scena
     }
 
     // The tip (deflection included) on the free side of the surface.
-    let sf = &s.surface;
-    if sf.shape == "circle" {
+    if let Some(surface) = s.surface.surface() {
         let tip = model.tip_position(&a);
-        let r = tip[0].hypot(tip[1]);
-        let outside = sf.side == "outside";
-        let clearance = if outside { r - sf.radius } else { sf.radius - r };
+        let clearance = surface.distance(tip);
         if !clearance.is_finite() || clearance < -ON_SURFACE_TOL {
-            let (cmp, free) = if outside { ("inside", ">=") } else { ("outside", "<=") };
             return Err(c.err(
                 "initial.theta",
                 format!(
-                    "the initial tip is at |tip| = {r:.6} m, {cmp} the circle of radius {} m, but surface.side = \
-                     \"{}\" makes |tip| {free} {} m the free side: the initial state penetrates the surface by \
-                     {:.3e} m; choose initial.theta (and initial.q) with the tip on the free side",
-                    sf.radius,
-                    sf.side,
-                    sf.radius,
+                    "the initial tip at ({:.6}, {:.6}) m is on the wrong side of the surface ({}): surface.side = \
+                     \"{}\" makes {} the free side, and the tip penetrates it by {:.3e} m; choose initial.theta (and \
+                     initial.q) with the tip on the free side",
+                    tip[0],
+                    tip[1],
+                    surface.describe(),
+                    s.surface.side,
+                    surface.free_side(),
                     -clearance
                 ),
             ));
@@ -1298,7 +1403,7 @@ mod tests {
         assert_eq!(e.key.as_deref(), Some("surface.radus"));
         assert_eq!(e.file.as_deref(), Some("../../examples/choi1998.toml (replaced: surface.radus)"));
         assert_eq!((e.line, e.column), (None, None));
-        assert_eq!(e.message, "unknown field `radus`, expected one of `shape`, `radius`, `side`");
+        assert_eq!(e.message, "unknown field `radus`, expected one of `shape`, `radius`, `center`, `point`, `normal`, `side`");
         // The same typo in a file: the same message, located in it.
         let text = sc.text.replace("radius = 0.5", "radus = 0.5");
         let in_file = Scenario::parse(&text, Some("f.toml".into())).unwrap_err();

@@ -7,7 +7,7 @@
 //! exact multiples of `1 / sim.log_rate_hz` from the integrator's dense output, not
 //! at integrator steps, so logging costs only the samples it writes.
 
-use crate::constraint::{Side, Surface};
+use crate::constraint::Surface;
 use crate::contact::{self, ContactForce, ContactLaw, ContactWork, BAUMGARTE_RATE};
 use crate::control::{lambda_in_form, registry, Controller, Sensors};
 use crate::error::Error;
@@ -220,9 +220,8 @@ impl Plant {
             for i in 0..d {
                 last.dydt[d + i] += dmu * last.g[i];
             }
-            let radius = last.surface.map_or(0.0, |sc| sc.surface.radius);
             last.contact.mu += dmu;
-            last.contact.normal_force = 2.0 * radius * last.contact.mu;
+            last.contact.normal_force = last.contact.mu;
         }
         last.tau = tau;
     }
@@ -270,14 +269,14 @@ impl Plant {
 
     /// The event function of the current mode at `y` (scratch `dydt`): positive
     /// while the mode holds, crossing zero where it must change. Free: the gap
-    /// (relative, `g / R^2`, or -penetration for the compliant law); rigid contact:
+    /// (m; -penetration for the compliant law); rigid contact:
     /// the multiplier mu; compliant contact: the penetration.
     pub fn event_value(&mut self, t: f64, y: &[f64], dydt: &mut [f64]) -> Result<f64, Error> {
         let Some(sc) = self.surface else { return Ok(1.0) };
         let d = self.model.dof();
         let a = &y[..d];
         Ok(match (self.mode, sc.law) {
-            (ContactMode::Free, ContactLaw::Rigid { .. }) => sc.surface.gap(&self.model, a) / (sc.surface.radius * sc.surface.radius),
+            (ContactMode::Free, ContactLaw::Rigid { .. }) => sc.surface.gap(&self.model, a),
             (ContactMode::Free, ContactLaw::Compliant { .. }) => -contact::penetration(&self.model, &sc.surface, a),
             (ContactMode::Rigid, _) => {
                 self.eval(t, y, dydt)?;
@@ -335,8 +334,9 @@ pub struct Log {
     /// controller).
     pub theta_desired: Vec<f64>,
     /// Contact multipliers [lambda1, lambda2] in the scenario's `lambda_form`
-    /// (joint: N m, of Phi1 and Phi2; cartesian: N/m, of X^2 + Y^2 - R^2), signed so
-    /// that a positive lambda1 presses the tip onto the surface; 2 per row.
+    /// (joint: N m, of Phi1 and Phi2; cartesian: N, of the gap, the signed
+    /// distance), signed so that a positive lambda1 presses the tip onto the
+    /// surface; 2 per row.
     pub lambda: Vec<f64>,
     /// Desired multipliers, same form and units as `lambda`, 2 per row.
     pub lambda_desired: Vec<f64>,
@@ -346,8 +346,18 @@ pub struct Log {
     pub in_contact: Vec<bool>,
     /// Normal contact force on the tip, N (>= 0 pushes the tip out of the surface).
     pub normal_force: Vec<f64>,
-    /// Tip radius minus surface radius, m (zero without a surface).
+    /// Tip radius minus surface radius `|tip - c| - R`, m, on a circle (zero
+    /// without a surface, NaN on a line).
     pub radius_error: Vec<f64>,
+    /// The gap: the tip's signed distance from the surface, m (>= 0 on the free
+    /// side; zero without a surface).
+    pub gap: Vec<f64>,
+    /// Friction force on the tip along the surface's tangent, N.
+    pub tangential_force: Vec<f64>,
+    /// The tip's speed along the surface's tangent, m/s (the slip speed in contact).
+    pub slip_speed: Vec<f64>,
+    /// Whether the contact sticks (rigid contact with friction, zero slip speed).
+    pub stick: Vec<bool>,
 }
 
 pub use crate::control::Phase;
@@ -372,6 +382,10 @@ impl Log {
             in_contact: Vec::with_capacity(rows),
             normal_force: Vec::with_capacity(rows),
             radius_error: Vec::with_capacity(rows),
+            gap: Vec::with_capacity(rows),
+            tangential_force: Vec::with_capacity(rows),
+            slip_speed: Vec::with_capacity(rows),
+            stick: Vec::with_capacity(rows),
         }
     }
 
@@ -458,7 +472,7 @@ pub struct Simulator {
     events: u64,
     /// Time of the first touch, s.
     first_touch: Option<f64>,
-    /// Largest |radius error| seen at a log sample in rigid contact, m.
+    /// Largest |gap| seen at a log sample in rigid contact, m.
     max_contact_radius_error: f64,
 }
 
@@ -475,7 +489,8 @@ pub struct RunStats {
     pub contact_events: u64,
     /// Time of the first touch, s.
     pub first_touch: Option<f64>,
-    /// Largest |tip radius - R| at a logged instant in rigid contact, m.
+    /// Largest |gap| (the tip's distance from the surface; on a circle |tip - c|
+    /// - R) at a logged instant in rigid contact, m.
     pub max_contact_radius_error: f64,
 }
 
@@ -502,16 +517,15 @@ pub struct SensorReading {
 /// The surface and contact law of `scenario`, if it has a surface.
 fn surface_of(scenario: &Scenario) -> Option<SurfaceContact> {
     let f = &scenario.file;
-    if f.surface.shape != "circle" {
+    if f.surface.shape == "none" {
         return None;
     }
-    let side = if f.surface.side == "inside" { Side::Inside } else { Side::Outside };
     let law = if f.contact.model == "compliant" {
         ContactLaw::Compliant { stiffness: f.contact.stiffness, damping: f.contact.damping }
     } else {
         ContactLaw::Rigid { restitution: f.contact.restitution }
     };
-    Some(SurfaceContact { surface: Surface { radius: f.surface.radius, side }, law })
+    Some(SurfaceContact { surface: f.surface.surface()?, law })
 }
 
 impl From<&Sensors<'_>> for SensorReading {
@@ -661,10 +675,10 @@ impl Simulator {
             if contact::penetration(m, &sc.surface, a) > 0.0 {
                 return Ok(ContactMode::Compliant);
             }
-        } else if sc.surface.gap(m, a) < -TOUCH_TOLERANCE * 2.0 * sc.surface.radius {
+        } else if sc.surface.gap(m, a) < -TOUCH_TOLERANCE {
             return Err(Error::InvalidArgument(format!(
                 "the initial tip is {:.3e} m on the wrong side of the rigid surface",
-                sc.surface.radius_error(m, a).abs()
+                sc.surface.gap(m, a).abs()
             )));
         }
         Ok(ContactMode::Free)
@@ -927,12 +941,11 @@ impl Simulator {
         self.period_index += 1;
         let t_next = (self.t0 + self.period_index as f64 * self.period).min(self.duration);
         // Drift control of a rigid contact, and a release forced by the new torques.
-        if let (ContactMode::Rigid, Some(sc)) = (self.plant.mode, self.plant.surface) {
+        if self.plant.mode == ContactMode::Rigid {
             let mut v = self.event_value_at_current()?;
             let drift = self.plant.contact;
-            let (radial, speed) = (drift.gap.abs(), drift.gap_rate.abs());
-            let scale = 2.0 * sc.surface.radius;
-            if radial > PROJECTION_TOLERANCE * scale || speed > PROJECTION_TOLERANCE * BAUMGARTE_RATE * scale {
+            let (normal, speed) = (drift.gap.abs(), drift.gap_rate.abs());
+            if normal > PROJECTION_TOLERANCE || speed > PROJECTION_TOLERANCE * BAUMGARTE_RATE {
                 self.project()?;
                 v = self.event_value_at_current()?;
             }
@@ -998,9 +1011,7 @@ impl Simulator {
     /// penetration of [`TOUCH_TOLERANCE`]; other events fire at zero.
     fn event_threshold(&self) -> f64 {
         match (self.plant.mode, self.plant.surface) {
-            (ContactMode::Free, Some(SurfaceContact { law: ContactLaw::Rigid { .. }, surface })) => {
-                -2.0 * TOUCH_TOLERANCE / surface.radius
-            }
+            (ContactMode::Free, Some(SurfaceContact { law: ContactLaw::Rigid { .. }, .. })) => -TOUCH_TOLERANCE,
             _ => 0.0,
         }
     }
@@ -1064,7 +1075,7 @@ impl Simulator {
                 self.first_touch.get_or_insert(t);
                 let m = &self.plant.model;
                 let g_dot = contact::gap_rate(m, &mut self.plant.data, &sc.surface, &mut self.plant.work, &self.y)?;
-                let speed = g_dot.abs() / (2.0 * sc.surface.radius);
+                let speed = g_dot.abs();
                 let e = if speed < RESTING_SPEED { 0.0 } else { restitution };
                 contact::impact(m, &mut self.plant.data, &sc.surface, e, &mut self.plant.work, &mut self.y)?;
                 if e == 0.0 {
@@ -1091,7 +1102,7 @@ impl Simulator {
     fn project(&mut self) -> Result<(), Error> {
         let Some(sc) = self.plant.surface else { return Ok(()) };
         let g = contact::project(&self.plant.model, &mut self.plant.data, &sc.surface, &mut self.plant.work, &mut self.y)?;
-        let drift = g / (2.0 * sc.surface.radius);
+        let drift = g;
         if drift > CONSTRAINT_DRIFT_LIMIT {
             return Err(Error::Diverged {
                 t: self.t,
@@ -1134,15 +1145,16 @@ impl Simulator {
         let tip = m.tip_position(a);
         let report = self.plant.control.report(m, ts, a);
         let (phase, theta_desired) = (report.phase, report.theta_desired);
-        let (lambda, lambda_desired, radius_error) = match &self.plant.surface {
+        let (lambda, lambda_desired, radius_error, gap) = match &self.plant.surface {
             Some(sc) => {
                 let lam = lambda_in_form(report.lambda_form, &sc.surface, m, a, self.plant.contact.mu);
-                ([lam, 0.0], report.lambda_desired, sc.surface.radius_error(m, a))
+                let gap = sc.surface.gap(m, a);
+                ([lam, 0.0], report.lambda_desired, sc.surface.radius_error(m, a).unwrap_or(f64::NAN), gap)
             }
-            None => ([0.0; 2], [0.0; 2], 0.0),
+            None => ([0.0; 2], [0.0; 2], 0.0, 0.0),
         };
         if self.plant.mode == ContactMode::Rigid {
-            self.max_contact_radius_error = self.max_contact_radius_error.max(radius_error.abs());
+            self.max_contact_radius_error = self.max_contact_radius_error.max(gap.abs());
         }
         let log = &mut self.log;
         log.t.push(ts);
@@ -1161,6 +1173,10 @@ impl Simulator {
         log.in_contact.push(self.plant.mode != ContactMode::Free && self.plant.contact.normal_force > 0.0);
         log.normal_force.push(self.plant.contact.normal_force);
         log.radius_error.push(radius_error);
+        log.gap.push(gap);
+        log.tangential_force.push(self.plant.contact.tangential_force);
+        log.slip_speed.push(if self.plant.surface.is_some() { self.plant.contact.slip_speed } else { 0.0 });
+        log.stick.push(false);
         self.log_index += 1;
         Ok(())
     }

@@ -52,7 +52,7 @@ impl From<PyFlexarmError> for PyErr {
     fn from(e: PyFlexarmError) -> Self {
         let msg = e.0.to_string();
         match e.0 {
-            Error::Scenario(_) | Error::UnreachableSurface { .. } | Error::SingularSurface { .. } => {
+            Error::Scenario(_) | Error::UnreachableSurface { .. } | Error::SingularSurface { .. } | Error::SurfaceOutOfReach { .. } => {
                 ScenarioError::new_err(msg)
             }
             Error::Integrate(_) | Error::Diverged { .. } => SimulationError::new_err(msg),

@@ -729,6 +729,10 @@ mod tests {
             in_contact: vec![false, true, true],
             normal_force: vec![0.0, 2.0, 4.0],
             radius_error: vec![0.0; 3],
+            gap: vec![0.0; 3],
+            tangential_force: vec![0.0; 3],
+            slip_speed: vec![0.0; 3],
+            stick: vec![false; 3],
         }
     }
 

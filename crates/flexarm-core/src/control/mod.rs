@@ -40,7 +40,7 @@ pub mod registry;
 pub mod task;
 pub mod zero;
 
-use crate::constraint::{JointConstraint, Surface};
+use crate::constraint::{CentredCircle, JointConstraint, Surface};
 use crate::error::Error;
 use crate::model::Model;
 use std::any::Any;
@@ -269,20 +269,22 @@ impl ControllerConfig {
     }
 }
 
-/// Multipliers in the scenario's form from the Cartesian one `mu` (N/m) at `a`.
+/// Multipliers in the scenario's form from the Cartesian one `mu` (the normal
+/// force, N) at `a`. The joint form exists on the circle about joint 1 only;
+/// elsewhere the multiplier is the Cartesian one whatever the form.
 pub fn lambda_in_form(form: LambdaForm, surface: &Surface, model: &Model, a: &[f64], mu: f64) -> f64 {
-    match form {
-        LambdaForm::Joint => surface.joint_multiplier(model, a, mu),
-        LambdaForm::Cartesian => mu,
+    match (form, surface.centred()) {
+        (LambdaForm::Joint, Some(c)) => c.joint_multiplier(model, a, mu),
+        _ => mu,
     }
 }
 
-/// The Cartesian multiplier (N/m) of `lambda1` given in `form` at `a`.
-pub fn mu_from_form(form: LambdaForm, surface: &Surface, model: &Model, a: &[f64], lambda1: f64) -> f64 {
+/// The Cartesian multiplier (the normal force, N) of `lambda1` given in `form` at `a`.
+pub fn mu_from_form(form: LambdaForm, surface: &CentredCircle, model: &Model, a: &[f64], lambda1: f64) -> f64 {
     mu_from_form_with(form, surface.gap_elbow_derivative(model, a), lambda1)
 }
 
-/// [`mu_from_form`] from `dg/dtheta2` ([`Surface::gap_elbow_derivative`]) at `a`.
+/// [`mu_from_form`] from `dg/dtheta2` ([`CentredCircle::gap_elbow_derivative`]) at `a`.
 pub fn mu_from_form_with(form: LambdaForm, g_theta2: f64, lambda1: f64) -> f64 {
     match form {
         LambdaForm::Joint => {

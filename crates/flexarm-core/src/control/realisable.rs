@@ -79,7 +79,7 @@ impl Realisable {
             // Force error in joint-torque units: the torque that would press with
             // lambda* minus the one that presses with the measured force.
             let surface = self.constraint.surface;
-            let mu_meas = s.normal_force / (2.0 * surface.radius);
+            let mu_meas = s.normal_force;
             let g_theta2 = surface.gap_elbow_derivative_trig(model, s.a, s2, c2);
             let mu_des = mu_from_form_with(self.config.lambda_form, g_theta2, self.config.lambda_desired[0]);
             // surface.pressing_torque(mu_des - mu_meas)

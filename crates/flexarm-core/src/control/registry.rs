@@ -39,7 +39,19 @@ pub fn from_scenario(scenario: &Scenario, model: &Model, surface: Option<Surface
                     .into());
             };
             let (a, _) = scenario.initial_state();
-            let constraint = JointConstraint::new(surface, elbow_branch(&k.elbow, a[1]));
+            let Some(circle) = surface.centred() else {
+                return Err(scenario
+                    .error_at(
+                        "controller.kind",
+                        format!(
+                            "\"{kind}\" runs on a circle about joint 1 only (surface.shape = \"circle\", center = [0, 0]); \
+                             this surface is a {}",
+                            surface.describe()
+                        ),
+                    )
+                    .into());
+            };
+            let constraint = JointConstraint::new(circle, elbow_branch(&k.elbow, a[1]));
             let task = Task::new(model, task_config(scenario), constraint);
             Ok(match kind {
                 "hybrid" => {
@@ -104,7 +116,17 @@ pub fn from_scenario(scenario: &Scenario, model: &Model, surface: Option<Surface
             };
             let config = hamiltonian_config(scenario);
             let (a, _) = scenario.initial_state();
-            let constraint = JointConstraint::new(surface, elbow_branch(&k.elbow, a[1]));
+            let Some(circle) = surface.centred() else {
+                let why = if kind == "hamiltonian-literal" {
+                    "the printed law (eq. 13-49) is written for the circle about joint 1, through the elbow \
+                     constraint theta2 = acos z; it runs there only (surface.shape = \"circle\", center = [0, 0])"
+                        .to_string()
+                } else {
+                    "the realisable law on this surface is not built yet".to_string()
+                };
+                return Err(scenario.error_at("controller.kind", format!("\"{kind}\": {why}; this surface is a {}", surface.describe())).into());
+            };
+            let constraint = JointConstraint::new(circle, elbow_branch(&k.elbow, a[1]));
             Ok(if kind == "hamiltonian" {
                 Box::new(Realisable::new(model, config, constraint))
             } else {

@@ -8,7 +8,7 @@
 
 use super::{lambda_in_form, ControlPhase, LambdaForm};
 use crate::beam::MAX_MODES;
-use crate::constraint::{JointConstraint, Surface};
+use crate::constraint::{CentredCircle, JointConstraint};
 use crate::linalg::{cholesky_in_place, cholesky_solve_in_place};
 use crate::model::Model;
 
@@ -49,7 +49,7 @@ pub fn rigid_tip_bias(model: &Model, theta: [f64; 2], w: [f64; 2]) -> [f64; 2] {
 /// the unit normal `n` pointing into the free side (`p / |p|` outside, `-p / |p|`
 /// inside) and the tangent `t`, `n` turned by +90 degrees.
 #[inline]
-pub fn surface_frame(surface: &Surface, p: [f64; 2]) -> ([f64; 2], [f64; 2]) {
+pub fn surface_frame(surface: &CentredCircle, p: [f64; 2]) -> ([f64; 2], [f64; 2]) {
     let s = surface.side.sign();
     let r = p[0].hypot(p[1]);
     let n = if r > 0.0 { [s * p[0] / r, s * p[1] / r] } else { [s, 0.0] };
@@ -216,7 +216,7 @@ impl Task {
     }
 
     /// The surface.
-    pub fn surface(&self) -> Surface {
+    pub fn surface(&self) -> CentredCircle {
         self.constraint.surface
     }
 
@@ -280,12 +280,11 @@ impl Task {
         [self.theta1_desired(t), th2]
     }
 
-    /// The set force in the log's multiplier form at `a`: `mu* = F* / (2 R)`
-    /// (cartesian) or `|dg/dtheta2| mu*` (joint).
+    /// The set force in the log's multiplier form at `a`: `F*` (cartesian, N) or
+    /// `|dg/dtheta2| F*` (joint, N m).
     pub fn lambda_desired(&self, model: &Model, a: &[f64]) -> [f64; 2] {
-        let surface = self.surface();
-        let mu = self.config.force_desired / (2.0 * surface.radius);
-        [lambda_in_form(self.config.lambda_form, &surface, model, a, mu), 0.0]
+        let surface = self.surface().into();
+        [lambda_in_form(self.config.lambda_form, &surface, model, a, self.config.force_desired), 0.0]
     }
 
     /// The beam's static compliance along the normal at joint angles `theta`, m/N:
@@ -323,7 +322,7 @@ impl Task {
         }
         let (s2, c2) = th2.sin_cos();
         let g_theta2 = surface.gap_terms_trig(model, s2, c2, de).g_theta2;
-        (th2, -g_theta2 * force / (2.0 * surface.radius))
+        (th2, -g_theta2 * force)
     }
 }
 
@@ -371,7 +370,7 @@ mod tests {
     #[test]
     fn frame_is_unit_orthogonal_and_points_into_the_free_side() {
         for side in [Side::Outside, Side::Inside] {
-            let surface = Surface { radius: 0.5, side };
+            let surface = CentredCircle { radius: 0.5, side };
             let p = [0.3, -0.4];
             let (n, t) = surface_frame(&surface, p);
             assert!((n[0].hypot(n[1]) - 1.0).abs() < 1e-15 && dot(n, t).abs() < 1e-15);
@@ -417,7 +416,7 @@ mod tests {
         // On a circle about joint 1, J_R^-1 t moves joint 1 alone and J_R^T n is zero
         // on joint 1: the tangential task and the normal force decouple.
         let model = Model::new(ArmParams::choi1998(2)).unwrap();
-        let surface = Surface { radius: 0.5, side: Side::Outside };
+        let surface = CentredCircle { radius: 0.5, side: Side::Outside };
         let th = [1.2, 2.094];
         let (r, j) = rigid_tip_jacobian(&model, th);
         let (n, t) = surface_frame(&surface, r);
@@ -431,7 +430,7 @@ mod tests {
         // 3 E I / l^3 = 80.1 N/m for the paper's beam; two assumed modes of the
         // clamped-mass beam come within 1 %.
         let model = Model::new(ArmParams::choi1998(2)).unwrap();
-        let surface = Surface { radius: 0.5, side: Side::Outside };
+        let surface = CentredCircle { radius: 0.5, side: Side::Outside };
         let config = TaskConfig {
             theta1_offset: 0.0,
             theta1_rate: 0.5,

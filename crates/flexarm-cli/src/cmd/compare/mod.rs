@@ -21,7 +21,6 @@ pub mod metrics;
 use crate::error::CliError;
 use crate::mcap_log::LogWriter;
 use crate::output::{self, sig, Table};
-use flexarm_core::constraint::{Side, Surface};
 use flexarm_core::control::{elbow_branch, mu_from_form, LambdaForm};
 use flexarm_core::reach::elbow_angle_on_circle;
 use flexarm_core::scenario::CONTROLLERS;
@@ -208,25 +207,21 @@ fn set_force(scenario: &Scenario) -> f64 {
 }
 
 /// The normal force the Hamiltonian laws' set point `lambda_desired[0]` asks for,
-/// N: the multiplier in its form converted to the Cartesian one, mu (N/m), at the
-/// undeformed arm with the elbow on the circle, and N = 2 R mu. `None` without a
-/// circle.
+/// N: the multiplier in its form converted to the Cartesian one (the normal
+/// force) at the undeformed arm with the elbow on the circle about joint 1 (on
+/// other surfaces the multiplier is the force). `None` without a surface.
 fn hamiltonian_force(scenario: &Scenario) -> Option<f64> {
     let f = &scenario.file;
-    if f.surface.shape != "circle" {
-        return None;
-    }
+    let surface = f.surface.surface()?;
+    let Some(circle) = surface.centred() else { return Some(f.controller.lambda_desired[0]) };
     let model = scenario.model().ok()?;
     let (a0, _) = scenario.initial_state();
     let (l1, l2) = (f.arm.link1.length, f.arm.link2.length);
-    let elbow = elbow_branch(&f.controller.elbow, a0[1]) * elbow_angle_on_circle(l1, l2, f.surface.radius).ok()?;
+    let elbow = elbow_branch(&f.controller.elbow, a0[1]) * elbow_angle_on_circle(l1, l2, circle.radius).ok()?;
     let mut a = vec![0.0; a0.len()];
     a[1] = elbow;
-    let side = if f.surface.side == "inside" { Side::Inside } else { Side::Outside };
-    let surface = Surface { radius: f.surface.radius, side };
     let form = if f.controller.lambda_form == "cartesian" { LambdaForm::Cartesian } else { LambdaForm::Joint };
-    let mu = mu_from_form(form, &surface, &model, &a, f.controller.lambda_desired[0]);
-    Some(2.0 * f.surface.radius * mu)
+    Some(mu_from_form(form, &circle, &model, &a, f.controller.lambda_desired[0]))
 }
 
 /// A note when a Hamiltonian law is compared and its set point asks for another
