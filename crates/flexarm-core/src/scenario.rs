@@ -108,6 +108,25 @@ impl Default for SurfaceSection {
     }
 }
 
+impl Scenario {
+    /// The arc-length reference `(offset, rate)` of `controller.arc_length_desired`
+    /// (m, m/s), its absent offset resolved to the arc length of the initial tip's
+    /// foot on the surface; `None` without a surface.
+    pub fn arc_length_reference(&self) -> Option<(f64, f64)> {
+        let surface = self.file.surface.surface()?;
+        let r = &self.file.controller.arc_length_desired;
+        let offset = match r.offset {
+            Some(o) => o,
+            None => {
+                let model = self.model().ok()?;
+                let (a, _) = self.initial_state();
+                surface.arc_length(model.tip_position(&a))
+            }
+        };
+        Some((offset, r.rate))
+    }
+}
+
 impl SurfaceSection {
     /// The surface these (validated) keys describe, or `None` for `shape = "none"`.
     pub fn surface(&self) -> Option<Surface> {
@@ -195,6 +214,24 @@ impl Default for Ramp {
     }
 }
 
+/// `s*(t) = offset + rate t`, the tangential reference as an arc length along a
+/// surface other than the circle about joint 1.
+#[derive(Clone, Debug, Deserialize, PartialEq, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ArcRamp {
+    /// Arc length at t = 0, m; absent: that of the initial tip's foot on the surface.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub offset: Option<f64>,
+    /// Rate, m/s.
+    pub rate: f64,
+}
+
+impl Default for ArcRamp {
+    fn default() -> Self {
+        Self { offset: None, rate: 0.1 }
+    }
+}
+
 /// The `[controller]` table.
 #[derive(Clone, Debug, Deserialize, PartialEq, Serialize)]
 #[serde(deny_unknown_fields, default)]
@@ -212,8 +249,10 @@ pub struct ControllerSection {
     pub lambda_desired: Vec<f64>,
     /// `"joint"` or `"cartesian"`.
     pub lambda_form: String,
-    /// Reference of theta1.
+    /// Reference of theta1 (the circle about joint 1).
     pub theta1_desired: Ramp,
+    /// Tangential reference as an arc length (every other surface).
+    pub arc_length_desired: ArcRamp,
     /// Elbow branch of the joint constraint: `"auto"` (the sign of the initial
     /// theta2, positive when it is 0), `"positive"` or `"negative"`.
     pub elbow: String,
@@ -353,6 +392,7 @@ impl Default for ControllerSection {
             lambda_desired: vec![1.0, 0.0],
             lambda_form: "joint".into(),
             theta1_desired: Ramp::default(),
+            arc_length_desired: ArcRamp::default(),
             elbow: "auto".into(),
             approach_margin: 0.01,
             force_integral_gain: 1.0,
@@ -932,6 +972,8 @@ fn validate(s: &ScenarioFile, c: &Ctx) -> Result<ArmParams, ScenarioError> {
     for (key, v, unit) in [
         ("controller.theta1_desired.offset", k.theta1_desired.offset, "rad"),
         ("controller.theta1_desired.rate", k.theta1_desired.rate, "rad/s"),
+        ("controller.arc_length_desired.offset", k.arc_length_desired.offset.unwrap_or(0.0), "m"),
+        ("controller.arc_length_desired.rate", k.arc_length_desired.rate, "m/s"),
     ] {
         if !(v.is_finite() && v.abs() <= MAX_REFERENCE) {
             return Err(c.err(key, format!("must be a finite number in -{MAX_REFERENCE:e}..={MAX_REFERENCE:e} {unit}, found {v}")));
@@ -1171,6 +1213,7 @@ const TABLES: &[&str] =
     "contact",
     "controller",
     "controller.theta1_desired",
+    "controller.arc_length_desired",
     "controller.hybrid",
     "controller.impedance",
     "controller.force_pi",
