@@ -114,7 +114,7 @@ def test_replace_a_whole_table_with_a_dict(choi):
     assert "[contact]" not in free.text
     new = free.replace({"contact": {"model": "compliant", "stiffness": 2.0e5}})
     assert new.to_dict()["contact"] == {"model": "compliant", "stiffness": 2.0e5, "damping": 100.0,
-                                        "restitution": 0.0}
+                                        "restitution": 0.0, "friction_speed": 1.0e-3}
 
 
 def test_edits_apply_in_order(choi):
@@ -170,7 +170,7 @@ def test_from_toml_scenarios_are_named_scenario():
 
 
 @pytest.mark.parametrize(("key", "named", "valid"), [
-    ("surface.radus", "surface.radus", "unknown field `radus`, expected one of `shape`, `radius`, `side`"),
+    ("surface.radus", "surface.radus", "unknown field `radus`, expected one of `shape`, `radius`, `center`, `point`, `normal`, `side`"),
     ("arm.link9.mass", "arm.link9", "unknown field `link9`, expected one of `link1`, `link2`, `gravity`"),
     ("controller.kindd", "controller.kindd", "unknown field `kindd`, expected one of `kind`,"),
     ("colour", "colour", "unknown field `colour`, expected one of `name`, `arm`,"),
@@ -342,10 +342,13 @@ def test_to_dict_has_every_documented_key(choi):
     assert len(keys) > 40 and "controller.theta1_desired.rate" in keys and "name" in keys
     flat = flatten(choi.to_dict())
     tables = {k for k, v in flat.items() if isinstance(v, dict)}
-    subtables = {"controller.theta1_desired", "controller.hybrid", "controller.impedance", "controller.force_pi",
+    subtables = {"controller.theta1_desired", "controller.arc_length_desired", "controller.hybrid", "controller.impedance", "controller.force_pi",
                  "controller.pd"}
     assert tables == {"arm", "arm.link1", "arm.link2", "surface", "contact", "controller", "initial", "sim"} | subtables
-    assert set(flat) - tables == keys - subtables
+    # Keys without a default are absent from the dict until written.
+    optional = {"surface.point", "surface.normal", "contact.friction_static", "contact.friction_kinetic",
+                "controller.arc_length_desired.offset"}
+    assert set(flat) - tables == keys - subtables - optional
 
 
 def test_to_dict_fills_in_the_defaults(make_scenario):
@@ -357,11 +360,13 @@ def test_to_dict_fills_in_the_defaults(make_scenario):
     assert d["arm"]["gravity"] == 0.0
     assert d["arm"]["link2"]["modes"] == 2 and type(d["arm"]["link2"]["modes"]) is int
     assert d["arm"]["link2"]["damping_ratio"] == 0.0 and d["arm"]["link2"]["hub_mass"] == 0.0
-    assert d["surface"] == {"shape": "none", "radius": 0.5, "side": "outside"}
-    assert d["contact"] == {"model": "rigid", "stiffness": 1.0e5, "damping": 100.0, "restitution": 0.0}
+    assert d["surface"] == {"shape": "none", "radius": 0.5, "center": [0.0, 0.0], "side": "outside"}
+    assert d["contact"] == {"model": "rigid", "stiffness": 1.0e5, "damping": 100.0, "restitution": 0.0,
+                            "friction_speed": 1.0e-3}
     assert d["controller"] == {
         "kind": "none", "rate_hz": 1000.0, "ki": [5.0] * 4, "kp": [5.0] * 4, "lambda_desired": [1.0, 0.0],
-        "lambda_form": "joint", "theta1_desired": {"offset": 0.0, "rate": 0.5}, "elbow": "auto",
+        "lambda_form": "joint", "theta1_desired": {"offset": 0.0, "rate": 0.5},
+        "arc_length_desired": {"rate": 0.1}, "elbow": "auto",
         "approach_margin": 0.01, "force_integral_gain": 1.0, "joint2_damping": 0.1, "velocity_filter_hz": 50.0,
         "force_desired": 1.0,
         "hybrid": {"position_gain": 5.0, "velocity_gain": 5.0, "force_gain": 0.0, "force_integral_gain": 2.0,
