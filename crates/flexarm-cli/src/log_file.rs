@@ -7,6 +7,14 @@
 //! log read back compares field by field with the simulator's. Numbers are parsed to
 //! the nearest f64 (serde_json's `float_roundtrip`), so that they are the very values
 //! written.
+//!
+//! `/arm/contact` fields a message lacks: `radius_error` (left out on a line) reads
+//! as NaN. Logs written before the general surfaces (only the circle about joint 1,
+//! no `gap`, no friction) still read: their `gap` is `s radius_error`, with `s` = +1
+//! for `surface.side = "outside"` and -1 for `"inside"` taken from the scenario text
+//! in the log's metadata (the very definition of the gap on that circle; NaN when the
+//! side cannot be read), `tangential_force` is 0 and `stick` false (frictionless, as
+//! every run was then), and `slip_speed` NaN (not recorded).
 
 use crate::error::CliError;
 use crate::mcap_log::{CONTACT_TOPIC, CONTROL_TOPIC, STATE_TOPIC};
@@ -57,12 +65,29 @@ struct Control {
     phase: String,
 }
 
-/// A `/arm/contact` message.
+/// A `/arm/contact` message (the optional fields: see the module's doc).
 #[derive(Debug, Deserialize)]
 struct Contact {
     in_contact: bool,
     normal_force: f64,
-    radius_error: f64,
+    radius_error: Option<f64>,
+    gap: Option<f64>,
+    tangential_force: Option<f64>,
+    slip_speed: Option<f64>,
+    stick: Option<bool>,
+}
+
+/// Sign of the gap against the radius error on the circle of a scenario `text`:
+/// -1 for `surface.side = "inside"`, +1 otherwise (the default side, "outside");
+/// NaN when the text is no TOML.
+fn side_sign(text: Option<&str>) -> f64 {
+    let Some(value) = text.and_then(|t| t.parse::<toml::Table>().ok()) else {
+        return f64::NAN;
+    };
+    match value.get("surface").and_then(|s| s.get("side")).and_then(|s| s.as_str()) {
+        Some("inside") => -1.0,
+        _ => 1.0,
+    }
 }
 
 /// The phase named `name` in a log.
@@ -126,6 +151,7 @@ pub fn parse(bytes: &[u8], name: &str) -> Result<LogFile, CliError> {
     }
 
     // The rows.
+    let mut sign = None;
     let n = states.first().map_or(0, |(_, s)| s.q.len());
     let mut log = Log { modes: n, ..Log::default() };
     let (mut has_control, mut has_contact) = (Vec::with_capacity(states.len()), Vec::with_capacity(states.len()));
@@ -165,18 +191,81 @@ pub fn parse(bytes: &[u8], name: &str) -> Result<LogFile, CliError> {
         has_control.push(controls.contains_key(time));
         match contacts.get(time) {
             Some(c) => {
+                let radius_error = c.radius_error.unwrap_or(f64::NAN);
+                let gap = match c.gap {
+                    Some(g) => g,
+                    // An older log of the circle about joint 1: g = s (|tip| - R).
+                    None => *sign.get_or_insert_with(|| side_sign(scenario_text.as_deref())) * radius_error,
+                };
                 log.in_contact.push(c.in_contact);
                 log.normal_force.push(c.normal_force);
-                log.radius_error.push(c.radius_error);
+                log.radius_error.push(radius_error);
+                log.gap.push(gap);
+                log.tangential_force.push(c.tangential_force.unwrap_or(0.0));
+                log.slip_speed.push(c.slip_speed.unwrap_or(f64::NAN));
+                log.stick.push(c.stick.unwrap_or(false));
             }
             None => {
                 log.in_contact.push(false);
                 log.normal_force.push(0.0);
                 log.radius_error.push(0.0);
+                log.gap.push(0.0);
+                log.tangential_force.push(0.0);
+                log.slip_speed.push(0.0);
+                log.stick.push(false);
             }
         }
         has_contact.push(contacts.contains_key(time));
     }
     let contact_channel = topics.iter().any(|t| t == CONTACT_TOPIC);
     Ok(LogFile { log, has_control, has_contact, contact_channel, scenario_text })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use mcap::records::MessageHeader;
+
+    /// An MCAP file with one `/arm/state` and one `/arm/contact` message (`contact`,
+    /// JSON) at t = 0, and the scenario text `scenario` as metadata.
+    fn one_row(contact: &str, scenario: &str) -> Vec<u8> {
+        let header = |channel_id| MessageHeader { channel_id, sequence: 0, log_time: 0, publish_time: 0 };
+        let state = r#"{"t":0,"theta":[1,2],"theta_dot":[0,0],"q":[0],"q_dot":[0],"tip":[0.1,0.2],"tip_deflection":0,"energy":0}"#;
+        let mut buf = std::io::Cursor::new(Vec::new());
+        {
+            let mut w = mcap::WriteOptions::new().compression(None).create(&mut buf).unwrap();
+            let mut meta = std::collections::BTreeMap::new();
+            meta.insert("text".to_string(), scenario.to_string());
+            w.write_metadata(&mcap::records::Metadata { name: "scenario".into(), metadata: meta }).unwrap();
+            let schema = w.add_schema("s", "jsonschema", b"{}").unwrap();
+            let states = w.add_channel(schema, STATE_TOPIC, "json", &Default::default()).unwrap();
+            let contacts = w.add_channel(schema, CONTACT_TOPIC, "json", &Default::default()).unwrap();
+            w.write_to_known_channel(&header(states), state.as_bytes()).unwrap();
+            w.write_to_known_channel(&header(contacts), contact.as_bytes()).unwrap();
+            w.finish().unwrap();
+        }
+        buf.into_inner()
+    }
+
+    #[test]
+    fn an_older_log_without_gap_reads_its_gap_from_the_radius_error() {
+        let old = r#"{"t":0,"in_contact":false,"normal_force":0,"radius_error":0.25}"#;
+        for (side, gap) in [("outside", 0.25), ("inside", -0.25)] {
+            let text = format!("[surface]\nshape = \"circle\"\nside = \"{side}\"\n");
+            let f = parse(&one_row(old, &text), "old.mcap").unwrap();
+            assert_eq!(f.log.gap, [gap], "{side}");
+            assert_eq!(f.log.radius_error, [0.25]);
+            assert_eq!((f.log.tangential_force[0], f.log.stick[0]), (0.0, false));
+            assert!(f.log.slip_speed[0].is_nan());
+        }
+    }
+
+    #[test]
+    fn a_line_log_has_no_radius_error() {
+        let new = r#"{"t":0,"in_contact":true,"normal_force":2,"gap":0,"tangential_force":-0.5,"slip_speed":0.1,"stick":false}"#;
+        let f = parse(&one_row(new, ""), "line.mcap").unwrap();
+        assert!(f.log.radius_error[0].is_nan());
+        assert_eq!((f.log.gap[0], f.log.tangential_force[0], f.log.slip_speed[0]), (0.0, -0.5, 0.1));
+        assert!(f.log.in_contact[0] && !f.log.stick[0]);
+    }
 }

@@ -9,14 +9,19 @@
 //! - `/arm/control` (`flexarm.Control`): one message per row. Without a controller
 //!   `phase` is "free" and the desired values and multipliers are zero.
 //! - `/arm/contact` (`flexarm.Contact`): a channel only when `surface.shape != "none"`,
-//!   one message per logged row.
+//!   one message per logged row: `in_contact`, `normal_force`, `gap` (the tip's signed
+//!   distance from the surface, every shape), `tangential_force`, `slip_speed`,
+//!   `stick`, and on a circle `radius_error` (|tip - c| - R; left out on a line,
+//!   where it has no meaning).
 //! - `/arm/scene` (`foxglove.SceneUpdate`): the bent arm as a line strip (and the
-//!   surface circle as a line loop) every k-th row, k chosen for about
-//!   [`SCENE_RATE_HZ`], to keep the log small.
+//!   surface: a circle as a line loop about its centre, a line as a segment across
+//!   the arm's reach) every k-th row, k chosen for about [`SCENE_RATE_HZ`], to keep
+//!   the log small.
 //!
 //! The metadata record `scenario` holds the scenario text; the scenario file is also
 //! an attachment. The summary section and its indexes are the mcap writer's default.
 
+use flexarm_core::constraint::{Shape, Surface};
 use flexarm_core::sim::Log;
 use flexarm_core::{Model, Scenario};
 use mcap::records::{MessageHeader, Metadata};
@@ -84,7 +89,13 @@ struct ContactMsg {
     t: f64,
     in_contact: bool,
     normal_force: f64,
-    radius_error: f64,
+    /// On a circle only.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    radius_error: Option<f64>,
+    gap: f64,
+    tangential_force: f64,
+    slip_speed: f64,
+    stick: bool,
 }
 
 // foxglove.SceneUpdate and the parts of it used here (foxglove-sdk
@@ -181,14 +192,17 @@ pub struct LogWriter<W: Write + Seek> {
     rows_written: usize,
     /// A scene message every this many rows (>= 1).
     scene_every: usize,
-    /// Surface circle radius, m, when the scenario has one.
-    circle_radius: Option<f64>,
+    /// The surface is a circle: `/arm/contact` carries `radius_error`.
+    circle: bool,
     /// Reused serialisation buffer.
     buf: Vec<u8>,
     /// Reused scene points: base, then link 2 from joint 2 to the tip (m, base frame).
     arm_points: Vec<Point3>,
-    /// The surface circle's vertices, m, base frame (empty without a surface).
-    circle_points: Vec<Point3>,
+    /// The surface's drawing, m, base frame: a circle's vertices (a line loop) or
+    /// a line's two ends (a line strip); empty without a surface.
+    surface_points: Vec<Point3>,
+    /// Line type of `surface_points`: 1 line loop (circle), 0 line strip (line).
+    surface_kind: u8,
 }
 
 /// Counts of what a finished log holds.
@@ -247,15 +261,12 @@ impl<W: Write + Seek> LogWriter<W> {
 
         let log_rate = scenario.file.sim.log_rate_hz;
         let scene_every = (log_rate / SCENE_RATE_HZ).round().max(1.0) as usize;
-        let circle_radius = (surface.shape == "circle").then_some(surface.radius);
-        let circle_points = match circle_radius {
-            None => Vec::new(),
-            Some(r) => (0..CIRCLE_POINTS)
-                .map(|k| {
-                    let phi = std::f64::consts::TAU * k as f64 / CIRCLE_POINTS as f64;
-                    Point3 { x: r * phi.cos(), y: r * phi.sin(), z: 0.0 }
-                })
-                .collect(),
+        let surface = surface.surface();
+        let circle = matches!(surface.map(|s| s.shape), Some(Shape::Circle { .. }));
+        let reach = model.params.link1.length + model.params.link2.length;
+        let (surface_points, surface_kind) = match surface {
+            None => (Vec::new(), 0),
+            Some(s) => surface_drawing(&s, reach),
         };
         Ok(Self {
             writer,
@@ -266,10 +277,11 @@ impl<W: Write + Seek> LogWriter<W> {
             sequence: [0; 4],
             rows_written: 0,
             scene_every,
-            circle_radius,
+            circle,
             buf: Vec::with_capacity(1024),
             arm_points: vec![Point3 { x: 0.0, y: 0.0, z: 0.0 }; LINK2_POINTS + 1],
-            circle_points,
+            surface_points,
+            surface_kind,
         })
     }
 
@@ -306,7 +318,11 @@ impl<W: Write + Seek> LogWriter<W> {
                     t,
                     in_contact: log.in_contact[i],
                     normal_force: log.normal_force[i],
-                    radius_error: log.radius_error[i],
+                    radius_error: self.circle.then(|| log.radius_error[i]),
+                    gap: log.gap[i],
+                    tangential_force: log.tangential_force[i],
+                    slip_speed: log.slip_speed[i],
+                    stick: log.stick[i],
                 };
                 self.write_json(3, time, &contact)?;
             }
@@ -341,7 +357,7 @@ impl<W: Write + Seek> LogWriter<W> {
     }
 
     /// The bent arm at `a` as a line strip from the base through joint 2 along link 2
-    /// (and the surface circle as a line loop).
+    /// (and the surface: a circle as a line loop, a line as a segment).
     fn write_scene(&mut self, model: &Model, t: f64, a: &[f64]) -> mcap::McapResult<()> {
         let l2 = model.params.link2.length;
         // arm_points[0] stays at the base (joint 1); point_position(a, 0) is joint 2.
@@ -383,10 +399,10 @@ impl<W: Write + Seek> LogWriter<W> {
         };
         let mut entities =
             vec![entity("arm", vec![line(0, &self.arm_points, 0.01, Color { r: 0.2, g: 0.5, b: 1.0, a: 1.0 })])];
-        if self.circle_radius.is_some() {
+        if !self.surface_points.is_empty() {
             entities.push(entity(
                 "surface",
-                vec![line(1, &self.circle_points, 0.005, Color { r: 0.6, g: 0.6, b: 0.6, a: 1.0 })],
+                vec![line(self.surface_kind, &self.surface_points, 0.005, Color { r: 0.6, g: 0.6, b: 0.6, a: 1.0 })],
             ));
         }
         let update = SceneUpdate { deletions: [], entities };
@@ -416,6 +432,43 @@ impl<W: Write + Seek> LogWriter<W> {
         self.sequence[which] += 1;
         self.writer.write_to_known_channel(&header, &self.buf)
     }
+}
+
+/// The scene's drawing of `surface` for an arm of reach `reach` (l1 + l2, m): a
+/// circle as [`CIRCLE_POINTS`] vertices about its centre (line loop, kind 1); a line
+/// as the segment of it within 1.2 reach of joint 1, at least 0.2 reach long either
+/// side of the foot of joint 1 (line strip of two points, kind 0), so that it spans
+/// every point the tip can touch.
+fn surface_drawing(surface: &Surface, reach: f64) -> (Vec<Point3>, u8) {
+    match surface.shape {
+        Shape::Circle { center, radius } => {
+            let points = (0..CIRCLE_POINTS)
+                .map(|k| {
+                    let phi = std::f64::consts::TAU * k as f64 / CIRCLE_POINTS as f64;
+                    Point3 { x: center[0] + radius * phi.cos(), y: center[1] + radius * phi.sin(), z: 0.0 }
+                })
+                .collect();
+            (points, 1)
+        }
+        Shape::Line { point, normal } => {
+            let (a, b) = line_segment(point, normal, 1.2 * reach, 0.2 * reach);
+            (vec![Point3 { x: a[0], y: a[1], z: 0.0 }, Point3 { x: b[0], y: b[1], z: 0.0 }], 0)
+        }
+    }
+}
+
+/// The ends of the segment of the line through `point` with unit normal `normal`
+/// that lies within `radius` (m) of the origin, at least `min_half` (m) either side
+/// of the foot of the origin on the line.
+pub fn line_segment(point: [f64; 2], normal: [f64; 2], radius: f64, min_half: f64) -> ([f64; 2], [f64; 2]) {
+    let d = normal[0] * point[0] + normal[1] * point[1];
+    let foot = [d * normal[0], d * normal[1]];
+    let tangent = [-normal[1], normal[0]];
+    let half = (radius * radius - d * d).max(0.0).sqrt().max(min_half);
+    (
+        [foot[0] - half * tangent[0], foot[1] - half * tangent[1]],
+        [foot[0] + half * tangent[0], foot[1] + half * tangent[1]],
+    )
 }
 
 /// `{"type": "array", "items": number, exactly len}` with a description.
@@ -471,20 +524,25 @@ pub fn control_schema() -> Value {
     })
 }
 
-/// Schema of `flexarm.Contact`.
+/// Schema of `flexarm.Contact`. `radius_error` is written on a circle only.
 pub fn contact_schema() -> Value {
     json!({
         "$schema": "https://json-schema.org/draft/2020-12/schema",
         "title": "flexarm.Contact",
-        "description": "Contact of the tip with the surface",
+        "description": "Contact of the tip with the surface. `gap` is the signed distance on every shape; \
+                        `radius_error` is written on a circle only (absent on a line, where a radius has no meaning)",
         "type": "object",
         "properties": {
             "t": number("simulation time, s"),
             "in_contact": {"type": "boolean", "description": "the tip touches the surface"},
             "normal_force": number("normal force, N, >= 0 pushes the tip out of the surface"),
-            "radius_error": number("tip radius minus surface radius, m"),
+            "radius_error": number("circle only: |tip - center| minus the surface radius, m"),
+            "gap": number("signed distance of the tip from the surface, m, >= 0 on the free side"),
+            "tangential_force": number("friction force on the tip along the surface tangent (the outward normal turned by +90 degrees), N"),
+            "slip_speed": number("tip speed along the surface tangent, m/s"),
+            "stick": {"type": "boolean", "description": "the contact sticks (rigid contact with friction, no slip)"},
         },
-        "required": ["t", "in_contact", "normal_force", "radius_error"],
+        "required": ["t", "in_contact", "normal_force", "gap", "tangential_force", "slip_speed", "stick"],
         "additionalProperties": false
     })
 }
@@ -588,6 +646,29 @@ mod tests {
         assert_eq!(log_time_ns(5.0), 5_000_000_000);
         assert_eq!(log_time_ns(-1.0), 0);
         assert_eq!(log_time_ns(f64::NAN), 0);
+    }
+
+    #[test]
+    fn a_line_is_drawn_across_the_reach() {
+        // The wall X = 0.7 m, reach 1 m: the segment within 1.2 m of joint 1.
+        let (a, b) = line_segment([0.7, 0.3], [1.0, 0.0], 1.2, 0.2);
+        let half = (1.2f64 * 1.2 - 0.7 * 0.7).sqrt();
+        assert_eq!((a[0], b[0]), (0.7, 0.7));
+        assert!((a[1] + half).abs() < 1e-12 && (b[1] - half).abs() < 1e-12, "{a:?} {b:?}");
+        // A line beyond the radius still gets the minimum half-length.
+        let (a, b) = line_segment([0.0, 2.0], [0.0, -1.0], 1.0, 0.2);
+        assert!((a[1] - 2.0).abs() < 1e-12 && (b[1] - 2.0).abs() < 1e-12);
+        assert!(((a[0] - b[0]).abs() - 0.4).abs() < 1e-12);
+    }
+
+    #[test]
+    fn contact_schema_requires_the_gap_not_the_radius_error() {
+        let s = contact_schema();
+        let required: Vec<&str> = s["required"].as_array().unwrap().iter().map(|v| v.as_str().unwrap()).collect();
+        for k in ["gap", "tangential_force", "slip_speed", "stick"] {
+            assert!(required.contains(&k) && s["properties"].get(k).is_some(), "{k}");
+        }
+        assert!(!required.contains(&"radius_error") && s["properties"].get("radius_error").is_some());
     }
 
     #[test]

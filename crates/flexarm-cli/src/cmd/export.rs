@@ -6,8 +6,11 @@
 //! theta_desired_2, lambda_1, lambda_2, lambda_desired_1, lambda_desired_2, phase`
 //! from the `/arm/control` message at the same log time; and, when the log has an
 //! `/arm/contact` channel (the scenario has a surface), `in_contact, normal_force,
-//! radius_error`. A row with no message of a topic at its time has empty cells there.
-//! `phase` is `free`, `approach` or `contact`; `in_contact` is `true` or `false`.
+//! radius_error, gap, tangential_force, slip_speed, stick`. A row with no message of a
+//! topic at its time has empty cells there; so has `radius_error` on a line (the
+//! message leaves it out) and `slip_speed` of a log written before it was recorded.
+//! `phase` is `free`, `approach` or `contact`; `in_contact` and `stick` are `true` or
+//! `false`.
 //! Numbers are written in the shortest form that reads back to the same f64, so the
 //! CSV holds exactly the values of the log.
 
@@ -66,7 +69,10 @@ pub fn header(n: usize, contact: bool) -> Vec<String> {
         .map(String::from),
     );
     if contact {
-        h.extend(["in_contact", "normal_force", "radius_error"].map(String::from));
+        h.extend(
+            ["in_contact", "normal_force", "radius_error", "gap", "tangential_force", "slip_speed", "stick"]
+                .map(String::from),
+        );
     }
     h
 }
@@ -106,9 +112,18 @@ fn csv(file: &LogFile) -> String {
         }
         if file.contact_channel {
             if file.has_contact[i] {
-                let _ = write!(text, ",{},{:?},{:?}", log.in_contact[i], log.normal_force[i], log.radius_error[i]);
+                let _ = write!(text, ",{},{:?}", log.in_contact[i], log.normal_force[i]);
+                // NaN: the field is absent from the log (radius_error on a line).
+                for x in [log.radius_error[i], log.gap[i], log.tangential_force[i], log.slip_speed[i]] {
+                    if x.is_nan() {
+                        text.push(',');
+                    } else {
+                        number(&mut text, x);
+                    }
+                }
+                let _ = write!(text, ",{}", log.stick[i]);
             } else {
-                text.push_str(",,,");
+                text.push_str(&",".repeat(7));
             }
         }
         text.push('\n');

@@ -4,18 +4,23 @@
 //! | file | shows | paper |
 //! | --- | --- | --- |
 //! | `joint_angles.png` | theta1, theta2 (rad) and their references theta* vs t, two panels | Fig. 3 |
-//! | `tip_path.png` | tip path X-Y (m) and the surface circle, equal axis scales | Fig. 4a |
+//! | `tip_path.png` | tip path X-Y (m) and the surface (a circle about its centre, a line clipped to the window), equal axis scales | Fig. 4a |
 //! | `contact_force.png` | normal force (N); lambda1, lambda2 and lambda* vs t | Fig. 4b |
 //! | `tip_deflection.png` | tip deflection (mm) vs t | Fig. 5 |
 //! | `torques.png` | tau1, tau2 (N m) vs t, two panels | Fig. 6 |
-//! | `radius_error.png` | tip radius minus surface radius (mm) vs t | |
+//! | `radius_error.png` | circles: tip radius minus surface radius, \|tip - c\| - R (mm) vs t | |
+//! | `gap.png` | every surface: the gap, the tip's signed distance from the surface (mm) vs t | |
+//! | `friction.png` | with friction: tangential force and +-mu N (N); slip speed (m/s) vs t | |
 //! | `energy.png` | free Hamiltonian (J) vs t | |
 //!
 //! A dashed vertical line marks the switch from approach to contact (the first row
-//! whose phase is "contact"). `contact_force.png` and `radius_error.png` need the
-//! signals they show: without a controller (every phase "free") and without a
-//! surface (no `/arm/contact` channel) they are not drawn, and a note says so on
-//! stderr. The references theta* and lambda* are drawn only with a controller.
+//! whose phase is "contact"). `contact_force.png`, `radius_error.png`, `gap.png` and
+//! `friction.png` need the signals they show: without a controller (every phase
+//! "free") and without a surface (no `/arm/contact` channel) they are not drawn, nor
+//! `radius_error.png` on a line (no radius there: `gap.png` is its measure on every
+//! shape), nor `friction.png` for a frictionless scenario whose tangential force is
+//! zero throughout; a note says so on stderr. The references theta* and lambda* are
+//! drawn only with a controller.
 //!
 //! The figures are drawn into memory by plotters and encoded by png; text uses the
 //! DejaVu Sans font compiled into the binary, so no system font is needed.
@@ -23,6 +28,7 @@
 use crate::error::CliError;
 use crate::log_file::{self, LogFile};
 use crate::output;
+use flexarm_core::constraint::{Shape, Surface};
 use flexarm_core::sim::{Log, Phase};
 use flexarm_core::Scenario;
 use plotters::coord::Shift;
@@ -50,6 +56,9 @@ pub(crate) const FONT: &str = "sans-serif";
 const COLOURS: [RGBColor; 3] = [RGBColor(31, 119, 180), RGBColor(44, 160, 44), RGBColor(148, 103, 189)];
 const REFERENCE: RGBColor = RGBColor(214, 39, 40);
 const SWITCH: RGBColor = RGBColor(90, 90, 90);
+/// Colour of the surface in `tip_path.png` (a shade no other curve uses, so that the
+/// tests can find it).
+pub(crate) const SURFACE: RGBColor = RGBColor(255, 127, 14);
 
 /// Runs the command.
 pub fn run(args: &Args) -> Result<(), CliError> {
@@ -58,7 +67,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     if file.log.is_empty() {
         return Err(CliError::Input(format!("{name}: the log holds no samples to plot")));
     }
-    let surface = surface_of(&file, &name);
+    let (surface, friction) = surface_of(&file, &name);
     let dir = match &args.output {
         Some(d) => d.clone(),
         None => default_dir(&args.log),
@@ -66,7 +75,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     std::fs::create_dir_all(&dir)
         .map_err(|e| CliError::Input(format!("{}: cannot create the directory for the figures: {e}", dir.display())))?;
 
-    let figures = Figures::new(&file, surface);
+    let figures = Figures::new(&file, surface, friction);
     for note in figures.skipped() {
         output::note(&note);
     }
@@ -100,16 +109,18 @@ fn default_dir(log: &Path) -> PathBuf {
     log.with_file_name(format!("{stem}-plots"))
 }
 
-/// The surface circle of the scenario in the log: `(radius, m)` when
-/// `surface.shape = "circle"`. A scenario that does not parse (a log of another
-/// version) is noted, and the circle not drawn.
-fn surface_of(file: &LogFile, name: &str) -> Option<f64> {
-    let text = file.scenario_text.as_deref()?;
+/// The surface of the scenario in the log (when it has one) and its friction
+/// coefficients `(mu_s, mu_k)`. A scenario that does not parse (a log of another
+/// version) is noted, and the surface not drawn.
+fn surface_of(file: &LogFile, name: &str) -> (Option<Surface>, (f64, f64)) {
+    let Some(text) = file.scenario_text.as_deref() else {
+        return (None, (0.0, 0.0));
+    };
     match Scenario::parse(text, Some(format!("{name} (metadata `scenario`)"))) {
-        Ok(s) => (s.file.surface.shape == "circle").then_some(s.file.surface.radius),
+        Ok(s) => (s.file.surface.surface(), s.file.contact.friction()),
         Err(e) => {
             output::warn(&format!("the surface is not drawn: {e}"));
-            None
+            (None, (0.0, 0.0))
         }
     }
 }
@@ -201,12 +212,14 @@ struct Figures<'a> {
     switch: Option<f64>,
     /// Index of that row.
     switch_row: Option<usize>,
-    /// Surface circle radius, m.
-    circle: Option<f64>,
+    /// The scenario's surface, when the log names one.
+    surface: Option<Surface>,
+    /// Coulomb coefficients (mu_s, mu_k) of the scenario (0 without friction).
+    friction: (f64, f64),
 }
 
 impl<'a> Figures<'a> {
-    fn new(file: &'a LogFile, circle: Option<f64>) -> Self {
+    fn new(file: &'a LogFile, surface: Option<Surface>, friction: (f64, f64)) -> Self {
         let log = &file.log;
         let switch_row = log.phase.iter().position(|p| *p == Phase::Contact);
         Self {
@@ -215,8 +228,24 @@ impl<'a> Figures<'a> {
             controlled: log.phase.iter().any(|p| *p != Phase::Free),
             switch: switch_row.map(|i| log.t[i]),
             switch_row,
-            circle,
+            surface,
+            friction,
         }
+    }
+
+    /// The surface is a line (known from the scenario, or from a log whose
+    /// `radius_error` is absent throughout).
+    fn on_line(&self) -> bool {
+        match self.surface {
+            Some(s) => matches!(s.shape, Shape::Line { .. }),
+            None => !self.log.radius_error.is_empty() && self.log.radius_error.iter().all(|e| e.is_nan()),
+        }
+    }
+
+    /// The run has friction: the scenario's coefficients, or a non-zero logged
+    /// tangential force.
+    fn has_friction(&self) -> bool {
+        self.contact && (self.friction.0 > 0.0 || self.friction.1 > 0.0 || self.log.tangential_force.iter().any(|f| *f != 0.0))
     }
 
     /// Column `k` of a field with 2 values per row, scaled.
@@ -282,14 +311,52 @@ impl<'a> Figures<'a> {
         };
         figs.push(("torques.png", Figure::Time { title: "Joint torques".into(), panels: vec![torque_panel(0), torque_panel(1)] }));
 
-        // Radius error, energy.
-        if self.contact {
+        // Radius error (circles), gap (every surface), friction, energy.
+        if self.contact && !self.on_line() {
             let err: Vec<f64> = log.radius_error.iter().map(|e| 1e3 * e).collect();
             figs.push((
                 "radius_error.png",
                 Figure::Time {
                     title: "Radius error (tip radius - surface radius)".into(),
                     panels: vec![Panel { y_desc: "radius error (mm)".into(), curves: vec![Curve::solid("radius error", err, 0)] }],
+                },
+            ));
+        }
+        if self.contact {
+            let gap: Vec<f64> = log.gap.iter().map(|g| 1e3 * g).collect();
+            figs.push((
+                "gap.png",
+                Figure::Time {
+                    title: "Gap (signed distance of the tip from the surface, >= 0 free)".into(),
+                    panels: vec![Panel { y_desc: "gap (mm)".into(), curves: vec![Curve::solid("gap", gap, 0)] }],
+                },
+            ));
+        }
+        if self.has_friction() {
+            let (mu_s, mu_k) = self.friction;
+            let mut curves = vec![Curve::solid("tangential force", log.tangential_force.clone(), 0)];
+            let mut bound = |mu: f64, name: &str, colour: RGBColor| {
+                if mu > 0.0 {
+                    let f: Vec<f64> = log.normal_force.iter().map(|n| mu * n).collect();
+                    curves.push(Curve::reference(&format!("±{name} N"), f.clone(), colour));
+                    curves.push(Curve { label: String::new(), y: f.iter().map(|x| -x).collect(), colour, dashed: true });
+                }
+            };
+            bound(mu_s, "μs", REFERENCE);
+            if mu_k != mu_s {
+                bound(mu_k, "μk", SWITCH);
+            }
+            figs.push((
+                "friction.png",
+                Figure::Time {
+                    title: "Friction".into(),
+                    panels: vec![
+                        Panel { y_desc: "tangential force (N)".into(), curves },
+                        Panel {
+                            y_desc: "slip speed (m/s)".into(),
+                            curves: vec![Curve::solid("slip speed", log.slip_speed.clone(), 1)],
+                        },
+                    ],
                 },
             ));
         }
@@ -311,6 +378,12 @@ impl<'a> Figures<'a> {
         }
         if !self.contact {
             notes.push("radius_error.png not drawn: the scenario has no surface".to_string());
+            notes.push("gap.png not drawn: the scenario has no surface".to_string());
+        } else if self.on_line() {
+            notes.push("radius_error.png not drawn: the surface is a line (gap.png shows the signed distance)".to_string());
+        }
+        if self.contact && !self.has_friction() {
+            notes.push("friction.png not drawn: the contact is frictionless".to_string());
         }
         notes
     }
@@ -348,10 +421,14 @@ impl<'a> Figures<'a> {
                 let style = ShapeStyle::from(c.colour).stroke_width(1);
                 let colour = c.colour;
                 let legend = move |(x, y): (i32, i32)| PathElement::new(vec![(x, y), (x + 24, y)], colour.stroke_width(2));
-                if c.dashed {
-                    chart.draw_series(DashedLineSeries::new(points, 8, 5, style))?.label(c.label.as_str()).legend(legend);
+                // A curve without a label (the mirror of a bound) has no legend entry.
+                let series = if c.dashed {
+                    chart.draw_series(DashedLineSeries::new(points, 8, 5, style))?
                 } else {
-                    chart.draw_series(LineSeries::new(points, style))?.label(c.label.as_str()).legend(legend);
+                    chart.draw_series(LineSeries::new(points, style))?
+                };
+                if !c.label.is_empty() {
+                    series.label(c.label.as_str()).legend(legend);
                 }
             }
             if let Some(ts) = self.switch {
@@ -372,18 +449,30 @@ impl<'a> Figures<'a> {
         Ok(())
     }
 
-    /// The tip path (approach and contact parts) and the surface circle, X and Y on
-    /// the same scale.
+    /// The tip path (approach and contact parts) and the surface (a circle about its
+    /// centre, or a line clipped to the window), X and Y on the same scale.
     fn draw_tip_path<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
         let log = self.log;
         let tip: Vec<(f64, f64)> =
             log.tip.chunks_exact(2).map(|r| (r[0], r[1])).filter(|(x, y)| x.is_finite() && y.is_finite()).collect();
-        let circle: Vec<(f64, f64)> = match self.circle {
-            Some(r) => (0..=360).map(|k| (k as f64).to_radians()).map(|a| (r * a.cos(), r * a.sin())).collect(),
-            None => Vec::new(),
+        // The points the window must hold besides the path: a whole circle; for a
+        // line, the feet of the path's ends on it (so that the line crosses the window).
+        let (circle, feet): (Vec<(f64, f64)>, Vec<(f64, f64)>) = match self.surface.map(|s| s.shape) {
+            Some(Shape::Circle { center: [cx, cy], radius: r }) => (
+                (0..=360).map(|k| (k as f64).to_radians()).map(|a| (cx + r * a.cos(), cy + r * a.sin())).collect(),
+                Vec::new(),
+            ),
+            Some(Shape::Line { point, normal }) => {
+                let foot = |&(x, y): &(f64, f64)| {
+                    let d = normal[0] * (x - point[0]) + normal[1] * (y - point[1]);
+                    (x - d * normal[0], y - d * normal[1])
+                };
+                (Vec::new(), tip.first().into_iter().chain(tip.last()).map(foot).collect())
+            }
+            None => (Vec::new(), Vec::new()),
         };
-        // Bounds of the path and of the circle, the base (joint 1) included.
-        let all = || tip.iter().chain(&circle).copied().chain([(0.0, 0.0)]);
+        // Bounds of the path and of the surface, the base (joint 1) included.
+        let all = || tip.iter().chain(&circle).chain(&feet).copied().chain([(0.0, 0.0)]);
         let (x0, x1) = padded_range(all().map(|p| p.0), 0.05);
         let (y0, y1) = padded_range(all().map(|p| p.1), 0.05);
 
@@ -395,6 +484,7 @@ impl<'a> Figures<'a> {
         let scale = ((x1 - x0) / pw).max((y1 - y0) / ph);
         let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
         let (xr, yr) = ((cx - 0.5 * scale * pw)..(cx + 0.5 * scale * pw), (cy - 0.5 * scale * ph)..(cy + 0.5 * scale * ph));
+        let window = [xr.start, xr.end, yr.start, yr.end];
         let (x_fmt, y_fmt) = (label_formatter(scale * pw), label_formatter(scale * ph));
         let mut chart = ChartBuilder::on(&area)
             .margin(margin)
@@ -411,11 +501,21 @@ impl<'a> Figures<'a> {
             .axis_desc_style((FONT, 18))
             .light_line_style(WHITE)
             .draw()?;
-        if let Some(r) = self.circle {
+        let surface_line: Vec<(f64, f64)> = match self.surface.map(|s| s.shape) {
+            Some(Shape::Circle { .. }) => circle.clone(),
+            Some(Shape::Line { point, normal }) => clip_line(point, normal, window).map(|(a, b)| vec![a, b]).unwrap_or_default(),
+            None => Vec::new(),
+        };
+        if let Some(s) = self.surface.filter(|_| surface_line.len() >= 2) {
+            let label = match s.shape {
+                Shape::Circle { center, radius } if center == [0.0, 0.0] => format!("surface, R = {radius} m"),
+                Shape::Circle { center, radius } => format!("surface, R = {radius} m about ({}, {})", center[0], center[1]),
+                Shape::Line { .. } => "surface (line)".to_string(),
+            };
             chart
-                .draw_series(LineSeries::new(circle.iter().copied(), ShapeStyle::from(SWITCH).stroke_width(2)))?
-                .label(format!("surface, R = {r} m"))
-                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], SWITCH.stroke_width(2)));
+                .draw_series(LineSeries::new(surface_line, ShapeStyle::from(SURFACE).stroke_width(2)))?
+                .label(label)
+                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], SURFACE.stroke_width(2)));
         }
         let split = self.switch_row.unwrap_or(tip.len()).min(tip.len());
         let parts = [(&tip[..split], COLOURS[0], "tip (approach)"), (&tip[split.saturating_sub(1)..], COLOURS[1], "tip (contact)")];
@@ -448,6 +548,26 @@ impl<'a> Figures<'a> {
             .draw()?;
         Ok(())
     }
+}
+
+/// The part of the line through `point` with unit normal `normal` inside the window
+/// `[x0, x1, y0, y1]` (Liang-Barsky clipping of the parametric line `foot + u t`),
+/// or `None` when the line misses it.
+pub(crate) fn clip_line(point: [f64; 2], normal: [f64; 2], [x0, x1, y0, y1]: [f64; 4]) -> Option<((f64, f64), (f64, f64))> {
+    let t = [-normal[1], normal[0]];
+    let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
+    for (p, d, a, b) in [(point[0], t[0], x0, x1), (point[1], t[1], y0, y1)] {
+        if d.abs() < 1e-15 {
+            if p < a || p > b {
+                return None;
+            }
+            continue;
+        }
+        let (u0, u1) = ((a - p) / d, (b - p) / d);
+        lo = lo.max(u0.min(u1));
+        hi = hi.min(u0.max(u1));
+    }
+    (lo < hi).then(|| ((point[0] + lo * t[0], point[1] + lo * t[1]), (point[0] + hi * t[0], point[1] + hi * t[1])))
 }
 
 /// Axis labels with 4 significant digits, values within 1e-9 of the axis span of 0
@@ -518,6 +638,10 @@ mod tests {
             log.in_contact.push(touching);
             log.normal_force.push(if touching { 2.0 } else { 0.0 });
             log.radius_error.push(r - 0.5);
+            log.gap.push(r - 0.5);
+            log.tangential_force.push(if touching { -0.5 } else { 0.0 });
+            log.slip_speed.push(if touching { 0.25 } else { -0.5 });
+            log.stick.push(false);
         }
         LogFile { log, has_control: vec![true; rows], has_contact: vec![true; rows], contact_channel: true, scenario_text: None }
     }
@@ -525,7 +649,7 @@ mod tests {
     #[test]
     fn a_controlled_run_in_contact_gets_every_figure() {
         let file = controlled_log();
-        let figures = Figures::new(&file, Some(0.5));
+        let figures = Figures::new(&file, Some(Surface::centred_circle(0.5, flexarm_core::constraint::Side::Outside)), (0.3, 0.2));
         assert_eq!(figures.switch, Some(0.4));
         assert!(figures.skipped().is_empty());
         let dir = std::env::temp_dir().join(format!("flexarm-plot-unit-{}", std::process::id()));
@@ -535,7 +659,17 @@ mod tests {
             written.iter().map(|(p, _)| p.file_name().unwrap().to_string_lossy().into_owned()).collect();
         assert_eq!(
             names,
-            ["joint_angles.png", "tip_path.png", "contact_force.png", "tip_deflection.png", "torques.png", "radius_error.png", "energy.png"]
+            [
+                "joint_angles.png",
+                "tip_path.png",
+                "contact_force.png",
+                "tip_deflection.png",
+                "torques.png",
+                "radius_error.png",
+                "gap.png",
+                "friction.png",
+                "energy.png"
+            ]
         );
         for (path, bytes) in &written {
             let png = std::fs::read(path).unwrap();
@@ -546,6 +680,22 @@ mod tests {
         if std::env::var_os("FLEXARM_KEEP_PLOTS").is_none() {
             let _ = std::fs::remove_dir_all(&dir);
         }
+    }
+
+    #[test]
+    fn a_line_is_clipped_to_the_window() {
+        // The wall X = 0.7 in the window [0, 1] x [-1, 2].
+        let (a, b) = clip_line([0.7, 0.3], [1.0, 0.0], [0.0, 1.0, -1.0, 2.0]).unwrap();
+        assert_eq!((a, b), ((0.7, -1.0), (0.7, 2.0)));
+        // A diagonal through the corner region: both ends on the window's border.
+        let n = std::f64::consts::FRAC_1_SQRT_2;
+        let (a, b) = clip_line([0.5, 0.5], [n, n], [0.0, 1.0, 0.0, 1.0]).unwrap();
+        for p in [a, b] {
+            assert!((p.0 + p.1 - 1.0).abs() < 1e-12 && (0.0..=1.0).contains(&p.0), "{p:?}");
+        }
+        assert!(((a.0 - b.0).abs() - 1.0).abs() < 1e-12);
+        // A line outside the window.
+        assert!(clip_line([2.0, 0.0], [1.0, 0.0], [0.0, 1.0, 0.0, 1.0]).is_none());
     }
 
     #[test]
