@@ -234,7 +234,11 @@ class Model:
 #   lambda_form (joint: N m; cartesian: N/m), all zero without a controller;
 #   phase: N of "free" (no controller), "approach" or "contact";
 #   in_contact (N,) bool; normal_force (N,) N, >= 0 pushes the tip out of the surface;
-#   radius_error (N,) m, tip radius minus surface radius (zero without a surface).
+#   radius_error (N,) m, |tip - center| minus the radius on a circle (zero without a
+#   surface, NaN on a line); gap (N,) m, the tip's signed distance from the surface,
+#   >= 0 on the free side (zero without a surface); tangential_force (N,) N, friction
+#   on the tip along the surface tangent; slip_speed (N,) m/s, the tip's speed along
+#   the tangent; stick (N,) bool, the contact sticks (rigid contact with friction).
 _Log = TypedDict(
     "_Log",
     {
@@ -254,6 +258,10 @@ _Log = TypedDict(
         "in_contact": npt.NDArray[np.bool_],
         "normal_force": _Array,
         "radius_error": _Array,
+        "gap": _Array,
+        "tangential_force": _Array,
+        "slip_speed": _Array,
+        "stick": npt.NDArray[np.bool_],
     },
 )
 

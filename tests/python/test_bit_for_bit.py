@@ -100,13 +100,13 @@ def compare(tmp_path: Path, text: str, modes: int, rows: int) -> None:
     # The MCAP log, message by message (/arm/contact only with a surface).
     log = mcap_log(tmp_path / "s.mcap")
     surface = "/arm/contact" in summary["messages"]
-    contact_fields = ("in_contact", "normal_force", "radius_error")
+    contact_fields = ("in_contact", "normal_force", "radius_error", "gap", "tangential_force", "slip_speed", "stick")
     for key in py:
         if key == "phase":
             assert log[key] == py[key]
         elif key in contact_fields and not surface:
             assert key not in log, "no surface: no /arm/contact messages"
-        elif key == "in_contact":
+        elif key in ("in_contact", "stick"):
             np.testing.assert_array_equal(np.array(log[key], dtype=bool), py[key])
         else:
             assert_same_bits(log[key], py[key], f"MCAP {key}")
@@ -136,9 +136,10 @@ def compare(tmp_path: Path, text: str, modes: int, rows: int) -> None:
         assert_same_bits(column(key), py[key], f"CSV {key}")
     assert [r["phase"] for r in table] == py["phase"]
     if surface:
-        for key in ("normal_force", "radius_error"):
+        for key in ("normal_force", "radius_error", "gap", "tangential_force", "slip_speed"):
             assert_same_bits(column(key), py[key], f"CSV {key}")
-        assert [r["in_contact"] == "true" for r in table] == list(py["in_contact"])
+        for key in ("in_contact", "stick"):
+            assert [r[key] == "true" for r in table] == list(py[key]), f"CSV {key}"
     else:
         assert "normal_force" not in table[0]
 

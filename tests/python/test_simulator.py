@@ -68,8 +68,11 @@ def test_log_shapes(run_log):
         "lambda_desired": (n_rows, 2),
         "normal_force": (n_rows,),
         "radius_error": (n_rows,),
+        "gap": (n_rows,),
+        "tangential_force": (n_rows,),
+        "slip_speed": (n_rows,),
     }
-    assert set(run_log) == set(expected) | {"phase", "in_contact"}
+    assert set(run_log) == set(expected) | {"phase", "in_contact", "stick"}
     for key, shape in expected.items():
         assert isinstance(run_log[key], np.ndarray), key
         assert run_log[key].shape == shape, key
@@ -78,6 +81,7 @@ def test_log_shapes(run_log):
     assert isinstance(run_log["phase"], list) and len(run_log["phase"]) == n_rows
     assert all(isinstance(p, str) for p in run_log["phase"])
     assert run_log["in_contact"].shape == (n_rows,) and run_log["in_contact"].dtype == np.bool_
+    assert run_log["stick"].shape == (n_rows,) and run_log["stick"].dtype == np.bool_
     np.testing.assert_allclose(run_log["t"], np.arange(n_rows) / 500.0, rtol=0, atol=1e-12)
 
 
@@ -85,9 +89,10 @@ def test_free_run_has_no_controller_or_contact_signals(run_log):
     # No controller: phase "free", references and multipliers zero; no surface: never
     # in contact, no force, no radius error (interfaces.md, /arm/control, /arm/contact).
     assert set(run_log["phase"]) == {"free"}
-    for key in ("theta_desired", "lambda", "lambda_desired", "normal_force", "radius_error"):
+    for key in ("theta_desired", "lambda", "lambda_desired", "normal_force", "radius_error", "gap",
+                "tangential_force", "slip_speed"):
         np.testing.assert_array_equal(run_log[key], 0.0, err_msg=key)
-    assert not run_log["in_contact"].any()
+    assert not run_log["in_contact"].any() and not run_log["stick"].any()
 
 
 def test_log_after_steps_holds_the_new_fields_row_for_row():

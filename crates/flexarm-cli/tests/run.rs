@@ -35,7 +35,7 @@ fn run_free_vibration_writes_a_log_that_exports_to_the_expected_csv() {
     assert!(summary["messages"].get("/arm/contact").is_none(), "no surface, no contact channel");
     // No controller, no surface: no tracking or force figures; deflection and torques
     // from the log (zero torque, the initial 2 mm bend of mode 1 and more).
-    for key in ["theta_error_max_rad", "contact_time_s", "normal_force_mean_n", "normal_force_final_n", "lambda_error_mean", "lambda_error_final"] {
+    for key in ["theta_error_max_rad", "contact_time_s", "normal_force_mean_n", "normal_force_final_n", "lambda_error_mean", "lambda_error_final", "gap_min_m", "tangential_force_peak_n"] {
         assert!(summary[key].is_null(), "{key}: {}", summary[key]);
     }
     assert_eq!(summary["tau_peak_nm"], serde_json::json!([0.0, 0.0]));

@@ -97,6 +97,10 @@ fn log_dict<'py>(py: Python<'py>, log: &Log) -> PyResult<Bound<'py, PyDict>> {
     d.set_item("in_contact", numpy::PyArray1::from_vec(py, in_contact).into_any())?;
     d.set_item("normal_force", col(&log.normal_force))?;
     d.set_item("radius_error", col(&log.radius_error))?;
+    d.set_item("gap", col(&log.gap))?;
+    d.set_item("tangential_force", col(&log.tangential_force))?;
+    d.set_item("slip_speed", col(&log.slip_speed))?;
+    d.set_item("stick", numpy::PyArray1::from_vec(py, log.stick.clone()).into_any())?;
     Ok(d)
 }
 

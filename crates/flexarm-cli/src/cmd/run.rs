@@ -129,6 +129,11 @@ struct Performance {
     normal_force_mean_n: Option<f64>,
     /// Normal force at the last row, N (with a surface).
     normal_force_final_n: Option<f64>,
+    /// Smallest gap (signed distance of the tip from the surface) over the rows, m
+    /// (with a surface; negative: the largest penetration).
+    gap_min_m: Option<f64>,
+    /// max |tangential (friction) force| over the rows, N (with a surface).
+    tangential_force_peak_n: Option<f64>,
     /// Mean |lambda_i - lambda_i*| over the contact phase (with a controller that
     /// reached the surface); units of lambda (joint form: N m).
     lambda_error_mean: Option<[f64; 2]>,
@@ -183,6 +188,8 @@ impl Performance {
                 perf.normal_force_mean_n = Some(touching.iter().sum::<f64>() / touching.len() as f64);
             }
             perf.normal_force_final_n = Some(log.normal_force[last]);
+            perf.gap_min_m = Some(log.gap.iter().copied().fold(f64::INFINITY, f64::min));
+            perf.tangential_force_peak_n = Some(abs_max(&mut log.tangential_force.iter().copied()));
         }
         perf
     }
@@ -631,13 +638,21 @@ fn render(s: &RunSummary) -> String {
         "tracking",
         p.theta_error_max_rad.map_or_else(dash, |e| format!("max |theta - theta*| over the last 20 %: {} rad", pair(e, 3))),
     );
-    let contact = match (p.contact_time_s, p.normal_force_mean_n, p.normal_force_final_n) {
+    let opt = |x: Option<f64>, unit: &str| x.map_or_else(dash, |x| format!("{} {unit}", num(x, 4)));
+    let mut contact = match (p.contact_time_s, p.normal_force_mean_n, p.normal_force_final_n) {
         (None, None, None) => dash(),
         (t, mean, last) => {
-            let opt = |x: Option<f64>, unit: &str| x.map_or_else(dash, |x| format!("{} {unit}", num(x, 4)));
             format!("from t = {}; normal force mean {}, final {}", opt(t, "s"), opt(mean, "N"), opt(last, "N"))
         }
     };
+    if p.gap_min_m.is_some() {
+        contact.push_str(&format!(
+            "\nfirst touch at t = {}; gap min {}; friction peak {}",
+            opt(p.first_touch_s, "s"),
+            opt(p.gap_min_m, "m"),
+            opt(p.tangential_force_peak_n, "N")
+        ));
+    }
     rep.line("contact", contact);
     rep.line(
         "force error",
@@ -729,8 +744,8 @@ mod tests {
             in_contact: vec![false, true, true],
             normal_force: vec![0.0, 2.0, 4.0],
             radius_error: vec![0.0; 3],
-            gap: vec![0.0; 3],
-            tangential_force: vec![0.0; 3],
+            gap: vec![0.2, 0.0, -1e-9],
+            tangential_force: vec![0.0, -0.5, 0.25],
             slip_speed: vec![0.0; 3],
             stick: vec![false; 3],
         }
@@ -744,6 +759,7 @@ mod tests {
         assert_eq!(p.contact_time_s, Some(1.0));
         assert_eq!(p.normal_force_mean_n, Some(3.0));
         assert_eq!(p.normal_force_final_n, Some(4.0));
+        assert_eq!((p.gap_min_m, p.tangential_force_peak_n), (Some(-1e-9), Some(0.5)));
         assert_eq!(p.lambda_error_mean, Some([0.375, 0.1]));
         assert_eq!(p.lambda_error_final, Some([-0.25, -0.1]));
         assert_eq!(p.tip_deflection_peak_m, 0.004);
@@ -764,6 +780,7 @@ mod tests {
         l.in_contact = vec![false; 3];
         let p = Performance::of(&l, false, true);
         assert_eq!((p.normal_force_mean_n, p.normal_force_final_n), (None, Some(4.0)));
+        assert_eq!(Performance::of(&log(), false, false).gap_min_m, None);
         assert_eq!(Performance::of(&Log::default(), true, true), Performance::default());
     }
 }
