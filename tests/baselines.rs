@@ -11,14 +11,48 @@ use flexarm::Scenario;
 const PAPER: &str = include_str!("../examples/choi1998.toml");
 
 fn scenario(kind: &str, extra: &[(&str, &str)]) -> Scenario {
-    let mut text = PAPER.replacen("kind = \"hamiltonian\"", &format!("kind = \"{kind}\"\nforce_desired = 1.0"), 1);
+    edited(PAPER, kind, extra, "choi1998")
+}
+
+/// `base` with `controller.kind = kind`, `force_desired = 1.0` and the keys of
+/// `extra` (each an existing line `key = ...`) set.
+fn edited(base: &str, kind: &str, extra: &[(&str, &str)], name: &str) -> Scenario {
+    let mut text = base.replacen("kind = \"hamiltonian\"", &format!("kind = \"{kind}\"\nforce_desired = 1.0"), 1);
     for (key, value) in extra {
         let mut lines: Vec<String> = text.lines().map(str::to_owned).collect();
         let i = lines.iter().position(|l| l.split('=').next().map(str::trim) == Some(*key)).unwrap();
         lines[i] = format!("{key} = {value}");
         text = lines.join("\n");
     }
-    Scenario::parse(&text, Some(format!("choi1998 ({kind})"))).unwrap()
+    Scenario::parse(&text, Some(format!("{name} ({kind})"))).unwrap()
+}
+
+/// The paper's arm against the wall X = 0.7 m approached from inside (the free
+/// side X <= 0.7 m), the tip sliding along +Y at 0.1 m/s from Y = -0.25 m, 1 N,
+/// 1 kHz, 8 s (the foot ends at Y = 0.55 m, |tip| = 0.89 m, clear of the
+/// stretched-out arm). The arm starts at rest 10 cm from the wall, elbow up
+/// (theta2 > 0): link 2 makes 22 to 61 degrees with the wall's normal along the
+/// way (at Y = -0.45 m it would lie along the normal, where joint 2 cannot press).
+fn wall_text() -> String {
+    PAPER
+        .replacen(
+            "shape = \"circle\"     # the constraint surface\nradius = 0.5         # m, centred on joint 1\nside = \"outside\"",
+            "shape = \"line\"\npoint = [0.7, 0.0]\nnormal = [1.0, 0.0]\nside = \"inside\"",
+            1,
+        )
+        .replacen("theta = [1.5, 0.0]", "theta = [-1.26, 1.73]", 1)
+        .replacen("duration = 15.0", "duration = 8.0", 1)
+        .replacen(
+            "theta1_desired = { offset = 0.0, rate = 0.5 }",
+            "theta1_desired = { offset = 0.0, rate = 0.5 }\narc_length_desired = { offset = -0.25, rate = 0.1 }",
+            1,
+        )
+}
+
+fn wall(kind: &str, extra: &[(&str, &str)]) -> Scenario {
+    let text = wall_text();
+    assert!(text.contains("shape = \"line\"") && text.contains("arc_length_desired"), "the wall edit did not apply");
+    edited(&text, kind, extra, "wall")
 }
 
 /// What the tests assert, measured on a run.
@@ -29,11 +63,11 @@ struct Measured {
     force_mean: f64,
     /// Its peak-to-peak ripple, N.
     force_ripple: f64,
-    /// Largest |tangential error| of the rigid tip after 8 s (arc length from
-    /// phi*(t)), m.
+    /// Largest |tangential error| of the rigid tip over the last 3 s (arc length
+    /// from the shared reference), m.
     tangential_error: f64,
-    /// Largest |radius error| of the tip over the last 3 s, m.
-    radius_error: f64,
+    /// Largest |gap| of the tip (its distance from the surface) over the last 3 s, m.
+    gap: f64,
     #[allow(dead_code)] // printed
     peak_tau: [f64; 2],
     contact_events: u64,
@@ -51,11 +85,11 @@ fn measure(sim: &Simulator, log: &Log, stats: &RunStats) -> Measured {
     let model = sim.model();
     // The shared tangential error, from the logged joint angles.
     let sc_task = tangential_task(sim);
-    let tangential_error = (0..n)
-        .filter(|&i| log.t[i] >= 8.0)
-        .map(|i| sc_task.state(model, log.t[i], [log.theta[2 * i], log.theta[2 * i + 1]], [0.0; 2]).e_t.abs())
+    let tangential_error = last
+        .iter()
+        .map(|&i| sc_task.state(model, log.t[i], [log.theta[2 * i], log.theta[2 * i + 1]], [0.0; 2]).e_t.abs())
         .fold(0.0, f64::max);
-    let radius_error = last.iter().map(|&i| log.radius_error[i].abs()).fold(0.0, f64::max);
+    let gap = last.iter().map(|&i| log.gap[i].abs()).fold(0.0, f64::max);
     let peak = |k: usize| (0..n).map(|i| log.tau[2 * i + k].abs()).fold(0.0, f64::max);
     let last_release = (0..n).rev().find(|&i| !log.in_contact[i]).map(|i| log.t[i]).unwrap_or(0.0);
     Measured {
@@ -63,7 +97,7 @@ fn measure(sim: &Simulator, log: &Log, stats: &RunStats) -> Measured {
         force_mean,
         force_ripple: hi - lo,
         tangential_error,
-        radius_error,
+        gap,
         peak_tau: [peak(0), peak(1)],
         contact_events: stats.contact_events,
         last_release,
@@ -99,8 +133,28 @@ fn integral(sim: &Simulator) -> f64 {
 /// stays zero and the phase "approach" until the first touch, and the phase
 /// "contact" from then on; returns what `measure` finds.
 fn check_law(kind: &str) -> Measured {
-    let sc = scenario(kind, &[]);
-    let mut sim = Simulator::new(&sc).unwrap();
+    check_run(&scenario(kind, &[]), kind, 1.0)
+}
+
+/// [`check_law`] on any scenario `sc` running `kind` with the set force `f_set`
+/// (N): the checks of the phases and integrators, then the tip on the surface at
+/// the end and in contact from 5 s on, the mean force over the last 3 s within
+/// 2 % of `f_set`, its ripple under 0.01 N, and the rigid tip within 1 cm of the
+/// shared tangential reference over the last 3 s.
+fn check_run(sc: &Scenario, kind: &str, f_set: f64) -> Measured {
+    let m = run_checked(sc, kind);
+    assert!(m.last_release < 5.0, "{kind}: contact lost at {} s", m.last_release);
+    assert!((m.force_mean - f_set).abs() < 0.02 * f_set, "{kind}: mean force {} N over the last 3 s", m.force_mean);
+    assert!(m.force_ripple < 0.01, "{kind}: force ripple {} N over the last 3 s", m.force_ripple);
+    // The tangential task: the rigid tip within 1 cm of the reference.
+    assert!(m.tangential_error < 0.01, "{kind}: tangential error {} m", m.tangential_error);
+    m
+}
+
+/// Runs `sc` period by period with the phase and integrator checks and the tip on
+/// the surface at the end; returns what `measure` finds.
+fn run_checked(sc: &Scenario, kind: &str) -> Measured {
+    let mut sim = Simulator::new(sc).unwrap();
     let mut touched = false;
     while !sim.finished() {
         let before = sim.stats().first_touch.is_some();
@@ -122,15 +176,10 @@ fn check_law(kind: &str) -> Measured {
     assert!(log.phase[first..].iter().all(|p| *p == Phase::Contact), "{kind}");
     assert!(log.t[first] >= t_touch && log.t[first] <= t_touch + 0.01, "{kind}: contact phase from {} s, touch {t_touch} s", log.t[first]);
     let m = measure(&sim, &log, &stats);
-    println!("{kind}: {m:?}");
-    // The tip ends on the surface and presses with the set force (2 %), steadily.
+    println!("{} {kind}: {m:?}", sc.path.as_deref().unwrap_or(&sc.file.name));
+    // The tip ends on the surface.
     let n = log.len();
-    assert!(log.in_contact[n - 1] && m.radius_error < 1e-9, "{kind}: tip off the surface, {m:?}");
-    assert!(m.last_release < 5.0, "{kind}: contact lost at {} s", m.last_release);
-    assert!((m.force_mean - 1.0).abs() < 0.02, "{kind}: mean force {} N over the last 3 s", m.force_mean);
-    assert!(m.force_ripple < 0.01, "{kind}: force ripple {} N over the last 3 s", m.force_ripple);
-    // The tangential task: the rigid tip within 1 cm of phi*(t) after 8 s.
-    assert!(m.tangential_error < 0.01, "{kind}: tangential error {} m", m.tangential_error);
+    assert!(log.in_contact[n - 1] && m.gap < 1e-9, "{kind}: tip off the surface, {m:?}");
     m
 }
 
@@ -176,4 +225,24 @@ fn impedance_without_beam_compensation_falls_short_by_the_series_compliance() {
     let expected = 1.0 / (1.0 + l.gains.normal_stiffness * c_n);
     assert!((m.force_mean - expected).abs() < 0.02 * expected, "force {} N, series-spring estimate {expected} N", m.force_mean);
     assert!(m.force_mean < 0.9);
+}
+
+#[test]
+fn hybrid_reaches_the_set_force_on_the_wall() {
+    check_run(&wall("hybrid", &[]), "hybrid", 1.0);
+}
+
+#[test]
+fn impedance_reaches_the_set_force_on_the_wall() {
+    check_run(&wall("impedance", &[]), "impedance", 1.0);
+}
+
+#[test]
+fn force_pi_reaches_the_set_force_on_the_wall() {
+    check_run(&wall("force-pi", &[]), "force-pi", 1.0);
+}
+
+#[test]
+fn pd_reaches_the_set_force_on_the_wall() {
+    check_run(&wall("pd", &[]), "pd", 1.0);
 }

@@ -118,6 +118,18 @@ impl Surface {
         }
     }
 
+    /// This surface moved by `e` (m) along its outward normal: a circle's radius
+    /// grows by `e`, a line's point moves by `e n`. The surface a controller
+    /// believes in when the real one is off by `e` (`controller.surface_error`);
+    /// `shifted(0.0)` is the surface itself, to the bit.
+    pub fn shifted(&self, e: f64) -> Surface {
+        let shape = match self.shape {
+            Shape::Circle { center, radius } => Shape::Circle { center, radius: radius + e },
+            Shape::Line { point, normal } => Shape::Line { point: [point[0] + e * normal[0], point[1] + e * normal[1]], normal },
+        };
+        Surface { shape, side: self.side }
+    }
+
     /// `phi` of the shape at the point `p` (m: outward signed distance) and its
     /// unit gradient (the outward normal at the foot of `p`).
     #[inline]
@@ -705,5 +717,29 @@ impl Brackets {
             rate += crate::linalg::dot(&self.phi2_p, f);
         }
         Ok([rate / w, -self.phi2 / w])
+    }
+}
+
+#[cfg(test)]
+mod shifted_tests {
+    use super::*;
+
+    #[test]
+    fn shifted_surface_moves_every_point_by_e_along_the_outward_normal() {
+        let circle = Surface { shape: Shape::Circle { center: [0.1, -0.2], radius: 0.5 }, side: Side::Outside };
+        let line = Surface { shape: Shape::Line { point: [0.7, 0.0], normal: [0.6, 0.8] }, side: Side::Inside };
+        for surface in [circle, line] {
+            assert_eq!(surface.shifted(0.0), surface);
+            let e = 5e-3;
+            let moved = surface.shifted(e);
+            // A point's outward distance from the moved surface is e less, and the
+            // foot's normal is the same.
+            for p in [[0.9, 0.3], [0.2, 0.6], [-0.4, -0.1]] {
+                let (d0, n0) = surface.outward_distance(p);
+                let (d1, n1) = moved.outward_distance(p);
+                assert!((d0 - d1 - e).abs() < 1e-15, "{d0} {d1}");
+                assert!((n0[0] - n1[0]).abs() < 1e-15 && (n0[1] - n1[1]).abs() < 1e-15);
+            }
+        }
     }
 }

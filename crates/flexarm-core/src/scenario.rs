@@ -270,6 +270,11 @@ pub struct ControllerSection {
     /// Set normal force of the baseline laws (`hybrid`, `impedance`, `force-pi`,
     /// `pd`), N (>= 0 presses the tip on the surface).
     pub force_desired: f64,
+    /// Error of the surface the controllers know, m: they are given the plant's
+    /// surface moved by this distance along its outward normal (a circle's radius
+    /// plus it, a line's point plus it times the normal); the plant keeps the true
+    /// one. 0: the controllers know the surface exactly.
+    pub surface_error: f64,
     /// Settings of `kind = "hybrid"`.
     pub hybrid: HybridSection,
     /// Settings of `kind = "impedance"`.
@@ -399,6 +404,7 @@ impl Default for ControllerSection {
             joint2_damping: 0.1,
             velocity_filter_hz: 50.0,
             force_desired: 1.0,
+            surface_error: 0.0,
             hybrid: HybridSection::default(),
             impedance: ImpedanceSection::default(),
             force_pi: ForcePiSection::default(),
@@ -855,6 +861,9 @@ pub const MAX_LOG_RATE_HZ: f64 = 1e6;
 pub const MAX_LOG_SAMPLES: f64 = 1e7;
 /// Largest |theta1_desired.offset| (rad) and |theta1_desired.rate| (rad/s).
 pub const MAX_REFERENCE: f64 = 1e3;
+
+/// Bound on |controller.surface_error|, m (exclusive).
+pub const MAX_SURFACE_ERROR: f64 = 0.1;
 /// Largest Coulomb coefficient `contact.friction_static` / `friction_kinetic` accepts.
 pub const MAX_FRICTION: f64 = 10.0;
 /// Distance of the initial tip from the surface within which it counts as on the
@@ -985,6 +994,20 @@ fn validate(s: &ScenarioFile, c: &Ctx) -> Result<ArmParams, ScenarioError> {
     c.non_negative("controller.joint2_damping", k.joint2_damping)?;
     c.non_negative("controller.velocity_filter_hz", k.velocity_filter_hz)?;
     c.non_negative("controller.force_desired", k.force_desired)?;
+    // A believed-surface error of a tenth of a metre or more is not an error of
+    // the surface's position but another surface.
+    if !(k.surface_error.is_finite() && k.surface_error.abs() < MAX_SURFACE_ERROR) {
+        return Err(c.err(
+            "controller.surface_error",
+            format!("must be a finite distance with |e| < {MAX_SURFACE_ERROR} m, found {}", k.surface_error),
+        ));
+    }
+    if sf.shape == "circle" && sf.radius + k.surface_error <= 0.0 {
+        return Err(c.err(
+            "controller.surface_error",
+            format!("the believed circle's radius surface.radius + surface_error must be > 0, found {} m", sf.radius + k.surface_error),
+        ));
+    }
     let h = &k.hybrid;
     for (key, v) in [
         ("controller.hybrid.position_gain", h.position_gain),

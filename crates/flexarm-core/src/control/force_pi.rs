@@ -8,7 +8,7 @@
 //! integrator frozen; the contact law is latched at first touch.
 //! docs/controller.md, "Baseline force controllers".
 
-use super::task::{integrate_force, j_solve, jt_times, rigid_gravity, Latch, Task};
+use super::task::{integrate_force, j_solve, jt_times, rigid_gravity, rigid_joint_terms, Latch, Task};
 use super::{ControlPhase, Controller, Report, Sensors};
 use crate::error::Error;
 use crate::model::Model;
@@ -72,14 +72,26 @@ impl Controller for ForcePi {
                 theta[1]
             )));
         };
-        let (_, e_n_dot) = self.task.normal_error(&ts, self.task.surface().radius);
+        let (_, e_n_dot) = self.task.normal_error(&ts, 0.0);
         let fc = f_des + g.force_gain * (f_des - s.normal_force) + g.force_integral_gain * self.force_integral;
         let f_n = -fc - g.normal_damping * e_n_dot;
         let f = jt_times(&ts.jac, [ts.n[0] * f_n, ts.n[1] * f_n]);
         let grav = rigid_gravity(model, theta);
+        // The joint gains: the settings are joint 1's. On the circle about joint 1
+        // the tangential task moves joint 1 alone (J_R^-1 t has no joint-2 row), so
+        // they are the whole PD; elsewhere it moves joint 2 as well, and joint 2
+        // gets the same error dynamics on its own inertia, the gains times M22 /
+        // M11 (0.0096 on the paper's arm: 0.11 N m s/rad, at joint 2's damping
+        // limit, where joint 1's 11.5 would make it chatter and diverge).
+        let weight = if self.task.constraint.is_some() {
+            [1.0, 1.0]
+        } else {
+            let (mjj, _) = rigid_joint_terms(model, theta, [0.0; 2]);
+            [1.0, mjj[2] / mjj[0]]
+        };
         let mut tau = [0.0; 2];
         for i in 0..2 {
-            let pd = -g.tangential_stiffness * dq[i] * ts.e_t - g.tangential_damping * dq[i] * ts.e_t_dot;
+            let pd = -weight[i] * (g.tangential_stiffness * dq[i] * ts.e_t + g.tangential_damping * dq[i] * ts.e_t_dot);
             tau[i] = pd + f[i] + grav[i];
         }
         Ok(tau)
@@ -87,7 +99,7 @@ impl Controller for ForcePi {
 
     fn report(&self, model: &Model, t: f64, a: &[f64]) -> Report {
         Report {
-            theta_desired: self.task.theta_desired(t, self.latch.phase),
+            theta_desired: self.task.theta_desired(model, t, self.latch.phase),
             lambda_desired: self.task.lambda_desired(model, a),
             lambda_form: self.task.config.lambda_form,
             phase: self.latch.phase.into(),

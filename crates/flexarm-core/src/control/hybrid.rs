@@ -5,7 +5,8 @@
 //! force-controlled (feed-forward of the set force, PI on the measured normal
 //! force, active damping of the normal velocity, through `J_R^T`). The selection
 //! follows the contact: force along `n` while the tip touches, position (the
-//! approach circle) after a release. Before the first touch: the shared approach
+//! approach aim, `approach_margin` past the surface) after a release. Any surface:
+//! the frame and the errors are the shared task's. Before the first touch: the shared approach
 //! (`task::Task::approach_torque`), integrator frozen. An optional
 //! `modal_damping_gain` feeds the tip-deflection rate back through joint 2 (the
 //! composite variant of Siciliano and Book 1988). docs/controller.md, "Baseline
@@ -85,20 +86,19 @@ impl Controller for Hybrid {
         let bias_n = ts.n[0] * bias[0] + ts.n[1] * bias[1];
         // Tangential acceleration command (operational space), m/s^2.
         let a_t = -g.position_gain * ts.e_t - g.velocity_gain * ts.e_t_dot - bias_t;
-        let (e_n, e_n_dot) = self.task.normal_error(&ts, self.task.approach_radius());
+        let (e_n, e_n_dot) = self.task.normal_error(&ts, self.task.approach_depth());
         let (a_n, f_n) = if self.force_selected {
             // The arm pushes on the surface with -F_c n; damping of the normal rate.
             let fc = f_des + g.force_gain * (f_des - s.normal_force) + g.force_integral_gain * self.force_integral;
             (0.0, -fc - g.normal_damping * e_n_dot)
         } else {
             // Released: the normal back under position control, towards the
-            // approach circle, with the approach's gains.
-            // The radius error's second derivative is n . r_ddot + s (t . r_dot)^2 / |r|:
-            // moving along a circle needs the centripetal part.
+            // approach aim (`approach_margin` past the surface), with the
+            // approach's gains. The normal error's second derivative is n . r_ddot
+            // + s (t . r_dot)^2 / |r - c| on a circle: moving along it needs the
+            // centripetal part (none on a line).
             let c = &self.task.config;
-            let s_side = self.task.surface().side.sign();
-            let vt = ts.t[0] * ts.r_dot[0] + ts.t[1] * ts.r_dot[1];
-            let centripetal = s_side * vt * vt / ts.r[0].hypot(ts.r[1]);
+            let centripetal = self.task.normal_curvature_term(&ts);
             (-c.approach_ki[1] * e_n - c.approach_kp[1] * e_n_dot - centripetal - bias_n, 0.0)
         };
         let acc = [ts.t[0] * a_t + ts.n[0] * a_n, ts.t[1] * a_t + ts.n[1] * a_n];
@@ -121,7 +121,7 @@ impl Controller for Hybrid {
 
     fn report(&self, model: &Model, t: f64, a: &[f64]) -> Report {
         Report {
-            theta_desired: self.task.theta_desired(t, self.latch.phase),
+            theta_desired: self.task.theta_desired(model, t, self.latch.phase),
             lambda_desired: self.task.lambda_desired(model, a),
             lambda_form: self.task.config.lambda_form,
             phase: self.latch.phase.into(),

@@ -1,7 +1,7 @@
 //! Impedance control (`controller.kind = "impedance"`): Hogan's (1985) impedance
 //! in its stiffness form, without a force sensor. A Cartesian spring on the rigid
 //! tip, `K = K_t t t^T + K_n n n^T`, pulls it towards a set point on the
-//! tangential reference placed behind the surface by `F* / K_n` (and by the beam's
+//! tangential reference placed behind the surface (any shape) by `F* / K_n` (and by the beam's
 //! static compliance along the normal times `F*`, `compensate_beam`, since the
 //! beam is a spring in series); the damper is `d Lambda_R` (the rigid arm's
 //! Cartesian inertia times a rate), whose joint image is `d M_R (theta_dot -
@@ -10,7 +10,7 @@
 //! impedance is latched at first touch. docs/controller.md, "Baseline force
 //! controllers".
 
-use super::task::{jt_times, mjj_times, rigid_joint_terms, Latch, Task};
+use super::task::{j_solve, jt_times, mjj_times, rigid_joint_terms, rigid_tip_bias, Latch, Task};
 use super::{ControlPhase, Controller, Report, Sensors};
 use crate::error::Error;
 use crate::model::Model;
@@ -45,12 +45,12 @@ impl Impedance {
         Self { task, gains, latch: Latch::default() }
     }
 
-    /// Radius of the set point at joint angles `theta`, m: `R - s (F* / K_n + c_n F*)`.
-    pub fn set_point_radius(&self, model: &Model, theta: [f64; 2]) -> f64 {
-        let surface = self.task.surface();
+    /// Depth of the set point past the surface at joint angles `theta`, m:
+    /// `F* / K_n + c_n F*` (the second term with `compensate_beam`).
+    pub fn set_point_depth(&self, model: &Model, theta: [f64; 2]) -> f64 {
         let f = self.task.config.force_desired;
         let beam = if self.gains.compensate_beam { self.task.normal_compliance(model, theta) * f } else { 0.0 };
-        surface.radius - surface.side.sign() * (f / self.gains.normal_stiffness + beam)
+        f / self.gains.normal_stiffness + beam
     }
 }
 
@@ -68,28 +68,54 @@ impl Controller for Impedance {
         }
         let g = &self.gains;
         let ts = self.task.state(model, s.t, theta, w);
-        let (e_n, _) = self.task.normal_error(&ts, self.set_point_radius(model, theta));
+        let (e_n, _) = self.task.normal_error(&ts, self.set_point_depth(model, theta));
         // The spring on the rigid tip, in the surface frame.
         let f_t = -g.tangential_stiffness * ts.e_t;
         let f_n = -g.normal_stiffness * e_n;
         let f = jt_times(&ts.jac, [ts.t[0] * f_t + ts.n[0] * f_n, ts.t[1] * f_t + ts.n[1] * f_n]);
         // The damper d Lambda_R on the rigid tip's velocity error: J^T d Lambda J
-        // (theta_dot - theta_dot*) = d M_R (theta_dot - theta_dot*), and the set
-        // point moves with theta_dot* = [theta1 rate, 0].
+        // (theta_dot - theta_dot*) = d M_R (theta_dot - theta_dot*). The set point
+        // moves with theta_dot* = [theta1 rate, 0] on the circle about joint 1, and
+        // elsewhere with J_R^-1 t s*_dot (its speed along the surface).
         let (mjj, nj) = rigid_joint_terms(model, theta, w);
-        let rate = self.task.config.theta1_rate;
-        let d = mjj_times(&mjj, [-g.damping * (w[0] - rate), -g.damping * w[1]]);
+        let w_set = if self.task.constraint.is_some() {
+            [self.task.config.theta1_rate, 0.0]
+        } else {
+            let v = self.task.config.arc_rate;
+            j_solve(&ts.jac, [ts.t[0] * v, ts.t[1] * v]).unwrap_or([0.0; 2])
+        };
+        let mut u = [-g.damping * (w[0] - w_set[0]), -g.damping * (w[1] - w_set[1])];
+        if self.task.constraint.is_none() {
+            // The set point's own motion: along a line at constant speed the joints
+            // accelerate, J_R^-1 (a* - J_R_dot theta_dot), which the velocity terms
+            // n_R do not cover (on the circle about joint 1 the steady motion is a
+            // rotation of joint 1 at constant rate, and this is zero). Without it
+            // the spring pays for the acceleration: on the paper's arm at 0.1 m/s
+            // along the wall a few per cent of 1 N.
+            let depth = self.set_point_depth(model, theta);
+            let a_set = self.task.reference_acceleration(s.t, depth);
+            let bias = rigid_tip_bias(model, theta, w);
+            if let Some(qdd) = j_solve(&ts.jac, [a_set[0] - bias[0], a_set[1] - bias[1]]) {
+                u[0] += qdd[0];
+                u[1] += qdd[1];
+            }
+        }
+        let d = mjj_times(&mjj, u);
         Ok([f[0] + d[0] + nj[0], f[1] + d[1] + nj[1]])
     }
 
     fn report(&self, model: &Model, t: f64, a: &[f64]) -> Report {
         // In contact: the joint angles that put the rigid tip on the set point.
-        let theta_desired = match self.latch.phase {
-            ControlPhase::Approach => self.task.theta_desired(t, self.latch.phase),
-            ControlPhase::Contact => {
-                let radius = self.set_point_radius(model, [a[0], a[1]]);
-                let (th2, _) = self.task.constraint.elbow_angle_at_radius(model, radius, 0.0);
+        let theta_desired = match (self.latch.phase, self.task.constraint) {
+            (ControlPhase::Approach, _) => self.task.theta_desired(model, t, self.latch.phase),
+            (ControlPhase::Contact, Some(constraint)) => {
+                let c = constraint.surface;
+                let radius = c.radius - c.side.sign() * self.set_point_depth(model, [a[0], a[1]]);
+                let (th2, _) = constraint.elbow_angle_at_radius(model, radius, 0.0);
                 [self.task.theta1_desired(t), th2]
+            }
+            (ControlPhase::Contact, None) => {
+                self.task.cartesian_reference(model, t, self.set_point_depth(model, [a[0], a[1]])).theta
             }
         };
         Report {

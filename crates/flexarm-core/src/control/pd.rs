@@ -6,10 +6,12 @@
 //! kp2 (and the steady centrifugal torque of the rotation at theta1_dot = rate),
 //! so that in the steady motion the PD presses with the set force; without it, the elbow
 //! that puts the rigid tip `approach_margin` past the surface (it then presses
-//! only through its stiffness). No phases in the law; the log's phase is latched
+//! only through its stiffness). On any other surface the references move with
+//! the point `s*(t)`: the loaded configuration there plus the balancing torques of
+//! both joints over kp ([`Pd::reference`]). No phases in the law; the log's phase is latched
 //! at first touch. docs/controller.md, "Baseline force controllers".
 
-use super::task::{rigid_gravity, rigid_joint_terms, Latch, Task};
+use super::task::{rigid_gravity, rigid_joint_terms, wrap, JointReference, Latch, Task};
 use super::{Controller, Report, Sensors};
 use crate::error::Error;
 use crate::model::Model;
@@ -41,19 +43,47 @@ pub struct Pd {
 impl Pd {
     /// The PD and its elbow reference.
     pub fn new(model: &Model, task: Task, gains: PdGains) -> Self {
-        let elbow_reference = if gains.press && gains.stiffness[1] > 0.0 {
-            let (th2, tau2) = task.loaded_elbow(model, task.config.force_desired);
-            // The joint-2 torque of the steady rotation along the reference (the
-            // centrifugal load of link 2 at theta1_dot = rate), which the PD does
-            // not compensate: 0.0066 N m, 1.5 % of the pressing torque, in the
-            // paper's case.
-            let rate = task.config.theta1_rate;
-            let steady = rigid_joint_terms(model, [0.0, th2], [rate, 0.0]).1[1] - rigid_joint_terms(model, [0.0, th2], [0.0; 2]).1[1];
-            th2 + (tau2 + steady) / gains.stiffness[1]
-        } else {
-            task.elbow_approach
+        let elbow_reference = match task.loaded_elbow(model, task.config.force_desired) {
+            Some((th2, tau2)) if gains.press && gains.stiffness[1] > 0.0 => {
+                // The joint-2 torque of the steady rotation along the reference (the
+                // centrifugal load of link 2 at theta1_dot = rate), which the PD does
+                // not compensate: 0.0066 N m, 1.5 % of the pressing torque, in the
+                // paper's case.
+                let rate = task.config.theta1_rate;
+                let steady =
+                    rigid_joint_terms(model, [0.0, th2], [rate, 0.0]).1[1] - rigid_joint_terms(model, [0.0, th2], [0.0; 2]).1[1];
+                th2 + (tau2 + steady) / gains.stiffness[1]
+            }
+            _ => task.elbow_approach,
         };
         Self { task, gains, elbow_reference, latch: Latch::default() }
+    }
+
+    /// The joint reference at time `t` on a surface other than the circle about
+    /// joint 1 (where the reference is `[theta1*(t), elbow_reference]`): with
+    /// `press`, the loaded configuration at `s*(t)` ([`Task::loaded_configuration`])
+    /// plus, on each joint with `kp > 0`, the torque that balances the set force
+    /// there and the rigid arm's velocity torques of the steady motion along the
+    /// reference, over kp; without it, the rigid tip `approach_margin` past the
+    /// surface. The rates are those of the reference point moving along the
+    /// surface.
+    pub fn reference(&self, model: &Model, t: f64) -> JointReference {
+        let task = &self.task;
+        let g = &self.gains;
+        if !g.press {
+            return task.cartesian_reference(model, t, task.config.approach_margin);
+        }
+        let moving = task.cartesian_reference(model, t, 0.0);
+        let (theta_c, tau_c) = task.loaded_configuration(model, t, task.config.force_desired);
+        let steady = rigid_joint_terms(model, theta_c, moving.theta_dot).1;
+        let rest = rigid_joint_terms(model, theta_c, [0.0; 2]).1;
+        let mut theta = theta_c;
+        for i in 0..2 {
+            if g.stiffness[i] > 0.0 {
+                theta[i] += (tau_c[i] + steady[i] - rest[i]) / g.stiffness[i];
+            }
+        }
+        JointReference { theta, theta_dot: moving.theta_dot }
     }
 }
 
@@ -68,6 +98,14 @@ impl Controller for Pd {
         let (theta, w) = (s.theta(), s.theta_dot());
         let g = &self.gains;
         let grav = rigid_gravity(model, theta);
+        if self.task.constraint.is_none() {
+            let r = self.reference(model, s.t);
+            // theta1 wrapped: the reference's angle is atan2's, the arm's is not.
+            return Ok([
+                g.stiffness[0] * wrap(r.theta[0] - theta[0]) - g.damping[0] * (w[0] - r.theta_dot[0]) + grav[0],
+                g.stiffness[1] * (r.theta[1] - theta[1]) - g.damping[1] * (w[1] - r.theta_dot[1]) + grav[1],
+            ]);
+        }
         let th1d = self.task.theta1_desired(s.t);
         let rate = self.task.config.theta1_rate;
         Ok([
@@ -78,7 +116,10 @@ impl Controller for Pd {
 
     fn report(&self, model: &Model, t: f64, a: &[f64]) -> Report {
         Report {
-            theta_desired: [self.task.theta1_desired(t), self.elbow_reference],
+            theta_desired: match self.task.constraint {
+                Some(_) => [self.task.theta1_desired(t), self.elbow_reference],
+                None => self.reference(model, t).theta,
+            },
             lambda_desired: self.task.lambda_desired(model, a),
             lambda_form: self.task.config.lambda_form,
             phase: self.latch.phase.into(),

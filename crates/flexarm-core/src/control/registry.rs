@@ -19,6 +19,9 @@ use crate::torque_file::TorqueSchedule;
 /// plant has (`None`: free motion). The Hamiltonian laws need a surface; the
 /// external law starts without torques (see [`External`]).
 pub fn from_scenario(scenario: &Scenario, model: &Model, surface: Option<Surface>) -> Result<Box<dyn Controller>, Error> {
+    // Every law is given the surface it believes in: the plant's moved by
+    // controller.surface_error along its outward normal (the plant keeps the true one).
+    let surface = surface.map(|s| s.shifted(scenario.file.controller.surface_error));
     let k = &scenario.file.controller;
     let lambda_form = lambda_form(scenario);
     match k.kind.as_str() {
@@ -39,20 +42,7 @@ pub fn from_scenario(scenario: &Scenario, model: &Model, surface: Option<Surface
                     .into());
             };
             let (a, _) = scenario.initial_state();
-            let Some(circle) = surface.centred() else {
-                return Err(scenario
-                    .error_at(
-                        "controller.kind",
-                        format!(
-                            "\"{kind}\" runs on a circle about joint 1 only (surface.shape = \"circle\", center = [0, 0]); \
-                             this surface is a {}",
-                            surface.describe()
-                        ),
-                    )
-                    .into());
-            };
-            let constraint = JointConstraint::new(circle, elbow_branch(&k.elbow, a[1]));
-            let task = Task::new(model, task_config(scenario), constraint);
+            let task = Task::new(model, task_config(scenario, model, &surface), surface, elbow_branch(&k.elbow, a[1]));
             Ok(match kind {
                 "hybrid" => {
                     let h = &k.hybrid;
@@ -179,12 +169,20 @@ pub fn hamiltonian_config(scenario: &Scenario) -> ControllerConfig {
     }
 }
 
-/// The shared settings of the baseline laws from `[controller]`.
-pub fn task_config(scenario: &Scenario) -> TaskConfig {
+/// The shared settings of the baseline laws from `[controller]`, for the laws'
+/// `surface`: an absent `arc_length_desired.offset` is the arc length of the
+/// initial tip's foot on that surface.
+pub fn task_config(scenario: &Scenario, model: &Model, surface: &Surface) -> TaskConfig {
     let k = &scenario.file.controller;
+    let arc_offset = k.arc_length_desired.offset.unwrap_or_else(|| {
+        let (a, _) = scenario.initial_state();
+        surface.arc_length(model.tip_position(&a))
+    });
     TaskConfig {
         theta1_offset: k.theta1_desired.offset,
         theta1_rate: k.theta1_desired.rate,
+        arc_offset,
+        arc_rate: k.arc_length_desired.rate,
         force_desired: k.force_desired,
         approach_margin: k.approach_margin,
         approach_ki: [k.ki[0], k.ki[1]],

@@ -8,7 +8,7 @@
 
 use super::{lambda_in_form, ControlPhase, LambdaForm};
 use crate::beam::MAX_MODES;
-use crate::constraint::{CentredCircle, JointConstraint};
+use crate::constraint::{CentredCircle, JointConstraint, Shape, Surface};
 use crate::linalg::{cholesky_in_place, cholesky_solve_in_place};
 use crate::model::Model;
 
@@ -86,7 +86,7 @@ fn dot(a: [f64; 2], b: [f64; 2]) -> f64 {
 
 /// Angle wrapped to (-pi, pi].
 #[inline]
-fn wrap(x: f64) -> f64 {
+pub fn wrap(x: f64) -> f64 {
     let tau = 2.0 * std::f64::consts::PI;
     let y = x.rem_euclid(tau);
     if y > std::f64::consts::PI {
@@ -134,10 +134,14 @@ pub fn mjj_times(m: &[f64; 3], u: [f64; 2]) -> [f64; 2] {
 /// The settings every baseline law shares (scenario `[controller]`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct TaskConfig {
-    /// `theta1*(t) = offset + rate t`: offset, rad.
+    /// `theta1*(t) = offset + rate t` (the circle about joint 1): offset, rad.
     pub theta1_offset: f64,
     /// Rate, rad/s.
     pub theta1_rate: f64,
+    /// `s*(t) = offset + rate t`, the arc length along any other surface: offset, m.
+    pub arc_offset: f64,
+    /// Rate, m/s.
+    pub arc_rate: f64,
     /// Set normal force, N.
     pub force_desired: f64,
     /// Approach aim past the surface, m.
@@ -161,47 +165,99 @@ pub struct TaskState {
     pub jac: [[f64; 2]; 2],
     /// Normal into the free side at the rigid tip.
     pub n: [f64; 2],
-    /// Tangent (`n` turned by +90 degrees).
+    /// Tangent: on the circle about joint 1 `n` turned by +90 degrees; on any
+    /// other surface the outward normal turned by +90 degrees (the direction of
+    /// increasing arc length, [`Surface::frame`]).
     pub t: [f64; 2],
     /// Rigid-tip velocity `J_R theta_dot`, m/s.
     pub r_dot: [f64; 2],
-    /// Tangential error `e_t = s |r_R| (phi_R - phi*)` along `t`, m (arc length).
+    /// Tangential error along `t`, m (arc length): `s |r_R| (phi_R - phi*)` on the
+    /// circle about joint 1; `arc_length(r_R) - s*(t)` (wrapped on a circle)
+    /// elsewhere.
     pub e_t: f64,
-    /// Its rate `t . r_dot - s |r_R| theta1_rate`, m/s.
+    /// Its rate, m/s: `t . r_dot - s |r_R| theta1_rate` on the circle about joint
+    /// 1; `t . r_dot - arc_rate` elsewhere.
     pub e_t_dot: f64,
 }
 
 /// The shared task: surface, elbow branch, tangential reference, set force and the
 /// approach law. Built once; read-only in the loop.
+///
+/// On the circle about joint 1 (the paper's surface) the tangential reference is
+/// `theta1*(t)` and the elbow references are fixed; on every other surface it is
+/// the arc length `s*(t)` and the joint references come from the rigid arm's
+/// inverse kinematics to a point that moves along the surface.
 #[derive(Clone, Debug)]
 pub struct Task {
     /// Settings.
     pub config: TaskConfig,
-    /// The surface and the elbow branch.
-    pub constraint: JointConstraint,
-    /// The rigid elbow on the surface (`dE = 0`), rad.
+    /// The surface the laws know (the plant's, moved by `controller.surface_error`).
+    pub surface: Surface,
+    /// Elbow branch sigma: +1 for theta2 > 0, -1 for theta2 < 0.
+    pub branch: f64,
+    /// The joint constraint on the circle about joint 1; `None` on every other
+    /// surface.
+    pub constraint: Option<JointConstraint>,
+    /// The rigid elbow on the surface (`dE = 0`), rad: on the circle about joint
+    /// 1; elsewhere at the reference point of t = 0.
     pub elbow_on_surface: f64,
     /// The rigid elbow on the approach circle (`approach_margin` past the
-    /// surface), rad.
+    /// surface), rad; elsewhere at the approach point of t = 0.
     pub elbow_approach: f64,
     /// Polar angle of the rigid tip in link 1's frame with the rigid elbow on the
-    /// surface, rad: `phi*(t) = theta1*(t) + psi_s`.
+    /// surface, rad: `phi*(t) = theta1*(t) + psi_s` (circle about joint 1; 0
+    /// elsewhere).
     pub psi_surface: f64,
     /// Static tip compliance of the beam, `phi(l2)^T K^-1 phi(l2)`, m/N: the tip
     /// deflection per newton of tip force across the beam.
     pub tip_compliance: f64,
 }
 
+/// A joint-space reference of the rigid arm: angles (rad) and rates (rad/s).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct JointReference {
+    /// `[theta1*, theta2*]`, rad.
+    pub theta: [f64; 2],
+    /// `[theta1_dot*, theta2_dot*]`, rad/s.
+    pub theta_dot: [f64; 2],
+}
+
+/// The rigid arm's inverse kinematics: the joint angles that put the rigid tip at
+/// `p` (m, base frame) on the elbow branch `branch` (sign of theta2), and whether
+/// `p` is reachable (`l1 - l2| <= |p| <= l1 + l2`; otherwise the nearest reachable
+/// elbow, the arm pointing at `p`).
+#[inline]
+pub fn rigid_ik(model: &Model, p: [f64; 2], branch: f64) -> ([f64; 2], bool) {
+    let l1 = model.params.link1.length;
+    let l2 = model.params.link2.length;
+    let c2 = (p[0] * p[0] + p[1] * p[1] - l1 * l1 - l2 * l2) / (2.0 * l1 * l2);
+    let th2 = branch * c2.clamp(-1.0, 1.0).acos();
+    let th1 = p[1].atan2(p[0]) - (l2 * th2.sin()).atan2(l1 + l2 * th2.cos());
+    ([th1, th2], c2.abs() <= 1.0)
+}
+
 impl Task {
-    /// The task for `model` and the surface of `constraint`.
-    pub fn new(model: &Model, config: TaskConfig, constraint: JointConstraint) -> Self {
-        let surface = constraint.surface;
-        let (th2s, _) = constraint.elbow_angle_at_radius(model, surface.radius, 0.0);
-        let margin_radius = surface.radius - surface.side.sign() * config.approach_margin;
-        let (th2a, _) = constraint.elbow_angle_at_radius(model, margin_radius, 0.0);
-        let l1 = model.params.link1.length;
-        let l2 = model.params.link2.length;
-        let psi = (l2 * th2s.sin()).atan2(l1 + l2 * th2s.cos());
+    /// The task for `model` on `surface` (the one the laws know), on the elbow
+    /// branch of sign `branch`.
+    pub fn new(model: &Model, config: TaskConfig, surface: Surface, branch: f64) -> Self {
+        let constraint = surface.centred().map(|c| JointConstraint::new(c, branch));
+        let branch = if branch < 0.0 { -1.0 } else { 1.0 };
+        let (th2s, th2a, psi) = match constraint {
+            Some(constraint) => {
+                let surface = constraint.surface;
+                let (th2s, _) = constraint.elbow_angle_at_radius(model, surface.radius, 0.0);
+                let margin_radius = surface.radius - surface.side.sign() * config.approach_margin;
+                let (th2a, _) = constraint.elbow_angle_at_radius(model, margin_radius, 0.0);
+                let l1 = model.params.link1.length;
+                let l2 = model.params.link2.length;
+                (th2s, th2a, (l2 * th2s.sin()).atan2(l1 + l2 * th2s.cos()))
+            }
+            None => {
+                let on = Self::point_on(&surface, config.arc_offset, 0.0);
+                let aim = Self::point_on(&surface, config.arc_offset, config.approach_margin);
+                (rigid_ik(model, on, branch).0[1], rigid_ik(model, aim, branch).0[1], 0.0)
+            }
+        };
         // phi^T K^-1 phi by a Cholesky solve of the modal stiffness.
         let n = model.modes();
         let mut k = model.beam.k.clone();
@@ -212,67 +268,196 @@ impl Task {
         } else {
             0.0
         };
-        Self { config, constraint, elbow_on_surface: th2s, elbow_approach: th2a, psi_surface: psi, tip_compliance }
+        Self {
+            config,
+            surface,
+            branch,
+            constraint,
+            elbow_on_surface: th2s,
+            elbow_approach: th2a,
+            psi_surface: psi,
+            tip_compliance,
+        }
     }
 
-    /// The surface.
-    pub fn surface(&self) -> CentredCircle {
-        self.constraint.surface
+    /// The point of `surface` at arc length `s` moved `depth` (m) past it (against
+    /// the normal into the free side).
+    #[inline]
+    fn point_on(surface: &Surface, s: f64, depth: f64) -> [f64; 2] {
+        let p = surface.point_at(s);
+        let (n, _) = surface.frame(p);
+        [p[0] - depth * n[0], p[1] - depth * n[1]]
     }
 
-    /// `theta1*(t)`, rad.
+    /// The circle about joint 1 the laws know, if the surface is one.
+    #[inline]
+    pub fn centred(&self) -> Option<CentredCircle> {
+        self.constraint.map(|c| c.surface)
+    }
+
+    /// `theta1*(t)`, rad (the circle about joint 1).
     #[inline]
     pub fn theta1_desired(&self, t: f64) -> f64 {
         self.config.theta1_offset + self.config.theta1_rate * t
     }
 
+    /// `s*(t)`, m (every other surface).
+    #[inline]
+    pub fn arc_desired(&self, t: f64) -> f64 {
+        self.config.arc_offset + self.config.arc_rate * t
+    }
+
+    /// The surface frame at the point `p`: the normal into the free side and the
+    /// tangent of [`TaskState::t`].
+    #[inline]
+    pub fn frame(&self, p: [f64; 2]) -> ([f64; 2], [f64; 2]) {
+        match self.centred() {
+            Some(c) => surface_frame(&c, p),
+            None => self.surface.frame(p),
+        }
+    }
+
     /// The tangential task at time `t`, joint angles `theta` and rates `w`.
     pub fn state(&self, model: &Model, t: f64, theta: [f64; 2], w: [f64; 2]) -> TaskState {
-        let surface = self.surface();
-        let s = surface.side.sign();
         let (r, jac) = rigid_tip_jacobian(model, theta);
-        let (n, tv) = surface_frame(&surface, r);
-        let rho = r[0].hypot(r[1]);
-        let phi = r[1].atan2(r[0]);
-        let phi_des = self.theta1_desired(t) + self.psi_surface;
         let r_dot = j_times(&jac, w);
-        let e_t = s * rho * wrap(phi - phi_des);
-        let e_t_dot = dot(tv, r_dot) - s * rho * self.config.theta1_rate;
-        TaskState { r, jac, n, t: tv, r_dot, e_t, e_t_dot }
+        match self.centred() {
+            Some(surface) => {
+                let s = surface.side.sign();
+                let (n, tv) = surface_frame(&surface, r);
+                let rho = r[0].hypot(r[1]);
+                let phi = r[1].atan2(r[0]);
+                let phi_des = self.theta1_desired(t) + self.psi_surface;
+                let e_t = s * rho * wrap(phi - phi_des);
+                let e_t_dot = dot(tv, r_dot) - s * rho * self.config.theta1_rate;
+                TaskState { r, jac, n, t: tv, r_dot, e_t, e_t_dot }
+            }
+            None => {
+                let (n, tv) = self.surface.frame(r);
+                let e_t = self.surface.arc_difference(self.surface.arc_length(r), self.arc_desired(t));
+                let e_t_dot = dot(tv, r_dot) - self.config.arc_rate;
+                TaskState { r, jac, n, t: tv, r_dot, e_t, e_t_dot }
+            }
+        }
     }
 
-    /// Normal error of the rigid tip from the circle of radius `radius` about
-    /// joint 1, along `n` (m; > 0 on the free side of that circle), and its rate
-    /// (m/s).
+    /// Normal error of the rigid tip from the surface moved `depth` (m) past it
+    /// (into the body), along `n` (m; > 0 on the free side of that moved surface),
+    /// and its rate (m/s).
     #[inline]
-    pub fn normal_error(&self, ts: &TaskState, radius: f64) -> (f64, f64) {
-        let s = self.surface().side.sign();
-        (s * (ts.r[0].hypot(ts.r[1]) - radius), dot(ts.n, ts.r_dot))
+    pub fn normal_error(&self, ts: &TaskState, depth: f64) -> (f64, f64) {
+        let e = match self.centred() {
+            Some(c) => {
+                let s = c.side.sign();
+                s * (ts.r[0].hypot(ts.r[1]) - (c.radius - s * depth))
+            }
+            None => self.surface.distance(ts.r) + depth,
+        };
+        (e, dot(ts.n, ts.r_dot))
     }
 
-    /// The radius the approach aims the rigid tip at, m.
+    /// The velocity-product part of the normal error's second derivative at zero
+    /// rigid-tip acceleration besides `n . J_R_dot theta_dot`, m/s^2: moving along
+    /// a curved surface needs the centripetal part `s (t . r_dot)^2 / |r - c|`
+    /// (zero on a line).
     #[inline]
-    pub fn approach_radius(&self) -> f64 {
-        let surface = self.surface();
-        surface.radius - surface.side.sign() * self.config.approach_margin
+    pub fn normal_curvature_term(&self, ts: &TaskState) -> f64 {
+        let vt = dot(ts.t, ts.r_dot);
+        match self.surface.shape {
+            _ if self.constraint.is_some() => self.surface.side.sign() * vt * vt / ts.r[0].hypot(ts.r[1]),
+            Shape::Circle { center, .. } => self.surface.side.sign() * vt * vt / (ts.r[0] - center[0]).hypot(ts.r[1] - center[1]),
+            Shape::Line { .. } => 0.0,
+        }
+    }
+
+    /// The depth (m) the approach aims past the surface: `approach_margin`.
+    #[inline]
+    pub fn approach_depth(&self) -> f64 {
+        self.config.approach_margin
+    }
+
+    /// The radius the approach aims the rigid tip at, m (the circle about joint 1;
+    /// `None` elsewhere).
+    #[inline]
+    pub fn approach_radius(&self) -> Option<f64> {
+        self.centred().map(|c| c.radius - c.side.sign() * self.config.approach_margin)
+    }
+
+    /// On a surface other than the circle about joint 1: the joint reference that
+    /// puts the rigid tip on the point of the surface at `s*(t)` moved `depth` (m)
+    /// past it, and its rate (the point moves along the surface at `arc_rate`).
+    /// Where the point is out of reach, the nearest reachable elbow; at a singular
+    /// rigid Jacobian, zero rates.
+    pub fn cartesian_reference(&self, model: &Model, t: f64, depth: f64) -> JointReference {
+        let s = self.arc_desired(t);
+        let p = Self::point_on(&self.surface, s, depth);
+        let (theta, _) = rigid_ik(model, p, self.branch);
+        // dp/ds = t (1 - depth s kappa): the moved point of a circle runs on a
+        // circle of radius R - s depth.
+        let (_, tv) = self.surface.frame(p);
+        let scale = 1.0 - depth * self.surface.side.sign() * self.surface.curvature();
+        let p_dot = [tv[0] * scale * self.config.arc_rate, tv[1] * scale * self.config.arc_rate];
+        let (_, jac) = rigid_tip_jacobian(model, theta);
+        let theta_dot = j_solve(&jac, p_dot).unwrap_or([0.0; 2]);
+        JointReference { theta, theta_dot }
+    }
+
+    /// The acceleration of the reference point `depth` (m) past the surface at
+    /// `s*(t)`, m/s^2 (base frame): zero on a line; on a circle the centripetal
+    /// `-v^2 / rho` towards the centre, `rho = R - s depth` and `v = arc_rate rho /
+    /// R` its radius and speed (every surface but the circle about joint 1).
+    pub fn reference_acceleration(&self, t: f64, depth: f64) -> [f64; 2] {
+        match self.surface.shape {
+            Shape::Circle { center, radius } => {
+                let p = Self::point_on(&self.surface, self.arc_desired(t), depth);
+                let (dx, dy) = (p[0] - center[0], p[1] - center[1]);
+                let rho = dx.hypot(dy);
+                let v = self.config.arc_rate * rho / radius;
+                if rho > 0.0 {
+                    [-v * v * dx / (rho * rho), -v * v * dy / (rho * rho)]
+                } else {
+                    [0.0; 2]
+                }
+            }
+            Shape::Line { .. } => [0.0; 2],
+        }
     }
 
     /// The shared approach law: the realisable law's approach on the rigid model
     /// (computed torque on the joint block with the paper's error dynamics about
-    /// `[theta1*(t), elbow_approach]`), torques N m. Joint space, because the
-    /// paper's arm starts stretched out, where `J_R` is singular.
+    /// `[theta1*(t), elbow_approach]` on the circle about joint 1; elsewhere about
+    /// the inverse kinematics of the point `approach_margin` past the surface at
+    /// `s*(t)`, with its rates), torques N m. Joint space, because the paper's arm
+    /// starts stretched out, where `J_R` is singular.
     pub fn approach_torque(&self, model: &Model, t: f64, theta: [f64; 2], w: [f64; 2]) -> [f64; 2] {
         let c = &self.config;
         let (mjj, nj) = rigid_joint_terms(model, theta, w);
-        let u1 = -c.approach_kp[0] * (w[0] - c.theta1_rate) - c.approach_ki[0] * (theta[0] - self.theta1_desired(t));
-        let u2 = -c.approach_kp[1] * w[1] - c.approach_ki[1] * (theta[1] - self.elbow_approach);
+        let (u1, u2) = if self.constraint.is_some() {
+            (
+                -c.approach_kp[0] * (w[0] - c.theta1_rate) - c.approach_ki[0] * (theta[0] - self.theta1_desired(t)),
+                -c.approach_kp[1] * w[1] - c.approach_ki[1] * (theta[1] - self.elbow_approach),
+            )
+        } else {
+            let r = self.cartesian_reference(model, t, c.approach_margin);
+            (
+                -c.approach_kp[0] * (w[0] - r.theta_dot[0]) - c.approach_ki[0] * wrap(theta[0] - r.theta[0]),
+                -c.approach_kp[1] * (w[1] - r.theta_dot[1]) - c.approach_ki[1] * (theta[1] - r.theta[1]),
+            )
+        };
         let m = mjj_times(&mjj, [u1, u2]);
         [m[0] + nj[0], m[1] + nj[1]]
     }
 
-    /// `[theta1*(t), theta2*]` in a phase: the approach elbow before the touch, the
-    /// rigid elbow on the surface after.
-    pub fn theta_desired(&self, t: f64, phase: ControlPhase) -> [f64; 2] {
+    /// `[theta1*, theta2*]` in a phase: on the approach aim before the touch, on
+    /// the surface (rigid tip) after.
+    pub fn theta_desired(&self, model: &Model, t: f64, phase: ControlPhase) -> [f64; 2] {
+        let depth = match phase {
+            ControlPhase::Approach => self.config.approach_margin,
+            ControlPhase::Contact => 0.0,
+        };
+        if self.constraint.is_none() {
+            return self.cartesian_reference(model, t, depth).theta;
+        }
         let th2 = match phase {
             ControlPhase::Approach => self.elbow_approach,
             ControlPhase::Contact => self.elbow_on_surface,
@@ -281,10 +466,9 @@ impl Task {
     }
 
     /// The set force in the log's multiplier form at `a`: `F*` (cartesian, N) or
-    /// `|dg/dtheta2| F*` (joint, N m).
+    /// `|dg/dtheta2| F*` (joint, N m; the circle about joint 1 only).
     pub fn lambda_desired(&self, model: &Model, a: &[f64]) -> [f64; 2] {
-        let surface = self.surface().into();
-        [lambda_in_form(self.config.lambda_form, &surface, model, a, self.config.force_desired), 0.0]
+        [lambda_in_form(self.config.lambda_form, &self.surface, model, a, self.config.force_desired), 0.0]
     }
 
     /// The beam's static compliance along the normal at joint angles `theta`, m/N:
@@ -292,17 +476,19 @@ impl Task {
     /// [-sin theta12, cos theta12]`), which moves the true tip by `c_tip (n . b)^2 F`
     /// along `n` from the rigid tip.
     pub fn normal_compliance(&self, model: &Model, theta: [f64; 2]) -> f64 {
-        let (n, _) = surface_frame(&self.surface(), rigid_tip(model, theta));
+        let (n, _) = self.frame(rigid_tip(model, theta));
         let (s12, c12) = (theta[0] + theta[1]).sin_cos();
         let nb = -n[0] * s12 + n[1] * c12;
         self.tip_compliance * nb * nb
     }
 
-    /// The elbow at which the true tip rests on the surface while pressing with
-    /// `force` (N), the beam bent by it, and the joint-2 torque that balances that
-    /// force there (N m): a fixed point of `theta2 = f(dE)`, `dE = c_tip F (n . b)`.
-    pub fn loaded_elbow(&self, model: &Model, force: f64) -> (f64, f64) {
-        let surface = self.surface();
+    /// The elbow at which the true tip rests on the circle about joint 1 while
+    /// pressing with `force` (N), the beam bent by it, and the joint-2 torque that
+    /// balances that force there (N m): a fixed point of `theta2 = f(dE)`, `dE =
+    /// c_tip F (n . b)`. `None` on other surfaces ([`Task::loaded_configuration`]).
+    pub fn loaded_elbow(&self, model: &Model, force: f64) -> Option<(f64, f64)> {
+        let constraint = self.constraint?;
+        let surface = constraint.surface;
         let l2 = model.params.link2.length;
         let mut th2 = self.elbow_on_surface;
         let mut de = 0.0;
@@ -314,7 +500,7 @@ impl Task {
             let (n, _) = surface_frame(&surface, tip);
             let nb = -n[0] * s2 + n[1] * c2;
             let de_new = self.tip_compliance * force * nb;
-            th2 = self.constraint.elbow_angle_at_radius(model, surface.radius, de_new).0;
+            th2 = constraint.elbow_angle_at_radius(model, surface.radius, de_new).0;
             if (de_new - de).abs() < 1e-15 {
                 break;
             }
@@ -322,7 +508,40 @@ impl Task {
         }
         let (s2, c2) = th2.sin_cos();
         let g_theta2 = surface.gap_terms_trig(model, s2, c2, de).g_theta2;
-        (th2, -g_theta2 * force)
+        Some((th2, -g_theta2 * force))
+    }
+
+    /// The loaded configuration on any surface at time `t`: the joint angles at
+    /// which the true tip, the beam bent by the tip force `force n` (N), rests on
+    /// the surface at `s*(t)`, and the joint torques that balance that force there
+    /// at rest (N m): `tau = -J_theta^T n F`, with `J_theta` the true tip's joint
+    /// Jacobian. A fixed point of `r_R(theta) = p - dE b(theta)`, `dE = c_tip F (n .
+    /// b)`, solved by the rigid inverse kinematics.
+    pub fn loaded_configuration(&self, model: &Model, t: f64, force: f64) -> ([f64; 2], [f64; 2]) {
+        let p = self.surface.point_at(self.arc_desired(t));
+        let (n, _) = self.surface.frame(p);
+        let mut theta = rigid_ik(model, p, self.branch).0;
+        let mut de = 0.0;
+        for _ in 0..50 {
+            let (s12, c12) = (theta[0] + theta[1]).sin_cos();
+            let nb = -n[0] * s12 + n[1] * c12;
+            let de_new = self.tip_compliance * force * nb;
+            theta = rigid_ik(model, [p[0] + de_new * s12, p[1] - de_new * c12], self.branch).0;
+            if (de_new - de).abs() < 1e-15 {
+                de = de_new;
+                break;
+            }
+            de = de_new;
+        }
+        // J_theta = J_R + dE d b / d theta, d b / d theta_i = -[cos theta12, sin theta12].
+        let (_, mut jac) = rigid_tip_jacobian(model, theta);
+        let (s12, c12) = (theta[0] + theta[1]).sin_cos();
+        for k in 0..2 {
+            jac[0][k] -= de * c12;
+            jac[1][k] -= de * s12;
+        }
+        let jn = jt_times(&jac, n);
+        (theta, [-jn[0] * force, -jn[1] * force])
     }
 }
 
@@ -434,13 +653,15 @@ mod tests {
         let config = TaskConfig {
             theta1_offset: 0.0,
             theta1_rate: 0.5,
+            arc_offset: 0.0,
+            arc_rate: 0.1,
             force_desired: 1.0,
             approach_margin: 0.01,
             approach_ki: [5.0; 2],
             approach_kp: [5.0; 2],
             lambda_form: LambdaForm::Joint,
         };
-        let task = Task::new(&model, config, JointConstraint::new(surface, 1.0));
+        let task = Task::new(&model, config, surface.into(), 1.0);
         let b = &model.params.link2;
         let k = 3.0 * b.youngs_modulus * b.area_moment / b.length.powi(3);
         assert!((task.tip_compliance * k - 1.0).abs() < 0.01, "{} vs {}", 1.0 / task.tip_compliance, k);
