@@ -246,3 +246,126 @@ fn force_pi_reaches_the_set_force_on_the_wall() {
 fn pd_reaches_the_set_force_on_the_wall() {
     check_run(&wall("pd", &[]), "pd", 1.0);
 }
+
+/// `sc` with `controller.surface_error = e` (m): the laws know the surface moved
+/// by `e` along its outward normal; the plant keeps the true one.
+fn with_surface_error(sc: &Scenario, e: f64) -> Scenario {
+    let text = sc.text.replacen("force_desired = 1.0", &format!("force_desired = 1.0\nsurface_error = {e:?}"), 1);
+    assert!(text.contains("surface_error"));
+    Scenario::parse(&text, sc.path.clone()).unwrap()
+}
+
+/// The series spring along the surface normal between the set point a law
+/// presses from and the tip, N/m: the law's own compliance along the normal at
+/// the rigid tip (impedance: `1 / K_n`; pd: `n^T J_R Kp^-1 J_R^T n`, the joint
+/// springs seen at the tip, which the frictionless surface loads along `n` only)
+/// plus the beam's `c_n`, at the run's last joint angles.
+fn series_stiffness(sim: &Simulator, theta: [f64; 2]) -> f64 {
+    let model = sim.model();
+    let c = sim.controller().as_any();
+    let (law_compliance, task) = if let Some(l) = c.downcast_ref::<Impedance>() {
+        (1.0 / l.gains.normal_stiffness, &l.task)
+    } else {
+        // The joint springs against the contact force's own change with the
+        // configuration: Kp dtheta = d(J_R^T n F)/dtheta dtheta + J_R^T n dF, so the
+        // joints' stiffness is Kp - F H with H = d(J_R^T n)/dtheta (by central
+        // differences), and the compliance along n is n^T J_R (Kp - F H)^-1 J_R^T n.
+        let l = c.downcast_ref::<Pd>().unwrap();
+        let jtn = |th: [f64; 2]| {
+            let (r, j) = task::rigid_tip_jacobian(model, th);
+            task::jt_times(&j, l.task.frame(r).0)
+        };
+        let h = 1e-6;
+        let mut k = [[l.gains.stiffness[0], 0.0], [0.0, l.gains.stiffness[1]]];
+        for col in 0..2 {
+            let (mut p, mut m) = (theta, theta);
+            p[col] += h;
+            m[col] -= h;
+            let (gp, gm) = (jtn(p), jtn(m));
+            for row in 0..2 {
+                k[row][col] -= l.task.config.force_desired * (gp[row] - gm[row]) / (2.0 * h);
+            }
+        }
+        let jn = jtn(theta);
+        let x = task::j_solve(&k, jn).unwrap();
+        (jn[0] * x[0] + jn[1] * x[1], &l.task)
+    };
+    1.0 / (law_compliance + task.normal_compliance(model, theta))
+}
+
+/// Runs `sc` to its end and returns the mean normal force over the last 3 s, the
+/// simulator (its law) and the last joint angles.
+fn mean_force(sc: &Scenario) -> (f64, Simulator, [f64; 2]) {
+    let mut sim = Simulator::new(sc).unwrap();
+    let stats = sim.run().unwrap();
+    let log = sim.take_log();
+    let m = measure(&sim, &log, &stats);
+    let n = log.len();
+    assert!(log.in_contact[n - 1] && m.gap < 1e-9 && m.last_release < 5.0, "{m:?}");
+    let theta = [log.theta[2 * (n - 1)], log.theta[2 * (n - 1) + 1]];
+    (m.force_mean, sim, theta)
+}
+
+/// A 5 mm error in the surface the laws know (robustness, issue 13). The laws
+/// that measure the force (hybrid, force-pi) still press with the set force:
+/// their integral removes any offset. The two that press through a spring from
+/// a set point placed by the believed surface (impedance, pd) are off by the
+/// error times the series stiffness between set point and tip, `-s e / (c_law +
+/// c_n)`, with `s` the free side's sign: on the circle (free side outside) the
+/// believed surface lies 5 mm out, so they press less; on the wall (free side
+/// inside) 5 mm into the wall, so they press more.
+fn surface_error_case(make: fn(&str, &[(&str, &str)]) -> Scenario, side: f64) {
+    let e = 0.005;
+    for kind in ["hybrid", "force-pi"] {
+        let sc = with_surface_error(&make(kind, &[]), e);
+        if kind == "hybrid" && side < 0.0 {
+            // On the wall the hybrid law fails: the wall is 5 mm nearer than it
+            // believes, so the approach (aimed 15 mm into the true wall) still
+            // closes at about 7 mm/s at the touch; the tip rebounds, and after the
+            // 0.5 s ramp each new touch gets the whole set force as a step, which
+            // lifts the tip off again (the beam is non-minimum phase) while the
+            // selection returns the normal to position control: it chatters on
+            // the wall and never presses (docs/comparison.md).
+            let mut sim = Simulator::new(&sc).unwrap();
+            let stats = sim.run().unwrap();
+            let log = sim.take_log();
+            let m = measure(&sim, &log, &stats);
+            println!("{kind}, e = 5 mm: {m:?}");
+            assert!(m.contact_events > 20 && m.force_mean < 0.1, "{m:?}");
+            continue;
+        }
+        let (f, _, _) = mean_force(&sc);
+        println!("{kind}, e = 5 mm: mean force {f} N");
+        assert!((f - 1.0).abs() < 0.02, "{kind}: {f} N with a 5 mm surface error");
+    }
+    for kind in ["impedance", "pd"] {
+        let exact = make(kind, &[]);
+        let (f0, _, _) = mean_force(&exact);
+        let (f, sim, theta) = mean_force(&with_surface_error(&exact, e));
+        if kind == "pd" && side < 0.0 {
+            // On the wall the pd fails: it folds its elbow from the start and hits
+            // the wall, 5 mm nearer than its design, at 0.5 s still swinging; on the
+            // frictionless wall nothing holds the tip along it but the joint
+            // springs, and it slides down to Y = -0.71 m, through the stretched-out
+            // arm onto the other elbow branch, where it presses with about 3 N
+            // against a design of 1 N (docs/comparison.md).
+            println!("{kind}, e = 5 mm: mean force {f} N (exact surface {f0} N), theta {theta:?}");
+            assert!(theta[1] < 0.0 && f > 2.0, "{kind}: theta {theta:?}, {f} N");
+            continue;
+        }
+        let k = series_stiffness(&sim, theta);
+        let expected = -side * e * k;
+        println!("{kind}, e = 5 mm: mean force {f} N (exact surface {f0} N), shift {} N, series spring {k} N/m: {expected} N", f - f0);
+        assert!(((f - f0) - expected).abs() < 0.1 * expected.abs(), "{kind}: force shift {} N, series-spring estimate {expected} N", f - f0);
+    }
+}
+
+#[test]
+fn a_5_mm_surface_error_on_the_circle_leaves_the_force_sensing_laws_on_the_force() {
+    surface_error_case(scenario, 1.0);
+}
+
+#[test]
+fn a_5_mm_surface_error_on_the_wall_leaves_force_pi_on_the_force_and_makes_hybrid_and_pd_fail() {
+    surface_error_case(wall, -1.0);
+}
