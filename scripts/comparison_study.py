@@ -22,9 +22,12 @@ Cases:
   sweep    force-pi's force_integral_gain 0.5 .. 50 1/s, force-pi alone, 10 s
   diagnose the failing cases with one term changed (continuous law, no rate
            filter, a smaller joint-2 rate gain in the approach)
-The surface-position error (controllers believing R = 0.5 m on a 0.505 m circle)
-is not a case: a scenario has one surface.radius, read by the plant and the
-controllers alike.
+  wall     the paper's arm against the wall X = 0.7 m (free side inside), the
+           tip sliding along +Y at 0.1 m/s from Y = -0.25 m, F* = 1 N, 8 s
+  error5   the circle at F* = 1 N with controller.surface_error = 0.005 (every
+           law believes R = 0.505 m on the plant's 0.5 m circle), 15 s
+  wall5    the wall with controller.surface_error = 0.005 (the laws believe
+           X = 0.705 m), 8 s
 """
 import argparse, csv, json, math, os, re, shutil, subprocess, sys, time
 
@@ -88,6 +91,17 @@ def common(duration=15.0):
         "controller.force_desired": F_STAR,
         "controller.lambda_desired": [1.0, 0.0],
         "sim.duration": duration,
+    }
+
+
+def wall_keys():
+    """The wall of tests/baselines.rs: 1 N (on a line the Hamiltonian law's
+    multiplier is the force in newtons), 8 s."""
+    return {
+        "surface.shape": "line", "surface.point": [0.7, 0.0], "surface.normal": [1.0, 0.0],
+        "surface.side": "inside", "initial.theta": [-1.26, 1.73],
+        "controller.arc_length_desired.offset": -0.25, "controller.arc_length_desired.rate": 0.1,
+        "controller.force_desired": 1.0, "controller.lambda_desired": [1.0, 0.0], "sim.duration": 8.0,
     }
 
 
@@ -211,7 +225,7 @@ def robust_table(rows, cols=ROBUST_COLS, lead=None):
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("outdir")
-    ap.add_argument("--cases", default="circle,force1,modes,tipmass,rate250,sweep,diagnose")
+    ap.add_argument("--cases", default="circle,force1,wall,error5,wall5,modes,tipmass,rate250,sweep,diagnose")
     ap.add_argument("--figures", help="copy the main case's four overlay PNGs here")
     a = ap.parse_args()
     binary = os.environ.get("FLEXARM_BIN", "flexarm")
@@ -249,6 +263,37 @@ def main():
                 ("settling_time_s", "settling 5 % (s)"),
                 ("lift_offs", "lift-offs")]
         out(robust_table(rows, cols))
+        out()
+
+    if "wall" in cases:
+        rows, _, _ = run_compare(binary, a.outdir, "wall", wall_keys(), LAWS, log)
+        out("## 1c. The wall X = 0.7 m, sliding along +Y at 0.1 m/s, F* = 1 N, 8 s")
+        out()
+        out(main_table(rows))
+        out()
+
+    robust_cols = [("steady_force_error_mean_n", "F err mean, last 3 s (N)"),
+                   ("settling_time_s", "settling 5 % (s)"),
+                   ("tracking_error_rms_m", "tracking RMS (m)"),
+                   ("lift_offs", "lift-offs"),
+                   ("tau1_peak_nm", "peak tau1 (N m)"),
+                   ("tau2_peak_nm", "peak tau2 (N m)")]
+    if "error5" in cases:
+        keys = {**common(), "controller.force_desired": 1.0,
+                "controller.lambda_desired": [round(LAMBDA_1N, 6), 0.0],
+                "controller.surface_error": 0.005}
+        rows, _, _ = run_compare(binary, a.outdir, "error5", keys, LAWS, log)
+        out("## 2a. A 5 mm surface error on the circle (believed R = 0.505 m), F* = 1 N, 15 s")
+        out()
+        out(robust_table(rows, robust_cols))
+        out()
+
+    if "wall5" in cases:
+        keys = {**wall_keys(), "controller.surface_error": 0.005}
+        rows, _, _ = run_compare(binary, a.outdir, "wall5", keys, LAWS, log)
+        out("## 2a. A 5 mm surface error on the wall (believed X = 0.705 m), F* = 1 N, 8 s")
+        out()
+        out(robust_table(rows, robust_cols))
         out()
 
     if "modes" in cases:

@@ -194,3 +194,66 @@ fn bad_input_exits_2_and_writes_nothing() {
     assert_eq!(entries, ["none.mcap"]);
     assert_eq!(std::fs::read_to_string(dir.join("out/none.mcap")).unwrap(), "keep");
 }
+
+/// The paper's arm against the wall X = 0.7 m approached from inside, the tip
+/// sliding along +Y at 0.1 m/s from Y = -0.25 m, 1 N, 8 s (the wall of
+/// tests/baselines.rs), written to `dir/wall.toml`.
+fn wall_scenario(dir: &TempDir) -> std::path::PathBuf {
+    let text = std::fs::read_to_string(example("choi1998.toml")).unwrap();
+    let wall = text
+        .replacen(
+            "shape = \"circle\"     # the constraint surface\nradius = 0.5         # m, centred on joint 1\nside = \"outside\"",
+            "shape = \"line\"\npoint = [0.7, 0.0]\nnormal = [1.0, 0.0]\nside = \"inside\"",
+            1,
+        )
+        .replacen("theta = [1.5, 0.0]", "theta = [-1.26, 1.73]", 1)
+        .replacen("kind = \"hamiltonian\"", "kind = \"hamiltonian\"\nforce_desired = 1.0", 1)
+        .replacen(
+            "theta1_desired = { offset = 0.0, rate = 0.5 }",
+            "theta1_desired = { offset = 0.0, rate = 0.5 }\narc_length_desired = { offset = -0.25, rate = 0.1 }",
+            1,
+        );
+    assert!(wall.contains("shape = \"line\"") && wall.contains("theta = [-1.26"), "the wall edit did not apply");
+    let path = dir.join("wall.toml");
+    std::fs::write(&path, with_duration(&wall, 8.0)).unwrap();
+    path
+}
+
+#[test]
+fn compares_the_four_baseline_laws_on_a_wall() {
+    let dir = TempDir::new("compare-wall");
+    wall_scenario(&dir);
+    let laws = ["hybrid", "impedance", "force-pi", "pd"];
+    let o = flexarm_in(&dir.0, &["compare", "wall.toml", "--controllers", &laws.join(","), "-o", "out"]);
+    assert_eq!(o.status.code(), Some(0), "stderr: {}", stderr(&o));
+    let out = dir.join("out");
+    let (header, rows) = read_csv(&out.join("comparison.csv"));
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap_or_else(|| panic!("no column {name}"));
+    let num = |r: &Vec<String>, name: &str| -> f64 { r[col(name)].parse().unwrap_or_else(|_| panic!("{name}: {:?}", r[col(name)])) };
+    assert_eq!(rows.iter().map(|r| r[col("controller")].as_str()).collect::<Vec<_>>(), laws);
+    for r in &rows {
+        let law = &r[col("controller")];
+        assert_eq!(r[col("status")], "ok", "{law}");
+        // Every law ends on the wall pressing with 1 N within 2 %; the tip stays on
+        // the wall (the gap, not a radius, on a line) and follows s*(t) along it.
+        assert!(num(r, "steady_force_error_mean_n").abs() < 0.02, "{law}: {}", r[col("steady_force_error_mean_n")]);
+        assert!(num(r, "settling_time_s") < 3.0, "{law}");
+        assert!(num(r, "constraint_drift_max_m") < 1e-9, "{law}");
+        let (rms, max) = (num(r, "tracking_error_rms_m"), num(r, "tracking_error_max_m"));
+        assert!(rms > 0.0 && rms <= max, "{law}: tracking RMS {rms} m, max {max} m");
+        if law != "pd" {
+            // The laws of the shared approach touch near s*(t), and put the rigid tip
+            // on it: the bent tip is off by the bend's share along the wall, dE cos
+            // theta12 (11 mm x 0.5 at most), under 1 cm. pd folds its elbow from the
+            // start and touches at 0.55 s, tens of centimetres from the reference.
+            assert!(max < 0.01, "{law}: tracking max {max} m");
+        }
+        assert!(num(r, "tau1_peak_nm") > 0.0 && num(r, "tau2_peak_nm") > 0.0, "{law}");
+    }
+    // The JSON names the arc-length reference the tracking error is measured against.
+    let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("comparison.json")).unwrap()).unwrap();
+    let reference = &doc["definitions"]["tracking_reference"];
+    assert_eq!(reference["arc_offset_m"], -0.25);
+    assert_eq!(reference["arc_rate_m_s"], 0.1);
+    assert!(reference["surface"].as_str().unwrap().starts_with("line through (0.7, 0)"), "{reference}");
+}

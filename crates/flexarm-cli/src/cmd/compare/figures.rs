@@ -4,7 +4,7 @@
 //! | file | shows |
 //! | --- | --- |
 //! | `normal_force.png` | normal force (N) vs t, and the set force F* dashed |
-//! | `tracking_error.png` | tangential tracking error R (phi - phi*) (mm) vs t, from the first touch |
+//! | `tracking_error.png` | tangential tracking error (arc length: R (phi - phi*) on the circle about joint 1, s - s*(t) elsewhere) (mm) vs t, from the first touch |
 //! | `tip_deflection.png` | tip deflection (mm) vs t |
 //! | `torques.png` | tau1, tau2 (N m) vs t, two panels |
 //!
@@ -79,7 +79,7 @@ pub fn write_all(runs: &[Run], dir: &Path, force_desired: f64, surface: bool) ->
         ));
         figures.push((
             FILES[1],
-            "Tangential tracking error R (φ - φ*)",
+            "Tangential tracking error (arc length)",
             vec![Panel {
                 y_desc: "tracking error (mm)".into(),
                 lines: runs

@@ -6,6 +6,7 @@
 //! simulator's contact mode at the end of every control period) and the exact
 //! first-touch time from the simulator's contact events.
 
+use flexarm_core::constraint::Surface;
 use flexarm_core::sim::Log;
 use serde::Serialize;
 
@@ -22,13 +23,20 @@ pub const SETTLING_BAND: f64 = 0.05;
 pub struct Task {
     /// The set normal force F*, N.
     pub force_desired: f64,
-    /// The surface circle: radius R (m) and the polar angle of the undeformed tip
-    /// relative to theta1 when the elbow is on the circle, beta (rad); `None` without
-    /// a surface.
+    /// The plant's surface (the true one); `None` without a surface.
+    pub surface: Option<Surface>,
+    /// On the circle about joint 1: radius R (m) and the polar angle of the
+    /// undeformed tip relative to theta1 when the elbow is on the circle, beta
+    /// (rad); `None` on every other surface and without one.
     pub circle: Option<Circle>,
-    /// theta1*(t) = offset + rate t (rad, rad/s).
+    /// theta1*(t) = offset + rate t (rad, rad/s), the reference on the circle
+    /// about joint 1.
     pub theta1_offset: f64,
     pub theta1_rate: f64,
+    /// s*(t) = offset + rate t (m, m/s), the arc-length reference on every other
+    /// surface.
+    pub arc_offset: f64,
+    pub arc_rate: f64,
 }
 
 /// The surface circle of the task.
@@ -74,7 +82,8 @@ pub struct Metrics {
     pub tracking_error_rms_m: Option<f64>,
     /// Largest |tangential tracking error| after the first touch, m.
     pub tracking_error_max_m: Option<f64>,
-    /// Largest |radius error| over the rows in contact, m.
+    /// Largest |gap| (the tip's signed distance from the surface) over the rows in
+    /// contact, m.
     pub constraint_drift_max_m: Option<f64>,
     /// Largest |tip deflection|, mm.
     pub tip_deflection_peak_mm: Option<f64>,
@@ -98,7 +107,7 @@ impl Metrics {
         let t = &log.t;
         let f = &log.normal_force;
         let fd = task.force_desired;
-        let surface = task.circle.is_some();
+        let surface = task.surface.is_some();
         let t_end = t[t.len() - 1];
 
         if surface {
@@ -117,10 +126,9 @@ impl Metrics {
                 m.steady_force_error_mean_n = mean;
                 m.steady_force_error_rms_n = rms;
             }
-            m.constraint_drift_max_m = constraint_drift(&log.in_contact, &log.radius_error);
+            m.constraint_drift_max_m = constraint_drift(&log.in_contact, &log.gap);
         }
-        if let (Some(circle), Some(tc)) = (task.circle, first_touch) {
-            let e = tracking_errors(log, task, circle);
+        if let (Some(e), Some(tc)) = (task.tracking_errors(log), first_touch) {
             let after: Vec<f64> = t.iter().zip(&e).filter(|(ti, _)| **ti >= tc).map(|(_, e)| *e).collect();
             m.tracking_error_rms_m = rms(&after);
             m.tracking_error_max_m = abs_max(&after);
@@ -209,10 +217,34 @@ pub fn ripple(t: &[f64], x: &[f64], t_end: f64) -> Option<f64> {
     (!w.is_empty()).then_some(hi - lo)
 }
 
-/// Largest |radius error| over the rows in contact.
-pub fn constraint_drift(in_contact: &[bool], radius_error: &[f64]) -> Option<f64> {
-    let e: Vec<f64> = in_contact.iter().zip(radius_error).filter(|(c, _)| **c).map(|(_, e)| *e).collect();
+/// Largest |gap| over the rows in contact.
+pub fn constraint_drift(in_contact: &[bool], gap: &[f64]) -> Option<f64> {
+    let e: Vec<f64> = in_contact.iter().zip(gap).filter(|(c, _)| **c).map(|(_, e)| *e).collect();
     abs_max(&e)
+}
+
+impl Task {
+    /// The tangential tracking error of each row, m ([`tracking_errors`] on the
+    /// circle about joint 1, [`arc_errors`] on every other surface); `None`
+    /// without a surface.
+    pub fn tracking_errors(&self, log: &Log) -> Option<Vec<f64>> {
+        match (self.circle, self.surface) {
+            (Some(circle), _) => Some(tracking_errors(log, self, circle)),
+            (None, Some(surface)) => Some(arc_errors(log, self, &surface)),
+            (None, None) => None,
+        }
+    }
+}
+
+/// The tangential tracking error of each row on a surface other than the circle
+/// about joint 1, m: the arc length of the tip's foot on the surface minus s*(t)
+/// (the shortest way round on a circle), positive when the tip leads.
+pub fn arc_errors(log: &Log, task: &Task, surface: &Surface) -> Vec<f64> {
+    log.t
+        .iter()
+        .zip(log.tip.chunks_exact(2))
+        .map(|(t, tip)| surface.arc_difference(surface.arc_length([tip[0], tip[1]]), task.arc_offset + task.arc_rate * t))
+        .collect()
 }
 
 /// The tangential tracking error of each row, m: R (phi - phi*(t)) wrapped to
@@ -319,7 +351,15 @@ mod tests {
     #[test]
     fn drift_tracking_and_torques_on_a_small_log() {
         let circle = Circle { radius: 0.5, beta: 0.25 };
-        let task = Task { force_desired: 1.0, circle: Some(circle), theta1_offset: 0.1, theta1_rate: 0.5 };
+        let task = Task {
+            force_desired: 1.0,
+            surface: Some(Surface::centred_circle(0.5, flexarm_core::constraint::Side::Outside)),
+            circle: Some(circle),
+            theta1_offset: 0.1,
+            theta1_rate: 0.5,
+            arc_offset: 0.0,
+            arc_rate: 0.0,
+        };
         let mut log = Log { modes: 1, ..Log::default() };
         for (i, t) in [0.0, 1.0, 2.0, 3.0].into_iter().enumerate() {
             // The tip 0.01 rad ahead of its reference, then 0.02 rad behind.
@@ -330,13 +370,13 @@ mod tests {
             log.tip_deflection.push(1e-3 * i as f64);
             log.tau.extend([i as f64, -2.0]);
             log.in_contact.push(i >= 1);
-            log.radius_error.push([5e-3, 1e-9, -3e-9, 2e-9][i]);
+            log.gap.push([5e-3, 1e-9, -3e-9, 2e-9][i]);
             log.normal_force.push(if i >= 1 { 1.0 } else { 0.0 });
             log.theta.extend([0.0; 2]);
         }
         let e = tracking_errors(&log, &task, circle);
         assert!((e[0] - 0.005).abs() < 1e-12 && (e[3] + 0.01).abs() < 1e-12, "{e:?}");
-        assert_eq!(constraint_drift(&log.in_contact, &log.radius_error), Some(3e-9));
+        assert_eq!(constraint_drift(&log.in_contact, &log.gap), Some(3e-9));
         let trace = ContactTrace { t: log.t.clone(), in_contact: log.in_contact.clone() };
         let m = Metrics::of(&log, &trace, Some(1.0), true, &task);
         // After the touch: errors 0.005, -0.01, -0.01.
@@ -353,6 +393,30 @@ mod tests {
         let m = Metrics::of(&log, &trace, None, true, &task);
         assert_eq!((m.first_touch_s, m.impact_peak_n, m.lift_offs, m.tracking_error_rms_m), (None, None, None, None));
         assert!(m.steady_force_error_mean_n.is_some());
+    }
+
+    #[test]
+    fn arc_length_errors_along_a_wall() {
+        use flexarm_core::constraint::{Shape, Side};
+        // The wall X = 0.7 m, free side inside: arc length = Y; s*(t) = -0.25 + 0.1 t.
+        let wall = Surface { shape: Shape::Line { point: [0.7, 0.0], normal: [1.0, 0.0] }, side: Side::Inside };
+        let task = Task {
+            force_desired: 1.0,
+            surface: Some(wall),
+            circle: None,
+            theta1_offset: 0.0,
+            theta1_rate: 0.0,
+            arc_offset: -0.25,
+            arc_rate: 0.1,
+        };
+        let mut log = Log { modes: 1, ..Log::default() };
+        for (t, y) in [(0.0, -0.25), (1.0, -0.16), (2.0, -0.052)] {
+            log.t.push(t);
+            // The tip 1 mm inside the wall: X does not enter the arc length.
+            log.tip.extend([0.699, y]);
+        }
+        let e = task.tracking_errors(&log).unwrap();
+        assert!(e[0].abs() < 1e-12 && (e[1] + 0.01).abs() < 1e-12 && (e[2] - 0.002).abs() < 1e-12, "{e:?}");
     }
 
     #[test]

@@ -109,7 +109,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
             first_touch: o.stats.and_then(|s| s.first_touch),
         })
         .collect();
-    let written = figures::write_all(&curves, &dir, force_desired, task.circle.is_some())?;
+    let written = figures::write_all(&curves, &dir, force_desired, task.surface.is_some())?;
     let write_failures: Vec<&str> = outcomes.iter().filter_map(|o| o.write_error.as_deref()).collect();
 
     if args.json {
@@ -244,27 +244,34 @@ fn set_point_note(scenario: &Scenario, names: &[String], force_desired: f64) -> 
     })
 }
 
-/// The task the metrics measure against.
+/// The task the metrics measure against: the plant's (true) surface and the
+/// scenario's tangential reference, theta1*(t) on the circle about joint 1,
+/// s*(t) elsewhere.
 fn task_of(scenario: &Scenario) -> Task {
     let f = &scenario.file;
-    let circle = (f.surface.shape == "circle").then(|| {
+    let surface = f.surface.surface();
+    let circle = surface.and_then(|s| s.centred()).map(|_| {
         let (l1, l2) = (f.arm.link1.length, f.arm.link2.length);
         let (a0, _) = scenario.initial_state();
         // The scenario has checked that the circle is reachable and not singular.
         let elbow = elbow_branch(&f.controller.elbow, a0[1]) * elbow_angle_on_circle(l1, l2, f.surface.radius).unwrap_or(0.0);
         Circle { radius: f.surface.radius, beta: (l2 * elbow.sin()).atan2(l1 + l2 * elbow.cos()) }
     });
+    let (arc_offset, arc_rate) = scenario.arc_length_reference().unwrap_or((0.0, 0.0));
     Task {
         force_desired: set_force(scenario),
+        surface,
         circle,
         theta1_offset: f.controller.theta1_desired.offset,
         theta1_rate: f.controller.theta1_desired.rate,
+        arc_offset,
+        arc_rate,
     }
 }
 
 /// The tangential tracking error of every row, m (`None` without a surface).
 fn tracking_error_of(log: &Log, task: &Task) -> Option<Vec<f64>> {
-    task.circle.map(|c| metrics::tracking_errors(log, task, c))
+    task.tracking_errors(log)
 }
 
 /// What one run left: its log, contact trace and counters, how it ended.
@@ -571,12 +578,20 @@ fn comparison_json(
             "steady_window_s": STEADY_WINDOW_S,
             "settling_band": SETTLING_BAND,
             "contact_trace_period_s": period,
-            "tracking_reference": task.circle.map(|c| json!({
-                "radius_m": c.radius,
-                "beta_rad": c.beta,
-                "theta1_offset_rad": task.theta1_offset,
-                "theta1_rate_rad_s": task.theta1_rate,
-            })),
+            "tracking_reference": match (task.circle, task.surface) {
+                (Some(c), _) => json!({
+                    "radius_m": c.radius,
+                    "beta_rad": c.beta,
+                    "theta1_offset_rad": task.theta1_offset,
+                    "theta1_rate_rad_s": task.theta1_rate,
+                }),
+                (None, Some(surface)) => json!({
+                    "surface": surface.describe(),
+                    "arc_offset_m": task.arc_offset,
+                    "arc_rate_m_s": task.arc_rate,
+                }),
+                (None, None) => Value::Null,
+            },
             "docs": "docs/comparison.md",
         },
         "jobs": jobs,
