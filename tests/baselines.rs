@@ -321,11 +321,12 @@ fn surface_error_case(make: fn(&str, &[(&str, &str)]) -> Scenario, side: f64) {
         if kind == "hybrid" && side < 0.0 {
             // On the wall the hybrid law fails: the wall is 5 mm nearer than it
             // believes, so the approach (aimed 15 mm into the true wall) still
-            // closes at about 7 mm/s at the touch; the tip rebounds, and after the
-            // 0.5 s ramp each new touch gets the whole set force as a step, which
-            // lifts the tip off again (the beam is non-minimum phase) while the
-            // selection returns the normal to position control: it chatters on
-            // the wall and never presses (docs/comparison.md).
+            // closes at about 19 mm/s at the touch (12 mm/s on the exact wall);
+            // the tip rebounds, and after the 0.5 s ramp each new touch gets the
+            // whole set force as a step, which lifts the tip off again (the beam
+            // is non-minimum phase) while the selection returns the normal to
+            // position control: it chatters on the wall and never presses
+            // (docs/comparison.md).
             let mut sim = Simulator::new(&sc).unwrap();
             let stats = sim.run().unwrap();
             let log = sim.take_log();
