@@ -410,13 +410,14 @@ mod tests {
             arc_rate: 0.1,
         };
         let mut log = Log { modes: 1, ..Log::default() };
+        // At t = 1 s the tip lags 10 mm, at 2 s 2 mm.
         for (t, y) in [(0.0, -0.25), (1.0, -0.16), (2.0, -0.052)] {
             log.t.push(t);
             // The tip 1 mm inside the wall: X does not enter the arc length.
             log.tip.extend([0.699, y]);
         }
         let e = task.tracking_errors(&log).unwrap();
-        assert!(e[0].abs() < 1e-12 && (e[1] + 0.01).abs() < 1e-12 && (e[2] - 0.002).abs() < 1e-12, "{e:?}");
+        assert!(e[0].abs() < 1e-12 && (e[1] + 0.01).abs() < 1e-12 && (e[2] + 0.002).abs() < 1e-12, "{e:?}");
     }
 
     #[test]
