@@ -1432,6 +1432,17 @@ mod tests {
         assert_eq!(sc.replace(&[]).unwrap(), sc);
     }
 
+    #[test]
+    fn surface_error_defaults_to_zero_and_must_be_below_a_tenth_of_a_metre() {
+        let sc = example("choi1998.toml");
+        assert_eq!(sc.file.controller.surface_error, 0.0);
+        assert_eq!(sc.replace(&[edit("controller.surface_error", -0.005)]).unwrap().file.controller.surface_error, -0.005);
+        for bad in [0.1, -0.2, f64::NAN] {
+            let e = sc.replace(&[edit("controller.surface_error", bad)]).unwrap_err();
+            assert_eq!(e.key.as_deref(), Some("controller.surface_error"), "{e}");
+        }
+    }
+
     /// A TOML integer is a float key's value as in a file (`radius = 1`).
     #[test]
     fn force_desired_defaults_to_one_newton_and_must_be_finite_and_non_negative() {
