@@ -8,7 +8,7 @@
 //! at integrator steps, so logging costs only the samples it writes.
 
 use crate::constraint::Surface;
-use crate::contact::{self, ContactForce, ContactLaw, ContactWork, BAUMGARTE_RATE};
+use crate::contact::{self, ContactForce, ContactLaw, ContactWork, Friction, Tangential, BAUMGARTE_RATE, PAINLEVE_MARGIN};
 use crate::control::{lambda_in_form, registry, Controller, Sensors};
 use crate::error::Error;
 use crate::integrate::{AnyIntegrator, IntegratorKind, IntegratorOptions, OdeSystem, Stats};
@@ -25,6 +25,29 @@ pub enum ContactMode {
     /// Penetrating the compliant surface (delta > 0): the spring-damper acts.
     Compliant,
 }
+
+/// Which of the current mode's event functions crossed zero.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Event {
+    /// The gap (touch), the normal force (release) or the penetration.
+    Boundary,
+    /// Rigid slip with friction: the slip speed reached zero (stick or reverse).
+    SlipEnds,
+    /// Rigid stick: |F_t| reached mu_s F_n (slip starts).
+    StickEnds,
+    /// Rigid slip with friction: the normal force's denominator reached the
+    /// Painlevé margin.
+    Painleve,
+}
+
+/// Rigid slip with friction: the slip-end event fires when the slip speed has
+/// reversed by this much (m/s), so that a slip started from rest (speed 0) is not
+/// taken for its own end.
+pub const SLIP_REVERSAL_SPEED: f64 = 1e-9;
+
+/// A rigid contact with friction starts (at a touch or a slip's end) by testing
+/// stick when its slip speed is at most this, m/s; above it, it slips.
+pub const STICK_SPEED: f64 = 2.0 * SLIP_REVERSAL_SPEED;
 
 /// The surface and its contact law.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -64,6 +87,15 @@ pub struct Plant {
     pub control: Box<dyn Controller>,
     /// Controller evaluated continuously (rate_hz = 0) instead of held.
     pub continuous: bool,
+    /// Coulomb friction of the surface ([`Friction::NONE`]: frictionless, and none
+    /// of the friction code runs).
+    pub friction: Friction,
+    /// Rigid contact with friction: slipping (and which way) or sticking (and where).
+    pub tangential: Tangential,
+    /// A failure met inside a right-hand side (the Painlevé case, a singular stick
+    /// constraint), reported if the integrator then fails; cleared after each
+    /// accepted step.
+    pending: Option<Error>,
     work: ContactWork,
     v: Vec<f64>,
     /// The last evaluation, answered again for the same point (see [`Plant::eval`]).
@@ -87,6 +119,8 @@ struct LastEval {
     tau: [f64; 2],
     mode: ContactMode,
     surface: Option<SurfaceContact>,
+    friction: Friction,
+    tangential: Tangential,
     y: Vec<f64>,
     dydt: Vec<f64>,
     data: Data,
@@ -108,6 +142,8 @@ impl LastEval {
             tau: [0.0; 2],
             mode: ContactMode::Free,
             surface: None,
+            friction: Friction::NONE,
+            tangential: Tangential::default(),
             y: vec![0.0; 2 * d],
             dydt: vec![0.0; 2 * d],
             data: Data::new(model),
@@ -118,12 +154,14 @@ impl LastEval {
         }
     }
 
-    fn matches(&self, t: f64, y: &[f64], tau: [f64; 2], mode: ContactMode, surface: Option<SurfaceContact>) -> bool {
+    fn matches(&self, t: f64, y: &[f64], tau: [f64; 2], plant: &Plant) -> bool {
         let same = |a: f64, b: f64| a.to_bits() == b.to_bits();
         self.valid
             && same(self.t, t)
-            && mode == self.mode
-            && surface == self.surface
+            && plant.mode == self.mode
+            && plant.surface == self.surface
+            && plant.friction == self.friction
+            && plant.tangential == self.tangential
             && same(self.tau[0], tau[0])
             && same(self.tau[1], tau[1])
             && self.y.iter().zip(y).all(|(a, b)| same(*a, *b))
@@ -146,6 +184,9 @@ impl Plant {
             contact: ContactForce::default(),
             control: registry::zero_torque(),
             continuous: false,
+            friction: Friction::NONE,
+            tangential: Tangential::default(),
+            pending: None,
             work,
             v,
             last,
@@ -167,7 +208,7 @@ impl Plant {
     /// repeated request (the integrator's inner stages are never asked again).
     fn eval_keep(&mut self, t: f64, y: &[f64], dydt: &mut [f64], keep: bool) -> Result<(), Error> {
         let memo = self.last.enabled && !self.continuous;
-        if memo && self.last.matches(t, y, self.tau, self.mode, self.surface) {
+        if memo && self.last.matches(t, y, self.tau, self) {
             dydt.copy_from_slice(&self.last.dydt);
             self.data.copy_from(&self.last.data);
             self.contact = self.last.contact;
@@ -181,6 +222,8 @@ impl Plant {
             last.tau = self.tau;
             last.mode = self.mode;
             last.surface = self.surface;
+            last.friction = self.friction;
+            last.tangential = self.tangential;
             last.y.copy_from_slice(y);
             last.dydt.copy_from_slice(dydt);
             last.data.copy_from(&self.data);
@@ -199,7 +242,9 @@ impl Plant {
     /// torques: `p_dot` gains `[dtau, 0]` and, in rigid contact, the multiplier
     /// changes by `-(M^-1 G^T)_joint . dtau / (G M^-1 G^T)` along `G`. So the last
     /// evaluation carries over to the new torques (equal to a fresh one to
-    /// rounding) and the first stage after a torque change costs nothing.
+    /// rounding) and the first stage after a torque change costs nothing. A rigid
+    /// contact with friction (whose force direction and stick system the carry does
+    /// not know) evaluates afresh instead.
     pub fn set_torque(&mut self, tau: [f64; 2]) {
         self.tau = tau;
         let last = &mut self.last;
@@ -208,7 +253,8 @@ impl Plant {
         }
         // From the torques the kept evaluation was made (or carried) with.
         let dtau = [tau[0] - last.tau[0], tau[1] - last.tau[1]];
-        if self.continuous || !(dtau[0].is_finite() && dtau[1].is_finite()) {
+        let rigid_friction = last.mode == ContactMode::Rigid && last.friction.is_on();
+        if self.continuous || rigid_friction || !(dtau[0].is_finite() && dtau[1].is_finite()) {
             last.valid = false;
             return;
         }
@@ -246,6 +292,35 @@ impl Plant {
         self.contact = ContactForce::default();
         if let Some(sc) = &self.surface {
             match (self.mode, sc.law) {
+                (ContactMode::Rigid, _) if self.friction.is_on() => {
+                    let c = contact::rigid_friction_multiplier(
+                        &self.model,
+                        &self.data,
+                        &sc.surface,
+                        &self.friction,
+                        self.tangential,
+                        &mut self.work,
+                        y,
+                        dydt,
+                    );
+                    self.contact = c;
+                    if !c.mu.is_finite() {
+                        let e = Error::Diverged {
+                            t,
+                            reason: format!(
+                                "singular stick constraint at t = {t} s: the gap and tangential rows [G; T] M^-1 [G; T]^T are dependent (the arm is singular at the tip)"
+                            ),
+                        };
+                        self.pending = Some(e.clone());
+                        return Err(e);
+                    }
+                    if matches!(self.tangential, Tangential::Slip { direction } if direction != 0.0)
+                        && self.friction.kinetic_coefficient > 0.0
+                        && c.slip_denominator_ratio <= PAINLEVE_MARGIN
+                    {
+                        self.pending = Some(self.painleve_error(t));
+                    }
+                }
                 (ContactMode::Rigid, _) => {
                     self.contact = contact::rigid_multiplier(&self.model, &self.data, &sc.surface, &mut self.work, y, dydt);
                 }
@@ -256,6 +331,7 @@ impl Plant {
                         &sc.surface,
                         stiffness,
                         damping,
+                        &self.friction,
                         &mut self.work,
                         y,
                         dydt,
@@ -267,22 +343,76 @@ impl Plant {
         Ok(())
     }
 
+    /// The message of the Painlevé case at the last evaluation (rigid slip with
+    /// friction).
+    fn painleve_error(&self, t: f64) -> Error {
+        let direction = match self.tangential {
+            Tangential::Slip { direction } => direction,
+            Tangential::Stick { .. } => 0.0,
+        };
+        let c = &self.contact;
+        let gmg = self.work.gmg;
+        Error::Diverged {
+            t,
+            reason: format!(
+                "Painlevé paradox at t = {t} s: G M^-1 (G - sigma mu_k T)^T = {:.6e} 1/kg <= {PAINLEVE_MARGIN} G M^-1 G^T = {:.6e} 1/kg \
+                 with mu_k = {}, sigma = {direction}: rigid slip with this friction has no consistent normal force (none or several); \
+                 use a smaller contact.friction_kinetic or contact.model = \"compliant\"",
+                c.slip_denominator_ratio * gmg,
+                PAINLEVE_MARGIN * gmg,
+                self.friction.kinetic_coefficient,
+            ),
+        }
+    }
+
     /// The event function of the current mode at `y` (scratch `dydt`): positive
     /// while the mode holds, crossing zero where it must change. Free: the gap
-    /// (m; -penetration for the compliant law); rigid contact:
-    /// the multiplier mu; compliant contact: the penetration.
+    /// (m; -penetration for the compliant law); rigid contact: the multiplier mu,
+    /// and with friction the smallest of mu and, slipping, `sigma v_s +`
+    /// [`SLIP_REVERSAL_SPEED`] and the Painlevé ratio minus [`PAINLEVE_MARGIN`],
+    /// sticking, `mu_s mu - |mu_t|`; compliant contact: the penetration.
     pub fn event_value(&mut self, t: f64, y: &[f64], dydt: &mut [f64]) -> Result<f64, Error> {
-        let Some(sc) = self.surface else { return Ok(1.0) };
+        Ok(self.event_value_kind(t, y, dydt)?.0)
+    }
+
+    /// [`Plant::event_value`] and which event function it is: the one crossed
+    /// (negative) first in the order Painlevé, boundary, tangential; when none is
+    /// negative, the smallest.
+    fn event_value_kind(&mut self, t: f64, y: &[f64], dydt: &mut [f64]) -> Result<(f64, Event), Error> {
+        let Some(sc) = self.surface else { return Ok((1.0, Event::Boundary)) };
         let d = self.model.dof();
         let a = &y[..d];
         Ok(match (self.mode, sc.law) {
-            (ContactMode::Free, ContactLaw::Rigid { .. }) => sc.surface.gap(&self.model, a),
-            (ContactMode::Free, ContactLaw::Compliant { .. }) => -contact::penetration(&self.model, &sc.surface, a),
+            (ContactMode::Free, ContactLaw::Rigid { .. }) => (sc.surface.gap(&self.model, a), Event::Boundary),
+            (ContactMode::Free, ContactLaw::Compliant { .. }) => (-contact::penetration(&self.model, &sc.surface, a), Event::Boundary),
             (ContactMode::Rigid, _) => {
                 self.eval(t, y, dydt)?;
-                self.contact.mu
+                let c = self.contact;
+                if !self.friction.is_on() {
+                    return Ok((c.mu, Event::Boundary));
+                }
+                // Candidates in the order of precedence.
+                let mut values = [(f64::INFINITY, Event::Painleve), (c.mu, Event::Boundary), (f64::INFINITY, Event::SlipEnds)];
+                match self.tangential {
+                    Tangential::Slip { direction } if direction != 0.0 => {
+                        if self.friction.kinetic_coefficient > 0.0 {
+                            values[0].0 = c.slip_denominator_ratio - PAINLEVE_MARGIN;
+                        }
+                        values[2].0 = direction * c.slip_speed + SLIP_REVERSAL_SPEED;
+                    }
+                    Tangential::Slip { .. } => {}
+                    Tangential::Stick { .. } => {
+                        values[2] = (self.friction.static_coefficient * c.mu - c.tangential_force.abs(), Event::StickEnds);
+                    }
+                }
+                let crossed = values.iter().find(|(v, _)| *v < 0.0);
+                let smallest = values.iter().fold(values[0], |m, x| if x.0 < m.0 { *x } else { m });
+                match crossed {
+                    Some(&(_, kind)) => (smallest.0, kind),
+                    None => smallest,
+                }
             }
-            (ContactMode::Compliant, _) => contact::penetration(&self.model, &sc.surface, a),
+            (ContactMode::Compliant, _) => (contact::penetration(&self.model, &sc.surface, a), Event::Boundary),
         })
     }
 }
@@ -581,6 +711,11 @@ impl Simulator {
         let period = if f.controller.rate_hz > 0.0 { 1.0 / f.controller.rate_hz } else { f.sim.dt };
         let mut sim = Self::from_parts(model, kind, &opts, &a, &a_dot, f.sim.duration, period, 1.0 / f.sim.log_rate_hz)?;
         sim.plant.surface = surface;
+        if surface.is_some() {
+            let (mu_s, mu_k) = f.contact.friction();
+            sim.plant.friction =
+                Friction { static_coefficient: mu_s, kinetic_coefficient: mu_k, regularisation_speed: f.contact.friction_speed };
+        }
         sim.initial_control = control.clone();
         sim.plant.control = control;
         sim.plant.continuous = continuous;
@@ -653,6 +788,19 @@ impl Simulator {
         self.restart()
     }
 
+    /// Gives the surface Coulomb friction (before the first step; checked by
+    /// [`Friction::check`]). [`Friction::NONE`] is frictionless.
+    pub fn set_friction(&mut self, friction: Friction) -> Result<(), Error> {
+        friction.check()?;
+        let old = self.plant.friction;
+        self.plant.friction = friction;
+        let restarted = self.restart();
+        if restarted.is_err() {
+            self.plant.friction = old;
+        }
+        restarted
+    }
+
     /// Puts a law in the loop (before the first step); `continuous` evaluates it at
     /// every right-hand side instead of holding it over the period (the law must
     /// have a continuous-time form).
@@ -692,6 +840,8 @@ impl Simulator {
         }
         self.plant.last.enabled = true;
         self.plant.forget();
+        self.plant.tangential = Tangential::default();
+        self.plant.pending = None;
         let d = self.plant.model.dof();
         self.plant.mode = self.start_mode(&self.y[..d])?;
         self.log = Log::with_capacity(self.log.modes, self.log.t.capacity());
@@ -740,6 +890,7 @@ impl Simulator {
         let restarted = self.restart();
         debug_assert!(restarted.is_ok());
         self.plant.mode = mode;
+        self.plant.tangential = Tangential::default();
         Ok(())
     }
 
@@ -942,37 +1093,44 @@ impl Simulator {
         let t_next = (self.t0 + self.period_index as f64 * self.period).min(self.duration);
         // Drift control of a rigid contact, and a release forced by the new torques.
         if self.plant.mode == ContactMode::Rigid {
-            let mut v = self.event_value_at_current()?;
+            let (mut v, mut kind) = self.event_value_kind_at_current()?;
             let drift = self.plant.contact;
             let (normal, speed) = (drift.gap.abs(), drift.gap_rate.abs());
             if normal > PROJECTION_TOLERANCE || speed > PROJECTION_TOLERANCE * BAUMGARTE_RATE {
                 self.project()?;
-                v = self.event_value_at_current()?;
+                (v, kind) = self.event_value_kind_at_current()?;
             }
             if v < 0.0 {
-                self.transition()?;
+                self.transition(kind)?;
             }
         }
         let mut events_here = 0;
         while self.t < t_next {
-            self.integrator.step(&mut self.plant, &mut self.t, &mut self.y, t_next)?;
-            let value = self.event_value_at_current()?;
+            if let Err(e) = self.integrator.step(&mut self.plant, &mut self.t, &mut self.y, t_next) {
+                // A failure the right-hand side met (Painlevé, singular stick) says
+                // more than the integrator's non-finite state.
+                return Err(self.plant.pending.take().unwrap_or(e.into()));
+            }
+            self.plant.pending = None;
+            let (value, _) = self.event_value_kind_at_current()?;
             let threshold = self.event_threshold();
             if value < threshold {
                 events_here += 1;
                 if events_here > MAX_EVENTS_PER_PERIOD {
                     return Err(Error::Diverged {
                         t: self.t,
-                        reason: format!("contact chattering: more than {MAX_EVENTS_PER_PERIOD} touches and releases in one control period"),
+                        reason: format!(
+                            "contact chattering: more than {MAX_EVENTS_PER_PERIOD} contact events (touch, release, stick, slip) in one control period"
+                        ),
                     });
                 }
-                let t_event = self.locate_event(threshold)?;
+                let (t_event, kind) = self.locate_event(threshold)?;
                 // Samples up to the event come from this step's dense output.
                 self.record_samples(t_event, true)?;
                 self.integrator.interpolate(t_event, &mut self.y_event);
                 self.y.copy_from_slice(&self.y_event);
                 self.t = t_event;
-                self.transition()?;
+                self.transition(kind)?;
                 self.integrator.reset();
                 // A sample exactly at the event instant is already logged.
                 continue;
@@ -1003,8 +1161,12 @@ impl Simulator {
     }
 
     fn event_value_at_current(&mut self) -> Result<f64, Error> {
+        Ok(self.event_value_kind_at_current()?.0)
+    }
+
+    fn event_value_kind_at_current(&mut self) -> Result<(f64, Event), Error> {
         self.y_sample.copy_from_slice(&self.y);
-        self.plant.event_value(self.t, &self.y_sample, &mut self.dy_sample)
+        self.plant.event_value_kind(self.t, &self.y_sample, &mut self.dy_sample)
     }
 
     /// The event fires below this value: a touch of the rigid surface needs a
@@ -1019,18 +1181,21 @@ impl Simulator {
     /// Finds the event time in the last step `[t_prev, t]` where the event value
     /// crosses `threshold`, by the Illinois variant of regula falsi on the dense
     /// output; returns a time at which the value is at or above the threshold's
-    /// crossing to within 1e-13 s.
-    fn locate_event(&mut self, threshold: f64) -> Result<f64, Error> {
+    /// crossing to within 1e-13 s, and which event function crossed (at the other
+    /// end of the final bracket).
+    fn locate_event(&mut self, threshold: f64) -> Result<(f64, Event), Error> {
         let mut t0 = self.integrator.t_prev();
         let mut t1 = self.t;
         self.integrator.interpolate(t0, &mut self.y_event);
-        let mut f0 = self.plant.event_value(t0, &self.y_event, &mut self.dy_sample)? - threshold;
+        let (v0, kind0) = self.plant.event_value_kind(t0, &self.y_event, &mut self.dy_sample)?;
+        let mut f0 = v0 - threshold;
         self.y_event.copy_from_slice(&self.y);
-        let mut f1 = self.plant.event_value(t1, &self.y_event, &mut self.dy_sample)? - threshold;
+        let (v1, mut kind) = self.plant.event_value_kind(t1, &self.y_event, &mut self.dy_sample)?;
+        let mut f1 = v1 - threshold;
         if f0 < 0.0 {
             // Already past at the step start (e.g. right after a transition): the
             // event is at the start.
-            return Ok(t0);
+            return Ok((t0, kind0));
         }
         let mut side = 0i8;
         for _ in 0..100 {
@@ -1042,7 +1207,8 @@ impl Simulator {
                 tm = 0.5 * (t0 + t1);
             }
             self.integrator.interpolate(tm, &mut self.y_event);
-            let fm = self.plant.event_value(tm, &self.y_event, &mut self.dy_sample)? - threshold;
+            let (vm, kind_m) = self.plant.event_value_kind(tm, &self.y_event, &mut self.dy_sample)?;
+            let fm = vm - threshold;
             if fm >= 0.0 {
                 t0 = tm;
                 f0 = fm;
@@ -1053,6 +1219,7 @@ impl Simulator {
             } else {
                 t1 = tm;
                 f1 = fm;
+                kind = kind_m;
                 if side == -1 {
                     f0 *= 0.5;
                 }
@@ -1061,12 +1228,15 @@ impl Simulator {
         }
         // The end at which the mode still holds, so the transition starts from a
         // consistent state.
-        Ok(t0)
+        Ok((t0, kind))
     }
 
-    /// Applies the event of the current mode at the current state: touch (impact,
-    /// then contact if the multiplier pushes), release, compliant engage or release.
-    fn transition(&mut self) -> Result<(), Error> {
+    /// Applies the event `kind` of the current mode at the current state: touch
+    /// (impact, then contact if the multiplier pushes; with friction, stick or slip
+    /// chosen by [`Simulator::choose_tangential`]), release, compliant engage or
+    /// release; with friction, a slip's end (stick, or slip on the other way), a
+    /// stick's end (slip the way the force drives) and the Painlevé case (an error).
+    fn transition(&mut self, kind: Event) -> Result<(), Error> {
         let Some(sc) = self.plant.surface else { return Ok(()) };
         self.events += 1;
         let t = self.t;
@@ -1081,19 +1251,89 @@ impl Simulator {
                 if e == 0.0 {
                     self.plant.mode = ContactMode::Rigid;
                     self.project()?;
-                    // Stay on the surface only if it pushes.
-                    if self.event_value_at_current()? < 0.0 {
+                    if self.plant.friction.is_on() {
+                        // The impulse is frictionless (along G); the tangential
+                        // state follows from the slip speed after it.
+                        self.choose_tangential()?;
+                    } else if self.event_value_at_current()? < 0.0 {
+                        // Stay on the surface only if it pushes.
                         self.plant.mode = ContactMode::Free;
                     }
                 }
             }
+            (ContactMode::Rigid, _) if self.plant.friction.is_on() && kind != Event::Boundary => match kind {
+                Event::Painleve => {
+                    // Afresh, so that the message's G M^-1 G^T is this state's.
+                    self.plant.forget();
+                    self.contact_in(self.plant.tangential)?;
+                    return Err(self.plant.painleve_error(t));
+                }
+                Event::SlipEnds => self.choose_tangential()?,
+                _ => {
+                    // Stick ends: slip the way the tangential force needed to hold
+                    // the tip would push it back, from exactly zero slip speed.
+                    let c = self.contact_in(self.plant.tangential)?;
+                    let direction = -c.tangential_force.signum();
+                    contact::stick_impact(&self.plant.model, &mut self.plant.data, &sc.surface, &mut self.plant.work, &mut self.y)?;
+                    self.start_slip(direction)?;
+                }
+            },
             (ContactMode::Free, ContactLaw::Compliant { .. }) => {
                 self.first_touch.get_or_insert(t);
                 self.plant.mode = ContactMode::Compliant;
             }
             (ContactMode::Rigid, _) | (ContactMode::Compliant, _) => {
                 self.plant.mode = ContactMode::Free;
+                self.plant.tangential = Tangential::default();
             }
+        }
+        Ok(())
+    }
+
+    /// The contact force at the current state in the tangential state `state`
+    /// (which the plant keeps).
+    fn contact_in(&mut self, state: Tangential) -> Result<ContactForce, Error> {
+        self.plant.tangential = state;
+        self.y_sample.copy_from_slice(&self.y);
+        self.plant.eval(self.t, &self.y_sample, &mut self.dy_sample)?;
+        Ok(self.plant.contact)
+    }
+
+    /// Rigid contact with friction, at a touch or a slip's end: slip on if the slip
+    /// speed exceeds [`STICK_SPEED`]; else stick if the stick multipliers lie in
+    /// the friction cone (`mu_n >= 0`, `|mu_t| <= mu_s mu_n`), else slip the way
+    /// the force drives (against the tangential force stick would need).
+    fn choose_tangential(&mut self) -> Result<(), Error> {
+        let Some(sc) = self.plant.surface else { return Ok(()) };
+        let vs = self.contact_in(Tangential::Slip { direction: 0.0 })?.slip_speed;
+        if vs.abs() > STICK_SPEED {
+            return self.start_slip(vs.signum());
+        }
+        let tip = self.plant.model.tip_position(&self.y[..self.plant.model.dof()]);
+        let anchor = sc.surface.arc_length(tip);
+        let c = self.contact_in(Tangential::Stick { anchor })?;
+        if c.mu >= 0.0 && c.tangential_force.abs() <= self.plant.friction.static_coefficient * c.mu {
+            return Ok(());
+        }
+        if c.tangential_force == 0.0 {
+            self.plant.mode = ContactMode::Free;
+            self.plant.tangential = Tangential::default();
+            return Ok(());
+        }
+        self.start_slip(-c.tangential_force.signum())
+    }
+
+    /// Rigid contact with friction: slip with the slip speed's sign `direction`;
+    /// an error in the Painlevé case, a release if the normal force would pull.
+    fn start_slip(&mut self, direction: f64) -> Result<(), Error> {
+        self.plant.forget();
+        let c = self.contact_in(Tangential::Slip { direction })?;
+        if self.plant.friction.kinetic_coefficient > 0.0 && c.slip_denominator_ratio <= PAINLEVE_MARGIN {
+            return Err(self.plant.painleve_error(self.t));
+        }
+        if c.mu < 0.0 {
+            self.plant.mode = ContactMode::Free;
+            self.plant.tangential = Tangential::default();
         }
         Ok(())
     }
@@ -1176,7 +1416,10 @@ impl Simulator {
         log.gap.push(gap);
         log.tangential_force.push(self.plant.contact.tangential_force);
         log.slip_speed.push(if self.plant.surface.is_some() { self.plant.contact.slip_speed } else { 0.0 });
-        log.stick.push(false);
+        let stick = self.plant.mode == ContactMode::Rigid
+            && self.plant.friction.is_on()
+            && matches!(self.plant.tangential, Tangential::Stick { .. });
+        log.stick.push(stick);
         self.log_index += 1;
         Ok(())
     }
