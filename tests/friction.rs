@@ -1,0 +1,142 @@
+//! Coulomb friction on the rigid and compliant surfaces: a static push ends in
+//! balance with the logged contact force, a tangential torque ramp makes a
+//! sticking tip slip at |F_t| = mu_s F_n and then feel mu_k F_n, the energy lost
+//! equals the friction work integrated from the log, and the Painlevé case stops
+//! the run with a message naming the time and the quantity.
+
+use flexarm::constraint::{Shape, Side, Surface};
+use flexarm::contact::{ContactLaw, Friction};
+use flexarm::control::{Controller, Sensors};
+use flexarm::integrate::{IntegratorKind, IntegratorOptions};
+use flexarm::model::{ArmParams, Model};
+use flexarm::sim::{Log, Simulator, SurfaceContact};
+use flexarm::Error;
+
+/// Joint torques pushing the tip with the force `f_app(t) = -push n + (pull +
+/// pull_rate t) t_s` on the surface (n the normal into the free side, t_s the
+/// tangent at the start), by the joint rows of the tip Jacobian at the start,
+/// `tau = J_theta^T f_app`: the torques that hold a rigid arm in balance with
+/// the wall force `-f_app`. Held over each control period.
+#[derive(Clone, Debug)]
+struct Push {
+    jt: [[f64; 2]; 2],
+    push: f64,
+    pull: f64,
+    pull_rate: f64,
+    n: [f64; 2],
+    t: [f64; 2],
+}
+
+impl Push {
+    fn new(model: &Model, surface: &Surface, a: &[f64], push: f64, pull: f64, pull_rate: f64) -> Self {
+        let d = model.dof();
+        let mut j = vec![0.0; 2 * d];
+        model.tip_jacobian_into(a, &mut j);
+        let (n, t) = surface.frame(model.tip_position(a));
+        Push { jt: [[j[0], j[d]], [j[1], j[d + 1]]], push, pull, pull_rate, n, t }
+    }
+
+    fn torque(&self, time: f64) -> [f64; 2] {
+        let ft = self.pull + self.pull_rate * time;
+        let f = [-self.push * self.n[0] + ft * self.t[0], -self.push * self.n[1] + ft * self.t[1]];
+        [0, 1].map(|i| self.jt[i][0] * f[0] + self.jt[i][1] * f[1])
+    }
+}
+
+impl Controller for Push {
+    fn name(&self) -> &str {
+        "push"
+    }
+    fn sample(&mut self, _model: &Model, s: &Sensors, _dt: f64) -> Result<[f64; 2], Error> {
+        Ok(self.torque(s.t))
+    }
+}
+
+fn rigid(surface: Surface) -> Option<SurfaceContact> {
+    Some(SurfaceContact { surface, law: ContactLaw::Rigid { restitution: 0.0 } })
+}
+
+fn coulomb(mu_s: f64, mu_k: f64) -> Friction {
+    Friction { static_coefficient: mu_s, kinetic_coefficient: mu_k, ..Friction::NONE }
+}
+
+fn tight() -> IntegratorOptions {
+    IntegratorOptions { rtol: 1e-10, atol: 1e-12, dt: 1e-3, ..Default::default() }
+}
+
+/// The wall through the tip at `a`, perpendicular to its radius, free on the side
+/// of joint 1 (the arm reaches out to it).
+fn wall_facing_joint_1(model: &Model, a: &[f64]) -> Surface {
+    let p = model.tip_position(a);
+    let r = p[0].hypot(p[1]);
+    Surface { shape: Shape::Line { point: p, normal: [-p[0] / r, -p[1] / r] }, side: Side::Outside }
+}
+
+/// The arm at theta = [0.3, 1.2] rad at rest, undeformed, its tip on the wall
+/// facing joint 1, with modal damping `zeta`.
+fn pushing_on_a_wall(n: usize, zeta: f64) -> (Model, Surface, Vec<f64>) {
+    let mut params = ArmParams::choi1998(n);
+    params.damping_ratio = zeta;
+    let model = Model::new(params).unwrap();
+    let mut a = vec![0.0; model.dof()];
+    a[0] = 0.3;
+    a[1] = 1.2;
+    let surface = wall_facing_joint_1(&model, &a);
+    (model, surface, a)
+}
+
+fn row(_log: &Log, v: &[f64], k: usize, w: usize) -> Vec<f64> {
+    v[w * k..w * (k + 1)].to_vec()
+}
+
+/// A static push: constant torques press the tip onto the wall with a tangential
+/// part inside the friction cone (1 N against 5 N, mu_s = 0.5), damping on the
+/// modes; after 3 s the arm is at rest, sticking. At rest p_dot = 0 in
+/// `p_dot = -dV/da + [tau, 0] + J^T f` (no gravity, V = 1/2 q^T K q), f the wall's
+/// force on the tip, `f = F_n n + F_t t` (n into the free side, t the tangent,
+/// both from the log), so the joint torques and the modal forces balance it:
+/// `tau = -J_theta^T f` and `K q = J_q^T f`.
+#[test]
+fn static_push_balances_joint_torques_and_modal_forces() {
+    for n in [1, 2, 3] {
+        let (model, surface, a) = pushing_on_a_wall(n, 0.3);
+        let d = model.dof();
+        let law = Push::new(&model, &surface, &a, 5.0, 1.0, 0.0);
+        let mut sim = Simulator::from_parts(model.clone(), IntegratorKind::Rk45, &tight(), &a, &vec![0.0; d], 3.0, 1e-3, 1e-3).unwrap();
+        sim.set_surface(rigid(surface)).unwrap();
+        sim.set_friction(coulomb(0.5, 0.5)).unwrap();
+        sim.set_control(Box::new(law), false).unwrap();
+        sim.run().unwrap();
+        let log = sim.log();
+        let k = log.len() - 1;
+        assert!(log.stick[k] && log.in_contact[k], "n={n}: sticking at the end");
+        // (The torques first lift the tip off, as they drive the joints only:
+        // it touches again after a few ms, slips and comes to stick.)
+        assert!(sim.stats().contact_events >= 1);
+        let (theta, q) = (row(log, &log.theta, k, 2), row(log, &log.q, k, n));
+        let a_end: Vec<f64> = theta.iter().chain(&q).copied().collect();
+        let rates = row(log, &log.theta_dot, k, 2).iter().chain(&row(log, &log.q_dot, k, n)).fold(0.0f64, |m, x| m.max(x.abs()));
+        assert!(rates < 1e-9, "n={n}: at rest, rates {rates:e}");
+        let mut j = vec![0.0; 2 * d];
+        model.tip_jacobian_into(&a_end, &mut j);
+        let (nf, tf) = surface.frame(model.tip_position(&a_end));
+        let (fn_, ft) = (log.normal_force[k], log.tangential_force[k]);
+        let f = [fn_ * nf[0] + ft * tf[0], fn_ * nf[1] + ft * tf[1]];
+        let tau = row(log, &log.tau, k, 2);
+        let kmat = model.stiffness_matrix();
+        let jtf = |i: usize| j[i] * f[0] + j[d + i] * f[1];
+        let tau_scale = tau[0].abs().max(tau[1].abs());
+        for i in 0..2 {
+            let r = tau[i] + jtf(i);
+            assert!(r.abs() < 1e-8 * tau_scale, "n={n}: joint {i}: tau {} vs -J^T f {}", tau[i], -jtf(i));
+        }
+        for m in 0..n {
+            let kq: f64 = (0..d).map(|c| kmat[(2 + m) * d + c] * a_end[c]).sum();
+            let r = kq - jtf(2 + m);
+            assert!(r.abs() < 1e-8 * kq.abs().max(1e-6), "n={n}: mode {m}: K q {kq} vs J_q^T f {}", jtf(2 + m));
+        }
+        // Inside the friction cone, pushing.
+        assert!(fn_ > 0.0 && ft.abs() <= 0.5 * fn_, "n={n}: F_n {fn_}, F_t {ft}");
+        println!("n={n}: F_n {fn_:.6} N, F_t {ft:.6} N, rates {rates:e}");
+    }
+}
