@@ -23,6 +23,8 @@ struct Push {
     push: f64,
     pull: f64,
     pull_rate: f64,
+    /// The pull grows from this time on, s.
+    pull_start: f64,
     n: [f64; 2],
     t: [f64; 2],
 }
@@ -33,11 +35,11 @@ impl Push {
         let mut j = vec![0.0; 2 * d];
         model.tip_jacobian_into(a, &mut j);
         let (n, t) = surface.frame(model.tip_position(a));
-        Push { jt: [[j[0], j[d]], [j[1], j[d + 1]]], push, pull, pull_rate, n, t }
+        Push { jt: [[j[0], j[d]], [j[1], j[d + 1]]], push, pull, pull_rate, pull_start: 0.0, n, t }
     }
 
     fn torque(&self, time: f64) -> [f64; 2] {
-        let ft = self.pull + self.pull_rate * time;
+        let ft = self.pull + self.pull_rate * (time - self.pull_start).max(0.0);
         let f = [-self.push * self.n[0] + ft * self.t[0], -self.push * self.n[1] + ft * self.t[1]];
         [0, 1].map(|i| self.jt[i][0] * f[0] + self.jt[i][1] * f[1])
     }
@@ -138,5 +140,47 @@ fn static_push_balances_joint_torques_and_modal_forces() {
         // Inside the friction cone, pushing.
         assert!(fn_ > 0.0 && ft.abs() <= 0.5 * fn_, "n={n}: F_n {fn_}, F_t {ft}");
         println!("n={n}: F_n {fn_:.6} N, F_t {ft:.6} N, rates {rates:e}");
+    }
+}
+
+/// Stick, then slip: the push holds 5 N onto the wall (0.5 s to settle: the
+/// step of the torques first rings the link, lifts the tip and makes it slip)
+/// and then a tangential pull grows at 2 N/s, mu_s = 0.5, mu_k = 0.3. The tip
+/// sticks while |F_t| < mu_s F_n; slip starts where the logged ratio |F_t| / F_n
+/// reaches mu_s (the torques are held over 1 ms periods, so the ratio grows in
+/// steps of 2 N/s x 1 ms / 5 N = 4e-4: the last sticking row is within one step
+/// of mu_s); while slipping F_t = -mu_k F_n sign(v_s) to rounding.
+#[test]
+fn stick_slip_under_a_tangential_torque_ramp() {
+    let (model, surface, a) = pushing_on_a_wall(2, 0.3);
+    let d = model.dof();
+    let mut law = Push::new(&model, &surface, &a, 5.0, 0.0, 2.0);
+    law.pull_start = 0.5;
+    let (mu_s, mu_k) = (0.5, 0.3);
+    let mut sim = Simulator::from_parts(model.clone(), IntegratorKind::Rk45, &tight(), &a, &vec![0.0; d], 2.0, 1e-3, 1e-4).unwrap();
+    sim.set_surface(rigid(surface)).unwrap();
+    sim.set_friction(coulomb(mu_s, mu_k)).unwrap();
+    sim.set_control(Box::new(law), false).unwrap();
+    sim.run().unwrap();
+    let log = sim.log();
+    let ratio = |k: usize| log.tangential_force[k].abs() / log.normal_force[k];
+    let settled = log.t.iter().position(|t| *t >= 0.5).unwrap();
+    assert!(log.stick[settled], "sticking when the pull starts");
+    let onset = (settled..log.len()).find(|&k| !log.stick[k]).expect("slips");
+    println!("slip from {} s; ratio at the last stick row {:.6}, events {}", log.t[onset], ratio(onset - 1), sim.stats().contact_events);
+    assert!((1.5..2.0).contains(&log.t[onset]), "slip at {} s (0.5 s + 2.5 N / 2 N/s = 1.75 s for a rigid arm)", log.t[onset]);
+    for k in settled..onset {
+        assert!(ratio(k) <= mu_s * (1.0 + 1e-12), "t = {}: stick with |F_t|/F_n = {}", log.t[k], ratio(k));
+        assert!(log.slip_speed[k].abs() < 1e-8, "t = {}: stick with slip speed {}", log.t[k], log.slip_speed[k]);
+    }
+    let last = ratio(onset - 1);
+    assert!(last > mu_s - 4.5e-4, "the last sticking row's ratio {last} is not at mu_s");
+    let slipping: Vec<usize> = (onset..log.len()).filter(|&k| log.in_contact[k]).collect();
+    assert!(slipping.len() > 100, "slips in contact for {} rows", slipping.len());
+    for &k in &slipping {
+        assert!(!log.stick[k]);
+        let (ft, fn_, vs) = (log.tangential_force[k], log.normal_force[k], log.slip_speed[k]);
+        assert!((ft.abs() - mu_k * fn_).abs() <= 1e-12 * fn_, "t = {}: slip with |F_t| {ft} vs mu_k F_n {}", log.t[k], mu_k * fn_);
+        assert!(ft * vs < 0.0, "t = {}: friction {ft} N against the slip speed {vs} m/s", log.t[k]);
     }
 }
