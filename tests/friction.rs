@@ -184,3 +184,76 @@ fn stick_slip_under_a_tangential_torque_ramp() {
         assert!(ft * vs < 0.0, "t = {}: friction {ft} N against the slip speed {vs} m/s", log.t[k]);
     }
 }
+
+/// The arm at theta = [0.3, 1.2] rad, undeformed, spinning about joint 1 at `w`
+/// rad/s, and `surface(tip)` through its tip, along which the tip starts.
+fn spinning(n: usize, w: f64) -> (Vec<f64>, Vec<f64>, [f64; 2]) {
+    let model = Model::new(ArmParams::choi1998(n)).unwrap();
+    let d = model.dof();
+    let mut a = vec![0.0; d];
+    a[0] = 0.3;
+    a[1] = 1.2;
+    let mut ad = vec![0.0; d];
+    ad[0] = w;
+    let p = model.tip_position(&a);
+    (a, ad, p)
+}
+
+/// Sliding under zero torque without damping, the modes first settled by a
+/// frictionless run with heavily damped modes (see tests/surfaces.rs), then
+/// `duration` s with friction mu: the free Hamiltonian's loss equals the work of
+/// the logged friction force, `W = integral of F_t v_s dt` (trapezoid on the log).
+/// Returns (H_end - H_0, W, slip rows, stick rows).
+fn energy_and_friction_work(n: usize, surface: Surface, a: &[f64], ad: &[f64], mu: f64, duration: f64, log_period: f64) -> (f64, f64, usize, usize) {
+    let opts = IntegratorOptions { rtol: 1e-11, atol: 1e-13, dt: 1e-3, ..Default::default() };
+    let mut damped = ArmParams::choi1998(n);
+    damped.damping_ratio = 0.7;
+    let mut pre = Simulator::from_parts(Model::new(damped).unwrap(), IntegratorKind::Rk45, &opts, a, ad, 0.1, 1e-3, 1e-3).unwrap();
+    pre.set_surface(rigid(surface)).unwrap();
+    pre.run().unwrap();
+    let (a1, ad1) = (pre.a().to_vec(), pre.a_dot().unwrap());
+    let model = Model::new(ArmParams::choi1998(n)).unwrap();
+    let mut sim = Simulator::from_parts(model, IntegratorKind::Rk45, &opts, &a1, &ad1, duration, 1e-3, log_period).unwrap();
+    sim.set_surface(rigid(surface)).unwrap();
+    sim.set_friction(coulomb(mu, mu)).unwrap();
+    sim.run().unwrap();
+    let log = sim.log();
+    let power: Vec<f64> = (0..log.len()).map(|k| log.tangential_force[k] * log.slip_speed[k]).collect();
+    // From the second row: the first, at t = 0, is before the touch (at the first
+    // step, where the tip has sunk 1e-10 m into the surface).
+    assert!(log.in_contact[1] && !log.in_contact[0]);
+    let work: f64 = (2..log.len()).map(|k| 0.5 * (power[k] + power[k - 1]) * (log.t[k] - log.t[k - 1])).sum();
+    let de = log.energy[log.len() - 1] - log.energy[1];
+    let slip = (0..log.len()).filter(|&k| log.in_contact[k] && !log.stick[k]).count();
+    let stick = log.stick.iter().filter(|s| **s).count();
+    (de, work, slip, stick)
+}
+
+/// With friction the energy lost equals the friction work, on a wall and on an
+/// off-centre circle. The trapezoid's error on the log (1e-4 s) is of order
+/// dt^2 / 12 times the power's second derivative (the modes ring at hundreds of
+/// Hz): measured 2.4e-7 (wall) and 1.6e-7 (circle) relative, 8.7e-7 and 6.5e-7
+/// at 2e-4 s, so the check is < 1e-6 and a fall of more than 2.5 times (4 for a
+/// second-order rule) from 2e-4 s to 1e-4 s.
+#[test]
+fn energy_lost_equals_friction_work() {
+    let n = 2;
+    let (a, ad, p) = spinning(n, 1.0);
+    let r = p[0].hypot(p[1]);
+    let wall = Surface { shape: Shape::Line { point: p, normal: [p[0] / r, p[1] / r] }, side: Side::Outside };
+    // Free inside, tangent to the tip's circle about joint 1 at the tip, curving more.
+    let rc = 0.6 * r;
+    let c = [p[0] * (1.0 - rc / r), p[1] * (1.0 - rc / r)];
+    let circle = Surface { shape: Shape::Circle { center: c, radius: rc }, side: Side::Inside };
+    for (name, surface) in [("wall", wall), ("off-centre circle", circle)] {
+        let (de, w, slip, stick) = energy_and_friction_work(n, surface, &a, &ad, 0.3, 0.5, 1e-4);
+        let (de2, w2, _, _) = energy_and_friction_work(n, surface, &a, &ad, 0.3, 0.5, 2e-4);
+        let (err, err2) = ((de - w).abs() / w.abs(), (de2 - w2).abs() / w2.abs());
+        println!("{name}: dH {de:.9e} J, W {w:.9e} J, relative {err:e} (at 2e-4 s: {err2:e}), slip rows {slip}, stick rows {stick}");
+        assert!(slip > 1000, "{name}: slips for {slip} rows only");
+        assert!(w < 0.0 && de < 0.0, "{name}: friction takes energy out");
+        assert!(err < 1e-6, "{name}: dH {de} vs W {w}: relative {err:e}");
+        // The rest is the trapezoid's: second order in the log period.
+        assert!(err2 > 2.5 * err, "{name}: halving the log period took the error from {err2:e} to {err:e} only");
+    }
+}
