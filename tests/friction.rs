@@ -257,3 +257,89 @@ fn energy_lost_equals_friction_work() {
         assert!(err2 > 2.5 * err, "{name}: halving the log period took the error from {err2:e} to {err:e} only");
     }
 }
+
+/// `X = G M^-1 T^T / (G M^-1 G^T)` at `a` on `surface`, by a dense solve with
+/// the mass matrix and the tip Jacobian (independent of the plant's factored
+/// path): slip with sigma and mu_k has the denominator `G M^-1 G^T (1 - sigma
+/// mu_k X)`.
+fn coupling(model: &Model, surface: &Surface, a: &[f64]) -> f64 {
+    let d = model.dof();
+    let m = model.mass_matrix(a).unwrap();
+    let mut j = vec![0.0; 2 * d];
+    model.tip_jacobian_into(a, &mut j);
+    let (nf, tf) = surface.frame(model.tip_position(a));
+    let g: Vec<f64> = (0..d).map(|i| nf[0] * j[i] + nf[1] * j[d + i]).collect();
+    let t: Vec<f64> = (0..d).map(|i| tf[0] * j[i] + tf[1] * j[d + i]).collect();
+    let mm = nalgebra::DMatrix::from_row_slice(d, d, &m);
+    let w = mm.lu().solve(&nalgebra::DVector::from_column_slice(&g)).unwrap();
+    let dot = |x: &[f64]| x.iter().zip(w.iter()).map(|(a, b)| a * b).sum::<f64>();
+    dot(&t) / dot(&g)
+}
+
+/// The Painlevé case: on the wall through the tip whose normal makes the
+/// friction couple most strongly into the normal direction (|X| = |G M^-1 T^T| /
+/// G M^-1 G^T = 7.9 at theta = [0.3, 1.2] rad, of 72 normal directions), rigid slip with mu_k = 2 / |X| in the direction
+/// sigma = sign(X) has the denominator `G M^-1 G^T (1 - sigma mu_k X) < 0`: no
+/// consistent normal force. The tip is thrown onto the wall sliding that way:
+/// the run stops at the touch with `Error::Diverged` naming the time and the
+/// quantity, the log so far kept. With mu_k = 0.5 / |X| it slides on.
+#[test]
+fn painleve_case_stops_the_run() {
+    let model = Model::new(ArmParams::choi1998(2)).unwrap();
+    let d = model.dof();
+    let mut a = vec![0.0; d];
+    a[0] = 0.3;
+    a[1] = 1.2;
+    let p = model.tip_position(&a);
+    // The wall normal (free side along it) with the strongest coupling.
+    let (x, surface) = (0..72)
+        .map(|k| {
+            let ang = k as f64 * std::f64::consts::PI / 36.0;
+            let s = Surface { shape: Shape::Line { point: p, normal: [ang.cos(), ang.sin()] }, side: Side::Outside };
+            (coupling(&model, &s, &a), s)
+        })
+        .fold((0.0, None), |best: (f64, Option<Surface>), (x, s)| if x.abs() > best.0.abs() { (x, Some(s)) } else { best });
+    let surface = surface.unwrap();
+    assert!(x.abs() > 1.0, "coupling {x}");
+    let sigma = x.signum();
+    // Joint rates that move the tip along the wall (slip sign sigma) at 0.1 m/s
+    // and into it at 0.05 m/s.
+    let mut j = vec![0.0; 2 * d];
+    model.tip_jacobian_into(&a, &mut j);
+    let (nf, tf) = surface.frame(p);
+    let v_tip = [0.1 * sigma * tf[0] - 0.05 * nf[0], 0.1 * sigma * tf[1] - 0.05 * nf[1]];
+    let det = j[0] * j[d + 1] - j[1] * j[d];
+    let mut ad = vec![0.0; d];
+    ad[0] = (v_tip[0] * j[d + 1] - j[1] * v_tip[1]) / det;
+    ad[1] = (j[0] * v_tip[1] - j[d] * v_tip[0]) / det;
+    let run = |mu_k: f64| {
+        let mut sim = Simulator::from_parts(model.clone(), IntegratorKind::Rk45, &tight(), &a, &ad, 0.02, 1e-3, 1e-4).unwrap();
+        sim.set_surface(rigid(surface)).unwrap();
+        sim.set_friction(coulomb(mu_k, mu_k)).unwrap();
+        let r = sim.run();
+        (r, sim)
+    };
+    let mu_k = 2.0 / x.abs();
+    let (result, sim) = run(mu_k);
+    let Err(Error::Diverged { t, reason }) = result else { panic!("the Painlevé case ran on: {result:?}") };
+    println!("X = {x:.4}, mu_k = {mu_k:.4}: {reason}");
+    let touch = sim.stats().first_touch.expect("touched");
+    assert_eq!(t, touch, "stops at the touch");
+    assert!(t > 0.0 && t < 0.01, "t = {t}");
+    assert!(reason.contains("Painlevé") && reason.contains(&format!("t = {t} s")), "{reason}");
+    assert!(reason.contains("G M^-1 (G - sigma mu_k T)^T") && reason.contains(&format!("mu_k = {mu_k}")), "{reason}");
+    assert!(!sim.log().is_empty(), "the log so far is kept");
+    // The plant's denominator is the dense one: G M^-1 G^T (1 - sigma mu_k X) < 0.
+    let num = |s: &str| s.split_whitespace().find_map(|w| w.parse::<f64>().ok());
+    let den = num(reason.split("(G - sigma mu_k T)^T = ").nth(1).unwrap()).unwrap();
+    let gmg = num(reason.split("G M^-1 G^T = ").nth(1).unwrap()).unwrap() / 1e-3;
+    let x_end = coupling(&model, &surface, sim.a());
+    assert!(den < 0.0, "denominator {den}");
+    assert!((den / gmg - (1.0 - sigma * mu_k * x_end)).abs() < 1e-5, "ratio {} vs dense {}", den / gmg, 1.0 - sigma * mu_k * x_end);
+    // Below the bound it slides on.
+    let (result, sim) = run(0.5 / x.abs());
+    assert!(result.is_ok(), "{result:?}");
+    // (No torque holds it: it slides for about 5 ms, then leaves the wall.)
+    let rows = sim.log().in_contact.iter().filter(|c| **c).count();
+    assert!(rows > 20 && sim.stats().first_touch.is_some(), "in contact for {rows} rows");
+}
