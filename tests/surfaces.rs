@@ -4,25 +4,10 @@
 //! rigid one as its stiffness grows.
 
 use flexarm::constraint::{Shape, Side, Surface};
-use flexarm::contact::ContactLaw;
-use flexarm::control::{Controller, Sensors};
+use flexarm::contact::{ContactLaw, Friction};
 use flexarm::integrate::{IntegratorKind, IntegratorOptions};
 use flexarm::model::{ArmParams, Model};
 use flexarm::sim::{Simulator, SurfaceContact};
-use flexarm::Error;
-
-/// Constant joint torques, N m.
-#[derive(Clone, Debug)]
-struct Hold([f64; 2]);
-
-impl Controller for Hold {
-    fn name(&self) -> &str {
-        "hold"
-    }
-    fn sample(&mut self, _model: &Model, _s: &Sensors, _dt: f64) -> Result<[f64; 2], Error> {
-        Ok(self.0)
-    }
-}
 
 /// The wall through the tip at `a` perpendicular to the tip's radius, free on the
 /// far side from joint 1 (outward normal along the radius): a guide the tip rides
@@ -56,6 +41,22 @@ fn rigid(surface: Surface) -> Option<SurfaceContact> {
 /// tight tolerances). Started undeformed, the beam would ring about its loaded
 /// shape with an amplitude as large as the load and lift the tip off.
 fn settled_slider(n: usize, surface: Surface, a: &[f64], ad: &[f64], settle: f64, duration: f64, log_period: f64) -> Simulator {
+    settled_on(n, rigid(surface), surface, a, ad, settle, duration, log_period)
+}
+
+/// [`settled_slider`] with the contact `contact` in the returned simulator (the
+/// settling run is on the rigid `surface`).
+#[allow(clippy::too_many_arguments)]
+fn settled_on(
+    n: usize,
+    contact: Option<SurfaceContact>,
+    surface: Surface,
+    a: &[f64],
+    ad: &[f64],
+    settle: f64,
+    duration: f64,
+    log_period: f64,
+) -> Simulator {
     let opts = IntegratorOptions { rtol: 1e-11, atol: 1e-13, dt: 1e-3, ..Default::default() };
     let mut damped = ArmParams::choi1998(n);
     damped.damping_ratio = 0.7;
@@ -65,7 +66,7 @@ fn settled_slider(n: usize, surface: Surface, a: &[f64], ad: &[f64], settle: f64
     let (a1, ad1) = (pre.a().to_vec(), pre.a_dot().unwrap());
     let model = Model::new(ArmParams::choi1998(n)).unwrap();
     let mut sim = Simulator::from_parts(model, IntegratorKind::Rk45, &opts, &a1, &ad1, duration, 1e-3, log_period).unwrap();
-    sim.set_surface(rigid(surface)).unwrap();
+    sim.set_surface(contact).unwrap();
     sim
 }
 
@@ -92,5 +93,54 @@ fn frictionless_sliding_on_a_line_conserves_energy() {
         assert!(log.radius_error.iter().all(|r| r.is_nan()), "radius_error is NaN on a line");
         assert!(log.tangential_force.iter().all(|f| *f == 0.0));
         assert!(log.stick.iter().all(|s| !*s));
+    }
+}
+
+/// The compliant wall tends to the rigid one as its stiffness grows: the settled
+/// slider of [`frictionless_sliding_on_a_line_conserves_energy`] for 0.3 s on the
+/// rigid wall and on compliant walls of k = 1e4, 1e5, 1e6 N/m (damping `c = 2
+/// sqrt(k m)` with m = 0.1 kg, about critical for the tip's effective mass),
+/// frictionless and with mu = 0.3 (regularised at 1e-3 m/s on the compliant
+/// wall, the tip slipping at about 0.5 m/s). The largest tip distance from the
+/// rigid run's falls like 1/k, as the penetration F_n / k does (measured 7.0e-6,
+/// 8.9e-7, 9.2e-8 m: each decade of k by at least 5 times). The mean normal
+/// force over the run (its impulse / 0.3 s) converges too, more slowly: besides
+/// the O(1/k) penetration it misses the compliant wall's engagement, a force
+/// build-up over about sqrt(m / k), a deficit falling like 1/sqrt(k) (measured
+/// 2.1e-3, 3.5e-4, 7.1e-5 relative: each decade by at least 3 times).
+#[test]
+fn compliant_wall_tends_to_the_rigid_one() {
+    let n = 2;
+    let (surface, a, ad) = spinning_on_a_wall(&Model::new(ArmParams::choi1998(n)).unwrap(), 1.0);
+    for mu in [0.0, 0.3] {
+        let friction = Friction { static_coefficient: mu, kinetic_coefficient: mu, ..Friction::NONE };
+        let run = |contact: Option<SurfaceContact>| {
+            let mut sim = settled_on(n, contact, surface, &a, &ad, 0.1, 0.3, 1e-4);
+            sim.set_friction(friction).unwrap();
+            sim.run().unwrap();
+            sim.log().clone()
+        };
+        let reference = run(rigid(surface));
+        let rows = reference.len();
+        let mean = |f: &[f64]| f.iter().sum::<f64>() / f.len() as f64;
+        let steady = 1;
+        let f_ref = mean(&reference.normal_force[steady..]);
+        let mut errors = Vec::new();
+        for k in [1e4, 1e5, 1e6] {
+            let law = ContactLaw::Compliant { stiffness: k, damping: 2.0 * (k * 0.1f64).sqrt() };
+            let log = run(Some(SurfaceContact { surface, law }));
+            assert_eq!(log.len(), rows);
+            let path = (0..rows)
+                .map(|r| (log.tip[2 * r] - reference.tip[2 * r]).hypot(log.tip[2 * r + 1] - reference.tip[2 * r + 1]))
+                .fold(0.0, f64::max);
+            let f = mean(&log.normal_force[steady..]);
+            let force = (f - f_ref).abs() / f_ref;
+            println!("mu = {mu}, k = {k:e}: tip path {path:.3e} m, mean normal force {f:.6} N vs {f_ref:.6} N (relative {force:.3e})");
+            errors.push((path, force));
+        }
+        for w in errors.windows(2) {
+            assert!(w[1].0 < w[0].0 / 5.0, "mu = {mu}: tip path error {:e} -> {:e}", w[0].0, w[1].0);
+            assert!(w[1].1 < w[0].1 / 3.0, "mu = {mu}: normal force error {:e} -> {:e}", w[0].1, w[1].1);
+        }
     }
 }
