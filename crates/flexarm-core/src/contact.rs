@@ -544,3 +544,52 @@ pub fn stick_impact(model: &Model, data: &mut Data, surface: &Surface, work: &mu
     }
     Ok((i_n, i_t))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::constraint::Side;
+    use crate::model::ArmParams;
+
+    fn surfaces() -> [Surface; 3] {
+        [
+            Surface { shape: Shape::Line { point: [0.7, 0.0], normal: [-1.0, 0.0] }, side: Side::Outside },
+            Surface { shape: Shape::Circle { center: [0.2, 0.3], radius: 0.4 }, side: Side::Inside },
+            Surface { shape: Shape::Circle { center: [-0.1, 0.05], radius: 0.6 }, side: Side::Outside },
+        ]
+    }
+
+    /// The tangential terms' gap equals the general path's, T is t^T J, and the
+    /// slip acceleration's velocity part kappa_t is the derivative of T(a) v
+    /// along v (a_ddot = 0), by central differences.
+    #[test]
+    fn tangent_terms_match_the_gap_and_finite_differences() {
+        let model = Model::new(ArmParams::choi1998(2)).unwrap();
+        let d = model.dof();
+        let a = [0.4, 1.1, 2e-3, -4e-4];
+        let v = [0.7, -1.3, 0.05, -0.02];
+        let (mut jac, mut g_a, mut t_a) = (vec![0.0; 2 * d], vec![0.0; d], vec![0.0; d]);
+        let (mut jac2, mut g_b) = (vec![0.0; 2 * d], vec![0.0; d]);
+        for s in surfaces() {
+            let tt = tangent_terms_into(&model, &s, &a, &v, &mut jac, &mut g_a, &mut t_a);
+            let gap = s.gap_terms_general_into(&model, &a, &v, &mut jac2, &mut g_b);
+            for (x, y) in [(tt.gap.g, gap.g), (tt.gap.g_dot, gap.g_dot), (tt.gap.kappa, gap.kappa), (tt.gap.tangent_speed, gap.tangent_speed)] {
+                assert!((x - y).abs() <= 1e-14 * (1.0 + y.abs()), "{x} vs {y}");
+            }
+            for i in 0..d {
+                assert!((g_a[i] - g_b[i]).abs() <= 1e-15);
+            }
+            let vs = |a: &[f64]| {
+                let (mut j, mut g, mut t) = (vec![0.0; 2 * d], vec![0.0; d], vec![0.0; d]);
+                tangent_terms_into(&model, &s, a, &v, &mut j, &mut g, &mut t).gap.tangent_speed
+            };
+            let h = 1e-6;
+            let ap: Vec<f64> = a.iter().zip(&v).map(|(x, y)| x + h * y).collect();
+            let am: Vec<f64> = a.iter().zip(&v).map(|(x, y)| x - h * y).collect();
+            let fd = (vs(&ap) - vs(&am)) / (2.0 * h);
+            assert!((tt.kappa_t - fd).abs() < 1e-7 * (1.0 + fd.abs()), "{}: kappa_t {} vs {fd}", s.describe(), tt.kappa_t);
+            // T a_dot is the slip speed.
+            assert!((dot(&t_a, &v) - tt.gap.tangent_speed).abs() < 1e-15);
+        }
+    }
+}
