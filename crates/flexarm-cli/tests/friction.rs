@@ -9,7 +9,7 @@ use common::{example_with, flexarm_in, stderr, TempDir};
 use serde_json::Value;
 
 #[test]
-fn the_painleve_case_exits_1_with_its_log_closed() {
+fn the_painleve_case_exits_1_and_keeps_its_log() {
     let dir = TempDir::new("painleve");
     // The ceiling y = 0.6465 m through the tip at theta = [0.3, 1.2] rad, free
     // below (joint 1's side); the tip thrown onto it at 0.05 m/s while sliding
