@@ -62,7 +62,14 @@ struct Control {
 struct Contact {
     in_contact: bool,
     normal_force: f64,
+    /// NaN on a line, which JSON writes as `null`.
+    #[serde(deserialize_with = "number_or_nan")]
     radius_error: f64,
+}
+
+/// A number, or `null` (how JSON writes a NaN) as NaN.
+fn number_or_nan<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
 /// The phase named `name` in a log.

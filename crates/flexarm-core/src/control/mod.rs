@@ -12,7 +12,9 @@
 //! - `none` ([`zero::ZeroTorque`]): zero torque.
 //! - `hamiltonian` ([`realisable::Realisable`]), the default controller: the
 //!   paper's references, gains, multiplier set point and error dynamics, realised
-//!   with joint torques alone (docs/controller.md).
+//!   with joint torques alone (docs/controller.md); on any other surface
+//!   ([`realisable_surface::RealisableSurface`]) the same structure on the gap
+//!   `g(tip(a))` with an arc-length reference.
 //! - `hamiltonian-literal` ([`literal::Literal`]): eq. 22-49 rebuilt from their
 //!   definitions over the whole phase space; kept to show that it does not
 //!   stabilise the physical plant.
@@ -36,6 +38,7 @@ pub mod impedance;
 pub mod literal;
 pub mod pd;
 pub mod realisable;
+pub mod realisable_surface;
 pub mod registry;
 pub mod task;
 pub mod zero;
@@ -53,6 +56,7 @@ pub use impedance::Impedance;
 pub use literal::Literal;
 pub use pd::Pd;
 pub use realisable::Realisable;
+pub use realisable_surface::RealisableSurface;
 pub use zero::ZeroTorque;
 
 /// One sensor sample: what a law sees at the start of a control period. Every

@@ -7,7 +7,7 @@ use super::pd::PdGains;
 use super::task::{Task, TaskConfig};
 use super::{
     elbow_branch, Controller, ControllerConfig, External, ForcePi, Hybrid, Impedance, LambdaForm, Literal, Pd, Realisable,
-    ZeroTorque,
+    RealisableSurface, ZeroTorque,
 };
 use crate::constraint::{JointConstraint, Surface};
 use crate::error::Error;
@@ -117,13 +117,11 @@ pub fn from_scenario(scenario: &Scenario, model: &Model, surface: Option<Surface
             let config = hamiltonian_config(scenario);
             let (a, _) = scenario.initial_state();
             let Some(circle) = surface.centred() else {
-                let why = if kind == "hamiltonian-literal" {
-                    "the printed law (eq. 13-49) is written for the circle about joint 1, through the elbow \
-                     constraint theta2 = acos z; it runs there only (surface.shape = \"circle\", center = [0, 0])"
-                        .to_string()
-                } else {
-                    "the realisable law on this surface is not built yet".to_string()
-                };
+                if kind == "hamiltonian" {
+                    return realisable_on_surface(scenario, model, surface, config);
+                }
+                let why = "the printed law (eq. 13-49) is written for the circle about joint 1, through the elbow \
+                           constraint theta2 = acos z; it runs there only (surface.shape = \"circle\", center = [0, 0])";
                 return Err(scenario.error_at("controller.kind", format!("\"{kind}\": {why}; this surface is a {}", surface.describe())).into());
             };
             let constraint = JointConstraint::new(circle, elbow_branch(&k.elbow, a[1]));
@@ -137,6 +135,66 @@ pub fn from_scenario(scenario: &Scenario, model: &Model, surface: Option<Surface
             .error_at("controller.kind", format!("unknown controller kind \"{other}\""))
             .into()),
     }
+}
+
+/// The realisable law on a surface other than the circle about joint 1
+/// ([`RealisableSurface`]): the multiplier must be the normal force
+/// (`lambda_form = "cartesian"`), and the arc-length reference must stay where the
+/// arm reaches the surface with the elbow away from straight and folded.
+fn realisable_on_surface(
+    scenario: &Scenario,
+    model: &Model,
+    surface: Surface,
+    config: ControllerConfig,
+) -> Result<Box<dyn Controller>, Error> {
+    let k = &scenario.file.controller;
+    if config.lambda_form == LambdaForm::Joint {
+        return Err(scenario
+            .error_at(
+                "controller.lambda_form",
+                format!(
+                    "must be \"cartesian\" on this surface (a {}): the joint form, the multiplier of the paper's \
+                     Phi1 = theta2 - acos z in N m, exists only for the circle about joint 1; with \"cartesian\", \
+                     lambda_desired[0] is the normal force in N",
+                    surface.describe()
+                ),
+            )
+            .into());
+    }
+    let (offset, rate) = scenario
+        .arc_length_reference()
+        .ok_or_else(|| Error::from(scenario.error_at("controller.arc_length_desired", "needs a surface")))?;
+    // The reference path must stay in the usable band of tip distances from joint 1.
+    let (l1, l2) = (model.params.link1.length, model.params.link2.length);
+    let margin = crate::reach::SINGULAR_ELBOW_MARGIN;
+    let (lo, hi) = (
+        crate::reach::tip_radius(l1, l2, std::f64::consts::PI - margin),
+        crate::reach::tip_radius(l1, l2, margin),
+    );
+    let duration = scenario.file.sim.duration;
+    let steps = 1000;
+    for i in 0..=steps {
+        let t = duration * i as f64 / steps as f64;
+        let p = surface.point_at(offset + rate * t);
+        let r = p[0].hypot(p[1]);
+        if !(r >= lo && r <= hi) {
+            return Err(scenario
+                .error_at(
+                    "controller.arc_length_desired",
+                    format!(
+                        "the reference s*(t) = {offset:.6} m + {rate} m/s * t leaves the arm's reach at t = {t:.3} s: \
+                         the surface point ({:.4}, {:.4}) m is {r:.4} m from joint 1, and the tip reaches {lo:.4} m ..= \
+                         {hi:.4} m with the elbow at least {margin} rad from straight and folded; shorten sim.duration \
+                         or change the offset or rate",
+                        p[0], p[1]
+                    ),
+                )
+                .into());
+        }
+    }
+    let (a, _) = scenario.initial_state();
+    let branch = elbow_branch(&k.elbow, a[1]);
+    Ok(Box::new(RealisableSurface::new(model, config, surface, branch, offset, rate)))
 }
 
 /// The zero-torque law (`controller.kind = "none"`), the plant's default.
