@@ -15,10 +15,13 @@
 //!   sample in contact.
 //! - **Contact**: the constraint is the gap `Phi1 = g(tip(a))` (m), with joint
 //!   columns `G_theta`. The tangential task is the arc-length error `e_s = s(tip) -
-//!   s*(t)` with the poles of joint 1 (`kp[0]`, `ki[0]`), realised as the computed
-//!   torque `M_jj w_t u_s` along the joint direction `w_t` that keeps g constant
-//!   (`G_theta w_t = 0`, `T_theta w_t = 1`): that torque leaves the normal force
-//!   unchanged on the rigid arm (`G_theta M_jj^-1 M_jj w_t = 0`). The normal force
+//!   s*(t)` with the poles of joint 1 (`kp[0]`, `ki[0]`), realised as a computed
+//!   torque `M_jj (w_t u_s - w_n kappa)`: `w_t` is the joint direction that keeps g
+//!   constant (`G_theta w_t = 0`, `T_theta w_t = 1`), `w_n` the one across
+//!   (`G_theta w_n = 1`, `T_theta w_n = 0`) and `kappa` the gap's velocity-product
+//!   acceleration, the part the constraint imposes. On the rigid arm the contact
+//!   force is then the pressing force alone and leaves the tangential task
+//!   untouched. The normal force
 //!   is pressed with `-G_theta^T (lambda1* + kf z)`, `z` the integral of the force
 //!   error (N s), and the normal joint direction is damped with `-c G_theta^T
 //!   (G_theta w) / |G_theta|^2` (on the centred circle: the fast law's `-c w2`).
@@ -79,9 +82,14 @@ pub struct SurfaceTerms {
     pub arm_sine: f64,
     /// The arc-length error `s(tip) - s*(t)`, m (wrapped on a circle).
     pub arc_error: f64,
-    /// The tangential velocity-product acceleration `t . (J_dot theta_dot)` at the
-    /// joint rates (modal rates left out), m/s^2.
+    /// The tangential velocity-product acceleration `t . (J_dot theta_dot)` of the
+    /// reference motion, m/s^2.
     pub tangential_bias: f64,
+    /// The gap's velocity-product acceleration `kappa` of the reference motion, m/s^2: what the constraint force must supply to keep the
+    /// tip on the surface (`G_theta theta_ddot = -kappa`).
+    pub normal_bias: f64,
+    /// The joint direction across the surface, rad/m (`G_theta w_n = 1`, `T_theta w_n = 0`).
+    pub w_n: [f64; 2],
 }
 
 impl RealisableSurface {
@@ -172,16 +180,14 @@ impl RealisableSurface {
         (th, rates)
     }
 
-    /// The contact law's joint-space terms at time t and state (a, v) (`v` enters
-    /// through its joint rates only).
-    pub fn surface_terms(&mut self, model: &Model, t: f64, a: &[f64], v: &[f64]) -> SurfaceTerms {
+    /// The contact law's joint-space terms at time t and configuration a. The
+    /// velocity-product accelerations are those of the reference motion, the joint
+    /// rates `w_t rate` that slide the tip at `s*_dot` with the gap constant: a
+    /// feed-forward (the measured rates, which jump at an impact and carry the
+    /// beam's ringing, would make it a stiff quadratic feedback).
+    pub fn surface_terms(&mut self, model: &Model, t: f64, a: &[f64]) -> SurfaceTerms {
         let d = model.dof();
-        self.v_joint[0] = v[0];
-        self.v_joint[1] = v[1];
-        for x in &mut self.v_joint[2..] {
-            *x = 0.0;
-        }
-        let (tip, bias) = model.tip_terms_into(a, &self.v_joint, &mut self.jac);
+        let tip = model.tip_jacobian_position_into(a, &mut self.jac);
         let (phi, n) = self.surface.outward_distance(tip);
         let s = self.surface.side.sign();
         let tan = [-n[1], n[0]];
@@ -189,19 +195,34 @@ impl RealisableSurface {
         let g_theta = [s * (n[0] * jac[0] + n[1] * jac[d]), s * (n[0] * jac[1] + n[1] * jac[d + 1])];
         let t_theta = [tan[0] * jac[0] + tan[1] * jac[d], tan[0] * jac[1] + tan[1] * jac[d + 1]];
         let det = g_theta[0] * t_theta[1] - g_theta[1] * t_theta[0];
+        let w_t = [-g_theta[1] / det, g_theta[0] / det];
         let l1 = model.params.link1.length;
         let l2 = model.params.link2.length;
         let de = model.tip_deflection(a);
         let rho = l2.hypot(de);
         let arc_error = self.surface.arc_difference(self.surface.arc_length(tip), self.arc_desired(t));
+        // The reference joint rates and their velocity-product accelerations.
+        self.v_joint[0] = w_t[0] * self.arc_rate;
+        self.v_joint[1] = w_t[1] * self.arc_rate;
+        for x in &mut self.v_joint[2..] {
+            *x = 0.0;
+        }
+        let bias = model.tip_bias_acceleration(a, &self.v_joint);
+        // kappa = s (v_tip^T Hess(phi) v_tip + n . J_dot v); the tip slides at `rate`.
+        let hess = match self.surface.shape {
+            crate::constraint::Shape::Circle { radius, .. } => self.arc_rate * self.arc_rate / (phi + radius),
+            crate::constraint::Shape::Line { .. } => 0.0,
+        };
         SurfaceTerms {
             gap: s * phi,
             g_theta,
             t_theta,
-            w_t: [-g_theta[1] / det, g_theta[0] / det],
+            w_t,
             arm_sine: det / (l1 * rho),
             arc_error,
             tangential_bias: tan[0] * bias[0] + tan[1] * bias[1],
+            normal_bias: s * (hess + n[0] * bias[0] + n[1] * bias[1]),
+            w_n: [t_theta[1] / det, -t_theta[0] / det],
         }
     }
 
@@ -246,7 +267,7 @@ impl RealisableSurface {
                 Ok([mjj[0] * u1 + mjj[1] * u2 + n[0], mjj[1] * u1 + mjj[2] * u2 + n[1]])
             }
             ControlPhase::Contact => {
-                let st = self.surface_terms(model, t, a, v);
+                let st = self.surface_terms(model, t, a);
                 let g = st.g_theta;
                 let g2 = g[0] * g[0] + g[1] * g[1];
                 if !(st.arm_sine.abs() >= SINGULAR_ARM) {
@@ -269,7 +290,11 @@ impl RealisableSurface {
                 // direction along the surface.
                 let es_dot = st.t_theta[0] * w[0] + st.t_theta[1] * w[1] - self.arc_rate;
                 let u_s = -c.kp[0] * es_dot - c.ki[0] * st.arc_error - st.tangential_bias;
-                let acc = [st.w_t[0] * u_s, st.w_t[1] * u_s];
+                // The joint acceleration with that tangential part and the normal part
+                // the constraint imposes (G_theta theta_ddot = -kappa): with it in the
+                // computed torque the constraint force is the pressing force alone
+                // and does not reach the tangential task.
+                let acc = [st.w_t[0] * u_s - st.w_n[0] * st.normal_bias, st.w_t[1] * u_s - st.w_n[1] * st.normal_bias];
                 let tau_t = [mjj[0] * acc[0] + mjj[1] * acc[1], mjj[1] * acc[0] + mjj[2] * acc[1]];
                 // Pressing: the static balance of lambda1* plus the slow integral.
                 let press = c.lambda_desired[0] + c.force_integral_gain * self.force_integral;
