@@ -41,8 +41,35 @@ fn every_example_checks_and_runs() {
         assert!(dir.join(&format!("{name}-plots/joint_angles.png")).is_file(), "{name}");
         ran.push(name);
     }
-    for wanted in ["free-vibration", "stiff-many-modes", "choi1998", "choi1998-printed", "compliant-surface"] {
+    for wanted in [
+        "free-vibration",
+        "stiff-many-modes",
+        "choi1998",
+        "choi1998-printed",
+        "compliant-surface",
+        "wall",
+        "offset-circle",
+        "wall-friction",
+    ] {
         assert!(ran.iter().any(|n| n == wanted), "{wanted} runs: ran {ran:?}");
+    }
+}
+
+/// Off the circle about joint 1 the realisable law refuses the joint form of the
+/// multiplier, and the literal law refuses to run: exit 2, naming the key.
+#[test]
+fn the_general_surface_examples_refuse_what_exists_on_the_centred_circle_only() {
+    let dir = TempDir::new("surface-refusals");
+    let wall = std::fs::read_to_string(example("wall.toml")).unwrap();
+    for (name, text, key) in [
+        ("joint-form", common::replace_line(&wall, "lambda_form =", "lambda_form = \"joint\""), "controller.lambda_form"),
+        ("literal", common::replace_line(&wall, "kind =", "kind = \"hamiltonian-literal\""), "controller.kind"),
+    ] {
+        std::fs::write(dir.join(&format!("{name}.toml")), text).unwrap();
+        let out = flexarm_in(&dir.0, &["run", &format!("{name}.toml"), "-o", &format!("{name}.mcap")]);
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(2), "{name}: {err}");
+        assert!(err.contains(&format!("{name}.toml")) && err.contains(key), "{name}: {err}");
     }
 }
 
