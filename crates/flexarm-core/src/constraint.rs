@@ -373,7 +373,9 @@ impl CentredCircle {
         let s = self.side.sign();
         let rx = l1 + l2 * c2 - de * s2;
         let ry = l2 * s2 + de * c2;
-        let rho = rx.hypot(ry);
+        // sqrt of the sum, not hypot: |r| is of order l1 + l2, far from overflow, and
+        // hypot is several times slower on this hot path.
+        let rho = (rx * rx + ry * ry).sqrt();
         let inv = s / rho;
         GapTerms { g: s * (rho - self.radius), g_theta2: -l1 * ry * inv, g_de: (de - l1 * s2) * inv, r: [rx, ry], rho, s2, c2 }
     }
