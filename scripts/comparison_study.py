@@ -101,7 +101,8 @@ def wall_keys():
         "surface.shape": "line", "surface.point": [0.7, 0.0], "surface.normal": [1.0, 0.0],
         "surface.side": "inside", "initial.theta": [-1.26, 1.73],
         "controller.arc_length_desired.offset": -0.25, "controller.arc_length_desired.rate": 0.1,
-        "controller.force_desired": 1.0, "controller.lambda_desired": [1.0, 0.0], "sim.duration": 8.0,
+        "controller.force_desired": 1.0, "controller.lambda_desired": [1.0, 0.0],
+        "controller.lambda_form": "cartesian", "sim.duration": 8.0,
     }
 
 
