@@ -141,6 +141,50 @@ def run_compare(binary, outdir, name, keys, laws, log):
     return rows, js, wall
 
 
+def run_linearize(binary, outdir, name, keys, law, at):
+    """Write the variant with controller.kind = law, run `flexarm linearize
+    VARIANT --at AT --json`; return (json or None, error message or None)."""
+    d = os.path.join(outdir, "eigen")
+    os.makedirs(d, exist_ok=True)
+    with open(BASE) as f:
+        text = f.read()
+    text = edit(text, {**keys, "controller.kind": law})
+    path = os.path.join(d, f"{name}-{law}.toml")
+    with open(path, "w") as f:
+        f.write(text)
+    cmd = [binary, "linearize", path, "--at", repr(at), "--json"]
+    p = subprocess.run(cmd, capture_output=True, text=True)
+    if p.returncode == 0:
+        return json.loads(p.stdout), None
+    if p.returncode == 1:
+        msg = p.stderr.strip().split(": ", 2)[-1]
+        return None, msg
+    sys.exit(f"{' '.join(cmd)}: exit status {p.returncode}\n{p.stderr}")
+
+
+def eigen_row(label, law, js, err):
+    """case, law, t, contact, spectral radius, the largest multiplier (real or the
+    pair's f and zeta), the least damped oscillatory pair (f, zeta), verdict."""
+    if js is None:
+        short = err
+        m = re.search(r"stopped at t = ([0-9.]+) s", err or "")
+        if m:
+            short = f"run failed at {float(m.group(1)):.4g} s"
+        elif "crossed a contact event" in (err or ""):
+            short = "perturbation crosses a contact event"
+        return [label, law, "-", "-", "-", "-", "-", short]
+    ms = [m for m in js["multipliers"] if m["modulus"] > 0]
+    top = ms[0]
+    rho = js["spectral_radius"]
+    largest = (f"{top['frequency_hz']:.3g} Hz, zeta {top['damping_ratio']:.3g}" if top["im"] != 0
+               else f"real, {top['rate_re']:.3g} 1/s")
+    pairs = [m for m in ms if m["im"] > 0]
+    least = min(pairs, key=lambda m: m["damping_ratio"]) if pairs else None
+    least_s = f"{least['frequency_hz']:.4g} Hz, zeta {least['damping_ratio']:.3g}" if least else "-"
+    return [label, law, f"{js['t']:.4g}", js["contact"], f"{rho:.6f}", largest, least_s,
+            "stable" if rho < 1.0 else "**unstable**"]
+
+
 def num(row, key):
     v = row.get(key, "")
     return float(v) if v not in ("", None) else None
@@ -226,7 +270,7 @@ def robust_table(rows, cols=ROBUST_COLS, lead=None):
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("outdir")
-    ap.add_argument("--cases", default="circle,force1,wall,error5,wall5,modes,tipmass,rate250,sweep,diagnose")
+    ap.add_argument("--cases", default="circle,force1,wall,error5,wall5,modes,tipmass,rate250,sweep,diagnose,eigen")
     ap.add_argument("--figures", help="copy the main case's four overlay PNGs here")
     a = ap.parse_args()
     binary = os.environ.get("FLEXARM_BIN", "flexarm")
@@ -381,6 +425,46 @@ def main():
         out()
         out("\n".join(body))
         out()
+
+    if "eigen" in cases:
+        # The linearised sampled loops (`flexarm linearize`): approach and contact.
+        t0 = time.monotonic()
+        variants = [("circle, 2 modes", "circle", common(), [1.0, 10.0]),
+                    ("wall, 2 modes", "wall", wall_keys(), [1.0, 6.0])]
+        for n in [4, 8]:
+            for zeta in [0.0, 0.01]:
+                variants.append((f"circle, {n} modes, zeta {zeta:g}", f"m{n}z{zeta:g}",
+                                 {**common(), **modes_keys(n, zeta)}, [0.05, 10.0]))
+        variants.append(("circle, 250 Hz", "r250", {**common(), "controller.rate_hz": 250.0}, [0.05, 10.0]))
+        body = []
+        for label, name, keys, times in variants:
+            for law in LAWS:
+                for at in times:
+                    js, err = run_linearize(binary, a.outdir, name, keys, law, at)
+                    body.append(eigen_row(label, law, js, err))
+        out("## 4. The linearised sampled loops: one control period at a time of the run")
+        out()
+        out(table(["case", "law", "t (s)", "contact", "spectral radius", "largest multiplier",
+                   "least damped pair", "verdict"], body))
+        out()
+        body = []
+        for g in FORCE_PI_GAINS:
+            keys = {**common(10.0), "controller.force_pi.force_integral_gain": g}
+            row = None
+            for at in [9.0, 4.0, 3.9, 3.8, 3.7]:
+                js, err = run_linearize(binary, a.outdir, f"ki{g:g}", keys, "force-pi", at)
+                if js is not None and js["contact"] == "rigid":
+                    row = eigen_row(f"{g:g}", "force-pi", js, err)
+                    break
+            if row is None:
+                row = [f"{g:g}", "force-pi", "-", "-", "-", "-", "-", "off the surface at 3.7, 3.8, 3.9, 4.0 s, failed before 9 s"]
+            body.append(row)
+        out("## 4b. force-pi's integral gain, linearised in contact")
+        out()
+        out(table(["ki (1/s)", "law", "t (s)", "contact", "spectral radius", "largest multiplier",
+                   "least damped pair", "verdict"], body))
+        out()
+        log.append(("eigen", time.monotonic() - t0))
 
     total = time.monotonic() - t_start
     out(f"Wall time: {total:.1f} s in all ("

@@ -42,6 +42,9 @@ enum Command {
     Compare(cmd::compare::Args),
     /// Write the signals of an MCAP log as CSV.
     Export(cmd::export::Args),
+    /// Linearise the scenario's closed loop over one control period at a time of
+    /// its run: multipliers, rates, frequencies, damping ratios.
+    Linearize(cmd::linearize::Args),
     /// Draw PNG figures of an MCAP log: joint angles, tip path, contact force, tip
     /// deflection, torques.
     Plot(cmd::plot::Args),
@@ -58,6 +61,7 @@ fn main() -> ExitCode {
         Command::Run(args) => cmd::run::run(args),
         Command::Compare(args) => cmd::compare::run(args),
         Command::Export(args) => cmd::export::run(args),
+        Command::Linearize(args) => cmd::linearize::run(args),
         Command::Plot(args) => cmd::plot::run(args),
     };
     match result {

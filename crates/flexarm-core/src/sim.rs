@@ -1424,3 +1424,43 @@ impl Simulator {
         Ok(())
     }
 }
+
+/// Placing a state in the middle of a run, for the linearised loop
+/// ([`crate::analysis::sampled_map`]).
+impl Simulator {
+    /// Whether the simulator stands at the start of a control period whose law has
+    /// not been sampled yet (between two [`Simulator::step`] calls).
+    pub fn at_period_start(&self) -> bool {
+        !self.sampled && !self.finished()
+    }
+
+    /// Replaces the coordinates `a`, velocities `a_dot` and the torques held over the
+    /// period that just ended, `tau` (the force sensor reads the contact force under
+    /// them at the coming sample), keeping everything else: the time, the law and
+    /// its state, the contact mode, the friction state, the log and the counters.
+    /// Only between periods ([`Simulator::at_period_start`]). The caller keeps a
+    /// rigid contact's constraint (`g = 0`, `G a_dot = 0`): the state is not
+    /// projected. A state of the wrong length or non-finite is an error and changes
+    /// nothing.
+    pub fn place_state(&mut self, a: &[f64], a_dot: &[f64], tau: [f64; 2]) -> Result<(), Error> {
+        if !self.at_period_start() {
+            return Err(Error::InvalidArgument(
+                "a state can be placed only between control periods (after a step, before the run's end)".into(),
+            ));
+        }
+        self.plant.model.check_state(a, a_dot)?;
+        if !(tau[0].is_finite() && tau[1].is_finite()) {
+            return Err(Error::InvalidArgument(format!("the torques must be finite, got [{}, {}]", tau[0], tau[1])));
+        }
+        let d = self.plant.model.dof();
+        let mut y = vec![0.0; 2 * d];
+        y[..d].copy_from_slice(a);
+        let (ya, yp) = y.split_at_mut(d);
+        self.plant.model.momentum_into(&mut self.plant.data, ya, a_dot, yp)?;
+        self.y = y;
+        self.plant.forget();
+        self.plant.tau = tau;
+        self.integrator.reset();
+        Ok(())
+    }
+}

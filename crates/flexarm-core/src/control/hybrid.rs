@@ -60,6 +60,16 @@ impl Hybrid {
 }
 
 impl Controller for Hybrid {
+    fn internal_state(&self) -> Vec<(&'static str, f64)> {
+        vec![("force_integral (N s)", self.force_integral)]
+    }
+
+    fn set_internal_state(&mut self, x: &[f64]) -> Result<(), Error> {
+        super::check_internal_state("hybrid", x, 1)?;
+        self.force_integral = x[0];
+        Ok(())
+    }
+
     fn name(&self) -> &str {
         "hybrid"
     }

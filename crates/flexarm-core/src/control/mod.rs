@@ -200,6 +200,37 @@ pub trait Controller: ControllerClone + Debug + Send + Sync + 'static {
     fn has_command(&self) -> bool {
         false
     }
+
+    /// The law's own continuous state, for the linearised loop
+    /// ([`crate::analysis::sampled_map`]): the integrators and filters it carries
+    /// from one sample to the next, by name (with units) and value. Discrete state
+    /// (the phase, a latched touch time) is not in it: the linearisation holds it.
+    /// Empty by default: a law with hidden state that does not list it here is
+    /// linearised as if that state were held at its current value.
+    fn internal_state(&self) -> Vec<(&'static str, f64)> {
+        Vec::new()
+    }
+
+    /// Sets the state [`Controller::internal_state`] lists, in its order (length
+    /// as listed). The default accepts only an empty state.
+    fn set_internal_state(&mut self, x: &[f64]) -> Result<(), Error> {
+        if x.is_empty() {
+            Ok(())
+        } else {
+            Err(Error::InvalidArgument(format!("the {} law lists no internal state, got {} values", self.name(), x.len())))
+        }
+    }
+}
+
+/// Checks that `x` has the `n` values a law's internal state has.
+pub(crate) fn check_internal_state(name: &str, x: &[f64], n: usize) -> Result<(), Error> {
+    if x.len() != n {
+        return Err(Error::InvalidArgument(format!("the {name} law has {n} internal state values, got {}", x.len())));
+    }
+    if let Some(v) = x.iter().find(|v| !v.is_finite()) {
+        return Err(Error::InvalidArgument(format!("the {name} law's internal state must be finite, got {v}")));
+    }
+    Ok(())
 }
 
 /// Copying and inspecting a boxed law; implemented for every `Clone` law.

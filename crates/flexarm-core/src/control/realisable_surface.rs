@@ -321,6 +321,21 @@ fn wrap_angle(x: f64) -> f64 {
 }
 
 impl Controller for RealisableSurface {
+    fn internal_state(&self) -> Vec<(&'static str, f64)> {
+        vec![
+            ("force_integral (N s)", self.force_integral),
+            ("rate_filtered[0] (rad/s)", self.rate_filtered[0]),
+            ("rate_filtered[1] (rad/s)", self.rate_filtered[1]),
+        ]
+    }
+
+    fn set_internal_state(&mut self, x: &[f64]) -> Result<(), Error> {
+        super::check_internal_state(self.name(), x, 3)?;
+        self.force_integral = x[0];
+        self.rate_filtered = [x[1], x[2]];
+        Ok(())
+    }
+
     fn name(&self) -> &str {
         "hamiltonian"
     }
