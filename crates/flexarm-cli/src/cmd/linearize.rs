@@ -17,7 +17,7 @@ pub struct Args {
     pub scenario: PathBuf,
     /// Time at which to linearise, s: the run goes to the first control period
     /// starting at or after it (0 <= T < sim.duration; default 0, the initial state).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub at: f64,
     /// Print the map as JSON on stdout (state names, operating point, matrix rows,
     /// multipliers) instead of the table.
