@@ -4,6 +4,18 @@ would first write it (NumPy equations of motion, scipy.integrate.solve_ivp), run
 side by side with the flexarm Python module on the same scenario.
 
     python benches/scipy_baseline.py [SCENARIO.toml ...] [--repeat N] [--duration T]
+                                     [--variant first|careful|tuned]
+
+The right-hand side comes in three writes of the same equations (`VARIANTS`,
+--variant), each checked against the first by tests/python/test_scipy_baseline.py:
+- "first" (`Arm`, the default): dM/da as a (d, d, d) array contracted with
+  `np.einsum`, M(a) assembled and `np.linalg.solve`d: a fair first write;
+- "careful" (`CarefulArm`): the velocity terms Mdot a_dot and
+  1/2 a_dot^T dM/da a_dot in closed form, one `np.linalg.solve`;
+- "tuned" (`TunedArm`): the constant modal block of M eliminated with C^-1 and its
+  products precomputed, a closed-form 2 x 2 Schur complement, one matrix product
+  for every constant-matrix-times-state term, scalars in Python floats.
+benches/equal_accuracy.py compares all three with flexarm at equal tip error.
 
 For each scenario (default: examples/free-vibration.toml) it
 1. builds an independent model from the scenario's numbers: beam eigenvalues
@@ -45,6 +57,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
+import operator
 import statistics
 import sys
 import time
@@ -586,6 +600,15 @@ class Arm:
                                    + (self.beam.A @ q) * np.cos(t12))
         return 0.5 * v @ self.mass_matrix(a) @ v + 0.5 * q @ self.beam.K @ q + vg
 
+    def tip_position(self, a: np.ndarray) -> np.ndarray:
+        """Tip [X, Y] in the base frame, m, deflection included (paper eq. 12)."""
+        l1, l2 = self.p.l1, self.p.l2
+        de = self.beam.tip @ a[2:]
+        t12 = a[0] + a[1]
+        c12, s12 = np.cos(t12), np.sin(t12)
+        return np.array([l1 * np.cos(a[0]) + l2 * c12 - de * s12,
+                         l1 * np.sin(a[0]) + l2 * s12 + de * c12])
+
     def free_force(self, a: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """f = tau - Mdot a_dot + 1/2 [a_dot^T dM/da_k a_dot]_k - dV/da - D q_dot:
         M a_ddot = f off the surface."""
@@ -610,6 +633,188 @@ class Arm:
         else:
             acc = np.linalg.solve(M, f)
         return np.concatenate([v, acc])
+
+
+class CarefulArm(Arm):
+    """The careful write: the same equations, with the velocity terms in closed form
+    instead of the (d, d, d) tensor dM/da contracted by `einsum`, and one
+    `np.linalg.solve` per RHS.
+
+    With v = [w1, w2, u] (u = q_dot), w12 = w1 + w2, Jq = J2 + J_h + q^T C q and
+    h = l1 (sx cos theta2 - (A.q) sin theta2) (docs/model.md):
+        Jq_dot = 2 q^T C u,  h_dot = dh2 w2 - l1 sin theta2 (A.u),
+        dh2 = dh/dtheta2 = -l1 (sx sin theta2 + (A.q) cos theta2),
+        Mdot v = [(Jq_dot + 2 h_dot) w1 + (Jq_dot + h_dot) w2 - l1 sin theta2 w2 (A.u),
+                  (Jq_dot + h_dot) w1 + Jq_dot w2,
+                  -l1 sin theta2 w1 w2 A],
+        1/2 [v^T dM/da_k v]_k = [0, dh2 w1 w12 - l1 sin theta2 w1 (A.u),
+                                 C q w12^2 - l1 sin theta2 w1 w12 A]
+    (M does not depend on theta1). Scalars are Python floats (`math`), NumPy only
+    for the length-n vectors."""
+
+    def mass_matrix(self, a: np.ndarray) -> np.ndarray:
+        b, l1 = self.beam, self.p.l1
+        q = a[2:]
+        th2 = float(a[1])
+        c2, s2 = math.cos(th2), math.sin(th2)
+        jq = b.J2 + self.p.hub_inertia + float(q @ b.C @ q)
+        h = l1 * (b.sx * c2 - float(b.A @ q) * s2)
+        M = np.empty((self.d, self.d))
+        M[0, 0] = self.J1 + jq + 2 * h
+        M[0, 1] = M[1, 0] = jq + h
+        M[1, 1] = jq
+        M[0, 2:] = M[2:, 0] = b.B + (l1 * c2) * b.A
+        M[1, 2:] = M[2:, 1] = b.B
+        M[2:, 2:] = b.C
+        return M
+
+    def free_force(self, a: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        b, l1, g = self.beam, self.p.l1, self.p.gravity
+        q, u = a[2:], v[2:]
+        th1, th2, w1, w2 = float(a[0]), float(a[1]), float(v[0]), float(v[1])
+        w12 = w1 + w2
+        c2, s2 = math.cos(th2), math.sin(th2)
+        cq = b.C @ q
+        aq, au, qcu = float(b.A @ q), float(b.A @ u), float(cq @ u)
+        jq_dot = 2.0 * qcu
+        dh2 = -l1 * (b.sx * s2 + aq * c2)
+        h_dot = dh2 * w2 - l1 * s2 * au
+        f0 = float(tau[0]) - ((jq_dot + 2.0 * h_dot) * w1 + (jq_dot + h_dot) * w2 - l1 * s2 * w2 * au)
+        f1 = float(tau[1]) - ((jq_dot + h_dot) * w1 + jq_dot * w2) + dh2 * w1 * w12 - l1 * s2 * w1 * au
+        # -Mdot_q v + 1/2 v^T dM/dq v - dV/dq = C q w12^2 - l1 sin theta2 w1^2 A - K q.
+        ga = l1 * s2 * w1 * w1
+        if g != 0.0:  # dV/da of gravity (Arm.potential_gradient)
+            c12, s12 = math.cos(th1 + th2), math.sin(th1 + th2)
+            d12 = g * (b.sx * c12 - aq * s12)
+            f0 -= g * self.g1 * math.cos(th1) + d12
+            f1 -= d12
+            ga += g * c12
+        f = np.empty(self.d)
+        f[0], f[1] = f0, f1
+        f[2:] = cq * (w12 * w12) - ga * b.A - b.K @ q - self.D @ u
+        return f
+
+    def rhs(self, t: float, y: np.ndarray, tau: np.ndarray,
+            controller: Controller | None = None, contact: ContactModel | None = None) -> np.ndarray:
+        d = self.d
+        a, v = y[:d], y[d:]
+        if controller is not None and controller.rate_hz == 0:
+            tau = controller(t, a, v)
+        M = self.mass_matrix(a)
+        f = self.free_force(a, v, tau)
+        out = np.empty(2 * d)
+        out[:d] = v
+        if contact is not None and contact.active:
+            out[d:], _ = contact.acceleration(a, v, M, f)
+        else:
+            out[d:] = np.linalg.solve(M, f)
+        return out
+
+
+class TunedArm(CarefulArm):
+    """The tuned write: the modal block of M is C, constant, so M a_ddot = f is solved
+    by block elimination with C^-1 and its products precomputed, leaving a 2 x 2
+    Schur complement S = M_jj - M_jq C^-1 M_qj solved in closed form:
+        x_j = S^-1 (f_j - M_jq C^-1 f_q),   x_q = C^-1 (f_q - M_qj x_j),
+    M_jq = [B + l1 cos theta2 A; B]. Every product of a constant matrix with the
+    state is one matrix product P @ y (A.q, A.u, B.q, C q, C^-1 (K q + D u) and its
+    A, B projections); scalars in Python floats (math), arrays only where the
+    length is n. Same equations as Arm and CarefulArm, still
+    NumPy and plain Python. In rigid contact it falls back to CarefulArm.rhs."""
+
+    def __init__(self, arm: ArmData):
+        super().__init__(arm)
+        b, n, d = self.beam, self.n, self.d
+        Ci = np.linalg.inv(b.C)
+        Ci = 0.5 * (Ci + Ci.T)
+        self.CiA, self.CiB = Ci @ b.A, Ci @ b.B
+        self.aca = float(b.A @ self.CiA)
+        self.acb = float(b.A @ self.CiB)
+        self.bcb = float(b.B @ self.CiB)
+        # Rows of P (acting on y = [a; v]): A.q, A.u, B.q, CiA.(Kq + Du),
+        # CiB.(Kq + Du), then C q (n) and C^-1 (K q + D u) (n).
+        P = np.zeros((5 + 2 * n, 2 * d))
+        qs, us = slice(2, d), slice(d + 2, 2 * d)
+        P[0, qs], P[1, us], P[2, qs] = b.A, b.A, b.B
+        P[3, qs], P[3, us] = self.CiA @ b.K, self.CiA @ self.D
+        P[4, qs], P[4, us] = self.CiB @ b.K, self.CiB @ self.D
+        P[5:5 + n, qs] = b.C
+        P[5 + n:, qs], P[5 + n:, us] = Ci @ b.K, Ci @ self.D
+        self.P = P
+        # The (3, n) stack [q; CiA; CiB] whose first row each call overwrites, and
+        # its coefficients (a workspace: one rhs call at a time).
+        self._stack = np.vstack([np.zeros(n), self.CiA, self.CiB])
+        self._coef = np.zeros(3)
+        self.l1 = float(self.p.l1)
+        self.sx = float(b.sx)
+        self.j2h = float(b.J2 + self.p.hub_inertia)
+        self.J1f = float(self.J1)
+        self.gravity = float(self.p.gravity)
+        self.g1f = float(self.g1)
+
+    def rhs(self, t: float, y: np.ndarray, tau: np.ndarray,
+            controller: Controller | None = None, contact: ContactModel | None = None) -> np.ndarray:
+        if (contact is not None and contact.active) or (controller is not None and controller.rate_hz == 0):
+            return super().rhs(t, y, tau, controller, contact)
+        d, n = self.d, self.n
+        l1, sx = self.l1, self.sx
+        r = self.P @ y
+        rl = r.tolist()
+        yl = y.tolist()
+        aq, au, bq, ka, kb = rl[:5]
+        cq = rl[5:5 + n]
+        qcq = sum(map(operator.mul, cq, yl[2:d]))
+        qcu = sum(map(operator.mul, cq, yl[d + 2:]))
+        th1, th2, w1, w2 = yl[0], yl[1], yl[d], yl[d + 1]
+        c2, s2 = math.cos(th2), math.sin(th2)
+        w12 = w1 + w2
+        w12sq = w12 * w12
+        ls2 = l1 * s2
+        lc2 = l1 * c2
+        # Joint rows of f = tau - Mdot v + 1/2 [v^T dM/da_k v]_k - dV/da (CarefulArm).
+        jq_dot = 2.0 * qcu
+        dh2 = -l1 * (sx * s2 + aq * c2)
+        h_dot = dh2 * w2 - ls2 * au
+        f0 = float(tau[0]) - ((jq_dot + 2.0 * h_dot) * w1 + (jq_dot + h_dot) * w2 - ls2 * w2 * au)
+        f1 = float(tau[1]) - ((jq_dot + h_dot) * w1 + jq_dot * w2) + dh2 * w1 * w12 - ls2 * w1 * au
+        # Modal rows f_q = C q w12^2 - ga A - (K q + D u), ga = l1 sin theta2 w1^2
+        # (+ g cos theta12 with gravity).
+        ga = ls2 * w1 * w1
+        if self.gravity != 0.0:
+            c12, s12 = math.cos(th1 + th2), math.sin(th1 + th2)
+            d12 = self.gravity * (sx * c12 - aq * s12)
+            f0 -= self.gravity * self.g1f * math.cos(th1) + d12
+            f1 -= d12
+            ga += self.gravity * c12
+        # CiA.f_q and CiB.f_q (CiA.C q = A.q since C is symmetric).
+        af = w12sq * aq - ga * self.aca - ka
+        bf = w12sq * bq - ga * self.acb - kb
+        # Schur complement of C in M, closed-form 2 x 2 solve.
+        jq = self.j2h + qcq
+        h = l1 * (sx * c2 - aq * s2)
+        s11 = jq - self.bcb
+        s01 = jq + h - self.bcb - lc2 * self.acb
+        s00 = self.J1f + jq + 2.0 * h - self.bcb - 2.0 * lc2 * self.acb - lc2 * lc2 * self.aca
+        b0 = f0 - bf - lc2 * af
+        b1 = f1 - bf
+        det = s00 * s11 - s01 * s01
+        x0 = (s11 * b0 - s01 * b1) / det
+        x1 = (s00 * b1 - s01 * b0) / det
+        # x_q = C^-1 f_q - C^-1 M_qj x_j = [w12^2, -(ga + lc2 x0), -(x0 + x1)] @
+        # [q; CiA; CiB] - C^-1 (K q + D u), one product on a kept (3, n) stack.
+        stack, coef = self._stack, self._coef
+        stack[0] = y[2:d]
+        coef[0], coef[1], coef[2] = w12sq, -(ga + lc2 * x0), -(x0 + x1)
+        out = np.empty(2 * d)
+        out[:d] = y[d:]
+        out[d] = x0
+        out[d + 1] = x1
+        out[d + 2:] = coef @ stack - r[5 + n:]
+        return out
+
+
+# The three writes of the baseline, slowest first (--variant).
+VARIANTS: dict[str, type[Arm]] = {"first": Arm, "careful": CarefulArm, "tuned": TunedArm}
 
 
 @dataclass
@@ -817,7 +1022,7 @@ def compare_contact(log: dict, stats: dict, run: ScipyRun, arm: Arm, sd: SimData
 
 
 def bench_scenario(path: Path, repeat: int, duration: float | None, quiet: bool = False,
-                   carry_step: bool = False) -> dict:
+                   carry_step: bool = False, variant: str = "first") -> dict:
     import flexarm  # the module under test (pip install ./crates/flexarm-py)
 
     sd = read_scenario(path, duration)
@@ -831,7 +1036,7 @@ def bench_scenario(path: Path, repeat: int, duration: float | None, quiet: bool 
 
     # Model cross-check (not timed): the two independent models at the initial state.
     t0 = time.perf_counter()
-    arm = Arm(sd.arm)
+    arm = VARIANTS[variant](sd.arm)
     build_s = time.perf_counter() - t0
     try:
         make_controller(sd, arm)
@@ -893,6 +1098,7 @@ def bench_scenario(path: Path, repeat: int, duration: float | None, quiet: bool 
         "max_step_s": sd.dt,
         "repeat": repeat,
         "carry_step": carry_step,
+        "variant": variant,
         "flexarm_s": mf,
         "scipy_s": ms,
         "speedup": ms / mf,
@@ -931,7 +1137,7 @@ def print_result(r: dict) -> None:
     print(f"  flexarm  median wall {r['flexarm_s'] * 1e3:10.2f} ms, CPU {r['flexarm_cpu_s'] * 1e3:10.2f} ms"
           f"  ({r['flexarm_steps']} steps, {r['flexarm_rhs_evals']} RHS; "
           f"{r['flexarm_real_time_factor_cpu']:.0f}x real time by CPU time)")
-    print(f"  scipy    median wall {r['scipy_s'] * 1e3:10.2f} ms, CPU {r['scipy_cpu_s'] * 1e3:10.2f} ms"
+    print(f"  scipy    ({r['variant']} write) median wall {r['scipy_s'] * 1e3:10.2f} ms, CPU {r['scipy_cpu_s'] * 1e3:10.2f} ms"
           f"  ({r['scipy_rhs_evals']} RHS{', carried step' if r['carry_step'] else ''}; energy drift {r['scipy_energy_rel_drift']:.1e})")
     print(f"  ratio: flexarm is {r['speedup_cpu']:.0f}x faster than SciPy by CPU time, "
           f"{r['speedup']:.0f}x by wall time (medians of {r['repeat']})")
@@ -958,6 +1164,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="override sim.duration, s (both codes)")
     ap.add_argument("--carry-step", action="store_true",
                     help="SciPy: start each control period's solve_ivp with the previous step size")
+    ap.add_argument("--variant", choices=list(VARIANTS), default="first",
+                    help="the write of the SciPy model: first (einsum on dM/da, the default), "
+                         "careful (closed-form velocity terms), tuned (block elimination)")
     ap.add_argument("--json", action="store_true", help="print one JSON object per scenario")
     args = ap.parse_args(argv)
     if args.repeat < 1:
@@ -966,7 +1175,8 @@ def main(argv: list[str] | None = None) -> int:
     for path in args.scenarios:
         if not path.is_file():
             ap.error(f"{path}: no such file")
-        r = bench_scenario(path, args.repeat, args.duration, quiet=args.json, carry_step=args.carry_step)
+        r = bench_scenario(path, args.repeat, args.duration, quiet=args.json, carry_step=args.carry_step,
+                           variant=args.variant)
         if args.json:
             print(json.dumps(r))
         ok &= r["agree"]
