@@ -652,6 +652,13 @@ class CarefulArm(Arm):
     (M does not depend on theta1). Scalars are Python floats (`math`), NumPy only
     for the length-n vectors."""
 
+    def __init__(self, arm: ArmData):
+        super().__init__(arm)
+        # The entries of M that do not depend on a (M_2q = B, M_qq = C).
+        self.M_const = np.zeros((self.d, self.d))
+        self.M_const[1, 2:] = self.M_const[2:, 1] = self.beam.B
+        self.M_const[2:, 2:] = self.beam.C
+
     def mass_matrix(self, a: np.ndarray) -> np.ndarray:
         b, l1 = self.beam, self.p.l1
         q = a[2:]
@@ -659,13 +666,11 @@ class CarefulArm(Arm):
         c2, s2 = math.cos(th2), math.sin(th2)
         jq = b.J2 + self.p.hub_inertia + float(q @ b.C @ q)
         h = l1 * (b.sx * c2 - float(b.A @ q) * s2)
-        M = np.empty((self.d, self.d))
+        M = self.M_const.copy()
         M[0, 0] = self.J1 + jq + 2 * h
         M[0, 1] = M[1, 0] = jq + h
         M[1, 1] = jq
         M[0, 2:] = M[2:, 0] = b.B + (l1 * c2) * b.A
-        M[1, 2:] = M[2:, 1] = b.B
-        M[2:, 2:] = b.C
         return M
 
     def free_force(self, a: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
