@@ -3,6 +3,7 @@
 end of the run against a tight reference, each code at its own tolerance.
 
     python benches/equal_accuracy.py [SCENARIO.toml] [--repeat N] [--cli BIN] [--json] [--out FILE]
+    python benches/equal_accuracy.py --markdown FILE   # the docs' tables from --out FILE
 
 Default scenario: benches/paper-free.toml (the paper's arm in free motion, 2 s,
 zero torque). The study, in one process:
@@ -310,6 +311,46 @@ def print_summary(r: dict) -> None:
               f"{r['ratios_wall']['tuned_dop853']:.0f}x by wall")
 
 
+def markdown(r: dict) -> str:
+    """The result as the Markdown tables of docs/performance.md."""
+    w, eq, t = r["scipy"]["writes"], r["flexarm_equal"], r["times"]
+    ref = r["reference"]
+    lines = [
+        f"Reference: SciPy DOP853 at rtol {ref['scipy']['rtol']:g}, atol {ref['scipy']['atol']:g} "
+        f"({ref['scipy_rhs_evals']:,} RHS); flexarm at rtol {ref['flexarm']['rtol']:g}, atol "
+        f"{ref['flexarm']['atol']:g} ends {ref['flexarm_minus_scipy_m']:.1e} m from it.",
+        "",
+        "| run | rtol | atol | tip error at T | steps | RHS evaluations |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    for k, v in w.items():
+        lines.append(f"| SciPy RK45, {k} write | {r['scipy']['rtol']:g} | {r['scipy']['atol']:g} | "
+                     f"{v['tip_error_m']:.2e} m | {v['steps']:,} | {v['rhs_evals']:,} |")
+    d8 = r.get("scipy_dop853_equal")
+    if d8:
+        lines.append(f"| SciPy DOP853, tuned write, loosest rtol at SciPy RK45's error | {d8['rtol']:g} | "
+                     f"{d8['atol']:.3g} | {d8['tip_error_m']:.2e} m | {d8['steps']:,} | {d8['rhs_evals']:,} |")
+    for s in r["flexarm_sweep"]:
+        mark = " **(equal accuracy)**" if s["rtol"] == eq["rtol"] else ""
+        lines.append(f"| flexarm {r['integrator']}{mark} | {s['rtol']:g} | {s['atol']:.3g} | "
+                     f"{s['tip_error_m']:.2e} m | {s['steps']:,} | {s['rhs_evals']:,} |")
+    f = t["flexarm equal accuracy"]
+    lines += ["", f"Times, medians of {r['repeat']} interleaved rounds, load {r['load_avg_1min']}:", "",
+              "| case | CPU time | wall time | flexarm faster by (CPU) | (wall) |",
+              "| --- | --- | --- | --- | --- |"]
+    for k, v in t.items():
+        ratio = (f"{v['cpu_s'] / f['cpu_s']:.0f}x | {v['wall_s'] / f['wall_s']:.0f}x"
+                 if k.startswith("SciPy") else " | ")
+        lines.append(f"| {k} | {v['cpu_s'] * 1e3:.2f} ms | {v['wall_s'] * 1e3:.2f} ms | {ratio} |")
+    lines += ["", "| write | one RHS (CPU) | run per RHS | solve_ivp per RHS |", "| --- | --- | --- | --- |"]
+    for k, c in r["rhs_cost_s"].items():
+        run = t[f"SciPy {k}"]["cpu_s"] / w[k]["rhs_evals"]
+        lines.append(f"| {k} | {c * 1e6:.2f} us | {run * 1e6:.2f} us | {(run - c) * 1e6:.2f} us |")
+    lines.append(f"| flexarm (rtol {eq['rtol']:g}) | see plant_rhs/2 | "
+                 f"{f['cpu_s'] / eq['stats']['rhs_evals'] * 1e9:.0f} ns | |")
+    return "\n".join(lines) + "\n"
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("scenario", nargs="?", type=Path, default=DEFAULT_SCENARIO)
@@ -321,7 +362,12 @@ def main(argv: list[str] | None = None) -> int:
                          "equal-accuracy rtol, with its MCAP log; CPU time of the child process")
     ap.add_argument("--json", action="store_true", help="print the result as one JSON object")
     ap.add_argument("--out", type=Path, default=None, help="also write the JSON result to this file")
+    ap.add_argument("--markdown", type=Path, default=None, metavar="JSON",
+                    help="print the tables of docs/performance.md from a result written by --out, and exit")
     args = ap.parse_args(argv)
+    if args.markdown is not None:
+        print(markdown(json.loads(args.markdown.read_text())), end="")
+        return 0
     if args.repeat < 1:
         ap.error("--repeat must be >= 1")
     if not args.scenario.is_file():
