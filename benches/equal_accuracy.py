@@ -345,7 +345,7 @@ def markdown(r: dict) -> str:
     lines += ["", "| write | one RHS (CPU) | run per RHS | solve_ivp per RHS |", "| --- | --- | --- | --- |"]
     for k, c in r["rhs_cost_s"].items():
         run = t[f"SciPy {k}"]["cpu_s"] / w[k]["rhs_evals"]
-        lines.append(f"| {k} | {c * 1e6:.2f} us | {run * 1e6:.2f} us | {(run - c) * 1e6:.2f} us |")
+        lines.append(f"| {k} | {c * 1e6:.2f} µs | {run * 1e6:.2f} µs | {(run - c) * 1e6:.2f} µs |")
     lines.append(f"| flexarm (rtol {eq['rtol']:g}) | see plant_rhs/2 | "
                  f"{f['cpu_s'] / eq['stats']['rhs_evals'] * 1e9:.0f} ns | |")
     return "\n".join(lines) + "\n"
