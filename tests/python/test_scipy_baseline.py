@@ -153,3 +153,36 @@ def test_tip_position_equals_flexarm(baseline) -> None:
     for y, _ in _random_states(rng, arm.d, 20):
         a = y[:arm.d]
         assert np.max(np.abs(arm.tip_position(a) - model.tip_position(a))) < 1e-14
+
+
+def test_each_write_obeys_flexarms_hamiltonian(baseline) -> None:
+    """The module exposes no RHS, but it exposes M(a) and H(a, p): with p = M v,
+    flexarm's equations of motion are p_dot = -dH/da at fixed p (no torque, no
+    damping). Each write's accelerations, mapped to p_dot = M a_ddot + Mdot v, match
+    -dH/da by central differences of flexarm's Hamiltonian (measured 3e-12 to
+    6e-11 relative, the differences' own error)."""
+    import numpy as np
+
+    import flexarm
+
+    path = ROOT / "benches" / "paper-free.toml"
+    sd = baseline.read_scenario(path)
+    model = flexarm.Model(flexarm.Scenario.load(path))
+    arms = {k: V(sd.arm) for k, V in baseline.VARIANTS.items()}
+    d = arms["first"].d
+    rng = np.random.default_rng(5)
+    for y, _ in _random_states(rng, d, 5):
+        a, v = y[:d], y[d:]
+        M = np.asarray(model.mass_matrix(a))
+        p = M @ v
+        grad = np.empty(d)
+        for k in range(d):
+            h = 1e-5 if k < 2 else 1e-7  # rad, m
+            e = np.zeros(d)
+            e[k] = h
+            grad[k] = (model.hamiltonian(a + e, p) - model.hamiltonian(a - e, p)) / (2 * h)
+        mdot_v = np.einsum("ijk,k,j->i", arms["first"].mass_matrix_partials(a), v, v)
+        for name, arm in arms.items():
+            acc = arm.rhs(0.0, y, np.zeros(2))[d:]
+            p_dot = M @ acc + mdot_v
+            assert np.max(np.abs(p_dot + grad)) <= 1e-8 * np.max(np.abs(grad)), name
