@@ -87,7 +87,9 @@ def scipy_final(arm: sb.Arm, sd: sb.SimData, method: str, rtol: float, atol: flo
     return sol.y[:, -1], int(sol.nfev), int(sol.t.size - 1)
 
 
-def flexarm_scenario(flexarm, base, rtol: float, atol: float, log_rate_hz: float | None):
+def flexarm_scenario(base, rtol: float, atol: float, log_rate_hz: float | None):
+    """`base` (a flexarm.Scenario) with sim.rtol and sim.atol replaced, and
+    sim.log_rate_hz unless None."""
     edits = {"sim.rtol": rtol, "sim.atol": atol}
     if log_rate_hz is not None:
         edits["sim.log_rate_hz"] = log_rate_hz
@@ -159,7 +161,7 @@ def study(path: Path, repeat: int, scipy_max_step: float, quiet: bool = False,
     # 1. References.
     y_ref, nfev_ref, _ = scipy_final(tuned, sd, **REF_SCIPY)
     tip_ref = tuned.tip_position(y_ref[:tuned.d])
-    tip_fref, st_fref = flexarm_final(flexarm, flexarm_scenario(flexarm, base, log_rate_hz=1.0 / T, **REF_FLEXARM))
+    tip_fref, st_fref = flexarm_final(flexarm, flexarm_scenario(base, log_rate_hz=1.0 / T, **REF_FLEXARM))
     ref_gap = float(np.linalg.norm(tip_fref - tip_ref))
     say(f"  reference: DOP853 rtol {REF_SCIPY['rtol']:g} ({nfev_ref} RHS) tip {tip_ref}; flexarm rtol "
         f"{REF_FLEXARM['rtol']:g} differs by {ref_gap:.2e} m")
@@ -178,7 +180,7 @@ def study(path: Path, repeat: int, scipy_max_step: float, quiet: bool = False,
     sweep = []
     for k in range(GRID_STEPS + 1):
         rtol = float(f"{sd.rtol * 10 ** (-k / 8):.3g}")
-        tip, st = flexarm_final(flexarm, flexarm_scenario(flexarm, base, rtol, rtol * ratio_atol, 1.0 / T))
+        tip, st = flexarm_final(flexarm, flexarm_scenario(base, rtol, rtol * ratio_atol, 1.0 / T))
         err = float(np.linalg.norm(tip - tip_ref))
         sweep.append({"rtol": rtol, "atol": rtol * ratio_atol, "tip_error_m": err,
                       "steps": st["steps"], "rhs_evals": st["rhs_evals"]})
@@ -209,9 +211,9 @@ def study(path: Path, repeat: int, scipy_max_step: float, quiet: bool = False,
             f"{dop_eq['tip_error_m']:.3e} m, {dop_eq['rhs_evals']} RHS, {dop_eq['steps']} steps")
 
     # 4. Times, interleaved.
-    sc_eq = flexarm_scenario(flexarm, base, chosen["rtol"], chosen["atol"], 1.0 / T)
-    sc_eq_log = flexarm_scenario(flexarm, base, chosen["rtol"], chosen["atol"], None)
-    sc_same = flexarm_scenario(flexarm, base, sd.rtol, sd.atol, 1.0 / T)
+    sc_eq = flexarm_scenario(base, chosen["rtol"], chosen["atol"], 1.0 / T)
+    sc_eq_log = flexarm_scenario(base, chosen["rtol"], chosen["atol"], None)
+    sc_same = flexarm_scenario(base, sd.rtol, sd.atol, 1.0 / T)
     cases = {
         "flexarm equal accuracy": lambda: flexarm.Simulator(sc_eq).run(),
         "flexarm equal accuracy, 500 Hz log": lambda: flexarm.Simulator(sc_eq_log).run(),
