@@ -724,6 +724,27 @@ impl Scenario {
         })
     }
 
+    /// Checks that the whole log of a run fits the in-memory limit,
+    /// `sim.duration * sim.log_rate_hz` at most [`MAX_LOG_SAMPLES`]: for the callers
+    /// that keep every row (Python's `Simulator`, `flexarm compare`). `flexarm run`
+    /// streams its log to the file and has no such limit.
+    pub fn check_log_fits_in_memory(&self) -> Result<(), ScenarioError> {
+        let sim = &self.file.sim;
+        let samples = sim.log_rate_hz * sim.duration;
+        if samples > MAX_LOG_SAMPLES {
+            return Err(self.error_at(
+                "sim.log_rate_hz",
+                format!(
+                    "sim.duration * sim.log_rate_hz = {samples:e} log samples, more than the {MAX_LOG_SAMPLES:e} \
+                     an in-memory log may hold (each sample is kept in memory; `flexarm run` streams its log \
+                     and has no such limit): use a log rate <= {} Hz or a shorter duration",
+                    MAX_LOG_SAMPLES / sim.duration
+                ),
+            ));
+        }
+        Ok(())
+    }
+
     /// Number of modes n.
     pub fn modes(&self) -> usize {
         self.arm.link2.modes
@@ -856,8 +877,10 @@ pub const EXTERNAL_NEEDS_RATE: &str = "must be > 0 for controller.kind = \"exter
 pub const MIN_DT: f64 = 1e-9;
 /// Largest `sim.log_rate_hz`, Hz.
 pub const MAX_LOG_RATE_HZ: f64 = 1e6;
-/// Largest number of log samples, `sim.duration * sim.log_rate_hz`: the core keeps
-/// the whole log in memory (about 250 bytes a sample with 2 modes).
+/// Largest number of log samples, `sim.duration * sim.log_rate_hz`, of a log kept
+/// whole in memory (about 250 bytes a sample with 2 modes): Python's `Simulator`
+/// and `flexarm compare` ([`Scenario::check_log_fits_in_memory`]); `flexarm run`
+/// streams its log and has no limit.
 pub const MAX_LOG_SAMPLES: f64 = 1e7;
 /// Largest |theta1_desired.offset| (rad) and |theta1_desired.rate| (rad/s).
 pub const MAX_REFERENCE: f64 = 1e3;
@@ -1084,17 +1107,6 @@ fn validate(s: &ScenarioFile, c: &Ctx) -> Result<ArmParams, ScenarioError> {
                 "must be >= 1 / sim.duration = {} Hz, so that the log has a sample after t = 0, found {}",
                 1.0 / sim.duration,
                 sim.log_rate_hz
-            ),
-        ));
-    }
-    let samples = sim.log_rate_hz * sim.duration;
-    if samples > MAX_LOG_SAMPLES {
-        return Err(c.err(
-            "sim.log_rate_hz",
-            format!(
-                "sim.duration * sim.log_rate_hz = {samples:e} log samples, more than the {MAX_LOG_SAMPLES:e} \
-                 a log may hold (each sample is kept in memory): use a log rate <= {} Hz or a shorter duration",
-                MAX_LOG_SAMPLES / sim.duration
             ),
         ));
     }

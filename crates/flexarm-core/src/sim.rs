@@ -528,7 +528,50 @@ impl Log {
     pub fn is_empty(&self) -> bool {
         self.t.is_empty()
     }
+
+    /// Removes every row, keeping `modes` and the vectors' capacity (so that a
+    /// log emptied after each write allocates nothing more).
+    pub fn clear(&mut self) {
+        let Log {
+            modes: _,
+            t,
+            theta,
+            theta_dot,
+            q,
+            q_dot,
+            tip,
+            tip_deflection,
+            energy,
+            tau,
+            theta_desired,
+            lambda,
+            lambda_desired,
+            phase,
+            in_contact,
+            normal_force,
+            radius_error,
+            gap,
+            tangential_force,
+            slip_speed,
+            stick,
+        } = self;
+        for v in [t, theta, theta_dot, q, q_dot, tip, tip_deflection, energy, tau, theta_desired, lambda, lambda_desired] {
+            v.clear();
+        }
+        for v in [normal_force, radius_error, gap, tangential_force, slip_speed] {
+            v.clear();
+        }
+        phase.clear();
+        in_contact.clear();
+        stick.clear();
+    }
 }
+
+/// Rows the simulator's log reserves room for at most when it is built (a longer
+/// run's log grows as it goes): 2^20 rows, about 200 MB of address space with two
+/// modes, so that a long run streamed by the CLI (which empties the log as it
+/// writes it) does not reserve its whole length.
+pub const LOG_ROWS_RESERVED: usize = 1 << 20;
 
 /// Largest number of contact events (touch, release) in one control period before
 /// the run is declared chattering.
@@ -613,7 +656,8 @@ pub struct RunStats {
     pub t: f64,
     /// Integrator counters.
     pub integrator: Stats,
-    /// Log rows written.
+    /// Log rows recorded since the start (rows cleared or taken out of the log
+    /// since included).
     pub samples: usize,
     /// Contact events (touches and releases).
     pub contact_events: u64,
@@ -749,7 +793,7 @@ impl Simulator {
         let (ya, yp) = y.split_at_mut(d);
         plant.model.momentum_into(&mut plant.data, ya, a_dot, yp)?;
         let integrator = AnyIntegrator::new(kind, 2 * d, opts)?;
-        let rows = (duration / log_period).floor() as usize + 2;
+        let rows = ((duration / log_period).floor() as usize).saturating_add(2).min(LOG_ROWS_RESERVED);
         let modes = plant.model.modes();
         let mut sim = Self {
             plant,
@@ -992,6 +1036,14 @@ impl Simulator {
         &self.log
     }
 
+    /// Empties the log, keeping its capacity, and goes on logging into it: a
+    /// caller that streams the log (the CLI's `flexarm run` writes each period's
+    /// rows to its file, then clears) holds a bounded log whatever the duration.
+    /// [`RunStats::samples`] still counts every row since the start.
+    pub fn clear_log(&mut self) {
+        self.log.clear();
+    }
+
     /// Takes the log out, leaving an empty one.
     pub fn take_log(&mut self) -> Log {
         let modes = self.log.modes;
@@ -1003,7 +1055,7 @@ impl Simulator {
         RunStats {
             t: self.t,
             integrator: self.integrator.stats(),
-            samples: self.log.len(),
+            samples: self.log_index as usize,
             contact_events: self.events,
             first_touch: self.first_touch,
             max_contact_radius_error: self.max_contact_radius_error,

@@ -76,7 +76,7 @@ fn rows<'py>(py: Python<'py>, v: &[f64], width: usize) -> PyResult<Bound<'py, Py
 }
 
 /// The log as a dict of arrays, keyed like the `/arm/state` fields.
-fn log_dict<'py>(py: Python<'py>, log: &Log) -> PyResult<Bound<'py, PyDict>> {
+pub(crate) fn log_dict<'py>(py: Python<'py>, log: &Log) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     let col = |v: &[f64]| PyArray1::from_slice(py, v).into_any();
     d.set_item("t", col(&log.t))?;
@@ -127,11 +127,15 @@ impl PySimulator {
     /// Builds the model, the integrator and the initial state (`[initial]`) of
     /// `scenario`, and logs the sample at t = 0.
     ///
-    /// Raises `flexarm.ScenarioError` for settings the simulator cannot run.
+    /// Raises `flexarm.ScenarioError` for settings the simulator cannot run, and for
+    /// a log longer than 1e7 samples (`sim.duration * sim.log_rate_hz`): the whole
+    /// log is kept in memory (`flexarm run` streams it to its file instead).
     #[new]
     #[pyo3(signature = (scenario, controller = None))]
     fn new(scenario: &Bound<'_, PyScenario>, controller: Option<Bound<'_, PyAny>>) -> PyResult<Self> {
         let sc = &scenario.get().inner;
+        // The Python simulator keeps its whole log in memory.
+        sc.check_log_fits_in_memory().map_err(PyFlexarmError::from)?;
         let (inner, slot) = match controller {
             None => (Simulator::new(sc).map_err(PyFlexarmError::from)?, None),
             Some(f) => {
