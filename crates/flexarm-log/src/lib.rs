@@ -1,0 +1,58 @@
+//! The MCAP log of a flexarm run, as the command line writes it (interfaces.md,
+//! "MCAP log"), shared by the command line (which writes and reads it) and the
+//! Python module (`flexarm.read_log`, which reads it): the topic names, the
+//! encodings, the protobuf form of the messages ([`proto`]) and reading a log back
+//! into the core's [`flexarm_core::sim::Log`] ([`read`]).
+//!
+//! The writer itself stays in the command line (`flexarm-cli`'s `mcap_log`), since
+//! it draws the Foxglove scene; the core stays free of I/O.
+
+#![warn(missing_docs)]
+
+pub mod proto;
+pub mod read;
+
+pub use read::{parse, read, LogError, LogFile};
+
+/// Topic of the arm's state, one message per log row (`flexarm.State`).
+pub const STATE_TOPIC: &str = "/arm/state";
+/// Topic of the torques and references, one message per row (`flexarm.Control`).
+pub const CONTROL_TOPIC: &str = "/arm/control";
+/// Topic of the contact, one message per row with a surface (`flexarm.Contact`).
+pub const CONTACT_TOPIC: &str = "/arm/contact";
+/// Topic of the Foxglove 3D scene (`foxglove.SceneUpdate`).
+pub const SCENE_TOPIC: &str = "/arm/scene";
+
+/// How the messages of a log are encoded. Both are read natively by Foxglove.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Encoding {
+    /// Protobuf messages with protobuf schemas (`FileDescriptorSet`s): our
+    /// messages from [`proto`], the scene as the Foxglove SDK's
+    /// `foxglove.SceneUpdate`. The default: 0.6 of the JSON log's size, written in
+    /// about a third of its time per simulated second (docs/performance.md, "The
+    /// log").
+    #[default]
+    Protobuf,
+    /// JSON messages with JSON Schemas (the format of flexarm 0.1 before the
+    /// protobuf encoding, kept bit for bit).
+    Json,
+}
+
+impl Encoding {
+    /// The MCAP message encoding of the channels ("protobuf" or "json").
+    pub fn message_encoding(self) -> &'static str {
+        match self {
+            Encoding::Protobuf => "protobuf",
+            Encoding::Json => "json",
+        }
+    }
+
+    /// The MCAP schema encoding of the channels' schemas ("protobuf" or
+    /// "jsonschema").
+    pub fn schema_encoding(self) -> &'static str {
+        match self {
+            Encoding::Protobuf => "protobuf",
+            Encoding::Json => "jsonschema",
+        }
+    }
+}

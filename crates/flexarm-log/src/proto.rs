@@ -1,0 +1,302 @@
+//! The protobuf form of flexarm's own messages (`flexarm.State`, `flexarm.Control`,
+//! `flexarm.Contact`): the very fields, names and meanings of the JSON messages
+//! (interfaces.md, "MCAP log"), so that Foxglove's Plot panel finds a field by the
+//! same path (`/arm/state.q[1]`) in either encoding.
+//!
+//! The structs are written by hand with `#[derive(prost::Message)]`, and their
+//! schemas, the `FileDescriptorSet` an MCAP channel of schema encoding "protobuf"
+//! carries, are built from the same table of fields ([`FIELDS`]) with prost-types.
+//! That needs no `.proto` file, no `protoc` and no build script; a unit test checks
+//! that the descriptor and the derive agree field by field (name, number, type),
+//! by encoding a message and decoding it with the descriptor's numbering.
+//!
+//! Numbers are proto3 `double` (8 bytes, exact: a log read back holds the very
+//! f64s written); arrays are packed `repeated double`. `radius_error` is a proto3
+//! `optional double`, absent on a line, as in JSON.
+
+use prost_types::field_descriptor_proto::{Label, Type};
+use prost_types::{DescriptorProto, FieldDescriptorProto, FileDescriptorProto, FileDescriptorSet, OneofDescriptorProto};
+
+/// A `/arm/state` message: the arm's state at one sample instant.
+#[derive(Clone, PartialEq, prost::Message)]
+pub struct State {
+    /// Simulation time, s.
+    #[prost(double, tag = "1")]
+    pub t: f64,
+    /// Joint angles [theta1, theta2], rad.
+    #[prost(double, repeated, tag = "2")]
+    pub theta: Vec<f64>,
+    /// Joint rates, rad/s.
+    #[prost(double, repeated, tag = "3")]
+    pub theta_dot: Vec<f64>,
+    /// Modal amplitudes of link 2, m (n of them).
+    #[prost(double, repeated, tag = "4")]
+    pub q: Vec<f64>,
+    /// Modal rates of link 2, m/s.
+    #[prost(double, repeated, tag = "5")]
+    pub q_dot: Vec<f64>,
+    /// Tip position [X, Y] in the base frame, m.
+    #[prost(double, repeated, tag = "6")]
+    pub tip: Vec<f64>,
+    /// Tip deflection in link 2's rotating frame, m.
+    #[prost(double, tag = "7")]
+    pub tip_deflection: f64,
+    /// Free Hamiltonian H(a, p), J.
+    #[prost(double, tag = "8")]
+    pub energy: f64,
+}
+
+/// A `/arm/control` message: the torques applied and the controller's references.
+#[derive(Clone, PartialEq, prost::Message)]
+pub struct Control {
+    /// Simulation time, s.
+    #[prost(double, tag = "1")]
+    pub t: f64,
+    /// Joint torques held over the control period, N m, 2.
+    #[prost(double, repeated, tag = "2")]
+    pub tau: Vec<f64>,
+    /// Desired joint angles, rad, 2.
+    #[prost(double, repeated, tag = "3")]
+    pub theta_desired: Vec<f64>,
+    /// Contact multipliers, 2.
+    #[prost(double, repeated, tag = "4")]
+    pub lambda: Vec<f64>,
+    /// Desired multipliers, 2.
+    #[prost(double, repeated, tag = "5")]
+    pub lambda_desired: Vec<f64>,
+    /// "free", "approach" or "contact".
+    #[prost(string, tag = "6")]
+    pub phase: String,
+}
+
+/// A `/arm/contact` message: the tip against the surface.
+#[derive(Clone, PartialEq, prost::Message)]
+pub struct Contact {
+    /// Simulation time, s.
+    #[prost(double, tag = "1")]
+    pub t: f64,
+    /// The tip touches the surface.
+    #[prost(bool, tag = "2")]
+    pub in_contact: bool,
+    /// Normal force, N (>= 0 pushes the tip out of the surface).
+    #[prost(double, tag = "3")]
+    pub normal_force: f64,
+    /// On a circle only: |tip - center| minus the radius, m.
+    #[prost(double, optional, tag = "4")]
+    pub radius_error: Option<f64>,
+    /// Signed distance of the tip from the surface, m.
+    #[prost(double, tag = "5")]
+    pub gap: f64,
+    /// Friction force along the surface tangent, N.
+    #[prost(double, tag = "6")]
+    pub tangential_force: f64,
+    /// Tip speed along the surface tangent, m/s.
+    #[prost(double, tag = "7")]
+    pub slip_speed: f64,
+    /// The contact sticks.
+    #[prost(bool, tag = "8")]
+    pub stick: bool,
+}
+
+/// The kind of a field in [`FIELDS`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    /// `double`.
+    Double,
+    /// `repeated double` (packed).
+    Doubles,
+    /// `optional double` (proto3 explicit presence).
+    OptionalDouble,
+    /// `bool`.
+    Bool,
+    /// `string`.
+    String,
+}
+
+/// The fields of each message, in field-number order (number = position + 1):
+/// `(schema name, [(field, kind)])`. The JSON schemas have the same names.
+pub const FIELDS: [(&str, &[(&str, Kind)]); 3] = [
+    (
+        "flexarm.State",
+        &[
+            ("t", Kind::Double),
+            ("theta", Kind::Doubles),
+            ("theta_dot", Kind::Doubles),
+            ("q", Kind::Doubles),
+            ("q_dot", Kind::Doubles),
+            ("tip", Kind::Doubles),
+            ("tip_deflection", Kind::Double),
+            ("energy", Kind::Double),
+        ],
+    ),
+    (
+        "flexarm.Control",
+        &[
+            ("t", Kind::Double),
+            ("tau", Kind::Doubles),
+            ("theta_desired", Kind::Doubles),
+            ("lambda", Kind::Doubles),
+            ("lambda_desired", Kind::Doubles),
+            ("phase", Kind::String),
+        ],
+    ),
+    (
+        "flexarm.Contact",
+        &[
+            ("t", Kind::Double),
+            ("in_contact", Kind::Bool),
+            ("normal_force", Kind::Double),
+            ("radius_error", Kind::OptionalDouble),
+            ("gap", Kind::Double),
+            ("tangential_force", Kind::Double),
+            ("slip_speed", Kind::Double),
+            ("stick", Kind::Bool),
+        ],
+    ),
+];
+
+/// The encoded `FileDescriptorSet` of the message `schema_name` ("flexarm.State",
+/// "flexarm.Control" or "flexarm.Contact"): one file, package `flexarm`, proto3,
+/// the message alone (it imports nothing). `None` for another name.
+pub fn file_descriptor_set(schema_name: &str) -> Option<Vec<u8>> {
+    use prost::Message;
+    let (_, fields) = FIELDS.iter().find(|(name, _)| *name == schema_name)?;
+    let message = schema_name.strip_prefix("flexarm.")?;
+    let mut oneofs = Vec::new();
+    let field = fields
+        .iter()
+        .enumerate()
+        .map(|(i, &(name, kind))| {
+            let (label, ty) = match kind {
+                Kind::Double | Kind::OptionalDouble => (Label::Optional, Type::Double),
+                Kind::Doubles => (Label::Repeated, Type::Double),
+                Kind::Bool => (Label::Optional, Type::Bool),
+                Kind::String => (Label::Optional, Type::String),
+            };
+            // proto3 `optional`: a synthetic one-field oneof named `_<field>`.
+            let oneof_index = (kind == Kind::OptionalDouble).then(|| {
+                oneofs.push(OneofDescriptorProto { name: Some(format!("_{name}")), options: None });
+                oneofs.len() as i32 - 1
+            });
+            FieldDescriptorProto {
+                name: Some(name.to_string()),
+                number: Some(i as i32 + 1),
+                label: Some(label as i32),
+                r#type: Some(ty as i32),
+                json_name: Some(name.to_string()),
+                oneof_index,
+                proto3_optional: oneof_index.map(|_| true),
+                ..Default::default()
+            }
+        })
+        .collect();
+    let file = FileDescriptorProto {
+        name: Some(format!("flexarm/{message}.proto")),
+        package: Some("flexarm".to_string()),
+        message_type: vec![DescriptorProto {
+            name: Some(message.to_string()),
+            field,
+            oneof_decl: oneofs,
+            ..Default::default()
+        }],
+        syntax: Some("proto3".to_string()),
+        ..Default::default()
+    };
+    Some(FileDescriptorSet { file: vec![file] }.encode_to_vec())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use prost::encoding::{decode_key, WireType};
+    use prost::Message;
+
+    /// (field number, wire type) of each field of an encoded message, in order.
+    fn keys(mut bytes: &[u8]) -> Vec<(u32, WireType)> {
+        let mut out = Vec::new();
+        while !bytes.is_empty() {
+            let (tag, wire) = decode_key(&mut bytes).unwrap();
+            out.push((tag, wire));
+            let skip = match wire {
+                WireType::SixtyFourBit => 8,
+                WireType::Varint => {
+                    let v = prost::encoding::decode_varint(&mut bytes).unwrap();
+                    let _ = v;
+                    0
+                }
+                WireType::LengthDelimited => prost::encoding::decode_varint(&mut bytes).unwrap() as usize,
+                w => panic!("unexpected wire type {w:?}"),
+            };
+            bytes = &bytes[skip..];
+        }
+        out
+    }
+
+    /// The wire type the descriptor's kind implies.
+    fn wire(kind: Kind) -> WireType {
+        match kind {
+            Kind::Double | Kind::OptionalDouble => WireType::SixtyFourBit,
+            Kind::Doubles | Kind::String => WireType::LengthDelimited,
+            Kind::Bool => WireType::Varint,
+        }
+    }
+
+    #[test]
+    fn the_descriptors_number_and_type_the_fields_as_the_structs_encode_them() {
+        // Every field set to a non-default value, so that each is on the wire.
+        let state = State {
+            t: 1.0,
+            theta: vec![1.0, 2.0],
+            theta_dot: vec![3.0, 4.0],
+            q: vec![5.0],
+            q_dot: vec![6.0],
+            tip: vec![7.0, 8.0],
+            tip_deflection: 9.0,
+            energy: 10.0,
+        }
+        .encode_to_vec();
+        let control = Control {
+            t: 1.0,
+            tau: vec![1.0, 2.0],
+            theta_desired: vec![3.0, 4.0],
+            lambda: vec![5.0, 6.0],
+            lambda_desired: vec![7.0, 8.0],
+            phase: "contact".into(),
+        }
+        .encode_to_vec();
+        let contact = Contact {
+            t: 1.0,
+            in_contact: true,
+            normal_force: 2.0,
+            radius_error: Some(0.0),
+            gap: 3.0,
+            tangential_force: 4.0,
+            slip_speed: 5.0,
+            stick: true,
+        }
+        .encode_to_vec();
+        for ((name, fields), bytes) in FIELDS.iter().zip([state, control, contact]) {
+            let want: Vec<(u32, WireType)> =
+                fields.iter().enumerate().map(|(i, &(_, k))| (i as u32 + 1, wire(k))).collect();
+            assert_eq!(keys(&bytes), want, "{name}");
+            // The descriptor names the same fields with the same numbers.
+            let set = FileDescriptorSet::decode(&file_descriptor_set(name).unwrap()[..]).unwrap();
+            let message = &set.file[0].message_type[0];
+            assert_eq!(format!("{}.{}", set.file[0].package(), message.name()), *name);
+            let described: Vec<(&str, i32)> = message.field.iter().map(|f| (f.name(), f.number())).collect();
+            let listed: Vec<(&str, i32)> = fields.iter().enumerate().map(|(i, &(n, _))| (n, i as i32 + 1)).collect();
+            assert_eq!(described, listed, "{name}");
+        }
+        assert!(file_descriptor_set("foxglove.SceneUpdate").is_none());
+    }
+
+    #[test]
+    fn an_absent_radius_error_is_not_on_the_wire() {
+        let on_line = Contact { radius_error: None, in_contact: true, ..Default::default() }.encode_to_vec();
+        assert!(keys(&on_line).iter().all(|&(n, _)| n != 4));
+        assert_eq!(Contact::decode(&on_line[..]).unwrap().radius_error, None);
+        // A zero radius error is present (explicit presence), unlike a zero gap.
+        let zero = Contact { radius_error: Some(0.0), ..Default::default() }.encode_to_vec();
+        assert_eq!(keys(&zero), vec![(4, WireType::SixtyFourBit)]);
+    }
+}

@@ -1,0 +1,369 @@
+//! Reading back the MCAP log written by `flexarm run` (`flexarm-cli`'s `mcap_log`),
+//! for `flexarm export`, `flexarm plot` and Python's `flexarm.read_log`, in either
+//! encoding it writes ([`crate::Encoding`]: each channel says its own).
+//!
+//! The log's rows are the `/arm/state` messages in file order (the order they were
+//! written, by log time); the `/arm/control` and `/arm/contact` messages are matched
+//! to them by log time. The signals are gathered into the core's [`Log`], so that a
+//! log read back compares field by field with the simulator's. JSON numbers are
+//! parsed to the nearest f64 (serde_json's `float_roundtrip`), protobuf doubles are
+//! the 8 bytes written: either way they are the very values written.
+//!
+//! `/arm/contact` fields a message lacks: `radius_error` (left out on a line) reads
+//! as NaN. Logs written before the general surfaces (only the circle about joint 1,
+//! no `gap`, no friction) still read: their `gap` is `s radius_error`, with `s` = +1
+//! for `surface.side = "outside"` and -1 for `"inside"` taken from the scenario text
+//! in the log's metadata (the very definition of the gap on that circle; NaN when the
+//! side cannot be read), `tangential_force` is 0 and `stick` false (frictionless, as
+//! every run was then), and `slip_speed` NaN (not recorded).
+
+use crate::proto;
+use crate::{CONTACT_TOPIC, CONTROL_TOPIC, STATE_TOPIC};
+use flexarm_core::sim::{Log, Phase};
+use mcap::records::Record;
+use serde::Deserialize;
+use std::collections::HashMap;
+use std::path::Path;
+
+/// Why a log could not be read. The message names the file.
+#[derive(Debug)]
+pub enum LogError {
+    /// The file could not be read (missing, unreadable).
+    Io {
+        /// `FILE: cannot read the log: <the system's reason>`.
+        message: String,
+        /// The error's kind (`NotFound`, `PermissionDenied`, ...).
+        kind: std::io::ErrorKind,
+    },
+    /// The file is no MCAP file, a truncated or corrupt one, or an MCAP file that
+    /// is not a flexarm log.
+    Invalid(String),
+}
+
+impl std::fmt::Display for LogError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            LogError::Io { message, .. } | LogError::Invalid(message) => f.write_str(message),
+        }
+    }
+}
+
+impl std::error::Error for LogError {}
+
+/// A flexarm log as read back.
+#[derive(Debug)]
+pub struct LogFile {
+    /// The signals, one row per `/arm/state` message. Where a row has no control
+    /// (contact) message, its control (contact) fields are zero, "free" and false, as
+    /// without a controller (surface); see `has_control` and `has_contact`.
+    pub log: Log,
+    /// Per row: an `/arm/control` message was logged at its time.
+    pub has_control: Vec<bool>,
+    /// Per row: an `/arm/contact` message was logged at its time (never, when the
+    /// scenario has no surface: the log then has no `/arm/contact` channel).
+    pub has_contact: Vec<bool>,
+    /// The log has an `/arm/contact` channel (the scenario has a surface).
+    pub contact_channel: bool,
+    /// The scenario text of the `scenario` metadata record, if present.
+    pub scenario_text: Option<String>,
+}
+
+/// A `/arm/state` message.
+#[derive(Debug, Deserialize)]
+struct State {
+    t: f64,
+    theta: [f64; 2],
+    theta_dot: [f64; 2],
+    q: Vec<f64>,
+    q_dot: Vec<f64>,
+    tip: [f64; 2],
+    tip_deflection: f64,
+    energy: f64,
+}
+
+/// A `/arm/control` message.
+#[derive(Debug, Deserialize)]
+struct Control {
+    tau: [f64; 2],
+    theta_desired: [f64; 2],
+    lambda: [f64; 2],
+    lambda_desired: [f64; 2],
+    phase: String,
+}
+
+/// A `/arm/contact` message (the optional fields: see the module's doc).
+#[derive(Debug, Deserialize)]
+struct Contact {
+    in_contact: bool,
+    normal_force: f64,
+    radius_error: Option<f64>,
+    gap: Option<f64>,
+    tangential_force: Option<f64>,
+    slip_speed: Option<f64>,
+    stick: Option<bool>,
+}
+
+/// Sign of the gap against the radius error on the circle of a scenario `text`:
+/// -1 for `surface.side = "inside"`, +1 otherwise (the default side, "outside");
+/// NaN when the text is no TOML.
+fn side_sign(text: Option<&str>) -> f64 {
+    let Some(value) = text.and_then(|t| t.parse::<toml::Table>().ok()) else {
+        return f64::NAN;
+    };
+    match value.get("surface").and_then(|s| s.get("side")).and_then(|s| s.as_str()) {
+        Some("inside") => -1.0,
+        _ => 1.0,
+    }
+}
+
+/// The phase named `name` in a log.
+fn phase(name: &str) -> Option<Phase> {
+    [Phase::Free, Phase::Approach, Phase::Contact].into_iter().find(|p| p.name() == name)
+}
+
+/// Reads the log at `path`: a missing or unreadable file is [`LogError::Io`], a
+/// file that is not MCAP and an MCAP file that is not a flexarm log are
+/// [`LogError::Invalid`], each naming the file.
+pub fn read(path: &Path) -> Result<LogFile, LogError> {
+    let name = path.display().to_string();
+    let bytes = std::fs::read(path)
+        .map_err(|e| LogError::Io { message: format!("{name}: cannot read the log: {e}"), kind: e.kind() })?;
+    parse(&bytes, &name)
+}
+
+/// The pair of a protobuf array field that holds two numbers.
+fn pair(v: &[f64], field: &str) -> Result<[f64; 2], String> {
+    match v {
+        &[a, b] => Ok([a, b]),
+        _ => Err(format!("{field} has {} numbers, expected 2", v.len())),
+    }
+}
+
+impl TryFrom<proto::State> for State {
+    type Error = String;
+    fn try_from(s: proto::State) -> Result<Self, String> {
+        Ok(State {
+            t: s.t,
+            theta: pair(&s.theta, "theta")?,
+            theta_dot: pair(&s.theta_dot, "theta_dot")?,
+            q: s.q,
+            q_dot: s.q_dot,
+            tip: pair(&s.tip, "tip")?,
+            tip_deflection: s.tip_deflection,
+            energy: s.energy,
+        })
+    }
+}
+
+impl TryFrom<proto::Control> for Control {
+    type Error = String;
+    fn try_from(c: proto::Control) -> Result<Self, String> {
+        Ok(Control {
+            tau: pair(&c.tau, "tau")?,
+            theta_desired: pair(&c.theta_desired, "theta_desired")?,
+            lambda: pair(&c.lambda, "lambda")?,
+            lambda_desired: pair(&c.lambda_desired, "lambda_desired")?,
+            phase: c.phase,
+        })
+    }
+}
+
+impl From<proto::Contact> for Contact {
+    fn from(c: proto::Contact) -> Self {
+        Contact {
+            in_contact: c.in_contact,
+            normal_force: c.normal_force,
+            radius_error: c.radius_error,
+            gap: Some(c.gap),
+            tangential_force: Some(c.tangential_force),
+            slip_speed: Some(c.slip_speed),
+            stick: Some(c.stick),
+        }
+    }
+}
+
+/// A message's data in its channel's `encoding`: JSON (serde) or protobuf (prost,
+/// then converted to the JSON form by `convert`).
+fn decode<J, P>(encoding: &str, data: &[u8], convert: impl FnOnce(P) -> Result<J, String>) -> Result<J, String>
+where
+    J: for<'de> Deserialize<'de>,
+    P: prost::Message + Default,
+{
+    match encoding {
+        "json" => serde_json::from_slice(data).map_err(|e| e.to_string()),
+        "protobuf" => convert(P::decode(data).map_err(|e| e.to_string())?),
+        other => Err(format!("message encoding \"{other}\" is none of \"json\", \"protobuf\"")),
+    }
+}
+
+/// Parses the bytes of a log; `name` names it in errors.
+pub fn parse(bytes: &[u8], name: &str) -> Result<LogFile, LogError> {
+    let bad = |what: String| LogError::Invalid(format!("{name}: not a valid flexarm MCAP log: {what}"));
+
+    // Top-level records: the scenario metadata, and the channels of the summary
+    // section (a log with no state message still names its channels there).
+    let mut scenario_text = None;
+    let mut topics: Vec<String> = Vec::new();
+    let records = mcap::read::LinearReader::new(bytes).map_err(|e| bad(e.to_string()))?;
+    for record in records {
+        match record.map_err(|e| bad(e.to_string()))? {
+            Record::Metadata(m) if m.name == "scenario" => scenario_text = m.metadata.get("text").cloned(),
+            Record::Channel(c) => topics.push(c.topic),
+            _ => {}
+        }
+    }
+
+    // Messages, state rows in file order, the others by log time.
+    let mut states: Vec<(u64, State)> = Vec::new();
+    let mut controls: HashMap<u64, Control> = HashMap::new();
+    let mut contacts: HashMap<u64, Contact> = HashMap::new();
+    let stream = mcap::MessageStream::new(bytes).map_err(|e| bad(e.to_string()))?;
+    for message in stream {
+        let message = message.map_err(|e| bad(e.to_string()))?;
+        let topic = message.channel.topic.as_str();
+        let encoding = message.channel.message_encoding.as_str();
+        let what = |e: String| bad(format!("{topic} message {}: {e}", message.sequence));
+        match topic {
+            STATE_TOPIC => states.push((
+                message.log_time,
+                decode(encoding, &message.data, |p: proto::State| State::try_from(p)).map_err(what)?,
+            )),
+            CONTROL_TOPIC => {
+                let c = decode(encoding, &message.data, |p: proto::Control| Control::try_from(p)).map_err(what)?;
+                controls.insert(message.log_time, c);
+            }
+            CONTACT_TOPIC => {
+                let c = decode(encoding, &message.data, |p: proto::Contact| Ok(Contact::from(p))).map_err(what)?;
+                contacts.insert(message.log_time, c);
+            }
+            _ => continue,
+        }
+        if !topics.iter().any(|t| t == topic) {
+            topics.push(topic.to_string());
+        }
+    }
+    if !topics.iter().any(|t| t == STATE_TOPIC) {
+        return Err(LogError::Invalid(format!(
+            "{name}: not a flexarm log: it has no {STATE_TOPIC} channel (logs are written by `flexarm run`)"
+        )));
+    }
+
+    // The rows.
+    let mut sign = None;
+    let n = states.first().map_or(0, |(_, s)| s.q.len());
+    let mut log = Log { modes: n, ..Log::default() };
+    let (mut has_control, mut has_contact) = (Vec::with_capacity(states.len()), Vec::with_capacity(states.len()));
+    for (time, s) in &states {
+        if s.q.len() != n || s.q_dot.len() != n {
+            return Err(bad(format!("{STATE_TOPIC} at log time {time} ns has a different number of modes")));
+        }
+        log.t.push(s.t);
+        log.theta.extend(s.theta);
+        log.theta_dot.extend(s.theta_dot);
+        log.q.extend(&s.q);
+        log.q_dot.extend(&s.q_dot);
+        log.tip.extend(s.tip);
+        log.tip_deflection.push(s.tip_deflection);
+        log.energy.push(s.energy);
+        match controls.get(time) {
+            Some(c) => {
+                let p = phase(&c.phase).ok_or_else(|| {
+                    bad(format!(
+                        "{CONTROL_TOPIC} at log time {time} ns: phase \"{}\" is none of \"free\", \"approach\", \"contact\"",
+                        c.phase
+                    ))
+                })?;
+                log.tau.extend(c.tau);
+                log.theta_desired.extend(c.theta_desired);
+                log.lambda.extend(c.lambda);
+                log.lambda_desired.extend(c.lambda_desired);
+                log.phase.push(p);
+            }
+            None => {
+                for v in [&mut log.tau, &mut log.theta_desired, &mut log.lambda, &mut log.lambda_desired] {
+                    v.extend([0.0; 2]);
+                }
+                log.phase.push(Phase::Free);
+            }
+        }
+        has_control.push(controls.contains_key(time));
+        match contacts.get(time) {
+            Some(c) => {
+                let radius_error = c.radius_error.unwrap_or(f64::NAN);
+                let gap = match c.gap {
+                    Some(g) => g,
+                    // An older log of the circle about joint 1: g = s (|tip| - R).
+                    None => *sign.get_or_insert_with(|| side_sign(scenario_text.as_deref())) * radius_error,
+                };
+                log.in_contact.push(c.in_contact);
+                log.normal_force.push(c.normal_force);
+                log.radius_error.push(radius_error);
+                log.gap.push(gap);
+                log.tangential_force.push(c.tangential_force.unwrap_or(0.0));
+                log.slip_speed.push(c.slip_speed.unwrap_or(f64::NAN));
+                log.stick.push(c.stick.unwrap_or(false));
+            }
+            None => {
+                log.in_contact.push(false);
+                log.normal_force.push(0.0);
+                log.radius_error.push(0.0);
+                log.gap.push(0.0);
+                log.tangential_force.push(0.0);
+                log.slip_speed.push(0.0);
+                log.stick.push(false);
+            }
+        }
+        has_contact.push(contacts.contains_key(time));
+    }
+    let contact_channel = topics.iter().any(|t| t == CONTACT_TOPIC);
+    Ok(LogFile { log, has_control, has_contact, contact_channel, scenario_text })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use mcap::records::MessageHeader;
+
+    /// An MCAP file with one `/arm/state` and one `/arm/contact` message (`contact`,
+    /// JSON) at t = 0, and the scenario text `scenario` as metadata.
+    fn one_row(contact: &str, scenario: &str) -> Vec<u8> {
+        let header = |channel_id| MessageHeader { channel_id, sequence: 0, log_time: 0, publish_time: 0 };
+        let state = r#"{"t":0,"theta":[1,2],"theta_dot":[0,0],"q":[0],"q_dot":[0],"tip":[0.1,0.2],"tip_deflection":0,"energy":0}"#;
+        let mut buf = std::io::Cursor::new(Vec::new());
+        {
+            let mut w = mcap::WriteOptions::new().compression(None).create(&mut buf).unwrap();
+            let mut meta = std::collections::BTreeMap::new();
+            meta.insert("text".to_string(), scenario.to_string());
+            w.write_metadata(&mcap::records::Metadata { name: "scenario".into(), metadata: meta }).unwrap();
+            let schema = w.add_schema("s", "jsonschema", b"{}").unwrap();
+            let states = w.add_channel(schema, STATE_TOPIC, "json", &Default::default()).unwrap();
+            let contacts = w.add_channel(schema, CONTACT_TOPIC, "json", &Default::default()).unwrap();
+            w.write_to_known_channel(&header(states), state.as_bytes()).unwrap();
+            w.write_to_known_channel(&header(contacts), contact.as_bytes()).unwrap();
+            w.finish().unwrap();
+        }
+        buf.into_inner()
+    }
+
+    #[test]
+    fn an_older_log_without_gap_reads_its_gap_from_the_radius_error() {
+        let old = r#"{"t":0,"in_contact":false,"normal_force":0,"radius_error":0.25}"#;
+        for (side, gap) in [("outside", 0.25), ("inside", -0.25)] {
+            let text = format!("[surface]\nshape = \"circle\"\nside = \"{side}\"\n");
+            let f = parse(&one_row(old, &text), "old.mcap").unwrap();
+            assert_eq!(f.log.gap, [gap], "{side}");
+            assert_eq!(f.log.radius_error, [0.25]);
+            assert_eq!((f.log.tangential_force[0], f.log.stick[0]), (0.0, false));
+            assert!(f.log.slip_speed[0].is_nan());
+        }
+    }
+
+    #[test]
+    fn a_line_log_has_no_radius_error() {
+        let new = r#"{"t":0,"in_contact":true,"normal_force":2,"gap":0,"tangential_force":-0.5,"slip_speed":0.1,"stick":false}"#;
+        let f = parse(&one_row(new, ""), "line.mcap").unwrap();
+        assert!(f.log.radius_error[0].is_nan());
+        assert_eq!((f.log.gap[0], f.log.tangential_force[0], f.log.slip_speed[0]), (0.0, -0.5, 0.1));
+        assert!(f.log.in_contact[0] && !f.log.stick[0]);
+    }
+}
