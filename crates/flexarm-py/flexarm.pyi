@@ -13,6 +13,7 @@ import numpy as np
 import numpy.typing as npt
 
 __all__ = [
+    "LogError",
     "Model",
     "Scenario",
     "ScenarioError",
@@ -20,6 +21,7 @@ __all__ = [
     "SimulationError",
     "Simulator",
     "__version__",
+    "read_log",
 ]
 
 __version__: Final[str]
@@ -34,6 +36,10 @@ class ScenarioError(ValueError):
 class SimulationError(RuntimeError):
     """The simulation failed (step size too small, non-finite state, Newton
     failure, constraint drift); the message says when (simulated time) and why."""
+
+class LogError(ValueError):
+    """A file given to ``read_log`` is no MCAP file, a truncated or corrupt one, or
+    an MCAP file that ``flexarm run`` did not write; the message names the file."""
 
 # A value of Scenario.replace: what a TOML value can be written from. numpy scalars
 # and arrays are taken by `tolist()`; a Mapping is a whole table.
@@ -388,3 +394,10 @@ class Simulator:
     @property
     def a_dot(self) -> _Array:
         """Velocities M(a)^-1 p, shape (d,)."""
+
+def read_log(path: str | os.PathLike[str]) -> _Log:
+    """The MCAP log of ``flexarm run`` at ``path`` (either encoding, protobuf or
+    JSON) as the dict ``Simulator.run()`` returns for the same scenario: the same
+    keys, dtypes and shapes, the same values to the bit. Raises FileNotFoundError
+    (OSError) for a file that cannot be read and LogError for one that is not a
+    flexarm log."""

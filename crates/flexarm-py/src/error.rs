@@ -6,6 +6,7 @@
 //! | `Error::UnreachableSurface`, `Error::SingularSurface` | `flexarm.ScenarioError` |
 //! | `Error::InvalidArgument`, `Error::Model`, `Error::SingularInertia` | `ValueError` |
 //! | `Error::Integrate`, `Error::Diverged` | `flexarm.SimulationError` (a `RuntimeError`) |
+//! | `flexarm_log::LogError` (`read_log`) | `FileNotFoundError` / `OSError`, or `flexarm.LogError` (a `ValueError`) |
 //!
 //! The message is always the core error's `Display` text, so Python shows what the
 //! CLI prints.
@@ -29,6 +30,15 @@ create_exception!(
     PyRuntimeError,
     "The time integration failed (step size too small, non-finite state). The state and \
      the log up to the failure remain readable."
+);
+
+create_exception!(
+    flexarm,
+    LogError,
+    PyValueError,
+    "A file given to `flexarm.read_log` is no MCAP file, a truncated or corrupt one, or \
+     an MCAP file that `flexarm run` did not write. The message names the file and what \
+     is wrong."
 );
 
 /// A core error on its way to Python: `?` on a core `Result` after

@@ -7,6 +7,7 @@
 mod args;
 mod error;
 mod law;
+mod log;
 mod model;
 mod scenario;
 mod sensors;
@@ -18,8 +19,10 @@ use pyo3::prelude::*;
 /// Euler-Bernoulli beam (Choi, Lee and Thompson 1998). SI units throughout.
 ///
 /// Classes: Scenario (a validated TOML experiment), Model (inertia, stiffness,
-/// Hamiltonian, modes), Simulator (time integration and the sampled log).
-/// Exceptions: ScenarioError (a ValueError), SimulationError (a RuntimeError).
+/// Hamiltonian, modes), Simulator (time integration and the sampled log);
+/// read_log (an MCAP log of `flexarm run` as the dict `Simulator.run()` returns).
+/// Exceptions: ScenarioError (a ValueError), SimulationError (a RuntimeError),
+/// LogError (a ValueError).
 #[pymodule]
 fn flexarm(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
@@ -29,6 +32,8 @@ fn flexarm(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<sensors::PySensors>()?;
     m.add("ScenarioError", py.get_type::<error::ScenarioError>())?;
     m.add("SimulationError", py.get_type::<error::SimulationError>())?;
+    m.add("LogError", py.get_type::<error::LogError>())?;
+    m.add_function(wrap_pyfunction!(log::read_log, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }
