@@ -368,7 +368,7 @@ def test_to_dict_fills_in_the_defaults(make_scenario):
         "lambda_form": "joint", "theta1_desired": {"offset": 0.0, "rate": 0.5},
         "arc_length_desired": {"rate": 0.1}, "elbow": "auto",
         "approach_margin": 0.01, "force_integral_gain": 1.0, "joint2_damping": 0.1, "velocity_filter_hz": 50.0,
-        "force_desired": 1.0,
+        "force_desired": 1.0, "surface_error": 0.0,
         "hybrid": {"position_gain": 5.0, "velocity_gain": 5.0, "force_gain": 0.0, "force_integral_gain": 2.0,
                    "normal_damping": 0.5, "modal_damping_gain": 0.0, "force_ramp_time": 0.5},
         "impedance": {"tangential_stiffness": 45.0, "normal_stiffness": 20.0, "damping": 5.0, "compensate_beam": True},
