@@ -1,9 +1,18 @@
 //! The MCAP log of a run (interfaces.md, "MCAP log"), kept in the CLI so that the
 //! core stays free of I/O.
 //!
-//! Every message is JSON with a JSON Schema (no `$ref`: Foxglove does not follow
-//! references). Log time and publish time are the simulation time in nanoseconds.
-//! Topics:
+//! Two encodings ([`Encoding`], `flexarm run --encoding`), both read natively by
+//! Foxglove, with the same topics, schema names, fields and meanings:
+//!
+//! - `protobuf` (the default): protobuf messages, each channel's schema a
+//!   `FileDescriptorSet` (schema encoding "protobuf"). Our messages are
+//!   [`flexarm_log::proto`]'s; the scene is the Foxglove SDK's typed
+//!   `foxglove::messages::SceneUpdate`. 0.6 of the JSON log's size, written in
+//!   about a third of its time (docs/performance.md, "The log").
+//! - `json`: JSON with a JSON Schema (no `$ref`: Foxglove does not follow
+//!   references), the format written before the protobuf encoding, bit for bit.
+//!
+//! Log time and publish time are the simulation time in nanoseconds. Topics:
 //!
 //! - `/arm/state` (`flexarm.State`): one message per row of the core's [`Log`].
 //! - `/arm/control` (`flexarm.Control`): one message per row. Without a controller
@@ -24,7 +33,12 @@
 use flexarm_core::constraint::{Shape, Surface};
 use flexarm_core::sim::Log;
 use flexarm_core::{Model, Scenario};
+pub use flexarm_log::Encoding;
+use flexarm_log::proto;
+use foxglove::messages as fox;
+use foxglove::Encode as _;
 use mcap::records::{MessageHeader, Metadata};
+use prost::Message as _;
 use mcap::{Attachment, Compression, WriteOptions, Writer};
 use serde::Serialize;
 use serde_json::{json, Value};
@@ -39,14 +53,7 @@ const LINK2_POINTS: usize = 20;
 /// Vertices of the surface circle's line loop.
 const CIRCLE_POINTS: usize = 72;
 
-/// Topic names.
-pub const STATE_TOPIC: &str = "/arm/state";
-/// See [`STATE_TOPIC`].
-pub const CONTROL_TOPIC: &str = "/arm/control";
-/// See [`STATE_TOPIC`].
-pub const CONTACT_TOPIC: &str = "/arm/contact";
-/// See [`STATE_TOPIC`].
-pub const SCENE_TOPIC: &str = "/arm/scene";
+pub use flexarm_log::{CONTACT_TOPIC, CONTROL_TOPIC, SCENE_TOPIC, STATE_TOPIC};
 
 /// Simulation time `t` (s) as MCAP log time, ns (negative or non-finite times clamp
 /// to 0; a run starts at t = 0).
@@ -180,16 +187,26 @@ struct SceneUpdate<'a> {
 const FRAME_ID: &str = "base";
 
 /// Writes a run's MCAP log to `W`, row by row as the simulator produces them.
+///
+/// The writer holds no row: [`LogWriter::write_new_rows`] writes the rows of the
+/// core's [`Log`] it has not written yet; a caller that streams (`flexarm run`)
+/// then empties the core's log ([`flexarm_core::sim::Simulator::clear_log`]) and
+/// says so with [`LogWriter::log_cleared`], so that memory stays bounded whatever
+/// the duration. Messages go to the current MCAP chunk; [`LogWriter::flush`]
+/// closes it.
 pub struct LogWriter<W: Write + Seek> {
     writer: Writer<W>,
+    encoding: Encoding,
     state_channel: u16,
     control_channel: u16,
     scene_channel: u16,
     contact_channel: Option<u16>,
     /// Next sequence number per channel: state, control, scene, contact.
     sequence: [u32; 4],
-    /// Rows of the core's log already written.
+    /// Rows of the core's log (as it is now) already written.
     rows_written: usize,
+    /// Rows written since the start, the core's log cleared or not.
+    rows_total: u64,
     /// A scene message every this many rows (>= 1).
     scene_every: usize,
     /// The surface is a circle: `/arm/contact` carries `radius_error`.
@@ -203,6 +220,14 @@ pub struct LogWriter<W: Write + Seek> {
     surface_points: Vec<Point3>,
     /// Line type of `surface_points`: 1 line loop (circle), 0 line strip (line).
     surface_kind: u8,
+    /// Protobuf only: the messages, refilled in place for each row (their vectors
+    /// keep their capacity: nothing is allocated per row).
+    pb_state: proto::State,
+    pb_control: proto::Control,
+    pb_contact: proto::Contact,
+    /// Protobuf only: the scene, built once; each row changes its stamps and the
+    /// arm's points.
+    pb_scene: fox::SceneUpdate,
 }
 
 /// Counts of what a finished log holds.
@@ -215,7 +240,8 @@ pub struct LogCounts {
 impl<W: Write + Seek> LogWriter<W> {
     /// Starts the log on `w`: header, schemas, channels, the `scenario` metadata
     /// record and the scenario file attachment (named after `scenario.path`).
-    pub fn new(w: W, scenario: &Scenario, model: &Model) -> mcap::McapResult<Self> {
+    /// `encoding` chooses the messages' encoding for every channel.
+    pub fn new(w: W, scenario: &Scenario, model: &Model, encoding: Encoding) -> mcap::McapResult<Self> {
         let mut writer = WriteOptions::new()
             // Without the zstd feature the default is no compression at all.
             .compression(Some(Compression::Lz4))
@@ -223,17 +249,25 @@ impl<W: Write + Seek> LogWriter<W> {
             .create(w)?;
         let n = model.modes();
         let no_meta = BTreeMap::new();
-        let add = |writer: &mut Writer<W>, name: &str, schema: Value, topic: &str| -> mcap::McapResult<u16> {
-            let bytes = serde_json::to_vec(&schema).expect("a JSON value serialises");
-            let id = writer.add_schema(name, "jsonschema", &bytes)?;
-            writer.add_channel(id, topic, "json", &no_meta)
+        // The schema of each channel: a JSON Schema, or a protobuf FileDescriptorSet
+        // (ours from flexarm_log::proto, the scene's from the Foxglove SDK).
+        let add = |writer: &mut Writer<W>, name: &str, json_schema: fn(usize) -> Value, topic: &str| -> mcap::McapResult<u16> {
+            let bytes = match encoding {
+                Encoding::Json => serde_json::to_vec(&json_schema(n)).expect("a JSON value serialises"),
+                Encoding::Protobuf if name == "foxglove.SceneUpdate" => {
+                    fox::SceneUpdate::get_schema().expect("the SDK's messages have schemas").data.into_owned()
+                }
+                Encoding::Protobuf => proto::file_descriptor_set(name).expect("flexarm's messages have descriptors"),
+            };
+            let id = writer.add_schema(name, encoding.schema_encoding(), &bytes)?;
+            writer.add_channel(id, topic, encoding.message_encoding(), &no_meta)
         };
-        let state_channel = add(&mut writer, "flexarm.State", state_schema(n), STATE_TOPIC)?;
-        let control_channel = add(&mut writer, "flexarm.Control", control_schema(), CONTROL_TOPIC)?;
-        let scene_channel = add(&mut writer, "foxglove.SceneUpdate", scene_update_schema(), SCENE_TOPIC)?;
+        let state_channel = add(&mut writer, "flexarm.State", state_schema, STATE_TOPIC)?;
+        let control_channel = add(&mut writer, "flexarm.Control", |_| control_schema(), CONTROL_TOPIC)?;
+        let scene_channel = add(&mut writer, "foxglove.SceneUpdate", |_| scene_update_schema(), SCENE_TOPIC)?;
         let surface = &scenario.file.surface;
         let contact_channel = if surface.shape != "none" {
-            Some(add(&mut writer, "flexarm.Contact", contact_schema(), CONTACT_TOPIC)?)
+            Some(add(&mut writer, "flexarm.Contact", |_| contact_schema(), CONTACT_TOPIC)?)
         } else {
             None
         };
@@ -268,70 +302,146 @@ impl<W: Write + Seek> LogWriter<W> {
             None => (Vec::new(), 0),
             Some(s) => surface_drawing(&s, reach),
         };
+        let pb_scene = proto_scene(LINK2_POINTS + 1, &surface_points, surface_kind);
         Ok(Self {
             writer,
+            encoding,
             state_channel,
             control_channel,
             scene_channel,
             contact_channel,
             sequence: [0; 4],
             rows_written: 0,
+            rows_total: 0,
             scene_every,
             circle,
             buf: Vec::with_capacity(1024),
             arm_points: vec![Point3 { x: 0.0, y: 0.0, z: 0.0 }; LINK2_POINTS + 1],
             surface_points,
             surface_kind,
+            pb_state: proto::State::default(),
+            pb_control: proto::Control::default(),
+            pb_contact: proto::Contact::default(),
+            pb_scene,
         })
     }
 
-    /// Writes the rows of `log` not written yet (`/arm/state`, `/arm/control` and,
-    /// every k-th row, `/arm/scene`).
+    /// The caller has emptied the core's log (every row of it written): the next
+    /// [`LogWriter::write_new_rows`] starts at its first row.
+    pub fn log_cleared(&mut self) {
+        self.rows_written = 0;
+    }
+
+    /// Writes the rows of `log` not written yet (`/arm/state`, `/arm/control`, with a
+    /// surface `/arm/contact`, and every k-th row since the start `/arm/scene`).
     pub fn write_new_rows(&mut self, model: &Model, log: &Log) -> mcap::McapResult<()> {
         let n = log.modes;
         let mut a = vec![0.0; 2 + n];
         for i in self.rows_written..log.len() {
             let t = log.t[i];
             let time = log_time_ns(t);
-            let state = StateMsg {
-                t,
-                theta: &log.theta[2 * i..2 * i + 2],
-                theta_dot: &log.theta_dot[2 * i..2 * i + 2],
-                q: &log.q[n * i..n * i + n],
-                q_dot: &log.q_dot[n * i..n * i + n],
-                tip: &log.tip[2 * i..2 * i + 2],
-                tip_deflection: log.tip_deflection[i],
-                energy: log.energy[i],
-            };
-            self.write_json(0, time, &state)?;
-            let control = ControlMsg {
-                t,
-                tau: &log.tau[2 * i..2 * i + 2],
-                theta_desired: &log.theta_desired[2 * i..2 * i + 2],
-                lambda: &log.lambda[2 * i..2 * i + 2],
-                lambda_desired: &log.lambda_desired[2 * i..2 * i + 2],
-                phase: log.phase[i].name(),
-            };
-            self.write_json(1, time, &control)?;
-            if self.contact_channel.is_some() {
-                let contact = ContactMsg {
-                    t,
-                    in_contact: log.in_contact[i],
-                    normal_force: log.normal_force[i],
-                    radius_error: self.circle.then(|| log.radius_error[i]),
-                    gap: log.gap[i],
-                    tangential_force: log.tangential_force[i],
-                    slip_speed: log.slip_speed[i],
-                    stick: log.stick[i],
-                };
-                self.write_json(3, time, &contact)?;
+            match self.encoding {
+                Encoding::Json => self.write_json_row(log, i, time)?,
+                Encoding::Protobuf => self.write_proto_row(log, i, time)?,
             }
-            if i % self.scene_every == 0 {
-                a[..2].copy_from_slice(state.theta);
-                a[2..].copy_from_slice(state.q);
+            if self.rows_total % self.scene_every as u64 == 0 {
+                a[..2].copy_from_slice(&log.theta[2 * i..2 * i + 2]);
+                a[2..].copy_from_slice(&log.q[n * i..n * i + n]);
                 self.write_scene(model, t, &a)?;
             }
             self.rows_written = i + 1;
+            self.rows_total += 1;
+        }
+        Ok(())
+    }
+
+    /// Row `i` of `log` as JSON messages.
+    fn write_json_row(&mut self, log: &Log, i: usize, time: u64) -> mcap::McapResult<()> {
+        let n = log.modes;
+        let t = log.t[i];
+        let state = StateMsg {
+            t,
+            theta: &log.theta[2 * i..2 * i + 2],
+            theta_dot: &log.theta_dot[2 * i..2 * i + 2],
+            q: &log.q[n * i..n * i + n],
+            q_dot: &log.q_dot[n * i..n * i + n],
+            tip: &log.tip[2 * i..2 * i + 2],
+            tip_deflection: log.tip_deflection[i],
+            energy: log.energy[i],
+        };
+        self.write_json(0, time, &state)?;
+        let control = ControlMsg {
+            t,
+            tau: &log.tau[2 * i..2 * i + 2],
+            theta_desired: &log.theta_desired[2 * i..2 * i + 2],
+            lambda: &log.lambda[2 * i..2 * i + 2],
+            lambda_desired: &log.lambda_desired[2 * i..2 * i + 2],
+            phase: log.phase[i].name(),
+        };
+        self.write_json(1, time, &control)?;
+        if self.contact_channel.is_some() {
+            let contact = ContactMsg {
+                t,
+                in_contact: log.in_contact[i],
+                normal_force: log.normal_force[i],
+                radius_error: self.circle.then(|| log.radius_error[i]),
+                gap: log.gap[i],
+                tangential_force: log.tangential_force[i],
+                slip_speed: log.slip_speed[i],
+                stick: log.stick[i],
+            };
+            self.write_json(3, time, &contact)?;
+        }
+        Ok(())
+    }
+
+    /// Row `i` of `log` as protobuf messages (the same fields as JSON).
+    fn write_proto_row(&mut self, log: &Log, i: usize, time: u64) -> mcap::McapResult<()> {
+        let n = log.modes;
+        let t = log.t[i];
+        let set = |v: &mut Vec<f64>, from: &[f64]| {
+            v.clear();
+            v.extend_from_slice(from);
+        };
+        let s = &mut self.pb_state;
+        s.t = t;
+        set(&mut s.theta, &log.theta[2 * i..2 * i + 2]);
+        set(&mut s.theta_dot, &log.theta_dot[2 * i..2 * i + 2]);
+        set(&mut s.q, &log.q[n * i..n * i + n]);
+        set(&mut s.q_dot, &log.q_dot[n * i..n * i + n]);
+        set(&mut s.tip, &log.tip[2 * i..2 * i + 2]);
+        s.tip_deflection = log.tip_deflection[i];
+        s.energy = log.energy[i];
+        self.buf.clear();
+        self.pb_state.encode_raw(&mut self.buf);
+        self.write_buf(0, time)?;
+
+        let c = &mut self.pb_control;
+        c.t = t;
+        set(&mut c.tau, &log.tau[2 * i..2 * i + 2]);
+        set(&mut c.theta_desired, &log.theta_desired[2 * i..2 * i + 2]);
+        set(&mut c.lambda, &log.lambda[2 * i..2 * i + 2]);
+        set(&mut c.lambda_desired, &log.lambda_desired[2 * i..2 * i + 2]);
+        c.phase.clear();
+        c.phase.push_str(log.phase[i].name());
+        self.buf.clear();
+        self.pb_control.encode_raw(&mut self.buf);
+        self.write_buf(1, time)?;
+
+        if self.contact_channel.is_some() {
+            self.pb_contact = proto::Contact {
+                t,
+                in_contact: log.in_contact[i],
+                normal_force: log.normal_force[i],
+                radius_error: self.circle.then(|| log.radius_error[i]),
+                gap: log.gap[i],
+                tangential_force: log.tangential_force[i],
+                slip_speed: log.slip_speed[i],
+                stick: log.stick[i],
+            };
+            self.buf.clear();
+            self.pb_contact.encode_raw(&mut self.buf);
+            self.write_buf(3, time)?;
         }
         Ok(())
     }
@@ -367,6 +477,9 @@ impl<W: Write + Seek> LogWriter<W> {
             *p = Point3 { x: px, y: py, z: 0.0 };
         }
         let ns = log_time_ns(t);
+        if self.encoding == Encoding::Protobuf {
+            return self.write_proto_scene(ns);
+        }
         let stamp = || Time { sec: (ns / 1_000_000_000) as u32, nsec: (ns % 1_000_000_000) as u32 };
         let line = |kind, points, thickness, color| LinePrimitive {
             kind,
@@ -413,9 +526,33 @@ impl<W: Write + Seek> LogWriter<W> {
         self.writer.write_to_known_channel(&header, &self.buf)
     }
 
+    /// The scene at log time `ns` as the SDK's protobuf `SceneUpdate`: the stamps
+    /// and the arm's points of the message built once changed in place.
+    fn write_proto_scene(&mut self, ns: u64) -> mcap::McapResult<()> {
+        let stamp = fox::Timestamp::new((ns / 1_000_000_000) as u32, (ns % 1_000_000_000) as u32);
+        for entity in &mut self.pb_scene.entities {
+            entity.timestamp = Some(stamp.clone());
+        }
+        for (p, q) in self.pb_scene.entities[0].lines[0].points.iter_mut().zip(&self.arm_points) {
+            *p = fox::Point3 { x: q.x, y: q.y, z: q.z };
+        }
+        self.buf.clear();
+        self.pb_scene.encode_raw(&mut self.buf);
+        self.write_buf(2, ns)
+    }
+
     /// Serialises `msg` into the reused buffer and writes it on channel `which`
     /// (0 state, 1 control, 2 scene, 3 contact).
     fn write_json<T: Serialize>(&mut self, which: usize, time: u64, msg: &T) -> mcap::McapResult<()> {
+        self.buf.clear();
+        // Serialising these plain structs cannot fail (non-finite floats become null).
+        serde_json::to_writer(&mut self.buf, msg).expect("a message serialises");
+        self.write_buf(which, time)
+    }
+
+    /// Writes the reused buffer as a message on channel `which` (0 state, 1 control,
+    /// 2 scene, 3 contact) at log time `time`.
+    fn write_buf(&mut self, which: usize, time: u64) -> mcap::McapResult<()> {
         let channel_id = match which {
             0 => self.state_channel,
             1 => self.control_channel,
@@ -425,13 +562,46 @@ impl<W: Write + Seek> LogWriter<W> {
                 None => return Ok(()),
             },
         };
-        self.buf.clear();
-        // Serialising these plain structs cannot fail (non-finite floats become null).
-        serde_json::to_writer(&mut self.buf, msg).expect("a message serialises");
         let header = MessageHeader { channel_id, sequence: self.sequence[which], log_time: time, publish_time: time };
         self.sequence[which] += 1;
         self.writer.write_to_known_channel(&header, &self.buf)
     }
+}
+
+/// The protobuf scene of the JSON one (`write_scene`): the arm as a line strip of
+/// `arm_points` points (zeros here, set per message) and the surface's drawing,
+/// with every field the JSON writes (empty lists are no bytes in protobuf).
+fn proto_scene(arm_points: usize, surface_points: &[Point3], surface_kind: u8) -> fox::SceneUpdate {
+    let line = |kind: u8, points: Vec<fox::Point3>, thickness, color| fox::LinePrimitive {
+        r#type: i32::from(kind),
+        pose: Some(fox::Pose {
+            position: Some(fox::Vector3 { x: 0.0, y: 0.0, z: 0.0 }),
+            orientation: Some(fox::Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 }),
+        }),
+        thickness,
+        scale_invariant: false,
+        points,
+        color: Some(color),
+        colors: Vec::new(),
+        indices: Vec::new(),
+    };
+    let entity = |id: &str, line| fox::SceneEntity {
+        timestamp: Some(fox::Timestamp::new(0, 0)),
+        frame_id: FRAME_ID.to_string(),
+        id: id.to_string(),
+        lifetime: Some(fox::Duration::new(0, 0)),
+        frame_locked: false,
+        lines: vec![line],
+        ..Default::default()
+    };
+    let zero = fox::Point3 { x: 0.0, y: 0.0, z: 0.0 };
+    let mut entities =
+        vec![entity("arm", line(0, vec![zero; arm_points], 0.01, fox::Color { r: 0.2, g: 0.5, b: 1.0, a: 1.0 }))];
+    if !surface_points.is_empty() {
+        let points = surface_points.iter().map(|p| fox::Point3 { x: p.x, y: p.y, z: p.z }).collect();
+        entities.push(entity("surface", line(surface_kind, points, 0.005, fox::Color { r: 0.6, g: 0.6, b: 0.6, a: 1.0 })));
+    }
+    fox::SceneUpdate { deletions: Vec::new(), entities }
 }
 
 /// The scene's drawing of `surface` for an arm of reach `reach` (l1 + l2, m): a
@@ -638,6 +808,7 @@ pub fn scene_update_schema() -> Value {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use prost::Message;
 
     #[test]
     fn log_time_is_nanoseconds() {
@@ -669,6 +840,31 @@ mod tests {
             assert!(required.contains(&k) && s["properties"].get(k).is_some(), "{k}");
         }
         assert!(!required.contains(&"radius_error") && s["properties"].get("radius_error").is_some());
+    }
+
+    #[test]
+    fn the_protobuf_messages_have_the_json_schemas_fields() {
+        // Foxglove's Plot panel finds a field by its path in either encoding.
+        let json = [("flexarm.State", state_schema(2)), ("flexarm.Control", control_schema()), ("flexarm.Contact", contact_schema())];
+        for ((name, schema), (proto_name, fields)) in json.iter().zip(proto::FIELDS) {
+            assert_eq!(*name, proto_name);
+            let mut want: Vec<&str> = schema["properties"].as_object().unwrap().keys().map(String::as_str).collect();
+            let mut got: Vec<&str> = fields.iter().map(|(f, _)| *f).collect();
+            want.sort_unstable();
+            got.sort_unstable();
+            assert_eq!(got, want, "{name}");
+        }
+    }
+
+    #[test]
+    fn the_scene_schema_is_the_sdks() {
+        let schema = fox::SceneUpdate::get_schema().unwrap();
+        assert_eq!((schema.name.as_str(), schema.encoding.as_str()), ("foxglove.SceneUpdate", "protobuf"));
+        let scene = proto_scene(LINK2_POINTS + 1, &[Point3 { x: 1.0, y: 0.0, z: 0.0 }; 3], 1);
+        let back = fox::SceneUpdate::decode(&scene.encode_to_vec()[..]).unwrap();
+        assert_eq!(back, scene);
+        assert_eq!(back.entities[0].lines[0].points.len(), 21);
+        assert_eq!((back.entities[1].id.as_str(), back.entities[1].lines[0].r#type), ("surface", 1));
     }
 
     #[test]

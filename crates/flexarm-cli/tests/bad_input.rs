@@ -199,3 +199,20 @@ fn the_unmodified_examples_pass_check() {
         assert_eq!(o.status.code(), Some(0), "{base}: {}", String::from_utf8_lossy(&o.stderr));
     }
 }
+
+#[test]
+fn a_log_longer_than_the_in_memory_cap_is_valid_for_the_cli_but_not_for_compare() {
+    // 1e8 samples: `flexarm run` streams its log (no cap); `compare` keeps every
+    // run's log in memory and refuses it, naming the key and the cap.
+    let dir = TempDir::new("long-log");
+    let text = example_text(CHOI).replace("duration = 15.0", "duration = 200000.0");
+    assert!(text.contains("duration = 200000.0"));
+    std::fs::write(dir.0.join("long.toml"), &text).unwrap();
+    let o = flexarm_in(&dir.0, &["check", "long.toml"]);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = flexarm_in(&dir.0, &["compare", "long.toml", "--controllers", "none", "-o", "cmp"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("long.toml") && err.contains("sim.log_rate_hz") && err.contains("1e8 log samples"), "{err}");
+    assert!(!dir.0.join("cmp").exists());
+}

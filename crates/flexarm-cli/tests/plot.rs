@@ -8,11 +8,21 @@ mod common;
 use common::{assert_input_error, example, flexarm_in, png_size, stderr, stdout, TempDir};
 use std::path::Path;
 
-/// Runs the free-vibration example for 1 s into `dir/free.mcap`.
+/// Runs the free-vibration example for 1 s into `dir/free.mcap`, in the default
+/// encoding.
 fn free_log(dir: &TempDir) {
+    free_log_in(dir, None);
+}
+
+/// The same with `--encoding encoding` (the default without one).
+fn free_log_in(dir: &TempDir, encoding: Option<&str>) {
     let text = common::with_duration(&std::fs::read_to_string(example("free-vibration.toml")).unwrap(), 1.0);
     std::fs::write(dir.join("free.toml"), text).unwrap();
-    let out = flexarm_in(&dir.0, &["run", "free.toml", "-o", "free.mcap"]);
+    let mut args = vec!["run", "free.toml", "-o", "free.mcap"];
+    if let Some(e) = encoding {
+        args.extend(["--encoding", e]);
+    }
+    let out = flexarm_in(&dir.0, &args);
     assert_eq!(out.status.code(), Some(0), "stderr: {}", stderr(&out));
 }
 
@@ -49,15 +59,19 @@ fn assert_free_figures(dir: &Path, listing: &str) {
 
 #[test]
 fn plot_writes_the_figures_next_to_the_log() {
+    for encoding in ["protobuf", "json"] {
+        let dir = TempDir::new("plot");
+        free_log_in(&dir, Some(encoding));
+        let out = flexarm_in(&dir.0, &["plot", "free.mcap"]);
+        assert_eq!(out.status.code(), Some(0), "{encoding}: stderr: {}", stderr(&out));
+        assert_free_figures(&dir.join("free-plots"), &stdout(&out));
+        // The figures a free run has no signals for are named on stderr.
+        let err = stderr(&out);
+        assert!(err.contains("contact_force.png not drawn") && err.contains("radius_error.png not drawn"), "{err}");
+        assert!(!err.contains("error:") && !err.contains("warning:"), "{err}");
+    }
     let dir = TempDir::new("plot");
     free_log(&dir);
-    let out = flexarm_in(&dir.0, &["plot", "free.mcap"]);
-    assert_eq!(out.status.code(), Some(0), "stderr: {}", stderr(&out));
-    assert_free_figures(&dir.join("free-plots"), &stdout(&out));
-    // The figures a free run has no signals for are named on stderr.
-    let err = stderr(&out);
-    assert!(err.contains("contact_force.png not drawn") && err.contains("radius_error.png not drawn"), "{err}");
-    assert!(!err.contains("error:") && !err.contains("warning:"), "{err}");
 }
 
 #[test]

@@ -190,9 +190,15 @@ fn long_scenario(dir: &TempDir) -> PathBuf {
 /// writing its log (the `.partial` file exists: the signal handlers are installed
 /// by then), plus `extra`.
 fn start_long_run(dir: &TempDir, extra: std::time::Duration) -> std::process::Child {
+    start_long_run_in(dir, extra, "protobuf")
+}
+
+/// The same with `--encoding encoding`: the rows are streamed to the file (and
+/// dropped) as the run goes, in either encoding.
+fn start_long_run_in(dir: &TempDir, extra: std::time::Duration, encoding: &str) -> std::process::Child {
     let scenario = long_scenario(dir);
     let child = Command::new(env!("CARGO_BIN_EXE_flexarm"))
-        .args(["run", scenario.to_str().unwrap(), "-o", "long.mcap"])
+        .args(["run", scenario.to_str().unwrap(), "-o", "long.mcap", "--encoding", encoding])
         .current_dir(&dir.0)
         .env("RUST_BACKTRACE", "1")
         .stdout(std::process::Stdio::piped())
@@ -231,9 +237,10 @@ fn read_summary(path: &Path) -> (mcap::Summary, f64) {
 #[cfg(unix)]
 #[test]
 fn sigterm_and_sigint_close_the_log_and_exit_128_plus_the_signal() {
-    for (signal, code, name) in [(libc::SIGTERM, 143, "SIGTERM"), (libc::SIGINT, 130, "SIGINT")] {
+    let cases = [(libc::SIGTERM, 143, "SIGTERM", "protobuf"), (libc::SIGINT, 130, "SIGINT", "json")];
+    for (signal, code, name, encoding) in cases {
         let dir = TempDir::new("signal");
-        let child = start_long_run(&dir, std::time::Duration::from_millis(500));
+        let child = start_long_run_in(&dir, std::time::Duration::from_millis(500), encoding);
         send(&child, signal);
         let out = child.wait_with_output().unwrap();
         let err = stderr(&out);
@@ -327,12 +334,12 @@ fn an_absurd_modal_velocity_diverges_mid_run() {
 }
 
 /// Every CSV cell of `export` equals, bit for bit, the value the simulator logged:
-/// the core's `Log` of the same scenario run in this process. The path is
-/// Log -> JSON message in the MCAP (shortest round-trip form) -> parsed to the
-/// nearest f64 -> CSV (shortest round-trip form) -> parsed here.
+/// the core's `Log` of the same scenario run in this process, for a log in either
+/// encoding. The path is Log -> protobuf double (the 8 bytes) or JSON message
+/// (shortest round-trip form, parsed to the nearest f64) in the MCAP -> CSV
+/// (shortest round-trip form) -> parsed here.
 #[test]
 fn export_rows_equal_the_simulators_log_bit_for_bit() {
-    use flexarm_core::sim::Simulator;
     let dir = TempDir::new("bits");
     // Free vibration with all 8 modes excited (many digits in every column), 0.2 s.
     let eight = "[0.002, -0.0003, 1.0e-5, 3.0e-6, -2.0e-7, 1.0e-7, 5.0e-8, -1.0e-8]";
@@ -344,13 +351,21 @@ fn export_rows_equal_the_simulators_log_bit_for_bit() {
         0.2,
     );
     std::fs::write(dir.join("bits.toml"), &text).unwrap();
-    let out = flexarm_in(&dir.0, &["run", "bits.toml", "-o", "bits.mcap", "--json"]);
-    assert_eq!(out.status.code(), Some(0), "stderr: {}", stderr(&out));
-    let exported = flexarm_in(&dir.0, &["export", "bits.mcap"]);
-    assert_eq!(exported.status.code(), Some(0), "stderr: {}", stderr(&exported));
-    let (header, rows) = parse_csv(&String::from_utf8(exported.stdout).unwrap());
+    for encoding in ["protobuf", "json"] {
+        let out = flexarm_in(&dir.0, &["run", "bits.toml", "-o", "bits.mcap", "--force", "--encoding", encoding]);
+        assert_eq!(out.status.code(), Some(0), "stderr: {}", stderr(&out));
+        let exported = flexarm_in(&dir.0, &["export", "bits.mcap"]);
+        assert_eq!(exported.status.code(), Some(0), "stderr: {}", stderr(&exported));
+        assert_export_is_the_log(&text, &String::from_utf8(exported.stdout).unwrap(), encoding);
+    }
+}
 
-    let scenario = flexarm_core::Scenario::parse(&text, Some("bits.toml".into())).unwrap();
+/// The CSV `csv` of `flexarm export` equals the simulator's log of scenario `text`.
+fn assert_export_is_the_log(text: &str, csv: &str, encoding: &str) {
+    use flexarm_core::sim::Simulator;
+    let (header, rows) = parse_csv(csv);
+
+    let scenario = flexarm_core::Scenario::parse(text, Some("bits.toml".into())).unwrap();
     let mut sim = Simulator::new(&scenario).unwrap();
     sim.run().unwrap();
     let log = sim.log();
@@ -392,7 +407,7 @@ fn export_rows_equal_the_simulators_log_bit_for_bit() {
             }
             let got = number(cell);
             let want = value(name, i);
-            assert_eq!(got.to_bits(), want.to_bits(), "row {i}, {name}: CSV {cell} vs log {want:?}");
+            assert_eq!(got.to_bits(), want.to_bits(), "{encoding}: row {i}, {name}: CSV {cell} vs log {want:?}");
             compared += 1;
         }
     }

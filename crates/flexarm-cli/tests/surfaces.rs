@@ -47,10 +47,11 @@ fn swing(surface: &str, extra_contact: &str) -> String {
 
 const WALL: &str = "shape = \"line\"\npoint = [0.7, 0.0]\nnormal = [1.0, 0.0]\nside = \"inside\"";
 
-/// Runs `text` as `name.toml` into `name.mcap` in `dir`.
+/// Runs `text` as `name.toml` into `name.mcap` in `dir`, JSON-encoded (the tests
+/// read its messages as JSON; export and plot read either encoding).
 fn run(dir: &TempDir, name: &str, text: &str) {
     std::fs::write(dir.join(&format!("{name}.toml")), text).unwrap();
-    let out = flexarm_in(&dir.0, &["run", &format!("{name}.toml"), "-o", &format!("{name}.mcap")]);
+    let out = flexarm_in(&dir.0, &["run", &format!("{name}.toml"), "-o", &format!("{name}.mcap"), "--encoding", "json"]);
     assert_eq!(out.status.code(), Some(0), "stderr: {}", stderr(&out));
 }
 

@@ -1,8 +1,12 @@
 //! `flexarm run SCENARIO [-o LOG.mcap] [--json] [--force]`: simulates a scenario and
 //! writes its MCAP log (see [`crate::mcap_log`]).
 //!
-//! The log is written while the simulation runs, row by row as the core's log grows,
-//! to `LOG.mcap.partial`, and renamed to `LOG.mcap` once closed. Should the
+//! The log is streamed: each control period's rows are written to
+//! `LOG.mcap.partial` as the simulator logs them, then dropped from the core's log
+//! ([`Simulator::clear_log`]), so that memory stays bounded whatever the duration
+//! (the summary's figures are accumulated row by row, [`Figures`]). The file is
+//! renamed to `LOG.mcap` once closed. `--encoding` chooses protobuf (the default)
+//! or JSON messages ([`crate::mcap_log`]). Should the
 //! simulation fail (diverged, singular constraint), the log up to that point is
 //! closed and renamed all the same, and the command exits with status 1; so it is
 //! on SIGINT or SIGTERM (polled between control periods, [`crate::interrupt`]),
@@ -14,14 +18,14 @@
 
 use crate::error::CliError;
 use crate::interrupt::{Interrupt, Signal};
-use crate::mcap_log::LogWriter;
+use crate::mcap_log::{Encoding, LogWriter};
 use crate::output::{self, num, Report};
 use flexarm_core::control::external::TorqueSchedule;
 use flexarm_core::control::registry;
 use flexarm_core::sim::{Log, Phase, Simulator};
 use flexarm_core::Scenario;
 use serde::Serialize;
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, VecDeque};
 use std::fs::File;
 use std::io::{self, BufWriter, Cursor, IsTerminal, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
@@ -51,6 +55,30 @@ pub struct Args {
     /// "external"` gives the same trajectory, bit for bit.
     #[arg(long, value_name = "FILE.csv")]
     pub record_torques: Option<PathBuf>,
+    /// Encoding of the log's messages: protobuf (protobuf schemas, the Foxglove
+    /// SDK's SceneUpdate) or json (JSON Schemas, the format of earlier versions);
+    /// Foxglove reads both, and so do `flexarm export`, `flexarm plot` and
+    /// `flexarm.read_log`.
+    #[arg(long, value_enum, default_value_t = EncodingArg::Protobuf)]
+    pub encoding: EncodingArg,
+}
+
+/// `--encoding` of `flexarm run` and `flexarm compare`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum EncodingArg {
+    /// Protobuf messages and schemas.
+    Protobuf,
+    /// JSON messages with JSON Schemas.
+    Json,
+}
+
+impl From<EncodingArg> for Encoding {
+    fn from(e: EncodingArg) -> Self {
+        match e {
+            EncodingArg::Protobuf => Encoding::Protobuf,
+            EncodingArg::Json => Encoding::Json,
+        }
+    }
 }
 
 /// Wall time between flushes of the log (each flush closes an MCAP chunk, so that a
@@ -148,48 +176,174 @@ struct Performance {
 }
 
 impl Performance {
-    /// The figures of `log`; `controller` and `surface` say whether the scenario has
-    /// them. An empty log gives the defaults (zeros and nulls).
+    /// The figures of a whole `log`; `controller` and `surface` say whether the
+    /// scenario has them. An empty log gives the defaults (zeros and nulls).
+    #[cfg(test)]
     fn of(log: &Log, controller: bool, surface: bool) -> Self {
-        let rows = log.len();
-        let Some(last) = rows.checked_sub(1) else {
-            return Self::default();
-        };
-        let abs_max = |v: &mut dyn Iterator<Item = f64>| v.map(f64::abs).fold(0.0, f64::max);
-        let pair = |v: &[f64], i: usize| [v[2 * i], v[2 * i + 1]];
-        let contact_rows: Vec<usize> = (0..rows).filter(|&i| log.phase[i] == Phase::Contact).collect();
-        let mut perf = Self {
-            tip_deflection_peak_m: abs_max(&mut log.tip_deflection.iter().copied()),
-            tip_deflection_final_m: log.tip_deflection[last].abs(),
-            tau_peak_nm: [0, 1].map(|k| abs_max(&mut log.tau.iter().skip(k).step_by(2).copied())),
-            ..Self::default()
-        };
-        if controller {
-            // The last 20 % of the simulated time (the last row at least).
-            let (t0, t1) = (log.t[0], log.t[last]);
-            let from = t1 - 0.2 * (t1 - t0);
-            let tail: Vec<usize> = (0..rows).filter(|&i| log.t[i] >= from).collect();
-            perf.theta_error_max_rad = Some([0, 1].map(|k| {
-                abs_max(&mut tail.iter().map(|&i| log.theta[2 * i + k] - log.theta_desired[2 * i + k]))
-            }));
-            perf.contact_time_s = contact_rows.first().map(|&i| log.t[i]);
-            if !contact_rows.is_empty() {
-                let n = contact_rows.len() as f64;
-                perf.lambda_error_mean = Some([0, 1].map(|k| {
-                    contact_rows.iter().map(|&i| (log.lambda[2 * i + k] - log.lambda_desired[2 * i + k]).abs()).sum::<f64>() / n
-                }));
-            }
-            let (l, ld) = (pair(&log.lambda, last), pair(&log.lambda_desired, last));
-            perf.lambda_error_final = Some([l[0] - ld[0], l[1] - ld[1]]);
+        let mut f = Figures::new(controller, surface);
+        f.add(log);
+        f.performance()
+    }
+}
+
+/// The summary's figures of a log fed to it in pieces ([`Figures::add`], each row
+/// once, in order), so that the run need not keep its rows: the same numbers, to
+/// the bit, as from the whole log at once (the sums add the rows in the same order).
+///
+/// "The last 20 % of the simulated time" is known only at the end (a run may be
+/// interrupted or fail): the largest tracking error over it comes from a queue of
+/// the rows whose error exceeds every later row's (a monotonic deque), rows older
+/// than the earliest start the tail can still have dropped. Its length is the
+/// number of such "records" in the tail: a handful for an error that settles or
+/// oscillates; it grows only for an error that falls at every row.
+#[derive(Debug)]
+struct Figures {
+    controller: bool,
+    surface: bool,
+    rows: usize,
+    /// Time of the first and of the last row, s.
+    t_first: f64,
+    t_last: f64,
+    /// Per joint: (t, |theta - theta*|) of the rows whose error exceeds every later
+    /// row's, the errors decreasing from front to back.
+    tail: [VecDeque<(f64, f64)>; 2],
+    contact_time: Option<f64>,
+    contact_rows: usize,
+    lambda_error_sum: [f64; 2],
+    lambda_error_last: [f64; 2],
+    touching_rows: usize,
+    touching_force_sum: f64,
+    normal_force_last: f64,
+    gap_min: f64,
+    tangential_peak: f64,
+    tip_deflection_peak: f64,
+    tip_deflection_last: f64,
+    tau_peak: [f64; 2],
+    energy_first: f64,
+    energy_last: f64,
+    /// |H_first|, or 1 J when H_first = 0: the scale of the energy drift.
+    energy_scale: f64,
+    /// max |H - H_first| / energy_scale over the rows.
+    energy_drift_max: f64,
+}
+
+impl Figures {
+    fn new(controller: bool, surface: bool) -> Self {
+        Self {
+            controller,
+            surface,
+            rows: 0,
+            t_first: f64::NAN,
+            t_last: f64::NAN,
+            tail: [VecDeque::new(), VecDeque::new()],
+            contact_time: None,
+            contact_rows: 0,
+            // -0.0: the neutral element of f64's `Sum`, as the sums of a whole log.
+            lambda_error_sum: [-0.0; 2],
+            lambda_error_last: [0.0; 2],
+            touching_rows: 0,
+            touching_force_sum: -0.0,
+            normal_force_last: 0.0,
+            gap_min: f64::INFINITY,
+            tangential_peak: 0.0,
+            tip_deflection_peak: 0.0,
+            tip_deflection_last: 0.0,
+            tau_peak: [0.0; 2],
+            energy_first: f64::NAN,
+            energy_last: f64::NAN,
+            energy_scale: f64::NAN,
+            energy_drift_max: 0.0,
         }
-        if surface {
-            let touching: Vec<f64> = (0..rows).filter(|&i| log.in_contact[i]).map(|i| log.normal_force[i]).collect();
-            if !touching.is_empty() {
-                perf.normal_force_mean_n = Some(touching.iter().sum::<f64>() / touching.len() as f64);
+    }
+
+    /// Takes in every row of `log` (the rows after those of earlier calls).
+    fn add(&mut self, log: &Log) {
+        for i in 0..log.len() {
+            let t = log.t[i];
+            if self.rows == 0 {
+                self.t_first = t;
+                self.energy_first = log.energy[i];
+                self.energy_scale = if self.energy_first != 0.0 { self.energy_first.abs() } else { 1.0 };
             }
-            perf.normal_force_final_n = Some(log.normal_force[last]);
-            perf.gap_min_m = Some(log.gap.iter().copied().fold(f64::INFINITY, f64::min));
-            perf.tangential_force_peak_n = Some(abs_max(&mut log.tangential_force.iter().copied()));
+            self.rows += 1;
+            self.t_last = t;
+            self.energy_last = log.energy[i];
+            self.energy_drift_max =
+                self.energy_drift_max.max((log.energy[i] - self.energy_first).abs() / self.energy_scale);
+            self.tip_deflection_peak = self.tip_deflection_peak.max(log.tip_deflection[i].abs());
+            self.tip_deflection_last = log.tip_deflection[i].abs();
+            for k in 0..2 {
+                self.tau_peak[k] = self.tau_peak[k].max(log.tau[2 * i + k].abs());
+            }
+            if self.controller {
+                // The tail starts at t1 - 0.2 (t1 - t0) with t1 >= t: never before this.
+                let earliest = t - 0.2 * (t - self.t_first);
+                for k in 0..2 {
+                    let e = (log.theta[2 * i + k] - log.theta_desired[2 * i + k]).abs();
+                    let q = &mut self.tail[k];
+                    if !e.is_nan() {
+                        while q.back().is_some_and(|&(_, b)| b <= e) {
+                            q.pop_back();
+                        }
+                        q.push_back((t, e));
+                    }
+                    while q.len() > 1 && q.front().is_some_and(|&(tf, _)| tf < earliest) {
+                        q.pop_front();
+                    }
+                }
+                let error = |k: usize| log.lambda[2 * i + k] - log.lambda_desired[2 * i + k];
+                if log.phase[i] == Phase::Contact {
+                    self.contact_time.get_or_insert(t);
+                    self.contact_rows += 1;
+                    for k in 0..2 {
+                        self.lambda_error_sum[k] += error(k).abs();
+                    }
+                }
+                self.lambda_error_last = [error(0), error(1)];
+            }
+            if self.surface {
+                if log.in_contact[i] {
+                    self.touching_rows += 1;
+                    self.touching_force_sum += log.normal_force[i];
+                }
+                self.normal_force_last = log.normal_force[i];
+                self.gap_min = self.gap_min.min(log.gap[i]);
+                self.tangential_peak = self.tangential_peak.max(log.tangential_force[i].abs());
+            }
+        }
+    }
+
+    /// The figures of the rows so far.
+    fn performance(&self) -> Performance {
+        if self.rows == 0 {
+            return Performance::default();
+        }
+        let mut perf = Performance {
+            tip_deflection_peak_m: self.tip_deflection_peak,
+            tip_deflection_final_m: self.tip_deflection_last,
+            tau_peak_nm: self.tau_peak,
+            ..Performance::default()
+        };
+        if self.controller {
+            // The last 20 % of the simulated time (the last row at least).
+            let from = self.t_last - 0.2 * (self.t_last - self.t_first);
+            perf.theta_error_max_rad = Some([0, 1].map(|k| {
+                self.tail[k].iter().find(|&&(t, _)| t >= from).map_or(0.0, |&(_, e)| e.max(0.0))
+            }));
+            perf.contact_time_s = self.contact_time;
+            if self.contact_rows > 0 {
+                let n = self.contact_rows as f64;
+                perf.lambda_error_mean = Some(self.lambda_error_sum.map(|s| s / n));
+            }
+            perf.lambda_error_final = Some(self.lambda_error_last);
+        }
+        if self.surface {
+            if self.touching_rows > 0 {
+                perf.normal_force_mean_n = Some(self.touching_force_sum / self.touching_rows as f64);
+            }
+            perf.normal_force_final_n = Some(self.normal_force_last);
+            perf.gap_min_m = Some(self.gap_min);
+            perf.tangential_force_peak_n = Some(self.tangential_peak);
         }
         perf
     }
@@ -217,19 +371,31 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     let io_err = |e: mcap::McapError| {
         CliError::Output(io::Error::other(format!("{}: {e}", target.write_path().display())))
     };
-    let mut log = match LogWriter::new(sink, &scenario, sim.model()) {
+    let mut log = match LogWriter::new(sink, &scenario, sim.model(), args.encoding.into()) {
         Ok(w) => w,
         Err(e) => return Err(target.abandon(io_err(e))),
     };
 
-    // The loop: one control period per step, its new log rows written at once.
+    // The loop: one control period per step, its new log rows written at once and
+    // taken into the summary's figures, then dropped from the simulator's log.
+    let mut figures = Figures::new(
+        matches!(scenario.file.controller.kind.as_str(), "hamiltonian" | "hamiltonian-literal"),
+        scenario.file.surface.shape != "none",
+    );
+    let mut drain = |log: &mut LogWriter<Sink>, sim: &mut Simulator| -> Result<(), mcap::McapError> {
+        log.write_new_rows(sim.model(), sim.log())?;
+        figures.add(sim.log());
+        sim.clear_log();
+        log.log_cleared();
+        Ok(())
+    };
     let mut progress = Progress::new(sim.duration());
     let (mut t_sim, mut t_log) = (Duration::ZERO, Duration::ZERO);
     let mut last_flush = Instant::now();
     let mut failure = None;
     let mut interrupted: Option<Signal> = None;
     let written: Result<(), mcap::McapError> = (|| {
-        log.write_new_rows(sim.model(), sim.log())?;
+        drain(&mut log, &mut sim)?;
         while !sim.finished() {
             // Between control periods: stop on SIGINT / SIGTERM, the log closed below.
             if let Some(sig) = interrupt.received() {
@@ -249,7 +415,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
             }
             t_sim += t1 - t0;
             // Rows logged before a failure are written too.
-            log.write_new_rows(sim.model(), sim.log())?;
+            drain(&mut log, &mut sim)?;
             if t1.duration_since(last_flush) >= FLUSH_EVERY {
                 log.flush()?;
                 last_flush = t1;
@@ -286,7 +452,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         (None, Some(sig)) => Stop::Interrupted(sig),
         (None, None) => Stop::Finished,
     };
-    let summary = summarise(&scenario, &sim, &target, counts.messages, &stop, started.elapsed(), t_sim, t_log);
+    let summary = summarise(&scenario, &sim, &figures, &target, counts.messages, &stop, started.elapsed(), t_sim, t_log);
     if args.json {
         output::print_json(&summary)?;
     } else {
@@ -532,6 +698,7 @@ impl Target {
 fn summarise(
     scenario: &Scenario,
     sim: &Simulator,
+    figures: &Figures,
     target: &Target,
     messages: BTreeMap<String, u64>,
     stop: &Stop,
@@ -540,11 +707,9 @@ fn summarise(
     t_log: Duration,
 ) -> RunSummary {
     let stats = sim.stats();
-    let energy = &sim.log().energy;
-    let e0 = energy.first().copied().unwrap_or(f64::NAN);
-    let e1 = energy.last().copied().unwrap_or(f64::NAN);
+    let (e0, e1) = (figures.energy_first, figures.energy_last);
     let scale = if e0 != 0.0 { e0.abs() } else { 1.0 };
-    let drift_max = energy.iter().map(|e| (e - e0).abs() / scale).fold(0.0, f64::max);
+    let drift_max = figures.energy_drift_max;
     let wall_s = wall.as_secs_f64();
     RunSummary {
         scenario: args_name(scenario),
@@ -577,14 +742,7 @@ fn summarise(
         energy_final_j: e1,
         energy_drift: (e1 - e0) / scale,
         energy_drift_max: drift_max,
-        performance: Performance {
-            first_touch_s: stats.first_touch,
-            ..Performance::of(
-                sim.log(),
-                matches!(scenario.file.controller.kind.as_str(), "hamiltonian" | "hamiltonian-literal"),
-                scenario.file.surface.shape != "none",
-            )
-        },
+        performance: Performance { first_touch_s: stats.first_touch, ..figures.performance() },
     }
 }
 
@@ -765,6 +923,53 @@ mod tests {
         assert_eq!(p.tip_deflection_peak_m, 0.004);
         assert_eq!(p.tip_deflection_final_m, 0.002);
         assert_eq!(p.tau_peak_nm, [2.0, 3.0]);
+    }
+
+    /// Row `i` of `log` as a log of its own.
+    fn row(log: &Log, i: usize) -> Log {
+        let n = log.modes;
+        let two = |v: &[f64]| v[2 * i..2 * i + 2].to_vec();
+        Log {
+            modes: n,
+            t: vec![log.t[i]],
+            theta: two(&log.theta),
+            theta_dot: two(&log.theta_dot),
+            q: log.q[n * i..n * i + n].to_vec(),
+            q_dot: log.q_dot[n * i..n * i + n].to_vec(),
+            tip: two(&log.tip),
+            tip_deflection: vec![log.tip_deflection[i]],
+            energy: vec![log.energy[i]],
+            tau: two(&log.tau),
+            theta_desired: two(&log.theta_desired),
+            lambda: two(&log.lambda),
+            lambda_desired: two(&log.lambda_desired),
+            phase: vec![log.phase[i]],
+            in_contact: vec![log.in_contact[i]],
+            normal_force: vec![log.normal_force[i]],
+            radius_error: vec![log.radius_error[i]],
+            gap: vec![log.gap[i]],
+            tangential_force: vec![log.tangential_force[i]],
+            slip_speed: vec![log.slip_speed[i]],
+            stick: vec![log.stick[i]],
+        }
+    }
+
+    #[test]
+    fn figures_fed_row_by_row_equal_the_whole_logs() {
+        // A tracking error that falls, rises and falls again: the tail's maximum
+        // comes from the queue of later maxima.
+        let mut l = log();
+        l.theta = vec![0.0, 0.0, 3.0, 1.0, 2.0, 0.5];
+        for (c, s) in [(true, true), (true, false), (false, true), (false, false)] {
+            let mut f = Figures::new(c, s);
+            for i in 0..l.len() {
+                f.add(&row(&l, i));
+            }
+            assert_eq!(f.performance(), Performance::of(&l, c, s), "controller {c}, surface {s}");
+            assert_eq!((f.energy_first, f.energy_last, f.rows), (1.0, 1.0, 3));
+        }
+        // Over the last 20 % (t >= 1.6 s): the last row's error alone.
+        assert_eq!(Performance::of(&l, true, true).theta_error_max_rad, Some([0.25, 0.5]));
     }
 
     #[test]

@@ -19,7 +19,8 @@ mod figures;
 pub mod metrics;
 
 use crate::error::CliError;
-use crate::mcap_log::LogWriter;
+use crate::cmd::run::EncodingArg;
+use crate::mcap_log::{Encoding, LogWriter};
 use crate::output::{self, sig, Table};
 use flexarm_core::control::{elbow_branch, mu_from_form, LambdaForm};
 use flexarm_core::reach::elbow_angle_on_circle;
@@ -57,6 +58,9 @@ pub struct Args {
     /// Runs at once [default: the machine's available parallelism].
     #[arg(short = 'j', long = "jobs", value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
     pub jobs: Option<u32>,
+    /// Encoding of the logs' messages, as `flexarm run --encoding`.
+    #[arg(long, value_enum, default_value_t = EncodingArg::Protobuf)]
+    pub encoding: EncodingArg,
 }
 
 /// The comparison's own files in DIR (beside one `<controller>.mcap` per row).
@@ -69,6 +73,8 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     // Input first: nothing is written before it is all accepted.
     let names = parse_controllers(&args.controllers)?;
     let scenario = Scenario::load(&args.scenario)?;
+    // The comparison keeps every run's whole log in memory (its metrics need them).
+    scenario.check_log_fits_in_memory()?;
     let source = scenario.path.clone().unwrap_or_else(|| scenario.file.name.clone());
     let dir = args.output.clone().unwrap_or_else(|| default_dir(&scenario));
     let outputs = output_files(&dir, &names);
@@ -89,7 +95,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         .min(names.len())
         .max(1);
     let runs_started = Instant::now();
-    let outcomes = run_all(&scenario, &names, &dir, jobs);
+    let outcomes = run_all(&scenario, &names, &dir, jobs, args.encoding.into());
     let runs_wall = runs_started.elapsed();
 
     // The rows, the files, the figures.
@@ -312,7 +318,7 @@ impl Outcome {
 }
 
 /// Runs every controller on `jobs` threads; the outcomes in the order of `names`.
-fn run_all(scenario: &Scenario, names: &[String], dir: &Path, jobs: usize) -> Vec<Outcome> {
+fn run_all(scenario: &Scenario, names: &[String], dir: &Path, jobs: usize, encoding: Encoding) -> Vec<Outcome> {
     let next = AtomicUsize::new(0);
     let slots: Mutex<Vec<Option<Outcome>>> = Mutex::new((0..names.len()).map(|_| None).collect());
     std::thread::scope(|s| {
@@ -323,7 +329,7 @@ fn run_all(scenario: &Scenario, names: &[String], dir: &Path, jobs: usize) -> Ve
                 let t0 = Instant::now();
                 // The last line of defence: a panic (a bug) is this row's failure,
                 // not the end of the other runs.
-                let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run_one(scenario, name, dir)))
+                let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run_one(scenario, name, dir, encoding)))
                     .unwrap_or_else(|payload| {
                         let _ = std::fs::remove_file(partial_path(&dir.join(log_name(name))));
                         let why = payload
@@ -356,7 +362,7 @@ fn partial_path(path: &Path) -> PathBuf {
 
 /// One run: the scenario with `controller.kind = name`, simulated to its end or its
 /// failure, its MCAP log written as it goes.
-fn run_one(scenario: &Scenario, name: &str, dir: &Path) -> Outcome {
+fn run_one(scenario: &Scenario, name: &str, dir: &Path, encoding: Encoding) -> Outcome {
     let t0 = Instant::now();
     let variant = match scenario.replace(&[("controller.kind".to_string(), toml::Value::String(name.to_string()))]) {
         Ok(v) => v,
@@ -372,7 +378,7 @@ fn run_one(scenario: &Scenario, name: &str, dir: &Path) -> Outcome {
 
     let writer = File::create(&partial)
         .map_err(|e| e.to_string())
-        .and_then(|f| LogWriter::new(BufWriter::new(f), &variant, sim.model()).map_err(|e| e.to_string()));
+        .and_then(|f| LogWriter::new(BufWriter::new(f), &variant, sim.model(), encoding).map_err(|e| e.to_string()));
     let mut writer = match writer {
         Ok(w) => Some(w),
         Err(e) => {
