@@ -93,7 +93,7 @@ def main():
             sc = os.path.join(tmp, "s.toml")
             open(sc, "w").write(variant(base, **{k: (str(v)) for k, v in keys.items()}))
             out = os.path.join(tmp, "s.mcap")
-            p = subprocess.run([args.bin, "run", sc, "-o", out, "--force", "--json"], capture_output=True, text=True)
+            p = subprocess.run([args.bin, "run", sc, "-o", out, "--force", "--json", "--encoding", "json"], capture_output=True, text=True)
             try:
                 summary = json.loads(p.stdout)
             except json.JSONDecodeError:

@@ -1,8 +1,10 @@
 """The command line and the Python module simulate alike, bit for bit: `flexarm run`
 of a scenario, its MCAP log read back with the PyPI `mcap` reader (`json.loads` of
-each message), and `flexarm export --csv` of it, against `flexarm.Simulator(sc).run()`
-of the same scenario text: free vibration with each integrator, and the paper case
-(controller, surface, contact) once the simulator runs it.
+each message of a `--encoding json` log), `flexarm export --csv` of it, and
+`flexarm.read_log` of the log in each encoding (protobuf and JSON), against
+`flexarm.Simulator(sc).run()` of the same scenario text: free vibration with each
+integrator, and the paper case (controller, surface, contact) once the simulator
+runs it.
 
 Both paths are lossless: the CLI writes JSON and CSV numbers in the shortest form
 that reads back to the same f64 (serde_json's ryu, Rust's `{:?}`), and Python's
@@ -80,17 +82,38 @@ def mcap_log(path: Path) -> dict[str, list]:
 
 
 def compare(tmp_path: Path, text: str, modes: int, rows: int) -> None:
-    """Runs `text` through the CLI and through Python; asserts identical logs."""
+    """Runs `text` through the CLI and through Python; asserts identical logs: the
+    JSON log read by the PyPI reader, its CSV, and `flexarm.read_log` of the log in
+    each encoding."""
     (tmp_path / "s.toml").write_text(text)
+    sim = flexarm.Simulator(flexarm.Scenario.from_toml(text))
+    py: dict[str, Any] = dict(sim.run())
+
+    # flexarm.read_log of either encoding: the very dict of run(), to the bit.
+    for encoding in ("protobuf", "json"):
+        done = subprocess.run(
+            [str(flexarm_bin()), "run", "s.toml", "-o", f"{encoding}.mcap", "--encoding", encoding],
+            cwd=tmp_path, capture_output=True, text=True, check=False,
+        )
+        assert done.returncode == 0, done.stderr
+        back = flexarm.read_log(tmp_path / f"{encoding}.mcap")
+        assert list(back) == list(py), encoding
+        for key, want in py.items():
+            if key == "phase":
+                assert back[key] == want, encoding
+                continue
+            got = back[key]
+            assert got.dtype == want.dtype and got.shape == want.shape, f"{encoding} {key}"
+            assert np.array_equal(got, want), f"{encoding} {key}"
+            if want.dtype == np.float64:
+                assert_same_bits(got, want, f"read_log {encoding} {key}")
+
     done = subprocess.run(
-        [str(flexarm_bin()), "run", "s.toml", "-o", "s.mcap", "--json"],
+        [str(flexarm_bin()), "run", "s.toml", "-o", "s.mcap", "--json", "--encoding", "json"],
         cwd=tmp_path, capture_output=True, text=True, check=False,
     )
     assert done.returncode == 0, done.stderr
     summary = json.loads(done.stdout)
-
-    sim = flexarm.Simulator(flexarm.Scenario.from_toml(text))
-    py: dict[str, Any] = dict(sim.run())
     assert len(py["t"]) == summary["samples"] == rows
     # Same work: the same steps, the same right-hand-side evaluations.
     stats = sim.stats()

@@ -34,10 +34,11 @@ def flexarm_bin() -> Path:
 
 @pytest.fixture(scope="module")
 def log(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict]:
-    """The free-vibration example's log and the run's JSON summary."""
+    """The free-vibration example's log in the JSON encoding and the run's JSON
+    summary (the protobuf encoding: test_read_log.py)."""
     out = tmp_path_factory.mktemp("mcap") / "free-vibration.mcap"
     done = subprocess.run(
-        [str(flexarm_bin()), "run", str(EXAMPLE), "-o", str(out), "--json"],
+        [str(flexarm_bin()), "run", str(EXAMPLE), "-o", str(out), "--json", "--encoding", "json"],
         capture_output=True,
         text=True,
         check=False,

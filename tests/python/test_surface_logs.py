@@ -71,7 +71,7 @@ def test_cli_log_of_the_wall_matches_python_and_its_schemas(tmp_path: Path, wall
     jsonschema = pytest.importorskip("jsonschema")
     reader = pytest.importorskip("mcap.reader")
     (tmp_path / "wall.toml").write_text(wall_text())
-    done = subprocess.run([str(flexarm_bin()), "run", "wall.toml", "-o", "wall.mcap"],
+    done = subprocess.run([str(flexarm_bin()), "run", "wall.toml", "-o", "wall.mcap", "--encoding", "json"],
                           cwd=tmp_path, capture_output=True, text=True, check=False)
     assert done.returncode == 0, done.stderr
     contact: dict[str, list] = {}

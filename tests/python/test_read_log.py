@@ -1,0 +1,153 @@
+"""`flexarm.read_log` and the protobuf log: errors that name the file (missing, not
+MCAP, truncated, an MCAP file flexarm did not write), the protobuf channels and
+schemas as Foxglove reads them (each schema a FileDescriptorSet that the reference
+protobuf implementation decodes the messages with, to the same fields and values
+as `Simulator.run()`), and the in-memory cap of the Python simulator.
+
+That the dict of `read_log` equals the one of `run()` bit for bit, in both
+encodings, is in test_bit_for_bit.py."""
+
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import flexarm
+from test_mcap_log import ROOT, flexarm_bin
+
+reader = pytest.importorskip("mcap.reader")
+
+EXAMPLE = ROOT / "examples" / "choi1998.toml"
+
+
+def paper_text(duration: float) -> str:
+    text = EXAMPLE.read_text()
+    assert "duration = 15.0" in text
+    return text.replace("duration = 15.0", f"duration = {duration}")
+
+
+@pytest.fixture(scope="module")
+def paper_log(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str]:
+    """The paper case for 4 s (the touch at about 3.6 s) in the default encoding."""
+    d = tmp_path_factory.mktemp("pb")
+    text = paper_text(4.0)
+    (d / "p.toml").write_text(text)
+    done = subprocess.run([str(flexarm_bin()), "run", "p.toml", "-o", "p.mcap"], cwd=d, capture_output=True,
+                          text=True, check=False)
+    assert done.returncode == 0, done.stderr
+    return d / "p.mcap", text
+
+
+def test_the_default_encoding_is_protobuf_with_the_json_names(paper_log: tuple[Path, str]) -> None:
+    path, _ = paper_log
+    with path.open("rb") as f:
+        summary = reader.make_reader(f).get_summary()
+    names = {c.topic: summary.schemas[c.schema_id].name for c in summary.channels.values()}
+    assert names == {"/arm/state": "flexarm.State", "/arm/control": "flexarm.Control",
+                     "/arm/contact": "flexarm.Contact", "/arm/scene": "foxglove.SceneUpdate"}
+    for c in summary.channels.values():
+        assert c.message_encoding == "protobuf"
+        assert summary.schemas[c.schema_id].encoding == "protobuf"
+
+
+def test_the_reference_protobuf_decoder_reads_the_messages(paper_log: tuple[Path, str]) -> None:
+    """Each channel's schema is a FileDescriptorSet that google.protobuf builds the
+    message class from (as Foxglove does with its own decoder); the decoded fields
+    are the JSON fields, their values those of `run()`."""
+    descriptor_pb2 = pytest.importorskip("google.protobuf.descriptor_pb2")
+    descriptor_pool = pytest.importorskip("google.protobuf.descriptor_pool")
+    message_factory = pytest.importorskip("google.protobuf.message_factory")
+    path, text = paper_log
+    py = flexarm.Simulator(flexarm.Scenario.from_toml(text)).run()
+    classes = {}
+    decoded: dict[str, dict[str, list]] = {}
+    with path.open("rb") as f:
+        r = reader.make_reader(f)
+        for schema, channel, message in r.iter_messages(log_time_order=False):
+            if channel.topic not in classes:
+                fds = descriptor_pb2.FileDescriptorSet.FromString(schema.data)
+                pool = descriptor_pool.DescriptorPool()
+                # Each file after the files it imports.
+                pending, added = list(fds.file), set()
+                while pending:
+                    ready = [fd for fd in pending if set(fd.dependency) <= added]
+                    assert ready, f"{schema.name}: unresolved imports"
+                    for fd in ready:
+                        pool.Add(fd)
+                        added.add(fd.name)
+                        pending.remove(fd)
+                classes[channel.topic] = message_factory.GetMessageClass(pool.FindMessageTypeByName(schema.name))
+            msg = classes[channel.topic].FromString(message.data)
+            if channel.topic == "/arm/scene":
+                (arm, surface) = msg.entities
+                assert arm.id == "arm" and arm.frame_id == "base" and surface.id == "surface"
+                assert len(arm.lines[0].points) == 21 and len(surface.lines[0].points) == 72
+                assert arm.timestamp.seconds * 1_000_000_000 + arm.timestamp.nanos == message.log_time
+                continue
+            fields = decoded.setdefault(channel.topic, {})
+            for field in msg.DESCRIPTOR.fields:
+                fields.setdefault(field.name, []).append(getattr(msg, field.name))
+    assert set(decoded["/arm/state"]) == {"t", "theta", "theta_dot", "q", "q_dot", "tip", "tip_deflection", "energy"}
+    assert set(decoded["/arm/control"]) == {"t", "tau", "theta_desired", "lambda", "lambda_desired", "phase"}
+    assert set(decoded["/arm/contact"]) == {"t", "in_contact", "normal_force", "radius_error", "gap",
+                                            "tangential_force", "slip_speed", "stick"}
+    for key in ("t", "theta", "theta_dot", "q", "q_dot", "tip", "tip_deflection", "energy"):
+        assert np.array_equal(np.array(decoded["/arm/state"][key], dtype=float), py[key]), key
+    for key in ("tau", "theta_desired", "lambda", "lambda_desired"):
+        assert np.array_equal(np.array(decoded["/arm/control"][key], dtype=float), py[key]), key
+    assert decoded["/arm/control"]["phase"] == py["phase"]
+    for key in ("normal_force", "radius_error", "gap", "tangential_force", "slip_speed"):
+        assert np.array_equal(np.array(decoded["/arm/contact"][key], dtype=float), py[key]), key
+    assert np.array_equal(np.array(decoded["/arm/contact"]["in_contact"]), py["in_contact"])
+
+
+def test_read_log_takes_a_str_or_a_path(paper_log: tuple[Path, str]) -> None:
+    path, _ = paper_log
+    a, b = flexarm.read_log(path), flexarm.read_log(str(path))
+    assert list(a) == list(b) and all(np.array_equal(a[k], b[k]) for k in a if k != "phase")
+
+
+def test_read_log_of_a_missing_file_names_it(tmp_path: Path) -> None:
+    missing = tmp_path / "missing.mcap"
+    with pytest.raises(FileNotFoundError, match="missing.mcap"):
+        flexarm.read_log(missing)
+
+
+def test_read_log_of_a_file_that_is_not_mcap_names_it(tmp_path: Path) -> None:
+    bad = tmp_path / "notes.mcap"
+    bad.write_bytes(b"not an mcap file at all")
+    with pytest.raises(flexarm.LogError, match="notes.mcap") as e:
+        flexarm.read_log(bad)
+    assert isinstance(e.value, ValueError)
+
+
+def test_read_log_of_a_truncated_log_names_it(tmp_path: Path, paper_log: tuple[Path, str]) -> None:
+    path, _ = paper_log
+    data = path.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: len(data) // 2])
+    with pytest.raises(flexarm.LogError, match="cut.mcap"):
+        flexarm.read_log(cut)
+
+
+def test_read_log_of_a_foreign_mcap_file_says_it_is_no_flexarm_log(tmp_path: Path) -> None:
+    writer = pytest.importorskip("mcap.writer")
+    other = tmp_path / "other.mcap"
+    with other.open("wb") as f:
+        w = writer.Writer(f, compression=writer.CompressionType.NONE)
+        w.start()
+        schema = w.register_schema(name="x", encoding="jsonschema", data=b"{}")
+        channel = w.register_channel(topic="/other", message_encoding="json", schema_id=schema)
+        w.add_message(channel_id=channel, log_time=0, data=b"{}", publish_time=0)
+        w.finish()
+    with pytest.raises(flexarm.LogError, match=r"other.mcap.*/arm/state"):
+        flexarm.read_log(other)
+
+
+def test_the_python_simulator_keeps_the_in_memory_cap() -> None:
+    """10 hours at 500 Hz, 1.8e7 samples: `flexarm run` streams it, the Python
+    simulator (whose log is in memory) refuses it, naming the key."""
+    sc = flexarm.Scenario.from_toml(paper_text(36000.0))
+    with pytest.raises(flexarm.ScenarioError, match=r"sim.log_rate_hz.*1.8e7 log samples"):
+        flexarm.Simulator(sc)
