@@ -11,7 +11,8 @@ tables on stdout (also written to OUTDIR/study.md).
         [--cases circle,force1,modes,tipmass,rate250,sweep] [--figures DIR]
 
 FLEXARM_BIN is the flexarm binary (default `flexarm`, from PATH). --figures copies
-the four overlay figures of the main case (OUTDIR/circle/*.png) to DIR.
+the four overlay figures of the main case (OUTDIR/circle/*.png) to DIR, and
+the wall's (OUTDIR/wall/*.png) to DIR/wall.
 
 Cases:
   circle   the paper's circle, F* = 2.31 N and lambda1* = 1 N m (joint form), 15 s
@@ -316,6 +317,10 @@ def main():
         out()
         out(main_table(rows))
         out()
+        if a.figures:
+            os.makedirs(os.path.join(a.figures, "wall"), exist_ok=True)
+            for png in ["normal_force.png", "tracking_error.png", "tip_deflection.png", "torques.png"]:
+                shutil.copy(os.path.join(a.outdir, "wall", png), os.path.join(a.figures, "wall", png))
 
     robust_cols = [("steady_force_error_mean_n", "F err mean, last 3 s (N)"),
                    ("settling_time_s", "settling 5 % (s)"),

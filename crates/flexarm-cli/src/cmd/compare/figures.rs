@@ -3,7 +3,7 @@
 //!
 //! | file | shows |
 //! | --- | --- |
-//! | `normal_force.png` | normal force (N) vs t, and the set force F* dashed |
+//! | `normal_force.png` | normal force (N) vs t, and the set force F* dashed; the axis ends at 4 F* at most (higher impact peaks are drawn flat along it and named in the axis label) |
 //! | `tracking_error.png` | tangential tracking error (arc length: R (phi - phi*) on the circle about joint 1, s - s*(t) elsewhere) (mm) vs t, from the first touch |
 //! | `tip_deflection.png` | tip deflection (mm) vs t |
 //! | `torques.png` | tau1, tau2 (N m) vs t, two panels |
@@ -22,6 +22,8 @@ use std::path::{Path, PathBuf};
 /// Every figure file the comparison may write.
 pub const FILES: [&str; 4] = ["normal_force.png", "tracking_error.png", "tip_deflection.png", "torques.png"];
 
+/// The normal-force figure's y axis ends at most at this multiple of the set force.
+const FORCE_CAP: f64 = 4.0;
 /// Size of a one-panel figure, px (two panels: twice as high).
 const SIZE: (u32, u32) = (1000, 500);
 /// One colour per controller, in the order of the rows (cycled beyond eight).
@@ -57,6 +59,10 @@ struct Panel {
     lines: Vec<Option<(Vec<f64>, Vec<f64>)>>,
     /// A dashed horizontal reference line and its label.
     reference: Option<(f64, String)>,
+    /// The top of the y axis at most (lines above it drawn flat along it, and the
+    /// label says so with each clipped run's peak): a rigid impact's peak of
+    /// hundreds of newtons would otherwise flatten every other line.
+    y_cap: Option<f64>,
 }
 
 /// Draws the figures into `dir`; returns the files written.
@@ -75,6 +81,7 @@ pub fn write_all(runs: &[Run], dir: &Path, force_desired: f64, surface: bool) ->
                 y_desc: "normal force (N)".into(),
                 lines: series(&|log| log.normal_force.clone()),
                 reference: Some((force_desired, format!("set force {} N", output::num(force_desired, 4)))),
+                y_cap: Some(FORCE_CAP * force_desired.abs().max(f64::MIN_POSITIVE)),
             }],
         ));
         figures.push((
@@ -93,6 +100,7 @@ pub fn write_all(runs: &[Run], dir: &Path, force_desired: f64, surface: bool) ->
                     })
                     .collect(),
                 reference: None,
+                y_cap: None,
             }],
         ));
     } else {
@@ -105,13 +113,14 @@ pub fn write_all(runs: &[Run], dir: &Path, force_desired: f64, surface: bool) ->
             y_desc: "tip deflection (mm)".into(),
             lines: series(&|log| log.tip_deflection.iter().map(|d| 1e3 * d).collect()),
             reference: None,
+            y_cap: None,
         }],
     ));
     figures.push((
         FILES[3],
         "Joint torques",
         (0..2)
-            .map(|k| Panel { y_desc: format!("τ{} (N m)", k + 1), lines: series(&col2(k)), reference: None })
+            .map(|k| Panel { y_desc: format!("τ{} (N m)", k + 1), lines: series(&col2(k)), reference: None, y_cap: None })
             .collect(),
     ));
 
@@ -151,7 +160,22 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, title: &str, panels: 
             .filter_map(|(_, l)| l.as_ref())
             .flat_map(|(_, y)| y.iter().copied())
             .chain(panel.reference.iter().map(|r| r.0));
-        let (y0, y1) = padded_range(ys, 0.05);
+        let cap = panel.y_cap.unwrap_or(f64::INFINITY);
+        let (y0, y1) = padded_range(ys.map(|v| v.min(cap)), 0.05);
+        // Runs whose line rises above the cap, with their peaks.
+        let mut clipped = Vec::new();
+        for (run, line) in runs.iter().zip(&panel.lines) {
+            let Some((_, y)) = line else { continue };
+            let peak = y.iter().copied().filter(|v| v.is_finite()).fold(f64::NEG_INFINITY, f64::max);
+            if peak > cap {
+                clipped.push(format!("{} {}", run.name, output::num(peak, 4)));
+            }
+        }
+        let y_desc = if clipped.is_empty() {
+            panel.y_desc.clone()
+        } else {
+            format!("{}, clipped at {} (peaks: {})", panel.y_desc, output::num(cap, 3), clipped.join(", "))
+        };
         let mut chart = ChartBuilder::on(area)
             .margin(12)
             .margin_right(30)
@@ -161,7 +185,7 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, title: &str, panels: 
             .map_err(e)?;
         let y_label = label_formatter(y1 - y0);
         let mut mesh = chart.configure_mesh();
-        mesh.y_desc(panel.y_desc.as_str())
+        mesh.y_desc(y_desc.as_str())
             .y_label_formatter(&y_label)
             .label_style((FONT, 16))
             .axis_desc_style((FONT, 18))
@@ -173,7 +197,7 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, title: &str, panels: 
         for (k, (run, line)) in runs.iter().zip(&panel.lines).enumerate() {
             let Some((t, y)) = line else { continue };
             let colour = COLOURS[k % COLOURS.len()];
-            let points = t.iter().copied().zip(y.iter().copied()).filter(|(_, y)| y.is_finite());
+            let points = t.iter().copied().zip(y.iter().map(|v| v.min(cap))).filter(|(_, y)| y.is_finite());
             chart
                 .draw_series(LineSeries::new(points, ShapeStyle::from(colour).stroke_width(1)))
                 .map_err(e)?
