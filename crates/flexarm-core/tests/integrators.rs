@@ -130,6 +130,66 @@ fn rk45_error_shrinks_with_rtol() {
 }
 
 #[test]
+fn rk853_error_shrinks_with_rtol() {
+    let rtols = [1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12];
+    let (p, errs, steps) = adaptive_order(IntegratorKind::Rk853, &rtols);
+    println!("dop853 errors {errs:?} steps {steps:?}, order {p:.3}");
+    assert!((7.0..9.5).contains(&p), "order {p}");
+    assert!(errs[rtols.len() - 1] < 1e-9);
+    // Fewer steps than Dormand-Prince 5(4) at every tolerance from 1e-6 down.
+    let (_, errs5, steps5) = adaptive_order(IntegratorKind::Rk45, &rtols[1..]);
+    for i in 0..steps5.len() {
+        assert!(steps[i + 1] < steps5[i], "rtol {}: {} vs rk45 {}", rtols[i + 1], steps[i + 1], steps5[i]);
+        println!("rtol {:e}: dop853 {} steps err {:.2e}, rk45 {} steps err {:.2e}", rtols[i + 1], steps[i + 1], errs[i + 1], steps5[i], errs5[i]);
+    }
+}
+
+/// The harmonic oscillator `x'' = -x`, `y = [x, x']`: exact `[cos t, -sin t]`.
+struct Harmonic;
+impl OdeSystem for Harmonic {
+    fn dim(&self) -> usize {
+        2
+    }
+    fn rhs(&mut self, _t: f64, y: &[f64], f: &mut [f64]) {
+        f[0] = y[1];
+        f[1] = -y[0];
+    }
+}
+
+/// Global error of the harmonic oscillator after one period in `n` steps of
+/// exactly `h = 2 pi / n` (tolerances so loose that every step is accepted, the
+/// largest step `h` setting its size; the target of each call is the next
+/// multiple of h, so the short first steps of the automatic start stay inside
+/// the first one).
+fn fixed_h_error(kind: IntegratorKind, n: usize) -> f64 {
+    let t_end = 2.0 * std::f64::consts::PI;
+    let h = t_end / n as f64;
+    let o = IntegratorOptions { rtol: 1e3, atol: 1e3, max_step: Some(h), ..Default::default() };
+    let mut it = AnyIntegrator::new(kind, 2, &o).unwrap();
+    let (mut t, mut y) = (0.0, vec![1.0, 0.0]);
+    for k in 1..=n {
+        let target = if k == n { t_end } else { k as f64 * h };
+        it.integrate_to(&mut Harmonic, &mut t, &mut y, target).unwrap();
+    }
+    assert!(it.stats().steps < n as u64 + 10);
+    max_diff(&y, &[t_end.cos(), -t_end.sin()])
+}
+
+#[test]
+fn rk853_converges_with_order_8() {
+    let ns = [10.0, 14.0, 20.0, 28.0];
+    let errs: Vec<f64> = ns.iter().map(|&n| fixed_h_error(IntegratorKind::Rk853, n as usize)).collect();
+    let p = -log_slope(&ns, &errs);
+    println!("dop853 fixed-step errors {errs:?}, order {p:.3}");
+    assert!((7.6..8.6).contains(&p), "order {p}");
+    // Dormand-Prince 5(4) in the same steps: order 5, and far larger errors.
+    let errs5: Vec<f64> = ns.iter().map(|&n| fixed_h_error(IntegratorKind::Rk45, n as usize)).collect();
+    let p5 = -log_slope(&ns, &errs5);
+    println!("dopri5 fixed-step errors {errs5:?}, order {p5:.3}");
+    assert!((4.6..5.6).contains(&p5), "rk45 order {p5}");
+}
+
+#[test]
 fn implicit_error_shrinks_with_rtol() {
     let rtols = [1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9];
     let (p, errs, steps) = adaptive_order(IntegratorKind::Implicit, &rtols);
@@ -184,7 +244,7 @@ fn fixed_step_dense_output_is_fourth_order() {
 
 #[test]
 fn adaptive_dense_output_matches_exact_solution() {
-    for kind in [IntegratorKind::Rk45, IntegratorKind::Implicit] {
+    for kind in [IntegratorKind::Rk45, IntegratorKind::Implicit, IntegratorKind::Rk853] {
         let (d, e) = dense_errors(kind, &opts(1e-8, 1e-10, 1.0));
         println!("{kind}: dense {d:.3e}, ends {e:.3e}");
         assert!(
@@ -219,13 +279,16 @@ fn one_step_dense_error(kind: IntegratorKind, h: f64) -> f64 {
 
 #[test]
 fn dense_output_local_order() {
-    // Local dense error O(h^5) for DOPRI5's 4th-order extension, O(h^4) for Hermite.
+    // Local dense error O(h^5) for DOPRI5's 4th-order extension, O(h^4) for Hermite,
+    // O(h^8) for DOP853's 7th-order one.
     for (kind, order) in [
+        (IntegratorKind::Rk853, 8.0),
         (IntegratorKind::Rk45, 5.0),
         (IntegratorKind::Rk4, 4.0),
         (IntegratorKind::Symplectic, 4.0),
     ] {
-        let hs = [0.04, 0.02, 0.01, 0.005];
+        // DOP853 reaches rounding below h = 0.05.
+        let hs = if kind == IntegratorKind::Rk853 { [0.08, 0.056, 0.04, 0.028] } else { [0.04, 0.02, 0.01, 0.005] };
         let errs: Vec<f64> = hs.iter().map(|&h| one_step_dense_error(kind, h)).collect();
         let p = log_slope(&hs, &errs);
         println!("{kind}: one-step dense errors {errs:?}, local order {p:.3}");
@@ -663,8 +726,9 @@ fn kinds_parse_and_print() {
         assert_eq!(kind.to_string(), kind.name());
     }
     let names: Vec<&str> = IntegratorKind::ALL.iter().map(|k| k.name()).collect();
-    assert_eq!(names, ["rk45", "rk4", "implicit", "symplectic"]);
+    assert_eq!(names, ["rk45", "rk4", "implicit", "symplectic", "rk853"]);
     assert_eq!(Sdirk4::NAME, "sdirk4");
+    assert_eq!(Rk853::NAME, "dop853");
     assert_eq!(GaussLegendre4::NAME, "gauss4");
     assert!(" implicit ".parse::<IntegratorKind>().is_ok());
     assert!(matches!("euler".parse::<IntegratorKind>(), Err(UnknownIntegrator(n)) if n == "euler"));

@@ -38,5 +38,5 @@ pub enum IntegrateError {
 
 /// A name that is not an integrator kind or method (see `IntegratorKind`'s `FromStr`).
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
-#[error("unknown integrator {0:?} (expected rk45, rk4, implicit or symplectic)")]
+#[error("unknown integrator {0:?} (expected rk45, rk853, rk4, implicit or symplectic)")]
 pub struct UnknownIntegrator(pub String);

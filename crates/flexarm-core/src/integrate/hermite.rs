@@ -1,15 +1,14 @@
 //! Cubic Hermite dense output of one step from the values and derivatives at both
 //! ends (Hairer–Nørsett–Wanner I, II.6 (6.7)); its interpolation error is `O(h^4)`.
 
+use super::common::DenseSpan;
 use super::IntegrateError;
 
 /// The end values of the last accepted step, `[t0, t1]`, and its interpolant.
 #[derive(Clone, Debug)]
 pub(crate) struct Hermite {
-    /// Start of the step, s.
-    pub(crate) t0: f64,
-    /// End of the step, s.
-    pub(crate) t1: f64,
+    /// The step `[t0, t1]`.
+    pub(crate) span: DenseSpan,
     /// State at `t0`.
     pub(crate) y0: Vec<f64>,
     /// Derivative at `t0`.
@@ -18,21 +17,17 @@ pub(crate) struct Hermite {
     pub(crate) y1: Vec<f64>,
     /// Derivative at `t1`.
     pub(crate) f1: Vec<f64>,
-    /// False until a step has been stored.
-    pub(crate) valid: bool,
 }
 
 impl Hermite {
     /// Buffers for a state of length `n`.
     pub(crate) fn new(n: usize) -> Self {
         Self {
-            t0: 0.0,
-            t1: 0.0,
+            span: DenseSpan::default(),
             y0: vec![0.0; n],
             f0: vec![0.0; n],
             y1: vec![0.0; n],
             f1: vec![0.0; n],
-            valid: false,
         }
     }
 
@@ -46,25 +41,23 @@ impl Hermite {
         y1: &[f64],
         f1: &[f64],
     ) {
-        self.t0 = t0;
-        self.t1 = t1;
+        self.span.store(t0, t1);
         self.y0.copy_from_slice(y0);
         self.f0.copy_from_slice(f0);
         self.y1.copy_from_slice(y1);
         self.f1.copy_from_slice(f1);
-        self.valid = true;
     }
 
     /// True if `(t, y)` is exactly the end of the stored step, so that the caller did
     /// not move the state since and `f1` is the derivative there.
     pub(crate) fn continues_at(&self, t: f64, y: &[f64]) -> bool {
-        self.valid && t == self.t1 && y == self.y1.as_slice()
+        self.span.ends_at(t) && y == self.y1.as_slice()
     }
 
     /// Evaluates the cubic at `t`, extrapolating outside `[t0, t1]`. No checks.
     pub(crate) fn eval(&self, t: f64, out: &mut [f64]) {
-        let h = self.t1 - self.t0;
-        let th = (t - self.t0) / h;
+        let h = self.span.t1 - self.span.t0;
+        let th = (t - self.span.t0) / h;
         let th1 = th - 1.0;
         for (i, o) in out.iter_mut().enumerate() {
             let (y0, y1) = (self.y0[i], self.y1[i]);
@@ -77,35 +70,8 @@ impl Hermite {
 
     /// Checked dense output at `t` in `[t0, t1]`.
     pub(crate) fn interpolate(&self, t: f64, out: &mut [f64]) -> Result<(), IntegrateError> {
-        check_dense(self.valid, self.t0, self.t1, t, out.len(), self.y0.len())?;
+        self.span.check(t, out.len(), self.y0.len())?;
         self.eval(t, out);
         Ok(())
     }
-}
-
-/// Checks a dense-output query: a step exists, `out` has the state's length and `t`
-/// lies in `[t0, t1]` up to a rounding slack of `1e-9 (t1 - t0)`.
-pub(crate) fn check_dense(
-    valid: bool,
-    t0: f64,
-    t1: f64,
-    t: f64,
-    len: usize,
-    dim: usize,
-) -> Result<(), IntegrateError> {
-    if !valid {
-        return Err(IntegrateError::InvalidInput("no step has been taken yet"));
-    }
-    if len != dim {
-        return Err(IntegrateError::InvalidInput(
-            "output length differs from the integrator's dimension",
-        ));
-    }
-    let slack = 1e-9 * (t1 - t0);
-    if !(t >= t0 - slack && t <= t1 + slack) {
-        return Err(IntegrateError::InvalidInput(
-            "interpolation time outside the last step",
-        ));
-    }
-    Ok(())
 }

@@ -18,10 +18,7 @@
 //! that stiff components do not reject steps. Dense output is cubic Hermite with the
 //! derivatives `k = Z / (h gamma)` at both ends (no extra evaluation).
 
-use super::common::{
-    advance, all_finite, check_h, check_new, check_step, clip_step, combine, error_norm,
-    initial_step, PiController, ADAPTIVE_SLACK,
-};
+use super::common::{advance, all_finite, check_new, combine, error_norm, PiController, StepBook, StepSize};
 use super::hermite::Hermite;
 use super::newton::{fd_jacobian, lu_factor, lu_solve};
 use super::{IntegrateError, Integrator, IntegratorKind, IntegratorOptions, OdeSystem, Stats};
@@ -112,12 +109,10 @@ pub struct Sdirk4 {
     /// Largest Newton rate of the current attempt.
     theta_max: f64,
     dense: Hermite,
-    /// `dense.f1` is the derivative at the end of the last step for the current f.
-    fsal: bool,
-    /// Next step size to try (0 until the first step), s.
-    h: f64,
-    ctrl: PiController,
-    stats: Stats,
+    /// Argument checks, FSAL reuse of `dense.f1`, counters.
+    book: StepBook,
+    /// Next step size, its controller and bound.
+    size: StepSize,
 }
 
 impl Sdirk4 {
@@ -152,10 +147,8 @@ impl Sdirk4 {
             eta: 1.0,
             theta_max: 0.0,
             dense: Hermite::new(dim),
-            fsal: false,
-            h: 0.0,
-            ctrl: PiController::new(ORDER as f64, BETA, FAC_MAX),
-            stats: Stats::default(),
+            book: StepBook::new(dim),
+            size: StepSize::new(options, PiController::new(ORDER as f64, BETA, FAC_MAX)),
         })
     }
 
@@ -169,7 +162,7 @@ impl Sdirk4 {
         for i in 0..n {
             self.lu[i * n + i] += 1.0;
         }
-        self.stats.factorizations += 1;
+        self.book.stats.factorizations += 1;
         let ok = lu_factor(&mut self.lu, n, &mut self.piv);
         self.h_lu = if ok { h } else { f64::NAN };
         ok
@@ -197,7 +190,7 @@ impl Sdirk4 {
                 *s = b + z;
             }
             sys.rhs(ti, &self.ys, &mut self.fz);
-            self.stats.rhs_evals += 1;
+            self.book.stats.rhs_evals += 1;
             for ((d, f), z) in self.delta.iter_mut().zip(&self.fz).zip(zi.iter()) {
                 *d = hg * f - z;
             }
@@ -279,11 +272,11 @@ impl Sdirk4 {
     ) -> Result<(), IntegrateError> {
         if !*f0_exact {
             sys.rhs(t, y, &mut self.f0);
-            self.stats.rhs_evals += 1;
+            self.book.stats.rhs_evals += 1;
             *f0_exact = true;
         }
-        self.stats.jacobians += 1;
-        self.stats.rhs_evals += self.n as u64;
+        self.book.stats.jacobians += 1;
+        self.book.stats.rhs_evals += self.n as u64;
         if !(all_finite(&self.f0)
             && fd_jacobian(
                 sys,
@@ -322,39 +315,15 @@ impl Integrator for Sdirk4 {
         y: &mut [f64],
         t_end: f64,
     ) -> Result<(), IntegrateError> {
-        check_step(self.n, sys, *t, y, t_end)?;
-        let mut f0_exact = false;
-        if self.fsal && self.dense.continues_at(*t, y) {
-            self.f0.copy_from_slice(&self.dense.f1);
-        } else {
-            sys.rhs(*t, y, &mut self.f0);
-            self.stats.rhs_evals += 1;
-            if !all_finite(&self.f0) {
-                return Err(IntegrateError::NonFinite { t: *t });
-            }
-            f0_exact = true;
-            self.ctrl.reset();
+        let ends_here = self.dense.continues_at(*t, y);
+        let mut f0_exact = self.book.begin(sys, *t, y, t_end, ends_here, Some(&self.dense.f1), &mut self.f0)?;
+        if f0_exact {
+            self.size.ctrl.reset();
         }
-        if self.h == 0.0 {
-            self.h = initial_step(
-                sys,
-                *t,
-                y,
-                &self.f0,
-                ORDER,
-                &self.opts,
-                &mut self.ys,
-                &mut self.fz,
-            );
-            self.stats.rhs_evals += 1;
-        }
-        self.fsal = false;
+        self.size.start(sys, *t, y, &self.f0, ORDER, &self.opts, &mut self.ys, &mut self.fz, &mut self.book.stats);
         self.jac_fresh = false;
         loop {
-            let (h, lands) = clip_step(*t, t_end, self.h.min(self.opts.dt), ADAPTIVE_SLACK);
-            if !lands {
-                check_h(*t, h, &self.opts)?;
-            }
+            let (h, lands) = self.size.trial(*t, t_end, &self.opts)?;
             if !self.jac_valid || (self.jac_refresh && !self.jac_fresh) {
                 self.refresh_jacobian(sys, *t, y, &mut f0_exact)?;
             }
@@ -372,34 +341,27 @@ impl Integrator for Sdirk4 {
                     }
                     let t1 = advance(*t, h, t_end, lands);
                     self.dense.store(*t, t1, y, &self.f0, &self.y1, &self.fz);
-                    let fac = self.ctrl.accept(err);
-                    let fac = if (1.0..=HOLD_MAX).contains(&fac) {
-                        1.0
-                    } else {
-                        fac
-                    };
-                    self.h = if lands { self.h.max(h * fac) } else { h * fac };
+                    self.size.accepted(err, h, lands, HOLD_MAX);
                     if self.theta_max > THETA_REFRESH {
                         self.jac_refresh = true;
                     }
                     *t = t1;
                     y.copy_from_slice(&self.y1);
-                    self.fsal = true;
-                    self.stats.steps += 1;
+                    self.book.accepted();
                     return Ok(());
                 }
                 Some(err) => {
-                    self.stats.rejected += 1;
-                    self.h = h * self.ctrl.reject(err);
+                    self.book.stats.rejected += 1;
+                    self.size.rejected(err, h);
                 }
                 None if !self.jac_fresh => {
                     // Retry the same step with a Jacobian at the current point.
-                    self.stats.rejected += 1;
+                    self.book.stats.rejected += 1;
                     self.jac_refresh = true;
                 }
                 None => {
-                    self.stats.rejected += 1;
-                    self.h = h * 0.5;
+                    self.book.stats.rejected += 1;
+                    self.size.h = h * 0.5;
                 }
             }
         }
@@ -410,14 +372,14 @@ impl Integrator for Sdirk4 {
     }
 
     fn reset(&mut self) {
-        self.fsal = false;
+        self.book.reset();
     }
 
     fn stats(&self) -> Stats {
-        self.stats
+        self.book.stats
     }
 
     fn t_prev(&self) -> f64 {
-        self.dense.t0
+        self.dense.span.t0
     }
 }

@@ -25,9 +25,10 @@
 //!
 //! | kind | type | method | step |
 //! | --- | --- | --- | --- |
-//! | `rk45` | [`Rk45`] | Dormand–Prince 5(4), explicit | adaptive, at most `dt` |
+//! | `rk45` | [`Rk45`] | Dormand–Prince 5(4), explicit | adaptive, at most `max_step` |
+//! | `rk853` | [`Rk853`] | Dormand–Prince 8(5,3) (Hairer's DOP853), explicit | adaptive, at most `max_step` |
 //! | `rk4` | [`Rk4`] | classical Runge–Kutta 4, explicit | fixed `dt` |
-//! | `implicit` | [`Sdirk4`] | Hairer–Wanner SDIRK4, L-stable, order 4(3) | adaptive, at most `dt` |
+//! | `implicit` | [`Sdirk4`] | Hairer–Wanner SDIRK4, L-stable, order 4(3) | adaptive, at most `max_step` |
 //! | `symplectic` | [`GaussLegendre4`] | 2-stage Gauss–Legendre collocation, order 4 | fixed `dt` |
 
 mod common;
@@ -37,12 +38,14 @@ mod implicit;
 mod newton;
 mod rk4;
 mod rk45;
+mod rk853;
 mod symplectic;
 
 pub use error::{IntegrateError, UnknownIntegrator};
 pub use implicit::Sdirk4;
 pub use rk4::Rk4;
 pub use rk45::Rk45;
+pub use rk853::Rk853;
 pub use symplectic::GaussLegendre4;
 
 /// A first-order ODE system `dy/dt = f(t, y)` of fixed dimension.
@@ -68,8 +71,13 @@ pub struct IntegratorOptions {
     pub rtol: f64,
     /// Absolute tolerance of the adaptive integrators (per component).
     pub atol: f64,
-    /// Step size of the fixed-step integrators; maximum step of the adaptive ones, s.
+    /// Step size of the fixed-step integrators (`rk4`, `symplectic`), s; also the
+    /// largest step of the adaptive ones when `max_step` is `None`.
     pub dt: f64,
+    /// Largest step of the adaptive integrators (`rk45`, `rk853`, `implicit`), s;
+    /// `Some(f64::INFINITY)` leaves them unbounded, `None` takes `dt` (the meaning
+    /// `dt` had before `max_step` existed).
+    pub max_step: Option<f64>,
     /// Smallest step an adaptive integrator may take before it gives up, s.
     pub h_min: f64,
 }
@@ -80,8 +88,16 @@ impl Default for IntegratorOptions {
             rtol: 1e-8,
             atol: 1e-10,
             dt: 1e-4,
+            max_step: None,
             h_min: 1e-14,
         }
+    }
+}
+
+impl IntegratorOptions {
+    /// The largest step of the adaptive integrators: `max_step`, else `dt`, s.
+    pub fn largest_step(&self) -> f64 {
+        self.max_step.unwrap_or(self.dt)
     }
 }
 
@@ -124,6 +140,18 @@ pub trait Integrator {
         y: &mut [f64],
         t_end: f64,
     ) -> Result<(), IntegrateError>;
+
+    /// Like [`Self::reset`], for a change of the right-hand side at the end `(t, y)`
+    /// of the last accepted step where the caller knows the new derivative `f`
+    /// (length [`Self::dim`]): the next step takes `f` as its first stage, which
+    /// then costs no evaluation (the simulator hands over the plant's evaluation
+    /// carried over to new torques). The step-size history is forgotten as after
+    /// `reset`. A method without a reusable first stage, or a `(t, y)` that is not
+    /// the last step's end, resets instead.
+    fn reset_at_end(&mut self, t: f64, y: &[f64], f: &[f64]) {
+        let _ = (t, y, f);
+        self.reset();
+    }
 
     /// Dense output: writes the state at time `t` (s) of the last accepted step
     /// `[t_prev, t]` into `out` (length [`Self::dim`]). `InvalidInput` before the first
@@ -180,19 +208,22 @@ pub enum IntegratorKind {
     Implicit,
     /// Fixed-step symplectic Gauss–Legendre of order 4: [`GaussLegendre4`].
     Symplectic,
+    /// Adaptive explicit Dormand–Prince 8(5,3) with 7th-order dense output: [`Rk853`].
+    Rk853,
 }
 
 impl IntegratorKind {
     /// Every kind, in declaration order.
-    pub const ALL: [Self; 4] = [Self::Rk45, Self::Rk4, Self::Implicit, Self::Symplectic];
+    pub const ALL: [Self; 5] = [Self::Rk45, Self::Rk4, Self::Implicit, Self::Symplectic, Self::Rk853];
 
-    /// The kind's stable name: "rk45", "rk4", "implicit" or "symplectic".
+    /// The kind's stable name: "rk45", "rk4", "implicit", "symplectic" or "rk853".
     pub const fn name(self) -> &'static str {
         match self {
             Self::Rk45 => "rk45",
             Self::Rk4 => "rk4",
             Self::Implicit => "implicit",
             Self::Symplectic => "symplectic",
+            Self::Rk853 => "rk853",
         }
     }
 
@@ -203,12 +234,14 @@ impl IntegratorKind {
             Self::Rk4 => Rk4::NAME,
             Self::Implicit => Sdirk4::NAME,
             Self::Symplectic => GaussLegendre4::NAME,
+            Self::Rk853 => Rk853::NAME,
         }
     }
 
-    /// True for the kinds that choose their own step size (at most `options.dt`).
+    /// True for the kinds that choose their own step size (at most
+    /// `options.largest_step()`).
     pub const fn is_adaptive(self) -> bool {
-        matches!(self, Self::Rk45 | Self::Implicit)
+        matches!(self, Self::Rk45 | Self::Implicit | Self::Rk853)
     }
 }
 
@@ -243,6 +276,8 @@ pub enum AnyIntegrator {
     Implicit(Sdirk4),
     /// Gauss–Legendre 4.
     Symplectic(GaussLegendre4),
+    /// Dormand–Prince 8(5,3).
+    Rk853(Rk853),
 }
 
 /// Runs `$body` with `$i` bound to the integrator inside `$any`.
@@ -253,6 +288,7 @@ macro_rules! dispatch {
             AnyIntegrator::Rk4($i) => $body,
             AnyIntegrator::Implicit($i) => $body,
             AnyIntegrator::Symplectic($i) => $body,
+            AnyIntegrator::Rk853($i) => $body,
         }
     };
 }
@@ -269,6 +305,7 @@ impl AnyIntegrator {
             IntegratorKind::Rk4 => Self::Rk4(Rk4::new(dim, options)?),
             IntegratorKind::Implicit => Self::Implicit(Sdirk4::new(dim, options)?),
             IntegratorKind::Symplectic => Self::Symplectic(GaussLegendre4::new(dim, options)?),
+            IntegratorKind::Rk853 => Self::Rk853(Rk853::new(dim, options)?),
         })
     }
 
@@ -306,6 +343,11 @@ impl AnyIntegrator {
     /// See [`Integrator::reset`].
     pub fn reset(&mut self) {
         dispatch!(self, i => i.reset())
+    }
+
+    /// See [`Integrator::reset_at_end`].
+    pub fn reset_at_end(&mut self, t: f64, y: &[f64], f: &[f64]) {
+        dispatch!(self, i => i.reset_at_end(t, y, f))
     }
 
     /// See [`Integrator::stats`].
@@ -355,6 +397,10 @@ impl Integrator for AnyIntegrator {
 
     fn reset(&mut self) {
         AnyIntegrator::reset(self)
+    }
+
+    fn reset_at_end(&mut self, t: f64, y: &[f64], f: &[f64]) {
+        AnyIntegrator::reset_at_end(self, t, y, f)
     }
 
     fn stats(&self) -> Stats {

@@ -1,9 +1,7 @@
 //! The classical fixed-step Runge–Kutta method of order 4 (Kutta 1901) with cubic
 //! Hermite dense output.
 
-use super::common::{
-    advance, all_finite, check_new, check_step, clip_step, FsalTableau, FIXED_SLACK,
-};
+use super::common::{advance, all_finite, check_new, clip_step, FsalTableau, StepBook, FIXED_SLACK};
 use super::hermite::Hermite;
 use super::{IntegrateError, Integrator, IntegratorKind, IntegratorOptions, OdeSystem, Stats};
 
@@ -38,9 +36,8 @@ pub struct Rk4 {
     /// New state, `n`.
     y1: Vec<f64>,
     dense: Hermite,
-    /// `dense.f1` is `f` at the end of the last step for the right-hand side in force.
-    fsal: bool,
-    stats: Stats,
+    /// Argument checks, FSAL reuse of `dense.f1`, counters.
+    book: StepBook,
 }
 
 impl Rk4 {
@@ -57,8 +54,7 @@ impl Rk4 {
             ys: vec![0.0; dim],
             y1: vec![0.0; dim],
             dense: Hermite::new(dim),
-            fsal: false,
-            stats: Stats::default(),
+            book: StepBook::new(dim),
         })
     }
 }
@@ -79,16 +75,11 @@ impl Integrator for Rk4 {
         y: &mut [f64],
         t_end: f64,
     ) -> Result<(), IntegrateError> {
-        check_step(self.n, sys, *t, y, t_end)?;
         let n = self.n;
-        if self.fsal && self.dense.continues_at(*t, y) {
-            self.k[..n].copy_from_slice(&self.dense.f1);
-        } else {
-            sys.rhs(*t, y, &mut self.k[..n]);
-            self.stats.rhs_evals += 1;
-        }
+        let ends_here = self.dense.continues_at(*t, y);
+        self.book.begin(sys, *t, y, t_end, ends_here, Some(&self.dense.f1), &mut self.k[..n])?;
         let (h, lands) = clip_step(*t, t_end, self.dt, FIXED_SLACK);
-        self.stats.rhs_evals += RK4.run(sys, *t, h, y, &mut self.k, &mut self.ys, &mut self.y1);
+        self.book.stats.rhs_evals += RK4.run(sys, *t, h, y, &mut self.k, &mut self.ys, &mut self.y1);
         let f1 = &self.k[(STAGES - 1) * n..];
         if !(all_finite(&self.y1) && all_finite(f1)) {
             return Err(IntegrateError::NonFinite { t: *t });
@@ -97,8 +88,7 @@ impl Integrator for Rk4 {
         self.dense.store(*t, t1, y, &self.k[..n], &self.y1, f1);
         *t = t1;
         y.copy_from_slice(&self.y1);
-        self.fsal = true;
-        self.stats.steps += 1;
+        self.book.accepted();
         Ok(())
     }
 
@@ -107,14 +97,14 @@ impl Integrator for Rk4 {
     }
 
     fn reset(&mut self) {
-        self.fsal = false;
+        self.book.reset();
     }
 
     fn stats(&self) -> Stats {
-        self.stats
+        self.book.stats
     }
 
     fn t_prev(&self) -> f64 {
-        self.dense.t0
+        self.dense.span.t0
     }
 }

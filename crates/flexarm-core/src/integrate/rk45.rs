@@ -1,11 +1,7 @@
 //! Adaptive explicit Dormand–Prince 5(4) with PI step-size control and 4th-order
 //! dense output, after Hairer's DOPRI5 code (Hairer–Nørsett–Wanner I, II.4–II.6).
 
-use super::common::{
-    advance, all_finite, check_h, check_new, check_step, clip_step, error_norm,
-    initial_step, FsalTableau, PiController, ADAPTIVE_SLACK,
-};
-use super::hermite::check_dense;
+use super::common::{advance, all_finite, check_new, error_norm, DenseSpan, FsalTableau, PiController, StepBook, StepSize};
 use super::{IntegrateError, Integrator, IntegratorKind, IntegratorOptions, OdeSystem, Stats};
 
 /// Dormand & Prince (1980) tableau, as printed in Hairer–Nørsett–Wanner I, Table II.5.2
@@ -104,17 +100,12 @@ pub struct Rk45 {
     err: Vec<f64>,
     /// Dense-output coefficients `rcont1..rcont5` of DOPRI5, `5 n`.
     rcont: Vec<f64>,
-    /// The last accepted step is `[t0, t1]`.
-    t0: f64,
-    t1: f64,
-    /// A step has been accepted.
-    stepped: bool,
-    /// `k[..n]` is `f(t1, y1)` for the right-hand side in force.
-    fsal: bool,
-    /// Next step size to try (0 until the first step), s.
-    h: f64,
-    ctrl: PiController,
-    stats: Stats,
+    /// The last accepted step `[t0, t1]`.
+    span: DenseSpan,
+    /// Argument checks, FSAL reuse (`k[..n]` is `f(t1, y1)`), counters.
+    book: StepBook,
+    /// Next step size, its controller and bound.
+    size: StepSize,
 }
 
 impl Rk45 {
@@ -132,13 +123,9 @@ impl Rk45 {
             y1: vec![0.0; dim],
             err: vec![0.0; dim],
             rcont: vec![0.0; 5 * dim],
-            t0: 0.0,
-            t1: 0.0,
-            stepped: false,
-            fsal: false,
-            h: 0.0,
-            ctrl: PiController::new(ORDER as f64, BETA, FAC_MAX),
-            stats: Stats::default(),
+            span: DenseSpan::default(),
+            book: StepBook::new(dim),
+            size: StepSize::new(options, PiController::new(ORDER as f64, BETA, FAC_MAX)),
         })
     }
 
@@ -229,72 +216,40 @@ impl Integrator for Rk45 {
         y: &mut [f64],
         t_end: f64,
     ) -> Result<(), IntegrateError> {
-        check_step(self.n, sys, *t, y, t_end)?;
         let n = self.n;
-        if !(self.fsal && *t == self.t1 && y == self.y1.as_slice()) {
-            sys.rhs(*t, y, &mut self.k[..n]);
-            self.stats.rhs_evals += 1;
-            if !all_finite(&self.k[..n]) {
-                return Err(IntegrateError::NonFinite { t: *t });
-            }
-            self.ctrl.reset();
+        let ends_here = self.span.ends_at(*t) && y == self.y1.as_slice();
+        if self.book.begin(sys, *t, y, t_end, ends_here, None, &mut self.k[..n])? {
+            self.size.ctrl.reset();
         }
-        if self.h == 0.0 {
-            let (f0, _) = self.k.split_at_mut(n);
-            self.h = initial_step(
-                sys,
-                *t,
-                y,
-                f0,
-                ORDER,
-                &self.opts,
-                &mut self.ys,
-                &mut self.err,
-            );
-            self.stats.rhs_evals += 1;
-        }
+        let (f0, _) = self.k.split_at_mut(n);
+        self.size.start(sys, *t, y, f0, ORDER, &self.opts, &mut self.ys, &mut self.err, &mut self.book.stats);
         // Any failure below leaves y1 and k[..n] stale: the next call re-evaluates f.
-        self.fsal = false;
         loop {
-            let (h, lands) = clip_step(*t, t_end, self.h.min(self.opts.dt), ADAPTIVE_SLACK);
-            if !lands {
-                check_h(*t, h, &self.opts)?;
-            }
-            self.stats.rhs_evals += self.run_stages(sys, *t, h, y);
+            let (h, lands) = self.size.trial(*t, t_end, &self.opts)?;
+            self.book.stats.rhs_evals += self.run_stages(sys, *t, h, y);
             weighted_sum(&mut self.err, h, &E, &self.k);
             let err = error_norm(&self.err, y, &self.y1, &self.opts);
             if err <= 1.0 && all_finite(&self.y1) && all_finite(&self.k[(STAGES - 1) * n..]) {
                 self.store_dense(h, y);
-                // A step shortened to land on t_end says nothing against the nominal
-                // h. When h already reaches the largest step, a landing step leaves
-                // every later step the same whatever the factor (steps are
-                // min(h, dt), a rejection restarts from the step taken): skip it.
-                if lands && self.h >= self.opts.dt {
-                    self.ctrl.accept_unused(err);
-                } else {
-                    let fac = self.ctrl.accept(err);
-                    self.h = if lands { self.h.max(h * fac) } else { h * fac };
-                }
-                self.t0 = *t;
-                self.t1 = advance(*t, h, t_end, lands);
-                *t = self.t1;
+                self.size.accepted(err, h, lands, 1.0);
+                let t1 = advance(*t, h, t_end, lands);
+                self.span.store(*t, t1);
+                *t = t1;
                 y.copy_from_slice(&self.y1);
                 self.k.copy_within((STAGES - 1) * n.., 0);
-                self.fsal = true;
-                self.stepped = true;
-                self.stats.steps += 1;
+                self.book.accepted();
                 return Ok(());
             }
-            self.stats.rejected += 1;
-            self.h = h * self.ctrl.reject(err);
+            self.book.stats.rejected += 1;
+            self.size.rejected(err, h);
         }
     }
 
     fn try_interpolate(&self, t: f64, out: &mut [f64]) -> Result<(), IntegrateError> {
-        check_dense(self.stepped, self.t0, self.t1, t, out.len(), self.n)?;
+        self.span.check(t, out.len(), self.n)?;
         let n = self.n;
         let r = &self.rcont;
-        let th = (t - self.t0) / (self.t1 - self.t0);
+        let th = self.span.theta(t);
         let th1 = 1.0 - th;
         for (i, o) in out.iter_mut().enumerate() {
             *o = r[i]
@@ -304,15 +259,21 @@ impl Integrator for Rk45 {
     }
 
     fn reset(&mut self) {
-        self.fsal = false;
+        self.book.reset();
+    }
+
+    fn reset_at_end(&mut self, t: f64, y: &[f64], f: &[f64]) {
+        let ends_here = self.span.ends_at(t) && y == self.y1.as_slice();
+        let n = self.n;
+        self.book.reset_with(ends_here, f, &mut self.k[..n]);
     }
 
     fn stats(&self) -> Stats {
-        self.stats
+        self.book.stats
     }
 
     fn t_prev(&self) -> f64 {
-        self.t0
+        self.span.t0
     }
 }
 

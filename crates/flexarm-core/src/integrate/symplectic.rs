@@ -18,7 +18,7 @@
 //! cubic Hermite, its end derivative costing one evaluation per step that the next
 //! step reuses.
 
-use super::common::{advance, all_finite, check_new, check_step, clip_step, combine, FIXED_SLACK};
+use super::common::{advance, all_finite, check_new, clip_step, combine, StepBook, FIXED_SLACK};
 use super::hermite::Hermite;
 use super::newton::{fd_jacobian, lu_factor, lu_solve};
 use super::{IntegrateError, Integrator, IntegratorKind, IntegratorOptions, OdeSystem, Stats};
@@ -82,9 +82,8 @@ pub struct GaussLegendre4 {
     /// Recompute `jac` before the next attempt.
     jac_refresh: bool,
     dense: Hermite,
-    /// `dense.f1` is the derivative at the end of the last step for the current f.
-    fsal: bool,
-    stats: Stats,
+    /// Argument checks, FSAL reuse of `dense.f1`, counters.
+    book: StepBook,
 }
 
 impl GaussLegendre4 {
@@ -114,8 +113,7 @@ impl GaussLegendre4 {
             jac_valid: false,
             jac_refresh: false,
             dense: Hermite::new(dim),
-            fsal: false,
-            stats: Stats::default(),
+            book: StepBook::new(dim),
         })
     }
 
@@ -138,7 +136,7 @@ impl GaussLegendre4 {
                 row[i * n + r] += 1.0;
             }
         }
-        self.stats.factorizations += 1;
+        self.book.stats.factorizations += 1;
         let ok = lu_factor(&mut self.lu, m, &mut self.piv);
         self.h_lu = if ok { h } else { f64::NAN };
         ok
@@ -168,7 +166,7 @@ impl GaussLegendre4 {
                 );
                 sys.rhs(t + c * h, &self.ys, &mut self.fz[i * n..(i + 1) * n]);
             }
-            self.stats.rhs_evals += STAGES as u64;
+            self.book.stats.rhs_evals += STAGES as u64;
             if !all_finite(&self.fz) {
                 return None;
             }
@@ -215,26 +213,18 @@ impl Integrator for GaussLegendre4 {
         y: &mut [f64],
         t_end: f64,
     ) -> Result<(), IntegrateError> {
-        check_step(self.n, sys, *t, y, t_end)?;
         let n = self.n;
-        let continues = self.fsal && self.dense.continues_at(*t, y);
-        if continues {
-            self.f0.copy_from_slice(&self.dense.f1);
-        } else {
-            sys.rhs(*t, y, &mut self.f0);
-            self.stats.rhs_evals += 1;
-            if !all_finite(&self.f0) {
-                return Err(IntegrateError::NonFinite { t: *t });
-            }
+        let ends_here = self.dense.continues_at(*t, y);
+        let continues = !self.book.begin(sys, *t, y, t_end, ends_here, Some(&self.dense.f1), &mut self.f0)?;
+        if !continues {
             self.comp.fill(0.0);
         }
-        self.fsal = false;
         let (h, lands) = clip_step(*t, t_end, self.dt, FIXED_SLACK);
         let mut jac_fresh = false;
         loop {
             if !self.jac_valid || self.jac_refresh {
-                self.stats.jacobians += 1;
-                self.stats.rhs_evals += n as u64;
+                self.book.stats.jacobians += 1;
+                self.book.stats.rhs_evals += n as u64;
                 self.jac_valid = fd_jacobian(
                     sys,
                     *t,
@@ -256,7 +246,7 @@ impl Integrator for GaussLegendre4 {
                     return Err(IntegrateError::SingularMatrix { t: *t });
                 }
                 self.jac_refresh = true;
-                self.stats.rejected += 1;
+                self.book.stats.rejected += 1;
                 continue;
             }
             // Stage guess: the previous step's interpolant extrapolated, else Euler.
@@ -279,7 +269,7 @@ impl Integrator for GaussLegendre4 {
                 None if jac_fresh => return Err(IntegrateError::NewtonFailed { t: *t, h }),
                 None => {
                     self.jac_refresh = true;
-                    self.stats.rejected += 1;
+                    self.book.stats.rejected += 1;
                 }
             }
         }
@@ -293,7 +283,7 @@ impl Integrator for GaussLegendre4 {
         }
         let t1 = advance(*t, h, t_end, lands);
         sys.rhs(t1, &self.y1, &mut self.f1);
-        self.stats.rhs_evals += 1;
+        self.book.stats.rhs_evals += 1;
         if !(all_finite(&self.y1) && all_finite(&self.f1)) {
             return Err(IntegrateError::NonFinite { t: *t });
         }
@@ -301,8 +291,7 @@ impl Integrator for GaussLegendre4 {
         self.dense.store(*t, t1, y, &self.f0, &self.y1, &self.f1);
         *t = t1;
         y.copy_from_slice(&self.y1);
-        self.fsal = true;
-        self.stats.steps += 1;
+        self.book.accepted();
         Ok(())
     }
 
@@ -311,14 +300,14 @@ impl Integrator for GaussLegendre4 {
     }
 
     fn reset(&mut self) {
-        self.fsal = false;
+        self.book.reset();
     }
 
     fn stats(&self) -> Stats {
-        self.stats
+        self.book.stats
     }
 
     fn t_prev(&self) -> f64 {
-        self.dense.t0
+        self.dense.span.t0
     }
 }
