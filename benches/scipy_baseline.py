@@ -103,7 +103,7 @@ class SimData:
     integrator: str
     rtol: float
     atol: float
-    dt: float
+    dt: float  # the largest step (flexarm's Scenario::max_step)
     log_rate_hz: float
     controller_kind: str
     rate_hz: float
@@ -133,11 +133,24 @@ def read_scenario(path: Path, duration: float | None = None) -> SimData:
     v0[2:] = init.get("q_dot", [0.0] * n)
     sim = raw.get("sim", {})
     ctrl = raw.get("controller", {})
+    kind = ctrl.get("kind", "none")
+    rate = ctrl.get("rate_hz", 1000.0)
+    # flexarm's largest adaptive step (Scenario::max_step): sim.max_step, else an
+    # explicit sim.dt (old files), else the control period of a sampled law, else
+    # unbounded.
+    if "max_step" in sim:
+        max_step = sim["max_step"]
+    elif "dt" in sim:
+        max_step = sim["dt"]
+    elif kind != "none" and rate > 0:
+        max_step = 1.0 / rate
+    else:
+        max_step = np.inf
     return SimData(
         name=raw.get("name", path.stem), arm=arm, a0=a0, v0=v0,
         duration=duration if duration is not None else sim.get("duration", 15.0),
         integrator=sim.get("integrator", "rk45"), rtol=sim.get("rtol", 1e-8),
-        atol=sim.get("atol", 1e-10), dt=sim.get("dt", 1e-4),
+        atol=sim.get("atol", 1e-10), dt=max_step,
         log_rate_hz=sim.get("log_rate_hz", 500.0),
         controller_kind=ctrl.get("kind", "none"), rate_hz=ctrl.get("rate_hz", 1000.0),
         surface_shape=raw.get("surface", {}).get("shape", "none"), raw=raw,

@@ -134,6 +134,12 @@ fn touch_is_located_on_the_dense_output_and_the_impact_is_plastic() {
     let (g0, g1) = (gap(k - 1), gap(k));
     let t_ref = log.t[k - 1] + (log.t[k] - log.t[k - 1]) * g0 / (g0 - g1);
 
+    // The same touch on DOP853's 7th-order dense output.
+    let mut sim8 = Simulator::from_parts(model.clone(), IntegratorKind::Rk853, &opts, &a, &ad, 1.0, 0.05, 1e-3).unwrap();
+    sim8.set_surface(Some(SurfaceContact { surface, law: ContactLaw::Rigid { restitution: 0.0 } })).unwrap();
+    sim8.run().unwrap();
+    let t_touch8 = sim8.stats().first_touch.expect("touches");
+    assert!((t_touch8 - t_ref).abs() < 1e-8, "dop853: touch at {t_touch8}, reference {t_ref}");
     let mut sim = Simulator::from_parts(model.clone(), IntegratorKind::Rk45, &opts, &a, &ad, 1.0, 0.05, 1e-3).unwrap();
     sim.set_surface(Some(SurfaceContact { surface, law: ContactLaw::Rigid { restitution: 0.0 } })).unwrap();
     sim.run().unwrap();
@@ -141,6 +147,7 @@ fn touch_is_located_on_the_dense_output_and_the_impact_is_plastic() {
     // The control period is 50 ms and the steps are up to 10 ms: the event is
     // located far below both.
     assert!((t_touch - t_ref).abs() < 1e-8, "touch at {t_touch}, reference {t_ref}");
+    println!("touch: reference {t_ref}, rk45 {t_touch}, dop853 {t_touch8}");
     // After the plastic impact: no penetration and no normal velocity.
     let log = sim.log();
     let after: Vec<usize> = (0..log.len()).filter(|&i| log.t[i] > t_touch + 1e-3 && log.in_contact[i]).collect();

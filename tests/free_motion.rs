@@ -59,6 +59,38 @@ fn rk45_conserves_the_hamiltonian_over_10_s() {
 }
 
 #[test]
+fn rk853_conserves_the_hamiltonian_over_10_s_with_fewer_evaluations() {
+    // As rk45_conserves_the_hamiltonian_over_10_s, with DOP853 at the same tight
+    // tolerances, its steps uncut (no control periods, no largest step).
+    let model = Model::new(ArmParams::choi1998(2)).unwrap();
+    let (a, ad) = initial(2);
+    let run = |kind, rtol: f64, atol: f64| {
+        let opts = IntegratorOptions { rtol, atol, max_step: Some(f64::INFINITY), ..Default::default() };
+        let mut sim = Simulator::from_parts(model.clone(), kind, &opts, &a, &ad, 10.0, 0.01, 0.01).unwrap();
+        sim.set_free_running(true).unwrap();
+        sim.run().unwrap();
+        sim
+    };
+    let sim = run(IntegratorKind::Rk853, 1e-10, 1e-14);
+    let log = sim.log();
+    assert_eq!(log.len(), 1001);
+    let drift = max_relative_drift(&log.energy);
+    let evals = sim.stats().integrator.rhs_evals;
+    println!("dop853 rtol 1e-10 atol 1e-14: max |H - H0| / H0 over 10 s = {drift:.3e}, {evals} evaluations");
+    assert!(drift < 1e-8, "drift {drift:e}");
+    // The drift is integration error: it falls with the tolerances.
+    let tight = run(IntegratorKind::Rk853, 1e-12, 1e-16);
+    let drift_tight = max_relative_drift(&tight.log().energy);
+    println!("dop853 rtol 1e-12 atol 1e-16: {drift_tight:.3e}, {} evaluations", tight.stats().integrator.rhs_evals);
+    assert!(drift_tight < 0.1 * drift, "{drift_tight:e} vs {drift:e}");
+    // Where the 8th order pays: rk45 needs more evaluations for the same tolerance.
+    let rk45 = run(IntegratorKind::Rk45, 1e-10, 1e-14);
+    let evals45 = rk45.stats().integrator.rhs_evals;
+    println!("rk45 rtol 1e-10 atol 1e-14: {:.3e}, {evals45} evaluations", max_relative_drift(&rk45.log().energy));
+    assert!(evals < evals45, "{evals} vs rk45 {evals45}");
+}
+
+#[test]
 fn symplectic_keeps_the_hamiltonian_bounded_over_100_s() {
     let opts = IntegratorOptions { dt: 1e-3, ..Default::default() };
     let sim = simulate(IntegratorKind::Symplectic, opts, 2, 100.0, 0.05);
@@ -194,4 +226,44 @@ fn modal_damping_only_removes_energy() {
     let lost = e[0] - e[e.len() - 1];
     println!("damping 0.02: energy {:.6e} -> {:.6e} J", e[0], e[e.len() - 1]);
     assert!(lost > 1e-4 && lost < 2e-3, "lost {lost:e} J");
+}
+
+/// Issue 14: without a law (`controller.kind = "none"`) there are no control
+/// periods: the integrator's steps are not cut at 1 ms, the log keeps its grid, and
+/// the motion is the one a zero-torque law sampled at 1 kHz gives, to the tolerance.
+#[test]
+fn without_a_law_the_steps_are_not_cut_at_periods() {
+    let sc = flexarm::Scenario::parse(include_str!("../benches/paper-free.toml"), None).unwrap();
+    let mut free = Simulator::new(&sc).unwrap();
+    assert!(free.free_running() && free.period().is_infinite());
+    let mut steps = 0;
+    while !free.finished() {
+        free.step().unwrap();
+        steps += 1;
+    }
+    let fs = free.stats();
+    assert_eq!(fs.integrator.steps, steps, "one integrator step per step()");
+    // A zero-torque law in the loop: 1 ms periods, steps of at most 1 ms.
+    let mut cut = Simulator::with_controller(&sc, flexarm::control::registry::zero_torque()).unwrap();
+    assert!(!cut.free_running() && cut.period() == 1e-3);
+    let cs = cut.run().unwrap();
+    println!("free running: {:?}; cut at periods: {:?}", fs.integrator, cs.integrator);
+    assert!(fs.integrator.steps < cs.integrator.steps && fs.integrator.rhs_evals < cs.integrator.rhs_evals);
+    let (lf, lc) = (free.log(), cut.log());
+    assert_eq!(lf.t, lc.t);
+    // The group bound of docs/performance.md: 100 (rtol peak + atol) N, N = f_max
+    // duration the periods of the fastest mode (223.6 rad/s over 2 s: 71).
+    let n_periods = 223.6 / (2.0 * std::f64::consts::PI) * 2.0;
+    let bound = |v: &[f64]| 100.0 * (1e-8 * v.iter().fold(0.0f64, |m, x| m.max(x.abs())) + 1e-10) * n_periods;
+    for (name, a, b) in [("theta", &lf.theta, &lc.theta), ("q", &lf.q, &lc.q), ("theta_dot", &lf.theta_dot, &lc.theta_dot)] {
+        let diff = max_abs_diff(a, b);
+        println!("{name}: {diff:.2e} (bound {:.2e})", bound(b));
+        assert!(diff < bound(b), "{name}: {diff:e}");
+    }
+    // The energy stays conserved to the tolerance.
+    assert!(max_relative_drift(&lf.energy) < 1e-6, "{:e}", max_relative_drift(&lf.energy));
+}
+
+fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
 }

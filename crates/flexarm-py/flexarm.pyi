@@ -345,7 +345,10 @@ class Simulator:
     def step(self, tau: npt.ArrayLike | None = None) -> Sensors:
         """Advances one control period (torques held) and returns the sensors at
         its end; ``tau`` (N m) is required with ``controller.kind = "external"``,
-        refused otherwise. No-op once finished."""
+        refused otherwise. With ``controller.kind = "none"`` (and no Python
+        controller) there are no periods: it takes one integrator step, as long as
+        ``sim.max_step`` and the tolerances allow (ending early at a contact
+        event). No-op once finished."""
     def sensors(self) -> Sensors:
         """The sensors at the current state, without stepping."""
     def reset(

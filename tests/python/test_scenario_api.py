@@ -377,7 +377,9 @@ def test_to_dict_fills_in_the_defaults(make_scenario):
         "pd": {"stiffness": [11.5, 1.0], "damping": [11.5, 0.1], "press": True},
     }
     assert d["initial"] == {"theta": [0.0, 0.0], "theta_dot": [0.0, 0.0], "q": [0.0, 0.0], "q_dot": [0.0, 0.0]}
-    assert d["sim"] == {"duration": 15.0, "integrator": "rk45", "rtol": 1e-8, "atol": 1e-10, "dt": 1e-4,
+    # sim.dt and sim.max_step are absent unless set (their defaults depend on the
+    # integrator and the controller: docs/scenario.md).
+    assert d["sim"] == {"duration": 15.0, "integrator": "rk45", "rtol": 1e-8, "atol": 1e-10,
                         "log_rate_hz": 500.0}
     # Modal defaults follow the mode count.
     assert make_scenario(modes=5).to_dict()["initial"]["q_dot"] == [0.0] * 5

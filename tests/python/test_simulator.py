@@ -1,5 +1,6 @@
 """flexarm.Simulator: free vibration of the paper's arm (no controller, no surface)."""
 
+import math
 import threading
 import time
 
@@ -129,7 +130,8 @@ def test_log_consistent_with_model(run_log):
 
 
 def test_step_advances_one_control_period():
-    sim = flexarm.Simulator(free_vibration(rate_hz=1000.0))
+    # A law in the loop (here one holding zero torque) makes control periods.
+    sim = flexarm.Simulator(free_vibration(rate_hz=1000.0), controller=lambda s: (0.0, 0.0))
     assert sim.t == 0.0 and not sim.finished and sim.duration == 1.0
     np.testing.assert_allclose(sim.a, [0.0, 0.0, *Q0])
     np.testing.assert_allclose(sim.a_dot, [*THETA_DOT0, 0.0, 0.0], atol=1e-12)  # via p = M a_dot
@@ -141,10 +143,22 @@ def test_step_advances_one_control_period():
     assert sim.a[0] == pytest.approx(0.5 * 2e-3, rel=0.05)  # theta1 moves at about 0.5 rad/s
 
 
-def test_step_without_rate_uses_dt():
-    sim = flexarm.Simulator(free_vibration(rate_hz=0.0))
-    sim.step()
-    assert sim.t == pytest.approx(1e-3, rel=1e-12)  # sim.dt
+def test_step_without_a_law_takes_one_integrator_step():
+    # controller.kind = "none": no periods, whatever rate_hz says; step() takes one
+    # integrator step, uncut (the file's dt = 1 ms would be the largest step of an
+    # old file: sim.max_step overrides it), and the log stays on its grid.
+    for rate_hz in (1000.0, 0.0):
+        sim = flexarm.Simulator(free_vibration(rate_hz=rate_hz).replace({"sim.max_step": 1.0}))
+        assert sim.period == math.inf
+        times = []
+        while not sim.finished:
+            sim.step()
+            times.append(sim.t)
+        steps = np.diff([0.0, *times])
+        assert len(times) == sim.stats()["steps"]
+        assert steps.max() > 2e-3 and times[-1] == 1.0  # longer than the 1 ms period
+        log = sim.log()
+        np.testing.assert_allclose(log["t"], np.arange(len(log["t"])) / 500.0, rtol=0, atol=1e-12)
 
 
 def test_run_after_steps_returns_whole_log():

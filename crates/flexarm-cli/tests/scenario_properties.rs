@@ -230,13 +230,13 @@ fn check_case(base: usize, mutations: &[Mutation]) -> Result<(), TestCaseError> 
                 Err(e) => prop_assert!(false, "a valid scenario's simulator failed to build: {}\n{}", e, text),
                 Ok(mut sim) => {
                     let f = &scenario.file;
-                    let period = if f.controller.rate_hz > 0.0 { 1.0 / f.controller.rate_hz } else { f.sim.dt };
+                    let period = if f.controller.rate_hz > 0.0 { 1.0 / f.controller.rate_hz } else { f.sim.dt() };
                     // Keep the runs short: fixed-step integrators take period / dt steps
                     // a period, adaptive ones about 10 omega_max period at these
                     // tolerances (a stiff beam of valid but absurd parameters needs
                     // millions).
                     let omega_max = sim.model().natural_frequencies().iter().copied().fold(0.0, f64::max);
-                    if period / f.sim.dt <= 1e4 && 10.0 * omega_max * period <= 1e4 {
+                    if period / f.sim.dt() <= 1e4 && 10.0 * omega_max * period <= 1e4 {
                         for _ in 0..PERIODS {
                             match sim.step() {
                                 Ok(()) => {}

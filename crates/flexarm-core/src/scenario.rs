@@ -443,10 +443,30 @@ pub struct SimSection {
     pub rtol: f64,
     /// Absolute tolerance.
     pub atol: f64,
-    /// Fixed step, or maximum step of adaptive integrators, s.
-    pub dt: f64,
+    /// Step of the fixed-step integrators (`rk4`, `symplectic`) and period of a
+    /// continuous-time law (`controller.rate_hz = 0`), s; `None`: [`DEFAULT_DT`]
+    /// ([`SimSection::dt`]). Set with an adaptive integrator and no `max_step`,
+    /// it is also their largest step, as before `max_step` existed
+    /// ([`Scenario::max_step`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub dt: Option<f64>,
+    /// Largest step of the adaptive integrators (`rk45`, `rk853`, `implicit`), s;
+    /// `None`: the control period with a sampled law, unbounded otherwise
+    /// ([`Scenario::max_step`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_step: Option<f64>,
     /// Log sample rate, Hz.
     pub log_rate_hz: f64,
+}
+
+/// `sim.dt` when the file sets none, s.
+pub const DEFAULT_DT: f64 = 1e-4;
+
+impl SimSection {
+    /// `sim.dt`, or [`DEFAULT_DT`] when the file sets none, s.
+    pub fn dt(&self) -> f64 {
+        self.dt.unwrap_or(DEFAULT_DT)
+    }
 }
 
 impl Default for SimSection {
@@ -456,7 +476,8 @@ impl Default for SimSection {
             integrator: "rk45".into(),
             rtol: 1e-8,
             atol: 1e-10,
-            dt: 1e-4,
+            dt: None,
+            max_step: None,
             log_rate_hz: 500.0,
         }
     }
@@ -526,6 +547,32 @@ pub fn replaced_source(path: Option<&str>, keys: &[String]) -> String {
 }
 
 impl Scenario {
+    /// True when the run has no control periods: `controller.kind = "none"`
+    /// (zero torque, nothing to sample), so that the integrator's steps are not cut
+    /// at period boundaries and `Simulator::step` advances one integrator step.
+    pub fn free_running(&self) -> bool {
+        self.file.controller.kind == "none"
+    }
+
+    /// The largest step of the adaptive integrators, s (infinite: unbounded):
+    /// `sim.max_step` if set; else `sim.dt` if the file sets it (its meaning
+    /// before `max_step` existed, kept so that old files run as they did); else
+    /// the control period `1 / controller.rate_hz` with a sampled law, and
+    /// unbounded without periods (`controller.kind = "none"`) or with a
+    /// continuous-time law (whose periods of `sim.dt` cut the steps anyway).
+    pub fn max_step(&self) -> f64 {
+        let f = &self.file;
+        if let Some(m) = f.sim.max_step {
+            m
+        } else if let Some(dt) = f.sim.dt {
+            dt
+        } else if !self.free_running() && f.controller.rate_hz > 0.0 {
+            1.0 / f.controller.rate_hz
+        } else {
+            f64::INFINITY
+        }
+    }
+
     /// Reads and validates a scenario file.
     pub fn load(path: impl AsRef<Path>) -> Result<Self, ScenarioError> {
         let path = path.as_ref();
@@ -844,7 +891,7 @@ fn quoted(v: &[&str]) -> String {
 }
 
 /// The integrator names a scenario may use.
-pub const INTEGRATORS: &[&str] = &["rk45", "rk4", "implicit", "symplectic"];
+pub const INTEGRATORS: &[&str] = &["rk45", "rk853", "rk4", "implicit", "symplectic"];
 /// The controller kinds a scenario may use.
 pub const CONTROLLERS: &[&str] = &["none", "hamiltonian", "hamiltonian-literal", "external", "hybrid", "impedance", "force-pi", "pd"];
 
@@ -1071,8 +1118,19 @@ fn validate(s: &ScenarioFile, c: &Ctx) -> Result<ArmParams, ScenarioError> {
     } else {
         (sim.duration, format!("sim.duration = {} s", sim.duration))
     };
-    if !(sim.dt.is_finite() && sim.dt >= MIN_DT && sim.dt <= dt_max) {
-        return Err(c.err("sim.dt", format!("must be in {MIN_DT:e} s ..= {dt_limit}, found {}", sim.dt)));
+    let dt = sim.dt();
+    if !(dt.is_finite() && dt >= MIN_DT && dt <= dt_max) {
+        return Err(c.err("sim.dt", format!("must be in {MIN_DT:e} s ..= {dt_limit}, found {dt}")));
+    }
+    // The largest adaptive step: any length the log's time resolution can tell
+    // (a step longer than a control period is cut at the period's end anyway).
+    if let Some(m) = sim.max_step {
+        if !(m.is_finite() && m >= MIN_DT) {
+            return Err(c.err(
+                "sim.max_step",
+                format!("must be a finite step >= {MIN_DT:e} s (the largest step of the adaptive integrators; leave it out for the default), found {m}"),
+            ));
+        }
     }
     if !(sim.log_rate_hz.is_finite() && sim.log_rate_hz > 0.0 && sim.log_rate_hz <= MAX_LOG_RATE_HZ) {
         return Err(c.err("sim.log_rate_hz", format!("must be in (0, {MAX_LOG_RATE_HZ:e}] Hz, found {}", sim.log_rate_hz)));
@@ -1397,6 +1455,41 @@ mod tests {
         // And one missing in a table is still named in it.
         let e = Scenario::parse("[arm.link1]\nmass = 1.0\n", None).unwrap_err();
         assert_eq!(e.key.as_deref(), Some("arm.link1.length"), "{e}");
+    }
+
+    /// `sim.max_step` (issue 14): the default is the control period with a sampled
+    /// law and unbounded without one; an explicit `sim.dt` of an old file stays the
+    /// largest step; `max_step` wins over both; bad values name the key.
+    #[test]
+    fn max_step_defaults_and_the_old_meaning_of_dt() {
+        let choi = example("choi1998.toml");
+        let free = example("free-vibration.toml");
+        let edit = |sc: &Scenario, k: &str, v: toml::Value| sc.replace(&[(k.into(), v)]).unwrap();
+        // Both examples set dt = 1e-3: as before, the adaptive largest step.
+        assert_eq!((choi.max_step(), free.max_step()), (1e-3, 1e-3));
+        assert!(!choi.free_running() && free.free_running());
+        // Without dt: the control period, or unbounded without a law.
+        let mut c = choi.clone();
+        c.file.sim.dt = None;
+        assert_eq!(c.max_step(), 1e-3);
+        let mut f = free.clone();
+        f.file.sim.dt = None;
+        assert_eq!(f.max_step(), f64::INFINITY);
+        assert_eq!(f.file.sim.dt(), DEFAULT_DT);
+        // max_step wins.
+        assert_eq!(edit(&choi, "sim.max_step", toml::Value::Float(2e-4)).max_step(), 2e-4);
+        assert_eq!(edit(&free, "sim.max_step", toml::Value::Float(0.5)).max_step(), 0.5);
+        // A continuous-time law: unbounded (its periods of dt cut the steps).
+        let mut k = c.clone();
+        k.file.controller.rate_hz = 0.0;
+        assert_eq!(k.max_step(), f64::INFINITY);
+        for bad in [0.0, -1e-3, 1e-10, f64::NAN, f64::INFINITY] {
+            let e = free.replace(&[("sim.max_step".into(), toml::Value::Float(bad))]).unwrap_err();
+            assert_eq!(e.key.as_deref(), Some("sim.max_step"), "{bad}: {e}");
+            assert!(e.message.contains(">= 1e-9 s"), "{e}");
+        }
+        // Absent keys stay absent through to_toml (so that an edit keeps the defaults).
+        assert!(!f.to_toml().contains("max_step") && !f.to_toml().contains("dt ="));
     }
 
     fn example(name: &str) -> Scenario {

@@ -3,7 +3,9 @@
 //! The state is the Hamiltonian one, `y = [a; p]` (length 2d). The simulator
 //! advances in control periods (`1 / controller.rate_hz`, or `sim.dt` when the rate
 //! is 0); inside a period the torques are held (zero-order hold) and the chosen
-//! integrator takes as many steps as its accuracy needs. Log samples are taken at
+//! integrator takes as many steps as its accuracy needs. Without a law to sample
+//! (`controller.kind = "none"`) there are no periods: the integrator's steps run
+//! uncut, as long as `sim.max_step` and the tolerance allow. Log samples are taken at
 //! exact multiples of `1 / sim.log_rate_hz` from the integrator's dense output, not
 //! at integrator steps, so logging costs only the samples it writes.
 
@@ -214,7 +216,11 @@ impl Plant {
             self.contact = self.last.contact;
             return Ok(());
         }
-        self.last.valid = false;
+        // An evaluation that is not kept leaves the kept one (its own copies) valid:
+        // DOP853's dense stages come after its FSAL stage.
+        if keep {
+            self.last.valid = false;
+        }
         self.eval_uncached(t, y, dydt)?;
         if memo && keep {
             let last = &mut self.last;
@@ -588,6 +594,11 @@ pub struct Simulator {
     t0: f64,
     duration: f64,
     period: f64,
+    /// No control periods (`controller.kind = "none"`): the law is sampled once,
+    /// the integrator's steps run uncut, and [`Simulator::step`] takes one of them.
+    free_running: bool,
+    /// Free running: consecutive steps that ended at a contact event.
+    event_streak: usize,
     /// Index of the next control period boundary.
     period_index: u64,
     /// The law has been sampled for the period starting at `t`.
@@ -680,7 +691,7 @@ impl Simulator {
         let model = scenario.model()?;
         let surface = surface_of(scenario);
         let control = registry::from_scenario(scenario, &model, surface.map(|s| s.surface))?;
-        Self::build(scenario, model, surface, control)
+        Self::build(scenario, model, surface, control, scenario.free_running())
     }
 
     /// Like [`Simulator::new`], with the user's law `control` in the loop instead of
@@ -689,15 +700,21 @@ impl Simulator {
     pub fn with_controller(scenario: &Scenario, control: Box<dyn Controller>) -> Result<Self, Error> {
         let model = scenario.model()?;
         let surface = surface_of(scenario);
-        Self::build(scenario, model, surface, control)
+        Self::build(scenario, model, surface, control, false)
     }
 
-    fn build(scenario: &Scenario, model: Model, surface: Option<SurfaceContact>, control: Box<dyn Controller>) -> Result<Self, Error> {
+    fn build(
+        scenario: &Scenario,
+        model: Model,
+        surface: Option<SurfaceContact>,
+        control: Box<dyn Controller>,
+        free_running: bool,
+    ) -> Result<Self, Error> {
         let f = &scenario.file;
         let kind: IntegratorKind = f.sim.integrator.parse().map_err(|_| {
             Error::Scenario(scenario.error_at("sim.integrator", "unknown integrator"))
         })?;
-        let continuous = f.controller.rate_hz == 0.0;
+        let continuous = f.controller.rate_hz == 0.0 && !free_running;
         if continuous && !control.continuous() {
             return Err(scenario
                 .error_at(
@@ -706,10 +723,17 @@ impl Simulator {
                 )
                 .into());
         }
-        let opts = IntegratorOptions { rtol: f.sim.rtol, atol: f.sim.atol, dt: f.sim.dt, ..Default::default() };
+        let opts = IntegratorOptions {
+            rtol: f.sim.rtol,
+            atol: f.sim.atol,
+            dt: f.sim.dt(),
+            max_step: Some(scenario.max_step()),
+            ..Default::default()
+        };
         let (a, a_dot) = scenario.initial_state();
-        let period = if f.controller.rate_hz > 0.0 { 1.0 / f.controller.rate_hz } else { f.sim.dt };
+        let period = if f.controller.rate_hz > 0.0 { 1.0 / f.controller.rate_hz } else { f.sim.dt() };
         let mut sim = Self::from_parts(model, kind, &opts, &a, &a_dot, f.sim.duration, period, 1.0 / f.sim.log_rate_hz)?;
+        sim.free_running = free_running;
         sim.plant.surface = surface;
         if surface.is_some() {
             let (mu_s, mu_k) = f.contact.friction();
@@ -768,6 +792,8 @@ impl Simulator {
             t0: 0.0,
             duration,
             period,
+            free_running: false,
+            event_streak: 0,
             period_index: 0,
             sampled: false,
             log_period,
@@ -848,6 +874,7 @@ impl Simulator {
         self.log_index = 0;
         self.plant.tau = [0.0; 2];
         self.sampled = false;
+        self.event_streak = 0;
         Ok(())
     }
 
@@ -929,9 +956,36 @@ impl Simulator {
         self.duration
     }
 
-    /// Control period, s (`1 / controller.rate_hz`, or `sim.dt` when the rate is 0).
+    /// Control period, s (`1 / controller.rate_hz`, or `sim.dt` when the rate is 0);
+    /// infinite when the run has no periods ([`Simulator::free_running`]).
     pub fn period(&self) -> f64 {
-        self.period
+        if self.free_running {
+            f64::INFINITY
+        } else {
+            self.period
+        }
+    }
+
+    /// True when the run has no control periods (`controller.kind = "none"` in
+    /// the scenario, or [`Simulator::set_free_running`]): the integrator's steps
+    /// are not cut at period boundaries, and [`Simulator::step`] advances one
+    /// integrator step.
+    pub fn free_running(&self) -> bool {
+        self.free_running
+    }
+
+    /// Runs without control periods (before the first step; the law in the loop
+    /// is sampled once, at the start, so it should be one whose torques do not
+    /// change: zero torque, as the simulator of [`Simulator::from_parts`] has).
+    /// The adaptive integrators' largest step stays what the options gave.
+    pub fn set_free_running(&mut self, on: bool) -> Result<(), Error> {
+        let old = self.free_running;
+        self.free_running = on;
+        let restarted = self.restart();
+        if restarted.is_err() {
+            self.free_running = old;
+        }
+        restarted
     }
 
     /// True once `t` has reached the duration.
@@ -1047,7 +1101,14 @@ impl Simulator {
             self.integrator.reset();
         } else if tau != self.plant.tau {
             self.plant.set_torque(tau);
-            self.integrator.reset();
+            // The evaluation at (t, y) carried over to the new torques is the next
+            // step's first stage: the integrator need not evaluate it again.
+            let last = &self.plant.last;
+            if last.valid && last.t.to_bits() == self.t.to_bits() && last.y == self.y {
+                self.integrator.reset_at_end(self.t, &self.y, &last.dydt);
+            } else {
+                self.integrator.reset();
+            }
         }
         Ok(())
     }
@@ -1074,7 +1135,10 @@ impl Simulator {
     }
 
     /// Advances by one control period (held torques), logging every sample instant
-    /// passed on the way, locating contact events on the dense output. Does nothing
+    /// passed on the way, locating contact events on the dense output. Without
+    /// periods ([`Simulator::free_running`]: `controller.kind = "none"`) it takes
+    /// one integrator step instead (ending early at a contact event), as long as
+    /// the integrator's accuracy allows, never past the duration. Does nothing
     /// once the run is finished.
     pub fn step(&mut self) -> Result<(), Error> {
         if self.finished() {
@@ -1089,9 +1153,14 @@ impl Simulator {
                 self.record(self.t0)?;
             }
         }
-        self.period_index += 1;
-        let t_next = (self.t0 + self.period_index as f64 * self.period).min(self.duration);
-        // Drift control of a rigid contact, and a release forced by the new torques.
+        let t_next = if self.free_running {
+            self.duration
+        } else {
+            self.period_index += 1;
+            (self.t0 + self.period_index as f64 * self.period).min(self.duration)
+        };
+        // Drift control of a rigid contact, and a release forced by the new torques
+        // (free running: before every step).
         if self.plant.mode == ContactMode::Rigid {
             let (mut v, mut kind) = self.event_value_kind_at_current()?;
             let drift = self.plant.contact;
@@ -1102,6 +1171,7 @@ impl Simulator {
             }
             if v < 0.0 {
                 self.transition(kind)?;
+                self.integrator.reset();
             }
         }
         let mut events_here = 0;
@@ -1132,10 +1202,26 @@ impl Simulator {
                 self.t = t_event;
                 self.transition(kind)?;
                 self.integrator.reset();
+                if self.free_running {
+                    self.event_streak += 1;
+                    if self.event_streak > MAX_EVENTS_PER_PERIOD {
+                        return Err(Error::Diverged {
+                            t: self.t,
+                            reason: format!(
+                                "contact chattering: more than {MAX_EVENTS_PER_PERIOD} contact events (touch, release, stick, slip) in a row, each within one integrator step of the last"
+                            ),
+                        });
+                    }
+                    break;
+                }
                 // A sample exactly at the event instant is already logged.
                 continue;
             }
             self.record_samples(self.t, false)?;
+            if self.free_running {
+                self.event_streak = 0;
+                break;
+            }
         }
         // Divergence: a tip deflection beyond the link's length is far outside the
         // small-deflection beam model (an unstable loop gets there in milliseconds,
@@ -1148,7 +1234,8 @@ impl Simulator {
                 reason: format!("diverged: the tip deflection {de:.3e} m exceeds the link length {l2} m"),
             });
         }
-        self.sampled = false;
+        // Free running: the law was sampled once, for the whole run.
+        self.sampled = self.free_running;
         Ok(())
     }
 

@@ -17,8 +17,9 @@ use std::time::{Duration, Instant};
 /// Time integration of a scenario, from its initial state to `sim.duration`.
 ///
 /// `step()` advances one control period (`1 / controller.rate_hz`, or `sim.dt` when
-/// the rate is 0) with the torques held, exactly as the CLI does; `run()` goes to
-/// the end. Both release the GIL. Samples are logged every `1 / sim.log_rate_hz`
+/// the rate is 0) with the torques held, exactly as the CLI does; with
+/// `controller.kind = "none"` (and no Python controller) there are no periods and
+/// it takes one integrator step. `run()` goes to the end. Both release the GIL. Samples are logged every `1 / sim.log_rate_hz`
 /// seconds from t = 0, so a full run logs `duration * log_rate_hz + 1` rows.
 /// Raises `flexarm.SimulationError` (a RuntimeError) if the integration fails.
 #[pyclass(name = "Simulator", module = "flexarm")]
@@ -223,7 +224,8 @@ impl PySimulator {
         PyArray1::from_slice(py, &self.inner.torque())
     }
 
-    /// Control period, s: `1 / controller.rate_hz` (or `sim.dt` when the rate is 0).
+    /// Control period, s: `1 / controller.rate_hz` (or `sim.dt` when the rate is 0);
+    /// `inf` with `controller.kind = "none"`, which has no periods.
     #[getter]
     fn period(&self) -> f64 {
         self.inner.period()

@@ -489,10 +489,13 @@ struct ControllerReport {
 struct StepReport {
     /// `sim.integrator`.
     integrator: String,
-    /// Whether `dt` is the fixed step (rk4, symplectic) or the largest step.
+    /// Whether the integrator steps by `dt` (rk4, symplectic) or chooses its steps.
     fixed_step: bool,
-    /// `sim.dt`, s.
+    /// `sim.dt`, s (its default when the file sets none).
     dt_s: f64,
+    /// The adaptive integrators' largest step (`Scenario::max_step`), s; `None`
+    /// when unbounded.
+    max_step_s: Option<f64>,
     /// Highest natural frequency of the model, rad/s.
     omega_max_rad_s: f64,
     /// `dt * omega_max`, dimensionless.
@@ -555,7 +558,7 @@ fn analyse(scenario: &Scenario, model: &Model) -> Result<CheckReport, CliError> 
     let sim = &scenario.file.sim;
     let omega_max = omegas.iter().copied().fold(0.0, f64::max);
     let fixed = matches!(sim.integrator.as_str(), "rk4" | "symplectic");
-    let dt_omega = sim.dt * omega_max;
+    let dt_omega = sim.dt() * omega_max;
     if fixed && dt_omega > MAX_DT_OMEGA {
         warnings.push(
             scenario
@@ -565,7 +568,7 @@ fn analyse(scenario: &Scenario, model: &Model) -> Result<CheckReport, CliError> 
                         "the fixed step is too large for the highest mode: dt * omega_max = {} s * {} rad/s = {} \
                          > {MAX_DT_OMEGA}, {}; use sim.dt <= {} s, fewer modes, or the adaptive \"rk45\" or \
                          \"implicit\" integrator",
-                        sim.dt,
+                        sim.dt(),
                         num(omega_max, 6),
                         num(dt_omega, 3),
                         if sim.integrator == "rk4" {
@@ -612,7 +615,8 @@ fn analyse(scenario: &Scenario, model: &Model) -> Result<CheckReport, CliError> 
         step: StepReport {
             integrator: sim.integrator.clone(),
             fixed_step: fixed,
-            dt_s: sim.dt,
+            dt_s: sim.dt(),
+            max_step_s: Some(scenario.max_step()).filter(|m| m.is_finite()),
             omega_max_rad_s: omega_max,
             dt_omega_max: dt_omega,
         },
@@ -763,13 +767,19 @@ fn render(r: &CheckReport) -> String {
     );
 
     let s = &r.step;
+    let step = if s.fixed_step {
+        format!("dt = {} s (fixed step)", s.dt_s)
+    } else {
+        match s.max_step_s {
+            Some(m) => format!("largest step {m} s"),
+            None => "largest step unbounded".to_string(),
+        }
+    };
     rep.line(
         "step",
         format!(
-            "{}, dt = {} s ({}); omega_max = {} rad/s, dt * omega_max = {}",
+            "{}, {step}; omega_max = {} rad/s, dt * omega_max = {}",
             s.integrator,
-            s.dt_s,
-            if s.fixed_step { "fixed step" } else { "largest step" },
             num(s.omega_max_rad_s, 6),
             num(s.dt_omega_max, 3)
         ),

@@ -562,7 +562,7 @@ fn comparison_json(
             Value::Object(obj)
         })
         .collect();
-    let period = if k.rate_hz > 0.0 { 1.0 / k.rate_hz } else { scenario.file.sim.dt };
+    let period = if k.rate_hz > 0.0 { 1.0 / k.rate_hz } else { scenario.file.sim.dt() };
     json!({
         "scenario": source,
         "name": scenario.file.name,
