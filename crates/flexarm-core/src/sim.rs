@@ -829,7 +829,7 @@ impl Simulator {
 
     /// Puts a law in the loop (before the first step); `continuous` evaluates it at
     /// every right-hand side instead of holding it over the period (the law must
-    /// have a continuous-time form).
+    /// have a continuous-time form). The run then has control periods.
     pub fn set_control(&mut self, control: Box<dyn Controller>, continuous: bool) -> Result<(), Error> {
         if continuous && !control.continuous() {
             return Err(Error::InvalidArgument(format!("the {} law has no continuous-time form", control.name())));
@@ -837,6 +837,8 @@ impl Simulator {
         self.initial_control = control.clone();
         self.plant.control = control;
         self.plant.continuous = continuous;
+        // A law in the loop is sampled every period.
+        self.free_running = false;
         self.restart()
     }
 
