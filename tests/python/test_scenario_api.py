@@ -347,7 +347,7 @@ def test_to_dict_has_every_documented_key(choi):
     assert tables == {"arm", "arm.link1", "arm.link2", "surface", "contact", "controller", "initial", "sim"} | subtables
     # Keys without a default are absent from the dict until written.
     optional = {"surface.point", "surface.normal", "contact.friction_static", "contact.friction_kinetic",
-                "controller.arc_length_desired.offset"}
+                "controller.arc_length_desired.offset", "sim.max_step"}
     assert set(flat) - tables == keys - subtables - optional
 
 

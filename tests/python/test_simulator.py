@@ -98,7 +98,8 @@ def test_free_run_has_no_controller_or_contact_signals(run_log):
 
 def test_log_after_steps_holds_the_new_fields_row_for_row():
     sim = flexarm.Simulator(free_vibration(duration=0.1, log_rate_hz=100.0))
-    for _ in range(30):
+    # Without a law step() takes one integrator step (at most the file's dt = 1 ms).
+    while sim.t < 0.03:
         sim.step()
     part = sim.log()
     rows = len(part["t"])
@@ -154,9 +155,12 @@ def test_step_without_a_law_takes_one_integrator_step():
         while not sim.finished:
             sim.step()
             times.append(sim.t)
-        steps = np.diff([0.0, *times])
-        assert len(times) == sim.stats()["steps"]
-        assert steps.max() > 2e-3 and times[-1] == 1.0  # longer than the 1 ms period
+        assert len(times) == sim.stats()["steps"] and times[-1] == 1.0
+        # Fewer steps than with 1 ms periods (a zero-torque law in the loop).
+        cut = flexarm.Simulator(free_vibration(rate_hz=1000.0).replace({"sim.max_step": 1.0}),
+                                controller=lambda s: (0.0, 0.0))
+        cut.run()
+        assert len(times) < cut.stats()["steps"]
         log = sim.log()
         np.testing.assert_allclose(log["t"], np.arange(len(log["t"])) / 500.0, rtol=0, atol=1e-12)
 
