@@ -254,9 +254,11 @@ out["t"] = sim.t
 log = sim.log()
 out["rows"] = len(log["t"])
 out["last_row_t"] = float(log["t"][-1])
+steps = sim.stats()["steps"]
 for _ in range(10):
     sim.step()
 out["t_after_steps"] = sim.t
+out["steps_after"] = sim.stats()["steps"] - steps
 print(json.dumps(out))
 """
 
@@ -276,4 +278,5 @@ def test_ctrl_c_interrupts_run_and_the_simulator_goes_on():
     assert 0.0 < out["t"] < 1000.0
     # The log holds the rows up to the interruption, at 100 Hz from t = 0.
     assert out["last_row_t"] <= out["t"] and out["rows"] == int(round(out["last_row_t"] * 100.0)) + 1
-    assert out["t_after_steps"] == pytest.approx(out["t"] + 10 * 1e-3, abs=1e-9)
+    # Without a law (kind = "none") a step() is one integrator step (issue 14).
+    assert out["steps_after"] == 10 and out["t"] < out["t_after_steps"] <= out["t"] + 10 * 1e-3 + 1e-12
