@@ -222,6 +222,12 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         Err(e) => return Err(target.abandon(io_err(e))),
     };
 
+    // Without periods (controller.kind = "none": a step is one integrator step)
+    // the torques, zero, are recorded on the grid of controller.rate_hz (or
+    // sim.dt), the periods at which a replay by the external law holds them.
+    let k = &scenario.file.controller;
+    let record_grid = if k.rate_hz > 0.0 { 1.0 / k.rate_hz } else { scenario.file.sim.dt() };
+    let mut record_index: u64 = 0;
     // The loop: one control period per step, its new log rows written at once.
     let mut progress = Progress::new(sim.duration());
     let (mut t_sim, mut t_log) = (Duration::ZERO, Duration::ZERO);
@@ -241,9 +247,18 @@ pub fn run(args: &Args) -> Result<(), CliError> {
             let stepped = sim.step();
             let t1 = Instant::now();
             if let Some(r) = &mut recorder {
-                // The torques held over the period just run (also when it failed
-                // after its sample: they are what the plant got).
-                if stepped.is_ok() || sim.t() > t_period {
+                if sim.free_running() {
+                    loop {
+                        let tg = sim.start_time() + record_index as f64 * record_grid;
+                        if !(tg < sim.t()) {
+                            break;
+                        }
+                        r.push(tg, sim.torque());
+                        record_index += 1;
+                    }
+                } else if stepped.is_ok() || sim.t() > t_period {
+                    // The torques held over the period just run (also when it
+                    // failed after its sample: they are what the plant got).
                     r.push(t_period, sim.torque());
                 }
             }
