@@ -46,6 +46,9 @@ fn bad_times_and_failing_runs_are_reported() {
         let out = flexarm_in(&dir.0, &[std::path::Path::new("linearize"), &example("choi1998.toml"), "--at".as_ref(), at.as_ref()]);
         assert_input_error(&out, &["choi1998.toml", "--at", "0 <= T < sim.duration = 15 s"]);
     }
+    // No law, no periods.
+    let out = flexarm_in(&dir.0, &[std::path::Path::new("linearize"), &example("free-vibration.toml")]);
+    assert_input_error(&out, &["free-vibration.toml", "controller.kind"]);
     // Four undamped modes: the sampled law diverges at 0.179 s.
     let text = example_with(
         "choi1998.toml",

@@ -295,6 +295,11 @@ pub fn sampled_map(sim: &Simulator) -> Result<SampledMap, Error> {
 /// [`sampled_map`] with the relative difference step `h` (the step of coordinate
 /// `x_j` is `h (1 + |x_j|)`).
 pub fn sampled_map_with_step(sim: &Simulator, h: f64) -> Result<SampledMap, Error> {
+    if sim.free_running() {
+        return Err(Error::InvalidArgument(
+            "linearisation over a control period needs periods: controller.kind = \"none\" has none (put a law in the loop)".into(),
+        ));
+    }
     if !sim.at_period_start() {
         return Err(Error::InvalidArgument("linearisation needs the simulator between two control periods, before its end".into()));
     }

@@ -76,6 +76,12 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         )));
     }
     let mut sim = Simulator::new(&scenario)?;
+    if sim.free_running() {
+        return Err(CliError::Input(format!(
+            "{}: controller.kind = \"none\" has no control periods to linearise over: choose a law (controller.kind)",
+            args.scenario.display()
+        )));
+    }
     while sim.t() < args.at - 1e-9 * sim.period() && !sim.finished() {
         sim.step().map_err(|e| {
             CliError::Simulation(format!("{}: the run failed before --at {} s: {e}", args.scenario.display(), args.at))
