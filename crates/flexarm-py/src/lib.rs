@@ -24,7 +24,7 @@ use pyo3::prelude::*;
 /// Exceptions: ScenarioError (a ValueError), SimulationError (a RuntimeError),
 /// LogError (a ValueError).
 #[pymodule]
-fn flexarm(m: &Bound<'_, PyModule>) -> PyResult<()> {
+fn _flexarm(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
     m.add_class::<scenario::PyScenario>()?;
     m.add_class::<model::PyModel>()?;

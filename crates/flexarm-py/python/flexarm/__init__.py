@@ -1,0 +1,31 @@
+"""Simulator of a planar two-link arm whose second link is a flexible
+Euler-Bernoulli beam (Choi, Lee and Thompson 1998). SI units throughout.
+
+The classes and functions are those of the extension module ``flexarm._flexarm``
+(Rust, pyo3), re-exported here; their documentation is on each of them, and the
+type stub is ``__init__.pyi`` beside this file.
+"""
+
+from ._flexarm import (
+    LogError,
+    Model,
+    Scenario,
+    ScenarioError,
+    Sensors,
+    SimulationError,
+    Simulator,
+    __version__,
+    read_log,
+)
+
+__all__ = [
+    "LogError",
+    "Model",
+    "Scenario",
+    "ScenarioError",
+    "Sensors",
+    "SimulationError",
+    "Simulator",
+    "__version__",
+    "read_log",
+]
