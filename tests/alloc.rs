@@ -100,6 +100,8 @@ fn closed_loop_with_contact_allocates_nothing() {
         ("", ""),
         ("model = \"rigid\"", "model = \"compliant\""),
         ("rate_hz = 1000.0", "rate_hz = 0.0"),
+        // Modal damping: the energy balance's quadrature on every step.
+        ("damping_ratio = 0.0", "damping_ratio = 0.02"),
     ] {
         let sc = flexarm::Scenario::parse(&text.replacen(from, to, 1), None).unwrap();
         let mut sim = Simulator::new(&sc).unwrap();
@@ -112,6 +114,16 @@ fn closed_loop_with_contact_allocates_nothing() {
         assert_eq!(sim.log().len(), 7501);
         assert_eq!(n, 0, "{to:?}: {n} allocations in the closed-loop run");
     }
+    // The wall with friction: stick and slip events, the friction's quadrature.
+    let sc = flexarm::Scenario::parse(include_str!("../examples/wall-friction.toml"), None).unwrap();
+    let mut sim = Simulator::new(&sc).unwrap();
+    let before = allocs();
+    while !sim.finished() {
+        sim.step().unwrap();
+    }
+    let n = allocs() - before;
+    assert!(sim.energy_balance().dissipation_friction > 0.0);
+    assert_eq!(n, 0, "wall-friction: {n} allocations in the closed-loop run");
 }
 
 /// The paper case replayed through the external law (`step_with_torque`, the

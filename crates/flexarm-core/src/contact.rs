@@ -149,10 +149,11 @@ pub struct ContactForce {
     pub tangential_force: f64,
     /// The tip's speed along the surface's tangent, m/s (the slip speed in contact).
     pub slip_speed: f64,
-    /// Rigid contact: the gap g (m) at the state, the constraint's drift (0 for
-    /// the other laws).
+    /// Rigid contact: the gap g (m) at the state, the constraint's drift;
+    /// compliant contact: the gap, -penetration (0 off the surface).
     pub gap: f64,
-    /// Rigid contact: the gap's rate g_dot (m/s) at the state (0 otherwise).
+    /// The gap's rate g_dot (m/s) at the state, in contact (0 off the surface):
+    /// the power of the normal force is `normal_force * gap_rate`.
     pub gap_rate: f64,
     /// Rigid slip with friction: `G M^-1 (G - sigma mu_k T)^T / (G M^-1 G^T)`, the
     /// factor friction puts on the normal force's denominator (1 without friction;
@@ -422,8 +423,8 @@ pub fn compliant_force(
             normal_force: fn_,
             tangential_force: ft,
             slip_speed: vs,
-            gap: 0.0,
-            gap_rate: 0.0,
+            gap: gap.g,
+            gap_rate: gap.g_dot,
             slip_denominator_ratio: 1.0,
         };
     }
@@ -437,8 +438,8 @@ pub fn compliant_force(
         normal_force: fn_,
         tangential_force: 0.0,
         slip_speed: gap.tangent_speed,
-        gap: 0.0,
-        gap_rate: 0.0,
+        gap: gap.g,
+        gap_rate: gap.g_dot,
         slip_denominator_ratio: 1.0,
     }
 }

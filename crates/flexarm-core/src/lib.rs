@@ -8,6 +8,7 @@
 //! [`beam`] (mode shapes and their integrals) -> [`model`] (kinematics, inertia
 //! matrix, stiffness, Hamiltonian, equations of motion) -> [`integrate`]
 //! (time integrators) -> [`sim`] (the simulator that runs them and samples a log).
+//! [`energy`] accounts for the energy balance of a run.
 //! [`reach`] says which surface circles the arm can follow; [`scenario`] reads and
 //! validates the TOML experiment files that build a [`Model`].
 //!
@@ -20,6 +21,7 @@ pub mod beam;
 pub mod constraint;
 pub mod contact;
 pub mod control;
+pub mod energy;
 pub mod error;
 pub mod integrate;
 pub mod linalg;

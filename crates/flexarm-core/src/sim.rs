@@ -10,6 +10,7 @@
 use crate::constraint::Surface;
 use crate::contact::{self, ContactForce, ContactLaw, ContactWork, Friction, Tangential, BAUMGARTE_RATE, PAINLEVE_MARGIN};
 use crate::control::{lambda_in_form, registry, Controller, Sensors};
+use crate::energy::{self, EnergyBalance};
 use crate::error::Error;
 use crate::integrate::{AnyIntegrator, IntegratorKind, IntegratorOptions, OdeSystem, Stats};
 use crate::model::{Data, Model};
@@ -272,6 +273,39 @@ impl Plant {
         last.tau = tau;
     }
 
+    /// The rates of the energy balance's terms at `(t, y)` (scratch `dydt`), for the
+    /// quadrature along an accepted step ([`crate::energy::power`]). A measurement:
+    /// the kept evaluation, the torques held, the contact force and a pending
+    /// failure are left as they were, so that the run goes exactly as without it.
+    fn energy_rate(&mut self, t: f64, y: &[f64], dydt: &mut [f64]) -> Result<EnergyBalance, Error> {
+        let (tau, contact) = (self.tau, self.contact);
+        let pending = self.pending.take();
+        let evaluated = self.eval_uncached(t, y, dydt);
+        let in_contact = self.mode != ContactMode::Free;
+        let rate = crate::energy::power(
+            &self.model,
+            self.data.velocity(),
+            self.tau,
+            &self.contact,
+            self.continuous,
+            in_contact && self.friction.is_on(),
+            self.mode == ContactMode::Compliant,
+        );
+        self.pending = pending;
+        (self.tau, self.contact) = (tau, contact);
+        evaluated.map(|()| rate)
+    }
+
+    /// Whether the balance needs quadrature in the current mode: modal damping, a
+    /// continuous-time law, a compliant contact or friction in contact. (Otherwise
+    /// the torque work of the zero-order hold is exact and nothing else flows.)
+    fn energy_needs_quadrature(&self) -> bool {
+        self.model.params.damping_ratio != 0.0
+            || self.continuous
+            || self.mode == ContactMode::Compliant
+            || (self.mode == ContactMode::Rigid && self.friction.is_on())
+    }
+
     fn eval_uncached(&mut self, t: f64, y: &[f64], dydt: &mut [f64]) -> Result<(), Error> {
         let d = self.model.dof();
         if self.continuous {
@@ -488,6 +522,26 @@ pub struct Log {
     pub slip_speed: Vec<f64>,
     /// Whether the contact sticks (rigid contact with friction, zero slip speed).
     pub stick: Vec<bool>,
+    /// The energy balance ([`crate::energy`]), cumulative from the first row, J:
+    /// the work of the joint torques on the arm.
+    pub work_torque: Vec<f64>,
+    /// Energy dissipated by the modal damping, J.
+    pub dissipation_modal: Vec<f64>,
+    /// Energy dissipated by friction, J.
+    pub dissipation_friction: Vec<f64>,
+    /// Energy lost in impacts (the jumps of H at contact events), J.
+    pub dissipation_impact: Vec<f64>,
+    /// Spring energy stored in a compliant surface, `k delta^2 / 2`, J (0 for the
+    /// other laws).
+    pub contact_potential: Vec<f64>,
+    /// Energy dissipated by a compliant surface (its damper, and the spring energy
+    /// not returned while its force is clamped at zero), J.
+    pub dissipation_contact: Vec<f64>,
+    /// `H - H0 - work_torque + dissipation_modal + dissipation_friction +
+    /// dissipation_impact + (contact_potential - contact_potential0) +
+    /// dissipation_contact`, J: zero for the exact solution, the integrator's error
+    /// (and the rigid contact's drift control) otherwise.
+    pub residual: Vec<f64>,
 }
 
 pub use crate::control::Phase;
@@ -516,6 +570,13 @@ impl Log {
             tangential_force: Vec::with_capacity(rows),
             slip_speed: Vec::with_capacity(rows),
             stick: Vec::with_capacity(rows),
+            work_torque: Vec::with_capacity(rows),
+            dissipation_modal: Vec::with_capacity(rows),
+            dissipation_friction: Vec::with_capacity(rows),
+            dissipation_impact: Vec::with_capacity(rows),
+            contact_potential: Vec::with_capacity(rows),
+            dissipation_contact: Vec::with_capacity(rows),
+            residual: Vec::with_capacity(rows),
         }
     }
 
@@ -604,6 +665,18 @@ pub struct Simulator {
     first_touch: Option<f64>,
     /// Largest |gap| seen at a log sample in rigid contact, m.
     max_contact_radius_error: f64,
+    /// The energy balance accumulated from the start to `balance_t` (the end of the
+    /// last accepted step, or an event).
+    balance: EnergyBalance,
+    balance_t: f64,
+    /// Joint angles at `balance_t`, rad (the zero-order hold's torque work).
+    balance_theta: [f64; 2],
+    /// H and the compliant surface's spring energy at the first row, J.
+    energy0: f64,
+    contact_potential0: f64,
+    /// Quadrature scratch, length 2d each.
+    y_quad: Vec<f64>,
+    dy_quad: Vec<f64>,
 }
 
 /// Summary of a finished (or failed) run.
@@ -777,6 +850,13 @@ impl Simulator {
             events: 0,
             first_touch: None,
             max_contact_radius_error: 0.0,
+            balance: EnergyBalance::default(),
+            balance_t: 0.0,
+            balance_theta: [0.0; 2],
+            energy0: 0.0,
+            contact_potential0: 0.0,
+            y_quad: vec![0.0; 2 * d],
+            dy_quad: vec![0.0; 2 * d],
         };
         sim.restart()?;
         Ok(sim)
@@ -848,6 +928,9 @@ impl Simulator {
         self.log_index = 0;
         self.plant.tau = [0.0; 2];
         self.sampled = false;
+        self.balance = EnergyBalance::default();
+        self.balance_t = self.t;
+        self.balance_theta = [self.y[0], self.y[1]];
         Ok(())
     }
 
@@ -1130,12 +1213,14 @@ impl Simulator {
                 self.integrator.interpolate(t_event, &mut self.y_event);
                 self.y.copy_from_slice(&self.y_event);
                 self.t = t_event;
+                self.advance_balance()?;
                 self.transition(kind)?;
                 self.integrator.reset();
                 // A sample exactly at the event instant is already logged.
                 continue;
             }
             self.record_samples(self.t, false)?;
+            self.advance_balance()?;
         }
         // Divergence: a tip deflection beyond the link's length is far outside the
         // small-deflection beam model (an unstable loop gets there in milliseconds,
@@ -1237,6 +1322,18 @@ impl Simulator {
     /// release; with friction, a slip's end (stick, or slip on the other way), a
     /// stick's end (slip the way the force drives) and the Painlevé case (an error).
     fn transition(&mut self, kind: Event) -> Result<(), Error> {
+        // The energy balance: what the event takes out of H (an impact, a stick's
+        // impulse; nothing at a release or a compliant engage).
+        let d = self.plant.model.dof();
+        let before = self.plant.model.hamiltonian(&mut self.plant.data, &self.y[..d], &self.y[d..])?;
+        self.apply_transition(kind)?;
+        let after = self.plant.model.hamiltonian(&mut self.plant.data, &self.y[..d], &self.y[d..])?;
+        self.balance.dissipation_impact += before - after;
+        Ok(())
+    }
+
+    /// See [`Simulator::transition`].
+    fn apply_transition(&mut self, kind: Event) -> Result<(), Error> {
         let Some(sc) = self.plant.surface else { return Ok(()) };
         self.events += 1;
         let t = self.t;
@@ -1343,6 +1440,9 @@ impl Simulator {
         let Some(sc) = self.plant.surface else { return Ok(()) };
         let g = contact::project(&self.plant.model, &mut self.plant.data, &sc.surface, &mut self.plant.work, &mut self.y)?;
         let drift = g;
+        // The torque work from here on starts at the projected angles (the
+        // projection's own change of H is left in the balance's residual).
+        self.balance_theta = [self.y[0], self.y[1]];
         if drift > CONSTRAINT_DRIFT_LIMIT {
             return Err(Error::Diverged {
                 t: self.t,
@@ -1374,8 +1474,67 @@ impl Simulator {
         }
     }
 
+    /// The balance's increments over `[balance_t, tb]` along the last step's dense
+    /// output, `theta_b` the joint angles at `tb` (rad): the zero-order hold's torque
+    /// work exactly, the rest by Gauss–Legendre quadrature where there is any.
+    fn balance_increment(&mut self, tb: f64, theta_b: [f64; 2]) -> Result<EnergyBalance, Error> {
+        let mut inc = EnergyBalance::default();
+        let ta = self.balance_t;
+        if !(tb > ta) {
+            return Ok(inc);
+        }
+        if !self.plant.continuous {
+            let (tau, th) = (self.plant.tau, self.balance_theta);
+            inc.work_torque = tau[0] * (theta_b[0] - th[0]) + tau[1] * (theta_b[1] - th[1]);
+        }
+        if self.plant.energy_needs_quadrature() {
+            let (mid, half) = (0.5 * (ta + tb), 0.5 * (tb - ta));
+            for (x, w) in energy::GAUSS3 {
+                let tn = mid + half * x;
+                self.integrator.interpolate(tn, &mut self.y_quad);
+                let rate = self.plant.energy_rate(tn, &self.y_quad, &mut self.dy_quad)?;
+                inc.add_scaled(&rate, w * half);
+            }
+        }
+        Ok(inc)
+    }
+
+    /// Adds the balance's increments up to the current state (after an accepted
+    /// step, or at an event before its transition).
+    fn advance_balance(&mut self) -> Result<(), Error> {
+        let theta = [self.y[0], self.y[1]];
+        let inc = self.balance_increment(self.t, theta)?;
+        self.balance.add_scaled(&inc, 1.0);
+        self.balance_t = self.t;
+        self.balance_theta = theta;
+        Ok(())
+    }
+
+    /// The energy balance from the start to the current time (see
+    /// [`crate::energy`]; the log's rows hold it at each sample instant).
+    pub fn energy_balance(&self) -> EnergyBalance {
+        self.balance
+    }
+
+    /// Spring energy stored in a compliant surface at coordinates `a`, J (0 for
+    /// the other laws and without a surface).
+    fn contact_potential_at(&self, a: &[f64]) -> f64 {
+        match self.plant.surface {
+            Some(SurfaceContact { surface, law: ContactLaw::Compliant { stiffness, .. } }) => {
+                energy::contact_potential(stiffness, contact::penetration(&self.plant.model, &surface, a))
+            }
+            _ => 0.0,
+        }
+    }
+
     fn record(&mut self, ts: f64) -> Result<(), Error> {
         let d = self.plant.model.dof();
+        // The energy balance at the sample: accumulated to the last step's start,
+        // plus this step up to the sample (the state's time, when the sample is the
+        // current state).
+        let inc = self.balance_increment(ts.min(self.t), [self.y_sample[0], self.y_sample[1]])?;
+        let mut balance = self.balance;
+        balance.add_scaled(&inc, 1.0);
         // Contact force (and, in continuous time, the torques) at the sample.
         self.plant.eval(ts, &self.y_sample, &mut self.dy_sample)?;
         let m = &self.plant.model;
@@ -1420,6 +1579,19 @@ impl Simulator {
             && self.plant.friction.is_on()
             && matches!(self.plant.tangential, Tangential::Stick { .. });
         log.stick.push(stick);
+        let potential = self.contact_potential_at(&self.y_sample[..d]);
+        if self.log_index == 0 {
+            (self.energy0, self.contact_potential0) = (energy, potential);
+        }
+        let log = &mut self.log;
+        let stored = potential - self.contact_potential0;
+        log.work_torque.push(balance.work_torque);
+        log.dissipation_modal.push(balance.dissipation_modal);
+        log.dissipation_friction.push(balance.dissipation_friction);
+        log.dissipation_impact.push(balance.dissipation_impact);
+        log.contact_potential.push(potential);
+        log.dissipation_contact.push(balance.work_contact - stored);
+        log.residual.push(balance.residual(energy - self.energy0));
         self.log_index += 1;
         Ok(())
     }
