@@ -238,7 +238,10 @@ class Model:
 #   surface, NaN on a line); gap (N,) m, the tip's signed distance from the surface,
 #   >= 0 on the free side (zero without a surface); tangential_force (N,) N, friction
 #   on the tip along the surface tangent; slip_speed (N,) m/s, the tip's speed along
-#   the tangent; stick (N,) bool, the contact sticks (rigid contact with friction).
+#   the tangent; stick (N,) bool, the contact sticks (rigid contact with friction);
+#   the energy balance, cumulative from the first row, J (docs/model.md): work_torque,
+#   dissipation_modal, dissipation_friction, dissipation_impact, contact_potential
+#   (a compliant surface's spring energy), dissipation_contact, residual (N,) each.
 _Log = TypedDict(
     "_Log",
     {
@@ -262,6 +265,13 @@ _Log = TypedDict(
         "tangential_force": _Array,
         "slip_speed": _Array,
         "stick": npt.NDArray[np.bool_],
+        "work_torque": _Array,
+        "dissipation_modal": _Array,
+        "dissipation_friction": _Array,
+        "dissipation_impact": _Array,
+        "contact_potential": _Array,
+        "dissipation_contact": _Array,
+        "residual": _Array,
     },
 )
 

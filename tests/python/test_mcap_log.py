@@ -80,7 +80,7 @@ def test_every_message_matches_its_channel_schema(log: tuple[Path, dict]) -> Non
                 (line,) = entity["lines"]
                 assert line["type"] == 0 and len(line["points"]) == 21
                 assert line["points"][0] == {"x": 0.0, "y": 0.0, "z": 0.0}
-    assert counts == {"/arm/state": 2501, "/arm/control": 2501, "/arm/scene": 251}
+    assert counts == {"/arm/state": 2501, "/arm/control": 2501, "/arm/scene": 251, "/arm/energy": 2501}
     assert last_time["/arm/state"] == 5_000_000_000
 
 
@@ -91,12 +91,13 @@ def test_summary_has_channels_counts_metadata_and_attachment(log: tuple[Path, di
         summary = r.get_summary()
         assert summary is not None and summary.statistics is not None
         topics = {c.id: c.topic for c in summary.channels.values()}
-        assert sorted(topics.values()) == ["/arm/control", "/arm/scene", "/arm/state"]
+        assert sorted(topics.values()) == ["/arm/control", "/arm/energy", "/arm/scene", "/arm/state"]
         schema_names = {topics[c.id]: summary.schemas[c.schema_id].name for c in summary.channels.values()}
         assert schema_names == {
             "/arm/state": "flexarm.State",
             "/arm/control": "flexarm.Control",
             "/arm/scene": "foxglove.SceneUpdate",
+            "/arm/energy": "flexarm.Energy",
         }
         counts = {topics[i]: n for i, n in summary.statistics.channel_message_counts.items()}
         assert counts == run_summary["messages"]

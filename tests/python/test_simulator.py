@@ -71,6 +71,13 @@ def test_log_shapes(run_log):
         "gap": (n_rows,),
         "tangential_force": (n_rows,),
         "slip_speed": (n_rows,),
+        "work_torque": (n_rows,),
+        "dissipation_modal": (n_rows,),
+        "dissipation_friction": (n_rows,),
+        "dissipation_impact": (n_rows,),
+        "contact_potential": (n_rows,),
+        "dissipation_contact": (n_rows,),
+        "residual": (n_rows,),
     }
     assert set(run_log) == set(expected) | {"phase", "in_contact", "stick"}
     for key, shape in expected.items():

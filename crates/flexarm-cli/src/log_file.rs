@@ -15,9 +15,13 @@
 //! in the log's metadata (the very definition of the gap on that circle; NaN when the
 //! side cannot be read), `tangential_force` is 0 and `stick` false (frictionless, as
 //! every run was then), and `slip_speed` NaN (not recorded).
+//!
+//! The energy balance (`/arm/energy`) fills the log's balance columns, one entry
+//! per row (NaN where a row has no message); a log written before the balance was
+//! recorded has no `/arm/energy` channel, and those columns stay empty.
 
 use crate::error::CliError;
-use crate::mcap_log::{CONTACT_TOPIC, CONTROL_TOPIC, STATE_TOPIC};
+use crate::mcap_log::{CONTACT_TOPIC, CONTROL_TOPIC, ENERGY_TOPIC, STATE_TOPIC};
 use flexarm_core::sim::{Log, Phase};
 use mcap::records::Record;
 use serde::Deserialize;
@@ -38,6 +42,9 @@ pub struct LogFile {
     pub has_contact: Vec<bool>,
     /// The log has an `/arm/contact` channel (the scenario has a surface).
     pub contact_channel: bool,
+    /// The log has an `/arm/energy` channel (the energy balance): the log's balance
+    /// columns have one entry per row.
+    pub energy_channel: bool,
     /// The scenario text of the `scenario` metadata record, if present.
     pub scenario_text: Option<String>,
 }
@@ -75,6 +82,18 @@ struct Contact {
     tangential_force: Option<f64>,
     slip_speed: Option<f64>,
     stick: Option<bool>,
+}
+
+/// A `/arm/energy` message (`energy_change` is H - H0, already in `/arm/state`).
+#[derive(Debug, Deserialize)]
+struct Energy {
+    work_torque: f64,
+    dissipation_modal: f64,
+    dissipation_friction: f64,
+    dissipation_impact: f64,
+    contact_potential: f64,
+    dissipation_contact: f64,
+    residual: f64,
 }
 
 /// Sign of the gap against the radius error on the circle of a scenario `text`:
@@ -125,6 +144,7 @@ pub fn parse(bytes: &[u8], name: &str) -> Result<LogFile, CliError> {
     let mut states: Vec<(u64, State)> = Vec::new();
     let mut controls: HashMap<u64, Control> = HashMap::new();
     let mut contacts: HashMap<u64, Contact> = HashMap::new();
+    let mut energies: HashMap<u64, Energy> = HashMap::new();
     let stream = mcap::MessageStream::new(bytes).map_err(|e| bad(e.to_string()))?;
     for message in stream {
         let message = message.map_err(|e| bad(e.to_string()))?;
@@ -137,6 +157,9 @@ pub fn parse(bytes: &[u8], name: &str) -> Result<LogFile, CliError> {
             }
             CONTACT_TOPIC => {
                 contacts.insert(message.log_time, serde_json::from_slice(&message.data).map_err(what)?);
+            }
+            ENERGY_TOPIC => {
+                energies.insert(message.log_time, serde_json::from_slice(&message.data).map_err(what)?);
             }
             _ => continue,
         }
@@ -151,6 +174,7 @@ pub fn parse(bytes: &[u8], name: &str) -> Result<LogFile, CliError> {
     }
 
     // The rows.
+    let energy_channel = topics.iter().any(|t| t == ENERGY_TOPIC);
     let mut sign = None;
     let n = states.first().map_or(0, |(_, s)| s.q.len());
     let mut log = Log { modes: n, ..Log::default() };
@@ -216,9 +240,20 @@ pub fn parse(bytes: &[u8], name: &str) -> Result<LogFile, CliError> {
             }
         }
         has_contact.push(contacts.contains_key(time));
+        if energy_channel {
+            let e = energies.get(time);
+            let f = |x: fn(&Energy) -> f64| e.map_or(f64::NAN, x);
+            log.work_torque.push(f(|e| e.work_torque));
+            log.dissipation_modal.push(f(|e| e.dissipation_modal));
+            log.dissipation_friction.push(f(|e| e.dissipation_friction));
+            log.dissipation_impact.push(f(|e| e.dissipation_impact));
+            log.contact_potential.push(f(|e| e.contact_potential));
+            log.dissipation_contact.push(f(|e| e.dissipation_contact));
+            log.residual.push(f(|e| e.residual));
+        }
     }
     let contact_channel = topics.iter().any(|t| t == CONTACT_TOPIC);
-    Ok(LogFile { log, has_control, has_contact, contact_channel, scenario_text })
+    Ok(LogFile { log, has_control, has_contact, contact_channel, energy_channel, scenario_text })
 }
 
 #[cfg(test)]

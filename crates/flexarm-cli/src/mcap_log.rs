@@ -13,6 +13,11 @@
 //!   distance from the surface, every shape), `tangential_force`, `slip_speed`,
 //!   `stick`, and on a circle `radius_error` (|tip - c| - R; left out on a line,
 //!   where it has no meaning).
+//! - `/arm/energy` (`flexarm.Energy`): one message per row, the energy balance
+//!   (flexarm_core::energy): `energy_change` (H - H0), the cumulative
+//!   `work_torque`, `dissipation_modal`, `dissipation_friction`,
+//!   `dissipation_impact`, `contact_potential`, `dissipation_contact` and the
+//!   `residual`, J.
 //! - `/arm/scene` (`foxglove.SceneUpdate`): the bent arm as a line strip (and the
 //!   surface: a circle as a line loop about its centre, a line as a segment across
 //!   the arm's reach) every k-th row, k chosen for about [`SCENE_RATE_HZ`], to keep
@@ -47,6 +52,15 @@ pub const CONTROL_TOPIC: &str = "/arm/control";
 pub const CONTACT_TOPIC: &str = "/arm/contact";
 /// See [`STATE_TOPIC`].
 pub const SCENE_TOPIC: &str = "/arm/scene";
+/// See [`STATE_TOPIC`].
+pub const ENERGY_TOPIC: &str = "/arm/energy";
+
+/// Where a copy of every message goes as it is written (the live view): the topic,
+/// the log time (ns) and the JSON bytes written to the file.
+pub trait Tee {
+    /// One message.
+    fn publish(&mut self, topic: &'static str, log_time: u64, data: &[u8]);
+}
 
 /// Simulation time `t` (s) as MCAP log time, ns (negative or non-finite times clamp
 /// to 0; a run starts at t = 0).
@@ -81,6 +95,20 @@ struct ControlMsg<'a> {
     lambda: &'a [f64],
     lambda_desired: &'a [f64],
     phase: &'a str,
+}
+
+/// A `/arm/energy` message.
+#[derive(Serialize)]
+struct EnergyMsg {
+    t: f64,
+    energy_change: f64,
+    work_torque: f64,
+    dissipation_modal: f64,
+    dissipation_friction: f64,
+    dissipation_impact: f64,
+    contact_potential: f64,
+    dissipation_contact: f64,
+    residual: f64,
 }
 
 /// A `/arm/contact` message.
@@ -186,8 +214,11 @@ pub struct LogWriter<W: Write + Seek> {
     control_channel: u16,
     scene_channel: u16,
     contact_channel: Option<u16>,
-    /// Next sequence number per channel: state, control, scene, contact.
-    sequence: [u32; 4],
+    energy_channel: u16,
+    /// Next sequence number per channel: state, control, scene, contact, energy.
+    sequence: [u32; 5],
+    /// A copy of every message, if any.
+    tee: Option<Box<dyn Tee>>,
     /// Rows of the core's log already written.
     rows_written: usize,
     /// A scene message every this many rows (>= 1).
@@ -231,6 +262,7 @@ impl<W: Write + Seek> LogWriter<W> {
         let state_channel = add(&mut writer, "flexarm.State", state_schema(n), STATE_TOPIC)?;
         let control_channel = add(&mut writer, "flexarm.Control", control_schema(), CONTROL_TOPIC)?;
         let scene_channel = add(&mut writer, "foxglove.SceneUpdate", scene_update_schema(), SCENE_TOPIC)?;
+        let energy_channel = add(&mut writer, "flexarm.Energy", energy_schema(), ENERGY_TOPIC)?;
         let surface = &scenario.file.surface;
         let contact_channel = if surface.shape != "none" {
             Some(add(&mut writer, "flexarm.Contact", contact_schema(), CONTACT_TOPIC)?)
@@ -274,7 +306,9 @@ impl<W: Write + Seek> LogWriter<W> {
             control_channel,
             scene_channel,
             contact_channel,
-            sequence: [0; 4],
+            energy_channel,
+            sequence: [0; 5],
+            tee: None,
             rows_written: 0,
             scene_every,
             circle,
@@ -285,8 +319,13 @@ impl<W: Write + Seek> LogWriter<W> {
         })
     }
 
-    /// Writes the rows of `log` not written yet (`/arm/state`, `/arm/control` and,
-    /// every k-th row, `/arm/scene`).
+    /// Sends a copy of every message written from now on to `tee`.
+    pub fn set_tee(&mut self, tee: Box<dyn Tee>) {
+        self.tee = Some(tee);
+    }
+
+    /// Writes the rows of `log` not written yet (`/arm/state`, `/arm/control`,
+    /// `/arm/energy` and, every k-th row, `/arm/scene`).
     pub fn write_new_rows(&mut self, model: &Model, log: &Log) -> mcap::McapResult<()> {
         let n = log.modes;
         let mut a = vec![0.0; 2 + n];
@@ -325,6 +364,21 @@ impl<W: Write + Seek> LogWriter<W> {
                     stick: log.stick[i],
                 };
                 self.write_json(3, time, &contact)?;
+            }
+            // A log read back from an older file has no balance columns.
+            if i < log.residual.len() {
+                let energy = EnergyMsg {
+                    t,
+                    energy_change: log.energy[i] - log.energy[0],
+                    work_torque: log.work_torque[i],
+                    dissipation_modal: log.dissipation_modal[i],
+                    dissipation_friction: log.dissipation_friction[i],
+                    dissipation_impact: log.dissipation_impact[i],
+                    contact_potential: log.contact_potential[i],
+                    dissipation_contact: log.dissipation_contact[i],
+                    residual: log.residual[i],
+                };
+                self.write_json(4, time, &energy)?;
             }
             if i % self.scene_every == 0 {
                 a[..2].copy_from_slice(state.theta);
@@ -410,18 +464,23 @@ impl<W: Write + Seek> LogWriter<W> {
         serde_json::to_writer(&mut self.buf, &update).expect("a scene serialises");
         let header = MessageHeader { channel_id: self.scene_channel, sequence: self.sequence[2], log_time: ns, publish_time: ns };
         self.sequence[2] += 1;
-        self.writer.write_to_known_channel(&header, &self.buf)
+        self.writer.write_to_known_channel(&header, &self.buf)?;
+        if let Some(tee) = &mut self.tee {
+            tee.publish(SCENE_TOPIC, ns, &self.buf);
+        }
+        Ok(())
     }
 
     /// Serialises `msg` into the reused buffer and writes it on channel `which`
-    /// (0 state, 1 control, 2 scene, 3 contact).
+    /// (0 state, 1 control, 2 scene, 3 contact, 4 energy).
     fn write_json<T: Serialize>(&mut self, which: usize, time: u64, msg: &T) -> mcap::McapResult<()> {
-        let channel_id = match which {
-            0 => self.state_channel,
-            1 => self.control_channel,
-            2 => self.scene_channel,
+        let (channel_id, topic) = match which {
+            0 => (self.state_channel, STATE_TOPIC),
+            1 => (self.control_channel, CONTROL_TOPIC),
+            2 => (self.scene_channel, SCENE_TOPIC),
+            4 => (self.energy_channel, ENERGY_TOPIC),
             _ => match self.contact_channel {
-                Some(id) => id,
+                Some(id) => (id, CONTACT_TOPIC),
                 None => return Ok(()),
             },
         };
@@ -430,7 +489,11 @@ impl<W: Write + Seek> LogWriter<W> {
         serde_json::to_writer(&mut self.buf, msg).expect("a message serialises");
         let header = MessageHeader { channel_id, sequence: self.sequence[which], log_time: time, publish_time: time };
         self.sequence[which] += 1;
-        self.writer.write_to_known_channel(&header, &self.buf)
+        self.writer.write_to_known_channel(&header, &self.buf)?;
+        if let Some(tee) = &mut self.tee {
+            tee.publish(topic, time, &self.buf);
+        }
+        Ok(())
     }
 }
 
@@ -520,6 +583,33 @@ pub fn control_schema() -> Value {
                       "description": "\"free\" without a controller; \"approach\" or \"contact\" with one"},
         },
         "required": ["t", "tau", "theta_desired", "lambda", "lambda_desired", "phase"],
+        "additionalProperties": false
+    })
+}
+
+/// Schema of `flexarm.Energy`: the energy balance, cumulative from the first row
+/// (flexarm_core::energy; docs/model.md, "Energy balance").
+pub fn energy_schema() -> Value {
+    json!({
+        "$schema": "https://json-schema.org/draft/2020-12/schema",
+        "title": "flexarm.Energy",
+        "description": "Energy balance of the run, cumulative from the first row: \
+                        energy_change = work_torque - dissipation_modal - dissipation_friction - dissipation_impact \
+                        - (contact_potential - its first value) - dissipation_contact + residual",
+        "type": "object",
+        "properties": {
+            "t": number("simulation time, s"),
+            "energy_change": number("H - H0, the change of the free Hamiltonian, J"),
+            "work_torque": number("work of the joint torques on the arm, J"),
+            "dissipation_modal": number("energy dissipated by the modal damping, J"),
+            "dissipation_friction": number("energy dissipated by friction, J"),
+            "dissipation_impact": number("energy lost in impacts (the jumps of H at contact events), J"),
+            "contact_potential": number("spring energy stored in a compliant surface, J"),
+            "dissipation_contact": number("energy dissipated by a compliant surface, J"),
+            "residual": number("what the terms leave unexplained: the integrator's error, J"),
+        },
+        "required": ["t", "energy_change", "work_torque", "dissipation_modal", "dissipation_friction",
+                     "dissipation_impact", "contact_potential", "dissipation_contact", "residual"],
         "additionalProperties": false
     })
 }
@@ -673,7 +763,7 @@ mod tests {
 
     #[test]
     fn schemas_have_no_refs() {
-        for s in [state_schema(2), control_schema(), contact_schema(), scene_update_schema()] {
+        for s in [state_schema(2), control_schema(), contact_schema(), scene_update_schema(), energy_schema()] {
             assert!(!s.to_string().contains("$ref"));
         }
     }

@@ -17,12 +17,13 @@ fn free_log(dir: &TempDir) {
 }
 
 /// The figures of a log without controller and surface, and their pixel sizes.
-const FREE_FIGURES: [(&str, (u32, u32)); 5] = [
+const FREE_FIGURES: [(&str, (u32, u32)); 6] = [
     ("joint_angles.png", (1000, 750)),
     ("tip_path.png", (850, 850)),
     ("tip_deflection.png", (1000, 500)),
     ("torques.png", (1000, 750)),
     ("energy.png", (1000, 500)),
+    ("energy_balance.png", (1000, 750)),
 ];
 
 /// Checks that `dir` holds exactly the free-run figures, each a PNG of its size with

@@ -58,9 +58,10 @@ fn run_free_vibration_writes_a_log_that_exports_to_the_expected_csv() {
     let names = [
         "t", "theta_1", "theta_2", "theta_dot_1", "theta_dot_2", "q_1", "q_2", "q_dot_1", "q_dot_2", "tip_x", "tip_y",
         "tip_deflection", "energy", "tau_1", "tau_2", "theta_desired_1", "theta_desired_2", "lambda_1", "lambda_2",
-        "lambda_desired_1", "lambda_desired_2", "phase",
+        "lambda_desired_1", "lambda_desired_2", "phase", "work_torque", "dissipation_modal", "dissipation_friction",
+        "dissipation_impact", "contact_potential", "dissipation_contact", "residual",
     ];
-    assert_eq!(header, names, "no surface: no contact columns");
+    assert_eq!(header, names, "no surface: no contact columns; the energy balance's");
     // duration * log_rate_hz + 1 rows: both ends sampled.
     assert_eq!(cells.len(), 5 * 500 + 1);
     let col = |n: &str| column(&header, n);
@@ -379,10 +380,17 @@ fn export_rows_equal_the_simulators_log_bit_for_bit() {
             "theta_desired" => log.theta_desired[2 * i + k],
             "lambda" => log.lambda[2 * i + k],
             "lambda_desired" => log.lambda_desired[2 * i + k],
+            "work_torque" => log.work_torque[i],
+            "dissipation_modal" => log.dissipation_modal[i],
+            "dissipation_friction" => log.dissipation_friction[i],
+            "dissipation_impact" => log.dissipation_impact[i],
+            "contact_potential" => log.contact_potential[i],
+            "dissipation_contact" => log.dissipation_contact[i],
+            "residual" => log.residual[i],
             other => panic!("unexpected column {other}"),
         }
     };
-    assert_eq!(header.len(), 1 + 4 + 2 * n + 4 + 8 + 1, "{header:?}");
+    assert_eq!(header.len(), 1 + 4 + 2 * n + 4 + 8 + 1 + 7, "{header:?}");
     let mut compared = 0;
     for (i, row) in rows.iter().enumerate() {
         for (name, cell) in header.iter().zip(row) {

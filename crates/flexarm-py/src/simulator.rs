@@ -101,6 +101,14 @@ fn log_dict<'py>(py: Python<'py>, log: &Log) -> PyResult<Bound<'py, PyDict>> {
     d.set_item("tangential_force", col(&log.tangential_force))?;
     d.set_item("slip_speed", col(&log.slip_speed))?;
     d.set_item("stick", numpy::PyArray1::from_vec(py, log.stick.clone()).into_any())?;
+    // The energy balance (the /arm/energy fields, cumulative, J).
+    d.set_item("work_torque", col(&log.work_torque))?;
+    d.set_item("dissipation_modal", col(&log.dissipation_modal))?;
+    d.set_item("dissipation_friction", col(&log.dissipation_friction))?;
+    d.set_item("dissipation_impact", col(&log.dissipation_impact))?;
+    d.set_item("contact_potential", col(&log.contact_potential))?;
+    d.set_item("dissipation_contact", col(&log.dissipation_contact))?;
+    d.set_item("residual", col(&log.residual))?;
     Ok(d)
 }
 

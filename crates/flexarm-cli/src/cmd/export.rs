@@ -10,7 +10,9 @@
 //! topic at its time has empty cells there; so has `radius_error` on a line (the
 //! message leaves it out) and `slip_speed` of a log written before it was recorded.
 //! `phase` is `free`, `approach` or `contact`; `in_contact` and `stick` are `true` or
-//! `false`.
+//! `false`. When the log has the energy balance (`/arm/energy`), the columns
+//! `work_torque, dissipation_modal, dissipation_friction, dissipation_impact,
+//! contact_potential, dissipation_contact, residual` (J) follow.
 //! Numbers are written in the shortest form that reads back to the same f64, so the
 //! CSV holds exactly the values of the log.
 
@@ -45,8 +47,13 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     }
 }
 
-/// The column names of a log with `n` modes (and the contact columns or not).
-pub fn header(n: usize, contact: bool) -> Vec<String> {
+/// The energy balance's columns (`/arm/energy`, less `energy_change`).
+pub const ENERGY_COLUMNS: [&str; 7] =
+    ["work_torque", "dissipation_modal", "dissipation_friction", "dissipation_impact", "contact_potential", "dissipation_contact", "residual"];
+
+/// The column names of a log with `n` modes (and the contact and energy balance
+/// columns or not).
+pub fn header(n: usize, contact: bool, energy: bool) -> Vec<String> {
     let mut h: Vec<String> = ["t", "theta_1", "theta_2", "theta_dot_1", "theta_dot_2"].map(String::from).to_vec();
     h.extend((1..=n).map(|j| format!("q_{j}")));
     h.extend((1..=n).map(|j| format!("q_dot_{j}")));
@@ -74,6 +81,9 @@ pub fn header(n: usize, contact: bool) -> Vec<String> {
                 .map(String::from),
         );
     }
+    if energy {
+        h.extend(ENERGY_COLUMNS.map(String::from));
+    }
     h
 }
 
@@ -81,7 +91,7 @@ pub fn header(n: usize, contact: bool) -> Vec<String> {
 fn csv(file: &LogFile) -> String {
     let log = &file.log;
     let n = log.modes;
-    let columns = header(n, file.contact_channel);
+    let columns = header(n, file.contact_channel, file.energy_channel);
     let mut text = String::with_capacity((log.len() + 1) * columns.len() * 12);
     text.push_str(&columns.join(","));
     text.push('\n');
@@ -124,6 +134,24 @@ fn csv(file: &LogFile) -> String {
                 let _ = write!(text, ",{}", log.stick[i]);
             } else {
                 text.push_str(&",".repeat(7));
+            }
+        }
+        if file.energy_channel {
+            for v in [
+                &log.work_torque,
+                &log.dissipation_modal,
+                &log.dissipation_friction,
+                &log.dissipation_impact,
+                &log.contact_potential,
+                &log.dissipation_contact,
+                &log.residual,
+            ] {
+                // NaN: the row has no /arm/energy message.
+                if v[i].is_nan() {
+                    text.push(',');
+                } else {
+                    number(&mut text, v[i]);
+                }
             }
         }
         text.push('\n');

@@ -12,6 +12,7 @@
 //! | `gap.png` | every surface: the gap, the tip's signed distance from the surface (mm) vs t | |
 //! | `friction.png` | with friction: tangential force and +-mu N (N); slip speed (m/s) vs t | |
 //! | `energy.png` | free Hamiltonian (J) vs t | |
+//! | `energy_balance.png` | H - H0, the torque work, the energy dissipated (and stored in a compliant surface) (J); the balance's residual (J) vs t | |
 //!
 //! A dashed vertical line marks the switch from approach to contact (the first row
 //! whose phase is "contact"). `contact_force.png`, `radius_error.png`, `gap.png` and
@@ -248,6 +249,11 @@ impl<'a> Figures<'a> {
         self.contact && (self.friction.0 > 0.0 || self.friction.1 > 0.0 || self.log.tangential_force.iter().any(|f| *f != 0.0))
     }
 
+    /// The log has the energy balance (`/arm/energy`, one entry per row).
+    fn has_balance(&self) -> bool {
+        !self.log.is_empty() && self.log.residual.len() == self.log.len()
+    }
+
     /// Column `k` of a field with 2 values per row, scaled.
     fn col2(v: &[f64], k: usize, scale: f64) -> Vec<f64> {
         v.chunks_exact(2).map(|r| scale * r[k]).collect()
@@ -367,6 +373,34 @@ impl<'a> Figures<'a> {
                 panels: vec![Panel { y_desc: "H (J)".into(), curves: vec![Curve::solid("H", log.energy.clone(), 0)] }],
             },
         ));
+        if self.has_balance() {
+            // H - H0 = W_tau - dissipated - stored + residual (flexarm_core::energy).
+            let rows = 0..log.len();
+            let dh: Vec<f64> = rows.clone().map(|i| log.energy[i] - log.energy[0]).collect();
+            let dissipated: Vec<f64> = rows
+                .clone()
+                .map(|i| log.dissipation_modal[i] + log.dissipation_friction[i] + log.dissipation_impact[i] + log.dissipation_contact[i])
+                .collect();
+            let mut curves = vec![
+                Curve::solid("H - H0", dh, 0),
+                Curve::solid("torque work", log.work_torque.clone(), 1),
+                Curve::solid("dissipated", dissipated, 2),
+            ];
+            if log.contact_potential.iter().any(|v| *v != 0.0) {
+                let stored = rows.map(|i| log.contact_potential[i] - log.contact_potential[0]).collect();
+                curves.push(Curve::solid("stored in the contact", stored, 3));
+            }
+            figs.push((
+                "energy_balance.png",
+                Figure::Time {
+                    title: "Energy balance: H - H0 = torque work - dissipated - stored + residual".into(),
+                    panels: vec![
+                        Panel { y_desc: "energy (J)".into(), curves },
+                        Panel { y_desc: "residual (J)".into(), curves: vec![Curve::solid("residual", log.residual.clone(), 0)] },
+                    ],
+                },
+            ));
+        }
         figs
     }
 
@@ -384,6 +418,9 @@ impl<'a> Figures<'a> {
         }
         if self.contact && !self.has_friction() {
             notes.push("friction.png not drawn: the contact is frictionless".to_string());
+        }
+        if !self.has_balance() {
+            notes.push("energy_balance.png not drawn: the log has no energy balance (no /arm/energy: written before the balance was logged)".to_string());
         }
         notes
     }
@@ -642,8 +679,15 @@ mod tests {
             log.tangential_force.push(if touching { -0.5 } else { 0.0 });
             log.slip_speed.push(if touching { 0.25 } else { -0.5 });
             log.stick.push(false);
+            log.work_torque.push(0.2 * t);
+            log.dissipation_modal.push(0.0);
+            log.dissipation_friction.push(0.05 * t);
+            log.dissipation_impact.push(if touching { 0.05 } else { 0.0 });
+            log.contact_potential.push(0.0);
+            log.dissipation_contact.push(0.0);
+            log.residual.push(1e-9 * t);
         }
-        LogFile { log, has_control: vec![true; rows], has_contact: vec![true; rows], contact_channel: true, scenario_text: None }
+        LogFile { log, has_control: vec![true; rows], has_contact: vec![true; rows], contact_channel: true, energy_channel: true, scenario_text: None }
     }
 
     #[test]
@@ -668,7 +712,8 @@ mod tests {
                 "radius_error.png",
                 "gap.png",
                 "friction.png",
-                "energy.png"
+                "energy.png",
+                "energy_balance.png"
             ]
         );
         for (path, bytes) in &written {

@@ -103,13 +103,84 @@ struct RunSummary {
     /// Free Hamiltonian at the first and last sample, J.
     energy_initial_j: f64,
     energy_final_j: f64,
-    /// (H_final - H_initial) / |H_initial| (or absolute, J, when H_initial = 0).
-    energy_drift: f64,
-    /// max |H - H_initial| / |H_initial| over the samples.
-    energy_drift_max: f64,
+    /// Whether the scenario conserves energy (zero torque, no damping, no friction,
+    /// no surface or a frictionless one that stores no energy and loses none:
+    /// rigid with restitution 1, or compliant without damping). Only then is the
+    /// energy's change a drift.
+    energy_conserved: bool,
+    /// With `energy_conserved` (else null): (E_final - E_initial) / |E_initial| (or
+    /// absolute, J, when E_initial = 0), E = H plus a compliant surface's spring
+    /// energy.
+    energy_drift: Option<f64>,
+    /// With `energy_conserved` (else null): max |E - E_initial| / |E_initial| over
+    /// the samples.
+    energy_drift_max: Option<f64>,
+    /// The energy balance at the last sample (every run).
+    energy_balance: Balance,
     /// Tracking, force, deflection and torque figures of the log.
     #[serde(flatten)]
     performance: Performance,
+}
+
+/// The energy balance of a run at its last sample, J (flexarm_core::energy):
+/// `energy_change = work_torque - dissipation_modal - dissipation_friction -
+/// dissipation_impact - contact_stored - dissipation_contact + residual`.
+#[derive(Debug, Default, PartialEq, Serialize)]
+struct Balance {
+    /// H_final - H_initial.
+    energy_change_j: f64,
+    /// Work of the joint torques on the arm.
+    work_torque_j: f64,
+    /// Dissipated by the modal damping.
+    dissipation_modal_j: f64,
+    /// Dissipated by friction.
+    dissipation_friction_j: f64,
+    /// Lost in impacts.
+    dissipation_impact_j: f64,
+    /// Change of the spring energy stored in a compliant surface.
+    contact_stored_j: f64,
+    /// Dissipated by a compliant surface.
+    dissipation_contact_j: f64,
+    /// What the terms leave unexplained: the integrator's error.
+    residual_j: f64,
+    /// max |residual| over the samples.
+    residual_max_j: f64,
+}
+
+impl Balance {
+    /// The balance at the last row of `log` (zeros for an empty log).
+    fn of(log: &Log) -> Self {
+        let Some(last) = log.len().checked_sub(1) else { return Self::default() };
+        if log.residual.len() != log.len() {
+            return Self::default();
+        }
+        Self {
+            energy_change_j: log.energy[last] - log.energy[0],
+            work_torque_j: log.work_torque[last],
+            dissipation_modal_j: log.dissipation_modal[last],
+            dissipation_friction_j: log.dissipation_friction[last],
+            dissipation_impact_j: log.dissipation_impact[last],
+            contact_stored_j: log.contact_potential[last] - log.contact_potential[0],
+            dissipation_contact_j: log.dissipation_contact[last],
+            residual_j: log.residual[last],
+            residual_max_j: log.residual.iter().fold(0.0, |m, r| m.max(r.abs())),
+        }
+    }
+}
+
+/// Whether `scenario` conserves energy: the law applies no torque and nothing
+/// dissipates or stores energy outside H (see [`RunSummary::energy_conserved`]).
+fn conserves_energy(scenario: &Scenario) -> bool {
+    let f = &scenario.file;
+    let (mu_s, mu_k) = f.contact.friction();
+    let surface = f.surface.shape == "none"
+        || (mu_s == 0.0
+            && mu_k == 0.0
+            && match f.contact.model.as_str() {
+                "compliant" => f.contact.damping == 0.0,
+                _ => f.contact.restitution == 1.0,
+            });
+    f.controller.kind == "none" && f.arm.link2.damping_ratio == 0.0 && surface
 }
 
 /// Figures of merit of a run, from the core's log (JSON `null`, "-" in the text,
@@ -221,7 +292,6 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         Ok(w) => w,
         Err(e) => return Err(target.abandon(io_err(e))),
     };
-
     // The loop: one control period per step, its new log rows written at once.
     let mut progress = Progress::new(sim.duration());
     let (mut t_sim, mut t_log) = (Duration::ZERO, Duration::ZERO);
@@ -540,11 +610,22 @@ fn summarise(
     t_log: Duration,
 ) -> RunSummary {
     let stats = sim.stats();
-    let energy = &sim.log().energy;
+    let log = sim.log();
+    let energy = &log.energy;
     let e0 = energy.first().copied().unwrap_or(f64::NAN);
     let e1 = energy.last().copied().unwrap_or(f64::NAN);
-    let scale = if e0 != 0.0 { e0.abs() } else { 1.0 };
-    let drift_max = energy.iter().map(|e| (e - e0).abs() / scale).fold(0.0, f64::max);
+    // The conserved energy: H and a compliant surface's spring energy.
+    let total = |i: usize| energy[i] + log.contact_potential.get(i).copied().unwrap_or(0.0);
+    let conserved = conserves_energy(scenario);
+    let (drift, drift_max) = match log.len().checked_sub(1) {
+        Some(last) if conserved => {
+            let t0 = total(0);
+            let scale = if t0 != 0.0 { t0.abs() } else { 1.0 };
+            let max = (0..log.len()).map(|i| (total(i) - t0).abs() / scale).fold(0.0, f64::max);
+            (Some((total(last) - t0) / scale), Some(max))
+        }
+        _ => (None, None),
+    };
     let wall_s = wall.as_secs_f64();
     RunSummary {
         scenario: args_name(scenario),
@@ -575,8 +656,10 @@ fn summarise(
         real_time_factor: if wall_s > 0.0 { stats.t / wall_s } else { f64::INFINITY },
         energy_initial_j: e0,
         energy_final_j: e1,
-        energy_drift: (e1 - e0) / scale,
+        energy_conserved: conserved,
+        energy_drift: drift,
         energy_drift_max: drift_max,
+        energy_balance: Balance::of(log),
         performance: Performance {
             first_touch_s: stats.first_touch,
             ..Performance::of(
@@ -621,15 +704,35 @@ fn render(s: &RunSummary) -> String {
             num(s.real_time_factor, 3)
         ),
     );
+    let b = &s.energy_balance;
     rep.line(
         "energy",
-        format!(
-            "H = {} J -> {} J, drift {} (largest {})",
-            num(s.energy_initial_j, 10),
-            num(s.energy_final_j, 10),
-            num(s.energy_drift, 3),
-            num(s.energy_drift_max, 3)
-        ),
+        match (s.energy_drift, s.energy_drift_max) {
+            (Some(drift), Some(max)) => format!(
+                "H = {} J -> {} J, drift {} (largest {})",
+                num(s.energy_initial_j, 10),
+                num(s.energy_final_j, 10),
+                num(drift, 3),
+                num(max, 3)
+            ),
+            _ => format!(
+                "H = {} J -> {} J: change {} J = torque work {} J\n\
+                 - dissipated: modal {} J, friction {} J, impacts {} J, contact {} J\n\
+                 - stored in the contact {} J\n\
+                 + residual {} J (largest |residual| {} J)",
+                num(s.energy_initial_j, 10),
+                num(s.energy_final_j, 10),
+                num(b.energy_change_j, 6),
+                num(b.work_torque_j, 6),
+                num(b.dissipation_modal_j, 4),
+                num(b.dissipation_friction_j, 4),
+                num(b.dissipation_impact_j, 4),
+                num(b.dissipation_contact_j, 4),
+                num(b.contact_stored_j, 4),
+                num(b.residual_j, 3),
+                num(b.residual_max_j, 3)
+            ),
+        },
     );
     let p = &s.performance;
     let dash = || "-".to_string();
@@ -748,6 +851,7 @@ mod tests {
             tangential_force: vec![0.0, -0.5, 0.25],
             slip_speed: vec![0.0; 3],
             stick: vec![false; 3],
+            ..Log::default()
         }
     }
 
