@@ -7,8 +7,11 @@ cd "$(dirname "$0")/.."
 echo "== Python test dependencies"
 python3 -m pip install --quiet --disable-pip-version-check -r tests/python/requirements.txt
 
-echo "== Rust tests (workspace, doc examples included)"
-cargo test --workspace --exclude flexarm-py
+echo "== Rust tests (workspace, doc examples included; flexarm-cli's default feature live: flexarm run --live and tests/live.rs)"
+cargo test --workspace --exclude flexarm-py --features flexarm-cli/live
+
+echo "== flexarm-cli builds without the live feature (no Foxglove server, --live refused)"
+cargo check -p flexarm-cli --no-default-features
 
 echo "== Benches compile (cargo bench --no-run, every bench target of the root package)"
 cargo bench --no-run -p flexarm --benches

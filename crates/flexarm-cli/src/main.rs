@@ -10,6 +10,8 @@
 mod cmd;
 mod error;
 mod interrupt;
+#[cfg(feature = "live")]
+mod live;
 mod log_file;
 mod mcap_log;
 mod output;

@@ -51,6 +51,36 @@ pub struct Args {
     /// "external"` gives the same trajectory, bit for bit.
     #[arg(long, value_name = "FILE.csv")]
     pub record_torques: Option<PathBuf>,
+    /// Serve the running simulation to the Foxglove app over the Foxglove
+    /// WebSocket protocol (the log's topics), paced at --speed times real time;
+    /// the log file is written as well. The address is printed on stderr.
+    #[arg(long)]
+    pub live: bool,
+    /// With --live: simulated seconds per wall second (> 0).
+    #[arg(long, value_name = "X", default_value = "1", value_parser = parse_speed, requires = "live")]
+    pub speed: f64,
+    /// With --live: the server's TCP port (0: any free port).
+    #[arg(long, value_name = "P", default_value_t = 8765, requires = "live")]
+    pub port: u16,
+    /// With --live: the address to listen on (127.0.0.1: this machine only;
+    /// 0.0.0.0: every interface).
+    #[arg(long, value_name = "ADDR", default_value = "127.0.0.1", value_parser = parse_bind, requires = "live")]
+    pub bind: std::net::IpAddr,
+}
+
+/// `--speed`: a finite number > 0.
+fn parse_speed(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(x) if x.is_finite() && x > 0.0 => Ok(x),
+        _ => Err(format!("must be a finite number > 0 (simulated seconds per wall second, e.g. 1 or 0.1), got \"{s}\"")),
+    }
+}
+
+/// `--bind`: an IP address.
+fn parse_bind(s: &str) -> Result<std::net::IpAddr, String> {
+    s.parse().map_err(|_| {
+        format!("must be an IP address of this host (127.0.0.1: this machine only; 0.0.0.0: every interface), got \"{s}\"")
+    })
 }
 
 /// Wall time between flushes of the log (each flush closes an MCAP chunk, so that a
@@ -292,6 +322,12 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         Ok(w) => w,
         Err(e) => return Err(target.abandon(io_err(e))),
     };
+    if args.live {
+        if let Err(e) = live(args, &scenario, sim.model(), &mut log) {
+            return Err(target.abandon(e));
+        }
+    }
+
     // The loop: one control period per step, its new log rows written at once.
     let mut progress = Progress::new(sim.duration());
     let (mut t_sim, mut t_log) = (Duration::ZERO, Duration::ZERO);
@@ -380,6 +416,29 @@ pub fn run(args: &Args) -> Result<(), CliError> {
             code: sig.exit_code(),
         }),
     }
+}
+
+/// Starts the live view (`--live`) and sends it a copy of every message of `log`.
+#[cfg(feature = "live")]
+fn live<W: Write + Seek>(args: &Args, scenario: &Scenario, model: &flexarm_core::Model, log: &mut LogWriter<W>) -> Result<(), CliError> {
+    let server = crate::live::LiveServer::start(args.bind, args.port, args.speed, scenario, model)?;
+    let _ = writeln!(
+        io::stderr(),
+        "live: serving {} on ws://{} (Foxglove WebSocket protocol) at {} x real time; \
+         in the Foxglove app: Open connection, Foxglove WebSocket, ws://{}",
+        scenario.file.name,
+        server.address,
+        args.speed,
+        server.address
+    );
+    log.set_tee(Box::new(server));
+    Ok(())
+}
+
+/// Without the `live` feature: `--live` is refused.
+#[cfg(not(feature = "live"))]
+fn live<W: Write + Seek>(_: &Args, _: &Scenario, _: &flexarm_core::Model, _: &mut LogWriter<W>) -> Result<(), CliError> {
+    Err(CliError::Input("--live: this flexarm was built without the `live` feature (cargo install --path crates/flexarm-cli builds it in by default)".into()))
 }
 
 /// The simulator of `args`: an external scenario plays its torque file; any other

@@ -1,0 +1,123 @@
+//! `flexarm run --live`: the running simulation served to the Foxglove app over the
+//! Foxglove WebSocket protocol, by the Foxglove SDK's server (the `foxglove` crate,
+//! which implements the protocol: the handshake, the channel advertisements,
+//! subscriptions and the binary message frames). The SDK 0.30 server negotiates the
+//! subprotocol `foxglove.sdk.v1` (or `v1.1`), the current name of the protocol once
+//! called `foxglove.websocket.v1`; a client offering only the old name gets a 400.
+//!
+//! The live channels are the log's: the same topics, schemas (JSON Schema) and JSON
+//! messages as the MCAP file (see [`crate::mcap_log`]), each message published as it
+//! is written to the file (a [`Tee`]), so that one Foxglove layout serves both. The
+//! server also has the `time` capability and broadcasts the simulation time, so the
+//! app's clock follows the simulation.
+//!
+//! Pacing: a message of simulation time t (from the run's start t0) is published no
+//! earlier than `(t - t0) / speed` of wall time after the run started; a simulation
+//! slower than that publishes as fast as it goes.
+
+use crate::error::CliError;
+use crate::mcap_log::{self, Tee};
+use flexarm_core::{Model, Scenario};
+use foxglove::websocket::Capability;
+use foxglove::{ChannelBuilder, Context, PartialMetadata, RawChannel, Schema, WebSocketServer, WebSocketServerHandle};
+use std::net::{IpAddr, SocketAddr};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// Wall time between two broadcasts of the simulation time (the app's clock).
+const TIME_EVERY: Duration = Duration::from_millis(20);
+
+/// The Foxglove WebSocket server of a live run, and the pacing clock.
+pub struct LiveServer {
+    server: Option<WebSocketServerHandle>,
+    /// The channels' context: the server and the channels hold it weakly only.
+    _context: Arc<Context>,
+    /// The channels by topic.
+    channels: Vec<(&'static str, Arc<RawChannel>)>,
+    /// Wall time of the run's start (the server's).
+    started: Instant,
+    /// Log time of the run's start, ns.
+    t0_ns: Option<u64>,
+    /// Multiple of real time.
+    speed: f64,
+    /// Wall time of the last time broadcast.
+    last_time: Option<Instant>,
+    /// The address the server listens on.
+    pub address: SocketAddr,
+}
+
+impl LiveServer {
+    /// Starts the server on `bind:port` (port 0: any free port) with the channels of
+    /// `scenario`'s log. A port in use or an address this host does not have is bad
+    /// input (exit status 2).
+    pub fn start(bind: IpAddr, port: u16, speed: f64, scenario: &Scenario, model: &Model) -> Result<Self, CliError> {
+        let context = Context::new();
+        let mut specs = vec![
+            (mcap_log::STATE_TOPIC, "flexarm.State", mcap_log::state_schema(model.modes())),
+            (mcap_log::CONTROL_TOPIC, "flexarm.Control", mcap_log::control_schema()),
+            (mcap_log::SCENE_TOPIC, "foxglove.SceneUpdate", mcap_log::scene_update_schema()),
+            (mcap_log::ENERGY_TOPIC, "flexarm.Energy", mcap_log::energy_schema()),
+        ];
+        if scenario.file.surface.shape != "none" {
+            specs.push((mcap_log::CONTACT_TOPIC, "flexarm.Contact", mcap_log::contact_schema()));
+        }
+        let mut channels = Vec::with_capacity(specs.len());
+        for (topic, name, schema) in specs {
+            let bytes = serde_json::to_vec(&schema).expect("a JSON value serialises");
+            let channel = ChannelBuilder::new(topic)
+                .schema(Schema::new(name, "jsonschema", bytes))
+                .message_encoding("json")
+                .context(&context)
+                .build_raw()
+                .map_err(|e| CliError::Output(std::io::Error::other(format!("live view: channel {topic}: {e}"))))?;
+            channels.push((topic, channel));
+        }
+        let server = WebSocketServer::new()
+            .name(format!("flexarm {}", scenario.file.name))
+            .bind(bind.to_string(), port)
+            .capabilities([Capability::Time])
+            .context(&context)
+            .start_blocking()
+            .map_err(|e| {
+                CliError::Input(format!(
+                    "--bind {bind} --port {port}: cannot start the live view's WebSocket server: {e} \
+                     (choose another --port, 0 for any free one, or an address of this host for --bind)"
+                ))
+            })?;
+        let address = SocketAddr::new(bind, server.port());
+        Ok(Self { server: Some(server), _context: context, channels, started: Instant::now(), t0_ns: None, speed, last_time: None, address })
+    }
+}
+
+impl Tee for LiveServer {
+    fn publish(&mut self, topic: &'static str, log_time: u64, data: &[u8]) {
+        // Pacing: no earlier than (t - t0) / speed after the start.
+        let t0 = *self.t0_ns.get_or_insert(log_time);
+        let wait = log_time.saturating_sub(t0) as f64 * 1e-9 / self.speed;
+        if let Some(due) = Duration::try_from_secs_f64(wait).ok().and_then(|d| self.started.checked_add(d)) {
+            let now = Instant::now();
+            if due > now {
+                std::thread::sleep(due - now);
+            }
+        }
+        if let Some((_, channel)) = self.channels.iter().find(|(t, _)| *t == topic) {
+            channel.log_with_meta(data, PartialMetadata::with_log_time(log_time));
+        }
+        // The clock, at most every TIME_EVERY of wall time: time messages share the
+        // server's control queue, whose overflow drops the client.
+        if topic == mcap_log::STATE_TOPIC && self.last_time.is_none_or(|l| l.elapsed() >= TIME_EVERY) {
+            if let Some(server) = &self.server {
+                server.broadcast_time(log_time);
+                self.last_time = Some(Instant::now());
+            }
+        }
+    }
+}
+
+impl Drop for LiveServer {
+    fn drop(&mut self) {
+        if let Some(server) = self.server.take() {
+            server.stop().wait_blocking();
+        }
+    }
+}
