@@ -66,11 +66,11 @@ def assert_same_bits(got, want, what: str) -> None:
 
 
 def mcap_log(path: Path) -> dict[str, list]:
-    """The /arm/state, /arm/control (and /arm/contact) messages, by field, in order."""
+    """The /arm/state, /arm/control, /arm/energy (and /arm/contact) messages, by field, in order."""
     fields: dict[str, list] = {}
     with path.open("rb") as f:
         for _schema, channel, message in reader.make_reader(f).iter_messages(log_time_order=True):
-            if channel.topic not in ("/arm/state", "/arm/control", "/arm/contact"):
+            if channel.topic not in ("/arm/state", "/arm/control", "/arm/contact", "/arm/energy"):
                 continue
             for key, value in json.loads(message.data).items():
                 if key == "t" and channel.topic != "/arm/state":
@@ -132,7 +132,8 @@ def compare(tmp_path: Path, text: str, modes: int, rows: int) -> None:
     for key in ("q", "q_dot"):
         assert_same_bits(columns(key, modes), py[key], f"CSV {key}")
     assert_same_bits(np.stack([column("tip_x"), column("tip_y")], axis=1), py["tip"], "CSV tip")
-    for key in ("tip_deflection", "energy"):
+    for key in ("tip_deflection", "energy", "work_torque", "dissipation_modal", "dissipation_friction",
+                "dissipation_impact", "contact_potential", "dissipation_contact", "residual"):
         assert_same_bits(column(key), py[key], f"CSV {key}")
     assert [r["phase"] for r in table] == py["phase"]
     if surface:
