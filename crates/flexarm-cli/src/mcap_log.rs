@@ -319,7 +319,8 @@ impl<W: Write + Seek> LogWriter<W> {
         })
     }
 
-    /// Sends a copy of every message written from now on to `tee`.
+    /// Sends a copy of every message written from now on to `tee` (the live view).
+    #[cfg_attr(not(feature = "live"), allow(dead_code))]
     pub fn set_tee(&mut self, tee: Box<dyn Tee>) {
         self.tee = Some(tee);
     }
