@@ -22,6 +22,11 @@
 //!   distance from the surface, every shape), `tangential_force`, `slip_speed`,
 //!   `stick`, and on a circle `radius_error` (|tip - c| - R; left out on a line,
 //!   where it has no meaning).
+//! - `/arm/energy` (`flexarm.Energy`): one message per row, the energy balance
+//!   (flexarm_core::energy): `energy_change` (H - H0), the cumulative
+//!   `work_torque`, `dissipation_modal`, `dissipation_friction`,
+//!   `dissipation_impact`, `contact_potential`, `dissipation_contact` and the
+//!   `residual`, J.
 //! - `/arm/scene` (`foxglove.SceneUpdate`): the bent arm as a line strip (and the
 //!   surface: a circle as a line loop about its centre, a line as a segment across
 //!   the arm's reach) every k-th row, k chosen for about [`SCENE_RATE_HZ`], to keep
@@ -53,7 +58,32 @@ const LINK2_POINTS: usize = 20;
 /// Vertices of the surface circle's line loop.
 const CIRCLE_POINTS: usize = 72;
 
-pub use flexarm_log::{CONTACT_TOPIC, CONTROL_TOPIC, SCENE_TOPIC, STATE_TOPIC};
+pub use flexarm_log::{CONTACT_TOPIC, CONTROL_TOPIC, ENERGY_TOPIC, SCENE_TOPIC, STATE_TOPIC};
+
+/// Where a copy of every message goes as it is written (the live view): the topic,
+/// the log time (ns) and the bytes written to the file, in the log's encoding (see
+/// [`LogWriter::channels`] for each topic's encoding and schema).
+pub trait Tee {
+    /// One message.
+    fn publish(&mut self, topic: &'static str, log_time: u64, data: &[u8]);
+}
+
+/// A channel of the log as the writer registered it: what the live view
+/// advertises, so that its channels are the file's (same encoding, same schema).
+#[derive(Clone, Debug)]
+#[cfg_attr(not(feature = "live"), allow(dead_code))]
+pub struct ChannelSpec {
+    /// The topic (`/arm/state`, ...).
+    pub topic: &'static str,
+    /// The schema's name (`flexarm.State`, ...).
+    pub schema_name: &'static str,
+    /// The schema's encoding ("protobuf" or "jsonschema").
+    pub schema_encoding: &'static str,
+    /// The schema's data: a `FileDescriptorSet` or a JSON Schema.
+    pub schema: Vec<u8>,
+    /// The messages' encoding ("protobuf" or "json").
+    pub message_encoding: &'static str,
+}
 
 /// Simulation time `t` (s) as MCAP log time, ns (negative or non-finite times clamp
 /// to 0; a run starts at t = 0).
@@ -88,6 +118,20 @@ struct ControlMsg<'a> {
     lambda: &'a [f64],
     lambda_desired: &'a [f64],
     phase: &'a str,
+}
+
+/// A `/arm/energy` message.
+#[derive(Serialize)]
+struct EnergyMsg {
+    t: f64,
+    energy_change: f64,
+    work_torque: f64,
+    dissipation_modal: f64,
+    dissipation_friction: f64,
+    dissipation_impact: f64,
+    contact_potential: f64,
+    dissipation_contact: f64,
+    residual: f64,
 }
 
 /// A `/arm/contact` message.
@@ -201,8 +245,16 @@ pub struct LogWriter<W: Write + Seek> {
     control_channel: u16,
     scene_channel: u16,
     contact_channel: Option<u16>,
-    /// Next sequence number per channel: state, control, scene, contact.
-    sequence: [u32; 4],
+    energy_channel: u16,
+    /// Next sequence number per channel: state, control, scene, contact, energy.
+    sequence: [u32; 5],
+    /// The channels as registered, in the order of `new`.
+    channels: Vec<ChannelSpec>,
+    /// A copy of every message, if any.
+    tee: Option<Box<dyn Tee>>,
+    /// H of the run's first row, J (the origin of `/arm/energy`'s
+    /// `energy_change`; kept here, since a streaming caller empties the core's log).
+    energy_first: Option<f64>,
     /// Rows of the core's log (as it is now) already written.
     rows_written: usize,
     /// Rows written since the start, the core's log cleared or not.
@@ -251,7 +303,13 @@ impl<W: Write + Seek> LogWriter<W> {
         let no_meta = BTreeMap::new();
         // The schema of each channel: a JSON Schema, or a protobuf FileDescriptorSet
         // (ours from flexarm_log::proto, the scene's from the Foxglove SDK).
-        let add = |writer: &mut Writer<W>, name: &str, json_schema: fn(usize) -> Value, topic: &str| -> mcap::McapResult<u16> {
+        let mut channels = Vec::new();
+        let add = |writer: &mut Writer<W>,
+                   channels: &mut Vec<ChannelSpec>,
+                   name: &'static str,
+                   json_schema: fn(usize) -> Value,
+                   topic: &'static str|
+         -> mcap::McapResult<u16> {
             let bytes = match encoding {
                 Encoding::Json => serde_json::to_vec(&json_schema(n)).expect("a JSON value serialises"),
                 Encoding::Protobuf if name == "foxglove.SceneUpdate" => {
@@ -260,14 +318,24 @@ impl<W: Write + Seek> LogWriter<W> {
                 Encoding::Protobuf => proto::file_descriptor_set(name).expect("flexarm's messages have descriptors"),
             };
             let id = writer.add_schema(name, encoding.schema_encoding(), &bytes)?;
-            writer.add_channel(id, topic, encoding.message_encoding(), &no_meta)
+            let channel = writer.add_channel(id, topic, encoding.message_encoding(), &no_meta)?;
+            channels.push(ChannelSpec {
+                topic,
+                schema_name: name,
+                schema_encoding: encoding.schema_encoding(),
+                schema: bytes,
+                message_encoding: encoding.message_encoding(),
+            });
+            Ok(channel)
         };
-        let state_channel = add(&mut writer, "flexarm.State", state_schema, STATE_TOPIC)?;
-        let control_channel = add(&mut writer, "flexarm.Control", |_| control_schema(), CONTROL_TOPIC)?;
-        let scene_channel = add(&mut writer, "foxglove.SceneUpdate", |_| scene_update_schema(), SCENE_TOPIC)?;
+        let state_channel = add(&mut writer, &mut channels, "flexarm.State", state_schema, STATE_TOPIC)?;
+        let control_channel = add(&mut writer, &mut channels, "flexarm.Control", |_| control_schema(), CONTROL_TOPIC)?;
+        let scene_channel =
+            add(&mut writer, &mut channels, "foxglove.SceneUpdate", |_| scene_update_schema(), SCENE_TOPIC)?;
+        let energy_channel = add(&mut writer, &mut channels, "flexarm.Energy", |_| energy_schema(), ENERGY_TOPIC)?;
         let surface = &scenario.file.surface;
         let contact_channel = if surface.shape != "none" {
-            Some(add(&mut writer, "flexarm.Contact", |_| contact_schema(), CONTACT_TOPIC)?)
+            Some(add(&mut writer, &mut channels, "flexarm.Contact", |_| contact_schema(), CONTACT_TOPIC)?)
         } else {
             None
         };
@@ -310,7 +378,11 @@ impl<W: Write + Seek> LogWriter<W> {
             control_channel,
             scene_channel,
             contact_channel,
-            sequence: [0; 4],
+            energy_channel,
+            sequence: [0; 5],
+            channels,
+            tee: None,
+            energy_first: None,
             rows_written: 0,
             rows_total: 0,
             scene_every,
@@ -326,6 +398,19 @@ impl<W: Write + Seek> LogWriter<W> {
         })
     }
 
+    /// The log's channels as registered: topic, schema and encodings (the live
+    /// view advertises the very same).
+    #[cfg_attr(not(feature = "live"), allow(dead_code))]
+    pub fn channels(&self) -> &[ChannelSpec] {
+        &self.channels
+    }
+
+    /// Sends a copy of every message written from now on to `tee` (the live view).
+    #[cfg_attr(not(feature = "live"), allow(dead_code))]
+    pub fn set_tee(&mut self, tee: Box<dyn Tee>) {
+        self.tee = Some(tee);
+    }
+
     /// The caller has emptied the core's log (every row of it written): the next
     /// [`LogWriter::write_new_rows`] starts at its first row.
     pub fn log_cleared(&mut self) {
@@ -333,7 +418,8 @@ impl<W: Write + Seek> LogWriter<W> {
     }
 
     /// Writes the rows of `log` not written yet (`/arm/state`, `/arm/control`, with a
-    /// surface `/arm/contact`, and every k-th row since the start `/arm/scene`).
+    /// surface `/arm/contact`, `/arm/energy`, and every k-th row since the start
+    /// `/arm/scene`).
     pub fn write_new_rows(&mut self, model: &Model, log: &Log) -> mcap::McapResult<()> {
         let n = log.modes;
         let mut a = vec![0.0; 2 + n];
@@ -392,7 +478,43 @@ impl<W: Write + Seek> LogWriter<W> {
             };
             self.write_json(3, time, &contact)?;
         }
+        if let Some(e) = self.energy_row(log, i) {
+            let energy = EnergyMsg {
+                t,
+                energy_change: e.energy_change,
+                work_torque: e.work_torque,
+                dissipation_modal: e.dissipation_modal,
+                dissipation_friction: e.dissipation_friction,
+                dissipation_impact: e.dissipation_impact,
+                contact_potential: e.contact_potential,
+                dissipation_contact: e.dissipation_contact,
+                residual: e.residual,
+            };
+            self.write_json(4, time, &energy)?;
+        }
         Ok(())
+    }
+
+    /// Row `i`'s `/arm/energy` message, `None` for a log without the balance's
+    /// columns (one read back from a file written before them). `energy_change`
+    /// is from the run's first row, which the writer remembers: a streaming caller
+    /// has dropped it from the core's log.
+    fn energy_row(&mut self, log: &Log, i: usize) -> Option<proto::Energy> {
+        if i >= log.residual.len() {
+            return None;
+        }
+        let h0 = *self.energy_first.get_or_insert(log.energy[i]);
+        Some(proto::Energy {
+            t: log.t[i],
+            energy_change: log.energy[i] - h0,
+            work_torque: log.work_torque[i],
+            dissipation_modal: log.dissipation_modal[i],
+            dissipation_friction: log.dissipation_friction[i],
+            dissipation_impact: log.dissipation_impact[i],
+            contact_potential: log.contact_potential[i],
+            dissipation_contact: log.dissipation_contact[i],
+            residual: log.residual[i],
+        })
     }
 
     /// Row `i` of `log` as protobuf messages (the same fields as JSON).
@@ -442,6 +564,11 @@ impl<W: Write + Seek> LogWriter<W> {
             self.buf.clear();
             self.pb_contact.encode_raw(&mut self.buf);
             self.write_buf(3, time)?;
+        }
+        if let Some(energy) = self.energy_row(log, i) {
+            self.buf.clear();
+            energy.encode_raw(&mut self.buf);
+            self.write_buf(4, time)?;
         }
         Ok(())
     }
@@ -521,9 +648,7 @@ impl<W: Write + Seek> LogWriter<W> {
         let update = SceneUpdate { deletions: [], entities };
         self.buf.clear();
         serde_json::to_writer(&mut self.buf, &update).expect("a scene serialises");
-        let header = MessageHeader { channel_id: self.scene_channel, sequence: self.sequence[2], log_time: ns, publish_time: ns };
-        self.sequence[2] += 1;
-        self.writer.write_to_known_channel(&header, &self.buf)
+        self.write_buf(2, ns)
     }
 
     /// The scene at log time `ns` as the SDK's protobuf `SceneUpdate`: the stamps
@@ -542,7 +667,7 @@ impl<W: Write + Seek> LogWriter<W> {
     }
 
     /// Serialises `msg` into the reused buffer and writes it on channel `which`
-    /// (0 state, 1 control, 2 scene, 3 contact).
+    /// (0 state, 1 control, 2 scene, 3 contact, 4 energy).
     fn write_json<T: Serialize>(&mut self, which: usize, time: u64, msg: &T) -> mcap::McapResult<()> {
         self.buf.clear();
         // Serialising these plain structs cannot fail (non-finite floats become null).
@@ -551,20 +676,25 @@ impl<W: Write + Seek> LogWriter<W> {
     }
 
     /// Writes the reused buffer as a message on channel `which` (0 state, 1 control,
-    /// 2 scene, 3 contact) at log time `time`.
+    /// 2 scene, 3 contact, 4 energy) at log time `time`, and hands a copy to the tee.
     fn write_buf(&mut self, which: usize, time: u64) -> mcap::McapResult<()> {
-        let channel_id = match which {
-            0 => self.state_channel,
-            1 => self.control_channel,
-            2 => self.scene_channel,
+        let (channel_id, topic) = match which {
+            0 => (self.state_channel, STATE_TOPIC),
+            1 => (self.control_channel, CONTROL_TOPIC),
+            2 => (self.scene_channel, SCENE_TOPIC),
+            4 => (self.energy_channel, ENERGY_TOPIC),
             _ => match self.contact_channel {
-                Some(id) => id,
+                Some(id) => (id, CONTACT_TOPIC),
                 None => return Ok(()),
             },
         };
         let header = MessageHeader { channel_id, sequence: self.sequence[which], log_time: time, publish_time: time };
         self.sequence[which] += 1;
-        self.writer.write_to_known_channel(&header, &self.buf)
+        self.writer.write_to_known_channel(&header, &self.buf)?;
+        if let Some(tee) = &mut self.tee {
+            tee.publish(topic, time, &self.buf);
+        }
+        Ok(())
     }
 }
 
@@ -690,6 +820,33 @@ pub fn control_schema() -> Value {
                       "description": "\"free\" without a controller; \"approach\" or \"contact\" with one"},
         },
         "required": ["t", "tau", "theta_desired", "lambda", "lambda_desired", "phase"],
+        "additionalProperties": false
+    })
+}
+
+/// Schema of `flexarm.Energy`: the energy balance, cumulative from the first row
+/// (flexarm_core::energy; docs/model.md, "Energy balance").
+pub fn energy_schema() -> Value {
+    json!({
+        "$schema": "https://json-schema.org/draft/2020-12/schema",
+        "title": "flexarm.Energy",
+        "description": "Energy balance of the run, cumulative from the first row: \
+                        energy_change = work_torque - dissipation_modal - dissipation_friction - dissipation_impact \
+                        - (contact_potential - its first value) - dissipation_contact + residual",
+        "type": "object",
+        "properties": {
+            "t": number("simulation time, s"),
+            "energy_change": number("H - H0, the change of the free Hamiltonian, J"),
+            "work_torque": number("work of the joint torques on the arm, J"),
+            "dissipation_modal": number("energy dissipated by the modal damping, J"),
+            "dissipation_friction": number("energy dissipated by friction, J"),
+            "dissipation_impact": number("energy lost in impacts (the jumps of H at contact events), J"),
+            "contact_potential": number("spring energy stored in a compliant surface, J"),
+            "dissipation_contact": number("energy dissipated by a compliant surface, J"),
+            "residual": number("what the terms leave unexplained: the integrator's error, J"),
+        },
+        "required": ["t", "energy_change", "work_torque", "dissipation_modal", "dissipation_friction",
+                     "dissipation_impact", "contact_potential", "dissipation_contact", "residual"],
         "additionalProperties": false
     })
 }
@@ -845,7 +1002,13 @@ mod tests {
     #[test]
     fn the_protobuf_messages_have_the_json_schemas_fields() {
         // Foxglove's Plot panel finds a field by its path in either encoding.
-        let json = [("flexarm.State", state_schema(2)), ("flexarm.Control", control_schema()), ("flexarm.Contact", contact_schema())];
+        let json = [
+            ("flexarm.State", state_schema(2)),
+            ("flexarm.Control", control_schema()),
+            ("flexarm.Contact", contact_schema()),
+            ("flexarm.Energy", energy_schema()),
+        ];
+        assert_eq!(json.len(), proto::FIELDS.len());
         for ((name, schema), (proto_name, fields)) in json.iter().zip(proto::FIELDS) {
             assert_eq!(*name, proto_name);
             let mut want: Vec<&str> = schema["properties"].as_object().unwrap().keys().map(String::as_str).collect();
@@ -869,7 +1032,7 @@ mod tests {
 
     #[test]
     fn schemas_have_no_refs() {
-        for s in [state_schema(2), control_schema(), contact_schema(), scene_update_schema()] {
+        for s in [state_schema(2), control_schema(), contact_schema(), scene_update_schema(), energy_schema()] {
             assert!(!s.to_string().contains("$ref"));
         }
     }

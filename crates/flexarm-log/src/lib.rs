@@ -20,6 +20,9 @@ pub const STATE_TOPIC: &str = "/arm/state";
 pub const CONTROL_TOPIC: &str = "/arm/control";
 /// Topic of the contact, one message per row with a surface (`flexarm.Contact`).
 pub const CONTACT_TOPIC: &str = "/arm/contact";
+/// Topic of the energy balance, one message per row (`flexarm.Energy`). Logs
+/// written before the balance was recorded have no such channel.
+pub const ENERGY_TOPIC: &str = "/arm/energy";
 /// Topic of the Foxglove 3D scene (`foxglove.SceneUpdate`).
 pub const SCENE_TOPIC: &str = "/arm/scene";
 

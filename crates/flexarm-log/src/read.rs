@@ -16,9 +16,14 @@
 //! in the log's metadata (the very definition of the gap on that circle; NaN when the
 //! side cannot be read), `tangential_force` is 0 and `stick` false (frictionless, as
 //! every run was then), and `slip_speed` NaN (not recorded).
+//!
+//! The energy balance (`/arm/energy`, either encoding) fills the log's balance
+//! columns, one entry per row (NaN where a row has no message); a log written
+//! before the balance was recorded has no `/arm/energy` channel, and those columns
+//! stay empty (see [`LogFile::energy_channel`]).
 
 use crate::proto;
-use crate::{CONTACT_TOPIC, CONTROL_TOPIC, STATE_TOPIC};
+use crate::{CONTACT_TOPIC, CONTROL_TOPIC, ENERGY_TOPIC, STATE_TOPIC};
 use flexarm_core::sim::{Log, Phase};
 use mcap::records::Record;
 use serde::Deserialize;
@@ -64,6 +69,10 @@ pub struct LogFile {
     pub has_contact: Vec<bool>,
     /// The log has an `/arm/contact` channel (the scenario has a surface).
     pub contact_channel: bool,
+    /// The log has an `/arm/energy` channel (the energy balance): the log's balance
+    /// columns have one entry per row. Older logs have none, and those columns are
+    /// empty.
+    pub energy_channel: bool,
     /// The scenario text of the `scenario` metadata record, if present.
     pub scenario_text: Option<String>,
 }
@@ -101,6 +110,19 @@ struct Contact {
     tangential_force: Option<f64>,
     slip_speed: Option<f64>,
     stick: Option<bool>,
+}
+
+/// A `/arm/energy` message (`t` and `energy_change`, H - H0, are not kept: the
+/// time and H are already in `/arm/state`).
+#[derive(Debug, Deserialize)]
+struct Energy {
+    work_torque: f64,
+    dissipation_modal: f64,
+    dissipation_friction: f64,
+    dissipation_impact: f64,
+    contact_potential: f64,
+    dissipation_contact: f64,
+    residual: f64,
 }
 
 /// Sign of the gap against the radius error on the circle of a scenario `text`:
@@ -182,6 +204,20 @@ impl From<proto::Contact> for Contact {
     }
 }
 
+impl From<proto::Energy> for Energy {
+    fn from(e: proto::Energy) -> Self {
+        Energy {
+            work_torque: e.work_torque,
+            dissipation_modal: e.dissipation_modal,
+            dissipation_friction: e.dissipation_friction,
+            dissipation_impact: e.dissipation_impact,
+            contact_potential: e.contact_potential,
+            dissipation_contact: e.dissipation_contact,
+            residual: e.residual,
+        }
+    }
+}
+
 /// A message's data in its channel's `encoding`: JSON (serde) or protobuf (prost,
 /// then converted to the JSON form by `convert`).
 fn decode<J, P>(encoding: &str, data: &[u8], convert: impl FnOnce(P) -> Result<J, String>) -> Result<J, String>
@@ -217,6 +253,7 @@ pub fn parse(bytes: &[u8], name: &str) -> Result<LogFile, LogError> {
     let mut states: Vec<(u64, State)> = Vec::new();
     let mut controls: HashMap<u64, Control> = HashMap::new();
     let mut contacts: HashMap<u64, Contact> = HashMap::new();
+    let mut energies: HashMap<u64, Energy> = HashMap::new();
     let stream = mcap::MessageStream::new(bytes).map_err(|e| bad(e.to_string()))?;
     for message in stream {
         let message = message.map_err(|e| bad(e.to_string()))?;
@@ -236,6 +273,10 @@ pub fn parse(bytes: &[u8], name: &str) -> Result<LogFile, LogError> {
                 let c = decode(encoding, &message.data, |p: proto::Contact| Ok(Contact::from(p))).map_err(what)?;
                 contacts.insert(message.log_time, c);
             }
+            ENERGY_TOPIC => {
+                let e = decode(encoding, &message.data, |p: proto::Energy| Ok(Energy::from(p))).map_err(what)?;
+                energies.insert(message.log_time, e);
+            }
             _ => continue,
         }
         if !topics.iter().any(|t| t == topic) {
@@ -249,6 +290,7 @@ pub fn parse(bytes: &[u8], name: &str) -> Result<LogFile, LogError> {
     }
 
     // The rows.
+    let energy_channel = topics.iter().any(|t| t == ENERGY_TOPIC);
     let mut sign = None;
     let n = states.first().map_or(0, |(_, s)| s.q.len());
     let mut log = Log { modes: n, ..Log::default() };
@@ -314,9 +356,20 @@ pub fn parse(bytes: &[u8], name: &str) -> Result<LogFile, LogError> {
             }
         }
         has_contact.push(contacts.contains_key(time));
+        if energy_channel {
+            let e = energies.get(time);
+            let f = |x: fn(&Energy) -> f64| e.map_or(f64::NAN, x);
+            log.work_torque.push(f(|e| e.work_torque));
+            log.dissipation_modal.push(f(|e| e.dissipation_modal));
+            log.dissipation_friction.push(f(|e| e.dissipation_friction));
+            log.dissipation_impact.push(f(|e| e.dissipation_impact));
+            log.contact_potential.push(f(|e| e.contact_potential));
+            log.dissipation_contact.push(f(|e| e.dissipation_contact));
+            log.residual.push(f(|e| e.residual));
+        }
     }
     let contact_channel = topics.iter().any(|t| t == CONTACT_TOPIC);
-    Ok(LogFile { log, has_control, has_contact, contact_channel, scenario_text })
+    Ok(LogFile { log, has_control, has_contact, contact_channel, energy_channel, scenario_text })
 }
 
 #[cfg(test)]
@@ -355,6 +408,113 @@ mod tests {
             assert_eq!(f.log.radius_error, [0.25]);
             assert_eq!((f.log.tangential_force[0], f.log.stick[0]), (0.0, false));
             assert!(f.log.slip_speed[0].is_nan());
+        }
+    }
+
+    /// A two-row log of free motion in `encoding` ("json" or "protobuf"), with an
+    /// `/arm/energy` message at the first row only when `energy` (its data
+    /// `energy_data` if given, else a valid message).
+    fn two_rows(encoding: &str, energy: bool, energy_data: Option<&[u8]>) -> Vec<u8> {
+        use prost::Message;
+        let state = |t: f64| proto::State {
+            t,
+            theta: vec![1.0, 2.0],
+            theta_dot: vec![0.0, 0.0],
+            q: vec![0.0],
+            q_dot: vec![0.0],
+            tip: vec![0.1, 0.2],
+            tip_deflection: 0.0,
+            energy: 0.5,
+        };
+        let balance = proto::Energy {
+            t: 0.0,
+            energy_change: 0.0,
+            work_torque: 0.125,
+            dissipation_modal: 0.25,
+            dissipation_friction: 0.375,
+            dissipation_impact: 0.5,
+            contact_potential: 0.625,
+            dissipation_contact: 0.75,
+            residual: -1e-12,
+        };
+        let json_state = |t: f64| {
+            format!(r#"{{"t":{t},"theta":[1,2],"theta_dot":[0,0],"q":[0],"q_dot":[0],"tip":[0.1,0.2],"tip_deflection":0,"energy":0.5}}"#)
+        };
+        let json_energy = r#"{"t":0,"energy_change":0,"work_torque":0.125,"dissipation_modal":0.25,"dissipation_friction":0.375,"dissipation_impact":0.5,"contact_potential":0.625,"dissipation_contact":0.75,"residual":-1e-12}"#;
+        let header = |channel_id, log_time| MessageHeader { channel_id, sequence: 0, log_time, publish_time: log_time };
+        let mut buf = std::io::Cursor::new(Vec::new());
+        {
+            let mut w = mcap::WriteOptions::new().compression(None).create(&mut buf).unwrap();
+            let (schema_encoding, data) = match encoding {
+                "json" => ("jsonschema", b"{}".to_vec()),
+                _ => ("protobuf", crate::proto::file_descriptor_set("flexarm.State").unwrap()),
+            };
+            let schema = w.add_schema("flexarm.State", schema_encoding, &data).unwrap();
+            let states = w.add_channel(schema, STATE_TOPIC, encoding, &Default::default()).unwrap();
+            let energies = energy.then(|| w.add_channel(schema, ENERGY_TOPIC, encoding, &Default::default()).unwrap());
+            for (k, t) in [0.0, 0.002].into_iter().enumerate() {
+                let time = k as u64 * 2_000_000;
+                let bytes = match encoding {
+                    "json" => json_state(t).into_bytes(),
+                    _ => state(t).encode_to_vec(),
+                };
+                w.write_to_known_channel(&header(states, time), &bytes).unwrap();
+            }
+            if let Some(id) = energies {
+                let bytes = match (energy_data, encoding) {
+                    (Some(data), _) => data.to_vec(),
+                    (None, "json") => json_energy.as_bytes().to_vec(),
+                    (None, _) => balance.encode_to_vec(),
+                };
+                w.write_to_known_channel(&header(id, 0), &bytes).unwrap();
+            }
+            w.finish().unwrap();
+        }
+        buf.into_inner()
+    }
+
+    #[test]
+    fn the_energy_balance_reads_from_either_encoding() {
+        for encoding in ["json", "protobuf"] {
+            let f = parse(&two_rows(encoding, true, None), "energy.mcap").unwrap();
+            assert!(f.energy_channel, "{encoding}");
+            let l = &f.log;
+            assert_eq!(l.len(), 2, "{encoding}");
+            let first = [
+                l.work_torque[0],
+                l.dissipation_modal[0],
+                l.dissipation_friction[0],
+                l.dissipation_impact[0],
+                l.contact_potential[0],
+                l.dissipation_contact[0],
+                l.residual[0],
+            ];
+            assert_eq!(first, [0.125, 0.25, 0.375, 0.5, 0.625, 0.75, -1e-12], "{encoding}");
+            // The second row has no /arm/energy message: NaN, one entry per row.
+            for column in [&l.work_torque, &l.dissipation_modal, &l.contact_potential, &l.residual] {
+                assert_eq!(column.len(), 2, "{encoding}");
+                assert!(column[1].is_nan(), "{encoding}");
+            }
+        }
+    }
+
+    #[test]
+    fn an_older_log_without_the_energy_balance_still_reads() {
+        for encoding in ["json", "protobuf"] {
+            let f = parse(&two_rows(encoding, false, None), "old.mcap").unwrap();
+            assert!(!f.energy_channel, "{encoding}");
+            assert_eq!(f.log.len(), 2);
+            assert!(f.log.work_torque.is_empty() && f.log.residual.is_empty(), "{encoding}");
+        }
+    }
+
+    #[test]
+    fn a_corrupt_energy_message_is_an_error_naming_the_file() {
+        for (encoding, data) in [("json", &br#"{"work_torque":"x"}"#[..]), ("protobuf", &[0x19, 0x01][..])] {
+            let e = parse(&two_rows(encoding, true, Some(data)), "bad.mcap").unwrap_err();
+            assert!(matches!(e, LogError::Invalid(_)), "{encoding}: {e:?}");
+            let text = e.to_string();
+            assert!(text.contains("bad.mcap") && text.contains(ENERGY_TOPIC), "{encoding}: {text}");
         }
     }
 
