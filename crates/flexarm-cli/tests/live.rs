@@ -4,8 +4,10 @@
 //! server refuses with a 400). A client on 127.0.0.1 reads the server's
 //! `serverInfo` and `advertise` messages, subscribes to `/arm/state` and
 //! `/arm/scene`, and receives binary message frames of both (opcode 1, the
-//! subscription id, the log time, the JSON message). Bad `--speed` and `--bind`
-//! values exit with status 2.
+//! subscription id, the log time, the message). The channels are the log's, in its
+//! encoding: JSON with JSON Schemas under `--encoding json`, protobuf with the
+//! log's FileDescriptorSets (base64 in the advertisement) by default; the frames
+//! decode as such. Bad `--speed` and `--bind` values exit with status 2.
 #![cfg(feature = "live")]
 
 mod common;
@@ -40,14 +42,27 @@ fn address(line: &str) -> Option<String> {
     Some(rest.split_whitespace().next()?.trim_end_matches([';', ',']).to_string())
 }
 
-#[test]
-fn a_websocket_client_receives_state_and_scene_messages() {
-    let dir = TempDir::new("live");
+/// What a client of a live run received: the server's `serverInfo`, the
+/// advertised channels by topic, and per subscribed topic the message frames'
+/// (log time, payload).
+struct Served {
+    server_info: Option<Value>,
+    channels: HashMap<String, Value>,
+    received: HashMap<&'static str, Vec<(u64, Vec<u8>)>>,
+}
+
+/// Runs free vibration live (with `extra` arguments to `flexarm run`), subscribes
+/// to `/arm/state` and `/arm/scene` on their advertised channel ids, and gathers
+/// frames until it has 5 state and 3 scene messages.
+fn serve(name: &str, extra: &[&str]) -> Served {
+    let dir = TempDir::new(name);
     // Free vibration, 100 s simulated at 50 x real time (2 s of wall time at
     // least): the client is done long before the run, which is then killed.
     std::fs::write(dir.join("long.toml"), with_duration(&example_with("free-vibration.toml", &[]), 100.0)).unwrap();
+    let mut args = vec!["run", "long.toml", "-o", "long.mcap", "--live", "--port", "0", "--speed", "50"];
+    args.extend(extra);
     let child = Command::new(env!("CARGO_BIN_EXE_flexarm"))
-        .args(["run", "long.toml", "-o", "long.mcap", "--live", "--port", "0", "--speed", "50"])
+        .args(&args)
         .current_dir(&dir.0)
         .stdin(Stdio::null())
         .stdout(Stdio::null())
@@ -90,9 +105,9 @@ fn a_websocket_client_receives_state_and_scene_messages() {
 
     let mut server_info: Option<Value> = None;
     let mut channels: HashMap<String, Value> = HashMap::new();
-    let mut subscribed: HashMap<u32, &str> = HashMap::new();
-    let mut received: HashMap<&str, Vec<(u64, Value)>> = HashMap::new();
-    let enough = |r: &HashMap<&str, Vec<(u64, Value)>>| {
+    let mut subscribed: HashMap<u32, &'static str> = HashMap::new();
+    let mut received: HashMap<&'static str, Vec<(u64, Vec<u8>)>> = HashMap::new();
+    let enough = |r: &HashMap<&str, Vec<(u64, Vec<u8>)>>| {
         r.get("/arm/state").is_some_and(|v| v.len() >= 5) && r.get("/arm/scene").is_some_and(|v| v.len() >= 3)
     };
     let mut frames = 0usize;
@@ -141,13 +156,55 @@ fn a_websocket_client_receives_state_and_scene_messages() {
                     let sub = u32::from_le_bytes(data[1..5].try_into().unwrap());
                     let time = u64::from_le_bytes(data[5..13].try_into().unwrap());
                     let topic = subscribed.get(&sub).unwrap_or_else(|| panic!("a frame for subscription {sub}, not ours"));
-                    let payload: Value = serde_json::from_slice(&data[13..]).unwrap();
-                    received.entry(topic).or_default().push((time, payload));
+                    received.entry(topic).or_default().push((time, data[13..].to_vec()));
                 }
             }
             _ => {}
         }
     }
+
+    drop(ws);
+    drop(child);
+    Served { server_info, channels, received }
+}
+
+/// The server's name and the time capability; the channels' topics and schema
+/// names (`encoding` their message encoding, `schema_encoding` their schemas');
+/// no contact channel without a surface; the messages in time order.
+fn check_server_and_channels(served: &Served, encoding: &str, schema_encoding: &str) {
+    let info = served.server_info.as_ref().expect("serverInfo before the messages");
+    assert!(info["name"].as_str().unwrap().contains("free-vibration"), "{info}");
+    assert!(info["capabilities"].as_array().unwrap().iter().any(|c| c == "time"), "{info}");
+    let channels = &served.channels;
+    for (topic, schema) in [
+        ("/arm/state", "flexarm.State"),
+        ("/arm/control", "flexarm.Control"),
+        ("/arm/scene", "foxglove.SceneUpdate"),
+        ("/arm/energy", "flexarm.Energy"),
+    ] {
+        let c = channels.get(topic).unwrap_or_else(|| panic!("{topic} not advertised: {:?}", channels.keys()));
+        assert_eq!((c["encoding"].as_str(), c["schemaName"].as_str()), (Some(encoding), Some(schema)), "{c}");
+        assert_eq!(c["schemaEncoding"], schema_encoding, "{c}");
+    }
+    assert!(!channels.contains_key("/arm/contact"), "no surface, no contact channel");
+    for (topic, messages) in &served.received {
+        assert!(messages.windows(2).all(|w| w[0].0 < w[1].0), "{topic}: log times increase");
+    }
+}
+
+#[test]
+fn a_websocket_client_receives_state_and_scene_messages() {
+    // The JSON log's channels: JSON messages with JSON Schemas.
+    let served = serve("live", &["--encoding", "json"]);
+    let (server_info, channels) = (served.server_info.clone(), served.channels.clone());
+    let received: HashMap<&str, Vec<(u64, Value)>> = served
+        .received
+        .iter()
+        .map(|(topic, messages)| {
+            let decoded = messages.iter().map(|(time, data)| (*time, serde_json::from_slice(data).unwrap())).collect();
+            (*topic, decoded)
+        })
+        .collect();
 
     // The server: its name and the time capability.
     let info = server_info.expect("serverInfo before the messages");
@@ -179,8 +236,61 @@ fn a_websocket_client_receives_state_and_scene_messages() {
             }
         }
     }
-    drop(ws);
-    drop(child);
+}
+
+/// Decodes standard base64 (with padding), as the protocol sends binary schemas.
+fn base64(text: &str) -> Vec<u8> {
+    const ALPHABET: &[u8] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut out = Vec::with_capacity(text.len() / 4 * 3);
+    let (mut acc, mut bits) = (0u32, 0u32);
+    for c in text.bytes().filter(|&c| c != b'=') {
+        let v = ALPHABET.iter().position(|&a| a == c).unwrap_or_else(|| panic!("{c:?} is not base64")) as u32;
+        acc = (acc << 6) | v;
+        bits += 6;
+        if bits >= 8 {
+            bits -= 8;
+            out.push((acc >> bits) as u8);
+        }
+    }
+    out
+}
+
+#[test]
+fn the_live_channels_are_the_logs_protobuf_ones_by_default() {
+    use flexarm_log::proto;
+    use foxglove::Encode as _;
+    use prost::Message as _;
+
+    // The default log: protobuf messages with protobuf schemas, on the live view too.
+    let served = serve("live-protobuf", &[]);
+    check_server_and_channels(&served, "protobuf", "protobuf");
+    // Each schema is the log's FileDescriptorSet, base64-encoded.
+    for (topic, c) in &served.channels {
+        let name = c["schemaName"].as_str().unwrap();
+        let want = match name {
+            "foxglove.SceneUpdate" => foxglove::messages::SceneUpdate::get_schema().unwrap().data.into_owned(),
+            _ => proto::file_descriptor_set(name).unwrap_or_else(|| panic!("{topic}: schema {name}")),
+        };
+        assert_eq!(base64(c["schema"].as_str().unwrap()), want, "{topic}: {name}");
+    }
+    // The frames are protobuf messages of those schemas.
+    for (topic, messages) in &served.received {
+        for (time, data) in messages {
+            if *topic == "/arm/state" {
+                let m = proto::State::decode(&data[..]).unwrap_or_else(|e| panic!("{topic} at {time}: {e}"));
+                assert_eq!((m.theta.len(), m.q.len()), (2, m.q_dot.len()));
+                assert!(m.energy > 0.0, "{m:?}");
+                assert!((m.t * 1e9 - *time as f64).abs() <= 1.0, "{m:?} at {time}");
+            } else {
+                let m = foxglove::messages::SceneUpdate::decode(&data[..]).unwrap_or_else(|e| panic!("{topic} at {time}: {e}"));
+                let entity = &m.entities[0];
+                assert_eq!((entity.id.as_str(), entity.frame_id.as_str()), ("arm", "base"), "{m:?}");
+                assert_eq!(entity.lines[0].points.len(), 21, "{m:?}");
+                let stamp = entity.timestamp.as_ref().unwrap();
+                assert_eq!(u64::from(stamp.sec) * 1_000_000_000 + u64::from(stamp.nsec), *time, "{m:?}");
+            }
+        }
+    }
 }
 
 #[test]
