@@ -45,7 +45,8 @@ def test_the_default_encoding_is_protobuf_with_the_json_names(paper_log: tuple[P
         summary = reader.make_reader(f).get_summary()
     names = {c.topic: summary.schemas[c.schema_id].name for c in summary.channels.values()}
     assert names == {"/arm/state": "flexarm.State", "/arm/control": "flexarm.Control",
-                     "/arm/contact": "flexarm.Contact", "/arm/scene": "foxglove.SceneUpdate"}
+                     "/arm/contact": "flexarm.Contact", "/arm/scene": "foxglove.SceneUpdate",
+                     "/arm/energy": "flexarm.Energy"}
     for c in summary.channels.values():
         assert c.message_encoding == "protobuf"
         assert summary.schemas[c.schema_id].encoding == "protobuf"
@@ -100,6 +101,13 @@ def test_the_reference_protobuf_decoder_reads_the_messages(paper_log: tuple[Path
     for key in ("normal_force", "radius_error", "gap", "tangential_force", "slip_speed"):
         assert np.array_equal(np.array(decoded["/arm/contact"][key], dtype=float), py[key]), key
     assert np.array_equal(np.array(decoded["/arm/contact"]["in_contact"]), py["in_contact"])
+    balance = ("work_torque", "dissipation_modal", "dissipation_friction", "dissipation_impact",
+               "contact_potential", "dissipation_contact", "residual")
+    assert set(decoded["/arm/energy"]) == {"t", "energy_change", *balance}
+    for key in balance:
+        assert np.array_equal(np.array(decoded["/arm/energy"][key], dtype=float), py[key]), key
+    assert np.array_equal(np.array(decoded["/arm/energy"]["t"], dtype=float), py["t"])
+    assert np.array_equal(np.array(decoded["/arm/energy"]["energy_change"], dtype=float), py["energy"] - py["energy"][0])
 
 
 def test_read_log_takes_a_str_or_a_path(paper_log: tuple[Path, str]) -> None:
