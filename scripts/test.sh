@@ -21,7 +21,8 @@ python3 -m pip install --quiet --disable-pip-version-check --force-reinstall --n
 
 echo "== Python tests (the CLI's logs are read back with the mcap package)"
 cargo build -p flexarm-cli
-FLEXARM_BIN="$PWD/target/debug/flexarm" python3 -m pytest tests/python -q
+# The binary cargo just built: in $CARGO_TARGET_DIR when it is set.
+FLEXARM_BIN="${CARGO_TARGET_DIR:-$PWD/target}/debug/flexarm" python3 -m pytest tests/python -q
 
 echo "== Type stub matches the module (mypy.stubtest)"
 python3 -m mypy.stubtest flexarm --allowlist crates/flexarm-py/stubtest-allowlist.txt
