@@ -287,7 +287,7 @@ fn the_live_channels_are_the_logs_protobuf_ones_by_default() {
                 assert_eq!((entity.id.as_str(), entity.frame_id.as_str()), ("arm", "base"), "{m:?}");
                 assert_eq!(entity.lines[0].points.len(), 21, "{m:?}");
                 let stamp = entity.timestamp.as_ref().unwrap();
-                assert_eq!(u64::from(stamp.sec) * 1_000_000_000 + u64::from(stamp.nsec), *time, "{m:?}");
+                assert_eq!(u64::from(stamp.sec()) * 1_000_000_000 + u64::from(stamp.nsec()), *time, "{m:?}");
             }
         }
     }
