@@ -61,6 +61,21 @@ pub struct Args {
     /// `flexarm.read_log`.
     #[arg(long, value_enum, default_value_t = EncodingArg::Protobuf)]
     pub encoding: EncodingArg,
+    /// Serve the running simulation to the Foxglove app over the Foxglove
+    /// WebSocket protocol (the log's topics), paced at --speed times real time;
+    /// the log file is written as well. The address is printed on stderr.
+    #[arg(long)]
+    pub live: bool,
+    /// With --live: simulated seconds per wall second (> 0).
+    #[arg(long, value_name = "X", default_value = "1", value_parser = parse_speed, requires = "live")]
+    pub speed: f64,
+    /// With --live: the server's TCP port (0: any free port).
+    #[arg(long, value_name = "P", default_value_t = 8765, requires = "live")]
+    pub port: u16,
+    /// With --live: the address to listen on (127.0.0.1: this machine only;
+    /// 0.0.0.0: every interface).
+    #[arg(long, value_name = "ADDR", default_value = "127.0.0.1", value_parser = parse_bind, requires = "live")]
+    pub bind: std::net::IpAddr,
 }
 
 /// `--encoding` of `flexarm run` and `flexarm compare`.
@@ -79,6 +94,21 @@ impl From<EncodingArg> for Encoding {
             EncodingArg::Json => Encoding::Json,
         }
     }
+}
+
+/// `--speed`: a finite number > 0.
+fn parse_speed(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(x) if x.is_finite() && x > 0.0 => Ok(x),
+        _ => Err(format!("must be a finite number > 0 (simulated seconds per wall second, e.g. 1 or 0.1), got \"{s}\"")),
+    }
+}
+
+/// `--bind`: an IP address.
+fn parse_bind(s: &str) -> Result<std::net::IpAddr, String> {
+    s.parse().map_err(|_| {
+        format!("must be an IP address of this host (127.0.0.1: this machine only; 0.0.0.0: every interface), got \"{s}\"")
+    })
 }
 
 /// Wall time between flushes of the log (each flush closes an MCAP chunk, so that a
@@ -131,13 +161,87 @@ struct RunSummary {
     /// Free Hamiltonian at the first and last sample, J.
     energy_initial_j: f64,
     energy_final_j: f64,
-    /// (H_final - H_initial) / |H_initial| (or absolute, J, when H_initial = 0).
-    energy_drift: f64,
-    /// max |H - H_initial| / |H_initial| over the samples.
-    energy_drift_max: f64,
+    /// Whether the scenario conserves energy (zero torque, no damping, no friction,
+    /// no surface or a frictionless one that stores no energy and loses none:
+    /// rigid with restitution 1, or compliant without damping). Only then is the
+    /// energy's change a drift.
+    energy_conserved: bool,
+    /// With `energy_conserved` (else null): (E_final - E_initial) / |E_initial| (or
+    /// absolute, J, when E_initial = 0), E = H plus a compliant surface's spring
+    /// energy.
+    energy_drift: Option<f64>,
+    /// With `energy_conserved` (else null): max |E - E_initial| / |E_initial| over
+    /// the samples.
+    energy_drift_max: Option<f64>,
+    /// The energy balance at the last sample (every run).
+    energy_balance: Balance,
     /// Tracking, force, deflection and torque figures of the log.
     #[serde(flatten)]
     performance: Performance,
+}
+
+/// The energy balance of a run at its last sample, J (flexarm_core::energy):
+/// `energy_change = work_torque - dissipation_modal - dissipation_friction -
+/// dissipation_impact - contact_stored - dissipation_contact + residual`.
+#[derive(Debug, Default, PartialEq, Serialize)]
+struct Balance {
+    /// H_final - H_initial.
+    energy_change_j: f64,
+    /// Work of the joint torques on the arm.
+    work_torque_j: f64,
+    /// Dissipated by the modal damping.
+    dissipation_modal_j: f64,
+    /// Dissipated by friction.
+    dissipation_friction_j: f64,
+    /// Lost in impacts.
+    dissipation_impact_j: f64,
+    /// Change of the spring energy stored in a compliant surface.
+    contact_stored_j: f64,
+    /// Dissipated by a compliant surface.
+    dissipation_contact_j: f64,
+    /// What the terms leave unexplained: the integrator's error.
+    residual_j: f64,
+    /// max |residual| over the samples.
+    residual_max_j: f64,
+}
+
+impl Balance {
+    /// The balance at the last row of a whole `log` (zeros for an empty log, or
+    /// one without the balance's columns): the reference that [`Figures::balance`],
+    /// fed the rows in pieces, equals to the bit.
+    #[cfg(test)]
+    fn of(log: &Log) -> Self {
+        let Some(last) = log.len().checked_sub(1) else { return Self::default() };
+        if log.residual.len() != log.len() {
+            return Self::default();
+        }
+        Self {
+            energy_change_j: log.energy[last] - log.energy[0],
+            work_torque_j: log.work_torque[last],
+            dissipation_modal_j: log.dissipation_modal[last],
+            dissipation_friction_j: log.dissipation_friction[last],
+            dissipation_impact_j: log.dissipation_impact[last],
+            contact_stored_j: log.contact_potential[last] - log.contact_potential[0],
+            dissipation_contact_j: log.dissipation_contact[last],
+            residual_j: log.residual[last],
+            residual_max_j: log.residual.iter().fold(0.0, |m, r| m.max(r.abs())),
+        }
+    }
+}
+
+/// Whether `scenario` conserves energy: the law applies no torque and nothing
+/// dissipates or stores energy outside H (see [`RunSummary::energy_conserved`]).
+fn conserves_energy(scenario: &Scenario) -> bool {
+    let f = &scenario.file;
+    let (mu_s, mu_k) = f.contact.friction();
+    let surface = f.surface.shape == "none"
+        || (mu_s == 0.0
+            && mu_k == 0.0
+            && match f.contact.model.as_str() {
+                "compliant" => f.contact.damping == 0.0,
+                _ => f.contact.restitution == 1.0,
+            });
+    f.controller.kind == "none" && f.arm.link2.damping_ratio == 0.0 && surface
 }
 
 /// Figures of merit of a run, from the core's log (JSON `null`, "-" in the text,
@@ -221,10 +325,27 @@ struct Figures {
     tau_peak: [f64; 2],
     energy_first: f64,
     energy_last: f64,
-    /// |H_first|, or 1 J when H_first = 0: the scale of the energy drift.
-    energy_scale: f64,
-    /// max |H - H_first| / energy_scale over the rows.
-    energy_drift_max: f64,
+    /// The conserved energy E = H plus a compliant surface's spring energy, at the
+    /// first and the last row, J.
+    total_first: f64,
+    total_last: f64,
+    /// |E_first|, or 1 J when E_first = 0: the scale of the energy drift.
+    total_scale: f64,
+    /// max |E - E_first| / total_scale over the rows.
+    total_drift_max: f64,
+    /// Every row so far had the energy balance's columns.
+    balance_complete: bool,
+    /// The balance's columns at the last row (`contact_potential` also at the
+    /// first), and max |residual| over the rows.
+    potential_first: f64,
+    potential_last: f64,
+    work_torque_last: f64,
+    dissipation_modal_last: f64,
+    dissipation_friction_last: f64,
+    dissipation_impact_last: f64,
+    dissipation_contact_last: f64,
+    residual_last: f64,
+    residual_max: f64,
 }
 
 impl Figures {
@@ -251,25 +372,57 @@ impl Figures {
             tau_peak: [0.0; 2],
             energy_first: f64::NAN,
             energy_last: f64::NAN,
-            energy_scale: f64::NAN,
-            energy_drift_max: 0.0,
+            total_first: f64::NAN,
+            total_last: f64::NAN,
+            total_scale: f64::NAN,
+            total_drift_max: 0.0,
+            balance_complete: true,
+            potential_first: f64::NAN,
+            potential_last: f64::NAN,
+            work_torque_last: f64::NAN,
+            dissipation_modal_last: f64::NAN,
+            dissipation_friction_last: f64::NAN,
+            dissipation_impact_last: f64::NAN,
+            dissipation_contact_last: f64::NAN,
+            residual_last: f64::NAN,
+            residual_max: 0.0,
         }
     }
 
     /// Takes in every row of `log` (the rows after those of earlier calls).
     fn add(&mut self, log: &Log) {
+        let balance = log.residual.len() == log.len();
+        if !balance {
+            self.balance_complete = false;
+        }
         for i in 0..log.len() {
             let t = log.t[i];
+            // The conserved energy: H and a compliant surface's spring energy.
+            let total = log.energy[i] + log.contact_potential.get(i).copied().unwrap_or(0.0);
             if self.rows == 0 {
                 self.t_first = t;
                 self.energy_first = log.energy[i];
-                self.energy_scale = if self.energy_first != 0.0 { self.energy_first.abs() } else { 1.0 };
+                self.total_first = total;
+                self.total_scale = if total != 0.0 { total.abs() } else { 1.0 };
+                if balance {
+                    self.potential_first = log.contact_potential[i];
+                }
             }
             self.rows += 1;
             self.t_last = t;
             self.energy_last = log.energy[i];
-            self.energy_drift_max =
-                self.energy_drift_max.max((log.energy[i] - self.energy_first).abs() / self.energy_scale);
+            self.total_last = total;
+            self.total_drift_max = self.total_drift_max.max((total - self.total_first).abs() / self.total_scale);
+            if balance {
+                self.potential_last = log.contact_potential[i];
+                self.work_torque_last = log.work_torque[i];
+                self.dissipation_modal_last = log.dissipation_modal[i];
+                self.dissipation_friction_last = log.dissipation_friction[i];
+                self.dissipation_impact_last = log.dissipation_impact[i];
+                self.dissipation_contact_last = log.dissipation_contact[i];
+                self.residual_last = log.residual[i];
+                self.residual_max = self.residual_max.max(log.residual[i].abs());
+            }
             self.tip_deflection_peak = self.tip_deflection_peak.max(log.tip_deflection[i].abs());
             self.tip_deflection_last = log.tip_deflection[i].abs();
             for k in 0..2 {
@@ -311,6 +464,32 @@ impl Figures {
                 self.tangential_peak = self.tangential_peak.max(log.tangential_force[i].abs());
             }
         }
+    }
+
+    /// The energy balance at the last row so far (zeros without rows, or when a
+    /// row lacked the balance's columns), as [`Balance::of`] the whole log.
+    fn balance(&self) -> Balance {
+        if self.rows == 0 || !self.balance_complete {
+            return Balance::default();
+        }
+        Balance {
+            energy_change_j: self.energy_last - self.energy_first,
+            work_torque_j: self.work_torque_last,
+            dissipation_modal_j: self.dissipation_modal_last,
+            dissipation_friction_j: self.dissipation_friction_last,
+            dissipation_impact_j: self.dissipation_impact_last,
+            contact_stored_j: self.potential_last - self.potential_first,
+            dissipation_contact_j: self.dissipation_contact_last,
+            residual_j: self.residual_last,
+            residual_max_j: self.residual_max,
+        }
+    }
+
+    /// With a scenario that conserves energy: the drift of E = H plus a compliant
+    /// surface's spring energy over the rows so far, (final, largest), relative to
+    /// |E_first| (absolute, J, when E_first = 0); `None` without rows.
+    fn drift(&self) -> Option<(f64, f64)> {
+        (self.rows > 0).then(|| ((self.total_last - self.total_first) / self.total_scale, self.total_drift_max))
     }
 
     /// The figures of the rows so far.
@@ -375,6 +554,11 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         Ok(w) => w,
         Err(e) => return Err(target.abandon(io_err(e))),
     };
+    if args.live {
+        if let Err(e) = live(args, &scenario, &mut log) {
+            return Err(target.abandon(e));
+        }
+    }
 
     // Without periods (controller.kind = "none": a step is one integrator step)
     // the torques, zero, are recorded on the grid of controller.rate_hz (or
@@ -491,6 +675,30 @@ pub fn run(args: &Args) -> Result<(), CliError> {
             code: sig.exit_code(),
         }),
     }
+}
+
+/// Starts the live view (`--live`) and sends it a copy of every message of `log`,
+/// on channels of the log's encoding and schemas.
+#[cfg(feature = "live")]
+fn live<W: Write + Seek>(args: &Args, scenario: &Scenario, log: &mut LogWriter<W>) -> Result<(), CliError> {
+    let server = crate::live::LiveServer::start(args.bind, args.port, args.speed, scenario, log.channels())?;
+    let _ = writeln!(
+        io::stderr(),
+        "live: serving {} on ws://{} (Foxglove WebSocket protocol) at {} x real time; \
+         in the Foxglove app: Open connection, Foxglove WebSocket, ws://{}",
+        scenario.file.name,
+        server.address,
+        args.speed,
+        server.address
+    );
+    log.set_tee(Box::new(server));
+    Ok(())
+}
+
+/// Without the `live` feature: `--live` is refused.
+#[cfg(not(feature = "live"))]
+fn live<W: Write + Seek>(_: &Args, _: &Scenario, _: &mut LogWriter<W>) -> Result<(), CliError> {
+    Err(CliError::Input("--live: this flexarm was built without the `live` feature (cargo install --path crates/flexarm-cli builds it in by default)".into()))
 }
 
 /// The simulator of `args`: an external scenario plays its torque file; any other
@@ -723,8 +931,11 @@ fn summarise(
 ) -> RunSummary {
     let stats = sim.stats();
     let (e0, e1) = (figures.energy_first, figures.energy_last);
-    let scale = if e0 != 0.0 { e0.abs() } else { 1.0 };
-    let drift_max = figures.energy_drift_max;
+    let conserved = conserves_energy(scenario);
+    let (drift, drift_max) = match figures.drift() {
+        Some((drift, max)) if conserved => (Some(drift), Some(max)),
+        _ => (None, None),
+    };
     let wall_s = wall.as_secs_f64();
     RunSummary {
         scenario: args_name(scenario),
@@ -755,8 +966,10 @@ fn summarise(
         real_time_factor: if wall_s > 0.0 { stats.t / wall_s } else { f64::INFINITY },
         energy_initial_j: e0,
         energy_final_j: e1,
-        energy_drift: (e1 - e0) / scale,
+        energy_conserved: conserved,
+        energy_drift: drift,
         energy_drift_max: drift_max,
+        energy_balance: figures.balance(),
         performance: Performance { first_touch_s: stats.first_touch, ..figures.performance() },
     }
 }
@@ -794,15 +1007,35 @@ fn render(s: &RunSummary) -> String {
             num(s.real_time_factor, 3)
         ),
     );
+    let b = &s.energy_balance;
     rep.line(
         "energy",
-        format!(
-            "H = {} J -> {} J, drift {} (largest {})",
-            num(s.energy_initial_j, 10),
-            num(s.energy_final_j, 10),
-            num(s.energy_drift, 3),
-            num(s.energy_drift_max, 3)
-        ),
+        match (s.energy_drift, s.energy_drift_max) {
+            (Some(drift), Some(max)) => format!(
+                "H = {} J -> {} J, drift {} (largest {})",
+                num(s.energy_initial_j, 10),
+                num(s.energy_final_j, 10),
+                num(drift, 3),
+                num(max, 3)
+            ),
+            _ => format!(
+                "H = {} J -> {} J: change {} J = torque work {} J\n\
+                 - dissipated: modal {} J, friction {} J, impacts {} J, contact {} J\n\
+                 - stored in the contact {} J\n\
+                 + residual {} J (largest |residual| {} J)",
+                num(s.energy_initial_j, 10),
+                num(s.energy_final_j, 10),
+                num(b.energy_change_j, 6),
+                num(b.work_torque_j, 6),
+                num(b.dissipation_modal_j, 4),
+                num(b.dissipation_friction_j, 4),
+                num(b.dissipation_impact_j, 4),
+                num(b.dissipation_contact_j, 4),
+                num(b.contact_stored_j, 4),
+                num(b.residual_j, 3),
+                num(b.residual_max_j, 3)
+            ),
+        },
     );
     let p = &s.performance;
     let dash = || "-".to_string();
@@ -921,6 +1154,7 @@ mod tests {
             tangential_force: vec![0.0, -0.5, 0.25],
             slip_speed: vec![0.0; 3],
             stick: vec![false; 3],
+            ..Log::default()
         }
     }
 
@@ -942,31 +1176,87 @@ mod tests {
 
     /// Row `i` of `log` as a log of its own.
     fn row(log: &Log, i: usize) -> Log {
+        rows(log, i..i + 1)
+    }
+
+    /// Rows `r` of `log` as a log of their own (the balance's columns where the log
+    /// has them).
+    fn rows(log: &Log, r: std::ops::Range<usize>) -> Log {
         let n = log.modes;
-        let two = |v: &[f64]| v[2 * i..2 * i + 2].to_vec();
+        let one = |v: &[f64]| v.get(r.clone()).map_or(Vec::new(), <[f64]>::to_vec);
+        let two = |v: &[f64]| v[2 * r.start..2 * r.end].to_vec();
         Log {
             modes: n,
-            t: vec![log.t[i]],
+            t: one(&log.t),
             theta: two(&log.theta),
             theta_dot: two(&log.theta_dot),
-            q: log.q[n * i..n * i + n].to_vec(),
-            q_dot: log.q_dot[n * i..n * i + n].to_vec(),
+            q: log.q[n * r.start..n * r.end].to_vec(),
+            q_dot: log.q_dot[n * r.start..n * r.end].to_vec(),
             tip: two(&log.tip),
-            tip_deflection: vec![log.tip_deflection[i]],
-            energy: vec![log.energy[i]],
+            tip_deflection: one(&log.tip_deflection),
+            energy: one(&log.energy),
             tau: two(&log.tau),
             theta_desired: two(&log.theta_desired),
             lambda: two(&log.lambda),
             lambda_desired: two(&log.lambda_desired),
-            phase: vec![log.phase[i]],
-            in_contact: vec![log.in_contact[i]],
-            normal_force: vec![log.normal_force[i]],
-            radius_error: vec![log.radius_error[i]],
-            gap: vec![log.gap[i]],
-            tangential_force: vec![log.tangential_force[i]],
-            slip_speed: vec![log.slip_speed[i]],
-            stick: vec![log.stick[i]],
+            phase: log.phase[r.clone()].to_vec(),
+            in_contact: log.in_contact[r.clone()].to_vec(),
+            normal_force: one(&log.normal_force),
+            radius_error: one(&log.radius_error),
+            gap: one(&log.gap),
+            tangential_force: one(&log.tangential_force),
+            slip_speed: one(&log.slip_speed),
+            stick: log.stick[r.clone()].to_vec(),
+            work_torque: one(&log.work_torque),
+            dissipation_modal: one(&log.dissipation_modal),
+            dissipation_friction: one(&log.dissipation_friction),
+            dissipation_impact: one(&log.dissipation_impact),
+            contact_potential: one(&log.contact_potential),
+            dissipation_contact: one(&log.dissipation_contact),
+            residual: one(&log.residual),
         }
+    }
+
+    /// The energy drift of a whole `log` as `flexarm run` computed it before it
+    /// streamed (E = H plus the spring energy): (final, largest).
+    fn whole_log_drift(log: &Log) -> (f64, f64) {
+        let total = |i: usize| log.energy[i] + log.contact_potential.get(i).copied().unwrap_or(0.0);
+        let t0 = total(0);
+        let scale = if t0 != 0.0 { t0.abs() } else { 1.0 };
+        let max = (0..log.len()).map(|i| (total(i) - t0).abs() / scale).fold(0.0, f64::max);
+        ((total(log.len() - 1) - t0) / scale, max)
+    }
+
+    #[test]
+    fn the_energy_balance_and_drift_fed_row_by_row_equal_the_whole_logs() {
+        let mut l = log();
+        l.energy = vec![2.0, 1.5, 1.25];
+        l.work_torque = vec![0.0, 0.1, 0.3];
+        l.dissipation_modal = vec![0.0, 0.2, 0.5];
+        l.dissipation_friction = vec![0.0, 0.05, 0.125];
+        l.dissipation_impact = vec![0.0, 0.25, 0.25];
+        l.contact_potential = vec![0.5, 0.75, 0.625];
+        l.dissipation_contact = vec![0.0, 0.01, 0.02];
+        l.residual = vec![0.0, -3e-9, 1e-9];
+        let mut f = Figures::new(true, true);
+        for i in 0..l.len() {
+            f.add(&row(&l, i));
+        }
+        let b = f.balance();
+        assert_eq!(b, Balance::of(&l));
+        assert_eq!((b.energy_change_j, b.contact_stored_j, b.residual_j, b.residual_max_j), (-0.75, 0.125, 1e-9, 3e-9));
+        assert_eq!(f.drift(), Some(whole_log_drift(&l)));
+        // In two pieces, as the run streams them: the same, to the bit.
+        let mut g = Figures::new(true, true);
+        g.add(&rows(&l, 0..1));
+        g.add(&rows(&l, 1..3));
+        assert_eq!((g.balance(), g.drift()), (b, f.drift()));
+        assert_eq!(g.performance(), f.performance());
+        // A log without the balance's columns (read back from an older file): zeros.
+        let mut h = Figures::new(false, false);
+        h.add(&log());
+        assert_eq!(h.balance(), Balance::default());
+        assert_eq!(Figures::new(false, false).drift(), None);
     }
 
     #[test]
