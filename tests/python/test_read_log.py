@@ -46,7 +46,7 @@ def test_the_default_encoding_is_protobuf_with_the_json_names(paper_log: tuple[P
     names = {c.topic: summary.schemas[c.schema_id].name for c in summary.channels.values()}
     assert names == {"/arm/state": "flexarm.State", "/arm/control": "flexarm.Control",
                      "/arm/contact": "flexarm.Contact", "/arm/scene": "foxglove.SceneUpdate",
-                     "/arm/energy": "flexarm.Energy"}
+                     "/arm/surface": "foxglove.SceneUpdate", "/arm/energy": "flexarm.Energy"}
     for c in summary.channels.values():
         assert c.message_encoding == "protobuf"
         assert summary.schemas[c.schema_id].encoding == "protobuf"
@@ -80,11 +80,12 @@ def test_the_reference_protobuf_decoder_reads_the_messages(paper_log: tuple[Path
                         pending.remove(fd)
                 classes[channel.topic] = message_factory.GetMessageClass(pool.FindMessageTypeByName(schema.name))
             msg = classes[channel.topic].FromString(message.data)
-            if channel.topic == "/arm/scene":
-                (arm, surface) = msg.entities
-                assert arm.id == "arm" and arm.frame_id == "base" and surface.id == "surface"
-                assert len(arm.lines[0].points) == 21 and len(surface.lines[0].points) == 72
-                assert arm.timestamp.seconds * 1_000_000_000 + arm.timestamp.nanos == message.log_time
+            if channel.topic in ("/arm/scene", "/arm/surface"):
+                (entity,) = msg.entities
+                points = {"/arm/scene": 21, "/arm/surface": 72}[channel.topic]
+                assert entity.id == channel.topic.removeprefix("/arm/").replace("scene", "arm")
+                assert entity.frame_id == "base" and len(entity.lines[0].points) == points
+                assert entity.timestamp.seconds * 1_000_000_000 + entity.timestamp.nanos == message.log_time
                 continue
             fields = decoded.setdefault(channel.topic, {})
             for field in msg.DESCRIPTOR.fields:

@@ -90,8 +90,11 @@ def test_cli_log_of_the_wall_matches_python_and_its_schemas(tmp_path: Path, wall
                 for key, value in data.items():
                     contact.setdefault(key, []).append(value)
             elif channel.topic == "/arm/scene":
+                assert [e["id"] for e in data["entities"]] == ["arm"], "the arm alone"
+            elif channel.topic == "/arm/surface":
                 scenes += 1
-                (surface,) = [e for e in data["entities"] if e["id"] == "surface"]
+                (surface,) = data["entities"]
+                assert surface["id"] == "surface"
                 (line,) = surface["lines"]
                 assert line["type"] == 0 and [p["x"] for p in line["points"]] == [0.7, 0.7]
     assert scenes > 0

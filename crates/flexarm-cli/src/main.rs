@@ -13,6 +13,7 @@ mod interrupt;
 #[cfg(feature = "live")]
 mod live;
 mod log_file;
+mod log_thread;
 mod mcap_log;
 mod output;
 

@@ -27,10 +27,14 @@
 //!   `work_torque`, `dissipation_modal`, `dissipation_friction`,
 //!   `dissipation_impact`, `contact_potential`, `dissipation_contact` and the
 //!   `residual`, J.
-//! - `/arm/scene` (`foxglove.SceneUpdate`): the bent arm as a line strip (and the
-//!   surface: a circle as a line loop about its centre, a line as a segment across
-//!   the arm's reach) every k-th row, k chosen for about [`SCENE_RATE_HZ`], to keep
-//!   the log small.
+//! - `/arm/scene` (`foxglove.SceneUpdate`): the bent arm as a line strip every k-th
+//!   row, k chosen for about [`SCENE_RATE_HZ`], to keep the log small.
+//! - `/arm/surface` (`foxglove.SceneUpdate`): a channel only with a surface, its
+//!   drawing (a circle as a line loop about its centre, a line as a segment across
+//!   the arm's reach), entity lifetime 0 (shown until replaced), once every
+//!   [`SURFACE_PERIOD_S`] of simulated time from the first row: the surface never
+//!   changes, and a viewer that seeks or connects late draws it within that time.
+//!   (It was an entity of every `/arm/scene` message before: 45 % of the file.)
 //!
 //! The metadata record `scenario` holds the scenario text; the scenario file is also
 //! an attachment. The summary section and its indexes are the mcap writer's default.
@@ -38,13 +42,14 @@
 use flexarm_core::constraint::{Shape, Surface};
 use flexarm_core::sim::Log;
 use flexarm_core::{Model, Scenario};
-pub use flexarm_log::Encoding;
 use flexarm_log::proto;
+pub use flexarm_log::Encoding;
 use foxglove::messages as fox;
 use foxglove::Encode as _;
 use mcap::records::{MessageHeader, Metadata};
+pub use mcap::Compression;
+use mcap::{Attachment, WriteOptions, Writer};
 use prost::Message as _;
-use mcap::{Attachment, Compression, WriteOptions, Writer};
 use serde::Serialize;
 use serde_json::{json, Value};
 use std::borrow::Cow;
@@ -53,17 +58,19 @@ use std::io::{Seek, Write};
 
 /// Target rate of `/arm/scene` messages, Hz (Foxglove's 3D panel needs no more).
 pub const SCENE_RATE_HZ: f64 = 50.0;
+/// Simulated time between two `/arm/surface` messages, s.
+pub const SURFACE_PERIOD_S: f64 = 1.0;
 /// Points of the line strip along link 2 (joint 2 to the tip, inclusive).
 const LINK2_POINTS: usize = 20;
 /// Vertices of the surface circle's line loop.
 const CIRCLE_POINTS: usize = 72;
 
-pub use flexarm_log::{CONTACT_TOPIC, CONTROL_TOPIC, ENERGY_TOPIC, SCENE_TOPIC, STATE_TOPIC};
+pub use flexarm_log::{CONTACT_TOPIC, CONTROL_TOPIC, ENERGY_TOPIC, SCENE_TOPIC, STATE_TOPIC, SURFACE_TOPIC};
 
 /// Where a copy of every message goes as it is written (the live view): the topic,
 /// the log time (ns) and the bytes written to the file, in the log's encoding (see
 /// [`LogWriter::channels`] for each topic's encoding and schema).
-pub trait Tee {
+pub trait Tee: Send {
     /// One message.
     fn publish(&mut self, topic: &'static str, log_time: u64, data: &[u8]);
 }
@@ -246,8 +253,10 @@ pub struct LogWriter<W: Write + Seek> {
     scene_channel: u16,
     contact_channel: Option<u16>,
     energy_channel: u16,
-    /// Next sequence number per channel: state, control, scene, contact, energy.
-    sequence: [u32; 5],
+    surface_channel: Option<u16>,
+    /// Next sequence number per channel: state, control, scene, contact, energy,
+    /// surface.
+    sequence: [u32; 6],
     /// The channels as registered, in the order of `new`.
     channels: Vec<ChannelSpec>,
     /// A copy of every message, if any.
@@ -261,6 +270,8 @@ pub struct LogWriter<W: Write + Seek> {
     rows_total: u64,
     /// A scene message every this many rows (>= 1).
     scene_every: usize,
+    /// A surface message every this many rows (>= 1).
+    surface_every: usize,
     /// The surface is a circle: `/arm/contact` carries `radius_error`.
     circle: bool,
     /// Reused serialisation buffer.
@@ -280,6 +291,8 @@ pub struct LogWriter<W: Write + Seek> {
     /// Protobuf only: the scene, built once; each row changes its stamps and the
     /// arm's points.
     pb_scene: fox::SceneUpdate,
+    /// Protobuf only: the surface's scene, built once (its stamps change).
+    pb_surface: fox::SceneUpdate,
 }
 
 /// Counts of what a finished log holds.
@@ -294,9 +307,27 @@ impl<W: Write + Seek> LogWriter<W> {
     /// record and the scenario file attachment (named after `scenario.path`).
     /// `encoding` chooses the messages' encoding for every channel.
     pub fn new(w: W, scenario: &Scenario, model: &Model, encoding: Encoding) -> mcap::McapResult<Self> {
+        Self::with_compression(w, scenario, model, encoding, Some(Compression::Zstd))
+    }
+
+    /// [`LogWriter::new`] with the chunks' compression chosen (`flexarm run
+    /// --compression`): zstd level 1 (the default), lz4, or none.
+    pub fn with_compression(
+        w: W,
+        scenario: &Scenario,
+        model: &Model,
+        encoding: Encoding,
+        compression: Option<Compression>,
+    ) -> mcap::McapResult<Self> {
         let mut writer = WriteOptions::new()
-            // Without the zstd feature the default is no compression at all.
-            .compression(Some(Compression::Lz4))
+            .compression(compression)
+            // zstd level 1: 0.88 of lz4's file for about a quarter more writing;
+            // level 3 (zstd's default) saves 3 % more for 2.5 times the writing
+            // (docs/performance.md, "The log"). On one thread: `flexarm run`
+            // writes on a thread of its own already, and zstd's workers would
+            // compete with the simulation for the cores.
+            .compression_level(if matches!(compression, Some(Compression::Zstd)) { 1 } else { 0 })
+            .compression_threads(0)
             .profile("")
             .create(w)?;
         let n = model.modes();
@@ -334,10 +365,19 @@ impl<W: Write + Seek> LogWriter<W> {
             add(&mut writer, &mut channels, "foxglove.SceneUpdate", |_| scene_update_schema(), SCENE_TOPIC)?;
         let energy_channel = add(&mut writer, &mut channels, "flexarm.Energy", |_| energy_schema(), ENERGY_TOPIC)?;
         let surface = &scenario.file.surface;
-        let contact_channel = if surface.shape != "none" {
-            Some(add(&mut writer, &mut channels, "flexarm.Contact", |_| contact_schema(), CONTACT_TOPIC)?)
+        let (contact_channel, surface_channel) = if surface.shape != "none" {
+            (
+                Some(add(&mut writer, &mut channels, "flexarm.Contact", |_| contact_schema(), CONTACT_TOPIC)?),
+                Some(add(
+                    &mut writer,
+                    &mut channels,
+                    "foxglove.SceneUpdate",
+                    |_| scene_update_schema(),
+                    SURFACE_TOPIC,
+                )?),
+            )
         } else {
-            None
+            (None, None)
         };
 
         // The scenario: its text as metadata, its file as an attachment.
@@ -363,6 +403,7 @@ impl<W: Write + Seek> LogWriter<W> {
 
         let log_rate = scenario.file.sim.log_rate_hz;
         let scene_every = (log_rate / SCENE_RATE_HZ).round().max(1.0) as usize;
+        let surface_every = (log_rate * SURFACE_PERIOD_S).round().max(1.0) as usize;
         let surface = surface.surface();
         let circle = matches!(surface.map(|s| s.shape), Some(Shape::Circle { .. }));
         let reach = model.params.link1.length + model.params.link2.length;
@@ -370,7 +411,9 @@ impl<W: Write + Seek> LogWriter<W> {
             None => (Vec::new(), 0),
             Some(s) => surface_drawing(&s, reach),
         };
-        let pb_scene = proto_scene(LINK2_POINTS + 1, &surface_points, surface_kind);
+        let pb_scene = proto_scene("arm", 0, vec![fox::Point3 { x: 0.0, y: 0.0, z: 0.0 }; LINK2_POINTS + 1], ARM_LINE);
+        let pb_points = surface_points.iter().map(|p| fox::Point3 { x: p.x, y: p.y, z: p.z }).collect();
+        let pb_surface = proto_scene("surface", surface_kind, pb_points, SURFACE_LINE);
         Ok(Self {
             writer,
             encoding,
@@ -379,13 +422,15 @@ impl<W: Write + Seek> LogWriter<W> {
             scene_channel,
             contact_channel,
             energy_channel,
-            sequence: [0; 5],
+            surface_channel,
+            sequence: [0; 6],
             channels,
             tee: None,
             energy_first: None,
             rows_written: 0,
             rows_total: 0,
             scene_every,
+            surface_every,
             circle,
             buf: Vec::with_capacity(1024),
             arm_points: vec![Point3 { x: 0.0, y: 0.0, z: 0.0 }; LINK2_POINTS + 1],
@@ -395,6 +440,7 @@ impl<W: Write + Seek> LogWriter<W> {
             pb_control: proto::Control::default(),
             pb_contact: proto::Contact::default(),
             pb_scene,
+            pb_surface,
         })
     }
 
@@ -418,8 +464,8 @@ impl<W: Write + Seek> LogWriter<W> {
     }
 
     /// Writes the rows of `log` not written yet (`/arm/state`, `/arm/control`, with a
-    /// surface `/arm/contact`, `/arm/energy`, and every k-th row since the start
-    /// `/arm/scene`).
+    /// surface `/arm/contact`, `/arm/energy`, every k-th row since the start
+    /// `/arm/scene`, and with a surface `/arm/surface` once per [`SURFACE_PERIOD_S`]).
     pub fn write_new_rows(&mut self, model: &Model, log: &Log) -> mcap::McapResult<()> {
         let n = log.modes;
         let mut a = vec![0.0; 2 + n];
@@ -434,6 +480,9 @@ impl<W: Write + Seek> LogWriter<W> {
                 a[..2].copy_from_slice(&log.theta[2 * i..2 * i + 2]);
                 a[2..].copy_from_slice(&log.q[n * i..n * i + n]);
                 self.write_scene(model, t, &a)?;
+            }
+            if self.surface_channel.is_some() && self.rows_total % self.surface_every as u64 == 0 {
+                self.write_surface(time)?;
             }
             self.rows_written = i + 1;
             self.rows_total += 1;
@@ -593,8 +642,7 @@ impl<W: Write + Seek> LogWriter<W> {
         Ok((self.writer.into_inner(), counts))
     }
 
-    /// The bent arm at `a` as a line strip from the base through joint 2 along link 2
-    /// (and the surface: a circle as a line loop, a line as a segment).
+    /// The bent arm at `a` as a line strip from the base through joint 2 along link 2.
     fn write_scene(&mut self, model: &Model, t: f64, a: &[f64]) -> mcap::McapResult<()> {
         let l2 = model.params.link2.length;
         // arm_points[0] stays at the base (joint 1); point_position(a, 0) is joint 2.
@@ -604,70 +652,42 @@ impl<W: Write + Seek> LogWriter<W> {
             *p = Point3 { x: px, y: py, z: 0.0 };
         }
         let ns = log_time_ns(t);
-        if self.encoding == Encoding::Protobuf {
-            return self.write_proto_scene(ns);
-        }
-        let stamp = || Time { sec: (ns / 1_000_000_000) as u32, nsec: (ns % 1_000_000_000) as u32 };
-        let line = |kind, points, thickness, color| LinePrimitive {
-            kind,
-            pose: Pose {
-                position: Point3 { x: 0.0, y: 0.0, z: 0.0 },
-                orientation: Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 },
-            },
-            thickness,
-            scale_invariant: false,
-            points,
-            color,
-            colors: [],
-            indices: [],
-        };
-        let entity = |id, lines| SceneEntity {
-            timestamp: stamp(),
-            frame_id: FRAME_ID,
-            id,
-            lifetime: Time { sec: 0, nsec: 0 },
-            frame_locked: false,
-            metadata: [],
-            arrows: [],
-            cubes: [],
-            spheres: [],
-            cylinders: [],
-            lines,
-            triangles: [],
-            texts: [],
-            models: [],
-        };
-        let mut entities =
-            vec![entity("arm", vec![line(0, &self.arm_points, 0.01, Color { r: 0.2, g: 0.5, b: 1.0, a: 1.0 })])];
-        if !self.surface_points.is_empty() {
-            entities.push(entity(
-                "surface",
-                vec![line(self.surface_kind, &self.surface_points, 0.005, Color { r: 0.6, g: 0.6, b: 0.6, a: 1.0 })],
-            ));
-        }
-        let update = SceneUpdate { deletions: [], entities };
         self.buf.clear();
-        serde_json::to_writer(&mut self.buf, &update).expect("a scene serialises");
+        match self.encoding {
+            Encoding::Protobuf => {
+                set_stamps(&mut self.pb_scene, ns);
+                for (p, q) in self.pb_scene.entities[0].lines[0].points.iter_mut().zip(&self.arm_points) {
+                    *p = fox::Point3 { x: q.x, y: q.y, z: q.z };
+                }
+                self.pb_scene.encode_raw(&mut self.buf);
+            }
+            Encoding::Json => {
+                let update = json_scene(ns, "arm", 0, &self.arm_points, ARM_LINE);
+                serde_json::to_writer(&mut self.buf, &update).expect("a scene serialises");
+            }
+        }
         self.write_buf(2, ns)
     }
 
-    /// The scene at log time `ns` as the SDK's protobuf `SceneUpdate`: the stamps
-    /// and the arm's points of the message built once changed in place.
-    fn write_proto_scene(&mut self, ns: u64) -> mcap::McapResult<()> {
-        let stamp = fox::Timestamp::new((ns / 1_000_000_000) as u32, (ns % 1_000_000_000) as u32);
-        for entity in &mut self.pb_scene.entities {
-            entity.timestamp = Some(stamp.clone());
-        }
-        for (p, q) in self.pb_scene.entities[0].lines[0].points.iter_mut().zip(&self.arm_points) {
-            *p = fox::Point3 { x: q.x, y: q.y, z: q.z };
-        }
+    /// The surface's drawing (a circle as a line loop, a line as a segment) at log
+    /// time `ns`.
+    fn write_surface(&mut self, ns: u64) -> mcap::McapResult<()> {
         self.buf.clear();
-        self.pb_scene.encode_raw(&mut self.buf);
-        self.write_buf(2, ns)
+        match self.encoding {
+            Encoding::Protobuf => {
+                set_stamps(&mut self.pb_surface, ns);
+                self.pb_surface.encode_raw(&mut self.buf);
+            }
+            Encoding::Json => {
+                let update = json_scene(ns, "surface", self.surface_kind, &self.surface_points, SURFACE_LINE);
+                serde_json::to_writer(&mut self.buf, &update).expect("a scene serialises");
+            }
+        }
+        self.write_buf(5, ns)
     }
 
     /// Serialises `msg` into the reused buffer and writes it on channel `which`
-    /// (0 state, 1 control, 2 scene, 3 contact, 4 energy).
+    /// (0 state, 1 control, 2 scene, 3 contact, 4 energy, 5 surface).
     fn write_json<T: Serialize>(&mut self, which: usize, time: u64, msg: &T) -> mcap::McapResult<()> {
         self.buf.clear();
         // Serialising these plain structs cannot fail (non-finite floats become null).
@@ -676,13 +696,18 @@ impl<W: Write + Seek> LogWriter<W> {
     }
 
     /// Writes the reused buffer as a message on channel `which` (0 state, 1 control,
-    /// 2 scene, 3 contact, 4 energy) at log time `time`, and hands a copy to the tee.
+    /// 2 scene, 3 contact, 4 energy, 5 surface) at log time `time`, and hands a copy
+    /// to the tee.
     fn write_buf(&mut self, which: usize, time: u64) -> mcap::McapResult<()> {
         let (channel_id, topic) = match which {
             0 => (self.state_channel, STATE_TOPIC),
             1 => (self.control_channel, CONTROL_TOPIC),
             2 => (self.scene_channel, SCENE_TOPIC),
             4 => (self.energy_channel, ENERGY_TOPIC),
+            5 => match self.surface_channel {
+                Some(id) => (id, SURFACE_TOPIC),
+                None => return Ok(()),
+            },
             _ => match self.contact_channel {
                 Some(id) => (id, CONTACT_TOPIC),
                 None => return Ok(()),
@@ -698,11 +723,68 @@ impl<W: Write + Seek> LogWriter<W> {
     }
 }
 
-/// The protobuf scene of the JSON one (`write_scene`): the arm as a line strip of
-/// `arm_points` points (zeros here, set per message) and the surface's drawing,
-/// with every field the JSON writes (empty lists are no bytes in protobuf).
-fn proto_scene(arm_points: usize, surface_points: &[Point3], surface_kind: u8) -> fox::SceneUpdate {
-    let line = |kind: u8, points: Vec<fox::Point3>, thickness, color| fox::LinePrimitive {
+/// Thickness (m) and colour (RGBA) of a scene line.
+type LineStyle = (f64, [f64; 4]);
+/// The arm's line: 1 cm, blue.
+const ARM_LINE: LineStyle = (0.01, [0.2, 0.5, 1.0, 1.0]);
+/// The surface's line: 5 mm, grey.
+const SURFACE_LINE: LineStyle = (0.005, [0.6, 0.6, 0.6, 1.0]);
+
+/// Sets the stamps of every entity of `update` to log time `ns`.
+fn set_stamps(update: &mut fox::SceneUpdate, ns: u64) {
+    let stamp = fox::Timestamp::new((ns / 1_000_000_000) as u32, (ns % 1_000_000_000) as u32);
+    for entity in &mut update.entities {
+        entity.timestamp = Some(stamp.clone());
+    }
+}
+
+/// A JSON `SceneUpdate` of one entity `id` at log time `ns`: one line of type
+/// `kind` (0 line strip, 1 line loop) through `points`, in frame [`FRAME_ID`].
+fn json_scene<'a>(
+    ns: u64,
+    id: &'a str,
+    kind: u8,
+    points: &'a [Point3],
+    (thickness, [r, g, b, a]): LineStyle,
+) -> SceneUpdate<'a> {
+    let stamp = Time { sec: (ns / 1_000_000_000) as u32, nsec: (ns % 1_000_000_000) as u32 };
+    let line = LinePrimitive {
+        kind,
+        pose: Pose {
+            position: Point3 { x: 0.0, y: 0.0, z: 0.0 },
+            orientation: Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 },
+        },
+        thickness,
+        scale_invariant: false,
+        points,
+        color: Color { r, g, b, a },
+        colors: [],
+        indices: [],
+    };
+    let entity = SceneEntity {
+        timestamp: stamp,
+        frame_id: FRAME_ID,
+        id,
+        lifetime: Time { sec: 0, nsec: 0 },
+        frame_locked: false,
+        metadata: [],
+        arrows: [],
+        cubes: [],
+        spheres: [],
+        cylinders: [],
+        lines: vec![line],
+        triangles: [],
+        texts: [],
+        models: [],
+    };
+    SceneUpdate { deletions: [], entities: vec![entity] }
+}
+
+/// The protobuf form of [`json_scene`] (stamps zero here, set per message by
+/// [`set_stamps`]), with every field the JSON writes (empty lists are no bytes in
+/// protobuf).
+fn proto_scene(id: &str, kind: u8, points: Vec<fox::Point3>, (thickness, [r, g, b, a]): LineStyle) -> fox::SceneUpdate {
+    let line = fox::LinePrimitive {
         r#type: i32::from(kind),
         pose: Some(fox::Pose {
             position: Some(fox::Vector3 { x: 0.0, y: 0.0, z: 0.0 }),
@@ -711,11 +793,11 @@ fn proto_scene(arm_points: usize, surface_points: &[Point3], surface_kind: u8) -
         thickness,
         scale_invariant: false,
         points,
-        color: Some(color),
+        color: Some(fox::Color { r, g, b, a }),
         colors: Vec::new(),
         indices: Vec::new(),
     };
-    let entity = |id: &str, line| fox::SceneEntity {
+    let entity = fox::SceneEntity {
         timestamp: Some(fox::Timestamp::new(0, 0)),
         frame_id: FRAME_ID.to_string(),
         id: id.to_string(),
@@ -724,14 +806,7 @@ fn proto_scene(arm_points: usize, surface_points: &[Point3], surface_kind: u8) -
         lines: vec![line],
         ..Default::default()
     };
-    let zero = fox::Point3 { x: 0.0, y: 0.0, z: 0.0 };
-    let mut entities =
-        vec![entity("arm", line(0, vec![zero; arm_points], 0.01, fox::Color { r: 0.2, g: 0.5, b: 1.0, a: 1.0 }))];
-    if !surface_points.is_empty() {
-        let points = surface_points.iter().map(|p| fox::Point3 { x: p.x, y: p.y, z: p.z }).collect();
-        entities.push(entity("surface", line(surface_kind, points, 0.005, fox::Color { r: 0.6, g: 0.6, b: 0.6, a: 1.0 })));
-    }
-    fox::SceneUpdate { deletions: Vec::new(), entities }
+    fox::SceneUpdate { deletions: Vec::new(), entities: vec![entity] }
 }
 
 /// The scene's drawing of `surface` for an arm of reach `reach` (l1 + l2, m): a
@@ -1023,11 +1098,16 @@ mod tests {
     fn the_scene_schema_is_the_sdks() {
         let schema = fox::SceneUpdate::get_schema().unwrap();
         assert_eq!((schema.name.as_str(), schema.encoding.as_str()), ("foxglove.SceneUpdate", "protobuf"));
-        let scene = proto_scene(LINK2_POINTS + 1, &[Point3 { x: 1.0, y: 0.0, z: 0.0 }; 3], 1);
+        let points = vec![fox::Point3 { x: 1.0, y: 0.0, z: 0.0 }; 3];
+        let mut scene = proto_scene("surface", 1, points, SURFACE_LINE);
+        set_stamps(&mut scene, 2_500_000_000);
         let back = fox::SceneUpdate::decode(&scene.encode_to_vec()[..]).unwrap();
         assert_eq!(back, scene);
-        assert_eq!(back.entities[0].lines[0].points.len(), 21);
-        assert_eq!((back.entities[1].id.as_str(), back.entities[1].lines[0].r#type), ("surface", 1));
+        assert_eq!(back.entities.len(), 1);
+        let entity = &back.entities[0];
+        assert_eq!((entity.id.as_str(), entity.lines[0].r#type, entity.lines[0].points.len()), ("surface", 1, 3));
+        assert_eq!(entity.timestamp, Some(fox::Timestamp::new(2, 500_000_000)));
+        assert_eq!(entity.lifetime, Some(fox::Duration::new(0, 0)), "shown until replaced");
     }
 
     #[test]

@@ -35,7 +35,16 @@ fn run_free_vibration_writes_a_log_that_exports_to_the_expected_csv() {
     assert!(summary["messages"].get("/arm/contact").is_none(), "no surface, no contact channel");
     // No controller, no surface: no tracking or force figures; deflection and torques
     // from the log (zero torque, the initial 2 mm bend of mode 1 and more).
-    for key in ["theta_error_max_rad", "contact_time_s", "normal_force_mean_n", "normal_force_final_n", "lambda_error_mean", "lambda_error_final", "gap_min_m", "tangential_force_peak_n"] {
+    for key in [
+        "theta_error_max_rad",
+        "contact_time_s",
+        "normal_force_mean_n",
+        "normal_force_final_n",
+        "lambda_error_mean",
+        "lambda_error_final",
+        "gap_min_m",
+        "tangential_force_peak_n",
+    ] {
         assert!(summary[key].is_null(), "{key}: {}", summary[key]);
     }
     assert_eq!(summary["tau_peak_nm"], serde_json::json!([0.0, 0.0]));
@@ -56,10 +65,35 @@ fn run_free_vibration_writes_a_log_that_exports_to_the_expected_csv() {
 
     let (header, cells) = parse_csv(&text);
     let names = [
-        "t", "theta_1", "theta_2", "theta_dot_1", "theta_dot_2", "q_1", "q_2", "q_dot_1", "q_dot_2", "tip_x", "tip_y",
-        "tip_deflection", "energy", "tau_1", "tau_2", "theta_desired_1", "theta_desired_2", "lambda_1", "lambda_2",
-        "lambda_desired_1", "lambda_desired_2", "phase", "work_torque", "dissipation_modal", "dissipation_friction",
-        "dissipation_impact", "contact_potential", "dissipation_contact", "residual",
+        "t",
+        "theta_1",
+        "theta_2",
+        "theta_dot_1",
+        "theta_dot_2",
+        "q_1",
+        "q_2",
+        "q_dot_1",
+        "q_dot_2",
+        "tip_x",
+        "tip_y",
+        "tip_deflection",
+        "energy",
+        "tau_1",
+        "tau_2",
+        "theta_desired_1",
+        "theta_desired_2",
+        "lambda_1",
+        "lambda_2",
+        "lambda_desired_1",
+        "lambda_desired_2",
+        "phase",
+        "work_torque",
+        "dissipation_modal",
+        "dissipation_friction",
+        "dissipation_impact",
+        "contact_potential",
+        "dissipation_contact",
+        "residual",
     ];
     assert_eq!(header, names, "no surface: no contact columns; the energy balance's");
     // duration * log_rate_hz + 1 rows: both ends sampled.
@@ -67,12 +101,15 @@ fn run_free_vibration_writes_a_log_that_exports_to_the_expected_csv() {
     let col = |n: &str| column(&header, n);
     let phase = col("phase");
     assert!(cells.iter().all(|r| r[phase] == "free"), "no controller: phase \"free\"");
-    let rows: Vec<Vec<f64>> =
-        cells.iter().map(|r| r.iter().enumerate().map(|(j, c)| if j == phase { 0.0 } else { number(c) }).collect()).collect();
+    let rows: Vec<Vec<f64>> = cells
+        .iter()
+        .map(|r| r.iter().enumerate().map(|(j, c)| if j == phase { 0.0 } else { number(c) }).collect())
+        .collect();
     for (i, r) in rows.iter().enumerate() {
         assert!((r[col("t")] - i as f64 / 500.0).abs() < 1e-12, "row {i}: t = {}", r[col("t")]);
         assert_eq!([r[col("tau_1")], r[col("tau_2")]], [0.0, 0.0], "free motion: zero torque");
-        for c in ["theta_desired_1", "theta_desired_2", "lambda_1", "lambda_2", "lambda_desired_1", "lambda_desired_2"] {
+        for c in ["theta_desired_1", "theta_desired_2", "lambda_1", "lambda_2", "lambda_desired_1", "lambda_desired_2"]
+        {
             assert_eq!(r[col(c)], 0.0, "no controller: {c} = 0");
         }
     }
@@ -154,7 +191,10 @@ fn a_diverging_run_exits_1_with_its_log_closed() {
     assert_eq!(out.status.code(), Some(1), "stderr: {}", stderr(&out));
     let err = stderr(&out);
     // The divergence bound (tip deflection beyond the link) stops it first.
-    assert!(err.starts_with("error: ") && err.contains("diverged") && err.contains("t = ") && !err.contains("panicked"), "{err}");
+    assert!(
+        err.starts_with("error: ") && err.contains("diverged") && err.contains("t = ") && !err.contains("panicked"),
+        "{err}"
+    );
     let summary: Value = serde_json::from_slice(&out.stdout).expect("the summary is JSON");
     assert_eq!(summary["status"], "failed");
     let samples = summary["samples"].as_u64().unwrap();
@@ -181,7 +221,10 @@ fn export_of_a_file_that_is_not_mcap_is_bad_input() {
 /// The free-vibration example lengthened to 1000 s of simulated time (minutes of
 /// wall time), with a 100 Hz log: a run to interrupt.
 fn long_scenario(dir: &TempDir) -> PathBuf {
-    let text = example_with("free-vibration.toml", &[("duration =", "duration = 1000.0"), ("log_rate_hz =", "log_rate_hz = 100.0")]);
+    let text = example_with(
+        "free-vibration.toml",
+        &[("duration =", "duration = 1000.0"), ("log_rate_hz =", "log_rate_hz = 100.0")],
+    );
     let path = dir.join("long.toml");
     std::fs::write(&path, text).unwrap();
     path
@@ -352,9 +395,16 @@ fn export_rows_equal_the_simulators_log_bit_for_bit() {
         0.2,
     );
     std::fs::write(dir.join("bits.toml"), &text).unwrap();
-    for encoding in ["protobuf", "json"] {
-        let out = flexarm_in(&dir.0, &["run", "bits.toml", "-o", "bits.mcap", "--force", "--encoding", encoding]);
+    // Every encoding with every chunk compression (zstd the default).
+    for (encoding, compression) in [("protobuf", "zstd"), ("json", "zstd"), ("protobuf", "lz4"), ("protobuf", "none")] {
+        let out = flexarm_in(
+            &dir.0,
+            &["run", "bits.toml", "-o", "bits.mcap", "--force", "--encoding", encoding, "--compression", compression],
+        );
         assert_eq!(out.status.code(), Some(0), "stderr: {}", stderr(&out));
+        let (summary, _) = read_summary(&dir.join("bits.mcap"));
+        let want = if compression == "none" { "" } else { compression };
+        assert!(summary.chunk_indexes.iter().all(|c| c.compression == want), "{compression}");
         let exported = flexarm_in(&dir.0, &["export", "bits.mcap"]);
         assert_eq!(exported.status.code(), Some(0), "stderr: {}", stderr(&exported));
         assert_export_is_the_log(&text, &String::from_utf8(exported.stdout).unwrap(), encoding);

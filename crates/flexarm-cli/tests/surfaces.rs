@@ -51,7 +51,8 @@ const WALL: &str = "shape = \"line\"\npoint = [0.7, 0.0]\nnormal = [1.0, 0.0]\ns
 /// read its messages as JSON; export and plot read either encoding).
 fn run(dir: &TempDir, name: &str, text: &str) {
     std::fs::write(dir.join(&format!("{name}.toml")), text).unwrap();
-    let out = flexarm_in(&dir.0, &["run", &format!("{name}.toml"), "-o", &format!("{name}.mcap"), "--encoding", "json"]);
+    let out =
+        flexarm_in(&dir.0, &["run", &format!("{name}.toml"), "-o", &format!("{name}.mcap"), "--encoding", "json"]);
     assert_eq!(out.status.code(), Some(0), "stderr: {}", stderr(&out));
 }
 
@@ -66,13 +67,32 @@ fn messages(path: &Path, topic: &str) -> Vec<Value> {
         .collect()
 }
 
-/// The surface entity's line of a `/arm/scene` message.
+/// The surface entity's line of a `/arm/surface` message (the only entity there;
+/// `/arm/scene` draws the arm alone).
 fn scene_surface(scene: &Value) -> &Value {
     let entities = scene["entities"].as_array().unwrap();
-    let surface = entities.iter().find(|e| e["id"] == "surface").expect("a surface entity");
+    assert_eq!(entities.len(), 1, "{scene}");
+    let surface = &entities[0];
+    assert_eq!(surface["id"], "surface");
+    assert_eq!(surface["lifetime"], serde_json::json!({"sec": 0, "nsec": 0}), "shown until replaced");
     let lines = surface["lines"].as_array().unwrap();
     assert_eq!(lines.len(), 1);
     &lines[0]
+}
+
+/// `/arm/surface` of the log at `path`: once a second of simulated time from
+/// t = 0, and `/arm/scene` without a surface entity.
+fn surface_messages(path: &Path, duration: f64) -> Vec<Value> {
+    let surfaces = messages(path, "/arm/surface");
+    assert_eq!(surfaces.len(), duration.floor() as usize + 1, "one a second from t = 0");
+    for (k, s) in surfaces.iter().enumerate() {
+        assert_eq!(s["entities"][0]["timestamp"]["sec"], k as u64);
+    }
+    for s in messages(path, "/arm/scene") {
+        let ids: Vec<&Value> = s["entities"].as_array().unwrap().iter().map(|e| &e["id"]).collect();
+        assert_eq!(ids, [&Value::from("arm")]);
+    }
+    surfaces
 }
 
 #[test]
@@ -123,8 +143,7 @@ fn a_swing_into_the_wall_is_logged_exported_and_plotted_with_the_gap() {
     }
     // The scene: the wall as a line strip on X = 0.7 spanning the reach (|Y| up to
     // sqrt(1.2^2 - 0.7^2) = 0.975 m, the arm reaching 1 m).
-    let scenes = messages(&dir.join("wall.mcap"), "/arm/scene");
-    assert!(!scenes.is_empty());
+    let scenes = surface_messages(&dir.join("wall.mcap"), 2.0);
     for s in &scenes {
         let line = scene_surface(s);
         assert_eq!(line["type"], 0);
@@ -164,8 +183,13 @@ fn a_swing_into_the_wall_is_logged_exported_and_plotted_with_the_gap() {
     }
     let (&x_line, &most) = counts.iter().max_by_key(|(_, n)| **n).unwrap();
     let on_line = surface.iter().filter(|p| p.0.abs_diff(x_line) <= 2).count();
-    assert!(on_line as f64 > 0.9 * surface.len() as f64 && most > 300, "{on_line} of {} at x = {x_line}", surface.len());
-    let (ys_min, ys_max) = surface.iter().filter(|p| p.0.abs_diff(x_line) <= 2).fold((h, 0), |(a, b), p| (a.min(p.1), b.max(p.1)));
+    assert!(
+        on_line as f64 > 0.9 * surface.len() as f64 && most > 300,
+        "{on_line} of {} at x = {x_line}",
+        surface.len()
+    );
+    let (ys_min, ys_max) =
+        surface.iter().filter(|p| p.0.abs_diff(x_line) <= 2).fold((h, 0), |(a, b), p| (a.min(p.1), b.max(p.1)));
     assert!(ys_max - ys_min > h / 2, "the wall spans the window: rows {ys_min} .. {ys_max} of {h}");
     // And it stands right of the path's start (X = 0.513 m) and of joint 1 (X = 0):
     // the path's start marker is black; the line's column is right of the centre.
@@ -196,7 +220,7 @@ fn friction_gets_its_figure_and_an_off_centre_circle_its_scene() {
     // its centre; radius_error = |tip - c| - R and gap on every message.
     let circle = "shape = \"circle\"\ncenter = [0.9, 0.5]\nradius = 0.3\nside = \"outside\"";
     run(&dir, "off", &swing(circle, ""));
-    let scenes = messages(&dir.join("off.mcap"), "/arm/scene");
+    let scenes = surface_messages(&dir.join("off.mcap"), 2.0);
     let line = scene_surface(&scenes[0]);
     assert_eq!(line["type"], 1, "a line loop");
     for p in line["points"].as_array().unwrap() {
@@ -243,7 +267,7 @@ fn the_paper_case_keeps_its_contact_fields() {
     }
     assert!(touching > 0, "the paper case reaches the circle by 4 s");
     // The scene's surface: the circle of 0.5 m about joint 1.
-    let scenes = messages(&dir.join("paper.mcap"), "/arm/scene");
+    let scenes = surface_messages(&dir.join("paper.mcap"), 4.0);
     for p in scene_surface(&scenes[0])["points"].as_array().unwrap() {
         assert!((p["x"].as_f64().unwrap().hypot(p["y"].as_f64().unwrap()) - 0.5).abs() < 1e-12);
     }
@@ -294,7 +318,11 @@ fn check_describes_the_wall_and_refuses_surfaces_out_of_reach() {
     // Refused with exit 2 and the key: a wall out of reach, an off-centre circle out
     // of reach, an initial tip beyond the wall.
     let cases = [
-        ("far-wall", WALL.replace("[0.7, 0.0]", "[1.2, 0.0]"), vec!["far-wall.toml:", "key `surface.point`", "cannot reach"]),
+        (
+            "far-wall",
+            WALL.replace("[0.7, 0.0]", "[1.2, 0.0]"),
+            vec!["far-wall.toml:", "key `surface.point`", "cannot reach"],
+        ),
         (
             "far-circle",
             "shape = \"circle\"\ncenter = [2.0, 0.0]\nradius = 0.5".to_string(),

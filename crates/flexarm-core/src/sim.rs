@@ -1193,6 +1193,16 @@ impl Simulator {
         self.log.clear();
     }
 
+    /// Swaps the log for `log`, emptied first (its capacity kept): the caller gets
+    /// the rows logged so far and the simulator goes on logging into `log`'s
+    /// buffers (the CLI hands each period's rows to its writer thread this way and
+    /// gets the buffers back). [`RunStats::samples`] still counts every row.
+    pub fn swap_log(&mut self, log: &mut Log) {
+        log.clear();
+        log.modes = self.log.modes;
+        std::mem::swap(&mut self.log, log);
+    }
+
     /// Takes the log out, leaving an empty one.
     pub fn take_log(&mut self) -> Log {
         let modes = self.log.modes;

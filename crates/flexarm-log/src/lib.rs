@@ -23,8 +23,12 @@ pub const CONTACT_TOPIC: &str = "/arm/contact";
 /// Topic of the energy balance, one message per row (`flexarm.Energy`). Logs
 /// written before the balance was recorded have no such channel.
 pub const ENERGY_TOPIC: &str = "/arm/energy";
-/// Topic of the Foxglove 3D scene (`foxglove.SceneUpdate`).
+/// Topic of the Foxglove 3D scene: the bent arm (`foxglove.SceneUpdate`).
 pub const SCENE_TOPIC: &str = "/arm/scene";
+/// Topic of the surface's drawing in the Foxglove 3D scene (`foxglove.SceneUpdate`),
+/// once a second of simulated time. Logs written before it have the surface as an
+/// entity of every `/arm/scene` message instead.
+pub const SURFACE_TOPIC: &str = "/arm/surface";
 
 /// How the messages of a log are encoded. Both are read natively by Foxglove.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]

@@ -18,7 +18,8 @@
 
 use crate::error::CliError;
 use crate::interrupt::{Interrupt, Signal};
-use crate::mcap_log::{Encoding, LogWriter};
+use crate::log_thread::LogThread;
+use crate::mcap_log::{Compression, Encoding, LogWriter};
 use crate::output::{self, num, Report};
 use flexarm_core::control::external::TorqueSchedule;
 use flexarm_core::control::registry;
@@ -61,6 +62,10 @@ pub struct Args {
     /// `flexarm.read_log`.
     #[arg(long, value_enum, default_value_t = EncodingArg::Protobuf)]
     pub encoding: EncodingArg,
+    /// Compression of the log's chunks: zstd (the default), lz4 (faster to read,
+    /// larger), or none. Foxglove and the mcap readers read all three.
+    #[arg(long, value_enum, default_value_t = CompressionArg::Zstd)]
+    pub compression: CompressionArg,
     /// Serve the running simulation to the Foxglove app over the Foxglove
     /// WebSocket protocol (the log's topics), paced at --speed times real time;
     /// the log file is written as well. The address is printed on stderr.
@@ -96,18 +101,43 @@ impl From<EncodingArg> for Encoding {
     }
 }
 
+/// `--compression` of `flexarm run`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum CompressionArg {
+    /// Zstandard (level 3).
+    Zstd,
+    /// LZ4 frames.
+    Lz4,
+    /// Uncompressed chunks.
+    None,
+}
+
+impl From<CompressionArg> for Option<Compression> {
+    fn from(c: CompressionArg) -> Self {
+        match c {
+            CompressionArg::Zstd => Some(Compression::Zstd),
+            CompressionArg::Lz4 => Some(Compression::Lz4),
+            CompressionArg::None => None,
+        }
+    }
+}
+
 /// `--speed`: a finite number > 0.
 fn parse_speed(s: &str) -> Result<f64, String> {
     match s.parse::<f64>() {
         Ok(x) if x.is_finite() && x > 0.0 => Ok(x),
-        _ => Err(format!("must be a finite number > 0 (simulated seconds per wall second, e.g. 1 or 0.1), got \"{s}\"")),
+        _ => {
+            Err(format!("must be a finite number > 0 (simulated seconds per wall second, e.g. 1 or 0.1), got \"{s}\""))
+        }
     }
 }
 
 /// `--bind`: an IP address.
 fn parse_bind(s: &str) -> Result<std::net::IpAddr, String> {
     s.parse().map_err(|_| {
-        format!("must be an IP address of this host (127.0.0.1: this machine only; 0.0.0.0: every interface), got \"{s}\"")
+        format!(
+            "must be an IP address of this host (127.0.0.1: this machine only; 0.0.0.0: every interface), got \"{s}\""
+        )
     })
 }
 
@@ -154,8 +184,16 @@ struct RunSummary {
     wall_time_s: f64,
     /// Wall time spent in the simulator's steps alone, s.
     simulation_time_s: f64,
-    /// Wall time spent writing the log (messages, flushes, summary), s.
+    /// Wall time the run loop spent on the log, s: taking each period's rows into
+    /// the summary's figures and handing them to the writer thread (waiting when
+    /// it is behind), then waiting for it to finish the file.
     logging_time_s: f64,
+    /// Wall time the writer thread spent encoding, compressing and writing the
+    /// log (messages, flushes, summary), s; concurrent with the simulation.
+    log_writer_time_s: f64,
+    /// The writer thread's CPU time, s (null where the platform has no per-thread
+    /// CPU clock): what the log costs, whatever the machine's other load.
+    log_writer_cpu_s: Option<f64>,
     /// Simulated seconds per wall second of the whole command.
     real_time_factor: f64,
     /// Free Hamiltonian at the first and last sample, J.
@@ -211,7 +249,9 @@ impl Balance {
     /// fed the rows in pieces, equals to the bit.
     #[cfg(test)]
     fn of(log: &Log) -> Self {
-        let Some(last) = log.len().checked_sub(1) else { return Self::default() };
+        let Some(last) = log.len().checked_sub(1) else {
+            return Self::default();
+        };
         if log.residual.len() != log.len() {
             return Self::default();
         }
@@ -506,9 +546,8 @@ impl Figures {
         if self.controller {
             // The last 20 % of the simulated time (the last row at least).
             let from = self.t_last - 0.2 * (self.t_last - self.t_first);
-            perf.theta_error_max_rad = Some([0, 1].map(|k| {
-                self.tail[k].iter().find(|&&(t, _)| t >= from).map_or(0.0, |&(_, e)| e.max(0.0))
-            }));
+            perf.theta_error_max_rad =
+                Some([0, 1].map(|k| self.tail[k].iter().find(|&&(t, _)| t >= from).map_or(0.0, |&(_, e)| e.max(0.0))));
             perf.contact_time_s = self.contact_time;
             if self.contact_rows > 0 {
                 let n = self.contact_rows as f64;
@@ -543,14 +582,19 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     let interrupt = Interrupt::install()
         .map_err(|e| CliError::Output(io::Error::other(format!("cannot install the signal handlers: {e}"))))?;
 
-    let file = File::create(target.write_path()).map_err(|e| {
-        CliError::Input(format!("{}: cannot create the log: {e}", target.write_path().display()))
-    })?;
-    let sink = if target.partial.is_some() { Sink::File(BufWriter::new(file)) } else { Sink::Memory(file, Cursor::default()) };
-    let io_err = |e: mcap::McapError| {
-        CliError::Output(io::Error::other(format!("{}: {e}", target.write_path().display())))
-    };
-    let mut log = match LogWriter::new(sink, &scenario, sim.model(), args.encoding.into()) {
+    let file = File::create(target.write_path())
+        .map_err(|e| CliError::Input(format!("{}: cannot create the log: {e}", target.write_path().display())))?;
+    let sink =
+        if target.partial.is_some() { Sink::File(BufWriter::new(file)) } else { Sink::Memory(file, Cursor::default()) };
+    let io_err =
+        |e: mcap::McapError| CliError::Output(io::Error::other(format!("{}: {e}", target.write_path().display())));
+    let mut log = match LogWriter::with_compression(
+        sink,
+        &scenario,
+        sim.model(),
+        args.encoding.into(),
+        args.compression.into(),
+    ) {
         Ok(w) => w,
         Err(e) => return Err(target.abandon(io_err(e))),
     };
@@ -572,21 +616,29 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         matches!(scenario.file.controller.kind.as_str(), "hamiltonian" | "hamiltonian-literal"),
         scenario.file.surface.shape != "none",
     );
-    let mut drain = |log: &mut LogWriter<Sink>, sim: &mut Simulator| -> Result<(), mcap::McapError> {
-        log.write_new_rows(sim.model(), sim.log())?;
-        figures.add(sim.log());
-        sim.clear_log();
-        log.log_cleared();
-        Ok(())
+    // The rows go to the writer thread (crate::log_thread): the loop only takes
+    // them into the summary's figures and hands them over.
+    // Batches of 50 ms of simulated time: few thread wake-ups, and little queued
+    // when the live view paces the writer.
+    let batch_rows = (scenario.file.sim.log_rate_hz * 0.05).round().max(1.0) as usize;
+    let mut log = match LogThread::spawn(log, sim.model().clone(), FLUSH_EVERY, batch_rows) {
+        Ok(log) => log,
+        Err(e) => return Err(target.abandon(CliError::Output(e))),
+    };
+    // A batch (or, `all`, whatever is left) goes into the figures and to the writer.
+    let mut drain = |log: &mut LogThread<Sink>, sim: &mut Simulator, all: bool| {
+        if log.batch_ready(sim) || all {
+            figures.add(sim.log());
+            log.send_all(sim);
+        }
     };
     let mut progress = Progress::new(sim.duration());
     let (mut t_sim, mut t_log) = (Duration::ZERO, Duration::ZERO);
-    let mut last_flush = Instant::now();
     let mut failure = None;
     let mut interrupted: Option<Signal> = None;
-    let written: Result<(), mcap::McapError> = (|| {
-        drain(&mut log, &mut sim)?;
-        while !sim.finished() {
+    {
+        drain(&mut log, &mut sim, true);
+        while !sim.finished() && !log.failed() {
             // Between control periods: stop on SIGINT / SIGTERM, the log closed below.
             if let Some(sig) = interrupt.received() {
                 interrupted = Some(sig);
@@ -614,11 +666,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
             }
             t_sim += t1 - t0;
             // Rows logged before a failure are written too.
-            drain(&mut log, &mut sim)?;
-            if t1.duration_since(last_flush) >= FLUSH_EVERY {
-                log.flush()?;
-                last_flush = t1;
-            }
+            drain(&mut log, &mut sim, false);
             t_log += t1.elapsed();
             if let Err(e) = stepped {
                 failure = Some(e.to_string());
@@ -626,14 +674,13 @@ pub fn run(args: &Args) -> Result<(), CliError> {
             }
             progress.update(sim.t());
         }
-        Ok(())
-    })();
-    progress.clear();
-    if let Err(e) = written {
-        return Err(target.abandon(io_err(e)));
     }
+    progress.clear();
+    // The writer finishes what was handed over (also after an interruption).
     let t0 = Instant::now();
-    let counts = match log.finish() {
+    drain(&mut log, &mut sim, true);
+    let (finished, t_writer) = log.finish();
+    let counts = match finished {
         Ok((sink, counts)) => match sink.close() {
             Ok(()) => counts,
             Err(e) => return Err(target.abandon(CliError::Output(e))),
@@ -651,7 +698,8 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         (None, Some(sig)) => Stop::Interrupted(sig),
         (None, None) => Stop::Finished,
     };
-    let summary = summarise(&scenario, &sim, &figures, &target, counts.messages, &stop, started.elapsed(), t_sim, t_log);
+    let times = Times { wall: started.elapsed(), sim: t_sim, log: t_log, writer: t_writer };
+    let summary = summarise(&scenario, &sim, &figures, &target, counts.messages, &stop, times);
     if args.json {
         output::print_json(&summary)?;
     } else {
@@ -917,7 +965,15 @@ impl Target {
     }
 }
 
-#[allow(clippy::too_many_arguments)]
+/// Wall times of a run: the whole command, the simulator's steps, the loop's
+/// share of the log, the writer thread's work.
+struct Times {
+    wall: Duration,
+    sim: Duration,
+    log: Duration,
+    writer: crate::log_thread::WriterTimes,
+}
+
 fn summarise(
     scenario: &Scenario,
     sim: &Simulator,
@@ -925,10 +981,9 @@ fn summarise(
     target: &Target,
     messages: BTreeMap<String, u64>,
     stop: &Stop,
-    wall: Duration,
-    t_sim: Duration,
-    t_log: Duration,
+    times: Times,
 ) -> RunSummary {
+    let Times { wall, sim: t_sim, log: t_log, writer: t_writer } = times;
     let stats = sim.stats();
     let (e0, e1) = (figures.energy_first, figures.energy_last);
     let conserved = conserves_energy(scenario);
@@ -963,6 +1018,8 @@ fn summarise(
         wall_time_s: wall_s,
         simulation_time_s: t_sim.as_secs_f64(),
         logging_time_s: t_log.as_secs_f64(),
+        log_writer_time_s: t_writer.busy.as_secs_f64(),
+        log_writer_cpu_s: t_writer.cpu.map(|c| c.as_secs_f64()),
         real_time_factor: if wall_s > 0.0 { stats.t / wall_s } else { f64::INFINITY },
         energy_initial_j: e0,
         energy_final_j: e1,
@@ -1000,10 +1057,12 @@ fn render(s: &RunSummary) -> String {
     rep.line(
         "wall time",
         format!(
-            "{} s ({} s simulating, {} s writing the log); real-time factor {}",
+            "{} s ({} s simulating, {} s handing rows to the log writer; the writer thread {} s); \
+             real-time factor {}",
             num(s.wall_time_s, 3),
             num(s.simulation_time_s, 3),
             num(s.logging_time_s, 3),
+            num(s.log_writer_time_s, 3),
             num(s.real_time_factor, 3)
         ),
     );
@@ -1042,7 +1101,8 @@ fn render(s: &RunSummary) -> String {
     let pair = |v: [f64; 2], digits| format!("{}, {}", num(v[0], digits), num(v[1], digits));
     rep.line(
         "tracking",
-        p.theta_error_max_rad.map_or_else(dash, |e| format!("max |theta - theta*| over the last 20 %: {} rad", pair(e, 3))),
+        p.theta_error_max_rad
+            .map_or_else(dash, |e| format!("max |theta - theta*| over the last 20 %: {} rad", pair(e, 3))),
     );
     let opt = |x: Option<f64>, unit: &str| x.map_or_else(dash, |x| format!("{} {unit}", num(x, 4)));
     let mut contact = match (p.contact_time_s, p.normal_force_mean_n, p.normal_force_final_n) {

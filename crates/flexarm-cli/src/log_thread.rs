@@ -1,0 +1,169 @@
+//! `flexarm run`'s log writer on its own thread, so that the simulation loop never
+//! encodes, compresses or writes: after each control period the loop swaps the
+//! simulator's log rows for an empty log and hands them over (a swap of vectors
+//! and a channel send), and this thread writes them to the MCAP file
+//! ([`LogWriter::write_new_rows`]), flushes it every so often, and gives the
+//! emptied row buffers back for reuse.
+//!
+//! The channel is bounded: a writer that falls behind (a slow disk, a paced live
+//! view) holds the simulation back instead of letting memory grow. Everything
+//! handed over is written before [`LogThread::finish`] returns, also after an
+//! interruption; dropping a `LogThread` (a panic's unwind) waits for the writer and
+//! leaves the file finished, as the writer's own `Drop` did on one thread.
+
+use crate::mcap_log::{LogCounts, LogWriter};
+use flexarm_core::sim::{Log, Simulator};
+use flexarm_core::Model;
+use std::io::{Seek, Write};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{self, Receiver, SyncSender};
+use std::sync::Arc;
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+/// Batches of rows in flight between the loop and the writer at most.
+const IN_FLIGHT: usize = 16;
+
+/// What the writer thread returns: the finished log (or the first error) and its
+/// times.
+type Outcome<W> = (mcap::McapResult<(W, LogCounts)>, WriterTimes);
+
+/// Times of the writer thread.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct WriterTimes {
+    /// Wall time spent writing (messages, flushes, the summary section).
+    pub busy: Duration,
+    /// The thread's CPU time over its life (None where the platform has no
+    /// per-thread CPU clock): the cost of the log, whatever the machine's load.
+    pub cpu: Option<Duration>,
+}
+
+/// CPU time of the calling thread.
+#[cfg(unix)]
+fn thread_cpu_time() -> Option<Duration> {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: clock_gettime writes the timespec it is given and nothing else.
+    let ok = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) } == 0;
+    ok.then(|| Duration::new(ts.tv_sec as u64, ts.tv_nsec as u32))
+}
+
+#[cfg(not(unix))]
+fn thread_cpu_time() -> Option<Duration> {
+    None
+}
+
+/// A [`LogWriter`] running on its own thread.
+pub struct LogThread<W: Write + Seek + Send + 'static> {
+    /// Rows handed over once the simulator's log holds this many (>= 1).
+    batch_rows: usize,
+    rows: Option<SyncSender<Log>>,
+    spare: Receiver<Log>,
+    failed: Arc<AtomicBool>,
+    handle: Option<JoinHandle<Outcome<W>>>,
+}
+
+impl<W: Write + Seek + Send + 'static> LogThread<W> {
+    /// Starts the thread writing with `writer`; `model` draws the scene; the file
+    /// is flushed (its chunk closed) when `flush_every` of wall time has passed
+    /// since the last flush. Rows go over in batches of `batch_rows` (a thread
+    /// wake-up per control period would cost more than the rows' writing).
+    pub fn spawn(
+        mut writer: LogWriter<W>,
+        model: Model,
+        flush_every: Duration,
+        batch_rows: usize,
+    ) -> std::io::Result<Self> {
+        let (rows, incoming) = mpsc::sync_channel::<Log>(IN_FLIGHT);
+        let (give_back, spare) = mpsc::channel::<Log>();
+        let failed = Arc::new(AtomicBool::new(false));
+        let flag = Arc::clone(&failed);
+        let handle = std::thread::Builder::new().name("flexarm-log".into()).spawn(move || {
+            let cpu0 = thread_cpu_time();
+            let mut busy = Duration::ZERO;
+            let mut last_flush = Instant::now();
+            let mut error = None;
+            for mut log in incoming {
+                if error.is_none() {
+                    let t0 = Instant::now();
+                    let written = writer.write_new_rows(&model, &log).and_then(|()| {
+                        writer.log_cleared();
+                        if t0.duration_since(last_flush) >= flush_every {
+                            last_flush = t0;
+                            writer.flush()
+                        } else {
+                            Ok(())
+                        }
+                    });
+                    busy += t0.elapsed();
+                    if let Err(e) = written {
+                        error = Some(e);
+                        flag.store(true, Ordering::Release);
+                    }
+                }
+                log.clear();
+                // The loop may have stopped taking spares (it is finishing).
+                let _ = give_back.send(log);
+            }
+            let t0 = Instant::now();
+            let finished = match error {
+                Some(e) => Err(e),
+                None => writer.finish(),
+            };
+            busy += t0.elapsed();
+            let cpu = thread_cpu_time().zip(cpu0).map(|(end, start)| end.saturating_sub(start));
+            (finished, WriterTimes { busy, cpu })
+        })?;
+        Ok(Self { batch_rows: batch_rows.max(1), rows: Some(rows), spare, failed, handle: Some(handle) })
+    }
+
+    /// Whether `sim`'s log holds a batch to hand over.
+    pub fn batch_ready(&self, sim: &Simulator) -> bool {
+        sim.log().len() >= self.batch_rows
+    }
+
+    /// Hands every row `sim` logged since the last hand-over to the writer, and
+    /// leaves `sim` logging into an emptied buffer given back by the writer (a new
+    /// one while none is back yet). Blocks while [`IN_FLIGHT`] batches wait.
+    pub fn send_all(&mut self, sim: &mut Simulator) {
+        if sim.log().is_empty() {
+            return;
+        }
+        let mut empty = self.spare.try_recv().unwrap_or_else(|_| Log { modes: sim.log().modes, ..Default::default() });
+        sim.swap_log(&mut empty);
+        if let Some(rows) = &self.rows {
+            // A send fails only if the thread is gone (it panicked): `finish` says so.
+            let _ = rows.send(empty);
+        }
+    }
+
+    /// Whether writing has failed (the run should stop; [`LogThread::finish`]
+    /// returns the error).
+    pub fn failed(&self) -> bool {
+        self.failed.load(Ordering::Acquire)
+    }
+
+    /// Waits until everything handed over is written and the file finished; the
+    /// underlying writer and the message counts, or the first error, and the
+    /// writer thread's times.
+    pub fn finish(mut self) -> Outcome<W> {
+        self.rows = None;
+        match self.handle.take().map(JoinHandle::join) {
+            Some(Ok(outcome)) => outcome,
+            _ => (
+                Err(mcap::McapError::Io(std::io::Error::other("the log writer thread panicked"))),
+                WriterTimes::default(),
+            ),
+        }
+    }
+}
+
+impl<W: Write + Seek + Send + 'static> Drop for LogThread<W> {
+    /// Without [`LogThread::finish`] (an early return, a panic's unwind): the
+    /// writer still writes what it has and finishes the file.
+    fn drop(&mut self) {
+        self.rows = None;
+        if let Some(handle) = self.handle.take() {
+            let _ = handle.join();
+        }
+    }
+}
