@@ -7,8 +7,8 @@
 //! - `protobuf` (the default): protobuf messages, each channel's schema a
 //!   `FileDescriptorSet` (schema encoding "protobuf"). Our messages are
 //!   [`flexarm_log::proto`]'s; the scene is the Foxglove SDK's typed
-//!   `foxglove::messages::SceneUpdate`. 0.6 of the JSON log's size, written in
-//!   about a third of its time (docs/performance.md, "The log").
+//!   `foxglove::messages::SceneUpdate`. With zstd chunks 0.89 of the JSON log's
+//!   size, written with 0.56 of its CPU time (docs/performance.md, "The log").
 //! - `json`: JSON with a JSON Schema (no `$ref`: Foxglove does not follow
 //!   references), the format written before the protobuf encoding, bit for bit.
 //!

@@ -35,9 +35,8 @@ pub const SURFACE_TOPIC: &str = "/arm/surface";
 pub enum Encoding {
     /// Protobuf messages with protobuf schemas (`FileDescriptorSet`s): our
     /// messages from [`proto`], the scene as the Foxglove SDK's
-    /// `foxglove.SceneUpdate`. The default: 0.6 of the JSON log's size, written in
-    /// about a third of its time per simulated second (docs/performance.md, "The
-    /// log").
+    /// `foxglove.SceneUpdate`. The default: with zstd chunks 0.89 of the JSON log's
+    /// size, written with 0.56 of its CPU time (docs/performance.md, "The log").
     #[default]
     Protobuf,
     /// JSON messages with JSON Schemas (the format of flexarm 0.1 before the
