@@ -11,7 +11,7 @@
 
 use crate::constraint::Surface;
 use crate::contact::{self, ContactForce, ContactLaw, ContactWork, Friction, Tangential, BAUMGARTE_RATE, PAINLEVE_MARGIN};
-use crate::control::{lambda_in_form, registry, Controller, Sensors};
+use crate::control::{lambda_in_form, registry, Controller, Residual, Sensors};
 use crate::error::Error;
 use crate::integrate::{AnyIntegrator, IntegratorKind, IntegratorOptions, OdeSystem, Stats};
 use crate::model::{Data, Model};
@@ -745,6 +745,30 @@ impl Simulator {
         let model = scenario.model()?;
         let surface = surface_of(scenario);
         Self::build(scenario, model, surface, control, false)
+    }
+
+    /// Like [`Simulator::new`], with the law `controller.kind` names wrapped in a
+    /// [`Residual`]: each period's torques are the law's plus the residual the
+    /// caller gives for that period ([`Simulator::step_with_torque`]). An error
+    /// for `controller.kind = "external"` (its torques already come from the
+    /// caller) and for a continuous-time law (`controller.rate_hz = 0`: a residual
+    /// is held over a period).
+    pub fn with_residual(scenario: &Scenario) -> Result<Self, Error> {
+        let k = &scenario.file.controller;
+        if k.kind == "external" {
+            return Err(scenario
+                .error_at("controller.kind", "a residual needs a law that computes its own torques, not \"external\"")
+                .into());
+        }
+        if k.rate_hz == 0.0 {
+            return Err(scenario
+                .error_at("controller.rate_hz", "must be > 0 for a residual: the residual is held over a control period")
+                .into());
+        }
+        let model = scenario.model()?;
+        let surface = surface_of(scenario);
+        let base = registry::from_scenario(scenario, &model, surface.map(|s| s.surface))?;
+        Self::build(scenario, model, surface, Box::new(Residual::new(base)?), false)
     }
 
     fn build(

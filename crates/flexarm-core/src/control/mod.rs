@@ -26,6 +26,11 @@
 //!   force sensor), `force-pi` ([`force_pi::ForcePi`], explicit PI force control)
 //!   and `pd` ([`pd::Pd`], joint PD with gravity compensation).
 //!
+//! - a residual on any of these ([`residual::Residual`],
+//!   [`Simulator::with_residual`](crate::sim::Simulator::with_residual)): the
+//!   law's torques plus torques from the caller for the same period (residual
+//!   reinforcement learning; the Gymnasium environment's default action).
+//!
 //! A law of the user's own plugs in through
 //! [`Simulator::with_controller`](crate::sim::Simulator::with_controller)
 //! (`examples/custom_controller.rs`). Adding a shipped law touches its own file,
@@ -40,6 +45,7 @@ pub mod pd;
 pub mod realisable;
 pub mod realisable_surface;
 pub mod registry;
+pub mod residual;
 pub mod task;
 pub mod zero;
 
@@ -57,6 +63,7 @@ pub use literal::Literal;
 pub use pd::Pd;
 pub use realisable::Realisable;
 pub use realisable_surface::RealisableSurface;
+pub use residual::Residual;
 pub use zero::ZeroTorque;
 
 /// One sensor sample: what a law sees at the start of a control period. Every
