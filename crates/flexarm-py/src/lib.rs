@@ -12,6 +12,8 @@ mod model;
 mod scenario;
 mod sensors;
 mod simulator;
+// The Gymnasium environment's stepping (flexarm.gym).
+mod vector;
 
 use pyo3::prelude::*;
 
@@ -34,6 +36,8 @@ fn _flexarm(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("SimulationError", py.get_type::<error::SimulationError>())?;
     m.add("LogError", py.get_type::<error::LogError>())?;
     m.add_function(wrap_pyfunction!(log::read_log, m)?)?;
+    // flexarm.gym: the stepping of flexarm/PressTrack-v0 (single and vector envs).
+    m.add_class::<vector::PyPressTrackBatch>()?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -131,13 +131,24 @@ impl PySimulator {
     /// Raises `flexarm.ScenarioError` for settings the simulator cannot run, and for
     /// a log longer than 1e7 samples (`sim.duration * sim.log_rate_hz`): the whole
     /// log is kept in memory (`flexarm run` streams it to its file instead).
+    ///
+    /// `residual=True` puts a residual on the scenario's law: `step(tau)` then
+    /// takes the residual torques (N m) of each period, added to the law's own
+    /// (the torques held are the law's plus `tau`). Not with `controller=f`, with
+    /// `controller.kind = "external"` or with `controller.rate_hz = 0`.
     #[new]
-    #[pyo3(signature = (scenario, controller = None))]
-    fn new(scenario: &Bound<'_, PyScenario>, controller: Option<Bound<'_, PyAny>>) -> PyResult<Self> {
+    #[pyo3(signature = (scenario, controller = None, *, residual = false))]
+    fn new(scenario: &Bound<'_, PyScenario>, controller: Option<Bound<'_, PyAny>>, residual: bool) -> PyResult<Self> {
         let sc = &scenario.get().inner;
         // The Python simulator keeps its whole log in memory.
         sc.check_log_fits_in_memory().map_err(PyFlexarmError::from)?;
+        if residual && controller.is_some() {
+            return Err(PyTypeError::new_err(
+                "residual=True adds the torques of step(tau) to the scenario's law: it takes no controller=f",
+            ));
+        }
         let (inner, slot) = match controller {
+            None if residual => (Simulator::with_residual(sc).map_err(PyFlexarmError::from)?, None),
             None => (Simulator::new(sc).map_err(PyFlexarmError::from)?, None),
             Some(f) => {
                 if !f.is_callable() {
@@ -158,7 +169,8 @@ impl PySimulator {
     /// instant passed, and returns the sensors at the period's end (`Sensors`).
     ///
     /// With `controller.kind = "external"` (and no Python controller), `tau`
-    /// (two finite numbers, N m) is required and held over the period; with any
+    /// (two finite numbers, N m) is required and held over the period; with
+    /// `residual=True` it is required and added to the law's torques; with any
     /// other law it must be None. Does nothing once `finished`. Releases the GIL.
     /// Raises TypeError (tau missing, given where it is not taken, or not a
     /// sequence) or ValueError (wrong length, NaN), the state untouched; an
@@ -170,9 +182,11 @@ impl PySimulator {
         let tau = match (tau, takes) {
             (Some(obj), true) => Some(torque_argument(&obj)?),
             (None, true) if !self.inner.finished() => {
-                return Err(PyTypeError::new_err(
-                    "controller.kind = \"external\": step(tau) needs the torques of the period, tau = (tau1, tau2) in N m",
-                ))
+                return Err(PyTypeError::new_err(if self.inner.controller().name() == "residual" {
+                    "residual=True: step(tau) needs the residual torques of the period, tau = (tau1, tau2) in N m"
+                } else {
+                    "controller.kind = \"external\": step(tau) needs the torques of the period, tau = (tau1, tau2) in N m"
+                }))
             }
             (Some(_), false) => {
                 return Err(PyTypeError::new_err(format!(

@@ -18,6 +18,9 @@ from ._flexarm import (
     read_log,
 )
 
+# The stepping engine of flexarm.gym (not part of the public API).
+from ._flexarm import _PressTrackBatch
+
 __all__ = [
     "LogError",
     "Model",

@@ -1,0 +1,48 @@
+"""Gymnasium environments of flexarm (``pip install flexarm[gym]``).
+
+``import flexarm.gym`` registers ``flexarm/PressTrack-v0``: press the tip of the
+flexible arm on a circle with a set force while tracking a motion along it
+(:class:`PressTrackEnv`), with a native vector environment as its
+``vector_entry_point`` (:class:`PressTrackVectorEnv`: N simulators stepped in one
+Rust call)::
+
+    import gymnasium as gym
+    import flexarm.gym
+
+    env = gym.make("flexarm/PressTrack-v0")
+    envs = gym.make_vec("flexarm/PressTrack-v0", num_envs=16, vectorization_mode="vector_entry_point")
+
+docs/gym.md defines the environment (action, observation, reward, termination).
+"""
+
+from __future__ import annotations
+
+try:
+    import gymnasium
+except ImportError as e:  # pragma: no cover - depends on the installation
+    raise ImportError(
+        "flexarm.gym needs gymnasium: pip install 'flexarm[gym]' (or pip install gymnasium)"
+    ) from e
+
+from .press_track import INFO_KEYS, OBSERVATION, PAPER_CASE, PressTrackEnv, PressTrackTask, Targets
+from .vector import PressTrackVectorEnv
+
+ENV_ID = "flexarm/PressTrack-v0"
+
+if ENV_ID not in gymnasium.registry:
+    gymnasium.register(
+        id=ENV_ID,
+        entry_point="flexarm.gym.press_track:PressTrackEnv",
+        vector_entry_point="flexarm.gym.vector:PressTrackVectorEnv",
+    )
+
+__all__ = [
+    "ENV_ID",
+    "INFO_KEYS",
+    "OBSERVATION",
+    "PAPER_CASE",
+    "PressTrackEnv",
+    "PressTrackTask",
+    "PressTrackVectorEnv",
+    "Targets",
+]

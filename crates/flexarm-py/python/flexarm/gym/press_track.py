@@ -1,0 +1,405 @@
+"""``flexarm/PressTrack-v0``: press the tip on the surface with a set force while
+tracking a motion along it (docs/gym.md defines it in full).
+
+The episode's stepping (control periods, reward, observation, termination) is
+done in Rust by ``flexarm._PressTrackBatch``, the same code for this single
+environment (one slot) and the native vector environment (N slots,
+``flexarm.gym.vector``), so that both give the same numbers to the bit. This
+module holds what runs once per episode (drawing the targets, building the
+scenario) and the definitions both environments share.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import gymnasium
+import numpy as np
+import numpy.typing as npt
+from gymnasium import spaces
+
+import flexarm
+from flexarm import _PressTrackBatch
+
+from .render import draw_frame
+
+#: The paper case (``examples/choi1998.toml``): the arm, the circle of 0.5 m about
+#: joint 1, rigid contact, a 1 kHz law. The environment replaces the law, the
+#: targets, the initial state and the duration.
+PAPER_CASE = """\
+name = "press-track"
+
+[arm.link1]
+mass = 10.0
+length = 0.5
+inertia = 1.6
+com = 0.25
+
+[arm.link2]
+length = 0.5
+density = 2800.0
+area = 1.43e-4
+area_moment = 4.77e-11
+youngs_modulus = 70.0e9
+tip_mass = 0.02
+modes = 2
+boundary = "clamped-mass"
+damping_ratio = 0.0
+hub_inertia = 0.0
+
+[surface]
+shape = "circle"
+radius = 0.5
+side = "outside"
+
+[contact]
+model = "rigid"
+
+[controller]
+kind = "hybrid"
+rate_hz = 1000.0
+
+[initial]
+theta = [0.0, 2.0]
+
+[sim]
+duration = 3.0
+integrator = "rk45"
+rtol = 1.0e-8
+atol = 1.0e-10
+"""
+
+#: The observation, in order: (name, unit, scale, meaning). Entry i of the
+#: observation is ``raw_i / scale``, clipped to [-1, 1]; the scales are about the
+#: largest magnitudes of a working episode, so clipping marks a state far off the
+#: task. The raw values are read at the end of the step's last control period.
+OBSERVATION: tuple[tuple[str, str, float, str], ...] = (
+    ("force_error", "N", 5.0, "normal force F minus the set force F*"),
+    ("force_desired", "N", 5.0, "the set force F* (an episode target)"),
+    ("tracking_error", "m", 0.1, "arc length of the tip minus the reference s*(t), the shortest way round"),
+    ("speed_error", "m/s", 1.0, "tip speed along the surface's tangent minus the reference's"),
+    ("speed_desired", "m/s", 1.0, "the reference's speed R theta1_rate* along the surface (an episode target)"),
+    ("gap", "m", 0.1, "the tip's signed distance from the surface (>= 0 on the free side)"),
+    ("gap_rate", "m/s", 1.0, "the tip's speed along the surface normal, into the free side"),
+    ("elbow_error", "rad", 1.0, "theta2 minus the undeformed arm's elbow with its tip on the circle"),
+    ("theta1_rate", "rad/s", 5.0, "joint 1 rate"),
+    ("theta2_rate", "rad/s", 5.0, "joint 2 rate"),
+    ("tip_deflection", "m", 0.1, "tip deflection of link 2, in its rotating frame"),
+    ("tip_deflection_rate", "m/s", 1.0, "its rate"),
+    ("in_contact", "1", 1.0, "1 while the tip touches the surface, else 0"),
+    ("base_torque1", "N m", 20.0, "the base law's tau1 of the last period (residual mode; 0 in torque mode)"),
+    ("base_torque2", "N m", 5.0, "the base law's tau2 of the last period (residual mode; 0 in torque mode)"),
+    ("last_action1", "1", 1.0, "the last action, clipped to [-1, 1]"),
+    ("last_action2", "1", 1.0, "the last action, clipped to [-1, 1]"),
+    ("time_fraction", "1", 1.0, "t over the episode's duration"),
+    ("surface_radius", "m", 1.0, "the circle's radius R (an episode target)"),
+)
+
+if tuple(name for name, *_ in OBSERVATION) != tuple(_PressTrackBatch.observation_names()):
+    raise ImportError("flexarm.gym: the observation table does not match the extension module's; reinstall flexarm")
+
+#: The per-step info keys (floats unless said): the reward's weighted parts
+#: (each <= 0, summing with ``termination_penalty`` to the reward), the normal
+#: force (N), the tracking error (m), the time (s), ``in_contact`` and
+#: ``lost_surface`` (bools); ``error`` (str) only when the simulation failed.
+INFO_KEYS: tuple[str, ...] = tuple(_PressTrackBatch.info_names())
+_BOOL_INFO = frozenset({"in_contact", "lost_surface"})
+
+ActionMode = Literal["residual", "torque"]
+
+
+def _range(name: str, value: Sequence[float], low: float, high: float | None = None) -> tuple[float, float]:
+    """A (lo, hi) range of finite floats with low <= lo <= hi (<= high)."""
+    try:
+        lo, hi = (float(v) for v in value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a pair (low, high) of numbers, got {value!r}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and low <= lo <= hi and (high is None or hi <= high)):
+        bound = f"{low} <= low <= high" + (f" <= {high}" if high is not None else "")
+        raise ValueError(f"{name} must be finite with {bound}, got ({lo}, {hi})")
+    return lo, hi
+
+
+def _pair(name: str, value: Sequence[float]) -> tuple[float, float]:
+    try:
+        a, b = (float(v) for v in value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a pair of numbers, got {value!r}") from None
+    if not (math.isfinite(a) and math.isfinite(b) and a > 0 and b > 0):
+        raise ValueError(f"{name} must be two finite numbers > 0, got ({a}, {b})")
+    return a, b
+
+
+@dataclass(frozen=True)
+class Targets:
+    """One episode's targets, drawn at reset."""
+
+    force_desired: float
+    """Set normal force F*, N."""
+    speed_desired: float
+    """Speed of the tangential reference along the surface, m/s."""
+    surface_radius: float
+    """Radius R of the circle about joint 1, m."""
+    initial_gap: float
+    """The undeformed tip's distance from the surface at t = 0, m (arm at rest)."""
+
+
+class PressTrackTask:
+    """The settings of ``flexarm/PressTrack-v0`` shared by the single and the vector
+    environment: the kwargs, checked, the base scenario and the batch settings.
+    See :class:`PressTrackEnv` for the kwargs."""
+
+    def __init__(
+        self,
+        *,
+        scenario: flexarm.Scenario | str | None = None,
+        action_mode: ActionMode = "residual",
+        base_controller: str = "hybrid",
+        control_hz: float = 100.0,
+        episode_seconds: float = 3.0,
+        force_range: Sequence[float] = (0.5, 2.0),
+        speed_range: Sequence[float] = (0.1, 0.3),
+        radius_range: Sequence[float] = (0.45, 0.6),
+        initial_gap_range: Sequence[float] = (0.002, 0.02),
+        residual_scale: Sequence[float] = (2.0, 0.5),
+        torque_scale: Sequence[float] = (15.0, 3.0),
+        force_weight: float = 1.0,
+        tracking_weight: float = 1.0,
+        effort_weight: float = 0.1,
+        vibration_weight: float = 0.1,
+        force_scale: float = 1.0,
+        tracking_scale: float = 0.01,
+        vibration_scale: float = 0.05,
+        loss_time: float = 0.1,
+        gap_limit: float = 0.02,
+        termination_penalty: float | None = None,
+    ) -> None:
+        if scenario is None:
+            base = flexarm.Scenario.from_toml(PAPER_CASE)
+        elif isinstance(scenario, flexarm.Scenario):
+            base = scenario
+        else:
+            base = flexarm.Scenario.load(scenario)
+        if action_mode not in ("residual", "torque"):
+            raise ValueError(f'action_mode must be "residual" or "torque", got {action_mode!r}')
+        if action_mode == "residual" and base_controller == "external":
+            raise ValueError('base_controller cannot be "external" (use action_mode="torque" for plain torques)')
+        self.action_mode: ActionMode = action_mode
+        self.base_controller = str(base_controller)
+        d = base.to_dict()
+        rate_hz = float(d["controller"]["rate_hz"])
+        if not (rate_hz > 0):
+            raise ValueError(f"the scenario's controller.rate_hz must be > 0 (the control periods), got {rate_hz}")
+        control_hz = float(control_hz)
+        k = rate_hz / control_hz if control_hz > 0 and math.isfinite(control_hz) else float("nan")
+        if not (k >= 1 and abs(k - round(k)) < 1e-9):
+            raise ValueError(
+                f"control_hz must divide controller.rate_hz = {rate_hz} Hz into a whole number of control periods "
+                f"per step (e.g. {rate_hz / 10:g} Hz: 10 periods), got {control_hz}"
+            )
+        self.control_hz = control_hz
+        self.periods_per_step = int(round(k))
+        episode_seconds = float(episode_seconds)
+        steps = round(episode_seconds * control_hz) if math.isfinite(episode_seconds) else 0
+        if steps < 1:
+            raise ValueError(f"episode_seconds must be at least one step (1 / control_hz = {1 / control_hz} s), got {episode_seconds}")
+        self.episode_steps = int(steps)
+        self.duration = self.episode_steps * self.periods_per_step / rate_hz
+        self.l1 = float(d["arm"]["link1"]["length"])
+        self.l2 = float(d["arm"]["link2"]["length"])
+        self.modes = int(d["arm"]["link2"]["modes"])
+        reach = (abs(self.l1 - self.l2), self.l1 + self.l2)
+        self.force_range = _range("force_range", force_range, 0.0)
+        self.speed_range = _range("speed_range", speed_range, -math.inf)
+        self.radius_range = _range("radius_range", radius_range, 0.0)
+        self.initial_gap_range = _range("initial_gap_range", initial_gap_range, 0.0)
+        lo, hi = self.radius_range[0], self.radius_range[1] + self.initial_gap_range[1]
+        if not (reach[0] < lo and hi < reach[1]):
+            raise ValueError(
+                f"radius_range plus initial_gap_range must stay inside the arm's reach {reach[0]} < r < {reach[1]} m, "
+                f"got {lo} ..= {hi} m"
+            )
+        self.action_scale = _pair("residual_scale" if action_mode == "residual" else "torque_scale",
+                                  residual_scale if action_mode == "residual" else torque_scale)
+        self.weights = tuple(float(w) for w in (force_weight, tracking_weight, effort_weight, vibration_weight))
+        self.cost_scales = (float(force_scale), float(tracking_scale), float(vibration_scale))
+        self.loss_time = float(loss_time)
+        self.gap_limit = float(gap_limit)
+        self.termination_penalty = None if termination_penalty is None else float(termination_penalty)
+        # The edits every episode shares, made once.
+        kind = self.base_controller if action_mode == "residual" else "external"
+        self.scenario = base.replace(
+            {
+                "controller.kind": kind,
+                "sim.duration": self.duration,
+                # One log row at each end: the environment reads the sensors.
+                "sim.log_rate_hz": 1.0 / self.duration,
+            }
+        )
+        # The shapes of link 2 for the drawing (the arm never changes).
+        model = flexarm.Model(self.scenario)
+        self.shape_x = np.linspace(0.0, self.l2, 17)
+        self.shapes = np.array([model.mode_shape(j, self.shape_x) for j in range(self.modes)])
+
+    def batch(self, num_envs: int, threads: int = 1) -> _PressTrackBatch:
+        """The Rust engine of ``num_envs`` slots with these settings."""
+        return _PressTrackBatch(
+            num_envs,
+            control_periods=self.periods_per_step,
+            residual=self.action_mode == "residual",
+            action_scale=self.action_scale,
+            weights=self.weights,
+            cost_scales=self.cost_scales,
+            observation_scales=[scale for _, _, scale, _ in OBSERVATION],
+            loss_time=self.loss_time,
+            gap_limit=self.gap_limit,
+            termination_penalty=self.termination_penalty,
+            episode_steps=self.episode_steps,
+            threads=threads,
+        )
+
+    def observation_space(self) -> spaces.Box:
+        return spaces.Box(-1.0, 1.0, (len(OBSERVATION),), np.float32)
+
+    def action_space(self) -> spaces.Box:
+        return spaces.Box(-1.0, 1.0, (2,), np.float32)
+
+    def draw(self, rng: np.random.Generator) -> Targets:
+        """The targets of an episode, drawn uniformly from the ranges, in this order."""
+        return Targets(
+            force_desired=float(rng.uniform(*self.force_range)),
+            speed_desired=float(rng.uniform(*self.speed_range)),
+            surface_radius=float(rng.uniform(*self.radius_range)),
+            initial_gap=float(rng.uniform(*self.initial_gap_range)),
+        )
+
+    def episode_scenario(self, targets: Targets) -> flexarm.Scenario:
+        """The scenario of an episode: the set force (``controller.force_desired``;
+        the Hamiltonian laws get it as ``lambda_desired`` in the Cartesian form),
+        the circle's radius, the arm at rest with theta1 = 0 and its undeformed
+        tip ``initial_gap`` outside the circle (elbow on the positive branch), and
+        the reference theta1*(t) = offset + (v* / R) t starting at the tip, so
+        the tracking error is zero at t = 0."""
+        l1, l2, r = self.l1, self.l2, targets.surface_radius
+        r0 = r + targets.initial_gap
+        theta2 = math.acos((r0 * r0 - l1 * l1 - l2 * l2) / (2 * l1 * l2))
+        elbow = math.acos((r * r - l1 * l1 - l2 * l2) / (2 * l1 * l2))
+        phi0 = math.atan2(l2 * math.sin(theta2), l1 + l2 * math.cos(theta2))
+        beta = math.atan2(l2 * math.sin(elbow), l1 + l2 * math.cos(elbow))
+        f = targets.force_desired
+        zeros = [0.0] * self.modes
+        return self.scenario.replace(
+            {
+                "controller.force_desired": f,
+                "controller.lambda_form": "cartesian",
+                "controller.lambda_desired": [f, 0.0],
+                "controller.theta1_desired": {"offset": phi0 - beta, "rate": targets.speed_desired / r},
+                "surface.radius": r,
+                "initial.theta": [0.0, theta2],
+                "initial.theta_dot": [0.0, 0.0],
+                "initial.q": zeros,
+                "initial.q_dot": zeros,
+            }
+        )
+
+
+def reset_info(targets: Targets) -> dict[str, Any]:
+    """The info dict of a reset: the episode's targets."""
+    return {
+        "force_desired": targets.force_desired,
+        "speed_desired": targets.speed_desired,
+        "surface_radius": targets.surface_radius,
+        "initial_gap": targets.initial_gap,
+    }
+
+
+def step_info(row: npt.NDArray[np.float64], error: str | None) -> dict[str, Any]:
+    """The info dict of a step from its row of the batch's info array."""
+    info: dict[str, Any] = {}
+    for key, value in zip(INFO_KEYS, row.tolist()):
+        info[key] = bool(value) if key in _BOOL_INFO else value
+    if error is not None:
+        info["error"] = error
+    return info
+
+
+class PressTrackEnv(gymnasium.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
+    """Press the tip of the flexible arm on a circle about joint 1 with a set
+    force F* while its tip tracks a reference moving along the circle.
+
+    Each episode draws its targets uniformly from the ranges (with the env's
+    ``np_random``): F* from ``force_range`` (N), the reference's speed along the
+    circle from ``speed_range`` (m/s), the radius R from ``radius_range`` (m) and
+    the arm's start, at rest, its tip ``initial_gap_range`` (m) outside the circle.
+
+    **Action** ``Box(-1, 1, (2,), float32)``, clipped to [-1, 1], held for
+    ``k = controller.rate_hz / control_hz`` control periods (10 by default). With
+    ``action_mode="residual"`` (the default) the torques are the base law's
+    (``base_controller``, a ``controller.kind``: "hybrid" by default) plus
+    ``residual_scale * action`` (N m), both of the same period; with
+    ``action_mode="torque"`` they are ``torque_scale * action``.
+
+    **Observation** ``Box(-1, 1, (19,), float32)``: the entries of
+    ``flexarm.gym.OBSERVATION`` (name, unit, scale), each ``raw / scale`` clipped
+    to [-1, 1], read at the end of the step.
+
+    **Reward**, the mean over the step's periods of
+    ``-(force_weight c(dF / force_scale) + tracking_weight c(e / tracking_scale)
+    + effort_weight |action|^2 / 2 + vibration_weight c(dE_dot / vibration_scale))``
+    with ``c(x) = x^2 / (1 + x^2)``, each part in ``info`` (``reward_force``,
+    ...), and at termination ``- termination_penalty`` (default: the sum of the
+    weights times the steps left, the worst the rest of the episode could cost).
+
+    **Termination**: a failed simulation (``info["error"]`` holds the message) or,
+    after the first touch, the tip off the surface for more than ``loss_time`` s
+    or farther than ``gap_limit`` m from it (``info["lost_surface"]``).
+    **Truncation** at ``episode_seconds``.
+
+    ``render_mode="rgb_array"``: ``render()`` draws the arm, the surface, the
+    reference point and the contact force into a ``(render_size, render_size, 3)``
+    uint8 array with NumPy alone. docs/gym.md has the whole definition.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
+
+    def __init__(self, render_mode: str | None = None, render_size: int = 256, **kwargs: Any) -> None:
+        super().__init__()
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f'render_mode must be None or "rgb_array", got {render_mode!r}')
+        self.render_mode = render_mode
+        self.render_size = int(render_size)
+        self.task = PressTrackTask(**kwargs)
+        self.observation_space = self.task.observation_space()
+        self.action_space = self.task.action_space()
+        self.metadata = dict(self.metadata, render_fps=self.task.control_hz)
+        self._batch = self.task.batch(1)
+        self._reset_done = False
+        self.targets: Targets | None = None
+
+    def reset(
+        self, *, seed: int | None = None, options: Mapping[str, Any] | None = None
+    ) -> tuple[npt.NDArray[np.float32], dict[str, Any]]:
+        super().reset(seed=seed)
+        self.targets = self.task.draw(self.np_random)
+        obs = self._batch.reset(0, self.task.episode_scenario(self.targets))
+        self._reset_done = True
+        return obs, reset_info(self.targets)
+
+    def step(
+        self, action: npt.ArrayLike
+    ) -> tuple[npt.NDArray[np.float32], float, bool, bool, dict[str, Any]]:
+        if not self._reset_done:
+            raise gymnasium.error.ResetNeeded("call reset() before step()")
+        act = np.asarray(action, dtype=np.float64).reshape(1, 2)
+        obs, reward, terminated, truncated, info, errors = self._batch.step(act)
+        return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), step_info(info[0], errors[0])
+
+    def render(self) -> npt.NDArray[np.uint8] | None:  # type: ignore[override]
+        if self.render_mode != "rgb_array":
+            return None
+        if not self._reset_done:
+            raise gymnasium.error.ResetNeeded("call reset() before render()")
+        return draw_frame(self._batch.render_state(0), self.task, self.render_size)
