@@ -343,10 +343,16 @@ class Simulator:
     ``step()`` and ``run()`` release the GIL; failures raise SimulationError.
 
     ``controller=f`` puts a Python law in the loop instead of ``controller.kind``'s:
-    ``f(sensors)`` returns two torques (N m), called once per control period."""
+    ``f(sensors)`` returns two torques (N m), called once per control period.
+    ``residual=True`` adds the torques of ``step(tau)`` to ``controller.kind``'s own,
+    period by period."""
 
     def __new__(
-        cls, scenario: Scenario, controller: Callable[[Sensors], npt.ArrayLike] | None = None
+        cls,
+        scenario: Scenario,
+        controller: Callable[[Sensors], npt.ArrayLike] | None = None,
+        *,
+        residual: bool = False,
     ) -> Simulator: ...
     def step(self, tau: npt.ArrayLike | None = None) -> Sensors:
         """Advances one control period (torques held) and returns the sensors at
@@ -404,3 +410,43 @@ def read_log(path: str | os.PathLike[str]) -> _Log:
     keys, dtypes and shapes, the same values to the bit. Raises FileNotFoundError
     (OSError) for a file that cannot be read and LogError for one that is not a
     flexarm log."""
+
+# flexarm.gym's stepping engine (not public API): docs/gym.md.
+@final
+class _PressTrackBatch:
+    """N episodes of flexarm/PressTrack-v0 stepped together, the GIL released."""
+
+    def __new__(
+        cls,
+        num_envs: int,
+        *,
+        control_periods: int,
+        residual: bool,
+        action_scale: tuple[float, float] | Sequence[float],
+        weights: tuple[float, float, float, float] | Sequence[float],
+        cost_scales: tuple[float, float, float] | Sequence[float],
+        observation_scales: Sequence[float],
+        loss_time: float,
+        gap_limit: float,
+        termination_penalty: float | None,
+        episode_steps: int,
+        threads: int = 1,
+    ) -> _PressTrackBatch: ...
+    @staticmethod
+    def observation_names() -> list[str]: ...
+    @staticmethod
+    def info_names() -> list[str]: ...
+    @property
+    def num_envs(self) -> int: ...
+    def reset(self, i: int, scenario: Scenario) -> npt.NDArray[np.float32]: ...
+    def step(
+        self, actions: npt.ArrayLike, mask: npt.NDArray[np.bool_] | None = None
+    ) -> tuple[
+        npt.NDArray[np.float32],
+        npt.NDArray[np.float64],
+        npt.NDArray[np.bool_],
+        npt.NDArray[np.bool_],
+        npt.NDArray[np.float64],
+        list[str | None],
+    ]: ...
+    def render_state(self, i: int) -> dict[str, Any]: ...

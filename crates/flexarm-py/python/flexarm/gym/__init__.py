@@ -19,10 +19,8 @@ from __future__ import annotations
 
 try:
     import gymnasium
-except ImportError as e:  # pragma: no cover - depends on the installation
-    raise ImportError(
-        "flexarm.gym needs gymnasium: pip install 'flexarm[gym]' (or pip install gymnasium)"
-    ) from e
+except ImportError:  # pragma: no cover - depends on the installation
+    raise ImportError("flexarm.gym needs gymnasium: pip install 'flexarm[gym]' (or pip install gymnasium)") from None
 
 from .press_track import INFO_KEYS, OBSERVATION, PAPER_CASE, PressTrackEnv, PressTrackTask, Targets
 from .vector import PressTrackVectorEnv

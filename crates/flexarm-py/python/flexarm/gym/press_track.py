@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any, Literal, cast
 
 import gymnasium
 import numpy as np
@@ -108,9 +108,6 @@ if tuple(name for name, *_ in OBSERVATION) != tuple(_PressTrackBatch.observation
 INFO_KEYS: tuple[str, ...] = tuple(_PressTrackBatch.info_names())
 _BOOL_INFO = frozenset({"in_contact", "lost_surface"})
 
-ActionMode = Literal["residual", "torque"]
-
-
 def _range(name: str, value: Sequence[float], low: float, high: float | None = None) -> tuple[float, float]:
     """A (lo, hi) range of finite floats with low <= lo <= hi (<= high)."""
     try:
@@ -156,7 +153,7 @@ class PressTrackTask:
         self,
         *,
         scenario: flexarm.Scenario | str | None = None,
-        action_mode: ActionMode = "residual",
+        action_mode: Literal["residual", "torque"] = "residual",
         base_controller: str = "hybrid",
         control_hz: float = 100.0,
         episode_seconds: float = 3.0,
@@ -187,7 +184,7 @@ class PressTrackTask:
             raise ValueError(f'action_mode must be "residual" or "torque", got {action_mode!r}')
         if action_mode == "residual" and base_controller == "external":
             raise ValueError('base_controller cannot be "external" (use action_mode="torque" for plain torques)')
-        self.action_mode: ActionMode = action_mode
+        self.action_mode: Literal["residual", "torque"] = action_mode
         self.base_controller = str(base_controller)
         d = base.to_dict()
         rate_hz = float(d["controller"]["rate_hz"])
@@ -261,11 +258,13 @@ class PressTrackTask:
             threads=threads,
         )
 
-    def observation_space(self) -> spaces.Box:
-        return spaces.Box(-1.0, 1.0, (len(OBSERVATION),), np.float32)
+    def observation_space(self) -> spaces.Space[npt.NDArray[np.float32]]:
+        """``Box(-1, 1, (19,), float32)``."""
+        return cast("spaces.Space[npt.NDArray[np.float32]]", spaces.Box(-1.0, 1.0, (len(OBSERVATION),), np.float32))
 
-    def action_space(self) -> spaces.Box:
-        return spaces.Box(-1.0, 1.0, (2,), np.float32)
+    def action_space(self) -> spaces.Space[npt.NDArray[np.float32]]:
+        """``Box(-1, 1, (2,), float32)``."""
+        return cast("spaces.Space[npt.NDArray[np.float32]]", spaces.Box(-1.0, 1.0, (2,), np.float32))
 
     def draw(self, rng: np.random.Generator) -> Targets:
         """The targets of an episode, drawn uniformly from the ranges, in this order."""

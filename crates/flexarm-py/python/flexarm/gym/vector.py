@@ -21,7 +21,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from .press_track import INFO_KEYS, PressTrackTask, Targets, _BOOL_INFO, reset_info
+from .press_track import INFO_KEYS, OBSERVATION, PressTrackTask, Targets, _BOOL_INFO, reset_info
 from .render import draw_frame
 
 _RESET_KEYS = ("force_desired", "speed_desired", "surface_radius", "initial_gap")
@@ -61,7 +61,7 @@ class PressTrackVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np.floa
         self._batch = self.task.batch(self.num_envs, threads=int(threads))
         self._rngs: list[np.random.Generator | None] = [None] * self.num_envs
         self._targets: list[Targets | None] = [None] * self.num_envs
-        self._obs = np.zeros((self.num_envs, len(self.single_observation_space.low)), np.float32)
+        self._obs = np.zeros((self.num_envs, len(OBSERVATION)), np.float32)
         self._autoreset = np.zeros(self.num_envs, np.bool_)
         self._reset_done = False
 
@@ -156,8 +156,8 @@ class PressTrackVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np.floa
             terminated = np.zeros(self.num_envs, np.bool_)
             truncated = np.zeros(self.num_envs, np.bool_)
         rows = np.flatnonzero(self._autoreset)
-        for i in rows:
-            self._reset_slot(int(i), None)
+        for row in rows:
+            self._reset_slot(int(row), None)
         self._reset_infos(infos, rows)
         self._autoreset = terminated | truncated
         return self._obs.copy(), rewards, terminated, truncated, infos
