@@ -5,8 +5,9 @@ measured in the same run (docs/performance.md, "The Gymnasium environment").
 
     python benches/gym_throughput.py [--steps 330] [--repeat 3] [--markdown]
 
-Every configuration runs `--steps` steps of each of its N sub-environments (330
-by default: more than one 300-step episode, so the resets are in the cost) with
+Every configuration resets (seed 0: sub-environment i gets seed i) and runs
+`--steps` steps of each of its N sub-environments (300 by default: one whole
+episode each, so the reset is in the cost) with
 the same actions, residual mode on the hybrid law, 100 Hz steps of 10 periods of
 1 ms. The actions are zero by default: a zero residual is the hybrid law to the
 bit (tests/residual.rs), so the environments integrate the very trajectories
@@ -16,10 +17,12 @@ which changes the physics (more contact events) as well. Times are process CPU t
 (`time.process_time`: the machine is shared, and every configuration runs on
 one thread) and wall time; the figure of each is the median of `--repeat` runs.
 
-The raw physics cost of a period: `Simulator.run()` of the same episode
-scenarios with the hybrid law alone (no Python in the loop), per control
-period; and, as the Python floor, `Simulator(sc, residual=True).step(tau)`
-called once per period.
+The raw physics cost of a period: `Simulator.run()` of the very episodes the
+configuration runs (the scenarios of seeds 0..N-1) with the hybrid law alone (no
+Python in the loop; the `run()` calls are timed, not the construction), per
+control period; each configuration's ratio is against the raw cost of its own
+episodes. As the Python floor, `Simulator(sc, residual=True).step(tau)` called
+once per period.
 """
 
 from __future__ import annotations
@@ -31,6 +34,7 @@ import statistics
 import time
 
 import gymnasium as gym
+from gymnasium.utils import seeding
 import numpy as np
 
 import flexarm
@@ -43,33 +47,35 @@ def timed(fn):
     return time.process_time() - c0, time.perf_counter() - w0, work
 
 
-def raw_physics(task: fgym.PressTrackTask, episodes: int):
-    """Seconds per control period of Simulator.run() over `episodes` episodes."""
-    rng = np.random.default_rng(0)
-    scenarios = [task.episode_scenario(task.draw(rng)) for _ in range(episodes)]
+def episode_scenarios(task: fgym.PressTrackTask, n: int):
+    """The scenarios of the first episode of sub-environments 0..n-1 after
+    reset(seed=0): sub-environment i draws its targets from seed i."""
+    return [task.episode_scenario(task.draw(seeding.np_random(i)[0])) for i in range(n)]
+
+
+def raw_physics(scenarios):
+    """Simulator.run() of each scenario with the hybrid law alone: the run()
+    calls are timed, not the construction."""
 
     def run():
-        periods = 0
+        periods, cpu, wall = 0, 0.0, 0.0
         for sc in scenarios:
             sim = flexarm.Simulator(sc)
-            sim.run()
+            c, w, _ = timed(sim.run)
+            cpu, wall = cpu + c, wall + w
             periods += round(sim.t / sim.period)
-        return periods
+        return periods, cpu, wall
 
     return run
 
 
-def python_steps(task: fgym.PressTrackTask, episodes: int):
-    rng = np.random.default_rng(0)
-    scenarios = [task.episode_scenario(task.draw(rng)) for _ in range(episodes)]
-
+def python_steps(scenarios):
     def run():
         periods = 0
         for sc in scenarios:
             sim = flexarm.Simulator(sc, residual=True)
-            tau = (0.0, 0.0)
             while not sim.finished:
-                sim.step(tau)
+                sim.step((0.0, 0.0))
                 periods += 1
         return periods
 
@@ -104,7 +110,7 @@ def vector(mode: str, n: int, steps: int, actions):
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--steps", type=int, default=330)
+    p.add_argument("--steps", type=int, default=300)
     p.add_argument("--repeat", type=int, default=3)
     p.add_argument("--sizes", default="1,16,64")
     p.add_argument("--markdown", action="store_true")
@@ -116,28 +122,30 @@ def main() -> None:
     actions = np.random.default_rng(0).uniform(-0.3, 0.3, (args.steps, max(sizes), 2)).astype(np.float32)
     if args.actions == "zero":
         actions[:] = 0.0
-    cases = [
-        ("raw: Simulator.run(), hybrid law", "period", raw_physics(task, 8)),
-        ("Python floor: Simulator(residual=True).step(tau)", "period", python_steps(task, 2)),
-        ("single env (gym.make)", "step", single(args.steps, actions)),
-    ]
+    raws = {n: raw_physics(episode_scenarios(task, n)) for n in sorted(set(sizes) | {1})}
+    cases = [(f"raw: Simulator.run(), hybrid law, the episodes of N = {n}", "raw", n, raws[n]) for n in raws]
+    cases.append(("Python floor: Simulator(residual=True).step(tau), N = 1", "period", 1, python_steps(episode_scenarios(task, 1))))
+    cases.append(("single env (gym.make)", "step", 1, single(args.steps, actions)))
     for n in sizes:
-        cases.append((f"SyncVectorEnv, N = {n}", "step", vector("sync", n, args.steps, actions)))
-        cases.append((f"native vector env, N = {n}", "step", vector("vector_entry_point", n, args.steps, actions)))
+        cases.append((f"SyncVectorEnv, N = {n}", "step", n, vector("sync", n, args.steps, actions)))
+        cases.append((f"native vector env, N = {n}", "step", n, vector("vector_entry_point", n, args.steps, actions)))
     rows = []
-    for name, unit, fn in cases:
+    for name, unit, n, fn in cases:
         fn()  # warm-up: first-touch allocations, imports
         cpu, wall = [], []
         for _ in range(args.repeat):
-            c, w, work = timed(fn)
+            if unit == "raw":
+                work, c, w = fn()
+            else:
+                c, w, work = timed(fn)
             cpu.append(c / work)
             wall.append(w / work)
-        rows.append({"case": name, "unit": unit, "cpu_s": statistics.median(cpu), "wall_s": statistics.median(wall)})
-    raw = rows[0]["cpu_s"]
+        rows.append({"case": name, "unit": unit, "n": n, "cpu_s": statistics.median(cpu), "wall_s": statistics.median(wall)})
+    raw = {r["n"]: r["cpu_s"] for r in rows if r["unit"] == "raw"}
     for r in rows:
         per_period = r["cpu_s"] / (k if r["unit"] == "step" else 1)
         r["cpu_per_period_s"] = per_period
-        r["ratio_to_raw"] = per_period / raw
+        r["ratio_to_raw"] = per_period / raw[r["n"]]
         r["steps_per_s_cpu"] = 1.0 / r["cpu_s"] if r["unit"] == "step" else None
         r["steps_per_s_wall"] = 1.0 / r["wall_s"] if r["unit"] == "step" else None
     meta = {
@@ -155,7 +163,7 @@ def main() -> None:
             f"{meta['date']}, Python {meta['python']}, gymnasium {meta['gymnasium']}, {k} periods per step, "
             f"{args.steps} steps per sub-environment, {args.actions} actions, median of {args.repeat}\n"
         )
-        print("| case | env steps/s (CPU) | env steps/s (wall) | CPU per control period | / raw period |")
+        print("| case | env steps/s (CPU) | env steps/s (wall) | CPU per control period | / raw period of the same episodes |")
         print("| --- | --- | --- | --- | --- |")
         for r in rows:
             sps = f"{r['steps_per_s_cpu']:,.0f}" if r["steps_per_s_cpu"] else "-"

@@ -137,11 +137,16 @@ class PressTrackVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np.floa
         infos: dict[str, Any] = {}
         if stepped.any():
             obs, rewards, terminated, truncated, info, errors = self._batch.step(acts, stepped)
-            self._obs[stepped] = obs[stepped]
+            if stepped.all():
+                self._obs = obs
+            else:
+                self._obs[stepped] = obs[stepped]
+            # One array per key (rows of one transposed copy), and one mask each.
+            columns = np.ascontiguousarray(info.T)
+            masks = np.repeat(stepped[None, :], len(INFO_KEYS), axis=0)
             for j, key in enumerate(INFO_KEYS):
-                column = info[:, j]
-                infos[key] = column.astype(np.bool_) if key in _BOOL_INFO else column.copy()
-                infos[f"_{key}"] = stepped.copy()
+                infos[key] = columns[j] != 0.0 if key in _BOOL_INFO else columns[j]
+                infos[f"_{key}"] = masks[j]
             failed = [i for i, e in enumerate(errors) if e is not None]
             if failed:
                 messages = np.full(self.num_envs, None, dtype=object)
