@@ -15,7 +15,9 @@ bit (tests/residual.rs), so the environments integrate the very trajectories
 overhead; `--actions random` draws them uniformly in [-0.3, 0.3] (seed 0),
 which changes the physics (more contact events) as well. Times are process CPU time
 (`time.process_time`: the machine is shared, and every configuration runs on
-one thread) and wall time; the figure of each is the median of `--repeat` runs.
+one thread) and wall time. The cases are timed round-robin, `--repeat` rounds,
+each case once per round; each ratio to the raw cost is taken within a round, and
+the tables give the medians (and the ratios' range).
 
 The raw physics cost of a period: `Simulator.run()` of the very episodes the
 configuration runs (the scenarios of seeds 0..N-1) with the hybrid law alone (no
@@ -129,25 +131,38 @@ def main() -> None:
     for n in sizes:
         cases.append((f"SyncVectorEnv, N = {n}", "step", n, vector("sync", n, args.steps, actions)))
         cases.append((f"native vector env, N = {n}", "step", n, vector("vector_entry_point", n, args.steps, actions)))
-    rows = []
-    for name, unit, n, fn in cases:
+    for _, _, _, fn in cases:
         fn()  # warm-up: first-touch allocations, imports
-        cpu, wall = [], []
-        for _ in range(args.repeat):
+    # Round-robin: each repeat times every case once, so that a change of the
+    # machine's load hits all of them alike; each ratio is taken within a repeat.
+    times: dict[str, list[tuple[float, float]]] = {name: [] for name, *_ in cases}
+    for _ in range(args.repeat):
+        for name, unit, n, fn in cases:
             if unit == "raw":
                 work, c, w = fn()
             else:
                 c, w, work = timed(fn)
-            cpu.append(c / work)
-            wall.append(w / work)
-        rows.append({"case": name, "unit": unit, "n": n, "cpu_s": statistics.median(cpu), "wall_s": statistics.median(wall)})
-    raw = {r["n"]: r["cpu_s"] for r in rows if r["unit"] == "raw"}
-    for r in rows:
-        per_period = r["cpu_s"] / (k if r["unit"] == "step" else 1)
-        r["cpu_per_period_s"] = per_period
-        r["ratio_to_raw"] = per_period / raw[r["n"]]
-        r["steps_per_s_cpu"] = 1.0 / r["cpu_s"] if r["unit"] == "step" else None
-        r["steps_per_s_wall"] = 1.0 / r["wall_s"] if r["unit"] == "step" else None
+            times[name].append((c / work, w / work))
+    raw_name = {n: name for name, unit, n, _ in cases if unit == "raw"}
+    rows = []
+    for name, unit, n, fn in cases:
+        per = 1 if unit in ("raw", "period") else k
+        cpu = [c for c, _ in times[name]]
+        ratios = [c / per / rc for (c, _), (rc, _) in zip(times[name], times[raw_name[n]])]
+        rows.append(
+            {
+                "case": name,
+                "unit": unit,
+                "n": n,
+                "cpu_s": statistics.median(cpu),
+                "wall_s": statistics.median(w for _, w in times[name]),
+                "cpu_per_period_s": statistics.median(cpu) / per,
+                "ratio_to_raw": statistics.median(ratios),
+                "ratio_range": (min(ratios), max(ratios)),
+                "steps_per_s_cpu": 1.0 / statistics.median(cpu) if unit == "step" else None,
+                "steps_per_s_wall": 1.0 / statistics.median(w for _, w in times[name]) if unit == "step" else None,
+            }
+        )
     meta = {
         "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
         "machine": platform.processor() or platform.machine(),
@@ -163,12 +178,19 @@ def main() -> None:
             f"{meta['date']}, Python {meta['python']}, gymnasium {meta['gymnasium']}, {k} periods per step, "
             f"{args.steps} steps per sub-environment, {args.actions} actions, median of {args.repeat}\n"
         )
-        print("| case | env steps/s (CPU) | env steps/s (wall) | CPU per control period | / raw period of the same episodes |")
+        print(
+            "| case | env steps/s (CPU) | env steps/s (wall) | CPU per control period "
+            "| / raw period of the same episodes (median, range over the repeats) |"
+        )
         print("| --- | --- | --- | --- | --- |")
         for r in rows:
             sps = f"{r['steps_per_s_cpu']:,.0f}" if r["steps_per_s_cpu"] else "-"
             spw = f"{r['steps_per_s_wall']:,.0f}" if r["steps_per_s_wall"] else "-"
-            print(f"| {r['case']} | {sps} | {spw} | {r['cpu_per_period_s'] * 1e6:.2f} us | {r['ratio_to_raw']:.2f}x |")
+            lo, hi = r["ratio_range"]
+            print(
+                f"| {r['case']} | {sps} | {spw} | {r['cpu_per_period_s'] * 1e6:.2f} us "
+                f"| {r['ratio_to_raw']:.2f}x ({lo:.2f} to {hi:.2f}) |"
+            )
     else:
         print(json.dumps({"meta": meta, "rows": rows}, indent=2))
 
