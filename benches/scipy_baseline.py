@@ -130,6 +130,11 @@ def read_scenario(path: Path, duration: float | None = None) -> SimData:
     l1 = raw["arm"]["link1"]
     l2 = raw["arm"]["link2"]
     n = int(l2.get("modes", 2))
+    # The baseline writes the paper's model only: refuse the terms it leaves out.
+    for table, key in (("link2", "tip_inertia"), ("arm", "joint_damping")):
+        value = (l2 if table == "link2" else raw["arm"]).get(key, 0.0)
+        if np.any(np.asarray(value) != 0.0):
+            raise ValueError(f"{path}: the SciPy baseline does not model {key} (arm{'.link2' if table == 'link2' else ''}.{key})")
     arm = ArmData(
         m1=l1["mass"], l1=l1["length"], i1=l1["inertia"], r1=l1.get("com", l1["length"] / 2),
         l2=l2["length"], rho=l2["density"], area=l2["area"], area_moment=l2["area_moment"],

@@ -267,3 +267,46 @@ fn without_a_law_the_steps_are_not_cut_at_periods() {
 fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
 }
+
+/// Composite Simpson rule over equally spaced samples (an even number of intervals).
+fn simpson(y: &[f64], h: f64) -> f64 {
+    let n = y.len() - 1;
+    assert!(n % 2 == 0 && n >= 2);
+    let odd: f64 = (1..n).step_by(2).map(|i| y[i]).sum();
+    let even: f64 = (2..n).step_by(2).map(|i| y[i]).sum();
+    h / 3.0 * (y[0] + y[n] + 4.0 * odd + 2.0 * even)
+}
+
+#[test]
+fn joint_friction_dissipates_exactly_b_theta_dot_squared() {
+    // arm.joint_damping = [b1, b2]: the Hamiltonian falls by the work of the
+    // friction torques, int (b1 theta1_dot^2 + b2 theta2_dot^2) dt, and by nothing
+    // else (no torque, no modal damping). The integral is Simpson's rule over the
+    // log at 5 kHz (its error ~ (w h)^4 / 180 ~ 1e-8 of it for the 35 rad/s mode,
+    // smaller for the joints' slower motion).
+    let mut p = ArmParams::choi1998(2);
+    p.joint_damping = [0.3, 0.02];
+    p.link2.tip_inertia = 1e-5;
+    let model = Model::new(p).unwrap();
+    let (a, ad) = initial(2);
+    let opts = IntegratorOptions { rtol: 1e-11, atol: 1e-14, dt: 0.01, ..Default::default() };
+    let h = 2e-4;
+    let mut sim = Simulator::from_parts(model, IntegratorKind::Rk45, &opts, &a, &ad, 2.0, 0.01, h).unwrap();
+    sim.run().unwrap();
+    let log = sim.log();
+    assert_eq!(log.len(), 10001);
+    let power: Vec<f64> = (0..log.len()).map(|i| 0.3 * log.theta_dot[2 * i].powi(2) + 0.02 * log.theta_dot[2 * i + 1].powi(2)).collect();
+    let dissipated = simpson(&power, h);
+    let drop = log.energy[0] - log.energy[log.len() - 1];
+    println!("H0 = {:.9} J, H drop over 2 s = {drop:.12} J, int b theta_dot^2 dt = {dissipated:.12} J", log.energy[0]);
+    assert!(dissipated > 0.1 * log.energy[0], "friction takes a real share of the energy: {dissipated} of {}", log.energy[0]);
+    assert!((drop - dissipated).abs() < 1e-8 * log.energy[0], "{drop} vs {dissipated}");
+    // At every sample, H never rises (friction only takes energy).
+    assert!(log.energy.windows(2).all(|w| w[1] <= w[0] + 1e-10 * log.energy[0]));
+    // Without friction the same arm keeps its energy: the drop is the friction's.
+    let mut q = ArmParams::choi1998(2);
+    q.link2.tip_inertia = 1e-5;
+    let mut free = Simulator::from_parts(Model::new(q).unwrap(), IntegratorKind::Rk45, &opts, &a, &ad, 2.0, 0.01, 0.01).unwrap();
+    free.run().unwrap();
+    assert!(max_relative_drift(&free.log().energy) < 1e-8);
+}

@@ -28,6 +28,8 @@ fn loaded(modes: usize) -> Model {
     let mut p = ArmParams::choi1998(modes);
     p.hub_inertia = 3e-3;
     p.hub_mass = 0.7;
+    // A tip body of rotary inertia (in the eigenproblem and the dynamics).
+    p.link2.tip_inertia = 2e-5;
     Model::new(p).unwrap()
 }
 
@@ -221,9 +223,12 @@ fn kinetic_energy_by_quadrature(m: &Model, a: &[f64], ad: &[f64]) -> f64 {
     let quad = Quadrature::new(l2, 40, 20);
     let beam = 0.5 * rho_a * quad.integrate(|x| sq(velocity(x)));
     let tip = 0.5 * p.link2.tip_mass * sq(velocity(l2));
+    // The tip body turns at the beam end's absolute rate, w12 + d/dt delta'(l2).
+    let slope_rate: f64 = (0..m.modes()).map(|j| m.beam.modes[j].eval(l2)[1] * ad[2 + j]).sum();
+    let tip_turn = 0.5 * p.link2.tip_inertia * (w12 + slope_rate).powi(2);
     let link1 = 0.5 * (p.link1.inertia + p.link1.mass * p.link1.com.powi(2)) * w1 * w1;
     let hub = 0.5 * p.hub_mass * sq(v_joint2) + 0.5 * p.hub_inertia * w12 * w12;
-    beam + tip + link1 + hub
+    beam + tip + tip_turn + link1 + hub
 }
 
 #[test]
@@ -253,7 +258,7 @@ fn rigid_block_matches_the_two_link_textbook_formula() {
     let (mb, mt) = (p.link2.beam_mass(), p.link2.tip_mass);
     let m2 = mb + mt;
     let r2 = (mb * l2 / 2.0 + mt * l2) / m2;
-    let i2c = mb * l2 * l2 / 3.0 + mt * l2 * l2 - m2 * r2 * r2 + p.hub_inertia;
+    let i2c = mb * l2 * l2 / 3.0 + mt * l2 * l2 - m2 * r2 * r2 + p.hub_inertia + p.link2.tip_inertia;
     let i1 = p.link1.inertia + p.link1.mass * p.link1.com.powi(2) + p.hub_mass * l1 * l1;
     for th2 in [-2.0, -0.3, 0.0, 1.1, 2.9] {
         let a = [0.7, th2, 0.0, 0.0, 0.0];
@@ -593,4 +598,101 @@ fn joint_terms_match_the_dense_reference() {
             }
         }
     }
+}
+
+/// The frequency equation of a clamped beam with a tip body of mass ratio `mu` and
+/// rotary-inertia ratio `kappa = J_t / (rho A l^3)`, written independently of
+/// `flexarm::beam`: the 2 x 2 determinant of the tip conditions
+/// `E I w'' = J_t omega^2 w'` and `E I w''' = -m_t omega^2 w` on
+/// `w = c1 (cosh - cos) + c2 (sinh - sin)`, in `L = beta l`, over cosh^2 L.
+fn tip_body_determinant(bl: f64, mu: f64, kappa: f64) -> f64 {
+    let (ch, sh, c, s) = (bl.cosh(), bl.sinh(), bl.cos(), bl.sin());
+    // Rows: moment (/beta^2) and shear (/beta^3) conditions; J beta^3 / (rho A) = kappa L^3.
+    let k3 = kappa * bl.powi(3);
+    let ml = mu * bl;
+    let m11 = (ch + c) - k3 * (sh + s);
+    let m12 = (sh + s) - k3 * (ch - c);
+    let m21 = (sh - s) + ml * (ch - c);
+    let m22 = (ch + c) + ml * (sh - s);
+    (m11 * m22 - m12 * m21) / (ch * ch)
+}
+
+/// First root of [`tip_body_determinant`] by a fine scan and the secant method.
+fn first_tip_body_root(mu: f64, kappa: f64) -> f64 {
+    let f = |x: f64| tip_body_determinant(x, mu, kappa);
+    let mut x0 = 1e-3;
+    while f(x0) * f(x0 + 1e-3) > 0.0 {
+        x0 += 1e-3;
+    }
+    let (mut a, mut b) = (x0, x0 + 1e-3);
+    for _ in 0..100 {
+        let (fa, fb) = (f(a), f(b));
+        if fb == 0.0 || fb == fa || (b - a).abs() < 1e-15 {
+            break;
+        }
+        let c = b - fb * (b - a) / (fb - fa);
+        a = b;
+        b = c;
+    }
+    b
+}
+
+#[test]
+fn tip_rotary_inertia_lowers_the_first_clamped_frequency_as_the_frequency_equation_says() {
+    // The paper's beam and 0.02 kg tip mass with a tip body's rotary inertia from
+    // small to heavy (kappa = J_t / (rho A l^3) from 0.002 to 1).
+    let base = ArmParams::choi1998(4);
+    let b = &base.link2;
+    let (rho_a, l) = (b.mass_per_length(), b.length);
+    let ei_over = (b.youngs_modulus * b.area_moment / rho_a).sqrt() / (l * l);
+    let mu = b.tip_mass / (rho_a * l);
+    let mut last = f64::INFINITY;
+    for jt in [1e-4, 1e-3, 1e-2, 5e-2] {
+        let mut p = base.clone();
+        p.link2.tip_inertia = jt;
+        let m = Model::new(p).unwrap();
+        let kappa = jt / (rho_a * l.powi(3));
+        let bl = first_tip_body_root(mu, kappa);
+        let want = bl * bl * ei_over;
+        let got = m.natural_frequencies()[0];
+        println!("J_t = {jt:e} kg m^2 (kappa {kappa:.4}): omega1 = {got:.6} rad/s, frequency equation {want:.6}");
+        assert!((got - want).abs() < 1e-9 * want, "{got} vs {want}");
+        assert!(got < last, "the first frequency falls as J_t grows");
+        last = got;
+        // The modes satisfy both tip conditions and are orthonormal in the
+        // eigenproblem's mass (C includes m_t and J_t: C = rho A l I); K diagonal.
+        let pl = &m.params.link2;
+        let ei = pl.youngs_modulus * pl.area_moment;
+        let mb = pl.beam_mass();
+        for (j, mode) in m.beam.modes.iter().enumerate() {
+            let e = mode.eval(l);
+            let w2 = mode.omega.powi(2);
+            assert!((ei * e[2] - jt * w2 * e[1]).abs() < 1e-7 * (jt * w2 * e[1]).abs(), "moment, mode {j}");
+            assert!((ei * e[3] + pl.tip_mass * w2 * e[0]).abs() < 1e-7 * (pl.tip_mass * w2 * e[0]).abs(), "shear, mode {j}");
+            for k in 0..4 {
+                let want = if j == k { 1.0 } else { 0.0 };
+                assert!((m.beam.c[j * 4 + k] / mb - want).abs() < 1e-10, "C[{j}][{k}]");
+                let kk = m.beam.k[j * 4 + k] / (mb * mode.omega * m.beam.modes[k].omega);
+                assert!((kk - want).abs() < 1e-9, "K[{j}][{k}] = {kk}");
+            }
+        }
+        // Joints locked, the coupled model has the beam's frequencies.
+        let locked = m.linearized_frequencies(&[0.3, 0.7, 0.0, 0.0, 0.0, 0.0], true).unwrap();
+        assert!((locked[0] - want).abs() < 1e-8 * want);
+    }
+}
+
+#[test]
+fn zero_tip_inertia_is_the_point_mass_model_bit_for_bit() {
+    let a = ArmParams::choi1998(3);
+    let mut b = a.clone();
+    b.link2.tip_inertia = 0.0;
+    b.joint_damping = [0.0; 2];
+    let (ma, mb) = (Model::new(a).unwrap(), Model::new(b).unwrap());
+    assert_eq!(ma.beam.c, mb.beam.c);
+    assert_eq!(ma.beam.b, mb.beam.b);
+    assert_eq!(ma.natural_frequencies(), mb.natural_frequencies());
+    // The kappa = 0 equation is the point-mass one.
+    let r = flexarm::beam::frequency_roots_with_inertia(5, 0.2, 0.0).unwrap();
+    assert_eq!(r, frequency_roots(5, 0.2).unwrap());
 }

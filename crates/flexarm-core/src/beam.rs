@@ -1,7 +1,8 @@
 //! Stage `beam`: the assumed modes of link 2 and the integrals built from them.
 //!
 //! Link 2 is a uniform Euler–Bernoulli beam of length `l`, clamped at joint 2, with a
-//! point mass `m_t` at its free end (no rotary inertia). Its deflection in link 2's
+//! tip body at its free end: mass `m_t` and rotary inertia `J_t` about its centre of
+//! mass, which sits at the tip and turns with the beam's end slope. Its deflection in link 2's
 //! rotating frame is `delta(x, t) = sum_j phi_j(x) q_j(t)`.
 //!
 //! # Mode shapes
@@ -12,8 +13,12 @@
 //!
 //! `1 + cos L cosh L + mu L (cos L sinh L - sin L cosh L) = 0`, `mu = m_t / (rho A l)`.
 //!
-//! [`Boundary::ClampedMass`] uses the tip mass in this equation; [`Boundary::ClampedFree`]
-//! sets `mu = 0` (the paper's frequencies), while the dynamics always carry the tip mass.
+//! With rotary inertia `J_t` the moment condition at the tip becomes
+//! `E I phi''(l) = J_t omega^2 phi'(l)` and the equation gains the terms of
+//! [`frequency_roots_with_inertia`] in `kappa = J_t / (rho A l^3)`.
+//!
+//! [`Boundary::ClampedMass`] uses the tip mass and inertia in this equation; [`Boundary::ClampedFree`]
+//! sets `mu = kappa = 0` (the paper's frequencies), while the dynamics always carry the tip body.
 //! `omega = L^2 / l^2 sqrt(E I / (rho A))`.
 //!
 //! The equation is solved divided by `cosh L` (bounded terms only), by a sign scan
@@ -24,8 +29,8 @@
 //!
 //! # Normalisation
 //! Modes are orthonormal with respect to the eigenproblem's mass, scaled by the beam
-//! mass: `int_0^l rho A phi_i phi_j dx + mu_bc m_t phi_i(l) phi_j(l) = rho A l delta_ij`
-//! with `mu_bc = 1` for clamped-mass and `0` for clamped-free; `phi_j(l) > 0`.
+//! mass: `int_0^l rho A phi_i phi_j dx + mu_bc (m_t phi_i(l) phi_j(l) + J_t phi_i'(l) phi_j'(l))
+//! = rho A l delta_ij` with `mu_bc = 1` for clamped-mass and `0` for clamped-free; `phi_j(l) > 0`.
 //! So `phi` is dimensionless, `q_j` is in metres, and the modal stiffness is
 //! `rho A l omega_j^2`. (Clamped-free modes are *not* orthogonal once the tip mass
 //! is added to the dynamics; the inertia matrix then has off-diagonal modal terms.)
@@ -67,6 +72,8 @@ pub struct BeamParams {
     pub youngs_modulus: f64,
     /// Tip point mass m_t, kg.
     pub tip_mass: f64,
+    /// Rotary inertia J_t of the tip body about its centre of mass (at the tip), kg m^2.
+    pub tip_inertia: f64,
     /// Number of assumed modes n.
     pub modes: usize,
     /// Boundary condition of the eigenproblem.
@@ -86,6 +93,13 @@ impl BeamParams {
     pub fn eigen_mass_ratio(&self) -> f64 {
         match self.boundary {
             Boundary::ClampedMass => self.tip_mass / self.beam_mass(),
+            Boundary::ClampedFree => 0.0,
+        }
+    }
+    /// Tip-inertia ratio used by the eigenproblem: `J_t / (rho A l^3)` or 0 (clamped-free).
+    pub fn eigen_inertia_ratio(&self) -> f64 {
+        match self.boundary {
+            Boundary::ClampedMass => self.tip_inertia / (self.beam_mass() * self.length * self.length),
             Boundary::ClampedFree => 0.0,
         }
     }
@@ -149,6 +163,20 @@ fn frequency_function(l: f64, mu: f64) -> f64 {
     sech + c + mu * l * (c * tanh - s)
 }
 
+/// Frequency function of a clamped beam whose tip body has mass ratio `mu` and
+/// rotary-inertia ratio `kappa = J_t / (rho A l^3)`, divided by cosh L:
+/// `sech L + cos L + mu L (cos L tanh L - sin L) - kappa L^3 (cos L tanh L + sin L)
+/// + mu kappa L^4 (sech L - cos L)`. With `kappa = 0` it is [`frequency_function`].
+fn frequency_function_inertia(l: f64, mu: f64, kappa: f64) -> f64 {
+    let (s, c) = l.sin_cos();
+    let e = (-l).exp();
+    let e2 = e * e;
+    let sech = 2.0 * e / (1.0 + e2);
+    let tanh = (1.0 - e2) / (1.0 + e2);
+    let l3 = l * l * l;
+    sech + c + mu * l * (c * tanh - s) - kappa * l3 * (c * tanh + s) + mu * kappa * l3 * l * (sech - c)
+}
+
 /// The first `n` positive roots L of the frequency equation for tip-mass ratio `mu`.
 ///
 /// Roots are about pi apart; the scan step pi/64 cannot step over a pair, and each
@@ -160,8 +188,27 @@ fn frequency_function(l: f64, mu: f64) -> f64 {
 /// assert!((r[0] - 1.875104).abs() < 1e-6 && (r[1] - 4.694091).abs() < 1e-6);
 /// ```
 pub fn frequency_roots(n: usize, mu: f64) -> Result<Vec<f64>, Error> {
+    frequency_roots_with_inertia(n, mu, 0.0)
+}
+
+/// The first `n` positive roots L of the frequency equation of a clamped beam whose
+/// tip body has mass ratio `mu = m_t / (rho A l)` and rotary-inertia ratio
+/// `kappa = J_t / (rho A l^3)` (the tip conditions `E I phi'' = J_t omega^2 phi'`,
+/// `E I phi''' = -m_t omega^2 phi`):
+///
+/// `1 + cos L cosh L + mu L (cos L sinh L - sin L cosh L)
+///  - kappa L^3 (cos L sinh L + sin L cosh L) + mu kappa L^4 (1 - cos L cosh L) = 0`
+///
+/// (e.g. Laura, Pombo and Susemihl 1974). `kappa = 0` is [`frequency_roots`] bit for bit.
+pub fn frequency_roots_with_inertia(n: usize, mu: f64, kappa: f64) -> Result<Vec<f64>, Error> {
     if !(mu.is_finite() && mu >= 0.0) {
         return Err(Error::Model(format!("tip-mass ratio must be finite and >= 0, got {mu}")));
+    }
+    if !(kappa.is_finite() && kappa >= 0.0) {
+        return Err(Error::Model(format!("tip-inertia ratio must be finite and >= 0, got {kappa}")));
+    }
+    if kappa != 0.0 {
+        return scan_roots(n, |x| frequency_function_inertia(x, mu, kappa));
     }
     let h = std::f64::consts::PI / 64.0;
     let mut roots = Vec::with_capacity(n);
@@ -174,6 +221,29 @@ pub fn frequency_roots(n: usize, mu: f64) -> Result<Vec<f64>, Error> {
             roots.push(lo);
         } else if f_lo * f_hi < 0.0 {
             roots.push(bisect(|x| frequency_function(x, mu), lo, hi, f_lo));
+        }
+        lo = hi;
+        f_lo = f_hi;
+        if lo > 1e4 {
+            return Err(Error::Model("frequency equation: roots not found".into()));
+        }
+    }
+    Ok(roots)
+}
+
+/// Sign scan (step pi/64) and bisection of the first `n` positive roots of `f`.
+fn scan_roots(n: usize, f: impl Fn(f64) -> f64) -> Result<Vec<f64>, Error> {
+    let h = std::f64::consts::PI / 64.0;
+    let mut roots = Vec::with_capacity(n);
+    let mut lo = 1e-9;
+    let mut f_lo = f(lo);
+    while roots.len() < n {
+        let hi = lo + h;
+        let f_hi = f(hi);
+        if f_lo == 0.0 {
+            roots.push(lo);
+        } else if f_lo * f_hi < 0.0 {
+            roots.push(bisect(&f, lo, hi, f_lo));
         }
         lo = hi;
         f_lo = f_hi;
@@ -271,7 +341,9 @@ impl Quadrature {
 /// The modes of link 2 and every integral the inertia and stiffness terms need.
 ///
 /// Integrals use the *dynamic* mass distribution, `dm = rho A dx + m_t delta(x - l)`
-/// (the tip mass is always in the dynamics, whatever the boundary condition).
+/// (the tip mass is always in the dynamics, whatever the boundary condition); `B`
+/// and `C` also hold the tip body's rotary inertia, `J_t phi_j'(l)` and
+/// `J_t phi_j'(l) phi_k'(l)` (its kinetic energy `1/2 J_t (w12 + delta_dot'(l))^2`).
 #[derive(Clone, Debug)]
 pub struct BeamModes {
     /// The data the modes were built from.
@@ -280,10 +352,15 @@ pub struct BeamModes {
     pub modes: Vec<Mode>,
     /// `A_j = int phi_j dm`, n, kg.
     pub a: Vec<f64>,
-    /// `B_j = int x phi_j dm`, n, kg m.
+    /// `B_j = int x phi_j dm + J_t phi_j'(l)`, n, kg m.
     pub b: Vec<f64>,
-    /// `C_jk = int phi_j phi_k dm`, n x n row-major, kg.
+    /// `C_jk = int phi_j phi_k dm + J_t phi_j'(l) phi_k'(l)`, n x n row-major, kg:
+    /// the modal block of the inertia matrix.
     pub c: Vec<f64>,
+    /// `Cd_jk = int phi_j phi_k dm`, n x n row-major, kg: C without the tip body's
+    /// rotary inertia, the `q^T Cd q` that the deflection adds to link 2's inertia
+    /// about joint 2 (equal to C when `J_t = 0`).
+    pub cd: Vec<f64>,
     /// `K_jk = int E I phi_j'' phi_k'' dx`, n x n row-major, N/m.
     pub k: Vec<f64>,
     /// phi_j(l), n, dimensionless.
@@ -308,16 +385,29 @@ impl BeamModes {
         let rho_a = params.mass_per_length();
         let ei = params.youngs_modulus * params.area_moment;
         let mu = params.eigen_mass_ratio();
-        let roots = frequency_roots(n, mu)?;
+        let kappa = params.eigen_inertia_ratio();
+        let roots = frequency_roots_with_inertia(n, mu, kappa)?;
         let quad = Quadrature::new(l, QUAD_PANELS, QUAD_ORDER);
         let mut modes = Vec::with_capacity(n);
         for &bl in &roots {
             let e = (-bl).exp();
             let (s, c) = bl.sin_cos();
-            let d = 1.0 - e * e + 2.0 * s * e; // (sinh L + sin L) 2 e^-L
-            let num = 1.0 + e * e + 2.0 * c * e; // (cosh L + cos L) 2 e^-L
-            let sigma = num / d;
-            let growing = (s - c - e) / d; // (1 - sigma) e^L / 2
+            let (sigma, growing) = if kappa == 0.0 {
+                let d = 1.0 - e * e + 2.0 * s * e; // (sinh L + sin L) 2 e^-L
+                let num = 1.0 + e * e + 2.0 * c * e; // (cosh L + cos L) 2 e^-L
+                (num / d, (s - c - e) / d) // sigma, (1 - sigma) e^L / 2
+            } else {
+                // With rotary inertia, sigma from the shear condition
+                // phi''' + mu L^4 phi / l^3 = 0, whose denominator
+                // (cosh L + cos L) + mu L (sinh L - sin L) never vanishes:
+                // sigma = [(sinh L - sin L) + mu L (cosh L - cos L)] / [...], all
+                // times 2 e^-L, and 1 - sigma without cancellation.
+                let ml = mu * bl;
+                let d = (1.0 + e * e + 2.0 * c * e) + ml * (1.0 - e * e - 2.0 * s * e);
+                let num = (1.0 - e * e - 2.0 * s * e) + ml * (1.0 + e * e - 2.0 * c * e);
+                // (1 - sigma) e^L / 2 = [e^-L (1 - mu L) + cos L + sin L + mu L (cos L - sin L)] / d.
+                (num / d, (e * (1.0 - ml) + c + s + ml * (c - s)) / d)
+            };
             let mut mode = Mode {
                 beta_l: bl,
                 beta: bl / l,
@@ -328,8 +418,12 @@ impl BeamModes {
             };
             // Normalise in the eigenproblem's mass, sign so that phi(l) > 0.
             let tip = mode.phi(l);
-            let norm2 = quad.integrate(|x| mode.phi(x).powi(2)) / l
+            let mut norm2 = quad.integrate(|x| mode.phi(x).powi(2)) / l
                 + mu * tip * tip;
+            if kappa != 0.0 {
+                // + J_t phi'(l)^2 / (rho A l) = kappa l^2 phi'(l)^2.
+                norm2 += kappa * (l * mode.eval(l)[1]).powi(2);
+            }
             mode.scale = tip.signum() / norm2.sqrt();
             modes.push(mode);
         }
@@ -346,6 +440,7 @@ impl BeamModes {
             }
         }
         let mt = params.tip_mass;
+        let jt = params.tip_inertia;
         let tip: Vec<f64> = modes.iter().map(|m| m.phi(l)).collect();
         let tip_slope: Vec<f64> = modes.iter().map(|m| m.eval(l)[1]).collect();
         let dot = |u: &[f64], v: &[f64], f: &dyn Fn(f64) -> f64| -> f64 {
@@ -355,22 +450,33 @@ impl BeamModes {
         let mut a = vec![0.0; n];
         let mut b = vec![0.0; n];
         let mut cm = vec![0.0; n * n];
+        let mut cd = vec![0.0; n * n];
         let mut km = vec![0.0; n * n];
         for j in 0..n {
             let pj = &phi[j * nq..(j + 1) * nq];
             a[j] = rho_a * dot(pj, &ones, &|_| 1.0) + mt * tip[j];
             b[j] = rho_a * dot(pj, &ones, &|x| x) + mt * l * tip[j];
+            if jt != 0.0 {
+                // The tip body turns with the beam's end: its rotary inertia adds
+                // J_t phi_j'(l) to the moment about joint 2.
+                b[j] += jt * tip_slope[j];
+            }
             // Upper triangle, mirrored: C and K are exactly symmetric.
             for k in j..n {
                 let pk = &phi[k * nq..(k + 1) * nq];
                 cm[j * n + k] = rho_a * dot(pj, pk, &|_| 1.0) + mt * tip[j] * tip[k];
+                cd[j * n + k] = cm[j * n + k];
+                cd[k * n + j] = cm[j * n + k];
+                if jt != 0.0 {
+                    cm[j * n + k] += jt * tip_slope[j] * tip_slope[k];
+                }
                 km[j * n + k] =
                     ei * dot(&curv[j * nq..(j + 1) * nq], &curv[k * nq..(k + 1) * nq], &|_| 1.0);
                 cm[k * n + j] = cm[j * n + k];
                 km[k * n + j] = km[j * n + k];
             }
         }
-        Ok(Self { params: params.clone(), modes, a, b, c: cm, k: km, tip, tip_slope })
+        Ok(Self { params: params.clone(), modes, a, b, c: cm, cd, k: km, tip, tip_slope })
     }
 
     /// Number of modes n.

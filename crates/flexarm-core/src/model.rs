@@ -10,11 +10,13 @@
 //!
 //! which at `x = l2` is the paper's tip position, eq. 12. The kinetic energy is
 //! `T = 1/2 a_dot^T M(a) a_dot` with (all integrals over the dynamic mass
-//! `dm = rho A dx + m_t delta(x - l2)`, [`crate::beam::BeamModes`]):
+//! `dm = rho A dx + m_t delta(x - l2)`, [`crate::beam::BeamModes`]; the tip body's
+//! rotary inertia J_t, turning at `theta12_dot + delta_dot'(l2)`, adds `J_t` to J2,
+//! `J_t phi'(l2)` to B and `J_t phi'(l2) phi'(l2)^T` to C, not to `Cd = int phi phi^T dm`):
 //!
 //! ```text
 //! J1 = I1 + m1 r1^2 + (m_h + m2) l1^2            m2 = int dm, sx = int x dm
-//! Jq = J2 + J_h + q^T C q                         J2 = int x^2 dm
+//! Jq = J2 + J_h + q^T Cd q                        J2 = int x^2 dm + J_t
 //! h  = l1 (sx cos theta2 - (A.q) sin theta2)
 //! M11 = J1 + Jq + 2 h     M12 = Jq + h     M22 = Jq
 //! M1q = B + l1 cos theta2 A     M2q = B     Mqq = C
@@ -58,6 +60,9 @@ pub struct ArmParams {
     pub hub_mass: f64,
     /// Gravitational acceleration along -Y, m/s^2 (0: horizontal plane, the paper).
     pub gravity: f64,
+    /// Viscous friction `[b1, b2]` at joints 1 and 2, N m s/rad: the joint torques
+    /// `-b_i theta_i_dot` (relative rates; 0: none, the paper).
+    pub joint_damping: [f64; 2],
 }
 
 impl ArmParams {
@@ -73,6 +78,7 @@ impl ArmParams {
                 area_moment: 4.77e-11,
                 youngs_modulus: 70.0e9,
                 tip_mass: 0.02,
+                tip_inertia: 0.0,
                 modes,
                 boundary: crate::beam::Boundary::ClampedMass,
             },
@@ -80,6 +86,7 @@ impl ArmParams {
             hub_inertia: 0.0,
             hub_mass: 0.0,
             gravity: 0.0,
+            joint_damping: [0.0; 2],
         }
     }
 }
@@ -296,7 +303,10 @@ impl Model {
         let l2 = b.length;
         let m2 = rho_a * l2 + b.tip_mass;
         let sx = rho_a * l2 * l2 / 2.0 + b.tip_mass * l2;
-        let j2 = rho_a * l2.powi(3) / 3.0 + b.tip_mass * l2 * l2 + params.hub_inertia;
+        let mut j2 = rho_a * l2.powi(3) / 3.0 + b.tip_mass * l2 * l2 + params.hub_inertia;
+        if b.tip_inertia != 0.0 {
+            j2 += b.tip_inertia;
+        }
         let j1 = l1.inertia + l1.mass * l1.com * l1.com + (params.hub_mass + m2) * l1.length.powi(2);
         let j1r = l1.inertia + l1.mass * l1.com * l1.com + params.hub_mass * l1.length.powi(2);
         let g1 = l1.mass * l1.com + (params.hub_mass + m2) * l1.length;
@@ -332,7 +342,7 @@ impl Model {
         let n = self.n;
         let mut qcq = 0.0;
         for j in 0..n {
-            qcq += q[j] * dot(&self.beam.c[j * n..(j + 1) * n], q);
+            qcq += q[j] * dot(&self.beam.cd[j * n..(j + 1) * n], q);
         }
         Config { c2, s2, aq, qcq }
     }
@@ -382,7 +392,7 @@ impl Model {
         let l1 = self.params.link1.length;
         let (q, vq) = (&a[2..], &v[2..]);
         let mut cq = [0.0; crate::beam::MAX_MODES];
-        mat_vec(&self.beam.c, n, n, q, &mut cq[..n]);
+        mat_vec(&self.beam.cd, n, n, q, &mut cq[..n]);
         let (cq, aq) = (&cq[..n], dot(&self.beam.a, q));
         let jq = self.j2 + dot(q, cq);
         let h = l1 * (self.sx * c2 - aq * s2);
@@ -425,7 +435,7 @@ impl Model {
         } else if k >= 2 {
             let j = k - 2;
             let q = &a[2..];
-            let djq = 2.0 * dot(&self.beam.c[j * n..(j + 1) * n], q);
+            let djq = 2.0 * dot(&self.beam.cd[j * n..(j + 1) * n], q);
             let dh = -l1 * cf.s2 * self.beam.a[j];
             out[0] = djq + 2.0 * dh;
             out[1] = djq + dh;
@@ -444,7 +454,7 @@ impl Model {
         let aq = dot(&self.beam.a, q);
         // (C q).v_q, as the factored form computes it.
         let mut cq = [0.0; crate::beam::MAX_MODES];
-        mat_vec(&self.beam.c, n, n, q, &mut cq[..n]);
+        mat_vec(&self.beam.cd, n, n, q, &mut cq[..n]);
         let qcv = dot(&cq[..n], vq);
         self.mass_matrix_rate_times_with(s2, c2, aq, qcv, v, out);
     }
@@ -548,7 +558,7 @@ impl Model {
         let bk = &self.block;
         let q = &a[2..];
         let (s2, c2) = a[1].sin_cos();
-        mat_vec(&self.beam.c, n, n, q, &mut data.cq);
+        mat_vec(&self.beam.cd, n, n, q, &mut data.cq);
         let qcq = dot(q, &data.cq);
         let aq = dot(&self.beam.a, q);
         let lc = l1 * c2;
@@ -731,7 +741,7 @@ impl Model {
     /// Equations of motion in Hamiltonian form, driven by joint torques `tau` (N m):
     ///
     /// `a_dot = dH/dp = M^-1 p`,
-    /// `p_dot = -dH/da + [tau1, tau2, -D q_dot]`
+    /// `p_dot = -dH/da + [tau1 - b1 theta1_dot, tau2 - b2 theta2_dot, -D q_dot]`
     ///
     /// plus an optional generalised force `extra` (length d, e.g. a contact force
     /// `G^T lambda`). `y = [a; p]` and `y_dot = [a_dot; p_dot]` have length 2d.
@@ -764,6 +774,12 @@ impl Model {
             for j in 0..n {
                 p_dot[2 + j] -= dot(&self.damping[j * n..(j + 1) * n], &data.v[2..]);
             }
+        }
+        // Joint viscous friction, dissipating b1 theta1_dot^2 + b2 theta2_dot^2.
+        let [b1, b2] = self.params.joint_damping;
+        if b1 != 0.0 || b2 != 0.0 {
+            p_dot[0] -= b1 * data.v[0];
+            p_dot[1] -= b2 * data.v[1];
         }
         if let Some(f) = extra {
             for i in 0..d {
@@ -954,7 +970,10 @@ fn validate(p: &ArmParams) -> Result<(), Error> {
         ("arm.link2.damping_ratio", p.damping_ratio),
         ("arm.link2.hub_inertia", p.hub_inertia),
         ("arm.link2.hub_mass", p.hub_mass),
+        ("arm.link2.tip_inertia", p.link2.tip_inertia),
         ("arm.gravity", p.gravity),
+        ("arm.joint_damping[0]", p.joint_damping[0]),
+        ("arm.joint_damping[1]", p.joint_damping[1]),
     ];
     for (name, v) in non_negative {
         if !(v.is_finite() && v >= 0.0) {

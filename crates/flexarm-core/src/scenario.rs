@@ -44,6 +44,9 @@ pub struct Link2Section {
     /// Tip mass, kg.
     #[serde(default)]
     pub tip_mass: f64,
+    /// Rotary inertia of the tip body about its centre of mass, kg m^2.
+    #[serde(default)]
+    pub tip_inertia: f64,
     /// Number of assumed modes.
     #[serde(default = "default_modes")]
     pub modes: i64,
@@ -79,6 +82,9 @@ pub struct ArmSection {
     /// Gravity along -Y, m/s^2 (0: horizontal plane).
     #[serde(default)]
     pub gravity: f64,
+    /// Viscous friction at joints 1 and 2, N m s/rad.
+    #[serde(default)]
+    pub joint_damping: [f64; 2],
 }
 
 /// The `[surface]` table.
@@ -957,10 +963,19 @@ fn validate(s: &ScenarioFile, c: &Ctx) -> Result<ArmParams, ScenarioError> {
     c.positive("arm.link2.area_moment", l2.area_moment)?;
     c.positive("arm.link2.youngs_modulus", l2.youngs_modulus)?;
     c.non_negative("arm.link2.tip_mass", l2.tip_mass)?;
+    c.non_negative("arm.link2.tip_inertia", l2.tip_inertia)?;
     c.non_negative("arm.link2.damping_ratio", l2.damping_ratio)?;
     c.non_negative("arm.link2.hub_inertia", l2.hub_inertia)?;
     c.non_negative("arm.link2.hub_mass", l2.hub_mass)?;
     c.non_negative("arm.gravity", s.arm.gravity)?;
+    for (i, &b) in s.arm.joint_damping.iter().enumerate() {
+        if !(b.is_finite() && b >= 0.0) {
+            return Err(c.err(
+                "arm.joint_damping",
+                format!("must be two finite values >= 0 (N m s/rad, viscous friction at joints 1 and 2), found {b} at joint {}", i + 1),
+            ));
+        }
+    }
     if l2.modes < 1 || l2.modes > MAX_MODES as i64 {
         return Err(c.err("arm.link2.modes", format!("must be an integer in 1..={MAX_MODES}, found {}", l2.modes)));
     }
@@ -1178,6 +1193,7 @@ fn validate(s: &ScenarioFile, c: &Ctx) -> Result<ArmParams, ScenarioError> {
             area_moment: l2.area_moment,
             youngs_modulus: l2.youngs_modulus,
             tip_mass: l2.tip_mass,
+            tip_inertia: l2.tip_inertia,
             modes: n,
             boundary,
         },
@@ -1185,6 +1201,7 @@ fn validate(s: &ScenarioFile, c: &Ctx) -> Result<ArmParams, ScenarioError> {
         hub_inertia: l2.hub_inertia,
         hub_mass: l2.hub_mass,
         gravity: s.arm.gravity,
+        joint_damping: s.arm.joint_damping,
     })
 }
 

@@ -59,6 +59,9 @@ pub fn run(args: &Args) -> Result<(), CliError> {
 
     let b = &model.params.link2;
     let boundary = match b.boundary {
+        Boundary::ClampedMass if b.tip_inertia != 0.0 => {
+            format!("{}: tip mass {} kg and tip inertia {} kg m^2 in the eigenproblem", b.boundary.name(), b.tip_mass, b.tip_inertia)
+        }
         Boundary::ClampedMass => format!("{}: tip mass {} kg in the eigenproblem", b.boundary.name(), b.tip_mass),
         Boundary::ClampedFree => {
             format!(

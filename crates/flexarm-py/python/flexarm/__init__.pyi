@@ -61,6 +61,7 @@ class _Link2(TypedDict):
     area_moment: float
     youngs_modulus: float
     tip_mass: float
+    tip_inertia: float
     modes: int
     boundary: str
     damping_ratio: float
@@ -71,6 +72,7 @@ class _Arm(TypedDict):
     link1: _Link1
     link2: _Link2
     gravity: float
+    joint_damping: list[float]
 
 class _Surface(TypedDict):
     shape: str
