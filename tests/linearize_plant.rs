@@ -102,7 +102,7 @@ fn at_rest_a_and_b_are_the_closed_form() {
         }
     }
     println!("at rest: max |A - closed form| / column scale = {worst:.2e}");
-    assert!(worst < 1e-8, "{worst:e}");
+    assert!(worst < 1e-11, "{worst:e}");
     for u in 0..2 {
         let e: Vec<f64> = (0..d).map(|i| if i == u { 1.0 } else { 0.0 }).collect();
         let col = solve(&mm, d, &e);

@@ -46,9 +46,22 @@ fn bad_times_and_failing_runs_are_reported() {
         let out = flexarm_in(&dir.0, &[std::path::Path::new("linearize"), &example("choi1998.toml"), "--at".as_ref(), at.as_ref()]);
         assert_input_error(&out, &["choi1998.toml", "--at", "0 <= T < sim.duration = 15 s"]);
     }
-    // No law, no periods.
-    let out = flexarm_in(&dir.0, &[std::path::Path::new("linearize"), &example("free-vibration.toml")]);
-    assert_input_error(&out, &["free-vibration.toml", "controller.kind"]);
+    // No law in the loop, in contact: the open-loop linearisation is of free
+    // motion only (an arm in a vertical plane falls onto a floor and stays there).
+    let text = example_with(
+        "choi1998.toml",
+        &[
+            ("kind =", "kind = \"none\""),
+            ("shape =", "shape = \"line\"\npoint = [0.0, -0.5]\nnormal = [0.0, 1.0]"),
+            ("radius =", ""),
+            ("theta =", "theta = [-0.3, 0.0]"),
+            ("duration =", "duration = 3.0"),
+            ("[arm.link1]", "[arm]\ngravity = 9.81\n[arm.link1]"),
+        ],
+    );
+    std::fs::write(dir.join("floor.toml"), text).unwrap();
+    let out = flexarm_in(&dir.0, &["linearize", "floor.toml", "--at", "2"]);
+    assert_input_error(&out, &["floor.toml", "rigid contact", "controller.kind = \"none\"", "free motion only"]);
     // Four undamped modes: the sampled law diverges at 0.179 s.
     let text = example_with(
         "choi1998.toml",
@@ -66,4 +79,51 @@ fn bad_times_and_failing_runs_are_reported() {
     assert_eq!(js["contact"], "free");
     assert!(js["spectral_radius"].as_f64().unwrap() > 1.0 && js["stable"] == false);
     assert_eq!(js["frozen"][0], "force_integral (N m s)");
+}
+
+/// Without a law (controller.kind = "none", which used to be refused: issue 16)
+/// the command linearises the open-loop plant in continuous time: A, B, C, D at
+/// the state reached at T. At rest and straight, undamped: the kinematic rows of A
+/// are [0, I], B acts on the accelerations only, D = 0, one undamped pair per mode,
+/// each above the clamped beam's frequency (free joints raise the frequencies).
+#[test]
+fn without_a_law_the_open_loop_plant_is_linearised() {
+    let dir = TempDir::new("linearize-none");
+    let text = example_with("free-vibration.toml", &[("theta_dot =", "theta_dot = [0.0, 0.0]"), ("q =", "q = [0.0, 0.0]")]);
+    std::fs::write(dir.join("rest.toml"), text).unwrap();
+    let out = flexarm_in(&dir.0, &["linearize", "rest.toml", "--json"]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let js: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!((&js["kind"], &js["controller"], &js["contact"]), (&Value::from("continuous"), &Value::from("none"), &Value::from("free")));
+    assert_eq!(js["t"], 0.0);
+    let m = |key: &str| -> Vec<Vec<f64>> {
+        js[key].as_array().unwrap().iter().map(|r| r.as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect()).collect()
+    };
+    let (a, b, c, d) = (m("a"), m("b"), m("c"), m("d"));
+    assert_eq!((a.len(), b.len(), c.len(), d.len()), (8, 8, 7, 7));
+    for i in 0..4 {
+        for j in 0..8 {
+            assert_eq!(a[i][j], if j == i + 4 { 1.0 } else { 0.0 });
+        }
+        assert_eq!(b[i], [0.0, 0.0]);
+    }
+    assert!(d.iter().flatten().all(|&x| x == 0.0));
+    assert!(b[4][0] > 0.0, "torque 1 accelerates joint 1");
+    let pairs = js["oscillatory"].as_array().unwrap();
+    assert_eq!(pairs.len(), 2);
+    let out = flexarm_in(&dir.0, &["modes", "rest.toml", "--json"]);
+    let modes: Value = serde_json::from_slice(&out.stdout).unwrap();
+    for (p, clamped) in pairs.iter().zip(modes["modes"].as_array().unwrap()) {
+        let (f, fc) = (p["frequency_hz"].as_f64().unwrap(), clamped["hz"].as_f64().unwrap());
+        // Between the clamped beam and the pinned-free one ((3.9266 / 1.8751)^2 =
+        // 4.39 times the clamped first frequency without tip mass): joint 2 has no
+        // hub inertia and heavy link 1 barely moves.
+        assert!(f > fc && f < 5.0 * fc, "{f} Hz against clamped {fc} Hz");
+        assert!(p["damping_ratio"].as_f64().unwrap().abs() < 1e-6);
+    }
+    // The table says the same.
+    let out = flexarm_in(&dir.0, &["linearize", "rest.toml"]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("open-loop plant") && text.contains("f (Hz)"), "{text}");
 }

@@ -505,7 +505,7 @@ impl Linearization {
 
 /// Relative step of the central differences of [`linearize`] (with one
 /// Richardson extrapolation: truncation error of order h^4).
-pub const LINEARIZE_STEP: f64 = 1e-3;
+pub const LINEARIZE_STEP: f64 = 1e-5;
 
 /// The arm's free-motion dynamics linearised at `(a, a_dot, tau)` ([`Linearization`]):
 /// `A` and `B` by central differences of the model's own accelerations

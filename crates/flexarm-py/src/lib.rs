@@ -7,6 +7,7 @@
 mod args;
 mod error;
 mod law;
+mod linear;
 mod log;
 mod model;
 mod scenario;

@@ -9,6 +9,7 @@ use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayDyn};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 
 /// The arm model of a scenario: geometry, the assumed modes of link 2 and the
 /// constant matrices. Immutable.
@@ -107,6 +108,34 @@ impl PyModel {
         }
         let mode = &self.inner.beam.modes[j];
         Ok(x.mapv(|v| mode.phi(v)).into_pyarray(py))
+    }
+
+    /// The arm's free motion linearised at `(a, a_dot, tau)`: `x_dot = A x + B u`,
+    /// `y = C x + D u` with `x = [a, a_dot]`, `u = tau` (N m) and the outputs
+    /// `y = [theta1, theta2, theta1_dot, theta2_dot, tip_x, tip_y, tip_deflection]`.
+    /// Returns a dict: `A` (2d, 2d), `B` (2d, 2), `C` (7, 2d), `D` (7, 2) arrays,
+    /// `states`, `inputs`, `outputs` (names), `x`, `tau`, `locked`, `eigenvalues`
+    /// (complex, by modulus) and, per oscillatory pair, `frequencies_hz` (natural
+    /// frequency |lambda| / 2 pi) and `damping_ratios`, lowest frequency first.
+    ///
+    /// `locked = (lock1, lock2)` holds joints fixed at their angles (their rates in
+    /// `a_dot` must be 0; their rows and columns are removed): both locked, the
+    /// clamped beam. Open loop, no contact (docs/python.md).
+    #[pyo3(signature = (a, a_dot, tau, locked = (false, false)))]
+    fn linearize<'py>(
+        &self,
+        py: Python<'py>,
+        a: &Bound<'py, PyAny>,
+        a_dot: &Bound<'py, PyAny>,
+        tau: &Bound<'py, PyAny>,
+        locked: (bool, bool),
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let a = self.state(a, "a")?;
+        let a_dot = self.state(a_dot, "a_dot")?;
+        let tau = vector(tau, "tau", 2, "tau1, tau2 in N m")?;
+        let lin = flexarm_core::analysis::linearize_locked(&self.inner, &a, &a_dot, [tau[0], tau[1]], [locked.0, locked.1])
+            .map_err(PyFlexarmError::from)?;
+        crate::linear::linearization_dict(py, &lin)
     }
 
     /// Inertia matrix M(a), shape (d, d), symmetric positive definite

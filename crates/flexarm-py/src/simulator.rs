@@ -262,6 +262,44 @@ impl PySimulator {
         log_dict(py, self.inner.log())
     }
 
+    /// The linearisation at the current state (docs/python.md):
+    ///
+    /// - with a law in the loop (a sampled one, or a continuous one over `sim.dt`),
+    ///   the linearised loop over one control period (`flexarm linearize`): dict
+    ///   with `kind = "sampled"`, `t`, `period`, `matrix`, `states`, `x`,
+    ///   `multipliers` (complex), `frozen`, `spectral_radius`, and per oscillatory
+    ///   pair `frequencies_hz` and `damping_ratios`; in rigid contact on the
+    ///   constraint manifold. Off the surface it also holds `plant`, the open-loop
+    ///   dict of `Model.linearize` at the same state.
+    /// - with `controller.kind = "none"`: the open-loop plant's continuous-time
+    ///   `Model.linearize(a, a_dot, tau)` dict (`kind = "continuous"`); only off the
+    ///   surface (in contact it raises `ValueError`).
+    fn linearize<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        use flexarm_core::sim::ContactMode;
+        let free_motion = self.inner.plant().mode == ContactMode::Free;
+        let plant = if free_motion {
+            let a = self.inner.a().to_vec();
+            let v = self.inner.a_dot().map_err(|e| self.raise(e))?;
+            let lin = flexarm_core::analysis::linearize(self.inner.model(), &a, &v, self.inner.torque())
+                .map_err(PyFlexarmError::from)?;
+            Some(crate::linear::linearization_dict(py, &lin)?)
+        } else {
+            None
+        };
+        if self.inner.free_running() {
+            return plant.ok_or_else(|| {
+                PyValueError::new_err(
+                    "Simulator.linearize(): the open-loop plant in contact (on the constraint manifold) is not supported; \
+                     put a law in the loop (controller.kind) or linearise off the surface",
+                )
+            });
+        }
+        let map = flexarm_core::analysis::sampled_map(&self.inner).map_err(PyFlexarmError::from)?;
+        let d = crate::linear::sampled_map_dict(py, &map)?;
+        d.set_item("plant", plant)?;
+        Ok(d)
+    }
+
     /// The log so far, as returned by `run()`, without advancing.
     fn log<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         log_dict(py, self.inner.log())

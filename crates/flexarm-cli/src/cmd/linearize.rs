@@ -1,11 +1,14 @@
 //! `flexarm linearize SCENARIO [--at T] [--json]`: the scenario's closed loop
 //! linearised over one control period at time T (`flexarm_core::analysis::
 //! sampled_map`): the map's multipliers, their moduli, and the equivalent
-//! continuous-time rates, frequencies and damping ratios.
+//! continuous-time rates, frequencies and damping ratios. With
+//! `controller.kind = "none"` (no law, no periods): the open-loop plant's
+//! continuous-time `A, B, C, D` at the state reached at T
+//! (`flexarm_core::analysis::linearize`), free motion only.
 
 use crate::error::CliError;
 use crate::output::{self, sig, Table};
-use flexarm_core::analysis::{self, SampledMap};
+use flexarm_core::analysis::{self, Linearization, SampledMap, LINEAR_OUTPUTS};
 use flexarm_core::sim::{ContactMode, Simulator};
 use serde::Serialize;
 use std::path::PathBuf;
@@ -77,10 +80,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     }
     let mut sim = Simulator::new(&scenario)?;
     if sim.free_running() {
-        return Err(CliError::Input(format!(
-            "{}: controller.kind = \"none\" has no control periods to linearise over: choose a law (controller.kind)",
-            args.scenario.display()
-        )));
+        return run_open_loop(args, &scenario.file.name, sim);
     }
     while sim.t() < args.at - 1e-9 * sim.period() && !sim.finished() {
         sim.step().map_err(|e| {
@@ -175,5 +175,127 @@ fn render(name: &str, controller: &str, map: &SampledMap) -> String {
         table.row(vec![sig(m.modulus, 7), format!("{}{pair}", complex(m.multiplier.0, m.multiplier.1)), rate, f, zeta]);
     }
     text.push_str(&table.render(2));
+    text
+}
+
+/// One eigenvalue as `--json` prints it.
+#[derive(Debug, Serialize)]
+struct EigenJson {
+    re: f64,
+    im: f64,
+}
+
+/// One oscillatory pair as `--json` prints it.
+#[derive(Debug, Serialize)]
+struct PairJson {
+    re: f64,
+    im: f64,
+    frequency_hz: f64,
+    damped_frequency_hz: f64,
+    damping_ratio: f64,
+}
+
+/// The `--json` document of the open-loop plant.
+#[derive(Debug, Serialize)]
+struct PlantJson<'a> {
+    scenario: &'a str,
+    controller: &'static str,
+    kind: &'static str,
+    t: f64,
+    contact: &'static str,
+    states: &'a [String],
+    inputs: [&'static str; 2],
+    outputs: [&'static str; 7],
+    x: &'a [f64],
+    tau: [f64; 2],
+    a: Vec<&'a [f64]>,
+    b: Vec<&'a [f64]>,
+    c: Vec<&'a [f64]>,
+    d: Vec<&'a [f64]>,
+    eigenvalues: Vec<EigenJson>,
+    oscillatory: Vec<PairJson>,
+}
+
+/// `controller.kind = "none"`: the open-loop plant at the first integrator step
+/// ending at or after T, in free motion.
+fn run_open_loop(args: &Args, name: &str, mut sim: Simulator) -> Result<(), CliError> {
+    while sim.t() < args.at && !sim.finished() {
+        sim.step().map_err(|e| {
+            CliError::Simulation(format!("{}: the run failed before --at {} s: {e}", args.scenario.display(), args.at))
+        })?;
+    }
+    let mode = sim.plant().mode;
+    if mode != ContactMode::Free {
+        return Err(CliError::Input(format!(
+            "{}: at t = {} s the tip is in {} contact: the open-loop linearisation (controller.kind = \"none\") is of free motion only; \
+             choose another --at or put a law in the loop (controller.kind) for the loop's map on the constraint manifold",
+            args.scenario.display(),
+            sig(sim.t(), 7),
+            contact_name(mode)
+        )));
+    }
+    let a = sim.a().to_vec();
+    let v = sim.a_dot().map_err(|e| CliError::Simulation(format!("{}: {e}", args.scenario.display())))?;
+    let lin = analysis::linearize(sim.model(), &a, &v, sim.torque())
+        .map_err(|e| CliError::Simulation(format!("{}: {e}", args.scenario.display())))?;
+    if args.json {
+        let nx = lin.states();
+        return output::print_json(&PlantJson {
+            scenario: name,
+            controller: "none",
+            kind: "continuous",
+            t: sim.t(),
+            contact: contact_name(mode),
+            states: &lin.names,
+            inputs: ["tau1", "tau2"],
+            outputs: LINEAR_OUTPUTS,
+            x: &lin.x,
+            tau: lin.tau,
+            a: lin.a.chunks(nx).collect(),
+            b: lin.b.chunks(2).collect(),
+            c: lin.c.chunks(nx).collect(),
+            d: lin.d.chunks(2).collect(),
+            eigenvalues: lin.eigenvalues.iter().map(|&(re, im)| EigenJson { re, im }).collect(),
+            oscillatory: lin
+                .oscillatory
+                .iter()
+                .map(|o| PairJson {
+                    re: o.eigenvalue.0,
+                    im: o.eigenvalue.1,
+                    frequency_hz: o.frequency_hz,
+                    damped_frequency_hz: o.damped_frequency_hz,
+                    damping_ratio: o.damping_ratio,
+                })
+                .collect(),
+        });
+    }
+    output::print(&render_plant(name, sim.t(), &lin))
+}
+
+fn render_plant(name: &str, t: f64, lin: &Linearization) -> String {
+    let mut text = format!(
+        "{name}: the open-loop plant (controller.kind = \"none\") linearised at t = {} s, free motion\n\
+         x_dot = A x + B tau, y = C x: state ({}): {}\n\
+         outputs: {}\n\n",
+        sig(t, 7),
+        lin.states(),
+        lin.names.join(", "),
+        LINEAR_OUTPUTS.join(", ")
+    );
+    let mut table = Table::new(&["pair", "lambda (1/s)", "f (Hz)", "f damped (Hz)", "zeta"]);
+    for (k, o) in lin.oscillatory.iter().enumerate() {
+        table.row(vec![
+            (k + 1).to_string(),
+            format!("{} +- {}i", sig(o.eigenvalue.0, 6), sig(o.eigenvalue.1, 6)),
+            sig(o.frequency_hz, 7),
+            sig(o.damped_frequency_hz, 7),
+            sig(o.damping_ratio, 4),
+        ]);
+    }
+    text.push_str(&table.render(2));
+    let rest = lin.eigenvalues.len() - 2 * lin.oscillatory.len();
+    text.push_str(&format!(
+        "\n{rest} further eigenvalues (real, or near 0: the joints' rigid-body motion without torque); `--json` gives A, B, C, D\n"
+    ));
     text
 }

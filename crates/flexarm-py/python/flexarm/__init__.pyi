@@ -47,6 +47,39 @@ _Value: TypeAlias = (
     bool | int | float | str | np.generic | npt.NDArray[Any] | Sequence[_Value] | Mapping[str, _Value]
 )
 
+# Model.linearize() and Simulator.linearize() (docs/python.md, "Linearisation").
+_Complex = npt.NDArray[np.complex128]
+
+class _Linearization(TypedDict):
+    kind: str
+    A: _Array
+    B: _Array
+    C: _Array
+    D: _Array
+    states: list[str]
+    inputs: list[str]
+    outputs: list[str]
+    x: _Array
+    tau: _Array
+    locked: list[bool]
+    eigenvalues: _Complex
+    frequencies_hz: _Array
+    damping_ratios: _Array
+
+class _SampledMap(TypedDict):
+    kind: str
+    t: float
+    period: float
+    matrix: _Array
+    states: list[str]
+    x: _Array
+    multipliers: _Complex
+    frozen: list[str]
+    spectral_radius: float
+    frequencies_hz: _Array
+    damping_ratios: _Array
+    plant: _Linearization | None
+
 # Scenario.to_dict(): every section and key of docs/scenario.md, defaults filled in.
 class _Link1(TypedDict):
     mass: float
@@ -232,6 +265,11 @@ class Model:
         """H(a, p) = 1/2 p^T M(a)^-1 p + V(a), J; a and p of length d."""
     def tip_position(self, a: npt.ArrayLike) -> _Array:
         """Tip position [X, Y] in the base frame, m, shape (2,)."""
+    def linearize(
+        self, a: npt.ArrayLike, a_dot: npt.ArrayLike, tau: npt.ArrayLike, locked: tuple[bool, bool] = ...
+    ) -> _Linearization:
+        """The free motion linearised at (a, a_dot, tau): A, B, C, D, eigenvalues,
+        frequencies (Hz) and damping ratios of the oscillatory pairs (docs/python.md)."""
 
 # The sampled signals of a run, N rows: the MCAP fields by name (interfaces.md, "MCAP
 # log"). The functional form, since `lambda` is a Python keyword. Shapes and units:
@@ -399,6 +437,9 @@ class Simulator:
     @property
     def a_dot(self) -> _Array:
         """Velocities M(a)^-1 p, shape (d,)."""
+    def linearize(self) -> _Linearization | _SampledMap:
+        """The linearisation at the current state: the loop over one control period
+        with a law, the open-loop plant without one (docs/python.md)."""
 
 def read_log(path: str | os.PathLike[str]) -> _Log:
     """The MCAP log of ``flexarm run`` at ``path`` (either encoding, protobuf or

@@ -1,0 +1,74 @@
+"""Model.linearize and Simulator.linearize: the plant's A, B, C, D against numpy's
+closed form at rest, the clamped frequencies, and the sampled loop's map."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import flexarm
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_model_linearize_at_rest_is_the_closed_form(model):
+    d = model.dof
+    a = np.array([0.4, 1.1, 0.0, 0.0])
+    lin = model.linearize(a, np.zeros(d), [0.0, 0.0])
+    assert lin["kind"] == "continuous"
+    assert lin["A"].shape == (2 * d, 2 * d) and lin["B"].shape == (2 * d, 2)
+    assert lin["C"].shape == (7, 2 * d) and lin["D"].shape == (7, 2) and not lin["D"].any()
+    assert lin["states"] == ["theta1", "theta2", "q1", "q2", "theta1_dot", "theta2_dot", "q1_dot", "q2_dot"]
+    assert lin["outputs"] == ["theta1", "theta2", "theta1_dot", "theta2_dot", "tip_x", "tip_y", "tip_deflection"]
+    m = model.mass_matrix(a)
+    k = model.stiffness_matrix()
+    np.testing.assert_array_equal(lin["A"][:d, :d], 0.0)
+    np.testing.assert_array_equal(lin["A"][:d, d:], np.eye(d))
+    want = -np.linalg.solve(m, k)
+    np.testing.assert_allclose(lin["A"][d:, :d], want, rtol=0, atol=1e-8 * np.abs(want).max())
+    np.testing.assert_allclose(lin["A"][d:, d:], 0.0, atol=1e-9)
+    np.testing.assert_allclose(lin["B"][d:], np.linalg.solve(m, np.eye(d)[:, :2]), rtol=1e-9)
+    # Undamped: the flexible pairs are on the imaginary axis, two per mode.
+    assert lin["frequencies_hz"].shape == (2,) and np.all(np.diff(lin["frequencies_hz"]) > 0)
+    np.testing.assert_allclose(lin["damping_ratios"], 0.0, atol=1e-6)
+    # Their frequencies are the pinned arm's (Model.linearized_frequencies' Rust twin):
+    # the generalised eigenproblem of the Schur complement of M's joint block.
+    mjj, mjq, mqq = m[:2, :2], m[:2, 2:], m[2:, 2:]
+    s = mqq - mjq.T @ np.linalg.solve(mjj, mjq)
+    w = np.sqrt(np.sort(np.linalg.eigvals(np.linalg.solve(s, k[2:, 2:])).real))
+    np.testing.assert_allclose(lin["frequencies_hz"] * 2 * np.pi, w, rtol=1e-8)
+
+
+def test_locked_joints_give_the_clamped_frequencies(make_scenario):
+    model = flexarm.Model(make_scenario(modes=3, extra="damping_ratio = 0.02\ntip_inertia = 1e-4"))
+    lin = model.linearize([0.1, 0.2, 0.0, 0.0, 0.0], np.zeros(5), [0.0, 0.0], locked=(True, True))
+    assert lin["states"] == ["q1", "q2", "q3", "q1_dot", "q2_dot", "q3_dot"] and lin["locked"] == [True, True]
+    np.testing.assert_allclose(lin["frequencies_hz"] * 2 * np.pi, model.natural_frequencies(), rtol=1e-8)
+    np.testing.assert_allclose(lin["damping_ratios"], 0.02, atol=1e-8)
+    with pytest.raises(ValueError, match="locked"):
+        model.linearize([0.1, 0.2, 0.0, 0.0, 0.0], [1.0, 0, 0, 0, 0], [0.0, 0.0], locked=(True, False))
+    with pytest.raises(ValueError, match="tau"):
+        model.linearize([0.1, 0.2, 0.0, 0.0, 0.0], np.zeros(5), [0.0])
+
+
+def test_simulator_linearize_open_loop_and_sampled():
+    # No law: the open-loop plant at the current state.
+    sim = flexarm.Simulator(flexarm.Scenario.load(ROOT / "examples" / "free-vibration.toml"))
+    for _ in range(5):
+        sim.step()
+    lin = sim.linearize()
+    assert lin["kind"] == "continuous"
+    np.testing.assert_allclose(lin["x"], np.concatenate([sim.a, sim.a_dot]), rtol=0, atol=0)
+    direct = flexarm.Model(sim.scenario).linearize(sim.a, sim.a_dot, sim.tau)
+    np.testing.assert_array_equal(lin["A"], direct["A"])
+    # A sampled law: the map over one period (what `flexarm linearize` prints),
+    # off the surface with the open-loop plant beside it.
+    sim = flexarm.Simulator(flexarm.Scenario.load(ROOT / "examples" / "choi1998.toml"))
+    for _ in range(50):
+        sim.step()
+    m = sim.linearize()
+    assert m["kind"] == "sampled" and m["period"] == 1e-3 and abs(m["t"] - 0.05) < 1e-12
+    n = len(m["states"])
+    assert m["matrix"].shape == (n, n)
+    assert m["spectral_radius"] == pytest.approx(np.abs(m["multipliers"]).max(), rel=1e-12)
+    assert m["plant"]["kind"] == "continuous" and m["plant"]["A"].shape == (8, 8)
