@@ -1611,7 +1611,7 @@ mod tests {
 
         let e = sc.replace(&[edit("arm.link9.mass", 1.0)]).unwrap_err();
         assert_eq!(e.key.as_deref(), Some("arm.link9"));
-        assert_eq!(e.message, "unknown field `link9`, expected one of `link1`, `link2`, `gravity`");
+        assert_eq!(e.message, "unknown field `link9`, expected one of `link1`, `link2`, `gravity`, `joint_damping`");
         for key in ["", "surface..radius", ".x", "sim."] {
             let e = sc.replace(&[edit(key, 1.0)]).unwrap_err();
             assert_eq!(e.key.as_deref(), Some(key));
