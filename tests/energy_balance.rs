@@ -164,6 +164,36 @@ fn modal_damping_balance_converges_with_rtol() {
 }
 
 #[test]
+fn joint_damping_balance_converges_with_rtol() {
+    // Free vibration, zero torque, joint viscous friction alone (arm.joint_damping):
+    // H falls by the joints' b theta_dot^2, counted in D_modal. The example has no
+    // such key: an [arm] table with it goes before [arm.link1].
+    let base = scenario("free-vibration.toml", &[("duration", "2.0")]);
+    let text = base.text.replacen("[arm.link1]", "[arm]\njoint_damping = [0.3, 0.02]\n\n[arm.link1]", 1);
+    assert_ne!(text, base.text, "free-vibration.toml has an [arm.link1] table");
+    let mut logs = Vec::new();
+    for rtol in ["1.0e-6", "1.0e-8", "1.0e-10"] {
+        let atol = format!("{:e}", rtol.parse::<f64>().unwrap() * 1e-2);
+        let t = text
+            .lines()
+            .map(|l| match l.split('=').next().map(str::trim) {
+                Some("rtol") => format!("rtol = {rtol}"),
+                Some("atol") => format!("atol = {atol}"),
+                _ => l.to_owned(),
+            })
+            .collect::<Vec<_>>()
+            .join("\n");
+        logs.push(run(&Scenario::parse(&t, Some("free-vibration.toml".into())).unwrap()));
+    }
+    let log = &logs[2];
+    let last = log.len() - 1;
+    let dh = log.energy[last] - log.energy[0];
+    assert!(dh < 0.0 && log.dissipation_modal[last] > 0.0);
+    assert!((dh + log.dissipation_modal[last]).abs() < 1e-6 * dh.abs(), "dH {dh} vs D {}", log.dissipation_modal[last]);
+    assert_converges("joint damping", &logs, 1e-8);
+}
+
+#[test]
 fn conservative_run_residual_is_the_energy_change() {
     let log = run(&scenario("free-vibration.toml", &[("duration", "1.0")]));
     let h0 = log.energy[0];

@@ -4,7 +4,7 @@
 //! the rate `dH/dt = a_dot . Q`, the power of the generalised forces that are not
 //! in H (Goldstein, Classical Mechanics, sec. 8.2):
 //!
-//! `dH/dt = tau . theta_dot - q_dot^T D q_dot + F_n g_dot + F_t v_s`
+//! `dH/dt = tau . theta_dot - q_dot^T D q_dot - b . theta_dot^2 + F_n g_dot + F_t v_s`
 //!
 //! (joint torques; modal damping D; the contact force's normal part on the gap
 //! rate and its tangential part on the slip speed). Between events, integrated
@@ -18,7 +18,9 @@
 //!   the zero-order hold the torque is constant over a period and its work is exactly
 //!   `tau . (theta(t_end) - theta(t_start))`; a continuous-time law (`rate_hz = 0`)
 //!   is integrated by quadrature.
-//! - `D_modal = int q_dot^T D q_dot dt >= 0`, the modal (structural) damping.
+//! - `D_modal = int (q_dot^T D q_dot + b1 theta1_dot^2 + b2 theta2_dot^2) dt >= 0`,
+//!   the viscous damping: modal (structural) and at the joints (`arm.joint_damping`;
+//!   one term, since both are viscous dampers, and the log's field keeps its name).
 //! - `D_friction = -int F_t v_s dt`, the friction's dissipation (>= 0 for slip
 //!   against the force; a sticking contact's tangential force does the work of the
 //!   stick's drift control, which is tiny).
@@ -59,7 +61,8 @@ pub const GAUSS3: [(f64, f64); 3] = [
 pub struct EnergyBalance {
     /// `W_tau`: work of the joint torques on the arm, J.
     pub work_torque: f64,
-    /// `D_modal`: energy dissipated by the modal damping, J (>= 0).
+    /// `D_modal`: energy dissipated by the viscous damping, modal and at the
+    /// joints (`arm.joint_damping`), J (>= 0).
     pub dissipation_modal: f64,
     /// `D_friction`: energy dissipated by friction, J.
     pub dissipation_friction: f64,
@@ -104,6 +107,12 @@ pub fn power(model: &Model, v: &[f64], tau: [f64; 2], contact: &ContactForce, to
             s += vq[j] * crate::linalg::dot(&dmat[j * n..(j + 1) * n], vq);
         }
         p.dissipation_modal = s;
+    }
+    // Joint viscous friction (arm.joint_damping) dissipates b_i theta_i_dot^2: in
+    // the same damping term (the modal and the joint dampers are both viscous).
+    let [b1, b2] = model.params.joint_damping;
+    if b1 != 0.0 || b2 != 0.0 {
+        p.dissipation_modal += b1 * v[0] * v[0] + b2 * v[1] * v[1];
     }
     if friction {
         p.dissipation_friction = -contact.tangential_force * contact.slip_speed;

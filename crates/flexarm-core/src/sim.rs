@@ -307,6 +307,7 @@ impl Plant {
     /// the torque work of the zero-order hold is exact and nothing else flows.)
     fn energy_needs_quadrature(&self) -> bool {
         self.model.params.damping_ratio != 0.0
+            || self.model.params.joint_damping != [0.0; 2]
             || self.continuous
             || self.mode == ContactMode::Compliant
             || (self.mode == ContactMode::Rigid && self.friction.is_on())
