@@ -16,6 +16,7 @@
 #![warn(missing_docs)]
 
 pub mod analysis;
+pub mod batch;
 pub mod beam;
 pub mod constraint;
 pub mod contact;
@@ -23,6 +24,7 @@ pub mod control;
 pub mod error;
 pub mod integrate;
 pub mod linalg;
+pub mod metrics;
 pub mod model;
 pub mod reach;
 pub mod scenario;

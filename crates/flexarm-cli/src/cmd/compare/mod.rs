@@ -16,7 +16,6 @@
 //! `--force`) exits with status 2 before anything is written.
 
 mod figures;
-pub mod metrics;
 
 use crate::error::CliError;
 use crate::cmd::run::EncodingArg;
@@ -27,7 +26,7 @@ use flexarm_core::reach::elbow_angle_on_circle;
 use flexarm_core::scenario::CONTROLLERS;
 use flexarm_core::sim::{ContactMode, Log, RunStats, Simulator};
 use flexarm_core::Scenario;
-use metrics::{Circle, ContactTrace, Metrics, Task, IMPACT_WINDOW_S, SETTLING_BAND, STEADY_WINDOW_S};
+use flexarm_core::metrics::{ContactTrace, Metrics, Task, IMPACT_WINDOW_S, SETTLING_BAND, STEADY_WINDOW_S};
 use serde_json::{json, Map, Value};
 use std::fs::File;
 use std::io::{self, BufWriter};
@@ -250,29 +249,10 @@ fn set_point_note(scenario: &Scenario, names: &[String], force_desired: f64) -> 
     })
 }
 
-/// The task the metrics measure against: the plant's (true) surface and the
-/// scenario's tangential reference, theta1*(t) on the circle about joint 1,
-/// s*(t) elsewhere.
+/// The task the metrics measure against ([`Task::of`], in the core: `flexarm
+/// sweep` and `flexarm.sweep` measure the same way).
 fn task_of(scenario: &Scenario) -> Task {
-    let f = &scenario.file;
-    let surface = f.surface.surface();
-    let circle = surface.and_then(|s| s.centred()).map(|_| {
-        let (l1, l2) = (f.arm.link1.length, f.arm.link2.length);
-        let (a0, _) = scenario.initial_state();
-        // The scenario has checked that the circle is reachable and not singular.
-        let elbow = elbow_branch(&f.controller.elbow, a0[1]) * elbow_angle_on_circle(l1, l2, f.surface.radius).unwrap_or(0.0);
-        Circle { radius: f.surface.radius, beta: (l2 * elbow.sin()).atan2(l1 + l2 * elbow.cos()) }
-    });
-    let (arc_offset, arc_rate) = scenario.arc_length_reference().unwrap_or((0.0, 0.0));
-    Task {
-        force_desired: set_force(scenario),
-        surface,
-        circle,
-        theta1_offset: f.controller.theta1_desired.offset,
-        theta1_rate: f.controller.theta1_desired.rate,
-        arc_offset,
-        arc_rate,
-    }
+    Task::of(scenario)
 }
 
 /// The tangential tracking error of every row, m (`None` without a surface).

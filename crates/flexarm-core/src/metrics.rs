@@ -1,13 +1,18 @@
-//! The figures of merit of one run in a comparison (docs/comparison.md gives each
-//! definition; the functions here are those definitions, one each, on plain slices
-//! so that they can be checked on synthetic signals).
+//! The figures of merit of one run, shared by `flexarm compare`, `flexarm sweep`
+//! and `flexarm.sweep` (docs/comparison.md gives each definition; the functions
+//! here are those definitions, one each, on plain slices so that they can be
+//! checked on synthetic signals). [`Task::of`] says what a scenario's run is
+//! measured against; [`crate::batch`] runs scenarios and measures them.
 //!
 //! Inputs: the core's [`Log`] (one row per sample instant), the contact trace (the
 //! simulator's contact mode at the end of every control period) and the exact
 //! first-touch time from the simulator's contact events.
 
-use flexarm_core::constraint::Surface;
-use flexarm_core::sim::Log;
+use crate::constraint::Surface;
+use crate::control::elbow_branch;
+use crate::reach::elbow_angle_on_circle;
+use crate::sim::Log;
+use crate::Scenario;
 use serde::Serialize;
 
 /// Window after the first touch that holds the impact, s: its largest force is the
@@ -32,10 +37,12 @@ pub struct Task {
     /// theta1*(t) = offset + rate t (rad, rad/s), the reference on the circle
     /// about joint 1.
     pub theta1_offset: f64,
+    /// See `theta1_offset`.
     pub theta1_rate: f64,
     /// s*(t) = offset + rate t (m, m/s), the arc-length reference on every other
     /// surface.
     pub arc_offset: f64,
+    /// See `arc_offset`.
     pub arc_rate: f64,
 }
 
@@ -224,6 +231,33 @@ pub fn constraint_drift(in_contact: &[bool], gap: &[f64]) -> Option<f64> {
 }
 
 impl Task {
+    /// The task the metrics measure a run of `scenario` against: the plant's
+    /// (true) surface, the set force `controller.force_desired`, and the
+    /// scenario's tangential reference, theta1*(t) on the circle about joint 1,
+    /// s*(t) elsewhere.
+    pub fn of(scenario: &Scenario) -> Task {
+        let f = &scenario.file;
+        let surface = f.surface.surface();
+        let circle = surface.and_then(|s| s.centred()).map(|_| {
+            let (l1, l2) = (f.arm.link1.length, f.arm.link2.length);
+            let (a0, _) = scenario.initial_state();
+            // The scenario has checked that the circle is reachable and not singular.
+            let elbow =
+                elbow_branch(&f.controller.elbow, a0[1]) * elbow_angle_on_circle(l1, l2, f.surface.radius).unwrap_or(0.0);
+            Circle { radius: f.surface.radius, beta: (l2 * elbow.sin()).atan2(l1 + l2 * elbow.cos()) }
+        });
+        let (arc_offset, arc_rate) = scenario.arc_length_reference().unwrap_or((0.0, 0.0));
+        Task {
+            force_desired: f.controller.force_desired,
+            surface,
+            circle,
+            theta1_offset: f.controller.theta1_desired.offset,
+            theta1_rate: f.controller.theta1_desired.rate,
+            arc_offset,
+            arc_rate,
+        }
+    }
+
     /// The tangential tracking error of each row, m ([`tracking_errors`] on the
     /// circle about joint 1, [`arc_errors`] on every other surface); `None`
     /// without a surface.
@@ -353,7 +387,7 @@ mod tests {
         let circle = Circle { radius: 0.5, beta: 0.25 };
         let task = Task {
             force_desired: 1.0,
-            surface: Some(Surface::centred_circle(0.5, flexarm_core::constraint::Side::Outside)),
+            surface: Some(Surface::centred_circle(0.5, crate::constraint::Side::Outside)),
             circle: Some(circle),
             theta1_offset: 0.1,
             theta1_rate: 0.5,
@@ -397,7 +431,7 @@ mod tests {
 
     #[test]
     fn arc_length_errors_along_a_wall() {
-        use flexarm_core::constraint::{Shape, Side};
+        use crate::constraint::{Shape, Side};
         // The wall X = 0.7 m, free side inside: arc length = Y; s*(t) = -0.25 + 0.1 t.
         let wall = Surface { shape: Shape::Line { point: [0.7, 0.0], normal: [1.0, 0.0] }, side: Side::Inside };
         let task = Task {
