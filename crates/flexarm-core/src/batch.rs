@@ -169,13 +169,22 @@ pub fn evaluate(scenario: &Scenario, keep_log: bool) -> RunOutput {
     let task = Task::of(scenario);
     let metrics = Metrics::of(&log, &trace, stats.first_touch, out.error.is_none(), &task);
     let surface = task.surface.is_some();
-    let touching: Vec<f64> =
-        log.in_contact.iter().zip(&log.normal_force).filter(|(c, _)| **c).map(|(_, f)| *f).collect();
+    let touching: Vec<f64> = log
+        .in_contact
+        .iter()
+        .zip(&log.normal_force)
+        .filter(|(c, _)| **c)
+        .map(|(_, f)| *f)
+        .collect();
     out.metrics = RunMetrics {
         metrics,
         normal_force_mean_n: (surface && !touching.is_empty())
             .then(|| touching.iter().sum::<f64>() / touching.len() as f64),
-        normal_force_final_n: if surface { log.normal_force.last().copied() } else { None },
+        normal_force_final_n: if surface {
+            log.normal_force.last().copied()
+        } else {
+            None
+        },
         stats: Some(stats),
     };
     if keep_log {
@@ -198,12 +207,19 @@ pub fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
 /// a panic inside is the run's error (`internal error: ... (a bug in flexarm)`).
 pub fn run_one(base: &Scenario, edits: &[(String, toml::Value)], keep_log: bool) -> RunOutput {
     let t0 = Instant::now();
-    let ran = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| match base.replace(edits) {
-        Ok(scenario) => evaluate(&scenario, keep_log),
-        Err(e) => RunOutput { error: Some(e.to_string()), ..RunOutput::default() },
-    }));
+    let ran =
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| match base.replace(edits) {
+            Ok(scenario) => evaluate(&scenario, keep_log),
+            Err(e) => RunOutput {
+                error: Some(e.to_string()),
+                ..RunOutput::default()
+            },
+        }));
     let mut out = ran.unwrap_or_else(|payload| RunOutput {
-        error: Some(format!("internal error: {} (a bug in flexarm)", panic_message(payload.as_ref()))),
+        error: Some(format!(
+            "internal error: {} (a bug in flexarm)",
+            panic_message(payload.as_ref())
+        )),
         ..RunOutput::default()
     });
     out.wall_time_s = t0.elapsed().as_secs_f64();
@@ -221,7 +237,11 @@ pub fn run_batch(
     keep_logs: bool,
     done: &(dyn Fn(usize, &RunOutput) + Sync),
 ) -> Vec<RunOutput> {
-    let threads = if threads == 0 { std::thread::available_parallelism().map_or(1, |n| n.get()) } else { threads };
+    let threads = if threads == 0 {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    } else {
+        threads
+    };
     let threads = threads.min(edits.len()).max(1);
     let slots: Mutex<Vec<Option<RunOutput>>> = Mutex::new(vec![None; edits.len()]);
     let next = AtomicUsize::new(0);
@@ -264,7 +284,8 @@ mod tests {
     fn short() -> Scenario {
         let text = include_str!("../../../examples/choi1998.toml");
         let sc = Scenario::parse(text, None).unwrap();
-        sc.replace(&[("sim.duration".into(), toml::Value::Float(0.3))]).unwrap()
+        sc.replace(&[("sim.duration".into(), toml::Value::Float(0.3))])
+            .unwrap()
     }
 
     #[test]
@@ -308,7 +329,10 @@ mod tests {
         // The arm starts 0.5 m off the surface: no touch in 0.3 s.
         assert_eq!(at("first_touch_s"), MetricValue::Missing);
         let log = out.log.unwrap();
-        let peak = log.tip_deflection.iter().fold(0.0f64, |m, d| m.max(d.abs()));
+        let peak = log
+            .tip_deflection
+            .iter()
+            .fold(0.0f64, |m, d| m.max(d.abs()));
         assert_eq!(at("tip_deflection_peak_mm"), MetricValue::Float(1e3 * peak));
     }
 }

@@ -10,11 +10,17 @@
 //!
 //! The message is always the core error's `Display` text, so Python shows what the
 //! CLI prints.
+//!
+//! A panic (a bug: no input should cause one) is `flexarm.SimulationError` too,
+//! with `internal error: ... (a bug in flexarm)`, never pyo3's `PanicException`
+//! (a `BaseException` that `except Exception` misses and that a Dask client
+//! cannot unpickle): every entry point that calls into the core runs inside
+//! [`guard`].
 
 use flexarm_core::{Error, ScenarioError as CoreScenarioError};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
-use pyo3::PyErr;
+use pyo3::{PyErr, PyResult};
 
 create_exception!(
     flexarm,
@@ -71,4 +77,15 @@ impl From<PyFlexarmError> for PyErr {
             }
         }
     }
+}
+
+/// Runs `f`, a panic inside it becoming `flexarm.SimulationError` ("internal
+/// error: <the panic's message> (a bug in flexarm)").
+pub fn guard<T>(f: impl FnOnce() -> PyResult<T>) -> PyResult<T> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).unwrap_or_else(|payload| {
+        Err(SimulationError::new_err(format!(
+            "internal error: {} (a bug in flexarm)",
+            flexarm_core::batch::panic_message(payload.as_ref())
+        )))
+    })
 }

@@ -5,6 +5,7 @@
 //! converts arguments, one module per class. Nothing here computes physics.
 
 mod args;
+mod batch;
 mod error;
 mod law;
 mod log;
@@ -35,6 +36,10 @@ fn _flexarm(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("LogError", py.get_type::<error::LogError>())?;
     m.add_function(wrap_pyfunction!(log::read_log, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    // Sweeps (flexarm.sweep's in-process engine, python/flexarm/sweeps.py).
+    m.add_function(wrap_pyfunction!(batch::_run_batch, m)?)?;
+    m.add_function(wrap_pyfunction!(batch::_metric_names, m)?)?;
+    m.add_function(wrap_pyfunction!(batch::_panic_for_test, m)?)?;
     Ok(())
 }
 

@@ -19,12 +19,14 @@ use std::path::PathBuf;
 /// corrupt, or is not a flexarm log; the message names the file.
 #[pyfunction]
 pub fn read_log<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyDict>> {
-    let file = py.detach(|| flexarm_log::read(&path)).map_err(|e| match e {
-        flexarm_log::LogError::Io { message, kind } if kind == std::io::ErrorKind::NotFound => {
-            PyFileNotFoundError::new_err(message)
-        }
-        flexarm_log::LogError::Io { message, .. } => PyOSError::new_err(message),
-        flexarm_log::LogError::Invalid(message) => LogError::new_err(message),
-    })?;
-    log_dict(py, &file.log)
+    crate::error::guard(|| {
+        let file = py.detach(|| flexarm_log::read(&path)).map_err(|e| match e {
+            flexarm_log::LogError::Io { message, kind } if kind == std::io::ErrorKind::NotFound => {
+                PyFileNotFoundError::new_err(message)
+            }
+            flexarm_log::LogError::Io { message, .. } => PyOSError::new_err(message),
+            flexarm_log::LogError::Invalid(message) => LogError::new_err(message),
+        })?;
+        log_dict(py, &file.log)
+    })
 }

@@ -50,10 +50,12 @@ impl PyModel {
     /// Raises `flexarm.ScenarioError` if the parameters cannot build a model.
     #[new]
     fn new(scenario: &Bound<'_, PyScenario>) -> PyResult<Self> {
-        let inner = scenario.get().inner.model().map_err(PyFlexarmError::from)?;
-        Ok(Self {
-            inner,
-            scenario: scenario.clone().unbind(),
+        crate::error::guard(|| {
+            let inner = scenario.get().inner.model().map_err(PyFlexarmError::from)?;
+            Ok(Self {
+                inner,
+                scenario: scenario.clone().unbind(),
+            })
         })
     }
 
@@ -94,19 +96,21 @@ impl PyModel {
         j: &Bound<'py, PyAny>,
         x: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-        let n = self.inner.modes();
-        let j = index(j, "j", n, &format!("{n} modes, counted from 0"))?;
-        let x = array(x, "x")?;
-        let l2 = self.inner.params.link2.length;
-        // Allow the rounding of e.g. linspace(0, l2) at the ends.
-        let slack = 1e-12 * l2;
-        if let Some(bad) = x.iter().find(|&&v| v < -slack || v > l2 + slack) {
-            return Err(PyValueError::new_err(format!(
-                "x must lie in [0, l2] = [0, {l2}] m, got {bad}"
-            )));
-        }
-        let mode = &self.inner.beam.modes[j];
-        Ok(x.mapv(|v| mode.phi(v)).into_pyarray(py))
+        crate::error::guard(|| {
+            let n = self.inner.modes();
+            let j = index(j, "j", n, &format!("{n} modes, counted from 0"))?;
+            let x = array(x, "x")?;
+            let l2 = self.inner.params.link2.length;
+            // Allow the rounding of e.g. linspace(0, l2) at the ends.
+            let slack = 1e-12 * l2;
+            if let Some(bad) = x.iter().find(|&&v| v < -slack || v > l2 + slack) {
+                return Err(PyValueError::new_err(format!(
+                    "x must lie in [0, l2] = [0, {l2}] m, got {bad}"
+                )));
+            }
+            let mode = &self.inner.beam.modes[j];
+            Ok(x.mapv(|v| mode.phi(v)).into_pyarray(py))
+        })
     }
 
     /// Inertia matrix M(a), shape (d, d), symmetric positive definite
@@ -118,15 +122,19 @@ impl PyModel {
         py: Python<'py>,
         a: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let a = self.state(a, "a")?;
-        let m = self.inner.mass_matrix(&a).map_err(PyFlexarmError::from)?;
-        square(py, self.inner.dof(), m)
+        crate::error::guard(|| {
+            let a = self.state(a, "a")?;
+            let m = self.inner.mass_matrix(&a).map_err(PyFlexarmError::from)?;
+            square(py, self.inner.dof(), m)
+        })
     }
 
     /// Stiffness matrix K, shape (d, d): zero in the joint rows and columns, the
     /// modal stiffness (N/m) in the q block, so that the strain energy is 1/2 a^T K a.
     fn stiffness_matrix<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        square(py, self.inner.dof(), self.inner.stiffness_matrix())
+        crate::error::guard(|| {
+            square(py, self.inner.dof(), self.inner.stiffness_matrix())
+        })
     }
 
     /// Free Hamiltonian H(a, p) = 1/2 p^T M(a)^-1 p + V(a), J (paper eq. 8); V is the
@@ -134,18 +142,20 @@ impl PyModel {
     ///
     /// `a` (rad, rad, m) and `p` (momenta, N m s, N m s, kg m/s), each length d.
     fn hamiltonian(&self, a: &Bound<'_, PyAny>, p: &Bound<'_, PyAny>) -> PyResult<f64> {
-        let a = self.state(a, "a")?;
-        let p = vector(
-            p,
-            "p",
-            self.inner.dof(),
-            "momenta M(a) a_dot, one per coordinate",
-        )?;
-        let mut data = Data::new(&self.inner);
-        Ok(self
-            .inner
-            .hamiltonian(&mut data, &a, &p)
-            .map_err(PyFlexarmError::from)?)
+        crate::error::guard(|| {
+            let a = self.state(a, "a")?;
+            let p = vector(
+                p,
+                "p",
+                self.inner.dof(),
+                "momenta M(a) a_dot, one per coordinate",
+            )?;
+            let mut data = Data::new(&self.inner);
+            Ok(self
+                .inner
+                .hamiltonian(&mut data, &a, &p)
+                .map_err(PyFlexarmError::from)?)
+        })
     }
 
     /// Tip position [X, Y] in the base frame, m, shape (2,), deflection included
@@ -155,8 +165,10 @@ impl PyModel {
         py: Python<'py>,
         a: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let a = self.state(a, "a")?;
-        Ok(PyArray1::from_slice(py, &self.inner.tip_position(&a)))
+        crate::error::guard(|| {
+            let a = self.state(a, "a")?;
+            Ok(PyArray1::from_slice(py, &self.inner.tip_position(&a)))
+        })
     }
 
     fn __repr__(&self) -> String {

@@ -31,7 +31,7 @@ const MAX_DEPTH: usize = 32;
 /// The TOML value of a Python value: bool, int (64-bit), float, str, list or tuple
 /// (array), dict with str keys (table), numpy scalars and arrays (by `tolist()`).
 /// The error says what cannot be converted.
-fn toml_value(obj: &Bound<'_, PyAny>, depth: usize) -> Result<toml::Value, String> {
+pub(crate) fn toml_value(obj: &Bound<'_, PyAny>, depth: usize) -> Result<toml::Value, String> {
     if depth > MAX_DEPTH {
         return Err(format!(
             "lists and tables nested more than {MAX_DEPTH} deep"
@@ -138,10 +138,12 @@ impl PyScenario {
     /// Raises `flexarm.ScenarioError` if the file is unreadable or invalid.
     #[staticmethod]
     fn load(py: Python<'_>, path: PathBuf) -> PyResult<Self> {
-        let inner = py
-            .detach(|| Scenario::load(&path))
-            .map_err(PyFlexarmError::from)?;
-        Ok(Self { inner })
+        crate::error::guard(|| {
+            let inner = py
+                .detach(|| Scenario::load(&path))
+                .map_err(PyFlexarmError::from)?;
+            Ok(Self { inner })
+        })
     }
 
     /// Parses and validates scenario TOML text (no file: errors name `<scenario>`).
@@ -149,8 +151,10 @@ impl PyScenario {
     /// Raises `flexarm.ScenarioError` if the text is invalid.
     #[staticmethod]
     fn from_toml(text: &str) -> PyResult<Self> {
-        let inner = Scenario::parse(text, None).map_err(PyFlexarmError::from)?;
-        Ok(Self { inner })
+        crate::error::guard(|| {
+            let inner = Scenario::parse(text, None).map_err(PyFlexarmError::from)?;
+            Ok(Self { inner })
+        })
     }
 
     /// A new scenario with the values at dotted keys replaced, e.g.
@@ -166,38 +170,42 @@ impl PyScenario {
     /// message a file would get, named `<path> (replaced: <keys>)` without a line;
     /// `TypeError` if `edits` is not a mapping with str keys.
     fn replace(&self, edits: &Bound<'_, PyAny>) -> PyResult<Self> {
-        let mapping = edits.cast::<PyMapping>().map_err(|_| {
-            PyTypeError::new_err(format!(
-                "edits must be a mapping of dotted keys to values, got {}",
-                type_name(edits)
-            ))
-        })?;
-        let mut pairs = Vec::new();
-        for item in mapping.items()?.iter() {
-            let (k, v): (Bound<'_, PyAny>, Bound<'_, PyAny>) = item.extract()?;
-            let key: String = k.extract().map_err(|_| {
+        crate::error::guard(|| {
+            let mapping = edits.cast::<PyMapping>().map_err(|_| {
                 PyTypeError::new_err(format!(
-                    "the keys of edits must be str (dotted keys such as \"surface.radius\"), got {}",
-                    type_name(&k)
+                    "edits must be a mapping of dotted keys to values, got {}",
+                    type_name(edits)
                 ))
             })?;
-            pairs.push((key, v));
-        }
-        let keys: Vec<String> = pairs.iter().map(|(k, _)| k.clone()).collect();
-        let mut values = Vec::with_capacity(pairs.len());
-        for (key, v) in &pairs {
-            let value = toml_value(v, 0)
-                .map_err(|m| PyFlexarmError::from(self.inner.replace_error(&keys, key, m)))?;
-            values.push((key.clone(), value));
-        }
-        let inner = self.inner.replace(&values).map_err(PyFlexarmError::from)?;
-        Ok(Self { inner })
+            let mut pairs = Vec::new();
+            for item in mapping.items()?.iter() {
+                let (k, v): (Bound<'_, PyAny>, Bound<'_, PyAny>) = item.extract()?;
+                let key: String = k.extract().map_err(|_| {
+                    PyTypeError::new_err(format!(
+                        "the keys of edits must be str (dotted keys such as \"surface.radius\"), got {}",
+                        type_name(&k)
+                    ))
+                })?;
+                pairs.push((key, v));
+            }
+            let keys: Vec<String> = pairs.iter().map(|(k, _)| k.clone()).collect();
+            let mut values = Vec::with_capacity(pairs.len());
+            for (key, v) in &pairs {
+                let value = toml_value(v, 0)
+                    .map_err(|m| PyFlexarmError::from(self.inner.replace_error(&keys, key, m)))?;
+                values.push((key.clone(), value));
+            }
+            let inner = self.inner.replace(&values).map_err(PyFlexarmError::from)?;
+            Ok(Self { inner })
+        })
     }
 
     /// The whole scenario as nested dicts, every section and key with defaults
     /// filled in (floats, ints, str, lists; keys sorted).
     fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        py_table(py, &self.inner.to_table())
+        crate::error::guard(|| {
+            py_table(py, &self.inner.to_table())
+        })
     }
 
     /// The whole scenario as TOML text, every key with defaults filled in;
@@ -264,8 +272,10 @@ impl PyScenario {
     /// Unpickling: the scenario of `text`, named `path`, edited at `replaced`.
     #[staticmethod]
     fn _from_parts(text: &str, path: Option<String>, replaced: Vec<String>) -> PyResult<Self> {
-        let inner = Scenario::from_parts(text, path, replaced).map_err(PyFlexarmError::from)?;
-        Ok(Self { inner })
+        crate::error::guard(|| {
+            let inner = Scenario::from_parts(text, path, replaced).map_err(PyFlexarmError::from)?;
+            Ok(Self { inner })
+        })
     }
 
     fn __repr__(&self) -> String {

@@ -134,24 +134,26 @@ impl PySimulator {
     #[new]
     #[pyo3(signature = (scenario, controller = None))]
     fn new(scenario: &Bound<'_, PyScenario>, controller: Option<Bound<'_, PyAny>>) -> PyResult<Self> {
-        let sc = &scenario.get().inner;
-        // The Python simulator keeps its whole log in memory.
-        sc.check_log_fits_in_memory().map_err(PyFlexarmError::from)?;
-        let (inner, slot) = match controller {
-            None => (Simulator::new(sc).map_err(PyFlexarmError::from)?, None),
-            Some(f) => {
-                if !f.is_callable() {
-                    return Err(PyTypeError::new_err(format!(
-                        "controller must be a callable f(sensors) -> (tau1, tau2), got {}",
-                        f.get_type().name().map_or_else(|_| "object".to_string(), |n| n.to_string())
-                    )));
+        crate::error::guard(|| {
+            let sc = &scenario.get().inner;
+            // The Python simulator keeps its whole log in memory.
+            sc.check_log_fits_in_memory().map_err(PyFlexarmError::from)?;
+            let (inner, slot) = match controller {
+                None => (Simulator::new(sc).map_err(PyFlexarmError::from)?, None),
+                Some(f) => {
+                    if !f.is_callable() {
+                        return Err(PyTypeError::new_err(format!(
+                            "controller must be a callable f(sensors) -> (tau1, tau2), got {}",
+                            f.get_type().name().map_or_else(|_| "object".to_string(), |n| n.to_string())
+                        )));
+                    }
+                    let slot: ErrorSlot = Arc::new(Mutex::new(None));
+                    let law = PyLaw::new(f.unbind(), slot.clone());
+                    (Simulator::with_controller(sc, Box::new(law)).map_err(PyFlexarmError::from)?, Some(slot))
                 }
-                let slot: ErrorSlot = Arc::new(Mutex::new(None));
-                let law = PyLaw::new(f.unbind(), slot.clone());
-                (Simulator::with_controller(sc, Box::new(law)).map_err(PyFlexarmError::from)?, Some(slot))
-            }
-        };
-        Ok(Self { inner, scenario: scenario.clone().unbind(), slot })
+            };
+            Ok(Self { inner, scenario: scenario.clone().unbind(), slot })
+        })
     }
 
     /// Advances by one control period with the torques held, logging every sample
@@ -166,31 +168,35 @@ impl PySimulator {
     /// period's start.
     #[pyo3(signature = (tau = None))]
     fn step(&mut self, py: Python<'_>, tau: Option<Bound<'_, PyAny>>) -> PyResult<PySensors> {
-        let takes = self.inner.controller().takes_commands();
-        let tau = match (tau, takes) {
-            (Some(obj), true) => Some(torque_argument(&obj)?),
-            (None, true) if !self.inner.finished() => {
-                return Err(PyTypeError::new_err(
-                    "controller.kind = \"external\": step(tau) needs the torques of the period, tau = (tau1, tau2) in N m",
-                ))
-            }
-            (Some(_), false) => {
-                return Err(PyTypeError::new_err(format!(
-                    "the {} law computes its own torques: step() takes no tau (only controller.kind = \"external\" does)",
-                    self.inner.controller().name()
-                )))
-            }
-            (None, _) => None,
-        };
-        self.advance(py, tau)?;
-        self.sensors()
+        crate::error::guard(|| {
+            let takes = self.inner.controller().takes_commands();
+            let tau = match (tau, takes) {
+                (Some(obj), true) => Some(torque_argument(&obj)?),
+                (None, true) if !self.inner.finished() => {
+                    return Err(PyTypeError::new_err(
+                        "controller.kind = \"external\": step(tau) needs the torques of the period, tau = (tau1, tau2) in N m",
+                    ))
+                }
+                (Some(_), false) => {
+                    return Err(PyTypeError::new_err(format!(
+                        "the {} law computes its own torques: step() takes no tau (only controller.kind = \"external\" does)",
+                        self.inner.controller().name()
+                    )))
+                }
+                (None, _) => None,
+            };
+            self.advance(py, tau)?;
+            self.sensors()
+        })
     }
 
     /// The sensors at the current state, without stepping (`Sensors`): what the law
     /// sees at the start of the coming period.
     fn sensors(&mut self) -> PyResult<PySensors> {
-        let reading = self.inner.sensors().map_err(PyFlexarmError::from)?;
-        Ok(PySensors::from_reading(reading))
+        crate::error::guard(|| {
+            let reading = self.inner.sensors().map_err(PyFlexarmError::from)?;
+            Ok(PySensors::from_reading(reading))
+        })
     }
 
     /// Restarts from `a` = [theta1, theta2, q...] and `a_dot` (each None: the
@@ -202,17 +208,19 @@ impl PySimulator {
     /// simulator as it was.
     #[pyo3(signature = (a = None, a_dot = None, t = 0.0))]
     fn reset(&mut self, a: Option<Bound<'_, PyAny>>, a_dot: Option<Bound<'_, PyAny>>, t: f64) -> PyResult<()> {
-        let d = self.inner.model().dof();
-        let names = state_names(d - 2);
-        let a = a.map(|o| vector(&o, "a", d, &names)).transpose()?;
-        let a_dot = a_dot.map(|o| vector(&o, "a_dot", d, &names)).transpose()?;
-        if let Some(slot) = &self.slot {
-            if let Ok(mut g) = slot.lock() {
-                g.take();
+        crate::error::guard(|| {
+            let d = self.inner.model().dof();
+            let names = state_names(d - 2);
+            let a = a.map(|o| vector(&o, "a", d, &names)).transpose()?;
+            let a_dot = a_dot.map(|o| vector(&o, "a_dot", d, &names)).transpose()?;
+            if let Some(slot) = &self.slot {
+                if let Ok(mut g) = slot.lock() {
+                    g.take();
+                }
             }
-        }
-        self.inner.reset(a.as_deref(), a_dot.as_deref(), t).map_err(PyFlexarmError::from)?;
-        Ok(())
+            self.inner.reset(a.as_deref(), a_dot.as_deref(), t).map_err(PyFlexarmError::from)?;
+            Ok(())
+        })
     }
 
     /// The scenario this simulator was built from (`Scenario`).
@@ -246,25 +254,29 @@ impl PySimulator {
     /// periods, `t` and `log()` hold what was simulated, and `run()` or `step()` go
     /// on from there.
     fn run<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        while !self.inner.finished() {
-            let sim = &mut self.inner;
-            // A slice of the run without the GIL, then the interpreter's signals.
-            if sim.controller().takes_commands() && !sim.controller().has_command() {
-                return Err(PyTypeError::new_err(
-                    "controller.kind = \"external\": run() has no torques to hold; step(tau) once per period, \
-                     or pass controller=f",
-                ));
+        crate::error::guard(|| {
+            while !self.inner.finished() {
+                let sim = &mut self.inner;
+                // A slice of the run without the GIL, then the interpreter's signals.
+                if sim.controller().takes_commands() && !sim.controller().has_command() {
+                    return Err(PyTypeError::new_err(
+                        "controller.kind = \"external\": run() has no torques to hold; step(tau) once per period, \
+                         or pass controller=f",
+                    ));
+                }
+                let ran = py.detach(|| run_for(sim, SIGNAL_CHECK_EVERY));
+                ran.map_err(|e| self.raise(e))?;
+                py.check_signals()?;
             }
-            let ran = py.detach(|| run_for(sim, SIGNAL_CHECK_EVERY));
-            ran.map_err(|e| self.raise(e))?;
-            py.check_signals()?;
-        }
-        log_dict(py, self.inner.log())
+            log_dict(py, self.inner.log())
+        })
     }
 
     /// The log so far, as returned by `run()`, without advancing.
     fn log<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        log_dict(py, self.inner.log())
+        crate::error::guard(|| {
+            log_dict(py, self.inner.log())
+        })
     }
 
     /// Work counters so far: dict with `t` (s, simulated time reached), `samples`
@@ -272,19 +284,21 @@ impl PySimulator {
     /// `contact_events` (touches and releases), `first_touch` (s, None before one) and
     /// `max_contact_radius_error` (m, largest |tip| - R logged in rigid contact).
     fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let s = self.inner.stats();
-        let d = PyDict::new(py);
-        d.set_item("t", s.t)?;
-        d.set_item("samples", s.samples)?;
-        d.set_item("steps", s.integrator.steps)?;
-        d.set_item("rejected", s.integrator.rejected)?;
-        d.set_item("rhs_evals", s.integrator.rhs_evals)?;
-        d.set_item("jacobians", s.integrator.jacobians)?;
-        d.set_item("factorizations", s.integrator.factorizations)?;
-        d.set_item("contact_events", s.contact_events)?;
-        d.set_item("first_touch", s.first_touch)?;
-        d.set_item("max_contact_radius_error", s.max_contact_radius_error)?;
-        Ok(d)
+        crate::error::guard(|| {
+            let s = self.inner.stats();
+            let d = PyDict::new(py);
+            d.set_item("t", s.t)?;
+            d.set_item("samples", s.samples)?;
+            d.set_item("steps", s.integrator.steps)?;
+            d.set_item("rejected", s.integrator.rejected)?;
+            d.set_item("rhs_evals", s.integrator.rhs_evals)?;
+            d.set_item("jacobians", s.integrator.jacobians)?;
+            d.set_item("factorizations", s.integrator.factorizations)?;
+            d.set_item("contact_events", s.contact_events)?;
+            d.set_item("first_touch", s.first_touch)?;
+            d.set_item("max_contact_radius_error", s.max_contact_radius_error)?;
+            Ok(d)
+        })
     }
 
     /// Current simulated time, s, float.
@@ -320,8 +334,10 @@ impl PySimulator {
     /// Current velocities a_dot = M(a)^-1 p (rad/s, rad/s, m/s), shape (d,).
     #[getter]
     fn a_dot<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let v = self.inner.a_dot().map_err(PyFlexarmError::from)?;
-        Ok(v.into_pyarray(py))
+        crate::error::guard(|| {
+            let v = self.inner.a_dot().map_err(PyFlexarmError::from)?;
+            Ok(v.into_pyarray(py))
+        })
     }
 
     fn __repr__(&self) -> String {

@@ -18,6 +18,9 @@ from ._flexarm import (
     read_log,
 )
 
+# Sweeps (docs/sweeps.md).
+from .sweeps import Params, SweepResult, grid, metric_names, normal, read_sweep, sample, sweep, uniform
+
 __all__ = [
     "LogError",
     "Model",
@@ -28,4 +31,14 @@ __all__ = [
     "Simulator",
     "__version__",
     "read_log",
+    # Sweeps.
+    "Params",
+    "SweepResult",
+    "grid",
+    "metric_names",
+    "normal",
+    "read_sweep",
+    "sample",
+    "sweep",
+    "uniform",
 ]
