@@ -12,6 +12,19 @@ from typing import Any, ClassVar, Final, SupportsIndex, TypeAlias, TypedDict, fi
 import numpy as np
 import numpy.typing as npt
 
+# Sweeps (docs/sweeps.md).
+from .sweeps import (
+    Params as Params,
+    SweepResult as SweepResult,
+    grid as grid,
+    metric_names as metric_names,
+    normal as normal,
+    read_sweep as read_sweep,
+    sample as sample,
+    sweep as sweep,
+    uniform as uniform,
+)
+
 __all__ = [
     "LogError",
     "Model",
@@ -22,6 +35,16 @@ __all__ = [
     "Simulator",
     "__version__",
     "read_log",
+    # Sweeps.
+    "Params",
+    "SweepResult",
+    "grid",
+    "metric_names",
+    "normal",
+    "read_sweep",
+    "sample",
+    "sweep",
+    "uniform",
 ]
 
 __version__: Final[str]
