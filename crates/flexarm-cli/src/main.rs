@@ -40,6 +40,9 @@ enum Command {
     /// table, comparison.csv, comparison.json, one MCAP log per controller and
     /// overlay figures.
     Compare(cmd::compare::Args),
+    /// Run a scenario many times over a grid or random draws of its keys, on the
+    /// local cores, and write one CSV row of metrics per run (docs/sweeps.md).
+    Sweep(cmd::sweep::Args),
     /// Write the signals of an MCAP log as CSV.
     Export(cmd::export::Args),
     /// Linearise the scenario's closed loop over one control period at a time of
@@ -60,6 +63,7 @@ fn main() -> ExitCode {
         Command::Modes(args) => cmd::modes::run(args),
         Command::Run(args) => cmd::run::run(args),
         Command::Compare(args) => cmd::compare::run(args),
+        Command::Sweep(args) => cmd::sweep::run(args),
         Command::Export(args) => cmd::export::run(args),
         Command::Linearize(args) => cmd::linearize::run(args),
         Command::Plot(args) => cmd::plot::run(args),

@@ -7,6 +7,7 @@ pub mod linearize;
 pub mod modes;
 pub mod plot;
 pub mod run;
+pub mod sweep;
 
 use crate::error::CliError;
 use flexarm_core::{Model, Scenario};
