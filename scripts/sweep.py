@@ -96,13 +96,27 @@ def main():
         in_contact_end,
     ]
     res = flexarm.sweep(base, [p for _, p in named], metrics=metrics)
-    cols = res.metrics + ["status"]
+    # The table's columns (those of docs/reproduction.md), from the metrics.
+    names = {
+        "touch_s": "first_touch_s",
+        "settle_s": "settle_s",
+        "lambda1": "lambda1",
+        "force_N": "normal_force_final_n",
+        "deflection_mm": "deflection_mm",
+        "ripple_mm": "tip_deflection_ripple_mm",
+        "tau1_peak": "tau1_peak_nm",
+        "tau2_peak": "tau2_peak_nm",
+        "radius_err_m": "radius_error_max_m",
+        "in_contact_end": "in_contact_end",
+        "status": "status",
+    }
+    cols = list(names)
     print("| case | " + " | ".join(cols) + " |")
     print("|---" * (len(cols) + 1) + "|")
     for (name, _), row in zip(named, res):
         row = dict(row)
         row["status"] = "ok" if row["ok"] else "failed: " + str(row["error"])[:80]
-        cells = [f"{row[c]:.4g}" if isinstance(row[c], float) else str(row[c]) for c in cols]
+        cells = [f"{row[names[c]]:.4g}" if isinstance(row[names[c]], float) else str(row[names[c]]) for c in cols]
         print(f"| {name} | " + " | ".join(cells) + " |", flush=True)
 
 

@@ -187,3 +187,20 @@ fn bad_sweep_files_exit_2_naming_the_file_and_key() {
         .status
         .success());
 }
+
+#[test]
+fn the_example_sweep_runs_as_the_readme_says() {
+    let dir = TempDir::new("sweep-example");
+    let o = flexarm_in(&dir.0, &["sweep".as_ref(), example("sweeps/paper.toml").as_os_str(), "-o".as_ref(), "sweep.csv".as_ref()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("12 runs of choi1998 (12 ok, 0 failed)"), "{}", stdout(&o));
+    let (h, rows) = parse_csv(&std::fs::read_to_string(dir.join("sweep.csv")).unwrap());
+    assert_eq!(rows.len(), 12);
+    // The paper's circle with tip masses around the paper's: the force settles
+    // near the 2.31 N of lambda1* = 1 (docs/reproduction.md).
+    let f = column(&h, "normal_force_mean_n");
+    for r in &rows[4..8] {
+        let force: f64 = r[f].parse().unwrap();
+        assert!((force - 2.31).abs() < 0.1, "{force}");
+    }
+}
