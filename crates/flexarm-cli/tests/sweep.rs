@@ -24,7 +24,7 @@ fn a_grid_gives_one_row_per_run_with_the_numbers_of_flexarm_run() {
     setup(
         &dir,
         "s.toml",
-        "scenario = \"short.toml\"\nmetrics = [\"first_touch_s\", \"steps\", \"rhs_evals\", \"tau1_peak_nm\"]\n\
+        "scenario = \"short.toml\"\nmetrics = [\"first_touch_s\", \"steps\", \"rhs_evals\", \"tau1_peak_nm\", \"normal_force_mean_n\"]\n\
          [grid]\n\"surface.radius\" = [0.5, 0.55]\n\"arm.link2.tip_mass\" = [0.01, -1.0]\n",
     );
     let o = flexarm_in(&dir.0, &["sweep", "s.toml", "-j", "2"]);
@@ -38,7 +38,7 @@ fn a_grid_gives_one_row_per_run_with_the_numbers_of_flexarm_run() {
     // The error cells hold commas: quoted. Parse the ok rows only.
     let mut lines = text.lines();
     let header = lines.next().unwrap();
-    assert_eq!(header, "run,arm.link2.tip_mass,surface.radius,ok,error,wall_time_s,first_touch_s,steps,rhs_evals,tau1_peak_nm");
+    assert_eq!(header, "run,arm.link2.tip_mass,surface.radius,ok,error,wall_time_s,first_touch_s,steps,rhs_evals,tau1_peak_nm,normal_force_mean_n");
     let rows: Vec<&str> = lines.collect();
     assert_eq!(rows.len(), 4);
     // The keys in sorted order, the first varying slowest; the negative tip mass
