@@ -49,9 +49,20 @@ def main():
     print(f"single Simulator.run(): {single * 1e3:.1f} ms (median {single_med * 1e3:.1f} ms)")
 
     rows = []
-    t1, _ = best(lambda: flexarm.sweep(sc, params, metrics=metrics, threads=1), args.repeat)
-    t2, _ = best(lambda: flexarm.sweep(sc, params, metrics=metrics, threads=2), args.repeat)
+    cpu = {}
+
+    def local(threads):
+        c0 = time.process_time()
+        flexarm.sweep(sc, params, metrics=metrics, threads=threads)
+        cpu.setdefault(threads, []).append(time.process_time() - c0)
+
+    t1, _ = best(lambda: local(1), args.repeat)
+    t2, _ = best(lambda: local(2), args.repeat)
+    c1, c2 = min(cpu[1]) / n, min(cpu[2]) / n
     print(f"in process, 1 thread: {n / t1:.2f} runs/s; 2 threads: {n / t2:.2f} runs/s; speed-up {t1 / t2:.2f}x")
+    print(f"  CPU time per run (the process's, all threads): 1 thread {c1 * 1e3:.1f} ms, 2 threads {c2 * 1e3:.1f} ms; "
+          f"wall x 2 / CPU on 2 threads = {2 * t2 / (n * c2):.2f} (1.0: both cores all the time)")
+    print(f"  load average at the end: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     rows.append(("in process, 1 thread", t1))
 
     with cf.ProcessPoolExecutor(1) as pool:
