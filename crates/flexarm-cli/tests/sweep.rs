@@ -191,9 +191,21 @@ fn bad_sweep_files_exit_2_naming_the_file_and_key() {
 #[test]
 fn the_example_sweep_runs_as_the_readme_says() {
     let dir = TempDir::new("sweep-example");
-    let o = flexarm_in(&dir.0, &["sweep".as_ref(), example("sweeps/paper.toml").as_os_str(), "-o".as_ref(), "sweep.csv".as_ref()]);
+    let o = flexarm_in(
+        &dir.0,
+        &[
+            "sweep".as_ref(),
+            example("sweeps/paper.toml").as_os_str(),
+            "-o".as_ref(),
+            "sweep.csv".as_ref(),
+        ],
+    );
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(stdout(&o).contains("12 runs of choi1998 (12 ok, 0 failed)"), "{}", stdout(&o));
+    assert!(
+        stdout(&o).contains("12 runs of choi1998 (12 ok, 0 failed)"),
+        "{}",
+        stdout(&o)
+    );
     let (h, rows) = parse_csv(&std::fs::read_to_string(dir.join("sweep.csv")).unwrap());
     assert_eq!(rows.len(), 12);
     // The paper's circle with tip masses around the paper's: the force settles
