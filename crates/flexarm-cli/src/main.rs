@@ -10,7 +10,10 @@
 mod cmd;
 mod error;
 mod interrupt;
+#[cfg(feature = "live")]
+mod live;
 mod log_file;
+mod log_thread;
 mod mcap_log;
 mod output;
 

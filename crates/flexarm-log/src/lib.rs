@@ -20,17 +20,23 @@ pub const STATE_TOPIC: &str = "/arm/state";
 pub const CONTROL_TOPIC: &str = "/arm/control";
 /// Topic of the contact, one message per row with a surface (`flexarm.Contact`).
 pub const CONTACT_TOPIC: &str = "/arm/contact";
-/// Topic of the Foxglove 3D scene (`foxglove.SceneUpdate`).
+/// Topic of the energy balance, one message per row (`flexarm.Energy`). Logs
+/// written before the balance was recorded have no such channel.
+pub const ENERGY_TOPIC: &str = "/arm/energy";
+/// Topic of the Foxglove 3D scene: the bent arm (`foxglove.SceneUpdate`).
 pub const SCENE_TOPIC: &str = "/arm/scene";
+/// Topic of the surface's drawing in the Foxglove 3D scene (`foxglove.SceneUpdate`),
+/// once a second of simulated time. Logs written before it have the surface as an
+/// entity of every `/arm/scene` message instead.
+pub const SURFACE_TOPIC: &str = "/arm/surface";
 
 /// How the messages of a log are encoded. Both are read natively by Foxglove.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Encoding {
     /// Protobuf messages with protobuf schemas (`FileDescriptorSet`s): our
     /// messages from [`proto`], the scene as the Foxglove SDK's
-    /// `foxglove.SceneUpdate`. The default: 0.6 of the JSON log's size, written in
-    /// about a third of its time per simulated second (docs/performance.md, "The
-    /// log").
+    /// `foxglove.SceneUpdate`. The default: with zstd chunks 0.89 of the JSON log's
+    /// size, written with 0.56 of its CPU time (docs/performance.md, "The log").
     #[default]
     Protobuf,
     /// JSON messages with JSON Schemas (the format of flexarm 0.1 before the

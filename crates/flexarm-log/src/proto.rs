@@ -1,5 +1,5 @@
 //! The protobuf form of flexarm's own messages (`flexarm.State`, `flexarm.Control`,
-//! `flexarm.Contact`): the very fields, names and meanings of the JSON messages
+//! `flexarm.Contact`, `flexarm.Energy`): the very fields, names and meanings of the JSON messages
 //! (interfaces.md, "MCAP log"), so that Foxglove's Plot panel finds a field by the
 //! same path (`/arm/state.q[1]`) in either encoding.
 //!
@@ -98,6 +98,39 @@ pub struct Contact {
     pub stick: bool,
 }
 
+/// A `/arm/energy` message: the energy balance of the run, cumulative from the
+/// first row, J (flexarm_core::energy; docs/model.md, "Energy balance").
+#[derive(Clone, PartialEq, prost::Message)]
+pub struct Energy {
+    /// Simulation time, s.
+    #[prost(double, tag = "1")]
+    pub t: f64,
+    /// H - H0, the change of the free Hamiltonian, J.
+    #[prost(double, tag = "2")]
+    pub energy_change: f64,
+    /// Work of the joint torques on the arm, J.
+    #[prost(double, tag = "3")]
+    pub work_torque: f64,
+    /// Energy dissipated by the modal damping, J.
+    #[prost(double, tag = "4")]
+    pub dissipation_modal: f64,
+    /// Energy dissipated by friction, J.
+    #[prost(double, tag = "5")]
+    pub dissipation_friction: f64,
+    /// Energy lost in impacts (the jumps of H at contact events), J.
+    #[prost(double, tag = "6")]
+    pub dissipation_impact: f64,
+    /// Spring energy stored in a compliant surface, J.
+    #[prost(double, tag = "7")]
+    pub contact_potential: f64,
+    /// Energy dissipated by a compliant surface, J.
+    #[prost(double, tag = "8")]
+    pub dissipation_contact: f64,
+    /// What the terms leave unexplained: the integrator's error, J.
+    #[prost(double, tag = "9")]
+    pub residual: f64,
+}
+
 /// The kind of a field in [`FIELDS`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Kind {
@@ -115,7 +148,7 @@ pub enum Kind {
 
 /// The fields of each message, in field-number order (number = position + 1):
 /// `(schema name, [(field, kind)])`. The JSON schemas have the same names.
-pub const FIELDS: [(&str, &[(&str, Kind)]); 3] = [
+pub const FIELDS: [(&str, &[(&str, Kind)]); 4] = [
     (
         "flexarm.State",
         &[
@@ -153,10 +186,24 @@ pub const FIELDS: [(&str, &[(&str, Kind)]); 3] = [
             ("stick", Kind::Bool),
         ],
     ),
+    (
+        "flexarm.Energy",
+        &[
+            ("t", Kind::Double),
+            ("energy_change", Kind::Double),
+            ("work_torque", Kind::Double),
+            ("dissipation_modal", Kind::Double),
+            ("dissipation_friction", Kind::Double),
+            ("dissipation_impact", Kind::Double),
+            ("contact_potential", Kind::Double),
+            ("dissipation_contact", Kind::Double),
+            ("residual", Kind::Double),
+        ],
+    ),
 ];
 
 /// The encoded `FileDescriptorSet` of the message `schema_name` ("flexarm.State",
-/// "flexarm.Control" or "flexarm.Contact"): one file, package `flexarm`, proto3,
+/// "flexarm.Control", "flexarm.Contact" or "flexarm.Energy"): one file, package `flexarm`, proto3,
 /// the message alone (it imports nothing). `None` for another name.
 pub fn file_descriptor_set(schema_name: &str) -> Option<Vec<u8>> {
     use prost::Message;
@@ -275,7 +322,19 @@ mod tests {
             stick: true,
         }
         .encode_to_vec();
-        for ((name, fields), bytes) in FIELDS.iter().zip([state, control, contact]) {
+        let energy = Energy {
+            t: 1.0,
+            energy_change: 2.0,
+            work_torque: 3.0,
+            dissipation_modal: 4.0,
+            dissipation_friction: 5.0,
+            dissipation_impact: 6.0,
+            contact_potential: 7.0,
+            dissipation_contact: 8.0,
+            residual: 9.0,
+        }
+        .encode_to_vec();
+        for ((name, fields), bytes) in FIELDS.iter().zip([state, control, contact, energy]) {
             let want: Vec<(u32, WireType)> =
                 fields.iter().enumerate().map(|(i, &(_, k))| (i as u32 + 1, wire(k))).collect();
             assert_eq!(keys(&bytes), want, "{name}");

@@ -21,6 +21,9 @@ from ._flexarm import (
 # Sweeps (docs/sweeps.md).
 from .sweeps import Params, SweepResult, grid, metric_names, normal, read_sweep, sample, sweep, uniform
 
+# The stepping engine of flexarm.gym (not part of the public API).
+from ._flexarm import _PressTrackBatch
+
 __all__ = [
     "LogError",
     "Model",
