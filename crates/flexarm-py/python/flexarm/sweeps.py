@@ -522,8 +522,8 @@ def sweep(
     ``threads`` threads (None: every core) with the GIL released; a
     ``concurrent.futures.Executor`` or a ``dask.distributed.Client`` runs each
     chunk as a task (``threads`` per task, default 1); ``"ray"`` runs them as Ray
-    tasks (``ray.init()`` first for a cluster; a local one is started on
-    127.0.0.1 otherwise). ``chunksize``: runs per task (default: 8 per thread in
+    tasks (``ray.init()`` first for a cluster; otherwise a local Ray is started,
+    whose servers listen on every interface: docs/sweeps.md). ``chunksize``: runs per task (default: 8 per thread in
     process, about 4 tasks per worker otherwise).
 
     ``seed``: recorded in the metadata (default: the seed of a ``sample``).
