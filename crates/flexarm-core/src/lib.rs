@@ -17,6 +17,7 @@
 #![warn(missing_docs)]
 
 pub mod analysis;
+pub mod batch;
 pub mod beam;
 pub mod constraint;
 pub mod contact;
@@ -25,6 +26,7 @@ pub mod energy;
 pub mod error;
 pub mod integrate;
 pub mod linalg;
+pub mod metrics;
 pub mod model;
 pub mod reach;
 pub mod scenario;

@@ -343,45 +343,47 @@ impl PyPressTrackBatch {
         episode_steps: u64,
         threads: usize,
     ) -> PyResult<Self> {
-        if num_envs == 0 || control_periods == 0 || episode_steps == 0 || threads == 0 {
-            return Err(PyValueError::new_err("num_envs, control_periods, episode_steps and threads must be >= 1"));
-        }
-        for (i, v) in action_scale.iter().enumerate() {
-            positive(&format!("action_scale[{i}]"), *v)?;
-        }
-        for (i, v) in cost_scales.iter().enumerate() {
-            positive(&format!("cost_scales[{i}]"), *v)?;
-        }
-        if let Some(w) = weights.iter().find(|w| !(w.is_finite() && **w >= 0.0)) {
-            return Err(PyValueError::new_err(format!("the reward weights must be finite and >= 0, got {w}")));
-        }
-        let scales: [f64; OBS] = observation_scales
-            .try_into()
-            .map_err(|v: Vec<f64>| PyValueError::new_err(format!("observation_scales must have {OBS} entries, got {}", v.len())))?;
-        for (name, v) in OBSERVATION_NAMES.iter().zip(&scales) {
-            positive(&format!("the observation scale of {name}"), *v)?;
-        }
-        positive("loss_time", loss_time)?;
-        positive("gap_limit", gap_limit)?;
-        if let Some(p) = termination_penalty {
-            if !(p.is_finite() && p >= 0.0) {
-                return Err(PyValueError::new_err(format!("termination_penalty must be finite and >= 0 (or None), got {p}")));
+        crate::error::guard(|| {
+            if num_envs == 0 || control_periods == 0 || episode_steps == 0 || threads == 0 {
+                return Err(PyValueError::new_err("num_envs, control_periods, episode_steps and threads must be >= 1"));
             }
-        }
-        let cfg = Config {
-            periods: control_periods,
-            residual,
-            action_scale,
-            weights,
-            cost_scales,
-            observation_scales: scales,
-            loss_time,
-            gap_limit,
-            termination_penalty,
-            episode_steps,
-            threads,
-        };
-        Ok(Self { cfg, slots: vec![None; num_envs] })
+            for (i, v) in action_scale.iter().enumerate() {
+                positive(&format!("action_scale[{i}]"), *v)?;
+            }
+            for (i, v) in cost_scales.iter().enumerate() {
+                positive(&format!("cost_scales[{i}]"), *v)?;
+            }
+            if let Some(w) = weights.iter().find(|w| !(w.is_finite() && **w >= 0.0)) {
+                return Err(PyValueError::new_err(format!("the reward weights must be finite and >= 0, got {w}")));
+            }
+            let scales: [f64; OBS] = observation_scales
+                .try_into()
+                .map_err(|v: Vec<f64>| PyValueError::new_err(format!("observation_scales must have {OBS} entries, got {}", v.len())))?;
+            for (name, v) in OBSERVATION_NAMES.iter().zip(&scales) {
+                positive(&format!("the observation scale of {name}"), *v)?;
+            }
+            positive("loss_time", loss_time)?;
+            positive("gap_limit", gap_limit)?;
+            if let Some(p) = termination_penalty {
+                if !(p.is_finite() && p >= 0.0) {
+                    return Err(PyValueError::new_err(format!("termination_penalty must be finite and >= 0 (or None), got {p}")));
+                }
+            }
+            let cfg = Config {
+                periods: control_periods,
+                residual,
+                action_scale,
+                weights,
+                cost_scales,
+                observation_scales: scales,
+                loss_time,
+                gap_limit,
+                termination_penalty,
+                episode_steps,
+                threads,
+            };
+            Ok(Self { cfg, slots: vec![None; num_envs] })
+        })
     }
 
     /// The observation's entry names, in order.
@@ -407,28 +409,30 @@ impl PyPressTrackBatch {
     /// and returns the first observation, float32, shape (19,). Releases the GIL
     /// while the simulator is built.
     fn reset<'py>(&mut self, py: Python<'py>, i: usize, scenario: &Bound<'py, PyScenario>) -> PyResult<Bound<'py, PyArray1<f32>>> {
-        let n = self.slots.len();
-        let slot = self.slots.get_mut(i).ok_or_else(|| PyIndexError::new_err(format!("slot {i} out of range (num_envs = {n})")))?;
-        let sc = &scenario.get().inner;
-        let task = Task::from_scenario(sc)?;
-        let residual = self.cfg.residual;
-        let built = py.detach(|| {
-            let mut sim = if residual { Simulator::with_residual(sc)? } else { Simulator::new(sc)? };
-            let r = sim.sensors()?;
-            Ok::<_, flexarm_core::Error>((sim, r))
-        });
-        let (sim, r) = built.map_err(PyFlexarmError::from)?;
-        if !residual && !sim.controller().takes_commands() {
-            return Err(PyValueError::new_err(format!(
-                "action_mode = \"torque\" needs controller.kind = \"external\", got the {} law",
-                sim.controller().name()
-            )));
-        }
-        let mut ep = Episode { sim, task, steps: 0, off_time: 0.0, last_action: [0.0; 2], raw: [0.0; OBS], done: false };
-        ep.raw = ep.observe(&r);
-        let obs = Episode::scaled(&self.cfg, &ep.raw);
-        *slot = Some(ep);
-        Ok(PyArray1::from_slice(py, &obs))
+        crate::error::guard(|| {
+            let n = self.slots.len();
+            let slot = self.slots.get_mut(i).ok_or_else(|| PyIndexError::new_err(format!("slot {i} out of range (num_envs = {n})")))?;
+            let sc = &scenario.get().inner;
+            let task = Task::from_scenario(sc)?;
+            let residual = self.cfg.residual;
+            let built = py.detach(|| {
+                let mut sim = if residual { Simulator::with_residual(sc)? } else { Simulator::new(sc)? };
+                let r = sim.sensors()?;
+                Ok::<_, flexarm_core::Error>((sim, r))
+            });
+            let (sim, r) = built.map_err(PyFlexarmError::from)?;
+            if !residual && !sim.controller().takes_commands() {
+                return Err(PyValueError::new_err(format!(
+                    "action_mode = \"torque\" needs controller.kind = \"external\", got the {} law",
+                    sim.controller().name()
+                )));
+            }
+            let mut ep = Episode { sim, task, steps: 0, off_time: 0.0, last_action: [0.0; 2], raw: [0.0; OBS], done: false };
+            ep.raw = ep.observe(&r);
+            let obs = Episode::scaled(&self.cfg, &ep.raw);
+            *slot = Some(ep);
+            Ok(PyArray1::from_slice(py, &obs))
+        })
     }
 
     /// Advances every slot with `mask[i]` (all when None) by one environment step
@@ -447,67 +451,69 @@ impl PyPressTrackBatch {
         actions: PyArrayLike2<'py, f64, AllowTypeChange>,
         mask: Option<PyReadonlyArray1<'py, bool>>,
     ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>, Bound<'py, PyAny>, Bound<'py, PyAny>, Bound<'py, PyAny>, Vec<Option<String>>)> {
-        let n = self.slots.len();
-        let actions = actions.as_array();
-        if actions.shape() != [n, 2] {
-            return Err(PyValueError::new_err(format!("actions must have shape ({n}, 2), got {:?}", actions.shape())));
-        }
-        let mask: Vec<bool> = match &mask {
-            Some(m) => {
-                let m = m.as_array();
-                if m.len() != n {
-                    return Err(PyValueError::new_err(format!("mask must have shape ({n},), got ({},)", m.len())));
+        crate::error::guard(|| {
+            let n = self.slots.len();
+            let actions = actions.as_array();
+            if actions.shape() != [n, 2] {
+                return Err(PyValueError::new_err(format!("actions must have shape ({n}, 2), got {:?}", actions.shape())));
+            }
+            let mask: Vec<bool> = match &mask {
+                Some(m) => {
+                    let m = m.as_array();
+                    if m.len() != n {
+                        return Err(PyValueError::new_err(format!("mask must have shape ({n},), got ({},)", m.len())));
+                    }
+                    m.iter().copied().collect()
                 }
-                m.iter().copied().collect()
+                None => vec![true; n],
+            };
+            let mut acts = vec![[0.0; 2]; n];
+            for i in 0..n {
+                if !mask[i] {
+                    continue;
+                }
+                let a = [actions[[i, 0]], actions[[i, 1]]];
+                if !(a[0].is_finite() && a[1].is_finite()) {
+                    return Err(PyValueError::new_err(format!("actions[{i}] must be finite, got [{}, {}]", a[0], a[1])));
+                }
+                match &self.slots[i] {
+                    None => return Err(PyValueError::new_err(format!("slot {i} has not been reset"))),
+                    Some(ep) if ep.done => return Err(PyValueError::new_err(format!("slot {i}'s episode has ended: reset it first"))),
+                    Some(_) => {}
+                }
+                acts[i] = a;
             }
-            None => vec![true; n],
-        };
-        let mut acts = vec![[0.0; 2]; n];
-        for i in 0..n {
-            if !mask[i] {
-                continue;
+            let cfg = &self.cfg;
+            let slots = &mut self.slots;
+            let outs = py.detach(|| step_slots(cfg, slots, &acts, &mask)).map_err(PyRuntimeError::new_err)?;
+            let mut obs = Array2::<f32>::zeros((n, OBS));
+            let mut info = Array2::<f64>::zeros((n, INFO));
+            let mut reward = vec![0.0; n];
+            let mut terminated = vec![false; n];
+            let mut truncated = vec![false; n];
+            let mut errors = vec![None; n];
+            for (i, o) in outs.into_iter().enumerate() {
+                let Some(o) = o else { continue };
+                for j in 0..OBS {
+                    obs[[i, j]] = o.obs[j];
+                }
+                for j in 0..INFO {
+                    info[[i, j]] = o.info[j];
+                }
+                reward[i] = o.reward;
+                terminated[i] = o.terminated;
+                truncated[i] = o.truncated;
+                errors[i] = o.error;
             }
-            let a = [actions[[i, 0]], actions[[i, 1]]];
-            if !(a[0].is_finite() && a[1].is_finite()) {
-                return Err(PyValueError::new_err(format!("actions[{i}] must be finite, got [{}, {}]", a[0], a[1])));
-            }
-            match &self.slots[i] {
-                None => return Err(PyValueError::new_err(format!("slot {i} has not been reset"))),
-                Some(ep) if ep.done => return Err(PyValueError::new_err(format!("slot {i}'s episode has ended: reset it first"))),
-                Some(_) => {}
-            }
-            acts[i] = a;
-        }
-        let cfg = &self.cfg;
-        let slots = &mut self.slots;
-        let outs = py.detach(|| step_slots(cfg, slots, &acts, &mask)).map_err(PyRuntimeError::new_err)?;
-        let mut obs = Array2::<f32>::zeros((n, OBS));
-        let mut info = Array2::<f64>::zeros((n, INFO));
-        let mut reward = vec![0.0; n];
-        let mut terminated = vec![false; n];
-        let mut truncated = vec![false; n];
-        let mut errors = vec![None; n];
-        for (i, o) in outs.into_iter().enumerate() {
-            let Some(o) = o else { continue };
-            for j in 0..OBS {
-                obs[[i, j]] = o.obs[j];
-            }
-            for j in 0..INFO {
-                info[[i, j]] = o.info[j];
-            }
-            reward[i] = o.reward;
-            terminated[i] = o.terminated;
-            truncated[i] = o.truncated;
-            errors[i] = o.error;
-        }
-        Ok((
-            obs.into_pyarray(py).into_any(),
-            PyArray1::from_vec(py, reward).into_any(),
-            PyArray1::from_vec(py, terminated).into_any(),
-            PyArray1::from_vec(py, truncated).into_any(),
-            info.into_pyarray(py).into_any(),
-            errors,
-        ))
+            Ok((
+                obs.into_pyarray(py).into_any(),
+                PyArray1::from_vec(py, reward).into_any(),
+                PyArray1::from_vec(py, terminated).into_any(),
+                PyArray1::from_vec(py, truncated).into_any(),
+                info.into_pyarray(py).into_any(),
+                errors,
+            ))
+        })
     }
 
     /// What slot `i`'s drawing needs, as a dict: `t` (s), `a` (d,), `tip` (2,) m,
@@ -515,28 +521,30 @@ impl PyPressTrackBatch {
     /// `reference_angle` rad (the polar angle phi*(t) of the tangential
     /// reference), `tau` (2,) N m (held over the last period), `l1`, `l2` m.
     fn render_state<'py>(&mut self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, PyDict>> {
-        let n = self.slots.len();
-        let ep = self
-            .slots
-            .get_mut(i)
-            .ok_or_else(|| PyIndexError::new_err(format!("slot {i} out of range (num_envs = {n})")))?
-            .as_mut()
-            .ok_or_else(|| PyValueError::new_err(format!("slot {i} has not been reset")))?;
-        let r = ep.sim.sensors().map_err(PyFlexarmError::from)?;
-        let d = PyDict::new(py);
-        d.set_item("t", r.t)?;
-        d.set_item("a", PyArray1::from_slice(py, &r.a))?;
-        d.set_item("tip", PyArray1::from_slice(py, &r.tip))?;
-        d.set_item("normal_force", r.normal_force)?;
-        d.set_item("in_contact", r.in_contact)?;
-        d.set_item("force_desired", ep.task.force)?;
-        d.set_item("surface_radius", ep.task.radius)?;
-        d.set_item("reference_angle", ep.task.arc_reference(r.t) / ep.task.radius)?;
-        d.set_item("tau", PyArray1::from_slice(py, &ep.sim.torque()))?;
-        let p = &ep.sim.model().params;
-        d.set_item("l1", p.link1.length)?;
-        d.set_item("l2", p.link2.length)?;
-        Ok(d)
+        crate::error::guard(|| {
+            let n = self.slots.len();
+            let ep = self
+                .slots
+                .get_mut(i)
+                .ok_or_else(|| PyIndexError::new_err(format!("slot {i} out of range (num_envs = {n})")))?
+                .as_mut()
+                .ok_or_else(|| PyValueError::new_err(format!("slot {i} has not been reset")))?;
+            let r = ep.sim.sensors().map_err(PyFlexarmError::from)?;
+            let d = PyDict::new(py);
+            d.set_item("t", r.t)?;
+            d.set_item("a", PyArray1::from_slice(py, &r.a))?;
+            d.set_item("tip", PyArray1::from_slice(py, &r.tip))?;
+            d.set_item("normal_force", r.normal_force)?;
+            d.set_item("in_contact", r.in_contact)?;
+            d.set_item("force_desired", ep.task.force)?;
+            d.set_item("surface_radius", ep.task.radius)?;
+            d.set_item("reference_angle", ep.task.arc_reference(r.t) / ep.task.radius)?;
+            d.set_item("tau", PyArray1::from_slice(py, &ep.sim.torque()))?;
+            let p = &ep.sim.model().params;
+            d.set_item("l1", p.link1.length)?;
+            d.set_item("l2", p.link2.length)?;
+            Ok(d)
+        })
     }
 
     fn __repr__(&self) -> String {

@@ -18,6 +18,9 @@ from ._flexarm import (
     read_log,
 )
 
+# Sweeps (docs/sweeps.md).
+from .sweeps import Params, SweepResult, grid, metric_names, normal, read_sweep, sample, sweep, uniform
+
 # The stepping engine of flexarm.gym (not part of the public API).
 from ._flexarm import _PressTrackBatch
 
@@ -31,4 +34,14 @@ __all__ = [
     "Simulator",
     "__version__",
     "read_log",
+    # Sweeps.
+    "Params",
+    "SweepResult",
+    "grid",
+    "metric_names",
+    "normal",
+    "read_sweep",
+    "sample",
+    "sweep",
+    "uniform",
 ]
