@@ -363,6 +363,11 @@ pub struct BeamModes {
     pub cd: Vec<f64>,
     /// `K_jk = int E I phi_j'' phi_k'' dx`, n x n row-major, N/m.
     pub k: Vec<f64>,
+    /// Geometric-stiffening integral `G_jk = int_0^l N(x) phi_j'(x) phi_k'(x) dx`,
+    /// n x n row-major, kg m, with `N(x) = int_x^l xi dm(xi) = rho A (l^2 - x^2) / 2
+    /// + m_t l` the centrifugal axial load per unit spin rate squared (docs/model.md,
+    /// "Geometric stiffening"). Used only with `ArmParams::geometric_stiffening`.
+    pub g: Vec<f64>,
     /// phi_j(l), n, dimensionless.
     pub tip: Vec<f64>,
     /// phi_j'(l): tip slope per unit q_j, n, 1/m.
@@ -432,10 +437,12 @@ impl BeamModes {
         let nq = quad.x.len();
         let mut phi = vec![0.0; n * nq];
         let mut curv = vec![0.0; n * nq];
+        let mut slope = vec![0.0; n * nq];
         for (j, m) in modes.iter().enumerate() {
             for (i, &x) in quad.x.iter().enumerate() {
                 let e = m.eval(x);
                 phi[j * nq + i] = e[0];
+                slope[j * nq + i] = e[1];
                 curv[j * nq + i] = e[2];
             }
         }
@@ -452,6 +459,9 @@ impl BeamModes {
         let mut cm = vec![0.0; n * n];
         let mut cd = vec![0.0; n * n];
         let mut km = vec![0.0; n * n];
+        let mut gm = vec![0.0; n * n];
+        // Axial load per Omega^2 at x: int_x^l xi dm(xi).
+        let axial = |x: f64| rho_a * (l * l - x * x) / 2.0 + mt * l;
         for j in 0..n {
             let pj = &phi[j * nq..(j + 1) * nq];
             a[j] = rho_a * dot(pj, &ones, &|_| 1.0) + mt * tip[j];
@@ -472,11 +482,13 @@ impl BeamModes {
                 }
                 km[j * n + k] =
                     ei * dot(&curv[j * nq..(j + 1) * nq], &curv[k * nq..(k + 1) * nq], &|_| 1.0);
+                gm[j * n + k] = dot(&slope[j * nq..(j + 1) * nq], &slope[k * nq..(k + 1) * nq], &axial);
+                gm[k * n + j] = gm[j * n + k];
                 cm[k * n + j] = cm[j * n + k];
                 km[k * n + j] = km[j * n + k];
             }
         }
-        Ok(Self { params: params.clone(), modes, a, b, c: cm, cd, k: km, tip, tip_slope })
+        Ok(Self { params: params.clone(), modes, a, b, c: cm, cd, k: km, g: gm, tip, tip_slope })
     }
 
     /// Number of modes n.

@@ -23,7 +23,11 @@
 //! ```
 //!
 //! The terms quadratic in q (`q^T C q` in the rotary inertia) are kept; axial
-//! shortening of the beam (geometric stiffening) is neglected, as in the paper.
+//! shortening of the beam (geometric stiffening) is neglected, as in the paper,
+//! unless `geometric_stiffening` is set: then `Jq = J2 + J_h + q^T (Cd - G) q`, the
+//! foreshortening term `-1/2 Omega^2 q^T G q` of link 2 turning at `Omega =
+//! theta1_dot + theta2_dot` (docs/model.md, "Geometric stiffening"; the terms
+//! from joint 2's own motion are not kept).
 //! The potential is the strain energy `1/2 q^T K q` (paper eq. 7), plus gravity along
 //! -Y when the arm moves in a vertical plane (`gravity > 0`; the paper has none).
 //! The free Hamiltonian is `H(a, p) = 1/2 p^T M(a)^-1 p + V(a)` (paper eq. 8).
@@ -63,6 +67,11 @@ pub struct ArmParams {
     /// Viscous friction `[b1, b2]` at joints 1 and 2, N m s/rad: the joint torques
     /// `-b_i theta_i_dot` (relative rates; 0: none, the paper).
     pub joint_damping: [f64; 2],
+    /// Geometric stiffening of link 2 (foreshortening, Kane, Ryan and Banerjee
+    /// 1987): the kinetic energy gains `-1/2 Omega^2 q^T G q`, `Omega =
+    /// theta1_dot + theta2_dot` (docs/model.md, "Geometric stiffening"). false: the
+    /// paper's model, bit for bit.
+    pub geometric_stiffening: bool,
 }
 
 impl ArmParams {
@@ -87,6 +96,7 @@ impl ArmParams {
             hub_mass: 0.0,
             gravity: 0.0,
             joint_damping: [0.0; 2],
+            geometric_stiffening: false,
         }
     }
 }
@@ -110,6 +120,10 @@ pub struct Model {
     g1: f64,
     /// Modal damping matrix, n x n row-major, N s/m.
     damping: Vec<f64>,
+    /// The matrix of the deflection's share of link 2's inertia about joint 2,
+    /// `Jq = J2 + J_h + q^T Cr q`, n x n row-major, kg: `Cr = Cd`, or `Cd - G` with
+    /// geometric stiffening (the foreshortening term `-1/2 Omega^2 q^T G q`).
+    cr: Vec<f64>,
     /// The constant part of the block elimination of M (see [`Model::solve_factored`]).
     block: Block,
 }
@@ -317,7 +331,12 @@ impl Model {
             damping[j * n + j] = 2.0 * params.damping_ratio * m.omega * b.beam_mass();
         }
         let block = Block::new(&beam, j2, sx, m2, j1r)?;
-        Ok(Self { params, beam, n, j1, j2, sx, g1, damping, block })
+        let cr = if params.geometric_stiffening {
+            beam.cd.iter().zip(&beam.g).map(|(c, g)| c - g).collect()
+        } else {
+            beam.cd.clone()
+        };
+        Ok(Self { params, beam, n, j1, j2, sx, g1, damping, cr, block })
     }
 
     /// Number of modes n.
@@ -342,7 +361,7 @@ impl Model {
         let n = self.n;
         let mut qcq = 0.0;
         for j in 0..n {
-            qcq += q[j] * dot(&self.beam.cd[j * n..(j + 1) * n], q);
+            qcq += q[j] * dot(&self.cr[j * n..(j + 1) * n], q);
         }
         Config { c2, s2, aq, qcq }
     }
@@ -392,7 +411,7 @@ impl Model {
         let l1 = self.params.link1.length;
         let (q, vq) = (&a[2..], &v[2..]);
         let mut cq = [0.0; crate::beam::MAX_MODES];
-        mat_vec(&self.beam.cd, n, n, q, &mut cq[..n]);
+        mat_vec(&self.cr, n, n, q, &mut cq[..n]);
         let (cq, aq) = (&cq[..n], dot(&self.beam.a, q));
         let jq = self.j2 + dot(q, cq);
         let h = l1 * (self.sx * c2 - aq * s2);
@@ -435,7 +454,7 @@ impl Model {
         } else if k >= 2 {
             let j = k - 2;
             let q = &a[2..];
-            let djq = 2.0 * dot(&self.beam.cd[j * n..(j + 1) * n], q);
+            let djq = 2.0 * dot(&self.cr[j * n..(j + 1) * n], q);
             let dh = -l1 * cf.s2 * self.beam.a[j];
             out[0] = djq + 2.0 * dh;
             out[1] = djq + dh;
@@ -454,7 +473,7 @@ impl Model {
         let aq = dot(&self.beam.a, q);
         // (C q).v_q, as the factored form computes it.
         let mut cq = [0.0; crate::beam::MAX_MODES];
-        mat_vec(&self.beam.cd, n, n, q, &mut cq[..n]);
+        mat_vec(&self.cr, n, n, q, &mut cq[..n]);
         let qcv = dot(&cq[..n], vq);
         self.mass_matrix_rate_times_with(s2, c2, aq, qcv, v, out);
     }
@@ -558,7 +577,7 @@ impl Model {
         let bk = &self.block;
         let q = &a[2..];
         let (s2, c2) = a[1].sin_cos();
-        mat_vec(&self.beam.cd, n, n, q, &mut data.cq);
+        mat_vec(&self.cr, n, n, q, &mut data.cq);
         let qcq = dot(q, &data.cq);
         let aq = dot(&self.beam.a, q);
         let lc = l1 * c2;
@@ -979,6 +998,12 @@ fn validate(p: &ArmParams) -> Result<(), Error> {
         if !(v.is_finite() && v >= 0.0) {
             return Err(Error::Model(format!("{name} must be finite and >= 0, got {v}")));
         }
+    }
+    if p.geometric_stiffening && p.gravity != 0.0 {
+        return Err(Error::Model(format!(
+            "arm.link2.geometric_stiffening = true needs arm.gravity = 0 (gravity's potential omits the axial shortening), got {}",
+            p.gravity
+        )));
     }
     if p.link2.modes == 0 || p.link2.modes > crate::beam::MAX_MODES {
         return Err(Error::Model(format!(

@@ -62,6 +62,9 @@ pub struct Link2Section {
     /// Point mass at joint 2 (motor), kg.
     #[serde(default)]
     pub hub_mass: f64,
+    /// Geometric stiffening (foreshortening) of the rotating link (docs/model.md).
+    #[serde(default)]
+    pub geometric_stiffening: bool,
 }
 
 fn default_modes() -> i64 {
@@ -983,6 +986,23 @@ fn validate(s: &ScenarioFile, c: &Ctx) -> Result<ArmParams, ScenarioError> {
     c.one_of("arm.link2.boundary", &l2.boundary, &["clamped-mass", "clamped-free"])?;
     let boundary = if l2.boundary == "clamped-free" { Boundary::ClampedFree } else { Boundary::ClampedMass };
 
+    if l2.geometric_stiffening {
+        // The tip kinematics (contact gap, its Jacobian) and gravity's potential
+        // omit the axial shortening that the stiffened kinetic energy keeps: refuse
+        // them rather than mix orders (docs/model.md, "Geometric stiffening").
+        if s.surface.shape != "none" {
+            return Err(c.err(
+                "arm.link2.geometric_stiffening",
+                format!("= true needs surface.shape = \"none\" (free motion only: the contact kinematics omit the beam's axial shortening), found surface.shape = \"{}\"", s.surface.shape),
+            ));
+        }
+        if s.arm.gravity != 0.0 {
+            return Err(c.err(
+                "arm.link2.geometric_stiffening",
+                format!("= true needs arm.gravity = 0 (gravity's potential omits the beam's axial shortening), found arm.gravity = {}", s.arm.gravity),
+            ));
+        }
+    }
     let sf = &s.surface;
     c.one_of("surface.shape", &sf.shape, &["circle", "line", "none"])?;
     c.one_of("surface.side", &sf.side, &["outside", "inside"])?;
@@ -1202,6 +1222,7 @@ fn validate(s: &ScenarioFile, c: &Ctx) -> Result<ArmParams, ScenarioError> {
         hub_mass: l2.hub_mass,
         gravity: s.arm.gravity,
         joint_damping: s.arm.joint_damping,
+        geometric_stiffening: l2.geometric_stiffening,
     })
 }
 

@@ -100,6 +100,7 @@ class _Link2(TypedDict):
     damping_ratio: float
     hub_inertia: float
     hub_mass: float
+    geometric_stiffening: bool
 
 class _Arm(TypedDict):
     link1: _Link1
