@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import flexarm
+from conftest import paper_toml
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -72,3 +73,32 @@ def test_simulator_linearize_open_loop_and_sampled():
     assert m["matrix"].shape == (n, n)
     assert m["spectral_radius"] == pytest.approx(np.abs(m["multipliers"]).max(), rel=1e-12)
     assert m["plant"]["kind"] == "continuous" and m["plant"]["A"].shape == (8, 8)
+
+
+def test_geometric_stiffening_raises_the_spinning_beams_frequency(make_scenario):
+    # arm.link2.geometric_stiffening (docs/model.md): link 2 spun at Omega about
+    # joint 2 (joint 1 locked at rest, joint 2 free on a heavy hub). Without it the
+    # linear model softens exactly as omega^2 = omega_0^2 - Omega^2; with it the
+    # frequency rises (tests/geometric_stiffening.rs checks Southwell's coefficient).
+    extra = "hub_inertia = 1.0e4"
+    off = flexarm.Model(make_scenario(modes=3, extra=extra))
+    on = flexarm.Model(make_scenario(modes=3, extra=extra + "\ngeometric_stiffening = true"))
+
+    def lowest(m: flexarm.Model, omega: float) -> float:
+        lin = m.linearize(np.zeros(5), [0.0, omega, 0.0, 0.0, 0.0], [0.0, 0.0], locked=(True, False))
+        return float(lin["frequencies_hz"][0] * 2 * np.pi)
+
+    w0 = lowest(off, 0.0)
+    assert lowest(on, 0.0) == pytest.approx(w0, rel=1e-9)
+    om = 0.5 * w0
+    assert lowest(off, om) == pytest.approx(np.sqrt(w0**2 - om**2), rel=1e-5)
+    assert lowest(on, om) > 1.01 * w0
+
+
+def test_geometric_stiffening_with_a_surface_is_refused():
+    # The contact kinematics omit the beam's axial shortening: refused, naming the key.
+    text = paper_toml(extra='geometric_stiffening = true\n[surface]\nshape = "circle"\nradius = 0.6')
+    with pytest.raises(flexarm.ScenarioError, match="arm.link2.geometric_stiffening"):
+        flexarm.Scenario.from_toml(text)
+    sc = flexarm.Scenario.from_toml(paper_toml(extra="geometric_stiffening = true"))
+    assert sc.to_dict()["arm"]["link2"]["geometric_stiffening"] is True
