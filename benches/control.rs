@@ -40,11 +40,11 @@ fn control_step(c: &mut Criterion) {
             panic!("the paper case runs the hamiltonian controller")
         };
         let mut ctrl = ctrl.clone();
-        let (tip, tip_deflection) = (model.tip_position(&a), model.tip_deflection(&a));
+        let (tip, tip_deflection, strain_gauge_angle) = (model.tip_position(&a), model.tip_deflection(&a), model.strain_gauge_angle(&a));
         let in_contact = t > 5.0;
         g.bench_function(name, |b| {
             common::iter(b, || {
-                let s = Sensors { t, a: black_box(&a), a_dot: black_box(&a_dot), tip, tip_deflection, normal_force: 2.3, in_contact };
+                let s = Sensors { t, a: black_box(&a), a_dot: black_box(&a_dot), tip, tip_deflection, strain_gauge_angle, normal_force: 2.3, in_contact };
                 black_box(ctrl.sample(&model, &s, 1e-3).unwrap())
             })
         });

@@ -53,6 +53,7 @@ fn sensors(r: &SensorReading) -> Sensors<'_> {
         a_dot: &r.a_dot,
         tip: r.tip,
         tip_deflection: r.tip_deflection,
+        strain_gauge_angle: r.strain_gauge_angle,
         normal_force: r.normal_force,
         in_contact: r.in_contact,
     }

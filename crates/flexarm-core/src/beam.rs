@@ -499,6 +499,12 @@ impl BeamModes {
         self.modes.iter().zip(q).map(|(m, qj)| m.phi(x) * qj).sum()
     }
 
+    /// Curvature `delta''(x) = sum phi_j''(x) q_j` at `x` (m) for modal amplitudes
+    /// `q` (m), 1/m: the bending strain at the surface is `(h/2) delta''(x)`.
+    pub fn curvature(&self, x: f64, q: &[f64]) -> f64 {
+        self.modes.iter().zip(q).map(|(m, qj)| m.eval(x)[2] * qj).sum()
+    }
+
     /// Tip deflection `delta(l) = sum phi_j(l) q_j`, m.
     #[inline]
     pub fn tip_deflection(&self, q: &[f64]) -> f64 {

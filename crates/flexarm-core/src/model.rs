@@ -63,6 +63,9 @@ pub struct ArmParams {
     /// Viscous friction `[b1, b2]` at joints 1 and 2, N m s/rad: the joint torques
     /// `-b_i theta_i_dot` (relative rates; 0: none, the paper).
     pub joint_damping: [f64; 2],
+    /// Position of link 2's strain gauge, m from the clamp (0 <= x_g < l2): where
+    /// [`Model::strain_gauge_angle`] reads the curvature (0: at the clamp).
+    pub gauge_position: f64,
 }
 
 impl ArmParams {
@@ -87,6 +90,7 @@ impl ArmParams {
             hub_mass: 0.0,
             gravity: 0.0,
             joint_damping: [0.0; 2],
+            gauge_position: 0.0,
         }
     }
 }
@@ -112,6 +116,8 @@ pub struct Model {
     damping: Vec<f64>,
     /// The constant part of the block elimination of M (see [`Model::solve_factored`]).
     block: Block,
+    /// `(l2 / 3) phi_j''(x_g)`: the strain-gauge angle per unit q_j, n, rad/m.
+    gauge: Vec<f64>,
 }
 
 /// Constants of the block elimination of M by its constant modal block C, built
@@ -317,7 +323,8 @@ impl Model {
             damping[j * n + j] = 2.0 * params.damping_ratio * m.omega * b.beam_mass();
         }
         let block = Block::new(&beam, j2, sx, m2, j1r)?;
-        Ok(Self { params, beam, n, j1, j2, sx, g1, damping, block })
+        let gauge = beam.modes.iter().map(|m| params.link2.length / 3.0 * m.eval(params.gauge_position)[2]).collect();
+        Ok(Self { params, beam, n, j1, j2, sx, g1, damping, block, gauge })
     }
 
     /// Number of modes n.
@@ -864,6 +871,16 @@ impl Model {
         self.beam.tip_deflection(&a[2..])
     }
 
+    /// The strain-gauge deflection angle `theta_sg = (l2 / 3) delta''(x_g)` of link 2,
+    /// rad, at `arm.link2.gauge_position` x_g: what a gauge calibrated on a static
+    /// cantilever with a tip force reports (for that load, `delta''(0) = F l2 / EI`,
+    /// so a gauge at the clamp reads `F l2^2 / (3 EI) = delta(l2) / l2`, the tip
+    /// deflection as an angle). Unchecked.
+    #[inline]
+    pub fn strain_gauge_angle(&self, a: &[f64]) -> f64 {
+        self.gauge.iter().zip(&a[2..]).map(|(g, qj)| g * qj).sum()
+    }
+
     /// Tip Jacobian `d[X, Y]/da`, 2 x d row-major (m/rad, dimensionless per mode),
     /// into `out` (length 2d). Unchecked.
     pub fn tip_jacobian_into(&self, a: &[f64], out: &mut [f64]) {
@@ -974,11 +991,18 @@ fn validate(p: &ArmParams) -> Result<(), Error> {
         ("arm.gravity", p.gravity),
         ("arm.joint_damping[0]", p.joint_damping[0]),
         ("arm.joint_damping[1]", p.joint_damping[1]),
+        ("arm.link2.gauge_position", p.gauge_position),
     ];
     for (name, v) in non_negative {
         if !(v.is_finite() && v >= 0.0) {
             return Err(Error::Model(format!("{name} must be finite and >= 0, got {v}")));
         }
+    }
+    if p.gauge_position >= p.link2.length {
+        return Err(Error::Model(format!(
+            "arm.link2.gauge_position must be in [0, arm.link2.length = {}) m, got {}",
+            p.link2.length, p.gauge_position
+        )));
     }
     if p.link2.modes == 0 || p.link2.modes > crate::beam::MAX_MODES {
         return Err(Error::Model(format!(

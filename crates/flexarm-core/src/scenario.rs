@@ -62,6 +62,10 @@ pub struct Link2Section {
     /// Point mass at joint 2 (motor), kg.
     #[serde(default)]
     pub hub_mass: f64,
+    /// Strain-gauge position, m from the clamp, in [0, length): where the logged
+    /// `strain_gauge_angle` reads the curvature (0: at the clamp).
+    #[serde(default)]
+    pub gauge_position: f64,
 }
 
 fn default_modes() -> i64 {
@@ -967,6 +971,13 @@ fn validate(s: &ScenarioFile, c: &Ctx) -> Result<ArmParams, ScenarioError> {
     c.non_negative("arm.link2.damping_ratio", l2.damping_ratio)?;
     c.non_negative("arm.link2.hub_inertia", l2.hub_inertia)?;
     c.non_negative("arm.link2.hub_mass", l2.hub_mass)?;
+    c.non_negative("arm.link2.gauge_position", l2.gauge_position)?;
+    if l2.gauge_position >= l2.length {
+        return Err(c.err(
+            "arm.link2.gauge_position",
+            format!("must be in [0, arm.link2.length = {}) m (from the clamp), found {}", l2.length, l2.gauge_position),
+        ));
+    }
     c.non_negative("arm.gravity", s.arm.gravity)?;
     for (i, &b) in s.arm.joint_damping.iter().enumerate() {
         if !(b.is_finite() && b >= 0.0) {
@@ -1202,6 +1213,7 @@ fn validate(s: &ScenarioFile, c: &Ctx) -> Result<ArmParams, ScenarioError> {
         hub_mass: l2.hub_mass,
         gravity: s.arm.gravity,
         joint_damping: s.arm.joint_damping,
+        gauge_position: l2.gauge_position,
     })
 }
 

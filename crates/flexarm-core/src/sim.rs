@@ -324,6 +324,7 @@ impl Plant {
                 a_dot: &self.v,
                 tip: self.model.tip_position(a),
                 tip_deflection: self.model.tip_deflection(a),
+                strain_gauge_angle: self.model.strain_gauge_angle(a),
                 normal_force: self.contact.normal_force,
                 in_contact: self.mode != ContactMode::Free,
             };
@@ -497,6 +498,9 @@ pub struct Log {
     pub tip: Vec<f64>,
     /// Tip deflection in link 2's frame, m.
     pub tip_deflection: Vec<f64>,
+    /// Strain-gauge deflection angle of link 2, `(l2 / 3) delta''(x_g)`, rad
+    /// (unfiltered: the rig's 2 Hz low-pass belongs to the comparison).
+    pub strain_gauge_angle: Vec<f64>,
     /// Free Hamiltonian H(a, p), J.
     pub energy: Vec<f64>,
     /// Joint torques applied, N m, 2 per row.
@@ -564,6 +568,7 @@ impl Log {
             q_dot: Vec::with_capacity(modes * rows),
             tip: Vec::with_capacity(2 * rows),
             tip_deflection: Vec::with_capacity(rows),
+            strain_gauge_angle: Vec::with_capacity(rows),
             energy: Vec::with_capacity(rows),
             tau: Vec::with_capacity(2 * rows),
             theta_desired: Vec::with_capacity(2 * rows),
@@ -609,6 +614,7 @@ impl Log {
             q_dot,
             tip,
             tip_deflection,
+            strain_gauge_angle,
             energy,
             tau,
             theta_desired,
@@ -630,7 +636,7 @@ impl Log {
             dissipation_contact,
             residual,
         } = self;
-        for v in [t, theta, theta_dot, q, q_dot, tip, tip_deflection, energy, tau, theta_desired, lambda, lambda_desired] {
+        for v in [t, theta, theta_dot, q, q_dot, tip, tip_deflection, strain_gauge_angle, energy, tau, theta_desired, lambda, lambda_desired] {
             v.clear();
         }
         for v in [normal_force, radius_error, gap, tangential_force, slip_speed] {
@@ -777,6 +783,8 @@ pub struct SensorReading {
     pub tip: [f64; 2],
     /// Tip deflection in link 2's frame, m.
     pub tip_deflection: f64,
+    /// Strain-gauge deflection angle of link 2, rad (unfiltered).
+    pub strain_gauge_angle: f64,
     /// Normal contact force, N, under the torques held so far.
     pub normal_force: f64,
     /// The tip touches the surface.
@@ -805,6 +813,7 @@ impl From<&Sensors<'_>> for SensorReading {
             a_dot: s.a_dot.to_vec(),
             tip: s.tip,
             tip_deflection: s.tip_deflection,
+            strain_gauge_angle: s.strain_gauge_angle,
             normal_force: s.normal_force,
             in_contact: s.in_contact,
         }
@@ -1200,6 +1209,7 @@ impl Simulator {
             a_dot: self.plant.data.velocity().to_vec(),
             tip: self.plant.model.tip_position(a),
             tip_deflection: self.plant.model.tip_deflection(a),
+            strain_gauge_angle: self.plant.model.strain_gauge_angle(a),
             normal_force: self.plant.contact.normal_force,
             in_contact: self.plant.mode != ContactMode::Free,
         })
@@ -1265,6 +1275,7 @@ impl Simulator {
             a_dot: &self.v_sample,
             tip: m.tip_position(a),
             tip_deflection: m.tip_deflection(a),
+            strain_gauge_angle: m.strain_gauge_angle(a),
             normal_force,
             in_contact: self.plant.mode != ContactMode::Free,
         };
@@ -1749,6 +1760,7 @@ impl Simulator {
         log.q_dot.extend_from_slice(&self.v_sample[2..]);
         log.tip.extend_from_slice(&tip);
         log.tip_deflection.push(m.tip_deflection(a));
+        log.strain_gauge_angle.push(m.strain_gauge_angle(a));
         log.energy.push(energy);
         log.tau.extend_from_slice(&self.plant.tau);
         log.theta_desired.extend_from_slice(&theta_desired);

@@ -11,6 +11,7 @@ use pyo3::types::PyDict;
 /// Attributes: `t` (s), `theta` (2,) rad, `theta_dot` (2,) rad/s, `q` (n,) m,
 /// `q_dot` (n,) m/s, `a` (d,) and `a_dot` (d,) (the same as one state vector),
 /// `tip` (2,) m in the base frame, `tip_deflection` m in link 2's frame,
+/// `strain_gauge_angle` rad (link 2's gauge, `(l2/3) w''(x_g)`, unfiltered),
 /// `in_contact` (bool), `normal_force` N (>= 0 pushes the tip out of the surface).
 #[pyclass(name = "Sensors", module = "flexarm", frozen)]
 pub struct PySensors(SensorReading);
@@ -83,6 +84,13 @@ impl PySensors {
         self.0.tip_deflection
     }
 
+    /// Strain-gauge deflection angle of link 2, `(l2 / 3) w''(x_g)`, rad
+    /// (unfiltered).
+    #[getter]
+    fn strain_gauge_angle(&self) -> f64 {
+        self.0.strain_gauge_angle
+    }
+
     /// Whether the tip touches the surface.
     #[getter]
     fn in_contact(&self) -> bool {
@@ -105,6 +113,7 @@ impl PySensors {
         d.set_item("q_dot", self.q_dot(py))?;
         d.set_item("tip", self.tip(py))?;
         d.set_item("tip_deflection", self.0.tip_deflection)?;
+        d.set_item("strain_gauge_angle", self.0.strain_gauge_angle)?;
         d.set_item("in_contact", self.0.in_contact)?;
         d.set_item("normal_force", self.0.normal_force)?;
         Ok(d)

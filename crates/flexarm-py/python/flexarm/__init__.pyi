@@ -100,6 +100,7 @@ class _Link2(TypedDict):
     damping_ratio: float
     hub_inertia: float
     hub_mass: float
+    gauge_position: float
 
 class _Arm(TypedDict):
     link1: _Link1
@@ -275,6 +276,7 @@ class Model:
 # log"). The functional form, since `lambda` is a Python keyword. Shapes and units:
 #   t (N,) s; theta (N, 2) rad; theta_dot (N, 2) rad/s; q (N, n) m; q_dot (N, n) m/s;
 #   tip (N, 2) m, base frame; tip_deflection (N,) m, link 2's frame;
+#   strain_gauge_angle (N,) rad, (l2/3) w''(x_g) at arm.link2.gauge_position;
 #   energy (N,) J, the free Hamiltonian; tau (N, 2) N m, held over each period;
 #   theta_desired (N, 2) rad, lambda and lambda_desired (N, 2) in the scenario's
 #   lambda_form (joint: N m; cartesian: N/m), all zero without a controller;
@@ -298,6 +300,7 @@ _Log = TypedDict(
         "q_dot": _Array,
         "tip": _Array,
         "tip_deflection": _Array,
+        "strain_gauge_angle": _Array,
         "energy": _Array,
         "tau": _Array,
         "theta_desired": _Array,
@@ -343,6 +346,7 @@ class _SensorsDict(TypedDict):
     q_dot: _Array
     tip: _Array
     tip_deflection: float
+    strain_gauge_angle: float
     in_contact: bool
     normal_force: float
 
@@ -378,6 +382,9 @@ class Sensors:
     @property
     def tip_deflection(self) -> float:
         """Tip deflection in link 2's frame, m."""
+    @property
+    def strain_gauge_angle(self) -> float:
+        """Strain-gauge deflection angle of link 2, (l2/3) w''(x_g), rad (unfiltered)."""
     @property
     def in_contact(self) -> bool:
         """Whether the tip touches the surface."""
