@@ -1,0 +1,166 @@
+"""Shared pieces of the Quanser 2 DOF Serial Flexible Link comparisons
+(docs/validation.md): where the measurements are, the rig's deflection filter,
+the ringing-frequency estimators and the flexarm model of stage 1.
+
+The measurements are never copied into the project: they are read from
+``../shared/validation/quanser-2dsfl/`` relative to the repository root, or from
+``$FLEXARM_VALIDATION_DIR`` when it is set.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+from scipy import signal
+
+ROOT = Path(__file__).resolve().parents[2]
+
+#: The rig's deflection low-pass: wc^2 / (s^2 + 2 zeta wc s + wc^2).
+FILTER_WC = 2.0 * np.pi * 2.0  # rad/s
+FILTER_ZETA = 0.9
+
+
+def data_dir() -> Path:
+    """The measurements' directory: $FLEXARM_VALIDATION_DIR or
+    ../shared/validation/quanser-2dsfl/ from the repository root."""
+    env = os.environ.get("FLEXARM_VALIDATION_DIR")
+    return Path(env) if env else (ROOT.parent / "shared" / "validation" / "quanser-2dsfl")
+
+
+def params() -> dict:
+    """params_2dsfl.json (values under "value")."""
+    return json.loads((data_dir() / "params_2dsfl.json").read_text())
+
+
+def deflection_filter(y: np.ndarray, dt: float, wc: float = FILTER_WC, zeta: float = FILTER_ZETA) -> np.ndarray:
+    """The rig's deflection filter applied to samples ``y`` taken every ``dt`` s.
+
+    Exact for a signal held between samples (zero-order-hold discretisation of
+    wc^2 / (s^2 + 2 zeta wc s + wc^2)); the filter starts at rest at ``y[0]``
+    (its steady state for a constant input), as the rig's does at a run's start.
+    """
+    y = np.asarray(y, dtype=float)
+    num, den = [wc * wc], [1.0, 2.0 * zeta * wc, wc * wc]
+    bd, ad, _ = signal.cont2discrete((num, den), dt, method="zoh")
+    bd = np.ravel(bd)
+    zi = signal.lfilter_zi(bd, ad) * y[0]
+    out, _ = signal.lfilter(bd, ad, y, zi=zi)
+    return out
+
+
+def zero_crossing_frequency(t: np.ndarray, y: np.ndarray, threshold: float = 0.0) -> tuple[float, int]:
+    """Frequency (Hz) from the mean spacing of the zero crossings of ``y`` and the
+    number of crossings used (NaN when fewer than 3). A crossing counts only once
+    ``y`` has left the band ``|y| <= threshold`` on the other side (hysteresis, so
+    that noise around zero adds none); its time is the linear interpolation of the
+    sign change."""
+    tc = []
+    side = 0
+    for i in range(len(y) - 1):
+        if y[i] > threshold:
+            new = 1
+        elif y[i] < -threshold:
+            new = -1
+        else:
+            continue
+        if side != 0 and new != side:
+            # the last sign change before i
+            j = i
+            while j > 0 and np.sign(y[j - 1]) == np.sign(y[i]):
+                j -= 1
+            j -= 1
+            tc.append(t[j] - y[j] * (t[j + 1] - t[j]) / (y[j + 1] - y[j]))
+        side = new
+    if len(tc) < 3:
+        return float("nan"), len(tc)
+    return float(1.0 / (2.0 * np.diff(tc).mean())), len(tc)
+
+
+def damped_sine_fit(t: np.ndarray, y: np.ndarray, f0: float) -> dict:
+    """Least-squares fit of ``c + A exp(-sigma t) sin(2 pi f t + phi)`` to (t, y),
+    started at frequency ``f0`` Hz: f (Hz), zeta (the damping ratio
+    sigma / sqrt(sigma^2 + (2 pi f)^2)), the rms residual and the rms of y."""
+    from scipy.optimize import curve_fit
+
+    tt = t - t[0]
+
+    def model(tt, c, a, sigma, f, phi):
+        return c + a * np.exp(-sigma * tt) * np.sin(2 * np.pi * f * tt + phi)
+
+    amp = 0.5 * (y.max() - y.min())
+    best = None
+    for phi0 in np.linspace(0, 2 * np.pi, 8, endpoint=False):
+        try:
+            p, _ = curve_fit(model, tt, y, p0=[float(np.mean(y)), amp, 2.0, f0, phi0], maxfev=20000)
+        except RuntimeError:
+            continue
+        r = float(np.sqrt(np.mean((model(tt, *p) - y) ** 2)))
+        if best is None or r < best[1]:
+            best = (p, r)
+    if best is None:
+        return {"f": float("nan"), "zeta": float("nan"), "rms_residual": float("nan"), "rms": float(np.std(y))}
+    p, r = best
+    w = 2 * np.pi * abs(p[3])
+    return {"f": float(abs(p[3])), "zeta": float(p[2] / np.hypot(p[2], w)), "rms_residual": r,
+            "rms": float(np.std(y)), "params": [float(v) for v in p]}
+
+
+def stage1_scenario_toml(p: dict, *, tip_inertia: float, length: float | None = None,
+                         gauge_position: float = 0.0, modes: int = 6, hub_friction: float | None = None) -> str:
+    """Stage 1 of the rig as flexarm's arm: link 1 rigid and locked (a stand-in:
+    its values do not enter with joint 1 locked), link 2 = stage 1's steel strip
+    clamped on joint 2's hub (J11, B11), its tip body = the locked stage-2 assembly
+    (M12 and a rotary inertia about its centre of mass, taken at the strip's tip)."""
+    l1 = p["link1"]
+    b, h = l1["width_m"]["value"], l1["thickness_m"]["value"]
+    length = l1["length_m"]["value"] if length is None else length
+    drive = p["drive1"]
+    body = p["stage2_body_on_link1_tip"]
+    b11 = drive["B11_Nms_rad"]["value"] if hub_friction is None else hub_friction
+    return f"""
+name = "quanser-2dsfl-stage1"
+[arm]
+gravity = 0.0
+joint_damping = [0.0, {b11!r}]
+[arm.link1]
+mass = 1.0
+length = 0.1
+inertia = 0.0
+[arm.link2]
+length = {length!r}
+density = {p["material"]["density_kg_m3"]["value"]!r}
+area = {b * h!r}
+area_moment = {b * h ** 3 / 12.0!r}
+youngs_modulus = {p["material"]["E_Pa"]["value"]!r}
+tip_mass = {body["M12_kg"]["value"]!r}
+tip_inertia = {tip_inertia!r}
+hub_inertia = {drive["J11_hub_kgm2"]["value"]!r}
+gauge_position = {gauge_position!r}
+modes = {modes}
+boundary = "clamped-mass"
+[surface]
+shape = "none"
+[controller]
+kind = "none"
+[sim]
+duration = 1.0
+"""
+
+
+def stage1_frequencies(toml: str) -> dict:
+    """First flexible mode of the stage-1 model with the hub held (both joints
+    locked) and free (joint 1 locked, joint 2 free with B11): Hz and damping ratio."""
+    import flexarm
+
+    model = flexarm.Model(flexarm.Scenario.from_toml(toml))
+    d = model.dof
+    out = {}
+    for name, locked in (("hub_held", (True, True)), ("hub_free", (True, False))):
+        lin = model.linearize(np.zeros(d), np.zeros(d), [0.0, 0.0], locked=locked)
+        f = np.asarray(lin["frequencies_hz"])
+        z = np.asarray(lin["damping_ratios"])
+        out[name] = {"f_hz": float(f[0]), "zeta": float(z[0]), "f2_hz": float(f[1]) if len(f) > 1 else float("nan")}
+    return out

@@ -1,0 +1,105 @@
+"""The Quanser 2DSFL comparison's pieces (scripts/validation/, docs/validation.md):
+the rig's deflection filter against the closed-form step response of its second-
+order low-pass, the ringing estimators on known signals, the stage-1 model's
+hub-held frequency against the lumped closed form of a massless strip carrying
+the stage-2 body, and (when the measurements are present) one measured step."""
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="module")
+def rig():
+    path = ROOT / "scripts" / "validation" / "quanser_2dsfl.py"
+    spec = importlib.util.spec_from_file_location("quanser_2dsfl", path)
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules["quanser_2dsfl"] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_the_filter_is_the_rigs_second_order_low_pass(rig) -> None:
+    dt = 0.002
+    t = dt * np.arange(2000)
+    # A unit step (held between samples, so the ZOH discretisation is exact):
+    # y = 1 - e^(-z w t) (cos wd t + z / sqrt(1 - z^2) sin wd t).
+    u = np.ones_like(t)
+    u[0] = 0.0
+    y = rig.deflection_filter(u, dt)
+    w, z = rig.FILTER_WC, rig.FILTER_ZETA
+    wd = w * np.sqrt(1 - z * z)
+    ts = t[1:] - dt  # the step is applied from the first sample
+    exact = 1 - np.exp(-z * w * ts) * (np.cos(wd * ts) + z / np.sqrt(1 - z * z) * np.sin(wd * ts))
+    np.testing.assert_allclose(y[1:], exact, atol=1e-12)
+    # Starts at rest at its input: a constant passes unchanged.
+    np.testing.assert_allclose(rig.deflection_filter(np.full(100, 0.3), dt), 0.3, rtol=1e-12)
+    # At wc the gain is 1 / (2 zeta) = 0.556 and the phase -90 degrees.
+    s = np.sin(w * t)
+    ys = rig.deflection_filter(s, dt)[1000:]
+    assert np.abs(ys).max() == pytest.approx(1 / (2 * z), rel=2e-3)
+
+
+def test_the_ringing_estimators_recover_a_known_damped_sine(rig) -> None:
+    rng = np.random.default_rng(1)
+    t = 0.002 * np.arange(1500)
+    f, zeta = 1.83, 0.08
+    wn = 2 * np.pi * f / np.sqrt(1 - zeta**2)
+    y = np.exp(-zeta * wn * t) * np.sin(2 * np.pi * f * t + 0.4) + 0.01 * rng.standard_normal(t.size)
+    fz, n = rig.zero_crossing_frequency(t, y, threshold=0.05)
+    assert n >= 6 and fz == pytest.approx(f, rel=1e-2)
+    fit = rig.damped_sine_fit(t, y, 1.5)
+    assert fit["f"] == pytest.approx(f, rel=2e-3) and fit["zeta"] == pytest.approx(zeta, rel=5e-2)
+
+
+def test_the_stage1_model_held_frequency_is_the_lumped_closed_form(rig) -> None:
+    # With the strip's mass made negligible (1 kg/m^3: 1.5e-5 kg against 1.578 kg;
+    # at 0.01 kg/m^3 the model's eigenproblem breaks down, see docs/validation.md),
+    # the hub-held first mode is that of a
+    # massless cantilever (stiffness EI/l^3 [[12, -6l], [-6l, 4l^2]] on tip
+    # displacement and slope) carrying mass M and rotary inertia J at its tip.
+    pytest.importorskip("flexarm")
+    import json
+
+    # The rig's stage 1 in params_2dsfl.json's layout (the values the model reads),
+    # written here so that the check runs without the measurements.
+    v = lambda x: {"value": x}  # noqa: E731
+    p = {"material": {"E_Pa": v(2.068427e11), "density_kg_m3": v(1.0)},
+         "link1": {"width_m": v(0.0762), "thickness_m": v(0.00127), "length_m": v(0.202)},
+         "drive1": {"J11_hub_kgm2": v(0.06353616), "B11_Nms_rad": v(4.0)},
+         "stage2_body_on_link1_tip": {"M12_kg": v(1.578), "J_tip_about_link1_tip_kgm2": v([0.1060, 0.1159])}}
+    p = json.loads(json.dumps(p))
+    jt = p["stage2_body_on_link1_tip"]["J_tip_about_link1_tip_kgm2"]["value"][0]
+    got = rig.stage1_frequencies(rig.stage1_scenario_toml(p, tip_inertia=jt, modes=4))["hub_held"]["f_hz"]
+    l1 = p["link1"]
+    b, h, l = l1["width_m"]["value"], l1["thickness_m"]["value"], l1["length_m"]["value"]
+    ei = p["material"]["E_Pa"]["value"] * b * h**3 / 12
+    k = ei / l**3 * np.array([[12, -6 * l], [-6 * l, 4 * l * l]])
+    m = np.diag([p["stage2_body_on_link1_tip"]["M12_kg"]["value"], jt])
+    from scipy.linalg import eigh
+
+    w2 = eigh(k, m, eigvals_only=True)
+    assert got == pytest.approx(np.sqrt(w2[0]) / (2 * np.pi), rel=1e-5)
+
+
+def test_a_measured_step_rings_between_the_held_and_free_hub_frequencies(rig) -> None:
+    base = rig.data_dir() / "ctu2026_stage2locked"
+    if not base.is_dir():
+        pytest.skip(f"Quanser 2DSFL measurements not found at {base} (set FLEXARM_VALIDATION_DIR)")
+    pytest.importorskip("flexarm")
+    spec = importlib.util.spec_from_file_location("stage1_frequencies", ROOT / "scripts" / "validation" / "stage1_frequencies.py")
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    r = mod.measured_ringing(sorted((base / "lqr_quanser").glob("*_step_20deg_run01.mat"))[0])
+    p = rig.params()
+    f = rig.stage1_frequencies(rig.stage1_scenario_toml(p, tip_inertia=p["stage2_body_on_link1_tip"]["J_tip_about_link1_tip_kgm2"]["value"][0]))
+    assert r is not None and r["crossings"] >= 3
+    assert abs(r["f_fit_hz"] - r["f_zero_crossings_hz"]) < 0.1 * r["f_fit_hz"]
+    assert f["hub_held"]["f_hz"] < f["hub_free"]["f_hz"]
