@@ -114,6 +114,7 @@ struct StateMsg<'a> {
     tip: &'a [f64],
     tip_deflection: f64,
     energy: f64,
+    strain_gauge_angle: f64,
 }
 
 /// A `/arm/control` message.
@@ -503,6 +504,7 @@ impl<W: Write + Seek> LogWriter<W> {
             tip: &log.tip[2 * i..2 * i + 2],
             tip_deflection: log.tip_deflection[i],
             energy: log.energy[i],
+            strain_gauge_angle: log.strain_gauge_angle[i],
         };
         self.write_json(0, time, &state)?;
         let control = ControlMsg {
@@ -583,6 +585,7 @@ impl<W: Write + Seek> LogWriter<W> {
         set(&mut s.tip, &log.tip[2 * i..2 * i + 2]);
         s.tip_deflection = log.tip_deflection[i];
         s.energy = log.energy[i];
+        s.strain_gauge_angle = Some(log.strain_gauge_angle[i]);
         self.buf.clear();
         self.pb_state.encode_raw(&mut self.buf);
         self.write_buf(0, time)?;
@@ -871,8 +874,9 @@ pub fn state_schema(n: usize) -> Value {
             "tip": numbers(2, "tip position [X, Y] in the base frame, deflection included, m"),
             "tip_deflection": number("tip deflection in link 2's rotating frame, m"),
             "energy": number("free Hamiltonian H(a, p), J"),
+            "strain_gauge_angle": number("strain-gauge deflection angle of link 2, (l2/3) w''(x_g) at arm.link2.gauge_position, rad (unfiltered)"),
         },
-        "required": ["t", "theta", "theta_dot", "q", "q_dot", "tip", "tip_deflection", "energy"],
+        "required": ["t", "theta", "theta_dot", "q", "q_dot", "tip", "tip_deflection", "energy", "strain_gauge_angle"],
         "additionalProperties": false
     })
 }

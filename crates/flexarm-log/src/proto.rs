@@ -44,6 +44,10 @@ pub struct State {
     /// Free Hamiltonian H(a, p), J.
     #[prost(double, tag = "8")]
     pub energy: f64,
+    /// Strain-gauge deflection angle of link 2, `(l2/3) w''(x_g)`, rad (unfiltered);
+    /// always written, absent in logs from before it existed (read as NaN).
+    #[prost(double, optional, tag = "9")]
+    pub strain_gauge_angle: Option<f64>,
 }
 
 /// A `/arm/control` message: the torques applied and the controller's references.
@@ -160,6 +164,7 @@ pub const FIELDS: [(&str, &[(&str, Kind)]); 4] = [
             ("tip", Kind::Doubles),
             ("tip_deflection", Kind::Double),
             ("energy", Kind::Double),
+            ("strain_gauge_angle", Kind::OptionalDouble),
         ],
     ),
     (
@@ -300,6 +305,7 @@ mod tests {
             tip: vec![7.0, 8.0],
             tip_deflection: 9.0,
             energy: 10.0,
+            strain_gauge_angle: Some(11.0),
         }
         .encode_to_vec();
         let control = Control {

@@ -9,7 +9,8 @@
 //! parsed to the nearest f64 (serde_json's `float_roundtrip`), protobuf doubles are
 //! the 8 bytes written: either way they are the very values written.
 //!
-//! `/arm/contact` fields a message lacks: `radius_error` (left out on a line) reads
+//! `/arm/state`'s `strain_gauge_angle`, absent in logs written before it, reads as
+//! NaN (not recorded). `/arm/contact` fields a message lacks: `radius_error` (left out on a line) reads
 //! as NaN. Logs written before the general surfaces (only the circle about joint 1,
 //! no `gap`, no friction) still read: their `gap` is `s radius_error`, with `s` = +1
 //! for `surface.side = "outside"` and -1 for `"inside"` taken from the scenario text
@@ -88,6 +89,8 @@ struct State {
     tip: [f64; 2],
     tip_deflection: f64,
     energy: f64,
+    /// Absent in logs written before the strain gauge: NaN (not recorded).
+    strain_gauge_angle: Option<f64>,
 }
 
 /// A `/arm/control` message.
@@ -173,6 +176,7 @@ impl TryFrom<proto::State> for State {
             tip: pair(&s.tip, "tip")?,
             tip_deflection: s.tip_deflection,
             energy: s.energy,
+            strain_gauge_angle: s.strain_gauge_angle,
         })
     }
 }
@@ -306,6 +310,7 @@ pub fn parse(bytes: &[u8], name: &str) -> Result<LogFile, LogError> {
         log.q_dot.extend(&s.q_dot);
         log.tip.extend(s.tip);
         log.tip_deflection.push(s.tip_deflection);
+        log.strain_gauge_angle.push(s.strain_gauge_angle.unwrap_or(f64::NAN));
         log.energy.push(s.energy);
         match controls.get(time) {
             Some(c) => {
@@ -425,6 +430,7 @@ mod tests {
             tip: vec![0.1, 0.2],
             tip_deflection: 0.0,
             energy: 0.5,
+            strain_gauge_angle: Some(0.0),
         };
         let balance = proto::Energy {
             t: 0.0,

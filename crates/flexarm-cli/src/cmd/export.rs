@@ -2,7 +2,7 @@
 //! logged instant (`/arm/state` message), a column per field:
 //!
 //! `t, theta_1, theta_2, theta_dot_1, theta_dot_2, q_1..q_n, q_dot_1..q_dot_n, tip_x,
-//! tip_y, tip_deflection, energy` from `/arm/state`; `tau_1, tau_2, theta_desired_1,
+//! tip_y, tip_deflection, energy, strain_gauge_angle` from `/arm/state`; `tau_1, tau_2, theta_desired_1,
 //! theta_desired_2, lambda_1, lambda_2, lambda_desired_1, lambda_desired_2, phase`
 //! from the `/arm/control` message at the same log time; and, when the log has an
 //! `/arm/contact` channel (the scenario has a surface), `in_contact, normal_force,
@@ -63,6 +63,7 @@ pub fn header(n: usize, contact: bool, energy: bool) -> Vec<String> {
             "tip_y",
             "tip_deflection",
             "energy",
+            "strain_gauge_angle",
             "tau_1",
             "tau_2",
             "theta_desired_1",
@@ -109,6 +110,12 @@ fn csv(file: &LogFile) -> String {
         }
         for x in two(&log.tip).into_iter().chain([log.tip_deflection[i], log.energy[i]]) {
             number(&mut text, x);
+        }
+        // NaN: a log written before the strain gauge (not recorded).
+        if log.strain_gauge_angle[i].is_nan() {
+            text.push(',');
+        } else {
+            number(&mut text, log.strain_gauge_angle[i]);
         }
         if file.has_control[i] {
             for v in [&log.tau, &log.theta_desired, &log.lambda, &log.lambda_desired] {
