@@ -72,6 +72,9 @@ pub struct ArmParams {
     /// theta1_dot + theta2_dot` (docs/model.md, "Geometric stiffening"). false: the
     /// paper's model, bit for bit.
     pub geometric_stiffening: bool,
+    /// Position of link 2's strain gauge, m from the clamp (0 <= x_g < l2): where
+    /// [`Model::strain_gauge_angle`] reads the curvature (0: at the clamp).
+    pub gauge_position: f64,
 }
 
 impl ArmParams {
@@ -97,6 +100,7 @@ impl ArmParams {
             gravity: 0.0,
             joint_damping: [0.0; 2],
             geometric_stiffening: false,
+            gauge_position: 0.0,
         }
     }
 }
@@ -126,6 +130,8 @@ pub struct Model {
     cr: Vec<f64>,
     /// The constant part of the block elimination of M (see [`Model::solve_factored`]).
     block: Block,
+    /// `(l2 / 3) phi_j''(x_g)`: the strain-gauge angle per unit q_j, n, rad/m.
+    gauge: Vec<f64>,
 }
 
 /// Constants of the block elimination of M by its constant modal block C, built
@@ -336,7 +342,8 @@ impl Model {
         } else {
             beam.cd.clone()
         };
-        Ok(Self { params, beam, n, j1, j2, sx, g1, damping, cr, block })
+        let gauge = beam.modes.iter().map(|m| params.link2.length / 3.0 * m.eval(params.gauge_position)[2]).collect();
+        Ok(Self { params, beam, n, j1, j2, sx, g1, damping, cr, block, gauge })
     }
 
     /// Number of modes n.
@@ -883,6 +890,16 @@ impl Model {
         self.beam.tip_deflection(&a[2..])
     }
 
+    /// The strain-gauge deflection angle `theta_sg = (l2 / 3) delta''(x_g)` of link 2,
+    /// rad, at `arm.link2.gauge_position` x_g: what a gauge calibrated on a static
+    /// cantilever with a tip force reports (for that load, `delta''(0) = F l2 / EI`,
+    /// so a gauge at the clamp reads `F l2^2 / (3 EI) = delta(l2) / l2`, the tip
+    /// deflection as an angle). Unchecked.
+    #[inline]
+    pub fn strain_gauge_angle(&self, a: &[f64]) -> f64 {
+        self.gauge.iter().zip(&a[2..]).map(|(g, qj)| g * qj).sum()
+    }
+
     /// Tip Jacobian `d[X, Y]/da`, 2 x d row-major (m/rad, dimensionless per mode),
     /// into `out` (length 2d). Unchecked.
     pub fn tip_jacobian_into(&self, a: &[f64], out: &mut [f64]) {
@@ -993,6 +1010,7 @@ fn validate(p: &ArmParams) -> Result<(), Error> {
         ("arm.gravity", p.gravity),
         ("arm.joint_damping[0]", p.joint_damping[0]),
         ("arm.joint_damping[1]", p.joint_damping[1]),
+        ("arm.link2.gauge_position", p.gauge_position),
     ];
     for (name, v) in non_negative {
         if !(v.is_finite() && v >= 0.0) {
@@ -1003,6 +1021,12 @@ fn validate(p: &ArmParams) -> Result<(), Error> {
         return Err(Error::Model(format!(
             "arm.link2.geometric_stiffening = true needs arm.gravity = 0 (gravity's potential omits the axial shortening), got {}",
             p.gravity
+        )));
+    }
+    if p.gauge_position >= p.link2.length {
+        return Err(Error::Model(format!(
+            "arm.link2.gauge_position must be in [0, arm.link2.length = {}) m, got {}",
+            p.link2.length, p.gauge_position
         )));
     }
     if p.link2.modes == 0 || p.link2.modes > crate::beam::MAX_MODES {
