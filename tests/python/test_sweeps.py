@@ -6,10 +6,12 @@ resume. The runs are the paper case shortened to 4 s (the tip touches the
 surface at about 3.6 s), a few milliseconds each."""
 
 import concurrent.futures as cf
+import json
 import math
 import os
 import pathlib
 import pickle
+import sys
 
 import numpy as np
 import pytest
@@ -218,15 +220,34 @@ def test_a_worker_killed_mid_chunk_is_retried_and_the_result_is_complete(dask_cl
     assert all(r["t_last"] == pytest.approx(1.0) for r in res)
 
 
-def test_ray_gives_the_same_bits():
-    ray = pytest.importorskip("ray", reason="Ray is not installed (pip install './crates/flexarm-py[ray]')")
-    params = small_grid()
-    serial = flexarm.sweep(short(), params, threads=1)
-    try:
-        res = flexarm.sweep(short(), params, executor="ray", chunksize=2)
-    finally:
-        ray.shutdown()
-    assert without_wall_time(res.rows) == without_wall_time(serial.rows)
+LOOPBACK = {"0100007F", "00000000000000000000000001000000", "0000000000000000FFFF00000100007F"}
+
+
+def test_ray_gives_the_same_bits_listening_on_loopback_only():
+    """Ray 2.61 binds its servers to the node address it detects, whatever
+    `_node_ip_address` says (docs/sweeps.md), so on a networked machine they listen on
+    every interface. The test therefore runs Ray in a network namespace of its own,
+    where the only interface is loopback, and checks there that every listening socket
+    is bound to 127.0.0.1 (or ::1) and that the Ray sweep equals the serial one."""
+    pytest.importorskip("ray", reason="Ray is not installed (pip install './crates/flexarm-py[ray]')")
+    import shutil
+    import subprocess
+
+    if shutil.which("unshare") is None or shutil.which("ip") is None:
+        pytest.skip("needs unshare (util-linux) and ip (iproute2) to give Ray a loopback-only network namespace")
+    probe = subprocess.run(["unshare", "-rn", "true"], capture_output=True, text=True)
+    if probe.returncode != 0:
+        pytest.skip(f"unprivileged network namespaces are not allowed here (unshare -rn: {probe.stderr.strip()})")
+    script = pathlib.Path(__file__).with_name("ray_loopback.py")
+    done = subprocess.run(["unshare", "-rn", sys.executable, str(script), str(ROOT / "examples" / "choi1998.toml")],
+                          capture_output=True, text=True, timeout=240)
+    assert done.returncode == 0, done.stderr[-3000:]
+    out = json.loads(done.stdout.strip().splitlines()[-1])
+    assert len(out["ray"]) == 6 and all(r["ok"] for r in out["ray"])
+    assert json.dumps(out["ray"]) == json.dumps(out["serial"])  # bit for bit (floats print exactly)
+    assert out["listening"], "Ray started no listening socket?"
+    for addr in out["listening"]:
+        assert addr.split(":")[0] in LOOPBACK, f"a socket listens on {addr} (not loopback)"
 
 
 # -- panics ------------------------------------------------------------------------
