@@ -344,3 +344,59 @@ def test_dataframes():
         return
     assert res.to_polars().shape == (3, len(res.columns))
     assert math.isfinite(float(res[0]["steps"]))
+
+
+# -- the command line's Parquet ------------------------------------------------
+
+
+def test_the_cli_parquet_file_reads_as_the_python_api_writes_it(tmp_path):
+    """`flexarm sweep -o r.parquet` writes the columns and the flexarm.* metadata of
+    SweepResult.write_parquet: read back by flexarm.read_sweep, its rows equal the
+    CSV of the same sweep and the Python API's sweep of the same grid, to the bit
+    (one Rust engine); counts are int64, a failed run's error a string."""
+    from test_mcap_log import flexarm_bin
+
+    pq = pytest.importorskip("pyarrow.parquet")
+    import csv
+    import subprocess
+
+    (tmp_path / "short.toml").write_text(short(0.5).text)
+    (tmp_path / "s.toml").write_text(
+        'scenario = "short.toml"\nmetrics = ["steps", "settling_time_s", "normal_force_mean_n"]\n'
+        '[grid]\n"arm.link2.tip_mass" = [0.01, 0.03]\n"surface.radius" = [0.5, 0.55]\n'
+        '"controller.rate_hz" = [1000, -5]\n'  # -5: an invalid value, a failed row naming the key
+    )
+    for out in ("r.parquet", "r.csv"):
+        done = subprocess.run([str(flexarm_bin()), "sweep", "s.toml", "-o", out, "-j", "2"], cwd=tmp_path,
+                              capture_output=True, text=True, timeout=300)
+        assert done.returncode == 0, done.stderr
+    res = flexarm.read_sweep(tmp_path / "r.parquet")
+    assert res.param_keys == ["arm.link2.tip_mass", "controller.rate_hz", "surface.radius"]
+    assert res.metrics == ["steps", "settling_time_s", "normal_force_mean_n"]
+    assert res.version == flexarm.__version__ and res.seed is None and res.spec["kind"] == "cli"
+    assert flexarm.Scenario.from_toml(res.scenario).to_dict() == short(0.5).to_dict()
+    schema = pq.read_schema(tmp_path / "r.parquet")
+    assert str(schema.field("steps").type) == "int64" and str(schema.field("run").type) == "int64"
+    assert str(schema.field("error").type) == "string" and str(schema.field("ok").type) == "bool"
+    with open(tmp_path / "r.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == len(res) == 8
+    for got, want in zip(res.rows, rows):
+        assert list(want) == res.columns
+        for k, v in got.items():
+            if k == "wall_time_s":
+                continue
+            if v is None:
+                assert want[k] == "", (k, want[k])
+            elif isinstance(v, bool):
+                assert want[k] == str(v).lower()
+            elif isinstance(v, float):
+                assert float(want[k]) == v or (math.isnan(v) and want[k].lower() == "nan"), (k, v, want[k])
+            else:
+                assert str(v) == want[k], (k, v, want[k])
+    assert not all(r["ok"] for r in res) and all(r["error"] for r in res if not r["ok"])
+    # The Python API on the same grid (its order: the CLI's keys are sorted).
+    grid = flexarm.grid({k: sorted({r[k] for r in res.rows}, key=[r[k] for r in res.rows].index) for k in res.param_keys})
+    py = flexarm.sweep(short(0.5), grid, metrics=res.metrics, threads=2)
+    strip = lambda rows: [{k: v for k, v in r.items() if k not in ("wall_time_s", "error")} for r in rows]  # noqa: E731
+    assert json.dumps(strip(py.rows)) == json.dumps(strip(res.rows))

@@ -168,15 +168,15 @@ fn bad_sweep_files_exit_2_naming_the_file_and_key() {
         "{}",
         stderr(&o)
     );
-    // Parquet is the Python API's; an existing output needs --force.
+    // The results are .csv or .parquet; an existing output needs --force.
     setup(
         &dir,
         "b.toml",
         "scenario = \"short.toml\"\n[grid]\n\"sim.duration\" = [0.01]\n",
     );
     assert_input_error(
-        &flexarm_in(&dir.0, &["sweep", "b.toml", "-o", "r.parquet"]),
-        &["r.parquet", "Python API", "out="],
+        &flexarm_in(&dir.0, &["sweep", "b.toml", "-o", "r.txt"]),
+        &["r.txt", ".csv", ".parquet"],
     );
     assert!(flexarm_in(&dir.0, &["sweep", "b.toml"]).status.success());
     assert_input_error(

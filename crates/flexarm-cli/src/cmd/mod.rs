@@ -8,6 +8,7 @@ pub mod modes;
 pub mod plot;
 pub mod run;
 pub mod sweep;
+mod sweep_parquet;
 
 use crate::error::CliError;
 use flexarm_core::{Model, Scenario};

@@ -1,8 +1,10 @@
-//! `flexarm sweep SWEEP.toml [-o results.csv] [--force] [-j N]`: many runs of one
-//! scenario, the keys of a grid or of random draws replaced in each, measured with
-//! the metrics of `flexarm.sweep` ([`flexarm_core::batch`]) on a pool of local
-//! threads, written as CSV (one row per run in input order), with a progress line
-//! on stderr when it is a terminal (docs/sweeps.md, "The command line").
+//! `flexarm sweep SWEEP.toml [-o results.csv|results.parquet] [--force] [-j N]`:
+//! many runs of one scenario, the keys of a grid or of random draws replaced in
+//! each, measured with the metrics of `flexarm.sweep` ([`flexarm_core::batch`]) on
+//! a pool of local threads, written as CSV or Parquet (one row per run in input
+//! order; the Parquet file has the columns and `flexarm.*` metadata of the Python
+//! API's, so `flexarm.read_sweep` reads it), with a progress line on stderr when it
+//! is a terminal (docs/sweeps.md, "The command line").
 //!
 //! The sweep file:
 //!
@@ -22,13 +24,12 @@
 //! With both tables, each grid point runs with each draw. A run that fails is a
 //! row (`ok = false` and its `error`); the command still exits 0. Bad input (an
 //! unreadable or malformed sweep file, a key the scenario does not have, an
-//! unknown metric, an existing output without `--force`, a `.parquet` output)
-//! exits 2 before any run. Parquet is written by the Python API
-//! (`flexarm.sweep(..., out=...)`): the CLI writes CSV only, to keep Arrow's
-//! build out of the binary.
+//! unknown metric, an existing output without `--force`, an output that is
+//! neither `.csv` nor `.parquet`) exits 2 before any run.
 
 use crate::error::CliError;
 use crate::output;
+use crate::cmd::sweep_parquet::{self, Values};
 use flexarm_core::batch::{run_batch, MetricValue, RunOutput, METRIC_NAMES};
 use flexarm_core::Scenario;
 use serde::Deserialize;
@@ -43,8 +44,8 @@ use std::time::{Duration, Instant};
 pub struct Args {
     /// Sweep file (TOML): the base scenario and the grid or the distributions.
     pub sweep: PathBuf,
-    /// Results, CSV [default: `<sweep file stem>.csv` in the current directory].
-    #[arg(short = 'o', long = "output", value_name = "FILE.csv")]
+    /// Results, `.csv` or `.parquet` [default: `<sweep file stem>.csv` in the current directory].
+    #[arg(short = 'o', long = "output", value_name = "FILE.csv|FILE.parquet")]
     pub output: Option<PathBuf>,
     /// Overwrite the results if the file exists.
     #[arg(long)]
@@ -76,6 +77,10 @@ enum Distribution {
 /// The sweep, checked: the base scenario, the runs' edits and the metrics.
 struct Sweep {
     base: Scenario,
+    /// The sweep file's `seed`, and its grid, draws and count as JSON (the Parquet
+    /// file's `flexarm.seed` and `flexarm.params`).
+    seed: Option<u64>,
+    spec: serde_json::Value,
     keys: Vec<String>,
     runs: Vec<Vec<(String, toml::Value)>>,
     metrics: Vec<usize>,
@@ -306,8 +311,18 @@ impl Sweep {
                 })
                 .collect::<Result<_, _>>()?,
         };
+        let spec = serde_json::json!({
+            "kind": "cli",
+            "file": path.display().to_string(),
+            "grid": file.grid,
+            "sample": file.sample,
+            "samples": file.samples,
+            "seed": file.seed,
+        });
         Ok(Self {
             base,
+            seed: file.seed,
+            spec,
             keys,
             runs,
             metrics,
@@ -373,6 +388,62 @@ fn csv(sweep: &Sweep, outs: &[RunOutput]) -> String {
     s
 }
 
+/// A parameter's column: integers, numbers, booleans or strings when all its
+/// values are of that kind (integers and floats mixed: numbers), else each value's
+/// TOML text.
+fn param_column(sweep: &Sweep, key: &str) -> Values {
+    let vals: Vec<Option<&toml::Value>> =
+        sweep.runs.iter().map(|run| run.iter().find(|(k, _)| k == key).map(|(_, v)| v)).collect();
+    let all = |f: fn(&toml::Value) -> bool| vals.iter().flatten().all(|v| f(v));
+    if all(toml::Value::is_integer) {
+        Values::Int(vals.iter().map(|v| v.and_then(toml::Value::as_integer)).collect())
+    } else if all(|v| v.is_float() || v.is_integer()) {
+        Values::Float(vals.iter().map(|v| v.and_then(number)).collect())
+    } else if all(toml::Value::is_bool) {
+        Values::Bool(vals.iter().map(|v| v.and_then(toml::Value::as_bool)).collect())
+    } else if all(toml::Value::is_str) {
+        Values::Text(vals.iter().map(|v| v.and_then(toml::Value::as_str).map(String::from)).collect())
+    } else {
+        Values::Text(vals.iter().map(|v| v.map(toml::Value::to_string)).collect())
+    }
+}
+
+/// The results table's columns, in the CSV's order: `run`, the parameters, `ok`,
+/// `error`, `wall_time_s`, the metrics (counts as integers; a metric a run does
+/// not define is null).
+fn columns(sweep: &Sweep, outs: &[RunOutput]) -> Vec<(String, Values)> {
+    let mut cols = vec![("run".to_string(), Values::Int((0..outs.len() as i64).map(Some).collect()))];
+    cols.extend(sweep.keys.iter().map(|k| (k.clone(), param_column(sweep, k))));
+    cols.push(("ok".into(), Values::Bool(outs.iter().map(|o| Some(o.ok())).collect())));
+    cols.push(("error".into(), Values::Text(outs.iter().map(|o| o.error.clone()).collect())));
+    cols.push(("wall_time_s".into(), Values::Float(outs.iter().map(|o| Some(o.wall_time_s)).collect())));
+    let values: Vec<_> = outs.iter().map(|o| o.metrics.values()).collect();
+    for &m in &sweep.metrics {
+        let column: Vec<MetricValue> = values.iter().map(|v| v[m]).collect();
+        let int = column.iter().any(|v| matches!(v, MetricValue::Int(_)));
+        let col = if int {
+            Values::Int(column.iter().map(|v| if let MetricValue::Int(n) = v { i64::try_from(*n).ok() } else { None }).collect())
+        } else {
+            Values::Float(column.iter().map(|v| if let MetricValue::Float(x) = v { Some(*x) } else { None }).collect())
+        };
+        cols.push((METRIC_NAMES[m].to_string(), col));
+    }
+    cols
+}
+
+/// The Parquet file's `flexarm.*` metadata, as the Python API writes it.
+fn metadata(sweep: &Sweep) -> Vec<(&'static str, String)> {
+    let metrics: Vec<&str> = sweep.metrics.iter().map(|&m| METRIC_NAMES[m]).collect();
+    vec![
+        ("flexarm.scenario", sweep.base.text.clone()),
+        ("flexarm.params", sweep.spec.to_string()),
+        ("flexarm.param_keys", serde_json::json!(sweep.keys).to_string()),
+        ("flexarm.metrics", serde_json::json!(metrics).to_string()),
+        ("flexarm.seed", serde_json::json!(sweep.seed).to_string()),
+        ("flexarm.version", env!("CARGO_PKG_VERSION").to_string()),
+    ]
+}
+
 /// The output path of `args`, checked.
 fn output_path(args: &Args) -> Result<PathBuf, CliError> {
     let path = match &args.output {
@@ -385,16 +456,11 @@ fn output_path(args: &Args) -> Result<PathBuf, CliError> {
             PathBuf::from(format!("{stem}.csv"))
         }
     };
-    match path.extension().and_then(|e| e.to_str()) {
-        Some("csv") => {}
-        Some("parquet") => {
-            return Err(CliError::Input(format!(
-                "{}: the command line writes CSV only; Parquet is the Python API's \
-                 (flexarm.sweep(scenario, params, out=\"results.parquet\"), docs/sweeps.md): give -o FILE.csv",
-                path.display()
-            )))
-        }
-        _ => return Err(CliError::Input(format!("{}: the results are a .csv file: give -o FILE.csv", path.display()))),
+    if !matches!(path.extension().and_then(|e| e.to_str()), Some("csv" | "parquet")) {
+        return Err(CliError::Input(format!(
+            "{}: the results are a .csv or a .parquet file: give -o FILE.csv or -o FILE.parquet",
+            path.display()
+        )));
     }
     if path.exists() && !args.force {
         return Err(CliError::Input(format!(
@@ -426,13 +492,19 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     if let Ok(mut p) = progress.lock() {
         p.clear();
     }
-    let text = csv(&sweep, &outs);
+    // Written to `<path>.partial`, then renamed: a results file on disk is whole.
     let mut partial = path.clone().into_os_string();
     partial.push(".partial");
     let partial = PathBuf::from(partial);
-    std::fs::write(&partial, text)
-        .and_then(|()| std::fs::rename(&partial, &path))
-        .map_err(|e| CliError::Output(io::Error::other(format!("{}: {e}", path.display()))))?;
+    let written = if path.extension().is_some_and(|e| e == "parquet") {
+        sweep_parquet::write(&partial, &columns(&sweep, &outs), &metadata(&sweep)).map_err(io::Error::other)
+    } else {
+        std::fs::write(&partial, csv(&sweep, &outs))
+    };
+    written.and_then(|()| std::fs::rename(&partial, &path)).map_err(|e| {
+        let _ = std::fs::remove_file(&partial);
+        CliError::Output(io::Error::other(format!("{}: {e}", path.display())))
+    })?;
     let n_failed = outs.iter().filter(|o| !o.ok()).count();
     let wall = started.elapsed().as_secs_f64();
     output::print(&format!(
