@@ -128,20 +128,6 @@ struct ControlMsg<'a> {
     phase: &'a str,
 }
 
-/// A `/arm/energy` message.
-#[derive(Serialize)]
-struct EnergyMsg {
-    t: f64,
-    energy_change: f64,
-    work_torque: f64,
-    dissipation_modal: f64,
-    dissipation_friction: f64,
-    dissipation_impact: f64,
-    contact_potential: f64,
-    dissipation_contact: f64,
-    residual: f64,
-}
-
 /// A `/arm/contact` message.
 #[derive(Serialize)]
 struct ContactMsg {
@@ -529,18 +515,7 @@ impl<W: Write + Seek> LogWriter<W> {
             };
             self.write_json(3, time, &contact)?;
         }
-        if let Some(e) = self.energy_row(log, i) {
-            let energy = EnergyMsg {
-                t,
-                energy_change: e.energy_change,
-                work_torque: e.work_torque,
-                dissipation_modal: e.dissipation_modal,
-                dissipation_friction: e.dissipation_friction,
-                dissipation_impact: e.dissipation_impact,
-                contact_potential: e.contact_potential,
-                dissipation_contact: e.dissipation_contact,
-                residual: e.residual,
-            };
+        if let Some(energy) = self.energy_row(log, i) {
             self.write_json(4, time, &energy)?;
         }
         Ok(())

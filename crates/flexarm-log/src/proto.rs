@@ -103,8 +103,10 @@ pub struct Contact {
 }
 
 /// A `/arm/energy` message: the energy balance of the run, cumulative from the
-/// first row, J (flexarm_core::energy; docs/model.md, "Energy balance").
-#[derive(Clone, PartialEq, prost::Message)]
+/// first row, J (flexarm_core::energy; docs/model.md, "Energy balance"). The same
+/// struct is the JSON encoding's message (serde, fields in this order), so the
+/// writer and the reader of both encodings share one definition.
+#[derive(Clone, PartialEq, prost::Message, serde::Serialize, serde::Deserialize)]
 pub struct Energy {
     /// Simulation time, s.
     #[prost(double, tag = "1")]

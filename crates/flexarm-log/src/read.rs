@@ -115,19 +115,6 @@ struct Contact {
     stick: Option<bool>,
 }
 
-/// A `/arm/energy` message (`t` and `energy_change`, H - H0, are not kept: the
-/// time and H are already in `/arm/state`).
-#[derive(Debug, Deserialize)]
-struct Energy {
-    work_torque: f64,
-    dissipation_modal: f64,
-    dissipation_friction: f64,
-    dissipation_impact: f64,
-    contact_potential: f64,
-    dissipation_contact: f64,
-    residual: f64,
-}
-
 /// Sign of the gap against the radius error on the circle of a scenario `text`:
 /// -1 for `surface.side = "inside"`, +1 otherwise (the default side, "outside");
 /// NaN when the text is no TOML.
@@ -208,20 +195,6 @@ impl From<proto::Contact> for Contact {
     }
 }
 
-impl From<proto::Energy> for Energy {
-    fn from(e: proto::Energy) -> Self {
-        Energy {
-            work_torque: e.work_torque,
-            dissipation_modal: e.dissipation_modal,
-            dissipation_friction: e.dissipation_friction,
-            dissipation_impact: e.dissipation_impact,
-            contact_potential: e.contact_potential,
-            dissipation_contact: e.dissipation_contact,
-            residual: e.residual,
-        }
-    }
-}
-
 /// A message's data in its channel's `encoding`: JSON (serde) or protobuf (prost,
 /// then converted to the JSON form by `convert`).
 fn decode<J, P>(encoding: &str, data: &[u8], convert: impl FnOnce(P) -> Result<J, String>) -> Result<J, String>
@@ -257,7 +230,7 @@ pub fn parse(bytes: &[u8], name: &str) -> Result<LogFile, LogError> {
     let mut states: Vec<(u64, State)> = Vec::new();
     let mut controls: HashMap<u64, Control> = HashMap::new();
     let mut contacts: HashMap<u64, Contact> = HashMap::new();
-    let mut energies: HashMap<u64, Energy> = HashMap::new();
+    let mut energies: HashMap<u64, proto::Energy> = HashMap::new();
     let stream = mcap::MessageStream::new(bytes).map_err(|e| bad(e.to_string()))?;
     for message in stream {
         let message = message.map_err(|e| bad(e.to_string()))?;
@@ -278,7 +251,7 @@ pub fn parse(bytes: &[u8], name: &str) -> Result<LogFile, LogError> {
                 contacts.insert(message.log_time, c);
             }
             ENERGY_TOPIC => {
-                let e = decode(encoding, &message.data, |p: proto::Energy| Ok(Energy::from(p))).map_err(what)?;
+                let e = decode(encoding, &message.data, |p: proto::Energy| Ok(p)).map_err(what)?;
                 energies.insert(message.log_time, e);
             }
             _ => continue,
@@ -363,7 +336,7 @@ pub fn parse(bytes: &[u8], name: &str) -> Result<LogFile, LogError> {
         has_contact.push(contacts.contains_key(time));
         if energy_channel {
             let e = energies.get(time);
-            let f = |x: fn(&Energy) -> f64| e.map_or(f64::NAN, x);
+            let f = |x: fn(&proto::Energy) -> f64| e.map_or(f64::NAN, x);
             log.work_torque.push(f(|e| e.work_torque));
             log.dissipation_modal.push(f(|e| e.dissipation_modal));
             log.dissipation_friction.push(f(|e| e.dissipation_friction));
