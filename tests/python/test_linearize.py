@@ -102,3 +102,31 @@ def test_geometric_stiffening_with_a_surface_is_refused():
         flexarm.Scenario.from_toml(text)
     sc = flexarm.Scenario.from_toml(paper_toml(extra="geometric_stiffening = true"))
     assert sc.to_dict()["arm"]["link2"]["geometric_stiffening"] is True
+
+
+def test_the_open_loop_plant_linearises_in_rigid_contact():
+    """kind = "none" in rigid contact (the arm falls onto a floor under gravity): the
+    plant on the constraint manifold, one joint angle eliminated, the normal force
+    an output that the torques feed through (tests/linearize_contact.rs checks A
+    against the simulator's flow)."""
+    import pathlib
+
+    root = pathlib.Path(__file__).resolve().parents[2]
+    sc = flexarm.Scenario.load(root / "examples" / "choi1998.toml").replace({
+        "controller.kind": "none",
+        "surface.shape": "line",
+        "surface.point": [0.0, -0.5],
+        "surface.normal": [0.0, 1.0],
+        "arm.gravity": 9.81,
+        "initial.theta": [-0.3, 0.0],
+        "sim.duration": 3.0,
+    })
+    sim = flexarm.Simulator(sc)
+    while sim.sensors().t < 2.0:
+        sim.step()
+    lin = sim.linearize()
+    assert lin["kind"] == "continuous" and lin["eliminated"] in ("theta1", "theta2")
+    assert lin["A"].shape == (6, 6) and lin["B"].shape == (6, 2)
+    assert lin["outputs"][-1] == "normal_force" and lin["C"].shape == (8, 6) and lin["D"].shape == (8, 2)
+    assert np.abs(lin["D"][-1]).max() > 1e-3 and np.all(lin["D"][:-1] == 0.0)
+    assert lin["eliminated"] + "_dot" not in lin["states"]

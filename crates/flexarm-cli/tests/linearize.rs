@@ -46,8 +46,10 @@ fn bad_times_and_failing_runs_are_reported() {
         let out = flexarm_in(&dir.0, &[std::path::Path::new("linearize"), &example("choi1998.toml"), "--at".as_ref(), at.as_ref()]);
         assert_input_error(&out, &["choi1998.toml", "--at", "0 <= T < sim.duration = 15 s"]);
     }
-    // No law in the loop, in contact: the open-loop linearisation is of free
-    // motion only (an arm in a vertical plane falls onto a floor and stays there).
+    // No law in the loop, in rigid contact (an arm in a vertical plane falls onto a
+    // floor and stays there): the open-loop plant on the constraint manifold, one
+    // joint angle eliminated, the normal force an output fed through by the torques
+    // (tests/linearize_contact.rs checks A against the simulator's flow).
     let text = example_with(
         "choi1998.toml",
         &[
@@ -60,8 +62,17 @@ fn bad_times_and_failing_runs_are_reported() {
         ],
     );
     std::fs::write(dir.join("floor.toml"), text).unwrap();
+    let out = flexarm_in(&dir.0, &["linearize", "floor.toml", "--at", "2", "--json"]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let js: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!((&js["contact"], &js["kind"]), (&Value::from("rigid"), &Value::from("continuous")));
+    assert!(js["eliminated"] == "theta1" || js["eliminated"] == "theta2", "{}", js["eliminated"]);
+    assert_eq!(js["a"].as_array().unwrap().len(), 6);
+    assert_eq!(js["outputs"].as_array().unwrap().last().unwrap(), "normal_force");
+    let d_force = js["d"].as_array().unwrap().last().unwrap().as_array().unwrap().clone();
+    assert!(d_force.iter().any(|x| x.as_f64().unwrap().abs() > 1e-3), "{d_force:?}");
     let out = flexarm_in(&dir.0, &["linearize", "floor.toml", "--at", "2"]);
-    assert_input_error(&out, &["floor.toml", "rigid contact", "controller.kind = \"none\"", "free motion only"]);
+    assert!(out.status.success() && String::from_utf8_lossy(&out.stdout).contains("on the constraint manifold"));
     // Four undamped modes: the sampled law diverges at 0.179 s.
     let text = example_with(
         "choi1998.toml",

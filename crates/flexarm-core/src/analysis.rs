@@ -471,10 +471,17 @@ pub struct Linearization {
     pub a: Vec<f64>,
     /// `B = d x_dot / d tau`, nx x 2, row-major.
     pub b: Vec<f64>,
-    /// `C = d y / d x`, 7 x nx, row-major ([`LINEAR_OUTPUTS`]).
+    /// The outputs y by name, the rows of C and D: [`LINEAR_OUTPUTS`], and in
+    /// contact ([`linearize_at`]) also `normal_force` (N).
+    pub outputs: Vec<String>,
+    /// `C = d y / d x`, ny x nx, row-major.
     pub c: Vec<f64>,
-    /// `D = d y / d tau`, 7 x 2: zero (no output feeds the torque through).
+    /// `D = d y / d tau`, ny x 2: zero in free motion (no output feeds the torque
+    /// through); in contact the normal force's row is not.
     pub d: Vec<f64>,
+    /// The joint coordinate eliminated on a rigid contact's constraint manifold
+    /// (0: theta1, 1: theta2; [`linearize_at`]), `None` otherwise.
+    pub eliminated: Option<usize>,
     /// The eigenvalues of A `(re, im)`, 1/s, by modulus, then imaginary part
     /// (a complex pair `+im` first).
     pub eigenvalues: Vec<(f64, f64)>,
@@ -581,13 +588,6 @@ pub fn linearize_locked(model: &Model, a: &[f64], a_dot: &[f64], tau: [f64; 2], 
         let chol = nalgebra::Cholesky::new(mff).ok_or(Error::SingularInertia)?;
         Ok(chol.solve(&rhs).iter().copied().collect())
     };
-    // Richardson-extrapolated central difference of g(s) at s = 0:
-    // (4 D(h/2) - D(h)) / 3 with D(h) = (g(h) - g(-h)) / 2h.
-    fn richardson(g: &mut dyn FnMut(f64) -> Result<Vec<f64>, Error>, h: f64) -> Result<Vec<f64>, Error> {
-        let (p1, m1) = (g(h)?, g(-h)?);
-        let (p2, m2) = (g(0.5 * h)?, g(-0.5 * h)?);
-        Ok((0..p1.len()).map(|i| (4.0 * (p2[i] - m2[i]) / h - (p1[i] - m1[i]) / (2.0 * h)) / 3.0).collect())
-    }
     let mut am = vec![0.0; nx * nx];
     for k in 0..nf {
         am[k * nx + nf + k] = 1.0; // d a_f / dt = a_dot_f, exactly
@@ -639,7 +639,28 @@ pub fn linearize_locked(model: &Model, a: &[f64], a_dot: &[f64], tau: [f64; 2], 
             cm[6 * nx + k] = model.beam.tip[i - 2];
         }
     }
-    let mat = nalgebra::DMatrix::from_row_slice(nx, nx, &am);
+    let outputs = LINEAR_OUTPUTS.iter().map(|s| s.to_string()).collect();
+    let (eigenvalues, oscillatory) = spectrum(nx, &am);
+    Ok(Linearization {
+        names,
+        x: x0,
+        tau,
+        locked,
+        a: am,
+        b: bm,
+        outputs,
+        c: cm,
+        d: vec![0.0; no * 2],
+        eliminated: None,
+        eigenvalues,
+        oscillatory,
+    })
+}
+
+/// The eigenvalues of the nx x nx matrix `am` (by modulus, then imaginary part)
+/// and its oscillatory pairs (lowest natural frequency first).
+fn spectrum(nx: usize, am: &[f64]) -> (Vec<(f64, f64)>, Vec<Oscillation>) {
+    let mat = nalgebra::DMatrix::from_row_slice(nx, nx, am);
     let mut eigenvalues: Vec<(f64, f64)> = mat.complex_eigenvalues().iter().map(|c| (c.re, c.im)).collect();
     eigenvalues.sort_by(|p, q| p.0.hypot(p.1).total_cmp(&q.0.hypot(q.1)).then(q.1.total_cmp(&p.1)));
     let scale = eigenvalues.iter().map(|&(re, im)| re.hypot(im)).fold(0.0, f64::max);
@@ -653,5 +674,215 @@ pub fn linearize_locked(model: &Model, a: &[f64], a_dot: &[f64], tau: [f64; 2], 
         })
         .collect();
     oscillatory.sort_by(|p, q| p.frequency_hz.total_cmp(&q.frequency_hz));
-    Ok(Linearization { names, x: x0, tau, locked, a: am, b: bm, c: cm, d: vec![0.0; no * 2], eigenvalues, oscillatory })
+    (eigenvalues, oscillatory)
+}
+
+/// Richardson-extrapolated central difference of g(s) at s = 0:
+/// (4 D(h/2) - D(h)) / 3 with D(h) = (g(h) - g(-h)) / 2h (truncation error O(h^4)).
+fn richardson(g: &mut dyn FnMut(f64) -> Result<Vec<f64>, Error>, h: f64) -> Result<Vec<f64>, Error> {
+    let (p1, m1) = (g(h)?, g(-h)?);
+    let (p2, m2) = (g(0.5 * h)?, g(-0.5 * h)?);
+    Ok((0..p1.len()).map(|i| (4.0 * (p2[i] - m2[i]) / h - (p1[i] - m1[i]) / (2.0 * h)) / 3.0).collect())
+}
+
+/// The open-loop plant linearised at the simulator's current state and torques,
+/// in its contact mode ([`Linearization`]):
+/// - free motion: [`linearize`];
+/// - compliant contact: the same with the surface's spring and damper in the
+///   right-hand side (one smooth vector field while the tip stays pressed in);
+/// - rigid contact (slipping, or frictionless): on the constraint manifold
+///   `g(a) = 0, G(a) a_dot = 0`. The joint coordinate `e` whose gap derivative is
+///   the larger is eliminated (as in [`sampled_map`]); the reduced state
+///   `x = [a without e, a_dot without e]` is lifted to the surface by Newton on
+///   `g` for `e` and `e_dot = -(G_rest . a_dot_rest) / G_e`, so that every
+///   perturbed state satisfies the constraint exactly and the vector field is the
+///   exact constrained dynamics (no eigenvalue belongs to the constraint's
+///   directions). The outputs gain `normal_force` (N), which the torques feed
+///   through (D's last row).
+///
+/// The accelerations come from the plant's own right-hand side
+/// ([`Plant::eval`]: the contact multiplier or spring, friction, damping),
+/// `a_ddot = M^-1 (p_dot - M_dot a_dot)`, by Richardson-extrapolated central
+/// differences; `C` by differences of the outputs of the lifted state. A sticking
+/// contact (a second constraint) is refused. Allocates; not for the hot path.
+pub fn linearize_at(sim: &mut Simulator) -> Result<Linearization, Error> {
+    let a0 = sim.a().to_vec();
+    let v0 = sim.a_dot()?;
+    let tau0 = sim.torque();
+    let mut plant: Plant = sim.plant().clone();
+    let mode = plant.mode;
+    if mode == ContactMode::Free {
+        return linearize(&plant.model, &a0, &v0, tau0);
+    }
+    if mode == ContactMode::Rigid && plant.friction.is_on() && matches!(plant.tangential, Tangential::Stick { .. }) {
+        return Err(Error::InvalidArgument(
+            "linearisation of a sticking contact (a second constraint) is not supported; linearise where the tip slips".into(),
+        ));
+    }
+    // Open loop: the torques are the input, whatever law the scenario has.
+    plant.continuous = false;
+    let t = sim.t();
+    let model = plant.model.clone();
+    let d = model.dof();
+    let surface = plant.surface.map(|s| s.surface);
+    let eliminated = match (mode, surface) {
+        (ContactMode::Rigid, Some(s)) => {
+            let mut jac = vec![0.0; 2 * d];
+            let mut g = vec![0.0; d];
+            s.gap_gradient_into(&model, &a0, &mut jac, &mut g);
+            let k = if g[1].abs() >= g[0].abs() { 1 } else { 0 };
+            if !(g[k].abs() > 1e-9) {
+                return Err(Error::InvalidArgument(format!(
+                    "the gap does not depend on the joints at t = {t} s (dg/dtheta = [{:e}, {:e}]): a singular contact",
+                    g[0], g[1]
+                )));
+            }
+            Some(k)
+        }
+        _ => None,
+    };
+    let kept: Vec<usize> = (0..d).filter(|&i| Some(i) != eliminated).collect();
+    let nk = kept.len();
+    let nx = 2 * nk;
+    let coord = |i: usize| match i {
+        0 => "theta1".to_string(),
+        1 => "theta2".to_string(),
+        _ => format!("q{}", i - 1),
+    };
+    let mut names: Vec<String> = kept.iter().map(|&i| coord(i)).collect();
+    names.extend(kept.iter().map(|&i| format!("{}_dot", coord(i))));
+    let mut x0: Vec<f64> = kept.iter().map(|&i| a0[i]).collect();
+    x0.extend(kept.iter().map(|&i| v0[i]));
+
+    // The full state (a, a_dot) of a reduced x, on the surface in rigid contact.
+    let lift = |x: &[f64]| -> Result<(Vec<f64>, Vec<f64>), Error> {
+        let mut a = a0.clone();
+        let mut v = v0.clone();
+        for (j, &i) in kept.iter().enumerate() {
+            a[i] = x[j];
+            v[i] = x[nk + j];
+        }
+        if let (Some(k), Some(s)) = (eliminated, surface) {
+            let mut jac = vec![0.0; 2 * d];
+            let mut g = vec![0.0; d];
+            let mut converged = false;
+            for _ in 0..50 {
+                let gap = s.gap_gradient_into(&model, &a, &mut jac, &mut g);
+                if gap.abs() < 1e-15 {
+                    converged = true;
+                    break;
+                }
+                a[k] -= gap / g[k];
+            }
+            if !converged {
+                return Err(Error::InvalidArgument("linearisation: the perturbed state could not be put back on the surface".into()));
+            }
+            s.gap_gradient_into(&model, &a, &mut jac, &mut g);
+            let rest: f64 = kept.iter().map(|&i| g[i] * v[i]).sum();
+            v[k] = -rest / g[k];
+        }
+        Ok((a, v))
+    };
+    // The kept coordinates' accelerations and the normal force at (x, u).
+    let mut accel = |x: &[f64], u: [f64; 2]| -> Result<(Vec<f64>, f64), Error> {
+        let (a, v) = lift(x)?;
+        let mut y = vec![0.0; 2 * d];
+        y[..d].copy_from_slice(&a);
+        {
+            let (ya, yp) = y.split_at_mut(d);
+            model.momentum_into(&mut plant.data, ya, &v, yp)?;
+        }
+        plant.tau = u;
+        let mut dy = vec![0.0; 2 * d];
+        plant.eval(t, &y, &mut dy)?;
+        if plant.mode != mode {
+            return Err(Error::InvalidArgument(format!("linearisation at t = {t} s: a perturbed state left the contact mode")));
+        }
+        let mut f = vec![0.0; d];
+        model.mass_matrix_rate_times_into(&a, &v, &mut f);
+        for i in 0..d {
+            f[i] = dy[d + i] - f[i];
+        }
+        let m = nalgebra::DMatrix::from_row_slice(d, d, &model.mass_matrix(&a)?);
+        let chol = nalgebra::Cholesky::new(m).ok_or(Error::SingularInertia)?;
+        let acc = chol.solve(&nalgebra::DVector::from_vec(f));
+        Ok((kept.iter().map(|&i| acc[i]).collect(), plant.contact.normal_force))
+    };
+    let mut am = vec![0.0; nx * nx];
+    for k in 0..nk {
+        am[k * nx + nk + k] = 1.0; // d a_kept / dt = a_dot_kept, exactly
+    }
+    let mut force_row = vec![0.0; nx];
+    for j in 0..nx {
+        let h = LINEARIZE_STEP * (1.0 + x0[j].abs());
+        let mut g = |s: f64| {
+            let mut x = x0.clone();
+            x[j] += s;
+            let (mut acc, fnorm) = accel(&x, tau0)?;
+            acc.push(fnorm);
+            Ok(acc)
+        };
+        let col = richardson(&mut g, h)?;
+        for k in 0..nk {
+            am[(nk + k) * nx + j] = col[k];
+        }
+        force_row[j] = col[nk];
+    }
+    let mut bm = vec![0.0; nx * 2];
+    let mut force_d = [0.0; 2];
+    for u in 0..2 {
+        // Affine in tau: one central difference is exact up to rounding.
+        let h = 1.0 + tau0[u].abs();
+        let (mut tp, mut tm) = (tau0, tau0);
+        tp[u] += h;
+        tm[u] -= h;
+        let ((fp, np), (fm, nm)) = (accel(&x0, tp)?, accel(&x0, tm)?);
+        for k in 0..nk {
+            bm[(nk + k) * 2 + u] = (fp[k] - fm[k]) / (2.0 * h);
+        }
+        force_d[u] = (np - nm) / (2.0 * h);
+    }
+    // Outputs of the lifted state: joint angles and rates, tip, tip deflection.
+    let outputs_of = |x: &[f64]| -> Result<Vec<f64>, Error> {
+        let (a, v) = lift(x)?;
+        let tip = model.tip_position(&a);
+        Ok(vec![a[0], a[1], v[0], v[1], tip[0], tip[1], model.tip_deflection(&a)])
+    };
+    let no = LINEAR_OUTPUTS.len() + 1;
+    let mut cm = vec![0.0; no * nx];
+    for j in 0..nx {
+        let h = LINEARIZE_STEP * (1.0 + x0[j].abs());
+        let mut g = |s: f64| {
+            let mut x = x0.clone();
+            x[j] += s;
+            outputs_of(&x)
+        };
+        let col = richardson(&mut g, h)?;
+        for (r, c) in col.iter().enumerate() {
+            cm[r * nx + j] = *c;
+        }
+        cm[(no - 1) * nx + j] = force_row[j];
+    }
+    let mut dm = vec![0.0; no * 2];
+    dm[(no - 1) * 2..].copy_from_slice(&force_d);
+    if am.iter().chain(&bm).chain(&cm).chain(&dm).any(|v| !v.is_finite()) {
+        return Err(Error::InvalidArgument(format!("linearisation at t = {t} s: a non-finite Jacobian")));
+    }
+    let mut outputs: Vec<String> = LINEAR_OUTPUTS.iter().map(|s| s.to_string()).collect();
+    outputs.push("normal_force".into());
+    let (eigenvalues, oscillatory) = spectrum(nx, &am);
+    Ok(Linearization {
+        names,
+        x: x0,
+        tau: tau0,
+        locked: [false, false],
+        a: am,
+        b: bm,
+        outputs,
+        c: cm,
+        d: dm,
+        eliminated,
+        eigenvalues,
+        oscillatory,
+    })
 }

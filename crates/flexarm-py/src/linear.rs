@@ -1,7 +1,7 @@
 //! Linearisations as Python dicts: the plant's continuous-time `A, B, C, D`
 //! (`analysis::linearize`) and the sampled loop's map (`analysis::sampled_map`).
 
-use flexarm_core::analysis::{Linearization, SampledMap, LINEAR_OUTPUTS};
+use flexarm_core::analysis::{Linearization, SampledMap};
 use numpy::ndarray::Array2;
 use numpy::{Complex64, IntoPyArray, PyArray1, PyArray2};
 use pyo3::exceptions::PyValueError;
@@ -22,7 +22,7 @@ fn complex<'py>(py: Python<'py>, v: &[(f64, f64)]) -> Bound<'py, PyArray1<Comple
 /// The dict of a continuous-time linearisation (keys in docs/python.md).
 pub fn linearization_dict<'py>(py: Python<'py>, lin: &Linearization) -> PyResult<Bound<'py, PyDict>> {
     let nx = lin.states();
-    let no = LINEAR_OUTPUTS.len();
+    let no = lin.outputs.len();
     let d = PyDict::new(py);
     d.set_item("kind", "continuous")?;
     d.set_item("A", matrix(py, nx, nx, &lin.a)?)?;
@@ -31,7 +31,8 @@ pub fn linearization_dict<'py>(py: Python<'py>, lin: &Linearization) -> PyResult
     d.set_item("D", matrix(py, no, 2, &lin.d)?)?;
     d.set_item("states", lin.names.clone())?;
     d.set_item("inputs", vec!["tau1", "tau2"])?;
-    d.set_item("outputs", LINEAR_OUTPUTS.to_vec())?;
+    d.set_item("outputs", lin.outputs.clone())?;
+    d.set_item("eliminated", lin.eliminated.map(|k| ["theta1", "theta2"][k]))?;
     d.set_item("x", PyArray1::from_slice(py, &lin.x))?;
     d.set_item("tau", PyArray1::from_slice(py, &lin.tau))?;
     d.set_item("locked", lin.locked.to_vec())?;

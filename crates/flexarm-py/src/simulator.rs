@@ -302,31 +302,27 @@ impl PySimulator {
     ///   with `kind = "sampled"`, `t`, `period`, `matrix`, `states`, `x`,
     ///   `multipliers` (complex), `frozen`, `spectral_radius`, and per oscillatory
     ///   pair `frequencies_hz` and `damping_ratios`; in rigid contact on the
-    ///   constraint manifold. Off the surface it also holds `plant`, the open-loop
-    ///   dict of `Model.linearize` at the same state.
+    ///   constraint manifold. It also holds `plant`, the open-loop plant's dict
+    ///   below at the same state and held torques (None where it cannot be
+    ///   linearised: a sticking contact).
     /// - with `controller.kind = "none"`: the open-loop plant's continuous-time
-    ///   `Model.linearize(a, a_dot, tau)` dict (`kind = "continuous"`); only off the
-    ///   surface (in contact it raises `ValueError`).
+    ///   dict (`kind = "continuous"`): off the surface `Model.linearize(a, a_dot,
+    ///   tau)`'s; in compliant contact with the surface's spring in it; in rigid
+    ///   contact on the constraint manifold (one joint angle eliminated, named by
+    ///   `eliminated`; outputs gain `normal_force`, with a non-zero row of `D`). A
+    ///   sticking contact raises `ValueError`.
     fn linearize<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        use flexarm_core::sim::ContactMode;
-        let free_motion = self.inner.plant().mode == ContactMode::Free;
-        let plant = if free_motion {
-            let a = self.inner.a().to_vec();
-            let v = self.inner.a_dot().map_err(|e| self.raise(e))?;
-            let lin = flexarm_core::analysis::linearize(self.inner.model(), &a, &v, self.inner.torque())
-                .map_err(PyFlexarmError::from)?;
-            Some(crate::linear::linearization_dict(py, &lin)?)
-        } else {
-            None
-        };
+        let lin = flexarm_core::analysis::linearize_at(&mut self.inner);
         if self.inner.free_running() {
-            return plant.ok_or_else(|| {
-                PyValueError::new_err(
-                    "Simulator.linearize(): the open-loop plant in contact (on the constraint manifold) is not supported; \
-                     put a law in the loop (controller.kind) or linearise off the surface",
-                )
-            });
+            let lin = lin.map_err(|e| self.raise(e))?;
+            return crate::linear::linearization_dict(py, &lin);
         }
+        // With a law: the sampled loop's map, and the open-loop plant beside it
+        // where it can be linearised (None where it cannot: a sticking contact).
+        let plant = match lin {
+            Ok(lin) => Some(crate::linear::linearization_dict(py, &lin)?),
+            Err(_) => None,
+        };
         let map = flexarm_core::analysis::sampled_map(&self.inner).map_err(PyFlexarmError::from)?;
         let d = crate::linear::sampled_map_dict(py, &map)?;
         d.set_item("plant", plant)?;

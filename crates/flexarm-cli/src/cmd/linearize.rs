@@ -8,7 +8,7 @@
 
 use crate::error::CliError;
 use crate::output::{self, sig, Table};
-use flexarm_core::analysis::{self, Linearization, SampledMap, LINEAR_OUTPUTS};
+use flexarm_core::analysis::{self, Linearization, SampledMap};
 use flexarm_core::sim::{ContactMode, Simulator};
 use serde::Serialize;
 use std::path::PathBuf;
@@ -205,7 +205,9 @@ struct PlantJson<'a> {
     contact: &'static str,
     states: &'a [String],
     inputs: [&'static str; 2],
-    outputs: [&'static str; 7],
+    outputs: &'a [String],
+    /// In rigid contact: the joint angle eliminated on the constraint manifold.
+    eliminated: Option<&'static str>,
     x: &'a [f64],
     tau: [f64; 2],
     a: Vec<&'a [f64]>,
@@ -225,19 +227,7 @@ fn run_open_loop(args: &Args, name: &str, mut sim: Simulator) -> Result<(), CliE
         })?;
     }
     let mode = sim.plant().mode;
-    if mode != ContactMode::Free {
-        return Err(CliError::Input(format!(
-            "{}: at t = {} s the tip is in {} contact: the open-loop linearisation (controller.kind = \"none\") is of free motion only; \
-             choose another --at or put a law in the loop (controller.kind) for the loop's map on the constraint manifold",
-            args.scenario.display(),
-            sig(sim.t(), 7),
-            contact_name(mode)
-        )));
-    }
-    let a = sim.a().to_vec();
-    let v = sim.a_dot().map_err(|e| CliError::Simulation(format!("{}: {e}", args.scenario.display())))?;
-    let lin = analysis::linearize(sim.model(), &a, &v, sim.torque())
-        .map_err(|e| CliError::Simulation(format!("{}: {e}", args.scenario.display())))?;
+    let lin = analysis::linearize_at(&mut sim).map_err(|e| CliError::Simulation(format!("{}: {e}", args.scenario.display())))?;
     if args.json {
         let nx = lin.states();
         return output::print_json(&PlantJson {
@@ -248,7 +238,8 @@ fn run_open_loop(args: &Args, name: &str, mut sim: Simulator) -> Result<(), CliE
             contact: contact_name(mode),
             states: &lin.names,
             inputs: ["tau1", "tau2"],
-            outputs: LINEAR_OUTPUTS,
+            outputs: &lin.outputs,
+            eliminated: lin.eliminated.map(|k| ["theta1", "theta2"][k]),
             x: &lin.x,
             tau: lin.tau,
             a: lin.a.chunks(nx).collect(),
@@ -269,18 +260,26 @@ fn run_open_loop(args: &Args, name: &str, mut sim: Simulator) -> Result<(), CliE
                 .collect(),
         });
     }
-    output::print(&render_plant(name, sim.t(), &lin))
+    output::print(&render_plant(name, sim.t(), contact_name(mode), &lin))
 }
 
-fn render_plant(name: &str, t: f64, lin: &Linearization) -> String {
+fn render_plant(name: &str, t: f64, contact: &str, lin: &Linearization) -> String {
+    let manifold = match lin.eliminated {
+        Some(k) => format!(
+            " contact, on the constraint manifold (g = 0, g_dot = 0; {} eliminated)",
+            ["theta1", "theta2"][k]
+        ),
+        None if contact == "free" => " motion".to_string(),
+        None => " contact".to_string(),
+    };
     let mut text = format!(
-        "{name}: the open-loop plant (controller.kind = \"none\") linearised at t = {} s, free motion\n\
-         x_dot = A x + B tau, y = C x: state ({}): {}\n\
+        "{name}: the open-loop plant (controller.kind = \"none\") linearised at t = {} s, {contact}{manifold}\n\
+         x_dot = A x + B tau, y = C x + D tau: state ({}): {}\n\
          outputs: {}\n\n",
         sig(t, 7),
         lin.states(),
         lin.names.join(", "),
-        LINEAR_OUTPUTS.join(", ")
+        lin.outputs.join(", ")
     );
     let mut table = Table::new(&["pair", "lambda (1/s)", "f (Hz)", "f damped (Hz)", "zeta"]);
     for (k, o) in lin.oscillatory.iter().enumerate() {
