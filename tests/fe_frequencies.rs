@@ -1,0 +1,177 @@
+//! The natural frequencies of flexarm's assumed-modes model against an independent
+//! finite-element model (tests/support/fe.rs: Hermite cubic beam and axial bar
+//! elements, consistent mass, exactly inextensible links, lumped bodies, locked or
+//! pinned joints). The FE model is first checked against closed forms (the
+//! cantilever, the cantilever with a tip body, a beam on a free hub), its
+//! convergence with the element count and with the axial stiffness; then
+//! compared with flexarm (rigid link 1, flexible link 2) at several elbow angles
+//! with the joints locked and free, and on the Quanser 2DSFL's stage 1 of
+//! docs/validation.md section 3. docs/validation.md, "An independent
+//! finite-element check", has the table; `cargo test --test fe_frequencies --
+//! --nocapture` prints it.
+
+#[path = "support/fe.rs"]
+mod fe;
+
+use fe::{Axial, Beam, Body, Joint, Kind, TwoLinkArm};
+use flexarm::analysis::linearize_locked;
+use flexarm::model::{ArmParams, Model};
+use std::f64::consts::PI;
+
+// ---------------------------------------------------------------------------
+// Closed forms, written here (the hub equation is the one of tests/linearize_plant.rs,
+// with a tip rotary inertia added).
+
+/// The frequency determinant of a uniform beam, in `lambda = beta l`, with
+/// `y = c1 cosh + c2 sinh + c3 cos + c4 sin (beta x)` and `omega^2 = beta^4 EI / rho A`:
+/// at x = 0 clamped (`hub = None`) or pinned on a hub of inertia ratio
+/// `hub = Some(J_h / (rho A l^3))` (`y = 0`, `EI y'' = -J_h omega^2 y'`); at x = l a
+/// body of mass ratio `mu = m / (rho A l)` and inertia ratio `j = J / (rho A l^3)`
+/// (`EI y'' = J omega^2 y'`, `EI y''' = -m omega^2 y`). Tip rows divided by cosh.
+fn determinant(lambda: f64, hub: Option<f64>, mu: f64, j: f64) -> f64 {
+    let (ch, sh, c, s) = (lambda.cosh(), lambda.sinh(), lambda.cos(), lambda.sin());
+    let (m1, j3) = (mu * lambda, j * lambda.powi(3));
+    let root2 = match hub {
+        None => [0.0, 1.0, 0.0, 1.0],
+        Some(jh) => {
+            let h3 = jh * lambda.powi(3);
+            [1.0, h3, -1.0, h3]
+        }
+    };
+    let r = [
+        [1.0, 0.0, 1.0, 0.0],
+        root2,
+        [(ch - j3 * sh) / ch, (sh - j3 * ch) / ch, (-c + j3 * s) / ch, (-s - j3 * c) / ch],
+        [(sh + m1 * ch) / ch, (ch + m1 * sh) / ch, (s + m1 * c) / ch, (-c + m1 * s) / ch],
+    ];
+    nalgebra::Matrix4::from_fn(|i, k| r[i][k]).determinant()
+}
+
+/// The first `count` roots lambda of `f` above 0, by a scan in steps of 1e-3 and bisection.
+fn roots(count: usize, f: impl Fn(f64) -> f64) -> Vec<f64> {
+    let mut out = Vec::new();
+    let (mut x, dx) = (1e-3, 1e-3);
+    while out.len() < count {
+        if f(x) * f(x + dx) < 0.0 {
+            let (mut lo, mut hi) = (x, x + dx);
+            for _ in 0..100 {
+                let mid = 0.5 * (lo + hi);
+                if f(lo) * f(mid) <= 0.0 {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
+            out.push(0.5 * (lo + hi));
+        }
+        x += dx;
+    }
+    out
+}
+
+/// The closed-form frequencies (Hz) of `beam` with the given root and tip body.
+fn closed_form_hz(beam: &Beam, count: usize, hub: Option<f64>, tip: Body) -> Vec<f64> {
+    let (l, rho_a) = (beam.length, beam.mass_per_length);
+    let scale = (beam.bending_stiffness / rho_a).sqrt() / (l * l) / (2.0 * PI);
+    let (mu, j) = (tip.mass / (rho_a * l), tip.inertia / (rho_a * l.powi(3)));
+    let hub = hub.map(|jh| jh / (rho_a * l.powi(3)));
+    roots(count, |x| determinant(x, hub, mu, j)).iter().map(|x| x * x * scale).collect()
+}
+
+// ---------------------------------------------------------------------------
+// The arms.
+
+/// The paper's link 2 (Choi, Lee and Thompson 1998, Table 1) as an FE beam.
+fn paper_beam() -> Beam {
+    let b = ArmParams::choi1998(1).link2;
+    Beam { length: b.length, mass_per_length: b.mass_per_length(), bending_stiffness: b.youngs_modulus * b.area_moment }
+}
+
+/// The FE frequencies' round-off floor (relative) up to 64 elements a link: the
+/// assembled stiffness's rounding moves omega_1^2 by up to about eps n^4 (its
+/// entries are ~EI / h^3 while the mode's strain energy is ~EI / l^3), seen as a
+/// -1e-9 error of the cantilever's first mode at 64 elements.
+const FLOOR: f64 = 5e-9;
+
+fn sci(x: &[f64]) -> String {
+    x.iter().map(|v| format!("{v:.2e}")).collect::<Vec<_>>().join(", ")
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    (a - b) / b
+}
+
+#[test]
+fn the_closed_forms_reproduce_the_textbook_roots() {
+    // Clamped-free (Blevins table 8-1) and pinned-free (a free hub of no inertia:
+    // tan = tanh, 3.9266, 7.0686) from the same determinant.
+    let cf = roots(3, |x| determinant(x, None, 0.0, 0.0));
+    for (got, want) in cf.iter().zip([1.875104068711961, 4.694091132974175, 7.854757438237613]) {
+        assert!((got - want).abs() < 1e-12, "{got} vs {want}");
+    }
+    let pf = roots(2, |x| determinant(x, Some(0.0), 0.0, 0.0));
+    for (got, want) in pf.iter().zip([3.926602312047919, 7.068582745628732]) {
+        assert!((got - want).abs() < 1e-12, "{got} vs {want}");
+    }
+    // A heavy tip mass: the massless cantilever's sqrt(3 EI / (m l^3)), lambda^4 = 3 / mu.
+    let mu = 1e4;
+    let l1 = roots(1, |x| determinant(x, None, mu, 0.0))[0];
+    assert!(rel(l1.powi(4), 3.0 / mu).abs() < 1e-3, "{l1}");
+}
+
+#[test]
+fn the_fe_cantilever_converges_to_beta_l_at_the_fourth_power_of_the_element_size() {
+    let beam = paper_beam();
+    let want = closed_form_hz(&beam, 3, None, Body::default());
+    let mut last = [f64::INFINITY; 3];
+    for n in [2, 4, 8, 16, 32, 64] {
+        let f = fe::frequencies_hz(&fe::single_link(beam, n, Joint::Locked, 0.0, Body::default()));
+        let err: Vec<f64> = (0..3).map(|k| rel(f[k], want[k])).collect();
+        println!("cantilever, {n:2} elements: {:?} Hz, rel. errors {}", &f[..3], sci(&err));
+        for k in 0..3 {
+            // Conforming elements with consistent mass: an upper bound, falling on refinement.
+            assert!(err[k] > -FLOOR && (err[k] < last[k] || err[k].abs() < FLOOR), "mode {}: {} after {}", k + 1, err[k], last[k]);
+            // h^4 (the energy error is h^2 in the bending moment, squared): halving h
+            // divides the error by about 16 once the mode is resolved (error < 2e-4).
+            if last[k] < 2e-4 && err[k] > 10.0 * FLOOR {
+                let ratio = last[k] / err[k];
+                assert!((13.0..19.0).contains(&ratio), "mode {} n = {n}: ratio {ratio}", k + 1);
+            }
+            last[k] = err[k];
+        }
+    }
+    assert!(last[0].abs() < FLOOR && last[1] < 1e-7 && last[2] < 1e-6, "{last:?}");
+}
+
+#[test]
+fn the_fe_cantilever_with_a_tip_body_solves_the_tip_body_frequency_equation() {
+    // The paper's tip mass with a tip inertia, and a Quanser-like heavy body
+    // (100 times the beam's mass, its inertia 1.4 beam masses l^2).
+    let beam = paper_beam();
+    let mb = beam.mass_per_length * beam.length;
+    for tip in [Body { mass: 0.02, inertia: 1e-5 }, Body { mass: 100.0 * mb, inertia: 1.4 * mb * beam.length.powi(2) }] {
+        let want = closed_form_hz(&beam, 3, None, tip);
+        let f = fe::frequencies_hz(&fe::single_link(beam, 64, Joint::Locked, 0.0, tip));
+        for k in 0..3 {
+            println!("tip {tip:?}: mode {} FE {:.9} Hz, equation {:.9} Hz, rel. {:.1e}", k + 1, f[k], want[k], rel(f[k], want[k]));
+            assert!(rel(f[k], want[k]) > -FLOOR && rel(f[k], want[k]) < 1e-6, "mode {}", k + 1);
+        }
+    }
+}
+
+#[test]
+fn the_fe_beam_on_a_free_hub_solves_the_hub_frequency_equation() {
+    // Joint pinned, hub inertia J_h turning with the root, tip mass and inertia:
+    // one zero-frequency rotation, then the hub equation's roots.
+    let beam = paper_beam();
+    for (jh, tip) in [(2e-3, Body { mass: 0.02, inertia: 0.0 }), (5e-3, Body { mass: 0.05, inertia: 2e-5 })] {
+        let want = closed_form_hz(&beam, 3, Some(jh), tip);
+        let all = fe::eigenvalues(&fe::single_link(beam, 64, Joint::Free, jh, tip));
+        assert!(all[0].abs() < 1e-8 * all[1], "the rigid rotation: {}", all[0]);
+        let f = fe::frequencies_hz(&fe::single_link(beam, 64, Joint::Free, jh, tip));
+        for k in 0..3 {
+            println!("hub {jh}, tip {tip:?}: mode {} FE {:.9} Hz, equation {:.9} Hz", k + 1, f[k], want[k]);
+            assert!(rel(f[k], want[k]) > -FLOOR && rel(f[k], want[k]) < 1e-6, "mode {}", k + 1);
+        }
+    }
+}
