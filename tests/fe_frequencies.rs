@@ -15,7 +15,7 @@ mod fe;
 
 use fe::{Axial, Beam, Body, Joint, Kind, TwoLinkArm};
 use flexarm::analysis::linearize_locked;
-use flexarm::model::{ArmParams, Model};
+use flexarm::model::{ArmParams, Link1Params, Model};
 use std::f64::consts::PI;
 
 // ---------------------------------------------------------------------------
@@ -172,6 +172,189 @@ fn the_fe_beam_on_a_free_hub_solves_the_hub_frequency_equation() {
         for k in 0..3 {
             println!("hub {jh}, tip {tip:?}: mode {} FE {:.9} Hz, equation {:.9} Hz", k + 1, f[k], want[k]);
             assert!(rel(f[k], want[k]) > -FLOOR && rel(f[k], want[k]) < 1e-6, "mode {}", k + 1);
+        }
+    }
+}
+
+#[test]
+fn a_finite_axial_stiffness_tends_to_the_exactly_inextensible_links() {
+    // Two flexible links at a 1 rad elbow, joint 1 clamped, joint 2 locked: link
+    // 2's bending pushes link 1's tip along link 1, so the axial stiffness matters.
+    // The bar's frequencies rise to the inextensible ones, the gap falling as 1/EA.
+    let beam = paper_beam();
+    let arm = |axial: Axial| TwoLinkArm {
+        link1: Kind::Flexible { beam, elements: 16, axial },
+        hub_body: Body { mass: 0.3, inertia: 1e-4 },
+        link2: Kind::Flexible { beam, elements: 16, axial },
+        tip_body: Body { mass: 0.02, inertia: 1e-5 },
+        hub_inertia: [0.0, 2e-3],
+        elbow: 1.0,
+        joints: [Joint::Locked, Joint::Locked],
+    };
+    let exact = arm(Axial::Inextensible).frequencies_hz();
+    // EA in units of EI / l^2 (the paper's aluminium bar, E A = 1.0e7 N, is 7.5e5 of them).
+    let unit = beam.bending_stiffness / beam.length.powi(2);
+    let mut last = f64::INFINITY;
+    for ratio in [1e2, 1e3, 1e4, 1e5, 1e6] {
+        let f = arm(Axial::Stiffness(ratio * unit)).frequencies_hz();
+        let gap: Vec<f64> = (0..3).map(|k| rel(exact[k], f[k])).collect();
+        println!("EA = {ratio:.0e} EI/l^2: {:?} Hz, (inextensible - f) / f = {}", &f[..3], sci(&gap));
+        for k in 0..3 {
+            assert!(gap[k] > -FLOOR, "the bar is more flexible: mode {}", k + 1);
+        }
+        if ratio >= 1e4 {
+            // 1/EA: ten times stiffer, ten times closer (first mode).
+            assert!((8.0..12.0).contains(&(last / gap[0])), "{} then {}", last, gap[0]);
+        }
+        last = gap[0];
+    }
+    assert!(last < 1e-5, "{last}");
+    // At 1 rad the coupling is real: a straight arm's first frequency differs.
+    let straight = TwoLinkArm { elbow: 0.0, ..arm(Axial::Inextensible) }.frequencies_hz();
+    println!("elbow 0: {:?} Hz; elbow 1 rad: {:?} Hz", &straight[..3], &exact[..3]);
+    assert!((straight[0] - exact[0]).abs() > 1e-3 * exact[0]);
+}
+
+// ---------------------------------------------------------------------------
+// flexarm (rigid link 1, flexible link 2) against the FE model.
+
+/// The arm of the comparisons: the paper's link 2 and tip mass with a tip inertia,
+/// motor 2 at joint 2 (`hub_mass`, `hub_inertia`), and a light rigid link 1 so that
+/// a free joint 1 couples with link 2 (the paper's 10 kg link 1 hardly moves).
+fn comparison_params(modes: usize) -> ArmParams {
+    let mut p = ArmParams::choi1998(modes);
+    p.link1 = Link1Params { mass: 1.0, length: 0.4, inertia: 0.015, com: 0.2 };
+    p.hub_mass = 0.3;
+    p.hub_inertia = 2e-3;
+    p.link2.tip_inertia = 1e-5;
+    p
+}
+
+/// The same arm in the FE model: link 1 a rigid body, motor 2's mass carried at
+/// its tip, its hub inertia turning with link 2, link 2 meshed with `elements`.
+fn fe_arm(p: &ArmParams, elbow: f64, joints: [Joint; 2], elements: usize) -> TwoLinkArm {
+    let b = &p.link2;
+    let beam =
+        Beam { length: b.length, mass_per_length: b.mass_per_length(), bending_stiffness: b.youngs_modulus * b.area_moment };
+    TwoLinkArm {
+        link1: Kind::Rigid {
+            length: p.link1.length,
+            body: Body { mass: p.link1.mass, inertia: p.link1.inertia },
+            com: p.link1.com,
+        },
+        hub_body: Body { mass: p.hub_mass, inertia: 0.0 },
+        link2: fe::flexible(beam, elements),
+        tip_body: Body { mass: b.tip_mass, inertia: b.tip_inertia },
+        hub_inertia: [0.0, p.hub_inertia],
+        elbow,
+        joints,
+    }
+}
+
+/// flexarm's flexible frequencies (Hz) at the pose (0.3, elbow) at rest, through
+/// the public linearisation with the joints of `locked` held.
+fn flexarm_hz(p: &ArmParams, elbow: f64, locked: [bool; 2]) -> Vec<f64> {
+    let m = Model::new(p.clone()).unwrap();
+    let d = m.dof();
+    let mut a = vec![0.0; d];
+    a[0] = 0.3;
+    a[1] = elbow;
+    let lin = linearize_locked(&m, &a, &vec![0.0; d], [0.0; 2], locked).unwrap();
+    // Free joints' zero eigenvalues are real pairs, not oscillatory ones.
+    assert_eq!(lin.oscillatory.len(), m.modes(), "{:?}", lin.eigenvalues);
+    lin.oscillatory.iter().map(|o| o.frequency_hz).collect()
+}
+
+fn joints(locked: [bool; 2]) -> [Joint; 2] {
+    locked.map(|l| if l { Joint::Locked } else { Joint::Free })
+}
+
+fn case_name(locked: [bool; 2]) -> &'static str {
+    match locked {
+        [true, true] => "both locked",
+        [true, false] => "joint 1 locked, joint 2 free",
+        [false, true] => "joint 1 free, joint 2 locked",
+        [false, false] => "both free",
+    }
+}
+
+/// Modes compared, flexarm's mode counts (coarse, fine) and the FE meshes (coarse, fine).
+const MODES: usize = 3;
+const AM: [usize; 2] = [10, 20];
+const FE: [usize; 2] = [32, 64];
+
+#[test]
+fn flexarm_s_frequencies_equal_the_fe_model_s_with_rigid_link_1() {
+    // Both are Ritz approximations of the same continuum, so each is within its own
+    // convergence increment of the limit (for flexarm the change from 10 to 20
+    // modes, errors falling at least as 1/n; for the FE from 32 to 64 elements,
+    // h^4, plus its round-off floor), and they must agree within the sum, plus
+    // 1e-8 for the linearisation's Richardson-extrapolated differences (checked
+    // below against the exact linearized_frequencies where both joints are alike).
+    let (pc, pf) = (comparison_params(AM[0]), comparison_params(AM[1]));
+    let mut worst: f64 = 0.0;
+    println!(
+        "| joints | elbow (rad) | mode | FE {} el. (Hz) | flexarm {} modes (Hz) | flexarm {} modes (Hz) | rel. diff | tolerance |",
+        FE[1], AM[0], AM[1]
+    );
+    for locked in [[true, true], [true, false], [false, true], [false, false]] {
+        let mut by_elbow = Vec::new();
+        for elbow in [0.0, 0.6, PI / 2.0, 2.4] {
+            let fe_c = fe_arm(&pf, elbow, joints(locked), FE[0]).frequencies_hz();
+            let fe_f = fe_arm(&pf, elbow, joints(locked), FE[1]).frequencies_hz();
+            let (am_c, am_f) = (flexarm_hz(&pc, elbow, locked), flexarm_hz(&pf, elbow, locked));
+            for k in 0..MODES {
+                let tol = (am_c[k] - am_f[k]).abs() / am_f[k] + (fe_c[k] - fe_f[k]).abs() / fe_f[k] + FLOOR + 1e-8;
+                let diff = rel(am_f[k], fe_f[k]);
+                println!(
+                    "| {} | {elbow:.3} | {} | {:.7} | {:.7} | {:.7} | {diff:.1e} | {tol:.1e} |",
+                    case_name(locked),
+                    k + 1,
+                    fe_f[k],
+                    am_c[k],
+                    am_f[k]
+                );
+                assert!(diff.abs() <= tol, "{}, elbow {elbow}, mode {}: {diff:e} > {tol:e}", case_name(locked), k + 1);
+                // Not vacuous: every tolerance is well under the differences between cases.
+                assert!(tol < 2e-4, "{tol}");
+                worst = worst.max(diff.abs());
+            }
+            by_elbow.push(fe_f[0]);
+        }
+        // With joint 1 free the elbow angle moves the frequencies (link 2's bending
+        // turns link 1 through its axial and transverse components); otherwise not.
+        let spread = (by_elbow.iter().copied().fold(f64::MIN, f64::max) - by_elbow.iter().copied().fold(f64::MAX, f64::min))
+            / by_elbow[0];
+        println!("{}: first frequency over the elbow angles spreads by {spread:.1e}", case_name(locked));
+        // (At pi/2 link 1 pushes link 2 only along its length: both-free equals
+        // joint-1-locked there.) The spread is 1000 times the tolerances.
+        if locked[0] {
+            assert!(spread < 1e-9, "{spread}");
+        } else {
+            assert!(spread > 3e-5, "{spread}");
+        }
+    }
+    println!("worst |flexarm - FE| / FE over the cases: {worst:.1e}");
+}
+
+#[test]
+fn the_linearisation_s_frequencies_equal_the_exact_eigenproblem() {
+    // Model::linearized_frequencies solves det(K - w^2 M) = 0 without differences;
+    // linearize_locked differentiates the right-hand side. Their gap bounds the 1e-8
+    // allowed for the differences above.
+    let p = comparison_params(AM[1]);
+    let m = Model::new(p.clone()).unwrap();
+    for elbow in [0.0, 0.6, PI / 2.0, 2.4] {
+        let mut a = vec![0.0; m.dof()];
+        a[0] = 0.3;
+        a[1] = elbow;
+        for (locked, both) in [([true, true], true), ([false, false], false)] {
+            let exact = m.linearized_frequencies(&a, both).unwrap();
+            let exact: Vec<f64> = exact.iter().filter(|&&w| w > 1e-6).map(|w| w / (2.0 * PI)).collect();
+            let lin = flexarm_hz(&p, elbow, locked);
+            for k in 0..MODES {
+                assert!(rel(lin[k], exact[k]).abs() < 1e-8, "{elbow} {locked:?} mode {}: {} vs {}", k + 1, lin[k], exact[k]);
+            }
         }
     }
 }
