@@ -358,3 +358,147 @@ fn the_linearisation_s_frequencies_equal_the_exact_eigenproblem() {
         }
     }
 }
+
+// ---------------------------------------------------------------------------
+// The Quanser 2 DOF Serial Flexible Link (docs/validation.md): its numbers are
+// read from params_2dsfl.json at test time, never copied here.
+
+/// Where the rig's data live: `$FLEXARM_VALIDATION_DIR`, or
+/// `../shared/validation/quanser-2dsfl/` from the repository root.
+fn validation_dir() -> std::path::PathBuf {
+    match std::env::var_os("FLEXARM_VALIDATION_DIR") {
+        Some(d) => d.into(),
+        None => std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/validation/quanser-2dsfl"),
+    }
+}
+
+/// The rig's values used here, SI units (params_2dsfl.json's "value" fields).
+#[derive(Clone, Copy, Debug)]
+struct Rig {
+    /// Young's modulus and (assumed) density of the steel strips.
+    youngs_modulus: f64,
+    density: f64,
+    /// Stage 1's and stage 2's strips: length, width, thickness.
+    strip: [[f64; 3]; 2],
+    /// Joint 1's hub inertia J11 (rotor through the gear, fixture).
+    j11: f64,
+    /// The stage-2 assembly lumped at stage 1's tip: M12 and its rotary inertia
+    /// about its centre of mass (J12 - M12 L1^2, the JSON's first J_tip value).
+    m12: f64,
+    j12_tip: f64,
+    /// Joint 2's hub inertia J21, turning with link 2.
+    j21: f64,
+    /// Link 2's tip body: M22 and its inertia about its own centre of mass.
+    m22: f64,
+    j22_own: f64,
+}
+
+impl Rig {
+    /// None, with a message naming the path, where the file is absent.
+    fn load() -> Option<Rig> {
+        let path = validation_dir().join("params_2dsfl.json");
+        let text = match std::fs::read_to_string(&path) {
+            Ok(t) => t,
+            Err(e) => {
+                println!("skipped: the Quanser 2DSFL parameters are not at {} ({e})", path.display());
+                return None;
+            }
+        };
+        let j: serde_json::Value = serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let v = |group: &str, key: &str| -> f64 {
+            j[group][key]["value"].as_f64().unwrap_or_else(|| panic!("{}: {group}.{key}.value is not a number", path.display()))
+        };
+        let strip = |g: &str| [v(g, "length_m"), v(g, "width_m"), v(g, "thickness_m")];
+        let body = "stage2_body_on_link1_tip";
+        let j_tip = j[body]["J_tip_about_link1_tip_kgm2"]["value"][0]
+            .as_f64()
+            .unwrap_or_else(|| panic!("{}: {body}.J_tip_about_link1_tip_kgm2.value[0] is not a number", path.display()));
+        Some(Rig {
+            youngs_modulus: v("material", "E_Pa"),
+            density: v("material", "density_kg_m3"),
+            strip: [strip("link1"), strip("link2")],
+            j11: v("drive1", "J11_hub_kgm2"),
+            m12: v(body, "M12_kg"),
+            j12_tip: j_tip,
+            j21: v("drive2", "J21_hub_kgm2"),
+            m22: v("link2_tip_body", "M22_kg"),
+            j22_own: v("link2_tip_body", "J_about_own_CoM_kgm2"),
+        })
+    }
+
+    /// Strip i (0: stage 1, 1: stage 2) as an FE beam.
+    fn beam(&self, i: usize) -> Beam {
+        let [l, b, h] = self.strip[i];
+        Beam { length: l, mass_per_length: self.density * b * h, bending_stiffness: self.youngs_modulus * b * h.powi(3) / 12.0 }
+    }
+
+    /// `[arm.link2]`-style beam keys of strip i.
+    fn beam_keys(&self, i: usize) -> String {
+        let [l, b, h] = self.strip[i];
+        format!(
+            "length = {l:?}\ndensity = {:?}\narea = {:?}\narea_moment = {:?}\nyoungs_modulus = {:?}\n",
+            self.density,
+            b * h,
+            b * h.powi(3) / 12.0,
+            self.youngs_modulus
+        )
+    }
+
+    /// Stage 1 alone, stage 2 locked, as docs/validation.md section 3 models it
+    /// (scripts/validation/quanser_2dsfl.py, stage1_scenario_toml): flexarm's link 2
+    /// is stage 1's strip on joint 2's hub (J11), its tip body the stage-2 assembly;
+    /// joint 1 locked (link 1 a stand-in), no hub friction.
+    fn stage1_toml(&self, modes: usize) -> String {
+        format!(
+            "name = \"quanser-2dsfl-stage1\"\n[arm]\ngravity = 0.0\n[arm.link1]\nmass = 1.0\nlength = 0.1\ninertia = 0.0\n\
+             [arm.link2]\n{}tip_mass = {:?}\ntip_inertia = {:?}\nhub_inertia = {:?}\nmodes = {modes}\n\
+             boundary = \"clamped-mass\"\n[surface]\nshape = \"none\"\n[controller]\nkind = \"none\"\n[sim]\nduration = 1.0\n",
+            self.beam_keys(0),
+            self.m12,
+            self.j12_tip,
+            self.j11
+        )
+    }
+}
+
+/// flexarm's frequencies (Hz) of a scenario text at rest at elbow `elbow`.
+fn scenario_hz(toml: &str, elbow: f64, locked: [bool; 2]) -> Vec<f64> {
+    let sc = flexarm::Scenario::parse(toml, Some("fe_frequencies.toml".into())).unwrap();
+    let m = sc.model().unwrap();
+    let d = m.dof();
+    let mut a = vec![0.0; d];
+    a[1] = elbow;
+    let lin = linearize_locked(&m, &a, &vec![0.0; d], [0.0; 2], locked).unwrap();
+    assert_eq!(lin.oscillatory.len(), m.modes(), "{:?}", lin.eigenvalues);
+    lin.oscillatory.iter().map(|o| o.frequency_hz).collect()
+}
+
+#[test]
+fn quanser_stage_1_with_the_locked_stage_2_body_agrees_with_the_fe_model() {
+    // docs/validation.md section 3: 1.655 Hz with the hub held, 2.881 Hz with the hub
+    // free without friction (flexarm, 6 modes). The FE: stage 1's strip clamped
+    // (held) or pinned on J11 (free), the stage-2 body (M12, J_tip) at its tip.
+    let Some(rig) = Rig::load() else { return };
+    let beam = rig.beam(0);
+    let tip = Body { mass: rig.m12, inertia: rig.j12_tip };
+    println!("| hub | FE {} el. (Hz) | flexarm 6 modes (Hz) | {} modes | {} modes | rel. diff ({} modes) | tolerance |", FE[1], AM[0], AM[1], AM[1]);
+    for (name, joint, locked, docs) in
+        [("held", Joint::Locked, [true, true], 1.655), ("free, no friction", Joint::Free, [true, false], 2.881)]
+    {
+        let hub = if joint == Joint::Free { rig.j11 } else { 0.0 };
+        let fe_c = fe::frequencies_hz(&fe::single_link(beam, FE[0], joint, hub, tip));
+        let fe_f = fe::frequencies_hz(&fe::single_link(beam, FE[1], joint, hub, tip));
+        let am6 = scenario_hz(&rig.stage1_toml(6), 0.0, locked);
+        let (am_c, am_f) = (scenario_hz(&rig.stage1_toml(AM[0]), 0.0, locked), scenario_hz(&rig.stage1_toml(AM[1]), 0.0, locked));
+        for k in 0..2 {
+            let tol = (am_c[k] - am_f[k]).abs() / am_f[k] + (fe_c[k] - fe_f[k]).abs() / fe_f[k] + FLOOR + 1e-8;
+            let diff = rel(am_f[k], fe_f[k]);
+            println!("| {name}, mode {} | {:.6} | {:.6} | {:.6} | {:.6} | {diff:.1e} | {tol:.1e} |", k + 1, fe_f[k], am6[k], am_c[k], am_f[k]);
+            assert!(diff.abs() <= tol, "hub {name}, mode {}: {diff:e} > {tol:e}", k + 1);
+            assert!(tol < 1e-5, "{tol}");
+        }
+        // The documented first frequency, printed to 3 decimals (flexarm, 6 modes),
+        // and the FE on it.
+        assert!((am6[0] - docs).abs() < 5e-4 && (fe_f[0] - docs).abs() < 5e-4, "{name}: {} / {} vs {docs}", am6[0], fe_f[0]);
+    }
+}
