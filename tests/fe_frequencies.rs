@@ -502,3 +502,155 @@ fn quanser_stage_1_with_the_locked_stage_2_body_agrees_with_the_fe_model() {
         assert!((am6[0] - docs).abs() < 5e-4 && (fe_f[0] - docs).abs() < 5e-4, "{name}: {} / {} vs {docs}", am6[0], fe_f[0]);
     }
 }
+
+#[test]
+fn a_stiff_flexible_link_1_tends_to_the_rigid_link_1_of_the_same_mass() {
+    // The FE's flexible link 1 (the path of the two-flexible-link comparison)
+    // against its rigid link 1 (the path checked against flexarm above): a beam
+    // ten thousand times stiffer than link 2 at three elbow angles and the joints
+    // free, with the rigid body of the same mass, centre of mass and inertia.
+    let beam2 = paper_beam();
+    let beam1 = Beam { length: 0.4, mass_per_length: 1.0, bending_stiffness: 0.0 };
+    let m1 = beam1.mass_per_length * beam1.length;
+    let rigid = Kind::Rigid { length: beam1.length, body: Body { mass: m1, inertia: m1 * beam1.length.powi(2) / 12.0 }, com: 0.2 };
+    for elbow in [0.0, 0.6, 2.4] {
+        let arm = |link1: Kind| TwoLinkArm {
+            link1,
+            hub_body: Body { mass: 0.3, inertia: 1e-4 },
+            link2: fe::flexible(beam2, 32),
+            tip_body: Body { mass: 0.02, inertia: 1e-5 },
+            hub_inertia: [0.01, 2e-3],
+            elbow,
+            joints: [Joint::Free, Joint::Free],
+        };
+        let want = arm(rigid).frequencies_hz();
+        let mut last = f64::INFINITY;
+        for stiffer in [1e2, 1e3, 1e4] {
+            let b1 = Beam { bending_stiffness: stiffer * beam2.bending_stiffness, ..beam1 };
+            let f = arm(fe::flexible(b1, 8)).frequencies_hz();
+            let gap = rel(want[0], f[0]);
+            println!("elbow {elbow}: link 1 {stiffer:.0e} x EI2: first {:.7} Hz, rigid {:.7} Hz, (rigid - f) / f = {gap:.1e}", f[0], want[0]);
+            // Softer than the rigid link, by 1/EI1.
+            assert!(gap > 0.0 && gap < last / 8.0, "{gap} after {last}");
+            last = gap;
+        }
+        assert!(last < 1e-4, "{last}");
+    }
+}
+
+/// The Quanser 2DSFL as a two-flexible-link arm in flexarm's scenario keys, with
+/// `modes` modes on each link. Values from params_2dsfl.json (read at test time):
+/// link 1 = stage 1's strip, link 2 = stage 2's; joint 1's hub J11 as link 1's
+/// root body (`arm.link1.inertia`, `com = 0`: its 1 g mass sits on the axis and
+/// does not move); the body at link 1's tip, motor 2's housing, derived from the
+/// stage-2 lump (the sources give no housing alone, an assumption of this test):
+/// `hub_mass = M12 - rho2 A2 l2 - M22` and, turning with link 2 as flexarm's
+/// `hub_inertia` does, `J21 + J_housing` with `J_housing = J_tip - rho2 A2 l2^3 / 3
+/// - (J22_own + M22 l2^2)` (J_tip = J12 - M12 L1^2, the stage-2 lump about its
+/// centre of mass, taken at stage 1's tip); link 2's tip body M22 with its own
+/// inertia. Returns the text and `(hub_mass, hub_inertia)`.
+fn two_link_toml(rig: &Rig, modes: usize) -> (String, f64, f64) {
+    let b2 = rig.beam(1);
+    let l2 = b2.length;
+    let hub_mass = rig.m12 - b2.mass_per_length * l2 - rig.m22;
+    let housing = rig.j12_tip - b2.mass_per_length * l2.powi(3) / 3.0 - (rig.j22_own + rig.m22 * l2 * l2);
+    assert!(hub_mass > 0.0 && housing > 0.0, "derived housing: {hub_mass} kg, {housing} kg m^2");
+    let hub_inertia = rig.j21 + housing;
+    let text = format!(
+        "name = \"quanser-2dsfl-two-flexible-links\"\n[arm]\ngravity = 0.0\n\
+         [arm.link1]\nmass = 1e-3\ncom = 0.0\ninertia = {:?}\n{}modes = {modes}\nboundary = \"clamped-mass\"\n\
+         [arm.link2]\n{}tip_mass = {:?}\ntip_inertia = {:?}\nhub_mass = {hub_mass:?}\nhub_inertia = {hub_inertia:?}\n\
+         modes = {modes}\nboundary = \"clamped-mass\"\n\
+         [surface]\nshape = \"none\"\n[controller]\nkind = \"none\"\n[sim]\nduration = 1.0\n",
+        rig.j11,
+        rig.beam_keys(0),
+        rig.beam_keys(1),
+        rig.m22,
+        rig.j22_own
+    );
+    (text, hub_mass, hub_inertia)
+}
+
+#[test]
+#[ignore = "flexible link 1 ([arm.link1] modes, ...) is not on this branch: enable once branch flex1 is merged"]
+fn two_flexible_links_quanser_2dsfl_agree_with_the_fe_model() {
+    // What it compares: flexarm's two-flexible-link arm (both strips as assumed-modes
+    // beams, 10 and 20 modes each) against the FE model with both links meshed
+    // (32 and 64 elements each, exactly inextensible), for the Quanser-like arm of
+    // two_link_toml, at three elbow angles with the joints locked and free, the first
+    // three flexible modes; the tolerance is both models' convergence increments as
+    // in the rigid-link-1 comparison. To enable: remove #[ignore], check that
+    // flexarm's hub_inertia still turns with link 2 (if flex1 makes it turn with
+    // link 1's tip, move it from hub_inertia[1] to hub_body.inertia below), and copy
+    // the printed table into docs/validation.md ("An independent finite-element check").
+    let Some(rig) = Rig::load() else { return };
+    let (_, hub_mass, hub_inertia) = two_link_toml(&rig, AM[0]);
+    let fe_arm = |elbow: f64, locked: [bool; 2], elements: usize| TwoLinkArm {
+        link1: fe::flexible(rig.beam(0), elements),
+        hub_body: Body { mass: hub_mass, inertia: 0.0 },
+        link2: fe::flexible(rig.beam(1), elements),
+        tip_body: Body { mass: rig.m22, inertia: rig.j22_own },
+        // Link 1's root body (J11) turns with link 1's root; joint 2's with link 2.
+        hub_inertia: [rig.j11, hub_inertia],
+        elbow,
+        joints: joints(locked),
+    };
+    let (toml_c, toml_f) = (two_link_toml(&rig, AM[0]).0, two_link_toml(&rig, AM[1]).0);
+    println!(
+        "| joints | elbow (rad) | mode | FE {} el. (Hz) | flexarm {} modes (Hz) | flexarm {} modes (Hz) | rel. diff | tolerance |",
+        FE[1], AM[0], AM[1]
+    );
+    for locked in [[true, true], [true, false], [false, true], [false, false]] {
+        for elbow in [0.0, 0.6, PI / 2.0] {
+            let fe_c = fe_arm(elbow, locked, FE[0]).frequencies_hz();
+            let fe_f = fe_arm(elbow, locked, FE[1]).frequencies_hz();
+            let (am_c, am_f) = (scenario_hz(&toml_c, elbow, locked), scenario_hz(&toml_f, elbow, locked));
+            for k in 0..MODES {
+                let tol = (am_c[k] - am_f[k]).abs() / am_f[k] + (fe_c[k] - fe_f[k]).abs() / fe_f[k] + FLOOR + 1e-8;
+                let diff = rel(am_f[k], fe_f[k]);
+                println!(
+                    "| {} | {elbow:.3} | {} | {:.7} | {:.7} | {:.7} | {diff:.1e} | {tol:.1e} |",
+                    case_name(locked),
+                    k + 1,
+                    fe_f[k],
+                    am_c[k],
+                    am_f[k]
+                );
+                assert!(diff.abs() <= tol, "{}, elbow {elbow}, mode {}: {diff:e} > {tol:e}", case_name(locked), k + 1);
+                assert!(tol < 1e-4, "{tol}");
+            }
+        }
+    }
+}
+
+#[test]
+fn the_two_flexible_link_fe_arm_is_ready_for_the_comparison() {
+    // Today's half of the test above: the FE side runs on the Quanser-like arm and
+    // converges with the mesh (the coarse and fine meshes agree to 1e-5 in the first
+    // three modes), the rigid-body modes of free joints are found and skipped, and
+    // the printed numbers are the FE column of the future comparison.
+    let Some(rig) = Rig::load() else { return };
+    let (text, hub_mass, hub_inertia) = two_link_toml(&rig, AM[1]);
+    println!("scenario text (needs flexible link 1):\n{text}");
+    for locked in [[true, true], [true, false], [false, true], [false, false]] {
+        for elbow in [0.0, 0.6, PI / 2.0] {
+            let f = |elements: usize| {
+                TwoLinkArm {
+                    link1: fe::flexible(rig.beam(0), elements),
+                    hub_body: Body { mass: hub_mass, inertia: 0.0 },
+                    link2: fe::flexible(rig.beam(1), elements),
+                    tip_body: Body { mass: rig.m22, inertia: rig.j22_own },
+                    hub_inertia: [rig.j11, hub_inertia],
+                    elbow,
+                    joints: joints(locked),
+                }
+                .frequencies_hz()
+            };
+            let (c, fine) = (f(FE[0]), f(FE[1]));
+            println!("| {} | {elbow:.3} | {:.5} | {:.5} | {:.5} |", case_name(locked), fine[0], fine[1], fine[2]);
+            for k in 0..MODES {
+                assert!(rel(c[k], fine[k]).abs() < 1e-5 && c[k] >= fine[k] * (1.0 - FLOOR), "mode {}: {} / {}", k + 1, c[k], fine[k]);
+            }
+        }
+    }
+}
