@@ -130,7 +130,13 @@ fn the_fe_cantilever_converges_to_beta_l_at_the_fourth_power_of_the_element_size
         println!("cantilever, {n:2} elements: {:?} Hz, rel. errors {}", &f[..3], sci(&err));
         for k in 0..3 {
             // Conforming elements with consistent mass: an upper bound, falling on refinement.
-            assert!(err[k] > -FLOOR && (err[k] < last[k] || err[k].abs() < FLOOR), "mode {}: {} after {}", k + 1, err[k], last[k]);
+            assert!(
+                err[k] > -FLOOR && (err[k] < last[k] || err[k].abs() < FLOOR),
+                "mode {}: {} after {}",
+                k + 1,
+                err[k],
+                last[k]
+            );
             // h^4 (the energy error is h^2 in the bending moment, squared): halving h
             // divides the error by about 16 once the mode is resolved (error < 2e-4).
             if last[k] < 2e-4 && err[k] > 10.0 * FLOOR {
@@ -149,11 +155,18 @@ fn the_fe_cantilever_with_a_tip_body_solves_the_tip_body_frequency_equation() {
     // (100 times the beam's mass, its inertia 1.4 beam masses l^2).
     let beam = paper_beam();
     let mb = beam.mass_per_length * beam.length;
-    for tip in [Body { mass: 0.02, inertia: 1e-5 }, Body { mass: 100.0 * mb, inertia: 1.4 * mb * beam.length.powi(2) }] {
+    for tip in [Body { mass: 0.02, inertia: 1e-5 }, Body { mass: 100.0 * mb, inertia: 1.4 * mb * beam.length.powi(2) }]
+    {
         let want = closed_form_hz(&beam, 3, None, tip);
         let f = fe::frequencies_hz(&fe::single_link(beam, 64, Joint::Locked, 0.0, tip));
         for k in 0..3 {
-            println!("tip {tip:?}: mode {} FE {:.9} Hz, equation {:.9} Hz, rel. {:.1e}", k + 1, f[k], want[k], rel(f[k], want[k]));
+            println!(
+                "tip {tip:?}: mode {} FE {:.9} Hz, equation {:.9} Hz, rel. {:.1e}",
+                k + 1,
+                f[k],
+                want[k],
+                rel(f[k], want[k])
+            );
             assert!(rel(f[k], want[k]) > -FLOOR && rel(f[k], want[k]) < 1e-6, "mode {}", k + 1);
         }
     }
@@ -234,8 +247,11 @@ fn comparison_params(modes: usize) -> ArmParams {
 /// its tip, its hub inertia turning with link 2, link 2 meshed with `elements`.
 fn fe_arm(p: &ArmParams, elbow: f64, joints: [Joint; 2], elements: usize) -> TwoLinkArm {
     let b = &p.link2;
-    let beam =
-        Beam { length: b.length, mass_per_length: b.mass_per_length(), bending_stiffness: b.youngs_modulus * b.area_moment };
+    let beam = Beam {
+        length: b.length,
+        mass_per_length: b.mass_per_length(),
+        bending_stiffness: b.youngs_modulus * b.area_moment,
+    };
     TwoLinkArm {
         link1: Kind::Rigid {
             length: p.link1.length,
@@ -323,7 +339,8 @@ fn flexarm_s_frequencies_equal_the_fe_model_s_with_rigid_link_1() {
         }
         // With joint 1 free the elbow angle moves the frequencies (link 2's bending
         // turns link 1 through its axial and transverse components); otherwise not.
-        let spread = (by_elbow.iter().copied().fold(f64::MIN, f64::max) - by_elbow.iter().copied().fold(f64::MAX, f64::min))
+        let spread = (by_elbow.iter().copied().fold(f64::MIN, f64::max)
+            - by_elbow.iter().copied().fold(f64::MAX, f64::min))
             / by_elbow[0];
         println!("{}: first frequency over the elbow angles spreads by {spread:.1e}", case_name(locked));
         // (At pi/2 link 1 pushes link 2 only along its length: both-free equals
@@ -353,7 +370,13 @@ fn the_linearisation_s_frequencies_equal_the_exact_eigenproblem() {
             let exact: Vec<f64> = exact.iter().filter(|&&w| w > 1e-6).map(|w| w / (2.0 * PI)).collect();
             let lin = flexarm_hz(&p, elbow, locked);
             for k in 0..MODES {
-                assert!(rel(lin[k], exact[k]).abs() < 1e-8, "{elbow} {locked:?} mode {}: {} vs {}", k + 1, lin[k], exact[k]);
+                assert!(
+                    rel(lin[k], exact[k]).abs() < 1e-8,
+                    "{elbow} {locked:?} mode {}: {} vs {}",
+                    k + 1,
+                    lin[k],
+                    exact[k]
+                );
             }
         }
     }
@@ -406,13 +429,15 @@ impl Rig {
         };
         let j: serde_json::Value = serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         let v = |group: &str, key: &str| -> f64 {
-            j[group][key]["value"].as_f64().unwrap_or_else(|| panic!("{}: {group}.{key}.value is not a number", path.display()))
+            j[group][key]["value"]
+                .as_f64()
+                .unwrap_or_else(|| panic!("{}: {group}.{key}.value is not a number", path.display()))
         };
         let strip = |g: &str| [v(g, "length_m"), v(g, "width_m"), v(g, "thickness_m")];
         let body = "stage2_body_on_link1_tip";
-        let j_tip = j[body]["J_tip_about_link1_tip_kgm2"]["value"][0]
-            .as_f64()
-            .unwrap_or_else(|| panic!("{}: {body}.J_tip_about_link1_tip_kgm2.value[0] is not a number", path.display()));
+        let j_tip = j[body]["J_tip_about_link1_tip_kgm2"]["value"][0].as_f64().unwrap_or_else(|| {
+            panic!("{}: {body}.J_tip_about_link1_tip_kgm2.value[0] is not a number", path.display())
+        });
         Some(Rig {
             youngs_modulus: v("material", "E_Pa"),
             density: v("material", "density_kg_m3"),
@@ -429,7 +454,11 @@ impl Rig {
     /// Strip i (0: stage 1, 1: stage 2) as an FE beam.
     fn beam(&self, i: usize) -> Beam {
         let [l, b, h] = self.strip[i];
-        Beam { length: l, mass_per_length: self.density * b * h, bending_stiffness: self.youngs_modulus * b * h.powi(3) / 12.0 }
+        Beam {
+            length: l,
+            mass_per_length: self.density * b * h,
+            bending_stiffness: self.youngs_modulus * b * h.powi(3) / 12.0,
+        }
     }
 
     /// `[arm.link2]`-style beam keys of strip i.
@@ -481,7 +510,10 @@ fn quanser_stage_1_with_the_locked_stage_2_body_agrees_with_the_fe_model() {
     let Some(rig) = Rig::load() else { return };
     let beam = rig.beam(0);
     let tip = Body { mass: rig.m12, inertia: rig.j12_tip };
-    println!("| hub | FE {} el. (Hz) | flexarm 6 modes (Hz) | {} modes | {} modes | rel. diff ({} modes) | tolerance |", FE[1], AM[0], AM[1], AM[1]);
+    println!(
+        "| hub | FE {} el. (Hz) | flexarm 6 modes (Hz) | {} modes | {} modes | rel. diff ({} modes) | tolerance |",
+        FE[1], AM[0], AM[1], AM[1]
+    );
     for (name, joint, locked, docs) in
         [("held", Joint::Locked, [true, true], 1.655), ("free, no friction", Joint::Free, [true, false], 2.881)]
     {
@@ -489,17 +521,30 @@ fn quanser_stage_1_with_the_locked_stage_2_body_agrees_with_the_fe_model() {
         let fe_c = fe::frequencies_hz(&fe::single_link(beam, FE[0], joint, hub, tip));
         let fe_f = fe::frequencies_hz(&fe::single_link(beam, FE[1], joint, hub, tip));
         let am6 = scenario_hz(&rig.stage1_toml(6), 0.0, locked);
-        let (am_c, am_f) = (scenario_hz(&rig.stage1_toml(AM[0]), 0.0, locked), scenario_hz(&rig.stage1_toml(AM[1]), 0.0, locked));
+        let (am_c, am_f) =
+            (scenario_hz(&rig.stage1_toml(AM[0]), 0.0, locked), scenario_hz(&rig.stage1_toml(AM[1]), 0.0, locked));
         for k in 0..2 {
             let tol = (am_c[k] - am_f[k]).abs() / am_f[k] + (fe_c[k] - fe_f[k]).abs() / fe_f[k] + FLOOR + 1e-8;
             let diff = rel(am_f[k], fe_f[k]);
-            println!("| {name}, mode {} | {:.6} | {:.6} | {:.6} | {:.6} | {diff:.1e} | {tol:.1e} |", k + 1, fe_f[k], am6[k], am_c[k], am_f[k]);
+            println!(
+                "| {name}, mode {} | {:.6} | {:.6} | {:.6} | {:.6} | {diff:.1e} | {tol:.1e} |",
+                k + 1,
+                fe_f[k],
+                am6[k],
+                am_c[k],
+                am_f[k]
+            );
             assert!(diff.abs() <= tol, "hub {name}, mode {}: {diff:e} > {tol:e}", k + 1);
             assert!(tol < 1e-5, "{tol}");
         }
         // The documented first frequency, printed to 3 decimals (flexarm, 6 modes),
         // and the FE on it.
-        assert!((am6[0] - docs).abs() < 5e-4 && (fe_f[0] - docs).abs() < 5e-4, "{name}: {} / {} vs {docs}", am6[0], fe_f[0]);
+        assert!(
+            (am6[0] - docs).abs() < 5e-4 && (fe_f[0] - docs).abs() < 5e-4,
+            "{name}: {} / {} vs {docs}",
+            am6[0],
+            fe_f[0]
+        );
     }
 }
 
@@ -512,7 +557,11 @@ fn a_stiff_flexible_link_1_tends_to_the_rigid_link_1_of_the_same_mass() {
     let beam2 = paper_beam();
     let beam1 = Beam { length: 0.4, mass_per_length: 1.0, bending_stiffness: 0.0 };
     let m1 = beam1.mass_per_length * beam1.length;
-    let rigid = Kind::Rigid { length: beam1.length, body: Body { mass: m1, inertia: m1 * beam1.length.powi(2) / 12.0 }, com: 0.2 };
+    let rigid = Kind::Rigid {
+        length: beam1.length,
+        body: Body { mass: m1, inertia: m1 * beam1.length.powi(2) / 12.0 },
+        com: 0.2,
+    };
     for elbow in [0.0, 0.6, 2.4] {
         let arm = |link1: Kind| TwoLinkArm {
             link1,
@@ -649,7 +698,13 @@ fn the_two_flexible_link_fe_arm_is_ready_for_the_comparison() {
             let (c, fine) = (f(FE[0]), f(FE[1]));
             println!("| {} | {elbow:.3} | {:.5} | {:.5} | {:.5} |", case_name(locked), fine[0], fine[1], fine[2]);
             for k in 0..MODES {
-                assert!(rel(c[k], fine[k]).abs() < 1e-5 && c[k] >= fine[k] * (1.0 - FLOOR), "mode {}: {} / {}", k + 1, c[k], fine[k]);
+                assert!(
+                    rel(c[k], fine[k]).abs() < 1e-5 && c[k] >= fine[k] * (1.0 - FLOOR),
+                    "mode {}: {} / {}",
+                    k + 1,
+                    c[k],
+                    fine[k]
+                );
             }
         }
     }

@@ -243,11 +243,7 @@ fn matrices(links: &[Link]) -> (DMatrix<f64>, DMatrix<f64>, usize) {
                 }
                 // Back to global: d = a e + w n.
                 let (a, w, rot) = prev;
-                Node {
-                    u: sum(&scaled(&a, ex), &scaled(&w, nx)),
-                    v: sum(&scaled(&a, ey), &scaled(&w, ny)),
-                    rot,
-                }
+                Node { u: sum(&scaled(&a, ex), &scaled(&w, nx)), v: sum(&scaled(&a, ey), &scaled(&w, ny)), rot }
             }
         };
         asm.add_body(&tip, link.tip_body);
