@@ -212,8 +212,8 @@ fn a_finite_axial_stiffness_tends_to_the_exactly_inextensible_links() {
         let f = arm(Axial::Stiffness(ratio * unit)).frequencies_hz();
         let gap: Vec<f64> = (0..3).map(|k| rel(exact[k], f[k])).collect();
         println!("EA = {ratio:.0e} EI/l^2: {:?} Hz, (inextensible - f) / f = {}", &f[..3], sci(&gap));
-        for k in 0..3 {
-            assert!(gap[k] > -FLOOR, "the bar is more flexible: mode {}", k + 1);
+        for (k, g) in gap.iter().enumerate() {
+            assert!(*g > -FLOOR, "the bar is more flexible: mode {}", k + 1);
         }
         if ratio >= 1e4 {
             // 1/EA: ten times stiffer, ten times closer (first mode).
