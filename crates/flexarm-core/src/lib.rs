@@ -17,6 +17,7 @@
 #![warn(missing_docs)]
 
 pub mod analysis;
+pub mod angle_file;
 pub mod batch;
 pub mod beam;
 pub mod constraint;

@@ -75,7 +75,7 @@ pub struct TorqueFileError {
 }
 
 impl TorqueFileError {
-    fn new(file: &str, line: Option<usize>, column: Option<usize>, message: impl Into<String>) -> Self {
+    pub(crate) fn new(file: &str, line: Option<usize>, column: Option<usize>, message: impl Into<String>) -> Self {
         Self { file: file.to_string(), line, column, message: message.into() }
     }
 
@@ -177,110 +177,7 @@ impl TorqueSchedule {
     /// assert_eq!(e.to_string(), "run.csv:2:5: column `tau_2`: must be a finite number, found \"abc\"");
     /// ```
     pub fn parse_csv(text: &str, file: &str) -> Result<Self, TorqueFileError> {
-        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-        let err = |line: usize, column: Option<usize>, message: String| {
-            TorqueFileError::new(file, Some(line), column, message)
-        };
-        let mut lines = text.split('\n').enumerate().map(|(i, l)| (i + 1, l.strip_suffix('\r').unwrap_or(l)));
-
-        // The header: the first line that is not blank or a comment. A commented
-        // line that looks like a header is remembered for the hint.
-        let mut commented_header = None;
-        let (header_line, header) = loop {
-            match lines.next() {
-                None => {
-                    let mut message = format!(
-                        "no header: the first line that is not blank or a comment must name the columns {}",
-                        COLUMNS.join(",")
-                    );
-                    if let Some(n) = commented_header {
-                        let _ = write!(message, "{}", commented_hint(n));
-                    }
-                    return Err(TorqueFileError::new(file, None, None, message));
-                }
-                Some((n, l)) if is_skipped(l) => {
-                    if commented_header.is_none() && looks_like_header(l) {
-                        commented_header = Some(n);
-                    }
-                }
-                Some(found) => break found,
-            }
-        };
-        // order[j]: which of t, tau_1, tau_2 the file's column j holds.
-        let order = parse_header(header, header_line, commented_header, &err)?;
-
-        // The data rows.
-        let mut times = Vec::new();
-        let mut tau = Vec::new();
-        let mut last_line = 0;
-        let (mut first_at, mut last_at) = (None, (0, 0));
-        for (n, l) in lines {
-            if is_skipped(l) {
-                continue;
-            }
-            let mut row = [0.0; 3];
-            let mut t_start = 0;
-            let mut count = 0;
-            for (start, field) in fields(l) {
-                count += 1;
-                if count > 3 {
-                    return Err(err(
-                        n,
-                        Some(column_at(l, start)),
-                        format!(
-                            "{} fields, expected 3 ({}, as in the header on line {header_line})",
-                            l.split(',').count(),
-                            header_names(&order)
-                        ),
-                    ));
-                }
-                let which = order[count - 1];
-                if which == 0 {
-                    t_start = start;
-                }
-                row[which] = parse_number(field).map_err(|found| {
-                    let message = format!("column `{}`: must be a finite number, found {found}", COLUMNS[which]);
-                    err(n, Some(column_at(l, start)), message)
-                })?;
-            }
-            if count < 3 {
-                return Err(err(
-                    n,
-                    Some(l.chars().count() + 1),
-                    format!(
-                        "{count} field{}, expected 3 ({}, as in the header on line {header_line}): column `{}` is missing",
-                        if count == 1 { "" } else { "s" },
-                        header_names(&order),
-                        COLUMNS[order[count]]
-                    ),
-                ));
-            }
-            let [t, tau_1, tau_2] = row;
-            if let Some(&prev) = times.last() {
-                if !(t > prev) {
-                    return Err(err(
-                        n,
-                        Some(column_at(l, t_start)),
-                        format!(
-                            "column `t`: times must increase strictly, found t = {t} s after t = {prev} s on line {last_line}"
-                        ),
-                    ));
-                }
-            }
-            times.push(t);
-            tau.push([tau_1, tau_2]);
-            last_line = n;
-            last_at = (n, column_at(l, t_start));
-            first_at.get_or_insert(last_at);
-        }
-        if times.is_empty() {
-            return Err(err(
-                header_line,
-                None,
-                "no data rows after the header: add at least one row `t, tau_1, tau_2` (s, N m, N m), e.g. `0,0,0`".into(),
-            ));
-        }
-        let located = first_at.map(|first| [first, last_at]);
+        let (times, tau, located) = parse_table(text, file, &TORQUE_FORMAT)?;
         Ok(Self { times, tau, located })
     }
 
@@ -453,6 +350,150 @@ impl TorqueSchedule {
     }
 }
 
+/// How a three-column table names its columns and says what they hold: the
+/// torque files' [`TORQUE_FORMAT`], the angle histories of `controller.kind =
+/// "servo"` ([`crate::angle_file`]).
+#[derive(Clone, Copy, Debug)]
+pub struct TableFormat {
+    /// The column names, time first, in the order written.
+    pub columns: [&'static str; 3],
+    /// The columns' units, e.g. `"s, N m, N m"`.
+    pub units: &'static str,
+    /// What a file of this kind is, for the error of an unreadable one.
+    pub readable: &'static str,
+}
+
+/// The format of torque files: `t, tau_1, tau_2` (s, N m, N m).
+pub const TORQUE_FORMAT: TableFormat = TableFormat { columns: COLUMNS, units: "s, N m, N m", readable: READABLE };
+
+/// A table's rows (time; the two values), with where its first and last row's
+/// times are: [`TorqueSchedule::parse_csv`]'s parser for any [`TableFormat`].
+pub type Table = (Vec<f64>, Vec<[f64; 2]>, Option<[(usize, usize); 2]>);
+
+/// Parses the text of a three-column table in `format` (the rules of a torque
+/// file, module doc); `file` names it in errors. Linear in the text's length.
+pub fn parse_table(text: &str, file: &str, format: &TableFormat) -> Result<Table, TorqueFileError> {
+    let columns = &format.columns;
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let err = |line: usize, column: Option<usize>, message: String| {
+        TorqueFileError::new(file, Some(line), column, message)
+    };
+    let mut lines = text.split('\n').enumerate().map(|(i, l)| (i + 1, l.strip_suffix('\r').unwrap_or(l)));
+
+    // The header: the first line that is not blank or a comment. A commented
+    // line that looks like a header is remembered for the hint.
+    let mut commented_header = None;
+    let (header_line, header) = loop {
+        match lines.next() {
+            None => {
+                let mut message = format!(
+                    "no header: the first line that is not blank or a comment must name the columns {}",
+                    columns.join(",")
+                );
+                if let Some(n) = commented_header {
+                    let _ = write!(message, "{}", commented_hint(n));
+                }
+                return Err(TorqueFileError::new(file, None, None, message));
+            }
+            Some((n, l)) if is_skipped(l) => {
+                if commented_header.is_none() && looks_like_header(l, columns) {
+                    commented_header = Some(n);
+                }
+            }
+            Some(found) => break found,
+        }
+    };
+    // order[j]: which of t, tau_1, tau_2 the file's column j holds.
+    let order = parse_header(header, header_line, commented_header, format, &err)?;
+
+    // The data rows.
+    let mut times = Vec::new();
+    let mut tau = Vec::new();
+    let mut last_line = 0;
+    let (mut first_at, mut last_at) = (None, (0, 0));
+    for (n, l) in lines {
+        if is_skipped(l) {
+            continue;
+        }
+        let mut row = [0.0; 3];
+        let mut t_start = 0;
+        let mut count = 0;
+        for (start, field) in fields(l) {
+            count += 1;
+            if count > 3 {
+                return Err(err(
+                    n,
+                    Some(column_at(l, start)),
+                    format!(
+                        "{} fields, expected 3 ({}, as in the header on line {header_line})",
+                        l.split(',').count(),
+                        header_names(&order, columns)
+                    ),
+                ));
+            }
+            let which = order[count - 1];
+            if which == 0 {
+                t_start = start;
+            }
+            row[which] = parse_number(field).map_err(|found| {
+                let message = format!("column `{}`: must be a finite number, found {found}", columns[which]);
+                err(n, Some(column_at(l, start)), message)
+            })?;
+        }
+        if count < 3 {
+            return Err(err(
+                n,
+                Some(l.chars().count() + 1),
+                format!(
+                    "{count} field{}, expected 3 ({}, as in the header on line {header_line}): column `{}` is missing",
+                    if count == 1 { "" } else { "s" },
+                    header_names(&order, columns),
+                    columns[order[count]]
+                ),
+            ));
+        }
+        let [t, v1, v2] = row;
+        if let Some(&prev) = times.last() {
+            if !(t > prev) {
+                return Err(err(
+                    n,
+                    Some(column_at(l, t_start)),
+                    format!(
+                        "column `t`: times must increase strictly, found t = {t} s after t = {prev} s on line {last_line}"
+                    ),
+                ));
+            }
+        }
+        times.push(t);
+        tau.push([v1, v2]);
+        last_line = n;
+        last_at = (n, column_at(l, t_start));
+        first_at.get_or_insert(last_at);
+    }
+    if times.is_empty() {
+        return Err(err(
+            header_line,
+            None,
+            format!(
+                "no data rows after the header: add at least one row `{}` ({}), e.g. `0,0,0`",
+                columns.join(", "),
+                format.units
+            ),
+        ));
+    }
+    let located = first_at.map(|first| [first, last_at]);
+    Ok((times, tau, located))
+}
+
+/// Reads and parses a table file in `format`; an unreadable file (missing, a
+/// directory, not UTF-8) is an error naming it.
+pub fn load_table(path: &Path, format: &TableFormat) -> Result<Table, TorqueFileError> {
+    let name = path.display().to_string();
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| TorqueFileError::new(&name, None, None, format!("cannot read the file: {e}: {}", format.readable)))?;
+    parse_table(&text, &name, format)
+}
+
 /// What a torque file must be, for the error of an unreadable one.
 const READABLE: &str = "a torque file is a readable UTF-8 text file, CSV with the columns t, tau_1, tau_2";
 
@@ -496,11 +537,13 @@ fn parse_number(field: &str) -> Result<f64, String> {
 }
 
 /// A comment line whose text after `#` is a header.
-fn looks_like_header(line: &str) -> bool {
+fn looks_like_header(line: &str, columns: &[&str; 3]) -> bool {
     let body = line.trim().trim_start_matches('#');
     let mut names: Vec<&str> = body.split(',').map(str::trim).collect();
     names.sort_unstable();
-    names == ["t", "tau_1", "tau_2"]
+    let mut want = *columns;
+    want.sort_unstable();
+    names == want
 }
 
 fn commented_hint(line: usize) -> String {
@@ -511,8 +554,8 @@ fn commented_hint(line: usize) -> String {
 }
 
 /// The header's column names in file order.
-fn header_names(order: &[usize; 3]) -> String {
-    order.iter().map(|&c| COLUMNS[c]).collect::<Vec<_>>().join(", ")
+fn header_names(order: &[usize; 3], columns: &[&str; 3]) -> String {
+    order.iter().map(|&c| columns[c]).collect::<Vec<_>>().join(", ")
 }
 
 /// Which of t, tau_1, tau_2 each of the header's columns holds.
@@ -520,23 +563,26 @@ fn parse_header(
     header: &str,
     n: usize,
     commented_header: Option<usize>,
+    format: &TableFormat,
     err: &impl Fn(usize, Option<usize>, String) -> TorqueFileError,
 ) -> Result<[usize; 3], TorqueFileError> {
-    let valid = "the header names the columns t, tau_1, tau_2 (s, N m, N m), each once, in any order";
+    let columns = &format.columns;
+    let valid = format!("the header names the columns {} ({}), each once, in any order", columns.join(", "), format.units);
     let mut order = [usize::MAX; 3];
-    // seen[c]: the file column (0-based) that named COLUMNS[c].
+    // seen[c]: the file column (0-based) that named columns[c].
     let mut seen = [None; 3];
     for (j, (start, field)) in fields(header).enumerate() {
         let name = field.trim();
         let col = Some(column_at(header, start));
-        let Some(c) = COLUMNS.iter().position(|&v| v == name) else {
+        let Some(c) = columns.iter().position(|&v| v == name) else {
             let message = if name.is_empty() {
                 format!("empty column name: {valid}")
             } else if parse_number(name).is_ok() {
                 let hint = commented_header.map(commented_hint).unwrap_or_default();
                 format!(
                     "found the number {name} where the header should be: the first line that is not blank or a \
-                     comment must be the header `t,tau_1,tau_2`{hint}"
+                     comment must be the header `{}`{hint}",
+                    columns.join(",")
                 )
             } else {
                 format!("unknown column `{name}`: {valid}")
@@ -552,7 +598,7 @@ fn parse_header(
     if let Some(c) = seen.iter().position(Option::is_none) {
         // Located where the missing name would be added: after the header's end.
         let end = Some(header.trim_end().chars().count() + 1);
-        return Err(err(n, end, format!("missing column `{}`: {valid}", COLUMNS[c])));
+        return Err(err(n, end, format!("missing column `{}`: {valid}", columns[c])));
     }
     Ok(order)
 }
