@@ -296,6 +296,67 @@ pub struct ControllerSection {
     pub force_pi: ForcePiSection,
     /// Settings of `kind = "pd"`.
     pub pd: PdSection,
+    /// Settings of `kind = "servo"` (required by it; absent otherwise).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub servo: Option<ServoSection>,
+    /// Settings of `kind = "state-space"` (required by it; absent otherwise).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub state_space: Option<StateSpaceSection>,
+}
+
+/// The `[controller.state_space]` table: a discrete state-space controller
+/// (`kind = "state-space"`, docs/scenario.md).
+#[derive(Clone, Debug, Deserialize, PartialEq, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct StateSpaceSection {
+    /// n x n, as rows (n = 0: write `a = []`, a static gain `d`).
+    pub a: Vec<Vec<f64>>,
+    /// n x m.
+    pub b: Vec<Vec<f64>>,
+    /// p x n.
+    pub c: Vec<Vec<f64>>,
+    /// p x m.
+    pub d: Vec<Vec<f64>>,
+    /// The m input signals by name (`control::state_space::Signal::NAMES`).
+    pub inputs: Vec<String>,
+    /// The joint (1 or 2) each of the p outputs drives.
+    pub joints: Vec<i64>,
+    /// The controller's state at the first sample (n values; absent: zeros).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub initial_state: Option<Vec<f64>>,
+    /// Angle file of the `ref_*` inputs (as `controller.servo.reference`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reference: Option<String>,
+    /// Corner of the deflection filters of `gauge_filtered` and
+    /// `gauge_rate_filtered`, Hz (the rig's 2).
+    #[serde(default = "default_filter_hz")]
+    pub deflection_filter_hz: f64,
+    /// Their damping ratio (the rig's 0.9).
+    #[serde(default = "default_filter_damping")]
+    pub deflection_filter_damping: f64,
+}
+
+fn default_filter_hz() -> f64 {
+    2.0
+}
+
+fn default_filter_damping() -> f64 {
+    0.9
+}
+
+/// The `[controller.servo]` table: a stiff joint servo along an angle history
+/// (`kind = "servo"`, docs/scenario.md).
+#[derive(Clone, Debug, Deserialize, PartialEq, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ServoSection {
+    /// The angle file (CSV `t, theta1, theta2`, s and rad); a relative path is
+    /// taken from the scenario file's directory (the working directory for a
+    /// scenario given as text).
+    pub reference: String,
+    /// `[kp1, kp2]`, N m/rad.
+    pub stiffness: Vec<f64>,
+    /// `[kd1, kd2]`, N m s/rad.
+    pub damping: Vec<f64>,
 }
 
 /// The `[controller.hybrid]` table: dynamic hybrid position/force control
@@ -422,6 +483,8 @@ impl Default for ControllerSection {
             impedance: ImpedanceSection::default(),
             force_pi: ForcePiSection::default(),
             pd: PdSection::default(),
+            servo: None,
+            state_space: None,
         }
     }
 }
@@ -520,6 +583,22 @@ pub struct ScenarioFile {
     /// Simulation settings.
     #[serde(default)]
     pub sim: SimSection,
+    /// The joints' actuators (absent: the laws' torques are applied as they are).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub actuator: Option<ActuatorSection>,
+}
+
+/// The `[actuator]` table: torque = torque constant x current, the current
+/// limited (docs/scenario.md). The laws' torques are clipped to
+/// `torque_constant * current_limit`; `controller.kind = "state-space"` commands a
+/// current, turned into torque with `torque_constant`.
+#[derive(Clone, Debug, Deserialize, PartialEq, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ActuatorSection {
+    /// `[Kt1, Kt2]`, N m/A, > 0 (the rig's Ktg: motor constant x gear ratio).
+    pub torque_constant: Vec<f64>,
+    /// `[I1, I2]`, A, > 0: the largest current magnitude the amplifier gives.
+    pub current_limit: Vec<f64>,
 }
 
 fn default_name() -> String {
@@ -927,7 +1006,8 @@ fn quoted(v: &[&str]) -> String {
 /// The integrator names a scenario may use.
 pub const INTEGRATORS: &[&str] = &["rk45", "rk853", "rk4", "implicit", "symplectic"];
 /// The controller kinds a scenario may use.
-pub const CONTROLLERS: &[&str] = &["none", "hamiltonian", "hamiltonian-literal", "external", "hybrid", "impedance", "force-pi", "pd"];
+pub const CONTROLLERS: &[&str] =
+    &["none", "hamiltonian", "hamiltonian-literal", "external", "hybrid", "impedance", "force-pi", "pd", "servo", "state-space"];
 
 /// Why `controller.kind = "external"` refuses `controller.rate_hz = 0`.
 pub const EXTERNAL_NEEDS_RATE: &str = "must be > 0 for controller.kind = \"external\": the caller's torques are \
@@ -1151,8 +1231,93 @@ fn validate(s: &ScenarioFile, c: &Ctx) -> Result<ArmParams, ScenarioError> {
             return Err(c.err(key, format!("gains must be >= 0, found {v:?}")));
         }
     }
+    if let Some(sv) = &k.servo {
+        if sv.reference.trim().is_empty() {
+            return Err(c.err("controller.servo.reference", "must name an angle file (CSV with the columns t, theta1, theta2)"));
+        }
+        for (key, v, what) in
+            [("controller.servo.stiffness", &sv.stiffness, "kp1, kp2"), ("controller.servo.damping", &sv.damping, "kd1, kd2")]
+        {
+            c.length(key, v, 2, what)?;
+            if v.iter().any(|g| !(g.is_finite() && *g >= 0.0)) {
+                return Err(c.err(key, format!("gains must be finite and >= 0, found {v:?}")));
+            }
+        }
+    } else if k.kind == "servo" {
+        return Err(c.err(
+            "controller.kind",
+            "\"servo\" needs a [controller.servo] table with reference (an angle file), stiffness and damping",
+        ));
+    }
+    if let Some(ss) = &k.state_space {
+        let n = ss.a.len();
+        let (m, p) = (ss.inputs.len(), ss.joints.len());
+        for (key, rows, nr, nc, what) in [
+            ("controller.state_space.a", &ss.a, n, n, "n x n"),
+            ("controller.state_space.b", &ss.b, n, m, "n x m"),
+            ("controller.state_space.c", &ss.c, p, n, "p x n"),
+            ("controller.state_space.d", &ss.d, p, m, "p x m"),
+        ] {
+            let bad_row = rows.iter().position(|r| r.len() != nc);
+            if rows.len() != nr || bad_row.is_some() {
+                return Err(c.err(
+                    key,
+                    format!(
+                        "must be {what} = {nr} x {nc} (n = {n} states from a, m = {m} inputs, p = {p} joints); found {} rows{}",
+                        rows.len(),
+                        bad_row.map(|i| format!(", row {} with {} values", i + 1, rows[i].len())).unwrap_or_default()
+                    ),
+                ));
+            }
+            if rows.iter().flatten().any(|v| !v.is_finite()) {
+                return Err(c.err(key, "must hold finite numbers"));
+            }
+        }
+        if let Some(x0) = &ss.initial_state {
+            c.length("controller.state_space.initial_state", x0, n, "one value per state (the rows of a)")?;
+            if x0.iter().any(|v| !v.is_finite()) {
+                return Err(c.err("controller.state_space.initial_state", "must hold finite numbers"));
+            }
+        }
+        if n > 32 {
+            return Err(c.err("controller.state_space.a", format!("at most 32 states, found {n}")));
+        }
+        if p == 0 || m == 0 {
+            return Err(c.err("controller.state_space.joints", "needs at least one input and one output"));
+        }
+        for name in &ss.inputs {
+            if crate::control::state_space::Signal::parse(name).is_none() {
+                return Err(c.err(
+                    "controller.state_space.inputs",
+                    format!("unknown signal \"{name}\": one of {}", crate::control::state_space::Signal::NAMES.join(", ")),
+                ));
+            }
+        }
+        if ss.inputs.iter().any(|s| s.starts_with("ref_")) && ss.reference.is_none() {
+            return Err(c.err("controller.state_space.reference", "the ref_* inputs need an angle file here"));
+        }
+        if let Some(j) = ss.joints.iter().find(|j| !(1..=2).contains(*j)) {
+            return Err(c.err("controller.state_space.joints", format!("each output drives joint 1 or 2, found {j}")));
+        }
+        c.positive("controller.state_space.deflection_filter_hz", ss.deflection_filter_hz)?;
+        c.positive("controller.state_space.deflection_filter_damping", ss.deflection_filter_damping)?;
+    } else if k.kind == "state-space" {
+        return Err(c.err("controller.kind", "\"state-space\" needs a [controller.state_space] table with a, b, c, d, inputs, joints"));
+    }
+    if k.kind == "state-space" && k.rate_hz == 0.0 {
+        return Err(c.err("controller.rate_hz", "must be > 0 for controller.kind = \"state-space\": the matrices are discrete, sampled at this rate"));
+    }
     if k.kind == "pd" && k.pd.press && k.pd.stiffness[1] == 0.0 {
         return Err(c.err("controller.pd.stiffness", "kp2 must be > 0 with controller.pd.press = true: the set force is kp2 times the elbow offset"));
+    }
+
+    if let Some(act) = &s.actuator {
+        for (key, v, what) in [("actuator.torque_constant", &act.torque_constant, "Kt1, Kt2 (N m/A)"), ("actuator.current_limit", &act.current_limit, "I1, I2 (A)")] {
+            c.length(key, v, 2, what)?;
+            if v.iter().any(|x| !(x.is_finite() && *x > 0.0)) {
+                return Err(c.err(key, format!("must be finite and > 0, found {v:?}")));
+            }
+        }
     }
 
     let init = &s.initial;
@@ -1361,8 +1526,11 @@ const TABLES: &[&str] =
     "controller.impedance",
     "controller.force_pi",
     "controller.pd",
+    "controller.servo",
+    "controller.state_space",
     "initial",
     "sim",
+    "actuator",
 ];
 
 /// Refuses a section written as anything but a table. serde would accept an array

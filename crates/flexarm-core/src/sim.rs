@@ -90,6 +90,10 @@ pub struct Plant {
     pub control: Box<dyn Controller>,
     /// Controller evaluated continuously (rate_hz = 0) instead of held.
     pub continuous: bool,
+    /// Largest torque magnitude each joint's actuator gives, N m: the `[actuator]`
+    /// section's `torque_constant * current_limit` (infinite without one). The
+    /// law's torques are clipped to it before they are applied.
+    pub torque_limit: [f64; 2],
     /// Coulomb friction of the surface ([`Friction::NONE`]: frictionless, and none
     /// of the friction code runs).
     pub friction: Friction,
@@ -171,6 +175,13 @@ impl LastEval {
     }
 }
 
+/// `tau` clipped to `[-limit_i, limit_i]` per joint (the actuator's saturation);
+/// the identity (the same bits) for an infinite limit.
+#[inline]
+pub fn saturate(tau: [f64; 2], limit: [f64; 2]) -> [f64; 2] {
+    [0, 1].map(|i| if limit[i].is_finite() { tau[i].clamp(-limit[i], limit[i]) } else { tau[i] })
+}
+
 impl Plant {
     /// A plant for `model` with zero torque, no surface, no controller.
     pub fn new(model: Model) -> Self {
@@ -187,6 +198,7 @@ impl Plant {
             contact: ContactForce::default(),
             control: registry::zero_torque(),
             continuous: false,
+            torque_limit: [f64::INFINITY; 2],
             friction: Friction::NONE,
             tangential: Tangential::default(),
             pending: None,
@@ -328,7 +340,7 @@ impl Plant {
                 normal_force: self.contact.normal_force,
                 in_contact: self.mode != ContactMode::Free,
             };
-            self.tau = self.control.continuous_torque(&self.model, &s)?;
+            self.tau = saturate(self.control.continuous_torque(&self.model, &s)?, self.torque_limit);
         }
         self.model.dynamics_into(&mut self.data, y, self.tau, None, dydt)?;
         self.contact = ContactForce::default();
@@ -904,6 +916,9 @@ impl Simulator {
         sim.initial_control = control.clone();
         sim.plant.control = control;
         sim.plant.continuous = continuous;
+        if let Some(act) = &f.actuator {
+            sim.plant.torque_limit = [0, 1].map(|i| act.torque_constant[i] * act.current_limit[i]);
+        }
         sim.restart()?;
         Ok(sim)
     }
@@ -1290,6 +1305,7 @@ impl Simulator {
                 reason: format!("controller: the {} law returned non-finite torques [{}, {}]", self.plant.control.name(), tau[0], tau[1]),
             });
         }
+        let tau = saturate(tau, self.plant.torque_limit);
         if self.plant.continuous {
             self.integrator.reset();
         } else if tau != self.plant.tau {

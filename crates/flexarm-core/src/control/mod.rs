@@ -26,6 +26,12 @@
 //!   force sensor), `force-pi` ([`force_pi::ForcePi`], explicit PI force control)
 //!   and `pd` ([`pd::Pd`], joint PD with gravity compensation).
 //!
+//! - `servo` ([`servo::Servo`]): a stiff joint PD along a prescribed angle
+//!   history (an angle file), to replay measured joint motion.
+//! - `state-space` ([`state_space::StateSpace`]): a general discrete state-space
+//!   controller on named sensor signals (the rig's LQR, LQG and H-infinity laws),
+//!   its outputs currents through the `[actuator]` or torques.
+//!
 //! - a residual on any of these ([`residual::Residual`],
 //!   [`Simulator::with_residual`](crate::sim::Simulator::with_residual)): the
 //!   law's torques plus torques from the caller for the same period (residual
@@ -46,6 +52,8 @@ pub mod realisable;
 pub mod realisable_surface;
 pub mod registry;
 pub mod residual;
+pub mod servo;
+pub mod state_space;
 pub mod task;
 pub mod zero;
 
@@ -64,6 +72,8 @@ pub use pd::Pd;
 pub use realisable::Realisable;
 pub use realisable_surface::RealisableSurface;
 pub use residual::Residual;
+pub use servo::Servo;
+pub use state_space::StateSpace;
 pub use zero::ZeroTorque;
 
 /// One sensor sample: what a law sees at the start of a control period. Every

@@ -7,8 +7,9 @@ use super::pd::PdGains;
 use super::task::{Task, TaskConfig};
 use super::{
     elbow_branch, Controller, ControllerConfig, External, ForcePi, Hybrid, Impedance, LambdaForm, Literal, Pd, Realisable,
-    RealisableSurface, ZeroTorque,
+    RealisableSurface, Servo, ZeroTorque,
 };
+use crate::angle_file::AngleHistory;
 use crate::constraint::{JointConstraint, Surface};
 use crate::error::Error;
 use crate::model::Model;
@@ -32,6 +33,8 @@ pub fn from_scenario(scenario: &Scenario, model: &Model, surface: Option<Surface
             }
             Ok(Box::new(External::new(lambda_form)))
         }
+        "servo" => servo(scenario),
+        "state-space" => state_space(scenario),
         kind @ ("hybrid" | "impedance" | "force-pi" | "pd") => {
             let Some(surface) = surface else {
                 return Err(scenario
@@ -185,6 +188,76 @@ fn realisable_on_surface(
     let (a, _) = scenario.initial_state();
     let branch = elbow_branch(&k.elbow, a[1]);
     Ok(Box::new(RealisableSurface::new(model, config, surface, branch, offset, rate)))
+}
+
+/// The servo of `[controller.servo]`: its angle file read (relative to the
+/// scenario file's directory) and checked to cover the run. A bad file is an error
+/// on `controller.servo.reference` naming the file, line and column.
+fn servo(scenario: &Scenario) -> Result<Box<dyn Controller>, Error> {
+    let key = "controller.servo.reference";
+    let Some(sv) = &scenario.file.controller.servo else {
+        return Err(scenario.error_at("controller.kind", "\"servo\" needs a [controller.servo] table").into());
+    };
+    let history = angle_file(scenario, key, &sv.reference)?;
+    Ok(Box::new(Servo::new(
+        history,
+        [sv.stiffness[0], sv.stiffness[1]],
+        [sv.damping[0], sv.damping[1]],
+        lambda_form(scenario),
+    )))
+}
+
+/// An angle file named in the scenario at `key`, relative to the scenario file's
+/// directory, read and checked to cover the run.
+fn angle_file(scenario: &Scenario, key: &str, name: &str) -> Result<AngleHistory, Error> {
+    let mut path = std::path::PathBuf::from(name);
+    if path.is_relative() {
+        if let Some(dir) = scenario.path.as_deref().and_then(|p| std::path::Path::new(p).parent()) {
+            path = dir.join(path);
+        }
+    }
+    let history = AngleHistory::load(&path).map_err(|e| Error::from(scenario.error_at(key, e.to_string())))?;
+    history
+        .check_covers(0.0, scenario.file.sim.duration)
+        .map_err(|e| Error::from(scenario.error_at(key, e.with_file(path.display().to_string()).to_string())))?;
+    Ok(history)
+}
+
+/// The state-space law of `[controller.state_space]`, its outputs currents through
+/// the `[actuator]`'s torque constants when there is one.
+fn state_space(scenario: &Scenario) -> Result<Box<dyn Controller>, Error> {
+    use super::state_space::{Signal, StateSpace, StateSpaceConfig};
+    let Some(ss) = &scenario.file.controller.state_space else {
+        return Err(scenario.error_at("controller.kind", "\"state-space\" needs a [controller.state_space] table").into());
+    };
+    let reference = match &ss.reference {
+        Some(name) => Some(angle_file(scenario, "controller.state_space.reference", name)?),
+        None => None,
+    };
+    let flat = |m: &Vec<Vec<f64>>| m.iter().flatten().copied().collect::<Vec<f64>>();
+    let gain = match &scenario.file.actuator {
+        Some(act) => [act.torque_constant[0], act.torque_constant[1]],
+        None => [1.0, 1.0],
+    };
+    let mut law = StateSpace::new(StateSpaceConfig {
+        a: flat(&ss.a),
+        b: flat(&ss.b),
+        c: flat(&ss.c),
+        d: flat(&ss.d),
+        n: ss.a.len(),
+        inputs: ss.inputs.iter().filter_map(|s| Signal::parse(s)).collect(),
+        joints: ss.joints.iter().map(|&j| (j - 1) as usize).collect(),
+        gain,
+        reference,
+        period: 1.0 / scenario.file.controller.rate_hz,
+        filter_wc: 2.0 * std::f64::consts::PI * ss.deflection_filter_hz,
+        filter_zeta: ss.deflection_filter_damping,
+        lambda_form: lambda_form(scenario),
+    })?;
+    if let Some(x0) = &ss.initial_state {
+        law.set_state(x0)?;
+    }
+    Ok(Box::new(law))
 }
 
 /// The zero-torque law (`controller.kind = "none"`), the plant's default.

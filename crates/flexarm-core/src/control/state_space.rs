@@ -1,0 +1,268 @@
+//! A general discrete state-space controller (`controller.kind = "state-space"`):
+//! `x[k+1] = A x[k] + B u[k]`, `y[k] = C x[k] + D u[k]`, sampled at
+//! `controller.rate_hz` (the matrices' own sample time), its input vector `u`
+//! built from named signals ([`Signal`]), its outputs driving the joints listed in
+//! `joints`. With an `[actuator]` section the outputs are currents (A), turned into
+//! torques with its torque constants (and clipped at its current limit by the
+//! plant); without one they are torques (N m). It runs the rig's LQR gains (a
+//! static `D`) and its LQG and H-infinity controllers (docs/validation.md).
+//!
+//! The deflection signals of the rig are filtered: `gauge_filtered` is the
+//! strain-gauge angle through `wc^2 / (s^2 + 2 zeta wc s + wc^2)` and
+//! `gauge_rate_filtered` through `s wc^2 / (s^2 + 2 zeta wc s + wc^2)` (the rig's
+//! deflection and deflection-rate filters, both 2 Hz, zeta 0.9 by default): one
+//! second-order filter whose two states are the two signals, discretised exactly
+//! for an input held over the control period (zero-order hold) and started at rest
+//! at the first sample's value.
+
+use super::{Controller, LambdaForm, Report, Sensors};
+use crate::angle_file::AngleHistory;
+use crate::error::Error;
+use crate::model::Model;
+
+/// The signals a state-space controller's input vector is built from (scenario
+/// names in [`Signal::NAMES`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Signal {
+    /// `theta1`, `theta2` (rad).
+    Theta(usize),
+    /// `theta1_dot`, `theta2_dot` (rad/s).
+    ThetaDot(usize),
+    /// `gauge`: the strain-gauge angle, unfiltered (rad).
+    Gauge,
+    /// `gauge_filtered`: through the deflection filter (rad).
+    GaugeFiltered,
+    /// `gauge_rate_filtered`: through the deflection-rate filter (rad/s).
+    GaugeRateFiltered,
+    /// `ref_theta1`, `ref_theta2`: the reference history's angles (rad).
+    Ref(usize),
+    /// `ref_theta1_dot`, `ref_theta2_dot`: its rates (rad/s).
+    RefDot(usize),
+    /// `zero`: 0.
+    Zero,
+}
+
+impl Signal {
+    /// The names accepted in `controller.state_space.inputs`.
+    pub const NAMES: &'static [&'static str] = &[
+        "theta1",
+        "theta2",
+        "theta1_dot",
+        "theta2_dot",
+        "gauge",
+        "gauge_filtered",
+        "gauge_rate_filtered",
+        "ref_theta1",
+        "ref_theta2",
+        "ref_theta1_dot",
+        "ref_theta2_dot",
+        "zero",
+    ];
+
+    /// The signal of a name in [`Signal::NAMES`].
+    pub fn parse(name: &str) -> Option<Self> {
+        Some(match name {
+            "theta1" => Signal::Theta(0),
+            "theta2" => Signal::Theta(1),
+            "theta1_dot" => Signal::ThetaDot(0),
+            "theta2_dot" => Signal::ThetaDot(1),
+            "gauge" => Signal::Gauge,
+            "gauge_filtered" => Signal::GaugeFiltered,
+            "gauge_rate_filtered" => Signal::GaugeRateFiltered,
+            "ref_theta1" => Signal::Ref(0),
+            "ref_theta2" => Signal::Ref(1),
+            "ref_theta1_dot" => Signal::RefDot(0),
+            "ref_theta2_dot" => Signal::RefDot(1),
+            "zero" => Signal::Zero,
+            _ => return None,
+        })
+    }
+
+    /// Whether the signal needs the reference history.
+    pub fn needs_reference(self) -> bool {
+        matches!(self, Signal::Ref(_) | Signal::RefDot(_))
+    }
+}
+
+/// The state-space law. Matrices row-major: `a` n x n, `b` n x m, `c` p x n, `d`
+/// p x m, with m inputs and p outputs.
+#[derive(Clone, Debug)]
+pub struct StateSpace {
+    a: Vec<f64>,
+    b: Vec<f64>,
+    c: Vec<f64>,
+    d: Vec<f64>,
+    n: usize,
+    inputs: Vec<Signal>,
+    /// Joint (0 or 1) each output drives.
+    joints: Vec<usize>,
+    /// Output to torque: the actuator's torque constant per joint (1 without one).
+    gain: [f64; 2],
+    reference: Option<AngleHistory>,
+    cursor: usize,
+    /// Deflection filter: its ZOH transition matrix and input vector over one
+    /// period, row-major 2 x 2 and 2.
+    filter_phi: [f64; 4],
+    filter_gamma: [f64; 2],
+    filter: Option<[f64; 2]>,
+    x: Vec<f64>,
+    u: Vec<f64>,
+    lambda_form: LambdaForm,
+}
+
+/// Settings of [`StateSpace::new`].
+#[derive(Clone, Debug)]
+pub struct StateSpaceConfig {
+    /// Row-major matrices and their sizes (n states, m inputs, p outputs).
+    pub a: Vec<f64>,
+    /// n x m.
+    pub b: Vec<f64>,
+    /// p x n.
+    pub c: Vec<f64>,
+    /// p x m.
+    pub d: Vec<f64>,
+    /// States.
+    pub n: usize,
+    /// The input vector's signals (m).
+    pub inputs: Vec<Signal>,
+    /// The joint (0 or 1) of each output (p).
+    pub joints: Vec<usize>,
+    /// Output to torque factor per joint.
+    pub gain: [f64; 2],
+    /// The reference history (needed by `ref_*` inputs).
+    pub reference: Option<AngleHistory>,
+    /// Sample period, s.
+    pub period: f64,
+    /// Deflection filter's corner (rad/s) and damping ratio.
+    pub filter_wc: f64,
+    /// Damping ratio.
+    pub filter_zeta: f64,
+    /// The log's multiplier form.
+    pub lambda_form: LambdaForm,
+}
+
+impl StateSpace {
+    /// The law (sizes checked by the scenario; here too, as an argument error).
+    pub fn new(cfg: StateSpaceConfig) -> Result<Self, Error> {
+        let (n, m, p) = (cfg.n, cfg.inputs.len(), cfg.joints.len());
+        if cfg.a.len() != n * n || cfg.b.len() != n * m || cfg.c.len() != p * n || cfg.d.len() != p * m {
+            return Err(Error::InvalidArgument(format!(
+                "state-space sizes: a {} (want {n}x{n}), b {} (want {n}x{m}), c {} (want {p}x{n}), d {} (want {p}x{m})",
+                cfg.a.len(),
+                cfg.b.len(),
+                cfg.c.len(),
+                cfg.d.len()
+            )));
+        }
+        let (phi, gamma) = filter_zoh(cfg.filter_wc, cfg.filter_zeta, cfg.period);
+        Ok(Self {
+            a: cfg.a,
+            b: cfg.b,
+            c: cfg.c,
+            d: cfg.d,
+            n,
+            inputs: cfg.inputs,
+            joints: cfg.joints,
+            gain: cfg.gain,
+            reference: cfg.reference,
+            cursor: 0,
+            filter_phi: phi,
+            filter_gamma: gamma,
+            filter: None,
+            x: vec![0.0; n],
+            u: vec![0.0; m],
+            lambda_form: cfg.lambda_form,
+        })
+    }
+
+    /// Sets the controller's state (n values).
+    pub fn set_state(&mut self, x: &[f64]) -> Result<(), Error> {
+        super::check_internal_state("state-space", x, self.n)?;
+        self.x.copy_from_slice(x);
+        Ok(())
+    }
+
+    /// The controller's state x[k] (before the coming update).
+    pub fn state(&self) -> &[f64] {
+        &self.x
+    }
+}
+
+/// Zero-order-hold discretisation over `h` s of the filter with states (y, y'):
+/// `y'' = wc^2 (u - y) - 2 zeta wc y'`: transition matrix (row-major) and input
+/// vector, from the exponential of the augmented 3 x 3 matrix.
+fn filter_zoh(wc: f64, zeta: f64, h: f64) -> ([f64; 4], [f64; 2]) {
+    let m = nalgebra::Matrix3::new(0.0, 1.0, 0.0, -wc * wc, -2.0 * zeta * wc, wc * wc, 0.0, 0.0, 0.0) * h;
+    let e = m.exp();
+    ([e[(0, 0)], e[(0, 1)], e[(1, 0)], e[(1, 1)]], [e[(0, 2)], e[(1, 2)]])
+}
+
+impl Controller for StateSpace {
+    fn name(&self) -> &str {
+        "state-space"
+    }
+
+    fn sample(&mut self, model: &Model, s: &Sensors, _dt: f64) -> Result<[f64; 2], Error> {
+        let _ = model;
+        let g = s.strain_gauge_angle;
+        // The filter's output at this sample (its state before this sample's input
+        // is taken in), started at rest at the first sample's value.
+        let f = *self.filter.get_or_insert([g, 0.0]);
+        let (r, w) = match &self.reference {
+            Some(h) => h.at(s.t, &mut self.cursor),
+            None => ([0.0; 2], [0.0; 2]),
+        };
+        for (u, sig) in self.u.iter_mut().zip(&self.inputs) {
+            *u = match *sig {
+                Signal::Theta(i) => s.a[i],
+                Signal::ThetaDot(i) => s.a_dot[i],
+                Signal::Gauge => g,
+                Signal::GaugeFiltered => f[0],
+                Signal::GaugeRateFiltered => f[1],
+                Signal::Ref(i) => r[i],
+                Signal::RefDot(i) => w[i],
+                Signal::Zero => 0.0,
+            };
+        }
+        let (n, m) = (self.n, self.u.len());
+        let mut tau = [0.0; 2];
+        for (k, &j) in self.joints.iter().enumerate() {
+            let mut y = 0.0;
+            for i in 0..n {
+                y += self.c[k * n + i] * self.x[i];
+            }
+            for i in 0..m {
+                y += self.d[k * m + i] * self.u[i];
+            }
+            tau[j] += self.gain[j] * y;
+        }
+        // x[k+1] = A x[k] + B u[k], in place through a small stack copy when n is small.
+        let mut next = [0.0; 32];
+        let buf: &mut [f64] = if n <= 32 { &mut next[..n] } else { return Err(Error::InvalidArgument("more than 32 states".into())) };
+        for i in 0..n {
+            let mut v = 0.0;
+            for j in 0..n {
+                v += self.a[i * n + j] * self.x[j];
+            }
+            for j in 0..m {
+                v += self.b[i * m + j] * self.u[j];
+            }
+            buf[i] = v;
+        }
+        self.x.copy_from_slice(buf);
+        let (p, gm) = (&self.filter_phi, &self.filter_gamma);
+        self.filter = Some([p[0] * f[0] + p[1] * f[1] + gm[0] * g, p[2] * f[0] + p[3] * f[1] + gm[1] * g]);
+        Ok(tau)
+    }
+
+    fn report(&self, _model: &Model, t: f64, _a: &[f64]) -> Report {
+        let theta_desired = match &self.reference {
+            Some(h) => {
+                let mut c = self.cursor;
+                h.at(t, &mut c).0
+            }
+            None => [0.0; 2],
+        };
+        Report { theta_desired, lambda_form: self.lambda_form, ..Report::default() }
+    }
+}
