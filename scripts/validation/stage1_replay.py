@@ -10,7 +10,7 @@ correlation, first peak after the step.
 (b) Closed loop: the rig's controllers (orr_controllers.mat: lqg_ss, hinf_ss;
 the Quanser LQR gains K1 from params_2dsfl.json) as controller.kind =
 "state-space" on the model, at 100 Hz, with the current through [actuator]
-(Ktg1 = 8.925 N m/A, 0.9 A), against the measured hub response: rise time,
+(Ktg1 = 8.925 N m/A, 0.9 A; the LQR at the rig's 500 Hz), against the measured hub response: rise time,
 overshoot, settling time, RMS error.
 
 Both with the nominal tip inertia (J12: 0.1060 kg m^2) and, labelled FITTED, the
@@ -67,6 +67,8 @@ def base_toml(p: dict, tip_inertia: float, overrides: dict | None = None) -> str
     pp = json.loads(json.dumps(p))
     if "density" in o:
         pp["material"]["density_kg_m3"]["value"] = o["density"]
+    if "E_scale" in o:
+        pp["material"]["E_Pa"]["value"] *= o["E_scale"]
     toml = q.stage1_scenario_toml(pp, tip_inertia=tip_inertia, length=length, gauge_position=gauge)
     toml = toml.replace("inertia = 0.0\n", f"inertia = {HELD_INERTIA!r}\n", 1)
     # Drop [controller] and [sim]: set by the callers.
@@ -119,14 +121,19 @@ def step_window(seg: dict) -> tuple[int, int]:
     return int(moving[0]), int(moving[-1] + 1)
 
 
-def first_peak(t: np.ndarray, y: np.ndarray, i0: int, span: float = 0.6) -> tuple[float, float]:
-    """The extreme (largest magnitude) of y within `span` s after index i0, about
-    its value at i0: (value, time after i0)."""
+def first_peak(t: np.ndarray, y: np.ndarray, i0: int, span: float = 2.0) -> tuple[float, float]:
+    """The first peak of y after index i0 (the ramp's start), about its value at
+    i0: the first local extremum whose magnitude is at least half the largest
+    within `span` s. Returns (value, time after i0)."""
     dt = t[1] - t[0]
-    k = slice(i0, min(len(y), i0 + int(span / dt)))
-    w = y[k] - y[i0]
-    j = int(np.argmax(np.abs(w)))
-    return float(w[j]), float(j * dt)
+    w = y[i0:min(len(y), i0 + int(span / dt))] - y[i0]
+    big = 0.5 * np.abs(w).max()
+    dw = np.diff(w)
+    for k in range(1, len(w) - 1):
+        if abs(w[k]) >= big and dw[k - 1] * dw[k] <= 0 and abs(w[k]) >= abs(w[k - 1]):
+            return float(w[k]), float(k * dt)
+    k = int(np.argmax(np.abs(w)))
+    return float(w[k]), float(k * dt)
 
 
 def replay_metrics(seg: dict, sim: dict) -> dict:
@@ -155,12 +162,17 @@ def controllers(p: dict) -> dict:
         c = o[key][0, 0]
         out[name] = {m: np.asarray(c[m], dtype=float) for m in "ABCD"}
         out[name]["inputs"] = ins
+        out[name]["rate_hz"] = 1.0 / float(np.ravel(o["Ts_ctrl"])[0])  # 100 Hz
     k1 = np.asarray(p["controller_quanser_lqr"]["K1"], dtype=float)
     # Im = -K1 (X - X_ref), X_ref = [ref, 0, 0, 0]: a static gain on
     # [X; ref] (no controller state).
     out["lqr_quanser"] = {"A": np.zeros((0, 0)), "B": np.zeros((0, 5)), "C": np.zeros((1, 0)),
                           "D": np.concatenate([-k1, [k1[0]]])[None, :],
-                          "inputs": '["theta2", "gauge_filtered", "theta2_dot", "gauge_rate_filtered", "ref_theta2"]'}
+                          "inputs": '["theta2", "gauge_filtered", "theta2_dot", "gauge_rate_filtered", "ref_theta2"]',
+                          # Quanser's continuous LQR design runs at the rig's 500 Hz; at 100 Hz
+                          # its hub-rate gain (K1[2] Ktg1 = 19.5 N m s/rad on the 0.064 kg m^2
+                          # hub) would be unstable (kd T / J = 3.1 > 2).
+                          "rate_hz": 500.0}
     return out
 
 
@@ -204,7 +216,7 @@ torque_constant = [1.0, {ktg!r}]
 current_limit = [1.0, {CURRENT_LIMIT!r}]
 [controller]
 kind = "state-space"
-rate_hz = 100.0
+rate_hz = {ctrl["rate_hz"]!r}
 [controller.state_space]
 a = {mat(a)}
 b = {mat(b)}
@@ -329,26 +341,33 @@ def sensitivity(p: dict, segs: dict, ctrls: dict, tmp: Path, ktg: float, j_nom: 
              ("gauge 1 cm from the clamp", {"gauge_position": 0.01}, j_nom),
              ("clamp 1 cm behind the gauge", {"length": l + 0.01, "gauge_position": 0.01}, j_nom),
              ("J_tip -10 %", {}, 0.9 * j_nom), ("J_tip +10 %", {}, 1.1 * j_nom),
-             ("J_tip from J12_cad", {}, p["stage2_body_on_link1_tip"]["J_tip_about_link1_tip_kgm2"]["value"][1])]
+             ("J_tip from J12_cad", {}, p["stage2_body_on_link1_tip"]["J_tip_about_link1_tip_kgm2"]["value"][1]),
+             ("EI -10 %", {"E_scale": 0.9}, j_nom),
+             # The sources' experimental strip stiffness: Ks1_exp = 27.0 against 3 EI / L = 39.957 N m/rad.
+             ("EI x 27.0 / 39.957 (Ks1_exp)", {"E_scale": 27.0 / 39.957}, j_nom)]
     picks = {c: [x for x in ss if "_10deg" in x[0] and "neg" not in x[0]][:1] for c, ss in segs.items()}
     rows = []
     for name, o, jt in cases:
         toml0 = base_toml(p, jt, o)
-        full = q.stage1_scenario_toml(p, tip_inertia=jt, length=o.get("length"), gauge_position=o.get("gauge_position", 0.0))
+        pp = json.loads(json.dumps(p))
         if "density" in o:
-            pp = json.loads(json.dumps(p))
             pp["material"]["density_kg_m3"]["value"] = o["density"]
-            full = q.stage1_scenario_toml(pp, tip_inertia=jt)
+        if "E_scale" in o:
+            pp["material"]["E_Pa"]["value"] *= o["E_scale"]
+        full = q.stage1_scenario_toml(pp, tip_inertia=jt, length=o.get("length"), gauge_position=o.get("gauge_position", 0.0))
         f = q.stage1_frequencies(full)["hub_held"]["f_hz"]
-        nr, ov = [], None
+        nr, pr, ov = [], [], None
         for c, pk in picks.items():
             for fname, seg in pk:
                 sim = servo_run(toml0, seg, tmp, f"sens_{c}")
-                nr.append(replay_metrics(seg, sim)["nrms"])
+                rm = replay_metrics(seg, sim)
+                nr.append(rm["nrms"])
+                pr.append(rm["peak_ratio"])
                 if c == "lqg":
                     cl = closed_loop_run(toml0, ctrls["lqg"], seg, tmp, "sens_cl", ktg)
                     ov = step_metrics(seg["t"], cl["hub"], seg["ref"])["overshoot_pct"]
-        rows.append({"case": name, "f_held_hz": f, "replay_nrms_mean": float(np.mean(nr)), "lqg_overshoot_pct": ov})
+        rows.append({"case": name, "f_held_hz": f, "replay_nrms_mean": float(np.mean(nr)),
+                     "replay_peak_ratio_mean": float(np.mean(pr)), "lqg_overshoot_pct": ov})
     return rows
 
 
@@ -381,6 +400,7 @@ def report(res: dict) -> None:
         print("\nSensitivity (one at a time):")
         for r in res["sensitivity"]:
             print(f"  {r['case']:32} f_held {r['f_held_hz']:.3f} Hz, replay nrms {r['replay_nrms_mean']:.3f}, "
+                  f"peak ratio {r['replay_peak_ratio_mean']:.2f}, "
                   f"lqg overshoot {r['lqg_overshoot_pct']:.1f} %")
 
 

@@ -194,7 +194,7 @@ def test_an_unknown_key_gets_the_file_wording(choi):
     ("surface.radius", True, "invalid type: boolean `true`, expected a number"),
     ("surface.radius", [0.5], "invalid type: sequence, expected a number"),
     ("surface.shape", 3, "invalid type: integer `3`, expected a string"),
-    ("controller.kind", "pid", "must be one of \"none\", \"hamiltonian\", \"hamiltonian-literal\", \"external\", \"hybrid\", \"impedance\", \"force-pi\", \"pd\", found \"pid\""),
+    ("controller.kind", "pid", "must be one of \"none\", \"hamiltonian\", \"hamiltonian-literal\", \"external\", \"hybrid\", \"impedance\", \"force-pi\", \"pd\", \"servo\", \"state-space\", found \"pid\""),
     ("controller.ki", [1.0, 2.0], "must have 4 values (one gain per constraint function), found 2"),
     ("controller.ki", np.zeros((2, 2)), "invalid type: sequence, expected a number"),
     ("contact.restitution", 1.5, "must be in 0..=1, found 1.5"),
