@@ -143,7 +143,15 @@ def replay_metrics(seg: dict, sim: dict) -> dict:
     pm, tm = first_peak(t, m, i0)
     ps, ts = first_peak(t, s, i0)
     step = abs(seg["ref"][-1] - seg["ref"][0])
-    return {"nrms": float(np.sqrt(np.mean(e ** 2)) / np.sqrt(np.mean((m - m.mean()) ** 2))),
+    # The ringing's frequency 1 s after the ramp's end, by zero crossings as in section 3.
+    _, i1 = step_window(seg)
+    k = slice(i1 + int(round(1.0 / (t[1] - t[0]))), None)
+    f_ring = {}
+    for name, y in (("meas", m), ("sim", s)):
+        yy = y[k] - y[k].mean()
+        f_ring[name] = q.zero_crossing_frequency(t[k], yy, threshold=0.3 * float(np.std(yy)))[0]
+    return {"f_ring_meas_hz": f_ring["meas"], "f_ring_sim_hz": f_ring["sim"],
+            "nrms": float(np.sqrt(np.mean(e ** 2)) / np.sqrt(np.mean((m - m.mean()) ** 2))),
             "corr": float(np.corrcoef(m, s)[0, 1]),
             "peak_meas_deg": np.degrees(pm), "peak_sim_deg": np.degrees(ps), "peak_ratio": ps / pm if pm else float("nan"),
             "peak_t_meas": tm, "peak_t_sim": ts,
@@ -384,7 +392,8 @@ def report(res: dict) -> None:
             x = [r for r in rr if r["controller"] == c]
             if x:
                 print(f"  {c}: nrms {np.mean([r['nrms'] for r in x]):.3f}, corr {np.mean([r['corr'] for r in x]):.3f}, "
-                      f"peak ratio {np.mean([r['peak_ratio'] for r in x]):.2f}")
+                      f"peak ratio {np.mean([r['peak_ratio'] for r in x]):.2f}, ringing after the step: model "
+                      f"{np.nanmean([r['f_ring_sim_hz'] for r in x]):.3f} Hz, measured {np.nanmean([r['f_ring_meas_hz'] for r in x]):.3f} Hz")
     print("\nMeasured hub response:")
     for c, ms in res["measured"].items():
         for m in ms:
