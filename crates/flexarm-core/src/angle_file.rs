@@ -164,7 +164,8 @@ impl AngleHistory {
         let s = (t - times[k]) / h;
         let (s2, s3) = (s * s, s * s * s);
         let (h00, h10, h01, h11) = (2.0 * s3 - 3.0 * s2 + 1.0, s3 - 2.0 * s2 + s, -2.0 * s3 + 3.0 * s2, s3 - s2);
-        let (d00, d10, d01, d11) = (6.0 * s2 - 6.0 * s, 3.0 * s2 - 4.0 * s + 1.0, -6.0 * s2 + 6.0 * s, 3.0 * s2 - 2.0 * s);
+        let (d00, d10, d01, d11) =
+            (6.0 * s2 - 6.0 * s, 3.0 * s2 - 4.0 * s + 1.0, -6.0 * s2 + 6.0 * s, 3.0 * s2 - 2.0 * s);
         let mut th = [0.0; 2];
         let mut w = [0.0; 2];
         for j in 0..2 {
@@ -222,9 +223,15 @@ mod tests {
     fn errors_name_file_line_and_column() {
         let e = AngleHistory::parse_csv("t,theta1,tau_2\n0,0,0\n", "r.csv").unwrap_err();
         assert_eq!((e.line, e.column), (Some(1), Some(10)));
-        assert!(e.message.contains("unknown column `tau_2`") && e.message.contains("t, theta1, theta2 (s, rad, rad)"), "{e}");
+        assert!(
+            e.message.contains("unknown column `tau_2`") && e.message.contains("t, theta1, theta2 (s, rad, rad)"),
+            "{e}"
+        );
         let e = AngleHistory::parse_csv("t,theta1,theta2\n0,0,0\n0,1,1\n", "r.csv").unwrap_err();
-        assert_eq!(e.to_string(), "r.csv:3:1: column `t`: times must increase strictly, found t = 0 s after t = 0 s on line 2");
+        assert_eq!(
+            e.to_string(),
+            "r.csv:3:1: column `t`: times must increase strictly, found t = 0 s after t = 0 s on line 2"
+        );
         let e = AngleHistory::parse_csv("t,theta1,theta2\n", "r.csv").unwrap_err();
         assert!(e.message.contains("`t, theta1, theta2` (s, rad, rad)"), "{e}");
         let h = AngleHistory::parse_csv("t,theta1,theta2\n0.5,0,0\n1,0,0\n", "r.csv").unwrap();
@@ -234,6 +241,9 @@ mod tests {
         assert_eq!(e.line, Some(3));
         assert!(h.check_covers(0.5, 1.0).is_ok());
         let e = AngleHistory::load(Path::new("/nonexistent/ref.csv")).unwrap_err();
-        assert!(e.to_string().starts_with("/nonexistent/ref.csv: cannot read the file") && e.message.contains("theta1"), "{e}");
+        assert!(
+            e.to_string().starts_with("/nonexistent/ref.csv: cannot read the file") && e.message.contains("theta1"),
+            "{e}"
+        );
     }
 }

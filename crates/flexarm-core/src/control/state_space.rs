@@ -238,7 +238,8 @@ impl Controller for StateSpace {
         }
         // x[k+1] = A x[k] + B u[k], in place through a small stack copy when n is small.
         let mut next = [0.0; 32];
-        let buf: &mut [f64] = if n <= 32 { &mut next[..n] } else { return Err(Error::InvalidArgument("more than 32 states".into())) };
+        let buf: &mut [f64] =
+            if n <= 32 { &mut next[..n] } else { return Err(Error::InvalidArgument("more than 32 states".into())) };
         for i in 0..n {
             let mut v = 0.0;
             for j in 0..n {
