@@ -635,8 +635,10 @@ pub fn linearize_locked(model: &Model, a: &[f64], a_dot: &[f64], tau: [f64; 2], 
         }
         cm[4 * nx + k] = jac[i];
         cm[5 * nx + k] = jac[d + i];
-        if i >= 2 {
-            cm[6 * nx + k] = model.beam.tip[i - 2];
+        // Link 2's tip deflection: its modes follow link 1's (n1 = 0 when rigid).
+        let n1 = model.link1_modes();
+        if i >= 2 + n1 {
+            cm[6 * nx + k] = model.beam.tip[i - 2 - n1];
         }
     }
     let mat = nalgebra::DMatrix::from_row_slice(nx, nx, &am);

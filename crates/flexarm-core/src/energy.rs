@@ -99,7 +99,7 @@ pub fn power(model: &Model, v: &[f64], tau: [f64; 2], contact: &ContactForce, to
     if torque {
         p.work_torque = tau[0] * v[0] + tau[1] * v[1];
     }
-    if model.params.damping_ratio != 0.0 {
+    if model.has_modal_damping() {
         let dmat = model.damping_matrix();
         let vq = &v[2..];
         let mut s = 0.0;

@@ -75,6 +75,37 @@ pub struct ArmParams {
     /// Position of link 2's strain gauge, m from the clamp (0 <= x_g < l2): where
     /// [`Model::strain_gauge_angle`] reads the curvature (0: at the clamp).
     pub gauge_position: f64,
+    /// Link 1 as a flexible beam (`[arm.link1]` with `modes`): `None` is the rigid
+    /// link 1 of the paper, bit for bit. With `Some`, the coordinates are
+    /// `a = [theta1, theta2, q1 (link 1's modes), q2 (link 2's modes)]`, link 2's
+    /// base moves and turns with link 1's tip deflection and slope, and
+    /// [`ArmParams::link1`]'s `mass`, `inertia` and `com` describe an extra rigid
+    /// body fixed to link 1's root frame (e.g. joint 1's clamp; all 0 for a bare
+    /// beam). docs/model.md, "Flexible link 1".
+    pub link1_beam: Option<Link1Beam>,
+}
+
+/// Link 1 as a uniform Euler-Bernoulli beam clamped at joint 1, SI units. Its
+/// length is [`Link1Params::length`]; its tip body, in the clamped-mass
+/// eigenproblem, is the whole distal load lumped at joint 2 (mass `m_h + m2`,
+/// rotary inertia `J_h + J2` about joint 2, see docs/model.md).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Link1Beam {
+    /// Density rho, kg/m^3.
+    pub density: f64,
+    /// Cross-section area A, m^2.
+    pub area: f64,
+    /// Second moment of area I, m^4.
+    pub area_moment: f64,
+    /// Young's modulus E, Pa.
+    pub youngs_modulus: f64,
+    /// Number of assumed modes n1 (1..=MAX_MODES).
+    pub modes: usize,
+    /// Boundary condition of link 1's eigenproblem (clamped-mass: the distal load
+    /// at the tip; clamped-free: none).
+    pub boundary: crate::beam::Boundary,
+    /// Modal damping ratio of link 1's modes, dimensionless.
+    pub damping_ratio: f64,
 }
 
 impl ArmParams {
@@ -101,6 +132,7 @@ impl ArmParams {
             joint_damping: [0.0; 2],
             geometric_stiffening: false,
             gauge_position: 0.0,
+            link1_beam: None,
         }
     }
 }
@@ -132,6 +164,28 @@ pub struct Model {
     block: Block,
     /// `(l2 / 3) phi_j''(x_g)`: the strain-gauge angle per unit q_j, n, rad/m.
     gauge: Vec<f64>,
+    /// Flexible link 1 (None: rigid, the paper's model and its fast paths).
+    flex: Option<Box<Flex1>>,
+    /// Any modal damping (either link's damping ratio > 0).
+    modal_damping: bool,
+}
+
+/// Constants of a flexible link 1 (see docs/model.md, "Flexible link 1").
+#[derive(Clone, Debug)]
+struct Flex1 {
+    /// Link 1's modes: `beam.tip` = psi(l1), `beam.tip_slope` = psi'(l1), `beam.k` = K1.
+    beam: BeamModes,
+    /// n1.
+    n1: usize,
+    /// `int_0^l1 rho1 A1 psi psi^T dx`, the bare beam's modal mass, n1 x n1, kg.
+    c1: Vec<f64>,
+    /// `int_0^l1 rho1 A1 x psi dx`, n1, kg m.
+    b1: Vec<f64>,
+    /// `rho1 A1 l1^3 / 3 + I1 + m1 r1^2`: the bare beam's and the root body's
+    /// inertia about joint 1, kg m^2.
+    j1: f64,
+    /// The distal load's mass `m_h + m2`, kg.
+    md: f64,
 }
 
 /// Constants of the block elimination of M by its constant modal block C, built
@@ -224,6 +278,58 @@ impl Block {
     }
 }
 
+impl Flex1 {
+    /// Link 1's modes with the distal load (mass `md`, inertia `jd` about joint 2)
+    /// in the clamped-mass eigenproblem, and the bare beam's integrals.
+    fn new(p: &ArmParams, fb: &Link1Beam, jd: f64, md: f64) -> Result<Self, Error> {
+        let l = p.link1.length;
+        let bp = BeamParams {
+            length: l,
+            density: fb.density,
+            area: fb.area,
+            area_moment: fb.area_moment,
+            youngs_modulus: fb.youngs_modulus,
+            tip_mass: md,
+            tip_inertia: jd,
+            modes: fb.modes,
+            boundary: fb.boundary,
+        };
+        let beam = BeamModes::new(&bp)?;
+        let n1 = beam.len();
+        let rho_a = bp.mass_per_length();
+        let quad = crate::beam::Quadrature::new(l, 64, 16);
+        let mut c1 = vec![0.0; n1 * n1];
+        let mut b1 = vec![0.0; n1];
+        for i in 0..n1 {
+            b1[i] = rho_a * quad.integrate(|x| x * beam.modes[i].phi(x));
+            for k in i..n1 {
+                let v = rho_a * quad.integrate(|x| beam.modes[i].phi(x) * beam.modes[k].phi(x));
+                c1[i * n1 + k] = v;
+                c1[k * n1 + i] = v;
+            }
+        }
+        let l1 = &p.link1;
+        let j1 = rho_a * l.powi(3) / 3.0 + l1.inertia + l1.mass * l1.com * l1.com;
+        Ok(Self { beam, n1, c1, b1, j1, md })
+    }
+}
+
+/// The configuration scalars of M(a) with a flexible link 1.
+#[derive(Clone, Copy, Debug, Default)]
+struct FlexConfig {
+    /// sin and cos of `alpha = theta2 + psi'(l1).q1`, link 2's angle to link 1's root frame.
+    sa: f64,
+    ca: f64,
+    /// Link 1's tip deflection `u = psi(l1).q1`, m.
+    u: f64,
+    /// `A.q2`, kg m.
+    aq: f64,
+    /// `Jq = J2 + J_h + q2^T Cd q2`, kg m^2.
+    jq: f64,
+    /// `j1 + q1^T C1 q1 + md (l1^2 + u^2)`, kg m^2.
+    k11: f64,
+}
+
 /// sin and cos of theta1 and of theta12 = theta1 + theta2.
 #[derive(Clone, Copy, Debug)]
 struct Trig {
@@ -262,13 +368,16 @@ pub struct Data {
     v: Vec<f64>,
     /// `C q` at the last factorised `a`, n.
     cq: Vec<f64>,
+    /// Cholesky factor of M (flexible link 1 only; empty otherwise), d x d.
+    chol: Vec<f64>,
 }
 
 impl Data {
     /// Workspace for `model`.
     pub fn new(model: &Model) -> Self {
         let d = model.dof();
-        Self { m: vec![0.0; d * d], factor: Factor::default(), v: vec![0.0; d], cq: vec![0.0; model.n] }
+        let chol = if model.flex.is_some() { vec![0.0; d * d] } else { Vec::new() };
+        Self { m: vec![0.0; d * d], factor: Factor::default(), v: vec![0.0; d], cq: vec![0.0; model.n], chol }
     }
 
     /// The velocity `a_dot = M^-1 p` of the last [`Model::dynamics_into`] or
@@ -283,6 +392,7 @@ impl Data {
         self.factor = src.factor;
         self.v.copy_from_slice(&src.v);
         self.cq.copy_from_slice(&src.cq);
+        self.chol.copy_from_slice(&src.chol);
     }
 
     /// `(sin theta2, cos theta2)` of the last factorised `a`.
@@ -343,17 +453,67 @@ impl Model {
             beam.cd.clone()
         };
         let gauge = beam.modes.iter().map(|m| params.link2.length / 3.0 * m.eval(params.gauge_position)[2]).collect();
-        Ok(Self { params, beam, n, j1, j2, sx, g1, damping, cr, block, gauge })
+        let mut modal_damping = params.damping_ratio != 0.0;
+        let flex = match &params.link1_beam {
+            None => None,
+            Some(fb) => {
+                let f = Flex1::new(&params, fb, j2, params.hub_mass + m2)?;
+                // Block-diagonal modal damping over [q1, q2].
+                let (n1, nm) = (f.n1, f.n1 + n);
+                let mut dm = vec![0.0; nm * nm];
+                for (i, m) in f.beam.modes.iter().enumerate() {
+                    dm[i * nm + i] = 2.0 * fb.damping_ratio * m.omega * f.beam.params.beam_mass();
+                }
+                for j in 0..n {
+                    for k in 0..n {
+                        dm[(n1 + j) * nm + n1 + k] = damping[j * n + k];
+                    }
+                }
+                damping = dm;
+                modal_damping |= fb.damping_ratio != 0.0;
+                Some(Box::new(f))
+            }
+        };
+        Ok(Self { params, beam, n, j1, j2, sx, g1, damping, cr, block, gauge, flex, modal_damping })
     }
 
-    /// Number of modes n.
+    /// Number of modal coordinates, `n1 + n2` (n2 = link 2's modes, n1 = link 1's,
+    /// 0 for a rigid link 1): the length of `a[2..]`.
     pub fn modes(&self) -> usize {
+        self.n1() + self.n
+    }
+
+    /// Number of link 2's modes n2; its modal coordinates are `a[2 + n1..]`.
+    pub fn link2_modes(&self) -> usize {
         self.n
     }
 
-    /// Number of generalised coordinates d = 2 + n.
+    /// Number of link 1's modes n1 (0: rigid link 1); its modal coordinates are `a[2..2 + n1]`.
+    pub fn link1_modes(&self) -> usize {
+        self.n1()
+    }
+
+    #[inline]
+    fn n1(&self) -> usize {
+        match &self.flex {
+            None => 0,
+            Some(f) => f.n1,
+        }
+    }
+
+    /// True when either link has modal damping (a damping ratio > 0).
+    pub fn has_modal_damping(&self) -> bool {
+        self.modal_damping
+    }
+
+    /// Link 1's modes when it is flexible.
+    pub fn link1_beam(&self) -> Option<&BeamModes> {
+        self.flex.as_ref().map(|f| &f.beam)
+    }
+
+    /// Number of generalised coordinates d = 2 + n1 + n2.
     pub fn dof(&self) -> usize {
-        2 + self.n
+        2 + self.modes()
     }
 
     /// Natural frequencies of link 2's eigenproblem, rad/s (n).
@@ -376,6 +536,9 @@ impl Model {
     /// Writes the inertia matrix M(a) ((2+n) x (2+n), row-major, kg m^2 / kg m / kg
     /// blocks) into `out`. `a` has length d, `out` d*d; unchecked (hot path).
     pub fn mass_matrix_into(&self, a: &[f64], out: &mut [f64]) {
+        if let Some(f) = &self.flex {
+            return self.flex_mass_matrix_into(f, a, out);
+        }
         let d = self.dof();
         let n = self.n;
         let l1 = self.params.link1.length;
@@ -414,6 +577,16 @@ impl Model {
 
     /// [`Model::joint_terms`] with `(sin theta2, cos theta2)` given. Unchecked.
     pub fn joint_terms_trig(&self, a: &[f64], v: &[f64], s2: f64, c2: f64) -> ([f64; 3], [f64; 2]) {
+        if let Some(f) = &self.flex {
+            let d = self.dof();
+            let mut m = [0.0; MAX_DOF * MAX_DOF];
+            self.flex_mass_matrix_into(f, a, &mut m[..d * d]);
+            let (mut mdv, mut w, mut dv) = ([0.0; MAX_DOF], [0.0; MAX_DOF], [0.0; MAX_DOF]);
+            self.flex_mass_matrix_rate_times_into(f, a, v, &mut mdv[..d]);
+            self.flex_quadratic_partials(f, a, v, &mut w[..d]);
+            self.potential_gradient_into(a, &mut dv[..d]);
+            return ([m[0], m[1], m[d + 1]], [mdv[0] - 0.5 * w[0] + dv[0], mdv[1] - 0.5 * w[1] + dv[1]]);
+        }
         let n = self.n;
         let l1 = self.params.link1.length;
         let (q, vq) = (&a[2..], &v[2..]);
@@ -443,6 +616,9 @@ impl Model {
     /// Writes `dM/da_k` at `a` ((2+n) x (2+n) row-major) into `out`, in closed form.
     /// M does not depend on theta1, so `k = 0` gives zeros. Unchecked (hot path).
     pub fn mass_matrix_partial_into(&self, a: &[f64], k: usize, out: &mut [f64]) {
+        if let Some(f) = &self.flex {
+            return self.flex_mass_matrix_partial_into(f, a, k, out);
+        }
         let d = self.dof();
         let n = self.n;
         let l1 = self.params.link1.length;
@@ -474,6 +650,9 @@ impl Model {
     /// N m and N) into `out`, in closed form: the velocity-product term of
     /// `d/dt (M a_dot)`. Unchecked (hot path of the contact stage).
     pub fn mass_matrix_rate_times_into(&self, a: &[f64], v: &[f64], out: &mut [f64]) {
+        if let Some(f) = &self.flex {
+            return self.flex_mass_matrix_rate_times_into(f, a, v, out);
+        }
         let (s2, c2) = a[1].sin_cos();
         let n = self.n;
         let (q, vq) = (&a[2..], &v[2..]);
@@ -491,6 +670,9 @@ impl Model {
     /// [`Model::factor_mass_matrix`]). Unchecked (hot path of the contact stage).
     #[inline]
     pub fn mass_matrix_rate_times_factored_into(&self, data: &Data, _a: &[f64], v: &[f64], out: &mut [f64]) {
+        if let Some(f) = &self.flex {
+            return self.flex_mass_matrix_rate_times_into(f, _a, v, out);
+        }
         let f = &data.factor;
         // q^T C v_q = (C q).v_q, C symmetric.
         let qcv = dot(&data.cq, &v[2..]);
@@ -533,6 +715,9 @@ impl Model {
     /// complement `S = M_jj - M_jq C^-1 M_qj` (see `Block`).
     #[inline]
     pub fn solve_factored(&self, data: &Data, x: &mut [f64]) {
+        if self.flex.is_some() {
+            return cholesky_solve_in_place(&data.chol, self.dof(), x);
+        }
         let n = self.n;
         let f = &data.factor;
         let bk = &self.block;
@@ -561,6 +746,14 @@ impl Model {
     /// precomputed `C^-1 phi(l2)`. Equal to `solve_factored` to rounding.
     #[inline]
     pub fn solve_elbow_tip_factored(&self, data: &Data, g1: f64, g_de: f64, x: &mut [f64]) {
+        if let Some(fl) = &self.flex {
+            x.fill(0.0);
+            x[1] = g1;
+            for (xi, t) in x[2 + fl.n1..].iter_mut().zip(&self.beam.tip) {
+                *xi = g_de * t;
+            }
+            return self.solve_factored(data, x);
+        }
         let f = &data.factor;
         let bk = &self.block;
         // y = C^-1 (g_de phi) = g_de C^-1 phi; right-hand side in (theta1, theta12).
@@ -579,6 +772,17 @@ impl Model {
     /// Factorises M(a) into `data` (for [`Model::solve_factored`]).
     #[inline]
     pub fn factor_mass_matrix(&self, data: &mut Data, a: &[f64]) -> Result<(), Error> {
+        if let Some(f) = &self.flex {
+            let d = self.dof();
+            self.flex_mass_matrix_into(f, a, &mut data.chol);
+            if !cholesky_in_place(&mut data.chol, d) {
+                return Err(Error::SingularInertia);
+            }
+            let (s2, c2) = a[1].sin_cos();
+            mat_vec(&self.cr, self.n, self.n, &a[2 + f.n1..], &mut data.cq);
+            data.factor = Factor { s2, c2, ..Factor::default() };
+            return Ok(());
+        }
         let n = self.n;
         let l1 = self.params.link1.length;
         let bk = &self.block;
@@ -605,22 +809,44 @@ impl Model {
     pub fn stiffness_matrix(&self) -> Vec<f64> {
         let d = self.dof();
         let n = self.n;
+        let n1 = self.n1();
         let mut k = vec![0.0; d * d];
+        if let Some(f) = &self.flex {
+            for j in 0..n1 {
+                for i in 0..n1 {
+                    k[(2 + j) * d + 2 + i] = f.beam.k[j * n1 + i];
+                }
+            }
+        }
         for j in 0..n {
             for i in 0..n {
-                k[(2 + j) * d + 2 + i] = self.beam.k[j * n + i];
+                k[(2 + n1 + j) * d + 2 + n1 + i] = self.beam.k[j * n + i];
             }
         }
         k
     }
 
-    /// Modal damping matrix, n x n row-major, N s/m.
+    /// Modal damping matrix over all modal coordinates `a[2..]`, (n1 + n2) x (n1 + n2)
+    /// row-major (block-diagonal: link 1's, then link 2's), N s/m.
     pub fn damping_matrix(&self) -> &[f64] {
         &self.damping
     }
 
     /// Potential energy V(a) = 1/2 q^T K q + gravity, J. Unchecked.
     pub fn potential_energy(&self, a: &[f64]) -> f64 {
+        if let Some(f) = &self.flex {
+            // Both beams' strain energy (gravity is refused with a flexible link 1).
+            let (n1, n) = (f.n1, self.n);
+            let (q1, q2) = a[2..2 + n1 + n].split_at(n1);
+            let mut v = 0.0;
+            for i in 0..n1 {
+                v += 0.5 * q1[i] * dot(&f.beam.k[i * n1..(i + 1) * n1], q1);
+            }
+            for j in 0..n {
+                v += 0.5 * q2[j] * dot(&self.beam.k[j * n..(j + 1) * n], q2);
+            }
+            return v;
+        }
         let n = self.n;
         let q = &a[2..];
         let mut v = 0.0;
@@ -639,6 +865,14 @@ impl Model {
     /// Writes `dV/da` (length d; N m for joints, N for modes) into `out`. Unchecked.
     #[inline]
     pub fn potential_gradient_into(&self, a: &[f64], out: &mut [f64]) {
+        if let Some(f) = &self.flex {
+            let (n1, n) = (f.n1, self.n);
+            out[0] = 0.0;
+            out[1] = 0.0;
+            mat_vec(&f.beam.k, n1, n1, &a[2..2 + n1], &mut out[2..2 + n1]);
+            mat_vec(&self.beam.k, n, n, &a[2 + n1..2 + n1 + n], &mut out[2 + n1..2 + n1 + n]);
+            return;
+        }
         let n = self.n;
         let q = &a[2..];
         out[0] = 0.0;
@@ -752,8 +986,12 @@ impl Model {
         check_len("dh_da", dh_da.len(), self.dof())?;
         check_len("dh_dp", dh_dp.len(), self.dof())?;
         self.factor_and_solve(data, a, p)?;
-        let f = &data.factor;
-        self.quadratic_partials(f.s2, f.c2, f.aq, &data.cq, &data.v, dh_da);
+        if let Some(fl) = &self.flex {
+            self.flex_quadratic_partials(fl, a, &data.v, dh_da);
+        } else {
+            let f = &data.factor;
+            self.quadratic_partials(f.s2, f.c2, f.aq, &data.cq, &data.v, dh_da);
+        }
         let d = self.dof();
         // dH/da = -1/2 v^T M_,a v + dV/da; reuse dh_dp as scratch for dV/da.
         self.potential_gradient_into(a, dh_dp);
@@ -782,13 +1020,17 @@ impl Model {
         y_dot: &mut [f64],
     ) -> Result<(), Error> {
         let d = self.dof();
-        let n = self.n;
+        let n = d - 2; // all modal coordinates (n1 + n2)
         debug_assert!(y.len() == 2 * d && y_dot.len() == 2 * d);
         let (a, p) = y.split_at(d);
         let (a_dot, p_dot) = y_dot.split_at_mut(d);
         self.factor_and_solve(data, a, p)?;
-        let f = &data.factor;
-        self.quadratic_partials(f.s2, f.c2, f.aq, &data.cq, &data.v, p_dot);
+        if let Some(fl) = &self.flex {
+            self.flex_quadratic_partials(fl, a, &data.v, p_dot);
+        } else {
+            let f = &data.factor;
+            self.quadratic_partials(f.s2, f.c2, f.aq, &data.cq, &data.v, p_dot);
+        }
         // a_dot doubles as scratch for dV/da before it receives the velocity.
         self.potential_gradient_into(a, a_dot);
         for i in 0..d {
@@ -796,7 +1038,7 @@ impl Model {
         }
         p_dot[0] += tau[0];
         p_dot[1] += tau[1];
-        if self.params.damping_ratio != 0.0 {
+        if self.modal_damping {
             for j in 0..n {
                 p_dot[2 + j] -= dot(&self.damping[j * n..(j + 1) * n], &data.v[2..]);
             }
@@ -827,7 +1069,7 @@ impl Model {
     pub fn linearized_frequencies(&self, a: &[f64], joints_locked: bool) -> Result<Vec<f64>, Error> {
         check_len("a", a.len(), self.dof())?;
         let d = self.dof();
-        let n = self.n;
+        let n = d - 2; // all modal coordinates
         let mfull = self.mass_matrix(a)?;
         let kfull = self.stiffness_matrix();
         // Free joints: the rigid-body rows carry no stiffness, so condense them out
@@ -858,6 +1100,11 @@ impl Model {
     /// Position in the base frame of the point at distance `x` (m) along link 2,
     /// deflection included, m.
     pub fn point_position(&self, a: &[f64], x: f64) -> [f64; 2] {
+        if let Some(f) = &self.flex {
+            let ([px, py], t) = self.flex_trig(f, a);
+            let delta = self.beam.deflection(x, &a[2 + f.n1..]);
+            return [px + x * t.c12 - delta * t.s12, py + x * t.s12 + delta * t.c12];
+        }
         let (s1, c1) = a[0].sin_cos();
         let (s12, c12) = (a[0] + a[1]).sin_cos();
         let l1 = self.params.link1.length;
@@ -881,13 +1128,16 @@ impl Model {
 
     /// Tip position [X, Y] in the base frame, m (paper eq. 12). Unchecked.
     pub fn tip_position(&self, a: &[f64]) -> [f64; 2] {
+        if self.flex.is_some() {
+            return self.point_position(a, self.params.link2.length);
+        }
         self.tip_position_trig(a, &Self::trig(a))
     }
 
     /// Tip deflection `dE = delta(l2)` in link 2's rotating frame, m. Unchecked.
     #[inline]
     pub fn tip_deflection(&self, a: &[f64]) -> f64 {
-        self.beam.tip_deflection(&a[2..])
+        self.beam.tip_deflection(&a[2 + self.n1()..])
     }
 
     /// The strain-gauge deflection angle `theta_sg = (l2 / 3) delta''(x_g)` of link 2,
@@ -897,7 +1147,7 @@ impl Model {
     /// deflection as an angle). Unchecked.
     #[inline]
     pub fn strain_gauge_angle(&self, a: &[f64]) -> f64 {
-        self.gauge.iter().zip(&a[2..]).map(|(g, qj)| g * qj).sum()
+        self.gauge.iter().zip(&a[2 + self.n1()..]).map(|(g, qj)| g * qj).sum()
     }
 
     /// Tip Jacobian `d[X, Y]/da`, 2 x d row-major (m/rad, dimensionless per mode),
@@ -909,6 +1159,9 @@ impl Model {
     /// [`Model::tip_jacobian_into`] that also returns [`Model::tip_position`]
     /// (equal to it bit for bit), evaluating the trigonometry once. Unchecked.
     pub fn tip_jacobian_position_into(&self, a: &[f64], out: &mut [f64]) -> [f64; 2] {
+        if let Some(f) = &self.flex {
+            return self.flex_tip_jacobian(f, a, out);
+        }
         self.tip_jacobian_trig(a, &Self::trig(a), out)
     }
 
@@ -936,6 +1189,9 @@ impl Model {
     /// - w12^2 Rot(theta12) [l2, dE] - 2 w12 dE_dot e(theta12)`, where w1 and
     /// w12 are the absolute rates of link 1 and of link 2's frame.
     pub fn tip_bias_acceleration(&self, a: &[f64], v: &[f64]) -> [f64; 2] {
+        if let Some(f) = &self.flex {
+            return self.flex_tip_bias(f, a, v);
+        }
         self.tip_bias_trig(a, v, &Self::trig(a))
     }
 
@@ -944,6 +1200,9 @@ impl Model {
     /// and [`Model::tip_bias_acceleration`] (bit for bit), with one evaluation of
     /// the trigonometry. Unchecked (hot path of the contact stage).
     pub fn tip_terms_into(&self, a: &[f64], v: &[f64], jac: &mut [f64]) -> ([f64; 2], [f64; 2]) {
+        if let Some(f) = &self.flex {
+            return (self.flex_tip_jacobian(f, a, jac), self.flex_tip_bias(f, a, v));
+        }
         let t = Self::trig(a);
         let tip = self.tip_jacobian_trig(a, &t, jac);
         (tip, self.tip_bias_trig(a, v, &t))
@@ -968,7 +1227,7 @@ impl Model {
     /// Tip velocity `J(a) a_dot`, m/s. Unchecked.
     pub fn tip_velocity(&self, a: &[f64], a_dot: &[f64]) -> [f64; 2] {
         let d = self.dof();
-        let mut j = [0.0; 2 * (2 + crate::beam::MAX_MODES)];
+        let mut j = [0.0; 2 * MAX_DOF];
         self.tip_jacobian_into(a, &mut j[..2 * d]);
         [dot(&j[..d], a_dot), dot(&j[d..2 * d], a_dot)]
     }
@@ -985,8 +1244,16 @@ impl Model {
 }
 
 fn validate(p: &ArmParams) -> Result<(), Error> {
+    if let Some(fb) = &p.link1_beam {
+        validate_link1_beam(p, fb)?;
+    }
+    // A flexible link 1's own mass is its beam's; `mass` is then an extra root body (>= 0).
+    let mass_floor = if p.link1_beam.is_some() { 0.0 } else { f64::MIN_POSITIVE };
+    if !(p.link1.mass.is_finite() && p.link1.mass >= mass_floor) {
+        let bound = if p.link1_beam.is_some() { ">= 0" } else { "> 0" };
+        return Err(Error::Model(format!("arm.link1.mass must be finite and {bound}, got {}", p.link1.mass)));
+    }
     let positive = [
-        ("arm.link1.mass", p.link1.mass),
         ("arm.link1.length", p.link1.length),
         ("arm.link2.length", p.link2.length),
         ("arm.link2.density", p.link2.density),
@@ -1034,6 +1301,286 @@ fn validate(p: &ArmParams) -> Result<(), Error> {
             "arm.link2.modes must be in 1..={}, got {}",
             crate::beam::MAX_MODES,
             p.link2.modes
+        )));
+    }
+    Ok(())
+}
+
+/// Width of the stack buffers of the flexible-link-1 path: the largest d.
+const MAX_DOF: usize = 2 + 2 * crate::beam::MAX_MODES;
+
+/// The flexible-link-1 path (docs/model.md, "Flexible link 1"): M(a) assembled
+/// densely and factorised by Cholesky; `v^T (dM/da_k) v` from the kinetic energy's
+/// scalars in closed form. Nothing here allocates.
+impl Model {
+    fn flex_config(&self, f: &Flex1, a: &[f64]) -> FlexConfig {
+        let (n1, n) = (f.n1, self.n);
+        let (q1, q2) = a[2..2 + n1 + n].split_at(n1);
+        let u = dot(&f.beam.tip, q1);
+        let (sa, ca) = (a[1] + dot(&f.beam.tip_slope, q1)).sin_cos();
+        let aq = dot(&self.beam.a, q2);
+        let mut qcq = 0.0;
+        for j in 0..n {
+            qcq += q2[j] * dot(&self.cr[j * n..(j + 1) * n], q2);
+        }
+        let mut q1c = 0.0;
+        for i in 0..n1 {
+            q1c += q1[i] * dot(&f.c1[i * n1..(i + 1) * n1], q1);
+        }
+        let l1 = self.params.link1.length;
+        FlexConfig { sa, ca, u, aq, jq: self.j2 + qcq, k11: f.j1 + q1c + f.md * (l1 * l1 + u * u) }
+    }
+
+    /// M(a) with a flexible link 1, from `T = 1/2 k11 w1^2 + w1 (B1.q1_dot + md l1 u_dot)
+    /// + 1/2 q1_dot^T C1 q1_dot + 1/2 md u_dot^2 + (sx Om + A.q2_dot) Vn - (A.q2) Om Ve
+    /// + 1/2 Jq Om^2 + Om B.q2_dot + 1/2 q2_dot^T C q2_dot` (docs/model.md), each
+    /// product of two rates `x y` giving `x y^T + y x^T`.
+    fn flex_mass_matrix_into(&self, f: &Flex1, a: &[f64], out: &mut [f64]) {
+        let d = self.dof();
+        let (n1, n) = (f.n1, self.n);
+        let l1 = self.params.link1.length;
+        let cf = self.flex_config(f, a);
+        // Rows of the linear maps v -> w1, Om, u_dot, Vn, Ve, sx Om + A.q2_dot,
+        // B1.q1_dot + md l1 u_dot, B.q2_dot.
+        let mut eo = [0.0; MAX_DOF];
+        let mut eom = [0.0; MAX_DOF];
+        let mut eu = [0.0; MAX_DOF];
+        let mut evn = [0.0; MAX_DOF];
+        let mut eve = [0.0; MAX_DOF];
+        let mut ep = [0.0; MAX_DOF];
+        let mut eb1 = [0.0; MAX_DOF];
+        let mut eb2 = [0.0; MAX_DOF];
+        eo[0] = 1.0;
+        eom[0] = 1.0;
+        eom[1] = 1.0;
+        evn[0] = cf.u * cf.sa + l1 * cf.ca;
+        eve[0] = l1 * cf.sa - cf.u * cf.ca;
+        for i in 0..n1 {
+            let (psi, dpsi) = (f.beam.tip[i], f.beam.tip_slope[i]);
+            eom[2 + i] = dpsi;
+            eu[2 + i] = psi;
+            evn[2 + i] = cf.ca * psi;
+            eve[2 + i] = cf.sa * psi;
+            eb1[2 + i] = f.b1[i] + f.md * l1 * psi;
+        }
+        for k in 0..2 + n1 {
+            ep[k] = self.sx * eom[k];
+        }
+        for j in 0..n {
+            ep[2 + n1 + j] = self.beam.a[j];
+            eb2[2 + n1 + j] = self.beam.b[j];
+        }
+        // The lower triangle, mirrored: M exactly symmetric.
+        for i in 0..d {
+            for j in 0..=i {
+                out[i * d + j] = cf.k11 * eo[i] * eo[j]
+                    + (eo[i] * eb1[j] + eb1[i] * eo[j])
+                    + f.md * eu[i] * eu[j]
+                    + (ep[i] * evn[j] + evn[i] * ep[j])
+                    - cf.aq * (eom[i] * eve[j] + eve[i] * eom[j])
+                    + cf.jq * eom[i] * eom[j]
+                    + (eom[i] * eb2[j] + eb2[i] * eom[j]);
+                out[j * d + i] = out[i * d + j];
+            }
+        }
+        for i in 0..n1 {
+            for k in 0..n1 {
+                out[(2 + i) * d + 2 + k] += f.c1[i * n1 + k];
+            }
+        }
+        for j in 0..n {
+            for k in 0..n {
+                out[(2 + n1 + j) * d + 2 + n1 + k] += self.beam.c[j * n + k];
+            }
+        }
+    }
+
+    /// `w_k = v^T (dM/da_k) v = 2 dT/da_k` at fixed velocity, all k, flexible link 1.
+    fn flex_quadratic_partials(&self, f: &Flex1, a: &[f64], v: &[f64], w: &mut [f64]) {
+        let (n1, n) = (f.n1, self.n);
+        let l1 = self.params.link1.length;
+        let cf = self.flex_config(f, a);
+        let (q1, q2) = a[2..2 + n1 + n].split_at(n1);
+        let (v1q, v2q) = v[2..2 + n1 + n].split_at(n1);
+        let w1 = v[0];
+        let ud = dot(&f.beam.tip, v1q);
+        let om = v[0] + v[1] + dot(&f.beam.tip_slope, v1q);
+        let vn = w1 * (cf.u * cf.sa + l1 * cf.ca) + cf.ca * ud;
+        let ve = w1 * (l1 * cf.sa - cf.u * cf.ca) + cf.sa * ud;
+        let pq = self.sx * om + dot(&self.beam.a, v2q);
+        // dT/dalpha (dVn/dalpha = -Ve, dVe/dalpha = Vn) and dT/du.
+        let dta = -pq * ve - cf.aq * om * vn;
+        let dtu = w1 * w1 * f.md * cf.u + pq * w1 * cf.sa + cf.aq * om * w1 * cf.ca;
+        w[0] = 0.0;
+        w[1] = 2.0 * dta;
+        for i in 0..n1 {
+            let c1q = dot(&f.c1[i * n1..(i + 1) * n1], q1);
+            w[2 + i] = 2.0 * (dta * f.beam.tip_slope[i] + dtu * f.beam.tip[i] + w1 * w1 * c1q);
+        }
+        for j in 0..n {
+            let cq = dot(&self.cr[j * n..(j + 1) * n], q2);
+            w[2 + n1 + j] = -2.0 * om * ve * self.beam.a[j] + 2.0 * om * om * cq;
+        }
+    }
+
+    /// dM/da_k by polarisation of the exact quadratic forms `w_k(v)`:
+    /// `(dM/da_k)_ij = (w_k(e_i + e_j) - w_k(e_i) - w_k(e_j)) / 2`.
+    fn flex_mass_matrix_partial_into(&self, f: &Flex1, a: &[f64], k: usize, out: &mut [f64]) {
+        let d = self.dof();
+        let mut e = [0.0; MAX_DOF];
+        let mut w = [0.0; MAX_DOF];
+        let mut diag = [0.0; MAX_DOF];
+        for i in 0..d {
+            e[i] = 1.0;
+            self.flex_quadratic_partials(f, a, &e[..d], &mut w[..d]);
+            diag[i] = w[k];
+            e[i] = 0.0;
+        }
+        for i in 0..d {
+            out[i * d + i] = diag[i];
+            for j in 0..i {
+                e[i] = 1.0;
+                e[j] = 1.0;
+                self.flex_quadratic_partials(f, a, &e[..d], &mut w[..d]);
+                e[i] = 0.0;
+                e[j] = 0.0;
+                let m = 0.5 * (w[k] - diag[i] - diag[j]);
+                out[i * d + j] = m;
+                out[j * d + i] = m;
+            }
+        }
+    }
+
+    /// `M_dot v = sum_k v_k (dM/da_k) v` by polarisation:
+    /// `((dM/da_k) v)_i = (w_k(v + e_i) - w_k(v) - w_k(e_i)) / 2`.
+    fn flex_mass_matrix_rate_times_into(&self, f: &Flex1, a: &[f64], v: &[f64], out: &mut [f64]) {
+        let d = self.dof();
+        let mut x = [0.0; MAX_DOF];
+        let mut wv = [0.0; MAX_DOF];
+        let mut wx = [0.0; MAX_DOF];
+        let mut we = [0.0; MAX_DOF];
+        self.flex_quadratic_partials(f, a, v, &mut wv[..d]);
+        for i in 0..d {
+            x[..d].copy_from_slice(v);
+            x[i] += 1.0;
+            self.flex_quadratic_partials(f, a, &x[..d], &mut wx[..d]);
+            x[..d].fill(0.0);
+            x[i] = 1.0;
+            self.flex_quadratic_partials(f, a, &x[..d], &mut we[..d]);
+            out[i] = (0..d).map(|k| 0.5 * v[k] * (wx[k] - wv[k] - we[k])).sum();
+        }
+    }
+
+    /// Link 1's tip `P = l1 e(theta1) + u n(theta1)` and the trigonometry of theta1
+    /// and of link 2's absolute angle `theta1 + theta2 + psi'(l1).q1` (in `Trig`'s
+    /// `s12`, `c12`).
+    fn flex_trig(&self, f: &Flex1, a: &[f64]) -> ([f64; 2], Trig) {
+        let q1 = &a[2..2 + f.n1];
+        let u = dot(&f.beam.tip, q1);
+        let (s1, c1) = a[0].sin_cos();
+        let (s12, c12) = (a[0] + a[1] + dot(&f.beam.tip_slope, q1)).sin_cos();
+        let l1 = self.params.link1.length;
+        ([l1 * c1 - u * s1, l1 * s1 + u * c1], Trig { s1, c1, s12, c12 })
+    }
+
+    fn flex_tip_jacobian(&self, f: &Flex1, a: &[f64], out: &mut [f64]) -> [f64; 2] {
+        let d = self.dof();
+        let n1 = f.n1;
+        let ([px, py], t) = self.flex_trig(f, a);
+        let l2 = self.params.link2.length;
+        let de = self.beam.tip_deflection(&a[2 + n1..]);
+        let (rx, ry) = (l2 * t.c12 - de * t.s12, l2 * t.s12 + de * t.c12);
+        let (x, y) = (px + rx, py + ry);
+        out[0] = -y;
+        out[d] = x;
+        out[1] = -ry;
+        out[d + 1] = rx;
+        // A link-1 mode moves joint 2 along n(theta1) and turns link 2 about it.
+        for i in 0..n1 {
+            let (psi, dpsi) = (f.beam.tip[i], f.beam.tip_slope[i]);
+            out[2 + i] = -psi * t.s1 - dpsi * ry;
+            out[d + 2 + i] = psi * t.c1 + dpsi * rx;
+        }
+        for j in 0..self.n {
+            let tj = self.beam.tip[j];
+            out[2 + n1 + j] = -tj * t.s12;
+            out[d + 2 + n1 + j] = tj * t.c12;
+        }
+        [x, y]
+    }
+
+    /// `J_dot v`: `-w1^2 P - 2 w1 u_dot e(theta1) - Om^2 rho - 2 Om dE_dot e(phi)`,
+    /// `rho` the tip relative to joint 2, `phi` link 2's absolute angle.
+    fn flex_tip_bias(&self, f: &Flex1, a: &[f64], v: &[f64]) -> [f64; 2] {
+        let n1 = f.n1;
+        let ([px, py], t) = self.flex_trig(f, a);
+        let l2 = self.params.link2.length;
+        let de = self.beam.tip_deflection(&a[2 + n1..]);
+        let de_dot = self.beam.tip_deflection(&v[2 + n1..]);
+        let ud = dot(&f.beam.tip, &v[2..2 + n1]);
+        let w1 = v[0];
+        let om = v[0] + v[1] + dot(&f.beam.tip_slope, &v[2..2 + n1]);
+        let (rx, ry) = (l2 * t.c12 - de * t.s12, l2 * t.s12 + de * t.c12);
+        [
+            -w1 * w1 * px - 2.0 * w1 * ud * t.c1 - om * om * rx - 2.0 * om * de_dot * t.c12,
+            -w1 * w1 * py - 2.0 * w1 * ud * t.s1 - om * om * ry - 2.0 * om * de_dot * t.s12,
+        ]
+    }
+
+    /// Position in the base frame of the point at distance `x` (m) along link 1,
+    /// deflection included (rigid link 1: on its axis), m.
+    pub fn link1_point_position(&self, a: &[f64], x: f64) -> [f64; 2] {
+        let (s1, c1) = a[0].sin_cos();
+        let w = match &self.flex {
+            None => 0.0,
+            Some(f) => f.beam.deflection(x, &a[2..2 + f.n1]),
+        };
+        [x * c1 - w * s1, x * s1 + w * c1]
+    }
+
+    /// Link 1's tip deflection `u = w1(l1)` (m) and slope `w1'(l1)` (rad) in its
+    /// root frame; zeros for a rigid link 1. Unchecked.
+    pub fn link1_tip_deflection(&self, a: &[f64]) -> (f64, f64) {
+        match &self.flex {
+            None => (0.0, 0.0),
+            Some(f) => (dot(&f.beam.tip, &a[2..2 + f.n1]), dot(&f.beam.tip_slope, &a[2..2 + f.n1])),
+        }
+    }
+}
+
+fn validate_link1_beam(p: &ArmParams, fb: &Link1Beam) -> Result<(), Error> {
+    let positive = [
+        ("arm.link1.density", fb.density),
+        ("arm.link1.area", fb.area),
+        ("arm.link1.area_moment", fb.area_moment),
+        ("arm.link1.youngs_modulus", fb.youngs_modulus),
+    ];
+    for (name, v) in positive {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(Error::Model(format!("{name} must be finite and > 0, got {v}")));
+        }
+    }
+    if !(fb.damping_ratio.is_finite() && fb.damping_ratio >= 0.0) {
+        return Err(Error::Model(format!("arm.link1.damping_ratio must be finite and >= 0, got {}", fb.damping_ratio)));
+    }
+    if fb.modes == 0 || fb.modes > crate::beam::MAX_MODES {
+        return Err(Error::Model(format!(
+            "arm.link1.modes must be in 1..={}, got {}",
+            crate::beam::MAX_MODES,
+            fb.modes
+        )));
+    }
+    if p.geometric_stiffening {
+        return Err(Error::Model(
+            "arm.link2.geometric_stiffening = true is not derived for a flexible link 1 (arm.link1.modes): \
+             the foreshortening term of link 2 on a moving, turning base is not in the model"
+                .into(),
+        ));
+    }
+    if p.gravity != 0.0 {
+        return Err(Error::Model(format!(
+            "arm.gravity = {} is not derived for a flexible link 1 (arm.link1.modes): use arm.gravity = 0",
+            p.gravity
         )));
     }
     Ok(())

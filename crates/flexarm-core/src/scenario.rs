@@ -25,6 +25,29 @@ pub struct Link1Section {
     /// Joint 1 to centre of mass, m (default: length / 2).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub com: Option<f64>,
+    /// Number of assumed modes of a flexible link 1 (absent: rigid link 1). With
+    /// it, `mass`, `inertia` and `com` are an extra rigid body on link 1's root
+    /// frame and the beam keys below are required (docs/scenario.md).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub modes: Option<i64>,
+    /// Density of a flexible link 1, kg/m^3.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub density: Option<f64>,
+    /// Cross-section area of a flexible link 1, m^2.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub area: Option<f64>,
+    /// Second moment of area of a flexible link 1, m^4.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub area_moment: Option<f64>,
+    /// Young's modulus of a flexible link 1, Pa.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub youngs_modulus: Option<f64>,
+    /// `"clamped-mass"` (the distal load at link 1's tip, default) or `"clamped-free"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub boundary: Option<String>,
+    /// Modal damping ratio of link 1's modes (default 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub damping_ratio: Option<f64>,
 }
 
 /// Link 2 table `[arm.link2]`.
@@ -713,6 +736,10 @@ impl Scenario {
         let mut f = self.file.clone();
         let n = self.modes();
         f.arm.link1.com = Some(self.arm.link1.com);
+        if let Some(fb) = &self.arm.link1_beam {
+            f.arm.link1.boundary = Some(fb.boundary.name().to_string());
+            f.arm.link1.damping_ratio = Some(fb.damping_ratio);
+        }
         let init = &mut f.initial;
         init.theta.get_or_insert_with(|| vec![0.0; 2]);
         init.theta_dot.get_or_insert_with(|| vec![0.0; 2]);
@@ -805,9 +832,10 @@ impl Scenario {
         Ok(())
     }
 
-    /// Number of modes n.
+    /// Number of modal coordinates n: link 1's modes (0 when rigid) plus link 2's,
+    /// the length of `initial.q`.
     pub fn modes(&self) -> usize {
-        self.arm.link2.modes
+        self.arm.link2.modes + self.arm.link1_beam.as_ref().map_or(0, |f| f.modes)
     }
 
     /// Initial state `(a, a_dot)`, each of length 2 + n.
@@ -959,7 +987,12 @@ fn validate(s: &ScenarioFile, c: &Ctx) -> Result<ArmParams, ScenarioError> {
     }
     let l1 = &s.arm.link1;
     let l2 = &s.arm.link2;
-    c.positive("arm.link1.mass", l1.mass)?;
+    let link1_beam = link1_beam(s, c)?;
+    if link1_beam.is_some() {
+        c.non_negative("arm.link1.mass", l1.mass)?;
+    } else {
+        c.positive("arm.link1.mass", l1.mass)?;
+    }
     c.positive("arm.link1.length", l1.length)?;
     c.non_negative("arm.link1.inertia", l1.inertia)?;
     let com = l1.com.unwrap_or(0.5 * l1.length);
@@ -1157,7 +1190,11 @@ fn validate(s: &ScenarioFile, c: &Ctx) -> Result<ArmParams, ScenarioError> {
 
     let init = &s.initial;
     let joint_why = "theta1, theta2";
-    let mode_why = format!("one per mode: arm.link2.modes = {n}");
+    let n_all = n + link1_beam.as_ref().map_or(0, |f| f.modes);
+    let mode_why = match &link1_beam {
+        None => format!("one per mode: arm.link2.modes = {n}"),
+        Some(f) => format!("one per mode, link 1's then link 2's: arm.link1.modes + arm.link2.modes = {} + {n}", f.modes),
+    };
     if let Some(v) = &init.theta {
         c.length("initial.theta", v, 2, joint_why)?;
     }
@@ -1165,10 +1202,10 @@ fn validate(s: &ScenarioFile, c: &Ctx) -> Result<ArmParams, ScenarioError> {
         c.length("initial.theta_dot", v, 2, joint_why)?;
     }
     if let Some(v) = &init.q {
-        c.length("initial.q", v, n, &mode_why)?;
+        c.length("initial.q", v, n_all, &mode_why)?;
     }
     if let Some(v) = &init.q_dot {
-        c.length("initial.q_dot", v, n, &mode_why)?;
+        c.length("initial.q_dot", v, n_all, &mode_why)?;
     }
 
     let sim = &s.sim;
@@ -1235,7 +1272,65 @@ fn validate(s: &ScenarioFile, c: &Ctx) -> Result<ArmParams, ScenarioError> {
         joint_damping: s.arm.joint_damping,
         geometric_stiffening: l2.geometric_stiffening,
         gauge_position: l2.gauge_position,
+        link1_beam,
     })
+}
+
+/// The beam of a flexible link 1 (`arm.link1.modes` given), or None for the rigid
+/// link; refuses beam keys without `modes` and what is not derived with it.
+fn link1_beam(s: &ScenarioFile, c: &Ctx) -> Result<Option<crate::model::Link1Beam>, ScenarioError> {
+    let l1 = &s.arm.link1;
+    let beam_keys = [
+        ("arm.link1.density", l1.density.is_some()),
+        ("arm.link1.area", l1.area.is_some()),
+        ("arm.link1.area_moment", l1.area_moment.is_some()),
+        ("arm.link1.youngs_modulus", l1.youngs_modulus.is_some()),
+        ("arm.link1.boundary", l1.boundary.is_some()),
+        ("arm.link1.damping_ratio", l1.damping_ratio.is_some()),
+    ];
+    let Some(modes) = l1.modes else {
+        if let Some((key, _)) = beam_keys.iter().find(|(_, given)| *given) {
+            return Err(c.err(key, "is a key of a flexible link 1: give arm.link1.modes too (without it link 1 is rigid)"));
+        }
+        return Ok(None);
+    };
+    if modes < 1 || modes > MAX_MODES as i64 {
+        return Err(c.err("arm.link1.modes", format!("must be an integer in 1..={MAX_MODES}, found {modes}")));
+    }
+    let need = |key: &str, v: Option<f64>| -> Result<f64, ScenarioError> {
+        let v = v.ok_or_else(|| c.err(key, format!("is required with arm.link1.modes (link 1 is a beam): write {key} in [arm.link1]")))?;
+        c.positive(key, v)?;
+        Ok(v)
+    };
+    let density = need("arm.link1.density", l1.density)?;
+    let area = need("arm.link1.area", l1.area)?;
+    let area_moment = need("arm.link1.area_moment", l1.area_moment)?;
+    let youngs_modulus = need("arm.link1.youngs_modulus", l1.youngs_modulus)?;
+    let boundary = l1.boundary.clone().unwrap_or_else(default_boundary);
+    c.one_of("arm.link1.boundary", &boundary, &["clamped-mass", "clamped-free"])?;
+    let damping_ratio = l1.damping_ratio.unwrap_or(0.0);
+    c.non_negative("arm.link1.damping_ratio", damping_ratio)?;
+    let not_derived = |what: &str| c.err("arm.link1.modes", format!("a flexible link 1 is not derived with {what}; leave arm.link1.modes out (rigid link 1) or change that key"));
+    if s.arm.link2.geometric_stiffening {
+        return Err(not_derived("arm.link2.geometric_stiffening = true (link 2's foreshortening on a moving, turning base)"));
+    }
+    if s.arm.gravity != 0.0 {
+        return Err(not_derived("arm.gravity > 0 (the beams' gravity potential)"));
+    }
+    if s.surface.shape != "none" {
+        return Err(not_derived(&format!(
+            "a surface (surface.shape = \"{}\"; the contact stage's gap and constraint terms assume link 2's modes at a[2..]): use surface.shape = \"none\"",
+            s.surface.shape
+        )));
+    }
+    if s.controller.kind == "hamiltonian" || s.controller.kind == "hamiltonian-literal" {
+        return Err(not_derived(&format!(
+            "controller.kind = \"{}\" (the paper's law is written for a rigid link 1): use \"none\", \"pd\" or \"external\"",
+            s.controller.kind
+        )));
+    }
+    let boundary = if boundary == "clamped-free" { Boundary::ClampedFree } else { Boundary::ClampedMass };
+    Ok(Some(crate::model::Link1Beam { density, area, area_moment, youngs_modulus, modes: modes as usize, boundary, damping_ratio }))
 }
 
 /// `(a, a_dot)` of `[initial]` (lengths already validated), omitted values zero.

@@ -306,7 +306,7 @@ impl Plant {
     /// continuous-time law, a compliant contact or friction in contact. (Otherwise
     /// the torque work of the zero-order hold is exact and nothing else flows.)
     fn energy_needs_quadrature(&self) -> bool {
-        self.model.params.damping_ratio != 0.0
+        self.model.has_modal_damping()
             || self.model.params.joint_damping != [0.0; 2]
             || self.continuous
             || self.mode == ContactMode::Compliant

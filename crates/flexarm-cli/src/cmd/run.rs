@@ -281,7 +281,10 @@ fn conserves_energy(scenario: &Scenario) -> bool {
                 "compliant" => f.contact.damping == 0.0,
                 _ => f.contact.restitution == 1.0,
             });
-    f.controller.kind == "none" && f.arm.link2.damping_ratio == 0.0 && f.arm.joint_damping == [0.0; 2] && surface
+    f.controller.kind == "none"
+        && f.arm.link2.damping_ratio == 0.0
+        && f.arm.link1.damping_ratio.unwrap_or(0.0) == 0.0
+        && f.arm.joint_damping == [0.0; 2] && surface
 }
 
 /// Figures of merit of a run, from the core's log (JSON `null`, "-" in the text,
