@@ -199,3 +199,60 @@ fn baseline_laws_allocate_nothing() {
         assert_eq!(n, 0, "{kind}: {n} allocations in the closed-loop run");
     }
 }
+
+/// The two-flexible-link arm (flexible link 1, issue 16): its dense inertia path
+/// (assembly, Cholesky, closed-form velocity terms) allocates nothing per step
+/// either, with each integrator, and neither does its simulator run (the example
+/// scenario, free motion with damping on both links).
+#[test]
+fn two_flexible_links_allocate_nothing() {
+    let mut p = ArmParams::choi1998(3);
+    p.hub_mass = 0.3;
+    p.damping_ratio = 0.01;
+    p.link1_beam = Some(flexarm::model::Link1Beam {
+        density: 2800.0,
+        area: 1.6e-4,
+        area_moment: 2.13e-10,
+        youngs_modulus: 70e9,
+        modes: 2,
+        boundary: flexarm::beam::Boundary::ClampedMass,
+        damping_ratio: 0.02,
+    });
+    p.link1.mass = 0.0;
+    p.link1.inertia = 0.0;
+    let model = Model::new(p).unwrap();
+    let d = model.dof();
+    assert_eq!(d, 7);
+    for kind in IntegratorKind::ALL {
+        let mut plant = Plant::new(model.clone());
+        plant.tau = [0.3, -0.05];
+        let mut y = vec![0.0; 2 * d];
+        (y[0], y[1], y[2], y[4], y[d]) = (1.5, 0.4, 1e-3, 1e-3, 0.8);
+        let dim = plant.dim();
+        let opts = IntegratorOptions { rtol: 1e-8, atol: 1e-10, dt: 1e-4, ..Default::default() };
+        let mut integ = AnyIntegrator::new(kind, dim, &opts).unwrap();
+        let mut out = vec![0.0; dim];
+        let mut t = 0.0;
+        let before = allocs();
+        for i in 0..2_000 {
+            let t_end = t + 1e-4;
+            integ.step(&mut plant, &mut t, &mut y, t_end).unwrap();
+            integ.interpolate(t - 0.5e-4, &mut out);
+            if i % 100 == 0 {
+                plant.tau[0] = -plant.tau[0];
+                integ.reset();
+            }
+        }
+        let n = allocs() - before;
+        assert_eq!(n, 0, "{}: {n} allocations in 2,000 steps", kind.name());
+    }
+    let text = include_str!("../examples/two-flexible-links.toml").replace("damping_ratio = 0.0", "damping_ratio = 0.02");
+    let sc = flexarm::Scenario::parse(&text, None).unwrap();
+    let mut sim = Simulator::new(&sc).unwrap();
+    let before = allocs();
+    for _ in 0..200 {
+        sim.step().unwrap();
+    }
+    let n = allocs() - before;
+    assert_eq!(n, 0, "{n} allocations in 200 control periods of examples/two-flexible-links.toml");
+}

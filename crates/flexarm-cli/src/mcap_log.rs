@@ -62,6 +62,9 @@ pub const SCENE_RATE_HZ: f64 = 50.0;
 pub const SURFACE_PERIOD_S: f64 = 1.0;
 /// Points of the line strip along link 2 (joint 2 to the tip, inclusive).
 const LINK2_POINTS: usize = 20;
+/// Points drawn along a flexible link 1 between the base and joint 2 (exclusive of
+/// both): a rigid link 1 is the straight segment base - joint 2.
+const LINK1_POINTS: usize = 10;
 /// Vertices of the surface circle's line loop.
 const CIRCLE_POINTS: usize = 72;
 
@@ -412,7 +415,9 @@ impl<W: Write + Seek> LogWriter<W> {
             None => (Vec::new(), 0),
             Some(s) => surface_drawing(&s, reach),
         };
-        let pb_scene = proto_scene("arm", 0, vec![fox::Point3 { x: 0.0, y: 0.0, z: 0.0 }; LINK2_POINTS + 1], ARM_LINE);
+        let link1_points = if model.link1_modes() > 0 { LINK1_POINTS } else { 0 };
+        let scene_points = 1 + link1_points + LINK2_POINTS;
+        let pb_scene = proto_scene("arm", 0, vec![fox::Point3 { x: 0.0, y: 0.0, z: 0.0 }; scene_points], ARM_LINE);
         let pb_points = surface_points.iter().map(|p| fox::Point3 { x: p.x, y: p.y, z: p.z }).collect();
         let pb_surface = proto_scene("surface", surface_kind, pb_points, SURFACE_LINE);
         Ok(Self {
@@ -434,7 +439,7 @@ impl<W: Write + Seek> LogWriter<W> {
             surface_every,
             circle,
             buf: Vec::with_capacity(1024),
-            arm_points: vec![Point3 { x: 0.0, y: 0.0, z: 0.0 }; LINK2_POINTS + 1],
+            arm_points: vec![Point3 { x: 0.0, y: 0.0, z: 0.0 }; scene_points],
             surface_points,
             surface_kind,
             pb_state: proto::State::default(),
@@ -648,8 +653,15 @@ impl<W: Write + Seek> LogWriter<W> {
     /// The bent arm at `a` as a line strip from the base through joint 2 along link 2.
     fn write_scene(&mut self, model: &Model, t: f64, a: &[f64]) -> mcap::McapResult<()> {
         let l2 = model.params.link2.length;
-        // arm_points[0] stays at the base (joint 1); point_position(a, 0) is joint 2.
-        for (k, p) in self.arm_points[1..].iter_mut().enumerate() {
+        // arm_points[0] stays at the base (joint 1); a flexible link 1's points
+        // follow (its bent line); point_position(a, 0) is joint 2.
+        let k1 = self.arm_points.len() - 1 - LINK2_POINTS;
+        let l1 = model.params.link1.length;
+        for (k, p) in self.arm_points[1..1 + k1].iter_mut().enumerate() {
+            let [px, py] = model.link1_point_position(a, l1 * (k + 1) as f64 / (k1 + 1) as f64);
+            *p = Point3 { x: px, y: py, z: 0.0 };
+        }
+        for (k, p) in self.arm_points[1 + k1..].iter_mut().enumerate() {
             let x = l2 * k as f64 / (LINK2_POINTS - 1) as f64;
             let [px, py] = model.point_position(a, x);
             *p = Point3 { x: px, y: py, z: 0.0 };

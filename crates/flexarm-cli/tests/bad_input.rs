@@ -61,6 +61,7 @@ struct Case {
 
 const CHOI: &str = "choi1998.toml";
 const FREE: &str = "free-vibration.toml";
+const TWO: &str = "two-flexible-links.toml";
 
 const CASES: &[Case] = &[
     // Syntax.
@@ -124,6 +125,13 @@ const CASES: &[Case] = &[
     Case { tag: "log-rate-too-low", base: FREE, edits: &[("log_rate_hz =", "log_rate_hz = 0.1")], key: Some("sim.log_rate_hz"), line: "log_rate_hz = 0.1", needles: &[">= 1 / sim.duration = 0.2 Hz"] },
     Case { tag: "controller-rate-negative", base: CHOI, edits: &[("rate_hz = 1000.0", "rate_hz = -1.0")], key: Some("controller.rate_hz"), line: "rate_hz = -1.0", needles: &[">= 0"] },
     Case { tag: "reference-offset", base: CHOI, edits: &[("theta1_desired =", "theta1_desired = { offset = 1e12, rate = 0.5 }")], key: Some("controller.theta1_desired.offset"), line: "theta1_desired =", needles: &["-1e3..=1e3 rad", "found 1000000000000"] },
+    // A flexible link 1 (issue 16): what is not derived with it, and its keys.
+    Case { tag: "flex1-hamiltonian", base: TWO, edits: &[("kind = \"none\"", "kind = \"hamiltonian\"")], key: Some("arm.link1.modes"), line: "modes = 2", needles: &["hamiltonian", "rigid link 1"] },
+    Case { tag: "flex1-stiffening", base: TWO, edits: &[("hub_inertia = 1.0e-4", "hub_inertia = 1.0e-4\ngeometric_stiffening = true")], key: Some("arm.link1.modes"), line: "modes = 2", needles: &["geometric_stiffening"] },
+    Case { tag: "flex1-surface", base: TWO, edits: &[("shape = \"none\"", "shape = \"circle\"\nradius = 0.7")], key: Some("arm.link1.modes"), line: "modes = 2", needles: &["surface.shape = \"circle\""] },
+    Case { tag: "flex1-modes", base: TWO, edits: &[("modes = 2\nboundary = \"clamped-mass\"   #", "modes = 0\nboundary = \"clamped-mass\"   #")], key: Some("arm.link1.modes"), line: "modes = 0", needles: &["1..=20", "found 0"] },
+    Case { tag: "flex1-area-moment", base: TWO, edits: &[("area_moment = 2.13e-10", "area_moment = -1.0")], key: Some("arm.link1.area_moment"), line: "area_moment = -1.0", needles: &["> 0"] },
+    Case { tag: "link1-beam-key-without-modes", base: FREE, edits: &[("com = 0.25", "com = 0.25\nyoungs_modulus = 70.0e9")], key: Some("arm.link1.youngs_modulus"), line: "youngs_modulus = 70.0e9", needles: &["arm.link1.modes"] },
     Case { tag: "restitution", base: CHOI, edits: &[("model = \"rigid\"", "restitution = 1.5")], key: Some("contact.restitution"), line: "restitution = 1.5", needles: &["0..=1"] },
 ];
 

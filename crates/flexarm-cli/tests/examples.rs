@@ -50,6 +50,7 @@ fn every_example_checks_and_runs() {
         "wall",
         "offset-circle",
         "wall-friction",
+        "two-flexible-links",
     ] {
         assert!(ran.iter().any(|n| n == wanted), "{wanted} runs: ran {ran:?}");
     }

@@ -1325,7 +1325,7 @@ fn link1_beam(s: &ScenarioFile, c: &Ctx) -> Result<Option<crate::model::Link1Bea
     }
     if s.controller.kind == "hamiltonian" || s.controller.kind == "hamiltonian-literal" {
         return Err(not_derived(&format!(
-            "controller.kind = \"{}\" (the paper's law is written for a rigid link 1): use \"none\", \"pd\" or \"external\"",
+            "controller.kind = \"{}\" (the paper's law is written for a rigid link 1): use \"none\" or \"external\" (the other laws need a surface)",
             s.controller.kind
         )));
     }

@@ -74,7 +74,8 @@ impl PyModel {
         self.inner.dof()
     }
 
-    /// Number of assumed modes n, int.
+    /// Number of modal coordinates n, int: link 2's assumed modes, plus link 1's
+    /// when `[arm.link1]` has `modes` (coordinates `[theta1, theta2, q1, q2]`).
     #[getter]
     fn modes(&self) -> usize {
         self.inner.modes()
@@ -98,8 +99,9 @@ impl PyModel {
         x: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
         crate::error::guard(|| {
-            let n = self.inner.modes();
-            let j = index(j, "j", n, &format!("{n} modes, counted from 0"))?;
+            // Link 2's modes only (a flexible link 1's are not exposed here).
+            let n = self.inner.link2_modes();
+            let j = index(j, "j", n, &format!("{n} modes of link 2, counted from 0"))?;
             let x = array(x, "x")?;
             let l2 = self.inner.params.link2.length;
             // Allow the rounding of e.g. linspace(0, l2) at the ends.

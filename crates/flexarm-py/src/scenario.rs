@@ -220,7 +220,7 @@ impl PyScenario {
         &self.inner.file.name
     }
 
-    /// Number of assumed modes n of link 2 (`arm.link2.modes`), int.
+    /// Number of modal coordinates n (`arm.link2.modes`, plus `arm.link1.modes` when link 1 is flexible), int.
     #[getter]
     fn modes(&self) -> usize {
         self.inner.modes()

@@ -88,6 +88,21 @@ struct ModelSummary {
     natural_frequencies_rad_s: Vec<f64>,
     /// The same in Hz (n).
     natural_frequencies_hz: Vec<f64>,
+    /// A flexible link 1 (`[arm.link1]` with `modes`); absent for the rigid link.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    link1_beam: Option<Link1Summary>,
+}
+
+#[derive(Debug, Serialize)]
+struct Link1Summary {
+    /// Link 1's assumed modes n1 (the coordinates a[2..2 + n1]).
+    modes: usize,
+    /// Boundary condition of link 1's eigenproblem (clamped-mass: the distal load at its tip).
+    boundary: &'static str,
+    /// Link 1's beam mass rho A l, kg.
+    beam_mass_kg: f64,
+    /// Natural frequencies of link 1's eigenproblem, rad/s (n1).
+    natural_frequencies_rad_s: Vec<f64>,
 }
 
 #[derive(Debug, Serialize)]
@@ -522,15 +537,22 @@ fn analyse(scenario: &Scenario, model: &Model) -> Result<CheckReport, CliError> 
     let p = &model.params;
     let b = &p.link2;
     let omegas = model.natural_frequencies();
+    let link1_beam = model.link1_beam().map(|b1| Link1Summary {
+        modes: b1.len(),
+        boundary: b1.params.boundary.name(),
+        beam_mass_kg: b1.params.beam_mass(),
+        natural_frequencies_rad_s: b1.natural_frequencies(),
+    });
     let summary = ModelSummary {
         dof: model.dof(),
-        modes: model.modes(),
+        modes: model.link2_modes(),
         boundary: b.boundary.name(),
         link1_mass_kg: p.link1.mass,
         link2_beam_mass_kg: b.beam_mass(),
         tip_mass_kg: b.tip_mass,
         natural_frequencies_hz: omegas.iter().map(|w| w / TAU).collect(),
         natural_frequencies_rad_s: omegas.clone(),
+        link1_beam,
     };
 
     // Surface: reachability, singular sets, the initial tip's side and clearance.
@@ -556,7 +578,11 @@ fn analyse(scenario: &Scenario, model: &Model) -> Result<CheckReport, CliError> 
 
     // Step size against the highest mode.
     let sim = &scenario.file.sim;
-    let omega_max = omegas.iter().copied().fold(0.0, f64::max);
+    let omega_max = omegas
+        .iter()
+        .chain(summary.link1_beam.iter().flat_map(|b| &b.natural_frequencies_rad_s))
+        .copied()
+        .fold(0.0, f64::max);
     let fixed = matches!(sim.integrator.as_str(), "rk4" | "symplectic");
     let dt_omega = sim.dt() * omega_max;
     if fixed && dt_omega > MAX_DT_OMEGA {
@@ -632,8 +658,9 @@ fn render(r: &CheckReport) -> String {
     rep.line(
         "model",
         format!(
-            "{} degrees of freedom: theta1, theta2 and {} mode{} of link 2 ({})",
+            "{} degrees of freedom: theta1, theta2{} and {} mode{} of link 2 ({})",
             m.dof,
+            m.link1_beam.as_ref().map_or(String::new(), |b| format!(", {} of link 1", b.modes)),
             m.modes,
             if m.modes == 1 { "" } else { "s" },
             m.boundary
@@ -642,7 +669,8 @@ fn render(r: &CheckReport) -> String {
     rep.line(
         "masses",
         format!(
-            "link 1 {} kg; link 2 beam {} kg (rho A l), tip mass {} kg",
+            "link 1 {}{} kg; link 2 beam {} kg (rho A l), tip mass {} kg",
+            if m.link1_beam.is_some() { "root body " } else { "" },
             num(m.link1_mass_kg, 6),
             num(m.link2_beam_mass_kg, 6),
             num(m.tip_mass_kg, 6)
@@ -656,6 +684,26 @@ fn render(r: &CheckReport) -> String {
         .map(|(j, (w, f))| format!("{}: {} rad/s ({} Hz)", j + 1, num(*w, 6), num(*f, 6)))
         .collect();
     rep.line("frequencies", freqs.join("\n"));
+    if let Some(b1) = &m.link1_beam {
+        let f1: Vec<String> = b1
+            .natural_frequencies_rad_s
+            .iter()
+            .enumerate()
+            .map(|(j, w)| format!("{}: {} rad/s ({} Hz)", j + 1, num(*w, 6), num(*w / TAU, 6)))
+            .collect();
+        rep.line(
+            "link 1",
+            format!(
+                "flexible: {} mode{} ({}; q[0..{}] of the modal coordinates), beam {} kg (rho A l); frequencies\n{}",
+                b1.modes,
+                if b1.modes == 1 { "" } else { "s" },
+                b1.boundary,
+                b1.modes,
+                num(b1.beam_mass_kg, 6),
+                f1.join("\n")
+            ),
+        );
+    }
 
     match &r.surface {
         None => rep.line("surface", "none (free motion)"),

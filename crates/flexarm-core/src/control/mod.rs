@@ -103,13 +103,13 @@ impl Sensors<'_> {
         [self.a_dot[0], self.a_dot[1]]
     }
 
-    /// Modal coordinates of link 2, m, length n.
+    /// Modal coordinates, m, length n: link 1's (when flexible), then link 2's.
     #[inline]
     pub fn q(&self) -> &[f64] {
         &self.a[2..]
     }
 
-    /// Modal rates of link 2, m/s, length n.
+    /// Modal rates, m/s, length n: link 1's (when flexible), then link 2's.
     #[inline]
     pub fn q_dot(&self) -> &[f64] {
         &self.a_dot[2..]

@@ -237,7 +237,7 @@ class Scenario:
         """Name of the experiment (top-level ``name``)."""
     @property
     def modes(self) -> int:
-        """Number of assumed modes n of link 2."""
+        """Number of modal coordinates n: link 2's modes, plus link 1's when it is flexible."""
     @property
     def text(self) -> str:
         """The TOML text the scenario was parsed from."""
@@ -275,7 +275,7 @@ class Model:
         """Number of generalised coordinates d = 2 + n."""
     @property
     def modes(self) -> int:
-        """Number of assumed modes n."""
+        """Number of modal coordinates n: link 2's modes, plus link 1's when it is flexible."""
     def natural_frequencies(self) -> _Array:
         """Natural frequencies of link 2, rad/s, shape (n,), lowest first."""
     def mode_shape(self, j: SupportsIndex, x: npt.ArrayLike) -> _Array:
