@@ -218,8 +218,10 @@ fn two_flexible_links_allocate_nothing() {
         boundary: flexarm::beam::Boundary::ClampedMass,
         damping_ratio: 0.02,
     });
+    // Joint 1's hub (a rotor) on link 1's root: without it the clamp's rotation
+    // against the modes is nearly free, a fast, stiff mode.
     p.link1.mass = 0.0;
-    p.link1.inertia = 0.0;
+    p.link1.inertia = 5e-3;
     let model = Model::new(p).unwrap();
     let d = model.dof();
     assert_eq!(d, 7);
@@ -236,7 +238,7 @@ fn two_flexible_links_allocate_nothing() {
         let before = allocs();
         for i in 0..2_000 {
             let t_end = t + 1e-4;
-            integ.step(&mut plant, &mut t, &mut y, t_end).unwrap();
+            integ.step(&mut plant, &mut t, &mut y, t_end).unwrap_or_else(|e| panic!("{}: {e}", kind.name()));
             integ.interpolate(t - 0.5e-4, &mut out);
             if i % 100 == 0 {
                 plant.tau[0] = -plant.tau[0];
