@@ -129,7 +129,7 @@ const CASES: &[Case] = &[
     Case { tag: "flex1-hamiltonian", base: TWO, edits: &[("kind = \"none\"", "kind = \"hamiltonian\"")], key: Some("arm.link1.modes"), line: "modes = 2", needles: &["hamiltonian", "rigid link 1"] },
     Case { tag: "flex1-stiffening", base: TWO, edits: &[("hub_inertia = 1.0e-4", "hub_inertia = 1.0e-4\ngeometric_stiffening = true")], key: Some("arm.link1.modes"), line: "modes = 2", needles: &["geometric_stiffening"] },
     Case { tag: "flex1-surface", base: TWO, edits: &[("shape = \"none\"", "shape = \"circle\"\nradius = 0.7")], key: Some("arm.link1.modes"), line: "modes = 2", needles: &["surface.shape = \"circle\""] },
-    Case { tag: "flex1-modes", base: TWO, edits: &[("modes = 2\nboundary = \"clamped-mass\"   #", "modes = 0\nboundary = \"clamped-mass\"   #")], key: Some("arm.link1.modes"), line: "modes = 0", needles: &["1..=20", "found 0"] },
+    Case { tag: "flex1-modes", base: TWO, edits: &[("modes = 2                #", "modes = 0")], key: Some("arm.link1.modes"), line: "modes = 0", needles: &["1..=20", "found 0"] },
     Case { tag: "flex1-area-moment", base: TWO, edits: &[("area_moment = 2.13e-10", "area_moment = -1.0")], key: Some("arm.link1.area_moment"), line: "area_moment = -1.0", needles: &["> 0"] },
     Case { tag: "link1-beam-key-without-modes", base: FREE, edits: &[("com = 0.25", "com = 0.25\nyoungs_modulus = 70.0e9")], key: Some("arm.link1.youngs_modulus"), line: "youngs_modulus = 70.0e9", needles: &["arm.link1.modes"] },
     Case { tag: "restitution", base: CHOI, edits: &[("model = \"rigid\"", "restitution = 1.5")], key: Some("contact.restitution"), line: "restitution = 1.5", needles: &["0..=1"] },
