@@ -1,0 +1,56 @@
+"""A flexible link 1 (issue 16) from Python: the two-flexible-link example builds a
+model with both links' modes, its locked linearisation holds link 1's clamped
+frequencies, it simulates with energy conserved, and what is not derived with it
+raises flexarm.ScenarioError naming arm.link1.modes."""
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import flexarm
+
+TWO = Path(__file__).resolve().parents[2] / "examples" / "two-flexible-links.toml"
+
+
+def test_the_example_has_both_links_modes():
+    sc = flexarm.Scenario.load(TWO)
+    m = flexarm.Model(sc)
+    assert (sc.modes, m.modes, m.dof) == (4, 4, 6)
+    # Link 2's modes only in mode_shape (two of them).
+    assert m.mode_shape(1, 0.5) != 0.0
+    with pytest.raises(IndexError):
+        m.mode_shape(2, 0.5)
+    a = np.zeros(6)
+    mm = m.mass_matrix(a)
+    assert mm.shape == (6, 6) and np.array_equal(mm, mm.T)
+    assert np.all(np.linalg.eigvalsh(mm) > 0.0)
+
+
+def test_locked_linearisation_and_a_free_run():
+    sc = flexarm.Scenario.load(TWO).replace({"sim.duration": 0.2})
+    m = flexarm.Model(sc)
+    lin = m.linearize(np.zeros(6), np.zeros(6), [0.0, 0.0], locked=(True, True))
+    hz = sorted(lin["frequencies_hz"]) if "frequencies_hz" in lin else None
+    assert hz is not None and len(hz) == 4
+    # The lowest locked frequencies are near link 1's and link 2's own (clamped-mass)
+    # eigenproblems' (3.40 Hz and 5.46 Hz): the links couple through joint 2.
+    assert 2.0 < hz[0] < 5.46 and hz[1] > 3.40
+    log = flexarm.Simulator(sc).run()
+    e = np.asarray(log["energy"])
+    assert abs(e[-1] - e[0]) < 1e-8 * e[0]
+
+
+@pytest.mark.parametrize(
+    "edits, needle",
+    [
+        ({"controller.kind": "hamiltonian"}, "hamiltonian"),
+        ({"arm.gravity": 9.81}, "arm.gravity"),
+        ({"arm.link2.geometric_stiffening": True}, "geometric_stiffening"),
+    ],
+)
+def test_what_is_not_derived_is_refused(edits, needle):
+    with pytest.raises(flexarm.ScenarioError, match="arm.link1.modes") as e:
+        flexarm.Scenario.load(TWO).replace(edits)
+    assert needle in str(e.value)
