@@ -175,7 +175,11 @@ fn mass_matrix_partials_equal_central_differences() {
             let (mp, mmn) = (m.mass_matrix(&ap).unwrap(), m.mass_matrix(&am).unwrap());
             for i in 0..d * d {
                 let fd = (mp[i] - mmn[i]) / (2.0 * h);
-                assert!((fd - dm[i]).abs() < 1e-6 * scale / if k < 2 { 1.0 } else { 0.01 }, "dM/da_{k}[{i}]: {} vs {fd}", dm[i]);
+                assert!(
+                    (fd - dm[i]).abs() < 1e-6 * scale / if k < 2 { 1.0 } else { 0.01 },
+                    "dM/da_{k}[{i}]: {} vs {fd}",
+                    dm[i]
+                );
             }
             for i in 0..d {
                 expect[i] += v[k] * (0..d).map(|j| dm[i * d + j] * v[j]).sum::<f64>();
@@ -241,7 +245,10 @@ fn free_motion_conserves_energy_and_damping_balances_it() {
     let last = log.t.len() - 1;
     let dh = log.energy[last] - log.energy[0];
     let worst = log.residual.iter().fold(0.0f64, |s, r| s.max(r.abs()));
-    println!("damped: dH = {dh:.4e} J, dissipated {:.4e} J, max |residual| = {worst:.2e} J", log.dissipation_modal[last]);
+    println!(
+        "damped: dH = {dh:.4e} J, dissipated {:.4e} J, max |residual| = {worst:.2e} J",
+        log.dissipation_modal[last]
+    );
     assert!(dh < -1e-3, "energy falls: {dh}");
     assert!(worst < 1e-7 * dh.abs(), "balance residual {worst:e} vs dH {dh:e}");
 }

@@ -31,6 +31,12 @@
 //! The potential is the strain energy `1/2 q^T K q` (paper eq. 7), plus gravity along
 //! -Y when the arm moves in a vertical plane (`gravity > 0`; the paper has none).
 //! The free Hamiltonian is `H(a, p) = 1/2 p^T M(a)^-1 p + V(a)` (paper eq. 8).
+//!
+//! All of the above is the rigid link 1. With [`ArmParams::link1_beam`] link 1 is a
+//! beam too: `a = [theta1, theta2, q1 (n1), q2 (n2)]`, link 2's base moves and turns
+//! with link 1's tip deflection and slope, and M(a) is assembled densely and
+//! factorised by Cholesky (the `Flex1` path at the end of this file; docs/model.md,
+//! "Flexible link 1"). The rigid path and its block elimination are unchanged.
 
 use crate::beam::{BeamModes, BeamParams};
 use crate::error::{check_len, Error};
@@ -669,9 +675,10 @@ impl Model {
     /// the same `a` (the last [`Model::dynamics_into`] or
     /// [`Model::factor_mass_matrix`]). Unchecked (hot path of the contact stage).
     #[inline]
-    pub fn mass_matrix_rate_times_factored_into(&self, data: &Data, _a: &[f64], v: &[f64], out: &mut [f64]) {
+    pub fn mass_matrix_rate_times_factored_into(&self, data: &Data, a: &[f64], v: &[f64], out: &mut [f64]) {
         if let Some(f) = &self.flex {
-            return self.flex_mass_matrix_rate_times_into(f, _a, v, out);
+            // The dense path keeps no configuration scalars: from `a` (same result).
+            return self.flex_mass_matrix_rate_times_into(f, a, v, out);
         }
         let f = &data.factor;
         // q^T C v_q = (C q).v_q, C symmetric.
