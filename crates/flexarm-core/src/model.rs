@@ -1320,6 +1320,8 @@ const MAX_DOF: usize = 2 + 2 * crate::beam::MAX_MODES;
 /// densely and factorised by Cholesky; `v^T (dM/da_k) v` from the kinetic energy's
 /// scalars in closed form. Nothing here allocates.
 impl Model {
+    // Out of line: keeps the rigid path's hot functions small (inlined as before).
+    #[inline(never)]
     fn flex_config(&self, f: &Flex1, a: &[f64]) -> FlexConfig {
         let (n1, n) = (f.n1, self.n);
         let (q1, q2) = a[2..2 + n1 + n].split_at(n1);
@@ -1342,6 +1344,8 @@ impl Model {
     /// + 1/2 q1_dot^T C1 q1_dot + 1/2 md u_dot^2 + (sx Om + A.q2_dot) Vn - (A.q2) Om Ve
     /// + 1/2 Jq Om^2 + Om B.q2_dot + 1/2 q2_dot^T C q2_dot` (docs/model.md), each
     /// product of two rates `x y` giving `x y^T + y x^T`.
+    // Out of line: keeps the rigid path's hot functions small (inlined as before).
+    #[inline(never)]
     fn flex_mass_matrix_into(&self, f: &Flex1, a: &[f64], out: &mut [f64]) {
         let d = self.dof();
         let (n1, n) = (f.n1, self.n);
@@ -1403,6 +1407,8 @@ impl Model {
     }
 
     /// `w_k = v^T (dM/da_k) v = 2 dT/da_k` at fixed velocity, all k, flexible link 1.
+    // Out of line: keeps the rigid path's hot functions small (inlined as before).
+    #[inline(never)]
     fn flex_quadratic_partials(&self, f: &Flex1, a: &[f64], v: &[f64], w: &mut [f64]) {
         let (n1, n) = (f.n1, self.n);
         let l1 = self.params.link1.length;
@@ -1432,6 +1438,8 @@ impl Model {
 
     /// dM/da_k by polarisation of the exact quadratic forms `w_k(v)`:
     /// `(dM/da_k)_ij = (w_k(e_i + e_j) - w_k(e_i) - w_k(e_j)) / 2`.
+    // Out of line: keeps the rigid path's hot functions small (inlined as before).
+    #[inline(never)]
     fn flex_mass_matrix_partial_into(&self, f: &Flex1, a: &[f64], k: usize, out: &mut [f64]) {
         let d = self.dof();
         let mut e = [0.0; MAX_DOF];
@@ -1460,6 +1468,8 @@ impl Model {
 
     /// `M_dot v = sum_k v_k (dM/da_k) v` by polarisation:
     /// `((dM/da_k) v)_i = (w_k(v + e_i) - w_k(v) - w_k(e_i)) / 2`.
+    // Out of line: keeps the rigid path's hot functions small (inlined as before).
+    #[inline(never)]
     fn flex_mass_matrix_rate_times_into(&self, f: &Flex1, a: &[f64], v: &[f64], out: &mut [f64]) {
         let d = self.dof();
         let mut x = [0.0; MAX_DOF];
@@ -1481,6 +1491,8 @@ impl Model {
     /// Link 1's tip `P = l1 e(theta1) + u n(theta1)` and the trigonometry of theta1
     /// and of link 2's absolute angle `theta1 + theta2 + psi'(l1).q1` (in `Trig`'s
     /// `s12`, `c12`).
+    // Out of line: keeps the rigid path's hot functions small (inlined as before).
+    #[inline(never)]
     fn flex_trig(&self, f: &Flex1, a: &[f64]) -> ([f64; 2], Trig) {
         let q1 = &a[2..2 + f.n1];
         let u = dot(&f.beam.tip, q1);
@@ -1490,6 +1502,8 @@ impl Model {
         ([l1 * c1 - u * s1, l1 * s1 + u * c1], Trig { s1, c1, s12, c12 })
     }
 
+    // Out of line: keeps the rigid path's hot functions small (inlined as before).
+    #[inline(never)]
     fn flex_tip_jacobian(&self, f: &Flex1, a: &[f64], out: &mut [f64]) -> [f64; 2] {
         let d = self.dof();
         let n1 = f.n1;
@@ -1518,6 +1532,8 @@ impl Model {
 
     /// `J_dot v`: `-w1^2 P - 2 w1 u_dot e(theta1) - Om^2 rho - 2 Om dE_dot e(phi)`,
     /// `rho` the tip relative to joint 2, `phi` link 2's absolute angle.
+    // Out of line: keeps the rigid path's hot functions small (inlined as before).
+    #[inline(never)]
     fn flex_tip_bias(&self, f: &Flex1, a: &[f64], v: &[f64]) -> [f64; 2] {
         let n1 = f.n1;
         let ([px, py], t) = self.flex_trig(f, a);
