@@ -621,7 +621,6 @@ fn two_link_toml(rig: &Rig, modes: usize) -> (String, f64, f64) {
 }
 
 #[test]
-#[ignore = "flexible link 1 ([arm.link1] modes, ...) is not on this branch: enable once branch flex1 is merged"]
 fn two_flexible_links_quanser_2dsfl_agree_with_the_fe_model() {
     // What it compares: flexarm's two-flexible-link arm (both strips as assumed-modes
     // beams, 10 and 20 modes each) against the FE model with both links meshed
@@ -633,7 +632,12 @@ fn two_flexible_links_quanser_2dsfl_agree_with_the_fe_model() {
     // link 1's tip, move it from hub_inertia[1] to hub_body.inertia below), and copy
     // the printed table into docs/validation.md ("An independent finite-element check").
     let Some(rig) = Rig::load() else { return };
-    let (_, hub_mass, hub_inertia) = two_link_toml(&rig, AM[0]);
+    // 5 and 10 modes per link (not AM's 10 and 20): with 20 + 20 the highest modes
+    // (1e5 rad/s) make the differences of the linearisation lose about 5e-7 of the
+    // free-joint first mode, more than the 10-mode model's error (docs/validation.md
+    // section 7 has both).
+    const AM2: [usize; 2] = [5, 10];
+    let (_, hub_mass, hub_inertia) = two_link_toml(&rig, AM2[0]);
     let fe_arm = |elbow: f64, locked: [bool; 2], elements: usize| TwoLinkArm {
         link1: fe::flexible(rig.beam(0), elements),
         hub_body: Body { mass: hub_mass, inertia: 0.0 },
@@ -644,10 +648,10 @@ fn two_flexible_links_quanser_2dsfl_agree_with_the_fe_model() {
         elbow,
         joints: joints(locked),
     };
-    let (toml_c, toml_f) = (two_link_toml(&rig, AM[0]).0, two_link_toml(&rig, AM[1]).0);
+    let (toml_c, toml_f) = (two_link_toml(&rig, AM2[0]).0, two_link_toml(&rig, AM2[1]).0);
     println!(
         "| joints | elbow (rad) | mode | FE {} el. (Hz) | flexarm {} modes (Hz) | flexarm {} modes (Hz) | rel. diff | tolerance |",
-        FE[1], AM[0], AM[1]
+        FE[1], AM2[0], AM2[1]
     );
     for locked in [[true, true], [true, false], [false, true], [false, false]] {
         for elbow in [0.0, 0.6, PI / 2.0] {
