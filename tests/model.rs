@@ -696,3 +696,25 @@ fn zero_tip_inertia_is_the_point_mass_model_bit_for_bit() {
     let r = flexarm::beam::frequency_roots_with_inertia(5, 0.2, 0.0).unwrap();
     assert_eq!(r, frequency_roots(5, 0.2).unwrap());
 }
+
+#[test]
+fn a_heavy_tip_body_with_rotary_inertia_has_its_two_low_roots_found() {
+    // The Quanser stage-1 strip at a vanishing density (0.01 kg/m^3) carrying the
+    // stage-2 lump: tip-mass ratio 8.07e6, tip-inertia ratio 1.33e7. Its two lowest
+    // roots (the body's translation and rotation on the strip) lie closer to 0 and
+    // to each other than the scan's pi/64 step; missing them gave a first frequency
+    // of 145 kHz. The limit of a massless beam carrying the body: the cantilever's
+    // stiffness EI/l^3 [[12, -6], [-6, 4]] (deflection, slope times l) against
+    // diag(mu, kappa) rho A l, so L^4 are the eigenvalues of diag(1/mu, 1/kappa) K.
+    let (mu, kappa) = (8.07e6, 1.33e7);
+    let roots = flexarm::beam::frequency_roots_with_inertia(3, mu, kappa).unwrap();
+    let (a, b, c, d) = (12.0 / mu, -6.0 / mu, -6.0 / kappa, 4.0 / kappa);
+    let (tr, det) = (a + d, a * d - b * c);
+    let disc = (tr * tr / 4.0 - det).sqrt();
+    let (l1, l2) = ((tr / 2.0 - disc).powf(0.25), (tr / 2.0 + disc).powf(0.25));
+    assert!((roots[0] / l1 - 1.0).abs() < 1e-5, "{} against {l1}", roots[0]);
+    assert!((roots[1] / l2 - 1.0).abs() < 1e-5, "{} against {l2}", roots[1]);
+    // The third: the beam between a clamp and a body that neither moves nor turns,
+    // the clamped-clamped beam's first root 4.7300.
+    assert!((roots[2] - 4.730041).abs() < 1e-3, "{}", roots[2]);
+}

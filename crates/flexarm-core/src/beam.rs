@@ -208,7 +208,24 @@ pub fn frequency_roots_with_inertia(n: usize, mu: f64, kappa: f64) -> Result<Vec
         return Err(Error::Model(format!("tip-inertia ratio must be finite and >= 0, got {kappa}")));
     }
     if kappa != 0.0 {
-        return scan_roots(n, |x| frequency_function_inertia(x, mu, kappa));
+        let f = |x| frequency_function_inertia(x, mu, kappa);
+        let roots = scan_roots(n, &f, 1.0)?;
+        // A tip body lowers every frequency, so the first root lies below the
+        // clamped-free beam's 1.8751. Above it, the scan stepped over a pair: a
+        // heavy body with a large rotary inertia has two roots (its translation and
+        // its rotation on the beam) closer to 0 and to each other than the step.
+        // Scan again from 0 on a geometric grid (1 % a step) up to pi/64.
+        if roots[0] < CLAMPED_FREE_FIRST_ROOT {
+            return Ok(roots);
+        }
+        let roots = scan_roots(n, &f, 1.01)?;
+        if roots[0] >= CLAMPED_FREE_FIRST_ROOT {
+            return Err(Error::Model(format!(
+                "the clamped-mass frequency equation's first root could not be bracketed (tip-mass ratio {mu:e}, \
+                 tip-inertia ratio {kappa:e}): the tip body is too heavy for the beam's modes"
+            )));
+        }
+        return Ok(roots);
     }
     let h = std::f64::consts::PI / 64.0;
     let mut roots = Vec::with_capacity(n);
@@ -231,14 +248,20 @@ pub fn frequency_roots_with_inertia(n: usize, mu: f64, kappa: f64) -> Result<Vec
     Ok(roots)
 }
 
-/// Sign scan (step pi/64) and bisection of the first `n` positive roots of `f`.
-fn scan_roots(n: usize, f: impl Fn(f64) -> f64) -> Result<Vec<f64>, Error> {
+/// The clamped-free beam's first root of `1 + cos L cosh L = 0`, an upper bound of
+/// the first root with any tip body.
+const CLAMPED_FREE_FIRST_ROOT: f64 = 1.875_104_068_711_961;
+
+/// Sign scan and bisection of the first `n` positive roots of `f`: steps of pi/64,
+/// and with `growth > 1` a geometric grid (each step `growth - 1` of the point)
+/// from 1e-9 up to pi/64 first, for roots close to 0 and to each other.
+fn scan_roots(n: usize, f: impl Fn(f64) -> f64, growth: f64) -> Result<Vec<f64>, Error> {
     let h = std::f64::consts::PI / 64.0;
     let mut roots = Vec::with_capacity(n);
     let mut lo = 1e-9;
     let mut f_lo = f(lo);
     while roots.len() < n {
-        let hi = lo + h;
+        let hi = if growth > 1.0 && lo * growth < h { lo * growth } else { lo + h };
         let f_hi = f(hi);
         if f_lo == 0.0 {
             roots.push(lo);
