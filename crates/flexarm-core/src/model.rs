@@ -174,6 +174,10 @@ pub struct Model {
     flex: Option<Box<Flex1>>,
     /// Any modal damping (either link's damping ratio > 0).
     modal_damping: bool,
+    /// Link 1's modes n1 (0: rigid) and d = 2 + n1 + n2, kept so that the hot
+    /// paths' index arithmetic does not branch on `flex`.
+    n1: usize,
+    d: usize,
 }
 
 /// Constants of a flexible link 1 (see docs/model.md, "Flexible link 1").
@@ -480,13 +484,15 @@ impl Model {
                 Some(Box::new(f))
             }
         };
-        Ok(Self { params, beam, n, j1, j2, sx, g1, damping, cr, block, gauge, flex, modal_damping })
+        let n1 = flex.as_ref().map_or(0, |f| f.n1);
+        Ok(Self { params, beam, n, j1, j2, sx, g1, damping, cr, block, gauge, flex, modal_damping, n1, d: 2 + n1 + n })
     }
 
     /// Number of modal coordinates, `n1 + n2` (n2 = link 2's modes, n1 = link 1's,
     /// 0 for a rigid link 1): the length of `a[2..]`.
+    #[inline]
     pub fn modes(&self) -> usize {
-        self.n1() + self.n
+        self.n1 + self.n
     }
 
     /// Number of link 2's modes n2; its modal coordinates are `a[2 + n1..]`.
@@ -501,10 +507,7 @@ impl Model {
 
     #[inline]
     fn n1(&self) -> usize {
-        match &self.flex {
-            None => 0,
-            Some(f) => f.n1,
-        }
+        self.n1
     }
 
     /// True when either link has modal damping (a damping ratio > 0).
@@ -518,8 +521,9 @@ impl Model {
     }
 
     /// Number of generalised coordinates d = 2 + n1 + n2.
+    #[inline]
     pub fn dof(&self) -> usize {
-        2 + self.modes()
+        self.d
     }
 
     /// Natural frequencies of link 2's eigenproblem, rad/s (n).
