@@ -104,7 +104,7 @@ impl From<EncodingArg> for Encoding {
 /// `--compression` of `flexarm run`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum CompressionArg {
-    /// Zstandard (level 3).
+    /// Zstandard (level 1).
     Zstd,
     /// LZ4 frames.
     Lz4,
