@@ -54,3 +54,31 @@ def test_what_is_not_derived_is_refused(edits, needle):
     with pytest.raises(flexarm.ScenarioError, match="arm.link1.modes") as e:
         flexarm.Scenario.load(TWO).replace(edits)
     assert needle in str(e.value)
+
+
+def test_the_servo_moves_the_two_flexible_link_arm_to_its_reference(tmp_path):
+    """Prescribed joint motion (controller.kind = "servo") on the two-flexible-link
+    arm: a 1 s smooth move, then held; over the last second of 4 both joints rest,
+    on average, at the reference (no gravity, no load: the PD's static error is
+    zero; what is left is the lightly damped ringing about it), and link 1 has bent
+    on the way (its modes moved)."""
+    ref = tmp_path / "ref.csv"
+    ts = np.linspace(0.0, 4.0, 401)
+    s = np.clip(ts, 0.0, 1.0)
+    smooth = s * s * (3.0 - 2.0 * s)  # 0 -> 1 with zero rate at both ends
+    ref.write_text("t,theta1,theta2\n" + "".join(f"{float(t)!r},{float(0.3 * x)!r},{float(0.2 * x)!r}\n" for t, x in zip(ts, smooth)))
+    sc = flexarm.Scenario.load(TWO).replace({
+        "controller.kind": "servo",
+        "controller.rate_hz": 1000.0,
+        "controller.servo.reference": str(ref),
+        "controller.servo.stiffness": [50.0, 5.0],
+        "controller.servo.damping": [2.0, 0.2],
+        "sim.duration": 4.0,
+    })
+    log = flexarm.Simulator(sc).run()
+    t, theta = np.asarray(log["t"]), np.asarray(log["theta"])
+    last = theta[t >= 3.0].mean(axis=0)
+    assert abs(last[0] - 0.3) < 2e-3 and abs(last[1] - 0.2) < 2e-3, last
+    q = np.asarray(log["q"])
+    n1 = 2  # the example's link 1 modes come first in q
+    assert np.abs(q[:, :n1]).max() > 1e-5
