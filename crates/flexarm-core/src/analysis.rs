@@ -6,7 +6,7 @@
 //! no eigenvalue belongs to the constraint directions. The Jacobian is a central
 //! finite difference. Not for the hot path (allocates).
 
-use crate::constraint::{CentredCircle, JointConstraint};
+use crate::constraint::{CentredCircle, JointConstraint, Surface};
 use crate::contact::ContactLaw;
 use crate::control::literal::{Literal, LiteralOptions};
 use crate::control::{mu_from_form, ControlPhase, Controller, ControllerConfig, Realisable};
@@ -281,6 +281,55 @@ impl SampledMap {
 /// Relative step of the central differences of [`sampled_map`].
 pub const MAP_STEP: f64 = 1e-6;
 
+/// The name of coordinate `i` of `a`: `theta1`, `theta2`, then `q1`, `q2`, ...
+fn coordinate_name(i: usize) -> String {
+    match i {
+        0 => "theta1".to_string(),
+        1 => "theta2".to_string(),
+        _ => format!("q{}", i - 1),
+    }
+}
+
+/// The joint coordinate eliminated on a rigid contact's constraint manifold at `a`:
+/// the one whose gap derivative is the larger (an error naming time `t` where the
+/// gap depends on neither joint).
+fn eliminated_joint(model: &Model, s: &Surface, a: &[f64], t: f64) -> Result<usize, Error> {
+    let d = model.dof();
+    let (mut jac, mut g) = (vec![0.0; 2 * d], vec![0.0; d]);
+    s.gap_gradient_into(model, a, &mut jac, &mut g);
+    let k = if g[1].abs() >= g[0].abs() { 1 } else { 0 };
+    if !(g[k].abs() > 1e-9) {
+        return Err(Error::InvalidArgument(format!(
+            "the gap does not depend on the joints at t = {t} s (dg/dtheta = [{:e}, {:e}]): a singular contact",
+            g[0], g[1]
+        )));
+    }
+    Ok(k)
+}
+
+/// Puts a perturbed state back on the surface `s`: Newton on `g` for `a[k]`, then
+/// `a_dot[k]` from `G a_dot = 0`, so that `g = g_dot = 0` exactly.
+fn put_on_surface(model: &Model, s: &Surface, k: usize, a: &mut [f64], v: &mut [f64]) -> Result<(), Error> {
+    let d = model.dof();
+    let (mut jac, mut g) = (vec![0.0; 2 * d], vec![0.0; d]);
+    let mut converged = false;
+    for _ in 0..50 {
+        let gap = s.gap_gradient_into(model, a, &mut jac, &mut g);
+        if gap.abs() < 1e-15 {
+            converged = true;
+            break;
+        }
+        a[k] -= gap / g[k];
+    }
+    if !converged {
+        return Err(Error::InvalidArgument("linearisation: the perturbed state could not be put back on the surface".into()));
+    }
+    s.gap_gradient_into(model, a, &mut jac, &mut g);
+    let rest: f64 = (0..d).filter(|&i| i != k).map(|i| g[i] * v[i]).sum();
+    v[k] = -rest / g[k];
+    Ok(())
+}
+
 /// The linearised sampled loop of `sim` at its current sample instant
 /// ([`SampledMap`]); `sim` is not changed. Needs a simulator between periods
 /// ([`Simulator::at_period_start`]) with a sampled law or a continuous one (whose
@@ -324,31 +373,12 @@ pub fn sampled_map_with_step(sim: &Simulator, h: f64) -> Result<SampledMap, Erro
     let surface = plant.surface.map(|s| s.surface);
     let held = mode == ContactMode::Rigid && !plant.continuous;
     let eliminated = match (mode, surface) {
-        (ContactMode::Rigid, Some(s)) => {
-            let mut jac = vec![0.0; 2 * d];
-            let mut g = vec![0.0; d];
-            s.gap_gradient_into(&model, &a0, &mut jac, &mut g);
-            let k = if g[1].abs() >= g[0].abs() { 1 } else { 0 };
-            if !(g[k].abs() > 1e-9) {
-                return Err(Error::InvalidArgument(format!(
-                    "the gap does not depend on the joints at t = {} s (dg/dtheta = [{:e}, {:e}]): a singular contact",
-                    base.t(),
-                    g[0],
-                    g[1]
-                )));
-            }
-            Some(k)
-        }
+        (ContactMode::Rigid, Some(s)) => Some(eliminated_joint(&model, &s, &a0, base.t())?),
         _ => None,
     };
     let kept: Vec<usize> = (0..d).filter(|&i| Some(i) != eliminated).collect();
-    let coord = |i: usize| match i {
-        0 => "theta1".to_string(),
-        1 => "theta2".to_string(),
-        _ => format!("q{}", i - 1),
-    };
-    let mut names: Vec<String> = kept.iter().map(|&i| coord(i)).collect();
-    names.extend(kept.iter().map(|&i| format!("{}_dot", coord(i))));
+    let mut names: Vec<String> = kept.iter().map(|&i| coordinate_name(i)).collect();
+    names.extend(kept.iter().map(|&i| format!("{}_dot", coordinate_name(i))));
     names.extend(law_names);
     if held {
         names.extend(["tau1_held".to_string(), "tau2_held".to_string()]);
@@ -374,23 +404,7 @@ pub fn sampled_map_with_step(sim: &Simulator, h: f64) -> Result<SampledMap, Erro
             v[i] = x[nk + j];
         }
         if let (Some(k), Some(s)) = (eliminated, surface) {
-            let mut jac = vec![0.0; 2 * d];
-            let mut g = vec![0.0; d];
-            let mut converged = false;
-            for _ in 0..50 {
-                let gap = s.gap_gradient_into(&model, &a, &mut jac, &mut g);
-                if gap.abs() < 1e-15 {
-                    converged = true;
-                    break;
-                }
-                a[k] -= gap / g[k];
-            }
-            if !converged {
-                return Err(Error::InvalidArgument("linearisation: the perturbed state could not be put back on the surface".into()));
-            }
-            s.gap_gradient_into(&model, &a, &mut jac, &mut g);
-            let rest: f64 = kept.iter().map(|&i| g[i] * v[i]).sum();
-            v[k] = -rest / g[k];
+            put_on_surface(&model, &s, k, &mut a, &mut v)?;
         }
         let w = x[2 * nk..2 * nk + nw].to_vec();
         let tau = if held { [x[2 * nk + nw], x[2 * nk + nw + 1]] } else { base.torque() };
@@ -549,13 +563,8 @@ pub fn linearize_locked(model: &Model, a: &[f64], a_dot: &[f64], tau: [f64; 2], 
     let free: Vec<usize> = (0..d).filter(|&i| !(i < 2 && locked[i])).collect();
     let nf = free.len();
     let nx = 2 * nf;
-    let coord = |i: usize| match i {
-        0 => "theta1".to_string(),
-        1 => "theta2".to_string(),
-        _ => format!("q{}", i - 1),
-    };
-    let mut names: Vec<String> = free.iter().map(|&i| coord(i)).collect();
-    names.extend(free.iter().map(|&i| format!("{}_dot", coord(i))));
+    let mut names: Vec<String> = free.iter().map(|&i| coordinate_name(i)).collect();
+    names.extend(free.iter().map(|&i| format!("{}_dot", coordinate_name(i))));
     let mut x0: Vec<f64> = free.iter().map(|&i| a[i]).collect();
     x0.extend(free.iter().map(|&i| a_dot[i]));
 
@@ -728,31 +737,14 @@ pub fn linearize_at(sim: &mut Simulator) -> Result<Linearization, Error> {
     let d = model.dof();
     let surface = plant.surface.map(|s| s.surface);
     let eliminated = match (mode, surface) {
-        (ContactMode::Rigid, Some(s)) => {
-            let mut jac = vec![0.0; 2 * d];
-            let mut g = vec![0.0; d];
-            s.gap_gradient_into(&model, &a0, &mut jac, &mut g);
-            let k = if g[1].abs() >= g[0].abs() { 1 } else { 0 };
-            if !(g[k].abs() > 1e-9) {
-                return Err(Error::InvalidArgument(format!(
-                    "the gap does not depend on the joints at t = {t} s (dg/dtheta = [{:e}, {:e}]): a singular contact",
-                    g[0], g[1]
-                )));
-            }
-            Some(k)
-        }
+        (ContactMode::Rigid, Some(s)) => Some(eliminated_joint(&model, &s, &a0, t)?),
         _ => None,
     };
     let kept: Vec<usize> = (0..d).filter(|&i| Some(i) != eliminated).collect();
     let nk = kept.len();
     let nx = 2 * nk;
-    let coord = |i: usize| match i {
-        0 => "theta1".to_string(),
-        1 => "theta2".to_string(),
-        _ => format!("q{}", i - 1),
-    };
-    let mut names: Vec<String> = kept.iter().map(|&i| coord(i)).collect();
-    names.extend(kept.iter().map(|&i| format!("{}_dot", coord(i))));
+    let mut names: Vec<String> = kept.iter().map(|&i| coordinate_name(i)).collect();
+    names.extend(kept.iter().map(|&i| format!("{}_dot", coordinate_name(i))));
     let mut x0: Vec<f64> = kept.iter().map(|&i| a0[i]).collect();
     x0.extend(kept.iter().map(|&i| v0[i]));
 
@@ -765,23 +757,7 @@ pub fn linearize_at(sim: &mut Simulator) -> Result<Linearization, Error> {
             v[i] = x[nk + j];
         }
         if let (Some(k), Some(s)) = (eliminated, surface) {
-            let mut jac = vec![0.0; 2 * d];
-            let mut g = vec![0.0; d];
-            let mut converged = false;
-            for _ in 0..50 {
-                let gap = s.gap_gradient_into(&model, &a, &mut jac, &mut g);
-                if gap.abs() < 1e-15 {
-                    converged = true;
-                    break;
-                }
-                a[k] -= gap / g[k];
-            }
-            if !converged {
-                return Err(Error::InvalidArgument("linearisation: the perturbed state could not be put back on the surface".into()));
-            }
-            s.gap_gradient_into(&model, &a, &mut jac, &mut g);
-            let rest: f64 = kept.iter().map(|&i| g[i] * v[i]).sum();
-            v[k] = -rest / g[k];
+            put_on_surface(&model, &s, k, &mut a, &mut v)?;
         }
         Ok((a, v))
     };
