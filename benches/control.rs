@@ -44,7 +44,7 @@ fn control_step(c: &mut Criterion) {
         let in_contact = t > 5.0;
         g.bench_function(name, |b| {
             common::iter(b, || {
-                let s = Sensors { t, a: black_box(&a), a_dot: black_box(&a_dot), tip, tip_deflection, strain_gauge_angle, normal_force: 2.3, in_contact };
+                let s = Sensors { t, a: black_box(&a), a_dot: black_box(&a_dot), tip, tip_deflection, strain_gauge_angle, link1_strain_gauge_angle: 0.0, normal_force: 2.3, in_contact };
                 black_box(ctrl.sample(&model, &s, 1e-3).unwrap())
             })
         });

@@ -31,6 +31,7 @@ fn link1_beam(modes: usize, boundary: Boundary) -> Link1Beam {
         modes,
         boundary,
         damping_ratio: 0.0,
+        gauge_position: 0.0,
     }
 }
 
@@ -376,4 +377,63 @@ fn refusals_name_the_key() {
     p.link1_beam.as_mut().unwrap().area_moment = -1.0;
     let e = Model::new(p).unwrap_err().to_string();
     assert!(e.contains("arm.link1.area_moment"), "{e}");
+}
+
+/// Link 1's strain gauge (`Model::link1_strain_gauge_angle`) against statics: a
+/// force F normal to the straight arm at link 2's tip, held by the locked joints,
+/// bends link 1 with the moment `F (l1 + l2 - x)` (force and lever of link 2), so
+/// the gauge at x_g reads `((l1 - x_g) / 3) F (l1 + l2 - x_g) / EI1`, and link 2's
+/// `((l2 - x_g2) / 3) F (l2 - x_g2) / EI2`. The modal equilibrium `K q = J^T F`
+/// (the tip Jacobian's modal columns: link 1's psi(l1) + l2 psi'(l1)) is solved
+/// here; the curvature's modal series converges like 1/n^2 (as link 2's,
+/// tests/strain_gauge.rs), so the error must shrink as modes are added.
+#[test]
+fn link1_gauge_reads_the_static_moment_of_a_tip_force() {
+    let f = 2.0; // N
+    let (x_g1, x_g2) = (0.05, 0.1);
+    let reading = |n1: usize, n2: usize| {
+        let mut p = params(n1, n2, Boundary::ClampedMass);
+        p.link1_beam.as_mut().unwrap().gauge_position = x_g1;
+        p.gauge_position = x_g2;
+        let m = Model::new(p).unwrap();
+        let d = m.dof();
+        let a0 = vec![0.0; d];
+        let mut jac = vec![0.0; 2 * d];
+        m.tip_jacobian_into(&a0, &mut jac);
+        let nq = d - 2;
+        let k = m.stiffness_matrix();
+        let kq = nalgebra::DMatrix::from_fn(nq, nq, |i, j| k[(2 + i) * d + 2 + j]);
+        // The tip moves along +Y for theta = 0: F along +Y does the work J_Y^T F.
+        let rhs = nalgebra::DVector::from_fn(nq, |i, _| jac[d + 2 + i] * f);
+        let q = kq.lu().solve(&rhs).unwrap();
+        let mut a = a0.clone();
+        a[2..].copy_from_slice(q.as_slice());
+        (m.link1_strain_gauge_angle(&a), m.strain_gauge_angle(&a), m)
+    };
+    let (_, _, m) = reading(1, 1);
+    let fb = m.params.link1_beam.as_ref().unwrap();
+    let (l1, l2) = (m.params.link1.length, m.params.link2.length);
+    let ei1 = fb.youngs_modulus * fb.area_moment;
+    let ei2 = m.params.link2.youngs_modulus * m.params.link2.area_moment;
+    let exact1 = (l1 - x_g1) / 3.0 * f * (l1 + l2 - x_g1) / ei1;
+    let exact2 = (l2 - x_g2) / 3.0 * f * (l2 - x_g2) / ei2;
+    let mut errors = Vec::new();
+    for n in [2, 4, 8, 16] {
+        let (g1, g2, _) = reading(n, n);
+        let (e1, e2) = ((g1 / exact1 - 1.0).abs(), (g2 / exact2 - 1.0).abs());
+        println!("{n} + {n} modes: link 1 {g1:.6e} rad (closed form {exact1:.6e}, rel {e1:.1e}); link 2 {g2:.6e} ({exact2:.6e}, rel {e2:.1e})");
+        errors.push((e1, e2));
+    }
+    // Measured: link 1 5.1e-3, 1.4e-5, 3.7e-5, 3.9e-6 (its error changes sign
+    // between 2 and 4 modes: the clamped-mass shapes carry most of the tip moment);
+    // link 2 falls by about 4 a doubling.
+    let (e1_16, e2_16) = errors[3];
+    assert!(e1_16 < 1e-4 && e1_16 < errors[0].0 / 10.0, "link 1 with 16 modes: rel {e1_16:e} ({errors:?})");
+    for w in errors.windows(2) {
+        assert!(w[1].1 < w[0].1, "link 2's error did not shrink: {errors:?}");
+    }
+    assert!(e2_16 < 2e-4, "link 2 with 16 modes: rel {e2_16:e}");
+    // A rigid link 1 reads 0.
+    let rigid = Model::new(ArmParams::choi1998(2)).unwrap();
+    assert_eq!(rigid.link1_strain_gauge_angle(&[0.1, 0.2, 1e-3, 1e-4]), 0.0);
 }

@@ -540,7 +540,7 @@ fn literal_sample_and_torque_allocate_nothing() {
     let mut lit = Literal::new(&m, paper_config(0.5), c);
     let mut rng = Rng(7);
     let (a, v) = state_on_surface(&mut rng, &m, &c);
-    let mut s = Sensors { t: 0.1, a: &a, a_dot: &v, tip: m.tip_position(&a), tip_deflection: m.tip_deflection(&a), strain_gauge_angle: m.strain_gauge_angle(&a), normal_force: 0.0, in_contact: false };
+    let mut s = Sensors { t: 0.1, a: &a, a_dot: &v, tip: m.tip_position(&a), tip_deflection: m.tip_deflection(&a), strain_gauge_angle: m.strain_gauge_angle(&a), link1_strain_gauge_angle: 0.0, normal_force: 0.0, in_contact: false };
     lit.sample(&m, &s, 1e-3).unwrap();
     lit.torque(&m, 0.1, &a, &v, 0.0).unwrap();
     s.in_contact = true;

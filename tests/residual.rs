@@ -54,6 +54,7 @@ fn sensors(r: &SensorReading) -> Sensors<'_> {
         tip: r.tip,
         tip_deflection: r.tip_deflection,
         strain_gauge_angle: r.strain_gauge_angle,
+        link1_strain_gauge_angle: r.link1_strain_gauge_angle,
         normal_force: r.normal_force,
         in_contact: r.in_contact,
     }

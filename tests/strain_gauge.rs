@@ -1,4 +1,4 @@
-//! The strain-gauge deflection angle `theta_sg = (l/3) w''(x_g)` of link 2
+//! The strain-gauge deflection angle `theta_sg = ((l - x_g)/3) w''(x_g)` of link 2
 //! (`Model::strain_gauge_angle`) against physics: a static tip force F on the
 //! clamped beam, solved in the modes (`K q = phi(l) F`), against the cantilever's
 //! closed form `w''(x) = F (l - x) / EI` (so a gauge at the clamp reads
@@ -43,7 +43,7 @@ fn a_static_tip_load_reads_the_cantilever_curvature() {
         for x_g in [0.0, 0.05, 0.2] {
             let m = model(20, x_g, boundary);
             let l = m.params.link2.length;
-            let exact = l / 3.0 * f * (l - x_g) / ei(&m);
+            let exact = (l - x_g) / 3.0 * f * (l - x_g) / ei(&m);
             let got = gauge_reading(&m, f);
             let rel = (got - exact).abs() / exact;
             eprintln!("{boundary:?} x_g = {x_g}: theta_sg {got:.6e} rad, closed form {exact:.6e}, rel {rel:.2e}");
@@ -76,7 +76,7 @@ fn the_gauge_reading_converges_to_the_closed_form_as_modes_are_added() {
         for n in [1, 2, 4, 8, 16] {
             let m = model(n, x_g, Boundary::ClampedFree);
             let l = m.params.link2.length;
-            let exact = l / 3.0 * f * (l - x_g) / ei(&m);
+            let exact = (l - x_g) / 3.0 * f * (l - x_g) / ei(&m);
             errors.push(((gauge_reading(&m, f) - exact) / exact).abs());
         }
         // Each doubling of the modes cuts the error (measured: by about 4 at the
@@ -102,10 +102,11 @@ fn the_gauge_reading_converges_to_the_closed_form_as_modes_are_added() {
 
 #[test]
 fn the_gauge_angle_is_the_curvature_of_the_deflection_shape() {
-    // Independent recomputation: (l/3) times the central second difference of
+    // Independent recomputation: ((l - x_g)/3) times the central second difference of
     // w(x) = sum phi_j(x) q_j, for an arbitrary q.
     let m = model(4, 0.07, Boundary::ClampedMass);
-    let l = m.params.link2.length;
+    // The calibration's lever: the gauge-to-tip distance.
+    let l = m.params.link2.length - 0.07;
     let q = [3e-3, -1e-3, 4e-4, -2e-4];
     let a = [0.3, -0.2, q[0], q[1], q[2], q[3]];
     let (x, h) = (0.07, 1e-4);
@@ -117,7 +118,8 @@ fn the_gauge_angle_is_the_curvature_of_the_deflection_shape() {
         "{got} vs {}",
         l / 3.0 * fd
     );
-    assert_eq!(got, l / 3.0 * m.beam.curvature(x, &q));
+    let direct = l / 3.0 * m.beam.curvature(x, &q);
+    assert!((got - direct).abs() <= 1e-14 * direct.abs(), "{got} vs {direct}");
     // Rigid joints do not strain the gauge.
     assert_eq!(m.strain_gauge_angle(&[1.0, 2.0, 0.0, 0.0, 0.0, 0.0]), 0.0);
 }

@@ -129,6 +129,9 @@ def compare(tmp_path: Path, text: str, modes: int, rows: int) -> None:
             assert log[key] == py[key]
         elif key in contact_fields and not surface:
             assert key not in log, "no surface: no /arm/contact messages"
+        elif key == "link1_strain_gauge_angle" and key not in log:
+            # A rigid link 1's state messages leave it out; it reads 0.
+            assert np.all(py[key] == 0.0)
         elif key in ("in_contact", "stick"):
             np.testing.assert_array_equal(np.array(log[key], dtype=bool), py[key])
         else:

@@ -84,8 +84,8 @@ def test_step_returns_the_sensors_after_the_period():
                                                     + model.mode_shape(1, [0.5])[0] * s.q[1]), rel=1e-12)
     np.testing.assert_array_equal(sim.tau, [0.3, -0.01])
     d = s.to_dict()
-    assert set(d) == {"t", "theta", "theta_dot", "q", "q_dot", "tip", "tip_deflection", "strain_gauge_angle", "in_contact",
-                      "normal_force"}
+    assert set(d) == {"t", "theta", "theta_dot", "q", "q_dot", "tip", "tip_deflection", "strain_gauge_angle",
+                      "link1_strain_gauge_angle", "in_contact", "normal_force"}
     again = sim.sensors()
     assert again.t == s.t and np.array_equal(again.a, s.a)
 

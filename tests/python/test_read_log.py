@@ -91,11 +91,12 @@ def test_the_reference_protobuf_decoder_reads_the_messages(paper_log: tuple[Path
             for field in msg.DESCRIPTOR.fields:
                 fields.setdefault(field.name, []).append(getattr(msg, field.name))
     assert set(decoded["/arm/state"]) == {"t", "theta", "theta_dot", "q", "q_dot", "tip", "tip_deflection", "energy",
-                                          "strain_gauge_angle"}
+                                          "strain_gauge_angle", "link1_strain_gauge_angle"}
     assert set(decoded["/arm/control"]) == {"t", "tau", "theta_desired", "lambda", "lambda_desired", "phase"}
     assert set(decoded["/arm/contact"]) == {"t", "in_contact", "normal_force", "radius_error", "gap",
                                             "tangential_force", "slip_speed", "stick"}
-    for key in ("t", "theta", "theta_dot", "q", "q_dot", "tip", "tip_deflection", "energy", "strain_gauge_angle"):
+    for key in ("t", "theta", "theta_dot", "q", "q_dot", "tip", "tip_deflection", "energy", "strain_gauge_angle",
+                "link1_strain_gauge_angle"):
         assert np.array_equal(np.array(decoded["/arm/state"][key], dtype=float), py[key]), key
     for key in ("tau", "theta_desired", "lambda", "lambda_desired"):
         assert np.array_equal(np.array(decoded["/arm/control"][key], dtype=float), py[key]), key

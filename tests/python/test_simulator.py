@@ -63,6 +63,7 @@ def test_log_shapes(run_log):
         "tip": (n_rows, 2),
         "tip_deflection": (n_rows,),
         "strain_gauge_angle": (n_rows,),
+        "link1_strain_gauge_angle": (n_rows,),
         "energy": (n_rows,),
         "tau": (n_rows, 2),
         "theta_desired": (n_rows, 2),

@@ -118,6 +118,8 @@ struct StateMsg<'a> {
     tip_deflection: f64,
     energy: f64,
     strain_gauge_angle: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    link1_strain_gauge_angle: Option<f64>,
 }
 
 /// A `/arm/control` message.
@@ -264,6 +266,8 @@ pub struct LogWriter<W: Write + Seek> {
     surface_every: usize,
     /// The surface is a circle: `/arm/contact` carries `radius_error`.
     circle: bool,
+    /// Link 1 is flexible: `/arm/state` carries `link1_strain_gauge_angle`.
+    link1_flexible: bool,
     /// Reused serialisation buffer.
     buf: Vec<u8>,
     /// Reused scene points: base, then link 2 from joint 2 to the tip (m, base frame).
@@ -424,6 +428,7 @@ impl<W: Write + Seek> LogWriter<W> {
             scene_every,
             surface_every,
             circle,
+            link1_flexible: model.link1_modes() > 0,
             buf: Vec::with_capacity(1024),
             arm_points: vec![Point3 { x: 0.0, y: 0.0, z: 0.0 }; scene_points],
             surface_points,
@@ -496,6 +501,7 @@ impl<W: Write + Seek> LogWriter<W> {
             tip_deflection: log.tip_deflection[i],
             energy: log.energy[i],
             strain_gauge_angle: log.strain_gauge_angle[i],
+            link1_strain_gauge_angle: self.link1_flexible.then(|| log.link1_strain_gauge_angle[i]),
         };
         self.write_json(0, time, &state)?;
         let control = ControlMsg {
@@ -566,6 +572,7 @@ impl<W: Write + Seek> LogWriter<W> {
         s.tip_deflection = log.tip_deflection[i];
         s.energy = log.energy[i];
         s.strain_gauge_angle = Some(log.strain_gauge_angle[i]);
+        s.link1_strain_gauge_angle = self.link1_flexible.then(|| log.link1_strain_gauge_angle[i]);
         self.buf.clear();
         self.pb_state.encode_raw(&mut self.buf);
         self.write_buf(0, time)?;
@@ -861,7 +868,8 @@ pub fn state_schema(n: usize) -> Value {
             "tip": numbers(2, "tip position [X, Y] in the base frame, deflection included, m"),
             "tip_deflection": number("tip deflection in link 2's rotating frame, m"),
             "energy": number("free Hamiltonian H(a, p), J"),
-            "strain_gauge_angle": number("strain-gauge deflection angle of link 2, (l2/3) w''(x_g) at arm.link2.gauge_position, rad (unfiltered)"),
+            "strain_gauge_angle": number("strain-gauge deflection angle of link 2, ((l2 - x_g)/3) w''(x_g) at arm.link2.gauge_position, rad (unfiltered)"),
+            "link1_strain_gauge_angle": number("strain-gauge deflection angle of a flexible link 1, ((l1 - x_g1)/3) w1''(x_g1) at arm.link1.gauge_position, rad (unfiltered; absent for a rigid link 1: 0)"),
         },
         "required": ["t", "theta", "theta_dot", "q", "q_dot", "tip", "tip_deflection", "energy", "strain_gauge_angle"],
         "additionalProperties": false

@@ -79,6 +79,7 @@ fn run_free_vibration_writes_a_log_that_exports_to_the_expected_csv() {
         "tip_deflection",
         "energy",
         "strain_gauge_angle",
+        "link1_strain_gauge_angle",
         "tau_1",
         "tau_2",
         "theta_desired_1",
@@ -443,6 +444,7 @@ fn assert_export_is_the_log(text: &str, csv: &str, encoding: &str) {
             "tip_deflection" => log.tip_deflection[i],
             "energy" => log.energy[i],
             "strain_gauge_angle" => log.strain_gauge_angle[i],
+            "link1_strain_gauge_angle" => log.link1_strain_gauge_angle[i],
             "tau" => log.tau[2 * i + k],
             "theta_desired" => log.theta_desired[2 * i + k],
             "lambda" => log.lambda[2 * i + k],
@@ -457,7 +459,7 @@ fn assert_export_is_the_log(text: &str, csv: &str, encoding: &str) {
             other => panic!("unexpected column {other}"),
         }
     };
-    assert_eq!(header.len(), 1 + 4 + 2 * n + 5 + 8 + 1 + 7, "{header:?}");
+    assert_eq!(header.len(), 1 + 4 + 2 * n + 6 + 8 + 1 + 7, "{header:?}");
     let mut compared = 0;
     for (i, row) in rows.iter().enumerate() {
         for (name, cell) in header.iter().zip(row) {

@@ -17,7 +17,7 @@ const EXTERNAL: &str = "kind = \"external\"";
 /// The columns the plant alone sets: equal, as text, in a run and its replay.
 const PLANT_COLUMNS: &[&str] = &[
     "t", "theta_1", "theta_2", "theta_dot_1", "theta_dot_2", "q_1", "q_2", "q_dot_1", "q_dot_2", "tip_x", "tip_y",
-    "tip_deflection", "energy", "strain_gauge_angle", "tau_1", "tau_2", "lambda_1", "lambda_2", "in_contact", "normal_force", "radius_error", "gap",
+    "tip_deflection", "energy", "strain_gauge_angle", "link1_strain_gauge_angle", "tau_1", "tau_2", "lambda_1", "lambda_2", "in_contact", "normal_force", "radius_error", "gap",
     "tangential_force", "slip_speed", "stick", "work_torque", "dissipation_modal", "dissipation_friction",
     "dissipation_impact", "contact_potential", "dissipation_contact", "residual",
 ];

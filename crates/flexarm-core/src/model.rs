@@ -112,6 +112,9 @@ pub struct Link1Beam {
     pub boundary: crate::beam::Boundary,
     /// Modal damping ratio of link 1's modes, dimensionless.
     pub damping_ratio: f64,
+    /// Position of link 1's strain gauge, m from its clamp (0 <= x_g1 < l1): where
+    /// [`Model::link1_strain_gauge_angle`] reads the curvature (0: at the clamp).
+    pub gauge_position: f64,
 }
 
 impl ArmParams {
@@ -196,6 +199,8 @@ struct Flex1 {
     j1: f64,
     /// The distal load's mass `m_h + m2`, kg.
     md: f64,
+    /// `((l1 - x_g1) / 3) psi_j''(x_g1)`: link 1's strain-gauge angle per unit q1_j, rad/m.
+    gauge: Vec<f64>,
 }
 
 /// Constants of the block elimination of M by its constant modal block C, built
@@ -320,7 +325,8 @@ impl Flex1 {
         }
         let l1 = &p.link1;
         let j1 = rho_a * l.powi(3) / 3.0 + l1.inertia + l1.mass * l1.com * l1.com;
-        Ok(Self { beam, n1, c1, b1, j1, md })
+        let gauge = gauge_factors(&beam, l, fb.gauge_position);
+        Ok(Self { beam, n1, c1, b1, j1, md, gauge })
     }
 }
 
@@ -462,7 +468,7 @@ impl Model {
         } else {
             beam.cd.clone()
         };
-        let gauge = beam.modes.iter().map(|m| params.link2.length / 3.0 * m.eval(params.gauge_position)[2]).collect();
+        let gauge = gauge_factors(&beam, params.link2.length, params.gauge_position);
         let mut modal_damping = params.damping_ratio != 0.0;
         let flex = match &params.link1_beam {
             None => None,
@@ -1151,14 +1157,26 @@ impl Model {
         self.beam.tip_deflection(&a[2 + self.n1()..])
     }
 
-    /// The strain-gauge deflection angle `theta_sg = (l2 / 3) delta''(x_g)` of link 2,
-    /// rad, at `arm.link2.gauge_position` x_g: what a gauge calibrated on a static
-    /// cantilever with a tip force reports (for that load, `delta''(0) = F l2 / EI`,
-    /// so a gauge at the clamp reads `F l2^2 / (3 EI) = delta(l2) / l2`, the tip
-    /// deflection as an angle). Unchecked.
+    /// The strain-gauge deflection angle `theta_sg = ((l2 - x_g) / 3) delta''(x_g)`
+    /// of link 2, rad, at `arm.link2.gauge_position` x_g: what a gauge calibrated on
+    /// a static cantilever with a tip force reports, `L = l2 - x_g` being the
+    /// distance from the gauge to the tip load (for that load, `delta''(x_g) = F L /
+    /// EI`, so the gauge reads `F L^2 / (3 EI)`: the deflection of the beam beyond
+    /// the gauge, seen as an angle from the gauge; at the clamp `delta(l2) / l2`).
+    /// Unchecked.
     #[inline]
     pub fn strain_gauge_angle(&self, a: &[f64]) -> f64 {
         self.gauge.iter().zip(&a[2 + self.n1()..]).map(|(g, qj)| g * qj).sum()
+    }
+
+    /// Link 1's strain-gauge deflection angle `((l1 - x_g1) / 3) w1''(x_g1)`, rad, at
+    /// `arm.link1.gauge_position` x_g1: the same calibration as
+    /// [`Model::strain_gauge_angle`], on link 1 (0 for a rigid link 1). Unchecked.
+    pub fn link1_strain_gauge_angle(&self, a: &[f64]) -> f64 {
+        match &self.flex {
+            None => 0.0,
+            Some(f) => dot(&f.gauge, &a[2..2 + f.n1]),
+        }
     }
 
     /// Tip Jacobian `d[X, Y]/da`, 2 x d row-major (m/rad, dimensionless per mode),
@@ -1575,6 +1593,12 @@ impl Model {
     }
 }
 
+/// `((l - x_g) / 3) phi_j''(x_g)` per mode: the strain-gauge angle per unit modal
+/// coordinate of a beam of length `l` with its gauge at `x_g` (rad/m).
+fn gauge_factors(beam: &BeamModes, l: f64, x_g: f64) -> Vec<f64> {
+    beam.modes.iter().map(|m| (l - x_g) / 3.0 * m.eval(x_g)[2]).collect()
+}
+
 fn validate_link1_beam(p: &ArmParams, fb: &Link1Beam) -> Result<(), Error> {
     let positive = [
         ("arm.link1.density", fb.density),
@@ -1589,6 +1613,12 @@ fn validate_link1_beam(p: &ArmParams, fb: &Link1Beam) -> Result<(), Error> {
     }
     if !(fb.damping_ratio.is_finite() && fb.damping_ratio >= 0.0) {
         return Err(Error::Model(format!("arm.link1.damping_ratio must be finite and >= 0, got {}", fb.damping_ratio)));
+    }
+    if !(fb.gauge_position.is_finite() && fb.gauge_position >= 0.0 && fb.gauge_position < p.link1.length) {
+        return Err(Error::Model(format!(
+            "arm.link1.gauge_position must be in [0, arm.link1.length = {}) m, got {}",
+            p.link1.length, fb.gauge_position
+        )));
     }
     if fb.modes == 0 || fb.modes > crate::beam::MAX_MODES {
         return Err(Error::Model(format!(

@@ -48,6 +48,10 @@ pub struct Link1Section {
     /// Modal damping ratio of link 1's modes (default 0).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub damping_ratio: Option<f64>,
+    /// Position of a flexible link 1's strain gauge, m from its clamp, in
+    /// [0, length) (default 0): where `link1_strain_gauge_angle` reads the curvature.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gauge_position: Option<f64>,
 }
 
 /// Link 2 table `[arm.link2]`.
@@ -357,6 +361,17 @@ pub struct StateSpaceSection {
     /// Their damping ratio (the rig's 0.9).
     #[serde(default = "default_filter_damping")]
     pub deflection_filter_damping: f64,
+    /// Corner of the rate filter of `theta1_dot_filtered` and
+    /// `theta2_dot_filtered`, Hz (the rig's hub-rate filter: 40).
+    #[serde(default = "default_rate_filter_hz")]
+    pub rate_filter_hz: f64,
+    /// Its damping ratio (the rig's 0.9).
+    #[serde(default = "default_filter_damping")]
+    pub rate_filter_damping: f64,
+}
+
+fn default_rate_filter_hz() -> f64 {
+    40.0
 }
 
 fn default_filter_hz() -> f64 {
@@ -818,6 +833,7 @@ impl Scenario {
         if let Some(fb) = &self.arm.link1_beam {
             f.arm.link1.boundary = Some(fb.boundary.name().to_string());
             f.arm.link1.damping_ratio = Some(fb.damping_ratio);
+            f.arm.link1.gauge_position = Some(fb.gauge_position);
         }
         let init = &mut f.initial;
         init.theta.get_or_insert_with(|| vec![0.0; 2]);
@@ -1326,6 +1342,14 @@ fn validate(s: &ScenarioFile, c: &Ctx) -> Result<ArmParams, ScenarioError> {
                 ));
             }
         }
+        if let Some(name) = ss.inputs.iter().find(|s| s.starts_with("gauge1")) {
+            if s.arm.link1.modes.is_none() {
+                return Err(c.err(
+                    "controller.state_space.inputs",
+                    format!("\"{name}\" is link 1's strain gauge: it needs a flexible link 1 (arm.link1.modes)"),
+                ));
+            }
+        }
         if ss.inputs.iter().any(|s| s.starts_with("ref_")) && ss.reference.is_none() {
             return Err(c.err("controller.state_space.reference", "the ref_* inputs need an angle file here"));
         }
@@ -1334,6 +1358,8 @@ fn validate(s: &ScenarioFile, c: &Ctx) -> Result<ArmParams, ScenarioError> {
         }
         c.positive("controller.state_space.deflection_filter_hz", ss.deflection_filter_hz)?;
         c.positive("controller.state_space.deflection_filter_damping", ss.deflection_filter_damping)?;
+        c.positive("controller.state_space.rate_filter_hz", ss.rate_filter_hz)?;
+        c.positive("controller.state_space.rate_filter_damping", ss.rate_filter_damping)?;
     } else if k.kind == "state-space" {
         return Err(c.err("controller.kind", "\"state-space\" needs a [controller.state_space] table with a, b, c, d, inputs, joints"));
     }
@@ -1452,6 +1478,7 @@ fn link1_beam(s: &ScenarioFile, c: &Ctx) -> Result<Option<crate::model::Link1Bea
         ("arm.link1.youngs_modulus", l1.youngs_modulus.is_some()),
         ("arm.link1.boundary", l1.boundary.is_some()),
         ("arm.link1.damping_ratio", l1.damping_ratio.is_some()),
+        ("arm.link1.gauge_position", l1.gauge_position.is_some()),
     ];
     let Some(modes) = l1.modes else {
         if let Some((key, _)) = beam_keys.iter().find(|(_, given)| *given) {
@@ -1475,6 +1502,14 @@ fn link1_beam(s: &ScenarioFile, c: &Ctx) -> Result<Option<crate::model::Link1Bea
     c.one_of("arm.link1.boundary", &boundary, &["clamped-mass", "clamped-free"])?;
     let damping_ratio = l1.damping_ratio.unwrap_or(0.0);
     c.non_negative("arm.link1.damping_ratio", damping_ratio)?;
+    let gauge_position = l1.gauge_position.unwrap_or(0.0);
+    c.non_negative("arm.link1.gauge_position", gauge_position)?;
+    if gauge_position >= l1.length {
+        return Err(c.err(
+            "arm.link1.gauge_position",
+            format!("must be in [0, arm.link1.length = {}) m (from the clamp), found {gauge_position}", l1.length),
+        ));
+    }
     let not_derived = |what: &str| c.err("arm.link1.modes", format!("a flexible link 1 is not derived with {what}; leave arm.link1.modes out (rigid link 1) or change that key"));
     if s.arm.link2.geometric_stiffening {
         return Err(not_derived("arm.link2.geometric_stiffening = true (link 2's foreshortening on a moving, turning base)"));
@@ -1495,7 +1530,7 @@ fn link1_beam(s: &ScenarioFile, c: &Ctx) -> Result<Option<crate::model::Link1Bea
         )));
     }
     let boundary = if boundary == "clamped-free" { Boundary::ClampedFree } else { Boundary::ClampedMass };
-    Ok(Some(crate::model::Link1Beam { density, area, area_moment, youngs_modulus, modes: modes as usize, boundary, damping_ratio }))
+    Ok(Some(crate::model::Link1Beam { density, area, area_moment, youngs_modulus, modes: modes as usize, boundary, damping_ratio, gauge_position }))
 }
 
 /// `(a, a_dot)` of `[initial]` (lengths already validated), omitted values zero.

@@ -337,6 +337,7 @@ impl Plant {
                 tip: self.model.tip_position(a),
                 tip_deflection: self.model.tip_deflection(a),
                 strain_gauge_angle: self.model.strain_gauge_angle(a),
+                link1_strain_gauge_angle: self.model.link1_strain_gauge_angle(a),
                 normal_force: self.contact.normal_force,
                 in_contact: self.mode != ContactMode::Free,
             };
@@ -510,9 +511,12 @@ pub struct Log {
     pub tip: Vec<f64>,
     /// Tip deflection in link 2's frame, m.
     pub tip_deflection: Vec<f64>,
-    /// Strain-gauge deflection angle of link 2, `(l2 / 3) delta''(x_g)`, rad
+    /// Strain-gauge deflection angle of link 2, `((l2 - x_g) / 3) delta''(x_g)`, rad
     /// (unfiltered: the rig's 2 Hz low-pass belongs to the comparison).
     pub strain_gauge_angle: Vec<f64>,
+    /// Strain-gauge deflection angle of a flexible link 1, `((l1 - x_g1) / 3)
+    /// w1''(x_g1)`, rad (0 for a rigid link 1; unfiltered).
+    pub link1_strain_gauge_angle: Vec<f64>,
     /// Free Hamiltonian H(a, p), J.
     pub energy: Vec<f64>,
     /// Joint torques applied, N m, 2 per row.
@@ -581,6 +585,7 @@ impl Log {
             tip: Vec::with_capacity(2 * rows),
             tip_deflection: Vec::with_capacity(rows),
             strain_gauge_angle: Vec::with_capacity(rows),
+            link1_strain_gauge_angle: Vec::with_capacity(rows),
             energy: Vec::with_capacity(rows),
             tau: Vec::with_capacity(2 * rows),
             theta_desired: Vec::with_capacity(2 * rows),
@@ -627,6 +632,7 @@ impl Log {
             tip,
             tip_deflection,
             strain_gauge_angle,
+            link1_strain_gauge_angle,
             energy,
             tau,
             theta_desired,
@@ -648,7 +654,10 @@ impl Log {
             dissipation_contact,
             residual,
         } = self;
-        for v in [t, theta, theta_dot, q, q_dot, tip, tip_deflection, strain_gauge_angle, energy, tau, theta_desired, lambda, lambda_desired] {
+        for v in [t, theta, theta_dot, q, q_dot, tip, tip_deflection, strain_gauge_angle, link1_strain_gauge_angle, energy, tau] {
+            v.clear();
+        }
+        for v in [theta_desired, lambda, lambda_desired] {
             v.clear();
         }
         for v in [normal_force, radius_error, gap, tangential_force, slip_speed] {
@@ -797,6 +806,9 @@ pub struct SensorReading {
     pub tip_deflection: f64,
     /// Strain-gauge deflection angle of link 2, rad (unfiltered).
     pub strain_gauge_angle: f64,
+    /// Strain-gauge deflection angle of a flexible link 1, rad (unfiltered; 0 for a
+    /// rigid link 1).
+    pub link1_strain_gauge_angle: f64,
     /// Normal contact force, N, under the torques held so far.
     pub normal_force: f64,
     /// The tip touches the surface.
@@ -826,6 +838,7 @@ impl From<&Sensors<'_>> for SensorReading {
             tip: s.tip,
             tip_deflection: s.tip_deflection,
             strain_gauge_angle: s.strain_gauge_angle,
+            link1_strain_gauge_angle: s.link1_strain_gauge_angle,
             normal_force: s.normal_force,
             in_contact: s.in_contact,
         }
@@ -1225,6 +1238,7 @@ impl Simulator {
             tip: self.plant.model.tip_position(a),
             tip_deflection: self.plant.model.tip_deflection(a),
             strain_gauge_angle: self.plant.model.strain_gauge_angle(a),
+            link1_strain_gauge_angle: self.plant.model.link1_strain_gauge_angle(a),
             normal_force: self.plant.contact.normal_force,
             in_contact: self.plant.mode != ContactMode::Free,
         })
@@ -1291,6 +1305,7 @@ impl Simulator {
             tip: m.tip_position(a),
             tip_deflection: m.tip_deflection(a),
             strain_gauge_angle: m.strain_gauge_angle(a),
+            link1_strain_gauge_angle: m.link1_strain_gauge_angle(a),
             normal_force,
             in_contact: self.plant.mode != ContactMode::Free,
         };
@@ -1777,6 +1792,7 @@ impl Simulator {
         log.tip.extend_from_slice(&tip);
         log.tip_deflection.push(m.tip_deflection(a));
         log.strain_gauge_angle.push(m.strain_gauge_angle(a));
+        log.link1_strain_gauge_angle.push(m.link1_strain_gauge_angle(a));
         log.energy.push(energy);
         log.tau.extend_from_slice(&self.plant.tau);
         log.theta_desired.extend_from_slice(&theta_desired);

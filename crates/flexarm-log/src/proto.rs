@@ -48,6 +48,11 @@ pub struct State {
     /// always written, absent in logs from before it existed (read as NaN).
     #[prost(double, optional, tag = "9")]
     pub strain_gauge_angle: Option<f64>,
+    /// Strain-gauge deflection angle of a flexible link 1, `((l1 - x_g1)/3)
+    /// w1''(x_g1)`, rad (unfiltered); written only when link 1 is flexible, absent
+    /// (read as 0, link 1 does not bend) otherwise.
+    #[prost(double, optional, tag = "10")]
+    pub link1_strain_gauge_angle: Option<f64>,
 }
 
 /// A `/arm/control` message: the torques applied and the controller's references.
@@ -167,6 +172,7 @@ pub const FIELDS: [(&str, &[(&str, Kind)]); 4] = [
             ("tip_deflection", Kind::Double),
             ("energy", Kind::Double),
             ("strain_gauge_angle", Kind::OptionalDouble),
+            ("link1_strain_gauge_angle", Kind::OptionalDouble),
         ],
     ),
     (
@@ -308,6 +314,7 @@ mod tests {
             tip_deflection: 9.0,
             energy: 10.0,
             strain_gauge_angle: Some(11.0),
+            link1_strain_gauge_angle: Some(12.0),
         }
         .encode_to_vec();
         let control = Control {

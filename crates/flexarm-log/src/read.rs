@@ -91,6 +91,9 @@ struct State {
     energy: f64,
     /// Absent in logs written before the strain gauge: NaN (not recorded).
     strain_gauge_angle: Option<f64>,
+    /// Written only with a flexible link 1: absent reads 0 (a rigid link 1).
+    #[serde(default)]
+    link1_strain_gauge_angle: Option<f64>,
 }
 
 /// A `/arm/control` message.
@@ -164,6 +167,7 @@ impl TryFrom<proto::State> for State {
             tip_deflection: s.tip_deflection,
             energy: s.energy,
             strain_gauge_angle: s.strain_gauge_angle,
+            link1_strain_gauge_angle: s.link1_strain_gauge_angle,
         })
     }
 }
@@ -284,6 +288,7 @@ pub fn parse(bytes: &[u8], name: &str) -> Result<LogFile, LogError> {
         log.tip.extend(s.tip);
         log.tip_deflection.push(s.tip_deflection);
         log.strain_gauge_angle.push(s.strain_gauge_angle.unwrap_or(f64::NAN));
+        log.link1_strain_gauge_angle.push(s.link1_strain_gauge_angle.unwrap_or(0.0));
         log.energy.push(s.energy);
         match controls.get(time) {
             Some(c) => {
@@ -404,6 +409,7 @@ mod tests {
             tip_deflection: 0.0,
             energy: 0.5,
             strain_gauge_angle: Some(0.0),
+            link1_strain_gauge_angle: None,
         };
         let balance = proto::Energy {
             t: 0.0,

@@ -11,7 +11,8 @@ use pyo3::types::PyDict;
 /// Attributes: `t` (s), `theta` (2,) rad, `theta_dot` (2,) rad/s, `q` (n,) m,
 /// `q_dot` (n,) m/s, `a` (d,) and `a_dot` (d,) (the same as one state vector),
 /// `tip` (2,) m in the base frame, `tip_deflection` m in link 2's frame,
-/// `strain_gauge_angle` rad (link 2's gauge, `(l2/3) w''(x_g)`, unfiltered),
+/// `strain_gauge_angle` rad (link 2's gauge, `((l2 - x_g)/3) w''(x_g)`, unfiltered),
+/// `link1_strain_gauge_angle` rad (a flexible link 1's gauge; 0 for a rigid one),
 /// `in_contact` (bool), `normal_force` N (>= 0 pushes the tip out of the surface).
 #[pyclass(name = "Sensors", module = "flexarm", frozen)]
 pub struct PySensors(SensorReading);
@@ -84,11 +85,18 @@ impl PySensors {
         self.0.tip_deflection
     }
 
-    /// Strain-gauge deflection angle of link 2, `(l2 / 3) w''(x_g)`, rad
+    /// Strain-gauge deflection angle of link 2, `((l2 - x_g) / 3) w''(x_g)`, rad
     /// (unfiltered).
     #[getter]
     fn strain_gauge_angle(&self) -> f64 {
         self.0.strain_gauge_angle
+    }
+
+    /// Strain-gauge deflection angle of a flexible link 1, `((l1 - x_g1) / 3)
+    /// w1''(x_g1)`, rad (unfiltered; 0 for a rigid link 1).
+    #[getter]
+    fn link1_strain_gauge_angle(&self) -> f64 {
+        self.0.link1_strain_gauge_angle
     }
 
     /// Whether the tip touches the surface.
@@ -114,6 +122,7 @@ impl PySensors {
         d.set_item("tip", self.tip(py))?;
         d.set_item("tip_deflection", self.0.tip_deflection)?;
         d.set_item("strain_gauge_angle", self.0.strain_gauge_angle)?;
+        d.set_item("link1_strain_gauge_angle", self.0.link1_strain_gauge_angle)?;
         d.set_item("in_contact", self.0.in_contact)?;
         d.set_item("normal_force", self.0.normal_force)?;
         Ok(d)

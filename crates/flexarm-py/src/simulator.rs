@@ -88,6 +88,7 @@ pub(crate) fn log_dict<'py>(py: Python<'py>, log: &Log) -> PyResult<Bound<'py, P
     d.set_item("tip", rows(py, &log.tip, 2)?)?;
     d.set_item("tip_deflection", col(&log.tip_deflection))?;
     d.set_item("strain_gauge_angle", col(&log.strain_gauge_angle))?;
+    d.set_item("link1_strain_gauge_angle", col(&log.link1_strain_gauge_angle))?;
     d.set_item("energy", col(&log.energy))?;
     d.set_item("tau", rows(py, &log.tau, 2)?)?;
     d.set_item("theta_desired", rows(py, &log.theta_desired, 2)?)?;
@@ -271,7 +272,7 @@ impl PySimulator {
     ///
     /// `t` (N,) s; `theta` (N, 2) rad; `theta_dot` (N, 2) rad/s; `q` (N, n) m;
     /// `q_dot` (N, n) m/s; `tip` (N, 2) m, base frame; `tip_deflection` (N,) m, in
-    /// link 2's frame; `strain_gauge_angle` (N,) rad, `(l2/3) w''(x_g)`; `energy` (N,) J, the free Hamiltonian; `tau` (N, 2) N m.
+    /// link 2's frame; `strain_gauge_angle` (N,) rad, `((l2 - x_g)/3) w''(x_g)`; `link1_strain_gauge_angle` (N,) rad, a flexible link 1's (0 if rigid); `energy` (N,) J, the free Hamiltonian; `tau` (N, 2) N m.
     /// Releases the GIL while integrating. Ctrl-C (SIGINT) raises
     /// `KeyboardInterrupt` within about 50 ms: the run stops between two control
     /// periods, `t` and `log()` hold what was simulated, and `run()` or `step()` go

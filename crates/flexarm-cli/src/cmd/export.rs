@@ -2,7 +2,8 @@
 //! logged instant (`/arm/state` message), a column per field:
 //!
 //! `t, theta_1, theta_2, theta_dot_1, theta_dot_2, q_1..q_n, q_dot_1..q_dot_n, tip_x,
-//! tip_y, tip_deflection, energy, strain_gauge_angle` from `/arm/state`; `tau_1, tau_2, theta_desired_1,
+//! tip_y, tip_deflection, energy, strain_gauge_angle, link1_strain_gauge_angle` from
+//! `/arm/state` (the last 0 for a rigid link 1, whose log leaves it out); `tau_1, tau_2, theta_desired_1,
 //! theta_desired_2, lambda_1, lambda_2, lambda_desired_1, lambda_desired_2, phase`
 //! from the `/arm/control` message at the same log time; and, when the log has an
 //! `/arm/contact` channel (the scenario has a surface), `in_contact, normal_force,
@@ -64,6 +65,7 @@ pub fn header(n: usize, contact: bool, energy: bool) -> Vec<String> {
             "tip_deflection",
             "energy",
             "strain_gauge_angle",
+            "link1_strain_gauge_angle",
             "tau_1",
             "tau_2",
             "theta_desired_1",
@@ -117,6 +119,7 @@ fn csv(file: &LogFile) -> String {
         } else {
             number(&mut text, log.strain_gauge_angle[i]);
         }
+        number(&mut text, log.link1_strain_gauge_angle[i]);
         if file.has_control[i] {
             for v in [&log.tau, &log.theta_desired, &log.lambda, &log.lambda_desired] {
                 for x in two(v) {

@@ -90,9 +90,13 @@ pub struct Sensors<'a> {
     pub tip: [f64; 2],
     /// Tip deflection `dE = delta(l2)` in link 2's rotating frame, m.
     pub tip_deflection: f64,
-    /// Strain-gauge deflection angle of link 2, `(l2 / 3) delta''(x_g)`, rad
+    /// Strain-gauge deflection angle of link 2, `((l2 - x_g) / 3) delta''(x_g)`, rad
     /// ([`crate::Model::strain_gauge_angle`]; unfiltered).
     pub strain_gauge_angle: f64,
+    /// Strain-gauge deflection angle of a flexible link 1, `((l1 - x_g1) / 3)
+    /// w1''(x_g1)`, rad ([`crate::Model::link1_strain_gauge_angle`]; 0 for a rigid
+    /// link 1; unfiltered).
+    pub link1_strain_gauge_angle: f64,
     /// Normal contact force on the tip, N (>= 0 pushes the tip out of the surface;
     /// 0 off the surface), under the torques held over the period that just ended.
     pub normal_force: f64,

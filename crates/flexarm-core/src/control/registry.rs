@@ -252,6 +252,8 @@ fn state_space(scenario: &Scenario) -> Result<Box<dyn Controller>, Error> {
         period: 1.0 / scenario.file.controller.rate_hz,
         filter_wc: 2.0 * std::f64::consts::PI * ss.deflection_filter_hz,
         filter_zeta: ss.deflection_filter_damping,
+        rate_filter_wc: 2.0 * std::f64::consts::PI * ss.rate_filter_hz,
+        rate_filter_zeta: ss.rate_filter_damping,
         lambda_form: lambda_form(scenario),
     })?;
     if let Some(x0) = &ss.initial_state {

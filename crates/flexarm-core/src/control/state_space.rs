@@ -7,13 +7,17 @@
 //! plant); without one they are torques (N m). It runs the rig's LQR gains (a
 //! static `D`) and its LQG and H-infinity controllers (docs/validation.md).
 //!
-//! The deflection signals of the rig are filtered: `gauge_filtered` is the
+//! The deflection signals of the rig are filtered: `gauge_filtered` is link 2's
 //! strain-gauge angle through `wc^2 / (s^2 + 2 zeta wc s + wc^2)` and
 //! `gauge_rate_filtered` through `s wc^2 / (s^2 + 2 zeta wc s + wc^2)` (the rig's
 //! deflection and deflection-rate filters, both 2 Hz, zeta 0.9 by default): one
 //! second-order filter whose two states are the two signals, discretised exactly
 //! for an input held over the control period (zero-order hold) and started at rest
-//! at the first sample's value.
+//! at the first sample's value. `gauge1_filtered` and `gauge1_rate_filtered` are
+//! link 1's gauge through the same filter. `theta1_dot_filtered` and
+//! `theta2_dot_filtered` are the joint angles through the rate filter
+//! `s wr^2 / (s^2 + 2 zeta_r wr s + wr^2)` (the rig's hub-rate filter, 40 Hz, zeta
+//! 0.9 by default), discretised the same way at the control rate.
 
 use super::{Controller, LambdaForm, Report, Sensors};
 use crate::angle_file::AngleHistory;
@@ -34,6 +38,15 @@ pub enum Signal {
     GaugeFiltered,
     /// `gauge_rate_filtered`: through the deflection-rate filter (rad/s).
     GaugeRateFiltered,
+    /// `gauge1`: link 1's strain-gauge angle, unfiltered (rad).
+    Gauge1,
+    /// `gauge1_filtered`: link 1's, through the deflection filter (rad).
+    Gauge1Filtered,
+    /// `gauge1_rate_filtered`: link 1's, through the deflection-rate filter (rad/s).
+    Gauge1RateFiltered,
+    /// `theta1_dot_filtered`, `theta2_dot_filtered`: the joint angle through the
+    /// rate filter (rad/s).
+    ThetaDotFiltered(usize),
     /// `ref_theta1`, `ref_theta2`: the reference history's angles (rad).
     Ref(usize),
     /// `ref_theta1_dot`, `ref_theta2_dot`: its rates (rad/s).
@@ -52,6 +65,11 @@ impl Signal {
         "gauge",
         "gauge_filtered",
         "gauge_rate_filtered",
+        "gauge1",
+        "gauge1_filtered",
+        "gauge1_rate_filtered",
+        "theta1_dot_filtered",
+        "theta2_dot_filtered",
         "ref_theta1",
         "ref_theta2",
         "ref_theta1_dot",
@@ -69,6 +87,11 @@ impl Signal {
             "gauge" => Signal::Gauge,
             "gauge_filtered" => Signal::GaugeFiltered,
             "gauge_rate_filtered" => Signal::GaugeRateFiltered,
+            "gauge1" => Signal::Gauge1,
+            "gauge1_filtered" => Signal::Gauge1Filtered,
+            "gauge1_rate_filtered" => Signal::Gauge1RateFiltered,
+            "theta1_dot_filtered" => Signal::ThetaDotFiltered(0),
+            "theta2_dot_filtered" => Signal::ThetaDotFiltered(1),
             "ref_theta1" => Signal::Ref(0),
             "ref_theta2" => Signal::Ref(1),
             "ref_theta1_dot" => Signal::RefDot(0),
@@ -100,11 +123,15 @@ pub struct StateSpace {
     gain: [f64; 2],
     reference: Option<AngleHistory>,
     cursor: usize,
-    /// Deflection filter: its ZOH transition matrix and input vector over one
-    /// period, row-major 2 x 2 and 2.
+    /// The filters' ZOH transition matrices and input vectors over one period,
+    /// row-major 2 x 2 and 2: the deflection filter's and the rate filter's.
     filter_phi: [f64; 4],
     filter_gamma: [f64; 2],
-    filter: Option<[f64; 2]>,
+    rate_phi: [f64; 4],
+    rate_gamma: [f64; 2],
+    /// Filter states (output, its rate) of link 2's gauge, link 1's gauge, theta1
+    /// and theta2, from the first sample on.
+    filters: Option<[[f64; 2]; 4]>,
     x: Vec<f64>,
     u: Vec<f64>,
     lambda_form: LambdaForm,
@@ -137,6 +164,10 @@ pub struct StateSpaceConfig {
     pub filter_wc: f64,
     /// Damping ratio.
     pub filter_zeta: f64,
+    /// Rate filter's corner (rad/s) and damping ratio (`theta*_dot_filtered`).
+    pub rate_filter_wc: f64,
+    /// Damping ratio.
+    pub rate_filter_zeta: f64,
     /// The log's multiplier form.
     pub lambda_form: LambdaForm,
 }
@@ -155,6 +186,7 @@ impl StateSpace {
             )));
         }
         let (phi, gamma) = filter_zoh(cfg.filter_wc, cfg.filter_zeta, cfg.period);
+        let (rate_phi, rate_gamma) = filter_zoh(cfg.rate_filter_wc, cfg.rate_filter_zeta, cfg.period);
         Ok(Self {
             a: cfg.a,
             b: cfg.b,
@@ -168,7 +200,9 @@ impl StateSpace {
             cursor: 0,
             filter_phi: phi,
             filter_gamma: gamma,
-            filter: None,
+            rate_phi,
+            rate_gamma,
+            filters: None,
             x: vec![0.0; n],
             u: vec![0.0; m],
             lambda_form: cfg.lambda_form,
@@ -188,6 +222,25 @@ impl StateSpace {
     }
 }
 
+/// Names of the law's states in [`Controller::internal_state`] (at most 32).
+const STATE_NAMES: [&str; 32] = [
+    "x[0]", "x[1]", "x[2]", "x[3]", "x[4]", "x[5]", "x[6]", "x[7]", "x[8]", "x[9]", "x[10]", "x[11]", "x[12]", "x[13]",
+    "x[14]", "x[15]", "x[16]", "x[17]", "x[18]", "x[19]", "x[20]", "x[21]", "x[22]", "x[23]", "x[24]", "x[25]", "x[26]",
+    "x[27]", "x[28]", "x[29]", "x[30]", "x[31]",
+];
+
+/// Names of the filters' states in [`Controller::internal_state`].
+const FILTER_NAMES: [&str; 8] = [
+    "gauge_filtered (rad)",
+    "gauge_rate_filtered (rad/s)",
+    "gauge1_filtered (rad)",
+    "gauge1_rate_filtered (rad/s)",
+    "theta1 through the rate filter (rad)",
+    "theta1_dot_filtered (rad/s)",
+    "theta2 through the rate filter (rad)",
+    "theta2_dot_filtered (rad/s)",
+];
+
 /// Zero-order-hold discretisation over `h` s of the filter with states (y, y'):
 /// `y'' = wc^2 (u - y) - 2 zeta wc y'`: transition matrix (row-major) and input
 /// vector, from the exponential of the augmented 3 x 3 matrix.
@@ -205,9 +258,11 @@ impl Controller for StateSpace {
     fn sample(&mut self, model: &Model, s: &Sensors, _dt: f64) -> Result<[f64; 2], Error> {
         let _ = model;
         let g = s.strain_gauge_angle;
-        // The filter's output at this sample (its state before this sample's input
-        // is taken in), started at rest at the first sample's value.
-        let f = *self.filter.get_or_insert([g, 0.0]);
+        let g1 = s.link1_strain_gauge_angle;
+        let inputs = [g, g1, s.a[0], s.a[1]];
+        // The filters' outputs at this sample (their states before this sample's
+        // input is taken in), started at rest at the first sample's values.
+        let f = *self.filters.get_or_insert(inputs.map(|x| [x, 0.0]));
         let (r, w) = match &self.reference {
             Some(h) => h.at(s.t, &mut self.cursor),
             None => ([0.0; 2], [0.0; 2]),
@@ -217,8 +272,12 @@ impl Controller for StateSpace {
                 Signal::Theta(i) => s.a[i],
                 Signal::ThetaDot(i) => s.a_dot[i],
                 Signal::Gauge => g,
-                Signal::GaugeFiltered => f[0],
-                Signal::GaugeRateFiltered => f[1],
+                Signal::GaugeFiltered => f[0][0],
+                Signal::GaugeRateFiltered => f[0][1],
+                Signal::Gauge1 => g1,
+                Signal::Gauge1Filtered => f[1][0],
+                Signal::Gauge1RateFiltered => f[1][1],
+                Signal::ThetaDotFiltered(i) => f[2 + i][1],
                 Signal::Ref(i) => r[i],
                 Signal::RefDot(i) => w[i],
                 Signal::Zero => 0.0,
@@ -251,9 +310,33 @@ impl Controller for StateSpace {
             buf[i] = v;
         }
         self.x.copy_from_slice(buf);
-        let (p, gm) = (&self.filter_phi, &self.filter_gamma);
-        self.filter = Some([p[0] * f[0] + p[1] * f[1] + gm[0] * g, p[2] * f[0] + p[3] * f[1] + gm[1] * g]);
+        let mut next = f;
+        for (k, (fk, u)) in next.iter_mut().zip(inputs).enumerate() {
+            let (p, gm) = if k < 2 { (&self.filter_phi, &self.filter_gamma) } else { (&self.rate_phi, &self.rate_gamma) };
+            *fk = [p[0] * fk[0] + p[1] * fk[1] + gm[0] * u, p[2] * fk[0] + p[3] * fk[1] + gm[1] * u];
+        }
+        self.filters = Some(next);
         Ok(tau)
+    }
+
+    /// The law's states `x` and the filters' (output and rate of link 2's gauge,
+    /// link 1's gauge, theta1 and theta2), n + 8 values. Before the first sample
+    /// the filters have not started (they start at rest at that sample's values):
+    /// they are listed as 0, and [`Controller::set_internal_state`] then starts
+    /// them at the values given.
+    fn internal_state(&self) -> Vec<(&'static str, f64)> {
+        let mut v: Vec<(&'static str, f64)> = STATE_NAMES[..self.n].iter().copied().zip(self.x.iter().copied()).collect();
+        let f = self.filters.unwrap_or([[0.0; 2]; 4]);
+        v.extend(FILTER_NAMES.iter().copied().zip(f.iter().flatten().copied()));
+        v
+    }
+
+    fn set_internal_state(&mut self, x: &[f64]) -> Result<(), Error> {
+        super::check_internal_state(self.name(), x, self.n + 8)?;
+        self.x.copy_from_slice(&x[..self.n]);
+        let w = &x[self.n..];
+        self.filters = Some([[w[0], w[1]], [w[2], w[3]], [w[4], w[5]], [w[6], w[7]]]);
+        Ok(())
     }
 
     fn report(&self, _model: &Model, t: f64, _a: &[f64]) -> Report {

@@ -300,7 +300,8 @@ class Model:
 # log"). The functional form, since `lambda` is a Python keyword. Shapes and units:
 #   t (N,) s; theta (N, 2) rad; theta_dot (N, 2) rad/s; q (N, n) m; q_dot (N, n) m/s;
 #   tip (N, 2) m, base frame; tip_deflection (N,) m, link 2's frame;
-#   strain_gauge_angle (N,) rad, (l2/3) w''(x_g) at arm.link2.gauge_position;
+#   strain_gauge_angle (N,) rad, ((l2 - x_g)/3) w''(x_g) at arm.link2.gauge_position;
+#   link1_strain_gauge_angle (N,) rad, the same on a flexible link 1 (0 if rigid);
 #   energy (N,) J, the free Hamiltonian; tau (N, 2) N m, held over each period;
 #   theta_desired (N, 2) rad, lambda and lambda_desired (N, 2) in the scenario's
 #   lambda_form (joint: N m; cartesian: N/m), all zero without a controller;
@@ -325,6 +326,7 @@ _Log = TypedDict(
         "tip": _Array,
         "tip_deflection": _Array,
         "strain_gauge_angle": _Array,
+        "link1_strain_gauge_angle": _Array,
         "energy": _Array,
         "tau": _Array,
         "theta_desired": _Array,
@@ -371,6 +373,7 @@ class _SensorsDict(TypedDict):
     tip: _Array
     tip_deflection: float
     strain_gauge_angle: float
+    link1_strain_gauge_angle: float
     in_contact: bool
     normal_force: float
 
@@ -408,7 +411,11 @@ class Sensors:
         """Tip deflection in link 2's frame, m."""
     @property
     def strain_gauge_angle(self) -> float:
-        """Strain-gauge deflection angle of link 2, (l2/3) w''(x_g), rad (unfiltered)."""
+        """Strain-gauge deflection angle of link 2, ((l2 - x_g)/3) w''(x_g), rad (unfiltered)."""
+    @property
+    def link1_strain_gauge_angle(self) -> float:
+        """Strain-gauge deflection angle of a flexible link 1, ((l1 - x_g1)/3) w1''(x_g1),
+        rad (unfiltered; 0 for a rigid link 1)."""
     @property
     def in_contact(self) -> bool:
         """Whether the tip touches the surface."""
