@@ -203,3 +203,33 @@ fn conservative_run_residual_is_the_energy_change() {
         assert_eq!(log.residual[i], log.energy[i] - h0);
     }
 }
+
+#[test]
+fn joint_coulomb_balance_converges_with_rtol() {
+    // Free vibration, zero torque, joint Coulomb friction alone (arm.joint_coulomb,
+    // regularised over 1e-2 rad/s): H falls by c_i theta_i_dot tanh(theta_i_dot /
+    // v_s), counted in D_friction.
+    let base = scenario("free-vibration.toml", &[("duration", "2.0")]);
+    let text = base.text.replacen("[arm.link1]", "[arm]\njoint_coulomb = [0.2, 0.01]\njoint_coulomb_speed = 1.0e-2\n\n[arm.link1]", 1);
+    assert_ne!(text, base.text);
+    let mut logs = Vec::new();
+    for rtol in ["1.0e-6", "1.0e-8", "1.0e-10"] {
+        let atol = format!("{:e}", rtol.parse::<f64>().unwrap() * 1e-2);
+        let t = text
+            .lines()
+            .map(|l| match l.split('=').next().map(str::trim) {
+                Some("rtol") => format!("rtol = {rtol}"),
+                Some("atol") => format!("atol = {atol}"),
+                _ => l.to_owned(),
+            })
+            .collect::<Vec<_>>()
+            .join("\n");
+        logs.push(run(&Scenario::parse(&t, Some("free-vibration.toml".into())).unwrap()));
+    }
+    let log = &logs[2];
+    let last = log.len() - 1;
+    let dh = log.energy[last] - log.energy[0];
+    assert!(dh < 0.0 && log.dissipation_friction[last] > 0.0 && log.dissipation_modal[last] == 0.0);
+    assert!((dh + log.dissipation_friction[last]).abs() < 1e-6 * dh.abs(), "dH {dh} vs D {}", log.dissipation_friction[last]);
+    assert_converges("joint Coulomb friction", &logs, 1e-8);
+}

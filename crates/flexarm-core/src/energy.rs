@@ -64,7 +64,8 @@ pub struct EnergyBalance {
     /// `D_modal`: energy dissipated by the viscous damping, modal and at the
     /// joints (`arm.joint_damping`), J (>= 0).
     pub dissipation_modal: f64,
-    /// `D_friction`: energy dissipated by friction, J.
+    /// `D_friction`: energy dissipated by friction, J: the contact's and the
+    /// joints' Coulomb friction (`arm.joint_coulomb`).
     pub dissipation_friction: f64,
     /// `D_impact`: energy lost in impacts, J (the jumps of H at contact events).
     pub dissipation_impact: f64,
@@ -116,6 +117,13 @@ pub fn power(model: &Model, v: &[f64], tau: [f64; 2], contact: &ContactForce, to
     }
     if friction {
         p.dissipation_friction = -contact.tangential_force * contact.slip_speed;
+    }
+    // Joint Coulomb friction (arm.joint_coulomb), c_i v_i tanh(v_i / v_s): with the
+    // contact's in the friction term (both are dry friction).
+    let [c1, c2] = model.params.joint_coulomb;
+    if c1 != 0.0 || c2 != 0.0 {
+        let vs = model.params.joint_coulomb_speed;
+        p.dissipation_friction += c1 * v[0] * (v[0] / vs).tanh() + c2 * v[1] * (v[1] / vs).tanh();
     }
     if compliant {
         p.work_contact = -contact.normal_force * contact.gap_rate;

@@ -73,6 +73,12 @@ pub struct ArmParams {
     /// Viscous friction `[b1, b2]` at joints 1 and 2, N m s/rad: the joint torques
     /// `-b_i theta_i_dot` (relative rates; 0: none, the paper).
     pub joint_damping: [f64; 2],
+    /// Coulomb (dry) friction `[c1, c2]` at joints 1 and 2, N m: the joint torques
+    /// `-c_i tanh(theta_i_dot / v_s)`, regularised over `joint_coulomb_speed` v_s
+    /// (0: none, the paper).
+    pub joint_coulomb: [f64; 2],
+    /// The regularisation speed v_s of [`ArmParams::joint_coulomb`], rad/s (> 0).
+    pub joint_coulomb_speed: f64,
     /// Geometric stiffening of link 2 (foreshortening, Kane, Ryan and Banerjee
     /// 1987): the kinetic energy gains `-1/2 Omega^2 q^T G q`, `Omega =
     /// theta1_dot + theta2_dot` (docs/model.md, "Geometric stiffening"). false: the
@@ -139,6 +145,8 @@ impl ArmParams {
             hub_mass: 0.0,
             gravity: 0.0,
             joint_damping: [0.0; 2],
+            joint_coulomb: [0.0; 2],
+            joint_coulomb_speed: 1e-3,
             geometric_stiffening: false,
             gauge_position: 0.0,
             link1_beam: None,
@@ -177,6 +185,8 @@ pub struct Model {
     flex: Option<Box<Flex1>>,
     /// Any modal damping (either link's damping ratio > 0).
     modal_damping: bool,
+    /// Any joint friction (viscous or Coulomb).
+    joint_friction: bool,
     /// Link 1's modes n1 (0: rigid) and d = 2 + n1 + n2, kept so that the hot
     /// paths' index arithmetic does not branch on `flex`.
     n1: usize,
@@ -491,7 +501,25 @@ impl Model {
             }
         };
         let n1 = flex.as_ref().map_or(0, |f| f.n1);
-        Ok(Self { params, beam, n, j1, j2, sx, g1, damping, cr, block, gauge, flex, modal_damping, n1, d: 2 + n1 + n })
+        let joint_friction = params.joint_damping != [0.0; 2] || params.joint_coulomb != [0.0; 2];
+        Ok(Self {
+            params,
+            beam,
+            n,
+            j1,
+            j2,
+            sx,
+            g1,
+            damping,
+            cr,
+            block,
+            gauge,
+            flex,
+            modal_damping,
+            joint_friction,
+            n1,
+            d: 2 + n1 + n,
+        })
     }
 
     /// Number of modal coordinates, `n1 + n2` (n2 = link 2's modes, n1 = link 1's,
@@ -1060,11 +1088,12 @@ impl Model {
                 p_dot[2 + j] -= dot(&self.damping[j * n..(j + 1) * n], &data.v[2..]);
             }
         }
-        // Joint viscous friction, dissipating b1 theta1_dot^2 + b2 theta2_dot^2.
-        let [b1, b2] = self.params.joint_damping;
-        if b1 != 0.0 || b2 != 0.0 {
-            p_dot[0] -= b1 * data.v[0];
-            p_dot[1] -= b2 * data.v[1];
+        // Joint friction: viscous, dissipating b_i theta_i_dot^2, and Coulomb,
+        // c_i theta_i_dot tanh(theta_i_dot / v_s).
+        if self.joint_friction {
+            let [t1, t2] = self.joint_friction_torques(&data.v);
+            p_dot[0] += t1;
+            p_dot[1] += t2;
         }
         if let Some(f) = extra {
             for i in 0..d {
@@ -1073,6 +1102,16 @@ impl Model {
         }
         a_dot.copy_from_slice(&data.v);
         Ok(())
+    }
+
+    /// The joint friction torques at the velocities `v` (length >= 2), N m:
+    /// `-b_i v_i - c_i tanh(v_i / v_s)` (`arm.joint_damping`, `arm.joint_coulomb`).
+    /// They take `-(t1 v1 + t2 v2) >= 0` watts out of the free Hamiltonian.
+    pub fn joint_friction_torques(&self, v: &[f64]) -> [f64; 2] {
+        let p = &self.params;
+        let vs = p.joint_coulomb_speed;
+        let t = |i: usize| -p.joint_damping[i] * v[i] - p.joint_coulomb[i] * (v[i] / vs).tanh();
+        [t(0), t(1)]
     }
 
     /// Natural frequencies of the arm linearised about the pose `a` at rest, rad/s,
@@ -1306,6 +1345,8 @@ fn validate(p: &ArmParams) -> Result<(), Error> {
         ("arm.gravity", p.gravity),
         ("arm.joint_damping[0]", p.joint_damping[0]),
         ("arm.joint_damping[1]", p.joint_damping[1]),
+        ("arm.joint_coulomb[0]", p.joint_coulomb[0]),
+        ("arm.joint_coulomb[1]", p.joint_coulomb[1]),
         ("arm.link2.gauge_position", p.gauge_position),
     ];
     for (name, v) in non_negative {

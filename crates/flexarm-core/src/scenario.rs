@@ -119,6 +119,16 @@ pub struct ArmSection {
     /// Viscous friction at joints 1 and 2, N m s/rad.
     #[serde(default)]
     pub joint_damping: [f64; 2],
+    /// Coulomb friction at joints 1 and 2, N m.
+    #[serde(default)]
+    pub joint_coulomb: [f64; 2],
+    /// Regularisation speed of the Coulomb friction, rad/s.
+    #[serde(default = "default_joint_coulomb_speed")]
+    pub joint_coulomb_speed: f64,
+}
+
+fn default_joint_coulomb_speed() -> f64 {
+    1e-3
 }
 
 /// The `[surface]` table.
@@ -1119,6 +1129,15 @@ fn validate(s: &ScenarioFile, c: &Ctx) -> Result<ArmParams, ScenarioError> {
             ));
         }
     }
+    for (i, &v) in s.arm.joint_coulomb.iter().enumerate() {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(c.err(
+                "arm.joint_coulomb",
+                format!("must be two finite values >= 0 (N m, Coulomb friction at joints 1 and 2), found {v} at joint {}", i + 1),
+            ));
+        }
+    }
+    c.positive("arm.joint_coulomb_speed", s.arm.joint_coulomb_speed)?;
     if l2.modes < 1 || l2.modes > MAX_MODES as i64 {
         return Err(c.err("arm.link2.modes", format!("must be an integer in 1..={MAX_MODES}, found {}", l2.modes)));
     }
@@ -1461,6 +1480,8 @@ fn validate(s: &ScenarioFile, c: &Ctx) -> Result<ArmParams, ScenarioError> {
         hub_mass: l2.hub_mass,
         gravity: s.arm.gravity,
         joint_damping: s.arm.joint_damping,
+        joint_coulomb: s.arm.joint_coulomb,
+        joint_coulomb_speed: s.arm.joint_coulomb_speed,
         geometric_stiffening: l2.geometric_stiffening,
         gauge_position: l2.gauge_position,
         link1_beam,
@@ -1942,7 +1963,7 @@ mod tests {
 
         let e = sc.replace(&[edit("arm.link9.mass", 1.0)]).unwrap_err();
         assert_eq!(e.key.as_deref(), Some("arm.link9"));
-        assert_eq!(e.message, "unknown field `link9`, expected one of `link1`, `link2`, `gravity`, `joint_damping`");
+        assert_eq!(e.message, "unknown field `link9`, expected one of `link1`, `link2`, `gravity`, `joint_damping`, `joint_coulomb`, `joint_coulomb_speed`");
         for key in ["", "surface..radius", ".x", "sim."] {
             let e = sc.replace(&[edit(key, 1.0)]).unwrap_err();
             assert_eq!(e.key.as_deref(), Some(key));

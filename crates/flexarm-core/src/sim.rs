@@ -320,6 +320,7 @@ impl Plant {
     fn energy_needs_quadrature(&self) -> bool {
         self.model.has_modal_damping()
             || self.model.params.joint_damping != [0.0; 2]
+            || self.model.params.joint_coulomb != [0.0; 2]
             || self.continuous
             || self.mode == ContactMode::Compliant
             || (self.mode == ContactMode::Rigid && self.friction.is_on())

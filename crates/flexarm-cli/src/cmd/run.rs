@@ -284,7 +284,9 @@ fn conserves_energy(scenario: &Scenario) -> bool {
     f.controller.kind == "none"
         && f.arm.link2.damping_ratio == 0.0
         && f.arm.link1.damping_ratio.unwrap_or(0.0) == 0.0
-        && f.arm.joint_damping == [0.0; 2] && surface
+        && f.arm.joint_damping == [0.0; 2]
+        && f.arm.joint_coulomb == [0.0; 2]
+        && surface
 }
 
 /// Figures of merit of a run, from the core's log (JSON `null`, "-" in the text,

@@ -131,6 +131,8 @@ class _Arm(TypedDict):
     link2: _Link2
     gravity: float
     joint_damping: list[float]
+    joint_coulomb: list[float]
+    joint_coulomb_speed: float
 
 class _Surface(TypedDict):
     shape: str
