@@ -44,6 +44,7 @@ fn params(n1: usize, n2: usize, boundary: Boundary) -> ArmParams {
     p.link1.com = 0.02;
     p.hub_mass = 0.4;
     p.hub_inertia = 2e-4;
+    p.link1_tip_inertia = 3e-4;
     p.link2.tip_inertia = 1e-5;
     p.link1_beam = Some(link1_beam(n1, boundary));
     p
@@ -111,6 +112,8 @@ fn kinetic_energy_by_quadrature(m: &Model, a: &[f64], v: &[f64]) -> f64 {
     t += 0.5 * (p.link1.inertia + p.link1.mass * p.link1.com.powi(2)) * v[0] * v[0];
     t += 0.5 * p.hub_mass * rate2(&|a| on_link1(a, l1));
     t += 0.5 * p.hub_inertia * rate(&|a| phi2(a)).powi(2);
+    // The housing on link 1's tip turns with link 1's tip slope, not with link 2.
+    t += 0.5 * p.link1_tip_inertia * rate(&|a| a[0] + w1(a, l1)[1]).powi(2);
     t += 0.5 * p.link2.tip_mass * rate2(&|a| on_link2(a, l2));
     t += 0.5 * p.link2.tip_inertia * rate(&|a| phi2(a) + w2(a, l2)[1]).powi(2);
     t
@@ -307,7 +310,7 @@ fn locked_frequencies_match_the_clamped_beam_with_the_distal_body() {
     let rho_a = fb.density * fb.area;
     let (l, ei) = (0.5, fb.youngs_modulus * fb.area_moment);
     let m0 = build(1, Boundary::ClampedMass);
-    let (mh, jh) = (m0.params.hub_mass, m0.params.hub_inertia);
+    let (mh, jh) = (m0.params.hub_mass, m0.params.hub_inertia + m0.params.link1_tip_inertia);
     let roots = frequency_roots_with_inertia(3, mh / (rho_a * l), jh / (rho_a * l.powi(3))).unwrap();
     let exact: Vec<f64> = roots.iter().map(|r| r * r / (l * l) * (ei / rho_a).sqrt()).collect();
     let locked = |m: &Model| {
@@ -436,4 +439,57 @@ fn link1_gauge_reads_the_static_moment_of_a_tip_force() {
     // A rigid link 1 reads 0.
     let rigid = Model::new(ArmParams::choi1998(2)).unwrap();
     assert_eq!(rigid.link1_strain_gauge_angle(&[0.1, 0.2, 1e-3, 1e-4]), 0.0);
+}
+
+/// `arm.link1.tip_inertia`, the body on link 1's tip that turns with it (motor 2's
+/// housing): on a rigid link 1 it is joint 1's inertia; on a flexible one, with
+/// joint 2 locked, it is the same body as a hub inertia (which turns with link 2),
+/// and with joint 2 free it is not (the housing does not turn with theta2).
+#[test]
+fn the_housing_turns_with_link1s_tip_not_with_link2() {
+    let js = 0.05;
+    // Rigid link 1: M equals the one with js added to link 1's inertia.
+    let mut a = ArmParams::choi1998(2);
+    a.link1_tip_inertia = js;
+    let mut b = ArmParams::choi1998(2);
+    b.link1.inertia += js;
+    let (ma, mb) = (Model::new(a).unwrap(), Model::new(b).unwrap());
+    let q = [0.3, -1.1, 2e-3, -4e-4];
+    let (xa, xb) = (ma.mass_matrix(&q).unwrap(), mb.mass_matrix(&q).unwrap());
+    for (x, y) in xa.iter().zip(&xb) {
+        assert!((x - y).abs() <= 1e-15 * y.abs().max(1.0), "{x} vs {y}");
+    }
+    // Flexible link 1: the housing against the same inertia as link 2's hub.
+    let build = |housing: bool| {
+        let mut p = params(4, 3, Boundary::ClampedMass);
+        if housing {
+            p.link1_tip_inertia += js;
+        } else {
+            p.hub_inertia += js;
+        }
+        Model::new(p).unwrap()
+    };
+    let (mh, mr) = (build(true), build(false));
+    let d = mh.dof();
+    let freqs = |m: &Model, locked: [bool; 2]| -> Vec<f64> {
+        flexarm::analysis::linearize_locked(m, &vec![0.0; d], &vec![0.0; d], [0.0; 2], locked)
+            .unwrap()
+            .oscillatory
+            .iter()
+            .map(|o| o.frequency_hz)
+            .collect()
+    };
+    for locked in [[true, true], [false, true]] {
+        let (fh, fr) = (freqs(&mh, locked), freqs(&mr, locked));
+        println!("joint 2 locked, joint 1 locked {}: housing {fh:.6?} Hz, hub {fr:.6?} Hz", locked[0]);
+        for (x, y) in fh.iter().zip(&fr) {
+            // Equal bodies: the linearisation's central differences differ by 1e-9.
+            assert!((x / y - 1.0).abs() < 1e-8, "{locked:?}: {x} vs {y}");
+        }
+    }
+    let (fh, fr) = (freqs(&mh, [true, false]), freqs(&mr, [true, false]));
+    println!("joint 2 free: housing {fh:.6?} Hz, hub {fr:.6?} Hz");
+    // With joint 2 free the hub's inertia is on joint 2's axis and slows link 2's
+    // swing; the housing's is not: the first free mode is higher with the housing.
+    assert!(fh[0] > fr[0] * 1.05, "{fh:?} vs {fr:?}");
 }

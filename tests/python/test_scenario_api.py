@@ -359,7 +359,7 @@ def test_to_dict_fills_in_the_defaults(make_scenario):
     sc = flexarm.Scenario.from_toml(paper_toml().replace("com = 0.25\n", ""))
     d = sc.to_dict()
     assert d["name"] == "paper-arm"
-    assert d["arm"]["link1"] == {"mass": 10.0, "length": 0.5, "inertia": 1.6, "com": 0.25}
+    assert d["arm"]["link1"] == {"mass": 10.0, "length": 0.5, "inertia": 1.6, "com": 0.25, "tip_inertia": 0.0}
     assert d["arm"]["gravity"] == 0.0
     assert d["arm"]["link2"]["modes"] == 2 and type(d["arm"]["link2"]["modes"]) is int
     assert d["arm"]["link2"]["damping_ratio"] == 0.0 and d["arm"]["link2"]["hub_mass"] == 0.0

@@ -68,6 +68,12 @@ pub struct ArmParams {
     pub hub_inertia: f64,
     /// Point mass at joint 2 (motor), carried by link 1, m_h, kg.
     pub hub_mass: f64,
+    /// Rotary inertia J_s about joint 2 of the body fixed to link 1's tip (motor
+    /// 2's housing, stator and drive case), turning with link 1's tip: at rate
+    /// `theta1_dot` with a rigid link 1, `theta1_dot + psi'(l1).q1_dot` with a
+    /// flexible one, kg m^2 (`arm.link1.tip_inertia`; 0: none, the paper).
+    /// [`ArmParams::hub_inertia`] is the part turning with link 2 (the rotor).
+    pub link1_tip_inertia: f64,
     /// Gravitational acceleration along -Y, m/s^2 (0: horizontal plane, the paper).
     pub gravity: f64,
     /// Viscous friction `[b1, b2]` at joints 1 and 2, N m s/rad: the joint torques
@@ -143,6 +149,7 @@ impl ArmParams {
             damping_ratio: 0.0,
             hub_inertia: 0.0,
             hub_mass: 0.0,
+            link1_tip_inertia: 0.0,
             gravity: 0.0,
             joint_damping: [0.0; 2],
             joint_coulomb: [0.0; 2],
@@ -463,8 +470,13 @@ impl Model {
         if b.tip_inertia != 0.0 {
             j2 += b.tip_inertia;
         }
-        let j1 = l1.inertia + l1.mass * l1.com * l1.com + (params.hub_mass + m2) * l1.length.powi(2);
-        let j1r = l1.inertia + l1.mass * l1.com * l1.com + params.hub_mass * l1.length.powi(2);
+        let mut j1 = l1.inertia + l1.mass * l1.com * l1.com + (params.hub_mass + m2) * l1.length.powi(2);
+        let mut j1r = l1.inertia + l1.mass * l1.com * l1.com + params.hub_mass * l1.length.powi(2);
+        if params.link1_tip_inertia != 0.0 {
+            // With a rigid link 1 the housing turns at theta1_dot: joint 1's inertia.
+            j1 += params.link1_tip_inertia;
+            j1r += params.link1_tip_inertia;
+        }
         let g1 = l1.mass * l1.com + (params.hub_mass + m2) * l1.length;
         // Modal damping: 2 zeta omega_j times the modal mass rho A l of the
         // eigenproblem's normalisation, so that each exact mode has ratio zeta.
@@ -483,7 +495,9 @@ impl Model {
         let flex = match &params.link1_beam {
             None => None,
             Some(fb) => {
-                let f = Flex1::new(&params, fb, j2, params.hub_mass + m2)?;
+                // The distal load's rotary inertia at link 1's tip: link 2's (with
+                // the rotor) and the housing's.
+                let f = Flex1::new(&params, fb, j2 + params.link1_tip_inertia, params.hub_mass + m2)?;
                 // Block-diagonal modal damping over [q1, q2].
                 let (n1, nm) = (f.n1, f.n1 + n);
                 let mut dm = vec![0.0; nm * nm];
@@ -1341,6 +1355,7 @@ fn validate(p: &ArmParams) -> Result<(), Error> {
         ("arm.link2.damping_ratio", p.damping_ratio),
         ("arm.link2.hub_inertia", p.hub_inertia),
         ("arm.link2.hub_mass", p.hub_mass),
+        ("arm.link1.tip_inertia", p.link1_tip_inertia),
         ("arm.link2.tip_inertia", p.link2.tip_inertia),
         ("arm.gravity", p.gravity),
         ("arm.joint_damping[0]", p.joint_damping[0]),
@@ -1465,6 +1480,19 @@ impl Model {
         for j in 0..n {
             for k in 0..n {
                 out[(2 + n1 + j) * d + 2 + n1 + k] += self.beam.c[j * n + k];
+            }
+        }
+        // The housing at link 1's tip, 1/2 J_s (theta1_dot + psi'(l1).q1_dot)^2: a
+        // constant block over [theta1, q1] (no share in dM/da).
+        let js = self.params.link1_tip_inertia;
+        if js != 0.0 {
+            let mut es = [0.0; MAX_DOF];
+            es[0] = 1.0;
+            es[2..2 + n1].copy_from_slice(&f.beam.tip_slope);
+            for i in 0..2 + n1 {
+                for k in 0..2 + n1 {
+                    out[i * d + k] += js * es[i] * es[k];
+                }
             }
         }
     }

@@ -25,6 +25,10 @@ pub struct Link1Section {
     /// Joint 1 to centre of mass, m (default: length / 2).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub com: Option<f64>,
+    /// Rotary inertia about joint 2 of the body on link 1's tip that turns with
+    /// it (motor 2's housing), kg m^2 (default 0).
+    #[serde(default)]
+    pub tip_inertia: f64,
     /// Number of assumed modes of a flexible link 1 (absent: rigid link 1). With
     /// it, `mass`, `inertia` and `com` are an extra rigid body on link 1's root
     /// frame and the beam keys below are required (docs/scenario.md).
@@ -1101,6 +1105,7 @@ fn validate(s: &ScenarioFile, c: &Ctx) -> Result<ArmParams, ScenarioError> {
     }
     c.positive("arm.link1.length", l1.length)?;
     c.non_negative("arm.link1.inertia", l1.inertia)?;
+    c.non_negative("arm.link1.tip_inertia", l1.tip_inertia)?;
     let com = l1.com.unwrap_or(0.5 * l1.length);
     c.non_negative("arm.link1.com", com)?;
     c.positive("arm.link2.length", l2.length)?;
@@ -1478,6 +1483,7 @@ fn validate(s: &ScenarioFile, c: &Ctx) -> Result<ArmParams, ScenarioError> {
         damping_ratio: l2.damping_ratio,
         hub_inertia: l2.hub_inertia,
         hub_mass: l2.hub_mass,
+        link1_tip_inertia: s.arm.link1.tip_inertia,
         gravity: s.arm.gravity,
         joint_damping: s.arm.joint_damping,
         joint_coulomb: s.arm.joint_coulomb,

@@ -109,6 +109,7 @@ class _Link1(TypedDict):
     length: float
     inertia: float
     com: float
+    tip_inertia: float
 
 class _Link2(TypedDict):
     length: float
