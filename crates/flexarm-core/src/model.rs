@@ -402,7 +402,9 @@ impl Data {
         self.factor = src.factor;
         self.v.copy_from_slice(&src.v);
         self.cq.copy_from_slice(&src.cq);
-        self.chol.copy_from_slice(&src.chol);
+        if !self.chol.is_empty() {
+            self.chol.copy_from_slice(&src.chol);
+        }
     }
 
     /// `(sin theta2, cos theta2)` of the last factorised `a`.
@@ -588,14 +590,7 @@ impl Model {
     /// [`Model::joint_terms`] with `(sin theta2, cos theta2)` given. Unchecked.
     pub fn joint_terms_trig(&self, a: &[f64], v: &[f64], s2: f64, c2: f64) -> ([f64; 3], [f64; 2]) {
         if let Some(f) = &self.flex {
-            let d = self.dof();
-            let mut m = [0.0; MAX_DOF * MAX_DOF];
-            self.flex_mass_matrix_into(f, a, &mut m[..d * d]);
-            let (mut mdv, mut w, mut dv) = ([0.0; MAX_DOF], [0.0; MAX_DOF], [0.0; MAX_DOF]);
-            self.flex_mass_matrix_rate_times_into(f, a, v, &mut mdv[..d]);
-            self.flex_quadratic_partials(f, a, v, &mut w[..d]);
-            self.potential_gradient_into(a, &mut dv[..d]);
-            return ([m[0], m[1], m[d + 1]], [mdv[0] - 0.5 * w[0] + dv[0], mdv[1] - 0.5 * w[1] + dv[1]]);
+            return self.flex_joint_terms(f, a, v);
         }
         let n = self.n;
         let l1 = self.params.link1.length;
@@ -727,8 +722,14 @@ impl Model {
     #[inline]
     pub fn solve_factored(&self, data: &Data, x: &mut [f64]) {
         if self.flex.is_some() {
-            return cholesky_solve_in_place(&data.chol, self.dof(), x);
+            return self.flex_solve_factored(data, x);
         }
+        self.rigid_solve_factored(data, x)
+    }
+
+    /// [`Model::solve_factored`] of the rigid link 1.
+    #[inline]
+    fn rigid_solve_factored(&self, data: &Data, x: &mut [f64]) {
         let n = self.n;
         let f = &data.factor;
         let bk = &self.block;
@@ -758,12 +759,7 @@ impl Model {
     #[inline]
     pub fn solve_elbow_tip_factored(&self, data: &Data, g1: f64, g_de: f64, x: &mut [f64]) {
         if let Some(fl) = &self.flex {
-            x.fill(0.0);
-            x[1] = g1;
-            for (xi, t) in x[2 + fl.n1..].iter_mut().zip(&self.beam.tip) {
-                *xi = g_de * t;
-            }
-            return self.solve_factored(data, x);
+            return self.flex_solve_elbow_tip_factored(fl, data, g1, g_de, x);
         }
         let f = &data.factor;
         let bk = &self.block;
@@ -784,16 +780,14 @@ impl Model {
     #[inline]
     pub fn factor_mass_matrix(&self, data: &mut Data, a: &[f64]) -> Result<(), Error> {
         if let Some(f) = &self.flex {
-            let d = self.dof();
-            self.flex_mass_matrix_into(f, a, &mut data.chol);
-            if !cholesky_in_place(&mut data.chol, d) {
-                return Err(Error::SingularInertia);
-            }
-            let (s2, c2) = a[1].sin_cos();
-            mat_vec(&self.cr, self.n, self.n, &a[2 + f.n1..], &mut data.cq);
-            data.factor = Factor { s2, c2, ..Factor::default() };
-            return Ok(());
+            return self.flex_factor_mass_matrix(f, data, a);
         }
+        self.rigid_factor_mass_matrix(data, a)
+    }
+
+    /// [`Model::factor_mass_matrix`] of the rigid link 1: the block elimination's scalars.
+    #[inline]
+    fn rigid_factor_mass_matrix(&self, data: &mut Data, a: &[f64]) -> Result<(), Error> {
         let n = self.n;
         let l1 = self.params.link1.length;
         let bk = &self.block;
@@ -846,17 +840,7 @@ impl Model {
     /// Potential energy V(a) = 1/2 q^T K q + gravity, J. Unchecked.
     pub fn potential_energy(&self, a: &[f64]) -> f64 {
         if let Some(f) = &self.flex {
-            // Both beams' strain energy (gravity is refused with a flexible link 1).
-            let (n1, n) = (f.n1, self.n);
-            let (q1, q2) = a[2..2 + n1 + n].split_at(n1);
-            let mut v = 0.0;
-            for i in 0..n1 {
-                v += 0.5 * q1[i] * dot(&f.beam.k[i * n1..(i + 1) * n1], q1);
-            }
-            for j in 0..n {
-                v += 0.5 * q2[j] * dot(&self.beam.k[j * n..(j + 1) * n], q2);
-            }
-            return v;
+            return self.flex_potential_energy(f, a);
         }
         let n = self.n;
         let q = &a[2..];
@@ -877,13 +861,14 @@ impl Model {
     #[inline]
     pub fn potential_gradient_into(&self, a: &[f64], out: &mut [f64]) {
         if let Some(f) = &self.flex {
-            let (n1, n) = (f.n1, self.n);
-            out[0] = 0.0;
-            out[1] = 0.0;
-            mat_vec(&f.beam.k, n1, n1, &a[2..2 + n1], &mut out[2..2 + n1]);
-            mat_vec(&self.beam.k, n, n, &a[2 + n1..2 + n1 + n], &mut out[2 + n1..2 + n1 + n]);
-            return;
+            return self.flex_potential_gradient_into(f, a, out);
         }
+        self.rigid_potential_gradient_into(a, out)
+    }
+
+    /// [`Model::potential_gradient_into`] of the rigid link 1.
+    #[inline(always)]
+    fn rigid_potential_gradient_into(&self, a: &[f64], out: &mut [f64]) {
         let n = self.n;
         let q = &a[2..];
         out[0] = 0.0;
@@ -915,10 +900,19 @@ impl Model {
     /// Factorises M(a) into `data` and solves `a_dot = M^-1 p` into `data.v`.
     #[inline]
     fn factor_and_solve(&self, data: &mut Data, a: &[f64], p: &[f64]) -> Result<(), Error> {
-        self.factor_mass_matrix(data, a)?;
+        if let Some(f) = &self.flex {
+            return self.flex_factor_and_solve(f, data, a, p);
+        }
+        self.rigid_factor_and_solve(data, a, p)
+    }
+
+    /// [`Model::factor_and_solve`] of the rigid link 1.
+    #[inline(always)]
+    fn rigid_factor_and_solve(&self, data: &mut Data, a: &[f64], p: &[f64]) -> Result<(), Error> {
+        self.rigid_factor_mass_matrix(data, a)?;
         let mut v = std::mem::take(&mut data.v);
         v.copy_from_slice(p);
-        self.solve_factored(data, &mut v);
+        self.rigid_solve_factored(data, &mut v);
         data.v = v;
         Ok(())
     }
@@ -1030,20 +1024,27 @@ impl Model {
         extra: Option<&[f64]>,
         y_dot: &mut [f64],
     ) -> Result<(), Error> {
-        let d = self.dof();
-        let n = d - 2; // all modal coordinates (n1 + n2)
+        if let Some(fl) = &self.flex {
+            return self.flex_dynamics_into(fl, data, y, tau, extra, y_dot);
+        }
+        let d = 2 + self.n;
         debug_assert!(y.len() == 2 * d && y_dot.len() == 2 * d);
         let (a, p) = y.split_at(d);
         let (a_dot, p_dot) = y_dot.split_at_mut(d);
-        self.factor_and_solve(data, a, p)?;
-        if let Some(fl) = &self.flex {
-            self.flex_quadratic_partials(fl, a, &data.v, p_dot);
-        } else {
-            let f = &data.factor;
-            self.quadratic_partials(f.s2, f.c2, f.aq, &data.cq, &data.v, p_dot);
-        }
+        self.rigid_factor_and_solve(data, a, p)?;
+        let f = &data.factor;
+        self.quadratic_partials(f.s2, f.c2, f.aq, &data.cq, &data.v, p_dot);
         // a_dot doubles as scratch for dV/da before it receives the velocity.
-        self.potential_gradient_into(a, a_dot);
+        self.rigid_potential_gradient_into(a, a_dot);
+        self.dynamics_forces(data, d, tau, extra, p_dot, a_dot);
+        Ok(())
+    }
+
+    /// The rest of [`Model::dynamics_into`] (either link 1), from `p_dot = -1/2 v^T M_,a v`
+    /// and `a_dot = dV/da` (d each): `p_dot = -dH/da + tau - damping + extra`, `a_dot = v`.
+    #[inline(always)]
+    fn dynamics_forces(&self, data: &Data, d: usize, tau: [f64; 2], extra: Option<&[f64]>, p_dot: &mut [f64], a_dot: &mut [f64]) {
+        let n = d - 2; // all modal coordinates (n1 + n2)
         for i in 0..d {
             p_dot[i] = 0.5 * p_dot[i] - a_dot[i];
         }
@@ -1066,7 +1067,6 @@ impl Model {
             }
         }
         a_dot.copy_from_slice(&data.v);
-        Ok(())
     }
 
     /// Natural frequencies of the arm linearised about the pose `a` at rest, rad/s,
@@ -1112,9 +1112,7 @@ impl Model {
     /// deflection included, m.
     pub fn point_position(&self, a: &[f64], x: f64) -> [f64; 2] {
         if let Some(f) = &self.flex {
-            let ([px, py], t) = self.flex_trig(f, a);
-            let delta = self.beam.deflection(x, &a[2 + f.n1..]);
-            return [px + x * t.c12 - delta * t.s12, py + x * t.s12 + delta * t.c12];
+            return self.flex_point_position(f, a, x);
         }
         let (s1, c1) = a[0].sin_cos();
         let (s12, c12) = (a[0] + a[1]).sin_cos();
@@ -1138,9 +1136,10 @@ impl Model {
     }
 
     /// Tip position [X, Y] in the base frame, m (paper eq. 12). Unchecked.
+    #[inline]
     pub fn tip_position(&self, a: &[f64]) -> [f64; 2] {
-        if self.flex.is_some() {
-            return self.point_position(a, self.params.link2.length);
+        if let Some(f) = &self.flex {
+            return self.flex_point_position(f, a, self.params.link2.length);
         }
         self.tip_position_trig(a, &Self::trig(a))
     }
@@ -1177,7 +1176,7 @@ impl Model {
     }
 
     fn tip_jacobian_trig(&self, a: &[f64], t: &Trig, out: &mut [f64]) -> [f64; 2] {
-        let d = self.dof();
+        let d = 2 + self.n;
         let [x, y] = self.tip_position_trig(a, t);
         let l1 = self.params.link1.length;
         // Rotations about joint 1 and joint 2 move the tip perpendicular to the arm.
@@ -1324,6 +1323,120 @@ const MAX_DOF: usize = 2 + 2 * crate::beam::MAX_MODES;
 /// densely and factorised by Cholesky; `v^T (dM/da_k) v` from the kinetic energy's
 /// scalars in closed form. Nothing here allocates.
 impl Model {
+    // The flexible bodies of the public functions, each out of line and cold: the
+    // rigid link 1's functions keep 7327f7f's code and inlining (docs/performance.md).
+
+    #[cold]
+    #[inline(never)]
+    fn flex_joint_terms(&self, f: &Flex1, a: &[f64], v: &[f64]) -> ([f64; 3], [f64; 2]) {
+        let d = self.dof();
+        let mut m = [0.0; MAX_DOF * MAX_DOF];
+        self.flex_mass_matrix_into(f, a, &mut m[..d * d]);
+        let (mut mdv, mut w, mut dv) = ([0.0; MAX_DOF], [0.0; MAX_DOF], [0.0; MAX_DOF]);
+        self.flex_mass_matrix_rate_times_into(f, a, v, &mut mdv[..d]);
+        self.flex_quadratic_partials(f, a, v, &mut w[..d]);
+        self.flex_potential_gradient_into(f, a, &mut dv[..d]);
+        ([m[0], m[1], m[d + 1]], [mdv[0] - 0.5 * w[0] + dv[0], mdv[1] - 0.5 * w[1] + dv[1]])
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn flex_solve_factored(&self, data: &Data, x: &mut [f64]) {
+        cholesky_solve_in_place(&data.chol, self.dof(), x)
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn flex_solve_elbow_tip_factored(&self, f: &Flex1, data: &Data, g1: f64, g_de: f64, x: &mut [f64]) {
+        x.fill(0.0);
+        x[1] = g1;
+        for (xi, t) in x[2 + f.n1..].iter_mut().zip(&self.beam.tip) {
+            *xi = g_de * t;
+        }
+        self.flex_solve_factored(data, x)
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn flex_factor_mass_matrix(&self, f: &Flex1, data: &mut Data, a: &[f64]) -> Result<(), Error> {
+        let d = self.dof();
+        self.flex_mass_matrix_into(f, a, &mut data.chol);
+        if !cholesky_in_place(&mut data.chol, d) {
+            return Err(Error::SingularInertia);
+        }
+        let (s2, c2) = a[1].sin_cos();
+        mat_vec(&self.cr, self.n, self.n, &a[2 + f.n1..], &mut data.cq);
+        data.factor = Factor { s2, c2, ..Factor::default() };
+        Ok(())
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn flex_factor_and_solve(&self, f: &Flex1, data: &mut Data, a: &[f64], p: &[f64]) -> Result<(), Error> {
+        self.flex_factor_mass_matrix(f, data, a)?;
+        let mut v = std::mem::take(&mut data.v);
+        v.copy_from_slice(p);
+        self.flex_solve_factored(data, &mut v);
+        data.v = v;
+        Ok(())
+    }
+
+    /// Both beams' strain energy (gravity is refused with a flexible link 1).
+    #[cold]
+    #[inline(never)]
+    fn flex_potential_energy(&self, f: &Flex1, a: &[f64]) -> f64 {
+        let (n1, n) = (f.n1, self.n);
+        let (q1, q2) = a[2..2 + n1 + n].split_at(n1);
+        let mut v = 0.0;
+        for i in 0..n1 {
+            v += 0.5 * q1[i] * dot(&f.beam.k[i * n1..(i + 1) * n1], q1);
+        }
+        for j in 0..n {
+            v += 0.5 * q2[j] * dot(&self.beam.k[j * n..(j + 1) * n], q2);
+        }
+        v
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn flex_potential_gradient_into(&self, f: &Flex1, a: &[f64], out: &mut [f64]) {
+        let (n1, n) = (f.n1, self.n);
+        out[0] = 0.0;
+        out[1] = 0.0;
+        mat_vec(&f.beam.k, n1, n1, &a[2..2 + n1], &mut out[2..2 + n1]);
+        mat_vec(&self.beam.k, n, n, &a[2 + n1..2 + n1 + n], &mut out[2 + n1..2 + n1 + n]);
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn flex_dynamics_into(
+        &self,
+        f: &Flex1,
+        data: &mut Data,
+        y: &[f64],
+        tau: [f64; 2],
+        extra: Option<&[f64]>,
+        y_dot: &mut [f64],
+    ) -> Result<(), Error> {
+        let d = self.dof();
+        debug_assert!(y.len() == 2 * d && y_dot.len() == 2 * d);
+        let (a, p) = y.split_at(d);
+        let (a_dot, p_dot) = y_dot.split_at_mut(d);
+        self.flex_factor_and_solve(f, data, a, p)?;
+        self.flex_quadratic_partials(f, a, &data.v, p_dot);
+        self.flex_potential_gradient_into(f, a, a_dot);
+        self.dynamics_forces(data, d, tau, extra, p_dot, a_dot);
+        Ok(())
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn flex_point_position(&self, f: &Flex1, a: &[f64], x: f64) -> [f64; 2] {
+        let ([px, py], t) = self.flex_trig(f, a);
+        let delta = self.beam.deflection(x, &a[2 + f.n1..]);
+        [px + x * t.c12 - delta * t.s12, py + x * t.s12 + delta * t.c12]
+    }
+
     // Out of line: keeps the rigid path's hot functions small (inlined as before).
     #[inline(never)]
     fn flex_config(&self, f: &Flex1, a: &[f64]) -> FlexConfig {
