@@ -376,18 +376,18 @@ pub struct Data {
     factor: Factor,
     /// Velocity `a_dot = M^-1 p`, d.
     v: Vec<f64>,
-    /// `C q` at the last factorised `a`, n.
+    /// `C q` at the last factorised `a`, n; with a flexible link 1 followed by the
+    /// Cholesky factor of M, d x d (one vector: `copy_from` copies both at the rigid
+    /// link 1's cost).
     cq: Vec<f64>,
-    /// Cholesky factor of M (flexible link 1 only; empty otherwise), d x d.
-    chol: Vec<f64>,
 }
 
 impl Data {
     /// Workspace for `model`.
     pub fn new(model: &Model) -> Self {
         let d = model.dof();
-        let chol = if model.flex.is_some() { vec![0.0; d * d] } else { Vec::new() };
-        Self { m: vec![0.0; d * d], factor: Factor::default(), v: vec![0.0; d], cq: vec![0.0; model.n], chol }
+        let chol = if model.flex.is_some() { d * d } else { 0 };
+        Self { m: vec![0.0; d * d], factor: Factor::default(), v: vec![0.0; d], cq: vec![0.0; model.n + chol] }
     }
 
     /// The velocity `a_dot = M^-1 p` of the last [`Model::dynamics_into`] or
@@ -402,9 +402,6 @@ impl Data {
         self.factor = src.factor;
         self.v.copy_from_slice(&src.v);
         self.cq.copy_from_slice(&src.cq);
-        if !self.chol.is_empty() {
-            self.chol.copy_from_slice(&src.chol);
-        }
     }
 
     /// `(sin theta2, cos theta2)` of the last factorised `a`.
@@ -1342,7 +1339,7 @@ impl Model {
     #[cold]
     #[inline(never)]
     fn flex_solve_factored(&self, data: &Data, x: &mut [f64]) {
-        cholesky_solve_in_place(&data.chol, self.dof(), x)
+        cholesky_solve_in_place(&data.cq[self.n..], self.dof(), x)
     }
 
     #[cold]
@@ -1360,12 +1357,13 @@ impl Model {
     #[inline(never)]
     fn flex_factor_mass_matrix(&self, f: &Flex1, data: &mut Data, a: &[f64]) -> Result<(), Error> {
         let d = self.dof();
-        self.flex_mass_matrix_into(f, a, &mut data.chol);
-        if !cholesky_in_place(&mut data.chol, d) {
+        let (cq, chol) = data.cq.split_at_mut(self.n);
+        self.flex_mass_matrix_into(f, a, chol);
+        if !cholesky_in_place(chol, d) {
             return Err(Error::SingularInertia);
         }
         let (s2, c2) = a[1].sin_cos();
-        mat_vec(&self.cr, self.n, self.n, &a[2 + f.n1..], &mut data.cq);
+        mat_vec(&self.cr, self.n, self.n, &a[2 + f.n1..], cq);
         data.factor = Factor { s2, c2, ..Factor::default() };
         Ok(())
     }
