@@ -381,6 +381,9 @@ impl CentredCircle {
     }
 
     /// [`GapTerms`] at `a`.
+    // Inlined as before flexible link 1 (its tip deflection's offset tipped LLVM's
+    // choice): about 100 instructions a call on the per-sample path (docs/performance.md).
+    #[inline]
     pub fn gap_terms(&self, model: &Model, a: &[f64]) -> GapTerms {
         let (s2, c2) = a[1].sin_cos();
         self.gap_terms_trig(model, s2, c2, model.tip_deflection(a))
