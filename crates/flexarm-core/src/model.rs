@@ -1356,6 +1356,13 @@ impl Model {
     #[cold]
     #[inline(never)]
     fn flex_factor_mass_matrix(&self, f: &Flex1, data: &mut Data, a: &[f64]) -> Result<(), Error> {
+        self.flex_factor_mass_matrix_body(f, data, a)
+    }
+
+    // The bodies below are inlined into `flex_dynamics_into` (one function, as the
+    // flexible right-hand side was before) and into their out-of-line wrappers.
+    #[inline(always)]
+    fn flex_factor_mass_matrix_body(&self, f: &Flex1, data: &mut Data, a: &[f64]) -> Result<(), Error> {
         let d = self.dof();
         let (cq, chol) = data.cq.split_at_mut(self.n);
         self.flex_mass_matrix_into(f, a, chol);
@@ -1371,11 +1378,14 @@ impl Model {
     #[cold]
     #[inline(never)]
     fn flex_factor_and_solve(&self, f: &Flex1, data: &mut Data, a: &[f64], p: &[f64]) -> Result<(), Error> {
-        self.flex_factor_mass_matrix(f, data, a)?;
-        let mut v = std::mem::take(&mut data.v);
-        v.copy_from_slice(p);
-        self.flex_solve_factored(data, &mut v);
-        data.v = v;
+        self.flex_factor_and_solve_body(f, data, a, p)
+    }
+
+    #[inline(always)]
+    fn flex_factor_and_solve_body(&self, f: &Flex1, data: &mut Data, a: &[f64], p: &[f64]) -> Result<(), Error> {
+        self.flex_factor_mass_matrix_body(f, data, a)?;
+        data.v.copy_from_slice(p);
+        cholesky_solve_in_place(&data.cq[self.n..], self.dof(), &mut data.v);
         Ok(())
     }
 
@@ -1398,6 +1408,11 @@ impl Model {
     #[cold]
     #[inline(never)]
     fn flex_potential_gradient_into(&self, f: &Flex1, a: &[f64], out: &mut [f64]) {
+        self.flex_potential_gradient_body(f, a, out)
+    }
+
+    #[inline(always)]
+    fn flex_potential_gradient_body(&self, f: &Flex1, a: &[f64], out: &mut [f64]) {
         let (n1, n) = (f.n1, self.n);
         out[0] = 0.0;
         out[1] = 0.0;
@@ -1420,9 +1435,9 @@ impl Model {
         debug_assert!(y.len() == 2 * d && y_dot.len() == 2 * d);
         let (a, p) = y.split_at(d);
         let (a_dot, p_dot) = y_dot.split_at_mut(d);
-        self.flex_factor_and_solve(f, data, a, p)?;
+        self.flex_factor_and_solve_body(f, data, a, p)?;
         self.flex_quadratic_partials(f, a, &data.v, p_dot);
-        self.flex_potential_gradient_into(f, a, a_dot);
+        self.flex_potential_gradient_body(f, a, a_dot);
         self.dynamics_forces(data, d, tau, extra, p_dot, a_dot);
         Ok(())
     }
