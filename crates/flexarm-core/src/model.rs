@@ -1040,7 +1040,15 @@ impl Model {
     /// The rest of [`Model::dynamics_into`] (either link 1), from `p_dot = -1/2 v^T M_,a v`
     /// and `a_dot = dV/da` (d each): `p_dot = -dH/da + tau - damping + extra`, `a_dot = v`.
     #[inline(always)]
-    fn dynamics_forces(&self, data: &Data, d: usize, tau: [f64; 2], extra: Option<&[f64]>, p_dot: &mut [f64], a_dot: &mut [f64]) {
+    fn dynamics_forces(
+        &self,
+        data: &Data,
+        d: usize,
+        tau: [f64; 2],
+        extra: Option<&[f64]>,
+        p_dot: &mut [f64],
+        a_dot: &mut [f64],
+    ) {
         let n = d - 2; // all modal coordinates (n1 + n2)
         for i in 0..d {
             p_dot[i] = 0.5 * p_dot[i] - a_dot[i];
@@ -1320,8 +1328,10 @@ const MAX_DOF: usize = 2 + 2 * crate::beam::MAX_MODES;
 /// densely and factorised by Cholesky; `v^T (dM/da_k) v` from the kinetic energy's
 /// scalars in closed form. Nothing here allocates.
 impl Model {
-    // The flexible bodies of the public functions, each out of line and cold: the
-    // rigid link 1's functions keep 7327f7f's code and inlining (docs/performance.md).
+    // The flexible bodies of the public functions, each out of line and `#[cold]`, so
+    // that each public function is one test of `flex` and the rigid link 1's code and
+    // inlining of 7327f7f (docs/performance.md, "Flexible link 1 (issue 16)"). For the
+    // flexible arm `cold` only moves the branch out of line (measured: no slower).
 
     #[cold]
     #[inline(never)]
