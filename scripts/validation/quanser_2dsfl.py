@@ -164,3 +164,109 @@ def stage1_frequencies(toml: str) -> dict:
         z = np.asarray(lin["damping_ratios"])
         out[name] = {"f_hz": float(f[0]), "zeta": float(z[0]), "f2_hz": float(f[1]) if len(f) > 1 else float("nan")}
     return out
+
+
+# --- The two-stage arm (both strips flexible): docs/validation.md section 8 ---
+
+def twostage_mapping(p: dict, *, j_tip: float | None = None, housing: str = "hub", density: float | None = None,
+                     e_scale: float = 1.0, clamp: tuple[float, float] = (0.0, 0.0)) -> dict:
+    """The rig's values as flexarm's two-flexible-link arm (the numbers behind
+    `twostage_scenario`), each with where it comes from.
+
+    The stage-2 lump (M12 at stage 1's tip, rotary inertia J_tip about it) is split
+    as in section 7's FE check: link 2's strip (rho A2 l2) and its tip body (M22,
+    J22 about its own centre) are modelled as such, the rest of M12 is motor 2's
+    housing, `hub_mass = M12 - rho A2 l2 - M22`, a point mass at link 1's tip, and
+    the rest of J_tip is the housing's rotary inertia,
+    `J_tip - (rho A2 l2^3 / 3 + J22_own + M22 l2^2)` (link 2 straight along link 1).
+    flexarm has no body turning with link 1's tip slope, only `hub_inertia` turning
+    with link 2: `housing = "hub"` (nominal, section 7's) puts the housing's inertia
+    there, so joint 2's motor also turns it; `housing = "omit"` leaves it out
+    (joint 2 right, link 1's tip body too light)."""
+    body = p["stage2_body_on_link1_tip"]
+    rho = p["material"]["density_kg_m3"]["value"] if density is None else density
+    e = p["material"]["E_Pa"]["value"] * e_scale
+    strips = []
+    for i, key in enumerate(("link1", "link2")):
+        s = p[key]
+        b, h = s["width_m"]["value"], s["thickness_m"]["value"]
+        strips.append({"length": s["length_m"]["value"] + clamp[i], "area": b * h, "area_moment": b * h ** 3 / 12.0,
+                       "density": rho, "youngs_modulus": e})
+    j_tip = body["J_tip_about_link1_tip_kgm2"]["value"][0] if j_tip is None else j_tip
+    m12 = body["M12_kg"]["value"]
+    tip = p["link2_tip_body"]
+    m22, j22 = tip["M22_kg"]["value"], tip["J_about_own_CoM_kgm2"]["value"]
+    l2 = strips[1]["length"]
+    beam2 = rho * strips[1]["area"] * l2
+    hub_mass = m12 - beam2 - m22
+    housing_j = j_tip - (beam2 * l2 ** 2 / 3.0 + j22 + m22 * l2 ** 2)
+    if hub_mass <= 0 or housing_j <= 0:
+        raise ValueError(f"derived motor-2 housing not positive: {hub_mass} kg, {housing_j} kg m^2")
+    j21 = p["drive2"]["J21_hub_kgm2"]["value"]
+    return {"strips": strips, "j11": p["drive1"]["J11_hub_kgm2"]["value"], "m22": m22, "j22_own": j22,
+            "hub_mass": hub_mass, "housing_inertia": housing_j, "j21": j21,
+            "hub_inertia": j21 + (housing_j if housing == "hub" else 0.0),
+            "b11": p["drive1"]["B11_Nms_rad"]["value"], "b21": p["drive2"]["B21_Nms_rad"]["value"],
+            "ktg": [p["drive1"]["Ktg_Nm_A"]["value"], p["drive2"]["Ktg_Nm_A"]["value"]]}
+
+
+def twostage_scenario(p: dict, *, modes: tuple[int, int] = (5, 5), gauge_positions: tuple[float, float] = (0.0, 0.0),
+                      friction: bool = True, **mapping) -> dict:
+    """The two-stage rig as a flexarm scenario dict (`to_toml` writes it):
+    [arm.link1] = stage 1's strip clamped at joint 1 with J11 as its root body,
+    [arm.link2] = stage 2's strip clamped at joint 2, tip body M22 / J22_own,
+    hub = motor 2's housing and rotor (`twostage_mapping`), joint damping B11, B21
+    (`friction=False`: none). No controller, no surface; callers add [controller]
+    (and [actuator], [initial], [sim])."""
+    m = twostage_mapping(p, **mapping)
+    s1, s2 = m["strips"]
+    link1 = {"mass": 0.0, "com": 0.0, "inertia": m["j11"], **s1, "modes": modes[0], "boundary": "clamped-mass"}
+    link2 = {**s2, "tip_mass": m["m22"], "tip_inertia": m["j22_own"], "hub_mass": m["hub_mass"],
+             "hub_inertia": m["hub_inertia"], "gauge_position": gauge_positions[1], "modes": modes[1],
+             "boundary": "clamped-mass"}
+    if gauge_positions[0]:
+        link1["gauge_position"] = gauge_positions[0]
+    return {"name": "quanser-2dsfl-two-stage",
+            "arm": {"gravity": 0.0, "joint_damping": [m["b11"], m["b21"]] if friction else [0.0, 0.0],
+                    "link1": link1, "link2": link2},
+            "surface": {"shape": "none"}, "controller": {"kind": "none"}, "sim": {"duration": 1.0}}
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    if isinstance(v, (float, np.floating)):
+        return repr(float(v))
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, np.ndarray):
+        v = v.tolist()
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"no TOML form for {v!r}")
+
+
+def to_toml(d: dict, prefix: str = "") -> str:
+    """A scenario dict (nested tables, numbers, strings, lists) as TOML text."""
+    scalars = [f"{k} = {_toml_value(v)}" for k, v in d.items() if not isinstance(v, dict)]
+    out = ("[" + prefix + "]\n" if prefix and scalars else "") + "".join(s + "\n" for s in scalars)
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out += to_toml(v, f"{prefix}.{k}" if prefix else k)
+    return out
+
+
+def read_twostage(path: Path) -> dict:
+    """A two-stage run's table ({fsf,psf}.csv, fsf_window.csv): columns in SI
+    (angles rad), time from 0."""
+    d = np.genfromtxt(path, delimiter=",", names=True)
+    out = {k: np.asarray(d[k], dtype=float) for k in d.dtype.names}
+    for k in list(out):
+        if k.endswith("_deg"):
+            out[k[:-4]] = np.radians(out.pop(k))
+    out["t"] = out.pop("t_s")
+    out["t0"] = float(out["t"][0])
+    out["t"] = out["t"] - out["t0"]
+    return out
