@@ -52,6 +52,10 @@ CURRENT_LIMIT = (0.94, 1.5)
 #: (J11; motor 2's hub_inertia), sampled at 2 kHz, as stage 1's (section 4).
 SERVO_HZ = 30.0
 SERVO_RATE_HZ = 2000.0
+#: The 2011 runs' th12 reads exactly 0 until 1.004 s (the gauge's channel not yet
+#: live, while th22 rings from 0.2 s): their metrics, and the ringing windows, start
+#: after this (the first transition, at 0 s, is left out).
+SKIP = {"fsf": 1.5, "psf": 1.5, "ctu_fsf": 0.0}
 SMOOTH_HZ = 20.0
 #: Section 3's FITTED tip-body inertia of stage 1 (J_tip about the strip's tip).
 J_TIP_FITTED = 0.083
@@ -78,7 +82,7 @@ def transitions(run: dict) -> list[dict]:
     return out
 
 
-def ringing(run: dict, tr: list[dict]) -> list[dict]:
+def ringing(run: dict, tr: list[dict], skip: float = 0.0) -> list[dict]:
     """Comparison 1, measured: per transition, the frequency of th12 and th22 in
     the window from WINDOW_DELAY after the ramp's end to the next transition,
     about the window's mean: zero crossings (hysteresis 0.3 standard deviations)
@@ -89,7 +93,7 @@ def ringing(run: dict, tr: list[dict]) -> list[dict]:
     for k, x in enumerate(tr):
         a = x["i1"] + int(round(WINDOW_DELAY / dt))
         b = tr[k + 1]["i0"] if k + 1 < len(tr) else len(t)
-        if b - a < int(0.8 / dt):
+        if b - a < int(0.8 / dt) or t[a] < skip:
             continue
         row = {"stage": x["stage"], "t_start": float(t[x["i0"]]), "window": [float(t[a]), float(t[b - 1])]}
         for name in ("th12", "th22"):
@@ -128,6 +132,79 @@ def open_loop_frequencies(sc: dict) -> dict:
         out[name] = {"f_hz": [float(v) for v in lin["frequencies_hz"][:3]],
                      "zeta": [float(v) for v in lin["damping_ratios"][:3]]}
     return out
+
+
+def link1_tip_slopes(sc: dict) -> np.ndarray:
+    """psi_i'(l1), link 1's modes' slopes at its tip, from flexarm's own tip
+    position: with theta = (0, pi/2) and link 2 straight, tip_x = l1 - l2 sin(s),
+    s = psi'(l1).q1, so d tip_x / d q1_i = -l2 psi_i'(l1) (central differences,
+    1e-6 m)."""
+    import flexarm
+
+    sim = flexarm.Simulator(flexarm.Scenario.from_toml(q.to_toml(sc)))
+    n1, l2 = sc["arm"]["link1"]["modes"], sc["arm"]["link2"]["length"]
+    d = 2 + n1 + sc["arm"]["link2"]["modes"]
+    out = np.zeros(n1)
+    h = 1e-6
+    for i in range(n1):
+        x = []
+        for sgn in (1.0, -1.0):
+            a = np.zeros(d)
+            a[1], a[2 + i] = np.pi / 2, sgn * h
+            sim.reset(a=a, a_dot=np.zeros(d))
+            x.append(sim.sensors().tip[0])
+        out[i] = -(x[0] - x[1]) / (2 * h) / l2
+    return out
+
+
+def housing_on_link1(p: dict, overrides: dict | None = None, **kw) -> tuple:
+    """The linearised plant (A, B) at rest at elbow 0 with motor 2's housing
+    turning with link 1's tip slope, as it does on the rig, which flexarm cannot
+    express (its hub_inertia turns with link 2). Assembled here from flexarm's own
+    matrices of the nominal ("hub") mapping, whose clamped-mass modes of link 1
+    carry the housing's inertia at the tip, as the rig's do: the hub inertia's
+    kinetic energy 1/2 J_h (e.a_dot)^2, e = [1, 1, psi'(l1), 0], becomes the
+    housing's 1/2 J_h (e_s.a_dot)^2, e_s = [1, 0, psi'(l1), 0], for the housing's
+    part J_h of hub_inertia (J21 stays with link 2): M gains J_h (e_s e_s^T -
+    e e^T); K, D and the input map are unchanged (M A21, M A22, M B). Returns
+    A, B, the scenario dict and (M, K, D)."""
+    o = {**(overrides or {}), "housing": "hub"}
+    sc = scenario(p, o, **kw)
+    m = model_of(sc)
+    d = m.dof
+    M = np.asarray(m.mass_matrix(np.zeros(d)))
+    jh = q.twostage_mapping(p, **{k: o[k] for k in ("j_tip", "density", "e_scale", "clamp") if k in o})["housing_inertia"]
+    n1 = sc["arm"]["link1"]["modes"]
+    e = np.zeros(d)
+    e[0], e[1], e[2:2 + n1] = 1.0, 1.0, link1_tip_slopes(sc)
+    es = e.copy()
+    es[1] = 0.0
+    Mt = M + jh * (np.outer(es, es) - np.outer(e, e))
+    lin = m.linearize(np.zeros(d), np.zeros(d), [0.0, 0.0])
+    A, B = np.asarray(lin["A"]), np.asarray(lin["B"])
+    K, D, S = -M @ A[d:, :d], -M @ A[d:, d:], M @ B[d:]
+    At = np.zeros_like(A)
+    At[:d, d:] = np.eye(d)
+    At[d:, :d], At[d:, d:] = -np.linalg.solve(Mt, K), -np.linalg.solve(Mt, D)
+    Bt = np.zeros_like(B)
+    Bt[d:] = np.linalg.solve(Mt, S)
+    return At, Bt, sc, (Mt, K, D)
+
+
+def plant_frequencies(mkd: tuple, locked: tuple[bool, bool]) -> dict:
+    """Frequencies (Hz) and damping ratios of M a'' + D a' + K a = 0 with the
+    locked joints' rows and columns removed."""
+    M, K, D = mkd
+    d = M.shape[0]
+    keep = [i for i in range(d) if not (i < 2 and locked[i])]
+    ix = np.ix_(keep, keep)
+    n = len(keep)
+    A = np.zeros((2 * n, 2 * n))
+    A[:n, n:] = np.eye(n)
+    A[n:, :n], A[n:, n:] = -np.linalg.solve(M[ix], K[ix]), -np.linalg.solve(M[ix], D[ix])
+    lam = np.linalg.eigvals(A)
+    osc = sorted((abs(v) / (2 * np.pi), -v.real / abs(v)) for v in lam if v.imag > 1e-9)
+    return {"f_hz": [float(f) for f, _ in osc[:3]], "zeta": [float(z) for _, z in osc[:3]]}
 
 
 def gauge_rows(sc: dict) -> np.ndarray:
@@ -171,7 +248,7 @@ def discrete_filter(wc: float = q.FILTER_WC, zeta: float = q.FILTER_ZETA, T: flo
     return e[:2, :2], e[:2, 2]
 
 
-def closed_loop_linear(sc: dict, p: dict, law: str) -> dict:
+def closed_loop_linear(sc: dict, p: dict, law: str, plant: tuple[np.ndarray, np.ndarray] | None = None) -> dict:
     """The loop the rig runs, linearised at rest at elbow 0 and assembled here:
     the continuous plant of Model.linearize (joint friction in it), held over the
     500 Hz period (exact ZOH), the two deflection filters (their value at a sample
@@ -179,10 +256,14 @@ def closed_loop_linear(sc: dict, p: dict, law: str) -> dict:
     current times Ktg. Frequencies and damping ratios from ln(mu) / T."""
     from scipy.linalg import expm
 
-    m = model_of(sc)
-    d = m.dof
-    lin = m.linearize(np.zeros(d), np.zeros(d), [0.0, 0.0])
-    A, B = np.asarray(lin["A"]), np.asarray(lin["B"])
+    if plant is None:
+        m = model_of(sc)
+        d = m.dof
+        lin = m.linearize(np.zeros(d), np.zeros(d), [0.0, 0.0])
+        A, B = np.asarray(lin["A"]), np.asarray(lin["B"])
+    else:
+        A, B = plant
+        d = A.shape[0] // 2
     T = 1.0 / RATE_HZ
     n = A.shape[0]
     big = np.zeros((n + 2, n + 2))
@@ -219,23 +300,24 @@ def closed_loop_linear(sc: dict, p: dict, law: str) -> dict:
             "f_hz": [float(f) for f, _ in osc[:4]], "zeta": [float(z) for _, z in osc[:4]]}
 
 
-def closed_loop_sampled_map(sc: dict, p: dict, law: str, tmp: Path) -> dict:
+def closed_loop_sampled_map(sc: dict, p: dict, law: str) -> dict:
     """The same loop through flexarm's own Simulator.linearize() (the map over one
-    control period, central differences of the simulator's step), with the LQR as
-    controller.kind = "state-space". Its state is the plant's only: the
-    state-space law's filter states are not in it (docs/scenario.md)."""
+    control period by central differences of the simulator's step) with the LQR
+    as controller.kind = "state-space", at rest at elbow 0 (t = 0). Its state is
+    the plant's only: the state-space law's filter states are not in it
+    (docs/scenario.md), so it is the whole loop for PSF only. Tight tolerances
+    (rtol 1e-11, atol 1e-14): at the defaults (1e-8, and atol's) the differences
+    of the step are integration noise for this 12-coordinate arm (found on the
+    way: spectral radius 86 instead of 1 after a step and a reset)."""
     import flexarm
 
     s = dict(sc)
     s.update(state_space_law(p, law, reference=None))
-    s["sim"] = {"duration": 1.0}
-    sim = flexarm.Simulator(flexarm.Scenario.from_toml(q.to_toml(s)))
-    sim.step()
-    d = flexarm.Model(flexarm.Scenario.from_toml(q.to_toml(s))).dof
-    sim.reset(a=np.zeros(d), a_dot=np.zeros(d))
-    lin = sim.linearize()
+    s["sim"] = {"duration": 1.0, "rtol": 1e-11, "atol": 1e-14}
+    lin = flexarm.Simulator(flexarm.Scenario.from_toml(q.to_toml(s))).linearize()
+    pairs = sorted(zip(lin["frequencies_hz"], lin["damping_ratios"]))
     return {"kind": lin["kind"], "spectral_radius": float(lin["spectral_radius"]),
-            "f_hz": [float(v) for v in lin["frequencies_hz"][:4]], "zeta": [float(v) for v in lin["damping_ratios"][:4]],
+            "f_hz": [float(f) for f, _ in pairs[:4]], "zeta": [float(z) for _, z in pairs[:4]],
             "frozen": list(lin["frozen"])}
 
 
@@ -259,3 +341,418 @@ def state_space_law(p: dict, law: str, reference: str | None) -> dict:
     return {"actuator": {"torque_constant": [p["drive1"]["Ktg_Nm_A"]["value"], p["drive2"]["Ktg_Nm_A"]["value"]],
                          "current_limit": list(CURRENT_LIMIT)},
             "controller": {"kind": "state-space", "rate_hz": RATE_HZ, "state_space": ss}}
+
+
+def write_angles(path: Path, t: np.ndarray, th1: np.ndarray, th2: np.ndarray) -> None:
+    with open(path, "w") as f:
+        f.write("t,theta1,theta2\n")
+        for tk, a, b in zip(t, th1, th2):
+            f.write(f"{float(tk)!r},{float(a)!r},{float(b)!r}\n")
+
+
+def log_signals(log: dict, t: np.ndarray, ktg: list[float]) -> dict:
+    ts = np.asarray(log["t"])
+    th = np.asarray(log["theta"])
+    tau = np.asarray(log["tau"])
+    g2 = np.interp(t, ts, np.asarray(log["strain_gauge_angle"]))
+    g1 = np.interp(t, ts, np.asarray(log["link1_strain_gauge_angle"])) if "link1_strain_gauge_angle" in log else None
+    dt = t[1] - t[0]
+    return {"hub1": np.interp(t, ts, th[:, 0]), "hub2": np.interp(t, ts, th[:, 1]),
+            "gauge1": g1, "gauge2": g2,
+            "gauge1_filtered": None if g1 is None else q.deflection_filter(g1, dt),
+            "gauge2_filtered": q.deflection_filter(g2, dt),
+            "current1": np.interp(t, ts, tau[:, 0]) / ktg[0], "current2": np.interp(t, ts, tau[:, 1]) / ktg[1]}
+
+
+def replay_run(sc: dict, run: dict, tmp: Path, tag: str, j21: float) -> dict:
+    """Both hubs along the measured th11, th21 (smoothed, zero phase, 20 Hz) by
+    the servo at 2 kHz, critically damped at 30 Hz on J11 (joint 1) and on motor
+    2's rotor J21 (joint 2: on the housing's inertia of the nominal mapping the
+    gains make the sampled servo diverge, because the relative angle theta2 reacts
+    on link 1's tip, which has little rotary inertia of its own in the model); the
+    model's gauge angles through the rig's filter."""
+    import flexarm
+    from scipy import signal
+
+    t = run["t"]
+    dt = t[1] - t[0]
+    b, a = signal.butter(4, SMOOTH_HZ, fs=1.0 / dt)
+    r1, r2 = signal.filtfilt(b, a, run["th11"]), signal.filtfilt(b, a, run["th21"])
+    path = tmp / f"{tag}_angles.csv"
+    write_angles(path, t, r1, r2)
+    w = 2 * np.pi * SERVO_HZ
+    j = [sc["arm"]["link1"]["inertia"], j21]
+    s = dict(sc)
+    s["controller"] = {"kind": "servo", "rate_hz": SERVO_RATE_HZ,
+                       "servo": {"reference": str(path), "stiffness": [ji * w * w for ji in j],
+                                 "damping": [2.0 * ji * w for ji in j]}}
+    n = sc["arm"]["link1"]["modes"] + sc["arm"]["link2"]["modes"]
+    s["initial"] = {"theta": [float(r1[0]), float(r2[0])],
+                    "theta_dot": [float((r1[1] - r1[0]) / dt), float((r2[1] - r2[0]) / dt)], "q": [0.0] * n}
+    s["sim"] = {"duration": float(t[-1]), "log_rate_hz": 1.0 / dt}
+    log = flexarm.Simulator(flexarm.Scenario.from_toml(q.to_toml(s))).run()
+    out = log_signals(log, t, [1.0, 1.0])
+    out["reference1"], out["reference2"] = r1, r2
+    return out
+
+
+def closed_loop_run(sc: dict, p: dict, run: dict, law: str, tmp: Path, tag: str) -> dict:
+    """The rig's LQR (law "fsf" or "psf") as controller.kind = "state-space" at
+    500 Hz on the model, the reference columns th11_ref, th21_ref as its angle
+    file; the plant starts at rest at the first measured hub angles."""
+    import flexarm
+
+    t = run["t"]
+    path = tmp / f"{tag}_ref.csv"
+    write_angles(path, t, run["th11_ref"], run["th21_ref"])
+    s = dict(sc)
+    s.update(state_space_law(p, law, reference=str(path)))
+    s["initial"] = {"theta": [float(run["th11"][0]), float(run["th21"][0])]}
+    s["sim"] = {"duration": float(t[-1]), "log_rate_hz": 1.0 / (t[1] - t[0])}
+    log = flexarm.Simulator(flexarm.Scenario.from_toml(q.to_toml(s))).run()
+    return log_signals(log, t, s["actuator"]["torque_constant"])
+
+
+def first_peak(t: np.ndarray, y: np.ndarray, i0: int, span: float = 1.5) -> tuple[float, float]:
+    """The first extremum after index i0 of at least half the largest within
+    `span` s, about the value at i0: (value, time after i0)."""
+    dt = t[1] - t[0]
+    w = y[i0:min(len(y), i0 + int(span / dt))] - y[i0]
+    big = 0.5 * np.abs(w).max()
+    dw = np.diff(w)
+    for k in range(1, len(w) - 1):
+        if abs(w[k]) >= big and dw[k - 1] * dw[k] <= 0 and abs(w[k]) >= abs(w[k - 1]):
+            return float(w[k]), float(k * dt)
+    k = int(np.argmax(np.abs(w)))
+    return float(w[k]), float(k * dt)
+
+
+def deflection_metrics(run: dict, sim: dict, tr: list[dict], skip: float = 0.0) -> dict:
+    """NRMS (RMS of the difference over the RMS of the measured about its mean)
+    and correlation over the run (from `skip` s), and the first peak after each
+    transition, for both deflection angles."""
+    t = run["t"]
+    k0 = int(round(skip / (t[1] - t[0])))
+    out = {}
+    for meas, model in (("th12", "gauge1_filtered"), ("th22", "gauge2_filtered")):
+        m, s = run[meas][k0:], sim[model]
+        if s is None:
+            out[meas] = None
+            continue
+        s = s[k0:]
+        peaks = []
+        for x in tr:
+            if t[x["i0"]] < skip:
+                continue
+            pm, tm = first_peak(t, run[meas], x["i0"])
+            ps, tps = first_peak(t, sim[model], x["i0"])
+            peaks.append({"stage": x["stage"], "t_start": float(t[x["i0"]]), "meas_deg": float(np.degrees(pm)),
+                          "t_meas": tm, "model_deg": float(np.degrees(ps)), "t_model": tps,
+                          "ratio": ps / pm if pm else float("nan")})
+        out[meas] = {"nrms": float(np.sqrt(np.mean((s - m) ** 2)) / np.std(m)),
+                     "corr": float(np.corrcoef(m, s)[0, 1]), "peaks": peaks}
+    return out
+
+
+def hub_metrics(run: dict, sim: dict, tr: list[dict], skip: float = 0.0) -> dict:
+    """Per transition: 10..90 % rise from the ramp's start, overshoot (% of the
+    step), error at the next transition (deg), measured and model; RMS of the
+    hub's difference model - measured over the run; the currents' RMS and
+    correlation against the measured."""
+    t = run["t"]
+    dt = t[1] - t[0]
+    k0 = int(round(skip / dt))
+    rows = []
+    for k, x in enumerate(tr):
+        if t[x["i0"]] < skip:
+            continue
+        hub, ref = ("th11", "th11_ref") if x["stage"] == 1 else ("th21", "th21_ref")
+        key = "hub1" if x["stage"] == 1 else "hub2"
+        b = tr[k + 1]["i0"] if k + 1 < len(tr) else len(t)
+        r0, r1 = run[ref][x["i0"]], run[ref][x["i1"]]
+        row = {"stage": x["stage"], "t_start": float(t[x["i0"]]), "step_deg": float(np.degrees(r1 - r0))}
+        for name, y in (("meas", run[hub]), ("model", sim[key])):
+            z = (y[x["i0"]:b] - r0) / (r1 - r0)
+            tt = t[x["i0"]:b] - t[x["i0"]]
+            try:
+                rise = float(tt[np.nonzero(z >= 0.9)[0][0]] - tt[np.nonzero(z >= 0.1)[0][0]])
+            except IndexError:
+                rise = float("nan")
+            row[name] = {"rise_s": rise, "overshoot_pct": float(100 * max(0.0, z.max() - 1.0)),
+                         "final_err_deg": float(np.degrees(y[b - 1] - r1))}
+        rows.append(row)
+    cur = {}
+    for j in (1, 2):
+        m, s = run[f"Im{j}_A"][k0:], sim[f"current{j}"][k0:]
+        cur[f"Im{j}"] = {"rms_meas_A": float(np.sqrt(np.mean(m ** 2))), "rms_model_A": float(np.sqrt(np.mean(s ** 2))),
+                         "max_meas_A": float(np.abs(m).max()), "max_model_A": float(np.abs(s).max()),
+                         "corr": float(np.corrcoef(m, s)[0, 1])}
+    hubs = {f"th{j}1_rms_diff_deg": float(np.degrees(np.sqrt(np.mean((sim[f"hub{j}"][k0:] - run[f"th{j}1"][k0:]) ** 2))))
+            for j in (1, 2)}
+    return {"transitions": rows, "currents": cur, **hubs}
+
+
+#: The model variants of comparisons 1 and 2 (comparison 3 adds more).
+VARIANTS = {"nominal": {}, "housing omitted": {"housing": "omit"}}
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--json", type=Path)
+    ap.add_argument("--plot-dir", type=Path)
+    ap.add_argument("--quick", action="store_true", help="comparison 1, and comparison 2 on the FSF run only")
+    ap.add_argument("--sensitivity", action="store_true", help="comparison 3's one-at-a-time table")
+    args = ap.parse_args()
+    if not (q.data_dir() / RUNS["fsf"]).is_file():
+        print(f"measurements not found: {q.data_dir() / RUNS['fsf']} (set FLEXARM_VALIDATION_DIR)", file=sys.stderr)
+        return 2
+    p = q.params()
+    runs = {k: q.read_twostage(q.data_dir() / f) for k, f in RUNS.items()}
+    trs = {k: transitions(r) for k, r in runs.items()}
+    res: dict = {"measured_ringing": {k: ringing(runs[k], trs[k], SKIP[k]) for k in runs}, "model": {}}
+    for name, o in VARIANTS.items():
+        sc = scenario(p, o)
+        res["model"][name] = {"mapping": {k: v for k, v in q.twostage_mapping(p, **o).items() if k != "strips"},
+                              "open_loop": open_loop_frequencies(sc),
+                              "open_loop_no_friction": open_loop_frequencies(scenario(p, o, friction=False)),
+                              "closed_loop": {law: closed_loop_linear(sc, p, law) for law in ("fsf", "psf")}}
+    res["model"]["housing on link 1 (linear)"] = housing_variant(p, {})
+    with tempfile.TemporaryDirectory() as td:
+        tmp = Path(td)
+        res["model"]["nominal"]["sampled_map"] = {
+            law: closed_loop_sampled_map(scenario(p), p, law) for law in ("psf", "fsf") if law == "psf" or HAS_GAUGE1}
+        traces = {}
+        res["replay"], res["closed_loop"] = {}, {}
+        j21 = p["drive2"]["J21_hub_kgm2"]["value"]
+        for rk in (("fsf",) if args.quick else tuple(runs)):
+            run, tr = runs[rk], trs[rk]
+            for name, o in VARIANTS.items():
+                sc = scenario(p, o)
+                sim = replay_run(sc, run, tmp, f"{rk}_{name}", j21)
+                m = deflection_metrics(run, sim, tr, SKIP[rk])
+                m["servo_max_err_deg"] = [float(np.degrees(np.abs(sim[f"hub{j}"] - sim[f"reference{j}"]).max()))
+                                          for j in (1, 2)]
+                res["replay"].setdefault(rk, {})[name] = m
+                law = LAW[rk]
+                if law == "fsf" and not HAS_GAUGE1:
+                    cl = None
+                else:
+                    cl = closed_loop_run(sc, p, run, law, tmp, f"{rk}_{name}")
+                    res["closed_loop"].setdefault(rk, {})[name] = {
+                        "hub": hub_metrics(run, cl, tr, SKIP[rk]), "deflection": deflection_metrics(run, cl, tr, SKIP[rk])}
+                traces[(rk, name)] = (sim, cl)
+                print(f"  done: {rk} {name}", file=sys.stderr)
+        if args.sensitivity:
+            res["sensitivity"] = sensitivity(p, runs, trs, tmp)
+    report(res)
+    if args.json:
+        args.json.write_text(json.dumps(res, indent=1, default=float) + "\n")
+    if args.plot_dir:
+        plot(args.plot_dir, runs, trs, traces, res)
+    return 0
+
+
+def _has_gauge1() -> bool:
+    try:
+        import flexarm
+    except ImportError:
+        return False
+    return hasattr(flexarm.Sensors, "link1_strain_gauge_angle")
+
+
+HAS_GAUGE1 = _has_gauge1()
+
+
+def housing_variant(p: dict, o: dict, **kw) -> dict:
+    """Comparison 1's numbers for the plant of `housing_on_link1` (linear only)."""
+    A, B, sc, mkd = housing_on_link1(p, o, **kw)
+    _, _, _, mkd0 = housing_on_link1(p, o, friction=False)
+    names = (("locked", (True, True)), ("free", (False, False)), ("joint1_locked", (True, False)),
+             ("joint2_locked", (False, True)))
+    return {"mapping": q.twostage_mapping(p, **{k: o[k] for k in ("j_tip", "density", "e_scale", "clamp") if k in o}),
+            "open_loop": {k: plant_frequencies(mkd, lk) for k, lk in names},
+            "open_loop_no_friction": {k: plant_frequencies(mkd0, lk) for k, lk in names},
+            "closed_loop": {law: closed_loop_linear(sc, p, law, plant=(A, B)) for law in ("fsf", "psf")}}
+
+
+def first_mode(cl: dict) -> tuple[float, float]:
+    """The lowest closed-loop mode that is not one of the deflection filters'
+    own poles (2 Hz, zeta 0.9, left exactly where they are when the law does not
+    read the filter)."""
+    for f, z in zip(cl["f_hz"], cl["zeta"]):
+        if not (abs(f - q.FILTER_WC / (2 * np.pi)) < 1e-6 and abs(z - q.FILTER_ZETA) < 1e-6):
+            return f, z
+    return float("nan"), float("nan")
+
+
+def sensitivity(p: dict, runs: dict, trs: dict, tmp: Path) -> list:
+    """One at a time from the nominal model: the first locked frequency, the
+    PSF (and FSF) closed loop's first mode, and the replay of the PSF run's first
+    10 s (NRMS of th12 and th22 from 1.5 s, mean first-peak ratio)."""
+    body = p["stage2_body_on_link1_tip"]["J_tip_about_link1_tip_kgm2"]["value"]
+    rho = p["material"]["density_kg_m3"]["value"]
+    cases = [("nominal", {}, {}), ("housing omitted (not turning with link 2)", {"housing": "omit"}, {}),
+             ("J_tip from J12_cad (0.1159)", {"j_tip": body[1]}, {}),
+             ("J_tip FITTED on stage 1 (0.083, section 3)", {"j_tip": J_TIP_FITTED}, {}),
+             ("both gauges 1 cm from the clamp", {"gauge_positions": (0.01, 0.01)}, {}),
+             ("density -20 %", {"density": 0.8 * rho}, {}), ("density +20 %", {"density": 1.2 * rho}, {}),
+             ("both clamps 1 cm behind the gauges", {"clamp": (0.01, 0.01), "gauge_positions": (0.01, 0.01)}, {}),
+             ("no joint friction (B11 = B21 = 0)", {}, {"friction": False})]
+    run = runs["psf"]
+    k = int(round(10.0 / (run["t"][1] - run["t"][0])))
+    short = {key: (v[:k] if isinstance(v, np.ndarray) else v) for key, v in run.items()}
+    tr = [x for x in trs["psf"] if x["i1"] < k]
+    j21 = p["drive2"]["J21_hub_kgm2"]["value"]
+    rows = []
+    for name, o, kw in cases:
+        sc = scenario(p, o, **kw)
+        ol = open_loop_frequencies(sc)
+        row = {"case": name, "f_locked_hz": ol["locked"]["f_hz"][0], "f_free_hz": ol["free"]["f_hz"][0]}
+        for law in ("psf", "fsf"):
+            cl = closed_loop_linear(sc, p, law)
+            row[f"{law}_f_hz"], row[f"{law}_zeta"] = first_mode(cl) if cl["available"] else (float("nan"),) * 2
+        if o.get("housing") != "omit":
+            hv = housing_variant(p, o, **kw)
+            row["h1_locked_hz"] = hv["open_loop"]["locked"]["f_hz"][0]
+            for law in ("psf", "fsf"):
+                cl = hv["closed_loop"][law]
+                row[f"h1_{law}_f_hz"], row[f"h1_{law}_zeta"] = first_mode(cl) if cl["available"] else (float("nan"),) * 2
+        try:
+            sim = replay_run(sc, short, tmp, "sens", j21)
+            m = deflection_metrics(short, sim, tr, SKIP["psf"])
+            for g in ("th12", "th22"):
+                row[f"replay_nrms_{g}"] = m[g]["nrms"] if m[g] else float("nan")
+                row[f"replay_peak_ratio_{g}"] = float(np.mean([x["ratio"] for x in m[g]["peaks"]])) if m[g] else float("nan")
+        except Exception as e:  # noqa: BLE001 (reported in the table)
+            row["replay_error"] = str(e)
+        rows.append(row)
+        print(f"  sensitivity: {name}", file=sys.stderr)
+    return rows
+
+
+def report(res: dict) -> None:
+    print("Comparison 1, measured ringing after each transition (window from 0.5 s after the ramp):")
+    print(f"{'run':8} {'stage':>5} {'t':>6} | th12: f0 (n) fit zeta resid rms | th22: f0 (n) fit zeta resid rms")
+    for rk, rows in res["measured_ringing"].items():
+        for r in rows:
+            cells = [f"{r[g]['f_zero_hz']:6.3f} ({r[g]['crossings']}) {r[g]['f_fit_hz']:6.3f} {r[g]['zeta_fit']:6.3f} "
+                     f"{r[g]['fit_residual']:4.2f} {r[g]['rms_deg']:6.3f}" for g in ("th12", "th22")]
+            print(f"{rk:8} {r['stage']:5d} {r['t_start']:6.2f} | {cells[0]} | {cells[1]}")
+    for name, m in res["model"].items():
+        print(f"\nModel ({name}): housing {m['mapping']['housing_inertia']:.4f} kg m^2, hub_mass {m['mapping']['hub_mass']:.4f} kg, "
+              f"hub_inertia {m['mapping']['hub_inertia']:.5f} kg m^2")
+        for k, v in m["open_loop"].items():
+            print(f"  {k:14} f {np.round(v['f_hz'], 4)} Hz zeta {np.round(v['zeta'], 3)}; "
+                  f"no friction: {np.round(m['open_loop_no_friction'][k]['f_hz'], 4)}")
+        for law, cl in m["closed_loop"].items():
+            if cl["available"]:
+                print(f"  closed loop {law}: f {np.round(cl['f_hz'], 4)} Hz zeta {np.round(cl['zeta'], 4)}, "
+                      f"spectral radius {cl['spectral_radius']:.6f}")
+            else:
+                print(f"  closed loop {law}: {cl['reason']}")
+        for law, sm in m.get("sampled_map", {}).items():
+            print(f"  Simulator.linearize() {law}: f {np.round(sm['f_hz'], 4)} zeta {np.round(sm['zeta'], 4)}, "
+                  f"spectral radius {sm['spectral_radius']:.6f}")
+    for part in ("replay", "closed_loop"):
+        for rk, vs in res.get(part, {}).items():
+            for name, m in vs.items():
+                d = m if part == "replay" else m["deflection"]
+                print(f"\n{part} {rk} ({name})" + (f", servo max error {np.round(m['servo_max_err_deg'], 3)} deg"
+                                                   if part == "replay" else ""))
+                for g in ("th12", "th22"):
+                    if d[g] is None:
+                        print(f"  {g}: n/a (no link-1 gauge sensor in this build)")
+                        continue
+                    print(f"  {g}: nrms {d[g]['nrms']:.3f} corr {d[g]['corr']:.3f}; first peaks (meas / model deg, s): " +
+                          "; ".join(f"st{x['stage']}@{x['t_start']:.1f} {x['meas_deg']:+.3f}/{x['model_deg']:+.3f} "
+                                    f"({x['t_meas']:.2f}/{x['t_model']:.2f})" for x in d[g]["peaks"]))
+                if part == "closed_loop":
+                    h = m["hub"]
+                    print(f"  hub rms diff th11 {h['th11_rms_diff_deg']:.3f} deg th21 {h['th21_rms_diff_deg']:.3f} deg; "
+                          f"currents {h['currents']}")
+                    for r in h["transitions"]:
+                        print(f"   stage {r['stage']} at {r['t_start']:.1f} s, step {r['step_deg']:+.0f}: rise "
+                              f"{r['meas']['rise_s']:.3f}/{r['model']['rise_s']:.3f} s, overshoot "
+                              f"{r['meas']['overshoot_pct']:.1f}/{r['model']['overshoot_pct']:.1f} %, final "
+                              f"{r['meas']['final_err_deg']:+.2f}/{r['model']['final_err_deg']:+.2f} deg")
+    for r in res.get("sensitivity", []):
+        print("sensitivity", {k: (round(v, 4) if isinstance(v, float) else v) for k, v in r.items()})
+
+
+def plot(d: Path, runs: dict, trs: dict, traces: dict, res: dict) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    d.mkdir(parents=True, exist_ok=True)
+    # Comparison 1: every window's frequency against the model's lines.
+    fig, ax = plt.subplots(figsize=(9, 4.5))
+    marks = {"fsf": "o", "psf": "s", "ctu_fsf": "^"}
+    for rk, rows in res["measured_ringing"].items():
+        for g, col in (("th12", "C0"), ("th22", "C1")):
+            x = [r["t_start"] for r in rows]
+            ax.plot(x, [r[g]["f_zero_hz"] for r in rows], marks[rk], mfc="none", color=col)
+            ax.plot(x, [r[g]["f_fit_hz"] if r[g]["fit_residual"] < 0.3 else np.nan for r in rows], marks[rk],
+                    color=col, label=f"{rk} {g} (open: zero crossings, filled: fit)")
+    m = res["model"]["nominal"]
+    h1 = res["model"]["housing on link 1 (linear)"]
+    lines = [("locked", m["open_loop"]["locked"]["f_hz"][0], "k", "-"),
+             ("PSF loop, nominal", first_mode(m["closed_loop"]["psf"])[0], "C3", "--"),
+             ("PSF loop, housing on link 1", first_mode(h1["closed_loop"]["psf"])[0], "C3", "-")]
+    if h1["closed_loop"]["fsf"]["available"]:
+        lines.append(("FSF loop, housing on link 1", first_mode(h1["closed_loop"]["fsf"])[0], "C2", "-"))
+        lines.append(("FSF loop, nominal", first_mode(m["closed_loop"]["fsf"])[0], "C2", "--"))
+    mo = res["model"]["housing omitted"]
+    lines.append(("PSF loop, housing omitted", first_mode(mo["closed_loop"]["psf"])[0], "C3", ":"))
+    for lab, f, c, ls in lines:
+        ax.axhline(f, color=c, ls=ls, lw=1)
+        ax.text(20.2, f, f"model {lab}: {f:.2f} Hz", fontsize=7, va="center")
+    ax.set_xlabel("transition start (s into the run)")
+    ax.set_ylabel("ringing frequency (Hz)")
+    ax.set_xlim(0, 30)
+    ax.set_ylim(1.0, 3.0)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=6, loc="upper left")
+    fig.tight_layout()
+    fig.savefig(d / "twostage_frequencies.png", dpi=100)
+    plt.close(fig)
+    # Comparison 2: per run, hubs, deflections, currents.
+    for rk in {k[0] for k in traces}:
+        run = runs[rk]
+        t = run["t"]
+        fig, axes = plt.subplots(5, 1, figsize=(11, 12), sharex=True)
+        for j, (hub, ref) in enumerate((("th11", "th11_ref"), ("th21", "th21_ref"))):
+            axes[j].plot(t, np.degrees(run[ref]), color="0.6", lw=1, label="reference")
+            axes[j].plot(t, np.degrees(run[hub]), "k", lw=1.4, label=f"measured {hub}")
+        for j, g in enumerate(("th12", "th22")):
+            axes[2 + j].plot(t, np.degrees(run[g]), "k", lw=1.4, label=f"measured {g} (filtered)")
+        for j in (1, 2):
+            axes[4].plot(t, run[f"Im{j}_A"], color="k" if j == 1 else "0.5", lw=1, label=f"measured Im{j}")
+        for name, ls in (("nominal", "-"), ("housing omitted", "--")):
+            sim, cl = traces[(rk, name)]
+            for j, key in enumerate(("gauge1_filtered", "gauge2_filtered")):
+                if sim[key] is not None:
+                    axes[2 + j].plot(t, np.degrees(sim[key]), color="C0", ls=ls, lw=1, label=f"replay ({name})")
+                if cl is not None and cl[key] is not None:
+                    axes[2 + j].plot(t, np.degrees(cl[key]), color="C3", ls=ls, lw=1, label=f"closed loop ({name})")
+            if cl is not None:
+                axes[0].plot(t, np.degrees(cl["hub1"]), color="C3", ls=ls, lw=1, label=f"closed loop ({name})")
+                axes[1].plot(t, np.degrees(cl["hub2"]), color="C3", ls=ls, lw=1, label=f"closed loop ({name})")
+                for j in (1, 2):
+                    axes[4].plot(t, cl[f"current{j}"], color="C3" if j == 1 else "C1", ls=ls, lw=0.8,
+                                 label=f"closed loop Im{j} ({name})")
+        for ax, lab in zip(axes, ("hub 1 (deg)", "hub 2, relative (deg)", "deflection th12 (deg)",
+                                  "deflection th22 (deg)", "current (A)")):
+            ax.set_ylabel(lab)
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=6, loc="upper right", ncol=2)
+        axes[0].set_title(f"two-stage {rk} run ({'PSF' if LAW[rk] == 'psf' else 'FSF'} LQR): measured against flexarm")
+        axes[-1].set_xlabel("t (s)")
+        fig.tight_layout()
+        fig.savefig(d / f"twostage_{rk}.png", dpi=90)
+        plt.close(fig)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
