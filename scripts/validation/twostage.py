@@ -492,15 +492,53 @@ def hub_metrics(run: dict, sim: dict, tr: list[dict], skip: float = 0.0) -> dict
     return {"transitions": rows, "currents": cur, **hubs}
 
 
-#: The model variants of comparisons 1 and 2 (comparison 3 adds more).
+#: The model variants of comparisons 1 and 2 that flexarm runs (comparison 3 adds more).
 VARIANTS = {"nominal": {}, "housing omitted": {"housing": "omit"}}
+
+
+def linear_plants(p: dict, o: dict | None = None, **kw) -> dict:
+    """The linear plants of the time comparisons: flexarm's nominal mapping and
+    the housing on link 1's tip, each (A, B), (M, K, D) and the gauge rows."""
+    o = dict(o or {})
+    sc = scenario(p, {**o, "housing": "hub"}, **kw)
+    m = model_of(sc)
+    d = m.dof
+    lin = m.linearize(np.zeros(d), np.zeros(d), [0.0, 0.0])
+    G = gauge_rows(sc)
+    A, B, _, mkd = housing_on_link1(p, o, **kw)
+    return {"nominal (linear)": {"plant": (np.asarray(lin["A"]), np.asarray(lin["B"])), "mkd": nominal_mkd(sc), "G": G},
+            "housing on link 1 (linear)": {"plant": (A, B), "mkd": mkd, "G": G}}
+
+
+def linear_metrics(p: dict, runs: dict, trs: dict, plants: dict) -> dict:
+    """Replay (hub angles imposed) and closed loop (the run's law) of every run on
+    the linear plants: deflection and hub metrics, and the traces."""
+    out, traces = {}, {}
+    for rk, run in runs.items():
+        for name, pl in plants.items():
+            G = pl["G"]
+            rep = linear_replay(pl["mkd"], np.nan_to_num(G, nan=0.0), run)
+            if not np.all(np.isfinite(G[0])):
+                rep["gauge1_filtered"] = None
+            r = {"replay": deflection_metrics(run, rep, trs[rk], SKIP[rk])}
+            law = LAW[rk]
+            cl = None
+            if law == "psf" or np.all(np.isfinite(G[0])):
+                cl = linear_closed_loop(pl["plant"], np.nan_to_num(G, nan=0.0), p, law, run)
+                if not np.all(np.isfinite(G[0])):
+                    cl["gauge1_filtered"] = None
+                r["closed_loop"] = {"hub": hub_metrics(run, cl, trs[rk], SKIP[rk]),
+                                    "deflection": deflection_metrics(run, cl, trs[rk], SKIP[rk])}
+            out.setdefault(rk, {})[name] = r
+            traces[(rk, name)] = (rep, cl)
+    return out, traces
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--json", type=Path)
     ap.add_argument("--plot-dir", type=Path)
-    ap.add_argument("--quick", action="store_true", help="comparison 1, and comparison 2 on the FSF run only")
+    ap.add_argument("--quick", action="store_true", help="no flexarm time runs (the linear ones only): seconds")
     ap.add_argument("--sensitivity", action="store_true", help="comparison 3's one-at-a-time table")
     args = ap.parse_args()
     if not (q.data_dir() / RUNS["fsf"]).is_file():
@@ -509,7 +547,8 @@ def main() -> int:
     p = q.params()
     runs = {k: q.read_twostage(q.data_dir() / f) for k, f in RUNS.items()}
     trs = {k: transitions(r) for k, r in runs.items()}
-    res: dict = {"measured_ringing": {k: ringing(runs[k], trs[k], SKIP[k]) for k in runs}, "model": {}}
+    res: dict = {"measured_ringing": {k: ringing(runs[k], trs[k], SKIP[k]) for k in runs}, "model": {},
+                 "has_gauge1": HAS_GAUGE1}
     for name, o in VARIANTS.items():
         sc = scenario(p, o)
         res["model"][name] = {"mapping": {k: v for k, v in q.twostage_mapping(p, **o).items() if k != "strips"},
@@ -517,38 +556,36 @@ def main() -> int:
                               "open_loop_no_friction": open_loop_frequencies(scenario(p, o, friction=False)),
                               "closed_loop": {law: closed_loop_linear(sc, p, law) for law in ("fsf", "psf")}}
     res["model"]["housing on link 1 (linear)"] = housing_variant(p, {})
+    res["model"]["nominal"]["sampled_map"] = {
+        law: closed_loop_sampled_map(scenario(p), p, law) for law in ("psf", "fsf") if law == "psf" or HAS_GAUGE1}
+    res["linear"], ltraces = linear_metrics(p, runs, trs, linear_plants(p))
+    traces = {}
+    res["replay"], res["closed_loop"] = {}, {}
     with tempfile.TemporaryDirectory() as td:
         tmp = Path(td)
-        res["model"]["nominal"]["sampled_map"] = {
-            law: closed_loop_sampled_map(scenario(p), p, law) for law in ("psf", "fsf") if law == "psf" or HAS_GAUGE1}
-        traces = {}
-        res["replay"], res["closed_loop"] = {}, {}
         j21 = p["drive2"]["J21_hub_kgm2"]["value"]
-        for rk in (("fsf",) if args.quick else tuple(runs)):
+        for rk in (() if args.quick else tuple(runs)):
             run, tr = runs[rk], trs[rk]
-            for name, o in VARIANTS.items():
-                sc = scenario(p, o)
-                sim = replay_run(sc, run, tmp, f"{rk}_{name}", j21)
-                m = deflection_metrics(run, sim, tr, SKIP[rk])
-                m["servo_max_err_deg"] = [float(np.degrees(np.abs(sim[f"hub{j}"] - sim[f"reference{j}"]).max()))
-                                          for j in (1, 2)]
-                res["replay"].setdefault(rk, {})[name] = m
-                law = LAW[rk]
-                if law == "fsf" and not HAS_GAUGE1:
-                    cl = None
-                else:
-                    cl = closed_loop_run(sc, p, run, law, tmp, f"{rk}_{name}")
-                    res["closed_loop"].setdefault(rk, {})[name] = {
-                        "hub": hub_metrics(run, cl, tr, SKIP[rk]), "deflection": deflection_metrics(run, cl, tr, SKIP[rk])}
-                traces[(rk, name)] = (sim, cl)
-                print(f"  done: {rk} {name}", file=sys.stderr)
-        if args.sensitivity:
-            res["sensitivity"] = sensitivity(p, runs, trs, tmp)
+            sc = scenario(p)
+            sim = replay_run(sc, run, tmp, rk, j21)
+            m = deflection_metrics(run, sim, tr, SKIP[rk])
+            m["servo_max_err_deg"] = [float(np.degrees(np.abs(sim[f"hub{j}"] - sim[f"reference{j}"]).max())) for j in (1, 2)]
+            res["replay"][rk] = {"nominal": m}
+            law = LAW[rk]
+            cl = None
+            if law == "psf" or HAS_GAUGE1:
+                cl = closed_loop_run(sc, p, run, law, tmp, rk)
+                res["closed_loop"][rk] = {"nominal": {"hub": hub_metrics(run, cl, tr, SKIP[rk]),
+                                                      "deflection": deflection_metrics(run, cl, tr, SKIP[rk])}}
+            traces[rk] = (sim, cl)
+            print(f"  done: {rk}", file=sys.stderr)
+    if args.sensitivity:
+        res["sensitivity"] = sensitivity(p, runs, trs)
     report(res)
     if args.json:
         args.json.write_text(json.dumps(res, indent=1, default=float) + "\n")
     if args.plot_dir:
-        plot(args.plot_dir, runs, trs, traces, res)
+        plot(args.plot_dir, runs, traces, ltraces, res)
     return 0
 
 
@@ -575,6 +612,93 @@ def housing_variant(p: dict, o: dict, **kw) -> dict:
             "closed_loop": {law: closed_loop_linear(sc, p, law, plant=(A, B)) for law in ("fsf", "psf")}}
 
 
+def nominal_mkd(sc: dict) -> tuple:
+    """(M, K, D) of flexarm's plant linearised at rest at elbow 0 (M from
+    Model.mass_matrix, K and D from Model.linearize's A = [[0, I], [-M^-1 K, -M^-1 D]])."""
+    m = model_of(sc)
+    d = m.dof
+    M = np.asarray(m.mass_matrix(np.zeros(d)))
+    A = np.asarray(m.linearize(np.zeros(d), np.zeros(d), [0.0, 0.0])["A"])
+    return M, -M @ A[d:, :d], -M @ A[d:, d:]
+
+
+def linear_replay(mkd: tuple, G: np.ndarray, run: dict) -> dict:
+    """The replay on a linear plant with the hub angles imposed exactly (a
+    kinematic constraint, not a servo): M_qq q'' + D_qq q' + K_qq q =
+    -M_qtheta theta'' - D_qtheta theta' with theta the measured hub angles smoothed
+    as for the servo (rates and accelerations by differences of the smoothed
+    angle), integrated by scipy's lsim; the gauge angles G a through the rig's
+    filter."""
+    from scipy import signal
+
+    M, K, D = mkd
+    t = run["t"]
+    dt = t[1] - t[0]
+    b, a = signal.butter(4, SMOOTH_HZ, fs=1.0 / dt)
+    th = np.stack([signal.filtfilt(b, a, run["th11"]), signal.filtfilt(b, a, run["th21"])])
+    thd = np.gradient(th, dt, axis=1)
+    thdd = np.gradient(thd, dt, axis=1)
+    d = M.shape[0]
+    qi = list(range(2, d))
+    Mq, Kq, Dq = M[np.ix_(qi, qi)], K[np.ix_(qi, qi)], D[np.ix_(qi, qi)]
+    n = len(qi)
+    A = np.zeros((2 * n, 2 * n))
+    A[:n, n:] = np.eye(n)
+    A[n:, :n], A[n:, n:] = -np.linalg.solve(Mq, Kq), -np.linalg.solve(Mq, Dq)
+    Bm = np.zeros((2 * n, 4))
+    Bm[n:, :2] = -np.linalg.solve(Mq, M[np.ix_(qi, [0, 1])])
+    Bm[n:, 2:] = -np.linalg.solve(Mq, D[np.ix_(qi, [0, 1])])
+    C = np.zeros((2, 2 * n))
+    C[:, :n] = G[:, 2:]
+    u = np.vstack([thdd, thd]).T
+    _, y, _ = signal.lsim((A, Bm, C, np.zeros((2, 4))), u, t)
+    return {"hub1": th[0], "hub2": th[1], "gauge1": y[:, 0], "gauge2": y[:, 1],
+            "gauge1_filtered": q.deflection_filter(y[:, 0], dt), "gauge2_filtered": q.deflection_filter(y[:, 1], dt)}
+
+
+def linear_closed_loop(plant: tuple, G: np.ndarray, p: dict, law: str, run: dict) -> dict:
+    """The rig's LQR on a linear plant (A, B continuous, x = [a, a_dot]) in time:
+    the plant held over each 2 ms period (exact ZOH), the deflection filters as
+    flexarm's state-space law runs them (the value at a sample the state before
+    that sample's input), the current clipped at CURRENT_LIMIT, the reference
+    columns of the run; from rest at the first measured hub angles."""
+    from scipy.linalg import expm
+
+    A, B = plant
+    n = A.shape[0]
+    d = n // 2
+    T = 1.0 / RATE_HZ
+    big = np.zeros((n + 2, n + 2))
+    big[:n, :n], big[:n, n:] = A * T, B * T
+    e = expm(big)
+    Ad, Bd = e[:n, :n], e[:n, n:]
+    Af, Bf = discrete_filter()
+    k1, k2 = lqr_gains(p, law)
+    ktg = np.array([p["drive1"]["Ktg_Nm_A"]["value"], p["drive2"]["Ktg_Nm_A"]["value"]])
+    t = run["t"]
+    N = len(t)
+    x = np.zeros(n)
+    x[0], x[1] = run["th11"][0], run["th21"][0]
+    z = [np.array([G[j] @ x[:d], 0.0]) for j in range(2)]
+    out = {k: np.zeros(N) for k in ("hub1", "hub2", "gauge1", "gauge2", "current1", "current2")}
+    for k in range(N):
+        g = G @ x[:d]
+        cur = np.zeros(2)
+        for j, kk in enumerate((k1, k2)):
+            r = run["th11_ref" if j == 0 else "th21_ref"][k]
+            cur[j] = -(kk[0] * (x[j] - r) + kk[1] * z[j][0] + kk[2] * x[d + j] + kk[3] * z[j][1])
+        cur = np.clip(cur, -np.array(CURRENT_LIMIT), np.array(CURRENT_LIMIT))
+        out["hub1"][k], out["hub2"][k] = x[0], x[1]
+        out["gauge1"][k], out["gauge2"][k] = g
+        out["current1"][k], out["current2"][k] = cur
+        z = [Af @ z[j] + Bf * g[j] for j in range(2)]
+        x = Ad @ x + Bd @ (ktg * cur)
+    dt = t[1] - t[0]
+    out["gauge1_filtered"] = q.deflection_filter(out["gauge1"], dt)
+    out["gauge2_filtered"] = q.deflection_filter(out["gauge2"], dt)
+    return out
+
+
 def first_mode(cl: dict) -> tuple[float, float]:
     """The lowest closed-loop mode that is not one of the deflection filters'
     own poles (2 Hz, zeta 0.9, left exactly where they are when the law does not
@@ -585,48 +709,43 @@ def first_mode(cl: dict) -> tuple[float, float]:
     return float("nan"), float("nan")
 
 
-def sensitivity(p: dict, runs: dict, trs: dict, tmp: Path) -> list:
-    """One at a time from the nominal model: the first locked frequency, the
-    PSF (and FSF) closed loop's first mode, and the replay of the PSF run's first
-    10 s (NRMS of th12 and th22 from 1.5 s, mean first-peak ratio)."""
+def sensitivity(p: dict, runs: dict, trs: dict) -> list:
+    """One at a time from the nominal values: flexarm's first locked frequency and
+    the nominal mapping's PSF loop, and, on the plant with the housing on link 1's
+    tip, the locked frequency, the PSF and FSF loops' first mode, the linear replay
+    of the PSF run (NRMS of th12, th22 and the mean first-peak ratio) and the PSF
+    closed loop's stage-2 overshoot."""
     body = p["stage2_body_on_link1_tip"]["J_tip_about_link1_tip_kgm2"]["value"]
     rho = p["material"]["density_kg_m3"]["value"]
-    cases = [("nominal", {}, {}), ("housing omitted (not turning with link 2)", {"housing": "omit"}, {}),
+    cases = [("nominal", {}, {}),
              ("J_tip from J12_cad (0.1159)", {"j_tip": body[1]}, {}),
              ("J_tip FITTED on stage 1 (0.083, section 3)", {"j_tip": J_TIP_FITTED}, {}),
-             ("both gauges 1 cm from the clamp", {"gauge_positions": (0.01, 0.01)}, {}),
+             ("J_tip -10 %", {"j_tip": 0.9 * body[0]}, {}),
+             ("both gauges 1 cm from the clamp", {"gauge_positions": (0.01, 0.01)}, {}) if HAS_GAUGE1 else
+             ("link 2's gauge 1 cm from the clamp", {"gauge_positions": (0.0, 0.01)}, {}),
              ("density -20 %", {"density": 0.8 * rho}, {}), ("density +20 %", {"density": 1.2 * rho}, {}),
-             ("both clamps 1 cm behind the gauges", {"clamp": (0.01, 0.01), "gauge_positions": (0.01, 0.01)}, {}),
+             ("both clamps 1 cm behind the gauges", {"clamp": (0.01, 0.01),
+                                                     "gauge_positions": (0.01 if HAS_GAUGE1 else 0.0, 0.01)}, {}),
              ("no joint friction (B11 = B21 = 0)", {}, {"friction": False})]
-    run = runs["psf"]
-    k = int(round(10.0 / (run["t"][1] - run["t"][0])))
-    short = {key: (v[:k] if isinstance(v, np.ndarray) else v) for key, v in run.items()}
-    tr = [x for x in trs["psf"] if x["i1"] < k]
-    j21 = p["drive2"]["J21_hub_kgm2"]["value"]
     rows = []
     for name, o, kw in cases:
         sc = scenario(p, o, **kw)
-        ol = open_loop_frequencies(sc)
-        row = {"case": name, "f_locked_hz": ol["locked"]["f_hz"][0], "f_free_hz": ol["free"]["f_hz"][0]}
+        row = {"case": name, "f_locked_hz": open_loop_frequencies(sc)["locked"]["f_hz"][0]}
+        row["nominal_psf_f_hz"], row["nominal_psf_zeta"] = first_mode(closed_loop_linear(sc, p, "psf"))
+        hv = housing_variant(p, o, **kw)
         for law in ("psf", "fsf"):
-            cl = closed_loop_linear(sc, p, law)
-            row[f"{law}_f_hz"], row[f"{law}_zeta"] = first_mode(cl) if cl["available"] else (float("nan"),) * 2
-        if o.get("housing") != "omit":
-            hv = housing_variant(p, o, **kw)
-            row["h1_locked_hz"] = hv["open_loop"]["locked"]["f_hz"][0]
-            for law in ("psf", "fsf"):
-                cl = hv["closed_loop"][law]
-                row[f"h1_{law}_f_hz"], row[f"h1_{law}_zeta"] = first_mode(cl) if cl["available"] else (float("nan"),) * 2
-        try:
-            sim = replay_run(sc, short, tmp, "sens", j21)
-            m = deflection_metrics(short, sim, tr, SKIP["psf"])
-            for g in ("th12", "th22"):
-                row[f"replay_nrms_{g}"] = m[g]["nrms"] if m[g] else float("nan")
-                row[f"replay_peak_ratio_{g}"] = float(np.mean([x["ratio"] for x in m[g]["peaks"]])) if m[g] else float("nan")
-        except Exception as e:  # noqa: BLE001 (reported in the table)
-            row["replay_error"] = str(e)
+            cl = hv["closed_loop"][law]
+            row[f"h1_{law}_f_hz"], row[f"h1_{law}_zeta"] = first_mode(cl) if cl["available"] else (float("nan"),) * 2
+        lm, _ = linear_metrics(p, {"psf": runs["psf"]}, {"psf": trs["psf"]},
+                               {"h1": linear_plants(p, o, **kw)["housing on link 1 (linear)"]})
+        r = lm["psf"]["h1"]
+        for g in ("th12", "th22"):
+            x = r["replay"][g]
+            row[f"replay_nrms_{g}"] = x["nrms"] if x else float("nan")
+            row[f"replay_peak_ratio_{g}"] = float(np.mean([y["ratio"] for y in x["peaks"]])) if x else float("nan")
+        st2 = [x for x in r["closed_loop"]["hub"]["transitions"] if x["stage"] == 2]
+        row["psf_stage2_overshoot_pct"] = float(np.mean([x["model"]["overshoot_pct"] for x in st2]))
         rows.append(row)
-        print(f"  sensitivity: {name}", file=sys.stderr)
     return rows
 
 
@@ -653,33 +772,44 @@ def report(res: dict) -> None:
         for law, sm in m.get("sampled_map", {}).items():
             print(f"  Simulator.linearize() {law}: f {np.round(sm['f_hz'], 4)} zeta {np.round(sm['zeta'], 4)}, "
                   f"spectral radius {sm['spectral_radius']:.6f}")
-    for part in ("replay", "closed_loop"):
-        for rk, vs in res.get(part, {}).items():
-            for name, m in vs.items():
-                d = m if part == "replay" else m["deflection"]
-                print(f"\n{part} {rk} ({name})" + (f", servo max error {np.round(m['servo_max_err_deg'], 3)} deg"
-                                                   if part == "replay" else ""))
-                for g in ("th12", "th22"):
-                    if d[g] is None:
-                        print(f"  {g}: n/a (no link-1 gauge sensor in this build)")
-                        continue
-                    print(f"  {g}: nrms {d[g]['nrms']:.3f} corr {d[g]['corr']:.3f}; first peaks (meas / model deg, s): " +
-                          "; ".join(f"st{x['stage']}@{x['t_start']:.1f} {x['meas_deg']:+.3f}/{x['model_deg']:+.3f} "
-                                    f"({x['t_meas']:.2f}/{x['t_model']:.2f})" for x in d[g]["peaks"]))
-                if part == "closed_loop":
-                    h = m["hub"]
-                    print(f"  hub rms diff th11 {h['th11_rms_diff_deg']:.3f} deg th21 {h['th21_rms_diff_deg']:.3f} deg; "
-                          f"currents {h['currents']}")
-                    for r in h["transitions"]:
-                        print(f"   stage {r['stage']} at {r['t_start']:.1f} s, step {r['step_deg']:+.0f}: rise "
-                              f"{r['meas']['rise_s']:.3f}/{r['model']['rise_s']:.3f} s, overshoot "
-                              f"{r['meas']['overshoot_pct']:.1f}/{r['model']['overshoot_pct']:.1f} %, final "
-                              f"{r['meas']['final_err_deg']:+.2f}/{r['model']['final_err_deg']:+.2f} deg")
+    def defl(label: str, dm: dict) -> None:
+        print(label)
+        for g in ("th12", "th22"):
+            if dm[g] is None:
+                print(f"  {g}: n/a (no link-1 gauge sensor in this build)")
+                continue
+            print(f"  {g}: nrms {dm[g]['nrms']:.3f} corr {dm[g]['corr']:.3f}; first peaks meas/model deg (s): " +
+                  "; ".join(f"st{x['stage']}@{x['t_start']:.1f} {x['meas_deg']:+.3f}/{x['model_deg']:+.3f} "
+                            f"({x['t_meas']:.2f}/{x['t_model']:.2f})" for x in dm[g]["peaks"]))
+
+    def hubs(h: dict) -> None:
+        print(f"  hub rms diff th11 {h['th11_rms_diff_deg']:.3f} deg th21 {h['th21_rms_diff_deg']:.3f} deg")
+        for j, c in h["currents"].items():
+            print(f"  {j}: rms meas {c['rms_meas_A']:.3f} model {c['rms_model_A']:.3f} A, max meas {c['max_meas_A']:.3f} "
+                  f"model {c['max_model_A']:.3f} A, corr {c['corr']:.3f}")
+        for r in h["transitions"]:
+            print(f"   stage {r['stage']} at {r['t_start']:.1f} s, step {r['step_deg']:+.0f}: rise "
+                  f"{r['meas']['rise_s']:.3f}/{r['model']['rise_s']:.3f} s, overshoot "
+                  f"{r['meas']['overshoot_pct']:.1f}/{r['model']['overshoot_pct']:.1f} %, final "
+                  f"{r['meas']['final_err_deg']:+.2f}/{r['model']['final_err_deg']:+.2f} deg")
+
+    for rk, m in res.get("replay", {}).items():
+        defl(f"\nflexarm servo replay {rk} (nominal), servo max error {np.round(m['nominal']['servo_max_err_deg'], 3)} deg",
+             m["nominal"])
+    for rk, m in res.get("closed_loop", {}).items():
+        defl(f"\nflexarm closed loop {rk} (nominal)", m["nominal"]["deflection"])
+        hubs(m["nominal"]["hub"])
+    for rk, vs in res.get("linear", {}).items():
+        for name, m in vs.items():
+            defl(f"\nlinear replay {rk} ({name})", m["replay"])
+            if "closed_loop" in m:
+                defl(f"linear closed loop {rk} ({name})", m["closed_loop"]["deflection"])
+                hubs(m["closed_loop"]["hub"])
     for r in res.get("sensitivity", []):
         print("sensitivity", {k: (round(v, 4) if isinstance(v, float) else v) for k, v in r.items()})
 
 
-def plot(d: Path, runs: dict, trs: dict, traces: dict, res: dict) -> None:
+def plot(d: Path, runs: dict, traces: dict, ltraces: dict, res: dict) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -718,8 +848,7 @@ def plot(d: Path, runs: dict, trs: dict, traces: dict, res: dict) -> None:
     fig.savefig(d / "twostage_frequencies.png", dpi=100)
     plt.close(fig)
     # Comparison 2: per run, hubs, deflections, currents.
-    for rk in {k[0] for k in traces}:
-        run = runs[rk]
+    for rk, run in runs.items():
         t = run["t"]
         fig, axes = plt.subplots(5, 1, figsize=(11, 12), sharex=True)
         for j, (hub, ref) in enumerate((("th11", "th11_ref"), ("th21", "th21_ref"))):
@@ -729,19 +858,26 @@ def plot(d: Path, runs: dict, trs: dict, traces: dict, res: dict) -> None:
             axes[2 + j].plot(t, np.degrees(run[g]), "k", lw=1.4, label=f"measured {g} (filtered)")
         for j in (1, 2):
             axes[4].plot(t, run[f"Im{j}_A"], color="k" if j == 1 else "0.5", lw=1, label=f"measured Im{j}")
-        for name, ls in (("nominal", "-"), ("housing omitted", "--")):
-            sim, cl = traces[(rk, name)]
+        curves = []
+        if rk in traces:
+            sim, cl = traces[rk]
+            curves += [(sim, "replay, flexarm servo (nominal)", "C0", "--"),
+                       (cl, "closed loop, flexarm (nominal)", "C3", "--")]
+        rep, lcl = ltraces[(rk, "housing on link 1 (linear)")]
+        curves += [(rep, "replay, linear, housing on link 1", "C0", "-"),
+                   (lcl, "closed loop, linear, housing on link 1", "C3", "-")]
+        for sig, lab, col, ls in curves:
+            if sig is None:
+                continue
             for j, key in enumerate(("gauge1_filtered", "gauge2_filtered")):
-                if sim[key] is not None:
-                    axes[2 + j].plot(t, np.degrees(sim[key]), color="C0", ls=ls, lw=1, label=f"replay ({name})")
-                if cl is not None and cl[key] is not None:
-                    axes[2 + j].plot(t, np.degrees(cl[key]), color="C3", ls=ls, lw=1, label=f"closed loop ({name})")
-            if cl is not None:
-                axes[0].plot(t, np.degrees(cl["hub1"]), color="C3", ls=ls, lw=1, label=f"closed loop ({name})")
-                axes[1].plot(t, np.degrees(cl["hub2"]), color="C3", ls=ls, lw=1, label=f"closed loop ({name})")
+                if sig.get(key) is not None:
+                    axes[2 + j].plot(t, np.degrees(sig[key]), color=col, ls=ls, lw=1, label=lab)
+            if "closed" in lab:
+                axes[0].plot(t, np.degrees(sig["hub1"]), color=col, ls=ls, lw=1, label=lab)
+                axes[1].plot(t, np.degrees(sig["hub2"]), color=col, ls=ls, lw=1, label=lab)
                 for j in (1, 2):
-                    axes[4].plot(t, cl[f"current{j}"], color="C3" if j == 1 else "C1", ls=ls, lw=0.8,
-                                 label=f"closed loop Im{j} ({name})")
+                    axes[4].plot(t, sig[f"current{j}"], color="C3" if j == 1 else "C1", ls=ls, lw=0.8,
+                                 label=f"Im{j}, {lab}")
         for ax, lab in zip(axes, ("hub 1 (deg)", "hub 2, relative (deg)", "deflection th12 (deg)",
                                   "deflection th22 (deg)", "current (A)")):
             ax.set_ylabel(lab)
@@ -750,7 +886,7 @@ def plot(d: Path, runs: dict, trs: dict, traces: dict, res: dict) -> None:
         axes[0].set_title(f"two-stage {rk} run ({'PSF' if LAW[rk] == 'psf' else 'FSF'} LQR): measured against flexarm")
         axes[-1].set_xlabel("t (s)")
         fig.tight_layout()
-        fig.savefig(d / f"twostage_{rk}.png", dpi=90)
+        fig.savefig(d / f"twostage_{rk}.png", dpi=80)
         plt.close(fig)
 
 
