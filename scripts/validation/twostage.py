@@ -19,7 +19,8 @@ inertia (where it turns), J12 against J12_cad, the gauge positions, the density 
 the clamp length.
 
 Usage: python scripts/validation/twostage.py [--json out.json] [--plot-dir docs/figures/validation]
-       [--quick] (comparison 1 and the FSF run only) [--sensitivity]
+       [--quick] (no flexarm time runs: the linear ones only, seconds) [--sensitivity]
+       [--runs fsf,psf,ctu_fsf] (the runs of flexarm's time runs)
 Reads the data from ../shared/validation/quanser-2dsfl/ (or $FLEXARM_VALIDATION_DIR).
 """
 
@@ -540,6 +541,7 @@ def main() -> int:
     ap.add_argument("--plot-dir", type=Path)
     ap.add_argument("--quick", action="store_true", help="no flexarm time runs (the linear ones only): seconds")
     ap.add_argument("--sensitivity", action="store_true", help="comparison 3's one-at-a-time table")
+    ap.add_argument("--runs", default=",".join(RUNS), help="the runs of flexarm's time runs (default: all)")
     args = ap.parse_args()
     if not (q.data_dir() / RUNS["fsf"]).is_file():
         print(f"measurements not found: {q.data_dir() / RUNS['fsf']} (set FLEXARM_VALIDATION_DIR)", file=sys.stderr)
@@ -564,7 +566,7 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as td:
         tmp = Path(td)
         j21 = p["drive2"]["J21_hub_kgm2"]["value"]
-        for rk in (() if args.quick else tuple(runs)):
+        for rk in (() if args.quick else [r for r in args.runs.split(",") if r]):
             run, tr = runs[rk], trs[rk]
             sc = scenario(p)
             sim = replay_run(sc, run, tmp, rk, j21)
@@ -713,8 +715,8 @@ def sensitivity(p: dict, runs: dict, trs: dict) -> list:
     """One at a time from the nominal values: flexarm's first locked frequency and
     the nominal mapping's PSF loop, and, on the plant with the housing on link 1's
     tip, the locked frequency, the PSF and FSF loops' first mode, the linear replay
-    of the PSF run (NRMS of th12, th22 and the mean first-peak ratio) and the PSF
-    closed loop's stage-2 overshoot."""
+    of CTU's FSF window (NRMS of th12, th22 and the mean first-peak ratio) and the
+    PSF run's linear closed loop (NRMS of th22, stage 2's mean overshoot)."""
     body = p["stage2_body_on_link1_tip"]["J_tip_about_link1_tip_kgm2"]["value"]
     rho = p["material"]["density_kg_m3"]["value"]
     cases = [("nominal", {}, {}),
@@ -736,14 +738,16 @@ def sensitivity(p: dict, runs: dict, trs: dict) -> list:
         for law in ("psf", "fsf"):
             cl = hv["closed_loop"][law]
             row[f"h1_{law}_f_hz"], row[f"h1_{law}_zeta"] = first_mode(cl) if cl["available"] else (float("nan"),) * 2
-        lm, _ = linear_metrics(p, {"psf": runs["psf"]}, {"psf": trs["psf"]},
+        lm, _ = linear_metrics(p, {k: runs[k] for k in ("psf", "ctu_fsf")}, {k: trs[k] for k in ("psf", "ctu_fsf")},
                                {"h1": linear_plants(p, o, **kw)["housing on link 1 (linear)"]})
-        r = lm["psf"]["h1"]
+        r = lm["ctu_fsf"]["h1"]
         for g in ("th12", "th22"):
             x = r["replay"][g]
             row[f"replay_nrms_{g}"] = x["nrms"] if x else float("nan")
             row[f"replay_peak_ratio_{g}"] = float(np.mean([y["ratio"] for y in x["peaks"]])) if x else float("nan")
-        st2 = [x for x in r["closed_loop"]["hub"]["transitions"] if x["stage"] == 2]
+        c = lm["psf"]["h1"]["closed_loop"]
+        row["psf_cl_nrms_th22"] = c["deflection"]["th22"]["nrms"]
+        st2 = [x for x in c["hub"]["transitions"] if x["stage"] == 2]
         row["psf_stage2_overshoot_pct"] = float(np.mean([x["model"]["overshoot_pct"] for x in st2]))
         rows.append(row)
     return rows
