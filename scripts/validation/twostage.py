@@ -826,9 +826,9 @@ def plot(d: Path, runs: dict, traces: dict, ltraces: dict, res: dict) -> None:
     for rk, rows in res["measured_ringing"].items():
         for g, col in (("th12", "C0"), ("th22", "C1")):
             x = [r["t_start"] for r in rows]
-            ax.plot(x, [r[g]["f_zero_hz"] for r in rows], marks[rk], mfc="none", color=col)
+            ax.plot(x, [r[g]["f_zero_hz"] for r in rows], marks[rk], mfc="none", color=col, ms=8)
             ax.plot(x, [r[g]["f_fit_hz"] if r[g]["fit_residual"] < 0.3 else np.nan for r in rows], marks[rk],
-                    color=col, label=f"{rk} {g} (open: zero crossings, filled: fit)")
+                    color=col, ms=4, label=f"measured, {rk} {g} (open: zero crossings, filled: fit)")
     m = res["model"]["nominal"]
     h1 = res["model"]["housing on link 1 (linear)"]
     lines = [("locked", m["open_loop"]["locked"]["f_hz"][0], "k", "-"),
@@ -840,14 +840,13 @@ def plot(d: Path, runs: dict, traces: dict, ltraces: dict, res: dict) -> None:
     mo = res["model"]["housing omitted"]
     lines.append(("PSF loop, housing omitted", first_mode(mo["closed_loop"]["psf"])[0], "C3", ":"))
     for lab, f, c, ls in lines:
-        ax.axhline(f, color=c, ls=ls, lw=1)
-        ax.text(20.2, f, f"model {lab}: {f:.2f} Hz", fontsize=7, va="center")
+        ax.axhline(f, color=c, ls=ls, lw=1, label=f"model {lab}: {f:.2f} Hz")
     ax.set_xlabel("transition start (s into the run)")
     ax.set_ylabel("ringing frequency (Hz)")
-    ax.set_xlim(0, 30)
+    ax.set_xlim(0, 20)
     ax.set_ylim(1.0, 3.0)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=6, loc="upper left")
+    ax.legend(fontsize=6, loc="upper left", ncol=2)
     fig.tight_layout()
     fig.savefig(d / "twostage_frequencies.png", dpi=100)
     plt.close(fig)
