@@ -211,19 +211,21 @@ def twostage_mapping(p: dict, *, j_tip: float | None = None, housing: str = "hub
 
 
 def twostage_scenario(p: dict, *, modes: tuple[int, int] = (5, 5), gauge_positions: tuple[float, float] = (0.0, 0.0),
-                      friction: bool = True, **mapping) -> dict:
+                      friction: bool = True, damping_ratio: float = 0.0, **mapping) -> dict:
     """The two-stage rig as a flexarm scenario dict (`to_toml` writes it):
     [arm.link1] = stage 1's strip clamped at joint 1 with J11 as its root body,
     [arm.link2] = stage 2's strip clamped at joint 2, tip body M22 / J22_own,
     hub = motor 2's housing and rotor (`twostage_mapping`), joint damping B11, B21
-    (`friction=False`: none). No controller, no surface; callers add [controller]
+    (`friction=False`: none), structural damping `damping_ratio` on both strips'
+    modes (default 0, none). No controller, no surface; callers add [controller]
     (and [actuator], [initial], [sim])."""
     m = twostage_mapping(p, **mapping)
     s1, s2 = m["strips"]
-    link1 = {"mass": 0.0, "com": 0.0, "inertia": m["j11"], **s1, "modes": modes[0], "boundary": "clamped-mass"}
+    link1 = {"mass": 0.0, "com": 0.0, "inertia": m["j11"], **s1, "modes": modes[0], "boundary": "clamped-mass",
+             "damping_ratio": damping_ratio}
     link2 = {**s2, "tip_mass": m["m22"], "tip_inertia": m["j22_own"], "hub_mass": m["hub_mass"],
              "hub_inertia": m["hub_inertia"], "gauge_position": gauge_positions[1], "modes": modes[1],
-             "boundary": "clamped-mass"}
+             "boundary": "clamped-mass", "damping_ratio": damping_ratio}
     if gauge_positions[0]:
         link1["gauge_position"] = gauge_positions[0]
     return {"name": "quanser-2dsfl-two-stage",

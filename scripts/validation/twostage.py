@@ -728,9 +728,19 @@ def sensitivity(p: dict, runs: dict, trs: dict) -> list:
              ("density -20 %", {"density": 0.8 * rho}, {}), ("density +20 %", {"density": 1.2 * rho}, {}),
              ("both clamps 1 cm behind the gauges", {"clamp": (0.01, 0.01),
                                                      "gauge_positions": (0.01 if HAS_GAUGE1 else 0.0, 0.01)}, {}),
-             ("no joint friction (B11 = B21 = 0)", {}, {"friction": False})]
+             ("no joint friction (B11 = B21 = 0)", {}, {"friction": False}),
+             # Assumed, not fitted: of the order of the measured closed-loop ringing's zeta.
+             ("structural damping 2 % on both strips (assumed)", {}, {"damping_ratio": 0.02}),
+             # The motors' torque without Quanser's empirical 0.75 (Ktg / 0.75).
+             ("Ktg1, Ktg2 without the 0.75 factor (x 4/3)", {"ktg_scale": 4.0 / 3.0}, {})]
     rows = []
+    p0 = p
     for name, o, kw in cases:
+        p = json.loads(json.dumps(p0))
+        o = dict(o)
+        scale = o.pop("ktg_scale", 1.0)
+        for drive in ("drive1", "drive2"):
+            p[drive]["Ktg_Nm_A"]["value"] *= scale
         sc = scenario(p, o, **kw)
         row = {"case": name, "f_locked_hz": open_loop_frequencies(sc)["locked"]["f_hz"][0]}
         row["nominal_psf_f_hz"], row["nominal_psf_zeta"] = first_mode(closed_loop_linear(sc, p, "psf"))
