@@ -759,6 +759,7 @@ def sensitivity(p: dict, runs: dict, trs: dict) -> list:
         row["psf_cl_nrms_th22"] = c["deflection"]["th22"]["nrms"]
         st2 = [x for x in c["hub"]["transitions"] if x["stage"] == 2]
         row["psf_stage2_overshoot_pct"] = float(np.mean([x["model"]["overshoot_pct"] for x in st2]))
+        row["psf_stage2_rise_s"] = float(np.mean([x["model"]["rise_s"] for x in st2]))
         rows.append(row)
     return rows
 
