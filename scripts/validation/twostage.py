@@ -542,6 +542,8 @@ def main() -> int:
     ap.add_argument("--quick", action="store_true", help="no flexarm time runs (the linear ones only): seconds")
     ap.add_argument("--sensitivity", action="store_true", help="comparison 3's one-at-a-time table")
     ap.add_argument("--runs", default=",".join(RUNS), help="the runs of flexarm's time runs (default: all)")
+    ap.add_argument("--traces", type=Path, help="directory: write flexarm's time runs there (RUN.npz, RUN.json), or, "
+                    "with --quick, read them from there for the plots and the tables")
     args = ap.parse_args()
     if not (q.data_dir() / RUNS["fsf"]).is_file():
         print(f"measurements not found: {q.data_dir() / RUNS['fsf']} (set FLEXARM_VALIDATION_DIR)", file=sys.stderr)
@@ -580,7 +582,32 @@ def main() -> int:
                 res["closed_loop"][rk] = {"nominal": {"hub": hub_metrics(run, cl, tr, SKIP[rk]),
                                                       "deflection": deflection_metrics(run, cl, tr, SKIP[rk])}}
             traces[rk] = (sim, cl)
+            if args.traces:
+                args.traces.mkdir(parents=True, exist_ok=True)
+                arrays = {f"replay_{k}": v for k, v in sim.items() if isinstance(v, np.ndarray)}
+                if cl is not None:
+                    arrays.update({f"closed_{k}": v for k, v in cl.items() if isinstance(v, np.ndarray)})
+                np.savez(args.traces / f"{rk}.npz", **arrays)
+                (args.traces / f"{rk}.json").write_text(json.dumps(
+                    {"replay": res["replay"][rk], "closed_loop": res["closed_loop"].get(rk)}, default=float))
             print(f"  done: {rk}", file=sys.stderr)
+        if args.quick and args.traces:
+            for rk in RUNS:
+                f = args.traces / f"{rk}.npz"
+                if not f.is_file():
+                    continue
+                z = np.load(f)
+                sim = {k[7:]: z[k] for k in z.files if k.startswith("replay_")}
+                cl = {k[7:]: z[k] for k in z.files if k.startswith("closed_")} or None
+                for sig in (sim, cl):
+                    if sig is not None:
+                        for key in ("gauge1_filtered", "gauge1"):
+                            sig.setdefault(key, None)
+                traces[rk] = (sim, cl)
+                saved = json.loads((args.traces / f"{rk}.json").read_text())
+                res["replay"][rk] = saved["replay"]
+                if saved["closed_loop"] is not None:
+                    res["closed_loop"][rk] = saved["closed_loop"]
     if args.sensitivity:
         res["sensitivity"] = sensitivity(p, runs, trs)
     report(res)
