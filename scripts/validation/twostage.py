@@ -304,9 +304,9 @@ def closed_loop_linear(sc: dict, p: dict, law: str, plant: tuple[np.ndarray, np.
 def closed_loop_sampled_map(sc: dict, p: dict, law: str) -> dict:
     """The same loop through flexarm's own Simulator.linearize() (the map over one
     control period by central differences of the simulator's step) with the LQR
-    as controller.kind = "state-space", at rest at elbow 0 (t = 0). Its state is
-    the plant's only: the state-space law's filter states are not in it
-    (docs/scenario.md), so it is the whole loop for PSF only. Tight tolerances
+    as controller.kind = "state-space", at rest at elbow 0 (t = 0), the law's
+    filter states in its state (docs/scenario.md); the poles of the filters the law
+    does not read (2 Hz and 40 Hz, zeta 0.9) are left out. Tight tolerances
     (rtol 1e-11, atol 1e-14): at the defaults (1e-8, and atol's) the differences
     of the step are integration noise for this 12-coordinate arm (found on the
     way: spectral radius 86 instead of 1 after a step and a reset)."""
@@ -316,7 +316,8 @@ def closed_loop_sampled_map(sc: dict, p: dict, law: str) -> dict:
     s.update(state_space_law(p, law, reference=None))
     s["sim"] = {"duration": 1.0, "rtol": 1e-11, "atol": 1e-14}
     lin = flexarm.Simulator(flexarm.Scenario.from_toml(q.to_toml(s))).linearize()
-    pairs = sorted(zip(lin["frequencies_hz"], lin["damping_ratios"]))
+    pairs = sorted((f, z) for f, z in zip(lin["frequencies_hz"], lin["damping_ratios"])
+                   if not (abs(z - q.FILTER_ZETA) < 1e-6 and min(abs(f - 2.0), abs(f - 40.0)) < 1e-6))
     return {"kind": lin["kind"], "spectral_radius": float(lin["spectral_radius"]),
             "f_hz": [float(f) for f, _ in pairs[:4]], "zeta": [float(z) for _, z in pairs[:4]],
             "frozen": list(lin["frozen"])}
@@ -562,6 +563,10 @@ def main() -> int:
     res["model"]["housing on link 1 (linear)"] = housing_variant(p, {})
     res["model"]["nominal"]["sampled_map"] = {
         law: closed_loop_sampled_map(scenario(p), p, law) for law in ("psf", "fsf") if law == "psf" or HAS_GAUGE1}
+    res["model"]["nominal"]["sampled_map_2x2"] = {
+        law: closed_loop_sampled_map(scenario(p, modes=(2, 2)), p, law) for law in ("psf", "fsf") if law == "psf" or HAS_GAUGE1}
+    res["model"]["nominal"]["closed_loop_2x2"] = {
+        law: closed_loop_linear(scenario(p, modes=(2, 2)), p, law) for law in ("psf", "fsf")}
     res["linear"], ltraces = linear_metrics(p, runs, trs, linear_plants(p))
     traces = {}
     res["replay"], res["closed_loop"] = {}, {}
@@ -728,6 +733,15 @@ def linear_closed_loop(plant: tuple, G: np.ndarray, p: dict, law: str, run: dict
     return out
 
 
+def ringing_mode(cl: dict) -> tuple[float, float]:
+    """The lowest closed-loop mode that rings (damping ratio below 0.3), the
+    filters' own idle poles left out: what a ringing after a transition shows."""
+    for f, z in zip(cl["f_hz"], cl["zeta"]):
+        if z < 0.3:
+            return f, z
+    return float("nan"), float("nan")
+
+
 def first_mode(cl: dict) -> tuple[float, float]:
     """The lowest closed-loop mode that is not one of the deflection filters'
     own poles (2 Hz, zeta 0.9, left exactly where they are when the law does not
@@ -774,7 +788,7 @@ def sensitivity(p: dict, runs: dict, trs: dict) -> list:
         hv = housing_variant(p, o, **kw)
         for law in ("psf", "fsf"):
             cl = hv["closed_loop"][law]
-            row[f"h1_{law}_f_hz"], row[f"h1_{law}_zeta"] = first_mode(cl) if cl["available"] else (float("nan"),) * 2
+            row[f"h1_{law}_f_hz"], row[f"h1_{law}_zeta"] = ringing_mode(cl) if cl["available"] else (float("nan"),) * 2
         lm, _ = linear_metrics(p, {k: runs[k] for k in ("psf", "ctu_fsf")}, {k: trs[k] for k in ("psf", "ctu_fsf")},
                                {"h1": linear_plants(p, o, **kw)["housing on link 1 (linear)"]})
         r = lm["ctu_fsf"]["h1"]
@@ -873,8 +887,8 @@ def plot(d: Path, runs: dict, traces: dict, ltraces: dict, res: dict) -> None:
              ("PSF loop, nominal", first_mode(m["closed_loop"]["psf"])[0], "C3", "--"),
              ("PSF loop, housing on link 1", first_mode(h1["closed_loop"]["psf"])[0], "C3", "-")]
     if h1["closed_loop"]["fsf"]["available"]:
-        lines.append(("FSF loop, housing on link 1", first_mode(h1["closed_loop"]["fsf"])[0], "C2", "-"))
-        lines.append(("FSF loop, nominal", first_mode(m["closed_loop"]["fsf"])[0], "C2", "--"))
+        lines.append(("FSF loop's ringing mode, housing on link 1", ringing_mode(h1["closed_loop"]["fsf"])[0], "C2", "-"))
+        lines.append(("FSF loop's ringing mode, nominal", ringing_mode(m["closed_loop"]["fsf"])[0], "C2", "--"))
     mo = res["model"]["housing omitted"]
     lines.append(("PSF loop, housing omitted", first_mode(mo["closed_loop"]["psf"])[0], "C3", ":"))
     for lab, f, c, ls in lines:

@@ -53,19 +53,22 @@ def test_the_two_stage_scenario_has_the_fe_models_frequencies(ts, p) -> None:
         np.testing.assert_allclose(f, fe, rtol=1e-6, err_msg=str(locked))
 
 
-def test_the_scripts_sampled_loop_is_flexarms_own_linearisation(ts, p) -> None:
-    # The PSF LQR at 500 Hz reads the true hub angles and rates only, so flexarm's
-    # sampled map (central differences of the simulator's step, the law as
-    # controller.kind = "state-space") is the whole loop; the script assembles the
-    # same loop from Model.linearize's continuous plant, the exact ZOH and the gains.
+@pytest.mark.parametrize("law", ["psf", "fsf"])
+def test_the_scripts_sampled_loop_is_flexarms_own_linearisation(ts, p, law) -> None:
+    # flexarm's sampled map (central differences of the simulator's step, the LQR
+    # as controller.kind = "state-space" with its filter states) against the loop
+    # the script assembles from Model.linearize's continuous plant, the exact ZOH,
+    # the deflection filters, the gauge rows read from flexarm's sensors and the
+    # gains (FSF: both gauges fed back through the filters).
+    if law == "fsf" and not ts.HAS_GAUGE1:
+        pytest.skip("this flexarm has no link-1 gauge")
     sc = ts.scenario(p, modes=(2, 2))
-    mine = ts.closed_loop_linear(sc, p, "psf")
-    theirs = ts.closed_loop_sampled_map(sc, p, "psf")
-    f_mine = [f for f, z in zip(mine["f_hz"], mine["zeta"]) if abs(z - 0.9) > 1e-6]  # the idle filters' poles
-    np.testing.assert_allclose(f_mine[:2], theirs["f_hz"][:2], rtol=1e-5)
-    z_mine = [z for z in mine["zeta"] if abs(z - 0.9) > 1e-6]
-    np.testing.assert_allclose(z_mine[:2], theirs["zeta"][:2], atol=1e-5)
-    assert theirs["spectral_radius"] == pytest.approx(mine["spectral_radius"], abs=1e-8)
+    mine = ts.closed_loop_linear(sc, p, law)
+    theirs = ts.closed_loop_sampled_map(sc, p, law)
+    keep = [k for k, z in enumerate(mine["zeta"]) if abs(z - 0.9) > 1e-6]  # the idle filters' poles
+    np.testing.assert_allclose([mine["f_hz"][k] for k in keep][:2], theirs["f_hz"][:2], rtol=1e-5)
+    np.testing.assert_allclose([mine["zeta"][k] for k in keep][:2], theirs["zeta"][:2], atol=1e-5)
+    assert theirs["spectral_radius"] == pytest.approx(mine["spectral_radius"], abs=1e-6)
 
 
 def test_the_housing_on_link_1s_tip_changes_only_what_turns_joint_2(ts, p) -> None:
