@@ -179,10 +179,12 @@ def twostage_mapping(p: dict, *, j_tip: float | None = None, housing: str = "hub
     housing, `hub_mass = M12 - rho A2 l2 - M22`, a point mass at link 1's tip, and
     the rest of J_tip is the housing's rotary inertia,
     `J_tip - (rho A2 l2^3 / 3 + J22_own + M22 l2^2)` (link 2 straight along link 1).
-    flexarm has no body turning with link 1's tip slope, only `hub_inertia` turning
-    with link 2: `housing = "hub"` (nominal, section 7's) puts the housing's inertia
-    there, so joint 2's motor also turns it; `housing = "omit"` leaves it out
-    (joint 2 right, link 1's tip body too light)."""
+    Where the housing's rotary inertia goes: `housing = "link1"` puts it in
+    `arm.link1.tip_inertia`, a body turning with link 1's tip slope, as on the rig
+    (flexarm has it since this comparison asked for it); `housing = "hub"`
+    (nominal, section 7's) puts it in `hub_inertia`, turning with link 2, so that
+    joint 2's motor also turns it (the same body with joint 2 locked);
+    `housing = "omit"` leaves it out (joint 2 right, link 1's tip body too light)."""
     body = p["stage2_body_on_link1_tip"]
     rho = p["material"]["density_kg_m3"]["value"] if density is None else density
     e = p["material"]["E_Pa"]["value"] * e_scale
@@ -206,6 +208,7 @@ def twostage_mapping(p: dict, *, j_tip: float | None = None, housing: str = "hub
     return {"strips": strips, "j11": p["drive1"]["J11_hub_kgm2"]["value"], "m22": m22, "j22_own": j22,
             "hub_mass": hub_mass, "housing_inertia": housing_j, "j21": j21,
             "hub_inertia": j21 + (housing_j if housing == "hub" else 0.0),
+            "link1_tip_inertia": housing_j if housing == "link1" else 0.0,
             "b11": p["drive1"]["B11_Nms_rad"]["value"], "b21": p["drive2"]["B21_Nms_rad"]["value"],
             "ktg": [p["drive1"]["Ktg_Nm_A"]["value"], p["drive2"]["Ktg_Nm_A"]["value"]]}
 
@@ -228,6 +231,8 @@ def twostage_scenario(p: dict, *, modes: tuple[int, int] = (5, 5), gauge_positio
              "boundary": "clamped-mass", "damping_ratio": damping_ratio}
     if gauge_positions[0]:
         link1["gauge_position"] = gauge_positions[0]
+    if m["link1_tip_inertia"]:
+        link1["tip_inertia"] = m["link1_tip_inertia"]
     return {"name": "quanser-2dsfl-two-stage",
             "arm": {"gravity": 0.0, "joint_damping": [m["b11"], m["b21"]] if friction else [0.0, 0.0],
                     "link1": link1, "link2": link2},

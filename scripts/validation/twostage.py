@@ -160,8 +160,9 @@ def link1_tip_slopes(sc: dict) -> np.ndarray:
 
 def housing_on_link1(p: dict, overrides: dict | None = None, **kw) -> tuple:
     """The linearised plant (A, B) at rest at elbow 0 with motor 2's housing
-    turning with link 1's tip slope, as it does on the rig, which flexarm cannot
-    express (its hub_inertia turns with link 2). Assembled here from flexarm's own
+    turning with link 1's tip slope, as it does on the rig, built without flexarm's
+    `arm.link1.tip_inertia` (which it predates; test_twostage.py checks the two
+    agree): its hub_inertia turns with link 2. Assembled here from flexarm's own
     matrices of the nominal ("hub") mapping, whose clamped-mass modes of link 1
     carry the housing's inertia at the tip, as the rig's do: the hub inertia's
     kinetic energy 1/2 J_h (e.a_dot)^2, e = [1, 1, psi'(l1), 0], becomes the
@@ -495,7 +496,7 @@ def hub_metrics(run: dict, sim: dict, tr: list[dict], skip: float = 0.0) -> dict
 
 
 #: The model variants of comparisons 1 and 2 that flexarm runs (comparison 3 adds more).
-VARIANTS = {"nominal": {}, "housing omitted": {"housing": "omit"}}
+VARIANTS = {"nominal": {}, "housing omitted": {"housing": "omit"}, "flexarm, housing on link 1": {"housing": "link1"}}
 
 
 def linear_plants(p: dict, o: dict | None = None, **kw) -> dict:
@@ -561,6 +562,8 @@ def main() -> int:
                               "open_loop_no_friction": open_loop_frequencies(scenario(p, o, friction=False)),
                               "closed_loop": {law: closed_loop_linear(sc, p, law) for law in ("fsf", "psf")}}
     res["model"]["housing on link 1 (linear)"] = housing_variant(p, {})
+    res["model"]["flexarm, housing on link 1"]["sampled_map"] = {
+        law: closed_loop_sampled_map(scenario(p, {"housing": "link1"}), p, law) for law in ("psf", "fsf")}
     res["model"]["nominal"]["sampled_map"] = {
         law: closed_loop_sampled_map(scenario(p), p, law) for law in ("psf", "fsf") if law == "psf" or HAS_GAUGE1}
     res["model"]["nominal"]["sampled_map_2x2"] = {

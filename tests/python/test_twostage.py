@@ -93,6 +93,25 @@ def test_the_housing_on_link_1s_tip_changes_only_what_turns_joint_2(ts, p) -> No
     np.testing.assert_allclose(ts.link1_tip_slopes(scs["hub"]), dM[2:6, 1] / jh, rtol=1e-7)
 
 
+def test_flexarms_housing_on_link_1_is_the_scripts_linear_plant(ts, p) -> None:
+    # arm.link1.tip_inertia (the key this comparison asked for) against the plant the
+    # script assembles outside flexarm from the nominal mapping's matrices
+    # (housing_on_link1): the same M at rest, the same linearised A and B, and
+    # flexarm's own sampled loop of the FSF law at the script's ringing mode.
+    sc = ts.scenario(p, {"housing": "link1"})
+    m = ts.model_of(sc)
+    d = m.dof
+    At, Bt, _, (Mt, _, _) = ts.housing_on_link1(p)
+    # The script's psi'(l1) are central differences of the tip (1e-8 of them).
+    np.testing.assert_allclose(np.asarray(m.mass_matrix(np.zeros(d))), Mt, rtol=1e-7, atol=1e-10)
+    lin = m.linearize(np.zeros(d), np.zeros(d), [0.0, 0.0])
+    np.testing.assert_allclose(np.asarray(lin["A"]), At, rtol=1e-6, atol=1e-6 * np.abs(At).max())
+    np.testing.assert_allclose(np.asarray(lin["B"]), Bt, rtol=1e-6, atol=1e-9 * np.abs(Bt).max())
+    f, z = ts.ringing_mode(ts.closed_loop_sampled_map(sc, p, "fsf"))
+    f0, z0 = ts.ringing_mode(ts.closed_loop_linear(sc, p, "fsf", plant=(At, Bt)))
+    assert abs(f / f0 - 1) < 1e-4 and abs(z - z0) < 1e-4, (f, z, f0, z0)
+
+
 def test_both_gauges_ring_in_one_mode_after_the_psf_runs_transitions(ts, p) -> None:
     path = ts.q.data_dir() / ts.RUNS["psf"]
     if not path.is_file():
