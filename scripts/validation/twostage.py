@@ -544,6 +544,9 @@ def main() -> int:
     ap.add_argument("--quick", action="store_true", help="no flexarm time runs (the linear ones only): seconds")
     ap.add_argument("--sensitivity", action="store_true", help="comparison 3's one-at-a-time table")
     ap.add_argument("--runs", default=",".join(RUNS), help="the runs of flexarm's time runs (default: all)")
+    ap.add_argument("--housing", choices=("hub", "link1"), default="hub",
+                    help="where flexarm's time runs put motor 2's housing: hub_inertia (the nominal mapping of "
+                    "sections 8-10) or arm.link1.tip_inertia")
     ap.add_argument("--traces", type=Path, help="directory: write flexarm's time runs there (RUN.npz, RUN.json), or, "
                     "with --quick, read them from there for the plots and the tables")
     args = ap.parse_args()
@@ -578,7 +581,7 @@ def main() -> int:
         j21 = p["drive2"]["J21_hub_kgm2"]["value"]
         for rk in (() if args.quick else [r for r in args.runs.split(",") if r]):
             run, tr = runs[rk], trs[rk]
-            sc = scenario(p)
+            sc = scenario(p, {"housing": args.housing})
             sim = replay_run(sc, run, tmp, rk, j21)
             m = deflection_metrics(run, sim, tr, SKIP[rk])
             m["servo_max_err_deg"] = [float(np.degrees(np.abs(sim[f"hub{j}"] - sim[f"reference{j}"]).max())) for j in (1, 2)]
