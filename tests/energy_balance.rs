@@ -163,6 +163,27 @@ fn modal_damping_balance_converges_with_rtol() {
     assert_converges("modal damping", &logs, 1e-8);
 }
 
+/// `text` (free-vibration.toml edited) run at rtol 1e-6, 1e-8 and 1e-10 (atol
+/// 1e-2 of each), in that order.
+fn runs_at_rtols(text: &str) -> Vec<Log> {
+    ["1.0e-6", "1.0e-8", "1.0e-10"]
+        .iter()
+        .map(|rtol| {
+            let atol = format!("{:e}", rtol.parse::<f64>().unwrap() * 1e-2);
+            let t = text
+                .lines()
+                .map(|l| match l.split('=').next().map(str::trim) {
+                    Some("rtol") => format!("rtol = {rtol}"),
+                    Some("atol") => format!("atol = {atol}"),
+                    _ => l.to_owned(),
+                })
+                .collect::<Vec<_>>()
+                .join("\n");
+            run(&Scenario::parse(&t, Some("free-vibration.toml".into())).unwrap())
+        })
+        .collect()
+}
+
 #[test]
 fn joint_damping_balance_converges_with_rtol() {
     // Free vibration, zero torque, joint viscous friction alone (arm.joint_damping):
@@ -171,20 +192,7 @@ fn joint_damping_balance_converges_with_rtol() {
     let base = scenario("free-vibration.toml", &[("duration", "2.0")]);
     let text = base.text.replacen("[arm.link1]", "[arm]\njoint_damping = [0.3, 0.02]\n\n[arm.link1]", 1);
     assert_ne!(text, base.text, "free-vibration.toml has an [arm.link1] table");
-    let mut logs = Vec::new();
-    for rtol in ["1.0e-6", "1.0e-8", "1.0e-10"] {
-        let atol = format!("{:e}", rtol.parse::<f64>().unwrap() * 1e-2);
-        let t = text
-            .lines()
-            .map(|l| match l.split('=').next().map(str::trim) {
-                Some("rtol") => format!("rtol = {rtol}"),
-                Some("atol") => format!("atol = {atol}"),
-                _ => l.to_owned(),
-            })
-            .collect::<Vec<_>>()
-            .join("\n");
-        logs.push(run(&Scenario::parse(&t, Some("free-vibration.toml".into())).unwrap()));
-    }
+    let logs = runs_at_rtols(&text);
     let log = &logs[2];
     let last = log.len() - 1;
     let dh = log.energy[last] - log.energy[0];
@@ -212,20 +220,7 @@ fn joint_coulomb_balance_converges_with_rtol() {
     let base = scenario("free-vibration.toml", &[("duration", "2.0")]);
     let text = base.text.replacen("[arm.link1]", "[arm]\njoint_coulomb = [0.2, 0.01]\njoint_coulomb_speed = 1.0e-2\n\n[arm.link1]", 1);
     assert_ne!(text, base.text);
-    let mut logs = Vec::new();
-    for rtol in ["1.0e-6", "1.0e-8", "1.0e-10"] {
-        let atol = format!("{:e}", rtol.parse::<f64>().unwrap() * 1e-2);
-        let t = text
-            .lines()
-            .map(|l| match l.split('=').next().map(str::trim) {
-                Some("rtol") => format!("rtol = {rtol}"),
-                Some("atol") => format!("atol = {atol}"),
-                _ => l.to_owned(),
-            })
-            .collect::<Vec<_>>()
-            .join("\n");
-        logs.push(run(&Scenario::parse(&t, Some("free-vibration.toml".into())).unwrap()));
-    }
+    let logs = runs_at_rtols(&text);
     let log = &logs[2];
     let last = log.len() - 1;
     let dh = log.energy[last] - log.energy[0];

@@ -61,27 +61,26 @@ def main() -> int:
     traces = {}
     with tempfile.TemporaryDirectory() as td:
         tmp = Path(td)
-        for label, jt in (("nominal", p["stage2_body_on_link1_tip"]["J_tip_about_link1_tip_kgm2"]["value"][0]),):
-            toml0 = s1.base_toml(p, jt)
-            for c_level in levels:
-                toml_c = with_coulomb(toml0, c_level)
-                row = {"coulomb_Nm": c_level, "J_tip": label}
-                for c, ss in segs.items():
-                    fin, rise = [], []
-                    for name, seg in ss:
-                        cl = s1.closed_loop_run(toml_c, ctrls[c], seg, tmp, f"c{c_level}_{c}_{name[:-4]}", ktg)
-                        m = s1.step_metrics(seg["t"], cl["hub"], seg["ref"])
-                        fin.append(abs(m["final_err_deg"]))
-                        rise.append(m["rise_s"])
-                        if "_10deg" in name and "neg" not in name:
-                            traces[(c_level, c)] = (seg, cl)
-                    finite = [r for r in rise if np.isfinite(r)]
-                    row[c] = {"final_abs_err_deg_mean": float(np.mean(fin)),
-                              "rise_s_median": float(np.median(finite)) if finite else float("nan")}
-                rows.append(row)
-                print(f"Coulomb {c_level:.2f} N m: " + ", ".join(
-                    f"{c} |final err| {row[c]['final_abs_err_deg_mean']:.3f} deg (measured {np.mean(measured[c]):.3f})"
-                    for c in segs), flush=True)
+        toml0 = s1.base_toml(p, p["stage2_body_on_link1_tip"]["J_tip_about_link1_tip_kgm2"]["value"][0])  # nominal J_tip
+        for c_level in levels:
+            toml_c = with_coulomb(toml0, c_level)
+            row = {"coulomb_Nm": c_level, "J_tip": "nominal"}
+            for c, ss in segs.items():
+                fin, rise = [], []
+                for name, seg in ss:
+                    cl = s1.closed_loop_run(toml_c, ctrls[c], seg, tmp, f"c{c_level}_{c}_{name[:-4]}", ktg)
+                    m = s1.step_metrics(seg["t"], cl["hub"], seg["ref"])
+                    fin.append(abs(m["final_err_deg"]))
+                    rise.append(m["rise_s"])
+                    if "_10deg" in name and "neg" not in name:
+                        traces[(c_level, c)] = (seg, cl)
+                finite = [r for r in rise if np.isfinite(r)]
+                row[c] = {"final_abs_err_deg_mean": float(np.mean(fin)),
+                          "rise_s_median": float(np.median(finite)) if finite else float("nan")}
+            rows.append(row)
+            print(f"Coulomb {c_level:.2f} N m: " + ", ".join(
+                f"{c} |final err| {row[c]['final_abs_err_deg_mean']:.3f} deg (measured {np.mean(measured[c]):.3f})"
+                for c in segs), flush=True)
     hinf_meas = float(np.mean(measured["hinf"]))
     # The level whose H-infinity mean |final error| is nearest the measured one,
     # interpolated linearly between the two levels that bracket it.

@@ -6,7 +6,6 @@ both encodings and the CSV export carrying it, the state-space signals of link
 the refusals naming the key."""
 
 import csv
-import os
 import subprocess
 from pathlib import Path
 
@@ -82,6 +81,13 @@ shape = "none"
         make_scenario(extra=ss)
 
 
+def with_state_space(rate: float) -> str:
+    """The two-flexible-link example up to its [controller] table, then a
+    state-space law at `rate` Hz, its [controller.state_space] table opened."""
+    base = TWO.read_text().split("[controller]")[0]
+    return base + f'[controller]\nkind = "state-space"\nrate_hz = {rate}\n[controller.state_space]'
+
+
 def _zoh(wc: float, zeta: float, h: float) -> tuple[np.ndarray, np.ndarray]:
     """The filter (y, y'): y'' = wc^2 (u - y) - 2 zeta wc y', ZOH over h."""
     from scipy.linalg import expm
@@ -99,12 +105,7 @@ def test_state_space_link1_gauge_and_hub_rate_filters_equal_the_rigs_recomputed(
     inputs = ["gauge1", "gauge1_filtered", "gauge1_rate_filtered", "theta1_dot_filtered", "theta2_dot_filtered", "theta1_dot"]
     d = np.array([[0.5, -2.0, 0.3, -0.02, 0.0, -0.01], [0.0, 0.4, 0.0, 0.0, -1e-3, 0.0]])
     rows = ", ".join("[" + ", ".join(repr(float(v)) for v in r) + "]" for r in d)
-    base = TWO.read_text().split("[controller]")[0]
-    toml = base + f"""
-[controller]
-kind = "state-space"
-rate_hz = {rate}
-[controller.state_space]
+    toml = with_state_space(rate) + f"""
 a = []
 b = []
 c = [[], []]
@@ -145,23 +146,14 @@ dt = 1.0e-3
     assert f_t1[1] == pytest.approx(sim.sensors().theta_dot[0], abs=0.1)
 
 
-def _flexarm_bin() -> Path:
-    env = os.environ.get("FLEXARM_BIN")
-    candidates = [Path(env)] if env else [ROOT / "target" / "debug" / "flexarm", ROOT / "target" / "release" / "flexarm"]
-    for c in candidates:
-        if c.is_file():
-            return c
-    if env:
-        pytest.fail(f"FLEXARM_BIN={env} is not a file")
-    pytest.skip("no flexarm binary: build it (cargo build -p flexarm-cli) or set FLEXARM_BIN")
-
-
 @pytest.mark.parametrize("encoding", ["protobuf", "json"])
 def test_the_cli_log_and_export_carry_link1_gauge(tmp_path: Path, encoding: str) -> None:
+    from test_mcap_log import flexarm_bin
+
     sc = tmp_path / "two.toml"
     sc.write_text(two_links(duration=0.1).to_toml())
     out = tmp_path / "two.mcap"
-    bin_ = str(_flexarm_bin())
+    bin_ = str(flexarm_bin())
     done = subprocess.run([bin_, "run", str(sc), "-o", str(out), "--encoding", encoding], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     expect = flexarm.Simulator(two_links(duration=0.1)).run()
@@ -184,12 +176,7 @@ def test_the_sampled_map_carries_the_laws_state_and_filters() -> None:
     joints), and the listed state names."""
     rate = 200.0
     a = np.array([[0.5, 0.1], [0.0, -0.3]])
-    base = TWO.read_text().split("[controller]")[0]
-    toml = base + f"""
-[controller]
-kind = "state-space"
-rate_hz = {rate}
-[controller.state_space]
+    toml = with_state_space(rate) + """
 a = [[0.5, 0.1], [0.0, -0.3]]
 b = [[1.0], [0.0]]
 c = [[0.0, 0.0]]

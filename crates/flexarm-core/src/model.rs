@@ -1055,7 +1055,8 @@ impl Model {
     /// Equations of motion in Hamiltonian form, driven by joint torques `tau` (N m):
     ///
     /// `a_dot = dH/dp = M^-1 p`,
-    /// `p_dot = -dH/da + [tau1 - b1 theta1_dot, tau2 - b2 theta2_dot, -D q_dot]`
+    /// `p_dot = -dH/da + [tau1 + tf1, tau2 + tf2, -D q_dot]`, `tf` the joint friction
+    /// ([`Model::joint_friction_torques`])
     ///
     /// plus an optional generalised force `extra` (length d, e.g. a contact force
     /// `G^T lambda`). `y = [a; p]` and `y_dot = [a_dot; p_dot]` have length 2d.
@@ -1121,6 +1122,11 @@ impl Model {
             }
         }
         a_dot.copy_from_slice(&data.v);
+    }
+
+    /// Whether the joints have friction (`arm.joint_damping` or `arm.joint_coulomb`).
+    pub fn has_joint_friction(&self) -> bool {
+        self.joint_friction
     }
 
     /// The joint friction torques at the velocities `v` (length >= 2), N m:

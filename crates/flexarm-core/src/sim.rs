@@ -319,8 +319,7 @@ impl Plant {
     /// the torque work of the zero-order hold is exact and nothing else flows.)
     fn energy_needs_quadrature(&self) -> bool {
         self.model.has_modal_damping()
-            || self.model.params.joint_damping != [0.0; 2]
-            || self.model.params.joint_coulomb != [0.0; 2]
+            || self.model.has_joint_friction()
             || self.continuous
             || self.mode == ContactMode::Compliant
             || (self.mode == ContactMode::Rigid && self.friction.is_on())
