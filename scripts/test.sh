@@ -3,6 +3,8 @@
 # Python module built from source and its pytest suite. Run from anywhere.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# Its own Python environment (.venv in the checkout) unless one is active.
+. scripts/venv.sh
 
 echo "== Python test dependencies"
 python3 -m pip install --quiet --disable-pip-version-check -r tests/python/requirements.txt
