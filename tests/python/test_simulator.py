@@ -97,7 +97,7 @@ def test_log_shapes(run_log):
 
 def test_free_run_has_no_controller_or_contact_signals(run_log):
     # No controller: phase "free", references and multipliers zero; no surface: never
-    # in contact, no force, no radius error (interfaces.md, /arm/control, /arm/contact).
+    # in contact, no force, no radius error (the MCAP topics /arm/control, /arm/contact).
     assert set(run_log["phase"]) == {"free"}
     for key in ("theta_desired", "lambda", "lambda_desired", "normal_force", "radius_error", "gap",
                 "tangential_force", "slip_speed"):

@@ -27,7 +27,7 @@ pub enum CliError {
 }
 
 impl CliError {
-    /// Exit status of this error (interfaces.md, "Command line").
+    /// Exit status of this error (README.md, "Command line").
     pub fn exit_code(&self) -> u8 {
         match self {
             CliError::Input(_) => 2,

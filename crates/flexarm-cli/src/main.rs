@@ -1,7 +1,7 @@
 //! `flexarm`: the command line of the flexible two-link arm simulator.
 //!
 //! One module per command under [`cmd`]; [`output`] renders tables and JSON;
-//! [`error`] maps every failure to a message and an exit status (interfaces.md,
+//! [`error`] maps every failure to a message and an exit status (README.md,
 //! "Command line"): 0 success, 2 bad input, 1 a failure after the input was accepted,
 //! 130 / 143 a run interrupted by SIGINT / SIGTERM (its log closed, see [`interrupt`]).
 //! Errors print as `error: <message>` on stderr, never as a panic or a backtrace,

@@ -299,8 +299,8 @@ class Model:
         """The free motion linearised at (a, a_dot, tau): A, B, C, D, eigenvalues,
         frequencies (Hz) and damping ratios of the oscillatory pairs (docs/python.md)."""
 
-# The sampled signals of a run, N rows: the MCAP fields by name (interfaces.md, "MCAP
-# log"). The functional form, since `lambda` is a Python keyword. Shapes and units:
+# The sampled signals of a run, N rows: the MCAP fields by name (docs/python.md, "Reading a
+# log back"). The functional form, since `lambda` is a Python keyword. Shapes and units:
 #   t (N,) s; theta (N, 2) rad; theta_dot (N, 2) rad/s; q (N, n) m; q_dot (N, n) m/s;
 #   tip (N, 2) m, base frame; tip_deflection (N,) m, link 2's frame;
 #   strain_gauge_angle (N,) rad, ((l2 - x_g)/3) w''(x_g) at arm.link2.gauge_position;
