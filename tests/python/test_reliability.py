@@ -240,6 +240,10 @@ def test_scenario_text_from_paper_still_valid():
 CTRL_C_CHILD = r"""
 import json, os, signal, sys, threading, time
 import flexarm
+# The disposition this test relies on, whatever the shell left: a shell that starts
+# jobs in the background (`nohup ... &`) ignores SIGINT, and Python keeps an ignored
+# SIGINT ignored at startup instead of raising KeyboardInterrupt.
+signal.signal(signal.SIGINT, signal.default_int_handler)
 sc = flexarm.Scenario.from_toml(sys.stdin.read())
 sim = flexarm.Simulator(sc)
 threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT)).start()
