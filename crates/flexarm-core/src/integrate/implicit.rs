@@ -18,10 +18,12 @@
 //! that stiff components do not reject steps. Dense output is cubic Hermite with the
 //! derivatives `k = Z / (h gamma)` at both ends (no extra evaluation).
 
-use super::common::{advance, all_finite, check_new, combine, error_norm, PiController, StepBook, StepSize};
+use super::common::{all_finite, combine, error_norm};
+use super::control::{PiController, StepSize};
 use super::hermite::Hermite;
-use super::newton::{fd_jacobian, lu_factor, lu_solve};
-use super::{IntegrateError, Integrator, IntegratorKind, IntegratorOptions, OdeSystem, Stats};
+use super::newton::{Jacobian, NewtonMatrix};
+use super::stepper::{integrator, Attempt, FirstStage, Stages, Trial, Work};
+use super::{IntegrateError, IntegratorKind, IntegratorOptions, OdeSystem, Stats};
 
 /// Diagonal coefficient gamma.
 const GAMMA: f64 = 0.25;
@@ -63,14 +65,22 @@ const THETA_REFRESH: f64 = 0.1;
 /// `quot1, quot2` device).
 const HOLD_MAX: f64 = 1.2;
 
-/// Adaptive SDIRK4 (see the module documentation): L-stable, order 4 with an
-/// embedded order-3 error estimate, step at most `options.dt`, the error norm of
-/// [`super::Rk45`]. Work per step: 5 stages of 1–10 Newton iterations (one evaluation
-/// each), one LU of `dim x dim` when `h` or `J` changed, a Jacobian (`dim + 1`
-/// evaluations) when Newton slows down.
+integrator! {
+    /// Adaptive SDIRK4 (see the module documentation): L-stable, order 4 with an
+    /// embedded order-3 error estimate, step at most `options.dt`, the error norm of
+    /// [`super::Rk45`]. Work per step: 5 stages of 1–10 Newton iterations (one evaluation
+    /// each), one LU of `dim x dim` when `h` or `J` changed, a Jacobian (`dim + 1`
+    /// evaluations) when Newton slows down.
+    pub struct Sdirk4(Sdirk);
+    /// Allocates the workspace (two `dim x dim` matrices and a few vectors) for
+    /// systems of dimension `dim`.
+    fn new;
+}
+
+/// The stages of [`Sdirk4`]: stage increments, Newton's workspace, the Jacobian and
+/// the LU of the iteration matrix, the Hermite dense output.
 #[derive(Clone, Debug)]
-pub struct Sdirk4 {
-    opts: IntegratorOptions,
+struct Sdirk {
     n: usize,
     /// Newton tolerance on the scaled increment, from `rtol`.
     kappa: f64,
@@ -88,84 +98,36 @@ pub struct Sdirk4 {
     err: Vec<f64>,
     /// Derivative at the step's start, `n`.
     f0: Vec<f64>,
+    /// `f0` is `f(t, y)` itself (evaluated at the step's start), not the last
+    /// step's derivative `Z_5 / (h gamma)`.
+    f0_exact: bool,
     /// New state, `n`.
     y1: Vec<f64>,
-    /// Jacobian, row-major `n x n`.
-    jac: Vec<f64>,
-    /// LU factors of `I - h_lu gamma J`, row-major `n x n`.
-    lu: Vec<f64>,
-    /// Row pivots of `lu`, `n`.
-    piv: Vec<usize>,
-    /// Step size `lu` was factored for (NaN: none).
-    h_lu: f64,
-    /// `jac` holds a Jacobian (possibly from an earlier point).
-    jac_valid: bool,
-    /// `jac` was computed at the start of the current step.
-    jac_fresh: bool,
-    /// Recompute `jac` before the next attempt.
-    jac_refresh: bool,
+    /// The Jacobian, `n x n`, kept across steps while Newton converges fast.
+    jac: Jacobian,
+    /// The iteration matrix `I - h gamma J` and its LU, `n x n`.
+    matrix: NewtonMatrix,
     /// Newton contraction estimate carried between stages and steps.
     eta: f64,
     /// Largest Newton rate of the current attempt.
     theta_max: f64,
+    /// The last accepted step's ends; `dense.f1` is the next step's first stage.
     dense: Hermite,
-    /// Argument checks, FSAL reuse of `dense.f1`, counters.
-    book: StepBook,
-    /// Next step size, its controller and bound.
-    size: StepSize,
 }
 
-impl Sdirk4 {
-    /// Stable name of the method.
-    pub const NAME: &'static str = "sdirk4";
-
-    /// Allocates the workspace (two `dim x dim` matrices and a few vectors) for
-    /// systems of dimension `dim`.
-    pub fn new(dim: usize, options: &IntegratorOptions) -> Result<Self, IntegrateError> {
-        check_new(dim, options)?;
-        let v = || vec![0.0; dim];
-        Ok(Self {
-            opts: options.clone(),
-            n: dim,
-            // Hairer's RADAU5 default FNEWT.
-            kappa: (10.0 * f64::EPSILON / options.rtol).max(0.03f64.min(options.rtol.sqrt())),
-            z: vec![0.0; STAGES * dim],
-            base: v(),
-            ys: v(),
-            fz: v(),
-            delta: v(),
-            err: v(),
-            f0: v(),
-            y1: v(),
-            jac: vec![0.0; dim * dim],
-            lu: vec![0.0; dim * dim],
-            piv: vec![0; dim],
-            h_lu: f64::NAN,
-            jac_valid: false,
-            jac_fresh: false,
-            jac_refresh: false,
-            eta: 1.0,
-            theta_max: 0.0,
-            dense: Hermite::new(dim),
-            book: StepBook::new(dim),
-            size: StepSize::new(options, PiController::new(ORDER as f64, BETA, FAC_MAX)),
-        })
-    }
-
-    /// Factors `I - h gamma J` into `lu`.
-    fn factor(&mut self, h: f64) -> bool {
+impl Sdirk {
+    /// Factors `I - h gamma J`. False if singular.
+    fn factor(&mut self, h: f64, stats: &mut Stats) -> bool {
         let n = self.n;
         let hg = h * GAMMA;
-        for (l, j) in self.lu.iter_mut().zip(&self.jac) {
+        let m = &mut self.matrix.lu;
+        for (l, j) in m.iter_mut().zip(&self.jac.m) {
             *l = -hg * j;
         }
         for i in 0..n {
-            self.lu[i * n + i] += 1.0;
+            m[i * n + i] += 1.0;
         }
-        self.book.stats.factorizations += 1;
-        let ok = lu_factor(&mut self.lu, n, &mut self.piv);
-        self.h_lu = if ok { h } else { f64::NAN };
-        ok
+        self.matrix.factor(h, stats)
     }
 
     /// Solves stage `i` of a step of size `h` from `(t, y)` by simplified Newton,
@@ -178,6 +140,7 @@ impl Sdirk4 {
         t: f64,
         y: &[f64],
         h: f64,
+        w: &mut Work<'_>,
     ) -> bool {
         let n = self.n;
         let hg = h * GAMMA;
@@ -190,15 +153,15 @@ impl Sdirk4 {
                 *s = b + z;
             }
             sys.rhs(ti, &self.ys, &mut self.fz);
-            self.book.stats.rhs_evals += 1;
+            w.stats.rhs_evals += 1;
             for ((d, f), z) in self.delta.iter_mut().zip(&self.fz).zip(zi.iter()) {
                 *d = hg * f - z;
             }
             if !all_finite(&self.delta) {
                 return false;
             }
-            lu_solve(&self.lu, n, &self.piv, &mut self.delta);
-            let dn = error_norm(&self.delta, y, y, &self.opts);
+            self.matrix.solve(&mut self.delta);
+            let dn = error_norm(&self.delta, y, y, w.opts);
             if it > 0 {
                 let theta = dn / dn_old;
                 self.theta_max = self.theta_max.max(theta);
@@ -225,12 +188,13 @@ impl Sdirk4 {
 
     /// One attempt of a step of size `h` from `(t, y)` with the current LU: all
     /// stages, the new state in `y1`, and the scaled error norm; `None` if Newton failed.
-    fn attempt<S: OdeSystem + ?Sized>(
+    fn solve_stages<S: OdeSystem + ?Sized>(
         &mut self,
         sys: &mut S,
         t: f64,
         y: &[f64],
         h: f64,
+        w: &mut Work<'_>,
     ) -> Option<f64> {
         let n = self.n;
         self.theta_max = 0.0;
@@ -244,7 +208,7 @@ impl Sdirk4 {
             } else {
                 self.z.copy_within((i - 1) * n..i * n, i * n);
             }
-            if !self.solve_stage(sys, i, t, y, h) {
+            if !self.solve_stage(sys, i, t, y, h, w) {
                 return None;
             }
         }
@@ -258,128 +222,114 @@ impl Sdirk4 {
             *y1 = b + z;
         }
         combine(&mut self.err, None, 1.0, &E, &self.z);
-        lu_solve(&self.lu, n, &self.piv, &mut self.err);
-        Some(error_norm(&self.err, y, &self.y1, &self.opts))
+        self.matrix.solve(&mut self.err);
+        Some(error_norm(&self.err, y, &self.y1, w.opts))
     }
 
-    /// Makes `jac` the Jacobian at `(t, y)`, first making `f0` exactly `f(t, y)`.
+    /// Evaluates the Jacobian at `(t, y)`, first making `f0` exactly `f(t, y)`.
     fn refresh_jacobian<S: OdeSystem + ?Sized>(
         &mut self,
         sys: &mut S,
         t: f64,
         y: &[f64],
-        f0_exact: &mut bool,
+        stats: &mut Stats,
     ) -> Result<(), IntegrateError> {
-        if !*f0_exact {
+        if !self.f0_exact {
             sys.rhs(t, y, &mut self.f0);
-            self.book.stats.rhs_evals += 1;
-            *f0_exact = true;
+            stats.rhs_evals += 1;
+            self.f0_exact = true;
         }
-        self.book.stats.jacobians += 1;
-        self.book.stats.rhs_evals += self.n as u64;
-        if !(all_finite(&self.f0)
-            && fd_jacobian(
-                sys,
-                t,
-                y,
-                &self.f0,
-                &mut self.jac,
-                &mut self.ys,
-                &mut self.fz,
-            ))
-        {
-            self.jac_valid = false;
+        if !self.jac.evaluate(sys, t, y, &self.f0, [&mut self.ys, &mut self.fz], stats) {
             return Err(IntegrateError::NonFinite { t });
         }
-        self.jac_valid = true;
-        self.jac_fresh = true;
-        self.jac_refresh = false;
-        self.h_lu = f64::NAN;
+        self.matrix.forget();
         Ok(())
     }
 }
 
-impl Integrator for Sdirk4 {
-    fn kind(&self) -> IntegratorKind {
-        IntegratorKind::Implicit
-    }
+impl Stages for Sdirk {
+    const KIND: IntegratorKind = IntegratorKind::Implicit;
+    const NAME: &'static str = "sdirk4";
+    const ORDER: i32 = ORDER;
+    const HOLD: f64 = HOLD_MAX;
+    type Control = StepSize;
 
-    fn dim(&self) -> usize {
-        self.n
-    }
-
-    fn step<S: OdeSystem + ?Sized>(
-        &mut self,
-        sys: &mut S,
-        t: &mut f64,
-        y: &mut [f64],
-        t_end: f64,
-    ) -> Result<(), IntegrateError> {
-        let ends_here = self.dense.continues_at(*t, y);
-        let mut f0_exact = self.book.begin(sys, *t, y, t_end, ends_here, Some(&self.dense.f1), &mut self.f0)?;
-        if f0_exact {
-            self.size.ctrl.reset();
-        }
-        self.size.start(sys, *t, y, &self.f0, ORDER, &self.opts, &mut self.ys, &mut self.fz, &mut self.book.stats);
-        self.jac_fresh = false;
-        loop {
-            let (h, lands) = self.size.trial(*t, t_end, &self.opts)?;
-            if !self.jac_valid || (self.jac_refresh && !self.jac_fresh) {
-                self.refresh_jacobian(sys, *t, y, &mut f0_exact)?;
-            }
-            // A singular iteration matrix is handled like a Newton failure.
-            let outcome = if h == self.h_lu || self.factor(h) {
-                self.attempt(sys, *t, y, h)
-            } else {
-                None
-            };
-            match outcome {
-                Some(err) if err <= 1.0 && all_finite(&self.y1) => {
-                    let inv_hg = 1.0 / (h * GAMMA);
-                    for (f, z) in self.fz.iter_mut().zip(&self.z[(STAGES - 1) * self.n..]) {
-                        *f = z * inv_hg;
-                    }
-                    let t1 = advance(*t, h, t_end, lands);
-                    self.dense.store(*t, t1, y, &self.f0, &self.y1, &self.fz);
-                    self.size.accepted(err, h, lands, HOLD_MAX);
-                    if self.theta_max > THETA_REFRESH {
-                        self.jac_refresh = true;
-                    }
-                    *t = t1;
-                    y.copy_from_slice(&self.y1);
-                    self.book.accepted();
-                    return Ok(());
-                }
-                Some(err) => {
-                    self.book.stats.rejected += 1;
-                    self.size.rejected(err, h);
-                }
-                None if !self.jac_fresh => {
-                    // Retry the same step with a Jacobian at the current point.
-                    self.book.stats.rejected += 1;
-                    self.jac_refresh = true;
-                }
-                None => {
-                    self.book.stats.rejected += 1;
-                    self.size.h = h * 0.5;
-                }
-            }
+    fn new(n: usize, o: &IntegratorOptions) -> Self {
+        let v = || vec![0.0; n];
+        Self {
+            n,
+            // Hairer's RADAU5 default FNEWT.
+            kappa: (10.0 * f64::EPSILON / o.rtol).max(0.03f64.min(o.rtol.sqrt())),
+            z: vec![0.0; STAGES * n],
+            base: v(),
+            ys: v(),
+            fz: v(),
+            delta: v(),
+            err: v(),
+            f0: v(),
+            f0_exact: false,
+            y1: v(),
+            jac: Jacobian::new(n),
+            matrix: NewtonMatrix::new(n),
+            eta: 1.0,
+            theta_max: 0.0,
+            dense: Hermite::new(n),
         }
     }
 
-    fn try_interpolate(&self, t: f64, out: &mut [f64]) -> Result<(), IntegrateError> {
-        self.dense.interpolate(t, out)
+    fn control(o: &IntegratorOptions) -> StepSize {
+        StepSize::new(o, PiController::new(ORDER as f64, BETA, FAC_MAX))
     }
 
-    fn reset(&mut self) {
-        self.book.reset();
+    fn first_stage(&mut self) -> FirstStage<'_> {
+        FirstStage { f0: &mut self.f0, kept: Some(&self.dense.f1), scratch: [&mut self.ys, &mut self.fz] }
     }
 
-    fn stats(&self) -> Stats {
-        self.book.stats
+    fn end(&self) -> &[f64] {
+        &self.dense.y1
     }
 
-    fn t_prev(&self) -> f64 {
-        self.dense.span.t0
+    fn prepare(&mut self, fresh: bool) {
+        self.f0_exact = fresh;
+        self.jac.fresh = false;
+    }
+
+    fn attempt<S: OdeSystem + ?Sized>(&mut self, sys: &mut S, s: &Trial<'_>, w: &mut Work<'_>) -> Result<Attempt, IntegrateError> {
+        if !self.jac.valid || (self.jac.refresh && !self.jac.fresh) {
+            self.refresh_jacobian(sys, s.t0, s.y0, w.stats)?;
+        }
+        // A singular iteration matrix is handled like a Newton failure.
+        let outcome = if self.matrix.holds(s.h) || self.factor(s.h, w.stats) {
+            self.solve_stages(sys, s.t0, s.y0, s.h, w)
+        } else {
+            None
+        };
+        Ok(match outcome {
+            Some(err) => Attempt::judge(err, || all_finite(&self.y1)),
+            None if !self.jac.fresh => {
+                // Retry the same step with a Jacobian at the current point.
+                self.jac.refresh = true;
+                Attempt::Retry
+            }
+            None => Attempt::Halve,
+        })
+    }
+
+    fn accept<S: OdeSystem + ?Sized>(&mut self, _sys: &mut S, s: &Trial<'_>, _stats: &mut Stats) -> Result<(), IntegrateError> {
+        // The end derivative k_5 = Z_5 / (h gamma), for the dense output and as the
+        // next step's first stage.
+        let inv_hg = 1.0 / (s.h * GAMMA);
+        for (f, z) in self.fz.iter_mut().zip(&self.z[(STAGES - 1) * self.n..]) {
+            *f = z * inv_hg;
+        }
+        self.dense.store(s.y0, &self.f0, &self.y1, &self.fz);
+        if self.theta_max > THETA_REFRESH {
+            self.jac.refresh = true;
+        }
+        Ok(())
+    }
+
+    fn dense(&self, th: f64, h: f64, out: &mut [f64]) {
+        self.dense.eval(th, h, out)
     }
 }

@@ -30,8 +30,18 @@
 //! | `rk4` | [`Rk4`] | classical Runge–Kutta 4, explicit | fixed `dt` |
 //! | `implicit` | [`Sdirk4`] | Hairer–Wanner SDIRK4, L-stable, order 4(3) | adaptive, at most `max_step` |
 //! | `symplectic` | [`GaussLegendre4`] | 2-stage Gauss–Legendre collocation, order 4 | fixed `dt` |
+//!
+//! Every method runs the same step loop (`stepper.rs`: the first stage and its
+//! reuse, the attempts, rejections and retries, the landing on `t_end`, the span
+//! of the last step for dense output, the counters) and supplies its stages, one
+//! attempt, what an accepted attempt completes and its dense output; the step
+//! size is fixed or chosen by a PI controller (`control.rs`). The rest: argument
+//! checks, bookkeeping, error norm and explicit tableaux (`common.rs`), cubic
+//! Hermite dense output (`hermite.rs`), the implicit methods' Jacobian and
+//! iteration matrix (`newton.rs`), one file per method.
 
 mod common;
+mod control;
 mod error;
 mod hermite;
 mod implicit;
@@ -39,6 +49,7 @@ mod newton;
 mod rk4;
 mod rk45;
 mod rk853;
+mod stepper;
 mod symplectic;
 
 pub use error::{IntegrateError, UnknownIntegrator};

@@ -1,9 +1,11 @@
 //! The classical fixed-step Runge–Kutta method of order 4 (Kutta 1901) with cubic
 //! Hermite dense output.
 
-use super::common::{advance, all_finite, check_new, clip_step, FsalTableau, StepBook, FIXED_SLACK};
+use super::common::{all_finite, FsalTableau};
+use super::control::FixedStep;
 use super::hermite::Hermite;
-use super::{IntegrateError, Integrator, IntegratorKind, IntegratorOptions, OdeSystem, Stats};
+use super::stepper::{integrator, Attempt, FirstStage, Stages, Trial, Work};
+use super::{IntegrateError, IntegratorKind, IntegratorOptions, OdeSystem, Stats};
 
 /// The classical tableau (Hairer–Nørsett–Wanner I, Table II.1.2, left), extended by
 /// the row `b` so that the last stage is `f(t + h, y1)`, the derivative the Hermite
@@ -21,13 +23,19 @@ const RK4: FsalTableau = FsalTableau {
 /// Number of derivative vectors of a step (4 stages and `f(t + h, y1)`).
 const STAGES: usize = RK4.stages();
 
-/// Classical 4th-order Runge–Kutta with the fixed step `options.dt` (the step that
-/// reaches `t_end` is shortened to land on it exactly): 4 evaluations per step, the
-/// end derivative being reused as the next step's first stage; dense output by cubic
-/// Hermite interpolation.
+integrator! {
+    /// Classical 4th-order Runge–Kutta with the fixed step `options.dt` (the step that
+    /// reaches `t_end` is shortened to land on it exactly): 4 evaluations per step, the
+    /// end derivative being reused as the next step's first stage; dense output by cubic
+    /// Hermite interpolation.
+    pub struct Rk4(Kutta4);
+    /// Allocates the workspace for systems of dimension `dim`; only `options.dt` is used.
+    fn new;
+}
+
+/// The stages of [`Rk4`] and its Hermite dense output.
 #[derive(Clone, Debug)]
-pub struct Rk4 {
-    dt: f64,
+struct Kutta4 {
     n: usize,
     /// Stage derivatives, `STAGES * n`.
     k: Vec<f64>,
@@ -35,76 +43,47 @@ pub struct Rk4 {
     ys: Vec<f64>,
     /// New state, `n`.
     y1: Vec<f64>,
+    /// The last step's ends; `dense.f1` is the next step's first stage.
     dense: Hermite,
-    /// Argument checks, FSAL reuse of `dense.f1`, counters.
-    book: StepBook,
 }
 
-impl Rk4 {
-    /// Stable name of the method.
-    pub const NAME: &'static str = "rk4";
+impl Stages for Kutta4 {
+    const KIND: IntegratorKind = IntegratorKind::Rk4;
+    const NAME: &'static str = "rk4";
+    const ORDER: i32 = 4;
+    type Control = FixedStep;
 
-    /// Allocates the workspace for systems of dimension `dim`; only `options.dt` is used.
-    pub fn new(dim: usize, options: &IntegratorOptions) -> Result<Self, IntegrateError> {
-        check_new(dim, options)?;
-        Ok(Self {
-            dt: options.dt,
-            n: dim,
-            k: vec![0.0; STAGES * dim],
-            ys: vec![0.0; dim],
-            y1: vec![0.0; dim],
-            dense: Hermite::new(dim),
-            book: StepBook::new(dim),
-        })
-    }
-}
-
-impl Integrator for Rk4 {
-    fn kind(&self) -> IntegratorKind {
-        IntegratorKind::Rk4
+    fn new(n: usize, _o: &IntegratorOptions) -> Self {
+        Self { n, k: vec![0.0; STAGES * n], ys: vec![0.0; n], y1: vec![0.0; n], dense: Hermite::new(n) }
     }
 
-    fn dim(&self) -> usize {
-        self.n
+    fn control(o: &IntegratorOptions) -> FixedStep {
+        FixedStep::new(o)
     }
 
-    fn step<S: OdeSystem + ?Sized>(
-        &mut self,
-        sys: &mut S,
-        t: &mut f64,
-        y: &mut [f64],
-        t_end: f64,
-    ) -> Result<(), IntegrateError> {
-        let n = self.n;
-        let ends_here = self.dense.continues_at(*t, y);
-        self.book.begin(sys, *t, y, t_end, ends_here, Some(&self.dense.f1), &mut self.k[..n])?;
-        let (h, lands) = clip_step(*t, t_end, self.dt, FIXED_SLACK);
-        self.book.stats.rhs_evals += RK4.run(sys, *t, h, y, &mut self.k, &mut self.ys, &mut self.y1);
-        let f1 = &self.k[(STAGES - 1) * n..];
-        if !(all_finite(&self.y1) && all_finite(f1)) {
-            return Err(IntegrateError::NonFinite { t: *t });
+    fn first_stage(&mut self) -> FirstStage<'_> {
+        FirstStage { f0: &mut self.k[..self.n], kept: Some(&self.dense.f1), scratch: [&mut self.ys, &mut self.y1] }
+    }
+
+    fn end(&self) -> &[f64] {
+        &self.dense.y1
+    }
+
+    fn attempt<S: OdeSystem + ?Sized>(&mut self, sys: &mut S, s: &Trial<'_>, w: &mut Work<'_>) -> Result<Attempt, IntegrateError> {
+        w.stats.rhs_evals += RK4.run(sys, s.t0, s.h, s.y0, &mut self.k, &mut self.ys, &mut self.y1);
+        if !(all_finite(&self.y1) && all_finite(&self.k[(STAGES - 1) * self.n..])) {
+            return Err(IntegrateError::NonFinite { t: s.t0 });
         }
-        let t1 = advance(*t, h, t_end, lands);
-        self.dense.store(*t, t1, y, &self.k[..n], &self.y1, f1);
-        *t = t1;
-        y.copy_from_slice(&self.y1);
-        self.book.accepted();
+        Ok(Attempt::Accept(0.0))
+    }
+
+    fn accept<S: OdeSystem + ?Sized>(&mut self, _sys: &mut S, s: &Trial<'_>, _stats: &mut Stats) -> Result<(), IntegrateError> {
+        let n = self.n;
+        self.dense.store(s.y0, &self.k[..n], &self.y1, &self.k[(STAGES - 1) * n..]);
         Ok(())
     }
 
-    fn try_interpolate(&self, t: f64, out: &mut [f64]) -> Result<(), IntegrateError> {
-        self.dense.interpolate(t, out)
-    }
-
-    fn reset(&mut self) {
-        self.book.reset();
-    }
-
-    fn stats(&self) -> Stats {
-        self.book.stats
-    }
-
-    fn t_prev(&self) -> f64 {
-        self.dense.span.t0
+    fn dense(&self, th: f64, h: f64, out: &mut [f64]) {
+        self.dense.eval(th, h, out)
     }
 }

@@ -1,8 +1,10 @@
 //! Adaptive explicit Dormand–Prince 5(4) with PI step-size control and 4th-order
 //! dense output, after Hairer's DOPRI5 code (Hairer–Nørsett–Wanner I, II.4–II.6).
 
-use super::common::{advance, all_finite, check_new, error_norm, DenseSpan, FsalTableau, PiController, StepBook, StepSize};
-use super::{IntegrateError, Integrator, IntegratorKind, IntegratorOptions, OdeSystem, Stats};
+use super::common::{all_finite, dense_head, error_norm, FsalTableau};
+use super::control::{PiController, StepSize};
+use super::stepper::{integrator, Attempt, FirstStage, Stages, Trial, Work};
+use super::{IntegrateError, IntegratorKind, IntegratorOptions, OdeSystem, Stats};
 
 /// Dormand & Prince (1980) tableau, as printed in Hairer–Nørsett–Wanner I, Table II.5.2
 /// and used in DOPRI5; the last row is the 5th-order weight vector (FSAL).
@@ -82,13 +84,20 @@ const BETA: f64 = 0.04;
 /// Largest step growth of one step.
 const FAC_MAX: f64 = 10.0;
 
-/// Adaptive Dormand–Prince 5(4) integrator (local extrapolation, FSAL: 6 evaluations
-/// per accepted step), with error norm RMS of `err_i / (atol + rtol max(|y0_i|, |y1_i|))`,
-/// step at most `options.dt`, automatic initial step, and the 4th-order continuous
-/// extension of DOPRI5 as dense output.
+integrator! {
+    /// Adaptive Dormand–Prince 5(4) integrator (local extrapolation, FSAL: 6 evaluations
+    /// per accepted step), with error norm RMS of `err_i / (atol + rtol max(|y0_i|, |y1_i|))`,
+    /// step at most `options.dt`, automatic initial step, and the 4th-order continuous
+    /// extension of DOPRI5 as dense output.
+    pub struct Rk45(Dopri5);
+    /// Allocates the workspace for systems of dimension `dim`.
+    fn new;
+}
+
+/// The stages of [`Rk45`]: the Dormand–Prince derivatives, trial state, error
+/// estimate and dense-output coefficients.
 #[derive(Clone, Debug)]
-pub struct Rk45 {
-    opts: IntegratorOptions,
+struct Dopri5 {
     n: usize,
     /// Stage derivatives, `STAGES * n`; the first holds `f(t1, y1)` between steps.
     k: Vec<f64>,
@@ -100,53 +109,17 @@ pub struct Rk45 {
     err: Vec<f64>,
     /// Dense-output coefficients `rcont1..rcont5` of DOPRI5, `5 n`.
     rcont: Vec<f64>,
-    /// The last accepted step `[t0, t1]`.
-    span: DenseSpan,
-    /// Argument checks, FSAL reuse (`k[..n]` is `f(t1, y1)`), counters.
-    book: StepBook,
-    /// Next step size, its controller and bound.
-    size: StepSize,
 }
 
-impl Rk45 {
-    /// Stable name of the method.
-    pub const NAME: &'static str = "rk45";
-
-    /// Allocates the workspace for systems of dimension `dim`.
-    pub fn new(dim: usize, options: &IntegratorOptions) -> Result<Self, IntegrateError> {
-        check_new(dim, options)?;
-        Ok(Self {
-            opts: options.clone(),
-            n: dim,
-            k: vec![0.0; STAGES * dim],
-            ys: vec![0.0; dim],
-            y1: vec![0.0; dim],
-            err: vec![0.0; dim],
-            rcont: vec![0.0; 5 * dim],
-            span: DenseSpan::default(),
-            book: StepBook::new(dim),
-            size: StepSize::new(options, PiController::new(ORDER as f64, BETA, FAC_MAX)),
-        })
-    }
-
+impl Dopri5 {
     /// Stores DOPRI5's dense-output coefficients of the accepted step `h` from `y0`.
     fn store_dense(&mut self, h: f64, y0: &[f64]) {
         let n = self.n;
         let (r, r5) = self.rcont.split_at_mut(4 * n);
         weighted_sum(r5, h, &D, &self.k);
-        let k7 = &self.k[(STAGES - 1) * n..];
-        for i in 0..n {
-            let dy = self.y1[i] - y0[i];
-            let bspl = h * self.k[i] - dy;
-            r[i] = y0[i];
-            r[n + i] = dy;
-            r[2 * n + i] = bspl;
-            r[3 * n + i] = dy - h * k7[i] - bspl;
-        }
+        dense_head(r, h, y0, &self.y1, &self.k[..n], &self.k[(STAGES - 1) * n..]);
     }
-}
 
-impl Rk45 {
     /// The six stages after the first of one Dormand-Prince step of size `h` from
     /// `(t, y0)`, `k[..n] = f(t, y0)` on entry: as [`FsalTableau::run`] with
     /// [`DOPRI5`] (the same sums in the same order, so the same bits), written out
@@ -200,80 +173,59 @@ impl Rk45 {
     }
 }
 
-impl Integrator for Rk45 {
-    fn kind(&self) -> IntegratorKind {
-        IntegratorKind::Rk45
+impl Stages for Dopri5 {
+    const KIND: IntegratorKind = IntegratorKind::Rk45;
+    const NAME: &'static str = "rk45";
+    const ORDER: i32 = ORDER;
+    type Control = StepSize;
+
+    fn new(n: usize, _o: &IntegratorOptions) -> Self {
+        let v = |k: usize| vec![0.0; k * n];
+        Self { n, k: v(STAGES), ys: v(1), y1: v(1), err: v(1), rcont: v(5) }
     }
 
-    fn dim(&self) -> usize {
-        self.n
+    fn control(o: &IntegratorOptions) -> StepSize {
+        StepSize::new(o, PiController::new(ORDER as f64, BETA, FAC_MAX))
     }
 
-    fn step<S: OdeSystem + ?Sized>(
-        &mut self,
-        sys: &mut S,
-        t: &mut f64,
-        y: &mut [f64],
-        t_end: f64,
-    ) -> Result<(), IntegrateError> {
-        let n = self.n;
-        let ends_here = self.span.ends_at(*t) && y == self.y1.as_slice();
-        if self.book.begin(sys, *t, y, t_end, ends_here, None, &mut self.k[..n])? {
-            self.size.ctrl.reset();
-        }
-        let (f0, _) = self.k.split_at_mut(n);
-        self.size.start(sys, *t, y, f0, ORDER, &self.opts, &mut self.ys, &mut self.err, &mut self.book.stats);
-        // Any failure below leaves y1 and k[..n] stale: the next call re-evaluates f.
-        loop {
-            let (h, lands) = self.size.trial(*t, t_end, &self.opts)?;
-            self.book.stats.rhs_evals += self.run_stages(sys, *t, h, y);
-            weighted_sum(&mut self.err, h, &E, &self.k);
-            let err = error_norm(&self.err, y, &self.y1, &self.opts);
-            if err <= 1.0 && all_finite(&self.y1) && all_finite(&self.k[(STAGES - 1) * n..]) {
-                self.store_dense(h, y);
-                self.size.accepted(err, h, lands, 1.0);
-                let t1 = advance(*t, h, t_end, lands);
-                self.span.store(*t, t1);
-                *t = t1;
-                y.copy_from_slice(&self.y1);
-                self.k.copy_within((STAGES - 1) * n.., 0);
-                self.book.accepted();
-                return Ok(());
-            }
-            self.book.stats.rejected += 1;
-            self.size.rejected(err, h);
-        }
+    #[inline]
+    fn first_stage(&mut self) -> FirstStage<'_> {
+        FirstStage { f0: &mut self.k[..self.n], kept: None, scratch: [&mut self.ys, &mut self.err] }
     }
 
-    fn try_interpolate(&self, t: f64, out: &mut [f64]) -> Result<(), IntegrateError> {
-        self.span.check(t, out.len(), self.n)?;
+    #[inline]
+    fn end(&self) -> &[f64] {
+        &self.y1
+    }
+
+    #[inline]
+    fn attempt<S: OdeSystem + ?Sized>(&mut self, sys: &mut S, s: &Trial<'_>, w: &mut Work<'_>) -> Result<Attempt, IntegrateError> {
+        w.stats.rhs_evals += self.run_stages(sys, s.t0, s.h, s.y0);
+        weighted_sum(&mut self.err, s.h, &E, &self.k);
+        let err = error_norm(&self.err, s.y0, &self.y1, w.opts);
+        Ok(Attempt::judge(err, || all_finite(&self.y1) && all_finite(&self.k[(STAGES - 1) * self.n..])))
+    }
+
+    #[inline]
+    fn accept<S: OdeSystem + ?Sized>(&mut self, _sys: &mut S, s: &Trial<'_>, _stats: &mut Stats) -> Result<(), IntegrateError> {
+        self.store_dense(s.h, s.y0);
+        // f(t1, y1) is the next step's first stage (FSAL).
+        self.k.copy_within((STAGES - 1) * self.n.., 0);
+        Ok(())
+    }
+
+    fn dense(&self, th: f64, _h: f64, out: &mut [f64]) {
         let n = self.n;
         let r = &self.rcont;
-        let th = self.span.theta(t);
         let th1 = 1.0 - th;
         for (i, o) in out.iter_mut().enumerate() {
             *o = r[i]
                 + th * (r[n + i] + th1 * (r[2 * n + i] + th * (r[3 * n + i] + th1 * r[4 * n + i])));
         }
-        Ok(())
     }
 
-    fn reset(&mut self) {
-        self.book.reset();
-    }
-
-    fn reset_at_end(&mut self, t: f64, y: &[f64], f: &[f64]) {
-        let ends_here = self.span.ends_at(t) && y == self.y1.as_slice();
-        let n = self.n;
-        self.book.reset_with(ends_here, f, &mut self.k[..n]);
-    }
-
-    fn stats(&self) -> Stats {
-        self.book.stats
-    }
-
-    fn t_prev(&self) -> f64 {
-        self.span.t0
+    fn first_stage_store(&mut self) -> Option<&mut [f64]> {
+        Some(&mut self.k[..self.n])
     }
 }
 
@@ -302,7 +254,7 @@ mod tests {
     fn written_out_stages_equal_the_tableau_to_the_bit() {
         let n = 7;
         let opts = IntegratorOptions::default();
-        let mut rk = Rk45::new(n, &opts).unwrap();
+        let mut rk = <Dopri5 as Stages>::new(n, &opts);
         let y0: Vec<f64> = (0..n).map(|i| 0.3 * i as f64 - 0.8).collect();
         for &(t, h) in &[(0.0, 1e-3), (1.7, 0.25), (-3.0, 2.0)] {
             let mut sys = Chain;

@@ -21,8 +21,10 @@
 //! 1989 version; the same values in Hairer–Nørsett–Wanner's tables and in
 //! Numerical Recipes, 3rd ed., §17.2), to 30 significant digits.
 
-use super::common::{advance, all_finite, check_new, DenseSpan, PiController, StepBook, StepSize};
-use super::{IntegrateError, Integrator, IntegratorKind, IntegratorOptions, OdeSystem, Stats};
+use super::common::{all_finite, dense_head};
+use super::control::{PiController, StepSize};
+use super::stepper::{integrator, Attempt, FirstStage, Stages, Trial, Work};
+use super::{IntegrateError, IntegratorKind, IntegratorOptions, OdeSystem, Stats};
 
 /// Number of derivative vectors: 12 stages, `f(t + h, y1)` and 3 dense-output stages.
 const K: usize = 16;
@@ -245,12 +247,20 @@ fn weighted(out: &mut [f64], w: &[f64], k: &[f64]) {
     }
 }
 
-/// Adaptive Dormand–Prince 8(5,3) integrator (see the module documentation): FSAL,
-/// 12 evaluations per accepted step plus 3 for its 7th-order dense output, step at
-/// most `options.largest_step()`, the error norm of DOP853.
+integrator! {
+    /// Adaptive Dormand–Prince 8(5,3) integrator (see the module documentation): FSAL,
+    /// 12 evaluations per accepted step plus 3 for its 7th-order dense output, step at
+    /// most `options.largest_step()`, the error norm of DOP853.
+    pub struct Rk853(Dop853);
+    /// Allocates the workspace (20 vectors of length `dim`) for systems of dimension
+    /// `dim`.
+    fn new;
+}
+
+/// The stages of [`Rk853`]: DOP853's derivatives, trial state, error estimates and
+/// dense-output coefficients.
 #[derive(Clone, Debug)]
-pub struct Rk853 {
-    opts: IntegratorOptions,
+struct Dop853 {
     n: usize,
     /// Derivative vectors `k_1..k_16`, `16 n`; `k_1` holds `f(t1, y1)` between steps.
     k: Vec<f64>,
@@ -264,51 +274,20 @@ pub struct Rk853 {
     err: Vec<f64>,
     /// Dense-output coefficients `cont_1..cont_8` of DOP853, `8 n`.
     cont: Vec<f64>,
-    /// The last accepted step `[t0, t1]`.
-    span: DenseSpan,
-    /// Argument checks, FSAL reuse (`k[..n]` is `f(t1, y1)`), counters.
-    book: StepBook,
-    /// Next step size, its controller and bound.
-    size: StepSize,
 }
 
-impl Rk853 {
-    /// Stable name of the method.
-    pub const NAME: &'static str = "dop853";
-
-    /// Allocates the workspace (20 vectors of length `dim`) for systems of dimension
-    /// `dim`.
-    pub fn new(dim: usize, options: &IntegratorOptions) -> Result<Self, IntegrateError> {
-        check_new(dim, options)?;
-        Ok(Self {
-            opts: options.clone(),
-            n: dim,
-            k: vec![0.0; K * dim],
-            ys: vec![0.0; dim],
-            y1: vec![0.0; dim],
-            bk: vec![0.0; dim],
-            err: vec![0.0; dim],
-            cont: vec![0.0; 8 * dim],
-            span: DenseSpan::default(),
-            book: StepBook::new(dim),
-            size: StepSize::new(
-                options,
-                PiController::with_limits(ORDER as f64, 1.0 / 8.0, 0.0, FAC_MIN, FAC_MAX),
-            ),
-        })
-    }
-
+impl Dop853 {
     /// Stages 2..12 of a step of size `h` from `(t, y0)` (`k_1 = f(t, y0)` on entry),
     /// the 8th-order solution in `y1` and `sum b_i k_i` in `bk`; returns DOP853's
     /// error norm (non-finite if a stage was).
-    fn attempt<S: OdeSystem + ?Sized>(&mut self, sys: &mut S, t: f64, h: f64, y0: &[f64]) -> f64 {
+    fn error_estimate<S: OdeSystem + ?Sized>(&mut self, sys: &mut S, t: f64, h: f64, y0: &[f64], w: &mut Work<'_>) -> f64 {
         let n = self.n;
         for i in 1..12 {
             let (done, rest) = self.k.split_at_mut(i * n);
             stage_state(&mut self.ys, y0, h, &A[i][..i], done);
             sys.rhs(t + C[i] * h, &self.ys, &mut rest[..n]);
         }
-        self.book.stats.rhs_evals += 11;
+        w.stats.rhs_evals += 11;
         weighted(&mut self.bk, &B, &self.k[..12 * n]);
         for ((y1, y), bk) in self.y1.iter_mut().zip(y0).zip(&self.bk) {
             *y1 = y + h * bk;
@@ -318,7 +297,7 @@ impl Rk853 {
         let (k1, k9, k12) = (&self.k[..n], &self.k[8 * n..9 * n], &self.k[11 * n..12 * n]);
         let (mut e5, mut e3) = (0.0, 0.0);
         for i in 0..n {
-            let sk = self.opts.atol + self.opts.rtol * y0[i].abs().max(self.y1[i].abs());
+            let sk = w.opts.atol + w.opts.rtol * y0[i].abs().max(self.y1[i].abs());
             let d3 = self.bk[i] - BHH[0] * k1[i] - BHH[1] * k9[i] - BHH[2] * k12[i];
             e3 += (d3 / sk) * (d3 / sk);
             e5 += (self.err[i] / sk) * (self.err[i] / sk);
@@ -332,24 +311,16 @@ impl Rk853 {
 
     /// The accepted step `h` from `y0` (`y1`, `k_1..k_13` known): evaluates the dense
     /// stages 14..16 and stores DOP853's `cont_1..cont_8`.
-    fn store_dense<S: OdeSystem + ?Sized>(&mut self, sys: &mut S, t: f64, h: f64, y0: &[f64]) {
+    fn store_dense<S: OdeSystem + ?Sized>(&mut self, sys: &mut S, t: f64, h: f64, y0: &[f64], stats: &mut Stats) {
         let n = self.n;
         for i in 13..16 {
             let (done, rest) = self.k.split_at_mut(i * n);
             stage_state(&mut self.ys, y0, h, &A[i][..i], done);
             sys.rhs(t + C[i] * h, &self.ys, &mut rest[..n]);
         }
-        self.book.stats.rhs_evals += 3;
+        stats.rhs_evals += 3;
         let (c, c5) = self.cont.split_at_mut(4 * n);
-        let (k1, k13) = (&self.k[..n], &self.k[12 * n..13 * n]);
-        for i in 0..n {
-            let dy = self.y1[i] - y0[i];
-            let bspl = h * k1[i] - dy;
-            c[i] = y0[i];
-            c[n + i] = dy;
-            c[2 * n + i] = bspl;
-            c[3 * n + i] = dy - h * k13[i] - bspl;
-        }
+        dense_head(c, h, y0, &self.y1, &self.k[..n], &self.k[12 * n..13 * n]);
         for (r, d) in D.iter().enumerate() {
             let out = &mut c5[r * n..(r + 1) * n];
             weighted(out, d, &self.k);
@@ -360,64 +331,54 @@ impl Rk853 {
     }
 }
 
-impl Integrator for Rk853 {
-    fn kind(&self) -> IntegratorKind {
-        IntegratorKind::Rk853
+impl Stages for Dop853 {
+    const KIND: IntegratorKind = IntegratorKind::Rk853;
+    const NAME: &'static str = "dop853";
+    const ORDER: i32 = ORDER;
+    type Control = StepSize;
+
+    fn new(n: usize, _o: &IntegratorOptions) -> Self {
+        let v = |k: usize| vec![0.0; k * n];
+        Self { n, k: v(K), ys: v(1), y1: v(1), bk: v(1), err: v(1), cont: v(8) }
     }
 
-    fn dim(&self) -> usize {
-        self.n
+    fn control(o: &IntegratorOptions) -> StepSize {
+        StepSize::new(o, PiController::with_limits(ORDER as f64, 1.0 / 8.0, 0.0, FAC_MIN, FAC_MAX))
     }
 
-    fn step<S: OdeSystem + ?Sized>(
-        &mut self,
-        sys: &mut S,
-        t: &mut f64,
-        y: &mut [f64],
-        t_end: f64,
-    ) -> Result<(), IntegrateError> {
+    fn first_stage(&mut self) -> FirstStage<'_> {
+        FirstStage { f0: &mut self.k[..self.n], kept: None, scratch: [&mut self.ys, &mut self.err] }
+    }
+
+    fn end(&self) -> &[f64] {
+        &self.y1
+    }
+
+    fn attempt<S: OdeSystem + ?Sized>(&mut self, sys: &mut S, s: &Trial<'_>, w: &mut Work<'_>) -> Result<Attempt, IntegrateError> {
+        let err = self.error_estimate(sys, s.t0, s.h, s.y0, w);
+        Ok(Attempt::judge(err, || all_finite(&self.y1)))
+    }
+
+    fn accept<S: OdeSystem + ?Sized>(&mut self, sys: &mut S, s: &Trial<'_>, stats: &mut Stats) -> Result<(), IntegrateError> {
         let n = self.n;
-        let ends_here = self.span.ends_at(*t) && y == self.y1.as_slice();
-        if self.book.begin(sys, *t, y, t_end, ends_here, None, &mut self.k[..n])? {
-            self.size.ctrl.reset();
+        // k13 = f(t + h, y1): the next step's first stage (FSAL).
+        let (_, k13) = self.k.split_at_mut(12 * n);
+        sys.rhs_at_end(s.t1, &self.y1, &mut k13[..n]);
+        stats.rhs_evals += 1;
+        if !all_finite(&self.k[12 * n..13 * n]) {
+            return Err(IntegrateError::NonFinite { t: s.t0 });
         }
-        let (f0, _) = self.k.split_at_mut(n);
-        self.size.start(sys, *t, y, f0, ORDER, &self.opts, &mut self.ys, &mut self.err, &mut self.book.stats);
-        // Any failure below leaves y1 and k[..n] stale: the next call re-evaluates f.
-        loop {
-            let (h, lands) = self.size.trial(*t, t_end, &self.opts)?;
-            let err = self.attempt(sys, *t, h, y);
-            if err <= 1.0 && all_finite(&self.y1) {
-                let t1 = advance(*t, h, t_end, lands);
-                // k13 = f(t + h, y1): the next step's first stage (FSAL).
-                let (_, k13) = self.k.split_at_mut(12 * n);
-                sys.rhs_at_end(t1, &self.y1, &mut k13[..n]);
-                self.book.stats.rhs_evals += 1;
-                if !all_finite(&self.k[12 * n..13 * n]) {
-                    return Err(IntegrateError::NonFinite { t: *t });
-                }
-                self.store_dense(sys, *t, h, y);
-                if !all_finite(&self.cont) {
-                    return Err(IntegrateError::NonFinite { t: *t });
-                }
-                self.size.accepted(err, h, lands, 1.0);
-                self.span.store(*t, t1);
-                *t = t1;
-                y.copy_from_slice(&self.y1);
-                self.k.copy_within(12 * n..13 * n, 0);
-                self.book.accepted();
-                return Ok(());
-            }
-            self.book.stats.rejected += 1;
-            self.size.rejected(err, h);
+        self.store_dense(sys, s.t0, s.h, s.y0, stats);
+        if !all_finite(&self.cont) {
+            return Err(IntegrateError::NonFinite { t: s.t0 });
         }
+        self.k.copy_within(12 * n..13 * n, 0);
+        Ok(())
     }
 
-    fn try_interpolate(&self, t: f64, out: &mut [f64]) -> Result<(), IntegrateError> {
-        self.span.check(t, out.len(), self.n)?;
+    fn dense(&self, s: f64, _h: f64, out: &mut [f64]) {
         let n = self.n;
         let c = &self.cont;
-        let s = self.span.theta(t);
         let s1 = 1.0 - s;
         for (i, o) in out.iter_mut().enumerate() {
             *o = c[i]
@@ -427,25 +388,10 @@ impl Integrator for Rk853 {
                             + s1 * (c[4 * n + i]
                                 + s * (c[5 * n + i] + s1 * (c[6 * n + i] + s * c[7 * n + i]))))));
         }
-        Ok(())
     }
 
-    fn reset(&mut self) {
-        self.book.reset();
-    }
-
-    fn reset_at_end(&mut self, t: f64, y: &[f64], f: &[f64]) {
-        let ends_here = self.span.ends_at(t) && y == self.y1.as_slice();
-        let n = self.n;
-        self.book.reset_with(ends_here, f, &mut self.k[..n]);
-    }
-
-    fn stats(&self) -> Stats {
-        self.book.stats
-    }
-
-    fn t_prev(&self) -> f64 {
-        self.span.t0
+    fn first_stage_store(&mut self) -> Option<&mut [f64]> {
+        Some(&mut self.k[..self.n])
     }
 }
 

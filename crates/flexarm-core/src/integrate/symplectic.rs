@@ -18,10 +18,12 @@
 //! cubic Hermite, its end derivative costing one evaluation per step that the next
 //! step reuses.
 
-use super::common::{advance, all_finite, check_new, clip_step, combine, StepBook, FIXED_SLACK};
+use super::common::{all_finite, combine};
+use super::control::FixedStep;
 use super::hermite::Hermite;
-use super::newton::{fd_jacobian, lu_factor, lu_solve};
-use super::{IntegrateError, Integrator, IntegratorKind, IntegratorOptions, OdeSystem, Stats};
+use super::newton::{Jacobian, NewtonMatrix};
+use super::stepper::{integrator, Attempt, FirstStage, Stages, Trial, Work};
+use super::{IntegrateError, IntegratorKind, IntegratorOptions, OdeSystem, Stats};
 
 /// `sqrt(3) / 6`.
 const SQRT3_6: f64 = 0.288_675_134_594_812_882_254_574_390_250_978_73;
@@ -43,15 +45,23 @@ const STALL_TOL: f64 = 1e-12;
 /// More iterations than this in a step ask for a new Jacobian at the next step.
 const SLOW_ITER: usize = 8;
 
-/// Fixed-step 2-stage Gauss–Legendre method (see the module documentation): step
-/// `options.dt`, the step that reaches `t_end` shortened to land on it exactly.
-/// Symplectic for Hamiltonian systems with `y = [q; p]` (any even `dim`); usable on
-/// any system. Work per step: 2 evaluations per Newton iteration (typically 3–8),
-/// one for the end derivative; a Jacobian (`dim` evaluations) and an LU of
-/// `2 dim x 2 dim` only when the iteration slows down or the step size changes.
+integrator! {
+    /// Fixed-step 2-stage Gauss–Legendre method (see the module documentation): step
+    /// `options.dt`, the step that reaches `t_end` shortened to land on it exactly.
+    /// Symplectic for Hamiltonian systems with `y = [q; p]` (any even `dim`); usable on
+    /// any system. Work per step: 2 evaluations per Newton iteration (typically 3–8),
+    /// one for the end derivative; a Jacobian (`dim` evaluations) and an LU of
+    /// `2 dim x 2 dim` only when the iteration slows down or the step size changes.
+    pub struct GaussLegendre4(Gauss2);
+    /// Allocates the workspace (a `dim x dim` and a `2 dim x 2 dim` matrix and a few
+    /// vectors) for systems of dimension `dim`; only `options.dt` is used.
+    fn new;
+}
+
+/// The stages of [`GaussLegendre4`]: stage increments and derivatives, Newton's
+/// workspace, the Jacobian and LU, the compensated sum, the Hermite dense output.
 #[derive(Clone, Debug)]
-pub struct GaussLegendre4 {
-    dt: f64,
+struct Gauss2 {
     n: usize,
     /// Stage increments `Z_1, Z_2`, `2 n`.
     z: Vec<f64>,
@@ -69,66 +79,30 @@ pub struct GaussLegendre4 {
     f1: Vec<f64>,
     /// Rounding error carried by compensated summation, `n`.
     comp: Vec<f64>,
-    /// Jacobian at the point it was last evaluated, row-major `n x n`.
-    jac: Vec<f64>,
-    /// LU factors of `I - h_lu A x J`, row-major `2n x 2n`.
-    lu: Vec<f64>,
-    /// Row pivots of `lu`, `2 n`.
-    piv: Vec<usize>,
-    /// Step size `lu` was factored for (NaN: none).
-    h_lu: f64,
-    /// `jac` holds a Jacobian (possibly from an earlier point).
-    jac_valid: bool,
-    /// Recompute `jac` before the next attempt.
-    jac_refresh: bool,
+    /// The Jacobian, `n x n`, kept across steps while the iteration converges fast.
+    jac: Jacobian,
+    /// The iteration matrix `I - h A x J` and its LU, `2n x 2n`.
+    matrix: NewtonMatrix,
+    /// The step continues from the last one (its first stage was kept): the stage
+    /// guess extrapolates the last step's dense output and the compensation carries on.
+    continues: bool,
+    /// The last step's ends; `dense.f1` is the next step's first stage.
     dense: Hermite,
-    /// Argument checks, FSAL reuse of `dense.f1`, counters.
-    book: StepBook,
 }
 
-impl GaussLegendre4 {
-    /// Stable name of the method.
-    pub const NAME: &'static str = "gauss4";
-
-    /// Allocates the workspace (a `dim x dim` and a `2 dim x 2 dim` matrix and a few
-    /// vectors) for systems of dimension `dim`; only `options.dt` is used.
-    pub fn new(dim: usize, options: &IntegratorOptions) -> Result<Self, IntegrateError> {
-        check_new(dim, options)?;
-        let v = |k: usize| vec![0.0; k * dim];
-        Ok(Self {
-            dt: options.dt,
-            n: dim,
-            z: v(STAGES),
-            fz: v(STAGES),
-            g: v(STAGES),
-            ys: v(1),
-            f0: v(1),
-            y1: v(1),
-            f1: v(1),
-            comp: v(1),
-            jac: v(dim),
-            lu: v(4 * dim),
-            piv: vec![0; STAGES * dim],
-            h_lu: f64::NAN,
-            jac_valid: false,
-            jac_refresh: false,
-            dense: Hermite::new(dim),
-            book: StepBook::new(dim),
-        })
-    }
-
-    /// Factors `I - h A x J` into `lu`. False if singular.
-    fn factor(&mut self, h: f64) -> bool {
+impl Gauss2 {
+    /// Factors `I - h A x J`. False if singular.
+    fn factor(&mut self, h: f64, stats: &mut Stats) -> bool {
         let n = self.n;
         let m = STAGES * n;
         for i in 0..STAGES {
             for r in 0..n {
-                let row = &mut self.lu[(i * n + r) * m..(i * n + r + 1) * m];
+                let row = &mut self.matrix.lu[(i * n + r) * m..(i * n + r + 1) * m];
                 for j in 0..STAGES {
                     let ha = h * A[i][j];
                     for (l, jv) in row[j * n..(j + 1) * n]
                         .iter_mut()
-                        .zip(&self.jac[r * n..(r + 1) * n])
+                        .zip(&self.jac.m[r * n..(r + 1) * n])
                     {
                         *l = -ha * jv;
                     }
@@ -136,10 +110,7 @@ impl GaussLegendre4 {
                 row[i * n + r] += 1.0;
             }
         }
-        self.book.stats.factorizations += 1;
-        let ok = lu_factor(&mut self.lu, m, &mut self.piv);
-        self.h_lu = if ok { h } else { f64::NAN };
-        ok
+        self.matrix.factor(h, stats)
     }
 
     /// Simplified Newton on the stages of a step of size `h` from `(t, y)`, starting
@@ -151,6 +122,7 @@ impl GaussLegendre4 {
         t: f64,
         y: &[f64],
         h: f64,
+        stats: &mut Stats,
     ) -> Option<usize> {
         let n = self.n;
         let scale = y.iter().fold(f64::MIN_POSITIVE, |m, v| m.max(v.abs()));
@@ -166,7 +138,7 @@ impl GaussLegendre4 {
                 );
                 sys.rhs(t + c * h, &self.ys, &mut self.fz[i * n..(i + 1) * n]);
             }
-            self.book.stats.rhs_evals += STAGES as u64;
+            stats.rhs_evals += STAGES as u64;
             if !all_finite(&self.fz) {
                 return None;
             }
@@ -178,7 +150,7 @@ impl GaussLegendre4 {
                     *g -= z;
                 }
             }
-            lu_solve(&self.lu, STAGES * n, &self.piv, &mut self.g);
+            self.matrix.solve(&mut self.g);
             let mut dn = 0.0f64;
             for (z, g) in self.z.iter_mut().zip(&self.g) {
                 *z += g;
@@ -197,117 +169,111 @@ impl GaussLegendre4 {
     }
 }
 
-impl Integrator for GaussLegendre4 {
-    fn kind(&self) -> IntegratorKind {
-        IntegratorKind::Symplectic
+impl Stages for Gauss2 {
+    const KIND: IntegratorKind = IntegratorKind::Symplectic;
+    const NAME: &'static str = "gauss4";
+    const ORDER: i32 = 4;
+    type Control = FixedStep;
+
+    fn new(n: usize, _o: &IntegratorOptions) -> Self {
+        let v = |k: usize| vec![0.0; k * n];
+        Self {
+            n,
+            z: v(STAGES),
+            fz: v(STAGES),
+            g: v(STAGES),
+            ys: v(1),
+            f0: v(1),
+            y1: v(1),
+            f1: v(1),
+            comp: v(1),
+            jac: Jacobian::new(n),
+            matrix: NewtonMatrix::new(STAGES * n),
+            continues: false,
+            dense: Hermite::new(n),
+        }
     }
 
-    fn dim(&self) -> usize {
-        self.n
+    fn control(o: &IntegratorOptions) -> FixedStep {
+        FixedStep::new(o)
     }
 
-    fn step<S: OdeSystem + ?Sized>(
-        &mut self,
-        sys: &mut S,
-        t: &mut f64,
-        y: &mut [f64],
-        t_end: f64,
-    ) -> Result<(), IntegrateError> {
-        let n = self.n;
-        let ends_here = self.dense.continues_at(*t, y);
-        let continues = !self.book.begin(sys, *t, y, t_end, ends_here, Some(&self.dense.f1), &mut self.f0)?;
-        if !continues {
+    fn first_stage(&mut self) -> FirstStage<'_> {
+        FirstStage { f0: &mut self.f0, kept: Some(&self.dense.f1), scratch: [&mut self.ys, &mut self.y1] }
+    }
+
+    fn end(&self) -> &[f64] {
+        &self.dense.y1
+    }
+
+    fn prepare(&mut self, fresh: bool) {
+        self.continues = !fresh;
+        if fresh {
             self.comp.fill(0.0);
         }
-        let (h, lands) = clip_step(*t, t_end, self.dt, FIXED_SLACK);
-        let mut jac_fresh = false;
-        loop {
-            if !self.jac_valid || self.jac_refresh {
-                self.book.stats.jacobians += 1;
-                self.book.stats.rhs_evals += n as u64;
-                self.jac_valid = fd_jacobian(
-                    sys,
-                    *t,
-                    y,
-                    &self.f0,
-                    &mut self.jac,
-                    &mut self.ys,
-                    &mut self.f1,
-                );
-                if !self.jac_valid {
-                    return Err(IntegrateError::NonFinite { t: *t });
-                }
-                self.jac_refresh = false;
-                self.h_lu = f64::NAN;
-                jac_fresh = true;
+        self.jac.fresh = false;
+    }
+
+    fn attempt<S: OdeSystem + ?Sized>(&mut self, sys: &mut S, s: &Trial<'_>, w: &mut Work<'_>) -> Result<Attempt, IntegrateError> {
+        let (n, t, h, y) = (self.n, s.t0, s.h, s.y0);
+        if !self.jac.valid || self.jac.refresh {
+            if !self.jac.evaluate(sys, t, y, &self.f0, [&mut self.ys, &mut self.f1], w.stats) {
+                return Err(IntegrateError::NonFinite { t });
             }
-            if h != self.h_lu && !self.factor(h) {
-                if jac_fresh {
-                    return Err(IntegrateError::SingularMatrix { t: *t });
-                }
-                self.jac_refresh = true;
-                self.book.stats.rejected += 1;
-                continue;
+            self.matrix.forget();
+        }
+        if !self.matrix.holds(h) && !self.factor(h, w.stats) {
+            if self.jac.fresh {
+                return Err(IntegrateError::SingularMatrix { t });
             }
-            // Stage guess: the previous step's interpolant extrapolated, else Euler.
-            for (i, c) in C.iter().enumerate() {
-                let zi = &mut self.z[i * n..(i + 1) * n];
-                if continues {
-                    self.dense.eval(*t + c * h, zi);
-                    for (z, y) in zi.iter_mut().zip(y.iter()) {
-                        *z -= y;
-                    }
-                } else {
-                    combine(zi, None, c * h, &[1.0], &self.f0);
+            self.jac.refresh = true;
+            return Ok(Attempt::Retry);
+        }
+        // Stage guess: the previous step's interpolant extrapolated, else Euler.
+        for (i, c) in C.iter().enumerate() {
+            let zi = &mut self.z[i * n..(i + 1) * n];
+            if self.continues {
+                self.dense.eval(w.last.theta(t + c * h), w.last.h(), zi);
+                for (z, y) in zi.iter_mut().zip(y.iter()) {
+                    *z -= y;
                 }
-            }
-            match self.newton(sys, *t, y, h) {
-                Some(iters) => {
-                    self.jac_refresh = iters > SLOW_ITER;
-                    break;
-                }
-                None if jac_fresh => return Err(IntegrateError::NewtonFailed { t: *t, h }),
-                None => {
-                    self.jac_refresh = true;
-                    self.book.stats.rejected += 1;
-                }
+            } else {
+                combine(zi, None, c * h, &[1.0], &self.f0);
             }
         }
+        match self.newton(sys, t, y, h, w.stats) {
+            Some(iters) => {
+                self.jac.refresh = iters > SLOW_ITER;
+                Ok(Attempt::Accept(0.0))
+            }
+            None if self.jac.fresh => Err(IntegrateError::NewtonFailed { t, h }),
+            None => {
+                self.jac.refresh = true;
+                Ok(Attempt::Retry)
+            }
+        }
+    }
+
+    fn accept<S: OdeSystem + ?Sized>(&mut self, sys: &mut S, s: &Trial<'_>, stats: &mut Stats) -> Result<(), IntegrateError> {
         // y1 = y0 + (h sum b_i F_i + comp) with compensated summation: the new
         // rounding error goes to ys, and into comp only on success.
-        combine(&mut self.ys, Some(&self.comp), h, &B, &self.fz);
-        for ((y1, s), y0) in self.y1.iter_mut().zip(self.ys.iter_mut()).zip(y.iter()) {
-            let inc = *s;
+        combine(&mut self.ys, Some(&self.comp), s.h, &B, &self.fz);
+        for ((y1, e), y0) in self.y1.iter_mut().zip(self.ys.iter_mut()).zip(s.y0.iter()) {
+            let inc = *e;
             *y1 = y0 + inc;
-            *s = (y0 - *y1) + inc;
+            *e = (y0 - *y1) + inc;
         }
-        let t1 = advance(*t, h, t_end, lands);
-        sys.rhs(t1, &self.y1, &mut self.f1);
-        self.book.stats.rhs_evals += 1;
+        sys.rhs(s.t1, &self.y1, &mut self.f1);
+        stats.rhs_evals += 1;
         if !(all_finite(&self.y1) && all_finite(&self.f1)) {
-            return Err(IntegrateError::NonFinite { t: *t });
+            return Err(IntegrateError::NonFinite { t: s.t0 });
         }
         self.comp.copy_from_slice(&self.ys);
-        self.dense.store(*t, t1, y, &self.f0, &self.y1, &self.f1);
-        *t = t1;
-        y.copy_from_slice(&self.y1);
-        self.book.accepted();
+        self.dense.store(s.y0, &self.f0, &self.y1, &self.f1);
         Ok(())
     }
 
-    fn try_interpolate(&self, t: f64, out: &mut [f64]) -> Result<(), IntegrateError> {
-        self.dense.interpolate(t, out)
-    }
-
-    fn reset(&mut self) {
-        self.book.reset();
-    }
-
-    fn stats(&self) -> Stats {
-        self.book.stats
-    }
-
-    fn t_prev(&self) -> f64 {
-        self.dense.span.t0
+    fn dense(&self, th: f64, h: f64, out: &mut [f64]) {
+        self.dense.eval(th, h, out)
     }
 }
