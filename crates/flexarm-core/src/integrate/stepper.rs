@@ -174,6 +174,8 @@ impl<M: Stages> Integrator for Stepper<M> {
 
     #[inline]
     fn step<S: OdeSystem + ?Sized>(&mut self, sys: &mut S, t: &mut f64, y: &mut [f64], t_end: f64) -> Result<(), IntegrateError> {
+        // The first stage: kept from the last step's end when the caller continues
+        // from there (first same as last), else evaluated; then the step size.
         let ends_here = self.span.ends_at(*t) && y == self.m.end();
         let FirstStage { f0, kept, scratch } = self.m.first_stage();
         let fresh = self.book.begin(sys, *t, y, t_end, ends_here, kept, f0)?;
@@ -188,6 +190,7 @@ impl<M: Stages> Integrator for Stepper<M> {
             let s = Trial { t0: *t, h, t1, y0: y };
             let mut w = Work { opts: &self.opts, last: &self.span, stats: &mut self.book.stats };
             match self.m.attempt(sys, &s, &mut w)? {
+                // Complete the step, size the next one, keep the span, move on.
                 Attempt::Accept(err) => {
                     self.m.accept(sys, &s, &mut self.book.stats)?;
                     self.control.accepted(err, h, lands, M::HOLD);
