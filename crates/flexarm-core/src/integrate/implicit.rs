@@ -329,7 +329,7 @@ impl Stages for Sdirk {
         Ok(())
     }
 
-    fn dense(&self, th: f64, h: f64, out: &mut [f64]) {
+    fn interpolate(&self, th: f64, h: f64, out: &mut [f64]) {
         self.dense.eval(th, h, out)
     }
 }

@@ -214,7 +214,7 @@ impl Stages for Dopri5 {
         Ok(())
     }
 
-    fn dense(&self, th: f64, _h: f64, out: &mut [f64]) {
+    fn interpolate(&self, th: f64, _h: f64, out: &mut [f64]) {
         let n = self.n;
         let r = &self.rcont;
         let th1 = 1.0 - th;

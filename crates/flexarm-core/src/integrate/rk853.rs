@@ -376,7 +376,7 @@ impl Stages for Dop853 {
         Ok(())
     }
 
-    fn dense(&self, s: f64, _h: f64, out: &mut [f64]) {
+    fn interpolate(&self, s: f64, _h: f64, out: &mut [f64]) {
         let n = self.n;
         let c = &self.cont;
         let s1 = 1.0 - s;

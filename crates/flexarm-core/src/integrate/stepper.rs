@@ -130,7 +130,7 @@ pub(crate) trait Stages: Clone + std::fmt::Debug {
 
     /// The dense output of the last accepted step at the fraction `th` of its
     /// length `h` (s). No checks.
-    fn dense(&self, th: f64, h: f64, out: &mut [f64]);
+    fn interpolate(&self, th: f64, h: f64, out: &mut [f64]);
 
     /// The store of the first stage, for [`Integrator::reset_at_end`]; `None` for a
     /// method that cannot start from a derivative handed over (it resets).
@@ -223,7 +223,7 @@ impl<M: Stages> Integrator for Stepper<M> {
 
     fn try_interpolate(&self, t: f64, out: &mut [f64]) -> Result<(), IntegrateError> {
         self.span.check(t, out.len(), self.book.n)?;
-        self.m.dense(self.span.theta(t), self.span.h(), out);
+        self.m.interpolate(self.span.theta(t), self.span.h(), out);
         Ok(())
     }
 

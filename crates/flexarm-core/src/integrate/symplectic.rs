@@ -273,7 +273,7 @@ impl Stages for Gauss2 {
         Ok(())
     }
 
-    fn dense(&self, th: f64, h: f64, out: &mut [f64]) {
+    fn interpolate(&self, th: f64, h: f64, out: &mut [f64]) {
         self.dense.eval(th, h, out)
     }
 }
