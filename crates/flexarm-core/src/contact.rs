@@ -40,7 +40,7 @@
 //!   `[G; T] M^-1 [G; T]^T [mu_n; mu_t] = -[b_n; b_t]`; `F_t = mu_t`;
 //! - compliant: `F_t = -mu_k F_n v_s / sqrt(v_s^2 + v_reg^2)`.
 
-use crate::constraint::{Gap, Shape, Surface};
+use crate::constraint::{Gap, Surface};
 use crate::error::Error;
 use crate::linalg::dot;
 use crate::model::{Data, Model};
@@ -299,14 +299,9 @@ pub fn tangent_terms_into(
     }
     let vn = n[0] * vt[0] + n[1] * vt[1];
     let vs = t[0] * vt[0] + t[1] * vt[1];
-    // Curvature terms: on a circle n_dot = t v_s / r and t_dot = -n v_s / r.
-    let (hess_n, hess_t) = match surface.shape {
-        Shape::Circle { radius, .. } => {
-            let r = phi + radius;
-            (vs * vs / r, -vn * vs / r)
-        }
-        Shape::Line { .. } => (0.0, 0.0),
-    };
+    // Curvature terms: n_dot = t v_s / rho and t_dot = -n v_s / rho, rho the radius
+    // of the level set through the tip (|x - c| on a circle; zero terms on a line).
+    let (hess_n, hess_t) = surface.curvature_terms(tip, phi, vn, vs);
     TangentTerms {
         gap: Gap { g: s * phi, g_dot: s * vn, kappa: s * (hess_n + n[0] * bias[0] + n[1] * bias[1]), tangent_speed: vs },
         kappa_t: t[0] * bias[0] + t[1] * bias[1] + hess_t,
@@ -549,7 +544,7 @@ pub fn stick_impact(model: &Model, data: &mut Data, surface: &Surface, work: &mu
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::constraint::Side;
+    use crate::constraint::{Shape, Side};
     use crate::model::ArmParams;
 
     fn surfaces() -> [Surface; 3] {

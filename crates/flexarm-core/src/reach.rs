@@ -9,7 +9,7 @@
 //! is therefore accepted only if its elbow angle keeps [`SINGULAR_ELBOW_MARGIN`]
 //! from both ends.
 
-use crate::constraint::{Shape, Surface};
+use crate::constraint::Surface;
 use crate::error::Error;
 use std::f64::consts::PI;
 
@@ -70,13 +70,7 @@ pub fn elbow_angle_on_circle(l1: f64, l2: f64, radius: f64) -> Result<f64, Error
 /// radius R about c spans `| |c| - R | ..= |c| + R`, a line at distance `delta =
 /// |n . p0|` spans `delta ..` (far = inf).
 pub fn surface_distances(surface: &Surface) -> (f64, f64) {
-    match surface.shape {
-        Shape::Circle { center, radius } => {
-            let c = center[0].hypot(center[1]);
-            ((c - radius).abs(), c + radius)
-        }
-        Shape::Line { point, normal } => ((normal[0] * point[0] + normal[1] * point[1]).abs(), f64::INFINITY),
-    }
+    surface.distance_range([0.0, 0.0])
 }
 
 /// Whether the undeformed tip can reach `surface` with the elbow away from
@@ -123,7 +117,7 @@ mod tests {
 
     #[test]
     fn a_surface_is_reachable_where_its_distances_meet_the_usable_band() {
-        use crate::constraint::Side;
+        use crate::constraint::{Shape, Side};
         let (l1, l2) = (0.5, 0.5);
         let line = |x: f64| Surface { shape: Shape::Line { point: [x, 0.3], normal: [1.0, 0.0] }, side: Side::Inside };
         // The wall X = 0.7 m: distances 0.7 .. inf meet the band up to ~1 m.

@@ -37,9 +37,18 @@
 //! `{F, G} = sum_i dF/da_i dG/dp_i - dF/dp_i dG/da_i`, so that `F_dot = {F, H}`.
 
 mod brackets;
+mod circle;
 mod joint;
+mod line;
+mod shape;
 mod surface;
 
 pub use brackets::{bracket, BracketWork, Brackets};
+pub use circle::Circle;
 pub use joint::{CentredCircle, ElbowOnSurface, GapTerms, JointConstraint};
+pub use line::{clip_to_window, segment_within, Line};
+pub use shape::{Drawing, Parameter, Region, ShapeParameters, SurfaceShape};
 pub use surface::{Gap, Shape, Side, Surface};
+
+#[cfg(test)]
+mod tests;

@@ -1,7 +1,8 @@
 //! The surface interface: a shape and its free side, the gap of the tip and its
 //! derivatives on every shape.
 
-use super::CentredCircle;
+use super::shape::{Drawing, Region, ShapeParameters, SurfaceShape};
+use super::{CentredCircle, Circle, Line};
 use crate::model::Model;
 
 /// Which side of the surface is free.
@@ -24,24 +25,136 @@ impl Side {
     }
 }
 
-/// The geometry of a surface, without its free side.
+/// The geometry of a surface, without its free side: a shipped shape (its
+/// parameters in the variant, its geometry in `circle.rs`, `line.rs`). Every caller
+/// asks the shape through its [`SurfaceShape`] methods (or [`Surface`]'s); the one
+/// `match` on it is the dispatch below.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Shape {
     /// A circle of `radius` (m) about `center` (m, base frame); its outward normal
-    /// points away from the centre.
+    /// points away from the centre ([`Circle`]).
     Circle {
         /// Centre, m.
         center: [f64; 2],
         /// Radius, m (> 0).
         radius: f64,
     },
-    /// The straight line through `point` (m) with the unit outward normal `normal`.
+    /// The straight line through `point` (m) with the unit outward normal `normal`
+    /// ([`Line`]).
     Line {
         /// A point of the line, m.
         point: [f64; 2],
         /// Unit normal, the outward direction.
         normal: [f64; 2],
     },
+}
+
+impl From<Circle> for Shape {
+    fn from(c: Circle) -> Self {
+        Shape::Circle { center: c.center, radius: c.radius }
+    }
+}
+
+impl From<Line> for Shape {
+    fn from(l: Line) -> Self {
+        Shape::Line { point: l.point, normal: l.normal }
+    }
+}
+
+/// `$body` with `$s` bound to a reference to the shape's geometry: a [`Circle`] or
+/// a [`Line`] (static dispatch, inlined: the shipped shapes' arithmetic as written
+/// in their files). A generic function of
+/// `S: SurfaceShape + ?Sized` called in `$body` is compiled once per shipped shape,
+/// so that a hot path matches on the shape once, not at every call.
+macro_rules! dispatch {
+    ($shape:expr, $s:ident => $body:expr) => {
+        match $shape {
+            Shape::Circle { center, radius } => {
+                let $s = &Circle { center, radius };
+                $body
+            }
+            Shape::Line { point, normal } => {
+                let $s = &Line { point, normal };
+                $body
+            }
+        }
+    };
+}
+
+/// The dispatch: every method forwards to the shape's own (none of the provided
+/// forms runs on a shape that overrides it).
+impl SurfaceShape for Shape {
+    #[inline]
+    fn level_set(&self, p: [f64; 2]) -> (f64, [f64; 2]) {
+        dispatch!(*self, s => s.level_set(p))
+    }
+    #[inline]
+    fn curvature_at(&self, p: [f64; 2]) -> f64 {
+        dispatch!(*self, s => s.curvature_at(p))
+    }
+    #[inline]
+    fn arc_length(&self, p: [f64; 2]) -> f64 {
+        dispatch!(*self, s => s.arc_length(p))
+    }
+    #[inline]
+    fn point_at(&self, arc: f64) -> [f64; 2] {
+        dispatch!(*self, s => s.point_at(arc))
+    }
+    fn describe(&self) -> String {
+        dispatch!(*self, s => s.describe())
+    }
+    fn parameters(&self) -> ShapeParameters {
+        dispatch!(*self, s => s.parameters())
+    }
+    fn shifted(&self, e: f64) -> Shape {
+        dispatch!(*self, s => s.shifted(e))
+    }
+    #[inline]
+    fn perimeter(&self) -> Option<f64> {
+        dispatch!(*self, s => s.perimeter())
+    }
+    #[inline]
+    fn level_radius(&self, p: [f64; 2]) -> f64 {
+        dispatch!(*self, s => s.level_radius(p))
+    }
+    #[inline]
+    fn level_radius_at(&self, p: [f64; 2], phi: f64) -> f64 {
+        dispatch!(*self, s => s.level_radius_at(p, phi))
+    }
+    #[inline]
+    fn curvature_terms(&self, p: [f64; 2], phi: f64, vn: f64, vs: f64) -> (f64, f64) {
+        dispatch!(*self, s => s.curvature_terms(p, phi, vn, vs))
+    }
+    #[inline]
+    fn normal_curvature_term(&self, p: [f64; 2], vs: f64) -> f64 {
+        dispatch!(*self, s => s.normal_curvature_term(p, vs))
+    }
+    #[inline]
+    fn follower_acceleration(&self, p: [f64; 2], rate: f64) -> [f64; 2] {
+        dispatch!(*self, s => s.follower_acceleration(p, rate))
+    }
+    #[inline]
+    fn arc_difference(&self, s1: f64, s0: f64) -> f64 {
+        dispatch!(*self, s => s.arc_difference(s1, s0))
+    }
+    fn distance_range(&self, from: [f64; 2]) -> (f64, f64) {
+        dispatch!(*self, s => s.distance_range(from))
+    }
+    fn arc_range_within(&self, from: [f64; 2], radius: f64) -> (f64, f64) {
+        dispatch!(*self, s => s.arc_range_within(from, radius))
+    }
+    fn drawing(&self, region: &Region, vertices: usize) -> Drawing {
+        dispatch!(*self, s => s.drawing(region, vertices))
+    }
+    fn free_side(&self, cmp: &str) -> String {
+        dispatch!(*self, s => s.free_side(cmp))
+    }
+    fn label(&self) -> String {
+        dispatch!(*self, s => s.label())
+    }
+    fn radius(&self) -> Option<f64> {
+        dispatch!(*self, s => s.radius())
+    }
 }
 
 /// A surface: a shape and its free side.
@@ -69,6 +182,11 @@ pub struct Gap {
 }
 
 impl Surface {
+    /// The surface of `shape` free on `side`.
+    pub fn new(shape: impl Into<Shape>, side: Side) -> Self {
+        Self { shape: shape.into(), side }
+    }
+
     /// The circle of `radius` about joint 1 (the paper's surface).
     pub fn centred_circle(radius: f64, side: Side) -> Self {
         Self { shape: Shape::Circle { center: [0.0, 0.0], radius }, side }
@@ -83,38 +201,36 @@ impl Surface {
         }
     }
 
-    /// This surface moved by `e` (m) along its outward normal: a circle's radius
-    /// grows by `e`, a line's point moves by `e n`. The surface a controller
-    /// believes in when the real one is off by `e` (`controller.surface_error`);
-    /// `shifted(0.0)` is the surface itself, to the bit.
+    /// This surface moved by `e` (m) along its outward normal
+    /// ([`SurfaceShape::shifted`]: a circle's radius grows by `e`, a line's point
+    /// moves by `e n`). The surface a controller believes in when the real one is
+    /// off by `e` (`controller.surface_error`); `shifted(0.0)` is the surface
+    /// itself, to the bit.
     pub fn shifted(&self, e: f64) -> Surface {
-        let shape = match self.shape {
-            Shape::Circle { center, radius } => Shape::Circle { center, radius: radius + e },
-            Shape::Line { point, normal } => Shape::Line { point: [point[0] + e * normal[0], point[1] + e * normal[1]], normal },
-        };
-        Surface { shape, side: self.side }
+        if e == 0.0 {
+            return *self;
+        }
+        Surface { shape: self.shape.shifted(e), side: self.side }
     }
 
     /// `phi` of the shape at the point `p` (m: outward signed distance) and its
     /// unit gradient (the outward normal at the foot of `p`).
     #[inline]
     pub fn outward_distance(&self, p: [f64; 2]) -> (f64, [f64; 2]) {
-        match self.shape {
-            Shape::Circle { center, radius } => {
-                let (dx, dy) = (p[0] - center[0], p[1] - center[1]);
-                let r = dx.hypot(dy);
-                // At the centre every direction is a normal; pick +X.
-                let n = if r > 0.0 { [dx / r, dy / r] } else { [1.0, 0.0] };
-                (r - radius, n)
-            }
-            Shape::Line { point, normal } => (normal[0] * (p[0] - point[0]) + normal[1] * (p[1] - point[1]), normal),
-        }
+        self.shape.level_set(p)
     }
 
     /// The signed distance of the point `p` from the surface, m: >= 0 on the free side.
     #[inline]
     pub fn distance(&self, p: [f64; 2]) -> f64 {
         self.side.sign() * self.outward_distance(p).0
+    }
+
+    /// The foot of `p` on the surface, m: `p - phi(p) n`.
+    #[inline]
+    pub fn foot(&self, p: [f64; 2]) -> [f64; 2] {
+        let (phi, n) = self.outward_distance(p);
+        [p[0] - phi * n[0], p[1] - phi * n[1]]
     }
 
     /// The frame at the foot of `p` on the surface: the unit normal into the free
@@ -130,49 +246,106 @@ impl Surface {
     /// p0)`, for a circle `R` times the angle of `p - c` from +X, in (-pi R, pi R].
     #[inline]
     pub fn arc_length(&self, p: [f64; 2]) -> f64 {
-        match self.shape {
-            Shape::Circle { center, radius } => radius * (p[1] - center[1]).atan2(p[0] - center[0]),
-            Shape::Line { point, normal } => -normal[1] * (p[0] - point[0]) + normal[0] * (p[1] - point[1]),
-        }
+        self.shape.arc_length(p)
     }
 
     /// The point of the surface at arc length `s` (m), the inverse of
     /// [`Surface::arc_length`] on the surface.
     #[inline]
     pub fn point_at(&self, s: f64) -> [f64; 2] {
-        match self.shape {
-            Shape::Circle { center, radius } => {
-                let (sn, cs) = (s / radius).sin_cos();
-                [center[0] + radius * cs, center[1] + radius * sn]
-            }
-            Shape::Line { point, normal } => [point[0] - s * normal[1], point[1] + s * normal[0]],
-        }
+        self.shape.point_at(s)
     }
 
     /// The arc-length difference `s1 - s0` (m) the shortest way round: wrapped to
     /// (-pi R, pi R] on a circle, plain on a line.
     #[inline]
     pub fn arc_difference(&self, s1: f64, s0: f64) -> f64 {
-        match self.shape {
-            Shape::Circle { radius, .. } => {
-                let period = 2.0 * std::f64::consts::PI * radius;
-                let x = (s1 - s0).rem_euclid(period);
-                if x > 0.5 * period {
-                    x - period
-                } else {
-                    x
-                }
-            }
-            Shape::Line { .. } => s1 - s0,
-        }
+        self.shape.arc_difference(s1, s0)
     }
 
-    /// Curvature of the shape, 1/m (1/R for a circle, 0 for a line).
+    /// The length of a closed surface (2 pi R on a circle), m; `None` on an open one.
+    #[inline]
+    pub fn perimeter(&self) -> Option<f64> {
+        self.shape.perimeter()
+    }
+
+    /// Curvature of the shape, 1/m (1/R for a circle, 0 for a line): the curvature
+    /// at arc length 0 on a shape whose curvature varies.
+    #[deprecated(note = "the curvature of a general shape varies: use `Surface::curvature_at`")]
     pub fn curvature(&self) -> f64 {
-        match self.shape {
-            Shape::Circle { radius, .. } => 1.0 / radius,
-            Shape::Line { .. } => 0.0,
-        }
+        self.curvature_at(self.point_at(0.0))
+    }
+
+    /// The signed curvature at the foot of `p`, 1/m (1/R on a circle, 0 on a line;
+    /// [`SurfaceShape::curvature_at`]).
+    #[inline]
+    pub fn curvature_at(&self, p: [f64; 2]) -> f64 {
+        self.shape.curvature_at(p)
+    }
+
+    /// The curvature terms of a point at `p` (outward distance `phi`) moving with a
+    /// velocity of components `vn` along the outward normal and `vs` along the
+    /// tangent: `(v^T Hess(phi) v, (dt/dt) . v)`, m/s^2 (zero on a line;
+    /// [`SurfaceShape::curvature_terms`]). Without the side's sign.
+    #[inline]
+    pub fn curvature_terms(&self, p: [f64; 2], phi: f64, vn: f64, vs: f64) -> (f64, f64) {
+        self.shape.curvature_terms(p, phi, vn, vs)
+    }
+
+    /// `v^T Hess(phi) v` at `p` for a velocity of tangential component `vs`, m/s^2:
+    /// `vs^2 / |p - c|` on a circle, 0 on a line ([`SurfaceShape::normal_curvature_term`]).
+    /// Without the side's sign.
+    #[inline]
+    pub fn normal_curvature_term(&self, p: [f64; 2], vs: f64) -> f64 {
+        self.shape.normal_curvature_term(p, vs)
+    }
+
+    /// The acceleration (m/s^2) of the point at `p` that keeps its distance from the
+    /// surface while its foot slides along it at the arc rate `rate` (m/s)
+    /// ([`SurfaceShape::follower_acceleration`]).
+    #[inline]
+    pub fn follower_acceleration(&self, p: [f64; 2], rate: f64) -> [f64; 2] {
+        self.shape.follower_acceleration(p, rate)
+    }
+
+    /// Distances of the surface's points from `from`, `(near, far)`, m (far = +inf
+    /// on an open shape; [`SurfaceShape::distance_range`]).
+    pub fn distance_range(&self, from: [f64; 2]) -> (f64, f64) {
+        self.shape.distance_range(from)
+    }
+
+    /// The arc-length interval (m) of the part of the surface within `radius` of
+    /// `from` (a closed shape whole; [`SurfaceShape::arc_range_within`]).
+    pub fn arc_range_within(&self, from: [f64; 2], radius: f64) -> (f64, f64) {
+        self.shape.arc_range_within(from, radius)
+    }
+
+    /// The surface drawn within `region` with about `vertices` vertices (a circle
+    /// whole, as a line loop; a line as a segment; [`SurfaceShape::drawing`]).
+    pub fn drawing(&self, region: &Region, vertices: usize) -> Drawing {
+        self.shape.drawing(region, vertices)
+    }
+
+    /// A closed surface drawn whole with `vertices` vertices (a line loop), `None`
+    /// for an open one (which a plot draws within its window, [`Surface::drawing`]).
+    pub fn outline(&self, vertices: usize) -> Option<Drawing> {
+        self.perimeter().map(|_| self.drawing(&Region::Reach { radius: f64::INFINITY, min_half: 0.0 }, vertices))
+    }
+
+    /// A short label for plots' legends: "surface, R = 0.5 m", "surface (line)".
+    pub fn label(&self) -> String {
+        self.shape.label()
+    }
+
+    /// The shape's name and parameters by their scenario keys (`flexarm check --json`).
+    pub fn parameters(&self) -> ShapeParameters {
+        self.shape.parameters()
+    }
+
+    /// The radius of a circle; `None` on other shapes (then the log has no
+    /// `radius_error`).
+    pub fn radius(&self) -> Option<f64> {
+        self.shape.radius()
     }
 
     /// The gap `g(a)` (m): the signed distance of the tip from the surface.
@@ -186,31 +359,11 @@ impl Surface {
     /// The gap and its derivatives at `(a, v)` by the general path, for every
     /// shape: `G = s grad(phi)^T J` into `g_a` (length d), with the tip Jacobian `J`
     /// into `jac` (2 x d). `kappa = s (v_tip^T Hess(phi) v_tip + grad(phi) . J_dot v)`
-    /// with `Hess(phi) = (I - n n^T) / |x - c|` on a circle and zero on a line.
-    /// Allocates nothing.
+    /// with `Hess(phi) = t t^T / rho` ([`SurfaceShape::curvature_terms`]: `(I - n
+    /// n^T) / |x - c|` on a circle, zero on a line). Allocates nothing.
     pub fn gap_terms_general_into(&self, model: &Model, a: &[f64], v: &[f64], jac: &mut [f64], g_a: &mut [f64]) -> Gap {
-        let d = model.dof();
-        let (tip, bias) = model.tip_terms_into(a, v, jac);
-        let (phi, n) = self.outward_distance(tip);
-        let s = self.side.sign();
-        let mut vt = [0.0; 2];
-        for i in 0..d {
-            g_a[i] = s * (n[0] * jac[i] + n[1] * jac[d + i]);
-            vt[0] += jac[i] * v[i];
-            vt[1] += jac[d + i] * v[i];
-        }
-        let vn = n[0] * vt[0] + n[1] * vt[1];
-        let vs = -n[1] * vt[0] + n[0] * vt[1];
-        let hess = match self.shape {
-            Shape::Circle { radius, .. } => vs * vs / (phi + radius),
-            Shape::Line { .. } => 0.0,
-        };
-        Gap {
-            g: s * phi,
-            g_dot: s * vn,
-            kappa: s * (hess + n[0] * bias[0] + n[1] * bias[1]),
-            tangent_speed: vs,
-        }
+        // One match for the whole path (the shape's terms inlined in each arm).
+        dispatch!(self.shape, shape => general_gap_terms(shape, self.side, model, a, v, jac, g_a))
     }
 
     /// [`Surface::gap_terms_general_into`], through the fast path of
@@ -247,12 +400,9 @@ impl Surface {
         }
     }
 
-    /// Radius error `|tip - c| - R` (m) on a circle; `None` on a line.
+    /// Radius error `|tip - c| - R` (m) on a circle; `None` on other shapes.
     pub fn radius_error(&self, model: &Model, a: &[f64]) -> Option<f64> {
-        match self.shape {
-            Shape::Circle { .. } => Some(self.outward_distance(model.tip_position(a)).0),
-            Shape::Line { .. } => None,
-        }
+        self.radius().map(|_| self.outward_distance(model.tip_position(a)).0)
     }
 
     /// The free side as an inequality on the tip, e.g. `|tip| >= 0.5 m` or
@@ -262,13 +412,7 @@ impl Surface {
             Side::Outside => ">=",
             Side::Inside => "<=",
         };
-        match self.shape {
-            Shape::Circle { center: [x, y], radius } if x == 0.0 && y == 0.0 => format!("|tip| {cmp} {radius} m"),
-            Shape::Circle { center, radius } => format!("|tip - ({}, {})| {cmp} {radius} m", center[0], center[1]),
-            Shape::Line { point, normal } => {
-                format!("(tip - ({}, {})) . ({:.6}, {:.6}) {cmp} 0", point[0], point[1], normal[0], normal[1])
-            }
-        }
+        self.shape.free_side(cmp)
     }
 
     /// What `flexarm check` and the docs say the surface is, in words.
@@ -277,44 +421,32 @@ impl Surface {
             Side::Outside => "outside",
             Side::Inside => "inside",
         };
-        match self.shape {
-            Shape::Circle { center, radius } => {
-                format!("circle of radius {radius} m about ({}, {}) m, free side {side}", center[0], center[1])
-            }
-            Shape::Line { point, normal } => format!(
-                "line through ({}, {}) m with outward normal ({:.6}, {:.6}), free side {side}",
-                point[0], point[1], normal[0], normal[1]
-            ),
-        }
+        format!("{}, free side {side}", self.shape.describe())
     }
+}
+
+/// [`Surface::gap_terms_general_into`] for one shape (compiled for each shipped
+/// shape).
+#[inline(always)]
+fn general_gap_terms<S: SurfaceShape + ?Sized>(shape: &S, side: Side, model: &Model, a: &[f64], v: &[f64], jac: &mut [f64], g_a: &mut [f64]) -> Gap {
+    let d = model.dof();
+    let (tip, bias) = model.tip_terms_into(a, v, jac);
+    let (phi, n) = shape.level_set(tip);
+    let s = side.sign();
+    let mut vt = [0.0; 2];
+    for i in 0..d {
+        g_a[i] = s * (n[0] * jac[i] + n[1] * jac[d + i]);
+        vt[0] += jac[i] * v[i];
+        vt[1] += jac[d + i] * v[i];
+    }
+    let vn = n[0] * vt[0] + n[1] * vt[1];
+    let vs = -n[1] * vt[0] + n[0] * vt[1];
+    let (hess, _) = shape.curvature_terms(tip, phi, vn, vs);
+    Gap { g: s * phi, g_dot: s * vn, kappa: s * (hess + n[0] * bias[0] + n[1] * bias[1]), tangent_speed: vs }
 }
 
 impl From<CentredCircle> for Surface {
     fn from(c: CentredCircle) -> Self {
         Surface::centred_circle(c.radius, c.side)
-    }
-}
-
-#[cfg(test)]
-mod shifted_tests {
-    use super::*;
-
-    #[test]
-    fn shifted_surface_moves_every_point_by_e_along_the_outward_normal() {
-        let circle = Surface { shape: Shape::Circle { center: [0.1, -0.2], radius: 0.5 }, side: Side::Outside };
-        let line = Surface { shape: Shape::Line { point: [0.7, 0.0], normal: [0.6, 0.8] }, side: Side::Inside };
-        for surface in [circle, line] {
-            assert_eq!(surface.shifted(0.0), surface);
-            let e = 5e-3;
-            let moved = surface.shifted(e);
-            // A point's outward distance from the moved surface is e less, and the
-            // foot's normal is the same.
-            for p in [[0.9, 0.3], [0.2, 0.6], [-0.4, -0.1]] {
-                let (d0, n0) = surface.outward_distance(p);
-                let (d1, n1) = moved.outward_distance(p);
-                assert!((d0 - d1 - e).abs() < 1e-15, "{d0} {d1}");
-                assert!((n0[0] - n1[0]).abs() < 1e-15 && (n0[1] - n1[1]).abs() < 1e-15);
-            }
-        }
     }
 }

@@ -161,7 +161,7 @@ impl RealisableSurface {
         let (n, tan) = self.surface.frame(p);
         // A point at distance `margin` behind a curve moves at (1 - s kappa margin)
         // times the foot's speed (kappa: the outward curvature).
-        let scale = self.arc_rate * (1.0 - self.surface.side.sign() * self.surface.curvature() * margin);
+        let scale = self.arc_rate * (1.0 - self.surface.side.sign() * self.surface.curvature_at(p) * margin);
         ([p[0] - margin * n[0], p[1] - margin * n[1]], [scale * tan[0], scale * tan[1]])
     }
 
@@ -209,10 +209,7 @@ impl RealisableSurface {
         }
         let bias = model.tip_bias_acceleration(a, &self.v_joint);
         // kappa = s (v_tip^T Hess(phi) v_tip + n . J_dot v); the tip slides at `rate`.
-        let hess = match self.surface.shape {
-            crate::constraint::Shape::Circle { radius, .. } => self.arc_rate * self.arc_rate / (phi + radius),
-            crate::constraint::Shape::Line { .. } => 0.0,
-        };
+        let (hess, _) = self.surface.curvature_terms(tip, phi, 0.0, self.arc_rate);
         SurfaceTerms {
             gap: s * phi,
             g_theta,

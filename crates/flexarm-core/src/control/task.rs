@@ -8,7 +8,7 @@
 
 use super::{lambda_in_form, ControlPhase, LambdaForm};
 use crate::beam::MAX_MODES;
-use crate::constraint::{CentredCircle, JointConstraint, Shape, Surface};
+use crate::constraint::{CentredCircle, JointConstraint, Surface};
 use crate::linalg::{cholesky_in_place, cholesky_solve_in_place};
 use crate::model::Model;
 
@@ -363,11 +363,7 @@ impl Task {
     #[inline]
     pub fn normal_curvature_term(&self, ts: &TaskState) -> f64 {
         let vt = dot(ts.t, ts.r_dot);
-        match self.surface.shape {
-            _ if self.constraint.is_some() => self.surface.side.sign() * vt * vt / ts.r[0].hypot(ts.r[1]),
-            Shape::Circle { center, .. } => self.surface.side.sign() * vt * vt / (ts.r[0] - center[0]).hypot(ts.r[1] - center[1]),
-            Shape::Line { .. } => 0.0,
-        }
+        self.surface.side.sign() * self.surface.normal_curvature_term(ts.r, vt)
     }
 
     /// The depth (m) the approach aims past the surface: `approach_margin`.
@@ -395,7 +391,7 @@ impl Task {
         // dp/ds = t (1 - depth s kappa): the moved point of a circle runs on a
         // circle of radius R - s depth.
         let (_, tv) = self.surface.frame(p);
-        let scale = 1.0 - depth * self.surface.side.sign() * self.surface.curvature();
+        let scale = 1.0 - depth * self.surface.side.sign() * self.surface.curvature_at(p);
         let p_dot = [tv[0] * scale * self.config.arc_rate, tv[1] * scale * self.config.arc_rate];
         let (_, jac) = rigid_tip_jacobian(model, theta);
         let theta_dot = j_solve(&jac, p_dot).unwrap_or([0.0; 2]);
@@ -407,20 +403,8 @@ impl Task {
     /// `-v^2 / rho` towards the centre, `rho = R - s depth` and `v = arc_rate rho /
     /// R` its radius and speed (every surface but the circle about joint 1).
     pub fn reference_acceleration(&self, t: f64, depth: f64) -> [f64; 2] {
-        match self.surface.shape {
-            Shape::Circle { center, radius } => {
-                let p = Self::point_on(&self.surface, self.arc_desired(t), depth);
-                let (dx, dy) = (p[0] - center[0], p[1] - center[1]);
-                let rho = dx.hypot(dy);
-                let v = self.config.arc_rate * rho / radius;
-                if rho > 0.0 {
-                    [-v * v * dx / (rho * rho), -v * v * dy / (rho * rho)]
-                } else {
-                    [0.0; 2]
-                }
-            }
-            Shape::Line { .. } => [0.0; 2],
-        }
+        let p = Self::point_on(&self.surface, self.arc_desired(t), depth);
+        self.surface.follower_acceleration(p, self.config.arc_rate)
     }
 
     /// The shared approach law: the realisable law's approach on the rigid model
