@@ -39,7 +39,7 @@
 //! The metadata record `scenario` holds the scenario text; the scenario file is also
 //! an attachment. The summary section and its indexes are the mcap writer's default.
 
-use flexarm_core::constraint::{Shape, Surface};
+use flexarm_core::constraint::{Region, Surface};
 use flexarm_core::sim::Log;
 use flexarm_core::{Model, Scenario};
 use flexarm_log::proto;
@@ -399,7 +399,7 @@ impl<W: Write + Seek> LogWriter<W> {
         let scene_every = (log_rate / SCENE_RATE_HZ).round().max(1.0) as usize;
         let surface_every = (log_rate * SURFACE_PERIOD_S).round().max(1.0) as usize;
         let surface = surface.surface();
-        let circle = matches!(surface.map(|s| s.shape), Some(Shape::Circle { .. }));
+        let circle = surface.is_some_and(|s| s.radius().is_some());
         let reach = model.params.link1.length + model.params.link2.length;
         let (surface_points, surface_kind) = match surface {
             None => (Vec::new(), 0),
@@ -812,35 +812,9 @@ fn proto_scene(id: &str, kind: u8, points: Vec<fox::Point3>, (thickness, [r, g, 
 /// side of the foot of joint 1 (line strip of two points, kind 0), so that it spans
 /// every point the tip can touch.
 fn surface_drawing(surface: &Surface, reach: f64) -> (Vec<Point3>, u8) {
-    match surface.shape {
-        Shape::Circle { center, radius } => {
-            let points = (0..CIRCLE_POINTS)
-                .map(|k| {
-                    let phi = std::f64::consts::TAU * k as f64 / CIRCLE_POINTS as f64;
-                    Point3 { x: center[0] + radius * phi.cos(), y: center[1] + radius * phi.sin(), z: 0.0 }
-                })
-                .collect();
-            (points, 1)
-        }
-        Shape::Line { point, normal } => {
-            let (a, b) = line_segment(point, normal, 1.2 * reach, 0.2 * reach);
-            (vec![Point3 { x: a[0], y: a[1], z: 0.0 }, Point3 { x: b[0], y: b[1], z: 0.0 }], 0)
-        }
-    }
-}
-
-/// The ends of the segment of the line through `point` with unit normal `normal`
-/// that lies within `radius` (m) of the origin, at least `min_half` (m) either side
-/// of the foot of the origin on the line.
-pub fn line_segment(point: [f64; 2], normal: [f64; 2], radius: f64, min_half: f64) -> ([f64; 2], [f64; 2]) {
-    let d = normal[0] * point[0] + normal[1] * point[1];
-    let foot = [d * normal[0], d * normal[1]];
-    let tangent = [-normal[1], normal[0]];
-    let half = (radius * radius - d * d).max(0.0).sqrt().max(min_half);
-    (
-        [foot[0] - half * tangent[0], foot[1] - half * tangent[1]],
-        [foot[0] + half * tangent[0], foot[1] + half * tangent[1]],
-    )
+    let drawing = surface.drawing(&Region::Reach { radius: 1.2 * reach, min_half: 0.2 * reach }, CIRCLE_POINTS);
+    let points = drawing.points.iter().map(|p| Point3 { x: p[0], y: p[1], z: 0.0 }).collect();
+    (points, if drawing.closed { 1 } else { 0 })
 }
 
 /// `{"type": "array", "items": number, exactly len}` with a description.
@@ -1048,19 +1022,6 @@ mod tests {
         assert_eq!(log_time_ns(5.0), 5_000_000_000);
         assert_eq!(log_time_ns(-1.0), 0);
         assert_eq!(log_time_ns(f64::NAN), 0);
-    }
-
-    #[test]
-    fn a_line_is_drawn_across_the_reach() {
-        // The wall X = 0.7 m, reach 1 m: the segment within 1.2 m of joint 1.
-        let (a, b) = line_segment([0.7, 0.3], [1.0, 0.0], 1.2, 0.2);
-        let half = (1.2f64 * 1.2 - 0.7 * 0.7).sqrt();
-        assert_eq!((a[0], b[0]), (0.7, 0.7));
-        assert!((a[1] + half).abs() < 1e-12 && (b[1] - half).abs() < 1e-12, "{a:?} {b:?}");
-        // A line beyond the radius still gets the minimum half-length.
-        let (a, b) = line_segment([0.0, 2.0], [0.0, -1.0], 1.0, 0.2);
-        assert!((a[1] - 2.0).abs() < 1e-12 && (b[1] - 2.0).abs() < 1e-12);
-        assert!(((a[0] - b[0]).abs() - 0.4).abs() < 1e-12);
     }
 
     #[test]

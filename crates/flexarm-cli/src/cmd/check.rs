@@ -23,7 +23,7 @@
 
 use crate::error::CliError;
 use crate::output::{self, num, vector, Report};
-use flexarm_core::constraint::{Shape, Surface};
+use flexarm_core::constraint::Surface;
 use flexarm_core::model::Data;
 use flexarm_core::reach;
 use flexarm_core::{Model, Scenario};
@@ -216,17 +216,9 @@ fn runs(samples: &[(f64, bool)]) -> Vec<[f64; 2]> {
 }
 
 /// Sample points of `surface` (arc length, point), [`SAMPLES`] of them: a circle all
-/// round, a line over the part within `far` (m) of joint 1.
+/// round, a line over the part within `far` (m) of joint 1 (`Surface::arc_range_within`).
 fn surface_samples(surface: &Surface, far: f64) -> Vec<(f64, [f64; 2])> {
-    let (from, to) = match surface.shape {
-        Shape::Circle { radius, .. } => (-PI * radius, PI * radius),
-        Shape::Line { point, normal } => {
-            let d = normal[0] * point[0] + normal[1] * point[1];
-            let foot = surface.arc_length([d * normal[0], d * normal[1]]);
-            let half = (far * far - d * d).max(0.0).sqrt();
-            (foot - half, foot + half)
-        }
-    };
+    let (from, to) = surface.arc_range_within([0.0, 0.0], far);
     (0..SAMPLES)
         .map(|k| {
             let s = from + (to - from) * k as f64 / (SAMPLES - 1) as f64;
@@ -441,18 +433,15 @@ fn surface_report(
     }
 
     let (lo_reach, hi_reach) = reach::reach(l1, l2);
-    let (shape, radius, center, point, normal) = match surface.shape {
-        Shape::Circle { center, radius } => ("circle", Some(radius), Some(center), None, None),
-        Shape::Line { point, normal } => ("line", None, None, Some(point), Some(normal)),
-    };
+    let parameters = surface.parameters();
     Ok(SurfaceReport {
-        shape,
+        shape: parameters.shape,
         description: surface.describe(),
         free_side: surface.free_side(),
-        radius_m: radius,
-        center_m: center,
-        point_m: point,
-        normal,
+        radius_m: parameters.number("radius"),
+        center_m: parameters.vector("center"),
+        point_m: parameters.vector("point"),
+        normal: parameters.vector("normal"),
         side: sf.side.clone(),
         reach_min_m: lo_reach,
         reach_max_m: hi_reach,

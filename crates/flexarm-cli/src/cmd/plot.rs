@@ -29,7 +29,7 @@
 use crate::error::CliError;
 use crate::log_file::{self, LogFile};
 use crate::output;
-use flexarm_core::constraint::{Shape, Surface};
+use flexarm_core::constraint::{Region, Surface};
 use flexarm_core::sim::{Log, Phase};
 use flexarm_core::Scenario;
 use plotters::coord::Shift;
@@ -60,6 +60,10 @@ const SWITCH: RGBColor = RGBColor(90, 90, 90);
 /// Colour of the surface in `tip_path.png` (a shade no other curve uses, so that the
 /// tests can find it).
 pub(crate) const SURFACE: RGBColor = RGBColor(255, 127, 14);
+
+/// Vertices of a closed surface in `tip_path.png` (one a degree on a circle; an open
+/// surface is sampled as finely, a line is its two ends).
+const SURFACE_VERTICES: usize = 360;
 
 /// Runs the command.
 pub fn run(args: &Args) -> Result<(), CliError> {
@@ -234,11 +238,11 @@ impl<'a> Figures<'a> {
         }
     }
 
-    /// The surface is a line (known from the scenario, or from a log whose
-    /// `radius_error` is absent throughout).
+    /// The surface has no radius, a line (known from the scenario, or from a log
+    /// whose `radius_error` is absent throughout).
     fn on_line(&self) -> bool {
         match self.surface {
-            Some(s) => matches!(s.shape, Shape::Line { .. }),
+            Some(s) => s.radius().is_none(),
             None => !self.log.radius_error.is_empty() && self.log.radius_error.iter().all(|e| e.is_nan()),
         }
     }
@@ -492,24 +496,17 @@ impl<'a> Figures<'a> {
         let log = self.log;
         let tip: Vec<(f64, f64)> =
             log.tip.chunks_exact(2).map(|r| (r[0], r[1])).filter(|(x, y)| x.is_finite() && y.is_finite()).collect();
-        // The points the window must hold besides the path: a whole circle; for a
-        // line, the feet of the path's ends on it (so that the line crosses the window).
-        let (circle, feet): (Vec<(f64, f64)>, Vec<(f64, f64)>) = match self.surface.map(|s| s.shape) {
-            Some(Shape::Circle { center: [cx, cy], radius: r }) => (
-                (0..=360).map(|k| (k as f64).to_radians()).map(|a| (cx + r * a.cos(), cy + r * a.sin())).collect(),
-                Vec::new(),
-            ),
-            Some(Shape::Line { point, normal }) => {
-                let foot = |&(x, y): &(f64, f64)| {
-                    let d = normal[0] * (x - point[0]) + normal[1] * (y - point[1]);
-                    (x - d * normal[0], y - d * normal[1])
-                };
-                (Vec::new(), tip.first().into_iter().chain(tip.last()).map(foot).collect())
-            }
-            None => (Vec::new(), Vec::new()),
+        // The points the window must hold besides the path: a closed surface whole (a
+        // circle); for an open one, the feet of the path's ends on it (so that a line
+        // crosses the window).
+        let outline: Vec<(f64, f64)> =
+            self.surface.and_then(|s| s.outline(SURFACE_VERTICES)).map(|d| pairs(&d.path())).unwrap_or_default();
+        let feet: Vec<(f64, f64)> = match self.surface.filter(|_| outline.is_empty()) {
+            Some(s) => pairs(&tip.first().into_iter().chain(tip.last()).map(|&(x, y)| s.foot([x, y])).collect::<Vec<_>>()),
+            None => Vec::new(),
         };
         // Bounds of the path and of the surface, the base (joint 1) included.
-        let all = || tip.iter().chain(&circle).chain(&feet).copied().chain([(0.0, 0.0)]);
+        let all = || tip.iter().chain(&outline).chain(&feet).copied().chain([(0.0, 0.0)]);
         let (x0, x1) = padded_range(all().map(|p| p.0), 0.05);
         let (y0, y1) = padded_range(all().map(|p| p.1), 0.05);
 
@@ -538,17 +535,13 @@ impl<'a> Figures<'a> {
             .axis_desc_style((FONT, 18))
             .light_line_style(WHITE)
             .draw()?;
-        let surface_line: Vec<(f64, f64)> = match self.surface.map(|s| s.shape) {
-            Some(Shape::Circle { .. }) => circle.clone(),
-            Some(Shape::Line { point, normal }) => clip_line(point, normal, window).map(|(a, b)| vec![a, b]).unwrap_or_default(),
+        let surface_line: Vec<(f64, f64)> = match self.surface {
+            Some(_) if !outline.is_empty() => outline.clone(),
+            Some(s) => pairs(&s.drawing(&Region::Window(window), SURFACE_VERTICES).path()),
             None => Vec::new(),
         };
         if let Some(s) = self.surface.filter(|_| surface_line.len() >= 2) {
-            let label = match s.shape {
-                Shape::Circle { center, radius } if center == [0.0, 0.0] => format!("surface, R = {radius} m"),
-                Shape::Circle { center, radius } => format!("surface, R = {radius} m about ({}, {})", center[0], center[1]),
-                Shape::Line { .. } => "surface (line)".to_string(),
-            };
+            let label = s.label();
             chart
                 .draw_series(LineSeries::new(surface_line, ShapeStyle::from(SURFACE).stroke_width(2)))?
                 .label(label)
@@ -587,24 +580,9 @@ impl<'a> Figures<'a> {
     }
 }
 
-/// The part of the line through `point` with unit normal `normal` inside the window
-/// `[x0, x1, y0, y1]` (Liang-Barsky clipping of the parametric line `foot + u t`),
-/// or `None` when the line misses it.
-pub(crate) fn clip_line(point: [f64; 2], normal: [f64; 2], [x0, x1, y0, y1]: [f64; 4]) -> Option<((f64, f64), (f64, f64))> {
-    let t = [-normal[1], normal[0]];
-    let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
-    for (p, d, a, b) in [(point[0], t[0], x0, x1), (point[1], t[1], y0, y1)] {
-        if d.abs() < 1e-15 {
-            if p < a || p > b {
-                return None;
-            }
-            continue;
-        }
-        let (u0, u1) = ((a - p) / d, (b - p) / d);
-        lo = lo.max(u0.min(u1));
-        hi = hi.min(u0.max(u1));
-    }
-    (lo < hi).then(|| ((point[0] + lo * t[0], point[1] + lo * t[1]), (point[0] + hi * t[0], point[1] + hi * t[1])))
+/// Points as plotters' `(x, y)` pairs.
+fn pairs(points: &[[f64; 2]]) -> Vec<(f64, f64)> {
+    points.iter().map(|p| (p[0], p[1])).collect()
 }
 
 /// Axis labels with 4 significant digits, values within 1e-9 of the axis span of 0
@@ -725,22 +703,6 @@ mod tests {
         if std::env::var_os("FLEXARM_KEEP_PLOTS").is_none() {
             let _ = std::fs::remove_dir_all(&dir);
         }
-    }
-
-    #[test]
-    fn a_line_is_clipped_to_the_window() {
-        // The wall X = 0.7 in the window [0, 1] x [-1, 2].
-        let (a, b) = clip_line([0.7, 0.3], [1.0, 0.0], [0.0, 1.0, -1.0, 2.0]).unwrap();
-        assert_eq!((a, b), ((0.7, -1.0), (0.7, 2.0)));
-        // A diagonal through the corner region: both ends on the window's border.
-        let n = std::f64::consts::FRAC_1_SQRT_2;
-        let (a, b) = clip_line([0.5, 0.5], [n, n], [0.0, 1.0, 0.0, 1.0]).unwrap();
-        for p in [a, b] {
-            assert!((p.0 + p.1 - 1.0).abs() < 1e-12 && (0.0..=1.0).contains(&p.0), "{p:?}");
-        }
-        assert!(((a.0 - b.0).abs() - 1.0).abs() < 1e-12);
-        // A line outside the window.
-        assert!(clip_line([2.0, 0.0], [1.0, 0.0], [0.0, 1.0, 0.0, 1.0]).is_none());
     }
 
     #[test]
