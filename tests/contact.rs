@@ -333,6 +333,7 @@ fn gap_terms_match_the_general_path_and_finite_differences() {
                     let phi = match surface.shape {
                         Shape::Circle { center, radius } => (tip[0] - center[0]).hypot(tip[1] - center[1]) - radius,
                         Shape::Line { point, normal } => normal[0] * (tip[0] - point[0]) + normal[1] * (tip[1] - point[1]),
+                        _ => unreachable!("this test builds circles and lines only"),
                     };
                     assert!((gap.g - s * phi).abs() < 1e-15, "g {} vs {}", gap.g, s * phi);
                     if let Some(re) = surface.radius_error(&model, &a) {

@@ -112,7 +112,8 @@ const CURVATURE_RATE_STEP: f64 = 1e-5;
 const SEARCH_STEPS: usize = 4096;
 
 /// The geometry of a surface, without its free side (which [`super::Surface`]
-/// adds).
+/// adds). Implement it for a shape of your own and use it through
+/// [`Shape::custom`] or [`Shape::Custom`]; `flexarm_core` itself needs no change.
 ///
 /// Every point and vector is in the base frame (m); `p` need not lie on the shape.
 /// The required methods are the shape's geometry (level set, curvature, arc length

@@ -26,10 +26,15 @@ impl Side {
 }
 
 /// The geometry of a surface, without its free side: a shipped shape (its
-/// parameters in the variant, its geometry in `circle.rs`, `line.rs`). Every caller
-/// asks the shape through its [`SurfaceShape`] methods (or [`Surface`]'s); the one
-/// `match` on it is the dispatch below.
+/// parameters in the variant, its geometry in `circle.rs`, `line.rs`) or one of the
+/// user's own ([`SurfaceShape`], through [`Shape::custom`]). Every caller asks the
+/// shape through its [`SurfaceShape`] methods (or [`Surface`]'s); the one `match`
+/// on it is the dispatch below.
+///
+/// The enum is `non_exhaustive`: a match outside flexarm-core needs a `_` arm, so
+/// that a shape shipped later breaks no caller.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
 pub enum Shape {
     /// A circle of `radius` (m) about `center` (m, base frame); its outward normal
     /// points away from the centre ([`Circle`]).
@@ -47,6 +52,19 @@ pub enum Shape {
         /// Unit normal, the outward direction.
         normal: [f64; 2],
     },
+    /// A shape of the user's own, kept for the program's lifetime (so that a
+    /// [`Surface`] stays `Copy`, as the plant's evaluation cache and the laws hold
+    /// it by value). Two custom shapes are equal when they are the same object.
+    Custom(&'static dyn SurfaceShape),
+}
+
+impl Shape {
+    /// `shape` as a [`Shape::Custom`]: it is moved to the heap and kept for the rest
+    /// of the program (leaked: make a shape once per experiment, not per step). A
+    /// `static` shape can be given to [`Shape::Custom`] directly.
+    pub fn custom(shape: impl SurfaceShape + 'static) -> Shape {
+        Shape::Custom(Box::leak(Box::new(shape)))
+    }
 }
 
 impl From<Circle> for Shape {
@@ -61,9 +79,16 @@ impl From<Line> for Shape {
     }
 }
 
+/// Custom shapes compare by identity (the same object: address and type).
+impl PartialEq for dyn SurfaceShape {
+    fn eq(&self, other: &Self) -> bool {
+        std::ptr::eq(self, other)
+    }
+}
+
 /// `$body` with `$s` bound to a reference to the shape's geometry: a [`Circle`] or
 /// a [`Line`] (static dispatch, inlined: the shipped shapes' arithmetic as written
-/// in their files). A generic function of
+/// in their files) or the custom shape (dynamic dispatch). A generic function of
 /// `S: SurfaceShape + ?Sized` called in `$body` is compiled once per shipped shape,
 /// so that a hot path matches on the shape once, not at every call.
 macro_rules! dispatch {
@@ -77,6 +102,7 @@ macro_rules! dispatch {
                 let $s = &Line { point, normal };
                 $body
             }
+            Shape::Custom($s) => $body,
         }
     };
 }

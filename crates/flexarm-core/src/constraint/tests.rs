@@ -1,6 +1,7 @@
 //! The surface interface checked against geometry computed another way: finite
 //! differences of the level set and of the arc-length parametrisation, brute-force
-//! sampling of the extent.
+//! sampling of the extent, and the trait's provided forms against the shipped
+//! shapes' closed forms.
 
 use super::*;
 
@@ -19,6 +20,37 @@ fn shapes() -> Vec<Surface> {
 
 /// Points about the arm's workspace, on no shape in particular.
 const POINTS: [[f64; 2]; 5] = [[0.9, 0.3], [0.2, 0.6], [-0.4, -0.1], [0.05, -0.8], [1.3, 1.1]];
+
+/// Only the required methods of `S`: every provided method runs its default.
+#[derive(Debug)]
+struct Plain<S>(S);
+
+impl<S: SurfaceShape> SurfaceShape for Plain<S> {
+    fn level_set(&self, p: [f64; 2]) -> (f64, [f64; 2]) {
+        self.0.level_set(p)
+    }
+    fn curvature_at(&self, p: [f64; 2]) -> f64 {
+        self.0.curvature_at(p)
+    }
+    fn arc_length(&self, p: [f64; 2]) -> f64 {
+        self.0.arc_length(p)
+    }
+    fn point_at(&self, s: f64) -> [f64; 2] {
+        self.0.point_at(s)
+    }
+    fn describe(&self) -> String {
+        self.0.describe()
+    }
+    fn parameters(&self) -> ShapeParameters {
+        self.0.parameters()
+    }
+    fn shifted(&self, e: f64) -> Shape {
+        self.0.shifted(e)
+    }
+    fn perimeter(&self) -> Option<f64> {
+        self.0.perimeter()
+    }
+}
 
 fn close(a: f64, b: f64, tol: f64) -> bool {
     (a - b).abs() <= tol * (1.0 + a.abs().max(b.abs()))
@@ -188,6 +220,38 @@ fn extent_matches_brute_force_sampling() {
 }
 
 #[test]
+fn provided_forms_agree_with_the_shipped_closed_forms() {
+    for surface in shapes() {
+        let plain = Surface { shape: match surface.shape {
+            Shape::Circle { center, radius } => Shape::custom(Plain(Circle { center, radius })),
+            Shape::Line { point, normal } => Shape::custom(Plain(Line { point, normal })),
+            Shape::Custom(_) => unreachable!(),
+        }, side: surface.side };
+        let what = surface.describe();
+        assert_eq!(plain.describe(), what);
+        for p in POINTS {
+            let (phi, _) = surface.outward_distance(p);
+            let (vn, vs) = (0.4, -0.9);
+            let (a, b) = (surface.curvature_terms(p, phi, vn, vs), plain.curvature_terms(p, phi, vn, vs));
+            assert!(close(a.0, b.0, 1e-12) && close(a.1, b.1, 1e-12), "{what}: {a:?} {b:?}");
+            assert!(close(surface.normal_curvature_term(p, vs), plain.normal_curvature_term(p, vs), 1e-12), "{what}");
+            let (fa, fb) = (surface.follower_acceleration(p, 0.5), plain.follower_acceleration(p, 0.5));
+            assert!((fa[0] - fb[0]).abs() < 1e-9 && (fa[1] - fb[1]).abs() < 1e-9, "{what}: {fa:?} {fb:?}");
+            let (da, db) = (surface.distance_range(p), plain.distance_range(p));
+            assert!(close(da.0, db.0, 1e-12) && (da.1 == db.1 || (da.1 - db.1).abs() < 1e-6), "{what}: {da:?} {db:?}");
+        }
+        // An open shape's searched arc range is the closed-form chord.
+        if surface.perimeter().is_none() {
+            let (a, b) = (surface.arc_range_within([0.1, 0.2], 1.3), plain.arc_range_within([0.1, 0.2], 1.3));
+            assert!((a.0 - b.0).abs() < 1e-12 && (a.1 - b.1).abs() < 1e-12, "{what}: {a:?} {b:?}");
+        }
+        assert_eq!(surface.arc_difference(0.9, -0.4), plain.arc_difference(0.9, -0.4));
+        assert_eq!(plain.radius(), None);
+        assert_eq!(plain.label(), format!("surface ({})", surface.parameters().shape));
+    }
+}
+
+#[test]
 fn labels_parameters_and_words_of_the_shipped_shapes() {
     assert_eq!(circle([0.0, 0.0], 0.5).label(), "surface, R = 0.5 m");
     assert_eq!(circle([0.3, 0.2], 0.35).label(), "surface, R = 0.35 m about (0.3, 0.2)");
@@ -201,6 +265,17 @@ fn labels_parameters_and_words_of_the_shipped_shapes() {
     assert_eq!(circle([0.3, 0.2], 0.35).describe(), "circle of radius 0.35 m about (0.3, 0.2) m, free side outside");
     assert_eq!(circle([0.0, 0.0], 0.5).radius(), Some(0.5));
     assert_eq!(line([0.7, 0.0], 0.0).radius(), None);
+}
+
+#[test]
+fn custom_shapes_compare_by_identity() {
+    let a = Shape::custom(Plain(Circle { center: [0.0, 0.0], radius: 0.5 }));
+    let b = Shape::custom(Plain(Circle { center: [0.0, 0.0], radius: 0.5 }));
+    assert_eq!(a, a);
+    assert_ne!(a, b);
+    // A custom circle about joint 1 takes the general path, not the fast one.
+    assert!(Surface::new(a, Side::Outside).centred().is_none());
+    assert!(Surface::new(Circle { center: [0.0, 0.0], radius: 0.5 }, Side::Outside).centred().is_some());
 }
 
 #[test]
