@@ -119,6 +119,59 @@ const SEARCH_STEPS: usize = 4096;
 /// The required methods are the shape's geometry (level set, curvature, arc length
 /// and its inverse, how it is named and moved); the others are provided from them
 /// and may be overridden by closed forms (they must then agree to rounding).
+/// `tests/custom_surface.rs` builds a parabola this way and checks the plant on it.
+///
+/// A circle of one's own, through the provided forms, on the general path:
+///
+/// ```
+/// use flexarm_core::constraint::{Parameter, Shape, ShapeParameters, Side, Surface, SurfaceShape};
+/// use flexarm_core::model::{ArmParams, Model};
+///
+/// #[derive(Debug)]
+/// struct Hoop {
+///     c: [f64; 2],
+///     r: f64,
+/// }
+///
+/// impl SurfaceShape for Hoop {
+///     fn level_set(&self, p: [f64; 2]) -> (f64, [f64; 2]) {
+///         let d = [p[0] - self.c[0], p[1] - self.c[1]];
+///         let rho = d[0].hypot(d[1]);
+///         (rho - self.r, [d[0] / rho, d[1] / rho])
+///     }
+///     fn curvature_at(&self, _p: [f64; 2]) -> f64 {
+///         1.0 / self.r
+///     }
+///     fn arc_length(&self, p: [f64; 2]) -> f64 {
+///         self.r * (p[1] - self.c[1]).atan2(p[0] - self.c[0])
+///     }
+///     fn point_at(&self, s: f64) -> [f64; 2] {
+///         [self.c[0] + self.r * (s / self.r).cos(), self.c[1] + self.r * (s / self.r).sin()]
+///     }
+///     fn perimeter(&self) -> Option<f64> {
+///         Some(std::f64::consts::TAU * self.r)
+///     }
+///     fn describe(&self) -> String {
+///         format!("hoop of radius {} m", self.r)
+///     }
+///     fn parameters(&self) -> ShapeParameters {
+///         ShapeParameters { shape: "hoop", values: vec![("radius", Parameter::Number(self.r))] }
+///     }
+///     fn shifted(&self, e: f64) -> Shape {
+///         Shape::custom(Hoop { c: self.c, r: self.r + e })
+///     }
+/// }
+///
+/// let model = Model::new(ArmParams::choi1998(2)).unwrap();
+/// let mine = Surface::new(Shape::custom(Hoop { c: [0.3, 0.2], r: 0.35 }), Side::Outside);
+/// let shipped = Surface::new(Shape::Circle { center: [0.3, 0.2], radius: 0.35 }, Side::Outside);
+/// let (a, v) = ([0.4, 1.9, 1e-3, -2e-4], [0.5, -0.3, 0.01, 0.0]);
+/// let (mut jac, mut g_a) = (vec![0.0; 8], vec![0.0; 4]);
+/// let g1 = mine.gap_terms_into(&model, &a, &v, &mut jac, &mut g_a);
+/// let g2 = shipped.gap_terms_into(&model, &a, &v, &mut jac, &mut g_a);
+/// assert!((g1.g - g2.g).abs() < 1e-15 && (g1.kappa - g2.kappa).abs() < 1e-12);
+/// assert_eq!(mine.label(), "surface (hoop)");
+/// ```
 pub trait SurfaceShape: fmt::Debug + Send + Sync {
     /// `phi(p)`, the outward signed distance of `p` from the shape (m), and its
     /// gradient, the unit outward normal at the foot of `p`.
