@@ -16,6 +16,10 @@ use flexarm::integrate::{IntegratorKind, IntegratorOptions};
 use flexarm::model::{ArmParams, Model};
 use flexarm::sim::{Log, Simulator, SurfaceContact, PROJECTION_TOLERANCE};
 
+#[path = "support/rng.rs"]
+mod rng;
+use rng::Rng;
+
 /// The parabola `eta = c xi^2` in the frame of its vertex: `eta` along the unit
 /// `axis` (the side it opens to, its inside), `xi` along the axis turned by -90
 /// degrees, so that (xi, eta) is right-handed. Its outward normal points away from
@@ -149,19 +153,6 @@ const PARABOLA: Parabola = Parabola { vertex: [0.75, 0.0], axis: [1.0, 0.0], c: 
 fn surface() -> Surface {
     static SHAPE: Parabola = PARABOLA;
     Surface::new(Shape::Custom(&SHAPE), Side::Outside)
-}
-
-/// Small deterministic generator (xorshift64*), uniform in [lo, hi).
-struct Rng(u64);
-
-impl Rng {
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        let x = self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11;
-        lo + (hi - lo) * (x as f64 / (1u64 << 53) as f64)
-    }
 }
 
 /// The arm with its rigid tip at the point of the parabola at `xi`, moved `offset`
