@@ -2,8 +2,17 @@
 //! gap), and the paper's joint constraints and Poisson brackets of the constraint
 //! Hamiltonian system on the circle about joint 1.
 //!
-//! A [`Surface`] is a shape (a circle anywhere, or a straight line) and a free side
-//! with sign `s`: +1 when the tip lives on the side the shape's outward normal
+//! Files by stage: `shape.rs` the interface of a shape, [`SurfaceShape`] (level
+//! set, curvature, arc length, extent, drawing, words), `circle.rs` and `line.rs`
+//! the shipped shapes ([`Circle`], [`Line`]), `surface.rs` the [`Shape`] enum and its
+//! dispatch (the one `match` on the shape) and [`Surface`] (a shape and its free
+//! side: the gap and its derivatives), `joint.rs` the paper's circle about joint 1
+//! and its joint constraint, `brackets.rs` the Poisson brackets and the lemma. A
+//! shape of the user's own implements [`SurfaceShape`] and enters as
+//! [`Shape::custom`] (docs/contact.md, "Surfaces").
+//!
+//! A [`Surface`] is a shape (a circle anywhere, a straight line, or the user's own)
+//! and a free side with sign `s`: +1 when the tip lives on the side the shape's outward normal
 //! points to (outside the circle; the side of the line its `normal` points to), -1
 //! on the other. Its **gap** is the signed distance of the tip from the surface,
 //! `g(a) = s phi(tip(a))` (m), >= 0 on the free side, with `phi = |x - c| - R` for

@@ -276,7 +276,7 @@ pub trait SurfaceShape: fmt::Debug + Send + Sync {
 
     /// The distances of the shape's points from `from` (m), `(near, far)`: `near =
     /// |phi(from)|`; `far` is +inf on an open shape, on a closed one the largest over
-    /// [`SEARCH_STEPS`] points of the shape (closed forms override).
+    /// 4096 points of the shape (closed forms override).
     fn distance_range(&self, from: [f64; 2]) -> (f64, f64) {
         let near = self.level_set(from).0.abs();
         let far = match self.perimeter() {
