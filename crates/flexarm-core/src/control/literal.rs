@@ -98,7 +98,7 @@ impl Default for LiteralOptions {
 /// at one state. Vectors have length d; allocated once.
 #[derive(Clone, Debug)]
 pub struct PhaseFunctions {
-    /// H, Phi1, Phi2 (constraint.rs).
+    /// H, Phi1, Phi2 (constraint/brackets.rs).
     pub brackets: Brackets,
     /// dPsi1/da_k = -(M^-1 e1)^T dM/da_k M^-1 p.
     pub psi1_a: Vec<f64>,
