@@ -21,6 +21,9 @@ from ._flexarm import (
 # Sweeps (docs/sweeps.md).
 from .sweeps import Params, SweepResult, grid, metric_names, normal, read_sweep, sample, sweep, uniform
 
+# Parameter identification (docs/identify.md); scipy is imported when it runs.
+from .identification import IdentifyResult, identify
+
 # The stepping engine of flexarm.gym (not part of the public API).
 from ._flexarm import _PressTrackBatch
 
@@ -44,4 +47,7 @@ __all__ = [
     "sample",
     "sweep",
     "uniform",
+    # Identification.
+    "IdentifyResult",
+    "identify",
 ]

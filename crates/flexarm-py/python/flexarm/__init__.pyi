@@ -25,6 +25,9 @@ from .sweeps import (
     uniform as uniform,
 )
 
+# Parameter identification (docs/identify.md).
+from .identification import IdentifyResult as IdentifyResult, identify as identify
+
 __all__ = [
     "LogError",
     "Model",
@@ -45,6 +48,9 @@ __all__ = [
     "sample",
     "sweep",
     "uniform",
+    # Identification.
+    "IdentifyResult",
+    "identify",
 ]
 
 __version__: Final[str]

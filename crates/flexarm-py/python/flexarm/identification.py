@@ -1,0 +1,1169 @@
+"""Parameter identification: ``flexarm.identify`` fits chosen scenario
+parameters to measured experiments and modal targets and says how well the data
+determine them (docs/identify.md is the guide).
+
+The problem is weighted nonlinear least squares, ``min sum_i r_i(x)^2`` with
+``r_i = w_i (model_i(x) - measured_i)`` (``w_i = 1 / noise_i`` where a noise
+level is given), solved by ``scipy.optimize.least_squares`` (trust-region
+reflective, bounds) in the solver's coordinates ``u`` (``ln x`` for a parameter on
+a log scale, ``x`` otherwise). The Jacobian is by finite differences whose points
+(one simulation per parameter and experiment) run in parallel on the executors of
+``flexarm.sweep``.
+
+The statistics are the standard linearised ones (Seber and Wild, *Nonlinear
+Regression*, 1989, ch. 2 and 5; Bates and Watts 1988, ch. 2): the covariance
+``s^2 (J^T J)^-1`` in the solver's coordinates from the central-difference
+Jacobian at the solution, ``s^2`` the reduced chi-square ``chi^2 / (m - p)``
+(``absolute_sigma=True``: 1, the given noise levels alone), mapped to the user's
+units by the delta method; 95 % intervals ``u +- q se_u`` mapped back (Student's t
+with m - p degrees of freedom where ``s^2`` is estimated, the normal quantile
+where it is not). Identifiability: the singular values of the Jacobian with its
+columns scaled to unit length (the collinearity analysis of Brun, Reichert and
+Kuensch, *Water Resour. Res.* 37(4), 2001).
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import math
+import numbers
+import os
+import tempfile
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ._flexarm import Model, Scenario, SimulationError, Simulator
+from .sweeps import _kind
+
+__all__ = ["IdentifyResult", "identify"]
+
+#: Columns of ``flexarm export``'s CSV that are one per sample whatever the arm
+#: (q_j and q_dot_j are added per mode). ``measured`` names its channels so.
+_SCALAR_COLUMNS = (
+    "tip_deflection",
+    "energy",
+    "strain_gauge_angle",
+    "link1_strain_gauge_angle",
+    "normal_force",
+    "radius_error",
+    "gap",
+    "tangential_force",
+    "slip_speed",
+    "work_torque",
+    "dissipation_modal",
+    "dissipation_friction",
+    "dissipation_impact",
+    "contact_potential",
+    "dissipation_contact",
+    "residual",
+)
+#: Two-column log fields and their CSV names (``theta_1`` is ``log["theta"][:, 0]``).
+_PAIR_COLUMNS = {
+    "theta": ("theta_1", "theta_2"),
+    "theta_dot": ("theta_dot_1", "theta_dot_2"),
+    "tau": ("tau_1", "tau_2"),
+    "theta_desired": ("theta_desired_1", "theta_desired_2"),
+    "lambda": ("lambda_1", "lambda_2"),
+    "lambda_desired": ("lambda_desired_1", "lambda_desired_2"),
+    "tip": ("tip_x", "tip_y"),
+}
+_EXPERIMENT_KEYS = frozenset(
+    {"name", "torques", "angles", "servo", "measured", "noise", "weights", "windows", "transform", "gains", "replace", "scenario"}
+)
+_MODE_KEYS = frozenset(
+    {"name", "hz", "sigma_hz", "zeta", "sigma_zeta", "locked", "index", "loop", "at", "max_zeta", "a", "a_dot", "tau", "replace", "scenario"}
+)
+
+
+def _need_scipy() -> Any:
+    """scipy, imported when identification needs it (it is an optional dependency)."""
+    try:
+        import scipy.optimize
+        import scipy.stats
+    except ImportError as e:
+        raise ImportError(
+            "flexarm.identify needs scipy (scipy.optimize.least_squares): pip install 'flexarm[identify]' "
+            "(or pip install scipy)"
+        ) from e
+    return scipy
+
+
+# -- parameters -----------------------------------------------------------------
+
+
+class _Param:
+    """One identified parameter: bounds, scale, initial value, and where it goes
+    (a dotted scenario key, an element ``key[i]`` of a list, a builder's name, or a
+    gain of measured channels)."""
+
+    def __init__(self, name: str, low: float, high: float, log: bool, initial: float) -> None:
+        self.name, self.low, self.high, self.log, self.initial = name, low, high, log, initial
+        self.list_key: str | None = None
+        self.list_index = 0
+        self.gain = False
+
+    def to_u(self, x: float) -> float:
+        return math.log(x) if self.log else x
+
+    def to_x(self, u: float) -> float:
+        return math.exp(u) if self.log else u
+
+    def bounds_u(self) -> tuple[float, float]:
+        return (self.to_u(self.low), self.to_u(self.high))
+
+    def dx_du(self, x: float) -> float:
+        return x if self.log else 1.0
+
+
+def _params(spec: Mapping[str, Any]) -> list[_Param]:
+    if not isinstance(spec, Mapping) or not spec:
+        raise ValueError("identify: params must be a non-empty mapping of parameter names (dotted scenario keys) to (low, high) bounds")
+    out = []
+    for name, v in spec.items():
+        if not isinstance(name, str) or not name:
+            raise ValueError(f"identify: parameter names must be non-empty strings, got {name!r}")
+        where = f"identify: params[{name!r}]"
+        scale, initial = "auto", None
+        if isinstance(v, Mapping):
+            unknown = set(v) - {"bounds", "initial", "scale"}
+            if unknown:
+                raise ValueError(f"{where}: unknown field(s) {sorted(unknown)}; a parameter is (low, high) or a dict with 'bounds', 'initial', 'scale'")
+            if "bounds" not in v:
+                raise ValueError(f"{where}: no 'bounds' (low, high)")
+            bounds, initial, scale = v["bounds"], v.get("initial"), v.get("scale", "auto")
+        else:
+            bounds = v
+        try:
+            low, high = (float(b) for b in bounds)
+        except (TypeError, ValueError):
+            raise ValueError(f"{where}: bounds must be two numbers (low, high), got {bounds!r}") from None
+        if not (math.isfinite(low) and math.isfinite(high) and low < high):
+            raise ValueError(f"{where}: bounds must be finite with low < high, got ({low!r}, {high!r})")
+        if scale not in ("auto", "log", "linear"):
+            raise ValueError(f"{where}: scale must be 'auto', 'log' or 'linear', got {scale!r}")
+        # A parameter spanning a decade or more is fitted in ln x (E, EI, damping
+        # ratios, inertias): its steps are relative, its interval stays positive.
+        log = scale == "log" or (scale == "auto" and low > 0 and high / low >= 10.0)
+        if log and low <= 0:
+            raise ValueError(f"{where}: a log scale needs low > 0, got low = {low!r}")
+        if initial is not None:
+            try:
+                initial = float(initial)
+            except (TypeError, ValueError):
+                raise ValueError(f"{where}: initial must be a number, got {initial!r}") from None
+        p = _Param(name, low, high, log, initial if initial is not None else math.nan)
+        out.append(p)
+    return out
+
+
+def _lookup(d: Mapping[str, Any], key: str) -> Any:
+    """The value at a dotted key of a scenario's to_dict(), or KeyError."""
+    cur: Any = d
+    for part in key.split("."):
+        if not isinstance(cur, Mapping) or part not in cur:
+            raise KeyError(key)
+        cur = cur[part]
+    return cur
+
+
+def _split_index(name: str) -> tuple[str, int | None]:
+    """``"arm.joint_damping[1]"`` -> (``"arm.joint_damping"``, 1)."""
+    if name.endswith("]") and "[" in name:
+        key, _, idx = name[:-1].rpartition("[")
+        if idx.isdigit():
+            return key, int(idx)
+    return name, None
+
+
+# -- experiments and modal targets ------------------------------------------------
+
+
+def _read_table(value: Any, columns: tuple[str, str, str], where: str) -> np.ndarray:
+    """An (N, 3) array of ``t, a, b`` from an array or a CSV file with that header."""
+    if isinstance(value, str | os.PathLike):
+        path = Path(value)
+        try:
+            raw = np.genfromtxt(path, delimiter=",", names=True, comments="#")
+        except OSError as e:
+            raise ValueError(f"{where}: cannot read {path}: {e}") from None
+        names = raw.dtype.names or ()
+        missing = [c for c in columns if c not in names]
+        if missing:
+            raise ValueError(f"{where}: {path}: the header must name the columns {', '.join(columns)}; missing {', '.join(missing)}")
+        arr = np.stack([np.atleast_1d(np.asarray(raw[c], dtype=float)) for c in columns], axis=1)
+    else:
+        arr = np.asarray(value, dtype=float)
+        if arr.ndim != 2 or arr.shape[1] != 3:
+            raise ValueError(f"{where}: must be an (N, 3) array of {', '.join(columns)} or a CSV path, got shape {arr.shape}")
+    if len(arr) < 1 or not np.all(np.isfinite(arr)):
+        raise ValueError(f"{where}: needs at least one row and finite numbers only")
+    if np.any(np.diff(arr[:, 0]) <= 0):
+        raise ValueError(f"{where}: times must increase strictly")
+    return arr
+
+
+def _channel_names(n_modes: int) -> list[str]:
+    names = ["theta_1", "theta_2", "theta_dot_1", "theta_dot_2"]
+    names += [f"q_{j}" for j in range(1, n_modes + 1)] + [f"q_dot_{j}" for j in range(1, n_modes + 1)]
+    names += ["tip_x", "tip_y", "tau_1", "tau_2", "theta_desired_1", "theta_desired_2", "lambda_1", "lambda_2"]
+    names += ["lambda_desired_1", "lambda_desired_2", *_SCALAR_COLUMNS]
+    return names
+
+
+def _column(log: Mapping[str, Any], name: str) -> np.ndarray:
+    """The CSV export's column ``name`` from a run's log dict."""
+    if name in log and np.ndim(log[name]) == 1:
+        return np.asarray(log[name], dtype=float)
+    for field, cols in _PAIR_COLUMNS.items():
+        if name in cols:
+            return np.asarray(log[field], dtype=float)[:, cols.index(name)]
+    for field in ("q_dot", "q"):
+        prefix = field + "_"
+        if name.startswith(prefix) and name[len(prefix):].isdigit():
+            return np.asarray(log[field], dtype=float)[:, int(name[len(prefix):]) - 1]
+    raise KeyError(name)
+
+
+class _Block:
+    """One unit of work for a worker: an experiment (a simulation compared with
+    measured channels) or a modal target (a linearisation). Picklable when its
+    scenario, builder and transforms are."""
+
+    kind = ""
+
+    def __init__(self, index: int, name: str, base: Any) -> None:
+        self.index, self.name, self.base = index, name, base
+        self.replace: dict[str, Any] = {}
+
+    def scenario(self, values: Mapping[str, float], params: Sequence[_Param]) -> Scenario:
+        return _apply(self.base, values, params, self.replace)
+
+
+def _apply(base: Any, values: Mapping[str, float], params: Sequence[_Param], replace: Mapping[str, Any]) -> Scenario:
+    """The scenario at parameter values: a builder's, or the base with the
+    parameters' keys replaced (gains are the data's, not the scenario's)."""
+    if isinstance(base, Scenario):
+        edits: dict[str, Any] = {}
+        lists: dict[str, list[Any]] = {}
+        for p in params:
+            if p.gain:
+                continue
+            if p.list_key is not None:
+                lst = lists.setdefault(p.list_key, list(_lookup(base.to_dict(), p.list_key)))
+                lst[p.list_index] = values[p.name]
+            else:
+                edits[p.name] = values[p.name]
+        edits.update(lists)
+        sc = base.replace(edits) if edits else base
+    else:
+        sc = base(dict(values))
+        if not isinstance(sc, Scenario):
+            raise TypeError(f"identify: the scenario builder returned {type(sc).__name__}, not a flexarm.Scenario")
+    return sc.replace(dict(replace)) if replace else sc
+
+
+class _Experiment(_Block):
+    kind = "experiment"
+
+    def __init__(self, index: int, name: str, base: Any) -> None:
+        super().__init__(index, name, base)
+        self.torques: np.ndarray | None = None
+        self.angles: np.ndarray | None = None
+        self.servo: dict[str, Any] | None = None
+        self.t = np.zeros(0)
+        self.channels: list[str] = []
+        self.measured: dict[str, np.ndarray] = {}
+        self.masks: dict[str, np.ndarray] = {}
+        self.weights: dict[str, np.ndarray] = {}
+        self.noise_known: dict[str, bool] = {}
+        self.transform: dict[str, Callable[[np.ndarray, np.ndarray], np.ndarray]] = {}
+        self.gains: dict[str, str] = {}
+        self.duration = 0.0
+
+    def size(self) -> int:
+        return int(sum(int(self.masks[c].sum()) for c in self.channels))
+
+    def run(self, sc: Scenario) -> dict[str, Any]:
+        """The model's log for this experiment's inputs."""
+        edits: dict[str, Any] = {}
+        if "sim.duration" not in self.replace:
+            edits["sim.duration"] = self.duration
+        if self.torques is not None:
+            edits["controller.kind"] = "external"
+            sim = Simulator(sc.replace(edits))
+            tt, tau = self.torques[:, 0], self.torques[:, 1:]
+            # Each row's torques hold from its t to the next row's (docs/scenario.md,
+            # "Torque files"), sampled at each control period's start.
+            while not sim.finished:
+                k = int(np.searchsorted(tt, sim.t + 1e-12 * max(1.0, abs(sim.t)), side="right")) - 1
+                sim.step(tau[max(k, 0)])
+            return sim.log()
+        if self.angles is not None:
+            with tempfile.TemporaryDirectory(prefix="flexarm-identify-") as tmp:
+                path = Path(tmp) / "angles.csv"
+                with open(path, "w") as f:
+                    f.write("t,theta1,theta2\n")
+                    for row in self.angles:
+                        f.write(f"{float(row[0])!r},{float(row[1])!r},{float(row[2])!r}\n")
+                if self.servo is not None:
+                    edits["controller.kind"] = "servo"
+                    edits["controller.servo"] = {"reference": str(path), "stiffness": list(self.servo["stiffness"]),
+                                                 "damping": list(self.servo["damping"])}
+                    if "rate_hz" in self.servo:
+                        edits["controller.rate_hz"] = float(self.servo["rate_hz"])
+                else:
+                    edits["controller.servo.reference"] = str(path)
+                # The replay starts where the angles do, at their rate, so that the
+                # servo does not begin with a step.
+                a = self.angles
+                if "initial.theta" not in self.replace:
+                    edits["initial.theta"] = [float(np.interp(0.0, a[:, 0], a[:, 1])), float(np.interp(0.0, a[:, 0], a[:, 2]))]
+                if "initial.theta_dot" not in self.replace and len(a) > 1:
+                    dt = a[1, 0] - a[0, 0]
+                    edits["initial.theta_dot"] = [float((a[1, 1] - a[0, 1]) / dt), float((a[1, 2] - a[0, 2]) / dt)]
+                return Simulator(sc.replace(edits)).run()
+        return Simulator(sc.replace(edits)).run()
+
+    def evaluate(self, values: Mapping[str, float], params: Sequence[_Param]) -> tuple[np.ndarray, dict[str, Any]]:
+        log = self.run(self.scenario(values, params))
+        tl = np.asarray(log["t"], dtype=float)
+        r, model = [], {}
+        for c in self.channels:
+            y = _column(log, c)
+            if c in self.transform:
+                y = np.asarray(self.transform[c](tl, y), dtype=float)
+                if y.shape != tl.shape:
+                    raise ValueError(f"identify: data[{self.index}]: transform of {c!r} returned shape {y.shape}, expected {tl.shape}")
+            m = self.masks[c]
+            ym = np.interp(self.t[m], tl, y)
+            if c in self.gains:
+                ym = ym * values[self.gains[c]]
+            model[c] = ym
+            r.append(self.weights[c][m] * (ym - self.measured[c][m]))
+        return np.concatenate(r), {"model": model}
+
+
+class _Mode(_Block):
+    kind = "mode"
+
+    def __init__(self, index: int, name: str, base: Any) -> None:
+        super().__init__(index, name, base)
+        self.hz = self.sigma_hz = 0.0
+        self.zeta: float | None = None
+        self.sigma_zeta = 0.0
+        self.locked: tuple[bool, bool] = (False, False)
+        self.pick: int | None = None
+        self.loop = False
+        self.at = 0.0
+        self.max_zeta = 1.0
+        self.point: dict[str, Any] = {}
+
+    def size(self) -> int:
+        return 1 if self.zeta is None else 2
+
+    def pairs(self, sc: Scenario) -> list[tuple[float, float]]:
+        """The oscillatory pairs (Hz, damping ratio) below max_zeta, lowest first."""
+        if self.loop:
+            sim = Simulator(sc)
+            while self.at > 0 and not sim.finished and sim.t < self.at - 1e-12:
+                sim.step()
+            lin: Any = sim.linearize()
+        else:
+            d = sc.to_dict()
+            modes = sc.modes
+            a = self.point.get("a", list(d["initial"]["theta"]) + list(d["initial"]["q"] or [0.0] * modes))
+            a_dot = self.point.get("a_dot", list(d["initial"]["theta_dot"]) + list(d["initial"]["q_dot"] or [0.0] * modes))
+            tau = self.point.get("tau", [0.0, 0.0])
+            lin = Model(sc).linearize(a, a_dot, tau, locked=self.locked)
+        pairs = sorted((float(f), float(z)) for f, z in zip(lin["frequencies_hz"], lin["damping_ratios"]))
+        return [(f, z) for f, z in pairs if z < self.max_zeta]
+
+    def choose(self, pairs: list[tuple[float, float]]) -> int:
+        if not pairs:
+            raise ValueError(f"identify: modes[{self.index}]: the model has no oscillatory pair with damping ratio below {self.max_zeta}")
+        return int(np.argmin([abs(f - self.hz) for f, _ in pairs]))
+
+    def evaluate(self, values: Mapping[str, float], params: Sequence[_Param]) -> tuple[np.ndarray, dict[str, Any]]:
+        pairs = self.pairs(self.scenario(values, params))
+        k = self.pick if self.pick is not None else self.choose(pairs)
+        if k >= len(pairs):
+            raise SimulationError(f"identify: modes[{self.index}]: the model has {len(pairs)} oscillatory pairs below max_zeta {self.max_zeta}, not a pair of index {k}")
+        f, z = pairs[k]
+        r = [(f - self.hz) / self.sigma_hz]
+        if self.zeta is not None:
+            r.append((z - self.zeta) / self.sigma_zeta)
+        return np.asarray(r), {"hz": f, "zeta": z, "index": k}
+
+
+def _evaluate(block: _Block, values: dict[str, float], params: list[_Param], strict: bool) -> tuple[str, Any, Any]:
+    """A worker's task: the block's weighted residuals at the values. A model
+    that fails there (a refused value, a diverged simulation) is reported, not
+    raised, unless ``strict`` (the initial point, where it is the user's error)."""
+    try:
+        r, info = block.evaluate(values, params)
+    except (SimulationError, ValueError) as e:
+        if strict:
+            raise
+        return ("error", f"{type(e).__name__}: {e}", None)
+    if not np.all(np.isfinite(r)):
+        if strict:
+            raise ValueError(f"identify: {block.kind} {block.name!r}: the model gives non-finite values at {values}")
+        return ("error", "non-finite model output", None)
+    return ("ok", r, info)
+
+
+def _experiments(data: Sequence[Mapping[str, Any]], base: Any, params: list[_Param]) -> list[_Experiment]:
+    if isinstance(data, Mapping):
+        raise TypeError("identify: data must be a list of experiments (dicts), not a dict")
+    out = []
+    for i, e in enumerate(data):
+        where = f"identify: data[{i}]"
+        if not isinstance(e, Mapping):
+            raise TypeError(f"{where}: an experiment is a dict, got {type(e).__name__}")
+        unknown = set(e) - _EXPERIMENT_KEYS
+        if unknown:
+            raise ValueError(f"{where}: unknown key(s) {sorted(unknown)}; valid: {', '.join(sorted(_EXPERIMENT_KEYS))}")
+        x = _Experiment(i, str(e.get("name", f"data[{i}]")), _base_of(e.get("scenario", base), where))
+        x.replace = dict(e.get("replace", {}))
+        if "torques" in e and "angles" in e:
+            raise ValueError(f"{where}: give 'torques' (replayed by the external law) or 'angles' (imposed by the servo law), not both")
+        if "torques" in e:
+            x.torques = _read_table(e["torques"], ("t", "tau_1", "tau_2"), f"{where}['torques']")
+        if "angles" in e:
+            x.angles = _read_table(e["angles"], ("t", "theta1", "theta2"), f"{where}['angles']")
+        if "servo" in e:
+            if x.angles is None:
+                raise ValueError(f"{where}: 'servo' (the gains of the replay) needs 'angles'")
+            s = e["servo"]
+            if not isinstance(s, Mapping) or "stiffness" not in s or "damping" not in s:
+                raise ValueError(f"{where}['servo']: a dict with 'stiffness' and 'damping' ([kp1, kp2], [kd1, kd2]) and optionally 'rate_hz'")
+            x.servo = dict(s)
+        meas = e.get("measured")
+        if not isinstance(meas, Mapping) or "t" not in meas:
+            raise ValueError(f"{where}: 'measured' must be a dict of column names to arrays, with 't'")
+        x.t = np.asarray(meas["t"], dtype=float)
+        if x.t.ndim != 1 or len(x.t) < 1 or not np.all(np.isfinite(x.t)) or np.any(np.diff(x.t) <= 0) or x.t[0] < 0:
+            raise ValueError(f"{where}['measured']['t']: must be a 1-D array of finite times >= 0, increasing strictly")
+        x.duration = float(x.t[-1]) if x.t[-1] > 0 else 1e-9
+        for table, what in ((x.torques, "torques"), (x.angles, "angles")):
+            if table is not None and (table[0, 0] > 0 or (what == "angles" and table[-1, 0] < x.duration)):
+                raise ValueError(f"{where}['{what}']: its rows must start at t = 0" + (" and reach the last measured time" if what == "angles" else "")
+                                 + f" (rows span {table[0, 0]}..{table[-1, 0]} s, measured up to {x.duration} s)")
+        x.channels = [c for c in meas if c != "t"]
+        if not x.channels:
+            raise ValueError(f"{where}['measured']: no channel besides 't'")
+        probe = x.scenario(_initial_values(params), params)
+        valid = _channel_names(probe.modes)
+        kind = probe.to_dict()["controller"]["kind"]
+        if x.angles is not None and x.servo is None and kind != "servo":
+            raise ValueError(f"{where}: 'angles' are imposed by the servo law: give 'servo' (its gains) or a scenario with "
+                             f"controller.kind = \"servo\" (this one has {kind!r})")
+        if x.torques is not None and probe.to_dict()["controller"]["rate_hz"] <= 0:
+            raise ValueError(f"{where}: 'torques' are held one control period each: controller.rate_hz must be > 0")
+        noise, weights = dict(e.get("noise", {})), dict(e.get("weights", {}))
+        transform, gains = dict(e.get("transform", {})), dict(e.get("gains", {}))
+        for what, d in (("noise", noise), ("weights", weights), ("transform", transform), ("gains", gains)):
+            extra = set(d) - set(x.channels)
+            if extra:
+                raise ValueError(f"{where}['{what}']: {sorted(extra)} not among the measured channels {x.channels}")
+        windows = e.get("windows")
+        for c in x.channels:
+            if c not in valid and not c.endswith("_measured"):
+                raise ValueError(f"{where}['measured']: unknown column {c!r}; the columns are those of `flexarm export`: {', '.join(valid)}")
+            y = np.asarray(meas[c], dtype=float)
+            if y.shape != x.t.shape or not np.all(np.isfinite(y)):
+                raise ValueError(f"{where}['measured'][{c!r}]: must be finite and as long as 't' ({len(x.t)}), got shape {y.shape}")
+            x.measured[c] = y
+            x.masks[c] = _window_mask(x.t, windows.get(c) if isinstance(windows, Mapping) else windows, f"{where}['windows']")
+            if not x.masks[c].any():
+                raise ValueError(f"{where}['windows']: no sample of {c!r} lies in its windows")
+            if c in noise:
+                s = np.broadcast_to(np.asarray(noise[c], dtype=float), x.t.shape)
+                if not np.all(np.isfinite(s)) or np.any(s <= 0):
+                    raise ValueError(f"{where}['noise'][{c!r}]: standard deviations must be finite and > 0")
+                x.weights[c] = 1.0 / s
+                x.noise_known[c] = True
+            else:
+                w = np.broadcast_to(np.asarray(weights.get(c, 1.0), dtype=float), x.t.shape)
+                if not np.all(np.isfinite(w)) or np.any(w <= 0):
+                    raise ValueError(f"{where}['weights'][{c!r}]: weights must be finite and > 0")
+                x.weights[c] = w
+                x.noise_known[c] = False
+            if c in transform and not callable(transform[c]):
+                raise TypeError(f"{where}['transform'][{c!r}]: must be a callable f(t, y) -> y")
+        x.transform = transform
+        names = {p.name for p in params}
+        for c, g in gains.items():
+            if g not in names:
+                raise ValueError(f"{where}['gains'][{c!r}]: {g!r} is not one of the parameters {sorted(names)}")
+        x.gains = gains
+        out.append(x)
+    return out
+
+
+def _window_mask(t: np.ndarray, windows: Any, where: str) -> np.ndarray:
+    if windows is None:
+        return np.ones(t.shape, dtype=bool)
+    ws = [windows] if (len(windows) == 2 and all(isinstance(v, numbers.Real) for v in windows)) else windows
+    m = np.zeros(t.shape, dtype=bool)
+    for w in ws:
+        try:
+            a, b = (float(v) for v in w)
+        except (TypeError, ValueError):
+            raise ValueError(f"{where}: a window is (t_start, t_end), got {w!r}") from None
+        if not a < b:
+            raise ValueError(f"{where}: a window needs t_start < t_end, got ({a}, {b})")
+        m |= (t >= a) & (t <= b)
+    return m
+
+
+def _modes(modes: Sequence[Mapping[str, Any]], base: Any) -> list[_Mode]:
+    if isinstance(modes, Mapping):
+        raise TypeError("identify: modes must be a list of modal targets (dicts), not a dict")
+    out = []
+    for i, e in enumerate(modes):
+        where = f"identify: modes[{i}]"
+        if not isinstance(e, Mapping):
+            raise TypeError(f"{where}: a modal target is a dict, got {type(e).__name__}")
+        unknown = set(e) - _MODE_KEYS
+        if unknown:
+            raise ValueError(f"{where}: unknown key(s) {sorted(unknown)}; valid: {', '.join(sorted(_MODE_KEYS))}")
+        x = _Mode(i, str(e.get("name", f"modes[{i}]")), _base_of(e.get("scenario", base), where))
+        x.replace = dict(e.get("replace", {}))
+        for k in ("hz", "sigma_hz"):
+            if k not in e:
+                raise ValueError(f"{where}: needs {k!r} (a measured frequency and its standard deviation, Hz)")
+        x.hz, x.sigma_hz = float(e["hz"]), float(e["sigma_hz"])
+        if not (x.hz > 0 and math.isfinite(x.hz) and x.sigma_hz > 0 and math.isfinite(x.sigma_hz)):
+            raise ValueError(f"{where}: hz and sigma_hz must be finite and > 0, got {x.hz}, {x.sigma_hz}")
+        if "zeta" in e:
+            if "sigma_zeta" not in e:
+                raise ValueError(f"{where}: a damping ratio 'zeta' needs its standard deviation 'sigma_zeta'")
+            x.zeta, x.sigma_zeta = float(e["zeta"]), float(e["sigma_zeta"])
+            if not (math.isfinite(x.zeta) and x.sigma_zeta > 0 and math.isfinite(x.sigma_zeta)):
+                raise ValueError(f"{where}: zeta must be finite and sigma_zeta finite and > 0")
+        x.loop = bool(e.get("loop", False))
+        if "locked" in e:
+            if x.loop:
+                raise ValueError(f"{where}: 'locked' is for the open-loop plant (Model.linearize); the closed loop ('loop') has its law's joints")
+            lk = tuple(bool(v) for v in e["locked"])
+            if len(lk) != 2:
+                raise ValueError(f"{where}: locked must be two booleans (joint 1, joint 2)")
+            x.locked = (lk[0], lk[1])
+        if "index" in e:
+            k = e["index"]
+            if isinstance(k, bool) or not isinstance(k, int) or k < 0:
+                raise ValueError(f"{where}: index must be an int >= 0 (the oscillatory pairs from the lowest frequency, counted from 0)")
+            x.pick = k
+        x.at = float(e.get("at", 0.0))
+        x.max_zeta = float(e.get("max_zeta", 1.0))
+        x.point = {k: [float(v) for v in e[k]] for k in ("a", "a_dot", "tau") if k in e}
+        out.append(x)
+    return out
+
+
+def _base_of(base: Any, where: str) -> Any:
+    if isinstance(base, Scenario) or callable(base):
+        return base
+    if isinstance(base, str | os.PathLike):
+        return Scenario.load(base)
+    raise TypeError(f"{where}: scenario must be a flexarm.Scenario, a path, or a callable values -> Scenario")
+
+
+def _initial_values(params: Sequence[_Param]) -> dict[str, float]:
+    return {p.name: p.initial for p in params}
+
+
+def _resolve_params(params: list[_Param], bases: list[Any], gain_names: set[str]) -> None:
+    """Where each parameter goes, its initial value (by default the first
+    scenario's value at its key), and checks that name it. Parameters apply to
+    every scenario of the problem: by ``replace`` to a Scenario, through the
+    builder to a callable."""
+    scenarios = [b for b in bases if isinstance(b, Scenario)]
+    base = scenarios[0] if scenarios else None
+    for p in params:
+        where = f"identify: params[{p.name!r}]"
+        if p.name in gain_names:
+            p.gain = True
+            if math.isnan(p.initial):
+                p.initial = 1.0 if p.low <= 1.0 <= p.high else _middle(p)
+        elif isinstance(base, Scenario):
+            key, idx = _split_index(p.name)
+            try:
+                cur = _lookup(base.to_dict(), key)
+            except KeyError:
+                # Not in the scenario: the scenario's own message says why (an
+                # unknown key names the valid ones).
+                try:
+                    base.replace({key: p.low})
+                except ValueError as e:
+                    raise ValueError(f"{where}: not a key of the scenario: {e}") from None
+                cur = None
+            if idx is not None:
+                if not isinstance(cur, list) or idx >= len(cur):
+                    raise ValueError(f"{where}: {key!r} is not a list with an element {idx} in the scenario")
+                p.list_key, p.list_index = key, idx
+                cur = cur[idx]
+            if math.isnan(p.initial):
+                if not isinstance(cur, int | float) or isinstance(cur, bool):
+                    raise ValueError(f"{where}: the scenario has no number at this key (found {cur!r}); give 'initial'")
+                p.initial = float(cur)
+        elif math.isnan(p.initial):
+            p.initial = _middle(p)
+        if not (p.low <= p.initial <= p.high):
+            raise ValueError(f"{where}: the initial value {p.initial!r} lies outside the bounds ({p.low!r}, {p.high!r})")
+    # Every key must be one each scenario takes, with a value in its range.
+    for sc in scenarios:
+        for p in params:
+            if p.gain:
+                continue
+            for x in (p.initial, p.low, p.high):
+                try:
+                    _apply(sc, {**_initial_values(params), p.name: x}, params, {})
+                except (ValueError, KeyError) as e:
+                    raise ValueError(f"identify: params[{p.name!r}] = {x!r} is refused by the scenario: {e}") from None
+
+
+def _middle(p: _Param) -> float:
+    return math.sqrt(p.low * p.high) if p.log else 0.5 * (p.low + p.high)
+
+
+# -- running the points -------------------------------------------------------------
+
+
+class _Runner:
+    """Evaluates many (values, block) pairs at once on the executor."""
+
+    def __init__(self, executor: Any) -> None:
+        self.kind = _kind(executor)
+        self.executor = executor
+        self.own: cf.ThreadPoolExecutor | None = None
+        self.points = 0
+
+    def __enter__(self) -> _Runner:
+        if self.kind == "local":
+            self.own = cf.ThreadPoolExecutor(max_workers=os.cpu_count() or 1, thread_name_prefix="flexarm-identify")
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        if self.own is not None:
+            self.own.shutdown(wait=True)
+            self.own = None
+
+    def map(self, tasks: list[tuple[_Block, dict[str, float]]], params: list[_Param], strict: bool = False) -> list[tuple[str, Any, Any]]:
+        self.points += len(tasks)
+        if self.kind in ("local", "futures"):
+            ex = self.own if self.kind == "local" else self.executor
+            assert ex is not None
+            futs = [ex.submit(_evaluate, b, v, params, strict) for b, v in tasks]
+            return [f.result() for f in futs]
+        if self.kind == "dask":
+            futs = [self.executor.submit(_evaluate, b, v, params, strict, pure=False) for b, v in tasks]
+            return list(self.executor.gather(futs))
+        import ray
+
+        if not ray.is_initialized():
+            ray.init(_node_ip_address="127.0.0.1", include_dashboard=False, log_to_driver=False)
+        task = ray.remote(_evaluate)
+        return list(ray.get([task.remote(b, v, params, strict) for b, v in tasks]))
+
+
+class _Problem:
+    """The residual vector of all blocks at a parameter vector, the Jacobian by
+    finite differences, in the solver's coordinates u."""
+
+    def __init__(self, params: list[_Param], blocks: list[_Block], runner: _Runner, diff_step: float,
+                 fixed: Mapping[str, float] | None = None) -> None:
+        self.params, self.blocks, self.runner, self.diff_step = params, blocks, runner, diff_step
+        self.fixed = dict(fixed or {})
+        self.free = [p for p in params if p.name not in self.fixed]
+        self.sizes = [b.size() for b in blocks]
+        self.m = int(sum(self.sizes))
+        self.cache: dict[bytes, np.ndarray] = {}
+        self.failures: list[str] = []
+        self.penalty = 1e6
+
+    def values(self, u: np.ndarray) -> dict[str, float]:
+        v = dict(self.fixed)
+        for p, ui in zip(self.free, u):
+            v[p.name] = min(max(p.to_x(float(ui)), p.low), p.high)
+        return v
+
+    def residuals_many(self, us: list[np.ndarray], strict: bool = False) -> list[np.ndarray | None]:
+        """r(u) for several u at once (every block of every point in one map);
+        None for a point where some block failed."""
+        tasks = [(b, self.values(u)) for u in us for b in self.blocks]
+        res = self.runner.map(tasks, self.params, strict)
+        out: list[np.ndarray | None] = []
+        nb = len(self.blocks)
+        for k, u in enumerate(us):
+            parts = res[k * nb:(k + 1) * nb]
+            bad = [p[1] for p in parts if p[0] != "ok"]
+            if bad:
+                self.failures.append(f"at {self.values(u)}: {bad[0]}")
+                out.append(None)
+            else:
+                out.append(np.concatenate([p[1] for p in parts]))
+        return out
+
+    def fun(self, u: np.ndarray) -> np.ndarray:
+        key = np.asarray(u, dtype=float).tobytes()
+        if key in self.cache:
+            return self.cache[key]
+        r = self.residuals_many([np.asarray(u, dtype=float)])[0]
+        if r is None:
+            # A trial point where the model fails: a cost far above any reached, so
+            # that the trust region rejects the step and shrinks.
+            return np.full(self.m, self.penalty)
+        if len(self.cache) >= 4:
+            self.cache.pop(next(iter(self.cache)))
+        self.cache[key] = r
+        return r
+
+    def jac(self, u: np.ndarray, central: bool = False) -> np.ndarray:
+        u = np.asarray(u, dtype=float)
+        f0 = self.fun(u)
+        h = _steps(self.free, u, self.diff_step)
+        lo = np.array([p.bounds_u()[0] for p in self.free])
+        hi = np.array([p.bounds_u()[1] for p in self.free])
+        pts, plan = [], []
+        for i in range(len(self.free)):
+            up, dn = u[i] + h[i] <= hi[i], u[i] - h[i] >= lo[i]
+            if central and up and dn:
+                plan.append((i, "c"))
+                pts += [_shift(u, i, h[i]), _shift(u, i, -h[i])]
+            elif up:
+                plan.append((i, "+"))
+                pts.append(_shift(u, i, h[i]))
+            else:
+                plan.append((i, "-"))
+                pts.append(_shift(u, i, -h[i]))
+        rs = self.residuals_many(pts)
+        J = np.empty((self.m, len(self.free)))
+        k = 0
+        for i, how in plan:
+            name = self.free[i].name
+            if how == "c":
+                a, b = rs[k], rs[k + 1]
+                k += 2
+                if a is not None and b is not None:
+                    J[:, i] = (a - b) / (2 * h[i])
+                elif a is not None or b is not None:
+                    J[:, i] = (a - f0) / h[i] if a is not None else (f0 - b) / h[i]  # type: ignore[operator]
+                else:
+                    raise RuntimeError(f"identify: the model fails on both sides of {name} = {self.values(u)[name]!r}: {self.failures[-1]}")
+            else:
+                a = rs[k]
+                k += 1
+                if a is None:
+                    # The other side, once.
+                    s = -h[i] if how == "+" else h[i]
+                    b = self.residuals_many([_shift(u, i, s)])[0]
+                    if b is None:
+                        raise RuntimeError(f"identify: the model fails on both sides of {name} = {self.values(u)[name]!r}: {self.failures[-1]}")
+                    J[:, i] = (b - f0) / s
+                else:
+                    J[:, i] = (a - f0) / (h[i] if how == "+" else -h[i])
+        return J
+
+
+def _steps(params: Sequence[_Param], u: np.ndarray, diff_step: float) -> np.ndarray:
+    """The finite-difference steps in u: in ln x a relative step; in x one
+    relative to |x|, or to a hundredth of the bounds' width near zero."""
+    return np.array([diff_step if p.log else diff_step * max(abs(float(ui)), 0.01 * (p.high - p.low))
+                     for p, ui in zip(params, u)])
+
+
+def _shift(u: np.ndarray, i: int, h: float) -> np.ndarray:
+    v = u.copy()
+    v[i] += h
+    return v
+
+
+def _solve(prob: _Problem, u0: np.ndarray, jac: str, max_nfev: int | None, ftol: float, xtol: float, gtol: float,
+           verbose: int) -> Any:
+    scipy = _need_scipy()
+    lo = [p.bounds_u()[0] for p in prob.free]
+    hi = [p.bounds_u()[1] for p in prob.free]
+    return scipy.optimize.least_squares(
+        prob.fun, u0, jac=lambda u: prob.jac(u, central=(jac == "3-point")), bounds=(lo, hi), method="trf",
+        x_scale="jac", ftol=ftol, xtol=xtol, gtol=gtol, max_nfev=max_nfev, verbose=verbose)
+
+
+# -- the result -------------------------------------------------------------------
+
+
+class IdentifyResult:
+    """What ``identify`` found. Parameters are in the order of ``keys``; every
+    value is in the user's units. See docs/identify.md for each attribute."""
+
+    def __init__(self) -> None:
+        self.keys: list[str] = []
+        self.estimate: dict[str, float] = {}
+        self.initial: dict[str, float] = {}
+        self.stderr: dict[str, float] = {}
+        self.ci95: dict[str, tuple[float, float]] = {}
+        self.covariance = np.zeros((0, 0))
+        self.correlation = np.zeros((0, 0))
+        self.condition_number = math.nan
+        self.singular_values = np.zeros(0)
+        self.directions: list[dict[str, float]] = []
+        self.warnings: list[str] = []
+        self.residuals: list[dict[str, Any]] = []
+        self.modal: list[dict[str, Any]] = []
+        self.chi2 = math.nan
+        self.dof = 0
+        self.reduced_chi2 = math.nan
+        self.scale = ""
+        self.p_value: float | None = None
+        self.success = False
+        self.message = ""
+        self.nfev = 0
+        self.evaluations = 0
+        self.jacobian = np.zeros((0, 0))
+        self.log_scale: dict[str, bool] = {}
+        self.scenario: Scenario | None = None
+        self._ctx: dict[str, Any] = {}
+
+    def to_toml(self) -> str:
+        """The identified scenario (the base with the estimates) as TOML text."""
+        assert self.scenario is not None
+        return self.scenario.to_toml()
+
+    def __repr__(self) -> str:
+        est = ", ".join(f"{k}={self.estimate[k]:.6g}" for k in self.keys)
+        return f"IdentifyResult({est}; condition {self.condition_number:.3g}, {len(self.warnings)} warning(s))"
+
+    def summary(self) -> str:
+        """A table of the estimates, intervals and fit statistics."""
+        lines = [f"{'parameter':40} {'estimate':>13} {'stderr':>11} {'95 % interval':>29}  scale"]
+        for k in self.keys:
+            lo, hi = self.ci95[k]
+            lines.append(f"{k:40} {self.estimate[k]:13.6g} {self.stderr[k]:11.3g} [{lo:13.6g}, {hi:13.6g}]  "
+                         f"{'log' if self.log_scale[k] else 'linear'}")
+        lines.append(f"chi-square {self.chi2:.6g} on {self.dof} degrees of freedom (reduced {self.reduced_chi2:.4g}"
+                     + (f", p = {self.p_value:.3g}" if self.p_value is not None else "") + f"); scale: {self.scale}")
+        lines.append(f"condition number of the column-scaled Jacobian {self.condition_number:.4g}")
+        lines += [f"warning: {w}" for w in self.warnings]
+        return "\n".join(lines)
+
+    def predict(self, f: Callable[[dict[str, float]], Any], executor: Any = None) -> dict[str, np.ndarray]:
+        """A quantity ``f(values) -> number or array`` at the estimate with its
+        standard error and 95 % interval by the delta method: ``g C g^T`` with the
+        central-difference gradient ``g`` of f in the solver's coordinates and
+        their covariance (docs/identify.md, "Predictions"). ``f`` runs on the
+        executor (threads by default), 2 p + 1 times."""
+        params: list[_Param] = self._ctx["params"]
+        u = np.array([p.to_u(self.estimate[p.name]) for p in params])
+        h = _steps(params, u, self._ctx["diff_step"])
+        pts = [u] + [_shift(u, i, s * h[i]) for i in range(len(u)) for s in (1.0, -1.0)]
+        vals = [{p.name: p.to_x(float(x)) for p, x in zip(params, pt)} for pt in pts]
+        kind = _kind(executor)
+        if kind == "dask":
+            out = [np.atleast_1d(np.asarray(v, dtype=float)) for v in executor.gather([executor.submit(f, v, pure=False) for v in vals])]
+        else:
+            with (cf.ThreadPoolExecutor(os.cpu_count() or 1) if kind == "local" else _Borrowed(executor)) as ex:
+                out = [np.atleast_1d(np.asarray(fu.result(), dtype=float)) for fu in [ex.submit(f, v) for v in vals]]
+        y0 = out[0]
+        G = np.stack([(out[1 + 2 * i] - out[2 + 2 * i]) / (2 * h[i]) for i in range(len(u))], axis=1)
+        cov_y = G @ self._ctx["cov_u"] @ G.T
+        se = np.sqrt(np.maximum(np.diag(cov_y), 0.0))
+        q = self._ctx["quantile"]
+        return {"value": y0, "stderr": se, "ci95": np.stack([y0 - q * se, y0 + q * se], axis=-1), "covariance": cov_y}
+
+    def profile(self, key: str, values: Sequence[float] | None = None, n: int = 11, executor: Any = None) -> dict[str, Any]:
+        """The profile of one parameter: at each value (default: n values over the
+        estimate +- 3 standard errors in the solver's coordinates, within the
+        bounds) the others refitted and the chi-square; the likelihood-ratio 95 %
+        interval where it crosses its threshold (docs/identify.md, "Profiles")."""
+        scipy = _need_scipy()
+        params: list[_Param] = self._ctx["params"]
+        names = [p.name for p in params]
+        if key not in names:
+            raise ValueError(f"profile: {key!r} is not one of the identified parameters {names}")
+        p = params[names.index(key)]
+        u_hat = p.to_u(self.estimate[key])
+        if values is None:
+            se = self._ctx["se_u"][names.index(key)]
+            se = se if math.isfinite(se) and se > 0 else 0.1 * (p.bounds_u()[1] - p.bounds_u()[0])
+            lo, hi = max(p.bounds_u()[0], u_hat - 3 * se), min(p.bounds_u()[1], u_hat + 3 * se)
+            values = [p.to_x(x) for x in np.linspace(lo, hi, n)]
+        values = [float(v) for v in values]
+        for v in values:
+            if not p.low <= v <= p.high:
+                raise ValueError(f"profile: {key} = {v!r} lies outside its bounds ({p.low!r}, {p.high!r})")
+        o = self._ctx["options"]
+        chi2, others = [], []
+        with _Runner(executor if executor is not None else self._ctx["executor"]) as runner:
+            for v in values:
+                prob = _Problem(params, self._ctx["blocks"], runner, self._ctx["diff_step"], fixed={key: v})
+                if prob.free:
+                    u0 = np.array([q.to_u(self.estimate[q.name]) for q in prob.free])
+                    sol = _solve(prob, u0, o["jac"], o["max_nfev"], o["ftol"], o["xtol"], o["gtol"], 0)
+                    r, u = sol.fun, sol.x
+                else:
+                    r, u = prob.fun(np.zeros(0)), np.zeros(0)
+                chi2.append(float(r @ r))
+                others.append(prob.values(u))
+        chi2_a = np.asarray(chi2)
+        s2 = self._ctx["s2"]
+        # Delta chi^2 / s^2 against chi^2_1 (noise given, absolute) or F(1, m - p).
+        if self._ctx["absolute"] or self.dof <= 0:
+            thr = float(scipy.stats.chi2.ppf(0.95, 1))
+        else:
+            thr = float(scipy.stats.f.ppf(0.95, 1, self.dof))
+        delta = (chi2_a - self.chi2) / s2
+        us = np.array([p.to_u(v) for v in values])
+        order = np.argsort(us)
+        us, dl = us[order], delta[order]
+        lo_i = hi_i = None
+        below = np.nonzero(dl <= thr)[0]
+        if len(below):
+            a, b = below[0], below[-1]
+            if a > 0:
+                lo_i = p.to_x(float(np.interp(thr, [dl[a], dl[a - 1]], [us[a], us[a - 1]])))
+            if b < len(us) - 1:
+                hi_i = p.to_x(float(np.interp(thr, [dl[b], dl[b + 1]], [us[b], us[b + 1]])))
+        return {"key": key, "values": [values[i] for i in order], "chi2": chi2_a[order], "delta": dl,
+                "threshold": thr, "interval": (lo_i, hi_i), "others": [others[i] for i in order]}
+
+
+class _Borrowed:
+    """A caller's executor in a with-statement, not shut down at its end."""
+
+    def __init__(self, ex: Any) -> None:
+        self.ex = ex
+
+    def __enter__(self) -> Any:
+        return self.ex
+
+    def __exit__(self, *exc: Any) -> None:
+        return None
+
+
+def _statistics(res: IdentifyResult, prob: _Problem, u: np.ndarray, r: np.ndarray, J: np.ndarray,
+                absolute: bool, noise_known: bool, condition_warn: float, active: np.ndarray) -> dict[str, Any]:
+    scipy = _need_scipy()
+    params = prob.free
+    m, p = J.shape
+    chi2 = float(r @ r)
+    dof = m - p
+    res.chi2, res.dof = chi2, dof
+    res.reduced_chi2 = chi2 / dof if dof > 0 else math.nan
+    # The scale of the covariance: the reduced chi-square (noise levels given: the
+    # standard choice, which also covers noise levels that are off by a factor),
+    # the residual variance (no noise levels: the same formula on the weighted
+    # residuals), or with absolute_sigma the given noise alone (s^2 = 1).
+    if absolute:
+        s2, res.scale = 1.0, "given noise (absolute_sigma=True)"
+        q = float(scipy.stats.norm.ppf(0.975))
+    elif dof > 0:
+        s2 = res.reduced_chi2
+        res.scale = "reduced chi-square" if noise_known else "residual variance (no noise levels given)"
+        q = float(scipy.stats.t.ppf(0.975, dof))
+    elif noise_known:
+        s2, res.scale = 1.0, "given noise (no degrees of freedom left for the residual variance)"
+        q = float(scipy.stats.norm.ppf(0.975))
+        res.warnings.append(f"{m} residuals for {p} parameters: no degrees of freedom left, so the given noise levels alone set the intervals' scale")
+    else:
+        s2, res.scale = math.nan, "undetermined (no degrees of freedom, no noise levels)"
+        q = math.nan
+        res.warnings.append(f"{m} residuals for {p} parameters and no noise levels: the covariance is undetermined")
+    if noise_known and dof > 0:
+        res.p_value = float(scipy.stats.chi2.sf(chi2, dof))
+        if res.p_value < 1e-3:
+            res.warnings.append(
+                f"the residuals are larger than the given noise (reduced chi-square {res.reduced_chi2:.3g}, p = {res.p_value:.2g}): "
+                "the model misses the data or the noise levels are too small"
+                + ("; the intervals are scaled by it" if not absolute else "; absolute_sigma=True ignores this in the intervals"))
+        elif res.p_value > 1 - 1e-3:
+            res.warnings.append(f"the residuals are smaller than the given noise (reduced chi-square {res.reduced_chi2:.3g}, p(chi2 larger) = {res.p_value:.2g}): the noise levels look too large")
+    # Covariance in u from the SVD of J (a rank-deficient J gives huge, not
+    # infinite, variances along its null directions: its smallest singular value is
+    # floored at the rounding level).
+    _, S, Vt = np.linalg.svd(J, full_matrices=False)
+    floor = (S[0] if len(S) else 1.0) * max(m, p) * np.finfo(float).eps
+    Sf = np.maximum(S, floor) if S[0] > 0 else np.full_like(S, np.inf)
+    cov_u = s2 * (Vt.T / Sf ** 2) @ Vt
+    se_u = np.sqrt(np.maximum(np.diag(cov_u), 0.0))
+    x = np.array([q_.to_x(float(ui)) for q_, ui in zip(params, u)])
+    D = np.array([q_.dx_du(xi) for q_, xi in zip(params, x)])
+    cov_x = cov_u * np.outer(D, D)
+    se_x = np.abs(D) * se_u
+    with np.errstate(invalid="ignore", divide="ignore"):
+        corr = cov_u / np.outer(se_u, se_u)
+    res.covariance, res.correlation = cov_x, corr
+    for i, par in enumerate(params):
+        res.stderr[par.name] = float(se_x[i])
+        res.ci95[par.name] = (par.to_x(float(u[i] - q * se_u[i])), par.to_x(float(u[i] + q * se_u[i])))
+    # Identifiability: J with unit columns (every parameter on the same footing,
+    # whatever its units or scale); its right singular vectors of small singular
+    # value are the combinations the data do not fix.
+    norms = np.linalg.norm(J, axis=0)
+    for i, par in enumerate(params):
+        if norms[i] == 0:
+            res.warnings.append(f"the data do not depend on {par.name}: its column of the Jacobian is zero, so it is not identified at all")
+    Js = J / np.where(norms > 0, norms, 1.0)
+    _, Ss, Vs = np.linalg.svd(Js, full_matrices=False)
+    res.singular_values = Ss
+    res.condition_number = float(Ss[0] / Ss[-1]) if Ss[-1] > 0 else math.inf
+    res.directions = []
+    for k in range(len(Ss) - 1, -1, -1):
+        # The direction in u, then in relative changes (d ln x; for a parameter at
+        # 0, its change over the bounds' width), unit length.
+        du = Vs[k] / np.where(norms > 0, norms, 1.0)
+        rel = np.array([du[i] if par.log else (du[i] / abs(x[i]) if x[i] != 0 else du[i] / (par.high - par.low))
+                        for i, par in enumerate(params)])
+        rel /= np.linalg.norm(rel)
+        if abs(rel).max() > 0 and rel[np.argmax(abs(rel))] < 0:
+            rel = -rel
+        res.directions.append({par.name: float(c) for par, c in zip(params, rel)})
+        ratio = Ss[0] / Ss[k] if Ss[k] > 0 else math.inf
+        if ratio > condition_warn:
+            terms = sorted(((par.name, c) for par, c in zip(params, rel) if abs(c) >= 0.05), key=lambda t: -abs(t[1]))
+            combo = " ".join(f"{'+' if c >= 0 else '-'}{abs(c):.3f} {name}" for name, c in terms)
+            res.warnings.append(
+                f"the data cannot separate {', '.join(n for n, _ in terms)}: moving them together in the relative proportions "
+                f"{combo} changes the fit {ratio:.3g} times less than the best-determined combination "
+                f"(condition number {res.condition_number:.3g} of the column-scaled Jacobian, warned above {condition_warn:g}); "
+                "their intervals are correspondingly wide and their correlation near +-1")
+    # Parameters at a bound: the linearised interval assumes an interior optimum.
+    for i, par in enumerate(params):
+        lo, hi = par.bounds_u()
+        tol = 1e-6 * (hi - lo)
+        if active[i] != 0 or u[i] - lo <= tol or hi - u[i] <= tol:
+            side = "lower" if (active[i] < 0 or u[i] - lo <= tol) else "upper"
+            res.warnings.append(f"{par.name} = {x[i]:.6g} is at its {side} bound {par.low if side == 'lower' else par.high!r}: "
+                                "its interval assumes an interior optimum and is not valid; widen the bound if physics allows, or fix the parameter")
+    return {"cov_u": cov_u, "se_u": se_u, "s2": s2, "quantile": q}
+
+
+# -- the entry point ------------------------------------------------------------------
+
+
+def identify(
+    scenario: Any,
+    params: Mapping[str, Any],
+    *,
+    data: Sequence[Mapping[str, Any]] = (),
+    modes: Sequence[Mapping[str, Any]] = (),
+    executor: Any = None,
+    absolute_sigma: bool = False,
+    jac: str = "2-point",
+    diff_step: float = 1e-3,
+    max_nfev: int | None = None,
+    ftol: float = 1e-8,
+    xtol: float = 1e-8,
+    gtol: float = 1e-8,
+    condition_warn: float = 100.0,
+    verbose: int = 0,
+) -> IdentifyResult:
+    """Fits the parameters ``params`` (dotted scenario keys, or names a builder
+    knows, to ``(low, high)`` bounds or ``{"bounds", "initial", "scale"}``) of
+    ``scenario`` (a ``Scenario``, a path, or a callable ``values -> Scenario``) to
+    the experiments ``data`` and the modal targets ``modes``; returns an
+    ``IdentifyResult`` (estimate, stderr, ci95, correlation, condition_number,
+    warnings, residuals, to_toml()). docs/identify.md describes every argument.
+
+    ``executor``: None (threads on this machine's cores), a
+    ``concurrent.futures.Executor``, a ``dask.distributed.Client`` or ``"ray"``:
+    the model evaluations of each Jacobian (and the experiments of each point) run
+    there in parallel. Raises ValueError naming the parameter, experiment or key
+    at fault, ImportError without scipy."""
+    _need_scipy()
+    if jac not in ("2-point", "3-point"):
+        raise ValueError(f"identify: jac must be '2-point' or '3-point', got {jac!r}")
+    if not (diff_step > 0 and math.isfinite(diff_step)):
+        raise ValueError(f"identify: diff_step must be finite and > 0, got {diff_step!r}")
+    base = _base_of(scenario, "identify")
+    plist = _params(params)
+    gain_names = {g for e in data if isinstance(e, Mapping) for g in dict(e.get("gains", {})).values()}
+    bases = [base] + [_base_of(e["scenario"], "identify") for e in list(data) + list(modes) if isinstance(e, Mapping) and "scenario" in e]
+    _resolve_params(plist, bases, gain_names)
+    exps = _experiments(data, base, plist)
+    mods = _modes(modes, base)
+    blocks: list[_Block] = [*exps, *mods]
+    if not blocks:
+        raise ValueError("identify: no data and no modes: nothing to fit")
+    if absolute_sigma and not all(all(x.noise_known.values()) for x in exps):
+        raise ValueError("identify: absolute_sigma=True needs a noise level for every measured channel ('noise')")
+    noise_known = all(all(x.noise_known.values()) for x in exps)
+    res = IdentifyResult()
+    res.keys = [p.name for p in plist]
+    res.initial = _initial_values(plist)
+    res.log_scale = {p.name: p.log for p in plist}
+    with _Runner(executor) as runner:
+        prob = _Problem(plist, blocks, runner, diff_step)
+        if prob.m < 1:
+            raise ValueError("identify: no residuals (every window empty)")
+        u0 = np.array([p.to_u(p.initial) for p in plist])
+        # The initial point: errors here are the user's (a bad key, a model that
+        # fails as given), raised with their message. Modal targets without an
+        # index take the pair nearest their frequency here, for the whole fit.
+        first = runner.map([(b, res.initial) for b in blocks], plist, strict=True)
+        for b, out in zip(blocks, first):
+            if isinstance(b, _Mode) and b.pick is None:
+                b.pick = int(out[2]["index"])
+        r0 = np.concatenate([out[1] for out in first])
+        prob.cache = {u0.tobytes(): r0}
+        prob.penalty = 1e3 * max(1.0, float(np.abs(r0).max()))
+        sol = _solve(prob, u0, jac, max_nfev, ftol, xtol, gtol, verbose)
+        u = np.asarray(sol.x, dtype=float)
+        r = prob.fun(u)
+        # The covariance from a central-difference Jacobian at the solution.
+        J = prob.jac(u, central=True)
+        res.success, res.message, res.nfev = bool(sol.success), str(sol.message), int(sol.nfev)
+        res.evaluations = runner.points
+        if prob.failures:
+            res.warnings.append(f"the model failed at {len(prob.failures)} trial point(s), which the solver rejected; the first: {prob.failures[0]}")
+        if not sol.success:
+            res.warnings.append(f"the solver did not converge: {sol.message}")
+        vals = prob.values(u)
+        res.estimate = {p.name: vals[p.name] for p in plist}
+        res.jacobian = J
+        st = _statistics(res, prob, u, r, J, absolute_sigma, noise_known, condition_warn, np.asarray(sol.active_mask))
+        # Residuals per experiment and per modal target, model - measured.
+        final = runner.map([(b, vals) for b in blocks], plist, strict=True)
+    k = 0
+    for b, out in zip(blocks, final):
+        rb = r[k:k + b.size()]
+        k += b.size()
+        if isinstance(b, _Experiment):
+            entry: dict[str, Any] = {"name": b.name, "chi2": float(rb @ rb), "channels": {}}
+            for c in b.channels:
+                m = b.masks[c]
+                model = out[2]["model"][c]
+                entry["channels"][c] = {"t": b.t[m], "measured": b.measured[c][m], "model": model,
+                                        "residual": model - b.measured[c][m],
+                                        "rms": float(np.sqrt(np.mean((model - b.measured[c][m]) ** 2)))}
+                _autocorrelation_warning(res, b, c, model - b.measured[c][m])
+            res.residuals.append(entry)
+        else:
+            assert isinstance(b, _Mode)
+            info = out[2]
+            res.modal.append({"name": b.name, "hz": b.hz, "sigma_hz": b.sigma_hz, "model_hz": info["hz"],
+                              "zeta": b.zeta, "sigma_zeta": b.sigma_zeta if b.zeta is not None else None,
+                              "model_zeta": info["zeta"], "index": info["index"], "chi2": float(rb @ rb)})
+    res.scenario = _apply(base, res.estimate, plist, {})
+    res._ctx = {"params": plist, "blocks": blocks, "executor": executor, "diff_step": diff_step, "absolute": absolute_sigma,
+                "options": {"jac": jac, "max_nfev": max_nfev, "ftol": ftol, "xtol": xtol, "gtol": gtol}, **st}
+    return res
+
+
+def _autocorrelation_warning(res: IdentifyResult, b: _Experiment, c: str, e: np.ndarray) -> None:
+    """Residuals of a time series that are strongly correlated from sample to
+    sample break the independence the intervals assume: say by how much (an AR(1)
+    residual of lag-1 correlation rho has an effective sample size n (1 - rho) /
+    (1 + rho))."""
+    if len(e) < 10 or not np.any(e):
+        return
+    e = e - e.mean()
+    rho = float(e[1:] @ e[:-1] / (e @ e))
+    if rho > 0.5:
+        res.warnings.append(
+            f"{b.name}, {c}: the residuals are correlated from sample to sample (lag-1 autocorrelation {rho:.2f}): the intervals "
+            f"assume independent errors and are too narrow by about a factor {math.sqrt((1 + rho) / (1 - rho)):.2g} "
+            "(model error, or samples closer than the noise's correlation time)")
