@@ -241,6 +241,14 @@ class _Block:
     def scenario(self, values: Mapping[str, float], params: Sequence[_Param]) -> Scenario:
         return _apply(self.base, values, params, self.replace)
 
+    def size(self) -> int:
+        """The number of residuals this block contributes."""
+        raise NotImplementedError
+
+    def evaluate(self, values: Mapping[str, float], params: Sequence[_Param]) -> tuple[np.ndarray, dict[str, Any]]:
+        """The weighted residuals at the values, and what they came from."""
+        raise NotImplementedError
+
 
 def _apply(base: Any, values: Mapping[str, float], params: Sequence[_Param], replace: Mapping[str, Any]) -> Scenario:
     """The scenario at parameter values: a builder's, or the base with the
@@ -316,14 +324,13 @@ class _Experiment(_Block):
                         edits["controller.rate_hz"] = float(self.servo["rate_hz"])
                 else:
                     edits["controller.servo.reference"] = str(path)
-                # The replay starts where the angles do, at their rate, so that the
-                # servo does not begin with a step.
+                # The replay starts where the angles do, at the servo reference's own
+                # rate there, so that the servo does not begin with an error.
                 a = self.angles
                 if "initial.theta" not in self.replace:
-                    edits["initial.theta"] = [float(np.interp(0.0, a[:, 0], a[:, 1])), float(np.interp(0.0, a[:, 0], a[:, 2]))]
-                if "initial.theta_dot" not in self.replace and len(a) > 1:
-                    dt = a[1, 0] - a[0, 0]
-                    edits["initial.theta_dot"] = [float((a[1, 1] - a[0, 1]) / dt), float((a[1, 2] - a[0, 2]) / dt)]
+                    edits["initial.theta"] = [float(a[0, 1]), float(a[0, 2])]
+                if "initial.theta_dot" not in self.replace:
+                    edits["initial.theta_dot"] = [_start_slope(a[:, 0], a[:, 1]), _start_slope(a[:, 0], a[:, 2])]
                 return Simulator(sc.replace(edits)).run()
         return Simulator(sc.replace(edits)).run()
 
@@ -344,6 +351,19 @@ class _Experiment(_Block):
             model[c] = ym
             r.append(self.weights[c][m] * (ym - self.measured[c][m]))
         return np.concatenate(r), {"model": model}
+
+
+def _start_slope(t: np.ndarray, y: np.ndarray) -> float:
+    """The servo reference's slope at its first row: the derivative there of the
+    parabola through the first three rows (docs/scenario.md, the servo's cubic
+    Hermite reference, one-sided at the ends); a line through two rows."""
+    if len(t) < 2:
+        return 0.0
+    if len(t) == 2:
+        return float((y[1] - y[0]) / (t[1] - t[0]))
+    x0, x1, x2 = t[:3]
+    return float(y[0] * (2 * x0 - x1 - x2) / ((x0 - x1) * (x0 - x2)) + y[1] * (x0 - x2) / ((x1 - x0) * (x1 - x2))
+                 + y[2] * (x0 - x1) / ((x2 - x0) * (x2 - x1)))
 
 
 class _Mode(_Block):
@@ -944,6 +964,14 @@ class _Borrowed:
         return None
 
 
+def _to_x_safe(p: _Param, u: float) -> float:
+    """x of u, an interval's end: a huge ln x (a parameter the data do not fix)
+    is an infinite x, not an overflow."""
+    if p.log:
+        return math.exp(u) if u < 709.0 else math.inf
+    return u
+
+
 def _statistics(res: IdentifyResult, prob: _Problem, u: np.ndarray, r: np.ndarray, J: np.ndarray,
                 absolute: bool, noise_known: bool, condition_warn: float, active: np.ndarray) -> dict[str, Any]:
     scipy = _need_scipy()
@@ -998,7 +1026,7 @@ def _statistics(res: IdentifyResult, prob: _Problem, u: np.ndarray, r: np.ndarra
     res.covariance, res.correlation = cov_x, corr
     for i, par in enumerate(params):
         res.stderr[par.name] = float(se_x[i])
-        res.ci95[par.name] = (par.to_x(float(u[i] - q * se_u[i])), par.to_x(float(u[i] + q * se_u[i])))
+        res.ci95[par.name] = (_to_x_safe(par, float(u[i] - q * se_u[i])), _to_x_safe(par, float(u[i] + q * se_u[i])))
     # Identifiability: J with unit columns (every parameter on the same footing,
     # whatever its units or scale); its right singular vectors of small singular
     # value are the combinations the data do not fix.

@@ -23,6 +23,7 @@ __all__ = [
 ]
 
 def metric_names() -> tuple[str, ...]: ...
+def _kind(executor: Any) -> str: ...
 
 class Uniform:
     low: float
