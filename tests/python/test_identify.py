@@ -264,6 +264,13 @@ def test_a_parameter_at_its_bound_is_flagged():
                            data=[{"measured": meas, "noise": {"strain_gauge_angle": sigma}}])
     assert res.estimate[Z_KEY] == pytest.approx(0.05, rel=1e-6)
     assert any(Z_KEY in w and "lower bound" in w for w in res.warnings)
+    # A prediction there differences on the inside only: the parameter itself
+    # comes back with its own standard error.
+    seen = []
+    pred = res.predict(lambda v: seen.append(v[Z_KEY]) or v[Z_KEY])
+    assert min(seen) >= 0.05
+    assert pred["value"][0] == res.estimate[Z_KEY]
+    assert pred["stderr"][0] == pytest.approx(res.stderr[Z_KEY], rel=1e-3)
 
 
 def test_residuals_larger_than_the_given_noise_are_reported():

@@ -873,14 +873,25 @@ class IdentifyResult:
     def predict(self, f: Callable[[dict[str, float]], Any], executor: Any = None) -> dict[str, np.ndarray]:
         """A quantity ``f(values) -> number or array`` at the estimate with its
         standard error and 95 % interval by the delta method: ``g C g^T`` with the
-        central-difference gradient ``g`` of f in the solver's coordinates and
-        their covariance (docs/identify.md, "Predictions"). ``f`` runs on the
-        executor (threads by default), 2 p + 1 times."""
+        central-difference gradient ``g`` of f in the solver's coordinates (one-
+        sided at a bound) and their covariance (docs/identify.md, section 7).
+        ``f`` runs on the executor (threads by default), 2 p + 1 times."""
         params: list[_Param] = self._ctx["params"]
         u = np.array([p.to_u(self.estimate[p.name]) for p in params])
         h = _steps(params, u, self._ctx["diff_step"])
-        pts = [u] + [_shift(u, i, s * h[i]) for i in range(len(u)) for s in (1.0, -1.0)]
-        vals = [{p.name: p.to_x(float(x)) for p, x in zip(params, pt)} for pt in pts]
+        # Central differences, one-sided (2 h on one side) at a bound: f is never
+        # asked for a value outside the bounds.
+        sides = []
+        for i, p in enumerate(params):
+            lo, hi = p.bounds_u()
+            if u[i] - h[i] < lo:
+                sides.append((0.0, 2.0))
+            elif u[i] + h[i] > hi:
+                sides.append((-2.0, 0.0))
+            else:
+                sides.append((-1.0, 1.0))
+        pts = [u] + [_shift(u, i, s * h[i]) for i in range(len(u)) for s in (sides[i][1], sides[i][0])]
+        vals = [{p.name: min(max(p.to_x(float(x)), p.low), p.high) for p, x in zip(params, pt)} for pt in pts]
         kind = _kind(executor)
         if kind == "dask":
             out = [np.atleast_1d(np.asarray(v, dtype=float)) for v in executor.gather([executor.submit(f, v, pure=False) for v in vals])]
@@ -888,7 +899,7 @@ class IdentifyResult:
             with (cf.ThreadPoolExecutor(os.cpu_count() or 1) if kind == "local" else _Borrowed(executor)) as ex:
                 out = [np.atleast_1d(np.asarray(fu.result(), dtype=float)) for fu in [ex.submit(f, v) for v in vals]]
         y0 = out[0]
-        G = np.stack([(out[1 + 2 * i] - out[2 + 2 * i]) / (2 * h[i]) for i in range(len(u))], axis=1)
+        G = np.stack([(out[1 + 2 * i] - out[2 + 2 * i]) / ((sides[i][1] - sides[i][0]) * h[i]) for i in range(len(u))], axis=1)
         cov_y = G @ self._ctx["cov_u"] @ G.T
         se = np.sqrt(np.maximum(np.diag(cov_y), 0.0))
         q = self._ctx["quantile"]
@@ -898,7 +909,7 @@ class IdentifyResult:
         """The profile of one parameter: at each value (default: n values over the
         estimate +- 3 standard errors in the solver's coordinates, within the
         bounds) the others refitted and the chi-square; the likelihood-ratio 95 %
-        interval where it crosses its threshold (docs/identify.md, "Profiles")."""
+        interval where it crosses its threshold (docs/identify.md, section 7)."""
         scipy = _need_scipy()
         params: list[_Param] = self._ctx["params"]
         names = [p.name for p in params]
