@@ -45,7 +45,8 @@ RATE_HZ = 500.0
 #: The ringing window: from this long after a transition's ramp ends to the next
 #: transition's start (the forced response of the ramp left out).
 WINDOW_DELAY = 0.5
-#: Current limits (A). Motor 1: the rig models' 0.94 A (never reached: |Im1| <= 0.77 A).
+#: Current limits (A). Motor 1: the rig models' 0.94 A (never reached: measured |Im1| <= 0.755 A,
+#: commanded <= 0.770 A).
 #: Motor 2: the 2011 PSF run commands up to 1.18 A, above 0.94, so the limit of
 #: those runs is not 0.94; set above every measured current (an assumption).
 CURRENT_LIMIT = (0.94, 1.5)
