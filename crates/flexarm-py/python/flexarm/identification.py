@@ -1051,10 +1051,11 @@ def _statistics(res: IdentifyResult, prob: _Problem, u: np.ndarray, r: np.ndarra
     res.condition_number = float(Ss[0] / Ss[-1]) if Ss[-1] > 0 else math.inf
     res.directions = []
     for k in range(len(Ss) - 1, -1, -1):
-        # The direction in u, then in relative changes (d ln x; for a parameter at
-        # 0, its change over the bounds' width), unit length.
+        # The direction in u, then in relative changes (d ln x; for a linear
+        # parameter near 0, within a hundredth of its bounds' width, its change over
+        # that width instead), unit length.
         du = Vs[k] / np.where(norms > 0, norms, 1.0)
-        rel = np.array([du[i] if par.log else (du[i] / abs(x[i]) if x[i] != 0 else du[i] / (par.high - par.low))
+        rel = np.array([du[i] if par.log else du[i] / max(abs(x[i]), 0.01 * (par.high - par.low))
                         for i, par in enumerate(params)])
         rel /= np.linalg.norm(rel)
         if abs(rel).max() > 0 and rel[np.argmax(abs(rel))] < 0:
