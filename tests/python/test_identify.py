@@ -258,6 +258,17 @@ def test_a_non_identifiable_pair_is_flagged_with_its_combination():
     assert ok.condition_number < 10 and not [w for w in ok.warnings if "cannot separate" in w]
 
 
+def test_fewer_residuals_than_parameters_leave_a_direction_undetermined():
+    # One frequency cannot fix E and the tip mass both: the missing singular value
+    # is a zero, not a direction left out of the covariance.
+    f0 = float(flexarm.Model(FREE).linearize([0, 0, 0, 0], [0] * 4, [0, 0], locked=(True, True))["frequencies_hz"][0])
+    res = flexarm.identify(FREE, {E_KEY: (10e9, 300e9), "arm.link2.tip_mass": (0.005, 0.1)},
+                           modes=[{"hz": 1.05 * f0, "sigma_hz": 0.01 * f0, "locked": (True, True)}])
+    assert res.condition_number == math.inf and res.singular_values[-1] == 0
+    assert all(se / abs(res.estimate[k]) > 1e3 for k, se in res.stderr.items())
+    assert any("cannot separate" in w and E_KEY in w and "tip_mass" in w for w in res.warnings)
+
+
 def test_a_parameter_at_its_bound_is_flagged():
     meas, sigma = gauge_data(FREE, 0.01, 4)
     res = flexarm.identify(FREE.replace({Z_KEY: 0.06}), {Z_KEY: (0.05, 0.2)},

@@ -1023,9 +1023,11 @@ def _statistics(res: IdentifyResult, prob: _Problem, u: np.ndarray, r: np.ndarra
     # Covariance in u from the SVD of J (a rank-deficient J gives huge, not
     # infinite, variances along its null directions: its smallest singular value is
     # floored at the rounding level).
-    _, S, Vt = np.linalg.svd(J, full_matrices=False)
-    floor = (S[0] if len(S) else 1.0) * max(m, p) * np.finfo(float).eps
-    Sf = np.maximum(S, floor) if S[0] > 0 else np.full_like(S, np.inf)
+    # Fewer residuals than parameters: the missing singular values are zeros.
+    _, S, Vt = np.linalg.svd(J, full_matrices=True)
+    S = np.concatenate([S, np.zeros(p - len(S))])
+    floor = (S[0] if S[0] > 0 else 1.0) * max(m, p) * np.finfo(float).eps
+    Sf = np.maximum(S, floor)
     cov_u = s2 * (Vt.T / Sf ** 2) @ Vt
     se_u = np.sqrt(np.maximum(np.diag(cov_u), 0.0))
     x = np.array([q_.to_x(float(ui)) for q_, ui in zip(params, u)])
@@ -1046,30 +1048,26 @@ def _statistics(res: IdentifyResult, prob: _Problem, u: np.ndarray, r: np.ndarra
         if norms[i] == 0:
             res.warnings.append(f"the data do not depend on {par.name}: its column of the Jacobian is zero, so it is not identified at all")
     Js = J / np.where(norms > 0, norms, 1.0)
-    _, Ss, Vs = np.linalg.svd(Js, full_matrices=False)
+    _, Ss, Vs = np.linalg.svd(Js, full_matrices=True)
+    Ss = np.concatenate([Ss, np.zeros(p - len(Ss))])
     res.singular_values = Ss
     res.condition_number = float(Ss[0] / Ss[-1]) if Ss[-1] > 0 else math.inf
     res.directions = []
-    for k in range(len(Ss) - 1, -1, -1):
-        # The direction in u, then in relative changes (d ln x; for a linear
-        # parameter near 0, within a hundredth of its bounds' width, its change over
-        # that width instead), unit length.
-        du = Vs[k] / np.where(norms > 0, norms, 1.0)
-        rel = np.array([du[i] if par.log else du[i] / max(abs(x[i]), 0.01 * (par.high - par.low))
-                        for i, par in enumerate(params)])
-        rel /= np.linalg.norm(rel)
-        if abs(rel).max() > 0 and rel[np.argmax(abs(rel))] < 0:
-            rel = -rel
-        res.directions.append({par.name: float(c) for par, c in zip(params, rel)})
+    for k in range(p - 1, -1, -1):
+        # The right singular vector: coefficients of the normalised parameters
+        # (each parameter's change in the solver's coordinates times its column's
+        # norm), the basis of the condition number, free of units and scales.
+        v = Vs[k] if np.abs(Vs[k]).max() == 0 or Vs[k][np.argmax(np.abs(Vs[k]))] > 0 else -Vs[k]
+        res.directions.append({par.name: float(c) for par, c in zip(params, v)})
         ratio = Ss[0] / Ss[k] if Ss[k] > 0 else math.inf
         if ratio > condition_warn:
-            terms = sorted(((par.name, c) for par, c in zip(params, rel) if abs(c) >= 0.05), key=lambda t: -abs(t[1]))
+            terms = sorted(((par.name, c) for par, c in zip(params, v) if abs(c) >= 0.1), key=lambda t: -abs(t[1]))
             combo = " ".join(f"{'+' if c >= 0 else '-'}{abs(c):.3f} {name}" for name, c in terms)
             res.warnings.append(
-                f"the data cannot separate {', '.join(n for n, _ in terms)}: moving them together in the relative proportions "
-                f"{combo} changes the fit {ratio:.3g} times less than the best-determined combination "
+                f"the data cannot separate {', '.join(n for n, _ in terms)}: the combination {combo} of the normalised "
+                f"parameters changes the fit {ratio:.3g} times less than the best-determined one "
                 f"(condition number {res.condition_number:.3g} of the column-scaled Jacobian, warned above {condition_warn:g}); "
-                "their intervals are correspondingly wide and their correlation near +-1")
+                "their intervals are correspondingly wide and their correlations near +-1")
     # Parameters at a bound: the linearised interval assumes an interior optimum.
     for i, par in enumerate(params):
         lo, hi = par.bounds_u()
