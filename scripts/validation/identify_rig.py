@@ -20,8 +20,10 @@ flexarm.identify (docs/validation.md, section 12; issue 28).
    2011 PSF run (closed loop), the stage-1 locked mode (frequency and damping) and
    the stage-1 time series (the hub's measured motion replayed by the servo law,
    joint 2 held, link 1's gauge through the rig's filter against th12, every other
-   one of the 18 segments of the LQG and H-infinity runs); a variant with link 1's
-   gauge calibration free.
+   one of the 18 segments of the LQG and H-infinity runs). Four fits: the modal
+   targets alone, with the clamp at the gauge (4 parameters, 4 residuals) and with
+   its offset free (5 for 4: what the modes cannot fix), with the stage-1 time
+   series, and with link 1's gauge calibration free too.
 4. Held out (validation): the FSF runs (the other controller: 2011 and CTU's 2026,
    the other year) and the stage-1 lqr_quanser runs (whether stage 2 was locked is
    not stated): the identified model's modes with their 95 % prediction intervals
@@ -30,7 +32,7 @@ flexarm.identify (docs/validation.md, section 12; issue 28).
    replays of the 9 stage-1 segments left out of the fit and of the LQR's 9.
 
 Usage: python scripts/validation/identify_rig.py [--json out.json] [--plot-dir docs/figures/validation]
-       [--quick] (modal targets only: seconds) [--no-variant]
+       [--quick] (the modal fit only: seconds) [--no-variant] (no fit with the gauge gain free)
 Reads the data from ../shared/validation/quanser-2dsfl/ (or $FLEXARM_VALIDATION_DIR).
 """
 
@@ -212,7 +214,8 @@ class Rig:
                         "EI1": e * self.i1, "EI2": e * self.i2, "clamp": nominal_clamp, "zeta_s": 0.0}
 
     def scenario_dict(self, v: dict, modes: tuple[int, int] = MODES) -> dict:
-        c = float(v["clamp"])
+        # A fit without the clamp offset keeps the sources' L: the clamp at the gauge.
+        c = float(v.get("clamp", 0.0))
         sc = ts.scenario(self.p, {"housing": "link1", "j_tip": float(v["J_tip"]), "clamp": (c, c),
                                   "gauge_positions": (c, c)}, modes=modes, damping_ratio=float(v["zeta_s"]))
         sc["arm"]["link1"]["youngs_modulus"] = float(v["EI1"]) / self.i1
@@ -305,7 +308,8 @@ def estimator_check(p: dict, runs: dict, trs: dict) -> dict:
 # -- the identification ----------------------------------------------------------------
 
 
-def build_problem(rig: Rig, meas: dict, segs_fit: list, quick: bool, ts_noise: float, gain_free: bool):
+def build_problem(rig: Rig, meas: dict, segs_fit: list, with_ts: bool, ts_noise: float, gain_free: bool,
+                  clamp_free: bool = True):
     """params, data and modal targets of flexarm.identify."""
     v0 = rig.nominal
     # J_tip from what link 2 and its tip body alone give about link 1's tip (0.0074
@@ -319,6 +323,8 @@ def build_problem(rig: Rig, meas: dict, segs_fit: list, quick: bool, ts_noise: f
               "zeta_s": {"bounds": (1e-4, 0.1), "initial": 0.01}}
     if gain_free:
         params["gain1"] = {"bounds": (0.3, 3.0), "initial": 1.0}
+    if not clamp_free:
+        params.pop("clamp")
     s1m, psf_a, psf_b = meas["stage1_held"], meas["psf_A"], meas["psf_B"]
     modes = [
         {"name": "stage 1, locked, mode A", "scenario": rig.plant, "locked": (True, True), "index": 0,
@@ -329,7 +335,7 @@ def build_problem(rig: Rig, meas: dict, segs_fit: list, quick: bool, ts_noise: f
          "index": 1, "hz": psf_b["mean"], "sigma_hz": psf_b["sem"]},
     ]
     data = []
-    if not quick:
+    if with_ts:
         gains = servo_gains(rig.p["drive1"]["J11_hub_kgm2"]["value"])
         for c, name, seg in segs_fit:
             from scipy import signal
@@ -356,7 +362,7 @@ def _loop(rig: Rig, law: str, v: dict):
     return rig.loop(v, law, float(v.get("gain1", 1.0)))
 
 
-def identify(rig: Rig, meas: dict, segs_fit: list, quick: bool, gain_free: bool, log) -> tuple:
+def identify(rig: Rig, meas: dict, segs_fit: list, with_ts: bool, gain_free: bool, log, clamp_free: bool = True) -> tuple:
     """The fit, with the time series' noise level estimated: its residual RMS at
     the previous fit's estimate (a variance component, iterated until it settles
     to 2 %); the modal targets keep their measured standard errors."""
@@ -366,14 +372,14 @@ def identify(rig: Rig, meas: dict, segs_fit: list, quick: bool, gain_free: bool,
     history = []
     start = None
     for it in range(4):
-        params, data, modes = build_problem(rig, meas, segs_fit, quick, sigma, gain_free)
+        params, data, modes = build_problem(rig, meas, segs_fit, with_ts, sigma, gain_free, clamp_free)
         if start is not None:
             for k in params:
                 params[k]["initial"] = min(max(start[k], params[k]["bounds"][0]), params[k]["bounds"][1])
         t0 = time.time()
         res = flexarm.identify(rig.plant, params, data=data, modes=modes)
         start = res.estimate
-        if quick:
+        if not with_ts:
             history.append({"sigma_ts_deg": None, "wall_s": time.time() - t0, "nfev": res.nfev})
             break
         r = np.concatenate([ch["residual"] for e in res.residuals for ch in e["channels"].values()])
@@ -496,7 +502,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--json", type=Path)
     ap.add_argument("--plot-dir", type=Path)
-    ap.add_argument("--quick", action="store_true", help="modal targets only, no stage-1 time series and no variant")
+    ap.add_argument("--quick", action="store_true", help="the modal fit only, no held-out time histories: seconds")
     ap.add_argument("--no-variant", action="store_true", help="skip the fit with link 1's gauge calibration free")
     args = ap.parse_args()
     if not (q.data_dir() / ts.RUNS["fsf"]).is_file():
@@ -524,12 +530,20 @@ def main() -> int:
     segs_fit, segs_out = both[0::2], both[1::2]
     segs_lqr = [(c, n, s) for c in ("lqr_quanser",) for n, s in segs[c]]
     res["stage1_segments"] = {"fit": [f"{c}/{n}" for c, n, _ in segs_fit], "held_out": [f"{c}/{n}" for c, n, _ in segs_out + segs_lqr]}
-    fits = {"main": False} if (args.quick or args.no_variant) else {"main": False, "gain1 free": True}
+    # Four fits: the modal targets alone, with the clamp at the gauge (the sources'
+    # L) and with its offset free; with the stage-1 replays too (link 1's gauge
+    # calibration as the sources give it); and with that calibration free.
+    fits = {"modes, clamp at the gauge": (False, False, False), "modes": (False, False, True),
+            "modes + stage-1 replays": (True, False, True), "modes + replays + gauge gain": (True, True, True)}
+    if args.quick:
+        fits = {k: fits[k] for k in ("modes, clamp at the gauge", "modes")}
+    elif args.no_variant:
+        fits.pop("modes + replays + gauge gain")
     res["fits"] = {}
-    for label, gain_free in fits.items():
+    for label, (with_ts, gain_free, clamp_free) in fits.items():
         log(f"identification ({label})")
         t0 = time.time()
-        fit, history = identify(rig, meas, segs_fit, args.quick, gain_free, log)
+        fit, history = identify(rig, meas, segs_fit, with_ts, gain_free, log, clamp_free)
         est = dict(fit.estimate)
         gain1 = est.get("gain1", 1.0)
         entry = {"estimate": est, "stderr": fit.stderr, "ci95": fit.ci95, "correlation": fit.correlation.tolist(),
@@ -658,7 +672,7 @@ def plot(d: Path, res: dict) -> None:
     m = res["measured"]
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
     marks = {"fsf": "o", "psf": "s", "ctu_fsf": "^"}
-    fit = res["fits"]["main"]
+    fit = res["fits"]["modes + stage-1 replays" if "modes + stage-1 replays" in res["fits"] else "modes"]
     for ax, mode, rows_all in ((axes[0], "A", m["mode_A"]), (axes[1], "B", m["mode_B"])):
         for rk, rows in rows_all.items():
             for g, col in (("th12", "C0"), ("th22", "C1")):
