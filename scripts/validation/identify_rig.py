@@ -32,7 +32,8 @@ flexarm.identify (docs/validation.md, section 12; issue 28).
    replays of the 9 stage-1 segments left out of the fit and of the LQR's 9.
 
 Usage: python scripts/validation/identify_rig.py [--json out.json] [--plot-dir docs/figures/validation]
-       [--quick] (the modal fit only: seconds) [--no-variant] (no fit with the gauge gain free)
+       [--quick] (the modal fits only: seconds) [--no-variant] (no fit with the gauge gain free)
+       [--plot-from out.json --plot-dir DIR] (the figure from a saved run; needs matplotlib)
 Reads the data from ../shared/validation/quanser-2dsfl/ (or $FLEXARM_VALIDATION_DIR).
 """
 
@@ -504,7 +505,13 @@ def main() -> int:
     ap.add_argument("--plot-dir", type=Path)
     ap.add_argument("--quick", action="store_true", help="the modal fit only, no held-out time histories: seconds")
     ap.add_argument("--no-variant", action="store_true", help="skip the fit with link 1's gauge calibration free")
+    ap.add_argument("--plot-from", type=Path, metavar="JSON", help="only draw the figure (into --plot-dir) from a saved --json")
     args = ap.parse_args()
+    if args.plot_from:
+        if not args.plot_dir:
+            ap.error("--plot-from needs --plot-dir")
+        plot(args.plot_dir, json.loads(args.plot_from.read_text()))
+        return 0
     if not (q.data_dir() / ts.RUNS["fsf"]).is_file():
         print(f"measurements not found: {q.data_dir() / ts.RUNS['fsf']} (set FLEXARM_VALIDATION_DIR)", file=sys.stderr)
         return 2
@@ -672,7 +679,8 @@ def plot(d: Path, res: dict) -> None:
     m = res["measured"]
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
     marks = {"fsf": "o", "psf": "s", "ctu_fsf": "^"}
-    fit = res["fits"]["modes + stage-1 replays" if "modes + stage-1 replays" in res["fits"] else "modes"]
+    label = "modes + stage-1 replays" if "modes + stage-1 replays" in res["fits"] else "modes, clamp at the gauge"
+    fit = res["fits"][label]
     for ax, mode, rows_all in ((axes[0], "A", m["mode_A"]), (axes[1], "B", m["mode_B"])):
         for rk, rows in rows_all.items():
             for g, col in (("th12", "C0"), ("th22", "C1")):
@@ -684,7 +692,7 @@ def plot(d: Path, res: dict) -> None:
             ax.axhline(res["model_nominal"][law][mode][0], color=col, ls="--", lw=1,
                        label=f"model {law.upper()} loop, nominal: {res['model_nominal'][law][mode][0]:.2f} Hz")
             ax.axhline(fit["model_identified"][law][mode][0], color=col, ls="-", lw=1,
-                       label=f"model {law.upper()} loop, identified: {fit['model_identified'][law][mode][0]:.2f} Hz")
+                       label=f"model {law.upper()} loop, identified ({label}): {fit['model_identified'][law][mode][0]:.2f} Hz")
         ax.set_xlabel("transition start (s into the run)")
         ax.set_ylabel(f"mode {mode} frequency (Hz)")
         ax.set_title(f"mode {mode}: filled accepted fits, open zero crossings")
