@@ -313,7 +313,7 @@ def build_problem(rig: Rig, meas: dict, segs_fit: list, with_ts: bool, ts_noise:
                   clamp_free: bool = True):
     """params, data and modal targets of flexarm.identify."""
     v0 = rig.nominal
-    # J_tip from what link 2 and its tip body alone give about link 1's tip (0.0074
+    # J_tip from what link 2 and its tip body alone give about link 1's tip (0.0072
     # kg m^2, no housing) to three times the sources' 0.106; EI1 and EI2 over a
     # decade about the nominal.
     params = {"J_tip": {"bounds": (0.01, 0.3), "initial": v0["J_tip"]},
