@@ -1,7 +1,11 @@
 """Shared scenarios of the Python tests: the paper's arm (Choi, Lee and Thompson
 1998, Table 1) written as scenario TOML."""
 
+import importlib.util
+import sys
 from collections.abc import Callable
+from pathlib import Path
+from types import ModuleType
 
 import pytest
 
@@ -61,3 +65,16 @@ def make_scenario() -> Callable[..., flexarm.Scenario]:
 def model() -> flexarm.Model:
     """The paper's arm, clamped-mass boundary, 2 modes."""
     return flexarm.Model(flexarm.Scenario.from_toml(paper_toml()))
+
+
+def validation_script(name: str) -> ModuleType:
+    """scripts/validation/<name>.py as a module (its directory on sys.path, for
+    the scripts' imports of each other)."""
+    folder = Path(__file__).resolve().parents[2] / "scripts" / "validation"
+    if str(folder) not in sys.path:
+        sys.path.insert(0, str(folder))
+    spec = importlib.util.spec_from_file_location(name, folder / f"{name}.py")
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod

@@ -6,26 +6,18 @@ in the FSF law, and, with the measurements, mode B in both gauges of the 2011 PS
 run and the held hub of the stage-1 H-infinity windows. Tests that need the rig's
 data skip naming the path."""
 
-import importlib.util
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import validation_script
 
-ROOT = Path(__file__).resolve().parents[2]
 flexarm = pytest.importorskip("flexarm")
 pytest.importorskip("scipy")
 
 
 @pytest.fixture(scope="module")
 def ir():
-    sys.path.insert(0, str(ROOT / "scripts" / "validation"))
-    spec = importlib.util.spec_from_file_location("identify_rig", ROOT / "scripts" / "validation" / "identify_rig.py")
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return validation_script("identify_rig")
 
 
 @pytest.fixture(scope="module")
