@@ -34,7 +34,7 @@ flexarm.identify (docs/validation.md, section 12; issue 28).
 Usage: python scripts/validation/identify_rig.py [--json out.json] [--plot-dir docs/figures/validation]
        [--quick] (the modal fits only: seconds) [--no-variant] (no fit with the gauge gain free)
        [--plot-from out.json --plot-dir DIR] (the figure from a saved run; needs matplotlib)
-Reads the data from ../shared/validation/quanser-2dsfl/ (or $FLEXARM_VALIDATION_DIR).
+Reads the data where quanser_2dsfl.data_dir() says ($FLEXARM_VALIDATION_DIR sets it).
 """
 
 from __future__ import annotations
