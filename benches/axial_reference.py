@@ -70,7 +70,7 @@ class Beam:
     """
 
     def __init__(self, length: float, rho_a: float, ei: float, n: int, mt: float = 0.0,
-                 jt: float = 0.0, panels: int = 24, order: int = 12):
+                 jt: float = 0.0, panels: int = 12, order: int = 12):
         self.l, self.rho_a, self.ei, self.n = length, rho_a, ei, n
         l = length
         self.mu = mt / (rho_a * l)
@@ -224,6 +224,8 @@ class ArmParams:
     boundary1: str = "clamped-mass"
     axial1: bool = False   # arm.link1.axial_shortening
     axial2: bool = True    # arm.link2.axial_shortening (with kinematics "second"/"full")
+    ea2: float = 0.0       # link 2's axial stiffness E A, N: not in this (inextensible) model,
+                           # used by the Exudyn reference (benches/exudyn_reference.py)
 
     @staticmethod
     def from_toml(path: Path) -> tuple["ArmParams", np.ndarray, np.ndarray, dict]:
@@ -238,6 +240,7 @@ class ArmParams:
             hub_inertia=a2.get("hub_inertia", 0.0), link1_tip_inertia=a1.get("tip_inertia", 0.0),
             gravity=arm.get("gravity", 0.0),
             axial1=a1.get("axial_shortening", False), axial2=a2.get("axial_shortening", True),
+            ea2=a2["youngs_modulus"] * a2["area"],
         )
         if "modes" in a1:
             p = replace(p, n1=a1["modes"], rho_a1=a1["density"] * a1["area"],
@@ -270,7 +273,7 @@ class ReferenceArm:
     flexarm's (theta2 relative to link 1's tip tangent; q in metres).
     """
 
-    def __init__(self, p: ArmParams, kinematics: str = "second", panels: int = 24, order: int = 12):
+    def __init__(self, p: ArmParams, kinematics: str = "second", panels: int = 12, order: int = 12):
         if kinematics not in KINEMATICS:
             raise ValueError(f"kinematics must be one of {KINEMATICS}, got {kinematics!r}")
         if kinematics == "stiffening" and p.n1:
@@ -297,6 +300,15 @@ class ReferenceArm:
         self.g1_2 = np.einsum("i,ijk->jk", w, self.s2)
         self.g_2 = np.einsum("i,i,ijk->jk", w, self.x2, self.s2)
         self.k2 = p.ei2 * np.einsum("ji,ki,i->jk", b2.ddphi, b2.ddphi, b2.w)
+        # The rigid link 1's closed form (kinematics none, second, stiffening):
+        # A = int phi dm, B = int x phi dm + J_t phi'(l), C = int phi phi^T dm +
+        # J_t phi'(l) phi'(l)^T, Cd = int phi phi^T dm.
+        self.A = self.phi2 @ w
+        self.B = self.phi2 @ (w * self.x2) + p.tip_inertia * b2.tip_slope
+        self.Cd = np.einsum("ji,ki,i->jk", self.phi2, self.phi2, w)
+        self.C = self.Cd + p.tip_inertia * np.outer(b2.tip_slope, b2.tip_slope)
+        self.J1 = p.i1 + p.m1 * p.r1**2 + (p.hub_mass + self.m2) * p.l1**2 + p.link1_tip_inertia
+        self.g1 = p.m1 * p.r1 + (p.hub_mass + self.m2) * p.l1
         if self.n1:
             jd = p.hub_inertia + self.j2 + p.link1_tip_inertia
             mt1, jt1 = (self.md, jd) if p.boundary1 == "clamped-mass" else (0.0, 0.0)
@@ -607,8 +619,84 @@ class ReferenceArm:
         out[2:] = m1q_d * w1
         return out, w
 
-    def acceleration(self, a, v, tau) -> np.ndarray:
-        """a_ddot from M a_ddot = Q - int J^T J_dot v dm - (dM_dot v - d(dT)/da) - dV/da."""
+    def _closed_form(self, a, v):
+        """Rigid link 1, kinematics none, second or stiffening: M(a) and the velocity
+        terms n = M_dot v - 1/2 [v^T (dM/da_k) v]_k from the kinetic energy
+
+        T = 1/2 J1 w1^2 + l1 w1 [s2 (-(G1 q).q_dot - Om A.q) + c2 (A.q_dot + Om (sx - gamma/2))]
+            + 1/2 Jq Om^2 + Om B.q_dot + 1/2 q_dot^T C q_dot,
+        Jq = J2 + J_h + q^T (Cd - G) q, gamma = q^T G1 q, Om = w1 + w2
+
+        (G and G1 only with the second-order shortening; G alone with stiffening)."""
+        p, d = self.p, self.d
+        l1 = p.l1
+        q, vq = a[2:], v[2:]
+        s2, c2 = math.sin(a[1]), math.cos(a[1])
+        w1, w2 = v[0], v[1]
+        om = w1 + w2
+        short = self.kin == "second" and p.axial2
+        cr = self.Cd - self.g_2 if self.kin in ("second", "stiffening") and (p.axial2 or self.kin == "stiffening") else self.Cd
+        crq = cr @ q
+        jq = self.j2 + p.hub_inertia + q @ crq
+        aq = self.A @ q
+        g = self.g1_2 @ q if short else np.zeros_like(q)
+        gamma = q @ g
+        sxe = self.sx - gamma / 2           # the first moment along link 2's axis
+        h = l1 * (sxe * c2 - aq * s2)
+        m1q = self.B + l1 * (c2 * self.A - s2 * g)
+        M = np.empty((d, d))
+        M[0, 0] = self.J1 + jq + 2 * h
+        M[0, 1] = M[1, 0] = jq + h
+        M[1, 1] = jq
+        M[0, 2:] = M[2:, 0] = m1q
+        M[1, 2:] = M[2:, 1] = self.B
+        M[2:, 2:] = self.C
+        # w_k = 2 dT/da_k at fixed v.
+        gd = self.g1_2 @ vq if short else np.zeros_like(q)
+        avq = self.A @ vq
+        w = np.zeros(d)
+        w[1] = 2 * l1 * w1 * (c2 * (-(g @ vq) - om * aq) - s2 * (avq + om * sxe))
+        w[2:] = 2 * om**2 * crq + 2 * l1 * w1 * (s2 * (-gd - om * self.A) - c2 * om * g)
+        # M_dot v.
+        jq_d = 2 * (crq @ vq)
+        h_d = l1 * (-(g @ vq) * c2 - sxe * s2 * w2 - avq * s2 - aq * c2 * w2)
+        m1q_d = l1 * (-s2 * w2 * self.A - c2 * w2 * g - s2 * gd)
+        mdv = np.empty(d)
+        mdv[0] = (jq_d + 2 * h_d) * w1 + (jq_d + h_d) * w2 + m1q_d @ vq
+        mdv[1] = (jq_d + h_d) * w1 + jq_d * w2
+        mdv[2:] = m1q_d * w1
+        return M, mdv - 0.5 * w
+
+    def _closed_potential_gradient(self, a):
+        p = self.p
+        q = a[2:]
+        g = np.zeros(self.d)
+        g[2:] = self.k2 @ q
+        if p.gravity:
+            short = self.kin == "second" and p.axial2
+            gq = self.g1_2 @ q if short else np.zeros_like(q)
+            sxe = self.sx - 0.5 * (q @ gq)
+            aq = self.A @ q
+            t12 = a[0] + a[1]
+            s12, c12 = math.sin(t12), math.cos(t12)
+            d12 = p.gravity * (sxe * c12 - aq * s12)
+            g[0] = p.gravity * self.g1 * math.cos(a[0]) + d12
+            g[1] = d12
+            g[2:] += p.gravity * (self.A * c12 - gq * s12)
+        return g
+
+    def acceleration(self, a, v, tau, closed_form: bool | None = None) -> np.ndarray:
+        """a_ddot from M a_ddot = Q - int J^T J_dot v dm - (dM_dot v - d(dT)/da) - dV/da;
+        for a rigid link 1 with kinematics none, second or stiffening by the closed
+        forms (`_closed_form`, the same equations; `--check` compares the two)."""
+        if closed_form is None:
+            closed_form = self.n1 == 0 and self.kin != "full"
+        if closed_form:
+            M, n = self._closed_form(a, v)
+            rhs = -n - self._closed_potential_gradient(a)
+            rhs[0] += tau[0]
+            rhs[1] += tau[1]
+            return np.linalg.solve(M, rhs)
         _, J, b, m = self.points(a, v, self._shortening_points())
         M = np.einsum("i,iak,ial->kl", m, J, J)
         for jr, c in self._rotation_rows():
@@ -694,7 +782,16 @@ def self_check(path: Path, modes: int | None = None) -> dict:
         mdv, w = arm_s.closed_form_velocity_terms(a, v)
         cs = arm_s._delta_velocity_terms(a, v)
         out["closed_form_vs_complex_step"] = float(np.abs((mdv - 0.5 * w) - cs).max() / np.abs(cs).max())
-    # 5. Against flexarm with the key off (modes, integrals, M, tip).
+    # 5. The closed-form path against the points path (rigid link 1): M and a_ddot.
+    if arm_s.n1 == 0:
+        v = np.concatenate([[0.5, -0.3], rng.normal(size=d - 2) * 0.1])
+        tau = np.array([0.7, -0.1])
+        for name, m in (("none", arm_n), ("second", arm_s)):
+            mc, _ = m._closed_form(a, v)
+            out[f"closed_form_M_{name}_rel"] = float(np.abs(mc - m.mass_matrix(a)).max() / np.abs(mc).max())
+            ac, ap = m.acceleration(a, v, tau, True), m.acceleration(a, v, tau, False)
+            out[f"closed_form_acc_{name}_rel"] = float(np.abs(ac - ap).max() / np.abs(ap).max())
+    # 6. Against flexarm with the key off (modes, integrals, M, tip).
     try:
         import flexarm  # noqa: PLC0415
     except ImportError:

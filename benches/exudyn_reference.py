@@ -1,0 +1,327 @@
+#!/usr/bin/env python3
+"""The geometrically exact reference of the arm: Exudyn (PyPI `exudyn`), link 2 as
+ANCF cable elements (ObjectANCFCable2D: Euler-Bernoulli, exact kinematics, the
+material curvature r' x r'' / |r'|^2, axial strain |r'| - 1 with the physical axial
+stiffness E A), the rigid link 1 with its mass and inertia, revolute joints at the
+base and at joint 2, the tip mass on the last node; integrated by Exudyn's
+generalised-alpha (or trapezoidal index-2) solver at a fixed step. It is refined
+until converged and gives the tip trajectories that flexarm and the Python
+reference (benches/axial_reference.py) are measured against.
+
+    python benches/exudyn_reference.py converge [--case free|driven] [--out DIR]
+    python benches/exudyn_reference.py run --elements 16 --step 2.5e-5 [--case ...] [--out FILE.csv]
+
+`converge` halves the element length and the step from a coarse start until the
+tip moves by less than a tenth of the tolerance 3e-7 m (3e-8 m, max over the run)
+from one refinement to the next, prints the convergence table with CPU times, and
+writes the finest run's tip trajectory (`exudyn-CASE.csv`: t, tip_x, tip_y) and the
+table (`exudyn-CASE-convergence.json`) in DIR (default out/axial, git-ignored).
+
+The cases (docs/performance.md, "Against a geometrically exact beam"):
+- free: benches/paper-free.toml's arm and initial state (theta = [1.5, 0],
+  theta_dot = [0.5, 0], link 2 bent in its first clamped-mass mode, q1 = 2 mm), no
+  torque, 2 s;
+- driven: the same arm from rest and straight, constant joint torques
+  tau = [1.0, 0.05] N m from t = 0, 2 s.
+
+The arm's initial shape: the point at arc length x of link 2 at (x + u(x), w(x)) in
+link 2's frame, w = phi(x).q with the exact clamped-mass mode shapes (from
+benches/axial_reference.py) and u(x) = int_0^x (sqrt(1 - w'^2) - 1), so that the
+initial axial strain is zero (the inextensible beam of the assumed-modes model; its
+second-order u = -1/2 int w'^2 differs by O(w'^4), 1e-11 m here); nodal slopes
+(1 + u', w') are unit vectors; velocities are the rigid motion's.
+Units SI.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import axial_reference as ar  # noqa: E402  (benches/ is not a package)
+
+ROOT = Path(__file__).resolve().parent.parent
+PAPER_FREE = ROOT / "benches" / "paper-free.toml"
+TOL = 3e-7          # the issue's tolerance on the tip, m
+CONVERGED = TOL / 10
+SAMPLE = 2e-3       # the tip is compared at these instants (flexarm's 500 Hz log), s
+
+
+@dataclass
+class Case:
+    name: str
+    theta: tuple[float, float]
+    theta_dot: tuple[float, float]
+    q: tuple[float, ...]          # link 2's modal amplitudes, m (clamped-mass modes)
+    tau: tuple[float, float]
+    duration: float
+
+
+CASES = {
+    "free": Case("free", (1.5, 0.0), (0.5, 0.0), (0.002,), (0.0, 0.0), 2.0),
+    "driven": Case("driven", (1.5, 0.0), (0.0, 0.0), (0.0,), (1.0, 0.05), 2.0),
+}
+
+
+def arm_params(path: Path = PAPER_FREE) -> ar.ArmParams:
+    p, _, _, _ = ar.ArmParams.from_toml(path)
+    return p
+
+
+def initial_shape(p: ar.ArmParams, q: tuple[float, ...], x: np.ndarray):
+    """(u, w, u', w') of link 2 at arc lengths x for the modal amplitudes q:
+    the inextensible beam, u' = sqrt(1 - w'^2) - 1 integrated exactly enough
+    (composite Gauss per interval)."""
+    beam = ar.Beam(p.l2, p.rho_a2, p.ei2, max(len(q), 1), p.tip_mass, p.tip_inertia)
+    qv = np.asarray(q, float)
+    w = qv @ beam.eval(x, 0)
+    dw = qv @ beam.eval(x, 1)
+    gx, gw = np.polynomial.legendre.leggauss(16)
+    u = np.zeros_like(x)
+    for i in range(1, x.size):
+        a, b = x[i - 1], x[i]
+        xs = (a + b) / 2 + (b - a) / 2 * gx
+        d = qv @ beam.eval(xs, 1)
+        u[i] = u[i - 1] + (b - a) / 2 * gw @ (np.sqrt(1 - d**2) - 1)
+    return u, w, np.sqrt(1 - dw**2) - 1, dw
+
+
+def build(p: ar.ArmParams, case: Case, elements: int):
+    """The Exudyn system of the arm for `case` with `elements` ANCF cable elements on
+    link 2: (SystemContainer, mbs, sensor of the tip node, sensors of theta1 and the
+    root slope)."""
+    import exudyn as exu  # noqa: PLC0415
+    from exudyn.itemInterface import (  # noqa: PLC0415
+        LoadTorqueVector, MarkerBodyPosition, MarkerBodyRigid, MarkerNodePosition, NodePoint2DSlope1,
+        NodeRigidBody2D, ObjectANCFCable2D, ObjectGround, ObjectJointRevolute2D, ObjectMassPoint2D,
+        ObjectRigidBody2D, SensorNode)
+
+    if p.n1:
+        raise ValueError("the Exudyn reference models a rigid link 1")
+    if p.hub_mass or p.hub_inertia or p.link1_tip_inertia or p.tip_inertia or p.gravity:
+        raise ValueError("the Exudyn reference models the paper's arm: no hub, housing, tip inertia or gravity")
+    SC = exu.SystemContainer()
+    mbs = SC.AddSystem()
+    th1, th2 = case.theta
+    w1, w2 = case.theta_dot
+    th12, om = th1 + th2, w1 + w2
+    e1 = np.array([math.cos(th1), math.sin(th1)])
+    n1 = np.array([-e1[1], e1[0]])
+    e2 = np.array([math.cos(th12), math.sin(th12)])
+    n2 = np.array([-e2[1], e2[0]])
+    # Link 1: a rigid body with its node at the centre of mass.
+    com = p.r1 * e1
+    vcom = w1 * p.r1 * n1
+    nl1 = mbs.AddNode(NodeRigidBody2D(referenceCoordinates=[com[0], com[1], th1],
+                                      initialVelocities=[vcom[0], vcom[1], w1]))
+    ol1 = mbs.AddObject(ObjectRigidBody2D(mass=p.m1, inertia=p.i1, nodeNumber=nl1))
+    og = mbs.AddObject(ObjectGround(referencePosition=[0, 0, 0]))
+    mg = mbs.AddMarker(MarkerBodyPosition(bodyNumber=og, localPosition=[0, 0, 0]))
+    ml1a = mbs.AddMarker(MarkerBodyPosition(bodyNumber=ol1, localPosition=[-p.r1, 0, 0]))
+    ml1b = mbs.AddMarker(MarkerBodyPosition(bodyNumber=ol1, localPosition=[p.l1 - p.r1, 0, 0]))
+    mbs.AddObject(ObjectJointRevolute2D(markerNumbers=[mg, ml1a]))
+    # Link 2: ANCF cable elements from joint 2, reference configuration straight
+    # along link 2's axis (stress-free), initial coordinates the bent shape.
+    P = p.l1 * e1
+    vP = w1 * p.l1 * n1
+    h = p.l2 / elements
+    xs = np.linspace(0.0, p.l2, elements + 1)
+    u, w, du, dw = initial_shape(p, case.q, xs)
+    nodes = []
+    for i, x in enumerate(xs):
+        ref = np.concatenate([P + x * e2, e2])
+        rho = np.array([x + u[i], w[i]])
+        pos = P + rho[0] * e2 + rho[1] * n2
+        slope = (1 + du[i]) * e2 + dw[i] * n2
+        # Rigid motion: v = v_P + om z x (pos - P); slope rate om z x slope.
+        rel = pos - P
+        vel = vP + om * np.array([-rel[1], rel[0]])
+        sd = om * np.array([-slope[1], slope[0]])
+        cur = np.concatenate([pos, slope]) - ref
+        nodes.append(mbs.AddNode(NodePoint2DSlope1(referenceCoordinates=ref.tolist(), initialCoordinates=cur.tolist(),
+                                                   initialVelocities=np.concatenate([vel, sd]).tolist())))
+    cables = []
+    for i in range(elements):
+        cables.append(mbs.AddObject(ObjectANCFCable2D(
+            length=h, massPerLength=p.rho_a2, bendingStiffness=p.ei2, axialStiffness=p.ea2, nodeNumbers=[nodes[i], nodes[i + 1]],
+            useReducedOrderIntegration=0)))
+    mroot = mbs.AddMarker(MarkerNodePosition(nodeNumber=nodes[0]))
+    mbs.AddObject(ObjectJointRevolute2D(markerNumbers=[ml1b, mroot]))
+    # The tip mass on the last node's position coordinates (no constraint).
+    mbs.AddObject(ObjectMassPoint2D(mass=p.tip_mass, nodeNumber=nodes[-1]))
+    # Joint torques: tau1 on link 1 from the ground; tau2 on link 2's root cross
+    # section from link 1 (and its reaction on link 1).
+    if case.tau != (0.0, 0.0):
+        mr1 = mbs.AddMarker(MarkerBodyRigid(bodyNumber=ol1, localPosition=[0, 0, 0]))
+        mr2 = mbs.AddMarker(MarkerBodyRigid(bodyNumber=cables[0], localPosition=[0, 0, 0]))
+        mbs.AddLoad(LoadTorqueVector(markerNumber=mr1, loadVector=[0, 0, case.tau[0] - case.tau[1]]))
+        mbs.AddLoad(LoadTorqueVector(markerNumber=mr2, loadVector=[0, 0, case.tau[1]]))
+    tip = mbs.AddSensor(SensorNode(nodeNumber=nodes[-1], storeInternal=True,
+                                   outputVariableType=exu.OutputVariableType.Position))
+    mbs.Assemble()
+    return SC, mbs, tip
+
+
+def _settings(case: Case, duration: float, step: float, rho_inf: float, abs_tol: float):
+    import exudyn as exu  # noqa: PLC0415
+
+    ss = exu.SimulationSettings()
+    ti = ss.timeIntegration
+    ti.numberOfSteps = int(round(duration / step))
+    ti.endTime = duration
+    ti.verboseMode = 0
+    # A fixed step: a failed Newton stops the run instead of cutting the step.
+    ti.adaptiveStep = False
+    ti.newton.useModifiedNewton = False
+    # The absolute tolerance decides (sqrt(r.r) / coordinates <= abs_tol).
+    ti.newton.relativeTolerance = 1e-14
+    ti.newton.absoluteTolerance = abs_tol
+    ti.newton.maxIterations = 20
+    ti.generalizedAlpha.spectralRadius = rho_inf
+    ti.generalizedAlpha.computeInitialAccelerations = True
+    ss.solution.file.write = False
+    ss.solution.sensors.writePeriod = SAMPLE
+    ss.show.statistics = False
+    ss.show.computationTime = False
+    return ss
+
+
+def _solver_type(solver: str):
+    import exudyn as exu  # noqa: PLC0415
+
+    return {"alpha": exu.DynamicSolverType.GeneralizedAlpha,
+            "index2": exu.DynamicSolverType.TrapezoidalIndex2}[solver]
+
+
+def newton_floor(p: ar.ArmParams, case: Case, elements: int, step: float, solver: str = "index2",
+                 rho_inf: float = 1.0) -> float:
+    """The smallest absolute Newton tolerance (factors of 2 from 1e-9) with which 20
+    steps of the run converge: the residual's round-off floor, which grows with the
+    axial stiffness per element (E A / h)."""
+    import exudyn as exu  # noqa: PLC0415
+
+    tol = 1e-9
+    while tol < 1e-3:
+        _, mbs, _ = build(p, case, elements)
+        ss = _settings(case, 20 * step, step, rho_inf, tol)
+        try:
+            with _quiet():
+                if exu.SolveDynamic(mbs, ss, solverType=_solver_type(solver)):
+                    return tol
+        except Exception:  # noqa: BLE001  (Exudyn raises on a failed Newton)
+            pass
+        tol *= 2
+    raise RuntimeError("no Newton tolerance below 1e-3 converges")
+
+
+class _quiet:
+    """Silences Exudyn's messages on stdout while a trial run fails."""
+
+    def __enter__(self):
+        import exudyn as exu  # noqa: PLC0415
+
+        exu.config.printToConsole = False
+
+    def __exit__(self, *exc):
+        import exudyn as exu  # noqa: PLC0415
+
+        exu.config.printToConsole = True
+
+
+def simulate(p: ar.ArmParams, case: Case, elements: int, step: float, solver: str = "index2",
+             rho_inf: float = 1.0, abs_tol: float | None = None, duration: float | None = None):
+    """Tip trajectory of `case` (rows t every SAMPLE, tip_x, tip_y), the CPU seconds
+    of the solve (process time: Exudyn's solver runs in this process), and the
+    absolute Newton tolerance used.
+
+    The Newton tolerance: the residual's round-off floor grows with the axial
+    stiffness per element (E A = 1e7 N, E A / h up to 1e9 N/m), and with Exudyn's
+    default (1e-10) the solver stalls, cuts its step and drifts. abs_tol None: four
+    times the floor found by `newton_floor` (the error this leaves in the
+    positions is the residual over the tangent stiffness, below 1e-13 m here)."""
+    import exudyn as exu  # noqa: PLC0415
+
+    duration = duration or case.duration
+    if abs_tol is None:
+        abs_tol = 4 * newton_floor(p, case, elements, step, solver, rho_inf)
+    _, mbs, tip = build(p, case, elements)
+    ss = _settings(case, duration, step, rho_inf, abs_tol)
+    c0 = time.process_time()
+    ok = exu.SolveDynamic(mbs, ss, solverType=_solver_type(solver))
+    cpu = time.process_time() - c0
+    if not ok:
+        raise RuntimeError(f"Exudyn did not solve ({elements} elements, step {step})")
+    data = mbs.GetSensorStoredData(tip)
+    # Keep the samples on the SAMPLE grid (Exudyn may add the last step's row).
+    t = data[:, 0]
+    k = np.round(t / SAMPLE)
+    keep = np.abs(t - k * SAMPLE) < 1e-9
+    t, xy = k[keep] * SAMPLE, data[keep, 1:3]
+    _, first = np.unique(t, return_index=True)
+    return np.column_stack([t[first], xy[first]]), cpu, abs_tol
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    for name in ("run", "converge"):
+        s = sub.add_parser(name)
+        s.add_argument("--case", default="free", choices=sorted(CASES))
+        s.add_argument("--solver", default="index2", choices=["alpha", "index2"],
+                       help="index2: Exudyn's trapezoidal rule, velocity-level constraints, no numerical "
+                            "damping (default); alpha: generalised-alpha, index 3, --rho-inf < 1")
+        s.add_argument("--rho-inf", type=float, default=1.0)
+        s.add_argument("--abs-tol", type=float, default=None)
+        s.add_argument("--duration", type=float, default=None)
+    r = sub.choices["run"]
+    r.add_argument("--elements", type=int, default=8)
+    r.add_argument("--step", type=float, default=1e-4)
+    r.add_argument("--out", default=None)
+    c = sub.choices["converge"]
+    c.add_argument("--start-elements", type=int, default=4)
+    c.add_argument("--start-step", type=float, default=2e-4)
+    c.add_argument("--levels", type=int, default=5)
+    c.add_argument("--out", default=str(ROOT / "out" / "axial"))
+    args = ap.parse_args(argv)
+    p = arm_params()
+    case = CASES[args.case]
+    if args.cmd == "run":
+        tr, cpu, tol = simulate(p, case, args.elements, args.step, args.solver, args.rho_inf, args.abs_tol,
+                                duration=args.duration)
+        print(f"{args.case}: {args.elements} elements, step {args.step:g} s, Newton tolerance {tol:.2g}: {cpu:.2f} s CPU, "
+              f"tip at the end {tr[-1, 1]:.12f} {tr[-1, 2]:.12f}")
+        if args.out:
+            np.savetxt(args.out, tr, delimiter=",", header="t,tip_x,tip_y", comments="", fmt="%.17g")
+        return 0
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    rows, prev = [], None
+    el, st = args.start_elements, args.start_step
+    for level in range(args.levels):
+        tr, cpu, tol = simulate(p, case, el, st, args.solver, args.rho_inf, args.abs_tol, duration=args.duration)
+        change = None if prev is None else float(np.hypot(*(tr[:, 1:] - prev[:, 1:]).T).max())
+        rows.append({"elements": el, "step": st, "newton_abs_tol": tol, "cpu_s": cpu, "change_m": change})
+        shown = "-" if change is None else f"{change:.3e}"
+        print(f"{el:4d} elements  step {st:9.3g} s  Newton tol {tol:.2g}  CPU {cpu:8.2f} s  change {shown} m",
+              flush=True)
+        prev = tr
+        np.savetxt(out / f"exudyn-{case.name}-{el}-{st:g}.csv", tr, delimiter=",", header="t,tip_x,tip_y",
+                   comments="", fmt="%.17g")
+        if change is not None and change < CONVERGED:
+            break
+        el, st = el * 2, st / 2
+    np.savetxt(out / f"exudyn-{case.name}.csv", prev, delimiter=",", header="t,tip_x,tip_y", comments="", fmt="%.17g")
+    (out / f"exudyn-{case.name}-convergence.json").write_text(json.dumps(rows, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
