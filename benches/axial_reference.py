@@ -741,9 +741,10 @@ def self_check(path: Path, modes: int | None = None) -> dict:
     """Numbers that show the reference is what it says (printed by --check)."""
     out: dict = {}
     rng = np.random.default_rng(1)
-    arm_n, a0, v0 = ReferenceArm.from_scenario(path, "none", modes)
-    arm_s, _, _ = ReferenceArm.from_scenario(path, "second", modes)
-    arm_f, _, _ = ReferenceArm.from_scenario(path, "full", modes)
+    # Both keys on (link 1's only matters with a flexible link 1).
+    arm_n, a0, v0 = ReferenceArm.from_scenario(path, "none", modes, axial1=True)
+    arm_s, _, _ = ReferenceArm.from_scenario(path, "second", modes, axial1=True)
+    arm_f, _, _ = ReferenceArm.from_scenario(path, "full", modes, axial1=True)
     d = arm_n.d
     b2 = arm_n.b2
     # 1. The second-order integrals two ways: straight from S(x) (used) and with the
@@ -769,6 +770,7 @@ def self_check(path: Path, modes: int | None = None) -> dict:
     a[1] = 0.7
     v = np.concatenate([[0.5, -0.3], rng.normal(size=d - 2) * 0.1])
     rows = []
+    # (With a flexible link 1 this checks link 1's terms too: examples/two-flexible-links.toml.)
     for sc in (1.0, 0.5, 0.25, 0.125):
         ax, vx = a.copy(), v.copy()
         ax[2:] *= sc

@@ -11,18 +11,27 @@ reference (benches/axial_reference.py) are measured against.
     python benches/exudyn_reference.py converge [--case free|driven] [--out DIR]
     python benches/exudyn_reference.py run --elements 16 --step 2.5e-5 [--case ...] [--out FILE.csv]
 
-`converge` halves the element length and the step from a coarse start until the
-tip moves by less than a tenth of the tolerance 3e-7 m (3e-8 m, max over the run)
-from one refinement to the next, prints the convergence table with CPU times, and
-writes the finest run's tip trajectory (`exudyn-CASE.csv`: t, tip_x, tip_y) and the
-table (`exudyn-CASE-convergence.json`) in DIR (default out/axial, git-ignored).
+`converge` halves the element length (16, 32, 64 elements at a step of 1.25e-5 s)
+and then the step (2.5e-5 s down to 3.125e-6 s at 32 elements) and reports, for
+each refinement, how far the tip moves (max over the run); converged when the last
+element change plus the last step change is below a tenth of the tolerance 3e-7 m
+(3e-8 m). It prints the table with CPU times and writes the finest run's tip
+trajectory (`exudyn-CASE.csv`: t, tip_x, tip_y; every run's as
+`exudyn-CASE-ELEMENTS-STEP.csv`, reused when present) and the table
+(`exudyn-CASE-convergence.json`) in DIR (default out/axial, git-ignored). About 10
+minutes of CPU per case.
 
-The cases (docs/performance.md, "Against a geometrically exact beam"):
-- free: benches/paper-free.toml's arm and initial state (theta = [1.5, 0],
-  theta_dot = [0.5, 0], link 2 bent in its first clamped-mass mode, q1 = 2 mm), no
-  torque, 2 s;
-- driven: the same arm from rest and straight, constant joint torques
-  tau = [1.0, 0.05] N m from t = 0, 2 s.
+The cases (docs/performance.md, "Against a geometrically exact beam"), on
+benches/paper-free.toml's arm (the paper's link 1, link 2 and tip mass), 2 s each:
+- free: the elbow bent (theta = [1.5, 0.7]), link 1 turning at 4 rad/s, link 2
+  straight and at rest relative to link 1; no torque. The centrifugal field bends
+  link 2 by about 1 mm;
+- driven: from rest in the same pose, a constant torque of 4 N m on joint 1
+  (joint 2 free) spins the arm up;
+- release: benches/paper-free.toml's own initial state (link 2 released from its
+  first mode bent by 2 mm while the arm turns at 0.5 rad/s): with joint 2 free the
+  release excites the coupled arm's high modes, and 8 and 12 assumed modes differ
+  by 2e-6 m, so it measures the modal truncation more than the shortening.
 
 The arm's initial shape: the point at arc length x of link 2 at (x + u(x), w(x)) in
 link 2's frame, w = phi(x).q with the exact clamped-mass mode shapes (from
@@ -53,6 +62,15 @@ PAPER_FREE = ROOT / "benches" / "paper-free.toml"
 TOL = 3e-7          # the issue's tolerance on the tip, m
 CONVERGED = TOL / 10
 SAMPLE = 2e-3       # the tip is compared at these instants (flexarm's 500 Hz log), s
+# Axial damping of the cable, N s (Exudyn's axialDamping: N += d eps_dot). The
+# arm's initial state has no axial strain, so the centrifugal and inertial axial
+# loads ring the beam's axial mode (2.4 kHz, 7e-8 m at the tip in the free case):
+# undamped, that ringing never converges in the step (its phase error grows as
+# (omega h)^2 omega t) and leaves 1e-7 m of noise. 700 N s damps it within a few
+# periods; the bending motion's axial strain rates are below 1e-8 /s, so the
+# damper takes nothing measurable from it (the inextensible models have no axial
+# mode at all).
+AXIAL_DAMPING = 700.0
 
 
 @dataclass
@@ -66,8 +84,17 @@ class Case:
 
 
 CASES = {
-    "free": Case("free", (1.5, 0.0), (0.5, 0.0), (0.002,), (0.0, 0.0), 2.0),
-    "driven": Case("driven", (1.5, 0.0), (0.0, 0.0), (0.0,), (1.0, 0.05), 2.0),
+    # Free motion: the elbow bent, link 1 spinning, link 2 straight and at rest
+    # relative to link 1; the centrifugal field bends link 2 (about 1 mm at the tip).
+    "free": Case("free", (1.5, 0.7), (4.0, 0.0), (0.0,), (0.0, 0.0), 2.0),
+    # Driven: from rest, straight, the elbow bent; a constant torque on joint 1
+    # spins the arm up (joint 2 free: a torque step at joint 2, a moment on the
+    # beam's root, excites modes 8 to 12 at 1e-5 m, which no 8-mode model follows).
+    "driven": Case("driven", (1.5, 0.7), (0.0, 0.0), (0.0,), (4.0, 0.0), 2.0),
+    # benches/paper-free.toml: link 2 released from its first clamped-mass mode
+    # (2 mm) while the arm turns at 0.5 rad/s. With joint 2 free the release
+    # excites the coupled arm's high modes: 8 and 12 modes differ by 2e-6 m.
+    "release": Case("release", (1.5, 0.0), (0.5, 0.0), (0.002,), (0.0, 0.0), 2.0),
 }
 
 
@@ -94,7 +121,7 @@ def initial_shape(p: ar.ArmParams, q: tuple[float, ...], x: np.ndarray):
     return u, w, np.sqrt(1 - dw**2) - 1, dw
 
 
-def build(p: ar.ArmParams, case: Case, elements: int):
+def build(p: ar.ArmParams, case: Case, elements: int, axial_damping: float = AXIAL_DAMPING):
     """The Exudyn system of the arm for `case` with `elements` ANCF cable elements on
     link 2: (SystemContainer, mbs, sensor of the tip node, sensors of theta1 and the
     root slope)."""
@@ -151,7 +178,8 @@ def build(p: ar.ArmParams, case: Case, elements: int):
     cables = []
     for i in range(elements):
         cables.append(mbs.AddObject(ObjectANCFCable2D(
-            length=h, massPerLength=p.rho_a2, bendingStiffness=p.ei2, axialStiffness=p.ea2, nodeNumbers=[nodes[i], nodes[i + 1]],
+            length=h, massPerLength=p.rho_a2, bendingStiffness=p.ei2, axialStiffness=p.ea2,
+            axialDamping=axial_damping, nodeNumbers=[nodes[i], nodes[i + 1]],
             useReducedOrderIntegration=0)))
     mroot = mbs.AddMarker(MarkerNodePosition(nodeNumber=nodes[0]))
     mbs.AddObject(ObjectJointRevolute2D(markerNumbers=[ml1b, mroot]))
@@ -286,9 +314,11 @@ def main(argv=None) -> int:
     r.add_argument("--step", type=float, default=1e-4)
     r.add_argument("--out", default=None)
     c = sub.choices["converge"]
-    c.add_argument("--start-elements", type=int, default=4)
-    c.add_argument("--start-step", type=float, default=2e-4)
-    c.add_argument("--levels", type=int, default=5)
+    c.add_argument("--elements", default="16,32,64",
+                   help="element counts halving the element length, at the --element-step")
+    c.add_argument("--element-step", type=float, default=1.25e-5)
+    c.add_argument("--steps", default="2.5e-5,1.25e-5,6.25e-6,3.125e-6",
+                   help="steps halved at the middle element count (the reference is the last)")
     c.add_argument("--out", default=str(ROOT / "out" / "axial"))
     args = ap.parse_args(argv)
     p = arm_params()
@@ -303,24 +333,49 @@ def main(argv=None) -> int:
         return 0
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    rows, prev = [], None
-    el, st = args.start_elements, args.start_step
-    for level in range(args.levels):
-        tr, cpu, tol = simulate(p, case, el, st, args.solver, args.rho_inf, args.abs_tol, duration=args.duration)
-        change = None if prev is None else float(np.hypot(*(tr[:, 1:] - prev[:, 1:]).T).max())
-        rows.append({"elements": el, "step": st, "newton_abs_tol": tol, "cpu_s": cpu, "change_m": change})
+    elements = [int(x) for x in args.elements.split(",")]
+    steps = [float(x) for x in args.steps.split(",")]
+    el_ref = elements[len(elements) // 2] if len(elements) > 2 else elements[-1]
+    # Two sequences: the element length halved at a fine step (ANCF's cubic
+    # interpolation converges as h^4), then the step halved at the middle element
+    # count (the trapezoidal rule converges as dt^2). The spatial and temporal
+    # errors add, each measured by its sequence's last change.
+    runs: dict[tuple[int, float], np.ndarray] = {}
+    rows = []
+
+    def level(el: int, st: float, prev: tuple[int, float] | None, sequence: str):
+        path = out / f"exudyn-{case.name}-{el}-{st:g}.csv"
+        if path.exists():
+            tr, cpu, tol = np.loadtxt(path, delimiter=",", skiprows=1), None, None
+        else:
+            tr, cpu, tol = simulate(p, case, el, st, args.solver, args.rho_inf, args.abs_tol, duration=args.duration)
+            np.savetxt(path, tr, delimiter=",", header="t,tip_x,tip_y", comments="", fmt="%.17g")
+        runs[(el, st)] = tr
+        change = None if prev is None else float(np.hypot(*(tr[:, 1:] - runs[prev][:, 1:]).T).max())
+        rows.append({"sequence": sequence, "elements": el, "step": st, "newton_abs_tol": tol, "cpu_s": cpu,
+                     "change_m": change})
         shown = "-" if change is None else f"{change:.3e}"
-        print(f"{el:4d} elements  step {st:9.3g} s  Newton tol {tol:.2g}  CPU {cpu:8.2f} s  change {shown} m",
-              flush=True)
-        prev = tr
-        np.savetxt(out / f"exudyn-{case.name}-{el}-{st:g}.csv", tr, delimiter=",", header="t,tip_x,tip_y",
-                   comments="", fmt="%.17g")
-        if change is not None and change < CONVERGED:
-            break
-        el, st = el * 2, st / 2
-    np.savetxt(out / f"exudyn-{case.name}.csv", prev, delimiter=",", header="t,tip_x,tip_y", comments="", fmt="%.17g")
-    (out / f"exudyn-{case.name}-convergence.json").write_text(json.dumps(rows, indent=1))
-    return 0
+        cpu_s = "cached" if cpu is None else f"{cpu:8.2f} s"
+        print(f"{sequence:9s} {el:4d} elements  step {st:9.4g} s  CPU {cpu_s}  change {shown} m", flush=True)
+        return change
+
+    prev = None
+    for el in elements:
+        level(el, args.element_step, prev, "elements")
+        prev = (el, args.element_step)
+    prev = None
+    for st in steps:
+        level(el_ref, st, prev, "step")
+        prev = (el_ref, st)
+    el_change = rows[len(elements) - 1]["change_m"]
+    st_change = rows[-1]["change_m"]
+    converged = el_change is not None and st_change is not None and el_change + st_change < CONVERGED
+    print(f"converged to {CONVERGED:g} m: {converged} (last changes: elements {el_change:.2e}, step {st_change:.2e})")
+    np.savetxt(out / f"exudyn-{case.name}.csv", runs[prev], delimiter=",", header="t,tip_x,tip_y", comments="",
+               fmt="%.17g")
+    (out / f"exudyn-{case.name}-convergence.json").write_text(json.dumps(
+        {"rows": rows, "reference": {"elements": el_ref, "step": steps[-1]}, "converged": converged}, indent=1))
+    return 0 if converged else 1
 
 
 if __name__ == "__main__":
