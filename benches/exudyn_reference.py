@@ -208,13 +208,18 @@ def _settings(case: Case, duration: float, step: float, rho_inf: float, abs_tol:
     ti.verboseMode = 0
     # A fixed step: a failed Newton stops the run instead of cutting the step.
     ti.adaptiveStep = False
-    ti.newton.useModifiedNewton = False
+    # Exudyn's fastest settings for this system, same results to 1e-11 m: modified
+    # Newton (its default: the Jacobian kept while it converges) and the sparse
+    # solver (5 times faster than dense full Newton at 32 elements).
+    ti.newton.useModifiedNewton = True
     # The absolute tolerance decides (sqrt(r.r) / coordinates <= abs_tol).
     ti.newton.relativeTolerance = 1e-14
     ti.newton.absoluteTolerance = abs_tol
     ti.newton.maxIterations = 20
     ti.generalizedAlpha.spectralRadius = rho_inf
     ti.generalizedAlpha.computeInitialAccelerations = True
+    ss.linearSolver.solverType = exu.LinearSolverType.EigenSparse
+    ss.parallel.numberOfThreads = 1
     ss.solution.file.write = False
     ss.solution.sensors.writePeriod = SAMPLE
     ss.show.statistics = False
