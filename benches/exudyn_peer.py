@@ -15,13 +15,13 @@ CPU time of each, and the speed ratio at equal error.
   `--extra arm.link2.axial_shortening=true` adds a scenario key to every flexarm
   run (issue 30's key, once it exists).
 - Exudyn: ANCF cable elements and fixed steps (benches/exudyn_reference.py's model,
-  its fastest settings: modified Newton, sparse solver, one thread), 4 to 32
+  its fastest settings: modified Newton stopped on a 1e-12 m increment, sparse
+  solver, one thread), 4 to 32
   elements and 1e-4 to 1.25e-5 s, its sensor at the same 500 Hz.
 - error: max over the run of |tip - tip_ref| (m), tip_ref the converged Exudyn run.
 - time: CPU seconds of the process (time.process_time) around the call that
   integrates: `Simulator.run()` (flexarm's integration runs on the calling thread,
-  GIL released) and `exudyn.SolveDynamic` (model built and Newton tolerance found
-  before the clock starts); `--repeat` rounds, interleaved (every configuration of
+  GIL released) and `exudyn.SolveDynamic` (model built before the clock starts); `--repeat` rounds, interleaved (every configuration of
   both codes once per round, the order turned each round so that load changes hit
   all alike), medians.
 - equal accuracy: for each error level in LEVELS, each code's cheapest
@@ -89,14 +89,13 @@ class ExudynCase:
         self.label = f"Exudyn {elements} elements step {step:g}"
         self.case, self.elements, self.step = case, elements, step
         self.p = er.arm_params()
-        self.tol = 4 * er.newton_floor(self.p, case, elements, step)
         self.config = {"code": "exudyn", "elements": elements, "step": step}
 
     def run(self):
         import exudyn as exu  # noqa: PLC0415
 
         _, mbs, tip = er.build(self.p, self.case, self.elements)
-        ss = er._settings(self.case, self.case.duration, self.step, 1.0, self.tol)
+        ss = er._settings(self.case, self.case.duration, self.step, 1.0, er.NEWTON_TOL)
         c0 = time.process_time()
         ok = exu.SolveDynamic(mbs, ss, solverType=er._solver_type("index2"))
         cpu = time.process_time() - c0

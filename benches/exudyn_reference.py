@@ -11,23 +11,24 @@ reference (benches/axial_reference.py) are measured against.
     python benches/exudyn_reference.py converge [--case free|driven] [--out DIR]
     python benches/exudyn_reference.py run --elements 16 --step 2.5e-5 [--case ...] [--out FILE.csv]
 
-`converge` halves the element length (16, 32, 64 elements at a step of 1.25e-5 s)
-and then the step (2.5e-5 s down to 3.125e-6 s at 32 elements) and reports, for
-each refinement, how far the tip moves (max over the run); converged when the last
-element change plus the last step change is below a tenth of the tolerance 3e-7 m
-(3e-8 m). It prints the table with CPU times and writes the finest run's tip
+`converge` halves the element length (16, 32, 64 elements at a step of 1.25e-5 s),
+then the step (2.5e-5 s down to 1.5625e-6 s at 32 elements), then runs 64 elements
+at the finest step (the reference), and reports for each refinement how far the tip
+moves (max over the run); converged when the last step change plus the final
+element change is below a tenth of the tolerance 3e-7 m (3e-8 m). It prints the table with CPU times and writes the finest run's tip
 trajectory (`exudyn-CASE.csv`: t, tip_x, tip_y; every run's as
 `exudyn-CASE-ELEMENTS-STEP.csv`, reused when present) and the table
-(`exudyn-CASE-convergence.json`) in DIR (default out/axial, git-ignored). About 10
-minutes of CPU per case.
+(`exudyn-CASE-convergence.json`) in DIR (default out/axial, git-ignored). About 5
+minutes of CPU for the free case.
 
 The cases (docs/performance.md, "Against a geometrically exact beam"), on
-benches/paper-free.toml's arm (the paper's link 1, link 2 and tip mass), 2 s each:
+benches/paper-free.toml's arm (the paper's link 1, link 2 and tip mass):
 - free: the elbow bent (theta = [1.5, 0.7]), link 1 turning at 4 rad/s, link 2
-  straight and at rest relative to link 1; no torque. The centrifugal field bends
-  link 2 by about 1 mm;
+  straight and at rest relative to link 1; no torque, 2 s. The centrifugal field
+  bends link 2 by about 1 mm;
 - driven: from rest in the same pose, a constant torque of 4 N m on joint 1
-  (joint 2 free) spins the arm up;
+  (joint 2 free) spins the arm up, 1 s (later the passive elbow's swing amplifies
+  every difference exponentially);
 - release: benches/paper-free.toml's own initial state (link 2 released from its
   first mode bent by 2 mm while the arm turns at 0.5 rad/s): with joint 2 free the
   release excites the coupled arm's high modes, and 8 and 12 assumed modes differ
@@ -71,6 +72,7 @@ SAMPLE = 2e-3       # the tip is compared at these instants (flexarm's 500 Hz lo
 # damper takes nothing measurable from it (the inextensible models have no axial
 # mode at all).
 AXIAL_DAMPING = 700.0
+NEWTON_TOL = 1e-12  # m, on the Newton increment (`_settings`)
 
 
 @dataclass
@@ -90,7 +92,9 @@ CASES = {
     # Driven: from rest, straight, the elbow bent; a constant torque on joint 1
     # spins the arm up (joint 2 free: a torque step at joint 2, a moment on the
     # beam's root, excites modes 8 to 12 at 1e-5 m, which no 8-mode model follows).
-    "driven": Case("driven", (1.5, 0.7), (0.0, 0.0), (0.0,), (4.0, 0.0), 2.0),
+    # 1 s: past 1.2 s the passive elbow's swing amplifies any difference by e
+    # every 0.13 s (32 and 64 elements: 1e-9 m at 1 s, 5e-7 m at 1.8 s).
+    "driven": Case("driven", (1.5, 0.7), (0.0, 0.0), (0.0,), (4.0, 0.0), 1.0),
     # benches/paper-free.toml: link 2 released from its first clamped-mass mode
     # (2 mm) while the arm turns at 0.5 rad/s. With joint 2 free the release
     # excites the coupled arm's high modes: 8 and 12 modes differ by 2e-6 m.
@@ -198,7 +202,15 @@ def build(p: ar.ArmParams, case: Case, elements: int, axial_damping: float = AXI
     return SC, mbs, tip
 
 
-def _settings(case: Case, duration: float, step: float, rho_inf: float, abs_tol: float):
+def _settings(case: Case, duration: float, step: float, rho_inf: float, newton_tol: float):
+    """Exudyn's settings for a fixed-step run. The Newton iteration stops on its
+    increment (residualMode 1), `newton_tol` in the coordinates' units (m): the
+    residual's round-off floor grows with the axial stiffness per element (E A / h,
+    up to 1e9 N/m), so a residual criterion either stalls below the floor (Exudyn's
+    default 1e-10: it cuts the step and drifts) or, a few times above it, lets the
+    modified Newton iteration stop 1e-8 to 1e-7 m short (measured: 2e-7 m between
+    4 and 64 times the floor at 32 elements over 2 s). Increments of 1e-12 m give
+    full Newton's solution to 9e-11 m at a third of its cost."""
     import exudyn as exu  # noqa: PLC0415
 
     ss = exu.SimulationSettings()
@@ -208,14 +220,14 @@ def _settings(case: Case, duration: float, step: float, rho_inf: float, abs_tol:
     ti.verboseMode = 0
     # A fixed step: a failed Newton stops the run instead of cutting the step.
     ti.adaptiveStep = False
-    # Exudyn's fastest settings for this system, same results to 1e-11 m: modified
-    # Newton (its default: the Jacobian kept while it converges) and the sparse
-    # solver (5 times faster than dense full Newton at 32 elements).
+    # Exudyn's fastest settings for this system: modified Newton (its default:
+    # the Jacobian kept while it converges) and the sparse solver (5 times faster
+    # than dense full Newton at 32 elements).
     ti.newton.useModifiedNewton = True
-    # The absolute tolerance decides (sqrt(r.r) / coordinates <= abs_tol).
-    ti.newton.relativeTolerance = 1e-14
-    ti.newton.absoluteTolerance = abs_tol
-    ti.newton.maxIterations = 20
+    ti.newton.residualMode = 1
+    ti.newton.relativeTolerance = newton_tol
+    ti.newton.absoluteTolerance = newton_tol
+    ti.newton.maxIterations = 25
     ti.generalizedAlpha.spectralRadius = rho_inf
     ti.generalizedAlpha.computeInitialAccelerations = True
     ss.linearSolver.solverType = exu.LinearSolverType.EigenSparse
@@ -234,59 +246,16 @@ def _solver_type(solver: str):
             "index2": exu.DynamicSolverType.TrapezoidalIndex2}[solver]
 
 
-def newton_floor(p: ar.ArmParams, case: Case, elements: int, step: float, solver: str = "index2",
-                 rho_inf: float = 1.0) -> float:
-    """The smallest absolute Newton tolerance (factors of 2 from 1e-9) with which 20
-    steps of the run converge: the residual's round-off floor, which grows with the
-    axial stiffness per element (E A / h)."""
-    import exudyn as exu  # noqa: PLC0415
-
-    tol = 1e-9
-    while tol < 1e-3:
-        _, mbs, _ = build(p, case, elements)
-        ss = _settings(case, 20 * step, step, rho_inf, tol)
-        try:
-            with _quiet():
-                if exu.SolveDynamic(mbs, ss, solverType=_solver_type(solver)):
-                    return tol
-        except Exception:  # noqa: BLE001  (Exudyn raises on a failed Newton)
-            pass
-        tol *= 2
-    raise RuntimeError("no Newton tolerance below 1e-3 converges")
-
-
-class _quiet:
-    """Silences Exudyn's messages on stdout while a trial run fails."""
-
-    def __enter__(self):
-        import exudyn as exu  # noqa: PLC0415
-
-        exu.config.printToConsole = False
-
-    def __exit__(self, *exc):
-        import exudyn as exu  # noqa: PLC0415
-
-        exu.config.printToConsole = True
-
-
 def simulate(p: ar.ArmParams, case: Case, elements: int, step: float, solver: str = "index2",
-             rho_inf: float = 1.0, abs_tol: float | None = None, duration: float | None = None):
+             rho_inf: float = 1.0, newton_tol: float = NEWTON_TOL, duration: float | None = None):
     """Tip trajectory of `case` (rows t every SAMPLE, tip_x, tip_y), the CPU seconds
-    of the solve (process time: Exudyn's solver runs in this process), and the
-    absolute Newton tolerance used.
-
-    The Newton tolerance: the residual's round-off floor grows with the axial
-    stiffness per element (E A = 1e7 N, E A / h up to 1e9 N/m), and with Exudyn's
-    default (1e-10) the solver stalls, cuts its step and drifts. abs_tol None: four
-    times the floor found by `newton_floor` (the error this leaves in the
-    positions is the residual over the tangent stiffness, below 1e-13 m here)."""
+    of the solve (process time: Exudyn's solver runs in this process) and the
+    Newton tolerance (m, on the increment: `_settings`)."""
     import exudyn as exu  # noqa: PLC0415
 
     duration = duration or case.duration
-    if abs_tol is None:
-        abs_tol = 4 * newton_floor(p, case, elements, step, solver, rho_inf)
     _, mbs, tip = build(p, case, elements)
-    ss = _settings(case, duration, step, rho_inf, abs_tol)
+    ss = _settings(case, duration, step, rho_inf, newton_tol)
     c0 = time.process_time()
     ok = exu.SolveDynamic(mbs, ss, solverType=_solver_type(solver))
     cpu = time.process_time() - c0
@@ -299,7 +268,7 @@ def simulate(p: ar.ArmParams, case: Case, elements: int, step: float, solver: st
     keep = np.abs(t - k * SAMPLE) < 1e-9
     t, xy = k[keep] * SAMPLE, data[keep, 1:3]
     _, first = np.unique(t, return_index=True)
-    return np.column_stack([t[first], xy[first]]), cpu, abs_tol
+    return np.column_stack([t[first], xy[first]]), cpu, newton_tol
 
 
 def main(argv=None) -> int:
@@ -312,7 +281,7 @@ def main(argv=None) -> int:
                        help="index2: Exudyn's trapezoidal rule, velocity-level constraints, no numerical "
                             "damping (default); alpha: generalised-alpha, index 3, --rho-inf < 1")
         s.add_argument("--rho-inf", type=float, default=1.0)
-        s.add_argument("--abs-tol", type=float, default=None)
+        s.add_argument("--newton-tol", type=float, default=NEWTON_TOL, help="m, on the Newton increment")
         s.add_argument("--duration", type=float, default=None)
     r = sub.choices["run"]
     r.add_argument("--elements", type=int, default=8)
@@ -322,16 +291,16 @@ def main(argv=None) -> int:
     c.add_argument("--elements", default="16,32,64",
                    help="element counts halving the element length, at the --element-step")
     c.add_argument("--element-step", type=float, default=1.25e-5)
-    c.add_argument("--steps", default="2.5e-5,1.25e-5,6.25e-6,3.125e-6",
+    c.add_argument("--steps", default="2.5e-5,1.25e-5,6.25e-6,3.125e-6,1.5625e-6",
                    help="steps halved at the middle element count (the reference is the last)")
     c.add_argument("--out", default=str(ROOT / "out" / "axial"))
     args = ap.parse_args(argv)
     p = arm_params()
     case = CASES[args.case]
     if args.cmd == "run":
-        tr, cpu, tol = simulate(p, case, args.elements, args.step, args.solver, args.rho_inf, args.abs_tol,
+        tr, cpu, tol = simulate(p, case, args.elements, args.step, args.solver, args.rho_inf, args.newton_tol,
                                 duration=args.duration)
-        print(f"{args.case}: {args.elements} elements, step {args.step:g} s, Newton tolerance {tol:.2g}: {cpu:.2f} s CPU, "
+        print(f"{args.case}: {args.elements} elements, step {args.step:g} s: {cpu:.2f} s CPU, "
               f"tip at the end {tr[-1, 1]:.12f} {tr[-1, 2]:.12f}")
         if args.out:
             np.savetxt(args.out, tr, delimiter=",", header="t,tip_x,tip_y", comments="", fmt="%.17g")
@@ -353,11 +322,11 @@ def main(argv=None) -> int:
         if path.exists():
             tr, cpu, tol = np.loadtxt(path, delimiter=",", skiprows=1), None, None
         else:
-            tr, cpu, tol = simulate(p, case, el, st, args.solver, args.rho_inf, args.abs_tol, duration=args.duration)
+            tr, cpu, tol = simulate(p, case, el, st, args.solver, args.rho_inf, args.newton_tol, duration=args.duration)
             np.savetxt(path, tr, delimiter=",", header="t,tip_x,tip_y", comments="", fmt="%.17g")
         runs[(el, st)] = tr
         change = None if prev is None else float(np.hypot(*(tr[:, 1:] - runs[prev][:, 1:]).T).max())
-        rows.append({"sequence": sequence, "elements": el, "step": st, "newton_abs_tol": tol, "cpu_s": cpu,
+        rows.append({"sequence": sequence, "elements": el, "step": st, "newton_tol_m": tol, "cpu_s": cpu,
                      "change_m": change})
         shown = "-" if change is None else f"{change:.3e}"
         cpu_s = "cached" if cpu is None else f"{cpu:8.2f} s"
@@ -372,14 +341,18 @@ def main(argv=None) -> int:
     for st in steps:
         level(el_ref, st, prev, "step")
         prev = (el_ref, st)
-    el_change = rows[len(elements) - 1]["change_m"]
     st_change = rows[-1]["change_m"]
-    converged = el_change is not None and st_change is not None and el_change + st_change < CONVERGED
-    print(f"converged to {CONVERGED:g} m: {converged} (last changes: elements {el_change:.2e}, step {st_change:.2e})")
-    np.savetxt(out / f"exudyn-{case.name}.csv", runs[prev], delimiter=",", header="t,tip_x,tip_y", comments="",
+    # The reference: the finest step at the largest element count, its change from
+    # the middle count at that step being the element check at the finest step.
+    final = (elements[-1], steps[-1])
+    el_change = level(*final, prev, "final") if final != prev else 0.0
+    converged = st_change is not None and el_change + st_change < CONVERGED
+    print(f"converged to {CONVERGED:g} m: {converged} (last step change {st_change:.2e}, "
+          f"elements at the finest step {el_change:.2e})")
+    np.savetxt(out / f"exudyn-{case.name}.csv", runs[final], delimiter=",", header="t,tip_x,tip_y", comments="",
                fmt="%.17g")
     (out / f"exudyn-{case.name}-convergence.json").write_text(json.dumps(
-        {"rows": rows, "reference": {"elements": el_ref, "step": steps[-1]}, "converged": converged}, indent=1))
+        {"rows": rows, "reference": {"elements": final[0], "step": final[1]}, "converged": converged}, indent=1))
     return 0 if converged else 1
 
 
