@@ -66,13 +66,14 @@ def flexarm_tip(case: er.Case, modes: int = 8, rtol: float = 1e-12, atol: float 
 
 
 def reference_tip(case: er.Case, kin: str, modes: int, cache: Path | None = None, rtol: float = 1e-10,
-                  atol: float = 1e-12) -> tuple[np.ndarray, float]:
+                  atol: float = 1e-12, curvature: bool = False) -> tuple[np.ndarray, float]:
     """Tip trajectory of the reference model (t, x, y) at the SAMPLE grid and its
     CPU seconds (0 when cached)."""
-    path = cache / f"ref-{case.name}-{kin}-{modes}.npy" if cache else None
+    tag = kin + ("-curvature" if curvature else "")
+    path = cache / f"ref-{case.name}-{tag}-{modes}.npy" if cache else None
     if path and path.exists():
         return np.load(path), 0.0
-    arm, a0, v0 = ar.ReferenceArm.from_scenario(SCENARIO, kin, modes)
+    arm, a0, v0 = ar.ReferenceArm.from_scenario(SCENARIO, kin, modes, curvature=curvature)
     a0[:2], v0[:2] = case.theta, case.theta_dot
     a0[2:] = 0.0
     a0[2: 2 + len(case.q)] = case.q
@@ -130,6 +131,9 @@ def main(argv=None) -> int:
             add(f"reference {kin}, {args.modes} modes", tr, cpu)
         tr, cpu = reference_tip(case, "second", 12, d)
         add("reference second, 12 modes", tr, cpu)
+        if not args.no_full:
+            tr, cpu = reference_tip(case, "full", args.modes, d, curvature=True)
+            add(f"reference full + exact curvature, {args.modes} modes", tr, cpu)
         results[name] = rows
         curves[name] = series
         cols = list(series)

@@ -25,6 +25,8 @@ link 2's rotating frame; link 1 likewise from joint 1):
   by quadrature over the points, equations of motion in virtual-power form
   `M a_ddot + int J^T (J_dot a_dot) dm = Q`: the second-order model plus the terms of
   third and fourth order that it drops (their size: docs/performance.md's study).
+  With `curvature=True` (`--curvature`) also the exact curvature in the strain
+  energy, to fourth order: what the geometrically exact beam has beyond it.
 - "stiffening": "none" plus only the Southwell term -1/2 Omega^2 q^T G q (flexarm's
   `arm.link2.geometric_stiffening`; rigid link 1 only).
 
@@ -273,7 +275,15 @@ class ReferenceArm:
     flexarm's (theta2 relative to link 1's tip tangent; q in metres).
     """
 
-    def __init__(self, p: ArmParams, kinematics: str = "second", panels: int = 12, order: int = 12):
+    def __init__(self, p: ArmParams, kinematics: str = "second", panels: int = 12, order: int = 12,
+                 curvature: bool = False):
+        """`curvature`: with kinematics "full", also the exact curvature of the
+        inextensible beam, kappa = w'' / sqrt(1 - w'^2), in the strain energy to fourth
+        order: V += 1/2 EI int w''^2 w'^2 dx (link 2; what the geometrically exact beam
+        has beyond the assumed-modes models)."""
+        if curvature and kinematics != "full":
+            raise ValueError("curvature=True needs kinematics 'full'")
+        self.curvature = curvature
         if kinematics not in KINEMATICS:
             raise ValueError(f"kinematics must be one of {KINEMATICS}, got {kinematics!r}")
         if kinematics == "stiffening" and p.n1:
@@ -325,7 +335,7 @@ class ReferenceArm:
 
     @staticmethod
     def from_scenario(path, kinematics: str = "second", modes: int | None = None, axial1: bool | None = None,
-                      axial2: bool | None = None, **kw):
+                      axial2: bool | None = None, **kw):  # kw: panels, order, curvature
         """The model of a scenario file and its initial state (a0, v0); `modes`
         overrides link 2's mode count (extra modes start at zero), `axial1`/`axial2`
         the keys (default: the file's `axial_shortening`, link 2 on, link 1 off)."""
@@ -527,6 +537,9 @@ class ReferenceArm:
         p = self.p
         q2 = a[self.iq2]
         v = 0.5 * q2 @ self.k2 @ q2
+        if self.curvature:
+            w1, w2 = q2 @ self.b2.dphi, q2 @ self.b2.ddphi
+            v += 0.5 * p.ei2 * (self.b2.w @ (w2**2 * w1**2))
         if self.n1:
             q1 = a[self.iq1]
             v += 0.5 * q1 @ self.k1 @ q1
@@ -544,6 +557,9 @@ class ReferenceArm:
         g = np.zeros(self.d)
         q2 = a[self.iq2]
         g[self.iq2] = self.k2 @ q2
+        if self.curvature:
+            w1, w2 = q2 @ self.b2.dphi, q2 @ self.b2.ddphi
+            g[self.iq2] += p.ei2 * ((self.b2.ddphi * (w2 * w1**2) + self.b2.dphi * (w2**2 * w1)) @ self.b2.w)
         if self.n1:
             g[self.iq1] = self.k1 @ a[self.iq1]
         if p.gravity:

@@ -95,7 +95,7 @@ class ExudynCase:
         import exudyn as exu  # noqa: PLC0415
 
         _, mbs, tip = er.build(self.p, self.case, self.elements)
-        ss = er._settings(self.case, self.case.duration, self.step, 1.0, er.NEWTON_TOL)
+        ss = er._settings(self.case, self.case.duration, self.step, 1.0, "increment", er.NEWTON_TOL)
         c0 = time.process_time()
         ok = exu.SolveDynamic(mbs, ss, solverType=er._solver_type("index2"))
         cpu = time.process_time() - c0

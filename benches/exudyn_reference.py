@@ -72,7 +72,7 @@ SAMPLE = 2e-3       # the tip is compared at these instants (flexarm's 500 Hz lo
 # damper takes nothing measurable from it (the inextensible models have no axial
 # mode at all).
 AXIAL_DAMPING = 700.0
-NEWTON_TOL = 1e-12  # m, on the Newton increment (`_settings`)
+NEWTON_TOL = 1e-12  # m, the increment of the "increment" Newton (`_settings`)
 
 
 @dataclass
@@ -202,15 +202,21 @@ def build(p: ar.ArmParams, case: Case, elements: int, axial_damping: float = AXI
     return SC, mbs, tip
 
 
-def _settings(case: Case, duration: float, step: float, rho_inf: float, newton_tol: float):
-    """Exudyn's settings for a fixed-step run. The Newton iteration stops on its
-    increment (residualMode 1), `newton_tol` in the coordinates' units (m): the
-    residual's round-off floor grows with the axial stiffness per element (E A / h,
-    up to 1e9 N/m), so a residual criterion either stalls below the floor (Exudyn's
-    default 1e-10: it cuts the step and drifts) or, a few times above it, lets the
-    modified Newton iteration stop 1e-8 to 1e-7 m short (measured: 2e-7 m between
-    4 and 64 times the floor at 32 elements over 2 s). Increments of 1e-12 m give
-    full Newton's solution to 9e-11 m at a third of its cost."""
+def _settings(case: Case, duration: float, step: float, rho_inf: float, newton: str, tol: float):
+    """Exudyn's settings for a fixed-step run, with one of two Newton iterations:
+
+    - "full" (the converged reference): full Newton, stopped on the residual, the
+      absolute tolerance four times the residual's round-off floor (`newton_floor`).
+      The floor grows with the axial stiffness per element (E A / h, up to 1e9 N/m):
+      below it the iteration stalls (Exudyn's default 1e-10: it cuts the step and
+      drifts); above it full Newton's quadratic convergence leaves nothing
+      measurable (4 and 64 times the floor: the same tip to the last digit);
+    - "increment" (the peer benchmark; tol 1e-12 m): Exudyn's default modified
+      Newton, stopped on the increment. At steps of 1.25e-5 s and above it gives full
+      Newton's tip to 9e-11 m at a third of the cost; at 1.5625e-6 s it stops
+      short (3e-7 m off), and the modified Newton on the residual stops 1e-8 to
+      1e-7 m short at any step (2e-7 m between 4 and 64 times the floor).
+    """
     import exudyn as exu  # noqa: PLC0415
 
     ss = exu.SimulationSettings()
@@ -220,13 +226,17 @@ def _settings(case: Case, duration: float, step: float, rho_inf: float, newton_t
     ti.verboseMode = 0
     # A fixed step: a failed Newton stops the run instead of cutting the step.
     ti.adaptiveStep = False
-    # Exudyn's fastest settings for this system: modified Newton (its default:
-    # the Jacobian kept while it converges) and the sparse solver (5 times faster
-    # than dense full Newton at 32 elements).
-    ti.newton.useModifiedNewton = True
-    ti.newton.residualMode = 1
-    ti.newton.relativeTolerance = newton_tol
-    ti.newton.absoluteTolerance = newton_tol
+    # The sparse solver: 2 to 3 times faster than dense at 32 elements.
+    if newton == "full":
+        ti.newton.useModifiedNewton = False
+        ti.newton.residualMode = 0
+        ti.newton.relativeTolerance = 1e-14
+        ti.newton.absoluteTolerance = tol
+    else:
+        ti.newton.useModifiedNewton = True
+        ti.newton.residualMode = 1
+        ti.newton.relativeTolerance = tol
+        ti.newton.absoluteTolerance = tol
     ti.newton.maxIterations = 25
     ti.generalizedAlpha.spectralRadius = rho_inf
     ti.generalizedAlpha.computeInitialAccelerations = True
@@ -246,16 +256,39 @@ def _solver_type(solver: str):
             "index2": exu.DynamicSolverType.TrapezoidalIndex2}[solver]
 
 
+def newton_floor(p: ar.ArmParams, case: Case, elements: int, step: float, solver: str = "index2",
+                 rho_inf: float = 1.0) -> float:
+    """The smallest absolute residual tolerance (factors of 2 from 1e-9) with which
+    20 steps of full Newton converge: the residual's round-off floor."""
+    import exudyn as exu  # noqa: PLC0415
+
+    tol = 1e-9
+    while tol < 1e-3:
+        _, mbs, _ = build(p, case, elements)
+        ss = _settings(case, 20 * step, step, rho_inf, "full", tol)
+        exu.config.printToConsole = False
+        try:
+            if exu.SolveDynamic(mbs, ss, solverType=_solver_type(solver)):
+                return tol
+        except Exception:  # noqa: BLE001  (Exudyn raises on a failed Newton)
+            pass
+        finally:
+            exu.config.printToConsole = True
+        tol *= 2
+    raise RuntimeError("no Newton tolerance below 1e-3 converges")
+
+
 def simulate(p: ar.ArmParams, case: Case, elements: int, step: float, solver: str = "index2",
-             rho_inf: float = 1.0, newton_tol: float = NEWTON_TOL, duration: float | None = None):
+             rho_inf: float = 1.0, newton: str = "full", duration: float | None = None):
     """Tip trajectory of `case` (rows t every SAMPLE, tip_x, tip_y), the CPU seconds
     of the solve (process time: Exudyn's solver runs in this process) and the
-    Newton tolerance (m, on the increment: `_settings`)."""
+    Newton tolerance used (`_settings`: "full" or "increment")."""
     import exudyn as exu  # noqa: PLC0415
 
     duration = duration or case.duration
+    tol = 4 * newton_floor(p, case, elements, step, solver, rho_inf) if newton == "full" else NEWTON_TOL
     _, mbs, tip = build(p, case, elements)
-    ss = _settings(case, duration, step, rho_inf, newton_tol)
+    ss = _settings(case, duration, step, rho_inf, newton, tol)
     c0 = time.process_time()
     ok = exu.SolveDynamic(mbs, ss, solverType=_solver_type(solver))
     cpu = time.process_time() - c0
@@ -268,7 +301,7 @@ def simulate(p: ar.ArmParams, case: Case, elements: int, step: float, solver: st
     keep = np.abs(t - k * SAMPLE) < 1e-9
     t, xy = k[keep] * SAMPLE, data[keep, 1:3]
     _, first = np.unique(t, return_index=True)
-    return np.column_stack([t[first], xy[first]]), cpu, newton_tol
+    return np.column_stack([t[first], xy[first]]), cpu, tol
 
 
 def main(argv=None) -> int:
@@ -281,7 +314,9 @@ def main(argv=None) -> int:
                        help="index2: Exudyn's trapezoidal rule, velocity-level constraints, no numerical "
                             "damping (default); alpha: generalised-alpha, index 3, --rho-inf < 1")
         s.add_argument("--rho-inf", type=float, default=1.0)
-        s.add_argument("--newton-tol", type=float, default=NEWTON_TOL, help="m, on the Newton increment")
+        s.add_argument("--newton", default="full", choices=["full", "increment"],
+                       help="full: full Newton on the residual (the reference); increment: modified Newton "
+                            "stopped on a 1e-12 m increment (faster; accurate at steps >= 1.25e-5 s)")
         s.add_argument("--duration", type=float, default=None)
     r = sub.choices["run"]
     r.add_argument("--elements", type=int, default=8)
@@ -298,7 +333,7 @@ def main(argv=None) -> int:
     p = arm_params()
     case = CASES[args.case]
     if args.cmd == "run":
-        tr, cpu, tol = simulate(p, case, args.elements, args.step, args.solver, args.rho_inf, args.newton_tol,
+        tr, cpu, tol = simulate(p, case, args.elements, args.step, args.solver, args.rho_inf, args.newton,
                                 duration=args.duration)
         print(f"{args.case}: {args.elements} elements, step {args.step:g} s: {cpu:.2f} s CPU, "
               f"tip at the end {tr[-1, 1]:.12f} {tr[-1, 2]:.12f}")
@@ -319,14 +354,19 @@ def main(argv=None) -> int:
 
     def level(el: int, st: float, prev: tuple[int, float] | None, sequence: str):
         path = out / f"exudyn-{case.name}-{el}-{st:g}.csv"
+        meta = path.with_suffix(".json")
         if path.exists():
-            tr, cpu, tol = np.loadtxt(path, delimiter=",", skiprows=1), None, None
+            tr = np.loadtxt(path, delimiter=",", skiprows=1)
+            m = json.loads(meta.read_text()) if meta.exists() else {}
+            cpu, tol = m.get("cpu_s"), m.get("newton_tol")
         else:
-            tr, cpu, tol = simulate(p, case, el, st, args.solver, args.rho_inf, args.newton_tol, duration=args.duration)
+            tr, cpu, tol = simulate(p, case, el, st, args.solver, args.rho_inf, args.newton, duration=args.duration)
             np.savetxt(path, tr, delimiter=",", header="t,tip_x,tip_y", comments="", fmt="%.17g")
+            meta.write_text(json.dumps({"cpu_s": cpu, "newton": args.newton, "newton_tol": tol}))
         runs[(el, st)] = tr
         change = None if prev is None else float(np.hypot(*(tr[:, 1:] - runs[prev][:, 1:]).T).max())
-        rows.append({"sequence": sequence, "elements": el, "step": st, "newton_tol_m": tol, "cpu_s": cpu,
+        rows.append({"sequence": sequence, "elements": el, "step": st, "newton": args.newton, "newton_tol": tol,
+                     "cpu_s": cpu,
                      "change_m": change})
         shown = "-" if change is None else f"{change:.3e}"
         cpu_s = "cached" if cpu is None else f"{cpu:8.2f} s"
