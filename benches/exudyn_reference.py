@@ -26,6 +26,7 @@ benches/paper-free.toml's arm (the paper's link 1, link 2 and tip mass):
 - free: the elbow bent (theta = [1.5, 0.7]), link 1 turning at 4 rad/s, link 2
   straight and at rest relative to link 1; no torque, 2 s. The centrifugal field
   bends link 2 by about 1 mm;
+- spin2: the free case at 2 rad/s (0.28 mm), 2 s;
 - driven: from rest in the same pose, a constant torque of 4 N m on joint 1
   (joint 2 free) spins the arm up, 1 s (later the passive elbow's swing amplifies
   every difference exponentially);
@@ -89,6 +90,10 @@ CASES = {
     # Free motion: the elbow bent, link 1 spinning, link 2 straight and at rest
     # relative to link 1; the centrifugal field bends link 2 (about 1 mm at the tip).
     "free": Case("free", (1.5, 0.7), (4.0, 0.0), (0.0,), (0.0, 0.0), 2.0),
+    # The same at half the rate: the case where an 8-mode second-order model can
+    # meet 3e-7 m over 2 s (at 4 rad/s the beam's stretch, the modal truncation and
+    # the dropped higher-order terms add up to 7.7e-7 m).
+    "spin2": Case("spin2", (1.5, 0.7), (2.0, 0.0), (0.0,), (0.0, 0.0), 2.0),
     # Driven: from rest, straight, the elbow bent; a constant torque on joint 1
     # spins the arm up (joint 2 free: a torque step at joint 2, a moment on the
     # beam's root, excites modes 8 to 12 at 1e-5 m, which no 8-mode model follows).
