@@ -6,7 +6,7 @@
 //! called `foxglove.websocket.v1`; a client offering only the old name gets a 400.
 //!
 //! The live channels are the log's: the same topics, message encoding and schemas
-//! as the MCAP file ([`crate::mcap_log::LogWriter::channels`]: protobuf messages
+//! as the MCAP file ([`flexarm_log::LogWriter::channels`]: protobuf messages
 //! with `FileDescriptorSet` schemas by default, JSON with JSON Schemas under
 //! `--encoding json`), each message published as the very bytes written to the
 //! file (a [`Tee`]), so that one Foxglove layout serves both. The SDK sends a
@@ -20,7 +20,7 @@
 //! slower than that publishes as fast as it goes.
 
 use crate::error::CliError;
-use crate::mcap_log::{self, ChannelSpec, Tee};
+use flexarm_log::{ChannelSpec, Tee};
 use flexarm_core::Scenario;
 use foxglove::websocket::Capability;
 use foxglove::{ChannelBuilder, Context, PartialMetadata, RawChannel, Schema, WebSocketServer, WebSocketServerHandle};
@@ -100,7 +100,7 @@ impl Tee for LiveServer {
         }
         // The clock, at most every TIME_EVERY of wall time: time messages share the
         // server's control queue, whose overflow drops the client.
-        if topic == mcap_log::STATE_TOPIC && self.last_time.is_none_or(|l| l.elapsed() >= TIME_EVERY) {
+        if topic == flexarm_log::STATE_TOPIC && self.last_time.is_none_or(|l| l.elapsed() >= TIME_EVERY) {
             if let Some(server) = &self.server {
                 server.broadcast_time(log_time);
                 self.last_time = Some(Instant::now());

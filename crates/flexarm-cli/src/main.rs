@@ -13,8 +13,6 @@ mod interrupt;
 #[cfg(feature = "live")]
 mod live;
 mod log_file;
-mod log_thread;
-mod mcap_log;
 mod output;
 
 use clap::{Parser, Subcommand};

@@ -1,18 +1,20 @@
 //! The MCAP log of a flexarm run, as the command line writes it (interfaces.md,
-//! "MCAP log"), shared by the command line (which writes and reads it) and the
-//! Python module (`flexarm.read_log`, which reads it): the topic names, the
-//! encodings, the protobuf form of the messages ([`proto`]) and reading a log back
-//! into the core's [`flexarm_core::sim::Log`] ([`read`]).
-//!
-//! The writer itself stays in the command line (`flexarm-cli`'s `mcap_log`), since
-//! it draws the Foxglove scene; the core stays free of I/O.
+//! "MCAP log"), shared by the command line (which writes and reads it), the Python
+//! module (`flexarm.read_log`, which reads it) and any other user of the library:
+//! the topic names, the encodings, the protobuf form of the messages ([`proto`]),
+//! writing a log from the core's [`flexarm_core::sim::Log`] rows ([`write`]: the
+//! channels and schemas, both encodings, the Foxglove scene, a writer thread) and
+//! reading one back into a `Log` ([`read`]). The core stays free of I/O.
 
 #![warn(missing_docs)]
 
 pub mod proto;
 pub mod read;
+pub mod write;
 
 pub use read::{parse, read, LogError, LogFile};
+pub use write::thread::{LogThread, WriterTimes};
+pub use write::{log_time_ns, ChannelSpec, Compression, LogCounts, LogWriter, Tee};
 
 /// Topic of the arm's state, one message per log row (`flexarm.State`).
 pub const STATE_TOPIC: &str = "/arm/state";

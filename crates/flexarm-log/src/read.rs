@@ -1,4 +1,4 @@
-//! Reading back the MCAP log written by `flexarm run` (`flexarm-cli`'s `mcap_log`),
+//! Reading back the MCAP log written by `flexarm run` ([`crate::write`]),
 //! for `flexarm export`, `flexarm plot` and Python's `flexarm.read_log`, in either
 //! encoding it writes ([`crate::Encoding`]: each channel says its own).
 //!

@@ -1,12 +1,12 @@
 //! `flexarm run SCENARIO [-o LOG.mcap] [--json] [--force]`: simulates a scenario and
-//! writes its MCAP log (see [`crate::mcap_log`]).
+//! writes its MCAP log (`flexarm_log::write`).
 //!
 //! The log is streamed: each control period's rows are written to
 //! `LOG.mcap.partial` as the simulator logs them, then dropped from the core's log
 //! ([`Simulator::clear_log`]), so that memory stays bounded whatever the duration
 //! (the summary's figures are accumulated row by row, [`Figures`]). The file is
 //! renamed to `LOG.mcap` once closed. `--encoding` chooses protobuf (the default)
-//! or JSON messages ([`crate::mcap_log`]). Should the
+//! or JSON messages (`flexarm_log::write`). Should the
 //! simulation fail (diverged, singular constraint), the log up to that point is
 //! closed and renamed all the same, and the command exits with status 1; so it is
 //! on SIGINT or SIGTERM (polled between control periods, [`crate::interrupt`]),
@@ -18,13 +18,12 @@
 
 use crate::error::CliError;
 use crate::interrupt::{Interrupt, Signal};
-use crate::log_thread::LogThread;
-use crate::mcap_log::{Compression, Encoding, LogWriter};
 use crate::output::{self, num, Report};
 use flexarm_core::control::external::TorqueSchedule;
 use flexarm_core::control::registry;
 use flexarm_core::sim::{Log, Phase, Simulator};
 use flexarm_core::Scenario;
+use flexarm_log::{Compression, Encoding, LogThread, LogWriter};
 use serde::Serialize;
 use std::collections::{BTreeMap, VecDeque};
 use std::fs::File;
@@ -621,7 +620,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         matches!(scenario.file.controller.kind.as_str(), "hamiltonian" | "hamiltonian-literal"),
         scenario.file.surface.shape != "none",
     );
-    // The rows go to the writer thread (crate::log_thread): the loop only takes
+    // The rows go to the writer thread (flexarm_log::LogThread): the loop only takes
     // them into the summary's figures and hands them over.
     // Batches of 50 ms of simulated time: few thread wake-ups, and little queued
     // when the live view paces the writer.
@@ -976,7 +975,7 @@ struct Times {
     wall: Duration,
     sim: Duration,
     log: Duration,
-    writer: crate::log_thread::WriterTimes,
+    writer: flexarm_log::WriterTimes,
 }
 
 fn summarise(

@@ -19,7 +19,6 @@ mod figures;
 
 use crate::error::CliError;
 use crate::cmd::run::EncodingArg;
-use crate::mcap_log::{Encoding, LogWriter};
 use crate::output::{self, sig, Table};
 use flexarm_core::control::{elbow_branch, mu_from_form, LambdaForm};
 use flexarm_core::reach::elbow_angle_on_circle;
@@ -27,6 +26,7 @@ use flexarm_core::scenario::CONTROLLERS;
 use flexarm_core::sim::{ContactMode, Log, RunStats, Simulator};
 use flexarm_core::Scenario;
 use flexarm_core::metrics::{ContactTrace, Metrics, Task, IMPACT_WINDOW_S, SETTLING_BAND, STEADY_WINDOW_S};
+use flexarm_log::{Encoding, LogWriter};
 use serde_json::{json, Map, Value};
 use std::fs::File;
 use std::io::{self, BufWriter};

@@ -1,16 +1,19 @@
-//! The MCAP log of a run (interfaces.md, "MCAP log"), kept in the CLI so that the
-//! core stays free of I/O.
+//! Writing the MCAP log of a run (the format `flexarm run` writes and [`crate::read`]
+//! reads back), for the command line and any other user of the library: the
+//! channels and their schemas, the messages in either encoding, the Foxglove
+//! scene, and a writer thread ([`thread`]).
 //!
 //! Two encodings ([`Encoding`], `flexarm run --encoding`), both read natively by
 //! Foxglove, with the same topics, schema names, fields and meanings:
 //!
 //! - `protobuf` (the default): protobuf messages, each channel's schema a
 //!   `FileDescriptorSet` (schema encoding "protobuf"). Our messages are
-//!   [`flexarm_log::proto`]'s; the scene is the Foxglove SDK's typed
+//!   [`crate::proto`]'s; the scene is the Foxglove SDK's typed
 //!   `foxglove::messages::SceneUpdate`. With zstd chunks 0.89 of the JSON log's
 //!   size, written with 0.56 of its CPU time (docs/performance.md, "The log").
-//! - `json`: JSON with a JSON Schema (no `$ref`: Foxglove does not follow
-//!   references), the format written before the protobuf encoding, bit for bit.
+//! - `json`: JSON with a JSON Schema ([`schema`]; no `$ref`: Foxglove does not
+//!   follow references), the format written before the protobuf encoding, bit for
+//!   bit.
 //!
 //! Log time and publish time are the simulation time in nanoseconds. Topics:
 //!
@@ -39,36 +42,38 @@
 //! The metadata record `scenario` holds the scenario text; the scenario file is also
 //! an attachment. The summary section and its indexes are the mcap writer's default.
 
-use flexarm_core::constraint::{Shape, Surface};
+mod json;
+mod scene;
+pub mod schema;
+pub mod thread;
+
+use crate::proto;
+use crate::Encoding;
+use crate::{CONTACT_TOPIC, CONTROL_TOPIC, ENERGY_TOPIC, SCENE_TOPIC, STATE_TOPIC, SURFACE_TOPIC};
+use flexarm_core::constraint::Shape;
 use flexarm_core::sim::Log;
 use flexarm_core::{Model, Scenario};
-use flexarm_log::proto;
-pub use flexarm_log::Encoding;
 use foxglove::messages as fox;
 use foxglove::Encode as _;
+use json::{ContactMsg, ControlMsg, Point3, StateMsg};
 use mcap::records::{MessageHeader, Metadata};
 pub use mcap::Compression;
 use mcap::{Attachment, WriteOptions, Writer};
 use prost::Message as _;
+use scene::{proto_scene, set_stamps, surface_drawing, ARM_LINE, LINK1_POINTS, LINK2_POINTS, SURFACE_LINE};
+use schema::{contact_schema, control_schema, energy_schema, scene_update_schema, state_schema};
 use serde::Serialize;
-use serde_json::{json, Value};
+use serde_json::Value;
 use std::borrow::Cow;
 use std::collections::BTreeMap;
 use std::io::{Seek, Write};
+
+pub use scene::line_segment;
 
 /// Target rate of `/arm/scene` messages, Hz (Foxglove's 3D panel needs no more).
 pub const SCENE_RATE_HZ: f64 = 50.0;
 /// Simulated time between two `/arm/surface` messages, s.
 pub const SURFACE_PERIOD_S: f64 = 1.0;
-/// Points of the line strip along link 2 (joint 2 to the tip, inclusive).
-const LINK2_POINTS: usize = 20;
-/// Points drawn along a flexible link 1 between the base and joint 2 (exclusive of
-/// both): a rigid link 1 is the straight segment base - joint 2.
-const LINK1_POINTS: usize = 10;
-/// Vertices of the surface circle's line loop.
-const CIRCLE_POINTS: usize = 72;
-
-pub use flexarm_log::{CONTACT_TOPIC, CONTROL_TOPIC, ENERGY_TOPIC, SCENE_TOPIC, STATE_TOPIC, SURFACE_TOPIC};
 
 /// Where a copy of every message goes as it is written (the live view): the topic,
 /// the log time (ns) and the bytes written to the file, in the log's encoding (see
@@ -81,7 +86,6 @@ pub trait Tee: Send {
 /// A channel of the log as the writer registered it: what the live view
 /// advertises, so that its channels are the file's (same encoding, same schema).
 #[derive(Clone, Debug)]
-#[cfg_attr(not(feature = "live"), allow(dead_code))]
 pub struct ChannelSpec {
     /// The topic (`/arm/state`, ...).
     pub topic: &'static str,
@@ -105,129 +109,6 @@ pub fn log_time_ns(t: f64) -> u64 {
         0
     }
 }
-
-/// A `/arm/state` message.
-#[derive(Serialize)]
-struct StateMsg<'a> {
-    t: f64,
-    theta: &'a [f64],
-    theta_dot: &'a [f64],
-    q: &'a [f64],
-    q_dot: &'a [f64],
-    tip: &'a [f64],
-    tip_deflection: f64,
-    energy: f64,
-    strain_gauge_angle: f64,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    link1_strain_gauge_angle: Option<f64>,
-}
-
-/// A `/arm/control` message.
-#[derive(Serialize)]
-struct ControlMsg<'a> {
-    t: f64,
-    tau: &'a [f64],
-    theta_desired: &'a [f64],
-    lambda: &'a [f64],
-    lambda_desired: &'a [f64],
-    phase: &'a str,
-}
-
-/// A `/arm/contact` message.
-#[derive(Serialize)]
-struct ContactMsg {
-    t: f64,
-    in_contact: bool,
-    normal_force: f64,
-    /// On a circle only.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    radius_error: Option<f64>,
-    gap: f64,
-    tangential_force: f64,
-    slip_speed: f64,
-    stick: bool,
-}
-
-// foxglove.SceneUpdate and the parts of it used here (foxglove-sdk
-// schemas/jsonschema/SceneUpdate.json); every field is written, empty where unused.
-
-#[derive(Serialize)]
-struct Time {
-    sec: u32,
-    nsec: u32,
-}
-
-#[derive(Serialize, Clone, Copy)]
-struct Point3 {
-    x: f64,
-    y: f64,
-    z: f64,
-}
-
-#[derive(Serialize)]
-struct Quaternion {
-    x: f64,
-    y: f64,
-    z: f64,
-    w: f64,
-}
-
-#[derive(Serialize)]
-struct Pose {
-    position: Point3,
-    orientation: Quaternion,
-}
-
-#[derive(Serialize)]
-struct Color {
-    r: f64,
-    g: f64,
-    b: f64,
-    a: f64,
-}
-
-#[derive(Serialize)]
-struct LinePrimitive<'a> {
-    /// 0 line strip, 1 line loop, 2 line list.
-    #[serde(rename = "type")]
-    kind: u8,
-    pose: Pose,
-    /// Line width, m (not scale invariant).
-    thickness: f64,
-    scale_invariant: bool,
-    points: &'a [Point3],
-    color: Color,
-    colors: [Color; 0],
-    indices: [u32; 0],
-}
-
-#[derive(Serialize)]
-struct SceneEntity<'a> {
-    timestamp: Time,
-    frame_id: &'a str,
-    id: &'a str,
-    lifetime: Time,
-    frame_locked: bool,
-    metadata: [(); 0],
-    arrows: [(); 0],
-    cubes: [(); 0],
-    spheres: [(); 0],
-    cylinders: [(); 0],
-    lines: Vec<LinePrimitive<'a>>,
-    triangles: [(); 0],
-    texts: [(); 0],
-    models: [(); 0],
-}
-
-#[derive(Serialize)]
-struct SceneUpdate<'a> {
-    deletions: [(); 0],
-    entities: Vec<SceneEntity<'a>>,
-}
-
-/// Frame of every scene entity: the base frame, joint 1 at the origin, x-y the plane
-/// of motion.
-const FRAME_ID: &str = "base";
 
 /// Writes a run's MCAP log to `W`, row by row as the simulator produces them.
 ///
@@ -443,14 +324,12 @@ impl<W: Write + Seek> LogWriter<W> {
 
     /// The log's channels as registered: topic, schema and encodings (the live
     /// view advertises the very same).
-    #[cfg_attr(not(feature = "live"), allow(dead_code))]
-    pub fn channels(&self) -> &[ChannelSpec] {
+        pub fn channels(&self) -> &[ChannelSpec] {
         &self.channels
     }
 
     /// Sends a copy of every message written from now on to `tee` (the live view).
-    #[cfg_attr(not(feature = "live"), allow(dead_code))]
-    pub fn set_tee(&mut self, tee: Box<dyn Tee>) {
+        pub fn set_tee(&mut self, tee: Box<dyn Tee>) {
         self.tee = Some(tee);
     }
 
@@ -659,7 +538,7 @@ impl<W: Write + Seek> LogWriter<W> {
                 self.pb_scene.encode_raw(&mut self.buf);
             }
             Encoding::Json => {
-                let update = json_scene(ns, "arm", 0, &self.arm_points, ARM_LINE);
+                let update = json::json_scene(ns, "arm", 0, &self.arm_points, ARM_LINE);
                 serde_json::to_writer(&mut self.buf, &update).expect("a scene serialises");
             }
         }
@@ -676,7 +555,7 @@ impl<W: Write + Seek> LogWriter<W> {
                 self.pb_surface.encode_raw(&mut self.buf);
             }
             Encoding::Json => {
-                let update = json_scene(ns, "surface", self.surface_kind, &self.surface_points, SURFACE_LINE);
+                let update = json::json_scene(ns, "surface", self.surface_kind, &self.surface_points, SURFACE_LINE);
                 serde_json::to_writer(&mut self.buf, &update).expect("a scene serialises");
             }
         }
@@ -720,326 +599,9 @@ impl<W: Write + Seek> LogWriter<W> {
     }
 }
 
-/// Thickness (m) and colour (RGBA) of a scene line.
-type LineStyle = (f64, [f64; 4]);
-/// The arm's line: 1 cm, blue.
-const ARM_LINE: LineStyle = (0.01, [0.2, 0.5, 1.0, 1.0]);
-/// The surface's line: 5 mm, grey.
-const SURFACE_LINE: LineStyle = (0.005, [0.6, 0.6, 0.6, 1.0]);
-
-/// Sets the stamps of every entity of `update` to log time `ns`.
-fn set_stamps(update: &mut fox::SceneUpdate, ns: u64) {
-    let stamp = fox::Timestamp::new((ns / 1_000_000_000) as u32, (ns % 1_000_000_000) as u32);
-    for entity in &mut update.entities {
-        entity.timestamp = Some(stamp.clone());
-    }
-}
-
-/// A JSON `SceneUpdate` of one entity `id` at log time `ns`: one line of type
-/// `kind` (0 line strip, 1 line loop) through `points`, in frame [`FRAME_ID`].
-fn json_scene<'a>(
-    ns: u64,
-    id: &'a str,
-    kind: u8,
-    points: &'a [Point3],
-    (thickness, [r, g, b, a]): LineStyle,
-) -> SceneUpdate<'a> {
-    let stamp = Time { sec: (ns / 1_000_000_000) as u32, nsec: (ns % 1_000_000_000) as u32 };
-    let line = LinePrimitive {
-        kind,
-        pose: Pose {
-            position: Point3 { x: 0.0, y: 0.0, z: 0.0 },
-            orientation: Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 },
-        },
-        thickness,
-        scale_invariant: false,
-        points,
-        color: Color { r, g, b, a },
-        colors: [],
-        indices: [],
-    };
-    let entity = SceneEntity {
-        timestamp: stamp,
-        frame_id: FRAME_ID,
-        id,
-        lifetime: Time { sec: 0, nsec: 0 },
-        frame_locked: false,
-        metadata: [],
-        arrows: [],
-        cubes: [],
-        spheres: [],
-        cylinders: [],
-        lines: vec![line],
-        triangles: [],
-        texts: [],
-        models: [],
-    };
-    SceneUpdate { deletions: [], entities: vec![entity] }
-}
-
-/// The protobuf form of [`json_scene`] (stamps zero here, set per message by
-/// [`set_stamps`]), with every field the JSON writes (empty lists are no bytes in
-/// protobuf).
-fn proto_scene(id: &str, kind: u8, points: Vec<fox::Point3>, (thickness, [r, g, b, a]): LineStyle) -> fox::SceneUpdate {
-    let line = fox::LinePrimitive {
-        r#type: i32::from(kind),
-        pose: Some(fox::Pose {
-            position: Some(fox::Vector3 { x: 0.0, y: 0.0, z: 0.0 }),
-            orientation: Some(fox::Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 }),
-        }),
-        thickness,
-        scale_invariant: false,
-        points,
-        color: Some(fox::Color { r, g, b, a }),
-        colors: Vec::new(),
-        indices: Vec::new(),
-    };
-    let entity = fox::SceneEntity {
-        timestamp: Some(fox::Timestamp::new(0, 0)),
-        frame_id: FRAME_ID.to_string(),
-        id: id.to_string(),
-        lifetime: Some(fox::Duration::new(0, 0)),
-        frame_locked: false,
-        lines: vec![line],
-        ..Default::default()
-    };
-    fox::SceneUpdate { deletions: Vec::new(), entities: vec![entity] }
-}
-
-/// The scene's drawing of `surface` for an arm of reach `reach` (l1 + l2, m): a
-/// circle as [`CIRCLE_POINTS`] vertices about its centre (line loop, kind 1); a line
-/// as the segment of it within 1.2 reach of joint 1, at least 0.2 reach long either
-/// side of the foot of joint 1 (line strip of two points, kind 0), so that it spans
-/// every point the tip can touch.
-fn surface_drawing(surface: &Surface, reach: f64) -> (Vec<Point3>, u8) {
-    match surface.shape {
-        Shape::Circle { center, radius } => {
-            let points = (0..CIRCLE_POINTS)
-                .map(|k| {
-                    let phi = std::f64::consts::TAU * k as f64 / CIRCLE_POINTS as f64;
-                    Point3 { x: center[0] + radius * phi.cos(), y: center[1] + radius * phi.sin(), z: 0.0 }
-                })
-                .collect();
-            (points, 1)
-        }
-        Shape::Line { point, normal } => {
-            let (a, b) = line_segment(point, normal, 1.2 * reach, 0.2 * reach);
-            (vec![Point3 { x: a[0], y: a[1], z: 0.0 }, Point3 { x: b[0], y: b[1], z: 0.0 }], 0)
-        }
-    }
-}
-
-/// The ends of the segment of the line through `point` with unit normal `normal`
-/// that lies within `radius` (m) of the origin, at least `min_half` (m) either side
-/// of the foot of the origin on the line.
-pub fn line_segment(point: [f64; 2], normal: [f64; 2], radius: f64, min_half: f64) -> ([f64; 2], [f64; 2]) {
-    let d = normal[0] * point[0] + normal[1] * point[1];
-    let foot = [d * normal[0], d * normal[1]];
-    let tangent = [-normal[1], normal[0]];
-    let half = (radius * radius - d * d).max(0.0).sqrt().max(min_half);
-    (
-        [foot[0] - half * tangent[0], foot[1] - half * tangent[1]],
-        [foot[0] + half * tangent[0], foot[1] + half * tangent[1]],
-    )
-}
-
-/// `{"type": "array", "items": number, exactly len}` with a description.
-fn numbers(len: usize, description: &str) -> Value {
-    json!({"type": "array", "items": {"type": "number"}, "minItems": len, "maxItems": len, "description": description})
-}
-
-fn number(description: &str) -> Value {
-    json!({"type": "number", "description": description})
-}
-
-/// Schema of `flexarm.State` for `n` modes.
-pub fn state_schema(n: usize) -> Value {
-    json!({
-        "$schema": "https://json-schema.org/draft/2020-12/schema",
-        "title": "flexarm.State",
-        "description": "State of the flexible two-link arm at one sample instant",
-        "type": "object",
-        "properties": {
-            "t": number("simulation time, s"),
-            "theta": numbers(2, "joint angles [theta1, theta2], rad"),
-            "theta_dot": numbers(2, "joint rates, rad/s"),
-            "q": numbers(n, "modal amplitudes of link 2, m"),
-            "q_dot": numbers(n, "modal rates of link 2, m/s"),
-            "tip": numbers(2, "tip position [X, Y] in the base frame, deflection included, m"),
-            "tip_deflection": number("tip deflection in link 2's rotating frame, m"),
-            "energy": number("free Hamiltonian H(a, p), J"),
-            "strain_gauge_angle": number("strain-gauge deflection angle of link 2, ((l2 - x_g)/3) w''(x_g) at arm.link2.gauge_position, rad (unfiltered)"),
-            "link1_strain_gauge_angle": number("strain-gauge deflection angle of a flexible link 1, ((l1 - x_g1)/3) w1''(x_g1) at arm.link1.gauge_position, rad (unfiltered; absent for a rigid link 1: 0)"),
-        },
-        "required": ["t", "theta", "theta_dot", "q", "q_dot", "tip", "tip_deflection", "energy", "strain_gauge_angle"],
-        "additionalProperties": false
-    })
-}
-
-/// Schema of `flexarm.Control`. Without a controller the desired values and the
-/// multipliers are zero and `phase` is "free".
-pub fn control_schema() -> Value {
-    json!({
-        "$schema": "https://json-schema.org/draft/2020-12/schema",
-        "title": "flexarm.Control",
-        "description": "Joint torques applied and the controller's references",
-        "type": "object",
-        "properties": {
-            "t": number("simulation time, s"),
-            "tau": numbers(2, "joint torques held over the control period, N m"),
-            "theta_desired": numbers(2, "desired joint angles, rad (with a controller)"),
-            "lambda": numbers(2, "Lagrange multipliers of the contact constraint (with a controller)"),
-            "lambda_desired": numbers(2, "desired multipliers (with a controller)"),
-            "phase": {"type": "string", "enum": ["free", "approach", "contact"],
-                      "description": "\"free\" without a controller; \"approach\" or \"contact\" with one"},
-        },
-        "required": ["t", "tau", "theta_desired", "lambda", "lambda_desired", "phase"],
-        "additionalProperties": false
-    })
-}
-
-/// Schema of `flexarm.Energy`: the energy balance, cumulative from the first row
-/// (flexarm_core::energy; docs/model.md, "Energy balance").
-pub fn energy_schema() -> Value {
-    json!({
-        "$schema": "https://json-schema.org/draft/2020-12/schema",
-        "title": "flexarm.Energy",
-        "description": "Energy balance of the run, cumulative from the first row: \
-                        energy_change = work_torque - dissipation_modal - dissipation_friction - dissipation_impact \
-                        - (contact_potential - its first value) - dissipation_contact + residual",
-        "type": "object",
-        "properties": {
-            "t": number("simulation time, s"),
-            "energy_change": number("H - H0, the change of the free Hamiltonian, J"),
-            "work_torque": number("work of the joint torques on the arm, J"),
-            "dissipation_modal": number("energy dissipated by the modal damping, J"),
-            "dissipation_friction": number("energy dissipated by friction, J"),
-            "dissipation_impact": number("energy lost in impacts (the jumps of H at contact events), J"),
-            "contact_potential": number("spring energy stored in a compliant surface, J"),
-            "dissipation_contact": number("energy dissipated by a compliant surface, J"),
-            "residual": number("what the terms leave unexplained: the integrator's error, J"),
-        },
-        "required": ["t", "energy_change", "work_torque", "dissipation_modal", "dissipation_friction",
-                     "dissipation_impact", "contact_potential", "dissipation_contact", "residual"],
-        "additionalProperties": false
-    })
-}
-
-/// Schema of `flexarm.Contact`. `radius_error` is written on a circle only.
-pub fn contact_schema() -> Value {
-    json!({
-        "$schema": "https://json-schema.org/draft/2020-12/schema",
-        "title": "flexarm.Contact",
-        "description": "Contact of the tip with the surface. `gap` is the signed distance on every shape; \
-                        `radius_error` is written on a circle only (absent on a line, where a radius has no meaning)",
-        "type": "object",
-        "properties": {
-            "t": number("simulation time, s"),
-            "in_contact": {"type": "boolean", "description": "the tip touches the surface"},
-            "normal_force": number("normal force, N, >= 0 pushes the tip out of the surface"),
-            "radius_error": number("circle only: |tip - center| minus the surface radius, m"),
-            "gap": number("signed distance of the tip from the surface, m, >= 0 on the free side"),
-            "tangential_force": number("friction force on the tip along the surface tangent (the outward normal turned by +90 degrees), N"),
-            "slip_speed": number("tip speed along the surface tangent, m/s"),
-            "stick": {"type": "boolean", "description": "the contact sticks (rigid contact with friction, no slip)"},
-        },
-        "required": ["t", "in_contact", "normal_force", "gap", "tangential_force", "slip_speed", "stick"],
-        "additionalProperties": false
-    })
-}
-
-/// Schema of `foxglove.SceneUpdate`, self-contained (no `$ref`), after foxglove-sdk's
-/// `schemas/jsonschema/SceneUpdate.json`; the primitive kinds not written here are
-/// arrays of objects.
-pub fn scene_update_schema() -> Value {
-    let time = json!({
-        "type": "object",
-        "properties": {"sec": {"type": "integer", "minimum": 0}, "nsec": {"type": "integer", "minimum": 0, "maximum": 999999999}},
-        "required": ["sec", "nsec"]
-    });
-    let vector3 = json!({
-        "type": "object",
-        "properties": {"x": {"type": "number"}, "y": {"type": "number"}, "z": {"type": "number"}},
-        "required": ["x", "y", "z"]
-    });
-    let quaternion = json!({
-        "type": "object",
-        "properties": {"x": {"type": "number"}, "y": {"type": "number"}, "z": {"type": "number"}, "w": {"type": "number"}},
-        "required": ["x", "y", "z", "w"]
-    });
-    let color = json!({
-        "type": "object",
-        "properties": {"r": {"type": "number"}, "g": {"type": "number"}, "b": {"type": "number"}, "a": {"type": "number"}},
-        "required": ["r", "g", "b", "a"]
-    });
-    let pose = json!({
-        "type": "object",
-        "properties": {"position": vector3, "orientation": quaternion},
-        "required": ["position", "orientation"]
-    });
-    let line = json!({
-        "title": "foxglove.LinePrimitive",
-        "type": "object",
-        "properties": {
-            "type": {"type": "integer", "enum": [0, 1, 2], "description": "0 line strip, 1 line loop, 2 line list"},
-            "pose": pose,
-            "thickness": {"type": "number", "minimum": 0},
-            "scale_invariant": {"type": "boolean"},
-            "points": {"type": "array", "items": vector3},
-            "color": color,
-            "colors": {"type": "array", "items": color},
-            "indices": {"type": "array", "items": {"type": "integer", "minimum": 0}}
-        },
-        "required": ["type", "pose", "thickness", "scale_invariant", "points", "color", "colors", "indices"]
-    });
-    let objects = json!({"type": "array", "items": {"type": "object"}});
-    let entity = json!({
-        "title": "foxglove.SceneEntity",
-        "type": "object",
-        "properties": {
-            "timestamp": time,
-            "frame_id": {"type": "string"},
-            "id": {"type": "string"},
-            "lifetime": time,
-            "frame_locked": {"type": "boolean"},
-            "metadata": {"type": "array", "items": {
-                "type": "object",
-                "properties": {"key": {"type": "string"}, "value": {"type": "string"}},
-                "required": ["key", "value"]
-            }},
-            "arrows": objects,
-            "cubes": objects,
-            "spheres": objects,
-            "cylinders": objects,
-            "lines": {"type": "array", "items": line},
-            "triangles": objects,
-            "texts": objects,
-            "models": objects
-        },
-        "required": ["timestamp", "frame_id", "id", "lifetime", "frame_locked", "metadata", "arrows", "cubes",
-                     "spheres", "cylinders", "lines", "triangles", "texts", "models"]
-    });
-    json!({
-        "$schema": "https://json-schema.org/draft/2020-12/schema",
-        "title": "foxglove.SceneUpdate",
-        "description": "An update to the entities displayed in a 3D scene",
-        "type": "object",
-        "properties": {
-            "deletions": {"type": "array", "items": {
-                "type": "object",
-                "properties": {"timestamp": time, "type": {"type": "integer", "enum": [0, 1]}, "id": {"type": "string"}},
-                "required": ["timestamp", "type", "id"]
-            }},
-            "entities": {"type": "array", "items": entity}
-        },
-        "required": ["deletions", "entities"]
-    })
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use prost::Message;
 
     #[test]
     fn log_time_is_nanoseconds() {
@@ -1048,71 +610,5 @@ mod tests {
         assert_eq!(log_time_ns(5.0), 5_000_000_000);
         assert_eq!(log_time_ns(-1.0), 0);
         assert_eq!(log_time_ns(f64::NAN), 0);
-    }
-
-    #[test]
-    fn a_line_is_drawn_across_the_reach() {
-        // The wall X = 0.7 m, reach 1 m: the segment within 1.2 m of joint 1.
-        let (a, b) = line_segment([0.7, 0.3], [1.0, 0.0], 1.2, 0.2);
-        let half = (1.2f64 * 1.2 - 0.7 * 0.7).sqrt();
-        assert_eq!((a[0], b[0]), (0.7, 0.7));
-        assert!((a[1] + half).abs() < 1e-12 && (b[1] - half).abs() < 1e-12, "{a:?} {b:?}");
-        // A line beyond the radius still gets the minimum half-length.
-        let (a, b) = line_segment([0.0, 2.0], [0.0, -1.0], 1.0, 0.2);
-        assert!((a[1] - 2.0).abs() < 1e-12 && (b[1] - 2.0).abs() < 1e-12);
-        assert!(((a[0] - b[0]).abs() - 0.4).abs() < 1e-12);
-    }
-
-    #[test]
-    fn contact_schema_requires_the_gap_not_the_radius_error() {
-        let s = contact_schema();
-        let required: Vec<&str> = s["required"].as_array().unwrap().iter().map(|v| v.as_str().unwrap()).collect();
-        for k in ["gap", "tangential_force", "slip_speed", "stick"] {
-            assert!(required.contains(&k) && s["properties"].get(k).is_some(), "{k}");
-        }
-        assert!(!required.contains(&"radius_error") && s["properties"].get("radius_error").is_some());
-    }
-
-    #[test]
-    fn the_protobuf_messages_have_the_json_schemas_fields() {
-        // Foxglove's Plot panel finds a field by its path in either encoding.
-        let json = [
-            ("flexarm.State", state_schema(2)),
-            ("flexarm.Control", control_schema()),
-            ("flexarm.Contact", contact_schema()),
-            ("flexarm.Energy", energy_schema()),
-        ];
-        assert_eq!(json.len(), proto::FIELDS.len());
-        for ((name, schema), (proto_name, fields)) in json.iter().zip(proto::FIELDS) {
-            assert_eq!(*name, proto_name);
-            let mut want: Vec<&str> = schema["properties"].as_object().unwrap().keys().map(String::as_str).collect();
-            let mut got: Vec<&str> = fields.iter().map(|(f, _)| *f).collect();
-            want.sort_unstable();
-            got.sort_unstable();
-            assert_eq!(got, want, "{name}");
-        }
-    }
-
-    #[test]
-    fn the_scene_schema_is_the_sdks() {
-        let schema = fox::SceneUpdate::get_schema().unwrap();
-        assert_eq!((schema.name.as_str(), schema.encoding.as_str()), ("foxglove.SceneUpdate", "protobuf"));
-        let points = vec![fox::Point3 { x: 1.0, y: 0.0, z: 0.0 }; 3];
-        let mut scene = proto_scene("surface", 1, points, SURFACE_LINE);
-        set_stamps(&mut scene, 2_500_000_000);
-        let back = fox::SceneUpdate::decode(&scene.encode_to_vec()[..]).unwrap();
-        assert_eq!(back, scene);
-        assert_eq!(back.entities.len(), 1);
-        let entity = &back.entities[0];
-        assert_eq!((entity.id.as_str(), entity.lines[0].r#type, entity.lines[0].points.len()), ("surface", 1, 3));
-        assert_eq!(entity.timestamp, Some(fox::Timestamp::new(2, 500_000_000)));
-        assert_eq!(entity.lifetime, Some(fox::Duration::new(0, 0)), "shown until replaced");
-    }
-
-    #[test]
-    fn schemas_have_no_refs() {
-        for s in [state_schema(2), control_schema(), contact_schema(), scene_update_schema(), energy_schema()] {
-            assert!(!s.to_string().contains("$ref"));
-        }
     }
 }

@@ -1,5 +1,5 @@
-//! `flexarm run`'s log writer on its own thread, so that the simulation loop never
-//! encodes, compresses or writes: after each control period the loop swaps the
+//! The log writer on its own thread (`flexarm run`'s), so that the simulation loop
+//! never encodes, compresses or writes: after each control period the loop swaps the
 //! simulator's log rows for an empty log and hands them over (a swap of vectors
 //! and a channel send), and this thread writes them to the MCAP file
 //! ([`LogWriter::write_new_rows`]), flushes it every so often, and gives the
@@ -11,7 +11,7 @@
 //! interruption; dropping a `LogThread` (a panic's unwind) waits for the writer and
 //! leaves the file finished, as the writer's own `Drop` did on one thread.
 
-use crate::mcap_log::{LogCounts, LogWriter};
+use super::{LogCounts, LogWriter};
 use flexarm_core::sim::{Log, Simulator};
 use flexarm_core::Model;
 use std::io::{Seek, Write};
