@@ -112,3 +112,34 @@ def test_summary_has_channels_counts_metadata_and_attachment(log: tuple[Path, di
         (att,) = list(r.iter_attachments())
         assert att.name == "free-vibration.toml" and att.media_type == "application/toml"
         assert att.data.decode() == text
+
+
+@pytest.mark.parametrize("compression", ["zstd", "lz4", "none"])
+def test_every_compression_reads_with_every_crc_checked(tmp_path: Path, compression: str) -> None:
+    """flexarm writes its own MCAP chunks (one compression call a chunk): the PyPI
+    reader takes them with every CRC checked (chunks, attachment, data and
+    summary sections), by its seeking reader through the indexes and by its
+    streaming reader, and both give the same messages."""
+    out = tmp_path / f"{compression}.mcap"
+    done = subprocess.run(
+        [str(flexarm_bin()), "run", str(EXAMPLE), "-o", str(out), "--json", "--compression", compression],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert done.returncode == 0, done.stderr
+    counts = json.loads(done.stdout)["messages"]
+    with out.open("rb") as f:
+        r = reader.make_reader(f, validate_crcs=True)
+        assert type(r).__name__ == "SeekingReader"
+        summary = r.get_summary()
+        assert summary is not None and summary.statistics is not None
+        assert {c.compression for c in summary.chunk_indexes if c.message_index_offsets} == {"" if compression == "none" else compression}
+        seeking = [(ch.topic, m.log_time, m.sequence, m.data) for _s, ch, m in r.iter_messages(log_time_order=False)]
+    with out.open("rb") as f:
+        streaming = [(ch.topic, m.log_time, m.sequence, m.data) for _s, ch, m in reader.NonSeekingReader(f, validate_crcs=True).iter_messages()]
+    assert seeking == streaming
+    assert sum(counts.values()) == len(seeking) == summary.statistics.message_count
+    # Each chunk spans at most 1 s of simulated time (docs/reliability.md).
+    for c in summary.chunk_indexes:
+        assert c.message_end_time - c.message_start_time <= 1_000_000_000

@@ -15,9 +15,11 @@
 //! server also has the `time` capability and broadcasts the simulation time, so the
 //! app's clock follows the simulation.
 //!
-//! Pacing: a message of simulation time t (from the run's start t0) is published no
-//! earlier than `(t - t0) / speed` of wall time after the run started; a simulation
-//! slower than that publishes as fast as it goes.
+//! Pacing (`--speed`) is the run loop's (`cmd/run.rs`, `Pacing`): the rows of
+//! simulation time t (from the run's start t0) are handed to the log writer, and
+//! so published here, no earlier than `(t - t0) / speed` of wall time after the
+//! run started; a simulation slower than that publishes as fast as it goes. The
+//! writer thread never sleeps, and the run's summary books the wait as pacing.
 
 use crate::error::CliError;
 use flexarm_log::{ChannelSpec, Tee};
@@ -31,19 +33,13 @@ use std::time::{Duration, Instant};
 /// Wall time between two broadcasts of the simulation time (the app's clock).
 const TIME_EVERY: Duration = Duration::from_millis(20);
 
-/// The Foxglove WebSocket server of a live run, and the pacing clock.
+/// The Foxglove WebSocket server of a live run.
 pub struct LiveServer {
     server: Option<WebSocketServerHandle>,
     /// The channels' context: the server and the channels hold it weakly only.
     _context: Arc<Context>,
     /// The channels by topic.
     channels: Vec<(&'static str, Arc<RawChannel>)>,
-    /// Wall time of the run's start (the server's).
-    started: Instant,
-    /// Log time of the run's start, ns.
-    t0_ns: Option<u64>,
-    /// Multiple of real time.
-    speed: f64,
     /// Wall time of the last time broadcast.
     last_time: Option<Instant>,
     /// The address the server listens on.
@@ -54,7 +50,7 @@ impl LiveServer {
     /// Starts the server on `bind:port` (port 0: any free port) with the channels
     /// `specs` of `scenario`'s log (as its writer registered them). A port in use or
     /// an address this host does not have is bad input (exit status 2).
-    pub fn start(bind: IpAddr, port: u16, speed: f64, scenario: &Scenario, specs: &[ChannelSpec]) -> Result<Self, CliError> {
+    pub fn start(bind: IpAddr, port: u16, scenario: &Scenario, specs: &[ChannelSpec]) -> Result<Self, CliError> {
         let context = Context::new();
         let mut channels = Vec::with_capacity(specs.len());
         for spec in specs {
@@ -80,21 +76,14 @@ impl LiveServer {
                 ))
             })?;
         let address = SocketAddr::new(bind, server.port());
-        Ok(Self { server: Some(server), _context: context, channels, started: Instant::now(), t0_ns: None, speed, last_time: None, address })
+        Ok(Self { server: Some(server), _context: context, channels, last_time: None, address })
     }
 }
 
 impl Tee for LiveServer {
     fn publish(&mut self, topic: &'static str, log_time: u64, data: &[u8]) {
-        // Pacing: no earlier than (t - t0) / speed after the start.
-        let t0 = *self.t0_ns.get_or_insert(log_time);
-        let wait = log_time.saturating_sub(t0) as f64 * 1e-9 / self.speed;
-        if let Some(due) = Duration::try_from_secs_f64(wait).ok().and_then(|d| self.started.checked_add(d)) {
-            let now = Instant::now();
-            if due > now {
-                std::thread::sleep(due - now);
-            }
-        }
+        // No pacing here: the run loop hands rows over only when they are due
+        // (cmd/run.rs, `Pacing`), so the writer thread never waits for the clock.
         if let Some((_, channel)) = self.channels.iter().find(|(t, _)| *t == topic) {
             channel.log_with_meta(data, PartialMetadata::with_log_time(log_time));
         }

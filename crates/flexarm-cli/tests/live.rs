@@ -322,3 +322,29 @@ fn bad_speed_port_and_bind_exit_with_status_2() {
     common::assert_input_error(&out, &["--bind 192.0.2.1", "cannot start"]);
     assert!(dir.entries().is_empty(), "nothing left behind: {:?}", dir.entries());
 }
+
+#[test]
+fn the_pacing_wait_is_booked_as_pacing_not_as_the_log() {
+    // 1 s of free vibration at 2 x real time: the run cannot end before 0.5 s of
+    // wall time, and the loop waits most of that (the simulation takes a few ms).
+    // The summary books the wait as `paced_time_s`, not as handing rows to the
+    // log writer (issue 29: "5.89 s handing rows to the log writer").
+    let dir = TempDir::new("live-paced");
+    std::fs::write(dir.join("one.toml"), with_duration(&example_with("free-vibration.toml", &[]), 1.0)).unwrap();
+    let out = flexarm_in(&dir.0, &["run", "one.toml", "-o", "one.mcap", "--live", "--port", "0", "--speed", "2", "--json"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let s: Value = serde_json::from_str(&common::stdout(&out)).unwrap();
+    let f = |k: &str| s[k].as_f64().unwrap_or_else(|| panic!("{k} in {s}"));
+    // The loop's parts cover the paced 0.5 s (whatever the machine's load: a slower
+    // simulation waits less).
+    assert!(f("wall_time_s") >= 0.5, "{s}");
+    assert!(f("paced_time_s") + f("simulation_time_s") + f("logging_time_s") >= 0.48, "{s}");
+    assert!(f("paced_time_s") > 0.0, "{s}");
+    // Handing rows over is not waiting for the clock.
+    assert!(f("logging_time_s") < 0.25, "{s}");
+    // The text summary says so too.
+    let out = flexarm_in(&dir.0, &["run", "one.toml", "-o", "one.mcap", "--force", "--live", "--port", "0", "--speed", "2"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = common::stdout(&out);
+    assert!(text.contains("waiting to hold the live view's pace"), "{text}");
+}

@@ -2,9 +2,9 @@
 //! "MCAP log"), shared by the command line (which writes and reads it), the Python
 //! module (`flexarm.read_log`, which reads it) and any other user of the library:
 //! the topic names, the encodings, the protobuf form of the messages ([`proto`]),
-//! writing a log from the core's [`flexarm_core::sim::Log`] rows ([`write`]: the
+//! writing a log from the core's [`flexarm_core::sim::Log`] rows ([`mod@write`]: the
 //! channels and schemas, both encodings, the Foxglove scene, a writer thread) and
-//! reading one back into a `Log` ([`read`]). The core stays free of I/O.
+//! reading one back into a `Log` ([`mod@read`]). The core stays free of I/O.
 
 #![warn(missing_docs)]
 
@@ -13,7 +13,7 @@ pub mod read;
 pub mod write;
 
 pub use read::{parse, read, LogError, LogFile};
-pub use write::thread::{LogThread, WriterTimes};
+pub use write::thread::{HandOver, LogThread, WriterTimes};
 pub use write::{log_time_ns, ChannelSpec, Compression, LogCounts, LogWriter, Tee};
 
 /// Topic of the arm's state, one message per log row (`flexarm.State`).
@@ -37,8 +37,8 @@ pub const SURFACE_TOPIC: &str = "/arm/surface";
 pub enum Encoding {
     /// Protobuf messages with protobuf schemas (`FileDescriptorSet`s): our
     /// messages from [`proto`], the scene as the Foxglove SDK's
-    /// `foxglove.SceneUpdate`. The default: with zstd chunks 0.89 of the JSON log's
-    /// size, written with 0.56 of its CPU time (docs/performance.md, "The log").
+    /// `foxglove.SceneUpdate`. The default: smaller than the JSON log and written
+    /// with a fraction of its CPU time (docs/performance.md, "The log").
     #[default]
     Protobuf,
     /// JSON messages with JSON Schemas (the format of flexarm 0.1 before the

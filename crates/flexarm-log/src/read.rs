@@ -1,4 +1,4 @@
-//! Reading back the MCAP log written by `flexarm run` ([`crate::write`]),
+//! Reading back the MCAP log written by `flexarm run` ([`mod@crate::write`]),
 //! for `flexarm export`, `flexarm plot` and Python's `flexarm.read_log`, in either
 //! encoding it writes ([`crate::Encoding`]: each channel says its own).
 //!

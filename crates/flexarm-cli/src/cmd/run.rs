@@ -23,7 +23,7 @@ use flexarm_core::control::external::TorqueSchedule;
 use flexarm_core::control::registry;
 use flexarm_core::sim::{Log, Phase, Simulator};
 use flexarm_core::Scenario;
-use flexarm_log::{Compression, Encoding, LogThread, LogWriter};
+use flexarm_log::{Compression, Encoding, HandOver, LogThread, LogWriter};
 use serde::Serialize;
 use std::collections::{BTreeMap, VecDeque};
 use std::fs::File;
@@ -187,6 +187,9 @@ struct RunSummary {
     /// the summary's figures and handing them to the writer thread (waiting when
     /// it is behind), then waiting for it to finish the file.
     logging_time_s: f64,
+    /// Wall time the run loop waited to hold `--live --speed` (0 without
+    /// `--live`), s: the simulation ran ahead of the requested pace by that much.
+    paced_time_s: f64,
     /// Wall time the writer thread spent encoding, compressing and writing the
     /// log (messages, flushes, summary), s; concurrent with the simulation.
     log_writer_time_s: f64,
@@ -591,7 +594,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     let sink =
         if target.partial.is_some() { Sink::File(BufWriter::new(file)) } else { Sink::Memory(file, Cursor::default()) };
     let io_err =
-        |e: mcap::McapError| CliError::Output(io::Error::other(format!("{}: {e}", target.write_path().display())));
+        |e: io::Error| CliError::Output(io::Error::other(format!("{}: {e}", target.write_path().display())));
     let mut log = match LogWriter::with_compression(
         sink,
         &scenario,
@@ -621,27 +624,32 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         scenario.file.surface.shape != "none",
     );
     // The rows go to the writer thread (flexarm_log::LogThread): the loop only takes
-    // them into the summary's figures and hands them over.
-    // Batches of 50 ms of simulated time: few thread wake-ups, and little queued
-    // when the live view paces the writer.
-    let batch_rows = (scenario.file.sim.log_rate_hz * 0.05).round().max(1.0) as usize;
-    let mut log = match LogThread::spawn(log, sim.model().clone(), FLUSH_EVERY, batch_rows) {
+    // them into the summary's figures and hands them over, every 20 ms of wall
+    // time (HandOver::default: a few wake-ups of the writer a run); a live run
+    // hands each control period's rows over as soon as its pacing lets it, so
+    // that the view follows the simulation.
+    let hand_over = if args.live { HandOver { every: Duration::ZERO, ..HandOver::default() } } else { HandOver::default() };
+    let mut log = match LogThread::spawn(log, sim.model().clone(), FLUSH_EVERY, hand_over) {
         Ok(log) => log,
         Err(e) => return Err(target.abandon(CliError::Output(e))),
     };
     // A batch (or, `all`, whatever is left) goes into the figures and to the writer.
-    let mut drain = |log: &mut LogThread<Sink>, sim: &mut Simulator, all: bool| {
-        if log.batch_ready(sim) || all {
+    let mut drain = |log: &mut LogThread<Sink>, sim: &mut Simulator, now: Instant, all: bool| {
+        if all || log.batch_ready(sim, now) {
             figures.add(sim.log());
             log.send_all(sim);
         }
     };
+    // --live --speed X: simulated time t is handed to the writer (and so published)
+    // no earlier than (t - t0) / X after the start; the loop waits for it here,
+    // and the summary books that wait as pacing, not as the log's.
+    let mut pacing = args.live.then(|| Pacing { started: Instant::now(), t0: sim.t(), speed: args.speed });
     let mut progress = Progress::new(sim.duration());
-    let (mut t_sim, mut t_log) = (Duration::ZERO, Duration::ZERO);
+    let (mut t_sim, mut t_log, mut t_paced) = (Duration::ZERO, Duration::ZERO, Duration::ZERO);
     let mut failure = None;
     let mut interrupted: Option<Signal> = None;
     {
-        drain(&mut log, &mut sim, true);
+        drain(&mut log, &mut sim, Instant::now(), true);
         while !sim.finished() && !log.failed() {
             // Between control periods: stop on SIGINT / SIGTERM, the log closed below.
             if let Some(sig) = interrupt.received() {
@@ -669,9 +677,19 @@ pub fn run(args: &Args) -> Result<(), CliError> {
                 }
             }
             t_sim += t1 - t0;
+            let t2 = match &mut pacing {
+                Some(p) => {
+                    p.wait_for(sim.t());
+                    // The wait as it was (a sleep overshoots what it asked for).
+                    let t2 = Instant::now();
+                    t_paced += t2 - t1;
+                    t2
+                }
+                None => t1,
+            };
             // Rows logged before a failure are written too.
-            drain(&mut log, &mut sim, false);
-            t_log += t1.elapsed();
+            drain(&mut log, &mut sim, t2, false);
+            t_log += t2.elapsed();
             if let Err(e) = stepped {
                 failure = Some(e.to_string());
                 break;
@@ -682,7 +700,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     progress.clear();
     // The writer finishes what was handed over (also after an interruption).
     let t0 = Instant::now();
-    drain(&mut log, &mut sim, true);
+    drain(&mut log, &mut sim, t0, true);
     let (finished, t_writer) = log.finish();
     let counts = match finished {
         Ok((sink, counts)) => match sink.close() {
@@ -702,7 +720,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         (None, Some(sig)) => Stop::Interrupted(sig),
         (None, None) => Stop::Finished,
     };
-    let times = Times { wall: started.elapsed(), sim: t_sim, log: t_log, writer: t_writer };
+    let times = Times { wall: started.elapsed(), sim: t_sim, log: t_log, paced: t_paced, writer: t_writer };
     let summary = summarise(&scenario, &sim, &figures, &target, counts.messages, &stop, times);
     if args.json {
         output::print_json(&summary)?;
@@ -733,7 +751,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
 /// on channels of the log's encoding and schemas.
 #[cfg(feature = "live")]
 fn live<W: Write + Seek>(args: &Args, scenario: &Scenario, log: &mut LogWriter<W>) -> Result<(), CliError> {
-    let server = crate::live::LiveServer::start(args.bind, args.port, args.speed, scenario, log.channels())?;
+    let server = crate::live::LiveServer::start(args.bind, args.port, scenario, log.channels())?;
     let _ = writeln!(
         io::stderr(),
         "live: serving {} on ws://{} (Foxglove WebSocket protocol) at {} x real time; \
@@ -902,6 +920,28 @@ impl Seek for Sink {
     }
 }
 
+/// `--live --speed X`'s clock: simulated time t is due (t - t0) / X after `started`.
+struct Pacing {
+    started: Instant,
+    t0: f64,
+    speed: f64,
+}
+
+impl Pacing {
+    /// Sleeps until simulated time `t` is due (at once if it is).
+    fn wait_for(&mut self, t: f64) {
+        let due = Duration::try_from_secs_f64((t - self.t0).max(0.0) / self.speed)
+            .ok()
+            .and_then(|d| self.started.checked_add(d));
+        if let Some(due) = due {
+            let now = Instant::now();
+            if due > now {
+                std::thread::sleep(due - now);
+            }
+        }
+    }
+}
+
 /// Where the log goes: the final path, and the `.partial` file written first when
 /// the final path is (to be) a regular file.
 struct Target {
@@ -975,6 +1015,8 @@ struct Times {
     wall: Duration,
     sim: Duration,
     log: Duration,
+    /// Waited to hold `--live --speed`.
+    paced: Duration,
     writer: flexarm_log::WriterTimes,
 }
 
@@ -987,7 +1029,7 @@ fn summarise(
     stop: &Stop,
     times: Times,
 ) -> RunSummary {
-    let Times { wall, sim: t_sim, log: t_log, writer: t_writer } = times;
+    let Times { wall, sim: t_sim, log: t_log, paced: t_paced, writer: t_writer } = times;
     let stats = sim.stats();
     let (e0, e1) = (figures.energy_first, figures.energy_last);
     let conserved = conserves_energy(scenario);
@@ -1022,6 +1064,7 @@ fn summarise(
         wall_time_s: wall_s,
         simulation_time_s: t_sim.as_secs_f64(),
         logging_time_s: t_log.as_secs_f64(),
+        paced_time_s: t_paced.as_secs_f64(),
         log_writer_time_s: t_writer.busy.as_secs_f64(),
         log_writer_cpu_s: t_writer.cpu.map(|c| c.as_secs_f64()),
         real_time_factor: if wall_s > 0.0 { stats.t / wall_s } else { f64::INFINITY },
@@ -1058,10 +1101,15 @@ fn render(s: &RunSummary) -> String {
             s.integrator, s.steps, s.rejected_steps, s.rhs_evals, s.samples
         ),
     );
+    let paced = if s.paced_time_s > 0.0 {
+        format!(", {} s waiting to hold the live view's pace", num(s.paced_time_s, 3))
+    } else {
+        String::new()
+    };
     rep.line(
         "wall time",
         format!(
-            "{} s ({} s simulating, {} s handing rows to the log writer; the writer thread {} s); \
+            "{} s ({} s simulating, {} s handing rows to the log writer{paced}; the writer thread {} s); \
              real-time factor {}",
             num(s.wall_time_s, 3),
             num(s.simulation_time_s, 3),

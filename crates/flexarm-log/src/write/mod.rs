@@ -1,4 +1,4 @@
-//! Writing the MCAP log of a run (the format `flexarm run` writes and [`crate::read`]
+//! Writing the MCAP log of a run (the format `flexarm run` writes and [`mod@crate::read`]
 //! reads back), for the command line and any other user of the library: the
 //! channels and their schemas, the messages in either encoding, the Foxglove
 //! scene, and a writer thread ([`thread`]).
@@ -8,9 +8,10 @@
 //!
 //! - `protobuf` (the default): protobuf messages, each channel's schema a
 //!   `FileDescriptorSet` (schema encoding "protobuf"). Our messages are
-//!   [`crate::proto`]'s; the scene is the Foxglove SDK's typed
-//!   `foxglove::messages::SceneUpdate`. With zstd chunks 0.89 of the JSON log's
-//!   size, written with 0.56 of its CPU time (docs/performance.md, "The log").
+//!   [`crate::proto`]'s, the scene the Foxglove SDK's `foxglove.SceneUpdate`, both
+//!   encoded by hand straight into the open chunk (`pb.rs`, `scene_into`: prost's
+//!   bytes, checked by the unit tests). A fraction of the JSON log's size and of
+//!   its CPU time (docs/performance.md, "The log").
 //! - `json`: JSON with a JSON Schema ([`schema`]; no `$ref`: Foxglove does not
 //!   follow references), the format written before the protobuf encoding, bit for
 //!   bit.
@@ -40,9 +41,14 @@
 //!   (It was an entity of every `/arm/scene` message before: 45 % of the file.)
 //!
 //! The metadata record `scenario` holds the scenario text; the scenario file is also
-//! an attachment. The summary section and its indexes are the mcap writer's default.
+//! an attachment; both, the schemas and the channels come before the first message.
+//! The file's records, chunks, indexes and summary section are [`ChunkOptions`]'s
+//! and `mcap_file`'s: the layout of the mcap crate's writer, each chunk compressed
+//! in one call, closed between rows at 1 s of simulated time or 1 MiB.
 
 mod json;
+mod mcap_file;
+mod pb;
 mod scene;
 pub mod schema;
 pub mod thread;
@@ -56,24 +62,30 @@ use flexarm_core::{Model, Scenario};
 use foxglove::messages as fox;
 use foxglove::Encode as _;
 use json::{ContactMsg, ControlMsg, Point3, StateMsg};
-use mcap::records::{MessageHeader, Metadata};
-pub use mcap::Compression;
-use mcap::{Attachment, WriteOptions, Writer};
-use prost::Message as _;
-use scene::{proto_scene, set_stamps, surface_drawing, ARM_LINE, LINK1_POINTS, LINK2_POINTS, SURFACE_LINE};
+use mcap_file::McapFile;
+use scene::{scene_into, surface_drawing, ArmDrawing, ARM_LINE, SURFACE_LINE};
 use schema::{contact_schema, control_schema, energy_schema, scene_update_schema, state_schema};
 use serde::Serialize;
 use serde_json::Value;
-use std::borrow::Cow;
 use std::collections::BTreeMap;
-use std::io::{Seek, Write};
+use std::io::{self, Write};
 
+pub use mcap_file::{ChunkOptions, Compression, CHUNK_BYTES, CHUNK_SPAN_NS};
 pub use scene::line_segment;
 
 /// Target rate of `/arm/scene` messages, Hz (Foxglove's 3D panel needs no more).
 pub const SCENE_RATE_HZ: f64 = 50.0;
 /// Simulated time between two `/arm/surface` messages, s.
 pub const SURFACE_PERIOD_S: f64 = 1.0;
+/// zstd's level for the chunks under `Compression::Zstd`: -1, its first fast
+/// level, with [`ZSTD_MIN_MATCH`] (chosen by measurement, docs/performance.md,
+/// "The log": 0.80 of level 1's compression time, and with the shorter matches a
+/// file 0.98 of level 1's and 0.96 of the earlier writer's).
+pub const ZSTD_LEVEL: i32 = -1;
+/// zstd's shortest match under `Compression::Zstd`, bytes: 4 instead of the
+/// level's 5 finds the repeats of the message headers and of the doubles' leading
+/// bytes.
+pub const ZSTD_MIN_MATCH: u32 = 4;
 
 /// Where a copy of every message goes as it is written (the live view): the topic,
 /// the log time (ns) and the bytes written to the file, in the log's encoding (see
@@ -116,10 +128,13 @@ pub fn log_time_ns(t: f64) -> u64 {
 /// core's [`Log`] it has not written yet; a caller that streams (`flexarm run`)
 /// then empties the core's log ([`flexarm_core::sim::Simulator::clear_log`]) and
 /// says so with [`LogWriter::log_cleared`], so that memory stays bounded whatever
-/// the duration. Messages go to the current MCAP chunk; [`LogWriter::flush`]
-/// closes it.
-pub struct LogWriter<W: Write + Seek> {
-    writer: Writer<W>,
+/// the duration. Messages go to the open MCAP chunk, which closes (is compressed,
+/// written and flushed) at the end of the row that fills it ([`ChunkOptions`]:
+/// 256 KiB or 1 s of simulated time by default) and on [`LogWriter::flush`]: a row's
+/// messages are never split between two chunks, and a run killed at any moment
+/// leaves every row of its closed chunks readable (docs/reliability.md).
+pub struct LogWriter<W: Write> {
+    file: McapFile<W>,
     encoding: Encoding,
     state_channel: u16,
     control_channel: u16,
@@ -127,9 +142,6 @@ pub struct LogWriter<W: Write + Seek> {
     contact_channel: Option<u16>,
     energy_channel: u16,
     surface_channel: Option<u16>,
-    /// Next sequence number per channel: state, control, scene, contact, energy,
-    /// surface.
-    sequence: [u32; 6],
     /// The channels as registered, in the order of `new`.
     channels: Vec<ChannelSpec>,
     /// A copy of every message, if any.
@@ -149,8 +161,10 @@ pub struct LogWriter<W: Write + Seek> {
     circle: bool,
     /// Link 1 is flexible: `/arm/state` carries `link1_strain_gauge_angle`.
     link1_flexible: bool,
-    /// Reused serialisation buffer.
-    buf: Vec<u8>,
+    /// The arm's drawing: where its points are, for a configuration.
+    drawing: ArmDrawing,
+    /// Reused configuration `a` of a scene row, 2 + n.
+    a: Vec<f64>,
     /// Reused scene points: base, then link 2 from joint 2 to the tip (m, base frame).
     arm_points: Vec<Point3>,
     /// The surface's drawing, m, base frame: a circle's vertices (a line loop) or
@@ -158,16 +172,6 @@ pub struct LogWriter<W: Write + Seek> {
     surface_points: Vec<Point3>,
     /// Line type of `surface_points`: 1 line loop (circle), 0 line strip (line).
     surface_kind: u8,
-    /// Protobuf only: the messages, refilled in place for each row (their vectors
-    /// keep their capacity: nothing is allocated per row).
-    pb_state: proto::State,
-    pb_control: proto::Control,
-    pb_contact: proto::Contact,
-    /// Protobuf only: the scene, built once; each row changes its stamps and the
-    /// arm's points.
-    pb_scene: fox::SceneUpdate,
-    /// Protobuf only: the surface's scene, built once (its stamps change).
-    pb_surface: fox::SceneUpdate,
 }
 
 /// Counts of what a finished log holds.
@@ -177,45 +181,56 @@ pub struct LogCounts {
     pub messages: BTreeMap<String, u64>,
 }
 
-impl<W: Write + Seek> LogWriter<W> {
+impl<W: Write> LogWriter<W> {
     /// Starts the log on `w`: header, schemas, channels, the `scenario` metadata
-    /// record and the scenario file attachment (named after `scenario.path`).
-    /// `encoding` chooses the messages' encoding for every channel.
-    pub fn new(w: W, scenario: &Scenario, model: &Model, encoding: Encoding) -> mcap::McapResult<Self> {
+    /// record and the scenario file attachment (named after `scenario.path`), all
+    /// before the first chunk. `encoding` chooses the messages' encoding for every
+    /// channel; the chunks are zstd's (see [`LogWriter::with_compression`]).
+    pub fn new(w: W, scenario: &Scenario, model: &Model, encoding: Encoding) -> io::Result<Self> {
         Self::with_compression(w, scenario, model, encoding, Some(Compression::Zstd))
     }
 
     /// [`LogWriter::new`] with the chunks' compression chosen (`flexarm run
-    /// --compression`): zstd level 1 (the default), lz4, or none.
+    /// --compression`): zstd (the default, at [`ZSTD_LEVEL`] for protobuf, level
+    /// 1 for JSON), lz4, or none.
     pub fn with_compression(
         w: W,
         scenario: &Scenario,
         model: &Model,
         encoding: Encoding,
         compression: Option<Compression>,
-    ) -> mcap::McapResult<Self> {
-        let mut writer = WriteOptions::new()
-            .compression(compression)
-            // zstd level 1: 0.88 of lz4's file for about a quarter more writing;
-            // level 3 (zstd's default) saves 3 % more for 2.5 times the writing
-            // (docs/performance.md, "The log"). On one thread: `flexarm run`
-            // writes on a thread of its own already, and zstd's workers would
-            // compete with the simulation for the cores.
-            .compression_level(if matches!(compression, Some(Compression::Zstd)) { 1 } else { 0 })
-            .compression_threads(0)
-            .profile("")
-            .create(w)?;
+    ) -> io::Result<Self> {
+        let (level, min_match) = match (compression, encoding) {
+            (Some(Compression::Zstd), Encoding::Protobuf) => (ZSTD_LEVEL, ZSTD_MIN_MATCH),
+            // JSON text compresses far better at zstd's level 1, as before (-1
+            // made the paper case's file 1.33 times larger, min_match 4 1.20
+            // times, level 2 1.04 times).
+            (Some(Compression::Zstd), Encoding::Json) => (1, 0),
+            _ => (0, 0),
+        };
+        Self::with_options(w, scenario, model, encoding, ChunkOptions { compression, level, min_match, ..ChunkOptions::default() })
+    }
+
+    /// [`LogWriter::new`] with every chunk option chosen.
+    pub fn with_options(
+        w: W,
+        scenario: &Scenario,
+        model: &Model,
+        encoding: Encoding,
+        options: ChunkOptions,
+    ) -> io::Result<Self> {
+        let mut file = McapFile::new(w, options)?;
         let n = model.modes();
         let no_meta = BTreeMap::new();
         // The schema of each channel: a JSON Schema, or a protobuf FileDescriptorSet
         // (ours from flexarm_log::proto, the scene's from the Foxglove SDK).
         let mut channels = Vec::new();
-        let add = |writer: &mut Writer<W>,
+        let add = |file: &mut McapFile<W>,
                    channels: &mut Vec<ChannelSpec>,
                    name: &'static str,
                    json_schema: fn(usize) -> Value,
                    topic: &'static str|
-         -> mcap::McapResult<u16> {
+         -> io::Result<u16> {
             let bytes = match encoding {
                 Encoding::Json => serde_json::to_vec(&json_schema(n)).expect("a JSON value serialises"),
                 Encoding::Protobuf if name == "foxglove.SceneUpdate" => {
@@ -223,8 +238,8 @@ impl<W: Write + Seek> LogWriter<W> {
                 }
                 Encoding::Protobuf => proto::file_descriptor_set(name).expect("flexarm's messages have descriptors"),
             };
-            let id = writer.add_schema(name, encoding.schema_encoding(), &bytes)?;
-            let channel = writer.add_channel(id, topic, encoding.message_encoding(), &no_meta)?;
+            let id = file.add_schema(name, encoding.schema_encoding(), &bytes)?;
+            let channel = file.add_channel(id, topic, encoding.message_encoding(), &no_meta)?;
             channels.push(ChannelSpec {
                 topic,
                 schema_name: name,
@@ -234,22 +249,16 @@ impl<W: Write + Seek> LogWriter<W> {
             });
             Ok(channel)
         };
-        let state_channel = add(&mut writer, &mut channels, "flexarm.State", state_schema, STATE_TOPIC)?;
-        let control_channel = add(&mut writer, &mut channels, "flexarm.Control", |_| control_schema(), CONTROL_TOPIC)?;
+        let state_channel = add(&mut file, &mut channels, "flexarm.State", state_schema, STATE_TOPIC)?;
+        let control_channel = add(&mut file, &mut channels, "flexarm.Control", |_| control_schema(), CONTROL_TOPIC)?;
         let scene_channel =
-            add(&mut writer, &mut channels, "foxglove.SceneUpdate", |_| scene_update_schema(), SCENE_TOPIC)?;
-        let energy_channel = add(&mut writer, &mut channels, "flexarm.Energy", |_| energy_schema(), ENERGY_TOPIC)?;
+            add(&mut file, &mut channels, "foxglove.SceneUpdate", |_| scene_update_schema(), SCENE_TOPIC)?;
+        let energy_channel = add(&mut file, &mut channels, "flexarm.Energy", |_| energy_schema(), ENERGY_TOPIC)?;
         let surface = &scenario.file.surface;
         let (contact_channel, surface_channel) = if surface.shape != "none" {
             (
-                Some(add(&mut writer, &mut channels, "flexarm.Contact", |_| contact_schema(), CONTACT_TOPIC)?),
-                Some(add(
-                    &mut writer,
-                    &mut channels,
-                    "foxglove.SceneUpdate",
-                    |_| scene_update_schema(),
-                    SURFACE_TOPIC,
-                )?),
+                Some(add(&mut file, &mut channels, "flexarm.Contact", |_| contact_schema(), CONTACT_TOPIC)?),
+                Some(add(&mut file, &mut channels, "foxglove.SceneUpdate", |_| scene_update_schema(), SURFACE_TOPIC)?),
             )
         } else {
             (None, None)
@@ -267,14 +276,11 @@ impl<W: Write + Seek> LogWriter<W> {
         meta.insert("file".to_string(), scenario.path.clone().unwrap_or_default());
         meta.insert("text".to_string(), scenario.text.clone());
         meta.insert("flexarm_version".to_string(), env!("CARGO_PKG_VERSION").to_string());
-        writer.write_metadata(&Metadata { name: "scenario".into(), metadata: meta })?;
-        writer.attach(&Attachment {
-            log_time: 0,
-            create_time: 0,
-            name: file_name,
-            media_type: "application/toml".into(),
-            data: Cow::Borrowed(scenario.text.as_bytes()),
-        })?;
+        file.write_metadata("scenario", &meta)?;
+        file.attach(0, 0, &file_name, "application/toml", scenario.text.as_bytes())?;
+        // On disk before the first message: a run killed at once still leaves its
+        // channels and scenario.
+        file.flush()?;
 
         let log_rate = scenario.file.sim.log_rate_hz;
         let scene_every = (log_rate / SCENE_RATE_HZ).round().max(1.0) as usize;
@@ -286,13 +292,10 @@ impl<W: Write + Seek> LogWriter<W> {
             None => (Vec::new(), 0),
             Some(s) => surface_drawing(&s, reach),
         };
-        let link1_points = if model.link1_modes() > 0 { LINK1_POINTS } else { 0 };
-        let scene_points = 1 + link1_points + LINK2_POINTS;
-        let pb_scene = proto_scene("arm", 0, vec![fox::Point3 { x: 0.0, y: 0.0, z: 0.0 }; scene_points], ARM_LINE);
-        let pb_points = surface_points.iter().map(|p| fox::Point3 { x: p.x, y: p.y, z: p.z }).collect();
-        let pb_surface = proto_scene("surface", surface_kind, pb_points, SURFACE_LINE);
+        let drawing = ArmDrawing::new(model);
+        let scene_points = drawing.points();
         Ok(Self {
-            writer,
+            file,
             encoding,
             state_channel,
             control_channel,
@@ -300,7 +303,6 @@ impl<W: Write + Seek> LogWriter<W> {
             contact_channel,
             energy_channel,
             surface_channel,
-            sequence: [0; 6],
             channels,
             tee: None,
             energy_first: None,
@@ -310,26 +312,22 @@ impl<W: Write + Seek> LogWriter<W> {
             surface_every,
             circle,
             link1_flexible: model.link1_modes() > 0,
-            buf: Vec::with_capacity(1024),
+            drawing,
+            a: vec![0.0; 2 + n],
             arm_points: vec![Point3 { x: 0.0, y: 0.0, z: 0.0 }; scene_points],
             surface_points,
             surface_kind,
-            pb_state: proto::State::default(),
-            pb_control: proto::Control::default(),
-            pb_contact: proto::Contact::default(),
-            pb_scene,
-            pb_surface,
         })
     }
 
     /// The log's channels as registered: topic, schema and encodings (the live
     /// view advertises the very same).
-        pub fn channels(&self) -> &[ChannelSpec] {
+    pub fn channels(&self) -> &[ChannelSpec] {
         &self.channels
     }
 
     /// Sends a copy of every message written from now on to `tee` (the live view).
-        pub fn set_tee(&mut self, tee: Box<dyn Tee>) {
+    pub fn set_tee(&mut self, tee: Box<dyn Tee>) {
         self.tee = Some(tee);
     }
 
@@ -342,9 +340,11 @@ impl<W: Write + Seek> LogWriter<W> {
     /// Writes the rows of `log` not written yet (`/arm/state`, `/arm/control`, with a
     /// surface `/arm/contact`, `/arm/energy`, every k-th row since the start
     /// `/arm/scene`, and with a surface `/arm/surface` once per [`SURFACE_PERIOD_S`]).
-    pub fn write_new_rows(&mut self, model: &Model, log: &Log) -> mcap::McapResult<()> {
+    pub fn write_new_rows(&mut self, model: &Model, log: &Log) -> io::Result<()> {
         let n = log.modes;
-        let mut a = vec![0.0; 2 + n];
+        if self.a.len() != 2 + n {
+            self.a.resize(2 + n, 0.0);
+        }
         for i in self.rows_written..log.len() {
             let t = log.t[i];
             let time = log_time_ns(t);
@@ -353,21 +353,25 @@ impl<W: Write + Seek> LogWriter<W> {
                 Encoding::Protobuf => self.write_proto_row(log, i, time)?,
             }
             if self.rows_total % self.scene_every as u64 == 0 {
-                a[..2].copy_from_slice(&log.theta[2 * i..2 * i + 2]);
-                a[2..].copy_from_slice(&log.q[n * i..n * i + n]);
-                self.write_scene(model, t, &a)?;
+                self.a[..2].copy_from_slice(&log.theta[2 * i..2 * i + 2]);
+                self.a[2..].copy_from_slice(&log.q[n * i..n * i + n]);
+                self.write_scene(model, time)?;
             }
             if self.surface_channel.is_some() && self.rows_total % self.surface_every as u64 == 0 {
                 self.write_surface(time)?;
             }
             self.rows_written = i + 1;
             self.rows_total += 1;
+            // Chunks close between rows, never inside one.
+            if self.file.chunk_full() {
+                self.file.close_chunk()?;
+            }
         }
         Ok(())
     }
 
     /// Row `i` of `log` as JSON messages.
-    fn write_json_row(&mut self, log: &Log, i: usize, time: u64) -> mcap::McapResult<()> {
+    fn write_json_row(&mut self, log: &Log, i: usize, time: u64) -> io::Result<()> {
         let n = log.modes;
         let t = log.t[i];
         let state = StateMsg {
@@ -382,7 +386,7 @@ impl<W: Write + Seek> LogWriter<W> {
             strain_gauge_angle: log.strain_gauge_angle[i],
             link1_strain_gauge_angle: self.link1_flexible.then(|| log.link1_strain_gauge_angle[i]),
         };
-        self.write_json(0, time, &state)?;
+        self.write(self.state_channel, STATE_TOPIC, time, |b| json_into(b, &state))?;
         let control = ControlMsg {
             t,
             tau: &log.tau[2 * i..2 * i + 2],
@@ -391,8 +395,8 @@ impl<W: Write + Seek> LogWriter<W> {
             lambda_desired: &log.lambda_desired[2 * i..2 * i + 2],
             phase: log.phase[i].name(),
         };
-        self.write_json(1, time, &control)?;
-        if self.contact_channel.is_some() {
+        self.write(self.control_channel, CONTROL_TOPIC, time, |b| json_into(b, &control))?;
+        if let Some(channel) = self.contact_channel {
             let contact = ContactMsg {
                 t,
                 in_contact: log.in_contact[i],
@@ -403,10 +407,10 @@ impl<W: Write + Seek> LogWriter<W> {
                 slip_speed: log.slip_speed[i],
                 stick: log.stick[i],
             };
-            self.write_json(3, time, &contact)?;
+            self.write(channel, CONTACT_TOPIC, time, |b| json_into(b, &contact))?;
         }
         if let Some(energy) = self.energy_row(log, i) {
-            self.write_json(4, time, &energy)?;
+            self.write(self.energy_channel, ENERGY_TOPIC, time, |b| json_into(b, &energy))?;
         }
         Ok(())
     }
@@ -433,170 +437,102 @@ impl<W: Write + Seek> LogWriter<W> {
         })
     }
 
-    /// Row `i` of `log` as protobuf messages (the same fields as JSON).
-    fn write_proto_row(&mut self, log: &Log, i: usize, time: u64) -> mcap::McapResult<()> {
-        let n = log.modes;
-        let t = log.t[i];
-        let set = |v: &mut Vec<f64>, from: &[f64]| {
-            v.clear();
-            v.extend_from_slice(from);
-        };
-        let s = &mut self.pb_state;
-        s.t = t;
-        set(&mut s.theta, &log.theta[2 * i..2 * i + 2]);
-        set(&mut s.theta_dot, &log.theta_dot[2 * i..2 * i + 2]);
-        set(&mut s.q, &log.q[n * i..n * i + n]);
-        set(&mut s.q_dot, &log.q_dot[n * i..n * i + n]);
-        set(&mut s.tip, &log.tip[2 * i..2 * i + 2]);
-        s.tip_deflection = log.tip_deflection[i];
-        s.energy = log.energy[i];
-        s.strain_gauge_angle = Some(log.strain_gauge_angle[i]);
-        s.link1_strain_gauge_angle = self.link1_flexible.then(|| log.link1_strain_gauge_angle[i]);
-        self.buf.clear();
-        self.pb_state.encode_raw(&mut self.buf);
-        self.write_buf(0, time)?;
-
-        let c = &mut self.pb_control;
-        c.t = t;
-        set(&mut c.tau, &log.tau[2 * i..2 * i + 2]);
-        set(&mut c.theta_desired, &log.theta_desired[2 * i..2 * i + 2]);
-        set(&mut c.lambda, &log.lambda[2 * i..2 * i + 2]);
-        set(&mut c.lambda_desired, &log.lambda_desired[2 * i..2 * i + 2]);
-        c.phase.clear();
-        c.phase.push_str(log.phase[i].name());
-        self.buf.clear();
-        self.pb_control.encode_raw(&mut self.buf);
-        self.write_buf(1, time)?;
-
-        if self.contact_channel.is_some() {
-            self.pb_contact = proto::Contact {
-                t,
-                in_contact: log.in_contact[i],
-                normal_force: log.normal_force[i],
-                radius_error: self.circle.then(|| log.radius_error[i]),
-                gap: log.gap[i],
-                tangential_force: log.tangential_force[i],
-                slip_speed: log.slip_speed[i],
-                stick: log.stick[i],
-            };
-            self.buf.clear();
-            self.pb_contact.encode_raw(&mut self.buf);
-            self.write_buf(3, time)?;
+    /// Row `i` of `log` as protobuf messages (the same fields as JSON), encoded
+    /// straight into the open chunk ([`pb`]).
+    fn write_proto_row(&mut self, log: &Log, i: usize, time: u64) -> io::Result<()> {
+        let link1 = self.link1_flexible;
+        self.write(self.state_channel, STATE_TOPIC, time, |b| pb::state(b, log, i, link1))?;
+        self.write(self.control_channel, CONTROL_TOPIC, time, |b| pb::control(b, log, i))?;
+        if let Some(channel) = self.contact_channel {
+            let circle = self.circle;
+            self.write(channel, CONTACT_TOPIC, time, |b| pb::contact(b, log, i, circle))?;
         }
         if let Some(energy) = self.energy_row(log, i) {
-            self.buf.clear();
-            energy.encode_raw(&mut self.buf);
-            self.write_buf(4, time)?;
+            self.write(self.energy_channel, ENERGY_TOPIC, time, |b| pb::energy(b, &energy))?;
         }
         Ok(())
     }
 
-    /// Closes the current chunk and flushes the file, so that a streaming reader can
+    /// Closes the open chunk and flushes the file, so that a streaming reader can
     /// recover everything written so far should the process be killed.
-    pub fn flush(&mut self) -> mcap::McapResult<()> {
-        self.writer.flush()
+    pub fn flush(&mut self) -> io::Result<()> {
+        self.file.flush()
     }
 
     /// Writes the summary section and footer and returns the underlying writer and
     /// the message counts.
-    pub fn finish(mut self) -> mcap::McapResult<(W, LogCounts)> {
-        let summary = self.writer.finish()?;
-        let mut counts = LogCounts::default();
-        if let Some(stats) = &summary.stats {
-            for (id, channel) in &summary.channels {
-                let count = stats.channel_message_counts.get(id).copied().unwrap_or(0);
-                counts.messages.insert(channel.topic.clone(), count);
-            }
-        }
-        Ok((self.writer.into_inner(), counts))
+    pub fn finish(self) -> io::Result<(W, LogCounts)> {
+        let (w, summary) = self.file.finish()?;
+        let messages = summary.channels.into_iter().collect();
+        Ok((w, LogCounts { messages }))
     }
 
-    /// The bent arm at `a` as a line strip from the base through joint 2 along link 2.
-    fn write_scene(&mut self, model: &Model, t: f64, a: &[f64]) -> mcap::McapResult<()> {
-        let l2 = model.params.link2.length;
-        // arm_points[0] stays at the base (joint 1); a flexible link 1's points
-        // follow (its bent line); point_position(a, 0) is joint 2.
-        let k1 = self.arm_points.len() - 1 - LINK2_POINTS;
-        let l1 = model.params.link1.length;
-        for (k, p) in self.arm_points[1..1 + k1].iter_mut().enumerate() {
-            let [px, py] = model.link1_point_position(a, l1 * (k + 1) as f64 / (k1 + 1) as f64);
-            *p = Point3 { x: px, y: py, z: 0.0 };
-        }
-        for (k, p) in self.arm_points[1 + k1..].iter_mut().enumerate() {
-            let x = l2 * k as f64 / (LINK2_POINTS - 1) as f64;
-            let [px, py] = model.point_position(a, x);
-            *p = Point3 { x: px, y: py, z: 0.0 };
-        }
-        let ns = log_time_ns(t);
-        self.buf.clear();
+    /// The bent arm at `self.a` as a line strip from the base through joint 2
+    /// along link 2, at log time `ns`.
+    fn write_scene(&mut self, model: &Model, ns: u64) -> io::Result<()> {
+        self.drawing.points_into(model, &self.a, &mut self.arm_points);
         match self.encoding {
             Encoding::Protobuf => {
-                set_stamps(&mut self.pb_scene, ns);
-                for (p, q) in self.pb_scene.entities[0].lines[0].points.iter_mut().zip(&self.arm_points) {
-                    *p = fox::Point3 { x: q.x, y: q.y, z: q.z };
-                }
-                self.pb_scene.encode_raw(&mut self.buf);
+                let points = &self.arm_points;
+                put(&mut self.file, &mut self.tee, self.scene_channel, SCENE_TOPIC, ns, |b| {
+                    scene_into(b, ns, "arm", 0, points, ARM_LINE)
+                })
             }
             Encoding::Json => {
                 let update = json::json_scene(ns, "arm", 0, &self.arm_points, ARM_LINE);
-                serde_json::to_writer(&mut self.buf, &update).expect("a scene serialises");
+                put(&mut self.file, &mut self.tee, self.scene_channel, SCENE_TOPIC, ns, |b| json_into(b, &update))
             }
         }
-        self.write_buf(2, ns)
     }
 
     /// The surface's drawing (a circle as a line loop, a line as a segment) at log
     /// time `ns`.
-    fn write_surface(&mut self, ns: u64) -> mcap::McapResult<()> {
-        self.buf.clear();
+    fn write_surface(&mut self, ns: u64) -> io::Result<()> {
+        let Some(channel) = self.surface_channel else {
+            return Ok(());
+        };
         match self.encoding {
             Encoding::Protobuf => {
-                set_stamps(&mut self.pb_surface, ns);
-                self.pb_surface.encode_raw(&mut self.buf);
+                let (points, kind) = (&self.surface_points, self.surface_kind);
+                put(&mut self.file, &mut self.tee, channel, SURFACE_TOPIC, ns, |b| {
+                    scene_into(b, ns, "surface", kind, points, SURFACE_LINE)
+                })
             }
             Encoding::Json => {
                 let update = json::json_scene(ns, "surface", self.surface_kind, &self.surface_points, SURFACE_LINE);
-                serde_json::to_writer(&mut self.buf, &update).expect("a scene serialises");
+                put(&mut self.file, &mut self.tee, channel, SURFACE_TOPIC, ns, |b| json_into(b, &update))
             }
         }
-        self.write_buf(5, ns)
     }
 
-    /// Serialises `msg` into the reused buffer and writes it on channel `which`
-    /// (0 state, 1 control, 2 scene, 3 contact, 4 energy, 5 surface).
-    fn write_json<T: Serialize>(&mut self, which: usize, time: u64, msg: &T) -> mcap::McapResult<()> {
-        self.buf.clear();
-        // Serialising these plain structs cannot fail (non-finite floats become null).
-        serde_json::to_writer(&mut self.buf, msg).expect("a message serialises");
-        self.write_buf(which, time)
+    /// Writes a message on `channel` (of `topic`) at log time `time`, its data
+    /// encoded by `encode` into the open chunk, and hands a copy to the tee.
+    fn write(&mut self, channel: u16, topic: &'static str, time: u64, encode: impl FnOnce(&mut Vec<u8>)) -> io::Result<()> {
+        put(&mut self.file, &mut self.tee, channel, topic, time, encode)
     }
+}
 
-    /// Writes the reused buffer as a message on channel `which` (0 state, 1 control,
-    /// 2 scene, 3 contact, 4 energy, 5 surface) at log time `time`, and hands a copy
-    /// to the tee.
-    fn write_buf(&mut self, which: usize, time: u64) -> mcap::McapResult<()> {
-        let (channel_id, topic) = match which {
-            0 => (self.state_channel, STATE_TOPIC),
-            1 => (self.control_channel, CONTROL_TOPIC),
-            2 => (self.scene_channel, SCENE_TOPIC),
-            4 => (self.energy_channel, ENERGY_TOPIC),
-            5 => match self.surface_channel {
-                Some(id) => (id, SURFACE_TOPIC),
-                None => return Ok(()),
-            },
-            _ => match self.contact_channel {
-                Some(id) => (id, CONTACT_TOPIC),
-                None => return Ok(()),
-            },
-        };
-        let header = MessageHeader { channel_id, sequence: self.sequence[which], log_time: time, publish_time: time };
-        self.sequence[which] += 1;
-        self.writer.write_to_known_channel(&header, &self.buf)?;
-        if let Some(tee) = &mut self.tee {
-            tee.publish(topic, time, &self.buf);
-        }
-        Ok(())
+/// [`LogWriter::write`] on the writer's parts (so that `encode` may borrow the
+/// others).
+fn put<W: Write>(
+    file: &mut McapFile<W>,
+    tee: &mut Option<Box<dyn Tee>>,
+    channel: u16,
+    topic: &'static str,
+    time: u64,
+    encode: impl FnOnce(&mut Vec<u8>),
+) -> io::Result<()> {
+    let data = file.write_message(channel, time, encode)?;
+    if let Some(tee) = tee {
+        tee.publish(topic, time, data);
     }
+    Ok(())
+}
+
+/// Serialises `msg` as JSON at the end of `buf`. Serialising these plain structs
+/// cannot fail (non-finite floats become null).
+fn json_into<T: Serialize>(buf: &mut Vec<u8>, msg: &T) {
+    serde_json::to_writer(buf, msg).expect("a message serialises");
 }
 
 #[cfg(test)]

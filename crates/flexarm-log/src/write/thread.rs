@@ -1,20 +1,25 @@
 //! The log writer on its own thread (`flexarm run`'s), so that the simulation loop
-//! never encodes, compresses or writes: after each control period the loop swaps the
-//! simulator's log rows for an empty log and hands them over (a swap of vectors
-//! and a channel send), and this thread writes them to the MCAP file
+//! never encodes, compresses or writes: every so often ([`HandOver`]) the loop swaps
+//! the simulator's log rows for an empty log and hands them over (a swap of
+//! vectors and a channel send), and this thread writes them to the MCAP file
 //! ([`LogWriter::write_new_rows`]), flushes it every so often, and gives the
 //! emptied row buffers back for reuse.
 //!
-//! The channel is bounded: a writer that falls behind (a slow disk, a paced live
-//! view) holds the simulation back instead of letting memory grow. Everything
-//! handed over is written before [`LogThread::finish`] returns, also after an
-//! interruption; dropping a `LogThread` (a panic's unwind) waits for the writer and
-//! leaves the file finished, as the writer's own `Drop` did on one thread.
+//! Hand-overs are few: each wakes the writer thread (a futex wake, a context
+//! switch, the channel's lock), which cost as much as writing the batch of 25 rows
+//! handed over each time before (docs/performance.md, "The log"). Every 20 ms of
+//! wall time or 256 rows, it is about 30 a run of the paper case instead of 300.
+//!
+//! The channel is bounded: a writer that falls behind (a slow disk) holds the
+//! simulation back instead of letting memory grow. Everything handed over is
+//! written before [`LogThread::finish`] returns, also after an interruption;
+//! dropping a `LogThread` (a panic's unwind) waits for the writer and leaves the
+//! file finished, as the writer's own `Drop` does on one thread.
 
 use super::{LogCounts, LogWriter};
 use flexarm_core::sim::{Log, Simulator};
 use flexarm_core::Model;
-use std::io::{Seek, Write};
+use std::io::Write;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Receiver, SyncSender};
 use std::sync::Arc;
@@ -22,11 +27,32 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 /// Batches of rows in flight between the loop and the writer at most.
-const IN_FLIGHT: usize = 16;
+const IN_FLIGHT: usize = 4;
+
+/// When the simulation loop hands its rows to the writer.
+#[derive(Clone, Copy, Debug)]
+pub struct HandOver {
+    /// At the first chance once this much wall time has passed since the last
+    /// hand-over (zero: at every chance, e.g. each control period of a live run).
+    pub every: Duration,
+    /// ... or once the simulator's log holds this many rows (>= 1), which bounds
+    /// the memory in flight: `IN_FLIGHT` (4) + 1 batches of at most this many rows.
+    pub max_rows: usize,
+}
+
+impl Default for HandOver {
+    /// Every 20 ms of wall time or 256 rows (about 80 kB of rows with two modes),
+    /// whichever comes first: the buffers stay small enough to be reused warm
+    /// from the cache (with 4096 rows the simulation thread spent about 1 ms more
+    /// on the paper case, growing and faulting in fresh ones).
+    fn default() -> Self {
+        Self { every: Duration::from_millis(20), max_rows: 256 }
+    }
+}
 
 /// What the writer thread returns: the finished log (or the first error) and its
 /// times.
-type Outcome<W> = (mcap::McapResult<(W, LogCounts)>, WriterTimes);
+type Outcome<W> = (std::io::Result<(W, LogCounts)>, WriterTimes);
 
 /// Times of the writer thread.
 #[derive(Clone, Copy, Debug, Default)]
@@ -53,25 +79,27 @@ fn thread_cpu_time() -> Option<Duration> {
 }
 
 /// A [`LogWriter`] running on its own thread.
-pub struct LogThread<W: Write + Seek + Send + 'static> {
-    /// Rows handed over once the simulator's log holds this many (>= 1).
-    batch_rows: usize,
+pub struct LogThread<W: Write + Send + 'static> {
+    /// When rows are handed over.
+    hand_over: HandOver,
+    /// The last hand-over (or the start).
+    last: Instant,
     rows: Option<SyncSender<Log>>,
     spare: Receiver<Log>,
     failed: Arc<AtomicBool>,
     handle: Option<JoinHandle<Outcome<W>>>,
 }
 
-impl<W: Write + Seek + Send + 'static> LogThread<W> {
+impl<W: Write + Send + 'static> LogThread<W> {
     /// Starts the thread writing with `writer`; `model` draws the scene; the file
     /// is flushed (its chunk closed) when `flush_every` of wall time has passed
-    /// since the last flush. Rows go over in batches of `batch_rows` (a thread
-    /// wake-up per control period would cost more than the rows' writing).
+    /// since the last flush, so that a kill loses at most that much wall time of
+    /// writing; rows go over as `hand_over` says.
     pub fn spawn(
         mut writer: LogWriter<W>,
         model: Model,
         flush_every: Duration,
-        batch_rows: usize,
+        hand_over: HandOver,
     ) -> std::io::Result<Self> {
         let (rows, incoming) = mpsc::sync_channel::<Log>(IN_FLIGHT);
         let (give_back, spare) = mpsc::channel::<Log>();
@@ -113,23 +141,26 @@ impl<W: Write + Seek + Send + 'static> LogThread<W> {
             let cpu = thread_cpu_time().zip(cpu0).map(|(end, start)| end.saturating_sub(start));
             (finished, WriterTimes { busy, cpu })
         })?;
-        Ok(Self { batch_rows: batch_rows.max(1), rows: Some(rows), spare, failed, handle: Some(handle) })
+        let hand_over = HandOver { max_rows: hand_over.max_rows.max(1), ..hand_over };
+        Ok(Self { hand_over, last: Instant::now(), rows: Some(rows), spare, failed, handle: Some(handle) })
     }
 
-    /// Whether `sim`'s log holds a batch to hand over.
-    pub fn batch_ready(&self, sim: &Simulator) -> bool {
-        sim.log().len() >= self.batch_rows
+    /// Whether `sim`'s rows are due to be handed over at wall time `now`.
+    pub fn batch_ready(&self, sim: &Simulator, now: Instant) -> bool {
+        let rows = sim.log().len();
+        rows >= self.hand_over.max_rows || (rows > 0 && now.saturating_duration_since(self.last) >= self.hand_over.every)
     }
 
     /// Hands every row `sim` logged since the last hand-over to the writer, and
     /// leaves `sim` logging into an emptied buffer given back by the writer (a new
-    /// one while none is back yet). Blocks while [`IN_FLIGHT`] batches wait.
+    /// one while none is back yet). Blocks while `IN_FLIGHT` (4) batches wait.
     pub fn send_all(&mut self, sim: &mut Simulator) {
         if sim.log().is_empty() {
             return;
         }
         let mut empty = self.spare.try_recv().unwrap_or_else(|_| Log { modes: sim.log().modes, ..Default::default() });
         sim.swap_log(&mut empty);
+        self.last = Instant::now();
         if let Some(rows) = &self.rows {
             // A send fails only if the thread is gone (it panicked): `finish` says so.
             let _ = rows.send(empty);
@@ -150,14 +181,14 @@ impl<W: Write + Seek + Send + 'static> LogThread<W> {
         match self.handle.take().map(JoinHandle::join) {
             Some(Ok(outcome)) => outcome,
             _ => (
-                Err(mcap::McapError::Io(std::io::Error::other("the log writer thread panicked"))),
+                Err(std::io::Error::other("the log writer thread panicked")),
                 WriterTimes::default(),
             ),
         }
     }
 }
 
-impl<W: Write + Seek + Send + 'static> Drop for LogThread<W> {
+impl<W: Write + Send + 'static> Drop for LogThread<W> {
     /// Without [`LogThread::finish`] (an early return, a panic's unwind): the
     /// writer still writes what it has and finishes the file.
     fn drop(&mut self) {
