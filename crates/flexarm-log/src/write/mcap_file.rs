@@ -65,8 +65,8 @@ pub enum Compression {
 pub struct ChunkOptions {
     /// Compression of each chunk (`None`: uncompressed chunks).
     pub compression: Option<Compression>,
-    /// zstd's level (negative levels are its fast ones) or lz4's (0: its default,
-    /// the fast mode).
+    /// zstd's level (negative levels are its fast ones); lz4 has one, its default
+    /// (fast) mode.
     pub level: i32,
     /// zstd's shortest match, bytes (`ZSTD_c_minMatch`, 3..=7; 0: the level's own,
     /// 5 or 6 at the fast levels).
@@ -141,7 +141,7 @@ struct ChunkIndex {
 enum Codec {
     None,
     Zstd(Box<zstd::bulk::Compressor<'static>>),
-    Lz4(u32),
+    Lz4,
 }
 
 impl Codec {
@@ -157,7 +157,7 @@ impl Codec {
                 }
                 Codec::Zstd(Box::new(c))
             }
-            Some(Compression::Lz4) => Codec::Lz4(options.level.max(0) as u32),
+            Some(Compression::Lz4) => Codec::Lz4,
         })
     }
 
@@ -166,7 +166,7 @@ impl Codec {
         match self {
             Codec::None => "",
             Codec::Zstd(_) => "zstd",
-            Codec::Lz4(_) => "lz4",
+            Codec::Lz4 => "lz4",
         }
     }
 
@@ -180,26 +180,77 @@ impl Codec {
                 c.compress_to_buffer(input, out)?;
                 Ok(true)
             }
-            Codec::Lz4(level) => {
-                // One frame a chunk: blocks of up to 256 KiB (a chunk is one or
-                // two), independent, no block or content checksum (the chunk has
-                // its CRC). The lz4 crate's defaults (64 KiB linked blocks and a
-                // content checksum, the mcap crate's) took twice the time for the
-                // same size (docs/performance.md, "The log").
-                let mut encoder = lz4::EncoderBuilder::new()
-                    .level(*level)
-                    .block_size(lz4::BlockSize::Max256KB)
-                    .block_mode(lz4::BlockMode::Independent)
-                    .block_checksum(lz4::liblz4::BlockChecksum::NoBlockChecksum)
-                    .checksum(lz4::ContentChecksum::NoChecksum)
-                    .build(std::mem::take(out))?;
-                encoder.write_all(input)?;
-                let (buf, result) = encoder.finish();
-                *out = buf;
-                result.map(|()| true)
+            Codec::Lz4 => {
+                lz4_frame(input, out)?;
+                Ok(true)
             }
         }
     }
+}
+
+/// Largest block of an lz4 frame here (its frame descriptor's 256 KiB): a chunk of
+/// the paper case is one or two.
+const LZ4_BLOCK: usize = 256 * 1024;
+
+/// The frame header of every lz4 frame here (lz4's `lz4_Frame_format.md`): magic,
+/// FLG (version 01, independent blocks, no block checksum, no content size, no
+/// content checksum, no dictionary: the chunk has its CRC), BD (blocks of at most
+/// 256 KiB) and the header checksum, `(XXH32(FLG BD, 0) >> 8) & 0xFF`.
+const LZ4_FRAME_HEADER: [u8; 7] = {
+    let (flg, bd) = (0b0110_0000u8, 5u8 << 4);
+    [0x04, 0x22, 0x4D, 0x18, flg, bd, (xxh32(&[flg, bd]) >> 8) as u8]
+};
+
+/// XXH32 with seed 0 of fewer than 16 bytes (the lz4 frame's header checksum).
+const fn xxh32(data: &[u8]) -> u32 {
+    const P1: u32 = 2_654_435_761;
+    const P2: u32 = 2_246_822_519;
+    const P3: u32 = 3_266_489_917;
+    const P4: u32 = 668_265_263;
+    const P5: u32 = 374_761_393;
+    let mut h = P5.wrapping_add(data.len() as u32);
+    let mut i = 0;
+    while i + 4 <= data.len() {
+        let k = u32::from_le_bytes([data[i], data[i + 1], data[i + 2], data[i + 3]]);
+        h = h.wrapping_add(k.wrapping_mul(P3)).rotate_left(17).wrapping_mul(P4);
+        i += 4;
+    }
+    while i < data.len() {
+        h = h.wrapping_add((data[i] as u32).wrapping_mul(P5)).rotate_left(11).wrapping_mul(P1);
+        i += 1;
+    }
+    h ^= h >> 15;
+    h = h.wrapping_mul(P2);
+    h ^= h >> 13;
+    h = h.wrapping_mul(P3);
+    h ^ (h >> 16)
+}
+
+/// `input` as one lz4 frame at the end of `out`: [`LZ4_FRAME_HEADER`], blocks of
+/// at most [`LZ4_BLOCK`] bytes each compressed in one call of lz4's block API
+/// (stored as they are when that does not make them smaller, as the format
+/// allows), the end mark. By hand, since the lz4 crate's frame encoder allocates
+/// a context and a block buffer for each frame, and compressing a chunk through
+/// it cost twice as much.
+fn lz4_frame(input: &[u8], out: &mut Vec<u8>) -> io::Result<()> {
+    out.extend_from_slice(&LZ4_FRAME_HEADER);
+    for block in input.chunks(LZ4_BLOCK) {
+        let at = out.len();
+        let bound = lz4::block::compress_bound(block.len())?;
+        out.resize(at + 4 + bound, 0);
+        let n = lz4::block::compress_to_buffer(block, None, false, &mut out[at + 4..])?;
+        let size = if n < block.len() {
+            out.truncate(at + 4 + n);
+            n as u32
+        } else {
+            out.truncate(at + 4);
+            out.extend_from_slice(block);
+            block.len() as u32 | 0x8000_0000
+        };
+        out[at..at + 4].copy_from_slice(&size.to_le_bytes());
+    }
+    out.extend_from_slice(&0u32.to_le_bytes());
+    Ok(())
 }
 
 /// `W` with the count of the bytes written and their running CRC-32 (the data

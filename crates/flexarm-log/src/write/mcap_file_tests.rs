@@ -127,3 +127,37 @@ fn the_summary_crc_and_data_crc_are_the_specs() {
     let data_crc = u32::from_le_bytes(bytes[data_end + 9..data_end + 13].try_into().unwrap());
     assert_eq!(data_crc, crc32fast::hash(&bytes[..data_end]));
 }
+
+#[test]
+fn the_lz4_frame_is_lz4s() {
+    use std::io::{Read, Write};
+    // The header is the one the lz4 library writes for the same settings.
+    let mut encoder = lz4::EncoderBuilder::new()
+        .block_size(lz4::BlockSize::Max256KB)
+        .block_mode(lz4::BlockMode::Independent)
+        .block_checksum(lz4::liblz4::BlockChecksum::NoBlockChecksum)
+        .checksum(lz4::ContentChecksum::NoChecksum)
+        .build(Vec::new())
+        .unwrap();
+    encoder.write_all(b"x").unwrap();
+    let (theirs, done) = encoder.finish();
+    done.unwrap();
+    assert_eq!(theirs[..7], LZ4_FRAME_HEADER);
+    // Frames of 0, 1 and 3 blocks, compressible and not, read back by lz4's
+    // frame decoder.
+    let mut seed = 1u32;
+    let noise: Vec<u8> = (0..300_000)
+        .map(|_| {
+            seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            (seed >> 24) as u8
+        })
+        .collect();
+    let text: Vec<u8> = b"flexarm ".iter().copied().cycle().take(3 * LZ4_BLOCK - 5).collect();
+    for input in [&b""[..], b"a", &noise, &text] {
+        let mut frame = Vec::new();
+        lz4_frame(input, &mut frame).unwrap();
+        let mut back = Vec::new();
+        lz4::Decoder::new(&frame[..]).unwrap().read_to_end(&mut back).unwrap();
+        assert_eq!(back, input, "{} bytes", input.len());
+    }
+}
