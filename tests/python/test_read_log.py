@@ -1,5 +1,6 @@
 """`flexarm.read_log` and the protobuf log: errors that name the file (missing, not
-MCAP, truncated, an MCAP file flexarm did not write), the protobuf channels and
+MCAP, an MCAP file flexarm did not write), a truncated log recovered with a warning
+and `flexarm recover`, the protobuf channels and
 schemas as Foxglove reads them (each schema a FileDescriptorSet that the reference
 protobuf implementation decodes the messages with, to the same fields and values
 as `Simulator.run()`), and the in-memory cap of the Python simulator.
@@ -133,13 +134,70 @@ def test_read_log_of_a_file_that_is_not_mcap_names_it(tmp_path: Path) -> None:
     assert isinstance(e.value, ValueError)
 
 
-def test_read_log_of_a_truncated_log_names_it(tmp_path: Path, paper_log: tuple[Path, str]) -> None:
+def test_read_log_of_a_truncated_log_recovers_its_whole_chunks_and_warns(tmp_path: Path, paper_log: tuple[Path, str]) -> None:
+    """A log cut short (as a killed run leaves its `.partial` file) reads up to its
+    last whole chunk: the rows are the full log's first ones, to the bit; the
+    result says how far (`recovery`), and a LogRecoveredWarning says so too."""
     path, _ = paper_log
     data = path.read_bytes()
+    full = flexarm.read_log(path)
+    assert isinstance(full, flexarm.Log) and full.closed and full.recovery is None
     cut = tmp_path / "cut.mcap"
     cut.write_bytes(data[: len(data) // 2])
-    with pytest.raises(flexarm.LogError, match="cut.mcap"):
-        flexarm.read_log(cut)
+    with pytest.warns(flexarm.LogRecoveredWarning, match=r"cut\.mcap: recovered .* of the 4 s the scenario asked for"):
+        log = flexarm.read_log(cut)
+    assert not log.closed
+    r = log.recovery
+    assert r is not None and r.duration == 4.0 and r.file_bytes == len(data) // 2
+    assert 0 < r.rows == len(log["t"]) < len(full["t"]) and r.valid_bytes <= r.file_bytes
+    assert r.t_last == log["t"][-1] and "the log was not closed" in r.message
+    for key, value in log.items():
+        want = full[key][: len(log["t"])]
+        if isinstance(value, np.ndarray) and value.dtype == np.float64:
+            assert np.array_equal(value.view(np.uint64), want.view(np.uint64)), key
+        else:
+            assert list(value) == list(want), key
+    # Cut before its channels: nothing to read rows from.
+    head = tmp_path / "head.mcap"
+    head.write_bytes(data[:40])
+    with pytest.raises(flexarm.LogError, match=r"head\.mcap.*not closed"):
+        flexarm.read_log(head)
+
+
+def test_flexarm_recover_writes_a_closed_log_the_seeking_reader_takes(tmp_path: Path, paper_log: tuple[Path, str]) -> None:
+    """`flexarm recover` of a cut log: the PyPI reader's seeking reader takes it
+    (summary, chunk indexes, statistics), with the scenario metadata and
+    attachment, and read_log gives the recovered rows, now from a closed log."""
+    path, text = paper_log
+    data = path.read_bytes()
+    partial = tmp_path / "p.mcap.partial"
+    partial.write_bytes(data[: 2 * len(data) // 3])
+    done = subprocess.run([str(flexarm_bin()), "recover", str(partial)], capture_output=True, text=True, check=False)
+    assert done.returncode == 0, done.stderr
+    out = tmp_path / "p.mcap"
+    assert "recovered" in done.stdout and str(out) in done.stdout
+    with out.open("rb") as f:
+        r = reader.make_reader(f, validate_crcs=True)
+        assert type(r).__name__ == "SeekingReader"
+        summary = r.get_summary()
+        assert summary is not None and summary.statistics is not None and summary.chunk_indexes
+        (meta, recovery) = list(r.iter_metadata())
+        assert meta.name == "scenario" and meta.metadata["text"] == text
+        assert recovery.name == "recovery" and recovery.metadata["from"] == str(partial)
+        (att,) = list(r.iter_attachments())
+        assert att.data.decode() == text
+        n = sum(1 for _ in r.iter_messages())
+        assert n == summary.statistics.message_count
+    with pytest.warns(flexarm.LogRecoveredWarning):
+        cut = flexarm.read_log(partial)
+    closed = flexarm.read_log(out)
+    assert closed.closed
+    assert all(np.array_equal(np.asarray(closed[k]), np.asarray(cut[k])) for k in ("t", "theta", "q", "tau", "normal_force"))
+    # A closed log has nothing to recover; an existing output is not overwritten.
+    again = subprocess.run([str(flexarm_bin()), "recover", str(out), "-o", str(tmp_path / "x.mcap")], capture_output=True, text=True, check=False)
+    assert again.returncode == 2 and "closed already" in again.stderr, again.stderr
+    again = subprocess.run([str(flexarm_bin()), "recover", str(partial)], capture_output=True, text=True, check=False)
+    assert again.returncode == 2 and "--force" in again.stderr, again.stderr
 
 
 def test_read_log_of_a_foreign_mcap_file_says_it_is_no_flexarm_log(tmp_path: Path) -> None:

@@ -52,6 +52,9 @@ enum Command {
     /// Draw PNG figures of an MCAP log: joint angles, tip path, contact force, tip
     /// deflection, torques.
     Plot(cmd::plot::Args),
+    /// Write the log of a killed run (LOG.mcap.partial, or any log that ends
+    /// early) as a closed, indexed log that every reader takes.
+    Recover(cmd::recover::Args),
 }
 
 fn main() -> ExitCode {
@@ -68,6 +71,7 @@ fn main() -> ExitCode {
         Command::Export(args) => cmd::export::run(args),
         Command::Linearize(args) => cmd::linearize::run(args),
         Command::Plot(args) => cmd::plot::run(args),
+        Command::Recover(args) => cmd::recover::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -10,9 +10,14 @@
 
 pub mod proto;
 pub mod read;
+pub mod recover;
+pub mod scan;
 pub mod write;
 
-pub use read::{parse, read, LogError, LogFile};
+#[cfg(test)]
+mod recovery_tests;
+
+pub use read::{parse, read, LogError, LogFile, Recovery};
 pub use write::thread::{HandOver, LogThread, WriterTimes};
 pub use write::{log_time_ns, ChannelSpec, Compression, LogCounts, LogWriter, Tee};
 

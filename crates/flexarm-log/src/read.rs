@@ -24,9 +24,10 @@
 //! stay empty (see [`LogFile::energy_channel`]).
 
 use crate::proto;
+use crate::scan::{scan, Damaged, Ending, Item, Limits};
 use crate::{CONTACT_TOPIC, CONTROL_TOPIC, ENERGY_TOPIC, STATE_TOPIC};
 use flexarm_core::sim::{Log, Phase};
-use mcap::records::Record;
+use prost::Message as _;
 use serde::Deserialize;
 use std::collections::HashMap;
 use std::path::Path;
@@ -76,6 +77,113 @@ pub struct LogFile {
     pub energy_channel: bool,
     /// The scenario text of the `scenario` metadata record, if present.
     pub scenario_text: Option<String>,
+    /// `None` for a closed log; for one that ends early (a `.partial` file of a
+    /// killed run, a file cut short), what was recovered: every row up to the
+    /// last one whose messages are all there.
+    pub recovery: Option<Recovery>,
+}
+
+/// What was read of a log that ends early.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Recovery {
+    /// Simulated time of the first row recovered, s (NaN without rows).
+    pub t_first: f64,
+    /// Simulated time of the last row recovered, s (NaN without rows).
+    pub t_last: f64,
+    /// `sim.duration` of the scenario in the log's metadata, s, if it says.
+    pub duration: Option<f64>,
+    /// Rows recovered.
+    pub rows: usize,
+    /// Rows at the end dropped for lacking some of their messages.
+    pub dropped_rows: usize,
+    /// Bytes of the file read (every record before them whole).
+    pub valid_bytes: u64,
+    /// The file's size, bytes.
+    pub file_bytes: u64,
+    /// What the dropped bytes were ("an unfinished chunk (record 0x06 of ...)").
+    pub dropped: String,
+}
+
+impl Recovery {
+    fn new(file: &LogFile, valid_bytes: u64, file_bytes: u64, dropped: String, dropped_rows: usize) -> Self {
+        let t = &file.log.t;
+        Self {
+            t_first: t.first().copied().unwrap_or(f64::NAN),
+            t_last: t.last().copied().unwrap_or(f64::NAN),
+            duration: file.scenario_text.as_deref().and_then(scenario_duration),
+            rows: t.len(),
+            dropped_rows,
+            valid_bytes,
+            file_bytes,
+            dropped,
+        }
+    }
+
+    /// `recovered 41.2 s of the 600 s the scenario asked for; the log was not
+    /// closed` and what was dropped.
+    pub fn message(&self) -> String {
+        let span = if self.rows > 0 { self.t_last - self.t_first } else { 0.0 };
+        let of = match self.duration {
+            Some(d) => format!(" of the {} s the scenario asked for", seconds(d)),
+            None => String::new(),
+        };
+        let rows = match self.dropped_rows {
+            0 => String::new(),
+            1 => ", and its last row for lacking some of its messages".to_string(),
+            n => format!(", and its last {n} rows for lacking some of their messages"),
+        };
+        let end = if self.valid_bytes == self.file_bytes {
+            "the log was not closed (it ends after a whole record, without its summary)".to_string()
+        } else {
+            format!(
+                "the log was not closed: its last {} of {} bytes ({}) were dropped",
+                self.file_bytes - self.valid_bytes,
+                self.file_bytes,
+                self.dropped
+            )
+        };
+        format!(
+            "recovered {} s{of} ({} rows, to t = {} s); {end}{rows}",
+            seconds(span),
+            self.rows,
+            seconds(if self.rows > 0 { self.t_last } else { 0.0 })
+        )
+    }
+}
+
+/// `x` s with at most 4 significant digits and no trailing zeros ("41.2", "600").
+fn seconds(x: f64) -> String {
+    if !x.is_finite() || x == 0.0 {
+        return format!("{x}");
+    }
+    let digits = (3 - x.abs().log10().floor() as i32).clamp(0, 12) as usize;
+    let s = format!("{x:.digits$}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
+}
+
+/// `sim.duration` of a scenario's text (s), if it has one.
+fn scenario_duration(text: &str) -> Option<f64> {
+    let table = text.parse::<toml::Table>().ok()?;
+    let d = table.get("sim")?.get("duration")?;
+    d.as_float().or_else(|| d.as_integer().map(|i| i as f64))
+}
+
+/// The topics whose messages become rows, whose schemas must parse.
+const READ_TOPICS: [&str; 4] = [STATE_TOPIC, CONTROL_TOPIC, CONTACT_TOPIC, ENERGY_TOPIC];
+
+/// Whether a schema's data parses in its encoding: a protobuf
+/// `FileDescriptorSet` with a file, or a JSON document (an empty encoding: no
+/// schema, nothing to parse).
+fn schema_parses(encoding: &str, data: &[u8]) -> bool {
+    match encoding {
+        "protobuf" => prost_types::FileDescriptorSet::decode(data).is_ok_and(|set| !set.file.is_empty()),
+        "jsonschema" => serde_json::from_slice::<serde_json::Value>(data).is_ok(),
+        _ => true,
+    }
 }
 
 /// A `/arm/state` message.
@@ -217,57 +325,94 @@ where
 pub fn parse(bytes: &[u8], name: &str) -> Result<LogFile, LogError> {
     let bad = |what: String| LogError::Invalid(format!("{name}: not a valid flexarm MCAP log: {what}"));
 
-    // Top-level records: the scenario metadata, and the channels of the summary
-    // section (a log with no state message still names its channels there).
+    // Every record in file order, bounded and checked (crate::scan): the scenario
+    // metadata, the channels, and the messages, state rows in file order, the
+    // others by log time.
     let mut scenario_text = None;
     let mut topics: Vec<String> = Vec::new();
-    let records = mcap::read::LinearReader::new(bytes).map_err(|e| bad(e.to_string()))?;
-    for record in records {
-        match record.map_err(|e| bad(e.to_string()))? {
-            Record::Metadata(m) if m.name == "scenario" => scenario_text = m.metadata.get("text").cloned(),
-            Record::Channel(c) => topics.push(c.topic),
-            _ => {}
-        }
-    }
-
-    // Messages, state rows in file order, the others by log time.
+    let mut schemas: HashMap<u16, (String, String, bool)> = HashMap::new();
+    let mut channels: HashMap<u16, (String, String)> = HashMap::new();
     let mut states: Vec<(u64, State)> = Vec::new();
     let mut controls: HashMap<u64, Control> = HashMap::new();
     let mut contacts: HashMap<u64, Contact> = HashMap::new();
     let mut energies: HashMap<u64, proto::Energy> = HashMap::new();
-    let stream = mcap::MessageStream::new(bytes).map_err(|e| bad(e.to_string()))?;
-    for message in stream {
-        let message = message.map_err(|e| bad(e.to_string()))?;
-        let topic = message.channel.topic.as_str();
-        let encoding = message.channel.message_encoding.as_str();
-        let what = |e: String| bad(format!("{topic} message {}: {e}", message.sequence));
-        match topic {
-            STATE_TOPIC => states.push((
-                message.log_time,
-                decode(encoding, &message.data, |p: proto::State| State::try_from(p)).map_err(what)?,
-            )),
-            CONTROL_TOPIC => {
-                let c = decode(encoding, &message.data, |p: proto::Control| Control::try_from(p)).map_err(what)?;
-                controls.insert(message.log_time, c);
+    let mut visit = |item: Item<'_>| -> Result<(), String> {
+        match item {
+            Item::Metadata { name, mut metadata } if name == "scenario" => scenario_text = metadata.remove("text"),
+            Item::Schema { id, name, encoding, data } => {
+                let parses = schema_parses(&encoding, data);
+                schemas.insert(id, (name, encoding, parses));
             }
-            CONTACT_TOPIC => {
-                let c = decode(encoding, &message.data, |p: proto::Contact| Ok(Contact::from(p))).map_err(what)?;
-                contacts.insert(message.log_time, c);
+            Item::Channel { id, schema_id, topic, message_encoding, .. } => {
+                if READ_TOPICS.contains(&topic.as_str()) && schema_id != 0 {
+                    match schemas.get(&schema_id) {
+                        None => return Err(format!("channel {topic} names schema {schema_id}, which comes nowhere before it")),
+                        Some((schema, encoding, false)) => {
+                            return Err(format!("the {encoding} schema {schema:?} of {topic} does not parse"))
+                        }
+                        Some(_) => {}
+                    }
+                }
+                if !topics.contains(&topic) {
+                    topics.push(topic.clone());
+                }
+                channels.insert(id, (topic, message_encoding));
             }
-            ENERGY_TOPIC => {
-                let e = decode(encoding, &message.data, |p: proto::Energy| Ok(p)).map_err(what)?;
-                energies.insert(message.log_time, e);
+            Item::Message { channel_id, sequence, log_time, data, .. } => {
+                let Some((topic, encoding)) = channels.get(&channel_id) else {
+                    return Err(format!("a message on channel {channel_id}, which comes nowhere before it"));
+                };
+                let what = |e: String| format!("{topic} message {sequence}: {e}");
+                match topic.as_str() {
+                    STATE_TOPIC => states
+                        .push((log_time, decode(encoding, data, |p: proto::State| State::try_from(p)).map_err(what)?)),
+                    CONTROL_TOPIC => {
+                        let c = decode(encoding, data, |p: proto::Control| Control::try_from(p)).map_err(what)?;
+                        controls.insert(log_time, c);
+                    }
+                    CONTACT_TOPIC => {
+                        let c = decode(encoding, data, |p: proto::Contact| Ok(Contact::from(p))).map_err(what)?;
+                        contacts.insert(log_time, c);
+                    }
+                    ENERGY_TOPIC => {
+                        let e = decode(encoding, data, |p: proto::Energy| Ok(p)).map_err(what)?;
+                        energies.insert(log_time, e);
+                    }
+                    _ => {}
+                }
             }
-            _ => continue,
+            _ => {}
         }
-        if !topics.iter().any(|t| t == topic) {
-            topics.push(topic.to_string());
-        }
-    }
+        Ok(())
+    };
+    let ending = scan(bytes, Limits::default(), &mut visit).map_err(|Damaged(why)| bad(why))?;
     if !topics.iter().any(|t| t == STATE_TOPIC) {
+        let more = match &ending {
+            Ending::Closed => String::new(),
+            Ending::CutShort { valid, .. } => format!(" in its first {valid} bytes, which are all that read (the log was not closed)"),
+        };
         return Err(LogError::Invalid(format!(
-            "{name}: not a flexarm log: it has no {STATE_TOPIC} channel (logs are written by `flexarm run`)"
+            "{name}: not a flexarm log: it has no {STATE_TOPIC} channel{more} (logs are written by `flexarm run`)"
         )));
+    }
+
+    // A log that ends early: its last rows may lack the messages of their instant
+    // that the writer had not written yet (flexarm's writer never splits a row's
+    // messages between chunks; the earlier one did): they are dropped.
+    let mut dropped_rows = 0;
+    if matches!(ending, Ending::CutShort { .. }) {
+        let has = |t: &str| topics.iter().any(|x| x == t);
+        let (control, contact, energy) = (has(CONTROL_TOPIC), has(CONTACT_TOPIC), has(ENERGY_TOPIC));
+        while let Some((time, _)) = states.last() {
+            let complete = (!control || controls.contains_key(time))
+                && (!contact || contacts.contains_key(time))
+                && (!energy || energies.contains_key(time));
+            if complete {
+                break;
+            }
+            states.pop();
+            dropped_rows += 1;
+        }
     }
 
     // The rows.
@@ -352,7 +497,11 @@ pub fn parse(bytes: &[u8], name: &str) -> Result<LogFile, LogError> {
         }
     }
     let contact_channel = topics.iter().any(|t| t == CONTACT_TOPIC);
-    Ok(LogFile { log, has_control, has_contact, contact_channel, energy_channel, scenario_text })
+    let mut file = LogFile { log, has_control, has_contact, contact_channel, energy_channel, scenario_text, recovery: None };
+    if let Ending::CutShort { valid, size, what } = ending {
+        file.recovery = Some(Recovery::new(&file, valid, size, what, dropped_rows));
+    }
+    Ok(file)
 }
 
 #[cfg(test)]

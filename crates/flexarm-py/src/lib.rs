@@ -37,7 +37,7 @@ fn _flexarm(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("ScenarioError", py.get_type::<error::ScenarioError>())?;
     m.add("SimulationError", py.get_type::<error::SimulationError>())?;
     m.add("LogError", py.get_type::<error::LogError>())?;
-    m.add_function(wrap_pyfunction!(log::read_log, m)?)?;
+    m.add_function(wrap_pyfunction!(log::_read_log, m)?)?;
     // flexarm.gym: the stepping of flexarm/PressTrack-v0 (single and vector envs).
     m.add_class::<vector::PyPressTrackBatch>()?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

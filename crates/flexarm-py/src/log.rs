@@ -1,6 +1,9 @@
 //! `flexarm.read_log(path)`: an MCAP log written by `flexarm run` (either encoding)
 //! read back into the dict of arrays `Simulator.run()` returns. The reading is
-//! `flexarm-log`'s, the one `flexarm export` and `flexarm plot` use.
+//! `flexarm-log`'s, the one `flexarm export` and `flexarm plot` use, a log that
+//! ends early (a killed run's `.partial` file) included. The Python function
+//! (`python/flexarm/__init__.py`) wraps `_read_log` here: it makes the dict a
+//! `flexarm.Log` with its `recovery`, and warns when the log was not closed.
 
 use crate::error::LogError;
 use crate::simulator::log_dict;
@@ -9,16 +12,19 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::path::PathBuf;
 
-/// Reads an MCAP log written by `flexarm run` (`--encoding protobuf` or `json`)
-/// and returns the dict `Simulator.run()` returns for the same scenario: the same
-/// keys, dtypes and shapes, and the same values to the bit (one row per
-/// `/arm/state` message). `path` is a str or an `os.PathLike`.
+/// Reads an MCAP log written by `flexarm run` (`--encoding protobuf` or `json`):
+/// the dict `Simulator.run()` returns for the same scenario (the same keys, dtypes
+/// and shapes, and the same values to the bit; one row per `/arm/state`
+/// message), and `None` for a closed log or, for one that ends early, a dict of
+/// what was recovered (`t_first`, `t_last`, `duration`, `rows`, `dropped_rows`,
+/// `valid_bytes`, `file_bytes`, `dropped`, `message`). `path` is a str or an
+/// `os.PathLike`.
 ///
 /// Raises FileNotFoundError (or another OSError) when the file cannot be read, and
-/// `flexarm.LogError` (a ValueError) when it is no MCAP file, is truncated or
-/// corrupt, or is not a flexarm log; the message names the file.
+/// `flexarm.LogError` (a ValueError) when it is no MCAP file, is damaged, or is
+/// not a flexarm log; the message names the file.
 #[pyfunction]
-pub fn read_log<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyDict>> {
+pub fn _read_log<'py>(py: Python<'py>, path: PathBuf) -> PyResult<(Bound<'py, PyDict>, Option<Bound<'py, PyDict>>)> {
     crate::error::guard(|| {
         let file = py.detach(|| flexarm_log::read(&path)).map_err(|e| match e {
             flexarm_log::LogError::Io { message, kind } if kind == std::io::ErrorKind::NotFound => {
@@ -27,6 +33,22 @@ pub fn read_log<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyDi
             flexarm_log::LogError::Io { message, .. } => PyOSError::new_err(message),
             flexarm_log::LogError::Invalid(message) => LogError::new_err(message),
         })?;
-        log_dict(py, &file.log)
+        let recovery = match &file.recovery {
+            None => None,
+            Some(r) => {
+                let d = PyDict::new(py);
+                d.set_item("t_first", r.t_first)?;
+                d.set_item("t_last", r.t_last)?;
+                d.set_item("duration", r.duration)?;
+                d.set_item("rows", r.rows)?;
+                d.set_item("dropped_rows", r.dropped_rows)?;
+                d.set_item("valid_bytes", r.valid_bytes)?;
+                d.set_item("file_bytes", r.file_bytes)?;
+                d.set_item("dropped", &r.dropped)?;
+                d.set_item("message", r.message())?;
+                Some(d)
+            }
+        };
+        Ok((log_dict(py, &file.log)?, recovery))
     })
 }

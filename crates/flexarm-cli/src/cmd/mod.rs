@@ -6,6 +6,7 @@ pub mod export;
 pub mod linearize;
 pub mod modes;
 pub mod plot;
+pub mod recover;
 pub mod run;
 pub mod sweep;
 mod sweep_parquet;

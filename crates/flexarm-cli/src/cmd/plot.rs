@@ -687,7 +687,7 @@ mod tests {
             log.dissipation_contact.push(0.0);
             log.residual.push(1e-9 * t);
         }
-        LogFile { log, has_control: vec![true; rows], has_contact: vec![true; rows], contact_channel: true, energy_channel: true, scenario_text: None }
+        LogFile { log, has_control: vec![true; rows], has_contact: vec![true; rows], contact_channel: true, energy_channel: true, scenario_text: None, recovery: None }
     }
 
     #[test]

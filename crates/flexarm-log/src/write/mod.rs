@@ -47,7 +47,7 @@
 //! in one call, closed between rows at 1 s of simulated time or 1 MiB.
 
 mod json;
-mod mcap_file;
+pub(crate) mod mcap_file;
 mod pb;
 mod scene;
 pub mod schema;

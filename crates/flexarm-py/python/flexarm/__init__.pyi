@@ -7,6 +7,7 @@ Generalised coordinates are ``a = [theta1, theta2, q1..qn]`` (rad, rad, m),
 
 import os
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any, ClassVar, Final, SupportsIndex, TypeAlias, TypedDict, final
 
 import numpy as np
@@ -26,7 +27,10 @@ from .sweeps import (
 )
 
 __all__ = [
+    "Log",
     "LogError",
+    "LogRecoveredWarning",
+    "Recovery",
     "Model",
     "Scenario",
     "ScenarioError",
@@ -63,6 +67,32 @@ class SimulationError(RuntimeError):
 class LogError(ValueError):
     """A file given to ``read_log`` is no MCAP file, a truncated or corrupt one, or
     an MCAP file that ``flexarm run`` did not write; the message names the file."""
+
+class LogRecoveredWarning(UserWarning):
+    """``read_log`` read a log that ends early up to its last complete record."""
+
+@dataclass(frozen=True)
+class Recovery:
+    """What ``read_log`` recovered of a log that ends early."""
+
+    t_first: float
+    t_last: float
+    duration: float | None
+    rows: int
+    dropped_rows: int
+    valid_bytes: int
+    file_bytes: int
+    dropped: str
+    message: str
+
+class Log(dict[str, Any]):
+    """The dict ``Simulator.run()`` returns, read back by ``read_log``, and how the
+    log ended (``recovery``: None for a closed log)."""
+
+    recovery: Recovery | None
+    @property
+    def closed(self) -> bool:
+        """Whether the log was closed (it has its summary)."""
 
 # A value of Scenario.replace: what a TOML value can be written from. numpy scalars
 # and arrays are taken by `tolist()`; a Mapping is a whole table.
@@ -498,12 +528,15 @@ class Simulator:
         """The linearisation at the current state: the loop over one control period
         with a law, the open-loop plant without one (docs/python.md)."""
 
-def read_log(path: str | os.PathLike[str]) -> _Log:
+def read_log(path: str | os.PathLike[str]) -> Log:
     """The MCAP log of ``flexarm run`` at ``path`` (either encoding, protobuf or
     JSON) as the dict ``Simulator.run()`` returns for the same scenario: the same
-    keys, dtypes and shapes, the same values to the bit. Raises FileNotFoundError
-    (OSError) for a file that cannot be read and LogError for one that is not a
-    flexarm log."""
+    keys, dtypes and shapes, the same values to the bit. A log that ends early is
+    read up to its last complete record (``recovery``, and a LogRecoveredWarning).
+    Raises FileNotFoundError (OSError) for a file that cannot be read and LogError
+    for one that is damaged or not a flexarm log."""
+
+def _read_log(path: str | os.PathLike[str]) -> tuple[_Log, dict[str, Any] | None]: ...
 
 # flexarm.gym's stepping engine (not public API): docs/gym.md.
 @final
