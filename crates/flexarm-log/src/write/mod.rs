@@ -424,17 +424,7 @@ impl<W: Write> LogWriter<W> {
             return None;
         }
         let h0 = *self.energy_first.get_or_insert(log.energy[i]);
-        Some(proto::Energy {
-            t: log.t[i],
-            energy_change: log.energy[i] - h0,
-            work_torque: log.work_torque[i],
-            dissipation_modal: log.dissipation_modal[i],
-            dissipation_friction: log.dissipation_friction[i],
-            dissipation_impact: log.dissipation_impact[i],
-            contact_potential: log.contact_potential[i],
-            dissipation_contact: log.dissipation_contact[i],
-            residual: log.residual[i],
-        })
+        Some(energy_message(log, i, h0))
     }
 
     /// Row `i` of `log` as protobuf messages (the same fields as JSON), encoded
@@ -527,6 +517,22 @@ fn put<W: Write>(
         tee.publish(topic, time, data);
     }
     Ok(())
+}
+
+/// Row `i` of `log` (with the balance's columns) as an `/arm/energy` message,
+/// `energy_change` from the first row's H `h0` (J).
+fn energy_message(log: &Log, i: usize, h0: f64) -> proto::Energy {
+    proto::Energy {
+        t: log.t[i],
+        energy_change: log.energy[i] - h0,
+        work_torque: log.work_torque[i],
+        dissipation_modal: log.dissipation_modal[i],
+        dissipation_friction: log.dissipation_friction[i],
+        dissipation_impact: log.dissipation_impact[i],
+        contact_potential: log.contact_potential[i],
+        dissipation_contact: log.dissipation_contact[i],
+        residual: log.residual[i],
+    }
 }
 
 /// Serialises `msg` as JSON at the end of `buf`. Serialising these plain structs

@@ -235,17 +235,7 @@ mod tests {
     }
 
     fn energy_of(l: &Log, i: usize) -> proto::Energy {
-        proto::Energy {
-            t: l.t[i],
-            energy_change: l.energy[i] - 0.25,
-            work_torque: l.work_torque[i],
-            dissipation_modal: l.dissipation_modal[i],
-            dissipation_friction: l.dissipation_friction[i],
-            dissipation_impact: l.dissipation_impact[i],
-            contact_potential: l.contact_potential[i],
-            dissipation_contact: l.dissipation_contact[i],
-            residual: l.residual[i],
-        }
+        super::super::energy_message(l, i, 0.25)
     }
 
     #[test]
