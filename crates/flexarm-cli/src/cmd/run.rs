@@ -1,20 +1,22 @@
 //! `flexarm run SCENARIO [-o LOG.mcap] [--json] [--force]`: simulates a scenario and
 //! writes its MCAP log (`flexarm_log::write`).
 //!
-//! The log is streamed: each control period's rows are written to
-//! `LOG.mcap.partial` as the simulator logs them, then dropped from the core's log
-//! ([`Simulator::clear_log`]), so that memory stays bounded whatever the duration
-//! (the summary's figures are accumulated row by row, [`Figures`]). The file is
+//! The log is streamed: the simulator's rows are handed to the writer thread
+//! (`flexarm_log::LogThread`) every 20 ms of wall time or 256 rows and written to
+//! `LOG.mcap.partial`, then dropped, so that memory stays bounded whatever the
+//! duration (the summary's figures are accumulated row by row, [`Figures`]). The file is
 //! renamed to `LOG.mcap` once closed. `--encoding` chooses protobuf (the default)
 //! or JSON messages (`flexarm_log::write`). Should the
 //! simulation fail (diverged, singular constraint), the log up to that point is
 //! closed and renamed all the same, and the command exits with status 1; so it is
 //! on SIGINT or SIGTERM (polled between control periods, [`crate::interrupt`]),
 //! with exit status 130 or 143. A run killed outright (SIGKILL) leaves only the
-//! `.partial` file, never a file at the final name. An existing
-//! log is never overwritten without `--force`. An output that exists and is not a
-//! regular file (`-o /dev/null`, a pipe) is built in memory, since the MCAP writer
-//! seeks, and copied to it at the end, without the rename.
+//! `.partial` file, never a file at the final name; its chunks close between rows
+//! at 1 s of simulated time or 1 MiB and at every [`FLUSH_EVERY`], so that
+//! `flexarm export` and `flexarm recover` (`crate::cmd::recover`) lose at most the
+//! last of them. An existing log is never overwritten without `--force`. An
+//! output that exists and is not a regular file (`-o /dev/null`, a pipe) is built
+//! in memory and copied to it at the end, without the rename.
 
 use crate::error::CliError;
 use crate::interrupt::{Interrupt, Signal};
@@ -140,8 +142,9 @@ fn parse_bind(s: &str) -> Result<std::net::IpAddr, String> {
     })
 }
 
-/// Wall time between flushes of the log (each flush closes an MCAP chunk, so that a
-/// killed run still leaves the chunks before it to a streaming reader).
+/// Wall time between flushes of the log at most (each flush closes an MCAP chunk,
+/// so that a killed run leaves every chunk before it to `flexarm recover`; a fast
+/// run closes them more often, at each second of simulated time).
 const FLUSH_EVERY: Duration = Duration::from_secs(1);
 /// Wall time between redraws of the progress line.
 const PROGRESS_EVERY: Duration = Duration::from_millis(100);
