@@ -1,18 +1,25 @@
 //! The MCAP log of a flexarm run, as the command line writes it (interfaces.md,
-//! "MCAP log"), shared by the command line (which writes and reads it) and the
-//! Python module (`flexarm.read_log`, which reads it): the topic names, the
-//! encodings, the protobuf form of the messages ([`proto`]) and reading a log back
-//! into the core's [`flexarm_core::sim::Log`] ([`read`]).
-//!
-//! The writer itself stays in the command line (`flexarm-cli`'s `mcap_log`), since
-//! it draws the Foxglove scene; the core stays free of I/O.
+//! "MCAP log"), shared by the command line (which writes and reads it), the Python
+//! module (`flexarm.read_log`, which reads it) and any other user of the library:
+//! the topic names, the encodings, the protobuf form of the messages ([`proto`]),
+//! writing a log from the core's [`flexarm_core::sim::Log`] rows ([`mod@write`]: the
+//! channels and schemas, both encodings, the Foxglove scene, a writer thread) and
+//! reading one back into a `Log` ([`mod@read`]). The core stays free of I/O.
 
 #![warn(missing_docs)]
 
 pub mod proto;
 pub mod read;
+pub mod recover;
+pub mod scan;
+pub mod write;
 
-pub use read::{parse, read, LogError, LogFile};
+#[cfg(test)]
+mod recovery_tests;
+
+pub use read::{parse, read, LogError, LogFile, Recovery};
+pub use write::thread::{HandOver, LogThread, WriterTimes};
+pub use write::{log_time_ns, ChannelSpec, Compression, LogCounts, LogWriter, Tee};
 
 /// Topic of the arm's state, one message per log row (`flexarm.State`).
 pub const STATE_TOPIC: &str = "/arm/state";
@@ -35,8 +42,8 @@ pub const SURFACE_TOPIC: &str = "/arm/surface";
 pub enum Encoding {
     /// Protobuf messages with protobuf schemas (`FileDescriptorSet`s): our
     /// messages from [`proto`], the scene as the Foxglove SDK's
-    /// `foxglove.SceneUpdate`. The default: with zstd chunks 0.89 of the JSON log's
-    /// size, written with 0.56 of its CPU time (docs/performance.md, "The log").
+    /// `foxglove.SceneUpdate`. The default: smaller than the JSON log and written
+    /// with a fraction of its CPU time (docs/performance.md, "The log").
     #[default]
     Protobuf,
     /// JSON messages with JSON Schemas (the format of flexarm 0.1 before the
