@@ -222,7 +222,7 @@ fn impedance_without_beam_compensation_falls_short_by_the_series_compliance() {
     let l = sim.controller().as_any().downcast_ref::<Impedance>().unwrap();
     let n = log.len();
     let c_n = l.task.normal_compliance(sim.model(), [log.theta[2 * (n - 1)], log.theta[2 * (n - 1) + 1]]);
-    let expected = 1.0 / (1.0 + l.gains.normal_stiffness * c_n);
+    let expected = 1.0 / (1.0 + l.settings.normal_stiffness * c_n);
     assert!((m.force_mean - expected).abs() < 0.02 * expected, "force {} N, series-spring estimate {expected} N", m.force_mean);
     assert!(m.force_mean < 0.9);
 }
@@ -264,7 +264,7 @@ fn series_stiffness(sim: &Simulator, theta: [f64; 2]) -> f64 {
     let model = sim.model();
     let c = sim.controller().as_any();
     let (law_compliance, task) = if let Some(l) = c.downcast_ref::<Impedance>() {
-        (1.0 / l.gains.normal_stiffness, &l.task)
+        (1.0 / l.settings.normal_stiffness, &l.task)
     } else {
         // The joint springs against the contact force's own change with the
         // configuration: Kp dtheta = d(J_R^T n F)/dtheta dtheta + J_R^T n dF, so the
@@ -276,14 +276,14 @@ fn series_stiffness(sim: &Simulator, theta: [f64; 2]) -> f64 {
             task::jt_times(&j, l.task.frame(r).0)
         };
         let h = 1e-6;
-        let mut k = [[l.gains.stiffness[0], 0.0], [0.0, l.gains.stiffness[1]]];
+        let mut k = [[l.settings.stiffness[0], 0.0], [0.0, l.settings.stiffness[1]]];
         for col in 0..2 {
             let (mut p, mut m) = (theta, theta);
             p[col] += h;
             m[col] -= h;
             let (gp, gm) = (jtn(p), jtn(m));
             for row in 0..2 {
-                k[row][col] -= l.task.config.force_desired * (gp[row] - gm[row]) / (2.0 * h);
+                k[row][col] -= l.task.settings.force_desired * (gp[row] - gm[row]) / (2.0 * h);
             }
         }
         let jn = jtn(theta);

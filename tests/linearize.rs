@@ -42,7 +42,7 @@ fn the_continuous_law_s_map_is_the_exponential_of_its_field() {
     let law = sim.controller().as_any().downcast_ref::<Realisable>().unwrap().clone();
     let model = sim.model().clone();
     let d = model.dof();
-    let mut lp = ContactLoop::new(model, law.constraint.surface, law.constraint.branch, law.config.clone(), Law::Realisable);
+    let mut lp = ContactLoop::new(model, law.constraint.surface, law.constraint.branch, law.settings.clone(), Law::Realisable);
     let a = sim.a().to_vec();
     let v = map.x[d - 1..2 * (d - 1)].to_vec();
     let mut z = vec![a[0]];

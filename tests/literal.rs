@@ -7,7 +7,7 @@
 mod counting_alloc;
 
 use flexarm::constraint::{CentredCircle, JointConstraint, Side};
-use flexarm::control::{ControllerConfig, LambdaForm};
+use flexarm::control::{ControllerKind, ControllerSettings, Ramp};
 use flexarm::analysis::{self, ContactLoop, Law};
 use flexarm::control::literal::{LiteralOptions, MomentumReference, MultiplierSolve};
 use flexarm::control::literal::{Literal, PhaseFunctions};
@@ -147,18 +147,14 @@ fn cramer4(m: &[[f64; 4]; 4], r: &[f64; 4]) -> [f64; 4] {
     x
 }
 
-fn paper_config(rate: f64) -> ControllerConfig {
-    ControllerConfig {
-        ki: [5.0; 4],
-        kp: [5.0; 4],
-        lambda_desired: [1.0, 0.0],
-        lambda_form: LambdaForm::Joint,
-        theta1_offset: 0.0,
-        theta1_rate: rate,
-        approach_margin: 0.01,
-        force_integral_gain: 1.0,
-        joint2_damping: 0.1,
-        velocity_filter_hz: 50.0,
+/// The paper's `[controller]`: gains 5, lambda1* = 1 N m in the joint form,
+/// theta1* = rate t.
+fn paper_config(rate: f64) -> ControllerSettings {
+    ControllerSettings {
+        kind: ControllerKind::Hamiltonian,
+        lambda_desired: Some(vec![1.0, 0.0]),
+        theta1_desired: Ramp { offset: 0.0, rate },
+        ..ControllerSettings::default()
     }
 }
 
@@ -174,7 +170,7 @@ fn eig(modes: usize, radius: f64, rate: f64, law: Law) -> Vec<(f64, f64)> {
     let cfg = paper_config(rate);
     let mut lp = ContactLoop::new(model(modes), surface(radius), 1.0, cfg.clone(), law);
     let t = 1.0;
-    let z = analysis::operating_point(&lp, cfg.theta1_offset + rate * t, rate);
+    let z = analysis::operating_point(&lp, cfg.theta1_desired.offset + rate * t, rate);
     lp.eigenvalues(t, &z).unwrap()
 }
 

@@ -5,7 +5,6 @@
 //! surface; the general law run on the paper's circle behaves like the fast law;
 //! and the settings that have no meaning off the centred circle are refused.
 
-use flexarm::control::registry;
 use flexarm::control::RealisableSurface;
 use flexarm::error::Error;
 use flexarm::sim::{Log, RunStats, Simulator};
@@ -114,7 +113,7 @@ fn the_general_law_on_the_centred_circle_behaves_like_the_fast_law() {
     let surface = sc.file.surface.surface().unwrap();
     let law = RealisableSurface::new(
         &model,
-        registry::hamiltonian_config(&sc),
+        sc.experiment.controller.clone(),
         surface,
         1.0,
         radius * (k.theta1_desired.offset + psi),
@@ -148,8 +147,8 @@ fn the_general_law_on_the_centred_circle_behaves_like_the_fast_law() {
 
 /// The scenario error of building `text`'s law, with its key.
 fn refusal(text: &str) -> (String, String) {
-    let sc = Scenario::parse(text, Some("refused.toml".into())).unwrap();
-    match Simulator::new(&sc) {
+    let built = Scenario::parse(text, Some("refused.toml".into())).map_err(Error::Scenario).and_then(|sc| Simulator::new(&sc));
+    match built {
         Err(Error::Scenario(e)) => (e.key.clone().unwrap_or_default(), e.to_string()),
         Err(e) => panic!("not a scenario error (exit 2): {e}"),
         Ok(_) => panic!("accepted"),
@@ -188,8 +187,8 @@ fn frozen_eigenvalues(text: &str, t_lin: f64) -> Vec<(f64, f64)> {
     let model = sim.model().clone();
     let d = model.dof();
     let mut law = sim.controller().as_any().downcast_ref::<RealisableSurface>().unwrap().clone();
-    law.config.velocity_filter_hz = 0.0;
-    let set_force = law.config.lambda_desired[0];
+    law.settings.velocity_filter_hz = 0.0;
+    let set_force = law.settings.normal_force_desired_off_centre();
     let mut x0 = sim.state().to_vec();
     x0.push(law.force_integral);
     let t = sim.t();

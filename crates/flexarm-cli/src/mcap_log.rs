@@ -359,7 +359,7 @@ impl<W: Write + Seek> LogWriter<W> {
             add(&mut writer, &mut channels, "foxglove.SceneUpdate", |_| scene_update_schema(), SCENE_TOPIC)?;
         let energy_channel = add(&mut writer, &mut channels, "flexarm.Energy", |_| energy_schema(), ENERGY_TOPIC)?;
         let surface = &scenario.file.surface;
-        let (contact_channel, surface_channel) = if surface.shape != "none" {
+        let (contact_channel, surface_channel) = if surface.shape != flexarm_core::scenario::ShapeKind::None {
             (
                 Some(add(&mut writer, &mut channels, "flexarm.Contact", |_| contact_schema(), CONTACT_TOPIC)?),
                 Some(add(

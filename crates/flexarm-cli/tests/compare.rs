@@ -208,6 +208,8 @@ fn wall_scenario(dir: &TempDir) -> std::path::PathBuf {
         )
         .replacen("theta = [1.5, 0.0]", "theta = [-1.26, 1.73]", 1)
         .replacen("kind = \"hamiltonian\"", "kind = \"hamiltonian\"\nforce_desired = 1.0", 1)
+        // On the wall the Hamiltonian law's lambda_desired is the normal force.
+        .replacen("lambda_form = \"joint\"", "lambda_form = \"cartesian\"", 1)
         .replacen(
             "theta1_desired = { offset = 0.0, rate = 0.5 }",
             "theta1_desired = { offset = 0.0, rate = 0.5 }\narc_length_desired = { offset = -0.25, rate = 0.1 }",

@@ -107,8 +107,10 @@ fn the_stiff_example_needs_the_implicit_integrator() {
 }
 
 /// `docs/scenario.md` stays true to the parser: its TOML examples, put together, are
-/// one valid scenario, and every field of the scenario tables in
-/// `crates/flexarm-core/src/scenario.rs` is documented there.
+/// one valid scenario, and every field of the scenario tables is documented there:
+/// the file's sections (`crates/flexarm-core/src/scenario/file.rs`), the
+/// `[controller]` table and every law's own table (the `...Settings` structs of
+/// `crates/flexarm-core/src/control/`).
 #[test]
 fn the_scenario_format_doc_matches_the_parser() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
@@ -125,12 +127,17 @@ fn the_scenario_format_doc_matches_the_parser() {
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
 
     // Fields `pub name: ...` of the structs deserialised from the file.
-    let source = std::fs::read_to_string(root.join("crates/flexarm-core/src/scenario.rs")).unwrap();
+    let mut sources = vec![std::fs::read_to_string(root.join("crates/flexarm-core/src/scenario/file.rs")).unwrap()];
+    for entry in std::fs::read_dir(root.join("crates/flexarm-core/src/control")).unwrap() {
+        sources.push(std::fs::read_to_string(entry.unwrap().path()).unwrap());
+    }
+    let source = sources.concat();
     let mut fields = Vec::new();
     for chunk in source.split("pub struct ").skip(1) {
         let (name, body) = chunk.split_once('{').unwrap();
         let name = name.trim();
-        if !(name.ends_with("Section") || name == "Ramp" || name == "ScenarioFile") {
+        let table = name.ends_with("Section") || name.ends_with("Settings") || name.ends_with("Ramp") || name == "ScenarioFile";
+        if !table {
             continue;
         }
         let body = body.split("\n}").next().unwrap();

@@ -29,6 +29,7 @@ pub mod integrate;
 pub mod linalg;
 pub mod metrics;
 pub mod model;
+pub mod names;
 pub mod reach;
 pub mod scenario;
 pub mod sim;

@@ -9,7 +9,6 @@
 //! first-touch time from the simulator's contact events.
 
 use crate::constraint::Surface;
-use crate::control::elbow_branch;
 use crate::reach::elbow_angle_on_circle;
 use crate::sim::Log;
 use crate::Scenario;
@@ -243,7 +242,7 @@ impl Task {
             let (a0, _) = scenario.initial_state();
             // The scenario has checked that the circle is reachable and not singular.
             let elbow =
-                elbow_branch(&f.controller.elbow, a0[1]) * elbow_angle_on_circle(l1, l2, f.surface.radius).unwrap_or(0.0);
+                f.controller.elbow.branch(a0[1]) * elbow_angle_on_circle(l1, l2, f.surface.radius).unwrap_or(0.0);
             Circle { radius: f.surface.radius, beta: (l2 * elbow.sin()).atan2(l1 + l2 * elbow.cos()) }
         });
         let (arc_offset, arc_rate) = scenario.arc_length_reference().unwrap_or((0.0, 0.0));

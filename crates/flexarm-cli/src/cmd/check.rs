@@ -26,6 +26,9 @@ use crate::output::{self, num, vector, Report};
 use flexarm_core::constraint::{Shape, Surface};
 use flexarm_core::model::Data;
 use flexarm_core::reach;
+use flexarm_core::control::ControllerKind;
+use flexarm_core::integrate::IntegratorKind;
+use flexarm_core::names::Named;
 use flexarm_core::{Model, Scenario};
 use serde::Serialize;
 use std::f64::consts::{PI, TAU};
@@ -358,8 +361,8 @@ fn surface_report(
 
     // The arc-length reference of a law on a surface other than the circle about
     // joint 1: warn where it leaves the reachable surface or crosses the arm-singular set.
-    let kind = scenario.file.controller.kind.as_str();
-    if centred.is_none() && !matches!(kind, "none" | "external") {
+    let kind = scenario.experiment.controller.kind;
+    if centred.is_none() && !matches!(kind, ControllerKind::None | ControllerKind::External) {
         if let Some((offset, rate)) = scenario.arc_length_reference() {
             let end = offset + rate * scenario.file.sim.duration;
             let (s0, s1) = (offset.min(end), offset.max(end));
@@ -453,7 +456,7 @@ fn surface_report(
         center_m: center,
         point_m: point,
         normal,
-        side: sf.side.clone(),
+        side: sf.side.name().to_string(),
         reach_min_m: lo_reach,
         reach_max_m: hi_reach,
         surface_distances_m: [Some(near), far.is_finite().then_some(far)],
@@ -583,7 +586,7 @@ fn analyse(scenario: &Scenario, model: &Model) -> Result<CheckReport, CliError> 
         .chain(summary.link1_beam.iter().flat_map(|b| &b.natural_frequencies_rad_s))
         .copied()
         .fold(0.0, f64::max);
-    let fixed = matches!(sim.integrator.as_str(), "rk4" | "symplectic");
+    let fixed = !sim.integrator.is_adaptive();
     let dt_omega = sim.dt() * omega_max;
     if fixed && dt_omega > MAX_DT_OMEGA {
         warnings.push(
@@ -597,7 +600,7 @@ fn analyse(scenario: &Scenario, model: &Model) -> Result<CheckReport, CliError> 
                         sim.dt(),
                         num(omega_max, 6),
                         num(dt_omega, 3),
-                        if sim.integrator == "rk4" {
+                        if sim.integrator == IntegratorKind::Rk4 {
                             "past RK4's stability limit of 2.83 or close to it"
                         } else {
                             "so the symplectic integrator, though stable, gets the mode's phase badly wrong"
@@ -613,11 +616,11 @@ fn analyse(scenario: &Scenario, model: &Model) -> Result<CheckReport, CliError> 
     // kind and the rate).
     let k = &scenario.file.controller;
     let controller = ControllerReport {
-        kind: k.kind.clone(),
+        kind: k.kind.to_string(),
         rate_hz: k.rate_hz,
-        torques: match k.kind.as_str() {
-            "none" => "zero",
-            "external" => "external",
+        torques: match k.kind {
+            ControllerKind::None => "zero",
+            ControllerKind::External => "external",
             _ => "law",
         },
     };
@@ -639,7 +642,7 @@ fn analyse(scenario: &Scenario, model: &Model) -> Result<CheckReport, CliError> 
         },
         controller,
         step: StepReport {
-            integrator: sim.integrator.clone(),
+            integrator: sim.integrator.to_string(),
             fixed_step: fixed,
             dt_s: sim.dt(),
             max_step_s: Some(scenario.max_step()).filter(|m| m.is_finite()),

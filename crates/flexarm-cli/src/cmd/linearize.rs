@@ -96,7 +96,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     }
     let map = analysis::sampled_map(&sim)
         .map_err(|e| CliError::Simulation(format!("{}: {e}", args.scenario.display())))?;
-    let controller = scenario.file.controller.kind.as_str();
+    let controller = scenario.experiment.controller.kind.name();
     if args.json {
         return print_json(&scenario.file.name, controller, &map);
     }

@@ -24,6 +24,8 @@ use crate::output::{self, num, Report};
 use flexarm_core::control::external::TorqueSchedule;
 use flexarm_core::control::registry;
 use flexarm_core::sim::{Log, Phase, Simulator};
+use flexarm_core::control::ControllerKind;
+use flexarm_core::scenario::{ContactModel, ShapeKind};
 use flexarm_core::Scenario;
 use serde::Serialize;
 use std::collections::{BTreeMap, VecDeque};
@@ -274,14 +276,14 @@ impl Balance {
 fn conserves_energy(scenario: &Scenario) -> bool {
     let f = &scenario.file;
     let (mu_s, mu_k) = f.contact.friction();
-    let surface = f.surface.shape == "none"
+    let surface = f.surface.shape == ShapeKind::None
         || (mu_s == 0.0
             && mu_k == 0.0
-            && match f.contact.model.as_str() {
-                "compliant" => f.contact.damping == 0.0,
-                _ => f.contact.restitution == 1.0,
+            && match f.contact.model {
+                ContactModel::Compliant => f.contact.damping == 0.0,
+                ContactModel::Rigid => f.contact.restitution == 1.0,
             });
-    f.controller.kind == "none"
+    f.controller.kind == ControllerKind::None
         && f.arm.link2.damping_ratio == 0.0
         && f.arm.link1.damping_ratio.unwrap_or(0.0) == 0.0
         && f.arm.joint_damping == [0.0; 2]
@@ -618,8 +620,8 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     // The loop: one control period per step, its new log rows written at once and
     // taken into the summary's figures, then dropped from the simulator's log.
     let mut figures = Figures::new(
-        matches!(scenario.file.controller.kind.as_str(), "hamiltonian" | "hamiltonian-literal"),
-        scenario.file.surface.shape != "none",
+        scenario.experiment.controller.kind.is_hamiltonian(),
+        scenario.experiment.surface.is_some(),
     );
     // The rows go to the writer thread (crate::log_thread): the loop only takes
     // them into the summary's figures and hands them over.
@@ -757,7 +759,7 @@ fn live<W: Write + Seek>(_: &Args, _: &Scenario, _: &mut LogWriter<W>) -> Result
 /// The simulator of `args`: an external scenario plays its torque file; any other
 /// refuses one.
 fn simulator(args: &Args, scenario: &Scenario) -> Result<Simulator, CliError> {
-    let external = scenario.file.controller.kind == "external";
+    let external = scenario.experiment.controller.kind == ControllerKind::External;
     match (&args.torques, external) {
         (None, false) => Ok(Simulator::new(scenario)?),
         (None, true) => Err(CliError::Input(format!(
@@ -1013,7 +1015,7 @@ fn summarise(
         log: target.path.display().to_string(),
         log_bytes: std::fs::metadata(&target.path).map(|m| m.len()).unwrap_or(0),
         messages,
-        integrator: scenario.file.sim.integrator.clone(),
+        integrator: scenario.experiment.integrator.to_string(),
         t_end_s: stats.t,
         duration_s: sim.duration(),
         steps: stats.integrator.steps,

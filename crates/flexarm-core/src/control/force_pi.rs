@@ -10,23 +10,45 @@
 
 use super::task::{integrate_force, j_solve, jt_times, rigid_gravity, rigid_joint_terms, Latch, Task};
 use super::{ControlPhase, Controller, Report, Sensors};
-use crate::error::Error;
+use crate::error::{Error, ScenarioError};
 use crate::model::Model;
+use crate::scenario::{Settings, Validator};
+use serde::{Deserialize, Serialize};
 
-/// Gains of the explicit force law (`[controller.force_pi]`).
-#[derive(Clone, Debug, PartialEq)]
-pub struct ForcePiGains {
-    /// Proportional gain on the force error, N/N.
+/// The explicit force law's settings, the `[controller.force_pi]` table: PI plus
+/// feed-forward on the normal force, with a tangential PD.
+#[derive(Clone, Debug, Deserialize, PartialEq, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ForcePiSettings {
+    /// Proportional gain on the normal-force error, N/N.
     pub force_gain: f64,
-    /// Integral gain on the force error, 1/s.
+    /// Integral gain on the normal-force error, 1/s.
     pub force_integral_gain: f64,
-    /// Normal damping, N s/m.
+    /// Damping along the normal in contact, N s/m.
     pub normal_damping: f64,
-    /// Tangential stiffness on the joint image `J_R^-1 t e_t` of the arc error,
-    /// N m/rad.
+    /// Tangential stiffness, as a joint-1 stiffness on the arc error over the
+    /// radius (the joint image `J_R^-1 t e_t` of the arc error), N m/rad.
     pub tangential_stiffness: f64,
-    /// Tangential damping on its rate, N m s/rad.
+    /// Tangential damping, as a joint-1 damping on its rate, N m s/rad.
     pub tangential_damping: f64,
+}
+
+impl Default for ForcePiSettings {
+    fn default() -> Self {
+        Self { force_gain: 0.0, force_integral_gain: 2.0, normal_damping: 0.5, tangential_stiffness: 11.5, tangential_damping: 11.5 }
+    }
+}
+
+impl Settings for ForcePiSettings {
+    fn validate(&self, v: &Validator, _active: bool) -> Result<(), ScenarioError> {
+        v.non_negative_each(&[
+            ("force_gain", self.force_gain),
+            ("force_integral_gain", self.force_integral_gain),
+            ("normal_damping", self.normal_damping),
+            ("tangential_stiffness", self.tangential_stiffness),
+            ("tangential_damping", self.tangential_damping),
+        ])
+    }
 }
 
 /// The explicit force (PI) law.
@@ -34,8 +56,8 @@ pub struct ForcePiGains {
 pub struct ForcePi {
     /// The shared task.
     pub task: Task,
-    /// Gains.
-    pub gains: ForcePiGains,
+    /// Settings.
+    pub settings: ForcePiSettings,
     /// Phase (latched at first touch).
     pub latch: Latch,
     /// Integral of the force error `int (F* - F) dt`, N s; zero until the touch.
@@ -44,8 +66,8 @@ pub struct ForcePi {
 
 impl ForcePi {
     /// The law in the approach phase.
-    pub fn new(task: Task, gains: ForcePiGains) -> Self {
-        Self { task, gains, latch: Latch::default(), force_integral: 0.0 }
+    pub fn new(task: Task, settings: ForcePiSettings) -> Self {
+        Self { task, settings, latch: Latch::default(), force_integral: 0.0 }
     }
 }
 
@@ -71,9 +93,9 @@ impl Controller for ForcePi {
         if self.latch.phase == ControlPhase::Approach {
             return Ok(self.task.approach_torque(model, s.t, theta, w));
         }
-        let f_des = self.task.config.force_desired;
+        let f_des = self.task.settings.force_desired;
         integrate_force(&mut self.force_integral, true, f_des, s.normal_force, dt);
-        let g = &self.gains;
+        let g = &self.settings;
         let ts = self.task.state(model, s.t, theta, w);
         // Tangential PD in joint space: the joint image of the arc error.
         let Some(dq) = j_solve(&ts.jac, ts.t) else {
@@ -111,8 +133,9 @@ impl Controller for ForcePi {
         Report {
             theta_desired: self.task.theta_desired(model, t, self.latch.phase),
             lambda_desired: self.task.lambda_desired(model, a),
-            lambda_form: self.task.config.lambda_form,
+            lambda_form: self.task.settings.lambda_form,
             phase: self.latch.phase.into(),
+            force_desired: self.task.settings.force_desired,
         }
     }
 }

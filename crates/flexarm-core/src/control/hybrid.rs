@@ -14,27 +14,59 @@
 
 use super::task::{j_solve, jt_times, mjj_times, rigid_joint_terms, rigid_tip_bias, Latch, Task};
 use super::{ControlPhase, Controller, Report, Sensors};
-use crate::error::Error;
+use crate::error::{Error, ScenarioError};
 use crate::model::Model;
+use crate::scenario::{Settings, Validator};
+use serde::{Deserialize, Serialize};
 
-/// Gains of the hybrid law (`[controller.hybrid]`).
-#[derive(Clone, Debug, PartialEq)]
-pub struct HybridGains {
-    /// Tangential position gain, 1/s^2.
+/// The hybrid law's settings, the `[controller.hybrid]` table (docs/controller.md,
+/// "Baseline force controllers").
+#[derive(Clone, Debug, Deserialize, PartialEq, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct HybridSettings {
+    /// Tangential position gain (operational-space acceleration per metre), 1/s^2.
     pub position_gain: f64,
     /// Tangential velocity gain, 1/s.
     pub velocity_gain: f64,
-    /// Proportional gain on the force error, N/N.
+    /// Proportional gain on the normal-force error, N/N.
     pub force_gain: f64,
-    /// Integral gain on the force error, 1/s.
+    /// Integral gain on the normal-force error, 1/s.
     pub force_integral_gain: f64,
-    /// Normal damping in contact, N s/m.
+    /// Damping along the normal in contact (active damping of the force
+    /// direction), N s/m.
     pub normal_damping: f64,
-    /// Tip-deflection-rate feedback on joint 2, N s.
+    /// Gain on the tip-deflection rate fed back through joint 2, N s (0: off).
     pub modal_damping_gain: f64,
-    /// Time over which the force reference rises from 0 to the set force after
-    /// the first touch, s (0: a step).
+    /// Rise time of the force reference after the first touch, s (0: a step).
     pub force_ramp_time: f64,
+}
+
+impl Default for HybridSettings {
+    fn default() -> Self {
+        Self {
+            position_gain: 5.0,
+            velocity_gain: 5.0,
+            force_gain: 0.0,
+            force_integral_gain: 2.0,
+            normal_damping: 0.5,
+            modal_damping_gain: 0.0,
+            force_ramp_time: 0.5,
+        }
+    }
+}
+
+impl Settings for HybridSettings {
+    fn validate(&self, v: &Validator, _active: bool) -> Result<(), ScenarioError> {
+        v.non_negative_each(&[
+            ("position_gain", self.position_gain),
+            ("velocity_gain", self.velocity_gain),
+            ("force_gain", self.force_gain),
+            ("force_integral_gain", self.force_integral_gain),
+            ("normal_damping", self.normal_damping),
+            ("modal_damping_gain", self.modal_damping_gain),
+            ("force_ramp_time", self.force_ramp_time),
+        ])
+    }
 }
 
 /// The hybrid position/force law.
@@ -42,8 +74,8 @@ pub struct HybridGains {
 pub struct Hybrid {
     /// The shared task.
     pub task: Task,
-    /// Gains.
-    pub gains: HybridGains,
+    /// Settings.
+    pub settings: HybridSettings,
     /// Phase (latched at first touch) and the first touch.
     pub latch: Latch,
     /// Integral of the force error `int (F* - F) dt`, N s; runs only in contact.
@@ -54,8 +86,22 @@ pub struct Hybrid {
 
 impl Hybrid {
     /// The law in the approach phase.
-    pub fn new(task: Task, gains: HybridGains) -> Self {
-        Self { task, gains, latch: Latch::default(), force_integral: 0.0, force_selected: false }
+    pub fn new(task: Task, settings: HybridSettings) -> Self {
+        Self { task, settings, latch: Latch::default(), force_integral: 0.0, force_selected: false }
+    }
+}
+
+impl Hybrid {
+    /// The force reference at time `t`, N: from the first touch on, the set force
+    /// `force_desired` reached along a ramp of `force_ramp_time` (a step for 0);
+    /// before the touch, the set force it is asked for.
+    pub fn force_reference(&self, t: f64) -> f64 {
+        let f_set = self.task.settings.force_desired;
+        let ramp = self.settings.force_ramp_time;
+        match self.latch.first_touch {
+            Some(tc) if ramp > 0.0 => f_set * ((t - tc) / ramp).min(1.0),
+            _ => f_set,
+        }
     }
 }
 
@@ -84,10 +130,8 @@ impl Controller for Hybrid {
         // Selection: force along n while touching; position after a release.
         self.force_selected = s.in_contact;
         // The force reference: a ramp from the first touch to the set force.
-        let f_set = self.task.config.force_desired;
-        let since = s.t - self.latch.first_touch.unwrap_or(s.t);
-        let g = &self.gains;
-        let f_des = if g.force_ramp_time > 0.0 { f_set * (since / g.force_ramp_time).min(1.0) } else { f_set };
+        let f_des = self.force_reference(s.t);
+        let g = &self.settings;
         super::task::integrate_force(&mut self.force_integral, self.force_selected, f_des, s.normal_force, dt);
         let ts = self.task.state(model, s.t, theta, w);
         let (mjj, nj) = rigid_joint_terms(model, theta, w);
@@ -107,9 +151,9 @@ impl Controller for Hybrid {
             // approach's gains. The normal error's second derivative is n . r_ddot
             // + s (t . r_dot)^2 / |r - c| on a circle: moving along it needs the
             // centripetal part (none on a line).
-            let c = &self.task.config;
+            let c = &self.task.settings;
             let centripetal = self.task.normal_curvature_term(&ts);
-            (-c.approach_ki[1] * e_n - c.approach_kp[1] * e_n_dot - centripetal - bias_n, 0.0)
+            (-c.ki[1] * e_n - c.kp[1] * e_n_dot - centripetal - bias_n, 0.0)
         };
         let acc = [ts.t[0] * a_t + ts.n[0] * a_n, ts.t[1] * a_t + ts.n[1] * a_n];
         // M_R J_R^-1 acc = J_R^T Lambda_R acc (Khatib), the force through J_R^T.
@@ -133,8 +177,9 @@ impl Controller for Hybrid {
         Report {
             theta_desired: self.task.theta_desired(model, t, self.latch.phase),
             lambda_desired: self.task.lambda_desired(model, a),
-            lambda_form: self.task.config.lambda_form,
+            lambda_form: self.task.settings.lambda_form,
             phase: self.latch.phase.into(),
+            force_desired: self.force_reference(t),
         }
     }
 }

@@ -12,20 +12,41 @@
 
 use super::task::{j_solve, jt_times, mjj_times, rigid_joint_terms, rigid_tip_bias, Latch, Task};
 use super::{ControlPhase, Controller, Report, Sensors};
-use crate::error::Error;
+use crate::error::{Error, ScenarioError};
 use crate::model::Model;
+use crate::scenario::{Settings, Validator};
+use serde::{Deserialize, Serialize};
 
-/// Gains of the impedance law (`[controller.impedance]`).
-#[derive(Clone, Debug, PartialEq)]
-pub struct ImpedanceGains {
-    /// Tangential stiffness, N/m.
+/// The impedance law's settings, the `[controller.impedance]` table: Hogan's
+/// impedance control, stiffness form.
+#[derive(Clone, Debug, Deserialize, PartialEq, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ImpedanceSettings {
+    /// Tangential stiffness of the Cartesian spring, N/m.
     pub tangential_stiffness: f64,
-    /// Normal stiffness, N/m (> 0).
+    /// Normal stiffness of the Cartesian spring, N/m (> 0).
     pub normal_stiffness: f64,
-    /// Damping rate, 1/s (damper `d Lambda_R`).
+    /// Damping rate: the damper is this times the rigid arm's Cartesian inertia
+    /// (`d Lambda_R`), 1/s.
     pub damping: f64,
-    /// Deepen the set point by the beam's normal compliance times `F*`.
+    /// Place the set point deeper by the beam's static compliance along the
+    /// normal times the set force, so that the spring in series with the beam
+    /// presses with `force_desired`.
     pub compensate_beam: bool,
+}
+
+impl Default for ImpedanceSettings {
+    fn default() -> Self {
+        Self { tangential_stiffness: 45.0, normal_stiffness: 20.0, damping: 5.0, compensate_beam: true }
+    }
+}
+
+impl Settings for ImpedanceSettings {
+    fn validate(&self, v: &Validator, _active: bool) -> Result<(), ScenarioError> {
+        v.non_negative_each(&[("tangential_stiffness", self.tangential_stiffness), ("damping", self.damping)])?;
+        // The set point lies force_desired / normal_stiffness behind the surface.
+        v.positive("normal_stiffness", self.normal_stiffness)
+    }
 }
 
 /// The impedance law.
@@ -33,24 +54,24 @@ pub struct ImpedanceGains {
 pub struct Impedance {
     /// The shared task.
     pub task: Task,
-    /// Gains.
-    pub gains: ImpedanceGains,
+    /// Settings.
+    pub settings: ImpedanceSettings,
     /// Phase (latched at first touch).
     pub latch: Latch,
 }
 
 impl Impedance {
     /// The law in the approach phase.
-    pub fn new(task: Task, gains: ImpedanceGains) -> Self {
-        Self { task, gains, latch: Latch::default() }
+    pub fn new(task: Task, settings: ImpedanceSettings) -> Self {
+        Self { task, settings, latch: Latch::default() }
     }
 
     /// Depth of the set point past the surface at joint angles `theta`, m:
     /// `F* / K_n + c_n F*` (the second term with `compensate_beam`).
     pub fn set_point_depth(&self, model: &Model, theta: [f64; 2]) -> f64 {
-        let f = self.task.config.force_desired;
-        let beam = if self.gains.compensate_beam { self.task.normal_compliance(model, theta) * f } else { 0.0 };
-        f / self.gains.normal_stiffness + beam
+        let f = self.task.settings.force_desired;
+        let beam = if self.settings.compensate_beam { self.task.normal_compliance(model, theta) * f } else { 0.0 };
+        f / self.settings.normal_stiffness + beam
     }
 }
 
@@ -66,7 +87,7 @@ impl Controller for Impedance {
         if self.latch.phase == ControlPhase::Approach {
             return Ok(self.task.approach_torque(model, s.t, theta, w));
         }
-        let g = &self.gains;
+        let g = &self.settings;
         let ts = self.task.state(model, s.t, theta, w);
         let (e_n, _) = self.task.normal_error(&ts, self.set_point_depth(model, theta));
         // The spring on the rigid tip, in the surface frame.
@@ -79,9 +100,9 @@ impl Controller for Impedance {
         // elsewhere with J_R^-1 t s*_dot (its speed along the surface).
         let (mjj, nj) = rigid_joint_terms(model, theta, w);
         let w_set = if self.task.constraint.is_some() {
-            [self.task.config.theta1_rate, 0.0]
+            [self.task.settings.theta1_desired.rate, 0.0]
         } else {
-            let v = self.task.config.arc_rate;
+            let v = self.task.settings.arc_length_desired.rate;
             j_solve(&ts.jac, [ts.t[0] * v, ts.t[1] * v]).unwrap_or([0.0; 2])
         };
         let mut u = [-g.damping * (w[0] - w_set[0]), -g.damping * (w[1] - w_set[1])];
@@ -121,8 +142,9 @@ impl Controller for Impedance {
         Report {
             theta_desired,
             lambda_desired: self.task.lambda_desired(model, a),
-            lambda_form: self.task.config.lambda_form,
+            lambda_form: self.task.settings.lambda_form,
             phase: self.latch.phase.into(),
+            force_desired: self.task.settings.force_desired,
         }
     }
 }

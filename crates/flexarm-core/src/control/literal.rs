@@ -36,13 +36,13 @@
 //! `approach_margin` past the surface, like [`crate::control::Realisable`]).
 //!
 //! The law is kept to show that it does not stabilise the physical plant: see
-//! [`analysis`] and tests/literal.rs.
+//! [`crate::analysis`] and tests/literal.rs.
 
 // `!(x < limit)` is meant: NaN must fail the check. Index loops mirror the maths.
 #![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
 
 use crate::constraint::{bracket, BracketWork, Brackets, JointConstraint};
-use super::{mu_from_form, ControlPhase, Controller, ControllerConfig, Report, Sensors};
+use super::{hamiltonian_report, ControlPhase, Controller, ControllerSettings, Report, Sensors};
 use crate::error::Error;
 use crate::linalg::{dot, mat_vec};
 use crate::model::{Data, Model};
@@ -312,8 +312,8 @@ pub struct ContactTerms {
 /// The literal controller.
 #[derive(Clone, Debug)]
 pub struct Literal {
-    /// Settings.
-    pub config: ControllerConfig,
+    /// The `[controller]` settings.
+    pub settings: ControllerSettings,
     /// The joint constraint.
     pub constraint: JointConstraint,
     /// Phase (latched at first touch).
@@ -335,15 +335,15 @@ pub struct Literal {
 
 impl Literal {
     /// A controller in the approach phase, with the default reading.
-    pub fn new(model: &Model, config: ControllerConfig, constraint: JointConstraint) -> Self {
-        Self::with_options(model, config, constraint, LiteralOptions::default())
+    pub fn new(model: &Model, settings: ControllerSettings, constraint: JointConstraint) -> Self {
+        Self::with_options(model, settings, constraint, LiteralOptions::default())
     }
 
     /// A controller in the approach phase with the reading `options`.
-    pub fn with_options(model: &Model, config: ControllerConfig, constraint: JointConstraint, options: LiteralOptions) -> Self {
+    pub fn with_options(model: &Model, settings: ControllerSettings, constraint: JointConstraint, options: LiteralOptions) -> Self {
         let d = model.dof();
         Self {
-            config,
+            settings,
             constraint,
             phase: ControlPhase::Approach,
             options,
@@ -363,7 +363,7 @@ impl Literal {
     /// elbow on the surface for the measured deflection (`acos z(dE)`), in the
     /// approach on the circle `approach_margin` past it (clamped to reach).
     pub fn theta_desired(&self, model: &Model, t: f64, a: &[f64]) -> [f64; 2] {
-        crate::control::references(&self.config, &self.constraint, self.phase, model, t, a)
+        crate::control::references(&self.settings, &self.constraint, self.phase, model, t, a)
     }
 
     /// Latches the phase at first touch (resetting the integral errors), returns the
@@ -391,10 +391,10 @@ impl Literal {
     pub fn torque(&mut self, model: &Model, t: f64, a: &[f64], v: &[f64], _normal_force: f64) -> Result<[f64; 2], Error> {
         match self.phase {
             ControlPhase::Approach => {
-                let c = &self.config;
+                let c = &self.settings;
                 let [th1d, th2d] = self.theta_desired(model, t, a);
                 let (mjj, n) = model.joint_terms(a, v)?;
-                let u1 = -c.kp[0] * (v[0] - c.theta1_rate) - c.ki[0] * (a[0] - th1d);
+                let u1 = -c.kp[0] * (v[0] - c.theta1_desired.rate) - c.ki[0] * (a[0] - th1d);
                 let u2 = -c.kp[1] * v[1] - c.ki[1] * (a[1] - th2d);
                 Ok([mjj[0] * u1 + mjj[1] * u2 + n[0], mjj[1] * u1 + mjj[2] * u2 + n[1]])
             }
@@ -477,27 +477,26 @@ impl Literal {
     /// `e`: the terms and the total multipliers `m` of `H_T = H + m.C`.
     fn multipliers(&mut self, model: &Model, t: f64, a: &[f64], p: &[f64], e: &[f64; 4]) -> Result<(ContactTerms, [f64; 4]), Error> {
         let d = model.dof();
-        let c = &self.config;
+        let c = &self.settings;
         self.funcs.evaluate(model, &mut self.data, &self.constraint, a, p)?;
         let f = &self.funcs;
         let q = match self.options.solve {
             MultiplierSolve::Joint => f.joint_multipliers()?,
             MultiplierSolve::Block => f.block_multipliers()?,
         };
-        // lambda* in joint form.
+        // lambda* in joint form: the set force (or the lambda_desired override) as
+        // the multiplier of Phi1.
         let surface = self.constraint.surface;
-        let lambda_desired = [
-            surface.joint_multiplier(model, a, mu_from_form(c.lambda_form, &surface, model, a, c.lambda_desired[0])),
-            c.lambda_desired[1],
-        ];
+        let mu_desired = c.normal_force_desired(|| surface.gap_elbow_derivative(model, a));
+        let lambda_desired = [surface.joint_multiplier(model, a, mu_desired), c.lambda_desired.as_ref().map_or(0.0, |l| l[1])];
         let lambda = [q[0], q[1]];
         let u = [lambda[0] - lambda_desired[0], lambda[1] - lambda_desired[1]];
         let e_force = [lambda_desired[0] - lambda[0], lambda_desired[1] - lambda[1]];
         // References.
         let elbow = f.brackets.elbow.ok_or_else(|| Error::InvalidArgument("no elbow on the surface".into()))?;
         let v = &f.brackets.h_p;
-        let th_d = [c.theta1_offset + c.theta1_rate * t, elbow.theta2];
-        let th_dot_d = [c.theta1_rate, elbow.d1 * model.beam.tip_deflection(&v[2..])];
+        let th_d = [c.theta1_desired.offset + c.theta1_desired.rate * t, elbow.theta2];
+        let th_dot_d = [c.theta1_desired.rate, elbow.d1 * model.beam.tip_deflection(&v[2..])];
         model.mass_matrix_into(a, &mut self.m);
         let p_d = match self.options.momentum_reference {
             MomentumReference::JointMotion => {
@@ -579,7 +578,28 @@ impl Controller for Literal {
         self.torque(model, s.t, s.a, s.a_dot, s.normal_force)
     }
 
+    /// The four integral errors of eq. 43.
+    fn contact_states(&self) -> usize {
+        4
+    }
+
+    fn set_contact_states(&mut self, w: &[f64]) -> Result<(), Error> {
+        super::check_internal_state(self.name(), w, 4)?;
+        self.integral.copy_from_slice(w);
+        Ok(())
+    }
+
+    /// Their rates `[theta - theta*, p - p*]` of the contact law.
+    fn contact_state_rates(&mut self, model: &Model, s: &Sensors, rates: &mut [f64]) -> Result<(), Error> {
+        super::check_internal_state(self.name(), rates, 4)?;
+        let terms = self.contact_terms(model, s.t, s.a, s.a_dot)?;
+        rates.copy_from_slice(&terms.integral_rate);
+        Ok(())
+    }
+
     fn report(&self, model: &Model, t: f64, a: &[f64]) -> Report {
-        self.config.report(self.theta_desired(model, t, a), self.phase)
+        let surface = self.constraint.surface;
+        let force = self.settings.normal_force_desired(|| surface.gap_elbow_derivative(model, a));
+        hamiltonian_report(&self.settings, &surface.into(), model, a, self.theta_desired(model, t, a), self.phase, force)
     }
 }

@@ -53,6 +53,7 @@ pub mod realisable_surface;
 pub mod registry;
 pub mod residual;
 pub mod servo;
+pub mod settings;
 pub mod state_space;
 pub mod task;
 pub mod zero;
@@ -60,6 +61,7 @@ pub mod zero;
 use crate::constraint::{CentredCircle, JointConstraint, Surface};
 use crate::error::Error;
 use crate::model::Model;
+use crate::names::named_enum;
 use std::any::Any;
 use std::fmt::Debug;
 
@@ -73,6 +75,7 @@ pub use realisable::Realisable;
 pub use realisable_surface::RealisableSurface;
 pub use residual::Residual;
 pub use servo::Servo;
+pub use settings::{ArcRamp, ControllerKind, ControllerSettings, ElbowSetting, Ramp};
 pub use state_space::StateSpace;
 pub use zero::ZeroTorque;
 
@@ -164,11 +167,22 @@ pub struct Report {
     pub lambda_form: LambdaForm,
     /// The law's phase.
     pub phase: Phase,
+    /// The normal force the law is asked to press with at this instant, N: its
+    /// set point (a ramped one as ramped); NaN for a law with none (zero torque,
+    /// external torques, a servo, a state-space law, a user's law by default).
+    /// The metrics judge the normal force against it.
+    pub force_desired: f64,
 }
 
 impl Default for Report {
     fn default() -> Self {
-        Self { theta_desired: [0.0; 2], lambda_desired: [0.0; 2], lambda_form: LambdaForm::Joint, phase: Phase::Free }
+        Self {
+            theta_desired: [0.0; 2],
+            lambda_desired: [0.0; 2],
+            lambda_form: LambdaForm::Joint,
+            phase: Phase::Free,
+            force_desired: f64::NAN,
+        }
     }
 }
 
@@ -244,6 +258,32 @@ pub trait Controller: ControllerClone + Debug + Send + Sync + 'static {
             Err(Error::InvalidArgument(format!("the {} law lists no internal state, got {} values", self.name(), x.len())))
         }
     }
+
+    /// How many states the law's continuous-time form integrates in contact (its
+    /// integrators, whose rates [`Controller::contact_state_rates`] gives), for
+    /// the continuous-time loop on the contact manifold
+    /// ([`crate::analysis::ContactLoop`]). 0 by default.
+    fn contact_states(&self) -> usize {
+        0
+    }
+
+    /// Sets those states (length [`Controller::contact_states`]).
+    fn set_contact_states(&mut self, w: &[f64]) -> Result<(), Error> {
+        check_internal_state(self.name(), w, self.contact_states())
+    }
+
+    /// Their rates in contact at the sample `s` (whose `normal_force` is the
+    /// plant's), into `rates` (length [`Controller::contact_states`]).
+    fn contact_state_rates(&mut self, _model: &Model, _s: &Sensors, rates: &mut [f64]) -> Result<(), Error> {
+        check_internal_state(self.name(), rates, 0)
+    }
+
+    /// For a law whose torques are another law's plus the caller's (a residual,
+    /// [`Residual`]): the other law's torques at the last sample, N m. `None` for
+    /// every other law.
+    fn base_torque(&self) -> Option<[f64; 2]> {
+        None
+    }
 }
 
 /// Checks that `x` has the `n` values a law's internal state has.
@@ -261,7 +301,9 @@ pub(crate) fn check_internal_state(name: &str, x: &[f64], n: usize) -> Result<()
 pub trait ControllerClone {
     /// A boxed copy of the law, its state included.
     fn clone_box(&self) -> Box<dyn Controller>;
-    /// The law as `Any`, to reach its own type (`downcast_ref::<Realisable>()`).
+    /// The law as `Any`, to reach its own type (`downcast_ref::<Realisable>()`):
+    /// for a caller that built the law itself; the simulator and the analysis use
+    /// the [`Controller`] interface only.
     fn as_any(&self) -> &dyn Any;
     /// The law as mutable `Any`.
     fn as_any_mut(&mut self) -> &mut dyn Any;
@@ -285,46 +327,35 @@ impl Clone for Box<dyn Controller> {
     }
 }
 
-/// What `lambda_desired` (and the logged `lambda`) means.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum LambdaForm {
-    /// The multiplier of `Phi1 = theta2 - acos z` (N m), the paper's.
-    Joint,
-    /// The multiplier of `X^2 + Y^2 - R^2` (N/m): normal force `2 R lambda1`.
-    Cartesian,
+named_enum! {
+    /// What `lambda_desired` (and the logged `lambda`) means (`controller.lambda_form`).
+    pub enum LambdaForm {
+        /// The multiplier of `Phi1 = theta2 - acos z` (N m), the paper's.
+        Joint = "joint",
+        /// The multiplier of the gap (N): the normal force.
+        Cartesian = "cartesian",
+    }
 }
 
-/// The settings of the Hamiltonian laws (scenario `[controller]`).
-#[derive(Clone, Debug, PartialEq)]
-pub struct ControllerConfig {
-    /// Gains k_i (paper): joints 1 and 2, then the two momenta.
-    pub ki: [f64; 4],
-    /// Gains k_p (paper).
-    pub kp: [f64; 4],
-    /// Desired multipliers `[lambda1*, lambda2*]` in `lambda_form`.
-    pub lambda_desired: [f64; 2],
-    /// Meaning of the multipliers.
-    pub lambda_form: LambdaForm,
-    /// `theta1*(t) = offset + rate t`: offset, rad.
-    pub theta1_offset: f64,
-    /// Rate, rad/s.
-    pub theta1_rate: f64,
-    /// Approach aim past the surface, m.
-    pub approach_margin: f64,
-    /// Gain of the force-error integral, 1/s.
-    pub force_integral_gain: f64,
-    /// Damping on joint 2 in contact, N m s/rad.
-    pub joint2_damping: f64,
-    /// Cut-off of the first-order low-pass filter on the joint rates used by the
-    /// damping terms, Hz (0: no filter).
-    pub velocity_filter_hz: f64,
-}
-
-impl ControllerConfig {
-    /// The log's report of a Hamiltonian law: its references, its set point in its
-    /// form, and its phase.
-    pub fn report(&self, theta_desired: [f64; 2], phase: ControlPhase) -> Report {
-        Report { theta_desired, lambda_desired: self.lambda_desired, lambda_form: self.lambda_form, phase: phase.into() }
+/// The log's report of a Hamiltonian law at `a` on `surface` (the laws' own):
+/// its references, its desired multipliers in its form
+/// ([`ControllerSettings::multipliers_desired`]), its phase and its set normal
+/// force (N).
+pub fn hamiltonian_report(
+    settings: &ControllerSettings,
+    surface: &Surface,
+    model: &Model,
+    a: &[f64],
+    theta_desired: [f64; 2],
+    phase: ControlPhase,
+    force_desired: f64,
+) -> Report {
+    Report {
+        theta_desired,
+        lambda_desired: settings.multipliers_desired(surface, model, a),
+        lambda_form: settings.lambda_form,
+        phase: phase.into(),
+        force_desired,
     }
 }
 
@@ -381,7 +412,7 @@ impl From<ControlPhase> for Phase {
 /// (`acos z(dE)`), in the approach on the circle `approach_margin` past it, clamped
 /// to the reachable range.
 pub fn references(
-    config: &ControllerConfig,
+    config: &ControllerSettings,
     constraint: &JointConstraint,
     phase: ControlPhase,
     model: &Model,
@@ -397,20 +428,5 @@ pub fn references(
     // Where the circle is out of reach for this deflection, the nearest reachable
     // elbow.
     let (th2, _) = constraint.elbow_angle_at_radius(model, radius, de);
-    [config.theta1_offset + config.theta1_rate * t, th2]
-}
-
-/// Elbow branch sign from the scenario's `elbow` and the initial theta2.
-pub fn elbow_branch(setting: &str, theta2: f64) -> f64 {
-    match setting {
-        "negative" => -1.0,
-        "positive" => 1.0,
-        _ => {
-            if theta2 < 0.0 {
-                -1.0
-            } else {
-                1.0
-            }
-        }
-    }
+    [config.theta1_desired.offset + config.theta1_desired.rate * t, th2]
 }

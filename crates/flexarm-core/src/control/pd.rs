@@ -13,18 +13,40 @@
 
 use super::task::{rigid_gravity, rigid_joint_terms, wrap, JointReference, Latch, Task};
 use super::{Controller, Report, Sensors};
-use crate::error::Error;
+use crate::error::{Error, ScenarioError};
 use crate::model::Model;
+use crate::scenario::{Settings, Validator};
+use serde::{Deserialize, Serialize};
 
-/// Gains of the joint PD (`[controller.pd]`).
-#[derive(Clone, Debug, PartialEq)]
-pub struct PdGains {
-    /// `[kp1, kp2]`, N m/rad.
-    pub stiffness: [f64; 2],
-    /// `[kd1, kd2]`, N m s/rad.
-    pub damping: [f64; 2],
-    /// Design the elbow reference to press with the set force.
+/// The joint PD's settings, the `[controller.pd]` table.
+#[derive(Clone, Debug, Deserialize, PartialEq, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PdSettings {
+    /// Joint stiffnesses `[kp1, kp2]`, N m/rad.
+    pub stiffness: Vec<f64>,
+    /// Joint dampings `[kd1, kd2]`, N m s/rad.
+    pub damping: Vec<f64>,
+    /// Place the elbow reference past the loaded elbow on the surface by
+    /// `force_desired` times the lever over kp2, so that the PD presses with the
+    /// set force at rest (false: aim `approach_margin` past the surface).
     pub press: bool,
+}
+
+impl Default for PdSettings {
+    fn default() -> Self {
+        Self { stiffness: vec![11.5, 1.0], damping: vec![11.5, 0.1], press: true }
+    }
+}
+
+impl Settings for PdSettings {
+    fn validate(&self, v: &Validator, active: bool) -> Result<(), ScenarioError> {
+        v.gains("stiffness", &self.stiffness, 2, "kp1, kp2")?;
+        v.gains("damping", &self.damping, 2, "kd1, kd2")?;
+        if active && self.press && self.stiffness[1] == 0.0 {
+            return Err(v.err("stiffness", "kp2 must be > 0 with controller.pd.press = true: the set force is kp2 times the elbow offset"));
+        }
+        Ok(())
+    }
 }
 
 /// The joint PD.
@@ -32,8 +54,8 @@ pub struct PdGains {
 pub struct Pd {
     /// The shared task (reference, surface).
     pub task: Task,
-    /// Gains.
-    pub gains: PdGains,
+    /// Settings.
+    pub settings: PdSettings,
     /// The elbow reference, rad.
     pub elbow_reference: f64,
     /// Phase for the log (latched at first touch).
@@ -42,21 +64,21 @@ pub struct Pd {
 
 impl Pd {
     /// The PD and its elbow reference.
-    pub fn new(model: &Model, task: Task, gains: PdGains) -> Self {
-        let elbow_reference = match task.loaded_elbow(model, task.config.force_desired) {
-            Some((th2, tau2)) if gains.press && gains.stiffness[1] > 0.0 => {
+    pub fn new(model: &Model, task: Task, settings: PdSettings) -> Self {
+        let elbow_reference = match task.loaded_elbow(model, task.settings.force_desired) {
+            Some((th2, tau2)) if settings.press && settings.stiffness[1] > 0.0 => {
                 // The joint-2 torque of the steady rotation along the reference (the
                 // centrifugal load of link 2 at theta1_dot = rate), which the PD does
                 // not compensate: 0.0066 N m, 1.5 % of the pressing torque, in the
                 // paper's case.
-                let rate = task.config.theta1_rate;
+                let rate = task.settings.theta1_desired.rate;
                 let steady =
                     rigid_joint_terms(model, [0.0, th2], [rate, 0.0]).1[1] - rigid_joint_terms(model, [0.0, th2], [0.0; 2]).1[1];
-                th2 + (tau2 + steady) / gains.stiffness[1]
+                th2 + (tau2 + steady) / settings.stiffness[1]
             }
             _ => task.elbow_approach,
         };
-        Self { task, gains, elbow_reference, latch: Latch::default() }
+        Self { task, settings, elbow_reference, latch: Latch::default() }
     }
 
     /// The joint reference at time `t` on a surface other than the circle about
@@ -69,12 +91,12 @@ impl Pd {
     /// surface.
     pub fn reference(&self, model: &Model, t: f64) -> JointReference {
         let task = &self.task;
-        let g = &self.gains;
+        let g = &self.settings;
         if !g.press {
-            return task.cartesian_reference(model, t, task.config.approach_margin);
+            return task.cartesian_reference(model, t, task.settings.approach_margin);
         }
         let moving = task.cartesian_reference(model, t, 0.0);
-        let (theta_c, tau_c) = task.loaded_configuration(model, t, task.config.force_desired);
+        let (theta_c, tau_c) = task.loaded_configuration(model, t, task.settings.force_desired);
         let steady = rigid_joint_terms(model, theta_c, moving.theta_dot).1;
         let rest = rigid_joint_terms(model, theta_c, [0.0; 2]).1;
         let mut theta = theta_c;
@@ -96,7 +118,7 @@ impl Controller for Pd {
         model.check_state(s.a, s.a_dot)?;
         self.latch.update(s.t, s.in_contact);
         let (theta, w) = (s.theta(), s.theta_dot());
-        let g = &self.gains;
+        let g = &self.settings;
         let grav = rigid_gravity(model, theta);
         if self.task.constraint.is_none() {
             let r = self.reference(model, s.t);
@@ -107,7 +129,7 @@ impl Controller for Pd {
             ]);
         }
         let th1d = self.task.theta1_desired(s.t);
-        let rate = self.task.config.theta1_rate;
+        let rate = self.task.settings.theta1_desired.rate;
         Ok([
             g.stiffness[0] * (th1d - theta[0]) - g.damping[0] * (w[0] - rate) + grav[0],
             g.stiffness[1] * (self.elbow_reference - theta[1]) - g.damping[1] * w[1] + grav[1],
@@ -121,8 +143,9 @@ impl Controller for Pd {
                 None => self.reference(model, t).theta,
             },
             lambda_desired: self.task.lambda_desired(model, a),
-            lambda_form: self.task.config.lambda_form,
+            lambda_form: self.task.settings.lambda_form,
             phase: self.latch.phase.into(),
+            force_desired: self.task.settings.force_desired,
         }
     }
 }

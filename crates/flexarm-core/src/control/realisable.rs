@@ -8,7 +8,7 @@
 //! presses with the feed-forward torque of lambda1*, a slow integral of the force
 //! error and damping (docs/controller.md).
 
-use super::{mu_from_form_with, references, ControlPhase, Controller, ControllerConfig, Report, Sensors};
+use super::{hamiltonian_report, references, ControlPhase, Controller, ControllerSettings, Report, Sensors};
 use crate::constraint::JointConstraint;
 use crate::error::Error;
 use crate::model::Model;
@@ -16,8 +16,9 @@ use crate::model::Model;
 /// The realisable Hamiltonian controller (`controller.kind = "hamiltonian"`).
 #[derive(Clone, Debug)]
 pub struct Realisable {
-    /// Settings.
-    pub config: ControllerConfig,
+    /// The `[controller]` settings: gains, references, the set point
+    /// (`force_desired`, or `lambda_desired` as an override).
+    pub settings: ControllerSettings,
     /// The joint constraint (surface and elbow branch).
     pub constraint: JointConstraint,
     /// Phase (latched at first touch).
@@ -33,9 +34,9 @@ pub struct Realisable {
 
 impl Realisable {
     /// A controller in the approach phase.
-    pub fn new(_model: &Model, config: ControllerConfig, constraint: JointConstraint) -> Self {
+    pub fn new(_model: &Model, settings: ControllerSettings, constraint: JointConstraint) -> Self {
         Self {
-            config,
+            settings,
             constraint,
             phase: ControlPhase::Approach,
             force_integral: 0.0,
@@ -50,7 +51,7 @@ impl Realisable {
     /// paper's `acos z(dE)`); in the approach, on the circle `approach_margin`
     /// past the surface. The radius is clamped to the reachable range.
     pub fn theta_desired(&self, model: &Model, t: f64, a: &[f64]) -> [f64; 2] {
-        references(&self.config, &self.constraint, self.phase, model, t, a)
+        references(&self.settings, &self.constraint, self.phase, model, t, a)
     }
 
     /// Advances the controller's own state to the sample `s` (phase latch, force
@@ -58,7 +59,7 @@ impl Realisable {
     pub fn sample(&mut self, model: &Model, s: &Sensors, dt: f64) -> Result<[f64; 2], Error> {
         // Joint-rate filter, exact discretisation of 1 / (1 + s / w_c) at the sample
         // period; started at the first sample's rates.
-        let fc = self.config.velocity_filter_hz;
+        let fc = self.settings.rate_filter_hz();
         if fc > 0.0 && self.filter_started {
             if self.filter_gain.0 != dt {
                 self.filter_gain = (dt, 1.0 - (-2.0 * std::f64::consts::PI * fc * dt).exp());
@@ -77,11 +78,11 @@ impl Realisable {
         let (s2, c2) = s.a[1].sin_cos();
         if self.phase == ControlPhase::Contact {
             // Force error in joint-torque units: the torque that would press with
-            // lambda* minus the one that presses with the measured force.
+            // the set force minus the one that presses with the measured force.
             let surface = self.constraint.surface;
             let mu_meas = s.normal_force;
             let g_theta2 = surface.gap_elbow_derivative_trig(model, s.a, s2, c2);
-            let mu_des = mu_from_form_with(self.config.lambda_form, g_theta2, self.config.lambda_desired[0]);
+            let mu_des = self.settings.normal_force_desired(|| g_theta2);
             // surface.pressing_torque(mu_des - mu_meas)
             let err = -g_theta2 * (mu_des - mu_meas);
             self.force_integral += dt * err;
@@ -98,14 +99,14 @@ impl Realisable {
 
     fn torque_trig(&mut self, model: &Model, t: f64, a: &[f64], v: &[f64], s2: f64, c2: f64) -> Result<[f64; 2], Error> {
         model.check_state(a, v)?;
-        let c = &self.config;
+        let c = &self.settings;
         let [th1d, th2d] = self.theta_desired(model, t, a);
         let (mjj, n) = model.joint_terms_trig(a, v, s2, c2);
         // The damping terms use the filtered joint rates (without a filter, the
         // measured ones).
-        let w = if c.velocity_filter_hz > 0.0 && self.filter_started { self.rate_filtered } else { [v[0], v[1]] };
+        let w = if c.rate_filter_hz() > 0.0 && self.filter_started { self.rate_filtered } else { [v[0], v[1]] };
         // theta1: e_ddot + kp e_dot + ki e = 0 about the ramp.
-        let u1 = -c.kp[0] * (w[0] - c.theta1_rate) - c.ki[0] * (a[0] - th1d);
+        let u1 = -c.kp[0] * (w[0] - c.theta1_desired.rate) - c.ki[0] * (a[0] - th1d);
         match self.phase {
             ControlPhase::Approach => {
                 let u2 = -c.kp[1] * w[1] - c.ki[1] * (a[1] - th2d);
@@ -114,7 +115,7 @@ impl Realisable {
             ControlPhase::Contact => {
                 let surface = self.constraint.surface;
                 let g_theta2 = surface.gap_elbow_derivative_trig(model, a, s2, c2);
-                let mu_des = mu_from_form_with(c.lambda_form, g_theta2, c.lambda_desired[0]);
+                let mu_des = c.normal_force_desired(|| g_theta2);
                 // surface.pressing_torque(mu_des)
                 let press = -g_theta2 * mu_des;
                 let tau2 = n[1] + press + c.force_integral_gain * self.force_integral - c.joint2_damping * w[1];
@@ -156,7 +157,30 @@ impl Controller for Realisable {
         self.torque(model, s.t, s.a, s.a_dot)
     }
 
+    /// The force integral (N m s).
+    fn contact_states(&self) -> usize {
+        1
+    }
+
+    fn set_contact_states(&mut self, w: &[f64]) -> Result<(), Error> {
+        super::check_internal_state(self.name(), w, 1)?;
+        self.force_integral = w[0];
+        Ok(())
+    }
+
+    /// The force error in joint-torque units, `-dg/dtheta2 (mu* - mu)`
+    /// (`surface.pressing_torque(mu* - mu)`), N m.
+    fn contact_state_rates(&mut self, model: &Model, s: &Sensors, rates: &mut [f64]) -> Result<(), Error> {
+        super::check_internal_state(self.name(), rates, 1)?;
+        let surface = self.constraint.surface;
+        let g_theta2 = surface.gap_elbow_derivative(model, s.a);
+        rates[0] = -g_theta2 * (self.settings.normal_force_desired(|| g_theta2) - s.normal_force);
+        Ok(())
+    }
+
     fn report(&self, model: &Model, t: f64, a: &[f64]) -> Report {
-        self.config.report(self.theta_desired(model, t, a), self.phase)
+        let surface = self.constraint.surface;
+        let force = self.settings.normal_force_desired(|| surface.gap_elbow_derivative(model, a));
+        hamiltonian_report(&self.settings, &surface.into(), model, a, self.theta_desired(model, t, a), self.phase, force)
     }
 }

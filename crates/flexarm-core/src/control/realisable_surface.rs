@@ -26,10 +26,11 @@
 //!   error (N s), and the normal joint direction is damped with `-c G_theta^T
 //!   (G_theta w) / |G_theta|^2` (on the centred circle: the fast law's `-c w2`).
 
-use super::{ControlPhase, Controller, ControllerConfig, Report, Sensors};
+use super::{hamiltonian_report, ControlPhase, Controller, ControllerSettings, Report, Sensors};
 use crate::constraint::Surface;
-use crate::error::Error;
+use crate::error::{Error, ScenarioError};
 use crate::model::Model;
+use crate::scenario::Validator;
 
 /// Smallest `|det [G_theta; T_theta]| / (l1 rho)` (the sine of the effective elbow
 /// angle) the contact law accepts: closer to the straight or folded elbow the joint
@@ -43,9 +44,10 @@ pub const SINGULAR_LEVER: f64 = 1e-6;
 /// The realisable Hamiltonian controller on a general surface.
 #[derive(Clone, Debug)]
 pub struct RealisableSurface {
-    /// Settings shared with the centred law (`lambda_desired[0]` is the normal
-    /// force, N; `theta1_desired` is not used).
-    pub config: ControllerConfig,
+    /// The `[controller]` settings, shared with the centred law (the set normal
+    /// force is `force_desired`, or a `lambda_desired[0]` in N; `theta1_desired`
+    /// is not used).
+    pub settings: ControllerSettings,
     /// The surface.
     pub surface: Surface,
     /// Elbow branch of the inverse kinematics: +1 for theta2 > 0, -1 for theta2 < 0.
@@ -95,10 +97,10 @@ pub struct SurfaceTerms {
 impl RealisableSurface {
     /// A controller in the approach phase on `surface`, elbow branch `branch`,
     /// arc-length reference `s*(t) = arc_offset + arc_rate t` (m, m/s).
-    pub fn new(model: &Model, config: ControllerConfig, surface: Surface, branch: f64, arc_offset: f64, arc_rate: f64) -> Self {
+    pub fn new(model: &Model, settings: ControllerSettings, surface: Surface, branch: f64, arc_offset: f64, arc_rate: f64) -> Self {
         let d = model.dof();
         Self {
-            config,
+            settings,
             surface,
             branch: if branch < 0.0 { -1.0 } else { 1.0 },
             arc_offset,
@@ -170,7 +172,7 @@ impl RealisableSurface {
     /// `approach_margin` past the surface (approach) or on it (contact).
     pub fn references(&self, model: &Model, t: f64, a: &[f64]) -> ([f64; 2], [f64; 2]) {
         let margin = match self.phase {
-            ControlPhase::Approach => self.config.approach_margin,
+            ControlPhase::Approach => self.settings.approach_margin,
             ControlPhase::Contact => 0.0,
         };
         let (p, p_dot) = self.target(t, margin);
@@ -229,7 +231,7 @@ impl RealisableSurface {
     /// Advances the controller's own state to the sample `s` (filter, phase latch,
     /// force integral over the period `dt`) and returns the torques.
     pub fn sample(&mut self, model: &Model, s: &Sensors, dt: f64) -> Result<[f64; 2], Error> {
-        let fc = self.config.velocity_filter_hz;
+        let fc = self.settings.rate_filter_hz();
         if fc > 0.0 && self.filter_started {
             if self.filter_gain.0 != dt {
                 self.filter_gain = (dt, 1.0 - (-2.0 * std::f64::consts::PI * fc * dt).exp());
@@ -246,7 +248,7 @@ impl RealisableSurface {
             self.phase = ControlPhase::Contact;
         }
         if self.phase == ControlPhase::Contact {
-            self.force_integral += dt * (self.config.lambda_desired[0] - s.normal_force);
+            self.force_integral += dt * (self.settings.normal_force_desired_off_centre() - s.normal_force);
         }
         self.torque(model, s.t, s.a, s.a_dot)
     }
@@ -256,14 +258,18 @@ impl RealisableSurface {
     /// RHS).
     pub fn torque(&mut self, model: &Model, t: f64, a: &[f64], v: &[f64]) -> Result<[f64; 2], Error> {
         model.check_state(a, v)?;
-        let c = self.config.clone();
+        // The gains by value: the contact terms below borrow the law mutably.
+        let c = &self.settings;
+        let (kp, ki) = ([c.kp[0], c.kp[1]], [c.ki[0], c.ki[1]]);
+        let (force_integral_gain, joint2_damping) = (c.force_integral_gain, c.joint2_damping);
+        let force = c.normal_force_desired_off_centre();
         let (mjj, n) = model.joint_terms(a, v)?;
-        let w = if c.velocity_filter_hz > 0.0 && self.filter_started { self.rate_filtered } else { [v[0], v[1]] };
+        let w = if c.rate_filter_hz() > 0.0 && self.filter_started { self.rate_filtered } else { [v[0], v[1]] };
         match self.phase {
             ControlPhase::Approach => {
                 let (th, rate) = self.references(model, t, a);
-                let u1 = -c.kp[0] * (w[0] - rate[0]) - c.ki[0] * (a[0] - th[0]);
-                let u2 = -c.kp[1] * (w[1] - rate[1]) - c.ki[1] * (a[1] - th[1]);
+                let u1 = -kp[0] * (w[0] - rate[0]) - ki[0] * (a[0] - th[0]);
+                let u2 = -kp[1] * (w[1] - rate[1]) - ki[1] * (a[1] - th[1]);
                 Ok([mjj[0] * u1 + mjj[1] * u2 + n[0], mjj[1] * u1 + mjj[2] * u2 + n[1]])
             }
             ControlPhase::Contact => {
@@ -289,17 +295,17 @@ impl RealisableSurface {
                 // Tangential task: e_s_ddot + kp e_s_dot + ki e_s = 0 through the joint
                 // direction along the surface.
                 let es_dot = st.t_theta[0] * w[0] + st.t_theta[1] * w[1] - self.arc_rate;
-                let u_s = -c.kp[0] * es_dot - c.ki[0] * st.arc_error - st.tangential_bias;
+                let u_s = -kp[0] * es_dot - ki[0] * st.arc_error - st.tangential_bias;
                 // The joint acceleration with that tangential part and the normal part
                 // the constraint imposes (G_theta theta_ddot = -kappa): with it in the
                 // computed torque the constraint force is the pressing force alone
                 // and does not reach the tangential task.
                 let acc = [st.w_t[0] * u_s - st.w_n[0] * st.normal_bias, st.w_t[1] * u_s - st.w_n[1] * st.normal_bias];
                 let tau_t = [mjj[0] * acc[0] + mjj[1] * acc[1], mjj[1] * acc[0] + mjj[2] * acc[1]];
-                // Pressing: the static balance of lambda1* plus the slow integral.
-                let press = c.lambda_desired[0] + c.force_integral_gain * self.force_integral;
+                // Pressing: the static balance of the set force plus the slow integral.
+                let press = force + force_integral_gain * self.force_integral;
                 // Damping along the normal joint direction.
-                let damp = c.joint2_damping * (g[0] * w[0] + g[1] * w[1]) / g2;
+                let damp = joint2_damping * (g[0] * w[0] + g[1] * w[1]) / g2;
                 Ok([
                     tau_t[0] + n[0] - g[0] * press - g[0] * damp,
                     tau_t[1] + n[1] - g[1] * press - g[1] * damp,
@@ -307,6 +313,46 @@ impl RealisableSurface {
             }
         }
     }
+}
+
+/// Checks that the arc-length reference `s*(t) = offset + rate t` (m, m/s) stays,
+/// over `duration` s, where `model`'s arm reaches `surface` with the elbow away
+/// from straight and folded (`v` scoped to `[controller]`): the law's inverse
+/// kinematics has no solution beyond.
+pub fn check_reference(
+    v: &Validator,
+    model: &Model,
+    surface: &Surface,
+    offset: f64,
+    rate: f64,
+    duration: f64,
+) -> Result<(), ScenarioError> {
+    // The reference path must stay in the usable band of tip distances from joint 1.
+    let (l1, l2) = (model.params.link1.length, model.params.link2.length);
+    let margin = crate::reach::SINGULAR_ELBOW_MARGIN;
+    let (lo, hi) = (
+        crate::reach::tip_radius(l1, l2, std::f64::consts::PI - margin),
+        crate::reach::tip_radius(l1, l2, margin),
+    );
+    let steps = 1000;
+    for i in 0..=steps {
+        let t = duration * i as f64 / steps as f64;
+        let p = surface.point_at(offset + rate * t);
+        let r = p[0].hypot(p[1]);
+        if !(r >= lo && r <= hi) {
+            return Err(v.err(
+                "arc_length_desired",
+                format!(
+                    "the reference s*(t) = {offset:.6} m + {rate} m/s * t leaves the arm's reach at t = {t:.3} s: \
+                     the surface point ({:.4}, {:.4}) m is {r:.4} m from joint 1, and the tip reaches {lo:.4} m ..= \
+                     {hi:.4} m with the elbow at least {margin} rad from straight and folded; shorten sim.duration \
+                     or change the offset or rate",
+                    p[0], p[1]
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// `x` wrapped to (-pi, pi].
@@ -353,6 +399,7 @@ impl Controller for RealisableSurface {
     }
 
     fn report(&self, model: &Model, t: f64, a: &[f64]) -> Report {
-        self.config.report(self.references(model, t, a).0, self.phase)
+        let force = self.settings.normal_force_desired_off_centre();
+        hamiltonian_report(&self.settings, &self.surface, model, a, self.references(model, t, a).0, self.phase, force)
     }
 }

@@ -117,4 +117,8 @@ impl Controller for Residual {
     fn set_internal_state(&mut self, x: &[f64]) -> Result<(), Error> {
         self.base.set_internal_state(x)
     }
+
+    fn base_torque(&self) -> Option<[f64; 2]> {
+        Some(self.base_torque)
+    }
 }

@@ -21,8 +21,10 @@
 
 use super::{Controller, LambdaForm, Report, Sensors};
 use crate::angle_file::AngleHistory;
-use crate::error::Error;
+use crate::error::{Error, ScenarioError};
 use crate::model::Model;
+use crate::scenario::{Settings, Validator};
+use serde::{Deserialize, Serialize};
 
 /// The signals a state-space controller's input vector is built from (scenario
 /// names in [`Signal::NAMES`]).
@@ -137,66 +139,160 @@ pub struct StateSpace {
     lambda_form: LambdaForm,
 }
 
-/// Settings of [`StateSpace::new`].
-#[derive(Clone, Debug)]
-pub struct StateSpaceConfig {
-    /// Row-major matrices and their sizes (n states, m inputs, p outputs).
-    pub a: Vec<f64>,
+/// The state-space law's settings, the `[controller.state_space]` table
+/// (`kind = "state-space"`, docs/scenario.md).
+#[derive(Clone, Debug, Deserialize, PartialEq, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct StateSpaceSettings {
+    /// n x n, as rows (n = 0: write `a = []`, a static gain `d`).
+    pub a: Vec<Vec<f64>>,
     /// n x m.
-    pub b: Vec<f64>,
+    pub b: Vec<Vec<f64>>,
     /// p x n.
-    pub c: Vec<f64>,
+    pub c: Vec<Vec<f64>>,
     /// p x m.
-    pub d: Vec<f64>,
-    /// States.
-    pub n: usize,
-    /// The input vector's signals (m).
-    pub inputs: Vec<Signal>,
-    /// The joint (0 or 1) of each output (p).
-    pub joints: Vec<usize>,
-    /// Output to torque factor per joint.
-    pub gain: [f64; 2],
-    /// The reference history (needed by `ref_*` inputs).
-    pub reference: Option<AngleHistory>,
-    /// Sample period, s.
-    pub period: f64,
-    /// Deflection filter's corner (rad/s) and damping ratio.
-    pub filter_wc: f64,
-    /// Damping ratio.
-    pub filter_zeta: f64,
-    /// Rate filter's corner (rad/s) and damping ratio (`theta*_dot_filtered`).
-    pub rate_filter_wc: f64,
-    /// Damping ratio.
-    pub rate_filter_zeta: f64,
-    /// The log's multiplier form.
-    pub lambda_form: LambdaForm,
+    pub d: Vec<Vec<f64>>,
+    /// The m input signals by name ([`Signal::NAMES`]).
+    pub inputs: Vec<String>,
+    /// The joint (1 or 2) each of the p outputs drives.
+    pub joints: Vec<i64>,
+    /// The controller's state at the first sample (n values; absent: zeros).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub initial_state: Option<Vec<f64>>,
+    /// Angle file of the `ref_*` inputs (as `controller.servo.reference`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reference: Option<String>,
+    /// Corner of the deflection filters of `gauge_filtered` and
+    /// `gauge_rate_filtered`, Hz (the rig's 2).
+    #[serde(default = "default_filter_hz")]
+    pub deflection_filter_hz: f64,
+    /// Their damping ratio (the rig's 0.9).
+    #[serde(default = "default_filter_damping")]
+    pub deflection_filter_damping: f64,
+    /// Corner of the rate filter of `theta1_dot_filtered` and
+    /// `theta2_dot_filtered`, Hz (the rig's hub-rate filter: 40).
+    #[serde(default = "default_rate_filter_hz")]
+    pub rate_filter_hz: f64,
+    /// Its damping ratio (the rig's 0.9).
+    #[serde(default = "default_filter_damping")]
+    pub rate_filter_damping: f64,
+}
+
+fn default_rate_filter_hz() -> f64 {
+    40.0
+}
+
+fn default_filter_hz() -> f64 {
+    2.0
+}
+
+fn default_filter_damping() -> f64 {
+    0.9
+}
+
+impl Settings for StateSpaceSettings {
+    fn validate(&self, v: &Validator, active: bool) -> Result<(), ScenarioError> {
+        let n = self.a.len();
+        let (m, p) = (self.inputs.len(), self.joints.len());
+        for (key, rows, nr, nc, what) in
+            [("a", &self.a, n, n, "n x n"), ("b", &self.b, n, m, "n x m"), ("c", &self.c, p, n, "p x n"), ("d", &self.d, p, m, "p x m")]
+        {
+            let bad_row = rows.iter().position(|r| r.len() != nc);
+            if rows.len() != nr || bad_row.is_some() {
+                return Err(v.err(
+                    key,
+                    format!(
+                        "must be {what} = {nr} x {nc} (n = {n} states from a, m = {m} inputs, p = {p} joints); found {} rows{}",
+                        rows.len(),
+                        bad_row.map(|i| format!(", row {} with {} values", i + 1, rows[i].len())).unwrap_or_default()
+                    ),
+                ));
+            }
+            if rows.iter().flatten().any(|x| !x.is_finite()) {
+                return Err(v.err(key, "must hold finite numbers"));
+            }
+        }
+        if let Some(x0) = &self.initial_state {
+            v.length("initial_state", x0, n, "one value per state (the rows of a)")?;
+        }
+        if n > 32 {
+            return Err(v.err("a", format!("at most 32 states, found {n}")));
+        }
+        if p == 0 || m == 0 {
+            return Err(v.err("joints", "needs at least one input and one output"));
+        }
+        if let Some(name) = self.inputs.iter().find(|s| Signal::parse(s).is_none()) {
+            return Err(v.err("inputs", format!("unknown signal \"{name}\": one of {}", Signal::NAMES.join(", "))));
+        }
+        if let Some(name) = self.inputs.iter().find(|s| s.starts_with("gauge1")) {
+            if v.file().arm.link1.modes.is_none() {
+                return Err(v.err(
+                    "inputs",
+                    format!("\"{name}\" is link 1's strain gauge: it needs a flexible link 1 (arm.link1.modes)"),
+                ));
+            }
+        }
+        if self.inputs.iter().any(|s| s.starts_with("ref_")) && self.reference.is_none() {
+            return Err(v.err("reference", "the ref_* inputs need an angle file here"));
+        }
+        if let Some(j) = self.joints.iter().find(|j| !(1..=2).contains(*j)) {
+            return Err(v.err("joints", format!("each output drives joint 1 or 2, found {j}")));
+        }
+        v.positive("deflection_filter_hz", self.deflection_filter_hz)?;
+        v.positive("deflection_filter_damping", self.deflection_filter_damping)?;
+        v.positive("rate_filter_hz", self.rate_filter_hz)?;
+        v.positive("rate_filter_damping", self.rate_filter_damping)?;
+        if active && v.file().controller.rate_hz == 0.0 {
+            return Err(v.root().err(
+                "controller.rate_hz",
+                "must be > 0 for controller.kind = \"state-space\": the matrices are discrete, sampled at this rate",
+            ));
+        }
+        Ok(())
+    }
 }
 
 impl StateSpace {
-    /// The law (sizes checked by the scenario; here too, as an argument error).
-    pub fn new(cfg: StateSpaceConfig) -> Result<Self, Error> {
-        let (n, m, p) = (cfg.n, cfg.inputs.len(), cfg.joints.len());
-        if cfg.a.len() != n * n || cfg.b.len() != n * m || cfg.c.len() != p * n || cfg.d.len() != p * m {
+    /// The law of `settings` (checked by the scenario; the sizes here too, as an
+    /// argument error), sampled every `period` s, its outputs times `gain` per
+    /// joint (an actuator's torque constants; 1 for torques), the `ref_*` inputs
+    /// read from `reference`; the log writes the multipliers in `lambda_form`.
+    pub fn new(
+        settings: &StateSpaceSettings,
+        period: f64,
+        gain: [f64; 2],
+        reference: Option<AngleHistory>,
+        lambda_form: LambdaForm,
+    ) -> Result<Self, Error> {
+        let flat = |m: &Vec<Vec<f64>>| m.iter().flatten().copied().collect::<Vec<f64>>();
+        let (a, b, c, d) = (flat(&settings.a), flat(&settings.b), flat(&settings.c), flat(&settings.d));
+        let n = settings.a.len();
+        let inputs: Vec<Signal> = settings.inputs.iter().filter_map(|s| Signal::parse(s)).collect();
+        let joints: Vec<usize> = settings.joints.iter().map(|&j| (j - 1) as usize).collect();
+        let (m, p) = (inputs.len(), joints.len());
+        if a.len() != n * n || b.len() != n * m || c.len() != p * n || d.len() != p * m || joints.iter().any(|&j| j > 1) {
             return Err(Error::InvalidArgument(format!(
-                "state-space sizes: a {} (want {n}x{n}), b {} (want {n}x{m}), c {} (want {p}x{n}), d {} (want {p}x{m})",
-                cfg.a.len(),
-                cfg.b.len(),
-                cfg.c.len(),
-                cfg.d.len()
+                "state-space sizes: a {} (want {n}x{n}), b {} (want {n}x{m}), c {} (want {p}x{n}), d {} (want {p}x{m}), joints {:?}",
+                a.len(),
+                b.len(),
+                c.len(),
+                d.len(),
+                settings.joints
             )));
         }
-        let (phi, gamma) = filter_zoh(cfg.filter_wc, cfg.filter_zeta, cfg.period);
-        let (rate_phi, rate_gamma) = filter_zoh(cfg.rate_filter_wc, cfg.rate_filter_zeta, cfg.period);
-        Ok(Self {
-            a: cfg.a,
-            b: cfg.b,
-            c: cfg.c,
-            d: cfg.d,
+        let two_pi = 2.0 * std::f64::consts::PI;
+        let (phi, gamma) = filter_zoh(two_pi * settings.deflection_filter_hz, settings.deflection_filter_damping, period);
+        let (rate_phi, rate_gamma) = filter_zoh(two_pi * settings.rate_filter_hz, settings.rate_filter_damping, period);
+        let mut law = Self {
+            a,
+            b,
+            c,
+            d,
             n,
-            inputs: cfg.inputs,
-            joints: cfg.joints,
-            gain: cfg.gain,
-            reference: cfg.reference,
+            inputs,
+            joints,
+            gain,
+            reference,
             cursor: 0,
             filter_phi: phi,
             filter_gamma: gamma,
@@ -205,8 +301,12 @@ impl StateSpace {
             filters: None,
             x: vec![0.0; n],
             u: vec![0.0; m],
-            lambda_form: cfg.lambda_form,
-        })
+            lambda_form,
+        };
+        if let Some(x0) = &settings.initial_state {
+            law.set_state(x0)?;
+        }
+        Ok(law)
     }
 
     /// Sets the controller's state (n values).
@@ -216,7 +316,7 @@ impl StateSpace {
         Ok(())
     }
 
-    /// The controller's state x[k] (before the coming update).
+    /// The controller's state `x[k]` (before the coming update).
     pub fn state(&self) -> &[f64] {
         &self.x
     }

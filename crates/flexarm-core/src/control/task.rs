@@ -6,7 +6,7 @@
 //! Everything here is collocated: it reads the joint angles and rates only. The
 //! rigid tip is where the tip would be with the beam straight (`dE = 0`).
 
-use super::{lambda_in_form, ControlPhase, LambdaForm};
+use super::{lambda_in_form, ControlPhase, ControllerSettings};
 use crate::beam::MAX_MODES;
 use crate::constraint::{CentredCircle, JointConstraint, Shape, Surface};
 use crate::linalg::{cholesky_in_place, cholesky_solve_in_place};
@@ -131,30 +131,6 @@ pub fn mjj_times(m: &[f64; 3], u: [f64; 2]) -> [f64; 2] {
     [m[0] * u[0] + m[1] * u[1], m[1] * u[0] + m[2] * u[1]]
 }
 
-/// The settings every baseline law shares (scenario `[controller]`).
-#[derive(Clone, Debug, PartialEq)]
-pub struct TaskConfig {
-    /// `theta1*(t) = offset + rate t` (the circle about joint 1): offset, rad.
-    pub theta1_offset: f64,
-    /// Rate, rad/s.
-    pub theta1_rate: f64,
-    /// `s*(t) = offset + rate t`, the arc length along any other surface: offset, m.
-    pub arc_offset: f64,
-    /// Rate, m/s.
-    pub arc_rate: f64,
-    /// Set normal force, N.
-    pub force_desired: f64,
-    /// Approach aim past the surface, m.
-    pub approach_margin: f64,
-    /// Approach gains `[ki1, ki2]` (1/s^2) and `[kp1, kp2]` (1/s): the paper's,
-    /// `controller.ki` and `controller.kp` (joints 1 and 2).
-    pub approach_ki: [f64; 2],
-    /// See `approach_ki`.
-    pub approach_kp: [f64; 2],
-    /// The form in which the log writes the multipliers.
-    pub lambda_form: LambdaForm,
-}
-
 /// The tangential task at one sample: the rigid tip, its Jacobian, the surface
 /// frame there and the tangential error.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -181,7 +157,10 @@ pub struct TaskState {
 }
 
 /// The shared task: surface, elbow branch, tangential reference, set force and the
-/// approach law. Built once; read-only in the loop.
+/// approach law, on the settings every baseline law shares (the `[controller]`
+/// table: `theta1_desired`, `arc_length_desired`, `force_desired`,
+/// `approach_margin`, the approach gains `ki[0..2]` (1/s^2) and `kp[0..2]` (1/s),
+/// `lambda_form`). Built once; read-only in the loop.
 ///
 /// On the circle about joint 1 (the paper's surface) the tangential reference is
 /// `theta1*(t)` and the elbow references are fixed; on every other surface it is
@@ -189,8 +168,12 @@ pub struct TaskState {
 /// inverse kinematics to a point that moves along the surface.
 #[derive(Clone, Debug)]
 pub struct Task {
-    /// Settings.
-    pub config: TaskConfig,
+    /// The `[controller]` settings.
+    pub settings: ControllerSettings,
+    /// `s*(0)`, m: `arc_length_desired.offset`, or the arc length of the initial
+    /// tip's foot on the laws' surface when the file leaves it out (every surface
+    /// but the circle about joint 1).
+    pub arc_offset: f64,
     /// The surface the laws know (the plant's, moved by `controller.surface_error`).
     pub surface: Surface,
     /// Elbow branch sigma: +1 for theta2 > 0, -1 for theta2 < 0.
@@ -237,24 +220,25 @@ pub fn rigid_ik(model: &Model, p: [f64; 2], branch: f64) -> ([f64; 2], bool) {
 }
 
 impl Task {
-    /// The task for `model` on `surface` (the one the laws know), on the elbow
-    /// branch of sign `branch`.
-    pub fn new(model: &Model, config: TaskConfig, surface: Surface, branch: f64) -> Self {
+    /// The task for `model` with `settings`, on `surface` (the one the laws know),
+    /// on the elbow branch of sign `branch`, the arc-length reference starting at
+    /// `arc_offset` (m).
+    pub fn new(model: &Model, settings: &ControllerSettings, arc_offset: f64, surface: Surface, branch: f64) -> Self {
         let constraint = surface.centred().map(|c| JointConstraint::new(c, branch));
         let branch = if branch < 0.0 { -1.0 } else { 1.0 };
         let (th2s, th2a, psi) = match constraint {
             Some(constraint) => {
                 let surface = constraint.surface;
                 let (th2s, _) = constraint.elbow_angle_at_radius(model, surface.radius, 0.0);
-                let margin_radius = surface.radius - surface.side.sign() * config.approach_margin;
+                let margin_radius = surface.radius - surface.side.sign() * settings.approach_margin;
                 let (th2a, _) = constraint.elbow_angle_at_radius(model, margin_radius, 0.0);
                 let l1 = model.params.link1.length;
                 let l2 = model.params.link2.length;
                 (th2s, th2a, (l2 * th2s.sin()).atan2(l1 + l2 * th2s.cos()))
             }
             None => {
-                let on = Self::point_on(&surface, config.arc_offset, 0.0);
-                let aim = Self::point_on(&surface, config.arc_offset, config.approach_margin);
+                let on = Self::point_on(&surface, arc_offset, 0.0);
+                let aim = Self::point_on(&surface, arc_offset, settings.approach_margin);
                 (rigid_ik(model, on, branch).0[1], rigid_ik(model, aim, branch).0[1], 0.0)
             }
         };
@@ -269,7 +253,8 @@ impl Task {
             0.0
         };
         Self {
-            config,
+            settings: settings.clone(),
+            arc_offset,
             surface,
             branch,
             constraint,
@@ -298,13 +283,13 @@ impl Task {
     /// `theta1*(t)`, rad (the circle about joint 1).
     #[inline]
     pub fn theta1_desired(&self, t: f64) -> f64 {
-        self.config.theta1_offset + self.config.theta1_rate * t
+        self.settings.theta1_desired.offset + self.settings.theta1_desired.rate * t
     }
 
     /// `s*(t)`, m (every other surface).
     #[inline]
     pub fn arc_desired(&self, t: f64) -> f64 {
-        self.config.arc_offset + self.config.arc_rate * t
+        self.arc_offset + self.settings.arc_length_desired.rate * t
     }
 
     /// The surface frame at the point `p`: the normal into the free side and the
@@ -329,13 +314,13 @@ impl Task {
                 let phi = r[1].atan2(r[0]);
                 let phi_des = self.theta1_desired(t) + self.psi_surface;
                 let e_t = s * rho * wrap(phi - phi_des);
-                let e_t_dot = dot(tv, r_dot) - s * rho * self.config.theta1_rate;
+                let e_t_dot = dot(tv, r_dot) - s * rho * self.settings.theta1_desired.rate;
                 TaskState { r, jac, n, t: tv, r_dot, e_t, e_t_dot }
             }
             None => {
                 let (n, tv) = self.surface.frame(r);
                 let e_t = self.surface.arc_difference(self.surface.arc_length(r), self.arc_desired(t));
-                let e_t_dot = dot(tv, r_dot) - self.config.arc_rate;
+                let e_t_dot = dot(tv, r_dot) - self.settings.arc_length_desired.rate;
                 TaskState { r, jac, n, t: tv, r_dot, e_t, e_t_dot }
             }
         }
@@ -373,14 +358,14 @@ impl Task {
     /// The depth (m) the approach aims past the surface: `approach_margin`.
     #[inline]
     pub fn approach_depth(&self) -> f64 {
-        self.config.approach_margin
+        self.settings.approach_margin
     }
 
     /// The radius the approach aims the rigid tip at, m (the circle about joint 1;
     /// `None` elsewhere).
     #[inline]
     pub fn approach_radius(&self) -> Option<f64> {
-        self.centred().map(|c| c.radius - c.side.sign() * self.config.approach_margin)
+        self.centred().map(|c| c.radius - c.side.sign() * self.settings.approach_margin)
     }
 
     /// On a surface other than the circle about joint 1: the joint reference that
@@ -396,7 +381,7 @@ impl Task {
         // circle of radius R - s depth.
         let (_, tv) = self.surface.frame(p);
         let scale = 1.0 - depth * self.surface.side.sign() * self.surface.curvature();
-        let p_dot = [tv[0] * scale * self.config.arc_rate, tv[1] * scale * self.config.arc_rate];
+        let p_dot = [tv[0] * scale * self.settings.arc_length_desired.rate, tv[1] * scale * self.settings.arc_length_desired.rate];
         let (_, jac) = rigid_tip_jacobian(model, theta);
         let theta_dot = j_solve(&jac, p_dot).unwrap_or([0.0; 2]);
         JointReference { theta, theta_dot }
@@ -412,7 +397,7 @@ impl Task {
                 let p = Self::point_on(&self.surface, self.arc_desired(t), depth);
                 let (dx, dy) = (p[0] - center[0], p[1] - center[1]);
                 let rho = dx.hypot(dy);
-                let v = self.config.arc_rate * rho / radius;
+                let v = self.settings.arc_length_desired.rate * rho / radius;
                 if rho > 0.0 {
                     [-v * v * dx / (rho * rho), -v * v * dy / (rho * rho)]
                 } else {
@@ -430,18 +415,18 @@ impl Task {
     /// `s*(t)`, with its rates), torques N m. Joint space, because the paper's arm
     /// starts stretched out, where `J_R` is singular.
     pub fn approach_torque(&self, model: &Model, t: f64, theta: [f64; 2], w: [f64; 2]) -> [f64; 2] {
-        let c = &self.config;
+        let c = &self.settings;
         let (mjj, nj) = rigid_joint_terms(model, theta, w);
         let (u1, u2) = if self.constraint.is_some() {
             (
-                -c.approach_kp[0] * (w[0] - c.theta1_rate) - c.approach_ki[0] * (theta[0] - self.theta1_desired(t)),
-                -c.approach_kp[1] * w[1] - c.approach_ki[1] * (theta[1] - self.elbow_approach),
+                -c.kp[0] * (w[0] - c.theta1_desired.rate) - c.ki[0] * (theta[0] - self.theta1_desired(t)),
+                -c.kp[1] * w[1] - c.ki[1] * (theta[1] - self.elbow_approach),
             )
         } else {
             let r = self.cartesian_reference(model, t, c.approach_margin);
             (
-                -c.approach_kp[0] * (w[0] - r.theta_dot[0]) - c.approach_ki[0] * wrap(theta[0] - r.theta[0]),
-                -c.approach_kp[1] * (w[1] - r.theta_dot[1]) - c.approach_ki[1] * (theta[1] - r.theta[1]),
+                -c.kp[0] * (w[0] - r.theta_dot[0]) - c.ki[0] * wrap(theta[0] - r.theta[0]),
+                -c.kp[1] * (w[1] - r.theta_dot[1]) - c.ki[1] * (theta[1] - r.theta[1]),
             )
         };
         let m = mjj_times(&mjj, [u1, u2]);
@@ -452,7 +437,7 @@ impl Task {
     /// the surface (rigid tip) after.
     pub fn theta_desired(&self, model: &Model, t: f64, phase: ControlPhase) -> [f64; 2] {
         let depth = match phase {
-            ControlPhase::Approach => self.config.approach_margin,
+            ControlPhase::Approach => self.settings.approach_margin,
             ControlPhase::Contact => 0.0,
         };
         if self.constraint.is_none() {
@@ -468,7 +453,7 @@ impl Task {
     /// The set force in the log's multiplier form at `a`: `F*` (cartesian, N) or
     /// `|dg/dtheta2| F*` (joint, N m; the circle about joint 1 only).
     pub fn lambda_desired(&self, model: &Model, a: &[f64]) -> [f64; 2] {
-        [lambda_in_form(self.config.lambda_form, &self.surface, model, a, self.config.force_desired), 0.0]
+        [lambda_in_form(self.settings.lambda_form, &self.surface, model, a, self.settings.force_desired), 0.0]
     }
 
     /// The beam's static compliance along the normal at joint angles `theta`, m/N:
@@ -650,18 +635,7 @@ mod tests {
         // clamped-mass beam come within 1 %.
         let model = Model::new(ArmParams::choi1998(2)).unwrap();
         let surface = CentredCircle { radius: 0.5, side: Side::Outside };
-        let config = TaskConfig {
-            theta1_offset: 0.0,
-            theta1_rate: 0.5,
-            arc_offset: 0.0,
-            arc_rate: 0.1,
-            force_desired: 1.0,
-            approach_margin: 0.01,
-            approach_ki: [5.0; 2],
-            approach_kp: [5.0; 2],
-            lambda_form: LambdaForm::Joint,
-        };
-        let task = Task::new(&model, config, surface.into(), 1.0);
+        let task = Task::new(&model, &ControllerSettings::default(), 0.0, surface.into(), 1.0);
         let b = &model.params.link2;
         let k = 3.0 * b.youngs_modulus * b.area_moment / b.length.powi(3);
         assert!((task.tip_compliance * k - 1.0).abs() < 0.01, "{} vs {}", 1.0 / task.tip_compliance, k);

@@ -4,12 +4,12 @@
 use super::log::{Log, LOG_ROWS_RESERVED};
 use super::plant::{saturate, ContactMode, Plant, SurfaceContact};
 use crate::contact::{self, ContactForce, ContactLaw, Friction, Tangential, BAUMGARTE_RATE};
-use crate::control::{registry, Controller, Residual, Sensors};
+use crate::control::{registry, Controller, Sensors};
 use crate::energy::EnergyBalance;
 use crate::error::Error;
 use crate::integrate::{AnyIntegrator, IntegratorKind, IntegratorOptions, Stats};
 use crate::model::Model;
-use crate::scenario::Scenario;
+use crate::scenario::{InitialState, Scenario};
 
 /// Largest number of contact events (touch, release) in one control period before
 /// the run is declared chattering.
@@ -139,20 +139,6 @@ pub struct SensorReading {
     pub in_contact: bool,
 }
 
-/// The surface and contact law of `scenario`, if it has a surface.
-fn surface_of(scenario: &Scenario) -> Option<SurfaceContact> {
-    let f = &scenario.file;
-    if f.surface.shape == "none" {
-        return None;
-    }
-    let law = if f.contact.model == "compliant" {
-        ContactLaw::Compliant { stiffness: f.contact.stiffness, damping: f.contact.damping }
-    } else {
-        ContactLaw::Rigid { restitution: f.contact.restitution }
-    };
-    Some(SurfaceContact { surface: f.surface.surface()?, law })
-}
-
 impl From<&Sensors<'_>> for SensorReading {
     fn from(s: &Sensors<'_>) -> Self {
         Self {
@@ -172,12 +158,12 @@ impl From<&Sensors<'_>> for SensorReading {
 impl Simulator {
     /// Builds the model, the plant (surface and contact law), the law named by
     /// `controller.kind` ([`registry::from_scenario`]), the integrator and the
-    /// initial state of `scenario`.
+    /// initial state of `scenario`'s compiled experiment ([`Scenario::experiment`]).
     pub fn new(scenario: &Scenario) -> Result<Self, Error> {
         let model = scenario.model()?;
-        let surface = surface_of(scenario);
-        let control = registry::from_scenario(scenario, &model, surface.map(|s| s.surface))?;
-        Self::build(scenario, model, surface, control, scenario.free_running())
+        let ex = &scenario.experiment;
+        let control = registry::from_scenario(scenario, &model, ex.surface.map(|s| s.surface))?;
+        Self::build(scenario, model, control, ex.clock.free_running)
     }
 
     /// Like [`Simulator::new`], with the user's law `control` in the loop instead of
@@ -185,46 +171,32 @@ impl Simulator {
     /// ([`Controller::continuous`]) needs `controller.rate_hz > 0`.
     pub fn with_controller(scenario: &Scenario, control: Box<dyn Controller>) -> Result<Self, Error> {
         let model = scenario.model()?;
-        let surface = surface_of(scenario);
-        Self::build(scenario, model, surface, control, false)
+        Self::build(scenario, model, control, false)
     }
 
     /// Like [`Simulator::new`], with the law `controller.kind` names wrapped in a
-    /// [`Residual`]: each period's torques are the law's plus the residual the
-    /// caller gives for that period ([`Simulator::step_with_torque`]). An error
-    /// for `controller.kind = "external"` (its torques already come from the
-    /// caller) and for a continuous-time law (`controller.rate_hz = 0`: a residual
-    /// is held over a period).
+    /// [`Residual`](crate::control::Residual): each period's torques are the law's
+    /// plus the residual the caller gives for that period
+    /// ([`Simulator::step_with_torque`]). An error for a continuous-time law
+    /// (`controller.rate_hz = 0`: a residual is held over a period) and for a law
+    /// that takes its torques from the caller already (`controller.kind =
+    /// "external"`).
     pub fn with_residual(scenario: &Scenario) -> Result<Self, Error> {
-        let k = &scenario.file.controller;
-        if k.kind == "external" {
-            return Err(scenario
-                .error_at("controller.kind", "a residual needs a law that computes its own torques, not \"external\"")
-                .into());
-        }
-        if k.rate_hz == 0.0 {
+        let ex = &scenario.experiment;
+        if ex.controller.rate_hz == 0.0 {
             return Err(scenario
                 .error_at("controller.rate_hz", "must be > 0 for a residual: the residual is held over a control period")
                 .into());
         }
         let model = scenario.model()?;
-        let surface = surface_of(scenario);
-        let base = registry::from_scenario(scenario, &model, surface.map(|s| s.surface))?;
-        Self::build(scenario, model, surface, Box::new(Residual::new(base)?), false)
+        let control = registry::residual_from_scenario(scenario, &model, ex.surface.map(|s| s.surface))?;
+        Self::build(scenario, model, control, false)
     }
 
-    fn build(
-        scenario: &Scenario,
-        model: Model,
-        surface: Option<SurfaceContact>,
-        control: Box<dyn Controller>,
-        free_running: bool,
-    ) -> Result<Self, Error> {
-        let f = &scenario.file;
-        let kind: IntegratorKind = f.sim.integrator.parse().map_err(|_| {
-            Error::Scenario(scenario.error_at("sim.integrator", "unknown integrator"))
-        })?;
-        let continuous = f.controller.rate_hz == 0.0 && !free_running;
+    /// The simulator of `scenario`'s experiment with `control` in the loop.
+    fn build(scenario: &Scenario, model: Model, control: Box<dyn Controller>, free_running: bool) -> Result<Self, Error> {
+        let ex = &scenario.experiment;
+        let continuous = ex.controller.rate_hz == 0.0 && !free_running;
         if continuous && !control.continuous() {
             return Err(scenario
                 .error_at(
@@ -233,28 +205,18 @@ impl Simulator {
                 )
                 .into());
         }
-        let opts = IntegratorOptions {
-            rtol: f.sim.rtol,
-            atol: f.sim.atol,
-            dt: f.sim.dt(),
-            max_step: Some(scenario.max_step()),
-            ..Default::default()
-        };
-        let (a, a_dot) = scenario.initial_state();
-        let period = if f.controller.rate_hz > 0.0 { 1.0 / f.controller.rate_hz } else { f.sim.dt() };
-        let mut sim = Self::from_parts(model, kind, &opts, &a, &a_dot, f.sim.duration, period, 1.0 / f.sim.log_rate_hz)?;
+        let InitialState { a, a_dot } = &ex.initial;
+        let clock = &ex.clock;
+        let mut sim =
+            Self::from_parts(model, ex.integrator, &ex.integrator_options, a, a_dot, clock.duration, clock.period, clock.log_period)?;
         sim.free_running = free_running;
-        sim.plant.surface = surface;
-        if surface.is_some() {
-            let (mu_s, mu_k) = f.contact.friction();
-            sim.plant.friction =
-                Friction { static_coefficient: mu_s, kinetic_coefficient: mu_k, regularisation_speed: f.contact.friction_speed };
-        }
+        sim.plant.surface = ex.surface;
+        sim.plant.friction = ex.friction;
         sim.initial_control = control.clone();
         sim.plant.control = control;
         sim.plant.continuous = continuous;
-        if let Some(act) = &f.actuator {
-            sim.plant.torque_limit = [0, 1].map(|i| act.torque_constant[i] * act.current_limit[i]);
+        if let Some(act) = &ex.actuator {
+            sim.plant.torque_limit = act.torque_limit();
         }
         sim.restart()?;
         Ok(sim)

@@ -21,10 +21,10 @@ use crate::error::CliError;
 use crate::cmd::run::EncodingArg;
 use crate::mcap_log::{Encoding, LogWriter};
 use crate::output::{self, sig, Table};
-use flexarm_core::control::{elbow_branch, mu_from_form, LambdaForm};
+use flexarm_core::control::{mu_from_form, ControllerKind};
 use flexarm_core::reach::elbow_angle_on_circle;
-use flexarm_core::scenario::CONTROLLERS;
 use flexarm_core::sim::{ContactMode, Log, RunStats, Simulator};
+use flexarm_core::names::Named;
 use flexarm_core::Scenario;
 use flexarm_core::metrics::{ContactTrace, Metrics, Task, IMPACT_WINDOW_S, SETTLING_BAND, STEADY_WINDOW_S};
 use serde_json::{json, Map, Value};
@@ -128,10 +128,11 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     }
 }
 
-/// The controller list: names of `controller.kind` (scenario::CONTROLLERS) but
+/// The controller list: names of `controller.kind` ([`ControllerKind`]) but
 /// "external", each once, at least one.
 fn parse_controllers(list: &str) -> Result<Vec<String>, CliError> {
-    let valid: Vec<&str> = CONTROLLERS.iter().copied().filter(|k| *k != "external").collect();
+    let valid: Vec<&str> =
+        ControllerKind::ALL.iter().filter(|k| **k != ControllerKind::External).map(|k| k.name()).collect();
     let valid_list = valid.iter().map(|k| format!("\"{k}\"")).collect::<Vec<_>>().join(", ");
     let names: Vec<String> = list.split(',').map(|s| s.trim().to_string()).collect();
     if names.iter().all(|n| n.is_empty()) {
@@ -218,15 +219,15 @@ fn set_force(scenario: &Scenario) -> f64 {
 fn hamiltonian_force(scenario: &Scenario) -> Option<f64> {
     let f = &scenario.file;
     let surface = f.surface.surface()?;
-    let Some(circle) = surface.centred() else { return Some(f.controller.lambda_desired[0]) };
+    let Some(lambda) = &f.controller.lambda_desired else { return Some(f.controller.force_desired) };
+    let Some(circle) = surface.centred() else { return Some(lambda[0]) };
     let model = scenario.model().ok()?;
     let (a0, _) = scenario.initial_state();
     let (l1, l2) = (f.arm.link1.length, f.arm.link2.length);
-    let elbow = elbow_branch(&f.controller.elbow, a0[1]) * elbow_angle_on_circle(l1, l2, circle.radius).ok()?;
+    let elbow = f.controller.elbow.branch(a0[1]) * elbow_angle_on_circle(l1, l2, circle.radius).ok()?;
     let mut a = vec![0.0; a0.len()];
     a[1] = elbow;
-    let form = if f.controller.lambda_form == "cartesian" { LambdaForm::Cartesian } else { LambdaForm::Joint };
-    Some(mu_from_form(form, &circle, &model, &a, f.controller.lambda_desired[0]))
+    Some(mu_from_form(f.controller.lambda_form, &circle, &model, &a, lambda[0]))
 }
 
 /// A note when a Hamiltonian law is compared and its set point asks for another
@@ -242,7 +243,7 @@ fn set_point_note(scenario: &Scenario, names: &[String], force_desired: f64) -> 
             "the Hamiltonian laws press with about {} N (controller.lambda_desired[0] = {} in the {} form) but the \
              metrics measure against controller.force_desired = {} N: set both to the same force (docs/comparison.md)",
             output::num(fh, 4),
-            k.lambda_desired[0],
+            k.lambda_desired.as_ref().map_or(f64::NAN, |l| l[0]),
             k.lambda_form,
             force_desired
         )
