@@ -131,6 +131,8 @@ struct ControlMsg<'a> {
     lambda: &'a [f64],
     lambda_desired: &'a [f64],
     phase: &'a str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    force_desired: Option<f64>,
 }
 
 /// A `/arm/contact` message.
@@ -511,6 +513,7 @@ impl<W: Write + Seek> LogWriter<W> {
             lambda: &log.lambda[2 * i..2 * i + 2],
             lambda_desired: &log.lambda_desired[2 * i..2 * i + 2],
             phase: log.phase[i].name(),
+            force_desired: Some(log.force_desired[i]).filter(|f| !f.is_nan()),
         };
         self.write_json(1, time, &control)?;
         if self.contact_channel.is_some() {
@@ -585,6 +588,7 @@ impl<W: Write + Seek> LogWriter<W> {
         set(&mut c.lambda_desired, &log.lambda_desired[2 * i..2 * i + 2]);
         c.phase.clear();
         c.phase.push_str(log.phase[i].name());
+        c.force_desired = Some(log.force_desired[i]).filter(|f| !f.is_nan());
         self.buf.clear();
         self.pb_control.encode_raw(&mut self.buf);
         self.write_buf(1, time)?;
@@ -890,6 +894,7 @@ pub fn control_schema() -> Value {
             "theta_desired": numbers(2, "desired joint angles, rad (with a controller)"),
             "lambda": numbers(2, "Lagrange multipliers of the contact constraint (with a controller)"),
             "lambda_desired": numbers(2, "desired multipliers (with a controller)"),
+            "force_desired": number("the law's set normal force, N (absent for a law with none)"),
             "phase": {"type": "string", "enum": ["free", "approach", "contact"],
                       "description": "\"free\" without a controller; \"approach\" or \"contact\" with one"},
         },

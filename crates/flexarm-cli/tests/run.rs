@@ -89,6 +89,7 @@ fn run_free_vibration_writes_a_log_that_exports_to_the_expected_csv() {
         "lambda_desired_1",
         "lambda_desired_2",
         "phase",
+        "force_desired",
         "work_torque",
         "dissipation_modal",
         "dissipation_friction",
@@ -101,11 +102,12 @@ fn run_free_vibration_writes_a_log_that_exports_to_the_expected_csv() {
     // duration * log_rate_hz + 1 rows: both ends sampled.
     assert_eq!(cells.len(), 5 * 500 + 1);
     let col = |n: &str| column(&header, n);
-    let phase = col("phase");
+    let (phase, force_desired) = (col("phase"), col("force_desired"));
     assert!(cells.iter().all(|r| r[phase] == "free"), "no controller: phase \"free\"");
+    assert!(cells.iter().all(|r| r[force_desired].is_empty()), "no controller: no set force");
     let rows: Vec<Vec<f64>> = cells
         .iter()
-        .map(|r| r.iter().enumerate().map(|(j, c)| if j == phase { 0.0 } else { number(c) }).collect())
+        .map(|r| r.iter().enumerate().map(|(j, c)| if j == phase || j == force_desired { 0.0 } else { number(c) }).collect())
         .collect();
     for (i, r) in rows.iter().enumerate() {
         assert!((r[col("t")] - i as f64 / 500.0).abs() < 1e-12, "row {i}: t = {}", r[col("t")]);
@@ -459,12 +461,18 @@ fn assert_export_is_the_log(text: &str, csv: &str, encoding: &str) {
             other => panic!("unexpected column {other}"),
         }
     };
-    assert_eq!(header.len(), 1 + 4 + 2 * n + 6 + 8 + 1 + 7, "{header:?}");
+    assert_eq!(header.len(), 1 + 4 + 2 * n + 6 + 8 + 1 + 1 + 7, "{header:?}");
     let mut compared = 0;
     for (i, row) in rows.iter().enumerate() {
         for (name, cell) in header.iter().zip(row) {
             if name == "phase" {
                 assert_eq!(cell, log.phase[i].name(), "row {i}");
+                continue;
+            }
+            if name == "force_desired" {
+                // Empty for a law with no set force (NaN in the log).
+                let f = log.force_desired[i];
+                assert!(if f.is_nan() { cell.is_empty() } else { number(cell).to_bits() == f.to_bits() }, "row {i}: {cell} vs {f}");
                 continue;
             }
             let got = number(cell);
@@ -473,5 +481,6 @@ fn assert_export_is_the_log(text: &str, csv: &str, encoding: &str) {
             compared += 1;
         }
     }
-    assert_eq!(compared, rows.len() * (header.len() - 1));
+    // Every cell but the phase's and the set force's, compared as numbers.
+    assert_eq!(compared, rows.len() * (header.len() - 2));
 }

@@ -23,7 +23,7 @@ const PLANT_COLUMNS: &[&str] = &[
 ];
 /// The columns the law reports: the Hamiltonian law's references and phase; the
 /// external law has none (zeros, phase "free").
-const LAW_COLUMNS: &[&str] = &["theta_desired_1", "theta_desired_2", "lambda_desired_1", "lambda_desired_2", "phase"];
+const LAW_COLUMNS: &[&str] = &["theta_desired_1", "theta_desired_2", "lambda_desired_1", "lambda_desired_2", "phase", "force_desired"];
 
 /// Runs `flexarm ARGS` in `dir` and asserts exit status 0.
 fn ok(dir: &TempDir, args: &[&str]) -> Output {
@@ -95,6 +95,12 @@ fn record_and_replay(tag: &str, text: &str) -> ((Vec<String>, Vec<Vec<String>>),
     }
     assert!(cells(&ca, "theta_desired_1").iter().any(|c| number(c) != 0.0), "{tag}: the reference moves");
     assert!(cells(&ca, "lambda_desired_1").iter().all(|c| number(c) == 1.0), "{tag}: lambda_desired = [1, 0]");
+    // The set normal force: the Hamiltonian law's, lambda1* as a force (4 / sqrt(3)
+    // N for 1 N m in the joint form at the undeformed elbow, 1 N in the Cartesian
+    // form); the external law has none.
+    let set_force: Vec<f64> = cells(&ca, "force_desired").iter().map(|c| number(c)).collect();
+    assert!(set_force.iter().all(|f| (0.99..2.4).contains(f)), "{tag}: set force {:?}", &set_force[..3]);
+    assert!(cells(&cb, "force_desired").iter().all(|c| c.is_empty()), "{tag}: external: no set force");
     (cb, rows.len())
 }
 

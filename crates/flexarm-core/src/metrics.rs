@@ -4,9 +4,12 @@
 //! checked on synthetic signals). [`Task::of`] says what a scenario's run is
 //! measured against; [`crate::batch`] runs scenarios and measures them.
 //!
-//! Inputs: the core's [`Log`] (one row per sample instant), the contact trace (the
-//! simulator's contact mode at the end of every control period) and the exact
-//! first-touch time from the simulator's contact events.
+//! Inputs: the core's [`Log`] (one row per sample instant, with the set normal
+//! force the law was asked for at that instant, `force_desired`), the contact
+//! trace (the simulator's contact mode at the end of every control period) and
+//! the exact first-touch time from the simulator's contact events. The force
+//! figures judge each run against its own law's set point, row by row; a law
+//! with none (NaN) has none.
 
 use crate::constraint::Surface;
 use crate::reach::elbow_angle_on_circle;
@@ -22,11 +25,10 @@ pub const STEADY_WINDOW_S: f64 = 3.0;
 /// Half-width of the settling band, as a fraction of the set force.
 pub const SETTLING_BAND: f64 = 0.05;
 
-/// What the metrics need to know of the task besides the log.
+/// What the metrics need to know of the task besides the log (whose rows carry
+/// the set normal force F*).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Task {
-    /// The set normal force F*, N.
-    pub force_desired: f64,
     /// The plant's surface (the true one); `None` without a surface.
     pub surface: Option<Surface>,
     /// On the circle about joint 1: radius R (m) and the polar angle of the
@@ -75,10 +77,11 @@ pub struct Metrics {
     pub lift_offs: Option<u64>,
     /// Time off the surface after the first touch, s.
     pub lift_off_time_s: Option<f64>,
-    /// (max F after the impact window - F*) / F*, %.
+    /// The largest F - F* after the impact window over F* at the end of the run,
+    /// %.
     pub force_overshoot_pct: Option<f64>,
     /// Time from the first touch to the instant from which |F - F*| <= 5 % F*
-    /// holds to the end, s.
+    /// holds (row by row) to the end, s.
     pub settling_time_s: Option<f64>,
     /// Mean of F - F* over the last [`STEADY_WINDOW_S`], N.
     pub steady_force_error_mean_n: Option<f64>,
@@ -112,7 +115,9 @@ impl Metrics {
         }
         let t = &log.t;
         let f = &log.normal_force;
-        let fd = task.force_desired;
+        // The set force of each row (NaN where the log has none: an older log).
+        let fd: Vec<f64> = (0..t.len()).map(|i| log.force_desired.get(i).copied().unwrap_or(f64::NAN)).collect();
+        let fd = &fd[..];
         let surface = task.surface.is_some();
         let t_end = t[t.len() - 1];
 
@@ -122,9 +127,9 @@ impl Metrics {
                 let (n, off) = lift_offs(&trace.t, &trace.in_contact, tc);
                 m.lift_offs = Some(n);
                 m.lift_off_time_s = Some(off);
-                m.force_overshoot_pct = overshoot_pct(t, f, tc, fd);
+                m.force_overshoot_pct = overshoot_pct(t, f, fd, tc);
                 if finished {
-                    m.settling_time_s = settling_time(t, f, tc, fd);
+                    m.settling_time_s = settling_time(t, f, fd, tc);
                 }
             }
             if finished {
@@ -187,18 +192,25 @@ pub fn lift_offs(t: &[f64], in_contact: &[bool], tc: f64) -> (u64, f64) {
     (n, off)
 }
 
-/// (max force after the impact window - F*) / F*, %: `None` when F* = 0 or no row
-/// follows the window.
-pub fn overshoot_pct(t: &[f64], f: &[f64], tc: f64, fd: f64) -> Option<f64> {
-    let peak = t.iter().zip(f).filter(|(ti, _)| **ti > tc + IMPACT_WINDOW_S).map(|(_, f)| *f).reduce(f64::max)?;
-    (fd > 0.0).then(|| 100.0 * (peak - fd) / fd)
+/// The largest `F - F*` over the rows after the impact window, over `F*` at the
+/// last row, %: `None` when that `F*` is not > 0, a set force there is NaN (a law
+/// with none) or no row follows the window. (With a constant F*: (max F - F*) /
+/// F*.)
+pub fn overshoot_pct(t: &[f64], f: &[f64], fd: &[f64], tc: f64) -> Option<f64> {
+    let after = || (0..t.len()).filter(|&i| t[i] > tc + IMPACT_WINDOW_S);
+    if after().any(|i| fd[i].is_nan()) {
+        return None;
+    }
+    let peak = after().map(|i| f[i] - fd[i]).reduce(f64::max)?;
+    let f_end = *fd.last()?;
+    (f_end > 0.0).then(|| 100.0 * peak / f_end)
 }
 
 /// Time from `tc` to the first row at or after `tc` from which every row to the
-/// end has |F - F*| <= 5 % F*; `None` when the last row is outside the band.
-pub fn settling_time(t: &[f64], f: &[f64], tc: f64, fd: f64) -> Option<f64> {
-    let band = SETTLING_BAND * fd;
-    let inside = |i: usize| (f[i] - fd).abs() <= band;
+/// end has |F - F*| <= 5 % F* (each row against its own set force); `None` when
+/// the last row is outside the band (or has no set force).
+pub fn settling_time(t: &[f64], f: &[f64], fd: &[f64], tc: f64) -> Option<f64> {
+    let inside = |i: usize| (f[i] - fd[i]).abs() <= SETTLING_BAND * fd[i];
     let mut first = None;
     for i in (0..t.len()).rev() {
         if t[i] < tc || !inside(i) {
@@ -209,9 +221,13 @@ pub fn settling_time(t: &[f64], f: &[f64], tc: f64, fd: f64) -> Option<f64> {
     first.map(|i| t[i] - tc)
 }
 
-/// Mean and RMS of F - F* over the rows with `t >= t_end - STEADY_WINDOW_S`.
-pub fn steady_error(t: &[f64], f: &[f64], fd: f64, t_end: f64) -> (Option<f64>, Option<f64>) {
-    let e: Vec<f64> = t.iter().zip(f).filter(|(ti, _)| **ti >= t_end - STEADY_WINDOW_S).map(|(_, f)| f - fd).collect();
+/// Mean and RMS of F - F* (each row's own F*) over the rows with `t >= t_end -
+/// STEADY_WINDOW_S`; `None` when a set force there is NaN (a law with none).
+pub fn steady_error(t: &[f64], f: &[f64], fd: &[f64], t_end: f64) -> (Option<f64>, Option<f64>) {
+    let e: Vec<f64> = (0..t.len()).filter(|&i| t[i] >= t_end - STEADY_WINDOW_S).map(|i| f[i] - fd[i]).collect();
+    if e.iter().any(|e| e.is_nan()) {
+        return (None, None);
+    }
     let mean = (!e.is_empty()).then(|| e.iter().sum::<f64>() / e.len() as f64);
     (mean, rms(&e))
 }
@@ -231,9 +247,8 @@ pub fn constraint_drift(in_contact: &[bool], gap: &[f64]) -> Option<f64> {
 
 impl Task {
     /// The task the metrics measure a run of `scenario` against: the plant's
-    /// (true) surface, the set force `controller.force_desired`, and the
-    /// scenario's tangential reference, theta1*(t) on the circle about joint 1,
-    /// s*(t) elsewhere.
+    /// (true) surface and the scenario's tangential reference, theta1*(t) on the
+    /// circle about joint 1, s*(t) elsewhere (the set force is in the log).
     pub fn of(scenario: &Scenario) -> Task {
         let f = &scenario.file;
         let surface = f.surface.surface();
@@ -247,7 +262,6 @@ impl Task {
         });
         let (arc_offset, arc_rate) = scenario.arc_length_reference().unwrap_or((0.0, 0.0));
         Task {
-            force_desired: f.controller.force_desired,
             surface,
             circle,
             theta1_offset: f.controller.theta1_desired.offset,
@@ -322,10 +336,17 @@ mod tests {
         assert_eq!(impact_peak(&t, &f, 2.0), Some(9.0));
         assert_eq!(impact_peak(&t, &f, 20.0), None);
         // The overshoot ignores the impact window: 5 N against 2 N is +150 %.
-        assert_eq!(overshoot_pct(&t, &f, 2.0, 2.0), Some(150.0));
-        // Never above the set force: a negative overshoot; F* = 0: none.
-        assert_eq!(overshoot_pct(&t, &vec![1.0; t.len()], 2.0, 4.0), Some(-75.0));
-        assert_eq!(overshoot_pct(&t, &f, 2.0, 0.0), None);
+        let set = |fd: f64| vec![fd; t.len()];
+        assert_eq!(overshoot_pct(&t, &f, &set(2.0), 2.0), Some(150.0));
+        // Never above the set force: a negative overshoot; F* = 0 or none: none.
+        assert_eq!(overshoot_pct(&t, &vec![1.0; t.len()], &set(4.0), 2.0), Some(-75.0));
+        assert_eq!(overshoot_pct(&t, &f, &set(0.0), 2.0), None);
+        assert_eq!(overshoot_pct(&t, &f, &set(f64::NAN), 2.0), None);
+        // Against a set force that changes (here 4 N until 2.3 s, 2 N after): the
+        // largest F - F* row by row, over the final F*: the 5 N at 2.3 s is 3 N
+        // above its 2 N.
+        let ramp: Vec<f64> = t.iter().map(|&t| if t < 2.3 - 1e-9 { 4.0 } else { 2.0 }).collect();
+        assert_eq!(overshoot_pct(&t, &f, &ramp, 2.0), Some(150.0));
     }
 
     #[test]
@@ -337,14 +358,22 @@ mod tests {
             .iter()
             .map(|&t| if t < 1.0 { 0.0 } else if (t - 3.0).abs() < 1e-9 { 2.0 } else if t < 4.0 - 1e-9 { 2.5 } else { 2.05 })
             .collect();
-        let s = settling_time(&t, &f, 1.0, 2.0).unwrap();
+        let set = vec![2.0; t.len()];
+        let s = settling_time(&t, &f, &set, 1.0).unwrap();
         assert!((s - 3.0).abs() < 1e-12, "{s}");
         // The last row outside the band: never settled.
         let mut g = f.clone();
         *g.last_mut().unwrap() = 2.2;
-        assert_eq!(settling_time(&t, &g, 1.0, 2.0), None);
+        assert_eq!(settling_time(&t, &g, &set, 1.0), None);
         // In the band from before the touch: settled at the touch.
-        assert_eq!(settling_time(&t, &vec![2.0; t.len()], 1.0, 2.0), Some(0.0));
+        assert_eq!(settling_time(&t, &vec![2.0; t.len()], &set, 1.0), Some(0.0));
+        // Each row against its own set force: a law asked for 2.5 N until 4 s is in
+        // its band from 1 s on (but for the 2 N at 3 s, 20 % below its 2.5 N).
+        let own: Vec<f64> = t.iter().map(|&t| if t < 4.0 - 1e-9 { 2.5 } else { 2.05 }).collect();
+        let s = settling_time(&t, &f, &own, 1.0).unwrap();
+        assert!((s - 2.1).abs() < 1e-12, "{s}");
+        // No set force: no settling time.
+        assert_eq!(settling_time(&t, &f, &vec![f64::NAN; t.len()], 1.0), None);
     }
 
     #[test]
@@ -370,7 +399,7 @@ mod tests {
         let t = times();
         // F = 3 N before 7 s, then 1.5 and 2.5 alternating around F* = 2 N.
         let f: Vec<f64> = t.iter().enumerate().map(|(i, &t)| if t < 7.0 - 1e-9 { 3.0 } else if i % 2 == 0 { 2.5 } else { 1.5 }).collect();
-        let (mean, rms) = steady_error(&t, &f, 2.0, 10.0);
+        let (mean, rms) = steady_error(&t, &f, &vec![2.0; t.len()], 10.0);
         // Rows 70..=100: 16 even (2.5), 15 odd (1.5).
         assert!((mean.unwrap() - (16.0 * 0.5 - 15.0 * 0.5) / 31.0).abs() < 1e-12);
         assert!((rms.unwrap() - 0.5).abs() < 1e-12);
@@ -385,7 +414,6 @@ mod tests {
     fn drift_tracking_and_torques_on_a_small_log() {
         let circle = Circle { radius: 0.5, beta: 0.25 };
         let task = Task {
-            force_desired: 1.0,
             surface: Some(Surface::centred_circle(0.5, crate::constraint::Side::Outside)),
             circle: Some(circle),
             theta1_offset: 0.1,
@@ -405,6 +433,7 @@ mod tests {
             log.in_contact.push(i >= 1);
             log.gap.push([5e-3, 1e-9, -3e-9, 2e-9][i]);
             log.normal_force.push(if i >= 1 { 1.0 } else { 0.0 });
+            log.force_desired.push(1.0);
             log.theta.extend([0.0; 2]);
         }
         let e = tracking_errors(&log, &task, circle);
@@ -434,7 +463,6 @@ mod tests {
         // The wall X = 0.7 m, free side inside: arc length = Y; s*(t) = -0.25 + 0.1 t.
         let wall = Surface { shape: Shape::Line { point: [0.7, 0.0], normal: [1.0, 0.0] }, side: Side::Inside };
         let task = Task {
-            force_desired: 1.0,
             surface: Some(wall),
             circle: None,
             theta1_offset: 0.0,

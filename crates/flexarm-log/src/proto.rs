@@ -76,6 +76,9 @@ pub struct Control {
     /// "free", "approach" or "contact".
     #[prost(string, tag = "6")]
     pub phase: String,
+    /// The law's set normal force, N (absent: a law with none).
+    #[prost(double, optional, tag = "7")]
+    pub force_desired: Option<f64>,
 }
 
 /// A `/arm/contact` message: the tip against the surface.
@@ -184,6 +187,7 @@ pub const FIELDS: [(&str, &[(&str, Kind)]); 4] = [
             ("lambda", Kind::Doubles),
             ("lambda_desired", Kind::Doubles),
             ("phase", Kind::String),
+            ("force_desired", Kind::OptionalDouble),
         ],
     ),
     (
@@ -324,6 +328,7 @@ mod tests {
             lambda: vec![5.0, 6.0],
             lambda_desired: vec![7.0, 8.0],
             phase: "contact".into(),
+            force_desired: Some(2.5),
         }
         .encode_to_vec();
         let contact = Contact {

@@ -104,6 +104,9 @@ struct Control {
     lambda: [f64; 2],
     lambda_desired: [f64; 2],
     phase: String,
+    /// Absent for a law with no set force and in logs older than the field.
+    #[serde(default)]
+    force_desired: Option<f64>,
 }
 
 /// A `/arm/contact` message (the optional fields: see the module's doc).
@@ -181,6 +184,7 @@ impl TryFrom<proto::Control> for Control {
             lambda: pair(&c.lambda, "lambda")?,
             lambda_desired: pair(&c.lambda_desired, "lambda_desired")?,
             phase: c.phase,
+            force_desired: c.force_desired,
         })
     }
 }
@@ -302,12 +306,14 @@ pub fn parse(bytes: &[u8], name: &str) -> Result<LogFile, LogError> {
                 log.theta_desired.extend(c.theta_desired);
                 log.lambda.extend(c.lambda);
                 log.lambda_desired.extend(c.lambda_desired);
+                log.force_desired.push(c.force_desired.unwrap_or(f64::NAN));
                 log.phase.push(p);
             }
             None => {
                 for v in [&mut log.tau, &mut log.theta_desired, &mut log.lambda, &mut log.lambda_desired] {
                     v.extend([0.0; 2]);
                 }
+                log.force_desired.push(f64::NAN);
                 log.phase.push(Phase::Free);
             }
         }

@@ -94,6 +94,7 @@ pub(crate) fn log_dict<'py>(py: Python<'py>, log: &Log) -> PyResult<Bound<'py, P
     d.set_item("theta_desired", rows(py, &log.theta_desired, 2)?)?;
     d.set_item("lambda", rows(py, &log.lambda, 2)?)?;
     d.set_item("lambda_desired", rows(py, &log.lambda_desired, 2)?)?;
+    d.set_item("force_desired", col(&log.force_desired))?;
     let phase: Vec<&str> = log.phase.iter().map(|p| p.name()).collect();
     d.set_item("phase", phase)?;
     let in_contact: Vec<bool> = log.in_contact.clone();
@@ -195,7 +196,7 @@ impl PySimulator {
             let tau = match (tau, takes) {
                 (Some(obj), true) => Some(torque_argument(&obj)?),
                 (None, true) if !self.inner.finished() => {
-                    return Err(PyTypeError::new_err(if self.inner.controller().name() == "residual" {
+                    return Err(PyTypeError::new_err(if self.inner.controller().base_torque().is_some() {
                         "residual=True: step(tau) needs the residual torques of the period, tau = (tau1, tau2) in N m"
                     } else {
                         "controller.kind = \"external\": step(tau) needs the torques of the period, tau = (tau1, tau2) in N m"

@@ -14,7 +14,6 @@
 use crate::error::PyFlexarmError;
 use crate::scenario::PyScenario;
 use flexarm_core::constraint::Surface;
-use flexarm_core::control::Residual;
 use flexarm_core::sim::{SensorReading, Simulator};
 use flexarm_core::Scenario;
 use numpy::ndarray::Array2;
@@ -195,7 +194,7 @@ impl Episode {
         let tip_v = m.tip_velocity(&r.a, &r.a_dot);
         let (normal, tangent) = task.surface.frame(r.tip);
         let s = task.surface.arc_length(r.tip);
-        let base = if let Some(law) = self.sim.controller().as_any().downcast_ref::<Residual>() { law.base_torque() } else { [0.0; 2] };
+        let base = self.sim.controller().base_torque().unwrap_or([0.0; 2]);
         let speed_desired = task.radius * task.theta1_rate;
         [
             r.normal_force - task.force,

@@ -4,8 +4,9 @@
 //! `t, theta_1, theta_2, theta_dot_1, theta_dot_2, q_1..q_n, q_dot_1..q_dot_n, tip_x,
 //! tip_y, tip_deflection, energy, strain_gauge_angle, link1_strain_gauge_angle` from
 //! `/arm/state` (the last 0 for a rigid link 1, whose log leaves it out); `tau_1, tau_2, theta_desired_1,
-//! theta_desired_2, lambda_1, lambda_2, lambda_desired_1, lambda_desired_2, phase`
-//! from the `/arm/control` message at the same log time; and, when the log has an
+//! theta_desired_2, lambda_1, lambda_2, lambda_desired_1, lambda_desired_2, phase,
+//! force_desired` from the `/arm/control` message at the same log time
+//! (`force_desired` empty for a law with no set force); and, when the log has an
 //! `/arm/contact` channel (the scenario has a surface), `in_contact, normal_force,
 //! radius_error, gap, tangential_force, slip_speed, stick`. A row with no message of a
 //! topic at its time has empty cells there; so has `radius_error` on a line (the
@@ -75,6 +76,7 @@ pub fn header(n: usize, contact: bool, energy: bool) -> Vec<String> {
             "lambda_desired_1",
             "lambda_desired_2",
             "phase",
+            "force_desired",
         ]
         .map(String::from),
     );
@@ -127,8 +129,13 @@ fn csv(file: &LogFile) -> String {
                 }
             }
             let _ = write!(text, ",{}", log.phase[i].name());
+            // Empty for a law with no set force (and in logs older than the field).
+            match log.force_desired.get(i).filter(|f| !f.is_nan()) {
+                Some(&f) => number(&mut text, f),
+                None => text.push(','),
+            }
         } else {
-            text.push_str(&",".repeat(9));
+            text.push_str(&",".repeat(10));
         }
         if file.contact_channel {
             if file.has_contact[i] {

@@ -1270,6 +1270,7 @@ mod tests {
             theta_desired: two(&log.theta_desired),
             lambda: two(&log.lambda),
             lambda_desired: two(&log.lambda_desired),
+            force_desired: one(&log.force_desired),
             phase: log.phase[r.clone()].to_vec(),
             in_contact: log.in_contact[r.clone()].to_vec(),
             normal_force: one(&log.normal_force),

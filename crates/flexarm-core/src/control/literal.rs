@@ -42,7 +42,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
 
 use crate::constraint::{bracket, BracketWork, Brackets, JointConstraint};
-use super::{hamiltonian_report, ControlPhase, Controller, ControllerSettings, Report, Sensors};
+use super::{hamiltonian_force_desired, hamiltonian_report, ControlPhase, Controller, ControllerSettings, Report, Sensors};
 use crate::error::Error;
 use crate::linalg::{dot, mat_vec};
 use crate::model::{Data, Model};
@@ -598,8 +598,8 @@ impl Controller for Literal {
     }
 
     fn report(&self, model: &Model, t: f64, a: &[f64]) -> Report {
-        let surface = self.constraint.surface;
-        let force = self.settings.normal_force_desired(|| surface.gap_elbow_derivative(model, a));
-        hamiltonian_report(&self.settings, &surface.into(), model, a, self.theta_desired(model, t, a), self.phase, force)
+        let force = hamiltonian_force_desired(&self.settings, &self.constraint, self.phase, model, a);
+        let surface = self.constraint.surface.into();
+        hamiltonian_report(&self.settings, &surface, model, a, self.theta_desired(model, t, a), self.phase, force)
     }
 }

@@ -359,6 +359,30 @@ pub fn hamiltonian_report(
     }
 }
 
+/// The normal force a Hamiltonian law on the circle about joint 1 is asked to press
+/// with at `a`, N ([`ControllerSettings::normal_force_desired`]): in contact, at the
+/// state, as the law presses; in the approach, at the elbow that puts the tip on the
+/// surface for the measured deflection (a joint-form set point means a force only
+/// on the surface), what it will press with at the touch.
+pub fn hamiltonian_force_desired(
+    settings: &ControllerSettings,
+    constraint: &JointConstraint,
+    phase: ControlPhase,
+    model: &Model,
+    a: &[f64],
+) -> f64 {
+    let surface = constraint.surface;
+    settings.normal_force_desired(|| match phase {
+        ControlPhase::Contact => surface.gap_elbow_derivative(model, a),
+        ControlPhase::Approach => {
+            let de = model.tip_deflection(a);
+            let (th2, _) = constraint.elbow_angle_at_radius(model, surface.radius, de);
+            let (s2, c2) = th2.sin_cos();
+            surface.gap_terms_trig(model, s2, c2, de).g_theta2
+        }
+    })
+}
+
 /// Multipliers in the scenario's form from the Cartesian one `mu` (the normal
 /// force, N) at `a`. The joint form exists on the circle about joint 1 only;
 /// elsewhere the multiplier is the Cartesian one whatever the form.

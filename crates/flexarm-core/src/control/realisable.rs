@@ -8,7 +8,7 @@
 //! presses with the feed-forward torque of lambda1*, a slow integral of the force
 //! error and damping (docs/controller.md).
 
-use super::{hamiltonian_report, references, ControlPhase, Controller, ControllerSettings, Report, Sensors};
+use super::{hamiltonian_force_desired, hamiltonian_report, references, ControlPhase, Controller, ControllerSettings, Report, Sensors};
 use crate::constraint::JointConstraint;
 use crate::error::Error;
 use crate::model::Model;
@@ -179,8 +179,8 @@ impl Controller for Realisable {
     }
 
     fn report(&self, model: &Model, t: f64, a: &[f64]) -> Report {
-        let surface = self.constraint.surface;
-        let force = self.settings.normal_force_desired(|| surface.gap_elbow_derivative(model, a));
-        hamiltonian_report(&self.settings, &surface.into(), model, a, self.theta_desired(model, t, a), self.phase, force)
+        let force = hamiltonian_force_desired(&self.settings, &self.constraint, self.phase, model, a);
+        let surface = self.constraint.surface.into();
+        hamiltonian_report(&self.settings, &surface, model, a, self.theta_desired(model, t, a), self.phase, force)
     }
 }

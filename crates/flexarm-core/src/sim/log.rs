@@ -47,6 +47,12 @@ pub struct Log {
     pub lambda: Vec<f64>,
     /// Desired multipliers, same form and units as `lambda`, 2 per row.
     pub lambda_desired: Vec<f64>,
+    /// The normal force the law is asked to press with, N ([`Report::force_desired`]
+    /// at the row's instant: NaN for a law with none): what the metrics judge the
+    /// normal force against.
+    ///
+    /// [`Report::force_desired`]: crate::control::Report::force_desired
+    pub force_desired: Vec<f64>,
     /// Controller phase of each row.
     pub phase: Vec<Phase>,
     /// Whether the tip touches the surface.
@@ -105,6 +111,7 @@ impl Log {
             theta_desired: Vec::with_capacity(2 * rows),
             lambda: Vec::with_capacity(2 * rows),
             lambda_desired: Vec::with_capacity(2 * rows),
+            force_desired: Vec::with_capacity(rows),
             phase: Vec::with_capacity(rows),
             in_contact: Vec::with_capacity(rows),
             normal_force: Vec::with_capacity(rows),
@@ -152,6 +159,7 @@ impl Log {
             theta_desired,
             lambda,
             lambda_desired,
+            force_desired,
             phase,
             in_contact,
             normal_force,
@@ -174,7 +182,7 @@ impl Log {
         for v in [theta_desired, lambda, lambda_desired] {
             v.clear();
         }
-        for v in [normal_force, radius_error, gap, tangential_force, slip_speed] {
+        for v in [force_desired, normal_force, radius_error, gap, tangential_force, slip_speed] {
             v.clear();
         }
         for v in [work_torque, dissipation_modal, dissipation_friction, dissipation_impact, contact_potential, dissipation_contact, residual] {
@@ -312,6 +320,7 @@ impl Simulator {
         log.theta_desired.extend_from_slice(&theta_desired);
         log.lambda.extend_from_slice(&lambda);
         log.lambda_desired.extend_from_slice(&lambda_desired);
+        log.force_desired.push(report.force_desired);
         log.phase.push(phase);
         log.in_contact.push(self.plant.mode != ContactMode::Free && self.plant.contact.normal_force > 0.0);
         log.normal_force.push(self.plant.contact.normal_force);

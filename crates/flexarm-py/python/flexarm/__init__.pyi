@@ -7,7 +7,7 @@ Generalised coordinates are ``a = [theta1, theta2, q1..qn]`` (rad, rad, m),
 
 import os
 from collections.abc import Callable, Mapping, Sequence
-from typing import Any, ClassVar, Final, SupportsIndex, TypeAlias, TypedDict, final
+from typing import Any, ClassVar, Final, NotRequired, SupportsIndex, TypeAlias, TypedDict, final
 
 import numpy as np
 import numpy.typing as npt
@@ -182,7 +182,7 @@ class _Controller(TypedDict):
     rate_hz: float
     ki: list[float]
     kp: list[float]
-    lambda_desired: list[float]
+    lambda_desired: NotRequired[list[float]]
     lambda_form: str
     theta1_desired: _Ramp
     elbow: str
@@ -307,7 +307,9 @@ class Model:
 #   link1_strain_gauge_angle (N,) rad, the same on a flexible link 1 (0 if rigid);
 #   energy (N,) J, the free Hamiltonian; tau (N, 2) N m, held over each period;
 #   theta_desired (N, 2) rad, lambda and lambda_desired (N, 2) in the scenario's
-#   lambda_form (joint: N m; cartesian: N/m), all zero without a controller;
+#   lambda_form (joint: N m; cartesian: N), all zero without a controller;
+#   force_desired (N,) N, the normal force the law is asked for (NaN for a law with
+#   none);
 #   phase: N of "free" (no controller), "approach" or "contact";
 #   in_contact (N,) bool; normal_force (N,) N, >= 0 pushes the tip out of the surface;
 #   radius_error (N,) m, |tip - center| minus the radius on a circle (zero without a
@@ -335,6 +337,7 @@ _Log = TypedDict(
         "theta_desired": _Array,
         "lambda": _Array,
         "lambda_desired": _Array,
+        "force_desired": _Array,
         "phase": list[str],
         "in_contact": npt.NDArray[np.bool_],
         "normal_force": _Array,

@@ -3,7 +3,7 @@
 //!
 //! | file | shows |
 //! | --- | --- |
-//! | `normal_force.png` | normal force (N) vs t, and the set force F* dashed; the axis ends at 4 F* at most (higher impact peaks are drawn flat along it and named in the axis label) |
+//! | `normal_force.png` | normal force (N) vs t, and each law's set force F* dashed (one line per set force, naming the laws asked for it); the axis ends at 4 F* at most (the largest F*; higher impact peaks are drawn flat along it and named in the axis label) |
 //! | `tracking_error.png` | tangential tracking error (arc length: R (phi - phi*) on the circle about joint 1, s - s*(t) elsewhere) (mm) vs t, from the first touch |
 //! | `tip_deflection.png` | tip deflection (mm) vs t |
 //! | `torques.png` | tau1, tau2 (N m) vs t, two panels |
@@ -57,16 +57,18 @@ pub struct Run<'a> {
 struct Panel {
     y_desc: String,
     lines: Vec<Option<(Vec<f64>, Vec<f64>)>>,
-    /// A dashed horizontal reference line and its label.
-    reference: Option<(f64, String)>,
+    /// Dashed horizontal reference lines and their labels.
+    references: Vec<(f64, String)>,
     /// The top of the y axis at most (lines above it drawn flat along it, and the
     /// label says so with each clipped run's peak): a rigid impact's peak of
     /// hundreds of newtons would otherwise flatten every other line.
     y_cap: Option<f64>,
 }
 
-/// Draws the figures into `dir`; returns the files written.
-pub fn write_all(runs: &[Run], dir: &Path, force_desired: f64, surface: bool) -> Result<Vec<PathBuf>, CliError> {
+/// Draws the figures into `dir`, the set forces the laws were asked for as
+/// `(N, label)` lines; returns the files written.
+pub fn write_all(runs: &[Run], dir: &Path, set_forces: &[(f64, String)], surface: bool) -> Result<Vec<PathBuf>, CliError> {
+    let largest_set_force = set_forces.iter().map(|(f, _)| f.abs()).fold(0.0, f64::max);
     register_font();
     let series = |f: &dyn Fn(&Log) -> Vec<f64>| -> Vec<Option<(Vec<f64>, Vec<f64>)>> {
         runs.iter().map(|r| (!r.log.is_empty()).then(|| (r.log.t.clone(), f(r.log)))).collect()
@@ -80,8 +82,8 @@ pub fn write_all(runs: &[Run], dir: &Path, force_desired: f64, surface: bool) ->
             vec![Panel {
                 y_desc: "normal force (N)".into(),
                 lines: series(&|log| log.normal_force.clone()),
-                reference: Some((force_desired, format!("set force {} N", output::num(force_desired, 4)))),
-                y_cap: Some(FORCE_CAP * force_desired.abs().max(f64::MIN_POSITIVE)),
+                references: set_forces.to_vec(),
+                y_cap: (largest_set_force > 0.0).then_some(FORCE_CAP * largest_set_force),
             }],
         ));
         figures.push((
@@ -99,7 +101,7 @@ pub fn write_all(runs: &[Run], dir: &Path, force_desired: f64, surface: bool) ->
                         _ => None,
                     })
                     .collect(),
-                reference: None,
+                references: Vec::new(),
                 y_cap: None,
             }],
         ));
@@ -112,7 +114,7 @@ pub fn write_all(runs: &[Run], dir: &Path, force_desired: f64, surface: bool) ->
         vec![Panel {
             y_desc: "tip deflection (mm)".into(),
             lines: series(&|log| log.tip_deflection.iter().map(|d| 1e3 * d).collect()),
-            reference: None,
+            references: Vec::new(),
             y_cap: None,
         }],
     ));
@@ -120,7 +122,7 @@ pub fn write_all(runs: &[Run], dir: &Path, force_desired: f64, surface: bool) ->
         FILES[3],
         "Joint torques",
         (0..2)
-            .map(|k| Panel { y_desc: format!("τ{} (N m)", k + 1), lines: series(&col2(k)), reference: None, y_cap: None })
+            .map(|k| Panel { y_desc: format!("τ{} (N m)", k + 1), lines: series(&col2(k)), references: Vec::new(), y_cap: None })
             .collect(),
     ));
 
@@ -159,7 +161,7 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, title: &str, panels: 
             .filter(|(r, _)| r.ok || !any_ok)
             .filter_map(|(_, l)| l.as_ref())
             .flat_map(|(_, y)| y.iter().copied())
-            .chain(panel.reference.iter().map(|r| r.0));
+            .chain(panel.references.iter().map(|r| r.0));
         let cap = panel.y_cap.unwrap_or(f64::INFINITY);
         let (y0, y1) = padded_range(ys.map(|v| v.min(cap)), 0.05);
         // Runs whose line rises above the cap, with their peaks.
@@ -204,7 +206,7 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, title: &str, panels: 
                 .label(if run.ok { run.name.to_string() } else { format!("{} (failed)", run.name) })
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], colour.stroke_width(2)));
         }
-        if let Some((level, label)) = &panel.reference {
+        for (level, label) in &panel.references {
             let style = ShapeStyle::from(REFERENCE).stroke_width(1);
             chart
                 .draw_series(DashedLineSeries::new([(t0, *level), (t1, *level)], 8, 5, style))

@@ -21,8 +21,7 @@ use crate::error::CliError;
 use crate::cmd::run::EncodingArg;
 use crate::mcap_log::{Encoding, LogWriter};
 use crate::output::{self, sig, Table};
-use flexarm_core::control::{mu_from_form, ControllerKind};
-use flexarm_core::reach::elbow_angle_on_circle;
+use flexarm_core::control::ControllerKind;
 use flexarm_core::sim::{ContactMode, Log, RunStats, Simulator};
 use flexarm_core::names::Named;
 use flexarm_core::Scenario;
@@ -80,9 +79,6 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     check_outputs(&dir, &outputs, args.force)?;
     let task = task_of(&scenario);
     let force_desired = set_force(&scenario);
-    if let Some(note) = set_point_note(&scenario, &names, force_desired) {
-        output::note(&note);
-    }
     std::fs::create_dir_all(&dir)
         .map_err(|e| CliError::Input(format!("{}: cannot create the output directory: {e}", dir.display())))?;
 
@@ -114,7 +110,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
             first_touch: o.stats.and_then(|s| s.first_touch),
         })
         .collect();
-    let written = figures::write_all(&curves, &dir, force_desired, task.surface.is_some())?;
+    let written = figures::write_all(&curves, &dir, &set_force_lines(&rows), task.surface.is_some())?;
     let write_failures: Vec<&str> = outcomes.iter().filter_map(|o| o.write_error.as_deref()).collect();
 
     if args.json {
@@ -212,42 +208,18 @@ fn set_force(scenario: &Scenario) -> f64 {
     scenario.file.controller.force_desired
 }
 
-/// The normal force the Hamiltonian laws' set point `lambda_desired[0]` asks for,
-/// N: the multiplier in its form converted to the Cartesian one (the normal
-/// force) at the undeformed arm with the elbow on the circle about joint 1 (on
-/// other surfaces the multiplier is the force). `None` without a surface.
-fn hamiltonian_force(scenario: &Scenario) -> Option<f64> {
-    let f = &scenario.file;
-    let surface = f.surface.surface()?;
-    let Some(lambda) = &f.controller.lambda_desired else { return Some(f.controller.force_desired) };
-    let Some(circle) = surface.centred() else { return Some(lambda[0]) };
-    let model = scenario.model().ok()?;
-    let (a0, _) = scenario.initial_state();
-    let (l1, l2) = (f.arm.link1.length, f.arm.link2.length);
-    let elbow = f.controller.elbow.branch(a0[1]) * elbow_angle_on_circle(l1, l2, circle.radius).ok()?;
-    let mut a = vec![0.0; a0.len()];
-    a[1] = elbow;
-    Some(mu_from_form(f.controller.lambda_form, &circle, &model, &a, lambda[0]))
-}
-
-/// A note when a Hamiltonian law is compared and its set point asks for another
-/// force than `force_desired` (by more than 1 %).
-fn set_point_note(scenario: &Scenario, names: &[String], force_desired: f64) -> Option<String> {
-    if !names.iter().any(|n| n.starts_with("hamiltonian")) {
-        return None;
+/// The set forces the rows were asked for, one dashed line each with the rows
+/// that share it (`set force 1 N (hybrid, pd)`): each law's own, as logged.
+fn set_force_lines(rows: &[Row]) -> Vec<(f64, String)> {
+    let mut lines: Vec<(f64, Vec<&str>)> = Vec::new();
+    for r in rows {
+        let Some(f) = r.force_desired else { continue };
+        match lines.iter_mut().find(|(g, _)| (g - f).abs() <= 1e-9 * f.abs().max(1.0)) {
+            Some((_, names)) => names.push(&r.controller),
+            None => lines.push((f, vec![&r.controller])),
+        }
     }
-    let fh = hamiltonian_force(scenario)?;
-    ((fh - force_desired).abs() > 0.01 * force_desired.abs().max(1e-12)).then(|| {
-        let k = &scenario.file.controller;
-        format!(
-            "the Hamiltonian laws press with about {} N (controller.lambda_desired[0] = {} in the {} form) but the \
-             metrics measure against controller.force_desired = {} N: set both to the same force (docs/comparison.md)",
-            output::num(fh, 4),
-            k.lambda_desired.as_ref().map_or(f64::NAN, |l| l[0]),
-            k.lambda_form,
-            force_desired
-        )
-    })
+    lines.into_iter().map(|(f, names)| (f, format!("set force {} N ({})", output::num(f, 4), names.join(", ")))).collect()
 }
 
 /// The task the metrics measure against ([`Task::of`], in the core: `flexarm
@@ -421,6 +393,9 @@ struct Row {
     /// Simulated time reached, s (`None`: the run never started).
     t_end_s: Option<f64>,
     metrics: Metrics,
+    /// The normal force its law was asked for at the last logged row, N (`None`:
+    /// a law with no set force, or no rows).
+    force_desired: Option<f64>,
     /// The simulator's contact events: touches, releases and bounces.
     contact_events: Option<u64>,
     /// The MCAP log written.
@@ -444,6 +419,7 @@ impl Row {
             error: o.failure.clone(),
             t_end_s: o.stats.map(|s| s.t),
             metrics: Metrics::of(&o.log, &o.trace, first_touch, o.finished, task),
+            force_desired: o.log.force_desired.last().copied().filter(|f| !f.is_nan()),
             contact_events: o.stats.map(|s| s.contact_events),
             log: o.log_path.as_ref().map(|p| p.display().to_string()),
             wall_time_s: o.wall.as_secs_f64(),
@@ -469,6 +445,7 @@ impl Row {
             ("impact_peak_n", "impact peak force (N)", Cell::Num(m.impact_peak_n)),
             ("lift_offs", "lift-offs", Cell::Count(m.lift_offs)),
             ("lift_off_time_s", "time off the surface (s)", Cell::Num(m.lift_off_time_s)),
+            ("force_desired_n", "set force (N)", Cell::Num(self.force_desired)),
             ("force_overshoot_pct", "force overshoot (%)", Cell::Num(m.force_overshoot_pct)),
             ("settling_time_s", "settling time, 5 % (s)", Cell::Num(m.settling_time_s)),
             ("steady_force_error_mean_n", "force error mean, last 3 s (N)", Cell::Num(m.steady_force_error_mean_n)),
@@ -535,6 +512,10 @@ fn comparison_json(
     wall: Duration,
 ) -> Value {
     let k = &scenario.file.controller;
+    let hamiltonian_force = rows
+        .iter()
+        .find(|r| ControllerKind::from_name(&r.controller).is_some_and(|k| k.is_hamiltonian()))
+        .and_then(|r| r.force_desired);
     let rows: Vec<Value> = rows
         .iter()
         .map(|r| {
@@ -558,7 +539,8 @@ fn comparison_json(
             "key": "controller.force_desired",
             "hamiltonian_lambda_desired": k.lambda_desired,
             "hamiltonian_lambda_form": k.lambda_form,
-            "hamiltonian_force_n": hamiltonian_force(scenario),
+            // What a Hamiltonian law was asked for, as its run logged it.
+            "hamiltonian_force_n": hamiltonian_force,
         },
         "definitions": {
             "impact_window_s": IMPACT_WINDOW_S,
@@ -679,16 +661,5 @@ mod tests {
         assert_eq!(csv_cell(&Cell::Text("a, \"b\"".into())), "\"a, \"\"b\"\"\"");
         let x = 2.3094010767585034_f64;
         assert_eq!(csv_cell(&Cell::Num(Some(x))).parse::<f64>().unwrap().to_bits(), x.to_bits());
-    }
-
-    #[test]
-    fn the_paper_set_point_presses_with_2_31_newtons() {
-        let sc = Scenario::load(concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/choi1998.toml")).unwrap();
-        let f = hamiltonian_force(&sc).unwrap();
-        // R lambda1 / (l1 l2 sin theta2*) with theta2* = 2 pi / 3: 0.5 / (0.25 sqrt(3) / 2).
-        assert!((f - 4.0 / 3f64.sqrt()).abs() < 1e-9, "{f}");
-        assert!(set_point_note(&sc, &["hamiltonian".into()], 1.0).unwrap().contains("2.309 N"));
-        assert_eq!(set_point_note(&sc, &["hamiltonian".into()], f), None);
-        assert_eq!(set_point_note(&sc, &["none".into()], 1.0), None);
     }
 }

@@ -187,6 +187,14 @@ class PressTrackTask:
         self.action_mode: Literal["residual", "torque"] = action_mode
         self.base_controller = str(base_controller)
         d = base.to_dict()
+        if "lambda_desired" in d["controller"]:
+            # The episode's set force is controller.force_desired, which the reward
+            # judges the force against; an override would make the Hamiltonian laws
+            # press with another.
+            raise ValueError(
+                "the scenario sets controller.lambda_desired (the Hamiltonian laws' override of the set force): "
+                "leave it out, the environment sets controller.force_desired each episode"
+            )
         rate_hz = float(d["controller"]["rate_hz"])
         if not (rate_hz > 0):
             raise ValueError(f"the scenario's controller.rate_hz must be > 0 (the control periods), got {rate_hz}")
@@ -276,8 +284,8 @@ class PressTrackTask:
         )
 
     def episode_scenario(self, targets: Targets) -> flexarm.Scenario:
-        """The scenario of an episode: the set force (``controller.force_desired``;
-        the Hamiltonian laws get it as ``lambda_desired`` in the Cartesian form),
+        """The scenario of an episode: the set force (``controller.force_desired``,
+        what every law presses with and the reward judges the force against),
         the circle's radius, the arm at rest with theta1 = 0 and its undeformed
         tip ``initial_gap`` outside the circle (elbow on the positive branch), and
         the reference theta1*(t) = offset + (v* / R) t starting at the tip, so
@@ -293,8 +301,6 @@ class PressTrackTask:
         return self.scenario.replace(
             {
                 "controller.force_desired": f,
-                "controller.lambda_form": "cartesian",
-                "controller.lambda_desired": [f, 0.0],
                 "controller.theta1_desired": {"offset": phi0 - beta, "rate": targets.speed_desired / r},
                 "surface.radius": r,
                 "initial.theta": [0.0, theta2],
