@@ -104,7 +104,8 @@ def compare(tmp_path: Path, text: str, modes: int, rows: int) -> None:
                 continue
             got = back[key]
             assert got.dtype == want.dtype and got.shape == want.shape, f"{encoding} {key}"
-            assert np.array_equal(got, want), f"{encoding} {key}"
+            # NaN where a row has none (the set force of a law without one).
+            assert np.array_equal(got, want, equal_nan=want.dtype == np.float64), f"{encoding} {key}"
             if want.dtype == np.float64:
                 assert_same_bits(got, want, f"read_log {encoding} {key}")
 
@@ -132,6 +133,9 @@ def compare(tmp_path: Path, text: str, modes: int, rows: int) -> None:
         elif key == "link1_strain_gauge_angle" and key not in log:
             # A rigid link 1's state messages leave it out; it reads 0.
             assert np.all(py[key] == 0.0)
+        elif key == "force_desired" and key not in log:
+            # A law with no set force leaves it out of its control messages.
+            assert np.all(np.isnan(py[key]))
         elif key in ("in_contact", "stick"):
             np.testing.assert_array_equal(np.array(log[key], dtype=bool), py[key])
         else:
@@ -162,6 +166,9 @@ def compare(tmp_path: Path, text: str, modes: int, rows: int) -> None:
                 "dissipation_impact", "contact_potential", "dissipation_contact", "residual"):
         assert_same_bits(column(key), py[key], f"CSV {key}")
     assert [r["phase"] for r in table] == py["phase"]
+    # The law's set force: empty for a law with none (NaN in run()).
+    set_force = np.array([float(r["force_desired"]) if r["force_desired"] else np.nan for r in table])
+    assert_same_bits(set_force, py["force_desired"], "CSV force_desired")
     if surface:
         for key in ("normal_force", "radius_error", "gap", "tangential_force", "slip_speed"):
             assert_same_bits(column(key), py[key], f"CSV {key}")

@@ -92,7 +92,8 @@ def test_the_reference_protobuf_decoder_reads_the_messages(paper_log: tuple[Path
                 fields.setdefault(field.name, []).append(getattr(msg, field.name))
     assert set(decoded["/arm/state"]) == {"t", "theta", "theta_dot", "q", "q_dot", "tip", "tip_deflection", "energy",
                                           "strain_gauge_angle", "link1_strain_gauge_angle"}
-    assert set(decoded["/arm/control"]) == {"t", "tau", "theta_desired", "lambda", "lambda_desired", "phase"}
+    assert set(decoded["/arm/control"]) == {"t", "tau", "theta_desired", "lambda", "lambda_desired", "phase",
+                                            "force_desired"}
     assert set(decoded["/arm/contact"]) == {"t", "in_contact", "normal_force", "radius_error", "gap",
                                             "tangential_force", "slip_speed", "stick"}
     for key in ("t", "theta", "theta_dot", "q", "q_dot", "tip", "tip_deflection", "energy", "strain_gauge_angle",
@@ -101,6 +102,9 @@ def test_the_reference_protobuf_decoder_reads_the_messages(paper_log: tuple[Path
     for key in ("tau", "theta_desired", "lambda", "lambda_desired"):
         assert np.array_equal(np.array(decoded["/arm/control"][key], dtype=float), py[key]), key
     assert decoded["/arm/control"]["phase"] == py["phase"]
+    # The law's set force, N (the Hamiltonian law's lambda1* as a force: about 2.31 N).
+    assert np.array_equal(np.array(decoded["/arm/control"]["force_desired"], dtype=float), py["force_desired"])
+    assert np.all((py["force_desired"] > 2.2) & (py["force_desired"] < 2.4))
     for key in ("normal_force", "radius_error", "gap", "tangential_force", "slip_speed"):
         assert np.array_equal(np.array(decoded["/arm/contact"][key], dtype=float), py[key]), key
     assert np.array_equal(np.array(decoded["/arm/contact"]["in_contact"]), py["in_contact"])

@@ -295,16 +295,24 @@ def test_a_failed_replace_leaves_the_original(choi):
 
 
 def test_later_errors_of_an_edited_scenario_are_named_as_edited():
-    # A controller without a surface passes validation and is refused by the
-    # simulator: named after the edit, not at a line of the generated text.
-    sc = flexarm.Scenario.load(FREE).replace({"controller.kind": "hamiltonian"})
+    # An angle file that does not exist passes validation and is refused by the
+    # simulator (which reads it): named after the edit, not at a line of the
+    # generated text.
+    servo = {"controller.kind": "servo",
+             "controller.servo": {"reference": "missing.csv", "stiffness": [1.0, 1.0], "damping": [0.1, 0.1]}}
+    sc = flexarm.Scenario.load(FREE).replace(servo)
     with pytest.raises(flexarm.ScenarioError) as e:
         flexarm.Simulator(sc)
-    assert str(e.value).startswith(f"{sc.path} (replaced: controller.kind): key `controller.kind`: "), str(e.value)
+    prefix = f"{sc.path} (replaced: controller.kind, controller.servo): key `controller.servo.reference`: "
+    assert str(e.value).startswith(prefix), str(e.value)
     # Chained edits list every key edited since the file was read.
     sc2 = sc.replace({"sim.duration": 0.5})
-    with pytest.raises(flexarm.ScenarioError, match=re.escape("(replaced: controller.kind, sim.duration)")):
+    with pytest.raises(flexarm.ScenarioError, match=re.escape("(replaced: controller.kind, controller.servo, sim.duration)")):
         flexarm.Simulator(sc2)
+    # A law that needs a surface is refused at the edit itself, named after it.
+    with pytest.raises(flexarm.ScenarioError) as e:
+        flexarm.Scenario.load(FREE).replace({"controller.kind": "hamiltonian"})
+    assert str(e.value).startswith(f"{sc.path} (replaced: controller.kind): key `controller.kind`: "), str(e.value)
 
 
 # --- to_dict, to_toml --------------------------------------------------------------
@@ -367,7 +375,9 @@ def test_to_dict_fills_in_the_defaults(make_scenario):
     assert d["contact"] == {"model": "rigid", "stiffness": 1.0e5, "damping": 100.0, "restitution": 0.0,
                             "friction_speed": 1.0e-3}
     assert d["controller"] == {
-        "kind": "none", "rate_hz": 1000.0, "ki": [5.0] * 4, "kp": [5.0] * 4, "lambda_desired": [1.0, 0.0],
+        # lambda_desired, the Hamiltonian laws' optional override of force_desired,
+        # is absent unless written.
+        "kind": "none", "rate_hz": 1000.0, "ki": [5.0] * 4, "kp": [5.0] * 4,
         "lambda_form": "joint", "theta1_desired": {"offset": 0.0, "rate": 0.5},
         "arc_length_desired": {"rate": 0.1}, "elbow": "auto",
         "approach_margin": 0.01, "force_integral_gain": 1.0, "joint2_damping": 0.1, "velocity_filter_hz": 50.0,
@@ -478,14 +488,15 @@ def test_scenarios_pickle(choi, protocol):
 
 
 def test_a_replaced_scenario_keeps_its_error_naming_through_pickle():
-    sc = flexarm.Scenario.load(FREE).replace({"controller.kind": "hamiltonian"})
+    servo = {"reference": "missing.csv", "stiffness": [1.0, 1.0], "damping": [0.1, 0.1]}
+    sc = flexarm.Scenario.load(FREE).replace({"controller.kind": "servo", "controller.servo": servo})
     back = pickle.loads(pickle.dumps(sc))
     errors = []
     for s in (sc, back):
         with pytest.raises(flexarm.ScenarioError) as e:
             flexarm.Simulator(s)
         errors.append(str(e.value))
-    assert errors[0] == errors[1] and "(replaced: controller.kind)" in errors[0]
+    assert errors[0] == errors[1] and "(replaced: controller.kind, controller.servo)" in errors[0]
 
 
 def test_unpickling_does_not_read_the_file(tmp_path):

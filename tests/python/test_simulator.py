@@ -82,7 +82,10 @@ def test_log_shapes(run_log):
         "dissipation_contact": (n_rows,),
         "residual": (n_rows,),
     }
-    assert set(run_log) == set(expected) | {"phase", "in_contact", "stick"}
+    assert set(run_log) == set(expected) | {"phase", "in_contact", "stick", "force_desired"}
+    # The set normal force of the law: none without one (NaN).
+    assert run_log["force_desired"].shape == (n_rows,) and run_log["force_desired"].dtype == np.float64
+    assert np.isnan(run_log["force_desired"]).all()
     for key, shape in expected.items():
         assert isinstance(run_log[key], np.ndarray), key
         assert run_log[key].shape == shape, key

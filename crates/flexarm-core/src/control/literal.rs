@@ -42,7 +42,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
 
 use crate::constraint::{bracket, BracketWork, Brackets, JointConstraint};
-use super::{hamiltonian_force_desired, hamiltonian_report, ControlPhase, Controller, ControllerSettings, Report, Sensors};
+use super::{hamiltonian_nominal_force, hamiltonian_report, ControlPhase, Controller, ControllerSettings, Report, Sensors};
 use crate::error::Error;
 use crate::linalg::{dot, mat_vec};
 use crate::model::{Data, Model};
@@ -288,6 +288,8 @@ pub struct ContactTerms {
     pub lambda: [f64; 2],
     /// Desired multipliers lambda* in joint form.
     pub lambda_desired: [f64; 2],
+    /// The set normal force lambda* asks for, N.
+    pub force_desired: f64,
     /// Theorem 1's force controller u = lambda - lambda* (eq. 27-30).
     pub u: [f64; 2],
     /// eq. 39's multiplier error e = lambda* - lambda.
@@ -323,6 +325,9 @@ pub struct Literal {
     /// Integral errors e1..e4 of the Lyapunov function (43): of theta1 - theta1*,
     /// theta2 - theta2*, p1 - p1*, p2 - p2*; integrated at each sample in contact.
     pub integral: [f64; 4],
+    /// The set normal force of the last contact evaluation (before the touch, the
+    /// nominal one, [`hamiltonian_nominal_force`]), N: what the log reports.
+    set_force: f64,
     funcs: PhaseFunctions,
     data: Data,
     m: Vec<f64>,
@@ -342,12 +347,14 @@ impl Literal {
     /// A controller in the approach phase with the reading `options`.
     pub fn with_options(model: &Model, settings: ControllerSettings, constraint: JointConstraint, options: LiteralOptions) -> Self {
         let d = model.dof();
+        let set_force = hamiltonian_nominal_force(&settings, &constraint, model);
         Self {
             settings,
             constraint,
             phase: ControlPhase::Approach,
             options,
             integral: [0.0; 4],
+            set_force,
             funcs: PhaseFunctions::new(model),
             data: Data::new(model),
             m: vec![0.0; d * d],
@@ -416,6 +423,7 @@ impl Literal {
     pub fn contact_terms_phase(&mut self, model: &Model, t: f64, a: &[f64], p: &[f64]) -> Result<ContactTerms, Error> {
         let integral = self.integral;
         let (mut terms, m_total) = self.multipliers(model, t, a, p, &integral)?;
+        self.set_force = terms.force_desired;
         let d = model.dof();
         // Joint rows of -sum_k c_k dC_k/da.
         let mut tau = [0.0; 2];
@@ -547,6 +555,7 @@ impl Literal {
             q,
             lambda,
             lambda_desired,
+            force_desired: mu_desired,
             u,
             e_force,
             mu_star,
@@ -598,8 +607,7 @@ impl Controller for Literal {
     }
 
     fn report(&self, model: &Model, t: f64, a: &[f64]) -> Report {
-        let force = hamiltonian_force_desired(&self.settings, &self.constraint, self.phase, model, a);
         let surface = self.constraint.surface.into();
-        hamiltonian_report(&self.settings, &surface, model, a, self.theta_desired(model, t, a), self.phase, force)
+        hamiltonian_report(&self.settings, &surface, model, a, self.theta_desired(model, t, a), self.phase, self.set_force)
     }
 }

@@ -359,27 +359,17 @@ pub fn hamiltonian_report(
     }
 }
 
-/// The normal force a Hamiltonian law on the circle about joint 1 is asked to press
-/// with at `a`, N ([`ControllerSettings::normal_force_desired`]): in contact, at the
-/// state, as the law presses; in the approach, at the elbow that puts the tip on the
-/// surface for the measured deflection (a joint-form set point means a force only
-/// on the surface), what it will press with at the touch.
-pub fn hamiltonian_force_desired(
-    settings: &ControllerSettings,
-    constraint: &JointConstraint,
-    phase: ControlPhase,
-    model: &Model,
-    a: &[f64],
-) -> f64 {
+/// The normal force a Hamiltonian law on the circle about joint 1 is asked for
+/// before it presses, N ([`ControllerSettings::normal_force_desired`] at the
+/// undeformed arm with the elbow on the surface: a joint-form set point means a
+/// force only on the surface): what the law logs in its approach. In contact it logs
+/// the set force it presses with, evaluated at each sample.
+pub fn hamiltonian_nominal_force(settings: &ControllerSettings, constraint: &JointConstraint, model: &Model) -> f64 {
     let surface = constraint.surface;
-    settings.normal_force_desired(|| match phase {
-        ControlPhase::Contact => surface.gap_elbow_derivative(model, a),
-        ControlPhase::Approach => {
-            let de = model.tip_deflection(a);
-            let (th2, _) = constraint.elbow_angle_at_radius(model, surface.radius, de);
-            let (s2, c2) = th2.sin_cos();
-            surface.gap_terms_trig(model, s2, c2, de).g_theta2
-        }
+    settings.normal_force_desired(|| {
+        let (th2, _) = constraint.elbow_angle_at_radius(model, surface.radius, 0.0);
+        let (s2, c2) = th2.sin_cos();
+        surface.gap_terms_trig(model, s2, c2, 0.0).g_theta2
     })
 }
 

@@ -8,7 +8,7 @@
 //! presses with the feed-forward torque of lambda1*, a slow integral of the force
 //! error and damping (docs/controller.md).
 
-use super::{hamiltonian_force_desired, hamiltonian_report, references, ControlPhase, Controller, ControllerSettings, Report, Sensors};
+use super::{hamiltonian_nominal_force, hamiltonian_report, references, ControlPhase, Controller, ControllerSettings, Report, Sensors};
 use crate::constraint::JointConstraint;
 use crate::error::Error;
 use crate::model::Model;
@@ -30,12 +30,16 @@ pub struct Realisable {
     filter_started: bool,
     /// The filter's gain `1 - exp(-2 pi fc dt)` for the period `dt`: `(dt, gain)`.
     filter_gain: (f64, f64),
+    /// The set normal force of the last evaluation in contact (before the touch,
+    /// the nominal one, [`hamiltonian_nominal_force`]), N: what the log reports.
+    set_force: f64,
 }
 
 impl Realisable {
     /// A controller in the approach phase.
-    pub fn new(_model: &Model, settings: ControllerSettings, constraint: JointConstraint) -> Self {
+    pub fn new(model: &Model, settings: ControllerSettings, constraint: JointConstraint) -> Self {
         Self {
+            set_force: hamiltonian_nominal_force(&settings, &constraint, model),
             settings,
             constraint,
             phase: ControlPhase::Approach,
@@ -83,6 +87,7 @@ impl Realisable {
             let mu_meas = s.normal_force;
             let g_theta2 = surface.gap_elbow_derivative_trig(model, s.a, s2, c2);
             let mu_des = self.settings.normal_force_desired(|| g_theta2);
+            self.set_force = mu_des;
             // surface.pressing_torque(mu_des - mu_meas)
             let err = -g_theta2 * (mu_des - mu_meas);
             self.force_integral += dt * err;
@@ -119,6 +124,7 @@ impl Realisable {
                 // surface.pressing_torque(mu_des)
                 let press = -g_theta2 * mu_des;
                 let tau2 = n[1] + press + c.force_integral_gain * self.force_integral - c.joint2_damping * w[1];
+                self.set_force = mu_des;
                 Ok([mjj[0] * u1 + n[0], tau2])
             }
         }
@@ -179,8 +185,7 @@ impl Controller for Realisable {
     }
 
     fn report(&self, model: &Model, t: f64, a: &[f64]) -> Report {
-        let force = hamiltonian_force_desired(&self.settings, &self.constraint, self.phase, model, a);
         let surface = self.constraint.surface.into();
-        hamiltonian_report(&self.settings, &surface, model, a, self.theta_desired(model, t, a), self.phase, force)
+        hamiltonian_report(&self.settings, &surface, model, a, self.theta_desired(model, t, a), self.phase, self.set_force)
     }
 }

@@ -468,7 +468,6 @@ impl OdeSystem for Plant {
         2 * self.model.dof()
     }
 
-    #[inline]
     fn rhs(&mut self, t: f64, y: &[f64], dydt: &mut [f64]) {
         if self.eval_keep(t, y, dydt, false).is_err() {
             // A singular inertia matrix only arises from a non-finite state; the
@@ -477,7 +476,6 @@ impl OdeSystem for Plant {
         }
     }
 
-    #[inline]
     fn rhs_at_end(&mut self, t: f64, y: &[f64], dydt: &mut [f64]) {
         if self.eval_keep(t, y, dydt, true).is_err() {
             dydt.fill(f64::NAN);
