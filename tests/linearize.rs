@@ -1,6 +1,6 @@
 //! The linearised sampled loop (`analysis::sampled_map`): the map over one control
 //! period of the simulator's own step, on the constraint manifold, against the
-//! continuous-time linearisation of analysis.rs, its difference step, and what it
+//! continuous-time linearisation of `analysis::ContactLoop`, its difference step, and what it
 //! predicts against what the runs do.
 
 use flexarm::analysis::{self, ContactLoop, Law};

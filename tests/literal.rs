@@ -425,7 +425,7 @@ fn theorem1_force_controller_is_lambda_minus_lambda_star_on_the_surface() {
 
 /// The lead's check: the lemma's multiplier (constraint.rs, with and without the
 /// joint torques and the modal damping passed as `force`) equals the plant's contact
-/// multiplier in rigid contact (sim.rs, Cartesian mu converted to the joint form) at
+/// multiplier in rigid contact (sim/, Cartesian mu converted to the joint form) at
 /// random states on the surface, 1-4 modes. Both are exact formulas (no finite
 /// difference): they agree to rounding. The Baumgarte terms of the plant vanish on
 /// the surface (g = g_dot = 0 to rounding: alpha^2 g ~ 1e4 x 1e-17).

@@ -10,7 +10,10 @@
 //! (time integrators) -> [`sim`] (the simulator that runs them and samples a log).
 //! [`energy`] accounts for the energy balance of a run.
 //! [`reach`] says which surface circles the arm can follow; [`scenario`] reads and
-//! validates the TOML experiment files that build a [`Model`].
+//! validates the TOML experiment files and compiles each into one
+//! [`scenario::Experiment`], from which a simulator is built; [`control`] holds the
+//! laws, each with its own settings; [`metrics`] the figures of merit of a run;
+//! [`analysis`] the linearised plant and loops.
 //!
 //! Generalised coordinates are `a = [theta1, theta2, q1..qn]` (rad, rad, m-scaled
 //! modal amplitudes, see [`beam`]); momenta `p = M(a) a_dot`.

@@ -121,17 +121,7 @@ impl ContactLoop {
         out.push(acc[0]);
         out.extend_from_slice(&acc[2..]);
         // The law's integrators, at the contact force of this state.
-        let sensors = Sensors {
-            t,
-            a: &a,
-            a_dot: &v,
-            tip: m.tip_position(&a),
-            tip_deflection: m.tip_deflection(&a),
-            strain_gauge_angle: m.strain_gauge_angle(&a),
-            link1_strain_gauge_angle: m.link1_strain_gauge_angle(&a),
-            normal_force: self.plant.contact.mu,
-            in_contact: true,
-        };
+        let sensors = Sensors::at(m, t, &a, &v, self.plant.contact.mu, true);
         let k = out.len();
         out.resize(k + self.controller_states(), 0.0);
         self.plant.control.contact_state_rates(m, &sensors, &mut out[k..])?;

@@ -41,13 +41,7 @@ impl Default for ForcePiSettings {
 
 impl Settings for ForcePiSettings {
     fn validate(&self, v: &Validator, _active: bool) -> Result<(), ScenarioError> {
-        v.non_negative_each(&[
-            ("force_gain", self.force_gain),
-            ("force_integral_gain", self.force_integral_gain),
-            ("normal_damping", self.normal_damping),
-            ("tangential_stiffness", self.tangential_stiffness),
-            ("tangential_damping", self.tangential_damping),
-        ])
+        crate::non_negative_fields!(v, self, force_gain, force_integral_gain, normal_damping, tangential_stiffness, tangential_damping)
     }
 }
 

@@ -57,15 +57,8 @@ impl Default for HybridSettings {
 
 impl Settings for HybridSettings {
     fn validate(&self, v: &Validator, _active: bool) -> Result<(), ScenarioError> {
-        v.non_negative_each(&[
-            ("position_gain", self.position_gain),
-            ("velocity_gain", self.velocity_gain),
-            ("force_gain", self.force_gain),
-            ("force_integral_gain", self.force_integral_gain),
-            ("normal_damping", self.normal_damping),
-            ("modal_damping_gain", self.modal_damping_gain),
-            ("force_ramp_time", self.force_ramp_time),
-        ])
+        let s = self;
+        crate::non_negative_fields!(v, s, position_gain, velocity_gain, force_gain, force_integral_gain, normal_damping, modal_damping_gain, force_ramp_time)
     }
 }
 

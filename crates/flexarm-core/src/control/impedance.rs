@@ -43,7 +43,7 @@ impl Default for ImpedanceSettings {
 
 impl Settings for ImpedanceSettings {
     fn validate(&self, v: &Validator, _active: bool) -> Result<(), ScenarioError> {
-        v.non_negative_each(&[("tangential_stiffness", self.tangential_stiffness), ("damping", self.damping)])?;
+        crate::non_negative_fields!(v, self, tangential_stiffness, damping)?;
         // The set point lies force_desired / normal_stiffness behind the surface.
         v.positive("normal_stiffness", self.normal_stiffness)
     }

@@ -39,8 +39,13 @@
 //!
 //! A law of the user's own plugs in through
 //! [`Simulator::with_controller`](crate::sim::Simulator::with_controller)
-//! (`examples/custom_controller.rs`). Adding a shipped law touches its own file,
-//! the scenario parser (its kind's name and keys) and [`registry`], nothing else.
+//! (`examples/custom_controller.rs`). Adding a shipped law touches its own file
+//! (the law, and its settings type with their defaults and checks,
+//! [`crate::scenario::Settings`]), this file (`pub mod`), [`settings`] (the
+//! variant of [`ControllerKind`] with its name, the field of
+//! [`ControllerSettings`] that holds its table, and the line that checks it) and one
+//! arm of [`registry`], nothing else: the scenario parser, the simulator and the
+//! analysis know the laws through these.
 
 pub mod external;
 pub mod force_pi;
@@ -107,7 +112,24 @@ pub struct Sensors<'a> {
     pub in_contact: bool,
 }
 
-impl Sensors<'_> {
+impl<'a> Sensors<'a> {
+    /// The sample at time `t` of the state `(a, a_dot)` of `model` (the tip, its
+    /// deflection and the gauges computed from `a`), with the normal force and
+    /// contact given.
+    pub fn at(model: &Model, t: f64, a: &'a [f64], a_dot: &'a [f64], normal_force: f64, in_contact: bool) -> Self {
+        Sensors {
+            t,
+            a,
+            a_dot,
+            tip: model.tip_position(a),
+            tip_deflection: model.tip_deflection(a),
+            strain_gauge_angle: model.strain_gauge_angle(a),
+            link1_strain_gauge_angle: model.link1_strain_gauge_angle(a),
+            normal_force,
+            in_contact,
+        }
+    }
+
     /// Joint angles `[theta1, theta2]`, rad.
     #[inline]
     pub fn theta(&self) -> [f64; 2] {

@@ -321,13 +321,7 @@ impl Settings for ControllerSettings {
                 return Err(v.err(key, format!("must be a finite number in -{MAX_REFERENCE:e}..={MAX_REFERENCE:e} {unit}, found {x}")));
             }
         }
-        v.non_negative_each(&[
-            ("approach_margin", self.approach_margin),
-            ("force_integral_gain", self.force_integral_gain),
-            ("joint2_damping", self.joint2_damping),
-            ("velocity_filter_hz", self.velocity_filter_hz),
-            ("force_desired", self.force_desired),
-        ])?;
+        crate::non_negative_fields!(v, self, approach_margin, force_integral_gain, joint2_damping, velocity_filter_hz, force_desired)?;
         // A believed-surface error of a tenth of a metre or more is not an error of
         // the surface's position but another surface.
         let e = self.surface_error;

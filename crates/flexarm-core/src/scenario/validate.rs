@@ -118,6 +118,16 @@ impl<'a> Validator<'a> {
     }
 }
 
+/// Checks that each named field of a table is finite and >= 0, each key the
+/// field's name in the validator's table: `non_negative_fields!(v, settings,
+/// position_gain, velocity_gain)`.
+#[macro_export]
+macro_rules! non_negative_fields {
+    ($v:expr, $table:expr, $($field:ident),+ $(,)?) => {
+        $v.non_negative_each(&[$((stringify!($field), $table.$field)),+])
+    };
+}
+
 /// Checks every section of `s` on its own and together; returns the arm's
 /// parameters.
 pub(super) fn validate(s: &ScenarioFile, v: &Validator) -> Result<ArmParams, ScenarioError> {
@@ -154,14 +164,7 @@ fn arm(s: &ScenarioFile, v: &Validator) -> Result<ArmParams, ScenarioError> {
     v.positive("arm.link2.area", l2.area)?;
     v.positive("arm.link2.area_moment", l2.area_moment)?;
     v.positive("arm.link2.youngs_modulus", l2.youngs_modulus)?;
-    v.non_negative_each(&[
-        ("arm.link2.tip_mass", l2.tip_mass),
-        ("arm.link2.tip_inertia", l2.tip_inertia),
-        ("arm.link2.damping_ratio", l2.damping_ratio),
-        ("arm.link2.hub_inertia", l2.hub_inertia),
-        ("arm.link2.hub_mass", l2.hub_mass),
-        ("arm.link2.gauge_position", l2.gauge_position),
-    ])?;
+    crate::non_negative_fields!(v.scope("arm.link2"), l2, tip_mass, tip_inertia, damping_ratio, hub_inertia, hub_mass, gauge_position)?;
     if l2.gauge_position >= l2.length {
         return Err(v.err(
             "arm.link2.gauge_position",
