@@ -139,16 +139,19 @@ fn parse_controllers(list: &str) -> Result<Vec<String>, CliError> {
         if name.is_empty() {
             return Err(CliError::Input(format!("--controllers {list:?}: an empty name between commas; valid names: {valid_list}")));
         }
-        if name == "external" {
-            return Err(CliError::Input(
-                "--controllers: \"external\" takes its torques from the caller (flexarm run --torques), which a \
-                 comparison cannot give; compare the laws that compute their own torques: "
-                    .to_string()
-                    + &valid_list,
-            ));
-        }
-        if !valid.contains(&name.as_str()) {
-            return Err(CliError::Input(format!("--controllers: unknown controller \"{name}\"; valid names: {valid_list}")));
+        match ControllerKind::from_name(name) {
+            None => {
+                return Err(CliError::Input(format!("--controllers: unknown controller \"{name}\"; valid names: {valid_list}")))
+            }
+            Some(ControllerKind::External) => {
+                return Err(CliError::Input(
+                    "--controllers: \"external\" takes its torques from the caller (flexarm run --torques), which a \
+                     comparison cannot give; compare the laws that compute their own torques: "
+                        .to_string()
+                        + &valid_list,
+                ))
+            }
+            Some(_) => {}
         }
         if seen.contains(name) {
             return Err(CliError::Input(format!("--controllers: \"{name}\" is named twice; name each controller once")));
