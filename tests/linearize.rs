@@ -1,6 +1,6 @@
 //! The linearised sampled loop (`analysis::sampled_map`): the map over one control
 //! period of the simulator's own step, on the constraint manifold, against the
-//! continuous-time linearisation of analysis.rs, its difference step, and what it
+//! continuous-time linearisation of `analysis::ContactLoop`, its difference step, and what it
 //! predicts against what the runs do.
 
 use flexarm::analysis::{self, ContactLoop, Law};
@@ -42,7 +42,7 @@ fn the_continuous_law_s_map_is_the_exponential_of_its_field() {
     let law = sim.controller().as_any().downcast_ref::<Realisable>().unwrap().clone();
     let model = sim.model().clone();
     let d = model.dof();
-    let mut lp = ContactLoop::new(model, law.constraint.surface, law.constraint.branch, law.config.clone(), Law::Realisable);
+    let mut lp = ContactLoop::new(model, law.constraint.surface, law.constraint.branch, law.settings.clone(), Law::Realisable);
     let a = sim.a().to_vec();
     let v = map.x[d - 1..2 * (d - 1)].to_vec();
     let mut z = vec![a[0]];

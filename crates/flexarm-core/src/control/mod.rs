@@ -39,8 +39,13 @@
 //!
 //! A law of the user's own plugs in through
 //! [`Simulator::with_controller`](crate::sim::Simulator::with_controller)
-//! (`examples/custom_controller.rs`). Adding a shipped law touches its own file,
-//! the scenario parser (its kind's name and keys) and [`registry`], nothing else.
+//! (`examples/custom_controller.rs`). Adding a shipped law touches its own file
+//! (the law, and its settings type with their defaults and checks,
+//! [`crate::scenario::Settings`]), this file (`pub mod`), [`settings`] (the
+//! variant of [`ControllerKind`] with its name, the field of
+//! [`ControllerSettings`] that holds its table, and the line that checks it) and one
+//! arm of [`registry`], nothing else: the scenario parser, the simulator and the
+//! analysis know the laws through these.
 
 pub mod external;
 pub mod force_pi;
@@ -53,6 +58,7 @@ pub mod realisable_surface;
 pub mod registry;
 pub mod residual;
 pub mod servo;
+pub mod settings;
 pub mod state_space;
 pub mod task;
 pub mod zero;
@@ -60,6 +66,7 @@ pub mod zero;
 use crate::constraint::{CentredCircle, JointConstraint, Surface};
 use crate::error::Error;
 use crate::model::Model;
+use crate::names::named_enum;
 use std::any::Any;
 use std::fmt::Debug;
 
@@ -73,6 +80,7 @@ pub use realisable::Realisable;
 pub use realisable_surface::RealisableSurface;
 pub use residual::Residual;
 pub use servo::Servo;
+pub use settings::{ArcRamp, ControllerKind, ControllerSettings, ElbowSetting, Ramp};
 pub use state_space::StateSpace;
 pub use zero::ZeroTorque;
 
@@ -104,7 +112,24 @@ pub struct Sensors<'a> {
     pub in_contact: bool,
 }
 
-impl Sensors<'_> {
+impl<'a> Sensors<'a> {
+    /// The sample at time `t` of the state `(a, a_dot)` of `model` (the tip, its
+    /// deflection and the gauges computed from `a`), with the normal force and
+    /// contact given.
+    pub fn at(model: &Model, t: f64, a: &'a [f64], a_dot: &'a [f64], normal_force: f64, in_contact: bool) -> Self {
+        Sensors {
+            t,
+            a,
+            a_dot,
+            tip: model.tip_position(a),
+            tip_deflection: model.tip_deflection(a),
+            strain_gauge_angle: model.strain_gauge_angle(a),
+            link1_strain_gauge_angle: model.link1_strain_gauge_angle(a),
+            normal_force,
+            in_contact,
+        }
+    }
+
     /// Joint angles `[theta1, theta2]`, rad.
     #[inline]
     pub fn theta(&self) -> [f64; 2] {
@@ -164,11 +189,22 @@ pub struct Report {
     pub lambda_form: LambdaForm,
     /// The law's phase.
     pub phase: Phase,
+    /// The normal force the law is asked to press with at this instant, N: its
+    /// set point (a ramped one as ramped); NaN for a law with none (zero torque,
+    /// external torques, a servo, a state-space law, a user's law by default).
+    /// The metrics judge the normal force against it.
+    pub force_desired: f64,
 }
 
 impl Default for Report {
     fn default() -> Self {
-        Self { theta_desired: [0.0; 2], lambda_desired: [0.0; 2], lambda_form: LambdaForm::Joint, phase: Phase::Free }
+        Self {
+            theta_desired: [0.0; 2],
+            lambda_desired: [0.0; 2],
+            lambda_form: LambdaForm::Joint,
+            phase: Phase::Free,
+            force_desired: f64::NAN,
+        }
     }
 }
 
@@ -244,6 +280,32 @@ pub trait Controller: ControllerClone + Debug + Send + Sync + 'static {
             Err(Error::InvalidArgument(format!("the {} law lists no internal state, got {} values", self.name(), x.len())))
         }
     }
+
+    /// How many states the law's continuous-time form integrates in contact (its
+    /// integrators, whose rates [`Controller::contact_state_rates`] gives), for
+    /// the continuous-time loop on the contact manifold
+    /// ([`crate::analysis::ContactLoop`]). 0 by default.
+    fn contact_states(&self) -> usize {
+        0
+    }
+
+    /// Sets those states (length [`Controller::contact_states`]).
+    fn set_contact_states(&mut self, w: &[f64]) -> Result<(), Error> {
+        check_internal_state(self.name(), w, self.contact_states())
+    }
+
+    /// Their rates in contact at the sample `s` (whose `normal_force` is the
+    /// plant's), into `rates` (length [`Controller::contact_states`]).
+    fn contact_state_rates(&mut self, _model: &Model, _s: &Sensors, rates: &mut [f64]) -> Result<(), Error> {
+        check_internal_state(self.name(), rates, 0)
+    }
+
+    /// For a law whose torques are another law's plus the caller's (a residual,
+    /// [`Residual`]): the other law's torques at the last sample, N m. `None` for
+    /// every other law.
+    fn base_torque(&self) -> Option<[f64; 2]> {
+        None
+    }
 }
 
 /// Checks that `x` has the `n` values a law's internal state has.
@@ -261,7 +323,9 @@ pub(crate) fn check_internal_state(name: &str, x: &[f64], n: usize) -> Result<()
 pub trait ControllerClone {
     /// A boxed copy of the law, its state included.
     fn clone_box(&self) -> Box<dyn Controller>;
-    /// The law as `Any`, to reach its own type (`downcast_ref::<Realisable>()`).
+    /// The law as `Any`, to reach its own type (`downcast_ref::<Realisable>()`):
+    /// for a caller that built the law itself; the simulator and the analysis use
+    /// the [`Controller`] interface only.
     fn as_any(&self) -> &dyn Any;
     /// The law as mutable `Any`.
     fn as_any_mut(&mut self) -> &mut dyn Any;
@@ -285,47 +349,50 @@ impl Clone for Box<dyn Controller> {
     }
 }
 
-/// What `lambda_desired` (and the logged `lambda`) means.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum LambdaForm {
-    /// The multiplier of `Phi1 = theta2 - acos z` (N m), the paper's.
-    Joint,
-    /// The multiplier of `X^2 + Y^2 - R^2` (N/m): normal force `2 R lambda1`.
-    Cartesian,
-}
-
-/// The settings of the Hamiltonian laws (scenario `[controller]`).
-#[derive(Clone, Debug, PartialEq)]
-pub struct ControllerConfig {
-    /// Gains k_i (paper): joints 1 and 2, then the two momenta.
-    pub ki: [f64; 4],
-    /// Gains k_p (paper).
-    pub kp: [f64; 4],
-    /// Desired multipliers `[lambda1*, lambda2*]` in `lambda_form`.
-    pub lambda_desired: [f64; 2],
-    /// Meaning of the multipliers.
-    pub lambda_form: LambdaForm,
-    /// `theta1*(t) = offset + rate t`: offset, rad.
-    pub theta1_offset: f64,
-    /// Rate, rad/s.
-    pub theta1_rate: f64,
-    /// Approach aim past the surface, m.
-    pub approach_margin: f64,
-    /// Gain of the force-error integral, 1/s.
-    pub force_integral_gain: f64,
-    /// Damping on joint 2 in contact, N m s/rad.
-    pub joint2_damping: f64,
-    /// Cut-off of the first-order low-pass filter on the joint rates used by the
-    /// damping terms, Hz (0: no filter).
-    pub velocity_filter_hz: f64,
-}
-
-impl ControllerConfig {
-    /// The log's report of a Hamiltonian law: its references, its set point in its
-    /// form, and its phase.
-    pub fn report(&self, theta_desired: [f64; 2], phase: ControlPhase) -> Report {
-        Report { theta_desired, lambda_desired: self.lambda_desired, lambda_form: self.lambda_form, phase: phase.into() }
+named_enum! {
+    /// What `lambda_desired` (and the logged `lambda`) means (`controller.lambda_form`).
+    pub enum LambdaForm {
+        /// The multiplier of `Phi1 = theta2 - acos z` (N m), the paper's.
+        Joint = "joint",
+        /// The multiplier of the gap (N): the normal force.
+        Cartesian = "cartesian",
     }
+}
+
+/// The log's report of a Hamiltonian law at `a` on `surface` (the laws' own):
+/// its references, its desired multipliers in its form
+/// ([`ControllerSettings::multipliers_desired`]), its phase and its set normal
+/// force (N).
+pub fn hamiltonian_report(
+    settings: &ControllerSettings,
+    surface: &Surface,
+    model: &Model,
+    a: &[f64],
+    theta_desired: [f64; 2],
+    phase: ControlPhase,
+    force_desired: f64,
+) -> Report {
+    Report {
+        theta_desired,
+        lambda_desired: settings.multipliers_desired(surface, model, a),
+        lambda_form: settings.lambda_form,
+        phase: phase.into(),
+        force_desired,
+    }
+}
+
+/// The normal force a Hamiltonian law on the circle about joint 1 is asked for
+/// before it presses, N ([`ControllerSettings::normal_force_desired`] at the
+/// undeformed arm with the elbow on the surface: a joint-form set point means a
+/// force only on the surface): what the law logs in its approach. In contact it logs
+/// the set force it presses with, evaluated at each sample.
+pub fn hamiltonian_nominal_force(settings: &ControllerSettings, constraint: &JointConstraint, model: &Model) -> f64 {
+    let surface = constraint.surface;
+    settings.normal_force_desired(|| {
+        let (th2, _) = constraint.elbow_angle_at_radius(model, surface.radius, 0.0);
+        let (s2, c2) = th2.sin_cos();
+        surface.gap_terms_trig(model, s2, c2, 0.0).g_theta2
+    })
 }
 
 /// Multipliers in the scenario's form from the Cartesian one `mu` (the normal
@@ -381,7 +448,7 @@ impl From<ControlPhase> for Phase {
 /// (`acos z(dE)`), in the approach on the circle `approach_margin` past it, clamped
 /// to the reachable range.
 pub fn references(
-    config: &ControllerConfig,
+    config: &ControllerSettings,
     constraint: &JointConstraint,
     phase: ControlPhase,
     model: &Model,
@@ -397,20 +464,5 @@ pub fn references(
     // Where the circle is out of reach for this deflection, the nearest reachable
     // elbow.
     let (th2, _) = constraint.elbow_angle_at_radius(model, radius, de);
-    [config.theta1_offset + config.theta1_rate * t, th2]
-}
-
-/// Elbow branch sign from the scenario's `elbow` and the initial theta2.
-pub fn elbow_branch(setting: &str, theta2: f64) -> f64 {
-    match setting {
-        "negative" => -1.0,
-        "positive" => 1.0,
-        _ => {
-            if theta2 < 0.0 {
-                -1.0
-            } else {
-                1.0
-            }
-        }
-    }
+    [config.theta1_desired.offset + config.theta1_desired.rate * t, th2]
 }

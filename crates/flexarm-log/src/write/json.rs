@@ -30,6 +30,8 @@ pub(super) struct ControlMsg<'a> {
     pub(super) lambda: &'a [f64],
     pub(super) lambda_desired: &'a [f64],
     pub(super) phase: &'a str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub(super) force_desired: Option<f64>,
 }
 
 /// A `/arm/contact` message.

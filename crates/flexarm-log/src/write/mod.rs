@@ -253,7 +253,7 @@ impl<W: Write> LogWriter<W> {
             add(&mut file, &mut channels, "foxglove.SceneUpdate", |_| scene_update_schema(), SCENE_TOPIC)?;
         let energy_channel = add(&mut file, &mut channels, "flexarm.Energy", |_| energy_schema(), ENERGY_TOPIC)?;
         let surface = &scenario.file.surface;
-        let (contact_channel, surface_channel) = if surface.shape != "none" {
+        let (contact_channel, surface_channel) = if surface.shape != flexarm_core::scenario::ShapeKind::None {
             (
                 Some(add(&mut file, &mut channels, "flexarm.Contact", |_| contact_schema(), CONTACT_TOPIC)?),
                 Some(add(&mut file, &mut channels, "foxglove.SceneUpdate", |_| scene_update_schema(), SURFACE_TOPIC)?),
@@ -392,6 +392,7 @@ impl<W: Write> LogWriter<W> {
             lambda: &log.lambda[2 * i..2 * i + 2],
             lambda_desired: &log.lambda_desired[2 * i..2 * i + 2],
             phase: log.phase[i].name(),
+            force_desired: Some(log.force_desired[i]).filter(|f| !f.is_nan()),
         };
         self.write(self.control_channel, CONTROL_TOPIC, time, |b| json_into(b, &control))?;
         if let Some(channel) = self.contact_channel {

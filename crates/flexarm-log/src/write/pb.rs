@@ -121,6 +121,8 @@ pub(super) fn control(buf: &mut Vec<u8>, log: &Log, i: usize) {
     doubles(buf, 4, &log.lambda[2 * i..2 * i + 2]);
     doubles(buf, 5, &log.lambda_desired[2 * i..2 * i + 2]);
     string(buf, 6, log.phase[i].name());
+    // Absent for a law with no set force (NaN in the core's log).
+    optional_double(buf, 7, Some(log.force_desired[i]).filter(|f| !f.is_nan()));
 }
 
 /// Row `i` of `log` as a `flexarm.Contact`; `circle` writes `radius_error`.
@@ -180,6 +182,8 @@ mod tests {
         l.theta_desired = next(4);
         l.lambda = next(4);
         l.lambda_desired = next(4);
+        // One row with a set force, one without (NaN: the field is absent).
+        l.force_desired = vec![next(1)[0], f64::NAN];
         l.phase = vec![Phase::Approach, Phase::Free];
         l.in_contact = vec![true, false];
         l.normal_force = next(2);
@@ -220,6 +224,7 @@ mod tests {
             lambda: l.lambda[2 * i..2 * i + 2].to_vec(),
             lambda_desired: l.lambda_desired[2 * i..2 * i + 2].to_vec(),
             phase: l.phase[i].name().to_string(),
+            force_desired: Some(l.force_desired[i]).filter(|f| !f.is_nan()),
         };
         let contact = proto::Contact {
             t: l.t[i],

@@ -50,6 +50,7 @@ pub fn control_schema() -> Value {
             "theta_desired": numbers(2, "desired joint angles, rad (with a controller)"),
             "lambda": numbers(2, "Lagrange multipliers of the contact constraint (with a controller)"),
             "lambda_desired": numbers(2, "desired multipliers (with a controller)"),
+            "force_desired": number("the law's set normal force, N (absent for a law with none)"),
             "phase": {"type": "string", "enum": ["free", "approach", "contact"],
                       "description": "\"free\" without a controller; \"approach\" or \"contact\" with one"},
         },
