@@ -386,13 +386,10 @@ fn the_linearisation_s_frequencies_equal_the_exact_eigenproblem() {
 // The Quanser 2 DOF Serial Flexible Link (docs/validation.md): its numbers are
 // read from params_2dsfl.json at test time, never copied here.
 
-/// Where the rig's data live: `$FLEXARM_VALIDATION_DIR`, or
-/// `../shared/validation/quanser-2dsfl/` from the repository root.
+/// Where the rig's data live: `$FLEXARM_VALIDATION_DIR` (docs/validation.md);
+/// unset, a path that does not exist, and the tests that need it say so and skip.
 fn validation_dir() -> std::path::PathBuf {
-    match std::env::var_os("FLEXARM_VALIDATION_DIR") {
-        Some(d) => d.into(),
-        None => std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/validation/quanser-2dsfl"),
-    }
+    std::env::var_os("FLEXARM_VALIDATION_DIR").map_or_else(|| "FLEXARM_VALIDATION_DIR-unset".into(), Into::into)
 }
 
 /// The rig's values used here, SI units (params_2dsfl.json's "value" fields).
@@ -423,7 +420,7 @@ impl Rig {
         let text = match std::fs::read_to_string(&path) {
             Ok(t) => t,
             Err(e) => {
-                println!("skipped: the Quanser 2DSFL parameters are not at {} ({e})", path.display());
+                println!("skipped: the Quanser 2DSFL parameters are not at {} ({e}; set FLEXARM_VALIDATION_DIR, docs/validation.md)", path.display());
                 return None;
             }
         };

@@ -2,9 +2,9 @@
 (docs/validation.md): where the measurements are, the rig's deflection filter,
 the ringing-frequency estimators and the flexarm model of stage 1.
 
-The measurements are never copied into the project: they are read from
-``../shared/validation/quanser-2dsfl/`` relative to the repository root, or from
-``$FLEXARM_VALIDATION_DIR`` when it is set.
+The measurements are not part of the project: they are read from the directory
+``$FLEXARM_VALIDATION_DIR`` names (docs/validation.md says what it holds and where
+the data come from).
 """
 
 from __future__ import annotations
@@ -16,7 +16,6 @@ from pathlib import Path
 import numpy as np
 from scipy import signal
 
-ROOT = Path(__file__).resolve().parents[2]
 
 #: The rig's deflection low-pass: wc^2 / (s^2 + 2 zeta wc s + wc^2).
 FILTER_WC = 2.0 * np.pi * 2.0  # rad/s
@@ -24,10 +23,11 @@ FILTER_ZETA = 0.9
 
 
 def data_dir() -> Path:
-    """The measurements' directory: $FLEXARM_VALIDATION_DIR or
-    ../shared/validation/quanser-2dsfl/ from the repository root."""
+    """The measurements' directory, $FLEXARM_VALIDATION_DIR. Unset, a path that
+    does not exist (``FLEXARM_VALIDATION_DIR-unset``): every reader then reports
+    the data as not found and says to set the variable."""
     env = os.environ.get("FLEXARM_VALIDATION_DIR")
-    return Path(env) if env else (ROOT.parent / "shared" / "validation" / "quanser-2dsfl")
+    return Path(env) if env else Path("FLEXARM_VALIDATION_DIR-unset")
 
 
 def params() -> dict:

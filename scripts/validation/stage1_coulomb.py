@@ -12,7 +12,7 @@ LQR and LQG runs (which the level must not spoil: it is one hub, one drive).
 Usage: python scripts/validation/stage1_coulomb.py [--levels 0,0.3,...] [--json out.json]
        [--plot docs/figures/validation/stage1_coulomb.png] [--plot-levels 0,0.6,1.5]
 (about 4 minutes: 27 segments x 7 levels; needs scipy, and matplotlib for the plot)
-Reads the data from ../shared/validation/quanser-2dsfl/ (or $FLEXARM_VALIDATION_DIR).
+Reads the data from the directory $FLEXARM_VALIDATION_DIR names (docs/validation.md).
 """
 
 from __future__ import annotations

@@ -18,7 +18,7 @@ filter does not move it: a free vibration with the hub held, its strain-gauge
 angle filtered at the log rate, measured with the same estimators.
 
 Usage: python scripts/validation/stage1_frequencies.py [--json out.json] [--plot out.png]
-Reads the data from ../shared/validation/quanser-2dsfl/ (or $FLEXARM_VALIDATION_DIR).
+Reads the data from the directory $FLEXARM_VALIDATION_DIR names (docs/validation.md).
 """
 
 from __future__ import annotations

@@ -18,7 +18,7 @@ fitted J_tip = 0.083 kg m^2 of section 3.
 
 Usage: python scripts/validation/stage1_replay.py [--json out.json] [--plot-dir docs/figures/validation]
        [--quick] (one step per controller) [--sensitivity] (section 6's table)
-Reads the data from ../shared/validation/quanser-2dsfl/ (or $FLEXARM_VALIDATION_DIR);
+Reads the data from the directory $FLEXARM_VALIDATION_DIR names (docs/validation.md);
 writes the angle files and scenarios to a temporary directory only.
 """
 

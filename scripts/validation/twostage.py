@@ -21,7 +21,7 @@ the clamp length.
 Usage: python scripts/validation/twostage.py [--json out.json] [--plot-dir docs/figures/validation]
        [--quick] (no flexarm time runs: the linear ones only, seconds) [--sensitivity]
        [--runs fsf,psf,ctu_fsf] (the runs of flexarm's time runs)
-Reads the data from ../shared/validation/quanser-2dsfl/ (or $FLEXARM_VALIDATION_DIR).
+Reads the data from the directory $FLEXARM_VALIDATION_DIR names (docs/validation.md).
 """
 
 from __future__ import annotations
