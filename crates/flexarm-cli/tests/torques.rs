@@ -166,7 +166,8 @@ const BAD: &[Bad] = &[
     Bad { tag: "empty-file", text: b"", at: "", needles: &["no header", "t,tau_1,tau_2"] },
     Bad { tag: "starts-late", text: b"t,tau_1,tau_2\n# from 0.5 s\n0.5,0,0\n15,0,0\n", at: "3:1", needles: &["the file starts at t = 0.5 s but the run starts at t = 0 s", "add a row at t = 0 s"] },
     Bad { tag: "ends-early", text: b"t,tau_1,tau_2\n0,0,0\n1.0,0,0\n", at: "3:1", needles: &["the file ends at t = 1 s", "last control period starts at t = 14.999 s", "a row at t = 15 s"] },
-    Bad { tag: "not-utf8", text: b"t,tau_1,tau_2\n0,0,\xff\n", at: "", needles: &["cannot read the file", "UTF-8"] },
+    Bad { tag: "not-utf8", text: b"t,tau_1,tau_2\n0,0,\xff\n", at: "2:5", needles: &["not UTF-8 text: byte 0xff", "a readable UTF-8 text file"] },
+    Bad { tag: "nul-byte", text: b"t,tau_1,tau_2\n0,0,0\n1\x00,0,0\n", at: "3:2", needles: &["a NUL byte", "not text"] },
 ];
 
 /// Asserts that `o` is bad input about `file` (exit 2, one `error:` line starting

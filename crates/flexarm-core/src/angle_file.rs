@@ -22,7 +22,7 @@
 //! Before the first row and after the last the reference holds the end row's angle
 //! at zero rate; a run must lie inside the rows ([`AngleHistory::check_covers`]).
 
-use crate::torque_file::{load_table, parse_table, TableFormat, TorqueFileError, NO_FILE};
+use crate::torque_file::{parse_table, read_table_text, row_location, TableFormat, TorqueFileError, NO_FILE};
 use std::path::Path;
 
 /// The column names of an angle history: time (s), joint 1 and joint 2 angles (rad).
@@ -33,6 +33,7 @@ pub const ANGLE_FORMAT: TableFormat = TableFormat {
     columns: ANGLE_COLUMNS,
     units: "s, rad, rad",
     readable: "an angle history is a readable UTF-8 text file, CSV with the columns t, theta1, theta2",
+    too_large: "an angle history holds at most 1 GiB (about 25 million rows): keep the rows the run needs",
 };
 
 /// A joint-angle history: rows `(t_k, [theta1, theta2])`, strictly increasing
@@ -59,13 +60,31 @@ impl AngleHistory {
     /// ```
     pub fn parse_csv(text: &str, file: &str) -> Result<Self, TorqueFileError> {
         let (times, theta, located) = parse_table(text, file, &ANGLE_FORMAT)?;
-        Ok(Self::from_rows(times, theta, located))
+        let history = Self::from_rows(times, theta, located);
+        match history.overflowing_interval() {
+            None => Ok(history),
+            Some(k) => {
+                let (line, column) = row_location(text, k + 1).unzip();
+                let (t0, t1) = (history.times[k], history.times[k + 1]);
+                Err(TorqueFileError::new(
+                    file,
+                    line,
+                    column,
+                    format!(
+                        "the reference between this row (t = {t1} s) and the one before (t = {t0} s) is not a finite \
+                         number: their angles change too much for the time between them (its rate overflows); \
+                         angles are in rad, times in s"
+                    ),
+                ))
+            }
+        }
     }
 
-    /// Reads and parses an angle file.
+    /// Reads and parses an angle file (at most
+    /// [`MAX_TABLE_BYTES`](crate::text_file::MAX_TABLE_BYTES), UTF-8 text).
     pub fn load(path: &Path) -> Result<Self, TorqueFileError> {
-        let (times, theta, located) = load_table(path, &ANGLE_FORMAT)?;
-        Ok(Self::from_rows(times, theta, located))
+        let text = read_table_text(path, &ANGLE_FORMAT)?;
+        Self::parse_csv(&text, &path.display().to_string())
     }
 
     fn from_rows(times: Vec<f64>, theta: Vec<[f64; 2]>, located: Option<[(usize, usize); 2]>) -> Self {
@@ -94,6 +113,25 @@ impl AngleHistory {
         Self { times, theta, slope, located }
     }
 
+    /// The first interval `k` (rows k and k + 1) on which [`AngleHistory::at`] could
+    /// give a number that is not finite, if any: its width, slopes or the bounds of
+    /// the Hermite terms overflow. On [0, 1] the basis functions are bounded by
+    /// |h00|, |h01| <= 1 and |h10|, |h11| <= 4/27, their derivatives by |d00|,
+    /// |d01| <= 1.5 and |d10|, |d11| <= 1, so the angle is bounded by |y0| + |y1| +
+    /// |h m0| + |h m1| and the rate by 1.5 (|y0| + |y1|) / h + |m0| + |m1|; both
+    /// below f64::MAX / 2 (and every partial sum with them) makes `at` finite.
+    fn overflowing_interval(&self) -> Option<usize> {
+        let ok = |x: f64| x < f64::MAX / 2.0;
+        (0..self.times.len().saturating_sub(1)).find(|&k| {
+            let h = self.times[k + 1] - self.times[k];
+            !(0..2).all(|j| {
+                let (y0, y1) = (self.theta[k][j].abs(), self.theta[k + 1][j].abs());
+                let (m0, m1) = (self.slope[k][j].abs(), self.slope[k + 1][j].abs());
+                ok(h) && ok(1.5 * (y0 + y1)) && ok(y0 + y1 + h * m0 + h * m1) && ok(1.5 * (y0 + y1) / h + m0 + m1)
+            })
+        })
+    }
+
     /// Number of rows.
     pub fn len(&self) -> usize {
         self.times.len()
@@ -107,6 +145,11 @@ impl AngleHistory {
     /// Row times, s.
     pub fn times(&self) -> &[f64] {
         &self.times
+    }
+
+    /// Row angles [theta1, theta2], rad, one per time.
+    pub fn angles(&self) -> &[[f64; 2]] {
+        &self.theta
     }
 
     /// Checks that the rows span the run `t_start ..= t_end` (s): the first row at

@@ -717,16 +717,15 @@ impl Scenario {
         }
     }
 
-    /// Reads and validates a scenario file.
+    /// Reads and validates a scenario file: UTF-8 text of at most
+    /// [`MAX_SCENARIO_BYTES`](crate::text_file::MAX_SCENARIO_BYTES)
+    /// ([`crate::text_file::read_text`]).
     pub fn load(path: impl AsRef<Path>) -> Result<Self, ScenarioError> {
         let path = path.as_ref();
         let name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError {
-            file: Some(name.clone()),
-            key: None,
-            line: None,
-            column: None,
-            message: format!("cannot read the file: {e}"),
+        let text = crate::text_file::read_text(path, crate::text_file::MAX_SCENARIO_BYTES).map_err(|e| {
+            let (line, column) = e.location().unzip();
+            ScenarioError { file: Some(name.clone()), key: None, line, column, message: e.to_string() }
         })?;
         Self::parse(&text, Some(name))
     }
@@ -1750,7 +1749,7 @@ fn table_prefix(text: &str, key: &str) -> String {
 }
 
 /// 1-based line and column of byte offset `pos` in `text`.
-fn line_col(text: &str, pos: usize) -> (usize, usize) {
+pub(crate) fn line_col(text: &str, pos: usize) -> (usize, usize) {
     let before = &text[..pos.min(text.len())];
     let line = before.matches('\n').count() + 1;
     let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;

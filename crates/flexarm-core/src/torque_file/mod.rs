@@ -53,6 +53,7 @@ mod tests;
 
 pub use schedule::TorqueSchedule;
 pub use table::{load_table, parse_table, Table, TableFormat, TORQUE_FORMAT};
+pub(crate) use table::{read_table_text, row_location, short_code};
 
 /// Relative tolerance on times: a row at `t_k` is in effect at `t` when `t_k <= t +
 /// TIME_TOLERANCE * |t|`. One part in 1e9 covers the few ulps by which a decimal

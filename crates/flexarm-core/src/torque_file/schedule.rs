@@ -5,7 +5,7 @@
 
 use std::path::Path;
 
-use super::table::{parse_table, READABLE, TORQUE_FORMAT};
+use super::table::{load_table, parse_table, TORQUE_FORMAT};
 use super::{TorqueFileError, COLUMNS, NO_FILE, TIME_TOLERANCE};
 
 /// A torque schedule: rows `(t_k, [tau_1, tau_2])` with strictly increasing `t_k`
@@ -87,12 +87,11 @@ impl TorqueSchedule {
     }
 
     /// Reads and parses a torque file; an unreadable file (missing, a directory,
-    /// not UTF-8) is an error naming it.
+    /// larger than [`MAX_TABLE_BYTES`](crate::text_file::MAX_TABLE_BYTES), not
+    /// UTF-8 text) is an error naming it ([`load_table`]).
     pub fn load(path: &Path) -> Result<Self, TorqueFileError> {
-        let name = path.display().to_string();
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| TorqueFileError::new(&name, None, None, format!("cannot read the file: {e}: {READABLE}")))?;
-        Self::parse_csv(&text, &name)
+        let (times, tau, located) = load_table(path, &TORQUE_FORMAT)?;
+        Ok(Self { times, tau, located })
     }
 
     /// Checks that the schedule gives the torques of every control period of a run

@@ -7,6 +7,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use super::{TorqueFileError, COLUMNS};
+use crate::text_file::{read_text, ReadError, MAX_TABLE_BYTES};
 
 /// How a three-column table names its columns and says what they hold: the
 /// torque files' [`TORQUE_FORMAT`], the angle histories of `controller.kind =
@@ -19,10 +20,13 @@ pub struct TableFormat {
     pub units: &'static str,
     /// What a file of this kind is, for the error of an unreadable one.
     pub readable: &'static str,
+    /// What to do with a file over the size limit, for its error.
+    pub too_large: &'static str,
 }
 
 /// The format of torque files: `t, tau_1, tau_2` (s, N m, N m).
-pub const TORQUE_FORMAT: TableFormat = TableFormat { columns: COLUMNS, units: "s, N m, N m", readable: READABLE };
+pub const TORQUE_FORMAT: TableFormat =
+    TableFormat { columns: COLUMNS, units: "s, N m, N m", readable: READABLE, too_large: TOO_LARGE };
 
 /// A table's rows (time; the two values), with where its first and last row's
 /// times are: the parser of
@@ -145,17 +149,44 @@ pub fn parse_table(text: &str, file: &str, format: &TableFormat) -> Result<Table
     Ok((times, tau, located))
 }
 
-/// Reads and parses a table file in `format`; an unreadable file (missing, a
-/// directory, not UTF-8) is an error naming it.
+/// Reads and parses a table file in `format`: at most
+/// [`MAX_TABLE_BYTES`](crate::text_file::MAX_TABLE_BYTES), UTF-8 text without NUL
+/// bytes ([`crate::text_file::read_text`]). An unreadable file (missing, a
+/// directory, too large, not UTF-8 text) is an error naming it, with the line and
+/// column of a byte that is not text.
 pub fn load_table(path: &Path, format: &TableFormat) -> Result<Table, TorqueFileError> {
-    let name = path.display().to_string();
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| TorqueFileError::new(&name, None, None, format!("cannot read the file: {e}: {}", format.readable)))?;
-    parse_table(&text, &name, format)
+    let text = read_table_text(path, format)?;
+    parse_table(&text, &path.display().to_string(), format)
+}
+
+/// The text of a table file in `format`, read as [`load_table`] reads it.
+pub(crate) fn read_table_text(path: &Path, format: &TableFormat) -> Result<String, TorqueFileError> {
+    read_text(path, MAX_TABLE_BYTES).map_err(|e| {
+        let (line, column) = e.location().unzip();
+        let message = match e {
+            ReadError::TooLarge { .. } => format!("{e}: {}", format.too_large),
+            _ => format!("{e}: {}", format.readable),
+        };
+        TorqueFileError::new(&path.display().to_string(), line, column, message)
+    })
+}
+
+/// The 1-based line and character column (its first non-blank character) of data
+/// row `row` (0-based) of a table's text that [`parse_table`] accepted.
+pub(crate) fn row_location(text: &str, row: usize) -> Option<(usize, usize)> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let mut rows = text.split('\n').enumerate().filter(|(_, l)| !is_skipped(l)).skip(1);
+    let (i, l) = rows.nth(row)?;
+    Some((i + 1, l[..l.len() - l.trim_start().len()].chars().count() + 1))
 }
 
 /// What a torque file must be, for the error of an unreadable one.
 pub(super) const READABLE: &str = "a torque file is a readable UTF-8 text file, CSV with the columns t, tau_1, tau_2";
+
+/// What to do with a torque file over the size limit.
+pub(super) const TOO_LARGE: &str = "a torque file holds at most 1 GiB (about 20 million rows of --record-torques, \
+     5.5 hours at 1 kHz): drop rows the run does not need (a row holds its torques until the next), or split \
+     the run with Simulator.reset";
 
 /// Blank lines and `#` comments.
 fn is_skipped(line: &str) -> bool {
@@ -191,19 +222,62 @@ fn parse_number(field: &str) -> Result<f64, String> {
     match s.parse::<f64>() {
         Ok(v) if v.is_finite() => Ok(v),
         // `1e400` parses as infinity.
-        Ok(v) if v.is_infinite() && !s.to_ascii_lowercase().contains("inf") => Err(format!("\"{s}\" (beyond the largest f64)")),
-        _ => Err(format!("\"{s}\"")),
+        Ok(v) if v.is_infinite() && !s.to_ascii_lowercase().contains("inf") => Err(format!("{} (beyond the largest f64)", quoted(s))),
+        _ => Err(quoted(s)),
     }
 }
 
-/// A comment line whose text after `#` is a header.
+/// Longest text of the file quoted in an error, characters.
+const QUOTED_CHARS: usize = 40;
+
+/// `s` quoted for an error message: control characters escaped (`"\u{0}"`, so a
+/// hostile file cannot write to the terminal), and cut after [`QUOTED_CHARS`]
+/// characters with the length said.
+pub(crate) fn quoted(s: &str) -> String {
+    let n = s.chars().count();
+    if n <= QUOTED_CHARS {
+        format!("{s:?}")
+    } else {
+        let head: String = s.chars().take(QUOTED_CHARS).collect();
+        format!("{head:?}... ({n} characters)")
+    }
+}
+
+/// `s` as it is when it is short plain text, else [`quoted`].
+fn short(s: &str) -> String {
+    if s.chars().count() <= QUOTED_CHARS && !s.chars().any(char::is_control) {
+        s.to_string()
+    } else {
+        quoted(s)
+    }
+}
+
+/// `` `s` `` when it is short plain text without a backtick, else [`quoted`].
+pub(crate) fn short_code(s: &str) -> String {
+    if s.chars().count() <= QUOTED_CHARS && !s.chars().any(|c| c.is_control() || c == '`') {
+        format!("`{s}`")
+    } else {
+        quoted(s)
+    }
+}
+
+/// A comment line whose text after `#` is a header. Looks at no more than four
+/// fields, so that a comment of a million commas costs no memory.
 fn looks_like_header(line: &str, columns: &[&str; 3]) -> bool {
     let body = line.trim().trim_start_matches('#');
-    let mut names: Vec<&str> = body.split(',').map(str::trim).collect();
+    let mut names = [""; 3];
+    let mut count = 0;
+    for name in body.split(',').map(str::trim) {
+        if count == 3 {
+            return false;
+        }
+        names[count] = name;
+        count += 1;
+    }
     names.sort_unstable();
     let mut want = *columns;
     want.sort_unstable();
-    names == want
+    count == 3 && names == want
 }
 
 fn commented_hint(line: usize) -> String {
@@ -240,12 +314,13 @@ fn parse_header(
             } else if parse_number(name).is_ok() {
                 let hint = commented_header.map(commented_hint).unwrap_or_default();
                 format!(
-                    "found the number {name} where the header should be: the first line that is not blank or a \
+                    "found the number {} where the header should be: the first line that is not blank or a \
                      comment must be the header `{}`{hint}",
+                    short(name),
                     columns.join(",")
                 )
             } else {
-                format!("unknown column `{name}`: {valid}")
+                format!("unknown column {}: {valid}", short_code(name))
             };
             return Err(err(n, col, message));
         };
