@@ -32,6 +32,7 @@ pub mod model;
 pub mod reach;
 pub mod scenario;
 pub mod sim;
+pub mod sweep_file;
 pub mod text_file;
 pub mod torque_file;
 

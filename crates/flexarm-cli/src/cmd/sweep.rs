@@ -6,20 +6,8 @@
 //! API's, so `flexarm.read_sweep` reads it), with a progress line on stderr when it
 //! is a terminal (docs/sweeps.md, "The command line").
 //!
-//! The sweep file:
-//!
-//! ```toml
-//! scenario = "choi1998.toml"   # the base scenario, relative to this file
-//! seed = 1                     # the draws' seed (required with [sample])
-//! samples = 100                # draws (required with [sample])
-//! metrics = ["first_touch_s", "settling_time_s"]   # default: every metric
-//!
-//! [grid]                       # every combination (keys in sorted order, the first slowest)
-//! "surface.radius" = [0.45, 0.5, 0.55]
-//!
-//! [sample]                     # random draws, { uniform = [low, high] } or { normal = [mean, std] }
-//! "arm.link2.tip_mass" = { uniform = [0.01, 0.03] }
-//! ```
+//! The sweep file (its format, checks and limits) is read by
+//! [`flexarm_core::sweep_file`]; this command runs it and writes the results.
 //!
 //! With both tables, each grid point runs with each draw. A run that fails is a
 //! row (`ok = false` and its `error`); the command still exits 0. Bad input (an
@@ -31,8 +19,8 @@ use crate::error::CliError;
 use crate::output;
 use crate::cmd::sweep_parquet::{self, Values};
 use flexarm_core::batch::{run_batch, MetricValue, RunOutput, METRIC_NAMES};
+use flexarm_core::sweep_file::{SweepFile, SweepFileError};
 use flexarm_core::Scenario;
-use serde::Deserialize;
 use std::io::{self, IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -55,25 +43,6 @@ pub struct Args {
     pub jobs: Option<u32>,
 }
 
-/// The sweep file as written.
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct SweepFile {
-    scenario: String,
-    seed: Option<u64>,
-    samples: Option<usize>,
-    metrics: Option<Vec<String>>,
-    grid: Option<toml::Table>,
-    sample: Option<toml::Table>,
-}
-
-/// A distribution of `[sample]`.
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum Distribution {
-    Uniform(f64, f64),
-    Normal(f64, f64),
-}
-
 /// The sweep, checked: the base scenario, the runs' edits and the metrics.
 struct Sweep {
     base: Scenario,
@@ -82,235 +51,19 @@ struct Sweep {
     seed: Option<u64>,
     spec: serde_json::Value,
     keys: Vec<String>,
+    /// Each run's edits, one per key in `keys` order.
     runs: Vec<Vec<(String, toml::Value)>>,
     metrics: Vec<usize>,
 }
 
-/// `file: key `k`: message` (the sweep file and the key at fault).
-fn bad(file: &Path, key: &str, message: impl std::fmt::Display) -> CliError {
-    CliError::Input(format!("{}: key `{key}`: {message}", file.display()))
-}
-
-/// A number of a TOML value (integers too).
-fn number(v: &toml::Value) -> Option<f64> {
-    v.as_float().or_else(|| v.as_integer().map(|i| i as f64))
-}
-
-fn distribution(file: &Path, key: &str, v: &toml::Value) -> Result<Distribution, CliError> {
-    let expected = "give { uniform = [low, high] } or { normal = [mean, std] }";
-    let t = v
-        .as_table()
-        .ok_or_else(|| bad(file, key, format!("a distribution is a table: {expected}")))?;
-    if t.len() != 1 {
-        return Err(bad(
-            file,
-            key,
-            format!("one distribution per key: {expected}"),
-        ));
-    }
-    let (kind, args) = t.iter().next().expect("one entry");
-    let pair = args
-        .as_array()
-        .filter(|a| a.len() == 2)
-        .and_then(|a| Some([number(&a[0])?, number(&a[1])?]))
-        .filter(|p| p[0].is_finite() && p[1].is_finite())
-        .ok_or_else(|| bad(file, &format!("{key}.{kind}"), "must be two finite numbers"))?;
-    match kind.as_str() {
-        "uniform" if pair[0] <= pair[1] => Ok(Distribution::Uniform(pair[0], pair[1])),
-        "uniform" => Err(bad(file, &format!("{key}.uniform"), "needs low <= high")),
-        "normal" if pair[1] >= 0.0 => Ok(Distribution::Normal(pair[0], pair[1])),
-        "normal" => Err(bad(file, &format!("{key}.normal"), "needs std >= 0")),
-        other => Err(bad(
-            file,
-            key,
-            format!("unknown distribution `{other}`: {expected}"),
-        )),
-    }
-}
-
-/// xoshiro256** seeded by SplitMix64 (Blackman and Vigna): the draws of
-/// `[sample]`, reproducible from `seed` on every machine. (Not numpy's stream:
-/// the Python API's `flexarm.sample` draws other numbers from the same seed.)
-struct Rng([u64; 4]);
-
-impl Rng {
-    fn new(seed: u64) -> Self {
-        let mut x = seed;
-        let mut split = || {
-            x = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
-            let mut z = x;
-            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-            z ^ (z >> 31)
-        };
-        Self([split(), split(), split(), split()])
-    }
-
-    fn next_u64(&mut self) -> u64 {
-        let s = &mut self.0;
-        let result = s[1].wrapping_mul(5).rotate_left(7).wrapping_mul(9);
-        let t = s[1] << 17;
-        s[2] ^= s[0];
-        s[3] ^= s[1];
-        s[1] ^= s[2];
-        s[0] ^= s[3];
-        s[2] ^= t;
-        s[3] = s[3].rotate_left(45);
-        result
-    }
-
-    /// Uniform on [0, 1), 53 bits.
-    fn unit(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
-    }
-
-    fn draw(&mut self, d: Distribution) -> f64 {
-        match d {
-            Distribution::Uniform(lo, hi) => lo + (hi - lo) * self.unit(),
-            // Box-Muller, one of the pair.
-            Distribution::Normal(mean, std) => {
-                let u1 = 1.0 - self.unit();
-                let u2 = self.unit();
-                mean + std * (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
-            }
-        }
-    }
-}
-
 impl Sweep {
+    /// Reads and checks the sweep file ([`SweepFile`]: its limits, its keys against
+    /// the base scenario), then lists the runs.
     fn load(path: &Path) -> Result<Self, CliError> {
-        let text = std::fs::read_to_string(path).map_err(|e| {
-            CliError::Input(format!(
-                "{}: cannot read the sweep file: {e}",
-                path.display()
-            ))
-        })?;
-        let file: SweepFile = toml::from_str(&text).map_err(|e| {
-            CliError::Input(format!("{}: {}", path.display(), e.to_string().trim_end()))
-        })?;
-        let dir = path.parent().unwrap_or(Path::new(""));
-        let base = Scenario::load(&dir.join(&file.scenario))?;
-
-        // The grid: every combination, the keys in sorted order (a TOML table's
-        // order here), the first slowest.
-        let mut keys = Vec::new();
-        let mut points: Vec<Vec<(String, toml::Value)>> = vec![Vec::new()];
-        for (key, values) in file.grid.iter().flatten() {
-            let values = values.as_array().filter(|a| !a.is_empty()).ok_or_else(|| {
-                bad(
-                    path,
-                    &format!("grid.{key}"),
-                    "must be a non-empty array of values",
-                )
-            })?;
-            points = points
-                .iter()
-                .flat_map(|p| {
-                    values
-                        .iter()
-                        .map(move |v| [p.clone(), vec![(key.clone(), v.clone())]].concat())
-                })
-                .collect();
-            keys.push(key.clone());
-        }
-        // The draws.
-        let mut dists = Vec::new();
-        for (key, v) in file.sample.iter().flatten() {
-            if keys.contains(key) {
-                return Err(bad(path, &format!("sample.{key}"), "is in [grid] too"));
-            }
-            dists.push((
-                key.clone(),
-                distribution(path, &format!("sample.{key}"), v)?,
-            ));
-            keys.push(key.clone());
-        }
-        if keys.is_empty() {
-            return Err(CliError::Input(format!(
-                "{}: nothing to sweep: give a [grid] table of arrays or a [sample] table of distributions",
-                path.display()
-            )));
-        }
-        let runs = if dists.is_empty() {
-            if file.samples.is_some() || file.seed.is_some() {
-                return Err(bad(
-                    path,
-                    if file.samples.is_some() {
-                        "samples"
-                    } else {
-                        "seed"
-                    },
-                    "is for [sample], which is absent",
-                ));
-            }
-            points
-        } else {
-            let n = file.samples.ok_or_else(|| {
-                bad(
-                    path,
-                    "samples",
-                    "is required with [sample]: the number of draws",
-                )
-            })?;
-            let seed = file
-                .seed
-                .ok_or_else(|| bad(path, "seed", "is required with [sample]: the draws' seed"))?;
-            if n == 0 {
-                return Err(bad(path, "samples", "must be at least 1"));
-            }
-            let mut rng = Rng::new(seed);
-            // All draws of one key, then the next: the draws do not depend on the grid.
-            let columns: Vec<Vec<f64>> = dists
-                .iter()
-                .map(|(_, d)| (0..n).map(|_| rng.draw(*d)).collect())
-                .collect();
-            let mut runs = Vec::with_capacity(points.len() * n);
-            for p in &points {
-                for i in 0..n {
-                    let mut r = p.clone();
-                    r.extend(
-                        dists
-                            .iter()
-                            .zip(&columns)
-                            .map(|((k, _), c)| (k.clone(), toml::Value::Float(c[i]))),
-                    );
-                    runs.push(r);
-                }
-            }
-            runs
-        };
-        // Each key must be one of the scenario's: checked with a first value now,
-        // so that a misspelt key is bad input and not a failed row per run.
-        for key in &keys {
-            let first = runs[0]
-                .iter()
-                .find(|(k, _)| k == key)
-                .expect("every run has every key");
-            if let Err(e) = base.replace(std::slice::from_ref(first)) {
-                let msg = e.to_string();
-                if msg.contains("unknown") {
-                    return Err(bad(path, key, format!("the scenario refuses it: {msg}")));
-                }
-            }
-        }
-        let metrics = match &file.metrics {
-            None => (0..METRIC_NAMES.len()).collect(),
-            Some(names) => names
-                .iter()
-                .map(|m| {
-                    METRIC_NAMES.iter().position(|n| n == m).ok_or_else(|| {
-                        bad(
-                            path,
-                            "metrics",
-                            format!(
-                                "no metric `{m}`; the metrics are {}",
-                                METRIC_NAMES.join(", ")
-                            ),
-                        )
-                    })
-                })
-                .collect::<Result<_, _>>()?,
-        };
+        let input = |e: SweepFileError| CliError::Input(e.to_string());
+        let file = SweepFile::load(path).map_err(input)?;
+        let base = Scenario::load(file.scenario_path(path))?;
+        file.check_keys(&base).map_err(input)?;
         let spec = serde_json::json!({
             "kind": "cli",
             "file": path.display().to_string(),
@@ -319,15 +72,13 @@ impl Sweep {
             "samples": file.samples,
             "seed": file.seed,
         });
-        Ok(Self {
-            base,
-            seed: file.seed,
-            spec,
-            keys,
-            runs,
-            metrics,
-        })
+        Ok(Self { base, seed: file.seed, spec, keys: file.keys(), runs: file.runs(), metrics: file.metrics })
     }
+}
+
+/// A number of a TOML value (integers too).
+fn number(v: &toml::Value) -> Option<f64> {
+    v.as_float().or_else(|| v.as_integer().map(|i| i as f64))
 }
 
 /// A CSV cell (RFC 4180 quoting when needed).
@@ -370,13 +121,8 @@ fn csv(sweep: &Sweep, outs: &[RunOutput]) -> String {
     s.push('\n');
     for (i, (run, out)) in sweep.runs.iter().zip(outs).enumerate() {
         let mut row = vec![i.to_string()];
-        for k in &sweep.keys {
-            row.push(
-                run.iter()
-                    .find(|(key, _)| key == k)
-                    .map_or_else(String::new, |(_, v)| value_cell(v)),
-            );
-        }
+        // Each run holds one value per key, in `keys` order.
+        row.extend(run.iter().map(|(_, v)| value_cell(v)));
         row.push(out.ok().to_string());
         row.push(out.error.as_deref().map_or_else(String::new, cell));
         row.push(format!("{:?}", out.wall_time_s));
@@ -391,9 +137,8 @@ fn csv(sweep: &Sweep, outs: &[RunOutput]) -> String {
 /// A parameter's column: integers, numbers, booleans or strings when all its
 /// values are of that kind (integers and floats mixed: numbers), else each value's
 /// TOML text.
-fn param_column(sweep: &Sweep, key: &str) -> Values {
-    let vals: Vec<Option<&toml::Value>> =
-        sweep.runs.iter().map(|run| run.iter().find(|(k, _)| k == key).map(|(_, v)| v)).collect();
+fn param_column(sweep: &Sweep, j: usize) -> Values {
+    let vals: Vec<Option<&toml::Value>> = sweep.runs.iter().map(|run| run.get(j).map(|(_, v)| v)).collect();
     let all = |f: fn(&toml::Value) -> bool| vals.iter().flatten().all(|v| f(v));
     if all(toml::Value::is_integer) {
         Values::Int(vals.iter().map(|v| v.and_then(toml::Value::as_integer)).collect())
@@ -413,7 +158,7 @@ fn param_column(sweep: &Sweep, key: &str) -> Values {
 /// not define is null).
 fn columns(sweep: &Sweep, outs: &[RunOutput]) -> Vec<(String, Values)> {
     let mut cols = vec![("run".to_string(), Values::Int((0..outs.len() as i64).map(Some).collect()))];
-    cols.extend(sweep.keys.iter().map(|k| (k.clone(), param_column(sweep, k))));
+    cols.extend(sweep.keys.iter().enumerate().map(|(j, k)| (k.clone(), param_column(sweep, j))));
     cols.push(("ok".into(), Values::Bool(outs.iter().map(|o| Some(o.ok())).collect())));
     cols.push(("error".into(), Values::Text(outs.iter().map(|o| o.error.clone()).collect())));
     cols.push(("wall_time_s".into(), Values::Float(outs.iter().map(|o| Some(o.wall_time_s)).collect())));
@@ -562,36 +307,5 @@ impl Progress {
         if self.enabled && self.last.is_some() {
             let _ = write!(io::stderr(), "\r{}\r", " ".repeat(self.width));
         }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_draws_have_the_moments_of_their_distributions() {
-        let mut rng = Rng::new(42);
-        let n = 200_000;
-        let u: Vec<f64> = (0..n)
-            .map(|_| rng.draw(Distribution::Uniform(2.0, 4.0)))
-            .collect();
-        let g: Vec<f64> = (0..n)
-            .map(|_| rng.draw(Distribution::Normal(1.0, 0.5)))
-            .collect();
-        let mean = |x: &[f64]| x.iter().sum::<f64>() / x.len() as f64;
-        let var = |x: &[f64]| {
-            let m = mean(x);
-            x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / x.len() as f64
-        };
-        // Standard errors: uniform mean 3, var 1/3; normal mean 1, var 0.25.
-        assert!((mean(&u) - 3.0).abs() < 5.0 * (1.0f64 / 3.0 / n as f64).sqrt());
-        assert!((var(&u) - 1.0 / 3.0).abs() < 0.01);
-        assert!(u.iter().all(|x| (2.0..4.0).contains(x)));
-        assert!((mean(&g) - 1.0).abs() < 5.0 * 0.5 / (n as f64).sqrt());
-        assert!((var(&g) - 0.25).abs() < 0.01);
-        // Reproducible from the seed.
-        let mut again = Rng::new(42);
-        assert_eq!(again.draw(Distribution::Uniform(2.0, 4.0)), u[0]);
     }
 }
