@@ -1,0 +1,91 @@
+#!/usr/bin/env python3
+"""Builds the seed corpora of the fuzz targets in fuzz/corpus/NAME/ (not committed):
+the small seeds of fuzz/seeds/NAME/, the example files, and the text literals of
+the tests that exercise each parser (torque and angle files, sweep files), so
+that the fuzzer starts from every error class the tests name. Run by
+fuzz/run_all.sh; stdlib only. Usage: python3 fuzz/seeds.py [CORPUS_DIR]"""
+
+import hashlib
+import pathlib
+import re
+import sys
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+CORPUS = pathlib.Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT / "fuzz" / "corpus"
+
+# A Rust string literal, b"..." or "..." (raw strings are not used by these tests).
+LITERAL = re.compile(rb'b?"((?:[^"\\]|\\.)*)"', re.S)
+
+
+def unescape(body: bytes) -> bytes:
+    """The bytes of a Rust literal's body: \\n \\r \\t \\0 \\\\ \\" \\xNN \\u{...}, and a
+    backslash before a newline (line continuation) drops the following blanks."""
+    out = bytearray()
+    i = 0
+    while i < len(body):
+        c = body[i : i + 1]
+        if c != b"\\":
+            out += c
+            i += 1
+            continue
+        e = body[i + 1 : i + 2]
+        i += 2
+        simple = {b"n": b"\n", b"r": b"\r", b"t": b"\t", b"0": b"\0", b"\\": b"\\", b'"': b'"', b"'": b"'"}
+        if e in simple:
+            out += simple[e]
+        elif e == b"x":
+            out.append(int(body[i : i + 2], 16))
+            i += 2
+        elif e == b"u":
+            end = body.index(b"}", i)
+            out += chr(int(body[i + 1 : end], 16)).encode()
+            i = end + 1
+        elif e == b"\n":
+            while i < len(body) and body[i : i + 1] in b" \t\n":
+                i += 1
+        else:
+            out += b"\\" + e
+    return bytes(out)
+
+
+def literals(path: pathlib.Path) -> list[bytes]:
+    return [unescape(m.group(1)) for m in LITERAL.finditer(path.read_bytes())]
+
+
+def write(target: str, seeds: list[bytes]) -> int:
+    d = CORPUS / target
+    d.mkdir(parents=True, exist_ok=True)
+    n = 0
+    for s in seeds:
+        name = d / hashlib.sha1(s).hexdigest()
+        if not name.exists():
+            name.write_bytes(s)
+            n += 1
+    return n
+
+
+def committed(target: str) -> list[bytes]:
+    return [p.read_bytes() for p in sorted((ROOT / "fuzz" / "seeds" / target).glob("*"))]
+
+
+def main() -> None:
+    tables = []
+    for p in [
+        ROOT / "crates/flexarm-core/src/torque_file/tests.rs",
+        ROOT / "crates/flexarm-core/src/torque_file/schedule.rs",
+        ROOT / "crates/flexarm-cli/tests/torques.rs",
+        ROOT / "crates/flexarm-core/src/angle_file.rs",
+    ]:
+        tables += [s for s in literals(p) if b"\n" in s or b"," in s]
+    torque = committed("torque_file") + [s for s in tables if b"tau_" in s]
+    swap = lambda s: s.replace(b"tau_1", b"theta1").replace(b"tau_2", b"theta2")
+    angle = committed("angle_file") + [s for s in tables if b"theta" in s] + [swap(s) for s in torque]
+    sweeps = committed("sweep_file") + [p.read_bytes() for p in sorted((ROOT / "examples/sweeps").glob("*.toml"))]
+    sweeps += [b'scenario = "short.toml"\n' + s for s in literals(ROOT / "crates/flexarm-cli/tests/sweep.rs") if b"[" in s or b"=" in s]
+    scenarios = [p.read_bytes() for p in sorted((ROOT / "examples").glob("*.toml"))]
+    for target, seeds in [("torque_file", torque), ("angle_file", angle), ("sweep_file", sweeps), ("scenario", scenarios)]:
+        print(f"{target}: {write(target, seeds)} new seeds ({len(seeds)} in all) in {CORPUS / target}")
+
+
+if __name__ == "__main__":
+    main()
