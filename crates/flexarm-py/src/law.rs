@@ -12,7 +12,7 @@ use crate::sensors::PySensors;
 use flexarm_core::control::{Controller, Sensors};
 use flexarm_core::model::Model;
 use flexarm_core::Error;
-use pyo3::exceptions::PyValueError;
+use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use std::sync::{Arc, Mutex};
 
@@ -52,7 +52,15 @@ fn torques(obj: &Bound<'_, PyAny>) -> PyResult<[f64; 2]> {
             tau[0], tau[1]
         )));
     }
-    let v = vector(obj, "the controller's return value", 2, "tau1, tau2 in N m")?;
+    // A return value of text or complex numbers is refused as any other bad
+    // return: a ValueError (docs/reliability.md, "Python").
+    let v = vector(obj, "the controller's return value", 2, "tau1, tau2 in N m").map_err(|e| {
+        if e.is_instance_of::<PyTypeError>(obj.py()) {
+            PyValueError::new_err(e.value(obj.py()).to_string())
+        } else {
+            e
+        }
+    })?;
     Ok([v[0], v[1]])
 }
 

@@ -108,6 +108,21 @@ if tuple(name for name, *_ in OBSERVATION) != tuple(_PressTrackBatch.observation
 INFO_KEYS: tuple[str, ...] = tuple(_PressTrackBatch.info_names())
 _BOOL_INFO = frozenset({"in_contact", "lost_surface"})
 
+def as_actions(action: npt.ArrayLike, rows: int) -> npt.NDArray[np.float64]:
+    """``action`` as a (rows, 2) float64 array. Complex, text, bytes and dates are a
+    TypeError (numpy's cast to float would drop an imaginary part or parse
+    strings), as in the rest of the API; a wrong size a ValueError."""
+    arr = np.asarray(action)
+    odd = "cUSMmV"
+    if arr.dtype.kind in odd or (
+        arr.dtype.kind == "O"
+        and any(isinstance(x, (str, bytes, complex)) or getattr(getattr(x, "dtype", None), "kind", "") in odd
+                for x in arr.ravel())
+    ):
+        raise TypeError(f"actions must be real numbers, got {arr.dtype} values: {action!r:.60}")
+    return np.asarray(arr, dtype=np.float64).reshape(rows, 2)
+
+
 def _range(name: str, value: Sequence[float], low: float, high: float | None = None) -> tuple[float, float]:
     """A (lo, hi) range of finite floats with low <= lo <= hi (<= high)."""
     try:
@@ -392,7 +407,7 @@ class PressTrackEnv(gymnasium.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
     ) -> tuple[npt.NDArray[np.float32], float, bool, bool, dict[str, Any]]:
         if not self._reset_done:
             raise gymnasium.error.ResetNeeded("call reset() before step()")
-        act = np.asarray(action, dtype=np.float64).reshape(1, 2)
+        act = as_actions(action, 1)
         obs, reward, terminated, truncated, info, errors = self._batch.step(act)
         return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), step_info(info[0], errors[0])
 

@@ -21,7 +21,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from .press_track import INFO_KEYS, OBSERVATION, PressTrackTask, Targets, _BOOL_INFO, reset_info
+from .press_track import INFO_KEYS, OBSERVATION, PressTrackTask, Targets, _BOOL_INFO, as_actions, reset_info
 from .render import draw_frame
 
 _RESET_KEYS = ("force_desired", "speed_desired", "surface_radius", "initial_gap")
@@ -132,7 +132,7 @@ class PressTrackVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np.floa
         (next-step autoreset)."""
         if not self._reset_done:
             raise RuntimeError("call reset() before step()")
-        acts = np.asarray(actions, dtype=np.float64).reshape(self.num_envs, 2)
+        acts = as_actions(actions, self.num_envs)
         stepped = ~self._autoreset
         infos: dict[str, Any] = {}
         if stepped.any():
