@@ -50,7 +50,9 @@ run_one() {
     execs=$(grep -o 'stat::number_of_executed_units: [0-9]*' "$log" | tail -1 | grep -o '[0-9]*$' || true)
     cov=$(grep -Eo 'cov: [0-9]+' "$log" | tail -1 | grep -Eo '[0-9]+' || true)
     ft=$(grep -Eo 'ft: [0-9]+' "$log" | tail -1 | grep -Eo '[0-9]+' || true)
-    corp=$(find "corpus/$t" -type f | wc -l)
+    # libFuzzer's own corpus (the inputs of new coverage, kept in memory), and
+    # the files in the corpus directory (every input ever added).
+    corp="$(grep -Eo 'corp: [0-9]+/[0-9]+[a-zA-Z]*' "$log" | tail -1 | cut -d' ' -f2 || true) ($(find "corpus/$t" -type f | wc -l) files)"
     findings=$(( $(find "artifacts/$t" -type f | wc -l) - before ))
     printf '%s\t%s UTC\t%d s\t%s executions (%s/s)\tcorpus %s inputs\tcoverage %s points, %s features\t%d new findings\t%s\n' \
         "$t" "$start" "$took" "${execs:-?}" "$(( ${execs:-0} / (took > 0 ? took : 1) ))" "$corp" "${cov:-?}" "${ft:-?}" \
