@@ -61,19 +61,16 @@ pub struct SweepFileError {
 }
 
 impl fmt::Display for SweepFileError {
+    /// As a scenario's errors are shown (the same parts, the same order).
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.file)?;
-        if let Some(line) = self.line {
-            write!(f, ":{line}")?;
-            if let Some(col) = self.column {
-                write!(f, ":{col}")?;
-            }
-        }
-        f.write_str(": ")?;
-        if let Some(key) = &self.key {
-            write!(f, "key `{key}`: ")?;
-        }
-        f.write_str(&self.message)
+        let located = crate::ScenarioError {
+            file: Some(self.file.clone()),
+            key: self.key.clone(),
+            line: self.line,
+            column: self.column,
+            message: self.message.clone(),
+        };
+        located.fmt(f)
     }
 }
 
@@ -417,12 +414,13 @@ fn distribution(v: &toml::Value) -> Result<Distribution, (Option<&str>, String)>
         }
     };
     match kind {
-        "uniform" if !(a <= b) => Err((Some(kind), "needs low <= high".into())),
+        // Both finite (checked above).
+        "uniform" if a > b => Err((Some(kind), "needs low <= high".into())),
         "uniform" if !(b - a).is_finite() => {
             Err((Some(kind), format!("high - low = {} overflows: the draws would not be finite", b - a)))
         }
         "uniform" => Ok(Distribution::Uniform(a, b)),
-        _ if !(b >= 0.0) => Err((Some(kind), "needs std >= 0".into())),
+        _ if b < 0.0 => Err((Some(kind), "needs std >= 0".into())),
         // Box-Muller's factor sqrt(-2 ln u) is at most 8.58 (u >= 2^-53).
         _ if !(a.abs() + 9.0 * b).is_finite() => {
             Err((Some(kind), "|mean| + 9 std overflows: the draws would not be finite".into()))

@@ -177,15 +177,14 @@ fn a_table_file_over_the_limit_is_refused_from_its_size_without_reading_it() {
 
 #[test]
 fn dev_zero_is_refused_at_its_first_byte() {
-    for path in ["/dev/zero"] {
-        let (e, peak, took) = measured(|| TorqueSchedule::load(Path::new(path)).unwrap_err());
-        assert_eq!(e.to_string(), format!("{path}:1:1: a NUL byte: this is a binary file, not text: a torque file is a readable UTF-8 text file, CSV with the columns t, tau_1, tau_2"));
-        assert!(peak < MB && took < Duration::from_secs(1), "{peak} bytes, {took:?}");
-        let e = Scenario::load(path).unwrap_err();
-        assert_eq!((e.line, e.column), (Some(1), Some(1)), "{e}");
-        let e = SweepFile::load(Path::new(path)).unwrap_err();
-        assert_eq!(e.to_string(), format!("{path}:1:1: a NUL byte: this is a binary file, not text: a sweep file is a TOML text file"));
-    }
+    let path = "/dev/zero";
+    let (e, peak, took) = measured(|| TorqueSchedule::load(Path::new(path)).unwrap_err());
+    assert_eq!(e.to_string(), format!("{path}:1:1: a NUL byte: this is a binary file, not text: a torque file is a readable UTF-8 text file, CSV with the columns t, tau_1, tau_2"));
+    assert!(peak < MB && took < Duration::from_secs(1), "{peak} bytes, {took:?}");
+    let e = Scenario::load(path).unwrap_err();
+    assert_eq!((e.line, e.column), (Some(1), Some(1)), "{e}");
+    let e = SweepFile::load(Path::new(path)).unwrap_err();
+    assert_eq!(e.to_string(), format!("{path}:1:1: a NUL byte: this is a binary file, not text: a sweep file is a TOML text file"));
     // Random bytes: refused as not UTF-8 at once.
     let (e, peak, _) = measured(|| TorqueSchedule::load(Path::new("/dev/urandom")).unwrap_err());
     assert!(e.message.contains("not UTF-8 text") || e.message.starts_with("a NUL byte"), "{e}");
