@@ -61,17 +61,24 @@ pub struct SweepFileError {
 }
 
 impl fmt::Display for SweepFileError {
-    /// As a scenario's errors are shown (the same parts, the same order).
+    /// As a scenario's errors are shown (the same parts, the same order), with
+    /// the control characters of the key and the message escaped: a quoted TOML
+    /// key may hold tabs or `\u001b`, which the message repeats.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let located = crate::ScenarioError {
             file: Some(self.file.clone()),
-            key: self.key.clone(),
+            key: self.key.as_deref().map(escape_controls),
             line: self.line,
             column: self.column,
-            message: self.message.clone(),
+            message: escape_controls(&self.message),
         };
         located.fmt(f)
     }
+}
+
+/// `s` with its control characters escaped (`\t`, `\u{1b}`), the rest as it is.
+fn escape_controls(s: &str) -> String {
+    s.chars().map(|c| if c.is_control() { c.escape_debug().to_string() } else { c.to_string() }).collect()
 }
 
 impl std::error::Error for SweepFileError {}
@@ -481,6 +488,22 @@ impl Rng {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Found by the fuzzer (docs/reliability.md, "Fuzzing"): a quoted key holding
+    /// tabs was repeated raw in the error of `check_keys` (the scenario's message
+    /// names it twice), writing control characters to the terminal.
+    #[test]
+    fn fuzz_control_characters_of_a_key_are_escaped_in_the_error() {
+        let text = "scenario = \"s.toml\"\n[grid]\n\"impact\tpeak\\u001b[2J\" = [0.5]\n";
+        let sweep = SweepFile::parse(text, "fuzz.toml").unwrap();
+        let base = Scenario::parse(include_str!("../../../examples/free-vibration.toml"), Some("base.toml".into())).unwrap();
+        let shown = sweep.check_keys(&base).unwrap_err().to_string();
+        assert!(shown.starts_with("fuzz.toml:3:26: key `impact\\tpeak\\u{1b}[2J`: the scenario refuses it"), "{shown}");
+        assert!(!shown.chars().any(char::is_control), "{shown:?}");
+        // Every other error naming such a key, too.
+        let shown = SweepFile::parse("scenario = \"s\"\n[grid]\n\"\t\" = 1\n", "f.toml").unwrap_err().to_string();
+        assert_eq!(shown, "f.toml:3:7: key `grid.\\t`: must be a non-empty array of values");
+    }
 
     #[test]
     fn the_draws_have_the_moments_of_their_distributions() {
