@@ -76,6 +76,22 @@ impl fmt::Display for SweepFileError {
     }
 }
 
+/// The parts of a key joined by dots, an empty part shown as `""` (a key `""` of
+/// `[grid]` is `grid.""`, not `grid.`).
+fn dotted(parts: &[&str]) -> String {
+    parts.iter().map(|p| if p.is_empty() { "\"\"" } else { p }).collect::<Vec<_>>().join(".")
+}
+
+/// A sweep key must be a scenario's dotted key: names joined by single dots.
+fn check_dotted(key: &str) -> Result<(), String> {
+    if key.split('.').any(str::is_empty) {
+        return Err("is not a dotted key: write the names of a scenario key joined by single dots, e.g. \
+                    \"surface.radius\""
+            .into());
+    }
+    Ok(())
+}
+
 /// `s` with its control characters escaped (`\t`, `\u{1b}`), the rest as it is.
 fn escape_controls(s: &str) -> String {
     s.chars().map(|c| if c.is_control() { c.escape_debug().to_string() } else { c.to_string() }).collect()
@@ -154,7 +170,7 @@ impl SweepFile {
     pub fn parse(text: &str, file: &str) -> Result<Self, SweepFileError> {
         let err = |key: &[&str], message: String| SweepFileError {
             file: file.to_string(),
-            key: Some(key.join(".")),
+            key: Some(dotted(key)),
             line: None,
             column: None,
             message,
@@ -170,6 +186,7 @@ impl SweepFile {
         // The product as a float too, for the message of one that overflows.
         let (mut points, mut points_f): (usize, f64) = (1, 1.0);
         for (key, values) in raw.grid.iter().flatten() {
+            check_dotted(key).map_err(|m| err(&["grid", key], m))?;
             let values = values
                 .as_array()
                 .filter(|a| !a.is_empty())
@@ -181,6 +198,7 @@ impl SweepFile {
         // The drawn keys.
         let mut dists = Vec::new();
         for (key, v) in raw.sample.iter().flatten() {
+            check_dotted(key).map_err(|m| err(&["sample", key], m))?;
             if raw.grid.as_ref().is_some_and(|g| g.contains_key(key)) {
                 return Err(err(&["sample", key], "is in [grid] too".into()));
             }
@@ -493,13 +511,22 @@ mod tests {
     /// tabs was repeated raw in the error of `check_keys` (the scenario's message
     /// names it twice), writing control characters to the terminal.
     #[test]
-    fn fuzz_control_characters_of_a_key_are_escaped_in_the_error() {
+    fn fuzz_control_characters_and_empty_keys_are_shown_plainly_in_errors() {
         let text = "scenario = \"s.toml\"\n[grid]\n\"impact\tpeak\\u001b[2J\" = [0.5]\n";
         let sweep = SweepFile::parse(text, "fuzz.toml").unwrap();
         let base = Scenario::parse(include_str!("../../../examples/free-vibration.toml"), Some("base.toml".into())).unwrap();
         let shown = sweep.check_keys(&base).unwrap_err().to_string();
         assert!(shown.starts_with("fuzz.toml:3:26: key `impact\\tpeak\\u{1b}[2J`: the scenario refuses it"), "{shown}");
         assert!(!shown.chars().any(char::is_control), "{shown:?}");
+        // Found by the fuzzer too: an empty key was named `` (nothing between
+        // the backticks); keys that are no dotted keys are refused where written.
+        let e = SweepFile::parse("scenario = \"s\"\n[grid]\n\"\" = [1]\n", "f.toml").unwrap_err();
+        assert_eq!(e.to_string(), "f.toml:3:6: key `grid.\"\"`: is not a dotted key: write the names of a scenario key joined by single dots, e.g. \"surface.radius\"");
+        for bad in ["a..b", ".a", "a."] {
+            let text = format!("scenario = \"s\"\nseed = 1\nsamples = 1\n[sample]\n\"{bad}\" = {{ uniform = [0, 1] }}\n");
+            let e = SweepFile::parse(&text, "f.toml").unwrap_err();
+            assert_eq!(e.key.as_deref(), Some(format!("sample.{bad}").as_str()), "{e}");
+        }
         // Every other error naming such a key, too.
         let shown = SweepFile::parse("scenario = \"s\"\n[grid]\n\"\t\" = 1\n", "f.toml").unwrap_err().to_string();
         assert_eq!(shown, "f.toml:3:7: key `grid.\\t`: must be a non-empty array of values");
