@@ -177,7 +177,7 @@ impl SweepFile {
         }
         .located(text, key);
         let raw: Raw = toml::from_str(text).map_err(|e| {
-            let (line, column) = e.span().map(|s| crate::scenario::line_col(text, s.start)).unzip();
+            let (line, column) = e.span().map(|s| crate::scenario::locate::line_col(text, s.start)).unzip();
             SweepFileError { file: file.to_string(), key: None, line, column, message: e.message().trim().to_string() }
         })?;
 
@@ -396,7 +396,7 @@ impl SweepFileError {
                 _ => break,
             }
         }
-        (self.line, self.column) = best.map(|at| crate::scenario::line_col(text, at)).unzip();
+        (self.line, self.column) = best.map(|at| crate::scenario::locate::line_col(text, at)).unzip();
         self
     }
 

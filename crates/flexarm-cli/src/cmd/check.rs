@@ -23,9 +23,12 @@
 
 use crate::error::CliError;
 use crate::output::{self, num, vector, Report};
-use flexarm_core::constraint::{Shape, Surface};
+use flexarm_core::constraint::Surface;
 use flexarm_core::model::Data;
 use flexarm_core::reach;
+use flexarm_core::control::ControllerKind;
+use flexarm_core::integrate::IntegratorKind;
+use flexarm_core::names::Named;
 use flexarm_core::{Model, Scenario};
 use serde::Serialize;
 use std::f64::consts::{PI, TAU};
@@ -216,17 +219,9 @@ fn runs(samples: &[(f64, bool)]) -> Vec<[f64; 2]> {
 }
 
 /// Sample points of `surface` (arc length, point), [`SAMPLES`] of them: a circle all
-/// round, a line over the part within `far` (m) of joint 1.
+/// round, a line over the part within `far` (m) of joint 1 (`Surface::arc_range_within`).
 fn surface_samples(surface: &Surface, far: f64) -> Vec<(f64, [f64; 2])> {
-    let (from, to) = match surface.shape {
-        Shape::Circle { radius, .. } => (-PI * radius, PI * radius),
-        Shape::Line { point, normal } => {
-            let d = normal[0] * point[0] + normal[1] * point[1];
-            let foot = surface.arc_length([d * normal[0], d * normal[1]]);
-            let half = (far * far - d * d).max(0.0).sqrt();
-            (foot - half, foot + half)
-        }
-    };
+    let (from, to) = surface.arc_range_within([0.0, 0.0], far);
     (0..SAMPLES)
         .map(|k| {
             let s = from + (to - from) * k as f64 / (SAMPLES - 1) as f64;
@@ -358,8 +353,8 @@ fn surface_report(
 
     // The arc-length reference of a law on a surface other than the circle about
     // joint 1: warn where it leaves the reachable surface or crosses the arm-singular set.
-    let kind = scenario.file.controller.kind.as_str();
-    if centred.is_none() && !matches!(kind, "none" | "external") {
+    let kind = scenario.experiment.controller.kind;
+    if centred.is_none() && !matches!(kind, ControllerKind::None | ControllerKind::External) {
         if let Some((offset, rate)) = scenario.arc_length_reference() {
             let end = offset + rate * scenario.file.sim.duration;
             let (s0, s1) = (offset.min(end), offset.max(end));
@@ -441,19 +436,16 @@ fn surface_report(
     }
 
     let (lo_reach, hi_reach) = reach::reach(l1, l2);
-    let (shape, radius, center, point, normal) = match surface.shape {
-        Shape::Circle { center, radius } => ("circle", Some(radius), Some(center), None, None),
-        Shape::Line { point, normal } => ("line", None, None, Some(point), Some(normal)),
-    };
+    let parameters = surface.parameters();
     Ok(SurfaceReport {
-        shape,
+        shape: parameters.shape,
         description: surface.describe(),
         free_side: surface.free_side(),
-        radius_m: radius,
-        center_m: center,
-        point_m: point,
-        normal,
-        side: sf.side.clone(),
+        radius_m: parameters.number("radius"),
+        center_m: parameters.vector("center"),
+        point_m: parameters.vector("point"),
+        normal: parameters.vector("normal"),
+        side: sf.side.name().to_string(),
         reach_min_m: lo_reach,
         reach_max_m: hi_reach,
         surface_distances_m: [Some(near), far.is_finite().then_some(far)],
@@ -583,7 +575,7 @@ fn analyse(scenario: &Scenario, model: &Model) -> Result<CheckReport, CliError> 
         .chain(summary.link1_beam.iter().flat_map(|b| &b.natural_frequencies_rad_s))
         .copied()
         .fold(0.0, f64::max);
-    let fixed = matches!(sim.integrator.as_str(), "rk4" | "symplectic");
+    let fixed = !sim.integrator.is_adaptive();
     let dt_omega = sim.dt() * omega_max;
     if fixed && dt_omega > MAX_DT_OMEGA {
         warnings.push(
@@ -597,7 +589,7 @@ fn analyse(scenario: &Scenario, model: &Model) -> Result<CheckReport, CliError> 
                         sim.dt(),
                         num(omega_max, 6),
                         num(dt_omega, 3),
-                        if sim.integrator == "rk4" {
+                        if sim.integrator == IntegratorKind::Rk4 {
                             "past RK4's stability limit of 2.83 or close to it"
                         } else {
                             "so the symplectic integrator, though stable, gets the mode's phase badly wrong"
@@ -613,11 +605,11 @@ fn analyse(scenario: &Scenario, model: &Model) -> Result<CheckReport, CliError> 
     // kind and the rate).
     let k = &scenario.file.controller;
     let controller = ControllerReport {
-        kind: k.kind.clone(),
+        kind: k.kind.to_string(),
         rate_hz: k.rate_hz,
-        torques: match k.kind.as_str() {
-            "none" => "zero",
-            "external" => "external",
+        torques: match k.kind {
+            ControllerKind::None => "zero",
+            ControllerKind::External => "external",
             _ => "law",
         },
     };
@@ -639,7 +631,7 @@ fn analyse(scenario: &Scenario, model: &Model) -> Result<CheckReport, CliError> 
         },
         controller,
         step: StepReport {
-            integrator: sim.integrator.clone(),
+            integrator: sim.integrator.to_string(),
             fixed_step: fixed,
             dt_s: sim.dt(),
             max_step_s: Some(scenario.max_step()).filter(|m| m.is_finite()),
