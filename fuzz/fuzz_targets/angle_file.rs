@@ -8,8 +8,8 @@
 //! strictly increasing finite times and finite angles; its interpolant passes
 //! through the rows and is finite, angle and rate, everywhere (at the rows,
 //! between them, before and after them); `check_covers` accepts the span of the
-//! rows and refuses a run that starts before the first or ends after the last,
-//! locating the row.
+//! rows and a run past the last (held there), and refuses a run that starts
+//! before the first, locating the row.
 #![no_main]
 
 use flexarm_core::angle_file::AngleHistory;
@@ -55,8 +55,7 @@ fuzz_target!(|data: &[u8]| {
             }
             let late = last + 1.0 + last.abs();
             if late.is_finite() {
-                let e = h.check_covers(first, late).expect_err("a run past the last row");
-                assert_eq!(e.line, table::row_line(text, times.len() - 1), "{e}");
+                h.check_covers(first, late).expect("a run past the last row: it is held");
             }
         }
     }

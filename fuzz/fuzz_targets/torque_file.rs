@@ -11,8 +11,8 @@
 //!   the first and last rows located in the text; `to_csv` reads back to the same
 //!   bits; `at` gives, from any cursor, the torques of the last row reached
 //!   (`t_k <= t + 1e-9 |t|`); `check_covers` accepts the run the rows span and
-//!   refuses one starting before the first row or running past the last,
-//!   locating the row.
+//!   one running past the last row (held, as `holds_last` says), and refuses one
+//!   starting before the first row, locating it.
 #![no_main]
 
 use flexarm_core::torque_file::{TorqueSchedule, TIME_TOLERANCE};
@@ -62,9 +62,10 @@ fuzz_target!(|data: &[u8]| {
                 s.check_covers(first, last.max(first + period), period).expect("the run the rows span");
                 let e = s.check_covers(first - period, last, period).expect_err("a run before the first row");
                 assert_eq!(e.line, table::row_line(text, 0), "{e}");
-                let e = s.check_covers(first, last + 2.5 * period, period).expect_err("a run past the last row");
-                if !e.message.contains("more than 1e15") {
-                    assert_eq!(e.line, table::row_line(text, times.len() - 1), "{e}");
+                // Past the last row its torques hold: accepted, and said.
+                if s.check_covers(first, last + 2.5 * period, period).is_ok() {
+                    let (t_last, _) = s.holds_last(first, last + 2.5 * period, period).expect("held past the last row");
+                    assert_eq!(t_last, last);
                 }
             }
         }

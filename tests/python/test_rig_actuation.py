@@ -100,9 +100,14 @@ def test_bad_angle_files_name_file_line_and_column(tmp_path: Path) -> None:
     ref.write_text("t,theta1,theta2\n0,0,0\n0.5,zero,0\n1,0,0\n")
     with pytest.raises(flexarm.ScenarioError, match=r"bad\.csv:3:5: column `theta1`: must be a finite number"):
         flexarm.Simulator(flexarm.Scenario.from_toml(servo_toml(ref, 1.0, 0.1, 1.0)))
-    ref.write_text("t,theta1,theta2\n0,0,0\n0.5,0,0\n")
-    with pytest.raises(flexarm.ScenarioError, match=r"bad\.csv:3:1: the history ends at t = 0.5 s"):
+    ref.write_text("t,theta1,theta2\n0.25,0,0\n0.5,0,0\n")
+    with pytest.raises(flexarm.ScenarioError, match=r"bad\.csv:2:1: the history starts at t = 0.25 s"):
         flexarm.Simulator(flexarm.Scenario.from_toml(servo_toml(ref, 1.0, 0.1, 1.0)))
+    # A history that ends before the run is held at its last row (zero rate).
+    ref.write_text("t,theta1,theta2\n0,0,0\n0.5,0,0.01\n")
+    log = flexarm.Simulator(flexarm.Scenario.from_toml(servo_toml(ref, 1.0, 0.1, 1.0))).run()
+    ts = np.asarray(log["t"])
+    np.testing.assert_array_equal(np.asarray(log["theta_desired"])[ts >= 0.5, 1], 0.01)
     with pytest.raises(flexarm.ScenarioError, match=r"controller\.servo\.stiffness"):
         flexarm.Scenario.from_toml(servo_toml(ref, -1.0, 0.1, 0.5))
 

@@ -171,7 +171,6 @@ const BAD: &[Bad] = &[
     Bad { tag: "header-only", text: b"# torques\nt,tau_1,tau_2\n", at: "2", needles: &["no data rows after the header", "e.g. `0,0,0`"] },
     Bad { tag: "empty-file", text: b"", at: "", needles: &["no header", "t,tau_1,tau_2"] },
     Bad { tag: "starts-late", text: b"t,tau_1,tau_2\n# from 0.5 s\n0.5,0,0\n15,0,0\n", at: "3:1", needles: &["the file starts at t = 0.5 s but the run starts at t = 0 s", "add a row at t = 0 s"] },
-    Bad { tag: "ends-early", text: b"t,tau_1,tau_2\n0,0,0\n1.0,0,0\n", at: "3:1", needles: &["the file ends at t = 1 s", "last control period starts at t = 14.999 s", "a row at t = 15 s"] },
     Bad { tag: "not-utf8", text: b"t,tau_1,tau_2\n0,0,\xff\n", at: "2:5", needles: &["not UTF-8 text: byte 0xff", "a readable UTF-8 text file"] },
     Bad { tag: "nul-byte", text: b"t,tau_1,tau_2\n0,0,0\n1\x00,0,0\n", at: "3:2", needles: &["a NUL byte", "not text"] },
 ];
@@ -321,6 +320,34 @@ fn a_hand_written_step_profile_is_held_period_by_period() {
     let e = energy[100];
     let drift = energy[100..].iter().map(|x| (x - e).abs() / e.abs()).fold(0.0, f64::max);
     assert!(drift < 1e-8, "energy drift after the step {drift}");
+}
+
+/// The torque-file example of docs/scenario.md, as printed there.
+const DOCS_EXAMPLE: &str = "# step on joint 1, then a release of joint 2\nt,tau_1,tau_2\n0,0.5,0\n0.25,0.5,-0.1\n1,0,0\n";
+
+#[test]
+fn the_last_row_holds_to_the_end_of_a_longer_run_with_a_note() {
+    // The docs' example, run for 2 s: its last row (t = 1 s) holds zero torque
+    // for the second half, as every earlier row holds until the next.
+    let doc = std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/scenario.md")).unwrap();
+    assert!(doc.contains(&format!("```text\n{DOCS_EXAMPLE}```")), "the example in docs/scenario.md changed");
+    let dir = TempDir::new("held-last");
+    std::fs::write(dir.join("x.toml"), with_duration(&external_free_motion(500.0), 2.0)).unwrap();
+    std::fs::write(dir.join("torques.csv"), DOCS_EXAMPLE).unwrap();
+    let o = ok(&dir, &["run", "x.toml", "--torques", "torques.csv", "-o", "x.mcap", "--record-torques", "held.csv"]);
+    assert!(
+        stderr(&o).contains("note: torques.csv: its last row (t = 1 s) holds tau = (0, 0) N m to the end of the run (t = 2 s)"),
+        "{}",
+        stderr(&o)
+    );
+    let held = std::fs::read_to_string(dir.join("held.csv")).unwrap();
+    let rows: Vec<&str> = held.lines().skip(1).collect();
+    assert_eq!(rows.len(), 2000);
+    assert_eq!((rows[249], rows[250], rows[999], rows[1000], rows[1999]), ("0.249,0.5,0", "0.25,0.5,-0.1", "0.999,0.5,-0.1", "1,0,0", "1.999,0,0"));
+    // A file that reaches the last period gets no note.
+    std::fs::write(dir.join("x1.toml"), external_free_motion(500.0)).unwrap();
+    let o = ok(&dir, &["run", "x1.toml", "--torques", "held.csv", "-o", "x1.mcap", "--force"]);
+    assert!(!stderr(&o).contains("holds tau"), "{}", stderr(&o));
 }
 
 #[test]

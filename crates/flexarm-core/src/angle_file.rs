@@ -20,7 +20,9 @@
 //! and an infinite acceleration there, which a stiff servo's damping term turns into
 //! torque spikes. A parabola through three rows is reproduced exactly (tests).
 //! Before the first row and after the last the reference holds the end row's angle
-//! at zero rate; a run must lie inside the rows ([`AngleHistory::check_covers`]).
+//! at zero rate. A run must start at or after the first row
+//! ([`AngleHistory::check_covers`]); it may go on past the last, the servo then
+//! holding the last row's angles, as a torque file's last row holds its torques.
 
 use crate::torque_file::{parse_table, read_table_text, row_location, TableFormat, TorqueFileError, NO_FILE};
 use std::path::Path;
@@ -152,14 +154,16 @@ impl AngleHistory {
         &self.theta
     }
 
-    /// Checks that the rows span the run `t_start ..= t_end` (s): the first row at
-    /// or before `t_start`, the last at or after `t_end` (relative tolerance
-    /// [`crate::torque_file::TIME_TOLERANCE`]), so that a file cut short is not
-    /// silently held. Errors name [`NO_FILE`] and the first or last row's line.
+    /// Checks that the rows start the run `t_start ..= t_end` (s): the first row at
+    /// or before `t_start` (relative tolerance
+    /// [`crate::torque_file::TIME_TOLERANCE`]); after the last row the reference
+    /// holds its angles at zero rate to `t_end` (the module doc). Errors name
+    /// [`NO_FILE`] and the first row's line.
     pub fn check_covers(&self, t_start: f64, t_end: f64) -> Result<(), TorqueFileError> {
+        let _ = t_end; // the run's end: any, the last row holds to it
         let tol = |t: f64| crate::torque_file::TIME_TOLERANCE * t.abs().max(1.0);
         let at = |row: usize| self.located.map(|l| l[row]);
-        let (first, last) = (self.times[0], self.times[self.times.len() - 1]);
+        let first = self.times[0];
         if first > t_start + tol(t_start) {
             let a = at(0);
             return Err(TorqueFileError::new(
@@ -167,18 +171,6 @@ impl AngleHistory {
                 a.map(|a| a.0),
                 a.map(|a| a.1),
                 format!("the history starts at t = {first} s but the run starts at t = {t_start} s: add a row at t = {t_start} s"),
-            ));
-        }
-        if last < t_end - tol(t_end) {
-            let a = at(1);
-            return Err(TorqueFileError::new(
-                NO_FILE,
-                a.map(|a| a.0),
-                a.map(|a| a.1),
-                format!(
-                    "the history ends at t = {last} s but the run lasts to t = {t_end} s (sim.duration): add rows up to \
-                     it, or shorten sim.duration"
-                ),
             ));
         }
         Ok(())
@@ -280,9 +272,11 @@ mod tests {
         let h = AngleHistory::parse_csv("t,theta1,theta2\n0.5,0,0\n1,0,0\n", "r.csv").unwrap();
         let e = h.check_covers(0.0, 1.0).unwrap_err();
         assert_eq!((e.line, e.column), (Some(2), Some(1)));
-        let e = h.check_covers(0.5, 2.0).unwrap_err();
-        assert_eq!(e.line, Some(3));
+        // Past the last row the reference holds it at zero rate.
+        assert!(h.check_covers(0.5, 2.0).is_ok());
         assert!(h.check_covers(0.5, 1.0).is_ok());
+        let mut cursor = 0;
+        assert_eq!(h.at(2.0, &mut cursor), ([0.0, 0.0], [0.0, 0.0]));
         let e = AngleHistory::load(Path::new("/nonexistent/ref.csv")).unwrap_err();
         assert!(
             e.to_string().starts_with("/nonexistent/ref.csv: cannot read the file") && e.message.contains("theta1"),

@@ -800,6 +800,15 @@ fn simulator(args: &Args, scenario: &Scenario) -> Result<Simulator, CliError> {
             schedule
                 .check_covers(sim.start_time(), sim.duration(), sim.period())
                 .map_err(|e| CliError::Input(e.with_file(path.display().to_string()).to_string()))?;
+            if let Some((t_last, t_end)) = schedule.holds_last(sim.start_time(), sim.duration(), sim.period()) {
+                let tau = schedule.torques()[schedule.len() - 1];
+                crate::output::note(&format!(
+                    "{}: its last row (t = {t_last} s) holds tau = ({}, {}) N m to the end of the run (t = {t_end} s)",
+                    path.display(),
+                    tau[0],
+                    tau[1]
+                ));
+            }
             Ok(Simulator::with_controller(scenario, registry::external_playback(scenario, schedule))?)
         }
     }

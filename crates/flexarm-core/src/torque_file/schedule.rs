@@ -98,27 +98,25 @@ impl TorqueSchedule {
     /// from `t_start` to `t_end` (s) with periods of `period` (s) starting at
     /// `t_start + j * period`, the last one cut at `t_end`:
     ///
-    /// - the first row is at or before `t_start`;
-    /// - the last row is at or after the last period's start, so that a file cut
-    ///   short is not silently held to the end (a row at `t_end` repeating the last
-    ///   torques says "hold to the end").
-    ///
-    /// Both use a tolerance of `TIME_TOLERANCE * max(|t|, period)`. Errors name
-    /// [`NO_FILE`] (set the file with [`TorqueFileError::with_file`]) and, for a
-    /// schedule read from a file, the line and column of the first or last row's
-    /// time.
+    /// the first row is at or before `t_start` (tolerance `TIME_TOLERANCE *
+    /// max(|t|, period)`), and the run is a valid one. The last row's torques hold
+    /// to the end of the run, whenever it is: each row holds until the next, the
+    /// last until the end (the zero-order hold the file means; [`Self::holds_last`]
+    /// says for how long, for a note). Errors name [`NO_FILE`] (set the file with
+    /// [`TorqueFileError::with_file`]) and, for a schedule read from a file, the
+    /// line and column of the first row's time.
     ///
     /// ```
     /// use flexarm_core::torque_file::TorqueSchedule;
-    /// let s = TorqueSchedule::parse_csv("t,tau_1,tau_2\n0,1,0\n0.999,0,0\n", "run.csv").unwrap();
-    /// assert!(s.check_covers(0.0, 1.0, 0.001).is_ok());
-    /// assert!(s.check_covers(0.0, 2.0, 0.001).is_err());
+    /// let s = TorqueSchedule::parse_csv("t,tau_1,tau_2\n0.5,1,0\n1,0,0\n", "run.csv").unwrap();
+    /// assert!(s.check_covers(0.5, 2.0, 0.001).is_ok()); // the row at 1 s holds to 2 s
+    /// assert!(s.check_covers(0.0, 2.0, 0.001).is_err()); // nothing before 0.5 s
     /// ```
     pub fn check_covers(&self, t_start: f64, t_end: f64, period: f64) -> Result<(), TorqueFileError> {
         let fail = |message: String| Err(TorqueFileError::new(NO_FILE, None, None, message));
-        // At the first (0) or last (1) row's time, when read from a file.
-        let fail_at = |row: usize, message: String| {
-            let at = self.located.map(|l| l[row]);
+        // At the first row's time, when read from a file.
+        let fail_at = |message: String| {
+            let at = self.located.map(|l| l[0]);
             Err(TorqueFileError::new(NO_FILE, at.map(|a| a.0), at.map(|a| a.1), message))
         };
         if !(period.is_finite() && period > 0.0) {
@@ -132,32 +130,26 @@ impl TorqueSchedule {
             return fail(format!("the run has {periods:e} control periods, more than 1e15"));
         }
         let tol = |t: f64| TIME_TOLERANCE * t.abs().max(period);
-        let (first, last) = (self.times[0], self.times[self.times.len() - 1]);
+        let first = self.times[0];
         if first > t_start + tol(t_start) {
             let message = format!(
                 "the file starts at t = {first} s but the run starts at t = {t_start} s: add a row at t = {t_start} s \
                  with the torques of the first control period"
             );
-            return fail_at(0, message);
-        }
-        // The number of periods as the simulator counts them: period j ends at
-        // min(t_start + (j + 1) period, t_end) and the run stops once t >= t_end.
-        let mut n = periods.ceil().max(1.0);
-        while n > 1.0 && t_start + (n - 1.0) * period >= t_end {
-            n -= 1.0;
-        }
-        while t_start + n * period < t_end {
-            n += 1.0;
-        }
-        let last_start = t_start + (n - 1.0) * period;
-        if last < last_start - tol(last_start) {
-            let message = format!(
-                "the file ends at t = {last} s; the run's last control period starts at t = {last_start} s: add rows \
-                 up to it (a row at t = {t_end} s repeating the last torques holds them to the end)"
-            );
-            return fail_at(1, message);
+            return fail_at(message);
         }
         Ok(())
+    }
+
+    /// How long the last row's torques hold beyond the last row in a run from
+    /// `t_start` to `t_end` with periods of `period` (s): `Some((t_last, t_end))`
+    /// when the last row comes before the run's last control period starts (its
+    /// torques then hold over more than one period: a run longer than the file,
+    /// worth a note), `None` when a row reaches the last period.
+    pub fn holds_last(&self, t_start: f64, t_end: f64, period: f64) -> Option<(f64, f64)> {
+        let last = self.times[self.times.len() - 1];
+        let last_start = last_period_start(t_start, t_end, period)?;
+        (last < last_start - TIME_TOLERANCE * last_start.abs().max(period)).then_some((last, t_end))
     }
 
     /// The torques held at `t` (N m): those of the row with the largest `t_k <= t +
@@ -263,4 +255,23 @@ fn write_number(out: &mut impl std::fmt::Write, x: f64) -> std::fmt::Result {
     } else {
         write!(out, "{x}")
     }
+}
+
+/// The start of a run's last control period (s), the periods starting at
+/// `t_start + j * period` as the simulator counts them: period j ends at
+/// `min(t_start + (j + 1) period, t_end)` and the run stops once `t >= t_end`.
+/// `None` for a run that is not one (non-finite, empty, more than 1e15 periods).
+fn last_period_start(t_start: f64, t_end: f64, period: f64) -> Option<f64> {
+    let periods = (t_end - t_start) / period;
+    if !(periods.is_finite() && periods > 0.0 && periods <= 1e15) {
+        return None;
+    }
+    let mut n = periods.ceil().max(1.0);
+    while n > 1.0 && t_start + (n - 1.0) * period >= t_end {
+        n -= 1.0;
+    }
+    while t_start + n * period < t_end {
+        n += 1.0;
+    }
+    Some(t_start + (n - 1.0) * period)
 }

@@ -284,16 +284,16 @@ fn check_covers() {
     // 1000 periods of 1 ms: rows 0 ..= 0.999 s cover 1 s.
     let s = on_grid(1000, 0.001);
     s.check_covers(0.0, 1.0, 0.001).unwrap();
+    assert_eq!(s.holds_last(0.0, 1.0, 0.001), None);
+    // A run longer than the file: the last row holds to its end (zero-order hold),
+    // and `holds_last` says so when the last row comes before the last period.
     // A duration that is not a multiple: the last (short) period starts at 1 s.
-    let e = s.check_covers(0.0, 1.0005, 0.001).unwrap_err();
-    assert_eq!(
-        e.to_string(),
-        "<schedule>: the file ends at t = 0.999 s; the run's last control period starts at t = 1 s: add rows up \
-         to it (a row at t = 1.0005 s repeating the last torques holds them to the end)"
-    );
-    assert_eq!(e.clone().with_file("run.csv").to_string(), format!("run.csv: {}", e.message));
-    let e = s.check_covers(0.0, 2.0, 0.001).unwrap_err();
-    assert!(e.message.starts_with("the file ends at t = 0.999 s; the run's last control period starts at t = 1.999 s"), "{e}");
+    s.check_covers(0.0, 1.0005, 0.001).unwrap();
+    assert_eq!(s.holds_last(0.0, 1.0005, 0.001), Some((0.999, 1.0005)));
+    s.check_covers(0.0, 2.0, 0.001).unwrap();
+    assert_eq!(s.holds_last(0.0, 2.0, 0.001), Some((0.999, 2.0)));
+    let mut cursor = 0;
+    assert_eq!(s.at(1.9995, &mut cursor), [0.0; 2]);
     // A row at the duration holds to the end.
     let s = parse(&format!("{HEADER}0,1,1\n1,1,1\n")).unwrap();
     s.check_covers(0.0, 1.0, 0.001).unwrap();
@@ -303,6 +303,7 @@ fn check_covers() {
     // A last row 1e-10 s before the last period start is within the tolerance.
     let s = parse(&format!("{HEADER}0,0,0\n0.9989999999,0,0\n")).unwrap();
     s.check_covers(0.0, 1.0, 0.001).unwrap();
+    assert_eq!(s.holds_last(0.0, 1.0, 0.001), None);
     // The file starts after the run.
     let s = parse(&format!("{HEADER}0.001,0,0\n1,0,0\n")).unwrap();
     let e = s.check_covers(0.0, 1.0, 0.001).unwrap_err();
@@ -319,8 +320,10 @@ fn check_covers() {
     let e = s.check_covers(0.0, 2.0, 0.001).unwrap_err();
     assert_eq!((e.line, e.column), (Some(3), Some(4)), "{e}");
     assert!(e.message.starts_with("the file starts at t = 0.5 s"), "{e}");
-    let e = s.check_covers(0.5, 2.0, 0.001).unwrap_err().with_file("run.csv");
-    assert!(e.to_string().starts_with("run.csv:5:5: the file ends at t = 1 s"), "{e}");
+    s.check_covers(0.5, 2.0, 0.001).unwrap();
+    assert_eq!(s.holds_last(0.5, 2.0, 0.001), Some((1.0, 2.0)));
+    let e = s.check_covers(0.0, 2.0, 0.001).unwrap_err().with_file("run.csv");
+    assert!(e.to_string().starts_with("run.csv:3:4: the file starts at t = 0.5 s"), "{e}");
     let e = on_grid(2, 0.5).check_covers(-1.0, 2.0, 0.5).unwrap_err();
     assert_eq!((e.line, e.column), (None, None), "{e}");
     // Invalid runs are errors, not panics.
