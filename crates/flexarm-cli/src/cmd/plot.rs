@@ -37,6 +37,9 @@ use plotters::prelude::*;
 use std::path::{Path, PathBuf};
 use std::sync::Once;
 
+mod text;
+pub(crate) use text::Typeset;
+
 /// Arguments of `flexarm plot`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -99,7 +102,7 @@ fn write_figures(figures: &Figures, dir: &Path) -> Result<Vec<(PathBuf, usize)>,
         let fail = |what: &str, e: String| CliError::Output(std::io::Error::other(format!("{}: cannot {what} the figure: {e}", path.display())));
         let (w, h) = figure.size();
         let mut rgb = vec![0u8; 3 * w as usize * h as usize];
-        figure.draw(figures, BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area()).map_err(|e| fail("draw", e))?;
+        figure.draw(figures, Typeset(BitMapBackend::with_buffer(&mut rgb, (w, h))).into_drawing_area()).map_err(|e| fail("draw", e))?;
         let png = encode_png(&rgb, (w, h)).map_err(|e| fail("encode", e.to_string()))?;
         std::fs::write(&path, &png)
             .map_err(|e| CliError::Input(format!("{}: cannot write the figure: {e}", path.display())))?;

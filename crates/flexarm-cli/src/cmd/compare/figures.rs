@@ -11,7 +11,7 @@
 //! Without a surface the first two are not drawn (a note on stderr). A run with no
 //! log rows (its scenario refused the controller) has no line.
 
-use super::super::plot::{encode_png, label_formatter, padded_range, register_font, FONT};
+use super::super::plot::{encode_png, label_formatter, padded_range, register_font, Typeset, FONT};
 use crate::error::CliError;
 use crate::output;
 use flexarm_core::sim::Log;
@@ -131,7 +131,7 @@ pub fn write_all(runs: &[Run], dir: &Path, force_desired: f64, surface: bool) ->
         let (w, h) = (SIZE.0, SIZE.1 * panels.len() as u32);
         let mut rgb = vec![0u8; 3 * w as usize * h as usize];
         {
-            let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
+            let root = Typeset(BitMapBackend::with_buffer(&mut rgb, (w, h))).into_drawing_area();
             draw(&root, title, &panels, runs).map_err(|e| fail("draw", e))?;
         }
         let png = encode_png(&rgb, (w, h)).map_err(|e| fail("encode", e.to_string()))?;
