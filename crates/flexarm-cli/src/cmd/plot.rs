@@ -37,7 +37,9 @@ use plotters::prelude::*;
 use std::path::{Path, PathBuf};
 use std::sync::Once;
 
+pub(crate) mod panel;
 mod text;
+use panel::{Axes, Entry, Line, Occupancy, Scale, Stroke, Swatch, YAxis, DASHED, DESC_SIZE, LABEL_SIZE, MARKER};
 pub(crate) use text::Typeset;
 
 /// Arguments of `flexarm plot`.
@@ -57,7 +59,7 @@ const TIME_FIGURE: (u32, u32) = (1000, 750);
 const PATH_FIGURE: (u32, u32) = (850, 850);
 pub(crate) const FONT: &str = "sans-serif";
 /// Colours of the first, second, ... signal of a panel, and of its reference.
-const COLOURS: [RGBColor; 3] = [RGBColor(31, 119, 180), RGBColor(44, 160, 44), RGBColor(148, 103, 189)];
+const COLOURS: [RGBColor; 4] = [RGBColor(31, 119, 180), RGBColor(44, 160, 44), RGBColor(148, 103, 189), RGBColor(140, 86, 75)];
 const REFERENCE: RGBColor = RGBColor(214, 39, 40);
 const SWITCH: RGBColor = RGBColor(90, 90, 90);
 /// Colour of the surface in `tip_path.png` (a shade no other curve uses, so that the
@@ -75,7 +77,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     if file.log.is_empty() {
         return Err(CliError::Input(format!("{name}: the log holds no samples to plot")));
     }
-    let (surface, friction) = surface_of(&file, &name);
+    let scenario = scenario_of(&file, &name);
     let dir = match &args.output {
         Some(d) => d.clone(),
         None => default_dir(&args.log),
@@ -83,7 +85,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     std::fs::create_dir_all(&dir)
         .map_err(|e| CliError::Input(format!("{}: cannot create the directory for the figures: {e}", dir.display())))?;
 
-    let figures = Figures::new(&file, surface, friction);
+    let figures = Figures::new(&file, scenario.as_ref());
     for note in figures.skipped() {
         output::note(&note);
     }
@@ -117,18 +119,16 @@ fn default_dir(log: &Path) -> PathBuf {
     log.with_file_name(format!("{stem}-plots"))
 }
 
-/// The surface of the scenario in the log (when it has one) and its friction
-/// coefficients `(mu_s, mu_k)`. A scenario that does not parse (a log of another
-/// version) is noted, and the surface not drawn.
-fn surface_of(file: &LogFile, name: &str) -> (Option<Surface>, (f64, f64)) {
-    let Some(text) = file.scenario_text.as_deref() else {
-        return (None, (0.0, 0.0));
-    };
+/// The scenario in the log's metadata (its surface, friction coefficients and the
+/// form of the multipliers), when it has one. A scenario that does not parse (a log
+/// of another version) is noted, and the surface not drawn.
+fn scenario_of(file: &LogFile, name: &str) -> Option<Scenario> {
+    let text = file.scenario_text.as_deref()?;
     match Scenario::parse(text, Some(format!("{name} (metadata `scenario`)"))) {
-        Ok(s) => (s.file.surface.surface(), s.file.contact.friction()),
+        Ok(s) => Some(s),
         Err(e) => {
-            output::warn(&format!("the surface is not drawn: {e}"));
-            (None, (0.0, 0.0))
+            output::warn(&format!("the surface is not drawn, the multipliers' units not known: {e}"));
+            None
         }
     }
 }
@@ -156,27 +156,36 @@ pub(crate) fn encode_png(rgb: &[u8], (w, h): (u32, u32)) -> Result<Vec<u8>, png:
     Ok(bytes)
 }
 
-/// One curve of a time panel.
+/// One curve of a time panel (an empty label: no legend entry).
 struct Curve {
     label: String,
     y: Vec<f64>,
     colour: RGBColor,
-    dashed: bool,
+    stroke: Stroke,
 }
 
 impl Curve {
     fn solid(label: &str, y: Vec<f64>, k: usize) -> Self {
-        Self { label: label.into(), y, colour: COLOURS[k % COLOURS.len()], dashed: false }
+        Self { label: label.into(), y, colour: COLOURS[k % COLOURS.len()], stroke: Stroke::Solid }
     }
     fn reference(label: &str, y: Vec<f64>, colour: RGBColor) -> Self {
-        Self { label: label.into(), y, colour, dashed: true }
+        Self { label: label.into(), y, colour, stroke: DASHED }
     }
 }
 
-/// One panel of a time figure: curves against t, and the y axis label.
+/// One panel of a time figure: curves against t, the y axis label, and notes for
+/// its legend.
 struct Panel {
     y_desc: String,
     curves: Vec<Curve>,
+    scale: Scale,
+    notes: Vec<String>,
+}
+
+impl Panel {
+    fn new(y_desc: impl Into<String>, curves: Vec<Curve>) -> Self {
+        Self { y_desc: y_desc.into(), curves, scale: Scale::Linear, notes: Vec::new() }
+    }
 }
 
 /// A figure to draw.
@@ -209,6 +218,45 @@ impl Figure {
 
 type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
 
+/// The form of the logged multipliers, which sets their units.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Form {
+    /// The paper's joint form on the circle about joint 1: lambda1 of
+    /// Phi1 = k (theta2 - f(dE)) (rad), N m; lambda2 of Phi2 = dPhi1/dt, N m s.
+    Joint,
+    /// Cartesian (asked for, or any surface but the circle about joint 1): lambda1
+    /// of the gap (m), the normal force, N; lambda2 of its rate, N s.
+    Cartesian,
+    /// The log holds no scenario that says.
+    Unknown,
+}
+
+impl Form {
+    /// The form the log's multipliers are in, from the scenario's
+    /// `controller.lambda_form` and its surface (docs/controller.md, "What is
+    /// reported").
+    fn of(scenario: Option<&Scenario>) -> Self {
+        match scenario {
+            None => Form::Unknown,
+            Some(s) if s.file.controller.lambda_form == "joint" && s.file.surface.surface().is_some_and(|c| c.centred().is_some()) => {
+                Form::Joint
+            }
+            Some(_) => Form::Cartesian,
+        }
+    }
+
+    /// The y label of lambda_k (k = 1, 2).
+    fn desc(self, k: usize) -> String {
+        match (self, k) {
+            (Form::Joint, 1) => "λ1 (N m), joint form".into(),
+            (Form::Joint, _) => "λ2 (N m s), joint form".into(),
+            (Form::Cartesian, 1) => "λ1 (N), cartesian form".into(),
+            (Form::Cartesian, _) => "λ2 (N s), cartesian form".into(),
+            (Form::Unknown, k) => format!("λ{k} (form unknown: no scenario in the log)"),
+        }
+    }
+}
+
 /// The figures of one log and what they share.
 struct Figures<'a> {
     log: &'a Log,
@@ -224,10 +272,12 @@ struct Figures<'a> {
     surface: Option<Surface>,
     /// Coulomb coefficients (mu_s, mu_k) of the scenario (0 without friction).
     friction: (f64, f64),
+    /// The form of the multipliers.
+    form: Form,
 }
 
 impl<'a> Figures<'a> {
-    fn new(file: &'a LogFile, surface: Option<Surface>, friction: (f64, f64)) -> Self {
+    fn new(file: &'a LogFile, scenario: Option<&Scenario>) -> Self {
         let log = &file.log;
         let switch_row = log.phase.iter().position(|p| *p == Phase::Contact);
         Self {
@@ -236,8 +286,9 @@ impl<'a> Figures<'a> {
             controlled: log.phase.iter().any(|p| *p != Phase::Free),
             switch: switch_row.map(|i| log.t[i]),
             switch_row,
-            surface,
-            friction,
+            surface: scenario.and_then(|s| s.file.surface.surface()),
+            friction: scenario.map(|s| s.file.contact.friction()).unwrap_or((0.0, 0.0)),
+            form: Form::of(scenario),
         }
     }
 
@@ -266,6 +317,33 @@ impl<'a> Figures<'a> {
         v.chunks_exact(2).map(|r| scale * r[k]).collect()
     }
 
+    /// The first row of the contact phase: the controller's switch, or without a
+    /// controller the first touch.
+    fn contact_from(&self) -> Option<usize> {
+        self.switch_row.or_else(|| self.log.in_contact.iter().position(|c| *c))
+    }
+
+    /// A figure of a distance to the surface, mm (the radius error, the gap): the
+    /// whole run on a linear axis, and its magnitude from the contact phase on, on a
+    /// log axis, where the micrometres of a compliant surface's penetration and the
+    /// picometres of a rigid contact's drift show beside the millimetres of a
+    /// rebound (a linear axis that holds the approach shows them as zero).
+    fn distance_figure(&self, title: &str, name: &str, metres: &[f64]) -> Figure {
+        let mm: Vec<f64> = metres.iter().map(|e| 1e3 * e).collect();
+        let mut panels = vec![Panel::new(format!("{name} (mm)"), vec![Curve::solid(name, mm.clone(), 0)])];
+        if let Some(from) = self.contact_from() {
+            let y: Vec<f64> = mm.iter().enumerate().map(|(i, v)| if i >= from { v.abs() } else { f64::NAN }).collect();
+            let zeros = y.iter().filter(|v| **v == 0.0).count();
+            let mut panel = Panel::new(format!("|{name}| (mm), log scale"), vec![Curve::solid(&format!("|{name}|, contact phase"), y, 0)]);
+            panel.scale = Scale::Log;
+            if zeros > 0 {
+                panel.notes.push(format!("exactly 0 at {zeros} of {} rows (not drawn)", self.log.len() - from));
+            }
+            panels.push(panel);
+        }
+        Figure::Time { title: title.into(), panels }
+    }
+
     /// The figures this log has the signals for, with their file names.
     fn list(&self) -> Vec<(&'static str, Figure)> {
         let log = self.log;
@@ -277,7 +355,7 @@ impl<'a> Figures<'a> {
             if self.controlled {
                 curves.push(Curve::reference(&format!("θ{}*", k + 1), Self::col2(&log.theta_desired, k, 1.0), REFERENCE));
             }
-            Panel { y_desc: format!("θ{} (rad)", k + 1), curves }
+            Panel::new(format!("θ{} (rad)", k + 1), curves)
         };
         figs.push(("joint_angles.png", Figure::Time { title: "Joint angles".into(), panels: vec![angle_panel(0), angle_panel(1)] }));
 
@@ -285,24 +363,7 @@ impl<'a> Figures<'a> {
         figs.push(("tip_path.png", Figure::TipPath));
 
         // Normal force and multipliers (Fig. 4b).
-        let mut panels = Vec::new();
-        if self.contact {
-            panels.push(Panel {
-                y_desc: "normal force (N)".into(),
-                curves: vec![Curve::solid("normal force", log.normal_force.clone(), 0)],
-            });
-        }
-        if self.controlled {
-            for k in 0..2 {
-                panels.push(Panel {
-                    y_desc: format!("λ{}", k + 1),
-                    curves: vec![
-                        Curve::solid(&format!("λ{}", k + 1), Self::col2(&log.lambda, k, 1.0), k + 1),
-                        Curve::reference(&format!("λ{}*", k + 1), Self::col2(&log.lambda_desired, k, 1.0), REFERENCE),
-                    ],
-                });
-            }
-        }
+        let panels = self.force_panels();
         if !panels.is_empty() {
             figs.push(("contact_force.png", Figure::Time { title: "Contact force and multipliers".into(), panels }));
         }
@@ -313,37 +374,20 @@ impl<'a> Figures<'a> {
             "tip_deflection.png",
             Figure::Time {
                 title: "Tip deflection".into(),
-                panels: vec![Panel { y_desc: "tip deflection (mm)".into(), curves: vec![Curve::solid("deflection", deflection, 0)] }],
+                panels: vec![Panel::new("tip deflection (mm)", vec![Curve::solid("deflection", deflection, 0)])],
             },
         ));
 
         // Joint torques (Fig. 6).
-        let torque_panel = |k: usize| Panel {
-            y_desc: format!("τ{} (N m)", k + 1),
-            curves: vec![Curve::solid(&format!("τ{}", k + 1), Self::col2(&log.tau, k, 1.0), 0)],
-        };
+        let torque_panel = |k: usize| Panel::new(format!("τ{} (N m)", k + 1), vec![Curve::solid(&format!("τ{}", k + 1), Self::col2(&log.tau, k, 1.0), 0)]);
         figs.push(("torques.png", Figure::Time { title: "Joint torques".into(), panels: vec![torque_panel(0), torque_panel(1)] }));
 
         // Radius error (circles), gap (every surface), friction, energy.
         if self.contact && !self.on_line() {
-            let err: Vec<f64> = log.radius_error.iter().map(|e| 1e3 * e).collect();
-            figs.push((
-                "radius_error.png",
-                Figure::Time {
-                    title: "Radius error (tip radius - surface radius)".into(),
-                    panels: vec![Panel { y_desc: "radius error (mm)".into(), curves: vec![Curve::solid("radius error", err, 0)] }],
-                },
-            ));
+            figs.push(("radius_error.png", self.distance_figure("Radius error (tip radius - surface radius)", "radius error", &log.radius_error)));
         }
         if self.contact {
-            let gap: Vec<f64> = log.gap.iter().map(|g| 1e3 * g).collect();
-            figs.push((
-                "gap.png",
-                Figure::Time {
-                    title: "Gap (signed distance of the tip from the surface, >= 0 free)".into(),
-                    panels: vec![Panel { y_desc: "gap (mm)".into(), curves: vec![Curve::solid("gap", gap, 0)] }],
-                },
-            ));
+            figs.push(("gap.png", self.distance_figure("Gap (signed distance of the tip from the surface, >= 0 free)", "gap", &log.gap)));
         }
         if self.has_friction() {
             let (mu_s, mu_k) = self.friction;
@@ -352,7 +396,7 @@ impl<'a> Figures<'a> {
                 if mu > 0.0 {
                     let f: Vec<f64> = log.normal_force.iter().map(|n| mu * n).collect();
                     curves.push(Curve::reference(&format!("±{name} N"), f.clone(), colour));
-                    curves.push(Curve { label: String::new(), y: f.iter().map(|x| -x).collect(), colour, dashed: true });
+                    curves.push(Curve { label: String::new(), y: f.iter().map(|x| -x).collect(), colour, stroke: DASHED });
                 }
             };
             bound(mu_s, "μs", REFERENCE);
@@ -364,21 +408,15 @@ impl<'a> Figures<'a> {
                 Figure::Time {
                     title: "Friction".into(),
                     panels: vec![
-                        Panel { y_desc: "tangential force (N)".into(), curves },
-                        Panel {
-                            y_desc: "slip speed (m/s)".into(),
-                            curves: vec![Curve::solid("slip speed", log.slip_speed.clone(), 1)],
-                        },
+                        Panel::new("tangential force (N)", curves),
+                        Panel::new("slip speed (m/s)", vec![Curve::solid("slip speed", log.slip_speed.clone(), 1)]),
                     ],
                 },
             ));
         }
         figs.push((
             "energy.png",
-            Figure::Time {
-                title: "Free Hamiltonian".into(),
-                panels: vec![Panel { y_desc: "H (J)".into(), curves: vec![Curve::solid("H", log.energy.clone(), 0)] }],
-            },
+            Figure::Time { title: "Free Hamiltonian".into(), panels: vec![Panel::new("H (J)", vec![Curve::solid("H", log.energy.clone(), 0)])] },
         ));
         if self.has_balance() {
             // H - H0 = W_tau - dissipated - stored + residual (flexarm_core::energy).
@@ -402,13 +440,54 @@ impl<'a> Figures<'a> {
                 Figure::Time {
                     title: "Energy balance: H - H0 = torque work - dissipated - stored + residual".into(),
                     panels: vec![
-                        Panel { y_desc: "energy (J)".into(), curves },
-                        Panel { y_desc: "residual (J)".into(), curves: vec![Curve::solid("residual", log.residual.clone(), 0)] },
+                        Panel::new("energy (J)", curves),
+                        Panel::new("residual (J)", vec![Curve::solid("residual", log.residual.clone(), 0)]),
                     ],
                 },
             ));
         }
         figs
+    }
+
+    /// The panels of `contact_force.png`: the normal force (with a surface), then the
+    /// multipliers and their set points in the units of their form (with a
+    /// controller). A lambda1 that is the normal force itself (the cartesian form of a
+    /// rigid contact) is not drawn twice: its set point joins the force's panel. A
+    /// lambda2 and lambda2* that are zero throughout (the physical plant's, always)
+    /// get a note, not a panel.
+    fn force_panels(&self) -> Vec<Panel> {
+        let log = self.log;
+        let mut panels = Vec::new();
+        if self.contact {
+            panels.push(Panel::new("normal force (N)", vec![Curve::solid("normal force", log.normal_force.clone(), 0)]));
+        }
+        if !self.controlled {
+            return panels;
+        }
+        let lambda = |k: usize| Self::col2(&log.lambda, k, 1.0);
+        let desired = |k: usize| Self::col2(&log.lambda_desired, k, 1.0);
+        let (l1, l1_star) = (lambda(0), desired(0));
+        let is_force = self.contact && self.form == Form::Cartesian && l1.iter().zip(&log.normal_force).all(|(a, b)| a.to_bits() == b.to_bits());
+        if is_force {
+            let force = &mut panels[0];
+            force.y_desc = "normal force = λ1 (N)".into();
+            force.curves[0].label = "normal force = λ1 (cartesian form)".into();
+            force.curves.push(Curve::reference("λ1*", l1_star, REFERENCE));
+        } else {
+            panels.push(Panel::new(
+                self.form.desc(1),
+                vec![Curve::solid("λ1", l1, 1), Curve::reference("λ1*", l1_star, REFERENCE)],
+            ));
+        }
+        let (l2, l2_star) = (lambda(1), desired(1));
+        if l2.iter().chain(&l2_star).all(|v| *v == 0.0) {
+            if let Some(last) = panels.last_mut() {
+                last.notes.push("λ2 = λ2* = 0 throughout (not drawn)".into());
+            }
+        } else {
+            panels.push(Panel::new(self.form.desc(2), vec![Curve::solid("λ2", l2, 2), Curve::reference("λ2*", l2_star, REFERENCE)]));
+        }
+        panels
     }
 
     /// Notes on the figures not drawn.
@@ -432,65 +511,35 @@ impl<'a> Figures<'a> {
         notes
     }
 
-    /// Panels stacked vertically, sharing the time axis; the x label under the last.
+    /// Panels stacked vertically, sharing the time axis; the x label under the last,
+    /// the phase switch marked in each and named in the first one's legend.
     fn draw_time<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, title: &str, panels: &[Panel]) -> DrawResult<DB> {
         let t = &self.log.t;
-        let (t0, t1) = padded_range(t.iter().copied(), 0.0);
         let area = root.titled(title, (FONT, 26))?;
         let areas = area.split_evenly((panels.len(), 1));
-        for (i, (panel, area)) in panels.iter().zip(&areas).enumerate() {
-            let last = i + 1 == panels.len();
-            let (y0, y1) = padded_range(panel.curves.iter().flat_map(|c| c.y.iter().copied()), 0.05);
-            let mut chart = ChartBuilder::on(area)
-                .margin(12)
-                .margin_right(30)
-                .x_label_area_size(if last { 45 } else { 25 })
-                .y_label_area_size(85)
-                .build_cartesian_2d(t0..t1, y0..y1)?;
-            let mut mesh = chart.configure_mesh();
-            let y_label = label_formatter(y1 - y0);
-            mesh.y_desc(panel.y_desc.as_str())
-                .y_label_formatter(&y_label)
-                .label_style((FONT, 16))
-                .axis_desc_style((FONT, 18))
-                .light_line_style(WHITE);
-            if last {
-                mesh.x_desc("t (s)");
-            }
-            mesh.draw()?;
-            for c in &panel.curves {
-                let points = t.iter().copied().zip(c.y.iter().copied()).filter(|(_, y)| y.is_finite());
-                // One pixel wide: plotters draws wider lines as polygons whose mitred
-                // joins spike out of the chart at the sharp turns of a dense signal.
-                let style = ShapeStyle::from(c.colour).stroke_width(1);
-                let colour = c.colour;
-                let legend = move |(x, y): (i32, i32)| PathElement::new(vec![(x, y), (x + 24, y)], colour.stroke_width(2));
-                // A curve without a label (the mirror of a bound) has no legend entry.
-                let series = if c.dashed {
-                    chart.draw_series(DashedLineSeries::new(points, 8, 5, style))?
-                } else {
-                    chart.draw_series(LineSeries::new(points, style))?
-                };
-                if !c.label.is_empty() {
-                    series.label(c.label.as_str()).legend(legend);
+        let drawn: Vec<panel::Panel> = panels
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                let mut legend: Vec<Entry> = p.curves.iter().filter(|c| !c.label.is_empty()).map(|c| Entry::line(&c.label, c.colour, c.stroke)).collect();
+                if let Some(ts) = self.switch.filter(|_| i == 0) {
+                    legend.push(Entry::line(format!("contact from t = {} s", output::num(ts, 4)), SWITCH, MARKER));
                 }
-            }
-            if let Some(ts) = self.switch {
-                let style = ShapeStyle::from(SWITCH).stroke_width(1);
-                let series = chart.draw_series(DashedLineSeries::new([(ts, y0), (ts, y1)], 6, 4, style))?;
-                if i == 0 {
-                    series.label(format!("contact from t = {} s", output::num(ts, 4))).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], SWITCH));
+                legend.extend(p.notes.iter().map(Entry::note));
+                panel::Panel {
+                    axes: Axes {
+                        t: padded_range(t.iter().copied(), 0.0),
+                        y: YAxis::fit(p.scale, p.curves.iter().flat_map(|c| c.y.iter().copied())),
+                        y_desc: &p.y_desc,
+                        t_desc: (i + 1 == panels.len()).then_some("t (s)"),
+                        marker: self.switch.map(|ts| (ts, SWITCH)),
+                    },
+                    lines: p.curves.iter().map(|c| Line::new(t, c.y.iter().copied(), c.colour, c.stroke)).collect(),
+                    legend,
                 }
-            }
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
-                .label_font((FONT, 16))
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .draw()?;
-        }
-        Ok(())
+            })
+            .collect();
+        panel::draw_stack(&areas, &drawn)
     }
 
     /// The tip path (approach and contact parts) and the surface (a circle about its
@@ -514,7 +563,7 @@ impl<'a> Figures<'a> {
         let (y0, y1) = padded_range(all().map(|p| p.1), 0.05);
 
         let area = root.titled("Tip path", (FONT, 26))?;
-        let (margin, x_label, y_label) = (12u32, 45u32, 70u32);
+        let (margin, x_label, y_label) = (12u32, 50u32, 70u32);
         // Equal scales: metres per pixel the same along X and Y.
         let (w, h) = area.dim_in_pixel();
         let (pw, ph) = (w.saturating_sub(2 * margin + y_label).max(1) as f64, h.saturating_sub(2 * margin + x_label).max(1) as f64);
@@ -534,21 +583,21 @@ impl<'a> Figures<'a> {
             .y_desc("Y (m)")
             .x_label_formatter(&x_fmt)
             .y_label_formatter(&y_fmt)
-            .label_style((FONT, 16))
-            .axis_desc_style((FONT, 18))
+            .label_style((FONT, LABEL_SIZE))
+            .axis_desc_style((FONT, DESC_SIZE))
             .light_line_style(WHITE)
             .draw()?;
+        let mut legend = Vec::new();
+        let mut drawn: Vec<Vec<(f64, f64)>> = Vec::new();
         let surface_line: Vec<(f64, f64)> = match self.surface {
             Some(_) if !outline.is_empty() => outline.clone(),
             Some(s) => pairs(&s.drawing(&Region::Window(window), SURFACE_VERTICES).path()),
             None => Vec::new(),
         };
         if let Some(s) = self.surface.filter(|_| surface_line.len() >= 2) {
-            let label = s.label();
-            chart
-                .draw_series(LineSeries::new(surface_line, ShapeStyle::from(SURFACE).stroke_width(2)))?
-                .label(label)
-                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], SURFACE.stroke_width(2)));
+            chart.draw_series(LineSeries::new(surface_line.iter().copied(), ShapeStyle::from(SURFACE).stroke_width(2)))?;
+            legend.push(Entry::line(s.label(), SURFACE, Stroke::Solid));
+            drawn.push(surface_line);
         }
         let split = self.switch_row.unwrap_or(tip.len()).min(tip.len());
         let parts = [(&tip[..split], COLOURS[0], "tip (approach)"), (&tip[split.saturating_sub(1)..], COLOURS[1], "tip (contact)")];
@@ -557,28 +606,37 @@ impl<'a> Figures<'a> {
                 continue;
             }
             let label = if self.switch_row.is_none() && k == 0 { "tip" } else { label };
-            chart
-                .draw_series(LineSeries::new(points.iter().copied(), colour.stroke_width(2)))?
-                .label(label)
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], colour.stroke_width(2)));
+            chart.draw_series(LineSeries::new(points.iter().copied(), colour.stroke_width(2)))?;
+            legend.push(Entry::line(label, colour, Stroke::Solid));
+            drawn.push(points.to_vec());
         }
+        let mut dots = Vec::new();
         if let (Some(first), Some(last)) = (tip.first(), tip.last()) {
-            chart
-                .draw_series([Circle::new(*first, 5, BLACK.filled())])?
-                .label("start")
-                .legend(|(x, y)| Circle::new((x + 12, y), 5, BLACK.filled()));
-            chart
-                .draw_series([Circle::new(*last, 5, REFERENCE.filled())])?
-                .label("end")
-                .legend(|(x, y)| Circle::new((x + 12, y), 5, REFERENCE.filled()));
+            chart.draw_series([Circle::new(*first, 5, BLACK.filled())])?;
+            legend.push(Entry { label: "start".into(), swatch: Swatch::Dot(BLACK) });
+            chart.draw_series([Circle::new(*last, 5, REFERENCE.filled())])?;
+            legend.push(Entry { label: "end".into(), swatch: Swatch::Dot(REFERENCE) });
+            dots = vec![*first, *last];
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .label_font((FONT, 16))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()?;
+        // The legend where it hides the least of the path, the surface and the dots.
+        let plot = chart.plotting_area();
+        let base = plot.get_base_pixel();
+        let px = |p: &(f64, f64)| {
+            let (x, y) = chart.backend_coord(p);
+            (x - base.0, y - base.1)
+        };
+        let mut occupancy = Occupancy::new(plot.dim_in_pixel());
+        for line in &drawn {
+            occupancy.add_path(line.iter().map(px));
+        }
+        for d in &dots {
+            occupancy.add_blob(px(d), 6);
+        }
+        let plot = plot.strip_coord_spec();
+        if let Some(size) = panel::legend_size(&plot, &legend) {
+            let (at, _) = occupancy.best(size, panel::Places::Edges);
+            panel::draw_legend(&plot, &legend, at, size)?;
+        }
         Ok(())
     }
 }
@@ -674,7 +732,10 @@ mod tests {
     #[test]
     fn a_controlled_run_in_contact_gets_every_figure() {
         let file = controlled_log();
-        let figures = Figures::new(&file, Some(Surface::centred_circle(0.5, flexarm_core::constraint::Side::Outside)), (0.3, 0.2));
+        let mut figures = Figures::new(&file, None);
+        figures.surface = Some(Surface::centred_circle(0.5, flexarm_core::constraint::Side::Outside));
+        figures.friction = (0.3, 0.2);
+        figures.form = Form::Joint;
         assert_eq!(figures.switch, Some(0.4));
         assert!(figures.skipped().is_empty());
         let dir = std::env::temp_dir().join(format!("flexarm-plot-unit-{}", std::process::id()));

@@ -3,15 +3,17 @@
 //!
 //! | file | shows |
 //! | --- | --- |
-//! | `normal_force.png` | normal force (N) vs t, and the set force F* dashed; the axis ends at 4 F* at most (higher impact peaks are drawn flat along it and named in the axis label) |
-//! | `tracking_error.png` | tangential tracking error (arc length: R (phi - phi*) on the circle about joint 1, s - s*(t) elsewhere) (mm) vs t, from the first touch |
+//! | `normal_force.png` | normal force (N) vs t, and the set force F* dashed; the axis ends at 4 F* at most (higher impact peaks are drawn flat along it and named in the legend) |
+//! | `tracking_error.png` | tangential tracking error (arc length: R (phi - phi*) on the circle about joint 1, s - s*(t) elsewhere) (mm) vs t, from the first touch; its magnitude again on a log axis, two panels |
 //! | `tip_deflection.png` | tip deflection (mm) vs t |
 //! | `torques.png` | tau1, tau2 (N m) vs t, two panels |
 //!
 //! Without a surface the first two are not drawn (a note on stderr). A run with no
-//! log rows (its scenario refused the controller) has no line.
+//! log rows (its scenario refused the controller) has no line. The legend names the
+//! runs once a figure (in its first panel), where it hides the least of the lines.
 
-use super::super::plot::{encode_png, label_formatter, padded_range, register_font, Typeset, FONT};
+use super::super::plot::panel::{self, Axes, Entry, Line, Scale, Stroke, YAxis, DASHED};
+use super::super::plot::{encode_png, padded_range, register_font, Typeset, FONT};
 use crate::error::CliError;
 use crate::output;
 use flexarm_core::sim::Log;
@@ -57,12 +59,21 @@ pub struct Run<'a> {
 struct Panel {
     y_desc: String,
     lines: Vec<Option<(Vec<f64>, Vec<f64>)>>,
+    scale: Scale,
     /// A dashed horizontal reference line and its label.
     reference: Option<(f64, String)>,
-    /// The top of the y axis at most (lines above it drawn flat along it, and the
-    /// label says so with each clipped run's peak): a rigid impact's peak of
-    /// hundreds of newtons would otherwise flatten every other line.
-    y_cap: Option<f64>,
+    /// The top of the y axis at most, and its unit (lines above it drawn flat along
+    /// it, and the legend says so with each clipped run's peak): a rigid impact's
+    /// peak of hundreds of newtons would otherwise flatten every other line.
+    y_cap: Option<(f64, &'static str)>,
+    /// The legend names the runs (the first panel of a figure; the others share it).
+    names: bool,
+}
+
+impl Panel {
+    fn new(y_desc: impl Into<String>, lines: Vec<Option<(Vec<f64>, Vec<f64>)>>) -> Self {
+        Self { y_desc: y_desc.into(), lines, scale: Scale::Linear, reference: None, y_cap: None, names: true }
+    }
 }
 
 /// Draws the figures into `dir`; returns the files written.
@@ -74,55 +85,43 @@ pub fn write_all(runs: &[Run], dir: &Path, force_desired: f64, surface: bool) ->
     let col2 = |k: usize| move |log: &Log| -> Vec<f64> { log.tau.iter().skip(k).step_by(2).copied().collect() };
     let mut figures: Vec<(&str, &str, Vec<Panel>)> = Vec::new();
     if surface {
-        figures.push((
-            FILES[0],
-            "Normal force",
-            vec![Panel {
-                y_desc: "normal force (N)".into(),
-                lines: series(&|log| log.normal_force.clone()),
-                reference: Some((force_desired, format!("set force {} N", output::num(force_desired, 4)))),
-                y_cap: Some(FORCE_CAP * force_desired.abs().max(f64::MIN_POSITIVE)),
-            }],
-        ));
-        figures.push((
-            FILES[1],
-            "Tangential tracking error (arc length)",
-            vec![Panel {
-                y_desc: "tracking error (mm)".into(),
-                lines: runs
-                    .iter()
-                    .map(|r| match (&r.tracking_error, r.first_touch) {
-                        (Some(e), Some(tc)) => {
-                            let from = r.log.t.partition_point(|t| *t < tc);
-                            (from < r.log.len()).then(|| (r.log.t[from..].to_vec(), e[from..].iter().map(|e| 1e3 * e).collect()))
-                        }
-                        _ => None,
-                    })
-                    .collect(),
-                reference: None,
-                y_cap: None,
-            }],
-        ));
+        let mut force = Panel::new("normal force (N)", series(&|log| log.normal_force.clone()));
+        force.reference = Some((force_desired, format!("set force {} N", output::num(force_desired, 4))));
+        force.y_cap = Some((FORCE_CAP * force_desired.abs().max(f64::MIN_POSITIVE), "N"));
+        figures.push((FILES[0], "Normal force", vec![force]));
+        // From the first touch on, as the metrics measure it; the magnitude again on
+        // a log axis, where the converged laws' fractions of a millimetre show beside
+        // an approach error of hundreds.
+        let error: Vec<Option<(Vec<f64>, Vec<f64>)>> = runs
+            .iter()
+            .map(|r| match (&r.tracking_error, r.first_touch) {
+                (Some(e), Some(tc)) => {
+                    let from = r.log.t.partition_point(|t| *t < tc);
+                    (from < r.log.len()).then(|| (r.log.t[from..].to_vec(), e[from..].iter().map(|e| 1e3 * e).collect()))
+                }
+                _ => None,
+            })
+            .collect();
+        let mut magnitude = Panel::new("|tracking error| (mm), log scale", error.clone());
+        magnitude.scale = Scale::Log;
+        magnitude.names = false;
+        figures.push((FILES[1], "Tangential tracking error (arc length), from the first touch", vec![Panel::new("tracking error (mm)", error), magnitude]));
     } else {
         output::note("normal_force.png and tracking_error.png not drawn: the scenario has no surface");
     }
     figures.push((
         FILES[2],
         "Tip deflection",
-        vec![Panel {
-            y_desc: "tip deflection (mm)".into(),
-            lines: series(&|log| log.tip_deflection.iter().map(|d| 1e3 * d).collect()),
-            reference: None,
-            y_cap: None,
-        }],
+        vec![Panel::new("tip deflection (mm)", series(&|log| log.tip_deflection.iter().map(|d| 1e3 * d).collect()))],
     ));
-    figures.push((
-        FILES[3],
-        "Joint torques",
-        (0..2)
-            .map(|k| Panel { y_desc: format!("τ{} (N m)", k + 1), lines: series(&col2(k)), reference: None, y_cap: None })
-            .collect(),
-    ));
+    let torques = (0..2)
+        .map(|k| {
+            let mut p = Panel::new(format!("τ{} (N m)", k + 1), series(&col2(k)));
+            p.names = k == 0;
+            p
+        })
+        .collect();
+    figures.push((FILES[3], "Joint torques", torques));
 
     let mut written = Vec::new();
     for (file, title, panels) in figures {
@@ -151,75 +150,52 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, title: &str, panels: 
     let (t0, t1) = padded_range(all_t(), 0.0);
     let area = root.titled(title, (FONT, 26)).map_err(e)?;
     let areas = area.split_evenly((panels.len(), 1));
-    for (i, (panel, area)) in panels.iter().zip(&areas).enumerate() {
-        let any_ok = runs.iter().zip(&panel.lines).any(|(r, l)| r.ok && l.is_some());
-        let ys = runs
-            .iter()
-            .zip(&panel.lines)
-            .filter(|(r, _)| r.ok || !any_ok)
-            .filter_map(|(_, l)| l.as_ref())
-            .flat_map(|(_, y)| y.iter().copied())
-            .chain(panel.reference.iter().map(|r| r.0));
-        let cap = panel.y_cap.unwrap_or(f64::INFINITY);
-        let (y0, y1) = padded_range(ys.map(|v| v.min(cap)), 0.05);
-        // Runs whose line rises above the cap, with their peaks.
-        let mut clipped = Vec::new();
-        for (run, line) in runs.iter().zip(&panel.lines) {
-            let Some((_, y)) = line else { continue };
-            let peak = y.iter().copied().filter(|v| v.is_finite()).fold(f64::NEG_INFINITY, f64::max);
-            if peak > cap {
-                clipped.push(format!("{} {}", run.name, output::num(peak, 4)));
-            }
-        }
-        let y_desc = if clipped.is_empty() {
-            panel.y_desc.clone()
-        } else {
-            format!("{}, clipped at {} (peaks: {})", panel.y_desc, output::num(cap, 3), clipped.join(", "))
-        };
-        let mut chart = ChartBuilder::on(area)
-            .margin(12)
-            .margin_right(30)
-            .x_label_area_size(if i + 1 == panels.len() { 45 } else { 25 })
-            .y_label_area_size(85)
-            .build_cartesian_2d(t0..t1, y0..y1)
-            .map_err(e)?;
-        let y_label = label_formatter(y1 - y0);
-        let mut mesh = chart.configure_mesh();
-        mesh.y_desc(y_desc.as_str())
-            .y_label_formatter(&y_label)
-            .label_style((FONT, 16))
-            .axis_desc_style((FONT, 18))
-            .light_line_style(WHITE);
-        if i + 1 == panels.len() {
-            mesh.x_desc("t (s)");
-        }
-        mesh.draw().map_err(e)?;
-        for (k, (run, line)) in runs.iter().zip(&panel.lines).enumerate() {
-            let Some((t, y)) = line else { continue };
-            let colour = COLOURS[k % COLOURS.len()];
-            let points = t.iter().copied().zip(y.iter().map(|v| v.min(cap))).filter(|(_, y)| y.is_finite());
-            chart
-                .draw_series(LineSeries::new(points, ShapeStyle::from(colour).stroke_width(1)))
-                .map_err(e)?
-                .label(if run.ok { run.name.to_string() } else { format!("{} (failed)", run.name) })
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], colour.stroke_width(2)));
-        }
-        if let Some((level, label)) = &panel.reference {
-            let style = ShapeStyle::from(REFERENCE).stroke_width(1);
-            chart
-                .draw_series(DashedLineSeries::new([(t0, *level), (t1, *level)], 8, 5, style))
-                .map_err(e)?
-                .label(label.as_str())
-                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], REFERENCE));
-        }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .label_font((FONT, 16))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .map_err(e)?;
-    }
+    let drawn: Vec<panel::Panel> = panels.iter().enumerate().map(|(i, p)| layout(p, runs, (t0, t1), i + 1 == panels.len())).collect();
+    panel::draw_stack(&areas, &drawn).map_err(e)?;
     root.present().map_err(e)
+}
+
+/// The lines and legend of panel `p` over `t`: one line per run in its colour, the
+/// reference dashed, a capped axis' clipped peaks named.
+fn layout<'a>(p: &'a Panel, runs: &[Run], t: (f64, f64), last: bool) -> panel::Panel<'a> {
+    // The axes are scaled to the runs that reached their end, when there is one.
+    let any_ok = runs.iter().zip(&p.lines).any(|(r, l)| r.ok && l.is_some());
+    let (cap, unit) = p.y_cap.unwrap_or((f64::INFINITY, ""));
+    let ys = runs
+        .iter()
+        .zip(&p.lines)
+        .filter(|(r, _)| r.ok || !any_ok)
+        .filter_map(|(_, l)| l.as_ref())
+        .flat_map(|(_, y)| y.iter().copied())
+        .chain(p.reference.iter().map(|r| r.0))
+        .map(|v| v.min(cap));
+    let y = YAxis::fit(p.scale, ys);
+    let mut lines = Vec::new();
+    let mut legend = Vec::new();
+    // Runs whose line rises above the cap, with their peaks.
+    let mut clipped = Vec::new();
+    for (k, (run, line)) in runs.iter().zip(&p.lines).enumerate() {
+        let Some((t, y)) = line else { continue };
+        let colour = COLOURS[k % COLOURS.len()];
+        let peak = y.iter().copied().filter(|v| v.is_finite()).fold(f64::NEG_INFINITY, f64::max);
+        if peak > cap {
+            clipped.push(format!("{} {} {unit}", run.name, output::num(peak, 4)));
+        }
+        lines.push(Line::new(t, y.iter().map(|v| v.min(cap)), colour, Stroke::Solid));
+        if p.names {
+            legend.push(Entry::line(if run.ok { run.name.to_string() } else { format!("{} (failed)", run.name) }, colour, Stroke::Solid));
+        }
+    }
+    if let Some((level, label)) = &p.reference {
+        lines.push(Line::new(&[t.0, t.1], [*level, *level], REFERENCE, DASHED));
+        legend.push(Entry::line(label.as_str(), REFERENCE, DASHED));
+    }
+    if !clipped.is_empty() {
+        legend.push(Entry::note(format!("clipped at {} {unit} ({})", output::num(cap, 3), clipped.join(", "))));
+    }
+    if p.names && lines.len() > 1 {
+        legend.push(Entry::note("overlaps: the last listed on top"));
+    }
+    let axes = Axes { t, y, y_desc: &p.y_desc, t_desc: last.then_some("t (s)"), marker: None };
+    panel::Panel { axes, lines, legend }
 }
