@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{assert_input_error, example, flexarm_in, stderr, stdout, with_duration, TempDir};
+use common::{assert_input_error, example, flexarm_in, png_size, stderr, stdout, with_duration, TempDir};
 use std::path::Path;
 
 const CONTROLLERS: &str = "hamiltonian,none,hamiltonian-literal";
@@ -55,13 +55,15 @@ fn compares_three_controllers_and_a_diverging_one_is_a_failed_row() {
     assert_eq!(o.status.code(), Some(0), "stderr: {}", stderr(&o));
     let out = dir.join("out");
 
-    // Every file, the figures valid PNGs.
+    // Every file, the figures valid PNGs of one or two 500 px panels (the
+    // tracking error and its magnitude on a log axis; tau1 and tau2).
     for f in ["comparison.csv", "comparison.json", "hamiltonian.mcap", "none.mcap", "hamiltonian-literal.mcap"] {
         assert!(out.join(f).is_file(), "{f} missing");
     }
-    for f in ["normal_force.png", "tracking_error.png", "tip_deflection.png", "torques.png"] {
+    for (f, size) in [("normal_force.png", (1000, 500)), ("tracking_error.png", (1000, 1000)), ("tip_deflection.png", (1000, 500)), ("torques.png", (1000, 1000))] {
         let png = std::fs::read(out.join(f)).unwrap();
         assert!(png.starts_with(b"\x89PNG\r\n\x1a\n") && png.len() > 10_000, "{f}");
+        assert_eq!(png_size(&png), size, "{f}");
     }
     assert!(!std::fs::read_dir(&out).unwrap().any(|e| e.unwrap().file_name().to_string_lossy().ends_with(".partial")));
 

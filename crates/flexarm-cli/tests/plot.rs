@@ -117,3 +117,37 @@ fn plot_of_bad_input_exits_2_naming_the_file() {
     assert_input_error(&out, &["free.toml/figs", "cannot create the directory"]);
     assert!(!dir.join("free-plots").exists());
 }
+
+/// Runs example `name` for `duration` s into `dir/<stem>.mcap` and plots it into
+/// `dir/<stem>-plots`; returns that directory.
+fn plotted(dir: &TempDir, name: &str, duration: f64) -> std::path::PathBuf {
+    let stem = name.trim_end_matches(".toml");
+    let text = common::with_duration(&std::fs::read_to_string(example(name)).unwrap(), duration);
+    std::fs::write(dir.join(name), text).unwrap();
+    let log = format!("{stem}.mcap");
+    let out = flexarm_in(&dir.0, &["run", name, "-o", &log]);
+    assert_eq!(out.status.code(), Some(0), "run {name}: {}", stderr(&out));
+    let out = flexarm_in(&dir.0, &["plot", &log]);
+    assert_eq!(out.status.code(), Some(0), "plot {name}: {}", stderr(&out));
+    dir.join(&format!("{stem}-plots"))
+}
+
+/// The contact figures have the panels their signals call for (each panel 250 px
+/// of a 1000 px wide figure, one alone 500): the paper case's multiplier in its
+/// joint form beside the force (lambda2, zero throughout, in a note, not a panel);
+/// on the wall, whose lambda1 is the normal force, one panel for both; the
+/// distances to the surface a second, log panel from the contact phase on.
+#[test]
+fn the_contact_figures_have_the_panels_their_signals_call_for() {
+    let dir = TempDir::new("plot-contact");
+    let size = |figs: &Path, name: &str| png_size(&std::fs::read(figs.join(name)).unwrap());
+    // The paper case touches at 3.64 s.
+    let paper = plotted(&dir, "choi1998.toml", 4.0);
+    assert_eq!(size(&paper, "contact_force.png"), (1000, 750), "normal force, lambda1");
+    assert_eq!(size(&paper, "radius_error.png"), (1000, 750), "linear, log");
+    assert_eq!(size(&paper, "gap.png"), (1000, 750), "linear, log");
+    // The wall is touched at 2.51 s.
+    let wall = plotted(&dir, "wall.toml", 3.0);
+    assert_eq!(size(&wall, "contact_force.png"), (1000, 500), "normal force = lambda1");
+    assert_eq!(size(&wall, "gap.png"), (1000, 750), "linear, log");
+}

@@ -32,6 +32,7 @@ use crate::output;
 use flexarm_core::constraint::{Region, Surface};
 use flexarm_core::sim::{Log, Phase};
 use flexarm_core::Scenario;
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
@@ -539,11 +540,12 @@ impl<'a> Figures<'a> {
                 }
             })
             .collect();
-        panel::draw_stack(&areas, &drawn)
+        panel::draw_stack(&areas, &drawn).map(|_| ())
     }
 
     /// The tip path (approach and contact parts) and the surface (a circle about its
-    /// centre, or a line clipped to the window), X and Y on the same scale.
+    /// centre, or a line clipped to the window), X and Y on the same scale; the
+    /// legend where it hides none of them, or in a strip kept free for it.
     fn draw_tip_path<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
         let log = self.log;
         let tip: Vec<(f64, f64)> =
@@ -564,19 +566,80 @@ impl<'a> Figures<'a> {
 
         let area = root.titled("Tip path", (FONT, 26))?;
         let (margin, x_label, y_label) = (12u32, 50u32, 70u32);
-        // Equal scales: metres per pixel the same along X and Y.
-        let (w, h) = area.dim_in_pixel();
-        let (pw, ph) = (w.saturating_sub(2 * margin + y_label).max(1) as f64, h.saturating_sub(2 * margin + x_label).max(1) as f64);
-        let scale = ((x1 - x0) / pw).max((y1 - y0) / ph);
-        let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
-        let (xr, yr) = ((cx - 0.5 * scale * pw)..(cx + 0.5 * scale * pw), (cy - 0.5 * scale * ph)..(cy + 0.5 * scale * ph));
-        let window = [xr.start, xr.end, yr.start, yr.end];
-        let (x_fmt, y_fmt) = (label_formatter(scale * pw), label_formatter(scale * ph));
-        let mut chart = ChartBuilder::on(&area)
-            .margin(margin)
-            .x_label_area_size(x_label)
-            .y_label_area_size(y_label)
-            .build_cartesian_2d(xr, yr)?;
+        // The chart, X and Y on equal scales (metres per pixel the same along both),
+        // the data in its plotting area less `(right, top)` px kept free along the
+        // right or the top edge; its window [x0, x1, y0, y1] and the window's spans.
+        let build = |(right, top): (u32, u32)| {
+            let (w, h) = area.dim_in_pixel();
+            let (pw, ph) = (w.saturating_sub(2 * margin + y_label).max(1) as f64, h.saturating_sub(2 * margin + x_label).max(1) as f64);
+            let (dw, dh) = ((pw - right as f64).max(1.0), (ph - top as f64).max(1.0));
+            let scale = ((x1 - x0) / dw).max((y1 - y0) / dh);
+            // The data centred in its part; the window reaches over the kept strip.
+            let (left, bottom) = (0.5 * (x0 + x1) - 0.5 * scale * dw, 0.5 * (y0 + y1) - 0.5 * scale * dh);
+            let (xr, yr) = (left..left + scale * pw, bottom..bottom + scale * ph);
+            let window = [xr.start, xr.end, yr.start, yr.end];
+            let chart = ChartBuilder::on(&area).margin(margin).x_label_area_size(x_label).y_label_area_size(y_label).build_cartesian_2d(xr, yr);
+            chart.map(|c| (c, window, (scale * pw, scale * ph), scale))
+        };
+        let surface_line = |window: [f64; 4]| -> Vec<(f64, f64)> {
+            match self.surface {
+                Some(_) if !outline.is_empty() => outline.clone(),
+                Some(s) => pairs(&s.drawing(&Region::Window(window), SURFACE_VERTICES).path()),
+                None => Vec::new(),
+            }
+        };
+        let split = self.switch_row.unwrap_or(tip.len()).min(tip.len());
+        let parts: Vec<(&[(f64, f64)], RGBColor, &str)> = [(&tip[..split], COLOURS[0], "tip (approach)"), (&tip[split.saturating_sub(1)..], COLOURS[1], "tip (contact)")]
+            .into_iter()
+            .enumerate()
+            .filter(|(_, (p, _, _))| p.len() >= 2)
+            .map(|(k, (p, c, label))| (p, c, if self.switch_row.is_none() && k == 0 { "tip" } else { label }))
+            .collect();
+        let ends: Vec<((f64, f64), RGBColor, &str)> = match (tip.first(), tip.last()) {
+            (Some(first), Some(last)) => vec![(*first, BLACK, "start"), (*last, REFERENCE, "end")],
+            _ => Vec::new(),
+        };
+        let mut legend = Vec::new();
+        if let Some(s) = self.surface.filter(|_| surface_line([x0, x1, y0, y1]).len() >= 2) {
+            legend.push(Entry::line(s.label(), SURFACE, Stroke::Solid));
+        }
+        legend.extend(parts.iter().map(|(_, c, label)| Entry::line(*label, *c, Stroke::Solid)));
+        legend.extend(ends.iter().map(|(_, c, label)| Entry { label: (*label).into(), swatch: Swatch::Dot(*c) }));
+
+        let (mut chart, mut window, mut span, _) = build((0, 0))?;
+        let mut place = None;
+        if let Some(size) = panel::legend_size(&area, &legend) {
+            // The cells the surface, the path and the end dots take on `chart`.
+            let occupied = |chart: &ChartContext<DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>, window: [f64; 4]| {
+                let plot = chart.plotting_area();
+                let base = plot.get_base_pixel();
+                let px = |p: &(f64, f64)| {
+                    let (x, y) = chart.backend_coord(p);
+                    (x - base.0, y - base.1)
+                };
+                let mut o = Occupancy::new(plot.dim_in_pixel());
+                o.add_path(surface_line(window).iter().map(px));
+                for (points, _, _) in &parts {
+                    o.add_path(points.iter().map(px));
+                }
+                for (p, _, _) in &ends {
+                    o.add_blob(px(p), 6);
+                }
+                o
+            };
+            let (mut at, cost) = occupied(&chart, window).best(size, panel::Places::Edges);
+            if cost > 0 {
+                // A strip kept free for it along the top or the right edge, whichever
+                // shrinks the drawing less; the box in the upper right corner.
+                let strips = [(0, (size.1 + 2 * panel::INSET) as u32), ((size.0 + 2 * panel::INSET) as u32, 0)];
+                let (top, side) = (build(strips[0])?, build(strips[1])?);
+                (chart, window, span, _) = if top.3 <= side.3 { top } else { side };
+                at = (chart.plotting_area().dim_in_pixel().0 as i32 - panel::INSET - size.0, panel::INSET);
+            }
+            let (base, plot) = (area.get_base_pixel(), chart.plotting_area().get_base_pixel());
+            place = Some(((plot.0 - base.0 + at.0, plot.1 - base.1 + at.1), size));
+        }
+        let (x_fmt, y_fmt) = (label_formatter(span.0), label_formatter(span.1));
         chart
             .configure_mesh()
             .x_desc("X (m)")
@@ -587,55 +650,18 @@ impl<'a> Figures<'a> {
             .axis_desc_style((FONT, DESC_SIZE))
             .light_line_style(WHITE)
             .draw()?;
-        let mut legend = Vec::new();
-        let mut drawn: Vec<Vec<(f64, f64)>> = Vec::new();
-        let surface_line: Vec<(f64, f64)> = match self.surface {
-            Some(_) if !outline.is_empty() => outline.clone(),
-            Some(s) => pairs(&s.drawing(&Region::Window(window), SURFACE_VERTICES).path()),
-            None => Vec::new(),
-        };
-        if let Some(s) = self.surface.filter(|_| surface_line.len() >= 2) {
-            chart.draw_series(LineSeries::new(surface_line.iter().copied(), ShapeStyle::from(SURFACE).stroke_width(2)))?;
-            legend.push(Entry::line(s.label(), SURFACE, Stroke::Solid));
-            drawn.push(surface_line);
+        let line = surface_line(window);
+        if self.surface.is_some() && line.len() >= 2 {
+            chart.draw_series(LineSeries::new(line, ShapeStyle::from(SURFACE).stroke_width(2)))?;
         }
-        let split = self.switch_row.unwrap_or(tip.len()).min(tip.len());
-        let parts = [(&tip[..split], COLOURS[0], "tip (approach)"), (&tip[split.saturating_sub(1)..], COLOURS[1], "tip (contact)")];
-        for (k, (points, colour, label)) in parts.into_iter().enumerate() {
-            if points.len() < 2 {
-                continue;
-            }
-            let label = if self.switch_row.is_none() && k == 0 { "tip" } else { label };
+        for (points, colour, _) in &parts {
             chart.draw_series(LineSeries::new(points.iter().copied(), colour.stroke_width(2)))?;
-            legend.push(Entry::line(label, colour, Stroke::Solid));
-            drawn.push(points.to_vec());
         }
-        let mut dots = Vec::new();
-        if let (Some(first), Some(last)) = (tip.first(), tip.last()) {
-            chart.draw_series([Circle::new(*first, 5, BLACK.filled())])?;
-            legend.push(Entry { label: "start".into(), swatch: Swatch::Dot(BLACK) });
-            chart.draw_series([Circle::new(*last, 5, REFERENCE.filled())])?;
-            legend.push(Entry { label: "end".into(), swatch: Swatch::Dot(REFERENCE) });
-            dots = vec![*first, *last];
+        for (p, colour, _) in &ends {
+            chart.draw_series([Circle::new(*p, 5, colour.filled())])?;
         }
-        // The legend where it hides the least of the path, the surface and the dots.
-        let plot = chart.plotting_area();
-        let base = plot.get_base_pixel();
-        let px = |p: &(f64, f64)| {
-            let (x, y) = chart.backend_coord(p);
-            (x - base.0, y - base.1)
-        };
-        let mut occupancy = Occupancy::new(plot.dim_in_pixel());
-        for line in &drawn {
-            occupancy.add_path(line.iter().map(px));
-        }
-        for d in &dots {
-            occupancy.add_blob(px(d), 6);
-        }
-        let plot = plot.strip_coord_spec();
-        if let Some(size) = panel::legend_size(&plot, &legend) {
-            let (at, _) = occupancy.best(size, panel::Places::Edges);
-            panel::draw_legend(&plot, &legend, at, size)?;
+        if let Some((at, size)) = place {
+            panel::draw_legend(&area, &legend, at, size)?;
         }
         Ok(())
     }
@@ -767,6 +793,96 @@ mod tests {
         if std::env::var_os("FLEXARM_KEEP_PLOTS").is_none() {
             let _ = std::fs::remove_dir_all(&dir);
         }
+    }
+
+    /// The y labels of the panels of `contact_force.png`, with their legend notes.
+    fn force_panels(figures: &Figures) -> Vec<(String, Vec<String>, Vec<String>)> {
+        figures
+            .force_panels()
+            .into_iter()
+            .map(|p| (p.y_desc, p.curves.into_iter().map(|c| c.label).collect(), p.notes))
+            .collect()
+    }
+
+    #[test]
+    fn the_multipliers_have_the_units_of_their_form() {
+        let example = |name: &str, form: &str| {
+            let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples").join(name);
+            let text = std::fs::read_to_string(path).unwrap();
+            let text = text.replace("lambda_form = \"joint\"", &format!("lambda_form = \"{form}\"")).replace("lambda_form = \"cartesian\"", &format!("lambda_form = \"{form}\""));
+            Scenario::parse(&text, None)
+        };
+        // The joint form exists on the circle about joint 1 only.
+        assert_eq!(Form::of(Some(&example("choi1998.toml", "joint").unwrap())), Form::Joint);
+        assert_eq!(Form::of(Some(&example("choi1998.toml", "cartesian").unwrap())), Form::Cartesian);
+        assert_eq!(Form::of(Some(&example("offset-circle.toml", "cartesian").unwrap())), Form::Cartesian);
+        if let Ok(s) = example("wall.toml", "joint") {
+            assert_eq!(Form::of(Some(&s)), Form::Cartesian, "the log's lambda1 is the cartesian one off the circle about joint 1");
+        }
+        assert_eq!(Form::of(None), Form::Unknown);
+        assert_eq!(Form::Joint.desc(1), "λ1 (N m), joint form");
+        assert_eq!(Form::Joint.desc(2), "λ2 (N m s), joint form");
+        assert_eq!(Form::Cartesian.desc(1), "λ1 (N), cartesian form");
+        assert_eq!(Form::Cartesian.desc(2), "λ2 (N s), cartesian form");
+    }
+
+    #[test]
+    fn a_zero_lambda2_is_a_note_and_a_lambda1_that_is_the_force_shares_its_panel() {
+        let mut file = controlled_log();
+        let mut figures = Figures::new(&file, None);
+        figures.form = Form::Joint;
+        // The joint form: the force, then lambda1 in N m; lambda2 = lambda2* = 0.
+        let note = "λ2 = λ2* = 0 throughout (not drawn)".to_string();
+        assert_eq!(
+            force_panels(&figures),
+            [
+                ("normal force (N)".to_string(), vec!["normal force".to_string()], vec![]),
+                ("λ1 (N m), joint form".to_string(), vec!["λ1".to_string(), "λ1*".to_string()], vec![note.clone()]),
+            ]
+        );
+        // Cartesian, lambda1 a different signal from the force (a compliant
+        // contact's): its own panel, in N.
+        figures.form = Form::Cartesian;
+        assert_eq!(force_panels(&figures)[1].0, "λ1 (N), cartesian form");
+        // Cartesian, lambda1 the normal force to the bit: one panel for both.
+        file.log.lambda = file.log.normal_force.iter().flat_map(|f| [*f, 0.0]).collect();
+        let mut figures = Figures::new(&file, None);
+        figures.form = Form::Cartesian;
+        assert_eq!(
+            force_panels(&figures),
+            [("normal force = λ1 (N)".to_string(), vec!["normal force = λ1 (cartesian form)".to_string(), "λ1*".to_string()], vec![note])]
+        );
+        // A lambda2 that is not zero gets its panel, in N s.
+        file.log.lambda_desired.iter_mut().skip(1).step_by(2).for_each(|v| *v = 0.5);
+        let mut figures = Figures::new(&file, None);
+        figures.form = Form::Cartesian;
+        let panels = force_panels(&figures);
+        assert_eq!(panels.len(), 2);
+        assert_eq!(panels[1].0, "λ2 (N s), cartesian form");
+        assert!(panels.iter().all(|p| p.2.is_empty()));
+    }
+
+    #[test]
+    fn distances_get_a_log_panel_from_the_contact_phase_on() {
+        let mut file = controlled_log();
+        // Picometres of drift in contact (the fixture's gap is 0 there), and exact
+        // zeros, which are counted, not drawn.
+        let from = file.log.phase.iter().position(|p| *p == Phase::Contact).unwrap();
+        for (i, g) in file.log.gap.iter_mut().enumerate().skip(from) {
+            *g = if i >= 300 && i % 10 == 0 { 0.0 } else { -1e-12 * (1 + i % 3) as f64 };
+        }
+        let figures = Figures::new(&file, None);
+        let Figure::Time { panels, .. } = figures.distance_figure("Gap", "gap", &file.log.gap) else { unreachable!() };
+        assert_eq!(panels.len(), 2);
+        assert_eq!((panels[0].scale, panels[1].scale), (Scale::Linear, Scale::Log));
+        assert_eq!(panels[1].y_desc, "|gap| (mm), log scale");
+        assert_eq!(figures.switch_row, Some(from));
+        let y = &panels[1].curves[0].y;
+        // The magnitude, mm, from the switch on.
+        assert!(y[..from].iter().all(|v| v.is_nan()));
+        assert!(y[from..].iter().zip(&file.log.gap[from..]).all(|(v, g)| *v == 1e3 * g.abs()));
+        assert_eq!(y[from..].iter().filter(|v| **v == 0.0).count(), 21);
+        assert_eq!(panels[1].notes, [format!("exactly 0 at 21 of {} rows (not drawn)", file.log.len() - from)]);
     }
 
     #[test]

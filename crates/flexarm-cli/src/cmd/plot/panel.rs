@@ -34,7 +34,7 @@ const SWATCH: i32 = 26;
 /// Padding inside the legend box, and between a swatch and its text, px.
 const PAD: i32 = 7;
 /// Space between the legend box and the edge of the plotting area, px.
-const INSET: i32 = 8;
+pub(crate) const INSET: i32 = 8;
 /// Side of an occupancy cell, px.
 const CELL: i32 = 2;
 /// Colour of a legend note's text.
@@ -166,21 +166,31 @@ pub(crate) struct Panel<'a> {
 /// Draws panels stacked in `areas` (one each), sharing the time axis: each its mesh,
 /// its lines and its legend where it hides the least. When a legend must go beside
 /// its plot, every panel narrows alike so that the time axes stay aligned.
-pub(crate) fn draw_stack<DB: DrawingBackend>(areas: &[DrawingArea<DB, Shift>], panels: &[Panel]) -> DrawResult<DB> {
+pub(crate) fn draw_stack<DB: DrawingBackend>(areas: &[DrawingArea<DB, Shift>], panels: &[Panel]) -> Result<Vec<Layout>, DrawingAreaErrorKind<DB::ErrorType>> {
     let mut right = RIGHT;
     for (area, p) in areas.iter().zip(panels) {
-        right = right.max(draw(area, p, RIGHT, false)?);
+        right = right.max(draw(area, p, RIGHT, false)?.right);
     }
-    for (area, p) in areas.iter().zip(panels) {
-        draw(area, p, right, true)?;
-    }
-    Ok(())
+    areas.iter().zip(panels).map(|(area, p)| draw(area, p, right, true)).collect()
+}
+
+/// Where a panel's parts went, px in its area.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Layout {
+    /// The y axis as drawn (with headroom, if the legend needed it).
+    pub y: YAxis,
+    /// Space right of the plot.
+    pub right: u32,
+    /// The plotting area: top-left corner and size.
+    pub plot: ((i32, i32), (i32, i32)),
+    /// The legend box: top-left corner and size.
+    pub legend: Option<((i32, i32), (i32, i32))>,
 }
 
 /// Lays out a panel with at least `right` px right of its plot and, if `paint`,
 /// draws it; returns the space right of the plot it needs. On a log axis the lines
 /// are drawn as their magnitudes, broken where they are zero.
-fn draw<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel, right: u32, paint: bool) -> Result<u32, DrawingAreaErrorKind<DB::ErrorType>> {
+fn draw<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel, right: u32, paint: bool) -> Result<Layout, DrawingAreaErrorKind<DB::ErrorType>> {
     match p.axes.y {
         YAxis::Linear(..) => draw_in(area, &p.axes, &p.lines, &p.legend, right, paint, |y| match y {
             YAxis::Linear(lo, hi) | YAxis::Log(lo, hi) => lo..hi,
@@ -209,7 +219,7 @@ fn draw_in<DB, R>(
     right: u32,
     paint: bool,
     range: impl Fn(YAxis) -> R,
-) -> Result<u32, DrawingAreaErrorKind<DB::ErrorType>>
+) -> Result<Layout, DrawingAreaErrorKind<DB::ErrorType>>
 where
     DB: DrawingBackend,
     R: AsRangedCoord<Value = f64>,
@@ -260,8 +270,11 @@ where
         let (base, plot) = (area.get_base_pixel(), chart.plotting_area().get_base_pixel());
         place = Some(((plot.0 - base.0 + at.0, plot.1 - base.1 + at.1), size));
     }
+    let (base, plot) = (area.get_base_pixel(), chart.plotting_area().get_base_pixel());
+    let (pw, ph) = chart.plotting_area().dim_in_pixel();
+    let layout = Layout { y, right, plot: ((plot.0 - base.0, plot.1 - base.1), (pw as i32, ph as i32)), legend: place };
     if !paint {
-        return Ok(right);
+        return Ok(layout);
     }
     let (lo, hi) = y.ends();
     let t_label = label_formatter(t1 - t0);
@@ -296,7 +309,7 @@ where
     if let Some((at, size)) = place {
         draw_legend(area, legend, at, size)?;
     }
-    Ok(right)
+    Ok(layout)
 }
 
 /// The range of the positive finite values on whole decades (one at least); at most
@@ -536,6 +549,128 @@ pub(crate) fn draw_legend<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, ent
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::cmd::plot::{register_font, Typeset};
+
+    const RED: RGBColor = RGBColor(255, 0, 0);
+    const W: u32 = 1000;
+    const H: u32 = 400;
+
+    /// Draws `panels` stacked into a W x (H per panel) image; returns the pixels,
+    /// and each panel's layout with its area's top-left corner.
+    fn render(panels: &[Panel]) -> (Vec<u8>, Vec<(Layout, (i32, i32))>) {
+        register_font();
+        let h = H * panels.len() as u32;
+        let mut rgb = vec![255u8; 3 * (W * h) as usize];
+        let layouts = {
+            let root = Typeset(BitMapBackend::with_buffer(&mut rgb, (W, h))).into_drawing_area();
+            let areas = root.split_evenly((panels.len(), 1));
+            let layouts = draw_stack(&areas, panels).unwrap();
+            let corners: Vec<(i32, i32)> = areas.iter().map(|a| a.get_base_pixel()).collect();
+            root.present().unwrap();
+            layouts.into_iter().zip(corners).collect()
+        };
+        (rgb, layouts)
+    }
+
+    /// The reddish pixels (the test line's colour, pure or blended) inside the
+    /// legend box of `layout`, its swatch column left out.
+    fn red_under_legend(rgb: &[u8], (layout, corner): (Layout, (i32, i32))) -> usize {
+        let ((x0, y0), (w, h)) = layout.legend.unwrap();
+        let (x0, y0) = (x0 + corner.0, y0 + corner.1);
+        let swatch = x0 + PAD - 1..=x0 + PAD + SWATCH + 1;
+        let mut n = 0;
+        for y in y0..=y0 + h {
+            for x in x0..=x0 + w {
+                let i = 3 * (y as usize * W as usize + x as usize);
+                let (r, g) = (rgb[i] as i32, rgb[i + 1] as i32);
+                if !swatch.contains(&x) && r > g + 30 {
+                    n += 1;
+                }
+            }
+        }
+        n
+    }
+
+    fn entries(n: usize) -> Vec<Entry> {
+        (0..n).map(|k| Entry::line(format!("line number {k}"), RED, Stroke::Solid)).collect()
+    }
+
+    fn panel<'a>(t: &[f64], y: &[f64], legend: Vec<Entry>) -> Panel<'a> {
+        Panel {
+            axes: Axes { t: (t[0], *t.last().unwrap()), y: YAxis::fit(Scale::Linear, y.iter().copied()), y_desc: "y (m)", t_desc: Some("t (s)"), marker: None },
+            lines: vec![Line::new(t, y.iter().copied(), RED, Stroke::Solid)],
+            legend,
+        }
+    }
+
+    #[test]
+    fn a_legend_covers_no_line_where_a_corner_is_free() {
+        // A U: high at both ends, low in the middle; the lower corners are free.
+        let t: Vec<f64> = (0..=1000).map(|i| i as f64 / 100.0).collect();
+        let y: Vec<f64> = t.iter().map(|t| (t - 5.0).powi(2)).collect();
+        let p = panel(&t, &y, entries(3));
+        let fitted = p.axes.y;
+        let (rgb, layouts) = render(&[p]);
+        let (layout, _) = layouts[0];
+        assert_eq!((layout.y, layout.right), (fitted, RIGHT), "inside the plot, no headroom");
+        assert_eq!(red_under_legend(&rgb, layouts[0]), 0);
+    }
+
+    #[test]
+    fn a_legend_gets_headroom_when_every_place_is_taken() {
+        // A fast sine over the whole panel: no free place, and the box (2 rows)
+        // is short enough for headroom.
+        let t: Vec<f64> = (0..=4000).map(|i| i as f64 / 400.0).collect();
+        let y: Vec<f64> = t.iter().map(|t| (8.0 * t).sin()).collect();
+        let p = panel(&t, &y, entries(2));
+        let YAxis::Linear(lo, hi) = p.axes.y else { unreachable!() };
+        let (rgb, layouts) = render(&[p]);
+        let (layout, _) = layouts[0];
+        let YAxis::Linear(lo2, hi2) = layout.y else { unreachable!() };
+        assert!(lo2 == lo && hi2 > hi, "headroom: {:?} from {lo}..{hi}", layout.y);
+        let ((_, ly), (_, lh)) = layout.legend.unwrap();
+        let ((_, py), (_, ph)) = layout.plot;
+        assert_eq!(layout.right, RIGHT);
+        assert!(ly + lh < py + ph / 2, "in the upper half: {layout:?}");
+        assert_eq!(red_under_legend(&rgb, layouts[0]), 0);
+    }
+
+    #[test]
+    fn a_legend_too_tall_for_headroom_goes_beside_and_every_panel_narrows() {
+        let t: Vec<f64> = (0..=4000).map(|i| i as f64 / 400.0).collect();
+        let y: Vec<f64> = t.iter().map(|t| (8.0 * t).sin()).collect();
+        let (rgb, layouts) = render(&[panel(&t, &y, entries(12)), panel(&t, &y, Vec::new())]);
+        let ((first, corner), (second, _)) = (layouts[0], layouts[1]);
+        let ((lx, _), _) = first.legend.unwrap();
+        let ((px, _), (pw, _)) = first.plot;
+        assert!(lx > px + pw, "beside the plot: {first:?}");
+        assert_eq!(first.plot.1 .0, second.plot.1 .0, "both plots equally wide");
+        assert!(second.legend.is_none());
+        assert_eq!(red_under_legend(&rgb, (first, corner)), 0);
+    }
+
+    #[test]
+    fn dashed_lines_have_dashed_swatches() {
+        register_font();
+        let (w, h) = (300u32, 60u32);
+        let mut rgb = vec![255u8; 3 * (w * h) as usize];
+        {
+            let root = Typeset(BitMapBackend::with_buffer(&mut rgb, (w, h))).into_drawing_area();
+            let legend = [Entry::line("solid", RED, Stroke::Solid), Entry::line("dashed", RED, DASHED)];
+            let size = legend_size(&root, &legend).unwrap();
+            draw_legend(&root, &legend, (0, 0), size).unwrap();
+            root.present().unwrap();
+        }
+        // The red runs along each swatch's row.
+        let runs = |row: i32| {
+            let y = PAD + row * row_height() + LABEL_SIZE as i32 / 2;
+            let red: Vec<bool> = (0..w as i32).map(|x| rgb[3 * (y * w as i32 + x) as usize] > 200 && rgb[3 * (y * w as i32 + x) as usize + 1] < 80).collect();
+            red.windows(2).filter(|p| p[1] && !p[0]).count() + usize::from(red[0])
+        };
+        assert_eq!(runs(0), 1, "solid");
+        assert!(runs(1) >= 2, "dashed: {} dashes", runs(1));
+    }
+
 
     #[test]
     fn the_legend_goes_where_no_line_passes() {
