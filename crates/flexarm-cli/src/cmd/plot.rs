@@ -5,12 +5,12 @@
 //! | --- | --- | --- |
 //! | `joint_angles.png` | theta1, theta2 (rad) and their references theta* vs t, two panels | Fig. 3 |
 //! | `tip_path.png` | tip path X-Y (m) and the surface (a circle about its centre, a line clipped to the window), equal axis scales | Fig. 4a |
-//! | `contact_force.png` | normal force (N); lambda1, lambda2 and lambda* vs t | Fig. 4b |
+//! | `contact_force.png` | normal force (N); lambda1 and lambda1* (N m in the joint form, N in the cartesian one); lambda2 and lambda2* (N m s, N s) unless both are zero throughout (a legend note then) vs t; a lambda1 that is the normal force to the bit shares its panel | Fig. 4b |
 //! | `tip_deflection.png` | tip deflection (mm) vs t | Fig. 5 |
 //! | `torques.png` | tau1, tau2 (N m) vs t, two panels | Fig. 6 |
-//! | `radius_error.png` | circles: tip radius minus surface radius, \|tip - c\| - R (mm) vs t | |
-//! | `gap.png` | every surface: the gap, the tip's signed distance from the surface (mm) vs t | |
-//! | `friction.png` | with friction: tangential force and +-mu N (N); slip speed (m/s) vs t | |
+//! | `radius_error.png` | circles: tip radius minus surface radius, \|tip - c\| - R (mm) vs t; its magnitude from the contact phase on, log axis | |
+//! | `gap.png` | every surface: the gap, the tip's signed distance from the surface (mm) vs t; its magnitude from the contact phase on, log axis | |
+//! | `friction.png` | with friction: tangential force and +-mu Fn (N); slip speed (m/s) vs t | |
 //! | `energy.png` | free Hamiltonian (J) vs t | |
 //! | `energy_balance.png` | H - H0, the torque work, the energy dissipated (and stored in a compliant surface) (J); the balance's residual (J) vs t | |
 //!
@@ -23,8 +23,13 @@
 //! zero throughout; a note says so on stderr. The references theta* and lambda* are
 //! drawn only with a controller.
 //!
+//! The contact phase starts at the controller's switch or, without a controller, at
+//! the first touch. Dashed lines are references and bounds, and their legend swatches
+//! are dashed; a legend goes where it hides no curve (panel.rs).
+//!
 //! The figures are drawn into memory by plotters and encoded by png; text uses the
-//! DejaVu Sans font compiled into the binary, so no system font is needed.
+//! DejaVu Sans font compiled into the binary, so no system font is needed, set glyph
+//! by glyph by flexarm (text.rs: plotters' own text misplaces glyphs).
 
 use crate::error::CliError;
 use crate::log_file::{self, LogFile};
@@ -396,13 +401,15 @@ impl<'a> Figures<'a> {
             let mut bound = |mu: f64, name: &str, colour: RGBColor| {
                 if mu > 0.0 {
                     let f: Vec<f64> = log.normal_force.iter().map(|n| mu * n).collect();
-                    curves.push(Curve::reference(&format!("±{name} N"), f.clone(), colour));
+                    curves.push(Curve::reference(&format!("±{name} Fn ({name} = {})", output::num(mu, 4)), f.clone(), colour));
                     curves.push(Curve { label: String::new(), y: f.iter().map(|x| -x).collect(), colour, stroke: DASHED });
                 }
             };
-            bound(mu_s, "μs", REFERENCE);
-            if mu_k != mu_s {
-                bound(mu_k, "μk", SWITCH);
+            if mu_k == mu_s {
+                bound(mu_s, "μ", REFERENCE);
+            } else {
+                bound(mu_s, "μs", REFERENCE);
+                bound(mu_k, "μk", COLOURS[3]);
             }
             figs.push((
                 "friction.png",
@@ -524,7 +531,7 @@ impl<'a> Figures<'a> {
             .map(|(i, p)| {
                 let mut legend: Vec<Entry> = p.curves.iter().filter(|c| !c.label.is_empty()).map(|c| Entry::line(&c.label, c.colour, c.stroke)).collect();
                 if let Some(ts) = self.switch.filter(|_| i == 0) {
-                    legend.push(Entry::line(format!("contact from t = {} s", output::num(ts, 4)), SWITCH, MARKER));
+                    legend.push(Entry::line(format!("contact phase from t = {} s", output::num(ts, 4)), SWITCH, MARKER));
                 }
                 legend.extend(p.notes.iter().map(Entry::note));
                 panel::Panel {
