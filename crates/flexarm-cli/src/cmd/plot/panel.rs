@@ -4,8 +4,9 @@
 //! element the caller draws and whose box sits where it is told): every entry has the
 //! swatch of its line (solid, dashed, a dot, or none for a note), and the box goes
 //! where it hides the least of the data. The candidates are the four corners, then
-//! the middles of the edges; a candidate's cost is the number of 2 px cells under the
-//! box that a line (a curve, a reference, the switch marker) passes through. When
+//! every position along the edges; a candidate's cost is the number of 2 px cells
+//! under the box that a line (a curve, a reference, the switch marker) passes
+//! through. When
 //! every candidate covers some data, the panel gets headroom: its y axis is extended
 //! upwards until the box fits above the data (at most [`MAX_HEADROOM`] of the
 //! height), and the box goes into the free strip; a box too tall for that goes
@@ -189,18 +190,20 @@ pub(crate) struct Layout {
 
 /// Lays out a panel with at least `right` px right of its plot and, if `paint`,
 /// draws it; returns the space right of the plot it needs. On a log axis the lines
-/// are drawn as their magnitudes, broken where they are zero.
+/// are drawn as their magnitudes, broken where they are zero, and along the bottom
+/// where they are smaller than it.
 fn draw<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel, right: u32, paint: bool) -> Result<Layout, DrawingAreaErrorKind<DB::ErrorType>> {
     match p.axes.y {
         YAxis::Linear(..) => draw_in(area, &p.axes, &p.lines, &p.legend, right, paint, |y| match y {
             YAxis::Linear(lo, hi) | YAxis::Log(lo, hi) => lo..hi,
         }),
-        YAxis::Log(..) => {
+        YAxis::Log(lo, _) => {
+            // Below the axis' last decade: along its bottom.
             let lines: Vec<Line> = p
                 .lines
                 .iter()
                 .map(|l| Line {
-                    points: l.points.iter().map(|&(t, y)| (t, if y == 0.0 { f64::NAN } else { y.abs() })).collect(),
+                    points: l.points.iter().map(|&(t, y)| (t, if y == 0.0 || y.is_nan() { f64::NAN } else { y.abs().max(lo) })).collect(),
                     ..*l
                 })
                 .collect();
@@ -647,6 +650,37 @@ mod tests {
         assert_eq!(first.plot.1 .0, second.plot.1 .0, "both plots equally wide");
         assert!(second.legend.is_none());
         assert_eq!(red_under_legend(&rgb, (first, corner)), 0);
+    }
+
+    #[test]
+    fn a_log_panel_draws_magnitudes_inside_its_axis_and_nothing_where_there_is_no_value() {
+        // No value before t = 2; then +-1, 1e-30 (beyond the axis' 15 decades: drawn
+        // along its bottom) and exact zeros (left out).
+        let t: Vec<f64> = (0..=1000).map(|i| i as f64 / 100.0).collect();
+        let y: Vec<f64> = t
+            .iter()
+            .enumerate()
+            .map(|(i, t)| if *t < 2.0 { f64::NAN } else { [1.0, -1.0, 1e-30, 0.0][i % 4] })
+            .collect();
+        let mut p = panel(&t, &y, Vec::new());
+        p.axes.y = YAxis::fit(Scale::Log, y.iter().copied());
+        assert_eq!(p.axes.y, YAxis::Log(1e-15, 1.0));
+        let (rgb, layouts) = render(&[p]);
+        let (layout, corner) = layouts[0];
+        let ((px, py), (pw, ph)) = layout.plot;
+        let (px, py) = (px + corner.0, py + corner.1);
+        let mut inked = 0;
+        for yy in 0..H as i32 {
+            for x in 0..W as i32 {
+                let i = 3 * (yy as usize * W as usize + x as usize);
+                if rgb[i] as i32 > rgb[i + 1] as i32 + 30 {
+                    inked += 1;
+                    assert!(x >= px && x <= px + pw && yy >= py - 1 && yy <= py + ph, "({x}, {yy}) outside the plot {:?}", layout.plot);
+                    assert!(x as f64 >= px as f64 + 0.2 * pw as f64 - 2.0, "({x}, {yy}) where there is no value");
+                }
+            }
+        }
+        assert!(inked > 0);
     }
 
     #[test]
