@@ -244,7 +244,7 @@ impl Form {
     fn of(scenario: Option<&Scenario>) -> Self {
         match scenario {
             None => Form::Unknown,
-            Some(s) if s.file.controller.lambda_form == "joint" && s.file.surface.surface().is_some_and(|c| c.centred().is_some()) => {
+            Some(s) if s.file.controller.lambda_form == flexarm_core::control::LambdaForm::Joint && s.file.surface.surface().is_some_and(|c| c.centred().is_some()) => {
                 Form::Joint
             }
             Some(_) => Form::Cartesian,
@@ -759,7 +759,7 @@ mod tests {
             log.dissipation_contact.push(0.0);
             log.residual.push(1e-9 * t);
         }
-        LogFile { log, has_control: vec![true; rows], has_contact: vec![true; rows], contact_channel: true, energy_channel: true, scenario_text: None }
+        LogFile { log, has_control: vec![true; rows], has_contact: vec![true; rows], contact_channel: true, energy_channel: true, scenario_text: None, recovery: None }
     }
 
     #[test]

@@ -1,30 +1,33 @@
 //! `flexarm run SCENARIO [-o LOG.mcap] [--json] [--force]`: simulates a scenario and
-//! writes its MCAP log (see [`crate::mcap_log`]).
+//! writes its MCAP log (`flexarm_log::write`).
 //!
-//! The log is streamed: each control period's rows are written to
-//! `LOG.mcap.partial` as the simulator logs them, then dropped from the core's log
-//! ([`Simulator::clear_log`]), so that memory stays bounded whatever the duration
-//! (the summary's figures are accumulated row by row, [`Figures`]). The file is
+//! The log is streamed: the simulator's rows are handed to the writer thread
+//! (`flexarm_log::LogThread`) every 20 ms of wall time or 256 rows and written to
+//! `LOG.mcap.partial`, then dropped, so that memory stays bounded whatever the
+//! duration (the summary's figures are accumulated row by row, [`Figures`]). The file is
 //! renamed to `LOG.mcap` once closed. `--encoding` chooses protobuf (the default)
-//! or JSON messages ([`crate::mcap_log`]). Should the
+//! or JSON messages (`flexarm_log::write`). Should the
 //! simulation fail (diverged, singular constraint), the log up to that point is
 //! closed and renamed all the same, and the command exits with status 1; so it is
 //! on SIGINT or SIGTERM (polled between control periods, [`crate::interrupt`]),
 //! with exit status 130 or 143. A run killed outright (SIGKILL) leaves only the
-//! `.partial` file, never a file at the final name. An existing
-//! log is never overwritten without `--force`. An output that exists and is not a
-//! regular file (`-o /dev/null`, a pipe) is built in memory, since the MCAP writer
-//! seeks, and copied to it at the end, without the rename.
+//! `.partial` file, never a file at the final name; its chunks close between rows
+//! at 1 s of simulated time or 1 MiB and at every [`FLUSH_EVERY`], so that
+//! `flexarm export` and `flexarm recover` (`crate::cmd::recover`) lose at most the
+//! last of them. An existing log is never overwritten without `--force`. An
+//! output that exists and is not a regular file (`-o /dev/null`, a pipe) is built
+//! in memory and copied to it at the end, without the rename.
 
 use crate::error::CliError;
 use crate::interrupt::{Interrupt, Signal};
-use crate::log_thread::LogThread;
-use crate::mcap_log::{Compression, Encoding, LogWriter};
 use crate::output::{self, num, Report};
 use flexarm_core::control::external::TorqueSchedule;
 use flexarm_core::control::registry;
 use flexarm_core::sim::{Log, Phase, Simulator};
+use flexarm_core::control::ControllerKind;
+use flexarm_core::scenario::{ContactModel, ShapeKind};
 use flexarm_core::Scenario;
+use flexarm_log::{Compression, Encoding, HandOver, LogThread, LogWriter};
 use serde::Serialize;
 use std::collections::{BTreeMap, VecDeque};
 use std::fs::File;
@@ -141,8 +144,9 @@ fn parse_bind(s: &str) -> Result<std::net::IpAddr, String> {
     })
 }
 
-/// Wall time between flushes of the log (each flush closes an MCAP chunk, so that a
-/// killed run still leaves the chunks before it to a streaming reader).
+/// Wall time between flushes of the log at most (each flush closes an MCAP chunk,
+/// so that a killed run leaves every chunk before it to `flexarm recover`; a fast
+/// run closes them more often, at each second of simulated time).
 const FLUSH_EVERY: Duration = Duration::from_secs(1);
 /// Wall time between redraws of the progress line.
 const PROGRESS_EVERY: Duration = Duration::from_millis(100);
@@ -188,6 +192,9 @@ struct RunSummary {
     /// the summary's figures and handing them to the writer thread (waiting when
     /// it is behind), then waiting for it to finish the file.
     logging_time_s: f64,
+    /// Wall time the run loop waited to hold `--live --speed` (0 without
+    /// `--live`), s: the simulation ran ahead of the requested pace by that much.
+    paced_time_s: f64,
     /// Wall time the writer thread spent encoding, compressing and writing the
     /// log (messages, flushes, summary), s; concurrent with the simulation.
     log_writer_time_s: f64,
@@ -274,14 +281,14 @@ impl Balance {
 fn conserves_energy(scenario: &Scenario) -> bool {
     let f = &scenario.file;
     let (mu_s, mu_k) = f.contact.friction();
-    let surface = f.surface.shape == "none"
+    let surface = f.surface.shape == ShapeKind::None
         || (mu_s == 0.0
             && mu_k == 0.0
-            && match f.contact.model.as_str() {
-                "compliant" => f.contact.damping == 0.0,
-                _ => f.contact.restitution == 1.0,
+            && match f.contact.model {
+                ContactModel::Compliant => f.contact.damping == 0.0,
+                ContactModel::Rigid => f.contact.restitution == 1.0,
             });
-    f.controller.kind == "none"
+    f.controller.kind == ControllerKind::None
         && f.arm.link2.damping_ratio == 0.0
         && f.arm.link1.damping_ratio.unwrap_or(0.0) == 0.0
         && f.arm.joint_damping == [0.0; 2]
@@ -592,7 +599,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     let sink =
         if target.partial.is_some() { Sink::File(BufWriter::new(file)) } else { Sink::Memory(file, Cursor::default()) };
     let io_err =
-        |e: mcap::McapError| CliError::Output(io::Error::other(format!("{}: {e}", target.write_path().display())));
+        |e: io::Error| CliError::Output(io::Error::other(format!("{}: {e}", target.write_path().display())));
     let mut log = match LogWriter::with_compression(
         sink,
         &scenario,
@@ -618,31 +625,36 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     // The loop: one control period per step, its new log rows written at once and
     // taken into the summary's figures, then dropped from the simulator's log.
     let mut figures = Figures::new(
-        matches!(scenario.file.controller.kind.as_str(), "hamiltonian" | "hamiltonian-literal"),
-        scenario.file.surface.shape != "none",
+        scenario.experiment.controller.kind.is_hamiltonian(),
+        scenario.experiment.surface.is_some(),
     );
-    // The rows go to the writer thread (crate::log_thread): the loop only takes
-    // them into the summary's figures and hands them over.
-    // Batches of 50 ms of simulated time: few thread wake-ups, and little queued
-    // when the live view paces the writer.
-    let batch_rows = (scenario.file.sim.log_rate_hz * 0.05).round().max(1.0) as usize;
-    let mut log = match LogThread::spawn(log, sim.model().clone(), FLUSH_EVERY, batch_rows) {
+    // The rows go to the writer thread (flexarm_log::LogThread): the loop only takes
+    // them into the summary's figures and hands them over, every 20 ms of wall
+    // time (HandOver::default: a few wake-ups of the writer a run); a live run
+    // hands each control period's rows over as soon as its pacing lets it, so
+    // that the view follows the simulation.
+    let hand_over = if args.live { HandOver { every: Duration::ZERO, ..HandOver::default() } } else { HandOver::default() };
+    let mut log = match LogThread::spawn(log, sim.model().clone(), FLUSH_EVERY, hand_over) {
         Ok(log) => log,
         Err(e) => return Err(target.abandon(CliError::Output(e))),
     };
     // A batch (or, `all`, whatever is left) goes into the figures and to the writer.
-    let mut drain = |log: &mut LogThread<Sink>, sim: &mut Simulator, all: bool| {
-        if log.batch_ready(sim) || all {
+    let mut drain = |log: &mut LogThread<Sink>, sim: &mut Simulator, now: Instant, all: bool| {
+        if all || log.batch_ready(sim, now) {
             figures.add(sim.log());
             log.send_all(sim);
         }
     };
+    // --live --speed X: simulated time t is handed to the writer (and so published)
+    // no earlier than (t - t0) / X after the start; the loop waits for it here,
+    // and the summary books that wait as pacing, not as the log's.
+    let mut pacing = args.live.then(|| Pacing { started: Instant::now(), t0: sim.t(), speed: args.speed });
     let mut progress = Progress::new(sim.duration());
-    let (mut t_sim, mut t_log) = (Duration::ZERO, Duration::ZERO);
+    let (mut t_sim, mut t_log, mut t_paced) = (Duration::ZERO, Duration::ZERO, Duration::ZERO);
     let mut failure = None;
     let mut interrupted: Option<Signal> = None;
     {
-        drain(&mut log, &mut sim, true);
+        drain(&mut log, &mut sim, Instant::now(), true);
         while !sim.finished() && !log.failed() {
             // Between control periods: stop on SIGINT / SIGTERM, the log closed below.
             if let Some(sig) = interrupt.received() {
@@ -670,9 +682,19 @@ pub fn run(args: &Args) -> Result<(), CliError> {
                 }
             }
             t_sim += t1 - t0;
+            let t2 = match &mut pacing {
+                Some(p) => {
+                    p.wait_for(sim.t());
+                    // The wait as it was (a sleep overshoots what it asked for).
+                    let t2 = Instant::now();
+                    t_paced += t2 - t1;
+                    t2
+                }
+                None => t1,
+            };
             // Rows logged before a failure are written too.
-            drain(&mut log, &mut sim, false);
-            t_log += t1.elapsed();
+            drain(&mut log, &mut sim, t2, false);
+            t_log += t2.elapsed();
             if let Err(e) = stepped {
                 failure = Some(e.to_string());
                 break;
@@ -683,7 +705,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     progress.clear();
     // The writer finishes what was handed over (also after an interruption).
     let t0 = Instant::now();
-    drain(&mut log, &mut sim, true);
+    drain(&mut log, &mut sim, t0, true);
     let (finished, t_writer) = log.finish();
     let counts = match finished {
         Ok((sink, counts)) => match sink.close() {
@@ -703,7 +725,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         (None, Some(sig)) => Stop::Interrupted(sig),
         (None, None) => Stop::Finished,
     };
-    let times = Times { wall: started.elapsed(), sim: t_sim, log: t_log, writer: t_writer };
+    let times = Times { wall: started.elapsed(), sim: t_sim, log: t_log, paced: t_paced, writer: t_writer };
     let summary = summarise(&scenario, &sim, &figures, &target, counts.messages, &stop, times);
     if args.json {
         output::print_json(&summary)?;
@@ -734,7 +756,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
 /// on channels of the log's encoding and schemas.
 #[cfg(feature = "live")]
 fn live<W: Write + Seek>(args: &Args, scenario: &Scenario, log: &mut LogWriter<W>) -> Result<(), CliError> {
-    let server = crate::live::LiveServer::start(args.bind, args.port, args.speed, scenario, log.channels())?;
+    let server = crate::live::LiveServer::start(args.bind, args.port, scenario, log.channels())?;
     let _ = writeln!(
         io::stderr(),
         "live: serving {} on ws://{} (Foxglove WebSocket protocol) at {} x real time; \
@@ -757,7 +779,7 @@ fn live<W: Write + Seek>(_: &Args, _: &Scenario, _: &mut LogWriter<W>) -> Result
 /// The simulator of `args`: an external scenario plays its torque file; any other
 /// refuses one.
 fn simulator(args: &Args, scenario: &Scenario) -> Result<Simulator, CliError> {
-    let external = scenario.file.controller.kind == "external";
+    let external = scenario.experiment.controller.kind == ControllerKind::External;
     match (&args.torques, external) {
         (None, false) => Ok(Simulator::new(scenario)?),
         (None, true) => Err(CliError::Input(format!(
@@ -903,6 +925,28 @@ impl Seek for Sink {
     }
 }
 
+/// `--live --speed X`'s clock: simulated time t is due (t - t0) / X after `started`.
+struct Pacing {
+    started: Instant,
+    t0: f64,
+    speed: f64,
+}
+
+impl Pacing {
+    /// Sleeps until simulated time `t` is due (at once if it is).
+    fn wait_for(&mut self, t: f64) {
+        let due = Duration::try_from_secs_f64((t - self.t0).max(0.0) / self.speed)
+            .ok()
+            .and_then(|d| self.started.checked_add(d));
+        if let Some(due) = due {
+            let now = Instant::now();
+            if due > now {
+                std::thread::sleep(due - now);
+            }
+        }
+    }
+}
+
 /// Where the log goes: the final path, and the `.partial` file written first when
 /// the final path is (to be) a regular file.
 struct Target {
@@ -976,7 +1020,9 @@ struct Times {
     wall: Duration,
     sim: Duration,
     log: Duration,
-    writer: crate::log_thread::WriterTimes,
+    /// Waited to hold `--live --speed`.
+    paced: Duration,
+    writer: flexarm_log::WriterTimes,
 }
 
 fn summarise(
@@ -988,7 +1034,7 @@ fn summarise(
     stop: &Stop,
     times: Times,
 ) -> RunSummary {
-    let Times { wall, sim: t_sim, log: t_log, writer: t_writer } = times;
+    let Times { wall, sim: t_sim, log: t_log, paced: t_paced, writer: t_writer } = times;
     let stats = sim.stats();
     let (e0, e1) = (figures.energy_first, figures.energy_last);
     let conserved = conserves_energy(scenario);
@@ -1013,7 +1059,7 @@ fn summarise(
         log: target.path.display().to_string(),
         log_bytes: std::fs::metadata(&target.path).map(|m| m.len()).unwrap_or(0),
         messages,
-        integrator: scenario.file.sim.integrator.clone(),
+        integrator: scenario.experiment.integrator.to_string(),
         t_end_s: stats.t,
         duration_s: sim.duration(),
         steps: stats.integrator.steps,
@@ -1023,6 +1069,7 @@ fn summarise(
         wall_time_s: wall_s,
         simulation_time_s: t_sim.as_secs_f64(),
         logging_time_s: t_log.as_secs_f64(),
+        paced_time_s: t_paced.as_secs_f64(),
         log_writer_time_s: t_writer.busy.as_secs_f64(),
         log_writer_cpu_s: t_writer.cpu.map(|c| c.as_secs_f64()),
         real_time_factor: if wall_s > 0.0 { stats.t / wall_s } else { f64::INFINITY },
@@ -1059,10 +1106,15 @@ fn render(s: &RunSummary) -> String {
             s.integrator, s.steps, s.rejected_steps, s.rhs_evals, s.samples
         ),
     );
+    let paced = if s.paced_time_s > 0.0 {
+        format!(", {} s waiting to hold the live view's pace", num(s.paced_time_s, 3))
+    } else {
+        String::new()
+    };
     rep.line(
         "wall time",
         format!(
-            "{} s ({} s simulating, {} s handing rows to the log writer; the writer thread {} s); \
+            "{} s ({} s simulating, {} s handing rows to the log writer{paced}; the writer thread {} s); \
              real-time factor {}",
             num(s.wall_time_s, 3),
             num(s.simulation_time_s, 3),
@@ -1268,6 +1320,7 @@ mod tests {
             theta_desired: two(&log.theta_desired),
             lambda: two(&log.lambda),
             lambda_desired: two(&log.lambda_desired),
+            force_desired: one(&log.force_desired),
             phase: log.phase[r.clone()].to_vec(),
             in_contact: log.in_contact[r.clone()].to_vec(),
             normal_force: one(&log.normal_force),

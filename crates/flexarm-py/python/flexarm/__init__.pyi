@@ -7,7 +7,8 @@ Generalised coordinates are ``a = [theta1, theta2, q1..qn]`` (rad, rad, m),
 
 import os
 from collections.abc import Callable, Mapping, Sequence
-from typing import Any, ClassVar, Final, SupportsIndex, TypeAlias, TypedDict, final
+from dataclasses import dataclass
+from typing import Any, ClassVar, Final, NotRequired, SupportsIndex, TypeAlias, TypedDict, final
 
 import numpy as np
 import numpy.typing as npt
@@ -25,8 +26,14 @@ from .sweeps import (
     uniform as uniform,
 )
 
+# Parameter identification (docs/identify.md).
+from .identification import IdentifyResult as IdentifyResult, identify as identify
+
 __all__ = [
+    "Log",
     "LogError",
+    "LogRecoveredWarning",
+    "Recovery",
     "Model",
     "Scenario",
     "ScenarioError",
@@ -45,6 +52,9 @@ __all__ = [
     "sample",
     "sweep",
     "uniform",
+    # Identification.
+    "IdentifyResult",
+    "identify",
 ]
 
 __version__: Final[str]
@@ -63,6 +73,32 @@ class SimulationError(RuntimeError):
 class LogError(ValueError):
     """A file given to ``read_log`` is no MCAP file, a truncated or corrupt one, or
     an MCAP file that ``flexarm run`` did not write; the message names the file."""
+
+class LogRecoveredWarning(UserWarning):
+    """``read_log`` read a log that ends early up to its last complete record."""
+
+@dataclass(frozen=True)
+class Recovery:
+    """What ``read_log`` recovered of a log that ends early."""
+
+    t_first: float
+    t_last: float
+    duration: float | None
+    rows: int
+    dropped_rows: int
+    valid_bytes: int
+    file_bytes: int
+    dropped: str
+    message: str
+
+class Log(dict[str, Any]):
+    """The dict ``Simulator.run()`` returns, read back by ``read_log``, and how the
+    log ended (``recovery``: None for a closed log)."""
+
+    recovery: Recovery | None
+    @property
+    def closed(self) -> bool:
+        """Whether the log was closed (it has its summary)."""
 
 # A value of Scenario.replace: what a TOML value can be written from. numpy scalars
 # and arrays are taken by `tolist()`; a Mapping is a whole table.
@@ -182,7 +218,7 @@ class _Controller(TypedDict):
     rate_hz: float
     ki: list[float]
     kp: list[float]
-    lambda_desired: list[float]
+    lambda_desired: NotRequired[list[float]]
     lambda_form: str
     theta1_desired: _Ramp
     elbow: str
@@ -307,7 +343,9 @@ class Model:
 #   link1_strain_gauge_angle (N,) rad, the same on a flexible link 1 (0 if rigid);
 #   energy (N,) J, the free Hamiltonian; tau (N, 2) N m, held over each period;
 #   theta_desired (N, 2) rad, lambda and lambda_desired (N, 2) in the scenario's
-#   lambda_form (joint: N m; cartesian: N/m), all zero without a controller;
+#   lambda_form (joint: N m; cartesian: N), all zero without a controller;
+#   force_desired (N,) N, the normal force the law is asked for (NaN for a law with
+#   none);
 #   phase: N of "free" (no controller), "approach" or "contact";
 #   in_contact (N,) bool; normal_force (N,) N, >= 0 pushes the tip out of the surface;
 #   radius_error (N,) m, |tip - center| minus the radius on a circle (zero without a
@@ -335,6 +373,7 @@ _Log = TypedDict(
         "theta_desired": _Array,
         "lambda": _Array,
         "lambda_desired": _Array,
+        "force_desired": _Array,
         "phase": list[str],
         "in_contact": npt.NDArray[np.bool_],
         "normal_force": _Array,
@@ -498,12 +537,15 @@ class Simulator:
         """The linearisation at the current state: the loop over one control period
         with a law, the open-loop plant without one (docs/python.md)."""
 
-def read_log(path: str | os.PathLike[str]) -> _Log:
+def read_log(path: str | os.PathLike[str]) -> Log:
     """The MCAP log of ``flexarm run`` at ``path`` (either encoding, protobuf or
     JSON) as the dict ``Simulator.run()`` returns for the same scenario: the same
-    keys, dtypes and shapes, the same values to the bit. Raises FileNotFoundError
-    (OSError) for a file that cannot be read and LogError for one that is not a
-    flexarm log."""
+    keys, dtypes and shapes, the same values to the bit. A log that ends early is
+    read up to its last complete record (``recovery``, and a LogRecoveredWarning).
+    Raises FileNotFoundError (OSError) for a file that cannot be read and LogError
+    for one that is damaged or not a flexarm log."""
+
+def _read_log(path: str | os.PathLike[str]) -> tuple[_Log, dict[str, Any] | None]: ...
 
 # flexarm.gym's stepping engine (not public API): docs/gym.md.
 @final

@@ -3,7 +3,7 @@
 //!
 //! | file | shows |
 //! | --- | --- |
-//! | `normal_force.png` | normal force (N) vs t, and the set force F* dashed; the axis ends at 4 F* at most (higher impact peaks are drawn flat along it and named in the legend) |
+//! | `normal_force.png` | normal force (N) vs t, and each law's set force F* dashed (one line per set force, naming the laws asked for it); the axis ends at 4 F* at most (the largest F*; higher impact peaks are drawn flat along it and named in the legend) |
 //! | `tracking_error.png` | tangential tracking error (arc length: R (phi - phi*) on the circle about joint 1, s - s*(t) elsewhere) (mm) vs t, from the first touch; its magnitude again on a log axis, two panels |
 //! | `tip_deflection.png` | tip deflection (mm) vs t |
 //! | `torques.png` | tau1, tau2 (N m) vs t, two panels |
@@ -60,8 +60,8 @@ struct Panel {
     y_desc: String,
     lines: Vec<Option<(Vec<f64>, Vec<f64>)>>,
     scale: Scale,
-    /// A dashed horizontal reference line and its label.
-    reference: Option<(f64, String)>,
+    /// Dashed horizontal reference lines and their labels.
+    references: Vec<(f64, String)>,
     /// The top of the y axis at most, and its unit (lines above it drawn flat along
     /// it, and the legend says so with each clipped run's peak): a rigid impact's
     /// peak of hundreds of newtons would otherwise flatten every other line.
@@ -72,12 +72,13 @@ struct Panel {
 
 impl Panel {
     fn new(y_desc: impl Into<String>, lines: Vec<Option<(Vec<f64>, Vec<f64>)>>) -> Self {
-        Self { y_desc: y_desc.into(), lines, scale: Scale::Linear, reference: None, y_cap: None, names: true }
+        Self { y_desc: y_desc.into(), lines, scale: Scale::Linear, references: Vec::new(), y_cap: None, names: true }
     }
 }
 
 /// Draws the figures into `dir`; returns the files written.
-pub fn write_all(runs: &[Run], dir: &Path, force_desired: f64, surface: bool) -> Result<Vec<PathBuf>, CliError> {
+pub fn write_all(runs: &[Run], dir: &Path, set_forces: &[(f64, String)], surface: bool) -> Result<Vec<PathBuf>, CliError> {
+    let largest_set_force = set_forces.iter().map(|(f, _)| f.abs()).fold(0.0, f64::max);
     register_font();
     let series = |f: &dyn Fn(&Log) -> Vec<f64>| -> Vec<Option<(Vec<f64>, Vec<f64>)>> {
         runs.iter().map(|r| (!r.log.is_empty()).then(|| (r.log.t.clone(), f(r.log)))).collect()
@@ -86,8 +87,8 @@ pub fn write_all(runs: &[Run], dir: &Path, force_desired: f64, surface: bool) ->
     let mut figures: Vec<(&str, &str, Vec<Panel>)> = Vec::new();
     if surface {
         let mut force = Panel::new("normal force (N)", series(&|log| log.normal_force.clone()));
-        force.reference = Some((force_desired, format!("set force {} N", output::num(force_desired, 4))));
-        force.y_cap = Some((FORCE_CAP * force_desired.abs().max(f64::MIN_POSITIVE), "N"));
+        force.references = set_forces.to_vec();
+        force.y_cap = (largest_set_force > 0.0).then_some((FORCE_CAP * largest_set_force, "N"));
         figures.push((FILES[0], "Normal force", vec![force]));
         // From the first touch on, as the metrics measure it; the magnitude again on
         // a log axis, where the converged laws' fractions of a millimetre show beside
@@ -167,7 +168,7 @@ fn layout<'a>(p: &'a Panel, runs: &[Run], t: (f64, f64), last: bool) -> panel::P
         .filter(|(r, _)| r.ok || !any_ok)
         .filter_map(|(_, l)| l.as_ref())
         .flat_map(|(_, y)| y.iter().copied())
-        .chain(p.reference.iter().map(|r| r.0))
+        .chain(p.references.iter().map(|r| r.0))
         .map(|v| v.min(cap));
     let y = YAxis::fit(p.scale, ys);
     let mut lines = Vec::new();
@@ -186,7 +187,7 @@ fn layout<'a>(p: &'a Panel, runs: &[Run], t: (f64, f64), last: bool) -> panel::P
             legend.push(Entry::line(if run.ok { run.name.to_string() } else { format!("{} (failed)", run.name) }, colour, Stroke::Solid));
         }
     }
-    if let Some((level, label)) = &p.reference {
+    for (level, label) in &p.references {
         lines.push(Line::new(&[t.0, t.1], [*level, *level], REFERENCE, DASHED));
         legend.push(Entry::line(label.as_str(), REFERENCE, DASHED));
     }
