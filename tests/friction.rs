@@ -326,7 +326,7 @@ fn painleve_case_stops_the_run() {
     let touch = sim.stats().first_touch.expect("touched");
     assert_eq!(t, touch, "stops at the touch");
     assert!(t > 0.0 && t < 0.01, "t = {t}");
-    assert!(reason.contains("Painlevé") && reason.contains(&format!("t = {t} s")), "{reason}");
+    assert!(reason.contains("Painlevé") && reason.contains(&format!("t = {} s", flexarm_core::error::Time(t))), "{reason}");
     assert!(reason.contains("G M^-1 (G - sigma mu_k T)^T") && reason.contains(&format!("mu_k = {mu_k}")), "{reason}");
     assert!(!sim.log().is_empty(), "the log so far is kept");
     // The plant's denominator is the dense one: G M^-1 G^T (1 - sigma mu_k X) < 0.

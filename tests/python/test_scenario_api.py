@@ -76,8 +76,8 @@ def test_replace_accepts_an_int_for_a_float_key():
     # An int key stays an int; a float for it is refused, as in a file.
     new = sc.replace({"arm.link2.modes": 3, "initial.q": [0, 0, 0], "initial.q_dot": (0.0, 0.0, 0.0)})
     assert new.modes == 3 and new.to_dict()["initial"]["q"] == [0.0, 0.0, 0.0]
-    with pytest.raises(flexarm.ScenarioError, match=r"key `arm.link2.modes`: invalid type: floating point `2.0`, "
-                       r"expected an integer"):
+    with pytest.raises(flexarm.ScenarioError, match=r"key `arm.link2.modes`: must be an integer in 1..=20, "
+                       r"found the number 2.0"):
         sc.replace({"arm.link2.modes": 2.0})
 
 
@@ -170,10 +170,10 @@ def test_from_toml_scenarios_are_named_scenario():
 
 
 @pytest.mark.parametrize(("key", "named", "valid"), [
-    ("surface.radus", "surface.radus", "unknown field `radus`, expected one of `shape`, `radius`, `center`, `point`, `normal`, `side`"),
-    ("arm.link9.mass", "arm.link9", "unknown field `link9`, expected one of `link1`, `link2`, `gravity`"),
-    ("controller.kindd", "controller.kindd", "unknown field `kindd`, expected one of `kind`,"),
-    ("colour", "colour", "unknown field `colour`, expected one of `name`, `arm`,"),
+    ("surface.radus", "surface.radus", "unknown key `radus`: did you mean `radius`? The valid keys here are `shape`, `radius`, `center`, `point`, `normal`, `side`"),
+    ("arm.link9.mass", "arm.link9", "unknown key `link9`: did you mean `link1`? The valid keys here are `link1`, `link2`, `gravity`"),
+    ("controller.kindd", "controller.kindd", "unknown key `kindd`: did you mean `kind`? The valid keys here are `kind`,"),
+    ("colour", "colour", "unknown key `colour`: the valid keys here are `name`, `arm`,"),
 ])
 def test_an_unknown_key_is_refused_naming_it_and_the_valid_keys(choi, key, named, valid):
     with pytest.raises(flexarm.ScenarioError) as e:
@@ -190,13 +190,13 @@ def test_an_unknown_key_gets_the_file_wording(choi):
 
 
 @pytest.mark.parametrize(("key", "value", "message"), [
-    ("surface.radius", "big", "invalid type: string \"big\", expected a number"),
-    ("surface.radius", True, "invalid type: boolean `true`, expected a number"),
-    ("surface.radius", [0.5], "invalid type: sequence, expected a number"),
-    ("surface.shape", 3, "invalid type: integer `3`, expected a string"),
+    ("surface.radius", "big", "must be a number (like 0.5 or 2), found the text \"big\""),
+    ("surface.radius", True, "must be a number (like 0.5 or 2), found true"),
+    ("surface.radius", [0.5], "must be a number (like 0.5 or 2), found an array"),
+    ("surface.shape", 3, "must be text in quotes (like \"circle\"), found the number 3"),
     ("controller.kind", "pid", "must be one of \"none\", \"hamiltonian\", \"hamiltonian-literal\", \"external\", \"hybrid\", \"impedance\", \"force-pi\", \"pd\", \"servo\", \"state-space\", found \"pid\""),
     ("controller.ki", [1.0, 2.0], "must have 4 values (one gain per constraint function), found 2"),
-    ("controller.ki", np.zeros((2, 2)), "invalid type: sequence, expected a number"),
+    ("controller.ki", np.zeros((2, 2)), "must be a number (like 0.5 or 2), found an array"),
     ("contact.restitution", 1.5, "must be in 0..=1, found 1.5"),
     ("arm.link2.modes", 30, "must be an integer in 1..=20, found 30"),
     ("sim", [0.001], "must be a table ([sim] or { ... }), found array"),

@@ -65,19 +65,22 @@ const TWO: &str = "two-flexible-links.toml";
 
 const CASES: &[Case] = &[
     // Syntax.
-    Case { tag: "syntax", base: CHOI, edits: &[("inertia =", "inertia = = 1.6")], key: None, line: "inertia = = 1.6", needles: &[] },
+    Case { tag: "syntax", base: CHOI, edits: &[("inertia =", "inertia = = 1.6")], key: None, line: "inertia = = 1.6", needles: &["text after the value: a line holds one key = value", "(TOML syntax: extra `=`, expected nothing)"] },
+    Case { tag: "syntax-number", base: CHOI, edits: &[("inertia =", "inertia = 1.6.2")], key: None, line: "inertia = 1.6.2", needles: &["this is not a number: a number is written like 0.5", "(TOML syntax: invalid float"] },
+    Case { tag: "syntax-unit", base: CHOI, edits: &[("inertia =", "inertia = 1.6 kg")], key: None, line: "inertia = 1.6 kg", needles: &["no unit after it", "(TOML syntax:"] },
+    Case { tag: "syntax-table", base: CHOI, edits: &[("[controller]", "[controller")], key: None, line: "[controller", needles: &["a table header is not closed"] },
     Case { tag: "unclosed-table", base: FREE, edits: &[("[sim]", "[sim")], key: None, line: "[sim", needles: &[] },
     // Unknown keys and tables: what is valid is listed.
-    Case { tag: "unknown-key", base: CHOI, edits: &[("damping = 100.0", "stiffnes = 3.0")], key: Some("contact.stiffnes"), line: "stiffnes = 3.0", needles: &["unknown field", "`damping`"] },
-    Case { tag: "unknown-table", base: FREE, edits: &[("[controller]", "[controler]")], key: Some("controler"), line: "[controler]", needles: &["expected one of", "`controller`"] },
+    Case { tag: "unknown-key", base: CHOI, edits: &[("damping = 100.0", "stiffnes = 3.0")], key: Some("contact.stiffnes"), line: "stiffnes = 3.0", needles: &["unknown key `stiffnes`: did you mean `stiffness`?", "`damping`"] },
+    Case { tag: "unknown-table", base: FREE, edits: &[("[controller]", "[controler]")], key: Some("controler"), line: "[controler]", needles: &["unknown key `controler`: did you mean `controller`?", "The valid keys here are `name`"] },
     // Wrong types.
-    Case { tag: "type-string", base: CHOI, edits: &[("mass = 10.0", "mass = \"heavy\"")], key: Some("arm.link1.mass"), line: "mass = \"heavy\"", needles: &["string", "expected a number"] },
-    Case { tag: "type-float-modes", base: CHOI, edits: &[("modes = 2", "modes = 2.5")], key: Some("arm.link2.modes"), line: "modes = 2.5", needles: &["2.5", "expected an integer"] },
-    Case { tag: "type-array", base: FREE, edits: &[("theta = [", "theta = 1.5")], key: Some("initial.theta"), line: "theta = 1.5", needles: &["expected a sequence"] },
+    Case { tag: "type-string", base: CHOI, edits: &[("mass = 10.0", "mass = \"heavy\"")], key: Some("arm.link1.mass"), line: "mass = \"heavy\"", needles: &["must be a number (like 0.5 or 2), found the text \"heavy\""] },
+    Case { tag: "type-float-modes", base: CHOI, edits: &[("modes = 2", "modes = 2.5")], key: Some("arm.link2.modes"), line: "modes = 2.5", needles: &["must be an integer in 1..=20, found the number 2.5"] },
+    Case { tag: "type-array", base: FREE, edits: &[("theta = [", "theta = 1.5")], key: Some("initial.theta"), line: "theta = 1.5", needles: &["must be an array (like [0.1, 0.4]), found the number 1.5"] },
     Case { tag: "table-as-array", base: CHOI, edits: &[("theta1_desired =", "theta1_desired = [0.0, 0.5]")], key: Some("controller.theta1_desired"), line: "theta1_desired = [", needles: &["must be a table", "found array"] },
     // Missing required values: named by their full key, at their table.
-    Case { tag: "missing-inertia", base: CHOI, edits: &[("inertia = 1.6", "")], key: Some("arm.link1.inertia"), line: "[arm.link1]", needles: &["missing field `inertia`", "required"] },
-    Case { tag: "missing-youngs", base: FREE, edits: &[("youngs_modulus =", "")], key: Some("arm.link2.youngs_modulus"), line: "[arm.link2]", needles: &["missing field"] },
+    Case { tag: "missing-inertia", base: CHOI, edits: &[("inertia = 1.6", "")], key: Some("arm.link1.inertia"), line: "[arm.link1]", needles: &["missing key `inertia`: a required key, write it in [arm.link1]"] },
+    Case { tag: "missing-youngs", base: FREE, edits: &[("youngs_modulus =", "")], key: Some("arm.link2.youngs_modulus"), line: "[arm.link2]", needles: &["missing key `youngs_modulus`"] },
     // Non-finite and negative physical values.
     Case { tag: "nan-mass", base: CHOI, edits: &[("mass = 10.0", "mass = nan")], key: Some("arm.link1.mass"), line: "mass = nan", needles: &["finite number > 0", "NaN"] },
     Case { tag: "inf-youngs", base: FREE, edits: &[("youngs_modulus =", "youngs_modulus = inf")], key: Some("arm.link2.youngs_modulus"), line: "youngs_modulus = inf", needles: &["inf"] },

@@ -353,7 +353,7 @@ fn assert_fails(tag: &str, edits: &[(&str, &str)], why: &str) -> f64 {
     let summary: Value = serde_json::from_slice(&out.stdout).expect("the summary is JSON");
     assert_eq!(summary["status"], "failed");
     let t_end = summary["t_end_s"].as_f64().unwrap();
-    assert!(err.contains(&format!("at t = {t_end} s")), "{tag}: the error says when: {err}");
+    assert!(err.contains(&format!("at t = {} s", flexarm_core::error::Time(t_end))), "{tag}: the error says when: {err}");
     assert_eq!(dir.entries(), vec!["s.mcap", "s.toml"]);
     let (summary_section, t_last) = read_summary(&dir.join("s.mcap"));
     assert!(summary_section.stats.unwrap().message_count >= 2, "at least the t = 0 sample");

@@ -216,7 +216,7 @@ fn check_case(base: usize, mutations: &[Mutation]) -> Result<(), TestCaseError> 
             // A missing key was in the example, and the mutation took it out
             // (dropped it, or replaced its table).
             let removed = dropped.contains(&key)
-                || (e.message.starts_with("missing field") && get(&example_table(EXAMPLES[base]), &key).is_some());
+                || (e.message.starts_with("missing key") && get(&example_table(EXAMPLES[base]), &key).is_some());
             prop_assert!(exists || removed, "error names `{}`, not in the mutation: {}\n{}", key, e, text);
             if exists {
                 prop_assert!(e.line.is_some() && e.column.is_some(), "a written key has a place: {}", e);

@@ -164,7 +164,7 @@ fn bad_sweep_files_exit_2_naming_the_file_and_key() {
     let o = flexarm_in(&dir.0, &["sweep", "b.toml"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(
-        stderr(&o).contains("b.toml") && stderr(&o).contains("unknown field `bogus`"),
+        stderr(&o).contains("b.toml") && stderr(&o).contains("unknown key `bogus`"),
         "{}",
         stderr(&o)
     );

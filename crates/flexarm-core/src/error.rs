@@ -55,7 +55,7 @@ pub enum Error {
     Integrate(#[from] IntegrateError),
     /// The run cannot go on: contact chattering, constraint drift past its bound, a
     /// singular constraint or bracket matrix, a controller failure.
-    #[error("simulation stopped at t = {t} s: {reason}")]
+    #[error("simulation stopped at t = {} s: {reason}", Time(*.t))]
     Diverged {
         /// Simulated time, s.
         t: f64,
@@ -152,3 +152,30 @@ pub(crate) fn check_len(name: &str, got: usize, want: usize) -> Result<(), Error
         Err(Error::InvalidArgument(format!("{name} must have length {want}, got {got}")))
     }
 }
+
+/// A time (s) as every message prints it: rounded to 12 significant digits,
+/// then in its shortest form, so that a time reached by summing steps reads
+/// `t = 3.768 s`, not `t = 3.7680000000000002 s` (12 digits still tell apart
+/// the steps of a microsecond over a day). Non-finite times print as they are.
+///
+/// ```
+/// use flexarm_core::error::Time;
+/// assert_eq!(Time(0.1 + 0.2).to_string(), "0.3");
+/// assert_eq!(Time(3.7680000000000002).to_string(), "3.768");
+/// assert_eq!(Time(1e-7).to_string(), "0.0000001");
+/// assert_eq!(Time(86_400.000_001).to_string(), "86400.000001");
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Time(pub f64);
+
+impl std::fmt::Display for Time {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let t = self.0;
+        if !t.is_finite() || t == 0.0 {
+            return write!(f, "{t}");
+        }
+        let rounded: f64 = format!("{t:.11e}").parse().unwrap_or(t);
+        write!(f, "{rounded}")
+    }
+}
+

@@ -75,7 +75,7 @@ impl Controller for PyLaw {
                 .and_then(|sensors| self.f.bind(py).call1((sensors,)))
                 .and_then(|r| torques(&r));
             out.map_err(|e| {
-                let message = format!("the Python controller failed at t = {} s: {}", s.t, e.value(py));
+                let message = format!("the Python controller failed at t = {} s: {}", flexarm_core::error::Time(s.t), e.value(py));
                 if let Ok(mut slot) = self.slot.lock() {
                     *slot = Some(e);
                 }

@@ -247,7 +247,7 @@ impl Episode {
             let r = match reading {
                 Ok(r) => r,
                 Err(e) => {
-                    error = Some(format!("simulation stopped at t = {} s: {e}", self.sim.t()));
+                    error = Some(format!("simulation stopped at t = {} s: {e}", flexarm_core::error::Time(self.sim.t())));
                     break;
                 }
             };

@@ -27,6 +27,7 @@ use flexarm_core::sim::{Log, Phase, Simulator};
 use flexarm_core::control::ControllerKind;
 use flexarm_core::scenario::{ContactModel, ShapeKind};
 use flexarm_core::Scenario;
+use flexarm_core::error::Time;
 use flexarm_log::{Compression, Encoding, HandOver, LogThread, LogWriter};
 use serde::Serialize;
 use std::collections::{BTreeMap, VecDeque};
@@ -736,15 +737,17 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         Stop::Finished => Ok(()),
         Stop::Failed(e) => Err(CliError::Simulation(format!(
             "{}: the simulation failed: {e} (log up to t = {} s written to {})",
-            summary.scenario, summary.t_end_s, summary.log
+            summary.scenario,
+            Time(summary.t_end_s),
+            summary.log
         ))),
         Stop::Interrupted(sig) => Err(CliError::Interrupted {
             message: format!(
                 "{}: interrupted by {} at t = {} s of {} s (log up to then written to {})",
                 summary.scenario,
                 sig.name(),
-                summary.t_end_s,
-                summary.duration_s,
+                Time(summary.t_end_s),
+                Time(summary.duration_s),
                 summary.log
             ),
             code: sig.exit_code(),
@@ -803,10 +806,11 @@ fn simulator(args: &Args, scenario: &Scenario) -> Result<Simulator, CliError> {
             if let Some((t_last, t_end)) = schedule.holds_last(sim.start_time(), sim.duration(), sim.period()) {
                 let tau = schedule.torques()[schedule.len() - 1];
                 crate::output::note(&format!(
-                    "{}: its last row (t = {t_last} s) holds tau = ({}, {}) N m to the end of the run (t = {t_end} s)",
+                    "{}: its last row (t = {t_last} s) holds tau = ({}, {}) N m to the end of the run (t = {} s)",
                     path.display(),
                     tau[0],
-                    tau[1]
+                    tau[1],
+                    Time(t_end)
                 ));
             }
             Ok(Simulator::with_controller(scenario, registry::external_playback(scenario, schedule))?)

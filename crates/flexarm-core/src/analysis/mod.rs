@@ -41,8 +41,10 @@ pub(crate) fn eliminated_joint(model: &Model, s: &Surface, a: &[f64], t: f64) ->
     let k = if g[1].abs() >= g[0].abs() { 1 } else { 0 };
     if !(g[k].abs() > 1e-9) {
         return Err(Error::InvalidArgument(format!(
-            "the gap does not depend on the joints at t = {t} s (dg/dtheta = [{:e}, {:e}]): a singular contact",
-            g[0], g[1]
+            "the gap does not depend on the joints at t = {} s (dg/dtheta = [{:e}, {:e}]): a singular contact",
+            crate::error::Time(t),
+            g[0],
+            g[1]
         )));
     }
     Ok(k)

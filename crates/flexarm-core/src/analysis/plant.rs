@@ -320,7 +320,7 @@ pub fn linearize_at(sim: &mut Simulator) -> Result<Linearization, Error> {
         let mut dy = vec![0.0; 2 * d];
         plant.eval(t, &y, &mut dy)?;
         if plant.mode != mode {
-            return Err(Error::InvalidArgument(format!("linearisation at t = {t} s: a perturbed state left the contact mode")));
+            return Err(Error::InvalidArgument(format!("linearisation at t = {} s: a perturbed state left the contact mode", crate::error::Time(t))));
         }
         let mut f = vec![0.0; d];
         model.mass_matrix_rate_times_into(&a, &v, &mut f);
@@ -390,7 +390,7 @@ pub fn linearize_at(sim: &mut Simulator) -> Result<Linearization, Error> {
     let mut dm = vec![0.0; no * 2];
     dm[(no - 1) * 2..].copy_from_slice(&force_d);
     if am.iter().chain(&bm).chain(&cm).chain(&dm).any(|v| !v.is_finite()) {
-        return Err(Error::InvalidArgument(format!("linearisation at t = {t} s: a non-finite Jacobian")));
+        return Err(Error::InvalidArgument(format!("linearisation at t = {} s: a non-finite Jacobian", crate::error::Time(t))));
     }
     let mut outputs: Vec<String> = LINEAR_OUTPUTS.iter().map(|s| s.to_string()).collect();
     outputs.push("normal_force".into());

@@ -184,7 +184,7 @@ pub fn sampled_map_with_step(sim: &Simulator, h: f64) -> Result<SampledMap, Erro
         if s.plant().mode != mode || s.stats().contact_events != events {
             return Err(Error::InvalidArgument(format!(
                 "linearisation at t = {} s: a perturbed state crossed a contact event within the period (touch, release, stick or slip); linearise further from one",
-                base.t()
+                crate::error::Time(base.t())
             )));
         }
         let a1 = s.a().to_vec();
@@ -207,7 +207,7 @@ pub fn sampled_map_with_step(sim: &Simulator, h: f64) -> Result<SampledMap, Erro
         }
     }
     if matrix.iter().any(|v| !v.is_finite()) {
-        return Err(Error::InvalidArgument(format!("linearisation at t = {} s: a non-finite map", base.t())));
+        return Err(Error::InvalidArgument(format!("linearisation at t = {} s: a non-finite map", crate::error::Time(base.t()))));
     }
     // States that neither change nor act: split off their multipliers 1.
     let is_frozen = |i: usize| {

@@ -58,7 +58,7 @@ impl Controller for External {
             None => Err(Error::InvalidArgument(format!(
                 "external controller: no torques given for the control period starting at t = {} s \
                  (give them with step(tau), or a torque file)",
-                s.t
+                crate::error::Time(s.t)
             ))),
         }
     }

@@ -77,7 +77,7 @@ impl Controller for Residual {
             return Err(Error::InvalidArgument(format!(
                 "residual controller: no residual torques given for the control period starting at t = {} s \
                  (give them with step(tau))",
-                s.t
+                crate::error::Time(s.t)
             )));
         };
         let base = self.base.sample(model, s, dt)?;

@@ -1,8 +1,10 @@
+use crate::error::Time;
+
 /// Why an integrator step failed.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum IntegrateError {
     /// The adaptive step size fell below `h_min`.
-    #[error("step size {h:e} s fell below the minimum {h_min:e} s at t = {t} s")]
+    #[error("step size {h:e} s fell below the minimum {h_min:e} s at t = {} s", Time(*.t))]
     StepSizeTooSmall {
         /// Time at which the step was attempted, s.
         t: f64,
@@ -12,13 +14,13 @@ pub enum IntegrateError {
         h_min: f64,
     },
     /// The state or its derivative became NaN or infinite.
-    #[error("state became non-finite at t = {t} s")]
+    #[error("state became non-finite at t = {} s", Time(*.t))]
     NonFinite {
         /// Time of the failed step, s.
         t: f64,
     },
     /// The Newton iteration of an implicit integrator did not converge.
-    #[error("Newton iteration did not converge at t = {t} s (step {h:e} s)")]
+    #[error("Newton iteration did not converge at t = {} s (step {h:e} s)", Time(*.t))]
     NewtonFailed {
         /// Time of the failed step, s.
         t: f64,
@@ -26,7 +28,7 @@ pub enum IntegrateError {
         h: f64,
     },
     /// The iteration matrix of an implicit integrator is singular.
-    #[error("singular iteration matrix at t = {t} s")]
+    #[error("singular iteration matrix at t = {} s", Time(*.t))]
     SingularMatrix {
         /// Time of the failed step, s.
         t: f64,

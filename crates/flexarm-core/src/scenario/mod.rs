@@ -12,6 +12,7 @@
 pub mod experiment;
 pub mod file;
 pub mod locate;
+mod messages;
 pub mod physics;
 pub mod validate;
 #[cfg(test)]
@@ -256,6 +257,11 @@ impl Scenario {
                 .replace("expected f64", "expected a number")
                 .replace("expected i64", "expected an integer");
             let mut key = e.span().and_then(|s| key_at(text, s.start));
+            if toml::de::DeTable::parse(text).is_err() {
+                // Not TOML at all: no key to speak of, the syntax explained.
+                return ScenarioError { file: file.clone(), key: None, line, column, message: messages::syntax(&message) };
+            }
+
             // A missing key is reported at its table: name the key itself.
             if let Some(missing) = missing_field(&message) {
                 // The root table's span is empty; another table's is its header.
@@ -266,14 +272,15 @@ impl Scenario {
                 };
                 key = Some(if table.is_empty() { missing.to_string() } else { format!("{table}.{missing}") });
                 let place = if table.is_empty() { "at the top of the file".to_string() } else { format!("in [{table}]") };
-                message = format!("{message}: a required key, write it {place}");
+                message = format!("missing key `{missing}`: a required key, write it {place}");
             }
             // A section written as something else than a table ([`table`]).
             let found = message.strip_prefix(NOT_A_TABLE).map(str::to_string).or_else(|| {
                 message.contains(TOML_DATETIME).then(|| "datetime".to_string())
             });
-            if let (Some(found), Some(k)) = (found, key.as_deref()) {
-                message = format!("must be a table ([{k}] or {{ ... }}), found {found}");
+            match (found, key.as_deref()) {
+                (Some(found), Some(k)) => message = format!("must be a table ([{k}] or {{ ... }}), found {found}"),
+                _ => message = messages::deserialize(&message, key.as_deref()),
             }
             ScenarioError { file: file.clone(), key, line, column, message }
         })?;

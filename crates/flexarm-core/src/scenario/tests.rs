@@ -8,7 +8,7 @@ use super::*;
 fn fuzz_empty_key_is_quoted_in_the_error() {
     let e = Scenario::parse("''=''", Some("f.toml".into())).unwrap_err();
     assert_eq!(e.key.as_deref(), Some("\"\""));
-    assert!(e.to_string().starts_with("f.toml:1:1: key `\"\"`: unknown field"), "{e}");
+    assert!(e.to_string().starts_with("f.toml:1:1: key `\"\"`: unknown key"), "{e}");
     // A quoted key with a dot stays one part.
     let e = Scenario::parse("[arm]\n\"link.1\" = 1\n", None).unwrap_err();
     assert_eq!(e.key.as_deref(), Some("arm.\"link.1\""), "{e}");
@@ -154,7 +154,7 @@ fn replace_refuses_an_unknown_key_as_a_file_would() {
     assert_eq!(e.key.as_deref(), Some("surface.radus"));
     assert_eq!(e.file.as_deref(), Some("../../examples/choi1998.toml (replaced: surface.radus)"));
     assert_eq!((e.line, e.column), (None, None));
-    assert_eq!(e.message, "unknown field `radus`, expected one of `shape`, `radius`, `center`, `point`, `normal`, `side`");
+    assert_eq!(e.message, "unknown key `radus`: did you mean `radius`? The valid keys here are `shape`, `radius`, `center`, `point`, `normal`, `side`");
     // The same typo in a file: the same message, located in it.
     let text = sc.text.replace("radius = 0.5", "radus = 0.5");
     let in_file = Scenario::parse(&text, Some("f.toml".into())).unwrap_err();
@@ -163,7 +163,7 @@ fn replace_refuses_an_unknown_key_as_a_file_would() {
 
     let e = sc.replace(&[edit("arm.link9.mass", 1.0)]).unwrap_err();
     assert_eq!(e.key.as_deref(), Some("arm.link9"));
-    assert_eq!(e.message, "unknown field `link9`, expected one of `link1`, `link2`, `gravity`, `joint_damping`, `joint_coulomb`, `joint_coulomb_speed`");
+    assert_eq!(e.message, "unknown key `link9`: did you mean `link1`? The valid keys here are `link1`, `link2`, `gravity`, `joint_damping`, `joint_coulomb`, `joint_coulomb_speed`");
     for key in ["", "surface..radius", ".x", "sim."] {
         let e = sc.replace(&[edit(key, 1.0)]).unwrap_err();
         assert_eq!(e.key.as_deref(), Some(key));
@@ -182,9 +182,9 @@ fn replace_refuses_a_bad_value_as_a_file_would() {
     );
     let e = sc.replace(&[edit("surface.radius", "big")]).unwrap_err();
     assert_eq!(e.key.as_deref(), Some("surface.radius"));
-    assert_eq!(e.message, "invalid type: string \"big\", expected a number");
+    assert_eq!(e.message, "must be a number (like 0.5 or 2), found the text \"big\"");
     let e = sc.replace(&[edit("arm.link2.modes", 2.0)]).unwrap_err();
-    assert_eq!(e.message, "invalid type: floating point `2.0`, expected an integer");
+    assert_eq!(e.message, format!("must be an integer in 1..={}, found the number 2.0", crate::beam::MAX_MODES));
     let e = sc.replace(&[edit("controller.kind", "pid")]).unwrap_err();
     assert!(e.message.starts_with("must be one of \"none\", \"hamiltonian\""), "{e}");
     // An error of another key, caused by the edit: named, not located either.

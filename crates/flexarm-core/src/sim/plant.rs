@@ -354,7 +354,8 @@ impl Plant {
                         let e = Error::Diverged {
                             t,
                             reason: format!(
-                                "singular stick constraint at t = {t} s: the gap and tangential rows [G; T] M^-1 [G; T]^T are dependent (the arm is singular at the tip)"
+                                "singular stick constraint at t = {} s: the gap and tangential rows [G; T] M^-1 [G; T]^T are dependent (the arm is singular at the tip)",
+                                crate::error::Time(t)
                             ),
                         };
                         self.pending = Some(e.clone());
@@ -401,9 +402,10 @@ impl Plant {
         Error::Diverged {
             t,
             reason: format!(
-                "Painlevé paradox at t = {t} s: G M^-1 (G - sigma mu_k T)^T = {:.6e} 1/kg <= {PAINLEVE_MARGIN} G M^-1 G^T = {:.6e} 1/kg \
+                "Painlevé paradox at t = {} s: G M^-1 (G - sigma mu_k T)^T = {:.6e} 1/kg <= {PAINLEVE_MARGIN} G M^-1 G^T = {:.6e} 1/kg \
                  with mu_k = {}, sigma = {direction}: rigid slip with this friction has no consistent normal force (none or several); \
                  use a smaller contact.friction_kinetic or contact.model = \"compliant\"",
+                crate::error::Time(t),
                 c.slip_denominator_ratio * gmg,
                 PAINLEVE_MARGIN * gmg,
                 self.friction.kinetic_coefficient,
