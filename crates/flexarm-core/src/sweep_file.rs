@@ -178,7 +178,13 @@ impl SweepFile {
         .located(text, key);
         let raw: Raw = toml::from_str(text).map_err(|e| {
             let (line, column) = e.span().map(|s| crate::scenario::locate::line_col(text, s.start)).unzip();
-            SweepFileError { file: file.to_string(), key: None, line, column, message: e.message().trim().to_string() }
+            // In a user's words, as a scenario's (scenario/messages.rs).
+            let message = if toml::de::DeTable::parse(text).is_err() {
+                crate::scenario::messages::syntax(e.message())
+            } else {
+                crate::scenario::messages::deserialize(e.message().trim(), None)
+            };
+            SweepFileError { file: file.to_string(), key: None, line, column, message }
         })?;
 
         // The grid's axes, the keys in sorted order (a TOML table's order here).

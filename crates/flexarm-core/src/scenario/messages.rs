@@ -19,7 +19,7 @@ fn integer_range(key: &str) -> Option<String> {
 }
 
 /// A deserialisation message (types, unknown keys) at dotted `key`, rewritten.
-pub(super) fn deserialize(message: &str, key: Option<&str>) -> String {
+pub(crate) fn deserialize(message: &str, key: Option<&str>) -> String {
     if let Some(rest) = message.strip_prefix("invalid type: ") {
         if let Some((found, expected)) = rest.rsplit_once(", expected ") {
             return format!("must be {}, found {}", wanted(expected, key), found_value(found));
@@ -84,7 +84,7 @@ fn found_value(found: &str) -> String {
 
 /// A TOML syntax error's message, rewritten: what is wrong, in the words of a
 /// scenario's author. The place (line and column) is the error's own.
-pub(super) fn syntax(message: &str) -> String {
+pub(crate) fn syntax(message: &str) -> String {
     let m = message.trim();
     // The parser's own words before ", expected ...", matched on their start.
     let what = m.split(", expected").next().unwrap_or(m);

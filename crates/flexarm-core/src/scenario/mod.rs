@@ -12,7 +12,7 @@
 pub mod experiment;
 pub mod file;
 pub mod locate;
-mod messages;
+pub(crate) mod messages;
 pub mod physics;
 pub mod validate;
 #[cfg(test)]
