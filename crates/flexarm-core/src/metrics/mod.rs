@@ -17,6 +17,11 @@ use crate::sim::Log;
 use crate::Scenario;
 use serde::Serialize;
 
+mod stream;
+pub mod summary;
+
+pub use stream::Accumulator;
+
 /// Window after the first touch that holds the impact, s: its largest force is the
 /// impact peak, and the overshoot is measured after it.
 pub const IMPACT_WINDOW_S: f64 = 0.2;
@@ -281,31 +286,42 @@ impl Task {
             (None, None) => None,
         }
     }
+
+    /// The tangential tracking error of one row (time `t`, s; logged tip, m), m:
+    /// [`Task::tracking_errors`] of that row, the one definition both the batch
+    /// and the streaming form ([`Accumulator`]) use; `None` without a surface.
+    pub fn tracking_error_at(&self, t: f64, tip: [f64; 2]) -> Option<f64> {
+        match (self.circle, self.surface) {
+            (Some(circle), _) => Some(circle_error(self, circle, t, tip)),
+            (None, Some(surface)) => Some(arc_error(self, &surface, t, tip)),
+            (None, None) => None,
+        }
+    }
 }
 
 /// The tangential tracking error of each row on a surface other than the circle
 /// about joint 1, m: the arc length of the tip's foot on the surface minus s*(t)
 /// (the shortest way round on a circle), positive when the tip leads.
 pub fn arc_errors(log: &Log, task: &Task, surface: &Surface) -> Vec<f64> {
-    log.t
-        .iter()
-        .zip(log.tip.chunks_exact(2))
-        .map(|(t, tip)| surface.arc_difference(surface.arc_length([tip[0], tip[1]]), task.arc_offset + task.arc_rate * t))
-        .collect()
+    log.t.iter().zip(log.tip.chunks_exact(2)).map(|(t, tip)| arc_error(task, surface, *t, [tip[0], tip[1]])).collect()
+}
+
+/// [`arc_errors`] of one row.
+fn arc_error(task: &Task, surface: &Surface, t: f64, tip: [f64; 2]) -> f64 {
+    surface.arc_difference(surface.arc_length(tip), task.arc_offset + task.arc_rate * t)
 }
 
 /// The tangential tracking error of each row, m: R (phi - phi*(t)) wrapped to
 /// (-pi R, pi R], with phi the tip's polar angle and phi*(t) = theta1*(t) + beta.
 pub fn tracking_errors(log: &Log, task: &Task, circle: Circle) -> Vec<f64> {
-    log.t
-        .iter()
-        .zip(log.tip.chunks_exact(2))
-        .map(|(t, tip)| {
-            let phi = tip[1].atan2(tip[0]);
-            let phi_ref = task.theta1_offset + task.theta1_rate * t + circle.beta;
-            circle.radius * wrap_angle(phi - phi_ref)
-        })
-        .collect()
+    log.t.iter().zip(log.tip.chunks_exact(2)).map(|(t, tip)| circle_error(task, circle, *t, [tip[0], tip[1]])).collect()
+}
+
+/// [`tracking_errors`] of one row.
+fn circle_error(task: &Task, circle: Circle, t: f64, tip: [f64; 2]) -> f64 {
+    let phi = tip[1].atan2(tip[0]);
+    let phi_ref = task.theta1_offset + task.theta1_rate * t + circle.beta;
+    circle.radius * wrap_angle(phi - phi_ref)
 }
 
 /// `a` wrapped to (-pi, pi].

@@ -1,0 +1,318 @@
+//! The streaming form of [`Metrics::of`]: an accumulator fed a run's rows in
+//! pieces, as a simulator logs them and a caller drops them (`flexarm run` streams
+//! its log, the Gymnasium task steps), whose [`Accumulator::metrics`] equals
+//! `Metrics::of` on the same rows to the bit.
+//!
+//! Memory is bounded whatever the duration: the rows of the last
+//! [`STEADY_WINDOW_S`] (the steady-state figures and the ripple are known only
+//! once the run's end is), the settling band's last violation, running peaks and
+//! sums. Every sum adds the same terms in the same order as the batch functions
+//! (from -0.0, the neutral element of `f64`'s `Sum`), every peak folds them in the
+//! same order, and the windowed figures are the batch functions themselves on the
+//! kept rows: hence the equality to the bit, tested on every example.
+//!
+//! The first touch: a row's figures depend on whether it is at or after the first
+//! touch t_c, which the simulator knows at the end of the control period in which
+//! the touch happens. The rows of the last instant fed are therefore held back
+//! until a later row arrives (by then t_c is known if it is at or before them),
+//! and [`Accumulator::add_rows`] and [`Accumulator::add_contact`] take what the
+//! simulator knows so far (`Simulator::stats().first_touch`).
+
+use super::{
+    ripple, steady_error, ContactTrace, Metrics, Task, IMPACT_WINDOW_S, SETTLING_BAND, STEADY_WINDOW_S,
+};
+use crate::sim::Log;
+use std::collections::VecDeque;
+
+/// One row, as much of it as the metrics read.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Row {
+    t: f64,
+    /// Normal force F, N.
+    f: f64,
+    /// The set force F*, N (NaN: none).
+    fd: f64,
+    in_contact: bool,
+    gap: f64,
+    tip: [f64; 2],
+    /// Tip deflection, mm.
+    deflection_mm: f64,
+    tau: [f64; 2],
+}
+
+impl Row {
+    fn of(log: &Log, i: usize) -> Self {
+        Self {
+            t: log.t[i],
+            f: log.normal_force[i],
+            fd: log.force_desired.get(i).copied().unwrap_or(f64::NAN),
+            in_contact: log.in_contact[i],
+            gap: log.gap[i],
+            tip: [log.tip[2 * i], log.tip[2 * i + 1]],
+            deflection_mm: 1e3 * log.tip_deflection[i],
+            tau: [log.tau[2 * i], log.tau[2 * i + 1]],
+        }
+    }
+}
+
+/// The figures of [`Metrics`] of a run fed to it in pieces: each row once, in
+/// order ([`Accumulator::add_rows`]), and the contact trace's entries in order
+/// ([`Accumulator::add_contact`]).
+///
+/// ```
+/// use flexarm_core::metrics::{Accumulator, Task};
+/// use flexarm_core::sim::{ContactMode, Simulator};
+/// use flexarm_core::Scenario;
+///
+/// let scenario = Scenario::load("../../examples/choi1998.toml")
+///     .unwrap()
+///     .replace(&[("sim.duration".to_string(), toml::Value::Float(0.5))])
+///     .unwrap();
+/// let task = Task::of(&scenario);
+/// let mut sim = Simulator::new(&scenario).unwrap();
+/// let mut acc = Accumulator::new(task);
+/// let contact = |sim: &Simulator| sim.plant().mode != ContactMode::Free;
+/// acc.add_contact(sim.t(), contact(&sim), None);
+/// while !sim.finished() {
+///     sim.step().unwrap();
+///     let touch = sim.stats().first_touch;
+///     acc.add_contact(sim.t(), contact(&sim), touch);
+///     // Each period's rows, then dropped: the run never holds its whole log.
+///     acc.add_rows(sim.log(), touch);
+///     sim.clear_log();
+/// }
+/// let m = acc.metrics(true);
+/// assert!(m.first_touch_s.is_some() && m.tau_peak_nm.is_some());
+/// ```
+#[derive(Clone, Debug)]
+pub struct Accumulator {
+    task: Task,
+    first_touch: Option<f64>,
+    rows: usize,
+    /// The rows of the latest instant fed, not yet taken in (see the module's
+    /// documentation).
+    held: Vec<Row>,
+    /// The rows with t >= (latest t) - STEADY_WINDOW_S, taken in.
+    window: VecDeque<Row>,
+    /// The set force of the last row taken in.
+    fd_last: f64,
+    /// max F over the impact window.
+    impact_peak: f64,
+    impact_rows: usize,
+    /// After the impact window: max (F - F*), whether a set force was NaN.
+    overshoot_peak: Option<f64>,
+    overshoot_nan: bool,
+    /// The time of the first row after the last row outside the settling band
+    /// (or before the touch); `None` when the last row was outside.
+    settled_from: Option<f64>,
+    /// max |gap| over the rows in contact, and their count.
+    drift_max: f64,
+    drift_rows: usize,
+    /// Sum of e^2, max |e| and count of the tracking errors at t >= t_c.
+    tracking_sq: f64,
+    tracking_max: f64,
+    tracking_rows: usize,
+    deflection_peak: f64,
+    tau_peak: [f64; 2],
+    tau_sq: [f64; 2],
+    /// The previous trace entry, lift-offs and time off the surface after t_c.
+    previous_contact: Option<(f64, bool)>,
+    lift_offs: u64,
+    lift_off_time: f64,
+}
+
+impl Accumulator {
+    /// An accumulator of the figures of a run of `task`, no rows yet.
+    pub fn new(task: Task) -> Self {
+        Self {
+            task,
+            first_touch: None,
+            rows: 0,
+            held: Vec::new(),
+            window: VecDeque::new(),
+            fd_last: f64::NAN,
+            impact_peak: f64::NEG_INFINITY,
+            impact_rows: 0,
+            overshoot_peak: None,
+            overshoot_nan: false,
+            settled_from: None,
+            drift_max: 0.0,
+            drift_rows: 0,
+            // -0.0: the neutral element of f64's `Sum`, as the batch sums start.
+            tracking_sq: -0.0,
+            tracking_max: 0.0,
+            tracking_rows: 0,
+            deflection_peak: 0.0,
+            tau_peak: [0.0; 2],
+            tau_sq: [-0.0; 2],
+            previous_contact: None,
+            lift_offs: 0,
+            lift_off_time: 0.0,
+        }
+    }
+
+    /// The task the figures are measured against.
+    pub fn task(&self) -> &Task {
+        &self.task
+    }
+
+    /// The first touch known so far.
+    pub fn first_touch(&self) -> Option<f64> {
+        self.first_touch
+    }
+
+    /// Rows fed so far.
+    pub fn rows(&self) -> usize {
+        self.rows + self.held.len()
+    }
+
+    /// Takes in every row of `log` (the rows after those of earlier calls);
+    /// `first_touch` is what the simulator knows after logging them.
+    pub fn add_rows(&mut self, log: &Log, first_touch: Option<f64>) {
+        self.touch(first_touch);
+        for i in 0..log.len() {
+            let row = Row::of(log, i);
+            // A later instant: the held rows' t_c is known now, if it is theirs.
+            if self.held.last().is_some_and(|h| row.t > h.t) {
+                for h in std::mem::take(&mut self.held) {
+                    self.take(h);
+                }
+            }
+            self.held.push(row);
+        }
+    }
+
+    /// One entry of the contact trace (the simulator's contact mode at the end of
+    /// a control period, and at the start of the run); `first_touch` as in
+    /// [`Accumulator::add_rows`].
+    pub fn add_contact(&mut self, t: f64, in_contact: bool, first_touch: Option<f64>) {
+        self.touch(first_touch);
+        // super::lift_offs, one entry at a time (an entry at or before t_c, or
+        // while no touch is known, is skipped there too).
+        if let (Some((t_prev, c_prev)), Some(tc)) = (self.previous_contact, self.first_touch) {
+            if t > tc && !in_contact {
+                if c_prev {
+                    self.lift_offs += 1;
+                }
+                self.lift_off_time += t - t_prev.max(tc);
+            }
+        }
+        self.previous_contact = Some((t, in_contact));
+    }
+
+    /// Every entry of `trace`, in order ([`Accumulator::add_contact`]).
+    pub fn add_trace(&mut self, trace: &ContactTrace, first_touch: Option<f64>) {
+        for (t, c) in trace.t.iter().zip(&trace.in_contact) {
+            self.add_contact(*t, *c, first_touch);
+        }
+    }
+
+    fn touch(&mut self, first_touch: Option<f64>) {
+        if self.first_touch.is_none() {
+            self.first_touch = first_touch;
+        }
+    }
+
+    /// Takes in one row (its instant no longer the latest, or the end).
+    fn take(&mut self, r: Row) {
+        self.rows += 1;
+        let tc = self.first_touch;
+        let after = tc.is_some_and(|tc| r.t >= tc);
+        self.fd_last = r.fd;
+        if self.task.surface.is_some() {
+            if let Some(tc) = tc {
+                if r.t >= tc && r.t <= tc + IMPACT_WINDOW_S {
+                    self.impact_peak = self.impact_peak.max(r.f);
+                    self.impact_rows += 1;
+                }
+                if r.t > tc + IMPACT_WINDOW_S {
+                    self.overshoot_nan |= r.fd.is_nan();
+                    let e = r.f - r.fd;
+                    self.overshoot_peak = Some(self.overshoot_peak.map_or(e, |p| p.max(e)));
+                }
+            }
+            let inside = (r.f - r.fd).abs() <= SETTLING_BAND * r.fd;
+            if after && inside {
+                self.settled_from.get_or_insert(r.t);
+            } else {
+                self.settled_from = None;
+            }
+            if r.in_contact {
+                self.drift_max = self.drift_max.max(r.gap.abs());
+                self.drift_rows += 1;
+            }
+        }
+        if after {
+            if let Some(e) = self.task.tracking_error_at(r.t, r.tip) {
+                self.tracking_sq += e * e;
+                self.tracking_max = self.tracking_max.max(e.abs());
+                self.tracking_rows += 1;
+            }
+        }
+        self.deflection_peak = self.deflection_peak.max(r.deflection_mm.abs());
+        for k in 0..2 {
+            self.tau_peak[k] = self.tau_peak[k].max(r.tau[k].abs());
+            self.tau_sq[k] += r.tau[k] * r.tau[k];
+        }
+        // The window of the steady-state figures: every row that may still be in
+        // the last STEADY_WINDOW_S of the run.
+        self.window.push_back(r);
+        while self.window.front().is_some_and(|w| w.t < r.t - STEADY_WINDOW_S) {
+            self.window.pop_front();
+        }
+    }
+
+    /// The figures of the rows so far, as [`Metrics::of`] their whole log with
+    /// the trace fed, the first touch known and `finished` (whether the run
+    /// reached its duration).
+    pub fn metrics(&self, finished: bool) -> Metrics {
+        let mut a = self.clone();
+        for h in std::mem::take(&mut a.held) {
+            a.take(h);
+        }
+        a.result(finished)
+    }
+
+    fn result(&self, finished: bool) -> Metrics {
+        let tc = self.first_touch;
+        let mut m = Metrics { first_touch_s: tc, ..Metrics::default() };
+        if self.rows == 0 {
+            return m;
+        }
+        let t_end = self.window.back().map_or(f64::NAN, |r| r.t);
+        let column = |x: fn(&Row) -> f64| -> Vec<f64> { self.window.iter().map(x).collect() };
+        let t = column(|r| r.t);
+        if self.task.surface.is_some() {
+            if let Some(tc) = tc {
+                m.impact_peak_n = (self.impact_rows > 0).then_some(self.impact_peak);
+                m.lift_offs = Some(self.lift_offs);
+                m.lift_off_time_s = Some(self.lift_off_time);
+                m.force_overshoot_pct = match self.overshoot_peak {
+                    Some(peak) if !self.overshoot_nan && self.fd_last > 0.0 => Some(100.0 * peak / self.fd_last),
+                    _ => None,
+                };
+                if finished {
+                    m.settling_time_s = self.settled_from.map(|t| t - tc);
+                }
+            }
+            if finished {
+                let (mean, rms) = steady_error(&t, &column(|r| r.f), &column(|r| r.fd), t_end);
+                m.steady_force_error_mean_n = mean;
+                m.steady_force_error_rms_n = rms;
+            }
+            m.constraint_drift_max_m = (self.drift_rows > 0).then_some(self.drift_max);
+        }
+        if self.tracking_rows > 0 {
+            m.tracking_error_rms_m = Some((self.tracking_sq / self.tracking_rows as f64).sqrt());
+            m.tracking_error_max_m = Some(self.tracking_max);
+        }
+        m.tip_deflection_peak_mm = Some(self.deflection_peak);
+        if finished {
+            m.tip_deflection_ripple_mm = ripple(&t, &column(|r| r.deflection_mm), t_end);
+        }
+        let n = self.rows as f64;
+        m.tau_peak_nm = Some(self.tau_peak);
+        m.tau_rms_nm = Some(self.tau_sq.map(|s| (s / n).sqrt()));
+        m
+    }
+}
