@@ -7,11 +7,14 @@
 //! sin theta2 / R` vanishes: `dtheta2/dR` is infinite and the constraint
 //! `Phi1 = theta2 - acos z` of the paper (eq. 15) has no usable gradient. A circle
 //! is therefore accepted only if its elbow angle keeps [`SINGULAR_ELBOW_MARGIN`]
-//! from both ends.
+//! from both ends. [`analysis`] locates the singular sets of the contact along any
+//! surface (`flexarm check`'s report).
 
 use crate::constraint::Surface;
 use crate::error::Error;
 use std::f64::consts::PI;
+
+pub mod analysis;
 
 /// Smallest distance of the elbow angle on the circle, `|theta2*|`, from 0 and from
 /// pi that a scenario may use, rad. At 0.01 rad, `dtheta2/dR = R / (l1 l2 sin

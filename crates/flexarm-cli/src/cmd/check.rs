@@ -7,31 +7,21 @@
 //! initial inertia matrix positive definite, and a fixed step small enough for the
 //! highest mode.
 //!
-//! It warns near the singular sets of the contact (docs/controller.md): the **arm
-//! singular** set (elbow straight or folded, theta2 within [`SINGULAR_MARGIN`] of 0
-//! or pi), **link 2 along the surface normal** (the elbow cannot press: dg/dtheta2 =
-//! 0) and, off the circle about joint 1, **joint 1 unloaded** (the normal through
-//! the contact point passes through joint 1: the force has no moment about it). The
-//! sets are located along the reachable surface by sampling it ([`SAMPLES`] points)
-//! with the arm put on each point by inverse kinematics (undeformed link 2, the
-//! elbow branch of the initial theta2), and reported as arc-length intervals; a
-//! warning is given where they matter: at the foot of the initial tip on the surface
-//! (where the tip first presses when it moves straight in), and, for a law tracking
-//! `controller.arc_length_desired` on a surface other than the circle about joint
-//! 1, where the reference over the run crosses the arm-singular set or leaves the
-//! reachable surface.
+//! It warns near the singular sets of the contact (docs/controller.md): the core's
+//! reach analysis (`flexarm_core::reach::analysis`) locates them along the reachable
+//! surface and says where they matter; this command words and prints its report.
 
 use crate::error::CliError;
 use crate::output::{self, num, vector, Report};
 use flexarm_core::constraint::Surface;
 use flexarm_core::model::Data;
-use flexarm_core::reach;
+use flexarm_core::reach::analysis::{self, ReachWarning, SurfaceReach, SINGULAR_MARGIN};
 use flexarm_core::control::ControllerKind;
 use flexarm_core::integrate::IntegratorKind;
 use flexarm_core::names::Named;
 use flexarm_core::{Model, Scenario};
 use serde::Serialize;
-use std::f64::consts::{PI, TAU};
+use std::f64::consts::TAU;
 use std::path::PathBuf;
 
 /// Arguments of `flexarm check`.
@@ -44,12 +34,6 @@ pub struct Args {
     pub json: bool,
 }
 
-/// Distance of the elbow angle on the circle from theta2 = 0 or pi below which the
-/// constraint is called near-singular and warned about, rad (below
-/// `reach::SINGULAR_ELBOW_MARGIN` = 0.01 rad the core refuses the circle).
-const SINGULAR_MARGIN: f64 = 0.05;
-/// Points sampled along the reachable surface (and along the arc-length reference).
-const SAMPLES: usize = 721;
 /// Largest `dt * omega_max` accepted without a warning for the fixed-step
 /// integrators: classical RK4 is stable on the imaginary axis only up to 2.83; the
 /// symplectic 2-stage Gauss–Legendre is stable at any step, but with fewer than
@@ -125,112 +109,14 @@ struct SurfaceReport {
     normal: Option<[f64; 2]>,
     /// The free side, `"outside"` or `"inside"`.
     side: String,
-    /// The undeformed tip reaches radii in [|l1 - l2|, l1 + l2], m.
-    reach_min_m: f64,
-    reach_max_m: f64,
-    /// Distances of the surface's points from joint 1, [near, far], m (far `null`:
-    /// unbounded, a line).
-    surface_distances_m: [Option<f64>; 2],
-    /// The reachable distances from joint 1: the overlap of the surface's distances
-    /// with the band of usable tip radii (elbow at least 0.01 rad from straight and
-    /// folded), [from, to], m.
-    reachable_distances_m: [f64; 2],
-    /// The reachable part of the surface as arc-length intervals [from, to], m
-    /// (`Surface::arc_length`; the whole circle about joint 1 is one interval).
-    reachable_arcs_m: Vec<[f64; 2]>,
-    /// Arc-length intervals of the reachable surface near a singular set.
-    singular_arcs: Vec<SingularArc>,
-    /// The arm on the surface point nearest the initial tip.
-    initial_foot: Option<FootReport>,
-    /// Elbow angle with the undeformed tip on the circle about joint 1, |theta2*|,
-    /// rad (the configuration is theta2 = +theta2* or -theta2*); circle about joint 1.
-    elbow_angle_rad: Option<f64>,
-    /// |theta2*| - 0: distance from the stretched singular configuration, rad.
-    distance_from_stretched_rad: Option<f64>,
-    /// pi - |theta2*|: distance from the folded singular configuration, rad.
-    distance_from_folded_rad: Option<f64>,
+    /// The reach analysis: reachable distances and arcs, singular arcs, the
+    /// initial tip's foot, the circle's elbow angle.
+    #[serde(flatten)]
+    reach: SurfaceReach,
 }
 
-/// An arc of the reachable surface near a singular set.
-#[derive(Debug, Serialize)]
-struct SingularArc {
-    /// `"arm"` (elbow straight or folded), `"link2_along_normal"` or
-    /// `"joint1_unloaded"`.
-    set: &'static str,
-    /// Arc-length interval, m.
-    from_m: f64,
-    to_m: f64,
-}
-
-/// The arm with the undeformed tip at a surface point.
-#[derive(Debug, Serialize)]
-struct FootReport {
-    /// The point, m, base frame.
-    point_m: [f64; 2],
-    /// Its arc length, m.
-    arc_length_m: f64,
-    /// Its distance from joint 1, m.
-    distance_m: f64,
-    /// Within the reachable distances.
-    reachable: bool,
-    /// Joint angles putting the undeformed tip there (the initial elbow branch), rad.
-    theta: [f64; 2],
-    /// Measures of the singular sets there: the elbow's distance from straight or
-    /// folded, rad; the angle between link 2 and the normal line, rad (0: along it);
-    /// the moment arm of the normal force about joint 1, m (0: joint 1 unloaded).
-    elbow_margin_rad: f64,
-    link2_normal_angle_rad: f64,
-    joint1_moment_arm_m: f64,
-}
-
-/// The arm put on surface point `p` by inverse kinematics (undeformed link 2, elbow
-/// branch `sigma` = +-1), and its singular-set measures against the normal `n` at
-/// `p`: `(theta, elbow margin rad, link 2 - normal angle rad, joint 1 moment arm m)`.
-fn arm_at(l1: f64, l2: f64, sigma: f64, p: [f64; 2], n: [f64; 2]) -> ([f64; 2], f64, f64, f64) {
-    let r = p[0].hypot(p[1]);
-    let c2 = ((r * r - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)).clamp(-1.0, 1.0);
-    let t2 = sigma * c2.acos();
-    let t1 = p[1].atan2(p[0]) - (l2 * t2.sin()).atan2(l1 + l2 * t2.cos());
-    let elbow = t2.abs().min(PI - t2.abs());
-    let (us, uc) = (t1 + t2).sin_cos();
-    // |u2 x n| = sin of the angle between link 2 and the normal line.
-    let link2 = (uc * n[1] - us * n[0]).abs().clamp(0.0, 1.0).asin();
-    let arm = (p[0] * n[1] - p[1] * n[0]).abs();
-    ([t1, t2], elbow, link2, arm)
-}
-
-/// Runs of consecutive `true` flags of `samples` (arc length, flag) as intervals.
-fn runs(samples: &[(f64, bool)]) -> Vec<[f64; 2]> {
-    let mut out: Vec<[f64; 2]> = Vec::new();
-    let mut open: Option<[f64; 2]> = None;
-    for &(s, flag) in samples {
-        match (&mut open, flag) {
-            (Some(run), true) => run[1] = s,
-            (None, true) => open = Some([s, s]),
-            (Some(run), false) => {
-                out.push(*run);
-                open = None;
-            }
-            (None, false) => {}
-        }
-    }
-    out.extend(open);
-    out
-}
-
-/// Sample points of `surface` (arc length, point), [`SAMPLES`] of them: a circle all
-/// round, a line over the part within `far` (m) of joint 1 (`Surface::arc_range_within`).
-fn surface_samples(surface: &Surface, far: f64) -> Vec<(f64, [f64; 2])> {
-    let (from, to) = surface.arc_range_within([0.0, 0.0], far);
-    (0..SAMPLES)
-        .map(|k| {
-            let s = from + (to - from) * k as f64 / (SAMPLES - 1) as f64;
-            (s, surface.point_at(s))
-        })
-        .collect()
-}
-
-/// The reachable surface, its singular arcs, the initial tip's foot and the warnings.
+/// The reachable surface, its singular arcs, the initial tip's foot (the core's
+/// analysis) and its warnings, worded.
 fn surface_report(
     scenario: &Scenario,
     model: &Model,
@@ -238,204 +124,10 @@ fn surface_report(
     a: &[f64],
     warnings: &mut Vec<String>,
 ) -> Result<SurfaceReport, CliError> {
-    let p = &model.params;
-    let (l1, l2) = (p.link1.length, p.link2.length);
-    let sf = &scenario.file.surface;
-    let centred = surface.centred();
-    let key = if centred.is_some() { "surface.radius" } else { "surface" };
-    // The core refuses unreachable surfaces when it parses the file.
-    let (lo, hi) =
-        reach::surface_reach(l1, l2, surface).map_err(|e| CliError::from(scenario.error_at(key, e.to_string())))?;
-    let (near, far) = reach::surface_distances(surface);
-    let sigma = if a[1] < 0.0 { -1.0 } else { 1.0 };
-    let margin_sin = SINGULAR_MARGIN.sin();
-    let in_band = |q: [f64; 2]| {
-        let r = q[0].hypot(q[1]);
-        r >= lo - 1e-12 && r <= hi + 1e-12
-    };
-
-    // Along the reachable surface (the circle about joint 1 is at one radius: its
-    // elbow angle says it all, below).
-    let (mut reachable_arcs, mut singular_arcs) = (Vec::new(), Vec::new());
-    match centred {
-        Some(c) => reachable_arcs.push([-PI * c.radius, PI * c.radius]),
-        None => {
-            let samples = surface_samples(surface, hi);
-            let flags: Vec<(f64, [bool; 4])> = samples
-                .iter()
-                .map(|&(s, q)| {
-                    let reachable = in_band(q);
-                    let (_, elbow, link2, arm) = arm_at(l1, l2, sigma, q, surface.frame(q).0);
-                    let r = q[0].hypot(q[1]).max(1e-12);
-                    (s, [reachable, reachable && elbow < SINGULAR_MARGIN, reachable && link2 < SINGULAR_MARGIN, reachable && arm / r < margin_sin])
-                })
-                .collect();
-            let column = |k: usize| flags.iter().map(|(s, f)| (*s, f[k])).collect::<Vec<_>>();
-            reachable_arcs = runs(&column(0));
-            for (k, set) in [(1, "arm"), (2, "link2_along_normal"), (3, "joint1_unloaded")] {
-                for [from, to] in runs(&column(k)) {
-                    singular_arcs.push(SingularArc { set, from_m: from, to_m: to });
-                }
-            }
-        }
+    let reach = analysis::analyse(scenario, model, surface, a)?;
+    for w in &reach.warnings {
+        warnings.push(scenario.error_at(w.key(), warning_text(w)).to_string());
     }
-
-    // The foot of the initial tip on the surface.
-    let tip = model.tip_position(a);
-    let foot_point = surface.point_at(surface.arc_length(tip));
-    let foot = foot_point.iter().all(|x| x.is_finite()).then(|| {
-        let (theta, elbow, link2, arm) = arm_at(l1, l2, sigma, foot_point, surface.frame(foot_point).0);
-        FootReport {
-            point_m: foot_point,
-            arc_length_m: surface.arc_length(foot_point),
-            distance_m: foot_point[0].hypot(foot_point[1]),
-            reachable: in_band(foot_point),
-            theta,
-            elbow_margin_rad: elbow,
-            link2_normal_angle_rad: link2,
-            joint1_moment_arm_m: arm,
-        }
-    });
-    if let Some(f) = &foot {
-        let at = format!("at the surface point nearest the initial tip, ({}, {}) m", num(f.point_m[0], 6), num(f.point_m[1], 6));
-        if !f.reachable {
-            warnings.push(
-                scenario
-                    .error_at(
-                        "initial.theta",
-                        format!(
-                            "{at}, {} m from joint 1, the arm cannot reach the surface (reachable distances {} .. {} \
-                             m): moving straight in, the tip will not touch there",
-                            num(f.distance_m, 6),
-                            num(lo, 6),
-                            num(hi, 6)
-                        ),
-                    )
-                    .to_string(),
-            );
-        } else if centred.is_none() {
-            let r = f.distance_m.max(1e-12);
-            let mut near_sets = Vec::new();
-            if f.elbow_margin_rad < SINGULAR_MARGIN {
-                near_sets.push(format!(
-                    "the elbow is {} rad from straight or folded (theta2 = {} rad)",
-                    num(f.elbow_margin_rad, 3),
-                    num(f.theta[1], 6)
-                ));
-            }
-            if f.link2_normal_angle_rad < SINGULAR_MARGIN {
-                near_sets.push(format!(
-                    "link 2 is {} rad from the surface normal (the elbow cannot press along it)",
-                    num(f.link2_normal_angle_rad, 3)
-                ));
-            }
-            if f.joint1_moment_arm_m / r < margin_sin {
-                near_sets.push(format!(
-                    "the normal passes {} m from joint 1 (joint 1 nearly unloaded)",
-                    num(f.joint1_moment_arm_m, 3)
-                ));
-            }
-            if !near_sets.is_empty() {
-                warnings.push(
-                    scenario
-                        .error_at(
-                            "initial.theta",
-                            format!(
-                                "{at}, near a singular set of the contact (below {SINGULAR_MARGIN} rad): {}",
-                                near_sets.join("; ")
-                            ),
-                        )
-                        .to_string(),
-                );
-            }
-        }
-    }
-
-    // The arc-length reference of a law on a surface other than the circle about
-    // joint 1: warn where it leaves the reachable surface or crosses the arm-singular set.
-    let kind = scenario.experiment.controller.kind;
-    if centred.is_none() && !matches!(kind, ControllerKind::None | ControllerKind::External) {
-        if let Some((offset, rate)) = scenario.arc_length_reference() {
-            let end = offset + rate * scenario.file.sim.duration;
-            let (s0, s1) = (offset.min(end), offset.max(end));
-            let mut unreachable = Vec::new();
-            let mut singular = Vec::new();
-            for k in 0..SAMPLES {
-                let s = s0 + (s1 - s0) * k as f64 / (SAMPLES - 1) as f64;
-                let q = surface.point_at(s);
-                let ok = in_band(q);
-                let (_, elbow, _, _) = arm_at(l1, l2, sigma, q, surface.frame(q).0);
-                unreachable.push((s, !ok));
-                singular.push((s, ok && elbow < SINGULAR_MARGIN));
-            }
-            let show = |r: &[[f64; 2]]| r.iter().map(|[a, b]| format!("{} .. {} m", num(*a, 4), num(*b, 4))).collect::<Vec<_>>().join(", ");
-            let (u, g) = (runs(&unreachable), runs(&singular));
-            if !u.is_empty() {
-                warnings.push(
-                    scenario
-                        .error_at(
-                            "controller.arc_length_desired",
-                            format!(
-                                "the reference s*(t) runs over {} .. {} m of arc length in {} s and leaves the \
-                                 reachable surface (distances {} .. {} m from joint 1) at s = {}",
-                                num(offset, 6),
-                                num(end, 6),
-                                scenario.file.sim.duration,
-                                num(lo, 6),
-                                num(hi, 6),
-                                show(&u)
-                            ),
-                        )
-                        .to_string(),
-                );
-            }
-            if !g.is_empty() {
-                warnings.push(
-                    scenario
-                        .error_at(
-                            "controller.arc_length_desired",
-                            format!(
-                                "the reference s*(t) crosses the arm-singular set (elbow within {SINGULAR_MARGIN} rad \
-                                 of straight or folded) at s = {}",
-                                show(&g)
-                            ),
-                        )
-                        .to_string(),
-                );
-            }
-        }
-    }
-
-    // The circle about joint 1: its elbow angle.
-    let mut elbow = (None, None, None);
-    if let Some(c) = centred {
-        let r = c.radius;
-        let t2 = reach::elbow_angle_on_circle(l1, l2, r)
-            .map_err(|e| CliError::from(scenario.error_at("surface.radius", e.to_string())))?;
-        let (d0, dpi) = (t2, PI - t2);
-        if d0.min(dpi) < SINGULAR_MARGIN {
-            let (which, d) =
-                if d0 <= dpi { ("theta2 = 0 (arm stretched)", d0) } else { ("theta2 = pi (arm folded)", dpi) };
-            warnings.push(
-                scenario
-                    .error_at(
-                        "surface.radius",
-                        format!(
-                            "on the circle of radius {r} m the elbow angle is theta2* = {} rad, {} rad from the \
-                             singular configuration {which} (less than {SINGULAR_MARGIN} rad): the constraint is \
-                             nearly singular there; a radius nearer sqrt(l1^2 + l2^2) = {} m is better conditioned",
-                            num(t2, 6),
-                            num(d, 3),
-                            num((l1 * l1 + l2 * l2).sqrt(), 6)
-                        ),
-                    )
-                    .to_string(),
-            );
-        }
-        elbow = (Some(t2), Some(d0), Some(dpi));
-    }
-
-    let (lo_reach, hi_reach) = reach::reach(l1, l2);
     let parameters = surface.parameters();
     Ok(SurfaceReport {
         shape: parameters.shape,
@@ -445,18 +137,71 @@ fn surface_report(
         center_m: parameters.vector("center"),
         point_m: parameters.vector("point"),
         normal: parameters.vector("normal"),
-        side: sf.side.name().to_string(),
-        reach_min_m: lo_reach,
-        reach_max_m: hi_reach,
-        surface_distances_m: [Some(near), far.is_finite().then_some(far)],
-        reachable_distances_m: [lo, hi],
-        reachable_arcs_m: reachable_arcs,
-        singular_arcs,
-        initial_foot: foot,
-        elbow_angle_rad: elbow.0,
-        distance_from_stretched_rad: elbow.1,
-        distance_from_folded_rad: elbow.2,
+        side: scenario.file.surface.side.name().to_string(),
+        reach,
     })
+}
+
+/// The words of a warning of the reach analysis.
+fn warning_text(w: &ReachWarning) -> String {
+    let at = |p: &[f64; 2]| format!("at the surface point nearest the initial tip, ({}, {}) m", num(p[0], 6), num(p[1], 6));
+    let show = |r: &[[f64; 2]]| r.iter().map(|[a, b]| format!("{} .. {} m", num(*a, 4), num(*b, 4))).collect::<Vec<_>>().join(", ");
+    match w {
+        ReachWarning::FootUnreachable { point, distance, reachable: [lo, hi] } => format!(
+            "{}, {} m from joint 1, the arm cannot reach the surface (reachable distances {} .. {} \
+             m): moving straight in, the tip will not touch there",
+            at(point),
+            num(*distance, 6),
+            num(*lo, 6),
+            num(*hi, 6)
+        ),
+        ReachWarning::FootNearSingular { point, elbow, link2_normal_angle, joint1_moment_arm } => {
+            let mut near_sets = Vec::new();
+            if let Some((margin, theta2)) = elbow {
+                near_sets.push(format!(
+                    "the elbow is {} rad from straight or folded (theta2 = {} rad)",
+                    num(*margin, 3),
+                    num(*theta2, 6)
+                ));
+            }
+            if let Some(angle) = link2_normal_angle {
+                near_sets.push(format!(
+                    "link 2 is {} rad from the surface normal (the elbow cannot press along it)",
+                    num(*angle, 3)
+                ));
+            }
+            if let Some(arm) = joint1_moment_arm {
+                near_sets.push(format!("the normal passes {} m from joint 1 (joint 1 nearly unloaded)", num(*arm, 3)));
+            }
+            format!("{}, near a singular set of the contact (below {SINGULAR_MARGIN} rad): {}", at(point), near_sets.join("; "))
+        }
+        ReachWarning::ReferenceUnreachable { from, to, duration, reachable: [lo, hi], arcs } => format!(
+            "the reference s*(t) runs over {} .. {} m of arc length in {} s and leaves the \
+             reachable surface (distances {} .. {} m from joint 1) at s = {}",
+            num(*from, 6),
+            num(*to, 6),
+            duration,
+            num(*lo, 6),
+            num(*hi, 6),
+            show(arcs)
+        ),
+        ReachWarning::ReferenceSingular { arcs } => format!(
+            "the reference s*(t) crosses the arm-singular set (elbow within {SINGULAR_MARGIN} rad \
+             of straight or folded) at s = {}",
+            show(arcs)
+        ),
+        ReachWarning::CircleNearSingular { radius, elbow, folded, distance, better_radius } => {
+            let which = if *folded { "theta2 = pi (arm folded)" } else { "theta2 = 0 (arm stretched)" };
+            format!(
+                "on the circle of radius {radius} m the elbow angle is theta2* = {} rad, {} rad from the \
+                 singular configuration {which} (less than {SINGULAR_MARGIN} rad): the constraint is \
+                 nearly singular there; a radius nearer sqrt(l1^2 + l2^2) = {} m is better conditioned",
+                num(*elbow, 6),
+                num(*distance, 3),
+                num(*better_radius, 6)
+            )
+        }
+    }
 }
 
 #[derive(Debug, Serialize)]
@@ -700,7 +445,7 @@ fn render(r: &CheckReport) -> String {
     match &r.surface {
         None => rep.line("surface", "none (free motion)"),
         Some(s) => {
-            let far = match s.surface_distances_m[1] {
+            let far = match s.reach.surface_distances_m[1] {
                 Some(f) => format!("{} m", num(f, 6)),
                 None => "unbounded".to_string(),
             };
@@ -710,14 +455,14 @@ fn render(r: &CheckReport) -> String {
                  reachable at distances {} m .. {} m from joint 1",
                 s.description,
                 s.free_side,
-                num(s.reach_min_m, 6),
-                num(s.reach_max_m, 6),
-                num(s.surface_distances_m[0].unwrap_or(0.0), 6),
+                num(s.reach.reach_min_m, 6),
+                num(s.reach.reach_max_m, 6),
+                num(s.reach.surface_distances_m[0].unwrap_or(0.0), 6),
                 far,
-                num(s.reachable_distances_m[0], 6),
-                num(s.reachable_distances_m[1], 6),
+                num(s.reach.reachable_distances_m[0], 6),
+                num(s.reach.reachable_distances_m[1], 6),
             );
-            if let (Some(t2), Some(d0), Some(dpi)) = (s.elbow_angle_rad, s.distance_from_stretched_rad, s.distance_from_folded_rad) {
+            if let (Some(t2), Some(d0), Some(dpi)) = (s.reach.elbow_angle_rad, s.reach.distance_from_stretched_rad, s.reach.distance_from_folded_rad) {
                 text.push_str(&format!(
                     "\nelbow on the circle: theta2 = +/-{} rad; {} rad from theta2 = 0, {} rad from pi",
                     num(t2, 6),
@@ -726,7 +471,7 @@ fn render(r: &CheckReport) -> String {
                 ));
             } else {
                 let arcs: Vec<String> =
-                    s.reachable_arcs_m.iter().map(|[a, b]| format!("{} .. {} m", num(*a, 4), num(*b, 4))).collect();
+                    s.reach.reachable_arcs_m.iter().map(|[a, b]| format!("{} .. {} m", num(*a, 4), num(*b, 4))).collect();
                 text.push_str(&format!("\nreachable arc length: {}", arcs.join(", ")));
                 for (set, what) in [
                     ("arm", "elbow straight or folded"),
@@ -734,9 +479,9 @@ fn render(r: &CheckReport) -> String {
                     ("joint1_unloaded", "joint 1 unloaded"),
                 ] {
                     let arcs: Vec<String> = s
-                        .singular_arcs
+                        .reach.singular_arcs
                         .iter()
-                        .filter(|a| a.set == set)
+                        .filter(|a| a.set.name() == set)
                         .map(|a| format!("{} .. {} m", num(a.from_m, 4), num(a.to_m, 4)))
                         .collect();
                     if !arcs.is_empty() {
@@ -744,7 +489,7 @@ fn render(r: &CheckReport) -> String {
                     }
                 }
             }
-            if let Some(f) = &s.initial_foot {
+            if let Some(f) = &s.reach.initial_foot {
                 text.push_str(&format!(
                     "\nnearest the initial tip: ({}, {}) m, arc length {} m, {} m from joint 1{}",
                     num(f.point_m[0], 6),
