@@ -5,7 +5,7 @@
 //! `flexarm run` streams them. The runs are cut to 4 s (the touch is before 1.5 s
 //! in every example), so that the 3 s steady-state window drops rows as it moves.
 
-use flexarm::metrics::summary::{Balance, Summary, SummaryAccumulator};
+use flexarm::metrics::summary::{normal_force_mean_n, Balance, Summary, SummaryAccumulator};
 use flexarm::metrics::{Accumulator, ContactTrace, Metrics, Task};
 use flexarm::sim::{ContactMode, Simulator};
 use flexarm::Scenario;
@@ -49,9 +49,17 @@ fn batch(sc: &Scenario) -> (Metrics, Summary, Balance, Option<(f64, f64)>) {
     let scale = if total(0) != 0.0 { total(0).abs() } else { 1.0 };
     let max = (0..log.len()).map(|i| (total(i) - total(0)).abs() / scale).fold(0.0, f64::max);
     let drift = Some(((total(log.len() - 1) - total(0)) / scale, max));
+    let summary = Summary::of(&log, controller, surface);
+    // The sweeps' mean force (flexarm_core::batch) is the summary's.
+    if surface {
+        assert_eq!(
+            format!("{:?}", summary.normal_force_mean_n),
+            format!("{:?}", normal_force_mean_n(&log.in_contact, &log.normal_force))
+        );
+    }
     (
         Metrics::of(&log, &trace, stats.first_touch, finished, &task),
-        Summary::of(&log, controller, surface),
+        summary,
         Balance::of(&log),
         drift,
     )

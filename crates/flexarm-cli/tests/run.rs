@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{column, example, example_with, flexarm_in, number, parse_csv, stderr, TempDir};
+use common::{column, example, example_with, flexarm_in, number, parse_csv, stderr, with_duration, TempDir};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -134,6 +134,118 @@ fn run_free_vibration_writes_a_log_that_exports_to_the_expected_csv() {
     let last = rows.last().unwrap();
     assert!(last[col("theta_1")].abs() > 0.1);
     assert!(rows.iter().any(|r| r[col("q_1")] < 0.0));
+}
+
+/// Every key `flexarm run --json` prints, in order: those of earlier versions
+/// (documented, read by scripts), then the comparison's figures.
+const SUMMARY_KEYS: [&str; 52] = [
+    "scenario",
+    "name",
+    "status",
+    "error",
+    "log",
+    "log_bytes",
+    "messages",
+    "integrator",
+    "t_end_s",
+    "duration_s",
+    "steps",
+    "rejected_steps",
+    "rhs_evals",
+    "samples",
+    "wall_time_s",
+    "simulation_time_s",
+    "logging_time_s",
+    "paced_time_s",
+    "log_writer_time_s",
+    "log_writer_cpu_s",
+    "real_time_factor",
+    "energy_initial_j",
+    "energy_final_j",
+    "energy_conserved",
+    "energy_drift",
+    "energy_drift_max",
+    "energy_balance",
+    "theta_error_max_rad",
+    "contact_time_s",
+    "normal_force_mean_n",
+    "normal_force_final_n",
+    "gap_min_m",
+    "tangential_force_peak_n",
+    "lambda_error_mean",
+    "lambda_error_final",
+    "tip_deflection_peak_m",
+    "tip_deflection_final_m",
+    "first_touch_s",
+    "impact_peak_n",
+    "lift_offs",
+    "lift_off_time_s",
+    "force_overshoot_pct",
+    "settling_time_s",
+    "steady_force_error_mean_n",
+    "steady_force_error_rms_n",
+    "tracking_error_rms_m",
+    "tracking_error_max_m",
+    "constraint_drift_max_m",
+    "tip_deflection_peak_mm",
+    "tip_deflection_ripple_mm",
+    "tau_peak_nm",
+    "tau_rms_nm",
+];
+
+#[test]
+fn the_summary_keeps_its_keys_and_shows_the_comparisons_figures_to_the_bit() {
+    let dir = TempDir::new("keys");
+    std::fs::write(dir.join("wall.toml"), with_duration(&std::fs::read_to_string(example("wall.toml")).unwrap(), 4.0))
+        .unwrap();
+    let out = flexarm_in(&dir.0, &["run", "wall.toml", "-o", "run.mcap", "--json"]);
+    assert_eq!(out.status.code(), Some(0), "stderr: {}", stderr(&out));
+    let summary: serde_json::Map<String, Value> = serde_json::from_slice(&out.stdout).unwrap();
+    let keys: Vec<&str> = summary.keys().map(String::as_str).collect();
+    let mut sorted = SUMMARY_KEYS.to_vec();
+    sorted.sort();
+    let mut got = keys.clone();
+    got.sort();
+    assert_eq!(got, sorted, "the summary's keys");
+    let balance: Vec<&str> = summary["energy_balance"].as_object().unwrap().keys().map(String::as_str).collect();
+    let mut expected = vec![
+        "energy_change_j",
+        "work_torque_j",
+        "dissipation_modal_j",
+        "dissipation_friction_j",
+        "dissipation_impact_j",
+        "contact_stored_j",
+        "dissipation_contact_j",
+        "residual_j",
+        "residual_max_j",
+    ];
+    expected.sort();
+    let mut balance = balance.clone();
+    balance.sort();
+    assert_eq!(balance, expected);
+
+    // The same law through `flexarm compare`: every figure of its row is the run's,
+    // to the bit (the CSV's numbers are shortest round-trip decimals).
+    let cmp = flexarm_in(&dir.0, &["compare", "wall.toml", "--controllers", "hamiltonian", "-o", "cmp"]);
+    assert_eq!(cmp.status.code(), Some(0), "stderr: {}", stderr(&cmp));
+    let (header, rows) = parse_csv(&std::fs::read_to_string(dir.join("cmp/comparison.csv")).unwrap());
+    let mut compared = 0;
+    for (k, cell) in header.iter().zip(&rows[0]) {
+        let run = match k.as_str() {
+            "tau1_peak_nm" | "tau2_peak_nm" => summary["tau_peak_nm"][usize::from(k.starts_with("tau2"))].clone(),
+            "tau1_rms_nm" | "tau2_rms_nm" => summary["tau_rms_nm"][usize::from(k.starts_with("tau2"))].clone(),
+            "status" => continue,
+            _ if summary.contains_key(k) => summary[k].clone(),
+            _ => continue,
+        };
+        compared += 1;
+        match run.as_f64() {
+            Some(x) => assert_eq!(x, number(cell), "{k}"),
+            None => assert!(run.is_null() && cell.is_empty(), "{k}: run {run}, compare {cell:?}"),
+        }
+    }
+    assert_eq!(compared, 18, "{header:?}");
+    assert!(summary["settling_time_s"].as_f64().is_some() && summary["tracking_error_rms_m"].as_f64().is_some());
 }
 
 #[test]

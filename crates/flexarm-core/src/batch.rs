@@ -169,17 +169,13 @@ pub fn evaluate(scenario: &Scenario, keep_log: bool) -> RunOutput {
     let task = Task::of(scenario);
     let metrics = Metrics::of(&log, &trace, stats.first_touch, out.error.is_none(), &task);
     let surface = task.surface.is_some();
-    let touching: Vec<f64> = log
-        .in_contact
-        .iter()
-        .zip(&log.normal_force)
-        .filter(|(c, _)| **c)
-        .map(|(_, f)| *f)
-        .collect();
     out.metrics = RunMetrics {
         metrics,
-        normal_force_mean_n: (surface && !touching.is_empty())
-            .then(|| touching.iter().sum::<f64>() / touching.len() as f64),
+        normal_force_mean_n: if surface {
+            crate::metrics::summary::normal_force_mean_n(&log.in_contact, &log.normal_force)
+        } else {
+            None
+        },
         normal_force_final_n: if surface {
             log.normal_force.last().copied()
         } else {

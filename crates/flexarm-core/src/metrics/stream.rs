@@ -316,3 +316,111 @@ impl Accumulator {
         m
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::constraint::{Side, Surface};
+    use crate::metrics::Circle;
+
+    /// 101 rows, t = 0, 0.1, ..., 10 s, on the circle R = 0.5 m: the tip lagging its
+    /// reference by a varying angle, a force that overshoots its 2 N and settles,
+    /// contact from 2 s (the touch) with a lift-off over (5, 5.3].
+    fn case() -> (Log, ContactTrace, Task) {
+        let circle = Circle { radius: 0.5, beta: 0.25 };
+        let task = Task {
+            surface: Some(Surface::centred_circle(0.5, Side::Outside)),
+            circle: Some(circle),
+            theta1_offset: 0.1,
+            theta1_rate: 0.5,
+            arc_offset: 0.0,
+            arc_rate: 0.0,
+        };
+        let mut log = Log { modes: 1, ..Log::default() };
+        let mut trace = ContactTrace::default();
+        for i in 0..=100 {
+            let t = i as f64 / 10.0;
+            let contact = t >= 2.0 - 1e-9 && !(t > 5.0 + 1e-9 && t < 5.3 + 1e-9);
+            let phi = 0.1 + 0.5 * t + 0.25 + 0.01 * (3.0 * t).sin();
+            log.t.push(t);
+            log.tip.extend([0.5 * phi.cos(), 0.5 * phi.sin()]);
+            log.tip_deflection.push(1e-3 * (7.0 * t).cos());
+            log.tau.extend([(2.0 * t).sin(), -0.5 * t]);
+            log.in_contact.push(contact);
+            log.gap.push(if contact { 1e-9 * (i % 7) as f64 } else { 0.01 });
+            log.normal_force.push(if contact { 2.0 + 3.0 * (-(t - 2.0)).exp() * (9.0 * t).cos() } else { 0.0 });
+            log.force_desired.push(2.0);
+            trace.t.push(t);
+            trace.in_contact.push(contact);
+        }
+        (log, trace, task)
+    }
+
+    fn same(a: &Metrics, b: &Metrics) {
+        assert_eq!(format!("{a:?}"), format!("{b:?}"));
+    }
+
+    #[test]
+    fn fed_in_any_pieces_the_figures_equal_the_whole_logs() {
+        let (log, trace, task) = case();
+        for finished in [true, false] {
+            let whole = Metrics::of(&log, &trace, Some(2.0), finished, &task);
+            assert!(whole.settling_time_s.is_some() == finished && whole.lift_offs == Some(1), "{whole:?}");
+            for piece in [1, 3, 17, 101] {
+                let mut acc = Accumulator::new(task);
+                let mut i = 0;
+                while i < log.len() {
+                    let j = (i + piece).min(log.len());
+                    // The simulator reports the touch once its period is run.
+                    let touch = (log.t[j - 1] >= 2.0 - 1e-9).then_some(2.0);
+                    for k in i..j {
+                        acc.add_contact(trace.t[k], trace.in_contact[k], touch);
+                    }
+                    acc.add_rows(&rows(&log, i..j), touch);
+                    i = j;
+                }
+                same(&acc.metrics(finished), &whole);
+            }
+        }
+    }
+
+    #[test]
+    fn a_touch_at_a_row_fed_before_it_was_known_counts_that_row() {
+        // The touch at exactly 2.0 s, the time of row 20, reported only with the
+        // rows after it: row 20 is held back until then, and counted after the touch.
+        let (log, trace, task) = case();
+        let whole = Metrics::of(&log, &trace, Some(2.0), true, &task);
+        let mut acc = Accumulator::new(task);
+        acc.add_trace(&ContactTrace { t: trace.t[..21].to_vec(), in_contact: trace.in_contact[..21].to_vec() }, None);
+        acc.add_rows(&rows(&log, 0..21), None);
+        assert_eq!(acc.first_touch(), None);
+        acc.add_trace(&ContactTrace { t: trace.t[21..].to_vec(), in_contact: trace.in_contact[21..].to_vec() }, Some(2.0));
+        acc.add_rows(&rows(&log, 21..101), Some(2.0));
+        assert_eq!(acc.rows(), 101);
+        same(&acc.metrics(true), &whole);
+        // Never touched: as the batch with no touch.
+        let mut none = Accumulator::new(task);
+        none.add_trace(&trace, None);
+        none.add_rows(&log, None);
+        same(&none.metrics(true), &Metrics::of(&log, &trace, None, true, &task));
+        same(&Accumulator::new(task).metrics(true), &Metrics::of(&Log::default(), &trace, None, true, &task));
+    }
+
+    /// Rows `r` of the columns [`case`] fills.
+    fn rows(log: &Log, r: std::ops::Range<usize>) -> Log {
+        let one = |v: &[f64]| v[r.clone()].to_vec();
+        let two = |v: &[f64]| v[2 * r.start..2 * r.end].to_vec();
+        Log {
+            modes: 1,
+            t: one(&log.t),
+            tip: two(&log.tip),
+            tip_deflection: one(&log.tip_deflection),
+            tau: two(&log.tau),
+            in_contact: log.in_contact[r.clone()].to_vec(),
+            gap: one(&log.gap),
+            normal_force: one(&log.normal_force),
+            force_desired: one(&log.force_desired),
+            ..Log::default()
+        }
+    }
+}

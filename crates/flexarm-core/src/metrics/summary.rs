@@ -354,3 +354,173 @@ impl SummaryAccumulator {
         s
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 3-row log by hand: t = 0, 1, 2 s, contact phase from the second row.
+    fn log() -> Log {
+        Log {
+            modes: 1,
+            t: vec![0.0, 1.0, 2.0],
+            theta: vec![0.0, 0.0, 1.0, 1.0, 2.0, 0.5],
+            theta_dot: vec![0.0; 6],
+            q: vec![0.0; 3],
+            q_dot: vec![0.0; 3],
+            tip: vec![0.0; 6],
+            tip_deflection: vec![0.001, -0.004, 0.002],
+            strain_gauge_angle: vec![0.0; 3],
+            link1_strain_gauge_angle: vec![0.0; 3],
+            energy: vec![1.0; 3],
+            tau: vec![1.0, -3.0, -2.0, 0.5, 0.0, 0.0],
+            theta_desired: vec![0.0, 0.0, 1.5, 1.0, 2.25, 0.0],
+            lambda: vec![0.0, 0.0, 0.5, 0.1, 0.75, -0.1],
+            lambda_desired: vec![1.0, 0.0, 1.0, 0.0, 1.0, 0.0],
+            phase: vec![Phase::Approach, Phase::Contact, Phase::Contact],
+            in_contact: vec![false, true, true],
+            normal_force: vec![0.0, 2.0, 4.0],
+            radius_error: vec![0.0; 3],
+            gap: vec![0.2, 0.0, -1e-9],
+            tangential_force: vec![0.0, -0.5, 0.25],
+            slip_speed: vec![0.0; 3],
+            stick: vec![false; 3],
+            ..Log::default()
+        }
+    }
+
+    /// Rows `r` of `log` as a log of their own (the balance's columns where the log
+    /// has them).
+    fn rows(log: &Log, r: std::ops::Range<usize>) -> Log {
+        let n = log.modes;
+        let one = |v: &[f64]| v.get(r.clone()).map_or(Vec::new(), <[f64]>::to_vec);
+        let two = |v: &[f64]| v[2 * r.start..2 * r.end].to_vec();
+        Log {
+            modes: n,
+            t: one(&log.t),
+            theta: two(&log.theta),
+            theta_dot: two(&log.theta_dot),
+            q: log.q[n * r.start..n * r.end].to_vec(),
+            q_dot: log.q_dot[n * r.start..n * r.end].to_vec(),
+            tip: two(&log.tip),
+            tip_deflection: one(&log.tip_deflection),
+            strain_gauge_angle: one(&log.strain_gauge_angle),
+            link1_strain_gauge_angle: one(&log.link1_strain_gauge_angle),
+            energy: one(&log.energy),
+            tau: two(&log.tau),
+            theta_desired: two(&log.theta_desired),
+            lambda: two(&log.lambda),
+            lambda_desired: two(&log.lambda_desired),
+            force_desired: one(&log.force_desired),
+            phase: log.phase[r.clone()].to_vec(),
+            in_contact: log.in_contact[r.clone()].to_vec(),
+            normal_force: one(&log.normal_force),
+            radius_error: one(&log.radius_error),
+            gap: one(&log.gap),
+            tangential_force: one(&log.tangential_force),
+            slip_speed: one(&log.slip_speed),
+            stick: log.stick[r.clone()].to_vec(),
+            work_torque: one(&log.work_torque),
+            dissipation_modal: one(&log.dissipation_modal),
+            dissipation_friction: one(&log.dissipation_friction),
+            dissipation_impact: one(&log.dissipation_impact),
+            contact_potential: one(&log.contact_potential),
+            dissipation_contact: one(&log.dissipation_contact),
+            residual: one(&log.residual),
+        }
+    }
+
+    #[test]
+    fn summary_with_controller_and_surface() {
+        let s = Summary::of(&log(), true, true);
+        // The whole 2 s log is within the last 3 s: errors [0, 0], [0.5, 0], [0.25, 0.5].
+        assert_eq!(s.theta_error_max_rad, Some([0.5, 0.5]));
+        assert_eq!(s.contact_time_s, Some(1.0));
+        assert_eq!(s.normal_force_mean_n, Some(3.0));
+        assert_eq!(s.normal_force_mean_n, normal_force_mean_n(&log().in_contact, &log().normal_force));
+        assert_eq!(s.normal_force_final_n, Some(4.0));
+        assert_eq!((s.gap_min_m, s.tangential_force_peak_n), (Some(-1e-9), Some(0.5)));
+        assert_eq!(s.lambda_error_mean, Some([0.375, 0.1]));
+        assert_eq!(s.lambda_error_final, Some([-0.25, -0.1]));
+        assert_eq!(s.tip_deflection_peak_m, 0.004);
+        assert_eq!(s.tip_deflection_final_m, 0.002);
+    }
+
+    #[test]
+    fn the_joint_error_is_over_the_last_three_seconds() {
+        // t = 0, 0.5, ..., 6 s: a 1 rad error of joint 1 at 2.5 s, 0.2 rad at 3 s
+        // (exactly T - 3 s: in the window), 0.1 rad at the end.
+        let joint = |last: usize| {
+            let mut l = Log { modes: 1, ..Log::default() };
+            for i in 0..=last {
+                let e = if i == 5 { 1.0 } else if i == 6 { 0.2 } else if i == 12 { 0.1 } else { 0.0 };
+                l.t.push(0.5 * i as f64);
+                l.theta.extend([e, 0.0]);
+                l.theta_desired.extend([0.0, -0.05]);
+                l.tip_deflection.push(0.0);
+                l.energy.push(1.0);
+                l.lambda.extend([0.0; 2]);
+                l.lambda_desired.extend([0.0; 2]);
+                l.phase.push(Phase::Approach);
+            }
+            l
+        };
+        let l = joint(12);
+        let s = Summary::of(&l, true, false);
+        assert_eq!(s.theta_error_max_rad, Some([0.2, 0.05]));
+        // Cut at 5 s (T - 3 = 2 s): the 1 rad error is in the window.
+        assert_eq!(Summary::of(&joint(10), true, false).theta_error_max_rad, Some([1.0, 0.05]));
+        // Without a Hamiltonian law: none.
+        assert_eq!(Summary::of(&l, false, false).theta_error_max_rad, None);
+    }
+
+    #[test]
+    fn the_energy_balance_and_drift_fed_row_by_row_equal_the_whole_logs() {
+        let mut l = log();
+        l.energy = vec![2.0, 1.5, 1.25];
+        l.work_torque = vec![0.0, 0.1, 0.3];
+        l.dissipation_modal = vec![0.0, 0.2, 0.5];
+        l.dissipation_friction = vec![0.0, 0.05, 0.125];
+        l.dissipation_impact = vec![0.0, 0.25, 0.25];
+        l.contact_potential = vec![0.5, 0.75, 0.625];
+        l.dissipation_contact = vec![0.0, 0.01, 0.02];
+        l.residual = vec![0.0, -3e-9, 1e-9];
+        let mut f = SummaryAccumulator::new(true, true);
+        for i in 0..l.len() {
+            f.add(&rows(&l, i..i + 1));
+        }
+        let b = f.balance();
+        assert_eq!(b, Balance::of(&l));
+        assert_eq!((b.energy_change_j, b.contact_stored_j, b.residual_j, b.residual_max_j), (-0.75, 0.125, 1e-9, 3e-9));
+        // E = H + spring energy: 2.5, 2.25, 1.875 against 2.5.
+        assert_eq!(f.drift(), Some(((1.875 - 2.5) / 2.5, 0.625 / 2.5)));
+        assert_eq!(f.energy(), (2.0, 1.25));
+        // In two pieces, as the run streams them: the same, to the bit.
+        let mut g = SummaryAccumulator::new(true, true);
+        g.add(&rows(&l, 0..1));
+        g.add(&rows(&l, 1..3));
+        assert_eq!((g.balance(), g.drift()), (b, f.drift()));
+        assert_eq!(g.summary(), f.summary());
+        // A log without the balance's columns (read back from an older file): zeros.
+        let mut h = SummaryAccumulator::new(false, false);
+        h.add(&log());
+        assert_eq!(h.balance(), Balance::default());
+        assert_eq!(SummaryAccumulator::new(false, false).drift(), None);
+    }
+
+    #[test]
+    fn summary_without_controller_or_surface_has_no_joint_or_force_figures() {
+        let s = Summary::of(&log(), false, false);
+        assert_eq!(
+            (s.theta_error_max_rad, s.contact_time_s, s.normal_force_mean_n, s.lambda_error_final),
+            (None, None, None, None)
+        );
+        // A surface the tip never touched: a final force, no mean.
+        let mut l = log();
+        l.in_contact = vec![false; 3];
+        let s = Summary::of(&l, false, true);
+        assert_eq!((s.normal_force_mean_n, s.normal_force_final_n), (None, Some(4.0)));
+        assert_eq!(Summary::of(&log(), false, false).gap_min_m, None);
+        assert_eq!(Summary::of(&Log::default(), true, true), Summary::default());
+    }
+}
