@@ -66,7 +66,7 @@ impl Row {
 ///
 /// let scenario = Scenario::load("../../examples/choi1998.toml")
 ///     .unwrap()
-///     .replace(&[("sim.duration".to_string(), toml::Value::Float(0.5))])
+///     .replace(&[("sim.duration".to_string(), toml::Value::Float(4.0))])
 ///     .unwrap();
 /// let task = Task::of(&scenario);
 /// let mut sim = Simulator::new(&scenario).unwrap();
@@ -82,7 +82,10 @@ impl Row {
 ///     sim.clear_log();
 /// }
 /// let m = acc.metrics(true);
-/// assert!(m.first_touch_s.is_some() && m.tau_peak_nm.is_some());
+/// assert!(m.first_touch_s.is_some() && m.settling_time_s.is_some());
+/// // The same figures as from the whole log (`batch::evaluate` keeps it), to the bit.
+/// let whole = flexarm_core::batch::evaluate(&scenario, false).metrics.metrics;
+/// assert_eq!(format!("{m:?}"), format!("{whole:?}"));
 /// ```
 #[derive(Clone, Debug)]
 pub struct Accumulator {
