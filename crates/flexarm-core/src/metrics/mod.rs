@@ -426,17 +426,23 @@ mod tests {
         assert_eq!(abs_max(&d), Some(5.0));
     }
 
-    #[test]
-    fn drift_tracking_and_torques_on_a_small_log() {
-        let circle = Circle { radius: 0.5, beta: 0.25 };
-        let task = Task {
+    /// The task of the tests on the circle R = 0.5 m about joint 1: beta = 0.25 rad,
+    /// theta1*(t) = 0.1 + 0.5 t.
+    pub(super) fn circle_task() -> Task {
+        Task {
             surface: Some(Surface::centred_circle(0.5, crate::constraint::Side::Outside)),
-            circle: Some(circle),
+            circle: Some(Circle { radius: 0.5, beta: 0.25 }),
             theta1_offset: 0.1,
             theta1_rate: 0.5,
             arc_offset: 0.0,
             arc_rate: 0.0,
-        };
+        }
+    }
+
+    #[test]
+    fn drift_tracking_and_torques_on_a_small_log() {
+        let task = circle_task();
+        let circle = task.circle.unwrap();
         let mut log = Log { modes: 1, ..Log::default() };
         for (i, t) in [0.0, 1.0, 2.0, 3.0].into_iter().enumerate() {
             // The tip 0.01 rad ahead of its reference, then 0.02 rad behind.

@@ -323,22 +323,12 @@ impl Accumulator {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::constraint::{Side, Surface};
-    use crate::metrics::Circle;
 
     /// 101 rows, t = 0, 0.1, ..., 10 s, on the circle R = 0.5 m: the tip lagging its
     /// reference by a varying angle, a force that overshoots its 2 N and settles,
     /// contact from 2 s (the touch) with a lift-off over (5, 5.3].
     fn case() -> (Log, ContactTrace, Task) {
-        let circle = Circle { radius: 0.5, beta: 0.25 };
-        let task = Task {
-            surface: Some(Surface::centred_circle(0.5, Side::Outside)),
-            circle: Some(circle),
-            theta1_offset: 0.1,
-            theta1_rate: 0.5,
-            arc_offset: 0.0,
-            arc_rate: 0.0,
-        };
+        let task = super::super::tests::circle_task();
         let mut log = Log { modes: 1, ..Log::default() };
         let mut trace = ContactTrace::default();
         for i in 0..=100 {
