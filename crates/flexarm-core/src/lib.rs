@@ -13,7 +13,8 @@
 //! validates the TOML experiment files and compiles each into one
 //! [`scenario::Experiment`], from which a simulator is built; [`control`] holds the
 //! laws, each with its own settings; [`metrics`] the figures of merit of a run;
-//! [`analysis`] the linearised plant and loops.
+//! [`analysis`] the linearised plant and loops; [`tasks`] the learning tasks (the
+//! Gymnasium environments' episodes, reward and observation).
 //!
 //! Generalised coordinates are `a = [theta1, theta2, q1..qn]` (rad, rad, m-scaled
 //! modal amplitudes, see [`beam`]); momenta `p = M(a) a_dot`.
@@ -36,6 +37,7 @@ pub mod names;
 pub mod reach;
 pub mod scenario;
 pub mod sim;
+pub mod tasks;
 pub mod torque_file;
 
 pub use error::{Error, ScenarioError};

@@ -6,6 +6,10 @@
 //! | `Error::UnreachableSurface`, `Error::SingularSurface` | `flexarm.ScenarioError` |
 //! | `Error::InvalidArgument`, `Error::Model`, `Error::SingularInertia` | `ValueError` |
 //! | `Error::Integrate`, `Error::Diverged` | `flexarm.SimulationError` (a `RuntimeError`) |
+//! | `TaskError::SlotOutOfRange` (`flexarm.gym`'s engine) | `IndexError` |
+//! | `TaskError::Core(e)` | as `e` above |
+//! | `TaskError::Internal` | `flexarm.SimulationError` ("internal error: ...") |
+//! | every other `TaskError` (a setting, a shape, a surface, a call out of order) | `ValueError` |
 //! | `flexarm_log::LogError` (`read_log`) | `FileNotFoundError` / `OSError`, or `flexarm.LogError` (a `ValueError`) |
 //!
 //! The message is always the core error's `Display` text, so Python shows what the
@@ -17,9 +21,10 @@
 //! cannot unpickle): every entry point that calls into the core runs inside
 //! [`guard`].
 
+use flexarm_core::tasks::press_track::TaskError;
 use flexarm_core::{Error, ScenarioError as CoreScenarioError};
 use pyo3::create_exception;
-use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::exceptions::{PyIndexError, PyRuntimeError, PyValueError};
 use pyo3::{PyErr, PyResult};
 
 create_exception!(
@@ -75,6 +80,22 @@ impl From<PyFlexarmError> for PyErr {
             Error::InvalidArgument(_) | Error::Model(_) | Error::SingularInertia => {
                 PyValueError::new_err(msg)
             }
+        }
+    }
+}
+
+/// A task error (`flexarm.gym`'s engine) on its way to Python:
+/// `.map_err(PyTaskError)?`.
+#[derive(Debug)]
+pub struct PyTaskError(pub TaskError);
+
+impl From<PyTaskError> for PyErr {
+    fn from(PyTaskError(e): PyTaskError) -> Self {
+        match e {
+            TaskError::Core(e) => PyFlexarmError(e).into(),
+            TaskError::SlotOutOfRange { .. } => PyIndexError::new_err(e.to_string()),
+            TaskError::Internal(_) => SimulationError::new_err(e.to_string()),
+            _ => PyValueError::new_err(e.to_string()),
         }
     }
 }
