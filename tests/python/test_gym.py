@@ -268,3 +268,25 @@ def test_render_draws_the_arm_and_it_moves():
     plain = gym.make(ENV)
     plain.reset(seed=0)
     assert plain.render() is None
+
+
+def test_the_time_limit_is_registered_and_agrees_with_the_episode():
+    # The registered limit is the default episode's length: 3 s at 100 Hz.
+    assert gym.spec(ENV).max_episode_steps == fgym.MAX_EPISODE_STEPS == 300
+    env = gym.make(ENV)
+    assert env.spec.max_episode_steps == 300
+    assert env.unwrapped.task.episode_steps == 300
+    # A TimeLimit shorter than the episode truncates it (Gymnasium's semantics),
+    # at its step, with the env's own numbers up to there.
+    short = gym.make(ENV, max_episode_steps=3)
+    short.reset(seed=0)
+    flags = [short.step(np.zeros(2, np.float32))[3] for _ in range(3)]
+    assert flags == [False, False, True]
+    # The native vector env applies no TimeLimit: make_vec passes it the
+    # registered limit, and a limit shorter than its episodes is refused.
+    envs = gym.make_vec(ENV, num_envs=2, vectorization_mode="vector_entry_point")
+    assert envs.spec.max_episode_steps == 300
+    with pytest.raises(ValueError, match="max_episode_steps=500"):
+        gym.make_vec(ENV, num_envs=2, vectorization_mode="vector_entry_point", episode_seconds=5.0)
+    longer = gym.make_vec(ENV, num_envs=2, vectorization_mode="vector_entry_point", episode_seconds=5.0, max_episode_steps=500)
+    assert longer.unwrapped.task.episode_steps == 500

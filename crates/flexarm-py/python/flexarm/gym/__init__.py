@@ -27,16 +27,23 @@ from .vector import PressTrackVectorEnv
 
 ENV_ID = "flexarm/PressTrack-v0"
 
+#: Steps of an episode with the default settings (3 s at 100 Hz): registered as
+#: ``max_episode_steps`` so that wrappers and libraries see the limit (the
+#: environments truncate themselves there too).
+MAX_EPISODE_STEPS = 300
+
 if ENV_ID not in gymnasium.registry:
     gymnasium.register(
         id=ENV_ID,
         entry_point="flexarm.gym.press_track:PressTrackEnv",
         vector_entry_point="flexarm.gym.vector:PressTrackVectorEnv",
+        max_episode_steps=MAX_EPISODE_STEPS,
     )
 
 __all__ = [
     "ENV_ID",
     "INFO_KEYS",
+    "MAX_EPISODE_STEPS",
     "OBSERVATION",
     "PAPER_CASE",
     "PressTrackEnv",

@@ -249,6 +249,20 @@ class PressTrackTask:
         self.shape_x = np.linspace(0.0, self.l2, 17)
         self.shapes = np.array([model.mode_shape(j, self.shape_x) for j in range(self.modes)])
 
+    def check_time_limit(self, max_episode_steps: int | None) -> None:
+        """Refuses, for the native vector environment (which applies no
+        ``TimeLimit``), a ``max_episode_steps`` shorter than the episode's own
+        length (``episode_seconds * control_hz`` steps, where it truncates
+        itself): the spec would promise a limit the environment does not keep.
+        A longer one is never reached."""
+        if max_episode_steps is not None and 0 < int(max_episode_steps) < self.episode_steps:
+            raise ValueError(
+                f"max_episode_steps = {max_episode_steps} is shorter than the episode's {self.episode_steps} steps "
+                f"(episode_seconds = {self.duration:g} s at control_hz = {self.control_hz:g} Hz), and the native vector "
+                f"environment truncates at its episode's end: pass max_episode_steps={self.episode_steps} to "
+                f"gymnasium.make_vec with these settings, or a shorter episode_seconds"
+            )
+
     def batch(self, num_envs: int, threads: int = 1) -> _PressTrackBatch:
         """The Rust engine of ``num_envs`` slots with these settings."""
         return _PressTrackBatch(
@@ -361,7 +375,10 @@ class PressTrackEnv(gymnasium.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
     **Termination**: a failed simulation (``info["error"]`` holds the message) or,
     after the first touch, the tip off the surface for more than ``loss_time`` s
     or farther than ``gap_limit`` m from it (``info["lost_surface"]``).
-    **Truncation** at ``episode_seconds``.
+    **Truncation** at ``episode_seconds`` (``episode_seconds * control_hz``
+    steps: 300 for the defaults, the registered ``max_episode_steps``; with a
+    longer episode pass the matching ``max_episode_steps`` to ``gymnasium.make``,
+    whose ``TimeLimit`` would cut it at 300 steps otherwise).
 
     ``render_mode="rgb_array"``: ``render()`` draws the arm, the surface, the
     reference point and the contact force into a ``(render_size, render_size, 3)``

@@ -31,8 +31,10 @@ class PressTrackVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np.floa
     """``num_envs`` copies of ``flexarm/PressTrack-v0`` in one Rust batch.
 
     Takes the kwargs of :class:`flexarm.gym.PressTrackEnv` (shared by all the
-    sub-environments), and ``threads`` (default 1): worker threads over which
-    one step's simulators are split (the results do not depend on it)."""
+    sub-environments), ``threads`` (default 1): worker threads over which
+    one step's simulators are split (the results do not depend on it), and
+    ``max_episode_steps`` (``make_vec`` passes the registered one), which must
+    equal the episode's own length in steps."""
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": ["rgb_array"], "render_fps": 30}
 
@@ -43,6 +45,7 @@ class PressTrackVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np.floa
         threads: int = 1,
         render_mode: str | None = None,
         render_size: int = 256,
+        max_episode_steps: int | None = None,
         **kwargs: Any,
     ) -> None:
         if int(num_envs) < 1:
@@ -53,6 +56,8 @@ class PressTrackVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np.floa
         self.render_mode = render_mode
         self.render_size = int(render_size)
         self.task = PressTrackTask(**kwargs)
+        # make_vec passes the registered limit; the episode truncates itself there.
+        self.task.check_time_limit(max_episode_steps)
         self.metadata = dict(self.metadata, render_fps=self.task.control_hz)
         self.single_observation_space = self.task.observation_space()
         self.single_action_space = self.task.action_space()
