@@ -290,3 +290,94 @@ def test_the_time_limit_is_registered_and_agrees_with_the_episode():
         gym.make_vec(ENV, num_envs=2, vectorization_mode="vector_entry_point", episode_seconds=5.0)
     longer = gym.make_vec(ENV, num_envs=2, vectorization_mode="vector_entry_point", episode_seconds=5.0, max_episode_steps=500)
     assert longer.unwrapped.task.episode_steps == 500
+
+
+V1 = "flexarm/PressTrack-v1"
+
+
+def test_v1_is_registered_with_its_spaces_and_passes_the_env_checker():
+    spec = gym.spec(V1)
+    assert spec.max_episode_steps == 300 and spec.vector_entry_point is not None and spec.kwargs == {"version": 1}
+    env = gym.make(V1, episode_seconds=0.5, max_episode_steps=50, render_mode="rgb_array")
+    check_env(env.unwrapped, skip_render_check=False)
+    assert env.observation_space == gym.spaces.Box(-5.0, 5.0, (len(fgym.OBSERVATION_V1),), np.float32)
+    task = env.unwrapped.task
+    assert task.action_scale == (2.0, 2.0) and task.alive_reward == 1.0 and task.termination_penalty == 0.0
+    assert sum(task.weights) == pytest.approx(1.0)
+    # v0 keeps its numbers' settings.
+    v0 = gym.make(ENV).unwrapped.task
+    assert v0.action_scale == (2.0, 0.5) and v0.alive_reward == 0.0 and v0.termination_penalty is None
+    assert v0.observation_clip == 1.0 and set(v0.observation_offsets) == {0.0}
+
+
+def test_v1_observation_is_centred_and_scaled_and_its_targets_span_minus_one_to_one():
+    env = gym.make(V1)
+    obs, info = env.reset(seed=5)
+    entry = {name: float(v) for (name, *_), v in zip(fgym.OBSERVATION_V1, obs)}
+    assert entry["force_desired"] == pytest.approx((info["force_desired"] - 1.25) / 0.75, rel=1e-6)
+    assert entry["speed_desired"] == pytest.approx((info["speed_desired"] - 0.2) / 0.1, rel=1e-6)
+    assert entry["surface_radius"] == pytest.approx((info["surface_radius"] - 0.525) / 0.075, rel=1e-6)
+    assert entry["time_fraction"] == -1.0 and entry["in_contact"] == -1.0  # t = 0, not touching yet
+    for _ in range(100):
+        obs, r, term, trunc, info = env.step(np.zeros(2, np.float32))
+    entry = {name: float(v) for (name, *_), v in zip(fgym.OBSERVATION_V1, obs)}
+    # 1 mm of tracking error reads 0.1 (v0: 0.01), still far from the bound.
+    assert entry["tracking_error"] == pytest.approx(info["tracking_error"] / 0.01, rel=1e-5)
+    assert entry["force_error"] == pytest.approx((info["normal_force"] - env.unwrapped.targets.force_desired) / 0.5, rel=1e-5)
+    assert entry["time_fraction"] == pytest.approx(2 * 100 / 300 - 1, abs=1e-6)
+
+
+def test_v1_reward_is_one_less_the_costs_and_its_return_orders_episodes_as_v0s():
+    """v1's step reward is alive_reward + the (negative) parts, in [0, 1], no
+    termination penalty. With v0's weights and alive_reward equal to their sum
+    the return is v0's (which charges the worst rest at a termination) plus the
+    constant sum * 300 steps, to rounding, across a termination: the two rank
+    policies alike, and ending early never pays in either."""
+    w = dict(force_weight=1.0, tracking_weight=1.0, effort_weight=0.1, vibration_weight=0.1)
+    actions = np.random.default_rng(4).uniform(-1, 1, (300, 2)).astype(np.float32)
+    for seed in (0, 3):
+        a = gym.make(ENV, action_mode="torque", **w)
+        b = gym.make(V1, action_mode="torque", alive_reward=2.2, **w)
+        ra = rb = 0.0
+        a.reset(seed=seed)
+        b.reset(seed=seed)
+        for act in actions:
+            _, x, ta, tra, ia = a.step(act)
+            _, y, tb, trb, ib = b.step(act)
+            ra, rb = ra + x, rb + y
+            assert (ta, tra) == (tb, trb) and y >= 0 and ib["termination_penalty"] == 0
+            assert y == pytest.approx(2.2 + sum(ib[k] for k in ("reward_force", "reward_tracking", "reward_effort", "reward_vibration")), abs=1e-12)
+            if ta or tra:
+                break
+        assert ta, "the torque-mode random actions lose the surface"
+        assert rb == pytest.approx(ra + 2.2 * 300, rel=1e-9)
+    # The defaults: every step's reward in [0, 1].
+    env = gym.make(V1)
+    env.reset(seed=1)
+    rewards = [env.step(np.zeros(2, np.float32))[1] for _ in range(300)]
+    assert 0.0 <= min(rewards) and max(rewards) <= 1.0
+
+
+def test_the_drawing_fills_most_of_the_frame():
+    env = gym.make(V1, render_mode="rgb_array", render_size=128)
+    env.reset(seed=0)
+    frame = env.render()
+    rows, cols = np.nonzero(np.any(frame != 255, axis=-1))
+    # The circle (radius 0.456 m) and the arm on it span about 70 % of the frame.
+    assert (cols.max() - cols.min()) / 128 > 0.6 and (rows.max() - rows.min()) / 128 > 0.6
+
+
+def test_v1_ends_an_episode_whose_tip_never_touches_by_the_deadline():
+    env = gym.make(V1, residual_scale=(10.0, 5.0), touch_deadline=0.05)
+    env.reset(seed=0)
+    for step in range(1, 20):
+        _, reward, term, trunc, info = env.step(np.array([-1.0, -1.0], np.float32))
+        if term or trunc:
+            break
+    assert term and info["lost_surface"] and not info["in_contact"]
+    assert step == 6 and info["t"] == pytest.approx(0.051)
+    assert info["termination_penalty"] == 0.0 and reward >= 0.0
+    # v0 has no deadline: the same actions play on.
+    v0 = gym.make(ENV, residual_scale=(10.0, 5.0))
+    v0.reset(seed=0)
+    assert not any(v0.step(np.array([-1.0, -1.0], np.float32))[2] for _ in range(6))

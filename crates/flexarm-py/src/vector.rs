@@ -37,7 +37,7 @@ impl PyPressTrackBatch {
     /// `num_envs` empty slots with the settings of the environment (docs/gym.md).
     #[new]
     #[allow(clippy::too_many_arguments)]
-    #[pyo3(signature = (num_envs, *, control_periods, residual, action_scale, weights, cost_scales, observation_scales, loss_time, gap_limit, termination_penalty, episode_steps, threads = 1))]
+    #[pyo3(signature = (num_envs, *, control_periods, residual, action_scale, weights, cost_scales, observation_scales, loss_time, gap_limit, termination_penalty, episode_steps, threads = 1, observation_offsets = None, observation_clip = 1.0, alive_reward = 0.0, touch_deadline = None))]
     fn new(
         num_envs: usize,
         control_periods: usize,
@@ -51,15 +51,18 @@ impl PyPressTrackBatch {
         termination_penalty: Option<f64>,
         episode_steps: u64,
         threads: usize,
+        observation_offsets: Option<Vec<f64>>,
+        observation_clip: f64,
+        alive_reward: f64,
+        touch_deadline: Option<f64>,
     ) -> PyResult<Self> {
         guard(|| {
-            let n = observation_scales.len();
-            let observation_scales: Result<[f64; OBS], _> = observation_scales.try_into().map_err(|_| TaskError::Shape {
-                what: "observation_scales",
-                expected: format!("({OBS},)"),
-                got: format!("({n},)"),
-            });
-            let observation_scales = observation_scales.map_err(PyTaskError)?;
+            let table = |what: &'static str, v: Vec<f64>| -> Result<[f64; OBS], PyTaskError> {
+                let n = v.len();
+                v.try_into().map_err(|_| PyTaskError(TaskError::Shape { what, expected: format!("({OBS},)"), got: format!("({n},)") }))
+            };
+            let observation_scales = table("observation_scales", observation_scales)?;
+            let observation_offsets = table("observation_offsets", observation_offsets.unwrap_or_else(|| vec![0.0; OBS]))?;
             let action_mode = if residual { ActionMode::Residual } else { ActionMode::Torque };
             let cfg = PressTrackConfig {
                 control_periods,
@@ -68,8 +71,12 @@ impl PyPressTrackBatch {
                 weights,
                 cost_scales,
                 observation_scales,
+                observation_offsets,
+                observation_clip,
+                alive_reward,
                 loss_time,
                 gap_limit,
+                touch_deadline,
                 termination_penalty,
                 episode_steps,
             };

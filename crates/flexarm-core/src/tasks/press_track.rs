@@ -179,12 +179,26 @@ pub struct PressTrackConfig {
     /// Normalisers of the force error (N), the tracking error (m) and the
     /// tip-deflection rate (m/s) in the costs (> 0).
     pub cost_scales: [f64; 3],
-    /// Observation entry i is `raw_i / observation_scales[i]`, clipped to [-1, 1].
+    /// Observation entry i is `(raw_i - observation_offsets[i]) /
+    /// observation_scales[i]`, clipped to `[-observation_clip, observation_clip]`.
     pub observation_scales: [f64; OBS],
+    /// The offsets of the observation (finite; zeros in `PressTrack-v0`).
+    pub observation_offsets: [f64; OBS],
+    /// The observation's bound (> 0; 1 in `PressTrack-v0`).
+    pub observation_clip: f64,
+    /// Reward added to every step (finite, >= 0; 0 in `PressTrack-v0`, 1 in
+    /// `PressTrack-v1`, whose costs' weights sum to 1: every step's reward is in
+    /// [0, 1], so ending an episode early never pays without a penalty).
+    pub alive_reward: f64,
     /// Time off the surface after the first touch that ends the episode, s.
     pub loss_time: f64,
     /// Gap after the first touch that ends the episode, m.
     pub gap_limit: f64,
+    /// Time by which the tip must have touched the surface, s, or the episode
+    /// ends as lost (`None`: no deadline, as in `PressTrack-v0`). Without it, a
+    /// policy paid for every step played (`alive_reward`) can keep its tip off
+    /// the surface for the whole episode, where losing it cannot end the episode.
+    pub touch_deadline: Option<f64>,
     /// Reward subtracted at termination; None: the weights' sum times the steps
     /// left (the worst cost of the rest of the episode).
     pub termination_penalty: Option<f64>,
@@ -223,8 +237,28 @@ impl PressTrackConfig {
         for (name, v) in OBSERVATION_NAMES.iter().zip(&self.observation_scales) {
             positive(format!("the observation scale of {name}"), *v)?;
         }
+        for (name, v) in OBSERVATION_NAMES.iter().zip(&self.observation_offsets) {
+            if !v.is_finite() {
+                return Err(TaskError::Setting {
+                    name: format!("the observation offset of {name}"),
+                    value: v.to_string(),
+                    valid: "a finite number",
+                });
+            }
+        }
+        positive("observation_clip", self.observation_clip)?;
+        if !(self.alive_reward.is_finite() && self.alive_reward >= 0.0) {
+            return Err(TaskError::Setting {
+                name: "alive_reward".into(),
+                value: self.alive_reward.to_string(),
+                valid: "finite and >= 0",
+            });
+        }
         positive("loss_time", self.loss_time)?;
         positive("gap_limit", self.gap_limit)?;
+        if let Some(d) = self.touch_deadline {
+            positive("touch_deadline", d)?;
+        }
         if let Some(p) = self.termination_penalty {
             if !(p.is_finite() && p >= 0.0) {
                 return Err(TaskError::Setting {
@@ -237,12 +271,14 @@ impl PressTrackConfig {
         Ok(())
     }
 
-    /// The observation of `raw` (from [`observe`]): entry i divided by its
-    /// scale and clipped to [-1, 1].
+    /// The observation of `raw` (from [`observe`]): entry i less its offset,
+    /// divided by its scale and clipped to the bound. (`x - 0.0` is `x` to the
+    /// bit, signed zeros included: `PressTrack-v0`'s zero offsets change nothing.)
     pub fn scaled(&self, raw: &[f64; OBS]) -> [f32; OBS] {
         let mut out = [0.0f32; OBS];
-        for i in 0..OBS {
-            out[i] = (raw[i] / self.observation_scales[i]).clamp(-1.0, 1.0) as f32;
+        let c = self.observation_clip;
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = ((raw[i] - self.observation_offsets[i]) / self.observation_scales[i]).clamp(-c, c) as f32;
         }
         out
     }
@@ -381,7 +417,7 @@ mod idx {
 pub struct StepOutcome {
     /// The observation at the step's end, scaled and clipped.
     pub obs: [f32; OBS],
-    /// The step's reward: the sum of `info[0..5]`.
+    /// The step's reward: the sum of `info[0..5]`, plus the alive reward.
     pub reward: f64,
     /// The episode ended: the simulation failed or the tip lost the surface.
     pub terminated: bool,
@@ -481,12 +517,15 @@ impl Episode {
             sums[3] += bounded_square(raw[idx::TIP_DEFLECTION_RATE] / cfg.cost_scales[2]);
             periods += 1;
             self.raw = raw;
-            // Losing the surface: only after the first touch.
+            // Losing the surface: after the first touch; before it, only by
+            // missing the touch deadline.
             if self.sim.stats().first_touch.is_some() {
                 self.off_time = if r.in_contact { 0.0 } else { self.off_time + period };
                 if self.off_time > cfg.loss_time + 0.5 * period || raw[idx::GAP] > cfg.gap_limit {
                     lost = true;
                 }
+            } else if cfg.touch_deadline.is_some_and(|d| r.t > d + 0.5 * period) {
+                lost = true;
             }
             last_t = Some(r.t);
             if lost {
@@ -511,7 +550,11 @@ impl Episode {
             0.0
         };
         info[4] = -penalty;
-        let reward = info[0] + info[1] + info[2] + info[3] + info[4];
+        let mut reward = info[0] + info[1] + info[2] + info[3] + info[4];
+        // Added only when set: -0.0 + 0.0 would turn PressTrack-v0's -0.0 into +0.0.
+        if cfg.alive_reward != 0.0 {
+            reward += cfg.alive_reward;
+        }
         info[5] = self.raw[idx::FORCE_ERROR] + self.raw[idx::FORCE_DESIRED];
         info[6] = self.raw[idx::TRACKING_ERROR];
         info[7] = last_t.unwrap_or(self.sim.t());
@@ -759,8 +802,12 @@ log_rate_hz = 10.0
             weights: [1.0, 1.0, 0.1, 0.1],
             cost_scales: [1.0, 0.01, 0.05],
             observation_scales: [5.0, 5.0, 0.1, 1.0, 1.0, 0.1, 1.0, 1.0, 5.0, 5.0, 0.1, 1.0, 1.0, 20.0, 5.0, 1.0, 1.0, 1.0, 1.0],
+            observation_offsets: [0.0; OBS],
+            observation_clip: 1.0,
+            alive_reward: 0.0,
             loss_time: 0.1,
             gap_limit: 0.02,
+            touch_deadline: None,
             termination_penalty: None,
             episode_steps: 100,
         }
@@ -841,6 +888,45 @@ log_rate_hz = 10.0
         }
         assert!(touched, "the tip reached the circle");
         assert_eq!(b.step(&[[0.0; 2]], &[true]).unwrap_err(), TaskError::EpisodeEnded(0));
+    }
+
+    /// The survival form (`PressTrack-v1`): the reward is the alive reward
+    /// plus the parts, the observation is offset; a tip that never touches by
+    /// the deadline ends the episode as lost.
+    #[test]
+    fn the_alive_reward_offsets_and_the_touch_deadline() {
+        let sc = scenario("hybrid", CIRCLE);
+        let base = config(ActionMode::Residual);
+        let mut cfg = base.clone();
+        cfg.alive_reward = 1.0;
+        cfg.observation_offsets[1] = 1.5;
+        cfg.observation_clip = 5.0;
+        let (mut a, mut b) = (PressTrackBatch::new(1, base, 1).unwrap(), PressTrackBatch::new(1, cfg.clone(), 1).unwrap());
+        let (oa, ob) = (a.reset(0, &sc).unwrap(), b.reset(0, &sc).unwrap());
+        assert_eq!(oa[1], 0.3, "v0: F* / 5 N");
+        assert_eq!(ob[1], 0.0, "F* less its offset");
+        for _ in 0..20 {
+            let x = a.step(&[[0.3, -0.2]], &[true]).unwrap().pop().unwrap().unwrap();
+            let y = b.step(&[[0.3, -0.2]], &[true]).unwrap().pop().unwrap().unwrap();
+            assert_eq!(x.info, y.info, "the same physics and parts");
+            assert_eq!(y.reward, x.reward + 1.0);
+        }
+        // Pulled back hard from the start, the tip never touches: lost at the deadline.
+        cfg.touch_deadline = Some(0.05);
+        cfg.action_scale = [10.0, 5.0];
+        let mut c = PressTrackBatch::new(1, cfg, 1).unwrap();
+        c.reset(0, &sc).unwrap();
+        let mut steps = 0;
+        let out = loop {
+            let o = c.step(&[[-1.0, -1.0]], &[true]).unwrap().pop().unwrap().unwrap();
+            steps += 1;
+            if o.terminated || o.truncated {
+                break o;
+            }
+        };
+        assert!(out.terminated && out.info[9] == 1.0 && out.info[8] == 0.0);
+        assert_eq!(steps, 6, "ends in the first step past 0.05 s");
+        assert!((out.info[7] - 0.051).abs() < 1e-9, "at the first period past the deadline, t = {}", out.info[7]);
     }
 
     /// The termination penalty is the worst the rest could cost, the episode's

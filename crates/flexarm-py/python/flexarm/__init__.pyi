@@ -550,7 +550,7 @@ def _read_log(path: str | os.PathLike[str]) -> tuple[_Log, dict[str, Any] | None
 # flexarm.gym's stepping engine (not public API): docs/gym.md.
 @final
 class _PressTrackBatch:
-    """N episodes of flexarm/PressTrack-v0 stepped together, the GIL released."""
+    """N episodes of flexarm/PressTrack-v0 or -v1 stepped together, the GIL released."""
 
     def __new__(
         cls,
@@ -567,6 +567,10 @@ class _PressTrackBatch:
         termination_penalty: float | None,
         episode_steps: int,
         threads: int = 1,
+        observation_offsets: Sequence[float] | None = None,
+        observation_clip: float = 1.0,
+        alive_reward: float = 0.0,
+        touch_deadline: float | None = None,
     ) -> _PressTrackBatch: ...
     @staticmethod
     def observation_names() -> list[str]: ...

@@ -22,7 +22,17 @@ try:
 except ImportError:  # pragma: no cover - depends on the installation
     raise ImportError("flexarm.gym needs gymnasium: pip install 'flexarm[gym]' (or pip install gymnasium)") from None
 
-from .press_track import INFO_KEYS, OBSERVATION, PAPER_CASE, PressTrackEnv, PressTrackTask, Targets
+from .press_track import (
+    INFO_KEYS,
+    OBSERVATION,
+    OBSERVATION_CLIP,
+    OBSERVATION_V1,
+    PAPER_CASE,
+    VERSION_DEFAULTS,
+    PressTrackEnv,
+    PressTrackTask,
+    Targets,
+)
 from .vector import PressTrackVectorEnv
 
 ENV_ID = "flexarm/PressTrack-v0"
@@ -32,22 +42,32 @@ ENV_ID = "flexarm/PressTrack-v0"
 #: environments truncate themselves there too).
 MAX_EPISODE_STEPS = 300
 
-if ENV_ID not in gymnasium.registry:
-    gymnasium.register(
-        id=ENV_ID,
-        entry_point="flexarm.gym.press_track:PressTrackEnv",
-        vector_entry_point="flexarm.gym.vector:PressTrackVectorEnv",
-        max_episode_steps=MAX_EPISODE_STEPS,
-    )
+#: The second version: limits and scales chosen for a default learner (issue 29;
+#: docs/gym.md, "Versions"). v0 stays as it was.
+ENV_ID_V1 = "flexarm/PressTrack-v1"
+
+for _id, _version in ((ENV_ID, 0), (ENV_ID_V1, 1)):
+    if _id not in gymnasium.registry:
+        gymnasium.register(
+            id=_id,
+            entry_point="flexarm.gym.press_track:PressTrackEnv",
+            vector_entry_point="flexarm.gym.vector:PressTrackVectorEnv",
+            max_episode_steps=MAX_EPISODE_STEPS,
+            kwargs={"version": _version},
+        )
 
 __all__ = [
     "ENV_ID",
+    "ENV_ID_V1",
     "INFO_KEYS",
     "MAX_EPISODE_STEPS",
     "OBSERVATION",
+    "OBSERVATION_CLIP",
+    "OBSERVATION_V1",
     "PAPER_CASE",
     "PressTrackEnv",
     "PressTrackTask",
     "PressTrackVectorEnv",
     "Targets",
+    "VERSION_DEFAULTS",
 ]

@@ -101,6 +101,64 @@ OBSERVATION: tuple[tuple[str, str, float, str], ...] = (
 if tuple(name for name, *_ in OBSERVATION) != tuple(_PressTrackBatch.observation_names()):
     raise ImportError("flexarm.gym: the observation table does not match the extension module's; reinstall flexarm")
 
+#: ``flexarm/PressTrack-v1``'s observation, in order: (name, unit, offset, scale).
+#: Entry i is ``(raw_i - offset) / scale``, clipped to [-5, 5]: each scale is
+#: about one standard deviation to the 99th percentile of the entry over working
+#: episodes (the zero, a pressing and small random residuals, seeds 0 to 5;
+#: docs/gym.md), so that a default learner sees entries of order 1; the targets
+#: and the time are centred on their ranges (``None``: the centre and half-width
+#: of the episode's range of that target, [-1, 1]).
+OBSERVATION_V1: tuple[tuple[str, str, float | None, float | None], ...] = (
+    ("force_error", "N", 0.0, 0.5),
+    ("force_desired", "N", None, None),
+    ("tracking_error", "m", 0.0, 0.01),
+    ("speed_error", "m/s", 0.0, 0.1),
+    ("speed_desired", "m/s", None, None),
+    ("gap", "m", 0.0, 0.01),
+    ("gap_rate", "m/s", 0.0, 0.1),
+    ("elbow_error", "rad", 0.0, 0.05),
+    ("theta1_rate", "rad/s", 0.0, 0.5),
+    ("theta2_rate", "rad/s", 0.0, 1.0),
+    ("tip_deflection", "m", 0.0, 0.02),
+    ("tip_deflection_rate", "m/s", 0.0, 0.5),
+    ("in_contact", "1", 0.5, 0.5),
+    ("base_torque1", "N m", 0.0, 5.0),
+    ("base_torque2", "N m", 0.0, 1.0),
+    ("last_action1", "1", 0.0, 1.0),
+    ("last_action2", "1", 0.0, 1.0),
+    ("time_fraction", "1", 0.5, 0.5),
+    ("surface_radius", "m", None, None),
+)
+
+#: The observation's bound in each version: v0 clips to [-1, 1], v1 to [-5, 5].
+OBSERVATION_CLIP = {0: 1.0, 1: 5.0}
+
+#: The defaults that differ between the versions (docs/gym.md, "Versions").
+VERSION_DEFAULTS: dict[int, dict[str, Any]] = {
+    0: {
+        "residual_scale": (2.0, 0.5),
+        "force_weight": 1.0,
+        "tracking_weight": 1.0,
+        "effort_weight": 0.1,
+        "vibration_weight": 0.1,
+        "termination_penalty": None,
+        "alive_reward": 0.0,
+        "touch_deadline": None,
+    },
+    1: {
+        "residual_scale": (2.0, 2.0),
+        "force_weight": 0.45,
+        "tracking_weight": 0.45,
+        "effort_weight": 0.05,
+        "vibration_weight": 0.05,
+        "termination_penalty": 0.0,
+        "alive_reward": 1.0,
+        "touch_deadline": 1.5,
+    },
+}
+
+_UNSET: Any = object()
+
 #: The per-step info keys (floats unless said): the reward's weighted parts
 #: (each <= 0, summing with ``termination_penalty`` to the reward), the normal
 #: force (N), the tracking error (m), the time (s), ``in_contact`` and
@@ -161,19 +219,35 @@ class PressTrackTask:
         speed_range: Sequence[float] = (0.1, 0.3),
         radius_range: Sequence[float] = (0.45, 0.6),
         initial_gap_range: Sequence[float] = (0.002, 0.02),
-        residual_scale: Sequence[float] = (2.0, 0.5),
+        residual_scale: Sequence[float] = _UNSET,
         torque_scale: Sequence[float] = (15.0, 3.0),
-        force_weight: float = 1.0,
-        tracking_weight: float = 1.0,
-        effort_weight: float = 0.1,
-        vibration_weight: float = 0.1,
+        force_weight: float = _UNSET,
+        tracking_weight: float = _UNSET,
+        effort_weight: float = _UNSET,
+        vibration_weight: float = _UNSET,
         force_scale: float = 1.0,
         tracking_scale: float = 0.01,
         vibration_scale: float = 0.05,
         loss_time: float = 0.1,
         gap_limit: float = 0.02,
-        termination_penalty: float | None = None,
+        termination_penalty: float | None = _UNSET,
+        alive_reward: float = _UNSET,
+        touch_deadline: float | None = _UNSET,
+        version: int = 0,
     ) -> None:
+        if version not in VERSION_DEFAULTS:
+            raise ValueError(f"version must be one of {sorted(VERSION_DEFAULTS)}, got {version!r}")
+        self.version = int(version)
+        defaults = VERSION_DEFAULTS[self.version]
+        residual_scale = defaults["residual_scale"] if residual_scale is _UNSET else residual_scale
+        force_weight = defaults["force_weight"] if force_weight is _UNSET else force_weight
+        tracking_weight = defaults["tracking_weight"] if tracking_weight is _UNSET else tracking_weight
+        effort_weight = defaults["effort_weight"] if effort_weight is _UNSET else effort_weight
+        vibration_weight = defaults["vibration_weight"] if vibration_weight is _UNSET else vibration_weight
+        if termination_penalty is _UNSET:
+            termination_penalty = defaults["termination_penalty"]
+        alive_reward = defaults["alive_reward"] if alive_reward is _UNSET else alive_reward
+        touch_deadline = defaults["touch_deadline"] if touch_deadline is _UNSET else touch_deadline
         if scenario is None:
             base = flexarm.Scenario.from_toml(PAPER_CASE)
         elif isinstance(scenario, flexarm.Scenario):
@@ -234,6 +308,12 @@ class PressTrackTask:
         self.loss_time = float(loss_time)
         self.gap_limit = float(gap_limit)
         self.termination_penalty = None if termination_penalty is None else float(termination_penalty)
+        self.alive_reward = float(alive_reward)
+        if not (math.isfinite(self.alive_reward) and self.alive_reward >= 0):
+            raise ValueError(f"alive_reward must be finite and >= 0, got {alive_reward}")
+        self.touch_deadline = None if touch_deadline is None else float(touch_deadline)
+        self.observation_offsets, self.observation_scales = self._observation_scaling()
+        self.observation_clip = OBSERVATION_CLIP[self.version]
         # The edits every episode shares, made once.
         kind = self.base_controller if action_mode == "residual" else "external"
         self.scenario = base.replace(
@@ -248,6 +328,20 @@ class PressTrackTask:
         model = flexarm.Model(self.scenario)
         self.shape_x = np.linspace(0.0, self.l2, 17)
         self.shapes = np.array([model.mode_shape(j, self.shape_x) for j in range(self.modes)])
+
+    def _observation_scaling(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """The offsets and scales of the observation's entries in this version."""
+        if self.version == 0:
+            return (0.0,) * len(OBSERVATION), tuple(scale for _, _, scale, _ in OBSERVATION)
+        ranges = {"force_desired": self.force_range, "speed_desired": self.speed_range, "surface_radius": self.radius_range}
+        offsets, scales = [], []
+        for name, _, offset, scale in OBSERVATION_V1:
+            if offset is None or scale is None:
+                lo, hi = ranges[name]
+                offset, scale = 0.5 * (lo + hi), (0.5 * (hi - lo) if hi > lo else 1.0)
+            offsets.append(float(offset))
+            scales.append(float(scale))
+        return tuple(offsets), tuple(scales)
 
     def check_time_limit(self, max_episode_steps: int | None) -> None:
         """Refuses, for the native vector environment (which applies no
@@ -272,7 +366,11 @@ class PressTrackTask:
             action_scale=self.action_scale,
             weights=self.weights,
             cost_scales=self.cost_scales,
-            observation_scales=[scale for _, _, scale, _ in OBSERVATION],
+            observation_scales=list(self.observation_scales),
+            observation_offsets=list(self.observation_offsets),
+            observation_clip=self.observation_clip,
+            alive_reward=self.alive_reward,
+            touch_deadline=self.touch_deadline,
             loss_time=self.loss_time,
             gap_limit=self.gap_limit,
             termination_penalty=self.termination_penalty,
@@ -281,8 +379,9 @@ class PressTrackTask:
         )
 
     def observation_space(self) -> spaces.Space[npt.NDArray[np.float32]]:
-        """``Box(-1, 1, (19,), float32)``."""
-        return cast("spaces.Space[npt.NDArray[np.float32]]", spaces.Box(-1.0, 1.0, (len(OBSERVATION),), np.float32))
+        """``Box(-c, c, (19,), float32)``: c = 1 in v0, 5 in v1."""
+        c = self.observation_clip
+        return cast("spaces.Space[npt.NDArray[np.float32]]", spaces.Box(-c, c, (len(OBSERVATION),), np.float32))
 
     def action_space(self) -> spaces.Space[npt.NDArray[np.float32]]:
         """``Box(-1, 1, (2,), float32)``."""
@@ -361,20 +460,24 @@ class PressTrackEnv(gymnasium.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
     ``residual_scale * action`` (N m), both of the same period; with
     ``action_mode="torque"`` they are ``torque_scale * action``.
 
-    **Observation** ``Box(-1, 1, (19,), float32)``: the entries of
-    ``flexarm.gym.OBSERVATION`` (name, unit, scale), each ``raw / scale`` clipped
-    to [-1, 1], read at the end of the step.
+    **Observation** 19 entries (``flexarm.gym.OBSERVATION``'s names): in v0 each
+    ``raw / scale`` clipped to [-1, 1] (``Box(-1, 1)``), in v1 ``(raw - offset) /
+    scale`` clipped to [-5, 5] (``Box(-5, 5)``, ``flexarm.gym.OBSERVATION_V1``),
+    read at the end of the step.
 
-    **Reward**, the mean over the step's periods of
-    ``-(force_weight c(dF / force_scale) + tracking_weight c(e / tracking_scale)
-    + effort_weight |action|^2 / 2 + vibration_weight c(dE_dot / vibration_scale))``
-    with ``c(x) = x^2 / (1 + x^2)``, each part in ``info`` (``reward_force``,
-    ...), and at termination ``- termination_penalty`` (default: the sum of the
-    weights times the steps left, the worst the rest of the episode could cost).
+    **Reward**: ``alive_reward`` (v1: 1; v0: 0) plus the mean over the step's
+    periods of ``-(force_weight c(dF / force_scale) + tracking_weight c(e /
+    tracking_scale) + effort_weight |action|^2 / 2 + vibration_weight c(dE_dot /
+    vibration_scale))`` with ``c(x) = x^2 / (1 + x^2)``, each part in ``info``
+    (``reward_force``, ...), and at termination ``- termination_penalty`` (v1: 0;
+    v0's default None: the sum of the weights times the steps left, the worst the
+    rest of the episode could cost). ``version`` (0 or 1) selects the defaults
+    that differ (``flexarm.gym.VERSION_DEFAULTS``); the registrations set it.
 
     **Termination**: a failed simulation (``info["error"]`` holds the message) or,
     after the first touch, the tip off the surface for more than ``loss_time`` s
-    or farther than ``gap_limit`` m from it (``info["lost_surface"]``).
+    or farther than ``gap_limit`` m from it, or no touch by ``touch_deadline`` s
+    (v1: 1.5 s; v0: None) (``info["lost_surface"]``).
     **Truncation** at ``episode_seconds`` (``episode_seconds * control_hz``
     steps: 300 for the defaults, the registered ``max_episode_steps``; with a
     longer episode pass the matching ``max_episode_steps`` to ``gymnasium.make``,

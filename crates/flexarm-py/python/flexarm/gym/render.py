@@ -121,7 +121,9 @@ def draw_frame(state: dict[str, Any], task: PressTrackTask, size: int) -> _Image
     point on it (green), link 1 (dark blue), the bent link 2 (light blue), the
     joints (black), and at the tip the normal force (red) beside the set force
     (pale red), ``ARROW_M_PER_N`` m per N, pointing into the surface."""
-    half = 1.15 * (task.l1 + task.l2)
+    # The square that holds the circle of the largest radius and the arm on it
+    # (every point of the arm is within max(l1, tip radius) of joint 1).
+    half = 1.1 * max(task.l1, task.radius_range[1] + task.initial_gap_range[1])
     canvas = Canvas(size, half)
     lw = max(1.0, size / 128.0)
     radius = float(state["surface_radius"])
