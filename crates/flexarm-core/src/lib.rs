@@ -37,7 +37,9 @@ pub mod names;
 pub mod reach;
 pub mod scenario;
 pub mod sim;
+pub mod sweep_file;
 pub mod tasks;
+pub mod text_file;
 pub mod torque_file;
 
 pub use error::{Error, ScenarioError};
