@@ -3,7 +3,8 @@ defaults, to show what a default learner makes of the task: the learning curve
 of docs/gym.md ("What training takes").
 
     pip install './crates/flexarm-py[sb3]'
-    nice -n 19 python scripts/gym_ppo.py [--steps 300000] [--eval-every 25000] [--seed 0] [--env flexarm/PressTrack-v1]
+    nice -n 19 python scripts/gym_ppo.py [--steps 300000] [--eval-every 25000] [--seed 0]
+        [--env flexarm/PressTrack-v1] [--kwargs '{"residual_scale": [2, 1]}']
 
 PPO("MlpPolicy") with every hyperparameter at its default, on 4 sub-environments
 of the native vector env through flexarm.gym.sb3 (seed --seed; torch on one
@@ -34,8 +35,8 @@ from flexarm.gym.sb3 import make_sb3_vec_env
 EVAL_SEEDS = range(1000, 1016)
 
 
-def evaluate(env_id: str, policy) -> dict[str, float]:
-    env = gym.make(env_id)
+def evaluate(env_id: str, policy, kwargs: dict) -> dict[str, float]:
+    env = gym.make(env_id, **kwargs)
     returns, lost, track, force, act = [], 0, [], [], []
     for seed in EVAL_SEEDS:
         obs, _ = env.reset(seed=seed)
@@ -63,14 +64,15 @@ def evaluate(env_id: str, policy) -> dict[str, float]:
 
 
 class Curve(BaseCallback):
-    def __init__(self, env_id: str, every: int) -> None:
+    def __init__(self, env_id: str, every: int, kwargs: dict) -> None:
         super().__init__()
         self.env_id, self.every, self.next, self.rows, self.t0 = env_id, every, every, [], time.time()
+        self.kwargs = kwargs
 
     def _on_step(self) -> bool:
         if self.num_timesteps >= self.next:
             self.next += self.every
-            row = evaluate(self.env_id, lambda o: self.model.predict(o, deterministic=True)[0])
+            row = evaluate(self.env_id, lambda o: self.model.predict(o, deterministic=True)[0], self.kwargs)
             row.update(steps=self.num_timesteps, wall_s=time.time() - self.t0)
             self.rows.append(row)
             print(json.dumps(row), flush=True)
@@ -83,18 +85,20 @@ def main() -> None:
     p.add_argument("--eval-every", type=int, default=25_000)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--env", default="flexarm/PressTrack-v1")
+    p.add_argument("--kwargs", default="{}", help='the environment\'s kwargs as JSON, e.g. \'{"residual_scale": [2, 1]}\'')
     p.add_argument("--json", action="store_true")
     a = p.parse_args()
+    kwargs = json.loads(a.kwargs)
     torch.set_num_threads(1)
-    zero = evaluate(a.env, lambda o: np.zeros(2, np.float32))
+    zero = evaluate(a.env, lambda o: np.zeros(2, np.float32), kwargs)
     print(json.dumps({"zero_action": zero}), flush=True)
-    venv = VecMonitor(make_sb3_vec_env(a.env, n_envs=4, seed=a.seed))
+    venv = VecMonitor(make_sb3_vec_env(a.env, n_envs=4, seed=a.seed, **kwargs))
     model = PPO("MlpPolicy", venv, seed=a.seed, device="cpu", verbose=0)
-    curve = Curve(a.env, a.eval_every)
+    curve = Curve(a.env, a.eval_every, kwargs)
     model.learn(total_timesteps=a.steps, callback=curve)
     if a.json:
         print(json.dumps({"zero_action": zero, "curve": curve.rows}))
-    print(f"\n{a.env}, PPO defaults, 4 envs, seed {a.seed}; evaluation: 16 episodes (seeds 1000-1015), deterministic policy\n")
+    print(f"\n{a.env} {kwargs}, PPO defaults, 4 envs, seed {a.seed}; evaluation: 16 episodes (seeds 1000-1015), deterministic policy\n")
     print("| steps | mean return | lost the surface | tracking error (last 1 s) | force error (last 1 s) | mean abs(action) | wall |")
     print("| --- | --- | --- | --- | --- | --- | --- |")
     print(f"| zero action | {zero['return']:.1f} | {zero['lost']:.0%} | {zero['tracking_mm']:.2f} mm | {zero['force_n']:.3f} N | 0 | - |")
