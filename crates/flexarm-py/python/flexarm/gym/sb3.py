@@ -84,15 +84,16 @@ class SB3VecEnv(VecEnv):
         for i in range(self.num_envs):
             out[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
         if dones.any():
-            for i in np.flatnonzero(dones):
-                out[i]["terminal_observation"] = obs[i]
+            ended = [int(j) for j in np.flatnonzero(dones)]
+            for j in ended:
+                out[j]["terminal_observation"] = obs[j]
             # The same-step reset SB3 expects (the native env would reset
             # them at the next step instead).
             new_obs, reset_infos = self.venv.reset(options={"reset_mask": dones})
             obs = obs.copy()
             obs[dones] = new_obs[dones]
-            for i, info in zip(np.flatnonzero(dones), self._split(reset_infos, np.flatnonzero(dones))):
-                self.reset_infos[i] = info
+            for j, info in zip(ended, self._split(reset_infos, ended)):
+                self.reset_infos[j] = info
         return obs, rewards.astype(np.float32), dones, out
 
     def close(self) -> None:
