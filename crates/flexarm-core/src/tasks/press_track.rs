@@ -505,7 +505,7 @@ impl Episode {
             let r = match reading {
                 Ok(r) => r,
                 Err(e) => {
-                    error = Some(format!("simulation stopped at t = {} s: {e}", self.sim.t()));
+                    error = Some(format!("simulation stopped at t = {} s: {e}", crate::error::Time(self.sim.t())));
                     break;
                 }
             };
