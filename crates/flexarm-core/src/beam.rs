@@ -391,6 +391,16 @@ pub struct BeamModes {
     /// + m_t l` the centrifugal axial load per unit spin rate squared (docs/model.md,
     /// "Geometric stiffening"). Used only with `ArmParams::geometric_stiffening`.
     pub g: Vec<f64>,
+    /// Axial-shortening integral `G1_jk = int_0^l (int_x^l dm) phi_j'(x) phi_k'(x) dx
+    /// = int_0^l (rho A (l - x) + m_t) phi_j' phi_k' dx`, n x n row-major, kg/m: the
+    /// axial load at x per unit axial acceleration of the base, and `int_0^l S(x) dm`,
+    /// so that the first moment along the beam's axis is `sx - 1/2 q^T G1 q`
+    /// (docs/model.md, "Axial shortening"). Used only with `axial_shortening`.
+    pub g1: Vec<f64>,
+    /// The tip's shortening matrix `S_l = S(l)`, `S_jk(x) = int_0^x phi_j' phi_k'`,
+    /// n x n row-major, 1/m: the tip's axial shortening is `u_l = -1/2 q^T S_l q`
+    /// (second order; docs/model.md, "Axial shortening").
+    pub s_l: Vec<f64>,
     /// phi_j(l), n, dimensionless.
     pub tip: Vec<f64>,
     /// phi_j'(l): tip slope per unit q_j, n, 1/m.
@@ -483,8 +493,12 @@ impl BeamModes {
         let mut cd = vec![0.0; n * n];
         let mut km = vec![0.0; n * n];
         let mut gm = vec![0.0; n * n];
+        let mut g1m = vec![0.0; n * n];
+        let mut slm = vec![0.0; n * n];
         // Axial load per Omega^2 at x: int_x^l xi dm(xi).
         let axial = |x: f64| rho_a * (l * l - x * x) / 2.0 + mt * l;
+        // Axial load per unit axial acceleration at x: int_x^l dm(xi).
+        let axial1 = |x: f64| rho_a * (l - x) + mt;
         for j in 0..n {
             let pj = &phi[j * nq..(j + 1) * nq];
             a[j] = rho_a * dot(pj, &ones, &|_| 1.0) + mt * tip[j];
@@ -507,11 +521,16 @@ impl BeamModes {
                     ei * dot(&curv[j * nq..(j + 1) * nq], &curv[k * nq..(k + 1) * nq], &|_| 1.0);
                 gm[j * n + k] = dot(&slope[j * nq..(j + 1) * nq], &slope[k * nq..(k + 1) * nq], &axial);
                 gm[k * n + j] = gm[j * n + k];
+                let (sj, sk) = (&slope[j * nq..(j + 1) * nq], &slope[k * nq..(k + 1) * nq]);
+                g1m[j * n + k] = dot(sj, sk, &axial1);
+                g1m[k * n + j] = g1m[j * n + k];
+                slm[j * n + k] = dot(sj, sk, &|_| 1.0);
+                slm[k * n + j] = slm[j * n + k];
                 cm[k * n + j] = cm[j * n + k];
                 km[k * n + j] = km[j * n + k];
             }
         }
-        Ok(Self { params: params.clone(), modes, a, b, c: cm, cd, k: km, g: gm, tip, tip_slope })
+        Ok(Self { params: params.clone(), modes, a, b, c: cm, cd, k: km, g: gm, g1: g1m, s_l: slm, tip, tip_slope })
     }
 
     /// Number of modes n.
@@ -544,5 +563,87 @@ impl BeamModes {
     #[inline]
     pub fn tip_deflection(&self, q: &[f64]) -> f64 {
         self.tip.iter().zip(q).map(|(p, qj)| p * qj).sum()
+    }
+}
+
+/// `q^T S q` for a symmetric n x n row-major `S`: `q . (S q)`, each sum in order (the
+/// form every caller of the axial shortening uses, equal to the bit to `dot(q, S q)`
+/// with `S q` by rows, so that the tip's `u_l` is the same wherever it is computed).
+#[inline]
+pub fn quadratic_form(s: &[f64], q: &[f64]) -> f64 {
+    let n = q.len();
+    q.iter()
+        .enumerate()
+        .map(|(j, qj)| qj * s[j * n..(j + 1) * n].iter().zip(q).map(|(a, b)| a * b).sum::<f64>())
+        .sum()
+}
+
+/// The axial shortening `u(x) = -1/2 q^T S(x) q` of the points of a beam,
+/// `S_jk(x) = int_0^x phi_j' phi_k'` (docs/model.md, "Axial shortening"), at any
+/// x without a quadrature over [0, x]: S at the ends of the panels of the mode
+/// integrals' Gauss rule, tabulated once, plus the same Gauss rule on the part of
+/// x's own panel up to x (16 slope evaluations per mode). Exact to the rule's
+/// accuracy (1e-15 relative); at `x >= l` it is the tip's `-1/2 q^T S_l q` to the
+/// bit. For drawing the bent beam (the log's scene), not for the equations of
+/// motion, which need `S_l` and the integrals of [`BeamModes`] only.
+#[derive(Clone, Debug)]
+pub struct ShorteningTable {
+    /// Panel length, m.
+    panel: f64,
+    /// S at the panel ends `p * panel`, `p = 0..=panels`, each n x n row-major, 1/m.
+    ends: Vec<f64>,
+    /// Gauss-Legendre nodes and weights on [-1, 1].
+    gx: Vec<f64>,
+    gw: Vec<f64>,
+}
+
+impl ShorteningTable {
+    /// The table of `beam` (built once, with the model).
+    pub fn new(beam: &BeamModes) -> Self {
+        let n = beam.len();
+        let l = beam.params.length;
+        let quad = Quadrature::new(l, QUAD_PANELS, QUAD_ORDER);
+        let mut ends = vec![0.0; (QUAD_PANELS + 1) * n * n];
+        let mut acc = vec![0.0; n * n];
+        let mut slope = vec![0.0; n];
+        for (i, (&x, &w)) in quad.x.iter().zip(&quad.w).enumerate() {
+            for (s, m) in slope.iter_mut().zip(&beam.modes) {
+                *s = m.eval(x)[1];
+            }
+            for j in 0..n {
+                for k in 0..n {
+                    acc[j * n + k] += w * slope[j] * slope[k];
+                }
+            }
+            if (i + 1) % QUAD_ORDER == 0 {
+                let p = (i + 1) / QUAD_ORDER;
+                ends[p * n * n..(p + 1) * n * n].copy_from_slice(&acc);
+            }
+        }
+        let (gx, gw) = gauss_legendre(QUAD_ORDER);
+        Self { panel: l / QUAD_PANELS as f64, ends, gx, gw }
+    }
+
+    /// `u(x) = -1/2 q^T S(x) q`, m (x clamped to [0, l]; `q` of `beam`'s length).
+    pub fn shortening(&self, beam: &BeamModes, x: f64, q: &[f64]) -> f64 {
+        let n = beam.len();
+        if x >= beam.params.length {
+            return -0.5 * quadratic_form(&beam.s_l, q);
+        }
+        if x <= 0.0 {
+            return 0.0;
+        }
+        let p = ((x / self.panel) as usize).min(QUAD_PANELS - 1);
+        let start = p as f64 * self.panel;
+        let mut s = quadratic_form(&self.ends[p * n * n..(p + 1) * n * n], q);
+        let h = 0.5 * (x - start);
+        if h > 0.0 {
+            for (gx, gw) in self.gx.iter().zip(&self.gw) {
+                let xi = start + h * (gx + 1.0);
+                let w: f64 = beam.modes.iter().zip(q).map(|(m, qj)| m.eval(xi)[1] * qj).sum();
+                s += h * gw * w * w;
+            }
+        }
+        -0.5 * s
     }
 }
