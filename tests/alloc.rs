@@ -218,6 +218,7 @@ fn two_flexible_links_allocate_nothing() {
         boundary: flexarm::beam::Boundary::ClampedMass,
         damping_ratio: 0.02,
         gauge_position: 0.0,
+        axial_shortening: false,
     });
     // Joint 1's hub (a rotor) on link 1's root: without it the clamp's rotation
     // against the modes is nearly free, a fast, stiff mode.

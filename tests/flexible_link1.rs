@@ -32,6 +32,7 @@ fn link1_beam(modes: usize, boundary: Boundary) -> Link1Beam {
         boundary,
         damping_ratio: 0.0,
         gauge_position: 0.0,
+        axial_shortening: false,
     }
 }
 

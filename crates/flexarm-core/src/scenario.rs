@@ -56,6 +56,9 @@ pub struct Link1Section {
     /// [0, length) (default 0): where `link1_strain_gauge_angle` reads the curvature.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gauge_position: Option<f64>,
+    /// A flexible link 1's axial shortening to second order (default false).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub axial_shortening: Option<bool>,
 }
 
 /// Link 2 table `[arm.link2]`.
@@ -93,9 +96,14 @@ pub struct Link2Section {
     /// Point mass at joint 2 (motor), kg.
     #[serde(default)]
     pub hub_mass: f64,
-    /// Geometric stiffening (foreshortening) of the rotating link (docs/model.md).
+    /// Geometric stiffening (foreshortening) of the rotating link (docs/model.md):
+    /// the Southwell term alone.
     #[serde(default)]
     pub geometric_stiffening: bool,
+    /// The axial shortening in full, to second order (docs/model.md, "Axial
+    /// shortening"); contains `geometric_stiffening`.
+    #[serde(default)]
+    pub axial_shortening: bool,
     /// Strain-gauge position, m from the clamp, in [0, length): where the logged
     /// `strain_gauge_angle` reads the curvature (0: at the clamp).
     #[serde(default)]
@@ -848,6 +856,7 @@ impl Scenario {
             f.arm.link1.boundary = Some(fb.boundary.name().to_string());
             f.arm.link1.damping_ratio = Some(fb.damping_ratio);
             f.arm.link1.gauge_position = Some(fb.gauge_position);
+            f.arm.link1.axial_shortening = Some(fb.axial_shortening);
         }
         let init = &mut f.initial;
         init.theta.get_or_insert_with(|| vec![0.0; 2]);
@@ -1150,10 +1159,11 @@ fn validate(s: &ScenarioFile, c: &Ctx) -> Result<ArmParams, ScenarioError> {
     c.one_of("arm.link2.boundary", &l2.boundary, &["clamped-mass", "clamped-free"])?;
     let boundary = if l2.boundary == "clamped-free" { Boundary::ClampedFree } else { Boundary::ClampedMass };
 
-    if l2.geometric_stiffening {
+    if l2.geometric_stiffening && !l2.axial_shortening {
         // The tip kinematics (contact gap, its Jacobian) and gravity's potential
         // omit the axial shortening that the stiffened kinetic energy keeps: refuse
         // them rather than mix orders (docs/model.md, "Geometric stiffening").
+        // With axial_shortening (which contains it) the model is whole.
         if s.surface.shape != "none" {
             return Err(c.err(
                 "arm.link2.geometric_stiffening",
@@ -1489,6 +1499,7 @@ fn validate(s: &ScenarioFile, c: &Ctx) -> Result<ArmParams, ScenarioError> {
         joint_coulomb: s.arm.joint_coulomb,
         joint_coulomb_speed: s.arm.joint_coulomb_speed,
         geometric_stiffening: l2.geometric_stiffening,
+        axial_shortening: l2.axial_shortening,
         gauge_position: l2.gauge_position,
         link1_beam,
     })
@@ -1506,6 +1517,7 @@ fn link1_beam(s: &ScenarioFile, c: &Ctx) -> Result<Option<crate::model::Link1Bea
         ("arm.link1.boundary", l1.boundary.is_some()),
         ("arm.link1.damping_ratio", l1.damping_ratio.is_some()),
         ("arm.link1.gauge_position", l1.gauge_position.is_some()),
+        ("arm.link1.axial_shortening", l1.axial_shortening.is_some()),
     ];
     let Some(modes) = l1.modes else {
         if let Some((key, _)) = beam_keys.iter().find(|(_, given)| *given) {
@@ -1538,8 +1550,11 @@ fn link1_beam(s: &ScenarioFile, c: &Ctx) -> Result<Option<crate::model::Link1Bea
         ));
     }
     let not_derived = |what: &str| c.err("arm.link1.modes", format!("a flexible link 1 is not derived with {what}; leave arm.link1.modes out (rigid link 1) or change that key"));
-    if s.arm.link2.geometric_stiffening {
-        return Err(not_derived("arm.link2.geometric_stiffening = true (link 2's foreshortening on a moving, turning base)"));
+    if s.arm.link2.geometric_stiffening && !s.arm.link2.axial_shortening {
+        return Err(not_derived(
+            "arm.link2.geometric_stiffening = true alone (link 2's Southwell term without the rest of its shortening on a moving, turning base; \
+             arm.link2.axial_shortening = true has it all)",
+        ));
     }
     if s.arm.gravity != 0.0 {
         return Err(not_derived("arm.gravity > 0 (the beams' gravity potential)"));
@@ -1557,7 +1572,18 @@ fn link1_beam(s: &ScenarioFile, c: &Ctx) -> Result<Option<crate::model::Link1Bea
         )));
     }
     let boundary = if boundary == "clamped-free" { Boundary::ClampedFree } else { Boundary::ClampedMass };
-    Ok(Some(crate::model::Link1Beam { density, area, area_moment, youngs_modulus, modes: modes as usize, boundary, damping_ratio, gauge_position }))
+    let axial_shortening = l1.axial_shortening.unwrap_or(false);
+    Ok(Some(crate::model::Link1Beam {
+        density,
+        area,
+        area_moment,
+        youngs_modulus,
+        modes: modes as usize,
+        boundary,
+        damping_ratio,
+        gauge_position,
+        axial_shortening,
+    }))
 }
 
 /// `(a, a_dot)` of `[initial]` (lengths already validated), omitted values zero.

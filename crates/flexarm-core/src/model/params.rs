@@ -54,6 +54,13 @@ pub struct ArmParams {
     /// theta1_dot + theta2_dot` (docs/model.md, "Geometric stiffening"). false: the
     /// paper's model, bit for bit.
     pub geometric_stiffening: bool,
+    /// The axial shortening of link 2 in full, to second order in its deflection
+    /// (`arm.link2.axial_shortening`; docs/model.md, "Axial shortening"): every
+    /// point of the beam, the tip body included, at `(x - 1/2 q^T S(x) q, w(x))` in
+    /// link 2's frame, in the kinetic energy, gravity's potential, the tip and the
+    /// contact's kinematics. It contains [`ArmParams::geometric_stiffening`] (both
+    /// set: this alone). false: the paper's model, bit for bit.
+    pub axial_shortening: bool,
     /// Position of link 2's strain gauge, m from the clamp (0 <= x_g < l2): where
     /// [`Model::strain_gauge_angle`](super::Model::strain_gauge_angle) reads the curvature (0: at the clamp).
     pub gauge_position: f64,
@@ -91,6 +98,11 @@ pub struct Link1Beam {
     /// Position of link 1's strain gauge, m from its clamp (0 <= x_g1 < l1): where
     /// [`Model::link1_strain_gauge_angle`](super::Model::link1_strain_gauge_angle) reads the curvature (0: at the clamp).
     pub gauge_position: f64,
+    /// Link 1's axial shortening to second order (`arm.link1.axial_shortening`;
+    /// docs/model.md, "With a flexible link 1"): its points, joint 2 and the distal
+    /// load at `(x - 1/2 q1^T S1(x) q1, w1(x))` in link 1's root frame. false: today's
+    /// flexible link 1, bit for bit.
+    pub axial_shortening: bool,
 }
 
 impl ArmParams {
@@ -119,6 +131,7 @@ impl ArmParams {
             joint_coulomb: [0.0; 2],
             joint_coulomb_speed: 1e-3,
             geometric_stiffening: false,
+            axial_shortening: false,
             gauge_position: 0.0,
             link1_beam: None,
         }
@@ -126,6 +139,10 @@ impl ArmParams {
 }
 
 pub(super) fn validate(p: &ArmParams) -> Result<(), Error> {
+    // The keys are parsed; the model's terms follow in the next change.
+    if p.axial_shortening || p.link1_beam.as_ref().is_some_and(|b| b.axial_shortening) {
+        return Err(Error::Model("arm.link2.axial_shortening and arm.link1.axial_shortening are not implemented yet".into()));
+    }
     if let Some(fb) = &p.link1_beam {
         validate_link1_beam(p, fb)?;
     }
@@ -169,9 +186,12 @@ pub(super) fn validate(p: &ArmParams) -> Result<(), Error> {
             return Err(Error::Model(format!("{name} must be finite and >= 0, got {v}")));
         }
     }
-    if p.geometric_stiffening && p.gravity != 0.0 {
+    // geometric_stiffening alone is term (a) of the shortening: gravity's potential
+    // would miss its first moment's change. With axial_shortening the model is whole.
+    if p.geometric_stiffening && !p.axial_shortening && p.gravity != 0.0 {
         return Err(Error::Model(format!(
-            "arm.link2.geometric_stiffening = true needs arm.gravity = 0 (gravity's potential omits the axial shortening), got {}",
+            "arm.link2.geometric_stiffening = true needs arm.gravity = 0 (gravity's potential omits the axial shortening; \
+             arm.link2.axial_shortening = true has it), got {}",
             p.gravity
         )));
     }
@@ -219,10 +239,11 @@ fn validate_link1_beam(p: &ArmParams, fb: &Link1Beam) -> Result<(), Error> {
             fb.modes
         )));
     }
-    if p.geometric_stiffening {
+    if p.geometric_stiffening && !p.axial_shortening {
         return Err(Error::Model(
             "arm.link2.geometric_stiffening = true is not derived for a flexible link 1 (arm.link1.modes): \
-             the foreshortening term of link 2 on a moving, turning base is not in the model"
+             the foreshortening term of link 2 on a moving, turning base is not in the model \
+             (arm.link2.axial_shortening = true is)"
                 .into(),
         ));
     }
