@@ -38,7 +38,7 @@ fn spinning_inside_the_circle(model: &Model) -> (Surface, Vec<f64>, Vec<f64>) {
     let surface = Surface::centred_circle(0.8, Side::Inside);
     let c = flexarm::constraint::JointConstraint::new(surface.centred().unwrap(), 1.0);
     let mut a = vec![0.0; d];
-    a[1] = c.elbow(model, 0.0).unwrap().theta2;
+    a[1] = c.elbow(model, 0.0, 0.0).unwrap().theta2;
     let mut ad = vec![0.0; d];
     ad[0] = 3.0;
     (surface, a, ad)
@@ -263,7 +263,7 @@ fn bounces_on_a_pressed_wall_end_in_contact() {
     let c = flexarm::constraint::JointConstraint::new(surface.centred().unwrap(), 1.0);
     let mut a = vec![0.0; d];
     // Start 1 mm inside the circle, spinning: the tip flies out onto the wall.
-    a[1] = c.elbow_at_radius(&model, 0.799, 0.0).unwrap().theta2;
+    a[1] = c.elbow_at_radius(&model, 0.799, 0.0, 0.0).unwrap().theta2;
     let mut ad = vec![0.0; d];
     ad[0] = 3.0;
     let opts = IntegratorOptions { rtol: 1e-10, atol: 1e-12, dt: 1e-3, ..Default::default() };
@@ -373,8 +373,8 @@ fn elbow_angle_alone_equals_the_full_elbow() {
             for _ in 0..200 {
                 let radius = 0.5 * (1.0 + lcg(&mut seed));
                 let de = 0.05 * lcg(&mut seed);
-                let (angle, reachable) = c.elbow_angle_at_radius(&model, radius, de);
-                match c.elbow_at_radius(&model, radius, de) {
+                let (angle, reachable) = c.elbow_angle_at_radius(&model, radius, de, 0.0);
+                match c.elbow_at_radius(&model, radius, de, 0.0) {
                     Some(e) => {
                         assert!(reachable);
                         assert_eq!(angle.to_bits(), e.theta2.to_bits(), "R = {radius}, dE = {de}");

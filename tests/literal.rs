@@ -42,7 +42,7 @@ fn state_on_surface(rng: &mut Rng, m: &Model, c: &JointConstraint) -> (Vec<f64>,
         a[j] = rng.uniform(-s, s);
         v[j] = rng.uniform(-10.0 * s, 10.0 * s);
     }
-    let e = c.elbow(m, m.tip_deflection(&a)).unwrap();
+    let e = c.elbow(m, m.tip_deflection(&a), m.tip_shortening(&a)).unwrap();
     a[1] = e.theta2;
     v[1] = e.d1 * m.beam.tip_deflection(&v[2..]);
     (a, v)

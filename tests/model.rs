@@ -543,7 +543,7 @@ fn elbow_tip_solve_matches_dense_cholesky() {
                 }
                 m.factor_mass_matrix(&mut data, &a).unwrap();
                 let mut x = vec![0.0; d];
-                m.solve_elbow_tip_factored(&data, g1, g_de, &mut x);
+                m.solve_elbow_tip_factored(&data, &a, g1, g_de, 0.0, &mut x);
                 let mut x2 = b.clone();
                 m.solve_factored(&data, &mut x2);
                 let r = dense_solve(&m, &a, &b);

@@ -88,10 +88,17 @@ impl ContactLoop {
         let de = m.tip_deflection(&a);
         let e = self
             .constraint
-            .elbow(m, de)
+            .elbow(m, de, m.tip_shortening(&a))
             .ok_or_else(|| Error::InvalidArgument("the surface is out of reach".into()))?;
         a[1] = e.theta2;
         v[1] = e.d1 * m.beam.tip_deflection(&v[2..]);
+        if m.has_axial_shortening() {
+            // theta2 = f(dE, u_l): its rate gains f_ul u_l_dot.
+            let n = m.link2_modes();
+            let mut du = vec![0.0; n];
+            m.tip_shortening_gradient_into(&a, &mut du);
+            v[1] += e.d_ul * crate::linalg::dot(&du, &v[2..2 + n]);
+        }
         Ok((a, v))
     }
 

@@ -221,9 +221,9 @@ pub fn rigid_multiplier(
             // with the factorisation of M at this `a`, and M^-1 G^T has a
             // two-column solve.
             let (s2, c2) = data.elbow_sin_cos();
-            let gt = c.gap_terms_trig(model, s2, c2, model.tip_deflection(a));
-            let gap = gt.gap_into(model, &c, v, &mut work.g_a);
-            model.solve_elbow_tip_factored(data, gt.g_theta2, gt.g_de, &mut work.w);
+            let gt = c.gap_terms_trig(model, s2, c2, model.tip_deflection(a), model.tip_shortening(a));
+            let gap = gt.gap_into(model, &c, a, v, &mut work.g_a);
+            model.solve_elbow_tip_factored(data, a, gt.g_theta2, gt.g_de, gt.g_ul, &mut work.w);
             gap
         }
         None => {

@@ -70,7 +70,8 @@ impl Brackets {
     /// Evaluates every gradient at `(a, p)`. Allocates nothing.
     ///
     /// `dPhi2/da_k = (Hess Phi1 v)_k - (M^-1 dPhi1/da)^T (dM/da_k) v` with
-    /// `v = M^-1 p` and `Hess Phi1 = -k f'' phi(l) phi(l)^T` in the modal block.
+    /// `v = M^-1 p` and `Hess Phi1 = -k f'' phi(l) phi(l)^T` in the modal block
+    /// (with the axial shortening, the Hessian of `f(dE, u_l(q))`).
     pub fn evaluate(
         &mut self,
         model: &Model,
@@ -97,6 +98,9 @@ impl Brackets {
         for (j, t) in model.beam.tip.iter().enumerate() {
             self.phi2_a[2 + j] = -k * elbow.d2 * t * de_dot;
         }
+        if model.has_axial_shortening() {
+            self.add_shortening_hessian(model, k, &elbow, a, de_dot);
+        }
         // Inertia part: -(phi2_p)^T (dM/da_k) v.
         for kk in 1..d {
             model.mass_matrix_partial_into(a, kk, &mut work.dm);
@@ -104,6 +108,24 @@ impl Brackets {
             self.phi2_a[kk] -= crate::linalg::dot(&self.phi2_p, &work.tmp);
         }
         Ok(())
+    }
+
+    /// The rest of `Hess Phi1 v` with the tip's axial shortening u_l(q): with `w =
+    /// du_l/dq = -S_l q`, `Hess f = f_EE phi phi^T + f_Eu (phi w^T + w phi^T) + f_uu w
+    /// w^T - f_u S_l`, so `(Hess f) v_q = phi (f_Eu u_l_dot) + w (f_Eu dE_dot + f_uu
+    /// u_l_dot) - f_u S_l v_q` beyond the `f_EE` term.
+    fn add_shortening_hessian(&mut self, model: &Model, k: f64, e: &ElbowOnSurface, a: &[f64], de_dot: f64) {
+        let n = model.link2_modes();
+        let mut w = [0.0; crate::beam::MAX_MODES];
+        let mut sv = [0.0; crate::beam::MAX_MODES];
+        model.tip_shortening_gradient_into(a, &mut w[..n]);
+        let vq = &self.h_p[2..2 + n];
+        crate::linalg::mat_vec(&model.beam.s_l, n, n, vq, &mut sv[..n]);
+        let ul_dot = crate::linalg::dot(&w[..n], vq);
+        for j in 0..n {
+            let h = model.beam.tip[j] * e.d2_de_ul * ul_dot + w[j] * (e.d2_de_ul * de_dot + e.d2_ul * ul_dot) - e.d_ul * sv[j];
+            self.phi2_a[2 + j] -= k * h;
+        }
     }
 
     /// `{Phi1, Phi2} = dPhi1/da M^-1 dPhi1/da^T`, rad^2/(kg m^2) (> 0 off the

@@ -399,7 +399,7 @@ impl Surface {
         match self.centred() {
             Some(c) => {
                 let (s2, c2) = a[1].sin_cos();
-                c.gap_terms_trig(model, s2, c2, model.tip_deflection(a)).gap_into(model, &c, v, g_a)
+                c.gap_terms_trig(model, s2, c2, model.tip_deflection(a), model.tip_shortening(a)).gap_into(model, &c, a, v, g_a)
             }
             None => self.gap_terms_general_into(model, a, v, jac, g_a),
         }
@@ -410,7 +410,7 @@ impl Surface {
         match self.centred() {
             Some(c) => {
                 let t = c.gap_terms(model, a);
-                t.gradient_into(model, g_a);
+                t.gradient_into(model, a, g_a);
                 t.g
             }
             None => {

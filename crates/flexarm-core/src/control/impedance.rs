@@ -111,7 +111,7 @@ impl Controller for Impedance {
             (ControlPhase::Contact, Some(constraint)) => {
                 let c = constraint.surface;
                 let radius = c.radius - c.side.sign() * self.set_point_depth(model, [a[0], a[1]]);
-                let (th2, _) = constraint.elbow_angle_at_radius(model, radius, 0.0);
+                let (th2, _) = constraint.elbow_angle_at_radius(model, radius, 0.0, 0.0);
                 [self.task.theta1_desired(t), th2]
             }
             (ControlPhase::Contact, None) => {

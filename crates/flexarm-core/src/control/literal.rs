@@ -497,7 +497,14 @@ impl Literal {
         let elbow = f.brackets.elbow.ok_or_else(|| Error::InvalidArgument("no elbow on the surface".into()))?;
         let v = &f.brackets.h_p;
         let th_d = [c.theta1_offset + c.theta1_rate * t, elbow.theta2];
-        let th_dot_d = [c.theta1_rate, elbow.d1 * model.beam.tip_deflection(&v[2..])];
+        let mut th_dot_d = [c.theta1_rate, elbow.d1 * model.beam.tip_deflection(&v[2..])];
+        if model.has_axial_shortening() {
+            // theta2* = f(dE, u_l): its rate gains f_ul u_l_dot.
+            let n = model.link2_modes();
+            let mut du = [0.0; crate::beam::MAX_MODES];
+            model.tip_shortening_gradient_into(a, &mut du[..n]);
+            th_dot_d[1] += elbow.d_ul * crate::linalg::dot(&du[..n], &v[2..2 + n]);
+        }
         model.mass_matrix_into(a, &mut self.m);
         let p_d = match self.options.momentum_reference {
             MomentumReference::JointMotion => {

@@ -395,8 +395,8 @@ pub fn references(
     };
     let de = model.tip_deflection(a);
     // Where the circle is out of reach for this deflection, the nearest reachable
-    // elbow.
-    let (th2, _) = constraint.elbow_angle_at_radius(model, radius, de);
+    // elbow (the tip's axial shortening too, with arm.link2.axial_shortening).
+    let (th2, _) = constraint.elbow_angle_at_radius(model, radius, de, model.tip_shortening(a));
     [config.theta1_offset + config.theta1_rate * t, th2]
 }
 

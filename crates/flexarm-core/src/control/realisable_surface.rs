@@ -119,13 +119,15 @@ impl RealisableSurface {
         self.arc_offset + self.arc_rate * t
     }
 
-    /// The joints `[theta1, theta2]` that put the tip, deflected by `de` (m), at
-    /// `p` (m), on this law's elbow branch (the nearest reachable elbow where `p`
-    /// is out of reach), and the joint rates that move it at `p_dot` (m/s) with the
-    /// deflection frozen (zero where the arm is singular).
-    pub fn inverse_kinematics(&self, model: &Model, p: [f64; 2], p_dot: [f64; 2], de: f64) -> ([f64; 2], [f64; 2]) {
+    /// The joints `[theta1, theta2]` that put the tip, deflected by `de` (m) and
+    /// shortened along link 2 by `ul` (m; [`Model::tip_shortening`], 0 without
+    /// `arm.link2.axial_shortening`), at `p` (m), on this law's elbow branch (the
+    /// nearest reachable elbow where `p` is out of reach), and the joint rates that
+    /// move it at `p_dot` (m/s) with the deflection frozen (zero where the arm is
+    /// singular).
+    pub fn inverse_kinematics(&self, model: &Model, p: [f64; 2], p_dot: [f64; 2], de: f64, ul: f64) -> ([f64; 2], [f64; 2]) {
         let l1 = model.params.link1.length;
-        let l2 = model.params.link2.length;
+        let l2 = model.params.link2.length + ul;
         let rho2 = l2 * l2 + de * de;
         let rho = rho2.sqrt();
         let beta = de.atan2(l2);
@@ -174,7 +176,7 @@ impl RealisableSurface {
             ControlPhase::Contact => 0.0,
         };
         let (p, p_dot) = self.target(t, margin);
-        let (mut th, rates) = self.inverse_kinematics(model, p, p_dot, model.tip_deflection(a));
+        let (mut th, rates) = self.inverse_kinematics(model, p, p_dot, model.tip_deflection(a), model.tip_shortening(a));
         // theta1* on the turn of the measured theta1.
         th[0] = a[0] + wrap_angle(th[0] - a[0]);
         (th, rates)
@@ -197,7 +199,7 @@ impl RealisableSurface {
         let det = g_theta[0] * t_theta[1] - g_theta[1] * t_theta[0];
         let w_t = [-g_theta[1] / det, g_theta[0] / det];
         let l1 = model.params.link1.length;
-        let l2 = model.params.link2.length;
+        let l2 = model.params.link2.length + model.tip_shortening(a);
         let de = model.tip_deflection(a);
         let rho = l2.hypot(de);
         let arc_error = self.surface.arc_difference(self.surface.arc_length(tip), self.arc_desired(t));

@@ -211,6 +211,10 @@ pub struct Task {
     /// Static tip compliance of the beam, `phi(l2)^T K^-1 phi(l2)`, m/N: the tip
     /// deflection per newton of tip force across the beam.
     pub tip_compliance: f64,
+    /// With `arm.link2.axial_shortening`, `(K^-1 phi(l2))^T S_l (K^-1 phi(l2))`,
+    /// m/N^2: the static deflection under a tip force F across the beam shortens it
+    /// at the tip by `u_l = -1/2 F^2` times this (0 without the key).
+    pub tip_shortening_compliance: f64,
 }
 
 /// A joint-space reference of the rigid arm: angles (rad) and rates (rad/s).
@@ -245,9 +249,9 @@ impl Task {
         let (th2s, th2a, psi) = match constraint {
             Some(constraint) => {
                 let surface = constraint.surface;
-                let (th2s, _) = constraint.elbow_angle_at_radius(model, surface.radius, 0.0);
+                let (th2s, _) = constraint.elbow_angle_at_radius(model, surface.radius, 0.0, 0.0);
                 let margin_radius = surface.radius - surface.side.sign() * config.approach_margin;
-                let (th2a, _) = constraint.elbow_angle_at_radius(model, margin_radius, 0.0);
+                let (th2a, _) = constraint.elbow_angle_at_radius(model, margin_radius, 0.0, 0.0);
                 let l1 = model.params.link1.length;
                 let l2 = model.params.link2.length;
                 (th2s, th2a, (l2 * th2s.sin()).atan2(l1 + l2 * th2s.cos()))
@@ -262,11 +266,13 @@ impl Task {
         let n = model.modes();
         let mut k = model.beam.k.clone();
         let mut x = model.beam.tip.clone();
-        let tip_compliance = if cholesky_in_place(&mut k, n) {
+        let (tip_compliance, tip_shortening_compliance) = if cholesky_in_place(&mut k, n) {
             cholesky_solve_in_place(&k, n, &mut x);
-            x.iter().zip(&model.beam.tip).map(|(a, b)| a * b).sum()
+            let c: f64 = x.iter().zip(&model.beam.tip).map(|(a, b)| a * b).sum();
+            let cs = if model.has_axial_shortening() { crate::beam::quadratic_form(&model.beam.s_l, &x) } else { 0.0 };
+            (c, cs)
         } else {
-            0.0
+            (0.0, 0.0)
         };
         Self {
             config,
@@ -277,6 +283,7 @@ impl Task {
             elbow_approach: th2a,
             psi_surface: psi,
             tip_compliance,
+            tip_shortening_compliance,
         }
     }
 
@@ -468,30 +475,33 @@ impl Task {
 
     /// The elbow at which the true tip rests on the circle about joint 1 while
     /// pressing with `force` (N), the beam bent by it, and the joint-2 torque that
-    /// balances that force there (N m): a fixed point of `theta2 = f(dE)`, `dE =
-    /// c_tip F (n . b)`. `None` on other surfaces ([`Task::loaded_configuration`]).
+    /// balances that force there (N m): a fixed point of `theta2 = f(dE, u_l)`, `dE =
+    /// c_tip F (n . b)` (`u_l` the static deflection's axial shortening, 0 without
+    /// `arm.link2.axial_shortening`). `None` on other surfaces
+    /// ([`Task::loaded_configuration`]).
     pub fn loaded_elbow(&self, model: &Model, force: f64) -> Option<(f64, f64)> {
         let constraint = self.constraint?;
         let surface = constraint.surface;
-        let l2 = model.params.link2.length;
         let mut th2 = self.elbow_on_surface;
-        let mut de = 0.0;
+        let (mut de, mut ul) = (0.0, 0.0);
         for _ in 0..50 {
             // The true tip in link 1's frame (theta1 = 0) and the normal there.
             let (s2, c2) = th2.sin_cos();
             let l1 = model.params.link1.length;
+            let l2 = model.params.link2.length + ul;
             let tip = [l1 + l2 * c2 - de * s2, l2 * s2 + de * c2];
             let (n, _) = surface_frame(&surface, tip);
             let nb = -n[0] * s2 + n[1] * c2;
             let de_new = self.tip_compliance * force * nb;
-            th2 = constraint.elbow_angle_at_radius(model, surface.radius, de_new).0;
+            let ul_new = -0.5 * self.tip_shortening_compliance * (force * nb) * (force * nb);
+            th2 = constraint.elbow_angle_at_radius(model, surface.radius, de_new, ul_new).0;
             if (de_new - de).abs() < 1e-15 {
                 break;
             }
-            de = de_new;
+            (de, ul) = (de_new, ul_new);
         }
         let (s2, c2) = th2.sin_cos();
-        let g_theta2 = surface.gap_terms_trig(model, s2, c2, de).g_theta2;
+        let g_theta2 = surface.gap_terms_trig(model, s2, c2, de, ul).g_theta2;
         Some((th2, -g_theta2 * force))
     }
 
@@ -505,24 +515,36 @@ impl Task {
         let p = self.surface.point_at(self.arc_desired(t));
         let (n, _) = self.surface.frame(p);
         let mut theta = rigid_ik(model, p, self.branch).0;
-        let mut de = 0.0;
+        let (mut de, mut ul) = (0.0, 0.0);
         for _ in 0..50 {
             let (s12, c12) = (theta[0] + theta[1]).sin_cos();
             let nb = -n[0] * s12 + n[1] * c12;
             let de_new = self.tip_compliance * force * nb;
-            theta = rigid_ik(model, [p[0] + de_new * s12, p[1] - de_new * c12], self.branch).0;
+            // The static deflection's axial shortening along link 2 (0 without the key).
+            let ul_new = -0.5 * self.tip_shortening_compliance * (force * nb) * (force * nb);
+            let target = if ul_new == 0.0 {
+                [p[0] + de_new * s12, p[1] - de_new * c12]
+            } else {
+                [p[0] + de_new * s12 - ul_new * c12, p[1] - de_new * c12 - ul_new * s12]
+            };
+            theta = rigid_ik(model, target, self.branch).0;
             if (de_new - de).abs() < 1e-15 {
-                de = de_new;
+                (de, ul) = (de_new, ul_new);
                 break;
             }
-            de = de_new;
+            (de, ul) = (de_new, ul_new);
         }
-        // J_theta = J_R + dE d b / d theta, d b / d theta_i = -[cos theta12, sin theta12].
+        // J_theta = J_R + dE d b / d theta + u_l d e / d theta, d b / d theta_i =
+        // -[cos theta12, sin theta12], d e / d theta_i = [-sin theta12, cos theta12].
         let (_, mut jac) = rigid_tip_jacobian(model, theta);
         let (s12, c12) = (theta[0] + theta[1]).sin_cos();
         for k in 0..2 {
             jac[0][k] -= de * c12;
             jac[1][k] -= de * s12;
+            if ul != 0.0 {
+                jac[0][k] -= ul * s12;
+                jac[1][k] += ul * c12;
+            }
         }
         let jn = jt_times(&jac, n);
         (theta, [-jn[0] * force, -jn[1] * force])

@@ -10,7 +10,7 @@
 use super::{ArmParams, Data, Link1Beam, Model, MAX_DOF};
 use super::inertia::Factor;
 use super::kinematics::{gauge_factors, Trig};
-use crate::beam::{BeamModes, BeamParams};
+use crate::beam::{quadratic_form, BeamModes, BeamParams, ShorteningTable, MAX_MODES};
 use crate::error::Error;
 use crate::linalg::{cholesky_in_place, cholesky_solve_in_place, dot, mat_vec};
 
@@ -32,6 +32,11 @@ pub(super) struct Flex1 {
     md: f64,
     /// `((l1 - x_g1) / 3) psi_j''(x_g1)`: link 1's strain-gauge angle per unit q1_j, rad/m.
     pub(super) gauge: Vec<f64>,
+    /// Link 1's axial shortening (`Link1Beam::axial_shortening`): S1(x) along link 1
+    /// for its points. Its integrals are `beam.s_l` (S1_l) and `beam.g`, which with
+    /// the distal load `md` as the beam's tip mass is `G1h = int_0^l1 x S1(x) rho1 A1
+    /// dx + md l1 S1_l` (docs/model.md, "With a flexible link 1").
+    pub(super) axial: Option<ShorteningTable>,
 }
 
 impl Flex1 {
@@ -67,7 +72,8 @@ impl Flex1 {
         let l1 = &p.link1;
         let j1 = rho_a * l.powi(3) / 3.0 + l1.inertia + l1.mass * l1.com * l1.com;
         let gauge = gauge_factors(&beam, l, fb.gauge_position);
-        Ok(Self { beam, n1, c1, b1, j1, md, gauge })
+        let axial = fb.axial_shortening.then(|| ShorteningTable::new(&beam));
+        Ok(Self { beam, n1, c1, b1, j1, md, gauge, axial })
     }
 }
 
@@ -85,6 +91,8 @@ struct FlexConfig {
     jq: f64,
     /// `j1 + q1^T C1 q1 + md (l1^2 + u^2)`, kg m^2.
     k11: f64,
+    /// Link 1's axial shortening at its tip `U = -1/2 q1^T S1_l q1` (0 without its key), m.
+    big_u: f64,
 }
 
 /// The flexible-link-1 path (docs/model.md, "Flexible link 1"): M(a) assembled
@@ -117,11 +125,21 @@ impl Model {
 
     #[cold]
     #[inline(never)]
-    pub(super) fn flex_solve_elbow_tip_factored(&self, f: &Flex1, data: &Data, g1: f64, g_de: f64, x: &mut [f64]) {
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn flex_solve_elbow_tip_factored(&self, f: &Flex1, data: &Data, a: &[f64], g1: f64, g_de: f64, g_ul: f64, x: &mut [f64]) {
         x.fill(0.0);
         x[1] = g1;
         for (xi, t) in x[2 + f.n1..].iter_mut().zip(&self.beam.tip) {
             *xi = g_de * t;
+        }
+        if self.axial.is_some() {
+            // + g_ul du_l/dq2, du_l/dq2 = -S_l q2.
+            let n = self.n;
+            let mut sq = [0.0; MAX_MODES];
+            mat_vec(&self.beam.s_l, n, n, &a[2 + f.n1..2 + f.n1 + n], &mut sq[..n]);
+            for (xi, s) in x[2 + f.n1..].iter_mut().zip(&sq[..n]) {
+                *xi -= g_ul * s;
+            }
         }
         self.flex_solve_factored(data, x)
     }
@@ -219,8 +237,14 @@ impl Model {
     #[inline(never)]
     pub(super) fn flex_point_position(&self, f: &Flex1, a: &[f64], x: f64) -> [f64; 2] {
         let ([px, py], t) = self.flex_trig(f, a);
-        let delta = self.beam.deflection(x, &a[2 + f.n1..]);
-        [px + x * t.c12 - delta * t.s12, py + x * t.s12 + delta * t.c12]
+        let q2 = &a[2 + f.n1..];
+        let delta = self.beam.deflection(x, q2);
+        // With link 2's shortening the point sits at x + u(x) along link 2's axis.
+        let xs = match &self.axial {
+            Some(ax) => x + ax.table.shortening(&self.beam, x, &q2[..self.n]),
+            None => x,
+        };
+        [px + xs * t.c12 - delta * t.s12, py + xs * t.s12 + delta * t.c12]
     }
 
     // Out of line: keeps the rigid path's hot functions small (inlined as before).
@@ -240,7 +264,8 @@ impl Model {
             q1c += q1[i] * dot(&f.c1[i * n1..(i + 1) * n1], q1);
         }
         let l1 = self.params.link1.length;
-        FlexConfig { sa, ca, u, aq, jq: self.j2 + qcq, k11: f.j1 + q1c + f.md * (l1 * l1 + u * u) }
+        let big_u = if f.axial.is_some() { -0.5 * quadratic_form(&f.beam.s_l, q1) } else { 0.0 };
+        FlexConfig { sa, ca, u, aq, jq: self.j2 + qcq, k11: f.j1 + q1c + f.md * (l1 * l1 + u * u), big_u }
     }
 
     /// M(a) with a flexible link 1, from `T = 1/2 k11 w1^2 + w1 (B1.q1_dot + md l1 u_dot)
@@ -307,6 +332,9 @@ impl Model {
                 out[(2 + n1 + j) * d + 2 + n1 + k] += self.beam.c[j * n + k];
             }
         }
+        if self.axial.is_some() || f.axial.is_some() {
+            self.flex_axial_mass_terms(f, a, &cf, out);
+        }
         // The housing at link 1's tip, 1/2 J_s (theta1_dot + psi'(l1).q1_dot)^2: a
         // constant block over [theta1, q1] (no share in dM/da).
         let js = self.params.link1_tip_inertia;
@@ -338,18 +366,114 @@ impl Model {
         let ve = w1 * (l1 * cf.sa - cf.u * cf.ca) + cf.sa * ud;
         let pq = self.sx * om + dot(&self.beam.a, v2q);
         // dT/dalpha (dVn/dalpha = -Ve, dVe/dalpha = Vn) and dT/du.
-        let dta = -pq * ve - cf.aq * om * vn;
+        let mut dta = -pq * ve - cf.aq * om * vn;
         let dtu = w1 * w1 * f.md * cf.u + pq * w1 * cf.sa + cf.aq * om * w1 * cf.ca;
+        // The axial shortening's dT/dq (beyond its share of dT/dalpha), per mode.
+        let (mut dt1, mut dt2) = ([0.0; MAX_MODES], [0.0; MAX_MODES]);
+        if self.axial.is_some() || f.axial.is_some() {
+            dta += self.flex_axial_partials(f, &cf, q1, q2, v, &mut dt1[..n1], &mut dt2[..n]);
+        }
         w[0] = 0.0;
         w[1] = 2.0 * dta;
         for i in 0..n1 {
             let c1q = dot(&f.c1[i * n1..(i + 1) * n1], q1);
             w[2 + i] = 2.0 * (dta * f.beam.tip_slope[i] + dtu * f.beam.tip[i] + w1 * w1 * c1q);
+            if f.axial.is_some() {
+                w[2 + i] += 2.0 * dt1[i];
+            }
         }
         for j in 0..n {
             let cq = dot(&self.cr[j * n..(j + 1) * n], q2);
             w[2 + n1 + j] = -2.0 * om * ve * self.beam.a[j] + 2.0 * om * om * cq;
+            if self.axial.is_some() {
+                w[2 + n1 + j] += 2.0 * dt2[j];
+            }
         }
+    }
+
+    /// The second-order shortening's products of rates (docs/model.md, "With a
+    /// flexible link 1"), added to M:
+    /// `dM = -(q1^T G1h q1) e1 e1^T + sx U ca (e_Om e1^T + e1 e_Om^T) - sx sa (e_Om e_U^T +
+    /// e_U e_Om^T) - l1 sa (e1 e_g^T + e_g e1^T) - l1 ca gamma2/2 (e1 e_Om^T + e_Om e1^T)`
+    /// (link 1's key the first three, link 2's the last two; link 2's `-(q2^T G q2)
+    /// e_Om e_Om^T` is in `Jq` through `cr`), `e_U = [0, 0, -S1_l q1, 0]`, `e_g = [0,
+    /// 0, 0, G1 q2]`.
+    #[inline(never)]
+    fn flex_axial_mass_terms(&self, f: &Flex1, a: &[f64], cf: &FlexConfig, out: &mut [f64]) {
+        let d = self.dof();
+        let (n1, n) = (f.n1, self.n);
+        let l1 = self.params.link1.length;
+        let (q1, q2) = a[2..2 + n1 + n].split_at(n1);
+        let mut eom = [0.0; MAX_DOF];
+        let mut eu = [0.0; MAX_DOF];
+        let mut eg = [0.0; MAX_DOF];
+        eom[0] = 1.0;
+        eom[1] = 1.0;
+        eom[2..2 + n1].copy_from_slice(&f.beam.tip_slope);
+        let (mut k00, mut c_om, mut c_u, mut c_g) = (0.0, 0.0, 0.0, 0.0);
+        if f.axial.is_some() {
+            k00 = -quadratic_form(&f.beam.g, q1);
+            c_om += self.sx * cf.big_u * cf.ca;
+            c_u = -self.sx * cf.sa;
+            mat_vec(&f.beam.s_l, n1, n1, q1, &mut eu[2..2 + n1]);
+            for x in &mut eu[2..2 + n1] {
+                *x = -*x;
+            }
+        }
+        if self.axial.is_some() {
+            mat_vec(&self.beam.g1, n, n, q2, &mut eg[2 + n1..2 + n1 + n]);
+            let gamma = dot(q2, &eg[2 + n1..2 + n1 + n]);
+            c_om -= l1 * cf.ca * 0.5 * gamma;
+            c_g = -l1 * cf.sa;
+        }
+        out[0] += k00;
+        for i in 0..d {
+            let e0i = if i == 0 { 1.0 } else { 0.0 };
+            for j in 0..d {
+                let e0j = if j == 0 { 1.0 } else { 0.0 };
+                out[i * d + j] += c_om * (e0i * eom[j] + eom[i] * e0j)
+                    + c_u * (eom[i] * eu[j] + eu[i] * eom[j])
+                    + c_g * (e0i * eg[j] + eg[i] * e0j);
+            }
+        }
+    }
+
+    /// The shortening's part of `dT/da` at fixed v (docs/model.md, "With a flexible
+    /// link 1"): returns its `dT/dalpha`, writes `dT/dq1` (less its `dT/dalpha psi'`)
+    /// into `dt1` and `dT/dq2` (less link 2's `-Om^2 G q2`, which is in `cr`) into `dt2`.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(never)]
+    fn flex_axial_partials(&self, f: &Flex1, cf: &FlexConfig, q1: &[f64], q2: &[f64], v: &[f64], dt1: &mut [f64], dt2: &mut [f64]) -> f64 {
+        let (n1, n) = (f.n1, self.n);
+        let l1 = self.params.link1.length;
+        let (v1q, v2q) = v[2..2 + n1 + n].split_at(n1);
+        let w1 = v[0];
+        let om = v[0] + v[1] + dot(&f.beam.tip_slope, v1q);
+        let mut dta = 0.0;
+        if f.axial.is_some() {
+            // sx Om (w1 U ca - U_dot sa) - 1/2 w1^2 q1^T G1h q1.
+            let (mut sq, mut sv, mut gq) = ([0.0; MAX_MODES], [0.0; MAX_MODES], [0.0; MAX_MODES]);
+            mat_vec(&f.beam.s_l, n1, n1, q1, &mut sq[..n1]);
+            mat_vec(&f.beam.s_l, n1, n1, v1q, &mut sv[..n1]);
+            mat_vec(&f.beam.g, n1, n1, q1, &mut gq[..n1]);
+            let u_dot = -dot(&sq[..n1], v1q);
+            dta += self.sx * om * (-w1 * cf.big_u * cf.sa - u_dot * cf.ca);
+            for i in 0..n1 {
+                dt1[i] = -w1 * w1 * gq[i] - self.sx * om * (w1 * cf.ca * sq[i] - cf.sa * sv[i]);
+            }
+        }
+        if self.axial.is_some() {
+            // -l1 w1 [sa (G1 q2).q2_dot + ca Om gamma2/2].
+            let (mut g, mut gd) = ([0.0; MAX_MODES], [0.0; MAX_MODES]);
+            mat_vec(&self.beam.g1, n, n, q2, &mut g[..n]);
+            mat_vec(&self.beam.g1, n, n, v2q, &mut gd[..n]);
+            let gamma = dot(q2, &g[..n]);
+            dta += -l1 * w1 * (cf.ca * dot(&g[..n], v2q) - cf.sa * om * 0.5 * gamma);
+            for j in 0..n {
+                dt2[j] = -l1 * w1 * (cf.sa * gd[j] + cf.ca * om * g[j]);
+            }
+        }
+        dta
     }
 
     /// dM/da_k by polarisation of the exact quadratic forms `w_k(v)`:
@@ -404,9 +528,9 @@ impl Model {
         }
     }
 
-    /// Link 1's tip `P = l1 e(theta1) + u n(theta1)` and the trigonometry of theta1
-    /// and of link 2's absolute angle `theta1 + theta2 + psi'(l1).q1` (in `Trig`'s
-    /// `s12`, `c12`).
+    /// Link 1's tip `P = (l1 + U) e(theta1) + u n(theta1)` (U = link 1's axial
+    /// shortening, 0 without its key) and the trigonometry of theta1 and of link 2's
+    /// absolute angle `theta1 + theta2 + psi'(l1).q1` (in `Trig`'s `s12`, `c12`).
     // Out of line: keeps the rigid path's hot functions small (inlined as before).
     #[inline(never)]
     fn flex_trig(&self, f: &Flex1, a: &[f64]) -> ([f64; 2], Trig) {
@@ -414,55 +538,108 @@ impl Model {
         let u = dot(&f.beam.tip, q1);
         let (s1, c1) = a[0].sin_cos();
         let (s12, c12) = (a[0] + a[1] + dot(&f.beam.tip_slope, q1)).sin_cos();
-        let l1 = self.params.link1.length;
+        let mut l1 = self.params.link1.length;
+        if f.axial.is_some() {
+            l1 -= 0.5 * quadratic_form(&f.beam.s_l, q1);
+        }
         ([l1 * c1 - u * s1, l1 * s1 + u * c1], Trig { s1, c1, s12, c12 })
+    }
+
+    /// The tip relative to joint 2 in link 2's frame, `(l2 + u_l, dE)` (u_l = 0
+    /// without link 2's key), m.
+    #[inline]
+    fn flex_link2_tip(&self, f: &Flex1, a: &[f64]) -> (f64, f64) {
+        let q2 = &a[2 + f.n1..2 + f.n1 + self.n];
+        let mut l2 = self.params.link2.length;
+        if self.axial.is_some() {
+            l2 -= 0.5 * quadratic_form(&self.beam.s_l, q2);
+        }
+        (l2, self.beam.tip_deflection(q2))
     }
 
     // Out of line: keeps the rigid path's hot functions small (inlined as before).
     #[inline(never)]
     pub(super) fn flex_tip_jacobian(&self, f: &Flex1, a: &[f64], out: &mut [f64]) -> [f64; 2] {
         let d = self.dof();
-        let n1 = f.n1;
+        let (n1, n) = (f.n1, self.n);
         let ([px, py], t) = self.flex_trig(f, a);
-        let l2 = self.params.link2.length;
-        let de = self.beam.tip_deflection(&a[2 + n1..]);
+        let (l2, de) = self.flex_link2_tip(f, a);
         let (rx, ry) = (l2 * t.c12 - de * t.s12, l2 * t.s12 + de * t.c12);
         let (x, y) = (px + rx, py + ry);
         out[0] = -y;
         out[d] = x;
         out[1] = -ry;
         out[d + 1] = rx;
-        // A link-1 mode moves joint 2 along n(theta1) and turns link 2 about it.
+        // A link-1 mode moves joint 2 along n(theta1) (and with link 1's shortening
+        // along e(theta1) by -(S1_l q1)_i) and turns link 2 about it.
+        let (mut s1q, mut s2q) = ([0.0; MAX_MODES], [0.0; MAX_MODES]);
+        if f.axial.is_some() {
+            mat_vec(&f.beam.s_l, n1, n1, &a[2..2 + n1], &mut s1q[..n1]);
+        }
+        if self.axial.is_some() {
+            mat_vec(&self.beam.s_l, n, n, &a[2 + n1..2 + n1 + n], &mut s2q[..n]);
+        }
         for i in 0..n1 {
             let (psi, dpsi) = (f.beam.tip[i], f.beam.tip_slope[i]);
             out[2 + i] = -psi * t.s1 - dpsi * ry;
             out[d + 2 + i] = psi * t.c1 + dpsi * rx;
+            if f.axial.is_some() {
+                out[2 + i] -= s1q[i] * t.c1;
+                out[d + 2 + i] -= s1q[i] * t.s1;
+            }
         }
-        for j in 0..self.n {
+        for j in 0..n {
             let tj = self.beam.tip[j];
             out[2 + n1 + j] = -tj * t.s12;
             out[d + 2 + n1 + j] = tj * t.c12;
+            if self.axial.is_some() {
+                out[2 + n1 + j] -= s2q[j] * t.c12;
+                out[d + 2 + n1 + j] -= s2q[j] * t.s12;
+            }
         }
         [x, y]
     }
 
     /// `J_dot v`: `-w1^2 P - 2 w1 u_dot e(theta1) - Om^2 rho - 2 Om dE_dot e(phi)`,
-    /// `rho` the tip relative to joint 2, `phi` link 2's absolute angle.
+    /// `rho` the tip relative to joint 2, `phi` link 2's absolute angle; with link 1's
+    /// shortening `- (q1_dot^T S1_l q1_dot) e(theta1) + 2 w1 U_dot n(theta1)`, with
+    /// link 2's `- (q2_dot^T S_l q2_dot) e(phi) + 2 Om u_l_dot n(phi)`.
     // Out of line: keeps the rigid path's hot functions small (inlined as before).
     #[inline(never)]
     pub(super) fn flex_tip_bias(&self, f: &Flex1, a: &[f64], v: &[f64]) -> [f64; 2] {
-        let n1 = f.n1;
+        let (n1, n) = (f.n1, self.n);
         let ([px, py], t) = self.flex_trig(f, a);
-        let l2 = self.params.link2.length;
-        let de = self.beam.tip_deflection(&a[2 + n1..]);
+        let (l2, de) = self.flex_link2_tip(f, a);
         let de_dot = self.beam.tip_deflection(&v[2 + n1..]);
         let ud = dot(&f.beam.tip, &v[2..2 + n1]);
         let w1 = v[0];
         let om = v[0] + v[1] + dot(&f.beam.tip_slope, &v[2..2 + n1]);
         let (rx, ry) = (l2 * t.c12 - de * t.s12, l2 * t.s12 + de * t.c12);
-        [
+        let mut b = [
             -w1 * w1 * px - 2.0 * w1 * ud * t.c1 - om * om * rx - 2.0 * om * de_dot * t.c12,
             -w1 * w1 * py - 2.0 * w1 * ud * t.s1 - om * om * ry - 2.0 * om * de_dot * t.s12,
-        ]
+        ];
+        // In the link's own frame (e, n): (-v^T S v, 2 rate (-(S q).v)).
+        let mut add = |s: &[f64], m: usize, q: &[f64], vq: &[f64], rate: f64, (sn, cs): (f64, f64)| {
+            let mut sq = [0.0; MAX_MODES];
+            mat_vec(s, m, m, q, &mut sq[..m]);
+            let (ax, an) = (-quadratic_form(s, vq), -2.0 * rate * dot(&sq[..m], vq));
+            b[0] += ax * cs - an * sn;
+            b[1] += ax * sn + an * cs;
+        };
+        if f.axial.is_some() {
+            add(&f.beam.s_l, n1, &a[2..2 + n1], &v[2..2 + n1], w1, (t.s1, t.c1));
+        }
+        if self.axial.is_some() {
+            add(&self.beam.s_l, n, &a[2 + n1..2 + n1 + n], &v[2 + n1..2 + n1 + n], om, (t.s12, t.c12));
+        }
+        b
+    }
+
+    /// The tip (link 2 at `x = l2`, its shortening included).
+    #[cold]
+    #[inline(never)]
+    pub(super) fn flex_tip_position(&self, f: &Flex1, a: &[f64]) -> [f64; 2] {
+        self.flex_point_position(f, a, self.params.link2.length)
     }
 }

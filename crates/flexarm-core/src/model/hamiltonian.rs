@@ -42,8 +42,8 @@ impl Model {
 
     /// Potential energy V(a) = 1/2 q^T K q + gravity, J. Unchecked.
     pub fn potential_energy(&self, a: &[f64]) -> f64 {
-        if let Some(f) = &self.flex {
-            return self.flex_potential_energy(f, a);
+        if self.slow {
+            return self.slow_potential_energy(a);
         }
         let n = self.n;
         let q = &a[2..];
@@ -63,8 +63,8 @@ impl Model {
     /// Writes `dV/da` (length d; N m for joints, N for modes) into `out`. Unchecked.
     #[inline]
     pub fn potential_gradient_into(&self, a: &[f64], out: &mut [f64]) {
-        if let Some(f) = &self.flex {
-            return self.flex_potential_gradient_into(f, a, out);
+        if self.slow {
+            return self.slow_potential_gradient_into(a, out);
         }
         self.rigid_potential_gradient_into(a, out)
     }
@@ -149,8 +149,8 @@ impl Model {
         check_len("dh_da", dh_da.len(), self.dof())?;
         check_len("dh_dp", dh_dp.len(), self.dof())?;
         self.factor_and_solve(data, a, p)?;
-        if let Some(fl) = &self.flex {
-            self.flex_quadratic_partials(fl, a, &data.v, dh_da);
+        if self.slow {
+            self.slow_quadratic_partials(data, a, &data.v, dh_da);
         } else {
             let f = &data.factor;
             self.quadratic_partials(f.s2, f.c2, f.aq, &data.cq, &data.v, dh_da);
@@ -183,8 +183,8 @@ impl Model {
         extra: Option<&[f64]>,
         y_dot: &mut [f64],
     ) -> Result<(), Error> {
-        if let Some(fl) = &self.flex {
-            return self.flex_dynamics_into(fl, data, y, tau, extra, y_dot);
+        if self.slow {
+            return self.slow_dynamics_into(data, y, tau, extra, y_dot);
         }
         let d = 2 + self.n;
         debug_assert!(y.len() == 2 * d && y_dot.len() == 2 * d);
@@ -252,8 +252,8 @@ impl Model {
 
     /// [`Model::joint_terms`] with `(sin theta2, cos theta2)` given. Unchecked.
     pub fn joint_terms_trig(&self, a: &[f64], v: &[f64], s2: f64, c2: f64) -> ([f64; 3], [f64; 2]) {
-        if let Some(f) = &self.flex {
-            return self.flex_joint_terms(f, a, v);
+        if self.slow {
+            return self.slow_joint_terms(a, v, s2, c2);
         }
         let n = self.n;
         let l1 = self.params.link1.length;

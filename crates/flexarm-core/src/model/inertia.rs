@@ -27,26 +27,26 @@ use crate::linalg::{cholesky_in_place, cholesky_solve_in_place, dot, dot2, mat_v
 #[derive(Clone, Debug)]
 pub(super) struct Block {
     /// C^-1, n x n row-major, 1/kg.
-    cinv: Vec<f64>,
+    pub(super) cinv: Vec<f64>,
     /// C^-1 A, n.
-    cia: Vec<f64>,
+    pub(super) cia: Vec<f64>,
     /// C^-1 B, n, m.
-    cib: Vec<f64>,
+    pub(super) cib: Vec<f64>,
     /// C^-1 phi(l2) (the tip's mode values), n, 1/kg.
-    cphi: Vec<f64>,
+    pub(super) cphi: Vec<f64>,
     /// `A.C^-1 phi(l2)` and `B.C^-1 phi(l2)`.
-    a_cphi: f64,
-    b_cphi: f64,
+    pub(super) a_cphi: f64,
+    pub(super) b_cphi: f64,
     /// `J2 + J_h - B^T C^-1 B`, kg m^2.
-    s0: f64,
+    pub(super) s0: f64,
     /// `sx - A^T C^-1 B`, kg m.
-    x0: f64,
+    pub(super) x0: f64,
     /// `m2 - A^T C^-1 A`, kg.
-    r0: f64,
+    pub(super) r0: f64,
     /// Link 2's mass m2, kg.
-    m2: f64,
+    pub(super) m2: f64,
     /// `J1 - m2 l1^2 = I1 + m1 r1^2 + m_h l1^2`, kg m^2.
-    j1r: f64,
+    pub(super) j1r: f64,
 }
 
 impl Block {
@@ -109,13 +109,13 @@ pub(super) struct Factor {
     /// `A.q`, m kg.
     pub(super) aq: f64,
     /// `l1 cos theta2`, m.
-    lc: f64,
+    pub(super) lc: f64,
     /// Schur complement in (theta1, theta12): [[j1c, e], [e, s22]] and the inverse of its determinant.
-    j1c: f64,
-    e: f64,
-    s22: f64,
+    pub(super) j1c: f64,
+    pub(super) e: f64,
+    pub(super) s22: f64,
     /// `1 / (j1c s22 - e^2)`.
-    inv_det: f64,
+    pub(super) inv_det: f64,
 }
 
 impl Factor {
@@ -152,8 +152,8 @@ impl Model {
     /// Writes the inertia matrix M(a) ((2+n) x (2+n), row-major, kg m^2 / kg m / kg
     /// blocks) into `out`. `a` has length d, `out` d*d; unchecked (hot path).
     pub fn mass_matrix_into(&self, a: &[f64], out: &mut [f64]) {
-        if let Some(f) = &self.flex {
-            return self.flex_mass_matrix_into(f, a, out);
+        if self.slow {
+            return self.slow_mass_matrix_into(a, out);
         }
         let d = self.dof();
         let n = self.n;
@@ -190,8 +190,8 @@ impl Model {
     /// Writes `dM/da_k` at `a` ((2+n) x (2+n) row-major) into `out`, in closed form.
     /// M does not depend on theta1, so `k = 0` gives zeros. Unchecked (hot path).
     pub fn mass_matrix_partial_into(&self, a: &[f64], k: usize, out: &mut [f64]) {
-        if let Some(f) = &self.flex {
-            return self.flex_mass_matrix_partial_into(f, a, k, out);
+        if self.slow {
+            return self.slow_mass_matrix_partial_into(a, k, out);
         }
         let d = self.dof();
         let n = self.n;
@@ -224,8 +224,8 @@ impl Model {
     /// N m and N) into `out`, in closed form: the velocity-product term of
     /// `d/dt (M a_dot)`. Unchecked (hot path of the contact stage).
     pub fn mass_matrix_rate_times_into(&self, a: &[f64], v: &[f64], out: &mut [f64]) {
-        if let Some(f) = &self.flex {
-            return self.flex_mass_matrix_rate_times_into(f, a, v, out);
+        if self.slow {
+            return self.slow_mass_matrix_rate_times_into(a, v, out);
         }
         let (s2, c2) = a[1].sin_cos();
         let n = self.n;
@@ -244,9 +244,9 @@ impl Model {
     /// [`Model::factor_mass_matrix`]). Unchecked (hot path of the contact stage).
     #[inline]
     pub fn mass_matrix_rate_times_factored_into(&self, data: &Data, a: &[f64], v: &[f64], out: &mut [f64]) {
-        if let Some(f) = &self.flex {
-            // The dense path keeps no configuration scalars: from `a` (same result).
-            return self.flex_mass_matrix_rate_times_into(f, a, v, out);
+        if self.slow {
+            // The other paths compute it from `a` (the same result).
+            return self.slow_mass_matrix_rate_times_into(a, v, out);
         }
         let f = &data.factor;
         // q^T C v_q = (C q).v_q, C symmetric.
@@ -315,8 +315,8 @@ impl Model {
     /// complement `S = M_jj - M_jq C^-1 M_qj` (see `Block`).
     #[inline]
     pub fn solve_factored(&self, data: &Data, x: &mut [f64]) {
-        if self.flex.is_some() {
-            return self.flex_solve_factored(data, x);
+        if self.slow {
+            return self.slow_solve_factored(data, x);
         }
         self.rigid_solve_factored(data, x)
     }
@@ -345,15 +345,18 @@ impl Model {
         xj[1] = om - v1;
     }
 
-    /// `x = M^-1 [0, g1, g_de phi(l2)]` (length d) with the factorisation in
-    /// `data`: [`Model::solve_factored`] of a generalised force that acts on the
-    /// elbow and on the tip's deflection only (the gradient of anything that
-    /// depends on theta2 and dE, such as the surface gap), in O(n) with the
-    /// precomputed `C^-1 phi(l2)`. Equal to `solve_factored` to rounding.
+    /// `x = M^-1 [0, g1, g_de phi(l2) + g_ul du_l/dq]` (length d) with the
+    /// factorisation in `data` at `a`: [`Model::solve_factored`] of a generalised
+    /// force that acts on the elbow, on the tip's deflection dE and on its axial
+    /// shortening u_l only (the gradient of anything that depends on theta2, dE and
+    /// u_l, such as the gap of the circle about joint 1), in O(n) with the
+    /// precomputed `C^-1 phi(l2)` (O(n^2) with the shortening, whose `du_l/dq =
+    /// -S_l q` uses a precomputed `C^-1 S_l`). Without `axial_shortening` u_l is 0
+    /// and `g_ul` has no effect. Equal to `solve_factored` to rounding.
     #[inline]
-    pub fn solve_elbow_tip_factored(&self, data: &Data, g1: f64, g_de: f64, x: &mut [f64]) {
-        if let Some(fl) = &self.flex {
-            return self.flex_solve_elbow_tip_factored(fl, data, g1, g_de, x);
+    pub fn solve_elbow_tip_factored(&self, data: &Data, a: &[f64], g1: f64, g_de: f64, g_ul: f64, x: &mut [f64]) {
+        if self.slow {
+            return self.slow_solve_elbow_tip_factored(data, a, g1, g_de, g_ul, x);
         }
         let f = &data.factor;
         let bk = &self.block;
@@ -373,8 +376,8 @@ impl Model {
     /// Factorises M(a) into `data` (for [`Model::solve_factored`]).
     #[inline]
     pub fn factor_mass_matrix(&self, data: &mut Data, a: &[f64]) -> Result<(), Error> {
-        if let Some(f) = &self.flex {
-            return self.flex_factor_mass_matrix(f, data, a);
+        if self.slow {
+            return self.slow_factor_mass_matrix(data, a);
         }
         self.rigid_factor_mass_matrix(data, a)
     }
@@ -405,8 +408,8 @@ impl Model {
     /// Factorises M(a) into `data` and solves `a_dot = M^-1 p` into `data.v`.
     #[inline]
     pub(super) fn factor_and_solve(&self, data: &mut Data, a: &[f64], p: &[f64]) -> Result<(), Error> {
-        if let Some(f) = &self.flex {
-            return self.flex_factor_and_solve(f, data, a, p);
+        if self.slow {
+            return self.slow_factor_and_solve(data, a, p);
         }
         self.rigid_factor_and_solve(data, a, p)
     }

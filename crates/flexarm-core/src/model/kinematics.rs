@@ -1,10 +1,11 @@
 //! Stage `kinematics`: where the arm is, in the base frame (X, Y in m, angles in
 //! rad from the X axis). The tip position `r(l2) = l1 e(theta1) + l2 e(theta12) +
-//! dE n(theta12)` (paper eq. 12), points along either link, the tip Jacobian
-//! `d[X, Y]/da` (2 x d), its velocity product `J_dot a_dot` (m/s^2) and the tip
-//! velocity; the tip deflection dE in link 2's rotating frame (m) and the
-//! strain-gauge angles (rad) of both links. No inertia: these read `a` (and `a_dot`)
-//! only.
+//! dE n(theta12)` (paper eq. 12; with `axial_shortening` `l2 + u_l` for l2, `u_l =
+//! -1/2 q^T S_l q` the tip's axial shortening: `axial.rs`), points along either
+//! link, the tip Jacobian `d[X, Y]/da` (2 x d), its velocity product `J_dot a_dot`
+//! (m/s^2) and the tip velocity; the tip deflection dE in link 2's rotating frame
+//! (m), the tip's axial shortening u_l (m) and the strain-gauge angles (rad) of
+//! both links. No inertia: these read `a` (and `a_dot`) only.
 
 use super::{Model, MAX_DOF};
 use crate::beam::BeamModes;
@@ -20,11 +21,12 @@ pub(super) struct Trig {
 }
 
 impl Model {
-    /// Position in the base frame of the point at distance `x` (m) along link 2,
-    /// deflection included, m.
+    /// Position in the base frame of the point at arc length `x` (m) along link 2,
+    /// deflection included (and with `axial_shortening` its axial shortening u(x):
+    /// the point at `x + u(x)` along link 2's axis), m.
     pub fn point_position(&self, a: &[f64], x: f64) -> [f64; 2] {
-        if let Some(f) = &self.flex {
-            return self.flex_point_position(f, a, x);
+        if self.slow {
+            return self.slow_point_position(a, x);
         }
         let (s1, c1) = a[0].sin_cos();
         let (s12, c12) = (a[0] + a[1]).sin_cos();
@@ -34,7 +36,7 @@ impl Model {
     }
 
     /// sin and cos of theta1 and theta12, computed once for the tip functions.
-    fn trig(a: &[f64]) -> Trig {
+    pub(super) fn trig(a: &[f64]) -> Trig {
         let (s1, c1) = a[0].sin_cos();
         let (s12, c12) = (a[0] + a[1]).sin_cos();
         Trig { s1, c1, s12, c12 }
@@ -50,8 +52,8 @@ impl Model {
     /// Tip position [X, Y] in the base frame, m (paper eq. 12). Unchecked.
     #[inline]
     pub fn tip_position(&self, a: &[f64]) -> [f64; 2] {
-        if let Some(f) = &self.flex {
-            return self.flex_point_position(f, a, self.params.link2.length);
+        if self.slow {
+            return self.slow_tip_position(a);
         }
         self.tip_position_trig(a, &Self::trig(a))
     }
@@ -60,6 +62,39 @@ impl Model {
     #[inline]
     pub fn tip_deflection(&self, a: &[f64]) -> f64 {
         self.beam.tip_deflection(&a[2 + self.n1()..])
+    }
+
+    /// The tip's axial shortening `u_l = -1/2 q^T S_l q` along link 2's axis (m, <= 0),
+    /// with `arm.link2.axial_shortening`; 0 without it. The tip sits at `(l2 + u_l,
+    /// dE)` in link 2's frame. Unchecked.
+    #[inline]
+    pub fn tip_shortening(&self, a: &[f64]) -> f64 {
+        if self.axial.is_none() {
+            return 0.0;
+        }
+        let q = &a[2 + self.n1()..2 + self.n1() + self.n];
+        -0.5 * crate::beam::quadratic_form(&self.beam.s_l, q)
+    }
+
+    /// `du_l/dq = -S_l q` over link 2's modes (length n2, 1/m times m) into `out`:
+    /// the gradient of [`Model::tip_shortening`] (zeros without the key). Unchecked.
+    pub fn tip_shortening_gradient_into(&self, a: &[f64], out: &mut [f64]) {
+        let n = self.n;
+        if self.axial.is_none() {
+            out[..n].fill(0.0);
+            return;
+        }
+        let q = &a[2 + self.n1()..2 + self.n1() + n];
+        crate::linalg::mat_vec(&self.beam.s_l, n, n, q, &mut out[..n]);
+        for x in &mut out[..n] {
+            *x = -*x;
+        }
+    }
+
+    /// Whether link 2's axial shortening is in the model (`arm.link2.axial_shortening`).
+    #[inline]
+    pub fn has_axial_shortening(&self) -> bool {
+        self.axial.is_some()
     }
 
     /// The strain-gauge deflection angle `theta_sg = ((l2 - x_g) / 3) delta''(x_g)`
@@ -93,8 +128,8 @@ impl Model {
     /// [`Model::tip_jacobian_into`] that also returns [`Model::tip_position`]
     /// (equal to it bit for bit), evaluating the trigonometry once. Unchecked.
     pub fn tip_jacobian_position_into(&self, a: &[f64], out: &mut [f64]) -> [f64; 2] {
-        if let Some(f) = &self.flex {
-            return self.flex_tip_jacobian(f, a, out);
+        if self.slow {
+            return self.slow_tip_jacobian(a, out);
         }
         self.tip_jacobian_trig(a, &Self::trig(a), out)
     }
@@ -123,8 +158,8 @@ impl Model {
     /// - w12^2 Rot(theta12) [l2, dE] - 2 w12 dE_dot e(theta12)`, where w1 and
     /// w12 are the absolute rates of link 1 and of link 2's frame.
     pub fn tip_bias_acceleration(&self, a: &[f64], v: &[f64]) -> [f64; 2] {
-        if let Some(f) = &self.flex {
-            return self.flex_tip_bias(f, a, v);
+        if self.slow {
+            return self.slow_tip_bias(a, v);
         }
         self.tip_bias_trig(a, v, &Self::trig(a))
     }
@@ -134,8 +169,8 @@ impl Model {
     /// and [`Model::tip_bias_acceleration`] (bit for bit), with one evaluation of
     /// the trigonometry. Unchecked (hot path of the contact stage).
     pub fn tip_terms_into(&self, a: &[f64], v: &[f64], jac: &mut [f64]) -> ([f64; 2], [f64; 2]) {
-        if let Some(f) = &self.flex {
-            return (self.flex_tip_jacobian(f, a, jac), self.flex_tip_bias(f, a, v));
+        if self.slow {
+            return (self.slow_tip_jacobian(a, jac), self.slow_tip_bias(a, v));
         }
         let t = Self::trig(a);
         let tip = self.tip_jacobian_trig(a, &t, jac);
@@ -166,13 +201,21 @@ impl Model {
         [dot(&j[..d], a_dot), dot(&j[d..2 * d], a_dot)]
     }
 
-    /// Position in the base frame of the point at distance `x` (m) along link 1,
-    /// deflection included (rigid link 1: on its axis), m.
+    /// Position in the base frame of the point at arc length `x` (m) along link 1,
+    /// deflection included (rigid link 1: on its axis; with
+    /// `arm.link1.axial_shortening` at `x + u1(x)` along link 1's root axis), m.
     pub fn link1_point_position(&self, a: &[f64], x: f64) -> [f64; 2] {
         let (s1, c1) = a[0].sin_cos();
-        let w = match &self.flex {
-            None => 0.0,
-            Some(f) => f.beam.deflection(x, &a[2..2 + f.n1]),
+        let (w, x) = match &self.flex {
+            None => (0.0, x),
+            Some(f) => {
+                let q1 = &a[2..2 + f.n1];
+                let xs = match &f.axial {
+                    Some(t) => x + t.shortening(&f.beam, x, q1),
+                    None => x,
+                };
+                (f.beam.deflection(x, q1), xs)
+            }
         };
         [x * c1 - w * s1, x * s1 + w * c1]
     }

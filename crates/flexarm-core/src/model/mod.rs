@@ -50,7 +50,9 @@
 //! | `inertia.rs` | inertia | M(a), its partials `dM/da_k` and rate products, its block factorisation and the solves `M^-1 b` |
 //! | `hamiltonian.rs` | Hamiltonian | potential and kinetic energy, momentum and velocity, `dH/da`, the equations of motion, joint friction, linearised frequencies |
 //! | `flex_link1.rs` | flexible link 1 | the dense path of a flexible link 1 behind each of the above |
+//! | `axial.rs` | axial shortening | link 2's axial shortening on the rigid link 1 (`axial_shortening`): the same stages with its terms, and the dispatch of the paths other than the paper's |
 
+mod axial;
 mod flex_link1;
 mod hamiltonian;
 mod inertia;
@@ -61,6 +63,7 @@ pub use params::{ArmParams, Link1Beam, Link1Params};
 
 use crate::beam::BeamModes;
 use crate::error::{check_len, Error};
+use axial::Axial;
 use flex_link1::Flex1;
 use inertia::{Block, Factor};
 use kinematics::gauge_factors;
@@ -95,6 +98,11 @@ pub struct Model {
     gauge: Vec<f64>,
     /// Flexible link 1 (None: rigid, the paper's model and its fast paths).
     flex: Option<Box<Flex1>>,
+    /// Link 2's axial shortening (`ArmParams::axial_shortening`; None: off).
+    axial: Option<Box<Axial>>,
+    /// A flexible link 1 or the axial shortening: the hot functions take the path
+    /// of `axial.rs` (one test of this flag, as the paper's path had one of `flex`).
+    slow: bool,
     /// Any modal damping (either link's damping ratio > 0).
     modal_damping: bool,
     /// Any joint friction (viscous or Coulomb).
@@ -116,8 +124,9 @@ pub struct Data {
     /// Velocity `a_dot = M^-1 p`, d.
     v: Vec<f64>,
     /// `C q` at the last factorised `a`, n; with a flexible link 1 followed by the
-    /// Cholesky factor of M, d x d (one vector: `copy_from` copies both at the rigid
-    /// link 1's cost).
+    /// Cholesky factor of M, d x d, with the axial shortening on a rigid link 1 by
+    /// `G1 q` and `C^-1 G1 q`, n each (one vector: `copy_from` copies all at the
+    /// rigid link 1's cost).
     cq: Vec<f64>,
 }
 
@@ -126,7 +135,8 @@ impl Data {
     pub fn new(model: &Model) -> Self {
         let d = model.dof();
         let chol = if model.flex.is_some() { d * d } else { 0 };
-        Self { m: vec![0.0; d * d], factor: Factor::default(), v: vec![0.0; d], cq: vec![0.0; model.n + chol] }
+        let axial = if model.axial.is_some() && model.flex.is_none() { 2 * model.n } else { 0 };
+        Self { m: vec![0.0; d * d], factor: Factor::default(), v: vec![0.0; d], cq: vec![0.0; model.n + chol + axial] }
     }
 
     /// The velocity `a_dot = M^-1 p` of the last [`Model::dynamics_into`] or
@@ -195,7 +205,9 @@ impl Model {
             damping[j * n + j] = 2.0 * params.damping_ratio * m.omega * b.beam_mass();
         }
         let block = Block::new(&beam, j2, sx, m2, j1r)?;
-        let cr = if params.geometric_stiffening {
+        // The Southwell term -1/2 Omega^2 q^T G q: geometric_stiffening alone, and
+        // term (a) of the axial shortening.
+        let cr = if params.geometric_stiffening || params.axial_shortening {
             beam.cd.iter().zip(&beam.g).map(|(c, g)| c - g).collect()
         } else {
             beam.cd.clone()
@@ -225,6 +237,8 @@ impl Model {
             }
         };
         let n1 = flex.as_ref().map_or(0, |f| f.n1);
+        let axial = if params.axial_shortening { Some(Box::new(Axial::new(&beam, &block))) } else { None };
+        let slow = flex.is_some() || axial.is_some();
         let joint_friction = params.joint_damping != [0.0; 2] || params.joint_coulomb != [0.0; 2];
         Ok(Self {
             params,
@@ -239,6 +253,8 @@ impl Model {
             block,
             gauge,
             flex,
+            axial,
+            slow,
             modal_damping,
             joint_friction,
             n1,

@@ -139,10 +139,6 @@ impl ArmParams {
 }
 
 pub(super) fn validate(p: &ArmParams) -> Result<(), Error> {
-    // The keys are parsed; the model's terms follow in the next change.
-    if p.axial_shortening || p.link1_beam.as_ref().is_some_and(|b| b.axial_shortening) {
-        return Err(Error::Model("arm.link2.axial_shortening and arm.link1.axial_shortening are not implemented yet".into()));
-    }
     if let Some(fb) = &p.link1_beam {
         validate_link1_beam(p, fb)?;
     }
