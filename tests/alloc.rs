@@ -260,3 +260,39 @@ fn two_flexible_links_allocate_nothing() {
     let n = allocs() - before;
     assert_eq!(n, 0, "{n} allocations in 200 control periods of examples/two-flexible-links.toml");
 }
+
+/// The axial shortening (`arm.link2.axial_shortening`, issue 30): the paper's
+/// closed loop with it (the rigid link 1's path with its terms, the circle's fast
+/// gap path and solve with u_l, the laws' references with f(dE, u_l): the
+/// Hamiltonian law, the rebuilt printed law with its brackets, a baseline), and the
+/// two flexible links with both keys, allocate nothing over the run.
+#[test]
+fn axial_shortening_allocates_nothing() {
+    let text = include_str!("../examples/choi1998.toml").replacen("[arm.link2]", "[arm.link2]\naxial_shortening = true", 1);
+    for kind in ["hamiltonian", "hamiltonian-literal", "hybrid"] {
+        let sc = flexarm::Scenario::parse(&text.replacen("kind = \"hamiltonian\"", &format!("kind = \"{kind}\""), 1), None).unwrap();
+        let mut sim = Simulator::new(&sc).unwrap();
+        let before = allocs();
+        let mut steps = 0;
+        // The printed law diverges after a while (docs/controller-literal.md): its
+        // first 3000 periods.
+        while !sim.finished() && (kind != "hamiltonian-literal" || steps < 3000) {
+            sim.step().unwrap();
+            steps += 1;
+        }
+        let n = allocs() - before;
+        assert_eq!(n, 0, "{kind} with the key: {n} allocations");
+    }
+    let text = include_str!("../examples/two-flexible-links.toml")
+        .replacen("modes = 2                # link 1's", "axial_shortening = true\nmodes = 2                # link 1's", 1)
+        .replacen("[arm.link2]", "[arm.link2]\naxial_shortening = true", 1);
+    let sc = flexarm::Scenario::parse(&text, None).unwrap();
+    assert!(sc.arm.axial_shortening && sc.arm.link1_beam.as_ref().unwrap().axial_shortening);
+    let mut sim = Simulator::new(&sc).unwrap();
+    let before = allocs();
+    for _ in 0..200 {
+        sim.step().unwrap();
+    }
+    let n = allocs() - before;
+    assert_eq!(n, 0, "{n} allocations in 200 control periods of two flexible links with both keys");
+}

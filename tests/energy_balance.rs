@@ -121,6 +121,16 @@ fn paper_case_balance_converges_with_rtol() {
     assert_converges("paper case", &logs, 1e-8);
 }
 
+/// The paper case with the axial shortening (`arm.link2.axial_shortening`, issue
+/// 30): the closed loop's balance (torque work, the impact) converges with rtol as
+/// without it.
+#[test]
+fn axial_shortening_balance_converges_with_rtol() {
+    let logs = convergence("paper case with the axial shortening", "choi1998.toml", &[("duration", "5.0"), ("hub_inertia", "0.0\naxial_shortening = true")]);
+    assert!(logs[0].dissipation_impact.last().unwrap() > &1e-3);
+    assert_converges("paper case with the axial shortening", &logs, 1e-8);
+}
+
 #[test]
 fn continuous_law_balance_converges_with_rtol() {
     // rate_hz = 0: the torque work by quadrature on the dense output.

@@ -131,6 +131,33 @@ fn southwell_coefficient_of_the_spinning_cantilever() {
     }
 }
 
+/// `arm.link2.axial_shortening` contains the Southwell term: on the spinning
+/// cantilever (joint 1 locked at rest, so joint 2 does not move and the terms of
+/// joint 2's own motion vanish) it gives the frequencies of `geometric_stiffening`
+/// to rounding, and so the same Southwell coefficient; both set are the new key.
+#[test]
+fn the_axial_shortening_recovers_the_southwell_coefficient() {
+    let k1 = southwell_k1_from_the_exact_mode();
+    let axial = |both: bool| {
+        let mut p = cantilever(6, both).params;
+        p.axial_shortening = true;
+        Model::new(p).unwrap()
+    };
+    let (gs, ax, both) = (cantilever(6, true), axial(false), axial(true));
+    let w0 = spinning_frequency(&ax, 0.0).unwrap();
+    for r in [0.05, 0.5, 1.0, 3.0] {
+        let om = r * w0;
+        let (wg, wa, wb) = (spinning_frequency(&gs, om).unwrap(), spinning_frequency(&ax, om).unwrap(), spinning_frequency(&both, om).unwrap());
+        let s = (wa * wa - w0 * w0) / (om * om);
+        println!("axial_shortening: Omega/omega0 = {r:4}: omega1/omega0 = {:.6}, S = {s:.5}; geometric_stiffening {:.6}", wa / w0, wg / w0);
+        assert!((wa - wg).abs() < 1e-9 * w0, "{wa} vs geometric_stiffening {wg}");
+        assert_eq!(wa, wb, "both keys are axial_shortening alone");
+        if r <= 0.05 {
+            assert!((s - (k1 - 1.0)).abs() < 2e-4, "S {s} vs the exact mode's {}", k1 - 1.0);
+        }
+    }
+}
+
 #[test]
 fn without_stiffening_the_linear_model_softens_as_omega0_squared_minus_omega_squared() {
     let m = cantilever(4, false);
