@@ -8,6 +8,11 @@ cd "$(dirname "$0")/.."
 
 echo "== Python test dependencies"
 python3 -m pip install --quiet --disable-pip-version-check -r tests/python/requirements.txt
+# Optional, not in requirements.txt so that a platform without its wheel still runs
+# the suite: Exudyn, the geometrically exact beam of the axial-shortening check.
+echo "== Exudyn (optional: tests/python/test_exudyn_axial.py, the axial shortening against a geometrically exact beam)"
+python3 -m pip install --quiet --disable-pip-version-check "exudyn>=1.13" \
+    || echo "   exudyn could not be installed: tests/python/test_exudyn_axial.py will be skipped"
 
 echo "== Rust tests (workspace, doc examples included; flexarm-cli's default feature live: flexarm run --live and tests/live.rs)"
 cargo test --workspace --exclude flexarm-py --features flexarm-cli/live
