@@ -136,14 +136,15 @@ impl GapTerms {
             *o = self.g_de * t;
         }
         if model.has_axial_shortening() {
-            self.add_shortening_gradient(model, a, out);
+            // By value: the terms stay in registers on the path without the key.
+            Self::add_shortening_gradient(*self, model, a, out);
         }
     }
 
     /// `+ g_ul du_l/dq` on the modes (the shortening's part of G).
     #[cold]
     #[inline(never)]
-    fn add_shortening_gradient(&self, model: &Model, a: &[f64], out: &mut [f64]) {
+    fn add_shortening_gradient(self, model: &Model, a: &[f64], out: &mut [f64]) {
         let n = model.link2_modes();
         let mut du = [0.0; crate::beam::MAX_MODES];
         model.tip_shortening_gradient_into(a, &mut du[..n]);
@@ -163,7 +164,7 @@ impl GapTerms {
     #[inline]
     pub fn rates(&self, model: &Model, surface: &CentredCircle, a: &[f64], v: &[f64]) -> (f64, f64) {
         if model.has_axial_shortening() {
-            let (g_dot, kappa, _) = self.shortening_rates(model, surface, a, v);
+            let (g_dot, kappa, _) = Self::shortening_rates(*self, model, surface, a, v);
             return (g_dot, kappa);
         }
         self.rates_without_shortening(model, surface, v)
@@ -186,7 +187,7 @@ impl GapTerms {
     /// velocity in link 1's frame relative to it, m/s).
     #[cold]
     #[inline(never)]
-    fn shortening_rates(&self, model: &Model, surface: &CentredCircle, a: &[f64], v: &[f64]) -> (f64, f64, [f64; 2]) {
+    fn shortening_rates(self, model: &Model, surface: &CentredCircle, a: &[f64], v: &[f64]) -> (f64, f64, [f64; 2]) {
         let n = model.link2_modes();
         let n1 = model.link1_modes();
         let l1 = model.params.link1.length;
@@ -216,7 +217,8 @@ impl GapTerms {
     #[inline]
     pub fn gap_into(&self, model: &Model, surface: &CentredCircle, a: &[f64], v: &[f64], g_a: &mut [f64]) -> Gap {
         if model.has_axial_shortening() {
-            return self.shortening_gap_into(model, surface, a, v, g_a);
+            // By value: the terms stay in registers on the path without the key.
+            return Self::shortening_gap_into(*self, model, surface, a, v, g_a);
         }
         self.gradient_without_shortening(model, g_a);
         let (g_dot, kappa) = self.rates_without_shortening(model, surface, v);
@@ -242,9 +244,9 @@ impl GapTerms {
 
     #[cold]
     #[inline(never)]
-    fn shortening_gap_into(&self, model: &Model, surface: &CentredCircle, a: &[f64], v: &[f64], g_a: &mut [f64]) -> Gap {
+    fn shortening_gap_into(self, model: &Model, surface: &CentredCircle, a: &[f64], v: &[f64], g_a: &mut [f64]) -> Gap {
         self.gradient_into(model, a, g_a);
-        let (g_dot, kappa, rdot) = self.shortening_rates(model, surface, a, v);
+        let (g_dot, kappa, rdot) = Self::shortening_rates(self, model, surface, a, v);
         let vs = self.rho * v[0] + (self.r[0] * rdot[1] - self.r[1] * rdot[0]) / self.rho;
         Gap { g: self.g, g_dot, kappa, tangent_speed: vs }
     }

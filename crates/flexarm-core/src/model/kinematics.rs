@@ -69,9 +69,16 @@ impl Model {
     /// dE)` in link 2's frame. Unchecked.
     #[inline]
     pub fn tip_shortening(&self, a: &[f64]) -> f64 {
+        // One test on the paths without the key (the circle's gap, the laws).
         if self.axial.is_none() {
             return 0.0;
         }
+        self.tip_shortening_with_key(a)
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn tip_shortening_with_key(&self, a: &[f64]) -> f64 {
         let q = &a[2 + self.n1()..2 + self.n1() + self.n];
         -0.5 * crate::beam::quadratic_form(&self.beam.s_l, q)
     }
