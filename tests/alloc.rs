@@ -287,7 +287,7 @@ fn axial_shortening_allocates_nothing() {
         .replacen("modes = 2                # link 1's", "axial_shortening = true\nmodes = 2                # link 1's", 1)
         .replacen("[arm.link2]", "[arm.link2]\naxial_shortening = true", 1);
     let sc = flexarm::Scenario::parse(&text, None).unwrap();
-    assert!(sc.arm.axial_shortening && sc.arm.link1_beam.as_ref().unwrap().axial_shortening);
+    assert!(sc.experiment.arm.axial_shortening && sc.experiment.arm.link1_beam.as_ref().unwrap().axial_shortening);
     let mut sim = Simulator::new(&sc).unwrap();
     let before = allocs();
     for _ in 0..200 {

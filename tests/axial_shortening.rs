@@ -502,28 +502,28 @@ fn the_keys_lift_the_partial_terms_refusals() {
     let gs = "geometric_stiffening = true";
     // The paper's case (a surface, the Hamiltonian law) with the key.
     let sc = with(PAPER, &[("[arm.link2]", on)]).unwrap();
-    assert!(sc.arm.axial_shortening);
+    assert!(sc.experiment.arm.axial_shortening);
     let e = with(PAPER, &[("[arm.link2]", gs)]).unwrap_err();
     assert!(e.contains("arm.link2.geometric_stiffening") && e.contains("surface"), "{e}");
     let both = with(PAPER, &[("[arm.link2]", gs), ("[arm.link2]", on)]).unwrap();
-    assert!(both.arm.axial_shortening && both.arm.geometric_stiffening);
+    assert!(both.experiment.arm.axial_shortening && both.experiment.arm.geometric_stiffening);
     // Gravity.
     let free = with(PAPER, &[("[arm.link2]", on), ("[arm]", "gravity = 9.81")]).unwrap().replace(&[]).unwrap();
-    assert_eq!(free.arm.gravity, 9.81);
+    assert_eq!(free.experiment.arm.gravity, 9.81);
     // Link 1's key without a flexible link 1.
     let e = with(PAPER, &[("[arm.link1]", on)]).unwrap_err();
     assert!(e.contains("arm.link1.axial_shortening") && e.contains("arm.link1.modes"), "{e}");
     // A flexible link 1: either key, both; geometric_stiffening alone is refused.
     let sc = with(TWO_LINKS, &[("[arm.link1]", on), ("[arm.link2]", on)]).unwrap();
-    assert!(sc.arm.axial_shortening && sc.arm.link1_beam.as_ref().unwrap().axial_shortening);
-    Model::new(sc.arm.clone()).unwrap();
+    assert!(sc.experiment.arm.axial_shortening && sc.experiment.arm.link1_beam.as_ref().unwrap().axial_shortening);
+    Model::new(sc.experiment.arm.clone()).unwrap();
     let e = with(TWO_LINKS, &[("[arm.link2]", gs)]).unwrap_err();
     assert!(e.contains("arm.link1.modes") && e.contains("geometric_stiffening"), "{e}");
     with(TWO_LINKS, &[("[arm.link2]", gs), ("[arm.link2]", on)]).unwrap();
     // The resolved file keeps the keys (to_toml reads back the same experiment).
     let sc = with(TWO_LINKS, &[("[arm.link1]", on)]).unwrap();
     let back = Scenario::parse(&sc.to_toml(), None).unwrap();
-    assert!(back.same_experiment(&sc) && back.arm.link1_beam.as_ref().unwrap().axial_shortening);
+    assert!(back.same_experiment(&sc) && back.experiment.arm.link1_beam.as_ref().unwrap().axial_shortening);
 }
 
 /// The paper's closed loop (the Hamiltonian law on the circle, the plastic impact,
