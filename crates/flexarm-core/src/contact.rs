@@ -223,7 +223,8 @@ pub fn rigid_multiplier(
             let (s2, c2) = data.elbow_sin_cos();
             let gt = c.gap_terms_trig(model, s2, c2, model.tip_deflection(a), model.tip_shortening(a));
             let gap = gt.gap_into(model, &c, a, v, &mut work.g_a);
-            model.solve_elbow_tip_factored(data, a, gt.g_theta2, gt.g_de, gt.g_ul, &mut work.w);
+            let g_ul = if model.has_axial_shortening() { gt.g_ul(&c) } else { 0.0 };
+            model.solve_elbow_tip_factored(data, a, gt.g_theta2, gt.g_de, g_ul, &mut work.w);
             gap
         }
         None => {

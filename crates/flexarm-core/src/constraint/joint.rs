@@ -29,13 +29,10 @@ pub struct GapTerms {
     pub g: f64,
     /// `dg/dtheta2 = -s l1 r_y / |r|`, m/rad (`dg/dtheta1 = 0`).
     pub g_theta2: f64,
-    /// `dg/d dE = s (dE - l1 sin theta2) / |r|`.
+    /// `dg/d dE = s (dE - l1 sin theta2) / |r|`; `dg/dq_j = dg/d dE phi_j(l2) +
+    /// dg/d u_l du_l/dq_j` ([`GapTerms::g_ul`]; `du_l/dq = -S_l q`, zero without
+    /// the shortening).
     pub g_de: f64,
-    /// `dg/d u_l = s (L + l1 cos theta2) / |r|`; `dg/dq_j = dg/d dE phi_j(l2) + dg/d
-    /// u_l du_l/dq_j` (`du_l/dq = -S_l q`, zero without the shortening).
-    pub g_ul: f64,
-    /// The tip's axial shortening u_l these terms are at, m.
-    pub u_l: f64,
     /// The tip in link 1's frame, m.
     pub r: [f64; 2],
     /// `|r|`, m.
@@ -50,7 +47,9 @@ impl CentredCircle {
     /// [`GapTerms`] from the sine and cosine of theta2, the tip deflection `de` and
     /// the tip's axial shortening `ul` (m; [`Model::tip_shortening`], 0 without
     /// `arm.link2.axial_shortening`).
-    #[inline]
+    // Always inlined: the key's test and its out-of-line branch made LLVM keep
+    // this out of line, a call per evaluation on the paper case's path.
+    #[inline(always)]
     pub fn gap_terms_trig(&self, model: &Model, s2: f64, c2: f64, de: f64, ul: f64) -> GapTerms {
         let l1 = model.params.link1.length;
         let l2 = model.params.link2.length + ul;
@@ -65,8 +64,6 @@ impl CentredCircle {
             g: s * (rho - self.radius),
             g_theta2: -l1 * ry * inv,
             g_de: (de - l1 * s2) * inv,
-            g_ul: (l2 + l1 * c2) * inv,
-            u_l: ul,
             r: [rx, ry],
             rho,
             s2,
@@ -77,7 +74,7 @@ impl CentredCircle {
     /// [`GapTerms`] at `a`.
     // Inlined as before flexible link 1 (its tip deflection's offset tipped LLVM's
     // choice): about 100 instructions a call on the per-sample path (docs/performance.md).
-    #[inline]
+    #[inline(always)]
     pub fn gap_terms(&self, model: &Model, a: &[f64]) -> GapTerms {
         let (s2, c2) = a[1].sin_cos();
         self.gap_terms_trig(model, s2, c2, model.tip_deflection(a), model.tip_shortening(a))
@@ -96,7 +93,7 @@ impl CentredCircle {
     /// Gap gradient `G = dg/da` (length d) into `out`; returns the gap terms.
     pub fn gap_gradient_into(&self, model: &Model, a: &[f64], out: &mut [f64]) -> GapTerms {
         let t = self.gap_terms(model, a);
-        t.gradient_into(model, a, out);
+        t.gradient_into(model, self, a, out);
         t
     }
 
@@ -126,10 +123,18 @@ impl CentredCircle {
 }
 
 impl GapTerms {
+    /// `dg/d u_l = s (L + l1 cos theta2) / |r| = s (r . e12) / |r|` (e12 link 2's
+    /// axis in link 1's frame), m/m: computed on demand from the stored terms, so
+    /// that the paths without the shortening carry nothing more than before it.
+    #[inline]
+    pub fn g_ul(&self, surface: &CentredCircle) -> f64 {
+        surface.side.sign() * (self.r[0] * self.c2 + self.r[1] * self.s2) / self.rho
+    }
+
     /// `G = dg/da = [0, g_theta2, g_de phi(l2) + g_ul du_l/dq]` (length d) into
     /// `out`, at the `a` these terms are of.
     #[inline]
-    pub fn gradient_into(&self, model: &Model, a: &[f64], out: &mut [f64]) {
+    pub fn gradient_into(&self, model: &Model, surface: &CentredCircle, a: &[f64], out: &mut [f64]) {
         out[0] = 0.0;
         out[1] = self.g_theta2;
         for (o, t) in out[2..].iter_mut().zip(&model.beam.tip) {
@@ -137,19 +142,20 @@ impl GapTerms {
         }
         if model.has_axial_shortening() {
             // By value: the terms stay in registers on the path without the key.
-            Self::add_shortening_gradient(*self, model, a, out);
+            Self::add_shortening_gradient(*self, model, surface, a, out);
         }
     }
 
     /// `+ g_ul du_l/dq` on the modes (the shortening's part of G).
     #[cold]
     #[inline(never)]
-    fn add_shortening_gradient(self, model: &Model, a: &[f64], out: &mut [f64]) {
+    fn add_shortening_gradient(self, model: &Model, surface: &CentredCircle, a: &[f64], out: &mut [f64]) {
         let n = model.link2_modes();
         let mut du = [0.0; crate::beam::MAX_MODES];
         model.tip_shortening_gradient_into(a, &mut du[..n]);
+        let g_ul = self.g_ul(surface);
         for (o, du) in out[2..2 + n].iter_mut().zip(&du[..n]) {
-            *o += self.g_ul * du;
+            *o += g_ul * du;
         }
     }
 
@@ -161,7 +167,7 @@ impl GapTerms {
     /// rho_dot^2) / rho`; with the shortening, `U_ddot / 2 = r . r_ddot + |r_dot|^2`
     /// with the tip's axial rate `u_l_dot = -(S_l q).q_dot` and acceleration
     /// `-q_dot^T S_l q_dot` in link 2's frame.
-    #[inline]
+    #[inline(always)]
     pub fn rates(&self, model: &Model, surface: &CentredCircle, a: &[f64], v: &[f64]) -> (f64, f64) {
         if model.has_axial_shortening() {
             let (g_dot, kappa, _) = Self::shortening_rates(*self, model, surface, a, v);
@@ -170,7 +176,7 @@ impl GapTerms {
         self.rates_without_shortening(model, surface, v)
     }
 
-    #[inline]
+    #[inline(always)]
     fn rates_without_shortening(&self, model: &Model, surface: &CentredCircle, v: &[f64]) -> (f64, f64) {
         let l1 = model.params.link1.length;
         let s = surface.side.sign();
@@ -198,9 +204,9 @@ impl GapTerms {
         model.tip_shortening_gradient_into(a, &mut du[..n]);
         let ld = crate::linalg::dot(&du[..n], vq);
         let ldd = -crate::beam::quadratic_form(&model.beam.s_l, vq);
-        let ll = model.params.link2.length + self.u_l;
+        let ll = model.params.link2.length + model.tip_shortening(a);
         let de = model.beam.tip_deflection(q);
-        let g_dot = self.g_theta2 * w2 + self.g_de * e + self.g_ul * ld;
+        let g_dot = self.g_theta2 * w2 + self.g_de * e + self.g_ul(surface) * ld;
         // In link 2's frame (rotated by theta2 from link 1's): rho = (L, dE),
         // rho_dot = (ld, e); r_dot = Rot(theta2) (rho_dot + w2 z x rho), r_ddot =
         // Rot(theta2) (rho_ddot + 2 w2 z x rho_dot - w2^2 rho).
@@ -214,7 +220,9 @@ impl GapTerms {
 
     /// The [`Gap`] of these terms at `(a, v)`, with `G` into `g_a`: the fast path of
     /// [`Surface::gap_terms_into`](super::Surface::gap_terms_into).
-    #[inline]
+    // Always inlined: the key's test and its out-of-line branch made LLVM keep
+    // this out of line, a call per evaluation on the paper case's path.
+    #[inline(always)]
     pub fn gap_into(&self, model: &Model, surface: &CentredCircle, a: &[f64], v: &[f64], g_a: &mut [f64]) -> Gap {
         if model.has_axial_shortening() {
             // By value: the terms stay in registers on the path without the key.
@@ -233,7 +241,7 @@ impl GapTerms {
         Gap { g: self.g, g_dot, kappa, tangent_speed: vs }
     }
 
-    #[inline]
+    #[inline(always)]
     fn gradient_without_shortening(&self, model: &Model, out: &mut [f64]) {
         out[0] = 0.0;
         out[1] = self.g_theta2;
@@ -245,7 +253,7 @@ impl GapTerms {
     #[cold]
     #[inline(never)]
     fn shortening_gap_into(self, model: &Model, surface: &CentredCircle, a: &[f64], v: &[f64], g_a: &mut [f64]) -> Gap {
-        self.gradient_into(model, a, g_a);
+        self.gradient_into(model, surface, a, g_a);
         let (g_dot, kappa, rdot) = Self::shortening_rates(self, model, surface, a, v);
         let vs = self.rho * v[0] + (self.r[0] * rdot[1] - self.r[1] * rdot[0]) / self.rho;
         Gap { g: self.g, g_dot, kappa, tangent_speed: vs }

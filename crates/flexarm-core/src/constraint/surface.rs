@@ -410,7 +410,7 @@ impl Surface {
         match self.centred() {
             Some(c) => {
                 let t = c.gap_terms(model, a);
-                t.gradient_into(model, a, g_a);
+                t.gradient_into(model, &c, a, g_a);
                 t.g
             }
             None => {

@@ -447,6 +447,7 @@ impl From<ControlPhase> for Phase {
 /// offset + rate t; theta2* the elbow on the surface for the measured deflection
 /// (`acos z(dE)`), in the approach on the circle `approach_margin` past it, clamped
 /// to the reachable range.
+#[inline]
 pub fn references(
     config: &ControllerSettings,
     constraint: &JointConstraint,
