@@ -20,7 +20,8 @@
 //! public hot function tests `Model::slow` once and, when it is set, calls its
 //! `slow_*` here, which picks the flexible link 1's body (`flex_link1.rs`, which
 //! carries the shortening of either link itself) or the rigid link 1's with the
-//! shortening. The paper's path and its instruction count are unchanged.
+//! shortening. The paper's path keeps its arithmetic (its logs are identical to
+//! the bit) and its instruction count within 1 % (docs/performance.md).
 
 use super::inertia::{Block, Factor};
 use super::kinematics::Trig;
