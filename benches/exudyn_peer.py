@@ -5,13 +5,13 @@ geometrically exact reference (benches/exudyn_reference.py converge), against th
 CPU time of each, and the speed ratio at equal error.
 
     python benches/exudyn_reference.py converge --case free      # the reference, first
-    python benches/exudyn_peer.py [--case free] [--repeat 3] [--extra KEY=VALUE ...]
+    python benches/exudyn_peer.py [--case free] [--repeat 3] [--extra KEY=VALUE ...] [--modes 2,4,6,8]
                                   [--json FILE] [--markdown FILE] [--figure FILE.png]
 
 - flexarm: the case as a scenario (benches/paper-free.toml's arm, the case's
   initial state and torques: benches/axial_gap.py's `flexarm_scenario`) through
   `flexarm.Simulator(sc).run()` with the 500 Hz log the error is measured on;
-  modes 2, 4, 6, 8 and `rk853` at rtol 1e-6, 1e-8, 1e-10 (atol = rtol / 100).
+  modes 2, 4, 6, 8 (`--modes`) and `rk853` at rtol 1e-6, 1e-8, 1e-10 (atol = rtol / 100).
   `--extra arm.link2.axial_shortening=true` adds a scenario key to every flexarm
   run (issue 30's key, once it exists).
 - Exudyn: ANCF cable elements and fixed steps (benches/exudyn_reference.py's model,
@@ -178,6 +178,8 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--reference", default=None, help="converged tip CSV (default out/axial/exudyn-CASE.csv)")
     ap.add_argument("--extra", action="append", default=[], help="KEY=VALUE scenario edit for every flexarm run")
+    ap.add_argument("--modes", default=",".join(map(str, FLEXARM_MODES)),
+                    help="flexarm's mode counts, comma-separated (default 2,4,6,8)")
     ap.add_argument("--json", default=None)
     ap.add_argument("--markdown", default=None)
     ap.add_argument("--figure", default=None)
@@ -187,7 +189,8 @@ def main(argv=None) -> int:
     ref = np.loadtxt(ref_path, delimiter=",", skiprows=1)
     extra = dict(kv.split("=", 1) for kv in args.extra)
     extra = {k: parse_value(v) for k, v in extra.items()}
-    cases = [FlexarmCase(case, m, r, extra) for m in FLEXARM_MODES for r in FLEXARM_RTOL]
+    modes = [int(m) for m in args.modes.split(",")]
+    cases = [FlexarmCase(case, m, r, extra) for m in modes for r in FLEXARM_RTOL]
     cases += [ExudynCase(case, el, st) for el, st in EXUDYN]
     cpu = {c.label: [] for c in cases}
     err: dict[str, float] = {}

@@ -366,26 +366,30 @@ impl Model {
         let ve = w1 * (l1 * cf.sa - cf.u * cf.ca) + cf.sa * ud;
         let pq = self.sx * om + dot(&self.beam.a, v2q);
         // dT/dalpha (dVn/dalpha = -Ve, dVe/dalpha = Vn) and dT/du.
-        let mut dta = -pq * ve - cf.aq * om * vn;
+        let dta = -pq * ve - cf.aq * om * vn;
         let dtu = w1 * w1 * f.md * cf.u + pq * w1 * cf.sa + cf.aq * om * w1 * cf.ca;
-        // The axial shortening's dT/dq (beyond its share of dT/dalpha), per mode.
-        let (mut dt1, mut dt2) = ([0.0; MAX_MODES], [0.0; MAX_MODES]);
-        if self.axial.is_some() || f.axial.is_some() {
-            dta += self.flex_axial_partials(f, &cf, q1, q2, v, &mut dt1[..n1], &mut dt2[..n]);
-        }
         w[0] = 0.0;
         w[1] = 2.0 * dta;
         for i in 0..n1 {
             let c1q = dot(&f.c1[i * n1..(i + 1) * n1], q1);
             w[2 + i] = 2.0 * (dta * f.beam.tip_slope[i] + dtu * f.beam.tip[i] + w1 * w1 * c1q);
-            if f.axial.is_some() {
-                w[2 + i] += 2.0 * dt1[i];
-            }
         }
         for j in 0..n {
             let cq = dot(&self.cr[j * n..(j + 1) * n], q2);
             w[2 + n1 + j] = -2.0 * om * ve * self.beam.a[j] + 2.0 * om * om * cq;
-            if self.axial.is_some() {
+        }
+        if self.axial.is_some() || f.axial.is_some() {
+            // After the terms without the shortening, so that their path is as
+            // without the keys: its dT/dalpha (through theta2 and, by psi'(l1), link
+            // 1's modes) and its dT/dq beyond that, per mode (zero for a link
+            // without its key).
+            let (mut dt1, mut dt2) = ([0.0; MAX_MODES], [0.0; MAX_MODES]);
+            let dta = self.flex_axial_partials(f, &cf, q1, q2, v, &mut dt1[..n1], &mut dt2[..n]);
+            w[1] += 2.0 * dta;
+            for i in 0..n1 {
+                w[2 + i] += 2.0 * (dta * f.beam.tip_slope[i] + dt1[i]);
+            }
+            for j in 0..n {
                 w[2 + n1 + j] += 2.0 * dt2[j];
             }
         }
