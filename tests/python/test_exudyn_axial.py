@@ -8,8 +8,8 @@ issue's 3e-7 m of the converged beam over the whole run:
 - driven: the same pose from rest spun up by 4 N m at joint 1, 1 s.
 
 Exudyn runs here at 32 elements and 2.5e-5 s (modified Newton on the increment),
-whose own distance from the converged beam is known (docs/performance.md: 5.7e-8 m
-on spin2, 1.3e-8 m on driven); flexarm (8 modes, rk853, rtol 1e-10) must be within
+whose own distance from the converged beam is known (docs/performance.md: 5.9e-8 m
+on spin2, 1.5e-8 m on driven); flexarm (8 modes, rk853, rtol 1e-10) must be within
 3e-7 m of the converged beam, so within 3e-7 m less that of this run. Without the
 key flexarm is 2.6e-5 m and 1.9e-6 m off: the check tells the models apart.
 
@@ -40,7 +40,7 @@ import exudyn_reference as er  # noqa: E402
 TOLERANCE = 3e-7  # m: issue 30's tolerance on the tip against the converged beam
 ELEMENTS, STEP = 32, 2.5e-5
 # Exudyn at (ELEMENTS, STEP) against its converged run (docs/performance.md), m.
-EXUDYN_OWN_ERROR = {"spin2": 5.7e-8, "driven": 1.3e-8}
+EXUDYN_OWN_ERROR = {"spin2": 5.9e-8, "driven": 1.5e-8}
 
 
 @pytest.mark.parametrize("name", ["spin2", "driven"])
