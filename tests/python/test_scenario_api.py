@@ -358,7 +358,7 @@ def test_to_dict_has_every_documented_key(choi):
                 "controller.arc_length_desired.offset", "sim.max_step"}
     # A flexible link 1's keys (absent: the rigid link 1).
     optional |= {f"arm.link1.{k}" for k in ["modes", "density", "area", "area_moment", "youngs_modulus",
-                                             "boundary", "damping_ratio", "gauge_position"]}
+                                             "boundary", "damping_ratio", "gauge_position", "axial_shortening"]}
     assert set(flat) - tables == keys - subtables - optional
 
 
