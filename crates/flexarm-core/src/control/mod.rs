@@ -389,9 +389,9 @@ pub fn hamiltonian_report(
 pub fn hamiltonian_nominal_force(settings: &ControllerSettings, constraint: &JointConstraint, model: &Model) -> f64 {
     let surface = constraint.surface;
     settings.normal_force_desired(|| {
-        let (th2, _) = constraint.elbow_angle_at_radius(model, surface.radius, 0.0);
+        let (th2, _) = constraint.elbow_angle_at_radius(model, surface.radius, 0.0, 0.0);
         let (s2, c2) = th2.sin_cos();
-        surface.gap_terms_trig(model, s2, c2, 0.0).g_theta2
+        surface.gap_terms_trig(model, s2, c2, 0.0, 0.0).g_theta2
     })
 }
 
@@ -447,6 +447,7 @@ impl From<ControlPhase> for Phase {
 /// offset + rate t; theta2* the elbow on the surface for the measured deflection
 /// (`acos z(dE)`), in the approach on the circle `approach_margin` past it, clamped
 /// to the reachable range.
+#[inline]
 pub fn references(
     config: &ControllerSettings,
     constraint: &JointConstraint,
@@ -462,7 +463,7 @@ pub fn references(
     };
     let de = model.tip_deflection(a);
     // Where the circle is out of reach for this deflection, the nearest reachable
-    // elbow.
-    let (th2, _) = constraint.elbow_angle_at_radius(model, radius, de);
+    // elbow (the tip's axial shortening too, with arm.link2.axial_shortening).
+    let (th2, _) = constraint.elbow_angle_at_radius(model, radius, de, model.tip_shortening(a));
     [config.theta1_desired.offset + config.theta1_desired.rate * t, th2]
 }

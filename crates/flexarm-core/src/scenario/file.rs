@@ -57,6 +57,9 @@ pub struct Link1Section {
     /// [0, length) (default 0): where `link1_strain_gauge_angle` reads the curvature.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gauge_position: Option<f64>,
+    /// A flexible link 1's axial shortening to second order (default false).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub axial_shortening: Option<bool>,
 }
 
 /// Link 2 table `[arm.link2]`.
@@ -94,9 +97,14 @@ pub struct Link2Section {
     /// Point mass at joint 2 (motor), kg.
     #[serde(default)]
     pub hub_mass: f64,
-    /// Geometric stiffening (foreshortening) of the rotating link (docs/model.md).
+    /// Geometric stiffening (foreshortening) of the rotating link (docs/model.md):
+    /// the Southwell term alone.
     #[serde(default)]
     pub geometric_stiffening: bool,
+    /// The axial shortening in full, to second order (docs/model.md, "Axial
+    /// shortening"); contains `geometric_stiffening`.
+    #[serde(default)]
+    pub axial_shortening: bool,
     /// Strain-gauge position, m from the clamp, in [0, length): where the logged
     /// `strain_gauge_angle` reads the curvature (0: at the clamp).
     #[serde(default)]

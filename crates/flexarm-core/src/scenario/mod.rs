@@ -217,6 +217,7 @@ impl Scenario {
             f.arm.link1.boundary = Some(fb.boundary);
             f.arm.link1.damping_ratio = Some(fb.damping_ratio);
             f.arm.link1.gauge_position = Some(fb.gauge_position);
+            f.arm.link1.axial_shortening = Some(fb.axial_shortening);
         }
         let init = &mut f.initial;
         init.theta.get_or_insert_with(|| vec![0.0; 2]);

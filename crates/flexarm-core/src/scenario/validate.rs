@@ -187,10 +187,11 @@ fn arm(s: &ScenarioFile, v: &Validator) -> Result<ArmParams, ScenarioError> {
     if l2.modes < 1 || l2.modes > MAX_MODES as i64 {
         return Err(v.err("arm.link2.modes", format!("must be an integer in 1..={MAX_MODES}, found {}", l2.modes)));
     }
-    if l2.geometric_stiffening {
+    if l2.geometric_stiffening && !l2.axial_shortening {
         // The tip kinematics (contact gap, its Jacobian) and gravity's potential
         // omit the axial shortening that the stiffened kinetic energy keeps: refuse
         // them rather than mix orders (docs/model.md, "Geometric stiffening").
+        // With axial_shortening (which contains it) the model is whole.
         if s.surface.shape != ShapeKind::None {
             return Err(v.err(
                 "arm.link2.geometric_stiffening",
@@ -226,6 +227,7 @@ fn arm(s: &ScenarioFile, v: &Validator) -> Result<ArmParams, ScenarioError> {
         joint_coulomb: s.arm.joint_coulomb,
         joint_coulomb_speed: s.arm.joint_coulomb_speed,
         geometric_stiffening: l2.geometric_stiffening,
+        axial_shortening: l2.axial_shortening,
         gauge_position: l2.gauge_position,
         link1_beam,
     })
@@ -243,6 +245,7 @@ fn link1_beam(s: &ScenarioFile, v: &Validator) -> Result<Option<Link1Beam>, Scen
         ("arm.link1.boundary", l1.boundary.is_some()),
         ("arm.link1.damping_ratio", l1.damping_ratio.is_some()),
         ("arm.link1.gauge_position", l1.gauge_position.is_some()),
+        ("arm.link1.axial_shortening", l1.axial_shortening.is_some()),
     ];
     let Some(modes) = l1.modes else {
         if let Some((key, _)) = beam_keys.iter().find(|(_, given)| *given) {
@@ -274,8 +277,11 @@ fn link1_beam(s: &ScenarioFile, v: &Validator) -> Result<Option<Link1Beam>, Scen
         ));
     }
     let not_derived = |what: &str| v.err("arm.link1.modes", format!("a flexible link 1 is not derived with {what}; leave arm.link1.modes out (rigid link 1) or change that key"));
-    if s.arm.link2.geometric_stiffening {
-        return Err(not_derived("arm.link2.geometric_stiffening = true (link 2's foreshortening on a moving, turning base)"));
+    if s.arm.link2.geometric_stiffening && !s.arm.link2.axial_shortening {
+        return Err(not_derived(
+            "arm.link2.geometric_stiffening = true alone (link 2's Southwell term without the rest of its shortening on a moving, turning base; \
+             arm.link2.axial_shortening = true has it all)",
+        ));
     }
     if s.arm.gravity != 0.0 {
         return Err(not_derived("arm.gravity > 0 (the beams' gravity potential)"));
@@ -292,7 +298,18 @@ fn link1_beam(s: &ScenarioFile, v: &Validator) -> Result<Option<Link1Beam>, Scen
             s.controller.kind
         )));
     }
-    Ok(Some(Link1Beam { density, area, area_moment, youngs_modulus, modes: modes as usize, boundary, damping_ratio, gauge_position }))
+    let axial_shortening = l1.axial_shortening.unwrap_or(false);
+    Ok(Some(Link1Beam {
+        density,
+        area,
+        area_moment,
+        youngs_modulus,
+        modes: modes as usize,
+        boundary,
+        damping_ratio,
+        gauge_position,
+        axial_shortening,
+    }))
 }
 
 /// `[surface]`: the shape's keys, and a surface the undeformed arm reaches.
