@@ -125,7 +125,10 @@ fn rk45_error_shrinks_with_rtol() {
     let rtols = [1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10];
     let (p, errs, steps) = adaptive_order(IntegratorKind::Rk45, &rtols);
     println!("rk45 errors {errs:?} steps {steps:?}, order {p:.3}");
-    assert!((4.3..6.0).contains(&p), "order {p}");
+    // Order 5 (local extrapolation): the window excludes the embedded order 4 a
+    // propagation of the wrong solution would show; the tolerance-driven step
+    // sizes put the measured slope a little above 5 (5.47 here).
+    assert!((4.8..5.8).contains(&p), "order {p}");
     assert!(errs[rtols.len() - 1] < 1e-7);
 }
 
@@ -194,8 +197,20 @@ fn implicit_error_shrinks_with_rtol() {
     let rtols = [1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9];
     let (p, errs, steps) = adaptive_order(IntegratorKind::Implicit, &rtols);
     println!("sdirk4 errors {errs:?} steps {steps:?}, order {p:.3}");
-    assert!((3.4..4.8).contains(&p), "order {p}");
+    // Order 4; the window excludes the embedded order 3 (measured 4.26).
+    assert!((3.7..4.6).contains(&p), "order {p}");
     assert!(errs[rtols.len() - 1] < 1e-6);
+}
+
+#[test]
+fn implicit_converges_with_order_4_in_fixed_steps() {
+    // SDIRK4 in steps of exactly h on the harmonic oscillator (linear: Newton
+    // solves each stage exactly, so the error is the method's alone).
+    let ns = [20.0, 28.0, 40.0, 56.0, 80.0];
+    let errs: Vec<f64> = ns.iter().map(|&n| fixed_h_error(IntegratorKind::Implicit, n as usize)).collect();
+    let p = -log_slope(&ns, &errs);
+    println!("sdirk4 fixed-step errors {errs:?}, order {p:.3}");
+    assert!((3.8..4.3).contains(&p), "order {p}");
 }
 
 // ---------------------------------------------------------------- dense output
