@@ -135,31 +135,91 @@ fn modes_json(path: &Path) -> Vec<(u64, f64, f64, f64)> {
         .collect()
 }
 
+/// The paper's beam (examples/choi1998.toml): sqrt(E I / (rho A)), the tip-mass
+/// ratio mu = m_tip / (rho A l), and l.
+const BEAM_L: f64 = 0.5;
+fn beam_ei_rho_a() -> f64 {
+    70.0e9 * 4.77e-11 / (2800.0 * 1.43e-4)
+}
+fn beam_mu() -> f64 {
+    0.02 / (2800.0 * 1.43e-4 * BEAM_L)
+}
+
+/// The frequency equation of a clamped beam with a tip mass (no rotary inertia),
+/// in L = beta l: 1 + cos L cosh L + mu L (cos L sinh L - sin L cosh L) = 0;
+/// mu = 0 is the clamped-free beam's 1 + cos L cosh L = 0. Divided by cosh L so
+/// that its size stays of order one.
+fn frequency_equation(l: f64, mu: f64) -> f64 {
+    (1.0 + l.cos() * l.cosh() + mu * l * (l.cos() * l.sinh() - l.sin() * l.cosh())) / l.cosh()
+}
+
+/// The first `n` roots of the frequency equation, found here by scanning for sign
+/// changes and bisecting (independently of the library's root finder).
+fn frequency_roots(mu: f64, n: usize) -> Vec<f64> {
+    let mut roots = Vec::new();
+    let h = 1e-3;
+    let mut x = h;
+    while roots.len() < n {
+        let (mut lo, mut hi) = (x, x + h);
+        if frequency_equation(lo, mu).signum() != frequency_equation(hi, mu).signum() {
+            for _ in 0..200 {
+                let mid = 0.5 * (lo + hi);
+                if frequency_equation(lo, mu).signum() == frequency_equation(mid, mu).signum() {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            roots.push(0.5 * (lo + hi));
+        }
+        x += h;
+    }
+    roots
+}
+
+/// omega = (beta l)^2 / l^2 sqrt(E I / (rho A)).
+fn omega_of(beta_l: f64) -> f64 {
+    beta_l * beta_l / (BEAM_L * BEAM_L) * beam_ei_rho_a().sqrt()
+}
+
 #[test]
 fn modes_json_clamped_mass_matches_the_tip_mass_eigenproblem() {
     let modes = modes_json(&example("choi1998.toml"));
     assert_eq!(modes.len(), 2);
-    for (j, (want, (index, beta_l, omega, hz))) in [34.29, 223.60].iter().zip(&modes).enumerate() {
+    let roots = frequency_roots(beam_mu(), 2);
+    for (j, (root, (index, beta_l, omega, hz))) in roots.iter().zip(&modes).enumerate() {
         assert_eq!(*index, j as u64 + 1);
-        assert_close(*omega, *want, 5e-4, "omega");
+        // beta l is the j-th root of the tip-mass frequency equation: it makes the
+        // equation vanish, and it is the root found here.
+        assert!(frequency_equation(*beta_l, beam_mu()).abs() < 1e-10, "mode {}: residual {:e}", j + 1, frequency_equation(*beta_l, beam_mu()));
+        assert_close(*beta_l, *root, 1e-10, "beta_l");
+        assert_close(*omega, omega_of(*root), 1e-9, "omega");
         assert_close(*hz, omega / std::f64::consts::TAU, 1e-12, "hz");
-        // omega = (beta l)^2 / l^2 sqrt(E I / (rho A)), l = 0.5.
-        let ei_rho_a: f64 = 70.0e9 * 4.77e-11 / (2800.0 * 1.43e-4);
-        assert_close(beta_l * beta_l / 0.25 * ei_rho_a.sqrt(), *omega, 1e-12, "beta_l");
     }
+    // The numbers the docs quote: 34.29 and 223.60 rad/s.
+    assert_close(modes[0].2, 34.29, 5e-4, "omega_1");
+    assert_close(modes[1].2, 223.60, 5e-4, "omega_2");
 }
 
 #[test]
-fn modes_json_clamped_free_matches_the_papers_frequencies() {
+fn modes_json_clamped_free_gives_the_clamped_free_roots_near_the_papers_frequencies() {
     let file = TempScenario::new("clamped-free", &choi_modified("boundary =", "boundary = \"clamped-free\""));
     let modes = modes_json(file.path());
-    let omegas: Vec<f64> = modes.iter().map(|m| m.2).collect();
-    assert_eq!(omegas.len(), 2);
-    assert_close(omegas[0], 40.61, 5e-4, "omega_1");
-    assert_close(omegas[1], 254.52, 5e-4, "omega_2");
-    // Clamped-free roots of 1 + cos L cosh L = 0.
+    assert_eq!(modes.len(), 2);
+    // Clamped-free roots of 1 + cos L cosh L = 0: 1.8751 and 4.6941.
+    let roots = frequency_roots(0.0, 2);
+    for (j, root) in roots.iter().enumerate() {
+        assert_close(modes[j].1, *root, 1e-10, "beta_l");
+        assert_close(modes[j].2, omega_of(*root), 1e-9, "omega");
+    }
     assert_close(modes[0].1, 1.875104068711961, 1e-9, "beta_l 1");
     assert_close(modes[1].1, 4.694091132974175, 1e-9, "beta_l 2");
+    // That is 40.61 and 254.52 rad/s; the paper prints 40.63 and 254.65 rad/s
+    // (Table 1's parameters rounded): within 0.06 %.
+    assert_close(modes[0].2, 40.61, 5e-4, "omega_1");
+    assert_close(modes[1].2, 254.52, 5e-4, "omega_2");
+    assert_close(modes[0].2, 40.63, 6e-4, "the paper's omega_1");
+    assert_close(modes[1].2, 254.65, 6e-4, "the paper's omega_2");
 }
 
 #[test]
