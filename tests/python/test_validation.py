@@ -11,6 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import RIG_DATA
+
 ROOT = Path(__file__).resolve().parents[2]
 
 
@@ -91,7 +93,7 @@ def test_the_stage1_model_held_frequency_is_the_lumped_closed_form(rig) -> None:
 def test_a_measured_step_rings_between_the_held_and_free_hub_frequencies(rig) -> None:
     base = rig.data_dir() / "ctu2026_stage2locked"
     if not base.is_dir():
-        pytest.skip(f"Quanser 2DSFL measurements not found at {base} (set FLEXARM_VALIDATION_DIR)")
+        pytest.skip(f"{base} missing: {RIG_DATA}")
     pytest.importorskip("flexarm")
     spec = importlib.util.spec_from_file_location("stage1_frequencies", ROOT / "scripts" / "validation" / "stage1_frequencies.py")
     assert spec is not None and spec.loader is not None
@@ -99,7 +101,18 @@ def test_a_measured_step_rings_between_the_held_and_free_hub_frequencies(rig) ->
     spec.loader.exec_module(mod)
     r = mod.measured_ringing(sorted((base / "lqr_quanser").glob("*_step_20deg_run01.mat"))[0])
     p = rig.params()
-    f = rig.stage1_frequencies(rig.stage1_scenario_toml(p, tip_inertia=p["stage2_body_on_link1_tip"]["J_tip_about_link1_tip_kgm2"]["value"][0]))
+    # The bracket (docs/validation.md section 3): a collocated hub loop rings between
+    # its infinitely stiff limit, the hub held, and its zero-gain limit, the hub
+    # free; free without friction, so that the bound is the undamped 2.881 Hz (the
+    # hub's viscous B11 pulls the free mode's frequency below the held one's).
+    toml = rig.stage1_scenario_toml(p, tip_inertia=p["stage2_body_on_link1_tip"]["J_tip_about_link1_tip_kgm2"]["value"][0],
+                                    hub_friction=0.0)
+    f = rig.stage1_frequencies(toml)
+    held, free = f["hub_held"]["f_hz"], f["hub_free"]["f_hz"]
     assert r is not None and r["crossings"] >= 3
+    # The two estimators agree on the measured frequency...
     assert abs(r["f_fit_hz"] - r["f_zero_crossings_hz"]) < 0.1 * r["f_fit_hz"]
-    assert f["hub_held"]["f_hz"] < f["hub_free"]["f_hz"]
+    # ...and it lies between the held and free hub's (1.655 < 1.8.. < 2.881 Hz).
+    assert held < free
+    assert held < r["f_fit_hz"] < free, (held, r["f_fit_hz"], free)
+    assert held < r["f_zero_crossings_hz"] < free, (held, r["f_zero_crossings_hz"], free)
