@@ -1,6 +1,6 @@
 """A flexible link 1 (issue 16) from Python: the two-flexible-link example builds a
-model with both links' modes, its locked linearisation holds link 1's clamped
-frequencies, it simulates with energy conserved, and what is not derived with it
+model with both links' modes, its locked linearisation is the modal eigenproblem
+of the two links coupled through joint 2, it simulates with energy conserved, and what is not derived with it
 raises flexarm.ScenarioError naming arm.link1.modes."""
 
 import math
@@ -28,15 +28,23 @@ def test_the_example_has_both_links_modes():
     assert np.all(np.linalg.eigvalsh(mm) > 0.0)
 
 
-def test_locked_linearisation_and_a_free_run():
+def test_the_locked_linearisation_is_the_modal_eigenproblem_and_a_free_run_conserves_energy():
     sc = flexarm.Scenario.load(TWO).replace({"sim.duration": 0.2})
     m = flexarm.Model(sc)
     lin = m.linearize(np.zeros(6), np.zeros(6), [0.0, 0.0], locked=(True, True))
-    hz = sorted(lin["frequencies_hz"]) if "frequencies_hz" in lin else None
-    assert hz is not None and len(hz) == 4
-    # The lowest locked frequencies are near link 1's and link 2's own (clamped-mass)
-    # eigenproblems' (3.40 Hz and 5.46 Hz): the links couple through joint 2.
-    assert 2.0 < hz[0] < 5.46 and hz[1] > 3.40
+    hz = np.sort(np.asarray(lin["frequencies_hz"]))
+    assert len(hz) == 4
+    # Both joints locked: what is left is the four modal coordinates (two per link)
+    # coupled through joint 2, K_qq q = omega^2 M_qq q, solved here from the model's
+    # own mass and stiffness matrices.
+    from scipy.linalg import eigh
+
+    mm, kk = m.mass_matrix(np.zeros(6)), m.stiffness_matrix()
+    w2 = eigh(kk[2:, 2:], mm[2:, 2:], eigvals_only=True)
+    np.testing.assert_allclose(hz, np.sqrt(w2) / (2 * np.pi), rtol=1e-8)
+    # Coupled through joint 2: not the links' own clamped-mass frequencies (link 1's
+    # 3.40 Hz, link 2's 5.46 Hz).
+    assert np.all(np.abs(hz - 3.40) > 1e-2) and np.all(np.abs(hz - 5.46) > 1e-2)
     log = flexarm.Simulator(sc).run()
     e = np.asarray(log["energy"])
     assert abs(e[-1] - e[0]) < 1e-8 * e[0]

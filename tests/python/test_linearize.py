@@ -104,11 +104,12 @@ def test_geometric_stiffening_with_a_surface_is_refused():
     assert sc.to_dict()["arm"]["link2"]["geometric_stiffening"] is True
 
 
-def test_the_open_loop_plant_linearises_in_rigid_contact():
+def test_the_open_loop_plant_in_rigid_contact_linearises_on_the_manifold_with_the_force_as_an_output():
     """kind = "none" in rigid contact (the arm falls onto a floor under gravity): the
     plant on the constraint manifold, one joint angle eliminated, the normal force
-    an output that the torques feed through (tests/linearize_contact.rs checks A
-    against the simulator's flow)."""
+    an output that the torques feed through. What is checked here is that structure
+    (states, shapes, the feed-through); tests/linearize_contact.rs checks A against
+    the simulator's flow."""
     import pathlib
 
     root = pathlib.Path(__file__).resolve().parents[2]
