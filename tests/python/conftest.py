@@ -1,7 +1,11 @@
 """Shared scenarios of the Python tests: the paper's arm (Choi, Lee and Thompson
 1998, Table 1) written as scenario TOML."""
 
+import functools
 import importlib.util
+import os
+import shutil
+import subprocess
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -65,6 +69,34 @@ def make_scenario() -> Callable[..., flexarm.Scenario]:
 def model() -> flexarm.Model:
     """The paper's arm, clamped-mass boundary, 2 modes."""
     return flexarm.Model(flexarm.Scenario.from_toml(paper_toml()))
+
+
+@functools.cache
+def flexarm_bin() -> Path:
+    """The flexarm binary under test: `$FLEXARM_BIN` (what scripts/test.sh exports:
+    the binary it has just built), else the workspace's debug build, brought up to
+    date with `cargo build -p flexarm-cli` first (so that a stale binary is never
+    tested; cargo does nothing when it is current)."""
+    env = os.environ.get("FLEXARM_BIN")
+    if env:
+        if not Path(env).is_file():
+            pytest.fail(f"FLEXARM_BIN={env} is not a file")
+        return Path(env)
+    root = Path(__file__).resolve().parents[2]
+    if shutil.which("cargo") is None:
+        pytest.skip("no FLEXARM_BIN and no cargo to build the flexarm binary (cargo build -p flexarm-cli)")
+    done = subprocess.run(["cargo", "build", "-p", "flexarm-cli", "--quiet"], cwd=root, capture_output=True, text=True,
+                          timeout=1800)
+    if done.returncode != 0:
+        pytest.fail(f"cargo build -p flexarm-cli failed:\n{done.stderr}")
+    target = Path(os.environ.get("CARGO_TARGET_DIR", root / "target"))
+    return target / "debug" / "flexarm"
+
+
+#: The one-line skip message of a test that needs the rig's measurements.
+RIG_DATA = ("needs the Quanser 2 DOF Serial Flexible Link measurements (params_2dsfl.json and the "
+            "runs of the MIT-licensed GitHub repository basta/quanser-2-dof-serial-flexible-link): "
+            "set FLEXARM_VALIDATION_DIR to their folder (docs/validation.md, 'The data')")
 
 
 def validation_script(name: str) -> ModuleType:

@@ -22,7 +22,8 @@ import numpy as np
 import pytest
 
 import flexarm
-from test_mcap_log import ROOT, flexarm_bin
+from conftest import flexarm_bin
+from test_mcap_log import ROOT
 
 reader = pytest.importorskip("mcap.reader")
 

@@ -148,7 +148,7 @@ dt = 1.0e-3
 
 @pytest.mark.parametrize("encoding", ["protobuf", "json"])
 def test_the_cli_log_and_export_carry_link1_gauge(tmp_path: Path, encoding: str) -> None:
-    from test_mcap_log import flexarm_bin
+    from conftest import flexarm_bin
 
     sc = tmp_path / "two.toml"
     sc.write_text(two_links(duration=0.1).to_toml())

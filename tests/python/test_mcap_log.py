@@ -3,33 +3,23 @@ named in the design's toolchain notes): every message valid against its channel'
 JSON Schema, the summary's channels and message counts, the `scenario` metadata and
 the scenario file as an attachment.
 
-The binary is `$FLEXARM_BIN`, else `target/debug/flexarm` (or `target/release`);
-the test is skipped when neither exists.
+The binary is conftest.flexarm_bin()'s: `$FLEXARM_BIN`, else the workspace's debug
+build brought up to date by cargo.
 """
 
 import json
-import os
 import subprocess
 from pathlib import Path
 
 import pytest
+
+from conftest import flexarm_bin
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLE = ROOT / "examples" / "free-vibration.toml"
 
 reader = pytest.importorskip("mcap.reader")
 jsonschema = pytest.importorskip("jsonschema")
-
-
-def flexarm_bin() -> Path:
-    env = os.environ.get("FLEXARM_BIN")
-    candidates = [Path(env)] if env else [ROOT / "target" / "debug" / "flexarm", ROOT / "target" / "release" / "flexarm"]
-    for c in candidates:
-        if c.is_file():
-            return c
-    if env:
-        pytest.fail(f"FLEXARM_BIN={env} is not a file")
-    pytest.skip("no flexarm binary: build it (cargo build -p flexarm-cli) or set FLEXARM_BIN")
 
 
 @pytest.fixture(scope="module")

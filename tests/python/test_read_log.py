@@ -17,7 +17,12 @@ import pytest
 import flexarm
 from test_mcap_log import ROOT, flexarm_bin
 
-reader = pytest.importorskip("mcap.reader")
+
+
+def mcap_reader():
+    """The PyPI mcap reader (a test requirement), for the tests that read a log
+    with it; the others need only flexarm's own reader."""
+    return pytest.importorskip("mcap.reader")
 
 EXAMPLE = ROOT / "examples" / "choi1998.toml"
 
@@ -41,6 +46,7 @@ def paper_log(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str]:
 
 
 def test_the_default_encoding_is_protobuf_with_the_json_names(paper_log: tuple[Path, str]) -> None:
+    reader = mcap_reader()
     path, _ = paper_log
     with path.open("rb") as f:
         summary = reader.make_reader(f).get_summary()
@@ -57,6 +63,7 @@ def test_the_reference_protobuf_decoder_reads_the_messages(paper_log: tuple[Path
     """Each channel's schema is a FileDescriptorSet that google.protobuf builds the
     message class from (as Foxglove does with its own decoder); the decoded fields
     are the JSON fields, their values those of `run()`."""
+    reader = mcap_reader()
     descriptor_pb2 = pytest.importorskip("google.protobuf.descriptor_pb2")
     descriptor_pool = pytest.importorskip("google.protobuf.descriptor_pool")
     message_factory = pytest.importorskip("google.protobuf.message_factory")
@@ -172,6 +179,7 @@ def test_flexarm_recover_writes_a_closed_log_the_seeking_reader_takes(tmp_path: 
     """`flexarm recover` of a cut log: the PyPI reader's seeking reader takes it
     (summary, chunk indexes, statistics), with the scenario metadata and
     attachment, and read_log gives the recovered rows, now from a closed log."""
+    reader = mcap_reader()
     path, text = paper_log
     data = path.read_bytes()
     partial = tmp_path / "p.mcap.partial"
