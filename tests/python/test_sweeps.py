@@ -338,12 +338,15 @@ def test_dataframes():
     assert t.num_rows == 3 and t.column("first_touch_s").null_count == 3
     assert t.to_pandas()["steps"].tolist() == df["steps"].tolist()
     assert pd.isna(df["first_touch_s"]).all()
-    try:
-        import polars
-    except ImportError:
-        return
-    assert res.to_polars().shape == (3, len(res.columns))
     assert math.isfinite(float(res[0]["steps"]))
+
+
+def test_polars_dataframe():
+    pytest.importorskip("polars", reason="to_polars() needs polars (an optional dependency, not a test requirement)")
+    res = flexarm.sweep(short(1.0), small_grid()[:3], metrics=["steps", "first_touch_s"])
+    pl = res.to_polars()
+    assert pl.shape == (3, len(res.columns)) and pl.columns == res.columns
+    assert pl["steps"].to_list() == res.column("steps")
 
 
 # -- the command line's Parquet ------------------------------------------------
