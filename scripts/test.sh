@@ -12,6 +12,15 @@ python3 -m pip install --quiet --disable-pip-version-check -r tests/python/requi
 echo "== Rust tests (workspace, doc examples included; flexarm-cli's default feature live: flexarm run --live and tests/live.rs)"
 cargo test --workspace --exclude flexarm-py --features flexarm-cli/live
 
+# The Rust tests that need the rig's measurements are #[ignore]d (reported as
+# ignored, not passed, on a checkout without them); with the data they run here.
+if [ -n "${FLEXARM_VALIDATION_DIR:-}" ]; then
+    echo "== Rig-data tests (FLEXARM_VALIDATION_DIR=$FLEXARM_VALIDATION_DIR)"
+    cargo test --test fe_frequencies -- --ignored
+else
+    echo "== Rig-data tests: skipped (set FLEXARM_VALIDATION_DIR to the Quanser 2DSFL data: docs/validation.md, \"The data\")"
+fi
+
 echo "== flexarm-cli builds without the live feature (no Foxglove server, --live refused)"
 cargo check -p flexarm-cli --no-default-features
 

@@ -19,7 +19,7 @@ use flexarm::model::{ArmParams, Link1Params, Model};
 use std::f64::consts::PI;
 
 // ---------------------------------------------------------------------------
-// Closed forms, written here (the hub equation is the one of tests/linearize_plant.rs,
+// Closed forms, written here (the hub equation is the one of crates/flexarm-core/tests/linearize_plant.rs,
 // with a tip rotary inertia added).
 
 /// The frequency determinant of a uniform beam, in `lambda = beta l`, with
@@ -386,11 +386,19 @@ fn the_linearisation_s_frequencies_equal_the_exact_eigenproblem() {
 // The Quanser 2 DOF Serial Flexible Link (docs/validation.md): its numbers are
 // read from params_2dsfl.json at test time, never copied here.
 
-/// Where the rig's data live: `$FLEXARM_VALIDATION_DIR` (docs/validation.md);
-/// unset, a path that does not exist, and the tests that need it say so and skip.
+/// Where the rig's data live: `$FLEXARM_VALIDATION_DIR` (docs/validation.md, "The
+/// data"). The tests that need them are `#[ignore]`d, so that a checkout without
+/// the data reports them as ignored, not passed; `cargo test --test fe_frequencies
+/// -- --ignored` (scripts/test.sh, when the variable is set) runs them, and then a
+/// missing file fails.
 fn validation_dir() -> std::path::PathBuf {
-    std::env::var_os("FLEXARM_VALIDATION_DIR").map_or_else(|| "FLEXARM_VALIDATION_DIR-unset".into(), Into::into)
+    std::env::var_os("FLEXARM_VALIDATION_DIR").map_or_else(|| panic!("{}", NO_DATA), Into::into)
 }
+
+/// The one-line message of a missing data set.
+const NO_DATA: &str = "the Quanser 2 DOF Serial Flexible Link measurements (params_2dsfl.json and \
+    the CSV runs of the MIT-licensed repository basta/quanser-2-dof-serial-flexible-link) are needed: \
+    set FLEXARM_VALIDATION_DIR to their folder (docs/validation.md, \"The data\")";
 
 /// The rig's values used here, SI units (params_2dsfl.json's "value" fields).
 #[derive(Clone, Copy, Debug)]
@@ -414,16 +422,11 @@ struct Rig {
 }
 
 impl Rig {
-    /// None, with a message naming the path, where the file is absent.
-    fn load() -> Option<Rig> {
+    /// The rig's values from `$FLEXARM_VALIDATION_DIR/params_2dsfl.json`; a missing
+    /// file is a failure naming the path and the data.
+    fn load() -> Rig {
         let path = validation_dir().join("params_2dsfl.json");
-        let text = match std::fs::read_to_string(&path) {
-            Ok(t) => t,
-            Err(e) => {
-                println!("skipped: the Quanser 2DSFL parameters are not at {} ({e}; set FLEXARM_VALIDATION_DIR, docs/validation.md)", path.display());
-                return None;
-            }
-        };
+        let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}; {NO_DATA}", path.display()));
         let j: serde_json::Value = serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         let v = |group: &str, key: &str| -> f64 {
             j[group][key]["value"]
@@ -435,7 +438,7 @@ impl Rig {
         let j_tip = j[body]["J_tip_about_link1_tip_kgm2"]["value"][0].as_f64().unwrap_or_else(|| {
             panic!("{}: {body}.J_tip_about_link1_tip_kgm2.value[0] is not a number", path.display())
         });
-        Some(Rig {
+        Rig {
             youngs_modulus: v("material", "E_Pa"),
             density: v("material", "density_kg_m3"),
             strip: [strip("link1"), strip("link2")],
@@ -445,7 +448,7 @@ impl Rig {
             j21: v("drive2", "J21_hub_kgm2"),
             m22: v("link2_tip_body", "M22_kg"),
             j22_own: v("link2_tip_body", "J_about_own_CoM_kgm2"),
-        })
+        }
     }
 
     /// Strip i (0: stage 1, 1: stage 2) as an FE beam.
@@ -500,11 +503,12 @@ fn scenario_hz(toml: &str, elbow: f64, locked: [bool; 2]) -> Vec<f64> {
 }
 
 #[test]
+#[ignore = "needs the Quanser 2DSFL data: set FLEXARM_VALIDATION_DIR (docs/validation.md, \"The data\"); scripts/test.sh then runs it"]
 fn quanser_stage_1_with_the_locked_stage_2_body_agrees_with_the_fe_model() {
     // docs/validation.md section 3: 1.655 Hz with the hub held, 2.881 Hz with the hub
     // free without friction (flexarm, 6 modes). The FE: stage 1's strip clamped
     // (held) or pinned on J11 (free), the stage-2 body (M12, J_tip) at its tip.
-    let Some(rig) = Rig::load() else { return };
+    let rig = Rig::load();
     let beam = rig.beam(0);
     let tip = Body { mass: rig.m12, inertia: rig.j12_tip };
     println!(
@@ -618,17 +622,17 @@ fn two_link_toml(rig: &Rig, modes: usize) -> (String, f64, f64) {
 }
 
 #[test]
+#[ignore = "needs the Quanser 2DSFL data: set FLEXARM_VALIDATION_DIR (docs/validation.md, \"The data\"); scripts/test.sh then runs it"]
 fn two_flexible_links_quanser_2dsfl_agree_with_the_fe_model() {
     // What it compares: flexarm's two-flexible-link arm (both strips as assumed-modes
     // beams, 10 and 20 modes each) against the FE model with both links meshed
     // (32 and 64 elements each, exactly inextensible), for the Quanser-like arm of
     // two_link_toml, at three elbow angles with the joints locked and free, the first
     // three flexible modes; the tolerance is both models' convergence increments as
-    // in the rigid-link-1 comparison. To enable: remove #[ignore], check that
-    // flexarm's hub_inertia still turns with link 2 (if flex1 makes it turn with
-    // link 1's tip, move it from hub_inertia[1] to hub_body.inertia below), and copy
-    // the printed table into docs/validation.md ("An independent finite-element check").
-    let Some(rig) = Rig::load() else { return };
+    // in the rigid-link-1 comparison; the FE side must itself have converged (its
+    // coarse and fine meshes agree to 1e-5, approached from above). The printed
+    // table is docs/validation.md's ("An independent finite-element check").
+    let rig = Rig::load();
     // 5 and 10 modes per link (not AM's 10 and 20): with 20 + 20 the highest modes
     // (1e5 rad/s) make the differences of the linearisation lose about 5e-7 of the
     // free-joint first mode, more than the 10-mode model's error (docs/validation.md
@@ -668,43 +672,12 @@ fn two_flexible_links_quanser_2dsfl_agree_with_the_fe_model() {
                 );
                 assert!(diff.abs() <= tol, "{}, elbow {elbow}, mode {}: {diff:e} > {tol:e}", case_name(locked), k + 1);
                 assert!(tol < 1e-4, "{tol}");
-            }
-        }
-    }
-}
-
-#[test]
-fn the_two_flexible_link_fe_arm_is_ready_for_the_comparison() {
-    // Today's half of the test above: the FE side runs on the Quanser-like arm and
-    // converges with the mesh (the coarse and fine meshes agree to 1e-5 in the first
-    // three modes), the rigid-body modes of free joints are found and skipped, and
-    // the printed numbers are the FE column of the future comparison.
-    let Some(rig) = Rig::load() else { return };
-    let (text, hub_mass, hub_inertia) = two_link_toml(&rig, AM[1]);
-    println!("scenario text (needs flexible link 1):\n{text}");
-    for locked in [[true, true], [true, false], [false, true], [false, false]] {
-        for elbow in [0.0, 0.6, PI / 2.0] {
-            let f = |elements: usize| {
-                TwoLinkArm {
-                    link1: fe::flexible(rig.beam(0), elements),
-                    hub_body: Body { mass: hub_mass, inertia: 0.0 },
-                    link2: fe::flexible(rig.beam(1), elements),
-                    tip_body: Body { mass: rig.m22, inertia: rig.j22_own },
-                    hub_inertia: [rig.j11, hub_inertia],
-                    elbow,
-                    joints: joints(locked),
-                }
-                .frequencies_hz()
-            };
-            let (c, fine) = (f(FE[0]), f(FE[1]));
-            println!("| {} | {elbow:.3} | {:.5} | {:.5} | {:.5} |", case_name(locked), fine[0], fine[1], fine[2]);
-            for k in 0..MODES {
                 assert!(
-                    rel(c[k], fine[k]).abs() < 1e-5 && c[k] >= fine[k] * (1.0 - FLOOR),
-                    "mode {}: {} / {}",
+                    rel(fe_c[k], fe_f[k]).abs() < 1e-5 && fe_c[k] >= fe_f[k] * (1.0 - FLOOR),
+                    "FE mesh, mode {}: {} / {}",
                     k + 1,
-                    c[k],
-                    fine[k]
+                    fe_c[k],
+                    fe_f[k]
                 );
             }
         }

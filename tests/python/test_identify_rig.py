@@ -9,7 +9,7 @@ data skip naming the path."""
 
 import numpy as np
 import pytest
-from conftest import validation_script
+from conftest import RIG_DATA, validation_script
 
 flexarm = pytest.importorskip("flexarm")
 pytest.importorskip("scipy")
@@ -24,7 +24,7 @@ def ir():
 def p(ir):
     path = ir.q.data_dir() / "params_2dsfl.json"
     if not path.is_file():
-        pytest.skip(f"Quanser 2DSFL parameters not found at {path} (set FLEXARM_VALIDATION_DIR)")
+        pytest.skip(f"{path} missing: {RIG_DATA}")
     return ir.q.params()
 
 

@@ -1,8 +1,7 @@
 """examples/notebook_paper_case.py: importing it runs nothing, and its helpers work on
 a free-motion log. Its whole run (the paper case, examples/choi1998.toml) is not
 repeated here: the paper case's figures and numbers are tested in Rust
-(tests/paper.rs). The figures are drawn when matplotlib is installed (it is not a
-test dependency)."""
+(tests/paper.rs). The figures need matplotlib, a test requirement (tests/python/requirements.txt)."""
 
 import importlib.util
 from pathlib import Path
@@ -47,7 +46,7 @@ def test_notebook_helpers_on_a_free_run(tmp_path):
 
 
 def test_notebook_draws_the_figures(tmp_path):
-    pytest.importorskip("matplotlib")
+    pytest.importorskip("matplotlib", reason="matplotlib draws the figures: pip install -r tests/python/requirements.txt")
     nb = load_notebook()
     out = tmp_path / "plots"
     assert nb.main(["notebook", str(out), str(short_free_run(tmp_path))]) == 0

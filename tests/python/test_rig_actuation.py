@@ -19,6 +19,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import RIG_DATA
+
 flexarm = pytest.importorskip("flexarm")
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -216,7 +218,7 @@ def test_a_replayed_measured_step_correlates_with_the_measured_deflection() -> N
     spec.loader.exec_module(mod)
     f = mod.q.data_dir() / "ctu2026_stage2locked" / "lqg" / "lqg_step_10deg_run01.mat"
     if not f.is_file():
-        pytest.skip(f"Quanser 2DSFL measurements not found at {f.parent.parent} (set FLEXARM_VALIDATION_DIR)")
+        pytest.skip(f"{f.parent.parent} missing: {RIG_DATA}")
     pytest.importorskip("scipy")
     import tempfile
 

@@ -13,6 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import RIG_DATA
+
 ROOT = Path(__file__).resolve().parents[2]
 flexarm = pytest.importorskip("flexarm")
 pytest.importorskip("scipy")
@@ -32,7 +34,7 @@ def ts():
 def p(ts):
     path = ts.q.data_dir() / "params_2dsfl.json"
     if not path.is_file():
-        pytest.skip(f"Quanser 2DSFL parameters not found at {path} (set FLEXARM_VALIDATION_DIR)")
+        pytest.skip(f"{path} missing: {RIG_DATA}")
     return ts.q.params()
 
 
@@ -115,7 +117,7 @@ def test_flexarms_housing_on_link_1_is_the_scripts_linear_plant(ts, p) -> None:
 def test_both_gauges_ring_in_one_mode_after_the_psf_runs_transitions(ts, p) -> None:
     path = ts.q.data_dir() / ts.RUNS["psf"]
     if not path.is_file():
-        pytest.skip(f"Quanser 2DSFL two-stage run not found at {path} (set FLEXARM_VALIDATION_DIR)")
+        pytest.skip(f"{path} missing: {RIG_DATA}")
     run = ts.q.read_twostage(path)
     tr = ts.transitions(run)
     # The square waves: stage 1 at 0, 5, 10, 15 s, stage 2 at 2.5, 7.5, .. s.
