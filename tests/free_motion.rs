@@ -167,18 +167,31 @@ fn pulse_response(n: usize) -> Vec<f64> {
 
 #[test]
 fn tip_response_converges_in_mode_count() {
-    let responses: Vec<Vec<f64>> = [2, 4, 6, 8].iter().map(|&n| pulse_response(n)).collect();
-    let diff = |i: usize, j: usize| {
-        responses[i].iter().zip(&responses[j]).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max)
-    };
-    let (d24, d46, d68) = (diff(0, 1), diff(1, 2), diff(2, 3));
-    let peak = responses[3].iter().fold(0.0f64, |m, x| m.max(x.abs()));
-    println!("peak tip deflection {peak:.4e} m; max difference 2-4 modes {d24:.3e}, 4-6 {d46:.3e}, 6-8 {d68:.3e} m");
+    // Against a reference with many more modes (12): the error of n modes must fall
+    // with n, at a rate (a power of n, fitted) that an assumed-modes series of a
+    // smooth load shows, down to a small fraction of the response.
+    let ns = [2usize, 4, 6, 8];
+    let reference = pulse_response(12);
+    let responses: Vec<Vec<f64>> = ns.iter().map(|&n| pulse_response(n)).collect();
+    let err: Vec<f64> = responses
+        .iter()
+        .map(|r| r.iter().zip(&reference).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max))
+        .collect();
+    let peak = reference.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    // Fitted order: slope of log(error) against log(n).
+    let lx: Vec<f64> = ns.iter().map(|&n| (n as f64).ln()).collect();
+    let le: Vec<f64> = err.iter().map(|e| e.ln()).collect();
+    let (mx, me) = (lx.iter().sum::<f64>() / 4.0, le.iter().sum::<f64>() / 4.0);
+    let order = -lx.iter().zip(&le).map(|(x, e)| (x - mx) * (e - me)).sum::<f64>() / lx.iter().map(|x| (x - mx).powi(2)).sum::<f64>();
+    println!("peak tip deflection {peak:.4e} m; max error against 12 modes, n = {ns:?}: {err:?}; fitted order {order:.2}");
     assert!(peak > 1e-4, "the pulse should bend the beam");
-    assert!(d24 > d46 && d46 > d68, "differences must shrink: {d24:e} {d46:e} {d68:e}");
-    // The differences are mostly phase: each added mode lowers the coupled arm's
-    // first frequency a little (see `coupled_frequencies_converge_from_above`).
-    assert!(d68 < 0.1 * peak, "8 modes not converged: {d68:e} vs peak {peak:e}");
+    assert!(err.windows(2).all(|w| w[1] < w[0]), "errors must shrink with n: {err:?}");
+    // Measured: 2.8e-4, 3.9e-5, 1.8e-5, 7.6e-6 m against a 2.0e-4 m peak, order 2.5.
+    // Mostly phase: each added mode lowers the coupled arm's first frequency a
+    // little (see `coupled_frequencies_converge_from_above`), so the 2-mode error
+    // exceeds the peak itself while 8 modes are within 4 % of it.
+    assert!(order > 2.0, "convergence order in n {order}");
+    assert!(err[3] < 0.1 * peak, "8 modes not converged: {:e} vs peak {peak:e}", err[3]);
 }
 
 fn simulate_params(params: ArmParams, duration: f64) -> Simulator {
