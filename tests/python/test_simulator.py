@@ -1,8 +1,8 @@
 """flexarm.Simulator: free vibration of the paper's arm (no controller, no surface)."""
 
 import math
+import sys
 import threading
-import time
 
 import numpy as np
 import pytest
@@ -195,28 +195,32 @@ def test_run_after_steps_returns_whole_log():
 
 
 def test_run_releases_the_gil():
-    sim = flexarm.Simulator(free_vibration(duration=30.0, log_rate_hz=10.0))  # ~0.3 s
-    window: list[float] = []
+    # Events, not timing: with the interpreter's switch interval set to 100 s, a
+    # run() that held the GIL would keep this thread out until it returned (and
+    # `in_run` would read False by then); a run() that releases it lets this thread
+    # in while it is still running, however fast or loaded the machine.
+    sim = flexarm.Simulator(free_vibration(duration=30.0, log_rate_hz=10.0))
+    state = {"in_run": False}
+    started = threading.Event()
 
     def worker() -> None:
-        t0 = time.perf_counter()
+        state["in_run"] = True
+        started.set()
         sim.run()
-        window.extend([t0, time.perf_counter()])
+        state["in_run"] = False
 
-    ticks: list[float] = []
-    thread = threading.Thread(target=worker)
-    thread.start()
-    while thread.is_alive():
-        ticks.append(time.perf_counter())
-        time.sleep(0.001)
-    thread.join()
-    t0, t1 = window
-    # Holding the GIL, run() would let this thread in only at its ends (one
-    # switch interval, 5 ms); released, it ticks all through the middle.
-    lo, hi = t0 + 0.3 * (t1 - t0), t1 - 0.3 * (t1 - t0)
-    if hi - lo < 0.02:
-        pytest.skip(f"run() too fast ({t1 - t0:.3f} s) to observe")
-    assert sum(lo < t < hi for t in ticks) >= 3
+    old = sys.getswitchinterval()
+    sys.setswitchinterval(100.0)
+    try:
+        thread = threading.Thread(target=worker)
+        thread.start()
+        assert started.wait(timeout=60.0)
+        seen_inside = state["in_run"]
+        thread.join(timeout=120.0)
+    finally:
+        sys.setswitchinterval(old)
+    assert not thread.is_alive()
+    assert seen_inside, "this thread ran only after run() returned: run() holds the GIL"
 
 
 def test_unknown_integrator_raises_scenario_error():

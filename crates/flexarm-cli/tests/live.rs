@@ -56,9 +56,12 @@ struct Served {
 /// frames until it has 5 state and 3 scene messages.
 fn serve(name: &str, extra: &[&str]) -> Served {
     let dir = TempDir::new(name);
-    // Free vibration, 100 s simulated at 50 x real time (2 s of wall time at
-    // least): the client is done long before the run, which is then killed.
-    std::fs::write(dir.join("long.toml"), with_duration(&example_with("free-vibration.toml", &[]), 100.0)).unwrap();
+    // Free vibration at 50 x real time for TIMEOUT of wall time at least: the run
+    // outlasts the client's whole bounded wait however loaded the machine (a
+    // shorter run could end before a slow client has its messages); it is killed
+    // when the client is done.
+    let duration = 50.0 * TIMEOUT.as_secs_f64();
+    std::fs::write(dir.join("long.toml"), with_duration(&example_with("free-vibration.toml", &[]), duration)).unwrap();
     let mut args = vec!["run", "long.toml", "-o", "long.mcap", "--live", "--port", "0", "--speed", "50"];
     args.extend(extra);
     let child = Command::new(env!("CARGO_BIN_EXE_flexarm"))

@@ -235,15 +235,16 @@ fn long_scenario(dir: &TempDir) -> PathBuf {
 }
 
 /// Starts `flexarm run long.toml -o long.mcap` in `dir` and waits until it is
-/// writing its log (the `.partial` file exists: the signal handlers are installed
-/// by then), plus `extra`.
-fn start_long_run(dir: &TempDir, extra: std::time::Duration) -> std::process::Child {
-    start_long_run_in(dir, extra, "protobuf")
+/// writing its log: the `.partial` file exists (the signal handlers are installed
+/// by then) and has grown past its first size (rows after t = 0 are on their way).
+/// Events, not sleeps: bounded at 60 s, however slow the machine.
+fn start_long_run(dir: &TempDir) -> std::process::Child {
+    start_long_run_in(dir, "protobuf")
 }
 
 /// The same with `--encoding encoding`: the rows are streamed to the file (and
 /// dropped) as the run goes, in either encoding.
-fn start_long_run_in(dir: &TempDir, extra: std::time::Duration, encoding: &str) -> std::process::Child {
+fn start_long_run_in(dir: &TempDir, encoding: &str) -> std::process::Child {
     let scenario = long_scenario(dir);
     let child = Command::new(env!("CARGO_BIN_EXE_flexarm"))
         .args(["run", scenario.to_str().unwrap(), "-o", "long.mcap", "--encoding", encoding])
@@ -254,11 +255,19 @@ fn start_long_run_in(dir: &TempDir, extra: std::time::Duration, encoding: &str) 
         .spawn()
         .expect("the flexarm binary runs");
     let started = std::time::Instant::now();
-    while !dir.join("long.mcap.partial").exists() {
+    let partial = dir.join("long.mcap.partial");
+    let size = || std::fs::metadata(&partial).map(|m| m.len()).ok();
+    let first = loop {
         assert!(started.elapsed().as_secs() < 60, "the run never started its log");
+        if let Some(n) = size() {
+            break n;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    };
+    while size().is_some_and(|n| n <= first) {
+        assert!(started.elapsed().as_secs() < 60, "the run's log never grew past {first} bytes");
         std::thread::sleep(std::time::Duration::from_millis(10));
     }
-    std::thread::sleep(extra);
     child
 }
 
@@ -288,7 +297,7 @@ fn sigterm_and_sigint_close_the_log_and_exit_128_plus_the_signal() {
     let cases = [(libc::SIGTERM, 143, "SIGTERM", "protobuf"), (libc::SIGINT, 130, "SIGINT", "json")];
     for (signal, code, name, encoding) in cases {
         let dir = TempDir::new("signal");
-        let child = start_long_run_in(&dir, std::time::Duration::from_millis(500), encoding);
+        let child = start_long_run_in(&dir, encoding);
         send(&child, signal);
         let out = child.wait_with_output().unwrap();
         let err = stderr(&out);
@@ -321,7 +330,7 @@ fn sigterm_and_sigint_close_the_log_and_exit_128_plus_the_signal() {
 #[test]
 fn sigkill_leaves_no_file_at_the_final_name() {
     let dir = TempDir::new("sigkill");
-    let mut child = start_long_run(&dir, std::time::Duration::from_millis(300));
+    let mut child = start_long_run(&dir);
     child.kill().unwrap(); // SIGKILL
     let status = child.wait().unwrap();
     assert_eq!(status.code(), None, "killed by a signal");
