@@ -74,31 +74,33 @@ pub(crate) use serde_by_name;
 
 /// Defines an enum of named values: `Variant = "name"` per value, in the order
 /// messages list them. It gets [`Named`], an inherent `name`, `Display` (the
-/// name) and the serde impls of [`serde_by_name`].
+/// name) and the serde impls of [`serde_by_name`]. A value that exists only with a
+/// cargo feature is written `@cfg(feature = "...") Variant = "name"` after its
+/// doc comment.
 macro_rules! named_enum {
     (
         $(#[$meta:meta])*
         $vis:vis enum $name:ident {
-            $($(#[$vmeta:meta])* $variant:ident = $text:literal,)+
+            $($(#[$vmeta:meta])* $(@cfg($cfg:meta))? $variant:ident = $text:literal,)+
         }
     ) => {
         $(#[$meta])*
         #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
         $vis enum $name {
-            $($(#[$vmeta])* $variant,)+
+            $($(#[$vmeta])* $(#[cfg($cfg)])? $variant,)+
         }
 
         impl $name {
             /// The value's name, as scenario files write it.
             pub const fn name(self) -> &'static str {
                 match self {
-                    $(Self::$variant => $text,)+
+                    $($(#[cfg($cfg)])? Self::$variant => $text,)+
                 }
             }
         }
 
         impl $crate::names::Named for $name {
-            const ALL: &'static [Self] = &[$(Self::$variant,)+];
+            const ALL: &'static [Self] = &[$($(#[cfg($cfg)])? Self::$variant,)+];
             fn name(self) -> &'static str {
                 $name::name(self)
             }

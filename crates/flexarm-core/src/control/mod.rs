@@ -61,6 +61,8 @@ pub mod servo;
 pub mod settings;
 pub mod state_space;
 pub mod task;
+#[cfg(feature = "test-law")]
+pub mod test_pd;
 pub mod zero;
 
 use crate::constraint::{CentredCircle, JointConstraint, Surface};

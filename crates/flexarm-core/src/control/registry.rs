@@ -75,6 +75,8 @@ pub fn from_scenario(scenario: &Scenario, model: &Model, surface: Option<Surface
             let gain = scenario.experiment.actuator.map_or([1.0, 1.0], |act| act.torque_constant);
             Box::new(StateSpace::new(ss, 1.0 / k.rate_hz, gain, reference, k.lambda_form)?)
         }
+        #[cfg(feature = "test-law")]
+        ControllerKind::TestPd => Box::new(super::test_pd::TestPd::new(k.test_pd.clone())),
     })
 }
 

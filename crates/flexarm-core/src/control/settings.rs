@@ -46,6 +46,9 @@ named_enum! {
         Servo = "servo",
         /// A discrete state-space law on named signals ([`super::StateSpace`]).
         StateSpace = "state-space",
+        /// A joint PD that exists only for the test of docs/extending.md
+        /// ([`super::test_pd::TestPd`], cargo feature `test-law`).
+        @cfg(feature = "test-law") TestPd = "test-pd",
     }
 }
 
@@ -59,6 +62,10 @@ impl ControllerKind {
 
     /// The laws that press on a surface and need one.
     pub fn needs_surface(self) -> bool {
+        #[cfg(feature = "test-law")]
+        if self == Self::TestPd {
+            return false;
+        }
         !matches!(self, Self::None | Self::External | Self::Servo | Self::StateSpace)
     }
 }
@@ -187,6 +194,10 @@ pub struct ControllerSettings {
     /// Settings of `kind = "state-space"` (required by it; absent otherwise).
     #[serde(skip_serializing_if = "Option::is_none", deserialize_with = "table_opt")]
     pub state_space: Option<StateSpaceSettings>,
+    /// Settings of `kind = "test-pd"` (cargo feature `test-law`).
+    #[cfg(feature = "test-law")]
+    #[serde(deserialize_with = "table")]
+    pub test_pd: super::test_pd::TestPdSettings,
 }
 
 impl Default for ControllerSettings {
@@ -213,6 +224,8 @@ impl Default for ControllerSettings {
             pd: PdSettings::default(),
             servo: None,
             state_space: None,
+            #[cfg(feature = "test-law")]
+            test_pd: Default::default(),
         }
     }
 }
@@ -343,6 +356,8 @@ impl Settings for ControllerSettings {
         self.pd.validate(&v.scope("pd"), kind == K::Pd)?;
         required_table(v, "servo", &self.servo, K::Servo, kind, "reference (an angle file), stiffness and damping")?;
         required_table(v, "state_space", &self.state_space, K::StateSpace, kind, "a, b, c, d, inputs, joints")?;
+        #[cfg(feature = "test-law")]
+        self.test_pd.validate(&v.scope("test_pd"), kind == K::TestPd)?;
 
         // What the selected law needs of the surface.
         let Some(surface) = sf.surface() else {
