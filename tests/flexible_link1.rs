@@ -389,7 +389,7 @@ fn refusals_name_the_key() {
 /// `((l2 - x_g2) / 3) F (l2 - x_g2) / EI2`. The modal equilibrium `K q = J^T F`
 /// (the tip Jacobian's modal columns: link 1's psi(l1) + l2 psi'(l1)) is solved
 /// here; the curvature's modal series converges like 1/n^2 (as link 2's,
-/// tests/strain_gauge.rs), so the error must shrink as modes are added.
+/// crates/flexarm-core/tests/strain_gauge.rs), so the error must shrink as modes are added.
 #[test]
 fn link1_gauge_reads_the_static_moment_of_a_tip_force() {
     let f = 2.0; // N

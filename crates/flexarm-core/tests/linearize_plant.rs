@@ -5,8 +5,8 @@
 //! flexible link on a free hub of inertia J_h (joint 1 locked), each frequency
 //! equation solved here by root finding.
 
-use flexarm::analysis::{linearize, linearize_locked, Linearization, LINEAR_OUTPUTS};
-use flexarm::model::{ArmParams, Model};
+use flexarm_core::analysis::{linearize, linearize_locked, Linearization, LINEAR_OUTPUTS};
+use flexarm_core::model::{ArmParams, Model};
 
 fn model(f: impl FnOnce(&mut ArmParams)) -> Model {
     let mut p = ArmParams::choi1998(3);

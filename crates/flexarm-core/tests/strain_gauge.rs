@@ -5,8 +5,8 @@
 //! `F l^2 / (3 EI) = w(l) / l`), its convergence as modes are added, and the mode
 //! shapes' curvature against finite differences of the shapes themselves.
 
-use flexarm::beam::Boundary;
-use flexarm::model::{ArmParams, Model};
+use flexarm_core::beam::Boundary;
+use flexarm_core::model::{ArmParams, Model};
 
 fn model(n: usize, x_g: f64, boundary: Boundary) -> Model {
     let mut p = ArmParams::choi1998(n);
