@@ -128,8 +128,13 @@ fn the_scenario_format_doc_matches_the_parser() {
 
     // Fields `pub name: ...` of the structs deserialised from the file.
     let mut sources = vec![std::fs::read_to_string(root.join("crates/flexarm-core/src/scenario/file.rs")).unwrap()];
+    // (Not the test-only law of docs/extending.md, cargo feature `test-law`: no
+    // user's build has its keys.)
     for entry in std::fs::read_dir(root.join("crates/flexarm-core/src/control")).unwrap() {
-        sources.push(std::fs::read_to_string(entry.unwrap().path()).unwrap());
+        let text = std::fs::read_to_string(entry.unwrap().path()).unwrap();
+        if !text.starts_with("//! A test-only law") {
+            sources.push(text);
+        }
     }
     let source = sources.concat();
     let mut fields = Vec::new();
@@ -141,9 +146,13 @@ fn the_scenario_format_doc_matches_the_parser() {
             continue;
         }
         let body = body.split("\n}").next().unwrap();
+        let mut test_only = false;
         for line in body.lines() {
+            test_only |= line.contains("#[cfg(feature = \"test-law\")]");
             if let Some(rest) = line.trim().strip_prefix("pub ") {
-                fields.push(rest.split(':').next().unwrap().trim().to_string());
+                if !std::mem::take(&mut test_only) {
+                    fields.push(rest.split(':').next().unwrap().trim().to_string());
+                }
             }
         }
     }
