@@ -13,7 +13,8 @@
 //! validates the TOML experiment files and compiles each into one
 //! [`scenario::Experiment`], from which a simulator is built; [`control`] holds the
 //! laws, each with its own settings; [`metrics`] the figures of merit of a run;
-//! [`analysis`] the linearised plant and loops.
+//! [`analysis`] the linearised plant and loops; [`tasks`] the learning tasks (the
+//! Gymnasium environments' episodes, reward and observation).
 //!
 //! Generalised coordinates are `a = [theta1, theta2, q1..qn]` (rad, rad, m-scaled
 //! modal amplitudes, see [`beam`]); momenta `p = M(a) a_dot`.
@@ -37,6 +38,7 @@ pub mod reach;
 pub mod scenario;
 pub mod sim;
 pub mod sweep_file;
+pub mod tasks;
 pub mod text_file;
 pub mod torque_file;
 
