@@ -51,6 +51,8 @@ SKIP = {
         "two sweeps of 1000 paper-case runs: minutes of CPU",
     ("docs/gym.md", "from stable_baselines3 import SAC"):
         "trains with Stable-Baselines3 (and PyTorch), not test requirements; and minutes of CPU",
+    ("docs/gym.md", "from stable_baselines3 import PPO"):
+        "trains with Stable-Baselines3, an optional extra (tests/python/test_gym_sb3.py tests the adapter when it is installed)",
     ("docs/reliability.md", "flexarm export choi1998.mcap.partial --csv part.csv   # also flexarm plot, flexarm.read_log"):
         "needs the partial log of an interrupted run",
 }
