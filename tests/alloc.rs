@@ -126,6 +126,59 @@ fn closed_loop_with_contact_allocates_nothing() {
     assert_eq!(n, 0, "wall-friction: {n} allocations in the closed-loop run");
 }
 
+/// Every element of the loop on (`[sensors]`: encoder counts, noise on every
+/// signal, a differenced rate through the second-order filter, low-passes,
+/// delays, force saturation; `[actuator]`: delay, clip, lag and slew limit): the
+/// chains' rings and filters are sized at build, so a run through the touch
+/// allocates nothing either.
+#[test]
+fn loop_with_every_sensor_and_actuator_element_allocates_nothing() {
+    let text = include_str!("../examples/choi1998.toml").replacen("duration = 15.0", "duration = 4.0", 1)
+        + r#"
+[sensors]
+seed = 11
+[sensors.joint_angle]
+resolution = 1.534e-5
+noise_std = 1.0e-6
+bias = [1.0e-3, -1.0e-3]
+delay_periods = 1
+[sensors.joint_rate]
+source = "difference"
+cutoff_hz = 40.0
+damping = 0.9
+delay_periods = 1
+[sensors.strain_gauge]
+noise_std = 1.0e-6
+bias = 1.0e-6
+gain_error = 0.01
+cutoff_hz = 200.0
+delay_periods = 1
+[sensors.force]
+noise_std = 0.01
+bias = 0.001
+gain_error = 0.01
+cutoff_hz = 200.0
+range = 50.0
+delay_periods = 1
+[actuator]
+torque_constant = [1.0, 1.0]
+current_limit = [40.0, 10.0]
+rate_limit = [2000.0, 500.0]
+bandwidth_hz = [300.0, 300.0]
+delay_periods = 1
+"#;
+    let sc = flexarm::Scenario::parse(&text, None).unwrap();
+    let mut sim = Simulator::new(&sc).unwrap();
+    let before = allocs();
+    while !sim.finished() {
+        sim.step().unwrap();
+    }
+    let n = allocs() - before;
+    assert!(sim.stats().first_touch.is_some());
+    assert_eq!(sim.log().theta_measured.len(), 2 * sim.log().len());
+    assert_eq!(n, 0, "{n} allocations in the run with every element of the loop on");
+}
+
 /// The paper case replayed through the external law (`step_with_torque`, the
 /// torques of a recorded run) and run by a user's law (`with_controller`): the same
 /// control periods, contact events and log rows, no allocation.

@@ -130,6 +130,33 @@ fn continuous_law_balance_converges_with_rtol() {
 }
 
 #[test]
+fn actuator_lag_and_slew_limit_balance_converges_with_rtol() {
+    // The applied torque moves within each period (a ramp at the slew limit, then
+    // the current loop's exponential): its work by quadrature along the steps,
+    // the steps cut where a ramp ends. Through the touch and the pressing.
+    let mut logs = Vec::new();
+    for rtol in [1e-6, 1e-8, 1e-10] {
+        let base = scenario("choi1998.toml", &[("duration", "4.0"), ("rtol", &format!("{rtol:e}")), ("atol", &format!("{:e}", 1e-2 * rtol))]);
+        let text = base.text.clone()
+            + "\n[actuator]\ntorque_constant = [1.0, 1.0]\ncurrent_limit = [40.0, 10.0]\nrate_limit = [1000.0, 200.0]\nbandwidth_hz = [500.0, 500.0]\n";
+        let log = run(&Scenario::parse(&text, Some("choi1998.toml".into())).unwrap());
+        check_rows(&log);
+        println!("lag and slew: rtol {rtol:e}: max |residual| {:.3e} J, scale {:.4} J", residual_max(&log), scale(&log));
+        logs.push(log);
+    }
+    assert!(logs[2].work_torque.last().unwrap() > &0.0);
+    // The slew limit binds on some rows (the torque's rate at the limit), the
+    // current limit on some commands.
+    let log = &logs[2];
+    let slewing = (1..log.len())
+        .filter(|&i| (0..2).any(|j| ((log.tau[2 * i + j] - log.tau[2 * (i - 1) + j]) / (log.t[i] - log.t[i - 1])).abs() > 0.99 * [1000.0, 200.0][j]))
+        .count();
+    assert!(slewing > 50, "{slewing} rows at the slew limit");
+    assert!(log.saturated.iter().any(|s| *s), "a command clipped");
+    assert_converges("lag and slew limit", &logs, 1e-8);
+}
+
+#[test]
 fn compliant_surface_balance_converges_with_rtol() {
     let logs = convergence("compliant", "compliant-surface.toml", &[("duration", "5.0")]);
     let log = &logs[2];

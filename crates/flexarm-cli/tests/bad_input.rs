@@ -132,6 +132,18 @@ const CASES: &[Case] = &[
     Case { tag: "flex1-modes", base: TWO, edits: &[("modes = 2                #", "modes = 0")], key: Some("arm.link1.modes"), line: "modes = 0", needles: &["1..=20", "found 0"] },
     Case { tag: "flex1-area-moment", base: TWO, edits: &[("area_moment = 2.13e-10", "area_moment = -1.0")], key: Some("arm.link1.area_moment"), line: "area_moment = -1.0", needles: &["> 0"] },
     Case { tag: "link1-beam-key-without-modes", base: FREE, edits: &[("com = 0.25", "com = 0.25\nyoungs_modulus = 70.0e9")], key: Some("arm.link1.youngs_modulus"), line: "youngs_modulus = 70.0e9", needles: &["arm.link1.modes"] },
+    // The loop between the arm and its law (issue 25): [sensors] and [actuator].
+    Case { tag: "sensors-noise-negative", base: CHOI, edits: &[("log_rate_hz =", "log_rate_hz = 500.0\n[sensors]\n[sensors.force]\nnoise_std = -1.0")], key: Some("sensors.force.noise_std"), line: "noise_std = -1.0", needles: &[">= 0", "-1"] },
+    Case { tag: "sensors-delay-negative", base: CHOI, edits: &[("log_rate_hz =", "log_rate_hz = 500.0\n[sensors.joint_angle]\ndelay_periods = -1")], key: Some("sensors.joint_angle.delay_periods"), line: "delay_periods = -1", needles: &["0..=10000", "found -1"] },
+    Case { tag: "sensors-gain-error", base: CHOI, edits: &[("log_rate_hz =", "log_rate_hz = 500.0\n[sensors.strain_gauge]\ngain_error = -1.5")], key: Some("sensors.strain_gauge.gain_error"), line: "gain_error = -1.5", needles: &["> -1", "-1.5"] },
+    Case { tag: "sensors-rate-source", base: CHOI, edits: &[("log_rate_hz =", "log_rate_hz = 500.0\n[sensors.joint_rate]\nsource = \"spline\"")], key: Some("sensors.joint_rate.source"), line: "source = \"spline\"", needles: &["\"true\", \"difference\"", "\"spline\""] },
+    Case { tag: "sensors-damping-without-cutoff", base: CHOI, edits: &[("log_rate_hz =", "log_rate_hz = 500.0\n[sensors.joint_rate]\ndamping = 0.9")], key: Some("sensors.joint_rate.damping"), line: "damping = 0.9", needles: &["cutoff_hz > 0"] },
+    Case { tag: "sensors-unknown-key", base: CHOI, edits: &[("log_rate_hz =", "log_rate_hz = 500.0\n[sensors.force]\nrnage = 10.0")], key: Some("sensors.force.rnage"), line: "rnage = 10.0", needles: &["unknown field", "`range`"] },
+    Case { tag: "sensors-seed-negative", base: CHOI, edits: &[("log_rate_hz =", "log_rate_hz = 500.0\n[sensors]\nseed = -3")], key: Some("sensors.seed"), line: "seed = -3", needles: &[">= 0", "-3"] },
+    Case { tag: "sensors-without-sampled-law", base: FREE, edits: &[("log_rate_hz =", "log_rate_hz = 500.0\n[sensors]\nseed = 1")], key: Some("sensors"), line: "[sensors]", needles: &["sampled law", "controller.rate_hz > 0"] },
+    Case { tag: "actuator-rate-limit-negative", base: CHOI, edits: &[("log_rate_hz =", "log_rate_hz = 500.0\n[actuator]\ntorque_constant = [1.0, 1.0]\ncurrent_limit = [10.0, 3.0]\nrate_limit = [-1.0, 0.0]")], key: Some("actuator.rate_limit"), line: "rate_limit = [-1.0", needles: &[">= 0", "0 = none"] },
+    Case { tag: "actuator-bandwidth-length", base: CHOI, edits: &[("log_rate_hz =", "log_rate_hz = 500.0\n[actuator]\ntorque_constant = [1.0, 1.0]\ncurrent_limit = [10.0, 3.0]\nbandwidth_hz = [100.0]")], key: Some("actuator.bandwidth_hz"), line: "bandwidth_hz = [100.0]", needles: &["2 values", "found 1"] },
+    Case { tag: "actuator-delay-huge", base: CHOI, edits: &[("log_rate_hz =", "log_rate_hz = 500.0\n[actuator]\ntorque_constant = [1.0, 1.0]\ncurrent_limit = [10.0, 3.0]\ndelay_periods = 20000")], key: Some("actuator.delay_periods"), line: "delay_periods = 20000", needles: &["0..=10000", "found 20000"] },
     Case { tag: "restitution", base: CHOI, edits: &[("model = \"rigid\"", "restitution = 1.5")], key: Some("contact.restitution"), line: "restitution = 1.5", needles: &["0..=1"] },
 ];
 

@@ -35,6 +35,7 @@ pub mod model;
 pub mod names;
 pub mod reach;
 pub mod scenario;
+pub mod sensors;
 pub mod sim;
 pub mod torque_file;
 

@@ -30,6 +30,9 @@ pub const CONTACT_TOPIC: &str = "/arm/contact";
 /// Topic of the energy balance, one message per row (`flexarm.Energy`). Logs
 /// written before the balance was recorded have no such channel.
 pub const ENERGY_TOPIC: &str = "/arm/energy";
+/// Topic of the measured signals, one message per row of a run with `[sensors]`
+/// (`flexarm.Sensors`): what the law read. Absent from an ideal run's log.
+pub const SENSORS_TOPIC: &str = "/arm/sensors";
 /// Topic of the Foxglove 3D scene: the bent arm (`foxglove.SceneUpdate`).
 pub const SCENE_TOPIC: &str = "/arm/scene";
 /// Topic of the surface's drawing in the Foxglove 3D scene (`foxglove.SceneUpdate`),

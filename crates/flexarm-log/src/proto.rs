@@ -79,6 +79,40 @@ pub struct Control {
     /// The law's set normal force, N (absent: a law with none).
     #[prost(double, optional, tag = "7")]
     pub force_desired: Option<f64>,
+    /// The torques the law commanded, before the actuators, N m, 2; written only
+    /// where they differ from `tau` (absent: equal, as in every ideal run).
+    #[prost(double, repeated, tag = "8")]
+    pub tau_cmd: Vec<f64>,
+    /// Joint 1's command was clipped by its current limit.
+    #[prost(bool, tag = "9")]
+    pub saturated_1: bool,
+    /// Joint 2's command was clipped by its current limit.
+    #[prost(bool, tag = "10")]
+    pub saturated_2: bool,
+}
+
+/// A `/arm/sensors` message (a run with `[sensors]` only): what the sensors
+/// reported at the sample the law read for the period holding the row.
+#[derive(Clone, PartialEq, prost::Message)]
+pub struct Sensors {
+    /// Simulation time, s.
+    #[prost(double, tag = "1")]
+    pub t: f64,
+    /// Measured joint angles, rad, 2.
+    #[prost(double, repeated, tag = "2")]
+    pub theta: Vec<f64>,
+    /// Measured joint rates, rad/s, 2.
+    #[prost(double, repeated, tag = "3")]
+    pub theta_dot: Vec<f64>,
+    /// Measured gauge angle of link 2, rad.
+    #[prost(double, tag = "4")]
+    pub strain_gauge_angle: f64,
+    /// Measured gauge angle of a flexible link 1, rad (written only then).
+    #[prost(double, optional, tag = "5")]
+    pub link1_strain_gauge_angle: Option<f64>,
+    /// Measured normal force, N.
+    #[prost(double, tag = "6")]
+    pub normal_force: f64,
 }
 
 /// A `/arm/contact` message: the tip against the surface.
@@ -162,7 +196,7 @@ pub enum Kind {
 
 /// The fields of each message, in field-number order (number = position + 1):
 /// `(schema name, [(field, kind)])`. The JSON schemas have the same names.
-pub const FIELDS: [(&str, &[(&str, Kind)]); 4] = [
+pub const FIELDS: [(&str, &[(&str, Kind)]); 5] = [
     (
         "flexarm.State",
         &[
@@ -188,6 +222,20 @@ pub const FIELDS: [(&str, &[(&str, Kind)]); 4] = [
             ("lambda_desired", Kind::Doubles),
             ("phase", Kind::String),
             ("force_desired", Kind::OptionalDouble),
+            ("tau_cmd", Kind::Doubles),
+            ("saturated_1", Kind::Bool),
+            ("saturated_2", Kind::Bool),
+        ],
+    ),
+    (
+        "flexarm.Sensors",
+        &[
+            ("t", Kind::Double),
+            ("theta", Kind::Doubles),
+            ("theta_dot", Kind::Doubles),
+            ("strain_gauge_angle", Kind::Double),
+            ("link1_strain_gauge_angle", Kind::OptionalDouble),
+            ("normal_force", Kind::Double),
         ],
     ),
     (
@@ -329,6 +377,18 @@ mod tests {
             lambda_desired: vec![7.0, 8.0],
             phase: "contact".into(),
             force_desired: Some(2.5),
+            tau_cmd: vec![9.0, 10.0],
+            saturated_1: true,
+            saturated_2: true,
+        }
+        .encode_to_vec();
+        let sensors = Sensors {
+            t: 1.0,
+            theta: vec![1.0, 2.0],
+            theta_dot: vec![3.0, 4.0],
+            strain_gauge_angle: 5.0,
+            link1_strain_gauge_angle: Some(6.0),
+            normal_force: 7.0,
         }
         .encode_to_vec();
         let contact = Contact {
@@ -354,7 +414,7 @@ mod tests {
             residual: 9.0,
         }
         .encode_to_vec();
-        for ((name, fields), bytes) in FIELDS.iter().zip([state, control, contact, energy]) {
+        for ((name, fields), bytes) in FIELDS.iter().zip([state, control, sensors, contact, energy]) {
             let want: Vec<(u32, WireType)> =
                 fields.iter().enumerate().map(|(i, &(_, k))| (i as u32 + 1, wire(k))).collect();
             assert_eq!(keys(&bytes), want, "{name}");

@@ -25,7 +25,7 @@
 
 use crate::proto;
 use crate::scan::{scan, Damaged, Ending, Item, Limits};
-use crate::{CONTACT_TOPIC, CONTROL_TOPIC, ENERGY_TOPIC, STATE_TOPIC};
+use crate::{CONTACT_TOPIC, CONTROL_TOPIC, ENERGY_TOPIC, SENSORS_TOPIC, STATE_TOPIC};
 use flexarm_core::sim::{Log, Phase};
 use prost::Message as _;
 use serde::Deserialize;
@@ -173,7 +173,7 @@ fn scenario_duration(text: &str) -> Option<f64> {
 }
 
 /// The topics whose messages become rows, whose schemas must parse.
-const READ_TOPICS: [&str; 4] = [STATE_TOPIC, CONTROL_TOPIC, CONTACT_TOPIC, ENERGY_TOPIC];
+const READ_TOPICS: [&str; 5] = [STATE_TOPIC, CONTROL_TOPIC, CONTACT_TOPIC, ENERGY_TOPIC, SENSORS_TOPIC];
 
 /// Whether a schema's data parses in its encoding: a protobuf
 /// `FileDescriptorSet` with a file, or a JSON document (an empty encoding: no
@@ -215,6 +215,37 @@ struct Control {
     /// Absent for a law with no set force and in logs older than the field.
     #[serde(default)]
     force_desired: Option<f64>,
+    /// Written where it differs from `tau` (absent: equal).
+    #[serde(default)]
+    tau_cmd: Option<[f64; 2]>,
+    #[serde(default)]
+    saturated_1: bool,
+    #[serde(default)]
+    saturated_2: bool,
+}
+
+/// A `/arm/sensors` message.
+#[derive(Debug, Deserialize)]
+struct SensorsRow {
+    theta: [f64; 2],
+    theta_dot: [f64; 2],
+    strain_gauge_angle: f64,
+    #[serde(default)]
+    link1_strain_gauge_angle: Option<f64>,
+    normal_force: f64,
+}
+
+impl TryFrom<proto::Sensors> for SensorsRow {
+    type Error = String;
+    fn try_from(s: proto::Sensors) -> Result<Self, String> {
+        Ok(SensorsRow {
+            theta: pair(&s.theta, "theta")?,
+            theta_dot: pair(&s.theta_dot, "theta_dot")?,
+            strain_gauge_angle: s.strain_gauge_angle,
+            link1_strain_gauge_angle: s.link1_strain_gauge_angle,
+            normal_force: s.normal_force,
+        })
+    }
 }
 
 /// A `/arm/contact` message (the optional fields: see the module's doc).
@@ -293,6 +324,9 @@ impl TryFrom<proto::Control> for Control {
             lambda_desired: pair(&c.lambda_desired, "lambda_desired")?,
             phase: c.phase,
             force_desired: c.force_desired,
+            tau_cmd: if c.tau_cmd.is_empty() { None } else { Some(pair(&c.tau_cmd, "tau_cmd")?) },
+            saturated_1: c.saturated_1,
+            saturated_2: c.saturated_2,
         })
     }
 }
@@ -340,6 +374,7 @@ pub fn parse(bytes: &[u8], name: &str) -> Result<LogFile, LogError> {
     let mut controls: HashMap<u64, Control> = HashMap::new();
     let mut contacts: HashMap<u64, Contact> = HashMap::new();
     let mut energies: HashMap<u64, proto::Energy> = HashMap::new();
+    let mut sensors: HashMap<u64, SensorsRow> = HashMap::new();
     let mut visit = |item: Item<'_>| -> Result<(), String> {
         match item {
             Item::Metadata { name, mut metadata } if name == "scenario" => scenario_text = metadata.remove("text"),
@@ -382,6 +417,10 @@ pub fn parse(bytes: &[u8], name: &str) -> Result<LogFile, LogError> {
                         let e = decode(encoding, data, |p: proto::Energy| Ok(p)).map_err(what)?;
                         energies.insert(log_time, e);
                     }
+                    SENSORS_TOPIC => {
+                        let s = decode(encoding, data, |p: proto::Sensors| SensorsRow::try_from(p)).map_err(what)?;
+                        sensors.insert(log_time, s);
+                    }
                     _ => {}
                 }
             }
@@ -421,6 +460,7 @@ pub fn parse(bytes: &[u8], name: &str) -> Result<LogFile, LogError> {
 
     // The rows.
     let energy_channel = topics.iter().any(|t| t == ENERGY_TOPIC);
+    let sensors_channel = topics.iter().any(|t| t == SENSORS_TOPIC);
     let mut sign = None;
     let n = states.first().map_or(0, |(_, s)| s.q.len());
     let mut log = Log { modes: n, ..Log::default() };
@@ -448,6 +488,8 @@ pub fn parse(bytes: &[u8], name: &str) -> Result<LogFile, LogError> {
                     ))
                 })?;
                 log.tau.extend(c.tau);
+                log.tau_cmd.extend(c.tau_cmd.unwrap_or(c.tau));
+                log.saturated.extend([c.saturated_1, c.saturated_2]);
                 log.theta_desired.extend(c.theta_desired);
                 log.lambda.extend(c.lambda);
                 log.lambda_desired.extend(c.lambda_desired);
@@ -455,9 +497,10 @@ pub fn parse(bytes: &[u8], name: &str) -> Result<LogFile, LogError> {
                 log.phase.push(p);
             }
             None => {
-                for v in [&mut log.tau, &mut log.theta_desired, &mut log.lambda, &mut log.lambda_desired] {
+                for v in [&mut log.tau, &mut log.tau_cmd, &mut log.theta_desired, &mut log.lambda, &mut log.lambda_desired] {
                     v.extend([0.0; 2]);
                 }
+                log.saturated.extend([false; 2]);
                 log.force_desired.push(f64::NAN);
                 log.phase.push(Phase::Free);
             }
@@ -490,6 +533,16 @@ pub fn parse(bytes: &[u8], name: &str) -> Result<LogFile, LogError> {
             }
         }
         has_contact.push(contacts.contains_key(time));
+        if sensors_channel {
+            // A row without its message (a log cut short) reads NaN: not recorded.
+            let s = sensors.get(time);
+            let f = |x: fn(&SensorsRow) -> f64| s.map_or(f64::NAN, x);
+            log.theta_measured.extend([f(|s| s.theta[0]), f(|s| s.theta[1])]);
+            log.theta_dot_measured.extend([f(|s| s.theta_dot[0]), f(|s| s.theta_dot[1])]);
+            log.strain_gauge_angle_measured.push(f(|s| s.strain_gauge_angle));
+            log.link1_strain_gauge_angle_measured.push(s.map_or(f64::NAN, |s| s.link1_strain_gauge_angle.unwrap_or(0.0)));
+            log.normal_force_measured.push(f(|s| s.normal_force));
+        }
         if energy_channel {
             let e = energies.get(time);
             let f = |x: fn(&proto::Energy) -> f64| e.map_or(f64::NAN, x);

@@ -53,9 +53,9 @@ pub fn run(args: &Args) -> Result<(), CliError> {
 pub const ENERGY_COLUMNS: [&str; 7] =
     ["work_torque", "dissipation_modal", "dissipation_friction", "dissipation_impact", "contact_potential", "dissipation_contact", "residual"];
 
-/// The column names of a log with `n` modes (and the contact and energy balance
-/// columns or not).
-pub fn header(n: usize, contact: bool, energy: bool) -> Vec<String> {
+/// The column names of a log with `n` modes (and the contact, energy balance and
+/// measured-signal columns or not).
+pub fn header(n: usize, contact: bool, energy: bool, sensors: bool) -> Vec<String> {
     let mut h: Vec<String> = ["t", "theta_1", "theta_2", "theta_dot_1", "theta_dot_2"].map(String::from).to_vec();
     h.extend((1..=n).map(|j| format!("q_{j}")));
     h.extend((1..=n).map(|j| format!("q_dot_{j}")));
@@ -89,14 +89,30 @@ pub fn header(n: usize, contact: bool, energy: bool) -> Vec<String> {
     if energy {
         h.extend(ENERGY_COLUMNS.map(String::from));
     }
+    h.extend(["tau_cmd_1", "tau_cmd_2", "saturated_1", "saturated_2"].map(String::from));
+    if sensors {
+        h.extend(SENSOR_COLUMNS.map(String::from));
+    }
     h
 }
+
+/// The measured signals' columns (a log with `/arm/sensors`).
+const SENSOR_COLUMNS: [&str; 7] = [
+    "theta_1_measured",
+    "theta_2_measured",
+    "theta_dot_1_measured",
+    "theta_dot_2_measured",
+    "strain_gauge_angle_measured",
+    "link1_strain_gauge_angle_measured",
+    "normal_force_measured",
+];
 
 /// The CSV text of a log read back.
 fn csv(file: &LogFile) -> String {
     let log = &file.log;
     let n = log.modes;
-    let columns = header(n, file.contact_channel, file.energy_channel);
+    let sensors = !log.normal_force_measured.is_empty();
+    let columns = header(n, file.contact_channel, file.energy_channel, sensors);
     let mut text = String::with_capacity((log.len() + 1) * columns.len() * 12);
     text.push_str(&columns.join(","));
     text.push('\n');
@@ -168,6 +184,33 @@ fn csv(file: &LogFile) -> String {
                     text.push(',');
                 } else {
                     number(&mut text, v[i]);
+                }
+            }
+        }
+        if file.has_control[i] {
+            for x in two(&log.tau_cmd) {
+                number(&mut text, x);
+            }
+            let _ = write!(text, ",{},{}", log.saturated[2 * i], log.saturated[2 * i + 1]);
+        } else {
+            text.push_str(&",".repeat(4));
+        }
+        if sensors {
+            let m = [
+                log.theta_measured[2 * i],
+                log.theta_measured[2 * i + 1],
+                log.theta_dot_measured[2 * i],
+                log.theta_dot_measured[2 * i + 1],
+                log.strain_gauge_angle_measured[i],
+                log.link1_strain_gauge_angle_measured[i],
+                log.normal_force_measured[i],
+            ];
+            for x in m {
+                // NaN: the row has no /arm/sensors message.
+                if x.is_nan() {
+                    text.push(',');
+                } else {
+                    number(&mut text, x);
                 }
             }
         }

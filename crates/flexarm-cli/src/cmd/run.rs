@@ -1336,6 +1336,7 @@ mod tests {
             contact_potential: one(&log.contact_potential),
             dissipation_contact: one(&log.dissipation_contact),
             residual: one(&log.residual),
+            ..Log::default()
         }
     }
 

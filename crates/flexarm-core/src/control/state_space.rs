@@ -341,14 +341,9 @@ const FILTER_NAMES: [&str; 8] = [
     "theta2_dot_filtered (rad/s)",
 ];
 
-/// Zero-order-hold discretisation over `h` s of the filter with states (y, y'):
-/// `y'' = wc^2 (u - y) - 2 zeta wc y'`: transition matrix (row-major) and input
-/// vector, from the exponential of the augmented 3 x 3 matrix.
-fn filter_zoh(wc: f64, zeta: f64, h: f64) -> ([f64; 4], [f64; 2]) {
-    let m = nalgebra::Matrix3::new(0.0, 1.0, 0.0, -wc * wc, -2.0 * zeta * wc, wc * wc, 0.0, 0.0, 0.0) * h;
-    let e = m.exp();
-    ([e[(0, 0)], e[(0, 1)], e[(1, 0)], e[(1, 1)]], [e[(0, 2)], e[(1, 2)]])
-}
+// The filters' discretisation and update: one implementation, shared with the
+// sensors' rate filter.
+use crate::sensors::filter::{filter_zoh, zoh_step};
 
 impl Controller for StateSpace {
     fn name(&self) -> &str {
@@ -413,7 +408,7 @@ impl Controller for StateSpace {
         let mut next = f;
         for (k, (fk, u)) in next.iter_mut().zip(inputs).enumerate() {
             let (p, gm) = if k < 2 { (&self.filter_phi, &self.filter_gamma) } else { (&self.rate_phi, &self.rate_gamma) };
-            *fk = [p[0] * fk[0] + p[1] * fk[1] + gm[0] * u, p[2] * fk[0] + p[3] * fk[1] + gm[1] * u];
+            *fk = zoh_step(p, gm, *fk, u);
         }
         self.filters = Some(next);
         Ok(tau)

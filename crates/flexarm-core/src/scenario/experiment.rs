@@ -36,7 +36,9 @@ pub struct Experiment {
     /// The joints' actuators (`[actuator]`; `None`: the laws' torques are applied
     /// as they are).
     pub actuator: Option<Actuator>,
-    // The sensors (`[sensors]`) take their place here, beside the actuators.
+    /// The sensors between the plant and the law (`[sensors]`; `None`: the law
+    /// reads the true state).
+    pub sensors: Option<crate::sensors::SensorSettings>,
 }
 
 /// The run's clock.
@@ -71,12 +73,23 @@ pub struct Actuator {
     pub torque_constant: [f64; 2],
     /// `[I1, I2]`, A: the largest current magnitude.
     pub current_limit: [f64; 2],
+    /// Slew limits on the applied torque, N m/s (0: none).
+    pub rate_limit: [f64; 2],
+    /// The current loops' bandwidths, Hz (0: none).
+    pub bandwidth_hz: [f64; 2],
+    /// The computation delay, control periods.
+    pub delay_periods: usize,
 }
 
 impl Actuator {
     /// The largest torque magnitude of each joint, `torque_constant * current_limit`, N m.
     pub fn torque_limit(&self) -> [f64; 2] {
         [0, 1].map(|i| self.torque_constant[i] * self.current_limit[i])
+    }
+
+    /// True when the actuator is more than a clip: a delay, a lag or a slew limit.
+    pub fn has_dynamics(&self) -> bool {
+        self.delay_periods > 0 || self.rate_limit.iter().chain(&self.bandwidth_hz).any(|x| *x > 0.0)
     }
 }
 
@@ -146,6 +159,10 @@ pub(super) fn compile(f: &ScenarioFile, arm: ArmParams) -> Experiment {
         actuator: f.actuator.as_ref().map(|act| Actuator {
             torque_constant: [act.torque_constant[0], act.torque_constant[1]],
             current_limit: [act.current_limit[0], act.current_limit[1]],
+            rate_limit: [act.rate_limit[0], act.rate_limit[1]],
+            bandwidth_hz: [act.bandwidth_hz[0], act.bandwidth_hz[1]],
+            delay_periods: act.delay_periods as usize,
         }),
+        sensors: f.sensors.clone(),
     }
 }

@@ -368,9 +368,11 @@ pub struct ScenarioFile {
     #[serde(default, deserialize_with = "table")]
     pub sim: SimSection,
     /// The joints' actuators (absent: the laws' torques are applied as they are).
-    /// (The sensors' section, `[sensors]`, will sit beside it.)
     #[serde(default, skip_serializing_if = "Option::is_none", deserialize_with = "super::table_opt")]
     pub actuator: Option<ActuatorSection>,
+    /// The sensors between the plant and the law (absent: ideal, the true state).
+    #[serde(default, skip_serializing_if = "Option::is_none", deserialize_with = "super::table_opt")]
+    pub sensors: Option<crate::sensors::SensorSettings>,
 }
 
 /// The `[actuator]` table: torque = torque constant x current, the current
@@ -384,6 +386,29 @@ pub struct ActuatorSection {
     pub torque_constant: Vec<f64>,
     /// `[I1, I2]`, A, > 0: the largest current magnitude the amplifier gives.
     pub current_limit: Vec<f64>,
+    /// `[r1, r2]`, N m/s, >= 0: the slew limit on the applied torque (0: none).
+    #[serde(default = "two_zeros", skip_serializing_if = "all_zero")]
+    pub rate_limit: Vec<f64>,
+    /// `[f1, f2]`, Hz, >= 0: the current loop's bandwidth, a first-order lag on
+    /// the applied torque (0: none).
+    #[serde(default = "two_zeros", skip_serializing_if = "all_zero")]
+    pub bandwidth_hz: Vec<f64>,
+    /// The computation delay, whole control periods: the command of sample k is
+    /// applied from period k + d (zero before).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub delay_periods: i64,
+}
+
+fn two_zeros() -> Vec<f64> {
+    vec![0.0; 2]
+}
+
+fn all_zero(v: &[f64]) -> bool {
+    v.iter().all(|x| *x == 0.0)
+}
+
+fn is_zero(d: &i64) -> bool {
+    *d == 0
 }
 
 fn default_name() -> String {

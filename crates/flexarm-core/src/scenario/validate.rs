@@ -139,6 +139,9 @@ pub(super) fn validate(s: &ScenarioFile, v: &Validator) -> Result<ArmParams, Sce
     contact(s, v)?;
     s.controller.validate(&v.scope("controller"), true)?;
     actuator(s, v)?;
+    if let Some(sensors) = &s.sensors {
+        sensors.validate(&v.scope("sensors"), true)?;
+    }
     initial(s, &arm, v)?;
     sim(s, v)?;
     Ok(arm)
@@ -374,6 +377,20 @@ fn actuator(s: &ScenarioFile, v: &Validator) -> Result<(), ScenarioError> {
         if x.iter().any(|x| !(x.is_finite() && *x > 0.0)) {
             return Err(v.err(key, format!("must be finite and > 0, found {x:?}")));
         }
+    }
+    for (key, x, what) in [("rate_limit", &act.rate_limit, "r1, r2 (N m/s; 0 = none)"), ("bandwidth_hz", &act.bandwidth_hz, "f1, f2 (Hz; 0 = none)")] {
+        v.length(key, x, 2, what)?;
+        if x.iter().any(|x| *x < 0.0) {
+            return Err(v.err(key, format!("must be finite and >= 0 (0 = none), found {x:?}")));
+        }
+    }
+    crate::sensors::check_delay(&v, "delay_periods", act.delay_periods)?;
+    let dynamic = act.delay_periods > 0 || act.rate_limit.iter().chain(&act.bandwidth_hz).any(|x| *x > 0.0);
+    if dynamic && (s.free_running() || s.controller.rate_hz == 0.0) {
+        return Err(v.root().err(
+            "actuator",
+            "delay_periods, rate_limit and bandwidth_hz need a sampled law (controller.rate_hz > 0 and controller.kind other than \"none\"): they act per control period",
+        ));
     }
     Ok(())
 }

@@ -37,6 +37,24 @@ pub struct Log {
     pub energy: Vec<f64>,
     /// Joint torques applied, N m, 2 per row.
     pub tau: Vec<f64>,
+    /// Joint torques the law commanded for the period holding the row (before the
+    /// actuators: delay, clip, lag, slew), N m, 2 per row.
+    pub tau_cmd: Vec<f64>,
+    /// Whether each joint's command, as it reached the actuator, was clipped by
+    /// the current limit, 2 per row.
+    pub saturated: Vec<bool>,
+    /// What the sensors reported at the sample the law read for the period
+    /// holding the row: empty without `[sensors]` (the law read the truth).
+    /// Measured joint angles, rad, 2 per row.
+    pub theta_measured: Vec<f64>,
+    /// Measured joint rates, rad/s, 2 per row.
+    pub theta_dot_measured: Vec<f64>,
+    /// Measured link 2's gauge angle, rad.
+    pub strain_gauge_angle_measured: Vec<f64>,
+    /// Measured link 1's gauge angle, rad (0 for a rigid link 1).
+    pub link1_strain_gauge_angle_measured: Vec<f64>,
+    /// Measured normal force, N.
+    pub normal_force_measured: Vec<f64>,
     /// Desired joint angles [theta1*, theta2*], rad, 2 per row (zero without a
     /// controller).
     pub theta_desired: Vec<f64>,
@@ -94,7 +112,7 @@ pub struct Log {
 }
 
 impl Log {
-    pub(super) fn with_capacity(modes: usize, rows: usize) -> Self {
+    pub(super) fn with_capacity(modes: usize, rows: usize, measured: bool) -> Self {
         Self {
             modes,
             t: Vec::with_capacity(rows),
@@ -108,6 +126,13 @@ impl Log {
             link1_strain_gauge_angle: Vec::with_capacity(rows),
             energy: Vec::with_capacity(rows),
             tau: Vec::with_capacity(2 * rows),
+            tau_cmd: Vec::with_capacity(2 * rows),
+            saturated: Vec::with_capacity(2 * rows),
+            theta_measured: Vec::with_capacity(if measured { 2 * rows } else { 0 }),
+            theta_dot_measured: Vec::with_capacity(if measured { 2 * rows } else { 0 }),
+            strain_gauge_angle_measured: Vec::with_capacity(if measured { rows } else { 0 }),
+            link1_strain_gauge_angle_measured: Vec::with_capacity(if measured { rows } else { 0 }),
+            normal_force_measured: Vec::with_capacity(if measured { rows } else { 0 }),
             theta_desired: Vec::with_capacity(2 * rows),
             lambda: Vec::with_capacity(2 * rows),
             lambda_desired: Vec::with_capacity(2 * rows),
@@ -156,6 +181,13 @@ impl Log {
             link1_strain_gauge_angle,
             energy,
             tau,
+            tau_cmd,
+            saturated,
+            theta_measured,
+            theta_dot_measured,
+            strain_gauge_angle_measured,
+            link1_strain_gauge_angle_measured,
+            normal_force_measured,
             theta_desired,
             lambda,
             lambda_desired,
@@ -179,6 +211,10 @@ impl Log {
         for v in [t, theta, theta_dot, q, q_dot, tip, tip_deflection, strain_gauge_angle, link1_strain_gauge_angle, energy, tau] {
             v.clear();
         }
+        for v in [tau_cmd, theta_measured, theta_dot_measured, strain_gauge_angle_measured, link1_strain_gauge_angle_measured, normal_force_measured] {
+            v.clear();
+        }
+        saturated.clear();
         for v in [theta_desired, lambda, lambda_desired] {
             v.clear();
         }
@@ -233,7 +269,7 @@ impl Simulator {
         if !(tb > ta) {
             return Ok(inc);
         }
-        if !self.plant.continuous {
+        if !self.plant.continuous && self.plant.profile.is_none() {
             let (tau, th) = (self.plant.tau, self.balance_theta);
             inc.work_torque = tau[0] * (theta_b[0] - th[0]) + tau[1] * (theta_b[1] - th[1]);
         }
@@ -317,6 +353,15 @@ impl Simulator {
         log.link1_strain_gauge_angle.push(m.link1_strain_gauge_angle(a));
         log.energy.push(energy);
         log.tau.extend_from_slice(&self.plant.tau);
+        log.tau_cmd.extend_from_slice(&self.tau_cmd);
+        log.saturated.extend_from_slice(&self.saturated);
+        if let Some(m) = self.chains.as_ref().and_then(|c| c.sensors.as_ref()).map(|s| s.measured) {
+            log.theta_measured.extend_from_slice(&m.theta);
+            log.theta_dot_measured.extend_from_slice(&m.theta_dot);
+            log.strain_gauge_angle_measured.push(m.strain_gauge_angle);
+            log.link1_strain_gauge_angle_measured.push(m.link1_strain_gauge_angle);
+            log.normal_force_measured.push(m.normal_force);
+        }
         log.theta_desired.extend_from_slice(&theta_desired);
         log.lambda.extend_from_slice(&lambda);
         log.lambda_desired.extend_from_slice(&lambda_desired);

@@ -17,6 +17,7 @@
 
 pub mod events;
 pub mod log;
+pub mod loop_chain;
 pub mod plant;
 pub mod simulator;
 

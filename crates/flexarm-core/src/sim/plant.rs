@@ -85,6 +85,10 @@ pub struct Plant {
     /// section's `torque_constant * current_limit` (infinite without one). The
     /// law's torques are clipped to it before they are applied.
     pub torque_limit: [f64; 2],
+    /// The applied torque as a function of time over the current period, when the
+    /// actuators lag or slew (`[actuator]` `bandwidth_hz`, `rate_limit`): `tau`
+    /// is then set from it at every evaluation. `None`: `tau` is held.
+    pub profile: Option<crate::sensors::TorqueProfile>,
     /// Coulomb friction of the surface ([`Friction::NONE`]: frictionless, and none
     /// of the friction code runs).
     pub friction: Friction,
@@ -190,6 +194,7 @@ impl Plant {
             control: registry::zero_torque(),
             continuous: false,
             torque_limit: [f64::INFINITY; 2],
+            profile: None,
             friction: Friction::NONE,
             tangential: Tangential::default(),
             pending: None,
@@ -214,6 +219,9 @@ impl Plant {
     /// repeated request (the integrator's inner stages are never asked again).
     pub(super) fn eval_keep(&mut self, t: f64, y: &[f64], dydt: &mut [f64], keep: bool) -> Result<(), Error> {
         let memo = self.last.enabled && !self.continuous;
+        if let Some(p) = &self.profile {
+            self.tau = p.at(t);
+        }
         if memo && self.last.matches(t, y, self.tau, self) {
             dydt.copy_from_slice(&self.last.dydt);
             self.data.copy_from(&self.last.data);
@@ -289,6 +297,9 @@ impl Plant {
     pub(super) fn energy_rate(&mut self, t: f64, y: &[f64], dydt: &mut [f64]) -> Result<EnergyBalance, Error> {
         let (tau, contact) = (self.tau, self.contact);
         let pending = self.pending.take();
+        if let Some(p) = &self.profile {
+            self.tau = p.at(t);
+        }
         let evaluated = self.eval_uncached(t, y, dydt);
         let in_contact = self.mode != ContactMode::Free;
         let rate = crate::energy::power(
@@ -296,7 +307,7 @@ impl Plant {
             self.data.velocity(),
             self.tau,
             &self.contact,
-            self.continuous,
+            self.continuous || self.profile.is_some(),
             in_contact && self.friction.is_on(),
             self.mode == ContactMode::Compliant,
         );
@@ -312,6 +323,7 @@ impl Plant {
         self.model.has_modal_damping()
             || self.model.has_joint_friction()
             || self.continuous
+            || self.profile.is_some()
             || self.mode == ContactMode::Compliant
             || (self.mode == ContactMode::Rigid && self.friction.is_on())
     }

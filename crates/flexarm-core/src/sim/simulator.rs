@@ -10,6 +10,7 @@ use crate::error::Error;
 use crate::integrate::{AnyIntegrator, IntegratorKind, IntegratorOptions, Stats};
 use crate::model::Model;
 use crate::scenario::{InitialState, Scenario};
+use super::loop_chain::LoopChains;
 
 /// Largest number of contact events (touch, release) in one control period before
 /// the run is declared chattering.
@@ -93,6 +94,15 @@ pub struct Simulator {
     /// Quadrature scratch, length 2d each.
     pub(super) y_quad: Vec<f64>,
     pub(super) dy_quad: Vec<f64>,
+    /// The sensors and actuators between plant and law when the scenario has
+    /// `[sensors]` or an actuator with a delay, lag or slew limit
+    /// ([`super::loop_chain`]); `None`: the ideal loop (the law reads the truth,
+    /// its torques clipped are applied at once).
+    pub(super) chains: Option<Box<LoopChains>>,
+    /// The torques the law commanded for the current period, N m.
+    pub(super) tau_cmd: [f64; 2],
+    /// Whether each joint's command was clipped by its current limit.
+    pub(super) saturated: [bool; 2],
 }
 
 /// Summary of a finished (or failed) run.
@@ -218,6 +228,14 @@ impl Simulator {
         if let Some(act) = &ex.actuator {
             sim.plant.torque_limit = act.torque_limit();
         }
+        if ex.sensors.is_some() || ex.actuator.is_some_and(|a| a.has_dynamics()) {
+            if continuous {
+                return Err(scenario.error_at("controller.rate_hz", "must be > 0 with [sensors] or an actuator delay, lag or slew limit").into());
+            }
+            let model = &sim.plant.model;
+            sim.chains = Some(Box::new(LoopChains::new(ex.sensors.as_ref(), ex.actuator.as_ref(), model, clock.period)));
+            sim.log = Log::with_capacity(sim.log.modes, sim.log.t.capacity(), ex.sensors.is_some());
+        }
         sim.restart()?;
         Ok(sim)
     }
@@ -274,7 +292,7 @@ impl Simulator {
             log_period,
             log_index: 0,
             log_last: (duration / log_period + 1e-9).floor() as u64,
-            log: Log::with_capacity(modes, rows),
+            log: Log::with_capacity(modes, rows, false),
             events: 0,
             first_touch: None,
             max_contact_radius_error: 0.0,
@@ -285,6 +303,9 @@ impl Simulator {
             contact_potential0: 0.0,
             y_quad: vec![0.0; 2 * d],
             dy_quad: vec![0.0; 2 * d],
+            chains: None,
+            tau_cmd: [0.0; 2],
+            saturated: [false; 2],
         };
         sim.restart()?;
         Ok(sim)
@@ -354,7 +375,14 @@ impl Simulator {
         self.plant.pending = None;
         let d = self.plant.model.dof();
         self.plant.mode = self.start_mode(&self.y[..d])?;
-        self.log = Log::with_capacity(self.log.modes, self.log.t.capacity());
+        let measured = self.chains.as_ref().is_some_and(|c| c.sensors.is_some());
+        self.log = Log::with_capacity(self.log.modes, self.log.t.capacity(), measured);
+        if let Some(c) = self.chains.as_deref_mut() {
+            c.reset();
+        }
+        self.plant.profile = None;
+        self.tau_cmd = [0.0; 2];
+        self.saturated = [false; 2];
         self.log_index = 0;
         self.plant.tau = [0.0; 2];
         self.sampled = false;
@@ -497,8 +525,25 @@ impl Simulator {
 
     /// Torques held over the current (or, before its first step, the last) control
     /// period, N m.
+    /// With an actuator lag or slew limit, the torque applied at the current time.
     pub fn torque(&self) -> [f64; 2] {
-        self.plant.tau
+        match &self.plant.profile {
+            None => self.plant.tau,
+            Some(p) => p.at(self.t),
+        }
+    }
+
+    /// Torques the law commanded for the current (or, before its first step, the
+    /// last) control period, before the actuators (delay, current limit, lag, slew
+    /// limit), N m.
+    pub fn commanded_torque(&self) -> [f64; 2] {
+        self.tau_cmd
+    }
+
+    /// Whether each joint's command, as it reached the actuator this period, was
+    /// clipped by its current limit.
+    pub fn saturated(&self) -> [bool; 2] {
+        self.saturated
     }
 
     /// Current velocities a_dot = M^-1 p, length d.
@@ -511,8 +556,19 @@ impl Simulator {
     }
 
     /// The sensors at the current state, as the law sees them at the start of the
-    /// coming period (the normal force under the torques held so far).
+    /// coming period (the normal force under the torques held so far): with
+    /// `[sensors]` the measured sample (taken once per period: asking again
+    /// returns the same sample), else the truth ([`Simulator::true_sensors`]).
     pub fn sensors(&mut self) -> Result<SensorReading, Error> {
+        if self.measures() {
+            return self.measured_reading();
+        }
+        self.true_sensors()
+    }
+
+    /// The true state's sensors at the current state (what an ideal sensor reads;
+    /// with `[sensors]`, not what the law reads).
+    pub fn true_sensors(&mut self) -> Result<SensorReading, Error> {
         self.y_sample.copy_from_slice(&self.y);
         self.plant.eval(self.t, &self.y_sample, &mut self.dy_sample)?;
         let d = self.plant.model.dof();
@@ -576,6 +632,9 @@ impl Simulator {
     /// of the right-hand side, so the integrator drops its FSAL. On an error
     /// nothing has changed: the period is sampled again at the next step.
     fn sample_controller(&mut self) -> Result<(), Error> {
+        if self.chains.is_some() {
+            return self.sample_through_chains();
+        }
         let d = self.plant.model.dof();
         // The force sensor reads the contact force under the torque held so far.
         self.y_sample.copy_from_slice(&self.y);
@@ -606,7 +665,10 @@ impl Simulator {
                 reason: format!("controller: the {} law returned non-finite torques [{}, {}]", self.plant.control.name(), tau[0], tau[1]),
             });
         }
-        let tau = saturate(tau, self.plant.torque_limit);
+        self.tau_cmd = tau;
+        let applied = saturate(tau, self.plant.torque_limit);
+        self.saturated = [applied[0] != tau[0], applied[1] != tau[1]];
+        let tau = applied;
         if self.plant.continuous {
             self.integrator.reset();
         } else if tau != self.plant.tau {
@@ -686,7 +748,12 @@ impl Simulator {
         }
         let mut events_here = 0;
         while self.t < t_next {
-            if let Err(e) = self.integrator.step(&mut self.plant, &mut self.t, &mut self.y, t_next) {
+            // A slew-limited torque's ramp ends within the period: its rate jumps there.
+            let t_stop = match &self.plant.profile {
+                None => t_next,
+                Some(p) => p.next_kink(self.t).min(t_next),
+            };
+            if let Err(e) = self.integrator.step(&mut self.plant, &mut self.t, &mut self.y, t_stop) {
                 // A failure the right-hand side met (Painlevé, singular stick) says
                 // more than the integrator's non-finite state.
                 return Err(self.plant.pending.take().unwrap_or(e.into()));
@@ -795,6 +862,10 @@ impl Simulator {
         self.y = y;
         self.plant.forget();
         self.plant.tau = tau;
+        self.plant.profile = None;
+        if let Some(c) = self.chains.as_deref_mut() {
+            c.measured_at = None;
+        }
         self.integrator.reset();
         Ok(())
     }

@@ -32,6 +32,29 @@ pub(super) struct ControlMsg<'a> {
     pub(super) phase: &'a str,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub(super) force_desired: Option<f64>,
+    /// Where it differs from `tau` only.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub(super) tau_cmd: Option<&'a [f64]>,
+    #[serde(skip_serializing_if = "is_false")]
+    pub(super) saturated_1: bool,
+    #[serde(skip_serializing_if = "is_false")]
+    pub(super) saturated_2: bool,
+}
+
+fn is_false(b: &bool) -> bool {
+    !*b
+}
+
+/// A `/arm/sensors` message.
+#[derive(Serialize)]
+pub(super) struct SensorsMsg<'a> {
+    pub(super) t: f64,
+    pub(super) theta: &'a [f64],
+    pub(super) theta_dot: &'a [f64],
+    pub(super) strain_gauge_angle: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub(super) link1_strain_gauge_angle: Option<f64>,
+    pub(super) normal_force: f64,
 }
 
 /// A `/arm/contact` message.

@@ -55,15 +55,15 @@ pub mod thread;
 
 use crate::proto;
 use crate::Encoding;
-use crate::{CONTACT_TOPIC, CONTROL_TOPIC, ENERGY_TOPIC, SCENE_TOPIC, STATE_TOPIC, SURFACE_TOPIC};
+use crate::{CONTACT_TOPIC, CONTROL_TOPIC, ENERGY_TOPIC, SCENE_TOPIC, SENSORS_TOPIC, STATE_TOPIC, SURFACE_TOPIC};
 use flexarm_core::sim::Log;
 use flexarm_core::{Model, Scenario};
 use foxglove::messages as fox;
 use foxglove::Encode as _;
-use json::{ContactMsg, ControlMsg, Point3, StateMsg};
+use json::{ContactMsg, ControlMsg, Point3, SensorsMsg, StateMsg};
 use mcap_file::McapFile;
 use scene::{scene_into, surface_drawing, ArmDrawing, ARM_LINE, SURFACE_LINE};
-use schema::{contact_schema, control_schema, energy_schema, scene_update_schema, state_schema};
+use schema::{contact_schema, control_schema, energy_schema, scene_update_schema, sensors_schema, state_schema};
 use serde::Serialize;
 use serde_json::Value;
 use std::collections::BTreeMap;
@@ -140,6 +140,8 @@ pub struct LogWriter<W: Write> {
     contact_channel: Option<u16>,
     energy_channel: u16,
     surface_channel: Option<u16>,
+    /// `/arm/sensors`, with `[sensors]` only.
+    sensors_channel: Option<u16>,
     /// The channels as registered, in the order of `new`.
     channels: Vec<ChannelSpec>,
     /// A copy of every message, if any.
@@ -261,6 +263,10 @@ impl<W: Write> LogWriter<W> {
         } else {
             (None, None)
         };
+        let sensors_channel = match scenario.experiment.sensors {
+            Some(_) => Some(add(&mut file, &mut channels, "flexarm.Sensors", |_| sensors_schema(), SENSORS_TOPIC)?),
+            None => None,
+        };
 
         // The scenario: its text as metadata, its file as an attachment.
         let file_name = scenario
@@ -301,6 +307,7 @@ impl<W: Write> LogWriter<W> {
             contact_channel,
             energy_channel,
             surface_channel,
+            sensors_channel,
             channels,
             tee: None,
             energy_first: None,
@@ -393,6 +400,9 @@ impl<W: Write> LogWriter<W> {
             lambda_desired: &log.lambda_desired[2 * i..2 * i + 2],
             phase: log.phase[i].name(),
             force_desired: Some(log.force_desired[i]).filter(|f| !f.is_nan()),
+            tau_cmd: pb::tau_cmd(log, i),
+            saturated_1: log.saturated.get(2 * i).copied().unwrap_or(false),
+            saturated_2: log.saturated.get(2 * i + 1).copied().unwrap_or(false),
         };
         self.write(self.control_channel, CONTROL_TOPIC, time, |b| json_into(b, &control))?;
         if let Some(channel) = self.contact_channel {
@@ -407,6 +417,17 @@ impl<W: Write> LogWriter<W> {
                 stick: log.stick[i],
             };
             self.write(channel, CONTACT_TOPIC, time, |b| json_into(b, &contact))?;
+        }
+        if let Some(channel) = self.sensors_channel.filter(|_| i < log.normal_force_measured.len()) {
+            let sensors = SensorsMsg {
+                t,
+                theta: &log.theta_measured[2 * i..2 * i + 2],
+                theta_dot: &log.theta_dot_measured[2 * i..2 * i + 2],
+                strain_gauge_angle: log.strain_gauge_angle_measured[i],
+                link1_strain_gauge_angle: self.link1_flexible.then(|| log.link1_strain_gauge_angle_measured[i]),
+                normal_force: log.normal_force_measured[i],
+            };
+            self.write(channel, SENSORS_TOPIC, time, |b| json_into(b, &sensors))?;
         }
         if let Some(energy) = self.energy_row(log, i) {
             self.write(self.energy_channel, ENERGY_TOPIC, time, |b| json_into(b, &energy))?;
@@ -435,6 +456,9 @@ impl<W: Write> LogWriter<W> {
         if let Some(channel) = self.contact_channel {
             let circle = self.circle;
             self.write(channel, CONTACT_TOPIC, time, |b| pb::contact(b, log, i, circle))?;
+        }
+        if let Some(channel) = self.sensors_channel.filter(|_| i < log.normal_force_measured.len()) {
+            self.write(channel, SENSORS_TOPIC, time, |b| pb::sensors(b, log, i, link1))?;
         }
         if let Some(energy) = self.energy_row(log, i) {
             self.write(self.energy_channel, ENERGY_TOPIC, time, |b| pb::energy(b, &energy))?;

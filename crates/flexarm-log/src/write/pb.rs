@@ -123,6 +123,32 @@ pub(super) fn control(buf: &mut Vec<u8>, log: &Log, i: usize) {
     string(buf, 6, log.phase[i].name());
     // Absent for a law with no set force (NaN in the core's log).
     optional_double(buf, 7, Some(log.force_desired[i]).filter(|f| !f.is_nan()));
+    if let Some(cmd) = tau_cmd(log, i) {
+        doubles(buf, 8, cmd);
+    }
+    if let Some(s) = log.saturated.get(2 * i..2 * i + 2) {
+        boolean(buf, 9, s[0]);
+        boolean(buf, 10, s[1]);
+    }
+}
+
+/// Row `i`'s commanded torques where they differ from the applied ones (bit for
+/// bit); `None` where equal or not logged.
+pub(super) fn tau_cmd(log: &Log, i: usize) -> Option<&[f64]> {
+    let cmd = log.tau_cmd.get(2 * i..2 * i + 2)?;
+    let tau = &log.tau[2 * i..2 * i + 2];
+    (cmd[0].to_bits() != tau[0].to_bits() || cmd[1].to_bits() != tau[1].to_bits()).then_some(cmd)
+}
+
+/// Row `i` of `log` as a `flexarm.Sensors` (the log has the measured columns);
+/// `link1` writes the flexible link 1's gauge.
+pub(super) fn sensors(buf: &mut Vec<u8>, log: &Log, i: usize, link1: bool) {
+    double(buf, 1, log.t[i]);
+    doubles(buf, 2, &log.theta_measured[2 * i..2 * i + 2]);
+    doubles(buf, 3, &log.theta_dot_measured[2 * i..2 * i + 2]);
+    double(buf, 4, log.strain_gauge_angle_measured[i]);
+    optional_double(buf, 5, link1.then(|| log.link1_strain_gauge_angle_measured[i]));
+    double(buf, 6, log.normal_force_measured[i]);
 }
 
 /// Row `i` of `log` as a `flexarm.Contact`; `circle` writes `radius_error`.
@@ -225,6 +251,9 @@ mod tests {
             lambda_desired: l.lambda_desired[2 * i..2 * i + 2].to_vec(),
             phase: l.phase[i].name().to_string(),
             force_desired: Some(l.force_desired[i]).filter(|f| !f.is_nan()),
+            tau_cmd: Vec::new(),
+            saturated_1: false,
+            saturated_2: false,
         };
         let contact = proto::Contact {
             t: l.t[i],

@@ -51,10 +51,34 @@ pub fn control_schema() -> Value {
             "lambda": numbers(2, "Lagrange multipliers of the contact constraint (with a controller)"),
             "lambda_desired": numbers(2, "desired multipliers (with a controller)"),
             "force_desired": number("the law's set normal force, N (absent for a law with none)"),
+            "tau_cmd": numbers(2, "joint torques the law commanded, before the actuators (delay, current limit, lag, slew limit), N m; absent where equal to tau"),
+            "saturated_1": {"type": "boolean", "description": "joint 1's command was clipped by its current limit (absent: false)"},
+            "saturated_2": {"type": "boolean", "description": "joint 2's command was clipped by its current limit (absent: false)"},
             "phase": {"type": "string", "enum": ["free", "approach", "contact"],
                       "description": "\"free\" without a controller; \"approach\" or \"contact\" with one"},
         },
         "required": ["t", "tau", "theta_desired", "lambda", "lambda_desired", "phase"],
+        "additionalProperties": false
+    })
+}
+
+/// Schema of `flexarm.Sensors`: the measured signals the law read (runs with
+/// `[sensors]` only).
+pub fn sensors_schema() -> Value {
+    json!({
+        "$schema": "https://json-schema.org/draft/2020-12/schema",
+        "title": "flexarm.Sensors",
+        "description": "What the sensors reported at the sample the law read for the period holding the row",
+        "type": "object",
+        "properties": {
+            "t": number("simulation time, s"),
+            "theta": numbers(2, "measured joint angles, rad (encoder counts plus bias)"),
+            "theta_dot": numbers(2, "measured joint rates, rad/s"),
+            "strain_gauge_angle": number("measured strain-gauge angle of link 2, rad"),
+            "link1_strain_gauge_angle": number("measured strain-gauge angle of a flexible link 1, rad (only then)"),
+            "normal_force": number("measured normal force, N"),
+        },
+        "required": ["t", "theta", "theta_dot", "strain_gauge_angle", "normal_force"],
         "additionalProperties": false
     })
 }
@@ -218,6 +242,7 @@ mod tests {
         let json = [
             ("flexarm.State", state_schema(2)),
             ("flexarm.Control", control_schema()),
+            ("flexarm.Sensors", sensors_schema()),
             ("flexarm.Contact", contact_schema()),
             ("flexarm.Energy", energy_schema()),
         ];
@@ -234,7 +259,7 @@ mod tests {
 
     #[test]
     fn schemas_have_no_refs() {
-        for s in [state_schema(2), control_schema(), contact_schema(), scene_update_schema(), energy_schema()] {
+        for s in [state_schema(2), control_schema(), contact_schema(), scene_update_schema(), energy_schema(), sensors_schema()] {
             assert!(!s.to_string().contains("$ref"));
         }
     }
