@@ -6,7 +6,9 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 /// One sensor sample of the arm: what a controller sees at the start of a control
-/// period (the plant's true values, no noise). Read-only.
+/// period: the plant's true values without a `[sensors]` table; with one, the
+/// measurements (and the modal coordinates from the static gauge inversion;
+/// `Simulator.true_sensors()` gives the truth). Read-only.
 ///
 /// Attributes: `t` (s), `theta` (2,) rad, `theta_dot` (2,) rad/s, `q` (n,) m,
 /// `q_dot` (n,) m/s, `a` (d,) and `a_dot` (d,) (the same as one state vector),

@@ -91,6 +91,17 @@ pub(crate) fn log_dict<'py>(py: Python<'py>, log: &Log) -> PyResult<Bound<'py, P
     d.set_item("link1_strain_gauge_angle", col(&log.link1_strain_gauge_angle))?;
     d.set_item("energy", col(&log.energy))?;
     d.set_item("tau", rows(py, &log.tau, 2)?)?;
+    if log.tau_cmd.len() == log.tau.len() {
+        d.set_item("tau_cmd", rows(py, &log.tau_cmd, 2)?)?;
+    }
+    // What the law read, with [sensors] only.
+    if !log.normal_force_measured.is_empty() {
+        d.set_item("theta_measured", rows(py, &log.theta_measured, 2)?)?;
+        d.set_item("theta_dot_measured", rows(py, &log.theta_dot_measured, 2)?)?;
+        d.set_item("strain_gauge_angle_measured", col(&log.strain_gauge_angle_measured))?;
+        d.set_item("link1_strain_gauge_angle_measured", col(&log.link1_strain_gauge_angle_measured))?;
+        d.set_item("normal_force_measured", col(&log.normal_force_measured))?;
+    }
     d.set_item("theta_desired", rows(py, &log.theta_desired, 2)?)?;
     d.set_item("lambda", rows(py, &log.lambda, 2)?)?;
     d.set_item("lambda_desired", rows(py, &log.lambda_desired, 2)?)?;
@@ -216,12 +227,45 @@ impl PySimulator {
     }
 
     /// The sensors at the current state, without stepping (`Sensors`): what the law
-    /// sees at the start of the coming period.
+    /// sees at the start of the coming period. With a `[sensors]` table these are
+    /// the measurements (taken once per period: asking again returns the same
+    /// sample) and the modal coordinates the estimator gives; without one, the
+    /// truth. The true state is `true_sensors()`.
     fn sensors(&mut self) -> PyResult<PySensors> {
         crate::error::guard(|| {
             let reading = self.inner.sensors().map_err(PyFlexarmError::from)?;
             Ok(PySensors::from_reading(reading))
         })
+    }
+
+    /// The true state's sensors at the current state (`Sensors`): what ideal
+    /// sensors read. Equal to `sensors()` without a `[sensors]` table; with one,
+    /// the truth the law does not see.
+    fn true_sensors(&mut self) -> PyResult<PySensors> {
+        crate::error::guard(|| {
+            let reading = self.inner.true_sensors().map_err(PyFlexarmError::from)?;
+            Ok(PySensors::from_reading(reading))
+        })
+    }
+
+    /// True when the law reads measurements (the scenario has `[sensors]`).
+    #[getter]
+    fn measures(&self) -> bool {
+        self.inner.measures()
+    }
+
+    /// The torques the law commanded for the last period, before the actuators
+    /// (delay, current limit, lag, slew limit), N m, shape (2,).
+    #[getter]
+    fn commanded_torque<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.inner.commanded_torque())
+    }
+
+    /// Gives every noise source of `[sensors]` the streams of `seed` (an integer
+    /// >= 0), before the first step or after `reset()`. Raises ValueError
+    /// without a `[sensors]` table or once the run has started.
+    fn set_sensor_seed(&mut self, seed: u64) -> PyResult<()> {
+        crate::error::guard(|| Ok(self.inner.set_sensor_seed(seed).map_err(PyFlexarmError::from)?))
     }
 
     /// Restarts from `a` = [theta1, theta2, q...] and `a_dot` (each None: the

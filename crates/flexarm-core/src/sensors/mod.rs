@@ -144,7 +144,10 @@ pub struct ForceSensor {
     /// Delay, whole control periods.
     pub delay_periods: i64,
     /// The law sees contact when the measured force exceeds this, N (absent:
-    /// `3 noise_std + |bias|`, 0 for an ideal sensor: any positive force).
+    /// `5 noise_std + |bias|`, 0 for an ideal sensor: any positive force). Five
+    /// standard deviations: a false touch once in 3.5 million samples of noise
+    /// alone (about one hour at 1 kHz); at 3 the latched touch of the
+    /// Hamiltonian laws fires in free motion within a second.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub contact_threshold: Option<f64>,
 }
@@ -152,7 +155,7 @@ pub struct ForceSensor {
 impl ForceSensor {
     /// The contact threshold in use, N ([`ForceSensor::contact_threshold`]).
     pub fn threshold(&self) -> f64 {
-        self.contact_threshold.unwrap_or(3.0 * self.noise_std + self.bias.abs())
+        self.contact_threshold.unwrap_or(5.0 * self.noise_std + self.bias.abs())
     }
 }
 

@@ -421,8 +421,10 @@ class _SensorsDict(TypedDict):
 
 @final
 class Sensors:
-    """One sensor sample, as a controller sees it at a control period's start (the
-    plant's true values). Read-only."""
+    """One sensor sample, as a controller sees it at a control period's start: the
+    plant's true values without ``[sensors]``; with it, the measurements (and the
+    modal coordinates of the static gauge inversion). ``Simulator.true_sensors()``
+    gives the truth. Read-only."""
 
     @property
     def t(self) -> float:
@@ -492,7 +494,21 @@ class Simulator:
         ``sim.max_step`` and the tolerances allow (ending early at a contact
         event). No-op once finished."""
     def sensors(self) -> Sensors:
-        """The sensors at the current state, without stepping."""
+        """The sensors at the current state, without stepping: measured with a
+        ``[sensors]`` table (once per period), true otherwise."""
+    def true_sensors(self) -> Sensors:
+        """The true state's sensors at the current state (what the law does not
+        see when the scenario has ``[sensors]``)."""
+    @property
+    def measures(self) -> bool:
+        """True when the law reads measurements (``[sensors]``)."""
+    @property
+    def commanded_torque(self) -> npt.NDArray[np.float64]:
+        """The torques the law commanded for the last period, before the
+        actuators, N m, shape (2,)."""
+    def set_sensor_seed(self, seed: int) -> None:
+        """Reseeds every noise source of ``[sensors]`` (before the first step or
+        after ``reset()``)."""
     def reset(
         self, a: npt.ArrayLike | None = None, a_dot: npt.ArrayLike | None = None, t: float = 0.0
     ) -> None:
