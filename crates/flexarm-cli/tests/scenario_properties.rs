@@ -21,7 +21,7 @@ use std::process::Command;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use toml::{Table, Value};
 
-const EXAMPLES: [&str; 3] = ["choi1998.toml", "choi1998-printed.toml", "free-vibration.toml"];
+const EXAMPLES: [&str; 4] = ["choi1998.toml", "choi1998-printed.toml", "free-vibration.toml", "rig-loop.toml"];
 
 fn example_table(name: &str) -> Table {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples").join(name);

@@ -314,12 +314,41 @@ impl<'a> Figures<'a> {
             },
         ));
 
-        // Joint torques (Fig. 6).
-        let torque_panel = |k: usize| Panel {
-            y_desc: format!("τ{} (N m)", k + 1),
-            curves: vec![Curve::solid(&format!("τ{}", k + 1), Self::col2(&log.tau, k, 1.0), 0)],
+        // Joint torques (Fig. 6): applied, and commanded where the actuators changed it.
+        let commanded = log.tau_cmd.len() == log.tau.len() && log.tau_cmd.iter().zip(&log.tau).any(|(c, t)| c.to_bits() != t.to_bits());
+        let torque_panel = |k: usize| {
+            let mut curves = vec![Curve::solid(&format!("τ{} applied", k + 1), Self::col2(&log.tau, k, 1.0), 0)];
+            if commanded {
+                curves.push(Curve::reference(&format!("τ{} commanded", k + 1), Self::col2(&log.tau_cmd, k, 1.0), REFERENCE));
+            }
+            Panel { y_desc: format!("τ{} (N m)", k + 1), curves }
         };
         figs.push(("torques.png", Figure::Time { title: "Joint torques".into(), panels: vec![torque_panel(0), torque_panel(1)] }));
+
+        // What the law read against the truth (a run with [sensors]).
+        if log.theta_measured.len() == log.theta.len() && !log.theta.is_empty() {
+            let pair = |desc: String, name: &str, truth: Vec<f64>, measured: Vec<f64>| Panel {
+                y_desc: desc,
+                curves: vec![Curve::solid(&format!("{name} true"), truth, 0), Curve::reference(&format!("{name} measured"), measured, REFERENCE)],
+            };
+            let mut panels = Vec::new();
+            for k in 0..2 {
+                panels.push(pair(format!("θ{} (rad)", k + 1), &format!("θ{}", k + 1), Self::col2(&log.theta, k, 1.0), Self::col2(&log.theta_measured, k, 1.0)));
+            }
+            for k in 0..2 {
+                panels.push(pair(
+                    format!("θ̇{} (rad/s)", k + 1),
+                    &format!("θ̇{}", k + 1),
+                    Self::col2(&log.theta_dot, k, 1.0),
+                    Self::col2(&log.theta_dot_measured, k, 1.0),
+                ));
+            }
+            panels.push(pair("gauge (rad)".into(), "gauge", log.strain_gauge_angle.clone(), log.strain_gauge_angle_measured.clone()));
+            if self.contact {
+                panels.push(pair("normal force (N)".into(), "force", log.normal_force.clone(), log.normal_force_measured.clone()));
+            }
+            figs.push(("sensors.png", Figure::Time { title: "Measured (what the law read) against true".into(), panels }));
+        }
 
         // Radius error (circles), gap (every surface), friction, energy.
         if self.contact && !self.on_line() {
