@@ -37,6 +37,8 @@ pub mod reach;
 pub mod scenario;
 pub mod sensors;
 pub mod sim;
+pub mod sweep_file;
+pub mod text_file;
 pub mod torque_file;
 
 pub use error::{Error, ScenarioError};

@@ -58,7 +58,7 @@ pub(super) fn table_prefix(text: &str, key: &str) -> String {
 }
 
 /// 1-based line and column of byte offset `pos` in `text`.
-pub(super) fn line_col(text: &str, pos: usize) -> (usize, usize) {
+pub(crate) fn line_col(text: &str, pos: usize) -> (usize, usize) {
     let before = &text[..pos.min(text.len())];
     let line = before.matches('\n').count() + 1;
     let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
