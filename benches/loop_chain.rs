@@ -99,7 +99,8 @@ fn loop_chain(c: &mut Criterion) {
             let p = act.profile(t, applied, target);
             t += 1e-3;
             applied = p.at(t);
-            black_box((&q, &q_dot, sat, applied))
+            black_box(q[0] + q_dot[0]);
+            black_box((sat, applied))
         })
     });
     g.finish();

@@ -94,7 +94,7 @@ def test_the_reference_protobuf_decoder_reads_the_messages(paper_log: tuple[Path
     assert set(decoded["/arm/state"]) == {"t", "theta", "theta_dot", "q", "q_dot", "tip", "tip_deflection", "energy",
                                           "strain_gauge_angle", "link1_strain_gauge_angle"}
     assert set(decoded["/arm/control"]) == {"t", "tau", "theta_desired", "lambda", "lambda_desired", "phase",
-                                            "force_desired"}
+                                            "force_desired", "tau_cmd", "saturated_1", "saturated_2"}
     assert set(decoded["/arm/contact"]) == {"t", "in_contact", "normal_force", "radius_error", "gap",
                                             "tangential_force", "slip_speed", "stick"}
     for key in ("t", "theta", "theta_dot", "q", "q_dot", "tip", "tip_deflection", "energy", "strain_gauge_angle",

@@ -356,6 +356,8 @@ def test_to_dict_has_every_documented_key(choi):
     # Keys without a default are absent from the dict until written.
     optional = {"surface.point", "surface.normal", "contact.friction_static", "contact.friction_kinetic",
                 "controller.arc_length_desired.offset", "sim.max_step"}
+    # The optional [sensors] table (absent: ideal sensors).
+    optional |= {"sensors.seed"}
     # A flexible link 1's keys (absent: the rigid link 1).
     optional |= {f"arm.link1.{k}" for k in ["modes", "density", "area", "area_moment", "youngs_modulus",
                                              "boundary", "damping_ratio", "gauge_position"]}

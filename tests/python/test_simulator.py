@@ -66,6 +66,7 @@ def test_log_shapes(run_log):
         "link1_strain_gauge_angle": (n_rows,),
         "energy": (n_rows,),
         "tau": (n_rows, 2),
+        "tau_cmd": (n_rows, 2),
         "theta_desired": (n_rows, 2),
         "lambda": (n_rows, 2),
         "lambda_desired": (n_rows, 2),
