@@ -97,17 +97,22 @@ fn run_free_vibration_writes_a_log_that_exports_to_the_expected_csv() {
         "contact_potential",
         "dissipation_contact",
         "residual",
+        "tau_cmd_1",
+        "tau_cmd_2",
+        "saturated_1",
+        "saturated_2",
     ];
-    assert_eq!(header, names, "no surface: no contact columns; the energy balance's");
+    assert_eq!(header, names, "no surface: no contact columns; the energy balance's; the commanded torque's (no [sensors]: no measured columns)");
     // duration * log_rate_hz + 1 rows: both ends sampled.
     assert_eq!(cells.len(), 5 * 500 + 1);
     let col = |n: &str| column(&header, n);
     let (phase, force_desired) = (col("phase"), col("force_desired"));
     assert!(cells.iter().all(|r| r[phase] == "free"), "no controller: phase \"free\"");
     assert!(cells.iter().all(|r| r[force_desired].is_empty()), "no controller: no set force");
+    assert!(cells.iter().all(|r| r[col("saturated_1")] == "false" && r[col("saturated_2")] == "false"), "no actuator: no clip");
     let rows: Vec<Vec<f64>> = cells
         .iter()
-        .map(|r| r.iter().enumerate().map(|(j, c)| if j == phase || j == force_desired { 0.0 } else { number(c) }).collect())
+        .map(|r| r.iter().enumerate().map(|(j, c)| if j == phase || j == force_desired || header[j].starts_with("saturated_") { 0.0 } else { number(c) }).collect())
         .collect();
     for (i, r) in rows.iter().enumerate() {
         assert!((r[col("t")] - i as f64 / 500.0).abs() < 1e-12, "row {i}: t = {}", r[col("t")]);
@@ -448,6 +453,7 @@ fn assert_export_is_the_log(text: &str, csv: &str, encoding: &str) {
             "strain_gauge_angle" => log.strain_gauge_angle[i],
             "link1_strain_gauge_angle" => log.link1_strain_gauge_angle[i],
             "tau" => log.tau[2 * i + k],
+            "tau_cmd" => log.tau_cmd[2 * i + k],
             "theta_desired" => log.theta_desired[2 * i + k],
             "lambda" => log.lambda[2 * i + k],
             "lambda_desired" => log.lambda_desired[2 * i + k],
@@ -461,12 +467,17 @@ fn assert_export_is_the_log(text: &str, csv: &str, encoding: &str) {
             other => panic!("unexpected column {other}"),
         }
     };
-    assert_eq!(header.len(), 1 + 4 + 2 * n + 6 + 8 + 1 + 1 + 7, "{header:?}");
+    assert_eq!(header.len(), 1 + 4 + 2 * n + 6 + 8 + 1 + 1 + 7 + 4, "{header:?}");
     let mut compared = 0;
     for (i, row) in rows.iter().enumerate() {
         for (name, cell) in header.iter().zip(row) {
             if name == "phase" {
                 assert_eq!(cell, log.phase[i].name(), "row {i}");
+                continue;
+            }
+            if let Some(j) = name.strip_prefix("saturated_") {
+                let j: usize = j.parse().unwrap();
+                assert_eq!(cell, &log.saturated[2 * i + j - 1].to_string(), "row {i}: {name}");
                 continue;
             }
             if name == "force_desired" {
@@ -481,6 +492,6 @@ fn assert_export_is_the_log(text: &str, csv: &str, encoding: &str) {
             compared += 1;
         }
     }
-    // Every cell but the phase's and the set force's, compared as numbers.
-    assert_eq!(compared, rows.len() * (header.len() - 2));
+    // Every cell but the phase's, the set force's and the two clip flags', compared as numbers.
+    assert_eq!(compared, rows.len() * (header.len() - 4));
 }
