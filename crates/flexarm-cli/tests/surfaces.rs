@@ -100,14 +100,14 @@ fn a_swing_into_the_wall_is_logged_exported_and_plotted_with_the_gap() {
     let dir = TempDir::new("wall");
     run(&dir, "wall", &swing(WALL, ""));
 
-    // The CSV: the contact columns appended (then the energy balance's), gap =
-    // 0.7 - X (free side X <= 0.7), no radius on a line.
+    // The CSV: the contact columns appended (then the energy balance's and the
+    // commanded torque's), gap = 0.7 - X (free side X <= 0.7), no radius on a line.
     let out = flexarm_in(&dir.0, &["export", "wall.mcap"]);
     assert_eq!(out.status.code(), Some(0), "stderr: {}", stderr(&out));
     let (header, rows) = parse_csv(&stdout(&out));
     let n = header.len();
     assert_eq!(
-        header[n - 14..n - 7],
+        header[n - 18..n - 11],
         ["in_contact", "normal_force", "radius_error", "gap", "tangential_force", "slip_speed", "stick"]
     );
     let c = |name: &str| column(&header, name);

@@ -20,6 +20,8 @@ const PLANT_COLUMNS: &[&str] = &[
     "tip_deflection", "energy", "strain_gauge_angle", "link1_strain_gauge_angle", "tau_1", "tau_2", "lambda_1", "lambda_2", "in_contact", "normal_force", "radius_error", "gap",
     "tangential_force", "slip_speed", "stick", "work_torque", "dissipation_modal", "dissipation_friction",
     "dissipation_impact", "contact_potential", "dissipation_contact", "residual",
+    // Without an actuator the command is the torque applied: the same in the replay.
+    "tau_cmd_1", "tau_cmd_2", "saturated_1", "saturated_2",
 ];
 /// The columns the law reports: the Hamiltonian law's references and phase; the
 /// external law has none (zeros, phase "free").
