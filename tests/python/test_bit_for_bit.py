@@ -133,6 +133,10 @@ def compare(tmp_path: Path, text: str, modes: int, rows: int) -> None:
         elif key == "link1_strain_gauge_angle" and key not in log:
             # A rigid link 1's state messages leave it out; it reads 0.
             assert np.all(py[key] == 0.0)
+        elif key == "tau_cmd" and key not in log:
+            # Written only where the command differs from the applied torque
+            # (actuator delay, clip, lag): without an actuator, never.
+            assert_same_bits(py[key], py["tau"], "tau_cmd = tau")
         elif key == "force_desired" and key not in log:
             # A law with no set force leaves it out of its control messages.
             assert np.all(np.isnan(py[key]))
