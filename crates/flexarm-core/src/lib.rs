@@ -36,6 +36,7 @@ pub mod model;
 pub mod names;
 pub mod reach;
 pub mod scenario;
+pub mod sensors;
 pub mod sim;
 pub mod sweep_file;
 pub mod tasks;
