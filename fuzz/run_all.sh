@@ -11,7 +11,8 @@
 # Needs the nightly toolchain and cargo-fuzz (`cargo install cargo-fuzz`). The
 # corpora (fuzz/corpus/NAME, grown from fuzz/seeds.py's seeds), the artifacts
 # (fuzz/artifacts/NAME) and the logs (fuzz/logs) are kept between runs and not
-# committed. Inputs are at most MAX_LEN bytes (default 4096).
+# committed. Inputs are at most MAX_LEN bytes (default 4096; the mcap_log target's
+# 65536, its seeds being whole logs of a few kilobytes).
 set -euo pipefail
 cd "$(dirname "$0")"
 if [ $# -lt 1 ] || ! [[ "$1" =~ ^[0-9]+$ ]]; then
@@ -22,7 +23,7 @@ seconds=$1
 shift
 targets=("$@")
 if [ ${#targets[@]} -eq 0 ]; then
-    targets=(scenario torque_file angle_file sweep_file)
+    targets=(scenario torque_file angle_file sweep_file mcap_log)
 fi
 jobs=${JOBS:-1}
 max_len=${MAX_LEN:-4096}
@@ -43,7 +44,7 @@ run_one() {
     local t0=$SECONDS
     # -O as built above; the corpus directory first, so new inputs go there.
     nice -n 19 cargo +nightly fuzz run -O "$t" "corpus/$t" -- \
-        -dict="$t.dict" -max_total_time="$seconds" -max_len="$max_len" \
+        -dict="$t.dict" -max_total_time="$seconds" -max_len="$(if [ "$t" = mcap_log ]; then echo "${MAX_LEN:-65536}"; else echo "$max_len"; fi)" \
         -print_final_stats=1 -artifact_prefix="artifacts/$t/" >"$log" 2>&1 || true
     local took=$((SECONDS - t0))
     local execs cov ft corp findings

@@ -6,9 +6,12 @@ that the fuzzer starts from every error class the tests name. Run by
 fuzz/run_all.sh; stdlib only. Usage: python3 fuzz/seeds.py [CORPUS_DIR]"""
 
 import hashlib
+import os
 import pathlib
 import re
+import subprocess
 import sys
+import tempfile
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 CORPUS = pathlib.Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT / "fuzz" / "corpus"
@@ -68,6 +71,31 @@ def committed(target: str) -> list[bytes]:
     return [p.read_bytes() for p in sorted((ROOT / "fuzz" / "seeds" / target).glob("*"))]
 
 
+def logs() -> list[bytes]:
+    """Small flexarm logs (0.02 s of two examples, both encodings), each whole and
+    cut at a quarter, a half and three quarters (the recovery path), made with
+    $FLEXARM_BIN or target/release/flexarm; none when neither exists."""
+    exe = os.environ.get("FLEXARM_BIN") or str(ROOT / "target" / "release" / "flexarm")
+    if not pathlib.Path(exe).is_file():
+        print(f"mcap_log: no flexarm binary at {exe} (set FLEXARM_BIN): only the committed seeds")
+        return []
+    out = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for example in ["free-vibration.toml", "choi1998.toml"]:
+            text = (ROOT / "examples" / example).read_text()
+            text = re.sub(r"(?m)^duration = .*$", "duration = 0.02", text)
+            text = re.sub(r"(?m)^log_rate_hz = .*$", "log_rate_hz = 200.0", text)
+            scenario = pathlib.Path(tmp) / example
+            scenario.write_text(text)
+            for encoding in ["protobuf", "json"]:
+                log = pathlib.Path(tmp) / f"{example}.{encoding}.mcap"
+                subprocess.run([exe, "run", str(scenario), "-o", str(log), "--force", "--encoding", encoding],
+                               check=True, capture_output=True)
+                whole = log.read_bytes()
+                out += [whole] + [whole[: len(whole) * k // 4] for k in (1, 2, 3)]
+    return out
+
+
 def main() -> None:
     tables = []
     for p in [
@@ -83,7 +111,8 @@ def main() -> None:
     sweeps = committed("sweep_file") + [p.read_bytes() for p in sorted((ROOT / "examples/sweeps").glob("*.toml"))]
     sweeps += [b'scenario = "short.toml"\n' + s for s in literals(ROOT / "crates/flexarm-cli/tests/sweep.rs") if b"[" in s or b"=" in s]
     scenarios = [p.read_bytes() for p in sorted((ROOT / "examples").glob("*.toml"))]
-    for target, seeds in [("torque_file", torque), ("angle_file", angle), ("sweep_file", sweeps), ("scenario", scenarios)]:
+    mcap = committed("mcap_log") + logs()
+    for target, seeds in [("torque_file", torque), ("angle_file", angle), ("sweep_file", sweeps), ("scenario", scenarios), ("mcap_log", mcap)]:
         print(f"{target}: {write(target, seeds)} new seeds ({len(seeds)} in all) in {CORPUS / target}")
 
 
