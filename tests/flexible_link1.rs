@@ -9,17 +9,9 @@ use flexarm::integrate::{IntegratorKind, IntegratorOptions};
 use flexarm::model::{ArmParams, Link1Beam, Model};
 use flexarm::sim::Simulator;
 
-/// Small deterministic generator (xorshift64*), uniform in [lo, hi).
-struct Rng(u64);
-impl Rng {
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        let u = (self.0.wrapping_mul(0x2545F4914F6CDD1D) >> 11) as f64 / (1u64 << 53) as f64;
-        lo + (hi - lo) * u
-    }
-}
+#[path = "support/rng.rs"]
+mod rng;
+use rng::Rng;
 
 /// Link 1: an aluminium bar 20 mm x 20 mm (0.56 kg), link 2 the paper's beam.
 fn link1_beam(modes: usize, boundary: Boundary) -> Link1Beam {

@@ -17,17 +17,9 @@ use flexarm::contact::ContactLaw;
 use flexarm::constraint::{BracketWork, Brackets};
 use flexarm::control::ControlPhase;
 
-/// Small deterministic generator (xorshift64*), uniform in [lo, hi).
-struct Rng(u64);
-impl Rng {
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        let u = (self.0.wrapping_mul(0x2545F4914F6CDD1D) >> 11) as f64 / (1u64 << 53) as f64;
-        lo + (hi - lo) * u
-    }
-}
+#[path = "support/rng.rs"]
+mod rng;
+use rng::Rng;
 
 /// A random state on the surface: theta1, q, theta1_dot, q_dot at random, theta2 =
 /// f(dE) (tip on the circle) and theta2_dot = f'(dE) dE_dot (g_dot = Phi2 = 0).

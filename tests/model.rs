@@ -5,17 +5,9 @@
 use flexarm::beam::{frequency_roots, BeamModes, Boundary, Quadrature};
 use flexarm::model::{ArmParams, Data, Model};
 
-/// Small deterministic generator (xorshift64*), uniform in [lo, hi).
-struct Rng(u64);
-impl Rng {
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        let u = (self.0.wrapping_mul(0x2545F4914F6CDD1D) >> 11) as f64 / (1u64 << 53) as f64;
-        lo + (hi - lo) * u
-    }
-}
+#[path = "support/rng.rs"]
+mod rng;
+use rng::Rng;
 
 fn paper(modes: usize, boundary: Boundary) -> Model {
     let mut p = ArmParams::choi1998(modes);
