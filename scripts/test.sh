@@ -29,8 +29,11 @@ fi
 echo "== flexarm-cli builds without the live feature (no Foxglove server, --live refused)"
 cargo check -p flexarm-cli --no-default-features
 
-echo "== Benches compile (cargo bench --no-run, every bench target of the root package)"
-cargo bench --no-run -p flexarm --benches
+# Type-checked, not built: `cargo check` finds what would not compile in every
+# bench target without the optimised build of `cargo bench --no-run` (about 3 min
+# of a cold run on 2 cores).
+echo "== Benches compile (cargo check --benches, every bench target of the root package)"
+cargo check -p flexarm --benches
 
 echo "== Python module (pip install ./crates/flexarm-py)"
 python3 -m pip install --quiet --disable-pip-version-check --force-reinstall --no-deps ./crates/flexarm-py

@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 try:
-    from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvStepReturn
+    from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvStepReturn  # type: ignore[import-not-found, unused-ignore]
 except ImportError:  # pragma: no cover - depends on the installation
     raise ImportError(
         "flexarm.gym.sb3 needs stable-baselines3: pip install 'flexarm[sb3]' (or pip install stable-baselines3)"
