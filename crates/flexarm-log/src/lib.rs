@@ -1,5 +1,5 @@
-//! The MCAP log of a flexarm run, as the command line writes it (interfaces.md,
-//! "MCAP log"), shared by the command line (which writes and reads it), the Python
+//! The MCAP log of a flexarm run, as the command line writes it (README.md,
+//! "Command line": the topics and their fields), shared by the command line (which writes and reads it), the Python
 //! module (`flexarm.read_log`, which reads it) and any other user of the library:
 //! the topic names, the encodings, the protobuf form of the messages ([`proto`]),
 //! writing a log from the core's [`flexarm_core::sim::Log`] rows ([`mod@write`]: the

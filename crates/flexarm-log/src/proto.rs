@@ -1,6 +1,6 @@
 //! The protobuf form of flexarm's own messages (`flexarm.State`, `flexarm.Control`,
 //! `flexarm.Contact`, `flexarm.Energy`): the very fields, names and meanings of the JSON messages
-//! (interfaces.md, "MCAP log"), so that Foxglove's Plot panel finds a field by the
+//! (README.md, "Command line": the topics and their fields), so that Foxglove's Plot panel finds a field by the
 //! same path (`/arm/state.q[1]`) in either encoding.
 //!
 //! The structs are written by hand with `#[derive(prost::Message)]`, and their
