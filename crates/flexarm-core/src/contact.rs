@@ -40,7 +40,7 @@
 //!   `[G; T] M^-1 [G; T]^T [mu_n; mu_t] = -[b_n; b_t]`; `F_t = mu_t`;
 //! - compliant: `F_t = -mu_k F_n v_s / sqrt(v_s^2 + v_reg^2)`.
 
-use crate::constraint::{Gap, Surface};
+use crate::constraint::{CentredCircle, Gap, Surface};
 use crate::error::Error;
 use crate::linalg::dot;
 use crate::model::{Data, Model};
@@ -199,6 +199,19 @@ impl ContactWork {
     }
 }
 
+/// The circle about joint 1's gap terms and `M^-1 G^T` into `work` with the tip's
+/// axial shortening (`arm.link2.axial_shortening`): the gap depends on theta2, dE
+/// and u_l.
+#[cold]
+#[inline(never)]
+fn centred_gap_with_shortening(model: &Model, data: &Data, c: &CentredCircle, work: &mut ContactWork, a: &[f64], v: &[f64]) -> Gap {
+    let (s2, c2) = data.elbow_sin_cos();
+    let gt = c.gap_terms_trig(model, s2, c2, model.tip_deflection(a), model.tip_shortening(a));
+    let gap = gt.gap_into(model, c, a, v, &mut work.g_a);
+    model.solve_elbow_tip_factored(data, a, gt.g_theta2, gt.g_de, gt.g_ul(c), &mut work.w);
+    gap
+}
+
 /// Rigid contact: adds `G^T mu` to `y_dot`'s momentum rows and returns mu.
 ///
 /// `y_dot` must hold the free dynamics of `y` just computed by
@@ -216,17 +229,19 @@ pub fn rigid_multiplier(
     let a = &y[..d];
     let v = data.velocity();
     let gap = match surface.centred() {
-        Some(c) => {
+        // The key tested once: without it the paper case's path as before the key
+        // (no u_l computed, passed or tested again; docs/performance.md).
+        Some(c) if !model.has_axial_shortening() => {
             // The gap depends on theta2 and dE only; sin and cos of theta2 come
             // with the factorisation of M at this `a`, and M^-1 G^T has a
             // two-column solve.
             let (s2, c2) = data.elbow_sin_cos();
-            let gt = c.gap_terms_trig(model, s2, c2, model.tip_deflection(a), model.tip_shortening(a));
-            let gap = gt.gap_into(model, &c, a, v, &mut work.g_a);
-            let g_ul = if model.has_axial_shortening() { gt.g_ul(&c) } else { 0.0 };
-            model.solve_elbow_tip_factored(data, a, gt.g_theta2, gt.g_de, g_ul, &mut work.w);
+            let gt = c.gap_terms_at_length(model, s2, c2, model.tip_deflection(a), model.params.link2.length);
+            let gap = gt.gap_into_without_shortening(model, &c, v, &mut work.g_a);
+            model.solve_elbow_tip_factored(data, a, gt.g_theta2, gt.g_de, 0.0, &mut work.w);
             gap
         }
+        Some(c) => centred_gap_with_shortening(model, data, &c, work, a, v),
         None => {
             let gap = surface.gap_terms_general_into(model, a, v, &mut work.jt, &mut work.g_a);
             work.w.copy_from_slice(&work.g_a);

@@ -51,8 +51,17 @@ impl CentredCircle {
     // this out of line, a call per evaluation on the paper case's path.
     #[inline(always)]
     pub fn gap_terms_trig(&self, model: &Model, s2: f64, c2: f64, de: f64, ul: f64) -> GapTerms {
+        self.gap_terms_at_length(model, s2, c2, de, model.params.link2.length + ul)
+    }
+
+    /// [`CentredCircle::gap_terms_trig`] for the tip at `(l, de)` in link 2's frame,
+    /// `l` its distance along link 2's axis ([`Model::tip_axis_length`]: exactly
+    /// `l2` without the axial shortening, so that the paths without the key do the
+    /// paper case's arithmetic as before it, with no u_l added, passed or tested;
+    /// docs/performance.md).
+    #[inline(always)]
+    pub(crate) fn gap_terms_at_length(&self, model: &Model, s2: f64, c2: f64, de: f64, l2: f64) -> GapTerms {
         let l1 = model.params.link1.length;
-        let l2 = model.params.link2.length + ul;
         let s = self.side.sign();
         let rx = l1 + l2 * c2 - de * s2;
         let ry = l2 * s2 + de * c2;
@@ -60,15 +69,7 @@ impl CentredCircle {
         // hypot is several times slower on this hot path.
         let rho = (rx * rx + ry * ry).sqrt();
         let inv = s / rho;
-        GapTerms {
-            g: s * (rho - self.radius),
-            g_theta2: -l1 * ry * inv,
-            g_de: (de - l1 * s2) * inv,
-            r: [rx, ry],
-            rho,
-            s2,
-            c2,
-        }
+        GapTerms { g: s * (rho - self.radius), g_theta2: -l1 * ry * inv, g_de: (de - l1 * s2) * inv, r: [rx, ry], rho, s2, c2 }
     }
 
     /// [`GapTerms`] at `a`.
@@ -77,7 +78,7 @@ impl CentredCircle {
     #[inline(always)]
     pub fn gap_terms(&self, model: &Model, a: &[f64]) -> GapTerms {
         let (s2, c2) = a[1].sin_cos();
-        self.gap_terms_trig(model, s2, c2, model.tip_deflection(a), model.tip_shortening(a))
+        self.gap_terms_at_length(model, s2, c2, model.tip_deflection(a), model.tip_axis_length(a))
     }
 
     /// Gap `g = s (|tip| - R)`, m: >= 0 on the free side.
@@ -106,7 +107,7 @@ impl CentredCircle {
 
     /// [`CentredCircle::gap_elbow_derivative`] with `(sin theta2, cos theta2)` given.
     pub fn gap_elbow_derivative_trig(&self, model: &Model, a: &[f64], s2: f64, c2: f64) -> f64 {
-        self.gap_terms_trig(model, s2, c2, model.tip_deflection(a), model.tip_shortening(a)).g_theta2
+        self.gap_terms_at_length(model, s2, c2, model.tip_deflection(a), model.tip_axis_length(a)).g_theta2
     }
 
     /// The joint-form multiplier `lambda1` (N m) equivalent to the Cartesian one
@@ -228,6 +229,13 @@ impl GapTerms {
             // By value: the terms stay in registers on the path without the key.
             return Self::shortening_gap_into(*self, model, surface, a, v, g_a);
         }
+        self.gap_into_without_shortening(model, surface, v, g_a)
+    }
+
+    /// [`GapTerms::gap_into`] without the axial shortening, for the paths that have
+    /// tested the key once (terms of [`CentredCircle::gap_terms_at_length`] at l2).
+    #[inline]
+    pub(crate) fn gap_into_without_shortening(&self, model: &Model, surface: &CentredCircle, v: &[f64], g_a: &mut [f64]) -> Gap {
         self.gradient_without_shortening(model, g_a);
         let (g_dot, kappa) = self.rates_without_shortening(model, surface, v);
         // The tangential speed |r| times the tip's angular rate about joint 1,
@@ -308,7 +316,7 @@ impl JointConstraint {
     pub fn elbow_at_radius(&self, model: &Model, radius: f64, de: f64, ul: f64) -> Option<ElbowOnSurface> {
         let l1 = model.params.link1.length;
         let l2 = model.params.link2.length + ul;
-        let (rho2, rho, nn, u, z) = elbow_cosine(model, radius, de, ul);
+        let (rho2, rho, nn, u, z) = elbow_cosine(model, radius, de, l2);
         if !(z.abs() <= 1.0) {
             return None;
         }
@@ -355,8 +363,15 @@ impl JointConstraint {
     /// second member `false`.
     #[inline]
     pub fn elbow_angle_at_radius(&self, model: &Model, radius: f64, de: f64, ul: f64) -> (f64, bool) {
-        let (.., z) = elbow_cosine(model, radius, de, ul);
-        let l2 = model.params.link2.length + ul;
+        self.elbow_angle_at_length(model, radius, de, model.params.link2.length + ul)
+    }
+
+    /// [`JointConstraint::elbow_angle_at_radius`] for the tip at `(l2, de)` in link
+    /// 2's frame ([`Model::tip_axis_length`]: l2 itself without the axial
+    /// shortening, nothing added on the laws' path without the key).
+    #[inline]
+    pub(crate) fn elbow_angle_at_length(&self, model: &Model, radius: f64, de: f64, l2: f64) -> (f64, bool) {
+        let (.., z) = elbow_cosine(model, radius, de, l2);
         (self.branch * z.clamp(-1.0, 1.0).acos() - de.atan2(l2), z.abs() <= 1.0)
     }
 
@@ -396,12 +411,12 @@ impl JointConstraint {
 }
 
 /// `(rho^2, rho, N, u, zt)` of the elbow on the circle of radius `radius` for the
-/// tip at `(l2 + ul, de)` in link 2's frame: `rho = sqrt((l2 + ul)^2 + dE^2)`, `N =
+/// tip at `(l2, de)` in link 2's frame (`l2` the tip's distance along link 2's
+/// axis, `l2 + u_l` with the shortening): `rho = sqrt(l2^2 + dE^2)`, `N =
 /// R^2 - l1^2 - rho^2`, `u = 1 / (2 l1 rho)`, `zt = N u` (the cosine of theta2 + beta).
 #[inline]
-fn elbow_cosine(model: &Model, radius: f64, de: f64, ul: f64) -> (f64, f64, f64, f64, f64) {
+fn elbow_cosine(model: &Model, radius: f64, de: f64, l2: f64) -> (f64, f64, f64, f64, f64) {
     let l1 = model.params.link1.length;
-    let l2 = model.params.link2.length + ul;
     let rho2 = l2 * l2 + de * de;
     let rho = rho2.sqrt();
     let nn = radius * radius - l1 * l1 - rho2;

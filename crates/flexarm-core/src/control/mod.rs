@@ -466,6 +466,6 @@ pub fn references(
     let de = model.tip_deflection(a);
     // Where the circle is out of reach for this deflection, the nearest reachable
     // elbow (the tip's axial shortening too, with arm.link2.axial_shortening).
-    let (th2, _) = constraint.elbow_angle_at_radius(model, radius, de, model.tip_shortening(a));
+    let (th2, _) = constraint.elbow_angle_at_length(model, radius, de, model.tip_axis_length(a));
     [config.theta1_desired.offset + config.theta1_desired.rate * t, th2]
 }

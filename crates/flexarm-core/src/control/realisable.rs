@@ -54,6 +54,9 @@ impl Realisable {
     /// elbow that puts the tip on the surface for the measured deflection (the
     /// paper's `acos z(dE)`); in the approach, on the circle `approach_margin`
     /// past the surface. The radius is clamped to the reachable range.
+    // Inlined into the law's sample and report (as before the axial shortening's
+    // test made it a call per sample; docs/performance.md).
+    #[inline]
     pub fn theta_desired(&self, model: &Model, t: f64, a: &[f64]) -> [f64; 2] {
         references(&self.settings, &self.constraint, self.phase, model, t, a)
     }

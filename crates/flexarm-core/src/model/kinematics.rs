@@ -83,6 +83,19 @@ impl Model {
         -0.5 * crate::beam::quadratic_form(&self.beam.s_l, q)
     }
 
+    /// The tip's distance along link 2's axis, `l2 + u_l` (m; [`Model::tip_shortening`]):
+    /// exactly `l2` without `arm.link2.axial_shortening`, with nothing added, so
+    /// that the paths taking it (the circle's gap, the laws' elbow) keep the
+    /// paper case's arithmetic and cost without the key. Unchecked.
+    #[inline]
+    pub fn tip_axis_length(&self, a: &[f64]) -> f64 {
+        let l2 = self.params.link2.length;
+        if self.axial.is_none() {
+            return l2;
+        }
+        l2 + self.tip_shortening_with_key(a)
+    }
+
     /// `du_l/dq = -S_l q` over link 2's modes (length n2, 1/m times m) into `out`:
     /// the gradient of [`Model::tip_shortening`] (zeros without the key). Unchecked.
     pub fn tip_shortening_gradient_into(&self, a: &[f64], out: &mut [f64]) {
