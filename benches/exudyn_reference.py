@@ -33,7 +33,11 @@ benches/paper-free.toml's arm (the paper's link 1, link 2 and tip mass):
 - release: benches/paper-free.toml's own initial state (link 2 released from its
   first mode bent by 2 mm while the arm turns at 0.5 rad/s): with joint 2 free the
   release excites the coupled arm's high modes, and 8 and 12 assumed modes differ
-  by 2e-6 m, so it measures the modal truncation more than the shortening.
+  by 2e-6 m within 0.2 s (9e-4 m over 2 s), so it measures the modal truncation
+  more than the shortening;
+- vibration, rest: examples/free-vibration.toml's start over 2 s and the paper's
+  pose released from rest bent by 2 mm, tried as issue 30's own free case and not
+  it (the same modal truncation; docs/performance.md).
 
 The arm's initial shape: the point at arc length x of link 2 at (x + u(x), w(x)) in
 link 2's frame, w = phi(x).q with the exact clamped-mass mode shapes (from
@@ -104,6 +108,14 @@ CASES = {
     # (2 mm) while the arm turns at 0.5 rad/s. With joint 2 free the release
     # excites the coupled arm's high modes: 8 and 12 modes differ by 2e-6 m.
     "release": Case("release", (1.5, 0.0), (0.5, 0.0), (0.002,), (0.0, 0.0), 2.0),
+    # Candidates for issue 30's own free case (docs/performance.md, "The issue's
+    # free case"), neither of which it is: examples/free-vibration.toml's start
+    # over 2 s (the links turning in opposite senses, link 1 at 0.5 rad/s and
+    # link 2 at 0.2 rad/s absolute, the first mode bent by 2 mm), and the paper's
+    # pose released from rest bent by 2 mm. Like "release", both excite the high
+    # modes (8 and 12 modes differ by about 1e-3 m over 2 s).
+    "vibration": Case("vibration", (0.0, 0.0), (0.5, -0.3), (0.002,), (0.0, 0.0), 2.0),
+    "rest": Case("rest", (1.5, 0.0), (0.0, 0.0), (0.002,), (0.0, 0.0), 2.0),
 }
 
 
