@@ -293,6 +293,12 @@ fn tip_kinematics_match_differences() {
         assert!((fd - du[j]).abs() < 1e-9, "du_l/dq_{j} {} vs {fd}", du[j]);
     }
     assert!(ul < 0.0 && ul > -1e-4, "u_l = {ul}");
+    // The tip's distance along link 2's axis: l2 + u_l with the key, l2 itself
+    // (to the bit, nothing added) without it.
+    assert_eq!(m.tip_axis_length(&a), m.params.link2.length + ul);
+    let off = Model::new(ArmParams::choi1998(3)).unwrap();
+    assert_eq!(off.tip_axis_length(&a).to_bits(), off.params.link2.length.to_bits());
+    assert_eq!(off.tip_shortening(&a), 0.0);
     // The paper's beam with q1 = 2 mm in its first clamped-mass mode: -13.57 um
     // (docs/model.md; S_l,11 = 6.78532 1/m).
     let p = Model::new(ArmParams { axial_shortening: true, ..ArmParams::choi1998(2) }).unwrap();
