@@ -277,3 +277,38 @@ def read_twostage(path: Path) -> dict:
     out["t0"] = float(out["t"][0])
     out["t"] = out["t"] - out["t0"]
     return out
+
+
+# --- The rig's sensor and actuator chains (docs/validation.md section 13) ---
+
+#: The rig's motor encoders: 4 x 1024 lines, 4096 counts per motor turn, read at
+#: the hubs through the harmonic drives (100:1 on stage 1, 50:1 on stage 2).
+ENCODER_COUNTS = 4096
+#: The rig's hub-rate filter, s wr^2 / (s^2 + 2 zeta_r wr s + wr^2) on the encoder
+#: angle (params_2dsfl.json "velocity_filters").
+RATE_FILTER_HZ = 40.0
+RATE_FILTER_ZETA = 0.9
+
+
+def hub_resolution(p: dict, drive: str) -> float:
+    """A hub's encoder resolution (rad per count at the hub): 2 pi / 4096 / gear,
+    `drive` "drive1" or "drive2" (1.534e-5 and 3.068e-5 rad)."""
+    return float(2.0 * np.pi / ENCODER_COUNTS / p[drive]["gear_ratio"]["value"])
+
+
+def rig_chains(p: dict, *, resolution: float, torque_constant: list[float], current_limit: list[float],
+               delay_periods: int = 0) -> dict:
+    """`[sensors]` and `[actuator]` of the rig's loop, as scenario tables: the hub
+    angles as encoder counts (`resolution` rad per count at the hub: flexarm has
+    one resolution for both joints), the hub rates the encoder angle differenced
+    through the rig's 40 Hz second-order filter (damping 0.9), the gauges ideal
+    (the state-space law filters them itself, at 2 Hz, as the rig does), the
+    current clipped at `current_limit` and turned into torque by
+    `torque_constant`, the command applied `delay_periods` control periods late.
+    The noise sources are off (seed 0), so a run is deterministic."""
+    return {"sensors": {"seed": 0, "joint_angle": {"resolution": float(resolution)},
+                        "joint_rate": {"source": "difference", "cutoff_hz": RATE_FILTER_HZ,
+                                       "damping": RATE_FILTER_ZETA}},
+            "actuator": {"torque_constant": [float(v) for v in torque_constant],
+                         "current_limit": [float(v) for v in current_limit],
+                         "delay_periods": int(delay_periods)}}

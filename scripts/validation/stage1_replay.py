@@ -190,7 +190,14 @@ def mat(x: np.ndarray) -> str:
     return "[" + ", ".join("[" + ", ".join(repr(float(v)) for v in row) + "]" for row in x) + "]"
 
 
-def closed_loop_run(toml0: str, ctrl: dict, seg: dict, tmp: Path, tag: str, ktg: float) -> dict:
+def closed_loop_run(toml0: str, ctrl: dict, seg: dict, tmp: Path, tag: str, ktg: float,
+                    chains: dict | None = None) -> dict:
+    """The rig's controller `ctrl` on the model from the segment's start. Without
+    `chains` the law reads the true hub angle and rate and only the current is
+    clipped (section 5); with `chains` (`quanser_2dsfl.rig_chains`: encoder
+    counts, the 40 Hz differenced hub rate, the current limit, the computation
+    delay) it reads and drives through flexarm's sensor and actuator chains
+    (section 13)."""
     import flexarm
 
     t = seg["t"]
@@ -218,10 +225,15 @@ def closed_loop_run(toml0: str, ctrl: dict, seg: dict, tmp: Path, tag: str, ktg:
     else:
         x0 = np.zeros(0)
     x0_line = f"initial_state = [{', '.join(repr(float(v)) for v in x0)}]\n" if n else ""
-    toml = toml0 + f"""
+    if chains is None:
+        loop = f"""
 [actuator]
 torque_constant = [1.0, {ktg!r}]
 current_limit = [1.0, {CURRENT_LIMIT!r}]
+"""
+    else:
+        loop = "\n" + q.to_toml({k: chains[k] for k in ("sensors", "actuator")})
+    toml = toml0 + loop + f"""
 [controller]
 kind = "state-space"
 rate_hz = {ctrl["rate_hz"]!r}
@@ -245,7 +257,15 @@ log_rate_hz = {float(1.0 / dt)!r}
     th2 = np.interp(t, ts, np.asarray(log["theta"])[:, 1])
     sg = np.interp(t, ts, np.asarray(log["strain_gauge_angle"]))
     tau = np.interp(t, ts, np.asarray(log["tau"])[:, 1])
-    return {"hub": th2, "gauge_filtered": q.deflection_filter(sg, dt), "current": tau / ktg}
+    out = {"hub": th2, "gauge_filtered": q.deflection_filter(sg, dt), "current": tau / ktg}
+    if chains is not None:
+        # What the law read (the encoder's counts, the differenced, filtered rate)
+        # and whether the clip acted, from the log's measured columns.
+        out["hub_measured"] = np.interp(t, ts, np.asarray(log["theta_measured"])[:, 1])
+        out["rate_measured"] = np.interp(t, ts, np.asarray(log["theta_dot_measured"])[:, 1])
+        lim = chains["actuator"]["current_limit"][1] * ktg
+        out["saturated"] = bool(np.any(np.abs(np.asarray(log["tau"])[:, 1]) >= lim * (1 - 1e-12)))
+    return out
 
 
 def step_metrics(t: np.ndarray, y: np.ndarray, ref: np.ndarray) -> dict:

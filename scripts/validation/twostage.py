@@ -251,12 +251,17 @@ def discrete_filter(wc: float = q.FILTER_WC, zeta: float = q.FILTER_ZETA, T: flo
     return e[:2, :2], e[:2, 2]
 
 
-def closed_loop_linear(sc: dict, p: dict, law: str, plant: tuple[np.ndarray, np.ndarray] | None = None) -> dict:
+def closed_loop_linear(sc: dict, p: dict, law: str, plant: tuple[np.ndarray, np.ndarray] | None = None,
+                       rate_filter: bool = False, delay_periods: int = 0) -> dict:
     """The loop the rig runs, linearised at rest at elbow 0 and assembled here:
     the continuous plant of Model.linearize (joint friction in it), held over the
     500 Hz period (exact ZOH), the two deflection filters (their value at a sample
     the state before that sample's input, as flexarm's state-space law), the LQR
-    current times Ktg. Frequencies and damping ratios from ln(mu) / T."""
+    current times Ktg. `rate_filter`: the law reads the hub rates through the rig's
+    40 Hz filter on the hub angles (the same discretisation and one-period lag,
+    flexarm's `theta1_dot_filtered` and `[sensors.joint_rate]`'s "difference");
+    `delay_periods`: the current applied that many periods after its sample
+    (`actuator.delay_periods`). Frequencies and damping ratios from ln(mu) / T."""
     from scipy.linalg import expm
 
     if plant is None:
@@ -277,17 +282,34 @@ def closed_loop_linear(sc: dict, p: dict, law: str, plant: tuple[np.ndarray, np.
     Af, Bf = discrete_filter()
     k1, k2 = lqr_gains(p, law)
     ktg = [p["drive1"]["Ktg_Nm_A"]["value"], p["drive2"]["Ktg_Nm_A"]["value"]]
-    # X = [x (n), z1 (2), z2 (2)]; tau_j = -Ktg_j K_j [theta_j, z_j0, theta_j_dot, z_j1].
-    N = n + 4
+    # X = [x (n), z1 (2), z2 (2), (w1 (2), w2 (2): with the rate filter),
+    # (u[k-1] .. u[k-delay], 2 each)]; tau_j = -Ktg_j K_j [theta_j, z_j0, rate_j,
+    # z_j1], rate_j the true theta_j_dot or w_j1, the 40 Hz filter's rate state.
+    nw = 4 if rate_filter else 0
+    nd = int(delay_periods)
+    iu = n + 4 + nw
+    N = iu + 2 * nd
     F = np.zeros((2, N))
     for j, (k, kt) in enumerate(((k1, ktg[0]), (k2, ktg[1]))):
         F[j, j] = -kt * k[0]
-        F[j, d + j] = -kt * k[2]
+        F[j, (n + 4 + 2 * j + 1) if rate_filter else (d + j)] = -kt * k[2]
         F[j, n + 2 * j] = -kt * k[1]
         F[j, n + 2 * j + 1] = -kt * k[3]
     M = np.zeros((N, N))
-    M[:n, :] = Bd @ F
+    if nd == 0:
+        M[:n, :] = Bd @ F
+    else:
+        # the plant takes the oldest command; the newest enters the delay line
+        M[:n, N - 2:] = Bd
+        M[iu:iu + 2, :] = F
+        for i in range(1, nd):
+            M[iu + 2 * i:iu + 2 * i + 2, iu + 2 * i - 2:iu + 2 * i] = np.eye(2)
     M[:n, :n] += Ad
+    if rate_filter:
+        Ar, Br = discrete_filter(2.0 * np.pi * q.RATE_FILTER_HZ, q.RATE_FILTER_ZETA, T)
+        for j in range(2):
+            M[n + 4 + 2 * j:n + 6 + 2 * j, n + 4 + 2 * j:n + 6 + 2 * j] = Ar
+            M[n + 4 + 2 * j:n + 6 + 2 * j, j] += Br
     needs1 = bool(k1[1] or k1[3])
     if needs1 and not np.all(np.isfinite(G[0])):
         return {"available": False, "reason": "link 1's gauge angle is not a flexarm sensor in this build"}
@@ -300,10 +322,11 @@ def closed_loop_linear(sc: dict, p: dict, law: str, plant: tuple[np.ndarray, np.
     osc = [(abs(v) / (2 * np.pi), -v.real / abs(v)) for v in lam if v.imag > 1e-9]
     osc.sort()
     return {"available": True, "spectral_radius": float(np.abs(mu).max()),
-            "f_hz": [float(f) for f, _ in osc[:4]], "zeta": [float(z) for _, z in osc[:4]]}
+            "f_hz": [float(f) for f, _ in osc[:4]], "zeta": [float(z) for _, z in osc[:4]],
+            "all": [(float(f), float(z)) for f, z in osc]}
 
 
-def closed_loop_sampled_map(sc: dict, p: dict, law: str) -> dict:
+def closed_loop_sampled_map(sc: dict, p: dict, law: str, rate: str = "true") -> dict:
     """The same loop through flexarm's own Simulator.linearize() (the map over one
     control period by central differences of the simulator's step) with the LQR
     as controller.kind = "state-space", at rest at elbow 0 (t = 0), the law's
@@ -315,20 +338,23 @@ def closed_loop_sampled_map(sc: dict, p: dict, law: str) -> dict:
     import flexarm
 
     s = dict(sc)
-    s.update(state_space_law(p, law, reference=None))
+    s.update(state_space_law(p, law, reference=None, rate=rate))
     s["sim"] = {"duration": 1.0, "rtol": 1e-11, "atol": 1e-14}
     lin = flexarm.Simulator(flexarm.Scenario.from_toml(q.to_toml(s))).linearize()
     pairs = sorted((f, z) for f, z in zip(lin["frequencies_hz"], lin["damping_ratios"])
                    if not (abs(z - q.FILTER_ZETA) < 1e-6 and min(abs(f - 2.0), abs(f - 40.0)) < 1e-6))
     return {"kind": lin["kind"], "spectral_radius": float(lin["spectral_radius"]),
             "f_hz": [float(f) for f, _ in pairs[:4]], "zeta": [float(z) for _, z in pairs[:4]],
-            "frozen": list(lin["frozen"])}
+            "frozen": list(lin["frozen"]), "all": [(float(f), float(z)) for f, z in pairs]}
 
 
-def state_space_law(p: dict, law: str, reference: str | None) -> dict:
+def state_space_law(p: dict, law: str, reference: str | None, rate: str = "true") -> dict:
     """[actuator] and [controller] of the rig's LQR, Im_j = -K_j (X_j - X_j_ref),
     X_j = [hub angle, filtered deflection angle, hub rate, filtered deflection
-    rate], X_j_ref = [reference, 0, 0, 0], stages decoupled; PSF: K_j * [1, 0, 1, 0]."""
+    rate], X_j_ref = [reference, 0, 0, 0], stages decoupled; PSF: K_j * [1, 0, 1, 0].
+    `rate`: "true" the law reads the true hub rates (sections 8-12), "filtered" the
+    hub angles through the rig's 40 Hz filter (`theta1_dot_filtered`, in the law's
+    state, so that `Simulator.linearize()` has it: section 13)."""
     k1, k2 = lqr_gains(p, law)
     if law == "psf":
         inputs = ["theta1", "theta1_dot", "ref_theta1", "theta2", "theta2_dot", "ref_theta2"]
@@ -339,12 +365,39 @@ def state_space_law(p: dict, law: str, reference: str | None) -> dict:
         d = [list(-k1) + [k1[0]] + [0] * 5, [0] * 5 + list(-k2) + [k2[0]]]
     if reference is None:
         inputs = [("zero" if x.startswith("ref_") else x) for x in inputs]
+    if rate == "filtered":
+        inputs = [(x + "_filtered" if x in ("theta1_dot", "theta2_dot") else x) for x in inputs]
+    elif rate != "true":
+        raise ValueError(f"rate: \"true\" or \"filtered\", not {rate!r}")
     ss = {"a": [], "b": [], "c": [[], []], "d": [[float(v) for v in r] for r in d], "inputs": inputs, "joints": [1, 2]}
     if reference is not None:
         ss["reference"] = reference
     return {"actuator": {"torque_constant": [p["drive1"]["Ktg_Nm_A"]["value"], p["drive2"]["Ktg_Nm_A"]["value"]],
                          "current_limit": list(CURRENT_LIMIT)},
             "controller": {"kind": "state-space", "rate_hz": RATE_HZ, "state_space": ss}}
+
+
+#: The loop's current limits as the data's README gives them (A): 0.94 A on both
+#: motors (the rig's Simulink models). The 2011 PSF run's measured motor-2 current
+#: exceeds it (1.12 A), so its amplifier did not clip there (CURRENT_LIMIT above
+#: keeps 1.5 A on motor 2 for that reason; section 13 runs both).
+README_CURRENT_LIMIT = (0.94, 0.94)
+
+
+def rig_loop(p: dict, law: str, reference: str | None, delay_periods: int = 0,
+             current_limit: tuple[float, float] = README_CURRENT_LIMIT) -> dict:
+    """The rig's LQR behind flexarm's sensor and actuator chains
+    (`quanser_2dsfl.rig_chains`): the law reads the hub encoders' counts and the
+    counts differenced through the 40 Hz filter (`[sensors.joint_rate]`) as its
+    `theta_j`, `theta_j_dot`, and its current goes through `[actuator]` (Ktg, the
+    limit, `delay_periods`). flexarm has one encoder resolution for both joints:
+    joint 2's 3.068e-5 rad (the coarser; joint 1's is 1.534e-5, section 13)."""
+    d = state_space_law(p, law, reference)
+    ch = q.rig_chains(p, resolution=q.hub_resolution(p, "drive2"),
+                      torque_constant=d["actuator"]["torque_constant"], current_limit=list(current_limit),
+                      delay_periods=delay_periods)
+    d.update(ch)
+    return d
 
 
 def write_angles(path: Path, t: np.ndarray, th1: np.ndarray, th2: np.ndarray) -> None:
@@ -400,17 +453,22 @@ def replay_run(sc: dict, run: dict, tmp: Path, tag: str, j21: float) -> dict:
     return out
 
 
-def closed_loop_run(sc: dict, p: dict, run: dict, law: str, tmp: Path, tag: str) -> dict:
+def closed_loop_run(sc: dict, p: dict, run: dict, law: str, tmp: Path, tag: str, chains: dict | None = None) -> dict:
     """The rig's LQR (law "fsf" or "psf") as controller.kind = "state-space" at
     500 Hz on the model, the reference columns th11_ref, th21_ref as its angle
-    file; the plant starts at rest at the first measured hub angles."""
+    file; the plant starts at rest at the first measured hub angles. `chains`:
+    keyword arguments of `rig_loop` (the law behind the sensor and actuator
+    chains, section 13); None: the true hub angles and rates (sections 10-12)."""
     import flexarm
 
     t = run["t"]
     path = tmp / f"{tag}_ref.csv"
     write_angles(path, t, run["th11_ref"], run["th21_ref"])
     s = dict(sc)
-    s.update(state_space_law(p, law, reference=str(path)))
+    if chains is None:
+        s.update(state_space_law(p, law, reference=str(path)))
+    else:
+        s.update(rig_loop(p, law, reference=str(path), **chains))
     s["initial"] = {"theta": [float(run["th11"][0]), float(run["th21"][0])]}
     s["sim"] = {"duration": float(t[-1]), "log_rate_hz": 1.0 / (t[1] - t[0])}
     log = flexarm.Simulator(flexarm.Scenario.from_toml(q.to_toml(s))).run()

@@ -129,3 +129,96 @@ def test_both_gauges_ring_in_one_mode_after_the_psf_runs_transitions(ts, p) -> N
         # One lightly damped mode of the whole arm, read by both strips' gauges.
         assert r["th12"]["f_fit_hz"] == pytest.approx(r["th22"]["f_fit_hz"], rel=0.02)
         assert 0.0 < r["th22"]["zeta_fit"] < 0.1
+
+
+# --- The loops through the rig's sensor and actuator chains (docs/validation.md section 13) ---
+
+@pytest.mark.parametrize("law", ["psf", "fsf"])
+def test_the_scripts_loop_with_the_rigs_40_hz_rates_is_flexarms_linearisation(ts, p, law) -> None:
+    # The hub rates through the rig's 40 Hz filter: assembled by the script
+    # (closed_loop_linear, rate_filter=True) and read by flexarm's law as
+    # theta1_dot_filtered, theta2_dot_filtered (its filter states in the sampled
+    # map): the same loop, the loop's modes moved from the true-rate loop's.
+    if law == "fsf" and not ts.HAS_GAUGE1:
+        pytest.skip("this flexarm has no link-1 gauge")
+    sc = ts.scenario(p, modes=(2, 2))
+    mine = ts.closed_loop_linear(sc, p, law, rate_filter=True)
+    theirs = ts.closed_loop_sampled_map(sc, p, law, rate="filtered")
+    keep = [k for k, z in enumerate(mine["zeta"]) if abs(z - 0.9) > 1e-6]
+    np.testing.assert_allclose([mine["f_hz"][k] for k in keep][:2], theirs["f_hz"][:2], rtol=1e-5)
+    np.testing.assert_allclose([mine["zeta"][k] for k in keep][:2], theirs["zeta"][:2], atol=1e-5)
+    true_rates = ts.closed_loop_sampled_map(sc, p, law)
+    assert abs(theirs["f_hz"][0] - true_rates["f_hz"][0]) > 1e-4
+
+
+def _delayed_law(ts, p, law: str) -> dict:
+    # The LQR with a one-period delay written into the law itself: two states
+    # holding last period's command (x+ = D u, y = x), so that flexarm's
+    # Simulator.linearize(), which has the law's state but not the actuator's
+    # delay line, linearises the delayed loop.
+    d = ts.state_space_law(p, law, reference=None)
+    ss = d["controller"]["state_space"]
+    ss.update({"a": [[0.0, 0.0], [0.0, 0.0]], "b": ss["d"], "c": [[1.0, 0.0], [0.0, 1.0]],
+               "d": [[0.0] * len(ss["inputs"])] * 2})
+    return d
+
+
+def test_the_scripts_delay_line_is_a_one_period_delay_in_the_law(ts, p) -> None:
+    sc = ts.scenario(p, modes=(2, 2))
+    mine = ts.closed_loop_linear(sc, p, "psf", delay_periods=1)
+    s = dict(sc)
+    s.update(_delayed_law(ts, p, "psf"))
+    s["sim"] = {"duration": 1.0, "rtol": 1e-11, "atol": 1e-14}
+    lin = flexarm.Simulator(flexarm.Scenario.from_toml(ts.q.to_toml(s))).linearize()
+    theirs = sorted((f, z) for f, z in zip(lin["frequencies_hz"], lin["damping_ratios"])
+                    if not (abs(z - 0.9) < 1e-6 and min(abs(f - 2.0), abs(f - 40.0)) < 1e-6))
+    keep = [(f, z) for f, z in mine["all"] if abs(z - 0.9) > 1e-6]
+    np.testing.assert_allclose([f for f, _ in keep[:2]], [f for f, _ in theirs[:2]], rtol=1e-5)
+    np.testing.assert_allclose([z for _, z in keep[:2]], [z for _, z in theirs[:2]], atol=1e-5)
+    assert float(lin["spectral_radius"]) == pytest.approx(mine["spectral_radius"], abs=1e-6)
+    # and the delay moves the loop (the true-rate loop without it differs)
+    assert abs(ts.closed_loop_linear(sc, p, "psf")["f_hz"][0] - keep[0][0]) > 1e-4
+
+
+def test_the_actuators_delay_is_the_laws_one_period_delay_in_time(ts, p) -> None:
+    # flexarm's [actuator] delay_periods = 1 (the time runs' chain) and the delay
+    # written into the law (the linearisation's, above) apply the same torques.
+    sc = ts.scenario(p, modes=(2, 2))
+    logs = []
+    for how in ("actuator", "law"):
+        s = dict(sc)
+        if how == "actuator":
+            s.update(ts.state_space_law(p, "psf", reference=None))
+            s["actuator"] = dict(s["actuator"], delay_periods=1)
+        else:
+            s.update(_delayed_law(ts, p, "psf"))
+        s["initial"] = {"theta": [0.05, -0.02]}
+        s["sim"] = {"duration": 0.2, "log_rate_hz": 500.0}
+        logs.append(flexarm.Simulator(flexarm.Scenario.from_toml(ts.q.to_toml(s))).run())
+    tau = [np.asarray(g["tau"]) for g in logs]
+    assert np.abs(tau[0]).max() > 0.1
+    np.testing.assert_allclose(tau[0], tau[1], rtol=0, atol=1e-12 * np.abs(tau[0]).max())
+
+
+def test_the_rig_loop_reads_encoder_counts_and_clips_at_the_readmes_current(ts, p) -> None:
+    # twostage.rig_loop: the law's hub angles are whole counts of 2 pi / 4096 / 50
+    # rad (joint 2's encoder: flexarm has one resolution for both joints), its
+    # rates the counts differenced through the 40 Hz filter, the currents clipped
+    # at 0.94 A on both motors.
+    res = 2 * np.pi / 4096 / 50
+    d = ts.rig_loop(p, "psf", reference=None)
+    assert d["sensors"]["joint_angle"]["resolution"] == pytest.approx(res, rel=1e-12)
+    assert d["sensors"]["joint_rate"] == {"source": "difference", "cutoff_hz": 40.0, "damping": 0.9}
+    assert d["actuator"]["current_limit"] == [0.94, 0.94]
+    s = dict(ts.scenario(p, modes=(2, 2)))
+    s.update(d)
+    s["initial"] = {"theta": [0.3, -0.2]}  # far from the reference 0: the currents clip
+    s["sim"] = {"duration": 0.3, "log_rate_hz": 500.0}
+    log = flexarm.Simulator(flexarm.Scenario.from_toml(ts.q.to_toml(s))).run()
+    th = np.asarray(log["theta_measured"])
+    np.testing.assert_allclose(th / res, np.round(th / res), rtol=0, atol=1e-6)
+    ktg = np.array(d["actuator"]["torque_constant"])
+    cur = np.abs(np.asarray(log["tau"])) / ktg
+    assert cur.max(axis=0) == pytest.approx([0.94, 0.94], rel=1e-12)
+    # the measured rate is the counts' rate, not the true one
+    assert np.abs(np.asarray(log["theta_dot_measured"]) - np.asarray(log["theta_dot"])).max() > 1e-3

@@ -116,3 +116,102 @@ def test_a_measured_step_rings_between_the_held_and_free_hub_frequencies(rig) ->
     assert held < free
     assert held < r["f_fit_hz"] < free, (held, r["f_fit_hz"], free)
     assert held < r["f_zero_crossings_hz"] < free, (held, r["f_zero_crossings_hz"], free)
+
+
+# --- The rig's loop through flexarm's sensor and actuator chains (section 13) ---
+
+def _load(name: str):
+    sys.path.insert(0, str(ROOT / "scripts" / "validation"))
+    spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / "validation" / f"{name}.py")
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[name] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_the_rigs_recorded_hub_rate_is_its_40_hz_filter_of_the_encoder_angle(rig) -> None:
+    # The stage-1 records hold the encoder angle theta11 and the rate the law read,
+    # rate11, both at 500 Hz. The rig's filter, s wr^2 / (s^2 + 2 zeta wr s + wr^2)
+    # at 40 Hz, zeta 0.9 (the constants rig_chains uses), integrated by forward
+    # Euler at the 2 ms step (the rig's fixed-step solver), reproduces the recorded
+    # rate from the recorded angle to the records' rounding; its neighbours in
+    # corner and damping, and flexarm's zero-order-hold discretisation of the same
+    # filter (the chain's), do not.
+    base = rig.data_dir() / "ctu2026_stage2locked"
+    if not base.is_dir():
+        pytest.skip(f"{base} missing: {RIG_DATA}")
+    pytest.importorskip("scipy")
+    from scipy import signal
+
+    s1 = _load("stage1_replay")
+    seg = s1.load_segment(base / "lqg" / "lqg_step_10deg_run01.mat")
+    dt = float(seg["t"][1] - seg["t"][0])
+    assert dt == pytest.approx(0.002)
+    th, m = seg["theta11"] - seg["theta11"][0], seg["rate11"]
+
+    def nrms(hz: float, zeta: float, method: str) -> float:
+        w = 2 * np.pi * hz
+        bd, ad, _ = signal.cont2discrete(([w * w, 0.0], [1.0, 2 * zeta * w, w * w]), dt, method=method)
+        r = signal.lfilter(np.ravel(bd), ad, th)
+        return float(np.sqrt(np.mean((r - m) ** 2) / np.mean(m ** 2)))
+
+    best = nrms(rig.RATE_FILTER_HZ, rig.RATE_FILTER_ZETA, "euler")
+    assert best < 1e-3
+    for hz, zeta in ((35.0, 0.9), (45.0, 0.9), (40.0, 0.8), (40.0, 1.0)):
+        assert nrms(hz, zeta, "euler") > 10 * best, (hz, zeta)
+    assert nrms(rig.RATE_FILTER_HZ, rig.RATE_FILTER_ZETA, "zoh") > 10 * best
+    rc = _load("rig_chains")
+    np.testing.assert_allclose(rc.rate_filter_run(seg["theta11"], dt, "euler"),
+                               signal.lfilter(*rc.rate_filter_tf(dt, "euler"), th), rtol=1e-12, atol=1e-15)
+    # Against the true rate of a 1.8 Hz sine, the rig's filter reads 0.9996 of it
+    # lagging 4.0 deg; flexarm's chain at 500 Hz 0.978 lagging 5.4 deg (the
+    # one-period lag and the hold), at the LQG's 100 Hz 0.58.
+    g_rig, lag_rig = rc.rate_filter_response(1.8, 1 / 500, "euler")
+    g500, lag500 = rc.rate_filter_response(1.8, 1 / 500, "zoh")
+    g100, _ = rc.rate_filter_response(1.8, 1 / 100, "zoh")
+    t = np.arange(0, 20, 1 / 500)
+    r = rc.rate_filter_run(np.sin(2 * np.pi * 1.8 * t), 1 / 500, "zoh")
+    assert np.abs(r[t > 10]).max() / (2 * np.pi * 1.8) == pytest.approx(g500, rel=1e-4)
+    assert abs(g_rig - 1) < 1e-3 and 3.5 < lag_rig < 4.5
+    assert 0.97 < g500 < 0.99 and 5 < lag500 < 6 and g100 < 0.6
+
+
+def test_stage_1s_closed_loop_through_the_chains(rig) -> None:
+    # One LQR and one LQG segment through rig_chains' sensors and actuator: the law
+    # reads whole encoder counts (2 pi / 4096 / 100 rad at the hub); the LQG, which
+    # reads the hub angle and the gauge but no rate (its B and D are zero there),
+    # runs as without the chains but for the counts; the LQR reads the differenced
+    # 40 Hz rate and moves; with a period of delay the LQR's rate loop rings into the
+    # current limit (docs/validation.md section 13).
+    base = rig.data_dir() / "ctu2026_stage2locked"
+    if not base.is_dir():
+        pytest.skip(f"{base} missing: {RIG_DATA}")
+    pytest.importorskip("flexarm")
+    import tempfile
+
+    s1 = _load("stage1_replay")
+    p = rig.params()
+    res = rig.hub_resolution(p, "drive1")
+    assert res == pytest.approx(p["sensors_and_signal_chain"]["KE_D1_rad_per_count"]["value"], rel=1e-6)
+    ktg = p["drive1"]["Ktg_Nm_A"]["value"]
+    toml0 = s1.base_toml(p, p["stage2_body_on_link1_tip"]["J_tip_about_link1_tip_kgm2"]["value"][0])
+    ctrls = s1.controllers(p)
+    out = {}
+    with tempfile.TemporaryDirectory() as td:
+        for c, f in (("lqg", "lqg_step_10deg_run01.mat"), ("lqr_quanser", "lqr_step_10deg_run01.mat")):
+            seg = s1.load_segment(base / c / f)
+            for delay in (None, 0, 1):
+                ch = None if delay is None else rig.rig_chains(p, resolution=res, torque_constant=[1.0, ktg],
+                                                               current_limit=[1.0, s1.CURRENT_LIMIT],
+                                                               delay_periods=delay)
+                out[(c, delay)] = s1.closed_loop_run(toml0, ctrls[c], seg, Path(td), f"{c}{delay}", ktg, ch)
+    for key, r in out.items():
+        if key[1] is not None:
+            np.testing.assert_allclose(r["hub_measured"] / res, np.round(r["hub_measured"] / res), rtol=0, atol=1e-6)
+    assert np.abs(ctrls["lqg"]["B"][:, 2:4]).max() == 0 and np.abs(ctrls["lqg"]["D"][:, 2:4]).max() == 0
+    d_lqg = np.abs(out[("lqg", 0)]["hub"] - out[("lqg", None)]["hub"]).max()
+    d_lqr = np.abs(out[("lqr_quanser", 0)]["hub"] - out[("lqr_quanser", None)]["hub"]).max()
+    assert d_lqg < 20 * res and d_lqr > 2 * d_lqg, (d_lqg / res, d_lqr / res)
+    assert np.abs(out[("lqr_quanser", None)]["current"]).max() < 0.5
+    assert np.abs(out[("lqr_quanser", 1)]["current"]).max() == pytest.approx(s1.CURRENT_LIMIT, rel=1e-9)
