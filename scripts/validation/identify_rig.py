@@ -34,6 +34,7 @@ flexarm.identify (docs/validation.md, section 12; issue 28).
 Usage: python scripts/validation/identify_rig.py [--json out.json] [--plot-dir docs/figures/validation]
        [--quick] (the modal fits only: seconds) [--no-variant] (no fit with the gauge gain free)
        [--plot-from out.json --plot-dir DIR] (the figure from a saved run; needs matplotlib)
+       [--rates filtered] (the loops' law reads the hub rates through the rig's 40 Hz filter: section 13)
 Reads the data where quanser_2dsfl.data_dir() says ($FLEXARM_VALIDATION_DIR sets it).
 """
 
@@ -205,8 +206,11 @@ class Rig:
     (`arm.link1.tip_inertia`), EI1 and EI2 set through the Young's moduli, the
     clamp offset on both strips with the gauges at it, zeta_s on both strips."""
 
-    def __init__(self, p: dict, nominal_clamp: float = 0.0) -> None:
+    def __init__(self, p: dict, nominal_clamp: float = 0.0, rates: str = "true") -> None:
         self.p = p
+        #: what the loops' law reads as the hub rates: "true" (section 12) or
+        #: "filtered", the rig's 40 Hz filter on the hub angles (section 13)
+        self.rates = rates
         l1, l2 = p["link1"], p["link2"]
         self.i1 = l1["width_m"]["value"] * l1["thickness_m"]["value"] ** 3 / 12.0
         self.i2 = l2["width_m"]["value"] * l2["thickness_m"]["value"] ** 3 / 12.0
@@ -237,7 +241,7 @@ class Rig:
         import flexarm
 
         d = self.scenario_dict(v)
-        law_d = ts.state_space_law(self.p, law, reference=None)
+        law_d = ts.state_space_law(self.p, law, reference=None, rate=self.rates)
         ss = law_d["controller"]["state_space"]
         if gain1 != 1.0:
             for j, name in enumerate(ss["inputs"]):
@@ -506,6 +510,9 @@ def main() -> int:
     ap.add_argument("--quick", action="store_true", help="the modal fit only, no held-out time histories: seconds")
     ap.add_argument("--no-variant", action="store_true", help="skip the fit with link 1's gauge calibration free")
     ap.add_argument("--plot-from", type=Path, metavar="JSON", help="only draw the figure (into --plot-dir) from a saved --json")
+    ap.add_argument("--rates", choices=("true", "filtered"), default="true",
+                    help="the hub rates the loops' law reads: the true ones (section 12) or the rig's 40 Hz filter "
+                    "on the hub angles (section 13)")
     args = ap.parse_args()
     if args.plot_from:
         if not args.plot_dir:
@@ -521,11 +528,11 @@ def main() -> int:
         print(f"[{time.time() - wall0:6.0f} s] {msg}", file=sys.stderr, flush=True)
 
     p = q.params()
-    rig = Rig(p)
+    rig = Rig(p, rates=args.rates)
     runs = {k: q.read_twostage(q.data_dir() / f) for k, f in ts.RUNS.items()}
     trs = {k: ts.transitions(r) for k, r in runs.items()}
     segs = s1.segments(q.data_dir() / "ctu2026_stage2locked", quick=False)
-    res: dict = {"measured": measured(runs, trs, segs)}
+    res: dict = {"measured": measured(runs, trs, segs), "rates": args.rates}
     meas = res["measured"]
     log("measured modes A and B")
     res["estimator_check"] = estimator_check(p, runs, trs)

@@ -112,3 +112,26 @@ def test_the_drives_stiction_holds_the_hub_in_the_h_infinity_ringing_windows(ir,
     # gauge rings (section 12: the hub-held model is the right one there).
     assert len(still) >= 4
     assert all(r["peak_deg"] > 0.1 for r in still)
+
+
+def test_the_identifications_loops_can_read_the_rigs_40_hz_rates(ir, p) -> None:
+    # Rig(rates="filtered") (identify_rig.py --rates filtered, docs/validation.md
+    # section 13): the loops' law reads theta1_dot_filtered, theta2_dot_filtered in
+    # place of the true rates and nothing else changes; its modes are twostage's
+    # loop with the 40 Hz filter (closed_loop_linear, rate_filter=True) on the same
+    # plant, which the modal targets then see.
+    true, filt = ir.Rig(p), ir.Rig(p, rates="filtered")
+    for law in ("psf", "fsf"):
+        a = true.loop(true.nominal, law).to_dict()["controller"]["state_space"]
+        b = filt.loop(filt.nominal, law).to_dict()["controller"]["state_space"]
+        assert [x.replace("_dot_filtered", "_dot") for x in b["inputs"]] == a["inputs"]
+        assert sum(x.endswith("_dot_filtered") for x in b["inputs"]) == 2
+        np.testing.assert_array_equal(np.asarray(a["d"]), np.asarray(b["d"]))
+    mine = ir.model_modes(filt, filt.nominal)
+    sc = ir.ts.scenario(p, {"housing": "link1"}, modes=ir.MODES)
+    for law in ("psf", "fsf"):
+        cl = ir.ts.closed_loop_linear(sc, p, law, rate_filter=True)
+        ring = [(f, z) for f, z in cl["all"] if z < 0.3][:2]
+        assert mine[law]["A"][0] == pytest.approx(ring[0][0], rel=1e-4), law
+        assert mine[law]["B"][0] == pytest.approx(ring[1][0], rel=1e-4), law
+    assert mine["psf"]["A"][0] != pytest.approx(ir.model_modes(true, true.nominal)["psf"]["A"][0], rel=1e-4)
