@@ -130,7 +130,17 @@ def _load(name: str):
     return mod
 
 
-def test_the_rigs_recorded_hub_rate_is_its_40_hz_filter_of_the_encoder_angle(rig) -> None:
+@pytest.fixture()
+def stage1(rig):
+    """The stage-1 records' folder and stage1_replay.py (skips without the data)."""
+    base = rig.data_dir() / "ctu2026_stage2locked"
+    if not base.is_dir():
+        pytest.skip(f"{base} missing: {RIG_DATA}")
+    pytest.importorskip("scipy")
+    return base, _load("stage1_replay")
+
+
+def test_the_rigs_recorded_hub_rate_is_its_40_hz_filter_of_the_encoder_angle(rig, stage1) -> None:
     # The stage-1 records hold the encoder angle theta11 and the rate the law read,
     # rate11, both at 500 Hz. The rig's filter, s wr^2 / (s^2 + 2 zeta wr s + wr^2)
     # at 40 Hz, zeta 0.9 (the constants rig_chains uses), integrated by forward
@@ -138,13 +148,9 @@ def test_the_rigs_recorded_hub_rate_is_its_40_hz_filter_of_the_encoder_angle(rig
     # rate from the recorded angle to the records' rounding; its neighbours in
     # corner and damping, and flexarm's zero-order-hold discretisation of the same
     # filter (the chain's), do not.
-    base = rig.data_dir() / "ctu2026_stage2locked"
-    if not base.is_dir():
-        pytest.skip(f"{base} missing: {RIG_DATA}")
-    pytest.importorskip("scipy")
     from scipy import signal
 
-    s1 = _load("stage1_replay")
+    base, s1 = stage1
     seg = s1.load_segment(base / "lqg" / "lqg_step_10deg_run01.mat")
     dt = float(seg["t"][1] - seg["t"][0])
     assert dt == pytest.approx(0.002)
@@ -177,20 +183,17 @@ def test_the_rigs_recorded_hub_rate_is_its_40_hz_filter_of_the_encoder_angle(rig
     assert 0.97 < g500 < 0.99 and 5 < lag500 < 6 and g100 < 0.6
 
 
-def test_stage_1s_closed_loop_through_the_chains(rig) -> None:
+def test_stage_1s_closed_loop_through_the_chains(rig, stage1) -> None:
     # One LQR and one LQG segment through rig_chains' sensors and actuator: the law
     # reads whole encoder counts (2 pi / 4096 / 100 rad at the hub); the LQG, which
     # reads the hub angle and the gauge but no rate (its B and D are zero there),
     # runs as without the chains but for the counts; the LQR reads the differenced
     # 40 Hz rate and moves; with a period of delay the LQR's rate loop rings into the
     # current limit (docs/validation.md section 13).
-    base = rig.data_dir() / "ctu2026_stage2locked"
-    if not base.is_dir():
-        pytest.skip(f"{base} missing: {RIG_DATA}")
     pytest.importorskip("flexarm")
     import tempfile
 
-    s1 = _load("stage1_replay")
+    base, s1 = stage1
     p = rig.params()
     res = rig.hub_resolution(p, "drive1")
     assert res == pytest.approx(p["sensors_and_signal_chain"]["KE_D1_rad_per_count"]["value"], rel=1e-6)
