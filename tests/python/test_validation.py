@@ -145,7 +145,7 @@ def test_the_rigs_recorded_hub_rate_is_its_40_hz_filter_of_the_encoder_angle(rig
     # rate11, both at 500 Hz. The rig's filter, s wr^2 / (s^2 + 2 zeta wr s + wr^2)
     # at 40 Hz, zeta 0.9 (the constants rig_chains uses), integrated by forward
     # Euler at the 2 ms step (the rig's fixed-step solver), reproduces the recorded
-    # rate from the recorded angle to the records' rounding; its neighbours in
+    # rate from the recorded angle to 1e-3 of it; its neighbours in
     # corner and damping, and flexarm's zero-order-hold discretisation of the same
     # filter (the chain's), do not.
     from scipy import signal
