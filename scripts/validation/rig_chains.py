@@ -24,9 +24,9 @@ study reports are printed for both:
 4. stage 1's closed loops (27 segments, three laws, the nominal J_tip) without
    the chains, with them and with one period of delay.
 
-Usage: python scripts/validation/rig_chains.py [--json out.json] [--quick]
-(--quick: parts 1 and 2 and one stage-1 segment per law, about a minute; the whole
-takes about 15 minutes on a shared 2-core machine.) Reads the data from the
+Usage: python scripts/validation/rig_chains.py [--json out.json] [--quick] [--runs fsf,psf,ctu_fsf]
+(--quick: parts 1, 2 and one stage-1 segment per law, about 10 s; the whole took
+1 min 22 s on a shared 2-core machine under nice -n 10.) Reads the data from the
 directory $FLEXARM_VALIDATION_DIR names (docs/validation.md); writes angle files and
 scenarios to a temporary directory only.
 """
