@@ -233,7 +233,7 @@ def stage1_runs(p: dict, segs: dict, tmp: Path, log) -> dict:
     ktg = p["drive1"]["Ktg_Nm_A"]["value"]
     toml0 = s1.base_toml(p, j_nom)
     ctrls = s1.controllers(p)
-    res = (q.hub_resolution(p, "drive1"))
+    res = q.hub_resolution(p, "drive1")
     out = {label: [] for label in STAGE1_LOOPS}
     measured = []
     for c, ss in segs.items():
