@@ -175,6 +175,31 @@ def loop_modes(p: dict) -> dict:
     return out
 
 
+def delay_scan(p: dict) -> dict:
+    """The hub loop's mode (PSF and FSF, 40 Hz rates, housing on link 1) against a
+    computation delay of 0 to 1 period in twentieths (the script's exact
+    fractional delay, which flexarm's whole-period delay cannot set), and the delay
+    at which it loses its damping (bisection on its zeta)."""
+    A, B, sc, _ = ts.housing_on_link1(p, {})
+    T = 1.0 / ts.RATE_HZ
+
+    def hub(law: str, frac: float) -> tuple[float, float]:
+        cl = ts.closed_loop_linear(sc, p, law, plant=(A, B), rate_filter=True, delay_fraction=frac)
+        h = hub_loop_modes(cl)
+        return h[0] if h else (float("nan"), float("nan"))
+
+    out = {}
+    for law in ("psf", "fsf"):
+        rows = [(k / 20.0, *hub(law, k / 20.0)) for k in range(20)]
+        lo, hi = 0.0, 0.999999
+        for _ in range(30):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if hub(law, mid)[1] > 0 else (lo, mid)
+        out[law] = {"rows": [{"delay_ms": 1e3 * fr * T, "f_hz": fz[0], "zeta": fz[1]} for fr, *fz in rows],
+                    "stability_limit_ms": 1e3 * 0.5 * (lo + hi) * T}
+    return out
+
+
 def measured_modes(runs: dict, trs: dict) -> dict:
     """Modes A and B measured (identify_rig's windows and estimators, section 12.1)."""
     import identify_rig as ir
@@ -292,6 +317,10 @@ def report(res: dict) -> None:
             h = ", ".join(f"{f:.2f} ({z:.4f})" for f, z in r["hub_loop"]) or "none"
             print(f"  {law} {label:32} {s}; in {HUB_LOOP_BAND[0]:.0f}..{HUB_LOOP_BAND[1]:.0f} Hz: {h}   "
                   f"|mu|max {r['spectral_radius']:.7f}")
+    for law, d in res["delay_scan"].items():
+        print(f"  {law} hub loop against the delay (ms: Hz, zeta): " +
+              ", ".join(f"{r['delay_ms']:.1f}: {r['f_hz']:.2f}, {r['zeta']:+.4f}" for r in d["rows"][::2]) +
+              f"; loses its damping at {d['stability_limit_ms']:.3f} ms")
     if res.get("twostage"):
         print("\n3. Two-stage closed loops in time (flexarm, housing on link 1):")
         for rk, rows in res["twostage"].items():
@@ -351,6 +380,7 @@ def main() -> int:
     log("rate filter checked")
     res["measured_modes"] = measured_modes(runs, trs)
     res["loop_modes"] = loop_modes(p)
+    res["delay_scan"] = delay_scan(p)
     log("loop modes")
     with tempfile.TemporaryDirectory() as td:
         tmp = Path(td)

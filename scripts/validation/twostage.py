@@ -252,7 +252,7 @@ def discrete_filter(wc: float = q.FILTER_WC, zeta: float = q.FILTER_ZETA, T: flo
 
 
 def closed_loop_linear(sc: dict, p: dict, law: str, plant: tuple[np.ndarray, np.ndarray] | None = None,
-                       rate_filter: bool = False, delay_periods: int = 0) -> dict:
+                       rate_filter: bool = False, delay_periods: int = 0, delay_fraction: float = 0.0) -> dict:
     """The loop the rig runs, linearised at rest at elbow 0 and assembled here:
     the continuous plant of Model.linearize (joint friction in it), held over the
     500 Hz period (exact ZOH), the two deflection filters (their value at a sample
@@ -261,7 +261,9 @@ def closed_loop_linear(sc: dict, p: dict, law: str, plant: tuple[np.ndarray, np.
     40 Hz filter on the hub angles (the same discretisation and one-period lag,
     flexarm's `theta1_dot_filtered` and `[sensors.joint_rate]`'s "difference");
     `delay_periods`: the current applied that many periods after its sample
-    (`actuator.delay_periods`). Frequencies and damping ratios from ln(mu) / T."""
+    (`actuator.delay_periods`), and `delay_fraction` (0 <= f < 1) of a period more
+    (exact: the held current switches f T into the period; flexarm's delay is whole
+    periods only). Frequencies and damping ratios from ln(mu) / T."""
     from scipy.linalg import expm
 
     if plant is None:
@@ -287,8 +289,13 @@ def closed_loop_linear(sc: dict, p: dict, law: str, plant: tuple[np.ndarray, np.
     # z_j1], rate_j the true theta_j_dot or w_j1, the 40 Hz filter's rate state.
     nw = 4 if rate_filter else 0
     nd = int(delay_periods)
+    frac = float(delay_fraction)
+    if not 0.0 <= frac < 1.0:
+        raise ValueError(f"delay_fraction: 0 <= f < 1, not {frac!r}")
+    # the delay line holds u[k-1] .. u[k-m]
+    m_line = nd + (1 if frac > 0 else 0)
     iu = n + 4 + nw
-    N = iu + 2 * nd
+    N = iu + 2 * m_line
     F = np.zeros((2, N))
     for j, (k, kt) in enumerate(((k1, ktg[0]), (k2, ktg[1]))):
         F[j, j] = -kt * k[0]
@@ -296,13 +303,29 @@ def closed_loop_linear(sc: dict, p: dict, law: str, plant: tuple[np.ndarray, np.
         F[j, n + 2 * j] = -kt * k[1]
         F[j, n + 2 * j + 1] = -kt * k[3]
     M = np.zeros((N, N))
-    if nd == 0:
-        M[:n, :] = Bd @ F
+    if frac > 0:
+        # within a period the plant holds u[k-nd-1] for f T, then u[k-nd]
+        def held(tau: float) -> tuple[np.ndarray, np.ndarray]:
+            bg = np.zeros((n + 2, n + 2))
+            bg[:n, :n], bg[:n, n:] = A * tau, B * tau
+            ee = expm(bg)
+            return ee[:n, :n], ee[:n, n:]
+        a_new, g_new = held((1.0 - frac) * T)
+        _, g_old = held(frac * T)
+        g_old = a_new @ g_old
     else:
-        # the plant takes the oldest command; the newest enters the delay line
-        M[:n, N - 2:] = Bd
-        M[iu:iu + 2, :] = F
-        for i in range(1, nd):
+        g_new, g_old = Bd, None
+    if nd == 0:
+        M[:n, :] = g_new @ F
+    else:
+        # the plant takes command u[k-nd] from the delay line
+        M[:n, iu + 2 * (nd - 1):iu + 2 * nd] = g_new
+    if g_old is not None:
+        M[:n, iu + 2 * nd:iu + 2 * nd + 2] = g_old
+    if m_line:
+        # the newest command enters the delay line, the others move down it
+        M[iu:iu + 2, :] += F
+        for i in range(1, m_line):
             M[iu + 2 * i:iu + 2 * i + 2, iu + 2 * i - 2:iu + 2 * i] = np.eye(2)
     M[:n, :n] += Ad
     if rate_filter:

@@ -222,3 +222,24 @@ def test_the_rig_loop_reads_encoder_counts_and_clips_at_the_readmes_current(ts, 
     assert cur.max(axis=0) == pytest.approx([0.94, 0.94], rel=1e-12)
     # the measured rate is the counts' rate, not the true one
     assert np.abs(np.asarray(log["theta_dot_measured"]) - np.asarray(log["theta_dot"])).max() > 1e-3
+
+
+def test_the_scripts_fractional_delay_runs_from_none_to_one_period(ts, p) -> None:
+    # closed_loop_linear's exact fractional delay: at 0 the loop without delay, as
+    # the fraction tends to 1 the loop with one whole period (the delay line's), and
+    # with whole periods added on top, the same continuity one period further.
+    sc = ts.scenario(p, modes=(2, 2))
+
+    def modes(**kw):
+        cl = ts.closed_loop_linear(sc, p, "psf", rate_filter=True, **kw)
+        return np.array([f for f, z in cl["all"] if z < 0.3][:3]), cl["spectral_radius"]
+
+    for a, b in (({"delay_fraction": 1e-12}, {}), ({"delay_fraction": 1 - 1e-9}, {"delay_periods": 1}),
+                 ({"delay_periods": 1, "delay_fraction": 1 - 1e-9}, {"delay_periods": 2})):
+        (fa, ra), (fb, rb) = modes(**a), modes(**b)
+        np.testing.assert_allclose(fa, fb, rtol=1e-6)
+        assert ra == pytest.approx(rb, abs=1e-6)
+    half = modes(delay_fraction=0.5)[0]
+    assert not np.allclose(half, modes()[0], rtol=1e-6) and not np.allclose(half, modes(delay_periods=1)[0], rtol=1e-6)
+    with pytest.raises(ValueError, match="delay_fraction"):
+        ts.closed_loop_linear(sc, p, "psf", delay_fraction=1.0)
