@@ -24,7 +24,8 @@ study reports are printed for both:
 4. stage 1's closed loops (27 segments, three laws, the nominal J_tip) without
    the chains, with them and with one period of delay.
 
-Usage: python scripts/validation/rig_chains.py [--json out.json] [--quick] [--runs fsf,psf,ctu_fsf]
+Usage: python scripts/validation/rig_chains.py [--json out.json] [--plot-dir docs/figures/validation]
+       [--quick] [--runs fsf,psf,ctu_fsf]
 (--quick: parts 1, 2 and one stage-1 segment per law, about 10 s; the whole took
 1 min 22 s on a shared 2-core machine under nice -n 10.) Reads the data from the
 directory $FLEXARM_VALIDATION_DIR names (docs/validation.md); writes angle files and
@@ -214,7 +215,10 @@ def measured_modes(runs: dict, trs: dict) -> dict:
 
 # --- 3. The two-stage closed loops in time ---
 
-def twostage_runs(p: dict, runs: dict, trs: dict, tmp: Path, which: list[str], log) -> dict:
+def twostage_runs(p: dict, runs: dict, trs: dict, tmp: Path, which: list[str], log,
+                  traces: dict | None = None) -> dict:
+    """Each run's loops of TWOSTAGE_LOOPS; `traces` (a dict) gets each loop's motor-1
+    current for the figure."""
     out = {}
     sc = ts.scenario(p, {"housing": "link1"})
     for rk in which:
@@ -225,6 +229,8 @@ def twostage_runs(p: dict, runs: dict, trs: dict, tmp: Path, which: list[str], l
             t0 = time.time()
             cl = ts.closed_loop_run(sc, p, run, law, tmp, f"{rk}_{label.replace(' ', '_').replace(',', '')}", chains)
             lim = ts.CURRENT_LIMIT if chains is None else chains["current_limit"]
+            if traces is not None:
+                traces[(rk, label)] = cl["current1"]
             out[rk][label] = {"hub": ts.hub_metrics(run, cl, tr, ts.SKIP[rk]),
                               "deflection": ts.deflection_metrics(run, cl, tr, ts.SKIP[rk]),
                               "max_current_A": [float(np.abs(cl["current1"]).max()), float(np.abs(cl["current2"]).max())],
@@ -356,12 +362,43 @@ def report(res: dict) -> None:
                       f"final {m['final_err_deg']:+.3f} max|i| {m['max_current_A']:.3f}")
 
 
+def plot(d: Path, runs: dict, traces: dict) -> None:
+    """Motor 1's current spectrum per run: measured, the model without and with the
+    chains (the hub loop's peak, 13.2)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from scipy import signal
+
+    names = {"fsf": "2011 FSF", "psf": "2011 PSF", "ctu_fsf": "2026 CTU FSF"}
+    keys = [k for k in names if (k, "chains") in traces]
+    fig, axes = plt.subplots(1, len(keys), figsize=(4.2 * len(keys), 3.4), squeeze=False, sharey=True)
+    for ax, rk in zip(axes[0], keys):
+        dt = float(runs[rk]["t"][1] - runs[rk]["t"][0])
+        for y, label, style in ((runs[rk]["Im1_A"], "measured", "k-"), (traces[(rk, "no chains")], "no chains", "C0-"),
+                                (traces[(rk, "chains")], "chains", "C3-")):
+            fr, pxx = signal.welch(y - np.mean(y), fs=1.0 / dt, nperseg=1024)
+            ax.semilogy(fr, np.sqrt(pxx), style, lw=1.0, label=label)
+        ax.axvspan(*HUB_LOOP_BAND, color="0.9", zorder=0)
+        ax.set_xlim(0, 100)
+        ax.set_title(names[rk], fontsize=10)
+        ax.set_xlabel("frequency (Hz)")
+    axes[0][0].set_ylabel("motor 1 current, amplitude density (A/sqrt(Hz))")
+    axes[0][0].legend(fontsize=8)
+    fig.tight_layout()
+    d.mkdir(parents=True, exist_ok=True)
+    fig.savefig(d / "rig_chains_current.png", dpi=110)
+    plt.close(fig)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--json", type=Path)
     ap.add_argument("--quick", action="store_true",
                     help="parts 1 and 2, and one stage-1 segment per law (no two-stage time runs)")
     ap.add_argument("--runs", default="fsf,psf,ctu_fsf", help="the two-stage time runs (default: all three)")
+    ap.add_argument("--plot-dir", type=Path, help="draw rig_chains_current.png there (needs matplotlib)")
     args = ap.parse_args()
     base = q.data_dir() / "ctu2026_stage2locked"
     if not base.is_dir() or not (q.data_dir() / ts.RUNS["fsf"]).is_file():
@@ -387,7 +424,10 @@ def main() -> int:
         res["stage1"] = stage1_runs(p, segs, tmp, log)
         res["stage1_summary"] = stage1_summary(res["stage1"])
         if not args.quick:
-            res["twostage"] = twostage_runs(p, runs, trs, tmp, [r for r in args.runs.split(",") if r], log)
+            traces: dict = {}
+            res["twostage"] = twostage_runs(p, runs, trs, tmp, [r for r in args.runs.split(",") if r], log, traces)
+            if args.plot_dir:
+                plot(args.plot_dir, runs, traces)
     res["wall_s"] = time.time() - t_start
     report(res)
     if args.json:
