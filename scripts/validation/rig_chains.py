@@ -26,7 +26,7 @@ study reports are printed for both:
 
 Usage: python scripts/validation/rig_chains.py [--json out.json] [--plot-dir docs/figures/validation]
        [--quick] [--runs fsf,psf,ctu_fsf]
-(--quick: parts 1, 2 and one stage-1 segment per law, about 10 s; the whole took
+(--quick: parts 1, 2 and one stage-1 segment per law, about 20 s; the whole took
 1 min 27 s on a shared 2-core machine under nice -n 10.) Reads the data from the
 directory $FLEXARM_VALIDATION_DIR names (docs/validation.md); writes angle files and
 scenarios to a temporary directory only.
