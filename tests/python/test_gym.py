@@ -381,3 +381,112 @@ def test_v1_ends_an_episode_whose_tip_never_touches_by_the_deadline():
     v0 = gym.make(ENV, residual_scale=(10.0, 5.0))
     v0.reset(seed=0)
     assert not any(v0.step(np.array([-1.0, -1.0], np.float32))[2] for _ in range(6))
+
+
+# The paper case with a noisy loop: encoder counts, a noisy gauge and force sensor.
+SENSORS = """
+[sensors]
+seed = 1
+[sensors.joint_angle]
+resolution = 1.534e-5
+[sensors.strain_gauge]
+noise_std = 1.0e-4
+[sensors.force]
+noise_std = 0.05
+"""
+
+
+def _noisy(**kwargs):
+    sc = flexarm.Scenario.from_toml(fgym.PAPER_CASE + SENSORS)
+    return gym.make(ENV, scenario=sc, episode_seconds=0.3, **kwargs)
+
+
+def _episode(env, seed, sensor_seed, steps=20):
+    """Observations, rewards and infos of `steps` zero-action steps (or until done)."""
+    obs, _ = env.reset(seed=seed, options=None if sensor_seed is None else {"sensor_seed": sensor_seed})
+    out = [(obs, None, None)]
+    for _ in range(steps):
+        obs, r, term, trunc, info = env.step(np.zeros(2, np.float32))
+        out.append((obs, r, info))
+        if term or trunc:
+            break
+    return out
+
+
+def test_sensor_seed_option_same_seed_same_episode_another_seed_another():
+    env = _noisy()
+    a, b, c = (_episode(env, 3, s) for s in (7, 7, 8))
+    assert len(a) == len(b)
+    for (oa, ra, ia), (ob, rb, ib) in zip(a, b):
+        assert oa.tobytes() == ob.tobytes() and ra == rb and ia == ib
+    # Another seed, another noise: the observations differ from the first on.
+    assert a[0][0].tobytes() != c[0][0].tobytes()
+    assert sum(x[0].tobytes() != y[0].tobytes() for x, y in zip(a, c)) == min(len(a), len(c))
+    # Without the option: the scenario's sensors.seed (1), every episode alike.
+    d, e = _episode(env, 3, None), _episode(env, 3, 1)
+    assert all(x[0].tobytes() == y[0].tobytes() for x, y in zip(d, e))
+
+
+def test_with_sensors_the_env_observes_the_measurement_and_rewards_the_truth():
+    # Torque mode, zero action: no law reads the sensors, so the arm's motion (and
+    # with it the reward, the termination and the info, which judge the truth) is
+    # the same whatever the noise, while the observed (measured) signals are not.
+    env = _noisy(action_mode="torque")
+    a, b = _episode(env, 4, 11), _episode(env, 4, 12)
+    assert len(a) == len(b) > 5
+    names = [name for name, *_ in fgym.OBSERVATION]
+    scale = {name: sc for name, _, sc, _ in fgym.OBSERVATION}
+    f = names.index("force_error")
+    for (oa, ra, ia), (ob, rb, ib) in list(zip(a, b))[1:]:
+        assert ra == rb and ia == ib
+        assert oa[f] != ob[f]
+        # The observed force error is the measured force's; the info's force the truth's.
+        measured = float(oa[f]) * scale["force_error"] + env.unwrapped.targets.force_desired
+        assert ia["normal_force"] == 0.0 and measured != pytest.approx(0.0, abs=1e-6)
+    # The true force is 0 before the touch; the measured one scatters by its 0.05 N.
+    forces = [float(o[f]) * scale["force_error"] + env.unwrapped.targets.force_desired for o, _, _ in b]
+    assert 0.01 < np.std(forces) < 0.2
+
+
+def test_sensor_seed_option_errors():
+    plain = gym.make(ENV, episode_seconds=0.2)
+    with pytest.raises(ValueError, match=r"\[sensors\]"):
+        plain.reset(seed=0, options={"sensor_seed": 3})
+    env = _noisy()
+    with pytest.raises(TypeError, match="sensor_seed"):
+        env.reset(options={"sensor_seed": 1.5})
+    with pytest.raises(ValueError, match="sensor_seed"):
+        env.reset(options={"sensor_seed": -1})
+
+
+def test_vector_env_sensor_seeds_per_sub_env_and_with_a_reset_mask():
+    n = 3
+    sc = flexarm.Scenario.from_toml(fgym.PAPER_CASE + SENSORS)
+    env = gym.make_vec(ENV, num_envs=n, vectorization_mode="vector_entry_point", scenario=sc, episode_seconds=0.3)
+    zero = np.zeros((n, 2), np.float32)
+
+    def run(seed, options, steps=5):
+        out = [env.reset(seed=seed, options=options)[0]]
+        out += [env.step(zero)[0] for _ in range(steps)]
+        return np.array(out)
+
+    # Same targets (seed 3 each), sensor seeds 7, 8, 7: sub-envs 0 and 2 alike, 1 not.
+    r = run([3, 3, 3], {"sensor_seed": [7, 8, 7]})
+    assert np.array_equal(r[:, 0], r[:, 2]) and not np.array_equal(r[:, 0], r[:, 1])
+    # An int N gives sub-env i the seed N + i, as a single env with those seeds.
+    r = run(5, {"sensor_seed": 20})
+    single = _noisy()
+    for i in range(n):
+        obs, _ = single.reset(seed=5 + i, options={"sensor_seed": 20 + i})
+        assert np.array_equal(obs, r[0, i])
+        for k in range(1, 6):
+            obs, *_ = single.step(np.zeros(2, np.float32))
+            assert np.array_equal(obs, r[k, i]), (i, k)
+    # A masked reset re-seeds only the sub-envs it resets.
+    env.reset(seed=[3, 3, 3], options={"sensor_seed": [7, 7, 7]})
+    env.step(zero)
+    obs, _ = env.reset(seed=[None, 3, None], options={"sensor_seed": [None, 8, None], "reset_mask": np.array([False, True, False])})
+    fresh = run([3, 3, 3], {"sensor_seed": [8, 8, 8]}, steps=0)
+    assert np.array_equal(obs[1], fresh[0, 1])
+    with pytest.raises(ValueError, match="num_envs"):
+        env.reset(options={"sensor_seed": [1, 2]})

@@ -196,6 +196,11 @@ const SUMMARY_KEYS: [&str; 52] = [
     "tip_deflection_ripple_mm",
     "tau_peak_nm",
     "tau_rms_nm",
+    "deflection_ratio_max",
+    "deflection_ratio_link",
+    "beyond_linear_range",
+    "deflection_warn",
+    "linear_range_warning",
 ];
 
 #[test]

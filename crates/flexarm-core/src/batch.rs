@@ -24,6 +24,8 @@ pub enum MetricValue {
     Float(f64),
     /// A count.
     Int(u64),
+    /// A yes/no figure (`beyond_linear_range`).
+    Bool(bool),
     /// Not defined for this run (e.g. no settling time of a run that never touched).
     Missing,
 }
@@ -34,8 +36,10 @@ pub enum MetricValue {
 /// as `flexarm run` prints them), the largest |gap| logged in rigid contact
 /// (`radius_error_max_m`, on a circle |tip - c| - R), the simulated time reached,
 /// the integrator's accepted and rejected steps, its right-hand-side evaluations,
-/// and the contact events (touches and releases).
-pub const METRIC_NAMES: [&str; 25] = [
+/// and the contact events (touches and releases); last the model's range of
+/// validity: the largest tip deflection over link length, its link (1 or 2) and
+/// whether it passed `sim.deflection_warn`.
+pub const METRIC_NAMES: [&str; 28] = [
     "first_touch_s",
     "impact_peak_n",
     "lift_offs",
@@ -61,6 +65,9 @@ pub const METRIC_NAMES: [&str; 25] = [
     "rejected_steps",
     "rhs_evals",
     "contact_events",
+    "deflection_ratio_max",
+    "deflection_ratio_link",
+    "beyond_linear_range",
 ];
 
 /// The figures of one run: [`Metrics`] and the simulator's counters.
@@ -78,8 +85,8 @@ pub struct RunMetrics {
 
 impl RunMetrics {
     /// The values named by [`METRIC_NAMES`], in that order.
-    pub fn values(&self) -> [MetricValue; 25] {
-        use MetricValue::{Float, Int, Missing};
+    pub fn values(&self) -> [MetricValue; 28] {
+        use MetricValue::{Bool, Float, Int, Missing};
         let f = |x: Option<f64>| x.map_or(Missing, Float);
         let m = &self.metrics;
         let pair = |x: Option<[f64; 2]>, k: usize| x.map_or(Missing, |v| Float(v[k]));
@@ -110,6 +117,9 @@ impl RunMetrics {
             s.map_or(Missing, |s| Int(s.integrator.rejected)),
             s.map_or(Missing, |s| Int(s.integrator.rhs_evals)),
             s.map_or(Missing, |s| Int(s.contact_events)),
+            f(m.deflection_ratio_max),
+            m.deflection_ratio_link.map_or(Missing, Int),
+            m.beyond_linear_range.map_or(Missing, Bool),
         ]
     }
 }
@@ -167,7 +177,7 @@ pub fn evaluate(scenario: &Scenario, keep_log: bool) -> RunOutput {
     let stats = sim.stats();
     let log = sim.take_log();
     let task = Task::of(scenario);
-    let metrics = Metrics::of(&log, &trace, stats.first_touch, out.error.is_none(), &task);
+    let metrics = Metrics::of(&log, &trace, stats.first_touch, out.error.is_none(), &task).with_deflection(&stats.deflection);
     let surface = task.surface.is_some();
     out.metrics = RunMetrics {
         metrics,

@@ -45,6 +45,7 @@ fn row<'py>(py: Python<'py>, out: &RunOutput) -> PyResult<Bound<'py, PyDict>> {
         match v {
             MetricValue::Float(x) => d.set_item(name, x)?,
             MetricValue::Int(n) => d.set_item(name, n)?,
+            MetricValue::Bool(b) => d.set_item(name, b)?,
             MetricValue::Missing => d.set_item(name, py.None())?,
         }
     }

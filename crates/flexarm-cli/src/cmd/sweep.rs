@@ -106,6 +106,7 @@ fn metric_cell(v: MetricValue) -> String {
     match v {
         MetricValue::Float(x) => format!("{x:?}"),
         MetricValue::Int(n) => n.to_string(),
+        MetricValue::Bool(b) => b.to_string(),
         MetricValue::Missing => String::new(),
     }
 }
@@ -166,7 +167,10 @@ fn columns(sweep: &Sweep, outs: &[RunOutput]) -> Vec<(String, Values)> {
     for &m in &sweep.metrics {
         let column: Vec<MetricValue> = values.iter().map(|v| v[m]).collect();
         let int = column.iter().any(|v| matches!(v, MetricValue::Int(_)));
-        let col = if int {
+        let flag = column.iter().any(|v| matches!(v, MetricValue::Bool(_)));
+        let col = if flag {
+            Values::Bool(column.iter().map(|v| if let MetricValue::Bool(b) = v { Some(*b) } else { None }).collect())
+        } else if int {
             Values::Int(column.iter().map(|v| if let MetricValue::Int(n) = v { i64::try_from(*n).ok() } else { None }).collect())
         } else {
             Values::Float(column.iter().map(|v| if let MetricValue::Float(x) = v { Some(*x) } else { None }).collect())

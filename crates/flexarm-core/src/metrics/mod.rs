@@ -17,9 +17,11 @@ use crate::sim::Log;
 use crate::Scenario;
 use serde::Serialize;
 
+mod deflection;
 mod stream;
 pub mod summary;
 
+pub use deflection::{DeflectionMonitor, DEFAULT_DEFLECTION_WARN};
 pub use stream::Accumulator;
 
 /// Window after the first touch that holds the impact, s: its largest force is the
@@ -107,9 +109,28 @@ pub struct Metrics {
     pub tau_peak_nm: Option<[f64; 2]>,
     /// RMS of tau1, tau2, N m.
     pub tau_rms_nm: Option<[f64; 2]>,
+    /// The largest tip deflection over link length, max_i max_t |w_i(l_i)| / l_i
+    /// over the flexible links, from the state at every accepted integrator step
+    /// ([`DeflectionMonitor`]); `None` until [`Metrics::with_deflection`] gives it.
+    pub deflection_ratio_max: Option<f64>,
+    /// The link (1 or 2) of `deflection_ratio_max`.
+    pub deflection_ratio_link: Option<u64>,
+    /// `deflection_ratio_max > sim.deflection_warn`: the run left the
+    /// small-deflection beam model's range.
+    pub beyond_linear_range: Option<bool>,
 }
 
 impl Metrics {
+    /// These figures with the range-of-validity monitor's (`deflection_ratio_max`,
+    /// its link, `beyond_linear_range`): the simulator's
+    /// [`RunStats::deflection`](crate::sim::RunStats::deflection).
+    pub fn with_deflection(mut self, monitor: &DeflectionMonitor) -> Self {
+        self.deflection_ratio_max = Some(monitor.ratio_max());
+        self.deflection_ratio_link = Some(monitor.link());
+        self.beyond_linear_range = Some(monitor.beyond_linear_range());
+        self
+    }
+
     /// The figures of a run: `log` and `trace` up to where it stopped, `first_touch`
     /// from the simulator, `finished` whether it reached its duration (the
     /// steady-state figures and the settling time need the whole run).

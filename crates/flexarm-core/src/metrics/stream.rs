@@ -81,7 +81,10 @@ impl Row {
 ///     acc.add_rows(sim.log(), touch);
 ///     sim.clear_log();
 /// }
-/// let m = acc.metrics(true);
+/// // The range-of-validity monitor follows the state, not the rows: the
+/// // simulator's, given at the end.
+/// let m = acc.metrics(true).with_deflection(&sim.stats().deflection);
+/// assert!(m.deflection_ratio_max.is_some_and(|r| r > 0.0 && r < 0.1));
 /// assert!(m.first_touch_s.is_some() && m.settling_time_s.is_some());
 /// // The same figures as from the whole log (`batch::evaluate` keeps it), to the bit.
 /// let whole = flexarm_core::batch::evaluate(&scenario, false).metrics.metrics;

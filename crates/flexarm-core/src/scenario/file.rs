@@ -10,6 +10,7 @@ use crate::constraint::{Shape, Side, Surface};
 use crate::contact::{ContactLaw, Friction};
 use crate::control::ControllerSettings;
 use crate::integrate::IntegratorKind;
+use crate::metrics::DEFAULT_DEFLECTION_WARN;
 use crate::names::named_enum;
 use serde::{Deserialize, Serialize};
 
@@ -324,6 +325,12 @@ pub struct SimSection {
     pub max_step: Option<f64>,
     /// Log sample rate, Hz.
     pub log_rate_hz: f64,
+    /// The linear range's bound on the largest tip deflection over link length,
+    /// |w(l)| / l (a ratio > 0); `None`: [`DEFAULT_DEFLECTION_WARN`]
+    /// ([`SimSection::deflection_warn`]). A run past it says so in its summary and
+    /// rows (`beyond_linear_range`); it is not stopped.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub deflection_warn: Option<f64>,
 }
 
 /// `sim.dt` when the file sets none, s.
@@ -333,6 +340,11 @@ impl SimSection {
     /// `sim.dt`, or [`DEFAULT_DT`] when the file sets none, s.
     pub fn dt(&self) -> f64 {
         self.dt.unwrap_or(DEFAULT_DT)
+    }
+
+    /// `sim.deflection_warn`, or [`DEFAULT_DEFLECTION_WARN`] when the file sets none.
+    pub fn deflection_warn(&self) -> f64 {
+        self.deflection_warn.unwrap_or(DEFAULT_DEFLECTION_WARN)
     }
 }
 
@@ -346,6 +358,7 @@ impl Default for SimSection {
             dt: None,
             max_step: None,
             log_rate_hz: 500.0,
+            deflection_warn: None,
         }
     }
 }

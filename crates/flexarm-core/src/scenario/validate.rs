@@ -9,6 +9,7 @@ use super::locate::Locator;
 use super::{MAX_FRICTION, MAX_LOG_RATE_HZ, MIN_DT};
 use crate::beam::{BeamParams, Boundary, MAX_MODES};
 use crate::error::ScenarioError;
+use crate::metrics::DEFAULT_DEFLECTION_WARN;
 use crate::model::{ArmParams, Link1Beam, Link1Params};
 use crate::reach;
 
@@ -470,6 +471,14 @@ fn sim(s: &ScenarioFile, v: &Validator) -> Result<(), ScenarioError> {
     }
     if !(sim.log_rate_hz.is_finite() && sim.log_rate_hz > 0.0 && sim.log_rate_hz <= MAX_LOG_RATE_HZ) {
         return Err(v.err("log_rate_hz", format!("must be in (0, {MAX_LOG_RATE_HZ:e}] Hz, found {}", sim.log_rate_hz)));
+    }
+    if let Some(w) = sim.deflection_warn {
+        if !(w.is_finite() && w > 0.0) {
+            return Err(v.err(
+                "deflection_warn",
+                format!("must be a finite ratio > 0 (the bound on the tip deflection over the link length; default {DEFAULT_DEFLECTION_WARN}), found {w}"),
+            ));
+        }
     }
     if sim.log_rate_hz * sim.duration < 1.0 {
         return Err(v.err(

@@ -6,6 +6,7 @@ use super::plant::{saturate, ContactMode, Plant, SurfaceContact};
 use crate::contact::{self, ContactForce, ContactLaw, Friction, Tangential, BAUMGARTE_RATE};
 use crate::control::{registry, Controller, Sensors};
 use crate::energy::EnergyBalance;
+use crate::metrics::{DeflectionMonitor, DEFAULT_DEFLECTION_WARN};
 use crate::error::Error;
 use crate::integrate::{AnyIntegrator, IntegratorKind, IntegratorOptions, Stats};
 use crate::model::Model;
@@ -103,6 +104,9 @@ pub struct Simulator {
     pub(super) tau_cmd: [f64; 2],
     /// Whether each joint's command was clipped by its current limit.
     pub(super) saturated: [bool; 2],
+    /// The largest tip deflection of each flexible link so far (the model's range
+    /// of validity, `sim.deflection_warn`).
+    pub(super) deflection: DeflectionMonitor,
 }
 
 /// Summary of a finished (or failed) run.
@@ -122,6 +126,10 @@ pub struct RunStats {
     /// Largest |gap| (the tip's distance from the surface; on a circle |tip - c|
     /// - R) at a logged instant in rigid contact, m.
     pub max_contact_radius_error: f64,
+    /// The largest tip deflection over link length so far, at the start and at
+    /// the end of every accepted integrator step and contact event (the model's
+    /// range of validity: `deflection_ratio_max`, `beyond_linear_range`).
+    pub deflection: DeflectionMonitor,
 }
 
 /// The sensors at the simulator's current state, owned (see [`Sensors`] for the
@@ -225,6 +233,7 @@ impl Simulator {
         sim.initial_control = control.clone();
         sim.plant.control = control;
         sim.plant.continuous = continuous;
+        sim.deflection.warn = scenario.file.sim.deflection_warn();
         if let Some(act) = &ex.actuator {
             sim.plant.torque_limit = act.torque_limit();
         }
@@ -268,6 +277,7 @@ impl Simulator {
         let integrator = AnyIntegrator::new(kind, 2 * d, opts)?;
         let rows = ((duration / log_period).floor() as usize).saturating_add(2).min(LOG_ROWS_RESERVED);
         let modes = plant.model.modes();
+        let deflection = DeflectionMonitor::new(&plant.model, DEFAULT_DEFLECTION_WARN);
         let mut sim = Self {
             plant,
             integrator,
@@ -306,6 +316,7 @@ impl Simulator {
             chains: None,
             tau_cmd: [0.0; 2],
             saturated: [false; 2],
+            deflection,
         };
         sim.restart()?;
         Ok(sim)
@@ -375,6 +386,8 @@ impl Simulator {
         self.plant.pending = None;
         let d = self.plant.model.dof();
         self.plant.mode = self.start_mode(&self.y[..d])?;
+        self.deflection.clear();
+        self.deflection.observe(&self.plant.model, &self.y[..d]);
         let measured = self.chains.as_ref().is_some_and(|c| c.sensors.is_some());
         self.log = Log::with_capacity(self.log.modes, self.log.t.capacity(), measured);
         if let Some(c) = self.chains.as_deref_mut() {
@@ -624,6 +637,7 @@ impl Simulator {
             contact_events: self.events,
             first_touch: self.first_touch,
             max_contact_radius_error: self.max_contact_radius_error,
+            deflection: self.deflection,
         }
     }
 
@@ -777,6 +791,7 @@ impl Simulator {
                 self.integrator.interpolate(t_event, &mut self.y_event);
                 self.y.copy_from_slice(&self.y_event);
                 self.t = t_event;
+                self.deflection.observe(&self.plant.model, &self.y[..self.plant.model.dof()]);
                 self.advance_balance()?;
                 self.transition(kind)?;
                 self.integrator.reset();
@@ -797,6 +812,7 @@ impl Simulator {
             }
             self.record_samples(self.t, false)?;
             self.advance_balance()?;
+            self.deflection.observe(&self.plant.model, &self.y[..self.plant.model.dof()]);
             if self.free_running {
                 self.event_streak = 0;
                 break;

@@ -443,6 +443,9 @@ pub struct Episode {
     last_action: [f64; 2],
     /// The last observation before scaling.
     raw: [f64; OBS],
+    /// The same entries of the true state (equal to `raw` without `[sensors]`):
+    /// what the reward, the termination and the info read.
+    raw_true: [f64; OBS],
     /// Terminated or truncated: no more steps before a reset.
     done: bool,
 }
@@ -461,7 +464,13 @@ impl Episode {
             return Err(TaskError::TorqueModeLaw(sim.controller().name().to_string()));
         }
         let raw = observe(&sim, &task, [0.0; 2], &r);
-        Ok(Self { sim, task, steps: 0, off_time: 0.0, last_action: [0.0; 2], raw, done: false })
+        let raw_true = if sim.measures() {
+            let truth = sim.true_sensors()?;
+            observe(&sim, &task, [0.0; 2], &truth)
+        } else {
+            raw
+        };
+        Ok(Self { sim, task, steps: 0, off_time: 0.0, last_action: [0.0; 2], raw, raw_true, done: false })
     }
 
     /// The episode's simulator.
@@ -477,6 +486,13 @@ impl Episode {
     /// The last observation before scaling.
     pub fn raw_observation(&self) -> &[f64; OBS] {
         &self.raw
+    }
+
+    /// The last observation's entries of the true state, before scaling: what the
+    /// reward, the termination and the info read (equal to
+    /// [`Episode::raw_observation`] without `[sensors]`).
+    pub fn raw_truth(&self) -> &[f64; OBS] {
+        &self.raw_true
     }
 
     /// The episode has ended (terminated or truncated).
@@ -510,18 +526,37 @@ impl Episode {
                 }
             };
             let raw = observe(&self.sim, &self.task, self.last_action, &r);
+            // The reward and the loss of the surface judge the arm, not its
+            // sensors: with `[sensors]` the observation is the measured sample and
+            // they read the truth at the same instant; without, both are the truth.
+            let truth = if self.sim.measures() {
+                match self.sim.true_sensors() {
+                    Ok(t) => Some(t),
+                    Err(e) => {
+                        error = Some(format!("simulation stopped at t = {} s: {e}", crate::error::Time(self.sim.t())));
+                        break;
+                    }
+                }
+            } else {
+                None
+            };
+            let (judged, raw_true) = match &truth {
+                Some(t) => (t, observe(&self.sim, &self.task, self.last_action, t)),
+                None => (&r, raw),
+            };
             // The costs at the period's end (docs/gym.md, "Reward").
-            sums[0] += bounded_square(raw[idx::FORCE_ERROR] / cfg.cost_scales[0]);
-            sums[1] += bounded_square(raw[idx::TRACKING_ERROR] / cfg.cost_scales[1]);
+            sums[0] += bounded_square(raw_true[idx::FORCE_ERROR] / cfg.cost_scales[0]);
+            sums[1] += bounded_square(raw_true[idx::TRACKING_ERROR] / cfg.cost_scales[1]);
             sums[2] += effort;
-            sums[3] += bounded_square(raw[idx::TIP_DEFLECTION_RATE] / cfg.cost_scales[2]);
+            sums[3] += bounded_square(raw_true[idx::TIP_DEFLECTION_RATE] / cfg.cost_scales[2]);
             periods += 1;
             self.raw = raw;
+            self.raw_true = raw_true;
             // Losing the surface: after the first touch; before it, only by
             // missing the touch deadline.
             if self.sim.stats().first_touch.is_some() {
-                self.off_time = if r.in_contact { 0.0 } else { self.off_time + period };
-                if self.off_time > cfg.loss_time + 0.5 * period || raw[idx::GAP] > cfg.gap_limit {
+                self.off_time = if judged.in_contact { 0.0 } else { self.off_time + period };
+                if self.off_time > cfg.loss_time + 0.5 * period || raw_true[idx::GAP] > cfg.gap_limit {
                     lost = true;
                 }
             } else if cfg.touch_deadline.is_some_and(|d| r.t > d + 0.5 * period) {
@@ -555,10 +590,11 @@ impl Episode {
         if cfg.alive_reward != 0.0 {
             reward += cfg.alive_reward;
         }
-        info[5] = self.raw[idx::FORCE_ERROR] + self.raw[idx::FORCE_DESIRED];
-        info[6] = self.raw[idx::TRACKING_ERROR];
+        // The info's force, tracking error and contact: the truth's (as the reward).
+        info[5] = self.raw_true[idx::FORCE_ERROR] + self.raw_true[idx::FORCE_DESIRED];
+        info[6] = self.raw_true[idx::TRACKING_ERROR];
         info[7] = last_t.unwrap_or(self.sim.t());
-        info[8] = self.raw[idx::IN_CONTACT];
+        info[8] = self.raw_true[idx::IN_CONTACT];
         info[9] = if lost { 1.0 } else { 0.0 };
         StepOutcome { obs: cfg.scaled(&self.raw), reward, terminated, truncated, info, error }
     }

@@ -404,6 +404,8 @@ struct Row {
     /// The MCAP log written.
     log: Option<String>,
     wall_time_s: f64,
+    /// Why the run left the beam model's linear range (`sim.deflection_warn`), if it did.
+    linear_range_warning: Option<String>,
 }
 
 /// A cell of a row: text, a number or a count (`None`: an empty cell).
@@ -412,6 +414,8 @@ enum Cell {
     Text(String),
     Num(Option<f64>),
     Count(Option<u64>),
+    /// A yes/no figure (`beyond_linear_range`): CSV `true`/`false`, JSON a bool.
+    Flag(Option<bool>),
 }
 
 impl Row {
@@ -421,7 +425,14 @@ impl Row {
             controller: o.name.clone(),
             error: o.failure.clone(),
             t_end_s: o.stats.map(|s| s.t),
-            metrics: Metrics::of(&o.log, &o.trace, first_touch, o.finished, task),
+            metrics: {
+                let m = Metrics::of(&o.log, &o.trace, first_touch, o.finished, task);
+                match &o.stats {
+                    Some(s) => m.with_deflection(&s.deflection),
+                    None => m,
+                }
+            },
+            linear_range_warning: o.stats.and_then(|s| s.deflection.warning()),
             force_desired: o.log.force_desired.last().copied().filter(|f| !f.is_nan()),
             contact_events: o.stats.map(|s| s.contact_events),
             log: o.log_path.as_ref().map(|p| p.display().to_string()),
@@ -429,9 +440,11 @@ impl Row {
         }
     }
 
-    /// "ok", or "failed: <why>".
+    /// "ok", "ok, beyond the linear range" (past `sim.deflection_warn`: the
+    /// figures are those of a model outside its validity), or "failed: <why>".
     fn status(&self) -> String {
         match &self.error {
+            None if self.metrics.beyond_linear_range == Some(true) => "ok, beyond the linear range".into(),
             None => "ok".into(),
             Some(e) => format!("failed: {e}"),
         }
@@ -458,6 +471,9 @@ impl Row {
             ("constraint_drift_max_m", "constraint drift max |gap| (m)", Cell::Num(m.constraint_drift_max_m)),
             ("tip_deflection_peak_mm", "tip deflection peak (mm)", Cell::Num(m.tip_deflection_peak_mm)),
             ("tip_deflection_ripple_mm", "tip deflection ripple, last 3 s (mm)", Cell::Num(m.tip_deflection_ripple_mm)),
+            ("deflection_ratio_max", "tip deflection / link length, max", Cell::Num(m.deflection_ratio_max)),
+            ("deflection_ratio_link", "link of that maximum", Cell::Count(m.deflection_ratio_link)),
+            ("beyond_linear_range", "beyond the linear range", Cell::Flag(m.beyond_linear_range)),
             ("tau1_peak_nm", "peak |tau1| (N m)", pair(m.tau_peak_nm, 0)),
             ("tau2_peak_nm", "peak |tau2| (N m)", pair(m.tau_peak_nm, 1)),
             ("tau1_rms_nm", "RMS tau1 (N m)", pair(m.tau_rms_nm, 0)),
@@ -474,7 +490,8 @@ fn csv_cell(c: &Cell) -> String {
     match c {
         Cell::Num(Some(x)) => format!("{x:?}"),
         Cell::Count(Some(n)) => n.to_string(),
-        Cell::Num(None) | Cell::Count(None) => String::new(),
+        Cell::Flag(Some(b)) => b.to_string(),
+        Cell::Num(None) | Cell::Count(None) | Cell::Flag(None) => String::new(),
         Cell::Text(s) if s.contains([',', '"', '\n', '\r']) => format!("\"{}\"", s.replace('"', "\"\"")),
         Cell::Text(s) => s.clone(),
     }
@@ -499,6 +516,7 @@ fn cell_json(c: &Cell) -> Value {
         Cell::Text(s) => json!(s),
         Cell::Num(x) => json!(x),
         Cell::Count(n) => json!(n),
+        Cell::Flag(b) => json!(b),
     }
 }
 
@@ -603,7 +621,12 @@ fn render_text(
             let mut line = vec![label.to_string()];
             for (r, cells) in rows.iter().zip(&per_row) {
                 line.push(match &cells[j].2 {
-                    _ if *key == "status" => if r.error.is_some() { "failed".into() } else { "ok".into() },
+                    _ if *key == "status" => match (&r.error, r.metrics.beyond_linear_range) {
+                        (Some(_), _) => "failed".into(),
+                        (None, Some(true)) => "ok, beyond lin.".into(),
+                        (None, _) => "ok".into(),
+                    },
+                    Cell::Flag(Some(b)) => if *b { "yes".into() } else { "no".into() },
                     Cell::Num(Some(x)) => sig(*x, 4),
                     Cell::Count(Some(n)) => n.to_string(),
                     Cell::Text(s) => s.clone(),
@@ -616,6 +639,11 @@ fn render_text(
     text.push_str(&table.render(2));
     for r in rows.iter().filter(|r| r.error.is_some()) {
         text.push_str(&format!("{}: {}\n", r.controller, r.status()));
+    }
+    for r in rows {
+        if let Some(w) = &r.linear_range_warning {
+            text.push_str(&format!("{}: {w}\n", r.controller));
+        }
     }
     let mut files = vec![dir.join(CSV_FILE), dir.join(JSON_FILE)];
     files.extend(rows.iter().filter_map(|r| r.log.as_ref().map(PathBuf::from)));

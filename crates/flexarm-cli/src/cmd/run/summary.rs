@@ -121,6 +121,11 @@ pub(super) struct RunSummary {
     energy_drift_max: Option<f64>,
     /// The energy balance at the last sample (every run).
     energy_balance: Balance,
+    /// `sim.deflection_warn`: the bound on `deflection_ratio_max` (a ratio of the
+    /// link length) past which the run is `beyond_linear_range`.
+    deflection_warn: f64,
+    /// Why the run left the beam model's linear range, if it did (null within it).
+    linear_range_warning: Option<String>,
     /// The summary's other figures: joint and multiplier errors, the force's mean
     /// and last value, gap and friction peaks, the tip deflection in metres.
     #[serde(flatten)]
@@ -207,7 +212,9 @@ pub(super) fn summarise(
         energy_drift_max: drift_max,
         energy_balance: figures.summary.balance(),
         summary: figures.summary.summary(),
-        metrics: figures.metrics.metrics(matches!(stop, Stop::Finished)),
+        deflection_warn: stats.deflection.warn,
+        linear_range_warning: stats.deflection.warning(),
+        metrics: figures.metrics.metrics(matches!(stop, Stop::Finished)).with_deflection(&stats.deflection),
     }
 }
 
@@ -220,6 +227,9 @@ pub(super) fn render(s: &RunSummary) -> String {
     let mut rep = Report::default();
     rep.line("scenario", format!("{} ({})", s.name, s.scenario));
     let status = match &s.error {
+        None if s.metrics.beyond_linear_range == Some(true) => {
+            format!("ok, BEYOND THE LINEAR RANGE: simulated {} s (see \"linear range\")", num(s.t_end_s, 6))
+        }
         None => format!("ok: simulated {} s", num(s.t_end_s, 6)),
         Some(e) if s.status == "interrupted" => {
             format!("INTERRUPTED at t = {} s of {} s: {e}", num(s.t_end_s, 6), num(s.duration_s, 6))
@@ -352,6 +362,19 @@ pub(super) fn render(s: &RunSummary) -> String {
             opt(m.tip_deflection_ripple_mm, "mm")
         ),
     );
+    if let (Some(ratio), Some(link)) = (m.deflection_ratio_max, m.deflection_ratio_link) {
+        rep.line(
+            "linear range",
+            match &s.linear_range_warning {
+                Some(w) => w.clone(),
+                None => format!(
+                    "largest tip deflection over link length {} (link {link}), within sim.deflection_warn = {}",
+                    num(ratio, 4),
+                    s.deflection_warn
+                ),
+            },
+        );
+    }
     let torques = match (m.tau_peak_nm, m.tau_rms_nm) {
         (Some(peak), Some(rms)) => format!("|tau1|, |tau2| peak {} N m, RMS {} N m", pair(peak, 4), pair(rms, 4)),
         _ => dash(),

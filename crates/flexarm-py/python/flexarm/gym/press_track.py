@@ -411,13 +411,15 @@ class PressTrackTask:
             initial_gap=float(rng.uniform(*self.initial_gap_range)),
         )
 
-    def episode_scenario(self, targets: Targets) -> flexarm.Scenario:
+    def episode_scenario(self, targets: Targets, sensor_seed: int | None = None) -> flexarm.Scenario:
         """The scenario of an episode: the set force (``controller.force_desired``,
         what every law presses with and the reward judges the force against),
         the circle's radius, the arm at rest with theta1 = 0 and its undeformed
         tip ``initial_gap`` outside the circle (elbow on the positive branch), and
         the reference theta1*(t) = offset + (v* / R) t starting at the tip, so
-        the tracking error is zero at t = 0."""
+        the tracking error is zero at t = 0. ``sensor_seed`` (an int >= 0; a
+        scenario with ``[sensors]`` only) replaces ``sensors.seed``: that
+        episode's noise realisation; None keeps the scenario's."""
         l1, l2, r = self.l1, self.l2, targets.surface_radius
         r0 = r + targets.initial_gap
         theta2 = math.acos((r0 * r0 - l1 * l1 - l2 * l2) / (2 * l1 * l2))
@@ -426,17 +428,39 @@ class PressTrackTask:
         beta = math.atan2(l2 * math.sin(elbow), l1 + l2 * math.cos(elbow))
         f = targets.force_desired
         zeros = [0.0] * self.modes
-        return self.scenario.replace(
-            {
-                "controller.force_desired": f,
-                "controller.theta1_desired": {"offset": phi0 - beta, "rate": targets.speed_desired / r},
-                "surface.radius": r,
-                "initial.theta": [0.0, theta2],
-                "initial.theta_dot": [0.0, 0.0],
-                "initial.q": zeros,
-                "initial.q_dot": zeros,
-            }
-        )
+        edits: dict[str, Any] = {
+            "controller.force_desired": f,
+            "controller.theta1_desired": {"offset": phi0 - beta, "rate": targets.speed_desired / r},
+            "surface.radius": r,
+            "initial.theta": [0.0, theta2],
+            "initial.theta_dot": [0.0, 0.0],
+            "initial.q": zeros,
+            "initial.q_dot": zeros,
+        }
+        if sensor_seed is not None:
+            edits["sensors.seed"] = self.check_sensor_seed(sensor_seed)
+        return self.scenario.replace(edits)
+
+    @property
+    def has_sensors(self) -> bool:
+        """Whether the scenario has a ``[sensors]`` table: the environment then
+        observes the measured signals (docs/gym.md, "Observation")."""
+        return "sensors" in self.scenario.to_dict()
+
+    def check_sensor_seed(self, seed: object) -> int:
+        """``seed`` as the ``sensors.seed`` of an episode: an int >= 0, with a
+        ``[sensors]`` table in the scenario; ValueError (TypeError for a non-int)
+        otherwise."""
+        if not self.has_sensors:
+            raise ValueError(
+                "options['sensor_seed'] needs a scenario with a [sensors] table (docs/scenario.md): "
+                "without it the environment observes the true state and there is no noise to seed"
+            )
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+            raise TypeError(f"options['sensor_seed'] must be an int >= 0, got {seed!r}")
+        if not 0 <= int(seed) < 2**63:
+            raise ValueError(f"options['sensor_seed'] must be an int in 0 ..= 2^63 - 1, got {seed}")
+        return int(seed)
 
 
 def reset_info(targets: Targets) -> dict[str, Any]:
@@ -523,8 +547,11 @@ class PressTrackEnv(gymnasium.Env[npt.NDArray[np.float32], npt.NDArray[np.float3
         self, *, seed: int | None = None, options: Mapping[str, Any] | None = None
     ) -> tuple[npt.NDArray[np.float32], dict[str, Any]]:
         super().reset(seed=seed)
+        sensor_seed = None if options is None else options.get("sensor_seed")
+        if sensor_seed is not None:
+            sensor_seed = self.task.check_sensor_seed(sensor_seed)
         self.targets = self.task.draw(self.np_random)
-        obs = self._batch.reset(0, self.task.episode_scenario(self.targets))
+        obs = self._batch.reset(0, self.task.episode_scenario(self.targets, sensor_seed))
         self._reset_done = True
         return obs, reset_info(self.targets)
 

@@ -70,15 +70,29 @@ class PressTrackVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np.floa
         self._autoreset = np.zeros(self.num_envs, np.bool_)
         self._reset_done = False
 
-    def _reset_slot(self, i: int, seed: int | None) -> Targets:
+    def _reset_slot(self, i: int, seed: int | None, sensor_seed: int | None = None) -> Targets:
         rng = self._rngs[i]
         if seed is not None or rng is None:
             rng, _ = seeding.np_random(seed)
             self._rngs[i] = rng
         targets = self.task.draw(rng)
         self._targets[i] = targets
-        self._obs[i] = self._batch.reset(i, self.task.episode_scenario(targets))
+        self._obs[i] = self._batch.reset(i, self.task.episode_scenario(targets, sensor_seed))
         return targets
+
+    def _sensor_seeds(self, options: Mapping[str, Any] | None) -> list[int | None]:
+        """``options["sensor_seed"]`` per sub-environment: None (the scenario's
+        ``sensors.seed``), an int N (sub-environment i gets N + i) or a list of
+        num_envs ints or Nones."""
+        value = None if options is None else options.get("sensor_seed")
+        if value is None:
+            return [None] * self.num_envs
+        if isinstance(value, (int, np.integer)) and not isinstance(value, bool):
+            return [self.task.check_sensor_seed(int(value) + i) for i in range(self.num_envs)]
+        seeds = list(value)
+        if len(seeds) != self.num_envs:
+            raise ValueError(f"options['sensor_seed'] as a list must have num_envs = {self.num_envs} entries, got {len(seeds)}")
+        return [None if s is None else self.task.check_sensor_seed(s) for s in seeds]
 
     def reset(
         self,
@@ -88,7 +102,9 @@ class PressTrackVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np.floa
     ) -> tuple[npt.NDArray[np.float32], dict[str, Any]]:
         """Resets every sub-environment (or those of ``options["reset_mask"]``, a
         bool array of shape (num_envs,)); ``seed``: None, an int (sub-environment i
-        gets seed + i) or a list of num_envs ints or Nones."""
+        gets seed + i) or a list of num_envs ints or Nones. ``options["sensor_seed"]``
+        (a scenario with ``[sensors]``): the noise of the episodes reset, the same
+        forms as ``seed`` (None: the scenario's ``sensors.seed``)."""
         if seed is None:
             seeds: list[int | None] = [None] * self.num_envs
         elif isinstance(seed, (int, np.integer)):
@@ -98,6 +114,7 @@ class PressTrackVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np.floa
             seeds = list(seed)
             if len(seeds) != self.num_envs:
                 raise ValueError(f"a list of seeds must have num_envs = {self.num_envs} entries, got {len(seeds)}")
+        sensor_seeds = self._sensor_seeds(options)
         mask = np.ones(self.num_envs, np.bool_)
         if options is not None and "reset_mask" in options:
             mask = np.asarray(options["reset_mask"])
@@ -111,7 +128,7 @@ class PressTrackVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np.floa
         infos: dict[str, Any] = {}
         reset = np.flatnonzero(mask)
         for i in reset:
-            self._reset_slot(int(i), seeds[i])
+            self._reset_slot(int(i), seeds[i], sensor_seeds[i])
         self._autoreset[mask] = False
         self._reset_infos(infos, reset)
         return self._obs.copy(), infos
