@@ -80,11 +80,11 @@ fn the_paper_case_stays_within_the_linear_range() {
     let m = &out.metrics.metrics;
     let ratio = m.deflection_ratio_max.unwrap();
     assert_eq!((m.deflection_ratio_link, m.beyond_linear_range), (Some(2), Some(false)));
-    // The monitor reads the state at every step; the log's rows (500 Hz) see the
-    // same peak to within its sampling.
+    // The monitor reads the state at every period end (1 ms); the log's rows (500 Hz,
+    // every other period end) are among those states: at most its peak, and near it.
     let log = out.log.unwrap();
     let logged = log.tip_deflection.iter().fold(0.0_f64, |p, d| p.max(d.abs())) / 0.5;
-    assert!(ratio >= logged && ratio < logged * 1.01, "monitor {ratio}, log rows {logged}");
+    assert!(ratio >= logged * (1.0 - 1e-12) && ratio < logged * 1.01, "monitor {ratio}, log rows {logged}");
     assert!(ratio > 0.05 && ratio < 0.1, "{ratio}");
 }
 
@@ -99,7 +99,7 @@ fn a_run_known_to_bend_past_a_tenth_of_the_link_is_flagged() {
     let m = &out.metrics.metrics;
     let ratio = m.deflection_ratio_max.unwrap();
     let logged = m.tip_deflection_peak_mm.unwrap() * 1e-3 / 0.5;
-    assert!(ratio >= logged && ratio < logged * 1.01, "monitor {ratio}, log rows {logged}");
+    assert!(ratio >= logged * (1.0 - 1e-12) && ratio < logged * 1.01, "monitor {ratio}, log rows {logged}");
     assert!(ratio > 0.15 && ratio < 0.3, "{ratio}");
     assert_eq!((m.deflection_ratio_link, m.beyond_linear_range), (Some(2), Some(true)));
     // The sweep row says so too.

@@ -125,6 +125,8 @@ const CASES: &[Case] = &[
     Case { tag: "max-step-inf", base: FREE, edits: &[("dt =", "max_step = inf")], key: Some("sim.max_step"), line: "max_step = inf", needles: &["finite", "found inf"] },
     Case { tag: "duration-negative", base: FREE, edits: &[("duration =", "duration = -5.0")], key: Some("sim.duration"), line: "duration = -5.0", needles: &["> 0"] },
     Case { tag: "log-rate-0", base: CHOI, edits: &[("log_rate_hz =", "log_rate_hz = 0.0")], key: Some("sim.log_rate_hz"), line: "log_rate_hz = 0.0", needles: &["(0, 1e6] Hz"] },
+    Case { tag: "deflection-warn-0", base: CHOI, edits: &[("log_rate_hz =", "log_rate_hz = 500.0\ndeflection_warn = 0.0")], key: Some("sim.deflection_warn"), line: "deflection_warn = 0.0", needles: &["ratio > 0", "found 0"] },
+    Case { tag: "deflection-warn-negative", base: FREE, edits: &[("log_rate_hz =", "log_rate_hz = 500.0\ndeflection_warn = -0.1")], key: Some("sim.deflection_warn"), line: "deflection_warn = -0.1", needles: &["ratio > 0", "found -0.1"] },
     Case { tag: "log-rate-too-low", base: FREE, edits: &[("log_rate_hz =", "log_rate_hz = 0.1")], key: Some("sim.log_rate_hz"), line: "log_rate_hz = 0.1", needles: &[">= 1 / sim.duration = 0.2 Hz"] },
     Case { tag: "controller-rate-negative", base: CHOI, edits: &[("rate_hz = 1000.0", "rate_hz = -1.0")], key: Some("controller.rate_hz"), line: "rate_hz = -1.0", needles: &[">= 0"] },
     Case { tag: "reference-offset", base: CHOI, edits: &[("theta1_desired =", "theta1_desired = { offset = 1e12, rate = 0.5 }")], key: Some("controller.theta1_desired.offset"), line: "theta1_desired =", needles: &["-1e3..=1e3 rad", "found 1000000000000"] },

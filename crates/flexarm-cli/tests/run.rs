@@ -143,7 +143,7 @@ fn run_free_vibration_writes_a_log_that_exports_to_the_expected_csv() {
 
 /// Every key `flexarm run --json` prints, in order: those of earlier versions
 /// (documented, read by scripts), then the comparison's figures.
-const SUMMARY_KEYS: [&str; 52] = [
+const SUMMARY_KEYS: [&str; 57] = [
     "scenario",
     "name",
     "status",
@@ -249,12 +249,15 @@ fn the_summary_keeps_its_keys_and_shows_the_comparisons_figures_to_the_bit() {
             _ => continue,
         };
         compared += 1;
-        match run.as_f64() {
-            Some(x) => assert_eq!(x, number(cell), "{k}"),
-            None => assert!(run.is_null() && cell.is_empty(), "{k}: run {run}, compare {cell:?}"),
+        match (run.as_f64(), run.as_bool()) {
+            (Some(x), _) => assert_eq!(x, number(cell), "{k}"),
+            (None, Some(b)) => assert_eq!(cell, &b.to_string(), "{k}"),
+            (None, None) => assert!(run.is_null() && cell.is_empty(), "{k}: run {run}, compare {cell:?}"),
         }
     }
-    assert_eq!(compared, 18, "{header:?}");
+    // The comparison's 18, and the range of validity's 3 (deflection_ratio_max, its
+    // link, beyond_linear_range).
+    assert_eq!(compared, 21, "{header:?}");
     assert!(summary["settling_time_s"].as_f64().is_some() && summary["tracking_error_rms_m"].as_f64().is_some());
 }
 

@@ -6,11 +6,12 @@
 //! curvature's nonlinear terms are left out, and the deflected tip is placed at
 //! (l, w(l)) in that frame. That is the model only while w(l) is small against l
 //! (the usual bound for a linear beam is a tenth of its length). The monitor
-//! follows |w(l)| / l of each flexible link from the state, at the end of every
-//! accepted integrator step and at every contact event (not from the log, whose
-//! rows may be sparser than the steps): a dot product of the modal coordinates
-//! with the precomputed tip values phi(l) and a running maximum, the division by
-//! l at the end. `sim.deflection_warn` is the threshold past which a run says it
+//! follows |w(l)| / l of each flexible link from the state, at the start and at
+//! the end of every control period (every step of a run without periods), not
+//! from the log, whose rows may be sparser: a dot product of the modal
+//! coordinates with the precomputed tip values phi(l) (for link 2 the one the
+//! simulator's divergence check computes there anyway) and a running maximum,
+//! the division by l at the end. `sim.deflection_warn` is the threshold past which a run says it
 //! left the linear range instead of passing as "ok".
 
 use crate::model::Model;
@@ -51,11 +52,20 @@ impl DeflectionMonitor {
         self.peak_m = [0.0; 2];
     }
 
-    /// Takes in the coordinates `a` (length d) of one state of `model`.
+    /// Takes in the coordinates `a` (length d, or the state `[a; p]`) of one
+    /// state of `model`.
     #[inline]
     pub fn observe(&mut self, model: &Model, a: &[f64]) {
         // w2(l2) = phi(l2) . q2: n multiply-adds on the tip values the beam keeps.
-        self.peak_m[1] = self.peak_m[1].max(model.tip_deflection(a).abs());
+        self.observe_link2(model.tip_deflection(&a[..model.dof()]), model, a);
+    }
+
+    /// [`DeflectionMonitor::observe`] with link 2's tip deflection `w2 =
+    /// model.tip_deflection(a)` already computed (m): the simulator's period end
+    /// has it for its divergence check, so the monitor costs a max there.
+    #[inline]
+    pub fn observe_link2(&mut self, w2: f64, model: &Model, a: &[f64]) {
+        self.peak_m[1] = self.peak_m[1].max(w2.abs());
         if self.link1_flexible {
             self.peak_m[0] = self.peak_m[0].max(model.link1_tip_deflection(a).0.abs());
         }

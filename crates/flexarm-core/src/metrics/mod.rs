@@ -110,7 +110,7 @@ pub struct Metrics {
     /// RMS of tau1, tau2, N m.
     pub tau_rms_nm: Option<[f64; 2]>,
     /// The largest tip deflection over link length, max_i max_t |w_i(l_i)| / l_i
-    /// over the flexible links, from the state at every accepted integrator step
+    /// over the flexible links, from the state at the end of every control period
     /// ([`DeflectionMonitor`]); `None` until [`Metrics::with_deflection`] gives it.
     pub deflection_ratio_max: Option<f64>,
     /// The link (1 or 2) of `deflection_ratio_max`.

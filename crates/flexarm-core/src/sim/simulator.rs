@@ -127,8 +127,8 @@ pub struct RunStats {
     /// - R) at a logged instant in rigid contact, m.
     pub max_contact_radius_error: f64,
     /// The largest tip deflection over link length so far, at the start and at
-    /// the end of every accepted integrator step and contact event (the model's
-    /// range of validity: `deflection_ratio_max`, `beyond_linear_range`).
+    /// the end of every control period (of every step without periods: the
+    /// model's range of validity, `deflection_ratio_max`, `beyond_linear_range`).
     pub deflection: DeflectionMonitor,
 }
 
@@ -791,7 +791,6 @@ impl Simulator {
                 self.integrator.interpolate(t_event, &mut self.y_event);
                 self.y.copy_from_slice(&self.y_event);
                 self.t = t_event;
-                self.deflection.observe(&self.plant.model, &self.y[..self.plant.model.dof()]);
                 self.advance_balance()?;
                 self.transition(kind)?;
                 self.integrator.reset();
@@ -812,7 +811,6 @@ impl Simulator {
             }
             self.record_samples(self.t, false)?;
             self.advance_balance()?;
-            self.deflection.observe(&self.plant.model, &self.y[..self.plant.model.dof()]);
             if self.free_running {
                 self.event_streak = 0;
                 break;
@@ -822,6 +820,8 @@ impl Simulator {
         // small-deflection beam model (an unstable loop gets there in milliseconds,
         // and would otherwise grind on with ever smaller steps).
         let de = self.plant.model.tip_deflection(&self.y[..self.plant.model.dof()]);
+        // The range of validity's monitor, on the same deflection.
+        self.deflection.observe_link2(de, &self.plant.model, &self.y);
         let l2 = self.plant.model.params.link2.length;
         if !(de.abs() <= l2) {
             return Err(Error::Diverged {

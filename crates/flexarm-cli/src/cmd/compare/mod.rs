@@ -623,7 +623,7 @@ fn render_text(
                 line.push(match &cells[j].2 {
                     _ if *key == "status" => match (&r.error, r.metrics.beyond_linear_range) {
                         (Some(_), _) => "failed".into(),
-                        (None, Some(true)) => "ok, beyond lin.".into(),
+                        (None, Some(true)) => "ok, beyond linear range".into(),
                         (None, _) => "ok".into(),
                     },
                     Cell::Flag(Some(b)) => if *b { "yes".into() } else { "no".into() },
