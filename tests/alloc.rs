@@ -1,7 +1,8 @@
 //! The plant and the simulator allocate nothing per step: a counting global
 //! allocator (per thread) sees no allocation over 10,000 integrator steps of each
 //! method on the arm, and over every control period of a simulator run with each
-//! method (its log is preallocated).
+//! method (its log is preallocated); and the log writer allocates nothing per
+//! message.
 
 use flexarm::integrate::{AnyIntegrator, IntegratorKind, IntegratorOptions, OdeSystem};
 use flexarm::model::{ArmParams, Model};
@@ -348,4 +349,62 @@ fn axial_shortening_allocates_nothing() {
     }
     let n = allocs() - before;
     assert_eq!(n, 0, "{n} allocations in 200 control periods of two flexible links with both keys");
+}
+
+/// The log writer (`flexarm run`'s writer thread) allocates nothing per message:
+/// the paper case's rows, handed over in batches of 256 as the run loop hands them
+/// to the thread, encoded into the open chunk, compressed (zstd, the default) and
+/// written, allocate only when a chunk closes (its chunk index and its message
+/// index offsets, a few allocations each), once the first chunk has sized the
+/// reused buffers.
+#[test]
+fn log_writer_allocates_nothing_per_message() {
+    use flexarm::sim::Log;
+    use flexarm_log::write::ChunkOptions;
+    use flexarm_log::{Encoding, LogWriter};
+
+    let duration = 4.0;
+    let scenario = flexarm::Scenario::parse(include_str!("../examples/choi1998.toml"), None)
+        .unwrap()
+        .replace(&[("sim.duration".to_string(), toml::Value::Float(duration))])
+        .unwrap();
+    let mut sim = Simulator::new(&scenario).unwrap();
+    let model = sim.model().clone();
+    // A sink that never grows: its reallocations are not the writer's.
+    let sink = Vec::with_capacity(16 << 20);
+    let mut writer =
+        LogWriter::with_options(sink, &scenario, &model, Encoding::Protobuf, ChunkOptions::default()).unwrap();
+    let mut batch = Log { modes: sim.log().modes, ..Default::default() };
+    let (mut batches, mut quiet_batches, mut counted) = (0u64, 0u64, 0u64);
+    let mut rows_counted = 0usize;
+    while !sim.finished() {
+        sim.step().unwrap();
+        if sim.log().len() >= 256 || (sim.finished() && !sim.log().is_empty()) {
+            sim.swap_log(&mut batch);
+            // The first simulated second (the first chunk and a bit): the buffers
+            // reach their size.
+            let warm = batch.t[0] >= 1.5;
+            let before = allocs();
+            writer.write_new_rows(&model, &batch).unwrap();
+            writer.log_cleared();
+            let made = allocs() - before;
+            if warm {
+                batches += 1;
+                quiet_batches += u64::from(made == 0);
+                counted += made;
+                rows_counted += batch.len();
+            }
+            batch.clear();
+        }
+    }
+    let (_, counts) = writer.finish().unwrap();
+    let messages: u64 = counts.messages.values().sum();
+    // Rows from 1.5 s on: at 500 Hz, (duration - 1.5) s of rows, each 4 to 6 messages.
+    assert!(rows_counted >= 1000, "{rows_counted} rows counted");
+    assert!(messages as usize >= 4 * rows_counted, "{messages} messages for {rows_counted} rows");
+    // Chunks close once a simulated second: at most duration - 1 of them after the
+    // warm-up, each allowed a few allocations; nothing scales with the messages.
+    let chunks_closed = (duration - 1.0) as u64;
+    assert!(counted <= 4 * chunks_closed, "{counted} allocations over {rows_counted} rows ({batches} batches)");
+    assert!(2 * quiet_batches >= batches, "{quiet_batches} of {batches} batches allocated nothing");
 }
