@@ -113,7 +113,9 @@ pub enum Distribution {
 #[serde(deny_unknown_fields)]
 struct Raw {
     scenario: String,
-    seed: Option<u64>,
+    // i64, as TOML's integers are (64-bit signed): the toml crate would take a u64
+    // past i64::MAX that no other TOML reader accepts (found by the sweep_file target).
+    seed: Option<i64>,
     samples: Option<usize>,
     metrics: Option<Vec<String>>,
     grid: Option<toml::Table>,
@@ -186,6 +188,10 @@ impl SweepFile {
             };
             SweepFileError { file: file.to_string(), key: None, line, column, message }
         })?;
+        let seed = match raw.seed {
+            Some(s) if s < 0 => return Err(err(&["seed"], format!("must be an integer in 0..={}, found {s}", i64::MAX))),
+            s => s.map(|s| s as u64),
+        };
 
         // The grid's axes, the keys in sorted order (a TOML table's order here).
         let mut axes = Vec::new();
@@ -228,13 +234,13 @@ impl SweepFile {
             return Err(err(&[], format!("{keys} keys to sweep, more than the {MAX_KEYS} a sweep may have")).unkeyed());
         }
         let per_point = if dists.is_empty() {
-            if let Some(k) = [("samples", raw.samples.is_some()), ("seed", raw.seed.is_some())].iter().find(|k| k.1) {
+            if let Some(k) = [("samples", raw.samples.is_some()), ("seed", seed.is_some())].iter().find(|k| k.1) {
                 return Err(err(&[k.0], "is for [sample], which is absent".into()));
             }
             1
         } else {
             let n = raw.samples.ok_or_else(|| err(&["samples"], "is required with [sample]: the number of draws".into()))?;
-            if raw.seed.is_none() {
+            if seed.is_none() {
                 return Err(err(&["seed"], "is required with [sample]: the draws' seed".into()));
             }
             if n == 0 {
@@ -288,7 +294,7 @@ impl SweepFile {
             }
         };
         // All draws of one key, then the next: the draws do not depend on the grid.
-        let mut rng = Rng::new(raw.seed.unwrap_or(0));
+        let mut rng = Rng::new(seed.unwrap_or(0));
         let draws = dists
             .into_iter()
             .map(|(k, d)| {
@@ -299,7 +305,7 @@ impl SweepFile {
         Ok(Self {
             file: file.to_string(),
             scenario: raw.scenario,
-            seed: raw.seed,
+            seed,
             samples: raw.samples,
             grid: raw.grid,
             sample: raw.sample,
@@ -536,6 +542,25 @@ mod tests {
         // Every other error naming such a key, too.
         let shown = SweepFile::parse("scenario = \"s\"\n[grid]\n\"\t\" = 1\n", "f.toml").unwrap_err().to_string();
         assert_eq!(shown, "f.toml:3:7: key `grid.\\t`: must be a non-empty array of values");
+    }
+
+    /// Found by the fuzzer (docs/reliability.md, "Fuzzing"): a seed past
+    /// i64::MAX was accepted, though TOML's integers are 64-bit signed and no
+    /// other TOML reader takes it. Refused where it is written, with the range;
+    /// so is a negative seed; the largest seed TOML can write is taken.
+    #[test]
+    fn fuzz_a_seed_outside_tomls_integers_is_refused_with_its_range() {
+        let file = |seed: &str| {
+            format!("scenario = \"s\"\nseed = {seed}\nsamples = 2\n[sample]\n\"arm.link2.tip_mass\" = {{ uniform = [0.01, 0.03] }}\n")
+        };
+        let e = SweepFile::parse(&file("18446744073709551615"), "f.toml").unwrap_err();
+        assert_eq!((e.line, e.column), (Some(2), Some(8)), "{e}");
+        assert!(e.to_string().contains("9223372036854775807"), "{e}");
+        let e = SweepFile::parse(&file("-1"), "f.toml").unwrap_err();
+        assert_eq!(e.to_string(), "f.toml:2:8: key `seed`: must be an integer in 0..=9223372036854775807, found -1");
+        let top = SweepFile::parse(&file("9223372036854775807"), "f.toml").unwrap();
+        assert_eq!(top.seed, Some(i64::MAX as u64));
+        assert_eq!(top.runs().len(), 2);
     }
 
     #[test]

@@ -25,6 +25,15 @@ pub(crate) fn deserialize(message: &str, key: Option<&str>) -> String {
             return format!("must be {}, found {}", wanted(expected, key), found_value(found));
         }
     }
+    // An integer outside its type's range (a seed past i64::MAX, a count below 0).
+    if let Some(rest) = message.strip_prefix("invalid value: ") {
+        if let Some((found, expected)) = rest.rsplit_once(", expected ") {
+            let range = key.and_then(integer_range).or_else(|| integer_type_range(expected));
+            if let (Some(r), true) = (range, found.starts_with("integer ")) {
+                return format!("must be an integer {r}, found {}", found_value(found));
+            }
+        }
+    }
     if let Some(rest) = message.strip_prefix("unknown field `") {
         if let Some((name, tail)) = rest.split_once('`') {
             let valid: Vec<&str> = tail
@@ -42,6 +51,18 @@ pub(crate) fn deserialize(message: &str, key: Option<&str>) -> String {
         }
     }
     message.to_string()
+}
+
+/// The range of an integer type serde names, as far as TOML can write it (its
+/// integers are 64-bit signed, so nothing above i64::MAX).
+fn integer_type_range(expected: &str) -> Option<String> {
+    match expected {
+        "an integer" | "i64" => Some(format!("in {}..={} (TOML's integers are 64-bit signed)", i64::MIN, i64::MAX)),
+        "u64" | "usize" => Some(format!("in 0..={}", i64::MAX)),
+        "u32" => Some(format!("in 0..={}", u32::MAX)),
+        "i32" => Some(format!("in {}..={}", i32::MIN, i32::MAX)),
+        _ => None,
+    }
 }
 
 /// What a key wants, from serde's `expected ...`, in words with an example.
@@ -208,5 +229,23 @@ mod tests {
         assert!(syntax("extra `=`, expected nothing").starts_with("text after the value"));
         assert!(syntax("duplicate key").starts_with("a key or a table is written twice"));
         assert_eq!(syntax("something new"), "something new (TOML syntax)");
+    }
+
+    #[test]
+    fn integers_outside_their_types_range_name_the_range() {
+        assert_eq!(
+            deserialize("invalid value: integer `18446744073709551615`, expected i64", None),
+            "must be an integer in -9223372036854775808..=9223372036854775807 (TOML's integers are 64-bit signed), found the number 18446744073709551615"
+        );
+        assert_eq!(
+            deserialize("invalid value: integer `-1`, expected usize", None),
+            "must be an integer in 0..=9223372036854775807, found the number -1"
+        );
+        assert_eq!(
+            deserialize("invalid value: integer `-3`, expected usize", Some("arm.link2.modes")),
+            "must be an integer in 1..=20, found the number -3"
+        );
+        // Other invalid values keep serde's words.
+        assert_eq!(deserialize("invalid value: string \"x\", expected y", None), "invalid value: string \"x\", expected y");
     }
 }
