@@ -164,6 +164,14 @@ impl Metrics {
     }
 }
 
+/// Raises the running peak `peak` to `|x|` if it is larger: the one update of every
+/// "max |x| over the rows" figure a run is fed into row by row (a NaN `x` leaves
+/// the peak as it is, as `f64::max` does).
+#[inline]
+pub(crate) fn raise_peak(peak: &mut f64, x: f64) {
+    *peak = peak.max(x.abs());
+}
+
 /// Largest |x|; `None` for no values.
 pub fn abs_max(x: &[f64]) -> Option<f64> {
     (!x.is_empty()).then(|| x.iter().map(|v| v.abs()).fold(0.0, f64::max))

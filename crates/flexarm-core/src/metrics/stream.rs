@@ -19,6 +19,7 @@
 //! simulator knows so far (`Simulator::stats().first_touch`).
 
 use super::{
+    raise_peak,
     ripple, steady_error, ContactTrace, Metrics, Task, IMPACT_WINDOW_S, SETTLING_BAND, STEADY_WINDOW_S,
 };
 use crate::sim::Log;
@@ -241,20 +242,20 @@ impl Accumulator {
                 self.settled_from = None;
             }
             if r.in_contact {
-                self.drift_max = self.drift_max.max(r.gap.abs());
+                raise_peak(&mut self.drift_max, r.gap);
                 self.drift_rows += 1;
             }
         }
         if after {
             if let Some(e) = self.task.tracking_error_at(r.t, r.tip) {
                 self.tracking_sq += e * e;
-                self.tracking_max = self.tracking_max.max(e.abs());
+                raise_peak(&mut self.tracking_max, e);
                 self.tracking_rows += 1;
             }
         }
-        self.deflection_peak = self.deflection_peak.max(r.deflection_mm.abs());
+        raise_peak(&mut self.deflection_peak, r.deflection_mm);
         for k in 0..2 {
-            self.tau_peak[k] = self.tau_peak[k].max(r.tau[k].abs());
+            raise_peak(&mut self.tau_peak[k], r.tau[k]);
             self.tau_sq[k] += r.tau[k] * r.tau[k];
         }
         // The window of the steady-state figures: every row that may still be in

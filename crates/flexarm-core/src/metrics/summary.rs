@@ -10,7 +10,7 @@
 //! in the same order). Its memory is bounded: running sums and peaks, and the
 //! joint errors of the last [`STEADY_WINDOW_S`].
 
-use super::STEADY_WINDOW_S;
+use super::{raise_peak, STEADY_WINDOW_S};
 use crate::control::{ControllerKind, Phase};
 use crate::scenario::{ContactModel, ShapeKind};
 use crate::sim::Log;
@@ -252,7 +252,8 @@ impl SummaryAccumulator {
             self.rows += 1;
             self.energy_last = log.energy[i];
             self.total_last = total;
-            self.total_drift_max = self.total_drift_max.max((total - self.total_first).abs() / self.total_scale);
+            // total_scale > 0: |x / s| is |x| / s to the bit.
+            raise_peak(&mut self.total_drift_max, (total - self.total_first) / self.total_scale);
             if balance {
                 self.potential_last = log.contact_potential[i];
                 self.work_torque_last = log.work_torque[i];
@@ -261,9 +262,9 @@ impl SummaryAccumulator {
                 self.dissipation_impact_last = log.dissipation_impact[i];
                 self.dissipation_contact_last = log.dissipation_contact[i];
                 self.residual_last = log.residual[i];
-                self.residual_max = self.residual_max.max(log.residual[i].abs());
+                raise_peak(&mut self.residual_max, log.residual[i]);
             }
-            self.tip_deflection_peak = self.tip_deflection_peak.max(log.tip_deflection[i].abs());
+            raise_peak(&mut self.tip_deflection_peak, log.tip_deflection[i]);
             self.tip_deflection_last = log.tip_deflection[i].abs();
             if self.controller {
                 let e = |k: usize| (log.theta[2 * i + k] - log.theta_desired[2 * i + k]).abs();
@@ -288,7 +289,7 @@ impl SummaryAccumulator {
                 }
                 self.normal_force_last = log.normal_force[i];
                 self.gap_min = self.gap_min.min(log.gap[i]);
-                self.tangential_peak = self.tangential_peak.max(log.tangential_force[i].abs());
+                raise_peak(&mut self.tangential_peak, log.tangential_force[i]);
             }
         }
     }

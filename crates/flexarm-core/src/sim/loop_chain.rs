@@ -5,7 +5,6 @@
 //! sees"). Without `[sensors]` and without an actuator delay, lag or slew limit
 //! the simulator never comes here (its path is the ideal one, to the bit).
 
-use super::plant::ContactMode;
 use super::simulator::{SensorReading, Simulator};
 use crate::control::Sensors;
 use crate::error::Error;
@@ -41,6 +40,25 @@ impl LoopChains {
             a_dot_est: vec![0.0; d],
             measured_at: None,
         }
+    }
+
+    /// The measured sample the law reads, at time `t` (`None` without `[sensors]`:
+    /// the law reads the truth). The tip and its deflection are those of the
+    /// estimated coordinates; the gauges and the force are the measured ones.
+    pub(super) fn measured_sensors<'a>(&'a self, model: &Model, t: f64) -> Option<Sensors<'a>> {
+        let meas = &self.sensors.as_ref()?.measured;
+        let a = &self.a_est;
+        Some(Sensors {
+            t,
+            a,
+            a_dot: &self.a_dot_est,
+            tip: model.tip_position(a),
+            tip_deflection: model.tip_deflection(a),
+            strain_gauge_angle: meas.strain_gauge_angle,
+            link1_strain_gauge_angle: meas.link1_strain_gauge_angle,
+            normal_force: meas.normal_force,
+            in_contact: meas.in_contact,
+        })
     }
 
     /// Back to the start of a run.
@@ -84,16 +102,14 @@ impl Simulator {
     /// Takes the measured sample at the current state if the chains do not hold
     /// this period's yet: the true sample (the normal force under the torques
     /// held so far) through the sensor chains, and the modal estimate.
-    fn measure(&mut self) -> Result<(), Error> {
+    pub(super) fn measure(&mut self) -> Result<(), Error> {
         let bits = self.t.to_bits();
         if self.chains.as_ref().is_some_and(|c| c.measured_at == Some(bits)) {
             return Ok(());
         }
         let d = self.plant.model.dof();
-        self.y_sample.copy_from_slice(&self.y);
-        self.plant.eval(self.t, &self.y_sample, &mut self.dy_sample)?;
+        self.sample_truth()?;
         let force = self.plant.contact.normal_force;
-        self.v_sample.copy_from_slice(self.plant.data.velocity());
         let m = &self.plant.model;
         let a = &self.y[..d];
         let c = self.chains.as_deref_mut().expect("measure needs the chains");
@@ -113,92 +129,7 @@ impl Simulator {
     pub(super) fn measured_reading(&mut self) -> Result<SensorReading, Error> {
         self.measure()?;
         let c = self.chains.as_deref().expect("measured_reading needs the chains");
-        let meas = c.sensors.as_ref().expect("measured_reading needs the sensors").measured;
-        let m = &self.plant.model;
-        Ok(SensorReading {
-            t: self.t,
-            a: c.a_est.clone(),
-            a_dot: c.a_dot_est.clone(),
-            tip: m.tip_position(&c.a_est),
-            tip_deflection: m.tip_deflection(&c.a_est),
-            strain_gauge_angle: meas.strain_gauge_angle,
-            link1_strain_gauge_angle: meas.link1_strain_gauge_angle,
-            normal_force: meas.normal_force,
-            in_contact: meas.in_contact,
-        })
-    }
-
-    /// [`Simulator::sample_controller`] through the chains: the law reads the
-    /// measured sample (or the truth when only the actuators are not ideal), its
-    /// command goes through the actuator chain.
-    pub(super) fn sample_through_chains(&mut self) -> Result<(), Error> {
-        let d = self.plant.model.dof();
-        let measured = self.measures();
-        if measured {
-            self.measure()?;
-        } else {
-            self.y_sample.copy_from_slice(&self.y);
-            self.plant.eval(self.t, &self.y_sample, &mut self.dy_sample)?;
-            self.v_sample.copy_from_slice(self.plant.data.velocity());
-        }
-        let m = &self.plant.model;
-        let c = self.chains.as_deref_mut().expect("sample_through_chains needs the chains");
-        let sensors = match &c.sensors {
-            Some(s) => {
-                let meas = &s.measured;
-                let a = &c.a_est;
-                Sensors {
-                    t: self.t,
-                    a,
-                    a_dot: &c.a_dot_est,
-                    tip: m.tip_position(a),
-                    tip_deflection: m.tip_deflection(a),
-                    strain_gauge_angle: meas.strain_gauge_angle,
-                    link1_strain_gauge_angle: meas.link1_strain_gauge_angle,
-                    normal_force: meas.normal_force,
-                    in_contact: meas.in_contact,
-                }
-            }
-            None => Sensors::at(
-                m,
-                self.t,
-                &self.y[..d],
-                &self.v_sample,
-                self.plant.contact.normal_force,
-                self.plant.mode != ContactMode::Free,
-            ),
-        };
-        let tau = self
-            .plant
-            .control
-            .sample(m, &sensors, self.period)
-            .map_err(|e| Error::Diverged { t: self.t, reason: format!("controller: {e}") })?;
-        if !(tau[0].is_finite() && tau[1].is_finite()) {
-            return Err(Error::Diverged {
-                t: self.t,
-                reason: format!("controller: the {} law returned non-finite torques [{}, {}]", self.plant.control.name(), tau[0], tau[1]),
-            });
-        }
-        self.tau_cmd = tau;
-        let (target, saturated) = c.actuator.set_point(tau);
-        self.saturated = saturated;
-        if c.actuator.dynamic() {
-            // The applied torque is continuous across the period boundary: the
-            // new period's profile starts where the last one is now.
-            let start = self.plant.profile.map_or(self.plant.tau, |p| p.at(self.t));
-            let profile = c.actuator.profile(self.t, start, target);
-            self.plant.profile = Some(profile);
-            self.plant.tau = start;
-            self.integrator.reset();
-        } else if target != self.plant.tau {
-            self.plant.set_torque(target);
-            let last = &self.plant.last;
-            if last.valid && last.t.to_bits() == self.t.to_bits() && last.y == self.y {
-                self.integrator.reset_at_end(self.t, &self.y, &last.dydt);
-            } else {
-                self.integrator.reset();
-            }
-        }
-        Ok(())
+        let s = c.measured_sensors(&self.plant.model, self.t).expect("measured_reading needs the sensors");
+        Ok(SensorReading::from(&s))
     }
 }

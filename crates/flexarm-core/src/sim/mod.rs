@@ -9,15 +9,17 @@
 //! exact multiples of `1 / sim.log_rate_hz` from the integrator's dense output, not
 //! at integrator steps, so logging costs only the samples it writes.
 //!
-//! The stage is four files: [`plant`] (the arm, its surface and torques as an
-//! ODE system), [`simulator`] (construction, the control periods, the step and
-//! the run), [`events`] (contact events located on the dense output, the
+//! The stage is six files: [`plant`] (the arm, its surface and torques as an
+//! ODE system), [`simulator`] (the state, construction and read-outs),
+//! [`period`] (sampling the law, the step and the run), [`loop_chain`] (the
+//! sensor and actuator chains between the plant and the law), [`events`] (contact events located on the dense output, the
 //! transitions between contact modes, the projection onto the surface) and
 //! [`log`] (the logged rows and the energy balance along the run).
 
 pub mod events;
 pub mod log;
 pub mod loop_chain;
+pub mod period;
 pub mod plant;
 pub mod simulator;
 
