@@ -79,7 +79,7 @@ def test_geometric_stiffening_raises_the_spinning_beams_frequency(make_scenario)
     # arm.link2.geometric_stiffening (docs/model.md): link 2 spun at Omega about
     # joint 2 (joint 1 locked at rest, joint 2 free on a heavy hub). Without it the
     # linear model softens exactly as omega^2 = omega_0^2 - Omega^2; with it the
-    # frequency rises (tests/geometric_stiffening.rs checks Southwell's coefficient).
+    # frequency rises (crates/flexarm-core/tests/geometric_stiffening.rs checks Southwell's coefficient).
     extra = "hub_inertia = 1.0e4"
     off = flexarm.Model(make_scenario(modes=3, extra=extra))
     on = flexarm.Model(make_scenario(modes=3, extra=extra + "\ngeometric_stiffening = true"))

@@ -27,7 +27,7 @@ fn solve(m: &[f64], n: usize, b: &[f64]) -> Vec<f64> {
 /// Accelerations from the Lagrangian form, written without the model's
 /// Hamiltonian right-hand side: `M a_ddot = S tau - b o theta_dot - D q_dot - dV/da
 /// - M_dot v + 1/2 [v^T M_,k v]_k`, with M's partials `dM/da_k` as matrices
-/// (`mass_matrix_partial_into`, checked against differences in tests/model.rs)
+/// (`mass_matrix_partial_into`, checked against differences in crates/flexarm-core/tests/model.rs)
 /// and dV/da from the stiffness matrix (no gravity here).
 fn lagrange_acceleration(m: &Model, a: &[f64], v: &[f64], tau: [f64; 2], zeta: f64, b: [f64; 2]) -> Vec<f64> {
     let d = m.dof();

@@ -2,10 +2,10 @@
 //! mode integrals against their closed forms, the inertia matrix against kinetic
 //! energy by quadrature, and every derivative against central differences.
 
-use flexarm::beam::{frequency_roots, BeamModes, Boundary, Quadrature};
-use flexarm::model::{ArmParams, Data, Model};
+use flexarm_core::beam::{frequency_roots, BeamModes, Boundary, Quadrature};
+use flexarm_core::model::{ArmParams, Data, Model};
 
-#[path = "support/rng.rs"]
+#[path = "../../../tests/support/rng.rs"]
 mod rng;
 use rng::Rng;
 
@@ -183,7 +183,7 @@ fn mass_matrix_is_symmetric_positive_definite() {
                 }
             }
             let mut l = mm.clone();
-            assert!(flexarm::linalg::cholesky_in_place(&mut l, d), "not SPD at {a:?}");
+            assert!(flexarm_core::linalg::cholesky_in_place(&mut l, d), "not SPD at {a:?}");
         }
     }
 }
@@ -594,7 +594,7 @@ fn joint_terms_match_the_dense_reference() {
 
 /// The frequency equation of a clamped beam with a tip body of mass ratio `mu` and
 /// rotary-inertia ratio `kappa = J_t / (rho A l^3)`, written independently of
-/// `flexarm::beam`: the 2 x 2 determinant of the tip conditions
+/// `flexarm_core::beam`: the 2 x 2 determinant of the tip conditions
 /// `E I w'' = J_t omega^2 w'` and `E I w''' = -m_t omega^2 w` on
 /// `w = c1 (cosh - cos) + c2 (sinh - sin)`, in `L = beta l`, over cosh^2 L.
 fn tip_body_determinant(bl: f64, mu: f64, kappa: f64) -> f64 {
@@ -685,7 +685,7 @@ fn zero_tip_inertia_is_the_point_mass_model_bit_for_bit() {
     assert_eq!(ma.beam.b, mb.beam.b);
     assert_eq!(ma.natural_frequencies(), mb.natural_frequencies());
     // The kappa = 0 equation is the point-mass one.
-    let r = flexarm::beam::frequency_roots_with_inertia(5, 0.2, 0.0).unwrap();
+    let r = flexarm_core::beam::frequency_roots_with_inertia(5, 0.2, 0.0).unwrap();
     assert_eq!(r, frequency_roots(5, 0.2).unwrap());
 }
 
@@ -699,7 +699,7 @@ fn a_heavy_tip_body_with_rotary_inertia_has_its_two_low_roots_found() {
     // stiffness EI/l^3 [[12, -6], [-6, 4]] (deflection, slope times l) against
     // diag(mu, kappa) rho A l, so L^4 are the eigenvalues of diag(1/mu, 1/kappa) K.
     let (mu, kappa) = (8.07e6, 1.33e7);
-    let roots = flexarm::beam::frequency_roots_with_inertia(3, mu, kappa).unwrap();
+    let roots = flexarm_core::beam::frequency_roots_with_inertia(3, mu, kappa).unwrap();
     let (a, b, c, d) = (12.0 / mu, -6.0 / mu, -6.0 / kappa, 4.0 / kappa);
     let (tr, det) = (a + d, a * d - b * c);
     let disc = (tr * tr / 4.0 - det).sqrt();

@@ -3,14 +3,14 @@
 //! plastic impact, release when the force would pull, and the compliant surface
 //! tending to the rigid one.
 
-use flexarm::constraint::{CentredCircle, Shape, Side, Surface};
-use flexarm::contact::ContactLaw;
-use flexarm::integrate::{IntegratorKind, IntegratorOptions};
-use flexarm::model::{ArmParams, Model};
-use flexarm::sim::{ContactMode, Simulator, SurfaceContact};
-use flexarm::Scenario;
+use flexarm_core::constraint::{CentredCircle, Shape, Side, Surface};
+use flexarm_core::contact::ContactLaw;
+use flexarm_core::integrate::{IntegratorKind, IntegratorOptions};
+use flexarm_core::model::{ArmParams, Model};
+use flexarm_core::sim::{ContactMode, Simulator, SurfaceContact};
+use flexarm_core::Scenario;
 
-const PAPER: &str = include_str!("../examples/choi1998.toml");
+const PAPER: &str = include_str!("../../../examples/choi1998.toml");
 
 /// The paper's scenario text with `key = value` lines replaced (key as written
 /// in the file, e.g. "duration") and extra lines appended to a table.
@@ -36,7 +36,7 @@ fn paper_with(replace: &[(&str, &str)], append: &[(&str, &str)]) -> Scenario {
 fn spinning_inside_the_circle(model: &Model) -> (Surface, Vec<f64>, Vec<f64>) {
     let d = model.dof();
     let surface = Surface::centred_circle(0.8, Side::Inside);
-    let c = flexarm::constraint::JointConstraint::new(surface.centred().unwrap(), 1.0);
+    let c = flexarm_core::constraint::JointConstraint::new(surface.centred().unwrap(), 1.0);
     let mut a = vec![0.0; d];
     a[1] = c.elbow(model, 0.0, 0.0).unwrap().theta2;
     let mut ad = vec![0.0; d];
@@ -230,7 +230,7 @@ fn compliant_surface_tends_to_the_rigid_one() {
 /// The contact stage's shortcuts equal the plain functions bit for bit.
 #[test]
 fn contact_shortcuts_equal_plain_functions() {
-    use flexarm::model::Data;
+    use flexarm_core::model::Data;
     for n in [1, 2, 8] {
         let model = Model::new(ArmParams::choi1998(n)).unwrap();
         let d = model.dof();
@@ -260,7 +260,7 @@ fn bounces_on_a_pressed_wall_end_in_contact() {
     let model = Model::new(ArmParams::choi1998(2)).unwrap();
     let d = model.dof();
     let surface = Surface::centred_circle(0.8, Side::Inside);
-    let c = flexarm::constraint::JointConstraint::new(surface.centred().unwrap(), 1.0);
+    let c = flexarm_core::constraint::JointConstraint::new(surface.centred().unwrap(), 1.0);
     let mut a = vec![0.0; d];
     // Start 1 mm inside the circle, spinning: the tip flies out onto the wall.
     a[1] = c.elbow_at_radius(&model, 0.799, 0.0, 0.0).unwrap().theta2;
@@ -285,7 +285,7 @@ fn bounces_on_a_pressed_wall_end_in_contact() {
 /// random states, both sides, 1, 2 and 8 modes, both boundaries.
 #[test]
 fn gap_terms_match_the_general_path_and_finite_differences() {
-    use flexarm::beam::Boundary;
+    use flexarm_core::beam::Boundary;
     let mut seed = 11;
     for n in [1, 2, 8] {
         for boundary in [Boundary::ClampedMass, Boundary::ClampedFree] {
@@ -364,7 +364,7 @@ fn gap_terms_match_the_general_path_and_finite_differences() {
 /// reachable elbow (straight or folded) where it is not.
 #[test]
 fn elbow_angle_alone_equals_the_full_elbow() {
-    use flexarm::constraint::JointConstraint;
+    use flexarm_core::constraint::JointConstraint;
     let model = Model::new(ArmParams::choi1998(2)).unwrap();
     let mut seed = 5;
     for branch in [1.0, -1.0] {
@@ -400,8 +400,8 @@ fn elbow_angle_alone_equals_the_full_elbow() {
 /// the approach, at the touch, in contact) and on the compliant surface.
 #[test]
 fn kept_and_carried_evaluations_equal_fresh_ones() {
-    use flexarm::sim::Plant;
-    let compliant = Scenario::parse(include_str!("../examples/compliant-surface.toml"), None).unwrap();
+    use flexarm_core::sim::Plant;
+    let compliant = Scenario::parse(include_str!("../../../examples/compliant-surface.toml"), None).unwrap();
     let paper = Scenario::parse(PAPER, None).unwrap();
     let mut seed = 3;
     let mut modes_seen = Vec::new();

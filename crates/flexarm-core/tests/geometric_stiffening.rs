@@ -10,11 +10,11 @@
 //! it: the hub's rate barely moves, the beam is clamped to 1e-6), linearised about
 //! the steady spin `q = 0, theta2_dot = Omega` (an exact steady state).
 
-use flexarm::analysis::linearize_locked;
-use flexarm::beam::Boundary;
-use flexarm::integrate::{IntegratorKind, IntegratorOptions};
-use flexarm::model::{ArmParams, Data, Model};
-use flexarm::sim::Simulator;
+use flexarm_core::analysis::linearize_locked;
+use flexarm_core::beam::Boundary;
+use flexarm_core::integrate::{IntegratorKind, IntegratorOptions};
+use flexarm_core::model::{ArmParams, Data, Model};
+use flexarm_core::sim::Simulator;
 
 /// Southwell coefficient of the first flapwise (out-of-plane) mode of a uniform
 /// clamped-free Euler-Bernoulli beam, zero hub radius: `omega^2 ~ omega_0^2 + K1
