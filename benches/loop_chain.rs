@@ -20,39 +20,8 @@ mod common;
 
 const PAPER: &str = include_str!("../examples/choi1998.toml");
 
-const EVERY_ELEMENT: &str = r#"
-[sensors]
-seed = 11
-[sensors.joint_angle]
-resolution = 1.534e-5
-noise_std = 1.0e-6
-bias = [1.0e-3, -1.0e-3]
-delay_periods = 2
-[sensors.joint_rate]
-source = "difference"
-cutoff_hz = 40.0
-damping = 0.9
-delay_periods = 1
-[sensors.strain_gauge]
-noise_std = 1.0e-6
-bias = 1.0e-6
-gain_error = 0.01
-cutoff_hz = 200.0
-delay_periods = 1
-[sensors.force]
-noise_std = 0.01
-bias = 0.001
-gain_error = 0.01
-cutoff_hz = 200.0
-range = 50.0
-delay_periods = 3
-[actuator]
-torque_constant = [1.0, 1.0]
-current_limit = [40.0, 10.0]
-rate_limit = [2000.0, 500.0]
-bandwidth_hz = [300.0, 300.0]
-delay_periods = 1
-"#;
+/// Every element of the loop on: the same tables as tests/alloc.rs runs.
+const EVERY_ELEMENT: &str = include_str!("../tests/support/every_loop_element.toml");
 
 fn loop_chain(c: &mut Criterion) {
     // The ideal paper case at t = 10 s (in contact): the true sample.

@@ -26,27 +26,35 @@ fn plant_and_state() -> (Plant, Vec<f64>) {
     (plant, y)
 }
 
+/// Allocations while integrator `kind`, made for `plant` (rtol 1e-8, atol 1e-10,
+/// dt 1e-4), takes `steps` steps of 1e-4 s from `y` at t = 0, each followed by a
+/// dense-output sample inside it, with a new zero-order-hold torque (and the
+/// integrator's reset) every 100 steps. The integrator is made before counting.
+fn held_steps_allocations(kind: IntegratorKind, plant: &mut Plant, y: &mut [f64], steps: usize) -> u64 {
+    let dim = plant.dim();
+    let opts = IntegratorOptions { rtol: 1e-8, atol: 1e-10, dt: 1e-4, ..Default::default() };
+    let mut integ = AnyIntegrator::new(kind, dim, &opts).unwrap();
+    let mut out = vec![0.0; dim];
+    let mut t = 0.0;
+    let before = allocs();
+    for i in 0..steps {
+        let t_end = t + 1e-4;
+        integ.step(plant, &mut t, y, t_end).unwrap_or_else(|e| panic!("{}: {e}", kind.name()));
+        integ.interpolate(t - 0.5e-4, &mut out);
+        if i % 100 == 0 {
+            // A new zero-order-hold torque.
+            plant.tau[0] = -plant.tau[0];
+            integ.reset();
+        }
+    }
+    allocs() - before
+}
+
 #[test]
 fn plant_stepping_allocates_nothing() {
     for kind in IntegratorKind::ALL {
         let (mut plant, mut y) = plant_and_state();
-        let dim = plant.dim();
-        let opts = IntegratorOptions { rtol: 1e-8, atol: 1e-10, dt: 1e-4, ..Default::default() };
-        let mut integ = AnyIntegrator::new(kind, dim, &opts).unwrap();
-        let mut out = vec![0.0; dim];
-        let mut t = 0.0;
-        let before = allocs();
-        for i in 0..10_000 {
-            let t_end = t + 1e-4;
-            integ.step(&mut plant, &mut t, &mut y, t_end).unwrap();
-            integ.interpolate(t - 0.5e-4, &mut out);
-            if i % 100 == 0 {
-                // A new zero-order-hold torque.
-                plant.tau[0] = -plant.tau[0];
-                integ.reset();
-            }
-        }
-        let n = allocs() - before;
+        let n = held_steps_allocations(kind, &mut plant, &mut y, 10_000);
         assert_eq!(n, 0, "{}: {n} allocations in 10,000 steps", kind.name());
     }
 }
@@ -134,39 +142,7 @@ fn closed_loop_with_contact_allocates_nothing() {
 #[test]
 fn loop_with_every_sensor_and_actuator_element_allocates_nothing() {
     let text = include_str!("../examples/choi1998.toml").replacen("duration = 15.0", "duration = 4.0", 1)
-        + r#"
-[sensors]
-seed = 11
-[sensors.joint_angle]
-resolution = 1.534e-5
-noise_std = 1.0e-6
-bias = [1.0e-3, -1.0e-3]
-delay_periods = 1
-[sensors.joint_rate]
-source = "difference"
-cutoff_hz = 40.0
-damping = 0.9
-delay_periods = 1
-[sensors.strain_gauge]
-noise_std = 1.0e-6
-bias = 1.0e-6
-gain_error = 0.01
-cutoff_hz = 200.0
-delay_periods = 1
-[sensors.force]
-noise_std = 0.01
-bias = 0.001
-gain_error = 0.01
-cutoff_hz = 200.0
-range = 50.0
-delay_periods = 1
-[actuator]
-torque_constant = [1.0, 1.0]
-current_limit = [40.0, 10.0]
-rate_limit = [2000.0, 500.0]
-bandwidth_hz = [300.0, 300.0]
-delay_periods = 1
-"#;
+        + include_str!("support/every_loop_element.toml");
     let sc = flexarm::Scenario::parse(&text, None).unwrap();
     let mut sim = Simulator::new(&sc).unwrap();
     let before = allocs();
@@ -285,22 +261,7 @@ fn two_flexible_links_allocate_nothing() {
         plant.tau = [0.3, -0.05];
         let mut y = vec![0.0; 2 * d];
         (y[0], y[1], y[2], y[4], y[d]) = (1.5, 0.4, 1e-3, 1e-3, 0.8);
-        let dim = plant.dim();
-        let opts = IntegratorOptions { rtol: 1e-8, atol: 1e-10, dt: 1e-4, ..Default::default() };
-        let mut integ = AnyIntegrator::new(kind, dim, &opts).unwrap();
-        let mut out = vec![0.0; dim];
-        let mut t = 0.0;
-        let before = allocs();
-        for i in 0..2_000 {
-            let t_end = t + 1e-4;
-            integ.step(&mut plant, &mut t, &mut y, t_end).unwrap_or_else(|e| panic!("{}: {e}", kind.name()));
-            integ.interpolate(t - 0.5e-4, &mut out);
-            if i % 100 == 0 {
-                plant.tau[0] = -plant.tau[0];
-                integ.reset();
-            }
-        }
-        let n = allocs() - before;
+        let n = held_steps_allocations(kind, &mut plant, &mut y, 2_000);
         assert_eq!(n, 0, "{}: {n} allocations in 2,000 steps", kind.name());
     }
     let text = include_str!("../examples/two-flexible-links.toml").replace("damping_ratio = 0.0", "damping_ratio = 0.02");

@@ -12,6 +12,8 @@
 
 #[path = "support/fe.rs"]
 mod fe;
+#[path = "support/roots.rs"]
+mod roots;
 
 use fe::{Axial, Beam, Body, Joint, Kind, TwoLinkArm};
 use flexarm::analysis::linearize_locked;
@@ -47,35 +49,13 @@ fn determinant(lambda: f64, hub: Option<f64>, mu: f64, j: f64) -> f64 {
     nalgebra::Matrix4::from_fn(|i, k| r[i][k]).determinant()
 }
 
-/// The first `count` roots lambda of `f` above 0, by a scan in steps of 1e-3 and bisection.
-fn roots(count: usize, f: impl Fn(f64) -> f64) -> Vec<f64> {
-    let mut out = Vec::new();
-    let (mut x, dx) = (1e-3, 1e-3);
-    while out.len() < count {
-        if f(x) * f(x + dx) < 0.0 {
-            let (mut lo, mut hi) = (x, x + dx);
-            for _ in 0..100 {
-                let mid = 0.5 * (lo + hi);
-                if f(lo) * f(mid) <= 0.0 {
-                    hi = mid;
-                } else {
-                    lo = mid;
-                }
-            }
-            out.push(0.5 * (lo + hi));
-        }
-        x += dx;
-    }
-    out
-}
-
 /// The closed-form frequencies (Hz) of `beam` with the given root and tip body.
 fn closed_form_hz(beam: &Beam, count: usize, hub: Option<f64>, tip: Body) -> Vec<f64> {
     let (l, rho_a) = (beam.length, beam.mass_per_length);
     let scale = (beam.bending_stiffness / rho_a).sqrt() / (l * l) / (2.0 * PI);
     let (mu, j) = (tip.mass / (rho_a * l), tip.inertia / (rho_a * l.powi(3)));
     let hub = hub.map(|jh| jh / (rho_a * l.powi(3)));
-    roots(count, |x| determinant(x, hub, mu, j)).iter().map(|x| x * x * scale).collect()
+    roots::roots(count, 1e-3, |x| determinant(x, hub, mu, j)).iter().map(|x| x * x * scale).collect()
 }
 
 // ---------------------------------------------------------------------------
@@ -105,17 +85,17 @@ fn rel(a: f64, b: f64) -> f64 {
 fn the_closed_forms_reproduce_the_textbook_roots() {
     // Clamped-free (Blevins table 8-1) and pinned-free (a free hub of no inertia:
     // tan = tanh, 3.9266, 7.0686) from the same determinant.
-    let cf = roots(3, |x| determinant(x, None, 0.0, 0.0));
+    let cf = roots::roots(3, 1e-3, |x| determinant(x, None, 0.0, 0.0));
     for (got, want) in cf.iter().zip([1.875104068711961, 4.694091132974175, 7.854757438237613]) {
         assert!((got - want).abs() < 1e-12, "{got} vs {want}");
     }
-    let pf = roots(2, |x| determinant(x, Some(0.0), 0.0, 0.0));
+    let pf = roots::roots(2, 1e-3, |x| determinant(x, Some(0.0), 0.0, 0.0));
     for (got, want) in pf.iter().zip([3.926602312047919, 7.068582745628732]) {
         assert!((got - want).abs() < 1e-12, "{got} vs {want}");
     }
     // A heavy tip mass: the massless cantilever's sqrt(3 EI / (m l^3)), lambda^4 = 3 / mu.
     let mu = 1e4;
-    let l1 = roots(1, |x| determinant(x, None, mu, 0.0))[0];
+    let l1 = roots::roots(1, 1e-3, |x| determinant(x, None, mu, 0.0))[0];
     assert!(rel(l1.powi(4), 3.0 / mu).abs() < 1e-3, "{l1}");
 }
 
@@ -299,6 +279,30 @@ const MODES: usize = 3;
 const AM: [usize; 2] = [10, 20];
 const FE: [usize; 2] = [32, 64];
 
+/// Mode `k` of a converged comparison, the coarse and fine FE frequencies `fe` and
+/// the coarse and fine assumed-modes ones `am` (Hz), at `elbow` with the joints
+/// `locked`: both are Ritz approximations of the same continuum, so the fine ones
+/// must agree within the sum of their convergence increments, plus the FE's
+/// round-off floor and 1e-8 for the linearisation's differences; that tolerance
+/// must be below `cap` (the check is not vacuous). Prints the table row; returns
+/// the relative difference.
+fn agree_within_increments(locked: [bool; 2], elbow: f64, k: usize, fe: [&[f64]; 2], am: [&[f64]; 2], cap: f64) -> f64 {
+    let ([fe_c, fe_f], [am_c, am_f]) = (fe, am);
+    let tol = (am_c[k] - am_f[k]).abs() / am_f[k] + (fe_c[k] - fe_f[k]).abs() / fe_f[k] + FLOOR + 1e-8;
+    let diff = rel(am_f[k], fe_f[k]);
+    println!(
+        "| {} | {elbow:.3} | {} | {:.7} | {:.7} | {:.7} | {diff:.1e} | {tol:.1e} |",
+        case_name(locked),
+        k + 1,
+        fe_f[k],
+        am_c[k],
+        am_f[k]
+    );
+    assert!(diff.abs() <= tol, "{}, elbow {elbow}, mode {}: {diff:e} > {tol:e}", case_name(locked), k + 1);
+    assert!(tol < cap, "{tol}");
+    diff
+}
+
 #[test]
 fn flexarm_s_frequencies_equal_the_fe_model_s_with_rigid_link_1() {
     // Both are Ritz approximations of the same continuum, so each is within its own
@@ -320,19 +324,8 @@ fn flexarm_s_frequencies_equal_the_fe_model_s_with_rigid_link_1() {
             let fe_f = fe_arm(&pf, elbow, joints(locked), FE[1]).frequencies_hz();
             let (am_c, am_f) = (flexarm_hz(&pc, elbow, locked), flexarm_hz(&pf, elbow, locked));
             for k in 0..MODES {
-                let tol = (am_c[k] - am_f[k]).abs() / am_f[k] + (fe_c[k] - fe_f[k]).abs() / fe_f[k] + FLOOR + 1e-8;
-                let diff = rel(am_f[k], fe_f[k]);
-                println!(
-                    "| {} | {elbow:.3} | {} | {:.7} | {:.7} | {:.7} | {diff:.1e} | {tol:.1e} |",
-                    case_name(locked),
-                    k + 1,
-                    fe_f[k],
-                    am_c[k],
-                    am_f[k]
-                );
-                assert!(diff.abs() <= tol, "{}, elbow {elbow}, mode {}: {diff:e} > {tol:e}", case_name(locked), k + 1);
                 // Not vacuous: every tolerance is well under the differences between cases.
-                assert!(tol < 2e-4, "{tol}");
+                let diff = agree_within_increments(locked, elbow, k, [&fe_c, &fe_f], [&am_c, &am_f], 2e-4);
                 worst = worst.max(diff.abs());
             }
             by_elbow.push(fe_f[0]);
@@ -660,18 +653,7 @@ fn two_flexible_links_quanser_2dsfl_agree_with_the_fe_model() {
             let fe_f = fe_arm(elbow, locked, FE[1]).frequencies_hz();
             let (am_c, am_f) = (scenario_hz(&toml_c, elbow, locked), scenario_hz(&toml_f, elbow, locked));
             for k in 0..MODES {
-                let tol = (am_c[k] - am_f[k]).abs() / am_f[k] + (fe_c[k] - fe_f[k]).abs() / fe_f[k] + FLOOR + 1e-8;
-                let diff = rel(am_f[k], fe_f[k]);
-                println!(
-                    "| {} | {elbow:.3} | {} | {:.7} | {:.7} | {:.7} | {diff:.1e} | {tol:.1e} |",
-                    case_name(locked),
-                    k + 1,
-                    fe_f[k],
-                    am_c[k],
-                    am_f[k]
-                );
-                assert!(diff.abs() <= tol, "{}, elbow {elbow}, mode {}: {diff:e} > {tol:e}", case_name(locked), k + 1);
-                assert!(tol < 1e-4, "{tol}");
+                agree_within_increments(locked, elbow, k, [&fe_c, &fe_f], [&am_c, &am_f], 1e-4);
                 assert!(
                     rel(fe_c[k], fe_f[k]).abs() < 1e-5 && fe_c[k] >= fe_f[k] * (1.0 - FLOOR),
                     "FE mesh, mode {}: {} / {}",
