@@ -40,11 +40,22 @@ fn control_step(c: &mut Criterion) {
             panic!("the paper case runs the hamiltonian controller")
         };
         let mut ctrl = ctrl.clone();
-        let (tip, tip_deflection, strain_gauge_angle) = (model.tip_position(&a), model.tip_deflection(&a), model.strain_gauge_angle(&a));
+        let (tip, tip_deflection, strain_gauge_angle) =
+            (model.tip_position(&a), model.tip_deflection(&a), model.strain_gauge_angle(&a));
         let in_contact = t > 5.0;
         g.bench_function(name, |b| {
             common::iter(b, || {
-                let s = Sensors { t, a: black_box(&a), a_dot: black_box(&a_dot), tip, tip_deflection, strain_gauge_angle, link1_strain_gauge_angle: 0.0, normal_force: 2.3, in_contact };
+                let s = Sensors {
+                    t,
+                    a: black_box(&a),
+                    a_dot: black_box(&a_dot),
+                    tip,
+                    tip_deflection,
+                    strain_gauge_angle,
+                    link1_strain_gauge_angle: 0.0,
+                    normal_force: 2.3,
+                    in_contact,
+                };
                 black_box(ctrl.sample(&model, &s, 1e-3).unwrap())
             })
         });
@@ -75,10 +86,9 @@ fn contact_rhs(c: &mut Criterion) {
 fn paper_scenario(c: &mut Criterion) {
     let mut g = c.benchmark_group("paper_scenario");
     g.sample_size(10).measurement_time(Duration::from_secs(10));
-    for (name, text) in [
-        ("log_500hz", PAPER.to_owned()),
-        ("no_log", PAPER.replace("log_rate_hz = 500.0", "log_rate_hz = 0.0667")),
-    ] {
+    for (name, text) in
+        [("log_500hz", PAPER.to_owned()), ("no_log", PAPER.replace("log_rate_hz = 500.0", "log_rate_hz = 0.0667"))]
+    {
         let sc = Scenario::parse(&text, None).unwrap();
         g.bench_function(name, |b| {
             common::iter(b, || {

@@ -17,7 +17,11 @@ mod common;
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     let m = v.len() / 2;
-    if v.len() % 2 == 1 { v[m] } else { 0.5 * (v[m - 1] + v[m]) }
+    if v.len() % 2 == 1 {
+        v[m]
+    } else {
+        0.5 * (v[m - 1] + v[m])
+    }
 }
 
 fn table(damping_ratio: f64, runs: usize) {
@@ -61,7 +65,9 @@ fn paper(runs: usize) {
     println!("\nThe paper case, examples/choi1998.toml (15 s), median of {runs} runs\n");
     println!("| log | steps | rejected | RHS evaluations | contact events | CPU time (ms) | per step (µs) | real-time factor (CPU) |");
     println!("| --- | --- | --- | --- | --- | --- | --- | --- |");
-    for (name, t) in [("500 Hz", text.to_owned()), ("none", text.replace("log_rate_hz = 500.0", "log_rate_hz = 0.0667"))] {
+    for (name, t) in
+        [("500 Hz", text.to_owned()), ("none", text.replace("log_rate_hz = 500.0", "log_rate_hz = 0.0667"))]
+    {
         let sc = Scenario::parse(&t, None).unwrap();
         let mut cpu = Vec::with_capacity(runs);
         let mut stats = None;

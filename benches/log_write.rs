@@ -44,7 +44,11 @@ fn log_write(c: &mut Criterion) {
     // The alternatives the default zstd level was chosen from (FLEXARM_BENCH_LEVELS=1).
     if std::env::var_os("FLEXARM_BENCH_LEVELS").is_some() {
         for (level, min_match) in [(3, 0), (1, 0), (1, 4), (-1, 0), (-1, 4), (-2, 4), (-3, 4), (-5, 0)] {
-            cases.push((format!("protobuf_zstd_level{level}_min_match{min_match}"), Encoding::Protobuf, zstd_at(level, min_match)));
+            cases.push((
+                format!("protobuf_zstd_level{level}_min_match{min_match}"),
+                Encoding::Protobuf,
+                zstd_at(level, min_match),
+            ));
         }
     }
     for (name, encoding, options) in cases {

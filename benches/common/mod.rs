@@ -6,10 +6,10 @@
 
 use criterion::Bencher;
 use flexarm::integrate::{IntegratorKind, IntegratorOptions};
-use std::hint::black_box;
-use std::time::Duration;
 use flexarm::model::{ArmParams, Model};
 use flexarm::sim::{Plant, RunStats, Simulator};
+use std::hint::black_box;
+use std::time::Duration;
 
 /// Mode counts of the per-n groups.
 pub const MODES: [usize; 4] = [1, 2, 4, 8];
