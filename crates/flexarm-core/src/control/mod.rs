@@ -118,6 +118,9 @@ impl<'a> Sensors<'a> {
     /// The sample at time `t` of the state `(a, a_dot)` of `model` (the tip, its
     /// deflection and the gauges computed from `a`), with the normal force and
     /// contact given.
+    // Always inlined: the simulator's sample of every control period is built
+    // here, and out of line it costs the paper case 0.3 % (callgrind).
+    #[inline(always)]
     pub fn at(model: &Model, t: f64, a: &'a [f64], a_dot: &'a [f64], normal_force: f64, in_contact: bool) -> Self {
         Sensors {
             t,

@@ -5,6 +5,8 @@
 //! sees"). Without `[sensors]` and without an actuator delay, lag or slew limit
 //! the simulator never comes here (its path is the ideal one, to the bit).
 
+use super::period::sample_law;
+use super::plant::ContactMode;
 use super::simulator::{SensorReading, Simulator};
 use crate::control::Sensors;
 use crate::error::Error;
@@ -45,6 +47,7 @@ impl LoopChains {
     /// The measured sample the law reads, at time `t` (`None` without `[sensors]`:
     /// the law reads the truth). The tip and its deflection are those of the
     /// estimated coordinates; the gauges and the force are the measured ones.
+    #[inline]
     pub(super) fn measured_sensors<'a>(&'a self, model: &Model, t: f64) -> Option<Sensors<'a>> {
         let meas = &self.sensors.as_ref()?.measured;
         let a = &self.a_est;
@@ -131,5 +134,38 @@ impl Simulator {
         let c = self.chains.as_deref().expect("measured_reading needs the chains");
         let s = c.measured_sensors(&self.plant.model, self.t).expect("measured_reading needs the sensors");
         Ok(SensorReading::from(&s))
+    }
+
+    /// [`Simulator::sample_controller`] through the chains: the law reads the
+    /// measured sample (or the truth when only the actuators are not ideal), its
+    /// command goes through the actuator chain.
+    pub(super) fn sample_through_chains(&mut self) -> Result<(), Error> {
+        let d = self.plant.model.dof();
+        if self.measures() {
+            self.measure()?;
+        } else {
+            self.sample_truth()?;
+        }
+        let m = &self.plant.model;
+        let c = self.chains.as_deref_mut().expect("sample_through_chains needs the chains");
+        let p = &self.plant;
+        let sensors = c.measured_sensors(m, self.t).unwrap_or_else(|| {
+            Sensors::at(m, self.t, &self.y[..d], &self.v_sample, p.contact.normal_force, p.mode != ContactMode::Free)
+        });
+        let tau = sample_law(&mut *self.plant.control, m, &sensors, self.period, self.t)?;
+        self.tau_cmd = tau;
+        let (target, saturated) = c.actuator.set_point(tau);
+        self.saturated = saturated;
+        if c.actuator.dynamic() {
+            // The applied torque is continuous across the period boundary: the
+            // new period's profile starts where the last one is now.
+            let start = self.plant.profile.map_or(self.plant.tau, |p| p.at(self.t));
+            self.plant.profile = Some(c.actuator.profile(self.t, start, target));
+            self.plant.tau = start;
+            self.integrator.reset();
+        } else {
+            self.hold_torque(target);
+        }
+        Ok(())
     }
 }

@@ -6,79 +6,74 @@
 use super::plant::{saturate, ContactMode};
 use super::simulator::{RunStats, Simulator, MAX_EVENTS_PER_PERIOD, PROJECTION_TOLERANCE};
 use crate::contact::BAUMGARTE_RATE;
-use crate::control::Sensors;
+use crate::control::{Controller, Sensors};
 use crate::error::Error;
+use crate::model::Model;
+
+/// Samples `law` on `sensors` (time `t`, s) for a period of `period` s: its
+/// torques `[tau1, tau2]` (N m), its error or non-finite torques reported as a
+/// divergence at `t`. The one sampling of the law, for the ideal loop and the
+/// loop through the chains alike. Always inlined: out of line, it and
+/// [`Simulator::hold_torque`] cost the paper case 0.7 % more instructions in
+/// `Simulator::step` (callgrind; docs/performance.md, "Issue 24").
+#[inline(always)]
+pub(super) fn sample_law(law: &mut dyn Controller, model: &Model, sensors: &Sensors, period: f64, t: f64) -> Result<[f64; 2], Error> {
+    let tau = law.sample(model, sensors, period).map_err(|e| Error::Diverged { t, reason: format!("controller: {e}") })?;
+    if !(tau[0].is_finite() && tau[1].is_finite()) {
+        return Err(Error::Diverged {
+            t,
+            reason: format!("controller: the {} law returned non-finite torques [{}, {}]", law.name(), tau[0], tau[1]),
+        });
+    }
+    Ok(tau)
+}
 
 impl Simulator {
     /// Samples the sensors at the current state and lets the law choose the torques
-    /// of the coming period (zero-order hold). The law reads the truth, or with
-    /// `[sensors]` the measured sample (docs/controller.md, "What each law sees");
-    /// its command goes to the joints saturated, or through the actuator chain. A
-    /// torque change is a discontinuity of the right-hand side, so the integrator
-    /// drops its FSAL. On an error nothing has changed: the period is sampled
-    /// again at the next step.
+    /// of the coming period (zero-order hold): the ideal loop here, the loop
+    /// through the sensor and actuator chains in
+    /// [`Simulator::sample_through_chains`] (docs/controller.md, "What each law
+    /// sees"); both sample the law by [`Simulator::sample_law`] and hold its torque
+    /// by [`Simulator::hold_torque`]. On an error nothing has changed: the period
+    /// is sampled again at the next step.
     fn sample_controller(&mut self) -> Result<(), Error> {
-        if self.measures() {
-            self.measure()?;
-        } else {
-            // The force sensor reads the contact force under the torque held so far.
-            self.sample_truth()?;
+        if self.chains.is_some() {
+            return self.sample_through_chains();
         }
+        // The force sensor reads the contact force under the torque held so far.
+        self.sample_truth()?;
         let d = self.plant.model.dof();
-        let m = &self.plant.model;
-        let measured = self.chains.as_deref().and_then(|c| c.measured_sensors(m, self.t));
-        let sensors = measured.unwrap_or_else(|| {
-            Sensors::at(m, self.t, &self.y[..d], &self.v_sample, self.plant.contact.normal_force, self.plant.mode != ContactMode::Free)
-        });
-        let tau = self
-            .plant
-            .control
-            .sample(m, &sensors, self.period)
-            .map_err(|e| Error::Diverged { t: self.t, reason: format!("controller: {e}") })?;
-        if !(tau[0].is_finite() && tau[1].is_finite()) {
-            return Err(Error::Diverged {
-                t: self.t,
-                reason: format!("controller: the {} law returned non-finite torques [{}, {}]", self.plant.control.name(), tau[0], tau[1]),
-            });
-        }
+        let p = &self.plant;
+        let sensors =
+            Sensors::at(&p.model, self.t, &self.y[..d], &self.v_sample, p.contact.normal_force, p.mode != ContactMode::Free);
+        let tau = sample_law(&mut *self.plant.control, &self.plant.model, &sensors, self.period, self.t)?;
         self.tau_cmd = tau;
-        let target = match self.chains.as_deref_mut() {
-            None => {
-                let applied = saturate(tau, self.plant.torque_limit);
-                self.saturated = [applied[0] != tau[0], applied[1] != tau[1]];
-                if self.plant.continuous {
-                    self.integrator.reset();
-                    return Ok(());
-                }
-                applied
-            }
-            Some(c) => {
-                let (target, saturated) = c.actuator.set_point(tau);
-                self.saturated = saturated;
-                if c.actuator.dynamic() {
-                    // The applied torque is continuous across the period boundary:
-                    // the new period's profile starts where the last one is now.
-                    let start = self.plant.profile.map_or(self.plant.tau, |p| p.at(self.t));
-                    self.plant.profile = Some(c.actuator.profile(self.t, start, target));
-                    self.plant.tau = start;
-                    self.integrator.reset();
-                    return Ok(());
-                }
-                target
-            }
-        };
-        if target != self.plant.tau {
-            self.plant.set_torque(target);
-            // The evaluation at (t, y) carried over to the new torques is the next
-            // step's first stage: the integrator need not evaluate it again.
-            let last = &self.plant.last;
-            if last.valid && last.t.to_bits() == self.t.to_bits() && last.y == self.y {
-                self.integrator.reset_at_end(self.t, &self.y, &last.dydt);
-            } else {
-                self.integrator.reset();
-            }
+        let applied = saturate(tau, self.plant.torque_limit);
+        self.saturated = [applied[0] != tau[0], applied[1] != tau[1]];
+        if self.plant.continuous {
+            self.integrator.reset();
+        } else {
+            self.hold_torque(applied);
         }
         Ok(())
+    }
+
+    /// Holds `tau` (N m) over the coming period. A torque change is a
+    /// discontinuity of the right-hand side, so the integrator drops its FSAL;
+    /// the evaluation at (t, y) carried over to the new torques is the next step's
+    /// first stage, which the integrator then need not evaluate again.
+    #[inline(always)]
+    pub(super) fn hold_torque(&mut self, tau: [f64; 2]) {
+        if tau == self.plant.tau {
+            return;
+        }
+        self.plant.set_torque(tau);
+        let last = &self.plant.last;
+        if last.valid && last.t.to_bits() == self.t.to_bits() && last.y == self.y {
+            self.integrator.reset_at_end(self.t, &self.y, &last.dydt);
+        } else {
+            self.integrator.reset();
+        }
     }
 
     /// Gives the law that takes its torques from the caller (`external`) the
@@ -102,13 +97,10 @@ impl Simulator {
         self.step()
     }
 
-    /// Advances by one control period (held torques), logging every sample instant
-    /// passed on the way, locating contact events on the dense output. Without
-    /// periods ([`Simulator::free_running`]: `controller.kind = "none"`) it takes
-    /// one integrator step instead (ending early at a contact event), as long as
-    /// the integrator's accuracy allows, never past the duration. Does nothing
-    /// once the run is finished.
-    pub fn step(&mut self) -> Result<(), Error> {
+    /// [`Simulator::step`]'s work: one control period (or, free running, one
+    /// integrator step).
+    #[inline]
+    pub(super) fn advance(&mut self) -> Result<(), Error> {
         if self.finished() {
             return Ok(());
         }

@@ -580,6 +580,7 @@ impl Simulator {
     /// Evaluates the plant at the current state (in the sample buffers): the
     /// contact force under the torques held so far, and the velocities, copied to
     /// `v_sample`.
+    #[inline]
     pub(super) fn sample_truth(&mut self) -> Result<(), Error> {
         self.y_sample.copy_from_slice(&self.y);
         self.plant.eval(self.t, &self.y_sample, &mut self.dy_sample)?;
@@ -614,6 +615,19 @@ impl Simulator {
     pub fn take_log(&mut self) -> Log {
         let modes = self.log.modes;
         std::mem::replace(&mut self.log, Log { modes, ..Default::default() })
+    }
+
+    /// Advances by one control period (held torques), logging every sample instant
+    /// passed on the way, locating contact events on the dense output. Without
+    /// periods ([`Simulator::free_running`]: `controller.kind = "none"`) it takes
+    /// one integrator step instead (ending early at a contact event), as long as
+    /// the integrator's accuracy allows, never past the duration. Does nothing
+    /// once the run is finished.
+    ///
+    /// (Defined here, its work in [`super::period`], so that a profile finds it as
+    /// `Simulator::step`: docs/performance.md measures the loop by that name.)
+    pub fn step(&mut self) -> Result<(), Error> {
+        self.advance()
     }
 
     /// Counters so far.
