@@ -8,8 +8,8 @@
 //! integrator frozen; the contact law is latched at first touch.
 //! docs/controller.md, "Baseline force controllers".
 
-use super::task::{integrate_force, j_solve, jt_times, rigid_gravity, rigid_joint_terms, Latch, Task};
-use super::{ControlPhase, Controller, Report, Sensors};
+use super::task::{set_force_integral, FORCE_INTEGRAL, integrate_force, j_solve, jt_times, rigid_gravity, rigid_joint_terms, Latch, Task};
+use super::{Controller, Report, Sensors};
 use crate::error::{Error, ScenarioError};
 use crate::model::Model;
 use crate::scenario::{Settings, Validator};
@@ -67,13 +67,11 @@ impl ForcePi {
 
 impl Controller for ForcePi {
     fn internal_state(&self) -> Vec<(&'static str, f64)> {
-        vec![("force_integral (N s)", self.force_integral)]
+        vec![(FORCE_INTEGRAL, self.force_integral)]
     }
 
     fn set_internal_state(&mut self, x: &[f64]) -> Result<(), Error> {
-        super::check_internal_state("force-pi", x, 1)?;
-        self.force_integral = x[0];
-        Ok(())
+        set_force_integral("force-pi", &mut self.force_integral, x)
     }
 
     fn name(&self) -> &str {
@@ -81,12 +79,10 @@ impl Controller for ForcePi {
     }
 
     fn sample(&mut self, model: &Model, s: &Sensors, dt: f64) -> Result<[f64; 2], Error> {
-        model.check_state(s.a, s.a_dot)?;
-        let (theta, w) = (s.theta(), s.theta_dot());
-        self.latch.update(s.t, s.in_contact);
-        if self.latch.phase == ControlPhase::Approach {
-            return Ok(self.task.approach_torque(model, s.t, theta, w));
+        if let Some(tau) = self.task.approach_sample(&mut self.latch, model, s)? {
+            return Ok(tau);
         }
+        let (theta, w) = (s.theta(), s.theta_dot());
         let f_des = self.task.settings.force_desired;
         integrate_force(&mut self.force_integral, true, f_des, s.normal_force, dt);
         let g = &self.settings;

@@ -12,8 +12,8 @@
 //! composite variant of Siciliano and Book 1988). docs/controller.md, "Baseline
 //! force controllers".
 
-use super::task::{j_solve, jt_times, mjj_times, rigid_joint_terms, rigid_tip_bias, Latch, Task};
-use super::{ControlPhase, Controller, Report, Sensors};
+use super::task::{set_force_integral, FORCE_INTEGRAL, j_solve, jt_times, mjj_times, rigid_joint_terms, rigid_tip_bias, Latch, Task};
+use super::{Controller, Report, Sensors};
 use crate::error::{Error, ScenarioError};
 use crate::model::Model;
 use crate::scenario::{Settings, Validator};
@@ -100,13 +100,11 @@ impl Hybrid {
 
 impl Controller for Hybrid {
     fn internal_state(&self) -> Vec<(&'static str, f64)> {
-        vec![("force_integral (N s)", self.force_integral)]
+        vec![(FORCE_INTEGRAL, self.force_integral)]
     }
 
     fn set_internal_state(&mut self, x: &[f64]) -> Result<(), Error> {
-        super::check_internal_state("hybrid", x, 1)?;
-        self.force_integral = x[0];
-        Ok(())
+        set_force_integral("hybrid", &mut self.force_integral, x)
     }
 
     fn name(&self) -> &str {
@@ -114,12 +112,10 @@ impl Controller for Hybrid {
     }
 
     fn sample(&mut self, model: &Model, s: &Sensors, dt: f64) -> Result<[f64; 2], Error> {
-        model.check_state(s.a, s.a_dot)?;
-        let (theta, w) = (s.theta(), s.theta_dot());
-        self.latch.update(s.t, s.in_contact);
-        if self.latch.phase == ControlPhase::Approach {
-            return Ok(self.task.approach_torque(model, s.t, theta, w));
+        if let Some(tau) = self.task.approach_sample(&mut self.latch, model, s)? {
+            return Ok(tau);
         }
+        let (theta, w) = (s.theta(), s.theta_dot());
         // Selection: force along n while touching; position after a release.
         self.force_selected = s.in_contact;
         // The force reference: a ramp from the first touch to the set force.

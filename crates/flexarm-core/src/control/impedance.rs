@@ -81,12 +81,10 @@ impl Controller for Impedance {
     }
 
     fn sample(&mut self, model: &Model, s: &Sensors, _dt: f64) -> Result<[f64; 2], Error> {
-        model.check_state(s.a, s.a_dot)?;
-        let (theta, w) = (s.theta(), s.theta_dot());
-        self.latch.update(s.t, s.in_contact);
-        if self.latch.phase == ControlPhase::Approach {
-            return Ok(self.task.approach_torque(model, s.t, theta, w));
+        if let Some(tau) = self.task.approach_sample(&mut self.latch, model, s)? {
+            return Ok(tau);
         }
+        let (theta, w) = (s.theta(), s.theta_dot());
         let g = &self.settings;
         let ts = self.task.state(model, s.t, theta, w);
         let (e_n, _) = self.task.normal_error(&ts, self.set_point_depth(model, theta));

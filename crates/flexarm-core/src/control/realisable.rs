@@ -131,20 +131,28 @@ impl Realisable {
     }
 }
 
+/// The internal state of a realisable Hamiltonian law (this one and
+/// [`super::RealisableSurface`]): its force integral, named with its unit, then the
+/// filtered joint rates.
+pub(super) fn filtered_state(integral: (&'static str, f64), rate_filtered: [f64; 2]) -> Vec<(&'static str, f64)> {
+    vec![integral, ("rate_filtered[0] (rad/s)", rate_filtered[0]), ("rate_filtered[1] (rad/s)", rate_filtered[1])]
+}
+
+/// Sets [`filtered_state`] from `x` (checked: three finite values).
+pub(super) fn set_filtered_state(x: &[f64], force_integral: &mut f64, rate_filtered: &mut [f64; 2]) -> Result<(), Error> {
+    super::check_internal_state("hamiltonian", x, 3)?;
+    *force_integral = x[0];
+    *rate_filtered = [x[1], x[2]];
+    Ok(())
+}
+
 impl Controller for Realisable {
     fn internal_state(&self) -> Vec<(&'static str, f64)> {
-        vec![
-            ("force_integral (N m s)", self.force_integral),
-            ("rate_filtered[0] (rad/s)", self.rate_filtered[0]),
-            ("rate_filtered[1] (rad/s)", self.rate_filtered[1]),
-        ]
+        filtered_state(("force_integral (N m s)", self.force_integral), self.rate_filtered)
     }
 
     fn set_internal_state(&mut self, x: &[f64]) -> Result<(), Error> {
-        super::check_internal_state(self.name(), x, 3)?;
-        self.force_integral = x[0];
-        self.rate_filtered = [x[1], x[2]];
-        Ok(())
+        set_filtered_state(x, &mut self.force_integral, &mut self.rate_filtered)
     }
 
     fn name(&self) -> &str {

@@ -27,6 +27,7 @@
 //!   (G_theta w) / |G_theta|^2` (on the centred circle: the fast law's `-c w2`).
 
 use super::{hamiltonian_report, ControlPhase, Controller, ControllerSettings, Report, Sensors};
+use super::realisable::{filtered_state, set_filtered_state};
 use crate::constraint::Surface;
 use crate::error::{Error, ScenarioError};
 use crate::model::Model;
@@ -367,18 +368,11 @@ fn wrap_angle(x: f64) -> f64 {
 
 impl Controller for RealisableSurface {
     fn internal_state(&self) -> Vec<(&'static str, f64)> {
-        vec![
-            ("force_integral (N s)", self.force_integral),
-            ("rate_filtered[0] (rad/s)", self.rate_filtered[0]),
-            ("rate_filtered[1] (rad/s)", self.rate_filtered[1]),
-        ]
+        filtered_state(("force_integral (N s)", self.force_integral), self.rate_filtered)
     }
 
     fn set_internal_state(&mut self, x: &[f64]) -> Result<(), Error> {
-        super::check_internal_state(self.name(), x, 3)?;
-        self.force_integral = x[0];
-        self.rate_filtered = [x[1], x[2]];
-        Ok(())
+        set_filtered_state(x, &mut self.force_integral, &mut self.rate_filtered)
     }
 
     fn name(&self) -> &str {

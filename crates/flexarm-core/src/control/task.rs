@@ -6,8 +6,9 @@
 //! Everything here is collocated: it reads the joint angles and rates only. The
 //! rigid tip is where the tip would be with the beam straight (`dE = 0`).
 
-use super::{lambda_in_form, ControlPhase, ControllerSettings};
+use super::{lambda_in_form, ControlPhase, ControllerSettings, Sensors};
 use crate::beam::MAX_MODES;
+use crate::error::Error;
 use crate::constraint::{CentredCircle, JointConstraint, Surface};
 use crate::linalg::{cholesky_in_place, cholesky_solve_in_place};
 use crate::model::Model;
@@ -399,6 +400,20 @@ impl Task {
         self.surface.follower_acceleration(p, self.settings.arc_length_desired.rate)
     }
 
+    /// The baselines' start of a sample: checks the state, latches the phase at
+    /// the first sample in contact ([`Latch::update`]) and, before it, returns the
+    /// shared approach law's torques ([`Task::approach_torque`]); `None` in the
+    /// contact phase, where each law computes its own.
+    #[inline]
+    pub fn approach_sample(&self, latch: &mut Latch, model: &Model, s: &Sensors) -> Result<Option<[f64; 2]>, Error> {
+        model.check_state(s.a, s.a_dot)?;
+        latch.update(s.t, s.in_contact);
+        if latch.phase == ControlPhase::Approach {
+            return Ok(Some(self.approach_torque(model, s.t, s.theta(), s.theta_dot())));
+        }
+        Ok(None)
+    }
+
     /// The shared approach law: the realisable law's approach on the rigid model
     /// (computed torque on the joint block with the paper's error dynamics about
     /// `[theta1*(t), elbow_approach]` on the circle about joint 1; elsewhere about
@@ -561,6 +576,17 @@ impl Latch {
             self.first_touch = Some(t);
         }
     }
+}
+
+/// The name of a law's force-error integral in its internal state.
+pub const FORCE_INTEGRAL: &str = "force_integral (N s)";
+
+/// Sets a law's one internal state, its force-error integral `z`, from `x`
+/// (checked: one finite value; `law` names the law in the error).
+pub fn set_force_integral(law: &str, z: &mut f64, x: &[f64]) -> Result<(), Error> {
+    super::check_internal_state(law, x, 1)?;
+    *z = x[0];
+    Ok(())
 }
 
 /// A force-error integral `z = int (F* - F) dt` (N s), frozen unless `run`.
