@@ -10,6 +10,8 @@
 //! geometrically exact beam is in tests/python (test_axial_reference.py,
 //! test_exudyn_axial.py).
 
+#[path = "support/diff.rs"]
+mod diff;
 #[path = "support/rng.rs"]
 mod rng;
 
@@ -254,13 +256,9 @@ fn tip_kinematics_match_differences() {
                 assert!((tp[0] - tip[0]).abs() < 1e-15 && (tp[1] - tip[1]).abs() < 1e-15 && pt == tp, "{name}");
             }
             for k in 0..d {
-                let h = 1e-6;
-                let (mut ap, mut am) = (a.clone(), a.clone());
-                ap[k] += h;
-                am[k] -= h;
-                let (tp, tm) = (m.tip_position(&ap), m.tip_position(&am));
+                let fd = diff::central(|x| m.tip_position(x), &a, k, 1e-6);
                 for r in 0..2 {
-                    let fd = (tp[r] - tm[r]) / (2.0 * h);
+                    let fd = fd[r];
                     assert!((fd - jac[r * d + k]).abs() < 1e-8, "{name}: d tip_{r}/da_{k} {} vs {fd}", jac[r * d + k]);
                 }
             }

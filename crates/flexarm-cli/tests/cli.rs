@@ -2,19 +2,16 @@
 //! on every example, and every kind of bad input giving exit status 2 and a one-line
 //! `error:` naming the file, key and line, never a panic or a backtrace.
 
+mod common;
+#[path = "../../../tests/support/roots.rs"]
+mod roots;
+
+use common::{example, examples, replace_line, stderr, stdout};
+
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::atomic::{AtomicUsize, Ordering};
-
-/// The repository's `examples/` folder.
-fn examples() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples")
-}
-
-fn example(name: &str) -> PathBuf {
-    examples().join(name)
-}
 
 fn example_text(name: &str) -> String {
     std::fs::read_to_string(example(name)).unwrap()
@@ -27,14 +24,6 @@ fn flexarm<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> Output {
         .env("RUST_BACKTRACE", "1")
         .output()
         .expect("the flexarm binary runs")
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8(o.stdout.clone()).unwrap()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8(o.stderr.clone()).unwrap()
 }
 
 /// A scenario file under the temporary directory, unique to this process and call,
@@ -61,18 +50,6 @@ impl Drop for TempScenario {
     fn drop(&mut self) {
         let _ = std::fs::remove_file(&self.0);
     }
-}
-
-/// `text` with the one line starting with `old` replaced by `new` (the line must exist
-/// exactly once, so that a changed example fails loudly here).
-fn replace_line(text: &str, old: &str, new: &str) -> String {
-    let hits = text.lines().filter(|l| l.trim_start().starts_with(old)).count();
-    assert_eq!(hits, 1, "expected one line starting with {old:?}");
-    text.lines()
-        .map(|l| if l.trim_start().starts_with(old) { new.to_string() } else { l.to_string() })
-        .collect::<Vec<_>>()
-        .join("\n")
-        + "\n"
 }
 
 /// 1-based line of the first line of `text` starting with `start`.
@@ -156,25 +133,7 @@ fn frequency_equation(l: f64, mu: f64) -> f64 {
 /// The first `n` roots of the frequency equation, found here by scanning for sign
 /// changes and bisecting (independently of the library's root finder).
 fn frequency_roots(mu: f64, n: usize) -> Vec<f64> {
-    let mut roots = Vec::new();
-    let h = 1e-3;
-    let mut x = h;
-    while roots.len() < n {
-        let (mut lo, mut hi) = (x, x + h);
-        if frequency_equation(lo, mu).signum() != frequency_equation(hi, mu).signum() {
-            for _ in 0..200 {
-                let mid = 0.5 * (lo + hi);
-                if frequency_equation(lo, mu).signum() == frequency_equation(mid, mu).signum() {
-                    lo = mid;
-                } else {
-                    hi = mid;
-                }
-            }
-            roots.push(0.5 * (lo + hi));
-        }
-        x += h;
-    }
-    roots
+    roots::roots(n, 1e-3, |l| frequency_equation(l, mu))
 }
 
 /// omega = (beta l)^2 / l^2 sqrt(E I / (rho A)).

@@ -6,6 +6,9 @@
 //! its formula, `tau = Kp (theta* - theta) - Kd theta_dot`, at every logged sample,
 //! and it brings joint 1 to its target.
 
+#[path = "../../../tests/support/paper.rs"]
+mod paper;
+
 use flexarm_core::scenario::Scenario;
 use flexarm_core::sim::Simulator;
 
@@ -14,24 +17,16 @@ const KD: [f64; 2] = [5.0, 0.2];
 // Joint 2 slow beside the beam (4.8 against 34 rad/s): the PD moves the arm, not the modes.
 const TARGET: [f64; 2] = [0.3, 0.6];
 
+/// The paper's arm (damped a little, with a hub at joint 2) off any surface, run by
+/// the test law.
 fn scenario(rate_hz: f64, stiffness: &str) -> String {
+    let mut arm = paper::paper_arm();
+    let link2 = arm["link2"].as_table_mut().expect("[arm.link2]");
+    link2.insert("damping_ratio".into(), 0.01.into());
+    link2.insert("hub_inertia".into(), 0.01.into());
     format!(
         r#"name = "test-pd"
-[arm.link1]
-mass = 10.0
-length = 0.5
-inertia = 1.6
-com = 0.25
-[arm.link2]
-length = 0.5
-density = 2800.0
-area = 1.43e-4
-area_moment = 4.77e-11
-youngs_modulus = 70.0e9
-tip_mass = 0.02
-modes = 2
-damping_ratio = 0.01
-hub_inertia = 0.01
+{}
 [surface]
 shape = "none"
 [controller]
@@ -51,7 +46,11 @@ atol = 1.0e-12
 dt = 1.0e-3
 log_rate_hz = {rate_hz:?}
 "#,
-        TARGET[0], TARGET[1], KD[0], KD[1]
+        paper::arm_tables(arm),
+        TARGET[0],
+        TARGET[1],
+        KD[0],
+        KD[1]
     )
 }
 

@@ -5,6 +5,8 @@
 use flexarm_core::beam::{frequency_roots, BeamModes, Boundary, Quadrature};
 use flexarm_core::model::{ArmParams, Data, Model};
 
+#[path = "../../../tests/support/diff.rs"]
+mod diff;
 #[path = "../../../tests/support/rng.rs"]
 mod rng;
 use rng::Rng;
@@ -347,14 +349,9 @@ fn tip_jacobian_matches_central_differences_and_eq12() {
         assert!((tip[0].powi(2) + tip[1].powi(2) - r2).abs() < 1e-14);
         m.tip_jacobian_into(&a, &mut jac);
         for k in 0..d {
-            let h = 1e-6;
-            let (mut ap, mut am) = (a.clone(), a.clone());
-            ap[k] += h;
-            am[k] -= h;
-            let (tp, tm) = (m.tip_position(&ap), m.tip_position(&am));
+            let fd = diff::central(|x| m.tip_position(x), &a, k, 1e-6);
             for r in 0..2 {
-                let fd = (tp[r] - tm[r]) / (2.0 * h);
-                assert!((jac[r * d + k] - fd).abs() < 1e-9, "J[{r}][{k}]");
+                assert!((jac[r * d + k] - fd[r]).abs() < 1e-9, "J[{r}][{k}]");
             }
         }
     }

@@ -1,34 +1,25 @@
 //! The task's episodes on the paper's arm: configuration checks, the reward and
 //! observation against their definitions, and the batch against single episodes.
 
+#[path = "../../../../../tests/support/paper.rs"]
+mod paper;
+
 use super::*;
 
-/// The paper's arm on a circle of 0.5 m, the tip 2 mm outside it at rest,
-/// F* = 1.5 N, a reference at 0.2 m/s, 1 s (the Python package's
-/// `PAPER_CASE` with one episode's edits).
+/// The paper's arm (examples/choi1998.toml's) on a circle of 0.5 m, the tip 2 mm
+/// outside it at rest, F* = 1.5 N, a reference at 0.2 m/s, 1 s (the Python
+/// package's `PAPER_CASE` with one episode's edits).
 fn scenario(kind: &str, surface: &str) -> Scenario {
-    let (l1, l2, r, gap) = (0.5f64, 0.5f64, 0.5f64, 0.002f64);
+    let arm = paper::paper_arm();
+    let length = |link: &str| arm[link]["length"].as_float().expect("a link length");
+    let (l1, l2, r, gap) = (length("link1"), length("link2"), 0.5f64, 0.002f64);
     let r0 = r + gap;
     let theta2 = ((r0 * r0 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)).acos();
     let elbow = ((r * r - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)).acos();
     let phi0 = (l2 * theta2.sin()).atan2(l1 + l2 * theta2.cos());
     let beta = (l2 * elbow.sin()).atan2(l1 + l2 * elbow.cos());
     let text = format!(
-        r#"
-[arm.link1]
-mass = 10.0
-length = 0.5
-inertia = 1.6
-com = 0.25
-[arm.link2]
-length = 0.5
-density = 2800.0
-area = 1.43e-4
-area_moment = 4.77e-11
-youngs_modulus = 70.0e9
-tip_mass = 0.02
-modes = 2
-boundary = "clamped-mass"
+        r#"{}
 [surface]
 {surface}
 side = "outside"
@@ -48,6 +39,7 @@ rtol = 1.0e-8
 atol = 1.0e-10
 log_rate_hz = 10.0
 "#,
+        paper::arm_tables(arm),
         phi0 - beta,
         0.2 / r
     );
