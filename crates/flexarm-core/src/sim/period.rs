@@ -194,6 +194,8 @@ impl Simulator {
         // small-deflection beam model (an unstable loop gets there in milliseconds,
         // and would otherwise grind on with ever smaller steps).
         let de = self.plant.model.tip_deflection(&self.y[..self.plant.model.dof()]);
+        // The range of validity's monitor, on the same deflection.
+        self.deflection.observe_link2(de, &self.plant.model, &self.y);
         let l2 = self.plant.model.params.link2.length;
         if !(de.abs() <= l2) {
             return Err(Error::Diverged {
