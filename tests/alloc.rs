@@ -27,6 +27,21 @@ fn plant_and_state() -> (Plant, Vec<f64>) {
     (plant, y)
 }
 
+/// Allocations while `sim` steps `periods` control periods (`None`: to the end
+/// of its run).
+fn control_period_allocations(sim: &mut Simulator, periods: Option<usize>) -> u64 {
+    let before = allocs();
+    match periods {
+        Some(k) => (0..k).for_each(|_| sim.step().unwrap()),
+        None => {
+            while !sim.finished() {
+                sim.step().unwrap();
+            }
+        }
+    }
+    allocs() - before
+}
+
 /// Allocations while integrator `kind`, made for `plant` (rtol 1e-8, atol 1e-10,
 /// dt 1e-4), takes `steps` steps of 1e-4 s from `y` at t = 0, each followed by a
 /// dense-output sample inside it, with a new zero-order-hold torque (and the
@@ -71,11 +86,7 @@ fn simulator_steps_allocate_nothing_other_integrators() {
         let ad = [0.5, -0.3, 0.0, 0.0];
         let opts = IntegratorOptions::default();
         let mut sim = Simulator::from_parts(model, kind, &opts, &a, &ad, 0.5, 1e-3, 2e-3).unwrap();
-        let before = allocs();
-        for _ in 0..500 {
-            sim.step().unwrap();
-        }
-        let n = allocs() - before;
+        let n = control_period_allocations(&mut sim, Some(500));
         assert!(sim.finished(), "{}", kind.name());
         assert_eq!(sim.log().len(), 251);
         assert_eq!(n, 0, "{}: {n} allocations in 500 control periods", kind.name());
@@ -89,11 +100,7 @@ fn simulator_steps_allocate_nothing() {
     let ad = [0.5, -0.3, 0.0, 0.0];
     let opts = IntegratorOptions::default();
     let mut sim = Simulator::from_parts(model, IntegratorKind::Rk45, &opts, &a, &ad, 2.0, 1e-3, 2e-3).unwrap();
-    let before = allocs();
-    for _ in 0..2000 {
-        sim.step().unwrap();
-    }
-    let n = allocs() - before;
+    let n = control_period_allocations(&mut sim, Some(2000));
     assert!(sim.finished());
     assert_eq!(sim.log().len(), 1001);
     assert_eq!(n, 0, "{n} allocations in 2000 control periods (log preallocated)");
@@ -114,11 +121,7 @@ fn closed_loop_with_contact_allocates_nothing() {
     ] {
         let sc = flexarm::Scenario::parse(&text.replacen(from, to, 1), None).unwrap();
         let mut sim = Simulator::new(&sc).unwrap();
-        let before = allocs();
-        while !sim.finished() {
-            sim.step().unwrap();
-        }
-        let n = allocs() - before;
+        let n = control_period_allocations(&mut sim, None);
         assert!(sim.stats().first_touch.is_some());
         assert_eq!(sim.log().len(), 7501);
         assert_eq!(n, 0, "{to:?}: {n} allocations in the closed-loop run");
@@ -126,11 +129,7 @@ fn closed_loop_with_contact_allocates_nothing() {
     // The wall with friction: stick and slip events, the friction's quadrature.
     let sc = flexarm::Scenario::parse(include_str!("../examples/wall-friction.toml"), None).unwrap();
     let mut sim = Simulator::new(&sc).unwrap();
-    let before = allocs();
-    while !sim.finished() {
-        sim.step().unwrap();
-    }
-    let n = allocs() - before;
+    let n = control_period_allocations(&mut sim, None);
     assert!(sim.energy_balance().dissipation_friction > 0.0);
     assert_eq!(n, 0, "wall-friction: {n} allocations in the closed-loop run");
 }
@@ -146,11 +145,7 @@ fn loop_with_every_sensor_and_actuator_element_allocates_nothing() {
         + include_str!("support/every_loop_element.toml");
     let sc = flexarm::Scenario::parse(&text, None).unwrap();
     let mut sim = Simulator::new(&sc).unwrap();
-    let before = allocs();
-    while !sim.finished() {
-        sim.step().unwrap();
-    }
-    let n = allocs() - before;
+    let n = control_period_allocations(&mut sim, None);
     assert!(sim.stats().first_touch.is_some());
     assert_eq!(sim.log().theta_measured.len(), 2 * sim.log().len());
     assert_eq!(n, 0, "{n} allocations in the run with every element of the loop on");
@@ -219,11 +214,7 @@ fn baseline_laws_allocate_nothing() {
     for kind in ["hybrid", "impedance", "force-pi", "pd"] {
         let sc = flexarm::Scenario::parse(&text.replacen("kind = \"hamiltonian\"", &format!("kind = \"{kind}\""), 1), None).unwrap();
         let mut sim = Simulator::new(&sc).unwrap();
-        let before = allocs();
-        while !sim.finished() {
-            sim.step().unwrap();
-        }
-        let n = allocs() - before;
+        let n = control_period_allocations(&mut sim, None);
         assert!(sim.stats().first_touch.is_some(), "{kind}");
         assert_eq!(sim.log().len(), 7501);
         assert_eq!(n, 0, "{kind}: {n} allocations in the closed-loop run");
@@ -268,11 +259,7 @@ fn two_flexible_links_allocate_nothing() {
     let text = include_str!("../examples/two-flexible-links.toml").replace("damping_ratio = 0.0", "damping_ratio = 0.02");
     let sc = flexarm::Scenario::parse(&text, None).unwrap();
     let mut sim = Simulator::new(&sc).unwrap();
-    let before = allocs();
-    for _ in 0..200 {
-        sim.step().unwrap();
-    }
-    let n = allocs() - before;
+    let n = control_period_allocations(&mut sim, Some(200));
     assert_eq!(n, 0, "{n} allocations in 200 control periods of examples/two-flexible-links.toml");
 }
 
@@ -304,11 +291,7 @@ fn axial_shortening_allocates_nothing() {
     let sc = flexarm::Scenario::parse(&text, None).unwrap();
     assert!(sc.experiment.arm.axial_shortening && sc.experiment.arm.link1_beam.as_ref().unwrap().axial_shortening);
     let mut sim = Simulator::new(&sc).unwrap();
-    let before = allocs();
-    for _ in 0..200 {
-        sim.step().unwrap();
-    }
-    let n = allocs() - before;
+    let n = control_period_allocations(&mut sim, Some(200));
     assert_eq!(n, 0, "{n} allocations in 200 control periods of two flexible links with both keys");
 }
 

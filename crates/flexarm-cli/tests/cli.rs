@@ -6,7 +6,7 @@ mod common;
 #[path = "../../../tests/support/roots.rs"]
 mod roots;
 
-use common::{example, examples, replace_line, stderr, stdout};
+use common::{example, replace_line, stderr, stdout};
 
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -194,12 +194,7 @@ fn modes_table_names_the_boundary_condition() {
 
 #[test]
 fn check_succeeds_on_every_example() {
-    let mut names: Vec<PathBuf> = std::fs::read_dir(examples())
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
-        .collect();
-    names.sort();
+    let names = common::example_scenarios();
     for wanted in ["choi1998.toml", "choi1998-printed.toml", "free-vibration.toml", "stiff-many-modes.toml"] {
         assert!(names.iter().any(|p| p.ends_with(wanted)), "examples/{wanted} exists");
     }
