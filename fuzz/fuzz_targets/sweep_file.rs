@@ -85,7 +85,7 @@ fuzz_target!(|data: &[u8]| {
         for (j, ((k, v), key)) in run.iter().zip(&keys).enumerate() {
             assert_eq!(k, key);
             if j < grid.len() {
-                assert!(grid[key].as_array().unwrap().contains(v), "run {r}: {key} = {v}");
+                assert!(grid[key].as_array().unwrap().iter().any(|a| bits(a) == bits(v)), "run {r}: {key} = {v}");
             } else {
                 let x = v.as_float().expect("a draw is a float");
                 assert!(x.is_finite(), "run {r}: {key} = {x}");
@@ -102,24 +102,24 @@ fuzz_target!(|data: &[u8]| {
     let last = check_run(n - 1);
     for (j, axis) in grid.values().enumerate() {
         let axis = axis.as_array().unwrap();
-        assert_eq!(first[j].1, axis[0]);
-        assert_eq!(last[j].1, axis[axis.len() - 1]);
+        assert_eq!(bits(&first[j].1), bits(&axis[0]));
+        assert_eq!(bits(&last[j].1), bits(&axis[axis.len() - 1]));
     }
     // The first key slowest: the next value of the first axis starts after
     // points / len(first axis) * draws runs.
     if let Some(axis) = grid.values().next().and_then(|a| a.as_array()).filter(|a| a.len() > 1) {
-        assert_eq!(check_run(n / axis.len())[0].1, axis[1]);
+        assert_eq!(bits(&check_run(n / axis.len())[0].1), bits(&axis[1]));
     }
     // The same draw at every grid point.
     if points > 1 && !sample.is_empty() {
         let next = check_run(draws);
-        assert_eq!(next[grid.len()..], first[grid.len()..]);
+        assert_eq!(run_bits(&next[grid.len()..]), run_bits(&first[grid.len()..]));
     }
     if n <= 256 {
         let runs = sweep.runs();
         assert_eq!(runs.len(), n);
         for (r, run) in runs.iter().enumerate() {
-            assert_eq!(*run, check_run(r));
+            assert_eq!(run_bits(run), run_bits(&check_run(r)));
         }
     }
     // Against a real scenario.
@@ -130,3 +130,19 @@ fuzz_target!(|data: &[u8]| {
         }
     }
 });
+
+/// A value as its bits (floats by `to_bits`), so that a grid value `nan` (taken:
+/// its run fails as a row, as any value the scenario refuses) equals itself.
+fn bits(v: &toml::Value) -> String {
+    match v {
+        toml::Value::Float(f) => format!("f{:016x}", f.to_bits()),
+        toml::Value::Array(a) => format!("[{}]", a.iter().map(bits).collect::<Vec<_>>().join(",")),
+        toml::Value::Table(t) => format!("{{{}}}", t.iter().map(|(k, v)| format!("{k:?}={}", bits(v))).collect::<Vec<_>>().join(",")),
+        other => other.to_string(),
+    }
+}
+
+/// A run's keys and values as bits.
+fn run_bits(run: &[(String, toml::Value)]) -> Vec<(String, String)> {
+    run.iter().map(|(k, v)| (k.clone(), bits(v))).collect()
+}
