@@ -356,6 +356,9 @@ def test_to_dict_has_every_documented_key(choi):
     # Keys without a default are absent from the dict until written.
     optional = {"surface.point", "surface.normal", "contact.friction_static", "contact.friction_kinetic",
                 "controller.arc_length_desired.offset", "sim.max_step"}
+    # Written only when set, so that a scenario without it (and the scenario every
+    # log carries) reads as before the key; its default, 0.1, is documented.
+    optional |= {"sim.deflection_warn"}
     # The optional [sensors] table (absent: ideal sensors).
     optional |= {"sensors.seed"}
     # A flexible link 1's keys (absent: the rigid link 1).
