@@ -12,7 +12,8 @@
 # corpora (fuzz/corpus/NAME, grown from fuzz/seeds.py's seeds), the artifacts
 # (fuzz/artifacts/NAME) and the logs (fuzz/logs) are kept between runs and not
 # committed. Inputs are at most MAX_LEN bytes (default 4096; the mcap_log target's
-# 65536, its seeds being whole logs of a few kilobytes).
+# 65536, its seeds being whole logs of a few kilobytes; the c_interface target's
+# 8192, its seeds a whole scenario, up to 4.7 kB, and the operations after it).
 set -euo pipefail
 cd "$(dirname "$0")"
 if [ $# -lt 1 ] || ! [[ "$1" =~ ^[0-9]+$ ]]; then
@@ -23,7 +24,7 @@ seconds=$1
 shift
 targets=("$@")
 if [ ${#targets[@]} -eq 0 ]; then
-    targets=(scenario torque_file angle_file sweep_file mcap_log)
+    targets=(scenario torque_file angle_file sweep_file mcap_log c_interface)
 fi
 jobs=${JOBS:-1}
 max_len=${MAX_LEN:-4096}
@@ -44,7 +45,7 @@ run_one() {
     local t0=$SECONDS
     # -O as built above; the corpus directory first, so new inputs go there.
     nice -n 19 cargo +nightly fuzz run -O "$t" "corpus/$t" -- \
-        -dict="$t.dict" -max_total_time="$seconds" -max_len="$(if [ "$t" = mcap_log ]; then echo "${MAX_LEN:-65536}"; else echo "$max_len"; fi)" \
+        -dict="$t.dict" -max_total_time="$seconds" -max_len="$(case "$t" in mcap_log) echo "${MAX_LEN:-65536}" ;; c_interface) echo "${MAX_LEN:-8192}" ;; *) echo "$max_len" ;; esac)" \
         -print_final_stats=1 -artifact_prefix="artifacts/$t/" >"$log" 2>&1 || true
     local took=$((SECONDS - t0))
     local execs cov ft corp findings

@@ -96,6 +96,30 @@ def logs() -> list[bytes]:
     return out
 
 
+def c_interface() -> list[bytes]:
+    """The c_interface target's inputs: each example scenario cut to 0.05 s (a
+    little-endian u16 length, then the text), followed by a few operation
+    sequences: the closed loop, torques of edge bits, a corrupted sample, resets,
+    reads, another law."""
+    nan = (0x7FF8000000000000).to_bytes(8, "little")
+    one = (0x3FF0000000000000).to_bytes(8, "little")
+    ops = [
+        b"\x02\x3f\x05\x07",                                   # 63 loop periods, state, true sensors
+        b"\x00" + one + one + b"\x00" + nan + one + b"\x05",     # torques 1 N m, then NaN
+        b"\x01\x05" + nan + b"\x01\x01" + b"\x00" * 8 + b"\x02\x10",  # a NaN word, a bad header, then the loop
+        b"\x02\x20\x03\x04\x02\x20\x08\x02\x02\x20",             # loop, resets, loop, another law, loop
+        b"\x06" + b"\x07" * 8 + b"\x09" + b"\x10" * 8 + b"\x02\x08",  # a seed, a header of any bits
+    ]
+    out = []
+    for p in sorted((ROOT / "examples").glob("*.toml")):
+        text = re.sub(rb"(?m)^duration = .*$", b"duration = 0.05", p.read_bytes())
+        if len(text) >= 1 << 16:
+            continue
+        head = len(text).to_bytes(2, "little") + text
+        out += [head + o for o in ops]
+    return out
+
+
 def main() -> None:
     tables = []
     for p in [
@@ -112,7 +136,7 @@ def main() -> None:
     sweeps += [b'scenario = "short.toml"\n' + s for s in literals(ROOT / "crates/flexarm-cli/tests/sweep.rs") if b"[" in s or b"=" in s]
     scenarios = [p.read_bytes() for p in sorted((ROOT / "examples").glob("*.toml"))]
     mcap = committed("mcap_log") + logs()
-    for target, seeds in [("torque_file", torque), ("angle_file", angle), ("sweep_file", sweeps), ("scenario", scenarios), ("mcap_log", mcap)]:
+    for target, seeds in [("torque_file", torque), ("angle_file", angle), ("sweep_file", sweeps), ("scenario", scenarios), ("mcap_log", mcap), ("c_interface", c_interface())]:
         print(f"{target}: {write(target, seeds)} new seeds ({len(seeds)} in all) in {CORPUS / target}")
 
 

@@ -26,13 +26,21 @@ const _: () = assert!(2 + 2 * flexarm_core::beam::MAX_MODES <= FLEXARM_MAX_DOF);
 /// One sensor sample: what a law reads at the start of a control period.
 ///
 /// From a plant (`flexarm_plant_sensors`, `flexarm_plant_step`) it is the
-/// sample the simulator's own law would read: without `[sensors]` the truth;
-/// with `[sensors]` the measured joint angles and rates, the estimated modal
-/// coordinates and rates, the measured gauges and force, the tip and its
-/// deflection of the estimated coordinates. To a controller
-/// (`flexarm_controller_step`) every field below is input: the shipped laws
-/// read all of them but `link1_strain_gauge_angle` (read only by the
-/// `state-space` law on that signal), so give the whole sample the plant gave.
+/// sample the simulator's own law would read. Without `[sensors]` (the ideal
+/// loop): the true state. With `[sensors]`: `a` and `a_dot` hold the measured
+/// joint angles and rates and the estimated modal coordinates and rates, the
+/// gauges, the force and the contact flag are the measured ones, the tip and
+/// its deflection those of the estimated coordinates.
+///
+/// To a controller (`flexarm_controller_step`) every field is input, passed to
+/// the law unchanged. What the shipped laws read: `hamiltonian` and
+/// `hamiltonian-literal` `t`, all of `a` and `a_dot`, `normal_force`,
+/// `in_contact`; `hybrid`, `impedance`, `force-pi` and `pd` `t`, `a`, `a_dot`,
+/// `in_contact` (and `normal_force`: `hybrid`, `force-pi`); `servo` `t` and the
+/// joint angles and rates; `state-space` `t`, `a`, `a_dot` and the two gauges.
+/// `tip_x`, `tip_y` and `tip_deflection` are read by none (the laws compute
+/// them from `a`): they are there for the caller. Give the law the whole
+/// sample the plant gave.
 ///
 /// Layout (byte offsets, 8-byte aligned; 1096 bytes in version 1):
 /// 0 `size`, 4 `version`, 8 `dof`, 12 `in_contact`, 16 `t`, 24 `tip_x`,
