@@ -4,7 +4,7 @@
 
 use crate::status::*;
 use crate::types::{Versioned, FLEXARM_ABI_VERSION};
-use std::ffi::{c_char, c_void, CString};
+use std::ffi::{c_char, c_void, CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 /// The magic numbers of the three kinds of handle ("FXSCENAR", "FXCONTRL",
@@ -96,11 +96,11 @@ pub(crate) fn new_handle<T>(magic: u64, inner: T) -> *mut Handle<T> {
 ///
 /// # Safety
 /// `ptr` is null or points at readable memory of at least 8 bytes.
-unsafe fn head<'a>(ptr: *const c_void, magics: &[u64], what: &str) -> Result<&'a mut Head, (FlexarmStatus, &'static CStr)> {
+unsafe fn head<'a>(ptr: *const c_void, magics: &[u64]) -> Result<&'a mut Head, (FlexarmStatus, &'static CStr)> {
     if ptr.is_null() {
         return Err((FLEXARM_ERROR_NULL, c"null handle"));
     }
-    if (ptr as usize) % std::mem::align_of::<Head>() != 0 {
+    if !(ptr as usize).is_multiple_of(std::mem::align_of::<Head>()) {
         return Err((FLEXARM_ERROR_HANDLE, c"not a flexarm handle (misaligned pointer)"));
     }
     let magic = std::ptr::read(ptr as *const u64);
@@ -108,13 +108,11 @@ unsafe fn head<'a>(ptr: *const c_void, magics: &[u64], what: &str) -> Result<&'a
         return Err((FLEXARM_ERROR_HANDLE, c"the handle has been freed"));
     }
     if !magics.contains(&magic) {
-        let _ = what;
         return Err((FLEXARM_ERROR_HANDLE, c"not a live flexarm handle of the kind this call takes (freed, or another kind)"));
     }
     Ok(&mut *(ptr as *mut Head))
 }
 
-use std::ffi::CStr;
 
 /// Runs `f` on the object of the handle `ptr` (of kind `magic`): the pointer
 /// checked, panics caught (the handle then poisoned), the outcome turned into
@@ -124,7 +122,7 @@ use std::ffi::CStr;
 /// `ptr` is null, or a pointer this library returned for a handle of kind
 /// `magic` (freed ones are caught as [`head`] says).
 pub(crate) unsafe fn call<T>(ptr: *mut c_void, magic: u64, f: impl FnOnce(&mut T) -> Outcome) -> FlexarmStatus {
-    let head = match head(ptr, &[magic], "") {
+    let head = match head(ptr, &[magic]) {
         Ok(h) => h,
         Err((status, _)) => return status,
     };
@@ -161,7 +159,7 @@ pub(crate) unsafe fn free<T>(ptr: *mut c_void, magic: u64) -> FlexarmStatus {
     if ptr.is_null() {
         return FLEXARM_OK;
     }
-    if let Err((status, _)) = head(ptr, &[magic], "") {
+    if let Err((status, _)) = head(ptr, &[magic]) {
         return status;
     }
     let handle = ptr as *mut Handle<T>;
@@ -178,7 +176,7 @@ pub(crate) unsafe fn free<T>(ptr: *mut c_void, magic: u64) -> FlexarmStatus {
 /// # Safety
 /// As [`call`].
 pub(crate) unsafe fn last_error(ptr: *const c_void) -> *const c_char {
-    let caught = catch_unwind(|| match head(ptr, &[SCENARIO, CONTROLLER, PLANT], "") {
+    let caught = catch_unwind(|| match head(ptr, &[SCENARIO, CONTROLLER, PLANT]) {
         Ok(h) => h.error.as_ptr(),
         Err((_, message)) => message.as_ptr(),
     });
@@ -244,7 +242,7 @@ unsafe fn check_header(ptr: *const c_void, size: usize, align: usize, name: &str
     if ptr.is_null() {
         return Err(Fail::new(FLEXARM_ERROR_NULL, format!("{what}: the {name} pointer is null")));
     }
-    if (ptr as usize) % align != 0 {
+    if !(ptr as usize).is_multiple_of(align) {
         return Err(Fail::new(FLEXARM_ERROR_INVALID, format!("{what}: the {name} pointer is not aligned to {align} bytes")));
     }
     let header = std::ptr::read(ptr as *const [u32; 2]);

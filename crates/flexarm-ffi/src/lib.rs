@@ -38,7 +38,7 @@ pub use status::*;
 pub use types::*;
 
 use flexarm_core::control::{registry, Controller, External};
-use flexarm_core::sim::{ContactMode, Simulator};
+use flexarm_core::sim::{ContactMode, SensorReading, Simulator};
 use flexarm_core::{Model, Scenario};
 use handle::{c_str, call, check_out, check_out_struct, free, guard, new_handle, read_in, write_out, Fail, Outcome, CONTROLLER, PLANT, SCENARIO};
 use std::ffi::{c_char, c_void};
@@ -140,7 +140,7 @@ unsafe fn init<S: Default>(ptr: *mut S) -> FlexarmStatus {
         if ptr.is_null() {
             return FLEXARM_ERROR_NULL;
         }
-        if (ptr as usize) % std::mem::align_of::<S>() != 0 {
+        if !(ptr as usize).is_multiple_of(std::mem::align_of::<S>()) {
             return FLEXARM_ERROR_INVALID;
         }
         std::ptr::write(ptr, S::default());
@@ -394,21 +394,27 @@ pub unsafe extern "C" fn flexarm_plant_new(scenario: *mut FlexarmScenario, out: 
 /// taken once per period; else the truth).
 #[no_mangle]
 pub unsafe extern "C" fn flexarm_plant_sensors(plant: *mut FlexarmPlant, sensors: *mut FlexarmSensors) -> FlexarmStatus {
-    call(plant as *mut c_void, PLANT, |obj: &mut PlantObj| {
-        check_out_struct(sensors, "flexarm_plant_sensors")?;
-        let reading = obj.sim.sensors()?;
-        write_out(sensors, "flexarm_plant_sensors", FlexarmSensors::from_reading(&reading))
-    })
+    plant_reading(plant, sensors, "flexarm_plant_sensors", Simulator::sensors)
 }
 
 /// The true state's sensors (what ideal sensors read) into `*sensors`; equal to
 /// `flexarm_plant_sensors` without `[sensors]`.
 #[no_mangle]
 pub unsafe extern "C" fn flexarm_plant_true_sensors(plant: *mut FlexarmPlant, sensors: *mut FlexarmSensors) -> FlexarmStatus {
+    plant_reading(plant, sensors, "flexarm_plant_true_sensors", Simulator::true_sensors)
+}
+
+/// Writes a reading of the plant (`read`) to `*sensors`, its header checked first.
+unsafe fn plant_reading(
+    plant: *mut FlexarmPlant,
+    sensors: *mut FlexarmSensors,
+    what: &str,
+    read: fn(&mut Simulator) -> Result<SensorReading, flexarm_core::Error>,
+) -> FlexarmStatus {
     call(plant as *mut c_void, PLANT, |obj: &mut PlantObj| {
-        check_out_struct(sensors, "flexarm_plant_true_sensors")?;
-        let reading = obj.sim.true_sensors()?;
-        write_out(sensors, "flexarm_plant_true_sensors", FlexarmSensors::from_reading(&reading))
+        check_out_struct(sensors, what)?;
+        let reading = read(&mut obj.sim)?;
+        write_out(sensors, what, FlexarmSensors::from_reading(&reading))
     })
 }
 
@@ -462,19 +468,21 @@ pub unsafe extern "C" fn flexarm_plant_state(plant: *mut FlexarmPlant, state: *m
         let sim = &mut obj.sim;
         let a_dot = sim.a_dot()?;
         let d = a_dot.len();
-        let mut s = FlexarmState::default();
-        s.dof = d as u32;
-        s.contact_mode = match sim.plant().mode {
-            ContactMode::Free => 0,
-            ContactMode::Rigid => 1,
-            ContactMode::Compliant => 2,
-        };
-        s.finished = sim.finished() as u32;
         let sat = sim.saturated();
-        s.saturated = sat[0] as u32 | (sat[1] as u32) << 1;
-        s.t = sim.t();
-        s.tau = sim.torque();
-        s.tau_commanded = sim.commanded_torque();
+        let mut s = FlexarmState {
+            dof: d as u32,
+            contact_mode: match sim.plant().mode {
+                ContactMode::Free => 0,
+                ContactMode::Rigid => 1,
+                ContactMode::Compliant => 2,
+            },
+            finished: sim.finished() as u32,
+            saturated: sat[0] as u32 | (sat[1] as u32) << 1,
+            t: sim.t(),
+            tau: sim.torque(),
+            tau_commanded: sim.commanded_torque(),
+            ..FlexarmState::default()
+        };
         s.a[..d].copy_from_slice(sim.a());
         s.a_dot[..d].copy_from_slice(&a_dot);
         s.p[..d].copy_from_slice(sim.p());

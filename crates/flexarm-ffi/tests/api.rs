@@ -89,6 +89,18 @@ fn own_loop(file: &str, edit: impl Fn(String) -> String) -> (Vec<[f64; 2]>, Vec<
     (torques, sim.state().to_vec(), force)
 }
 
+/// The paper case for 0.1 s: its scenario, a controller, a plant and the
+/// plant's first sample.
+unsafe fn short_paper_case() -> (*mut FlexarmScenario, *mut FlexarmController, *mut FlexarmPlant, FlexarmSensors) {
+    let sc = scenario("choi1998.toml", shorter(0.1));
+    let (mut ctrl, mut plant) = (null_mut(), null_mut());
+    assert_eq!(flexarm_controller_new(sc, null(), &mut ctrl), FLEXARM_OK);
+    assert_eq!(flexarm_plant_new(sc, &mut plant), FLEXARM_OK);
+    let mut s = FlexarmSensors::new();
+    assert_eq!(flexarm_plant_sensors(plant, &mut s), FLEXARM_OK);
+    (sc, ctrl, plant, s)
+}
+
 fn bits(x: &[f64]) -> Vec<u64> {
     x.iter().map(|v| v.to_bits()).collect()
 }
@@ -301,12 +313,7 @@ fn null_pointers_are_a_status_never_a_crash() {
 #[test]
 fn nan_and_out_of_range_inputs_are_invalid_and_change_nothing() {
     unsafe {
-        let sc = scenario("choi1998.toml", shorter(0.1));
-        let (mut ctrl, mut plant) = (null_mut(), null_mut());
-        assert_eq!(flexarm_controller_new(sc, null(), &mut ctrl), FLEXARM_OK);
-        assert_eq!(flexarm_plant_new(sc, &mut plant), FLEXARM_OK);
-        let mut s = FlexarmSensors::new();
-        assert_eq!(flexarm_plant_sensors(plant, &mut s), FLEXARM_OK);
+        let (sc, ctrl, plant, mut s) = short_paper_case();
         let mut tau = FlexarmTorques::default();
         let d = s.dof as usize;
 
@@ -378,12 +385,7 @@ fn nan_and_out_of_range_inputs_are_invalid_and_change_nothing() {
 #[test]
 fn wrong_size_or_version_is_refused_before_anything_is_read_or_written() {
     unsafe {
-        let sc = scenario("choi1998.toml", shorter(0.1));
-        let (mut ctrl, mut plant) = (null_mut(), null_mut());
-        assert_eq!(flexarm_controller_new(sc, null(), &mut ctrl), FLEXARM_OK);
-        assert_eq!(flexarm_plant_new(sc, &mut plant), FLEXARM_OK);
-        let mut s = FlexarmSensors::new();
-        assert_eq!(flexarm_plant_sensors(plant, &mut s), FLEXARM_OK);
+        let (sc, ctrl, plant, mut s) = short_paper_case();
         let mut tau = FlexarmTorques::default();
 
         // A smaller (older or mistaken) struct: only its 8-byte header is read.
@@ -397,15 +399,13 @@ fn wrong_size_or_version_is_refused_before_anything_is_read_or_written() {
         b.version = FLEXARM_ABI_VERSION + 1;
         assert_eq!(flexarm_controller_step(ctrl, &b, &mut tau), FLEXARM_ERROR_SIZE);
         assert!(message(ctrl as *const c_void).contains("version"));
-        let mut t = FlexarmTorques::default();
-        t.size = 0;
+        let mut t = FlexarmTorques { size: 0, ..FlexarmTorques::default() };
         assert_eq!(flexarm_controller_step(ctrl, &s, &mut t), FLEXARM_ERROR_SIZE);
         assert_eq!(flexarm_plant_step(plant, &t, &mut s), FLEXARM_ERROR_SIZE);
         let mut info = FlexarmInfo::default();
         info.size += 8;
         assert_eq!(flexarm_scenario_info(sc, &mut info), FLEXARM_ERROR_SIZE);
-        let mut state = FlexarmState::default();
-        state.version = 0;
+        let mut state = FlexarmState { version: 0, ..FlexarmState::default() };
         assert_eq!(flexarm_plant_state(plant, &mut state), FLEXARM_ERROR_SIZE);
         // The plant did not move.
         let mut state = FlexarmState::default();
