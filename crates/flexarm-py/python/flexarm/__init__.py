@@ -90,6 +90,9 @@ from .sweeps import Params, SweepResult, grid, metric_names, normal, read_sweep,
 # Parameter identification (docs/identify.md); scipy is imported when it runs.
 from .identification import IdentifyResult, identify
 
+# Gain tuning (docs/sweeps.md, "Tuning a law"); scipy is imported when it runs.
+from .tuning import TuneResult, tune
+
 # The stepping engine of flexarm.gym (not part of the public API).
 from ._flexarm import _PressTrackBatch
 
@@ -119,4 +122,7 @@ __all__ = [
     # Identification.
     "IdentifyResult",
     "identify",
+    # Tuning.
+    "TuneResult",
+    "tune",
 ]

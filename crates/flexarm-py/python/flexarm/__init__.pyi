@@ -29,6 +29,9 @@ from .sweeps import (
 # Parameter identification (docs/identify.md).
 from .identification import IdentifyResult as IdentifyResult, identify as identify
 
+# Gain tuning (docs/sweeps.md, "Tuning a law").
+from .tuning import TuneResult as TuneResult, tune as tune
+
 __all__ = [
     "Log",
     "LogError",
@@ -55,6 +58,9 @@ __all__ = [
     # Identification.
     "IdentifyResult",
     "identify",
+    # Tuning.
+    "TuneResult",
+    "tune",
 ]
 
 __version__: Final[str]
