@@ -7,8 +7,8 @@ parameters raise naming the key, and to_toml() round-trips.
 The case: the joint PD law ("pd") on the paper's arm, started near the circle
 (it touches at about 0.07 s) with theta1*(t) starting at the initial theta1, for
 2 s. Its own joint-1 gains (11.5 N m/rad, 11.5 N m s/rad) let the tip lag the
-moving reference by about 17 mm RMS, the largest term of its objective, so a
-stiffer joint 1 is a clear improvement. A run is about 10 ms."""
+moving reference by 23 to 25 mm RMS on the set's two radii, the largest term of
+its objective, so a stiffer joint 1 is a clear improvement. A run is about 10 ms."""
 
 import math
 import pathlib
@@ -54,7 +54,7 @@ def objective_of(sc, overrides):
 
 def test_tune_improves_the_untuned_gains(tuned):
     assert tuned.best_objective < tuned.baseline_objective
-    # Clearly: the untuned tip lags the reference by about 17 mm.
+    # Clearly: the untuned tip lags the reference by 23 to 25 mm.
     assert tuned.best_objective < 0.5 * tuned.baseline_objective
     assert tuned.baseline == {"controller.pd.stiffness[0]": 11.5, "controller.pd.damping[0]": 11.5}
     for key, (lo, hi) in GAINS.items():

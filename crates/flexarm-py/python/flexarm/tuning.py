@@ -610,13 +610,15 @@ def tune(
         raise ValueError(f"tune: budget must be at least two generations of the population ({2 * pop} candidates for {pop}), got {budget}")
     generations = budget // pop - 1
 
+    row_objective: Callable[[Mapping[str, Any]], float]
+    metrics_w: Mapping[str, float] | None
     if isinstance(objective, Mapping):
         weights = _check_weights(objective)
 
         def row_objective(row: Mapping[str, Any]) -> float:
             return default_objective(row, weights)
 
-        metrics_w: Mapping[str, float] | None = weights
+        metrics_w = weights
     elif objective is None:
         row_objective, metrics_w = default_objective, None
     elif callable(objective):
