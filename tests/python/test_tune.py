@@ -134,6 +134,15 @@ def test_a_dask_cluster_gives_the_same_history_and_best(tuned, dask_client):
     assert dask.history == tuned.history
 
 
+def test_a_process_pool_gives_the_same_history_and_best(tuned):
+    import concurrent.futures as cf
+    import multiprocessing
+
+    with cf.ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("spawn")) as pool:
+        res = flexarm.tune(CASE, GAINS, scenarios=SET, budget=30, seed=1, executor=pool)
+    assert res.best == tuned.best and res.history == tuned.history
+
+
 # -- the scenario set --------------------------------------------------------------
 
 
@@ -200,6 +209,13 @@ def test_the_penalties_rank_failed_beyond_range_no_touch_above_any_success():
     assert awful < obj(no_touch) < beyond < failed
     # A weight naming a term that has no figure is what is penalised, not the others.
     assert obj(good_row(settling_time_s=None, first_touch_s=None), {"tracking": 1.0}) == pytest.approx(0.5)
+
+
+def test_every_default_term_reads_metrics_of_this_build():
+    names = set(flexarm.metric_names())
+    for term in tuning.DEFAULT_WEIGHTS:
+        assert set(tuning._TERM_METRICS[term]) <= names, term
+    assert set(tuning.DEFAULT_WEIGHTS) == set(tuning.SCALES)
 
 
 def test_bad_weights_are_refused():

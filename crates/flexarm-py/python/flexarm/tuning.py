@@ -151,7 +151,18 @@ def _check_weights(weights: Mapping[str, Any]) -> dict[str, float]:
         out[k] = x
     if not any(out.values()):
         raise ValueError("tune: objective: every weight is zero")
+    _check_term_metrics(out)
     return out
+
+
+def _check_term_metrics(weights: Mapping[str, float]) -> None:
+    """Every weighted term's metrics exist in this build (a renamed metric would
+    otherwise make every run 'without figures')."""
+    names = set(metric_names())
+    for term, w in weights.items():
+        missing = [m for m in _TERM_METRICS.get(term, ()) if m not in names]
+        if w and missing:
+            raise RuntimeError(f"tune: the objective's term {term!r} reads the metric(s) {', '.join(missing)}, which this build of flexarm does not have")
 
 
 def default_objective(row: Mapping[str, Any], weights: Mapping[str, float] | None = None) -> float:
@@ -413,7 +424,7 @@ def _check_params(params: Sequence[_Param], members: Sequence[_Member]) -> None:
             why = _law_reads(kind, d.get("controller", {}), p)
             if why is not None:
                 raise ValueError(f"{where}: the law of {m.label} (controller.kind = {kind!r}) does not read this key: {why}")
-            base = _current(m, params)
+            base = {k: (v if math.isfinite(v) else q.low) for (k, v), q in zip(_current(m, params).items(), params)}
             for x in (p.low, p.high):
                 try:
                     m.base.replace(m.edits({**base, p.name: x}, params))
@@ -620,6 +631,7 @@ def tune(
 
         metrics_w = weights
     elif objective is None:
+        _check_term_metrics(DEFAULT_WEIGHTS)
         row_objective, metrics_w = default_objective, None
     elif callable(objective):
         row_objective, metrics_w = objective, None
