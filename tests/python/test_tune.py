@@ -291,3 +291,58 @@ def test_to_toml_round_trips(tuned, tmp_path):
     path = tmp_path / "tuned.toml"
     path.write_text(text)
     assert flexarm.Scenario.load(path) == tuned.scenario
+
+
+# -- python -m flexarm tune TUNE.toml ------------------------------------------------
+
+
+def test_the_tuning_file_gives_the_result_of_the_call(tuned, tmp_path):
+    import subprocess
+    import sys
+
+    out, hist = tmp_path / "pd-tuned.toml", tmp_path / "history.json"
+    proc = subprocess.run(
+        [sys.executable, "-m", "flexarm", "tune", str(ROOT / "examples" / "tune" / "pd.toml"), "-o", str(out), "--history", str(hist)],
+        capture_output=True, text=True, timeout=120,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "controller.pd.stiffness[0]" in proc.stdout and proc.stderr == ""
+    # examples/tune/pd.toml is this file's CASE, GAINS and SET.
+    assert out.read_text() == tuned.to_toml()
+    import json
+
+    doc = json.loads(hist.read_text())
+    assert doc["best"] == tuned.best and doc["best_objective"] == tuned.best_objective
+    assert [h["objective"] for h in doc["history"]] == [h["objective"] for h in tuned.history]
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ('scenario = "{sc}"\nbudgt = 10\n[params]\n"controller.pd.damping[0]" = [1.0, 9.0]\n', "key `budgt`: unknown key"),
+        ('scenario = "missing.toml"\n[params]\n"controller.pd.damping[0]" = [1.0, 9.0]\n', "key `scenario`: .*missing.toml: cannot read"),
+        ('scenario = "{sc}"\n', "key `params`: a table of dotted keys"),
+        ('scenario = "{sc}"\n[replace]\n"controller.kind" = "pdd"\n[params]\n"x" = [1.0, 2.0]\n', "key `replace`: .*controller.kind"),
+        ('scenario = "{sc}"\nbudget = 10\n[params]\n"controller.pd.damping[0]" = [9.0, 1.0]\n', r"tune: params\['controller.pd.damping\[0\]'\]: bounds need low < high"),
+        ('scenario = "{sc}"\n[params]\n"controller.pd.damping[0]" = [1.0, 9.0]\n[scenarios.sample]\n"surface.radius" = {{ uniform = [0.4, 0.5] }}\n',
+         "goes with `scenarios.samples` and `scenarios.seed`"),
+        ('scenario = "{sc}"\n[params]\n"controller.pd.damping[0]" = [1.0, 9.0]\n[scenarios]\nsamples = 2\nseed = 1\n[scenarios.sample]\n"surface.radius" = {{ uniform = [0.5, 0.4] }}\n',
+         r"key `scenarios.sample.surface.radius`.uniform: .*low <= high"),
+        ('scenario = "{sc}"\nbudget = 10\n[params]\n"controller.pd.damping[0]" = [1.0, 9.0]\n[objective]\nforce = 1.0\n', "no term 'force'"),
+        ("scenario = [", "tune.toml: "),
+    ],
+)
+def test_a_bad_tuning_file_exits_2_naming_the_file_and_key(text, message, tmp_path, capsys):
+    from flexarm import _tune_file
+
+    sc = tmp_path / "case.toml"
+    sc.write_text(CASE.text)
+    path = tmp_path / "tune.toml"
+    path.write_text(text.format(sc=sc.name))
+    assert _tune_file.main([str(path), "-o", str(tmp_path / "out.toml")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"error: {path}") and err.count("\n") == 1
+    import re
+
+    assert re.search(message, err), err
+    assert not (tmp_path / "out.toml").exists()
