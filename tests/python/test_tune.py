@@ -346,3 +346,29 @@ def test_a_bad_tuning_file_exits_2_naming_the_file_and_key(text, message, tmp_pa
 
     assert re.search(message, err), err
     assert not (tmp_path / "out.toml").exists()
+
+
+def test_unquoted_dotted_keys_in_a_tuning_file_mean_the_keys(tmp_path):
+    from flexarm import _tune_file
+
+    (tmp_path / "tune.toml").write_text(f"""
+scenario = "{ROOT / 'examples' / 'choi1998.toml'}"
+budget = 30
+seed = 1
+[replace]
+controller.kind = "pd"
+controller.force_desired = 2.0
+controller.theta1_desired = {{ offset = 1.5, rate = 0.5 }}
+initial.theta = [1.5, 2.0]
+sim.duration = 2.0
+[params]
+"controller.pd.stiffness[0]" = [2.0, 200.0]
+"controller.pd.damping[0]" = {{ bounds = [1.0, 100.0], scale = "log" }}
+[scenarios.grid]
+surface.radius = [0.48, 0.52]
+""")
+    sc, kw = _tune_file.load(tmp_path / "tune.toml")
+    ref_sc, ref_kw = _tune_file.load(ROOT / "examples" / "tune" / "pd.toml")
+    assert sc == ref_sc == CASE
+    assert kw == ref_kw
+    assert list(kw["scenarios"]) == list(SET)

@@ -25,6 +25,28 @@ class _Bad(Exception):
     """Bad input: the message names the file and the key."""
 
 
+def _dotted(d: dict[str, Any], leaf: Any = None, prefix: str = "") -> dict[str, Any]:
+    """A table's keys as dotted keys: TOML reads ``controller.kind = "pd"`` as a
+    nested table and ``"controller.kind" = "pd"`` as one key; both mean the key.
+    ``leaf(v)``: a table that is a value (bounds, a distribution), not nesting."""
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict) and not (leaf is not None and leaf(v)) and v:
+            out.update(_dotted(v, leaf, key + "."))
+        else:
+            out[key] = v
+    return out
+
+
+def _is_bounds(v: dict[str, Any]) -> bool:
+    return "bounds" in v or "scale" in v
+
+
+def _is_distribution(v: dict[str, Any]) -> bool:
+    return bool(set(v) & {"uniform", "normal"})
+
+
 def _scenario(path: Path, doc: dict[str, Any]) -> Scenario:
     name = doc.get("scenario")
     if not isinstance(name, str):
@@ -39,6 +61,7 @@ def _scenario(path: Path, doc: dict[str, Any]) -> Scenario:
     edits = doc.get("replace", {})
     if not isinstance(edits, dict):
         raise _Bad(f"{path}: key `replace`: a table of dotted scenario keys to values")
+    edits = _dotted(edits)
     if edits:
         try:
             sc = sc.replace(edits)
@@ -75,14 +98,14 @@ def _set(path: Path, doc: dict[str, Any]) -> Params | list[dict[str, Any]] | Non
         items = s["list"]
         if not isinstance(items, list) or not items or not all(isinstance(x, dict) for x in items):
             raise _Bad(f"{path}: key `scenarios.list`: a non-empty array of override tables ({{ \"surface.radius\" = 0.45 }})")
-        return items
+        return [_dotted(x) for x in items]
     rows: list[dict[str, Any]] = [{}]
     if "grid" in s:
         g = s["grid"]
         if not isinstance(g, dict) or not g:
             raise _Bad(f"{path}: key `scenarios.grid`: a table of dotted keys to arrays of values")
         try:
-            rows = list(grid(g))
+            rows = list(grid(_dotted(g)))
         except (TypeError, ValueError) as e:
             raise _Bad(f"{path}: key `scenarios.grid`: {e}") from None
     has_sample = "sample" in s
@@ -96,7 +119,7 @@ def _set(path: Path, doc: dict[str, Any]) -> Params | list[dict[str, Any]] | Non
             raise _Bad(f"{path}: key `scenarios.seed`: an integer, got {seed!r}")
         if not isinstance(dists, dict) or not dists:
             raise _Bad(f"{path}: key `scenarios.sample`: a table of dotted keys to distributions")
-        draws = sample(n, {k: _distribution(path, k, v) for k, v in dists.items()}, seed=seed)
+        draws = sample(n, {k: _distribution(path, k, v) for k, v in _dotted(dists, _is_distribution).items()}, seed=seed)
         # Every grid point with every draw, as `flexarm sweep` does.
         rows = [{**r, **d} for r in rows for d in draws]
     return rows
@@ -119,11 +142,12 @@ def load(path: str | os.PathLike[str]) -> tuple[Scenario, dict[str, Any]]:
     params = doc.get("params")
     if not isinstance(params, dict) or not params:
         raise _Bad(f"{p}: key `params`: a table of dotted keys to [low, high], [\"log\", low, high] or {{ bounds = [low, high], scale = \"log\" }} is required")
+    params = _dotted(params, _is_bounds)
     kw: dict[str, Any] = {"scenarios": _set(p, doc)}
     if "objective" in doc:
         if not isinstance(doc["objective"], dict):
             raise _Bad(f"{p}: key `objective`: a table of weights (term or metric name = weight)")
-        kw["objective"] = doc["objective"]
+        kw["objective"] = _dotted(doc["objective"])
     for key in ("budget", "seed", "population"):
         if key in doc:
             v = doc[key]

@@ -424,7 +424,9 @@ def _check_params(params: Sequence[_Param], members: Sequence[_Member]) -> None:
             why = _law_reads(kind, d.get("controller", {}), p)
             if why is not None:
                 raise ValueError(f"{where}: the law of {m.label} (controller.kind = {kind!r}) does not read this key: {why}")
-            base = {k: (v if math.isfinite(v) else q.low) for (k, v), q in zip(_current(m, params).items(), params)}
+        # Every key found: now each bound, the others at the scenario's values.
+        base = {k: (v if math.isfinite(v) else q.low) for (k, v), q in zip(_current(m, params).items(), params)}
+        for p in params:
             for x in (p.low, p.high):
                 try:
                     m.base.replace(m.edits({**base, p.name: x}, params))
