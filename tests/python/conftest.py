@@ -7,9 +7,10 @@ import os
 import shutil
 import subprocess
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from types import ModuleType
+from typing import Any
 
 import pytest
 
@@ -69,6 +70,25 @@ def make_scenario() -> Callable[..., flexarm.Scenario]:
 def model() -> flexarm.Model:
     """The paper's arm, clamped-mass boundary, 2 modes."""
     return flexarm.Model(flexarm.Scenario.from_toml(paper_toml()))
+
+
+@pytest.fixture(scope="module")
+def dask_client() -> Iterator[Any]:
+    """A local Dask cluster of two worker processes bound to 127.0.0.1 (no
+    dashboard), one per test module that asks for it, closed after it."""
+    distributed = pytest.importorskip("distributed")
+    cluster = distributed.LocalCluster(
+        n_workers=2,
+        threads_per_worker=1,
+        processes=True,
+        host="127.0.0.1",
+        dashboard_address=None,
+        silence_logs=40,
+    )
+    client = distributed.Client(cluster, timeout=60)
+    yield client
+    client.close()
+    cluster.close()
 
 
 @functools.cache

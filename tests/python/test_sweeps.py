@@ -167,23 +167,6 @@ def test_serial_threads_and_a_process_pool_give_the_same_bits():
     assert without_wall_time(tpool.rows) == ref
 
 
-@pytest.fixture(scope="module")
-def dask_client():
-    distributed = pytest.importorskip("distributed")
-    cluster = distributed.LocalCluster(
-        n_workers=2,
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",
-        dashboard_address=None,
-        silence_logs=40,
-    )
-    client = distributed.Client(cluster, timeout=60)
-    yield client
-    client.close()
-    cluster.close()
-
-
 def test_a_dask_cluster_gives_the_same_bits(dask_client):
     params = small_grid()
     serial = flexarm.sweep(short(), params, threads=1)

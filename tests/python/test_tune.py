@@ -111,23 +111,6 @@ def test_the_same_seed_gives_the_same_history_and_best(tuned):
     assert [h["params"] for h in other.history[1:]] != [h["params"] for h in tuned.history[1:]]
 
 
-@pytest.fixture(scope="module")
-def dask_client():
-    distributed = pytest.importorskip("distributed")
-    cluster = distributed.LocalCluster(
-        n_workers=2,
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",
-        dashboard_address=None,
-        silence_logs=40,
-    )
-    client = distributed.Client(cluster, timeout=60)
-    yield client
-    client.close()
-    cluster.close()
-
-
 def test_a_dask_cluster_gives_the_same_history_and_best(tuned, dask_client):
     dask = flexarm.tune(CASE, GAINS, scenarios=SET, budget=30, seed=1, executor=dask_client)
     assert dask.best == tuned.best and dask.best_objective == tuned.best_objective

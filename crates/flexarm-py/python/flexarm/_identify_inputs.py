@@ -120,13 +120,7 @@ def _params(spec: Mapping[str, Any]) -> list[_Param]:
             raise ValueError(f"{where}: bounds must be two numbers (low, high), got {bounds!r}") from None
         if not (math.isfinite(low) and math.isfinite(high) and low < high):
             raise ValueError(f"{where}: bounds must be finite with low < high, got ({low!r}, {high!r})")
-        if scale not in ("auto", "log", "linear"):
-            raise ValueError(f"{where}: scale must be 'auto', 'log' or 'linear', got {scale!r}")
-        # A parameter spanning a decade or more is fitted in ln x (E, EI, damping
-        # ratios, inertias): its steps are relative, its interval stays positive.
-        log = scale == "log" or (scale == "auto" and low > 0 and high / low >= 10.0)
-        if log and low <= 0:
-            raise ValueError(f"{where}: a log scale needs low > 0, got low = {low!r}")
+        log = _log_scale(where, low, high, scale)
         if initial is not None:
             try:
                 initial = float(initial)
@@ -135,6 +129,19 @@ def _params(spec: Mapping[str, Any]) -> list[_Param]:
         p = _Param(name, low, high, log, initial if initial is not None else math.nan)
         out.append(p)
     return out
+
+
+def _log_scale(where: str, low: float, high: float, scale: Any) -> bool:
+    """Whether a parameter with these bounds is searched in ln x (also
+    flexarm.tune's rule). A parameter spanning a decade or more is (E, EI,
+    damping ratios, inertias, gains): its steps are relative, its interval stays
+    positive."""
+    if scale not in ("auto", "log", "linear"):
+        raise ValueError(f"{where}: scale must be 'auto', 'log' or 'linear', got {scale!r}")
+    log = scale == "log" or (scale == "auto" and low > 0 and high / low >= 10.0)
+    if log and low <= 0:
+        raise ValueError(f"{where}: a log scale needs low > 0, got low = {low!r}")
+    return log
 
 
 def _lookup(d: Mapping[str, Any], key: str) -> Any:

@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from ._flexarm import Scenario
-from ._identify_inputs import _lookup, _split_index
+from ._identify_inputs import _log_scale, _lookup, _split_index
 from .sweeps import Params, metric_names, sweep
 
 __all__ = [
@@ -307,14 +307,8 @@ def _params(spec: Any) -> list[_Param]:
             raise ValueError(f"{where}: bounds must be two finite numbers (low, high), got {tuple(bounds)!r}")
         if not low < high:
             raise ValueError(f"{where}: bounds need low < high, got ({low!r}, {high!r})")
-        if scale not in ("auto", "log", "linear"):
-            raise ValueError(f"{where}: scale must be 'auto', 'log' or 'linear', got {scale!r}")
-        # A gain spanning a decade or more is searched in ln x: the population then
-        # covers each decade alike, and the candidates stay positive.
-        log = scale == "log" or (scale == "auto" and low > 0 and high / low >= 10.0)
-        if log and low <= 0:
-            raise ValueError(f"{where}: a log scale needs low > 0, got low = {low!r}")
-        out.append(_Param(name, low, high, log))
+        # In ln x the population covers each decade of a gain alike.
+        out.append(_Param(name, low, high, _log_scale(where, low, high, scale)))
     return out
 
 
