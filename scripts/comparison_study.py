@@ -845,11 +845,19 @@ def plot_stability(outdir: str, tag: str, k1: str, k2: str, g1: list[float], g2:
 # -- main -----------------------------------------------------------------------
 
 
+#: The cases of the fixed-gain study over ``flexarm compare`` that this driver
+#: replaced (docs/comparison.md's present tables come from it).
+FIXED_GAIN_CASES = {"circle", "force1", "wall", "error5", "wall5", "modes", "tipmass", "rate250", "sweep", "diagnose"}
+
+
 def parse_list(s: str, valid: list[str], what: str) -> list[str]:
     out = [x.strip() for x in s.split(",") if x.strip()]
     bad = [x for x in out if x not in valid]
     if bad or not out:
-        raise SystemExit(f"comparison_study.py: {what}: {', '.join(bad) or 'empty'} not in {', '.join(valid)}")
+        old = [x for x in bad if what == "--cases" and x in FIXED_GAIN_CASES]
+        hint = (f"; {', '.join(old)}: a case of the fixed-gain study, "
+                "git show 25014d1:scripts/comparison_study.py (docs/comparison.md, 'The study')") if old else ""
+        raise SystemExit(f"comparison_study.py: {what}: {', '.join(bad) or 'empty'} not in {', '.join(valid)}{hint}")
     return out
 
 

@@ -165,3 +165,5 @@ def test_unknown_law_refused():
     mod = load_study()
     with pytest.raises(SystemExit, match="--laws"):
         mod.main(["unused", "--laws", "nonsense"])
+    with pytest.raises(SystemExit, match="fixed-gain study"):
+        mod.main(["unused", "--cases", "wall"])

@@ -41,8 +41,8 @@ SKIP = {
     ("README.md", "flexarm modes examples/choi1998.toml           # beta*l, omega (rad/s), Hz per mode"):
         "the command list: a placeholder (X.toml), a --live run paced at half speed, two five-law comparisons "
         "and a sweep (minutes of CPU); crates/flexarm-cli/tests runs each command",
-    ("docs/comparison.md", "FLEXARM_BIN=target/release/flexarm python3 scripts/comparison_study.py OUTDIR"):
-        "the comparison study: minutes of CPU",
+    ("docs/comparison.md", "python3 scripts/comparison_study.py OUTDIR"):
+        "the comparison study: minutes of CPU (tests/python/test_comparison_study.py runs its --quick)",
     ("docs/identify.md", "import numpy as np"): "an identification of the rig's parameters: minutes of CPU",
     ("docs/identify.md", "model = flexarm.Model(sc)"): "goes on from the identification above",
     ("docs/identify.md", "def locked_second_mode(values):"): "goes on from the identification above",
