@@ -643,7 +643,8 @@ class Study:
                 sc = self.scenario(loop, law).replace(self.s.nominal(loop))
                 (k1, b1), (k2, b2) = list(TUNED[law].items())[:2]
                 g1, g2 = axis(b1, self.s.grid), axis(b2, self.s.grid)
-                own = {**{k: float(v) for k, v in (self.tuned[(loop, law)].best.items() if (loop, law) in self.tuned else [])}}
+                res = self.tuned.get((loop, law))
+                own = dict(res.best) if res is not None else {}
                 members = []
                 for x in g1:
                     for y in g2:
@@ -824,7 +825,7 @@ def plot_stability(outdir: str, tag: str, k1: str, k2: str, g1: list[float], g2:
     if plt is None:
         return
     colour = {"ok": "tab:green", "beyond-range": "tab:orange", "failed": "tab:red", "no-touch": "tab:gray"}
-    fig, ax = plt.subplots(figsize=(5.5, 4.5))
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
     for st, c in colour.items():
         xs = [g2[i % len(g2)] for i, r in enumerate(rows) if r["status"] == st]
         ys = [g1[i // len(g2)] for i, r in enumerate(rows) if r["status"] == st]
@@ -832,10 +833,10 @@ def plot_stability(outdir: str, tag: str, k1: str, k2: str, g1: list[float], g2:
             ax.scatter(xs, ys, c=c, s=60, label=st, marker="s")
     ax.set_xlabel(k2)
     ax.set_ylabel(k1)
-    for a, g, f in ((ax.set_xscale, g2, 0), (ax.set_yscale, g1, 0)):
+    for set_scale, g in ((ax.set_xscale, g2), (ax.set_yscale, g1)):
         if g[0] > 0 and g[-1] / g[0] >= 10:
-            a("log")
-    ax.legend(fontsize=8)
+            set_scale("log")
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0))
     ax.set_title(tag)
     fig.tight_layout()
     fig.savefig(os.path.join(outdir, "stability", f"{tag}.png"), dpi=110)
