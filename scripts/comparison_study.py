@@ -370,6 +370,10 @@ def mean_objective(rows: list[dict[str, Any]]) -> float:
 def status_cell(r: dict[str, Any]) -> str:
     s = r["status"]
     if s == "ok":
+        # ran, touched, in range: a success by the issue's rule, but a force that
+        # never stays in its 5 % band (a bouncing tip) is said so
+        if num(r.get("settling_time_s")) is None:
+            return f"ok, **never settles** (lift-offs: {fmt(r.get('lift_offs'))})"
         return "ok"
     if s == "failed":
         return f"**failed{failed_at(r)}**"
@@ -694,6 +698,16 @@ class Study:
         o()
 
     # eigen ------------------------------------------------------------------
+    def eigen_scenario(self, loop: str, law: str) -> flexarm.Scenario:
+        """The nominal scenario of (loop, law) for a linearisation: under the rig
+        loop with the encoders' quantiser as a unit gain (resolution 0), since a
+        staircase has slope 0 between its steps and the linearised law would
+        see no angle at all."""
+        sc = self.scenario(loop, law).replace(self.s.nominal(loop))
+        if loop == "rig":
+            sc = sc.replace({"sensors.joint_angle.resolution": 0.0})
+        return sc
+
     def eigen(self) -> None:
         """The linearised sampled loops (``Simulator.linearize``): each law at its
         tuned gains (own gains where not tuned) on the nominal circle, in contact
@@ -702,14 +716,14 @@ class Study:
         body, rows = [], []
         for loop in self.loops:
             for law in self.laws:
-                sc = self.scenario(loop, law).replace(self.s.nominal(loop))
+                sc = self.eigen_scenario(loop, law)
                 js, err = linearize(sc, at)
                 r = eigen_row(f"{loop}, R 0.5, F* 1", law, js, err)
                 body.append(r)
         if "force-pi" in self.laws:
             lo, hi = TUNED["force-pi"]["controller.force_pi.force_integral_gain"]
             for loop in self.loops:
-                sc = self.scenario(loop, "force-pi").replace(self.s.nominal(loop))
+                sc = self.eigen_scenario(loop, "force-pi")
                 for g in axis((lo, hi), self.s.grid):
                     js, err = linearize(sc.replace({"controller.force_pi.force_integral_gain": g}), at)
                     body.append(eigen_row(f"{loop}, force-pi ki = {g:.4g} 1/s", "force-pi", js, err))
@@ -719,6 +733,9 @@ class Study:
         write_csv(os.path.join(self.outdir, "eigen.csv"), rows, header)
         o = self.out
         o(f"## The linearised sampled loops at t = {at:g} s (`Simulator.linearize`, as `flexarm linearize`)")
+        o()
+        o("The rig loop linearised with its encoders' quantiser as a unit gain. A spectral radius within "
+          f"{MARGINAL:g} of 1 is marginal: a state the loop does not move, not a verdict.")
         o()
         o(table(header, body))
         o()
@@ -750,7 +767,9 @@ def linearize(sc: flexarm.Scenario, at: float) -> tuple[dict[str, Any] | None, s
         return -lam.real / abs(lam)
 
     top = max(range(len(mus)), key=lambda i: abs(mus[i]))
-    pairs = [i for i, m in enumerate(mus) if m.imag > 1e-12]
+    # An oscillatory pair: above 1 mHz (the slowest pair of these loops is near
+    # 0.08 Hz; below, a real double root split by rounding).
+    pairs = [i for i, lam in enumerate(lams) if lam.imag / (2 * math.pi) > 1e-3]
     least = min(pairs, key=lambda i: zeta(lams[i])) if pairs else None
     return {
         "t": d["t"], "contact": "free" if "theta2" in d["states"] else "rigid",
@@ -775,7 +794,21 @@ def eigen_row(label: str, law: str, js: dict[str, Any] | None, err: str | None) 
         return [label, law, "-", "-", "-", "-", "-", short.replace("|", "/")]
     rho = js["spectral_radius"]
     return [label, law, f"{js['t']:.4g}", js["contact"], f"{rho:.6f}", js["largest"], js["least_damped"],
-            "stable" if rho < 1.0 else "**unstable**"]
+            verdict(rho)]
+
+
+#: |mu| within this of 1 is "marginal": a state the loop does not move (the
+#: difference filter's held sample, an integrator frozen out of contact), not a
+#: verdict the linearisation's rounding can settle.
+MARGINAL = 1e-6
+
+
+def verdict(rho: float) -> str:
+    if rho > 1.0 + MARGINAL:
+        return "**unstable**"
+    if rho >= 1.0 - MARGINAL:
+        return "marginal (|mu| = 1 to 1e-6)"
+    return "stable"
 
 
 # -- figures (with matplotlib only) -----------------------------------------------

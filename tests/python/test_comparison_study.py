@@ -167,3 +167,14 @@ def test_unknown_law_refused():
         mod.main(["unused", "--laws", "nonsense"])
     with pytest.raises(SystemExit, match="fixed-gain study"):
         mod.main(["unused", "--cases", "wall"])
+
+
+def test_verdicts_and_status_cells():
+    mod = load_study()
+    assert mod.verdict(0.99) == "stable"
+    assert mod.verdict(1.0 + 1e-9).startswith("marginal")
+    assert mod.verdict(1.001) == "**unstable**"
+    row = {"status": "ok", "settling_time_s": None, "lift_offs": 12}
+    assert "never settles" in mod.status_cell(row)
+    assert mod.status_cell({**row, "settling_time_s": 0.4}) == "ok"
+    assert "beyond range" in mod.status_cell({"status": "beyond-range", "deflection_ratio_max": 0.2})
