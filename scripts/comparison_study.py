@@ -123,15 +123,9 @@ TUNED: dict[str, dict[str, Any]] = {
         "controller.pd.stiffness[0]": (2.0, 200.0),
         "controller.pd.damping[0]": (1.0, 100.0),
     },
-    # hybrid's gains plus the fast gain on the deflection rate
-    "composite": {
-        "controller.composite.fast_gain": (0.005, 0.5),
-        "controller.hybrid.force_integral_gain": (0.2, 20.0),
-        "controller.hybrid.normal_damping": (0.05, 5.0),
-        "controller.hybrid.position_gain": (0.5, 50.0),
-        "controller.hybrid.velocity_gain": (0.5, 50.0),
-    },
 }
+# hybrid's gains plus the fast gain on the deflection rate (its default 0.065 N s/m)
+TUNED["composite"] = {"controller.composite.fast_gain": (0.005, 0.5), **TUNED["hybrid"]}
 
 # Optional figures of metrics that later builds add (reported when present).
 EXTRA_METRICS = ["impact_impulse_ns", "impact_energy_loss_j", "force_noise_floor_n",
@@ -272,14 +266,9 @@ def metrics() -> dict[str, Any]:
     return METRICS
 
 
-def num(v: Any) -> float | None:
-    if v is None or isinstance(v, bool):
-        return None
-    try:
-        x = float(v)
-    except (TypeError, ValueError):
-        return None
-    return x if math.isfinite(x) else None
+#: A finite number of a row, or None (a missing figure, NaN, a bool): the
+#: tuner's own reading, so that the tables and the objective agree.
+num = tuning._number
 
 
 def status(row: dict[str, Any]) -> str:
