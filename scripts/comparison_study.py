@@ -764,7 +764,7 @@ def linearize(sc: flexarm.Scenario, at: float) -> tuple[dict[str, Any] | None, s
         "t": d["t"], "contact": "free" if "theta2" in d["states"] else "rigid",
         "spectral_radius": float(d["spectral_radius"]),
         "largest": (f"{abs(lams[top].imag) / (2 * math.pi):.3g} Hz, zeta {zeta(lams[top]):.3g}"
-                    if abs(mus[top].imag) > 1e-12 else f"real, {lams[top].real:.3g} 1/s"),
+                    if abs(lams[top].imag) / (2 * math.pi) > 1e-3 else f"real, {lams[top].real:.3g} 1/s"),
         "least_damped": (f"{lams[least].imag / (2 * math.pi):.4g} Hz, zeta {zeta(lams[least]):.3g}"
                          if least is not None else "-"),
     }, None
