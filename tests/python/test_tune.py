@@ -82,10 +82,12 @@ def test_the_budget_and_the_history(tuned):
     assert len(tuned.history) == 30 and tuned.runs == (30 + 1) * 2
     assert [h["candidate"] for h in tuned.history] == list(range(30))
     assert [h["generation"] for h in tuned.history] == [g for g in range(5) for _ in range(6)]
-    # The initial population's first member is the scenario's own gains.
+    # The initial population's first member is the scenario's own gains, to the bit
+    # (both are on a log scale here: ln then exp must not move them), so its runs are
+    # the baseline's runs.
     first = tuned.history[0]
-    assert first["params"] == pytest.approx(tuned.baseline, rel=1e-14)
-    assert first["objective"] == pytest.approx(tuned.baseline_objective, rel=1e-9)
+    assert first["params"] == tuned.baseline
+    assert first["objective"] == tuned.baseline_objective
     for h in tuned.history:
         assert len(h["rows"]) == 2 and [r["scenario"] for r in h["rows"]] == [0, 1]
         assert [r["surface.radius"] for r in h["rows"]] == [0.48, 0.52]

@@ -231,12 +231,22 @@ class _Param:
     def __init__(self, name: str, low: float, high: float, log: bool) -> None:
         self.name, self.low, self.high, self.log = name, low, high, log
         self.key, self.index = _split_index(name)
+        # The values encoded so far, by their code: exp(ln x) is not always x (5.0
+        # comes back as 4.999999999999999), and a candidate that is the scenario's
+        # own gain must run, and be reported, as that gain to the bit.
+        self._encoded: dict[float, float] = {}
 
     def to_u(self, x: float) -> float:
-        return math.log(x) if self.log else x
+        if not self.log:
+            return x
+        u = math.log(x)
+        self._encoded[u] = x
+        return u
 
     def to_x(self, u: float) -> float:
-        x = math.exp(u) if self.log else u
+        x = self._encoded.get(u) if self.log else u
+        if x is None:
+            x = math.exp(u)
         return min(max(x, self.low), self.high)
 
     def __repr__(self) -> str:
