@@ -38,8 +38,12 @@ pub enum MetricValue {
 /// the integrator's accepted and rejected steps, its right-hand-side evaluations,
 /// and the contact events (touches and releases); last the model's range of
 /// validity: the largest tip deflection over link length, its link (1 or 2) and
-/// whether it passed `sim.deflection_warn`.
-pub const METRIC_NAMES: [&str; 28] = [
+/// whether it passed `sim.deflection_warn`; then the impact as an impulse (the
+/// first touch's and the run's sum, N s) and the energy lost in the first touch
+/// (J), the tracking error of the rigid-tip estimate and of the joint angles
+/// against the same reference point, and the force noise floor with its flags
+/// (docs/comparison.md).
+pub const METRIC_NAMES: [&str; METRIC_COUNT] = [
     "first_touch_s",
     "impact_peak_n",
     "lift_offs",
@@ -68,7 +72,24 @@ pub const METRIC_NAMES: [&str; 28] = [
     "deflection_ratio_max",
     "deflection_ratio_link",
     "beyond_linear_range",
+    "impact_impulse_ns",
+    "impact_impulse_total_ns",
+    "impact_energy_loss_j",
+    "tracking_error_rigid_rms_m",
+    "tracking_error_rigid_max_m",
+    "joint1_error_rms_rad",
+    "joint2_error_rms_rad",
+    "joint1_error_max_rad",
+    "joint2_error_max_rad",
+    "force_noise_floor_n",
+    "steady_force_error_mean_at_noise_floor",
+    "steady_force_error_rms_at_noise_floor",
+    "force_overshoot_at_noise_floor",
+    "settling_time_at_noise_floor",
 ];
+
+/// The number of [`METRIC_NAMES`].
+pub const METRIC_COUNT: usize = 42;
 
 /// The figures of one run: [`Metrics`] and the simulator's counters.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -85,7 +106,7 @@ pub struct RunMetrics {
 
 impl RunMetrics {
     /// The values named by [`METRIC_NAMES`], in that order.
-    pub fn values(&self) -> [MetricValue; 28] {
+    pub fn values(&self) -> [MetricValue; METRIC_COUNT] {
         use MetricValue::{Bool, Float, Int, Missing};
         let f = |x: Option<f64>| x.map_or(Missing, Float);
         let m = &self.metrics;
@@ -120,6 +141,20 @@ impl RunMetrics {
             f(m.deflection_ratio_max),
             m.deflection_ratio_link.map_or(Missing, Int),
             m.beyond_linear_range.map_or(Missing, Bool),
+            f(m.impact_impulse_ns),
+            f(m.impact_impulse_total_ns),
+            f(m.impact_energy_loss_j),
+            f(m.tracking_error_rigid_rms_m),
+            f(m.tracking_error_rigid_max_m),
+            pair(m.joint_error_rms_rad, 0),
+            pair(m.joint_error_rms_rad, 1),
+            pair(m.joint_error_max_rad, 0),
+            pair(m.joint_error_max_rad, 1),
+            f(m.force_noise_floor_n),
+            m.steady_force_error_mean_at_noise_floor.map_or(Missing, Bool),
+            m.steady_force_error_rms_at_noise_floor.map_or(Missing, Bool),
+            m.force_overshoot_at_noise_floor.map_or(Missing, Bool),
+            m.settling_time_at_noise_floor.map_or(Missing, Bool),
         ]
     }
 }
@@ -177,7 +212,7 @@ pub fn evaluate(scenario: &Scenario, keep_log: bool) -> RunOutput {
     let stats = sim.stats();
     let log = sim.take_log();
     let task = Task::of(scenario);
-    let metrics = Metrics::of(&log, &trace, stats.first_touch, out.error.is_none(), &task).with_deflection(&stats.deflection);
+    let metrics = Metrics::of(&log, &trace, stats.first_touch, out.error.is_none(), &task).with_stats(&stats);
     let surface = task.surface.is_some();
     out.metrics = RunMetrics {
         metrics,

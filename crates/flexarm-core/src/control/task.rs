@@ -216,8 +216,12 @@ pub struct JointReference {
 /// elbow, the arm pointing at `p`).
 #[inline]
 pub fn rigid_ik(model: &Model, p: [f64; 2], branch: f64) -> ([f64; 2], bool) {
-    let l1 = model.params.link1.length;
-    let l2 = model.params.link2.length;
+    rigid_ik_lengths(model.params.link1.length, model.params.link2.length, p, branch)
+}
+
+/// [`rigid_ik`] of the arm with link lengths `l1`, `l2` (m).
+#[inline]
+pub fn rigid_ik_lengths(l1: f64, l2: f64, p: [f64; 2], branch: f64) -> ([f64; 2], bool) {
     let c2 = (p[0] * p[0] + p[1] * p[1] - l1 * l1 - l2 * l2) / (2.0 * l1 * l2);
     let th2 = branch * c2.clamp(-1.0, 1.0).acos();
     let th1 = p[1].atan2(p[0]) - (l2 * th2.sin()).atan2(l1 + l2 * th2.cos());

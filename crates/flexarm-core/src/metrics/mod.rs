@@ -12,8 +12,9 @@
 //! with none (NaN) has none.
 
 use crate::constraint::Surface;
+use crate::control::task::rigid_ik_lengths;
 use crate::reach::elbow_angle_on_circle;
-use crate::sim::Log;
+use crate::sim::{ImpulseStats, Log, RunStats};
 use crate::Scenario;
 use serde::Serialize;
 
@@ -31,6 +32,9 @@ pub const IMPACT_WINDOW_S: f64 = 0.2;
 pub const STEADY_WINDOW_S: f64 = 3.0;
 /// Half-width of the settling band, as a fraction of the set force.
 pub const SETTLING_BAND: f64 = 0.05;
+/// The force noise floor's multiple of the sensor's noise standard deviation: a
+/// reading within 2 sigma of the truth is 95 % of white Gaussian noise.
+pub const NOISE_FLOOR_SIGMAS: f64 = 2.0;
 
 /// What the metrics need to know of the task besides the log (whose rows carry
 /// the set normal force F*).
@@ -52,6 +56,56 @@ pub struct Task {
     pub arc_offset: f64,
     /// See `arc_offset`.
     pub arc_rate: f64,
+    /// Link lengths l1, l2, m: the rigid-tip estimate (the tip from the joint
+    /// angles alone) and the undeformed arm's inverse kinematics of the reference
+    /// point.
+    pub links: [f64; 2],
+    /// The elbow branch sigma (+1 or -1) of that inverse kinematics.
+    pub branch: f64,
+    /// The force sensor's error model (`[sensors.force]`), `None` for an ideal
+    /// sensor: the force figures' noise floor ([`NoiseFloor`]).
+    pub force_sensor: Option<ForceSensorError>,
+    /// Control rate, Hz (0: continuous time): the readings the law averages over
+    /// the steady window.
+    pub control_rate_hz: f64,
+}
+
+/// What of the force sensor's errors sets the noise floor of the force figures.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ForceSensorError {
+    /// Standard deviation of the noise of one reading, N (before any low-pass:
+    /// the floor is an upper bound when `cutoff_hz` filters the readings).
+    pub noise_std: f64,
+    /// Offset, N.
+    pub bias: f64,
+    /// Relative gain error.
+    pub gain_error: f64,
+}
+
+/// The force noise floor of a run with a force sensor (docs/comparison.md,
+/// "The noise floor"): the force error the law cannot tell from none, N.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NoiseFloor {
+    /// Of one reading: |bias| + |gain_error| F* + 2 sigma (the floor of the RMS
+    /// error, of the overshoot's peak F - F* and of the settling band).
+    pub reading_n: f64,
+    /// Of the mean over the steady window: |bias| + |gain_error| F* + 2 sigma /
+    /// sqrt(N), N the control periods in [`STEADY_WINDOW_S`] (the readings the law
+    /// averaged; 1 in continuous time).
+    pub mean_n: f64,
+}
+
+impl NoiseFloor {
+    /// The floor of `sensor` at the set force `f_set` (N) with the control rate
+    /// `rate_hz` (0: continuous).
+    pub fn of(sensor: &ForceSensorError, f_set: f64, rate_hz: f64) -> Self {
+        let systematic = sensor.bias.abs() + sensor.gain_error.abs() * f_set.abs();
+        let readings = (STEADY_WINDOW_S * rate_hz).floor().max(1.0);
+        Self {
+            reading_n: systematic + NOISE_FLOOR_SIGMAS * sensor.noise_std,
+            mean_n: systematic + NOISE_FLOOR_SIGMAS * sensor.noise_std / readings.sqrt(),
+        }
+    }
 }
 
 /// The surface circle of the task.
@@ -62,6 +116,9 @@ pub struct Circle {
     /// beta = atan2(l2 sin theta2*, l1 + l2 cos theta2*), rad: the tip's polar angle
     /// is theta1 + beta with the undeformed arm's elbow at theta2* on the circle.
     pub beta: f64,
+    /// theta2*, rad: the undeformed arm's elbow with its tip on the circle (the
+    /// sign of the elbow branch).
+    pub elbow: f64,
 }
 
 /// The contact mode at the end of each control period: `(t, in contact)`.
@@ -78,8 +135,21 @@ pub struct ContactTrace {
 pub struct Metrics {
     /// Time of the first touch, s.
     pub first_touch_s: Option<f64>,
-    /// Largest normal force within [`IMPACT_WINDOW_S`] after the first touch, N.
+    /// Largest normal force within [`IMPACT_WINDOW_S`] after the first touch, N:
+    /// on a compliant surface the force peak of the first touch; on a rigid one
+    /// the largest row of the constraint force after the impact, not the impact
+    /// (an impulse: [`Metrics::impact_impulse_ns`]).
     pub impact_peak_n: Option<f64>,
+    /// The normal impulse the rigid contact's impact map applied at the first
+    /// touch, N s (`None` on a compliant surface, which applies none).
+    pub impact_impulse_ns: Option<f64>,
+    /// The sum of the normal impulses of every impact and stick impulse of the
+    /// run, N s (rigid surface, at least one impact).
+    pub impact_impulse_total_ns: Option<f64>,
+    /// Energy lost in the first touch, J: the energy balance's contact
+    /// dissipation (compliant surface) plus its impact term (rigid surface) over
+    /// [`IMPACT_WINDOW_S`] after the touch ([`impact_energy_loss`]).
+    pub impact_energy_loss_j: Option<f64>,
     /// Contact-to-free transitions after the first touch.
     pub lift_offs: Option<u64>,
     /// Time off the surface after the first touch, s.
@@ -94,10 +164,33 @@ pub struct Metrics {
     pub steady_force_error_mean_n: Option<f64>,
     /// RMS of F - F* over the last [`STEADY_WINDOW_S`], N.
     pub steady_force_error_rms_n: Option<f64>,
-    /// RMS of the tangential (arc-length) tracking error after the first touch, m.
+    /// The force noise floor of one reading, N ([`NoiseFloor::reading_n`];
+    /// `None` with an ideal force sensor or no surface).
+    pub force_noise_floor_n: Option<f64>,
+    /// |steady_force_error_mean_n| <= [`NoiseFloor::mean_n`].
+    pub steady_force_error_mean_at_noise_floor: Option<bool>,
+    /// steady_force_error_rms_n <= [`NoiseFloor::reading_n`].
+    pub steady_force_error_rms_at_noise_floor: Option<bool>,
+    /// The overshoot's peak F - F* <= [`NoiseFloor::reading_n`].
+    pub force_overshoot_at_noise_floor: Option<bool>,
+    /// The settling band's half-width, 5 % F*, <= [`NoiseFloor::reading_n`]
+    /// (entering the band is chance); with a touch, in a finished run.
+    pub settling_time_at_noise_floor: Option<bool>,
+    /// RMS of the tangential (arc-length) tracking error of the true (deflected)
+    /// tip against the task's reference point after the first touch, m.
     pub tracking_error_rms_m: Option<f64>,
-    /// Largest |tangential tracking error| after the first touch, m.
+    /// Largest |tangential tracking error| of the true tip after the first touch, m.
     pub tracking_error_max_m: Option<f64>,
+    /// RMS of the same error of the rigid-tip estimate (the tip from the joint
+    /// angles alone, as a rig computes it) after the first touch, m.
+    pub tracking_error_rigid_rms_m: Option<f64>,
+    /// Largest |that error|, m.
+    pub tracking_error_rigid_max_m: Option<f64>,
+    /// RMS of theta_i - theta_i^ref after the first touch, rad: theta^ref the
+    /// undeformed arm's inverse kinematics of the reference point.
+    pub joint_error_rms_rad: Option<[f64; 2]>,
+    /// Largest |theta_i - theta_i^ref| after the first touch, rad.
+    pub joint_error_max_rad: Option<[f64; 2]>,
     /// Largest |gap| (the tip's signed distance from the surface) over the rows in
     /// contact, m.
     pub constraint_drift_max_m: Option<f64>,
@@ -131,6 +224,38 @@ impl Metrics {
         self
     }
 
+    /// These figures with the impulses of the rigid contact's events
+    /// (`impact_impulse_ns`, `impact_impulse_total_ns`).
+    pub fn with_impulses(mut self, impulses: &ImpulseStats) -> Self {
+        self.impact_impulse_ns = impulses.first;
+        self.impact_impulse_total_ns = (impulses.impacts > 0).then_some(impulses.normal_sum);
+        self
+    }
+
+    /// These figures with the simulator's: [`Metrics::with_deflection`] and
+    /// [`Metrics::with_impulses`].
+    pub fn with_stats(self, stats: &RunStats) -> Self {
+        self.with_deflection(&stats.deflection).with_impulses(&stats.impulses)
+    }
+
+    /// Sets the noise-floor figures from the task's force sensor, the set force at
+    /// the last row `f_end` and whether the run `finished` (the settling flag is
+    /// that of a finished run with a touch); the same for the whole log and the
+    /// streaming form.
+    pub(crate) fn set_noise_floor(&mut self, task: &Task, f_end: f64, finished: bool) {
+        if task.surface.is_none() {
+            return;
+        }
+        let floor = task.force_sensor.filter(|_| f_end.is_finite()).map(|s| NoiseFloor::of(&s, f_end, task.control_rate_hz));
+        self.force_noise_floor_n = floor.map(|f| f.reading_n);
+        let below = |x: f64, limit: fn(&NoiseFloor) -> f64| floor.is_some_and(|f| x <= limit(&f));
+        self.steady_force_error_mean_at_noise_floor = self.steady_force_error_mean_n.map(|e| below(e.abs(), |f| f.mean_n));
+        self.steady_force_error_rms_at_noise_floor = self.steady_force_error_rms_n.map(|e| below(e, |f| f.reading_n));
+        self.force_overshoot_at_noise_floor = self.force_overshoot_pct.map(|o| below(o / 100.0 * f_end, |f| f.reading_n));
+        self.settling_time_at_noise_floor =
+            (finished && self.first_touch_s.is_some() && f_end.is_finite()).then(|| below(SETTLING_BAND * f_end, |f| f.reading_n));
+    }
+
     /// The figures of a run: `log` and `trace` up to where it stopped, `first_touch`
     /// from the simulator, `finished` whether it reached its duration (the
     /// steady-state figures and the settling time need the whole run).
@@ -150,6 +275,11 @@ impl Metrics {
         if surface {
             if let Some(tc) = first_touch {
                 m.impact_peak_n = impact_peak(t, f, tc);
+                if log.residual.len() == log.len() {
+                    let lost: Vec<f64> =
+                        log.dissipation_impact.iter().zip(&log.dissipation_contact).map(|(a, b)| a + b).collect();
+                    m.impact_energy_loss_j = impact_energy_loss(t, &lost, tc).filter(|x| !x.is_nan());
+                }
                 let (n, off) = lift_offs(&trace.t, &trace.in_contact, tc);
                 m.lift_offs = Some(n);
                 m.lift_off_time_s = Some(off);
@@ -166,9 +296,21 @@ impl Metrics {
             m.constraint_drift_max_m = constraint_drift(&log.in_contact, &log.gap);
         }
         if let (Some(e), Some(tc)) = (task.tracking_errors(log), first_touch) {
-            let after: Vec<f64> = t.iter().zip(&e).filter(|(ti, _)| **ti >= tc).map(|(_, e)| *e).collect();
-            m.tracking_error_rms_m = rms(&after);
-            m.tracking_error_max_m = abs_max(&after);
+            let after = |e: &[f64]| -> Vec<f64> { t.iter().zip(e).filter(|(ti, _)| **ti >= tc).map(|(_, e)| *e).collect() };
+            let true_tip = after(&e);
+            m.tracking_error_rms_m = rms(&true_tip);
+            m.tracking_error_max_m = abs_max(&true_tip);
+            let rigid: Vec<f64> = (0..t.len()).map(|i| task.rigid_tracking_error_at(t[i], theta_of(log, i)).unwrap_or(f64::NAN)).collect();
+            let rigid = after(&rigid);
+            m.tracking_error_rigid_rms_m = rms(&rigid);
+            m.tracking_error_rigid_max_m = abs_max(&rigid);
+            let joint: Vec<[f64; 2]> = (0..t.len()).map(|i| task.joint_errors_at(t[i], theta_of(log, i)).unwrap_or([f64::NAN; 2])).collect();
+            let joint = |k: usize| after(&joint.iter().map(|e| e[k]).collect::<Vec<f64>>());
+            let (j1, j2) = (joint(0), joint(1));
+            if let (Some(r1), Some(r2), Some(p1), Some(p2)) = (rms(&j1), rms(&j2), abs_max(&j1), abs_max(&j2)) {
+                m.joint_error_rms_rad = Some([r1, r2]);
+                m.joint_error_max_rad = Some([p1, p2]);
+            }
         }
         let deflection_mm: Vec<f64> = log.tip_deflection.iter().map(|d| 1e3 * d).collect();
         m.tip_deflection_peak_mm = abs_max(&deflection_mm);
@@ -181,8 +323,15 @@ impl Metrics {
             m.tau_peak_nm = Some([p1, p2]);
             m.tau_rms_nm = Some([r1, r2]);
         }
+        m.set_noise_floor(task, fd[fd.len() - 1], finished);
         m
     }
+}
+
+/// The joint angles of row `i` of `log`.
+/// (NaN where a log made by hand lacks them).
+pub(crate) fn theta_of(log: &Log, i: usize) -> [f64; 2] {
+    [0, 1].map(|k| log.theta.get(2 * i + k).copied().unwrap_or(f64::NAN))
 }
 
 /// Raises the running peak `peak` to `|x|` if it is larger: the one update of every
@@ -207,6 +356,18 @@ pub fn rms(x: &[f64]) -> Option<f64> {
 pub fn impact_peak(t: &[f64], f: &[f64], tc: f64) -> Option<f64> {
     let w: Vec<f64> = t.iter().zip(f).filter(|(ti, _)| **ti >= tc && **ti <= tc + IMPACT_WINDOW_S).map(|(_, f)| *f).collect();
     (!w.is_empty()).then(|| w.iter().copied().fold(f64::NEG_INFINITY, f64::max))
+}
+
+/// Energy lost in the first touch at `tc`, J, from the energy balance's
+/// cumulative loss `lost` of each row (its impact term plus its contact
+/// dissipation): the loss at the last row with `t <= tc + IMPACT_WINDOW_S` minus
+/// that at the last row before `tc` (0 without one: nothing is lost before the
+/// first touch, the first contact event); `None` when no row lies in
+/// `[tc, tc + IMPACT_WINDOW_S]`.
+pub fn impact_energy_loss(t: &[f64], lost: &[f64], tc: f64) -> Option<f64> {
+    let before = (0..t.len()).filter(|&i| t[i] < tc).last().map_or(0.0, |i| lost[i]);
+    let end = (0..t.len()).filter(|&i| t[i] >= tc && t[i] <= tc + IMPACT_WINDOW_S).last()?;
+    Some(lost[end] - before)
 }
 
 /// Lift-offs after the first touch `tc` in a contact trace: the number of entries
@@ -292,9 +453,14 @@ impl Task {
             // The scenario has checked that the circle is reachable and not singular.
             let elbow =
                 f.controller.elbow.branch(a0[1]) * elbow_angle_on_circle(l1, l2, f.surface.radius).unwrap_or(0.0);
-            Circle { radius: f.surface.radius, beta: (l2 * elbow.sin()).atan2(l1 + l2 * elbow.cos()) }
+            Circle { radius: f.surface.radius, beta: (l2 * elbow.sin()).atan2(l1 + l2 * elbow.cos()), elbow }
         });
         let (arc_offset, arc_rate) = scenario.arc_length_reference().unwrap_or((0.0, 0.0));
+        let (a0, _) = scenario.initial_state();
+        let force_sensor = f.sensors.as_ref().map(|s| &s.force).and_then(|fs| {
+            let e = ForceSensorError { noise_std: fs.noise_std, bias: fs.bias, gain_error: fs.gain_error };
+            (e.noise_std != 0.0 || e.bias != 0.0 || e.gain_error != 0.0).then_some(e)
+        });
         Task {
             surface,
             circle,
@@ -302,7 +468,58 @@ impl Task {
             theta1_rate: f.controller.theta1_desired.rate,
             arc_offset,
             arc_rate,
+            links: [f.arm.link1.length, f.arm.link2.length],
+            branch: f.controller.elbow.branch(a0[1]),
+            force_sensor,
+            control_rate_hz: f.controller.rate_hz,
         }
+    }
+
+    /// The desired tip point at `t`, m (base frame): the point of the surface
+    /// the task's time law gives, the same for every law. On the circle about
+    /// joint 1, at the polar angle phi*(t) = theta1*(t) + beta (the undeformed
+    /// arm's tip with theta1 = theta1*(t) and its elbow at theta2* on the circle);
+    /// on every other surface, at the arc length s*(t). `None` without a surface.
+    pub fn reference_point(&self, t: f64) -> Option<[f64; 2]> {
+        match (self.circle, self.surface) {
+            (Some(c), _) => {
+                let phi = self.theta1_offset + self.theta1_rate * t + c.beta;
+                Some([c.radius * phi.cos(), c.radius * phi.sin()])
+            }
+            (None, Some(surface)) => Some(surface.point_at(self.arc_offset + self.arc_rate * t)),
+            (None, None) => None,
+        }
+    }
+
+    /// The joint angles of the reference point at `t` under the undeformed arm's
+    /// inverse kinematics on the task's elbow branch, rad (on the circle about
+    /// joint 1 exactly [theta1*(t), theta2*]); `None` without a surface.
+    pub fn reference_angles(&self, t: f64) -> Option<[f64; 2]> {
+        match self.circle {
+            Some(c) => Some([self.theta1_offset + self.theta1_rate * t, c.elbow]),
+            None => self.reference_point(t).map(|p| rigid_ik_lengths(self.links[0], self.links[1], p, self.branch).0),
+        }
+    }
+
+    /// The rigid-tip estimate at the joint angles `theta`: the tip of the
+    /// undeformed arm, m.
+    pub fn rigid_tip(&self, theta: [f64; 2]) -> [f64; 2] {
+        let [l1, l2] = self.links;
+        let a = theta[0] + theta[1];
+        [l1 * theta[0].cos() + l2 * a.cos(), l1 * theta[0].sin() + l2 * a.sin()]
+    }
+
+    /// The tangential tracking error of the rigid-tip estimate at the joint
+    /// angles `theta` at `t`, m ([`Task::tracking_error_at`] of
+    /// [`Task::rigid_tip`]).
+    pub fn rigid_tracking_error_at(&self, t: f64, theta: [f64; 2]) -> Option<f64> {
+        self.tracking_error_at(t, self.rigid_tip(theta))
+    }
+
+    /// theta_i - theta_i^ref at `t` ([`Task::reference_angles`]), wrapped to
+    /// (-pi, pi], rad; `None` without a surface.
+    pub fn joint_errors_at(&self, t: f64, theta: [f64; 2]) -> Option<[f64; 2]> {
+        self.reference_angles(t).map(|r| [wrap_angle(theta[0] - r[0]), wrap_angle(theta[1] - r[1])])
     }
 
     /// The tangential tracking error of each row, m ([`tracking_errors`] on the
@@ -460,11 +677,15 @@ mod tests {
     pub(super) fn circle_task() -> Task {
         Task {
             surface: Some(Surface::centred_circle(0.5, crate::constraint::Side::Outside)),
-            circle: Some(Circle { radius: 0.5, beta: 0.25 }),
+            circle: Some(Circle { radius: 0.5, beta: 0.25, elbow: 0.5 }),
             theta1_offset: 0.1,
             theta1_rate: 0.5,
             arc_offset: 0.0,
             arc_rate: 0.0,
+            links: [0.3, 0.3],
+            branch: 1.0,
+            force_sensor: None,
+            control_rate_hz: 1000.0,
         }
     }
 
@@ -520,6 +741,10 @@ mod tests {
             theta1_rate: 0.0,
             arc_offset: -0.25,
             arc_rate: 0.1,
+            links: [0.5, 0.5],
+            branch: 1.0,
+            force_sensor: None,
+            control_rate_hz: 1000.0,
         };
         let mut log = Log { modes: 1, ..Log::default() };
         // At t = 1 s the tip lags 10 mm, at 2 s 2 mm.

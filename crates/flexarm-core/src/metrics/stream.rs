@@ -36,6 +36,11 @@ struct Row {
     in_contact: bool,
     gap: f64,
     tip: [f64; 2],
+    /// Joint angles, rad.
+    theta: [f64; 2],
+    /// The energy balance's impact term plus its contact dissipation, J (NaN
+    /// without the balance's columns).
+    lost: f64,
     /// Tip deflection, mm.
     deflection_mm: f64,
     tau: [f64; 2],
@@ -50,6 +55,11 @@ impl Row {
             in_contact: log.in_contact[i],
             gap: log.gap[i],
             tip: [log.tip[2 * i], log.tip[2 * i + 1]],
+            theta: super::theta_of(log, i),
+            lost: match (log.residual.len() == log.len(), log.dissipation_impact.get(i), log.dissipation_contact.get(i)) {
+                (true, Some(a), Some(b)) => a + b,
+                _ => f64::NAN,
+            },
             deflection_mm: 1e3 * log.tip_deflection[i],
             tau: [log.tau[2 * i], log.tau[2 * i + 1]],
         }
@@ -84,7 +94,7 @@ impl Row {
 /// }
 /// // The range-of-validity monitor follows the state, not the rows: the
 /// // simulator's, given at the end.
-/// let m = acc.metrics(true).with_deflection(&sim.stats().deflection);
+/// let m = acc.metrics(true).with_stats(&sim.stats());
 /// assert!(m.deflection_ratio_max.is_some_and(|r| r > 0.0 && r < 0.1));
 /// assert!(m.first_touch_s.is_some() && m.settling_time_s.is_some());
 /// // The same figures as from the whole log (`batch::evaluate` keeps it), to the bit.
@@ -119,6 +129,15 @@ pub struct Accumulator {
     tracking_sq: f64,
     tracking_max: f64,
     tracking_rows: usize,
+    /// The same of the rigid-tip estimate's error, and of the joint errors.
+    rigid_sq: f64,
+    rigid_max: f64,
+    joint_sq: [f64; 2],
+    joint_max: [f64; 2],
+    /// The balance's loss at the last row before the touch, and at the last row
+    /// of the impact window.
+    loss_before: f64,
+    loss_end: Option<f64>,
     deflection_peak: f64,
     tau_peak: [f64; 2],
     tau_sq: [f64; 2],
@@ -149,6 +168,12 @@ impl Accumulator {
             tracking_sq: -0.0,
             tracking_max: 0.0,
             tracking_rows: 0,
+            rigid_sq: -0.0,
+            rigid_max: 0.0,
+            joint_sq: [-0.0; 2],
+            joint_max: [0.0; 2],
+            loss_before: 0.0,
+            loss_end: None,
             deflection_peak: 0.0,
             tau_peak: [0.0; 2],
             tau_sq: [-0.0; 2],
@@ -226,11 +251,15 @@ impl Accumulator {
         let tc = self.first_touch;
         let after = tc.is_some_and(|tc| r.t >= tc);
         self.fd_last = r.fd;
+        if tc.is_none_or(|tc| r.t < tc) {
+            self.loss_before = r.lost;
+        }
         if self.task.surface.is_some() {
             if let Some(tc) = tc {
                 if r.t >= tc && r.t <= tc + IMPACT_WINDOW_S {
                     self.impact_peak = self.impact_peak.max(r.f);
                     self.impact_rows += 1;
+                    self.loss_end = Some(r.lost);
                 }
                 if r.t > tc + IMPACT_WINDOW_S {
                     self.overshoot_nan |= r.fd.is_nan();
@@ -254,6 +283,14 @@ impl Accumulator {
                 self.tracking_sq += e * e;
                 raise_peak(&mut self.tracking_max, e);
                 self.tracking_rows += 1;
+                if let (Some(e), Some(j)) = (self.task.rigid_tracking_error_at(r.t, r.theta), self.task.joint_errors_at(r.t, r.theta)) {
+                    self.rigid_sq += e * e;
+                    raise_peak(&mut self.rigid_max, e);
+                    for k in 0..2 {
+                        self.joint_sq[k] += j[k] * j[k];
+                        raise_peak(&mut self.joint_max[k], j[k]);
+                    }
+                }
             }
         }
         raise_peak(&mut self.deflection_peak, r.deflection_mm);
@@ -292,6 +329,7 @@ impl Accumulator {
         if self.task.surface.is_some() {
             if let Some(tc) = tc {
                 m.impact_peak_n = (self.impact_rows > 0).then_some(self.impact_peak);
+                m.impact_energy_loss_j = self.loss_end.map(|e| e - self.loss_before).filter(|x| !x.is_nan());
                 m.lift_offs = Some(self.lift_offs);
                 m.lift_off_time_s = Some(self.lift_off_time);
                 m.force_overshoot_pct = match self.overshoot_peak {
@@ -312,6 +350,11 @@ impl Accumulator {
         if self.tracking_rows > 0 {
             m.tracking_error_rms_m = Some((self.tracking_sq / self.tracking_rows as f64).sqrt());
             m.tracking_error_max_m = Some(self.tracking_max);
+            let n = self.tracking_rows as f64;
+            m.tracking_error_rigid_rms_m = Some((self.rigid_sq / n).sqrt());
+            m.tracking_error_rigid_max_m = Some(self.rigid_max);
+            m.joint_error_rms_rad = Some(self.joint_sq.map(|s| (s / n).sqrt()));
+            m.joint_error_max_rad = Some(self.joint_max);
         }
         m.tip_deflection_peak_mm = Some(self.deflection_peak);
         if finished {
@@ -320,6 +363,7 @@ impl Accumulator {
         let n = self.rows as f64;
         m.tau_peak_nm = Some(self.tau_peak);
         m.tau_rms_nm = Some(self.tau_sq.map(|s| (s / n).sqrt()));
+        m.set_noise_floor(&self.task, self.fd_last, finished);
         m
     }
 }
@@ -330,9 +374,12 @@ mod tests {
 
     /// 101 rows, t = 0, 0.1, ..., 10 s, on the circle R = 0.5 m: the tip lagging its
     /// reference by a varying angle, a force that overshoots its 2 N and settles,
-    /// contact from 2 s (the touch) with a lift-off over (5, 5.3].
+    /// contact from 2 s (the touch) with a lift-off over (5, 5.3]; joint angles
+    /// off their reference, the balance's losses growing from the touch, a force
+    /// sensor with noise.
     fn case() -> (Log, ContactTrace, Task) {
-        let task = super::super::tests::circle_task();
+        let mut task = super::super::tests::circle_task();
+        task.force_sensor = Some(super::super::ForceSensorError { noise_std: 0.05, bias: 0.01, gain_error: 0.0 });
         let mut log = Log { modes: 1, ..Log::default() };
         let mut trace = ContactTrace::default();
         for i in 0..=100 {
@@ -347,6 +394,10 @@ mod tests {
             log.gap.push(if contact { 1e-9 * (i % 7) as f64 } else { 0.01 });
             log.normal_force.push(if contact { 2.0 + 3.0 * (-(t - 2.0)).exp() * (9.0 * t).cos() } else { 0.0 });
             log.force_desired.push(2.0);
+            log.theta.extend([0.1 + 0.5 * t + 0.02 * (2.0 * t).sin(), 0.5 + 0.01 * t.cos()]);
+            log.dissipation_impact.push(if t >= 2.0 - 1e-9 { 0.05 } else { 0.0 });
+            log.dissipation_contact.push(if t >= 2.0 - 1e-9 { 0.1 * (t - 2.0) } else { 0.0 });
+            log.residual.push(0.0);
             trace.t.push(t);
             trace.in_contact.push(contact);
         }
@@ -363,6 +414,11 @@ mod tests {
         for finished in [true, false] {
             let whole = Metrics::of(&log, &trace, Some(2.0), finished, &task);
             assert!(whole.settling_time_s.is_some() == finished && whole.lift_offs == Some(1), "{whole:?}");
+            // The new figures are there to compare: the loss over (2, 2.2 s], the
+            // rigid-tip and joint errors, the floor's flags.
+            assert!((whole.impact_energy_loss_j.unwrap() - (0.05 + 0.1 * 0.2)).abs() < 1e-12, "{whole:?}");
+            assert!(whole.tracking_error_rigid_rms_m.is_some() && whole.joint_error_max_rad.is_some());
+            assert!(whole.force_noise_floor_n.is_some() && whole.steady_force_error_rms_at_noise_floor.is_some() == finished);
             for piece in [1, 3, 17, 101] {
                 let mut acc = Accumulator::new(task);
                 let mut i = 0;
@@ -417,6 +473,10 @@ mod tests {
             gap: one(&log.gap),
             normal_force: one(&log.normal_force),
             force_desired: one(&log.force_desired),
+            theta: two(&log.theta),
+            dissipation_impact: one(&log.dissipation_impact),
+            dissipation_contact: one(&log.dissipation_contact),
+            residual: one(&log.residual),
             ..Log::default()
         }
     }

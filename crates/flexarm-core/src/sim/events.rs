@@ -116,7 +116,8 @@ impl Simulator {
                 let g_dot = contact::gap_rate(m, &mut self.plant.data, &sc.surface, &mut self.plant.work, &self.y)?;
                 let speed = g_dot.abs();
                 let e = if speed < RESTING_SPEED { 0.0 } else { restitution };
-                contact::impact(m, &mut self.plant.data, &sc.surface, e, &mut self.plant.work, &mut self.y)?;
+                let impulse = contact::impact(m, &mut self.plant.data, &sc.surface, e, &mut self.plant.work, &mut self.y)?;
+                self.impulses.impact(impulse);
                 if e == 0.0 {
                     self.plant.mode = ContactMode::Rigid;
                     self.project()?;
@@ -143,7 +144,8 @@ impl Simulator {
                     // the tip would push it back, from exactly zero slip speed.
                     let c = self.contact_in(self.plant.tangential)?;
                     let direction = -c.tangential_force.signum();
-                    contact::stick_impact(&self.plant.model, &mut self.plant.data, &sc.surface, &mut self.plant.work, &mut self.y)?;
+                    let (i_n, i_t) = contact::stick_impact(&self.plant.model, &mut self.plant.data, &sc.surface, &mut self.plant.work, &mut self.y)?;
+                    self.impulses.stick(i_n, i_t);
                     self.start_slip(direction)?;
                 }
             },

@@ -82,6 +82,8 @@ pub struct Simulator {
     pub(super) events: u64,
     /// Time of the first touch, s.
     pub(super) first_touch: Option<f64>,
+    /// The impulses the rigid contact's events applied so far.
+    pub(super) impulses: ImpulseStats,
     /// Largest |gap| seen at a log sample in rigid contact, m.
     pub(super) max_contact_radius_error: f64,
     /// The energy balance accumulated from the start to `balance_t` (the end of the
@@ -131,6 +133,44 @@ pub struct RunStats {
     /// the end of every control period (of every step without periods: the
     /// model's range of validity, `deflection_ratio_max`, `beyond_linear_range`).
     pub deflection: DeflectionMonitor,
+    /// The impulses of the rigid contact's events (impacts, stick impulses).
+    pub impulses: ImpulseStats,
+}
+
+/// The impulses a rigid surface's events applied over a run: the impact map at
+/// every touch ([`crate::contact::impact`]: an impulse along the constraint
+/// gradient G that sets `g_dot+ = -e g_dot-`) and the stick impulse at a
+/// stick's end ([`crate::contact::stick_impact`]: normal and tangential parts).
+/// Impulses are N s along the surface normal into the free side (> 0 pushes the
+/// tip out) and along the tangent. A compliant surface applies none (its force
+/// is finite: see `impact_energy_loss_j`).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ImpulseStats {
+    /// The normal impulse of the first impact (the first touch), N s.
+    pub first: Option<f64>,
+    /// Impacts (touches of the rigid surface, bounces included).
+    pub impacts: u64,
+    /// Sum of the normal impulses of every impact and stick impulse, N s.
+    pub normal_sum: f64,
+    /// Sum of |tangential impulse| of the stick impulses, N s.
+    pub tangential_sum: f64,
+}
+
+impl ImpulseStats {
+    /// Records an impact's normal impulse `i_n` (N s).
+    #[inline]
+    pub(super) fn impact(&mut self, i_n: f64) {
+        self.first.get_or_insert(i_n);
+        self.impacts += 1;
+        self.normal_sum += i_n;
+    }
+
+    /// Records a stick impulse (normal `i_n`, tangential `i_t`, N s).
+    #[inline]
+    pub(super) fn stick(&mut self, i_n: f64, i_t: f64) {
+        self.normal_sum += i_n;
+        self.tangential_sum += i_t.abs();
+    }
 }
 
 /// The sensors at the simulator's current state, owned (see [`Sensors`] for the
@@ -306,6 +346,7 @@ impl Simulator {
             log: Log::with_capacity(modes, rows, false),
             events: 0,
             first_touch: None,
+            impulses: ImpulseStats::default(),
             max_contact_radius_error: 0.0,
             balance: EnergyBalance::default(),
             balance_t: 0.0,
@@ -440,6 +481,7 @@ impl Simulator {
         self.log_last = ((self.duration - t) / self.log_period + 1e-9).floor() as u64;
         self.events = 0;
         self.first_touch = None;
+        self.impulses = ImpulseStats::default();
         self.max_contact_radius_error = 0.0;
         self.plant.control = self.initial_control.clone();
         self.plant.contact = ContactForce::default();
@@ -653,6 +695,7 @@ impl Simulator {
             first_touch: self.first_touch,
             max_contact_radius_error: self.max_contact_radius_error,
             deflection: self.deflection,
+            impulses: self.impulses,
         }
     }
 }

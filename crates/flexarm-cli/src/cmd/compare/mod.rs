@@ -416,6 +416,10 @@ enum Cell {
     Count(Option<u64>),
     /// A yes/no figure (`beyond_linear_range`): CSV `true`/`false`, JSON a bool.
     Flag(Option<bool>),
+    /// A force figure and whether it is below the force sensor's noise floor:
+    /// the number in the CSV and JSON (its flag beside it), "at noise floor" in
+    /// the text table.
+    Floored(Option<f64>, Option<bool>),
 }
 
 impl Row {
@@ -428,7 +432,7 @@ impl Row {
             metrics: {
                 let m = Metrics::of(&o.log, &o.trace, first_touch, o.finished, task);
                 match &o.stats {
-                    Some(s) => m.with_deflection(&s.deflection),
+                    Some(s) => m.with_stats(s),
                     None => m,
                 }
             },
@@ -458,16 +462,40 @@ impl Row {
         vec![
             ("controller", "controller", Cell::Text(self.controller.clone())),
             ("first_touch_s", "first touch (s)", Cell::Num(m.first_touch_s)),
-            ("impact_peak_n", "impact peak force (N)", Cell::Num(m.impact_peak_n)),
+            ("impact_peak_n", "largest force, 0.2 s after touch (N)", Cell::Num(m.impact_peak_n)),
+            ("impact_impulse_ns", "impact impulse (N s)", Cell::Num(m.impact_impulse_ns)),
+            ("impact_impulse_total_ns", "impulses, run total (N s)", Cell::Num(m.impact_impulse_total_ns)),
+            ("impact_energy_loss_j", "energy lost in first touch (J)", Cell::Num(m.impact_energy_loss_j)),
             ("lift_offs", "lift-offs", Cell::Count(m.lift_offs)),
             ("lift_off_time_s", "time off the surface (s)", Cell::Num(m.lift_off_time_s)),
             ("force_desired_n", "set force (N)", Cell::Num(self.force_desired)),
-            ("force_overshoot_pct", "force overshoot (%)", Cell::Num(m.force_overshoot_pct)),
-            ("settling_time_s", "settling time, 5 % (s)", Cell::Num(m.settling_time_s)),
-            ("steady_force_error_mean_n", "force error mean, last 3 s (N)", Cell::Num(m.steady_force_error_mean_n)),
-            ("steady_force_error_rms_n", "force error RMS, last 3 s (N)", Cell::Num(m.steady_force_error_rms_n)),
-            ("tracking_error_rms_m", "tracking error RMS (m)", Cell::Num(m.tracking_error_rms_m)),
-            ("tracking_error_max_m", "tracking error max (m)", Cell::Num(m.tracking_error_max_m)),
+            ("force_overshoot_pct", "force overshoot (%)", Cell::Floored(m.force_overshoot_pct, m.force_overshoot_at_noise_floor)),
+            ("settling_time_s", "settling time, 5 % (s)", Cell::Floored(m.settling_time_s, m.settling_time_at_noise_floor)),
+            (
+                "steady_force_error_mean_n",
+                "force error mean, last 3 s (N)",
+                Cell::Floored(m.steady_force_error_mean_n, m.steady_force_error_mean_at_noise_floor),
+            ),
+            (
+                "steady_force_error_rms_n",
+                "force error RMS, last 3 s (N)",
+                Cell::Floored(m.steady_force_error_rms_n, m.steady_force_error_rms_at_noise_floor),
+            ),
+            ("force_noise_floor_n", "force noise floor (N)", Cell::Num(m.force_noise_floor_n)),
+            ("force_overshoot_at_noise_floor", "overshoot at noise floor", Cell::Flag(m.force_overshoot_at_noise_floor)),
+            ("settling_time_at_noise_floor", "settling at noise floor", Cell::Flag(m.settling_time_at_noise_floor)),
+            (
+                "steady_force_error_mean_at_noise_floor",
+                "error mean at noise floor",
+                Cell::Flag(m.steady_force_error_mean_at_noise_floor),
+            ),
+            ("steady_force_error_rms_at_noise_floor", "error RMS at noise floor", Cell::Flag(m.steady_force_error_rms_at_noise_floor)),
+            ("tracking_error_rms_m", "tracking error RMS, true tip (m)", Cell::Num(m.tracking_error_rms_m)),
+            ("tracking_error_max_m", "tracking error max, true tip (m)", Cell::Num(m.tracking_error_max_m)),
+            ("tracking_error_rigid_rms_m", "tracking error RMS, rigid tip (m)", Cell::Num(m.tracking_error_rigid_rms_m)),
+            ("tracking_error_rigid_max_m", "tracking error max, rigid tip (m)", Cell::Num(m.tracking_error_rigid_max_m)),
+            ("joint1_error_rms_rad", "joint 1 error RMS (rad)", pair(m.joint_error_rms_rad, 0)),
+            ("joint2_error_rms_rad", "joint 2 error RMS (rad)", pair(m.joint_error_rms_rad, 1)),
             ("constraint_drift_max_m", "constraint drift max |gap| (m)", Cell::Num(m.constraint_drift_max_m)),
             ("tip_deflection_peak_mm", "tip deflection peak (mm)", Cell::Num(m.tip_deflection_peak_mm)),
             ("tip_deflection_ripple_mm", "tip deflection ripple, last 3 s (mm)", Cell::Num(m.tip_deflection_ripple_mm)),
@@ -488,10 +516,10 @@ impl Row {
 /// empty for `None`, text quoted when it holds a comma, a quote or a line break.
 fn csv_cell(c: &Cell) -> String {
     match c {
-        Cell::Num(Some(x)) => format!("{x:?}"),
+        Cell::Num(Some(x)) | Cell::Floored(Some(x), _) => format!("{x:?}"),
         Cell::Count(Some(n)) => n.to_string(),
         Cell::Flag(Some(b)) => b.to_string(),
-        Cell::Num(None) | Cell::Count(None) | Cell::Flag(None) => String::new(),
+        Cell::Num(None) | Cell::Count(None) | Cell::Flag(None) | Cell::Floored(None, _) => String::new(),
         Cell::Text(s) if s.contains([',', '"', '\n', '\r']) => format!("\"{}\"", s.replace('"', "\"\"")),
         Cell::Text(s) => s.clone(),
     }
@@ -514,7 +542,7 @@ fn render_csv(rows: &[Row]) -> String {
 fn cell_json(c: &Cell) -> Value {
     match c {
         Cell::Text(s) => json!(s),
-        Cell::Num(x) => json!(x),
+        Cell::Num(x) | Cell::Floored(x, _) => json!(x),
         Cell::Count(n) => json!(n),
         Cell::Flag(b) => json!(b),
     }
@@ -627,6 +655,8 @@ fn render_text(
                         (None, _) => "ok".into(),
                     },
                     Cell::Flag(Some(b)) => if *b { "yes".into() } else { "no".into() },
+                    Cell::Floored(_, Some(true)) => "at noise floor".into(),
+                    Cell::Floored(Some(x), _) => sig(*x, 4),
                     Cell::Num(Some(x)) => sig(*x, 4),
                     Cell::Count(Some(n)) => n.to_string(),
                     Cell::Text(s) => s.clone(),

@@ -214,7 +214,7 @@ pub(super) fn summarise(
         summary: figures.summary.summary(),
         deflection_warn: stats.deflection.warn,
         linear_range_warning: stats.deflection.warning(),
-        metrics: figures.metrics.metrics(matches!(stop, Stop::Finished)).with_deflection(&stats.deflection),
+        metrics: figures.metrics.metrics(matches!(stop, Stop::Finished)).with_stats(&stats),
     }
 }
 
@@ -300,7 +300,18 @@ pub(super) fn render(s: &RunSummary) -> String {
         "tracking",
         match (m.tracking_error_rms_m, m.tracking_error_max_m) {
             (None, None) => dash(),
-            (rms, max) => format!("tangential error after the first touch: RMS {}, max {}", opt(rms, "m"), opt(max, "m")),
+            (rms, max) => {
+                let mut line = format!("tangential error after the first touch: RMS {}, max {}", opt(rms, "m"), opt(max, "m"));
+                if let (Some(rigid), Some(joint)) = (m.tracking_error_rigid_rms_m, m.joint_error_rms_rad) {
+                    line.push_str(&format!(
+                        "\nrigid-tip estimate: RMS {}, max {}; joints: RMS [{}] rad",
+                        opt(Some(rigid), "m"),
+                        opt(m.tracking_error_rigid_max_m, "m"),
+                        pair(joint, 4)
+                    ));
+                }
+                line
+            }
         },
     );
     let window = num(STEADY_WINDOW_S, 3);
@@ -332,14 +343,36 @@ pub(super) fn render(s: &RunSummary) -> String {
     if m.first_touch_s.is_some() && p.gap_min_m.is_some() {
         rep.line(
             "force",
-            format!(
-                "impact peak {}; overshoot {}; settling time {}\nF - F* over the last {window} s: mean {}, RMS {}",
-                opt(m.impact_peak_n, "N"),
-                opt(m.force_overshoot_pct, "%"),
-                opt(m.settling_time_s, "s"),
-                opt(m.steady_force_error_mean_n, "N"),
-                opt(m.steady_force_error_rms_n, "N")
-            ),
+            {
+                // A figure below the force sensor's noise floor is not a number to rank.
+                let floored = |x: Option<f64>, unit: &str, at_floor: Option<bool>| {
+                    if at_floor == Some(true) {
+                        "at noise floor".to_string()
+                    } else {
+                        opt(x, unit)
+                    }
+                };
+                let mut text = format!(
+                    "impact peak {}; overshoot {}; settling time {}\nF - F* over the last {window} s: mean {}, RMS {}",
+                    opt(m.impact_peak_n, "N"),
+                    floored(m.force_overshoot_pct, "%", m.force_overshoot_at_noise_floor),
+                    floored(m.settling_time_s, "s", m.settling_time_at_noise_floor),
+                    floored(m.steady_force_error_mean_n, "N", m.steady_force_error_mean_at_noise_floor),
+                    floored(m.steady_force_error_rms_n, "N", m.steady_force_error_rms_at_noise_floor)
+                );
+                if m.impact_impulse_ns.is_some() || m.impact_energy_loss_j.is_some() {
+                    text.push_str(&format!(
+                        "\nimpact impulse {} (run total {}); energy lost in the first touch {}",
+                        opt(m.impact_impulse_ns, "N s"),
+                        opt(m.impact_impulse_total_ns, "N s"),
+                        opt(m.impact_energy_loss_j, "J")
+                    ));
+                }
+                if let Some(floor) = m.force_noise_floor_n {
+                    text.push_str(&format!("\nforce noise floor (one reading) {}", opt(Some(floor), "N")));
+                }
+                text
+            },
         );
     }
     rep.line(
