@@ -758,6 +758,123 @@ mod tests {
     }
 
     #[test]
+    fn impact_energy_loss_is_the_balance_loss_over_the_window() {
+        let t = times();
+        // Loss 0 before the touch at 2.0 s, 0.3 J at it, then 0.5 J/s: over
+        // [2.0, 2.2] the loss is 0.3 + 0.1 J; a later loss is not the touch's.
+        let lost: Vec<f64> = t.iter().map(|&t| if t < 2.0 - 1e-9 { 0.0 } else { 0.3 + 0.5 * (t - 2.0) }).collect();
+        assert!((impact_energy_loss(&t, &lost, 2.0).unwrap() - 0.4).abs() < 1e-12);
+        // A loss before the touch (a run cut from a longer one) is subtracted.
+        let offset: Vec<f64> = lost.iter().map(|l| l + 1.0).collect();
+        assert!((impact_energy_loss(&t, &offset, 2.0).unwrap() - 0.4).abs() < 1e-12);
+        // A touch between rows: from the row before it.
+        assert!((impact_energy_loss(&t, &lost, 1.95).unwrap() - (0.3 + 0.5 * 0.1)).abs() < 1e-12);
+        assert_eq!(impact_energy_loss(&t, &lost, 20.0), None);
+    }
+
+    #[test]
+    fn impulses_come_from_the_simulator() {
+        let stats = ImpulseStats { first: Some(0.25), impacts: 3, normal_sum: 0.4, tangential_sum: 0.0 };
+        let m = Metrics::default().with_impulses(&stats);
+        assert_eq!((m.impact_impulse_ns, m.impact_impulse_total_ns), (Some(0.25), Some(0.4)));
+        let m = Metrics::default().with_impulses(&ImpulseStats::default());
+        assert_eq!((m.impact_impulse_ns, m.impact_impulse_total_ns), (None, None));
+    }
+
+    /// A log on `task`'s circle whose joints are at the reference angles plus
+    /// `offset` (rad) at t = 0, 0.5, ..., 5 s, the true tip at the rigid tip.
+    fn joint_log(task: &Task, offset: [f64; 2]) -> Log {
+        let mut log = Log { modes: 1, ..Log::default() };
+        for i in 0..=10 {
+            let t = 0.5 * i as f64;
+            let r = task.reference_angles(t).unwrap();
+            let theta = [r[0] + offset[0], r[1] + offset[1]];
+            log.t.push(t);
+            log.theta.extend(theta);
+            log.tip.extend(task.rigid_tip(theta));
+            log.tip_deflection.push(0.0);
+            log.tau.extend([0.0; 2]);
+            log.in_contact.push(true);
+            log.gap.push(0.0);
+            log.normal_force.push(1.0);
+            log.force_desired.push(1.0);
+        }
+        log
+    }
+
+    #[test]
+    fn a_law_on_the_reference_has_no_error_and_an_offset_law_its_offset() {
+        // The circle R = 0.5 m about joint 1 with l1 = l2 = 0.3 m: theta2* and beta
+        // of the undeformed arm with its tip on the circle.
+        let (l1, l2, r) = (0.3f64, 0.3f64, 0.5f64);
+        let elbow = ((r * r - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)).acos();
+        let mut task = circle_task();
+        task.circle = Some(Circle { radius: r, beta: (l2 * elbow.sin()).atan2(l1 + l2 * elbow.cos()), elbow });
+        let trace = ContactTrace::default();
+        let exact = Metrics::of(&joint_log(&task, [0.0; 2]), &trace, Some(0.0), true, &task);
+        for e in [exact.tracking_error_rms_m, exact.tracking_error_rigid_max_m] {
+            assert!(e.unwrap() < 1e-12, "{exact:?}");
+        }
+        assert!(exact.joint_error_max_rad.unwrap().iter().all(|e| *e < 1e-12));
+        // theta1 ahead by 0.01 rad: the tip turns by 0.01 rad about joint 1, R 0.01 m
+        // of arc, for the true tip (here the rigid one) and the estimate alike.
+        let ahead = Metrics::of(&joint_log(&task, [0.01, 0.0]), &trace, Some(0.0), true, &task);
+        for e in [ahead.tracking_error_rms_m, ahead.tracking_error_max_m, ahead.tracking_error_rigid_rms_m] {
+            assert!((e.unwrap() - r * 0.01).abs() < 1e-12, "{ahead:?}");
+        }
+        let [j1, j2] = ahead.joint_error_rms_rad.unwrap();
+        assert!((j1 - 0.01).abs() < 1e-12 && j2 < 1e-12);
+        // On a wall, the inverse kinematics of the point s*(t): exact gives 0.
+        use crate::constraint::{Shape, Side};
+        let wall = Surface { shape: Shape::Line { point: [0.5, 0.0], normal: [1.0, 0.0] }, side: Side::Inside };
+        let task = Task { circle: None, surface: Some(wall), arc_offset: -0.1, arc_rate: 0.05, ..circle_task() };
+        let mut log = joint_log(&task, [0.0; 2]);
+        let m = Metrics::of(&log, &trace, Some(0.0), true, &task);
+        assert!(m.tracking_error_rigid_max_m.unwrap() < 1e-12 && m.joint_error_max_rad.unwrap().iter().all(|e| *e < 1e-12), "{m:?}");
+        // The true tip 3 mm along the wall ahead of the rigid one: the true-tip
+        // error is 3 mm, the estimate's still 0.
+        for k in 0..log.len() {
+            log.tip[2 * k + 1] += 3e-3;
+        }
+        let m = Metrics::of(&log, &trace, Some(0.0), true, &task);
+        assert!((m.tracking_error_max_m.unwrap() - 3e-3).abs() < 1e-12 && m.tracking_error_rigid_max_m.unwrap() < 1e-12);
+    }
+
+    #[test]
+    fn force_figures_below_the_noise_floor_are_flagged() {
+        let sensor = ForceSensorError { noise_std: 0.1, bias: 0.05, gain_error: 0.01 };
+        // F* = 10 N at 1 kHz: one reading 0.05 + 0.1 + 0.2 = 0.35 N; the 3 s mean
+        // over 3000 readings 0.15 + 0.2 / sqrt(3000).
+        let floor = NoiseFloor::of(&sensor, 10.0, 1000.0);
+        assert!((floor.reading_n - 0.35).abs() < 1e-12);
+        assert!((floor.mean_n - (0.15 + 0.2 / 3000f64.sqrt())).abs() < 1e-12);
+        let mut task = circle_task();
+        task.force_sensor = Some(sensor);
+        let mut m = Metrics {
+            first_touch_s: Some(1.0),
+            steady_force_error_mean_n: Some(-0.152),
+            steady_force_error_rms_n: Some(0.3),
+            force_overshoot_pct: Some(4.0),
+            settling_time_s: Some(0.5),
+            ..Metrics::default()
+        };
+        m.set_noise_floor(&task, 10.0, true);
+        assert_eq!(m.force_noise_floor_n, Some(floor.reading_n));
+        // |mean| 0.152 <= 0.1537; RMS 0.3 <= 0.35; overshoot 0.4 N > 0.35 N; band 0.5 N > 0.35 N.
+        assert_eq!(m.steady_force_error_mean_at_noise_floor, Some(true));
+        assert_eq!(m.steady_force_error_rms_at_noise_floor, Some(true));
+        assert_eq!(m.force_overshoot_at_noise_floor, Some(false));
+        assert_eq!(m.settling_time_at_noise_floor, Some(false));
+        // At F* = 5 N the band is 0.25 N, inside one reading's 0.3 N floor.
+        m.set_noise_floor(&task, 5.0, true);
+        assert_eq!(m.settling_time_at_noise_floor, Some(true));
+        // An ideal sensor: every figure stands (false), no floor.
+        task.force_sensor = None;
+        m.set_noise_floor(&task, 10.0, true);
+        assert_eq!((m.force_noise_floor_n, m.steady_force_error_rms_at_noise_floor), (None, Some(false)));
+    }
+
+    #[test]
     fn angles_wrap_into_the_half_open_interval() {
         use std::f64::consts::PI;
         assert_eq!(wrap_angle(0.5), 0.5);
