@@ -400,6 +400,10 @@ impl PySimulator {
             d.set_item("contact_events", s.contact_events)?;
             d.set_item("first_touch", s.first_touch)?;
             d.set_item("max_contact_radius_error", s.max_contact_radius_error)?;
+            d.set_item("impact_impulse", s.impulses.first)?;
+            d.set_item("impacts", s.impulses.impacts)?;
+            d.set_item("impulse_normal_sum", s.impulses.normal_sum)?;
+            d.set_item("impulse_tangential_sum", s.impulses.tangential_sum)?;
             Ok(d)
         })
     }

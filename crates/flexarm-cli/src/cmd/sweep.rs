@@ -255,11 +255,15 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         CliError::Output(io::Error::other(format!("{}: {e}", path.display())))
     })?;
     let n_failed = outs.iter().filter(|o| !o.ok()).count();
+    // A finished run past sim.deflection_warn is not a success: its figures are
+    // those of a model outside its validity.
+    let n_beyond = outs.iter().filter(|o| o.ok() && o.metrics.metrics.beyond_linear_range == Some(true)).count();
+    let beyond = if n_beyond > 0 { format!("{n_beyond} beyond the linear range, ") } else { String::new() };
     let wall = started.elapsed().as_secs_f64();
     output::print(&format!(
-        "{total} runs of {} ({} ok, {n_failed} failed) in {} s, {} runs/s; results in {}\n",
+        "{total} runs of {} ({} ok, {beyond}{n_failed} failed) in {} s, {} runs/s; results in {}\n",
         sweep.base.file.name,
-        total - n_failed,
+        total - n_failed - n_beyond,
         output::num(wall, 3),
         output::num(total as f64 / wall.max(1e-9), 3),
         path.display()

@@ -405,6 +405,14 @@ class _Stats(TypedDict):
     contact_events: int
     first_touch: float | None
     max_contact_radius_error: float
+    # The rigid surface's impacts: the first touch's normal impulse (N s; None on
+    # a compliant surface or before a touch), their count, and the sums of the
+    # normal impulses of every impact and stick impulse and of |tangential|
+    # stick impulses (N s).
+    impact_impulse: float | None
+    impacts: int
+    impulse_normal_sum: float
+    impulse_tangential_sum: float
 
 class _SensorsDict(TypedDict):
     t: float

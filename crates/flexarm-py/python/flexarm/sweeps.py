@@ -298,7 +298,11 @@ class SweepResult:
 
     def __repr__(self) -> str:
         failed = sum(1 for r in self.rows if not r["ok"])
-        return f"SweepResult({len(self.rows)} runs, {failed} failed, metrics={len(self.metrics)})"
+        beyond = len(self.beyond_linear_range)
+        return (
+            f"SweepResult({len(self.rows)} runs, {len(self.succeeded)} ok, {beyond} beyond the linear range, "
+            f"{failed} failed, metrics={len(self.metrics)})"
+        )
 
     def column(self, name: str) -> list[Any]:
         """The values of one column, in run order."""
@@ -308,6 +312,19 @@ class SweepResult:
     def failed(self) -> list[dict[str, Any]]:
         """The rows with ``ok = False``."""
         return [r for r in self.rows if not r["ok"]]
+
+    @property
+    def beyond_linear_range(self) -> list[dict[str, Any]]:
+        """The rows that finished (``ok = True``) past ``sim.deflection_warn``
+        (``beyond_linear_range = True``): their figures are those of the beam model
+        outside its validity, never a success."""
+        return [r for r in self.rows if r["ok"] and r.get("beyond_linear_range") is True]
+
+    @property
+    def succeeded(self) -> list[dict[str, Any]]:
+        """The rows that count as a success: finished and within the linear range
+        (``ok = True`` and ``beyond_linear_range`` not True)."""
+        return [r for r in self.rows if r["ok"] and r.get("beyond_linear_range") is not True]
 
     def metadata(self) -> dict[str, str]:
         """The file metadata (str to str): ``flexarm.scenario`` (TOML text),
