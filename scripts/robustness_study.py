@@ -73,6 +73,9 @@ def params(n, seed):
 def verdict(row):
     if not row["ok"]:
         return "diverged"
+    if row.get("beyond_linear_range"):
+        # Finished, but with the beam model outside its validity: not a success.
+        return "beyond the linear range"
     if not row["in_contact_end"]:
         return "off the surface"
     if row["settling_time_s"] is None:

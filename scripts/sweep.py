@@ -115,7 +115,12 @@ def main():
     print("|---" * (len(cols) + 1) + "|")
     for (name, _), row in zip(named, res):
         row = dict(row)
-        row["status"] = "ok" if row["ok"] else "failed: " + str(row["error"])[:80]
+        if not row["ok"]:
+            row["status"] = "failed: " + str(row["error"])[:80]
+        elif row.get("beyond_linear_range"):
+            row["status"] = "beyond the linear range"
+        else:
+            row["status"] = "ok"
         cells = [f"{row[names[c]]:.4g}" if isinstance(row[names[c]], float) else str(row[names[c]]) for c in cols]
         print(f"| {name} | " + " | ".join(cells) + " |", flush=True)
 

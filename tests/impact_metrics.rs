@@ -163,3 +163,33 @@ fn two_laws_on_the_paper_case_are_measured_from_one_reference() {
         );
     }
 }
+
+#[test]
+fn force_figures_under_a_noisy_sensor_are_judged_against_its_floor() {
+    // The paper's case with a force sensor of 20 mN noise at 1 kHz: one reading's
+    // floor is 2 sigma = 40 mN, the 3 s mean's 2 sigma / sqrt(3000).
+    let noisy = scenario(
+        "choi1998.toml",
+        &[("sim.duration", float(8.0)), ("sensors.seed", toml::Value::Integer(7)), ("sensors.force.noise_std", float(0.02))],
+    );
+    let ideal = scenario("choi1998.toml", &[("sim.duration", float(8.0))]);
+    let rate = noisy.file.controller.rate_hz;
+    let out = evaluate(&noisy, true);
+    assert!(out.ok(), "{:?}", out.error);
+    let m = out.metrics.metrics;
+    let floor = m.force_noise_floor_n.unwrap();
+    assert!((floor - 0.04).abs() < 1e-15, "{floor}");
+    let mean_floor = 0.04 / (3.0 * rate).floor().sqrt();
+    let (mean, rms) = (m.steady_force_error_mean_n.unwrap(), m.steady_force_error_rms_n.unwrap());
+    assert_eq!(m.steady_force_error_mean_at_noise_floor, Some(mean.abs() <= mean_floor));
+    assert_eq!(m.steady_force_error_rms_at_noise_floor, Some(rms <= floor));
+    let f_set = *out.log.unwrap().force_desired.last().unwrap();
+    assert_eq!(m.settling_time_at_noise_floor, Some(0.05 * f_set <= floor));
+    // The ideal sensor: no floor, every figure stands.
+    let m = evaluate(&ideal, false).metrics.metrics;
+    assert_eq!(m.force_noise_floor_n, None);
+    assert_eq!(
+        (m.steady_force_error_mean_at_noise_floor, m.steady_force_error_rms_at_noise_floor, m.settling_time_at_noise_floor),
+        (Some(false), Some(false), Some(false))
+    );
+}

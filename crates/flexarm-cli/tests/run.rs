@@ -143,7 +143,7 @@ fn run_free_vibration_writes_a_log_that_exports_to_the_expected_csv() {
 
 /// Every key `flexarm run --json` prints, in order: those of earlier versions
 /// (documented, read by scripts), then the comparison's figures.
-const SUMMARY_KEYS: [&str; 57] = [
+const SUMMARY_KEYS: [&str; 69] = [
     "scenario",
     "name",
     "status",
@@ -199,6 +199,18 @@ const SUMMARY_KEYS: [&str; 57] = [
     "deflection_ratio_max",
     "deflection_ratio_link",
     "beyond_linear_range",
+    "impact_impulse_ns",
+    "impact_impulse_total_ns",
+    "impact_energy_loss_j",
+    "force_noise_floor_n",
+    "steady_force_error_mean_at_noise_floor",
+    "steady_force_error_rms_at_noise_floor",
+    "force_overshoot_at_noise_floor",
+    "settling_time_at_noise_floor",
+    "tracking_error_rigid_rms_m",
+    "tracking_error_rigid_max_m",
+    "joint_error_rms_rad",
+    "joint_error_max_rad",
     "deflection_warn",
     "linear_range_warning",
 ];
@@ -244,6 +256,9 @@ fn the_summary_keeps_its_keys_and_shows_the_comparisons_figures_to_the_bit() {
         let run = match k.as_str() {
             "tau1_peak_nm" | "tau2_peak_nm" => summary["tau_peak_nm"][usize::from(k.starts_with("tau2"))].clone(),
             "tau1_rms_nm" | "tau2_rms_nm" => summary["tau_rms_nm"][usize::from(k.starts_with("tau2"))].clone(),
+            "joint1_error_rms_rad" | "joint2_error_rms_rad" => {
+                summary["joint_error_rms_rad"][usize::from(k.starts_with("joint2"))].clone()
+            }
             "status" => continue,
             _ if summary.contains_key(k) => summary[k].clone(),
             _ => continue,
@@ -255,9 +270,11 @@ fn the_summary_keeps_its_keys_and_shows_the_comparisons_figures_to_the_bit() {
             (None, None) => assert!(run.is_null() && cell.is_empty(), "{k}: run {run}, compare {cell:?}"),
         }
     }
-    // The comparison's 18, and the range of validity's 3 (deflection_ratio_max, its
-    // link, beyond_linear_range).
-    assert_eq!(compared, 21, "{header:?}");
+    // The comparison's 18, the range of validity's 3 (deflection_ratio_max, its
+    // link, beyond_linear_range), the impact's 3 (impulse, its total, the energy
+    // lost), the noise floor's 5 (the floor and its four flags) and the tracking's
+    // 4 (the rigid tip's RMS and max, the joints' RMS).
+    assert_eq!(compared, 33, "{header:?}");
     assert!(summary["settling_time_s"].as_f64().is_some() && summary["tracking_error_rms_m"].as_f64().is_some());
 }
 
