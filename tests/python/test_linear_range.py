@@ -32,6 +32,47 @@ def test_sweep_rows_carry_the_ratio_its_link_and_the_flag():
     # pd hits the circle swinging (a sixth of the link), hamiltonian approaches slowly.
     flagged = {(r["controller.kind"], r["sim.deflection_warn"]): r["beyond_linear_range"] for r in rows}
     assert flagged == {("hamiltonian", 0.1): False, ("hamiltonian", 0.5): False, ("pd", 0.1): True, ("pd", 0.5): False}
+    # A finished run past the range is not a success: counted apart.
+    succeeded = {(r["controller.kind"], r["sim.deflection_warn"]) for r in rows.succeeded}
+    assert succeeded == {("hamiltonian", 0.1), ("hamiltonian", 0.5), ("pd", 0.5)}
+    assert [(r["controller.kind"], r["sim.deflection_warn"]) for r in rows.beyond_linear_range] == [("pd", 0.1)]
+    assert "3 ok, 1 beyond the linear range, 0 failed" in repr(rows)
+
+
+def test_sweep_rows_carry_the_impact_tracking_and_noise_floor_figures():
+    sc = flexarm.Scenario.load(PAPER).replace({"sim.duration": 4.0})
+    new = [
+        "impact_impulse_ns",
+        "impact_impulse_total_ns",
+        "impact_energy_loss_j",
+        "tracking_error_rigid_rms_m",
+        "tracking_error_rigid_max_m",
+        "joint1_error_rms_rad",
+        "joint2_error_rms_rad",
+        "joint1_error_max_rad",
+        "joint2_error_max_rad",
+        "force_noise_floor_n",
+        "steady_force_error_mean_at_noise_floor",
+        "steady_force_error_rms_at_noise_floor",
+        "force_overshoot_at_noise_floor",
+        "settling_time_at_noise_floor",
+    ]
+    assert set(new) <= set(flexarm.metric_names())
+    (ideal, noisy) = flexarm.sweep(sc, [{}, {"sensors.force.noise_std": 0.05}], metrics=new)
+    assert ideal["ok"] and noisy["ok"], (ideal["error"], noisy["error"])
+    # The rigid circle: an impulse at the touch, the energy the touch took out.
+    assert ideal["impact_impulse_ns"] > 0 and ideal["impact_impulse_total_ns"] >= ideal["impact_impulse_ns"]
+    assert ideal["impact_energy_loss_j"] > 0
+    assert ideal["force_noise_floor_n"] is None and ideal["steady_force_error_rms_at_noise_floor"] is False
+    # One reading's floor: 2 sigma.
+    assert abs(noisy["force_noise_floor_n"] - 0.1) < 1e-15
+    assert isinstance(noisy["steady_force_error_rms_at_noise_floor"], bool)
+    # The simulator's own counters carry the impulses.
+    sim = flexarm.Simulator(sc)
+    sim.run()
+    stats = sim.stats()
+    assert stats["impact_impulse"] == ideal["impact_impulse_ns"] and stats["impacts"] >= 1
+    assert stats["impulse_normal_sum"] == ideal["impact_impulse_total_ns"]
 
 
 def test_a_bad_threshold_is_a_failed_row_naming_the_key():
