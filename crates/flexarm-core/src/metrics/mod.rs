@@ -365,8 +365,8 @@ pub fn impact_peak(t: &[f64], f: &[f64], tc: f64) -> Option<f64> {
 /// first touch, the first contact event); `None` when no row lies in
 /// `[tc, tc + IMPACT_WINDOW_S]`.
 pub fn impact_energy_loss(t: &[f64], lost: &[f64], tc: f64) -> Option<f64> {
-    let before = (0..t.len()).filter(|&i| t[i] < tc).last().map_or(0.0, |i| lost[i]);
-    let end = (0..t.len()).filter(|&i| t[i] >= tc && t[i] <= tc + IMPACT_WINDOW_S).last()?;
+    let before = (0..t.len()).rfind(|&i| t[i] < tc).map_or(0.0, |i| lost[i]);
+    let end = (0..t.len()).rfind(|&i| t[i] >= tc && t[i] <= tc + IMPACT_WINDOW_S)?;
     Some(lost[end] - before)
 }
 

@@ -286,9 +286,9 @@ impl Accumulator {
                 if let (Some(e), Some(j)) = (self.task.rigid_tracking_error_at(r.t, r.theta), self.task.joint_errors_at(r.t, r.theta)) {
                     self.rigid_sq += e * e;
                     raise_peak(&mut self.rigid_max, e);
-                    for k in 0..2 {
-                        self.joint_sq[k] += j[k] * j[k];
-                        raise_peak(&mut self.joint_max[k], j[k]);
+                    for (k, e) in j.into_iter().enumerate() {
+                        self.joint_sq[k] += e * e;
+                        raise_peak(&mut self.joint_max[k], e);
                     }
                 }
             }
