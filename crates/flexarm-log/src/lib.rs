@@ -27,6 +27,10 @@ pub const STATE_TOPIC: &str = "/arm/state";
 pub const CONTROL_TOPIC: &str = "/arm/control";
 /// Topic of the contact, one message per row with a surface (`flexarm.Contact`).
 pub const CONTACT_TOPIC: &str = "/arm/contact";
+/// Topic of the rigid contact's events, one message per impact or stick impulse
+/// (`flexarm.Impact`): a channel only when the surface is rigid (`contact.model =
+/// "rigid"`, the only law with impulses). Logs written before it have none.
+pub const IMPACT_TOPIC: &str = "/arm/impact";
 /// Topic of the energy balance, one message per row (`flexarm.Energy`). Logs
 /// written before the balance was recorded have no such channel.
 pub const ENERGY_TOPIC: &str = "/arm/energy";

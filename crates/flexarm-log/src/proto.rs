@@ -144,6 +144,32 @@ pub struct Contact {
     pub stick: bool,
 }
 
+/// A `/arm/impact` message: one impulsive event of a rigid contact (the impact
+/// map at a touch, or the impulse at a stick's end), at its located time, not at
+/// a log row's. The same struct is the JSON encoding's message (serde, fields in
+/// this order), as for [`Energy`].
+#[derive(Clone, PartialEq, prost::Message, serde::Serialize, serde::Deserialize)]
+pub struct Impact {
+    /// Simulation time of the event, s.
+    #[prost(double, tag = "1")]
+    pub t: f64,
+    /// Normal impulse, N s, along the surface normal into the free side (> 0
+    /// pushes the tip out).
+    #[prost(double, tag = "2")]
+    pub normal_impulse: f64,
+    /// Tangential impulse along the surface tangent, N s (the stick impulse; 0
+    /// at a plain impact).
+    #[prost(double, tag = "3")]
+    pub tangential_impulse: f64,
+    /// "impact" or "stick".
+    #[prost(string, tag = "4")]
+    pub kind: String,
+    /// What the event takes out of the free Hamiltonian, H- - H+, J (the
+    /// increment of `/arm/energy`'s `dissipation_impact` at this event).
+    #[prost(double, tag = "5")]
+    pub energy_loss: f64,
+}
+
 /// A `/arm/energy` message: the energy balance of the run, cumulative from the
 /// first row, J (flexarm_core::energy; docs/model.md, "Energy balance"). The same
 /// struct is the JSON encoding's message (serde, fields in this order), so the
@@ -196,7 +222,7 @@ pub enum Kind {
 
 /// The fields of each message, in field-number order (number = position + 1):
 /// `(schema name, [(field, kind)])`. The JSON schemas have the same names.
-pub const FIELDS: [(&str, &[(&str, Kind)]); 5] = [
+pub const FIELDS: [(&str, &[(&str, Kind)]); 6] = [
     (
         "flexarm.State",
         &[
@@ -265,10 +291,20 @@ pub const FIELDS: [(&str, &[(&str, Kind)]); 5] = [
             ("residual", Kind::Double),
         ],
     ),
+    (
+        "flexarm.Impact",
+        &[
+            ("t", Kind::Double),
+            ("normal_impulse", Kind::Double),
+            ("tangential_impulse", Kind::Double),
+            ("kind", Kind::String),
+            ("energy_loss", Kind::Double),
+        ],
+    ),
 ];
 
 /// The encoded `FileDescriptorSet` of the message `schema_name` ("flexarm.State",
-/// "flexarm.Control", "flexarm.Contact" or "flexarm.Energy"): one file, package `flexarm`, proto3,
+/// "flexarm.Control", "flexarm.Contact", "flexarm.Energy", "flexarm.Impact", ...): one file, package `flexarm`, proto3,
 /// the message alone (it imports nothing). `None` for another name.
 pub fn file_descriptor_set(schema_name: &str) -> Option<Vec<u8>> {
     use prost::Message;

@@ -18,6 +18,11 @@
 //! side cannot be read), `tangential_force` is 0 and `stick` false (frictionless, as
 //! every run was then), and `slip_speed` NaN (not recorded).
 //!
+//! The rigid contact's events (`/arm/impact`, either encoding) fill the log's
+//! `impacts` column, one entry per message in file order (their own times, not
+//! the rows'); a log without the channel (no rigid surface, or written before
+//! the topic) has none (see [`LogFile::impact_channel`]).
+//!
 //! The energy balance (`/arm/energy`, either encoding) fills the log's balance
 //! columns, one entry per row (NaN where a row has no message); a log written
 //! before the balance was recorded has no `/arm/energy` channel, and those columns
@@ -25,8 +30,8 @@
 
 use crate::proto;
 use crate::scan::{scan, Damaged, Ending, Item, Limits};
-use crate::{CONTACT_TOPIC, CONTROL_TOPIC, ENERGY_TOPIC, SENSORS_TOPIC, STATE_TOPIC};
-use flexarm_core::sim::{Log, Phase};
+use crate::{CONTACT_TOPIC, CONTROL_TOPIC, ENERGY_TOPIC, IMPACT_TOPIC, SENSORS_TOPIC, STATE_TOPIC};
+use flexarm_core::sim::{ImpactEvent, ImpactKind, Log, Phase};
 use prost::Message as _;
 use serde::Deserialize;
 use std::collections::HashMap;
@@ -75,6 +80,9 @@ pub struct LogFile {
     /// columns have one entry per row. Older logs have none, and those columns are
     /// empty.
     pub energy_channel: bool,
+    /// The log has an `/arm/impact` channel (the surface is rigid): the log's
+    /// `impacts` are its messages. Without one, `impacts` is empty.
+    pub impact_channel: bool,
     /// The scenario text of the `scenario` metadata record, if present.
     pub scenario_text: Option<String>,
     /// `None` for a closed log; for one that ends early (a `.partial` file of a
@@ -173,7 +181,7 @@ fn scenario_duration(text: &str) -> Option<f64> {
 }
 
 /// The topics whose messages become rows, whose schemas must parse.
-const READ_TOPICS: [&str; 5] = [STATE_TOPIC, CONTROL_TOPIC, CONTACT_TOPIC, ENERGY_TOPIC, SENSORS_TOPIC];
+const READ_TOPICS: [&str; 6] = [STATE_TOPIC, CONTROL_TOPIC, CONTACT_TOPIC, ENERGY_TOPIC, SENSORS_TOPIC, IMPACT_TOPIC];
 
 /// Whether a schema's data parses in its encoding: a protobuf
 /// `FileDescriptorSet` with a file, or a JSON document (an empty encoding: no
@@ -375,6 +383,7 @@ pub fn parse(bytes: &[u8], name: &str) -> Result<LogFile, LogError> {
     let mut contacts: HashMap<u64, Contact> = HashMap::new();
     let mut energies: HashMap<u64, proto::Energy> = HashMap::new();
     let mut sensors: HashMap<u64, SensorsRow> = HashMap::new();
+    let mut impacts: Vec<ImpactEvent> = Vec::new();
     let mut visit = |item: Item<'_>| -> Result<(), String> {
         match item {
             Item::Metadata { name, mut metadata } if name == "scenario" => scenario_text = metadata.remove("text"),
@@ -421,6 +430,18 @@ pub fn parse(bytes: &[u8], name: &str) -> Result<LogFile, LogError> {
                         let s = decode(encoding, data, |p: proto::Sensors| SensorsRow::try_from(p)).map_err(what)?;
                         sensors.insert(log_time, s);
                     }
+                    IMPACT_TOPIC => {
+                        let e = decode(encoding, data, |p: proto::Impact| Ok(p)).map_err(what)?;
+                        let kind = ImpactKind::from_name(&e.kind)
+                            .ok_or_else(|| what(format!("kind \"{}\" is none of \"impact\", \"stick\"", e.kind)))?;
+                        impacts.push(ImpactEvent {
+                            t: e.t,
+                            kind,
+                            normal_impulse: e.normal_impulse,
+                            tangential_impulse: e.tangential_impulse,
+                            energy_loss: e.energy_loss,
+                        });
+                    }
                     _ => {}
                 }
             }
@@ -463,7 +484,7 @@ pub fn parse(bytes: &[u8], name: &str) -> Result<LogFile, LogError> {
     let sensors_channel = topics.iter().any(|t| t == SENSORS_TOPIC);
     let mut sign = None;
     let n = states.first().map_or(0, |(_, s)| s.q.len());
-    let mut log = Log { modes: n, ..Log::default() };
+    let mut log = Log { modes: n, impacts, ..Log::default() };
     let (mut has_control, mut has_contact) = (Vec::with_capacity(states.len()), Vec::with_capacity(states.len()));
     for (time, s) in &states {
         if s.q.len() != n || s.q_dot.len() != n {
@@ -556,7 +577,9 @@ pub fn parse(bytes: &[u8], name: &str) -> Result<LogFile, LogError> {
         }
     }
     let contact_channel = topics.iter().any(|t| t == CONTACT_TOPIC);
-    let mut file = LogFile { log, has_control, has_contact, contact_channel, energy_channel, scenario_text, recovery: None };
+    let impact_channel = topics.iter().any(|t| t == IMPACT_TOPIC);
+    let mut file =
+        LogFile { log, has_control, has_contact, contact_channel, energy_channel, impact_channel, scenario_text, recovery: None };
     if let Ending::CutShort { valid, size, what } = ending {
         file.recovery = Some(Recovery::new(&file, valid, size, what, dropped_rows));
     }

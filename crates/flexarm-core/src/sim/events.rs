@@ -2,6 +2,7 @@
 //! between contact modes (touch, impact, release, stick and slip), and the
 //! projection of a rigid contact back onto its surface.
 
+use super::log::{ImpactEvent, ImpactKind};
 use super::plant::{ContactMode, Event, SurfaceContact, STICK_SPEED};
 use super::simulator::{Simulator, TOUCH_TOLERANCE};
 use crate::contact::{self, ContactForce, ContactLaw, Tangential, PAINLEVE_MARGIN};
@@ -98,15 +99,22 @@ impl Simulator {
         // impulse; nothing at a release or a compliant engage).
         let d = self.plant.model.dof();
         let before = self.plant.model.hamiltonian(&mut self.plant.data, &self.y[..d], &self.y[d..])?;
-        self.apply_transition(kind)?;
+        let impulse = self.apply_transition(kind)?;
         let after = self.plant.model.hamiltonian(&mut self.plant.data, &self.y[..d], &self.y[d..])?;
         self.balance.dissipation_impact += before - after;
+        if let Some((kind, normal_impulse, tangential_impulse)) = impulse {
+            // The log's events column: room was made before the step
+            // (Simulator::reserve_impacts), so this push does not allocate.
+            self.log.impacts.push(ImpactEvent { t: self.t, kind, normal_impulse, tangential_impulse, energy_loss: before - after });
+        }
         Ok(())
     }
 
-    /// See [`Simulator::transition`].
-    fn apply_transition(&mut self, kind: Event) -> Result<(), Error> {
-        let Some(sc) = self.plant.surface else { return Ok(()) };
+    /// See [`Simulator::transition`]; returns the event's impulse (kind, normal,
+    /// tangential, N s) when it applied one.
+    fn apply_transition(&mut self, kind: Event) -> Result<Option<(ImpactKind, f64, f64)>, Error> {
+        let Some(sc) = self.plant.surface else { return Ok(None) };
+        let mut applied = None;
         self.events += 1;
         let t = self.t;
         match (self.plant.mode, sc.law) {
@@ -118,6 +126,7 @@ impl Simulator {
                 let e = if speed < RESTING_SPEED { 0.0 } else { restitution };
                 let impulse = contact::impact(m, &mut self.plant.data, &sc.surface, e, &mut self.plant.work, &mut self.y)?;
                 self.impulses.impact(impulse);
+                applied = Some((ImpactKind::Impact, impulse, 0.0));
                 if e == 0.0 {
                     self.plant.mode = ContactMode::Rigid;
                     self.project()?;
@@ -146,6 +155,7 @@ impl Simulator {
                     let direction = -c.tangential_force.signum();
                     let (i_n, i_t) = contact::stick_impact(&self.plant.model, &mut self.plant.data, &sc.surface, &mut self.plant.work, &mut self.y)?;
                     self.impulses.stick(i_n, i_t);
+                    applied = Some((ImpactKind::Stick, i_n, i_t));
                     self.start_slip(direction)?;
                 }
             },
@@ -158,7 +168,18 @@ impl Simulator {
                 self.plant.tangential = Tangential::default();
             }
         }
-        Ok(())
+        Ok(applied)
+    }
+
+    /// Makes room in the log's events column for the most events a step can have
+    /// ([`super::MAX_EVENTS_PER_PERIOD`] and the one that stops it), before the
+    /// step: the column grows (rarely: events are few) here, never inside it.
+    pub(super) fn reserve_impacts(&mut self) {
+        let need = super::MAX_EVENTS_PER_PERIOD + 1;
+        let impacts = &mut self.log.impacts;
+        if impacts.capacity() - impacts.len() < need {
+            impacts.reserve(impacts.capacity().max(need));
+        }
     }
 
     /// The contact force at the current state in the tangential state `state`

@@ -109,7 +109,62 @@ pub struct Log {
     /// dissipation_contact`, J: zero for the exact solution, the integrator's error
     /// (and the rigid contact's drift control) otherwise.
     pub residual: Vec<f64>,
+    /// The rigid contact's events, one entry per impact or stick impulse, in time
+    /// order (not one per row: events fall between the sample instants). Empty
+    /// for a compliant surface (its force is finite) and without a surface.
+    pub impacts: Vec<ImpactEvent>,
 }
+
+/// What a rigid contact's event was (the `/arm/impact` field `kind`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ImpactKind {
+    /// The impact map at a touch ([`crate::contact::impact`], bounces included):
+    /// a normal impulse only.
+    #[default]
+    Impact,
+    /// The impulse at a stick's end ([`crate::contact::stick_impact`]): normal and
+    /// tangential parts.
+    Stick,
+}
+
+impl ImpactKind {
+    /// The name in the log: "impact" or "stick".
+    pub fn name(self) -> &'static str {
+        match self {
+            ImpactKind::Impact => "impact",
+            ImpactKind::Stick => "stick",
+        }
+    }
+
+    /// The kind named `name` in a log.
+    pub fn from_name(name: &str) -> Option<Self> {
+        [ImpactKind::Impact, ImpactKind::Stick].into_iter().find(|k| k.name() == name)
+    }
+}
+
+/// One impulsive event of a rigid contact (the `/arm/impact` message): what
+/// [`crate::sim::ImpulseStats`] sums, event by event.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ImpactEvent {
+    /// Time of the event, s (the located event time).
+    pub t: f64,
+    /// Impact or stick impulse.
+    pub kind: ImpactKind,
+    /// Normal impulse, N s, along the surface normal into the free side (> 0
+    /// pushes the tip out).
+    pub normal_impulse: f64,
+    /// Tangential impulse, N s, along the surface tangent (the stick impulse; 0 at
+    /// a plain impact).
+    pub tangential_impulse: f64,
+    /// What the event takes out of the free Hamiltonian, `H- - H+`, J: the
+    /// balance's `dissipation_impact` increment at this event.
+    pub energy_loss: f64,
+}
+
+/// Impact events the log reserves room for when it is built; the simulator
+/// grows the column between steps, before it could fill within one
+/// ([`crate::sim::MAX_EVENTS_PER_PERIOD`]), so that no step allocates.
+pub const IMPACTS_RESERVED: usize = 4 * (super::simulator::MAX_EVENTS_PER_PERIOD + 1);
 
 impl Log {
     pub(super) fn with_capacity(modes: usize, rows: usize, measured: bool) -> Self {
@@ -152,6 +207,7 @@ impl Log {
             contact_potential: Vec::with_capacity(rows),
             dissipation_contact: Vec::with_capacity(rows),
             residual: Vec::with_capacity(rows),
+            impacts: Vec::with_capacity(IMPACTS_RESERVED),
         }
     }
 
@@ -207,6 +263,7 @@ impl Log {
             contact_potential,
             dissipation_contact,
             residual,
+            impacts,
         } = self;
         for v in [t, theta, theta_dot, q, q_dot, tip, tip_deflection, strain_gauge_angle, link1_strain_gauge_angle, energy, tau] {
             v.clear();
@@ -227,6 +284,7 @@ impl Log {
         phase.clear();
         in_contact.clear();
         stick.clear();
+        impacts.clear();
     }
 }
 

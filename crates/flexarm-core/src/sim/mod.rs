@@ -25,7 +25,7 @@ pub mod simulator;
 
 pub use crate::control::Phase;
 pub use events::{CONSTRAINT_DRIFT_LIMIT, RESTING_SPEED};
-pub use log::{Log, LOG_ROWS_RESERVED};
+pub use log::{ImpactEvent, ImpactKind, Log, IMPACTS_RESERVED, LOG_ROWS_RESERVED};
 pub use plant::{saturate, ContactMode, Plant, SurfaceContact, SLIP_REVERSAL_SPEED, STICK_SPEED};
 pub use simulator::{ImpulseStats, RunStats, SensorReading, Simulator, MAX_EVENTS_PER_PERIOD, PROJECTION_TOLERANCE};
 

@@ -72,6 +72,28 @@ pub(super) struct ContactMsg {
     pub(super) stick: bool,
 }
 
+/// A `/arm/impact` message (the fields of [`crate::proto::Impact`], in its order).
+#[derive(Serialize)]
+pub(super) struct ImpactMsg {
+    pub(super) t: f64,
+    pub(super) normal_impulse: f64,
+    pub(super) tangential_impulse: f64,
+    pub(super) kind: &'static str,
+    pub(super) energy_loss: f64,
+}
+
+impl From<&flexarm_core::sim::ImpactEvent> for ImpactMsg {
+    fn from(e: &flexarm_core::sim::ImpactEvent) -> Self {
+        ImpactMsg {
+            t: e.t,
+            normal_impulse: e.normal_impulse,
+            tangential_impulse: e.tangential_impulse,
+            kind: e.kind.name(),
+            energy_loss: e.energy_loss,
+        }
+    }
+}
+
 // foxglove.SceneUpdate and the parts of it used here (foxglove-sdk
 // schemas/jsonschema/SceneUpdate.json); every field is written, empty where unused.
 

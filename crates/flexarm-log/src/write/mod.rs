@@ -31,6 +31,13 @@
 //!   `work_torque`, `dissipation_modal`, `dissipation_friction`,
 //!   `dissipation_impact`, `contact_potential`, `dissipation_contact` and the
 //!   `residual`, J.
+//! - `/arm/impact` (`flexarm.Impact`): a channel only when the surface is rigid
+//!   (`contact.model = "rigid"`: the only law whose events are impulses; a run
+//!   without one writes the very file it wrote before the topic), one message per
+//!   event of the core log's `impacts` column, at the event's own time (between
+//!   rows): `t`, `normal_impulse` and `tangential_impulse` (N s), `kind`
+//!   ("impact" at a touch, "stick" at a stick's end) and `energy_loss` (J, the
+//!   event's increment of `dissipation_impact`).
 //! - `/arm/scene` (`foxglove.SceneUpdate`): the bent arm as a line strip every k-th
 //!   row, k chosen for about [`SCENE_RATE_HZ`], to keep the log small.
 //! - `/arm/surface` (`foxglove.SceneUpdate`): a channel only with a surface, its
@@ -55,15 +62,15 @@ pub mod thread;
 
 use crate::proto;
 use crate::Encoding;
-use crate::{CONTACT_TOPIC, CONTROL_TOPIC, ENERGY_TOPIC, SCENE_TOPIC, SENSORS_TOPIC, STATE_TOPIC, SURFACE_TOPIC};
+use crate::{CONTACT_TOPIC, CONTROL_TOPIC, ENERGY_TOPIC, IMPACT_TOPIC, SCENE_TOPIC, SENSORS_TOPIC, STATE_TOPIC, SURFACE_TOPIC};
 use flexarm_core::sim::Log;
 use flexarm_core::{Model, Scenario};
 use foxglove::messages as fox;
 use foxglove::Encode as _;
-use json::{ContactMsg, ControlMsg, Point3, SensorsMsg, StateMsg};
+use json::{ContactMsg, ControlMsg, ImpactMsg, Point3, SensorsMsg, StateMsg};
 use mcap_file::McapFile;
 use scene::{scene_into, surface_drawing, ArmDrawing, ARM_LINE, SURFACE_LINE};
-use schema::{contact_schema, control_schema, energy_schema, scene_update_schema, sensors_schema, state_schema};
+use schema::{contact_schema, control_schema, energy_schema, impact_schema, scene_update_schema, sensors_schema, state_schema};
 use serde::Serialize;
 use serde_json::Value;
 use std::collections::BTreeMap;
@@ -142,6 +149,10 @@ pub struct LogWriter<W: Write> {
     surface_channel: Option<u16>,
     /// `/arm/sensors`, with `[sensors]` only.
     sensors_channel: Option<u16>,
+    /// `/arm/impact`, with a rigid surface only.
+    impact_channel: Option<u16>,
+    /// Events of the core's log's `impacts` (as it is now) already written.
+    impacts_written: usize,
     /// The channels as registered, in the order of `new`.
     channels: Vec<ChannelSpec>,
     /// A copy of every message, if any.
@@ -267,6 +278,15 @@ impl<W: Write> LogWriter<W> {
             Some(_) => Some(add(&mut file, &mut channels, "flexarm.Sensors", |_| sensors_schema(), SENSORS_TOPIC)?),
             None => None,
         };
+        // Declared after every earlier channel (their ids unchanged), and only
+        // with a rigid surface: a log without one is byte for byte the earlier
+        // writer's.
+        let rigid = surface.shape != flexarm_core::scenario::ShapeKind::None
+            && scenario.file.contact.model == flexarm_core::scenario::ContactModel::Rigid;
+        let impact_channel = match rigid {
+            true => Some(add(&mut file, &mut channels, "flexarm.Impact", |_| impact_schema(), IMPACT_TOPIC)?),
+            false => None,
+        };
 
         // The scenario: its text as metadata, its file as an attachment.
         let file_name = scenario
@@ -308,6 +328,8 @@ impl<W: Write> LogWriter<W> {
             energy_channel,
             surface_channel,
             sensors_channel,
+            impact_channel,
+            impacts_written: 0,
             channels,
             tee: None,
             energy_first: None,
@@ -340,6 +362,7 @@ impl<W: Write> LogWriter<W> {
     /// [`LogWriter::write_new_rows`] starts at its first row.
     pub fn log_cleared(&mut self) {
         self.rows_written = 0;
+        self.impacts_written = 0;
     }
 
     /// Writes the rows of `log` not written yet (`/arm/state`, `/arm/control`, with a
@@ -352,6 +375,8 @@ impl<W: Write> LogWriter<W> {
         }
         for i in self.rows_written..log.len() {
             let t = log.t[i];
+            // The events before this row first, so that log times rise.
+            self.write_impacts(log, Some(t))?;
             let time = log_time_ns(t);
             match self.encoding {
                 Encoding::Json => self.write_json_row(log, i, time)?,
@@ -371,6 +396,28 @@ impl<W: Write> LogWriter<W> {
             if self.file.chunk_full() {
                 self.file.close_chunk()?;
             }
+        }
+        // The events after the last row (the log holds them already: the next
+        // rows, or the cleared log, come after them).
+        self.write_impacts(log, None)
+    }
+
+    /// The `/arm/impact` messages of the events of `log` not written yet, up to
+    /// (and not after) time `until` (s; `None`: every one).
+    fn write_impacts(&mut self, log: &Log, until: Option<f64>) -> io::Result<()> {
+        let Some(channel) = self.impact_channel else {
+            return Ok(());
+        };
+        while let Some(e) = log.impacts.get(self.impacts_written) {
+            if until.is_some_and(|t| e.t > t) {
+                break;
+            }
+            let time = log_time_ns(e.t);
+            match self.encoding {
+                Encoding::Json => self.write(channel, IMPACT_TOPIC, time, |b| json_into(b, &ImpactMsg::from(e)))?,
+                Encoding::Protobuf => self.write(channel, IMPACT_TOPIC, time, |b| pb::impact(b, e))?,
+            }
+            self.impacts_written += 1;
         }
         Ok(())
     }

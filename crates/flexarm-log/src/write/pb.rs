@@ -11,7 +11,7 @@
 //! zero included. The unit tests check both against prost.
 
 use crate::proto;
-use flexarm_core::sim::Log;
+use flexarm_core::sim::{ImpactEvent, Log};
 
 /// Wire types (protobuf encoding guide).
 const VARINT: u8 = 0;
@@ -174,6 +174,15 @@ pub(super) fn energy(buf: &mut Vec<u8>, e: &proto::Energy) {
     double(buf, 7, e.contact_potential);
     double(buf, 8, e.dissipation_contact);
     double(buf, 9, e.residual);
+}
+
+/// A `flexarm.Impact`: the core log's event `e`.
+pub(super) fn impact(buf: &mut Vec<u8>, e: &ImpactEvent) {
+    double(buf, 1, e.t);
+    double(buf, 2, e.normal_impulse);
+    double(buf, 3, e.tangential_impulse);
+    string(buf, 4, e.kind.name());
+    double(buf, 5, e.energy_loss);
 }
 
 #[cfg(test)]

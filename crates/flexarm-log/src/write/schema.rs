@@ -110,6 +110,26 @@ pub fn energy_schema() -> Value {
     })
 }
 
+/// Schema of `flexarm.Impact`: one impulsive event of a rigid contact.
+pub fn impact_schema() -> Value {
+    json!({
+        "$schema": "https://json-schema.org/draft/2020-12/schema",
+        "title": "flexarm.Impact",
+        "description": "An impulsive event of the rigid contact at its located time: the impact map at a touch \
+                        (kind \"impact\", a normal impulse only) or the impulse at a stick's end (kind \"stick\")",
+        "type": "object",
+        "properties": {
+            "t": number("simulation time of the event, s"),
+            "normal_impulse": number("normal impulse, N s, along the surface normal into the free side (> 0 pushes the tip out)"),
+            "tangential_impulse": number("tangential impulse along the surface tangent, N s (0 at a plain impact)"),
+            "kind": {"type": "string", "enum": ["impact", "stick"], "description": "impact (at a touch) or stick (at a stick's end)"},
+            "energy_loss": number("what the event takes out of the free Hamiltonian, H- - H+, J (the increment of dissipation_impact)"),
+        },
+        "required": ["t", "normal_impulse", "tangential_impulse", "kind", "energy_loss"],
+        "additionalProperties": false
+    })
+}
+
 /// Schema of `flexarm.Contact`. `radius_error` is written on a circle only.
 pub fn contact_schema() -> Value {
     json!({
@@ -245,6 +265,7 @@ mod tests {
             ("flexarm.Sensors", sensors_schema()),
             ("flexarm.Contact", contact_schema()),
             ("flexarm.Energy", energy_schema()),
+            ("flexarm.Impact", impact_schema()),
         ];
         assert_eq!(json.len(), proto::FIELDS.len());
         for ((name, schema), (proto_name, fields)) in json.iter().zip(proto::FIELDS) {
