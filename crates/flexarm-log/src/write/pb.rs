@@ -308,6 +308,34 @@ mod tests {
     }
 
     #[test]
+    fn an_impact_is_prosts_bytes_and_reads_back() {
+        use flexarm_core::sim::ImpactKind;
+        let events = [
+            ImpactEvent { t: 3.625, kind: ImpactKind::Impact, normal_impulse: 7.3e-4, tangential_impulse: 0.0, energy_loss: 9.1e-3 },
+            ImpactEvent { t: 0.1, kind: ImpactKind::Stick, normal_impulse: 2.5e-300, tangential_impulse: -1.5, energy_loss: -9e-13 },
+            ImpactEvent { t: 0.0, kind: ImpactKind::Impact, normal_impulse: f64::NAN, tangential_impulse: 5e-324, energy_loss: 0.0 },
+        ];
+        for e in events {
+            let mut buf = Vec::new();
+            impact(&mut buf, &e);
+            let want = proto::Impact {
+                t: e.t,
+                normal_impulse: e.normal_impulse,
+                tangential_impulse: e.tangential_impulse,
+                kind: e.kind.name().to_string(),
+                energy_loss: e.energy_loss,
+            };
+            assert_eq!(buf, want.encode_to_vec(), "{e:?}");
+            let back = proto::Impact::decode(&buf[..]).unwrap();
+            assert_eq!(back.kind, e.kind.name());
+            assert_eq!(ImpactKind::from_name(&back.kind), Some(e.kind));
+            for (got, want) in [(back.t, e.t), (back.normal_impulse, e.normal_impulse), (back.tangential_impulse, e.tangential_impulse), (back.energy_loss, e.energy_loss)] {
+                assert_eq!(got.to_bits(), want.to_bits(), "{e:?}");
+            }
+        }
+    }
+
+    #[test]
     fn minus_zero_reads_back_as_minus_zero() {
         let l = log(&[-0.0, 2.0, -0.0, 0.0]);
         let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
