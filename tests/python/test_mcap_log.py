@@ -133,3 +133,42 @@ def test_every_compression_reads_with_every_crc_checked(tmp_path: Path, compress
     # Each chunk spans at most 1 s of simulated time (docs/reliability.md).
     for c in summary.chunk_indexes:
         assert c.message_end_time - c.message_start_time <= 1_000_000_000
+
+
+def test_the_impacts_on_the_wall_match_their_schema_and_read_back(tmp_path: Path) -> None:
+    """A rigid wall's log (JSON): one `/arm/impact` message per event, valid against
+    its schema, log time the event's time, read back by `flexarm.read_log` to the
+    same values; the free vibration's log has no such channel (`log` above)."""
+    import flexarm
+    import numpy as np
+
+    out = tmp_path / "wall.mcap"
+    done = subprocess.run(
+        [str(flexarm_bin()), "run", str(ROOT / "examples" / "wall.toml"), "-o", str(out), "--json", "--encoding", "json"],
+        capture_output=True, text=True, check=False,
+    )
+    assert done.returncode == 0, done.stderr
+    run_summary = json.loads(done.stdout)
+    events = []
+    with out.open("rb") as f:
+        for schema, channel, message in reader.make_reader(f).iter_messages(topics=["/arm/impact"]):
+            assert schema.name == "flexarm.Impact" and channel.message_encoding == "json"
+            data = json.loads(message.data)
+            jsonschema.validate(data, json.loads(schema.data))
+            assert abs(message.log_time - data["t"] * 1e9) <= 1
+            events.append(data)
+    assert len(events) == run_summary["messages"]["/arm/impact"] > 0
+    assert events[0]["normal_impulse"] == run_summary["impact_impulse_ns"]
+    assert sum((e["normal_impulse"] for e in events), 0.0) == run_summary["impact_impulse_total_ns"]
+    back = flexarm.read_log(out).impacts
+    assert back is not None and back["kind"] == [e["kind"] for e in events]
+    for key in ("t", "normal_impulse", "tangential_impulse", "energy_loss"):
+        assert np.array_equal(back[key], np.array([e[key] for e in events])), key
+
+
+def test_a_log_without_a_rigid_surface_has_no_impacts(log: tuple[Path, dict]) -> None:
+    import flexarm
+
+    path, run_summary = log
+    assert "/arm/impact" not in run_summary["messages"]
+    assert flexarm.read_log(path).impacts is None

@@ -53,7 +53,8 @@ def test_the_default_encoding_is_protobuf_with_the_json_names(paper_log: tuple[P
     names = {c.topic: summary.schemas[c.schema_id].name for c in summary.channels.values()}
     assert names == {"/arm/state": "flexarm.State", "/arm/control": "flexarm.Control",
                      "/arm/contact": "flexarm.Contact", "/arm/scene": "foxglove.SceneUpdate",
-                     "/arm/surface": "foxglove.SceneUpdate", "/arm/energy": "flexarm.Energy"}
+                     "/arm/surface": "foxglove.SceneUpdate", "/arm/energy": "flexarm.Energy",
+                     "/arm/impact": "flexarm.Impact"}
     for c in summary.channels.values():
         assert c.message_encoding == "protobuf"
         assert summary.schemas[c.schema_id].encoding == "protobuf"
@@ -68,7 +69,8 @@ def test_the_reference_protobuf_decoder_reads_the_messages(paper_log: tuple[Path
     descriptor_pool = pytest.importorskip("google.protobuf.descriptor_pool")
     message_factory = pytest.importorskip("google.protobuf.message_factory")
     path, text = paper_log
-    py = flexarm.Simulator(flexarm.Scenario.from_toml(text)).run()
+    sim = flexarm.Simulator(flexarm.Scenario.from_toml(text))
+    py = sim.run()
     classes = {}
     decoded: dict[str, dict[str, list]] = {}
     with path.open("rb") as f:
@@ -122,6 +124,23 @@ def test_the_reference_protobuf_decoder_reads_the_messages(paper_log: tuple[Path
     for key in balance:
         assert np.array_equal(np.array(decoded["/arm/energy"][key], dtype=float), py[key]), key
     assert np.array_equal(np.array(decoded["/arm/energy"]["t"], dtype=float), py["t"])
+    # The impacts: the events the simulator's statistics sum, read back alike by
+    # read_log (the first is the touch's impulse, the sum the run's).
+    impact = decoded["/arm/impact"]
+    assert set(impact) == {"t", "normal_impulse", "tangential_impulse", "kind", "energy_loss"}
+    stats = sim.stats()
+    assert impact["kind"] and set(impact["kind"]) == {"impact"}
+    assert impact["normal_impulse"][0] == stats["impact_impulse"]
+    assert len(impact["t"]) == stats["impacts"]
+    assert sum(impact["normal_impulse"], 0.0) == stats["impulse_normal_sum"]
+    assert all(3.5 < t < 4.0 for t in impact["t"]), impact["t"]
+    back = flexarm.read_log(path).impacts
+    assert back is not None and back["kind"] == impact["kind"]
+    for key in ("t", "normal_impulse", "tangential_impulse", "energy_loss"):
+        assert back[key].dtype == np.float64
+        assert np.array_equal(back[key], np.array(impact[key], dtype=float)), key
+    # Their energy losses are the balance's impact term (nothing else jumps H).
+    assert abs(back["energy_loss"].sum() - py["dissipation_impact"][-1]) <= 1e-12 * py["dissipation_impact"][-1]
     assert np.array_equal(np.array(decoded["/arm/energy"]["energy_change"], dtype=float), py["energy"] - py["energy"][0])
 
 

@@ -2,7 +2,8 @@
 //! event. On the paper case (the circle) and the walls (with and without
 //! friction), in both encodings: the logged normal impulses are the simulator's
 //! (the first is `impact_impulse_ns`, their sum `impact_impulse_total_ns`), their
-//! energy losses add up to `impact_energy_loss_j`, each event's time lies in the
+//! energy losses add up to the balance's impact term (`dissipation_impact`), each
+//! event's time lies in the
 //! run, and the two encodings read back the very same events. A compliant
 //! surface and a run without a surface have no such channel.
 
@@ -50,14 +51,16 @@ fn every_impact_is_logged_with_the_impulse_the_metrics_report() {
         assert_eq!(events[0].normal_impulse, first, "{name}: the first impulse");
         assert_eq!(events[0].kind, ImpactKind::Impact, "{name}: the first event is a touch");
         assert_eq!(sum(events, |e| e.normal_impulse), total, "{name}: the normal impulses' sum");
-        // Energy: the balance's impact term is these losses plus nothing else
-        // (releases and slip changes leave H unchanged): equal to rounding.
-        let loss = summary["impact_energy_loss_j"].as_f64().unwrap();
+        // Energy: the balance's impact term over the run is these losses plus
+        // nothing else (releases and slip changes leave H unchanged), in the
+        // same order of addition, up to the zeros of those other events.
+        let loss = summary["energy_balance"]["dissipation_impact_j"].as_f64().unwrap();
         let logged = sum(events, |e| e.energy_loss);
-        assert!((logged - loss).abs() <= 1e-12 * loss.abs().max(1e-9), "{name}: {logged} J logged, {loss} J lost");
-        // The last row's cumulative dissipation_impact is the same sum.
+        assert!(loss > 0.0, "{name}: the impacts dissipate");
+        assert!((logged - loss).abs() <= 1e-12 * loss, "{name}: {logged} J logged, {loss} J lost");
+        // The last row's cumulative /arm/energy dissipation_impact is the same.
         let last = *json.log.dissipation_impact.last().unwrap();
-        assert!((last - logged).abs() <= 1e-12 * loss.abs().max(1e-9), "{name}: {last} J in /arm/energy");
+        assert!((last - logged).abs() <= 1e-12 * loss, "{name}: {last} J in /arm/energy");
 
         let t_end = *json.log.t.last().unwrap();
         for (i, e) in events.iter().enumerate() {

@@ -17,14 +17,21 @@ use std::path::PathBuf;
 /// and shapes, and the same values to the bit; one row per `/arm/state`
 /// message), and `None` for a closed log or, for one that ends early, a dict of
 /// what was recovered (`t_first`, `t_last`, `duration`, `rows`, `dropped_rows`,
-/// `valid_bytes`, `file_bytes`, `dropped`, `message`). `path` is a str or an
+/// `valid_bytes`, `file_bytes`, `dropped`, `message`), and the `/arm/impact`
+/// events (`None` without the channel: no rigid surface) as a dict of `t`,
+/// `normal_impulse`, `tangential_impulse`, `energy_loss` (float64 arrays, one entry
+/// per event) and `kind` (a list of "impact" or "stick"). `path` is a str or an
 /// `os.PathLike`.
 ///
 /// Raises FileNotFoundError (or another OSError) when the file cannot be read, and
 /// `flexarm.LogError` (a ValueError) when it is no MCAP file, is damaged, or is
 /// not a flexarm log; the message names the file.
 #[pyfunction]
-pub fn _read_log<'py>(py: Python<'py>, path: PathBuf) -> PyResult<(Bound<'py, PyDict>, Option<Bound<'py, PyDict>>)> {
+#[allow(clippy::type_complexity)]
+pub fn _read_log<'py>(
+    py: Python<'py>,
+    path: PathBuf,
+) -> PyResult<(Bound<'py, PyDict>, Option<Bound<'py, PyDict>>, Option<Bound<'py, PyDict>>)> {
     crate::error::guard(|| {
         let file = py.detach(|| flexarm_log::read(&path)).map_err(|e| match e {
             flexarm_log::LogError::Io { message, kind } if kind == std::io::ErrorKind::NotFound => {
@@ -49,6 +56,22 @@ pub fn _read_log<'py>(py: Python<'py>, path: PathBuf) -> PyResult<(Bound<'py, Py
                 Some(d)
             }
         };
-        Ok((log_dict(py, &file.log)?, recovery))
+        let impacts = match file.impact_channel {
+            false => None,
+            true => {
+                let events = &file.log.impacts;
+                let d = PyDict::new(py);
+                let col = |f: fn(&flexarm_core::sim::ImpactEvent) -> f64| {
+                    numpy::PyArray1::from_iter(py, events.iter().map(f)).into_any()
+                };
+                d.set_item("t", col(|e| e.t))?;
+                d.set_item("normal_impulse", col(|e| e.normal_impulse))?;
+                d.set_item("tangential_impulse", col(|e| e.tangential_impulse))?;
+                d.set_item("kind", events.iter().map(|e| e.kind.name()).collect::<Vec<_>>())?;
+                d.set_item("energy_loss", col(|e| e.energy_loss))?;
+                Some(d)
+            }
+        };
+        Ok((log_dict(py, &file.log)?, recovery, impacts))
     })
 }

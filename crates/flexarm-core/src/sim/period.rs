@@ -101,6 +101,9 @@ impl Simulator {
     /// integrator step).
     #[inline]
     pub(super) fn advance(&mut self) -> Result<(), Error> {
+        // Room for this period's events before it starts (events are rare: the
+        // column grows here, a doubling at a time, never inside the period).
+        self.reserve_impacts();
         if self.finished() {
             return Ok(());
         }

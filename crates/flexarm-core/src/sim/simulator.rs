@@ -682,7 +682,6 @@ impl Simulator {
     /// (Defined here, its work in [`super::period`], so that a profile finds it as
     /// `Simulator::step`: docs/performance.md measures the loop by that name.)
     pub fn step(&mut self) -> Result<(), Error> {
-        self.reserve_impacts();
         self.advance()
     }
 

@@ -300,6 +300,9 @@ pub(crate) struct McapFile<W: Write> {
     finished: bool,
 }
 
+/// Message-index entries each channel reserves when it is added.
+const INDEX_RESERVED: usize = 64;
+
 // Little-endian primitives of the MCAP records.
 #[inline]
 fn u16le(b: &mut Vec<u8>, v: u16) {
@@ -445,7 +448,9 @@ impl<W: Write> McapFile<W> {
         });
         self.sequence.push(0);
         self.counts.push(0);
-        self.index.push(Vec::new());
+        // Room for a chunk's worth of a rare channel's entries (`/arm/impact`):
+        // its first message, a run's first impact, does not allocate.
+        self.index.push(Vec::with_capacity(INDEX_RESERVED));
         Ok(id)
     }
 

@@ -61,6 +61,12 @@ class Log(dict[str, Any]):
     :class:`Recovery` for one that ends early."""
 
     recovery: Recovery | None = None
+    impacts: dict[str, Any] | None = None
+    """The rigid contact's events (``/arm/impact``), one entry per impact or stick
+    impulse at its own time: ``t`` (s), ``normal_impulse`` and
+    ``tangential_impulse`` (N s), ``energy_loss`` (J) as float64 arrays and
+    ``kind`` (a list of "impact" or "stick"); None for a log without the topic (no
+    rigid surface)."""
 
     @property
     def closed(self) -> bool:
@@ -76,8 +82,9 @@ def read_log(path: str | os.PathLike[str]) -> Log:
     result's ``recovery`` says how far, and a :class:`LogRecoveredWarning` is
     issued. Raises FileNotFoundError (OSError) for a file that cannot be read and
     LogError for one that is damaged or not a flexarm log."""
-    data, recovery = _read_log(path)
+    data, recovery, impacts = _read_log(path)
     log = Log(data)
+    log.impacts = impacts
     if recovery is not None:
         log.recovery = Recovery(**recovery)
         warnings.warn(f"{os.fspath(path)}: {log.recovery.message}", LogRecoveredWarning, stacklevel=2)

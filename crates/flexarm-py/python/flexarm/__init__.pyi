@@ -102,6 +102,9 @@ class Log(dict[str, Any]):
     log ended (``recovery``: None for a closed log)."""
 
     recovery: Recovery | None
+    impacts: dict[str, Any] | None
+    """The ``/arm/impact`` events (``t``, ``normal_impulse``, ``tangential_impulse``,
+    ``energy_loss``, ``kind``); None without the topic (no rigid surface)."""
     @property
     def closed(self) -> bool:
         """Whether the log was closed (it has its summary)."""
@@ -575,7 +578,7 @@ def read_log(path: str | os.PathLike[str]) -> Log:
     Raises FileNotFoundError (OSError) for a file that cannot be read and LogError
     for one that is damaged or not a flexarm log."""
 
-def _read_log(path: str | os.PathLike[str]) -> tuple[_Log, dict[str, Any] | None]: ...
+def _read_log(path: str | os.PathLike[str]) -> tuple[_Log, dict[str, Any] | None, dict[str, Any] | None]: ...
 
 # flexarm.gym's stepping engine (not public API): docs/gym.md.
 @final
