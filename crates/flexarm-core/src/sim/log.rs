@@ -161,10 +161,12 @@ pub struct ImpactEvent {
     pub energy_loss: f64,
 }
 
-/// Impact events the log reserves room for when it is built; the simulator
-/// grows the column between steps, before it could fill within one
-/// ([`crate::sim::MAX_EVENTS_PER_PERIOD`]), so that no step allocates.
-pub const IMPACTS_RESERVED: usize = 4 * (super::simulator::MAX_EVENTS_PER_PERIOD + 1);
+/// Impact events the log reserves room for when it is built (40 kB): a run
+/// that bounces and rests a few hundred times (the paper case under a plain
+/// holding law) allocates nothing for them. Beyond, the simulator grows the
+/// column at a period's start, before it could fill within the period
+/// ([`crate::sim::MAX_EVENTS_PER_PERIOD`]), never inside one.
+pub const IMPACTS_RESERVED: usize = 1024;
 
 impl Log {
     pub(super) fn with_capacity(modes: usize, rows: usize, measured: bool) -> Self {
