@@ -1,6 +1,7 @@
 //! Cost of the control loop: one controller evaluation from a sensor sample to two
 //! torques (`control_step`), one evaluation of the plant in rigid contact
-//! (`contact_rhs`), and the whole 15 s paper case (`paper_scenario`), with the log
+//! (`contact_rhs`), one step of the hybrid law and of the composite law built on it
+//! on the same contact sample (`baseline_step`), and the whole 15 s paper case (`paper_scenario`), with the log
 //! at 500 Hz and with (almost) no log.
 //!
 //! `cargo bench --bench control` (add `-- --quick` for a short run, or a group name:
@@ -63,6 +64,44 @@ fn control_step(c: &mut Criterion) {
     g.finish();
 }
 
+/// One sample of the hybrid law and of the composite law (the hybrid law plus its
+/// fast deflection-rate correction) on the paper case in contact at t = 10 s, each
+/// from its own run to there: the composite's cost over the hybrid's is what its
+/// correction adds (docs/performance.md).
+fn baseline_step(c: &mut Criterion) {
+    let mut g = c.benchmark_group("baseline_step");
+    for kind in ["hybrid", "composite"] {
+        let sc = Scenario::parse(&PAPER.replacen("kind = \"hamiltonian\"", &format!("kind = \"{kind}\""), 1), None).unwrap();
+        let mut sim = Simulator::new(&sc).unwrap();
+        while sim.t() < 10.0 {
+            sim.step().unwrap();
+        }
+        let a = sim.a().to_vec();
+        let a_dot = sim.a_dot().unwrap();
+        let model = sim.model().clone();
+        let mut ctrl = sim.controller().clone_box();
+        let (tip, tip_deflection, strain_gauge_angle) =
+            (model.tip_position(&a), model.tip_deflection(&a), model.strain_gauge_angle(&a));
+        g.bench_function(kind, |b| {
+            common::iter(b, || {
+                let s = Sensors {
+                    t: 10.0,
+                    a: black_box(&a),
+                    a_dot: black_box(&a_dot),
+                    tip,
+                    tip_deflection,
+                    strain_gauge_angle,
+                    link1_strain_gauge_angle: 0.0,
+                    normal_force: 1.0,
+                    in_contact: true,
+                };
+                black_box(ctrl.sample(&model, &s, 1e-3).unwrap())
+            })
+        });
+    }
+    g.finish();
+}
+
 /// One evaluation of the closed-loop plant's right-hand side in rigid contact (the
 /// paper case at t = 10 s, 2 modes): the free dynamics, the rigid multiplier and
 /// its generalised force. A plant of its own, which keeps no evaluation (the
@@ -100,5 +139,5 @@ fn paper_scenario(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, control_step, contact_rhs, paper_scenario);
+criterion_group!(benches, control_step, contact_rhs, baseline_step, paper_scenario);
 criterion_main!(benches);

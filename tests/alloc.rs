@@ -138,17 +138,22 @@ fn closed_loop_with_contact_allocates_nothing() {
 /// signal, a differenced rate through the second-order filter, low-passes,
 /// delays, force saturation; `[actuator]`: delay, clip, lag and slew limit): the
 /// chains' rings and filters are sized at build, so a run through the touch
-/// allocates nothing either.
+/// allocates nothing either, for the Hamiltonian law and for the composite law
+/// (which reads the estimator's modal rates).
 #[test]
 fn loop_with_every_sensor_and_actuator_element_allocates_nothing() {
-    let text = include_str!("../examples/choi1998.toml").replacen("duration = 15.0", "duration = 4.0", 1)
-        + include_str!("support/every_loop_element.toml");
-    let sc = flexarm::Scenario::parse(&text, None).unwrap();
-    let mut sim = Simulator::new(&sc).unwrap();
-    let n = control_period_allocations(&mut sim, None);
-    assert!(sim.stats().first_touch.is_some());
-    assert_eq!(sim.log().theta_measured.len(), 2 * sim.log().len());
-    assert_eq!(n, 0, "{n} allocations in the run with every element of the loop on");
+    for kind in ["hamiltonian", "composite"] {
+        let text = include_str!("../examples/choi1998.toml")
+            .replacen("duration = 15.0", "duration = 4.0", 1)
+            .replacen("kind = \"hamiltonian\"", &format!("kind = \"{kind}\""), 1)
+            + include_str!("support/every_loop_element.toml");
+        let sc = flexarm::Scenario::parse(&text, None).unwrap();
+        let mut sim = Simulator::new(&sc).unwrap();
+        let n = control_period_allocations(&mut sim, None);
+        assert!(sim.stats().first_touch.is_some(), "{kind}");
+        assert_eq!(sim.log().theta_measured.len(), 2 * sim.log().len());
+        assert_eq!(n, 0, "{kind}: {n} allocations in the run with every element of the loop on");
+    }
 }
 
 /// The paper case replayed through the external law (`step_with_torque`, the
@@ -206,12 +211,13 @@ fn external_and_user_laws_allocate_nothing() {
     assert_eq!(n, 0, "{n} allocations in the run of a user's law");
 }
 
-/// The paper case closed by each baseline law (hybrid, impedance, force-pi, pd):
+/// The paper case closed by each baseline law (hybrid, composite, impedance,
+/// force-pi, pd):
 /// no allocation over the whole run.
 #[test]
 fn baseline_laws_allocate_nothing() {
     let text = include_str!("../examples/choi1998.toml");
-    for kind in ["hybrid", "impedance", "force-pi", "pd"] {
+    for kind in ["hybrid", "composite", "impedance", "force-pi", "pd"] {
         let sc = flexarm::Scenario::parse(&text.replacen("kind = \"hamiltonian\"", &format!("kind = \"{kind}\""), 1), None).unwrap();
         let mut sim = Simulator::new(&sc).unwrap();
         let n = control_period_allocations(&mut sim, None);

@@ -194,7 +194,7 @@ def test_an_unknown_key_gets_the_file_wording(choi):
     ("surface.radius", True, "must be a number (like 0.5 or 2), found true"),
     ("surface.radius", [0.5], "must be a number (like 0.5 or 2), found an array"),
     ("surface.shape", 3, "must be text in quotes (like \"circle\"), found the number 3"),
-    ("controller.kind", "pid", "must be one of \"none\", \"hamiltonian\", \"hamiltonian-literal\", \"external\", \"hybrid\", \"impedance\", \"force-pi\", \"pd\", \"servo\", \"state-space\", found \"pid\""),
+    ("controller.kind", "pid", "must be one of \"none\", \"hamiltonian\", \"hamiltonian-literal\", \"external\", \"hybrid\", \"composite\", \"impedance\", \"force-pi\", \"pd\", \"servo\", \"state-space\", found \"pid\""),
     ("controller.ki", [1.0, 2.0], "must have 4 values (one gain per constraint function), found 2"),
     ("controller.ki", np.zeros((2, 2)), "must be a number (like 0.5 or 2), found an array"),
     ("contact.restitution", 1.5, "must be in 0..=1, found 1.5"),
@@ -359,6 +359,8 @@ def test_to_dict_has_every_documented_key(choi):
     # Written only when set, so that a scenario without it (and the scenario every
     # log carries) reads as before the key; its default, 0.1, is documented.
     optional |= {"sim.deflection_warn"}
+    # The composite law's table, likewise written only when not its defaults.
+    optional |= {"controller.composite.fast_gain"}
     # The optional [sensors] table (absent: ideal sensors).
     optional |= {"sensors.seed"}
     # A flexible link 1's keys (absent: the rigid link 1).

@@ -22,7 +22,8 @@
 //!   control period (a torque file on the command line, `step(tau)` in Python).
 //! - the baseline force controllers, collocated, on one shared task ([`task`]):
 //!   `hybrid` ([`hybrid::Hybrid`], hybrid position/force control in operational
-//!   space), `impedance` ([`impedance::Impedance`], Hogan's stiffness form, no
+//!   space), `composite` ([`composite::Composite`], the hybrid law plus
+//!   deflection-rate feedback through the joints, Siciliano and Book 1988), `impedance` ([`impedance::Impedance`], Hogan's stiffness form, no
 //!   force sensor), `force-pi` ([`force_pi::ForcePi`], explicit PI force control)
 //!   and `pd` ([`pd::Pd`], joint PD with gravity compensation).
 //!
@@ -47,6 +48,7 @@
 //! arm of [`registry`], nothing else: the scenario parser, the simulator and the
 //! analysis know the laws through these.
 
+pub mod composite;
 pub mod external;
 pub mod force_pi;
 pub mod hybrid;
@@ -72,6 +74,7 @@ use crate::names::named_enum;
 use std::any::Any;
 use std::fmt::Debug;
 
+pub use composite::Composite;
 pub use external::External;
 pub use force_pi::ForcePi;
 pub use hybrid::Hybrid;

@@ -7,7 +7,7 @@
 
 use super::task::Task;
 use super::{
-    Controller, ControllerKind, ControllerSettings, External, ForcePi, Hybrid, Impedance, Literal, Pd, Realisable, RealisableSurface,
+    Composite, Controller, ControllerKind, ControllerSettings, External, ForcePi, Hybrid, Impedance, Literal, Pd, Realisable, RealisableSurface,
     Residual, Servo, StateSpace, ZeroTorque,
 };
 use crate::angle_file::AngleHistory;
@@ -56,6 +56,7 @@ pub fn from_scenario(scenario: &Scenario, model: &Model, surface: Option<Surface
             Box::new(Literal::new(model, k.clone(), JointConstraint::new(circle, branch)))
         }
         ControllerKind::Hybrid => Box::new(Hybrid::new(task()?, k.hybrid.clone())),
+        ControllerKind::Composite => Box::new(Composite::new(task()?, k.hybrid.clone(), k.composite.clone())),
         ControllerKind::Impedance => Box::new(Impedance::new(task()?, k.impedance.clone())),
         ControllerKind::ForcePi => Box::new(ForcePi::new(task()?, k.force_pi.clone())),
         ControllerKind::Pd => Box::new(Pd::new(model, task()?, k.pd.clone())),

@@ -7,6 +7,7 @@
 //! [`ControllerKind`], its field of [`ControllerSettings`] and one line of
 //! [`ControllerSettings::validate`]; then one arm of [`super::registry`].
 
+use super::composite::CompositeSettings;
 use super::force_pi::ForcePiSettings;
 use super::hybrid::HybridSettings;
 use super::impedance::ImpedanceSettings;
@@ -36,6 +37,9 @@ named_enum! {
         External = "external",
         /// Hybrid position/force control ([`super::Hybrid`]).
         Hybrid = "hybrid",
+        /// The composite hybrid law: hybrid plus deflection-rate feedback
+        /// ([`super::Composite`]).
+        Composite = "composite",
         /// Impedance control ([`super::Impedance`]).
         Impedance = "impedance",
         /// Explicit PI force control ([`super::ForcePi`]).
@@ -179,6 +183,11 @@ pub struct ControllerSettings {
     /// Settings of `kind = "hybrid"`.
     #[serde(deserialize_with = "table")]
     pub hybrid: HybridSettings,
+    /// Settings of `kind = "composite"`'s fast correction (its slow law's are
+    /// `hybrid`). Written only when not the defaults, so that a scenario without
+    /// the table (and the scenario every log carries) reads as before the law.
+    #[serde(skip_serializing_if = "CompositeSettings::is_default", deserialize_with = "table")]
+    pub composite: CompositeSettings,
     /// Settings of `kind = "impedance"`.
     #[serde(deserialize_with = "table")]
     pub impedance: ImpedanceSettings,
@@ -219,6 +228,7 @@ impl Default for ControllerSettings {
             force_desired: 1.0,
             surface_error: 0.0,
             hybrid: HybridSettings::default(),
+            composite: CompositeSettings::default(),
             impedance: ImpedanceSettings::default(),
             force_pi: ForcePiSettings::default(),
             pd: PdSettings::default(),
@@ -350,7 +360,8 @@ impl Settings for ControllerSettings {
         }
 
         // The laws' own tables.
-        self.hybrid.validate(&v.scope("hybrid"), kind == K::Hybrid)?;
+        self.hybrid.validate(&v.scope("hybrid"), matches!(kind, K::Hybrid | K::Composite))?;
+        self.composite.validate(&v.scope("composite"), kind == K::Composite)?;
         self.impedance.validate(&v.scope("impedance"), kind == K::Impedance)?;
         self.force_pi.validate(&v.scope("force_pi"), kind == K::ForcePi)?;
         self.pd.validate(&v.scope("pd"), kind == K::Pd)?;

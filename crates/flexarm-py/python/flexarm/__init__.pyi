@@ -195,6 +195,9 @@ class _Hybrid(TypedDict):
     modal_damping_gain: float
     force_ramp_time: float
 
+class _Composite(TypedDict):
+    fast_gain: float
+
 class _Impedance(TypedDict):
     tangential_stiffness: float
     normal_stiffness: float
@@ -228,6 +231,7 @@ class _Controller(TypedDict):
     velocity_filter_hz: float
     force_desired: float
     hybrid: _Hybrid
+    composite: _Composite
     impedance: _Impedance
     force_pi: _ForcePi
     pd: _Pd
