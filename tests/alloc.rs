@@ -138,22 +138,36 @@ fn closed_loop_with_contact_allocates_nothing() {
 /// signal, a differenced rate through the second-order filter, low-passes,
 /// delays, force saturation; `[actuator]`: delay, clip, lag and slew limit): the
 /// chains' rings and filters are sized at build, so a run through the touch
-/// allocates nothing either, for the Hamiltonian law and for the composite law
-/// (which reads the estimator's modal rates).
+/// allocates nothing either.
 #[test]
 fn loop_with_every_sensor_and_actuator_element_allocates_nothing() {
-    for kind in ["hamiltonian", "composite"] {
-        let text = include_str!("../examples/choi1998.toml")
-            .replacen("duration = 15.0", "duration = 4.0", 1)
-            .replacen("kind = \"hamiltonian\"", &format!("kind = \"{kind}\""), 1)
-            + include_str!("support/every_loop_element.toml");
-        let sc = flexarm::Scenario::parse(&text, None).unwrap();
-        let mut sim = Simulator::new(&sc).unwrap();
-        let n = control_period_allocations(&mut sim, None);
-        assert!(sim.stats().first_touch.is_some(), "{kind}");
-        assert_eq!(sim.log().theta_measured.len(), 2 * sim.log().len());
-        assert_eq!(n, 0, "{kind}: {n} allocations in the run with every element of the loop on");
-    }
+    let text = include_str!("../examples/choi1998.toml").replacen("duration = 15.0", "duration = 4.0", 1)
+        + include_str!("support/every_loop_element.toml");
+    let sc = flexarm::Scenario::parse(&text, None).unwrap();
+    let mut sim = Simulator::new(&sc).unwrap();
+    let n = control_period_allocations(&mut sim, None);
+    assert!(sim.stats().first_touch.is_some());
+    assert_eq!(sim.log().theta_measured.len(), 2 * sim.log().len());
+    assert_eq!(n, 0, "{n} allocations in the run with every element of the loop on");
+}
+
+/// The composite law through the sensor chains (it reads the estimator's modal
+/// rates): the paper case with encoder counts, tacho rates and the rig's gauge
+/// noise, run through the touch (3.6 s) to 5 s, allocates nothing. (Under
+/// every element of the loop above the hybrid law's approach, which it shares,
+/// does not reach the surface: docs/controller.md, 5a.)
+#[test]
+fn composite_law_through_the_sensors_allocates_nothing() {
+    let text = include_str!("../examples/choi1998.toml")
+        .replacen("duration = 15.0", "duration = 5.0", 1)
+        .replacen("kind = \"hamiltonian\"", "kind = \"composite\"", 1)
+        + "\n[sensors]\nseed = 2026\n[sensors.joint_angle]\nresolution = 3.068e-5\n[sensors.joint_rate]\nsource = \"true\"\n[sensors.strain_gauge]\nnoise_std = 5.0e-4\n";
+    let sc = flexarm::Scenario::parse(&text, None).unwrap();
+    let mut sim = Simulator::new(&sc).unwrap();
+    assert!(sim.measures());
+    let n = control_period_allocations(&mut sim, None);
+    assert!(sim.stats().first_touch.is_some());
+    assert_eq!(n, 0, "{n} allocations in the composite law's run through the sensors");
 }
 
 /// The paper case replayed through the external law (`step_with_torque`, the

@@ -69,9 +69,9 @@ fn the_fast_gain_raises_the_pinned_contact_mode_s_damping_ratio() {
     // The mode is the same one (the damper moves it little), and the damping
     // ratio rises with the gain, monotonically over the accepted default range.
     assert!((f_c - f_h).abs() < 0.1 * f_h, "{f_h} Hz vs {f_c} Hz");
-    // First order in the gain the ratio rises by 0.42 per N s/m here (0.05 N s/m:
-    // 0.168 -> 0.189), 0.027 at the default gain.
-    assert!(zeta_c > zeta_h + 0.02, "zeta {zeta_h} -> {zeta_c}");
+    // The ratio rises by about 0.3 per N s/m here (0.05 N s/m: 0.168 -> 0.184),
+    // 0.061 at the default gain (docs/controller.md, 5a).
+    assert!(zeta_c > zeta_h + 0.04, "zeta {zeta_h} -> {zeta_c}");
     let (_, zeta_half) =
         pinned_mode(&scenario(PAPER, "composite", &[("controller.composite.fast_gain", (0.5 * DEFAULT_FAST_GAIN).into())]), 8.0);
     assert!(zeta_h < zeta_half && zeta_half < zeta_c, "{zeta_h} < {zeta_half} < {zeta_c}");
@@ -125,11 +125,14 @@ fn through_the_sensors_it_reads_the_measured_gauge_not_the_true_modes() {
     let mut ideal = measured.clone();
     ideal.experiment.sensors = None;
     for (sc, measures) in [(&measured, true), (&ideal, false)] {
-        // The first period boundary at which the tip presses and the law's normal
-        // is force-controlled (the correction acts).
+        // The first period boundary past the force ramp (where the correction has
+        // its whole gain) at which the tip presses and the law's normal is
+        // force-controlled (the correction acts).
         let mut sim = Simulator::new(sc).unwrap();
         let pressing = |s: &Simulator| {
-            s.plant().mode != ContactMode::Free && s.controller().as_any().downcast_ref::<Composite>().unwrap().slow.force_selected
+            let h = &s.controller().as_any().downcast_ref::<Composite>().unwrap().slow;
+            let ramped = h.latch.first_touch.is_some_and(|tc| s.t() > tc + h.settings.force_ramp_time);
+            s.plant().mode != ContactMode::Free && h.force_selected && ramped
         };
         while !pressing(&sim) {
             sim.step().unwrap();
@@ -141,15 +144,18 @@ fn through_the_sensors_it_reads_the_measured_gauge_not_the_true_modes() {
             s.place_state(&a, a_dot, tau).unwrap();
             s.step().unwrap();
             let c = s.controller().as_any().downcast_ref::<Composite>().unwrap();
-            (s.commanded_torque(), c.fast_torque)
+            (s.commanded_torque(), c.fast_torque, c.slow.normal, c.slow.normal_lever)
         };
-        let (tau0, fast0) = step(&v);
+        let (tau0, fast0, n, lever) = step(&v);
         let mut v1 = v.clone();
         v1[2] += 1e-3; // the first mode's rate, m/s
-        let (tau1, fast1) = step(&v1);
+        let (tau1, fast1, _, _) = step(&v1);
         let model = sim.model();
         let de = model.beam.tip_deflection(&[1e-3, 0.0]);
-        let df = Composite::fast_correction(model, DEFAULT_FAST_GAIN, a[1], de);
+        let df = Composite::fast_correction(DEFAULT_FAST_GAIN, [a[0], a[1]], n, lever, de);
+        // Its size (on the circle about joint 1 it is joint 2's: J_R^T n has no joint-1 row).
+        let scale = df[0].abs().max(df[1].abs());
+        assert!(scale > 1e-6, "{df:?}");
         if measures {
             // The correction reads the estimator's rate and the encoder's theta2:
             // unchanged to the bit. The rest of the torque reads the tacho rates,
@@ -158,11 +164,11 @@ fn through_the_sensors_it_reads_the_measured_gauge_not_the_true_modes() {
             assert!(fast0 != [0.0; 2], "the correction acts at this sample");
             assert_eq!(fast0.map(f64::to_bits), fast1.map(f64::to_bits), "the true modal rate reached the correction");
             for j in 0..2 {
-                assert!((tau1[j] - tau0[j]).abs() < 1e-9 * df[j].abs(), "{tau0:?} -> {tau1:?}, the change {df:?} unmeasured");
+                assert!((tau1[j] - tau0[j]).abs() < 1e-9 * scale, "{tau0:?} -> {tau1:?}, the change {df:?} unmeasured");
             }
         } else {
             for j in 0..2 {
-                assert!(((fast1[j] - fast0[j]) - df[j]).abs() < 1e-9 * df[j].abs(), "{fast0:?} -> {fast1:?}, expected + {df:?}");
+                assert!(((fast1[j] - fast0[j]) - df[j]).abs() < 1e-9 * scale, "{fast0:?} -> {fast1:?}, expected + {df:?}");
             }
             assert!(tau1 != tau0);
         }

@@ -1,6 +1,6 @@
 //! The composite hybrid law (`controller.kind = "composite"`): the slow (rigid)
 //! hybrid position/force law of [`super::hybrid`] plus a fast correction that
-//! feeds the link's deflection rate back through both joints, after the
+//! feeds the link's deflection rate back through the joints, after the
 //! composite control of Siciliano and Book's singular-perturbation approach
 //! (Siciliano, B. and Book, W. J., "A singular perturbation approach to control of
 //! lightweight flexible manipulators", Int. J. Robotics Research 7(4), 1988):
@@ -10,10 +10,11 @@
 //! The slow law is the hybrid law itself (its `[controller.hybrid]` table, its
 //! state, its approach and selection): this law holds a [`Hybrid`] and adds to
 //! its torques, so there is one hybrid law. The fast correction (docs/controller.md,
-//! "The composite law", eq. C1-C3) is a damper on the rigid tip's motion relative
-//! to the true tip while the tip touches: with the tip held by the surface, the
-//! rigid tip moves by `-dE_dot b` (`b` across link 2), so the damper's force
-//! `c dE_dot b` reaches the joints through `J_R^T b = [l1 cos theta2 + l2, l2]`.
+//! "The composite law", eq. C1-C3) is a damper along the surface normal on the
+//! rigid tip's motion relative to the true tip while the tip touches: the surface
+//! holds the true tip along `n`, so the rigid tip moves along `n` by `-dE_dot (n .
+//! b)` (`b` across link 2), and the damper's force `c dE_dot (n . b) n` reaches the
+//! joints through `J_R^T n`.
 //! The deflection rate is read from the sample's modal rates: the true ones under
 //! the ideal loop, the shared estimator's from the measured gauge under
 //! `[sensors]` (`sensors::ModalEstimator`), never the true modal state then.
@@ -28,13 +29,13 @@ use serde::{Deserialize, Serialize};
 
 /// The default fast gain, N s/m (docs/controller.md, "The composite law", the
 /// rule behind it): half the smallest gain at which the paper case stops holding
-/// the surface, over the ideal loop (0.3 N s/m) and the loop that reads a clean
-/// gauge through the shared estimator (0.13 N s/m): a gain margin of 2 on the
+/// the surface, over the ideal loop (0.5 N s/m) and the loop that reads a clean
+/// gauge through the shared estimator (0.4 N s/m): a gain margin of 2 on the
 /// lower. The linearised ideal loop at 8 s then has the pinned contact mode at
-/// 18.8 Hz with a damping ratio of 0.195 (the hybrid law's: 18.5 Hz, 0.168).
-pub const DEFAULT_FAST_GAIN: f64 = 0.065;
+/// 19.4 Hz with a damping ratio of 0.229 (the hybrid law's: 18.5 Hz, 0.168).
+pub const DEFAULT_FAST_GAIN: f64 = 0.2;
 
-/// The largest fast gain accepted, N s/m: 100 times the ideal loop's limit, far past
+/// The largest fast gain accepted, N s/m: 60 times the ideal loop's limit, far past
 /// the gains at which the paper case's loop stops holding the surface.
 pub const MAX_FAST_GAIN: f64 = 30.0;
 
@@ -43,8 +44,8 @@ pub const MAX_FAST_GAIN: f64 = 30.0;
 #[derive(Clone, Debug, Deserialize, PartialEq, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct CompositeSettings {
-    /// The fast gain `c_f`: damping of the rigid tip's velocity relative to the
-    /// true tip along `b` (across link 2), fed by the deflection rate, N s/m (0:
+    /// The fast gain `c_f`: damping along the surface normal of the rigid tip's
+    /// velocity relative to the true tip, fed by the deflection rate, N s/m (0:
     /// the hybrid law, to the bit).
     pub fast_gain: f64,
 }
@@ -91,17 +92,17 @@ impl Composite {
         Self { slow: Hybrid::new(task, slow), settings, fast_torque: [0.0; 2] }
     }
 
-    /// The fast correction `tau_f = c_f dE_dot J_R^T b` (eq. C2), N m, at the
-    /// measured elbow angle `theta2` (rad) and tip-deflection rate `de_dot` (m/s).
+    /// The fast correction `tau_f = c_f dE_dot (n . b) J_R^T n` (eq. C2), N m, at
+    /// the measured joint angles `theta` (rad), the normal `n` at the rigid tip and
+    /// its joint image `normal_lever = J_R^T n` (m), for the tip-deflection rate
+    /// `de_dot` (m/s).
     #[inline]
-    pub fn fast_correction(model: &Model, fast_gain: f64, theta2: f64, de_dot: f64) -> [f64; 2] {
-        let l1 = model.params.link1.length;
-        let l2 = model.params.link2.length;
-        // J_R^T b with b = [-sin theta12, cos theta12]: the rigid tip's Jacobian
-        // columns projected across link 2.
-        let jtb = [l1 * theta2.cos() + l2, l2];
-        let f = fast_gain * de_dot;
-        [f * jtb[0], f * jtb[1]]
+    pub fn fast_correction(fast_gain: f64, theta: [f64; 2], n: [f64; 2], normal_lever: [f64; 2], de_dot: f64) -> [f64; 2] {
+        // b = [-sin theta12, cos theta12], across link 2 (the direction of dE).
+        let (s12, c12) = (theta[0] + theta[1]).sin_cos();
+        let nb = -n[0] * s12 + n[1] * c12;
+        let f = fast_gain * de_dot * nb;
+        [f * normal_lever[0], f * normal_lever[1]]
     }
 
     /// The tip-deflection rate of the sample, m/s (eq. C3): link 2's modal rates
@@ -133,7 +134,13 @@ impl Controller for Composite {
         // touches at this sample): the damper's sign comes from the tip held by
         // the surface. Off (a zero gain) the torques are the hybrid law's, to the bit.
         if self.settings.fast_gain != 0.0 && self.slow.force_selected {
-            let f = Self::fast_correction(model, self.settings.fast_gain, s.a[1], Self::deflection_rate(model, s));
+            let h = &self.slow;
+            // The gain rises with the slow law's force ramp from the first touch.
+            let ramp = match h.latch.first_touch {
+                Some(tc) if h.settings.force_ramp_time > 0.0 => ((s.t - tc) / h.settings.force_ramp_time).min(1.0),
+                _ => 1.0,
+            };
+            let f = Self::fast_correction(ramp * self.settings.fast_gain, s.theta(), h.normal, h.normal_lever, Self::deflection_rate(model, s));
             tau = [tau[0] + f[0], tau[1] + f[1]];
             self.fast_torque = f;
         }

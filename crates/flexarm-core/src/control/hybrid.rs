@@ -75,12 +75,26 @@ pub struct Hybrid {
     pub force_integral: f64,
     /// Whether the normal is force-controlled at the last sample (the tip touches).
     pub force_selected: bool,
+    /// The surface normal `n` at the rigid tip at the last sample after the touch
+    /// and its joint image `J_R^T n` (m): what a law built on this one (the
+    /// composite law) adds its torques through.
+    pub normal: [f64; 2],
+    /// `J_R^T n` at the last sample after the touch, m.
+    pub normal_lever: [f64; 2],
 }
 
 impl Hybrid {
     /// The law in the approach phase.
     pub fn new(task: Task, settings: HybridSettings) -> Self {
-        Self { task, settings, latch: Latch::default(), force_integral: 0.0, force_selected: false }
+        Self {
+            task,
+            settings,
+            latch: Latch::default(),
+            force_integral: 0.0,
+            force_selected: false,
+            normal: [0.0; 2],
+            normal_lever: [0.0; 2],
+        }
     }
 }
 
@@ -123,6 +137,8 @@ impl Controller for Hybrid {
         let g = &self.settings;
         super::task::integrate_force(&mut self.force_integral, self.force_selected, f_des, s.normal_force, dt);
         let ts = self.task.state(model, s.t, theta, w);
+        self.normal = ts.n;
+        self.normal_lever = jt_times(&ts.jac, ts.n);
         let (mjj, nj) = rigid_joint_terms(model, theta, w);
         let bias = rigid_tip_bias(model, theta, w);
         let bias_t = ts.t[0] * bias[0] + ts.t[1] * bias[1];
