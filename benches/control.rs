@@ -21,7 +21,12 @@ const PAPER: &str = include_str!("../examples/choi1998.toml");
 
 /// The paper case run to `t` s, returning the simulator there.
 fn paper_at(t: f64) -> Simulator {
-    let sc = Scenario::parse(PAPER, None).unwrap();
+    run_to(PAPER, t)
+}
+
+/// The scenario `text` run to `t` s, returning the simulator there.
+fn run_to(text: &str, t: f64) -> Simulator {
+    let sc = Scenario::parse(text, None).unwrap();
     let mut sim = Simulator::new(&sc).unwrap();
     while sim.t() < t {
         sim.step().unwrap();
@@ -29,34 +34,55 @@ fn paper_at(t: f64) -> Simulator {
     sim
 }
 
+/// A simulator's state with its tip, deflection and gauge computed once, outside
+/// the timed loop: `sensors` builds the law's sample from them (a struct literal,
+/// as each bench built it before).
+struct State {
+    a: Vec<f64>,
+    a_dot: Vec<f64>,
+    tip: [f64; 2],
+    tip_deflection: f64,
+    strain_gauge_angle: f64,
+}
+
+impl State {
+    fn of(sim: &mut Simulator) -> Self {
+        let a = sim.a().to_vec();
+        let a_dot = sim.a_dot().unwrap();
+        let m = sim.model();
+        Self { tip: m.tip_position(&a), tip_deflection: m.tip_deflection(&a), strain_gauge_angle: m.strain_gauge_angle(&a), a, a_dot }
+    }
+
+    fn sensors(&self, t: f64, normal_force: f64, in_contact: bool) -> Sensors<'_> {
+        Sensors {
+            t,
+            a: black_box(&self.a),
+            a_dot: black_box(&self.a_dot),
+            tip: self.tip,
+            tip_deflection: self.tip_deflection,
+            strain_gauge_angle: self.strain_gauge_angle,
+            link1_strain_gauge_angle: 0.0,
+            normal_force,
+            in_contact,
+        }
+    }
+}
+
 fn control_step(c: &mut Criterion) {
     let mut g = c.benchmark_group("control_step");
     // A sensor sample in the approach (t = 2 s) and in contact (t = 10 s), n = 2.
     for (name, t) in [("approach", 2.0), ("contact", 10.0)] {
         let mut sim = paper_at(t);
-        let a = sim.a().to_vec();
-        let a_dot = sim.a_dot().unwrap();
+        let state = State::of(&mut sim);
         let model = sim.model().clone();
         let Some(ctrl) = sim.controller().as_any().downcast_ref::<Realisable>() else {
             panic!("the paper case runs the hamiltonian controller")
         };
         let mut ctrl = ctrl.clone();
-        let (tip, tip_deflection, strain_gauge_angle) =
-            (model.tip_position(&a), model.tip_deflection(&a), model.strain_gauge_angle(&a));
         let in_contact = t > 5.0;
         g.bench_function(name, |b| {
             common::iter(b, || {
-                let s = Sensors {
-                    t,
-                    a: black_box(&a),
-                    a_dot: black_box(&a_dot),
-                    tip,
-                    tip_deflection,
-                    strain_gauge_angle,
-                    link1_strain_gauge_angle: 0.0,
-                    normal_force: 2.3,
-                    in_contact,
-                };
+                let s = state.sensors(t, 2.3, in_contact);
                 black_box(ctrl.sample(&model, &s, 1e-3).unwrap())
             })
         });
@@ -71,30 +97,13 @@ fn control_step(c: &mut Criterion) {
 fn baseline_step(c: &mut Criterion) {
     let mut g = c.benchmark_group("baseline_step");
     for kind in ["hybrid", "composite"] {
-        let sc = Scenario::parse(&PAPER.replacen("kind = \"hamiltonian\"", &format!("kind = \"{kind}\""), 1), None).unwrap();
-        let mut sim = Simulator::new(&sc).unwrap();
-        while sim.t() < 10.0 {
-            sim.step().unwrap();
-        }
-        let a = sim.a().to_vec();
-        let a_dot = sim.a_dot().unwrap();
+        let mut sim = run_to(&PAPER.replacen("kind = \"hamiltonian\"", &format!("kind = \"{kind}\""), 1), 10.0);
+        let state = State::of(&mut sim);
         let model = sim.model().clone();
         let mut ctrl = sim.controller().clone_box();
-        let (tip, tip_deflection, strain_gauge_angle) =
-            (model.tip_position(&a), model.tip_deflection(&a), model.strain_gauge_angle(&a));
         g.bench_function(kind, |b| {
             common::iter(b, || {
-                let s = Sensors {
-                    t: 10.0,
-                    a: black_box(&a),
-                    a_dot: black_box(&a_dot),
-                    tip,
-                    tip_deflection,
-                    strain_gauge_angle,
-                    link1_strain_gauge_angle: 0.0,
-                    normal_force: 1.0,
-                    in_contact: true,
-                };
+                let s = state.sensors(10.0, 1.0, true);
                 black_box(ctrl.sample(&model, &s, 1e-3).unwrap())
             })
         });
