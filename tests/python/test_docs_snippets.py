@@ -39,7 +39,7 @@ SKIP = {
         "a synopsis: SCENARIO and DIR are placeholders",
     ("docs/scenario.md", "flexarm run SCENARIO --torques FILE.csv"): "a synopsis: SCENARIO and FILE are placeholders",
     ("README.md", "flexarm modes examples/choi1998.toml           # beta*l, omega (rad/s), Hz per mode"):
-        "the command list: a placeholder (X.toml), a --live run paced at half speed, two five-law comparisons "
+        "the command list: a placeholder (X.toml), a --live run paced at half speed, two six-law comparisons "
         "and a sweep (minutes of CPU); crates/flexarm-cli/tests runs each command",
     ("docs/comparison.md", "FLEXARM_BIN=target/release/flexarm python3 scripts/comparison_study.py OUTDIR"):
         "the comparison study: minutes of CPU",
