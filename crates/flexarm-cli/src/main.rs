@@ -55,6 +55,9 @@ enum Command {
     /// Write the log of a killed run (LOG.mcap.partial, or any log that ends
     /// early) as a closed, indexed log that every reader takes.
     Recover(cmd::recover::Args),
+    /// Serve the scenario's law over UDP to `flexarm run --remote-controller`, one
+    /// torque packet per sensor packet (docs/network.md).
+    ServeController(cmd::remote::Args),
 }
 
 fn main() -> ExitCode {
@@ -72,6 +75,7 @@ fn main() -> ExitCode {
         Command::Linearize(args) => cmd::linearize::run(args),
         Command::Plot(args) => cmd::plot::run(args),
         Command::Recover(args) => cmd::recover::run(args),
+        Command::ServeController(args) => cmd::remote::serve(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -7,6 +7,7 @@ pub mod linearize;
 pub mod modes;
 pub mod plot;
 pub mod recover;
+pub mod remote;
 pub mod run;
 pub mod sweep;
 mod sweep_parquet;

@@ -466,6 +466,13 @@ impl<W: Write> LogWriter<W> {
         Ok(())
     }
 
+    /// Writes a metadata record `name` with `metadata` (after the rows written so
+    /// far; the summary section indexes it): what a run learns only as it goes,
+    /// such as the network loop's counts (`remote_controller`).
+    pub fn write_metadata(&mut self, name: &str, metadata: &BTreeMap<String, String>) -> io::Result<()> {
+        self.file.write_metadata(name, metadata)
+    }
+
     /// Closes the open chunk and flushes the file, so that a streaming reader can
     /// recover everything written so far should the process be killed.
     pub fn flush(&mut self) -> io::Result<()> {

@@ -22,7 +22,8 @@ use flexarm_core::Model;
 use std::io::Write;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Receiver, SyncSender};
-use std::sync::Arc;
+use std::collections::BTreeMap;
+use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
@@ -78,6 +79,9 @@ fn thread_cpu_time() -> Option<Duration> {
     None
 }
 
+/// Metadata records to write once the rows are (name, record).
+type Closing = Arc<Mutex<Vec<(String, BTreeMap<String, String>)>>>;
+
 /// A [`LogWriter`] running on its own thread.
 pub struct LogThread<W: Write + Send + 'static> {
     /// When rows are handed over.
@@ -87,6 +91,8 @@ pub struct LogThread<W: Write + Send + 'static> {
     rows: Option<SyncSender<Log>>,
     spare: Receiver<Log>,
     failed: Arc<AtomicBool>,
+    /// Metadata records written after the last rows, before the summary section.
+    closing: Closing,
     handle: Option<JoinHandle<Outcome<W>>>,
 }
 
@@ -105,6 +111,8 @@ impl<W: Write + Send + 'static> LogThread<W> {
         let (give_back, spare) = mpsc::channel::<Log>();
         let failed = Arc::new(AtomicBool::new(false));
         let flag = Arc::clone(&failed);
+        let closing: Closing = Arc::new(Mutex::new(Vec::new()));
+        let closing_records = Arc::clone(&closing);
         let handle = std::thread::Builder::new().name("flexarm-log".into()).spawn(move || {
             let cpu0 = thread_cpu_time();
             let mut busy = Duration::ZERO;
@@ -133,16 +141,20 @@ impl<W: Write + Send + 'static> LogThread<W> {
                 let _ = give_back.send(log);
             }
             let t0 = Instant::now();
+            let records = std::mem::take(&mut *closing_records.lock().unwrap_or_else(|p| p.into_inner()));
             let finished = match error {
                 Some(e) => Err(e),
-                None => writer.finish(),
+                None => records
+                    .iter()
+                    .try_for_each(|(name, meta): &(String, BTreeMap<String, String>)| writer.write_metadata(name, meta))
+                    .and_then(|()| writer.finish()),
             };
             busy += t0.elapsed();
             let cpu = thread_cpu_time().zip(cpu0).map(|(end, start)| end.saturating_sub(start));
             (finished, WriterTimes { busy, cpu })
         })?;
         let hand_over = HandOver { max_rows: hand_over.max_rows.max(1), ..hand_over };
-        Ok(Self { hand_over, last: Instant::now(), rows: Some(rows), spare, failed, handle: Some(handle) })
+        Ok(Self { hand_over, last: Instant::now(), rows: Some(rows), spare, failed, closing, handle: Some(handle) })
     }
 
     /// Whether `sim`'s rows are due to be handed over at wall time `now`.
@@ -171,6 +183,12 @@ impl<W: Write + Send + 'static> LogThread<W> {
     /// returns the error).
     pub fn failed(&self) -> bool {
         self.failed.load(Ordering::Acquire)
+    }
+
+    /// Has the metadata record `name` written after the last rows, when the file
+    /// is finished ([`LogThread::finish`], or a drop).
+    pub fn add_closing_metadata(&self, name: &str, metadata: BTreeMap<String, String>) {
+        self.closing.lock().unwrap_or_else(|p| p.into_inner()).push((name.to_string(), metadata));
     }
 
     /// Waits until everything handed over is written and the file finished; the

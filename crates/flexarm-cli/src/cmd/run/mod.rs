@@ -91,6 +91,14 @@ pub struct Args {
     /// 0.0.0.0: every interface).
     #[arg(long, value_name = "ADDR", default_value = "127.0.0.1", value_parser = parse_bind, requires = "live")]
     pub bind: std::net::IpAddr,
+    /// Run with the law `flexarm serve-controller` serves at this UDP address
+    /// instead of the scenario's own (docs/network.md).
+    #[arg(long, value_name = "ADDR:PORT", value_parser = crate::cmd::remote::parse_remote, conflicts_with = "torques")]
+    pub remote_controller: Option<std::net::SocketAddr>,
+    /// With --remote-controller: the wait for each answer, ms; a period without
+    /// one holds zero torque, and the summary counts it.
+    #[arg(long, value_name = "MS", default_value_t = 100, value_parser = clap::value_parser!(u64).range(1..=60_000), requires = "remote_controller")]
+    pub timeout_ms: u64,
 }
 
 /// `--encoding` of `flexarm run` and `flexarm compare`.
@@ -281,6 +289,11 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         }
     }
     progress.clear();
+    // A remote law's peer stops with the run; its counts close the log.
+    crate::cmd::remote::end(&sim);
+    if let Some(meta) = crate::cmd::remote::log_metadata(&sim) {
+        log.add_closing_metadata("remote_controller", meta);
+    }
     // The writer finishes what was handed over (also after an interruption).
     let t0 = Instant::now();
     drain(&mut figures, &mut log, &mut sim, t0, true);
@@ -359,6 +372,9 @@ fn live<W: Write + Seek>(_: &Args, _: &Scenario, _: &mut LogWriter<W>) -> Result
 /// The simulator of `args`: an external scenario plays its torque file; any other
 /// refuses one.
 fn simulator(args: &Args, scenario: &Scenario) -> Result<Simulator, CliError> {
+    if let Some(peer) = args.remote_controller {
+        return crate::cmd::remote::simulator(scenario, peer, args.timeout_ms);
+    }
     let external = scenario.experiment.controller.kind == ControllerKind::External;
     match (&args.torques, external) {
         (None, false) => Ok(Simulator::new(scenario)?),

@@ -126,6 +126,10 @@ pub(super) struct RunSummary {
     deflection_warn: f64,
     /// Why the run left the beam model's linear range, if it did (null within it).
     linear_range_warning: Option<String>,
+    /// With `--remote-controller`: the network loop's counts (samples, timeouts
+    /// with zero torque held, dropped packets; docs/network.md); absent otherwise.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    remote_controller: Option<crate::cmd::remote::RemoteSummary>,
     /// The summary's other figures: joint and multiplier errors, the force's mean
     /// and last value, gap and friction peaks, the tip deflection in metres.
     #[serde(flatten)]
@@ -214,6 +218,7 @@ pub(super) fn summarise(
         summary: figures.summary.summary(),
         deflection_warn: stats.deflection.warn,
         linear_range_warning: stats.deflection.warning(),
+        remote_controller: crate::cmd::remote::summary(sim),
         metrics: figures.metrics.metrics(matches!(stop, Stop::Finished)).with_deflection(&stats.deflection),
     }
 }
@@ -380,6 +385,9 @@ pub(super) fn render(s: &RunSummary) -> String {
         _ => dash(),
     };
     rep.line("torques", torques);
+    if let Some(r) = &s.remote_controller {
+        crate::cmd::remote::render(r, &mut rep);
+    }
     let topics: Vec<String> = s.messages.iter().map(|(t, n)| format!("{t} {n}")).collect();
     rep.line("log", format!("{} ({} bytes)\n{}", s.log, s.log_bytes, topics.join(", ")));
     rep.render()
