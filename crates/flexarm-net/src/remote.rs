@@ -45,6 +45,8 @@ pub enum ConnectError {
     Io(io::Error),
     /// No welcome within [`HELLO_WAIT`].
     NoAnswer(SocketAddr, Duration),
+    /// The system says nothing listens at the address (its port is closed).
+    Refused(SocketAddr),
     /// The controller's scenario has another model size or control period.
     Mismatch(String),
 }
@@ -57,6 +59,10 @@ impl std::fmt::Display for ConnectError {
                 f,
                 "no controller answered at {addr} within {} s (is `flexarm serve-controller` running there?)",
                 wait.as_secs_f64()
+            ),
+            ConnectError::Refused(addr) => write!(
+                f,
+                "no controller answered at {addr}: nothing listens on that port (start `flexarm serve-controller` there first)"
             ),
             ConnectError::Mismatch(m) => write!(f, "{m}"),
         }
@@ -98,6 +104,8 @@ struct Link {
     peer_ended: AtomicBool,
     /// This end has sent its own.
     ended: AtomicBool,
+    /// The system reported the controller's port closed (an ICMP port unreachable).
+    refused: AtomicBool,
     /// Held over an exchange: one request in flight, also for a copy of the law
     /// (a report is asked through `&self`).
     rx: Mutex<()>,
@@ -140,7 +148,7 @@ impl Link {
         match self.socket.send(&buf[..len]) {
             Ok(_) => {}
             // The controller's port unreachable (an earlier ICMP): as no answer.
-            Err(e) if e.kind() == ErrorKind::ConnectionRefused => {}
+            Err(e) if e.kind() == ErrorKind::ConnectionRefused => self.refused.store(true, Ordering::Relaxed),
             Err(e) => return Err(e),
         }
         loop {
@@ -152,7 +160,10 @@ impl Link {
             let n = match self.socket.recv(&mut buf) {
                 Ok(n) => n,
                 Err(e) if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut | ErrorKind::Interrupted) => continue,
-                Err(e) if e.kind() == ErrorKind::ConnectionRefused => continue,
+                Err(e) if e.kind() == ErrorKind::ConnectionRefused => {
+                    self.refused.store(true, Ordering::Relaxed);
+                    continue;
+                }
                 Err(e) => return Err(e),
             };
             let h = match decode_into(&buf[..n], out) {
@@ -216,6 +227,7 @@ impl RemoteController {
             counts: AtomicCounts::default(),
             peer_ended: AtomicBool::new(false),
             ended: AtomicBool::new(false),
+            refused: AtomicBool::new(false),
             rx: Mutex::new(()),
         };
         let started = Instant::now();
@@ -224,6 +236,7 @@ impl RemoteController {
             match link.exchange(Kind::Hello, 0.0, &[dof as f64, period], Kind::Welcome, 2, &mut out)? {
                 Answer::Values => break,
                 Answer::Ended => return Err(ConnectError::Mismatch(format!("the controller at {peer} ended the session at once"))),
+                Answer::Timeout if link.refused.load(Ordering::Relaxed) => return Err(ConnectError::Refused(peer)),
                 Answer::Timeout if started.elapsed() >= HELLO_WAIT => return Err(ConnectError::NoAnswer(peer, HELLO_WAIT)),
                 Answer::Timeout => {}
             }
