@@ -23,7 +23,7 @@ seconds=$1
 shift
 targets=("$@")
 if [ ${#targets[@]} -eq 0 ]; then
-    targets=(scenario torque_file angle_file sweep_file mcap_log)
+    targets=(scenario torque_file angle_file sweep_file mcap_log net_packet)
 fi
 jobs=${JOBS:-1}
 max_len=${MAX_LEN:-4096}

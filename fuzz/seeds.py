@@ -96,6 +96,29 @@ def logs() -> list[bytes]:
     return out
 
 
+def packets() -> list[bytes]:
+    """One network-loop packet of each kind (docs/network.md), for a model of d = 4
+    coordinates: hello, welcome, sensors, torque, report request, report (its
+    force set point NaN), end; and a sensor packet cut short."""
+    import struct
+
+    def packet(kind: int, seq: int, t: float, values: list[float]) -> bytes:
+        return b"FXNL" + struct.pack("<HHQdII", 1, kind, seq, t, len(values), 0) + struct.pack(f"<{len(values)}d", *values)
+
+    d = 4
+    sensors = [0.001] + [0.1 * i for i in range(2 * d)] + [0.3, 0.1, 1e-3, 2e-3, 0.0, 4.5, 1.0]
+    out = [
+        packet(1, 1, 0.0, [d, 0.001]),
+        packet(2, 1, 0.0, [d, 0.001]),
+        packet(3, 2, 0.5, sensors),
+        packet(4, 2, 0.5, [1.25, -0.5]),
+        packet(5, 3, 0.5, sensors[1 : 1 + d]),
+        packet(6, 3, 0.5, [0.1, 0.2, 0.0, 0.0, 0.0, 1.0, float("nan")]),
+        packet(7, 4, 0.0, []),
+    ]
+    return out + [out[2][:-3]]
+
+
 def main() -> None:
     tables = []
     for p in [
@@ -112,7 +135,8 @@ def main() -> None:
     sweeps += [b'scenario = "short.toml"\n' + s for s in literals(ROOT / "crates/flexarm-cli/tests/sweep.rs") if b"[" in s or b"=" in s]
     scenarios = [p.read_bytes() for p in sorted((ROOT / "examples").glob("*.toml"))]
     mcap = committed("mcap_log") + logs()
-    for target, seeds in [("torque_file", torque), ("angle_file", angle), ("sweep_file", sweeps), ("scenario", scenarios), ("mcap_log", mcap)]:
+    targets = [("torque_file", torque), ("angle_file", angle), ("sweep_file", sweeps), ("scenario", scenarios), ("mcap_log", mcap)]
+    for target, seeds in targets + [("net_packet", packets())]:
         print(f"{target}: {write(target, seeds)} new seeds ({len(seeds)} in all) in {CORPUS / target}")
 
 
