@@ -55,6 +55,10 @@ SKIP = {
         "trains with Stable-Baselines3, an optional extra (tests/python/test_gym_sb3.py tests the adapter when it is installed)",
     ("docs/reliability.md", "flexarm export choi1998.mcap.partial --csv part.csv   # also flexarm plot, flexarm.read_log"):
         "needs the partial log of an interrupted run",
+    ("docs/network.md", "flexarm serve-controller examples/choi1998.toml --bind 127.0.0.1:5700"):
+        "a server that waits for its simulator in another terminal; crates/flexarm-cli/tests/remote.rs runs both ends",
+    ("docs/network.md", "flexarm run examples/choi1998.toml --remote-controller 127.0.0.1:5700 -o remote.mcap"):
+        "needs the server of the block above, in another terminal; crates/flexarm-cli/tests/remote.rs runs both ends",
 }
 
 
