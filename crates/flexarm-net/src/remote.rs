@@ -104,8 +104,6 @@ struct Link {
     peer_ended: AtomicBool,
     /// This end has sent its own.
     ended: AtomicBool,
-    /// The system reported the controller's port closed (an ICMP port unreachable).
-    refused: AtomicBool,
     /// Held over an exchange: one request in flight, also for a copy of the law
     /// (a report is asked through `&self`).
     rx: Mutex<()>,
@@ -125,6 +123,9 @@ enum Answer {
     Timeout,
     /// The peer's end packet.
     Ended,
+    /// The system says nothing listens on the peer's port (an ICMP port
+    /// unreachable).
+    Refused,
 }
 
 impl Link {
@@ -134,6 +135,28 @@ impl Link {
             let len = encode_into(&mut buf, Kind::End, self.seq.load(Ordering::Relaxed) + 1, 0.0, &[]);
             let _ = self.socket.send(&buf[..len]);
         }
+    }
+
+    /// After the system's "port unreachable": [`Answer::Ended`] if the peer's end
+    /// packet is among the datagrams still queued, else [`Answer::Refused`].
+    fn after_refusal(&self, buf: &mut [u8], out: &mut [f64]) -> io::Result<Answer> {
+        self.socket.set_nonblocking(true)?;
+        let mut answer = Answer::Refused;
+        loop {
+            match self.socket.recv(buf) {
+                Ok(n) => {
+                    if decode_into(&buf[..n], out).is_ok_and(|h| h.kind == Kind::End) {
+                        self.peer_ended.store(true, Ordering::Relaxed);
+                        answer = Answer::Ended;
+                        break;
+                    }
+                }
+                Err(e) if e.kind() == ErrorKind::ConnectionRefused => {}
+                Err(_) => break,
+            }
+        }
+        self.socket.set_nonblocking(false)?;
+        Ok(answer)
     }
 
     /// Sends a request of `kind` with `values` at time `t` and waits for the answer
@@ -147,8 +170,8 @@ impl Link {
         let deadline = Instant::now() + self.timeout;
         match self.socket.send(&buf[..len]) {
             Ok(_) => {}
-            // The controller's port unreachable (an earlier ICMP): as no answer.
-            Err(e) if e.kind() == ErrorKind::ConnectionRefused => self.refused.store(true, Ordering::Relaxed),
+            // The controller's port unreachable (an ICMP to an earlier datagram).
+            Err(e) if e.kind() == ErrorKind::ConnectionRefused => return Ok(Answer::Refused),
             Err(e) => return Err(e),
         }
         loop {
@@ -160,10 +183,10 @@ impl Link {
             let n = match self.socket.recv(&mut buf) {
                 Ok(n) => n,
                 Err(e) if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut | ErrorKind::Interrupted) => continue,
-                Err(e) if e.kind() == ErrorKind::ConnectionRefused => {
-                    self.refused.store(true, Ordering::Relaxed);
-                    continue;
-                }
+                // Nothing listens on the controller's port (it stopped, was killed,
+                // or never started): no answer will come; its end packet, if it
+                // sent one, may still wait behind the error.
+                Err(e) if e.kind() == ErrorKind::ConnectionRefused => return self.after_refusal(&mut buf, out),
                 Err(e) => return Err(e),
             };
             let h = match decode_into(&buf[..n], out) {
@@ -227,7 +250,6 @@ impl RemoteController {
             counts: AtomicCounts::default(),
             peer_ended: AtomicBool::new(false),
             ended: AtomicBool::new(false),
-            refused: AtomicBool::new(false),
             rx: Mutex::new(()),
         };
         let started = Instant::now();
@@ -236,7 +258,7 @@ impl RemoteController {
             match link.exchange(Kind::Hello, 0.0, &[dof as f64, period], Kind::Welcome, 2, &mut out)? {
                 Answer::Values => break,
                 Answer::Ended => return Err(ConnectError::Mismatch(format!("the controller at {peer} ended the session at once"))),
-                Answer::Timeout if link.refused.load(Ordering::Relaxed) => return Err(ConnectError::Refused(peer)),
+                Answer::Refused => return Err(ConnectError::Refused(peer)),
                 Answer::Timeout if started.elapsed() >= HELLO_WAIT => return Err(ConnectError::NoAnswer(peer, HELLO_WAIT)),
                 Answer::Timeout => {}
             }
@@ -333,6 +355,10 @@ impl Controller for RemoteController {
                 Ok(SAFE_TORQUE)
             }
             Answer::Ended => Err(self.ended_error()),
+            Answer::Refused => Err(Error::InvalidArgument(format!(
+                "the remote controller at {} is gone: nothing listens on its port any more",
+                self.link.peer
+            ))),
         }
     }
 

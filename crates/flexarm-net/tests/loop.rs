@@ -327,3 +327,24 @@ fn mismatched_or_absent_controllers_are_refused_at_the_hello() {
     assert!(e.contains("no controller answered"), "{e}");
     assert!(t0.elapsed() < Duration::from_secs(10));
 }
+
+/// A controller killed without its end packet (its port closed): the next sample
+/// is an error at once, not a timeout per period for the rest of the run.
+#[test]
+fn a_controller_gone_without_its_end_stops_the_simulator_at_once() {
+    let scenario = paper_case(1.0);
+    let model = scenario.model().unwrap();
+    let (d, period) = (model.dof(), scenario.experiment.clock.period);
+    let server = loopback();
+    let addr = server.local_addr().unwrap();
+    let fake = thread::spawn(move || welcome(&server, d, period));
+    let law = RemoteController::connect(addr, d, period, Duration::from_secs(5)).unwrap();
+    // The fake controller's socket is closed when its thread ends.
+    fake.join().unwrap();
+    let mut sim = Simulator::with_controller(&scenario, Box::new(law.clone())).unwrap();
+    let t0 = std::time::Instant::now();
+    let e = sim.step().unwrap_err().to_string();
+    assert!(e.contains(&format!("the remote controller at {addr} is gone")), "{e}");
+    assert!(t0.elapsed() < Duration::from_secs(5), "waited for the timeout");
+    assert_eq!(law.counts().timeouts, 0);
+}
