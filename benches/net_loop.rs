@@ -24,7 +24,7 @@
 use flexarm::control::{registry, Controller, Sensors};
 use flexarm::error::Error;
 use flexarm::model::Model;
-use flexarm::sim::Simulator;
+use flexarm::sim::{SensorReading, Simulator};
 use flexarm::Scenario;
 use flexarm_net::{serve, RemoteController, ServeOptions};
 use std::net::UdpSocket;
@@ -36,30 +36,23 @@ const PAPER: &str = include_str!("../examples/choi1998.toml");
 /// One recorded sample: what the law read and what it answered.
 #[derive(Clone, Debug)]
 struct Recorded {
-    t: f64,
-    a: Vec<f64>,
-    a_dot: Vec<f64>,
-    tip: [f64; 2],
-    tip_deflection: f64,
-    strain_gauge_angle: f64,
-    link1_strain_gauge_angle: f64,
-    normal_force: f64,
-    in_contact: bool,
+    read: SensorReading,
     tau: [f64; 2],
 }
 
 impl Recorded {
     fn sensors(&self) -> Sensors<'_> {
+        let r = &self.read;
         Sensors {
-            t: self.t,
-            a: &self.a,
-            a_dot: &self.a_dot,
-            tip: self.tip,
-            tip_deflection: self.tip_deflection,
-            strain_gauge_angle: self.strain_gauge_angle,
-            link1_strain_gauge_angle: self.link1_strain_gauge_angle,
-            normal_force: self.normal_force,
-            in_contact: self.in_contact,
+            t: r.t,
+            a: &r.a,
+            a_dot: &r.a_dot,
+            tip: r.tip,
+            tip_deflection: r.tip_deflection,
+            strain_gauge_angle: r.strain_gauge_angle,
+            link1_strain_gauge_angle: r.link1_strain_gauge_angle,
+            normal_force: r.normal_force,
+            in_contact: r.in_contact,
         }
     }
 }
@@ -77,18 +70,7 @@ impl Controller for Recorder {
     }
     fn sample(&mut self, model: &Model, s: &Sensors, dt: f64) -> Result<[f64; 2], Error> {
         let tau = self.law.sample(model, s, dt)?;
-        self.samples.lock().unwrap().push(Recorded {
-            t: s.t,
-            a: s.a.to_vec(),
-            a_dot: s.a_dot.to_vec(),
-            tip: s.tip,
-            tip_deflection: s.tip_deflection,
-            strain_gauge_angle: s.strain_gauge_angle,
-            link1_strain_gauge_angle: s.link1_strain_gauge_angle,
-            normal_force: s.normal_force,
-            in_contact: s.in_contact,
-            tau,
-        });
+        self.samples.lock().unwrap().push(Recorded { read: SensorReading::from(s), tau });
         Ok(tau)
     }
 }
@@ -156,7 +138,7 @@ fn main() {
             let t0 = Instant::now();
             let tau = remote.sample(&model, &s, period).unwrap();
             rtt.push(t0.elapsed().as_nanos() as u64);
-            assert_eq!(tau, r.tau, "the served law's torques at t = {}", r.t);
+            assert_eq!(tau, r.tau, "the served law's torques at t = {}", r.read.t);
         }
         let counts = remote.counts();
         assert_eq!((counts.timeouts, counts.bad, counts.stale), (0, 0, 0), "{counts:?}");
