@@ -46,6 +46,9 @@ enum Command {
     Sweep(cmd::sweep::Args),
     /// Write the signals of an MCAP log as CSV.
     Export(cmd::export::Args),
+    /// Write an FMI 2.0 co-simulation unit (FMU) of the scenario's plant or
+    /// controller, for Simulink, OpenModelica, FMPy and other FMI tools (docs/fmi.md).
+    Fmu(cmd::fmu::Args),
     /// Linearise the scenario's closed loop over one control period at a time of
     /// its run: multipliers, rates, frequencies, damping ratios.
     Linearize(cmd::linearize::Args),
@@ -69,6 +72,7 @@ fn main() -> ExitCode {
         Command::Compare(args) => cmd::compare::run(args),
         Command::Sweep(args) => cmd::sweep::run(args),
         Command::Export(args) => cmd::export::run(args),
+        Command::Fmu(args) => cmd::fmu::run(args),
         Command::Linearize(args) => cmd::linearize::run(args),
         Command::Plot(args) => cmd::plot::run(args),
         Command::Recover(args) => cmd::recover::run(args),

@@ -3,6 +3,7 @@
 pub mod check;
 pub mod compare;
 pub mod export;
+pub mod fmu;
 pub mod linearize;
 pub mod modes;
 pub mod plot;
