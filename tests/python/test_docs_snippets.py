@@ -17,6 +17,7 @@ block, so that the list cannot go stale.
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import re
 import shlex
@@ -84,8 +85,19 @@ def blocks() -> list[Block]:
     return out
 
 
+#: (page, a line of the block): the optional module it needs; the block is skipped,
+#: with a message, where the module cannot be imported.
+NEEDS = {
+    ("docs/fmi.md", "from fmpy.fmi2 import FMU2Slave"): "fmpy",
+    ("docs/fmi.md", "from fmpy import simulate_fmu"): "fmpy",
+}
+
+
 def skipped(b: Block) -> str | None:
     lines = {line.strip() for line in b.text.splitlines()}
+    for (page, line), module in NEEDS.items():
+        if page == b.page and line.strip() in lines and importlib.util.find_spec(module) is None:
+            return f"needs the optional {module} (pip install -r tests/python/requirements.txt)"
     return next((why for (page, line), why in SKIP.items() if page == b.page and line.strip() in lines), None)
 
 
@@ -101,7 +113,12 @@ def workdir(tmp_path: Path) -> Path:
 #: Files a page's snippets read that an earlier command of the docs makes (the
 #: README's first command writes choi1998.mcap): made first, with the binary under
 #: test, when a page's Python names them.
-PREREQUISITES = {"choi1998.mcap": ["run", "examples/choi1998.toml", "-o", "choi1998.mcap"]}
+PREREQUISITES = {
+    "choi1998.mcap": ["run", "examples/choi1998.toml", "-o", "choi1998.mcap"],
+    # docs/fmi.md's FMPy snippets run the units its first commands write.
+    "plant.fmu": ["fmu", "examples/choi1998.toml", "--part", "plant", "-o", "plant.fmu"],
+    "controller.fmu": ["fmu", "examples/choi1998.toml", "--part", "controller", "-o", "controller.fmu"],
+}
 
 
 def make_prerequisites(work: Path, text: str) -> None:
@@ -120,7 +137,7 @@ def env_with_binary() -> dict[str, str]:
 
 
 def test_every_skip_names_one_block():
-    for page, line in SKIP:
+    for page, line in [*SKIP, *NEEDS]:
         found = [b.where for b in blocks() if b.page == page and line.strip() in {x.strip() for x in b.text.splitlines()}]
         assert len(found) == 1, f"SKIP entry ({page}, {line!r}) names {len(found)} blocks (update the list): {found}"
 

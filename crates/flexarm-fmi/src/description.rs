@@ -81,9 +81,15 @@ impl Description {
         let _ = writeln!(w, r#"  <DefaultExperiment startTime="{}" stopTime="{}" stepSize="{}"/>"#, num(self.start), num(self.stop), num(self.step));
         let _ = writeln!(w, "  <ModelVariables>");
         for (i, v) in self.variables.iter().enumerate() {
+            // The torques are held over the step (zero-order hold) and the contact
+            // flag is a switch: discrete (a master such as FMPy then holds a torque
+            // table's rows rather than interpolating them); the sampled signals are
+            // continuous in time.
+            let held = v.kind == Kind::Boolean || matches!(v.role, Role::Torque(_));
+            let variability = if held { "discrete" } else { "continuous" };
             let (causality, variability, initial) = match v.causality {
-                Causality::Input => ("input", if v.kind == Kind::Boolean { "discrete" } else { "continuous" }, ""),
-                Causality::Output => ("output", if v.kind == Kind::Boolean { "discrete" } else { "continuous" }, ""),
+                Causality::Input => ("input", variability, ""),
+                Causality::Output => ("output", variability, ""),
                 Causality::Parameter => ("parameter", "fixed", r#" initial="exact""#),
             };
             let _ = writeln!(
