@@ -17,7 +17,7 @@ fn entries(path: &std::path::Path) -> Vec<(String, Vec<u8>, Option<u32>)> {
             let mut f = zip.by_index(i).unwrap();
             let mut bytes = Vec::new();
             f.read_to_end(&mut bytes).unwrap();
-            (f.name().to_string(), bytes, f.unix_mode())
+            (f.name().unwrap().to_string(), bytes, f.unix_mode())
         })
         .collect()
 }
