@@ -3,12 +3,12 @@
 //! scenario's law, the sample in, torques out), each a standard FMU that
 //! `flexarm fmu SCENARIO --part plant|controller -o NAME.fmu` writes.
 //!
-//! - [`variables`]: the units' variables (names, value references, units), one
-//!   table for the model description and the library;
-//! - [`description`]: `modelDescription.xml`;
-//! - [`unit`]: a unit's behaviour (state machine, parameters, steps, errors) in
-//!   safe Rust;
-//! - [`api`]: the `fmi2*` C functions of the shared library
+//! - [`variables`] holds the units' variables (names, value references, units),
+//!   one table for the model description and the library;
+//! - [`description`] writes `modelDescription.xml`;
+//! - [`unit`] is a unit's behaviour (state machine, parameters, steps, errors)
+//!   in safe Rust;
+//! - [`api`] has the `fmi2*` C functions of the shared library
 //!   (`binaries/linux64/<modelIdentifier>.so`), thin over [`unit`].
 //!
 //! A unit steps at the scenario's control period only: the plant's step is the

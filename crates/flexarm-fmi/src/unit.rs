@@ -49,9 +49,11 @@ pub struct Unit {
     core: Option<Core>,
 }
 
-/// The built half of the loop.
+/// The built half of the loop (one per instance, built once: the variants'
+/// sizes do not matter).
+#[allow(clippy::large_enum_variant)]
 enum Core {
-    Plant(PlantCore),
+    Plant(Box<PlantCore>),
     Controller(ControllerCore),
 }
 
@@ -148,7 +150,7 @@ impl Unit {
                     sim.reset(None, None, self.start).map_err(|e| e.to_string())?;
                 }
                 let reading = sim.sensors().map_err(|e| e.to_string())?;
-                Core::Plant(PlantCore { sim, reading })
+                Core::Plant(Box::new(PlantCore { sim, reading }))
             }
             Part::Controller => {
                 let model = scenario.model().map_err(|e| e.to_string())?;
@@ -402,7 +404,7 @@ impl Unit {
     pub fn get_boolean(&mut self, vr: u32) -> Result<bool, Fail> {
         let i = self.index(vr, Kind::Boolean)?;
         if self.variables[i].causality == Causality::Output {
-            return Ok(self.get_real_of_bool(i)?);
+            return self.get_real_of_bool(i);
         }
         Ok(self.boolean[i])
     }
