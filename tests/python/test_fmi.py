@@ -52,9 +52,9 @@ def edited(text: str, **keys: str) -> str:
 
 
 @functools.cache
-def fmu(part: str) -> Path:
-    out = work() / f"{part}.fmu"
-    flexarm("fmu", str(PAPER), "--part", part, "-o", str(out), cwd=work())
+def fmu(part: str, scenario: Path = PAPER) -> Path:
+    out = work() / f"{scenario.stem}-{part}.fmu"
+    flexarm("fmu", str(scenario), "--part", part, "-o", str(out), cwd=work())
     return out
 
 
@@ -151,18 +151,18 @@ def slave(path: Path, name: str, messages: list[str]) -> tuple[FMU2Slave, dict[s
     return s, {v.name: v.valueReference for v in md.modelVariables}, callbacks
 
 
-def test_a_plant_and_a_controller_unit_reproduce_the_paper_case_to_the_bit():
-    """The master reads the plant, sets the controller, reads its torques (direct
-    feedthrough: the law's sample at this point), sets them on the plant and
-    steps both: flexarm's own sampled loop."""
-    rows, torques = paper_run()
+def closed_loop(plant_fmu: Path, ctrl_fmu: Path, stop: float) -> tuple[list[float], dict[str, list[float]], list[list[float]]]:
+    """The two units stepped together by a small master: it reads the plant,
+    sets the controller, reads its torques (direct feedthrough: the law's sample
+    at this point), sets them on the plant and steps both, flexarm's own sampled
+    loop. The times, the plant's signals at each point and the torques."""
     messages: list[str] = []
-    plant, pv, _keep1 = slave(fmu("plant"), "plant", messages)
-    ctrl, cv, _keep2 = slave(fmu("controller"), "controller", messages)
-    h, n = 0.001, 15000
+    plant, pv, _keep1 = slave(plant_fmu, "plant", messages)
+    ctrl, cv, _keep2 = slave(ctrl_fmu, "controller", messages)
+    h = 0.001
+    n = round(stop / h)
     values: dict[str, list[float]] = {name: [] for name in SIGNALS}
-    taus = []
-    times = []
+    taus, times = [], []
     for k in range(n + 1):
         t = k * h
         y = plant.getReal([pv[x] for x in SIGNALS])
@@ -182,10 +182,41 @@ def test_a_plant_and_a_controller_unit_reproduce_the_paper_case_to_the_bit():
     for s in (plant, ctrl):
         s.terminate()
         s.freeInstance()
+    assert messages == []
+    return times, values, taus
+
+
+def test_a_plant_and_a_controller_unit_reproduce_the_paper_case_to_the_bit():
+    rows, torques = paper_run()
+    times, values, taus = closed_loop(fmu("plant"), fmu("controller"), 15.0)
     assert differences(rows, values, times) == {}
     recorded = [(float(r["tau_1"]), float(r["tau_2"])) for r in read_csv(torques)]
-    assert [tuple(t) for t in taus] == recorded[:n]
-    assert messages == []
+    assert [tuple(t) for t in taus] == recorded[: len(taus)]
+
+
+def test_with_sensors_and_actuators_the_units_reproduce_the_rig_loop_to_the_bit():
+    """examples/rig-loop.toml ([sensors] with noise, quantisation and filters;
+    [actuator] with current limits): the plant's outputs are the measured sample
+    the law reads inside flexarm, and the loop of the two units is `flexarm run`'s
+    to the bit. The log's `_measured` columns at row t_k+1 hold the sample read at
+    t_k (written at the period's end, before the next sample is taken)."""
+    w = work()
+    rig = w / "rig.toml"
+    rig.write_text(edited((ROOT / "examples" / "rig-loop.toml").read_text(), log_rate_hz="1000.0", duration="2.0"))
+    flexarm("run", str(rig), "-o", "rig.mcap", "--force", cwd=w)
+    flexarm("export", "rig.mcap", "--csv", "rig.csv", cwd=w)
+    rows = read_csv(w / "rig.csv")
+    times, values, _ = closed_loop(fmu("plant", rig), fmu("controller", rig), 2.0)
+    measured = ["theta_1", "theta_2", "theta_dot_1", "theta_dot_2", "strain_gauge_angle", "normal_force"]
+    worst: dict[str, float] = {}
+    for k in range(len(times) - 1):
+        for name in measured:
+            x, y = values[name][k], float(rows[k + 1][f"{name}_measured"])
+            if x != y:
+                worst[name] = max(worst.get(name, 0.0), abs(x - y))
+    assert worst == {}
+    # The sensors are not ideal: the measured angle is not the true one.
+    assert any(float(r["theta_1"]) != float(r["theta_1_measured"]) for r in rows)
 
 
 def test_a_wrong_step_size_is_an_error_with_a_message():
