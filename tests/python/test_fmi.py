@@ -37,10 +37,14 @@ def flexarm(*args: str, cwd: Path) -> str:
 @functools.cache
 def work() -> Path:
     """One folder for the module's FMUs and runs (built once: the paper case's
-    runs take seconds, an FMU's deflated library too)."""
+    runs take seconds), removed when the tests end."""
+    import atexit
+    import shutil
     import tempfile
 
-    return Path(tempfile.mkdtemp(prefix="flexarm-fmi-"))
+    path = Path(tempfile.mkdtemp(prefix="flexarm-fmi-"))
+    atexit.register(shutil.rmtree, path, ignore_errors=True)
+    return path
 
 
 def edited(text: str, **keys: str) -> str:
