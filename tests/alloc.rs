@@ -151,6 +151,25 @@ fn loop_with_every_sensor_and_actuator_element_allocates_nothing() {
     assert_eq!(n, 0, "{n} allocations in the run with every element of the loop on");
 }
 
+/// The composite law through the sensor chains (it reads the estimator's modal
+/// rates): the paper case with encoder counts, tacho rates and the rig's gauge
+/// noise, run through the touch (3.6 s) to 5 s, allocates nothing. (Under
+/// every element of the loop above the hybrid law's approach, which it shares,
+/// does not reach the surface: docs/controller.md, 5a.)
+#[test]
+fn composite_law_through_the_sensors_allocates_nothing() {
+    let text = include_str!("../examples/choi1998.toml")
+        .replacen("duration = 15.0", "duration = 5.0", 1)
+        .replacen("kind = \"hamiltonian\"", "kind = \"composite\"", 1)
+        + "\n[sensors]\nseed = 2026\n[sensors.joint_angle]\nresolution = 3.068e-5\n[sensors.joint_rate]\nsource = \"true\"\n[sensors.strain_gauge]\nnoise_std = 5.0e-4\n";
+    let sc = flexarm::Scenario::parse(&text, None).unwrap();
+    let mut sim = Simulator::new(&sc).unwrap();
+    assert!(sim.measures());
+    let n = control_period_allocations(&mut sim, None);
+    assert!(sim.stats().first_touch.is_some());
+    assert_eq!(n, 0, "{n} allocations in the composite law's run through the sensors");
+}
+
 /// The paper case replayed through the external law (`step_with_torque`, the
 /// torques of a recorded run) and run by a user's law (`with_controller`): the same
 /// control periods, contact events and log rows, no allocation.
@@ -206,12 +225,13 @@ fn external_and_user_laws_allocate_nothing() {
     assert_eq!(n, 0, "{n} allocations in the run of a user's law");
 }
 
-/// The paper case closed by each baseline law (hybrid, impedance, force-pi, pd):
+/// The paper case closed by each baseline law (hybrid, composite, impedance,
+/// force-pi, pd):
 /// no allocation over the whole run.
 #[test]
 fn baseline_laws_allocate_nothing() {
     let text = include_str!("../examples/choi1998.toml");
-    for kind in ["hybrid", "impedance", "force-pi", "pd"] {
+    for kind in ["hybrid", "composite", "impedance", "force-pi", "pd"] {
         let sc = flexarm::Scenario::parse(&text.replacen("kind = \"hamiltonian\"", &format!("kind = \"{kind}\""), 1), None).unwrap();
         let mut sim = Simulator::new(&sc).unwrap();
         let n = control_period_allocations(&mut sim, None);

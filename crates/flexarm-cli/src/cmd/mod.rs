@@ -3,10 +3,12 @@
 pub mod check;
 pub mod compare;
 pub mod export;
+pub mod fmu;
 pub mod linearize;
 pub mod modes;
 pub mod plot;
 pub mod recover;
+pub mod remote;
 pub mod run;
 pub mod sweep;
 mod sweep_parquet;
