@@ -11,7 +11,7 @@
 //! zero included. The unit tests check both against prost.
 
 use crate::proto;
-use flexarm_core::sim::Log;
+use flexarm_core::sim::{ImpactEvent, Log};
 
 /// Wire types (protobuf encoding guide).
 const VARINT: u8 = 0;
@@ -176,6 +176,15 @@ pub(super) fn energy(buf: &mut Vec<u8>, e: &proto::Energy) {
     double(buf, 9, e.residual);
 }
 
+/// A `flexarm.Impact`: the core log's event `e`.
+pub(super) fn impact(buf: &mut Vec<u8>, e: &ImpactEvent) {
+    double(buf, 1, e.t);
+    double(buf, 2, e.normal_impulse);
+    double(buf, 3, e.tangential_impulse);
+    string(buf, 4, e.kind.name());
+    double(buf, 5, e.energy_loss);
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -295,6 +304,34 @@ mod tests {
             let mut buf = Vec::new();
             energy(&mut buf, &e);
             assert_eq!(buf, e.encode_to_vec(), "energy row {i}");
+        }
+    }
+
+    #[test]
+    fn an_impact_is_prosts_bytes_and_reads_back() {
+        use flexarm_core::sim::ImpactKind;
+        let events = [
+            ImpactEvent { t: 3.625, kind: ImpactKind::Impact, normal_impulse: 7.3e-4, tangential_impulse: 0.0, energy_loss: 9.1e-3 },
+            ImpactEvent { t: 0.1, kind: ImpactKind::Stick, normal_impulse: 2.5e-300, tangential_impulse: -1.5, energy_loss: -9e-13 },
+            ImpactEvent { t: 0.0, kind: ImpactKind::Impact, normal_impulse: f64::NAN, tangential_impulse: 5e-324, energy_loss: 0.0 },
+        ];
+        for e in events {
+            let mut buf = Vec::new();
+            impact(&mut buf, &e);
+            let want = proto::Impact {
+                t: e.t,
+                normal_impulse: e.normal_impulse,
+                tangential_impulse: e.tangential_impulse,
+                kind: e.kind.name().to_string(),
+                energy_loss: e.energy_loss,
+            };
+            assert_eq!(buf, want.encode_to_vec(), "{e:?}");
+            let back = proto::Impact::decode(&buf[..]).unwrap();
+            assert_eq!(back.kind, e.kind.name());
+            assert_eq!(ImpactKind::from_name(&back.kind), Some(e.kind));
+            for (got, want) in [(back.t, e.t), (back.normal_impulse, e.normal_impulse), (back.tangential_impulse, e.tangential_impulse), (back.energy_loss, e.energy_loss)] {
+                assert_eq!(got.to_bits(), want.to_bits(), "{e:?}");
+            }
         }
     }
 
