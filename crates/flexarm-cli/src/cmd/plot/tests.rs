@@ -51,7 +51,7 @@ fn controlled_log() -> LogFile {
         log.dissipation_contact.push(0.0);
         log.residual.push(1e-9 * t);
     }
-    LogFile { log, has_control: vec![true; rows], has_contact: vec![true; rows], contact_channel: true, energy_channel: true, scenario_text: None, recovery: None }
+    LogFile { log, has_control: vec![true; rows], has_contact: vec![true; rows], contact_channel: true, energy_channel: true, impact_channel: false, scenario_text: None, recovery: None }
 }
 
 #[test]
