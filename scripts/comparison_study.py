@@ -93,26 +93,34 @@ HUB_INERTIA = round(RIG_J21 * ARM_LINK2 / RIG_LINK2, 5)
 #: ``params``; "auto" scale: ln x where the bounds span a decade). Each range
 #: holds the law's own default, so the untuned gains are the first candidate.
 #: The first two keys are the law's gain-stability map.
+#:
+#: Widened after the first full run (five laws, bounds a decade either side of
+#: each default), where the tuned gains sat on a bound: the Hamiltonian law's
+#: force_integral_gain at 9.35 of 10 and joint2_damping at 0.98 of 1 (upper
+#: bounds now 40 and 4), hybrid's position_gain at 0.55-0.57 of 0.5 (lower bound
+#: now 0.05; the composite law shares it), force-pi's integral gain at 18.5-18.9
+#: of 20 (upper bound now 80), impedance's normal_stiffness at 2.5 of 2 (lower
+#: bound now 0.2). A bound a tuned gain still reaches is reported in tables.md.
 TUNED: dict[str, dict[str, Any]] = {
     "hamiltonian": {
         "controller.ki[0]": (0.5, 50.0),
         "controller.kp[0]": (0.5, 50.0),
-        "controller.force_integral_gain": (0.1, 10.0),
-        "controller.joint2_damping": (0.01, 1.0),
+        "controller.force_integral_gain": (0.1, 40.0),
+        "controller.joint2_damping": (0.01, 4.0),
     },
     "hybrid": {
         "controller.hybrid.force_integral_gain": (0.2, 20.0),
         "controller.hybrid.normal_damping": (0.05, 5.0),
-        "controller.hybrid.position_gain": (0.5, 50.0),
+        "controller.hybrid.position_gain": (0.05, 50.0),
         "controller.hybrid.velocity_gain": (0.5, 50.0),
     },
     "impedance": {
-        "controller.impedance.normal_stiffness": (2.0, 200.0),
+        "controller.impedance.normal_stiffness": (0.2, 200.0),
         "controller.impedance.damping": (0.5, 50.0),
         "controller.impedance.tangential_stiffness": (4.5, 450.0),
     },
     "force-pi": {
-        "controller.force_pi.force_integral_gain": (0.2, 20.0),
+        "controller.force_pi.force_integral_gain": (0.2, 80.0),
         "controller.force_pi.normal_damping": (0.05, 5.0),
         "controller.force_pi.tangential_stiffness": (1.15, 115.0),
         "controller.force_pi.tangential_damping": (1.15, 115.0),
@@ -124,8 +132,11 @@ TUNED: dict[str, dict[str, Any]] = {
         "controller.pd.damping[0]": (1.0, 100.0),
     },
 }
-# hybrid's gains plus the fast gain on the deflection rate (its default 0.065 N s/m)
-TUNED["composite"] = {"controller.composite.fast_gain": (0.005, 0.5), **TUNED["hybrid"]}
+# The composite law: hybrid's gains (its slow law reads [controller.hybrid]) plus
+# the fast gain on the deflection rate, default 0.2 N s/m (docs/controller.md,
+# section 5a: the ideal loop stops holding the surface at 0.5 N s/m, so the range
+# reaches past that limit, as every other law's does).
+TUNED["composite"] = {"controller.composite.fast_gain": (0.01, 2.0), **TUNED["hybrid"]}
 
 # Optional figures of metrics that later builds add (reported when present).
 EXTRA_METRICS = ["impact_impulse_ns", "impact_energy_loss_j", "force_noise_floor_n",
@@ -207,13 +218,26 @@ class Setting:
 # -- scenarios -------------------------------------------------------------------
 
 
-def loop_base(loop: str, duration: float) -> flexarm.Scenario:
+def unfilter(text: str) -> str:
+    """A scenario's TOML with ``[sensors.joint_rate]``'s filter removed
+    (``cutoff_hz = 0``, no ``damping``: the filter's damping needs a corner)."""
+    m = re.search(r"(?ms)^\[sensors\.joint_rate\]\n(.*?)(?=^\[|\Z)", text)
+    if m is None:
+        raise ValueError("unfilter: no [sensors.joint_rate] table")
+    body = re.sub(r"(?m)^(cutoff_hz|damping)\s*=.*\n?", "", m.group(1))
+    return text[:m.start(1)] + "cutoff_hz = 0.0\n" + body + text[m.end(1):]
+
+
+def loop_base(loop: str, duration: float, unfiltered: bool = False) -> flexarm.Scenario:
     """The loop's file without ``lambda_desired`` (so that every law, the
     Hamiltonian one included, presses with ``controller.force_desired``), joint 2
-    with the rotor, ``duration`` s."""
+    with the rotor, ``duration`` s; ``unfiltered``: without the rate filter
+    (``unfilter``)."""
     with open(LOOP_FILES[loop]) as f:
         text = f.read()
     text = re.sub(r"(?m)^lambda_desired\s*=.*$", "", text)
+    if unfiltered:
+        text = unfilter(text)
     sc = flexarm.Scenario.from_toml(text)
     return sc.replace({"name": f"study-{loop}", "arm.link2.hub_inertia": HUB_INERTIA, "sim.duration": duration})
 
@@ -263,6 +287,7 @@ def metrics() -> dict[str, Any]:
     if not METRICS:
         METRICS.update({m: m for m in flexarm.metric_names()})
         METRICS[tuning.FORCE_COLUMN] = tuning._force_desired_n
+        METRICS[CONTACT_TORQUE] = tau_peak_after_touch
     return METRICS
 
 
@@ -292,6 +317,29 @@ def torque_peak(row: dict[str, Any]) -> float | None:
     return None if any(x is None for x in p) else max(p)  # type: ignore[type-var]
 
 
+#: The larger peak joint torque from the first touch on (a column of every run
+#: of the study, tuning included, read from the run's log).
+CONTACT_TORQUE = "tau_peak_after_touch_nm"
+
+
+def tau_peak_after_touch(log: dict[str, Any]) -> float:
+    """max_j max |tau_j(t)| over the logged rows from the first one in contact
+    on (NaN without a touch). The whole run's peak (``tau1_peak_nm``) is the
+    approach's for every law that shares the approach (11.2 N m at its start
+    on the paper's circle), so only this one says what a law's contact phase
+    costs in torque; it includes the impact's transient."""
+    contact = np.asarray(log.get("in_contact", []), dtype=bool)
+    tau = np.asarray(log.get("tau", []), dtype=float)
+    if not contact.any() or tau.size == 0:
+        return math.nan
+    first = int(np.argmax(contact))
+    return float(np.max(np.abs(tau[first:])))
+
+
+def torque_contact(row: dict[str, Any]) -> float | None:
+    return num(row.get(CONTACT_TORQUE))
+
+
 def force_rel(row: dict[str, Any]) -> float | None:
     e, f = num(row.get("steady_force_error_rms_n")), num(row.get(tuning.FORCE_COLUMN))
     return None if e is None or f is None or f <= 0 else e / f
@@ -312,7 +360,7 @@ def run_set(sc: flexarm.Scenario, members: list[tuple[str, dict[str, Any]]], exe
 
 FIG_COLS = ["status", "objective", "first_touch_s", "steady_force_error_mean_n", "steady_force_error_rms_n",
             "settling_time_s", "tracking_error_rms_m", "tau1_peak_nm", "tau2_peak_nm", "tip_deflection_peak_mm",
-            "deflection_ratio_max", "lift_offs", "impact_peak_n"]
+            "deflection_ratio_max", "lift_offs", "impact_peak_n", CONTACT_TORQUE]
 
 
 def fig_cols() -> list[str]:
@@ -373,7 +421,7 @@ def status_cell(r: dict[str, Any]) -> str:
 
 # -- Pareto ---------------------------------------------------------------------
 
-PARETO_AXES = ("force_error_rel", "tracking_rms_m", "torque_peak_nm")
+PARETO_AXES = ("force_error_rel", "tracking_rms_m", "torque_contact_nm")
 
 
 def candidate_figures(h: dict[str, Any]) -> dict[str, Any] | None:
@@ -384,11 +432,13 @@ def candidate_figures(h: dict[str, Any]) -> dict[str, Any] | None:
         return None
     f = [force_rel(r) for r in rows]
     t = [num(r.get("tracking_error_rms_m")) for r in rows]
-    q = [torque_peak(r) for r in rows]
-    if any(x is None for x in f + t + q):
+    q = [torque_contact(r) for r in rows]
+    qa = [torque_peak(r) for r in rows]
+    if any(x is None for x in f + t + q + qa):
         return None
     n = len(rows)
-    return {"force_error_rel": sum(f) / n, "tracking_rms_m": sum(t) / n, "torque_peak_nm": sum(q) / n}  # type: ignore[arg-type]
+    return {"force_error_rel": sum(f) / n, "tracking_rms_m": sum(t) / n,  # type: ignore[arg-type]
+            "torque_contact_nm": sum(q) / n, "torque_peak_nm": sum(qa) / n}  # type: ignore[arg-type]
 
 
 def dominates(a: dict[str, float], b: dict[str, float]) -> bool:
@@ -466,7 +516,8 @@ class Study:
                 t0 = time.monotonic()
                 res = flexarm.tune(law_scenario(base, law), TUNED[law], scenarios=[kw for _, kw in train],
                                    budget=self.s.budget, seed=self.s.seed, executor=self.ex,
-                                   population=self.s.population)
+                                   population=self.s.population,
+                                   metrics={CONTACT_TORQUE: tau_peak_after_touch})
                 self.tuned[(loop, law)] = res
                 tag = f"{loop}-{law}"
                 with open(os.path.join(self.outdir, "tuned", f"{tag}.toml"), "w") as f:
@@ -513,6 +564,10 @@ class Study:
                 for r in run_set(shipped, [("examples/rig-loop.toml as shipped", {})], self.ex):
                     self.runs.append({"loop": loop, "law": "hamiltonian", "gains": "shipped", "set": "shipped", **r})
                 self.timed("shipped rig-loop", t0)
+                t0 = time.monotonic()
+                for r in self.unfiltered_runs():
+                    self.runs.append(r)
+                self.timed("rig loop, rate filter removed", t0)
         for loop in self.loops:
             for law in self.laws:
                 rec: dict[str, Any] = {"loop": loop, "law": law}
@@ -528,6 +583,23 @@ class Study:
                     rec["tuned_gains"] = res.best
                     rec["own_gains"] = res.baseline
                 self.objectives.append(rec)
+
+    def unfiltered_runs(self) -> list[dict[str, Any]]:
+        """The rig loop with its rate filter removed (``sensors.joint_rate.cutoff_hz``
+        = 0: rates and the gauge's deflection rate as backward differences of the
+        noisy, quantised readings), on the nominal circle, for the laws that read
+        the gauge's rate (composite) and, for contrast, the one that does not
+        (hybrid, the composite law's slow law): own and tuned gains."""
+        out: list[dict[str, Any]] = []
+        for law in [w for w in ("composite", "hybrid") if w in self.laws]:
+            res = self.tuned.get(("rig", law))
+            pairs = [("untuned", law_scenario(loop_base("rig", self.s.duration, unfiltered=True), law))]
+            if res is not None:
+                pairs.append(("tuned", flexarm.Scenario.from_toml(unfilter(res.scenario.to_toml()))))
+            for which, sc in pairs:
+                for r in run_set(sc, [("rig loop, no rate filter, R 0.5, F* 1, seed 1", self.s.nominal("rig"))], self.ex):
+                    out.append({"loop": "rig", "law": law, "gains": f"{which}, no rate filter", "set": "shown", **r})
+        return out
 
     def write_runs(self) -> None:
         cols = ["loop", "law", "gains", "set", "member"] + fig_cols() + ["error"]
@@ -561,14 +633,27 @@ class Study:
         for r in shipped:
             o(f"examples/rig-loop.toml as shipped (the Hamiltonian law, its own gains, no rotor): {status_cell(r)}.")
             o()
+        shown = [r for r in self.runs if r["set"] == "shown"]
+        if shown:
+            o("The rig loop with its 40 Hz rate filter removed (`sensors.joint_rate.cutoff_hz = 0`: the rates, "
+              "and the composite law's deflection rate from the 5e-4 rad gauge noise, as one-period differences):")
+            o()
+            body = [[r["law"], r["gains"], status_cell(r), fmt(r.get("lift_offs")), fmt(r.get("steady_force_error_mean_n")),
+                     fmt(r.get("steady_force_error_rms_n")), fmt(r.get("tip_deflection_peak_mm"))] for r in shown]
+            o(table(["law", "gains", "status", "lift-offs", "F err mean (N)", "F err RMS (N)", "deflection peak (mm)"], body))
+            o()
         body = []
         for (loop, law), res in self.tuned.items():
             for k, v in res.best.items():
-                body.append([loop, law, f"`{k}`", fmt(res.baseline.get(k)), fmt(v), res.scales[k]])
+                body.append([loop, law, f"`{k}`", fmt(res.baseline.get(k)), fmt(v), res.scales[k],
+                             at_bound(v, TUNED[law][k])])
         if body:
             o("### The tuned gains")
             o()
-            o(table(["loop", "law", "key", "own", "tuned", "searched"], body))
+            o("A gain within 2 % of its range (of ln x on a log scale) from a bound is marked: the optimum may "
+              "lie past it.")
+            o()
+            o(table(["loop", "law", "key", "own", "tuned", "searched", "at a bound"], body))
             o()
         held = [r for r in self.runs if r["set"] == "heldout" and r["gains"] == "tuned"]
         if held:
@@ -577,10 +662,12 @@ class Study:
             extra = [m for m in EXTRA_METRICS if m in flexarm.metric_names()][:2]
             body = [[r["loop"], r["law"], r["member"], status_cell(r), fmt(r["objective"]),
                      fmt(r.get("steady_force_error_mean_n")), fmt(r.get("steady_force_error_rms_n")),
-                     fmt(r.get("tracking_error_rms_m")), fmt(torque_peak(r)), fmt(r.get("tip_deflection_peak_mm"))]
+                     fmt(r.get("tracking_error_rms_m")), fmt(torque_peak(r)), fmt(torque_contact(r)),
+                     fmt(r.get("tip_deflection_peak_mm"))]
                     + [fmt(r.get(m)) for m in extra] for r in held]
             o(table(["loop", "law", "scenario", "status", "objective", "F err mean (N)", "F err RMS (N)",
-                     "tracking RMS (m)", "peak torque (N m)", "deflection peak (mm)"] + extra, body))
+                     "tracking RMS (m)", "peak torque (N m)", "peak torque after touch (N m)",
+                     "deflection peak (mm)"] + extra, body))
             o()
 
     # Pareto ---------------------------------------------------------------
@@ -600,14 +687,16 @@ class Study:
                 p["on_front"] = p["candidate"] in ids
             allp += pts
             fronts += sorted(front, key=lambda p: p["force_error_rel"])
-        cols = ["loop", "law", "candidate", "objective", *PARETO_AXES, "on_front", "gains"]
+        cols = ["loop", "law", "candidate", "objective", *PARETO_AXES, "torque_peak_nm", "on_front", "gains"]
         write_csv(os.path.join(self.outdir, "pareto_all.csv"), allp, cols)
         write_csv(os.path.join(self.outdir, "pareto.csv"), fronts, cols)
         o = self.out
         o("## The Pareto fronts of the tuning histories")
         o()
         o("Candidates whose every training run is ok; the means over the training set of the steady force "
-          "error RMS / F*, the tracking RMS and the larger peak joint torque; the non-dominated set.")
+          "error RMS / F*, the tracking RMS and the larger peak joint torque from the first touch on "
+          "(the axes); the non-dominated set. The whole run's peak torque (the approach's) is shown beside "
+          "it for the front.")
         o()
         body = []
         for (loop, law), res in self.tuned.items():
@@ -615,9 +704,9 @@ class Study:
             fr = [p for p in fronts if (p["loop"], p["law"]) == (loop, law)]
             rng = (lambda k: f"{fmt(min(p[k] for p in fr))} to {fmt(max(p[k] for p in fr))}") if fr else (lambda k: "-")
             body.append([loop, law, f"{n_ok} of {len(res.history)}", str(len(fr)), rng("force_error_rel"),
-                         rng("tracking_rms_m"), rng("torque_peak_nm")])
+                         rng("tracking_rms_m"), rng("torque_contact_nm"), rng("torque_peak_nm")])
         o(table(["loop", "law", "candidates all ok", "on the front", "F err RMS / F*", "tracking RMS (m)",
-                 "peak torque (N m)"], body))
+                 "peak torque after touch (N m)", "whole-run peak torque (N m)"], body))
         o()
         plot_pareto(self.outdir, allp, self.loops)
         self.timed("pareto", t0)
@@ -680,10 +769,10 @@ class Study:
         o()
         body = [[r["loop"], r["member"], r["law"], status_cell(r), fmt(r.get("steady_force_error_mean_n")),
                  fmt(r.get("settling_time_s")), fmt(r.get("tracking_error_rms_m")), fmt(r.get("lift_offs")),
-                 fmt(torque_peak(r)), fmt(r.get("tip_deflection_peak_mm"))]
+                 fmt(torque_peak(r)), fmt(torque_contact(r)), fmt(r.get("tip_deflection_peak_mm"))]
                 for r in sorted(rows_all, key=lambda r: (r["loop"], r["member"]))]
         o(table(["loop", "case", "law", "status", "F err mean (N)", "settling 5 % (s)", "tracking RMS (m)",
-                 "lift-offs", "peak torque (N m)", "deflection peak (mm)"], body))
+                 "lift-offs", "peak torque (N m)", "after touch (N m)", "deflection peak (mm)"], body))
         o()
 
     # eigen ------------------------------------------------------------------
@@ -728,6 +817,18 @@ class Study:
         o()
         o(table(header, body))
         o()
+
+
+def at_bound(v: float, bounds: tuple[float, float]) -> str:
+    """"low"/"high" if ``v`` lies within 2 % of its search range (in ln x where
+    the range spans a decade, as tune searches it) of a bound, else ""."""
+    lo, hi = float(bounds[0]), float(bounds[1])
+    if lo > 0 and hi / lo >= 10.0:
+        u, ulo, uhi = math.log(v), math.log(lo), math.log(hi)
+    else:
+        u, ulo, uhi = v, lo, hi
+    tol = 0.02 * (uhi - ulo)
+    return "**low**" if u - ulo <= tol else "**high**" if uhi - u <= tol else ""
 
 
 def axis(bounds: tuple[float, float], n: int) -> list[float]:
@@ -826,10 +927,10 @@ def plot_pareto(outdir: str, pts: list[dict[str, Any]], loops: list[str]) -> Non
         for law in dict.fromkeys(p["law"] for p in sel):
             lp = [p for p in sel if p["law"] == law]
             fr = [p for p in lp if p["on_front"]]
-            for ax, yk in zip(axes, ("tracking_rms_m", "torque_peak_nm")):
+            for ax, yk in zip(axes, ("tracking_rms_m", "torque_contact_nm")):
                 line = ax.plot([p["force_error_rel"] for p in lp], [p[yk] for p in lp], ".", alpha=0.3)[0]
                 ax.plot([p["force_error_rel"] for p in fr], [p[yk] for p in fr], "o", color=line.get_color(), label=law)
-        for ax, yl in zip(axes, ("tracking RMS (m)", "peak torque (N m)")):
+        for ax, yl in zip(axes, ("tracking RMS (m)", "peak torque after the touch (N m)")):
             ax.set_xlabel("steady force error RMS / F*")
             ax.set_ylabel(yl)
             ax.set_xscale("log")

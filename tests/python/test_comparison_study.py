@@ -1,4 +1,5 @@
-"""scripts/comparison_study.py's --quick setting on two laws under the ideal loop:
+"""scripts/comparison_study.py's --quick setting on three laws (composite among them)
+under the ideal loop:
 the outputs are there and honest (tuning never worsens the training objective,
 the held-out set is judged and disjoint from the training set, runs past the
 linear range are never counted as ok, the Pareto set is non-dominated)."""
@@ -16,7 +17,7 @@ import flexarm
 pytest.importorskip("scipy")
 
 ROOT = Path(__file__).resolve().parents[2]
-LAWS = ["pd", "hybrid"]
+LAWS = ["pd", "hybrid", "composite"]
 
 
 def load_study():
@@ -65,6 +66,74 @@ def test_tuned_toml_is_the_tuned_scenario(study):
     for key, v in hist["best"].items():
         base, i = key.rsplit("[", 1)
         assert mod._get(d, base)[int(i[:-1])] == v
+
+
+def test_composite_tunes_its_fast_gain(study):
+    """The composite law is tuned over its fast gain and its slow (hybrid) law's
+    gains, and the tuned TOML carries every one of them."""
+    mod, out, _ = study
+    hist = json.loads((out / "history" / "ideal-composite.json").read_text())
+    assert set(hist["params"]) == set(mod.TUNED["composite"])
+    assert "controller.composite.fast_gain" in hist["params"]
+    assert set(mod.TUNED["hybrid"]) < set(hist["params"])
+    # the own gains are the law's defaults (fast_gain 0.2 N s/m, docs/controller.md 5a)
+    assert hist["baseline"]["controller.composite.fast_gain"] == 0.2
+    # the candidates differ in fast_gain (it is searched, not held)
+    assert len({h["params"]["controller.composite.fast_gain"] for h in hist["history"]}) > 1
+    sc = flexarm.Scenario.from_toml((out / "tuned" / "ideal-composite.toml").read_text())
+    d = sc.to_dict()
+    assert d["controller"]["kind"] == "composite"
+    for key, v in hist["best"].items():
+        assert mod._get(d, key) == v, key
+
+
+def test_contact_torque_from_the_log():
+    """The peak torque after the touch, on a synthetic log: the approach's larger
+    peak before the first contact row does not count; none without a touch."""
+    mod = load_study()
+    log = {"t": [0.0, 0.1, 0.2, 0.3, 0.4],
+           "in_contact": [False, False, True, False, True],
+           "tau": [[11.0, 0.1], [-9.0, 0.2], [0.5, -0.7], [0.3, 0.6], [-0.4, 0.1]]}
+    assert mod.tau_peak_after_touch(log) == 0.7
+    assert math.isnan(mod.tau_peak_after_touch({**log, "in_contact": [False] * 5}))
+
+
+def test_contact_torque_in_every_table(study):
+    mod, out, _ = study
+    rows = read_csv(out / "runs.csv")
+    ok = [r for r in rows if r["status"] == "ok"]
+    assert ok
+    for r in ok:
+        after, whole = float(r[mod.CONTACT_TORQUE]), max(float(r["tau1_peak_nm"]), float(r["tau2_peak_nm"]))
+        assert 0 < after <= whole
+    # the tuning history keeps it too (tune's metrics=), so the Pareto axis is it
+    hist = json.loads((out / "history" / "ideal-hybrid.json").read_text())
+    figs = [f for h in hist["history"] for f in h["figures"] if f["status"] == "ok"]
+    assert figs and all(mod.CONTACT_TORQUE in f for f in figs)
+    assert "torque_contact_nm" in mod.PARETO_AXES
+
+
+def test_bounds_and_unfilter():
+    mod = load_study()
+    assert mod.at_bound(0.99, (0.01, 1.0)) == "**high**"
+    assert mod.at_bound(0.0101, (0.01, 1.0)) == "**low**"
+    assert mod.at_bound(0.1, (0.01, 1.0)) == ""
+    # every law's own gains lie inside its (widened) bounds
+    for law, params in mod.TUNED.items():
+        sc = mod.law_scenario(mod.loop_base("ideal", 1.0), law)
+        d = sc.to_dict()
+        for key, (lo, hi) in params.items():
+            m = mod.re.fullmatch(r"(.+)\[(\d+)\]", key)
+            if key == "controller.composite.fast_gain":
+                v = d["controller"].get("composite", {}).get("fast_gain", 0.2)  # written only off its default
+            else:
+                v = mod._get(d, m.group(1))[int(m.group(2))] if m else mod._get(d, key)
+            assert lo < v < hi, (law, key, v)
+    # the rig loop without its rate filter: cutoff 0, no damping, the rest kept
+    sc = mod.loop_base("rig", 1.0, unfiltered=True)
+    jr = sc.to_dict()["sensors"]["joint_rate"]
+    assert jr["cutoff_hz"] == 0.0 and jr.get("damping") is None and jr["source"] == "difference"
+    assert sc.to_dict()["sensors"]["strain_gauge"]["noise_std"] == 5.0e-4
 
 
 def test_tuning_never_worse_than_own_gains_on_training_set(study):
@@ -138,7 +207,7 @@ def test_pareto_set_non_dominated(study):
         for p in pts:
             assert any(mod.dominates(q, p) or q == p for q in fr), p
     # the helper on a known set
-    pts = [{"force_error_rel": a, "tracking_rms_m": b, "torque_peak_nm": c}
+    pts = [{"force_error_rel": a, "tracking_rms_m": b, "torque_contact_nm": c}
            for a, b, c in [(1, 1, 1), (2, 2, 2), (0.5, 3, 1), (1, 1, 1)]]
     assert mod.pareto_front(pts) == [pts[0], pts[2]]
 
@@ -154,11 +223,12 @@ def test_stability_map_grid(study):
 
 
 def test_robust_cases_with_tuned_gains(study):
-    _, out, _ = study
+    mod, out, _ = study
     rows = read_csv(out / "robust.csv")
     for law in LAWS:
         sel = [r for r in rows if r["law"] == law]
         assert len(sel) == 4 and {r["gains"] for r in sel} == {"tuned"}
+        assert all(r[mod.CONTACT_TORQUE] != "" for r in sel if r["status"] == "ok")
 
 
 def test_unknown_law_refused():

@@ -223,6 +223,40 @@ def test_a_callable_objective_is_given_the_rows():
     assert all("force_desired_n" in r and r["scenario"] == 0 for r in seen)
 
 
+def test_extra_metrics_are_kept_in_the_rows_and_not_in_the_objective():
+    """metrics= adds figures (a callable of the log) to every row of the history
+    and the baseline; the default objective, and so the search, is unchanged."""
+    def tau_last(log):
+        return float(abs(log["tau"][-1][0]))
+
+    gains = {"controller.pd.damping[0]": (1.0, 100.0)}
+    res = flexarm.tune(CASE, gains, budget=10, seed=3, metrics={"tau1_last_nm": tau_last})
+    plain = flexarm.tune(CASE, gains, budget=10, seed=3)
+    rows = [r for h in res.history for r in h["rows"]] + list(res.baseline_rows)
+    assert all(math.isfinite(r["tau1_last_nm"]) for r in rows)
+    assert [h["objective"] for h in res.history] == [h["objective"] for h in plain.history]
+    assert res.best == plain.best
+    with pytest.raises(ValueError, match="force_desired_n"):
+        flexarm.tune(CASE, gains, budget=10, metrics={"force_desired_n": tau_last})
+
+
+def test_a_default_left_out_of_the_scenario_is_its_own_value():
+    """[controller.composite] is written only off its defaults: tune reads the
+    law's own fast_gain as that default (not NaN), so the search starts from it;
+    the default is the one the scenario leaves out."""
+    sc = PAPER.replace({"controller.kind": "composite", "sim.duration": 0.2})
+    for key, v in tuning._DEFAULTS_LEFT_OUT.items():
+        table = key.rsplit(".", 1)[0].split(".")[1]
+        assert table not in sc.replace({key: v}).to_dict()["controller"], key
+        assert table in sc.replace({key: v * 1.5}).to_dict()["controller"], key
+    res = flexarm.tune(sc, {"controller.composite.fast_gain": (0.01, 2.0)}, budget=10, seed=0)
+    assert res.baseline["controller.composite.fast_gain"] == 0.2
+    # the first candidate is the own gain (to the last bit or so: the optimiser
+    # scales ln x to [0, 1] and back)
+    assert math.isclose(res.history[0]["params"]["controller.composite.fast_gain"], 0.2, rel_tol=1e-12)
+    assert math.isclose(res.history[0]["objective"], res.baseline_objective, rel_tol=1e-9)
+
+
 # -- bad parameters ----------------------------------------------------------------
 
 

@@ -31,7 +31,7 @@ import numpy as np
 
 from ._flexarm import Scenario
 from ._identify_inputs import _log_scale, _lookup, _split_index
-from .sweeps import Params, metric_names, sweep
+from .sweeps import Params, _metrics_of, metric_names, sweep
 
 __all__ = [
     "DEFAULT_WEIGHTS",
@@ -438,6 +438,16 @@ def _check_params(params: Sequence[_Param], members: Sequence[_Member]) -> None:
                     raise ValueError(f"tune: params[{p.name!r}] = {x!r} is refused by {m.label}: {e}") from None
 
 
+#: Keys whose table a scenario leaves out of ``to_dict``/``to_toml`` while it
+#: holds its defaults, with those defaults (the Rust constants they mirror;
+#: tests/python/test_tune.py checks each against the scenario's own writing):
+#: without them a law's own gain would read NaN and the search would not start
+#: from it.
+_DEFAULTS_LEFT_OUT = {
+    "controller.composite.fast_gain": 0.2,  # control::composite::DEFAULT_FAST_GAIN, N s/m
+}
+
+
 def _current(m: _Member, params: Sequence[_Param]) -> dict[str, float]:
     """The member's own values of the tuned keys (NaN where it has none)."""
     out = {}
@@ -447,7 +457,9 @@ def _current(m: _Member, params: Sequence[_Param]) -> dict[str, float]:
             if p.index is not None:
                 v = v[p.index]
             out[p.name] = float(v)
-        except (KeyError, TypeError, ValueError, IndexError):
+        except KeyError:
+            out[p.name] = _DEFAULTS_LEFT_OUT.get(p.name, math.nan)
+        except (TypeError, ValueError, IndexError):
             out[p.name] = math.nan
     return out
 
@@ -579,6 +591,7 @@ def tune(
     seed: int = 0,
     executor: Any = None,
     population: int | None = None,
+    metrics: Any = None,
 ) -> TuneResult:
     """Tunes the values at ``params``' keys (a law's gains) of ``scenario`` (a
     ``Scenario`` or a path) for the least mean objective over a set of
@@ -609,6 +622,13 @@ def tune(
     Latin hypercube whose first member is the scenario's own gains when they lie
     within the bounds. The baseline is one more run of the set. ``seed`` fixes
     every draw: the same seed gives the same history and best on every executor.
+
+    ``metrics``: None, or more figures for every run (``flexarm.sweep``'s
+    ``metrics``: built-in names, ``(name, callable)`` pairs or a dict name ->
+    built-in name or callable ``f(log)``), kept in the history's and the
+    baseline's rows for the caller (a study's own figures, read from the log the
+    run has anyway, without running the candidates again); they enter the
+    objective only through a callable ``objective`` that reads them.
     """
     sc = scenario if isinstance(scenario, Scenario) else Scenario.load(scenario)
     ps = _params(params)
@@ -647,10 +667,18 @@ def tune(
     members = _members(sc, scenarios, ps)
     _check_params(ps, members)
     builtin = list(metric_names()) if callable(objective) and not isinstance(objective, Mapping) else _needed_metrics(metrics_w)
-    metrics: dict[str, Any] = {m: m for m in builtin}
-    if FORCE_COLUMN not in metrics:
-        metrics[FORCE_COLUMN] = _force_desired_n
-    ev = _Evaluator(ps, members, metrics, row_objective, executor)
+    run_metrics: dict[str, Any] = {m: m for m in builtin}
+    if FORCE_COLUMN not in run_metrics:
+        run_metrics[FORCE_COLUMN] = _force_desired_n
+    if metrics is not None:
+        extra_builtin, extra_user = _metrics_of(metrics)
+        for m in extra_builtin:
+            run_metrics.setdefault(m, m)
+        for name, f in extra_user:
+            if name == FORCE_COLUMN:
+                raise ValueError(f"tune: metrics: {FORCE_COLUMN!r} is the column tune adds itself")
+            run_metrics[name] = f
+    ev = _Evaluator(ps, members, run_metrics, row_objective, executor)
 
     try:
         from scipy.optimize import differential_evolution

@@ -63,6 +63,7 @@ def tune(
     seed: int = 0,
     executor: Any = None,
     population: int | None = None,
+    metrics: Any = None,
 ) -> TuneResult:
     """Tunes the values at ``params``' keys of ``scenario`` for the least mean
     objective over a set of scenarios (differential evolution, one sweep per
