@@ -776,12 +776,13 @@ class Study:
         o()
 
     # eigen ------------------------------------------------------------------
-    def eigen_scenario(self, loop: str, law: str) -> flexarm.Scenario:
+    def eigen_scenario(self, loop: str, law: str, own: bool = False) -> flexarm.Scenario:
         """The nominal scenario of (loop, law) for a linearisation: under the rig
         loop with the encoders' quantiser as a unit gain (resolution 0), since a
         staircase has slope 0 between its steps and the linearised law would
-        see no angle at all."""
-        sc = self.scenario(loop, law).replace(self.s.nominal(loop))
+        see no angle at all. ``own``: the law's own gains, tuned or not."""
+        sc = law_scenario(loop_base(loop, self.s.duration), law) if own else self.scenario(loop, law)
+        sc = sc.replace(self.s.nominal(loop))
         if loop == "rig":
             sc = sc.replace({"sensors.joint_angle.resolution": 0.0})
         return sc
@@ -799,13 +800,20 @@ class Study:
                 r = eigen_row(f"{loop}, R 0.5, F* 1", law, js, err)
                 body.append(r)
         if "force-pi" in self.laws:
+            # The integral gain across its bounds, the other gains tuned, and at
+            # the law's own gains (normal damping 0.5 N s/m, where the stability
+            # map shows the integral gain's limit).
             lo, hi = TUNED["force-pi"]["controller.force_pi.force_integral_gain"]
             for loop in self.loops:
-                sc = self.eigen_scenario(loop, "force-pi")
-                for g in axis((lo, hi), self.s.grid):
-                    js, err = linearize(sc.replace({"controller.force_pi.force_integral_gain": g}), at)
-                    body.append(eigen_row(f"{loop}, force-pi ki = {g:.4g} 1/s", "force-pi", js, err))
-        header = ["case", "law", "t (s)", "contact", "spectral radius", "largest multiplier", "least damped pair", "verdict"]
+                for which in ("tuned", "own"):
+                    if which == "tuned" and (loop, "force-pi") not in self.tuned:
+                        continue
+                    sc = self.eigen_scenario(loop, "force-pi", own=(which == "own"))
+                    for g in axis((lo, hi), self.s.grid):
+                        js, err = linearize(sc.replace({"controller.force_pi.force_integral_gain": g}), at)
+                        body.append(eigen_row(f"{loop}, force-pi ki = {g:.4g} 1/s, other gains {which}", "force-pi", js, err))
+        header = ["case", "law", "t (s)", "contact", "spectral radius", "largest multiplier", "least damped pair",
+                  "pairs under 50 Hz (f, zeta)", "verdict"]
         for r in body:
             rows.append(dict(zip(header, r)))
         write_csv(os.path.join(self.outdir, "eigen.csv"), rows, header)
@@ -868,6 +876,10 @@ def linearize(sc: flexarm.Scenario, at: float) -> tuple[dict[str, Any] | None, s
                     if abs(lams[top].imag) / (2 * math.pi) > 1e-3 else f"real, {lams[top].real:.3g} 1/s"),
         "least_damped": (f"{lams[least].imag / (2 * math.pi):.4g} Hz, zeta {zeta(lams[least]):.3g}"
                          if least is not None else "-"),
+        # every oscillatory pair below 50 Hz (the contact modes), by frequency
+        "pairs": "; ".join(f"{lams[i].imag / (2 * math.pi):.4g} Hz, {zeta(lams[i]):.3g}"
+                           for i in sorted((i for i in pairs if lams[i].imag / (2 * math.pi) < 50.0),
+                                           key=lambda i: lams[i].imag)) or "-",
     }, None
 
 
@@ -881,10 +893,10 @@ def eigen_row(label: str, law: str, js: dict[str, Any] | None, err: str | None) 
             short = f"run failed at {float(m.group(1)):.4g} s"
         elif "crossed a contact event" in short:
             short = "perturbation crosses a contact event"
-        return [label, law, "-", "-", "-", "-", "-", short.replace("|", "/")]
+        return [label, law, "-", "-", "-", "-", "-", "-", short.replace("|", "/")]
     rho = js["spectral_radius"]
     return [label, law, f"{js['t']:.4g}", js["contact"], f"{rho:.6f}", js["largest"], js["least_damped"],
-            verdict(rho)]
+            js["pairs"], verdict(rho)]
 
 
 #: |mu| within this of 1 is "marginal": a state the loop does not move (the
