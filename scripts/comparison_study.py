@@ -38,7 +38,7 @@ what ``flexarm linearize`` computes).
 four robustness cases: a check that the driver works (well under a minute), not a
 study. The full setting: budget 200 (10 generations of 20) for every law, 15 s
 runs, training sets of 2 (ideal) and 4 (rig) scenarios, held-out sets of 5 and
-10, a 9 x 9 grid, the ten robustness cases.
+10, a 9 x 9 grid, the nine robustness cases.
 
 Outputs under OUTDIR (per loop L and law W):
   tuned/L-W.toml         the tuned scenario (``TuneResult.to_toml()``); ``flexarm run`` reads it
