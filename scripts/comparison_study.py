@@ -982,7 +982,8 @@ def plot_stability(outdir: str, tag: str, k1: str, k2: str, g1: list[float], g2:
 
 
 #: The cases of the fixed-gain study over ``flexarm compare`` that this driver
-#: replaced (docs/comparison.md's present tables come from it).
+#: replaced (docs/comparison.md's tables before the tuned study came from it:
+#: ``git show a4e2446:docs/comparison.md``).
 FIXED_GAIN_CASES = {"circle", "force1", "wall", "error5", "wall5", "modes", "tipmass", "rate250", "sweep", "diagnose"}
 
 
@@ -1000,13 +1001,13 @@ def parse_list(s: str, valid: list[str], what: str) -> list[str]:
 def main(argv: list[str] | None = None) -> dict[str, Any]:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("outdir")
-    ap.add_argument("--quick", action="store_true", help="a small budget, 3 s runs, 2-scenario sets")
+    ap.add_argument("--quick", action="store_true", help="a small budget, 6 s runs, 2-scenario sets")
     ap.add_argument("--laws", default=",".join(ALL_LAWS), help="default: every law this build has")
     ap.add_argument("--loops", default="ideal,rig")
     ap.add_argument("--cases", default=",".join(ALL_CASES))
     ap.add_argument("--executor", default="threads", choices=["threads", "processes", "dask"])
     ap.add_argument("--workers", type=int, default=2, help="processes or Dask workers (default 2)")
-    ap.add_argument("--budget", type=int, help="candidates per law (default 10 quick, 120 full)")
+    ap.add_argument("--budget", type=int, help="candidates per law (default 10 quick, 200 full)")
     ap.add_argument("--seed", type=int, default=0)
     a = ap.parse_args(argv)
     laws = parse_list(a.laws, ALL_LAWS, "--laws")
