@@ -40,23 +40,6 @@ struct Recorded {
     tau: [f64; 2],
 }
 
-impl Recorded {
-    fn sensors(&self) -> Sensors<'_> {
-        let r = &self.read;
-        Sensors {
-            t: r.t,
-            a: &r.a,
-            a_dot: &r.a_dot,
-            tip: r.tip,
-            tip_deflection: r.tip_deflection,
-            strain_gauge_angle: r.strain_gauge_angle,
-            link1_strain_gauge_angle: r.link1_strain_gauge_angle,
-            normal_force: r.normal_force,
-            in_contact: r.in_contact,
-        }
-    }
-}
-
 /// The paper case's law, recording each sample it reads.
 #[derive(Clone, Debug)]
 struct Recorder {
@@ -104,7 +87,7 @@ fn main() {
     let mut own = Vec::with_capacity(samples.len());
     let mut local = law.clone();
     for r in &samples {
-        let s = r.sensors();
+        let s = r.read.as_sensors();
         let t0 = Instant::now();
         let tau = local.sample(&model, &s, period).unwrap();
         own.push(t0.elapsed().as_nanos() as u64);
@@ -134,7 +117,7 @@ fn main() {
                     std::hint::spin_loop();
                 }
             }
-            let s = r.sensors();
+            let s = r.read.as_sensors();
             let t0 = Instant::now();
             let tau = remote.sample(&model, &s, period).unwrap();
             rtt.push(t0.elapsed().as_nanos() as u64);

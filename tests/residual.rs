@@ -7,8 +7,8 @@
 //! integral) each period's held torque is the residual plus what a separate copy
 //! of the base law, fed the sensors of that period's start, returns.
 
-use flexarm::control::{Controller, Residual, Sensors};
-use flexarm::sim::{Log, SensorReading, Simulator};
+use flexarm::control::{Controller, Residual};
+use flexarm::sim::{Log, Simulator};
 use flexarm::{Error, Scenario};
 
 const PAPER: &str = include_str!("../examples/choi1998.toml");
@@ -44,20 +44,6 @@ fn assert_same_log(a: &Log, b: &Log) {
         assert_eq!(bits(x), bits(y), "{name} differs");
     }
     assert_eq!(a.in_contact, b.in_contact);
-}
-
-fn sensors(r: &SensorReading) -> Sensors<'_> {
-    Sensors {
-        t: r.t,
-        a: &r.a,
-        a_dot: &r.a_dot,
-        tip: r.tip,
-        tip_deflection: r.tip_deflection,
-        strain_gauge_angle: r.strain_gauge_angle,
-        link1_strain_gauge_angle: r.link1_strain_gauge_angle,
-        normal_force: r.normal_force,
-        in_contact: r.in_contact,
-    }
 }
 
 #[test]
@@ -107,7 +93,7 @@ fn each_period_holds_the_base_laws_torque_plus_the_residual() {
     let mut touched = false;
     while !sim.finished() {
         let reading = sim.sensors().unwrap();
-        let expected = base.sample(sim.model(), &sensors(&reading), period).unwrap();
+        let expected = base.sample(sim.model(), &reading.as_sensors(), period).unwrap();
         let r = residual_at(sim.t());
         sim.step_with_torque(r).unwrap();
         let held = sim.torque();

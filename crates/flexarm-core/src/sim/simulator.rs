@@ -198,6 +198,24 @@ pub struct SensorReading {
     pub in_contact: bool,
 }
 
+impl SensorReading {
+    /// The reading as the sample a law takes ([`Controller::sample`]), borrowing
+    /// its coordinates and rates: the inverse of `SensorReading::from(&Sensors)`.
+    pub fn as_sensors(&self) -> Sensors<'_> {
+        Sensors {
+            t: self.t,
+            a: &self.a,
+            a_dot: &self.a_dot,
+            tip: self.tip,
+            tip_deflection: self.tip_deflection,
+            strain_gauge_angle: self.strain_gauge_angle,
+            link1_strain_gauge_angle: self.link1_strain_gauge_angle,
+            normal_force: self.normal_force,
+            in_contact: self.in_contact,
+        }
+    }
+}
+
 impl From<&Sensors<'_>> for SensorReading {
     fn from(s: &Sensors<'_>) -> Self {
         Self {
